@@ -1,0 +1,2 @@
+"""Bench items of thesis Ch. 3 (see labkit.bench)."""
+from .bench import bench_item  # noqa: F401

@@ -1,0 +1,228 @@
+"""The ``labkit`` command line: thin; parses, calls, prints.
+
+Every error labkit raises on purpose (:class:`labkit.errors.LabkitError`) is printed as one
+message and exits with code 2, never a traceback. Commands live in small modules that each
+``register(app)``: this file holds the app, the shared helpers and the robot/reproduce/bench
+commands.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+from pathlib import Path
+from typing import Optional
+
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+import numpy as np  # noqa: E402
+import typer  # noqa: E402
+from rich.console import Console  # noqa: E402
+from rich.table import Table  # noqa: E402
+
+from .errors import InputError, LabkitError  # noqa: E402
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+                  help="labkit: optimal redundancy control of robot manipulators (Al Khudir's thesis), "
+                       "headless in PyBullet with Pinocchio dynamics.")
+console = Console()
+err_console = Console(stderr=True)
+
+
+# -- shared helpers for command modules ---------------------------------------------------------
+def parse_vector(text: Optional[str], what: str, length: Optional[int] = None) -> Optional[np.ndarray]:
+    """'0.1,0.2,0.3' -> array; a clear InputError on anything else (e.g. ``pi/4`` is allowed)."""
+    if text is None:
+        return None
+    parts = [p.strip() for p in text.replace(";", ",").split(",") if p.strip()]
+    vals = []
+    for p in parts:
+        try:
+            vals.append(float(eval(p, {"__builtins__": {}}, {"pi": math.pi})))  # noqa: S307
+        except Exception:
+            raise InputError(f"{what}: {p!r} is not a number (give comma-separated values, e.g. 0.1,0.2,pi/4)") from None
+    a = np.array(vals, float)
+    if length is not None and a.size != length:
+        raise InputError(f"{what} must have {length} comma-separated values, got {a.size}")
+    if not np.all(np.isfinite(a)):
+        raise InputError(f"{what} has NaN or infinite entries: {text}")
+    return a
+
+
+def jsonable(obj):
+    """numpy arrays/scalars -> plain JSON types; non-finite floats -> None."""
+    if isinstance(obj, dict):
+        return {str(k): jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return jsonable(obj.tolist())
+    if isinstance(obj, (np.floating, float)):
+        v = float(obj)
+        return v if math.isfinite(v) else None
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, (np.bool_,)):
+        return bool(obj)
+    if isinstance(obj, Path):
+        return str(obj)
+    return obj
+
+
+def print_json(obj) -> None:
+    sys.stdout.write(json.dumps(jsonable(obj), indent=2) + "\n")
+
+
+def out_dir(path: Optional[Path]) -> Optional[Path]:
+    """Make ``--out DIR`` (never deletes anything in it)."""
+    if path is None:
+        return None
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise InputError(f"--out {path}: exists and is not a folder; give a folder name")
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+# -- robots --------------------------------------------------------------------------------------
+@app.command()
+def robots(as_json: bool = typer.Option(False, "--json", help="print a JSON list instead of a table")):
+    """List the robots: active joints n, task dimension m, limits, frozen joints, sources."""
+    from . import robots as R
+
+    rows = [R.load(n).limits() for n in R.names()]
+    if as_json:
+        print_json(rows)
+        return
+    t = Table(title="labkit robots", show_lines=True)
+    for c in ("name", "n", "m", "τ_max [Nm]", "q̇_max [rad/s]", "q range [rad]", "frozen"):
+        t.add_column(c, overflow="fold")
+
+    def fmt(v):
+        return ", ".join("—" if x is None else f"{x:g}" for x in v)
+
+    for r in rows:
+        rng = "none" if all(v is None for v in r["q_max"]) else ", ".join(
+            f"±{hi:g}" if lo is not None and abs(lo + hi) < 1e-12 else f"[{lo:g}, {hi:g}]"
+            for lo, hi in zip(r["q_min"], r["q_max"]))
+        frozen = ", ".join(f"{k} = {v:g}" for k, v in r["frozen"].items()) or "—"
+        t.add_row(r["name"], str(r["n"]), str(r["m"]), fmt(r["tau_max"]), fmt(r["qd_max"]), rng, frozen)
+    console.print(t)
+    for r in rows:
+        console.print(f"[bold]{r['name']}[/bold]: {r['thesis']}. Numbers: {r['sources']}."
+                      + (f" Limits: {r['limits_note']}." if r["limits_note"] else ""))
+    console.print("Inertial data: the thesis used identified models that are not public "
+                  "(Gaz et al. 2014 for the LWR, Gaz et al. 2018 for the UR10); labkit uses the best "
+                  "public sets (see README, 'Where the robot numbers come from').")
+
+
+# -- reproduce -----------------------------------------------------------------------------------
+@app.command()
+def reproduce(
+    name: str = typer.Argument(..., help="scenario, e.g. table-2.1, fig-3.3 (labkit reproduce list)"),
+    as_json: bool = typer.Option(False, "--json", help="print JSON"),
+    out: Optional[Path] = typer.Option(None, "--out", help="write figures to this folder"),
+    quick: bool = typer.Option(False, "--quick", help="coarse variant (what the tests run)"),
+):
+    """Re-run one of the thesis' tables or figures and print our numbers beside the thesis'."""
+    from . import scenarios
+
+    if name == "list":
+        sc = scenarios.all_scenarios()
+        if as_json:
+            print_json([{"name": s.name, "title": s.title} for s in sc.values()])
+        else:
+            for s in sc.values():
+                console.print(f"[bold]{s.name}[/bold]  {s.title}")
+        return
+    sc = scenarios.get(name)
+    res = sc.fn(full=not quick, out=out_dir(out))
+    if as_json:
+        print_json(res)
+        return
+    print_result_table(res, title=f"{sc.name}: {sc.title}")
+
+
+def print_result_table(res: dict, title: str = "") -> None:
+    rows = res.get("rows", [])
+    cols = res.get("columns") or (list(rows[0].keys()) if rows else [])
+    t = Table(title=title, show_lines=False)
+    for c in cols:
+        t.add_column(c, overflow="fold")
+    for r in rows:
+        t.add_row(*[_cell(r.get(c)) for c in cols])
+    console.print(t)
+    for n in res.get("notes", []):
+        console.print(f"• {n}")
+    for f in res.get("figures", []):
+        console.print(f"figure: {f}")
+
+
+def _cell(v) -> str:
+    if v is None:
+        return "—"
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    if isinstance(v, dict):
+        return ", ".join(f"{k}={_cell(x)}" for k, x in v.items())
+    return str(v)
+
+
+# -- bench ---------------------------------------------------------------------------------------
+@app.command()
+def bench(
+    as_json: bool = typer.Option(False, "--json", help="print JSON"),
+    quick: bool = typer.Option(False, "--quick", help="fewer repeats"),
+    only: Optional[str] = typer.Option(None, "--only", help="run the items whose name contains this"),
+):
+    """Wall time of the hot paths (TOPP, joint-path integration, controllers per step)."""
+    from . import bench as B
+
+    rows = []
+    for name, fn in B.all_benches().items():
+        if only and only not in name:
+            continue
+        rows.extend(fn(quick))
+    if as_json:
+        print_json(rows)
+        return
+    cols = []
+    for r in rows:
+        for k in r:
+            if k not in cols:
+                cols.append(k)
+    print_result_table({"rows": rows, "columns": cols}, title="labkit bench (wall time, this machine)")
+
+
+# -- registration of the command modules ---------------------------------------------------------
+from . import cli_grade, cli_plan, cli_show, cli_track  # noqa: E402
+
+for _m in (cli_show, cli_plan, cli_track, cli_grade):
+    _m.register(app)
+
+
+def main(argv=None) -> int:
+    """Console entry point: LabkitError -> message on stderr, exit code 2, no traceback."""
+    try:
+        app(args=argv, standalone_mode=False)
+    except LabkitError as e:
+        err_console.print(f"[red]error:[/red] {e}")
+        sys.exit(2)
+    except typer.Exit as e:
+        sys.exit(e.exit_code)
+    except typer.Abort:
+        err_console.print("aborted")
+        sys.exit(1)
+    except SystemExit:
+        raise
+    except Exception as e:  # click's usage errors (typer vendors click, so match by shape)
+        if hasattr(e, "show") and hasattr(e, "exit_code"):
+            e.show()
+            sys.exit(e.exit_code)
+        raise
+    return 0
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,63 @@
+"""The one switch between the reference math and a student's: every method labkit runs is
+reached through :func:`load`, so each demo can run on ``solutions`` (default), on
+``exercises`` (the stubs a student fills in) or on a folder holding the same files.
+
+Example:
+    >>> from labkit import impl
+    >>> m = impl.load("solutions")
+    >>> m.ex01_pinv.weighted_pinv  # doctest: +ELLIPSIS
+    <function weighted_pinv at ...>
+"""
+from __future__ import annotations
+
+import hashlib
+import importlib
+import importlib.util
+import sys
+from pathlib import Path
+
+from .errors import InputError
+
+#: the exercise steps, in the order a course teaches them (file names in exercises/ and solutions/)
+STEPS = [
+    "ex01_pinv", "ex02_pgv", "ex03_wpv", "ex04_acc",
+    "ex05_lq", "ex06_mtn", "ex07_mtnd", "ex08_mbp", "ex09_mbpd",
+]
+
+
+class Impl:
+    """Attribute access to the step modules of one implementation: ``impl.ex04_acc.acc_qpp``."""
+
+    def __init__(self, name: str, package: str):
+        self.name, self.package = name, package
+
+    def __getattr__(self, step):
+        if step not in STEPS:
+            raise AttributeError(step)
+        return importlib.import_module(f"{self.package}.{step}")
+
+    def __repr__(self):
+        return f"Impl({self.name!r})"
+
+
+def _package_for_folder(folder: Path) -> str:
+    folder = folder.resolve()
+    if not folder.is_dir():
+        raise InputError(f"--impl {folder}: not a folder; give 'solutions', 'exercises' or a folder "
+                         f"holding {', '.join(s + '.py' for s in STEPS)}")
+    pkg = "labkit_student_" + hashlib.sha1(str(folder).encode()).hexdigest()[:10]
+    if pkg not in sys.modules:
+        spec = importlib.util.spec_from_file_location(
+            pkg, folder / "__init__.py", submodule_search_locations=[str(folder)])
+        mod = importlib.util.module_from_spec(spec)
+        sys.modules[pkg] = mod
+        if (folder / "__init__.py").exists():
+            spec.loader.exec_module(mod)
+    return pkg
+
+
+def load(impl: str = "solutions") -> Impl:
+    """``solutions``, ``exercises`` or a path to a folder with the same step files."""
+    if impl in ("solutions", "exercises"):
+        return Impl(impl, impl)
+    return Impl(impl, _package_for_folder(Path(impl)))

@@ -1,0 +1,2 @@
+"""Scenarios of thesis Ch. 3 (see labkit.scenarios)."""
+from .scenarios import scenario  # noqa: F401
