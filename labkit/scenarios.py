@@ -23,7 +23,7 @@ class Scenario:
 
 SCENARIOS: dict[str, Scenario] = {}
 # modules that register scenarios; imported on first use so the CLI starts fast
-_PROVIDERS = ["labkit.scenarios_ch2", "labkit.scenarios_ch3"]
+_PROVIDERS = ["labkit.scenarios_ch2", "labkit.scenarios_ch3", "labkit.scenarios_collocation"]
 
 
 def scenario(name: str, title: str):
