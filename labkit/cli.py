@@ -195,6 +195,44 @@ def bench(
     print_result_table({"rows": rows, "columns": cols}, title="labkit bench (wall time, this machine)")
 
 
+# -- demo ----------------------------------------------------------------------------------------
+DEMO_STEPS = [
+    ("The robots and their limits", ["robots"]),
+    ("The KUKA LWR IV at its home pose (PyBullet, headless)", ["show", "lwr4", "--out", "{out}/robots", "--force"]),
+    ("The UR10 at its home pose", ["show", "ur10", "--out", "{out}/robots", "--force"]),
+    ("The 3R arm of Ch. 2 at q(0) = (π/4, π/4, π/4)", ["show", "planar3r", "--out", "{out}/robots", "--force"]),
+    ("Ch. 2: ACC + TOPP on the line (2.33), Table 2.1 setting",
+     ["plan", "--robot", "planar3r", "--task", "line", "--method", "acc", "--out", "{out}/plan-acc"]),
+    ("Ch. 2: WPV (γ = 1.3) on the same line, for comparison",
+     ["plan", "--robot", "planar3r", "--task", "line", "--method", "wpv", "--gamma", "1.3", "--out", "{out}/plan-wpv"]),
+    ("Ch. 3: the four torque optimizers on the long 3R path (Fig. 3.3)",
+     ["track", "--robot", "planar3r-hs", "--task", "long", "--method", "all", "--out", "{out}/track-long"]),
+    ("Grading the reference solutions (what a student sees)", ["grade", "--impl", "solutions",
+                                                              "--results", "{out}/results.json", "--force"]),
+]
+
+
+@app.command()
+def demo(out: Path = typer.Option(Path("demo-output"), "--out", help="folder for the figures")):
+    """A short tour: the robots, a time-optimal plan (Ch. 2), the torque optimizers (Ch. 3), the grader."""
+    out = out_dir(out)
+    failed = []
+    for title, args in DEMO_STEPS:
+        args = [a.format(out=out) for a in args]
+        console.rule(f"[bold]{title}[/bold]")
+        console.print(f"$ labkit {' '.join(args)}", style="dim")
+        try:
+            app(args=args, standalone_mode=False)
+        except LabkitError as e:
+            err_console.print(f"[red]error:[/red] {e}")
+            failed.append(title)
+    console.rule()
+    console.print(f"figures in {out}/")
+    if failed:
+        err_console.print(f"[red]{len(failed)} demo step(s) failed:[/red] " + "; ".join(failed))
+        raise typer.Exit(1)
+
+
 # -- registration of the command modules ---------------------------------------------------------
 from . import cli_grade, cli_plan, cli_show, cli_track  # noqa: E402
 
