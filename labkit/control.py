@@ -1,0 +1,330 @@
+"""The discrete-time torque-optimization loop of thesis Ch. 3 (Sec. 3.2-3.3): at every sample t_k
+read the state (q_k, q̇_k) from the plant, evaluate the model, build the LQ problem (3.1) of the
+chosen method, solve it in closed form (3.8), apply τ_k = M_k q̈_k + n_k (3.1b) for one sample.
+
+Methods (the math lives in ``solutions/`` or a student's folder, reached via :mod:`labkit.impl`):
+
+- ``mtn``  minimum torque norm, Hollerbach & Suh (3.10)-(3.11);
+- ``mtnd`` MTN with momentum damping τ_D = −D M q̇ (3.23)-(3.26);
+- ``mbp``  model-based preview over [t_k, t_k + T] (3.13)-(3.22): only q̈_k is applied;
+- ``mbpd`` MBP with damping at both instants (3.27).
+
+In every method the task PD (3.12) enters the current instant only; the preview instant uses the
+feed-forward ẍ_d(t_k + T) (text after (3.22)).
+
+Example:
+    >>> from labkit.control import simulate
+    >>> run = simulate("planar3r-hs", "short", "mbpd", plant="model", tf=0.05)
+    >>> run.status, run.q.shape
+    ('ok', (51, 3))
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Optional
+
+import numpy as np
+
+from . import impl as impl_mod
+from .errors import DivergenceError, InputError, LabkitError, SingularityError
+
+METHODS = ("mtn", "mtnd", "mbp", "mbpd")
+PREVIEW_METHODS = ("mbp", "mbpd")
+DAMPED_METHODS = ("mtnd", "mbpd")
+PLANTS = ("pybullet", "model")
+#: a run is stopped when ‖q̇‖ exceeds this multiple of ‖q̇_max‖ (issue 4: "beyond the limits by 10×")
+DIVERGENCE_FACTOR = 10.0
+
+
+@dataclass
+class Run:
+    """One closed-loop run. Arrays are sampled at t_k = k T_s, k = 0..N (N = t_f / T_s); the
+    last sample's τ is what the controller would command at t_f (it is not applied)."""
+
+    robot: str
+    task: str
+    method: str
+    params: dict
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    tau: np.ndarray
+    x: np.ndarray
+    x_d: np.ndarray
+    xd: np.ndarray
+    xd_d: np.ndarray
+    status: str = "ok"
+    diverged_at: Optional[float] = None
+    qp_gap: Optional[float] = None  # worst relative gap closed form vs OSQP (check_qp only)
+    timings: dict = field(default_factory=dict)  # µs per step: model, build, solve, plant, total
+    wall: float = 0.0  # wall time of the loop [s]
+
+    @property
+    def ok(self) -> bool:
+        return self.diverged_at is None
+
+    @property
+    def real_time_factor(self) -> float:
+        """Simulated time / wall time (> 1: faster than real time)."""
+        return float(self.t[-1] - self.t[0]) / self.wall if self.wall > 0 else float("inf")
+
+
+# -- argument checks ------------------------------------------------------------------------------
+def check_method(method: str) -> str:
+    m = str(method).lower()
+    if m not in METHODS:
+        raise InputError(f"unknown method {method!r}; allowed methods: {', '.join(METHODS)} "
+                         "(the CLI also takes 'all')")
+    return m
+
+
+def _gain(value, size: int, what: str, allow_zero: bool) -> np.ndarray:
+    """A scalar d -> d I, a vector -> diag, a matrix as is; non-negative (or positive) diagonal."""
+    a = np.asarray(value, dtype=float)
+    if a.ndim == 0:
+        a = a * np.eye(size)
+    elif a.ndim == 1:
+        if a.size != size:
+            raise InputError(f"{what} must be a number or {size} numbers, got {a.size}")
+        a = np.diag(a)
+    elif a.shape != (size, size):
+        raise InputError(f"{what} must be a number, {size} numbers or a {size}x{size} matrix, got shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise InputError(f"{what} has NaN or infinite entries")
+    d = np.diag(a)
+    if np.any(d < 0) or (not allow_zero and np.any(d <= 0)):
+        rule = "non-negative" if allow_zero else "positive"
+        raise InputError(f"{what} must be {rule} (got diagonal {d.tolist()}); give e.g. 10")
+    return a
+
+
+def _robot(robot):
+    from .robots import Robot, load
+
+    return robot if isinstance(robot, Robot) else load(str(robot))
+
+
+def _task(robot, task):
+    from . import track_tasks
+
+    return task if isinstance(task, track_tasks.TrackTask) else track_tasks.get(robot.name, str(task))
+
+
+def resolve_params(robot, task, method, ts=None, preview=None, damping=None, damping_next=None,
+                   kp=None, kd=None, weights=None, tf=None) -> dict:
+    """The parameters of one run: the task's thesis defaults, overridden by what is given.
+
+    ``damping`` is D of MTND and D_k of MBPD; ``damping_next`` is D_{k+1} of MBPD. A preview
+    T ≤ 0, a negative damping, non-positive gains or weights raise InputError.
+    """
+    n, m = robot.dof, robot.m
+    ts = task.ts if ts is None else float(ts)
+    if not np.isfinite(ts) or ts <= 0:
+        raise InputError(f"--ts must be a positive sample time in seconds, got {ts}")
+    tf = task.tf if tf is None else float(tf)
+    if not np.isfinite(tf) or tf <= 0:
+        raise InputError(f"the horizon t_f must be positive, got {tf}")
+    if preview is None:
+        preview = task.preview
+    preview = float(preview)
+    if not np.isfinite(preview) or preview <= 0:
+        raise InputError(f"--preview T must be > 0 seconds (T = T_s is the shortest preview, "
+                         f"T_s = {ts:g} s here), got {preview:g}")
+    if damping is None:
+        damping = task.damping_mtnd if method == "mtnd" else task.damping_k
+    if damping_next is None:
+        damping_next = task.damping_k1
+    D = _gain(damping, n, "--damping D", allow_zero=True)
+    D1 = _gain(damping_next, n, "--damping-next D_{k+1}", allow_zero=True)
+    Kp = _gain(task.kp if kp is None else kp, m, "--kp", allow_zero=False)
+    Kd = _gain(task.kd if kd is None else kd, m, "--kd", allow_zero=False)
+    w = task.weights if weights is None else weights
+    try:
+        wk, wk1 = (float(v) for v in w)
+    except (TypeError, ValueError):
+        raise InputError(f"weights must be two numbers (w_k, w_k+1), got {w!r}") from None
+    if not (np.isfinite(wk) and np.isfinite(wk1)) or wk < 0 or wk1 < 0 or wk + wk1 == 0:
+        raise InputError(f"weights (w_k, w_k+1) must be ≥ 0 and not both 0 (3.14), got ({wk}, {wk1})")
+    return {"ts": ts, "tf": tf, "preview": preview, "D": D, "D_next": D1, "Kp": Kp, "Kd": Kd,
+            "weights": (wk, wk1)}
+
+
+# -- the loop -------------------------------------------------------------------------------------
+def _problem_builder(mod, robot, method, p) -> Callable:
+    """fn(dyn, xdd_k, xdd_k1) -> (Q, r, A, b) for one method of one implementation."""
+    T, D, D1 = p["preview"], p["D"], p["D_next"]
+    wk, wk1 = p["weights"]
+    if method == "mtn":
+        f = mod.ex06_mtn.mtn_problem
+        return lambda dyn, xk, xk1: f(dyn, xk)
+    if method == "mtnd":
+        f = mod.ex07_mtnd.mtnd_problem
+        return lambda dyn, xk, xk1: f(dyn, xk, D)
+    if method == "mbp":
+        f = mod.ex08_mbp.mbp_problem
+        return lambda dyn, xk, xk1: f(robot, dyn, xk, xk1, T, wk, wk1)
+    f = mod.ex09_mbpd.mbpd_problem
+    return lambda dyn, xk, xk1: f(robot, dyn, xk, xk1, T, D, D1, wk, wk1)
+
+
+def _where(k, t, q) -> str:
+    return f"at step k = {k} (t = {t:.4f} s), q = [{', '.join(f'{v:.4f}' for v in q)}]"
+
+
+def _qp_gap(a: np.ndarray, b: np.ndarray) -> float:
+    """‖a − b‖ / max(‖b‖, 1): relative, but not inflated near rest where OSQP's absolute
+    tolerance dominates."""
+    return float(np.linalg.norm(a - b) / max(float(np.linalg.norm(b)), 1.0))
+
+
+def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, preview=None,
+             damping=None, damping_next=None, kp=None, kd=None, weights=None, check_qp=False,
+             q0=None, progress=None, tf=None) -> Run:
+    """Run ``method`` on ``task`` in closed loop (Sec. 3.2-3.3): τ_k = M_k q̈_k + n_k (3.1b) with
+    q̈_k the first n entries of the closed-form solution (3.8) of the method's LQ problem.
+
+    ``robot`` and ``task`` are objects or registry names (``track_tasks``); parameters left None
+    take the task's thesis defaults. ``tf`` shortens (or lengthens) the horizon; desired values
+    past the timing law's end hold the final point at rest. ``progress(k, N)`` is called now and
+    then. With ``check_qp`` every step is also solved by OSQP (``solutions.ex05_lq.lq_solve_qp``)
+    and the worst relative gap is kept in ``Run.qp_gap``.
+
+    A run whose ‖q̇‖ exceeds 10 ‖q̇_max‖ stops: ``status`` says when and the arrays hold the
+    valid part. A singular task matrix raises SingularityError naming step, time and q.
+
+    Example:
+        >>> run = simulate("planar3r-hs", "long", "mtn", plant="model", tf=0.02)
+        >>> run.t[-1], run.status
+        (0.02, 'ok')
+    """
+    robot = _robot(robot)
+    task = _task(robot, task)
+    method = check_method(method)
+    if plant not in PLANTS:
+        raise InputError(f"unknown plant {plant!r}; allowed plants: {', '.join(PLANTS)}")
+    p = resolve_params(robot, task, method, ts, preview, damping, damping_next, kp, kd, weights, tf)
+    q0 = task.q0 if q0 is None else robot.check_q(q0, "q0")
+    mod = impl_mod.load(impl)
+    try:
+        lq_solve = mod.ex05_lq.lq_solve
+        task_accel = mod.ex06_mtn.task_accel
+        build = _problem_builder(mod, robot, method, p)
+    except (ImportError, AttributeError) as e:
+        raise InputError(f"--impl {impl}: cannot load the Ch. 3 steps ({e}); give 'solutions', "
+                         "'exercises' or a folder holding ex05_lq.py ... ex09_mbpd.py") from None
+    qp_solve = None
+    if check_qp:
+        from solutions.ex05_lq import lq_solve_qp as qp_solve  # the reference QP, not student work
+
+    ts_, T = p["ts"], p["preview"]
+    N = int(round(p["tf"] / ts_))
+    if N < 1:
+        raise InputError(f"t_f = {p['tf']:g} s is shorter than one sample T_s = {ts_:g} s")
+    t = np.arange(N + 1) * ts_
+    xs_d, xds_d, xdds_d = task.desired(t)
+    xdds_d1 = task.desired(t + T)[2] if method in PREVIEW_METHODS else xdds_d
+    Kp, Kd = p["Kp"], p["Kd"]
+    n, m = robot.dof, robot.m
+    Q_ = np.empty((N + 1, n))
+    out = {k: np.full((N + 1, s), np.nan) for k, s in
+           (("q", n), ("qd", n), ("qdd", n), ("tau", n), ("x", m), ("xd", m))}
+    limit = DIVERGENCE_FACTOR * float(np.linalg.norm(robot.qd_max))
+    status, diverged_at, worst_gap = "ok", None, 0.0
+    acc = np.zeros(4)  # seconds in model, build, solve, plant
+    every = max(1, N // 100)
+    clock = time.perf_counter
+
+    from .sim import make_plant
+
+    pl = make_plant(robot, kind=plant, dt=ts_)
+    last = N
+    t_start = clock()
+    try:
+        pl.reset(q0, np.zeros(n))
+        for k in range(N + 1):
+            c0 = clock()
+            q, qd = pl.state()
+            vnorm = float(np.sqrt(qd @ qd))
+            if not np.isfinite(vnorm) or vnorm > limit:
+                diverged_at = float(t[k])
+                status = (f"diverged at t = {diverged_at:.3f} s (‖q̇‖ = {vnorm:.3g} rad/s > "
+                          f"{DIVERGENCE_FACTOR:g}·‖q̇_max‖ = {limit:.3g} rad/s); metrics on [0, {t[k - 1]:.3f}] s")
+                last = k - 1
+                break
+            dyn = robot.dynamics(q, qd)
+            c1 = clock()
+            xdd_k = task_accel(xdds_d[k], xds_d[k], xs_d[k], dyn.xd, dyn.x, Kp, Kd)
+            Q, r, A, b = build(dyn, xdd_k, xdds_d1[k])
+            c2 = clock()
+            try:
+                sol = np.asarray(lq_solve(Q, r, A, b), float)
+            except (SingularityError, np.linalg.LinAlgError) as e:
+                raise SingularityError(
+                    f"{method.upper()}: the LQ problem is singular {_where(k, t[k], q)}: {e}. The task "
+                    "matrix A lost full row rank (a singular configuration): start elsewhere (--q0) "
+                    "or move the path away from the workspace boundary") from None
+            if sol.shape[0] < n or not np.all(np.isfinite(sol)):
+                raise SingularityError(
+                    f"{method.upper()}: lq_solve returned a non-finite or short q̈ {_where(k, t[k], q)}; "
+                    "A has probably lost full row rank there (singular configuration)")
+            qdd = sol[:n]
+            tau = dyn.M @ qdd + dyn.n
+            c3 = clock()
+            if qp_solve is not None:
+                worst_gap = max(worst_gap, _qp_gap(sol, np.asarray(qp_solve(Q, r, A, b), float)))
+            c3b = clock()
+            if k < N:
+                if not np.all(np.isfinite(tau)):
+                    diverged_at, last = float(t[k]), k - 1
+                    status = f"diverged at t = {diverged_at:.3f} s (non-finite torque)"
+                    break
+                try:
+                    pl.step(tau)
+                except DivergenceError:
+                    # the plant's own blow-up guard (|q̇| > 1e3 rad/s) fired within one step
+                    diverged_at, last = float(t[k + 1]), k
+                    status = f"diverged at t = {diverged_at:.3f} s (the plant's velocity guard)"
+            c4 = clock()
+            acc += (c1 - c0, c2 - c1, c3 - c2, c4 - c3b)
+            Q_[k] = q
+            out["qd"][k], out["qdd"][k], out["tau"][k] = qd, qdd, tau
+            out["x"][k], out["xd"][k] = dyn.x, dyn.xd
+            if diverged_at is not None:
+                break
+            if progress is not None and (k % every == 0 or k == N):
+                progress(k, N)
+    except NotImplementedError as e:
+        raise InputError(f"--impl {impl}: {e} (implement it, or run with --impl solutions)") from None
+    finally:
+        wall = clock() - t_start
+        pl.close()
+    if last < 1:
+        raise DivergenceError(f"{method.upper()} diverged at the first sample: {status}")
+    steps = max(last, 1)
+    timings = {"model_us": acc[0] / steps * 1e6, "build_us": acc[1] / steps * 1e6,
+               "solve_us": acc[2] / steps * 1e6, "plant_us": acc[3] / steps * 1e6}
+    timings["controller_us"] = timings["model_us"] + timings["build_us"] + timings["solve_us"]
+    timings["total_us"] = timings["controller_us"] + timings["plant_us"]
+    sl = slice(0, last + 1)
+    params = {"ts": ts_, "tf": p["tf"], "preview": T if method in PREVIEW_METHODS else None,
+              "D": np.diag(p["D"]).tolist() if method in DAMPED_METHODS else None,
+              "D_next": np.diag(p["D_next"]).tolist() if method == "mbpd" else None,
+              "Kp": np.diag(Kp).tolist(), "Kd": np.diag(Kd).tolist(),
+              "weights": list(p["weights"]) if method in PREVIEW_METHODS else None,
+              "plant": plant, "impl": str(impl), "q0": np.asarray(q0).tolist()}
+    return Run(robot=robot.name, task=task.name, method=method, params=params, t=t[sl], q=Q_[sl],
+               qd=out["qd"][sl], qdd=out["qdd"][sl], tau=out["tau"][sl], x=out["x"][sl],
+               x_d=xs_d[sl], xd=out["xd"][sl], xd_d=xds_d[sl], status=status,
+               diverged_at=diverged_at, qp_gap=worst_gap if check_qp else None,
+               timings=timings, wall=wall)
+
+
+def simulate_all(robot, task, methods=METHODS, **kw) -> list[Run]:
+    """The same task with several methods (``labkit track --method all``)."""
+    return [simulate(robot, task, m, **kw) for m in methods]
+
+
+__all__ = ["METHODS", "PLANTS", "Run", "simulate", "simulate_all", "check_method", "resolve_params",
+           "LabkitError"]

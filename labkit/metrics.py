@@ -1,0 +1,142 @@
+"""Performance indices of a closed-loop run (thesis Sec. 3.5).
+
+- mean torque norm (1/t_f) ∫ ‖τ‖ dt, by the trapezoid rule (the index of Tables 3.1-3.3);
+- peak torque norm max ‖τ(t)‖, and the ratio of the peak in the second half of the motion to the
+  peak in the first half (Fig. 3.3: MTN's "sudden and high peak ... near the end");
+- ‖q̇(t)‖ over time and at the end (Figs. 3.2-3.3: "zero final joint velocities in practice");
+- Cartesian error ‖x_d − f(q)‖: max and time mean;
+- an oscillation number for ‖q̇‖ (Figs. 3.7, 3.12, 3.15: MTN's "rapid oscillatory behavior"),
+  see :func:`oscillation`.
+
+Example:
+    >>> import numpy as np
+    >>> t = np.linspace(0.0, 1.0, 101)
+    >>> tau = np.column_stack([np.full_like(t, 3.0), np.full_like(t, 4.0)])
+    >>> round(mean_tau_norm(t, tau), 12), peak_tau_norm(tau)
+    (5.0, 5.0)
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import InputError
+
+#: default low-pass window of :func:`oscillation` [s]
+OSC_WINDOW = 0.1
+
+
+def _trapz(y, t) -> float:
+    y, t = np.asarray(y, float), np.asarray(t, float)
+    return float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(t)))
+
+
+def norms(a) -> np.ndarray:
+    """Row-wise Euclidean norm: ‖τ(t_k)‖ or ‖q̇(t_k)‖ for every sample."""
+    return np.linalg.norm(np.atleast_2d(np.asarray(a, float)), axis=1)
+
+
+def mean_tau_norm(t, tau) -> float:
+    """(1/t_f) ∫_0^{t_f} ‖τ‖₂ dt (text before Table 3.1), trapezoid rule over the samples.
+
+    Example:
+        >>> mean_tau_norm([0.0, 1.0, 2.0], [[0.0], [2.0], [0.0]])
+        1.0
+    """
+    t = np.asarray(t, float)
+    if t.size < 2 or t[-1] <= t[0]:
+        raise InputError("mean torque norm needs at least two samples spanning a positive time")
+    return _trapz(norms(tau), t) / float(t[-1] - t[0])
+
+
+def peak_tau_norm(tau) -> float:
+    """max_k ‖τ_k‖₂ (Table 3.1, second row)."""
+    return float(norms(tau).max())
+
+
+def peak_ratio(t, tau) -> float:
+    """max ‖τ‖ over the second half of the motion / max ‖τ‖ over the first half: well above 1
+    when the torque peaks near the end (MTN on the long 3R path, Fig. 3.3), about 1 for a motion
+    symmetric in time (Fig. 3.2)."""
+    t = np.asarray(t, float)
+    tn = norms(tau)
+    half = t <= t[0] + 0.5 * (t[-1] - t[0])
+    first = float(tn[half].max())
+    return float(tn[~half].max()) / first if first > 0 else float("inf")
+
+
+def task_error(x, x_d) -> np.ndarray:
+    """‖x_d(t_k) − f(q_k)‖ at every sample."""
+    return norms(np.asarray(x_d, float) - np.asarray(x, float))
+
+
+def moving_average(y, width: int) -> np.ndarray:
+    """Centred moving average over ``width`` samples (odd). The ends are padded by point
+    reflection (2 y_0 − y_i), which keeps a straight line straight: a ramp has no residual, so
+    the start and end of a rest-to-rest motion do not count as oscillation.
+
+    Example:
+        >>> moving_average([0.0, 1.0, 2.0, 3.0, 4.0], 3).tolist()
+        [0.0, 1.0, 2.0, 3.0, 4.0]
+    """
+    y = np.asarray(y, float)
+    w = max(1, int(width)) | 1
+    h = min(w // 2, y.size - 1)
+    if h < 1:
+        return y.copy()
+    w = 2 * h + 1
+    pad = np.concatenate([2 * y[0] - y[h:0:-1], y, 2 * y[-1] - y[-2:-h - 2:-1]])
+    c = np.cumsum(np.concatenate([[0.0], pad]))
+    return (c[w:] - c[:-w]) / w
+
+
+def oscillation(t, qd, window: float = OSC_WINDOW) -> float:
+    """Oscillation number of ‖q̇(t)‖ [rad/s]: the RMS over time of ‖q̇‖ minus its centred
+    moving average over ``window`` seconds,
+
+        osc = sqrt( (1/t_f) ∫ (v(t) − v̄_w(t))² dt ),   v = ‖q̇‖,
+
+    i.e. the energy of the part of ‖q̇‖ faster than about 1/window Hz. A smooth rest-to-rest
+    profile (a few humps, corners where the timing law switches) scores near 0; the rapid
+    oscillations of MTN on the UR10 and LWR (Figs. 3.7, 3.12) score far above. With
+    ``window`` = 0.1 s at T_s = 10 ms the average spans 11 samples.
+
+    Example:
+        >>> t = np.linspace(0, 2, 201)
+        >>> smooth = np.column_stack([np.sin(np.pi * t / 2), 0 * t])
+        >>> wiggly = smooth + 0.1 * np.column_stack([np.sin(2 * np.pi * 25 * t), 0 * t])
+        >>> oscillation(t, smooth) < 1e-3 < 0.05 < oscillation(t, wiggly)
+        True
+    """
+    t = np.asarray(t, float)
+    v = norms(qd)
+    if t.size < 3:
+        return 0.0
+    ts = float(np.median(np.diff(t)))
+    width = int(round(window / ts)) | 1
+    res = v - moving_average(v, width)
+    return float(np.sqrt(_trapz(res ** 2, t) / float(t[-1] - t[0])))
+
+
+def summary(run, window: float = OSC_WINDOW) -> dict:
+    """All indices of one :class:`labkit.control.Run` (the ``--json`` fields)."""
+    v = norms(run.qd)
+    e = task_error(run.x, run.x_d)
+    out = {
+        "robot": run.robot, "task": run.task, "method": run.method,
+        "mean_tau_norm": mean_tau_norm(run.t, run.tau),
+        "peak_tau_norm": peak_tau_norm(run.tau),
+        "peak_ratio_2nd_1st_half": peak_ratio(run.t, run.tau),
+        "final_qd_norm": float(v[-1]),
+        "max_qd_norm": float(v.max()),
+        "max_task_error": float(e.max()),
+        "mean_task_error": _trapz(e, run.t) / float(run.t[-1] - run.t[0]),
+        "oscillation": oscillation(run.t, run.qd, window),
+        "status": run.status,
+        "t_end": float(run.t[-1]),
+    }
+    if run.qp_gap is not None:
+        out["qp_gap"] = run.qp_gap
+    out["params"] = run.params
+    out["us_per_step"] = {k: round(float(x), 2) for k, x in run.timings.items()}
+    out["real_time_factor"] = run.real_time_factor
+    return out
