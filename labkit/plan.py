@@ -1,0 +1,421 @@
+"""Time-optimal motion along a Cartesian path in two steps (thesis Ch. 2, Fig. 2.2):
+
+1. a redundancy-resolution method turns the path x(s) into a joint path q(s): PGV (2.12) or WPV
+   (2.15) integrated as first-order schemes, ACC (2.28) as a second-order one from q0 and q'0 (2.30);
+2. TOPP finds the minimum time along q(s) under the torque (2.4) and velocity (2.7)-(2.8) bounds,
+   rest to rest.
+
+The methods come from the chosen implementation (``labkit.impl.load(impl)``: the reference
+``solutions``, the student's ``exercises`` or a folder); this module only wires them to the path,
+the integrator (labkit.joint_path) and TOPP (labkit.topp).
+
+Conventions labkit chose where the thesis is ambiguous (see docs and ``labkit plan --help``):
+
+* δ of PGV is the gain of (2.12) as written, per unit of s. Table 2.1's δ = 0.005 multiplies the
+  gradient once per sample of Δs = 0.001, i.e. it is δ = 0.005/0.001 = 5 here
+  (:func:`thesis_delta`).
+* Q_γ (2.17) is a matrix function (``gamma_mode="matrix"``) as written; ``"elementwise"`` (Q.^γ)
+  is the other reading.
+* f(q0) ≠ x(0) (planar3r: 7.1 mm): by default the path and q0 are kept as given and the initial
+  task error is reported; ``q0_policy="shift"`` translates the path to start at f(q0),
+  ``"project"`` (= ``auto_q0``) moves q0 onto x(0) with (2.29).
+* ACC's q'0 (2.30) uses δ = ``delta`` (default 0: the weighted minimum-norm q'0).
+
+Example:
+    >>> from labkit.plan import plan
+    >>> r = plan("planar3r", task="line", method="wpv", gamma=0.0, ds=0.01, grid=100)  # doctest: +SKIP
+    >>> round(r.tf, 2)  # doctest: +SKIP
+    0.61
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any, Optional
+
+import numpy as np
+
+from .errors import InputError, LabkitError, SingularityError, UnknownNameError, WorkspaceError
+
+METHODS = ("pgv", "wpv", "acc")
+GAMMA_MODES = ("matrix", "elementwise")
+Q0_POLICIES = ("keep", "shift", "project")
+
+#: the thesis' sample of s (Sec. 2.4) and TOPP grid
+DEFAULT_DS = 0.001
+DEFAULT_GRID = 1000
+#: ACC's task PD gains (2.27)-(2.28), unstated in the thesis: critically damped error dynamics
+#: e'' + Kd e' + Kp e = 0 with ω = 20 per unit s, so an initial task error is down to 1e-3 of
+#: itself by s ≈ 0.45 while the PD term stays small beside x'' along the rest of the path.
+DEFAULT_KP = 400.0
+DEFAULT_KD = 40.0
+#: (2.29) (time domain, until ‖q̇‖ < 1e-3 or 20 s) gains
+AUTO_Q0 = {"delta1": 1.0, "damping": 2.0, "kp": 100.0, "kd": 20.0}
+#: a joint path whose task point is this far from x(s) (beyond the initial error) has left the
+#: workspace or the method diverged
+TRACKING_TOL = 1e-3
+
+
+def thesis_delta(delta_per_step: float, ds: float = DEFAULT_DS) -> float:
+    """PGV δ in labkit's units (those of (2.12)) from the thesis' per-sample δ of Table 2.1,
+    which multiplies the gradient once per step of Δs: δ = δ_step / Δs.
+
+    Example:
+        >>> thesis_delta(0.005)
+        5.0
+    """
+    return float(delta_per_step) / float(ds)
+
+
+@dataclass
+class MethodParams:
+    """The parameters of one method (only those it uses are reported)."""
+
+    method: str
+    delta: float = 0.0  # PGV (2.12); ACC: the δ of q'0 (2.30)
+    gamma: float = 1.0  # WPV (2.17), ACC (2.23)
+    gamma_mode: str = "matrix"
+    delta2: float = 0.1  # ACC (2.25)
+    delta1_max: float = 100.0  # ACC (2.25)
+    damping: float = 0.5  # ACC: D = d·I (2.24)
+    kp: float = DEFAULT_KP  # ACC: Kp = kp·I (2.28)
+    kd: float = DEFAULT_KD  # ACC: Kd = kd·I (2.28)
+
+    def validate(self) -> "MethodParams":
+        if self.method not in METHODS:
+            raise UnknownNameError("method", self.method, METHODS)
+        if self.gamma_mode not in GAMMA_MODES:
+            raise UnknownNameError("gamma mode", self.gamma_mode, GAMMA_MODES)
+        for k in ("delta", "gamma", "delta2", "delta1_max", "damping", "kp", "kd"):
+            v = getattr(self, k)
+            if not np.isfinite(v):
+                raise InputError(f"--{k.replace('_', '-')} must be a finite number, got {v}")
+            if v < 0:
+                raise InputError(f"--{k.replace('_', '-')} = {v:g} is negative; the thesis requires "
+                                 f"{k} ≥ 0 (gains and weights of (2.12)-(2.28) are non-negative)")
+        if self.delta2 > 1:
+            raise InputError(f"--delta2 = {self.delta2:g}: (2.25) requires δ2 ∈ [0, 1]")
+        return self
+
+    def used(self) -> dict:
+        if self.method == "pgv":
+            return {"delta": self.delta}
+        if self.method == "wpv":
+            return {"gamma": self.gamma, "gamma_mode": self.gamma_mode}
+        return {"gamma": self.gamma, "gamma_mode": self.gamma_mode, "delta2": self.delta2,
+                "delta1_max": self.delta1_max, "D": f"{self.damping:g}·I", "damping": self.damping,
+                "Kp": self.kp, "Kd": self.kd, "delta_qp0": self.delta}
+
+
+@dataclass
+class PlanResult:
+    robot: Any
+    task: str
+    method: str
+    params: MethodParams
+    path: Any
+    q0: np.ndarray
+    jpath: Any
+    topp: Any
+    tau_scale: float
+    qd_scale: float
+    velocity_limits: bool
+    ds: float
+    grid: int
+    q0_policy: str
+    initial_task_error: float
+    final_task_error: float
+    max_task_error: float
+    timing: dict
+    impl: str
+    notes: list = field(default_factory=list)
+    figures: list = field(default_factory=list)
+
+    @property
+    def tf(self) -> float:
+        return float(self.topp.tf)
+
+    def summary(self) -> dict:
+        t = self.topp
+        return {
+            "tf": self.tf,
+            "joint_path_length": float(self.jpath.length),
+            "max_tau_ratio": float(t.max_tau_ratio),
+            "max_qd_ratio": float(t.max_qd_ratio),
+            "method": self.method,
+            "params": self.params.used(),
+            "robot": self.robot.name,
+            "task": self.task,
+            "impl": self.impl,
+            "q0": self.q0.tolist(),
+            "q_final": np.asarray(self.jpath.q[-1], float).tolist(),
+            "q0_policy": self.q0_policy,
+            "initial_task_error": self.initial_task_error,
+            "final_task_error": self.final_task_error,
+            "max_task_error": self.max_task_error,
+            "tau_scale": self.tau_scale,
+            "qd_scale": self.qd_scale,
+            "velocity_limits": self.velocity_limits,
+            "ds": self.ds,
+            "grid": self.grid,
+            "timing_s": self.timing,
+            "notes": list(self.notes),
+            "figures": [str(f) for f in self.figures],
+        }
+
+
+# -- the path, seen through a few small helpers ----------------------------------------------------
+def path_x(path, s):
+    return np.asarray(path.x(s), float)
+
+
+def path_xp(path, s):
+    return np.asarray(path.xp(s), float)
+
+
+def path_xpp(path, s):
+    return np.asarray(path.xpp(s), float)
+
+
+def path_t(path, s):
+    """Unit tangent t(s) of (2.14)/(2.23)."""
+    for name in ("t", "tangent"):
+        f = getattr(path, name, None)
+        if callable(f):
+            return np.asarray(f(s), float)
+    xp = path_xp(path, s)
+    return xp / np.linalg.norm(xp)
+
+
+def path_samples(path, n: int = 400) -> np.ndarray:
+    return np.array([path_x(path, s) for s in np.linspace(0.0, 1.0, n)])
+
+
+class _Shifted:
+    """A path translated by ``offset`` (q0_policy="shift")."""
+
+    def __init__(self, path, offset):
+        self._p, self._o = path, np.asarray(offset, float)
+
+    def __getattr__(self, k):
+        return getattr(self._p, k)
+
+    def x(self, s):
+        return path_x(self._p, s) + self._o
+
+
+# -- the two steps ---------------------------------------------------------------------------------
+def method_functions(impl_mod, robot, path, p: MethodParams):
+    """The right-hand side of the chosen scheme in s: f(s, q) -> q' (PGV, WPV) or
+    f(s, q, q') -> q'' (ACC)."""
+    mode = p.gamma_mode
+    if p.method == "pgv":
+        fn = impl_mod.ex02_pgv.pgv_qp
+        return lambda s, q: fn(robot, q, path_xp(path, s), path_t(path, s), p.delta)
+    if p.method == "wpv":
+        fn = impl_mod.ex03_wpv.wpv_qp
+        return lambda s, q: fn(robot, q, path_xp(path, s), p.gamma, mode=mode)
+    fn = impl_mod.ex04_acc.acc_qpp
+    D = p.damping * np.eye(robot.dof)
+    Kp, Kd = p.kp * np.eye(robot.m), p.kd * np.eye(robot.m)
+    return lambda s, q, qp: fn(robot, q, qp, path_x(path, s), path_xp(path, s), path_xpp(path, s),
+                               path_t(path, s), p.gamma, p.delta2, p.delta1_max, D, Kp, Kd, mode=mode)
+
+
+def joint_path_for(impl_mod, robot, path, q0, p: MethodParams, ds: float):
+    """Step 1: the joint path q(s) of the chosen method (a labkit.joint_path.JointPath)."""
+    from . import joint_path as JP
+
+    f = method_functions(impl_mod, robot, path, p)
+    where = {"s": 0.0}
+
+    def tracked(fun):
+        # remember where we are so a singular Jacobian can be reported at its s
+        def g(s, *a):
+            where["s"] = float(s)
+            return fun(s, *a)
+        return g
+
+    try:
+        if p.method == "acc":
+            qp0 = impl_mod.ex04_acc.initial_pseudo_velocity(
+                robot, q0, path_xp(path, 0.0), path_t(path, 0.0), p.gamma, p.delta, mode=p.gamma_mode)
+            return JP.integrate_second_order(tracked(f), q0, np.asarray(qp0, float), ds, path=path, robot=robot)
+        return JP.integrate_first_order(tracked(f), q0, ds, path=path, robot=robot)
+    except SingularityError as e:
+        s = where["s"]
+        x = path_x(path, s)
+        raise WorkspaceError(
+            f"the {p.method.upper()} joint path became singular at s = {s:.3f} (path point "
+            f"{np.round(x, 4).tolist()} m, {np.linalg.norm(x):.3f} m from the base): the path "
+            f"leaves the workspace or crosses a singularity there; shorten or move the path, or "
+            f"change q0 ({e})") from None
+
+
+def check_tracking(robot, path, jpath, e0: float) -> tuple[float, float]:
+    """Largest and final ‖x(s) − f(q(s))‖ along the joint path; WorkspaceError when the task point
+    wandered off the path (the method could not follow it)."""
+    s = np.asarray(jpath.s, float)
+    q = np.asarray(jpath.q, float)
+    step = max(1, len(s) // 200)
+    idx = np.r_[np.arange(0, len(s), step), len(s) - 1]
+    err = np.array([np.linalg.norm(path_x(path, s[i]) - robot.fk(q[i])) for i in idx])
+    if not np.all(np.isfinite(err)) or not np.all(np.isfinite(q)):
+        bad = idx[~np.isfinite(err)][0] if not np.all(np.isfinite(err)) else 0
+        raise WorkspaceError(f"the joint path has NaN entries from s ≈ {s[bad]:.3f}: the method "
+                             f"diverged there; reduce the gains or change the path/q0")
+    limit = e0 + TRACKING_TOL
+    if err.max() > limit:
+        i = int(np.argmax(err > limit))
+        x = path_x(path, s[idx[i]])
+        raise WorkspaceError(
+            f"the task point left the path at s = {s[idx[i]]:.3f}: it is {err[i] * 1000:.1f} mm from "
+            f"x(s) = {np.round(x, 4).tolist()} m ({np.linalg.norm(x):.3f} m from the base); the path "
+            f"leaves the workspace there (or the method lost it); shorten or move the path")
+    return float(err.max()), float(err[-1])
+
+
+def resolve_q0(robot, path, q0, policy: str, impl_mod, p: MethodParams):
+    """q0 and the path actually used, per ``policy`` (keep | shift | project with (2.29))."""
+    x0 = path_x(path, 0.0)
+    if policy == "keep":
+        return q0, path, []
+    if policy == "shift":
+        off = robot.fk(q0) - x0
+        return q0, _Shifted(path, off), [f"path shifted by {np.round(off * 1000, 2).tolist()} mm so that "
+                                         f"x(0) = f(q0)"]
+    # (2.29) from q0: the null-space term optimizes k1 while the PD term pulls f(q) onto x(0)
+    gamma = p.gamma if p.method != "pgv" else 1.0
+    a = AUTO_Q0
+    q = impl_mod.ex04_acc.initial_configuration(
+        robot, q0, x0, path_t(path, 0.0), gamma, a["delta1"], a["damping"] * np.eye(robot.dof),
+        a["kp"] * np.eye(robot.m), a["kd"] * np.eye(robot.m), mode=p.gamma_mode)
+    q = np.asarray(q, float)
+    return q, path, [f"q0 found with (2.29) from {np.round(q0, 4).tolist()}: {np.round(q, 4).tolist()} "
+                     f"(γ = {gamma:g}, δ1 = {a['delta1']:g}, D = {a['damping']:g}·I, Kp = {a['kp']:g}·I, "
+                     f"Kd = {a['kd']:g}·I, time domain)"]
+
+
+def check_run_options(ds: float, grid: int, tau_scale: float, qd_scale: float):
+    if not (np.isfinite(ds) and 0 < ds <= 0.1):
+        raise InputError(f"--ds = {ds:g}: the path sample must be in (0, 0.1] (the thesis uses 0.001)")
+    if int(grid) < 10:
+        raise InputError(f"--grid = {grid}: TOPP needs at least 10 grid points (the thesis-like "
+                         f"default is {DEFAULT_GRID})")
+    for name, v in (("--tau-scale", tau_scale), ("--qd-scale", qd_scale)):
+        if not (np.isfinite(v) and v > 0):
+            raise InputError(f"{name} = {v:g}: the fraction of the nominal limits must be positive "
+                             f"(the experiments use 0.95)")
+
+
+def plan(robot="planar3r", task: Optional[str] = "line", method: str = "acc", *, path=None,
+         q0=None, impl: str = "solutions", q0_policy: str = "keep", auto_q0: bool = False,
+         tau_scale: float = 1.0, qd_scale: float = 1.0, velocity_limits: Optional[bool] = None,
+         ds: float = DEFAULT_DS, grid: int = DEFAULT_GRID, task_defaults: bool = True,
+         **params) -> PlanResult:
+    """Run both steps (Fig. 2.2) and return a :class:`PlanResult`.
+
+    ``task`` names a task of labkit.plan_tasks (its path, q0, velocity-limit setting and the
+    thesis' best parameters for the method fill whatever is not given), or give ``path`` (a
+    labkit.paths object) and ``q0``. ``params`` are MethodParams fields (delta, gamma, gamma_mode,
+    delta2, delta1_max, damping, kp, kd); ``None`` values take the task's/the defaults.
+    """
+    from . import impl as impl_loader
+    from . import plan_tasks
+    from . import topp as T
+    from .robots import load
+
+    rob = robot if hasattr(robot, "dof") else load(robot)
+    if method not in METHODS:
+        raise UnknownNameError("method", method, METHODS)
+    if q0_policy not in Q0_POLICIES:
+        raise UnknownNameError("q0 policy", q0_policy, Q0_POLICIES)
+    if auto_q0:
+        q0_policy = "project"
+    check_run_options(ds, grid, tau_scale, qd_scale)
+
+    tk = None
+    task_name = task if path is None else (task or "custom")
+    if path is None:
+        if task is None:
+            raise InputError("give a task name (--task, see --task list) or a task file (--task-file)")
+        tk = plan_tasks.get(rob.name, task)
+        path = tk.path()
+    given = {k: v for k, v in params.items() if v is not None}
+    unknown = set(given) - (set(MethodParams.__dataclass_fields__) - {"method"})
+    if unknown:
+        raise InputError(f"unknown method parameter(s) {sorted(unknown)}")
+    base = dict(tk.params.get(method, {})) if (tk is not None and task_defaults) else {}
+    base.update(given)
+    p = MethodParams(method=method, **base).validate()
+
+    q0 = np.asarray(tk.q0 if (q0 is None and tk is not None) else (rob.home if q0 is None else q0), float)
+    q0 = rob.check_q(q0, "q0")
+    if velocity_limits is None:
+        velocity_limits = tk.velocity_limits if tk is not None else True
+
+    imod = impl_loader.load(impl)
+    notes = []
+    q0_used, path_used, n0 = resolve_q0(rob, path, q0, q0_policy, imod, p)
+    notes += n0
+    e0 = float(np.linalg.norm(path_x(path_used, 0.0) - rob.fk(q0_used)))
+    if e0 > 1e-6:
+        carry = ("the PD term of (2.28) pulls the task point onto the path" if method == "acc" else
+                 "a first-order scheme integrates x' only, so this offset is carried along the whole path")
+        notes.append(f"f(q0) is {e0 * 1000:.2f} mm from x(0): {carry} (use --shift-path or --auto-q0 "
+                     f"to start on the path)")
+
+    t0 = time.perf_counter()
+    jp = joint_path_for(imod, rob, path_used, q0_used, p, ds)
+    t1 = time.perf_counter()
+    max_err, final_err = check_tracking(rob, path_used, jp, e0)
+    t2 = time.perf_counter()
+    res = T.solve(rob, jp, tau_scale=tau_scale, qd_scale=qd_scale, velocity_limits=velocity_limits,
+                  grid=int(grid))
+    t3 = time.perf_counter()
+    timing = {"joint_path": t1 - t0, "topp": t3 - t2}
+    return PlanResult(robot=rob, task=task_name, method=method, params=p, path=path_used, q0=q0_used,
+                      jpath=jp, topp=res, tau_scale=float(tau_scale), qd_scale=float(qd_scale),
+                      velocity_limits=bool(velocity_limits), ds=float(ds), grid=int(grid),
+                      q0_policy=q0_policy, initial_task_error=e0, final_task_error=final_err,
+                      max_task_error=max_err, timing=timing, impl=str(impl), notes=notes)
+
+
+FIGURES = ("phase", "strobe", "normalized-s", "normalized-t")
+
+
+def write_figures(r: PlanResult, out, which=FIGURES) -> list:
+    """PNG figures of a plan into folder ``out``: phase plane, stroboscopic view, normalized
+    velocities and torques against s and against t."""
+    from pathlib import Path
+
+    from . import plots
+
+    out = Path(out)
+    stem = f"{r.robot.name}_{r.task}_{r.method}".replace("/", "-")
+    tag = f"{r.method.upper()} on {r.robot.name} '{r.task}'"
+    files = []
+    for w in which:
+        if w not in FIGURES:
+            raise UnknownNameError("figure", w, FIGURES)
+        if w == "phase":
+            files.append(plots.save_phase_plane(
+                r.topp, out / f"{stem}_phase.png",
+                title=f"Phase plane, {tag} (cf. thesis Fig. 2.1/2.4)"))
+        elif w == "strobe":
+            files.append(plots.save_strobe(
+                r.robot, r.jpath.q, out / f"{stem}_strobe.png", path_xyz=path_samples(r.path),
+                title=f"Stroboscopic view, {tag} (cf. thesis Fig. 2.4)"))
+        else:
+            against = w.split("-")[1]
+            files.append(plots.save_normalized(
+                r.topp, r.robot, out / f"{stem}_normalized_{against}.png", against=against,
+                tau_scale=r.tau_scale, qd_scale=r.qd_scale if r.velocity_limits else 0.0,
+                title=f"Normalized joint velocities and torques vs {against}, {tag} "
+                      f"(cf. thesis Fig. 2.5/2.14)"))
+    r.figures.extend(files)
+    return files
+
+
+__all__ = ["plan", "PlanResult", "MethodParams", "thesis_delta", "write_figures", "METHODS",
+           "GAMMA_MODES", "LabkitError"]
