@@ -1,0 +1,148 @@
+"""ex08 — model-based preview (MBP): minimize the torque now and one preview window T ahead
+(thesis eqs. 3.13-3.22, App. C).
+
+MBP chooses q̈_k and q̈_{k+1} together, minimizing ½(w_k‖τ_k‖² + w_{k+1}‖τ_{k+1}‖²) (3.14). To
+keep an LQ problem, the dynamics at t_k + T are evaluated at the "k+" state q_k + q̇_k T
+(M_{k+}, g_{k+}, J_{k+}, and S_{k+} = S(q_k + q̇_k T, q̇_k)), while the velocity keeps its
+dependence on q̈_k: q̇_{k+1} = q̇_k + T q̈_k (3.13). Then (3.17)
+
+    τ_k     = M_k q̈_k + n_k
+    τ_{k+1} = M_{k+} q̈_{k+1} + S_{k+}(q̇_k + T q̈_k) + g_{k+}
+    ẍ_k     = J_k q̈_k + h_k
+    ẍ_{k+1} = J_{k+} q̈_{k+1} + (J_{k+} − J_k) q̈_k + h_{k+},   h_{k+} = (J_{k+} − J_k) q̇_k / T  (3.15)
+
+and H₂ = ½zᵀQz + rᵀz + s in z = (q̈_k, q̈_{k+1}) with Q, r of (3.19) and A, b of (3.21).
+Q is symmetric positive definite for w_k, w_{k+1} > 0 (App. C): zᵀQz = w_k‖M_k v₁‖² +
+w_{k+1}‖M_{k+} v₂ + T S_{k+} v₁‖². Only q̈_k is applied; the controller discards q̈_{k+1}.
+
+Hints: write τ_{k+1} = [T S_{k+}, M_{k+}] z + (S_{k+} q̇_k + g_{k+}) and τ_k = [M_k, 0] z + n_k;
+for τ = Pz + c, ½‖τ‖² = ½zᵀ(PᵀP)z + (Pᵀc)ᵀz + ½cᵀc. Compute the robot quantities at the k+
+state once. As T → 0 the two instants decouple and q̈_k tends to the MTN solution.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from labkit.errors import InputError
+
+
+def _positive(v, what: str, hint: str) -> float:
+    """``v`` as a finite float > 0, or an InputError."""
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        raise InputError(f"{what} must be a number, got {v!r}") from None
+    if not (math.isfinite(f) and f > 0.0):
+        raise InputError(f"{what} must be finite and > 0, got {f!r}; {hint}")
+    return f
+
+
+def _task_vec(v, m: int, what: str) -> np.ndarray:
+    a = np.asarray(v, dtype=float)
+    if a.shape != (m,):
+        raise InputError(f"{what} must have shape ({m},) (the task dimension), got {a.shape}")
+    return a
+
+
+def preview_quantities(robot, dyn, T):
+    """The "k+" quantities of (3.15)-(3.16): (M_{k+}, S_{k+}, g_{k+}, J_{k+}, h_{k+}).
+
+    All at q_k + q̇_k T; S_{k+} = S(q_k + q̇_k T, q̇_k) and h_{k+} = (J_{k+} − J_k) q̇_k / T.
+    ``dyn`` is ``robot.dynamics(q_k, q̇_k)``; T > 0 is the preview window.
+
+    Example:
+        >>> import numpy as np
+        >>> from labkit.robots import load
+        >>> r = load("planar3r-hs")
+        >>> dyn = r.dynamics(r.home, np.array([0.1, -0.2, 0.3]))
+        >>> Mp, Sp, gp, Jp, hp = preview_quantities(r, dyn, 0.1)
+        >>> bool(np.allclose(Jp, r.J(dyn.q + 0.1 * dyn.qd)))
+        True
+    """
+    T = _positive(T, "the preview window T", "use T = Ts (one sample) or a few samples")
+    qd = dyn.qd
+    q_plus = dyn.q + qd * T
+    # four direct model calls: measured faster than robot.dynamics(q_plus, qd) (no h, x, nle)
+    Jp = robot.J(q_plus)
+    return robot.M(q_plus), robot.S(q_plus, qd), robot.g(q_plus), Jp, (Jp - dyn.J) @ qd / T
+
+
+def preview_cost(Mk, ck, Mkp, Skp, ckp, T, wk=1.0, wk1=1.0):
+    """Q and r of (3.19) for z = (q̈_k, q̈_{k+1}):
+
+        Q = [[w_k M_k² + w_{k+1} T² S_{k+}ᵀS_{k+},  w_{k+1} T S_{k+}ᵀM_{k+}],
+             [symm,                                w_{k+1} M_{k+}²        ]]
+        r = [w_k M_k c_k + w_{k+1} T S_{k+}ᵀ c_{k+};  w_{k+1} M_{k+} c_{k+}]
+
+    with c_k = S_k q̇_k + g_k = n_k and c_{k+} = S_{k+} q̇_k + g_{k+}. MBPD (3.27) calls it with
+    S_k + D_k M_k inside c_k and S_{k+} + D_{k+1} M_{k+} in place of S_{k+}.
+
+    Example:
+        >>> import numpy as np
+        >>> I = np.eye(2)
+        >>> Q, r = preview_cost(I, np.ones(2), I, np.zeros((2, 2)), np.ones(2), 0.1)
+        >>> Q.tolist(), r.tolist()
+        ([[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]], [1.0, 1.0, 1.0, 1.0])
+    """
+    wk = _positive(wk, "the weight w_k", "Q of (3.19) is positive definite only for w_k > 0 (App. C)")
+    wk1 = _positive(wk1, "the weight w_k1", "Q of (3.19) is positive definite only for w_k1 > 0 "
+                    "(App. C)")
+    n = Mk.shape[0]
+    Q = np.empty((2 * n, 2 * n))
+    TS = T * Skp
+    # Mᵀ M rather than M @ M: numpy then uses a symmetric rank-k update, so Q is exactly symmetric
+    Q[:n, :n] = wk * (Mk.T @ Mk) + wk1 * (TS.T @ TS)
+    Q[:n, n:] = wk1 * (TS.T @ Mkp)
+    Q[n:, :n] = Q[:n, n:].T
+    Q[n:, n:] = wk1 * (Mkp.T @ Mkp)
+    r = np.empty(2 * n)
+    r[:n] = wk * (Mk @ ck) + wk1 * (TS.T @ ckp)
+    r[n:] = wk1 * (Mkp @ ckp)
+    return Q, r
+
+
+def preview_constraint(Jk, Jkp, hk, hkp, xdd_k, xdd_k1):
+    """A and b of (3.21): A = [[J_k, 0], [J_{k+} − J_k, J_{k+}]], b = (ẍ_k − h_k, ẍ_{k+1} − h_{k+}).
+
+    Example:
+        >>> import numpy as np
+        >>> A, b = preview_constraint(np.ones((1, 2)), 2 * np.ones((1, 2)), [0.5], [1.0], [1.0], [3.0])
+        >>> A.tolist(), b.tolist()
+        ([[1.0, 1.0, 0.0, 0.0], [1.0, 1.0, 2.0, 2.0]], [0.5, 2.0])
+    """
+    m, n = Jk.shape
+    A = np.zeros((2 * m, 2 * n))
+    A[:m, :n] = Jk
+    A[m:, :n] = Jkp - Jk
+    A[m:, n:] = Jkp
+    b = np.empty(2 * m)
+    b[:m] = _task_vec(xdd_k, m, "xdd_k") - np.asarray(hk, dtype=float)
+    b[m:] = _task_vec(xdd_k1, m, "xdd_k1") - np.asarray(hkp, dtype=float)
+    return A, b
+
+
+def mbp_problem(robot, dyn, xdd_k, xdd_k1, T, wk=1.0, wk1=1.0):
+    """The MBP problem (3.17) as (Q, r, A, b) of (3.1) in z = (q̈_k, q̈_{k+1}), 2n unknowns.
+
+    Q, r of (3.19), A, b of (3.21), with the k+ quantities of (3.15)-(3.16) at q_k + q̇_k T.
+    ``dyn = robot.dynamics(q_k, q̇_k)``; ``xdd_k`` is ẍ_k with the PD term of (3.12),
+    ``xdd_k1`` the desired ẍ_{d,k+1} (no feedback); T > 0 is the preview window (T = Ts or
+    longer); w_k, w_k1 > 0 weigh the two torque norms (App. C needs both > 0).
+
+    Example:
+        >>> import numpy as np
+        >>> from labkit.robots import load
+        >>> r = load("planar3r-hs")
+        >>> dyn = r.dynamics(r.home, np.array([0.1, -0.2, 0.3]))
+        >>> Q, rr, A, b = mbp_problem(r, dyn, np.zeros(2), np.zeros(2), 0.1)
+        >>> Q.shape, rr.shape, A.shape, b.shape
+        ((6, 6), (6,), (4, 6), (4,))
+        >>> bool(np.all(np.linalg.eigvalsh(Q) > 0))
+        True
+    """
+    Mkp, Skp, gkp, Jkp, hkp = preview_quantities(robot, dyn, T)
+    Q, r = preview_cost(dyn.M, dyn.n, Mkp, Skp, Skp @ dyn.qd + gkp, float(T), wk, wk1)
+    A, b = preview_constraint(dyn.J, Jkp, dyn.h, hkp, xdd_k, xdd_k1)
+    return Q, r, A, b
