@@ -98,7 +98,7 @@ def planar_fk_sx(robot, q):
         >>> from labkit.robots import load
         >>> q = ca.SX.sym("q", 3)
         >>> f = ca.Function("f", [q], [planar_fk_sx(load("planar3r"), q)])
-        >>> [round(float(v), 4) for v in f([math.pi / 4] * 3)]
+        >>> [round(float(v), 4) for v in f([math.pi / 4] * 3).full().ravel()]
         [0.0, 1.2071]
     """
     base, a, _, _, _ = _planar_params(robot)

@@ -1,0 +1,188 @@
+"""Tests of labkit.collocation: the minimum-time PTP problem (2.31) by direct collocation.
+
+Every check is against an independent computation: Pinocchio's M, n, f and forward dynamics
+(aba), a motion known to be feasible (the straight-line guess), the problem itself re-solved with
+another terminal constraint, and TOPP on the optimal joint path.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from labkit import collocation as C
+from labkit.errors import InfeasibleError, InputError, LabkitError, WorkspaceError
+from labkit.robots import load
+
+TASK1 = ([3 * math.pi / 8, math.pi / 4, -math.pi / 4], [-0.4, 0.8])  # Table 2.2, Task 1
+TASK2 = ([math.pi / 4] * 3, [-0.4, 0.4])
+
+
+@pytest.fixture(scope="module")
+def arm():
+    return load("planar3r")
+
+
+@pytest.fixture(scope="module")
+def hs1(arm):
+    """Task 1, Hermite-Simpson on a coarse grid (the accurate scheme: small defects)."""
+    return C.min_time_ptp(arm, TASK1[0], xf=TASK1[1], N=20, scheme="hermite-simpson")
+
+
+@pytest.fixture(scope="module")
+def tr1(arm):
+    return C.min_time_ptp(arm, TASK1[0], xf=TASK1[1], N=20, scheme="trapezoidal")
+
+
+# -- symbolic model against Pinocchio ---------------------------------------------------------------
+@pytest.mark.parametrize("name,kind", [("planar3r", "planar"), ("planar3r", "rnea"),
+                                       ("planar3r-hs", "planar"), ("ur10", "rnea"), ("lwr4", "rnea")])
+def test_symbolic_dynamics_match_pinocchio(name, kind):
+    r = load(name)
+    sm = C.symbolic_model(r, kind)
+    rng = np.random.default_rng(7)
+    for _ in range(10):
+        q = rng.uniform(-math.pi, math.pi, r.dof)
+        qd = rng.uniform(-3, 3, r.dof)
+        qdd = rng.uniform(-5, 5, r.dof)
+        M = r.M(q)
+        scale = max(1.0, np.abs(M).max())
+        assert np.abs(sm.M(q).full() - M).max() <= 1e-12 * scale
+        nv = r.n(q, qd)
+        assert np.abs(sm.n(q, qd).full().ravel() - nv).max() <= 1e-12 * max(1.0, np.abs(nv).max())
+        assert np.abs(sm.fk(q).full().ravel() - r.fk(q)).max() <= 1e-13
+        tau = r.rnea(q, qd, qdd)
+        res = sm.residual(q, qd, qdd, tau).full().ravel()
+        assert np.abs(res).max() <= 1e-11 * max(1.0, np.abs(tau).max())
+
+
+def test_planar_closed_form_refuses_spatial_arm():
+    with pytest.raises(InputError, match="not a planar"):
+        C.symbolic_model(load("ur10"), "planar")
+
+
+# -- the solution of (2.31) -------------------------------------------------------------------------
+@pytest.mark.parametrize("which", ["hs1", "tr1"])
+def test_solution_meets_bounds_boundary_and_terminal(arm, which, request):
+    res = request.getfixturevalue(which)
+    c = C.check_solution(arm, res, integrate=False)
+    # bounds hold at the collocation points to IPOPT's tolerance
+    assert c["knot_tau_excess"] <= 1e-6 and c["knot_qd_excess"] <= 1e-6
+    if res.scheme == "hermite-simpson":
+        for key in ("qd", "tau"):
+            assert np.max(np.abs(res.mid[key]) / getattr(res, f"{key}_bound")) <= 1 + 1e-6
+    assert c["q0_error"] == 0.0 and c["qd0_error"] == 0.0 and c["qdf_error"] == 0.0
+    assert np.linalg.norm(arm.fk(res.q[-1]) - TASK1[1]) <= 1e-8
+    # the dynamics constraint with Pinocchio's model instead of the symbolic one
+    assert c["residual"] <= 1e-6 * 20
+    # a bang-bang optimum: some joint sits at its torque or velocity bound at most knots
+    sat = (np.abs(res.tau) >= 0.999 * res.tau_bound) | (np.abs(res.qd) >= 0.999 * res.qd_bound)
+    assert np.mean(sat.any(axis=1)) > 0.8
+
+
+def test_dynamics_hold_between_knots(arm, hs1, tr1):
+    """Open-loop forward dynamics (Pinocchio aba) under the interpolated τ reproduce the knots,
+    and the mismatch shrinks with the scheme's order and with N."""
+    c_hs = C.check_solution(arm, hs1)
+    c_tr = C.check_solution(arm, tr1)
+    assert c_hs["end_task_error"] < 5e-3  # 0.9 m of path; measured 1.4e-3
+    assert c_hs["end_q_error"] < 0.02
+    assert c_hs["defect_qd"] < c_tr["defect_qd"] / 5  # Hermite-Simpson: 4th order vs 2nd
+    fine = C.min_time_ptp(arm, TASK1[0], xf=TASK1[1], N=60, scheme="trapezoidal", init=tr1)
+    c_fine = C.check_solution(arm, fine)
+    assert c_fine["defect_qd"] < c_tr["defect_qd"] / 4  # trapezoidal: local error O(h³)
+    assert c_fine["end_task_error"] < c_tr["end_task_error"]
+
+
+def test_optimum_beats_a_known_feasible_motion(arm, hs1, tr1):
+    """The straight-line quintic timed by straight_line_guess is feasible (checked with Pinocchio's
+    inverse dynamics), so the minimum time cannot be longer."""
+    q0 = np.array(TASK1[0])
+    qf = C.ik_closest(arm, q0, TASK1[1])
+    assert np.linalg.norm(arm.fk(qf) - TASK1[1]) < 1e-6
+    T = C.straight_line_guess(arm, q0, qf, arm.tau_max, arm.qd_max)
+    worst_tau = worst_qd = 0.0
+    for sig in np.linspace(0, 1, 201):
+        s, sp, spp = C._quintic(sig)
+        q, qd, qdd = q0 + s * (qf - q0), sp * (qf - q0) / T, spp * (qf - q0) / T ** 2
+        worst_tau = max(worst_tau, float(np.max(np.abs(arm.rnea(q, qd, qdd)) / arm.tau_max)))
+        worst_qd = max(worst_qd, float(np.max(np.abs(qd) / arm.qd_max)))
+    assert worst_tau <= 1 + 1e-3 and worst_qd <= 1 + 1e-9
+    assert max(worst_tau, worst_qd) > 0.99  # and it is tight
+    assert hs1.tf < T and tr1.tf < T
+    assert hs1.tf_guess == pytest.approx(T)
+
+
+def test_schemes_agree(hs1, tr1):
+    assert abs(hs1.tf - tr1.tf) / hs1.tf < 0.01
+
+
+def test_final_configuration_variant_235(arm, hs1):
+    """(2.35) with q_f = the (2.34) optimum's final configuration has the same optimum (it was
+    feasible, and (2.35) is the more restrictive constraint); another q_f cannot be faster."""
+    same = C.min_time_ptp(arm, TASK1[0], qf=hs1.q[-1], N=20, scheme="hermite-simpson", init=hs1)
+    assert same.terminal == "qf"
+    assert np.abs(same.q[-1] - hs1.q[-1]).max() <= 1e-8
+    assert same.tf == pytest.approx(hs1.tf, rel=1e-4)
+    other_qf = C.ik_closest(arm, hs1.q[-1] + np.array([0.4, -0.4, 0.4]), TASK1[1])
+    other = C.min_time_ptp(arm, TASK1[0], qf=other_qf, N=20, scheme="hermite-simpson")
+    assert np.abs(other.q[-1] - other_qf).max() <= 1e-8
+    assert other.tf >= hs1.tf * (1 - 1e-4)
+
+
+def test_scaled_bounds_are_respected(arm):
+    res = C.min_time_ptp(arm, TASK2[0], xf=TASK2[1], N=12, tau_scale=0.5, qd_scale=0.5)
+    assert np.max(np.abs(res.tau)) <= 10 * (1 + 1e-6)
+    assert np.max(np.abs(res.qd)) <= 5 * (1 + 1e-6)
+    fast = C.min_time_ptp(arm, TASK2[0], xf=TASK2[1], N=12)
+    assert res.tf > fast.tf
+
+
+def test_sample_reproduces_knots(hs1, tr1):
+    for res in (hs1, tr1):
+        q, qd, u = res.sample(res.t)
+        # exact at the interval starts; at the ends up to the NLP's constraint tolerance
+        assert np.allclose(q, res.q, atol=1e-8) and np.allclose(qd, res.qd, atol=1e-8)
+        assert np.allclose(u, res.tau, atol=1e-12)
+    tm = (hs1.t[:-1] + hs1.t[1:]) / 2
+    q, qd, u = hs1.sample(tm)
+    assert np.allclose(q, hs1.mid["q"], atol=1e-7) and np.allclose(u, hs1.mid["tau"], atol=1e-9)
+
+
+def test_cartesian_path_of_the_optimum(arm, hs1):
+    sp = C.cartesian_path_of(arm, hs1)
+    assert np.allclose(sp.x(0.0), arm.fk(hs1.q0), atol=1e-12)
+    assert np.allclose(sp.x(1.0), TASK1[1], atol=1e-8)
+    pts = np.array([arm.fk(q) for q in hs1.q])
+    d = np.array([np.min(np.linalg.norm(sp.x(np.linspace(0, 1, 4001)) - p, axis=1)) for p in pts])
+    assert d.max() < 1e-3
+    dense = C.cartesian_path_of(arm, hs1, samples=200)
+    assert abs(dense.length - sp.length) / sp.length < 1e-3
+
+
+# -- bad input and failure ------------------------------------------------------------------------
+def test_bad_input_raises_labkit_errors(arm):
+    q0, xf = TASK1
+    with pytest.raises(InputError, match="exactly one terminal"):
+        C.min_time_ptp(arm, q0, xf=xf, qf=q0)
+    with pytest.raises(InputError, match="exactly one terminal"):
+        C.min_time_ptp(arm, q0)
+    with pytest.raises(InputError, match="scheme"):
+        C.min_time_ptp(arm, q0, xf=xf, scheme="euler")
+    with pytest.raises(InputError, match="N must"):
+        C.min_time_ptp(arm, q0, xf=xf, N=1)
+    with pytest.raises(InputError, match="q0"):
+        C.min_time_ptp(arm, [0.1, 0.2], xf=xf)
+    with pytest.raises(InputError, match="tau_scale"):
+        C.min_time_ptp(arm, q0, xf=xf, tau_scale=0)
+    with pytest.raises(InputError, match="qd0"):
+        C.min_time_ptp(arm, q0, xf=xf, qd0=[20, 0, 0])
+    with pytest.raises(WorkspaceError, match="not reachable"):
+        C.min_time_ptp(arm, q0, xf=[2.0, 0.0])
+
+
+def test_solver_failure_is_an_infeasible_error_with_ipopt_status(arm):
+    with pytest.raises(InfeasibleError, match="Maximum_Iterations_Exceeded"):
+        C.min_time_ptp(arm, TASK1[0], xf=TASK1[1], N=10, solver_options={"max_iter": 2})
+    assert issubclass(InfeasibleError, LabkitError)
