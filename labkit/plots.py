@@ -48,7 +48,7 @@ def phase_plane(ax, topp, title: str | None = None, mvc_cap: float | None = None
     sd = np.asarray(topp.sd, float)
     cap = mvc_cap if mvc_cap is not None else 3.0 * max(float(np.nanmax(sd)), 1e-9)
     mvc_t = _clip(getattr(topp, "mvc_t", None), cap)
-    mvc_v = _clip(getattr(topp, "mvc_v", None), cap)
+    mvc_v = _clip(getattr(topp, "mvc_v", None), cap) if getattr(topp, "velocity_limits", True) else None
     if mvc_t is not None:
         ax.plot(s, mvc_t, "-", color=MVC_COLOR, lw=1.6, label=r"MVC$_t$ (torque)")
     if mvc_v is not None and np.any(np.isfinite(mvc_v)):
@@ -72,7 +72,7 @@ def _clip(v, cap):
     v = np.asarray(v, float).copy()
     if v.size == 0:
         return None
-    v[~np.isfinite(v)] = np.nan
+    v[np.isposinf(v)] = cap  # no bound binds there: the curve is above the plot
     return np.minimum(v, cap)
 
 
@@ -154,7 +154,7 @@ def normalized(ax_qd, ax_tau, topp, robot, against: str = "s", tau_scale: float 
     limits) are drawn as dashed lines at ±scale; 1 is the nominal limit."""
     if against not in ("s", "t"):
         raise InputError(f"normalized: against must be 's' or 't', got {against!r}")
-    x = np.asarray(topp.s if against == "s" else topp.t, float)
+    x = np.asarray(_s_samples(topp) if against == "s" else topp.t, float)
     qd = np.asarray(topp.qd, float) / robot.qd_max
     tau = np.asarray(topp.tau, float) / robot.tau_max
     xl = "path parameter s [-]" if against == "s" else "time t [s]"
@@ -177,6 +177,11 @@ def normalized(ax_qd, ax_tau, topp, robot, against: str = "s", tau_scale: float 
     if title:
         (ax_qd or ax_tau).set_title(title)
     return ax_qd, ax_tau
+
+
+def _s_samples(topp):
+    s = getattr(topp, "s_t", None)
+    return topp.s if s is None else s
 
 
 # -- whole figures written to PNG ----------------------------------------------------------------
