@@ -1,0 +1,811 @@
+"""Parametrized Cartesian paths x(s), s ∈ [0, 1], and the rest-to-rest timing laws of Ch. 3.
+
+A path lives in R^m (m = 2 for the planar arms, m = 3 for the spatial ones) and gives the
+position ``x(s)`` and its derivatives ``xp(s) = x'(s)``, ``xpp(s) = x''(s)`` with respect to
+the path parameter (' = d/ds, as in (2.2)). Every method is vectorized: a scalar ``s`` gives an
+(m,) array, an array of N values gives (N, m).
+
+Paths: :class:`Line` (the thesis' path (2.33) is ``Line((0, 1.2), (0.75, 0.2))``),
+:class:`Arc` / :class:`Circle`, :class:`Ellipse`, :class:`Spline` (cubic spline through points,
+parametrized by normalized chord length). ``from_spec`` / ``to_spec`` describe a path as plain
+data; :func:`load_task_file` reads a TOML task file.
+
+Task file format (TOML; only ``[path]`` is required)::
+
+    # my_task.toml
+    [robot]                 # optional: name = a registry name; q0 = start configuration
+    name = "planar3r"
+    q0 = [0.7853981634, 0.7853981634, 0.7853981634]
+
+    [path]                  # required: a path spec, see from_spec
+    type = "line"
+    p0 = [0.0, 1.2]
+    p1 = [0.75, 0.2]
+
+    [method]                # optional: name and the method's parameters (passed on as given)
+    name = "acc"
+    gamma = 0.8
+    delta2 = 0.1
+
+    [limits]                # optional: tau_scale, qd_scale (> 0), velocity_limits (bool)
+    tau_scale = 0.95
+    qd_scale = 0.95
+    velocity_limits = true
+
+Path specs (``type`` and its keys; lists are coordinates of length m):
+
+    line     p0, p1
+    arc      center, start, angle [rad], normal (3-D only: unit vector; 2-D: omitted)
+    circle   center, start, normal (3-D only), angle (optional, default 2π; sign = direction)
+    ellipse  center, major_axis_dir, a, b, normal (3-D only), angle (default 2π), phase (default 0)
+    spline   points (list of ≥ 2 points), bc (optional: not-a-knot, natural, clamped, periodic)
+
+Timing laws (3.30)-(3.33): :func:`trapezoid` and :func:`bang_bang` give a :class:`TimingLaw`
+σ(t) along the arc length l, and :func:`desired` turns a path and a law into x_d, ẋ_d, ẍ_d by
+(3.29) with s = σ/l (3.30).
+
+Example:
+    >>> p = Line((0, 1.2), (0.75, 0.2))
+    >>> p.x(0.5).tolist(), round(p.length, 4)
+    ([0.375, 0.7], 1.25)
+    >>> law = trapezoid(1.885, v_max=0.2, a_max=0.2)
+    >>> round(law.tf, 3)
+    10.425
+"""
+from __future__ import annotations
+
+import math
+import tomllib
+from abc import ABC, abstractmethod
+from pathlib import Path
+
+import numpy as np
+from scipy.integrate import quad
+from scipy.interpolate import CubicSpline
+
+from .errors import InputError
+
+__all__ = [
+    "CartesianPath", "Line", "Arc", "Circle", "Ellipse", "Spline", "from_spec", "load_task_file",
+    "dump_task_file", "TimingLaw", "trapezoid", "bang_bang", "desired", "thesis_line",
+]
+
+_TOL_UNIT = 1e-6  # how far from 1 the norm of a "unit" normal may be (rounding in typed data)
+
+
+# ---------------------------------------------------------------------------------------------
+# input checks
+# ---------------------------------------------------------------------------------------------
+def _vec(v, name: str, m: int | None = None, where: str = "path") -> np.ndarray:
+    """``v`` as a finite float vector (of length m if given), or an InputError naming the field."""
+    try:
+        a = np.asarray(v, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"{where}: {name} must be a list of numbers, got {v!r}") from None
+    if a.ndim != 1 or a.size not in (2, 3):
+        raise InputError(f"{where}: {name} must be a list of 2 (planar) or 3 (spatial) numbers, "
+                         f"got {v!r}")
+    if m is not None and a.size != m:
+        raise InputError(f"{where}: {name} must have {m} coordinates like the other points, "
+                         f"got {a.size}: {v!r}")
+    if not np.all(np.isfinite(a)):
+        raise InputError(f"{where}: {name} has NaN or infinite entries: {v!r}")
+    return a
+
+
+def _num(v, name: str, where: str, positive: bool = False, nonzero: bool = False) -> float:
+    if isinstance(v, bool):
+        raise InputError(f"{where}: {name} must be a number, got {v!r}")
+    try:
+        x = float(v)
+    except (TypeError, ValueError):
+        raise InputError(f"{where}: {name} must be a number, got {v!r}") from None
+    if not math.isfinite(x):
+        raise InputError(f"{where}: {name} must be finite, got {v!r}")
+    if positive and x <= 0:
+        raise InputError(f"{where}: {name} must be > 0, got {x}")
+    if nonzero and x == 0:
+        raise InputError(f"{where}: {name} must not be 0 (the path would have zero length)")
+    return x
+
+
+def _plane_frame(center: np.ndarray, normal, first_dir: np.ndarray, where: str):
+    """Orthonormal in-plane axes (u, v) with v = n × u, for a plane with normal n.
+
+    In 2-D the plane is the x-y plane (n = +z implicit; a normal (0, 0, ±1) is accepted so a
+    clockwise arc can also be written with a negative normal)."""
+    m = center.size
+    nrm = np.linalg.norm(first_dir)
+    if nrm < 1e-12:
+        raise InputError(f"{where}: the in-plane direction is zero (start point equal to the "
+                         f"center, or a zero major_axis_dir); give a point/direction off the center")
+    if m == 2:
+        sign = 1.0
+        if normal is not None:
+            n3 = np.asarray(normal, float).reshape(-1)
+            if n3.size != 3 or abs(abs(n3[2]) - 1) > _TOL_UNIT or abs(n3[0]) + abs(n3[1]) > _TOL_UNIT:
+                raise InputError(f"{where}: a planar path lies in the x-y plane; omit normal or "
+                                 f"give [0, 0, 1] / [0, 0, -1], got {normal!r}")
+            sign = float(np.sign(n3[2]))
+        u = first_dir / nrm
+        v = sign * np.array([-u[1], u[0]])
+        return u, v, (None if normal is None else [0.0, 0.0, sign])
+    if normal is None:
+        raise InputError(f"{where}: a spatial (3-D) path needs normal, a unit 3-vector")
+    n = _vec(normal, "normal", 3, where)
+    nn = np.linalg.norm(n)
+    if nn < 1e-12:
+        raise InputError(f"{where}: normal is the zero vector; give the unit normal of the plane")
+    if abs(nn - 1) > _TOL_UNIT:
+        raise InputError(f"{where}: normal must be a unit vector, its norm is {nn:.6g}; "
+                         f"divide it by its norm")
+    if abs(first_dir @ n) > 1e-6 * max(1.0, nrm):
+        raise InputError(f"{where}: the in-plane direction {first_dir.tolist()} is not "
+                         f"perpendicular to normal {n.tolist()} (dot = {first_dir @ n:.3g}); "
+                         f"the start point / axis must lie in the plane")
+    u = first_dir / nrm
+    v = np.cross(n, u)
+    return u, v, n.tolist()
+
+
+# ---------------------------------------------------------------------------------------------
+# paths
+# ---------------------------------------------------------------------------------------------
+class CartesianPath(ABC):
+    """A task-space path x(s), s ∈ [0, 1], in R^m.
+
+    Subclasses implement ``_x``, ``_xp``, ``_xpp`` on a 1-D array of s and return (N, m).
+    """
+
+    m: int
+    type: str = ""
+
+    # -- the three derivatives, vectorized ----------------------------------------------------
+    @staticmethod
+    def _s(s):
+        a = np.asarray(s, dtype=float)
+        if a.ndim > 1:
+            raise InputError(f"s must be a number or a 1-D array, got shape {a.shape}")
+        return np.atleast_1d(a), a.ndim == 0
+
+    def x(self, s):
+        """Position x(s): (m,) for scalar s, (N, m) for an array."""
+        a, scalar = self._s(s)
+        out = self._x(a)
+        return out[0] if scalar else out
+
+    def xp(self, s):
+        """First derivative x'(s) = dx/ds."""
+        a, scalar = self._s(s)
+        out = self._xp(a)
+        return out[0] if scalar else out
+
+    def xpp(self, s):
+        """Second derivative x''(s) = d²x/ds²."""
+        a, scalar = self._s(s)
+        out = self._xpp(a)
+        return out[0] if scalar else out
+
+    def tangent(self, s):
+        """Unit tangent t(s) = x'(s)/‖x'(s)‖ (the t of (2.14) and (2.23))."""
+        d = self.xp(s)
+        n = np.linalg.norm(d, axis=-1, keepdims=True)
+        if np.any(n < 1e-12):
+            raise InputError("the path has a point with x'(s) = 0, where the tangent is undefined")
+        return d / n
+
+    def speed(self, s):
+        """‖x'(s)‖: the arc length per unit s."""
+        return np.linalg.norm(self.xp(s), axis=-1)
+
+    @property
+    def length(self) -> float:
+        """Arc length l = ∫₀¹ ‖x'(s)‖ ds (exact where there is a closed form)."""
+        if not hasattr(self, "_length"):
+            self._length = self._arc_length()
+        return self._length
+
+    def _arc_length(self) -> float:
+        val, _ = quad(lambda s: float(np.linalg.norm(self._xp(np.array([s]))[0])), 0.0, 1.0,
+                      limit=200, epsabs=1e-12, epsrel=1e-12)
+        return float(val)
+
+    # -- arc-length table for the arc-length reading of (3.30) --------------------------------
+    def arc_length(self, s):
+        """σ(s) = ∫₀ˢ ‖x'‖ ds, vectorized (from a fine Gauss-Legendre table, error < 1e-10 l)."""
+        grid, sig = self._sigma_table()
+        a, scalar = self._s(s)
+        # table value at the knot below, plus Gauss-Legendre over the rest: exact, not linear
+        k = np.clip(np.searchsorted(grid, a) - 1, 0, grid.size - 2)
+        out = sig[k] + self._gl_integral(grid[k], a)
+        return out[0] if scalar else out
+
+    def s_of_arc_length(self, sigma):
+        """The inverse of :meth:`arc_length`: s with σ(s) = sigma (Newton from the table)."""
+        grid, sig = self._sigma_table()
+        a, scalar = self._s(sigma)
+        s = np.interp(a, sig, grid)
+        for _ in range(3):
+            sp = np.maximum(self.speed(s), 1e-12)
+            s = np.clip(s - (self.arc_length(s) - a) / sp, 0.0, 1.0)
+        return s[0] if scalar else s
+
+    _GL_X, _GL_W = np.polynomial.legendre.leggauss(10)
+
+    def _gl_integral(self, a, b):
+        """∫_a^b ‖x'‖ ds by 10-point Gauss-Legendre, elementwise over arrays a, b."""
+        a, b = np.atleast_1d(a), np.atleast_1d(b)
+        half = 0.5 * (b - a)
+        mid = 0.5 * (b + a)
+        pts = mid[:, None] + half[:, None] * self._GL_X[None, :]
+        sp = np.linalg.norm(self._xp(pts.reshape(-1)), axis=1).reshape(pts.shape)
+        return half * (sp @ self._GL_W)
+
+    def _sigma_table(self):
+        if not hasattr(self, "_sig_tab"):
+            grid = np.linspace(0.0, 1.0, 257)
+            seg = self._gl_integral(grid[:-1], grid[1:])
+            self._sig_tab = (grid, np.concatenate([[0.0], np.cumsum(seg)]))
+        return self._sig_tab
+
+    # -- data --------------------------------------------------------------------------------
+    @abstractmethod
+    def to_spec(self) -> dict:
+        """The plain-data description, ``from_spec(p.to_spec())`` rebuilds the same path."""
+
+    @abstractmethod
+    def _x(self, s: np.ndarray) -> np.ndarray: ...
+
+    @abstractmethod
+    def _xp(self, s: np.ndarray) -> np.ndarray: ...
+
+    @abstractmethod
+    def _xpp(self, s: np.ndarray) -> np.ndarray: ...
+
+    def __repr__(self):
+        keys = ", ".join(f"{k}={v}" for k, v in self.to_spec().items() if k != "type")
+        return f"{type(self).__name__}({keys})"
+
+
+class Line(CartesianPath):
+    """Straight segment x(s) = p0 + s (p1 − p0).
+
+    The thesis' path (2.33), x(s) = (a s, b − s) with a = 0.75, b = 1.2, is
+    ``Line((0, 1.2), (0.75, 0.2))``.
+
+    Example:
+        >>> p = Line((0, 1.2), (0.75, 0.2))
+        >>> p.x(1.0).tolist(), p.xp(0.3).tolist()
+        ([0.75, 0.2], [0.75, -1.0])
+    """
+
+    type = "line"
+
+    def __init__(self, p0, p1):
+        self.p0 = _vec(p0, "p0", where="line")
+        self.p1 = _vec(p1, "p1", self.p0.size, where="line")
+        self.m = self.p0.size
+        self.d = self.p1 - self.p0
+        self._length = float(np.linalg.norm(self.d))
+        if self._length < 1e-12:
+            raise InputError(f"line: p0 and p1 are the same point {self.p0.tolist()}; a path "
+                             f"needs nonzero length")
+
+    def _x(self, s):
+        # (1 − s) p0 + s p1 hits p1 exactly at s = 1 (p0 + s d can be off by one ulp)
+        return (1.0 - s)[:, None] * self.p0[None, :] + s[:, None] * self.p1[None, :]
+
+    def _xp(self, s):
+        return np.broadcast_to(self.d, (s.size, self.m)).copy()
+
+    def _xpp(self, s):
+        return np.zeros((s.size, self.m))
+
+    def to_spec(self):
+        return {"type": "line", "p0": self.p0.tolist(), "p1": self.p1.tolist()}
+
+
+def thesis_line() -> Line:
+    """The path (2.33) of Table 2.1: x(s) = (0.75 s, 1.2 − s), 1.25 m long."""
+    return Line((0.0, 1.2), (0.75, 0.2))
+
+
+class Arc(CartesianPath):
+    """Circular arc: in the plane through ``center`` with unit ``normal``, from the point
+    ``start``, sweeping ``angle`` rad right-handed about the normal (negative = clockwise).
+
+    x(s) = c + R (cos θ u + sin θ v), θ = angle·s, u = (start − c)/R, v = n × u.
+    In 2-D the plane is x-y and the normal (+z) is implicit.
+
+    Example:
+        >>> a = Arc((0, 0), None, (1, 0), math.pi / 2)
+        >>> [round(float(v), 12) for v in a.x(1.0)], round(a.length, 6)
+        ([0.0, 1.0], 1.570796)
+    """
+
+    type = "arc"
+
+    def __init__(self, center, normal, start, angle):
+        where = self.type
+        self.center = _vec(center, "center", where=where)
+        self.m = self.center.size
+        self.start = _vec(start, "start", self.m, where=where)
+        self.angle = _num(angle, "angle", where, nonzero=True)
+        r = self.start - self.center
+        self.R = float(np.linalg.norm(r))
+        self.u, self.v, self.normal = _plane_frame(self.center, normal, r, where)
+        self._length = self.R * abs(self.angle)
+
+    def _cs(self, s):
+        th = self.angle * s
+        return np.cos(th)[:, None], np.sin(th)[:, None]
+
+    def _x(self, s):
+        c, sn = self._cs(s)
+        return self.center + self.R * (c * self.u + sn * self.v)
+
+    def _xp(self, s):
+        c, sn = self._cs(s)
+        return self.R * self.angle * (-sn * self.u + c * self.v)
+
+    def _xpp(self, s):
+        c, sn = self._cs(s)
+        return -self.R * self.angle ** 2 * (c * self.u + sn * self.v)
+
+    def to_spec(self):
+        d = {"type": self.type, "center": self.center.tolist(), "start": self.start.tolist(),
+             "angle": self.angle}
+        if self.normal is not None:
+            d["normal"] = list(self.normal)
+        return d
+
+
+class Circle(Arc):
+    """A full turn (angle = ±2π) of :class:`Arc`; the sign of ``angle`` gives the direction."""
+
+    type = "circle"
+
+    def __init__(self, center, normal, start, angle=2 * math.pi):
+        super().__init__(center, normal, start, angle)
+
+
+class Ellipse(CartesianPath):
+    """Elliptic arc x(s) = c + a cos φ u + b sin φ v, φ = phase + angle·s, with u the unit
+    ``major_axis_dir`` (normalized here; it must lie in the plane) and v = n × u.
+
+    Example:
+        >>> e = Ellipse((0, 0), None, (1, 0), 2.0, 1.0)
+        >>> e.x(0.25).round(12).tolist(), round(e.length, 6)
+        ([0.0, 1.0], 9.688448)
+    """
+
+    type = "ellipse"
+
+    def __init__(self, center, normal, major_axis_dir, a, b, angle=2 * math.pi, phase=0.0):
+        where = self.type
+        self.center = _vec(center, "center", where=where)
+        self.m = self.center.size
+        self.major_axis_dir = _vec(major_axis_dir, "major_axis_dir", self.m, where=where)
+        self.a = _num(a, "a", where, positive=True)
+        self.b = _num(b, "b", where, positive=True)
+        self.angle = _num(angle, "angle", where, nonzero=True)
+        self.phase = _num(phase, "phase", where)
+        self.u, self.v, self.normal = _plane_frame(self.center, normal, self.major_axis_dir, where)
+
+    def _cs(self, s):
+        ph = self.phase + self.angle * s
+        return np.cos(ph)[:, None], np.sin(ph)[:, None]
+
+    def _x(self, s):
+        c, sn = self._cs(s)
+        return self.center + self.a * c * self.u + self.b * sn * self.v
+
+    def _xp(self, s):
+        c, sn = self._cs(s)
+        return self.angle * (-self.a * sn * self.u + self.b * c * self.v)
+
+    def _xpp(self, s):
+        c, sn = self._cs(s)
+        return -self.angle ** 2 * (self.a * c * self.u + self.b * sn * self.v)
+
+    def _arc_length(self):
+        # quadrature of ‖x'‖ = |angle| sqrt(a² sin²φ + b² cos²φ) in φ (no elementary closed form)
+        f = lambda ph: math.sqrt((self.a * math.sin(ph)) ** 2 + (self.b * math.cos(ph)) ** 2)
+        lo, hi = sorted((self.phase, self.phase + self.angle))
+        val, _ = quad(f, lo, hi, limit=400, epsabs=1e-13, epsrel=1e-13)
+        return float(val)
+
+    def to_spec(self):
+        d = {"type": "ellipse", "center": self.center.tolist(),
+             "major_axis_dir": self.major_axis_dir.tolist(), "a": self.a, "b": self.b,
+             "angle": self.angle, "phase": self.phase}
+        if self.normal is not None:
+            d["normal"] = list(self.normal)
+        return d
+
+
+_SPLINE_BC = ("not-a-knot", "natural", "clamped", "periodic")
+
+
+class Spline(CartesianPath):
+    """Cubic spline through ``points`` (K ≥ 2, each of length m), parametrized by normalized
+    chord length: s_k = Σ_{j<k} ‖p_{j+1} − p_j‖ / Σ ‖p_{j+1} − p_j‖.
+
+    ``bc`` is the end condition of ``scipy.interpolate.CubicSpline``: "not-a-knot" (default),
+    "natural", "clamped" (x' = 0 at both ends: note the path then stops in s) or "periodic"
+    (first point = last point).
+
+    Example:
+        >>> sp = Spline([[0, 0], [1, 0], [2, 0]])
+        >>> sp.x(0.25).round(12).tolist(), round(sp.length, 9)
+        ([0.5, 0.0], 2.0)
+    """
+
+    type = "spline"
+
+    def __init__(self, points, bc="not-a-knot"):
+        where = "spline"
+        try:
+            P = np.asarray(points, dtype=float)
+        except (TypeError, ValueError):
+            raise InputError(f"{where}: points must be a list of points (lists of 2 or 3 numbers)"
+                             f", got {points!r}") from None
+        if P.ndim != 2 or P.shape[0] < 2 or P.shape[1] not in (2, 3):
+            raise InputError(f"{where}: points must be a list of at least 2 points of 2 or 3 "
+                             f"coordinates each, got shape {P.shape}")
+        if not np.all(np.isfinite(P)):
+            raise InputError(f"{where}: points have NaN or infinite entries")
+        if bc not in _SPLINE_BC:
+            raise InputError(f"{where}: bc must be one of {', '.join(_SPLINE_BC)}, got {bc!r}")
+        chords = np.linalg.norm(np.diff(P, axis=0), axis=1)
+        if np.any(chords < 1e-12):
+            k = int(np.argmin(chords))
+            raise InputError(f"{where}: points {k} and {k + 1} coincide ({P[k].tolist()}); "
+                             f"remove the duplicate")
+        if bc == "periodic" and np.linalg.norm(P[0] - P[-1]) > 1e-12:
+            raise InputError(f"{where}: bc='periodic' needs the last point equal to the first")
+        self.points = P
+        self.bc = bc
+        self.m = P.shape[1]
+        self.knots = np.concatenate([[0.0], np.cumsum(chords)]) / chords.sum()
+        # not-a-knot on 2 or 3 points degenerates to the line / parabola, which scipy handles
+        self._cs = CubicSpline(self.knots, P, bc_type=bc, axis=0)
+        self._d1 = self._cs.derivative(1)
+        self._d2 = self._cs.derivative(2)
+
+    def _x(self, s):
+        return self._cs(s)
+
+    def _xp(self, s):
+        return self._d1(s)
+
+    def _xpp(self, s):
+        return self._d2(s)
+
+    def _arc_length(self):
+        # Gauss-Legendre on each knot interval: the integrand is smooth there (sqrt of a quartic)
+        tot = 0.0
+        for a, b in zip(self.knots[:-1], self.knots[1:]):
+            sub = np.linspace(a, b, 9)
+            tot += float(self._gl_integral(sub[:-1], sub[1:]).sum())
+        if not tot > 1e-12:
+            raise InputError("spline: the path has zero length")
+        return tot
+
+    def to_spec(self):
+        d = {"type": "spline", "points": self.points.tolist()}
+        if self.bc != "not-a-knot":
+            d["bc"] = self.bc
+        return d
+
+
+# ---------------------------------------------------------------------------------------------
+# specs and task files
+# ---------------------------------------------------------------------------------------------
+_SPEC_KEYS = {
+    # type: (required keys, optional keys)
+    "line": (("p0", "p1"), ()),
+    "arc": (("center", "start", "angle"), ("normal",)),
+    "circle": (("center", "start"), ("normal", "angle")),
+    "ellipse": (("center", "major_axis_dir", "a", "b"), ("normal", "angle", "phase")),
+    "spline": (("points",), ("bc",)),
+}
+
+
+def from_spec(spec: dict) -> CartesianPath:
+    """Build a path from its plain-data description (see the module docstring for the keys).
+
+    Example:
+        >>> from_spec({"type": "line", "p0": [0, 1.2], "p1": [0.75, 0.2]}).length
+        1.25
+    """
+    if isinstance(spec, CartesianPath):
+        return spec
+    if not isinstance(spec, dict):
+        raise InputError(f"a path spec must be a table/dict with a 'type' key, got {spec!r}")
+    typ = spec.get("type")
+    if typ not in _SPEC_KEYS:
+        raise InputError(f"path spec: type must be one of {', '.join(_SPEC_KEYS)}, got {typ!r}")
+    req, opt = _SPEC_KEYS[typ]
+    missing = [k for k in req if k not in spec]
+    if missing:
+        raise InputError(f"path spec of type {typ!r}: missing {', '.join(missing)}; required "
+                         f"keys: {', '.join(req)}; optional: {', '.join(opt) or 'none'}")
+    extra = sorted(set(spec) - set(req) - set(opt) - {"type"})
+    if extra:
+        raise InputError(f"path spec of type {typ!r}: unknown key(s) {', '.join(extra)}; allowed: "
+                         f"{', '.join(('type',) + req + opt)}")
+    k = {key: spec[key] for key in req + opt if key in spec}
+    if typ == "line":
+        return Line(k["p0"], k["p1"])
+    if typ == "arc":
+        return Arc(k["center"], k.get("normal"), k["start"], k["angle"])
+    if typ == "circle":
+        return Circle(k["center"], k.get("normal"), k["start"], k.get("angle", 2 * math.pi))
+    if typ == "ellipse":
+        return Ellipse(k["center"], k.get("normal"), k["major_axis_dir"], k["a"], k["b"],
+                       k.get("angle", 2 * math.pi), k.get("phase", 0.0))
+    return Spline(k["points"], k.get("bc", "not-a-knot"))
+
+
+_TASK_TABLES = ("robot", "path", "method", "limits")
+_LIMIT_KEYS = {"tau_scale": "number > 0", "qd_scale": "number > 0", "velocity_limits": "true/false"}
+
+
+def _check_task(data: dict, where: str) -> dict:
+    extra = sorted(set(data) - set(_TASK_TABLES))
+    if extra:
+        raise InputError(f"{where}: unknown table(s) {', '.join(extra)}; allowed: "
+                         f"[{'], ['.join(_TASK_TABLES)}]")
+    for t in _TASK_TABLES:
+        if t in data and not isinstance(data[t], dict):
+            raise InputError(f"{where}: {t} must be a table [{t}], got {data[t]!r}")
+    if "path" not in data:
+        raise InputError(f"{where}: the task file needs a [path] table (e.g. type = \"line\", "
+                         f"p0 = [0.0, 1.2], p1 = [0.75, 0.2])")
+    path = from_spec(data["path"])
+    out = {"path": path, "path_spec": dict(data["path"]), "robot": {}, "method": {}, "limits": {}}
+    rob = dict(data.get("robot", {}))
+    if rob:
+        if not isinstance(rob.get("name"), str):
+            raise InputError(f"{where}: [robot] needs name = \"<registry name>\" "
+                             f"(planar3r, planar3r-hs, ur10, lwr4)")
+        from .robots import spec as robot_spec  # no model is built: the registry knows m
+
+        m = robot_spec(rob["name"]).m
+        if m != path.m:
+            raise InputError(f"{where}: robot {rob['name']!r} has a {m}-D task but the path has "
+                             f"{path.m} coordinates")
+        extra = sorted(set(rob) - {"name", "q0"})
+        if extra:
+            raise InputError(f"{where}: [robot] unknown key(s) {', '.join(extra)}; allowed: name, q0")
+        if "q0" in rob:
+            try:
+                q0 = np.asarray(rob["q0"], float)
+            except (TypeError, ValueError):
+                raise InputError(f"{where}: [robot] q0 must be a list of numbers") from None
+            if q0.ndim != 1 or not np.all(np.isfinite(q0)):
+                raise InputError(f"{where}: [robot] q0 must be a list of finite numbers")
+    out["robot"] = rob
+    meth = dict(data.get("method", {}))
+    if meth and not isinstance(meth.get("name"), str):
+        raise InputError(f"{where}: [method] needs name = \"<method>\" (e.g. \"acc\", \"wpv\", \"pgv\")")
+    out["method"] = meth
+    lim = dict(data.get("limits", {}))
+    for key, val in lim.items():
+        if key not in _LIMIT_KEYS:
+            raise InputError(f"{where}: [limits] unknown key {key!r}; allowed: "
+                             + ", ".join(f"{k} ({v})" for k, v in _LIMIT_KEYS.items()))
+        if key == "velocity_limits":
+            if not isinstance(val, bool):
+                raise InputError(f"{where}: [limits] velocity_limits must be true or false")
+        else:
+            _num(val, key, f"{where} [limits]", positive=True)
+    out["limits"] = lim
+    return out
+
+
+def load_task_file(path) -> dict:
+    """Read a TOML task file (format in the module docstring).
+
+    Returns ``{"path": CartesianPath, "path_spec": dict, "robot": dict, "method": dict,
+    "limits": dict}`` (empty dicts for absent tables). Malformed files raise InputError.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise InputError(f"task file {str(p)!r} does not exist")
+    try:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as e:
+        raise InputError(f"task file {str(p)!r} is not valid TOML: {e}") from None
+    except UnicodeDecodeError:
+        raise InputError(f"task file {str(p)!r} is not UTF-8 text") from None
+    return _check_task(data, f"task file {p.name}")
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    if isinstance(v, (float, np.floating)):
+        return repr(float(v))
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, (list, tuple, np.ndarray)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise InputError(f"cannot write {v!r} ({type(v).__name__}) to a task file")
+
+
+def dump_task_file(path, path_spec, robot=None, method=None, limits=None) -> Path:
+    """Write a task file that :func:`load_task_file` reads back (flat tables only)."""
+    if isinstance(path_spec, CartesianPath):
+        path_spec = path_spec.to_spec()
+    data = {"robot": robot or {}, "path": path_spec, "method": method or {}, "limits": limits or {}}
+    _check_task({k: v for k, v in data.items() if v or k == "path"}, "task")
+    lines = []
+    for table in _TASK_TABLES:
+        if not data[table]:
+            continue
+        lines.append(f"[{table}]")
+        lines += [f"{k} = {_toml_value(v)}" for k, v in data[table].items()]
+        lines.append("")
+    p = Path(path)
+    p.write_text("\n".join(lines), encoding="utf-8")
+    return p
+
+
+# ---------------------------------------------------------------------------------------------
+# timing laws (3.30)-(3.33)
+# ---------------------------------------------------------------------------------------------
+class TimingLaw:
+    """Rest-to-rest trapezoidal speed along the arc length, (3.31)-(3.33).
+
+    σ(t) accelerates at a_max for t_s, coasts at the peak speed v_p, and decelerates at a_max.
+    With l ≤ v_max²/a_max the coast vanishes (bang-bang): v_p = √(l a_max), t_s = √(l/a_max),
+    t_f = 2 t_s. Outside [0, t_f] the law holds its end values (σ = 0 before, l after, at rest).
+
+    Attributes: ``length`` (l), ``v_max``, ``a_max``, ``v_peak``, ``ts``, ``tf``.
+    """
+
+    def __init__(self, length, v_max, a_max):
+        self.length = _num(length, "length", "timing law", positive=True)
+        self.a_max = _num(a_max, "a_max", "timing law", positive=True)
+        if v_max is None or (isinstance(v_max, float) and math.isinf(v_max) and v_max > 0):
+            self.v_max = math.inf
+        else:
+            self.v_max = _num(v_max, "v_max", "timing law", positive=True)
+        # peak speed: v_max if the coast phase exists, else the bang-bang peak
+        self.v_peak = min(self.v_max, math.sqrt(self.length * self.a_max))
+        self.ts = self.v_peak / self.a_max  # (3.32)
+        self.tf = self.length / self.v_peak + self.v_peak / self.a_max  # (3.32) when coasting
+        self.coast = self.v_max ** 2 / self.a_max < self.length
+
+    def __repr__(self):
+        return (f"TimingLaw(length={self.length:.6g}, v_max={self.v_max:.6g}, "
+                f"a_max={self.a_max:.6g}, ts={self.ts:.6g}, tf={self.tf:.6g})")
+
+    def _t(self, t):
+        a = np.asarray(t, dtype=float)
+        if not np.all(np.isfinite(a)):
+            raise InputError("timing law: t has NaN or infinite entries")
+        return np.atleast_1d(a), a.ndim == 0
+
+    def _phases(self, t):
+        tc = np.clip(t, 0.0, self.tf)
+        acc = tc <= self.ts
+        dec = tc >= self.tf - self.ts
+        return tc, acc, dec
+
+    def sigma(self, t):
+        """σ(t), the arc length covered at time t (3.31)."""
+        t, scalar = self._t(t)
+        tc, acc, dec = self._phases(t)
+        a, v, tf = self.a_max, self.v_peak, self.tf
+        out = v * tc - v * v / (2 * a)
+        out = np.where(acc, 0.5 * a * tc ** 2, out)
+        out = np.where(dec & ~acc, -0.5 * a * (tc - tf) ** 2 + v * tf - v * v / a, out)
+        # the bang-bang law meets at t_s exactly: both branches give l/2 there
+        return out[0] if scalar else out
+
+    def sigma_d(self, t):
+        """σ̇(t) (3.33), zero outside [0, t_f]."""
+        t, scalar = self._t(t)
+        tc, acc, dec = self._phases(t)
+        out = np.full(tc.shape, self.v_peak)
+        out = np.where(acc, self.a_max * tc, out)
+        out = np.where(dec & ~acc, self.a_max * (self.tf - tc), out)
+        out = np.where((t < 0) | (t > self.tf), 0.0, out)
+        return out[0] if scalar else out
+
+    def sigma_dd(self, t):
+        """σ̈(t) (3.33): +a_max on [0, t_s), 0 on the coast, −a_max on [t_f − t_s, t_f);
+        zero before 0 and from t_f on."""
+        t, scalar = self._t(t)
+        out = np.zeros(t.shape)
+        out = np.where((t >= 0) & (t < self.ts), self.a_max, out)
+        # half-open phases: at a switching instant the later phase's value is taken
+        # (bang-bang: −a_max at t_s; 0 from t_f on, the arm is at rest)
+        out = np.where((t >= self.tf - self.ts) & (t >= self.ts) & (t < self.tf), -self.a_max, out)
+        return out[0] if scalar else out
+
+    def s(self, t):
+        """s(t) = σ(t)/l (3.30)."""
+        return self.sigma(t) / self.length
+
+    def s_d(self, t):
+        return self.sigma_d(t) / self.length
+
+    def s_dd(self, t):
+        return self.sigma_dd(t) / self.length
+
+    def times(self, Ts):
+        """Sample instants 0, T_s, 2T_s, … up to and including the first ≥ t_f."""
+        Ts = _num(Ts, "Ts", "timing law", positive=True)
+        n = int(math.ceil(self.tf / Ts - 1e-9))
+        return np.arange(n + 1) * Ts
+
+
+def trapezoid(length, v_max, a_max) -> TimingLaw:
+    """Rest-to-rest trapezoidal speed profile (3.31)-(3.32) along arc length ``length``.
+
+    Example:
+        >>> round(trapezoid(0.5, 0.2, 0.2).tf, 6), round(trapezoid(0.5, 0.2, 0.2).ts, 6)
+        (3.5, 1.0)
+    """
+    return TimingLaw(length, v_max, a_max)
+
+
+def bang_bang(length, a_max) -> TimingLaw:
+    """Bang-bang speed (no coast): accelerate at a_max to half way, then decelerate.
+
+    Example:
+        >>> round(bang_bang(1.1738, math.sqrt(2)).ts, 4)
+        0.911
+    """
+    return TimingLaw(length, math.inf, a_max)
+
+
+def desired(path: CartesianPath, law: TimingLaw, t, arc_length: bool = False):
+    """Desired task trajectory (x_d, ẋ_d, ẍ_d) at time(s) t along ``path`` timed by ``law``.
+
+    As written in the thesis, s = σ/l, ṡ = σ̇/l, s̈ = σ̈/l (3.30) and (3.29):
+    ẋ = x' ṡ, ẍ = x' s̈ + x'' ṡ². This moves at the law's speed only on paths with constant
+    ‖x'‖ (lines, arcs, circles — all the thesis uses). ``arc_length=True`` is the other
+    reading: s = s(σ) by inverting the arc length, so ‖ẋ‖ = σ̇ exactly on any path
+    (ṡ = σ̇/‖x'‖, s̈ = σ̈/‖x'‖ − (x'·x'') σ̇²/‖x'‖⁴).
+
+    ``law.length`` must equal ``path.length`` (otherwise s would not end at 1).
+
+    Example:
+        >>> p = Line((0, 0), (0.5, 0))
+        >>> xd, vd, ad = desired(p, trapezoid(p.length, 0.2, 0.2), 3.5)
+        >>> xd.tolist(), vd.tolist(), ad.tolist()
+        ([0.5, 0.0], [0.0, 0.0], [0.0, 0.0])
+    """
+    if abs(law.length - path.length) > 1e-6 * max(1.0, path.length):
+        raise InputError(f"timing law length {law.length:.6g} differs from the path's arc length "
+                         f"{path.length:.6g}; build the law with length=path.length")
+    tt = np.asarray(t, dtype=float)
+    scalar = tt.ndim == 0
+    tt = np.atleast_1d(tt)
+    if arc_length:
+        sig = law.sigma(tt)
+        s = path.s_of_arc_length(sig)
+        xp = path.xp(s)
+        xpp = path.xpp(s)
+        sp = np.linalg.norm(xp, axis=1)
+        sd = law.sigma_d(tt) / sp
+        sdd = law.sigma_dd(tt) / sp - np.einsum("ij,ij->i", xp, xpp) * law.sigma_d(tt) ** 2 / sp ** 4
+    else:
+        s = law.s(tt)
+        sd = law.s_d(tt)
+        sdd = law.s_dd(tt)
+        xp = path.xp(s)
+        xpp = path.xpp(s)
+    x = path.x(s)
+    xd = xp * sd[:, None]
+    xdd = xp * sdd[:, None] + xpp * (sd ** 2)[:, None]
+    if scalar:
+        return x[0], xd[0], xdd[0]
+    return x, xd, xdd

@@ -1,0 +1,447 @@
+"""Time-optimal parameterization of a joint path under torque and velocity bounds (Sec. 2.2).
+
+:func:`solve` runs TOPP-RA (toppra 0.6.10) with exactly the setup the pitfalls note (part B)
+measured to be fast and to keep the bounds: ``JointTorqueConstraint`` on the robot's rigid-body
+inverse dynamics with ``DiscretizationType.Interpolation``, ``JointVelocityConstraint`` (2.7),
+the seidel solver, ``ParametrizeConstAccel`` output, rest to rest by default. It returns a
+:class:`ToppResult` with t_f, the trajectory, the phase-plane data (MVC_t, MVC_v (2.8), the
+optimal ṡ(s), the controllable sets) and the trajectory resampled at 10× the grid density with
+its torques and the largest ratios to the bounds. It never returns None: an infeasible path
+raises :class:`~labkit.errors.InfeasibleError` saying where along s and which joint.
+
+:func:`mvc_torque` is the torque MVC of (2.5)-(2.6) in closed form (pairs of joints' α_i, β_j),
+used to fill the values toppra caps at ṡ = 100 and to explain failures.
+
+Example:
+    >>> from labkit.robots import load
+    >>> from labkit.joint_path import JointPath
+    >>> import numpy as np
+    >>> s = np.linspace(0, 1, 11)
+    >>> jp = JointPath(s, np.outer(s, [1.0, -0.5, 0.8]))
+    >>> res = solve(load("planar3r"), jp, grid=100)
+    >>> bool(res.max_tau_ratio <= 1.000001), bool(res.tf > 0)
+    (True, True)
+"""
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import toppra
+import toppra.algorithm as ta
+import toppra.constraint as tc
+from toppra.algorithm import ParameterizationReturnCode
+from toppra.constants import CVXPY_MAXX
+
+from .errors import InfeasibleError, InputError
+
+__all__ = ["solve", "ToppResult", "mvc_torque", "mvc_velocity", "segment_times"]
+
+_CAP_X = float(CVXPY_MAXX)  # toppra's feasible sets stop at x = ṡ² = 1e4 (ṡ = 100)
+_log = logging.getLogger("toppra")
+
+
+def _path_of(jpath):
+    """The toppra geometric path of a JointPath (or a toppra path given directly)."""
+    p = getattr(jpath, "spline", jpath)
+    if not hasattr(p, "path_interval") or not callable(p):
+        raise InputError("TOPP needs a labkit JointPath (or a toppra geometric path), got "
+                         f"{type(jpath).__name__}")
+    return p
+
+
+def _limits(robot, tau_scale, qd_scale):
+    for name, v in (("tau_scale", tau_scale), ("qd_scale", qd_scale)):
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.floating)) or \
+                not math.isfinite(v) or v <= 0:
+            raise InputError(f"{name} must be a number > 0 (the thesis' experiments use 0.95), "
+                             f"got {v!r}")
+    tau = float(tau_scale) * np.asarray(robot.tau_max, float)
+    qd = float(qd_scale) * np.asarray(robot.qd_max, float)
+    if np.any(tau <= 0) or np.any(qd <= 0):
+        raise InputError(f"{robot.name}: torque and velocity limits must be positive, got "
+                         f"tau_max={tau.tolist()}, qd_max={qd.tolist()}")
+    return tau, qd
+
+
+def mvc_velocity(qp: np.ndarray, qd_lim: np.ndarray) -> np.ndarray:
+    """MVC_v(s) = min_i q̇_i^max / |q_i'(s)| (2.7)-(2.8); inf where q' = 0.
+
+    Example:
+        >>> mvc_velocity(np.array([[1.0, -4.0], [0.0, 0.0]]), np.array([2.0, 2.0])).tolist()
+        [0.5, inf]
+    """
+    with np.errstate(divide="ignore"):
+        r = np.asarray(qd_lim, float)[None, :] / np.abs(np.atleast_2d(qp))
+    return r.min(axis=1)
+
+
+def _inv_dyn(robot):
+    """τ = rnea(q, q̇, q̈) as a bare Pinocchio call when the robot is a labkit Robot (Pinocchio
+    returns a fresh array, so no copy is needed; this is 3x cheaper than the checked wrapper and
+    TOPP calls it 3(N+1) times per solve, the resampling 10N more)."""
+    model, data = getattr(robot, "model", None), getattr(robot, "data", None)
+    if model is not None and data is not None and hasattr(model, "nv"):
+        import pinocchio as pin
+
+        rnea = pin.rnea
+        return lambda q, v, a: rnea(model, data, q, v, a)
+    return robot.rnea
+
+
+def _abc(robot, path, s):
+    """Coefficients of τ(s) = a(s) s̈ + b(s) ṡ² + c(s) (2.3)-(2.4) at the points s, by RNEA
+    the way toppra builds them: c = ID(q, 0, 0), a = ID(q, 0, q') − c, b = ID(q, q', q'') − c."""
+    q, qp, qpp = path(s), path(s, 1), path(s, 2)
+    z = np.zeros(q.shape[1])
+    rnea = _inv_dyn(robot)
+    c = np.array([rnea(q[k], z, z) for k in range(len(s))])
+    a = np.array([rnea(q[k], z, qp[k]) for k in range(len(s))]) - c
+    b = np.array([rnea(q[k], qp[k], qpp[k]) for k in range(len(s))]) - c
+    return a, b, c
+
+
+def mvc_torque(a, b, c, tau_lim, return_pair=False):
+    """Torque MVC_t(s) of (2.5)-(2.6) in closed form, from the coefficients a, b, c (N, n).
+
+    With x = ṡ², joint i bounds s̈ between α_i(x) and β_i(x), both linear in x (2.6). MVC_t is
+    the smallest ṡ where max_i α_i = min_j β_j: the smallest crossing x_ij of the lines
+    α_i(x) = β_j(x) over all pairs (i, j), and 0 where α(s, 0) > β(s, 0). A joint with
+    a_i ≈ 0 (zero-inertia point) bounds x directly through b_i x + c_i. inf where nothing binds.
+
+    With ``return_pair`` also the limiting joints (i, j) per point (−1 where unbounded).
+
+    Example:
+        >>> a = np.array([[1.0, 1.0]]); b = np.array([[1.0, -1.0]]); c = np.zeros((1, 2))
+        >>> float(mvc_torque(a, b, c, np.array([1.0, 1.0]))[0])  # u + x ≤ 1, u − x ≥ −1
+        1.0
+    """
+    a, b, c = (np.atleast_2d(np.asarray(v, float)) for v in (a, b, c))
+    L = np.asarray(tau_lim, float)
+    N, n = a.shape
+    scale = np.maximum(np.abs(a).max(axis=1, keepdims=True), 1e-300)
+    zero = np.abs(a) <= 1e-12 * scale
+    sa = np.where(zero, 1.0, a)
+    # α_i(x) = (lo_i − c_i − b_i x)/a_i, β_i(x) = (hi_i − c_i − b_i x)/a_i for a_i > 0, swapped
+    # for a_i < 0: write both as p + r x
+    lo, hi = -L[None, :] - c, L[None, :] - c
+    pa = np.where(a > 0, lo, hi) / sa
+    pb = np.where(a > 0, hi, lo) / sa
+    r = -b / sa
+    big = np.inf
+    pa = np.where(zero, -big, pa)  # a zero-inertia joint does not bound s̈
+    pb = np.where(zero, big, pb)
+    r = np.where(zero, 0.0, r)
+    # pair (i, j): d(x) = α_i(x) − β_j(x) = (pa_i − pb_j) + (r_i − r_j) x; infeasible where d > 0
+    with np.errstate(invalid="ignore", divide="ignore"):
+        p = pa[:, :, None] - pb[:, None, :]
+        slope = r[:, :, None] - r[:, None, :]
+        xc = np.where(slope > 0, -p / np.where(slope > 0, slope, 1.0), np.inf)
+        xc = np.where(p > 0, 0.0, xc)  # infeasible already at rest
+        xc = np.where(np.isnan(xc), np.inf, xc)
+        # zero-inertia joints bound x itself: lo ≤ b x + c ≤ hi
+        bz = np.where(zero, b, 0.0)
+        xz = np.where(bz > 0, hi / np.where(bz > 0, bz, 1.0),
+                      np.where(bz < 0, lo / np.where(bz < 0, bz, 1.0), np.inf))
+        xz = np.where(zero & ((c > L) | (c < -L)), 0.0, xz)
+    flat = xc.reshape(N, n * n)
+    kmin = flat.argmin(axis=1)
+    x = flat[np.arange(N), kmin]
+    xzmin = xz.min(axis=1)
+    use_z = xzmin < x
+    x = np.minimum(np.maximum(np.where(use_z, xzmin, x), 0.0), np.inf)
+    mvc = np.sqrt(x)
+    if not return_pair:
+        return mvc
+    pair = np.stack([kmin // n, kmin % n], axis=1)
+    zj = xz.argmin(axis=1)
+    pair[use_z] = np.stack([zj[use_z], zj[use_z]], axis=1)
+    pair[~np.isfinite(mvc)] = -1
+    return mvc, pair
+
+
+def segment_times(grid, sd) -> np.ndarray:
+    """Duration of each grid segment under constant s̈: Δt_i = 2Δs_i/(ṡ_i + ṡ_{i+1})."""
+    return 2.0 * np.diff(grid) / (sd[1:] + sd[:-1])
+
+
+@dataclass
+class ToppResult:
+    """What :func:`solve` found. Phase-plane arrays are on ``grid`` (N+1,); sampled arrays on
+    ``t`` (10 samples per grid segment, uniform in time within each segment, plus t_f).
+
+    Ratios are to the bounds TOPP enforced (``tau_lim`` = tau_scale·τ_max, ``qd_lim``).
+    ``mvc_t``: torque MVC from toppra's feasible sets with only the torque constraint
+    (Collocation, i.e. pointwise as in (2.5)); where toppra's cap ṡ = 100 was hit
+    (``mvc_t_capped``) the closed form of (2.6) (:func:`mvc_torque`) replaces it, inf where no
+    torque bound binds. ``K``: controllable sets as squared velocities (N+1, 2).
+    """
+
+    tf: float
+    traj: object
+    grid: np.ndarray
+    sd: np.ndarray
+    sdd: np.ndarray
+    K: np.ndarray
+    mvc_t: np.ndarray
+    mvc_t_capped: np.ndarray
+    mvc_v: np.ndarray
+    tau_lim: np.ndarray
+    qd_lim: np.ndarray
+    velocity_limits: bool
+    robot: object = field(repr=False)
+    path: object = field(repr=False)
+    timing: dict = field(default_factory=dict)
+    # resampled trajectory (filled by sample())
+    t: np.ndarray = field(default=None, repr=False)
+    s_t: np.ndarray = field(default=None, repr=False)
+    sd_t: np.ndarray = field(default=None, repr=False)
+    q: np.ndarray = field(default=None, repr=False)
+    qd: np.ndarray = field(default=None, repr=False)
+    qdd: np.ndarray = field(default=None, repr=False)
+    tau: np.ndarray = field(default=None, repr=False)
+    max_tau_ratio: float = math.nan
+    max_qd_ratio: float = math.nan
+
+    @property
+    def mvc(self) -> np.ndarray:
+        """MVC = min(MVC_t, MVC_v) (MVC_t alone without velocity limits)."""
+        return np.minimum(self.mvc_t, self.mvc_v) if self.velocity_limits else self.mvc_t
+
+    def sample(self, n_per_grid: int = 10):
+        """Resample the trajectory, n_per_grid samples per grid segment (uniform in time in each),
+        compute τ = M q̈ + n by RNEA, and set t, s_t, sd_t, q, qd, qdd, tau, max_tau_ratio,
+        max_qd_ratio. Returns self."""
+        if not isinstance(n_per_grid, (int, np.integer)) or n_per_grid < 1:
+            raise InputError(f"n_per_grid must be an integer ≥ 1, got {n_per_grid!r}")
+        g, sd = self.grid, self.sd
+        dt = segment_times(g, sd)
+        t0 = np.concatenate([[0.0], np.cumsum(dt)])
+        u = (sd[1:] ** 2 - sd[:-1] ** 2) / (2.0 * np.diff(g))  # constant s̈ per segment
+        frac = np.arange(n_per_grid) / n_per_grid
+        tau_in = (dt[:, None] * frac[None, :]).reshape(-1)
+        seg = np.repeat(np.arange(dt.size), n_per_grid)
+        t = np.concatenate([t0[seg] + tau_in, [t0[-1]]])
+        s = np.concatenate([g[seg] + sd[seg] * tau_in + 0.5 * u[seg] * tau_in ** 2, [g[-1]]])
+        sdt = np.concatenate([sd[seg] + u[seg] * tau_in, [sd[-1]]])
+        sddt = np.concatenate([u[seg], [u[-1]]])
+        s = np.minimum(s, g[-1])
+        p = self.path
+        q, qp, qpp = p(s), p(s, 1), p(s, 2)
+        qd = qp * sdt[:, None]  # (2.2)
+        qdd = qp * sddt[:, None] + qpp * (sdt ** 2)[:, None]
+        rnea = _inv_dyn(self.robot)
+        tau = np.empty_like(q)
+        for k in range(s.size):
+            tau[k] = rnea(q[k], qd[k], qdd[k])
+        self.t, self.s_t, self.sd_t, self.q, self.qd, self.qdd, self.tau = t, s, sdt, q, qd, qdd, tau
+        self.max_tau_ratio = float(np.max(np.abs(tau) / self.tau_lim))
+        self.max_qd_ratio = float(np.max(np.abs(qd) / self.qd_lim))
+        return self
+
+    def saturation(self, s=None) -> np.ndarray:
+        """Per sample, max over joints of |τ_i|/τ_i^max and (with velocity limits) |q̇_i|/q̇_i^max.
+
+        The bang-bang property of Sec. 2.2: away from the ends some joint is at a bound, i.e.
+        saturation ≥ 0.98. Given ``s``, the values are interpolated at those path points."""
+        r = np.max(np.abs(self.tau) / self.tau_lim, axis=1)
+        if self.velocity_limits:
+            r = np.maximum(r, np.max(np.abs(self.qd) / self.qd_lim, axis=1))
+        if s is None:
+            return r
+        return np.interp(np.asarray(s, float), self.s_t, r)
+
+    def bang_bang_gap(self, margin: float = 0.02) -> float:
+        """Largest 1 − saturation over samples with s in [margin, 1 − margin] (0 = always at a bound)."""
+        m = (self.s_t >= self.grid[0] + margin) & (self.s_t <= self.grid[-1] - margin)
+        return float(np.max(1.0 - self.saturation()[m]))
+
+    def summary(self) -> dict:
+        return {"tf": self.tf, "grid": int(self.grid.size - 1),
+                "max_tau_ratio": self.max_tau_ratio, "max_qd_ratio": self.max_qd_ratio,
+                "velocity_limits": self.velocity_limits, "timing": dict(self.timing)}
+
+
+def _constraints(robot, tau_lim, qd_lim, velocity_limits, scheme):
+    n = tau_lim.size
+    pc_tau = tc.JointTorqueConstraint(_inv_dyn(robot), np.vstack([-tau_lim, tau_lim]).T, np.zeros(n),
+                                      discretization_scheme=scheme)
+    cons = [pc_tau]
+    if velocity_limits:
+        cons.insert(0, tc.JointVelocityConstraint(np.vstack([-qd_lim, qd_lim]).T))
+    return cons
+
+
+def solve(robot, jpath, tau_scale=1.0, qd_scale=1.0, velocity_limits=True, grid=1000,
+          sd_start=0.0, sd_end=0.0, n_per_grid=10) -> ToppResult:
+    """Minimum-time parameterization s(t) of ``jpath`` under |τ| ≤ tau_scale·τ_max and (unless
+    ``velocity_limits=False``) |q̇| ≤ qd_scale·q̇_max (2.5)-(2.8), ṡ(0) = sd_start,
+    ṡ(1) = sd_end (rest to rest by default), on ``grid`` + 1 uniform gridpoints.
+
+    Raises InfeasibleError (where along s, which joint) when no parameterization exists.
+    """
+    path = _path_of(jpath)
+    if robot.dof != path.dof:
+        raise InputError(f"the joint path has {path.dof} joints but {robot.name} has {robot.dof}")
+    if isinstance(grid, bool) or not isinstance(grid, (int, np.integer)) or grid < 2:
+        raise InputError(f"grid must be an integer ≥ 2 (number of TOPP segments; 1000 is the "
+                         f"default), got {grid!r}")
+    for name, v in (("sd_start", sd_start), ("sd_end", sd_end)):
+        if not (isinstance(v, (int, float, np.floating)) and math.isfinite(v) and v >= 0):
+            raise InputError(f"{name} must be a finite number ≥ 0 (0 = at rest), got {v!r}")
+    tau_lim, qd_lim = _limits(robot, tau_scale, qd_scale)
+    s0, s1 = (float(v) for v in path.path_interval)
+    gridpoints = np.linspace(s0, s1, int(grid) + 1)
+
+    t0 = time.perf_counter()
+    cons = _constraints(robot, tau_lim, qd_lim, velocity_limits, tc.DiscretizationType.Interpolation)
+    inst = ta.TOPPRA(cons, path, gridpoints=gridpoints, solver_wrapper="seidel",
+                     parametrizer="ParametrizeConstAccel")
+    level = _log.level
+    _log.setLevel(logging.ERROR)  # failures are reported by our InfeasibleError, not log noise
+    try:
+        traj = inst.compute_trajectory(float(sd_start), float(sd_end))
+    finally:
+        _log.setLevel(level)
+    pd = inst.problem_data
+    t_topp = time.perf_counter() - t0
+    if traj is None or pd.return_code != ParameterizationReturnCode.Ok:
+        _fail(robot, path, inst, gridpoints, tau_lim, qd_lim, velocity_limits, sd_start, sd_end)
+    sd = np.asarray(pd.sd_vec, float)
+    sdd = np.asarray(pd.sdd_vec, float)
+    if not np.all(np.isfinite(sd)):
+        _fail(robot, path, inst, gridpoints, tau_lim, qd_lim, velocity_limits, sd_start, sd_end)
+
+    t1 = time.perf_counter()
+    mvc_t, capped = _mvc_t(robot, path, gridpoints, tau_lim)
+    mvc_v = mvc_velocity(path(gridpoints, 1), qd_lim)
+    t_mvc = time.perf_counter() - t1
+
+    res = ToppResult(tf=float(traj.duration), traj=traj, grid=gridpoints, sd=sd, sdd=sdd,
+                     K=np.asarray(pd.K, float), mvc_t=mvc_t, mvc_t_capped=capped, mvc_v=mvc_v,
+                     tau_lim=tau_lim, qd_lim=qd_lim, velocity_limits=bool(velocity_limits),
+                     robot=robot, path=path)
+    t2 = time.perf_counter()
+    res.sample(n_per_grid)
+    res.timing = {"topp_s": t_topp, "mvc_s": t_mvc, "sample_s": time.perf_counter() - t2}
+    return res
+
+
+def _mvc_t(robot, path, gridpoints, tau_lim):
+    """Torque-only MVC from toppra's feasible sets (Collocation = pointwise, as (2.5) defines
+    it); values at toppra's cap are replaced by the closed form of (2.6)."""
+    cons = _constraints(robot, tau_lim, None, False, tc.DiscretizationType.Collocation)
+    inst = ta.TOPPRA(cons, path, gridpoints=gridpoints, solver_wrapper="seidel")
+    X = inst.compute_feasible_sets()
+    xu = X[:, 1]
+    capped = ~np.isfinite(xu) | (xu >= _CAP_X * (1 - 1e-9))
+    mvc = np.sqrt(np.maximum(np.where(np.isfinite(xu), xu, 0.0), 0.0))
+    if capped.any():
+        idx = np.flatnonzero(capped)
+        a, b, c = _abc(robot, path, gridpoints[idx])
+        mvc[idx] = mvc_torque(a, b, c, tau_lim)
+    return mvc, capped
+
+
+# ---------------------------------------------------------------------------------------------
+# failure diagnosis
+# ---------------------------------------------------------------------------------------------
+def _gravity_violations(robot, path, gridpoints, tau_lim):
+    """|c_i(s)|/τ_i^max at the gridpoints: > 1 means joint i cannot even hold the arm still."""
+    q = path(gridpoints)
+    z = np.zeros(q.shape[1])
+    rnea = _inv_dyn(robot)
+    c = np.array([rnea(q[k], z, z) for k in range(len(gridpoints))])
+    return c, np.abs(c) / tau_lim[None, :]
+
+
+def _joint(robot, i):
+    names = getattr(robot, "active_joint_names", None)
+    nm = f" ({names[i]})" if names and i < len(names) else ""
+    return f"joint {i + 1}{nm}"
+
+
+def _interval(mask, gridpoints):
+    idx = np.flatnonzero(mask)
+    return f"s ∈ [{gridpoints[idx[0]]:.3f}, {gridpoints[idx[-1]]:.3f}]"
+
+
+def _fail(robot, path, inst, gridpoints, tau_lim, qd_lim, velocity_limits, sd_start, sd_end):
+    pd = inst.problem_data
+    K = pd.K
+    level = _log.level
+    _log.setLevel(logging.CRITICAL)
+    try:
+        if K is None:  # toppra drops K when the backward pass breaks: recompute it
+            K = inst.compute_controllable_sets(float(sd_end), float(sd_end))
+    finally:
+        _log.setLevel(level)
+    K = np.asarray(K, float)
+    c, ratio = _gravity_violations(robot, path, gridpoints, tau_lim)
+    worst_joint = int(np.argmax(ratio.max(axis=0)))
+
+    def gravity_note(near=None):
+        bad = ratio > 1.0
+        if not bad.any():
+            return None
+        if near is None:
+            j = int(np.argmax(ratio.max(axis=0)))
+        else:  # the violating joint closest to where the backward pass broke
+            rows = np.flatnonzero(bad.any(axis=1))
+            k = rows[np.argmin(np.abs(rows - near))]
+            j = int(np.argmax(ratio[k]))
+        k = int(np.argmax(ratio[:, j]))
+        return (f"{_joint(robot, j)} limits it: holding the path against gravity alone needs "
+                f"|τ| = {abs(c[k, j]):.4g} N·m at s = {gridpoints[k]:.3f} but its bound is "
+                f"{tau_lim[j]:.4g} N·m (violated on {_interval(bad[:, j], gridpoints)}); raise "
+                f"tau_scale, or choose a path/method whose joint path needs less torque there")
+
+    def pair_note(k):
+        a, b, cc = _abc(robot, path, gridpoints[k:k + 1])
+        mvc, pair = mvc_torque(a, b, cc, tau_lim, return_pair=True)
+        i, j = (int(v) for v in pair[0])
+        if i < 0:
+            return (f"{_joint(robot, worst_joint)} is closest to its torque bound along the path "
+                    f"(|g| up to {ratio[:, worst_joint].max():.0%} of τ_max)")
+        who = _joint(robot, i) if i == j else f"{_joint(robot, i)} and {_joint(robot, j)}"
+        return (f"the torque bounds of {who} limit it there (MVC_t = {mvc[0]:.4g} at "
+                f"s = {gridpoints[k]:.3f})")
+
+    nan_rows = np.flatnonzero(np.isnan(K).any(axis=1))
+    empty = np.flatnonzero(K[:, 0] > K[:, 1] + 1e-9)
+    bad_rows = np.union1d(nan_rows, empty)
+    if bad_rows.size:
+        k = int(bad_rows.max())  # the backward pass runs from s = 1 and stops at the first failure
+        why = gravity_note(near=k) or pair_note(k)
+        raise InfeasibleError(
+            f"the path is not time-parameterizable: no controllable velocity at s = "
+            f"{gridpoints[k]:.3f} (TOPP backward pass, grid point {k} of {len(gridpoints) - 1}; "
+            f"from there to s = 1 no motion keeps |τ| ≤ τ_max ending at ṡ = {sd_end:g}). {why}")
+    x0 = float(sd_start) ** 2
+    if x0 + 1e-5 < K[0, 0] or K[0, 1] + 1e-5 < x0:
+        lo, hi = math.sqrt(max(K[0, 0], 0.0)), math.sqrt(max(K[0, 1], 0.0))
+        if x0 > K[0, 1] and velocity_limits:
+            mv = mvc_velocity(path(gridpoints[:1], 1), qd_lim)[0]
+            if sd_start > mv:
+                j = int(np.argmax(np.abs(path(gridpoints[:1], 1)[0]) / qd_lim))
+                why = (f"{_joint(robot, j)}'s velocity bound {qd_lim[j]:.4g} rad/s caps ṡ(0) "
+                       f"at {mv:.4g}")
+            else:
+                why = pair_note(0)
+        else:
+            why = gravity_note(near=0) or pair_note(0)
+        raise InfeasibleError(
+            f"start velocity not controllable: ṡ(0) = {sd_start:g} but only ṡ(0) ∈ "
+            f"[{lo:.4g}, {hi:.4g}] can reach s = 1 within the bounds (at s = 0.000). {why}")
+    sd = pd.sd_vec
+    if sd is not None and np.isnan(sd).any():
+        k = int(np.flatnonzero(np.isnan(sd))[0])
+        raise InfeasibleError(
+            f"the TOPP forward pass broke down numerically at s = {gridpoints[k]:.3f} (grid "
+            f"point {k}); {gravity_note(near=k) or pair_note(k)}. Try another grid size")
+    raise InfeasibleError(
+        f"TOPP failed ({pd.return_code}) with no empty controllable set; "
+        f"{gravity_note() or pair_note(0)}")
