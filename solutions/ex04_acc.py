@@ -1,0 +1,341 @@
+"""ex04 — redundancy resolution at the pseudo-acceleration level, ACC (thesis eqs. 2.23-2.30).
+
+q'' = J#_{Qγ}(x'' − J'q' + K_d e' + K_p e) + (I − J#_{Qγ}J) q0''   (2.28)
+q0'' = −δ1 ∇k1 − D q'                                              (2.24)
+k1(q) = tᵀ J#_{Qγ}ᵀ Q J#_{Qγ} t                                      (2.23)
+0 ≤ δ1 ≤ min{δ2 ‖J#_{Qγ}(x'' − J'q')‖ / ‖(I − J#_{Qγ}J)∇k1‖, δ1,max}  (2.25)
+
+k1 is the squared norm of the torque, normalised by τ_max, that a unit Cartesian acceleration
+along the tangent t costs (q̇ = 0, no gravity): (2.21)-(2.22). Q is the weight (2.16) and Q_γ its
+power (2.17); as written in (2.23), Q_γ enters through the pseudoinverse only and Q itself sits
+in the middle. The path starts from the configuration (2.29) finds and the pseudo-velocity (2.30).
+
+Hints: with W = Q_γ, v = J#_W t and P = I − J#_W J, the derivative of the weighted pseudoinverse
+for a full-row-rank J is
+    d(J#_W) = P W⁻¹ (dJᵀ (JW⁻¹Jᵀ)⁻¹ − dW J#_W) − J#_W dJ J#_W,   (JW⁻¹Jᵀ)⁻¹ = J#_Wᵀ W J#_W,
+and ∂k1/∂q_i = vᵀ ∂Q/∂q_i v + 2 (Q v)ᵀ ∂v/∂q_i, with ∂Q/∂q_i = ∂M/∂q_i L⁻²M + M L⁻² ∂M/∂q_i.
+For ∂Q_γ of the matrix power use the Daleckii–Krein formula: with Q = V diag(λ) Vᵀ,
+    d(Q_γ)[E] = V (F ∘ (Vᵀ E V)) Vᵀ,  F_ij = (λ_i^γ − λ_j^γ)/(λ_i − λ_j),  F_ii = γ λ_i^(γ−1);
+for the element-wise power it is γ|Q|^(γ−1) ∘ E. Compute M, J, ∂M/∂q, ∂J/∂q once per call,
+get J' = Σ ∂J/∂q_i q'_i from ∂J/∂q, and check ∇k1 against central finite differences of k1.
+For (2.29) integrate q̇ += dt q̈, q += dt q̇ (semi-implicit Euler) from rest.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from labkit.errors import DivergenceError, InfeasibleError, InputError, SingularityError
+
+from .ex01_pinv import weighted_pinv
+from .ex03_wpv import q_gamma, torque_weight
+
+#: how far ‖t‖ may be from 1 before t is refused as "not a unit tangent"
+UNIT_TOL = 1e-6  # do not modify
+
+
+# -- input checks ----------------------------------------------------------------------------------
+def _vector(a, size: int, what: str) -> np.ndarray:
+    try:
+        v = np.asarray(a, dtype=float)
+        if v.ndim != 1:
+            v = v.reshape(-1)
+    except (TypeError, ValueError):
+        raise InputError(f"{what} must be {size} numbers, got {a!r}") from None
+    if v.size != size:
+        raise InputError(f"{what} must have {size} entries, got {v.size}")
+    if not math.isfinite(v.sum()):  # one reduction: this runs once per path sample
+        raise InputError(f"{what} has NaN or infinite entries: {v.tolist()}")
+    return v
+
+
+def _tangent(t, m: int) -> np.ndarray:
+    t = _vector(t, m, "t (unit path tangent)")
+    nt = math.sqrt(t @ t)
+    if abs(nt - 1.0) > UNIT_TOL:
+        raise InputError(f"t must be the unit tangent of the path (‖t‖ = 1), got ‖t‖ = {nt:.6g}; "
+                         f"pass x'(s)/‖x'(s)‖")
+    return t
+
+
+def _gain(A, size: int, what: str) -> np.ndarray:
+    """A gain matrix (size x size); a scalar s means s·I and a vector d means diag(d)."""
+    try:
+        a = np.asarray(A, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"{what} must be a {size}x{size} matrix, got {A!r}") from None
+    if a.shape == (size, size) and math.isfinite(a.sum()):
+        return a
+    if a.ndim == 0:
+        a = float(a) * np.eye(size)
+    elif a.ndim == 1 and a.size == size:
+        a = np.diag(a)
+    if a.shape != (size, size):
+        raise InputError(f"{what} must be a {size}x{size} matrix (or a scalar / {size} diagonal "
+                         f"entries), got shape {a.shape}")
+    if not math.isfinite(a.sum()):
+        raise InputError(f"{what} has NaN or infinite entries")
+    return a
+
+
+def _scalar(x, what: str, lo: float = 0.0, hi: float = np.inf) -> float:
+    try:
+        v = float(x)
+    except (TypeError, ValueError):
+        raise InputError(f"{what} must be a number, got {x!r}") from None
+    if not (math.isfinite(v) and lo <= v <= hi):
+        rng = f"in [{lo:g}, {hi:g}]" if np.isfinite(hi) else f"≥ {lo:g}"
+        raise InputError(f"{what} must be a finite number {rng}, got {x!r}")
+    return v
+
+
+# -- the weight Q_γ and its derivative --------------------------------------------------------------
+def _weight(Q, gamma: float, mode: str):
+    """Q_γ of (2.17), its inverse (None: not known cheaply) and a map (E, v) ↦ dQ_γ[E_i] v for E
+    stacked along axis 0, all from one eigendecomposition of Q."""
+    if mode == "matrix":
+        lam, V = np.linalg.eigh(Q)
+        if not lam[0] > 0.0:
+            q_gamma(Q, gamma, mode)  # raises the InputError that explains it
+        if gamma == 0.0:
+            n = lam.size
+            return np.eye(n), np.eye(n), lambda E, v: np.zeros((E.shape[0], n))
+        lnl = np.log(lam)
+        x = lnl[:, None] - lnl[None, :]  # ln(λ_i/λ_j)
+        # (λ_i^γ − λ_j^γ)/(λ_i − λ_j) = λ_j^(γ−1) expm1(γx)/expm1(x): no cancellation when λ_i ≈ λ_j
+        ratio = np.divide(np.expm1(gamma * x), np.expm1(x), out=np.full_like(x, gamma),
+                          where=x != 0.0)
+        F = np.exp((gamma - 1.0) * lnl) * ratio  # Daleckii–Krein divided differences
+        lg = np.exp(gamma * lnl)
+        Qg = (V * lg) @ V.T
+        Winv = (V / lg) @ V.T
+        Vt = V.T
+        return Qg, Winv, lambda E, v: (F * (Vt @ E @ V)) @ (Vt @ v) @ Vt
+    Qg = q_gamma(Q, gamma, mode)
+    A = np.abs(Q)
+    zero = A == 0.0
+    if gamma < 1.0 and zero.any():
+        raise InputError(f"mode='elementwise' with gamma = {gamma:g} < 1 is not differentiable where "
+                         f"Q has a zero entry (|Q_ij|^gamma has an infinite slope at 0); use "
+                         f"mode='matrix' or gamma ≥ 1")
+    with np.errstate(divide="ignore"):
+        fac = gamma * np.where(zero, 0.0 if gamma > 1.0 else 1.0, A ** (gamma - 1.0))
+    return Qg, None, lambda E, v: (fac * E) @ v
+
+
+def _k1_parts(M, J, dM, dJ, t, tau_max, gamma, mode, want_grad=True):
+    """k1 (2.23), ∇k1, J#_{Qγ} and P = I − J#_{Qγ}J from precomputed M, J, ∂M/∂q, ∂J/∂q."""
+    Q = torque_weight(M, tau_max)
+    Qg, Winv, dWv = _weight(Q, gamma, mode)
+    Jw = weighted_pinv(J, Qg)
+    v = Jw @ t
+    Qv = Q @ v
+    k = float(v @ Qv)
+    if not want_grad:
+        return k, None, Jw, None
+    n = J.shape[1]
+    P = np.eye(n) - Jw @ J
+    if Winv is None:
+        Winv = np.linalg.solve(Qg, np.eye(n))
+    L2M = M / np.asarray(tau_max, float)[:, None] ** 2  # L⁻²M
+    X = dM @ L2M  # ∂M/∂q_i L⁻²M
+    dQ = X + X.transpose(0, 2, 1)  # ∂Q/∂q_i: the two products are transposes of each other
+    Gt = Jw.T @ (Qg @ v)  # (JW⁻¹Jᵀ)⁻¹ t
+    a = Gt @ dJ  # row i: ∂Jᵀ/∂q_i (JW⁻¹Jᵀ)⁻¹ t
+    b = dWv(dQ, v)  # row i: ∂Q_γ/∂q_i v
+    c = dJ @ v  # row i: ∂J/∂q_i v
+    dv = (a - b) @ (P @ Winv).T - c @ Jw.T  # row i: ∂(J#_{Qγ} t)/∂q_i
+    grad = (dQ @ v) @ v + 2.0 * (dv @ Qv)
+    return k, grad, Jw, P
+
+
+def _robot_terms(robot, q):
+    return robot.M(q), robot.J(q), robot.dM_dq(q), robot.dJ_dq(q)
+
+
+# -- the public functions -----------------------------------------------------------------------
+def k1(robot, q, t, gamma, mode="matrix") -> float:
+    """Objective k1 = tᵀ J#_{Qγ}ᵀ Q J#_{Qγ} t (2.23): the squared torque norm, normalised by τ_max,
+    per unit Cartesian acceleration along the unit tangent ``t`` (Q of 2.16 in the middle, Q_γ of
+    2.17 in the pseudoinverse, as written).
+
+    Example:
+        >>> import numpy as np
+        >>> from labkit.robots import load
+        >>> r = load("planar3r")
+        >>> round(k1(r, [np.pi / 4] * 3, [0.6, -0.8], 1.0), 6)
+        0.00722
+    """
+    q = _vector(q, robot.dof, "q")
+    t = _tangent(t, robot.m)
+    gamma = _scalar(gamma, "gamma")
+    M, J = robot.M(q), robot.J(q)
+    return _k1_parts(M, J, None, None, t, robot.tau_max, gamma, mode, want_grad=False)[0]
+
+
+def grad_k1(robot, q, t, gamma, mode="matrix") -> np.ndarray:
+    """Exact gradient ∇_q k1 of (2.23), shape (n,), from ∂M/∂q, ∂J/∂q, the derivative of the
+    weighted pseudoinverse and (mode "matrix") the Daleckii–Krein derivative of Q_γ:
+    ∂k1/∂q_i = vᵀ ∂Q/∂q_i v + 2 (Qv)ᵀ ∂v/∂q_i,  v = J#_{Qγ} t.
+
+    Example:
+        >>> import numpy as np
+        >>> from labkit.robots import load
+        >>> r = load("planar3r")
+        >>> (1e3 * grad_k1(r, [np.pi / 4] * 3, [0.6, -0.8], 1.0)).round(3).tolist()
+        [-5.735, -9.991, -5.067]
+    """
+    q = _vector(q, robot.dof, "q")
+    t = _tangent(t, robot.m)
+    gamma = _scalar(gamma, "gamma")
+    return _k1_parts(*_robot_terms(robot, q), t, robot.tau_max, gamma, mode)[1]
+
+
+def delta1_bound(task_term, null_grad, delta2, delta1_max) -> float:
+    """Largest admissible gain δ1 = min{δ2 ‖task_term‖ / ‖null_grad‖, δ1,max} (2.25).
+
+    ``task_term`` = J#_{Qγ}(x'' − J'q'), ``null_grad`` = (I − J#_{Qγ}J)∇k1, δ2 ∈ [0, 1],
+    δ1,max ≥ 0. A zero ``null_grad`` (k1 already stationary in the null space) gives δ1,max.
+
+    Example:
+        >>> delta1_bound([3.0, 4.0], [0.0, 1.0], 0.1, 100.0)
+        0.5
+        >>> delta1_bound([3.0, 4.0], [0.0, 0.0], 0.1, 100.0)
+        100.0
+    """
+    delta2 = _scalar(delta2, "delta2", 0.0, 1.0)
+    delta1_max = _scalar(delta1_max, "delta1_max")
+    a = np.asarray(task_term, float)
+    b = np.asarray(null_grad, float)
+    a, b = math.sqrt(a @ a), math.sqrt(b @ b)
+    if not (math.isfinite(a) and math.isfinite(b)):
+        raise InputError("task_term and null_grad must be finite vectors (2.25)")
+    if b == 0.0 or delta2 * a >= delta1_max * b:  # the second test avoids overflow of a/b
+        return delta1_max
+    return delta2 * a / b
+
+
+def acc_qpp(robot, q, qp, x, xp, xpp, t, gamma, delta2, delta1_max, D, Kp, Kd,
+            mode="matrix") -> np.ndarray:
+    """ACC pseudo-acceleration (2.28), shape (n,):
+    q'' = J#_{Qγ}(x'' − J'q' + K_d e' + K_p e) + (I − J#_{Qγ}J) q0'',
+    q0'' = −δ1 ∇k1 − D q' (2.24), δ1 at its bound (2.25), e = x − f(q), e' = x' − J q' (2.26).
+
+    ``x, xp, xpp`` are x(s), x'(s), x''(s); ``t`` the unit tangent; ``D`` is n x n, ``Kp`` and
+    ``Kd`` m x m (a scalar or a vector of diagonal entries is accepted too).
+
+    Example:
+        >>> import numpy as np
+        >>> from labkit.robots import load
+        >>> r = load("planar3r")
+        >>> q = np.full(3, np.pi / 4); xp = np.array([0.75, -1.0])
+        >>> qpp = acc_qpp(r, q, np.zeros(3), r.fk(q), xp, np.zeros(2), xp / 1.25,
+        ...               0.8, 0.1, 100.0, 0.5 * np.eye(3), np.eye(2), np.eye(2))
+        >>> bool(np.allclose(r.J(q) @ qpp, np.eye(2) @ xp))  # J q'' + J'q' = x'' + Kd e' + Kp e
+        True
+    """
+    n, m = robot.dof, robot.m
+    q = _vector(q, n, "q")
+    qp = _vector(qp, n, "q' (pseudo-velocity)")
+    x = _vector(x, m, "x (path point)")
+    xp = _vector(xp, m, "x' (path derivative)")
+    xpp = _vector(xpp, m, "x'' (second path derivative)")
+    t = _tangent(t, m)
+    gamma = _scalar(gamma, "gamma")
+    D, Kp, Kd = _gain(D, n, "D"), _gain(Kp, m, "Kp"), _gain(Kd, m, "Kd")
+    M, J, dM, dJ = _robot_terms(robot, q)
+    _, grad, Jw, P = _k1_parts(M, J, dM, dJ, t, robot.tau_max, gamma, mode)
+    Jpqp = (qp @ dJ.reshape(n, -1)).reshape(m, n) @ qp  # J' q', J' = Σ ∂J/∂q_i q'_i (2.26)
+    task = Jw @ (xpp - Jpqp)
+    null = P @ grad
+    delta1 = delta1_bound(task, null, delta2, delta1_max)
+    e = x - robot.fk(q)
+    ep = xp - J @ qp
+    qpp = task + Jw @ (Kd @ ep + Kp @ e) - delta1 * null - P @ (D @ qp)
+    if not math.isfinite(qpp.sum()):
+        raise SingularityError("(2.28) gave a non-finite q''; the weight Q_γ or J is numerically "
+                               "singular at this q: lower gamma or move away from the singularity")
+    return qpp
+
+
+def initial_configuration(robot, q_start, x0, t0, gamma, delta1, D, Kp, Kd, dt=1e-3, eps=1e-3,
+                          t_max=20.0, mode="matrix") -> np.ndarray:
+    """Preliminary optimisation of the start configuration (2.29), in time, from q_start at rest:
+    q̈ = J#_{Qγ}(−J̇q̇ − K_d ẋ + K_p e0) + (I − J#_{Qγ}J)(−δ1 ∇k1 − D q̇),  ẋ = J q̇, e0 = x0 − f(q),
+    integrated by semi-implicit Euler (q̇ += dt q̈, q += dt q̇). As in the thesis the PD acts on
+    −ẋ (the target x0 is fixed) and k1 uses the tangent ``t0`` of the path at s = 0.
+
+    It stops when ‖q̇‖ < eps after the arm has moved (‖q̇‖ ≥ eps once) and the task error
+    ‖e0‖ < eps, or at once when the start is already stationary (‖q̇‖ < eps and ‖q̈‖ < eps);
+    it returns that q0. Raises InfeasibleError if it has not settled within ``t_max`` seconds and
+    DivergenceError if the joint velocity blows up (lower dt or delta1, raise D).
+
+    Example:
+        >>> import numpy as np
+        >>> from labkit.robots import load
+        >>> r = load("planar3r")
+        >>> qs = np.full(3, np.pi / 4); x0 = r.fk(qs)
+        >>> q0 = initial_configuration(r, qs, x0, [0.6, -0.8], 0.8, 1e3, 20 * np.eye(3),
+        ...                            400 * np.eye(2), 40 * np.eye(2), dt=2e-3)
+        >>> bool(np.linalg.norm(r.fk(q0) - x0) < 1e-3)
+        True
+    """
+    n, m = robot.dof, robot.m
+    q = _vector(q_start, n, "q_start").copy()
+    x0 = _vector(x0, m, "x0 (start point of the path)")
+    t0 = _tangent(t0, m)
+    gamma = _scalar(gamma, "gamma")
+    delta1 = _scalar(delta1, "delta1")
+    dt = _scalar(dt, "dt")
+    eps = _scalar(eps, "eps")
+    t_max = _scalar(t_max, "t_max")
+    if dt == 0.0 or eps == 0.0:
+        raise InputError("dt and eps must be positive")
+    D, Kp, Kd = _gain(D, n, "D"), _gain(Kp, m, "Kp"), _gain(Kd, m, "Kd")
+    qd_lim = np.asarray(robot.qd_max, float)
+    qd_lim = qd_lim[np.isfinite(qd_lim)]
+    blowup = max(1e3, 100.0 * float(qd_lim.max())) if qd_lim.size else 1e3
+    qd = np.zeros(n)
+    moved = False
+    steps = int(np.ceil(t_max / dt))
+    for k in range(steps + 1):
+        M, J, dM, dJ = _robot_terms(robot, q)
+        _, grad, Jw, P = _k1_parts(M, J, dM, dJ, t0, robot.tau_max, gamma, mode)
+        e0 = x0 - robot.fk(q)
+        Jdqd = (qd @ dJ.reshape(n, -1)).reshape(m, n) @ qd  # J̇q̇
+        qdd = Jw @ (-Jdqd - Kd @ (J @ qd) + Kp @ e0) - P @ (delta1 * grad + D @ qd)
+        vnorm = float(np.linalg.norm(qd))
+        if vnorm < eps and ((moved and np.linalg.norm(e0) < eps) or np.linalg.norm(qdd) < eps):
+            return q
+        qd += dt * qdd
+        q += dt * qd
+        vnorm = float(np.linalg.norm(qd))
+        if not np.isfinite(vnorm) or vnorm > blowup:
+            raise DivergenceError(f"(2.29) diverged after {k * dt:.3g} s (‖q̇‖ = {vnorm:.3g} rad/s); "
+                                  f"lower dt or delta1, or raise the damping D")
+        moved = moved or vnorm >= eps
+    raise InfeasibleError(f"(2.29) did not settle within t_max = {t_max:g} s: ‖q̇‖ = {vnorm:.3g} "
+                          f"rad/s is still ≥ eps = {eps:g}; raise D or t_max, or lower delta1")
+
+
+def initial_pseudo_velocity(robot, q0, xp0, t0, gamma, delta, mode="matrix") -> np.ndarray:
+    """Initial pseudo-velocity (2.30), shape (n,):
+    q'(0) = J#_{Qγ}(q0) x'(0) − δ (I − J#_{Qγ}(q0) J(q0)) ∇k1(q0).
+
+    Example:
+        >>> import numpy as np
+        >>> from labkit.robots import load
+        >>> r = load("planar3r")
+        >>> q0 = np.full(3, np.pi / 4); xp0 = np.array([0.75, -1.0])
+        >>> qp0 = initial_pseudo_velocity(r, q0, xp0, xp0 / 1.25, 0.8, 10.0)
+        >>> bool(np.allclose(r.J(q0) @ qp0, xp0))
+        True
+    """
+    q0 = _vector(q0, robot.dof, "q0")
+    xp0 = _vector(xp0, robot.m, "x'(0)")
+    t0 = _tangent(t0, robot.m)
+    gamma = _scalar(gamma, "gamma")
+    delta = _scalar(delta, "delta")
+    _, grad, Jw, P = _k1_parts(*_robot_terms(robot, q0), t0, robot.tau_max, gamma, mode)
+    return Jw @ xp0 - delta * (P @ grad)
