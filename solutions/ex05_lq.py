@@ -154,13 +154,14 @@ def lq_solve_qp(Q, r, A, b, eps=1e-10) -> np.ndarray:
     import scipy.sparse as sp
 
     Q, r, A, b = _lq_arrays(Q, r, A, b)
+    _check_finite(Q, r, A, b)
     _check_spd(Q)
     _check_full_row_rank(A)
     solver = osqp.OSQP()
     solver.setup(P=sp.triu(sp.csc_matrix(0.5 * (Q + Q.T)), format="csc"), q=r,
                  A=sp.csc_matrix(A), l=b, u=b, eps_abs=eps, eps_rel=eps, polishing=True,
                  verbose=False, max_iter=200_000)
-    res = solver.solve()
+    res = solver.solve(raise_error=False)  # we check the status ourselves, with a message
     if res.info.status != "solved":
         raise InfeasibleError(f"OSQP did not solve the LQ problem: status {res.info.status!r} "
                               f"after {res.info.iter} iterations; check Q, A, b or loosen eps "
