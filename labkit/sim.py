@@ -139,7 +139,9 @@ class _PlantBase:
         if controller not in ("computed_torque", "feedforward"):
             raise InputError(f"unknown controller {controller!r}; known: computed_torque, feedforward")
         steps = int(round((T + hold) / self.dt))
-        q0, qd0, _ = ref(0.0)
+        q0, qd0, qdd0 = ref(0.0)
+        q0, qd0 = r.check_q(q0, "trajectory q(0)"), r.check_q(qd0, "trajectory qd(0)")
+        r.check_q(qdd0, "trajectory qdd(0)")
         if reset:
             self.reset(q0, qd0)
         t0 = self.t
@@ -184,7 +186,9 @@ class _PlantBase:
 
 @dataclass
 class Playback:
-    """Time series of :meth:`play`: rows are the instants t_k (state before step k, τ_k applied)."""
+    """Time series of :meth:`play`. Row k is the instant t_k: the measured state, the reference and
+    the torque τ_k the controller computed there (applied during [t_k, t_k + dt]; the last row's
+    torque is computed but not applied)."""
 
     robot: str
     dt: float
@@ -561,15 +565,18 @@ class PyBulletPlant(_PlantBase):
         return view, proj
 
     def render(self, q=None, width: int = 640, height: int = 480, camera: Optional[dict] = None,
-               shadow: bool = True) -> np.ndarray:
+               shadow: Optional[bool] = None) -> np.ndarray:
         """An RGB uint8 image (height, width, 3) of the arm at q (default: the current state),
         rendered headless with ``ER_TINY_RENDERER``. The simulation state is left unchanged.
 
         ``camera``: ``{"eye", "target", "up", "fov"}`` (metres, degrees); a dict without eye and
         target only overrides entries of the default camera, which fits the arm at q
-        (:meth:`default_camera`).
+        (:meth:`default_camera`). ``shadow``: default on for the spatial arms (it shows the
+        height), off for the planar arms seen from above.
         """
         width, height = _check_size(width, height)
+        if shadow is None:
+            shadow = self.robot.m == 3
         saved = None
         if q is not None:
             q = self.robot.check_q(q)
