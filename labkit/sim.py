@@ -325,6 +325,9 @@ class ModelPlant(_PlantBase):
 class PyBulletPlant(_PlantBase):
     """The robot in its own headless PyBullet world (``p.DIRECT``), torque controlled.
 
+    ``floor``: pictures show a floor with a grid and the world x/y axes (visual only, created at
+    the first picture). After construction the arm rests at ``robot.home`` and ``t = 0``.
+
     Example:
         >>> from labkit.sim import PyBulletPlant
         >>> with PyBulletPlant("lwr4") as pl:
@@ -358,8 +361,7 @@ class PyBulletPlant(_PlantBase):
             p.disconnect(cid)
             raise
         self._decor = []
-        if floor:
-            self._add_floor()
+        self._want_floor = floor  # built at the first picture: simulation-only plants skip its cost
         self.reset(r.home)
 
     # -- set-up ---------------------------------------------------------------------------------
@@ -575,6 +577,8 @@ class PyBulletPlant(_PlantBase):
         height), off for the planar arms seen from above.
         """
         width, height = _check_size(width, height)
+        if self._want_floor and not self._decor:
+            self._add_floor()
         if shadow is None:
             shadow = self.robot.m == 3
         saved = None
