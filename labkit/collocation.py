@@ -375,6 +375,8 @@ class CollocationResult:
     dynamics_kind: str
     mid: Optional[dict] = None
     notes: list = field(default_factory=list)
+    tau_scale: float = 1.0
+    qd_scale: float = 1.0
 
     @property
     def h(self) -> float:
@@ -557,7 +559,8 @@ def min_time_ptp(robot, q0, xf=None, qf=None, N: int = 60, qd0=0.0, qdf=0.0, tau
         q=parts["q"], qd=parts["qd"], qdd=parts["qdd"], tau=parts["tau"], status=status,
         success=True, iterations=int(st.get("iter_count", -1)), solve_time=dt, terminal=terminal,
         target=np.array(target), q0=q0, tau_bound=tau_b, qd_bound=qd_b, tf_guess=T0,
-        dynamics_kind=sm.kind, mid=parts.get("mid"))
+        dynamics_kind=sm.kind, mid=parts.get("mid"), tau_scale=float(tau_scale),
+        qd_scale=float(qd_scale))
     if status == "Solved_To_Acceptable_Level":
         res.notes.append("IPOPT stopped at its 'acceptable' tolerance, not the requested one")
     return res
@@ -759,3 +762,50 @@ def cartesian_path_of(robot, res: CollocationResult, samples: Optional[int] = No
     if len(pts) > 2 and np.linalg.norm(pts[-1] - pts[-2]) <= 1e-9:
         pts = np.delete(pts, -2, axis=0)
     return Spline(pts)
+
+
+def joint_path_of(res: CollocationResult, param: str = "chord", samples: Optional[int] = None):
+    """The joint path of the optimal motion as a :class:`labkit.joint_path.JointPath` (a not-a-knot
+    cubic spline through the q samples), the input of TOPP in the thesis' check ("the joint path
+    corresponding to the global time-optimal solution ... fed into the TOPP algorithm").
+
+    ``param="chord"``: s = normalized joint-space chord length; ``"time"``: s = t / t_f (then
+    q'(s) vanishes at the rest-to-rest ends). ``samples=None`` uses the knots; an integer resamples
+    the motion with the scheme's interpolant first.
+    """
+    from .joint_path import JointPath
+
+    if param not in ("chord", "time"):
+        raise InputError(f"param must be 'chord' or 'time', got {param!r}")
+    if samples is None:
+        t, q = res.t, res.q
+    else:
+        if int(samples) < 2:
+            raise InputError(f"samples must be ≥ 2 (or None for the knots), got {samples!r}")
+        t = np.linspace(0, res.tf, int(samples))
+        q, _, _ = res.sample(t)
+    if param == "time":
+        s = t / res.tf
+    else:
+        step = np.linalg.norm(np.diff(q, axis=0), axis=1)
+        keep = np.r_[True, step > 1e-12]
+        q, step = q[keep], step[step > 1e-12]
+        s = np.concatenate([[0.0], np.cumsum(step)]) / step.sum()
+    return JointPath(s, q, info={"source": "collocation", "param": param, "tf": res.tf})
+
+
+def topp_gap(robot, res: CollocationResult, grid: int = 1000, param: str = "chord",
+             samples: Optional[int] = None) -> dict:
+    """t_f of TOPP (labkit.topp, rest to rest, the same torque and velocity bounds) on the
+    collocation joint path, beside the collocation t_f. The thesis found them "exactly equal";
+    here TOPP enforces the bounds everywhere along the spline while collocation enforces them at
+    its points only, so TOPP's time is a little longer and the gap shrinks as N grows.
+    """
+    from . import topp
+
+    jp = joint_path_of(res, param=param, samples=samples)
+    tr = topp.solve(robot, jp, tau_scale=res.tau_scale, qd_scale=res.qd_scale,
+                    velocity_limits=bool(np.all(np.isfinite(res.qd_bound))), grid=int(grid))
+    return {"tf_collocation": res.tf, "tf_topp": float(tr.tf), "gap": float(tr.tf) - res.tf,
+            "gap_rel": (float(tr.tf) - res.tf) / res.tf, "param": param, "grid": int(grid),
+            "N": res.N, "scheme": res.scheme}

@@ -186,3 +186,51 @@ def test_solver_failure_is_an_infeasible_error_with_ipopt_status(arm):
     with pytest.raises(InfeasibleError, match="Maximum_Iterations_Exceeded"):
         C.min_time_ptp(arm, TASK1[0], xf=TASK1[1], N=10, solver_options={"max_iter": 2})
     assert issubclass(InfeasibleError, LabkitError)
+
+
+# -- TOPP on the optimum, two-step methods and the scenario ----------------------------------------
+def test_topp_on_the_collocation_path_is_not_faster(arm):
+    """TOPP's motion on the collocation joint path is itself a feasible motion for (2.31), so it
+    cannot be (much) faster than the optimum; the collocation cannot be much faster than it either
+    (the thesis: 'exactly equal'). Measured gap at N = 40: +1.9 %."""
+    res = C.min_time_ptp(arm, TASK1[0], xf=TASK1[1], N=40)
+    for param in ("chord", "time"):
+        g = C.topp_gap(arm, res, grid=400, param=param)
+        assert g["tf_topp"] >= res.tf * (1 - 2e-3)
+        assert g["gap_rel"] < 0.05
+    jp = C.joint_path_of(res)
+    assert np.allclose(jp.q[0], res.q[0]) and np.allclose(jp.q[-1], res.q[-1])
+
+
+@pytest.fixture(scope="module")
+def table23():
+    from labkit import scenarios_collocation  # noqa: F401  (registers the scenario)
+    from labkit.scenarios import get
+
+    return get("table-2.3").fn(full=False, out=None)
+
+
+def test_table_2_3_quick(table23):
+    r = table23
+    assert r["scenario"] == "table-2.3" and set(r) >= {"rows", "columns", "notes"}
+    assert [row["task"] for row in r["rows"]][:3] == ["Task 1", "Task 2", "Task 3"]
+    for row in r["rows"]:
+        assert set(r["columns"]) - {"pgv_per_step"} <= set(row)
+        # the global optimum is not slower than TOPP on its own path, nor than any two-step
+        # motion from the same q0 to a configuration on x_f (those are feasible for (2.31) too)
+        assert row["collocation"] <= row["topp_on_collocation_path"] * (1 + 2e-3)
+        if row["task"].startswith("Task"):
+            for m in ("acc", "wpv", "pgv"):
+                if row[m] is not None:
+                    assert row["collocation"] <= row[m] * (1 + 2e-3)
+        assert abs(row["collocation"] - row["thesis_collocation"]) / row["thesis_collocation"] < 0.1
+    # (2.35) fixes q_f: it cannot beat (2.34) with the same q0 and x_f
+    t3, fixed = r["rows"][2], r["rows"][3]
+    assert fixed["collocation"] >= t3["collocation"] * (1 - 1e-3)
+
+
+def test_table_2_3_figures(arm, hs1, tmp_path):
+    from labkit.scenarios_collocation import _figures
+
+    files = _figures(arm, {"Task 1": hs1}, tmp_path)
+    assert len(files) == 1 and files[0].stat().st_size > 1000
