@@ -1,0 +1,196 @@
+"""The grader behind ``labkit grade``: graded checks of every contract function, run on a
+student's implementation in a child process, judged in the parent against ``solutions``.
+
+Public functions:
+
+* :func:`grade` — run the checks, return a :class:`Report` (never raises for student errors);
+* :func:`all_checks` — the registered checks (number, step, title, weight, functions called);
+* :func:`select_steps` — turn ``--step`` text (``ex04_acc``, ``ex04``, ``4``) into step names;
+* :func:`write_results` — Gradescope's ``results.json``, refusing to overwrite without ``force``.
+
+Example:
+    >>> from labkit.grading import all_checks
+    >>> c = [c for c in all_checks() if c.number == "5.2"][0]
+    >>> c.step, c.functions, c.kind
+    ('ex05_lq', ('ex05_lq.lq_solve',), 'property')
+"""
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Optional
+
+from ..errors import InputError, UnknownNameError
+from ..impl import STEPS
+from . import checks_ch2, checks_ch3  # noqa: F401  — registers the checks
+from .core import CHECKS, Check, Fail
+from .runner import BatchFailure, Worker
+
+
+@dataclass
+class Result:
+    check: Check
+    score: int
+    output: str
+    seconds: float
+
+    @property
+    def passed(self) -> bool:
+        return self.score == self.check.weight
+
+
+@dataclass
+class Report:
+    impl: str
+    results: list = field(default_factory=list)
+    execution_time: float = 0.0
+
+    @property
+    def score(self) -> int:
+        return sum(r.score for r in self.results)
+
+    @property
+    def max_score(self) -> int:
+        return sum(r.check.weight for r in self.results)
+
+    def summary(self) -> str:
+        steps = sorted({r.check.step for r in self.results}, key=STEPS.index)
+        passed = sum(r.passed for r in self.results)
+        return (f"labkit grade: {self.score}/{self.max_score} points on {self.impl!r} "
+                f"({passed}/{len(self.results)} checks passed, {len(steps)} step{'s' if len(steps) != 1 else ''})")
+
+    def to_gradescope(self) -> dict:
+        """Gradescope's results.json (autograder specification: top level + tests[])."""
+        return {
+            "score": self.score,
+            "max_score": self.max_score,
+            "execution_time": round(self.execution_time, 3),
+            "output": self.summary(),
+            "visibility": "visible",
+            "tests": [
+                {
+                    "name": r.check.name,
+                    "number": r.check.number,
+                    "score": r.score,
+                    "max_score": r.check.weight,
+                    "status": "passed" if r.passed else "failed",
+                    "output": r.output,
+                    "visibility": "visible",
+                }
+                for r in self.results
+            ],
+        }
+
+
+def all_checks() -> list[Check]:
+    """The registered checks in course order (step, then check number)."""
+    def key(c):
+        s, k = c.number.split(".")
+        return int(s), int(k)
+
+    return sorted(CHECKS, key=key)
+
+
+def select_steps(text: Optional[str]) -> list[str]:
+    """``None`` -> every step; otherwise comma-separated ``ex04_acc`` / ``ex04`` / ``4``."""
+    if text is None or not str(text).strip():
+        return list(STEPS)
+    out = []
+    for part in str(text).split(","):
+        p = part.strip().lower().removesuffix(".py")
+        hit = [s for s in STEPS if p == s or p == s.split("_")[0] or (p.isdigit() and int(p) == int(s[2:4]))]
+        if not hit:
+            raise UnknownNameError("step", part.strip(), STEPS)
+        out.extend(h for h in hit if h not in out)
+    return out
+
+
+def resolve_impl(impl: str) -> str:
+    """Check ``--impl`` in the parent *without importing it* (student code only runs in the child)."""
+    if impl in ("solutions", "exercises"):
+        return impl
+    p = Path(impl).expanduser()
+    if not p.is_dir():
+        raise InputError(f"--impl {impl}: no such folder; give 'solutions', 'exercises' or a folder holding "
+                         f"your step files ({', '.join(s + '.py' for s in STEPS)})")
+    if not any((p / f"{s}.py").exists() for s in STEPS):
+        raise InputError(f"--impl {impl}: the folder holds none of the step files "
+                         f"({', '.join(s + '.py' for s in STEPS)}); point it at your copy of exercises/")
+    return str(p.resolve())
+
+
+def grade(impl: str = "solutions", steps=None, timeout: float = 20.0, reference: str = "solutions",
+          progress: Optional[Callable[[Result], None]] = None) -> Report:
+    """Grade ``impl`` on the checks of ``steps`` (list of step names or ``--step`` text; None = all).
+
+    Student code runs in a child process, ``timeout`` seconds per check (the parent kills it on
+    expiry); references come from ``reference`` in this process. Every failure of student code
+    costs only its check; the report always has one result per selected check.
+    """
+    from .. import impl as impl_mod
+
+    if timeout is None or not timeout > 0:
+        raise InputError(f"--timeout must be a positive number of seconds, got {timeout}")
+    impl_name = resolve_impl(impl)
+    step_names = select_steps(steps) if not isinstance(steps, (list, tuple)) else select_steps(",".join(steps))
+    ref = impl_mod.load(reference)
+    report = Report(impl=impl)
+    t_start = time.monotonic()
+    w = Worker(impl_name)
+    try:
+        for c in all_checks():
+            if c.step not in step_names:
+                continue
+            r = _run_check(c, ref, w, timeout)
+            report.results.append(r)
+            if progress is not None:
+                progress(r)
+    finally:
+        w.stop()
+        report.execution_time = time.monotonic() - t_start
+    return report
+
+
+def _run_check(c: Check, ref, w: Worker, timeout: float) -> Result:
+    t0 = time.monotonic()
+    try:
+        plan = c.build(ref)
+    except Exception as e:  # noqa: BLE001 — the reference itself failed: a grader bug, say so
+        return Result(c, 0, f"grader error while computing the reference ({type(e).__name__}: {e}); "
+                            f"please report this to the course staff", time.monotonic() - t0)
+    try:
+        outs = w.run([k.wire() for k in plan.calls], timeout)
+    except BatchFailure as e:
+        fn = ", ".join(sorted({k.path for k in plan.calls}))
+        return Result(c, 0, f"{fn}: {e}", time.monotonic() - t0)
+    try:
+        note = plan.judge(outs)
+        return Result(c, c.weight, f"passed ({note})" if note else "passed", time.monotonic() - t0)
+    except Fail as f:
+        return Result(c, 0, str(f), time.monotonic() - t0)
+    except Exception as e:  # noqa: BLE001 — odd student output the helpers did not foresee
+        fn = ", ".join(sorted({k.path for k in plan.calls}))
+        return Result(c, 0, f"{fn}: returned something the check cannot use ({type(e).__name__}: {e})",
+                      time.monotonic() - t0)
+
+
+def write_results(report_json: dict, path, force: bool = False) -> Path:
+    """Write results.json; an existing file is kept unless ``force`` (InputError saying so)."""
+    p = Path(path)
+    if p.exists() and not force:
+        raise InputError(f"{p} already exists: not overwritten. Pass --force to replace it, or --results OTHER.json")
+    if p.parent and not p.parent.exists():
+        raise InputError(f"--results {p}: folder {p.parent} does not exist")
+    p.write_text(json.dumps(report_json, indent=2) + "\n")
+    return p
+
+
+def failed_report(impl: str, message: str, steps=None) -> dict:
+    """A results.json for a grader that could not run at all: every check failed with ``message``."""
+    names = select_steps(steps) if isinstance(steps, (str, type(None))) else list(steps)
+    rep = Report(impl=impl, results=[Result(c, 0, message, 0.0) for c in all_checks() if c.step in names])
+    d = rep.to_gradescope()
+    d["output"] = f"labkit grade could not run: {message}"
+    return d

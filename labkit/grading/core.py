@@ -1,0 +1,189 @@
+"""What a graded check is, and the helpers checks use to judge what student code returned.
+
+A :class:`Check` builds a :class:`Plan` in the parent process: the calls to make in the child
+(function path, arguments, a label saying which input it is) and a ``judge`` that receives the
+outcomes and either returns a short pass note or raises :class:`Fail` with a message saying what
+was expected. Reference values live only in the judge's closure, in the parent.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable, Optional
+
+import numpy as np
+
+from .runner import Outcome
+
+
+class Fail(Exception):
+    """A check failed; the message says what was expected (and never prints a reference value)."""
+
+
+@dataclass
+class Call:
+    path: str  # "ex04_acc.acc_qpp"
+    args: tuple = ()
+    kwargs: dict = field(default_factory=dict)
+    label: str = ""  # which input: "ur10, input 2"
+
+    def wire(self):
+        return (self.path, self.args, self.kwargs)
+
+
+@dataclass
+class Plan:
+    calls: list
+    judge: Callable[[list], Optional[str]]
+
+
+@dataclass
+class Check:
+    number: str  # "4.3": step.check
+    step: str  # "ex04_acc"
+    title: str  # one line: what is checked
+    weight: int
+    functions: tuple  # every student function the check calls ("ex04_acc.grad_k1", ...)
+    kind: str  # "numeric" (against the reference) or "property" (an identity the answer must obey)
+    build: Callable  # build(ref) -> Plan; ref is the reference implementation (labkit.impl.Impl)
+
+    @property
+    def name(self) -> str:
+        return f"{self.number} {self.step}: {self.title}"
+
+
+CHECKS: list[Check] = []
+
+
+def check(number: str, step: str, title: str, functions, weight: int = 1, kind: str = "numeric"):
+    """Register ``build(ref) -> Plan`` as a graded check."""
+    if isinstance(functions, str):
+        functions = (functions,)
+    functions = tuple(f if "." in f else f"{step}.{f}" for f in functions)
+
+    def deco(build):
+        CHECKS.append(Check(number, step, title, int(weight), functions, kind, build))
+        return build
+
+    return deco
+
+
+# -- judging helpers --------------------------------------------------------------------------
+def _shape_text(shape) -> str:
+    return "(" + ", ".join(str(s) for s in shape) + (",)" if len(shape) == 1 else ")")
+
+
+def _describe(v) -> str:
+    if v is None:
+        return "None"
+    if isinstance(v, np.ndarray):
+        return f"an array of shape {_shape_text(v.shape)} (dtype {v.dtype})"
+    if isinstance(v, (tuple, list)):
+        return f"a {type(v).__name__} of {len(v)} items"
+    if isinstance(v, (float, int, np.floating, np.integer)):
+        return f"the number {float(v):.3g}"
+    return f"a {type(v).__name__}"
+
+
+def _where(call: Call) -> str:
+    return f" (input: {call.label})" if call.label else ""
+
+
+def _raised(call: Call, out: Outcome, expected: str) -> Fail:
+    if out.error == "NotImplementedError":
+        return Fail(f"{call.path}: not implemented yet ({out.message or 'NotImplementedError'})")
+    at = f" at {out.where}" if out.where else ""
+    return Fail(f"{call.path}: expected {expected}, but it raised {out.error}: {out.message}{at}{_where(call)}")
+
+
+def to_array(call: Call, out: Outcome, shape) -> np.ndarray:
+    """The outcome as a finite float array of exactly ``shape``, or Fail saying what was expected."""
+    expected = f"an array of shape {_shape_text(shape)}"
+    if not out.ok:
+        raise _raised(call, out, expected)
+    v = out.value
+    if v is None or isinstance(v, (str, bytes, dict)) or np.ndim(v) == 0 and len(shape) > 0:
+        raise Fail(f"{call.path}: expected {expected}, got {_describe(v)}{_where(call)}")
+    try:
+        a = np.asarray(v, dtype=float)
+    except (TypeError, ValueError):
+        raise Fail(f"{call.path}: expected {expected} of real numbers, got {_describe(v)}{_where(call)}") from None
+    if np.iscomplexobj(np.asarray(v)):
+        raise Fail(f"{call.path}: expected real numbers, got complex values{_where(call)}")
+    if a.shape != tuple(shape):
+        raise Fail(f"{call.path}: expected {expected}, got an array of shape {_shape_text(a.shape)}{_where(call)}")
+    if not np.all(np.isfinite(a)):
+        bad = int(np.size(a) - np.count_nonzero(np.isfinite(a)))
+        raise Fail(f"{call.path}: expected finite numbers of shape {_shape_text(shape)}, got {bad} NaN/inf "
+                   f"entries{_where(call)}")
+    return a
+
+
+def to_float(call: Call, out: Outcome) -> float:
+    """The outcome as a finite Python float (a 0-d array or numpy scalar is fine)."""
+    if not out.ok:
+        raise _raised(call, out, "a float")
+    v = out.value
+    if v is None or isinstance(v, (str, bytes, dict, bool)) or np.ndim(v) != 0:
+        raise Fail(f"{call.path}: expected a float, got {_describe(v)}{_where(call)}")
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        raise Fail(f"{call.path}: expected a float, got {_describe(v)}{_where(call)}") from None
+    if isinstance(v, complex) or np.iscomplexobj(v):
+        raise Fail(f"{call.path}: expected a real float, got a complex number{_where(call)}")
+    if not math.isfinite(f):
+        raise Fail(f"{call.path}: expected a finite float, got {f}{_where(call)}")
+    return f
+
+
+def to_tuple(call: Call, out: Outcome, shapes, names) -> tuple:
+    """The outcome as a tuple of arrays with the given shapes (e.g. (Q, r, A, b))."""
+    expected = "a tuple (" + ", ".join(f"{n} {_shape_text(s)}" for n, s in zip(names, shapes)) + ")"
+    if not out.ok:
+        raise _raised(call, out, expected)
+    v = out.value
+    if not isinstance(v, (tuple, list)) or len(v) != len(shapes):
+        raise Fail(f"{call.path}: expected {expected}, got {_describe(v)}{_where(call)}")
+    res = []
+    for item, shape, name in zip(v, shapes, names):
+        sub = Call(f"{call.path} -> {name}", label=call.label)
+        res.append(to_array(sub, Outcome(True, item), shape))
+    return tuple(res)
+
+
+def rel_err(got, ref) -> float:
+    """max |got - ref| relative to the largest entry of ref (absolute when ref is ~0)."""
+    got, ref = np.asarray(got, float), np.asarray(ref, float)
+    scale = max(float(np.max(np.abs(ref))) if ref.size else 0.0, 1e-12)
+    return float(np.max(np.abs(got - ref))) / scale if ref.size else 0.0
+
+
+class Tally:
+    """Collects the worst error of a check so the pass note can show it."""
+
+    def __init__(self):
+        self.worst = 0.0
+
+    def close(self, call: Call, got, ref, tol: float, what: str = "", hint: str = "") -> float:
+        """Fail unless ``got`` equals ``ref`` to ``tol`` (relative to ref's largest entry)."""
+        e = rel_err(got, ref)
+        self.worst = max(self.worst, e)
+        if not e <= tol:
+            what = f" {what}" if what else ""
+            hint = f"; {hint}" if hint else ""
+            raise Fail(f"{call.path}{what}: differs from the reference by {e:.2e} (relative to its largest "
+                       f"entry; tolerance {tol:.0e}){_where(call)}{hint}")
+        return e
+
+    def holds(self, call: Call, residual: float, tol: float, identity: str, hint: str = "") -> float:
+        """Fail unless an identity holds: ``residual`` (already relative) <= tol."""
+        self.worst = max(self.worst, residual)
+        if not residual <= tol:
+            hint = f"; {hint}" if hint else ""
+            raise Fail(f"{call.path}: expected {identity}, off by {residual:.2e} (tolerance {tol:.0e})"
+                       f"{_where(call)}{hint}")
+        return residual
+
+    def note(self) -> str:
+        return f"max relative error {self.worst:.1e}"

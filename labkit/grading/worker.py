@@ -1,0 +1,102 @@
+"""The child side of the grader: runs student functions on inputs, returns their outputs.
+
+The parent (:mod:`labkit.grading.runner`) starts :func:`serve` in a fresh interpreter
+(``python -m labkit.grading.child IMPL``), sends over stdin batches of calls ``(function path, args, kwargs)`` and reads
+back one outcome per call. The child never sees a reference value or a score: it only runs
+code and reports what came back. A student's ``print`` goes to stderr so that ``--json`` on
+stdout stays parseable.
+"""
+from __future__ import annotations
+
+import os
+import pickle
+import sys
+import struct
+import traceback
+
+# outcome tags sent back to the parent
+OK, ERR = "ok", "err"
+
+
+def _student_frame(tb) -> str:
+    """The last traceback line that is not labkit/numpy internals: where the student's code broke."""
+    frames = traceback.extract_tb(tb)
+    keep = [f for f in frames if "labkit/grading" not in f.filename.replace("\\", "/")]
+    if not keep:
+        return ""
+    f = keep[-1]
+    return f"{os.path.basename(f.filename)}:{f.lineno} ({f.name})"
+
+
+def _resolve(impl, path: str):
+    step, _, func = path.partition(".")
+    module = getattr(impl, step)
+    try:
+        return getattr(module, func)
+    except AttributeError:
+        raise AttributeError(f"{step}.py has no function {func!r}") from None
+
+
+def run_call(impl, path: str, args, kwargs):
+    """One call -> (OK, pickled value) or (ERR, exception type, message, where)."""
+    try:
+        value = _resolve(impl, path)(*args, **kwargs)
+    except BaseException as e:  # noqa: BLE001 — student code may raise anything, even SystemExit
+        return (ERR, type(e).__name__, str(e)[:500], _student_frame(e.__traceback__))
+    try:
+        return (OK, pickle.dumps(value))
+    except Exception as e:  # noqa: BLE001
+        return (ERR, "UnpicklableResult", f"returned a {type(value).__name__} that cannot be sent back ({e})", "")
+
+
+def _send(stream, obj) -> None:
+    data = pickle.dumps(obj)
+    stream.write(struct.pack("<Q", len(data)) + data)
+    stream.flush()
+
+
+def _recv(stream):
+    head = stream.read(8)
+    if len(head) < 8:
+        raise EOFError
+    (size,) = struct.unpack("<Q", head)
+    data = stream.read(size)
+    if len(data) < size:
+        raise EOFError
+    return pickle.loads(data)
+
+
+def serve(impl_name: str) -> None:
+    """Child main loop on stdin/stdout (length-prefixed pickles): answer ("calls", [...]) batches
+    until stdin closes or ("stop",) arrives."""
+    # the protocol keeps the original stdout; fd 1 (print, C-level writes) goes to stderr so
+    # that nothing a student prints can corrupt the answers or the parent's --json output
+    proto_out = os.fdopen(os.dup(1), "wb")
+    os.dup2(2, 1)
+    sys.stdout = sys.stderr
+    proto_in = sys.stdin.buffer
+    os.environ.setdefault("MPLBACKEND", "Agg")
+    import warnings
+
+    warnings.simplefilter("ignore")  # a NaN or a bad shape is reported by the check itself
+    import numpy  # noqa: F401  — warm the heavy imports before the first timed call
+    import labkit.robots  # noqa: F401
+    from labkit import impl as impl_mod
+
+    try:
+        impl = impl_mod.load(impl_name)
+    except BaseException as e:  # noqa: BLE001
+        _send(proto_out, ("fatal", f"{type(e).__name__}: {e}"))
+        return
+    _send(proto_out, ("ready",))
+    while True:
+        try:
+            msg = _recv(proto_in)
+        except (EOFError, OSError):
+            return
+        if msg[0] == "stop":
+            return
+        _, calls = msg
+        out = [run_call(impl, path, args, kwargs) for path, args, kwargs in calls]
+        _send(proto_out, ("done", out))
+
