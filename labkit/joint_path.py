@@ -137,8 +137,9 @@ def _reraise(exc, sk, q):
     raise exc
 
 
-def _diverged(what, sk, q):
-    raise DivergenceError(f"the method returned NaN/inf {what} at s = {sk:.4f} "
+def _diverged(what, sk, q, s_next=None):
+    where = f"s = {sk:.4f}" if s_next is None else f"s = {sk:.4f} (RK4 step to s = {s_next:.4f})"
+    raise DivergenceError(f"the method returned NaN/inf {what} at {where} "
                           f"(q = {np.round(q, 4).tolist()}); usually a singular configuration "
                           f"or a method that diverges — check the method's parameters")
 
@@ -209,7 +210,7 @@ def integrate_first_order(f, q0, ds=1e-3, path=None, robot=None, task_tol=0.01) 
             k4 = np.asarray(f(sk + h, q + h * k3), dtype=float)
             q = q + h6 * (k1 + 2.0 * (k2 + k3) + k4)
             if _bad(q):
-                _diverged("q", s[k + 1], Q[k])
+                _diverged("q", sk, Q[k], s[k + 1])
             Q[k + 1] = q
             if check.on:
                 check(k + 1, s[k + 1], q)
@@ -273,7 +274,7 @@ def integrate_second_order(f, q0, qp0, ds=1e-3, path=None, robot=None,
             q = q + h6 * (v + 2.0 * (v2 + v3) + v4)
             v = v + h6 * (a1 + 2.0 * (a2 + a3) + a4)
             if _bad(q) or _bad(v):
-                _diverged("q, q'", s[k + 1], Q[k])
+                _diverged("q, q'", sk, Q[k], s[k + 1])
             Q[k + 1], QP[k + 1] = q, v
             if check.on:
                 check(k + 1, s[k + 1], q)
