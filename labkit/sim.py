@@ -38,7 +38,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Optional, Sequence, Union
+from typing import Optional, Sequence, Union
 
 import numpy as np
 import pybullet as p
@@ -720,4 +720,3 @@ def save_gif(frames, path, duration_ms: int = 40, loop: int = 0) -> Path:
     return path
 
 
-RefFn = Callable[[float], tuple]

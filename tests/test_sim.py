@@ -99,11 +99,13 @@ def test_frozen_joint_hold_is_what_makes_them_agree(name):
 def test_motors_off_damping_zero_limits_wide(name):
     """One step from a state: Δq̇ = dt·ABA(q, q̇, τ) exactly. With the default velocity motors a
     small torque at rest would be cancelled; with the default damping (0.04) Δq̇ at speed would be
-    smaller; with the URDF limits active a joint beyond its limit would be pushed back."""
+    smaller; with the default velocity clamp 150 rad/s would become 100; with the URDF limits
+    active a joint beyond its limit would be pushed back."""
     r, dt = load(name), 1e-3
     rng = np.random.default_rng(11)
     cases = [(r.home, np.zeros(r.dof), 0.5 * np.ones(r.dof)),  # at rest, small torque (motors)
-             (r.home, rng.uniform(-3, 3, r.dof), rng.uniform(-2, 2, r.dof))]  # at speed (damping)
+             (r.home, rng.uniform(-3, 3, r.dof), rng.uniform(-2, 2, r.dof)),  # at speed (damping)
+             (r.home, 150.0 * np.eye(r.dof)[0], np.ones(r.dof))]  # beyond PyBullet's 100 rad/s clamp
     if np.isfinite(r.q_max).any():  # beyond the position limits (widened, not enforced)
         cases.append((r.q_max + 0.3, 0.5 * np.ones(r.dof), r.g(r.q_max + 0.3) + 2.0))
     with PyBulletPlant(r, dt) as pl:
@@ -111,9 +113,11 @@ def test_motors_off_damping_zero_limits_wide(name):
             pl.reset(q, qd)
             pl.step(tau)
             q1, qd1 = pl.state()
-            expected = qd + dt * r.aba(q, qd, tau)
-            assert np.allclose(qd1, expected, rtol=1e-10, atol=1e-12), (qd1 - expected)
-            assert np.allclose(q1, q + dt * expected, rtol=1e-10, atol=1e-12)
+            dv = dt * r.aba(q, qd, tau)
+            expected = qd + dv
+            tol = 1e-8 * np.max(np.abs(dv)) + 1e-12  # relative to the change made in this step
+            assert np.max(np.abs(qd1 - expected)) < tol, (qd1 - expected)
+            assert np.max(np.abs(q1 - (q + dt * expected))) < dt * tol + 1e-12
             assert abs(np.max(np.abs(qd1 - qd))) > 1e-4  # the torque did something
         for j in pl.joints:  # getJointInfo reports the URDF's limits, not the widened ones
             assert p.getJointInfo(pl.body, j, physicsClientId=pl.cid)[6] == 0.0  # joint damping
