@@ -1,0 +1,219 @@
+"""labkit plan: the pipeline (method -> joint path -> TOPP) and the CLI.
+
+Independent checks: torques are recomputed from M(q) q̈ + n(q, q̇) (not toppra's or labkit's
+RNEA call), the task point is compared with the path through the robot's own forward
+kinematics, and the bang-bang property is read from the recomputed torques/velocities.
+Coarse Δs and grids keep the file fast."""
+import json
+import os
+import subprocess
+import sys
+
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+import numpy as np
+import pytest
+
+from labkit import cli
+from labkit.errors import InputError, UnknownNameError
+from labkit.plan import MethodParams, plan, thesis_delta
+from labkit.robots import load
+
+FAST = ["--ds", "0.01", "--grid", "100"]
+
+
+def run_cli(args, capsys):
+    """labkit.cli.main in-process: (exit code, stdout, stderr)."""
+    code = 0
+    try:
+        cli.main(list(args))
+    except SystemExit as e:
+        code = e.code if isinstance(e.code, int) else 1
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+# -- the trajectory keeps the bounds and is bang-bang (Sec. 2.2, Fig. 2.5) -------------------------
+@pytest.fixture(scope="module", params=["pgv", "wpv", "acc"])
+def planned(request):
+    # velocity limits on, so both kinds of bound take part; the grid fine enough to resolve switches
+    return plan("planar3r", "line", request.param, velocity_limits=True, ds=0.004, grid=1000)
+
+
+def test_bounds_hold_when_resampled(planned):
+    r, t = planned.robot, planned.topp
+    tau = np.array([r.M(q) @ a + r.n(q, v) for q, v, a in zip(t.q, t.qd, t.qdd)])
+    assert len(t.t) >= 10 * 1000  # resampled at 10× the grid density
+    assert np.max(np.abs(tau) / r.tau_max) <= 1.01
+    assert np.max(np.abs(t.qd) / r.qd_max) <= 1.01
+    assert planned.summary()["max_tau_ratio"] == pytest.approx(np.max(np.abs(tau) / r.tau_max), abs=1e-6)
+
+
+def test_some_joint_at_a_bound_almost_everywhere(planned):
+    """Bang-bang (Sec. 2.2, Fig. 2.5): away from the ends some joint is within 2 % of a bound.
+
+    Measured with toppra 0.6.10 (seidel, interpolation): this holds at every s for PGV, but WPV and
+    ACC leave short stretches (≤ 0.03 in s) near switching / zero-inertia points where no joint is
+    saturated (e.g. WPV γ = 1 around s ≈ 0.65). The test bounds their total share and their length.
+    """
+    r, t = planned.robot, planned.topp
+    tau = np.array([r.M(q) @ a + r.n(q, v) for q, v, a in zip(t.q, t.qd, t.qdd)])
+    sat = np.maximum(np.max(np.abs(tau) / r.tau_max, axis=1), np.max(np.abs(t.qd) / r.qd_max, axis=1))
+    inner = (t.s_t > 0.02) & (t.s_t < 0.98)
+    s_in, ok = t.s_t[inner], sat[inner] >= 0.98
+    assert ok.mean() >= 0.9, f"only {ok.mean():.0%} of the path has a joint at a bound"
+    # longest stretch of s without any saturated joint
+    longest, start = 0.0, None
+    for si, good in zip(s_in, ok):
+        if not good and start is None:
+            start = si
+        if good and start is not None:
+            longest, start = max(longest, si - start), None
+    if start is not None:
+        longest = max(longest, s_in[-1] - start)
+    assert longest < 0.05, f"no joint at a bound over {longest:.3f} of s"
+
+
+def test_joint_path_follows_the_cartesian_path(planned):
+    r, jp, path = planned.robot, planned.jpath, planned.path
+    err = np.array([np.linalg.norm(path.x(s) - r.fk(q)) for s, q in zip(jp.s, jp.q)])
+    if planned.method == "acc":
+        # the PD term of (2.28) removes the 7.1 mm start offset of q0 = (π/4, π/4, π/4)
+        assert err[0] == pytest.approx(0.0071068, abs=1e-6)
+        assert err[-1] < 1e-5
+    else:
+        # first-order schemes integrate x' only: the offset is carried unchanged
+        assert np.allclose(err, 0.0071068, atol=2e-4)
+    assert planned.summary()["final_task_error"] == pytest.approx(err[-1], abs=1e-9)
+
+
+def test_tf_is_the_integral_of_ds_over_sdot(planned):
+    t = planned.topp
+    s, sd = t.grid, t.sd
+    tf = np.sum(2 * np.diff(s) / (sd[1:] + sd[:-1]))
+    assert planned.tf == pytest.approx(tf, rel=1e-9)
+    assert planned.tf == pytest.approx(t.t[-1], rel=1e-9)
+
+
+# -- conventions -----------------------------------------------------------------------------------
+def test_thesis_delta_is_per_sample():
+    assert thesis_delta(0.005) == pytest.approx(5.0)
+    assert thesis_delta(0.005, ds=0.002) == pytest.approx(2.5)
+
+
+def test_pgv_delta_zero_is_plain_pseudoinverse():
+    # PGV with δ = 0 and WPV with γ = 0 (matrix) are both (2.11): same joint path
+    a = plan("planar3r", "line", "pgv", delta=0.0, ds=0.02, grid=50)
+    b = plan("planar3r", "line", "wpv", gamma=0.0, ds=0.02, grid=50)
+    assert np.allclose(a.jpath.q, b.jpath.q, atol=1e-10)
+
+
+def test_shift_and_project_start_on_the_path():
+    r = load("planar3r")
+    sh = plan("planar3r", "line", "wpv", gamma=0.0, q0_policy="shift", ds=0.02, grid=50)
+    assert sh.initial_task_error < 1e-12
+    assert np.allclose(sh.path.x(0.0), r.fk(sh.q0))
+    pr = plan("planar3r", "line", "wpv", gamma=0.0, auto_q0=True, ds=0.02, grid=50)
+    assert pr.initial_task_error < 1e-4 and pr.q0_policy == "project"
+
+
+def test_method_params_refuse_bad_values():
+    with pytest.raises(UnknownNameError, match="pgv"):
+        MethodParams(method="foo").validate()
+    with pytest.raises(InputError, match="negative"):
+        MethodParams(method="acc", kp=-1).validate()
+    with pytest.raises(InputError, match="δ2"):
+        MethodParams(method="acc", delta2=1.5).validate()
+
+
+# -- CLI -------------------------------------------------------------------------------------------
+def test_cli_json_keys(capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    code, out, err = run_cli(["plan", "--method", "acc", "--json", *FAST], capsys)
+    assert code == 0, err
+    d = json.loads(out)
+    for k in ("tf", "joint_path_length", "max_tau_ratio", "max_qd_ratio", "method", "params", "robot",
+              "task", "q0", "final_task_error", "figures"):
+        assert k in d
+    assert d["method"] == "acc" and d["robot"] == "planar3r" and d["task"] == "line"
+    assert d["params"]["gamma"] == 0.8 and d["params"]["delta2"] == 0.1  # Table 2.1's ACC
+    assert d["figures"] == [] and list(tmp_path.iterdir()) == []  # no figure unless asked
+
+
+def test_cli_writes_figures_only_with_out(capsys, tmp_path):
+    out_dir = tmp_path / "figs"
+    code, out, err = run_cli(["plan", "--method", "wpv", "--gamma", "0.5", "--json", "--out", str(out_dir),
+                              *FAST], capsys)
+    assert code == 0, err
+    figs = json.loads(out)["figures"]
+    assert len(figs) == 4
+    for f in figs:
+        assert os.path.getsize(f) > 5000 and f.endswith(".png")
+
+
+def test_cli_text_output(capsys):
+    code, out, err = run_cli(["plan", "--method", "pgv", "--delta", "5", *FAST], capsys)
+    assert code == 0, err
+    for word in ("t_f", "joint path length", "max |τ|/τ_max", "delta = 5", "7.11 mm"):
+        assert word in out
+
+
+def test_cli_task_list(capsys):
+    code, out, _ = run_cli(["plan", "--task", "list", "--json"], capsys)
+    assert code == 0
+    names = {(t["robot"], t["name"]) for t in json.loads(out)}
+    assert {("planar3r", "line"), ("ur10", "line"), ("ur10", "circle"), ("lwr4", "line"),
+            ("lwr4", "ellipse")} <= names
+
+
+def test_cli_task_file(capsys, tmp_path):
+    f = tmp_path / "t.toml"
+    f.write_text('[robot]\nname = "planar3r"\nq0 = [0.7853981634, 0.7853981634, 0.7853981634]\n'
+                 '[path]\ntype = "line"\np0 = [0.0, 1.2071067812]\np1 = [0.5, 0.6]\n'
+                 '[method]\nname = "wpv"\ngamma = 0.5\n')
+    code, out, err = run_cli(["plan", "--task-file", str(f), "--json", *FAST], capsys)
+    assert code == 0, err
+    d = json.loads(out)
+    assert d["method"] == "wpv" and d["params"]["gamma"] == 0.5 and d["initial_task_error"] < 1e-9
+
+
+BAD = [
+    (["--method", "foo"], "known methods: acc, pgv, wpv"),
+    (["--task", "nope"], "line"),
+    (["--robot", "r2d2"], "planar3r"),
+    (["--damping", "-1"], "negative"),
+    (["--kp", "-5"], "negative"),
+    (["--q0", "1,2"], "3"),
+    (["--ds", "0"], "--ds"),
+]
+
+
+@pytest.mark.parametrize("args,msg", BAD, ids=[" ".join(a) for a, _ in BAD])
+def test_cli_bad_input_exit_2(args, msg, capsys):
+    code, out, err = run_cli(["plan", *FAST, *args], capsys)
+    assert code == 2
+    assert "error" in err and msg in err.replace("\n", " ")
+    assert "Traceback" not in err + out
+
+
+def test_cli_path_leaving_workspace(capsys, tmp_path):
+    # planar3r reaches 1.5 m; a line to (2, 0) leaves the workspace
+    f = tmp_path / "far.toml"
+    f.write_text('[path]\ntype = "line"\np0 = [0.0, 1.2071067812]\np1 = [2.0, 0.0]\n')
+    code, out, err = run_cli(["plan", "--task-file", str(f), "--method", "wpv", "--gamma", "0", *FAST], capsys)
+    assert code == 2 and "s = " in err and "workspace" in err.replace("\n", " ")
+    assert "Traceback" not in err
+
+
+def test_cli_bounds_too_tight(capsys):
+    # the UR10 cannot even hold itself against gravity with 1 % of its torques
+    code, out, err = run_cli(["plan", "--robot", "ur10", "--task", "line", "--method", "wpv",
+                              "--tau-scale", "0.01", *FAST], capsys)
+    assert code == 2 and "joint" in err and "Traceback" not in err
+
+
+def test_cli_subprocess_no_traceback():
+    p = subprocess.run([sys.executable, "-m", "labkit.cli", "plan", "--method", "bogus"],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2
+    assert "Traceback" not in p.stderr and "bogus" in p.stderr

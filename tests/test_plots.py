@@ -1,0 +1,104 @@
+"""labkit.plots: every figure is written as a non-empty PNG of sensible size, the arm drawing
+puts the task point where the robot's forward kinematics does, and bad input is refused."""
+import os
+
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pytest
+from PIL import Image
+
+from labkit import plots
+from labkit.errors import InputError
+from labkit.joint_path import JointPath
+from labkit.robots import load
+from labkit.topp import solve
+
+
+@pytest.fixture(scope="module")
+def planar_topp():
+    r = load("planar3r")
+    s = np.linspace(0, 1, 51)
+    q = np.pi / 4 + np.outer(s, [0.8, -0.6, 0.5])
+    jp = JointPath(s, q)
+    return r, jp, solve(r, jp, grid=100, velocity_limits=True)
+
+
+def _png_ok(path, min_w=300, min_h=200):
+    assert path.exists() and path.stat().st_size > 5000
+    with Image.open(path) as im:
+        assert im.format == "PNG"
+        w, h = im.size
+        assert w >= min_w and h >= min_h
+        # not a blank canvas: many distinct colours were drawn
+        assert len(im.convert("RGB").getcolors(maxcolors=1 << 20)) > 20
+
+
+def test_phase_plane_png(planar_topp, tmp_path):
+    r, jp, res = planar_topp
+    p = plots.save_phase_plane(res, tmp_path / "phase.png")
+    _png_ok(p)
+
+
+def test_phase_plane_draws_profile_and_both_mvcs(planar_topp):
+    r, jp, res = planar_topp
+    fig, ax = plt.subplots()
+    plots.phase_plane(ax, res)
+    labels = [ln.get_label() for ln in ax.get_lines()]
+    plt.close(fig)
+    assert any("MVC$_t$" in lab for lab in labels)
+    assert any("MVC$_v$" in lab for lab in labels)
+    assert any("t_f" in lab for lab in labels)
+
+
+def test_normalized_png_vs_s_and_t(planar_topp, tmp_path):
+    r, jp, res = planar_topp
+    for against in ("s", "t"):
+        _png_ok(plots.save_normalized(res, r, tmp_path / f"n_{against}.png", against=against))
+    with pytest.raises(InputError):
+        fig, (a, b) = plt.subplots(2)
+        try:
+            plots.normalized(a, b, res, r, against="x")
+        finally:
+            plt.close(fig)
+
+
+def test_strobe_planar_and_spatial(planar_topp, tmp_path):
+    r, jp, res = planar_topp
+    _png_ok(plots.save_strobe(r, jp.q, tmp_path / "strobe.png", path_xyz=[r.fk(q) for q in jp.q]))
+    u = load("ur10")
+    qs = u.home + np.outer(np.linspace(0, 1, 20), [0.3, -0.2, 0.2, 0.1, 0.0])
+    _png_ok(plots.save_strobe(u, qs, tmp_path / "strobe3d.png", path_xyz=[u.fk(q) for q in qs]))
+
+
+def test_arm_polyline_ends_at_the_task_point():
+    # the drawing's last point is the flange, independently computed by Robot.fk
+    for name, q in (("planar3r", [0.3, 0.5, -0.4]), ("lwr4", [0.2, 0.4, -0.3, 1.0, 0.5, 0.2])):
+        r = load(name)
+        pts = plots.joint_points(r, q)
+        assert np.allclose(pts[-1, : r.m], r.fk(q), atol=1e-12)
+    # planar3r: the joints are 0.5 m apart (link length, Sec. 2.4)
+    pts = plots.joint_points(load("planar3r"), [0.3, 0.5, -0.4])
+    assert np.allclose(np.linalg.norm(np.diff(pts[1:, :2], axis=0), axis=1), 0.5)
+    assert np.allclose(pts[1], 0.0)
+
+
+def test_strobe_refuses_wrong_width():
+    fig, ax = plt.subplots()
+    try:
+        with pytest.raises(InputError, match="3 columns"):
+            plots.strobe(ax, load("planar3r"), np.zeros((4, 2)))
+    finally:
+        plt.close(fig)
+
+
+def test_sweep_png_marks_failures(tmp_path):
+    xs = np.linspace(0, 2, 9)
+    tfs = [0.6, 0.55, 0.5, 0.52, None, None, 0.7, 0.8, None]
+    p = plots.save_sweep(xs, tfs, tmp_path / "sweep.png", "γ", "Fig. 2.11 test")
+    _png_ok(p)
+
+
+def test_never_shows_a_window():
+    assert plt.get_backend().lower() == "agg"
