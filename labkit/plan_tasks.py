@@ -146,7 +146,9 @@ def get(robot: str, name: str) -> Task:
     tasks = TASKS.get(key, {})
     if name not in tasks:
         known = list(tasks) or [f"(none for {key}; tasks exist for {', '.join(TASKS)})"]
-        raise UnknownNameError(f"task for {key}", name, known)
+        err = UnknownNameError("task", name, known)
+        err.args = (f"{err} (for robot {key}; labkit plan --task list shows every robot's tasks)",)
+        raise err
     return tasks[name]
 
 
