@@ -1,5 +1,179 @@
-"""CLI commands (registered on the labkit app by labkit.cli)."""
+"""``labkit track``: the Ch. 3 closed loop (MTN, MTND, MBP, MBPD) on a tracking task. Thin:
+parses, calls :func:`labkit.control.simulate`, prints a table or JSON, writes figures with --out.
+
+Example (shell):
+    labkit track --robot planar3r-hs --task long --method all --plant model --out figs
+    labkit track --robot lwr4 --task line --method mbp --preview 0.05 --json
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+#: the figures ``--out`` writes
+FIGURES = ("norms", "joints", "strobe", "sweep")
+
+
+def _methods(method: str) -> list[str]:
+    from .control import METHODS, check_method
+
+    if method.lower() == "all":
+        return list(METHODS)
+    return [check_method(method)]
+
+
+def _previews(text: Optional[str], ts: float) -> list[float]:
+    from .cli import parse_vector
+    from .errors import InputError
+
+    v = parse_vector(text, "--sweep")
+    if v is None or v.size == 0:
+        raise InputError("--sweep needs comma-separated previews T in seconds, e.g. 0.001,0.1,0.5,1")
+    if (v <= 0).any():
+        raise InputError(f"--sweep: every preview T must be > 0 s (T_s = {ts:g} s is the shortest), "
+                         f"got {v.tolist()}")
+    return v.tolist()
 
 
 def register(app):
-    pass
+    @app.command("track")
+    def track(
+        robot: str = typer.Option("planar3r-hs", "--robot", help="planar3r-hs (default), ur10, lwr4"),
+        task: Optional[str] = typer.Option(
+            None, "--task", help="planar3r-hs: short | long (default); ur10: half-circle; lwr4: line | circle; "
+                                 "'list' prints them"),
+        method: str = typer.Option("mbpd", "--method", help="mtn (3.11) | mtnd (3.26) | mbp (3.19)-(3.21) | "
+                                                            "mbpd (3.27) | all"),
+        preview: Optional[float] = typer.Option(None, "--preview", help="preview window T > 0 [s] of MBP/MBPD "
+                                                                        "(default: the task's thesis value)"),
+        damping: Optional[float] = typer.Option(None, "--damping", help="D = d·I ≥ 0 of MTND, D_k of MBPD"),
+        damping_next: Optional[float] = typer.Option(None, "--damping-next", help="D_{k+1} = d·I ≥ 0 of MBPD"),
+        ts: Optional[float] = typer.Option(None, "--ts", help="sample time T_s [s] (3R: 0.001, UR10/LWR: 0.01)"),
+        tf: Optional[float] = typer.Option(None, "--tf", help="stop after this many seconds (default: t_f of "
+                                                              "the timing law)"),
+        kp: Optional[float] = typer.Option(None, "--kp", help="Kp = kp·I of the task PD (3.12)"),
+        kd: Optional[float] = typer.Option(None, "--kd", help="Kd = kd·I of (3.12)"),
+        weights: Optional[str] = typer.Option(None, "--weights", help="w_k,w_k+1 of (3.14) (default 1,1)"),
+        q0: Optional[str] = typer.Option(None, "--q0", help="start configuration [rad] (pi allowed); the path "
+                                                            "is not moved, so f(q0) should lie on x(0)"),
+        plant: str = typer.Option("pybullet", "--plant", help="pybullet (default) | model (Pinocchio, same integrator)"),
+        impl: str = typer.Option("solutions", "--impl", help="solutions | exercises | PATH to your step files"),
+        check_qp: bool = typer.Option(False, "--check-qp", help="also solve every step with OSQP; print the "
+                                                                "worst relative gap"),
+        sweep: Optional[str] = typer.Option(None, "--sweep", help="with --out: MBP preview sweep over these "
+                                                                  "T [s], e.g. 0.001,0.1,0.5,1 (Fig. 3.4)"),
+        as_json: bool = typer.Option(False, "--json", help="print JSON (a list for --method all)"),
+        out: Optional[Path] = typer.Option(None, "--out", help="write PNG figures to this folder"),
+    ):
+        """Track a Cartesian path with a torque-optimizing controller (thesis Ch. 3): MTN goes
+        unstable on long paths, MBP's short preview and MTND's momentum damping keep it stable."""
+        from . import track_tasks
+        from .cli import console, out_dir, parse_vector, print_json
+        from .metrics import summary
+        from .robots import load, spec
+
+        if task == "list":
+            rows = [{"robot": r, "task": t, "title": track_tasks.get(r, t).title}
+                    for r in track_tasks._BUILDERS for t in track_tasks.names(r)]
+            if as_json:
+                print_json(rows)
+            else:
+                for r in rows:
+                    console.print(f"[bold]{r['robot']} {r['task']}[/bold]: {r['title']}")
+            return
+        rob = load(spec(robot).name)
+        default = {"planar3r-hs": "long"}.get(rob.name) or (track_tasks.names(rob.name) or ["none"])[0]
+        tk = track_tasks.get(rob.name, task or default)
+        methods = _methods(method)
+        wv = parse_vector(weights, "--weights", 2)
+        qv = parse_vector(q0, "--q0", rob.dof)
+        folder = out_dir(out)
+        previews = _previews(sweep, ts or tk.ts) if sweep is not None else None
+        kw = dict(impl=impl, plant=plant, ts=ts, preview=preview, damping=damping, damping_next=damping_next,
+                  kp=kp, kd=kd, weights=None if wv is None else tuple(wv), check_qp=check_qp, q0=qv, tf=tf)
+        runs = _run_all(rob, tk, methods, kw, as_json)
+        figs = []
+        if folder is not None:
+            figs = write_figures(rob, tk, runs, folder, previews, kw, quiet=as_json)
+        rows = [summary(r) for r in runs]
+        for r in rows:
+            r["figures"] = [str(f) for f in figs]
+        if as_json:
+            print_json(rows if len(rows) > 1 else rows[0])
+            return
+        _print_table(console, rob, tk, rows, figs)
+
+
+def _run_all(rob, tk, methods, kw, quiet):
+    from rich.progress import Progress
+
+    from .cli import err_console
+    from .control import simulate
+
+    runs = []
+    with Progress(console=err_console, transient=True, disable=quiet or not err_console.is_terminal) as prog:
+        for m in methods:
+            bar = prog.add_task(f"{m.upper():5s} {rob.name} {tk.name}", total=1.0)
+            runs.append(simulate(rob, tk, m, progress=lambda k, N, b=bar: prog.update(b, completed=k / N), **kw))
+    return runs
+
+
+def write_figures(rob, tk, runs, folder: Path, previews=None, kw=None, quiet=False) -> list[Path]:
+    """The Ch. 3 figures of these runs in ``folder``: norms, joints, strobe (and the MBP sweep
+    when ``previews`` is given)."""
+    from . import plots_ch3 as P
+
+    base = f"{rob.name}_{tk.name}"
+    tag = runs[0].method if len(runs) == 1 else "all"
+    title = f"{rob.name}, {tk.name}: {tk.title}"
+    figs = [P.save_norms(runs, folder / f"{base}_{tag}_norms.png", title=title),
+            P.save_joints(runs, folder / f"{base}_{tag}_joints.png", title=f"Joint positions — {title}"),
+            P.save_strobe(rob, runs, folder / f"{base}_{tag}_strobe.png", title=f"Stroboscopic view — {title}")]
+    if previews:
+        from .control import simulate
+
+        kw = {k: v for k, v in (kw or {}).items() if k not in ("preview", "check_qp")}
+        sweep_runs = [simulate(rob, tk, "mtn", **kw)]
+        sweep_runs += [simulate(rob, tk, "mbp", preview=T, **kw) for T in previews]
+        figs.append(P.save_preview_sweep(sweep_runs, folder / f"{base}_mbp_sweep.png",
+                                         title=f"MBP preview sweep — {rob.name}, {tk.name}"))
+    return figs
+
+
+def _print_table(console, rob, tk, rows, figs) -> None:
+    from rich.markup import escape
+    from rich.table import Table
+
+    r0 = rows[0]
+    p = r0["params"]
+    console.print(f"[bold]{rob.name}[/bold], task [bold]{tk.name}[/bold]: {tk.title}; T_s = {p['ts']:g} s, "
+                  f"t_f = {p['tf']:g} s, Kp = {p['Kp'][0]:g}, Kd = {p['Kd'][0]:g}, plant {p['plant']}, "
+                  f"impl {p['impl']}")
+    t = Table()
+    cols = ["method", "T", "D", "mean‖τ‖", "peak‖τ‖", "pk2/pk1", "‖q̇‖ end", "max‖e‖", "osc.", "status"]
+    has_gap = any("qp_gap" in r for r in rows)
+    if has_gap:
+        cols.insert(-1, "QP gap")
+    for c in cols:
+        t.add_column(c, overflow="fold")
+    for r in rows:
+        pr = r["params"]
+        D = "—" if pr["D"] is None else f"{pr['D'][0]:g}" + ("" if pr["D_next"] is None else f"/{pr['D_next'][0]:g}")
+        cells = [r["method"].upper(), "—" if pr["preview"] is None else f"{pr['preview']:g}", D,
+                 f"{r['mean_tau_norm']:.4g}", f"{r['peak_tau_norm']:.4g}", f"{r['peak_ratio_2nd_1st_half']:.3g}",
+                 f"{r['final_qd_norm']:.3g}", f"{r['max_task_error']:.1e}", f"{r['oscillation']:.2g}", r["status"]]
+        if has_gap:
+            cells.insert(-1, f"{r['qp_gap']:.0e}")
+        t.add_row(*cells)
+    console.print(t)
+    console.print(escape("T preview [s]; D damping (D_k/D_k+1); ‖τ‖ in Nm; pk2/pk1 = peak ‖τ‖ of the 2nd half / 1st half; "
+                  "‖q̇‖ end in rad/s; e = x_d − f(q) in m; osc. = RMS of ‖q̇‖ minus its 0.1 s moving average "
+                  f"[rad/s]; controller + plant {rows[0]['us_per_step']['total_us']:.0f} µs/step "
+                  f"({rows[0]['method'].upper()}), --json for all timings"))
+    if has_gap:
+        worst = max(r["qp_gap"] for r in rows)
+        console.print(f"closed form (3.8) vs OSQP: worst relative gap over all steps {worst:.2e}")
+    for f in figs:
+        console.print(f"figure: {f}")
