@@ -466,7 +466,7 @@ def _line_init(robot, q0, qf, T, N, scheme):
 
 def min_time_ptp(robot, q0, xf=None, qf=None, N: int = 60, qd0=0.0, qdf=0.0, tau_scale=1.0,
                  qd_scale=1.0, scheme: str = "trapezoidal", init=None,
-                 solver_options: Optional[dict] = None) -> CollocationResult:
+                 solver_options: Optional[dict] = None, smoothing: float = 0.0) -> CollocationResult:
     """Minimum-time point-to-point motion (2.31) by direct collocation.
 
         min t_f  s.t.  τ = M(q) q̈ + n(q, q̇),  q_min ≤ q ≤ q_max,  |q̇| ≤ qd_scale·q̇_max,
@@ -477,6 +477,9 @@ def min_time_ptp(robot, q0, xf=None, qf=None, N: int = 60, qd0=0.0, qdf=0.0, tau
     :func:`straight_line_guess`), a :class:`CollocationResult` (warm start, any N/scheme) or a
     joint configuration to aim the straight-line guess at instead of the IK solution.
     ``solver_options``: IPOPT options (e.g. ``{"tol": 1e-10}``).
+    ``smoothing`` (default 0, i.e. (2.31) as written): weight of a penalty Σ‖Δq̈‖²/N on the scaled
+    accelerations added to t_f/t_guess, an option against the trapezoidal q̈ ringing on the fast
+    spatial arms (it trades a little t_f for a motion that holds the bounds between knots).
 
     Raises InputError on malformed input and InfeasibleError with IPOPT's status on failure.
 
@@ -497,6 +500,8 @@ def min_time_ptp(robot, q0, xf=None, qf=None, N: int = 60, qd0=0.0, qdf=0.0, tau
         raise InputError(f"scheme must be one of {', '.join(SCHEMES)}, got {scheme!r}")
     if not isinstance(N, (int, np.integer)) or N < 2:
         raise InputError(f"N must be an integer ≥ 2 (number of collocation intervals), got {N!r}")
+    if not (np.isscalar(smoothing) and np.isfinite(smoothing) and smoothing >= 0):
+        raise InputError(f"smoothing must be a number ≥ 0 (0 = pure minimum time), got {smoothing!r}")
     for val, what in ((tau_scale, "tau_scale"), (qd_scale, "qd_scale")):
         if not (np.isscalar(val) and np.isfinite(val) and val > 0):
             raise InputError(f"{what} must be a positive number (fraction of the robot's bounds), got {val!r}")
@@ -535,7 +540,7 @@ def min_time_ptp(robot, q0, xf=None, qf=None, N: int = 60, qd0=0.0, qdf=0.0, tau
 
     sm = symbolic_model(robot)
     nlp, bounds, x0, unpack = _build_nlp(sm, robot, int(N), scheme, q0, qd0, qdf, terminal, target,
-                                         tau_b, qd_b, guess, T_ref)
+                                         tau_b, qd_b, guess, T_ref, float(smoothing))
     opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
             "ipopt.max_iter": 3000, "ipopt.tol": 1e-8}
     for k, v in (solver_options or {}).items():
@@ -561,12 +566,15 @@ def min_time_ptp(robot, q0, xf=None, qf=None, N: int = 60, qd0=0.0, qdf=0.0, tau
         target=np.array(target), q0=q0, tau_bound=tau_b, qd_bound=qd_b, tf_guess=T0,
         dynamics_kind=sm.kind, mid=parts.get("mid"), tau_scale=float(tau_scale),
         qd_scale=float(qd_scale))
+    if smoothing > 0:
+        res.notes.append(f"objective t_f/t_guess + {smoothing:g}·Σ‖Δq̈‖²/N (smoothing), not pure (2.31)")
     if status == "Solved_To_Acceptable_Level":
         res.notes.append("IPOPT stopped at its 'acceptable' tolerance, not the requested one")
     return res
 
 
-def _build_nlp(sm, robot, N, scheme, q0, qd0, qdf, terminal, target, tau_b, qd_b, guess, T_ref):
+def _build_nlp(sm, robot, N, scheme, q0, qd0, qdf, terminal, target, tau_b, qd_b, guess, T_ref,
+               smoothing=0.0):
     """Decision vector w = [T/T_ref, q, q̇/v_ref, q̈/a_ref, τ/τ_ref (, midpoints)], scaled to O(1)
     because the raw torques (tens of Nm), velocities and t_f (tenths of s) differ by orders of
     magnitude; constraints are scaled the same way."""
@@ -584,9 +592,6 @@ def _build_nlp(sm, robot, N, scheme, q0, qd0, qdf, terminal, target, tau_b, qd_b
         blocks += [ca.vec(Qm), ca.vec(Vm), ca.vec(Am), ca.vec(Um)]
     w = ca.vertcat(*blocks)
     vr, ar, ur = ca.DM(v_ref), ca.DM(a_ref), ca.DM(u_ref)
-
-    def phys(Qx, Vx, Ax, Ux):
-        return Qx, Vx * vr, Ax * ar, Ux * ur  # broadcast column-wise via repmat below
 
     def rep(d, cols):
         return ca.repmat(d, 1, cols)
@@ -614,7 +619,12 @@ def _build_nlp(sm, robot, N, scheme, q0, qd0, qdf, terminal, target, tau_b, qd_b
     else:
         g.append(qv[:, -1] - ca.DM(target))
     gg = ca.vertcat(*g)
-    nlp = {"x": w, "f": Ts, "g": gg}
+    f = Ts
+    if smoothing > 0:
+        # Σ‖Δq̈‖² in the scaled variables: damps the knot-to-knot q̈ ringing the trapezoid rule
+        # cannot see (it shows as velocity overshoot between knots on fast, velocity-bound arms)
+        f = f + smoothing / N * ca.sumsqr(A[:, 1:] - A[:, :-1])
+    nlp = {"x": w, "f": f, "g": gg}
 
     inf = np.inf
     # bounds, in the scaled variables

@@ -69,8 +69,8 @@ def _row(robot, name, q0, cfg, thesis, params, xf=None, qf=None, notes=None):
 
     res = C.min_time_ptp(robot, q0, xf=xf, qf=qf, N=cfg["N"], scheme=cfg["scheme"])
     gap = C.topp_gap(robot, res, grid=cfg["grid"])
-    row = {"task": name, "collocation": res.tf, "thesis_collocation": thesis["collocation"],
-           "topp_on_collocation_path": gap["tf_topp"],
+    row = {"task": name, "colloc": res.tf, "thesis_colloc": thesis["collocation"],
+           "topp_on_path": gap["tf_topp"],
            "q_final": np.round(res.q[-1], 4).tolist()}
     path = C.cartesian_path_of(robot, res)
     for m in METHODS:
@@ -117,8 +117,8 @@ def table_2_3(full: bool = True, out: Optional[Path] = None) -> dict:
     rows.append(row)
     results["2.35"] = res
 
-    gaps = [(r["topp_on_collocation_path"] - r["collocation"]) / r["collocation"] for r in rows]
-    ratios = [r["collocation"] / r["thesis_collocation"] for r in rows[:3]]
+    gaps = [(r["topp_on_path"] - r["colloc"]) / r["colloc"] for r in rows]
+    ratios = [r["colloc"] / r["thesis_colloc"] for r in rows[:3]]
     notes += [
         f"direct collocation: {cfg['scheme']}, N = {cfg['N']} intervals, IPOPT (CasADi); bounds "
         f"±20 Nm, ±10 rad/s, q̇(0) = q̇(t_f) = 0; initial guess: straight joint line to the IK "
@@ -137,6 +137,11 @@ def table_2_3(full: bool = True, out: Optional[Path] = None) -> dict:
         f"(labkit.plan, Δs = {cfg['ds']:g}, TOPP grid {cfg['grid']}, velocity bounds on), with "
         "Table 2.3's parameters: D = d·I, PGV δ as written in (2.12); `pgv_per_step` is the other "
         "reading (δ per Δs sample, δ/Δs in (2.12), as labkit.plan reads Table 2.1)",
+        "columns: colloc = direct-collocation t_f [s], topp_on_path = TOPP on its joint path, "
+        "acc/wpv/pgv = two-step t_f on its Cartesian path, thesis_* = Table 2.3 (Sec. 2.4 text for "
+        "the (2.35) row)",
+        "between knots the trapezoidal q̇ interpolant overshoots the velocity bound by a few % "
+        "(q̈ ringing); min_time_ptp(..., smoothing=1e-4) removes it for +0.4 % t_f on Task 1",
         "(2.35) row: the thesis' 0.4544 s example (Fig. 2.12) prints neither its q0 ('chosen "
         "randomly') nor q_f, so it cannot be reproduced; labkit's example uses Task 3's q0 and "
         "x_f with q_f = the IK solution nearest q0, Task 3's two-step parameters, and shows the "
@@ -144,7 +149,7 @@ def table_2_3(full: bool = True, out: Optional[Path] = None) -> dict:
         "longer and a two-step method may beat it",
     ]
     figures = _figures(robot, results, Path(out)) if out is not None else []
-    columns = ["task", "collocation", "thesis_collocation", "topp_on_collocation_path",
+    columns = ["task", "colloc", "thesis_colloc", "topp_on_path",
                "acc", "thesis_acc", "wpv", "thesis_wpv", "pgv", "thesis_pgv", "pgv_per_step"]
     return {"scenario": "table-2.3", "rows": rows, "columns": columns, "notes": notes,
             "figures": [str(f) for f in figures]}

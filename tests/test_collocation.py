@@ -139,6 +139,21 @@ def test_scaled_bounds_are_respected(arm):
     assert res.tf > fast.tf
 
 
+def test_smoothing_option_removes_velocity_overshoot_between_knots(arm):
+    """Pure (2.31) with the trapezoid rule lets q̈ ring from knot to knot, and the quadratic q̇
+    interpolant overshoots the bound between knots (measured 6 % at N = 40); the optional penalty
+    removes it at a small cost in t_f."""
+    pure = C.min_time_ptp(arm, TASK1[0], xf=TASK1[1], N=40)
+    smooth = C.min_time_ptp(arm, TASK1[0], xf=TASK1[1], N=40, smoothing=1e-4, init=pure)
+    c_pure = C.check_solution(arm, pure, integrate=False)
+    c_smooth = C.check_solution(arm, smooth, integrate=False)
+    assert c_smooth["qd_excess"] < 0.01 < c_pure["qd_excess"]
+    assert pure.tf <= smooth.tf <= pure.tf * 1.01
+    assert smooth.notes and "smoothing" in smooth.notes[0]
+    with pytest.raises(InputError, match="smoothing"):
+        C.min_time_ptp(arm, TASK1[0], xf=TASK1[1], smoothing=-1)
+
+
 def test_sample_reproduces_knots(hs1, tr1):
     for res in (hs1, tr1):
         q, qd, u = res.sample(res.t)
@@ -218,15 +233,15 @@ def test_table_2_3_quick(table23):
         assert set(r["columns"]) - {"pgv_per_step"} <= set(row)
         # the global optimum is not slower than TOPP on its own path, nor than any two-step
         # motion from the same q0 to a configuration on x_f (those are feasible for (2.31) too)
-        assert row["collocation"] <= row["topp_on_collocation_path"] * (1 + 2e-3)
+        assert row["colloc"] <= row["topp_on_path"] * (1 + 2e-3)
         if row["task"].startswith("Task"):
             for m in ("acc", "wpv", "pgv"):
                 if row[m] is not None:
-                    assert row["collocation"] <= row[m] * (1 + 2e-3)
-        assert abs(row["collocation"] - row["thesis_collocation"]) / row["thesis_collocation"] < 0.1
+                    assert row["colloc"] <= row[m] * (1 + 2e-3)
+        assert abs(row["colloc"] - row["thesis_colloc"]) / row["thesis_colloc"] < 0.1
     # (2.35) fixes q_f: it cannot beat (2.34) with the same q0 and x_f
     t3, fixed = r["rows"][2], r["rows"][3]
-    assert fixed["collocation"] >= t3["collocation"] * (1 - 1e-3)
+    assert fixed["colloc"] >= t3["colloc"] * (1 - 1e-3)
 
 
 def test_table_2_3_figures(arm, hs1, tmp_path):
