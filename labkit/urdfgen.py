@@ -51,8 +51,13 @@ def _rx(a):
     return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
 
 
+def _num(x) -> str:
+    # full precision: 10 digits of pi/2 alone put the flange 3e-10 m off the DH product
+    return repr(float(x))
+
+
 def _fmt(v):
-    return " ".join(f"{x:.10g}" for x in v)
+    return " ".join(_num(x) for x in v)
 
 
 def clip_inertia(I6, floor=1e-6):
@@ -114,7 +119,7 @@ def build_urdf(arm: Arm) -> str:
         out.append(f'    <parent link="{prev}"/><child link="{name}"/>')
         out.append(f'    <origin xyz="{_fmt(prev_origin[0])}" rpy="{_fmt(prev_origin[1])}"/>')
         out.append('    <axis xyz="0 0 1"/>')
-        out.append(f'    <limit lower="{arm.q_min[i-1]:.10g}" upper="{arm.q_max[i-1]:.10g}" effort="{arm.tau_max[i-1]:.10g}" velocity="{arm.qd_max[i-1]:.10g}"/>')
+        out.append(f'    <limit lower="{_num(arm.q_min[i-1])}" upper="{_num(arm.q_max[i-1])}" effort="{_num(arm.tau_max[i-1])}" velocity="{_num(arm.qd_max[i-1])}"/>')
         out.append('    <dynamics damping="0" friction="0"/>')
         out.append("  </joint>")
         # link i (body frame B_i)
@@ -131,8 +136,8 @@ def build_urdf(arm: Arm) -> str:
             out.append(f"    <!-- inertia as published: {_fmt(L.inertia)} (Ixx Iyy Izz Ixy Ixz Iyz) is not physically valid (not positive definite or breaks the triangle inequality); changed by clip_inertia() so PyBullet accepts it -->")
         out.append("    <inertial>")
         out.append(f'      <origin xyz="{_fmt(com_b)}" rpy="{_fmt(rpy_i)}"/>')
-        out.append(f'      <mass value="{L.mass:.10g}"/>')
-        out.append('      <inertia ixx="%.10g" iyy="%.10g" izz="%.10g" ixy="%.10g" ixz="%.10g" iyz="%.10g"/>' % I6)
+        out.append(f'      <mass value="{_num(L.mass)}"/>')
+        out.append('      <inertia ixx="%s" iyy="%s" izz="%s" ixy="%s" ixz="%s" iyz="%s"/>' % tuple(_num(v) for v in I6))
         out.append("    </inertial>")
         # visuals: a sphere at the joint, cylinders along d (z) and a (x) of the fixed DH part
         r = arm.radius * (1.0 - 0.06 * (i - 1))

@@ -18,122 +18,122 @@
   </link>
   <joint name="joint1" type="revolute">
     <parent link="base_link"/><child link="link1"/>
-    <origin xyz="0 0 0" rpy="0 0 0"/>
+    <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.97" upper="2.97" effort="176" velocity="1.92"/>
+    <limit lower="-2.97" upper="2.97" effort="176.0" velocity="1.92"/>
     <dynamics damping="0" friction="0"/>
   </joint>
   <link name="link1">
     <!-- inertia as published: 0.01 0.0018932828 0.01 0.01 0.01 0.01 (Ixx Iyy Izz Ixy Ixz Iyz) is not physically valid (not positive definite or breaks the triangle inequality); changed by clip_inertia() so PyBullet accepts it -->
     <inertial>
-      <origin xyz="-0.0216387515 0.0376881829 0.01" rpy="1.570796327 0 0"/>
-      <mass value="4.194815216"/>
-      <inertia ixx="0.01920652944" iyy="0.01706574976" izz="0.01920652944" ixy="0.004129465806" ixz="0.005336327278" iyz="0.004129465806"/>
+      <origin xyz="-0.0216387515 0.0376881829 0.009999999999999998" rpy="1.5707963267948966 0.0 0.0"/>
+      <mass value="4.1948152162"/>
+      <inertia ixx="0.019206529438023243" iyy="0.01706574976268544" izz="0.019206529438023243" ixy="0.004129465806025875" ixz="0.005336327278340265" iyz="0.004129465806025868"/>
     </inertial>
     <visual><origin xyz="0 0 0"/><geometry><sphere radius="0.075"/></geometry><material name="joint"/></visual>
   </link>
   <joint name="joint2" type="revolute">
     <parent link="link1"/><child link="link2"/>
-    <origin xyz="0 0 0" rpy="1.570796327 0 0"/>
+    <origin xyz="0.0 0.0 0.0" rpy="1.5707963267948966 0.0 0.0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.09" upper="2.09" effort="176" velocity="1.92"/>
+    <limit lower="-2.09" upper="2.09" effort="176.0" velocity="1.92"/>
     <dynamics damping="0" friction="0"/>
   </joint>
   <link name="link2">
     <!-- inertia as published: 0.0474108647 0.05 0.001601901 -6.21e-06 0.0001166457 -0.0009141575 (Ixx Iyy Izz Ixy Ixz Iyz) is not physically valid (not positive definite or breaks the triangle inequality); changed by clip_inertia() so PyBullet accepts it -->
     <inertial>
-      <origin xyz="0.0003284751 0.0823647642 0.0041132249" rpy="-1.570796327 0 0"/>
-      <mass value="4.299684774"/>
-      <inertia ixx="0.04792276438" iyy="0.05000018792" izz="0.00211362343" ixy="-4.558211627e-06" ixz="0.0001166144988" iyz="-0.0009044915089"/>
+      <origin xyz="0.0003284751 0.0823647642 0.0041132249000000055" rpy="-1.5707963267948966 0.0 0.0"/>
+      <mass value="4.2996847737"/>
+      <inertia ixx="0.04792276438260645" iyy="0.05000018791591808" izz="0.002113623430411874" ixy="-4.5582116272153045e-06" ixz="0.00011661449883099208" iyz="-0.0009044915089207855"/>
     </inertial>
     <visual><origin xyz="0 0 0"/><geometry><sphere radius="0.0705"/></geometry><material name="joint"/></visual>
   </link>
   <joint name="joint3" type="revolute">
     <parent link="link2"/><child link="link3"/>
-    <origin xyz="0 0 0" rpy="-1.570796327 0 0"/>
+    <origin xyz="0.0 0.0 0.0" rpy="-1.5707963267948966 0.0 0.0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.97" upper="2.97" effort="100" velocity="2.23"/>
+    <limit lower="-2.97" upper="2.97" effort="100.0" velocity="2.23"/>
     <dynamics damping="0" friction="0"/>
   </joint>
   <link name="link3">
     <!-- inertia as published: 0.0469510749 0.0008344566 0.05 -0.000271431 4.09e-08 -0.000577228 (Ixx Iyy Izz Ixy Ixz Iyz) is not physically valid (not positive definite or breaks the triangle inequality); changed by clip_inertia() so PyBullet accepts it -->
     <inertial>
-      <origin xyz="0.0002593328 -0.000100257 0.2862568155" rpy="-1.570796327 0 0"/>
+      <origin xyz="0.0002593328 -0.00010025699999999303 0.28625681550000004" rpy="-1.5707963267948966 0.0 0.0"/>
       <mass value="3.658530333"/>
-      <inertia ixx="0.04806608733" iyy="0.001949316489" izz="0.05000015503" ixy="-0.0002714171647" ixz="-1.137104052e-06" iyz="-0.0005641343055"/>
+      <inertia ixx="0.04806608732551871" iyy="0.0019493164885647026" izz="0.050000155026406035" ixy="-0.0002714171646808398" ixz="-1.1371040518340764e-06" iyz="-0.0005641343055158605"/>
     </inertial>
     <visual><origin xyz="0 0 0"/><geometry><sphere radius="0.066"/></geometry><material name="joint"/></visual>
-    <visual><origin xyz="0 0 0.2" rpy="0 0 0"/><geometry><cylinder radius="0.0528" length="0.4"/></geometry><material name="c1"/></visual>
+    <visual><origin xyz="0.0 0.0 0.2" rpy="0.0 0.0 0.0"/><geometry><cylinder radius="0.0528" length="0.4"/></geometry><material name="c1"/></visual>
   </link>
   <joint name="joint4" type="revolute">
     <parent link="link3"/><child link="link4"/>
-    <origin xyz="0 0 0.4" rpy="-1.570796327 0 0"/>
+    <origin xyz="0.0 0.0 0.4" rpy="-1.5707963267948966 0.0 0.0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.09" upper="2.09" effort="100" velocity="2.23"/>
+    <limit lower="-2.09" upper="2.09" effort="100.0" velocity="2.23"/>
     <dynamics damping="0" friction="0"/>
   </joint>
   <link name="link4">
     <inertial>
-      <origin xyz="-0.0014648843 -0.148580959 -4.61e-05" rpy="1.570796327 0 0"/>
-      <mass value="2.384667355"/>
+      <origin xyz="-0.0014648843 -0.148580959 -4.60999999999909e-05" rpy="1.5707963267948966 0.0 0.0"/>
+      <mass value="2.3846673548"/>
       <inertia ixx="0.0124233226" iyy="0.0072708907" izz="0.0099884782" ixy="2.25e-07" ixz="-0.0005187982" iyz="-0.0005484476"/>
     </inertial>
     <visual><origin xyz="0 0 0"/><geometry><sphere radius="0.0615"/></geometry><material name="joint"/></visual>
   </link>
   <joint name="joint5" type="revolute">
     <parent link="link4"/><child link="link5"/>
-    <origin xyz="0 0 0" rpy="1.570796327 0 0"/>
+    <origin xyz="0.0 0.0 0.0" rpy="1.5707963267948966 0.0 0.0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.97" upper="2.97" effort="100" velocity="3.56"/>
+    <limit lower="-2.97" upper="2.97" effort="100.0" velocity="3.56"/>
     <dynamics damping="0" friction="0"/>
   </joint>
   <link name="link5">
     <!-- inertia as published: 0.006322648 0.0012020203 0.0070806218 -0.0002163196 6.52e-06 -0.005 (Ixx Iyy Izz Ixy Ixz Iyz) is not physically valid (not positive definite or breaks the triangle inequality); changed by clip_inertia() so PyBullet accepts it -->
     <inertial>
-      <origin xyz="-0.0003791484 0.0101255137 0.3346473869" rpy="1.570796327 0 0"/>
-      <mass value="1.703556718"/>
-      <inertia ixx="0.008132985301" iyy="0.003819450841" izz="0.007939184436" ixy="-0.0001548561134" ixz="-2.346043198e-05" iyz="-0.003502973175"/>
+      <origin xyz="-0.0003791484 0.010125513699999996 0.3346473869" rpy="1.5707963267948966 0.0 0.0"/>
+      <mass value="1.7035567183"/>
+      <inertia ixx="0.008132985300818718" iyy="0.003819450840743272" izz="0.007939184435747718" ixy="-0.0001548561134392161" ixz="-2.3460431979312305e-05" iyz="-0.0035029731751507593"/>
     </inertial>
     <visual><origin xyz="0 0 0"/><geometry><sphere radius="0.057"/></geometry><material name="joint"/></visual>
-    <visual><origin xyz="0 0 0.195" rpy="0 0 0"/><geometry><cylinder radius="0.0456" length="0.39"/></geometry><material name="c1"/></visual>
+    <visual><origin xyz="0.0 0.0 0.195" rpy="0.0 0.0 0.0"/><geometry><cylinder radius="0.0456" length="0.39"/></geometry><material name="c1"/></visual>
   </link>
   <joint name="joint6" type="revolute">
     <parent link="link5"/><child link="link6"/>
-    <origin xyz="0 0 0.39" rpy="1.570796327 0 0"/>
+    <origin xyz="0.0 0.0 0.39" rpy="1.5707963267948966 0.0 0.0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.09" upper="2.09" effort="38" velocity="3.21"/>
+    <limit lower="-2.09" upper="2.09" effort="38.0" velocity="3.21"/>
     <dynamics damping="0" friction="0"/>
   </joint>
   <link name="link6">
-    <!-- inertia as published: 0.0005278646 0 0.0034899625 4.83e-05 -3.75e-05 -0.0010605344 (Ixx Iyy Izz Ixy Ixz Iyz) is not physically valid (not positive definite or breaks the triangle inequality); changed by clip_inertia() so PyBullet accepts it -->
+    <!-- inertia as published: 0.0005278646 0.0 0.0034899625 4.83e-05 -3.75e-05 -0.0010605344 (Ixx Iyy Izz Ixy Ixz Iyz) is not physically valid (not positive definite or breaks the triangle inequality); changed by clip_inertia() so PyBullet accepts it -->
     <inertial>
-      <origin xyz="0.0020739022 -0.044799983 -0.0586184696" rpy="-1.570796327 0 0"/>
+      <origin xyz="0.0020739022 -0.044799982999999995 -0.0586184696" rpy="-1.5707963267948966 0.0 0.0"/>
       <mass value="0.4000713156"/>
-      <inertia ixx="0.002158063331" iyy="0.001788723264" izz="0.003630622434" ixy="2.897992746e-05" ixz="-1.739232101e-05" iyz="-0.0005596480572"/>
+      <inertia ixx="0.0021580633314348314" iyy="0.0017887232644086377" izz="0.003630622434216422" ixy="2.897992746201611e-05" ixz="-1.7392321007645747e-05" iyz="-0.0005596480571746659"/>
     </inertial>
     <visual><origin xyz="0 0 0"/><geometry><sphere radius="0.0525"/></geometry><material name="joint"/></visual>
   </link>
   <joint name="joint7" type="revolute">
     <parent link="link6"/><child link="link7"/>
-    <origin xyz="0 0 0" rpy="-1.570796327 0 0"/>
+    <origin xyz="0.0 0.0 0.0" rpy="-1.5707963267948966 0.0 0.0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.97" upper="2.97" effort="38" velocity="3.21"/>
+    <limit lower="-2.97" upper="2.97" effort="38.0" velocity="3.21"/>
     <dynamics damping="0" friction="0"/>
   </joint>
   <link name="link7">
     <!-- link-7 inertial given in the wrist-centre frame (d7 = 0, alpha7 = 0), as in the DIAG code using this set; the flange (d7 = 0.078, alpha7 = pi/2 as in Table B.2) is the fixed flange joint -->
-    <!-- inertia as published: 0 3.23e-05 0.0001187527 -5.77e-07 0 0 (Ixx Iyy Izz Ixy Ixz Iyz) is not physically valid (not positive definite or breaks the triangle inequality); changed by clip_inertia() so PyBullet accepts it -->
+    <!-- inertia as published: 0.0 3.23e-05 0.0001187527 -5.77e-07 0.0 0.0 (Ixx Iyy Izz Ixy Ixz Iyz) is not physically valid (not positive definite or breaks the triangle inequality); changed by clip_inertia() so PyBullet accepts it -->
     <inertial>
-      <origin xyz="-0.0004601303 0.0014789221 0.0715608282" rpy="0 0 0"/>
+      <origin xyz="-0.0004601303 0.0014789221 0.0715608282" rpy="0.0 0.0 0.0"/>
       <mass value="0.6501439811"/>
-      <inertia ixx="4.473117996e-05" iyy="7.602152004e-05" izz="0.0001187527" ixy="-5.589636602e-07" ixz="0" iyz="0"/>
+      <inertia ixx="4.4731179961717114e-05" iyy="7.60215200382829e-05" izz="0.0001187527" ixy="-5.589636601912836e-07" ixz="0.0" iyz="0.0"/>
     </inertial>
     <visual><origin xyz="0 0 0"/><geometry><sphere radius="0.048"/></geometry><material name="joint"/></visual>
-    <visual><origin xyz="0 0 0.039" rpy="0 0 0"/><geometry><cylinder radius="0.0384" length="0.078"/></geometry><material name="c1"/></visual>
+    <visual><origin xyz="0.0 0.0 0.039" rpy="0.0 0.0 0.0"/><geometry><cylinder radius="0.0384" length="0.078"/></geometry><material name="c1"/></visual>
   </link>
   <joint name="flange_joint" type="fixed">
     <parent link="link7"/><child link="flange"/>
-    <origin xyz="0 0 0.078" rpy="1.570796327 0 0"/>
+    <origin xyz="0.0 0.0 0.078" rpy="1.5707963267948966 0.0 0.0"/>
   </joint>
   <link name="flange">
     <inertial><origin xyz="0 0 0"/><mass value="0"/><inertia ixx="0" iyy="0" izz="0" ixy="0" ixz="0" iyz="0"/></inertial>

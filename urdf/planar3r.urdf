@@ -13,55 +13,55 @@
   </link>
   <joint name="joint1" type="revolute">
     <parent link="base_link"/><child link="link1"/>
-    <origin xyz="0 0 0" rpy="0 0 0"/>
+    <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-1000" upper="1000" effort="20" velocity="10"/>
+    <limit lower="-1000.0" upper="1000.0" effort="20.0" velocity="10.0"/>
     <dynamics damping="0" friction="0"/>
   </joint>
   <link name="link1">
     <inertial>
-      <origin xyz="0.25 0 0" rpy="0 0 0"/>
-      <mass value="1"/>
-      <inertia ixx="0.0002" iyy="0.02083333333" izz="0.02083333333" ixy="0" ixz="0" iyz="0"/>
+      <origin xyz="0.25 0.0 0.0" rpy="0.0 0.0 0.0"/>
+      <mass value="1.0"/>
+      <inertia ixx="0.0002" iyy="0.020833333333333332" izz="0.020833333333333332" ixy="0.0" ixz="0.0" iyz="0.0"/>
     </inertial>
     <visual><origin xyz="0 0 0"/><geometry><sphere radius="0.0375"/></geometry><material name="joint"/></visual>
-    <visual><origin xyz="0.25 0 0" rpy="0 1.570796327 0"/><geometry><cylinder radius="0.03" length="0.5"/></geometry><material name="c1"/></visual>
+    <visual><origin xyz="0.25 0.0 0.0" rpy="0.0 1.5707963267948966 0.0"/><geometry><cylinder radius="0.03" length="0.5"/></geometry><material name="c1"/></visual>
   </link>
   <joint name="joint2" type="revolute">
     <parent link="link1"/><child link="link2"/>
-    <origin xyz="0.5 0 0" rpy="0 0 0"/>
+    <origin xyz="0.5 0.0 0.0" rpy="0.0 0.0 0.0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-1000" upper="1000" effort="20" velocity="10"/>
+    <limit lower="-1000.0" upper="1000.0" effort="20.0" velocity="10.0"/>
     <dynamics damping="0" friction="0"/>
   </joint>
   <link name="link2">
     <inertial>
-      <origin xyz="0.25 0 0" rpy="0 0 0"/>
-      <mass value="1"/>
-      <inertia ixx="0.0002" iyy="0.02083333333" izz="0.02083333333" ixy="0" ixz="0" iyz="0"/>
+      <origin xyz="0.25 0.0 0.0" rpy="0.0 0.0 0.0"/>
+      <mass value="1.0"/>
+      <inertia ixx="0.0002" iyy="0.020833333333333332" izz="0.020833333333333332" ixy="0.0" ixz="0.0" iyz="0.0"/>
     </inertial>
     <visual><origin xyz="0 0 0"/><geometry><sphere radius="0.03525"/></geometry><material name="joint"/></visual>
-    <visual><origin xyz="0.25 0 0" rpy="0 1.570796327 0"/><geometry><cylinder radius="0.0282" length="0.5"/></geometry><material name="c0"/></visual>
+    <visual><origin xyz="0.25 0.0 0.0" rpy="0.0 1.5707963267948966 0.0"/><geometry><cylinder radius="0.0282" length="0.5"/></geometry><material name="c0"/></visual>
   </link>
   <joint name="joint3" type="revolute">
     <parent link="link2"/><child link="link3"/>
-    <origin xyz="0.5 0 0" rpy="0 0 0"/>
+    <origin xyz="0.5 0.0 0.0" rpy="0.0 0.0 0.0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-1000" upper="1000" effort="20" velocity="10"/>
+    <limit lower="-1000.0" upper="1000.0" effort="20.0" velocity="10.0"/>
     <dynamics damping="0" friction="0"/>
   </joint>
   <link name="link3">
     <inertial>
-      <origin xyz="0.25 0 0" rpy="0 0 0"/>
-      <mass value="1"/>
-      <inertia ixx="0.0002" iyy="0.02083333333" izz="0.02083333333" ixy="0" ixz="0" iyz="0"/>
+      <origin xyz="0.25 0.0 0.0" rpy="0.0 0.0 0.0"/>
+      <mass value="1.0"/>
+      <inertia ixx="0.0002" iyy="0.020833333333333332" izz="0.020833333333333332" ixy="0.0" ixz="0.0" iyz="0.0"/>
     </inertial>
     <visual><origin xyz="0 0 0"/><geometry><sphere radius="0.033"/></geometry><material name="joint"/></visual>
-    <visual><origin xyz="0.25 0 0" rpy="0 1.570796327 0"/><geometry><cylinder radius="0.0264" length="0.5"/></geometry><material name="c1"/></visual>
+    <visual><origin xyz="0.25 0.0 0.0" rpy="0.0 1.5707963267948966 0.0"/><geometry><cylinder radius="0.0264" length="0.5"/></geometry><material name="c1"/></visual>
   </link>
   <joint name="flange_joint" type="fixed">
     <parent link="link3"/><child link="flange"/>
-    <origin xyz="0.5 0 0" rpy="0 0 0"/>
+    <origin xyz="0.5 0.0 0.0" rpy="0.0 0.0 0.0"/>
   </joint>
   <link name="flange">
     <inertial><origin xyz="0 0 0"/><mass value="0"/><inertia ixx="0" iyy="0" izz="0" ixy="0" ixz="0" iyz="0"/></inertial>

@@ -15,104 +15,104 @@
   </link>
   <joint name="joint1" type="revolute">
     <parent link="base_link"/><child link="link1"/>
-    <origin xyz="0 0 0" rpy="0 0 0"/>
+    <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-6.283185307" upper="6.283185307" effort="330" velocity="2.1"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="330.0" velocity="2.1"/>
     <dynamics damping="0" friction="0"/>
   </joint>
   <link name="link1">
     <inertial>
-      <origin xyz="-0.021 0.027 0.128" rpy="-1.570796327 0 0"/>
+      <origin xyz="-0.021 0.027 0.128" rpy="-1.5707963267948966 0.0 0.0"/>
       <mass value="7.1"/>
       <inertia ixx="0.03408" iyy="0.03529" izz="0.02156" ixy="2e-05" ixz="0.00425" iyz="-8e-05"/>
     </inertial>
     <visual><origin xyz="0 0 0"/><geometry><sphere radius="0.075"/></geometry><material name="joint"/></visual>
-    <visual><origin xyz="0 0 0.064" rpy="0 0 0"/><geometry><cylinder radius="0.06" length="0.128"/></geometry><material name="c1"/></visual>
+    <visual><origin xyz="0.0 0.0 0.064" rpy="0.0 0.0 0.0"/><geometry><cylinder radius="0.06" length="0.128"/></geometry><material name="c1"/></visual>
   </link>
   <joint name="joint2" type="revolute">
     <parent link="link1"/><child link="link2"/>
-    <origin xyz="0 0 0.128" rpy="-1.570796327 0 0"/>
+    <origin xyz="0.0 0.0 0.128" rpy="-1.5707963267948966 0.0 0.0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-6.283185307" upper="6.283185307" effort="330" velocity="2.1"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="330.0" velocity="2.1"/>
     <dynamics damping="0" friction="0"/>
   </joint>
   <link name="link2">
     <inertial>
-      <origin xyz="0.2327 0 0.158" rpy="0 0 0"/>
+      <origin xyz="0.23270000000000002 0.0 0.158" rpy="0.0 0.0 0.0"/>
       <mass value="12.7"/>
       <inertia ixx="0.02814" iyy="0.77068" izz="0.76943" ixy="5e-05" ixz="0.01561" iyz="-2e-05"/>
     </inertial>
     <visual><origin xyz="0 0 0"/><geometry><sphere radius="0.0705"/></geometry><material name="joint"/></visual>
-    <visual><origin xyz="0.30635 0 0" rpy="0 1.570796327 0"/><geometry><cylinder radius="0.0564" length="0.6127"/></geometry><material name="c0"/></visual>
+    <visual><origin xyz="0.30635 0.0 0.0" rpy="0.0 1.5707963267948966 0.0"/><geometry><cylinder radius="0.0564" length="0.6127"/></geometry><material name="c0"/></visual>
   </link>
   <joint name="joint3" type="revolute">
     <parent link="link2"/><child link="link3"/>
-    <origin xyz="0.6127 0 0" rpy="0 0 0"/>
+    <origin xyz="0.6127 0.0 0.0" rpy="0.0 0.0 0.0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-6.283185307" upper="6.283185307" effort="150" velocity="3.14"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="150.0" velocity="3.14"/>
     <dynamics damping="0" friction="0"/>
   </joint>
   <link name="link3">
     <inertial>
-      <origin xyz="0.3316 0 0.068" rpy="0 0 0"/>
+      <origin xyz="0.3316 0.0 0.068" rpy="0.0 0.0 0.0"/>
       <mass value="4.27"/>
-      <inertia ixx="0.01014" iyy="0.30928" izz="0.30646" ixy="8e-05" ixz="-0.00916" iyz="0"/>
+      <inertia ixx="0.01014" iyy="0.30928" izz="0.30646" ixy="8e-05" ixz="-0.00916" iyz="0.0"/>
     </inertial>
     <visual><origin xyz="0 0 0"/><geometry><sphere radius="0.066"/></geometry><material name="joint"/></visual>
-    <visual><origin xyz="0.2858 0 0" rpy="0 1.570796327 0"/><geometry><cylinder radius="0.0528" length="0.5716"/></geometry><material name="c1"/></visual>
+    <visual><origin xyz="0.2858 0.0 0.0" rpy="0.0 1.5707963267948966 0.0"/><geometry><cylinder radius="0.0528" length="0.5716"/></geometry><material name="c1"/></visual>
   </link>
   <joint name="joint4" type="revolute">
     <parent link="link3"/><child link="link4"/>
-    <origin xyz="0.5716 0 0" rpy="0 0 0"/>
+    <origin xyz="0.5716 0.0 0.0" rpy="0.0 0.0 0.0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-6.283185307" upper="6.283185307" effort="56" velocity="3.14"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="56.0" velocity="3.14"/>
     <dynamics damping="0" friction="0"/>
   </joint>
   <link name="link4">
     <inertial>
-      <origin xyz="0 0.018 0.1709" rpy="-1.570796327 0 0"/>
-      <mass value="2"/>
-      <inertia ixx="0.00296" iyy="0.00222" izz="0.00258" ixy="-1e-05" ixz="0" iyz="0.00024"/>
+      <origin xyz="0.0 0.018 0.1709" rpy="-1.5707963267948966 0.0 0.0"/>
+      <mass value="2.0"/>
+      <inertia ixx="0.00296" iyy="0.00222" izz="0.00258" ixy="-1e-05" ixz="0.0" iyz="0.00024"/>
     </inertial>
     <visual><origin xyz="0 0 0"/><geometry><sphere radius="0.0615"/></geometry><material name="joint"/></visual>
-    <visual><origin xyz="0 0 0.08195" rpy="0 0 0"/><geometry><cylinder radius="0.0492" length="0.1639"/></geometry><material name="c0"/></visual>
+    <visual><origin xyz="0.0 0.0 0.08195" rpy="0.0 0.0 0.0"/><geometry><cylinder radius="0.0492" length="0.1639"/></geometry><material name="c0"/></visual>
   </link>
   <joint name="joint5" type="revolute">
     <parent link="link4"/><child link="link5"/>
-    <origin xyz="0 0 0.1639" rpy="-1.570796327 0 0"/>
+    <origin xyz="0.0 0.0 0.1639" rpy="-1.5707963267948966 0.0 0.0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-6.283185307" upper="6.283185307" effort="56" velocity="3.14"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="56.0" velocity="3.14"/>
     <dynamics damping="0" friction="0"/>
   </joint>
   <link name="link5">
     <inertial>
-      <origin xyz="0 -0.018 0.1087" rpy="1.570796327 0 0"/>
-      <mass value="2"/>
-      <inertia ixx="0.00296" iyy="0.00222" izz="0.00258" ixy="-1e-05" ixz="0" iyz="0.00024"/>
+      <origin xyz="0.0 -0.018 0.10869999999999999" rpy="1.5707963267948966 0.0 0.0"/>
+      <mass value="2.0"/>
+      <inertia ixx="0.00296" iyy="0.00222" izz="0.00258" ixy="-1e-05" ixz="0.0" iyz="0.00024"/>
     </inertial>
     <visual><origin xyz="0 0 0"/><geometry><sphere radius="0.057"/></geometry><material name="joint"/></visual>
-    <visual><origin xyz="0 0 0.05785" rpy="0 0 0"/><geometry><cylinder radius="0.0456" length="0.1157"/></geometry><material name="c1"/></visual>
+    <visual><origin xyz="0.0 0.0 0.05785" rpy="0.0 0.0 0.0"/><geometry><cylinder radius="0.0456" length="0.1157"/></geometry><material name="c1"/></visual>
   </link>
   <joint name="joint6" type="revolute">
     <parent link="link5"/><child link="link6"/>
-    <origin xyz="0 0 0.1157" rpy="1.570796327 0 0"/>
+    <origin xyz="0.0 0.0 0.1157" rpy="1.5707963267948966 0.0 0.0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-6.283185307" upper="6.283185307" effort="56" velocity="3.14"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="56.0" velocity="3.14"/>
     <dynamics damping="0" friction="0"/>
   </joint>
   <link name="link6">
     <!-- d6 = 0.0922 m: the thesis' Table A.2 prints 0.922, a typo (UR manual: 0.0922) -->
     <inertial>
-      <origin xyz="0 0 0.0662" rpy="0 0 0"/>
+      <origin xyz="0.0 0.0 0.06620000000000001" rpy="0.0 0.0 0.0"/>
       <mass value="0.365"/>
-      <inertia ixx="0.0004" iyy="0.00041" izz="0.00034" ixy="0" ixz="0" iyz="0"/>
+      <inertia ixx="0.0004" iyy="0.00041" izz="0.00034" ixy="0.0" ixz="0.0" iyz="0.0"/>
     </inertial>
     <visual><origin xyz="0 0 0"/><geometry><sphere radius="0.0525"/></geometry><material name="joint"/></visual>
-    <visual><origin xyz="0 0 0.0461" rpy="0 0 0"/><geometry><cylinder radius="0.042" length="0.0922"/></geometry><material name="c0"/></visual>
+    <visual><origin xyz="0.0 0.0 0.0461" rpy="0.0 0.0 0.0"/><geometry><cylinder radius="0.042" length="0.0922"/></geometry><material name="c0"/></visual>
   </link>
   <joint name="flange_joint" type="fixed">
     <parent link="link6"/><child link="flange"/>
-    <origin xyz="0 0 0.0922" rpy="0 0 0"/>
+    <origin xyz="0.0 0.0 0.0922" rpy="0.0 0.0 0.0"/>
   </joint>
   <link name="flange">
     <inertial><origin xyz="0 0 0"/><mass value="0"/><inertia ixx="0" iyy="0" izz="0" ixy="0" ixz="0" iyz="0"/></inertial>
