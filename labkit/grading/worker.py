@@ -66,6 +66,22 @@ def _recv(stream):
     return pickle.loads(data)
 
 
+def _watch_parent() -> None:
+    """Exit when the parent is gone (killed grader): a hung student loop must not outlive it."""
+    import threading
+    import time
+
+    parent = os.getppid()
+
+    def watch():
+        while True:
+            time.sleep(1.0)
+            if os.getppid() != parent:
+                os._exit(0)
+
+    threading.Thread(target=watch, daemon=True).start()
+
+
 def serve(impl_name: str) -> None:
     """Child main loop on stdin/stdout (length-prefixed pickles): answer ("calls", [...]) batches
     until stdin closes or ("stop",) arrives."""
@@ -74,7 +90,12 @@ def serve(impl_name: str) -> None:
     proto_out = os.fdopen(os.dup(1), "wb")
     os.dup2(2, 1)
     sys.stdout = sys.stderr
-    proto_in = sys.stdin.buffer
+    # likewise a student's input() must not eat the parent's requests: fd 0 becomes /dev/null
+    proto_in = os.fdopen(os.dup(0), "rb")
+    devnull = os.open(os.devnull, os.O_RDONLY)
+    os.dup2(devnull, 0)
+    os.close(devnull)
+    _watch_parent()
     os.environ.setdefault("MPLBACKEND", "Agg")
     import warnings
 
