@@ -41,6 +41,7 @@ from .errors import InfeasibleError, InputError
 __all__ = ["solve", "ToppResult", "mvc_torque", "mvc_velocity", "segment_times"]
 
 _CAP_X = float(CVXPY_MAXX)  # toppra's feasible sets stop at x = ṡ² = 1e4 (ṡ = 100)
+_UNBOUNDED_X = 1e12  # ṡ = 1e6
 _log = logging.getLogger("toppra")
 
 
@@ -110,7 +111,8 @@ def mvc_torque(a, b, c, tau_lim, return_pair=False):
     With x = ṡ², joint i bounds s̈ between α_i(x) and β_i(x), both linear in x (2.6). MVC_t is
     the smallest ṡ where max_i α_i = min_j β_j: the smallest crossing x_ij of the lines
     α_i(x) = β_j(x) over all pairs (i, j), and 0 where α(s, 0) > β(s, 0). A joint with
-    a_i ≈ 0 (zero-inertia point) bounds x directly through b_i x + c_i. inf where nothing binds.
+    a_i ≈ 0 (zero-inertia point) bounds x directly through b_i x + c_i. inf where nothing binds
+    (or only beyond ṡ = 1e6, where the crossing is rounding noise).
 
     With ``return_pair`` also the limiting joints (i, j) per point (−1 where unbounded).
 
@@ -152,8 +154,10 @@ def mvc_torque(a, b, c, tau_lim, return_pair=False):
     x = flat[np.arange(N), kmin]
     xzmin = xz.min(axis=1)
     use_z = xzmin < x
-    x = np.minimum(np.maximum(np.where(use_z, xzmin, x), 0.0), np.inf)
-    mvc = np.sqrt(x)
+    x = np.maximum(np.where(use_z, xzmin, x), 0.0)
+    # crossings beyond ṡ = 1e6 come from rounding in b (e.g. b ≈ 1e-18 where q' is straight
+    # through q = 0): report them as unbounded
+    mvc = np.where(x > _UNBOUNDED_X, np.inf, np.sqrt(x))
     if not return_pair:
         return mvc
     pair = np.stack([kmin // n, kmin % n], axis=1)
@@ -254,9 +258,27 @@ class ToppResult:
             return r
         return np.interp(np.asarray(s, float), self.s_t, r)
 
-    def bang_bang_gap(self, margin: float = 0.02) -> float:
-        """Largest 1 − saturation over samples with s in [margin, 1 − margin] (0 = always at a bound)."""
+    @property
+    def switch_segments(self) -> np.ndarray:
+        """Indices of the grid segments at an α ↔ β switch of s̈: those where s̈ changes sign
+        between the neighbouring segments. The discrete profile puts one intermediate s̈ there
+        (the switch falls inside the segment), so no bound is active on it."""
+        u = self.sdd
+        sw = np.zeros(u.size, bool)
+        sw[1:-1] = u[:-2] * u[2:] < 0
+        return np.flatnonzero(sw)
+
+    def bang_bang_gap(self, margin: float = 0.02, skip_switches: bool = True) -> float:
+        """Largest 1 − saturation over samples with s in [margin, 1 − margin]: 0 means some joint
+        is always at a bound (Sec. 2.2, Fig. 2.5). With ``skip_switches`` the samples of the
+        :attr:`switch_segments` (one or two segments of Δs at each switch) are left out."""
         m = (self.s_t >= self.grid[0] + margin) & (self.s_t <= self.grid[-1] - margin)
+        if skip_switches and self.sdd.size > 2:
+            seg = np.clip(np.searchsorted(self.grid, self.s_t, side="right") - 1, 0,
+                          self.sdd.size - 1)
+            m &= ~np.isin(seg, self.switch_segments)
+        if not m.any():
+            return 0.0
         return float(np.max(1.0 - self.saturation()[m]))
 
     def summary(self) -> dict:
