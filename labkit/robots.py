@@ -240,9 +240,9 @@ class Robot:
 
     # -- dynamics ------------------------------------------------------------------------------
     def M(self, q) -> np.ndarray:
-        """Inertia matrix M(q) (1.32), symmetric."""
-        Mu = pin.crba(self.model, self.data, np.asarray(q, float))
-        return np.triu(Mu) + np.triu(Mu, 1).T
+        """Inertia matrix M(q) (1.32), symmetric (pin >= 4.1's crba fills both triangles; a test
+        checks it, so no symmetrization here: it cost more than crba itself)."""
+        return pin.crba(self.model, self.data, np.asarray(q, float)).copy()
 
     def S(self, q, qd) -> np.ndarray:
         """Coriolis factorization c = S q̇ with Ṁ = S + Sᵀ (1.34)-(1.35) (Christoffel symbols)."""
@@ -272,7 +272,7 @@ class Robot:
 
     def Minv(self, q) -> np.ndarray:
         Mi = pin.computeMinverse(self.model, self.data, np.asarray(q, float))
-        return np.triu(Mi) + np.triu(Mi, 1).T
+        return np.triu(Mi) + np.triu(Mi, 1).T  # computeMinverse fills the upper triangle only
 
     def dM_dq(self, q) -> np.ndarray:
         """∂M/∂q_i for every i, shape (n, n, n), from RNEA derivatives:
@@ -292,8 +292,7 @@ class Robot:
         q, qd = np.asarray(q, float), np.asarray(qd, float)
         md, dd = self.model, self.data
         pin.computeAllTerms(md, dd, q, qd)  # M (upper), nle, g, J, Coriolis, kinematics
-        Mu = dd.M
-        M = np.triu(Mu) + np.triu(Mu, 1).T
+        M = dd.M.copy()
         Jf = pin.getFrameJacobian(md, dd, self.frame_id, pin.LOCAL_WORLD_ALIGNED)[: self.m].copy()
         x = dd.oMf[self.frame_id].translation[: self.m].copy()
         S = pin.computeCoriolisMatrix(md, dd, q, qd).copy()
