@@ -42,14 +42,16 @@ def _mark_end(ax, run):
         ax.axvline(run.t[-1], color=METHOD_COLORS.get(run.method, "k"), lw=0.8, ls=":")
 
 
-def _clip_axis(ax, curves, factor=4.0):
-    """Keep a blow-up from flattening the other curves: cap the y range at ``factor`` × the
-    largest peak among the runs that did not blow up (a diverging curve leaves the frame)."""
-    peaks = sorted(float(np.nanmax(c)) for c in curves if len(c))
-    if len(peaks) >= 2 and peaks[-1] > factor * peaks[-2] * 3:
-        ax.set_ylim(0, factor * peaks[-2])
-        ax.text(0.99, 0.97, "a curve leaves the frame (see its peak in the table)", ha="right",
-                va="top", transform=ax.transAxes, fontsize=7, color="0.35")
+def _clip_axis(ax, curves, factor=20.0):
+    """Keep a blow-up from flattening the other curves: when one run's peak is more than
+    ``factor`` × another's, switch to a log axis (every curve stays readable)."""
+    peaks = [float(np.nanmax(c)) for c in curves if len(c) and np.nanmax(c) > 0]
+    if len(peaks) >= 2 and max(peaks) > factor * min(peaks):
+        pos = np.concatenate([np.asarray(c)[np.asarray(c) > 0] for c in curves if len(c)])
+        ax.set_yscale("log")
+        ax.set_ylim(max(np.percentile(pos, 2), 1e-4 * max(peaks)), 2 * max(peaks))
+        ax.text(0.99, 0.03, "log scale: the peaks differ by more than 20×", ha="right", va="bottom",
+                transform=ax.transAxes, fontsize=7, color="0.35")
 
 
 def norms_over_time(ax_qd, ax_tau, runs, title: str | None = None):
@@ -131,9 +133,9 @@ def save_preview_sweep(runs, path, title: str = "MBP with different preview wind
     for i, run in enumerate(runs):
         c = cmap(i / max(1, len(runs) - 1))
         T = run.params.get("preview")
-        lab = f"T = {T:g} s" + ("" if run.ok else f" (diverged at {run.diverged_at:.2f} s)")
-        if run.method == "mtn":
-            lab = "T = 0 (MTN)"
+        lab = "T = 0 (MTN)" if T is None else f"T = {T:g} s"
+        if not run.ok:
+            lab += f" (diverged at {run.diverged_at:.2f} s)"
         v = norms(run.qd)
         vq.append(v)
         axes[0, 0].plot(run.t, v, color=c, lw=1.3, label=lab)
