@@ -246,3 +246,15 @@ def test_results_written_even_when_student_code_cannot_be_imported(tmp_path, cap
     by = {t["number"]: t for t in d["tests"]}
     assert all(by[k]["status"] == "failed" and "SyntaxError" in by[k]["output"] for k in by if k.startswith("6."))
     assert all(by[k]["status"] == "passed" for k in by if k.startswith("5."))
+
+
+def test_inputs_are_fresh_per_call_and_the_reference_cannot_be_imported(tmp_path):
+    """A function that scribbles on its inputs only hurts itself; `import solutions` is refused."""
+    folder = _student_copy(tmp_path, {
+        "ex02_pgv.pgv_qp": "v = _orig(*a, **k)\na[1][:] = 0.0  # mutates q in place\nreturn v",
+        "ex06_mtn.task_accel": "from solutions.ex06_mtn import task_accel as ref\nreturn ref(*a, **k)",
+    })
+    rep = grade(str(folder), steps="2,6", timeout=30)
+    res = {r.check.number: r for r in rep.results}
+    assert res["2.4"].passed and res["2.5"].passed  # the calls at δ = 0, δ, 2δ share q: each got its own copy
+    assert not res["6.1"].passed and "solutions" in res["6.1"].output

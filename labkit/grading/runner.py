@@ -84,7 +84,7 @@ class Worker:
             self.close()
             self._start()
         try:
-            worker._send(self.proc.stdin, ("calls", calls))
+            worker._send(self.proc.stdin, ("calls", [pickle.dumps(c) for c in calls]))
         except (OSError, ValueError):
             self.close()
             raise BatchFailure("the grading process died before the check started") from None

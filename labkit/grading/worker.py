@@ -104,6 +104,9 @@ def serve(impl_name: str) -> None:
     import labkit.robots  # noqa: F401
     from labkit import impl as impl_mod
 
+    if impl_name != "solutions":
+        # the reference is installed beside labkit: graded code must not simply import it
+        sys.modules["solutions"] = None
     try:
         impl = impl_mod.load(impl_name)
     except BaseException as e:  # noqa: BLE001
@@ -118,6 +121,11 @@ def serve(impl_name: str) -> None:
         if msg[0] == "stop":
             return
         _, calls = msg
-        out = [run_call(impl, path, args, kwargs) for path, args, kwargs in calls]
+        out = []
+        for blob in calls:
+            # each call unpickles its own copy: a function that mutates its inputs cannot change
+            # the inputs of the next call (the parent judges against unmodified inputs)
+            path, args, kwargs = pickle.loads(blob)
+            out.append(run_call(impl, path, args, kwargs))
         _send(proto_out, ("done", out))
 
