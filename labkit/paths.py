@@ -168,20 +168,28 @@ class CartesianPath(ABC):
             raise InputError(f"s must be a number or a 1-D array, got shape {a.shape}")
         return np.atleast_1d(a), a.ndim == 0
 
+    # Scalar s takes a fast path (_x1, _xp1, _xpp1): the methods call these 4 times per RK4 step,
+    # so per-call overhead counts; arrays go through the vectorized _x, _xp, _xpp.
     def x(self, s):
         """Position x(s): (m,) for scalar s, (N, m) for an array."""
+        if type(s) is float or isinstance(s, (int, np.floating)) and not isinstance(s, bool):
+            return self._x1(float(s))
         a, scalar = self._s(s)
         out = self._x(a)
         return out[0] if scalar else out
 
     def xp(self, s):
         """First derivative x'(s) = dx/ds."""
+        if type(s) is float or isinstance(s, (int, np.floating)) and not isinstance(s, bool):
+            return self._xp1(float(s))
         a, scalar = self._s(s)
         out = self._xp(a)
         return out[0] if scalar else out
 
     def xpp(self, s):
         """Second derivative x''(s) = d²x/ds²."""
+        if type(s) is float or isinstance(s, (int, np.floating)) and not isinstance(s, bool):
+            return self._xpp1(float(s))
         a, scalar = self._s(s)
         out = self._xpp(a)
         return out[0] if scalar else out
@@ -189,10 +197,24 @@ class CartesianPath(ABC):
     def tangent(self, s):
         """Unit tangent t(s) = x'(s)/‖x'(s)‖ (the t of (2.14) and (2.23))."""
         d = self.xp(s)
+        if d.ndim == 1:
+            n = math.sqrt(float(d @ d))
+            if n < 1e-12:
+                raise InputError(f"x'(s) = 0 at s = {float(s):g}: the tangent is undefined there")
+            return d / n
         n = np.linalg.norm(d, axis=-1, keepdims=True)
         if np.any(n < 1e-12):
             raise InputError("the path has a point with x'(s) = 0, where the tangent is undefined")
         return d / n
+
+    def _x1(self, s: float) -> np.ndarray:
+        return self._x(np.array([s]))[0]
+
+    def _xp1(self, s: float) -> np.ndarray:
+        return self._xp(np.array([s]))[0]
+
+    def _xpp1(self, s: float) -> np.ndarray:
+        return self._xpp(np.array([s]))[0]
 
     def speed(self, s):
         """‖x'(s)‖: the arc length per unit s."""
@@ -301,6 +323,15 @@ class Line(CartesianPath):
     def _xpp(self, s):
         return np.zeros((s.size, self.m))
 
+    def _x1(self, s):
+        return (1.0 - s) * self.p0 + s * self.p1
+
+    def _xp1(self, s):
+        return self.d.copy()
+
+    def _xpp1(self, s):
+        return np.zeros(self.m)
+
     def to_spec(self):
         return {"type": "line", "p0": self.p0.tolist(), "p1": self.p1.tolist()}
 
@@ -351,6 +382,18 @@ class Arc(CartesianPath):
     def _xpp(self, s):
         c, sn = self._cs(s)
         return -self.R * self.angle ** 2 * (c * self.u + sn * self.v)
+
+    def _x1(self, s):
+        th = self.angle * s
+        return self.center + (self.R * math.cos(th)) * self.u + (self.R * math.sin(th)) * self.v
+
+    def _xp1(self, s):
+        th, k = self.angle * s, self.R * self.angle
+        return (-k * math.sin(th)) * self.u + (k * math.cos(th)) * self.v
+
+    def _xpp1(self, s):
+        th, k = self.angle * s, -self.R * self.angle ** 2
+        return (k * math.cos(th)) * self.u + (k * math.sin(th)) * self.v
 
     def to_spec(self):
         d = {"type": self.type, "center": self.center.tolist(), "start": self.start.tolist(),
@@ -407,6 +450,19 @@ class Ellipse(CartesianPath):
     def _xpp(self, s):
         c, sn = self._cs(s)
         return -self.angle ** 2 * (self.a * c * self.u + self.b * sn * self.v)
+
+    def _x1(self, s):
+        ph = self.phase + self.angle * s
+        return self.center + (self.a * math.cos(ph)) * self.u + (self.b * math.sin(ph)) * self.v
+
+    def _xp1(self, s):
+        ph = self.phase + self.angle * s
+        return (-self.angle * self.a * math.sin(ph)) * self.u + \
+            (self.angle * self.b * math.cos(ph)) * self.v
+
+    def _xpp1(self, s):
+        ph, k = self.phase + self.angle * s, -self.angle ** 2
+        return (k * self.a * math.cos(ph)) * self.u + (k * self.b * math.sin(ph)) * self.v
 
     def _arc_length(self):
         # quadrature of ‖x'‖ = |angle| sqrt(a² sin²φ + b² cos²φ) in φ (no elementary closed form)

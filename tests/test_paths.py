@@ -53,7 +53,10 @@ def test_shapes_tangent_and_length(name):
     p = PATHS[name]
     assert p.x(0.3).shape == (p.m,) and p.xp(0.3).shape == (p.m,) and p.xpp(0.3).shape == (p.m,)
     assert p.x(S).shape == (S.size, p.m)
-    np.testing.assert_allclose(p.x(S)[7], p.x(S[7]), rtol=0, atol=1e-15)
+    for k in (0, 7, 24):  # the scalar fast path agrees with the vectorized one
+        for f in (p.x, p.xp, p.xpp, p.tangent):
+            np.testing.assert_allclose(f(S)[k], f(float(S[k])), rtol=1e-14, atol=1e-14)
+            np.testing.assert_allclose(f(S)[k], f(np.array(S[k])), rtol=1e-14, atol=1e-14)
     t = p.tangent(S)
     np.testing.assert_allclose(np.linalg.norm(t, axis=1), 1.0, atol=1e-14)
     np.testing.assert_allclose(np.einsum("ij,ij->i", t, p.xp(S)), np.linalg.norm(p.xp(S), axis=1),
