@@ -168,9 +168,14 @@ def test_tiny_tau_scale_on_a_spatial_robot_is_infeasible():
     with pytest.raises(InfeasibleError) as ei:
         T.solve(ur, jp, tau_scale=0.05, grid=100)
     msg = str(ei.value)
-    assert "gravity" in msg and "joint" in msg and "s = " in msg
-    g = np.abs(ur.g(ur.home)) / (0.05 * ur.tau_max)
-    assert f"joint {int(np.argmax(g)) + 1} " in msg or "joint" in msg
+    # the backward pass breaks right at the end; the joint named is the one whose gravity torque
+    # (from robot.g, independent of RNEA) exceeds its scaled bound the most there
+    assert "s = 0.990" in msg and "gravity" in msg
+    ratio = np.abs(ur.g(jp(0.99))) / (0.05 * ur.tau_max)
+    assert ratio.max() > 1
+    j = int(np.argmax(ratio))
+    assert f"joint {j + 1} ({ur.active_joint_names[j]}) limits it" in msg, msg
+    assert f"{0.05 * ur.tau_max[j]:.4g} N·m" in msg
 
 
 def test_start_velocity_and_bad_inputs(arm, path3):
