@@ -219,7 +219,8 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
         from solutions.ex05_lq import lq_solve_qp as qp_solve  # the reference QP, not student work
 
     ts_, T = p["ts"], p["preview"]
-    N = int(round(p["tf"] / ts_))
+    # up to and including the first sample at or after t_f, so the run ends on x_d(t_f) at rest
+    N = int(np.ceil(p["tf"] / ts_ - 1e-9))
     if N < 1:
         raise InputError(f"t_f = {p['tf']:g} s is shorter than one sample T_s = {ts_:g} s")
     t = np.arange(N + 1) * ts_

@@ -1,0 +1,240 @@
+"""The Ch. 3 closed loop (labkit.control) and its metrics (labkit.metrics).
+
+The claims of thesis Sec. 3.5 on our 3R task, the loop's wiring against an independent
+recomputation (task constraint, τ = M q̈ + n), the two plants against each other, the closed form
+against OSQP, divergence and singularity reporting, bad input, and UR10/LWR behaviour.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from labkit import metrics as MX
+from labkit import track_tasks as TT
+from labkit.control import METHODS, simulate
+from labkit.errors import InputError, SingularityError, UnknownNameError
+from labkit.robots import load
+
+
+@pytest.fixture(scope="module")
+def long_runs():
+    return {m: simulate("planar3r-hs", "long", m, plant="model") for m in METHODS}
+
+
+@pytest.fixture(scope="module")
+def short_runs():
+    return {m: simulate("planar3r-hs", "short", m, plant="model") for m in METHODS}
+
+
+# -- the thesis' claims on the 3R arm (Figs. 3.2-3.3) ---------------------------------------------
+def test_long_path_mtn_peaks_near_the_end_others_do_not(long_runs):
+    s = {m: MX.summary(r) for m, r in long_runs.items()}
+    assert all(v["status"] == "ok" for v in s.values())
+    assert s["mtn"]["peak_ratio_2nd_1st_half"] >= 5.0
+    for m in ("mtnd", "mbp", "mbpd"):
+        assert s[m]["peak_ratio_2nd_1st_half"] < 2.0, m
+    # MTN's ‖q̇‖ grows towards the end: its late maximum is above everything it did before t_s
+    v = MX.norms(long_runs["mtn"].qd)
+    t = long_runs["mtn"].t
+    assert v[t > 1.5].max() > 3 * v[t < 0.911].max()
+
+
+def test_long_path_damped_methods_end_at_rest_and_mbp_uses_least_torque(long_runs):
+    s = {m: MX.summary(r) for m, r in long_runs.items()}
+    assert s["mtnd"]["final_qd_norm"] <= 0.05
+    assert s["mbpd"]["final_qd_norm"] <= 0.05
+    assert min(s, key=lambda m: s[m]["mean_tau_norm"]) == "mbp"
+
+
+def test_short_path_all_end_near_rest_and_track(short_runs):
+    for m, r in short_runs.items():
+        s = MX.summary(r)
+        assert s["status"] == "ok"
+        assert s["final_qd_norm"] <= 0.05, m
+        assert s["max_task_error"] < 2e-3, m
+        # rather symmetric in time (Fig. 3.2): no late peak either
+        assert s["peak_ratio_2nd_1st_half"] < 2.0
+
+
+def test_task_error_small_on_long_path(long_runs):
+    for m, r in long_runs.items():
+        e = MX.task_error(r.x, r.x_d)
+        assert e.max() < 2e-3, m
+        # the trajectory really went along the path: end point within the error of x_d(t_f)
+        assert np.linalg.norm(r.x_d[-1] - TT.get("planar3r-hs", "long").path.x(1.0)) < 1e-12
+
+
+def test_claims_helper_agrees(long_runs, short_runs):
+    L = {m: MX.summary(r) for m, r in long_runs.items()}
+    S = {m: MX.summary(r) for m, r in short_runs.items()}
+    assert all(TT.claims_3r(L, S).values())
+
+
+# -- wiring of the loop, checked against an independent recomputation ----------------------------
+@pytest.mark.parametrize("method", METHODS)
+def test_every_step_meets_the_task_and_applies_inverse_dynamics(method):
+    rob = load("planar3r-hs")
+    task = TT.get("planar3r-hs", "long")
+    run = simulate(rob, task, method, plant="model", tf=0.05)
+    Kp, Kd = 10.0, 1.0
+    for k in (0, 17, 49):
+        q, qd, qdd = run.q[k], run.qd[k], run.qdd[k]
+        x_d, xd_d, xdd_d = (a[0] for a in task.desired([run.t[k]]))
+        xdd_cmd = xdd_d + Kd * (xd_d - rob.J(q) @ qd) + Kp * (x_d - rob.fk(q))  # (3.12)
+        assert np.allclose(rob.J(q) @ qdd + rob.h(q, qd), xdd_cmd, atol=1e-9)
+        assert np.allclose(run.tau[k], rob.rnea(q, qd, qdd), atol=1e-9)
+    # the plant integrated exactly that acceleration (semi-implicit Euler of the model plant)
+    k = 10
+    assert np.allclose(run.qd[k + 1], run.qd[k] + 1e-3 * run.qdd[k], atol=1e-12)
+    assert np.allclose(run.q[k + 1], run.q[k] + 1e-3 * run.qd[k + 1], atol=1e-12)
+
+
+def test_mtn_minimizes_torque_among_task_consistent_accelerations():
+    """MTN's q̈_k is the min-‖τ‖ solution of J q̈ = b: moving along the null space raises ‖τ‖."""
+    rob = load("planar3r-hs")
+    run = simulate(rob, "long", "mtn", plant="model", tf=0.3)
+    k = 250
+    q, qd, qdd = run.q[k], run.qd[k], run.qdd[k]
+    z = np.linalg.svd(rob.J(q))[2][-1]  # null-space direction of J (independent of ex01)
+    base = np.linalg.norm(rob.rnea(q, qd, qdd))
+    for eps in (-1e-2, 1e-2):
+        assert np.linalg.norm(rob.rnea(q, qd, qdd + eps * z)) > base
+
+
+def test_plants_agree_on_a_one_second_run():
+    a = simulate("planar3r-hs", "long", "mbpd", plant="model", tf=1.0)
+    b = simulate("planar3r-hs", "long", "mbpd", plant="pybullet", tf=1.0)
+    assert np.max(np.abs(a.q - b.q)) < 1e-6
+    assert a.q.shape == b.q.shape == (1001, 3)
+
+
+def test_closed_form_equals_osqp_at_every_step():
+    for method in METHODS:
+        run = simulate("planar3r-hs", "long", method, plant="model", tf=0.1, check_qp=True)
+        assert run.qp_gap is not None and run.qp_gap <= 1e-6, method
+    run = simulate("lwr4", "line", "mbpd", plant="model", tf=0.2, check_qp=True)
+    assert run.qp_gap <= 1e-6
+
+
+# -- divergence, singularity, bad input ----------------------------------------------------------
+def test_divergence_is_stopped_and_reported():
+    # MTN on the UR10 from the registry home pose: the wrist whips up within a fraction of a second
+    rob = load("ur10")
+    run = simulate(rob, "half-circle", "mtn", plant="model", q0=rob.home, tf=2.0)
+    assert not run.ok and run.diverged_at is not None and 0 < run.diverged_at < 2.0
+    assert run.status.startswith("diverged at t = ")
+    assert np.all(np.isfinite(run.q)) and np.all(np.isfinite(run.tau))
+    assert run.t[-1] < run.diverged_at
+    assert np.linalg.norm(run.qd[-1]) <= 10 * np.linalg.norm(rob.qd_max)
+    s = MX.summary(run)  # metrics on the valid part
+    assert np.isfinite(s["mean_tau_norm"]) and s["status"] == run.status
+
+
+def test_absurd_gain_diverges_with_a_report():
+    # Kd T_s = 5 > 2: the discrete task loop is unstable
+    run = simulate("lwr4", "line", "mbp", plant="model", kd=500.0, tf=2.0)
+    assert not run.ok and "diverged at t =" in run.status
+
+
+def test_singular_start_reports_step_time_and_configuration():
+    with pytest.raises(SingularityError, match=r"step k = 0 \(t = 0\.0000 s\), q = \[0\.0000"):
+        simulate("planar3r-hs", "long", "mtn", plant="model", q0=[0.0, 0.0, 0.0], tf=0.01)
+
+
+@pytest.mark.parametrize("kw, msg", [
+    ({"preview": 0.0}, "preview T must be > 0"),
+    ({"preview": -0.1}, "preview T must be > 0"),
+    ({"damping": -1.0}, "must be non-negative"),
+    ({"damping_next": -2.0}, "must be non-negative"),
+    ({"kp": 0.0}, "must be positive"),
+    ({"ts": 0.0}, "positive sample time"),
+    ({"weights": (0.0, 0.0)}, "not both 0"),
+    ({"q0": [0.1, 0.2]}, "must have 3 entries"),
+    ({"plant": "vrep"}, "allowed plants: pybullet, model"),
+])
+def test_bad_input_is_an_input_error(kw, msg):
+    kw = {"plant": "model", "tf": 0.01, **kw}
+    with pytest.raises(InputError, match=msg):
+        simulate("planar3r-hs", "long", "mbpd", **kw)
+
+
+def test_unknown_method_lists_the_allowed_ones():
+    with pytest.raises(InputError, match="allowed methods: mtn, mtnd, mbp, mbpd"):
+        simulate("planar3r-hs", "long", "mpc", plant="model", tf=0.01)
+
+
+def test_unknown_task_and_robot():
+    with pytest.raises(UnknownNameError, match="long, short"):
+        TT.get("planar3r-hs", "circle")
+    with pytest.raises(UnknownNameError):
+        TT.get("planar3r", "long")
+
+
+def test_unimplemented_exercises_give_a_clear_error():
+    with pytest.raises(InputError, match=r"--impl exercises: ex0\d: implement"):
+        simulate("planar3r-hs", "long", "mtn", impl="exercises", plant="model", tf=0.01)
+
+
+# -- UR10 and LWR ---------------------------------------------------------------------------------
+@pytest.mark.parametrize("robot, task, preview", [
+    ("lwr4", "line", None),
+    ("lwr4", "circle", None),
+    # our UR10 model's good preview interval ends near 20-30 T_s (fig-3.6), below the thesis' 50 T_s
+    ("ur10", "half-circle", 0.1),
+])
+def test_spatial_arms_complete_and_mtn_oscillates_most(robot, task, preview):
+    runs = {m: simulate(robot, task, m, plant="model", preview=preview) for m in METHODS}
+    s = {m: MX.summary(r) for m, r in runs.items()}
+    assert all(v["status"] == "ok" for v in s.values())
+    assert s["mtn"]["oscillation"] > 2 * max(s[m]["oscillation"] for m in ("mtnd", "mbp", "mbpd"))
+    for v in s.values():
+        assert v["max_task_error"] < 5e-3
+
+
+def test_settled_starts_are_at_rest():
+    for name, q0 in (("ur10", TT.Q0_UR10), ("lwr4", TT.Q0_LWR)):
+        q, v, e = TT.settle_start(name, q0, seconds=1.0)
+        assert v < 1e-4 and e < 1e-9  # Q0 is rounded to 4 decimals
+        assert np.max(np.abs(q - np.array(q0))) < 1e-3
+
+
+def test_task_geometry_matches_the_thesis():
+    cases = {("planar3r-hs", "short"): (0.2828, 0.894), ("planar3r-hs", "long"): (1.1738, 1.822),
+             ("ur10", "half-circle"): (1.885, 10.42), ("lwr4", "line"): (0.5, 3.5),
+             ("lwr4", "circle"): (1.256, 7.28)}
+    for (r, t), (L, tf) in cases.items():
+        tk = TT.get(r, t)
+        assert abs(tk.length - L) < 1e-3 and abs(tk.tf - tf) < 1e-2
+        assert np.allclose(load(r).fk(tk.q0), tk.path.x(0.0), atol=1e-12)
+    d = TT.get("planar3r-hs", "long").path.x(1.0) - TT.get("planar3r-hs", "long").path.x(0.0)
+    assert np.allclose(d, [0.83, 0.83])
+
+
+# -- metrics against independent computations -----------------------------------------------------
+def test_mean_torque_norm_is_the_time_average():
+    t = np.linspace(0.0, 2.0, 2001)
+    tau = np.column_stack([3 * np.sin(t), 3 * np.cos(t)])  # ‖τ‖ = 3
+    assert MX.mean_tau_norm(t, tau) == pytest.approx(3.0, abs=1e-12)
+    tau = np.column_stack([t, 0 * t])  # ∫ t dt / 2 = 1
+    assert MX.mean_tau_norm(t, tau) == pytest.approx(1.0, abs=1e-9)
+    with pytest.raises(InputError):
+        MX.mean_tau_norm([0.0], [[1.0]])
+
+
+def test_peak_ratio_and_oscillation():
+    t = np.linspace(0.0, 2.0, 2001)
+    sym = np.column_stack([np.sin(np.pi * t / 2), 0 * t])
+    late = sym.copy()
+    late[1800] = [40.0, 0.0]
+    assert MX.peak_ratio(t, sym) == pytest.approx(1.0, abs=1e-3)
+    assert MX.peak_ratio(t, late) == pytest.approx(40.0, rel=1e-6)
+    # ramp -> no oscillation (point-reflected ends), a 30 Hz ripple of 0.1 -> RMS ≈ 0.1/√2
+    ramp = np.column_stack([t, 0 * t])
+    assert MX.oscillation(t, ramp) < 1e-12
+    rip = sym + np.column_stack([0.1 * np.sin(2 * np.pi * 30 * t) + 0.5, 0 * t])
+    assert MX.oscillation(t, rip) == pytest.approx(0.1 / math.sqrt(2), rel=0.1)
+    y = np.random.default_rng(1).normal(size=50)
+    ma = MX.moving_average(y, 5)
+    assert ma[10] == pytest.approx(y[8:13].mean())
