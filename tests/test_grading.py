@@ -258,3 +258,26 @@ def test_inputs_are_fresh_per_call_and_the_reference_cannot_be_imported(tmp_path
     res = {r.check.number: r for r in rep.results}
     assert res["2.4"].passed and res["2.5"].passed  # the calls at δ = 0, δ, 2δ share q: each got its own copy
     assert not res["6.1"].passed and "solutions" in res["6.1"].output
+
+
+def test_odd_return_types_fail_with_a_message():
+    c = Call("ex03_wpv.q_gamma")
+    with pytest.raises(Fail, match="complex"):
+        to_array(c, Outcome(True, np.eye(2) * (1 + 1j)), (2, 2))
+    with pytest.raises(Fail, match="got a str"):
+        to_array(c, Outcome(True, "Q"), (2, 2))
+    with pytest.raises(Fail, match="expected a float, got a dict"):
+        to_float(c, Outcome(True, {"k": 1.0}))
+    assert to_array(c, Outcome(True, [[1.0, 0.0], [0.0, 1.0]]), (2, 2)).shape == (2, 2)  # a list is fine
+
+
+def test_docstring_examples():
+    import doctest
+
+    import labkit.grading as G
+    from labkit.grading import core, inputs
+
+    for mod in (G, core, inputs):
+        res = doctest.testmod(mod)
+        assert res.failed == 0, mod.__name__
+    assert doctest.testmod(G).attempted > 0

@@ -18,9 +18,12 @@ from __future__ import annotations
 
 import json
 import time
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Optional
+
+import numpy as np
 
 from ..errors import InputError, UnknownNameError
 from ..impl import STEPS
@@ -154,6 +157,14 @@ def grade(impl: str = "solutions", steps=None, timeout: float = 20.0, reference:
 
 
 def _run_check(c: Check, ref, w: Worker, timeout: float) -> Result:
+    # numpy warnings while building references or judging odd student values would only clutter
+    # the table: every problem they hint at is reported by the check's own message
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore")
+        return _run_check_quiet(c, ref, w, timeout)
+
+
+def _run_check_quiet(c: Check, ref, w: Worker, timeout: float) -> Result:
     t0 = time.monotonic()
     try:
         plan = c.build(ref)

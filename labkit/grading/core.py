@@ -105,11 +105,11 @@ def to_array(call: Call, out: Outcome, shape) -> np.ndarray:
     if v is None or isinstance(v, (str, bytes, dict)) or np.ndim(v) == 0 and len(shape) > 0:
         raise Fail(f"{call.path}: expected {expected}, got {_describe(v)}{_where(call)}")
     try:
+        if np.iscomplexobj(v):
+            raise Fail(f"{call.path}: expected real numbers, got complex values{_where(call)}")
         a = np.asarray(v, dtype=float)
     except (TypeError, ValueError):
         raise Fail(f"{call.path}: expected {expected} of real numbers, got {_describe(v)}{_where(call)}") from None
-    if np.iscomplexobj(np.asarray(v)):
-        raise Fail(f"{call.path}: expected real numbers, got complex values{_where(call)}")
     if a.shape != tuple(shape):
         raise Fail(f"{call.path}: expected {expected}, got an array of shape {_shape_text(a.shape)}{_where(call)}")
     if not np.all(np.isfinite(a)):
@@ -153,7 +153,12 @@ def to_tuple(call: Call, out: Outcome, shapes, names) -> tuple:
 
 
 def rel_err(got, ref) -> float:
-    """max |got - ref| relative to the largest entry of ref (absolute when ref is ~0)."""
+    """max |got - ref| relative to the largest entry of ref (absolute when ref is ~0).
+
+    Example:
+        >>> rel_err([1.0, 2.002], [1.0, 2.0])
+        0.0010000000000000009
+    """
     got, ref = np.asarray(got, float), np.asarray(ref, float)
     scale = max(float(np.max(np.abs(ref))) if ref.size else 0.0, 1e-12)
     return float(np.max(np.abs(got - ref))) / scale if ref.size else 0.0

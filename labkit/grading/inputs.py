@@ -81,6 +81,13 @@ def null_basis_projector(J) -> np.ndarray:
 
 
 def spd_power(Q, gamma: float) -> np.ndarray:
-    """Q^γ = exp(γ ln Q) for symmetric positive definite Q, by eigen-decomposition."""
+    """Q^γ = exp(γ ln Q) (2.17) for symmetric positive definite Q, by eigen-decomposition.
+
+    Example:
+        >>> import numpy as np
+        >>> Q = np.array([[4.0, 1.0], [1.0, 3.0]])
+        >>> bool(np.allclose(spd_power(Q, 0.5) @ spd_power(Q, 0.5), Q))
+        True
+    """
     w, V = np.linalg.eigh((Q + Q.T) / 2)
     return (V * w**gamma) @ V.T
