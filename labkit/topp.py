@@ -12,6 +12,12 @@ raises :class:`~labkit.errors.InfeasibleError` saying where along s and which jo
 :func:`mvc_torque` is the torque MVC of (2.5)-(2.6) in closed form (pairs of joints' α_i, β_j),
 used to fill the values toppra caps at ṡ = 100 and to explain failures.
 
+Measured (planar3r, the PGV δ = 0 joint path of (2.33), grid 1000, torque only, 2-core VM):
+TOPP 19-21 ms (t_f = 0.60854 s), MVC_t 8 ms, resampling with RNEA at 10 001 samples 12 ms. On the
+pitfalls note's vertical 3R test path it gives t_f = 0.91221 s (N = 1000) and 0.91498 s (N = 100),
+as the note measured. The α ↔ β switch falls inside one grid segment, whose constant s̈ is
+intermediate, so :meth:`ToppResult.bang_bang_gap` leaves those one or two segments out.
+
 Example:
     >>> from labkit.robots import load
     >>> from labkit.joint_path import JointPath
