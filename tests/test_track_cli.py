@@ -1,0 +1,137 @@
+"""``labkit track``: every option path, JSON and table output, figures, and clean errors (exit 2,
+one message, no traceback)."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from PIL import Image
+
+from labkit.cli import main
+
+SHORT = ["--robot", "planar3r-hs", "--task", "short", "--plant", "model", "--tf", "0.1"]
+
+
+def run_cli(capsys, *args):
+    """(exit code, stdout, stderr) of ``labkit *args`` run in-process."""
+    code = 0
+    try:
+        main(list(args))
+    except SystemExit as e:
+        code = e.code
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def test_json_single_method(capsys):
+    code, out, err = run_cli(capsys, "track", *SHORT, "--method", "mbpd", "--json")
+    assert code == 0, err
+    d = json.loads(out)
+    for k in ("method", "mean_tau_norm", "peak_tau_norm", "final_qd_norm", "max_task_error", "oscillation",
+              "status"):
+        assert k in d
+    assert d["method"] == "mbpd" and d["status"] == "ok"
+    assert d["params"]["preview"] == 0.1 and d["params"]["D"] == [10.0] * 3
+
+
+def test_json_all_methods_and_overrides(capsys):
+    code, out, err = run_cli(capsys, "track", *SHORT, "--method", "all", "--json", "--preview", "0.05",
+                             "--damping", "4", "--damping-next", "2", "--ts", "0.002", "--kp", "20",
+                             "--kd", "2", "--weights", "1,0.5", "--q0", "pi,pi/2,-2*pi/3")
+    assert code == 0, err
+    rows = json.loads(out)
+    assert [r["method"] for r in rows] == ["mtn", "mtnd", "mbp", "mbpd"]
+    mbpd = rows[3]["params"]
+    assert mbpd["preview"] == 0.05 and mbpd["D"] == [4.0] * 3 and mbpd["D_next"] == [2.0] * 3
+    assert mbpd["ts"] == 0.002 and mbpd["Kp"] == [20.0] * 2 and mbpd["Kd"] == [2.0] * 2
+    assert mbpd["weights"] == [1.0, 0.5]
+    assert rows[1]["params"]["D"] == [4.0] * 3 and rows[0]["params"]["D"] is None
+    assert rows[0]["t_end"] == pytest.approx(0.1)
+
+
+def test_check_qp_table_output(capsys):
+    code, out, err = run_cli(capsys, "track", *SHORT, "--method", "mbp", "--check-qp")
+    assert code == 0, err
+    assert "MBP" in out and "worst relative gap" in out
+    gap = float(out.split("worst relative gap over all steps")[1].split()[0])
+    assert gap <= 1e-6
+
+
+def test_check_qp_json(capsys):
+    code, out, _ = run_cli(capsys, "track", *SHORT, "--method", "mtnd", "--check-qp", "--json")
+    assert code == 0 and json.loads(out)["qp_gap"] <= 1e-6
+
+
+def test_pybullet_plant_and_impl_path(capsys):
+    code, out, err = run_cli(capsys, "track", "--robot", "planar3r-hs", "--task", "short", "--tf", "0.05",
+                             "--plant", "pybullet", "--impl", str(Path(__file__).resolve().parent.parent / "solutions"),
+                             "--method", "mtn", "--json")
+    assert code == 0, err
+    assert json.loads(out)["params"]["plant"] == "pybullet"
+
+
+def test_figures_only_with_out(tmp_path, capsys):
+    code, out, err = run_cli(capsys, "track", *SHORT, "--method", "all", "--out", str(tmp_path),
+                             "--sweep", "0.001,0.1")
+    assert code == 0, err
+    pngs = sorted(p.name for p in tmp_path.glob("*.png"))
+    assert pngs == ["planar3r-hs_short_all_joints.png", "planar3r-hs_short_all_norms.png",
+                    "planar3r-hs_short_all_strobe.png", "planar3r-hs_short_mbp_sweep.png"]
+    for p in tmp_path.glob("*.png"):
+        w, h = Image.open(p).size
+        assert w > 300 and h > 200
+    code, out, _ = run_cli(capsys, "track", *SHORT, "--method", "mtn")
+    assert "figure:" not in out
+
+
+def test_spatial_robot_default_task_and_list(capsys, tmp_path):
+    code, out, err = run_cli(capsys, "track", "--robot", "lwr4", "--tf", "0.1", "--plant", "model",
+                             "--method", "mtn", "--json", "--out", str(tmp_path))
+    assert code == 0, err
+    d = json.loads(out)
+    assert d["task"] == "line" and d["robot"] == "lwr4" and len(d["figures"]) == 3
+    code, out, _ = run_cli(capsys, "track", "--task", "list", "--json")
+    assert code == 0
+    assert {(r["robot"], r["task"]) for r in json.loads(out)} == {
+        ("planar3r-hs", "short"), ("planar3r-hs", "long"), ("ur10", "half-circle"), ("lwr4", "line"),
+        ("lwr4", "circle")}
+
+
+@pytest.mark.parametrize("args, msg", [
+    (["--preview", "0"], "preview T must be > 0"),
+    (["--preview", "-1"], "preview T must be > 0"),
+    (["--damping", "-1"], "non-negative"),
+    (["--damping-next", "-1"], "non-negative"),
+    (["--method", "mpc"], "allowed methods: mtn, mtnd, mbp, mbpd"),
+    (["--plant", "vrep"], "allowed plants"),
+    (["--robot", "puma"], "unknown robot"),
+    (["--task", "circle"], "known task for planar3r-hs"),
+    (["--q0", "1,2"], "--q0 must have 3"),
+    (["--weights", "1"], "--weights must have 2"),
+    (["--weights", "0,0"], "not both 0"),
+    (["--ts", "0"], "positive sample time"),
+    (["--kp", "-3"], "must be positive"),
+    (["--sweep", "0,0.1", "--out", "OUT"], "every preview T must be > 0"),
+    (["--impl", "/nonexistent/folder"], "not a folder"),
+    (["--impl", "exercises"], "implement"),
+    (["--q0", "0,0,0"], "singular"),
+])
+def test_errors_exit_2_without_traceback(capsys, tmp_path, args, msg):
+    args = [str(tmp_path) if a == "OUT" else a for a in args]
+    code, out, err = run_cli(capsys, "track", *SHORT, *args)
+    assert code == 2, (out, err)
+    assert msg in err.replace("\n", " ")
+    assert "Traceback" not in err + out
+
+
+def test_usage_error_exit_2():
+    # a real process: click's own usage error (a float option given text) and ours, no traceback
+    exe = [sys.executable, "-m", "labkit.cli", "track", "--preview", "abc"]
+    p = subprocess.run(exe, capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2 and "Traceback" not in p.stderr
+    p = subprocess.run([sys.executable, "-m", "labkit.cli", "track", *SHORT, "--method", "nope"],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2 and "allowed methods" in p.stderr and "Traceback" not in p.stderr
