@@ -156,8 +156,8 @@ def rel_err(got, ref) -> float:
     """max |got - ref| relative to the largest entry of ref (absolute when ref is ~0).
 
     Example:
-        >>> rel_err([1.0, 2.002], [1.0, 2.0])
-        0.0010000000000000009
+        >>> round(rel_err([1.0, 2.002], [1.0, 2.0]), 12)
+        0.001
     """
     got, ref = np.asarray(got, float), np.asarray(ref, float)
     scale = max(float(np.max(np.abs(ref))) if ref.size else 0.0, 1e-12)
