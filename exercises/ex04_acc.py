@@ -26,7 +26,7 @@ import numpy as np  # noqa: F401
 
 from labkit.errors import DivergenceError, InfeasibleError, InputError, SingularityError  # noqa: F401
 
-from .ex01_pinv import weighted_pinv  # noqa: F401
+from .ex01_pinv import RCOND, weighted_pinv  # noqa: F401
 from .ex03_wpv import q_gamma, torque_weight  # noqa: F401
 
 #: how far ‖t‖ may be from 1 before t is refused as "not a unit tangent"
@@ -111,6 +111,12 @@ def initial_configuration(robot, q_start, x0, t0, gamma, delta1, D, Kp, Kd, dt=1
     ‖e0‖ < eps, or at once when the start is already stationary (‖q̇‖ < eps and ‖q̈‖ < eps);
     it returns that q0. Raises InfeasibleError if it has not settled within ``t_max`` seconds and
     DivergenceError if the joint velocity blows up (lower dt or delta1, raise D).
+
+    Two properties of (2.29) as written, worth knowing when you tune it: for γ > 0 the
+    projector I − J#_{Qγ}J is oblique (not symmetric), so −δ1(I − J#_{Qγ}J)∇k1 need not descend
+    k1, and the rest point satisfies (I − J#_{Qγ}J)∇k1 = 0, which is not a constrained minimum
+    of k1 (for γ = 0 it is). And ‖q̇‖ < eps can also hold at a turning point of an under-damped
+    self-motion; a larger D avoids that.
 
     Example:
         >>> import numpy as np

@@ -28,7 +28,7 @@ import numpy as np
 
 from labkit.errors import DivergenceError, InfeasibleError, InputError, SingularityError
 
-from .ex01_pinv import weighted_pinv
+from .ex01_pinv import RCOND, weighted_pinv
 from .ex03_wpv import q_gamma, torque_weight
 
 #: how far ‖t‖ may be from 1 before t is refused as "not a unit tangent"
@@ -90,6 +90,21 @@ def _scalar(x, what: str, lo: float = 0.0, hi: float = np.inf) -> float:
     return v
 
 
+def _acc_inputs(n, m, q, qp, x, xp, xpp, t, D, Kp, Kd):
+    """The arguments of acc_qpp as checked float arrays: one shape test and one finiteness test
+    when all is well (this runs four times per RK4 step), the detailed checks otherwise."""
+    arrs = [np.asarray(a, dtype=float) for a in (q, qp, x, xp, xpp, t, D, Kp, Kd)]
+    shapes = ((n,), (n,), (m,), (m,), (m,), (m,), (n, n), (m, m), (m, m))
+    if not (tuple(a.shape for a in arrs) == shapes
+            and np.isfinite(np.concatenate([a.ravel() for a in arrs])).all()):
+        arrs = [_vector(q, n, "q"), _vector(qp, n, "q' (pseudo-velocity)"),
+                _vector(x, m, "x (path point)"), _vector(xp, m, "x' (path derivative)"),
+                _vector(xpp, m, "x'' (second path derivative)"), t,
+                _gain(D, n, "D"), _gain(Kp, m, "Kp"), _gain(Kd, m, "Kd")]
+    arrs[5] = _tangent(t, m)
+    return arrs
+
+
 # -- the weight Q_γ and its derivative --------------------------------------------------------------
 def _weight(Q, gamma: float, mode: str):
     """Q_γ of (2.17), its inverse (None: not known cheaply) and a map (E, v) ↦ dQ_γ[E_i] v for E
@@ -126,6 +141,61 @@ def _weight(Q, gamma: float, mode: str):
 
 def _k1_parts(M, J, dM, dJ, t, tau_max, gamma, mode, want_grad=True):
     """k1 (2.23), ∇k1, J#_{Qγ} and P = I − J#_{Qγ}J from precomputed M, J, ∂M/∂q, ∂J/∂q."""
+    if mode == "matrix":
+        return _k1_parts_eig(M, J, dM, dJ, t, np.asarray(tau_max, float), gamma, want_grad)
+    return _k1_parts_general(M, J, dM, dJ, t, tau_max, gamma, mode, want_grad)
+
+
+def _k1_parts_eig(M, J, dM, dJ, t, tau_max, gamma, want_grad=True):
+    """_k1_parts for the matrix power, computed in the eigenbasis of Q = V diag(λ) Vᵀ.
+
+    There Q_γ = diag(λ^γ) is diagonal, so J#_{Qγ} needs no n x n solve, and the Daleckii–Krein
+    derivative is F ∘ (Vᵀ ∂Q V) with no basis change back: one eigendecomposition of Q and one
+    of the m x m matrix J Q_γ⁻¹ Jᵀ per call (this runs four times per RK4 step of a path).
+    Hatted names are components in that basis (ŷ = Vᵀy)."""
+    itau = 1.0 / tau_max
+    A = M * itau[:, None]  # L⁻¹M
+    Q = A.T @ A  # (2.16)
+    lam, V = np.linalg.eigh(Q)
+    if not lam[0] > 0.0:
+        q_gamma(Q, gamma, "matrix")  # raises the InputError that explains it
+    lg = lam**gamma  # eigenvalues of Q_γ (2.17)
+    Jh = J @ V
+    Jhs = Jh / lg  # Ĵ Λ^-γ
+    B = Jhs @ Jh.T  # J Q_γ⁻¹ Jᵀ
+    mu, U = np.linalg.eigh(B)
+    if not (mu[-1] > 0.0 and mu[0] > RCOND * mu[-1]):
+        weighted_pinv(J, (V * lg) @ V.T)  # raises the SingularityError of ex01
+        raise SingularityError(f"J Q_γ⁻¹ Jᵀ is singular (eigenvalues {mu.tolist()}); move away "
+                               f"from this singular configuration")
+    Binv = (U / mu) @ U.T
+    Jwh = Jhs.T @ Binv  # Vᵀ J#_{Qγ}
+    Jw = V @ Jwh
+    vh = Jwh @ t  # v̂, v = J#_{Qγ} t
+    lvh = lam * vh  # (Qv)^
+    k = float(vh @ lvh)
+    if not want_grad:
+        return k, None, Jw, None
+    n = lam.size
+    P = np.eye(n) - Jw @ J
+    Ph = np.eye(n) - Jwh @ Jh  # Vᵀ P V
+    Y = V.T @ dM @ ((M * (itau * itau)[:, None]) @ V)  # Vᵀ ∂M/∂q_i L⁻²M V
+    E = Y + Y.transpose(0, 2, 1)  # Vᵀ ∂Q/∂q_i V
+    lnl = np.log(lam)
+    x = lnl[:, None] - lnl  # ln(λ_i/λ_j)
+    # F_ij = (λ_i^γ − λ_j^γ)/(λ_i − λ_j) = λ_j^(γ−1) expm1(γx)/expm1(x): no cancellation when λ_i ≈ λ_j
+    F = np.divide(np.expm1(gamma * x), np.expm1(x), out=np.full_like(x, gamma), where=x != 0.0)
+    F *= lg / lam
+    ah = ((Binv @ t) @ dJ) @ V  # rows: Vᵀ ∂Jᵀ/∂q_i (JQ_γ⁻¹Jᵀ)⁻¹ t
+    bh = (F * E) @ vh  # rows: Vᵀ ∂Q_γ/∂q_i v
+    c = dJ @ (V @ vh)  # rows: ∂J/∂q_i v
+    dvh = (ah - bh) @ (Ph / lg).T - c @ Jwh.T  # rows: Vᵀ ∂v/∂q_i
+    grad = 2.0 * ((Y @ vh) @ vh + dvh @ lvh)  # vᵀ∂Q v = 2 v̂ᵀ Y v̂, (Qv)ᵀ∂v = (Λv̂)ᵀ ∂v̂
+    return k, grad, Jw, P
+
+
+def _k1_parts_general(M, J, dM, dJ, t, tau_max, gamma, mode, want_grad=True):
+    """_k1_parts for any weight mode, in joint coordinates, on ex01's weighted_pinv."""
     Q = torque_weight(M, tau_max)
     Qg, Winv, dWv = _weight(Q, gamma, mode)
     Jw = weighted_pinv(J, Qg)
@@ -236,14 +306,8 @@ def acc_qpp(robot, q, qp, x, xp, xpp, t, gamma, delta2, delta1_max, D, Kp, Kd,
         True
     """
     n, m = robot.dof, robot.m
-    q = _vector(q, n, "q")
-    qp = _vector(qp, n, "q' (pseudo-velocity)")
-    x = _vector(x, m, "x (path point)")
-    xp = _vector(xp, m, "x' (path derivative)")
-    xpp = _vector(xpp, m, "x'' (second path derivative)")
-    t = _tangent(t, m)
+    q, qp, x, xp, xpp, t, D, Kp, Kd = _acc_inputs(n, m, q, qp, x, xp, xpp, t, D, Kp, Kd)
     gamma = _scalar(gamma, "gamma")
-    D, Kp, Kd = _gain(D, n, "D"), _gain(Kp, m, "Kp"), _gain(Kd, m, "Kd")
     M, J, dM, dJ = _robot_terms(robot, q)
     _, grad, Jw, P = _k1_parts(M, J, dM, dJ, t, robot.tau_max, gamma, mode)
     Jpqp = (qp @ dJ.reshape(n, -1)).reshape(m, n) @ qp  # J' q', J' = Σ ∂J/∂q_i q'_i (2.26)
@@ -270,6 +334,12 @@ def initial_configuration(robot, q_start, x0, t0, gamma, delta1, D, Kp, Kd, dt=1
     ‖e0‖ < eps, or at once when the start is already stationary (‖q̇‖ < eps and ‖q̈‖ < eps);
     it returns that q0. Raises InfeasibleError if it has not settled within ``t_max`` seconds and
     DivergenceError if the joint velocity blows up (lower dt or delta1, raise D).
+
+    Two properties of (2.29) as written, worth knowing when you tune it: for γ > 0 the
+    projector I − J#_{Qγ}J is oblique (not symmetric), so −δ1(I − J#_{Qγ}J)∇k1 need not descend
+    k1, and the rest point satisfies (I − J#_{Qγ}J)∇k1 = 0, which is not a constrained minimum
+    of k1 (for γ = 0 it is). And ‖q̇‖ < eps can also hold at a turning point of an under-damped
+    self-motion; a larger D avoids that.
 
     Example:
         >>> import numpy as np

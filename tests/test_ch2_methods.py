@@ -324,16 +324,25 @@ def test_initial_configuration_settles_at_rest_on_the_start_point():
     r = load("planar3r")
     qs = np.full(3, np.pi / 4)
     x0, t0 = r.fk(qs), np.array([0.6, -0.8])
-    gamma, D, Kp, Kd = 0.8, 20 * np.eye(3), 400 * np.eye(2), 40 * np.eye(2)
-    q0 = ex04_acc.initial_configuration(r, qs, x0, t0, gamma, 1e3, D, Kp, Kd, dt=2e-3)
+    Kp, Kd = 400 * np.eye(2), 40 * np.eye(2)
+    # γ = 0: P = I − J#J is the orthogonal projector, −δ1 P∇k1 descends k1 on the self-motion
+    # manifold, and the rest point is a constrained minimum (P∇k1 = 0)
+    q0 = ex04_acc.initial_configuration(r, qs, x0, t0, 0.0, 1e4, 10 * np.eye(3), Kp, Kd, dt=2e-3)
     assert np.linalg.norm(r.fk(q0) - x0) < 1e-4
-    assert np.linalg.norm(q0 - qs) > 0.05  # it did move in the null space ...
-    assert ex04_acc.k1(r, q0, t0, gamma) < ex04_acc.k1(r, qs, t0, gamma)  # ... downhill on k1
+    assert np.linalg.norm(q0 - qs) > 0.1
+    assert ex04_acc.k1(r, q0, t0, 0.0) < 0.1 * ex04_acc.k1(r, qs, t0, 0.0)
+    P = ex01_pinv.null_space_projector(r.J(q0))
+    g0 = ex04_acc.grad_k1(r, q0, t0, 0.0)
+    assert np.linalg.norm(P @ g0) < 1e-3 * np.linalg.norm(ex04_acc.grad_k1(r, qs, t0, 0.0))
+    # γ = 0.8: (2.29) as written (the projector is oblique then); it still ends at rest on x0
+    q8 = ex04_acc.initial_configuration(r, qs, x0, t0, 0.8, 1e3, 20 * np.eye(3), Kp, Kd, dt=2e-3)
+    assert np.linalg.norm(r.fk(q8) - x0) < 1e-4 and np.linalg.norm(q8 - qs) > 0.05
     # a stationary start returns at once
-    q1 = ex04_acc.initial_configuration(r, q0, x0, t0, gamma, 0.0, D, Kp, Kd, dt=2e-3)
+    q1 = ex04_acc.initial_configuration(r, q0, x0, t0, 0.0, 0.0, 10 * np.eye(3), Kp, Kd, dt=2e-3)
     np.testing.assert_array_equal(q1, q0)
     with pytest.raises(InfeasibleError, match="did not settle"):
-        ex04_acc.initial_configuration(r, qs, x0, t0, gamma, 1e3, D, Kp, Kd, dt=2e-3, t_max=0.05)
+        ex04_acc.initial_configuration(r, qs, x0, t0, 0.8, 1e3, 20 * np.eye(3), Kp, Kd, dt=2e-3,
+                                       t_max=0.05)
 
 
 @pytest.mark.parametrize("name", ROBOTS)
