@@ -393,8 +393,12 @@ def _joint(robot, i):
 
 
 def _interval(mask, gridpoints):
+    """'s ∈ [a, b]' for each run of True in mask (at most three, then '…')."""
     idx = np.flatnonzero(mask)
-    return f"s ∈ [{gridpoints[idx[0]]:.3f}, {gridpoints[idx[-1]]:.3f}]"
+    breaks = np.flatnonzero(np.diff(idx) > 1)
+    starts, ends = np.r_[idx[0], idx[breaks + 1]], np.r_[idx[breaks], idx[-1]]
+    runs = [f"[{gridpoints[a]:.3f}, {gridpoints[b]:.3f}]" for a, b in zip(starts, ends)]
+    return "s ∈ " + " ∪ ".join(runs[:3]) + (" ∪ …" if len(runs) > 3 else "")
 
 
 def _fail(robot, path, inst, gridpoints, tau_lim, qd_lim, velocity_limits, sd_start, sd_end):
@@ -417,15 +421,19 @@ def _fail(robot, path, inst, gridpoints, tau_lim, qd_lim, velocity_limits, sd_st
             return None
         if near is None:
             j = int(np.argmax(ratio.max(axis=0)))
+            k = int(np.argmax(ratio[:, j]))
         else:  # the violating joint closest to where the backward pass broke
             rows = np.flatnonzero(bad.any(axis=1))
-            k = rows[np.argmin(np.abs(rows - near))]
+            k = int(rows[np.argmin(np.abs(rows - near))])
             j = int(np.argmax(ratio[k]))
-        k = int(np.argmax(ratio[:, j]))
-        return (f"{_joint(robot, j)} limits it: holding the path against gravity alone needs "
-                f"|τ| = {abs(c[k, j]):.4g} N·m at s = {gridpoints[k]:.3f} but its bound is "
-                f"{tau_lim[j]:.4g} N·m (violated on {_interval(bad[:, j], gridpoints)}); raise "
-                f"tau_scale, or choose a path/method whose joint path needs less torque there")
+        kw = int(np.argmax(ratio[:, j]))
+        return (f"{_joint(robot, j)} limits it: holding the arm on the path against gravity "
+                f"needs |τ| = {abs(c[k, j]):.4g} N·m at s = {gridpoints[k]:.3f} but its bound is "
+                f"{tau_lim[j]:.4g} N·m (at rest the bound is exceeded on "
+                f"{_interval(bad[:, j], gridpoints)}, worst {abs(c[kw, j]):.4g} N·m at "
+                f"s = {gridpoints[kw]:.3f}; moving, the inertial torques can help only part of "
+                f"the way). Raise tau_scale, or choose a path/method whose joint path needs less "
+                f"torque there")
 
     def pair_note(k):
         a, b, cc = _abc(robot, path, gridpoints[k:k + 1])
@@ -447,7 +455,7 @@ def _fail(robot, path, inst, gridpoints, tau_lim, qd_lim, velocity_limits, sd_st
         raise InfeasibleError(
             f"the path is not time-parameterizable: no controllable velocity at s = "
             f"{gridpoints[k]:.3f} (TOPP backward pass, grid point {k} of {len(gridpoints) - 1}; "
-            f"from there to s = 1 no motion keeps |τ| ≤ τ_max ending at ṡ = {sd_end:g}). {why}")
+            f"from there to s = 1 no motion within the bounds ends at ṡ = {sd_end:g}). {why}")
     x0 = float(sd_start) ** 2
     if x0 + 1e-5 < K[0, 0] or K[0, 1] + 1e-5 < x0:
         lo, hi = math.sqrt(max(K[0, 0], 0.0)), math.sqrt(max(K[0, 1], 0.0))
