@@ -281,3 +281,32 @@ def test_docstring_examples():
         res = doctest.testmod(mod)
         assert res.failed == 0, mod.__name__
     assert doctest.testmod(G).attempted > 0
+
+
+def test_console_script_json_stays_clean_when_student_code_prints(tmp_path):
+    import subprocess
+    import sys
+
+    folder = _student_copy(tmp_path, {"ex06_mtn.task_accel": "print('debug: here'); import sys\n"
+                                                            "sys.stdout.write('more debug\\n')\nreturn _orig(*a, **k)"})
+    exe = Path(sys.executable).parent / "labkit"
+    p = subprocess.run([str(exe), "grade", "--impl", str(folder), "--step", "6", "--json", "--no-results"],
+                       capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    d = json.loads(p.stdout)  # nothing but the JSON on stdout
+    _check_schema(d)
+    assert d["score"] == d["max_score"]
+    assert "debug: here" in p.stderr  # the student still sees the prints
+
+
+def test_results_written_when_the_grader_itself_breaks(tmp_path, monkeypatch):
+    def boom(*a, **k):
+        raise RuntimeError("disk on fire")
+
+    monkeypatch.setattr(grading, "grade", boom)
+    out = tmp_path / "results.json"
+    with pytest.raises(RuntimeError):
+        main(["grade", "--impl", "exercises", "--step", "3", "--results", str(out)])
+    d = json.loads(out.read_text())
+    _check_schema(d)
+    assert d["score"] == 0 and "disk on fire" in d["output"]
