@@ -1,2 +1,97 @@
-"""Bench items of thesis Ch. 3 (see labkit.bench)."""
-from .bench import bench_item  # noqa: F401
+"""Bench items of thesis Ch. 3 (see labkit.bench): the controller's cost per step for each method
+on each robot, closed form (3.8) vs the OSQP QP, and the closed loop's real-time factor on the 3R
+long run (1.8 s at 1 ms). The issue's goals: MBPD on the LWR < 100 µs a step in closed form and
+≥ 10× faster than the QP; the 3R long run ≥ 10× faster than real time.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from .bench import bench_item
+
+ROBOT_TASKS = (("planar3r-hs", "long"), ("ur10", "half-circle"), ("lwr4", "line"))
+
+
+def _states(robot, task, n):
+    """n states (q, q̇) along a short MBPD run: realistic inputs for the timing."""
+    from .control import simulate
+
+    run = simulate(robot, task, "mbpd", plant="model", tf=n * task.ts)
+    return run.q[:n], run.qd[:n], run.t[:n]
+
+
+def controller_cost(robot, task, method, states, impl="solutions", qp=False):
+    """Mean µs per step of model evaluation + problem building + solve (closed form or OSQP)."""
+    from . import impl as impl_mod
+    from .control import _problem_builder, resolve_params
+
+    mod = impl_mod.load(impl)
+    p = resolve_params(robot, task, method)
+    build = _problem_builder(mod, robot, method, p)
+    if qp:
+        from solutions.ex05_lq import lq_solve_qp as solve
+    else:
+        solve = mod.ex05_lq.lq_solve
+    accel = mod.ex06_mtn.task_accel
+    Kp, Kd = p["Kp"], p["Kd"]
+    qs, qds, ts = states
+    x, xd, xdd = task.desired(ts)
+    xdd1 = task.desired(ts + p["preview"])[2]
+    parts = np.zeros(3)
+    for k in range(len(qs)):
+        c0 = time.perf_counter()
+        dyn = robot.dynamics(qs[k], qds[k])
+        c1 = time.perf_counter()
+        Q, r, A, b = build(dyn, accel(xdd[k], xd[k], x[k], dyn.xd, dyn.x, Kp, Kd), xdd1[k])
+        c2 = time.perf_counter()
+        solve(Q, r, A, b)
+        c3 = time.perf_counter()
+        parts += (c1 - c0, c2 - c1, c3 - c2)
+    return parts / len(qs) * 1e6
+
+
+@bench_item("ch3-controller")
+def bench_controller(quick: bool) -> list[dict]:
+    """Controller time per step, every method on every robot, closed form vs OSQP."""
+    from . import track_tasks as TT
+    from .control import METHODS
+    from .robots import load
+
+    n = 20 if quick else 200
+    rows = []
+    for rname, tname in ROBOT_TASKS:
+        rob, task = load(rname), TT.get(rname, tname)
+        st = _states(rob, task, n)
+        for m in METHODS:
+            best = min((controller_cost(rob, task, m, st) for _ in range(1 if quick else 3)),
+                       key=lambda a: a.sum())
+            qp = controller_cost(rob, task, m, st if not quick else tuple(a[:5] for a in st), qp=True)
+            row = {"name": f"ch3 controller {rname} {m}", "robot": rname, "method": m,
+                   "us_per_step": float(best.sum()), "model_us": float(best[0]), "build_us": float(best[1]),
+                   "solve_us": float(best[2]), "qp_us_per_step": float(qp.sum()),
+                   "qp_speedup": float(qp.sum() / best.sum())}
+            if rname == "lwr4" and m == "mbpd":
+                row["goal"] = "< 100 µs closed form, ≥ 10× faster than the QP"
+            rows.append(row)
+    return rows
+
+
+@bench_item("ch3-realtime")
+def bench_realtime(quick: bool) -> list[dict]:
+    """The 3R long run (1.8 s at T_s = 1 ms) in closed loop on the PyBullet plant."""
+    from .control import METHODS, simulate
+
+    rows = []
+    for m in (("mtn", "mbpd") if quick else METHODS):
+        best = None
+        for _ in range(1 if quick else 3):
+            run = simulate("planar3r-hs", "long", m, plant="pybullet", tf=0.3 if quick else None)
+            if best is None or run.wall < best.wall:
+                best = run
+        rows.append({"name": f"ch3 3R long run {m}", "method": m, "steps": len(best.t),
+                     "seconds": best.wall, "real_time_factor": best.real_time_factor,
+                     **{k: round(float(v), 1) for k, v in best.timings.items()},
+                     "goal": "≥ 10× faster than real time"})
+    return rows

@@ -1,0 +1,100 @@
+"""The Ch. 3 scenarios (quick variants) and the Ch. 3 bench items: structure, the thesis' numbers
+printed beside ours, and the behaviour each scenario is about."""
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from labkit import scenarios
+from labkit.cli import jsonable
+
+CH3 = ["fig-3.2", "fig-3.3", "fig-3.4", "fig-3.6", "fig-3.10", "table-3.1", "table-3.2", "table-3.3"]
+
+
+@pytest.fixture(scope="module")
+def results():
+    return {n: scenarios.get(n).fn(full=False, out=None) for n in CH3}
+
+
+def test_registered_and_well_formed(results):
+    for name, res in results.items():
+        assert res["scenario"] == name
+        assert res["rows"] and res["notes"]
+        for c in res["columns"]:
+            assert all(c in r for r in res["rows"]), (name, c)
+        json.dumps(jsonable(res))  # printable with --json
+
+
+def test_fig_3_3_claims(results):
+    res = results["fig-3.3"]
+    assert all(res["claims"].values()), res["claims"]
+    by = {r["method"]: r for r in res["rows"]}
+    assert by["MTN"]["peak_ratio_2nd_1st_half"] >= 5
+    assert min(by, key=lambda m: by[m]["mean_tau_norm"]) == "MBP"
+
+
+def test_fig_3_2_short_path_all_at_rest(results):
+    for r in results["fig-3.2"]["rows"]:
+        assert r["final_qd_norm"] <= 0.05 and r["status"] == "ok"
+
+
+def test_fig_3_4_sweep_shows_the_interval(results):
+    res = results["fig-3.4"]
+    rows = {r["T"]: r for r in res["rows"]}
+    assert rows[0.0]["method"] == "MTN" and not rows[0.0]["good"]
+    assert not rows[0.001]["good"]  # T = T_s behaves like MTN: late peak
+    assert rows[0.001]["peak_ratio_2nd_1st_half"] >= 5
+    assert rows[0.1]["good"] and rows[0.5]["good"]
+    assert res["interval"].startswith("good interval T ∈ [0.1,")
+
+
+def test_fig_3_6_and_3_10_report_an_interval(results):
+    for name in ("fig-3.6", "fig-3.10"):
+        res = results[name]
+        assert "good interval" in res["interval"], (name, res["interval"])
+        mtn = res["rows"][0]
+        assert mtn["method"] == "MTN" and not mtn["good"]
+        # the smallest preview T = T_s is good on both spatial arms (as in the thesis)
+        assert res["rows"][1]["good"]
+
+
+@pytest.mark.parametrize("name, keys", [("table-3.1", ("thesis_mean_tau_norm", "thesis_peak_tau_norm")),
+                                        ("table-3.2", ("thesis_mean_tau_norm", "thesis_experiment")),
+                                        ("table-3.3", ("thesis_mean_tau_norm", "thesis_experiment"))])
+def test_tables_print_the_thesis_numbers_beside_ours(results, name, keys):
+    res = results[name]
+    assert [r["method"] for r in res["rows"]] == ["MTN", "MTND", "MBP", "MBPD"]
+    for r in res["rows"]:
+        for k in keys:
+            assert isinstance(r[k], float)
+        assert r["status"] == "ok"
+        assert 0.5 * r["thesis_mean_tau_norm"] < r["mean_tau_norm"] < 2 * r["thesis_mean_tau_norm"]
+    assert any("ordering" in n for n in res["notes"])
+    assert any("models differ" in n for n in res["notes"])
+
+
+def test_lwr_tables_mtn_oscillates_most(results):
+    for name in ("table-3.2", "table-3.3"):
+        osc = {r["method"]: r["oscillation"] for r in results[name]["rows"]}
+        assert osc["MTN"] > 2 * max(v for k, v in osc.items() if k != "MTN"), (name, osc)
+
+
+def test_figures_written_with_out(tmp_path):
+    res = scenarios.get("fig-3.10").fn(full=False, out=tmp_path)
+    assert [p.split("/")[-1] for p in res["figures"]] == ["fig-3.10_sweep.png"]
+    assert (tmp_path / "fig-3.10_sweep.png").stat().st_size > 10_000
+
+
+def test_bench_items_run_quickly():
+    from labkit import bench
+
+    items = {k: v for k, v in bench.all_benches().items() if k.startswith("ch3")}
+    assert set(items) == {"ch3-controller", "ch3-realtime"}
+    rows = items["ch3-controller"](True)
+    names = {(r["robot"], r["method"]) for r in rows}
+    assert ("lwr4", "mbpd") in names and ("planar3r-hs", "mtn") in names and ("ur10", "mbp") in names
+    for r in rows:
+        assert r["us_per_step"] > 0 and r["qp_us_per_step"] > 0 and r["qp_speedup"] > 0
+    rt = items["ch3-realtime"](True)
+    assert all(r["real_time_factor"] > 0 for r in rt)
