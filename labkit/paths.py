@@ -118,12 +118,14 @@ def _plane_frame(center: np.ndarray, normal, first_dir: np.ndarray, where: str):
     nrm = np.linalg.norm(first_dir)
     if nrm < 1e-12:
         raise InputError(f"{where}: the in-plane direction is zero (start point equal to the "
-                         f"center, or a zero major_axis_dir); give a point/direction off the center")
+                         f"center, or a zero major_axis_dir); give a point/direction off the "
+                         f"center")
     if m == 2:
         sign = 1.0
         if normal is not None:
             n3 = np.asarray(normal, float).reshape(-1)
-            if n3.size != 3 or abs(abs(n3[2]) - 1) > _TOL_UNIT or abs(n3[0]) + abs(n3[1]) > _TOL_UNIT:
+            off_z = abs(n3[0]) + abs(n3[1]) > _TOL_UNIT if n3.size == 3 else True
+            if n3.size != 3 or abs(abs(n3[2]) - 1) > _TOL_UNIT or off_z:
                 raise InputError(f"{where}: a planar path lies in the x-y plane; omit normal or "
                                  f"give [0, 0, 1] / [0, 0, -1], got {normal!r}")
             sign = float(np.sign(n3[2]))
@@ -634,7 +636,8 @@ def _check_task(data: dict, where: str) -> dict:
                              f"{path.m} coordinates")
         extra = sorted(set(rob) - {"name", "q0"})
         if extra:
-            raise InputError(f"{where}: [robot] unknown key(s) {', '.join(extra)}; allowed: name, q0")
+            raise InputError(f"{where}: [robot] unknown key(s) {', '.join(extra)}; "
+                             f"allowed: name, q0")
         if "q0" in rob:
             try:
                 q0 = np.asarray(rob["q0"], float)
@@ -645,7 +648,8 @@ def _check_task(data: dict, where: str) -> dict:
     out["robot"] = rob
     meth = dict(data.get("method", {}))
     if meth and not isinstance(meth.get("name"), str):
-        raise InputError(f"{where}: [method] needs name = \"<method>\" (e.g. \"acc\", \"wpv\", \"pgv\")")
+        raise InputError(f"{where}: [method] needs name = \"<method>\" "
+                         f"(e.g. \"acc\", \"wpv\", \"pgv\")")
     out["method"] = meth
     lim = dict(data.get("limits", {}))
     for key, val in lim.items():
@@ -852,7 +856,8 @@ def desired(path: CartesianPath, law: TimingLaw, t, arc_length: bool = False):
         xpp = path.xpp(s)
         sp = np.linalg.norm(xp, axis=1)
         sd = law.sigma_d(tt) / sp
-        sdd = law.sigma_dd(tt) / sp - np.einsum("ij,ij->i", xp, xpp) * law.sigma_d(tt) ** 2 / sp ** 4
+        curv = np.einsum("ij,ij->i", xp, xpp)
+        sdd = law.sigma_dd(tt) / sp - curv * law.sigma_d(tt) ** 2 / sp ** 4
     else:
         s = law.s(tt)
         sd = law.s_d(tt)

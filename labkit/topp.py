@@ -36,7 +36,6 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-import toppra
 import toppra.algorithm as ta
 import toppra.constraint as tc
 from toppra.algorithm import ParameterizationReturnCode
@@ -247,7 +246,8 @@ class ToppResult:
         tau = np.empty_like(q)
         for k in range(s.size):
             tau[k] = rnea(q[k], qd[k], qdd[k])
-        self.t, self.s_t, self.sd_t, self.q, self.qd, self.qdd, self.tau = t, s, sdt, q, qd, qdd, tau
+        self.t, self.s_t, self.sd_t = t, s, sdt
+        self.q, self.qd, self.qdd, self.tau = q, qd, qdd, tau
         self.max_tau_ratio = float(np.max(np.abs(tau) / self.tau_lim))
         self.max_qd_ratio = float(np.max(np.abs(qd) / self.qd_lim))
         return self
@@ -295,7 +295,8 @@ class ToppResult:
 
 def _constraints(robot, tau_lim, qd_lim, velocity_limits, scheme):
     n = tau_lim.size
-    pc_tau = tc.JointTorqueConstraint(_inv_dyn(robot), np.vstack([-tau_lim, tau_lim]).T, np.zeros(n),
+    pc_tau = tc.JointTorqueConstraint(_inv_dyn(robot), np.vstack([-tau_lim, tau_lim]).T,
+                                      np.zeros(n),
                                       discretization_scheme=scheme)
     cons = [pc_tau]
     if velocity_limits:
@@ -325,7 +326,8 @@ def solve(robot, jpath, tau_scale=1.0, qd_scale=1.0, velocity_limits=True, grid=
     gridpoints = np.linspace(s0, s1, int(grid) + 1)
 
     t0 = time.perf_counter()
-    cons = _constraints(robot, tau_lim, qd_lim, velocity_limits, tc.DiscretizationType.Interpolation)
+    cons = _constraints(robot, tau_lim, qd_lim, velocity_limits,
+                        tc.DiscretizationType.Interpolation)
     inst = ta.TOPPRA(cons, path, gridpoints=gridpoints, solver_wrapper="seidel",
                      parametrizer="ParametrizeConstAccel")
     level = _log.level
