@@ -172,7 +172,7 @@ def _c22(ref):
     return Plan(calls, judge)
 
 
-def _grad_fd_plan(number, grad_path, k_path, extra_of, ref_n=None):
+def _grad_fd_plan(number, grad_path, k_path, extra_of):
     cases = _k_cases(I.rng_for(number), per_robot=1)
     calls, spans = [], []
     for lab, rob, q, t in cases:
@@ -230,30 +230,49 @@ def _c24(ref):
     return Plan(calls, judge)
 
 
-@check("2.5", "ex02_pgv", "pgv_qp meets the task J q' = x', is J⁺x' at δ = 0 and moves linearly in δ in null(J)",
+@check("2.5", "ex02_pgv", "pgv_qp meets J q' = x', is J⁺x' at δ = 0, and q'(δ) − q'(0) = −δ(I − J⁺J)∇k",
        "pgv_qp", kind="property")
 def _c25(ref):
     cases = _pgv_cases(I.rng_for("2.5"))
     calls = []
     for lab, rob, q, xp, t, d in cases:
-        for delta in (0.0, d, 2 * d):
+        for delta in (0.0, d):
             calls.append(Call("ex02_pgv.pgv_qp", (rob, q, xp, t, delta), {}, f"{lab}, δ = {delta:.3g}"))
+    # the null-space term from this module's own k of (2.14) and central differences
+    nulls = [-d * I.null_basis_projector(rob.J(q)) @ _fd(lambda qq: _k_dyn_indep(rob, qq, t), q)
+             for _, rob, q, _, t, d in cases]
 
     def judge(outs):
         tl = Tally()
         for i, (lab, rob, q, xp, t, d) in enumerate(cases):
-            cs, os_ = calls[3 * i:3 * i + 3], outs[3 * i:3 * i + 3]
-            v = [to_array(c, o, (rob.dof,)) for c, o in zip(cs, os_)]
+            cs, os_ = calls[2 * i:2 * i + 2], outs[2 * i:2 * i + 2]
+            v0, v1 = [to_array(c, o, (rob.dof,)) for c, o in zip(cs, os_)]
             J = rob.J(q)
             s = max(1.0, float(np.max(np.abs(xp))))
-            for c, vi in zip(cs, v):
+            for c, vi in zip(cs, (v0, v1)):
                 tl.holds(c, float(np.max(np.abs(J @ vi - xp))) / s, 1e-8, "J q' = x' (the task is met, (2.10))")
-            tl.holds(cs[0], rel_err(v[0], np.linalg.pinv(J) @ xp), 1e-7, "q' = J⁺x' at δ = 0 (2.11)")
-            tl.holds(cs[2], rel_err(v[2] - v[0], 2 * (v[1] - v[0])) if np.max(np.abs(v[1] - v[0])) > 1e-12 else 0.0,
-                     1e-6, "q'(2δ) − q'(0) = 2 (q'(δ) − q'(0)) (the gradient term is linear in δ)")
+            tl.holds(cs[0], rel_err(v0, np.linalg.pinv(J) @ xp), 1e-7, "q' = J⁺x' at δ = 0 (2.11)")
+            tl.holds(cs[1], rel_err(v1 - v0, nulls[i]), 1e-5,
+                     "q'(δ) − q'(0) = −δ(I − J⁺J)∇k, ∇k by finite differences of k = ‖M J⁺ t‖² (2.12)-(2.14)")
         return tl.note()
 
     return Plan(calls, judge)
+
+
+def _k_dyn_indep(rob, q, t):
+    """k of (2.14) computed here: ‖M J⁺ t‖² with J⁺ from the SVD."""
+    v = rob.M(q) @ (np.linalg.pinv(rob.J(q)) @ t)
+    return float(v @ v)
+
+
+def _fd(f, q, h=1e-6):
+    """Central finite-difference gradient of a scalar function."""
+    g = np.empty(q.size)
+    for i in range(q.size):
+        e = np.zeros(q.size)
+        e[i] = h
+        g[i] = (f(q + e) - f(q - e)) / (2 * h)
+    return g
 
 
 # ============================================================ ex03_wpv (2.15)-(2.17)
@@ -651,13 +670,8 @@ def _k1_indep(rob, q, t, gamma):
     return float(v @ Q @ v)
 
 
-def _grad_k1_fd(rob, q, t, gamma, h=1e-6):
-    g = np.empty(rob.dof)
-    for i in range(rob.dof):
-        e = np.zeros(rob.dof)
-        e[i] = h
-        g[i] = (_k1_indep(rob, q + e, t, gamma) - _k1_indep(rob, q - e, t, gamma)) / (2 * h)
-    return g
+def _grad_k1_fd(rob, q, t, gamma):
+    return _fd(lambda qq: _k1_indep(rob, qq, t, gamma), q)
 
 
 def _ipv_cases(rng):
