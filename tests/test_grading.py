@@ -310,3 +310,11 @@ def test_results_written_when_the_grader_itself_breaks(tmp_path, monkeypatch):
     d = json.loads(out.read_text())
     _check_schema(d)
     assert d["score"] == 0 and "disk on fire" in d["output"]
+
+
+def test_a_student_package_that_cannot_load_fails_every_check_once(tmp_path):
+    folder = _student_copy(tmp_path, {})
+    (folder / "__init__.py").write_text("raise ImportError('my __init__ is broken')\n")
+    rep = grade(str(folder), steps="1,2", timeout=5)
+    assert rep.score == 0 and len(rep.results) == 9
+    assert all("my __init__ is broken" in r.output for r in rep.results)

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from . import worker
 
 #: time the child may take to start (imports of numpy, pinocchio, labkit) — not a student's time
-START_TIMEOUT = 120.0
+START_TIMEOUT = 60.0
 
 
 @dataclass
@@ -46,8 +46,18 @@ class Worker:
         self.proc = None
         self.answers = None
         self.starts = 0
+        self.broken = ""  # set when the child cannot start at all: later checks fail at once
 
     def _start(self):
+        if self.broken:
+            raise BatchFailure(self.broken)
+        try:
+            self._spawn()
+        except BatchFailure as e:
+            self.broken = str(e)
+            raise
+
+    def _spawn(self):
         env = dict(os.environ, MPLBACKEND="Agg", PYTHONUNBUFFERED="1")
         # the child must import the same labkit as this process, wherever it was started from
         root = str(Path(__file__).resolve().parents[2])
