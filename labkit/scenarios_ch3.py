@@ -190,6 +190,15 @@ def fig_3_10(full: bool = True, out: Path | None = None) -> dict:
 
 
 # -- tables 3.1-3.3 ------------------------------------------------------------------------------
+def _order(vals: dict, tie: float) -> str:
+    """'A > B = C': keys by value, highest first, '=' where two differ by at most ``tie``."""
+    ks = sorted(vals, key=lambda k: -vals[k])
+    out = ks[0].upper()
+    for a, b in zip(ks, ks[1:]):
+        out += (" = " if vals[a] - vals[b] <= tie else " > ") + b.upper()
+    return out
+
+
 def _table(tag, robot, task, full, out, what):
     from . import track_tasks as TT
 
@@ -204,9 +213,8 @@ def _table(tag, robot, task, full, out, what):
     notes = [
         f"{tk.thesis['table']}: {what}. Thesis mean ‖τ‖ " + ", ".join(f"{m.upper()} {v}" for m, v in th.items())
         + "; ours " + ", ".join(f"{r['method']} {r['mean_tau_norm']:.1f}" for r in rows) + " Nm.",
-        f"ordering of the mean torque norm, highest first: thesis "
-        f"{' > '.join(m.upper() for m in sorted(th, key=lambda m: -th[m]))}; ours "
-        f"{' > '.join(r['method'] for r in ours)}.",
+        f"ordering of the mean torque norm, highest first: thesis {_order(th, 0.05)}; ours "
+        f"{_order({r['method']: r['mean_tau_norm'] for r in rows}, 0.05)} ('=' within 0.05 Nm).",
         f"oscillation of ‖q̇‖ (RMS above a 0.1 s moving average): MTN {mtn_osc:.3g} rad/s, the others at "
         f"most {rest:.3g} rad/s ({'MTN highest' if mtn_osc > rest else 'MTN not the highest'}).",
         f"MBP/MBPD preview T = {tk.preview:g} s (the thesis' value for this task).", MODEL_NOTE, tk.note]
