@@ -38,7 +38,7 @@ class BatchFailure(Exception):
 
 
 class Worker:
-    """A lazily (re)started child ``python -m labkit.grading.worker IMPL``; a reader thread turns
+    """A lazily (re)started child ``python -m labkit.grading.child IMPL``; a reader thread turns
     its answers into a queue so the parent can wait with a time limit and kill on expiry."""
 
     def __init__(self, impl_name: str):
@@ -72,7 +72,10 @@ class Worker:
             self.close()
             raise BatchFailure(f"the grading process did not start within {START_TIMEOUT:g} s")
         if msg is _EOF:
-            code = self.proc.wait(5) if self.proc else None
+            try:
+                code = self.proc.wait(5)
+            except subprocess.TimeoutExpired:
+                code = None
             self.close()
             raise BatchFailure(f"the grading process died while starting (exit code {code})")
         if msg[0] != "ready":
