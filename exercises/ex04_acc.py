@@ -103,7 +103,7 @@ def acc_qpp(robot, q, qp, x, xp, xpp, t, gamma, delta2, delta1_max, D, Kp, Kd,
 def initial_configuration(robot, q_start, x0, t0, gamma, delta1, D, Kp, Kd, dt=1e-3, eps=1e-3,
                           t_max=20.0, mode="matrix") -> np.ndarray:
     """Preliminary optimisation of the start configuration (2.29), in time, from q_start at rest:
-    q̈ = J#_{Qγ}(−J̇q̇ − K_d ẋ + K_p e0) + (I − J#_{Qγ}J)(−δ1 ∇k1 − D q̇),  ẋ = J q̇, e0 = x0 − f(q),
+    q̈ = J#_{Qγ}(−J̇q̇ − K_d ẋ + K_p e0) + (I − J#_{Qγ}J)(−δ1 ∇k1 − D q̇), ẋ = J q̇, e0 = x0 − f(q),
     integrated by semi-implicit Euler (q̇ += dt q̈, q += dt q̇). As in the thesis the PD acts on
     −ẋ (the target x0 is fixed) and k1 uses the tangent ``t0`` of the path at s = 0.
 

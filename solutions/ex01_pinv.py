@@ -31,7 +31,7 @@ def _matrix(A, what: str, shape=None) -> np.ndarray:
     if a.ndim != 2 or (shape is not None and a.shape != shape):
         want = f"shape {shape}" if shape is not None else "a 2-D array"
         raise InputError(f"{what} must be {want}, got shape {a.shape}")
-    if not math.isfinite(a.sum()):  # one reduction instead of an isfinite array: this runs per sample
+    if not math.isfinite(a.sum()):  # one reduction, not an isfinite array: this runs per sample
         raise InputError(f"{what} has NaN or infinite entries")
     return a
 

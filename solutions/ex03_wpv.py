@@ -123,7 +123,8 @@ def q_gamma(Q, gamma, mode="matrix") -> np.ndarray:
     if mode == "matrix":
         lam, V = np.linalg.eigh(Q)
         if not lam[0] > 0.0:
-            raise InputError(f"Q must be symmetric positive definite for ln Q in (2.17); its smallest "
+            raise InputError(f"Q must be symmetric positive definite for ln Q in (2.17); its "
+                             f"smallest "
                              f"eigenvalue is {lam[0]:.3g} (is M singular or a tau_max infinite?)")
         if g == 0.0:
             return np.eye(n)  # exp(0 · ln Q) = I exactly, not V Vᵀ up to rounding

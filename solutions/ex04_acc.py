@@ -105,10 +105,11 @@ def _acc_inputs(n, m, q, qp, x, xp, xpp, t, D, Kp, Kd):
     return arrs
 
 
-# -- the weight Q_γ and its derivative --------------------------------------------------------------
+# -- the weight Q_γ and its derivative ------------------------------------------------------------
 def _weight(Q, gamma: float, mode: str):
     """Q_γ of (2.17), its inverse (None: not known cheaply) and a map (E, v) ↦ dQ_γ[E_i] v for E
-    stacked along axis 0, all from one eigendecomposition of Q."""
+    stacked along axis 0, all from one eigendecomposition of Q. The "matrix" branch is the
+    joint-coordinate form of what _k1_parts_eig does; the tests use it to cross-check that one."""
     if mode == "matrix":
         lam, V = np.linalg.eigh(Q)
         if not lam[0] > 0.0:
@@ -131,8 +132,8 @@ def _weight(Q, gamma: float, mode: str):
     A = np.abs(Q)
     zero = A == 0.0
     if gamma < 1.0 and zero.any():
-        raise InputError(f"mode='elementwise' with gamma = {gamma:g} < 1 is not differentiable where "
-                         f"Q has a zero entry (|Q_ij|^gamma has an infinite slope at 0); use "
+        raise InputError(f"mode='elementwise' with gamma = {gamma:g} < 1 is not differentiable "
+                         f"where Q has a zero entry (|Q_ij|^gamma has an infinite slope at 0); use "
                          f"mode='matrix' or gamma ≥ 1")
     with np.errstate(divide="ignore"):
         fac = gamma * np.where(zero, 0.0 if gamma > 1.0 else 1.0, A ** (gamma - 1.0))
@@ -183,7 +184,8 @@ def _k1_parts_eig(M, J, dM, dJ, t, tau_max, gamma, want_grad=True):
     E = Y + Y.transpose(0, 2, 1)  # Vᵀ ∂Q/∂q_i V
     lnl = np.log(lam)
     x = lnl[:, None] - lnl  # ln(λ_i/λ_j)
-    # F_ij = (λ_i^γ − λ_j^γ)/(λ_i − λ_j) = λ_j^(γ−1) expm1(γx)/expm1(x): no cancellation when λ_i ≈ λ_j
+    # F_ij = (λ_i^γ − λ_j^γ)/(λ_i − λ_j) = λ_j^(γ−1) expm1(γx)/expm1(x): no cancellation when
+    # λ_i ≈ λ_j
     F = np.divide(np.expm1(gamma * x), np.expm1(x), out=np.full_like(x, gamma), where=x != 0.0)
     F *= lg / lam
     ah = ((Binv @ t) @ dJ) @ V  # rows: Vᵀ ∂Jᵀ/∂q_i (JQ_γ⁻¹Jᵀ)⁻¹ t
@@ -326,7 +328,7 @@ def acc_qpp(robot, q, qp, x, xp, xpp, t, gamma, delta2, delta1_max, D, Kp, Kd,
 def initial_configuration(robot, q_start, x0, t0, gamma, delta1, D, Kp, Kd, dt=1e-3, eps=1e-3,
                           t_max=20.0, mode="matrix") -> np.ndarray:
     """Preliminary optimisation of the start configuration (2.29), in time, from q_start at rest:
-    q̈ = J#_{Qγ}(−J̇q̇ − K_d ẋ + K_p e0) + (I − J#_{Qγ}J)(−δ1 ∇k1 − D q̇),  ẋ = J q̇, e0 = x0 − f(q),
+    q̈ = J#_{Qγ}(−J̇q̇ − K_d ẋ + K_p e0) + (I − J#_{Qγ}J)(−δ1 ∇k1 − D q̇), ẋ = J q̇, e0 = x0 − f(q),
     integrated by semi-implicit Euler (q̇ += dt q̈, q += dt q̇). As in the thesis the PD acts on
     −ẋ (the target x0 is fixed) and k1 uses the tangent ``t0`` of the path at s = 0.
 
@@ -382,7 +384,8 @@ def initial_configuration(robot, q_start, x0, t0, gamma, delta1, D, Kp, Kd, dt=1
         q += dt * qd
         vnorm = float(np.linalg.norm(qd))
         if not np.isfinite(vnorm) or vnorm > blowup:
-            raise DivergenceError(f"(2.29) diverged after {k * dt:.3g} s (‖q̇‖ = {vnorm:.3g} rad/s); "
+            raise DivergenceError(f"(2.29) diverged after {k * dt:.3g} s (‖q̇‖ = {vnorm:.3g} "
+                                  f"rad/s); "
                                   f"lower dt or delta1, or raise the damping D")
         moved = moved or vnorm >= eps
     raise InfeasibleError(f"(2.29) did not settle within t_max = {t_max:g} s: ‖q̇‖ = {vnorm:.3g} "

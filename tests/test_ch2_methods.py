@@ -39,7 +39,8 @@ def central_fd(f, q, h):
     """Fourth-order central differences of the scalar function f at q."""
     g = np.empty(q.size)
     for i, e in enumerate(np.eye(q.size)):
-        g[i] = (-f(q + 2 * h * e) + 8 * f(q + h * e) - 8 * f(q - h * e) + f(q - 2 * h * e)) / (12 * h)
+        g[i] = (-f(q + 2 * h * e) + 8 * f(q + h * e) - 8 * f(q - h * e)
+                + f(q - 2 * h * e)) / (12 * h)
     return g
 
 
@@ -211,7 +212,8 @@ def test_wpv(name):
     for q in qs:
         J = r.J(q)
         xp = rng.standard_normal(m)
-        np.testing.assert_allclose(ex03_wpv.wpv_qp(r, q, xp, 0.0), np.linalg.pinv(J) @ xp, atol=1e-10)
+        np.testing.assert_allclose(ex03_wpv.wpv_qp(r, q, xp, 0.0), np.linalg.pinv(J) @ xp,
+                                   atol=1e-10)
         for g in (0.5, 1.0, 1.3):
             qp = ex03_wpv.wpv_qp(r, q, xp, g)
             np.testing.assert_allclose(J @ qp, xp, atol=1e-9)
@@ -246,8 +248,8 @@ def test_k1_as_written(name):
     Q = ex03_wpv.torque_weight(r.M(q), r.tau_max)
     Jw = ex01_pinv.weighted_pinv(J, ex03_wpv.q_gamma(Q, 0.5))
     assert ex04_acc.k1(r, q, t, 0.5) == pytest.approx(t @ Jw.T @ Q @ Jw @ t, rel=1e-10)
-    assert ex04_acc.k1(r, q, t, 1.0) == pytest.approx(t @ np.linalg.solve(J @ np.linalg.solve(Q, J.T), t),
-                                                      rel=1e-8)
+    G = J @ np.linalg.solve(Q, J.T)
+    assert ex04_acc.k1(r, q, t, 1.0) == pytest.approx(t @ np.linalg.solve(G, t), rel=1e-8)
 
 
 def test_daleckii_krein_with_repeated_eigenvalues():
@@ -262,6 +264,22 @@ def test_daleckii_krein_with_repeated_eigenvalues():
             h = 1e-6
             fd = (ex03_wpv.q_gamma(Q + h * E, g) - ex03_wpv.q_gamma(Q - h * E, g)) / (2 * h)
             np.testing.assert_allclose(dWv(E[None], v)[0], fd @ v, atol=1e-7)
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_eigenbasis_form_equals_joint_coordinate_form(name):
+    """Matrix mode runs in the eigenbasis of Q; the same k1, ∇k1, J# and P in joint coordinates,
+    on ex01's weighted_pinv and an explicit Daleckii–Krein map."""
+    r, rng, qs = states(name, count=2, seed=13)
+    for q in qs:
+        t = unit(rng, r.m)
+        terms = (r.M(q), r.J(q), r.dM_dq(q), r.dJ_dq(q))
+        for g in (0.0, 0.6, 1.3):
+            a = ex04_acc._k1_parts_eig(*terms, t, r.tau_max, g)
+            b = ex04_acc._k1_parts_general(*terms, t, r.tau_max, g, "matrix")
+            assert a[0] == pytest.approx(b[0], rel=1e-9)
+            for x, y in zip(a[1:], b[1:]):
+                np.testing.assert_allclose(x, y, rtol=0, atol=1e-8 * np.abs(y).max())
 
 
 def test_delta1_bound():
@@ -360,7 +378,7 @@ def test_initial_pseudo_velocity_meets_the_task(name):
                                    rtol=1e-9, atol=1e-12)
 
 
-# -- the exercises mirror the solutions; the examples run -------------------------------------------
+# -- the exercises mirror the solutions; the examples run -----------------------------------------
 @pytest.mark.parametrize("step", STEPS)
 def test_exercise_stubs_mirror_solutions_and_raise(step):
     sol = importlib.import_module(f"solutions.{step}")
