@@ -71,7 +71,9 @@ def bench_controller(quick: bool) -> list[dict]:
             row = {"name": f"ch3 controller {rname} {m}", "robot": rname, "method": m,
                    "us_per_step": float(best.sum()), "model_us": float(best[0]), "build_us": float(best[1]),
                    "solve_us": float(best[2]), "qp_us_per_step": float(qp.sum()),
-                   "qp_speedup": float(qp.sum() / best.sum())}
+                   "qp_speedup": float(qp.sum() / best.sum()),
+                   # the solve alone: OSQP vs (3.8), same Q, r, A, b
+                   "qp_solve_us": float(qp[2]), "solve_speedup": float(qp[2] / best[2])}
             if rname == "lwr4" and m == "mbpd":
                 row["goal"] = "< 100 µs closed form, ≥ 10× faster than the QP"
             rows.append(row)
