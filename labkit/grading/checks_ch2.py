@@ -627,7 +627,8 @@ def _c48(ref):
         tl = Tally()
         for c, o, r in zip(calls, outs, refs):
             tl.close(c, to_array(c, o, r.shape), r, 1e-4,
-                     hint="integrate (2.29) with semi-implicit Euler: q̇ += dt q̈, then q += dt q̇, stop when ‖q̇‖ < eps")
+                     hint="integrate (2.29) by semi-implicit Euler (q̇ += dt q̈, then q += dt q̇) and stop "
+                          "as the docstring says")
         return tl.note()
 
     return Plan(calls, judge)
