@@ -196,7 +196,7 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
 
     Example:
         >>> run = simulate("planar3r-hs", "long", "mtn", plant="model", tf=0.02)
-        >>> run.t[-1], run.status
+        >>> float(run.t[-1]), run.status
         (0.02, 'ok')
     """
     robot = _robot(robot)
