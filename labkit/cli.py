@@ -187,12 +187,13 @@ def bench(
     if as_json:
         print_json(rows)
         return
-    cols = []
-    for r in rows:
-        for k in r:
-            if k not in cols:
-                cols.append(k)
-    print_result_table({"rows": rows, "columns": cols}, title="labkit bench (wall time, this machine)")
+    # one table per run of rows sharing their keys: items report different quantities
+    import itertools
+
+    for _, grp in itertools.groupby(rows, key=lambda r: tuple(r)):
+        grp = list(grp)
+        print_result_table({"rows": grp, "columns": list(grp[0])})
+    console.print("wall time on this machine (best of repeats); goals are labkit's, see README")
 
 
 # -- demo ----------------------------------------------------------------------------------------
