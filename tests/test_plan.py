@@ -16,7 +16,7 @@ import pytest
 
 from labkit import cli
 from labkit.errors import InputError, UnknownNameError
-from labkit.plan import MethodParams, plan, thesis_delta
+from labkit.plan import ARC_KINDS, MethodParams, bang_bang_report, plan, profile_arcs, thesis_delta
 from labkit.robots import load
 
 FAST = ["--ds", "0.01", "--grid", "100"]
@@ -49,29 +49,89 @@ def test_bounds_hold_when_resampled(planned):
     assert planned.summary()["max_tau_ratio"] == pytest.approx(np.max(np.abs(tau) / r.tau_max), abs=1e-6)
 
 
-def test_some_joint_at_a_bound_almost_everywhere(planned):
-    """Bang-bang (Sec. 2.2, Fig. 2.5): away from the ends some joint is within 2 % of a bound.
+#: (method, params, grid at which the bang-bang property holds to 2 % outside the switch segments:
+#: measured with Δs = 0.004 and velocity limits on, the shortfall halves each time N doubles)
+BANG_BANG = [
+    ("pgv", {"delta": 5.0}, 1000),
+    ("wpv", {"gamma": 1.3, "gamma_mode": "matrix"}, 8000),
+    ("wpv", {"gamma": 1.3, "gamma_mode": "elementwise"}, 4000),
+    ("wpv", {"gamma": 1.0, "gamma_mode": "matrix"}, 8000),
+    ("acc", {"gamma_mode": "matrix"}, 4000),
+    ("acc", {"gamma_mode": "elementwise"}, 1000),
+]
 
-    Measured with toppra 0.6.10 (seidel, interpolation): this holds at every s for PGV, but WPV and
-    ACC leave short stretches (≤ 0.03 in s) near switching / zero-inertia points where no joint is
-    saturated (e.g. WPV γ = 1 around s ≈ 0.65). The test bounds their total share and their length.
-    """
-    r, t = planned.robot, planned.topp
+
+@pytest.fixture(scope="module", params=BANG_BANG, ids=lambda c: f"{c[0]}-{'-'.join(map(str, c[1].values()))}")
+def bb_case(request):
+    method, params, n_ok = request.param
+    return plan("planar3r", "line", method, velocity_limits=True, ds=0.004, grid=1000, **params), n_ok
+
+
+def _independent_saturation(r, t):
     tau = np.array([r.M(q) @ a + r.n(q, v) for q, v, a in zip(t.q, t.qd, t.qdd)])
-    sat = np.maximum(np.max(np.abs(tau) / r.tau_max, axis=1), np.max(np.abs(t.qd) / r.qd_max, axis=1))
-    inner = (t.s_t > 0.02) & (t.s_t < 0.98)
-    s_in, ok = t.s_t[inner], sat[inner] >= 0.98
-    assert ok.mean() >= 0.9, f"only {ok.mean():.0%} of the path has a joint at a bound"
-    # longest stretch of s without any saturated joint
-    longest, start = 0.0, None
-    for si, good in zip(s_in, ok):
-        if not good and start is None:
-            start = si
-        if good and start is not None:
-            longest, start = max(longest, si - start), None
-    if start is not None:
-        longest = max(longest, s_in[-1] - start)
-    assert longest < 0.05, f"no joint at a bound over {longest:.3f} of s"
+    return np.maximum(np.max(np.abs(tau) / r.tau_max, axis=1), np.max(np.abs(t.qd) / r.qd_max, axis=1))
+
+
+def test_bang_bang_every_segment_is_at_a_bound_or_a_switch(bb_case):
+    """Sec. 2.2: s̈ is β (accelerate) or α (decelerate) or the profile rides MVC_v. In the discrete
+    profile the only segments with no bound active at either end are the β → α switches, one
+    segment each (the constant s̈ there is intermediate)."""
+    pl, _ = bb_case
+    rep = bang_bang_report(pl.robot, pl.topp)
+    assert rep["unbounded"] == [], rep["unbounded"]
+    assert 1 <= len(rep["switches"]) <= 4
+    assert all(d["segments"] == 1 and (d["from"], d["to"]) == ("accel", "decel") for d in rep["switches"])
+    arcs = profile_arcs(pl.robot, pl.topp)
+    inner = (arcs.grid[:-1] > 0.02) & (arcs.grid[1:] < 0.98)
+    bound = np.maximum(arcs.start_sat, arcs.end_sat)
+    at_v = arcs.kind == "velocity"
+    ok = (arcs.kind == "switch") | at_v | (bound >= 1 - 1e-4)
+    assert ok[inner].all()
+    assert set(arcs.kind) <= set(ARC_KINDS)
+
+
+def test_bang_bang_within_2_percent_outside_switches(bb_case):
+    """At every sample away from the ends and outside the switch segments some joint is within 2 %
+    of a bound (Fig. 2.5), at the grid of BANG_BANG; on coarser grids the shortfall is the drift of
+    the active joint's torque across one segment of constant s̈ (grid lag): it equals the lag and
+    halves when the grid doubles."""
+    from labkit import topp as T
+
+    pl, n_ok = bb_case
+    r, t = pl.robot, pl.topp
+    rep = bang_bang_report(r, t)
+    # the gap from independently computed torques (M q̈ + n) equals the report's
+    arcs = profile_arcs(r, t)
+    seg = np.clip(np.searchsorted(arcs.grid, t.s_t, side="right") - 1, 0, arcs.kind.size - 1)
+    keep = (t.s_t >= 0.02) & (t.s_t <= 0.98) & (arcs.kind[seg] != "switch")
+    gap = float(np.max(1 - _independent_saturation(r, t)[keep]))
+    assert gap == pytest.approx(rep["gap"], abs=1e-6)
+    assert rep["gap"] <= rep["lag"] + 1e-3  # one end of the segment is at the bound
+    if rep["gap"] > 0.02:
+        assert rep["cause"] in ("grid lag", "zero-inertia")
+        t2 = T.solve(r, pl.jpath, velocity_limits=True, grid=2000)
+        assert bang_bang_report(r, t2)["gap"] <= 0.6 * rep["gap"]
+    fine = t if n_ok == 1000 else T.solve(r, pl.jpath, velocity_limits=True, grid=n_ok)
+    rf = bang_bang_report(r, fine)
+    assert rf["gap"] <= 0.02 and rf["unbounded"] == []
+
+
+def test_switch_segments_are_really_unbounded(bb_case):
+    """Leaving the switch segments out matters: their samples fall more than 2 % short of every
+    bound, and each is one segment of Δs = 0.001."""
+    pl, _ = bb_case
+    r, t = pl.robot, pl.topp
+    rep = bang_bang_report(r, t)
+    arcs = profile_arcs(r, t)
+    sat = _independent_saturation(r, t)
+    inner = (t.s_t >= 0.02) & (t.s_t <= 0.98)
+    assert rep["gap_all"] > 0.02 and rep["gap_all"] == pytest.approx(float(np.max(1 - sat[inner])), abs=1e-6)
+    seg = np.clip(np.searchsorted(arcs.grid, t.s_t, side="right") - 1, 0, arcs.kind.size - 1)
+    in_switch = inner & (arcs.kind[seg] == "switch")
+    assert sat[in_switch].min() < 0.98
+    for d in rep["switches"]:
+        k = int(np.argmin(np.abs(arcs.grid - d["s"])))
+        assert arcs.grid[k + 1] - arcs.grid[k] == pytest.approx(0.001)
 
 
 def test_joint_path_follows_the_cartesian_path(planned):
