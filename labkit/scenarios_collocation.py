@@ -53,41 +53,97 @@ def _settings(full: bool) -> dict:
 
 
 def _two_step(robot, path, q0, method, params, cfg):
-    """t_f of one two-step method on the collocation path, or the reason it has none."""
+    """The two-step plan (labkit.plan) of one method on the collocation path, or the reason it has
+    none: (PlanResult or None, message or None)."""
     from .plan import plan
 
     try:
         r = plan(robot, task=None, path=path, q0=q0, method=method, velocity_limits=True,
                  ds=cfg["ds"], grid=cfg["grid"], **params)
-        return r.tf, None
+        return r, None
     except LabkitError as e:
         return None, f"{type(e).__name__}: {e}"
+
+
+def sigma_min_along(robot, qs, every: int = 1) -> float:
+    """Smallest singular value of J(q) over the configurations ``qs`` [m/rad]: how close a joint
+    path comes to a singularity (0 = singular)."""
+    qs = np.asarray(qs, float)[::max(1, int(every))]
+    return float(min(np.linalg.svd(robot.J(q), compute_uv=False).min() for q in qs))
+
+
+def time_share(res_topp, s0: float) -> float:
+    """Share of t_f the TOPP profile spends on s ≥ s0."""
+    from .topp import segment_times
+
+    dt = segment_times(res_topp.grid, res_topp.sd)
+    return float(dt[res_topp.grid[:-1] >= s0].sum() / dt.sum())
+
+
+def path_quality(path, n: int = 2001) -> dict:
+    """How well the chord-length spline is parametrized: max/min of ‖x'(s)‖ (1 = uniform speed in
+    s) and the largest curvature κ = |x' × x''|/‖x'‖³ [1/m] with its s (a hook in the curve)."""
+    s = np.linspace(0.0, 1.0, n)
+    xp = np.array([path.xp(v) for v in s])
+    xpp = np.array([path.xpp(v) for v in s])
+    sp = np.linalg.norm(xp, axis=1)
+    if xp.shape[1] == 2:
+        cross = np.abs(xp[:, 0] * xpp[:, 1] - xp[:, 1] * xpp[:, 0])
+    else:
+        cross = np.linalg.norm(np.cross(xp, xpp), axis=1)
+    kappa = cross / sp ** 3
+    k = int(np.argmax(kappa))
+    return {"speed_ratio": float(sp.max() / sp.min()), "max_curvature": float(kappa[k]),
+            "s_max_curvature": float(s[k])}
+
+
+#: the other reading of Q_γ (2.17), Q.^γ (labkit: sign(Q)|Q|^γ); γ = 0 is refused (all-ones matrix)
+EL_METHODS = ("acc", "wpv")
 
 
 def _row(robot, name, q0, cfg, thesis, params, xf=None, qf=None, notes=None):
     from . import collocation as C
 
+    notes = notes if notes is not None else []
     res = C.min_time_ptp(robot, q0, xf=xf, qf=qf, N=cfg["N"], scheme=cfg["scheme"])
     gap = C.topp_gap(robot, res, grid=cfg["grid"])
     row = {"task": name, "colloc": res.tf, "thesis_colloc": thesis["collocation"],
            "topp_on_path": gap["tf_topp"],
-           "q_final": np.round(res.q[-1], 4).tolist()}
+           "q_final": np.round(res.q[-1], 4).tolist(),
+           "sv_colloc": sigma_min_along(robot, res.q)}
     path = C.cartesian_path_of(robot, res)
+    row["path"] = path_quality(path)
+    late = {}
     for m in METHODS:
-        tf, err = _two_step(robot, path, q0, m, params.get(m, {}), cfg)
-        row[m] = tf
+        r, err = _two_step(robot, path, q0, m, params.get(m, {}), cfg)
+        row[m] = None if r is None else r.tf
         row[f"thesis_{m}"] = thesis[m]
+        if r is not None:
+            row[f"sv_{m}"] = sigma_min_along(robot, r.jpath.q, every=10)
+            late[m] = time_share(r.topp, 0.7)
         if err:
-            (notes if notes is not None else []).append(f"{name} {m.upper()}: {err}")
+            notes.append(f"{name} {m.upper()}: {err}")
+    row["late_share"] = late
+    for m in EL_METHODS:
+        pm = dict(params.get(m, {}))
+        if pm.get("gamma", 1.0) == 0.0:
+            row[f"{m}_el"] = None
+            notes.append(f"{name} {m.upper()} elementwise: not defined for γ = 0 (Q.^0 is the all-ones "
+                         f"matrix, singular; solutions.ex03_wpv.q_gamma refuses it)")
+            continue
+        r, err = _two_step(robot, path, q0, m, {**pm, "gamma_mode": "elementwise"}, cfg)
+        row[f"{m}_el"] = None if r is None else r.tf
+        if err:
+            notes.append(f"{name} {m.upper()} elementwise (γ = {pm['gamma']:g}): {err[:240]}")
     if "pgv" in params and params["pgv"].get("delta", 0.0) != 0.0:
         from .plan import thesis_delta
 
         d = params["pgv"]["delta"]
         # per sample of the thesis' Δs = 0.001, whatever Δs this run integrates with
-        tf, err = _two_step(robot, path, q0, "pgv", {"delta": thesis_delta(d)}, cfg)
-        row["pgv_per_step"] = tf
+        r, err = _two_step(robot, path, q0, "pgv", {"delta": thesis_delta(d)}, cfg)
+        row["pgv_per_step"] = None if r is None else r.tf
         if err:
-            notes.append(f"{name} PGV (δ = {d:g} per Δs step): {err}")
+            notes.append(f"{name} PGV (δ = {d:g} per Δs step): {err[:240]}")
     return row, res
 
 
@@ -118,6 +174,40 @@ def table_2_3(full: bool = True, out: Optional[Path] = None) -> dict:
     results["2.35"] = res
 
     gaps = [(r["topp_on_path"] - r["colloc"]) / r["colloc"] for r in rows]
+    t3 = rows[2]
+    sv = ", ".join(f"{m.upper()} {t3[f'sv_{m}']:.3f}" for m in METHODS if f"sv_{m}" in t3)
+    late = ", ".join(f"{m.upper()} {100 * v:.0f} %" for m, v in t3["late_share"].items())
+    pq = [r["path"] for r in rows[:3]]
+    notes += [
+        "Task 3 investigation: the collocation motion flips the elbow (q2 from 0.785 to "
+        f"{t3['q_final'][1]:.2f} rad, through π) and its task point passes "
+        "0.23 m from the base; the Cartesian spline is well parametrized (‖x'‖ max/min "
+        f"{pq[2]['speed_ratio']:.3f}, largest curvature {pq[2]['max_curvature']:.1f} 1/m), starts exactly at "
+        "f(q0) (no offset) and Δs = 0.0005 changes no t_f by more than 0.2 % (measured). What differs is "
+        f"the joint path: smallest σ(J) along it {sv} against {t3['sv_colloc']:.3f} along the optimum, "
+        f"and the two-step profiles spend {late} of t_f on s ≥ 0.7, where they pass closest to a "
+        "singular posture: they cross q2 = π where the path is |x| ≈ 0.5 m from the base, so links 1-2 "
+        "fold with link 3 nearly in line (measured: ACC q = (1.42, 3.19, 0.12) at s = 0.736, "
+        "σ = 0.049; WPV q3 = 0.40 at s = 0.733), while the optimum crosses q2 = π with q3 ≈ 1.9 "
+        "rad. The thesis' 0.53-0.56 s "
+        "are not reached with its printed parameters; its q0 and tuning procedure (a grid search per "
+        "task) are as printed, so the cause is presumably a different joint path (the thesis' dynamics "
+        "give a 3 % different optimum, whose Cartesian curve the methods follow differently near the "
+        "fold); we did not tune to close it",
+        "Cartesian spline of the optimum: Task 1's curve has a hook at its start (curvature "
+        f"{pq[0]['max_curvature']:.0f} 1/m at s = {pq[0]['s_max_curvature']:.3f}: the rest-to-rest "
+        "motion first moves the task point across the later direction); resampling the motion at 400 "
+        "instants instead of the knots (cartesian_path_of(samples=400)) sharpens it and ACC then loses "
+        "the path at s ≈ 0.04 (measured); WPV/PGV change by < 0.3 %",
+        "elementwise reading Q.^γ (acc_el, wpv_el; labkit's sign(Q)|Q|^γ where Q has negative entries, "
+        "MATLAB would return complex numbers there): identical to the matrix reading at γ = 1 (Task 2), "
+        "not defined at γ = 0 (Task 3 ACC), and for γ < 1 Q.^γ is not positive definite along these "
+        "paths (Task 1 WPV γ = 0.5, Task 3 WPV γ = 0.1) or ACC loses the path (Task 1, γ = 0.655): "
+        "with Table 2.3's parameters that reading gives numbers only where it equals the matrix one",
+        "PGV δ conventions: as written in (2.12) (pgv) and per Δs sample (pgv_per_step, δ/Δs, the reading "
+        "that reproduces Table 2.1); Task 1 has δ = 0, where both agree; on Tasks 2-3 the per-sample "
+        "reading is much slower or loses the path, so Table 2.3's δ reads as written",
+    ]
     ratios = [r["colloc"] / r["thesis_colloc"] for r in rows[:3]]
     notes += [
         f"direct collocation: {cfg['scheme']}, N = {cfg['N']} intervals, IPOPT (CasADi); bounds "
@@ -150,7 +240,8 @@ def table_2_3(full: bool = True, out: Optional[Path] = None) -> dict:
     ]
     figures = _figures(robot, results, Path(out)) if out is not None else []
     columns = ["task", "colloc", "thesis_colloc", "topp_on_path",
-               "acc", "thesis_acc", "wpv", "thesis_wpv", "pgv", "thesis_pgv", "pgv_per_step"]
+               "acc", "acc_el", "thesis_acc", "wpv", "wpv_el", "thesis_wpv", "pgv", "pgv_per_step",
+               "thesis_pgv"]
     return {"scenario": "table-2.3", "rows": rows, "columns": columns, "notes": notes,
             "figures": [str(f) for f in figures]}
 

@@ -249,3 +249,50 @@ def test_table_2_3_figures(arm, hs1, tmp_path):
 
     files = _figures(arm, {"Task 1": hs1}, tmp_path)
     assert len(files) == 1 and files[0].stat().st_size > 1000
+
+
+def test_table_2_3_both_q_gamma_readings(table23):
+    """The elementwise rows are run, not copied: at γ = 1 (Task 2) Q.^1 = Q gives the same t_f as
+    the matrix reading; where the reading is undefined the row is None and a note says why."""
+    t1, t2, t3 = table23["rows"][:3]
+    for m in ("acc", "wpv"):
+        assert t2[f"{m}_el"] == pytest.approx(t2[m], rel=1e-9)
+    assert t3["acc_el"] is None
+    notes = " ".join(table23["notes"])
+    assert "Task 3 ACC elementwise: not defined for γ = 0" in notes
+    assert t1["wpv_el"] is None and "Task 1 WPV elementwise (γ = 0.5)" in notes
+    assert "not positive definite" in notes
+
+
+def test_table_2_3_task3_two_step_joint_paths_pass_near_a_singularity(table23, arm):
+    """The Task 3 finding: the optimum keeps σ_min(J) ≈ 0.3 while ACC and WPV come within 0.1 of
+    a singular posture and are far slower; the straight spline is well parametrized."""
+    t3 = table23["rows"][2]
+    assert t3["sv_colloc"] > 0.25
+    for m in ("acc", "wpv"):
+        assert t3[f"sv_{m}"] < 0.1
+        assert t3[m] > 1.5 * t3["colloc"]
+        assert 0.4 < t3["late_share"][m] < 0.7  # half the time on the last 30 % of the path
+    assert t3["path"]["speed_ratio"] < 1.1
+
+
+def test_scenario_helpers_against_closed_forms(arm):
+    from labkit import topp
+    from labkit.joint_path import JointPath
+    from labkit.paths import Spline
+    from labkit.scenarios_collocation import path_quality, sigma_min_along, time_share
+
+    # a spline through 200 points of a circle of radius 0.3: curvature 1/R, uniform speed
+    a = np.linspace(0, 1.5 * math.pi, 200)
+    q = path_quality(Spline(np.c_[0.3 * np.cos(a), 0.3 * np.sin(a)]))
+    assert q["max_curvature"] == pytest.approx(1 / 0.3, rel=1e-3) and q["speed_ratio"] < 1.001
+    # stretched and folded 3R postures are singular, q = (0, π/2, 0) is not
+    assert sigma_min_along(arm, [[0.3, 0.0, 0.0]]) < 1e-12
+    assert sigma_min_along(arm, [[0.3, math.pi, 0.0]]) < 1e-12
+    assert sigma_min_along(arm, [[0.0, math.pi / 2, 0.0], [0.3, math.pi, 0.0]]) < 1e-12
+    assert sigma_min_along(arm, [[0.0, math.pi / 2, 0.0]]) > 0.1
+    s = np.linspace(0, 1, 11)
+    res = topp.solve(arm, JointPath(s, np.outer(s, [1.0, -0.5, 0.8])), grid=100)
+    assert time_share(res, 0.0) == pytest.approx(1.0)
+    dt = 2 * np.diff(res.grid) / (res.sd[1:] + res.sd[:-1])
+    assert time_share(res, 0.5) == pytest.approx(dt[50:].sum() / res.tf, rel=1e-9)
