@@ -68,3 +68,28 @@ def pgv_topp(quick: bool = False) -> list[dict]:
 @bench_item("wpv+topp planar3r")
 def wpv_topp(quick: bool = False) -> list[dict]:
     return _rows("wpv", quick)
+
+
+@bench_item("collocation-ptp planar3r")
+def collocation_ptp(quick: bool = False) -> list[dict]:
+    """Global minimum-time PTP (2.31)/(2.34) by direct collocation on Table 2.2 Task 1, N = 60
+    (trapezoidal, CasADi + IPOPT): the symbolic model is built once (cached) before timing."""
+    import math
+
+    import numpy as np
+
+    from . import collocation as C
+    from .robots import load
+
+    r = load("planar3r")
+    q0 = np.array([3 * math.pi / 8, math.pi / 4, -math.pi / 4])
+    xf = np.array([-0.4, 0.8])
+    C.symbolic_model(r)  # build and cache the CasADi functions outside the timed calls
+    best, res = float("inf"), None
+    for _ in range(1 if quick else 3):
+        t0 = time.perf_counter()
+        res = C.min_time_ptp(r, q0, xf=xf, N=60)
+        best = min(best, time.perf_counter() - t0)
+    return [{"name": "collocation-ptp planar3r (Task 1, N = 60, trapezoidal)", "seconds": best,
+             "note": f"t_f = {res.tf:.4f} s (thesis, OptimTraj: 0.2499 s; 'minutes to hours' for "
+                     f"general optimization)"}]

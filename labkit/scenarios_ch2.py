@@ -148,3 +148,219 @@ def fig_2_11(full: bool = True, out: Optional[Path] = None) -> dict:
     return {"scenario": "fig-2.11", "rows": rows,
             "columns": ["method", "parameter", "value", "tf", "topp_failed"], "notes": notes,
             "figures": [str(f) for f in figures]}
+
+
+# -- Tables 2.4-2.7: the UR10 and the LWR ------------------------------------------------------------
+#: Table 2.4 / 2.6: ACC from three initial configurations (thesis t_f)
+Q0_ROWS = {
+    "ur10": [("a", (0.87, -0.28, -1.29, -2.05, -2.49), 0.5924),
+             ("b", (0.67, -1.26, 0.41, -4.69, -5.18), 0.6437),
+             ("c", (0.62, -0.28, -1.34, -2.17, -0.76), 0.6511)],
+    "lwr4": [("a", (-1.12, 1.80, -0.55, 1.71, 2.43, 0.29), 0.4743),
+             ("b", (-0.34, 1.94, 0.16, 1.71, 1.20, -0.43), 0.5144),
+             ("c", (-0.72, 1.94, -0.08, 1.73, 1.60, 0.51), 0.5242)],
+}
+#: the LWR experiments' conservative re-run of ACC at 95 % of τ_max and q̇_max (Sec. 2.4)
+THESIS_95 = {"line": 0.496, "ellipse": 1.081}
+LWR_X0 = (-0.4, 0.25, 0.3)
+
+
+def _spatial_settings(full: bool) -> dict:
+    # quick: Δs 5x and the grid 1/5 of the thesis'; enough for orderings, not for 3 digits
+    return {"ds": 0.001, "grid": 1000} if full else {"ds": 0.005, "grid": 200}
+
+
+def _plan_row(robot: str, task: str, method: str, st: dict, gamma_mode: Optional[str] = None,
+              thesis_tf: Optional[float] = None, label: Optional[str] = None, **kw) -> dict:
+    """One row: t_f of ``method`` on ``robot``/``task`` with the task's (thesis') parameters, the
+    joint path's length and largest |q'_i|, or tf None and the error where it fails."""
+    from .plan import plan
+
+    extra = {} if gamma_mode is None else {"gamma_mode": gamma_mode}
+    row = {"task": task, "method": label or method.upper(), "reading": gamma_mode or "-",
+           "thesis_tf": thesis_tf}
+    try:
+        r = plan(robot, task, method, **extra, **st, **kw)
+    except LabkitError as e:
+        row.update(tf=None, params=None, note=f"{type(e).__name__}: {str(e)[:200]}",
+                   joint_path_length=None, max_qp=None)
+    else:
+        row.update(tf=r.tf, params=r.params.used(), joint_path_length=float(r.jpath.length),
+                   max_qp=float(np.abs(r.jpath.qp).max()),
+                   note=f"f(q0) {1000 * r.initial_task_error:.1f} mm from x(0)" if r.initial_task_error > 1e-6
+                   else "")
+    row["diff_%"] = None if (row["tf"] is None or thesis_tf is None) else \
+        100.0 * (row["tf"] - thesis_tf) / thesis_tf
+    return row
+
+
+def ordering(rows, key: str = "tf") -> str:
+    """'ACC < WPV < PGV' from rows with ``method`` and ``key`` (rows whose value is None left out).
+
+    Example:
+        >>> ordering([{"method": "PGV", "tf": 2.0}, {"method": "ACC", "tf": 1.0}, {"method": "WPV", "tf": None}])
+        'ACC < PGV'
+    """
+    ok = sorted((r[key], r["method"]) for r in rows if r.get(key) is not None)
+    return " < ".join(m for _, m in ok)
+
+
+def _method_table(robot: str, tasks, full: bool, scale: float = 1.0) -> tuple[list, list]:
+    """Rows PGV / WPV / ACC per task, both Q_γ readings, with the task's thesis parameters, and the
+    orderings (ours and the thesis') per task and reading."""
+    from . import plan_tasks
+
+    st = _spatial_settings(full)
+    rows, orders = [], []
+    for task in tasks:
+        tk = plan_tasks.get(robot, task)
+        by_mode = {}
+        for mode in GAMMA_READINGS:
+            rs = [_plan_row(robot, task, "pgv", st, thesis_tf=tk.thesis_tf["pgv"],
+                            tau_scale=scale, qd_scale=scale)] if mode == "matrix" else []
+            rs += [_plan_row(robot, task, m, st, gamma_mode=mode, thesis_tf=tk.thesis_tf[m],
+                             tau_scale=scale, qd_scale=scale) for m in ("wpv", "acc")]
+            rows += rs
+            by_mode[mode] = rs
+        pgv = by_mode["matrix"][0]
+        for mode, rs in by_mode.items():
+            group = rs if mode == "matrix" else [pgv] + rs
+            orders.append({"task": task, "reading": mode, "ours": ordering(group),
+                           "thesis": ordering(group, "thesis_tf"),
+                           "acc_fastest": _acc_fastest(group)})
+    return rows, orders
+
+
+def _acc_fastest(group) -> Optional[bool]:
+    acc = [r["tf"] for r in group if r["method"] == "ACC"]
+    others = [r["tf"] for r in group if r["method"] != "ACC" and r["tf"] is not None]
+    if not acc or acc[0] is None or not others:
+        return None
+    return bool(acc[0] < min(others))
+
+
+GAMMA_READINGS = ("matrix", "elementwise")
+
+_SPATIAL_NOTES = [
+    "Our UR10/LWR dynamics are labkit's URDFs (robot-data.md), not the thesis' identified models "
+    "(Gaz et al. 2018/2014, not fully public), and the thesis prints the paths' lengths/radii but not "
+    "their directions or centres: labkit's choices are in each task's description (labkit plan "
+    "--task list). Times cannot match; compare orderings.",
+    "PGV δ as written in (2.12) (per unit s); WPV/ACC with Q_γ as written (matrix power) and as Q.^γ "
+    "(elementwise, labkit's sign(Q)|Q|^γ); the elementwise weight is refused where it is not positive "
+    "definite (then tf is None and the note says so). ACC Kp = 400 I, Kd = 40 I (unstated in the thesis).",
+]
+
+
+def _q0_table(robot: str, full: bool, x0=None) -> tuple[list, list]:
+    """Table 2.4 / 2.6: ACC with the line task's parameters from each printed q0, plus ‖f(q0) − x0‖."""
+    from .robots import load
+
+    st = _spatial_settings(full)
+    rob = load(robot)
+    rows, notes = [], []
+    for name, q0, thesis in Q0_ROWS[robot]:
+        q = np.array(q0, float)
+        row = _plan_row(robot, "line", "acc", st, thesis_tf=thesis, label=f"ACC q0({name})", q0=q)
+        row["q0"] = list(q0)
+        ref = np.asarray(x0 if x0 is not None else _line_start(robot), float)
+        row["f_q0_to_x0_mm"] = 1000.0 * float(np.linalg.norm(rob.fk(q) - ref))
+        rows.append(row)
+    return rows, notes
+
+
+def _line_start(robot: str):
+    from . import plan_tasks
+
+    return plan_tasks.get(robot, "line").spec["p0"]
+
+
+def _tables_result(name: str, rows, orders, notes) -> dict:
+    return {"scenario": name, "rows": rows, "orderings": orders,
+            "columns": ["task", "method", "reading", "tf", "thesis_tf", "diff_%", "joint_path_length",
+                        "max_qp", "note"],
+            "notes": notes}
+
+
+@scenario("table-2.5", "Table 2.5: UR10 line and circle, PGV / WPV / ACC + TOPP with the thesis' parameters")
+def table_2_5(full: bool = True, out: Optional[Path] = None) -> dict:
+    rows, orders = _method_table("ur10", ("line", "circle"), full)
+    notes = list(_SPATIAL_NOTES) + [
+        "Thesis: ACC is fastest on both tasks (23.9 % / 35.8 % below WPV / PGV on the line; 40 % / "
+        "33.7 % on the circle).",
+        "orderings: " + "; ".join(f"{o['task']} ({o['reading']}): ours {o['ours']}, thesis {o['thesis']}"
+                                  for o in orders),
+    ]
+    if not full:
+        notes.append("quick variant: Δs = 0.005, TOPP grid 200")
+    return _tables_result("table-2.5", rows, orders, notes)
+
+
+@scenario("table-2.7", "Table 2.7: LWR line and ellipse, PGV / WPV / ACC + TOPP, and ACC at 95 % limits")
+def table_2_7(full: bool = True, out: Optional[Path] = None) -> dict:
+    from . import plan_tasks
+
+    rows, orders = _method_table("lwr4", ("line", "ellipse"), full)
+    st = _spatial_settings(full)
+    for task in ("line", "ellipse"):
+        for mode in GAMMA_READINGS:
+            rows.append(_plan_row("lwr4", task, "acc", st, gamma_mode=mode, thesis_tf=THESIS_95[task],
+                                  label="ACC 95 %", tau_scale=0.95, qd_scale=0.95))
+    for task in ("line", "ellipse"):
+        full_rows = [r for r in rows if r["task"] == task and r["method"] == "ACC"]
+        r95 = [r for r in rows if r["task"] == task and r["method"] == "ACC 95 %"]
+        for a, b in zip(full_rows, r95):
+            b["vs_100"] = None if (a["tf"] is None or b["tf"] is None) else b["tf"] / a["tf"]
+    notes = list(_SPATIAL_NOTES) + [
+        "Thesis: ACC fastest (line: 22.6 % / 31.7 % below WPV / PGV; ellipse: 14.6 % below both); "
+        "the experiments re-ran ACC at 95 % of τ_max and q̇_max: 0.496 s (line), 1.081 s (ellipse), "
+        "i.e. ×1.046 and ×1.055 of Table 2.7 (√(1/0.95) = 1.026 if only torque bounds were active, "
+        "1/0.95 = 1.053 if only velocity bounds were).",
+        "orderings: " + "; ".join(f"{o['task']} ({o['reading']}): ours {o['ours']}, thesis {o['thesis']}"
+                                  for o in orders),
+        f"LWR ellipse: q0 = {list(plan_tasks.get('lwr4', 'ellipse').q0)} is "
+        f"{_dist_mm('lwr4', plan_tasks.get('lwr4', 'ellipse').q0, (0.2, 0.6, 0.2)):.1f} mm from the "
+        "printed x0 = (0.2, 0.6, 0.2) m (the path starts at x0; ACC's PD removes the offset).",
+    ]
+    if not full:
+        notes.append("quick variant: Δs = 0.005, TOPP grid 200")
+    return _tables_result("table-2.7", rows, orders, notes)
+
+
+def _dist_mm(robot, q, x) -> float:
+    from .robots import load
+
+    r = load(robot)
+    return 1000.0 * float(np.linalg.norm(r.fk(np.asarray(q, float)) - np.asarray(x, float)))
+
+
+@scenario("table-2.4", "Table 2.4: UR10 line, ACC from the three printed initial configurations")
+def table_2_4(full: bool = True, out: Optional[Path] = None) -> dict:
+    rows, notes = _q0_table("ur10", full)
+    notes = [
+        "The thesis gives no x(0) for the UR10 line; labkit's line starts at f(q0(a)). q0(b) and q0(c) "
+        "(printed to 2 decimals, 'all associated to the desired initial position x(0)') are "
+        + ", ".join(f"{r['f_q0_to_x0_mm']:.1f} mm" for r in rows[1:])
+        + " from it: kept as printed; ACC's PD term (2.28) pulls the task point onto the path.",
+        "Thesis: q0(a), found with (2.29), is 8-9 % faster than (b) and (c).",
+        f"ours: {ordering(rows)}; thesis: {ordering(rows, 'thesis_tf')}",
+    ] + _SPATIAL_NOTES[:1]
+    return {"scenario": "table-2.4", "rows": rows,
+            "columns": ["method", "q0", "f_q0_to_x0_mm", "tf", "thesis_tf", "diff_%", "note"],
+            "notes": notes}
+
+
+@scenario("table-2.6", "Table 2.6: LWR line, ACC from the three printed initial configurations")
+def table_2_6(full: bool = True, out: Optional[Path] = None) -> dict:
+    rows, _ = _q0_table("lwr4", full, x0=LWR_X0)
+    notes = [
+        f"x0 = {LWR_X0} m is printed; f(q0) of the rows (q0 printed to 2 decimals) is "
+        + ", ".join(f"{r['f_q0_to_x0_mm']:.1f} mm" for r in rows)
+        + " from it (consistent with rounding: 0.005 rad on a 0.8 m lever is 4 mm); kept as printed, "
+          "ACC's PD term (2.28) removes the offset.",
+        "Thesis: q0(a), found with (2.29), is 8.5-10.5 % faster than (b) and (c).",
+        f"ours: {ordering(rows)}; thesis: {ordering(rows, 'thesis_tf')}",
+    ] + _SPATIAL_NOTES[:1]
+    return {"scenario": "table-2.6", "rows": rows,
+            "columns": ["method", "q0", "f_q0_to_x0_mm", "tf", "thesis_tf", "diff_%", "note"],
+            "notes": notes}

@@ -6,6 +6,7 @@ import os
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 
+import numpy as np
 import pytest
 
 from labkit import cli, scenarios
@@ -67,3 +68,75 @@ def test_fig_2_11_quick(tmp_path):
     assert {r["method"] for r in res["rows"]} == {"PGV", "WPV (matrix)", "WPV (elementwise)"}
     assert all((r["tf"] is None) == r["topp_failed"] for r in res["rows"])
     assert len(res["figures"]) == 3 and all(os.path.getsize(f) > 5000 for f in res["figures"])
+
+
+# -- Tables 2.4-2.7 (UR10, LWR), quick variants ---------------------------------------------------
+@pytest.fixture(scope="module")
+def t25():
+    return scenarios.get("table-2.5").fn(full=False, out=None)
+
+
+@pytest.fixture(scope="module")
+def t27():
+    return scenarios.get("table-2.7").fn(full=False, out=None)
+
+
+def test_tables_2_5_2_7_rows_and_orderings(t25, t27):
+    from labkit.plan_tasks import get
+
+    for res, robot, tasks in ((t25, "ur10", ("line", "circle")), (t27, "lwr4", ("line", "ellipse"))):
+        rows = [r for r in res["rows"] if r["method"] in ("PGV", "WPV", "ACC")]
+        assert len(rows) == 5 * len(tasks)  # PGV + (WPV, ACC) x 2 readings per task
+        for r in rows:
+            assert r["thesis_tf"] == get(robot, r["task"]).thesis_tf[r["method"].lower()]
+            assert (r["tf"] is None) == bool(r["note"].startswith(("InputError", "WorkspaceError",
+                                                                   "InfeasibleError", "SingularityError")))
+            if r["tf"] is not None:
+                assert r["diff_%"] == pytest.approx(100 * (r["tf"] - r["thesis_tf"]) / r["thesis_tf"])
+        # the thesis' ordering is ACC fastest everywhere
+        for o in res["orderings"]:
+            assert o["thesis"].startswith("ACC <")
+            ours = [m for m in o["ours"].split(" < ") if m]
+            tfs = {r["method"]: r["tf"] for r in rows if r["task"] == o["task"]
+                   and r["reading"] in (o["reading"], "-")}
+            assert ours == sorted((m for m, t in tfs.items() if t is not None), key=tfs.get)
+
+
+def test_tables_2_5_2_7_readings_agree_at_gamma_1(t25):
+    # UR10 ACC uses γ = 1: Q.^1 = Q, so both readings give the same motion (run twice, not copied)
+    acc = {r["reading"]: r["tf"] for r in t25["rows"] if r["task"] == "line" and r["method"] == "ACC"}
+    assert acc["matrix"] is not None and acc["elementwise"] == pytest.approx(acc["matrix"], rel=1e-9)
+
+
+def test_table_2_7_95_percent_variant(t27):
+    """With q̇_max and τ_max both scaled by 0.95, a profile held by velocity bounds slows by
+    1/0.95, one held by torque bounds by 1/√0.95: the ratio must lie between them."""
+    r95 = [r for r in t27["rows"] if r["method"] == "ACC 95 %" and r["reading"] == "matrix"]
+    assert {r["thesis_tf"] for r in r95} == {0.496, 1.081}
+    for r in r95:
+        assert r["tf"] is not None
+        assert 1 / 0.95 ** 0.5 - 1e-3 <= r["vs_100"] <= 1 / 0.95 + 1e-3
+
+
+@pytest.mark.parametrize("name,robot,x0", [("table-2.4", "ur10", None), ("table-2.6", "lwr4", (-0.4, 0.25, 0.3))])
+def test_tables_2_4_2_6_three_q0(name, robot, x0):
+    from labkit.plan_tasks import get
+    from labkit.robots import load
+
+    res = scenarios.get(name).fn(full=False, out=None)
+    r = load(robot)
+    ref = np.array(x0 if x0 is not None else get(robot, "line").spec["p0"])
+    assert [row["method"] for row in res["rows"]] == ["ACC q0(a)", "ACC q0(b)", "ACC q0(c)"]
+    for row in res["rows"]:
+        assert row["f_q0_to_x0_mm"] == pytest.approx(1000 * np.linalg.norm(r.fk(np.array(row["q0"])) - ref), abs=1e-6)
+        assert row["f_q0_to_x0_mm"] < 10.0  # the printed q0 are x0 up to their 2-decimal rounding
+        assert row["tf"] is not None and row["tf"] > 0
+    assert "ours:" in " ".join(res["notes"])
+
+
+def test_ordering_helper():
+    from labkit.scenarios_ch2 import ordering
+
+    rows = [{"method": "A", "tf": 3.0}, {"method": "B", "tf": 1.0}, {"method": "C", "tf": None},
+            {"method": "D", "tf": 2.0}]
+    assert ordering(rows) == "B < D < A"
