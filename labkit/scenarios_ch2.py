@@ -231,6 +231,22 @@ def _method_table(robot: str, tasks, full: bool, scale: float = 1.0) -> tuple[li
     return rows, orders
 
 
+def long_path_notes(rows) -> list:
+    """Notes for method rows whose joint path is over 2x as long as PGV's on the same task: there
+    the null-space term spins low-inertia joints, and the velocity bounds (2.8) set t_f."""
+    out = []
+    for r in rows:
+        pgv = [p for p in rows if p["task"] == r["task"] and p["method"] == "PGV"]
+        if r["method"] == "PGV" or not pgv or r.get("joint_path_length") is None \
+                or pgv[0].get("joint_path_length") is None:
+            continue
+        if r["joint_path_length"] > 2 * pgv[0]["joint_path_length"]:
+            out.append(f"{r['task']} {r['method']} ({r['reading']}): joint path {r['joint_path_length']:.1f} rad "
+                       f"long (PGV {pgv[0]['joint_path_length']:.1f}), largest |q'_i| {r['max_qp']:.0f} rad per "
+                       f"unit s: the profile is held down by the velocity MVC, t_f = {r['tf']:.3f} s")
+    return out
+
+
 def _acc_fastest(group) -> Optional[bool]:
     acc = [r["tf"] for r in group if r["method"] == "ACC"]
     others = [r["tf"] for r in group if r["method"] != "ACC" and r["tf"] is not None]
@@ -291,6 +307,7 @@ def table_2_5(full: bool = True, out: Optional[Path] = None) -> dict:
         "orderings: " + "; ".join(f"{o['task']} ({o['reading']}): ours {o['ours']}, thesis {o['thesis']}"
                                   for o in orders),
     ]
+    notes += long_path_notes(rows)
     if not full:
         notes.append("quick variant: Δs = 0.005, TOPP grid 200")
     return _tables_result("table-2.5", rows, orders, notes)
@@ -322,6 +339,7 @@ def table_2_7(full: bool = True, out: Optional[Path] = None) -> dict:
         f"{_dist_mm('lwr4', plan_tasks.get('lwr4', 'ellipse').q0, (0.2, 0.6, 0.2)):.1f} mm from the "
         "printed x0 = (0.2, 0.6, 0.2) m (the path starts at x0; ACC's PD removes the offset).",
     ]
+    notes += long_path_notes([r for r in rows if r["method"] != "ACC 95 %"])
     if not full:
         notes.append("quick variant: Δs = 0.005, TOPP grid 200")
     return _tables_result("table-2.7", rows, orders, notes)

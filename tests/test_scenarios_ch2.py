@@ -140,3 +140,13 @@ def test_ordering_helper():
     rows = [{"method": "A", "tf": 3.0}, {"method": "B", "tf": 1.0}, {"method": "C", "tf": None},
             {"method": "D", "tf": 2.0}]
     assert ordering(rows) == "B < D < A"
+
+
+def test_long_path_notes_flag_only_long_joint_paths():
+    from labkit.scenarios_ch2 import long_path_notes
+
+    rows = [{"task": "t", "method": "PGV", "reading": "-", "joint_path_length": 2.0, "max_qp": 1.0, "tf": 1.0},
+            {"task": "t", "method": "ACC", "reading": "matrix", "joint_path_length": 4.5, "max_qp": 9.0, "tf": 3.0},
+            {"task": "t", "method": "WPV", "reading": "matrix", "joint_path_length": 3.9, "max_qp": 2.0, "tf": 1.2}]
+    notes = long_path_notes(rows)
+    assert len(notes) == 1 and notes[0].startswith("t ACC (matrix): joint path 4.5 rad")
