@@ -26,13 +26,31 @@ import math
 
 import numpy as np
 
-from labkit.errors import DivergenceError, InfeasibleError, InputError, SingularityError
+from labkit.errors import (DivergenceError, InfeasibleError, InputError, LabkitError,
+                           SingularityError)
 
 from .ex01_pinv import RCOND, weighted_pinv
 from .ex03_wpv import q_gamma, torque_weight
 
 #: how far ‖t‖ may be from 1 before t is refused as "not a unit tangent"
 UNIT_TOL = 1e-6  # do not modify
+
+try:  # the LAPACK kernel behind np.linalg.eigh: same routine, same bits, without the wrapper's
+    # checks, which cost twice the 3 x 3 decomposition itself (1.6 vs 4.9 µs); NaN in gives NaN
+    # out (callers test the eigenvalues) instead of a LinAlgError
+    from numpy.linalg._umath_linalg import eigh_lo as _eigh
+except ImportError:  # pragma: no cover - another numpy layout
+    _eigh = np.linalg.eigh
+
+_EYE: dict = {}
+
+
+def _eye(n: int) -> np.ndarray:
+    """A shared read-only identity (np.eye costs as much as a 3 x 3 product)."""
+    if n not in _EYE:
+        _EYE[n] = np.eye(n)
+        _EYE[n].flags.writeable = False
+    return _EYE[n]
 
 
 # -- input checks ----------------------------------------------------------------------------------
@@ -153,18 +171,24 @@ def _k1_parts_eig(M, J, dM, dJ, t, tau_max, gamma, want_grad=True):
     There Q_γ = diag(λ^γ) is diagonal, so J#_{Qγ} needs no n x n solve, and the Daleckii–Krein
     derivative is F ∘ (Vᵀ ∂Q V) with no basis change back: one eigendecomposition of Q and one
     of the m x m matrix J Q_γ⁻¹ Jᵀ per call (this runs four times per RK4 step of a path).
-    Hatted names are components in that basis (ŷ = Vᵀy)."""
+    Hatted names are components in that basis (ŷ = Vᵀy).
+
+    The gradient is contracted before it is formed: ∂k1/∂q_i = vᵀ∂Q_i v + 2(Qv)ᵀ∂v_i is linear
+    in ∂M/∂q_i and ∂J/∂q_i, so ∇k1 = 2(∂M : Z_M + ∂J : Z_J) with two small weight matrices
+    (see _grad_k1_eig) instead of n stacked n x n products per term."""
     itau = 1.0 / tau_max
     A = M * itau[:, None]  # L⁻¹M
     Q = A.T @ A  # (2.16)
-    lam, V = np.linalg.eigh(Q)
+    lam, V = _eigh(Q)
     if not lam[0] > 0.0:
         q_gamma(Q, gamma, "matrix")  # raises the InputError that explains it
+        raise InputError(f"Q of (2.16) is not positive definite (eigenvalues {lam.tolist()}); "
+                         f"check M and tau_max")
     lg = lam**gamma  # eigenvalues of Q_γ (2.17)
     Jh = J @ V
     Jhs = Jh / lg  # Ĵ Λ^-γ
     B = Jhs @ Jh.T  # J Q_γ⁻¹ Jᵀ
-    mu, U = np.linalg.eigh(B)
+    mu, U = _eigh(B)
     if not (mu[-1] > 0.0 and mu[0] > RCOND * mu[-1]):
         weighted_pinv(J, (V * lg) @ V.T)  # raises the SingularityError of ex01
         raise SingularityError(f"J Q_γ⁻¹ Jᵀ is singular (eigenvalues {mu.tolist()}); move away "
@@ -177,23 +201,40 @@ def _k1_parts_eig(M, J, dM, dJ, t, tau_max, gamma, want_grad=True):
     k = float(vh @ lvh)
     if not want_grad:
         return k, None, Jw, None
+    P = _eye(lam.size) - Jw @ J
+    grad = _grad_k1_eig(M * (itau * itau)[:, None], dM, dJ, t, lam, lg, V, Jh, Jwh, Binv, vh,
+                        lvh, gamma)
+    return k, grad, Jw, P
+
+
+def _grad_k1_eig(L2M, dM, dJ, t, lam, lg, V, Jh, Jwh, Binv, vh, lvh, gamma):
+    """∇k1 of (2.23) in the eigenbasis, from the pieces _k1_parts_eig already has.
+
+    With v = J#_{Qγ}t, P̂ = I − Ĵ#Ĵ and the derivative of the weighted pseudoinverse (module hints)
+
+        ∂v̂_i = P̂Λ^-γ(Vᵀ∂J_iᵀ B⁻¹t − F∘(Vᵀ∂Q_iV) v̂) − Ĵ# ∂J_i v,   B = J Q_γ⁻¹ Jᵀ,
+        ∂k1/∂q_i = 2 v̂ᵀ Y_i v̂ + 2 (Λv̂)ᵀ ∂v̂_i,   Vᵀ∂Q_iV = Y_i + Y_iᵀ,  Y_i = Vᵀ ∂M_i L⁻²M V.
+
+    Every term is a bilinear form in ∂M_i or ∂J_i, so with w = P̂ᵀΛv̂ / λ^γ (elementwise),
+    G = F ∘ w v̂ᵀ, H = v̂v̂ᵀ − G − Gᵀ and w₂ = Ĵ#ᵀΛv̂:
+
+        ∂k1/∂q_i = 2 ⟨∂M_i, V H (L⁻²M V)ᵀ⟩ + 2 ⟨∂J_i, B⁻¹t (Vw)ᵀ − w₂ vᵀ⟩
+
+    (⟨A, B⟩ = Σ A_ab B_ab): one (n, n²) and one (n, mn) matrix-vector product for all i."""
     n = lam.size
-    P = np.eye(n) - Jw @ J
-    Ph = np.eye(n) - Jwh @ Jh  # Vᵀ P V
-    Y = V.T @ dM @ ((M * (itau * itau)[:, None]) @ V)  # Vᵀ ∂M/∂q_i L⁻²M V
-    E = Y + Y.transpose(0, 2, 1)  # Vᵀ ∂Q/∂q_i V
     lnl = np.log(lam)
     x = lnl[:, None] - lnl  # ln(λ_i/λ_j)
     # F_ij = (λ_i^γ − λ_j^γ)/(λ_i − λ_j) = λ_j^(γ−1) expm1(γx)/expm1(x): no cancellation when
     # λ_i ≈ λ_j
-    F = np.divide(np.expm1(gamma * x), np.expm1(x), out=np.full_like(x, gamma), where=x != 0.0)
-    F *= lg / lam
-    ah = ((Binv @ t) @ dJ) @ V  # rows: Vᵀ ∂Jᵀ/∂q_i (JQ_γ⁻¹Jᵀ)⁻¹ t
-    bh = (F * E) @ vh  # rows: Vᵀ ∂Q_γ/∂q_i v
-    c = dJ @ (V @ vh)  # rows: ∂J/∂q_i v
-    dvh = (ah - bh) @ (Ph / lg).T - c @ Jwh.T  # rows: Vᵀ ∂v/∂q_i
-    grad = 2.0 * ((Y @ vh) @ vh + dvh @ lvh)  # vᵀ∂Q v = 2 v̂ᵀ Y v̂, (Qv)ᵀ∂v = (Λv̂)ᵀ ∂v̂
-    return k, grad, Jw, P
+    ratio = np.divide(np.expm1(gamma * x), np.expm1(x), out=np.full_like(x, gamma),
+                      where=x != 0.0)
+    w2 = Jwh.T @ lvh
+    w = (lvh - Jh.T @ w2) / lg  # P̂ᵀΛv̂ / λ^γ, since P̂ᵀ = I − Ĵᵀ Ĵ#ᵀ
+    G = ratio * np.multiply.outer(w, vh * (lg / lam))  # F ∘ w v̂ᵀ
+    H = np.multiply.outer(vh, vh) - G - G.T
+    ZM = (V @ H) @ (L2M @ V).T
+    ZJ = np.multiply.outer(Binv @ t, V @ w) - np.multiply.outer(w2, V @ vh)
+    return 2.0 * (dM.reshape(n, -1) @ ZM.ravel() + dJ.reshape(n, -1) @ ZJ.ravel())
 
 
 def _k1_parts_general(M, J, dM, dJ, t, tau_max, gamma, mode, want_grad=True):
@@ -283,6 +324,11 @@ def delta1_bound(task_term, null_grad, delta2, delta1_max) -> float:
     a, b = math.sqrt(a @ a), math.sqrt(b @ b)
     if not (math.isfinite(a) and math.isfinite(b)):
         raise InputError("task_term and null_grad must be finite vectors (2.25)")
+    return _delta1(a, b, delta2, delta1_max)
+
+
+def _delta1(a: float, b: float, delta2: float, delta1_max: float) -> float:
+    """(2.25) from the two norms a = ‖task_term‖, b = ‖null_grad‖, arguments already checked."""
     if b == 0.0 or delta2 * a >= delta1_max * b:  # the second test avoids overflow of a/b
         return delta1_max
     return delta2 * a / b
@@ -308,21 +354,56 @@ def acc_qpp(robot, q, qp, x, xp, xpp, t, gamma, delta2, delta1_max, D, Kp, Kd,
         True
     """
     n, m = robot.dof, robot.m
-    q, qp, x, xp, xpp, t, D, Kp, Kd = _acc_inputs(n, m, q, qp, x, xp, xpp, t, D, Kp, Kd)
+    raw = q, qp, x, xp, xpp, t, D, Kp, Kd
+    arrs = [np.asarray(a, dtype=float) for a in raw]
+    # This runs four times per RK4 step: arrays of the right shape with a finite q go straight
+    # to the computation, and a NaN/inf elsewhere shows up as a non-finite q'' (or an error),
+    # after which the detailed checks below name the culprit.
+    fast = (arrs[0].shape == (n,) and arrs[1].shape == (n,) and arrs[2].shape == (m,)
+            and arrs[3].shape == (m,) and arrs[4].shape == (m,) and arrs[5].shape == (m,)
+            and arrs[6].shape == (n, n) and arrs[7].shape == (m, m) and arrs[8].shape == (m, m)
+            and math.isfinite(arrs[0] @ arrs[0]))
+    if not fast:
+        arrs = _acc_inputs(n, m, *raw)
+    else:
+        arrs[5] = _tangent_fast(arrs[5], t, m)
     gamma = _scalar(gamma, "gamma")
+    delta2 = _scalar(delta2, "delta2", 0.0, 1.0)
+    delta1_max = _scalar(delta1_max, "delta1_max")
+    try:
+        qpp = _acc_qpp_fast(robot, *arrs[:6], gamma, delta2, delta1_max, *arrs[6:], mode)
+    except (LabkitError, np.linalg.LinAlgError):
+        if fast:
+            _acc_inputs(n, m, *raw)  # a bad argument is the better explanation
+        raise
+    if not math.isfinite(qpp.sum()):
+        if fast:
+            _acc_inputs(n, m, *raw)
+        raise SingularityError("(2.28) gave a non-finite q''; the weight Q_γ or J is numerically "
+                               "singular at this q: lower gamma or move away from the singularity")
+    return qpp
+
+
+def _tangent_fast(t: np.ndarray, raw, m: int) -> np.ndarray:
+    """_tangent for an array already of shape (m,): only the unit-norm test (a NaN fails it)."""
+    nt = math.sqrt(t @ t)
+    if not abs(nt - 1.0) <= UNIT_TOL:
+        return _tangent(raw, m)  # raises the InputError that explains it
+    return t
+
+
+def _acc_qpp_fast(robot, q, qp, x, xp, xpp, t, gamma, delta2, delta1_max, D, Kp, Kd, mode):
+    """(2.28) on checked arguments (arrays of the right shapes, scalars in range)."""
+    n, m = robot.dof, robot.m
     M, J, dM, dJ = _robot_terms(robot, q)
     _, grad, Jw, P = _k1_parts(M, J, dM, dJ, t, robot.tau_max, gamma, mode)
     Jpqp = (qp @ dJ.reshape(n, -1)).reshape(m, n) @ qp  # J' q', J' = Σ ∂J/∂q_i q'_i (2.26)
     task = Jw @ (xpp - Jpqp)
     null = P @ grad
-    delta1 = delta1_bound(task, null, delta2, delta1_max)
+    delta1 = _delta1(math.sqrt(task @ task), math.sqrt(null @ null), delta2, delta1_max)
     e = x - robot.fk(q)
     ep = xp - J @ qp
-    qpp = task + Jw @ (Kd @ ep + Kp @ e) - delta1 * null - P @ (D @ qp)
-    if not math.isfinite(qpp.sum()):
-        raise SingularityError("(2.28) gave a non-finite q''; the weight Q_γ or J is numerically "
-                               "singular at this q: lower gamma or move away from the singularity")
-    return qpp
+    return task + Jw @ (Kd @ ep + Kp @ e) - delta1 * null - P @ (D @ qp)
 
 
 def initial_configuration(robot, q_start, x0, t0, gamma, delta1, D, Kp, Kd, dt=1e-3, eps=1e-3,
