@@ -149,6 +149,7 @@ class Robot:
         self.frozen = dict(sp.frozen)
         self.home = np.array(sp.home, float)
         self._eye = np.eye(self.dof)
+        self._units = [e.copy() for e in self._eye]  # e_i as separate arrays: no row views per call
         self._zeros = np.zeros(self.dof)
 
     # -- housekeeping -------------------------------------------------------------------------
@@ -235,11 +236,11 @@ class Robot:
         """∂J/∂q_i for every i, shape (n, m, n)."""
         q = np.asarray(q, float)
         md, dd, fid, m = self.model, self.data, self.frame_id, self.m
-        out = np.empty((self.dof, m, self.dof))
-        for i, e in enumerate(self._eye):  # J̇ is linear in q̇: J̇(q, e_i) = ∂J/∂q_i
+        out = []
+        for e in self._units:  # J̇ is linear in q̇: J̇(q, e_i) = ∂J/∂q_i
             pin.computeJointJacobiansTimeVariation(md, dd, q, e)
-            out[i] = pin.getFrameJacobianTimeVariation(md, dd, fid, pin.LOCAL_WORLD_ALIGNED)[:m]
-        return out
+            out.append(pin.getFrameJacobianTimeVariation(md, dd, fid, pin.LOCAL_WORLD_ALIGNED)[:m])
+        return np.array(out)
 
     # -- dynamics ------------------------------------------------------------------------------
     def M(self, q) -> np.ndarray:
@@ -283,7 +284,7 @@ class Robot:
         derivatives (and the gravity derivative they need) used before; both agree to 1e-14."""
         md, dd = self.model, self.data
         q = np.asarray(q, float)
-        C = np.array([pin.computeCoriolisMatrix(md, dd, q, e) for e in self._eye])
+        C = np.array([pin.computeCoriolisMatrix(md, dd, q, e) for e in self._units])
         return C + C.transpose(0, 2, 1)
 
     def dynamics(self, q, qd) -> Dynamics:

@@ -171,39 +171,35 @@ def _k1_parts_eig(M, J, dM, dJ, t, tau_max, gamma, want_grad=True):
     There Q_γ = diag(λ^γ) is diagonal, so J#_{Qγ} needs no n x n solve, and the Daleckii–Krein
     derivative is F ∘ (Vᵀ ∂Q V) with no basis change back: one eigendecomposition of Q and one
     of the m x m matrix J Q_γ⁻¹ Jᵀ per call (this runs four times per RK4 step of a path).
-    Hatted names are components in that basis (ŷ = Vᵀy).
-
-    The gradient is contracted before it is formed: ∂k1/∂q_i = vᵀ∂Q_i v + 2(Qv)ᵀ∂v_i is linear
-    in ∂M/∂q_i and ∂J/∂q_i, so ∇k1 = 2(∂M : Z_M + ∂J : Z_J) with two small weight matrices
-    (see _grad_k1_eig) instead of n stacked n x n products per term."""
-    itau = 1.0 / tau_max
-    A = M * itau[:, None]  # L⁻¹M
-    Q = A.T @ A  # (2.16)
+    Hatted names are components in that basis (ŷ = Vᵀy). Products are ``a.dot(b)``: the same
+    BLAS call as ``a @ b`` for 1-D/2-D operands (same bits) at half the call overhead."""
+    Linv, L2 = _scalings(tau_max)
+    A = M * Linv  # L⁻¹M
+    Q = A.T.dot(A)  # (2.16)
     lam, V = _eigh(Q)
     if not lam[0] > 0.0:
         q_gamma(Q, gamma, "matrix")  # raises the InputError that explains it
         raise InputError(f"Q of (2.16) is not positive definite (eigenvalues {lam.tolist()}); "
                          f"check M and tau_max")
     lg = lam**gamma  # eigenvalues of Q_γ (2.17)
-    Jh = J @ V
+    Jh = J.dot(V)
     Jhs = Jh / lg  # Ĵ Λ^-γ
-    B = Jhs @ Jh.T  # J Q_γ⁻¹ Jᵀ
+    B = Jhs.dot(Jh.T)  # J Q_γ⁻¹ Jᵀ
     mu, U = _eigh(B)
     if not (mu[-1] > 0.0 and mu[0] > RCOND * mu[-1]):
-        weighted_pinv(J, (V * lg) @ V.T)  # raises the SingularityError of ex01
+        weighted_pinv(J, (V * lg).dot(V.T))  # raises the SingularityError of ex01
         raise SingularityError(f"J Q_γ⁻¹ Jᵀ is singular (eigenvalues {mu.tolist()}); move away "
                                f"from this singular configuration")
-    Binv = (U / mu) @ U.T
-    Jwh = Jhs.T @ Binv  # Vᵀ J#_{Qγ}
-    Jw = V @ Jwh
-    vh = Jwh @ t  # v̂, v = J#_{Qγ} t
+    Binv = (U / mu).dot(U.T)
+    Jwh = Jhs.T.dot(Binv)  # Vᵀ J#_{Qγ}
+    Jw = V.dot(Jwh)
+    vh = Jwh.dot(t)  # v̂, v = J#_{Qγ} t
     lvh = lam * vh  # (Qv)^
-    k = float(vh @ lvh)
+    k = float(vh.dot(lvh))
     if not want_grad:
         return k, None, Jw, None
-    P = _eye(lam.size) - Jw @ J
-    grad = _grad_k1_eig(M * (itau * itau)[:, None], dM, dJ, t, lam, lg, V, Jh, Jwh, Binv, vh,
-                        lvh, gamma)
+    P = _eye(lam.size) - Jw.dot(J)
+    grad = _grad_k1_eig(M * L2, dM, dJ, t, lam, lg, V, Jh, Jwh, Binv, vh, lvh, gamma)
     return k, grad, Jw, P
 
 
@@ -218,23 +214,57 @@ def _grad_k1_eig(L2M, dM, dJ, t, lam, lg, V, Jh, Jwh, Binv, vh, lvh, gamma):
     Every term is a bilinear form in ∂M_i or ∂J_i, so with w = P̂ᵀΛv̂ / λ^γ (elementwise),
     G = F ∘ w v̂ᵀ, H = v̂v̂ᵀ − G − Gᵀ and w₂ = Ĵ#ᵀΛv̂:
 
-        ∂k1/∂q_i = 2 ⟨∂M_i, V H (L⁻²M V)ᵀ⟩ + 2 ⟨∂J_i, B⁻¹t (Vw)ᵀ − w₂ vᵀ⟩
+        ∂k1/∂q_i = 2 ⟨∂M_i, V H (L⁻²M V)ᵀ⟩ + 2 (B⁻¹t)ᵀ ∂J_i V w − 2 w₂ᵀ ∂J_i v
 
-    (⟨A, B⟩ = Σ A_ab B_ab): one (n, n²) and one (n, mn) matrix-vector product for all i."""
+    (⟨A, B⟩ = Σ A_ab B_ab): a few matrix-vector products for all i at once."""
     n = lam.size
+    w2 = Jwh.T.dot(lvh)
+    w = (lvh - Jh.T.dot(w2)) / lg  # P̂ᵀΛv̂ / λ^γ, since P̂ᵀ = I − Ĵᵀ Ĵ#ᵀ
+    G = _dk_ratio(lam, gamma) * _outer(w, vh * (lg / lam))  # F ∘ w v̂ᵀ
+    H = _outer(vh, vh) - G - G.T
+    ZM = V.dot(H).dot(L2M.dot(V).T)
+    # ⟨∂J_i, a bᵀ⟩ = aᵀ ∂J_i b: two (n, m, n)·(n,) products instead of forming the m x n weight
+    gJ = dJ.dot(V.dot(w)).dot(Binv.dot(t)) - dJ.dot(V.dot(vh)).dot(w2)
+    return 2.0 * (dM.reshape(n, -1).dot(ZM.ravel()) + gJ)
+
+
+def _dk_ratio(lam, gamma):
+    """F_ij / λ_j^(γ−1) of the Daleckii–Krein derivative: (λ_i^γ − λ_j^γ)/(λ_i − λ_j) =
+    λ_j^(γ−1) expm1(γx)/expm1(x) with x = ln(λ_i/λ_j), which has no cancellation when λ_i ≈ λ_j;
+    the limit γ where λ_i = λ_j."""
     lnl = np.log(lam)
-    x = lnl[:, None] - lnl  # ln(λ_i/λ_j)
-    # F_ij = (λ_i^γ − λ_j^γ)/(λ_i − λ_j) = λ_j^(γ−1) expm1(γx)/expm1(x): no cancellation when
-    # λ_i ≈ λ_j
-    ratio = np.divide(np.expm1(gamma * x), np.expm1(x), out=np.full_like(x, gamma),
-                      where=x != 0.0)
-    w2 = Jwh.T @ lvh
-    w = (lvh - Jh.T @ w2) / lg  # P̂ᵀΛv̂ / λ^γ, since P̂ᵀ = I − Ĵᵀ Ĵ#ᵀ
-    G = ratio * np.multiply.outer(w, vh * (lg / lam))  # F ∘ w v̂ᵀ
-    H = np.multiply.outer(vh, vh) - G - G.T
-    ZM = (V @ H) @ (L2M @ V).T
-    ZJ = np.multiply.outer(Binv @ t, V @ w) - np.multiply.outer(w2, V @ vh)
-    return 2.0 * (dM.reshape(n, -1) @ ZM.ravel() + dJ.reshape(n, -1) @ ZJ.ravel())
+    x = lnl[:, None] - lnl
+    I = _eye(lam.size)
+    den = np.expm1(x) + I  # x_ii = 0, so only the diagonal changes, to 1
+    if np.count_nonzero(den) == den.size:  # distinct eigenvalues: x_ij = 0 only for i = j
+        F = np.expm1(gamma * x) / den
+        F += gamma * I  # the diagonal was expm1(0)/1 = 0
+        return F
+    return np.divide(np.expm1(gamma * x), np.expm1(x), out=np.full_like(x, gamma),
+                     where=x != 0.0)
+
+
+def _outer(a, b):
+    """a bᵀ (a k = 1 matrix product: each entry is the one product a_i b_j, as in np.outer)."""
+    return a[:, None].dot(b[None, :])
+
+
+_SCALINGS: dict = {}
+
+
+def _scalings(tau_max):
+    """(L⁻¹ 1ᵀ, L⁻² 1ᵀ) for L = diag(τ_max): M * L⁻¹1ᵀ = L⁻¹M, the same products as
+    M * (1/τ_max)[:, None] without the broadcast. Kept per τ_max value."""
+    key = tau_max.tobytes()
+    s = _SCALINGS.get(key)
+    if s is None:
+        if len(_SCALINGS) > 64:
+            _SCALINGS.clear()
+        itau = 1.0 / tau_max
+        n = itau.size
+        s = _SCALINGS[key] = (np.repeat(itau[:, None], n, axis=1),
+                              np.repeat((itau * itau)[:, None], n, axis=1))
+    return s
 
 
 def _k1_parts_general(M, J, dM, dJ, t, tau_max, gamma, mode, want_grad=True):
@@ -359,10 +389,7 @@ def acc_qpp(robot, q, qp, x, xp, xpp, t, gamma, delta2, delta1_max, D, Kp, Kd,
     # This runs four times per RK4 step: arrays of the right shape with a finite q go straight
     # to the computation, and a NaN/inf elsewhere shows up as a non-finite q'' (or an error),
     # after which the detailed checks below name the culprit.
-    fast = (arrs[0].shape == (n,) and arrs[1].shape == (n,) and arrs[2].shape == (m,)
-            and arrs[3].shape == (m,) and arrs[4].shape == (m,) and arrs[5].shape == (m,)
-            and arrs[6].shape == (n, n) and arrs[7].shape == (m, m) and arrs[8].shape == (m, m)
-            and math.isfinite(arrs[0] @ arrs[0]))
+    fast = [a.shape for a in arrs] == _acc_shapes(n, m) and math.isfinite(arrs[0].dot(arrs[0]))
     if not fast:
         arrs = _acc_inputs(n, m, *raw)
     else:
@@ -376,12 +403,22 @@ def acc_qpp(robot, q, qp, x, xp, xpp, t, gamma, delta2, delta1_max, D, Kp, Kd,
         if fast:
             _acc_inputs(n, m, *raw)  # a bad argument is the better explanation
         raise
-    if not math.isfinite(qpp.sum()):
+    if not math.isfinite(sum(qpp.tolist())):  # a NaN/inf entry makes the sum non-finite
         if fast:
             _acc_inputs(n, m, *raw)
         raise SingularityError("(2.28) gave a non-finite q''; the weight Q_γ or J is numerically "
                                "singular at this q: lower gamma or move away from the singularity")
     return qpp
+
+
+_SHAPES: dict = {}
+
+
+def _acc_shapes(n: int, m: int) -> list:
+    """The shapes of (q, q', x, x', x'', t, D, Kp, Kd) for an n-joint arm with an m-D task."""
+    if (n, m) not in _SHAPES:
+        _SHAPES[n, m] = [(n,), (n,), (m,), (m,), (m,), (m,), (n, n), (m, m), (m, m)]
+    return _SHAPES[n, m]
 
 
 def _tangent_fast(t: np.ndarray, raw, m: int) -> np.ndarray:
@@ -397,13 +434,13 @@ def _acc_qpp_fast(robot, q, qp, x, xp, xpp, t, gamma, delta2, delta1_max, D, Kp,
     n, m = robot.dof, robot.m
     M, J, dM, dJ = _robot_terms(robot, q)
     _, grad, Jw, P = _k1_parts(M, J, dM, dJ, t, robot.tau_max, gamma, mode)
-    Jpqp = (qp @ dJ.reshape(n, -1)).reshape(m, n) @ qp  # J' q', J' = Σ ∂J/∂q_i q'_i (2.26)
-    task = Jw @ (xpp - Jpqp)
-    null = P @ grad
-    delta1 = _delta1(math.sqrt(task @ task), math.sqrt(null @ null), delta2, delta1_max)
+    Jpqp = qp.dot(dJ.reshape(n, -1)).reshape(m, n).dot(qp)  # J'q', J' = Σ ∂J/∂q_i q'_i (2.26)
+    task = Jw.dot(xpp - Jpqp)
+    null = P.dot(grad)
+    delta1 = _delta1(math.sqrt(task.dot(task)), math.sqrt(null.dot(null)), delta2, delta1_max)
     e = x - robot.fk(q)
-    ep = xp - J @ qp
-    return task + Jw @ (Kd @ ep + Kp @ e) - delta1 * null - P @ (D @ qp)
+    ep = xp - J.dot(qp)
+    return task + Jw.dot(Kd.dot(ep) + Kp.dot(e)) - delta1 * null - P.dot(D.dot(qp))
 
 
 def initial_configuration(robot, q_start, x0, t0, gamma, delta1, D, Kp, Kd, dt=1e-3, eps=1e-3,
