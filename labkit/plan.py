@@ -29,6 +29,7 @@ Example:
 """
 from __future__ import annotations
 
+import contextlib
 import time
 from dataclasses import dataclass, field
 from typing import Any, Optional
@@ -296,6 +297,17 @@ def resolve_q0(robot, path, q0, policy: str, impl_mod, p: MethodParams):
                      f"Kd = {a['kd']:g}·I, time domain)"]
 
 
+@contextlib.contextmanager
+def student_steps(impl: str):
+    """Turn a step the chosen implementation has not written yet (``NotImplementedError`` from an
+    ``exercises/`` stub) into an InputError naming the step, as ``labkit track`` does."""
+    try:
+        yield
+    except NotImplementedError as e:
+        what = str(e) or "a step raised NotImplementedError"
+        raise InputError(f"--impl {impl}: {what} (implement it, or run with --impl solutions)") from None
+
+
 def check_run_options(ds: float, grid: int, tau_scale: float, qd_scale: float):
     if not (np.isfinite(ds) and 0 < ds <= 0.1):
         raise InputError(f"--ds = {ds:g}: the path sample must be in (0, 0.1] (the thesis uses 0.001)")
@@ -356,7 +368,8 @@ def plan(robot="planar3r", task: Optional[str] = "line", method: str = "acc", *,
 
     imod = impl_loader.load(impl)
     notes = []
-    q0_used, path_used, n0 = resolve_q0(rob, path, q0, q0_policy, imod, p)
+    with student_steps(impl):
+        q0_used, path_used, n0 = resolve_q0(rob, path, q0, q0_policy, imod, p)
     notes += n0
     e0 = float(np.linalg.norm(path_x(path_used, 0.0) - rob.fk(q0_used)))
     if e0 > 1e-6:
@@ -366,7 +379,8 @@ def plan(robot="planar3r", task: Optional[str] = "line", method: str = "acc", *,
                      f"to start on the path)")
 
     t0 = time.perf_counter()
-    jp = joint_path_for(imod, rob, path_used, q0_used, p, ds)
+    with student_steps(impl):
+        jp = joint_path_for(imod, rob, path_used, q0_used, p, ds)
     t1 = time.perf_counter()
     max_err, final_err = check_tracking(rob, path_used, jp, e0)
     t2 = time.perf_counter()

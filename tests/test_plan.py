@@ -277,3 +277,32 @@ def test_cli_subprocess_no_traceback():
                        capture_output=True, text=True, timeout=120)
     assert p.returncode == 2
     assert "Traceback" not in p.stderr and "bogus" in p.stderr
+
+
+# -- student code that is not written yet ----------------------------------------------------------
+@pytest.mark.parametrize("method,step", [("pgv", "ex02: implement pgv_qp (eq. 2.12)"),
+                                         ("wpv", "ex03: implement wpv_qp (eq. 2.15)"),
+                                         ("acc", "ex04: implement initial_pseudo_velocity (eq. 2.30)")])
+def test_cli_impl_exercises_names_the_missing_step(method, step, capsys):
+    code, out, err = run_cli(["plan", "--impl", "exercises", "--method", method, *FAST], capsys)
+    flat = " ".join(err.split())
+    assert code == 2, err
+    assert f"error: --impl exercises: {step} (implement it, or run with --impl solutions)" in flat
+    assert "Traceback" not in err + out and len(err.strip().splitlines()) <= 3
+
+
+def test_cli_impl_folder_with_a_missing_step(capsys, tmp_path):
+    # a student's folder: the reference steps, except ex02 still the stub
+    import shutil
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    folder = tmp_path / "mine"
+    shutil.copytree(root / "solutions", folder)
+    shutil.copy(root / "exercises" / "ex02_pgv.py", folder / "ex02_pgv.py")
+    code, out, err = run_cli(["plan", "--impl", str(folder), "--method", "pgv", *FAST], capsys)
+    assert code == 2 and "ex02: implement pgv_qp (eq. 2.12)" in err and "Traceback" not in err
+    assert f"--impl{folder}:" in "".join(err.split())  # rich may wrap the long path
+    code, out, err = run_cli(["plan", "--impl", str(folder), "--method", "wpv", "--json", *FAST], capsys)
+    assert code == 0, err  # the steps that exist run
+    assert json.loads(out)["impl"] == str(folder)
