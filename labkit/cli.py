@@ -21,13 +21,17 @@ import typer  # noqa: E402
 from rich.console import Console  # noqa: E402
 from rich.table import Table  # noqa: E402
 
+from rich.markup import escape  # noqa: E402
+
+from . import outputs  # noqa: E402
 from .errors import InputError, LabkitError  # noqa: E402
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="labkit: optimal redundancy control of robot manipulators (Al Khudir's thesis), "
                        "headless in PyBullet with Pinocchio dynamics.")
-console = Console()
-err_console = Console(stderr=True)
+# Piped output (make demo, CI logs) would otherwise be cut at 80 columns, breaking numbers.
+console = Console(width=None if sys.stdout.isatty() else 160)
+err_console = Console(stderr=True, width=None if sys.stderr.isatty() else 160)
 
 
 # -- shared helpers for command modules ---------------------------------------------------------
@@ -81,7 +85,11 @@ def out_dir(path: Optional[Path]) -> Optional[Path]:
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise InputError(f"--out {path}: exists and is not a folder; give a folder name")
-    path.mkdir(parents=True, exist_ok=True)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise InputError(f"--out {path}: cannot create this folder ({e.strerror or e}); give a "
+                         "folder you can write to") from None
     return path
 
 
@@ -124,6 +132,7 @@ def reproduce(
     as_json: bool = typer.Option(False, "--json", help="print JSON"),
     out: Optional[Path] = typer.Option(None, "--out", help="write figures to this folder"),
     quick: bool = typer.Option(False, "--quick", help="coarse variant (what the tests run)"),
+    force: bool = typer.Option(False, "--force", help="overwrite existing figures in --out"),
 ):
     """Re-run one of the thesis' tables or figures and print our numbers beside the thesis'."""
     from . import scenarios
@@ -137,7 +146,8 @@ def reproduce(
                 console.print(f"[bold]{s.name}[/bold]  {s.title}")
         return
     sc = scenarios.get(name)
-    res = sc.fn(full=not quick, out=out_dir(out))
+    with outputs.allow_overwrite(force):
+        res = sc.fn(full=not quick, out=out_dir(out))
     if as_json:
         print_json(res)
         return
@@ -149,14 +159,16 @@ def print_result_table(res: dict, title: str = "") -> None:
     cols = res.get("columns") or (list(rows[0].keys()) if rows else [])
     t = Table(title=title, show_lines=False)
     for c in cols:
-        t.add_column(c, overflow="fold")
+        numeric = any(isinstance(r.get(c), (int, float)) and not isinstance(r.get(c), bool) for r in rows)
+        # numbers are never broken across lines (a '4.3e-' / '04' cell reads as a different number)
+        t.add_column(c, overflow="fold", no_wrap=numeric, justify="right" if numeric else "left")
     for r in rows:
-        t.add_row(*[_cell(r.get(c)) for c in cols])
+        t.add_row(*[escape(_cell(r.get(c))) for c in cols])
     console.print(t)
     for n in res.get("notes", []):
-        console.print(f"• {n}")
+        console.print(f"• {escape(str(n))}")
     for f in res.get("figures", []):
-        console.print(f"figure: {f}")
+        console.print(f"figure: {escape(str(f))}")
 
 
 def _cell(v) -> str:
@@ -225,7 +237,7 @@ def demo(out: Path = typer.Option(Path("demo-output"), "--out", help="folder for
         try:
             app(args=args, standalone_mode=False)
         except LabkitError as e:
-            err_console.print(f"[red]error:[/red] {e}")
+            err_console.print(f"[red]error:[/red] {escape(str(e))}")
             failed.append(title)
     console.rule()
     console.print(f"figures in {out}/")
@@ -246,7 +258,7 @@ def main(argv=None) -> int:
     try:
         app(args=argv, standalone_mode=False)
     except LabkitError as e:
-        err_console.print(f"[red]error:[/red] {e}")
+        err_console.print(f"[red]error:[/red] {escape(str(e))}")
         sys.exit(2)
     except typer.Exit as e:
         sys.exit(e.exit_code)

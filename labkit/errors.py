@@ -17,10 +17,12 @@ class InputError(LabkitError, ValueError):
 class UnknownNameError(InputError):
     """A name (robot, task, method, scenario) is not one labkit knows."""
 
-    def __init__(self, kind: str, name: str, known):
+    def __init__(self, kind: str, name: str, known, plural: str | None = None):
         known = sorted(known)
         self.kind, self.name, self.known = kind, name, known
-        super().__init__(f"unknown {kind} {name!r}; known {kind}s: {', '.join(known)}")
+        plural = plural or kind + "s"
+        listed = ", ".join(known) if known else "(none)"
+        super().__init__(f"unknown {kind} {name!r}; known {plural}: {listed}")
 
 
 class SingularityError(LabkitError):

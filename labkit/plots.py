@@ -24,7 +24,9 @@ import matplotlib  # noqa: E402
 
 matplotlib.use("Agg", force=False)
 import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import numpy as np
+
+from .outputs import claim  # noqa: E402
 import pinocchio as pin  # noqa: E402
 
 from .errors import InputError  # noqa: E402
@@ -186,10 +188,11 @@ def _s_samples(topp):
 
 # -- whole figures written to PNG ----------------------------------------------------------------
 def _save(fig, path) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110, bbox_inches="tight")
-    plt.close(fig)
+    try:
+        path = claim(path)  # refuses to overwrite an existing file without --force
+        fig.savefig(path, dpi=110, bbox_inches="tight")
+    finally:
+        plt.close(fig)
     return path
 
 

@@ -19,7 +19,9 @@ import matplotlib  # noqa: E402
 
 matplotlib.use("Agg", force=False)
 import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import numpy as np
+
+from .outputs import claim  # noqa: E402
 
 from .metrics import norms  # noqa: E402
 
@@ -158,9 +160,10 @@ def save_preview_sweep(runs, path, title: str = "MBP with different preview wind
 
 
 def _save(fig, path) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    try:
+        path = claim(path)  # refuses to overwrite an existing file without --force
+        fig.tight_layout()
+        fig.savefig(path, dpi=110)
+    finally:
+        plt.close(fig)
     return path

@@ -16,6 +16,8 @@ from typing import Optional
 
 import numpy as np
 
+from .outputs import claim
+
 from .errors import LabkitError
 from .scenarios import scenario
 
@@ -269,7 +271,9 @@ def _figures(robot, results, out: Path) -> list:
         ax[0].set_title(f"direct collocation, {name}: t_f = {res.tf:.4f} s")
         fig.tight_layout()
         f = out / f"table-2.3_{name.replace(' ', '').lower()}_collocation.png"
-        fig.savefig(f, dpi=110)
-        plt.close(fig)
+        try:
+            fig.savefig(claim(f), dpi=110)
+        finally:
+            plt.close(fig)
         files.append(f)
     return files
