@@ -79,6 +79,10 @@ def register(app):
             spec = load_task_file(task_file)
             path = spec["path"]
         rob = load(robot or spec["robot"].get("name") or "planar3r")
+        if path is not None:
+            from .plan import check_path_dimension
+
+            check_path_dimension(rob, path, assumed=robot is None and not spec["robot"].get("name"))
         meth = dict(spec["method"])
         method = method or meth.pop("name", None) or "acc"
         meth.pop("name", None)

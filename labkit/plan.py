@@ -297,6 +297,20 @@ def resolve_q0(robot, path, q0, policy: str, impl_mod, p: MethodParams):
                      f"Kd = {a['kd']:g}·I, time domain)"]
 
 
+def check_path_dimension(robot, path, assumed: bool = False) -> None:
+    """The path must live in the robot's task space (m = 2 for the planar arms, 3 for the spatial
+    ones). ``assumed``: the robot was not chosen but defaulted (the message says so)."""
+    from .robots import names, spec
+
+    m = int(np.size(path_x(path, 0.0)))
+    if m == robot.m:
+        return
+    fits = [n for n in names() if spec(n).m == m]
+    who = robot.name + (" (the default robot: no --robot, no [robot] name)" if assumed else "")
+    raise InputError(f"the path is {m}-D but {who} is {robot.m}-D; pick a {m}-D robot "
+                     f"({', '.join(fits) or 'none registered'}) with --robot NAME or [robot] name = \"NAME\"")
+
+
 @contextlib.contextmanager
 def student_steps(impl: str):
     """Turn a step the chosen implementation has not written yet (``NotImplementedError`` from an
@@ -353,6 +367,7 @@ def plan(robot="planar3r", task: Optional[str] = "line", method: str = "acc", *,
             raise InputError("give a task name (--task, see --task list) or a task file (--task-file)")
         tk = plan_tasks.get(rob.name, task)
         path = tk.path()
+    check_path_dimension(rob, path)
     given = {k: v for k, v in params.items() if v is not None}
     unknown = set(given) - (set(MethodParams.__dataclass_fields__) - {"method"})
     if unknown:

@@ -306,3 +306,27 @@ def test_cli_impl_folder_with_a_missing_step(capsys, tmp_path):
     code, out, err = run_cli(["plan", "--impl", str(folder), "--method", "wpv", "--json", *FAST], capsys)
     assert code == 0, err  # the steps that exist run
     assert json.loads(out)["impl"] == str(folder)
+
+
+def test_cli_3d_path_without_robot_names_the_assumed_robot(capsys, tmp_path):
+    f = tmp_path / "spatial.toml"
+    f.write_text('[path]\ntype = "line"\np0 = [0.3, 0.5, 1.0]\np1 = [0.3, 0.9, 0.5]\n')
+    code, out, err = run_cli(["plan", "--task-file", str(f), *FAST], capsys)
+    flat = " ".join(err.split())
+    assert code == 2 and "Traceback" not in err + out
+    assert "the path is 3-D but planar3r (the default robot" in flat and "is 2-D" in flat
+    assert "--robot NAME" in flat and '[robot] name = "NAME"' in flat and "ur10, lwr4" in flat
+    # naming the robot explicitly: no "default" in the message, and a 3-D robot runs the file
+    code, out, err = run_cli(["plan", "--task-file", str(f), "--robot", "planar3r-hs", *FAST], capsys)
+    assert code == 2 and "planar3r-hs is 2-D" in " ".join(err.split()) and "default" not in err
+    code, out, err = run_cli(["plan", "--task-file", str(f), "--robot", "ur10", "--method", "wpv",
+                              "--gamma", "0", "--json", *FAST], capsys)
+    assert code == 0, err
+    assert json.loads(out)["robot"] == "ur10"
+
+
+def test_plan_refuses_a_path_of_the_wrong_dimension():
+    from labkit.paths import Line
+
+    with pytest.raises(InputError, match="the path is 3-D but planar3r is 2-D"):
+        plan("planar3r", path=Line((0.3, 0.5, 1.0), (0.3, 0.9, 0.5)), method="wpv", ds=0.02, grid=50)
