@@ -210,7 +210,7 @@ class Robot:
         """Analytic task Jacobian ∂f/∂q (1.2), m x n."""
         Jf = pin.computeFrameJacobian(self.model, self.data, np.asarray(q, float), self.frame_id,
                                       pin.LOCAL_WORLD_ALIGNED)
-        return Jf[: self.m].copy()
+        return Jf[: self.m]  # rows of a new C-ordered array (pin returns copies): no copy needed
 
     def Jdot(self, q, qd) -> np.ndarray:
         """J̇(q, q̇), m x n."""
@@ -218,7 +218,7 @@ class Robot:
         # getFrameJacobianTimeVariation places the frame itself (no updateFramePlacements)
         pin.computeJointJacobiansTimeVariation(self.model, self.data, q, qd)
         return pin.getFrameJacobianTimeVariation(self.model, self.data, self.frame_id,
-                                                 pin.LOCAL_WORLD_ALIGNED)[: self.m].copy()
+                                                 pin.LOCAL_WORLD_ALIGNED)[: self.m]
 
     def Jp(self, q, qp) -> np.ndarray:
         """J' = dJ/ds = Σ (∂J/∂q_i) q'_i (2.18), i.e. J̇ evaluated with q̇ = q'."""
@@ -230,7 +230,7 @@ class Robot:
         pin.forwardKinematics(self.model, self.data, q, qd, self._zeros)
         a = pin.getFrameClassicalAcceleration(self.model, self.data, self.frame_id,
                                               pin.LOCAL_WORLD_ALIGNED)
-        return a.linear[: self.m].copy()
+        return a.linear[: self.m]
 
     def dJ_dq(self, q) -> np.ndarray:
         """∂J/∂q_i for every i, shape (n, m, n)."""
@@ -251,16 +251,16 @@ class Robot:
     def S(self, q, qd) -> np.ndarray:
         """Coriolis factorization c = S q̇ with Ṁ = S + Sᵀ (1.34)-(1.35) (Christoffel symbols)."""
         return pin.computeCoriolisMatrix(self.model, self.data, np.asarray(q, float),
-                                         np.asarray(qd, float)).copy()
+                                         np.asarray(qd, float))
 
     def g(self, q) -> np.ndarray:
         """Gravity torque g(q)."""
-        return pin.computeGeneralizedGravity(self.model, self.data, np.asarray(q, float)).copy()
+        return pin.computeGeneralizedGravity(self.model, self.data, np.asarray(q, float))
 
     def n(self, q, qd) -> np.ndarray:
         """n(q, q̇) = c(q, q̇) + g(q) (1.36)."""
         return pin.nonLinearEffects(self.model, self.data, np.asarray(q, float),
-                                    np.asarray(qd, float)).copy()
+                                    np.asarray(qd, float))
 
     nle = n
 
@@ -288,15 +288,17 @@ class Robot:
         return C + C.transpose(0, 2, 1)
 
     def dynamics(self, q, qd) -> Dynamics:
-        """Every quantity of the Ch. 3 controllers at one state, from one set of Pinocchio passes."""
+        """Every quantity of the Ch. 3 controllers at one state, from one set of Pinocchio passes.
+
+        Pinocchio's functions return new arrays, but ``data.M``, ``data.g``, ``data.nle`` are
+        views of its buffers, so those three are copied before the next pass overwrites them."""
         q, qd = np.asarray(q, float), np.asarray(qd, float)
-        md, dd = self.model, self.data
+        md, dd, fid, m = self.model, self.data, self.frame_id, self.m
         pin.computeAllTerms(md, dd, q, qd)  # M (upper), nle, g, J, Coriolis, kinematics
-        M = dd.M.copy()
-        Jf = pin.getFrameJacobian(md, dd, self.frame_id, pin.LOCAL_WORLD_ALIGNED)[: self.m].copy()
-        x = dd.oMf[self.frame_id].translation[: self.m].copy()
-        S = pin.computeCoriolisMatrix(md, dd, q, qd).copy()
-        g = dd.g.copy()
-        n = dd.nle.copy()
-        h = self.h(q, qd)
-        return Dynamics(q=q, qd=qd, x=x, xd=Jf @ qd, J=Jf, h=h, M=M, S=S, g=g, n=n)
+        M, g, n = dd.M.copy(), dd.g.copy(), dd.nle.copy()
+        J = pin.getFrameJacobian(md, dd, fid, pin.LOCAL_WORLD_ALIGNED)[:m]
+        x = pin.updateFramePlacement(md, dd, fid).translation[:m]  # the same placement as oMf[fid]
+        S = pin.computeCoriolisMatrix(md, dd, q, qd)
+        pin.forwardKinematics(md, dd, q, qd, self._zeros)  # h = J̇q̇ as in h(): q̈ = 0
+        h = pin.getFrameClassicalAcceleration(md, dd, fid, pin.LOCAL_WORLD_ALIGNED).linear[:m]
+        return Dynamics(q=q, qd=qd, x=x, xd=J.dot(qd), J=J, h=h, M=M, S=S, g=g, n=n)
