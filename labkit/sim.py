@@ -437,6 +437,7 @@ class PyBulletPlant(_PlantBase):
         r = self.robot
         q = r.check_q(q)
         qd = np.zeros(r.dof) if qd is None else r.check_q(qd, "qd")
+        self._last = None
         for j, qj, vj in zip(self.joints, q, qd):
             p.resetJointState(self.body, j, float(qj), float(vj), physicsClientId=self.cid)
         self._hold_frozen()
@@ -448,17 +449,33 @@ class PyBulletPlant(_PlantBase):
 
     def step(self, tau) -> None:
         """One step of dt with τ held (the torque command lasts one step: re-sent every time)."""
-        tau = self._check_tau(tau)
+        # the per-step cost is mostly Python around a 3 µs stepSimulation: checks on plain
+        # lists, and the state read after the step is kept for the next state() call
+        if isinstance(tau, np.ndarray) and tau.shape == (self.robot.dof,):
+            forces = tau.tolist()
+            if not math.isfinite(sum(forces)):
+                forces = self._check_tau(tau).tolist()  # raises the InputError that explains it
+        else:
+            forces = self._check_tau(tau).tolist()
         self._hold_frozen()
-        p.setJointMotorControlArray(self.body, self.joints, p.TORQUE_CONTROL, forces=tau.tolist(),
+        self._last = None
+        p.setJointMotorControlArray(self.body, self.joints, p.TORQUE_CONTROL, forces=forces,
                                     physicsClientId=self.cid)
         p.stepSimulation(physicsClientId=self.cid)
         self.t += self.dt
-        q, qd = self.state()
-        self._check_state(q, qd)
+        st = p.getJointStates(self.body, self.joints, physicsClientId=self.cid)
+        q = [s[0] for s in st]
+        qd = [s[1] for s in st]
+        # a NaN/inf makes a sum non-finite; only then (or when fast) the full test and message
+        if not (math.isfinite(sum(q) + sum(qd)) and max(map(abs, qd)) <= DIVERGED_VELOCITY):
+            self._check_state(np.array(q), np.array(qd))
+        self._last = (np.array(q), np.array(qd))
 
     def state(self):
-        """(q, q̇) of the active joints."""
+        """(q, q̇) of the active joints (new arrays on every call)."""
+        last = getattr(self, "_last", None)
+        if last is not None:  # read right after the last step; nothing has moved the arm since
+            return last[0].copy(), last[1].copy()
         st = p.getJointStates(self.body, self.joints, physicsClientId=self.cid)
         return np.array([s[0] for s in st]), np.array([s[1] for s in st])
 
@@ -537,6 +554,7 @@ class PyBulletPlant(_PlantBase):
         if qs is None:
             return self._joint_points()
         saved = p.getJointStates(self.body, self.joints, physicsClientId=self.cid)
+        self._last = None  # the joints are moved below (and put back)
         try:
             out = []
             for q in qs:
@@ -585,6 +603,7 @@ class PyBulletPlant(_PlantBase):
         if q is not None:
             q = self.robot.check_q(q)
             saved = p.getJointStates(self.body, self.joints, physicsClientId=self.cid)
+            self._last = None  # the joints are moved below (and put back)
             for j, qj in zip(self.joints, q):
                 p.resetJointState(self.body, j, float(qj), 0.0, physicsClientId=self.cid)
         try:
