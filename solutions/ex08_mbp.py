@@ -66,7 +66,7 @@ def preview_quantities(robot, dyn, T):
     q_plus = dyn.q + qd * T
     # four direct model calls: measured faster than robot.dynamics(q_plus, qd) (no h, x, nle)
     Jp = robot.J(q_plus)
-    return robot.M(q_plus), robot.S(q_plus, qd), robot.g(q_plus), Jp, (Jp - dyn.J) @ qd / T
+    return robot.M(q_plus), robot.S(q_plus, qd), robot.g(q_plus), Jp, (Jp - dyn.J).dot(qd) / T
 
 
 def preview_cost(Mk, ck, Mkp, Skp, ckp, T, wk=1.0, wk1=1.0):
@@ -92,15 +92,21 @@ def preview_cost(Mk, ck, Mkp, Skp, ckp, T, wk=1.0, wk1=1.0):
     n = Mk.shape[0]
     Q = np.empty((2 * n, 2 * n))
     TS = T * Skp
-    # Mᵀ M rather than M @ M: numpy then uses a symmetric rank-k update, so Q is exactly symmetric
-    Q[:n, :n] = wk * (Mk.T @ Mk) + wk1 * (TS.T @ TS)
-    Q[:n, n:] = wk1 * (TS.T @ Mkp)
+    # Mᵀ M rather than M M: numpy then uses a symmetric rank-k update, so Q is exactly symmetric.
+    # a.dot(b) is the BLAS call of a @ b at half the overhead; _w skips a weight of 1 (exact).
+    np.add(_w(wk, Mk.T.dot(Mk)), _w(wk1, TS.T.dot(TS)), out=Q[:n, :n])
+    Q[:n, n:] = _w(wk1, TS.T.dot(Mkp))
     Q[n:, :n] = Q[:n, n:].T
-    Q[n:, n:] = wk1 * (Mkp.T @ Mkp)
+    Q[n:, n:] = _w(wk1, Mkp.T.dot(Mkp))
     r = np.empty(2 * n)
-    r[:n] = wk * (Mk @ ck) + wk1 * (TS.T @ ckp)
-    r[n:] = wk1 * (Mkp @ ckp)
+    np.add(_w(wk, Mk.dot(ck)), _w(wk1, TS.T.dot(ckp)), out=r[:n])
+    r[n:] = _w(wk1, Mkp.dot(ckp))
     return Q, r
+
+
+def _w(w: float, a: np.ndarray) -> np.ndarray:
+    """w·a; for w = 1 (the thesis' default weights) ``a`` itself, which is the same numbers."""
+    return a if w == 1.0 else w * a
 
 
 def preview_constraint(Jk, Jkp, hk, hkp, xdd_k, xdd_k1):
@@ -143,6 +149,6 @@ def mbp_problem(robot, dyn, xdd_k, xdd_k1, T, wk=1.0, wk1=1.0):
         True
     """
     Mkp, Skp, gkp, Jkp, hkp = preview_quantities(robot, dyn, T)
-    Q, r = preview_cost(dyn.M, dyn.n, Mkp, Skp, Skp @ dyn.qd + gkp, float(T), wk, wk1)
+    Q, r = preview_cost(dyn.M, dyn.n, Mkp, Skp, Skp.dot(dyn.qd) + gkp, float(T), wk, wk1)
     A, b = preview_constraint(dyn.J, Jkp, dyn.h, hkp, xdd_k, xdd_k1)
     return Q, r, A, b

@@ -18,23 +18,25 @@ must get MBP back exactly.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from labkit.errors import InputError
 
-from .ex07_mtnd import damping_torque
 from .ex08_mbp import preview_constraint, preview_cost, preview_quantities
 
 
-def _damping(D, n: int) -> np.ndarray:
+def _damping(D, n: int, what: str = "D_k1") -> np.ndarray:
     """``D`` as a finite n x n damping matrix, or an InputError."""
     try:
         a = np.asarray(D, dtype=float)
     except (TypeError, ValueError):
-        raise InputError(f"D_k1 must be an {n} x {n} matrix, got {D!r}") from None
-    if a.shape != (n, n) or not np.all(np.isfinite(a)):
-        raise InputError(f"D_k1 must be a finite {n} x {n} damping matrix (e.g. np.eye({n})), got "
-                         f"shape {a.shape}")
+        raise InputError(f"{what} must be an {n} x {n} matrix, got {D!r}") from None
+    # one sum tests finiteness (this runs every control step); np.isfinite only if it fails
+    if a.shape != (n, n) or not (math.isfinite(a.sum()) or np.all(np.isfinite(a))):
+        raise InputError(f"{what} must be a finite {n} x {n} damping matrix (e.g. np.eye({n})), "
+                         f"got shape {a.shape}")
     return a
 
 
@@ -57,8 +59,10 @@ def mbpd_problem(robot, dyn, xdd_k, xdd_k1, T, Dk, Dk1, wk=1.0, wk1=1.0):
     """
     n = dyn.M.shape[0]
     Mkp, Skp, gkp, Jkp, hkp = preview_quantities(robot, dyn, T)
-    ck = dyn.n - damping_torque(Dk, dyn.M, dyn.qd)  # (S_k + D_k M_k) q̇_k + g_k
-    Sd = Skp + _damping(Dk1, n) @ Mkp  # S_{k+} + D_{k+1} M_{k+}
-    Q, r = preview_cost(dyn.M, ck, Mkp, Sd, Sd @ dyn.qd + gkp, float(T), wk, wk1)
+    # (S_k + D_k M_k) q̇_k + g_k = n_k − τ_D,k with τ_D,k = −D_k M_k q̇_k (3.23), the product
+    # ex07's damping_torque forms (written out here: its input checks cost more than it)
+    ck = dyn.n + _damping(Dk, n, "D_k").dot(dyn.M.dot(dyn.qd))
+    Sd = Skp + _damping(Dk1, n).dot(Mkp)  # S_{k+} + D_{k+1} M_{k+}
+    Q, r = preview_cost(dyn.M, ck, Mkp, Sd, Sd.dot(dyn.qd) + gkp, float(T), wk, wk1)
     A, b = preview_constraint(dyn.J, Jkp, dyn.h, hkp, xdd_k, xdd_k1)
     return Q, r, A, b
