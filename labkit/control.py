@@ -20,6 +20,7 @@ Example:
 """
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from typing import Callable, Optional
@@ -233,9 +234,10 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
            (("q", n), ("qd", n), ("qdd", n), ("tau", n), ("x", m), ("xd", m))}
     limit = DIVERGENCE_FACTOR * float(np.linalg.norm(robot.qd_max))
     status, diverged_at, worst_gap = "ok", None, 0.0
-    acc = np.zeros(4)  # seconds in model, build, solve, plant
+    t_model = t_build = t_solve = t_plant = 0.0  # seconds (plain floats: cheap to add)
     every = max(1, N // 100)
     clock = time.perf_counter
+    out_qd, out_qdd, out_tau, out_x, out_xd = (out[k] for k in ("qd", "qdd", "tau", "x", "xd"))
 
     from .sim import make_plant
 
@@ -247,8 +249,8 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
         for k in range(N + 1):
             c0 = clock()
             q, qd = pl.state()
-            vnorm = float(np.sqrt(qd @ qd))
-            if not np.isfinite(vnorm) or vnorm > limit:
+            vnorm = math.sqrt(qd.dot(qd))
+            if not math.isfinite(vnorm) or vnorm > limit:
                 diverged_at = float(t[k])
                 status = (f"diverged at t = {diverged_at:.3f} s (‖q̇‖ = {vnorm:.3g} rad/s > "
                           f"{DIVERGENCE_FACTOR:g}·‖q̇_max‖ = {limit:.3g} rad/s); metrics on [0, {t[k - 1]:.3f}] s")
@@ -266,18 +268,20 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
                     f"{method.upper()}: the LQ problem is singular {_where(k, t[k], q)}: {e}. The task "
                     "matrix A lost full row rank (a singular configuration): start elsewhere (--q0) "
                     "or move the path away from the workspace boundary") from None
-            if sol.shape[0] < n or not np.all(np.isfinite(sol)):
+            # a NaN/inf makes the sum non-finite; np.isfinite decides only then (sums overflow)
+            if sol.shape[0] < n or not (math.isfinite(sum(sol.tolist()))
+                                        or np.all(np.isfinite(sol))):
                 raise SingularityError(
                     f"{method.upper()}: lq_solve returned a non-finite or short q̈ {_where(k, t[k], q)}; "
                     "A has probably lost full row rank there (singular configuration)")
             qdd = sol[:n]
-            tau = dyn.M @ qdd + dyn.n
+            tau = dyn.M.dot(qdd) + dyn.n  # a.dot(b): the BLAS call of a @ b, less overhead
             c3 = clock()
             if qp_solve is not None:
                 worst_gap = max(worst_gap, _qp_gap(sol, np.asarray(qp_solve(Q, r, A, b), float)))
             c3b = clock()
             if k < N:
-                if not np.all(np.isfinite(tau)):
+                if not (math.isfinite(sum(tau.tolist())) or np.all(np.isfinite(tau))):
                     diverged_at, last = float(t[k]), k - 1
                     status = f"diverged at t = {diverged_at:.3f} s (non-finite torque)"
                     break
@@ -288,10 +292,13 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
                     diverged_at, last = float(t[k + 1]), k
                     status = f"diverged at t = {diverged_at:.3f} s (the plant's velocity guard)"
             c4 = clock()
-            acc += (c1 - c0, c2 - c1, c3 - c2, c4 - c3b)
+            t_model += c1 - c0
+            t_build += c2 - c1
+            t_solve += c3 - c2
+            t_plant += c4 - c3b
             Q_[k] = q
-            out["qd"][k], out["qdd"][k], out["tau"][k] = qd, qdd, tau
-            out["x"][k], out["xd"][k] = dyn.x, dyn.xd
+            out_qd[k], out_qdd[k], out_tau[k] = qd, qdd, tau
+            out_x[k], out_xd[k] = dyn.x, dyn.xd
             if diverged_at is not None:
                 break
             if progress is not None and (k % every == 0 or k == N):
@@ -304,8 +311,8 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
     if last < 1:
         raise DivergenceError(f"{method.upper()} diverged at the first sample: {status}")
     steps = max(last, 1)
-    timings = {"model_us": acc[0] / steps * 1e6, "build_us": acc[1] / steps * 1e6,
-               "solve_us": acc[2] / steps * 1e6, "plant_us": acc[3] / steps * 1e6}
+    timings = {"model_us": t_model / steps * 1e6, "build_us": t_build / steps * 1e6,
+               "solve_us": t_solve / steps * 1e6, "plant_us": t_plant / steps * 1e6}
     timings["controller_us"] = timings["model_us"] + timings["build_us"] + timings["solve_us"]
     timings["total_us"] = timings["controller_us"] + timings["plant_us"]
     sl = slice(0, last + 1)
