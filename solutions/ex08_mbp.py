@@ -90,23 +90,19 @@ def preview_cost(Mk, ck, Mkp, Skp, ckp, T, wk=1.0, wk1=1.0):
     wk1 = _positive(wk1, "the weight w_k1", "Q of (3.19) is positive definite only for w_k1 > 0 "
                     "(App. C)")
     n = Mk.shape[0]
-    Q = np.empty((2 * n, 2 * n))
-    TS = T * Skp
-    # Mᵀ M rather than M M: numpy then uses a symmetric rank-k update, so Q is exactly symmetric.
-    # a.dot(b) is the BLAS call of a @ b at half the overhead; _w skips a weight of 1 (exact).
-    np.add(_w(wk, Mk.T.dot(Mk)), _w(wk1, TS.T.dot(TS)), out=Q[:n, :n])
-    Q[:n, n:] = _w(wk1, TS.T.dot(Mkp))
-    Q[n:, :n] = Q[:n, n:].T
-    Q[n:, n:] = _w(wk1, Mkp.T.dot(Mkp))
-    r = np.empty(2 * n)
-    np.add(_w(wk, Mk.dot(ck)), _w(wk1, TS.T.dot(ckp)), out=r[:n])
-    r[n:] = _w(wk1, Mkp.dot(ckp))
-    return Q, r
-
-
-def _w(w: float, a: np.ndarray) -> np.ndarray:
-    """w·a; for w = 1 (the thesis' default weights) ``a`` itself, which is the same numbers."""
-    return a if w == 1.0 else w * a
+    # (τ_k, τ_{k+1}) = P z + c with P = [[M_k, 0], [T S_{k+}, M_{k+}]], c = (c_k, c_{k+}) (3.17),
+    # so with the weights in P (rows scaled by √w): Q = PᵀP and r = Pᵀc (module hints). PᵀP
+    # is one symmetric rank-k update (numpy's syrk for Pᵀ·P), so Q is exactly symmetric.
+    P = np.zeros((2 * n, 2 * n))
+    P[:n, :n] = Mk
+    P[n:, :n] = T * Skp
+    P[n:, n:] = Mkp
+    c = np.concatenate((ck, ckp))
+    if wk != 1.0 or wk1 != 1.0:  # w = 1, the thesis' default, needs no scaling (exactly)
+        sw = np.repeat((math.sqrt(wk), math.sqrt(wk1)), n)
+        P *= sw[:, None]
+        c *= sw
+    return P.T.dot(P), P.T.dot(c)
 
 
 def preview_constraint(Jk, Jkp, hk, hkp, xdd_k, xdd_k1):
