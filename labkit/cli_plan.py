@@ -132,7 +132,8 @@ def _print_summary(console, s: dict) -> None:
                                                           else "  (not bounded)")),
         ("q0", ", ".join(f"{v:.4f}" for v in s["q0"]) + f"  ({s['q0_policy']})"),
         ("task error", f"initial {s['initial_task_error'] * 1000:.2f} mm, final {s['final_task_error'] * 1000:.3f} mm"),
-        ("samples", f"Δs = {s['ds']:g}, TOPP grid {s['grid']}"),
+        ("samples", f"Δs = {s['ds']:g}, TOPP grid {s['grid']}" + (
+            f" ({s['topp_grid']} segments after refinement)" if s.get("topp_grid", s["grid"]) != s["grid"] else "")),
         ("wall time", f"joint path {s['timing_s']['joint_path']:.3f} s, TOPP {s['timing_s']['topp']:.3f} s"),
     ]
     for k, v in rows:

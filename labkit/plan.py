@@ -159,6 +159,8 @@ class PlanResult:
             "velocity_limits": self.velocity_limits,
             "ds": self.ds,
             "grid": self.grid,
+            "topp_grid": int(np.size(self.topp.grid) - 1),
+            "refinements": list(getattr(self.topp, "refinements", [])),
             "timing_s": self.timing,
             "notes": list(self.notes),
             "figures": [str(f) for f in self.figures],
@@ -402,6 +404,10 @@ def plan(robot="planar3r", task: Optional[str] = "line", method: str = "acc", *,
     res = T.solve(rob, jp, tau_scale=tau_scale, qd_scale=qd_scale, velocity_limits=velocity_limits,
                   grid=int(grid))
     t3 = time.perf_counter()
+    if res.refinements:
+        notes.append(f"TOPP imposes the bounds at its grid points only; the resampled trajectory "
+                     f"exceeded one by more than 1 %, so it was re-solved {len(res.refinements)} "
+                     f"time(s): {T.refinement_text(res.refinements)}")
     timing = {"joint_path": t1 - t0, "topp": t3 - t2}
     return PlanResult(robot=rob, task=task_name, method=method, params=p, path=path_used, q0=q0_used,
                       jpath=jp, topp=res, tau_scale=float(tau_scale), qd_scale=float(qd_scale),
@@ -471,7 +477,7 @@ def profile_arcs(robot, topp, tol: float = 1e-4) -> ProfileArcs:
     g, u = np.asarray(topp.grid, float), np.asarray(topp.sdd, float)
     x = np.asarray(topp.sd, float) ** 2
     a, b, c = _abc(robot, topp.path, g)
-    L = np.asarray(topp.tau_lim, float)
+    L = np.asarray(topp.tau_lim_topp, float)  # the bounds TOPP imposed (tighter after a refinement)
     ts = a[:-1] * u[:, None] + b[:-1] * x[:-1, None] + c[:-1]
     te = a[1:] * u[:, None] + b[1:] * x[1:, None] + c[1:]
     rs, re = np.abs(ts) / L, np.abs(te) / L
@@ -485,7 +491,7 @@ def profile_arcs(robot, topp, tol: float = 1e-4) -> ProfileArcs:
                 break
     if topp.velocity_limits:
         qp = topp.path(g, 1)
-        v = np.max(np.abs(qp) * np.sqrt(x)[:, None] / np.asarray(topp.qd_lim, float), axis=1)
+        v = np.max(np.abs(qp) * np.sqrt(x)[:, None] / np.asarray(topp.qd_lim_topp, float), axis=1)
         at_v = (v[:-1] >= 1.0 - tol) | (v[1:] >= 1.0 - tol)
         kind[(kind == "switch") & at_v] = "velocity"
     return ProfileArcs(grid=g, kind=kind, start_sat=rs.max(axis=1), end_sat=re.max(axis=1), a=a)

@@ -43,7 +43,8 @@ from toppra.constants import CVXPY_MAXX
 
 from .errors import InfeasibleError, InputError
 
-__all__ = ["solve", "ToppResult", "mvc_torque", "mvc_velocity", "segment_times"]
+__all__ = ["solve", "ToppResult", "mvc_torque", "mvc_velocity", "segment_times", "BOUND_TOL",
+           "MAX_REFINEMENTS", "refinement_text"]
 
 _CAP_X = float(CVXPY_MAXX)  # toppra's feasible sets stop at x = ṡ² = 1e4 (ṡ = 100)
 _UNBOUNDED_X = 1e12  # ṡ = 1e6
@@ -182,7 +183,9 @@ class ToppResult:
     """What :func:`solve` found. Phase-plane arrays are on ``grid`` (N+1,); sampled arrays on
     ``t`` (10 samples per grid segment, uniform in time within each segment, plus t_f).
 
-    Ratios are to the bounds TOPP enforced (``tau_lim`` = tau_scale·τ_max, ``qd_lim``).
+    Ratios are to the user's bounds (``tau_lim`` = tau_scale·τ_max, ``qd_lim`` = qd_scale·q̇_max).
+    TOPP imposed ``tau_lim_topp``, ``qd_lim_topp``: the same, or tighter for the joints listed in
+    ``refinements`` (see :func:`solve`); the MVCs and the profile are those of the imposed bounds.
     ``mvc_t``: torque MVC from toppra's feasible sets with only the torque constraint
     (Collocation, i.e. pointwise as in (2.5)); where toppra's cap ṡ = 100 was hit
     (``mvc_t_capped``) the closed form of (2.6) (:func:`mvc_torque`) replaces it, inf where no
@@ -214,6 +217,17 @@ class ToppResult:
     tau: np.ndarray = field(default=None, repr=False)
     max_tau_ratio: float = math.nan
     max_qd_ratio: float = math.nan
+    #: the bounds TOPP imposed (= tau_lim, qd_lim unless :func:`solve` tightened them)
+    tau_lim_topp: np.ndarray = field(default=None, repr=False)
+    qd_lim_topp: np.ndarray = field(default=None, repr=False)
+    #: one dict per tightening :func:`solve` needed (pass, bound, joint, ratio, s, imposed_fraction)
+    refinements: list = field(default_factory=list)
+
+    def __post_init__(self):
+        if self.tau_lim_topp is None:
+            self.tau_lim_topp = np.asarray(self.tau_lim, float)
+        if self.qd_lim_topp is None:
+            self.qd_lim_topp = np.asarray(self.qd_lim, float)
 
     @property
     def mvc(self) -> np.ndarray:
@@ -290,7 +304,8 @@ class ToppResult:
     def summary(self) -> dict:
         return {"tf": self.tf, "grid": int(self.grid.size - 1),
                 "max_tau_ratio": self.max_tau_ratio, "max_qd_ratio": self.max_qd_ratio,
-                "velocity_limits": self.velocity_limits, "timing": dict(self.timing)}
+                "velocity_limits": self.velocity_limits, "refinements": list(self.refinements),
+                "timing": dict(self.timing)}
 
 
 def _constraints(robot, tau_lim, qd_lim, velocity_limits, scheme):
@@ -304,11 +319,29 @@ def _constraints(robot, tau_lim, qd_lim, velocity_limits, scheme):
     return cons
 
 
+#: the README's promise: the resampled trajectory keeps |τ| ≤ 1.01 τ_lim and |q̇| ≤ 1.01 q̇_lim
+BOUND_TOL = 1.01
+#: how many times :func:`solve` re-solves with tightened bounds before giving up
+MAX_REFINEMENTS = 4
+
+
 def solve(robot, jpath, tau_scale=1.0, qd_scale=1.0, velocity_limits=True, grid=1000,
-          sd_start=0.0, sd_end=0.0, n_per_grid=10) -> ToppResult:
+          sd_start=0.0, sd_end=0.0, n_per_grid=10, refine=True) -> ToppResult:
     """Minimum-time parameterization s(t) of ``jpath`` under |τ| ≤ tau_scale·τ_max and (unless
     ``velocity_limits=False``) |q̇| ≤ qd_scale·q̇_max (2.5)-(2.8), ṡ(0) = sd_start,
     ṡ(1) = sd_end (rest to rest by default), on ``grid`` + 1 uniform gridpoints.
+
+    TOPP-RA imposes the bounds at the gridpoints only; between them (s̈ constant per segment)
+    |q̇_i| = |q_i'(s)| ṡ can pass q̇_i^max where q_i' grows inside a segment (measured: 1.063× on
+    the UR10 circle with ACC at N = 1000; 1.017× at N = 2000, 1.005× at N = 4000). So the
+    trajectory is resampled (``n_per_grid`` per segment) and, where a joint exceeds its bound by
+    more than 1 % (:data:`BOUND_TOL`) and ``refine`` is on, TOPP is solved again: first (up to
+    :data:`MAX_REFINEMENTS` − 1 passes) with the offending segments split (:func:`_subdivide`,
+    which leaves t_f as it is up to the discretization), then once with the offending joints'
+    bounds divided by their measured excess. Each pass is recorded in
+    ``ToppResult.refinements`` (:func:`refinement_text` words it); when the bounds still cannot
+    be met, InfeasibleError says so. On the UR10 circle one pass splits 31 segments (grid 1042),
+    max |q̇|/q̇_max 1.0630 → 1.0054, t_f 7.5344 → 7.5418 s (uniform N = 4000: 7.5374 s).
 
     Raises InfeasibleError (where along s, which joint) when no parameterization exists.
     """
@@ -325,8 +358,103 @@ def solve(robot, jpath, tau_scale=1.0, qd_scale=1.0, velocity_limits=True, grid=
     s0, s1 = (float(v) for v in path.path_interval)
     gridpoints = np.linspace(s0, s1, int(grid) + 1)
 
+    tau_topp, qd_topp = tau_lim.copy(), qd_lim.copy()
+    refinements = []
+    for attempt in range(MAX_REFINEMENTS + 1):
+        try:
+            res = _solve_once(robot, path, gridpoints, tau_lim, qd_lim, tau_topp, qd_topp,
+                              velocity_limits, sd_start, sd_end, n_per_grid)
+        except InfeasibleError as e:
+            if not refinements:
+                raise
+            raise InfeasibleError(f"after {len(refinements)} refinement(s) to keep the bounds between "
+                                  f"the grid points ({refinement_text(refinements)}): {e}") from None
+        res.refinements = refinements
+        over = _excess(res)
+        if not over or not refine:
+            return res
+        kind, j, r, s_at = max(over, key=lambda o: o[2])
+        if attempt == MAX_REFINEMENTS:
+            raise InfeasibleError(
+                f"TOPP could not keep {kind} of {_joint(robot, j)} within {BOUND_TOL:g}× its bound "
+                f"between the grid points: still {r:.4f}× at s = {s_at:.3f} after "
+                f"{MAX_REFINEMENTS} refinements ({refinement_text(refinements)}); try a finer grid "
+                f"or a smoother joint path")
+        entry = {"pass": attempt + 1, "bound": "torque" if kind == "|τ|" else "velocity",
+                 "joint": j + 1, "ratio": r, "s": s_at}
+        if attempt < MAX_REFINEMENTS - 1:
+            # the excess is second order in the segment length: split the offending segments
+            gridpoints, n_split = _subdivide(gridpoints, res)
+            entry.update(action="grid", segments=n_split, grid=int(gridpoints.size - 1))
+        else:
+            # last resort: impose the offending joints' bounds divided by their measured excess
+            for kd, jj, rr, _ in over:
+                lim, ref = (tau_topp, tau_lim) if kd == "|τ|" else (qd_topp, qd_lim)
+                lim[jj] /= rr  # rr is against the user's bound: the excess over what TOPP imposed
+            entry.update(action="bound", imposed={f"{'torque' if kd == '|τ|' else 'velocity'} joint "
+                                                  f"{jj + 1}": float((tau_topp if kd == "|τ|" else qd_topp)[jj]
+                                                                     / (tau_lim if kd == "|τ|" else qd_lim)[jj])
+                                                  for kd, jj, _, _ in over})
+        refinements.append(entry)
+
+
+def _subdivide(gridpoints, res):
+    """Split each segment whose resampled trajectory exceeds a bound by more than half the
+    tolerance into k = ceil(sqrt(excess / half)) pieces (2 ≤ k ≤ 8; the excess shrinks as the
+    square of the segment length), and its neighbours into 2. Returns (new grid, segments split)."""
+    half = 0.5 * (BOUND_TOL - 1.0)
+    r = np.max(np.abs(res.tau) / res.tau_lim, axis=1)
+    if res.velocity_limits:
+        r = np.maximum(r, np.max(np.abs(res.qd) / res.qd_lim, axis=1))
+    nseg = gridpoints.size - 1
+    seg = np.clip(np.searchsorted(gridpoints, res.s_t, side="right") - 1, 0, nseg - 1)
+    e = np.zeros(nseg)
+    np.maximum.at(e, seg, r - 1.0)
+    k = np.where(e > half, np.clip(np.ceil(np.sqrt(np.maximum(e, half) / half)), 2, 8), 1).astype(int)
+    near = np.zeros(nseg, bool)
+    near[1:] |= k[:-1] > 1
+    near[:-1] |= k[1:] > 1
+    k = np.where((k == 1) & near, 2, k)
+    pts = [gridpoints[:1]]
+    for i in range(nseg):
+        pts.append(np.linspace(gridpoints[i], gridpoints[i + 1], k[i] + 1)[1:])
+    return np.concatenate(pts), int(np.count_nonzero(k > 1))
+
+
+def _excess(res) -> list:
+    """(kind, joint, ratio to the user's bound, s of the worst sample) of each joint whose
+    resampled |τ| or |q̇| exceeds :data:`BOUND_TOL` times its bound."""
+    over = []
+    checks = [("|τ|", res.tau, res.tau_lim)]
+    if res.velocity_limits:
+        checks.append(("|q̇|", res.qd, res.qd_lim))
+    for kind, v, lim in checks:
+        r = np.abs(v) / lim[None, :]
+        peak = r.max(axis=0)
+        for j in np.flatnonzero(peak > BOUND_TOL):
+            over.append((kind, int(j), float(peak[j]), float(res.s_t[int(np.argmax(r[:, j]))])))
+    return over
+
+
+def refinement_text(refinements) -> str:
+    """One line per refinement pass of :func:`solve` (``labkit plan`` prints it)."""
+    out = []
+    for d in refinements:
+        why = f"{d['bound']} of joint {d['joint']} reached {d['ratio']:.4f}× its bound at s = {d['s']:.3f}"
+        if d["action"] == "grid":
+            out.append(f"pass {d['pass']}: {why}; split {d['segments']} segments (grid {d['grid']})")
+        else:
+            imp = ", ".join(f"{k} at {v:.4f} of its bound" for k, v in d["imposed"].items())
+            out.append(f"pass {d['pass']}: {why}; imposed {imp}")
+    return "; ".join(out)
+
+
+def _solve_once(robot, path, gridpoints, tau_lim, qd_lim, tau_topp, qd_topp, velocity_limits,
+                sd_start, sd_end, n_per_grid) -> ToppResult:
+    """One TOPP-RA solve imposing ``tau_topp``, ``qd_topp``; ratios are reported against the
+    user's ``tau_lim``, ``qd_lim``."""
     t0 = time.perf_counter()
-    cons = _constraints(robot, tau_lim, qd_lim, velocity_limits,
+    cons = _constraints(robot, tau_topp, qd_topp, velocity_limits,
                         tc.DiscretizationType.Interpolation)
     inst = ta.TOPPRA(cons, path, gridpoints=gridpoints, solver_wrapper="seidel",
                      parametrizer="ParametrizeConstAccel")
@@ -339,21 +467,21 @@ def solve(robot, jpath, tau_scale=1.0, qd_scale=1.0, velocity_limits=True, grid=
     pd = inst.problem_data
     t_topp = time.perf_counter() - t0
     if traj is None or pd.return_code != ParameterizationReturnCode.Ok:
-        _fail(robot, path, inst, gridpoints, tau_lim, qd_lim, velocity_limits, sd_start, sd_end)
+        _fail(robot, path, inst, gridpoints, tau_topp, qd_topp, velocity_limits, sd_start, sd_end)
     sd = np.asarray(pd.sd_vec, float)
     sdd = np.asarray(pd.sdd_vec, float)
     if not np.all(np.isfinite(sd)):
-        _fail(robot, path, inst, gridpoints, tau_lim, qd_lim, velocity_limits, sd_start, sd_end)
+        _fail(robot, path, inst, gridpoints, tau_topp, qd_topp, velocity_limits, sd_start, sd_end)
 
     t1 = time.perf_counter()
-    mvc_t, capped = _mvc_t(robot, path, gridpoints, tau_lim)
-    mvc_v = mvc_velocity(path(gridpoints, 1), qd_lim)
+    mvc_t, capped = _mvc_t(robot, path, gridpoints, tau_topp)
+    mvc_v = mvc_velocity(path(gridpoints, 1), qd_topp)
     t_mvc = time.perf_counter() - t1
 
     res = ToppResult(tf=float(traj.duration), traj=traj, grid=gridpoints, sd=sd, sdd=sdd,
                      K=np.asarray(pd.K, float), mvc_t=mvc_t, mvc_t_capped=capped, mvc_v=mvc_v,
                      tau_lim=tau_lim, qd_lim=qd_lim, velocity_limits=bool(velocity_limits),
-                     robot=robot, path=path)
+                     robot=robot, path=path, tau_lim_topp=tau_topp.copy(), qd_lim_topp=qd_topp.copy())
     t2 = time.perf_counter()
     res.sample(n_per_grid)
     res.timing = {"topp_s": t_topp, "mvc_s": t_mvc, "sample_s": time.perf_counter() - t2}

@@ -207,3 +207,70 @@ def test_tau_scale_and_velocity_switch(arm, path3):
 def test_docstring_examples():
     res = doctest.testmod(T)
     assert res.attempted >= 4 and res.failed == 0
+
+
+# -- bounds between the grid points: refinement (the UR10 circle with ACC) -------------------------
+@pytest.fixture(scope="module")
+def ur10_circle_acc():
+    from labkit.plan import plan
+
+    return plan("ur10", "circle", "acc")  # the CLI's defaults: Δs = 0.001, N = 1000, q̇ bounded
+
+
+def _qd_ratio_from_toppra(res, n=20001):
+    """max |q̇_i|/q̇_i^max from toppra's own trajectory, sampled uniformly in t (not our resampling)."""
+    t = np.linspace(0.0, res.tf, n)
+    return float(np.max(np.abs(res.traj(t, 1)) / res.qd_lim))
+
+
+def test_velocity_bound_between_grid_points_is_refined(ur10_circle_acc):
+    r = ur10_circle_acc
+    raw = T.solve(r.robot, r.jpath, grid=1000, refine=False)
+    # the problem: TOPP-RA keeps |q̇| ≤ q̇_max at its 1001 grid points only
+    assert raw.max_qd_ratio > 1.05 and raw.refinements == []
+    assert _qd_ratio_from_toppra(raw) > 1.05
+    g = np.asarray(raw.grid)
+    assert np.max(np.abs(raw.path(g, 1)) * raw.sd[:, None] / raw.qd_lim) <= 1 + 1e-6
+    # the fix: the result plan() returns keeps the README's 1.01 everywhere, t_f barely moves
+    res = r.topp
+    assert res.max_qd_ratio <= T.BOUND_TOL and res.max_tau_ratio <= T.BOUND_TOL
+    assert _qd_ratio_from_toppra(res) <= T.BOUND_TOL
+    assert len(res.refinements) >= 1 and res.refinements[0]["action"] == "grid"
+    assert res.refinements[0]["ratio"] == pytest.approx(raw.max_qd_ratio)
+    assert res.grid.size > raw.grid.size and np.all(np.diff(res.grid) > 0)
+    fine = T.solve(r.robot, r.jpath, grid=4000, refine=False)  # uniform, 4× denser: within 0.5 %
+    assert fine.max_qd_ratio < T.BOUND_TOL
+    assert res.tf == pytest.approx(fine.tf, rel=2e-3)
+    assert res.tf == pytest.approx(float(np.sum(T.segment_times(res.grid, res.sd))), rel=1e-12)
+    assert "split" in T.refinement_text(res.refinements)
+    assert any("re-solved" in n for n in r.notes)
+    assert r.summary()["refinements"] == res.refinements
+
+
+def test_refinement_falls_back_to_tightened_bounds_then_refuses(ur10_circle_acc, monkeypatch):
+    r = ur10_circle_acc
+    # one pass allowed: no grid pass left, so the offending joints' bounds are divided by the excess
+    monkeypatch.setattr(T, "MAX_REFINEMENTS", 1)
+    res = T.solve(r.robot, r.jpath, grid=1000)
+    (d,) = res.refinements
+    assert d["action"] == "bound" and res.max_qd_ratio <= T.BOUND_TOL
+    j = d["joint"] - 1
+    assert res.qd_lim_topp[j] == pytest.approx(res.qd_lim[j] / d["ratio"])
+    assert d["imposed"][f"velocity joint {d['joint']}"] == pytest.approx(1 / d["ratio"])
+    assert np.array_equal(res.qd_lim, r.robot.qd_max)  # ratios stay against the user's bounds
+    assert res.tf > T.solve(r.robot, r.jpath, grid=1000, refine=False).tf
+    # no pass allowed: refused, saying which joint and by how much
+    monkeypatch.setattr(T, "MAX_REFINEMENTS", 0)
+    with pytest.raises(InfeasibleError, match=r"could not keep \|q̇\| of joint 4 .* still 1\.06"):
+        T.solve(r.robot, r.jpath, grid=1000)
+
+
+def test_cli_prints_the_refinement(capsys):
+    import json
+
+    from labkit import cli
+
+    cli.main(["plan", "--robot", "ur10", "--task", "circle", "--method", "acc", "--json"])  # exits only on error
+    d = json.loads(capsys.readouterr().out)
+    assert d["max_qd_ratio"] <= 1.01 and d["refinements"] and d["topp_grid"] > d["grid"] == 1000
+    assert any("re-solved 1 time(s)" in n and "joint 4" in n for n in d["notes"])
