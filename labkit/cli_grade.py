@@ -15,7 +15,10 @@ def register(app):
     @app.command()
     def grade(
         impl: str = typer.Option("exercises", "--impl",
-                                 help="what to grade: exercises (your stubs), solutions, or a folder with the step files"),
+                                 help="what to grade: 'exercises' (the installed package, the same one "
+                                      "'labkit plan/track --impl exercises' run, never a folder of that name in "
+                                      "the current directory), 'solutions', or PATH, a folder with your step "
+                                      "files: --impl ./exercises grades your own copy"),
         step: Optional[str] = typer.Option(None, "--step", help="only these steps, e.g. ex04_acc, ex04 or 4 (comma-separated)"),
         as_json: bool = typer.Option(False, "--json", help="print the results.json content instead of the table"),
         results: Path = typer.Option(Path("results.json"), "--results", help="where to write Gradescope's results.json"),
@@ -23,7 +26,12 @@ def register(app):
         force: bool = typer.Option(False, "--force", help="overwrite an existing results file"),
         timeout: float = typer.Option(20.0, "--timeout", help="seconds each check may run before it is killed"),
     ):
-        """Grade an implementation: every function of ex01..ex09 against the reference and the thesis."""
+        """Grade an implementation: every function of ex01..ex09 against the reference and the thesis.
+
+        To grade your own folder (a clone or copy where you filled in exercises/), pass its path:
+        labkit grade --impl ./exercises (or --impl PATH). The bare names 'exercises' and 'solutions'
+        always mean the installed packages, exactly as for labkit plan/track --impl.
+        """
         from . import grading
         from .errors import InputError
 

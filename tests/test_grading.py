@@ -96,7 +96,8 @@ def test_full_marks_on_solutions(solutions_report):
     assert len(rep.results) == len(all_checks())
     # hidden answers: a passing check says how close it was, never what the answer is
     for r in rep.results:
-        assert re.fullmatch(r"passed \(max relative error [0-9.e+-]+\)", r.output), r.output
+        assert re.fullmatch(r"passed \((max relative error [0-9.e+-]+|raised \w+Error on all \d+ inputs)\)",
+                            r.output), r.output
 
 
 def test_zero_on_untouched_exercises():
@@ -125,19 +126,25 @@ EXPECT = {
 }
 
 
+# checks a broken body never reaches: on singular / malformed problems the reference raises before
+# the answer is sliced, so the wrong-shape lq_solve still raises the promised errors
+UNREACHED = {"ex05_lq.lq_solve": {"5.4", "5.5"}}
+
+
 def test_broken_functions_lose_exactly_their_checks(tmp_path, solutions_report):
     folder = _student_copy(tmp_path, BROKEN)
     rep = grade(str(folder), timeout=3.0)
     assert len(rep.results) == len(all_checks())
     for r in rep.results:
-        hit = [f for f in r.check.functions if f in BROKEN]
+        hit = [f for f in r.check.functions if f in BROKEN and r.check.number not in UNREACHED.get(f, ())]
         if hit:
             assert r.score == 0, (r.check.number, r.output)
             assert re.search(EXPECT[hit[0]], r.output), (r.check.number, r.output)
             assert r.output.startswith(hit[0]), r.output  # the message names the function
         else:
             assert r.passed, (r.check.number, r.output)  # the child was restarted after hang/crash
-    lost = sum(c.weight for c in all_checks() if set(c.functions) & set(BROKEN))
+    lost = sum(c.weight for c in all_checks()
+               if any(f in BROKEN and c.number not in UNREACHED.get(f, ()) for f in c.functions))
     assert rep.score == solutions_report.max_score - lost
     # the wrong-value message shows the size of the error, not the reference numbers
     msg = next(r.output for r in rep.results if r.check.number == "2.4")
@@ -316,5 +323,171 @@ def test_a_student_package_that_cannot_load_fails_every_check_once(tmp_path):
     folder = _student_copy(tmp_path, {})
     (folder / "__init__.py").write_text("raise ImportError('my __init__ is broken')\n")
     rep = grade(str(folder), steps="1,2", timeout=5)
-    assert rep.score == 0 and len(rep.results) == 9
+    assert rep.score == 0 and len(rep.results) == sum(c.step in ("ex01_pinv", "ex02_pgv") for c in all_checks())
     assert all("my __init__ is broken" in r.output for r in rep.results)
+
+
+# -- the error behaviour the docstrings promise ---------------------------------------------------
+NAIVE_PINV = """import numpy as np
+J = np.asarray(a[0], float)
+W = a[1] if len(a) > 1 else k.get('W')  # null_space_projector passes W positionally
+Wi = np.eye(J.shape[1]) if W is None else np.linalg.inv(W)
+return Wi @ J.T @ np.linalg.inv(J @ Wi @ J.T)  # no rank test, no shape test"""
+NAIVE_LQ = """import numpy as np
+Q, r, A, b = (np.asarray(v, float) for v in a)
+n, m = Q.shape[0], A.shape[0]
+K = np.block([[Q, A.T], [A, np.zeros((m, m))]])
+return np.linalg.solve(K, np.concatenate([-r, b]))[:n]  # no SPD test, no rank test"""
+
+
+def test_error_checks_catch_a_missing_singularity_branch(tmp_path):
+    """Right answers on regular input but no SingularityError / InputError: exactly the error checks fail."""
+    folder = _student_copy(tmp_path, {"ex01_pinv.weighted_pinv": NAIVE_PINV, "ex05_lq.lq_solve": NAIVE_LQ})
+    rep = grade(str(folder), steps="1,5", timeout=30)
+    res = {r.check.number: r for r in rep.results}
+    assert all(res[k].passed for k in ("1.1", "1.2", "1.3", "1.4", "5.1", "5.2", "5.3")), \
+        [(k, r.output) for k, r in res.items() if not r.passed]
+    for k, err in (("1.5", "SingularityError"), ("1.6", "InputError"), ("5.4", "SingularityError"),
+                   ("5.5", "InputError")):
+        assert res[k].score == 0, (k, res[k].output)
+        assert f"labkit.errors.{err}" in res[k].output, res[k].output
+        # either a value came back (huge numbers, NaN) or numpy's own exception escaped
+        assert re.search(r"returned an array|raised (LinAlgError|ValueError)", res[k].output), res[k].output
+        assert "[" not in res[k].output  # no array printed
+
+
+def test_error_checks_want_labkit_classes(tmp_path):
+    """A look-alike class of the student's own fails; a subclass of labkit's class passes."""
+    folder = _student_copy(tmp_path, {
+        "ex01_pinv.weighted_pinv": "class SingularityError(Exception):\n    pass\n"
+                                   "try:\n    return _orig(*a, **k)\n"
+                                   "except Exception as e:\n    raise SingularityError(str(e)) from None",
+        "ex05_lq.lq_solve": "from labkit.errors import SingularityError, InputError\n"
+                            "class MyRank(SingularityError):\n    pass\n"
+                            "try:\n    return _orig(*a, **k)\nexcept SingularityError as e:\n    raise MyRank(str(e))",
+    })
+    rep = grade(str(folder), steps="1,5", timeout=30)
+    res = {r.check.number: r for r in rep.results}
+    assert "is not labkit.errors.SingularityError" in res["1.5"].output
+    assert "raised SingularityError" in res["1.6"].output or "is not labkit.errors.InputError" in res["1.6"].output
+    assert res["5.4"].passed and res["5.5"].passed and res["1.1"].passed
+
+
+def test_child_reports_exception_types():
+    """The child sends class names (module.qualname of the class and its bases), not exception objects."""
+    from labkit.grading.runner import Worker
+    from labkit.robots import load
+
+    J = load("planar3r").J(np.array([0.7, 0.0, 0.0]))  # stretched: rank 1
+    w = Worker("solutions", grading.package_folder("solutions"))
+    try:
+        sing, bad, ok = w.run([("ex01_pinv.weighted_pinv", (J,), {}),
+                               ("ex01_pinv.weighted_pinv", (J,), {"W": np.eye(2)}),
+                               ("ex01_pinv.weighted_pinv", (np.eye(2, 3),), {})], timeout=30)
+    finally:
+        w.stop()
+    assert not sing.ok and sing.error == "SingularityError"
+    assert sing.types[:2] == ("labkit.errors.SingularityError", "labkit.errors.LabkitError")
+    assert "lost row rank" in sing.message and sing.where.startswith("ex01_pinv.py:")
+    assert "labkit.errors.InputError" in bad.types and "builtins.ValueError" in bad.types
+    assert ok.ok and ok.types == () and ok.value.shape == (3, 2)
+
+
+# -- ex08's preview helpers -----------------------------------------------------------------------
+def test_preview_checks_catch_each_helper(tmp_path):
+    """S_k+ at q_k instead of q_k + q̇_k T, Sᵀ/S swapped in (3.19), the coupling (J_k+ − J_k) dropped
+    from (3.21): each helper's numeric and property checks fail, naming the identity."""
+    folder = _student_copy(tmp_path, {
+        "ex08_mbp.preview_quantities": "Mp, Sp, gp, Jp, hp = _orig(*a, **k)\nrob, d = a[0], a[1]\n"
+                                       "return Mp, rob.S(d.q, d.qd), gp, Jp, hp",
+        "ex08_mbp.preview_cost": "return _orig(a[0], a[1], a[2], a[3].T, *a[4:], **k)",
+        "ex08_mbp.preview_constraint": "A, b = _orig(*a, **k)\nm, n = a[0].shape\nA[m:, :n] = 0.0\nreturn A, b",
+    })
+    rep = grade(str(folder), steps="8", timeout=30)
+    res = {r.check.number: r for r in rep.results}
+    for k in ("8.4", "8.6", "8.8"):
+        assert res[k].score == 0 and "differs from the reference" in res[k].output, res[k].output
+    assert "S_k+ q̇_k + g_k+ = n(q_k + q̇_k T, q̇_k)" in res["8.5"].output
+    assert "H2" in res["8.7"].output
+    assert "A z − b" in res["8.9"].output
+    assert rep.score == 0  # mbp_problem (8.1-8.3) is built from the three broken helpers
+
+
+def test_preview_checks_pass_another_correct_implementation(tmp_path):
+    """preview_* written independently of the reference (block matrices, robot.dynamics at q_k+)
+    get full marks: the checks do not demand the reference's arithmetic."""
+    folder = _student_copy(tmp_path, {
+        "ex08_mbp.preview_quantities": "rob, d, T = a\nd1 = rob.dynamics(d.q + T * d.qd, d.qd)\n"
+                                       "return d1.M, d1.S, d1.g, d1.J, (d1.J @ d.qd - d.J @ d.qd) / T",
+        "ex08_mbp.preview_cost": "import numpy as np\ndef cost(Mk, ck, Mkp, Skp, ckp, T, wk=1.0, wk1=1.0):\n"
+                                 "    P0 = np.hstack([Mk, 0 * Mk])  # tau_k = P0 z + c_k\n"
+                                 "    P1 = np.hstack([T * Skp, Mkp])  # tau_k+1 = P1 z + c_k+\n"
+                                 "    return wk * P0.T @ P0 + wk1 * P1.T @ P1, wk * P0.T @ ck + wk1 * P1.T @ ckp\n"
+                                 "return cost(*a, **k)",
+        "ex08_mbp.preview_constraint": "import numpy as np\nJk, Jkp, hk, hkp, x0, x1 = a\n"
+                                       "A = np.block([[Jk, 0 * Jk], [Jkp - Jk, Jkp]])\n"
+                                       "return A, np.concatenate([x0 - hk, x1 - hkp])",
+    })
+    rep = grade(str(folder), steps="8,9", timeout=30)
+    assert rep.score == rep.max_score, [(r.check.number, r.output) for r in rep.results if not r.passed]
+
+
+# -- which code `--impl exercises` means ------------------------------------------------------------
+def _exercises_modules():
+    import sys
+
+    return {k: v for k, v in sys.modules.items() if k == "exercises" or k.startswith("exercises.")}
+
+
+def test_grade_and_impl_load_agree_in_a_folder_with_its_own_exercises(tmp_path, monkeypatch):
+    """A student's clone with a filled-in ./exercises: `grade --impl exercises` grades the package
+    labkit.impl.load('exercises') imports (the installed stubs), `--impl ./exercises` the folder."""
+    import subprocess
+    import sys
+
+    from labkit import impl
+
+    shutil.copytree(ROOT / "solutions", tmp_path / "exercises", ignore=shutil.ignore_patterns("__pycache__"))
+    monkeypatch.chdir(tmp_path)
+    installed = Path(impl.load("exercises").ex01_pinv.__file__).resolve().parent
+    assert installed != (tmp_path / "exercises").resolve()
+    assert grading.package_folder("exercises") == str(installed)
+    rep = grade("exercises", steps="1", timeout=30)
+    assert rep.score == 0 and all("not implemented yet" in r.output for r in rep.results)
+    rep = grade(str(tmp_path / "exercises"), steps="1", timeout=30)
+    assert rep.score == rep.max_score > 0
+    # the console script, started in that folder, agrees (its child no longer puts the cwd on sys.path)
+    exe = Path(sys.executable).parent / "labkit"
+    for arg, full in (("exercises", False), ("./exercises", True)):
+        p = subprocess.run([str(exe), "grade", "--impl", arg, "--step", "1", "--json", "--no-results"],
+                           capture_output=True, text=True, timeout=120, cwd=tmp_path)
+        assert p.returncode == 0, p.stderr
+        d = json.loads(p.stdout)
+        assert (d["score"] == d["max_score"]) == full and (d["score"] == 0) != full, (arg, d["output"])
+
+    # and when the parent itself resolves 'exercises' to that folder, the child follows it
+    saved = _exercises_modules()
+    for k in saved:
+        del sys.modules[k]
+    monkeypatch.syspath_prepend(str(tmp_path))
+    try:
+        here = Path(impl.load("exercises").ex01_pinv.__file__).resolve().parent
+        assert here == (tmp_path / "exercises").resolve()
+        assert grading.package_folder("exercises") == str(here)
+        rep = grade("exercises", steps="1", timeout=30)
+        assert rep.score == rep.max_score
+    finally:
+        for k in _exercises_modules():
+            del sys.modules[k]
+        sys.modules.update(saved)
+
+
+def test_grade_help_says_how_to_grade_your_own_folder(capsys):
+    try:
+        rc = main(["grade", "--help"])
+    except SystemExit as e:
+        rc = e.code
+    assert rc == 0
+    text = re.sub(r"[\s│]+", " ", capsys.readouterr().out)
+    assert "--impl ./exercises" in text and "--impl PATH" in text
+    assert "installed" in text

@@ -110,9 +110,33 @@ def select_steps(text: Optional[str]) -> list[str]:
     return out
 
 
+def package_folder(name: str) -> str:
+    """The folder ``labkit.impl.load(name)`` imports ``name`` ("solutions"/"exercises") from in this
+    process, found without running it. The child is told this folder, so ``labkit grade`` grades
+    the very package ``labkit plan/track --impl NAME`` run, never a same-named folder in the cwd.
+
+    Example:
+        >>> from pathlib import Path
+        >>> Path(package_folder("solutions")).name
+        'solutions'
+    """
+    import importlib.util
+
+    try:
+        spec = importlib.util.find_spec(name)
+    except (ImportError, ValueError):
+        spec = None
+    locs = list(spec.submodule_search_locations or []) if spec is not None else []
+    if not locs:
+        raise InputError(f"--impl {name}: no package {name!r} is importable here; reinstall labkit "
+                         f"(pip install -e .) or give the folder holding your step files")
+    return str(Path(locs[0]).resolve())
+
+
 def resolve_impl(impl: str) -> str:
     """Check ``--impl`` in the parent *without importing it* (student code only runs in the child)."""
     if impl in ("solutions", "exercises"):
+        package_folder(impl)
         return impl
     p = Path(impl).expanduser()
     if not p.is_dir():
@@ -141,7 +165,7 @@ def grade(impl: str = "solutions", steps=None, timeout: float = 20.0, reference:
     ref = impl_mod.load(reference)
     report = Report(impl=impl)
     t_start = time.monotonic()
-    w = Worker(impl_name)
+    w = Worker(impl_name, package_folder(impl_name) if impl_name in ("solutions", "exercises") else None)
     try:
         for c in all_checks():
             if c.step not in step_names:

@@ -11,7 +11,7 @@ import numpy as np
 
 from ..errors import LabkitError
 from . import inputs as I
-from .core import Call, Fail, Plan, Tally, check, rel_err, to_array, to_float
+from .core import Call, Fail, Plan, Tally, check, error_plan, rel_err, to_array, to_float
 
 TOL = 1e-6  # closed forms: only round-off separates two correct implementations
 TOL_GRAD = 1e-5  # exact gradients vs each other
@@ -130,6 +130,50 @@ def _c14(ref):
         return t.note()
 
     return Plan(calls, judge)
+
+
+def _singular_pinv_cases(rng):
+    """Jacobians that lost row rank: stretched arms (rows parallel up to rounding, or a zero row)
+    and a random J whose last row is the sum of the others."""
+    p3, lwr = I.robot("planar3r"), I.robot("lwr4")
+    q_str = np.array([0.7, 0.0, 0.0])  # planar arm stretched along 0.7 rad: rank m − 1 = 1
+    why = "J has lost row rank, J W⁻¹Jᵀ is singular"
+    J3 = I.full_row_rank(rng, 2, 6)
+    J3 = np.vstack([J3, J3[0] + J3[1]])
+    return [
+        ("stretched planar3r, q = (0.7, 0, 0), W = None", (p3.J(q_str),), {}, why),
+        ("stretched planar3r, q = (0.7, 0, 0), W = M(q)", (p3.J(q_str),), {"W": p3.M(q_str)}, why),
+        ("stretched planar3r, q = 0 (a zero row)", (p3.J(np.zeros(3)),), {}, why),
+        ("lwr4 stretched upright, q = 0 (rank 1)", (lwr.J(np.zeros(lwr.dof)),), {}, why),
+        ("random 3x6 J, row 3 = row 1 + row 2, W SPD", (J3,), {"W": I.spd(rng, 6)}, why),
+    ]
+
+
+@check("1.5", "ex01_pinv", "weighted_pinv raises SingularityError when J lost row rank (no huge numbers)",
+       "weighted_pinv", kind="property")
+def _c15(ref):
+    return error_plan("ex01_pinv.weighted_pinv", _singular_pinv_cases(I.rng_for("1.5")), "SingularityError",
+                      ref.ex01_pinv.weighted_pinv)
+
+
+@check("1.6", "ex01_pinv", "weighted_pinv raises InputError on a W of the wrong shape or a singular W",
+       "weighted_pinv", kind="property")
+def _c16(ref):
+    rng = I.rng_for("1.6")
+    rob = I.robot("ur10")
+    J = rob.J(I.config(rob, rng))
+    n = J.shape[1]
+    W0 = I.spd(rng, n)
+    W0[1, :] = W0[:, 1] = 0.0  # a zero row and column: singular
+    cases = [
+        (f"ur10 J (3x{n}), W of shape ({n - 1}, {n - 1})", (J,), {"W": I.spd(rng, n - 1)},
+         f"W must be {n} x {n}, the number of joints"),
+        (f"ur10 J (3x{n}), W of shape ({n}, {n + 1})", (J,), {"W": rng.normal(size=(n, n + 1))},
+         "W must be square"),
+        (f"ur10 J (3x{n}), singular W (a zero row and column)", (J,), {"W": W0},
+         "W must be positive definite; a singular W is bad input, not a singular robot"),
+    ]
+    return error_plan("ex01_pinv.weighted_pinv", cases, "InputError", ref.ex01_pinv.weighted_pinv)
 
 
 # ============================================================ ex02_pgv (2.12)-(2.14)

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import inputs as I
-from .core import Call, Fail, Plan, Tally, check, rel_err, to_array, to_tuple
+from .core import Call, Fail, Plan, Tally, check, error_plan, rel_err, to_array, to_tuple
 
 TOL = 1e-6
 PROBLEM = ("Q", "r", "A", "b")
@@ -97,6 +97,43 @@ def _c53(ref):
         return tl.note()
 
     return Plan(calls, judge)
+
+
+@check("5.4", "ex05_lq", "lq_solve raises SingularityError when A lost full row rank (no huge numbers)",
+       "lq_solve", kind="property")
+def _c54(ref):
+    rng = I.rng_for("5.4")
+    why = "A has lost full row rank: (3.8) needs (A Q⁻¹Aᵀ)⁻¹"
+    cases = []
+    for lab, m, n in (("row 3 = row 1", 3, 5), ("row 3 = row 1 + row 2", 3, 6)):
+        A = I.full_row_rank(rng, m, n)
+        A[2] = A[0] if lab == "row 3 = row 1" else A[0] + A[1]
+        cases.append((f"random Q SPD, A {m}x{n} with {lab}",
+                      (I.spd(rng, n, 20.0), rng.normal(size=n), A, rng.normal(size=m)), {}, why))
+    rob = I.robot("planar3r-hs")
+    d = rob.dynamics(np.array([0.7, 0.0, 0.0]), rng.uniform(-0.5, 0.5, 3))  # stretched: J has rank 1
+    cases.append(("MTN problem of the stretched planar3r-hs, q = (0.7, 0, 0)",
+                  (d.M @ d.M, d.M @ d.n, d.J, rng.normal(size=2) - d.h), {}, why))
+    return error_plan("ex05_lq.lq_solve", cases, "SingularityError", ref.ex05_lq.lq_solve)
+
+
+@check("5.5", "ex05_lq", "lq_solve raises InputError on shapes that disagree and on a Q that is not positive definite",
+       "lq_solve", kind="property")
+def _c55(ref):
+    rng = I.rng_for("5.5")
+    n, m = 4, 2
+    Q, r, A, b = I.spd(rng, n), rng.normal(size=n), I.full_row_rank(rng, m, n), rng.normal(size=m)
+    Qi = I.spd(rng, n)
+    w, V = np.linalg.eigh(Qi)
+    Qi = (V * np.where(np.arange(n) == 0, -w, w)) @ V.T  # symmetric, one negative eigenvalue
+    cases = [
+        (f"r of length {n + 1}, Q {n}x{n}", (Q, rng.normal(size=n + 1), A, b), {}, "r must have n entries"),
+        (f"A of shape ({m}, {n + 1}), Q {n}x{n}", (Q, r, rng.normal(size=(m, n + 1)), b), {},
+         "A must have n columns"),
+        ("Q symmetric but indefinite (one negative eigenvalue)", (Qi, r, A, b), {},
+         "Q must be symmetric positive definite (3.1)"),
+    ]
+    return error_plan("ex05_lq.lq_solve", cases, "InputError", ref.ex05_lq.lq_solve)
 
 
 # ============================================================ ex06_mtn (3.10)-(3.12)
@@ -425,3 +462,200 @@ def _c92(ref):
        "mbpd_problem", weight=2, kind="property")
 def _c93(ref):
     return _preview_property("9.3", "ex09_mbpd.mbpd_problem", _mbpd_args, damped=True)
+
+
+# -- ex08's preview helpers (3.15)-(3.16), (3.19), (3.21) -------------------------------------------
+PREVIEW = ("M_k+", "S_k+", "g_k+", "J_k+", "h_k+")
+
+
+def _preview_states(number):
+    """(label, robot, dyn, T) on each Ch. 3 robot, with a one-sample and a longer preview window."""
+    rng = I.rng_for(number)
+    return [(lab, rob, d, float(rng.choice([0.002, 0.01, 0.1]))) for lab, rob, d, _ in _ch3_states(rng)]
+
+
+def _plus_model(rob, d, T):
+    """The k+ quantities straight from the robot model at q_k + q̇_k T (S with q̇_k, (3.16))."""
+    qp = d.q + d.qd * T
+    Jp = rob.J(qp)
+    return rob.M(qp), rob.S(qp, d.qd), rob.g(qp), Jp, (Jp - d.J) @ d.qd / T
+
+
+@check("8.4", "ex08_mbp", "preview_quantities equals (M_k+, S_k+, g_k+, J_k+, h_k+) of (3.15)-(3.16)",
+       "preview_quantities")
+def _c84(ref):
+    cases = _preview_states("8.4")
+    calls = [Call("ex08_mbp.preview_quantities", (rob, d, T), {}, f"{lab}, T = {T:g}") for lab, rob, d, T in cases]
+    refs = [tuple(np.asarray(v, float) for v in ref.ex08_mbp.preview_quantities(rob, d, T)) for _, rob, d, T in cases]
+
+    def judge(outs):
+        tl = Tally()
+        for c, o, rv in zip(calls, outs, refs):
+            got = to_tuple(c, o, [v.shape for v in rv], PREVIEW)
+            for name, g, r in zip(PREVIEW, got, rv):
+                tl.close(c, g, r, TOL, what=f"-> {name}")
+        return tl.note()
+
+    return Plan(calls, judge)
+
+
+@check("8.5", "ex08_mbp", "preview_quantities: the model at q_k + q̇_k T (S_k+ q̇_k + g_k+ = n by RNEA), "
+       "h_k+ = (J_k+ − J_k) q̇_k / T → J̇q̇ as T → 0", "preview_quantities", kind="property")
+def _c85(ref):
+    cases = _preview_states("8.5")
+    calls = []
+    for lab, rob, d, T in cases:
+        calls += [Call("ex08_mbp.preview_quantities", (rob, d, T), {}, f"{lab}, T = {T:g}"),
+                  Call("ex08_mbp.preview_quantities", (rob, d, 1e-7), {}, f"{lab}, T = 1e-7")]
+
+    def judge(outs):
+        tl = Tally()
+        for i, (_, rob, d, T) in enumerate(cases):
+            n, m = rob.dof, rob.m
+            shapes = [(n, n), (n, n), (n,), (m, n), (m,)]
+            (c, o), (c0, o0) = zip(calls[2 * i:2 * i + 2], outs[2 * i:2 * i + 2])
+            Mp, Sp, gp, Jp, hp = to_tuple(c, o, shapes, PREVIEW)
+            qp = d.q + d.qd * T
+            tl.holds(c, rel_err(Mp, rob.M(qp)), 1e-8, "M_k+ = M(q_k + q̇_k T)")
+            # n = S q̇ + g computed by RNEA, independently of pinocchio's Coriolis matrix S
+            tl.holds(c, rel_err(Sp @ d.qd + gp, rob.n(qp, d.qd)), 1e-8,
+                     "S_k+ q̇_k + g_k+ = n(q_k + q̇_k T, q̇_k) (S_k+ taken with the velocity q̇_k, (3.16))")
+            tl.holds(c, rel_err(gp, rob.g(qp)), 1e-8, "g_k+ = g(q_k + q̇_k T)")
+            tl.holds(c, rel_err(Jp, rob.J(qp)), 1e-8, "J_k+ = J(q_k + q̇_k T)")
+            tl.holds(c, rel_err(hp, (Jp - d.J) @ d.qd / T), 1e-8, "h_k+ = (J_k+ − J_k) q̇_k / T (3.15)")
+            # the difference quotient tends to J̇_k q̇_k = h_k, computed analytically by the model
+            hp0 = to_tuple(c0, o0, shapes, PREVIEW)[4]
+            tl.holds(c0, rel_err(hp0, d.h), 1e-5, "h_k+ → h_k = J̇_k q̇_k as T → 0 (T = 1e-7)")
+        return tl.note()
+
+    return Plan(calls, judge)
+
+
+def _cost_cases(number):
+    """preview_cost inputs: MBP terms of the real robots (one with MBPD's S + D M), one random set
+    with a non-symmetric S_k+ (so Sᵀ and S cannot be confused), weights default or random."""
+    rng = I.rng_for(number)
+    cases = []
+    for j, (lab, rob, d, T) in enumerate(_preview_states(number)):
+        Mp, Sp, gp, _, _ = _plus_model(rob, d, T)
+        ckp = Sp @ d.qd + gp
+        if j == 1:  # MBPD's call: S_k+ + D_k+1 M_k+ and c_k with D_k M_k q̇_k (3.27)
+            Dk, Dk1 = I.diag(rng, rob.dof, 2.0, 10.0), I.diag(rng, rob.dof, 2.0, 10.0)
+            Sp = Sp + Dk1 @ Mp
+            args = (d.M, d.n + Dk @ d.M @ d.qd, Mp, Sp, Sp @ d.qd + gp, T)
+            lab += ", MBPD's S + D M"
+        else:
+            args = (d.M, d.n, Mp, Sp, ckp, T)
+        kw = {} if j == 0 else {"wk": float(rng.uniform(0.5, 2.0)), "wk1": float(rng.uniform(0.3, 2.0))}
+        cases.append((f"{lab}, T = {T:g}" + ("" if kw else ", default weights"), args, kw))
+    n = 4
+    args = (I.spd(rng, n, 30.0), rng.normal(size=n), I.spd(rng, n, 30.0), rng.normal(size=(n, n)),
+            rng.normal(size=n), 0.05)
+    cases.append(("random n = 4, non-symmetric S_k+, T = 0.05", args, {"wk": 0.7, "wk1": 1.6}))
+    return cases
+
+
+@check("8.6", "ex08_mbp", "preview_cost equals Q, r of (3.19)", "preview_cost")
+def _c86(ref):
+    cases = _cost_cases("8.6")
+    calls = [Call("ex08_mbp.preview_cost", a, kw, lab) for lab, a, kw in cases]
+    refs = [tuple(np.asarray(v, float) for v in ref.ex08_mbp.preview_cost(*a, **kw)) for _, a, kw in cases]
+
+    def judge(outs):
+        tl = Tally()
+        for c, o, rv in zip(calls, outs, refs):
+            got = to_tuple(c, o, [v.shape for v in rv], ("Q", "r"))
+            for name, g, r in zip(("Q", "r"), got, rv):
+                tl.close(c, g, r, TOL, what=f"-> {name}")
+        return tl.note()
+
+    return Plan(calls, judge)
+
+
+@check("8.7", "ex08_mbp", "preview_cost: ½zᵀQz + rᵀz = ½(w_k‖τ_k‖² + w_k+1‖τ_k+1‖²) up to a constant, "
+       "Q symmetric positive definite (3.17), App. C", "preview_cost", kind="property")
+def _c87(ref):
+    cases = _cost_cases("8.7")
+    calls = [Call("ex08_mbp.preview_cost", a, kw, lab) for lab, a, kw in cases]
+    rng = I.rng_for("8.7 z")
+    zs = [rng.normal(size=(8, 2 * a[0].shape[0])) for _, a, _ in cases]
+
+    def judge(outs):
+        tl = Tally()
+        for c, o, (_, (Mk, ck, Mkp, Skp, ckp, T), kw), Z in zip(calls, outs, cases, zs):
+            n = Mk.shape[0]
+            Q, r = to_tuple(c, o, [(2 * n, 2 * n), (2 * n,)], ("Q", "r"))
+            wk, wk1 = kw.get("wk", 1.0), kw.get("wk1", 1.0)
+
+            def H2(z):  # the torques of (3.17) written out: τ_k+1 = M_k+ q̈_k+1 + S_k+ T q̈_k + c_k+
+                t0 = Mk @ z[:n] + ck
+                t1 = Mkp @ z[n:] + T * (Skp @ z[:n]) + ckp
+                return 0.5 * (wk * t0 @ t0 + wk1 * t1 @ t1)
+
+            tl.holds(c, float(np.max(np.abs(Q - Q.T))) / max(1e-300, float(np.max(np.abs(Q)))), 1e-10, "Q = Qᵀ")
+            f = np.array([0.5 * z @ Q @ z + r @ z for z in Z])
+            h = np.array([H2(z) for z in Z])
+            tl.holds(c, rel_err(f[1:] - f[0], h[1:] - h[0]), 1e-8,
+                     "½zᵀQz + rᵀz − H2(z) constant, H2 = ½(w_k‖M_k q̈_k + c_k‖² + w_k+1‖M_k+ q̈_k+1 + T S_k+ q̈_k + "
+                     "c_k+‖²) (3.17)")
+            lam = float(np.linalg.eigvalsh(0.5 * (Q + Q.T))[0])
+            if not lam > 0:
+                raise Fail(f"{c.path}: expected Q positive definite for w_k, w_k+1 > 0 (App. C), but its smallest "
+                           f"eigenvalue is {lam:.2e} (input: {c.label})")
+        return tl.note()
+
+    return Plan(calls, judge)
+
+
+def _constraint_cases(number):
+    """preview_constraint inputs: the two task rows of the real robots, and a random m = 2, n = 5."""
+    rng = I.rng_for(number)
+    cases = []
+    for lab, rob, d, T in _preview_states(number):
+        _, _, _, Jp, hp = _plus_model(rob, d, T)
+        cases.append((f"{lab}, T = {T:g}", (d.J, Jp, d.h, hp, rng.normal(size=rob.m), rng.normal(size=rob.m))))
+    m, n = 2, 5
+    cases.append(("random m = 2, n = 5", (rng.normal(size=(m, n)), rng.normal(size=(m, n)), rng.normal(size=m),
+                                           rng.normal(size=m), rng.normal(size=m), rng.normal(size=m))))
+    return cases
+
+
+@check("8.8", "ex08_mbp", "preview_constraint equals A, b of (3.21)", "preview_constraint")
+def _c88(ref):
+    cases = _constraint_cases("8.8")
+    calls = [Call("ex08_mbp.preview_constraint", a, {}, lab) for lab, a in cases]
+    refs = [tuple(np.asarray(v, float) for v in ref.ex08_mbp.preview_constraint(*a)) for _, a in cases]
+
+    def judge(outs):
+        tl = Tally()
+        for c, o, rv in zip(calls, outs, refs):
+            got = to_tuple(c, o, [v.shape for v in rv], ("A", "b"))
+            for name, g, r in zip(("A", "b"), got, rv):
+                tl.close(c, g, r, TOL, what=f"-> {name}")
+        return tl.note()
+
+    return Plan(calls, judge)
+
+
+@check("8.9", "ex08_mbp", "preview_constraint: A z − b are the task rows J_k q̈_k + h_k − ẍ_k and "
+       "J_k+ q̈_k+1 + (J_k+ − J_k) q̈_k + h_k+ − ẍ_k+1 (3.15)", "preview_constraint", kind="property")
+def _c89(ref):
+    cases = _constraint_cases("8.9")
+    calls = [Call("ex08_mbp.preview_constraint", a, {}, lab) for lab, a in cases]
+    rng = I.rng_for("8.9 z")
+    zs = [rng.normal(size=(4, 2 * a[0].shape[1])) for _, a in cases]
+
+    def judge(outs):
+        tl = Tally()
+        for c, o, (_, (Jk, Jkp, hk, hkp, xk, xk1)), Z in zip(calls, outs, cases, zs):
+            m, n = Jk.shape
+            A, b = to_tuple(c, o, [(2 * m, 2 * n), (2 * m,)], ("A", "b"))
+            for z in Z:
+                a, a1 = z[:n], z[n:]
+                want = np.concatenate([Jk @ a + hk - xk, Jkp @ a1 + (Jkp - Jk) @ a + hkp - xk1])
+                tl.holds(c, float(np.max(np.abs(A @ z - b - want))) / max(1.0, float(np.max(np.abs(want)))), 1e-10,
+                         "A z − b = (ẍ_k(z) − ẍ_k, ẍ_k+1(z) − ẍ_k+1): the first rows J_k q̈_k + h_k − ẍ_k, the "
+                         "second J_k+ q̈_k+1 + (J_k+ − J_k) q̈_k + h_k+ − ẍ_k+1 (3.15)")
+        return tl.note()
+
+    return Plan(calls, judge)

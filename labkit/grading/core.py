@@ -152,6 +152,76 @@ def to_tuple(call: Call, out: Outcome, shapes, names) -> tuple:
     return tuple(res)
 
 
+def _value_text(v) -> str:
+    """What came back instead of an exception, with its size (never a reference value)."""
+    try:
+        a = np.asarray(v, dtype=float)
+    except (TypeError, ValueError):
+        return _describe(v)
+    if a.size == 0:
+        return _describe(v)
+    if not np.all(np.isfinite(a)):
+        return f"{_describe(v)} with NaN/inf entries"
+    return f"{_describe(v)} with entries up to {float(np.max(np.abs(a))):.1e}"
+
+
+def expect_error(call: Call, out: Outcome, error: str, why: str) -> None:
+    """Pass when the call raised ``labkit.errors.<error>`` (or a subclass); otherwise Fail saying
+    what happened instead: a returned value, another exception, or a look-alike class.
+
+    Example:
+        >>> c = Call("ex01_pinv.weighted_pinv")
+        >>> expect_error(c, Outcome(False, error="SingularityError",
+        ...              types=("labkit.errors.SingularityError", "builtins.Exception")), "SingularityError", "")
+        >>> try:  # doctest: +ELLIPSIS
+        ...     expect_error(c, Outcome(True, np.full((3, 2), 1e16)), "SingularityError", "J lost rank")
+        ... except Fail as f:
+        ...     print(f)
+        ex01_pinv.weighted_pinv: expected it to raise labkit.errors.SingularityError (J lost rank), but it ...up to 1.0e+16
+    """
+    want = f"labkit.errors.{error}"
+    if out.ok:
+        raise Fail(f"{call.path}: expected it to raise {want} ({why}), but it returned "
+                   f"{_value_text(out.value)}{_where(call)}")
+    if out.error == "NotImplementedError":
+        raise Fail(f"{call.path}: not implemented yet ({out.message or 'NotImplementedError'})")
+    if want in out.types:
+        return
+    at = f" at {out.where}" if out.where else ""
+    if out.error == error:
+        raise Fail(f"{call.path}: raised a {error} that is not {want} (a class of your own?){at}{_where(call)}; "
+                   f"use `from labkit.errors import {error}`")
+    raise Fail(f"{call.path}: expected {want} ({why}), but it raised {out.error}: {out.message}{at}{_where(call)}; "
+               f"catch this case yourself and raise {error} with a message that says what is wrong and what to do")
+
+
+def error_plan(path: str, cases, error: str, ref_fn) -> Plan:
+    """Plan: each case ``(label, args, kwargs, why)`` must raise ``labkit.errors.<error>``.
+
+    The reference ``ref_fn`` must raise it too on every case (checked here, in the parent): an
+    input the reference accepts would grade the student against a promise nobody keeps.
+    """
+    from .. import errors
+
+    cls = getattr(errors, error)
+    for label, args, kwargs, _ in cases:
+        try:
+            ref_fn(*args, **kwargs)
+        except cls:
+            continue
+        except Exception as e:  # noqa: BLE001
+            raise RuntimeError(f"the reference raised {type(e).__name__}, not {error}, on {label!r}") from None
+        raise RuntimeError(f"the reference did not raise {error} on {label!r}")
+    calls = [Call(path, args, kwargs, label) for label, args, kwargs, _ in cases]
+
+    def judge(outs):
+        for c, o, (_, _, _, why) in zip(calls, outs, cases):
+            expect_error(c, o, error, why)
+        return f"raised {error} on all {len(calls)} inputs"
+
+    return Plan(calls, judge)
+
+
 def rel_err(got, ref) -> float:
     """max |got - ref| relative to the largest entry of ref (absolute when ref is ~0).
 

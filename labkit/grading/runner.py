@@ -31,6 +31,7 @@ class Outcome:
     error: str = ""  # exception type name
     message: str = ""
     where: str = ""  # file:line of the student's code
+    types: tuple = ()  # "module.qualname" of the exception class and its bases (worker._type_names)
 
 
 class BatchFailure(Exception):
@@ -38,11 +39,12 @@ class BatchFailure(Exception):
 
 
 class Worker:
-    """A lazily (re)started child ``python -m labkit.grading.child IMPL``; a reader thread turns
+    """A lazily (re)started child ``python -P -m labkit.grading.child IMPL [FOLDER]``; a reader thread turns
     its answers into a queue so the parent can wait with a time limit and kill on expiry."""
 
-    def __init__(self, impl_name: str):
+    def __init__(self, impl_name: str, folder=None):
         self.impl_name = impl_name
+        self.folder = folder  # where the parent resolved "solutions"/"exercises" (None for a path)
         self.proc = None
         self.answers = None
         self.starts = 0
@@ -62,8 +64,12 @@ class Worker:
         # the child must import the same labkit as this process, wherever it was started from
         root = str(Path(__file__).resolve().parents[2])
         env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
-        self.proc = subprocess.Popen([sys.executable, "-m", "labkit.grading.child", self.impl_name],
-                                     stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env)
+        # -P: the cwd is not put on sys.path, so a student's ./exercises cannot shadow the package
+        # the parent resolved; the child binds the impl name to self.folder explicitly anyway
+        argv = [sys.executable, "-P", "-m", "labkit.grading.child", self.impl_name]
+        if self.folder is not None:
+            argv.append(str(self.folder))
+        self.proc = subprocess.Popen(argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env)
         self.starts += 1
         self.answers = queue.Queue()
         threading.Thread(target=_reader, args=(self.proc.stdout, self.answers), daemon=True).start()
@@ -124,7 +130,7 @@ class Worker:
                     out.append(Outcome(False, error="UnpicklableResult",
                                        message=f"the returned value cannot be read back ({e})"))
             else:
-                out.append(Outcome(False, error=item[1], message=item[2], where=item[3]))
+                out.append(Outcome(False, error=item[1], message=item[2], where=item[3], types=tuple(item[4])))
         return out
 
     def close(self):

@@ -1,10 +1,10 @@
 """The child side of the grader: runs student functions on inputs, returns their outputs.
 
 The parent (:mod:`labkit.grading.runner`) starts :func:`serve` in a fresh interpreter
-(``python -m labkit.grading.child IMPL``), sends over stdin batches of calls ``(function path, args, kwargs)`` and reads
-back one outcome per call. The child never sees a reference value or a score: it only runs
-code and reports what came back. A student's ``print`` goes to stderr so that ``--json`` on
-stdout stays parseable.
+(``python -P -m labkit.grading.child IMPL [FOLDER]``), sends over stdin batches of calls
+``(function path, args, kwargs)`` and reads back one outcome per call. The child never sees a
+reference value or a score: it only runs code and reports what came back. A student's
+``print`` goes to stderr so that ``--json`` on stdout stays parseable.
 """
 from __future__ import annotations
 
@@ -37,16 +37,23 @@ def _resolve(impl, path: str):
         raise AttributeError(f"{step}.py has no function {func!r}") from None
 
 
+def _type_names(e: BaseException) -> tuple:
+    """"module.qualname" of the exception's class and all its bases: the parent judges an
+    expected error by these names (an exception object itself may not survive pickling, and a
+    student's own class called SingularityError must not pass for labkit.errors.SingularityError)."""
+    return tuple(f"{c.__module__}.{c.__qualname__}" for c in type(e).__mro__)
+
+
 def run_call(impl, path: str, args, kwargs):
-    """One call -> (OK, pickled value) or (ERR, exception type, message, where)."""
+    """One call -> (OK, pickled value) or (ERR, exception type, message, where, type names)."""
     try:
         value = _resolve(impl, path)(*args, **kwargs)
     except BaseException as e:  # noqa: BLE001 — student code may raise anything, even SystemExit
-        return (ERR, type(e).__name__, str(e)[:500], _student_frame(e.__traceback__))
+        return (ERR, type(e).__name__, str(e)[:500], _student_frame(e.__traceback__), _type_names(e))
     try:
         return (OK, pickle.dumps(value))
     except Exception as e:  # noqa: BLE001
-        return (ERR, "UnpicklableResult", f"returned a {type(value).__name__} that cannot be sent back ({e})", "")
+        return (ERR, "UnpicklableResult", f"returned a {type(value).__name__} that cannot be sent back ({e})", "", ())
 
 
 def _send(stream, obj) -> None:
@@ -82,9 +89,24 @@ def _watch_parent() -> None:
     threading.Thread(target=watch, daemon=True).start()
 
 
-def serve(impl_name: str) -> None:
+def bind_package(name: str, folder: str) -> None:
+    """Make ``import name`` give the package in ``folder``, whatever sys.path holds: the folder
+    the parent's ``labkit.impl.load(name)`` resolved, so parent and child grade the same code."""
+    import importlib.util
+    from pathlib import Path
+
+    init = Path(folder) / "__init__.py"
+    spec = importlib.util.spec_from_file_location(name, init, submodule_search_locations=[str(folder)])
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[name] = mod
+    if init.exists():
+        spec.loader.exec_module(mod)
+
+
+def serve(impl_name: str, folder=None) -> None:
     """Child main loop on stdin/stdout (length-prefixed pickles): answer ("calls", [...]) batches
-    until stdin closes or ("stop",) arrives."""
+    until stdin closes or ("stop",) arrives. ``folder``: where ``impl_name`` (solutions or
+    exercises) lives, as the parent resolved it."""
     # the protocol keeps the original stdout; fd 1 (print, C-level writes) goes to stderr so
     # that nothing a student prints can corrupt the answers or the parent's --json output
     proto_out = os.fdopen(os.dup(1), "wb")
@@ -108,6 +130,8 @@ def serve(impl_name: str) -> None:
         # the reference is installed beside labkit: graded code must not simply import it
         sys.modules["solutions"] = None
     try:
+        if folder is not None:
+            bind_package(impl_name, folder)
         impl = impl_mod.load(impl_name)
     except BaseException as e:  # noqa: BLE001
         _send(proto_out, ("fatal", f"{type(e).__name__}: {e}"))
