@@ -31,7 +31,8 @@ def register(app):
                                             "elementwise: MATLAB's Q.^γ (the other reading)"),
         delta2: Optional[float] = typer.Option(None, "--delta2", help="δ2 ∈ [0, 1] of the δ1 bound (2.25) (ACC)"),
         delta1_max: Optional[float] = typer.Option(None, "--delta1-max", help="δ1,max of (2.25) (ACC)"),
-        damping: Optional[float] = typer.Option(None, "--damping", help="null-space damping D = d·I of (2.24) (ACC)"),
+        damping: Optional[float] = typer.Option(None, "--damping", help="null-space damping D = d·I of (2.24) (ACC; the D of "
+                                                                          "(2.29) is --q0-damping)"),
         kp: Optional[float] = typer.Option(None, "--kp", help="Kp = kp·I of the task PD (2.28) (ACC; thesis: "
                                                                "unstated; labkit default 400)"),
         kd: Optional[float] = typer.Option(None, "--kd", help="Kd = kd·I of (2.28) (ACC; default 40: critically "
@@ -39,7 +40,17 @@ def register(app):
         q0: Optional[str] = typer.Option(None, "--q0", help="initial configuration v1,..,vn [rad] (pi allowed); "
                                                             "default: the task's q0"),
         auto_q0: bool = typer.Option(False, "--auto-q0", help="move q0 onto x(0) and optimize it with (2.29) "
-                                                              "before planning"),
+                                                              "before planning (see --q0-delta1, --q0-damping, "
+                                                              "--q0-tmax)"),
+        q0_delta1: Optional[float] = typer.Option(
+            None, "--q0-delta1", help="δ1 ≥ 0 of (2.29) with --auto-q0 (default 1; planar3r line: 10; "
+                                       "labkit plan --task list --json shows each task's)"),
+        q0_damping: Optional[float] = typer.Option(
+            None, "--q0-damping", help="the D = d·I of (2.29) with --auto-q0 (default 10); ACC's own D "
+                                       "(2.24) is --damping"),
+        q0_tmax: Optional[float] = typer.Option(
+            None, "--q0-tmax", help="give up (2.29) after this many seconds of simulated motion "
+                                                   "(default 20; planar3r line: 40)"),
         shift_path: bool = typer.Option(False, "--shift-path", help="translate the path so that x(0) = f(q0) "
                                                                     "(default: keep both, report the error)"),
         tau_scale: Optional[float] = typer.Option(None, "--tau-scale", help="fraction of τ_max used (experiments: 0.95)"),
@@ -104,7 +115,8 @@ def register(app):
                    tau_scale=tau_scale if tau_scale is not None else lim.get("tau_scale", 1.0),
                    qd_scale=qd_scale if qd_scale is not None else lim.get("qd_scale", 1.0),
                    velocity_limits=velocity_limits if velocity_limits is not None else lim.get("velocity_limits"),
-                   ds=ds, grid=grid, **params)
+                   ds=ds, grid=grid, q0_delta1=q0_delta1, q0_damping=q0_damping, q0_tmax=q0_tmax,
+                   **params)
         if folder is not None:
             write_figures(res, folder, which)
         summ = res.summary()

@@ -36,7 +36,8 @@ from typing import Any, Optional
 
 import numpy as np
 
-from .errors import InputError, LabkitError, SingularityError, UnknownNameError, WorkspaceError
+from .errors import (DivergenceError, InfeasibleError, InputError, LabkitError, SingularityError,
+                     UnknownNameError, WorkspaceError)
 
 METHODS = ("pgv", "wpv", "acc")
 GAMMA_MODES = ("matrix", "elementwise")
@@ -50,8 +51,13 @@ DEFAULT_GRID = 1000
 #: itself by s ≈ 0.45 while the PD term stays small beside x'' along the rest of the path.
 DEFAULT_KP = 400.0
 DEFAULT_KD = 40.0
-#: (2.29) (time domain, until ‖q̇‖ < 1e-3 or 20 s) gains
-AUTO_Q0 = {"delta1": 1.0, "damping": 2.0, "kp": 100.0, "kd": 20.0}
+#: (2.29) in the time domain (semi-implicit Euler at 1 ms until ‖q̇‖ < 1e-3, or t_max): δ1, D = d·I,
+#: Kp, Kd and t_max [s] when neither the task (``Task.auto_q0_params``) nor the caller sets them.
+#: D = 10·I settles the UR10 and LWR tasks; the planar3r line also needs δ1 = 10 (its task entry)
+AUTO_Q0 = {"delta1": 1.0, "damping": 10.0, "kp": 100.0, "kd": 20.0, "t_max": 20.0}
+#: plan() keywords of (2.29) -> AUTO_Q0 keys, and the CLI options that set them
+Q0_OPTIONS = {"q0_delta1": ("delta1", "--q0-delta1"), "q0_damping": ("damping", "--q0-damping"),
+              "q0_tmax": ("t_max", "--q0-tmax")}
 #: a joint path whose task point is this far from x(s) (beyond the initial error) has left the
 #: workspace or the method diverged
 TRACKING_TOL = 1e-3
@@ -278,8 +284,9 @@ def check_tracking(robot, path, jpath, e0: float) -> tuple[float, float]:
     return float(err.max()), float(err[-1])
 
 
-def resolve_q0(robot, path, q0, policy: str, impl_mod, p: MethodParams):
-    """q0 and the path actually used, per ``policy`` (keep | shift | project with (2.29))."""
+def resolve_q0(robot, path, q0, policy: str, impl_mod, p: MethodParams, q0_params=None):
+    """q0 and the path actually used, per ``policy`` (keep | shift | project with (2.29));
+    ``q0_params`` override :data:`AUTO_Q0` (delta1, damping, kp, kd, t_max)."""
     x0 = path_x(path, 0.0)
     if policy == "keep":
         return q0, path, []
@@ -289,14 +296,34 @@ def resolve_q0(robot, path, q0, policy: str, impl_mod, p: MethodParams):
                                          f"x(0) = f(q0)"]
     # (2.29) from q0: the null-space term optimizes k1 while the PD term pulls f(q) onto x(0)
     gamma = p.gamma if p.method != "pgv" else 1.0
-    a = AUTO_Q0
-    q = impl_mod.ex04_acc.initial_configuration(
-        robot, q0, x0, path_t(path, 0.0), gamma, a["delta1"], a["damping"] * np.eye(robot.dof),
-        a["kp"] * np.eye(robot.m), a["kd"] * np.eye(robot.m), mode=p.gamma_mode)
+    a = {**AUTO_Q0, **(q0_params or {})}
+    for k in ("delta1", "damping", "t_max"):
+        if not (np.isfinite(a[k]) and a[k] >= 0) or (k == "t_max" and a[k] <= 0):
+            opt = next(o for kk, o in Q0_OPTIONS.values() if kk == k)
+            raise InputError(f"{opt} = {a[k]:g}: must be a finite number {'> 0' if k == 't_max' else '≥ 0'}")
+    try:
+        q = impl_mod.ex04_acc.initial_configuration(
+            robot, q0, x0, path_t(path, 0.0), gamma, a["delta1"], a["damping"] * np.eye(robot.dof),
+            a["kp"] * np.eye(robot.m), a["kd"] * np.eye(robot.m), t_max=a["t_max"], mode=p.gamma_mode)
+    except (InfeasibleError, DivergenceError) as e:
+        raise type(e)(f"--auto-q0: {_q0_advice(str(e))} (now --q0-delta1 {a['delta1']:g}, "
+                      f"--q0-damping {a['damping']:g} (the D of (2.29)), --q0-tmax {a['t_max']:g} s)") from None
     q = np.asarray(q, float)
     return q, path, [f"q0 found with (2.29) from {np.round(q0, 4).tolist()}: {np.round(q, 4).tolist()} "
                      f"(γ = {gamma:g}, δ1 = {a['delta1']:g}, D = {a['damping']:g}·I, Kp = {a['kp']:g}·I, "
-                     f"Kd = {a['kd']:g}·I, time domain)"]
+                     f"Kd = {a['kd']:g}·I, t_max = {a['t_max']:g} s, time domain)"]
+
+
+#: the advice of ex04's (2.29) in the names of ``labkit plan``'s options
+_Q0_WORDS = (("raise D or t_max, or lower delta1", "raise --q0-damping or --q0-tmax, or lower --q0-delta1"),
+             ("lower dt or delta1, or raise the damping D", "lower --q0-delta1 or raise --q0-damping"),
+             ("t_max = ", "--q0-tmax "))
+
+
+def _q0_advice(msg: str) -> str:
+    for a, b in _Q0_WORDS:
+        msg = msg.replace(a, b)
+    return msg
 
 
 def check_path_dimension(robot, path, assumed: bool = False) -> None:
@@ -340,13 +367,16 @@ def plan(robot="planar3r", task: Optional[str] = "line", method: str = "acc", *,
          q0=None, impl: str = "solutions", q0_policy: str = "keep", auto_q0: bool = False,
          tau_scale: float = 1.0, qd_scale: float = 1.0, velocity_limits: Optional[bool] = None,
          ds: float = DEFAULT_DS, grid: int = DEFAULT_GRID, task_defaults: bool = True,
-         **params) -> PlanResult:
+         q0_delta1: Optional[float] = None, q0_damping: Optional[float] = None,
+         q0_tmax: Optional[float] = None, **params) -> PlanResult:
     """Run both steps (Fig. 2.2) and return a :class:`PlanResult`.
 
     ``task`` names a task of labkit.plan_tasks (its path, q0, velocity-limit setting and the
     thesis' best parameters for the method fill whatever is not given), or give ``path`` (a
     labkit.paths object) and ``q0``. ``params`` are MethodParams fields (delta, gamma, gamma_mode,
     delta2, delta1_max, damping, kp, kd); ``None`` values take the task's/the defaults.
+    ``q0_delta1``, ``q0_damping`` (D = d·I), ``q0_tmax`` are the δ1, D and t_max of (2.29) used with
+    ``auto_q0`` (default: the task's ``auto_q0_params``, else :data:`AUTO_Q0`).
     """
     from . import impl as impl_loader
     from . import plan_tasks
@@ -385,8 +415,11 @@ def plan(robot="planar3r", task: Optional[str] = "line", method: str = "acc", *,
 
     imod = impl_loader.load(impl)
     notes = []
+    q0_params = dict(tk.auto_q0_params) if tk is not None else {}
+    given_q0 = {"q0_delta1": q0_delta1, "q0_damping": q0_damping, "q0_tmax": q0_tmax}
+    q0_params.update({Q0_OPTIONS[k][0]: float(v) for k, v in given_q0.items() if v is not None})
     with student_steps(impl):
-        q0_used, path_used, n0 = resolve_q0(rob, path, q0, q0_policy, imod, p)
+        q0_used, path_used, n0 = resolve_q0(rob, path, q0, q0_policy, imod, p, q0_params)
     notes += n0
     e0 = float(np.linalg.norm(path_x(path_used, 0.0) - rob.fk(q0_used)))
     if e0 > 1e-6:

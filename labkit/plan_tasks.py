@@ -37,6 +37,9 @@ class Task:
     thesis_tf: dict = field(default_factory=dict)
     source: str = ""
     auto_q0: bool = False  # the thesis found q0 with (2.29) for this task
+    #: δ1, damping (D = d·I), kp, kd, t_max of (2.29) for ``--auto-q0`` where labkit.plan.AUTO_Q0's
+    #: do not settle within t_max (measured from the task's q0 with the reference solutions)
+    auto_q0_params: dict = field(default_factory=dict)
 
     def path(self):
         """The task's Cartesian path (a labkit.paths object)."""
@@ -47,6 +50,7 @@ class Task:
     def summary(self) -> dict:
         return {"name": self.name, "robot": self.robot, "description": self.description,
                 "q0": list(self.q0), "velocity_limits": self.velocity_limits,
+                "auto_q0_params": dict(self.auto_q0_params),
                 "thesis_params": self.params, "thesis_tf": self.thesis_tf, "source": self.source}
 
 
@@ -66,6 +70,11 @@ TASKS: dict[str, dict[str, Task]] = {
                     "acc": {"gamma": 0.8, "delta2": 0.1, "delta1_max": 100.0, "damping": 0.5}},
             thesis_tf={"pgv": 0.5535, "wpv": 0.4346, "acc": 0.3840},
             source="Sec. 2.4, eq. (2.33), Table 2.1 (PGV δ = 0.005 per Δs = 0.001 step = 5 in (2.12))",
+            # the thesis did not use (2.29) here; with δ1 = 1, D = 2..10 the self-motion still
+            # creeps at 20 s (‖q̇‖ ≈ 4e-3..1e-2); δ1 = 10, D = 10 settles by 17 s (ACC γ = 0.8),
+            # 11 s (γ = 1), 9 s (γ = 0.8 elementwise), 1 s (γ = 1.3), k1 0.0073 -> 0.0051 at
+            # γ = 0.8; t_max = 40 s leaves a margin
+            auto_q0_params={"delta1": 10.0, "damping": 10.0, "t_max": 40.0},
         ),
     },
     "ur10": {

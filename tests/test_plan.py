@@ -330,3 +330,55 @@ def test_plan_refuses_a_path_of_the_wrong_dimension():
 
     with pytest.raises(InputError, match="the path is 3-D but planar3r is 2-D"):
         plan("planar3r", path=Line((0.3, 0.5, 1.0), (0.3, 0.9, 0.5)), method="wpv", ds=0.02, grid=50)
+
+
+# -- --auto-q0: (2.29) on each task, its options ---------------------------------------------------
+def test_cli_auto_q0_settles_on_the_default_task(capsys):
+    from solutions.ex04_acc import k1
+
+    code, out, err = run_cli(["plan", "--auto-q0", "--json", *FAST], capsys)
+    assert code == 0, err
+    d = json.loads(out)
+    r = load("planar3r")
+    q0 = np.array(d["q0"])
+    # (2.29) put f(q0) on x(0) and lowered k1 (2.23) along the null space, from q0 = (π/4, π/4, π/4)
+    assert np.linalg.norm(r.fk(q0) - np.array([0.0, 1.2])) < 1e-6 and d["initial_task_error"] < 1e-6
+    t0 = np.array([0.6, -0.8])
+    assert k1(r, q0, t0, 0.8) < 0.8 * k1(r, np.full(3, np.pi / 4), t0, 0.8)
+    assert any("(2.29)" in n and "δ1 = 10" in n for n in d["notes"])
+
+
+@pytest.mark.parametrize("robot,task", [("ur10", "line"), ("ur10", "circle"), ("lwr4", "line"),
+                                        ("lwr4", "ellipse")])
+def test_auto_q0_settles_on_every_spatial_task(robot, task):
+    from labkit import impl, plan_tasks
+    from labkit.plan import AUTO_Q0, MethodParams, resolve_q0
+
+    tk = plan_tasks.get(robot, task)
+    r, path = load(robot), tk.path()
+    p = MethodParams(method="acc", **tk.params["acc"])
+    q, _, notes = resolve_q0(r, path, np.array(tk.q0), "project", impl.load("solutions"), p,
+                             tk.auto_q0_params)
+    assert np.linalg.norm(r.fk(q) - path.x(0.0)) < 1e-4  # on x(0) (the task's q0 is 0-2 mm off)
+    assert f"D = {AUTO_Q0['damping']:g}·I" in notes[0]
+
+
+def test_cli_auto_q0_failure_names_real_options(capsys):
+    # the old defaults (δ1 = 1, D = 2) creep on past t_max: the advice must name options that exist
+    code, out, err = run_cli(["plan", "--auto-q0", "--q0-delta1", "1", "--q0-damping", "2", "--q0-tmax", "5",
+                              *FAST], capsys)
+    flat = " ".join(err.split())
+    assert code == 2 and "Traceback" not in err
+    assert "--auto-q0: (2.29) did not settle within --q0-tmax 5 s" in flat
+    assert "raise --q0-damping or --q0-tmax, or lower --q0-delta1" in flat
+    assert "now --q0-delta1 1, --q0-damping 2" in flat
+    import re
+
+    from labkit.cli import app
+    from typer.testing import CliRunner
+
+    helptext = CliRunner().invoke(app, ["plan", "--help"], terminal_width=200).output
+    for opt in re.findall(r"--q0-[a-z0-9]+", flat):
+        assert opt in helptext, opt
+    code, out, err = run_cli(["plan", "--auto-q0", "--q0-tmax", "0", *FAST], capsys)
+    assert code == 2 and "--q0-tmax" in err
