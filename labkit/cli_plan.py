@@ -64,9 +64,11 @@ def register(app):
         out: Optional[Path] = typer.Option(None, "--out", help="write PNG figures to this folder"),
         figures: str = typer.Option("phase,strobe,normalized-s,normalized-t", "--figures",
                                     help="which figures --out writes (comma list)"),
+        force: bool = typer.Option(False, "--force", help="overwrite existing figures in --out"),
     ):
         """Time-optimal motion along a Cartesian path: a redundancy method (PGV, WPV or ACC) makes the
         joint path, TOPP times it under the torque (and velocity) bounds (thesis Ch. 2)."""
+        from . import outputs
         from .cli import console, out_dir, parse_vector, print_json
         from .errors import InputError
         from .plan import FIGURES, plan, write_figures
@@ -118,7 +120,8 @@ def register(app):
                    ds=ds, grid=grid, q0_delta1=q0_delta1, q0_damping=q0_damping, q0_tmax=q0_tmax,
                    **params)
         if folder is not None:
-            write_figures(res, folder, which)
+            with outputs.allow_overwrite(force):
+                write_figures(res, folder, which)
         summ = res.summary()
         if as_json:
             print_json(summ)

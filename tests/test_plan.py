@@ -382,3 +382,20 @@ def test_cli_auto_q0_failure_names_real_options(capsys):
         assert opt in helptext, opt
     code, out, err = run_cli(["plan", "--auto-q0", "--q0-tmax", "0", *FAST], capsys)
     assert code == 2 and "--q0-tmax" in err
+
+
+def test_cli_refuses_to_overwrite_figures_without_force(capsys, tmp_path):
+    folder = tmp_path / "figs"
+    args = ["plan", "--method", "pgv", "--out", str(folder), "--figures", "phase", *FAST]
+    code, out, err = run_cli(args, capsys)
+    assert code == 0, err
+    (fig,) = folder.iterdir()
+    fig.write_bytes(b"mine")  # stands for a figure the user wants to keep
+    code, out, err = run_cli(args, capsys)
+    flat = " ".join(err.split())
+    assert code == 2 and "Traceback" not in err + out
+    assert "exists: rerun with --force to overwrite it" in flat
+    assert fig.read_bytes() == b"mine"
+    code, out, err = run_cli([*args, "--force"], capsys)
+    assert code == 0, err
+    assert fig.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
