@@ -584,6 +584,20 @@ def bang_bang_report(robot, topp, margin: float = 0.02, level: float = 0.98, tol
 FIGURES = ("phase", "strobe", "normalized-s", "normalized-t")
 
 
+def q_gamma_reading(p: MethodParams) -> str:
+    """Which reading of Q_γ (2.17) a WPV/ACC run used, for figure titles ('' for PGV).
+
+    Example:
+        >>> q_gamma_reading(MethodParams(method="wpv", gamma=1.3, gamma_mode="elementwise"))
+        'Q_γ = Q.^γ (elementwise), γ = 1.3'
+    """
+    if p.method == "pgv":
+        return ""
+    if p.gamma_mode == "elementwise":
+        return f"Q_γ = Q.^γ (elementwise), γ = {p.gamma:g}"
+    return f"Q_γ = exp(γ ln Q) (matrix, as in (2.17)), γ = {p.gamma:g}"
+
+
 def write_figures(r: PlanResult, out, which=FIGURES) -> list:
     """PNG figures of a plan into folder ``out``: phase plane, stroboscopic view, normalized
     velocities and torques against s and against t."""
@@ -594,6 +608,11 @@ def write_figures(r: PlanResult, out, which=FIGURES) -> list:
     out = Path(out)
     stem = f"{r.robot.name}_{r.task}_{r.method}".replace("/", "-")
     tag = f"{r.method.upper()} on {r.robot.name} '{r.task}'"
+    reading = q_gamma_reading(r.params)
+    if reading:
+        tag += f", {reading}"
+        if r.params.gamma_mode == "elementwise":
+            stem += "_elementwise"  # both readings can live in one folder
     files = []
     for w in which:
         if w not in FIGURES:
@@ -618,5 +637,5 @@ def write_figures(r: PlanResult, out, which=FIGURES) -> list:
 
 
 __all__ = ["plan", "PlanResult", "MethodParams", "thesis_delta", "write_figures", "METHODS",
-           "profile_arcs", "ProfileArcs", "bang_bang_report", "ARC_KINDS",
+           "profile_arcs", "ProfileArcs", "bang_bang_report", "ARC_KINDS", "q_gamma_reading",
            "GAMMA_MODES", "LabkitError"]

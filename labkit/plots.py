@@ -31,8 +31,10 @@ import pinocchio as pin  # noqa: E402
 
 from .errors import InputError  # noqa: E402
 
-# thesis colours: MVC cyan, profile black, initial arm blue, final arm green
+# thesis colours: MVC cyan, profile black, initial arm blue, final arm green; MVC_v its own
+# colour, since on velocity-limited arcs the profile runs along it and would hide a cyan dotted line
 MVC_COLOR = "#00a5c8"
+MVC_V_COLOR = "#e6550d"
 PROFILE_COLOR = "black"
 START_COLOR = "#1f4fd1"
 END_COLOR = "#1a9a3a"
@@ -41,10 +43,14 @@ JOINT_COLORS = ["#d62728", "#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b"
 
 # -- phase plane ---------------------------------------------------------------------------------
 def phase_plane(ax, topp, title: str | None = None, mvc_cap: float | None = None):
-    """Phase plane (s, ṡ) of a TOPP solution (Fig. 2.1, 2.4 d-f): MVC_t solid and MVC_v dotted
-    (cyan), and the time-optimal profile ṡ*(s) (black). MVC_v is drawn only where velocity limits
-    were imposed (``topp.mvc_v`` finite). ``mvc_cap`` clips the MVCs for display when one of them
-    is far above the profile (Fig. 2.13: "MVC_t is too high to be shown"); default 3 × max ṡ*.
+    """Phase plane (s, ṡ) of a TOPP solution (Fig. 2.1, 2.4 d-f): MVC_t solid (cyan), MVC_v
+    dotted (orange) and the time-optimal profile ṡ*(s) (black). Where velocity limits bind the
+    profile lies on MVC_v, so MVC_v is drawn on top of it (higher zorder) and the profile a bit
+    thinner: both stay visible. MVC_v is drawn only where velocity limits were imposed
+    (``topp.mvc_v`` finite); after a bound refinement (``topp.refinements``) it is that of the
+    bounds TOPP imposed, and the legend says so. ``mvc_cap`` clips the MVCs for display when one
+    of them is far above the profile (Fig. 2.13: "MVC_t is too high to be shown"); default 3 ×
+    max ṡ*.
     """
     s = np.asarray(topp.grid, float)
     sd = np.asarray(topp.sd, float)
@@ -52,11 +58,14 @@ def phase_plane(ax, topp, title: str | None = None, mvc_cap: float | None = None
     mvc_t = _clip(getattr(topp, "mvc_t", None), cap)
     mvc_v = _clip(getattr(topp, "mvc_v", None), cap) if getattr(topp, "velocity_limits", True) else None
     if mvc_t is not None:
-        ax.plot(s, mvc_t, "-", color=MVC_COLOR, lw=1.6, label=r"MVC$_t$ (torque)")
-    if mvc_v is not None and np.any(np.isfinite(mvc_v)):
-        ax.plot(s, mvc_v, ":", color=MVC_COLOR, lw=2.0, label=r"MVC$_v$ (velocity)")
-    ax.plot(s, sd, "-", color=PROFILE_COLOR, lw=1.8,
+        ax.plot(s, mvc_t, "-", color=MVC_COLOR, lw=1.6, zorder=2, label=r"MVC$_t$ (torque)")
+    ax.plot(s, sd, "-", color=PROFILE_COLOR, lw=1.3, zorder=3,
             label=rf"optimal $\dot s^*(s)$, $t_f$ = {float(topp.tf):.4f} s")
+    if mvc_v is not None and np.any(np.isfinite(mvc_v)):
+        tight = any(d.get("action") == "bound" and d.get("bound") == "velocity"
+                    for d in getattr(topp, "refinements", []) or [])
+        ax.plot(s, mvc_v, ":", color=MVC_V_COLOR, lw=2.0, zorder=4,
+                label=r"MVC$_v$ (velocity" + (", tightened bounds TOPP imposed)" if tight else ")"))
     ax.set_xlabel("path parameter s [-]")
     ax.set_ylabel(r"$\dot s$ [1/s]")
     ax.set_xlim(s[0], s[-1])

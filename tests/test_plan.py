@@ -399,3 +399,34 @@ def test_cli_refuses_to_overwrite_figures_without_force(capsys, tmp_path):
     code, out, err = run_cli([*args, "--force"], capsys)
     assert code == 0, err
     assert fig.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.parametrize("method,mode,reading", [
+    ("wpv", "elementwise", "Q_γ = Q.^γ (elementwise), γ = 1.3"),
+    ("acc", "matrix", "Q_γ = exp(γ ln Q) (matrix, as in (2.17)), γ = 0.8"),
+    ("pgv", "matrix", None)])
+def test_figures_say_which_q_gamma_reading(method, mode, reading, tmp_path, monkeypatch):
+    from labkit import plots
+    from labkit.plan import write_figures
+
+    titles = {}
+
+    def record(name):
+        def fake(*a, title="", **k):
+            path = a[1] if name == "phase" else a[2]
+            titles[path.name] = title
+            return path
+        return fake
+
+    monkeypatch.setattr(plots, "save_phase_plane", record("phase"))
+    monkeypatch.setattr(plots, "save_normalized", record("normalized"))
+    monkeypatch.setattr(plots, "save_strobe", record("strobe"))
+    pl = plan("planar3r", "line", method, gamma_mode=mode, ds=0.02, grid=50)
+    write_figures(pl, tmp_path)
+    assert len(titles) == 4
+    for name, title in titles.items():
+        assert ("_elementwise_" in name) == (mode == "elementwise")
+        if reading:
+            assert reading in title, title
+        else:
+            assert "Q_γ" not in title

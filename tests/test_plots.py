@@ -102,3 +102,20 @@ def test_sweep_png_marks_failures(tmp_path):
 
 def test_never_shows_a_window():
     assert plt.get_backend().lower() == "agg"
+
+
+def test_phase_plane_mvc_v_is_drawn_above_the_profile(planar_topp):
+    # on velocity-limited arcs ṡ* lies on MVC_v: MVC_v must be on top, in its own colour, dotted
+    r, jp, _ = planar_topp
+    res = solve(r, jp, grid=100, qd_scale=0.1)  # slow joints: the velocity bound binds
+    fig, ax = plt.subplots()
+    plots.phase_plane(ax, res)
+    lines = {ln.get_label().split(" ")[0]: ln for ln in ax.get_lines()}
+    plt.close(fig)
+    v, prof, t = lines["MVC$_v$"], lines["optimal"], lines["MVC$_t$"]
+    assert v.get_zorder() > prof.get_zorder() and v.get_zorder() > t.get_zorder()
+    assert v.get_linestyle() == ":" and prof.get_linestyle() == "-"
+    assert v.get_color() not in (prof.get_color(), t.get_color())
+    assert prof.get_linewidth() < v.get_linewidth()
+    # and the profile does ride MVC_v somewhere on this path (else the test shows nothing)
+    assert np.any(np.isclose(res.sd[1:-1], res.mvc_v[1:-1], rtol=1e-6))
