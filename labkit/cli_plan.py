@@ -9,6 +9,16 @@ import typer
 
 from . import plan_tasks
 
+#: which methods each method option applies to (the others get a warning, not an error)
+APPLIES = {"delta": ("pgv", "acc"), "gamma": ("wpv", "acc"), "gamma_mode": ("wpv", "acc"),
+           "delta2": ("acc",), "delta1_max": ("acc",), "damping": ("acc",), "kp": ("acc",), "kd": ("acc",)}
+
+# (``\\[`` keeps rich from reading a TOML table name as markup)
+_TASK_FILE_HELP = ("TOML task file; the format is documented in the module docstring of labkit/paths.py "
+                   "(tables \\[robot] name, q0; \\[path] (required); \\[method] name and its parameters; "
+                   "\\[limits]). Two-line example: robot = {name = \"planar3r\"}  then  "
+                   "path = {type = \"line\", p0 = [0.0, 1.2], p1 = [0.75, 0.2]}")
+
 _DELTA_HELP = ("PGV gain δ of (2.12) in the units of (2.12) as written (per unit of s, s ∈ [0, 1]). "
                "The thesis' Table 2.1 δ = 0.005 multiplies the gradient once per Δs = 0.001 sample, "
                "i.e. it is --delta 5 here (labkit reproduce table-2.1 converts it). For ACC: the δ of "
@@ -18,17 +28,19 @@ _DELTA_HELP = ("PGV gain δ of (2.12) in the units of (2.12) as written (per uni
 def register(app):
     @app.command("plan")
     def plan_cmd(
-        robot: Optional[str] = typer.Option(None, "--robot", help="planar3r (default), planar3r-hs, ur10, lwr4"),
+        robot: Optional[str] = typer.Option(
+            None, "--robot", help=f"planar3r (default), ur10, lwr4 have named tasks ({plan_tasks.help_text()}); "
+                                  "planar3r-hs has none: use it with --task-file"),
         task: Optional[str] = typer.Option(
             None, "--task", help=f"named task (default line; 'list' prints them): {plan_tasks.help_text()}"),
-        task_file: Optional[Path] = typer.Option(None, "--task-file", help="TOML task file (format: labkit.paths)"),
+        task_file: Optional[Path] = typer.Option(None, "--task-file", help=_TASK_FILE_HELP),
         method: Optional[str] = typer.Option(None, "--method", help="pgv (2.12) | wpv (2.15) | acc (2.28); default acc"),
         impl: str = typer.Option("solutions", "--impl", help="solutions | exercises | PATH to your step files"),
         delta: Optional[float] = typer.Option(None, "--delta", help=_DELTA_HELP),
         gamma: Optional[float] = typer.Option(None, "--gamma", help="γ ≥ 0 of Q_γ (2.17) (WPV, ACC)"),
-        gamma_mode: str = typer.Option("matrix", "--gamma-mode",
+        gamma_mode: Optional[str] = typer.Option(None, "--gamma-mode",
                                        help="matrix: Q_γ = exp(γ ln Q) as written in (2.17); "
-                                            "elementwise: MATLAB's Q.^γ (the other reading)"),
+                                            "elementwise: MATLAB's Q.^γ (the other reading); default matrix"),
         delta2: Optional[float] = typer.Option(None, "--delta2", help="δ2 ∈ [0, 1] of the δ1 bound (2.25) (ACC)"),
         delta1_max: Optional[float] = typer.Option(None, "--delta1-max", help="δ1,max of (2.25) (ACC)"),
         damping: Optional[float] = typer.Option(None, "--damping", help="null-space damping D = d·I of (2.24) (ACC; the D of "
@@ -70,7 +82,7 @@ def register(app):
         joint path, TOPP times it under the torque (and velocity) bounds (thesis Ch. 2)."""
         from . import outputs
         from .cli import console, out_dir, parse_vector, print_json
-        from .errors import InputError
+        from .errors import InputError, LabkitError
         from .plan import FIGURES, plan, write_figures
         from .robots import load
 
@@ -89,6 +101,9 @@ def register(app):
                 raise InputError("give either --task or --task-file, not both")
             from .paths import load_task_file
 
+            if task_file.is_dir():
+                raise InputError(f"--task-file {task_file}: is a folder; give a TOML file in it (format: "
+                                 f"labkit/paths.py module docstring)")
             spec = load_task_file(task_file)
             path = spec["path"]
         rob = load(robot or spec["robot"].get("name") or "planar3r")
@@ -101,8 +116,12 @@ def register(app):
         meth.pop("name", None)
         given = {"delta": delta, "gamma": gamma, "delta2": delta2, "delta1_max": delta1_max,
                  "damping": damping, "kp": kp, "kd": kd}
+        given["gamma_mode"] = gamma_mode
         params = {**meth, **{k: v for k, v in given.items() if v is not None}}
-        params["gamma_mode"] = gamma_mode if gamma_mode != "matrix" else params.get("gamma_mode", "matrix")
+        params.setdefault("gamma_mode", "matrix")
+        _warn_unused(method, given, meth, auto_q0=auto_q0, shift_path=shift_path,
+                     q0_opts={"--q0-delta1": q0_delta1, "--q0-damping": q0_damping, "--q0-tmax": q0_tmax},
+                     qd_scale=qd_scale, velocity_limits=velocity_limits)
         qv = parse_vector(q0, "--q0", rob.dof)
         if qv is None and "q0" in spec["robot"]:
             qv = rob.check_q(spec["robot"]["q0"], "q0 of the task file")
@@ -112,13 +131,17 @@ def register(app):
         if bad:
             raise InputError(f"--figures: unknown {', '.join(bad)}; allowed: {', '.join(FIGURES)}")
         folder = out_dir(out)
-        res = plan(rob, task=(task or "line") if path is None else task_file.stem, method=method, path=path,
-                   q0=qv, impl=impl, q0_policy="shift" if shift_path else "keep", auto_q0=auto_q0,
-                   tau_scale=tau_scale if tau_scale is not None else lim.get("tau_scale", 1.0),
-                   qd_scale=qd_scale if qd_scale is not None else lim.get("qd_scale", 1.0),
-                   velocity_limits=velocity_limits if velocity_limits is not None else lim.get("velocity_limits"),
-                   ds=ds, grid=grid, q0_delta1=q0_delta1, q0_damping=q0_damping, q0_tmax=q0_tmax,
-                   **params)
+        try:
+            res = plan(rob, task=(task or "line") if path is None else task_file.stem, method=method, path=path,
+                       q0=qv, impl=impl, q0_policy="shift" if shift_path else "keep", auto_q0=auto_q0,
+                       tau_scale=tau_scale if tau_scale is not None else lim.get("tau_scale", 1.0),
+                       qd_scale=qd_scale if qd_scale is not None else lim.get("qd_scale", 1.0),
+                       velocity_limits=velocity_limits if velocity_limits is not None else lim.get("velocity_limits"),
+                       ds=ds, grid=grid, q0_delta1=q0_delta1, q0_damping=q0_damping, q0_tmax=q0_tmax,
+                       **params)
+        except LabkitError as e:
+            e.args = (cli_words(str(e)),)  # the step files speak Python (mode='matrix'); users type options
+            raise
         if folder is not None:
             with outputs.allow_overwrite(force):
                 write_figures(res, folder, which)
@@ -129,10 +152,64 @@ def register(app):
         _print_summary(console, summ)
 
 
+#: Python keyword spellings in messages from the step files -> the options of labkit plan
+_CLI_WORDS = [(r"mode\s*=\s*['\"](matrix|elementwise)['\"]", r"--gamma-mode \1"),
+              (r"\banother gamma\b", "another --gamma"), (r"\bor gamma ≥", "or --gamma ≥"),
+              (r"\bgamma = 0 is\b", "--gamma 0 is")]
+
+
+def cli_words(msg: str) -> str:
+    """A library message in the words of ``labkit plan``'s options.
+
+    Example:
+        >>> cli_words("not positive definite; use mode='matrix' or another gamma")
+        'not positive definite; use --gamma-mode matrix or another --gamma'
+    """
+    import re
+
+    for pat, rep in _CLI_WORDS:
+        msg = re.sub(pat, rep, msg)
+    return msg
+
+
+def _warn_unused(method, given, from_file, auto_q0, shift_path, q0_opts, qd_scale, velocity_limits):
+    """One line on stderr per option that the chosen run ignores (not an error: the run goes on)."""
+    from .cli import err_console
+    from rich.markup import escape
+
+    notes = []
+    for k, v in given.items():
+        if v is not None and method not in APPLIES[k]:
+            users = " and ".join(m.upper() for m in APPLIES[k])
+            notes.append(f"--{k.replace('_', '-')} applies to {users} only; ignored with --method {method}")
+    for k in from_file:
+        if k in APPLIES and method not in APPLIES[k] and given.get(k) is None:
+            notes.append(f"[method] {k} of the task file applies to {' and '.join(m.upper() for m in APPLIES[k])} "
+                         f"only; ignored with --method {method}")
+    if not auto_q0:
+        notes += [f"{o} applies with --auto-q0 only; ignored" for o, v in q0_opts.items() if v is not None]
+    elif shift_path:
+        notes.append("--shift-path is ignored with --auto-q0 (q0 is moved onto the path instead)")
+    if qd_scale is not None and velocity_limits is False:
+        notes.append("--qd-scale is ignored with --no-velocity-limits")
+    for n in notes:
+        err_console.print(f"[yellow]warning:[/yellow] {escape(n)}")
+
+
+def _ratio_text(r: float, scale: float, nominal: str) -> str:
+    """The peak against the nominal limit, and against the bound TOPP imposed when that is a
+    fraction of it (--tau-scale / --qd-scale)."""
+    if scale == 1:
+        return f"{r:.4f}  (bound 1)"
+    return f"{r * scale:.4f}  (imposed bound {scale:g}·{nominal}; {r:.4f} of it)"
+
+
 def _print_summary(console, s: dict) -> None:
+    from rich.markup import escape
     from rich.table import Table
 
-    p = ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}" for k, v in s["params"].items())
+    p = ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}" for k, v in s["params"].items()
+                  if k != "damping")  # the D entry already says it (D = d·I)
     console.print(f"[bold]{s['method'].upper()}[/bold] on [bold]{s['robot']}[/bold], task "
                   f"[bold]{s['task']}[/bold] ({s['impl']}): {p}")
     t = Table(show_header=False, box=None)
@@ -142,9 +219,9 @@ def _print_summary(console, s: dict) -> None:
     rows = [
         ("t_f", f"{s['tf']:.4f} s"),
         ("joint path length", f"{s['joint_path_length']:.4f} rad"),
-        ("max |τ|/τ_max", f"{s['max_tau_ratio']:.4f}  (bound {s['tau_scale']:g}; {lim})"),
-        ("max |q̇|/q̇_max", f"{s['max_qd_ratio']:.4f}" + (f"  (bound {s['qd_scale']:g})" if s["velocity_limits"]
-                                                          else "  (not bounded)")),
+        ("max |τ|/τ_max", _ratio_text(s["max_tau_ratio"], s["tau_scale"], "τ_max") + f"; {lim}"),
+        ("max |q̇|/q̇_max", _ratio_text(s["max_qd_ratio"], s["qd_scale"], "q̇_max") if s["velocity_limits"]
+         else f"{s['max_qd_ratio'] * s['qd_scale']:.4f}  (not bounded)"),
         ("q0", ", ".join(f"{v:.4f}" for v in s["q0"]) + f"  ({s['q0_policy']})"),
         ("task error", f"initial {s['initial_task_error'] * 1000:.2f} mm, final {s['final_task_error'] * 1000:.3f} mm"),
         ("samples", f"Δs = {s['ds']:g}, TOPP grid {s['grid']}" + (
@@ -155,6 +232,6 @@ def _print_summary(console, s: dict) -> None:
         t.add_row(k, v)
     console.print(t)
     for n in s["notes"]:
-        console.print(f"• {n}")
+        console.print(f"• {escape(str(n))}")
     for f in s["figures"]:
         console.print(f"figure: {f}")

@@ -147,6 +147,7 @@ class PlanResult:
         return {
             "tf": self.tf,
             "joint_path_length": float(self.jpath.length),
+            # both against the bounds imposed: tau_scale·τ_max and qd_scale·q̇_max
             "max_tau_ratio": float(t.max_tau_ratio),
             "max_qd_ratio": float(t.max_qd_ratio),
             "method": self.method,

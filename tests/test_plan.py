@@ -430,3 +430,84 @@ def test_figures_say_which_q_gamma_reading(method, mode, reading, tmp_path, monk
             assert reading in title, title
         else:
             assert "Q_γ" not in title
+
+
+# -- messages a new user reads ---------------------------------------------------------------------
+def test_cli_header_says_d_once_and_ratios_against_what(capsys):
+    code, out, err = run_cli(["plan", "--tau-scale", "0.95", "--json", *FAST], capsys)
+    d = json.loads(out)
+    code, out, err = run_cli(["plan", "--tau-scale", "0.95", *FAST], capsys)
+    assert code == 0, err
+    head = out.splitlines()[0]
+    assert "D = 0.5·I" in head and "damping" not in head
+    row = next(ln for ln in out.splitlines() if "max |τ|/τ_max" in ln)
+    # the peak against τ_max, and against the bound imposed (0.95 τ_max), both from the JSON ratio
+    assert f"{d['max_tau_ratio'] * 0.95:.4f}" in row and "imposed bound 0.95·τ_max" in row
+    assert f"{d['max_tau_ratio']:.4f} of it" in row
+    assert d["max_tau_ratio"] <= 1.01 and d["tau_scale"] == 0.95
+
+
+def test_cli_step_messages_name_cli_options(capsys):
+    from labkit.cli_plan import cli_words
+
+    code, out, err = run_cli(["plan", "--method", "wpv", "--gamma-mode", "elementwise", "--gamma", "0", *FAST],
+                             capsys)
+    flat = " ".join(err.split())
+    assert code == 2 and "use --gamma-mode matrix" in flat and "mode='" not in flat
+    assert cli_words("use mode=\"elementwise\" or gamma ≥ 1") == "use --gamma-mode elementwise or --gamma ≥ 1"
+
+
+def test_cli_task_file_folder_and_robot_table_without_name(capsys, tmp_path):
+    code, out, err = run_cli(["plan", "--task-file", str(tmp_path), *FAST], capsys)
+    assert code == 2 and "is a folder" in err and "does not exist" not in err
+    f = tmp_path / "noname.toml"
+    f.write_text('[robot]\nq0 = [0.7, 0.7, 0.7]\n[path]\ntype = "line"\np0 = [0.0, 1.2]\np1 = [0.5, 0.6]\n')
+    code, out, err = run_cli(["plan", "--task-file", str(f), *FAST], capsys)
+    assert code == 2 and '[robot] needs name = "' in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize("args,word", [
+    (["--method", "pgv", "--gamma", "1.0"], "--gamma applies to WPV and ACC only; ignored with --method pgv"),
+    (["--method", "wpv", "--delta2", "0.3"], "--delta2 applies to ACC only; ignored with --method wpv"),
+    (["--method", "pgv", "--gamma-mode", "elementwise"], "--gamma-mode applies to WPV and ACC only"),
+    (["--method", "wpv", "--q0-tmax", "5"], "--q0-tmax applies with --auto-q0 only"),
+])
+def test_cli_warns_about_options_the_method_ignores(args, word, capsys):
+    code, out, err = run_cli(["plan", *args, "--json", *FAST], capsys)
+    assert code == 0, err
+    assert f"warning: {word}" in " ".join(err.split())
+    assert len([ln for ln in err.splitlines() if ln.startswith("warning")]) == 1
+    json.loads(out)  # stdout stays clean JSON
+    code, out, err = run_cli(["plan", "--method", "acc", "--gamma", "1.0", "--delta2", "0.3", *FAST], capsys)
+    assert code == 0 and "warning" not in err
+
+
+def test_cli_help_robots_with_tasks_and_task_file_example(capsys, tmp_path):
+    import re
+
+    from labkit.cli import app
+    from typer.testing import CliRunner
+
+    text = " ".join(CliRunner().invoke(app, ["plan", "--help"], terminal_width=400).output.split())
+    text = re.sub(r"\s+", " ", text.replace("│", " "))  # rich's box and wrapping
+    assert "planar3r-hs has none" in text and "ur10: line, circle" in text
+    assert "labkit/paths.py" in text and "[robot]" in text
+    # the two-line example in --help is a task file that runs
+    m = re.search(r"Two-line example: (robot = \{.*?\}) then (path = \{.*?\})", text)
+    assert m, text
+    f = tmp_path / "two.toml"
+    f.write_text(m.group(1) + "\n" + m.group(2) + "\n")
+    code, out, err = run_cli(["plan", "--task-file", str(f), "--method", "pgv", "--json", *FAST], capsys)
+    assert code == 0, err
+    assert json.loads(out)["robot"] == "planar3r"
+
+
+def test_docstring_examples():
+    import doctest
+
+    import labkit.cli_plan
+    import labkit.plan
+
+    for mod in (labkit.plan, labkit.cli_plan):
+        res = doctest.testmod(mod)
+        assert res.attempted >= 1 and res.failed == 0
