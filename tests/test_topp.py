@@ -274,3 +274,47 @@ def test_cli_prints_the_refinement(capsys):
     d = json.loads(capsys.readouterr().out)
     assert d["max_qd_ratio"] <= 1.01 and d["refinements"] and d["topp_grid"] > d["grid"] == 1000
     assert any("re-solved 1 time(s)" in n and "joint 4" in n for n in d["notes"])
+
+
+# -- switch segments: one labelling of the profile (profile_arcs), owned by labkit.topp ------------
+def _end_saturation(robot, res):
+    """max_i |τ_i|/τ_i^lim at both ends of every segment with its constant s̈, torques from
+    M(q) q̈ + n(q, q̇) (not RNEA, not the a, b, c of (2.3))."""
+    g, sd, u = res.grid, res.sd, res.sdd
+    q, qp, qpp = res.path(g), res.path(g, 1), res.path(g, 2)
+
+    def sat(k, kk):  # at grid point kk with the s̈ of segment k
+        qd, qdd = qp[kk] * sd[kk], qp[kk] * u[k] + qpp[kk] * sd[kk] ** 2
+        return np.max(np.abs(robot.M(q[kk]) @ qdd + robot.n(q[kk], qd)) / res.tau_lim)
+
+    return np.array([[sat(k, k), sat(k, k + 1)] for k in range(u.size)])
+
+
+def test_switch_segments_are_the_unbounded_ones_not_sign_changes():
+    from labkit.plan import plan
+
+    pl = plan("planar3r", "line", "pgv", velocity_limits=False, ds=0.004, grid=1000)  # PGV δ = 5
+    r, res = pl.robot, pl.topp
+    sat = _end_saturation(r, res).max(axis=1)
+    inner = np.flatnonzero((res.grid[:-1] > 0.02) & (res.grid[1:] < 0.98))
+    sw = res.switch_segments
+    unbounded = inner[sat[inner] < 1 - 1e-4]
+    np.testing.assert_array_equal(sw[np.isin(sw, inner)], unbounded)
+    assert 1 <= unbounded.size <= 4
+    # the old rule (s̈ changes sign across the segment) flags segments where a torque is at its bound
+    u = res.sdd
+    sign = np.flatnonzero(np.r_[False, u[:-2] * u[2:] < 0, False])
+    assert np.any(sat[np.setdiff1d(sign, sw)] >= 1 - 1e-4)
+    assert set(res.arcs().kind[sw]) == {"switch"}
+    # bang_bang_gap leaves exactly those segments out; outside them the shortfall is grid lag
+    assert res.bang_bang_gap() == pytest.approx(T.bang_bang_report(r, res)["gap"])
+    assert res.bang_bang_gap() < 0.01 < res.bang_bang_gap(skip_switches=False)
+    fine = T.solve(r, pl.jpath, velocity_limits=False, grid=4000)
+    assert fine.bang_bang_gap() < 0.002 < res.bang_bang_gap()  # the docstring's numbers
+
+
+def test_plan_uses_topps_labelling():
+    import labkit.plan as P
+
+    assert P.profile_arcs is T.profile_arcs and P.bang_bang_report is T.bang_bang_report
+    assert P.ProfileArcs is T.ProfileArcs and P.ARC_KINDS is T.ARC_KINDS
