@@ -393,13 +393,13 @@ def solve(robot, jpath, tau_scale=1.0, qd_scale=1.0, velocity_limits=True, grid=
             entry.update(action="grid", segments=n_split, grid=int(gridpoints.size - 1))
         else:
             # last resort: impose the offending joints' bounds divided by their measured excess
+            imposed = {}
             for kd, jj, rr, _ in over:
-                lim, ref = (tau_topp, tau_lim) if kd == "|τ|" else (qd_topp, qd_lim)
+                torque = kd == "|τ|"
+                lim, ref = (tau_topp, tau_lim) if torque else (qd_topp, qd_lim)
                 lim[jj] /= rr  # rr is against the user's bound: the excess over what TOPP imposed
-            entry.update(action="bound", imposed={f"{'torque' if kd == '|τ|' else 'velocity'} joint "
-                                                  f"{jj + 1}": float((tau_topp if kd == "|τ|" else qd_topp)[jj]
-                                                                     / (tau_lim if kd == "|τ|" else qd_lim)[jj])
-                                                  for kd, jj, _, _ in over})
+                imposed[f"{'torque' if torque else 'velocity'} joint {jj + 1}"] = float(lim[jj] / ref[jj])
+            entry.update(action="bound", imposed=imposed)
         refinements.append(entry)
 
 
