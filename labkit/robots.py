@@ -150,6 +150,10 @@ class Robot:
         self.home = np.array(sp.home, float)
         self._eye = np.eye(self.dof)
         self._units = [e.copy() for e in self._eye]  # e_i as separate arrays: no row views per call
+        # M does not depend on a joint whose axis is fixed in the world, i.e. a 1-DOF joint on the
+        # fixed base: turning it moves the whole arm rigidly (M = Σ JᵢᵀIᵢJᵢ is invariant)
+        md = self.model
+        self._base_joint_free = md.parents[1] == 0 and md.joints[1].nv == 1 and md.joints[1].idx_v == 0
         self._zeros = np.zeros(self.dof)
 
     # -- housekeeping -------------------------------------------------------------------------
@@ -280,12 +284,16 @@ class Robot:
 
     def dM_dq(self, q) -> np.ndarray:
         """∂M/∂q_i for every i, shape (n, n, n): ∂M/∂q_i = Ṁ(q, q̇ = e_i) = S(q, e_i) + S(q, e_i)ᵀ
-        (1.35), since Ṁ = Σ_i (∂M/∂q_i) q̇_i. n Coriolis matrices cost less than the n RNEA
-        derivatives (and the gravity derivative they need) used before; both agree to 1e-14."""
+        (1.35), since Ṁ = Σ_i (∂M/∂q_i) q̇_i. n − 1 Coriolis matrices (∂M/∂q_1 = 0 for a first
+        joint on the fixed base) cost less than the n RNEA derivatives (and the gravity derivative
+        they need) used before; both agree to 1e-14."""
         md, dd = self.model, self.data
         q = np.asarray(q, float)
-        C = np.array([pin.computeCoriolisMatrix(md, dd, q, e) for e in self._units])
-        return C + C.transpose(0, 2, 1)
+        k = 1 if self._base_joint_free else 0  # ∂M/∂q_1 = 0 exactly then (see __init__)
+        C = np.array([pin.computeCoriolisMatrix(md, dd, q, e) for e in self._units[k:]])
+        dM = np.zeros((self.dof, self.dof, self.dof))
+        np.add(C, C.transpose(0, 2, 1), out=dM[k:])
+        return dM
 
     def dynamics(self, q, qd) -> Dynamics:
         """Every quantity of the Ch. 3 controllers at one state, from one set of Pinocchio passes.
