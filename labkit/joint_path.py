@@ -114,7 +114,7 @@ class _TaskCheck:
 
     def __call__(self, k, sk, q):
         e = self.xs[k] - self.robot.fk(q)
-        d = math.sqrt(float(e @ e))
+        d = math.sqrt(e.dot(e))
         if d > self.worst:
             self.worst = d
             if d > self.limit:
@@ -128,7 +128,7 @@ class _TaskCheck:
 
 def _bad(v) -> bool:
     # one dot product is the cheapest NaN/inf test of a small vector
-    return not math.isfinite(float(v @ v))
+    return not math.isfinite(v.dot(v))
 
 
 def _reraise(exc, sk, q):
@@ -202,24 +202,26 @@ def integrate_first_order(f, q0, ds=1e-3, path=None, robot=None, task_tol=0.01) 
     Q[0] = q
     k = 0
     sk = 0.0
+    sl = s.tolist()  # Python floats: the same numbers, cheaper to index and add
+    asarray = np.asarray
     try:
         k1 = _first_eval(f, (0.0, q), n, "q'")
         for k in range(N):
-            sk = s[k]
+            sk = sl[k]
             if _bad(k1):
                 _diverged("q'", sk, q)
             QP[k] = k1
-            k2 = np.asarray(f(sk + h2, q + h2 * k1), dtype=float)
-            k3 = np.asarray(f(sk + h2, q + h2 * k2), dtype=float)
-            k4 = np.asarray(f(sk + h, q + h * k3), dtype=float)
+            k2 = asarray(f(sk + h2, q + h2 * k1), dtype=float)
+            k3 = asarray(f(sk + h2, q + h2 * k2), dtype=float)
+            k4 = asarray(f(sk + h, q + h * k3), dtype=float)
             q = q + h6 * (k1 + 2.0 * (k2 + k3) + k4)
             if _bad(q):
-                _diverged("q", sk, Q[k], s[k + 1])
+                _diverged("q", sk, Q[k], sl[k + 1])
             Q[k + 1] = q
             if check.on:
-                check(k + 1, s[k + 1], q)
-            sk = s[k + 1]
-            k1 = np.asarray(f(sk, q), dtype=float)
+                check(k + 1, sl[k + 1], q)
+            sk = sl[k + 1]
+            k1 = asarray(f(sk, q), dtype=float)
         if _bad(k1):
             _diverged("q'", sk, q)
         QP[N] = k1
@@ -262,28 +264,30 @@ def integrate_second_order(f, q0, qp0, ds=1e-3, path=None, robot=None,
     q, v = q0.copy(), qp0.copy()
     Q[0], QP[0] = q, v
     sk = 0.0
+    sl = s.tolist()  # Python floats: the same numbers, cheaper to index and add
+    asarray = np.asarray
     try:
         a1 = _first_eval(f, (0.0, q, v), n, "q''")
         for k in range(N):
-            sk = s[k]
+            sk = sl[k]
             if _bad(a1):
                 _diverged("q''", sk, q)
             QPP[k] = a1
             v2 = v + h2 * a1
-            a2 = np.asarray(f(sk + h2, q + h2 * v, v2), dtype=float)
+            a2 = asarray(f(sk + h2, q + h2 * v, v2), dtype=float)
             v3 = v + h2 * a2
-            a3 = np.asarray(f(sk + h2, q + h2 * v2, v3), dtype=float)
+            a3 = asarray(f(sk + h2, q + h2 * v2, v3), dtype=float)
             v4 = v + h * a3
-            a4 = np.asarray(f(sk + h, q + h * v3, v4), dtype=float)
+            a4 = asarray(f(sk + h, q + h * v3, v4), dtype=float)
             q = q + h6 * (v + 2.0 * (v2 + v3) + v4)
             v = v + h6 * (a1 + 2.0 * (a2 + a3) + a4)
             if _bad(q) or _bad(v):
-                _diverged("q, q'", sk, Q[k], s[k + 1])
+                _diverged("q, q'", sk, Q[k], sl[k + 1])
             Q[k + 1], QP[k + 1] = q, v
             if check.on:
-                check(k + 1, s[k + 1], q)
-            sk = s[k + 1]
-            a1 = np.asarray(f(sk, q, v), dtype=float)
+                check(k + 1, sl[k + 1], q)
+            sk = sl[k + 1]
+            a1 = asarray(f(sk, q, v), dtype=float)
         if _bad(a1):
             _diverged("q''", sk, q)
         QPP[N] = a1
