@@ -158,14 +158,16 @@ def _weight(Q, gamma: float, mode: str):
     return Qg, None, lambda E, v: (fac * E) @ v
 
 
-def _k1_parts(M, J, dM, dJ, t, tau_max, gamma, mode, want_grad=True):
-    """k1 (2.23), ∇k1, J#_{Qγ} and P = I − J#_{Qγ}J from precomputed M, J, ∂M/∂q, ∂J/∂q."""
+def _k1_parts(M, J, dM, dJ, t, tau_max, gamma, mode, want_grad=True, want_k=True):
+    """k1 (2.23), ∇k1, J#_{Qγ} and P = I − J#_{Qγ}J from precomputed M, J, ∂M/∂q, ∂J/∂q
+    (k is None if not ``want_k`` in mode "matrix": (2.28) needs only the gradient)."""
     if mode == "matrix":
-        return _k1_parts_eig(M, J, dM, dJ, t, np.asarray(tau_max, float), gamma, want_grad)
+        return _k1_parts_eig(M, J, dM, dJ, t, np.asarray(tau_max, float), gamma, want_grad,
+                             want_k)
     return _k1_parts_general(M, J, dM, dJ, t, tau_max, gamma, mode, want_grad)
 
 
-def _k1_parts_eig(M, J, dM, dJ, t, tau_max, gamma, want_grad=True):
+def _k1_parts_eig(M, J, dM, dJ, t, tau_max, gamma, want_grad=True, want_k=True):
     """_k1_parts for the matrix power, computed in the eigenbasis of Q = V diag(λ) Vᵀ.
 
     There Q_γ = diag(λ^γ) is diagonal, so J#_{Qγ} needs no n x n solve, and the Daleckii–Krein
@@ -184,26 +186,43 @@ def _k1_parts_eig(M, J, dM, dJ, t, tau_max, gamma, want_grad=True):
     lg = lam**gamma  # eigenvalues of Q_γ (2.17)
     Jh = J.dot(V)
     Jhs = Jh / lg  # Ĵ Λ^-γ
-    B = Jhs.dot(Jh.T)  # J Q_γ⁻¹ Jᵀ
-    mu, U = _eigh(B)
-    if not (mu[-1] > 0.0 and mu[0] > RCOND * mu[-1]):
+    Binv = _spd_inv(Jhs.dot(Jh.T))  # (J Q_γ⁻¹ Jᵀ)⁻¹, or None if it is singular
+    if Binv is None:
         weighted_pinv(J, (V * lg).dot(V.T))  # raises the SingularityError of ex01
-        raise SingularityError(f"J Q_γ⁻¹ Jᵀ is singular (eigenvalues {mu.tolist()}); move away "
-                               f"from this singular configuration")
-    Binv = (U / mu).dot(U.T)
+        raise SingularityError("J Q_γ⁻¹ Jᵀ is singular; move away from this singular "
+                               "configuration")
     Jwh = Jhs.T.dot(Binv)  # Vᵀ J#_{Qγ}
     Jw = V.dot(Jwh)
-    vh = Jwh.dot(t)  # v̂, v = J#_{Qγ} t
+    bt = Binv.dot(t)
+    vh = Jhs.T.dot(bt)  # v̂, v = J#_{Qγ} t
     lvh = lam * vh  # (Qv)^
-    k = float(vh.dot(lvh))
+    k = float(vh.dot(lvh)) if want_k or not want_grad else None
     if not want_grad:
         return k, None, Jw, None
     P = _eye(lam.size) - Jw.dot(J)
-    grad = _grad_k1_eig(M * L2, dM, dJ, t, lam, lg, V, Jh, Jwh, Binv, vh, lvh, gamma)
+    grad = _grad_k1_eig(M * L2, dM, dJ, bt, lam, lg, V, Jh, Jwh, vh, lvh, gamma)
     return k, grad, Jw, P
 
 
-def _grad_k1_eig(L2M, dM, dJ, t, lam, lg, V, Jh, Jwh, Binv, vh, lvh, gamma):
+def _spd_inv(B):
+    """B⁻¹ of a symmetric positive definite m x m matrix, or None when B is singular in the
+    sense of ex01 (λ_min ≤ RCOND λ_max). m = 2 (the planar arms) in closed form, which costs a
+    third of the eigendecomposition; m = 3 from B = U diag(μ) Uᵀ."""
+    if B.shape[0] == 2:
+        (a, b), (_, d) = B.tolist()
+        det = a * d - b * b
+        mu_max = 0.5 * (a + d) + math.sqrt(0.25 * (a - d) ** 2 + b * b)
+        # λ_min = det / λ_max, without the cancellation of (a + d)/2 − √…
+        if not (mu_max > 0.0 and det > RCOND * mu_max * mu_max):
+            return None
+        return np.array([[d, -b], [-b, a]]) / det
+    mu, U = _eigh(B)
+    if not (mu[-1] > 0.0 and mu[0] > RCOND * mu[-1]):
+        return None
+    return (U / mu).dot(U.T)
+
+
+def _grad_k1_eig(L2M, dM, dJ, bt, lam, lg, V, Jh, Jwh, vh, lvh, gamma):
     """∇k1 of (2.23) in the eigenbasis, from the pieces _k1_parts_eig already has.
 
     With v = J#_{Qγ}t, P̂ = I − Ĵ#Ĵ and the derivative of the weighted pseudoinverse (module hints)
@@ -216,15 +235,17 @@ def _grad_k1_eig(L2M, dM, dJ, t, lam, lg, V, Jh, Jwh, Binv, vh, lvh, gamma):
 
         ∂k1/∂q_i = 2 ⟨∂M_i, V H (L⁻²M V)ᵀ⟩ + 2 (B⁻¹t)ᵀ ∂J_i V w − 2 w₂ᵀ ∂J_i v
 
-    (⟨A, B⟩ = Σ A_ab B_ab): a few matrix-vector products for all i at once."""
+    (⟨A, B⟩ = Σ A_ab B_ab): a few matrix-vector products for all i at once. ``bt`` = B⁻¹t."""
     n = lam.size
     w2 = Jwh.T.dot(lvh)
     w = (lvh - Jh.T.dot(w2)) / lg  # P̂ᵀΛv̂ / λ^γ, since P̂ᵀ = I − Ĵᵀ Ĵ#ᵀ
-    G = _dk_ratio(lam, gamma) * _outer(w, vh * (lg / lam))  # F ∘ w v̂ᵀ
-    H = _outer(vh, vh) - G - G.T
+    vc = vh[:, None]
+    # a[:, None].dot(b[None, :]) = a bᵀ: a k = 1 product, each entry the one product a_i b_j
+    G = _dk_ratio(lam, gamma) * w[:, None].dot((vh * (lg / lam))[None, :])  # F ∘ w v̂ᵀ
+    H = vc.dot(vc.T) - G - G.T
     ZM = V.dot(H).dot(L2M.dot(V).T)
     # ⟨∂J_i, a bᵀ⟩ = aᵀ ∂J_i b: two (n, m, n)·(n,) products instead of forming the m x n weight
-    gJ = dJ.dot(V.dot(w)).dot(Binv.dot(t)) - dJ.dot(V.dot(vh)).dot(w2)
+    gJ = _dJ_times(dJ, V.dot(w)).dot(bt) - _dJ_times(dJ, V.dot(vh)).dot(w2)
     return 2.0 * (dM.reshape(n, -1).dot(ZM.ravel()) + gJ)
 
 
@@ -233,20 +254,24 @@ def _dk_ratio(lam, gamma):
     λ_j^(γ−1) expm1(γx)/expm1(x) with x = ln(λ_i/λ_j), which has no cancellation when λ_i ≈ λ_j;
     the limit γ where λ_i = λ_j."""
     lnl = np.log(lam)
+    # x_ii = 1e-200 instead of 0: expm1(γx)/expm1(x) = γx/x there, i.e. the limit γ to 1 ulp,
+    # with no 0/0 (the off-diagonal entries are unchanged)
+    x = lnl[:, None] - lnl + _tiny_diag(lam.size)
+    den = np.expm1(x)
+    if np.count_nonzero(den) == den.size:  # distinct eigenvalues: no x_ij = 0 off the diagonal
+        return np.expm1(gamma * x) / den
     x = lnl[:, None] - lnl
-    I = _eye(lam.size)
-    den = np.expm1(x) + I  # x_ii = 0, so only the diagonal changes, to 1
-    if np.count_nonzero(den) == den.size:  # distinct eigenvalues: x_ij = 0 only for i = j
-        F = np.expm1(gamma * x) / den
-        F += gamma * I  # the diagonal was expm1(0)/1 = 0
-        return F
     return np.divide(np.expm1(gamma * x), np.expm1(x), out=np.full_like(x, gamma),
                      where=x != 0.0)
 
 
-def _outer(a, b):
-    """a bᵀ (a k = 1 matrix product: each entry is the one product a_i b_j, as in np.outer)."""
-    return a[:, None].dot(b[None, :])
+_TINY: dict = {}
+
+
+def _tiny_diag(n: int) -> np.ndarray:
+    if n not in _TINY:
+        _TINY[n] = 1e-200 * np.eye(n)
+    return _TINY[n]
 
 
 _SCALINGS: dict = {}
@@ -293,8 +318,20 @@ def _k1_parts_general(M, J, dM, dJ, t, tau_max, gamma, mode, want_grad=True):
     return k, grad, Jw, P
 
 
-def _robot_terms(robot, q):
+def _robot_terms(robot, q, mode="matrix"):
+    """M, J, ∂M/∂q and ∂J/∂q at q. For mode "matrix", ∂J/∂q comes as the map u ↦ J̇(q, u):
+    column i of J̇(q, u) is (∂J/∂q_i) u, because ∂J_aj/∂q_i = ∂²f_a/∂q_i∂q_j is symmetric in i, j,
+    and the eigenbasis form uses ∂J/∂q only in such products (see _dJ_times): three J̇
+    evaluations per call of acc_qpp instead of the n of robot.dJ_dq plus the contractions."""
+    if mode == "matrix":
+        return robot.M(q), robot.J(q), robot.dM_dq(q), lambda u: robot.Jdot(q, u)
     return robot.M(q), robot.J(q), robot.dM_dq(q), robot.dJ_dq(q)
+
+
+def _dJ_times(dJ, u) -> np.ndarray:
+    """The (n, m) stack of (∂J/∂q_i) u over i, from ∂J/∂q as an (n, m, n) array or as the map
+    u ↦ J̇(q, u) of _robot_terms (whose column i is (∂J/∂q_i) u)."""
+    return dJ(u).T if callable(dJ) else dJ.dot(u)
 
 
 # -- the public functions -----------------------------------------------------------------------
@@ -332,7 +369,7 @@ def grad_k1(robot, q, t, gamma, mode="matrix") -> np.ndarray:
     q = _vector(q, robot.dof, "q")
     t = _tangent(t, robot.m)
     gamma = _scalar(gamma, "gamma")
-    return _k1_parts(*_robot_terms(robot, q), t, robot.tau_max, gamma, mode)[1]
+    return _k1_parts(*_robot_terms(robot, q, mode), t, robot.tau_max, gamma, mode)[1]
 
 
 def delta1_bound(task_term, null_grad, delta2, delta1_max) -> float:
@@ -423,7 +460,7 @@ def _acc_shapes(n: int, m: int) -> list:
 
 def _tangent_fast(t: np.ndarray, raw, m: int) -> np.ndarray:
     """_tangent for an array already of shape (m,): only the unit-norm test (a NaN fails it)."""
-    nt = math.sqrt(t @ t)
+    nt = math.sqrt(t.dot(t))
     if not abs(nt - 1.0) <= UNIT_TOL:
         return _tangent(raw, m)  # raises the InputError that explains it
     return t
@@ -432,9 +469,9 @@ def _tangent_fast(t: np.ndarray, raw, m: int) -> np.ndarray:
 def _acc_qpp_fast(robot, q, qp, x, xp, xpp, t, gamma, delta2, delta1_max, D, Kp, Kd, mode):
     """(2.28) on checked arguments (arrays of the right shapes, scalars in range)."""
     n, m = robot.dof, robot.m
-    M, J, dM, dJ = _robot_terms(robot, q)
-    _, grad, Jw, P = _k1_parts(M, J, dM, dJ, t, robot.tau_max, gamma, mode)
-    Jpqp = qp.dot(dJ.reshape(n, -1)).reshape(m, n).dot(qp)  # J'q', J' = Σ ∂J/∂q_i q'_i (2.26)
+    M, J, dM, dJ = _robot_terms(robot, q, mode)
+    _, grad, Jw, P = _k1_parts(M, J, dM, dJ, t, robot.tau_max, gamma, mode, want_k=False)
+    Jpqp = qp.dot(_dJ_times(dJ, qp))  # J'q' = Σ_i (∂J/∂q_i q') q'_i (2.26)
     task = Jw.dot(xpp - Jpqp)
     null = P.dot(grad)
     delta1 = _delta1(math.sqrt(task.dot(task)), math.sqrt(null.dot(null)), delta2, delta1_max)
@@ -490,10 +527,10 @@ def initial_configuration(robot, q_start, x0, t0, gamma, delta1, D, Kp, Kd, dt=1
     moved = False
     steps = int(np.ceil(t_max / dt))
     for k in range(steps + 1):
-        M, J, dM, dJ = _robot_terms(robot, q)
+        M, J, dM, dJ = _robot_terms(robot, q, mode)
         _, grad, Jw, P = _k1_parts(M, J, dM, dJ, t0, robot.tau_max, gamma, mode)
         e0 = x0 - robot.fk(q)
-        Jdqd = (qd @ dJ.reshape(n, -1)).reshape(m, n) @ qd  # J̇q̇
+        Jdqd = qd.dot(_dJ_times(dJ, qd))  # J̇q̇
         qdd = Jw @ (-Jdqd - Kd @ (J @ qd) + Kp @ e0) - P @ (delta1 * grad + D @ qd)
         vnorm = float(np.linalg.norm(qd))
         if vnorm < eps and ((moved and np.linalg.norm(e0) < eps) or np.linalg.norm(qdd) < eps):
@@ -528,5 +565,5 @@ def initial_pseudo_velocity(robot, q0, xp0, t0, gamma, delta, mode="matrix") -> 
     t0 = _tangent(t0, robot.m)
     gamma = _scalar(gamma, "gamma")
     delta = _scalar(delta, "delta")
-    _, grad, Jw, P = _k1_parts(*_robot_terms(robot, q0), t0, robot.tau_max, gamma, mode)
+    _, grad, Jw, P = _k1_parts(*_robot_terms(robot, q0, mode), t0, robot.tau_max, gamma, mode)
     return Jw @ xp0 - delta * (P @ grad)
