@@ -148,6 +148,9 @@ def reproduce(
     sc = scenarios.get(name)
     with outputs.allow_overwrite(force):
         res = sc.fn(full=not quick, out=out_dir(out))
+    from .cli_plan import cli_words  # notes may quote a library message: say it in option names
+
+    res["notes"] = [cli_words(str(n)) for n in res.get("notes", [])]
     if as_json:
         print_json(res)
         return
