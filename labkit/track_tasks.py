@@ -290,9 +290,13 @@ def get(robot: str, task: str) -> TrackTask:
 
     rname = spec(robot).name
     if rname not in _BUILDERS:
-        raise UnknownNameError("robot with tracking tasks", robot, _BUILDERS)
+        e = UnknownNameError("robot with tracking tasks", robot, _BUILDERS, plural="robots with tracking tasks")
+        if rname == "planar3r":
+            # the Ch. 2 arm (0.5 m / 1 kg) has no Ch. 3 task: the thesis tracks with the heavier one
+            e.args = (f"{e.args[0]} (the 3R arm of Ch. 3 is planar3r-hs: --robot planar3r-hs)",)
+        raise e
     if task not in _BUILDERS[rname]:
-        raise UnknownNameError(f"task for {rname}", task, _BUILDERS[rname])
+        raise UnknownNameError(f"task for {rname}", task, _BUILDERS[rname], plural=f"tasks for {rname}")
     key = (rname, task)
     if key not in _CACHE:
         _CACHE[key] = _BUILDERS[rname][task]()

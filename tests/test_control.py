@@ -166,10 +166,13 @@ def test_unknown_method_lists_the_allowed_ones():
 
 
 def test_unknown_task_and_robot():
-    with pytest.raises(UnknownNameError, match="long, short"):
+    with pytest.raises(UnknownNameError, match="known tasks for planar3r-hs: long, short$"):
         TT.get("planar3r-hs", "circle")
-    with pytest.raises(UnknownNameError):
+    with pytest.raises(UnknownNameError, match="known robots with tracking tasks: lwr4, planar3r-hs, ur10"):
         TT.get("planar3r", "long")
+    with pytest.raises(UnknownNameError) as e:
+        TT.get("ur10", "line")
+    assert "taskss" not in str(e.value) and "known tasks for ur10: half-circle" in str(e.value)
 
 
 def test_unimplemented_exercises_give_a_clear_error():

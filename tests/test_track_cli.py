@@ -108,7 +108,9 @@ def test_spatial_robot_default_task_and_list(capsys, tmp_path):
     (["--method", "mpc"], "allowed methods: mtn, mtnd, mbp, mbpd"),
     (["--plant", "vrep"], "allowed plants"),
     (["--robot", "puma"], "unknown robot"),
-    (["--task", "circle"], "known task for planar3r-hs"),
+    (["--task", "circle"], "unknown task for planar3r-hs 'circle'; known tasks for planar3r-hs: long, short"),
+    (["--robot", "planar3r"], "known robots with tracking tasks: lwr4, planar3r-hs, ur10 (the 3R arm of Ch. 3 "
+                              "is planar3r-hs"),
     (["--q0", "1,2"], "--q0 must have 3"),
     (["--weights", "1"], "--weights must have 2"),
     (["--weights", "0,0"], "not both 0"),
