@@ -22,6 +22,7 @@ For (2.29) integrate q̇ += dt q̈, q += dt q̇ (semi-implicit Euler) from rest.
 """
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -324,7 +325,7 @@ def _robot_terms(robot, q, mode="matrix"):
     and the eigenbasis form uses ∂J/∂q only in such products (see _dJ_times): three J̇
     evaluations per call of acc_qpp instead of the n of robot.dJ_dq plus the contractions."""
     if mode == "matrix":
-        return robot.M(q), robot.J(q), robot.dM_dq(q), lambda u: robot.Jdot(q, u)
+        return robot.M(q), robot.J(q), robot.dM_dq(q), functools.partial(robot.Jdot, q)
     return robot.M(q), robot.J(q), robot.dM_dq(q), robot.dJ_dq(q)
 
 
@@ -468,10 +469,9 @@ def _tangent_fast(t: np.ndarray, raw, m: int) -> np.ndarray:
 
 def _acc_qpp_fast(robot, q, qp, x, xp, xpp, t, gamma, delta2, delta1_max, D, Kp, Kd, mode):
     """(2.28) on checked arguments (arrays of the right shapes, scalars in range)."""
-    n, m = robot.dof, robot.m
     M, J, dM, dJ = _robot_terms(robot, q, mode)
     _, grad, Jw, P = _k1_parts(M, J, dM, dJ, t, robot.tau_max, gamma, mode, want_k=False)
-    Jpqp = qp.dot(_dJ_times(dJ, qp))  # J'q' = Σ_i (∂J/∂q_i q') q'_i (2.26)
+    Jpqp = robot.h(q, qp)  # J'q' = J̇(q, q')q' (2.26): h = J̇q̇ of (1.29) with q̇ = q'
     task = Jw.dot(xpp - Jpqp)
     null = P.dot(grad)
     delta1 = _delta1(math.sqrt(task.dot(task)), math.sqrt(null.dot(null)), delta2, delta1_max)
