@@ -34,7 +34,21 @@ def _previews(text: Optional[str], ts: float) -> list[float]:
     if (v <= 0).any():
         raise InputError(f"--sweep: every preview T must be > 0 s (T_s = {ts:g} s is the shortest), "
                          f"got {v.tolist()}")
+    short = v[v < ts * (1 - 1e-9)]
+    if short.size:
+        raise InputError(f"--sweep: previews {short.tolist()} are shorter than the sample time T_s = {ts:g} s; "
+                         f"T = T_s is the shortest preview: give values ≥ {ts:g}")
     return v.tolist()
+
+
+def _check_params(rob, tk, methods, kw) -> None:
+    """Every method's parameters, before the first run: a bad --preview for MBP fails at once,
+    not after MTN and MTND have run."""
+    from .control import resolve_params
+
+    for m in methods:
+        resolve_params(rob, tk, m, kw["ts"], kw["preview"], kw["damping"], kw["damping_next"], kw["kp"],
+                       kw["kd"], kw["weights"], kw["tf"])
 
 
 def register(app):
@@ -93,6 +107,7 @@ def register(app):
         previews = _previews(sweep, ts or tk.ts) if sweep is not None else None
         kw = dict(impl=impl, plant=plant, ts=ts, preview=preview, damping=damping, damping_next=damping_next,
                   kp=kp, kd=kd, weights=None if wv is None else tuple(wv), check_qp=check_qp, q0=qv, tf=tf)
+        _check_params(rob, tk, methods, kw)
         runs = _run_all(rob, tk, methods, kw, as_json)
         figs = []
         if folder is not None:
@@ -172,6 +187,9 @@ def _print_table(console, rob, tk, rows, figs) -> None:
                   "‖q̇‖ end in rad/s; e = x_d − f(q) in m; osc. = RMS of ‖q̇‖ minus its 0.1 s moving average "
                   f"[rad/s]; controller + plant {rows[0]['us_per_step']['total_us']:.0f} µs/step "
                   f"({rows[0]['method'].upper()}), --json for all timings"))
+    for r in rows:
+        for w in r["warnings"]:
+            console.print(f"[yellow]warning[/yellow] ({r['method'].upper()}): {escape(w)}")
     if has_gap:
         worst = max(r["qp_gap"] for r in rows)
         console.print(f"closed form (3.8) vs OSQP: worst relative gap over all steps {worst:.2e}")

@@ -36,6 +36,11 @@ DAMPED_METHODS = ("mtnd", "mbpd")
 PLANTS = ("pybullet", "model")
 #: a run is stopped when ‖q̇‖ exceeds this multiple of ‖q̇_max‖ (issue 4: "beyond the limits by 10×")
 DIVERGENCE_FACTOR = 10.0
+#: a completed run whose max task error ‖x_d − f(q)‖ exceeds this [m] is flagged with a warning:
+#: 100× the thesis' order of 1e-4 m (Sec. 3.5) and ~5× the worst of labkit's registered runs
+#: (2.1e-3 m, MTN on the LWR circle), so only a run that does not follow the path (e.g. T_s far
+#: too coarse) trips it
+TASK_ERROR_WARN = 0.01
 
 
 @dataclass
@@ -56,11 +61,13 @@ class Run:
     x_d: np.ndarray
     xd: np.ndarray
     xd_d: np.ndarray
-    status: str = "ok"
+    status: str = "ok"  # "ok", "warning: ..." (completed, see warnings) or "diverged at ..."
     diverged_at: Optional[float] = None
     qp_gap: Optional[float] = None  # worst relative gap closed form vs OSQP (check_qp only)
     timings: dict = field(default_factory=dict)  # µs per step: model, build, solve, plant, total
     wall: float = 0.0  # wall time of the loop [s]
+    warnings: list = field(default_factory=list)  # full sentences: what is off and what to do
+    tau_limit_ratio: Optional[float] = None  # max_{k,i} |τ_i|/τ_max,i (> 1: limits exceeded)
 
     @property
     def ok(self) -> bool:
@@ -127,12 +134,22 @@ def resolve_params(robot, task, method, ts=None, preview=None, damping=None, dam
     tf = task.tf if tf is None else float(tf)
     if not np.isfinite(tf) or tf <= 0:
         raise InputError(f"the horizon t_f must be positive, got {tf}")
-    if preview is None:
+    if tf < ts * (1 - 1e-9):
+        raise InputError(f"t_f = {tf:g} s is shorter than one sample T_s = {ts:g} s: give --tf ≥ {ts:g} "
+                         "(or a smaller --ts)")
+    default_preview = preview is None
+    if default_preview:
         preview = task.preview
     preview = float(preview)
     if not np.isfinite(preview) or preview <= 0:
         raise InputError(f"--preview T must be > 0 seconds (T = T_s is the shortest preview, "
                          f"T_s = {ts:g} s here), got {preview:g}")
+    # Sec. 3.3 derives the preview from T = T_s (3.13) and widens it: a window ending before the
+    # next sample previews nothing the plant will see (a 1e-4 s window behaves like MTN, silently)
+    if method in PREVIEW_METHODS and preview < ts * (1 - 1e-9):
+        which = "the task's default preview" if default_preview else "--preview"
+        raise InputError(f"{method.upper()}: {which} T = {preview:g} s is shorter than the sample time "
+                         f"T_s = {ts:g} s; T = T_s is the shortest preview: give --preview {ts:g} or more")
     if damping is None:
         damping = task.damping_mtnd if method == "mtnd" else task.damping_k
     if damping_next is None:
@@ -221,9 +238,7 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
 
     ts_, T = p["ts"], p["preview"]
     # up to and including the first sample at or after t_f, so the run ends on x_d(t_f) at rest
-    N = int(np.ceil(p["tf"] / ts_ - 1e-9))
-    if N < 1:
-        raise InputError(f"t_f = {p['tf']:g} s is shorter than one sample T_s = {ts_:g} s")
+    N = int(np.ceil(p["tf"] / ts_ - 1e-9))  # ≥ 1: resolve_params refuses t_f < T_s
     t = np.arange(N + 1) * ts_
     xs_d, xds_d, xdds_d = task.desired(t)
     xdds_d1 = task.desired(t + T)[2] if method in PREVIEW_METHODS else xdds_d
@@ -316,6 +331,9 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
     timings["controller_us"] = timings["model_us"] + timings["build_us"] + timings["solve_us"]
     timings["total_us"] = timings["controller_us"] + timings["plant_us"]
     sl = slice(0, last + 1)
+    warnings, ratio = run_warnings(robot, out["x"][sl], xs_d[sl], out["tau"][sl])
+    if diverged_at is None and warnings:
+        status = "warning: " + "; ".join(w.split(":")[0] for w in warnings)
     params = {"ts": ts_, "tf": p["tf"], "preview": T if method in PREVIEW_METHODS else None,
               "D": np.diag(p["D"]).tolist() if method in DAMPED_METHODS else None,
               "D_next": np.diag(p["D_next"]).tolist() if method == "mbpd" else None,
@@ -326,7 +344,31 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
                qd=out["qd"][sl], qdd=out["qdd"][sl], tau=out["tau"][sl], x=out["x"][sl],
                x_d=xs_d[sl], xd=out["xd"][sl], xd_d=xds_d[sl], status=status,
                diverged_at=diverged_at, qp_gap=worst_gap if check_qp else None,
-               timings=timings, wall=wall)
+               timings=timings, wall=wall, warnings=warnings, tau_limit_ratio=ratio)
+
+
+def run_warnings(robot, x, x_d, tau) -> tuple[list[str], Optional[float]]:
+    """What is wrong with a run that completed: a max task error above TASK_ERROR_WARN, and
+    torques beyond the robot's limits (peak |τ_i|/τ_max,i > 1). Neither stops a run: the thesis'
+    runs have no torque limits, and divergence is the ‖q̇‖ > 10 ‖q̇_max‖ rule. Each warning is one
+    sentence, its part before the first ':' short enough for a status line.
+    Returns (warnings, the torque-limit ratio or None when the robot has no limits)."""
+    from .metrics import task_error, tau_limit_ratio
+
+    out = []
+    e = float(np.max(task_error(x, x_d)))
+    if e > TASK_ERROR_WARN:
+        out.append(f"task error {e:.2g} m > {TASK_ERROR_WARN:g} m: the arm does not follow the path "
+                   f"(the thesis' runs stay near 1e-4 m); a shorter --ts, other --kp/--kd or a --q0 on "
+                   "the path's start usually help")
+    ratio = None
+    if robot.tau_max is not None and np.all(np.asarray(robot.tau_max) > 0):
+        ratio, k, i = tau_limit_ratio(tau, robot.tau_max)
+        if ratio > 1.0:
+            out.append(f"|τ| {ratio:.3g}× τ_max: joint {i + 1} commands {tau[k, i]:.4g} Nm against "
+                       f"τ_max = {float(robot.tau_max[i]):g} Nm; the run was not stopped (the thesis' "
+                       "Ch. 3 runs have no torque limits), but a real arm would saturate")
+    return out, ratio
 
 
 def simulate_all(robot, task, methods=METHODS, **kw) -> list[Run]:
@@ -335,4 +377,4 @@ def simulate_all(robot, task, methods=METHODS, **kw) -> list[Run]:
 
 
 __all__ = ["METHODS", "PLANTS", "Run", "simulate", "simulate_all", "check_method", "resolve_params",
-           "LabkitError"]
+           "run_warnings", "TASK_ERROR_WARN", "LabkitError"]

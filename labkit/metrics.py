@@ -69,6 +69,24 @@ def task_error(x, x_d) -> np.ndarray:
     return norms(np.asarray(x_d, float) - np.asarray(x, float))
 
 
+def tau_limit_ratio(tau, tau_max) -> tuple[float, int, int]:
+    """The worst use of the torque limits, max_{k,i} |τ_i(t_k)| / τ_max,i, with the sample k and
+    the joint i where it happens: > 1 means the run commanded more than the robot can give
+    (the bounds (2.3) of Ch. 2; the thesis' Ch. 3 runs do not limit the torque).
+
+    Example:
+        >>> tau_limit_ratio([[10.0, -5.0], [30.0, 80.0]], [20.0, 100.0])
+        (1.5, 1, 0)
+    """
+    tau = np.atleast_2d(np.asarray(tau, float))
+    lim = np.asarray(tau_max, float)
+    if lim.shape != (tau.shape[1],) or not np.all(lim > 0):
+        raise InputError(f"tau_max must be {tau.shape[1]} positive limits, got {lim.tolist()}")
+    u = np.abs(tau) / lim
+    k, i = np.unravel_index(int(np.argmax(u)), u.shape)
+    return float(u[k, i]), int(k), int(i)
+
+
 def moving_average(y, width: int) -> np.ndarray:
     """Centred moving average over ``width`` samples (odd). The ends are padded by point
     reflection (2 y_0 − y_i), which keeps a straight line straight: a ramp has no residual, so
@@ -132,6 +150,9 @@ def summary(run, window: float = OSC_WINDOW) -> dict:
         "mean_task_error": _trapz(e, run.t) / float(run.t[-1] - run.t[0]),
         "oscillation": oscillation(run.t, run.qd, window),
         "status": run.status,
+        "completed": run.ok,  # False only when the divergence rule stopped the run
+        "warnings": list(getattr(run, "warnings", [])),
+        "tau_limit_ratio": getattr(run, "tau_limit_ratio", None),
         "t_end": float(run.t[-1]),
     }
     if run.qp_gap is not None:

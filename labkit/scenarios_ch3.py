@@ -16,7 +16,7 @@ from .scenarios import scenario
 
 METHODS = ("mtn", "mtnd", "mbp", "mbpd")
 COLUMNS = ["method", "mean_tau_norm", "peak_tau_norm", "peak_ratio_2nd_1st_half", "final_qd_norm",
-           "max_task_error", "oscillation", "status"]
+           "max_task_error", "oscillation", "tau_limit_ratio", "status"]
 MODEL_NOTE = ("our dynamic models differ from the thesis' (UR10: UR's published masses/COMs with "
               "URSim inertias instead of Gaz et al. 2018; LWR: the Gaz 2016 per-link set made physically "
               "valid instead of Gaz et al. 2014; start configurations and path placements are labkit's "
@@ -36,6 +36,7 @@ def _rows(runs: dict, thesis: dict | None = None) -> list[dict]:
     for m, run in runs.items():
         s = summary(run)
         row = {k: s[k] for k in COLUMNS}
+        row["completed"] = s["completed"]
         row["method"] = m.upper()
         row["preview"] = run.params["preview"]
         for key, vals in (thesis or {}).items():
@@ -43,6 +44,11 @@ def _rows(runs: dict, thesis: dict | None = None) -> list[dict]:
                 row[f"thesis_{key}"] = vals[m]
         rows.append(row)
     return rows
+
+
+def _warning_notes(runs: dict) -> list[str]:
+    """One note per warning of a completed run (task error, torque limits; control.run_warnings)."""
+    return [f"warning ({m.upper()}): {w}" for m, run in runs.items() for w in run.warnings]
 
 
 def _figs(robot, task, runs: dict, out: Path | None, tag: str) -> list[str]:
@@ -84,7 +90,7 @@ def _three_r(which: str, full: bool, out, tag: str, figure: str) -> dict:
         f"our worst task error: {err:.1e} m; lowest mean ‖τ‖: "
         f"{min(rows, key=lambda r: r['mean_tau_norm'])['method']}.",
         TT._NOTE_3R,
-    ]
+    ] + _warning_notes(runs)
     return {"scenario": tag, "rows": rows, "columns": COLUMNS, "notes": notes, "claims": claims,
             "figures": _figs("planar3r-hs", which, runs, out, tag)}
 
@@ -141,7 +147,7 @@ def fig_3_4(full: bool = True, out: Path | None = None) -> dict:
 
     def good(s, mtn):
         # no late torque peak (Fig. 3.3's symptom) and the run completes
-        return s["status"] == "ok" and s["peak_ratio_2nd_1st_half"] < 2.0
+        return s["completed"] and s["peak_ratio_2nd_1st_half"] < 2.0
 
     rows, figs, mtn, runs = _sweep("planar3r-hs", "long", previews, good, full, out, "fig-3.4",
                                    "MBP preview sweep, 3R long line (cf. Fig. 3.4)")
@@ -162,7 +168,7 @@ def fig_3_6(full: bool = True, out: Path | None = None) -> dict:
     mult = [1, 5, 10, 20, 30, 40, 50, 60, 80] if full else [1, 20, 50]
 
     def good(s, mtn):
-        return s["status"] == "ok" and s["oscillation"] < 0.5 * mtn["oscillation"]
+        return s["completed"] and s["oscillation"] < 0.5 * mtn["oscillation"]
 
     rows, figs, _, _ = _sweep("ur10", "half-circle", [k * ts for k in mult], good, full, out, "fig-3.6",
                               "MBP preview sweep, UR10 half circle (cf. Fig. 3.6)")
@@ -179,7 +185,7 @@ def fig_3_10(full: bool = True, out: Path | None = None) -> dict:
     mult = [1, 2, 5, 10, 15, 20, 30] if full else [1, 10, 30]
 
     def good(s, mtn):
-        return s["status"] == "ok" and s["oscillation"] < 0.5 * mtn["oscillation"]
+        return s["completed"] and s["oscillation"] < 0.5 * mtn["oscillation"]
 
     rows, figs, _, _ = _sweep("lwr4", "line", [k * ts for k in mult], good, full, out, "fig-3.10",
                               "MBP preview sweep, LWR line (cf. Fig. 3.10)")
@@ -218,6 +224,7 @@ def _table(tag, robot, task, full, out, what):
         f"oscillation of ‖q̇‖ (RMS above a 0.1 s moving average): MTN {mtn_osc:.3g} rad/s, the others at "
         f"most {rest:.3g} rad/s ({'MTN highest' if mtn_osc > rest else 'MTN not the highest'}).",
         f"MBP/MBPD preview T = {tk.preview:g} s (the thesis' value for this task).", MODEL_NOTE, tk.note]
+    notes += _warning_notes(runs)
     cols = ["method"] + [c for c in rows[0] if c.startswith("thesis_")] + COLUMNS[1:] + ["preview"]
     return {"scenario": tag, "rows": rows, "columns": cols, "notes": notes,
             "figures": _figs(robot, task, runs, out, tag)}

@@ -109,7 +109,9 @@ def claims_3r(long_runs: dict, short_runs: dict) -> dict:
         "others_no_late_peak": all(L[m]["peak_ratio_2nd_1st_half"] < 2.0 for m in others),
         "damped_end_at_rest": all(L[m]["final_qd_norm"] <= 0.05 for m in ("mtnd", "mbpd")),
         "short_all_near_rest": all(S[m]["final_qd_norm"] <= 0.05 for m in S),
-        "all_complete": all(r["status"] == "ok" for r in list(L.values()) + list(S.values())),
+        # completed = not stopped by the divergence rule (MTN's late peak exceeds the torque
+        # limits, a warning, not a failure: the thesis' runs have no torque limits)
+        "all_complete": all(r["completed"] for r in list(L.values()) + list(S.values())),
     }
 
 

@@ -31,7 +31,7 @@ def short_runs():
 # -- the thesis' claims on the 3R arm (Figs. 3.2-3.3) ---------------------------------------------
 def test_long_path_mtn_peaks_near_the_end_others_do_not(long_runs):
     s = {m: MX.summary(r) for m, r in long_runs.items()}
-    assert all(v["status"] == "ok" for v in s.values())
+    assert all(v["completed"] for v in s.values())
     assert s["mtn"]["peak_ratio_2nd_1st_half"] >= 5.0
     for m in ("mtnd", "mbp", "mbpd"):
         assert s[m]["peak_ratio_2nd_1st_half"] < 2.0, m
@@ -64,6 +64,60 @@ def test_task_error_small_on_long_path(long_runs):
         assert e.max() < 2e-3, m
         # the trajectory really went along the path: end point within the error of x_d(t_f)
         assert np.linalg.norm(r.x_d[-1] - TT.get("planar3r-hs", "long").path.x(1.0)) < 1e-12
+
+
+def test_torque_limit_exceedance_is_a_warning_not_a_stop(long_runs):
+    """MTN's late peak on the long path goes past planar3r-hs's 1000 Nm: the run completes, but
+    its status, warnings and tau_limit_ratio say so; the other methods stay within the limits."""
+    lim = load("planar3r-hs").tau_max
+    for m, run in long_runs.items():
+        worst = max(abs(run.tau[k, i]) / lim[i] for k in range(len(run.t)) for i in range(3))
+        assert run.tau_limit_ratio == pytest.approx(worst, rel=1e-12)
+        assert run.ok and run.t[-1] == pytest.approx(TT.get("planar3r-hs", "long").tf, abs=1e-3)
+        if m == "mtn":
+            assert worst > 1.0
+            assert run.status == f"warning: |τ| {worst:.3g}× τ_max"
+            assert len(run.warnings) == 1 and "not stopped" in run.warnings[0]
+            assert MX.summary(run)["tau_limit_ratio"] == pytest.approx(worst)
+        else:
+            assert worst < 1.0 and run.status == "ok" and run.warnings == []
+
+
+def test_a_run_that_does_not_track_is_flagged():
+    # T_s = 0.25 s on the 3R long path: the sampled PD cannot follow the path
+    run = simulate("planar3r-hs", "long", "mtn", plant="model", ts=0.25)
+    rob = load("planar3r-hs")
+    e = max(np.linalg.norm(run.x_d[k] - rob.fk(run.q[k])) for k in range(len(run.t)))
+    assert e > 0.01 and run.ok
+    assert run.status.startswith(f"warning: task error {e:.2g} m > 0.01 m")
+    assert any("--ts" in w for w in run.warnings)
+    # the same path at the thesis' 1 ms stays far below the threshold: no warning
+    ok = simulate("planar3r-hs", "long", "mtn", plant="model", tf=0.2)
+    assert ok.status == "ok" and ok.warnings == [] and MX.task_error(ok.x, ok.x_d).max() < 1e-3
+
+
+@pytest.mark.parametrize("method", ["mbp", "mbpd"])
+def test_preview_shorter_than_the_sample_is_refused(method):
+    with pytest.raises(InputError, match=r"--preview T = 0.0001 s is shorter than the sample time T_s = 0.001 s"):
+        simulate("planar3r-hs", "long", method, plant="model", tf=0.01, preview=1e-4)
+    # the task's default T = 0.1 s against T_s = 1 s: the message says it was the default
+    with pytest.raises(InputError, match="the task's default preview T = 0.1 s .* give --preview 1 or more"):
+        simulate("planar3r-hs", "long", method, plant="model", ts=1.0)
+    # T = T_s is the shortest preview and is accepted (float noise included)
+    run = simulate("planar3r-hs", "long", method, plant="model", tf=0.01, preview=0.1 * 0.01)
+    assert run.params["preview"] == pytest.approx(1e-3)
+
+
+def test_preview_is_not_checked_for_methods_without_one():
+    run = simulate("planar3r-hs", "long", "mtnd", plant="model", tf=0.01, preview=1e-4)
+    assert run.params["preview"] is None
+
+
+def test_horizon_shorter_than_one_sample_is_refused():
+    with pytest.raises(InputError, match=r"t_f = 0.0005 s is shorter than one sample T_s = 0.001 s"):
+        simulate("planar3r-hs", "long", "mtn", plant="model", tf=5e-4)
+    run = simulate("planar3r-hs", "long", "mtn", plant="model", tf=1e-3)  # exactly one sample
+    assert run.t.tolist() == [0.0, 0.001]
 
 
 def test_claims_helper_agrees(long_runs, short_runs):
@@ -224,6 +278,16 @@ def test_mean_torque_norm_is_the_time_average():
     assert MX.mean_tau_norm(t, tau) == pytest.approx(1.0, abs=1e-9)
     with pytest.raises(InputError):
         MX.mean_tau_norm([0.0], [[1.0]])
+
+
+def test_tau_limit_ratio_against_a_loop():
+    rng = np.random.default_rng(3)
+    tau = rng.normal(scale=50.0, size=(40, 3))
+    lim = np.array([20.0, 100.0, 60.0])
+    best = max((abs(tau[k, i]) / lim[i], k, i) for k in range(40) for i in range(3))
+    assert MX.tau_limit_ratio(tau, lim) == (pytest.approx(best[0]), best[1], best[2])
+    with pytest.raises(InputError, match="3 positive limits"):
+        MX.tau_limit_ratio(tau, [1.0, 0.0, 2.0])
 
 
 def test_peak_ratio_and_oscillation():

@@ -32,6 +32,12 @@ def test_fig_3_3_claims(results):
     by = {r["method"]: r for r in res["rows"]}
     assert by["MTN"]["peak_ratio_2nd_1st_half"] >= 5
     assert min(by, key=lambda m: by[m]["mean_tau_norm"]) == "MBP"
+    # MTN's late peak exceeds the 1000 Nm limits: flagged in its status and in the notes, but
+    # it completed (so the claims, which need completed runs, hold)
+    assert by["MTN"]["tau_limit_ratio"] > 1 and by["MTN"]["status"].startswith("warning: |τ|")
+    assert any(n.startswith("warning (MTN): |τ|") for n in res["notes"])
+    for m in ("MTND", "MBP", "MBPD"):
+        assert by[m]["tau_limit_ratio"] < 1 and by[m]["status"] == "ok"
 
 
 def test_fig_3_2_short_path_all_at_rest(results):

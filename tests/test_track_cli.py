@@ -120,6 +120,11 @@ def test_spatial_robot_default_task_and_list(capsys, tmp_path):
     (["--impl", "/nonexistent/folder"], "not a folder"),
     (["--impl", "exercises"], "implement"),
     (["--q0", "0,0,0"], "singular"),
+    (["--preview", "0.0001", "--method", "mbp"], "MBP: --preview T = 0.0001 s is shorter than the sample time"),
+    (["--preview", "0.0001", "--method", "all"], "MBP: --preview T = 0.0001 s is shorter than the sample time"),
+    (["--ts", "1", "--tf", "2"], "MBPD: the task's default preview T = 0.1 s is shorter than the sample time T_s = 1 s"),
+    (["--tf", "0.0005"], "t_f = 0.0005 s is shorter than one sample T_s = 0.001 s"),
+    (["--sweep", "0.0005,0.1", "--method", "mbp"], "shorter than the sample time T_s = 0.001 s"),
 ])
 def test_errors_exit_2_without_traceback(capsys, tmp_path, args, msg):
     args = [str(tmp_path) if a == "OUT" else a for a in args]
@@ -137,3 +142,20 @@ def test_usage_error_exit_2():
     p = subprocess.run([sys.executable, "-m", "labkit.cli", "track", *SHORT, "--method", "nope"],
                        capture_output=True, text=True, timeout=120)
     assert p.returncode == 2 and "allowed methods" in p.stderr and "Traceback" not in p.stderr
+
+
+def test_warnings_in_table_and_json(capsys):
+    # T_s = 0.5 s on the long path: MTN completes but does not follow the path (and needs more
+    # torque than the 1000 Nm limits allow): not a silent "ok"
+    args = ["track", "--robot", "planar3r-hs", "--task", "long", "--plant", "model", "--method", "mtn", "--ts", "0.5"]
+    code, out, err = run_cli(capsys, *args, "--json")
+    assert code == 0, err
+    d = json.loads(out)
+    assert d["completed"] and d["status"].startswith("warning: task error")
+    assert d["max_task_error"] > 0.01 and any("task error" in w for w in d["warnings"])
+    assert (d["tau_limit_ratio"] > 1) == ("|τ|" in d["status"])
+    code, out, err = run_cli(capsys, *args)
+    assert code == 0 and "warning (MTN): task error" in out.replace("\n", " ")
+    code, out, _ = run_cli(capsys, "track", *SHORT, "--method", "mtn", "--json")
+    d = json.loads(out)
+    assert d["status"] == "ok" and d["warnings"] == [] and 0 < d["tau_limit_ratio"] < 1
