@@ -246,7 +246,7 @@ def _grad_k1_eig(L2M, dM, dJ, bt, lam, lg, V, Jh, Jwh, vh, lvh, gamma):
     H = vc.dot(vc.T) - G - G.T
     ZM = V.dot(H).dot(L2M.dot(V).T)
     # ⟨∂J_i, a bᵀ⟩ = aᵀ ∂J_i b: two (n, m, n)·(n,) products instead of forming the m x n weight
-    gJ = _dJ_times(dJ, V.dot(w)).dot(bt) - _dJ_times(dJ, V.dot(vh)).dot(w2)
+    gJ = _dJ_form(dJ, bt, V.dot(w)) - _dJ_form(dJ, w2, V.dot(vh))
     return 2.0 * (dM.reshape(n, -1).dot(ZM.ravel()) + gJ)
 
 
@@ -327,6 +327,11 @@ def _robot_terms(robot, q, mode="matrix"):
     if mode == "matrix":
         return robot.M(q), robot.J(q), robot.dM_dq(q), functools.partial(robot.Jdot, q)
     return robot.M(q), robot.J(q), robot.dM_dq(q), robot.dJ_dq(q)
+
+
+def _dJ_form(dJ, a, u) -> np.ndarray:
+    """aᵀ (∂J/∂q_i) u for every i, shape (n,) (see _dJ_times)."""
+    return a.dot(dJ(u)) if callable(dJ) else dJ.dot(u).dot(a)
 
 
 def _dJ_times(dJ, u) -> np.ndarray:
