@@ -76,15 +76,17 @@ def register(app):
         impl: str = typer.Option("solutions", "--impl", help="solutions | exercises | PATH to your step files"),
         check_qp: bool = typer.Option(False, "--check-qp", help="also solve every step with OSQP; print the "
                                                                 "worst relative gap"),
-        sweep: Optional[str] = typer.Option(None, "--sweep", help="with --out: MBP preview sweep over these "
-                                                                  "T [s], e.g. 0.001,0.1,0.5,1 (Fig. 3.4)"),
-        as_json: bool = typer.Option(False, "--json", help="print JSON (a list for --method all)"),
+        sweep: Optional[str] = typer.Option(None, "--sweep", help="MBP preview sweep over these T [s] (≥ T_s), "
+                                                                  "e.g. 0.001,0.1,0.5,1, beside MTN (T = 0): a "
+                                                                  "table, and with --out its figure (Fig. 3.4)"),
+        as_json: bool = typer.Option(False, "--json", help="print JSON (a list for --method all; with --sweep "
+                                                           "{\"runs\": ..., \"sweep\": [...]})"),
         out: Optional[Path] = typer.Option(None, "--out", help="write PNG figures to this folder"),
     ):
         """Track a Cartesian path with a torque-optimizing controller (thesis Ch. 3): MTN goes
         unstable on long paths, MBP's short preview and MTND's momentum damping keep it stable."""
         from . import track_tasks
-        from .cli import console, out_dir, parse_vector, print_json
+        from .cli import console, err_console, out_dir, parse_vector, print_json
         from .metrics import summary
         from .robots import load, spec
 
@@ -109,16 +111,24 @@ def register(app):
                   kp=kp, kd=kd, weights=None if wv is None else tuple(wv), check_qp=check_qp, q0=qv, tf=tf)
         _check_params(rob, tk, methods, kw)
         runs = _run_all(rob, tk, methods, kw, as_json)
+        # the sweep is a computation of its own: its table is printed with or without --out
+        sweep_runs = _run_sweep(rob, tk, previews, kw, as_json) if previews else None
         figs = []
         if folder is not None:
-            figs = write_figures(rob, tk, runs, folder, previews, kw, quiet=as_json)
+            figs = write_figures(rob, tk, runs, folder, sweep_runs)
         rows = [summary(r) for r in runs]
         for r in rows:
             r["figures"] = [str(f) for f in figs]
+        sweep_rows = None if sweep_runs is None else [_sweep_row(r) for r in sweep_runs]
         if as_json:
-            print_json(rows if len(rows) > 1 else rows[0])
+            if sweep_rows is not None and folder is None:
+                err_console.print("note: the sweep's figure needs --out FOLDER")
+            res = rows if len(rows) > 1 else rows[0]
+            print_json(res if sweep_rows is None else {"runs": res, "sweep": sweep_rows})
             return
-        _print_table(console, rob, tk, rows, figs)
+        _print_table(console, rob, tk, rows, [f for f in figs if "_sweep" not in f.name])
+        if sweep_rows is not None:
+            _print_sweep(console, rob, tk, sweep_rows, [f for f in figs if "_sweep" in f.name])
 
 
 def _run_all(rob, tk, methods, kw, quiet):
@@ -135,9 +145,45 @@ def _run_all(rob, tk, methods, kw, quiet):
     return runs
 
 
-def write_figures(rob, tk, runs, folder: Path, previews=None, kw=None, quiet=False) -> list[Path]:
+def _run_sweep(rob, tk, previews, kw, quiet):
+    """MTN (the T = 0 reference) and MBP at every preview T of ``previews`` (Figs. 3.4, 3.6, 3.10)."""
+    from .control import simulate
+
+    kw = {k: v for k, v in kw.items() if k not in ("preview", "check_qp")}
+    return [simulate(rob, tk, "mtn", **kw)] + [simulate(rob, tk, "mbp", preview=T, **kw) for T in previews]
+
+
+def _sweep_row(run) -> dict:
+    from .metrics import summary
+
+    s = summary(run)
+    keys = ("mean_tau_norm", "peak_tau_norm", "peak_ratio_2nd_1st_half", "final_qd_norm", "max_task_error",
+            "oscillation", "tau_limit_ratio", "status", "warnings")
+    return {"method": run.method, "T": run.params["preview"] or 0.0, **{k: s[k] for k in keys}}
+
+
+def _print_sweep(console, rob, tk, rows, figs) -> None:
+    from rich.markup import escape
+    from rich.table import Table
+
+    console.print(f"[bold]MBP preview sweep[/bold], {rob.name} {tk.name} (T = 0: MTN)")
+    t = Table()
+    for c in ("T [s]", "method", "mean‖τ‖", "peak‖τ‖", "pk2/pk1", "‖q̇‖ end", "max‖e‖", "osc.", "status"):
+        t.add_column(escape(c), overflow="fold")  # "[s]" would be rich's strike-through tag
+    for r in rows:
+        t.add_row(f"{r['T']:g}", r["method"].upper(), f"{r['mean_tau_norm']:.4g}", f"{r['peak_tau_norm']:.4g}",
+                  f"{r['peak_ratio_2nd_1st_half']:.3g}", f"{r['final_qd_norm']:.3g}", f"{r['max_task_error']:.1e}",
+                  f"{r['oscillation']:.2g}", escape(r["status"]))
+    console.print(t)
+    for f in figs:
+        console.print(f"figure: {f}")
+    if not figs:
+        console.print("the sweep's figure needs --out FOLDER")
+
+
+def write_figures(rob, tk, runs, folder: Path, sweep_runs=None) -> list[Path]:
     """The Ch. 3 figures of these runs in ``folder``: norms, joints, strobe (and the MBP sweep
-    when ``previews`` is given)."""
+    of ``sweep_runs`` = [MTN, MBP at each T] when given)."""
     from . import plots_ch3 as P
 
     base = f"{rob.name}_{tk.name}"
@@ -146,12 +192,7 @@ def write_figures(rob, tk, runs, folder: Path, previews=None, kw=None, quiet=Fal
     figs = [P.save_norms(runs, folder / f"{base}_{tag}_norms.png", title=title),
             P.save_joints(runs, folder / f"{base}_{tag}_joints.png", title=f"Joint positions — {title}"),
             P.save_strobe(rob, runs, folder / f"{base}_{tag}_strobe.png", title=f"Stroboscopic view — {title}")]
-    if previews:
-        from .control import simulate
-
-        kw = {k: v for k, v in (kw or {}).items() if k not in ("preview", "check_qp")}
-        sweep_runs = [simulate(rob, tk, "mtn", **kw)]
-        sweep_runs += [simulate(rob, tk, "mbp", preview=T, **kw) for T in previews]
+    if sweep_runs:
         figs.append(P.save_preview_sweep(sweep_runs, folder / f"{base}_mbp_sweep.png",
                                          title=f"MBP preview sweep — {rob.name}, {tk.name}"))
     return figs
@@ -178,7 +219,7 @@ def _print_table(console, rob, tk, rows, figs) -> None:
         D = "—" if pr["D"] is None else f"{pr['D'][0]:g}" + ("" if pr["D_next"] is None else f"/{pr['D_next'][0]:g}")
         cells = [r["method"].upper(), "—" if pr["preview"] is None else f"{pr['preview']:g}", D,
                  f"{r['mean_tau_norm']:.4g}", f"{r['peak_tau_norm']:.4g}", f"{r['peak_ratio_2nd_1st_half']:.3g}",
-                 f"{r['final_qd_norm']:.3g}", f"{r['max_task_error']:.1e}", f"{r['oscillation']:.2g}", r["status"]]
+                 f"{r['final_qd_norm']:.3g}", f"{r['max_task_error']:.1e}", f"{r['oscillation']:.2g}", escape(r["status"])]
         if has_gap:
             cells.insert(-1, f"{r['qp_gap']:.0e}")
         t.add_row(*cells)

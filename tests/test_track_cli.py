@@ -159,3 +159,29 @@ def test_warnings_in_table_and_json(capsys):
     code, out, _ = run_cli(capsys, "track", *SHORT, "--method", "mtn", "--json")
     d = json.loads(out)
     assert d["status"] == "ok" and d["warnings"] == [] and 0 < d["tau_limit_ratio"] < 1
+
+
+def test_sweep_without_out_prints_its_table(capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # nothing may be written anywhere without --out
+    code, out, err = run_cli(capsys, "track", *SHORT, "--method", "mbp", "--sweep", "0.001,0.05")
+    assert code == 0, err
+    assert "MBP preview sweep" in out and "the sweep's figure needs --out FOLDER" in out
+    lines = [ln for ln in out.splitlines() if ln.startswith("│")]
+    sweep = [ln.split("│")[1:3] for ln in lines[1:]]  # after the run's own row
+    assert [(a.strip(), b.strip()) for a, b in sweep] == [("0", "MTN"), ("0.001", "MBP"), ("0.05", "MBP")]
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_sweep_json_matches_direct_runs(capsys):
+    from labkit.control import simulate
+    from labkit.metrics import summary
+
+    code, out, err = run_cli(capsys, "track", *SHORT, "--method", "mtnd", "--sweep", "0.02", "--json")
+    assert code == 0, err
+    d = json.loads(out)
+    assert d["runs"]["method"] == "mtnd" and [r["T"] for r in d["sweep"]] == [0.0, 0.02]
+    assert "needs --out" in err
+    direct = summary(simulate("planar3r-hs", "short", "mbp", plant="model", tf=0.1, preview=0.02))
+    assert d["sweep"][1]["mean_tau_norm"] == pytest.approx(direct["mean_tau_norm"], rel=1e-12)
+    mtn = summary(simulate("planar3r-hs", "short", "mtn", plant="model", tf=0.1))
+    assert d["sweep"][0]["peak_tau_norm"] == pytest.approx(mtn["peak_tau_norm"], rel=1e-12)
