@@ -82,10 +82,11 @@ def register(app):
         as_json: bool = typer.Option(False, "--json", help="print JSON (a list for --method all; with --sweep "
                                                            "{\"runs\": ..., \"sweep\": [...]})"),
         out: Optional[Path] = typer.Option(None, "--out", help="write PNG figures to this folder"),
+        force: bool = typer.Option(False, "--force", help="overwrite existing figures in --out"),
     ):
         """Track a Cartesian path with a torque-optimizing controller (thesis Ch. 3): MTN goes
         unstable on long paths, MBP's short preview and MTND's momentum damping keep it stable."""
-        from . import track_tasks
+        from . import outputs, track_tasks
         from .cli import console, err_console, out_dir, parse_vector, print_json
         from .metrics import summary
         from .robots import load, spec
@@ -110,12 +111,16 @@ def register(app):
         kw = dict(impl=impl, plant=plant, ts=ts, preview=preview, damping=damping, damping_next=damping_next,
                   kp=kp, kd=kd, weights=None if wv is None else tuple(wv), check_qp=check_qp, q0=qv, tf=tf)
         _check_params(rob, tk, methods, kw)
-        runs = _run_all(rob, tk, methods, kw, as_json)
-        # the sweep is a computation of its own: its table is printed with or without --out
-        sweep_runs = _run_sweep(rob, tk, previews, kw, as_json) if previews else None
-        figs = []
-        if folder is not None:
-            figs = write_figures(rob, tk, runs, folder, sweep_runs)
+        with outputs.allow_overwrite(force):
+            if folder is not None:  # an existing figure is refused before minutes of simulation
+                for f in figure_paths(rob, tk, methods, folder, bool(previews)).values():
+                    outputs.claim(f)
+            runs = _run_all(rob, tk, methods, kw, as_json)
+            # the sweep is a computation of its own: its table is printed with or without --out
+            sweep_runs = _run_sweep(rob, tk, previews, kw, as_json) if previews else None
+            figs = []
+            if folder is not None:
+                figs = write_figures(rob, tk, runs, folder, sweep_runs)
         rows = [summary(r) for r in runs]
         for r in rows:
             r["figures"] = [str(f) for f in figs]
@@ -181,19 +186,29 @@ def _print_sweep(console, rob, tk, rows, figs) -> None:
         console.print("the sweep's figure needs --out FOLDER")
 
 
+def figure_paths(rob, tk, methods, folder: Path, sweep: bool = False) -> dict[str, Path]:
+    """Where :func:`write_figures` puts each figure (FIGURES) for these methods."""
+    base = f"{rob.name}_{tk.name}"
+    tag = methods[0] if len(methods) == 1 else "all"
+    paths = {k: Path(folder) / f"{base}_{tag}_{k}.png" for k in FIGURES if k != "sweep"}
+    if sweep:
+        paths["sweep"] = Path(folder) / f"{base}_mbp_sweep.png"
+    return paths
+
+
 def write_figures(rob, tk, runs, folder: Path, sweep_runs=None) -> list[Path]:
     """The Ch. 3 figures of these runs in ``folder``: norms, joints, strobe (and the MBP sweep
-    of ``sweep_runs`` = [MTN, MBP at each T] when given)."""
+    of ``sweep_runs`` = [MTN, MBP at each T] when given). An existing file is refused unless
+    inside ``outputs.allow_overwrite(True)`` (``--force``)."""
     from . import plots_ch3 as P
 
-    base = f"{rob.name}_{tk.name}"
-    tag = runs[0].method if len(runs) == 1 else "all"
+    where = figure_paths(rob, tk, [r.method for r in runs], folder, bool(sweep_runs))
     title = f"{rob.name}, {tk.name}: {tk.title}"
-    figs = [P.save_norms(runs, folder / f"{base}_{tag}_norms.png", title=title),
-            P.save_joints(runs, folder / f"{base}_{tag}_joints.png", title=f"Joint positions — {title}"),
-            P.save_strobe(rob, runs, folder / f"{base}_{tag}_strobe.png", title=f"Stroboscopic view — {title}")]
+    figs = [P.save_norms(runs, where["norms"], title=title),
+            P.save_joints(runs, where["joints"], title=f"Joint positions — {title}"),
+            P.save_strobe(rob, runs, where["strobe"], title=f"Stroboscopic view — {title}")]
     if sweep_runs:
-        figs.append(P.save_preview_sweep(sweep_runs, folder / f"{base}_mbp_sweep.png",
+        figs.append(P.save_preview_sweep(sweep_runs, where["sweep"],
                                          title=f"MBP preview sweep — {rob.name}, {tk.name}"))
     return figs
 

@@ -185,3 +185,21 @@ def test_sweep_json_matches_direct_runs(capsys):
     assert d["sweep"][1]["mean_tau_norm"] == pytest.approx(direct["mean_tau_norm"], rel=1e-12)
     mtn = summary(simulate("planar3r-hs", "short", "mtn", plant="model", tf=0.1))
     assert d["sweep"][0]["peak_tau_norm"] == pytest.approx(mtn["peak_tau_norm"], rel=1e-12)
+
+
+def test_existing_figures_need_force(capsys, tmp_path):
+    args = ["track", *SHORT, "--method", "mtn", "--tf", "0.05", "--out", str(tmp_path)]
+    code, out, err = run_cli(capsys, *args)
+    assert code == 0, err
+    pngs = sorted(tmp_path.glob("*.png"))
+    assert len(pngs) == 3
+    before = {p: p.stat().st_mtime_ns for p in pngs}
+    code, out, err = run_cli(capsys, *args)
+    assert code == 2 and "exists: rerun with --force" in err.replace("\n", " ") and "Traceback" not in err + out
+    assert {p: p.stat().st_mtime_ns for p in pngs} == before and out == ""  # refused before running
+    for p in pngs:
+        p.write_bytes(b"old")
+    code, out, err = run_cli(capsys, *args, "--force")
+    assert code == 0, err
+    for p in pngs:
+        assert Image.open(p).size[0] > 300  # rewritten as real PNGs
