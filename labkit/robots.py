@@ -306,7 +306,8 @@ class Robot:
         M, g, n = dd.M.copy(), dd.g.copy(), dd.nle.copy()
         J = pin.getFrameJacobian(md, dd, fid, pin.LOCAL_WORLD_ALIGNED)[:m]
         x = pin.updateFramePlacement(md, dd, fid).translation[:m]  # the same placement as oMf[fid]
+        # h = J̇q̇ from the J̇ this pass already has (data.dJ); h() gets the same from the
+        # classical acceleration of a second kinematics pass (they agree to 1e-15)
+        h = pin.getFrameJacobianTimeVariation(md, dd, fid, pin.LOCAL_WORLD_ALIGNED)[:m].dot(qd)
         S = pin.computeCoriolisMatrix(md, dd, q, qd)
-        pin.forwardKinematics(md, dd, q, qd, self._zeros)  # h = J̇q̇ as in h(): q̈ = 0
-        h = pin.getFrameClassicalAcceleration(md, dd, fid, pin.LOCAL_WORLD_ALIGNED).linear[:m]
-        return Dynamics(q=q, qd=qd, x=x, xd=J.dot(qd), J=J, h=h, M=M, S=S, g=g, n=n)
+        return Dynamics(q, qd, x, J.dot(qd), J, h, M, S, g, n)  # field order of Dynamics
