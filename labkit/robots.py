@@ -153,7 +153,8 @@ class Robot:
         # M does not depend on a joint whose axis is fixed in the world, i.e. a 1-DOF joint on the
         # fixed base: turning it moves the whole arm rigidly (M = Σ JᵢᵀIᵢJᵢ is invariant)
         md = self.model
-        self._base_joint_free = md.parents[1] == 0 and md.joints[1].nv == 1 and md.joints[1].idx_v == 0
+        j1 = md.joints[1]
+        self._base_joint_free = md.parents[1] == 0 and j1.nv == 1 and j1.idx_v == 0
         self._zeros = np.zeros(self.dof)
 
     # -- housekeeping -------------------------------------------------------------------------
