@@ -14,9 +14,10 @@ tests/test_joint_path.py): its largest error is 1.5e-9, against 1.8e-6 for centr
 of q' (O(Δs²), one-sided at the ends) and 3.7e-6 for the second derivative of the spline
 through q (piecewise linear, and the q samples carry the RK4 error twice differentiated).
 
-Cost: the method's 4N + 1 evaluations dominate. The integrator's own overhead for N = 1000
-(measured with a no-op method): 7 ms first order, 12 ms second order, +6 ms for the task-error
-check (one forward kinematics per sample). ``JointPath.info`` records the wall time of each path.
+Cost: the method's 4N + 1 evaluations dominate (ACC on planar3r: ~55 µs each, ~0.27 s for
+N = 1000). The integrator's own overhead for N = 1000 (measured with a no-op method): 6 ms first
+order, 10.5 ms second order, +2.5 ms for the task-error check (one forward kinematics per
+sample). ``JointPath.info`` records the wall time of each path.
 
 Example:
     >>> import numpy as np
