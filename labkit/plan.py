@@ -189,12 +189,7 @@ def path_xpp(path, s):
 
 def path_t(path, s):
     """Unit tangent t(s) of (2.14)/(2.23)."""
-    for name in ("t", "tangent"):
-        f = getattr(path, name, None)
-        if callable(f):
-            return np.asarray(f(s), float)
-    xp = path_xp(path, s)
-    return xp / np.linalg.norm(xp)
+    return np.asarray(_tangent_fn(path)(s), float)
 
 
 def path_samples(path, n: int = 400) -> np.ndarray:
@@ -215,21 +210,32 @@ class _Shifted:
 
 
 # -- the two steps ---------------------------------------------------------------------------------
+def _tangent_fn(path):
+    """The path's unit-tangent function t(s) of (2.14)/(2.23), looked up once."""
+    for name in ("t", "tangent"):
+        f = getattr(path, name, None)
+        if callable(f):
+            return f
+    return lambda s: path.xp(s) / np.linalg.norm(path.xp(s))
+
+
 def method_functions(impl_mod, robot, path, p: MethodParams):
     """The right-hand side of the chosen scheme in s: f(s, q) -> q' (PGV, WPV) or
     f(s, q, q') -> q'' (ACC)."""
     mode = p.gamma_mode
+    # bound once: RK4 calls these 4000 times per path (labkit.paths returns float arrays)
+    x, xp, xpp, tan = path.x, path.xp, path.xpp, _tangent_fn(path)
     if p.method == "pgv":
         fn = impl_mod.ex02_pgv.pgv_qp
-        return lambda s, q: fn(robot, q, path_xp(path, s), path_t(path, s), p.delta)
+        return lambda s, q: fn(robot, q, xp(s), tan(s), p.delta)
     if p.method == "wpv":
         fn = impl_mod.ex03_wpv.wpv_qp
-        return lambda s, q: fn(robot, q, path_xp(path, s), p.gamma, mode=mode)
+        return lambda s, q: fn(robot, q, xp(s), p.gamma, mode=mode)
     fn = impl_mod.ex04_acc.acc_qpp
     D = p.damping * np.eye(robot.dof)
     Kp, Kd = p.kp * np.eye(robot.m), p.kd * np.eye(robot.m)
-    return lambda s, q, qp: fn(robot, q, qp, path_x(path, s), path_xp(path, s), path_xpp(path, s),
-                               path_t(path, s), p.gamma, p.delta2, p.delta1_max, D, Kp, Kd, mode=mode)
+    g, d2, d1 = p.gamma, p.delta2, p.delta1_max
+    return lambda s, q, qp: fn(robot, q, qp, x(s), xp(s), xpp(s), tan(s), g, d2, d1, D, Kp, Kd, mode=mode)
 
 
 def joint_path_for(impl_mod, robot, path, q0, p: MethodParams, ds: float):
