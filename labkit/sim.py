@@ -41,7 +41,27 @@ from pathlib import Path
 from typing import Optional, Sequence, Union
 
 import numpy as np
-import pybullet as p
+
+
+def _import_pybullet_quietly():
+    """pybullet's C extension prints its build date on stderr at import: every labkit command
+    would start with that line, so fd 2 is pointed at /dev/null for the import only."""
+    import os
+    import sys
+
+    sys.stderr.flush()
+    saved = os.dup(2)
+    try:
+        with open(os.devnull, "w") as devnull:
+            os.dup2(devnull.fileno(), 2)
+            import pybullet
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+    return pybullet
+
+
+p = _import_pybullet_quietly()
 
 from .errors import DivergenceError, InputError
 from .robots import Robot, load
