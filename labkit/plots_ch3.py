@@ -11,6 +11,7 @@ Example:
 from __future__ import annotations
 
 import os
+import textwrap
 from pathlib import Path
 
 os.environ.setdefault("MPLBACKEND", "Agg")
@@ -37,6 +38,20 @@ def _label(run) -> str:
     if not run.ok:
         lab += f", diverged at {run.diverged_at:.2f} s"
     return lab
+
+
+def _wrap(title: str, width_in: float, fontsize: float = 11.0) -> str:
+    """``title`` broken into lines that fit ``width_in`` inches at ``fontsize`` points (a long
+    task title in one line is clipped on both sides of the figure)."""
+    chars = max(20, int(width_in * 72.0 / (0.55 * fontsize)))  # ~0.55 em per character
+    if len(title) > chars and ": " in title:  # break after "robot, task:" before anything else
+        head, tail = title.split(": ", 1)
+        return "\n".join(textwrap.wrap(head + ":", chars) + textwrap.wrap(tail, chars))
+    return "\n".join(textwrap.wrap(title, chars)) or title
+
+
+def _suptitle(fig, title: str, fontsize: float = 11.0):
+    fig.suptitle(_wrap(title, 0.95 * fig.get_figwidth(), fontsize), fontsize=fontsize)
 
 
 def _mark_end(ax, run):
@@ -78,7 +93,8 @@ def norms_over_time(ax_qd, ax_tau, runs, title: str | None = None):
         ax.set_xlim(left=0)
     ax_qd.legend(fontsize=8, loc="best")
     if title:
-        ax_qd.set_title(title)
+        bbox = ax_qd.get_position()
+        ax_qd.set_title(_wrap(title, 0.95 * bbox.width * ax_qd.figure.get_figwidth(), 10), fontsize=10)
 
 
 def save_norms(runs, path, title: str = "Joint velocity and torque norms") -> Path:
@@ -89,39 +105,137 @@ def save_norms(runs, path, title: str = "Joint velocity and torque norms") -> Pa
 
 def save_joints(runs, path, title: str = "Joint positions") -> Path:
     """Joint positions q_i(t) of each run in its own panel (Figs. 3.9, 3.13)."""
+    return _save(joints_figure(runs, title), path)
+
+
+def joints_figure(runs, title: str = "Joint positions"):
+    """The figure of :func:`save_joints`, laid out (the caller closes or saves it)."""
     runs = list(runs)
-    fig, axes = plt.subplots(len(runs), 1, figsize=(8, 2.3 * len(runs) + 0.8), sharex=True,
+    # one y scale for all panels: the methods are compared by eye
+    fig, axes = plt.subplots(len(runs), 1, figsize=(8.8, 2.3 * len(runs) + 0.9), sharex=True, sharey=True,
                              squeeze=False)
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for ax, run in zip(axes[:, 0], runs):
         for i in range(run.q.shape[1]):
             ax.plot(run.t, run.q[:, i], color=colors[i % len(colors)], lw=1.4, label=f"q{i + 1}")
         ax.set_ylabel("q [rad]")
-        ax.set_title(_label(run), fontsize=9, loc="left")
+        ax.set_title(_label(run), fontsize=9, loc="left", color=METHOD_COLORS.get(run.method, "k"))
         ax.grid(alpha=0.3)
         _mark_end(ax, run)
-    axes[0, 0].legend(fontsize=7, ncol=min(7, runs[0].q.shape[1]), loc="upper right")
+    # outside the axes: inside, it hides the very curves the figure is about
+    axes[0, 0].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
     axes[-1, 0].set_xlabel("t [s]")
-    fig.suptitle(title)
-    return _save(fig, path)
+    _suptitle(fig, title)
+    fig.tight_layout()
+    return fig
+
+
+def _equal_axes(ax, pts):
+    """Equal scales on every axis around the points drawn (a 3-D arm otherwise looks squashed)."""
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    c, r = 0.5 * (lo + hi), 0.55 * float((hi - lo).max() or 1.0)
+    if ax.name == "3d":
+        ax.set_xlim3d(c[0] - r, c[0] + r)
+        ax.set_ylim3d(c[1] - r, c[1] + r)
+        ax.set_zlim3d(c[2] - r, c[2] + r)
+        ax.set_box_aspect((1, 1, 1))
+    else:
+        ax.set_xlim(c[0] - r, c[0] + r)
+        ax.set_ylim(c[1] - r, c[1] + r)
+        ax.set_aspect("equal")
+
+
+def _elbow(pts) -> int:
+    """Index of the joint origin farthest, on average, from the segment base–task point, in
+    ``pts`` (samples × (n + 2) × d): the elbow, which carries the self-motion where the methods
+    differ (joints near the base stay put, a wrist just follows the tip)."""
+    a, b = pts[:, :1, :], pts[:, -1:, :]
+    ab = b - a
+    s = np.clip(np.sum((pts - a) * ab, axis=2, keepdims=True) / np.maximum(np.sum(ab * ab, axis=2, keepdims=True),
+                                                                          1e-12), 0.0, 1.0)
+    dist = np.linalg.norm(pts - (a + s * ab), axis=2).mean(axis=0)
+    return 1 + int(np.argmax(dist[1:-1]))
+
+
+def strobe_panel(ax, robot, run, n_frames: int = 12, trace_samples: int = 400):
+    """One run's stroboscopic view (Fig. 3.1) in its method's colour: the initial pose in grey,
+    ``n_frames`` poses faint, the final pose thick, and the path of the elbow (:func:`_elbow`, where
+    the methods' self-motions differ), over the desired path in black. A 3-D axes
+    (``projection="3d"``) gets x-y-z, a 2-D one the x-y plane."""
+    from matplotlib.ticker import MaxNLocator
+
+    from .plots import joint_points
+
+    c = METHOD_COLORS.get(run.method, "0.3")
+    is3d = ax.name == "3d"
+    d = 3 if is3d else 2
+    k = len(run.q)
+    idx = np.unique(np.linspace(0, k - 1, max(2, min(n_frames, k))).round().astype(int))
+    poses = [joint_points(robot, run.q[i])[:, :d] for i in idx]
+    sub = np.unique(np.linspace(0, k - 1, min(k, trace_samples)).round().astype(int))
+    pts = np.array([joint_points(robot, run.q[i])[:, :d] for i in sub])  # (samples, n + 2, d)
+    j = _elbow(pts)
+
+    def draw(p, *a, **kw):
+        ax.plot(*np.asarray(p).T, *a, **kw)
+
+    for p in poses[1:-1]:
+        draw(p, "-o", color=c, alpha=0.3, lw=1.0, ms=2)
+    draw(run.x_d[:, :d], "k-", lw=1.8)
+    draw(pts[:, j], ":", color=c, lw=1.3)
+    draw(poses[-1], "-o", color=c, lw=3.2, ms=4.5, zorder=5)
+    # dashed and on top: visible also where the arm ends where it started (closed paths)
+    draw(poses[0], "--o", color="0.35", lw=1.4, ms=3, zorder=6)
+    ax.set_title(_label(run), fontsize=10, color=c)
+    v = float(norms(run.qd[-1:])[0])
+    note = f"final ‖q̇‖ = {v:.2g} rad/s; dotted: joint {j} (elbow)"
+    if is3d:
+        ax.text2D(0.02, 0.98, note, transform=ax.transAxes, fontsize=7, va="top")
+        for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
+            axis.set_major_locator(MaxNLocator(4))
+        ax.tick_params(labelsize=7, pad=0)
+        ax.set_xlabel("x [m]", fontsize=8, labelpad=-2)
+        ax.set_ylabel("y [m]", fontsize=8, labelpad=-2)
+        ax.set_zlabel("z [m]", fontsize=8, labelpad=-2)
+    else:
+        ax.text(0.02, 0.98, note, transform=ax.transAxes, fontsize=7, va="top")
+        ax.plot([0], [0], "ks", ms=6)
+        ax.xaxis.set_major_locator(MaxNLocator(5))
+        ax.yaxis.set_major_locator(MaxNLocator(5))
+        ax.tick_params(labelsize=8)
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        ax.grid(alpha=0.3)
+    _equal_axes(ax, np.vstack([np.vstack(poses), run.x_d[:, :d], pts[:, j]]))
+    return ax
 
 
 def save_strobe(robot, runs, path, title: str = "Stroboscopic view", n_frames: int = 12) -> Path:
-    """The arm along each run, one panel per method, the desired path in black (Fig. 3.1)."""
-    from .plots import strobe
+    """The arm along each run, one panel per method in the method's colour, the final
+    configuration highlighted, the desired path in black (Fig. 3.1)."""
+    return _save(strobe_figure(robot, runs, title, n_frames), path, tight=False)
+
+
+def strobe_figure(robot, runs, title: str = "Stroboscopic view", n_frames: int = 12):
+    """The figure of :func:`save_strobe`, laid out (the caller closes or saves it)."""
+    from matplotlib.lines import Line2D
 
     runs = list(runs)
     is3d = robot.m == 3
-    fig = plt.figure(figsize=(3.6 * len(runs), 4.0))
+    fig = plt.figure(figsize=(3.6 * len(runs) + 0.4, 4.4))
     for j, run in enumerate(runs):
         ax = fig.add_subplot(1, len(runs), j + 1, **({"projection": "3d"} if is3d else {}))
-        strobe(ax, robot, run.q, path_xyz=run.x_d, n_frames=n_frames, title=_label(run))
-        if j:
-            leg = ax.get_legend()
-            if leg is not None:
-                leg.remove()
-    fig.suptitle(title)
-    return _save(fig, path)
+        strobe_panel(ax, robot, run, n_frames=n_frames)
+    keys = [Line2D([], [], color="0.35", lw=1.4, ls="--", marker="o", ms=3),
+            Line2D([], [], color="0.3", lw=1.0, alpha=0.3, marker="o", ms=2),
+            Line2D([], [], color="0.3", lw=3.2, marker="o", ms=4.5),
+            Line2D([], [], color="0.3", lw=1.3, ls=":"), Line2D([], [], color="k", lw=1.8)]
+    fig.legend(keys, ["initial configuration", "intermediate (method colour)", "final configuration",
+                      "path of the elbow", "desired path"],
+               loc="lower center", ncol=5, fontsize=8, frameon=False)
+    _suptitle(fig, title)
+    fig.tight_layout(rect=(0, 0.06, 1, 1))  # room for the legend below the panels
+    return fig
 
 
 def save_preview_sweep(runs, path, title: str = "MBP with different preview windows T",
@@ -159,10 +273,11 @@ def save_preview_sweep(runs, path, title: str = "MBP with different preview wind
     return _save(fig, path)
 
 
-def _save(fig, path) -> Path:
+def _save(fig, path, tight: bool = True) -> Path:
     try:
         path = claim(path)  # refuses to overwrite an existing file without --force
-        fig.tight_layout()
+        if tight:
+            fig.tight_layout()
         fig.savefig(path, dpi=110)
     finally:
         plt.close(fig)

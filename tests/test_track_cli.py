@@ -7,10 +7,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 from PIL import Image
 
 from labkit.cli import main
+from labkit.robots import load
 
 SHORT = ["--robot", "planar3r-hs", "--task", "short", "--plant", "model", "--tf", "0.1"]
 
@@ -203,3 +205,80 @@ def test_existing_figures_need_force(capsys, tmp_path):
     assert code == 0, err
     for p in pngs:
         assert Image.open(p).size[0] > 300  # rewritten as real PNGs
+
+
+# -- figures: readable titles, distinguishable strobe panels --------------------------------------
+@pytest.fixture(scope="module")
+def lwr_runs():
+    from labkit.control import METHODS, simulate
+
+    return [simulate("lwr4", "circle", m, plant="model") for m in METHODS]  # the whole circle: 0.6 s
+
+
+def _boxes(fig, texts):
+    fig.canvas.draw()
+    r = fig.canvas.get_renderer()
+    return [t.get_window_extent(r) for t in texts if t.get_visible() and getattr(t, "get_text", lambda: "x")()]
+
+
+def test_joints_title_fits_and_legend_is_outside_the_curves(lwr_runs):
+    import matplotlib.pyplot as plt
+
+    from labkit import plots_ch3 as P
+    from labkit import track_tasks as TT
+
+    tk = TT.get("lwr4", "circle")
+    title = f"Joint positions — lwr4, circle: {tk.title}; {tk.title}"  # as long as a task file's may be
+    fig = P.joints_figure(lwr_runs, title)
+    try:
+        W, H = fig.bbox.width, fig.bbox.height
+        raw = fig.text(0.5, 0.5, title, ha="center", fontsize=11)  # the old one-line title
+        wide = _boxes(fig, [raw])[0]
+        raw.remove()
+        assert wide.width > W  # so the check below is not vacuous
+        (bb,) = _boxes(fig, [fig._suptitle])
+        assert bb.x0 >= 0 and bb.x1 <= W and bb.y1 <= H, (bb, W, H)
+        assert fig._suptitle.get_text().replace("\n", " ") == title
+        ax0 = fig.axes[0]
+        (leg,) = _boxes(fig, [ax0.get_legend()])
+        assert leg.x0 >= ax0.get_window_extent().x1 and leg.x1 <= W
+    finally:
+        plt.close(fig)
+
+
+@pytest.mark.parametrize("robot", ["lwr4", "planar3r-hs"])
+def test_strobe_panels_one_colour_per_method_final_pose_highlighted(robot, lwr_runs):
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import to_hex
+
+    from labkit import plots_ch3 as P
+    from labkit.control import METHODS, simulate
+
+    rob = load(robot)
+    runs = lwr_runs if robot == "lwr4" else [simulate(robot, "long", m, plant="model", tf=0.3) for m in METHODS]
+    fig = P.strobe_figure(rob, runs, "Stroboscopic view")
+    try:
+        axes = fig.axes
+        assert len(axes) == 4
+        for ax, run in zip(axes, runs):
+            mine = P.METHOD_COLORS[run.method]
+            cols = {to_hex(ln.get_color()) for ln in ax.get_lines()}
+            assert mine in cols and not cols & (set(P.METHOD_COLORS.values()) - {mine}), (run.method, cols)
+            assert to_hex(ax.title.get_color()) == mine
+            # the thickest line is the final pose, in the method's colour, ending at f(q(t_f))
+            thick = max(ax.get_lines(), key=lambda ln: ln.get_linewidth())
+            assert to_hex(thick.get_color()) == mine
+            xyz = np.array(thick.get_data_3d() if robot == "lwr4" else thick.get_xydata().T)
+            assert np.allclose(xyz[:, -1], rob.fk(run.q[-1])[:xyz.shape[0]], atol=1e-9)
+            # few x ticks whose labels do not overlap
+            lo, hi = sorted(ax.xaxis.get_view_interval())
+            shown = [lab for loc, lab in zip(ax.xaxis.get_majorticklocs(), ax.xaxis.get_ticklabels())
+                     if lo - 1e-9 <= loc <= hi + 1e-9]
+            labels = _boxes(fig, shown)
+            assert 2 <= len(labels) <= 5
+            for a, b in zip(labels, labels[1:]):
+                # a clear gap between neighbours (touching labels read as one number: "−0.5−0.4")
+                gap = max(b.x0 - a.x1, a.x0 - b.x1, b.y0 - a.y1, a.y0 - b.y1)
+                assert gap >= 3, (run.method, a, b)
+    finally:
+        plt.close(fig)
