@@ -151,6 +151,9 @@ def reproduce(
     from .cli_plan import cli_words  # notes may quote a library message: say it in option names
 
     res["notes"] = [cli_words(str(n)) for n in res.get("notes", [])]
+    for row in res.get("rows", []):
+        if isinstance(row.get("note"), str):
+            row["note"] = cli_words(row["note"])
     if as_json:
         print_json(res)
         return
