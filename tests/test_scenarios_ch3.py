@@ -102,5 +102,40 @@ def test_bench_items_run_quickly():
     assert ("lwr4", "mbpd") in names and ("planar3r-hs", "mtn") in names and ("ur10", "mbp") in names
     for r in rows:
         assert r["us_per_step"] > 0 and r["qp_us_per_step"] > 0 and r["qp_speedup"] > 0
+        assert r["repeats"] == 3
+        assert r["qp_speedup"] == pytest.approx(r["qp_us_per_step"] / r["us_per_step"])
     rt = items["ch3-realtime"](True)
     assert all(r["real_time_factor"] > 0 for r in rt)
+
+
+def test_controller_cost_warms_up_untimed(monkeypatch):
+    """A solver whose first call costs 1 s (OSQP's one-off set-up) must not enter the per-step
+    cost: a fake clock that only the solver advances makes the timing exact."""
+    import numpy as np
+
+    from labkit import bench_ch3 as B
+    from labkit import track_tasks as TT
+    from labkit.robots import load
+    from solutions.ex05_lq import lq_solve
+
+    now = [0.0]
+    monkeypatch.setattr(B, "_clock", lambda: now[0])
+    calls = []
+
+    def solver(Q, r, A, b):
+        calls.append(1)
+        now[0] += 1.0 if len(calls) == 1 else 2e-6
+        return lq_solve(Q, r, A, b)
+
+    rob, task = load("planar3r-hs"), TT.get("planar3r-hs", "long")
+    st = B._states(rob, task, 6)
+    parts = B.controller_cost(rob, task, "mtn", st, warmup=2, solve=solver)
+    assert len(calls) == 8
+    assert parts.tolist() == pytest.approx([0.0, 0.0, 2.0])
+    # without the warm-up the one-off second is spread over the 6 timed steps
+    calls.clear()
+    cold = B.controller_cost(rob, task, "mtn", st, warmup=0, solve=solver)
+    assert cold[2] == pytest.approx((1.0 + 5 * 2e-6) / 6 * 1e6)
+    # the median repeat is the middle one by total, its parts kept together
+    reps = [np.array([1.0, 1.0, 9.0]), np.array([1.0, 1.0, 1.0]), np.array([2.0, 2.0, 1.0])]
+    assert B.median_repeat(reps).tolist() == [2.0, 2.0, 1.0]
