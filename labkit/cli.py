@@ -211,7 +211,7 @@ def bench(
     for _, grp in itertools.groupby(rows, key=lambda r: tuple(r)):
         grp = list(grp)
         print_result_table({"rows": grp, "columns": list(grp[0])})
-    console.print("wall time on this machine (best of repeats); goals are labkit's, see README")
+    console.print("wall time on this machine (best or median of repeats, as each item says); goals are labkit's, see README")
 
 
 # -- demo ----------------------------------------------------------------------------------------
@@ -220,12 +220,15 @@ DEMO_STEPS = [
     ("The KUKA LWR IV at its home pose (PyBullet, headless)", ["show", "lwr4", "--out", "{out}/robots", "--force"]),
     ("The UR10 at its home pose", ["show", "ur10", "--out", "{out}/robots", "--force"]),
     ("The 3R arm of Ch. 2 at q(0) = (π/4, π/4, π/4)", ["show", "planar3r", "--out", "{out}/robots", "--force"]),
-    ("Ch. 2: ACC + TOPP on the line (2.33), Table 2.1 setting",
-     ["plan", "--robot", "planar3r", "--task", "line", "--method", "acc", "--out", "{out}/plan-acc"]),
+    ("Ch. 2: ACC + TOPP on the line (2.33), Table 2.1 setting, Q_γ of (2.17) as written",
+     ["plan", "--robot", "planar3r", "--task", "line", "--method", "acc", "--out", "{out}/plan-acc", "--force"]),
+    ("Ch. 2: the same ACC with Q_γ = Q.^γ entry by entry (the reading that gives Table 2.1's 0.3840 s)",
+     ["plan", "--robot", "planar3r", "--task", "line", "--method", "acc", "--gamma-mode", "elementwise",
+      "--out", "{out}/plan-acc", "--force"]),
     ("Ch. 2: WPV (γ = 1.3) on the same line, for comparison",
-     ["plan", "--robot", "planar3r", "--task", "line", "--method", "wpv", "--gamma", "1.3", "--out", "{out}/plan-wpv"]),
+     ["plan", "--robot", "planar3r", "--task", "line", "--method", "wpv", "--gamma", "1.3", "--out", "{out}/plan-wpv", "--force"]),
     ("Ch. 3: the four torque optimizers on the long 3R path (Fig. 3.3)",
-     ["track", "--robot", "planar3r-hs", "--task", "long", "--method", "all", "--out", "{out}/track-long"]),
+     ["track", "--robot", "planar3r-hs", "--task", "long", "--method", "all", "--out", "{out}/track-long", "--force"]),
     ("Grading the reference solutions (what a student sees)", ["grade", "--impl", "solutions",
                                                               "--results", "{out}/results.json", "--force"]),
 ]
