@@ -35,16 +35,47 @@ err_console = Console(stderr=True, width=None if sys.stderr.isatty() else 160)
 
 
 # -- shared helpers for command modules ---------------------------------------------------------
+def _number(text: str) -> float:
+    """A number or a small arithmetic expression of numbers and ``pi`` (``pi/4``, ``-2*pi/3``);
+    nothing else is evaluated."""
+    import ast
+    import operator
+
+    ops = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul,
+           ast.Div: operator.truediv, ast.Pow: operator.pow}
+
+    def ev(n):
+        if isinstance(n, ast.Constant) and isinstance(n.value, (int, float)) and not isinstance(n.value, bool):
+            return float(n.value)
+        if isinstance(n, ast.Name) and n.id == "pi":
+            return math.pi
+        if isinstance(n, ast.Name) and n.id in ("nan", "inf"):
+            return float(n.id)
+        if isinstance(n, ast.UnaryOp) and isinstance(n.op, (ast.USub, ast.UAdd)):
+            v = ev(n.operand)
+            return -v if isinstance(n.op, ast.USub) else v
+        if isinstance(n, ast.BinOp) and type(n.op) in ops:
+            return ops[type(n.op)](ev(n.left), ev(n.right))
+        raise ValueError(text)
+
+    return ev(ast.parse(text, mode="eval").body)
+
+
 def parse_vector(text: Optional[str], what: str, length: Optional[int] = None) -> Optional[np.ndarray]:
-    """'0.1,0.2,0.3' -> array; a clear InputError on anything else (e.g. ``pi/4`` is allowed)."""
+    """'0.1,0.2,pi/4' -> array; a clear InputError on anything else.
+
+    Example:
+        >>> parse_vector("0, pi/2, -1e-3", "--q").round(4).tolist()
+        [0.0, 1.5708, -0.001]
+    """
     if text is None:
         return None
     parts = [p.strip() for p in text.replace(";", ",").split(",") if p.strip()]
     vals = []
     for p in parts:
         try:
-            vals.append(float(eval(p, {"__builtins__": {}}, {"pi": math.pi})))  # noqa: S307
-        except Exception:
+            vals.append(_number(p))
+        except (ValueError, SyntaxError, TypeError, ZeroDivisionError, OverflowError):
             raise InputError(f"{what}: {p!r} is not a number (give comma-separated values, e.g. 0.1,0.2,pi/4)") from None
     a = np.array(vals, float)
     if length is not None and a.size != length:

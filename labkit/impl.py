@@ -34,7 +34,17 @@ class Impl:
     def __getattr__(self, step):
         if step not in STEPS:
             raise AttributeError(step)
-        return importlib.import_module(f"{self.package}.{step}")
+        try:
+            return importlib.import_module(f"{self.package}.{step}")
+        except SyntaxError as e:
+            bad = Path(e.filename).name if e.filename else f"{step}.py"
+            raise InputError(f"--impl {self.name}: {bad} does not compile: {e.msg} at line "
+                             f"{e.lineno}; fix it (python -m py_compile {e.filename})") from None
+        except ImportError as e:
+            if getattr(e, "name", None) == f"{self.package}.{step}":
+                raise InputError(f"--impl {self.name}: there is no {step}.py; the folder must hold "
+                                 f"the step files {', '.join(s + '.py' for s in STEPS)} (copy exercises/)") from None
+            raise InputError(f"--impl {self.name}: importing {step}.py failed: {e}") from None
 
     def __repr__(self):
         return f"Impl({self.name!r})"
