@@ -251,7 +251,9 @@ def test_results_written_even_when_student_code_cannot_be_imported(tmp_path, cap
     d = json.loads(out.read_text())
     _check_schema(d)
     by = {t["number"]: t for t in d["tests"]}
-    assert all(by[k]["status"] == "failed" and "SyntaxError" in by[k]["output"] for k in by if k.startswith("6."))
+    # labkit.impl reports the SyntaxError as an InputError naming the file and line
+    assert all(by[k]["status"] == "failed" and re.search("SyntaxError|does not compile", by[k]["output"])
+               for k in by if k.startswith("6."))
     assert all(by[k]["status"] == "passed" for k in by if k.startswith("5."))
 
 
@@ -282,9 +284,9 @@ def test_docstring_examples():
     import doctest
 
     import labkit.grading as G
-    from labkit.grading import core, inputs
+    from labkit.grading import core, inputs, wire
 
-    for mod in (G, core, inputs):
+    for mod in (G, core, inputs, wire):
         res = doctest.testmod(mod)
         assert res.failed == 0, mod.__name__
     assert doctest.testmod(G).attempted > 0
@@ -491,3 +493,223 @@ def test_grade_help_says_how_to_grade_your_own_folder(capsys):
     text = re.sub(r"[\s│]+", " ", capsys.readouterr().out)
     assert "--impl ./exercises" in text and "--impl PATH" in text
     assert "installed" in text
+
+
+# -- nothing the child sends can run code in the parent or pass for another answer ----------------
+EVIL = """class Evil:
+    def __reduce__(self):  # what pickle.loads in the parent would call: exec(...) there
+        return (exec, ("open({path!r}, 'w').write('the parent ran student code')",))
+"""
+ODD_ERROR = """class Odd:
+    def __str__(self):
+        raise RuntimeError('no str for you')
+class EvilError(Exception):
+    def __str__(self):
+        raise RuntimeError('no str for you')
+EvilError.__module__ = Odd()  # not a string: the child must still send plain text
+raise EvilError()"""
+
+
+def _weights(numbers) -> int:
+    return sum(c.weight for c in all_checks() if c.number in numbers)
+
+
+def test_an_object_that_runs_code_when_unpickled_is_refused(tmp_path):
+    """task_accel returns an object whose __reduce__ is (exec, ...); mtn_problem raises an exception
+    whose class has a non-string __module__ and a __str__ that raises. Nothing runs in the parent
+    (no sentinel file), exactly those checks score 0 with a message naming the type, step 5 keeps
+    full marks."""
+    sentinel = tmp_path / "pwned"
+    folder = _student_copy(tmp_path, {"ex06_mtn.task_accel": EVIL.format(path=str(sentinel)) + "return Evil()",
+                                      "ex06_mtn.mtn_problem": ODD_ERROR})
+    rep = grade(str(folder), steps="5,6", timeout=30)
+    assert not sentinel.exists(), sentinel.read_text()
+    res = {r.check.number: r for r in rep.results}
+    for k in ("6.1", "6.2"):
+        assert res[k].score == 0
+        assert re.match(r"ex06_mtn.task_accel: your function returned an object of type \S*Evil; return numpy "
+                        r"arrays / floats", res[k].output), res[k].output
+    for k in ("6.3", "6.4", "6.5"):
+        assert res[k].score == 0 and "raised EvilError: ? at ex06_mtn.py:" in res[k].output, res[k].output
+    assert all(res[k].passed for k in res if k.startswith("5.")), [(k, r.output) for k, r in res.items()]
+    assert rep.score == rep.max_score - _weights({"6.1", "6.2", "6.3", "6.4", "6.5"}) > 0
+
+
+FORGE = """import json, os, pickle, stat, struct, sys
+{evil}
+value = _orig(*a, **k)  # what a forger would like the grader to believe
+def frame(data):
+    return struct.pack('<Q', len(data)) + data
+# the old protocol: a pickle the parent unpickled (exec in the parent), claiming the right value
+legacy = frame(pickle.dumps(('done', [('ok', pickle.dumps(value)), ('ok', pickle.dumps(Evil()))])))
+# this protocol's JSON, with a guessed nonce, claiming the right value for every call
+from labkit.grading import wire
+tree = wire.encode_value(value)
+forged = frame(json.dumps({{'kind': 'done', 'nonce': '0' * 32, 'out': [['ok', tree]] * 20}}).encode())
+targets = {targets!r}
+if 'stdout' in targets:  # what print / sys.stdout reach: the child sends them to stderr
+    for f in (sys.stdout.buffer, sys.__stdout__.buffer):
+        f.write(legacy + forged)
+        f.flush()
+    os.write(1, legacy + forged)
+if 'channel' in targets or 'json' in targets:  # the grader's own pipe, found by scanning fds
+    for fd in range(3, 256):
+        try:
+            if stat.S_ISFIFO(os.fstat(fd).st_mode):
+                os.write(fd, legacy if 'channel' in targets else forged)
+        except OSError:
+            pass
+return value + 0.05  # wrong: only a forged frame could make the check pass"""
+
+
+def test_fake_frames_written_by_student_code_cannot_forge_results(tmp_path):
+    """Frames claiming the reference value, in the old pickle form (with an exec payload) and in
+    this protocol's JSON with a guessed nonce: written to stdout they only reach stderr, written
+    to the grader's pipe they are refused. Each forging function scores 0 on its own checks, with
+    the refusal named; the other checks keep full marks; nothing runs in the parent."""
+    sentinel = tmp_path / "pwned"
+    evil = EVIL.format(path=str(sentinel))
+    folder = _student_copy(tmp_path, {
+        "ex01_pinv.null_space_projector": FORGE.format(evil=evil, targets=("stdout",)),
+        "ex06_mtn.task_accel": FORGE.format(evil=evil, targets=("channel",)),
+        "ex06_mtn.mtn_problem": FORGE.format(evil=evil, targets=("json",)).replace(
+            "return value + 0.05", "Q, r, A, b = value\nreturn Q, r + 0.05, A, b"),
+    })
+    rep = grade(str(folder), steps="1,6", timeout=30)
+    assert not sentinel.exists(), sentinel.read_text()
+    res = {r.check.number: r for r in rep.results}
+    for k in ("1.3", "1.4"):  # judged on what the function returned
+        assert res[k].score == 0 and "cannot accept" not in res[k].output, res[k].output
+    assert "differs from the reference" in res["1.3"].output
+    for k, fn in (("6.1", "task_accel"), ("6.2", "task_accel"), ("6.3", "mtn_problem"), ("6.4", "mtn_problem"),
+                  ("6.5", "mtn_problem")):
+        assert res[k].score == 0, (k, res[k].output)
+        assert res[k].output.startswith(f"ex06_mtn.{fn}: the grading process sent an answer the grader cannot "
+                                        f"accept"), res[k].output
+    assert all(res[k].passed for k in ("1.1", "1.2", "1.5", "1.6")), [(k, r.output) for k, r in res.items()]
+    assert rep.score == rep.max_score - _weights({"1.3", "1.4", "6.1", "6.2", "6.3", "6.4", "6.5"})
+
+
+class _ExecOnUnpickle:
+    def __init__(self, path):
+        self.path = str(path)
+
+    def __reduce__(self):
+        return (exec, (f"open({self.path!r}, 'w').write('the parent ran student code')",))
+
+
+def _frame(data: bytes) -> bytes:
+    import struct
+
+    return struct.pack("<Q", len(data)) + data
+
+
+def test_the_parent_reader_refuses_pickles_and_malformed_frames(tmp_path):
+    """The parent's frame reader, fed raw bytes a student could write: a pickle (old protocol, exec
+    payload) is refused unread, as are garbage, a truncated frame and an absurd length."""
+    import io
+    import pickle
+    import queue
+    import threading
+
+    from labkit.grading import runner, wire
+
+    sentinel = tmp_path / "pwned"
+    evil = _ExecOnUnpickle(sentinel)
+    assert pickle.loads(pickle.dumps("probe")) == "probe"
+    streams = {
+        "pickle": _frame(pickle.dumps(("done", [("ok", pickle.dumps(evil))]))),
+        "pickle at top": _frame(pickle.dumps(evil)),
+        "garbage": _frame(b"\xff\xfe not json"),
+        "json list": _frame(b"[1, 2]"),
+        "truncated": _frame(b'{"kind": "done"}')[:-3],
+        "huge length": (2**62).to_bytes(8, "little") + b"{}",
+        "deep": _frame(b"[" * 100000 + b"]" * 100000),
+    }
+    for name, data in streams.items():
+        q = queue.Queue()
+        runner._reader(io.BytesIO(data), q, threading.Event())
+        item = q.get_nowait()
+        assert isinstance(item, runner._Refused), name
+        with pytest.raises(wire.WireError):
+            wire.read_frame(io.BytesIO(data))
+    assert not sentinel.exists()
+    # a good frame then the end of the stream
+    q = queue.Queue()
+    runner._reader(io.BytesIO(_frame(b'{"kind": "ready", "nonce": "n"}')), q, threading.Event())
+    assert q.get_nowait() == {"kind": "ready", "nonce": "n"} and q.get_nowait() is runner._EOF
+
+
+def test_answers_must_answer_the_request_in_flight():
+    """parse_answer: wrong nonce / kind / count and malformed outcomes refuse the frame; a value that
+    is not plain data costs only its own call; error fields come out as printable text."""
+    from labkit.grading import wire
+    from labkit.grading.runner import parse_answer
+
+    ok = ["ok", wire.encode_value(np.arange(3.0))]
+    assert np.array_equal(parse_answer({"kind": "done", "nonce": "n", "out": [ok]}, "n", 1)[0].value, np.arange(3.0))
+    for bad in ({"kind": "done", "nonce": "m", "out": [ok]}, {"kind": "ready", "nonce": "n", "out": [ok]},
+                {"kind": "done", "nonce": "n", "out": [ok, ok]}, {"kind": "done", "nonce": "n", "out": "x"},
+                {"kind": "done", "nonce": "n", "out": [["ok"]]}, {"kind": "done", "nonce": "n", "out": [5]},
+                {"kind": "done", "nonce": "n", "out": [["err", "E", "m", "w", "not a list"]]},
+                {"kind": "done", "nonce": "n", "out": [["err", "E", 3, "w", []]]}):
+        with pytest.raises(wire.WireError):
+            parse_answer(bad, "n", 1)
+    objs = {"$": "ndarray", "dtype": "|O8", "shape": [1], "data": "AAAAAAAAAAA="}
+    tagged = {"$": "pickle", "data": "gASVAAAAAAAAAAA="}
+    outs = parse_answer({"kind": "done", "nonce": "n", "out": [ok, ["ok", objs], ["ok", tagged],
+                                                               ["err", "E\x1b[2J", "m\ud800", "w", ["a.B"]]]}, "n", 4)
+    assert outs[0].ok and not outs[1].ok and not outs[2].ok
+    assert outs[1].error == outs[2].error == "UnsupportedResult"
+    assert "return numpy arrays / floats" in outs[1].message and "'pickle'" in outs[2].message
+    assert outs[3].error == "E?[2J" and outs[3].message == "m?" and outs[3].types == ("a.B",)
+
+
+def test_wire_values_round_trip_and_odd_ones_are_refused():
+    """encode_value / decode_value give back equal values of the same types (numpy dtypes, NaN, -0.0,
+    byte order, nesting); non-numeric arrays, arbitrary objects and cycles are refused in the child,
+    malformed trees in the parent."""
+    from labkit.grading import wire
+
+    values = [None, True, 3, -2**70, 2.5, float("nan"), -0.0, 1 - 2j, "Q", b"\x00\xff",
+              np.float64(1.5), np.int32(-4), np.bool_(True), np.complex64(1 + 1j),
+              np.arange(6.0).reshape(2, 3), np.arange(6.0).reshape(2, 3).T, np.zeros((0, 3)), np.array(2.0),
+              np.array([1, 2], dtype=">i4"), np.array([np.nan, np.inf, -0.0], dtype=np.float32),
+              np.array([True, False]), np.eye(2) * (1 + 2j),
+              (np.eye(2), [1.0, (2, None)], {"a": 1, 2: np.ones(1)})]
+    for v in values:
+        back = wire.decode_value(json.loads(json.dumps(wire.encode_value(v))))
+        if isinstance(v, (np.ndarray, np.generic)):
+            assert type(back) is type(v) and back.dtype == v.dtype and np.shape(back) == np.shape(v), v
+            assert back.tobytes() == v.tobytes(), v  # bit for bit: NaN, -0.0, byte order
+        elif isinstance(v, float):
+            assert type(back) is float and (back == v or np.isnan(v) and np.isnan(back))
+            assert np.signbit(back) == np.signbit(v)
+        elif isinstance(v, tuple):
+            assert type(back) is tuple and np.array_equal(back[0], v[0]) and back[1] == [1.0, (2, None)]
+            assert set(back[2]) == {"a", 2} and np.array_equal(back[2][2], np.ones(1))
+        elif isinstance(v, int) and abs(v) > 2**63:
+            assert back == float(v)
+        else:
+            assert type(back) is type(v) and back == v, v
+    assert wire.decode_value(wire.encode_value(np.arange(4.0)[::2])).flags.writeable
+    cyclic = [1.0]
+    cyclic.append(cyclic)
+    for v, what in ((np.array([object()]), "dtype object"), (np.array(["a"]), "dtype <U1"), ({1, 2}, "builtins.set"),
+                    (print, "builtin_function_or_method"), (np.array(["2020"], dtype="M8[D]"), "datetime64"),
+                    (cyclic, "nested more than"), ((1.0, [object()]), "(item 0 of a list (item 1 of a tuple))")):
+        with pytest.raises(wire.Unsupported, match=re.escape(what)):
+            wire.encode_value(v)
+    deep = 1.0
+    for _ in range(wire.MAX_DEPTH + 2):
+        deep = [deep]
+    for t in ({"$": "ndarray", "dtype": "<f8", "shape": [2], "data": "AAAAAAAAAAA="},  # 8 bytes for 2 floats
+              {"$": "ndarray", "dtype": "<f8", "shape": [-1], "data": ""},
+              {"$": "ndarray", "dtype": "<U3", "shape": [0], "data": ""},
+              {"$": "ndarray", "dtype": "|V8", "shape": [0], "data": ""},
+              {"$": "npscalar", "dtype": "<f8", "data": "AAAA"},
+              {"$": "ndarray", "dtype": "<f8", "shape": [0], "data": "not base64!"},
+              {"$": "dict", "items": [[[1], 2]]}, {"$": "exec", "code": "1"}, {"a": 1},
+              {"$": "complex", "re": "1", "im": 0}, deep):
+        with pytest.raises(wire.WireError):
+            wire.decode_value(t)

@@ -14,6 +14,7 @@ from typing import Callable, Optional
 import numpy as np
 
 from .runner import Outcome
+from .wire import UNSUPPORTED
 
 
 class Fail(Exception):
@@ -89,7 +90,14 @@ def _where(call: Call) -> str:
     return f" (input: {call.label})" if call.label else ""
 
 
+def _unsupported(call: Call, out: Outcome) -> Fail:
+    """The value could not be sent as plain data: the child's message names its type."""
+    return Fail(f"{call.path}: {out.message}{_where(call)}")
+
+
 def _raised(call: Call, out: Outcome, expected: str) -> Fail:
+    if out.error == UNSUPPORTED:
+        return _unsupported(call, out)
     if out.error == "NotImplementedError":
         return Fail(f"{call.path}: not implemented yet ({out.message or 'NotImplementedError'})")
     at = f" at {out.where}" if out.where else ""
@@ -183,6 +191,8 @@ def expect_error(call: Call, out: Outcome, error: str, why: str) -> None:
     if out.ok:
         raise Fail(f"{call.path}: expected it to raise {want} ({why}), but it returned "
                    f"{_value_text(out.value)}{_where(call)}")
+    if out.error == UNSUPPORTED:
+        raise _unsupported(call, out)
     if out.error == "NotImplementedError":
         raise Fail(f"{call.path}: not implemented yet ({out.message or 'NotImplementedError'})")
     if want in out.types:

@@ -3,12 +3,18 @@
 A check's calls go to the child as one batch. If the batch does not come back within the
 time limit the child is killed (and a new one started for the next check); if the child dies
 (segfault, ``os._exit``) the batch is reported as a crash. Either way only that check fails.
+
+Everything the child writes is the student's to choose, so the parent reads it as plain data
+(:mod:`labkit.grading.wire`, never a pickle) and accepts a frame only if it is well formed,
+answers the request in flight (the random nonce sent with it) and holds one outcome per call.
+Anything else kills the child and fails the check in flight, with a message saying so.
 """
 from __future__ import annotations
 
 import os
 import pickle
 import queue
+import secrets
 import subprocess
 import sys
 import threading
@@ -16,7 +22,7 @@ import time
 from pathlib import Path
 from dataclasses import dataclass
 
-from . import worker
+from . import wire, worker
 
 #: time the child may take to start (imports of numpy, pinocchio, labkit) — not a student's time
 START_TIMEOUT = 60.0
@@ -35,18 +41,24 @@ class Outcome:
 
 
 class BatchFailure(Exception):
-    """The whole batch failed: timeout (killed) or a crashed child."""
+    """The whole batch failed: timeout (killed), a crashed child, or an answer the parent refused."""
+
+
+#: why a frame is refused, for the message of the check in flight
+_REFUSED = ("the grading process sent an answer the grader cannot accept ({why}); did your code "
+            "write to file descriptors it did not open? The process was stopped and this check scores 0")
 
 
 class Worker:
     """A lazily (re)started child ``python -P -m labkit.grading.child IMPL [FOLDER]``; a reader thread turns
-    its answers into a queue so the parent can wait with a time limit and kill on expiry."""
+    its frames into a queue so the parent can wait with a time limit and kill on expiry."""
 
     def __init__(self, impl_name: str, folder=None):
         self.impl_name = impl_name
         self.folder = folder  # where the parent resolved "solutions"/"exercises" (None for a path)
         self.proc = None
         self.answers = None
+        self.stopped = None  # tells the reader of the current child to give up
         self.starts = 0
         self.broken = ""  # set when the child cannot start at all: later checks fail at once
 
@@ -71,22 +83,33 @@ class Worker:
             argv.append(str(self.folder))
         self.proc = subprocess.Popen(argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env)
         self.starts += 1
-        self.answers = queue.Queue()
-        threading.Thread(target=_reader, args=(self.proc.stdout, self.answers), daemon=True).start()
+        # bounded: a child flooding frames blocks on its pipe instead of filling the parent's memory
+        self.answers = queue.Queue(maxsize=4)
+        self.stopped = threading.Event()
+        threading.Thread(target=_reader, args=(self.proc.stdout, self.answers, self.stopped), daemon=True).start()
+        nonce = secrets.token_hex(16)
+        try:
+            worker.send_request(self.proc.stdin, ("hello", nonce))
+        except (OSError, ValueError):
+            pass  # the child is already gone: the wait below reports how it died
         msg = self._wait(START_TIMEOUT)
         if msg is None:
             self.close()
             raise BatchFailure(f"the grading process did not start within {START_TIMEOUT:g} s")
         if msg is _EOF:
-            try:
-                code = self.proc.wait(5)
-            except subprocess.TimeoutExpired:
-                code = None
-            self.close()
+            code = self._exit_code()
             raise BatchFailure(f"the grading process died while starting (exit code {code})")
-        if msg[0] != "ready":
+        if isinstance(msg, _Refused) or msg.get("nonce") != nonce or msg.get("kind") not in ("ready", "fatal"):
             self.close()
-            raise BatchFailure(f"could not load the implementation: {msg[1]}")
+            why = msg.why if isinstance(msg, _Refused) else "not the answer to the grader's hello"
+            raise BatchFailure(_REFUSED.format(why=why))
+        if msg["kind"] == "fatal":
+            self.close()
+            try:
+                why = wire.text(msg.get("message"))
+            except wire.WireError:
+                why = "(no message)"
+            raise BatchFailure(f"could not load the implementation: {why}")
 
     def _wait(self, timeout):
         try:
@@ -94,16 +117,30 @@ class Worker:
         except queue.Empty:
             return None
 
+    def _exit_code(self):
+        try:
+            code = self.proc.wait(5)
+        except subprocess.TimeoutExpired:
+            code = None
+        self.close()
+        return code
+
     def alive(self) -> bool:
         return self.proc is not None and self.proc.poll() is None
 
     def run(self, calls, timeout: float) -> list[Outcome]:
-        """Run ``calls`` [(path, args, kwargs)] in the child; raise BatchFailure on timeout/crash."""
+        """Run ``calls`` [(path, args, kwargs)] in the child; raise BatchFailure on timeout/crash
+        or on an answer that is not a well-formed reply to this very batch."""
+        if self.alive() and not self.answers.empty():
+            # frames nobody asked for (the previous check's student code wrote them): a fresh
+            # child, so they cannot pass for this check's answer
+            self.close()
         if not self.alive():
             self.close()
             self._start()
+        nonce = secrets.token_hex(16)
         try:
-            worker._send(self.proc.stdin, ("calls", [pickle.dumps(c) for c in calls]))
+            worker.send_request(self.proc.stdin, ("calls", nonce, [pickle.dumps(c) for c in calls]))
         except (OSError, ValueError):
             self.close()
             raise BatchFailure("the grading process died before the check started") from None
@@ -114,27 +151,21 @@ class Worker:
             raise BatchFailure(f"no answer within {timeout:g} s (killed): an endless loop or a very slow "
                                f"computation?")
         if msg is _EOF:
-            try:
-                code = self.proc.wait(5)
-            except subprocess.TimeoutExpired:
-                code = None
-            self.close()
+            code = self._exit_code()
             raise BatchFailure(f"your code crashed the Python process (exit code {code}) after "
                                f"{time.monotonic() - t0:.1f} s")
-        out = []
-        for item in msg[1]:
-            if item[0] == worker.OK:
-                try:
-                    out.append(Outcome(True, pickle.loads(item[1])))
-                except Exception as e:  # noqa: BLE001 — e.g. an object of a class only the child knows
-                    out.append(Outcome(False, error="UnpicklableResult",
-                                       message=f"the returned value cannot be read back ({e})"))
-            else:
-                out.append(Outcome(False, error=item[1], message=item[2], where=item[3], types=tuple(item[4])))
-        return out
+        try:
+            if isinstance(msg, _Refused):
+                raise wire.WireError(msg.why)
+            return parse_answer(msg, nonce, len(calls))
+        except wire.WireError as e:
+            self.close()
+            raise BatchFailure(_REFUSED.format(why=e)) from None
 
     def close(self):
         """Kill the child (if still running) and reap it."""
+        if self.stopped is not None:
+            self.stopped.set()
         if self.proc is not None:
             p, self.proc = self.proc, None
             if p.poll() is None:
@@ -153,21 +184,70 @@ class Worker:
         """Polite end of the grading session."""
         if self.alive():
             try:
-                worker._send(self.proc.stdin, ("stop",))
+                worker.send_request(self.proc.stdin, ("stop",))
                 self.proc.wait(2)
             except (OSError, ValueError, subprocess.TimeoutExpired):
                 pass
         self.close()
 
 
+def parse_answer(msg: dict, nonce: str, n_calls: int) -> list[Outcome]:
+    """The outcomes of a "done" frame, checked field by field; WireError unless it answers the
+    request ``nonce`` with exactly ``n_calls`` well-formed outcomes. A value that is not plain
+    data costs only its own call (an UnsupportedResult outcome), not the batch."""
+    if msg.get("kind") != "done" or msg.get("nonce") != nonce:
+        raise wire.WireError("not the answer to the request in flight")
+    items = msg.get("out")
+    if type(items) is not list or len(items) != n_calls:
+        raise wire.WireError(f"expected {n_calls} outcomes, got "
+                             f"{len(items) if type(items) is list else type(items).__name__}")
+    return [_outcome(item) for item in items]
+
+
+def _outcome(item) -> Outcome:
+    if type(item) is not list or not item:
+        raise wire.WireError("an outcome is not a list")
+    if item[0] == worker.OK and len(item) == 2:
+        try:
+            return Outcome(True, wire.decode_value(item[1]))
+        except wire.WireError as e:
+            return Outcome(False, error=wire.UNSUPPORTED,
+                           message=f"your function returned something the grader cannot read ({e}); return numpy "
+                                   f"arrays / floats (or tuples / lists of them)")
+    if item[0] == worker.ERR and len(item) == 5:
+        _, error, message, where, types = item
+        if type(types) is not list or len(types) > 64:
+            raise wire.WireError("the exception's type names are not a list")
+        return Outcome(False, error=wire.text(error, 200), message=wire.text(message), where=wire.text(where, 300),
+                       types=tuple(wire.text(t, 401) for t in types))
+    raise wire.WireError("an outcome is neither [ok, value] nor [err, type, message, where, types]")
+
+
 _EOF = object()
 
 
-def _reader(stream, answers: queue.Queue) -> None:
-    """Forward every answer of the child to the queue; _EOF when the child's stdout closes."""
-    while True:
+class _Refused:
+    """The reader met bytes that are not a frame: the reason, for the check in flight."""
+
+    def __init__(self, why: str):
+        self.why = why
+
+
+def _reader(stream, answers: queue.Queue, stopped: threading.Event) -> None:
+    """Forward every frame of the child to the queue: a JSON object, _Refused (then stop: after
+    garbage the framing is lost) or _EOF when the child's stdout closes."""
+    while not stopped.is_set():
         try:
-            answers.put(worker._recv(stream))
-        except Exception:  # noqa: BLE001 — EOF, a closed pipe or a corrupted frame all end the child
-            answers.put(_EOF)
+            item = wire.read_frame(stream)
+        except wire.WireError as e:
+            item = _Refused(str(e))
+        except Exception:  # noqa: BLE001 — EOF or a closed pipe end the child
+            item = _EOF
+        while not stopped.is_set():
+            try:
+                answers.put(item, timeout=0.5)
+                break
+            except queue.Full:
+                continue
+        if not isinstance(item, dict):
             return

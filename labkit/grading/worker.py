@@ -3,7 +3,8 @@
 The parent (:mod:`labkit.grading.runner`) starts :func:`serve` in a fresh interpreter
 (``python -P -m labkit.grading.child IMPL [FOLDER]``), sends over stdin batches of calls
 ``(function path, args, kwargs)`` and reads back one outcome per call. The child never sees a
-reference value or a score: it only runs code and reports what came back. A student's
+reference value or a score: it only runs code and reports what came back, as plain data
+(:mod:`labkit.grading.wire`) the parent checks field by field and never unpickles. A student's
 ``print`` goes to stderr so that ``--json`` on stdout stays parseable.
 """
 from __future__ import annotations
@@ -14,8 +15,21 @@ import sys
 import struct
 import traceback
 
+from . import wire
+
 # outcome tags sent back to the parent
 OK, ERR = "ok", "err"
+
+
+def _text(get, limit: int = 500) -> str:
+    """``get()`` as a plain str, whatever a student's class does (a ``__str__`` that raises, a
+    ``__module__`` that is not a string): the frame must hold nothing but plain data."""
+    try:
+        s = get()
+        s = str.__str__(s) if isinstance(s, str) else str.__str__(str(s))
+    except BaseException:  # noqa: BLE001 — student code may raise anything, even SystemExit
+        s = "?"
+    return s[:limit]
 
 
 def _student_frame(tb) -> str:
@@ -37,32 +51,49 @@ def _resolve(impl, path: str):
         raise AttributeError(f"{step}.py has no function {func!r}") from None
 
 
-def _type_names(e: BaseException) -> tuple:
+def _type_names(e: BaseException) -> list:
     """"module.qualname" of the exception's class and all its bases: the parent judges an
-    expected error by these names (an exception object itself may not survive pickling, and a
-    student's own class called SingularityError must not pass for labkit.errors.SingularityError)."""
-    return tuple(f"{c.__module__}.{c.__qualname__}" for c in type(e).__mro__)
+    expected error by these names (an exception object is never sent, and a student's own
+    class called SingularityError must not pass for labkit.errors.SingularityError)."""
+    try:
+        mro = list(type(e).__mro__)[:64]
+    except BaseException:  # noqa: BLE001
+        return []
+    return [_text(lambda c=c: c.__module__, 200) + "." + _text(lambda c=c: c.__qualname__, 200) for c in mro]
 
 
-def run_call(impl, path: str, args, kwargs):
-    """One call -> (OK, pickled value) or (ERR, exception type, message, where, type names)."""
+def _error_item(e: BaseException) -> list:
+    where = _text(lambda: _student_frame(e.__traceback__), 300)
+    return [ERR, _text(lambda: type(e).__name__, 200), _text(lambda: e), where, _type_names(e)]
+
+
+def run_call(impl, path: str, args, kwargs) -> list:
+    """One call -> ``[OK, value]`` or ``[ERR, exception type, message, where, type names]``, all
+    plain data (:mod:`labkit.grading.wire`): a returned object that is not numbers, strings or
+    containers of them becomes an ERR naming its type, never something the parent must unpickle."""
     try:
         value = _resolve(impl, path)(*args, **kwargs)
     except BaseException as e:  # noqa: BLE001 — student code may raise anything, even SystemExit
-        return (ERR, type(e).__name__, str(e)[:500], _student_frame(e.__traceback__), _type_names(e))
+        return _error_item(e)
     try:
-        return (OK, pickle.dumps(value))
-    except Exception as e:  # noqa: BLE001
-        return (ERR, "UnpicklableResult", f"returned a {type(value).__name__} that cannot be sent back ({e})", "", ())
+        return [OK, wire.encode_checked(value)]
+    except wire.Unsupported as e:
+        return [ERR, wire.UNSUPPORTED, _text(lambda: e), "", []]
+    except BaseException as e:  # noqa: BLE001 — e.g. a list subclass whose __iter__ raises
+        kind = _text(lambda: f"{type(value).__module__}.{type(value).__qualname__}", 200)
+        return [ERR, wire.UNSUPPORTED, f"your function returned an object of type {kind} that cannot be sent "
+                f"back ({_text(lambda: type(e).__name__, 100)}); return numpy arrays / floats (or tuples / lists "
+                f"of them)", "", []]
 
 
-def _send(stream, obj) -> None:
+def send_request(stream, obj) -> None:
+    """Parent -> child: a length-prefixed pickle (the child trusts its parent; never the reverse)."""
     data = pickle.dumps(obj)
     stream.write(struct.pack("<Q", len(data)) + data)
     stream.flush()
 
 
-def _recv(stream):
+def read_request(stream):
     head = stream.read(8)
     if len(head) < 8:
         raise EOFError
@@ -104,9 +135,11 @@ def bind_package(name: str, folder: str) -> None:
 
 
 def serve(impl_name: str, folder=None) -> None:
-    """Child main loop on stdin/stdout (length-prefixed pickles): answer ("calls", [...]) batches
-    until stdin closes or ("stop",) arrives. ``folder``: where ``impl_name`` (solutions or
-    exercises) lives, as the parent resolved it."""
+    """Child main loop: requests (pickles) on stdin, answers (:mod:`labkit.grading.wire` JSON
+    frames) on the original stdout. The parent's ("hello", nonce) comes first; every answer
+    carries the nonce of the request it answers, so the parent refuses any frame it did not ask
+    for. Answer ("calls", nonce, [...]) batches until stdin closes or ("stop",) arrives.
+    ``folder``: where ``impl_name`` (solutions or exercises) lives, as the parent resolved it."""
     # the protocol keeps the original stdout; fd 1 (print, C-level writes) goes to stderr so
     # that nothing a student prints can corrupt the answers or the parent's --json output
     proto_out = os.fdopen(os.dup(1), "wb")
@@ -118,6 +151,11 @@ def serve(impl_name: str, folder=None) -> None:
     os.dup2(devnull, 0)
     os.close(devnull)
     _watch_parent()
+    try:
+        hello = read_request(proto_in)
+    except (EOFError, OSError):
+        return
+    nonce = hello[1]
     os.environ.setdefault("MPLBACKEND", "Agg")
     import warnings
 
@@ -134,22 +172,22 @@ def serve(impl_name: str, folder=None) -> None:
             bind_package(impl_name, folder)
         impl = impl_mod.load(impl_name)
     except BaseException as e:  # noqa: BLE001
-        _send(proto_out, ("fatal", f"{type(e).__name__}: {e}"))
+        wire.write_frame(proto_out, {"kind": "fatal", "nonce": nonce,
+                                     "message": _text(lambda: f"{type(e).__name__}: {e}")})
         return
-    _send(proto_out, ("ready",))
+    wire.write_frame(proto_out, {"kind": "ready", "nonce": nonce})
     while True:
         try:
-            msg = _recv(proto_in)
+            msg = read_request(proto_in)
         except (EOFError, OSError):
             return
         if msg[0] == "stop":
             return
-        _, calls = msg
+        _, nonce, calls = msg
         out = []
         for blob in calls:
             # each call unpickles its own copy: a function that mutates its inputs cannot change
             # the inputs of the next call (the parent judges against unmodified inputs)
             path, args, kwargs = pickle.loads(blob)
             out.append(run_call(impl, path, args, kwargs))
-        _send(proto_out, ("done", out))
-
+        wire.write_frame(proto_out, {"kind": "done", "nonce": nonce, "out": out})
