@@ -8,6 +8,12 @@ Everything the child writes is the student's to choose, so the parent reads it a
 (:mod:`labkit.grading.wire`, never a pickle) and accepts a frame only if it is well formed,
 answers the request in flight (the random nonce sent with it) and holds one outcome per call.
 Anything else kills the child and fails the check in flight, with a message saying so.
+
+What this does not promise: student code shares the child's interpreter, so a determined student
+can find the pipe and the nonce in memory and answer the request in flight themselves. Such a
+frame can only claim plain values or exception names for this check's own calls, which the
+student's functions could have returned or raised anyway; it is judged against references only
+the parent holds, it cannot run code here, and it cannot answer another check's request.
 """
 from __future__ import annotations
 
