@@ -13,7 +13,8 @@ What this does not promise: student code shares the child's interpreter, so a de
 can find the pipe and the nonce in memory and answer the request in flight themselves. Such a
 frame can only claim plain values or exception names for this check's own calls, which the
 student's functions could have returned or raised anyway; it is judged against references only
-the parent holds, it cannot run code here, and it cannot answer another check's request.
+the parent holds, it cannot run code here, and a frame sent for one request never passes for
+the answer to another.
 """
 from __future__ import annotations
 
