@@ -185,6 +185,8 @@ def reproduce(
     for row in res.get("rows", []):
         if isinstance(row.get("note"), str):
             row["note"] = cli_words(row["note"])
+    if out is not None and not res.get("figures"):
+        res.setdefault("notes", []).append(f"{sc.name} writes no figures: --out {out} was left empty")
     if as_json:
         print_json(res)
         return
@@ -192,15 +194,29 @@ def reproduce(
 
 
 def print_result_table(res: dict, title: str = "") -> None:
+    """Rows of dicts as a table; when the table is wider than the terminal and has few rows it is
+    printed transposed (one column per row), so no cell is squeezed to nothing or cut."""
     rows = res.get("rows", [])
     cols = res.get("columns") or (list(rows[0].keys()) if rows else [])
-    t = Table(title=title, show_lines=False)
-    for c in cols:
-        numeric = any(isinstance(r.get(c), (int, float)) and not isinstance(r.get(c), bool) for r in rows)
-        # numbers are never broken across lines (a '4.3e-' / '04' cell reads as a different number)
-        t.add_column(c, overflow="fold", no_wrap=numeric, justify="right" if numeric else "left")
-    for r in rows:
-        t.add_row(*[escape(_cell(r.get(c))) for c in cols])
+    cells = [[escape(_cell(r.get(c))) for c in cols] for r in rows]
+    widths = [max([len(c)] + [len(row[i]) for row in cells]) for i, c in enumerate(cols)]
+    too_wide = sum(w + 3 for w in widths) + 1 > console.width
+    if too_wide and 0 < len(rows) <= 12:
+        t = Table(title=title, show_lines=False)
+        t.add_column("", style="bold", overflow="fold")
+        for row in cells:
+            t.add_column(row[0], overflow="fold")
+        for i, c in enumerate(cols[1:], start=1):
+            t.add_row(escape(c), *[row[i] for row in cells])
+    else:
+        t = Table(title=title, show_lines=False)
+        for i, c in enumerate(cols):
+            numeric = any(isinstance(r.get(c), (int, float)) and not isinstance(r.get(c), bool) for r in rows)
+            # numbers are never broken across lines (a '4.3e-' / '04' cell reads as another number)
+            t.add_column(c, overflow="fold", no_wrap=numeric, justify="right" if numeric else "left",
+                         min_width=min(widths[i], 12) if numeric else min(len(c), 10))
+        for row in cells:
+            t.add_row(*row)
     console.print(t)
     for n in res.get("notes", []):
         console.print(f"• {escape(str(n))}")
@@ -229,7 +245,10 @@ def bench(
     from . import bench as B
 
     rows = []
-    for name, fn in B.all_benches().items():
+    benches = B.all_benches()
+    if only and not any(only in name for name in benches):
+        raise InputError(f"--only {only!r} matches no bench item; items: {', '.join(benches)}")
+    for name, fn in benches.items():
         if only and only not in name:
             continue
         rows.extend(fn(quick))
