@@ -125,7 +125,7 @@ def resolve_params(robot, task, method, ts=None, preview=None, damping=None, dam
     """The parameters of one run: the task's thesis defaults, overridden by what is given.
 
     ``damping`` is D of MTND and D_k of MBPD; ``damping_next`` is D_{k+1} of MBPD. A preview
-    T ≤ 0, a negative damping, non-positive gains or weights raise InputError.
+    T ≤ 0, a negative damping, non-positive gains or a weight ≤ 0 raise InputError.
     """
     n, m = robot.dof, robot.m
     ts = task.ts if ts is None else float(ts)
@@ -163,8 +163,11 @@ def resolve_params(robot, task, method, ts=None, preview=None, damping=None, dam
         wk, wk1 = (float(v) for v in w)
     except (TypeError, ValueError):
         raise InputError(f"weights must be two numbers (w_k, w_k+1), got {w!r}") from None
-    if not (np.isfinite(wk) and np.isfinite(wk1)) or wk < 0 or wk1 < 0 or wk + wk1 == 0:
-        raise InputError(f"weights (w_k, w_k+1) must be ≥ 0 and not both 0 (3.14), got ({wk}, {wk1})")
+    # App. C: zᵀQz = w_k‖M_k v₁‖² + w_k+1‖M_k+ v₂ + T S_k+ v₁‖² (3.19); with w_k+1 = 0 every
+    # z = (0, v₂) is in Q's null space, with w_k = 0 every z = (v₁, −T M_k+⁻¹ S_k+ v₁)
+    if not (np.isfinite(wk) and np.isfinite(wk1) and wk > 0 and wk1 > 0):
+        raise InputError(f"--weights w_k,w_k+1 of (3.14) must both be > 0 (Q of (3.19) is singular if "
+                         f"either is 0, App. C), got {wk:g},{wk1:g}; give e.g. 1,1")
     return {"ts": ts, "tf": tf, "preview": preview, "D": D, "D_next": D1, "Kp": Kp, "Kd": Kd,
             "weights": (wk, wk1)}
 

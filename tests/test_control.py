@@ -204,7 +204,10 @@ def test_singular_start_reports_step_time_and_configuration():
     ({"damping_next": -2.0}, "must be non-negative"),
     ({"kp": 0.0}, "must be positive"),
     ({"ts": 0.0}, "positive sample time"),
-    ({"weights": (0.0, 0.0)}, "not both 0"),
+    ({"weights": (0.0, 0.0)}, "must both be > 0"),
+    ({"weights": (1.0, 0.0)}, r"must both be > 0 \(Q of \(3.19\) is singular if either is 0, App. C\), got 1,0"),
+    ({"weights": (0.0, 1.0)}, "must both be > 0"),
+    ({"weights": (1.0, -1.0)}, r"must both be > 0 \(Q of \(3.19\) is singular if either is 0, App. C\), got 1,-1"),
     ({"q0": [0.1, 0.2]}, "must have 3 entries"),
     ({"plant": "vrep"}, "allowed plants: pybullet, model"),
 ])
@@ -305,3 +308,21 @@ def test_peak_ratio_and_oscillation():
     y = np.random.default_rng(1).normal(size=50)
     ma = MX.moving_average(y, 5)
     assert ma[10] == pytest.approx(y[8:13].mean())
+
+
+@pytest.mark.parametrize("wk, wk1", [(1.0, 0.0), (0.0, 1.0)])
+def test_a_zero_weight_makes_q_of_3_19_singular(wk, wk1):
+    # the reason resolve_params refuses a zero weight: Q = PᵀWP of (3.19) built here from M, S
+    # of the model (not from solutions/), and an explicit null vector
+    r = load("planar3r-hs")
+    q, qd, T = np.array([0.3, 1.1, -0.7]), np.array([0.4, -0.2, 0.5]), 0.1
+    Mk, qp = r.M(q), q + T * qd
+    Mp, Sp = r.M(qp), r.S(qp, qd)
+    n = r.dof
+    P = np.block([[Mk, np.zeros((n, n))], [T * Sp, Mp]])
+    W = np.diag(np.repeat([wk, wk1], n))
+    Q = P.T @ W @ P
+    v1 = np.array([1.0, -2.0, 0.5])
+    z = np.concatenate([np.zeros(n), v1]) if wk1 == 0 else np.concatenate([v1, -T * np.linalg.solve(Mp, Sp @ v1)])
+    assert np.linalg.norm(Q @ z) <= 1e-9 * np.linalg.norm(Q) * np.linalg.norm(z)
+    assert np.linalg.matrix_rank(Q) == n
