@@ -36,7 +36,7 @@ def controller_cost(robot, task, method, states, impl="solutions", qp=False, war
     p = resolve_params(robot, task, method)
     build = _problem_builder(mod, robot, method, p)
     if solve is None and qp:
-        from solutions.ex05_lq import lq_solve_qp as solve
+        solve = impl_mod.load("solutions").ex05_lq.lq_solve_qp  # the reference QP for every impl
     elif solve is None:
         solve = mod.ex05_lq.lq_solve
     accel = mod.ex06_mtn.task_accel

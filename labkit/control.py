@@ -209,7 +209,7 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
     ``robot`` and ``task`` are objects or registry names (``track_tasks``); parameters left None
     take the task's thesis defaults. ``tf`` shortens (or lengthens) the horizon; desired values
     past the timing law's end hold the final point at rest. ``progress(k, N)`` is called now and
-    then. With ``check_qp`` every step is also solved by OSQP (``solutions.ex05_lq.lq_solve_qp``)
+    then. With ``check_qp`` every step is also solved by OSQP (``impl.load("solutions").ex05_lq.lq_solve_qp``)
     and the worst relative gap is kept in ``Run.qp_gap``.
 
     A run whose ‖q̇‖ exceeds 10 ‖q̇_max‖ stops: ``status`` says when and the arrays hold the
@@ -235,9 +235,8 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
     except (ImportError, AttributeError) as e:
         raise InputError(f"--impl {impl}: cannot load the Ch. 3 steps ({e}); give 'solutions', "
                          "'exercises' or a folder holding ex05_lq.py ... ex09_mbpd.py") from None
-    qp_solve = None
-    if check_qp:
-        from solutions.ex05_lq import lq_solve_qp as qp_solve  # the reference QP, not student work
+    # the reference QP, not student work (exercises/ has no lq_solve_qp), through the one switch
+    qp_solve = impl_mod.load("solutions").ex05_lq.lq_solve_qp if check_qp else None
 
     ts_, T = p["ts"], p["preview"]
     # up to and including the first sample at or after t_f, so the run ends on x_d(t_f) at rest
@@ -247,7 +246,6 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
     xdds_d1 = task.desired(t + T)[2] if method in PREVIEW_METHODS else xdds_d
     Kp, Kd = p["Kp"], p["Kd"]
     n, m = robot.dof, robot.m
-    Q_ = np.empty((N + 1, n))
     out = {k: np.full((N + 1, s), np.nan) for k, s in
            (("q", n), ("qd", n), ("qdd", n), ("tau", n), ("x", m), ("xd", m))}
     limit = DIVERGENCE_FACTOR * float(np.linalg.norm(robot.qd_max))
@@ -255,7 +253,7 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
     t_model = t_build = t_solve = t_plant = 0.0  # seconds (plain floats: cheap to add)
     every = max(1, N // 100)
     clock = time.perf_counter
-    out_qd, out_qdd, out_tau, out_x, out_xd = (out[k] for k in ("qd", "qdd", "tau", "x", "xd"))
+    out_q, out_qd, out_qdd, out_tau, out_x, out_xd = (out[k] for k in ("q", "qd", "qdd", "tau", "x", "xd"))
 
     from .sim import make_plant
 
@@ -314,8 +312,7 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
             t_build += c2 - c1
             t_solve += c3 - c2
             t_plant += c4 - c3b
-            Q_[k] = q
-            out_qd[k], out_qdd[k], out_tau[k] = qd, qdd, tau
+            out_q[k], out_qd[k], out_qdd[k], out_tau[k] = q, qd, qdd, tau
             out_x[k], out_xd[k] = dyn.x, dyn.xd
             if diverged_at is not None:
                 break
@@ -343,7 +340,7 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
               "Kp": np.diag(Kp).tolist(), "Kd": np.diag(Kd).tolist(),
               "weights": list(p["weights"]) if method in PREVIEW_METHODS else None,
               "plant": plant, "impl": str(impl), "q0": np.asarray(q0).tolist()}
-    return Run(robot=robot.name, task=task.name, method=method, params=params, t=t[sl], q=Q_[sl],
+    return Run(robot=robot.name, task=task.name, method=method, params=params, t=t[sl], q=out["q"][sl],
                qd=out["qd"][sl], qdd=out["qdd"][sl], tau=out["tau"][sl], x=out["x"][sl],
                x_d=xs_d[sl], xd=out["xd"][sl], xd_d=xds_d[sl], status=status,
                diverged_at=diverged_at, qp_gap=worst_gap if check_qp else None,

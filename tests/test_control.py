@@ -326,3 +326,38 @@ def test_a_zero_weight_makes_q_of_3_19_singular(wk, wk1):
     z = np.concatenate([np.zeros(n), v1]) if wk1 == 0 else np.concatenate([v1, -T * np.linalg.solve(Mp, Sp @ v1)])
     assert np.linalg.norm(Q @ z) <= 1e-9 * np.linalg.norm(Q) * np.linalg.norm(z)
     assert np.linalg.matrix_rank(Q) == n
+
+
+def test_check_qp_goes_through_the_impl_switch(monkeypatch):
+    # --check-qp's OSQP reference is reached via labkit.impl.load("solutions"), like every method
+    from labkit import impl
+
+    real, calls = impl.load, []
+
+    class Spy:
+        def __init__(self, m):
+            self._m = m
+
+        def __getattr__(self, step):
+            mod = getattr(self._m, step)
+            if step != "ex05_lq":
+                return mod
+
+            class L:
+                lq_solve = staticmethod(mod.lq_solve)
+
+                @staticmethod
+                def lq_solve_qp(*a):
+                    calls.append(1)
+                    return mod.lq_solve_qp(*a)
+            return L
+
+    monkeypatch.setattr(impl, "load", lambda name="solutions": Spy(real(name)))
+    run = simulate("planar3r-hs", "long", "mtn", plant="model", tf=0.005, check_qp=True)
+    assert len(calls) == len(run.t) and run.qp_gap <= 1e-6
+    from labkit import bench_ch3 as B
+
+    rob, task = load("planar3r-hs"), TT.get("planar3r-hs", "long")
+    calls.clear()
+    B.controller_cost(rob, task, "mtn", B._states(rob, task, 3), qp=True, warmup=1)
+    assert len(calls) == 4
