@@ -85,7 +85,12 @@ def register(app):
         force: bool = typer.Option(False, "--force", help="overwrite existing figures in --out"),
     ):
         """Track a Cartesian path with a torque-optimizing controller (thesis Ch. 3): MTN goes
-        unstable on long paths, MBP's short preview and MTND's momentum damping keep it stable."""
+        unstable on long paths, MBP's short preview and MTND's momentum damping keep it stable.
+
+        Exit code: 0 when every run completed (status ok or warning: ...); 1 when a run diverged
+        (stopped by ‖q̇‖ > 10 ‖q̇_max‖ or the plant's velocity guard; with --method all or --sweep:
+        any run) — the input was valid and the table or JSON is still printed; 2 for bad input
+        (one error message, nothing run)."""
         from . import outputs, track_tasks
         from .cli import console, err_console, out_dir, parse_vector, print_json
         from .metrics import summary
@@ -130,10 +135,25 @@ def register(app):
                 err_console.print("note: the sweep's figure needs --out FOLDER")
             res = rows if len(rows) > 1 else rows[0]
             print_json(res if sweep_rows is None else {"runs": res, "sweep": sweep_rows})
-            return
-        _print_table(console, rob, tk, rows, [f for f in figs if "_sweep" not in f.name])
-        if sweep_rows is not None:
-            _print_sweep(console, rob, tk, sweep_rows, [f for f in figs if "_sweep" in f.name])
+        else:
+            _print_table(console, rob, tk, rows, [f for f in figs if "_sweep" not in f.name])
+            if sweep_rows is not None:
+                _print_sweep(console, rob, tk, sweep_rows, [f for f in figs if "_sweep" in f.name])
+        _exit_if_diverged(err_console, runs + (sweep_runs or []))
+
+
+def _exit_if_diverged(err_console, runs) -> None:
+    """Exit code 1 when any run diverged (valid input, a failed run); the results are printed."""
+    bad = [r for r in runs if not r.ok]
+    if bad:
+        def name(r):
+            T = r.params["preview"]
+            return r.method.upper() + ("" if T is None else f" (T = {T:g} s)")
+
+        err_console.print("exit code 1: " + "; ".join(f"{name(r)} diverged at t = {r.diverged_at:.3f} s"
+                                                      for r in bad))
+        # SystemExit, not typer.Exit: cli.main drops the return code of a standalone_mode=False app
+        raise SystemExit(1)
 
 
 def _run_all(rob, tk, methods, kw, quiet):

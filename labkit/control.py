@@ -249,7 +249,7 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
     out = {k: np.full((N + 1, s), np.nan) for k, s in
            (("q", n), ("qd", n), ("qdd", n), ("tau", n), ("x", m), ("xd", m))}
     limit = DIVERGENCE_FACTOR * float(np.linalg.norm(robot.qd_max))
-    status, diverged_at, worst_gap = "ok", None, 0.0
+    status, diverged_at, why, worst_gap = "ok", None, "", 0.0
     t_model = t_build = t_solve = t_plant = 0.0  # seconds (plain floats: cheap to add)
     every = max(1, N // 100)
     clock = time.perf_counter
@@ -267,10 +267,8 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
             q, qd = pl.state()
             vnorm = math.sqrt(qd.dot(qd))
             if not math.isfinite(vnorm) or vnorm > limit:
-                diverged_at = float(t[k])
-                status = (f"diverged at t = {diverged_at:.3f} s (‖q̇‖ = {vnorm:.3g} rad/s > "
-                          f"{DIVERGENCE_FACTOR:g}·‖q̇_max‖ = {limit:.3g} rad/s); metrics on [0, {t[k - 1]:.3f}] s")
-                last = k - 1
+                diverged_at, last = float(t[k]), k - 1
+                why = f"‖q̇‖ = {vnorm:.3g} rad/s > {DIVERGENCE_FACTOR:g}·‖q̇_max‖ = {limit:.3g} rad/s"
                 break
             dyn = robot.dynamics(q, qd)
             c1 = clock()
@@ -298,15 +296,16 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
             c3b = clock()
             if k < N:
                 if not (math.isfinite(sum(tau.tolist())) or np.all(np.isfinite(tau))):
-                    diverged_at, last = float(t[k]), k - 1
-                    status = f"diverged at t = {diverged_at:.3f} s (non-finite torque)"
+                    diverged_at, last, why = float(t[k]), k - 1, "non-finite torque"
                     break
                 try:
                     pl.step(tau)
                 except DivergenceError:
-                    # the plant's own blow-up guard (|q̇| > 1e3 rad/s) fired within one step
+                    # the plant's own blow-up guard (|q̇_i| > 1e3 rad/s) fired within the step to
+                    # t_k+1: the state at t_k+1 is lost, t_k is the last valid sample
                     diverged_at, last = float(t[k + 1]), k
-                    status = f"diverged at t = {diverged_at:.3f} s (the plant's velocity guard)"
+                    why = (f"the plant's velocity guard |q̇_i| > 1e3 rad/s fired in the step from "
+                           f"t = {t[k]:.3f} s")
             c4 = clock()
             t_model += c1 - c0
             t_build += c2 - c1
@@ -323,6 +322,10 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
     finally:
         wall = clock() - t_start
         pl.close()
+    if diverged_at is not None:
+        # diverged_at = the first sample whose state is invalid; the arrays end one sample earlier
+        status = (f"diverged at t = {diverged_at:.3f} s ({why}); run stopped, metrics on "
+                  f"[0, {float(t[max(last, 0)]):.3f}] s")
     if last < 1:
         raise DivergenceError(f"{method.upper()} diverged at the first sample: {status}")
     steps = max(last, 1)
@@ -331,7 +334,7 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
     timings["controller_us"] = timings["model_us"] + timings["build_us"] + timings["solve_us"]
     timings["total_us"] = timings["controller_us"] + timings["plant_us"]
     sl = slice(0, last + 1)
-    warnings, ratio = run_warnings(robot, out["x"][sl], xs_d[sl], out["tau"][sl])
+    warnings, ratio = run_warnings(robot, out["x"][sl], xs_d[sl], out["tau"][sl], stopped_at=diverged_at)
     if diverged_at is None and warnings:
         status = "warning: " + "; ".join(w.split(":")[0] for w in warnings)
     params = {"ts": ts_, "tf": p["tf"], "preview": T if method in PREVIEW_METHODS else None,
@@ -347,11 +350,12 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
                timings=timings, wall=wall, warnings=warnings, tau_limit_ratio=ratio)
 
 
-def run_warnings(robot, x, x_d, tau) -> tuple[list[str], Optional[float]]:
-    """What is wrong with a run that completed: a max task error above TASK_ERROR_WARN, and
-    torques beyond the robot's limits (peak |τ_i|/τ_max,i > 1). Neither stops a run: the thesis'
-    runs have no torque limits, and divergence is the ‖q̇‖ > 10 ‖q̇_max‖ rule. Each warning is one
-    sentence, its part before the first ':' short enough for a status line.
+def run_warnings(robot, x, x_d, tau, stopped_at=None) -> tuple[list[str], Optional[float]]:
+    """What is wrong with a run: a max task error above TASK_ERROR_WARN, and torques beyond the
+    robot's limits (peak |τ_i|/τ_max,i > 1). Neither stops a run: the thesis' runs have no torque
+    limits, and divergence is the ‖q̇‖ > 10 ‖q̇_max‖ rule. ``stopped_at`` is the divergence time
+    of a run that was stopped (the wording then says so). Each warning is one sentence, its part
+    before the first ':' short enough for a status line.
     Returns (warnings, the torque-limit ratio or None when the robot has no limits)."""
     from .metrics import task_error, tau_limit_ratio
 
@@ -365,9 +369,15 @@ def run_warnings(robot, x, x_d, tau) -> tuple[list[str], Optional[float]]:
     if robot.tau_max is not None and np.all(np.asarray(robot.tau_max) > 0):
         ratio, k, i = tau_limit_ratio(tau, robot.tau_max)
         if ratio > 1.0:
-            out.append(f"|τ| {ratio:.3g}× τ_max: joint {i + 1} commands {tau[k, i]:.4g} Nm against "
-                       f"τ_max = {float(robot.tau_max[i]):g} Nm; the run was not stopped (the thesis' "
-                       "Ch. 3 runs have no torque limits), but a real arm would saturate")
+            head = (f"|τ| {ratio:.3g}× τ_max: joint {i + 1} commands {tau[k, i]:.4g} Nm against "
+                    f"τ_max = {float(robot.tau_max[i]):g} Nm; ")
+            if stopped_at is None:
+                out.append(head + "the run was not stopped (the thesis' Ch. 3 runs have no torque "
+                           "limits), but a real arm would saturate")
+            else:
+                out.append(head + "torque limits stop no run (the thesis' Ch. 3 runs have none); this "
+                           f"one was stopped by the divergence rule at t = {stopped_at:.3f} s. A real "
+                           "arm would saturate")
     return out, ratio
 
 

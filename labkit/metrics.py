@@ -151,6 +151,8 @@ def summary(run, window: float = OSC_WINDOW) -> dict:
         "oscillation": oscillation(run.t, run.qd, window),
         "status": run.status,
         "completed": run.ok,  # False only when the divergence rule stopped the run
+        # the first sample whose state was invalid (None: completed); t_end is the last valid one
+        "diverged_at": getattr(run, "diverged_at", None),
         "warnings": list(getattr(run, "warnings", [])),
         "tau_limit_ratio": getattr(run, "tau_limit_ratio", None),
         "t_end": float(run.t[-1]),

@@ -181,9 +181,23 @@ def test_divergence_is_stopped_and_reported():
     assert run.status.startswith("diverged at t = ")
     assert np.all(np.isfinite(run.q)) and np.all(np.isfinite(run.tau))
     assert run.t[-1] < run.diverged_at
+    assert run.diverged_at == pytest.approx(run.t[-1] + 0.01)  # the first invalid sample
+    assert f"metrics on [0, {run.t[-1]:.3f}] s" in run.status and "‖q̇‖ = " in run.status
     assert np.linalg.norm(run.qd[-1]) <= 10 * np.linalg.norm(rob.qd_max)
     s = MX.summary(run)  # metrics on the valid part
     assert np.isfinite(s["mean_tau_norm"]) and s["status"] == run.status
+
+
+def test_plant_guard_divergence_reports_consistent_times():
+    # Kp = 1e5 at T_s = 10 ms: the plant's own guard fires within the step from 0.06 s to 0.07 s
+    run = simulate("planar3r-hs", "short", "mtn", plant="model", ts=0.01, kp=1e5, kd=1.0)
+    assert not run.ok and run.t[-1] == pytest.approx(0.06) and run.diverged_at == pytest.approx(0.07)
+    assert run.status.startswith("diverged at t = 0.070 s (the plant's velocity guard")
+    assert "from t = 0.060 s" in run.status and "run stopped, metrics on [0, 0.060] s" in run.status
+    s = MX.summary(run)
+    assert s["t_end"] == pytest.approx(0.06) and s["diverged_at"] == pytest.approx(0.07)
+    tau_w = [w for w in run.warnings if w.startswith("|τ|")]
+    assert tau_w and "not stopped" not in tau_w[0] and "stopped by the divergence rule at t = 0.070 s" in tau_w[0]
 
 
 def test_absurd_gain_diverges_with_a_report():

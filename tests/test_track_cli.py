@@ -284,3 +284,31 @@ def test_strobe_panels_one_colour_per_method_final_pose_highlighted(robot, lwr_r
                 assert gap >= 3, (run.method, a, b)
     finally:
         plt.close(fig)
+
+
+DIVERGE = ["--robot", "planar3r-hs", "--task", "short", "--plant", "model", "--ts", "0.01", "--kp", "1e5",
+           "--kd", "1"]
+
+
+def test_a_diverged_run_exits_1_and_still_prints(capsys):
+    code, out, err = run_cli(capsys, "track", *DIVERGE, "--method", "mtn", "--json")
+    assert code == 1, err
+    d = json.loads(out)
+    assert d["completed"] is False and d["t_end"] == pytest.approx(0.06) and d["diverged_at"] == pytest.approx(0.07)
+    assert "diverged at t = 0.070 s" in d["status"] and "metrics on [0, 0.060] s" in d["status"]
+    assert not any("not stopped" in w for w in d["warnings"])
+    assert "exit code 1: MTN diverged at t = 0.070 s" in err and "Traceback" not in err
+    code, out, err = run_cli(capsys, "track", *DIVERGE, "--method", "mtn")
+    assert code == 1 and "diverged at t = 0.070 s" in out
+
+
+def test_method_all_exits_1_if_any_diverged(capsys):
+    # --tf 0.08: MTN diverges at 0.07 s; exit 1 although the other rows are printed too
+    code, out, err = run_cli(capsys, "track", *DIVERGE, "--method", "all", "--json", "--tf", "0.08")
+    assert code == 1, err
+    rows = json.loads(out)
+    assert [r["method"] for r in rows] == ["mtn", "mtnd", "mbp", "mbpd"]
+    bad = [r["method"] for r in rows if not r["completed"]]
+    assert "mtn" in bad and all(f"{m.upper()} " in err for m in bad)
+    code, _, _ = run_cli(capsys, "track", *SHORT, "--method", "all", "--json")
+    assert code == 0
