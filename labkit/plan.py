@@ -30,6 +30,7 @@ Example:
 from __future__ import annotations
 
 import contextlib
+import math
 import time
 from dataclasses import dataclass, field
 from typing import Any, Optional
@@ -224,10 +225,14 @@ def method_functions(impl_mod, robot, path, p: MethodParams):
     f(s, q, q') -> q'' (ACC)."""
     mode = p.gamma_mode
     # bound once: RK4 calls these 4000 times per path (labkit.paths returns float arrays)
-    x, xp, xpp, tan = path.x, path.xp, path.xpp, _tangent_fn(path)
+    x, xp, xpp = path.x, path.xp, path.xpp
     if p.method == "pgv":
         fn = impl_mod.ex02_pgv.pgv_qp
-        return lambda s, q: fn(robot, q, xp(s), tan(s), p.delta)
+
+        def pgv(s, q):
+            v = xp(s)  # x'(s) once: t(s) is its direction
+            return fn(robot, q, v, _unit(v, s), p.delta)
+        return pgv
     if p.method == "wpv":
         fn = impl_mod.ex03_wpv.wpv_qp
         return lambda s, q: fn(robot, q, xp(s), p.gamma, mode=mode)
@@ -235,7 +240,20 @@ def method_functions(impl_mod, robot, path, p: MethodParams):
     D = p.damping * np.eye(robot.dof)
     Kp, Kd = p.kp * np.eye(robot.m), p.kd * np.eye(robot.m)
     g, d2, d1 = p.gamma, p.delta2, p.delta1_max
-    return lambda s, q, qp: fn(robot, q, qp, x(s), xp(s), xpp(s), tan(s), g, d2, d1, D, Kp, Kd, mode=mode)
+
+    def acc(s, q, qp):
+        v = xp(s)
+        return fn(robot, q, qp, x(s), v, xpp(s), _unit(v, s), g, d2, d1, D, Kp, Kd, mode=mode)
+    return acc
+
+
+def _unit(v, s):
+    """t = x'/‖x'‖ (2.14)/(2.23) from an x'(s) already evaluated (as labkit.paths' tangent)."""
+    n = math.sqrt(float(v.dot(v)))
+    if n < 1e-12:
+        raise InputError(f"x'(s) = 0 at s = {float(s):g}: the tangent t(s) of (2.14) is undefined "
+                         f"there; reparameterize the path so that it moves at every s")
+    return v / n
 
 
 def joint_path_for(impl_mod, robot, path, q0, p: MethodParams, ds: float):

@@ -225,6 +225,8 @@ class ToppResult:
     qd_lim_topp: np.ndarray = field(default=None, repr=False)
     #: one dict per tightening :func:`solve` needed (pass, bound, joint, ratio, s, imposed_fraction)
     refinements: list = field(default_factory=list)
+    #: :func:`profile_arcs` per ``tol``, computed on first use (three RNEA passes over the grid)
+    _arcs: dict = field(default_factory=dict, repr=False)
 
     def __post_init__(self):
         if self.tau_lim_topp is None:
@@ -282,8 +284,11 @@ class ToppResult:
         return np.interp(np.asarray(s, float), self.s_t, r)
 
     def arcs(self, tol: float = 1e-4) -> "ProfileArcs":
-        """The bound that fixes s̈ on each grid segment (:func:`profile_arcs`)."""
-        return profile_arcs(self.robot, self, tol=tol)
+        """The bound that fixes s̈ on each grid segment (:func:`profile_arcs`), computed once per
+        ``tol`` and kept: :attr:`switch_segments` and :meth:`bang_bang_gap` share it."""
+        if tol not in self._arcs:
+            self._arcs[tol] = profile_arcs(self.robot, self, tol=tol)
+        return self._arcs[tol]
 
     @property
     def switch_segments(self) -> np.ndarray:
@@ -348,6 +353,9 @@ def solve(robot, jpath, tau_scale=1.0, qd_scale=1.0, velocity_limits=True, grid=
     be met, InfeasibleError says so. On the UR10 circle one pass splits 31 segments (grid 1042),
     max |q̇|/q̇_max 1.0630 → 1.0054, t_f 7.5344 → 7.5418 s (uniform N = 4000: 7.5374 s).
 
+    MVC_t and MVC_v (a second, torque-only TOPPRA instance) are computed once, for the pass
+    returned, on its grid and under the bounds it imposed.
+
     Raises InfeasibleError (where along s, which joint) when no parameterization exists.
     """
     path = _path_of(jpath)
@@ -377,7 +385,7 @@ def solve(robot, jpath, tau_scale=1.0, qd_scale=1.0, velocity_limits=True, grid=
         res.refinements = refinements
         over = _excess(res)
         if not over or not refine:
-            return res
+            return _add_mvcs(res)
         kind, j, r, s_at = max(over, key=lambda o: o[2])
         if attempt == MAX_REFINEMENTS:
             raise InfeasibleError(
@@ -478,18 +486,24 @@ def _solve_once(robot, path, gridpoints, tau_lim, qd_lim, tau_topp, qd_topp, vel
     if not np.all(np.isfinite(sd)):
         _fail(robot, path, inst, gridpoints, tau_topp, qd_topp, velocity_limits, sd_start, sd_end)
 
-    t1 = time.perf_counter()
-    mvc_t, capped = _mvc_t(robot, path, gridpoints, tau_topp)
-    mvc_v = mvc_velocity(path(gridpoints, 1), qd_topp)
-    t_mvc = time.perf_counter() - t1
-
+    # the MVCs are left for :func:`_add_mvcs`: only the final pass of :func:`solve` needs them
     res = ToppResult(tf=float(traj.duration), traj=traj, grid=gridpoints, sd=sd, sdd=sdd,
-                     K=np.asarray(pd.K, float), mvc_t=mvc_t, mvc_t_capped=capped, mvc_v=mvc_v,
+                     K=np.asarray(pd.K, float), mvc_t=None, mvc_t_capped=None, mvc_v=None,
                      tau_lim=tau_lim, qd_lim=qd_lim, velocity_limits=bool(velocity_limits),
                      robot=robot, path=path, tau_lim_topp=tau_topp.copy(), qd_lim_topp=qd_topp.copy())
     t2 = time.perf_counter()
     res.sample(n_per_grid)
-    res.timing = {"topp_s": t_topp, "mvc_s": t_mvc, "sample_s": time.perf_counter() - t2}
+    res.timing = {"topp_s": t_topp, "sample_s": time.perf_counter() - t2}
+    return res
+
+
+def _add_mvcs(res) -> "ToppResult":
+    """MVC_t (a second, torque-only TOPPRA instance) and MVC_v of the bounds ``res`` imposed, on
+    its grid; computed once, for the pass :func:`solve` returns."""
+    t1 = time.perf_counter()
+    res.mvc_t, res.mvc_t_capped = _mvc_t(res.robot, res.path, res.grid, res.tau_lim_topp)
+    res.mvc_v = mvc_velocity(res.path(res.grid, 1), res.qd_lim_topp)
+    res.timing["mvc_s"] = time.perf_counter() - t1
     return res
 
 
@@ -603,7 +617,9 @@ def bang_bang_report(robot, topp, margin: float = 0.02, level: float = 0.98, tol
     it by ``lag`` (largest |Δτ_i|/τ_i^max of the active joint across the segment); both shrink
     in proportion to the segment length.
     """
-    arcs = profile_arcs(robot, topp, tol=tol)
+    # a ToppResult keeps its labels (ToppResult.arcs); another robot model gets its own
+    same = isinstance(topp, ToppResult) and robot is topp.robot
+    arcs = topp.arcs(tol) if same else profile_arcs(robot, topp, tol=tol)
     g = arcs.grid
     sat = topp.saturation()
     s_t = np.asarray(topp.s_t, float)

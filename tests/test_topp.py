@@ -318,3 +318,28 @@ def test_plan_uses_topps_labelling():
 
     assert P.profile_arcs is T.profile_arcs and P.bang_bang_report is T.bang_bang_report
     assert P.ProfileArcs is T.ProfileArcs and P.ARC_KINDS is T.ARC_KINDS
+
+
+def test_mvc_t_is_computed_once_after_the_last_refinement_pass(ur10_circle_acc, monkeypatch):
+    r = ur10_circle_acc
+    calls = []
+    real = T._mvc_t
+    monkeypatch.setattr(T, "_mvc_t", lambda *a: calls.append(a[2].size) or real(*a))
+    res = T.solve(r.robot, r.jpath, grid=1000)
+    assert len(res.refinements) >= 1  # several TOPPRA passes ...
+    assert calls == [res.grid.size]  # ... one MVC_t, on the final (refined) grid
+    assert res.mvc_t.shape == res.mvc_v.shape == res.grid.shape
+    # the profile stays under the MVC it was solved under (the MVC is of the final bounds)
+    assert np.all(res.sd <= res.mvc * (1 + 1e-6) + 1e-9)
+
+
+def test_profile_arcs_are_cached_on_the_result(arm, path3, monkeypatch):
+    res = T.solve(arm, path3, grid=200, velocity_limits=False)
+    calls = []
+    real = T.profile_arcs
+    monkeypatch.setattr(T, "profile_arcs", lambda *a, **k: calls.append(1) or real(*a, **k))
+    sw, gap = res.switch_segments, res.bang_bang_gap()
+    assert res.arcs() is res.arcs() and calls == [1]
+    # the cached labels are those a fresh computation gives
+    assert np.array_equal(sw, np.flatnonzero(real(arm, res).kind == "switch"))
+    assert gap == T.bang_bang_report(arm, res)["gap"] and calls == [1]
