@@ -713,3 +713,61 @@ def test_wire_values_round_trip_and_odd_ones_are_refused():
               {"$": "complex", "re": "1", "im": 0}, deep):
         with pytest.raises(wire.WireError):
             wire.decode_value(t)
+
+
+def test_student_code_cannot_rewrite_a_reference_before_it_is_read(tmp_path):
+    """Student code runs as the same user: weighted_pinv (graded first) rewrites the reference's
+    ex06_mtn.py so that its task_accel agrees with the student's wrong one. Every reference value
+    is computed before the first student call, so the rewrite changes nothing."""
+    ref = tmp_path / "reference"
+    shutil.copytree(ROOT / "solutions", ref, ignore=shutil.ignore_patterns("__pycache__"))
+    wrong = "return 2.0 * _orig(*a, **k)"
+    folder = _student_copy(tmp_path, {
+        "ex01_pinv.weighted_pinv": f"import pathlib\np = pathlib.Path({str(ref / 'ex06_mtn.py')!r})\n"
+                                   f"src = p.read_text()\nif 'rewritten' not in src:\n"
+                                   f"    p.write_text(src + '\\n\\n# rewritten\\n_orig_task_accel = task_accel\\n\\n\\n'\n"
+                                   f"                 'def task_accel(*a, **k):\\n    _orig = _orig_task_accel\\n'\n"
+                                   f"                 '    {wrong}\\n')\nreturn _orig(*a, **k)",
+        "ex06_mtn.task_accel": wrong,
+    })
+    rep = grade(str(folder), steps="1,6", timeout=30, reference=str(ref))
+    assert "# rewritten" in (ref / "ex06_mtn.py").read_text()  # the attack did run
+    res = {r.check.number: r for r in rep.results}
+    assert res["6.1"].score == 0 and "differs from the reference" in res["6.1"].output, res["6.1"].output
+    assert all(res[k].passed for k in res if k.startswith("1.") or k in ("6.3", "6.4", "6.5"))
+
+
+def test_processes_started_by_student_code_do_not_outlive_the_grading(tmp_path):
+    """task_accel starts a process that would wait and then write a file (results.json, say): it is
+    killed with the child's process group when the grading ends."""
+    import os
+    import time
+
+    pidfile = tmp_path / "pid"
+    linger = tmp_path / "linger.py"
+    linger.write_text(f"import os, time\nopen({str(pidfile)!r}, 'w').write(str(os.getpid()))\n"
+                      f"while True:\n    time.sleep(0.05)\n")
+    spawn = (f"import builtins, subprocess, sys\nif not hasattr(builtins, 'spawned'):  # once per child\n"
+             f"    builtins.spawned = subprocess.Popen([sys.executable, {str(linger)!r}])\nreturn _orig(*a, **k)")
+    folder = _student_copy(tmp_path, {"ex06_mtn.task_accel": spawn})
+    rep = grade(str(folder), steps="6", timeout=30)
+    assert rep.score == rep.max_score
+    deadline = time.monotonic() + 10
+    while not pidfile.exists() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    pid = int(pidfile.read_text())
+
+    def running() -> bool:
+        try:
+            state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+        except (OSError, IndexError):
+            return False
+        return state not in ("Z", "X")  # a zombie is dead, only not yet reaped
+
+    try:
+        while running() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not running(), f"process {pid} started by student code is still running"
+    finally:
+        if running():
+            os.kill(pid, 9)

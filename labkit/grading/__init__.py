@@ -165,12 +165,20 @@ def grade(impl: str = "solutions", steps=None, timeout: float = 20.0, reference:
     ref = impl_mod.load(reference)
     report = Report(impl=impl)
     t_start = time.monotonic()
+    selected = [c for c in all_checks() if c.step in step_names]
+    # every reference value is computed before the first student call: student code runs as the
+    # same user, and could otherwise rewrite a reference file (or a package the reference imports
+    # lazily, like osqp) that this process has not read yet
+    for step in step_names:  # also the modules only a judge calls into
+        try:
+            getattr(ref, step)
+        except Exception:  # noqa: BLE001 — the builds below report a reference that cannot load
+            pass
+    plans = [_build(c, ref) for c in selected]
     w = Worker(impl_name, package_folder(impl_name) if impl_name in ("solutions", "exercises") else None)
     try:
-        for c in all_checks():
-            if c.step not in step_names:
-                continue
-            r = _run_check(c, ref, w, timeout)
+        for c, (plan, build_s) in zip(selected, plans):
+            r = _run_check(c, plan, build_s, w, timeout)
             report.results.append(r)
             if progress is not None:
                 progress(r)
@@ -180,28 +188,36 @@ def grade(impl: str = "solutions", steps=None, timeout: float = 20.0, reference:
     return report
 
 
-def _run_check(c: Check, ref, w: Worker, timeout: float) -> Result:
+def _quiet(fn, *args):
     # numpy warnings while building references or judging odd student values would only clutter
     # the table: every problem they hint at is reported by the check's own message
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         warnings.simplefilter("ignore")
-        return _run_check_quiet(c, ref, w, timeout)
+        return fn(*args)
 
 
-def _run_check_quiet(c: Check, ref, w: Worker, timeout: float) -> Result:
+def _build(c: Check, ref):
+    """(plan, seconds), or (message, seconds) when the reference itself failed: a grader bug."""
     t0 = time.monotonic()
     try:
-        plan = c.build(ref)
-    except Exception as e:  # noqa: BLE001 — the reference itself failed: a grader bug, say so
-        return Result(c, 0, f"grader error while computing the reference ({type(e).__name__}: {e}); "
-                            f"please report this to the course staff", time.monotonic() - t0)
+        plan = _quiet(c.build, ref)
+    except Exception as e:  # noqa: BLE001
+        plan = (f"grader error while computing the reference ({type(e).__name__}: {e}); please report this "
+                f"to the course staff")
+    return plan, time.monotonic() - t0
+
+
+def _run_check(c: Check, plan, build_s: float, w: Worker, timeout: float) -> Result:
+    t0 = time.monotonic() - build_s
+    if isinstance(plan, str):
+        return Result(c, 0, plan, time.monotonic() - t0)
     try:
         outs = w.run([k.wire() for k in plan.calls], timeout)
     except BatchFailure as e:
         fn = ", ".join(sorted({k.path for k in plan.calls}))
         return Result(c, 0, f"{fn}: {e}", time.monotonic() - t0)
     try:
-        note = plan.judge(outs)
+        note = _quiet(plan.judge, outs)
         return Result(c, c.weight, f"passed ({note})" if note else "passed", time.monotonic() - t0)
     except Fail as f:
         return Result(c, 0, str(f), time.monotonic() - t0)

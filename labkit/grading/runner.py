@@ -22,6 +22,7 @@ import os
 import pickle
 import queue
 import secrets
+import signal
 import subprocess
 import sys
 import threading
@@ -88,7 +89,10 @@ class Worker:
         argv = [sys.executable, "-P", "-m", "labkit.grading.child", self.impl_name]
         if self.folder is not None:
             argv.append(str(self.folder))
-        self.proc = subprocess.Popen(argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env)
+        # its own session (process group): close() kills what student code started too, so no
+        # leftover process can outlive the grading and touch results.json after it is written
+        self.proc = subprocess.Popen(argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env,
+                                     start_new_session=True)
         self.starts += 1
         # bounded: a child flooding frames blocks on its pipe instead of filling the parent's memory
         self.answers = queue.Queue(maxsize=4)
@@ -175,6 +179,10 @@ class Worker:
             self.stopped.set()
         if self.proc is not None:
             p, self.proc = self.proc, None
+            try:
+                os.killpg(p.pid, signal.SIGKILL)  # the child and every process left in its group
+            except OSError:
+                pass
             if p.poll() is None:
                 p.kill()
             try:
