@@ -274,8 +274,9 @@ def joint_path_for(impl_mod, robot, path, q0, p: MethodParams, ds: float):
         if p.method == "acc":
             qp0 = impl_mod.ex04_acc.initial_pseudo_velocity(
                 robot, q0, path_xp(path, 0.0), path_t(path, 0.0), p.gamma, p.delta, mode=p.gamma_mode)
-            return JP.integrate_second_order(tracked(f), q0, np.asarray(qp0, float), ds, path=path, robot=robot)
-        return JP.integrate_first_order(tracked(f), q0, ds, path=path, robot=robot)
+            return JP.integrate_second_order(tracked(f), q0, np.asarray(qp0, float), ds, path=path,
+                                             robot=robot, task_tol=TRACKING_TOL)
+        return JP.integrate_first_order(tracked(f), q0, ds, path=path, robot=robot, task_tol=TRACKING_TOL)
     except SingularityError as e:
         s = where["s"]
         x = path_x(path, s)
@@ -286,27 +287,17 @@ def joint_path_for(impl_mod, robot, path, q0, p: MethodParams, ds: float):
             f"change q0 ({e})") from None
 
 
-def check_tracking(robot, path, jpath, e0: float) -> tuple[float, float]:
-    """Largest and final ‖x(s) − f(q(s))‖ along the joint path; WorkspaceError when the task point
-    wandered off the path (the method could not follow it)."""
-    s = np.asarray(jpath.s, float)
-    q = np.asarray(jpath.q, float)
-    step = max(1, len(s) // 200)
-    idx = np.r_[np.arange(0, len(s), step), len(s) - 1]
-    err = np.array([np.linalg.norm(path_x(path, s[i]) - robot.fk(q[i])) for i in idx])
-    if not np.all(np.isfinite(err)) or not np.all(np.isfinite(q)):
-        bad = idx[~np.isfinite(err)][0] if not np.all(np.isfinite(err)) else 0
-        raise WorkspaceError(f"the joint path has NaN entries from s ≈ {s[bad]:.3f}: the method "
-                             f"diverged there; reduce the gains or change the path/q0")
-    limit = e0 + TRACKING_TOL
-    if err.max() > limit:
-        i = int(np.argmax(err > limit))
-        x = path_x(path, s[idx[i]])
-        raise WorkspaceError(
-            f"the task point left the path at s = {s[idx[i]]:.3f}: it is {err[i] * 1000:.1f} mm from "
-            f"x(s) = {np.round(x, 4).tolist()} m ({np.linalg.norm(x):.3f} m from the base); the path "
-            f"leaves the workspace there (or the method lost it); shorten or move the path")
-    return float(err.max()), float(err[-1])
+def check_tracking(robot, path, jpath) -> tuple[float, float]:
+    """Largest and final ‖x(s) − f(q(s))‖ along the joint path. The largest is the integrator's
+    own, measured at every sample while it checked the task error against ‖e(0)‖ +
+    :data:`TRACKING_TOL` (a WorkspaceError there already says where the task point left the path)."""
+    q1 = np.asarray(jpath.q[-1], float)
+    final = float(np.linalg.norm(path_x(path, float(jpath.s[-1])) - robot.fk(q1)))
+    worst = jpath.info.get("max_task_error")
+    if worst is None:  # a joint path integrated without the check: measure every sample now
+        q = np.asarray(jpath.q, float)
+        worst = max(float(np.linalg.norm(path_x(path, float(sk)) - robot.fk(qk))) for sk, qk in zip(jpath.s, q))
+    return float(max(worst, final)), final
 
 
 def resolve_q0(robot, path, q0, policy: str, impl_mod, p: MethodParams, q0_params=None):
@@ -457,7 +448,7 @@ def plan(robot="planar3r", task: Optional[str] = "line", method: str = "acc", *,
     with student_steps(impl):
         jp = joint_path_for(imod, rob, path_used, q0_used, p, ds)
     t1 = time.perf_counter()
-    max_err, final_err = check_tracking(rob, path_used, jp, e0)
+    max_err, final_err = check_tracking(rob, path_used, jp)
     t2 = time.perf_counter()
     res = T.solve(rob, jp, tau_scale=tau_scale, qd_scale=qd_scale, velocity_limits=velocity_limits,
                   grid=int(grid))

@@ -147,6 +147,17 @@ def test_joint_path_follows_the_cartesian_path(planned):
     assert planned.summary()["final_task_error"] == pytest.approx(err[-1], abs=1e-9)
 
 
+def test_max_task_error_is_the_largest_over_every_sample():
+    # the start is on the path, so what is reported is the integrator's own tracking error
+    r = plan("ur10", "circle", "acc", q0_policy="shift", ds=0.002, grid=50)
+    jp, rob = r.jpath, r.robot
+    err = np.array([np.linalg.norm(r.path.x(s) - rob.fk(q)) for s, q in zip(jp.s, jp.q)])
+    assert r.initial_task_error < 1e-12 and err.max() > 1e-5
+    assert r.max_task_error == pytest.approx(err.max(), rel=1e-9)
+    assert r.final_task_error == pytest.approx(err[-1], rel=1e-9, abs=1e-15)
+    assert jp.info["max_task_error"] == r.max_task_error
+
+
 def test_tf_is_the_integral_of_ds_over_sdot(planned):
     t = planned.topp
     s, sd = t.grid, t.sd
