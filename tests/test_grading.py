@@ -527,8 +527,8 @@ def test_an_object_that_runs_code_when_unpickled_is_refused(tmp_path):
     res = {r.check.number: r for r in rep.results}
     for k in ("6.1", "6.2"):
         assert res[k].score == 0
-        assert re.match(r"ex06_mtn.task_accel: your function returned an object of type \S*Evil; return numpy "
-                        r"arrays / floats", res[k].output), res[k].output
+        assert res[k].output.startswith("ex06_mtn.task_accel: your function returned an object of type "
+                                        "ex06_mtn.task_accel.<locals>.Evil; return numpy arrays / floats"), res[k].output
     for k in ("6.3", "6.4", "6.5"):
         assert res[k].score == 0 and "raised EvilError: ? at ex06_mtn.py:" in res[k].output, res[k].output
     assert all(res[k].passed for k in res if k.startswith("5.")), [(k, r.output) for k, r in res.items()]
@@ -695,7 +695,7 @@ def test_wire_values_round_trip_and_odd_ones_are_refused():
     assert wire.decode_value(wire.encode_value(np.arange(4.0)[::2])).flags.writeable
     cyclic = [1.0]
     cyclic.append(cyclic)
-    for v, what in ((np.array([object()]), "dtype object"), (np.array(["a"]), "dtype <U1"), ({1, 2}, "builtins.set"),
+    for v, what in ((np.array([object()]), "dtype object"), (np.array(["a"]), "dtype <U1"), ({1, 2}, "an object of type set;"),
                     (print, "builtin_function_or_method"), (np.array(["2020"], dtype="M8[D]"), "datetime64"),
                     (cyclic, "nested more than"), ((1.0, [object()]), "(item 0 of a list (item 1 of a tuple))")):
         with pytest.raises(wire.Unsupported, match=re.escape(what)):

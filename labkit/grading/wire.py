@@ -20,7 +20,7 @@ Example:
     ...     encode_value({"Q": object()})
     ... except Unsupported as e:
     ...     print(e)
-    your function returned an object of type builtins.object (the value at 'Q' of a dict); return numpy arrays / floats (or tuples / lists of them)
+    your function returned an object of type object (the value at 'Q' of a dict); return numpy arrays / floats (or tuples / lists of them)
 """
 from __future__ import annotations
 
@@ -56,8 +56,13 @@ class Unsupported(Exception):
 
 
 def _type_name(v) -> str:
+    """"ex07_mtnd.Evil", "set", "numpy.matrix": the type as the student knows it (without the
+    package name labkit.impl gives a student's folder)."""
     t = type(v)
-    return f"{getattr(t, '__module__', '?')}.{getattr(t, '__qualname__', t.__name__)}"
+    module, name = str(getattr(t, "__module__", "?")), str(getattr(t, "__qualname__", t.__name__))
+    if module.startswith("labkit_student_"):
+        module = module.partition(".")[2]
+    return name if module in ("builtins", "") else f"{module}.{name}"
 
 
 # -- child side: value -> JSON tree ------------------------------------------------------------
