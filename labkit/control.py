@@ -68,6 +68,7 @@ class Run:
     wall: float = 0.0  # wall time of the loop [s]
     warnings: list = field(default_factory=list)  # full sentences: what is off and what to do
     tau_limit_ratio: Optional[float] = None  # max_{k,i} |τ_i|/τ_max,i (> 1: limits exceeded)
+    q_limit_violations: list = field(default_factory=list)  # metrics.joint_limit_violations
 
     @property
     def ok(self) -> bool:
@@ -334,7 +335,11 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
     timings["controller_us"] = timings["model_us"] + timings["build_us"] + timings["solve_us"]
     timings["total_us"] = timings["controller_us"] + timings["plant_us"]
     sl = slice(0, last + 1)
-    warnings, ratio = run_warnings(robot, out["x"][sl], xs_d[sl], out["tau"][sl], stopped_at=diverged_at)
+    from .metrics import joint_limit_violations
+
+    q_viol = joint_limit_violations(t[sl], out["q"][sl], robot.q_min, robot.q_max)
+    warnings, ratio = run_warnings(robot, out["x"][sl], xs_d[sl], out["tau"][sl], stopped_at=diverged_at,
+                                   q_violations=q_viol)
     if diverged_at is None and warnings:
         status = "warning: " + "; ".join(w.split(":")[0] for w in warnings)
     params = {"ts": ts_, "tf": p["tf"], "preview": T if method in PREVIEW_METHODS else None,
@@ -347,13 +352,16 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
                qd=out["qd"][sl], qdd=out["qdd"][sl], tau=out["tau"][sl], x=out["x"][sl],
                x_d=xs_d[sl], xd=out["xd"][sl], xd_d=xds_d[sl], status=status,
                diverged_at=diverged_at, qp_gap=worst_gap if check_qp else None,
-               timings=timings, wall=wall, warnings=warnings, tau_limit_ratio=ratio)
+               timings=timings, wall=wall, warnings=warnings, tau_limit_ratio=ratio,
+               q_limit_violations=q_viol)
 
 
-def run_warnings(robot, x, x_d, tau, stopped_at=None) -> tuple[list[str], Optional[float]]:
-    """What is wrong with a run: a max task error above TASK_ERROR_WARN, and torques beyond the
-    robot's limits (peak |τ_i|/τ_max,i > 1). Neither stops a run: the thesis' runs have no torque
-    limits, and divergence is the ‖q̇‖ > 10 ‖q̇_max‖ rule. ``stopped_at`` is the divergence time
+def run_warnings(robot, x, x_d, tau, stopped_at=None, q_violations=()) -> tuple[list[str], Optional[float]]:
+    """What is wrong with a run: a max task error above TASK_ERROR_WARN, torques beyond the
+    robot's limits (peak |τ_i|/τ_max,i > 1) and joint positions outside [q_min, q_max]
+    (``q_violations`` of metrics.joint_limit_violations). None stops a run: the thesis' runs have
+    no torque limits, the PyBullet plant reports position limits but does not enforce them, and
+    divergence is the ‖q̇‖ > 10 ‖q̇_max‖ rule. ``stopped_at`` is the divergence time
     of a run that was stopped (the wording then says so). Each warning is one sentence, its part
     before the first ':' short enough for a status line.
     Returns (warnings, the torque-limit ratio or None when the robot has no limits)."""
@@ -378,6 +386,13 @@ def run_warnings(robot, x, x_d, tau, stopped_at=None) -> tuple[list[str], Option
                 out.append(head + "torque limits stop no run (the thesis' Ch. 3 runs have none); this "
                            f"one was stopped by the divergence rule at t = {stopped_at:.3f} s. A real "
                            "arm would saturate")
+    if q_violations:
+        joints = ", ".join(str(v["joint"]) for v in q_violations)
+        detail = "; ".join(f"joint {v['joint']} reaches {v['worst']:.4g} rad outside [{v['range'][0]:g}, "
+                           f"{v['range'][1]:g}] rad, first at t = {v['first_t']:.3f} s" for v in q_violations)
+        out.append(f"q outside its limits (joint{'s' if len(q_violations) > 1 else ''} {joints}): {detail}; "
+                   "the run was not stopped (the plant does not enforce position limits, nor does the "
+                   "controller of Ch. 3), but a real arm would hit its stops: another --q0 or path placement")
     return out, ratio
 
 

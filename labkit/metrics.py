@@ -87,6 +87,32 @@ def tau_limit_ratio(tau, tau_max) -> tuple[float, int, int]:
     return float(u[k, i]), int(k), int(i)
 
 
+def joint_limit_violations(t, q, q_min, q_max) -> list[dict]:
+    """Joints whose position q_i(t_k) leaves [q_min,i, q_max,i] at some sample (the URDF's limits,
+    Tables A.1 / B.1; infinite bounds never trip): one dict per such joint with ``joint``
+    (1-based), ``worst`` (the value farthest outside), ``range`` [lo, hi], ``excess`` (how far
+    outside, rad) and ``first_t`` (the first sample outside).
+
+    Example:
+        >>> joint_limit_violations([0.0, 0.1, 0.2], [[0.0, 1.0], [0.5, 2.5], [0.2, 3.0]],
+        ...                        [-1.0, -2.0], [1.0, 2.0])
+        [{'joint': 2, 'worst': 3.0, 'range': [-2.0, 2.0], 'excess': 1.0, 'first_t': 0.1}]
+    """
+    t = np.asarray(t, float)
+    q = np.atleast_2d(np.asarray(q, float))
+    lo, hi = np.broadcast_to(np.asarray(q_min, float), q.shape[1:]), np.broadcast_to(np.asarray(q_max, float), q.shape[1:])
+    out = []
+    for i in range(q.shape[1]):
+        below, above = lo[i] - q[:, i], q[:, i] - hi[i]  # > 0 outside
+        over = np.maximum(below, above)
+        if not np.any(over > 0):
+            continue
+        k = int(np.argmax(over))
+        out.append({"joint": i + 1, "worst": float(q[k, i]), "range": [float(lo[i]), float(hi[i])],
+                    "excess": float(over[k]), "first_t": float(t[int(np.argmax(over > 0))])})
+    return out
+
+
 def moving_average(y, width: int) -> np.ndarray:
     """Centred moving average over ``width`` samples (odd). The ends are padded by point
     reflection (2 y_0 − y_i), which keeps a straight line straight: a ramp has no residual, so
@@ -155,6 +181,7 @@ def summary(run, window: float = OSC_WINDOW) -> dict:
         "diverged_at": getattr(run, "diverged_at", None),
         "warnings": list(getattr(run, "warnings", [])),
         "tau_limit_ratio": getattr(run, "tau_limit_ratio", None),
+        "q_limit_violations": list(getattr(run, "q_limit_violations", [])),
         "t_end": float(run.t[-1]),
     }
     if run.qp_gap is not None:

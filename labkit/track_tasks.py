@@ -243,7 +243,10 @@ def _lwr(which: str) -> TrackTask:
              "the line runs 0.5 m along −y, the circle's centre is 0.2 m from f(q0) at 45° in the "
              "horizontal plane (of the 8 directions tried, ones where every method completes and "
              "MTN's oscillation stands out; the other directions run into the workspace boundary or "
-             "the wrist alignment q6 ≈ 0).", thesis=thesis)
+             "the wrist alignment q6 ≈ 0)." + (" The circle takes joint 4 to 2.19 rad (limit 2.09) and, "
+             "except under MTN, joint 5 to 3.0-3.3 rad (limit 2.97): reported as a warning "
+             "(q_limit_violations); the plants do not enforce position limits." if which == "circle" else ""),
+        thesis=thesis)
 
 
 class _Hold(TrackTask):

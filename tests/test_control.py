@@ -261,7 +261,15 @@ def test_unimplemented_exercises_give_a_clear_error():
 def test_spatial_arms_complete_and_mtn_oscillates_most(robot, task, preview):
     runs = {m: simulate(robot, task, m, plant="model", preview=preview) for m in METHODS}
     s = {m: MX.summary(r) for m, r in runs.items()}
-    assert all(v["status"] == "ok" for v in s.values())
+    assert all(v["completed"] for v in s.values())
+    rob = load(robot)
+    for m, run in runs.items():
+        # no task-error or torque warning; the joint limits checked by a plain loop over samples
+        assert not [w for w in run.warnings if w.startswith(("task error", "|τ|"))], (m, run.warnings)
+        outside = sorted({i + 1 for k in range(len(run.t)) for i in range(rob.dof)
+                          if not rob.q_min[i] <= run.q[k, i] <= rob.q_max[i]})
+        assert [v["joint"] for v in s[m]["q_limit_violations"]] == outside
+        assert bool(outside) == any(w.startswith("q outside its limits") for w in run.warnings)
     assert s["mtn"]["oscillation"] > 2 * max(s[m]["oscillation"] for m in ("mtnd", "mbp", "mbpd"))
     for v in s.values():
         assert v["max_task_error"] < 5e-3
@@ -375,3 +383,27 @@ def test_check_qp_goes_through_the_impl_switch(monkeypatch):
     calls.clear()
     B.controller_cost(rob, task, "mtn", B._states(rob, task, 3), qp=True, warmup=1)
     assert len(calls) == 4
+
+
+def test_joint_limit_violations_are_reported_not_stopped():
+    import copy
+
+    rob = copy.copy(load("planar3r-hs"))
+    q0 = np.array(TT.Q0_3R)
+    # joint 1 may not move more than 0.01 rad above q0, joint 3 not below q0 − 0.02
+    rob.q_min = np.array([-np.inf, -np.inf, q0[2] - 0.02])
+    rob.q_max = np.array([q0[0] + 0.01, np.inf, np.inf])
+    run = simulate(rob, "short", "mtn", plant="model", tf=0.6)
+    assert run.ok and len(run.t) == 601  # not a stop
+    expect = []
+    for i in range(3):
+        ks = [k for k in range(len(run.t)) if run.q[k, i] > rob.q_max[i] or run.q[k, i] < rob.q_min[i]]
+        if ks:
+            far = max(ks, key=lambda k: max(run.q[k, i] - rob.q_max[i], rob.q_min[i] - run.q[k, i]))
+            expect.append((i + 1, run.q[far, i], run.t[ks[0]]))
+    got = [(v["joint"], v["worst"], v["first_t"]) for v in run.q_limit_violations]
+    assert expect and got == expect
+    assert run.status.startswith("warning: q outside its limits (joint")
+    w = [w for w in run.warnings if w.startswith("q outside")][0]
+    assert f"first at t = {expect[0][2]:.3f} s" in w and "not stopped" in w
+    assert MX.summary(run)["q_limit_violations"] == run.q_limit_violations

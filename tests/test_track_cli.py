@@ -33,9 +33,9 @@ def test_json_single_method(capsys):
     assert code == 0, err
     d = json.loads(out)
     for k in ("method", "mean_tau_norm", "peak_tau_norm", "final_qd_norm", "max_task_error", "oscillation",
-              "status"):
+              "status", "q_limit_violations", "diverged_at"):
         assert k in d
-    assert d["method"] == "mbpd" and d["status"] == "ok"
+    assert d["method"] == "mbpd" and d["status"] == "ok" and d["q_limit_violations"] == [] and d["diverged_at"] is None
     assert d["params"]["preview"] == 0.1 and d["params"]["D"] == [10.0] * 3
 
 
