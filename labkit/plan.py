@@ -287,6 +287,19 @@ def joint_path_for(impl_mod, robot, path, q0, p: MethodParams, ds: float):
             f"change q0 ({e})") from None
 
 
+def joint_path_for_ds(impl_mod, robot, path, q0, p: MethodParams, ds: float):
+    """:func:`joint_path_for`; a WorkspaceError at a Δs coarser than the thesis' says that the
+    integration error may be the cause (measured: the UR10 circle with ACC stays within 1 mm of
+    the path at Δs ≤ 0.002 and drifts 1.1-2.0 mm away at 0.0025-0.005)."""
+    try:
+        return joint_path_for(impl_mod, robot, path, q0, p, ds)
+    except WorkspaceError as e:
+        if ds <= DEFAULT_DS:
+            raise
+        raise WorkspaceError(f"{e}. At --ds {ds:g} the RK4 error alone can do this: a smaller --ds "
+                             f"(thesis: {DEFAULT_DS:g}) may help") from None
+
+
 def check_tracking(robot, path, jpath) -> tuple[float, float]:
     """Largest and final ‖x(s) − f(q(s))‖ along the joint path. The largest is the integrator's
     own, measured at every sample while it checked the task error against ‖e(0)‖ +
@@ -446,7 +459,7 @@ def plan(robot="planar3r", task: Optional[str] = "line", method: str = "acc", *,
 
     t0 = time.perf_counter()
     with student_steps(impl):
-        jp = joint_path_for(imod, rob, path_used, q0_used, p, ds)
+        jp = joint_path_for_ds(imod, rob, path_used, q0_used, p, ds)
     t1 = time.perf_counter()
     max_err, final_err = check_tracking(rob, path_used, jp)
     t2 = time.perf_counter()

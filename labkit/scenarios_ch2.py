@@ -165,9 +165,25 @@ THESIS_95 = {"line": 0.496, "ellipse": 1.081}
 LWR_X0 = (-0.4, 0.25, 0.3)
 
 
-def _spatial_settings(full: bool) -> dict:
+#: the quick variant's Δs where 0.005 does not work: ACC on the UR10 circle (q5 turns ~10 rad)
+#: drifts 1.1-2.0 mm off the path at Δs = 0.0025-0.005 (RK4 error, > labkit.plan.TRACKING_TOL)
+#: and stays within 0.39 mm at 0.002 (0.17 mm at 0.001), t_f within 0.5 % of the Δs = 0.001 one
+QUICK_DS = {("ur10", "circle"): 0.002}
+
+
+def _spatial_settings(full: bool, robot: Optional[str] = None, task: Optional[str] = None) -> dict:
     # quick: Δs 5x and the grid 1/5 of the thesis'; enough for orderings, not for 3 digits
-    return {"ds": 0.001, "grid": 1000} if full else {"ds": 0.005, "grid": 200}
+    if full:
+        return {"ds": 0.001, "grid": 1000}
+    return {"ds": QUICK_DS.get((robot, task), 0.005), "grid": 200}
+
+
+def quick_note(robot: str, tasks) -> str:
+    """The quick variant's note: which Δs and grid each task used."""
+    special = [f"{robot} {t}: Δs = {QUICK_DS[(robot, t)]:g} (at 0.005 its ACC joint path drifts more "
+               f"than 1 mm off the path)" for t in tasks if (robot, t) in QUICK_DS]
+    return ("quick variant: Δs = 0.005, TOPP grid 200" + (f" ({'; '.join(special)})" if special else "")
+            + "; without --quick: Δs = 0.001, grid 1000 as in the thesis")
 
 
 def _plan_row(robot: str, task: str, method: str, st: dict, gamma_mode: Optional[str] = None,
@@ -210,9 +226,9 @@ def _method_table(robot: str, tasks, full: bool, scale: float = 1.0) -> tuple[li
     orderings (ours and the thesis') per task and reading."""
     from . import plan_tasks
 
-    st = _spatial_settings(full)
     rows, orders = [], []
     for task in tasks:
+        st = _spatial_settings(full, robot, task)
         tk = plan_tasks.get(robot, task)
         by_mode = {}
         for mode in GAMMA_READINGS:
@@ -272,7 +288,7 @@ def _q0_table(robot: str, full: bool, x0=None) -> tuple[list, list]:
     """Table 2.4 / 2.6: ACC with the line task's parameters from each printed q0, plus ‖f(q0) − x0‖."""
     from .robots import load
 
-    st = _spatial_settings(full)
+    st = _spatial_settings(full, robot, "line")
     rob = load(robot)
     rows, notes = [], []
     for name, q0, thesis in Q0_ROWS[robot]:
@@ -309,7 +325,7 @@ def table_2_5(full: bool = True, out: Optional[Path] = None) -> dict:
     ]
     notes += long_path_notes(rows)
     if not full:
-        notes.append("quick variant: Δs = 0.005, TOPP grid 200")
+        notes.append(quick_note("ur10", ("line", "circle")))
     return _tables_result("table-2.5", rows, orders, notes)
 
 
@@ -318,8 +334,8 @@ def table_2_7(full: bool = True, out: Optional[Path] = None) -> dict:
     from . import plan_tasks
 
     rows, orders = _method_table("lwr4", ("line", "ellipse"), full)
-    st = _spatial_settings(full)
     for task in ("line", "ellipse"):
+        st = _spatial_settings(full, "lwr4", task)
         for mode in GAMMA_READINGS:
             rows.append(_plan_row("lwr4", task, "acc", st, gamma_mode=mode, thesis_tf=THESIS_95[task],
                                   label="ACC 95 %", tau_scale=0.95, qd_scale=0.95))
@@ -341,7 +357,7 @@ def table_2_7(full: bool = True, out: Optional[Path] = None) -> dict:
     ]
     notes += long_path_notes([r for r in rows if r["method"] != "ACC 95 %"])
     if not full:
-        notes.append("quick variant: Δs = 0.005, TOPP grid 200")
+        notes.append(quick_note("lwr4", ("line", "ellipse")))
     return _tables_result("table-2.7", rows, orders, notes)
 
 
@@ -363,6 +379,8 @@ def table_2_4(full: bool = True, out: Optional[Path] = None) -> dict:
         "Thesis: q0(a), found with (2.29), is 8-9 % faster than (b) and (c).",
         f"ours: {ordering(rows)}; thesis: {ordering(rows, 'thesis_tf')}",
     ] + _SPATIAL_NOTES[:1]
+    if not full:
+        notes.append(quick_note("ur10", ("line",)))
     return {"scenario": "table-2.4", "rows": rows,
             "columns": ["method", "q0", "f_q0_to_x0_mm", "tf", "thesis_tf", "diff_%", "note"],
             "notes": notes}
@@ -379,6 +397,8 @@ def table_2_6(full: bool = True, out: Optional[Path] = None) -> dict:
         "Thesis: q0(a), found with (2.29), is 8.5-10.5 % faster than (b) and (c).",
         f"ours: {ordering(rows)}; thesis: {ordering(rows, 'thesis_tf')}",
     ] + _SPATIAL_NOTES[:1]
+    if not full:
+        notes.append(quick_note("lwr4", ("line",)))
     return {"scenario": "table-2.6", "rows": rows,
             "columns": ["method", "q0", "f_q0_to_x0_mm", "tf", "thesis_tf", "diff_%", "note"],
             "notes": notes}

@@ -273,7 +273,20 @@ def test_cli_path_leaving_workspace(capsys, tmp_path):
     f.write_text('[path]\ntype = "line"\np0 = [0.0, 1.2071067812]\np1 = [2.0, 0.0]\n')
     code, out, err = run_cli(["plan", "--task-file", str(f), "--method", "wpv", "--gamma", "0", *FAST], capsys)
     assert code == 2 and "s = " in err and "workspace" in err.replace("\n", " ")
+    assert "a smaller --ds" in err.replace("\n", " ")  # FAST's Δs = 0.01 is coarser than the thesis'
     assert "Traceback" not in err
+    code, out, err = run_cli(["plan", "--task-file", str(f), "--method", "wpv", "--gamma", "0",
+                              "--ds", "0.001", "--grid", "100"], capsys)
+    assert code == 2 and "workspace" in err.replace("\n", " ") and "--ds" not in err
+
+
+def test_workspace_error_at_a_coarse_ds_suggests_a_smaller_one():
+    from labkit.errors import WorkspaceError
+
+    # the UR10 circle with ACC: RK4 at Δs = 0.005 drifts > 1 mm off the path, Δs = 0.002 does not
+    with pytest.raises(WorkspaceError, match=r"At --ds 0.005 .* a smaller --ds \(thesis: 0.001\) may help"):
+        plan("ur10", "circle", "acc", ds=0.005, grid=50)
+    assert plan("ur10", "circle", "acc", ds=0.002, grid=50).max_task_error < 1e-3
 
 
 def test_cli_bounds_too_tight(capsys):

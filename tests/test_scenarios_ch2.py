@@ -102,6 +102,13 @@ def test_tables_2_5_2_7_rows_and_orderings(t25, t27):
             assert ours == sorted((m for m, t in tfs.items() if t is not None), key=tfs.get)
 
 
+def test_quick_table_2_5_runs_the_ur10_circle_acc_at_a_delta_s_that_works(t25):
+    acc = [r for r in t25["rows"] if r["task"] == "circle" and r["method"] == "ACC"]
+    assert len(acc) == 2 and all(r["tf"] is not None for r in acc), [r["note"] for r in acc]
+    quick = [n for n in t25["notes"] if n.startswith("quick variant")]
+    assert len(quick) == 1 and "ur10 circle: Δs = 0.002" in quick[0]
+
+
 def test_tables_2_5_2_7_readings_agree_at_gamma_1(t25):
     # UR10 ACC uses γ = 1: Q.^1 = Q, so both readings give the same motion (run twice, not copied)
     acc = {r["reading"]: r["tf"] for r in t25["rows"] if r["task"] == "line" and r["method"] == "ACC"}
@@ -132,6 +139,7 @@ def test_tables_2_4_2_6_three_q0(name, robot, x0):
         assert row["f_q0_to_x0_mm"] < 10.0  # the printed q0 are x0 up to their 2-decimal rounding
         assert row["tf"] is not None and row["tf"] > 0
     assert "ours:" in " ".join(res["notes"])
+    assert [n for n in res["notes"] if n.startswith("quick variant: Δs = 0.005, TOPP grid 200")]
 
 
 def test_ordering_helper():
