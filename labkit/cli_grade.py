@@ -40,6 +40,9 @@ def register(app):
         grading.select_steps(step)  # unknown step -> exit 2 before any work
         grading.resolve_impl(impl)
         out_path = None if no_results else Path(results)
+        if out_path is not None and out_path.is_dir():
+            raise InputError(f"--results {out_path} is a folder; give a file name, e.g. "
+                             f"--results {out_path / 'results.json'}")
         if out_path is not None and out_path.exists() and not force:
             raise InputError(f"{out_path} already exists: not overwritten. Pass --force to replace it, "
                              f"--results OTHER.json to write elsewhere, or --no-results")

@@ -74,3 +74,11 @@ def test_doctests_of_cli_and_impl_and_outputs():
 
     for mod in (cli, impl, outputs):
         assert doctest.testmod(mod).failed == 0, mod.__name__
+
+
+def test_grade_results_path_that_is_a_folder(tmp_path, capsys):
+    with pytest.raises(SystemExit) as e:
+        cli.main(["grade", "--impl", "solutions", "--step", "ex01", "--results", str(tmp_path), "--force"])
+    assert e.value.code == 2
+    err = capsys.readouterr().err
+    assert "is a folder" in err and "Traceback" not in err

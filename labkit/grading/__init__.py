@@ -230,6 +230,8 @@ def _run_check(c: Check, plan, build_s: float, w: Worker, timeout: float) -> Res
 def write_results(report_json: dict, path, force: bool = False) -> Path:
     """Write results.json; an existing file is kept unless ``force`` (InputError saying so)."""
     p = Path(path)
+    if p.is_dir():
+        raise InputError(f"--results {p} is a folder; give a file name, e.g. --results {p / 'results.json'}")
     if p.exists() and not force:
         raise InputError(f"{p} already exists: not overwritten. Pass --force to replace it, or --results OTHER.json")
     if p.parent and not p.parent.exists():
