@@ -231,6 +231,8 @@ def _print_summary(console, s: dict) -> None:
     for k, v in rows:
         t.add_row(k, v)
     console.print(t)
+    for w in s.get("warnings", []):
+        console.print(f"[yellow]warning:[/yellow] {escape(str(w))}")
     for n in s["notes"]:
         console.print(f"• {escape(str(n))}")
     for f in s["figures"]:

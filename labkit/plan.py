@@ -138,6 +138,10 @@ class PlanResult:
     impl: str
     notes: list = field(default_factory=list)
     figures: list = field(default_factory=list)
+    #: joints whose q(s) leaves [q_min, q_max] (:func:`q_limit_violations`); reported, not imposed
+    q_limit_violations: list = field(default_factory=list)
+    #: one line each: q0 or q(s) outside the joint ranges
+    warnings: list = field(default_factory=list)
 
     @property
     def tf(self) -> float:
@@ -171,6 +175,8 @@ class PlanResult:
             "refinements": list(getattr(self.topp, "refinements", [])),
             "timing_s": self.timing,
             "notes": list(self.notes),
+            "q_limit_violations": [dict(v) for v in self.q_limit_violations],
+            "warnings": list(self.warnings),
             "figures": [str(f) for f in self.figures],
         }
 
@@ -311,6 +317,62 @@ def check_tracking(robot, path, jpath) -> tuple[float, float]:
         q = np.asarray(jpath.q, float)
         worst = max(float(np.linalg.norm(path_x(path, float(sk)) - robot.fk(qk))) for sk, qk in zip(jpath.s, q))
     return float(max(worst, final)), final
+
+
+#: why joint ranges are reported and not imposed (said in every warning about them)
+Q_LIMITS_WHY = ("the thesis' Ch. 2 experiments do not impose joint position limits, so labkit "
+                "reports them and does not enforce them")
+
+
+def q_limit_violations(robot, jpath) -> list:
+    """The joints whose samples q_i(s) leave [q_min,i, q_max,i], one dict each: joint (1-based),
+    name, worst (the value farthest outside), q_min, q_max, s (where it first leaves; 0 when q0
+    is already outside). Empty for joints without limits (planar arms).
+
+    Example:
+        >>> from labkit.robots import load
+        >>> from labkit.joint_path import JointPath
+        >>> r = load("lwr4"); s = np.linspace(0, 1, 11)
+        >>> v = q_limit_violations(r, JointPath(s, np.outer(s, [0, 0, 0, 0, 4.0, 0])))
+        >>> [(d["joint"], d["worst"], round(d["s"], 1)) for d in v]
+        [(5, 4.0, 0.8)]
+    """
+    q = np.asarray(jpath.q, float)
+    s = np.asarray(jpath.s, float)
+    lo, hi = np.asarray(robot.q_min, float), np.asarray(robot.q_max, float)
+    out = []
+    for i in range(q.shape[1]):
+        below, above = q[:, i] < lo[i], q[:, i] > hi[i]
+        outside = below | above
+        if not outside.any():
+            continue
+        excess = np.where(below, lo[i] - q[:, i], np.where(above, q[:, i] - hi[i], 0.0))
+        k = int(np.argmax(excess))
+        out.append({"joint": i + 1, "name": robot.active_joint_names[i], "worst": float(q[k, i]),
+                    "q_min": float(lo[i]), "q_max": float(hi[i]), "s": float(s[int(np.argmax(outside))])})
+    return out
+
+
+def _range(lo: float, hi: float) -> str:
+    return f"±{hi:.4g}" if abs(lo + hi) < 1e-9 else f"[{lo:.4g}, {hi:.4g}]"
+
+
+def q_limit_warnings(robot, q0, violations) -> list:
+    """The warning lines for q0 outside the joint ranges and for each joint of ``violations``."""
+    q0 = np.asarray(q0, float)
+    bad0 = [i for i in range(q0.size) if not robot.q_min[i] <= q0[i] <= robot.q_max[i]]
+    out = []
+    if bad0:
+        out.append("q0 is outside the joint range: " + ", ".join(
+            f"joint {i + 1} = {q0[i]:.4g} rad (range {_range(robot.q_min[i], robot.q_max[i])} rad)"
+            for i in bad0))
+    for v in violations:
+        where = "is outside it from s = 0 (q0)" if v["s"] == 0 else f"leaves it at s = {v['s']:.3f}"
+        out.append(f"joint {v['joint']} ({v['name']}) range {_range(v['q_min'], v['q_max'])} rad: q(s) {where} "
+                   f"and reaches {v['worst']:.4g} rad")
+    if out:  # the reason once, not on every line
+        out[0] += f" ({Q_LIMITS_WHY})"
+    return out
 
 
 def resolve_q0(robot, path, q0, policy: str, impl_mod, p: MethodParams, q0_params=None):
@@ -471,11 +533,13 @@ def plan(robot="planar3r", task: Optional[str] = "line", method: str = "acc", *,
                      f"exceeded one by more than 1 %, so it was re-solved {len(res.refinements)} "
                      f"time(s): {T.refinement_text(res.refinements)}")
     timing = {"joint_path": t1 - t0, "topp": t3 - t2}
+    viol = q_limit_violations(rob, jp)
     return PlanResult(robot=rob, task=task_name, method=method, params=p, path=path_used, q0=q0_used,
                       jpath=jp, topp=res, tau_scale=float(tau_scale), qd_scale=float(qd_scale),
                       velocity_limits=bool(velocity_limits), ds=float(ds), grid=int(grid),
                       q0_policy=q0_policy, initial_task_error=e0, final_task_error=final_err,
-                      max_task_error=max_err, timing=timing, impl=str(impl), notes=notes)
+                      max_task_error=max_err, timing=timing, impl=str(impl), notes=notes,
+                      q_limit_violations=viol, warnings=q_limit_warnings(rob, q0_used, viol))
 
 
 # -- the bang-bang property of the optimal profile (Sec. 2.2, Fig. 2.5): labkit.topp owns it ------
@@ -538,5 +602,6 @@ def write_figures(r: PlanResult, out, which=FIGURES) -> list:
 
 
 __all__ = ["plan", "PlanResult", "MethodParams", "thesis_delta", "write_figures", "METHODS",
+           "q_limit_violations", "q_limit_warnings",
            "profile_arcs", "ProfileArcs", "bang_bang_report", "ARC_KINDS", "q_gamma_reading",
            "GAMMA_MODES", "LabkitError"]

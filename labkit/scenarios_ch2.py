@@ -201,13 +201,28 @@ def _plan_row(robot: str, task: str, method: str, st: dict, gamma_mode: Optional
         row.update(tf=None, params=None, note=f"{type(e).__name__}: {str(e)[:200]}",
                    joint_path_length=None, max_qp=None)
     else:
+        notes = [f"f(q0) {1000 * r.initial_task_error:.1f} mm from x(0)"] if r.initial_task_error > 1e-6 else []
+        notes += [q_limit_flag(r.q_limit_violations)] if r.q_limit_violations else []
         row.update(tf=r.tf, params=r.params.used(), joint_path_length=float(r.jpath.length),
-                   max_qp=float(np.abs(r.jpath.qp).max()),
-                   note=f"f(q0) {1000 * r.initial_task_error:.1f} mm from x(0)" if r.initial_task_error > 1e-6
-                   else "")
+                   max_qp=float(np.abs(r.jpath.qp).max()), q_limit_violations=r.q_limit_violations,
+                   note="; ".join(notes))
     row["diff_%"] = None if (row["tf"] is None or thesis_tf is None) else \
         100.0 * (row["tf"] - thesis_tf) / thesis_tf
     return row
+
+
+def q_limit_flag(violations) -> str:
+    """A row's note on the joints whose q(s) leaves its range (not imposed: the thesis does not).
+
+    Example:
+        >>> q_limit_flag([{"joint": 5, "worst": 4.964, "q_min": -2.967, "q_max": 2.967, "s": 0.224}])
+        'q outside the joint range (not imposed): joint 5 reaches 4.96 rad (±2.97) from s = 0.22'
+    """
+    from .plan import _range
+
+    return "q outside the joint range (not imposed): " + ", ".join(
+        f"joint {v['joint']} reaches {v['worst']:.3g} rad ({_range(round(v['q_min'], 2), round(v['q_max'], 2))}) "
+        f"from s = {v['s']:.2f}" for v in violations)
 
 
 def ordering(rows, key: str = "tf") -> str:

@@ -166,6 +166,39 @@ def test_tf_is_the_integral_of_ds_over_sdot(planned):
     assert planned.tf == pytest.approx(t.t[-1], rel=1e-9)
 
 
+# -- joint ranges: reported, not imposed (the thesis' Ch. 2 experiments ignore them) ---------------
+def test_q_limit_violations_found_by_an_independent_scan():
+    r = plan("lwr4", "line", "acc", ds=0.005, grid=50)
+    rob, q, s = r.robot, r.jpath.q, r.jpath.s
+    lo, hi = np.array(rob.model.lowerPositionLimit), np.array(rob.model.upperPositionLimit)
+    expect = {}
+    for i in range(rob.dof):
+        out = (q[:, i] < lo[i]) | (q[:, i] > hi[i])
+        if out.any():
+            worst = q[:, i].max() if q[:, i].max() - hi[i] > lo[i] - q[:, i].min() else q[:, i].min()
+            expect[i + 1] = (worst, s[np.flatnonzero(out)[0]])
+    got = {v["joint"]: (v["worst"], v["s"]) for v in r.q_limit_violations}
+    assert 5 in got and got.keys() == expect.keys()  # the issue: q5 ends near 4.96 (range ±2.97)
+    for j, (w, s0) in expect.items():
+        assert got[j] == (pytest.approx(w), pytest.approx(s0))
+    assert abs(got[5][0]) > 4.5
+    assert len(r.warnings) == len(got) and "do not impose joint position limits" in r.warnings[0]
+    assert r.summary()["q_limit_violations"] == r.q_limit_violations
+
+
+def test_cli_warns_about_joint_ranges_and_json_lists_them(capsys):
+    code, out, err = run_cli(["plan", "--robot", "lwr4", "--task", "line", "--method", "pgv",
+                              "--ds", "0.005", "--grid", "50",
+                              "--q0", "-1.12,1.80,-0.55,1.71,3.1,0.29"], capsys)
+    text = " ".join(out.split())
+    assert code == 0, err
+    assert "warning: q0 is outside the joint range: joint 5 = 3.1 rad (range ±2.97 rad)" in text
+    assert "joint 5 (joint5) range ±2.97 rad: q(s) is outside it from s = 0 (q0)" in text
+    code, out, err = run_cli(["plan", "--json", *FAST], capsys)
+    d = json.loads(out)
+    assert code == 0 and d["q_limit_violations"] == [] and d["warnings"] == []  # planar3r: no limits
+
+
 # -- conventions -----------------------------------------------------------------------------------
 def test_thesis_delta_is_per_sample():
     assert thesis_delta(0.005) == pytest.approx(5.0)

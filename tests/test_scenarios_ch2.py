@@ -115,6 +115,15 @@ def test_tables_2_5_2_7_readings_agree_at_gamma_1(t25):
     assert acc["matrix"] is not None and acc["elementwise"] == pytest.approx(acc["matrix"], rel=1e-9)
 
 
+def test_table_rows_flag_joint_range_violations(t27):
+    acc = [r for r in t27["rows"] if r["task"] == "line" and r["method"] == "ACC" and r["reading"] == "matrix"][0]
+    assert any(v["joint"] == 5 for v in acc["q_limit_violations"])
+    assert "q outside the joint range (not imposed): " in acc["note"] and "joint 5 reaches" in acc["note"]
+    for r in t27["rows"]:
+        if r["tf"] is not None:
+            assert bool(r["q_limit_violations"]) == ("joint range" in r["note"])
+
+
 def test_table_2_7_95_percent_variant(t27):
     """With q̇_max and τ_max both scaled by 0.95, a profile held by velocity bounds slows by
     1/0.95, one held by torque bounds by 1/√0.95: the ratio must lie between them."""
