@@ -191,6 +191,8 @@ def _print_sweep(console, rob, tk, rows, figs) -> None:
     from rich.markup import escape
     from rich.table import Table
 
+    from .control import OSC_WARN_ABS, OSC_WARN_REL
+
     console.print(f"[bold]MBP preview sweep[/bold], {rob.name} {tk.name} (T = 0: MTN)")
     t = Table()
     for c in ("T [s]", "method", "mean‖τ‖", "peak‖τ‖", "pk2/pk1", "‖q̇‖ end", "max‖e‖", "osc.", "status"):
@@ -200,6 +202,12 @@ def _print_sweep(console, rob, tk, rows, figs) -> None:
                   f"{r['peak_ratio_2nd_1st_half']:.3g}", f"{r['final_qd_norm']:.3g}", f"{r['max_task_error']:.1e}",
                   f"{r['oscillation']:.2g}", escape(r["status"]))
     console.print(t)
+    console.print(escape(f"osc. = RMS of ‖q̇‖ minus its 0.1 s moving average [rad/s], a warning above "
+                         f"{OSC_WARN_REL:g}·max‖q̇‖ (and {OSC_WARN_ABS:g} rad/s); pk2/pk1 = peak ‖τ‖ of the 2nd "
+                         "half / 1st half"))
+    for r in rows:
+        for w in r["warnings"]:
+            console.print(f"[yellow]warning[/yellow] ({r['method'].upper()}, T = {r['T']:g} s): {escape(w)}")
     for f in figs:
         console.print(f"figure: {f}")
     if not figs:
@@ -237,6 +245,8 @@ def _print_table(console, rob, tk, rows, figs) -> None:
     from rich.markup import escape
     from rich.table import Table
 
+    from .control import OSC_WARN_ABS, OSC_WARN_REL
+
     r0 = rows[0]
     p = r0["params"]
     console.print(f"[bold]{rob.name}[/bold], task [bold]{tk.name}[/bold]: {tk.title}; T_s = {p['ts']:g} s, "
@@ -261,7 +271,7 @@ def _print_table(console, rob, tk, rows, figs) -> None:
     console.print(t)
     console.print(escape("T preview [s]; D damping (D_k/D_k+1); ‖τ‖ in Nm; pk2/pk1 = peak ‖τ‖ of the 2nd half / 1st half; "
                   "‖q̇‖ end in rad/s; e = x_d − f(q) in m; osc. = RMS of ‖q̇‖ minus its 0.1 s moving average "
-                  f"[rad/s]; controller + plant {rows[0]['us_per_step']['total_us']:.0f} µs/step "
+                  f"[rad/s], a warning above {OSC_WARN_REL:g}·max‖q̇‖ (and {OSC_WARN_ABS:g} rad/s); controller + plant {rows[0]['us_per_step']['total_us']:.0f} µs/step "
                   f"({rows[0]['method'].upper()}), --json for all timings"))
     for r in rows:
         for w in r["warnings"]:

@@ -41,6 +41,15 @@ DIVERGENCE_FACTOR = 10.0
 #: (2.1e-3 m, MTN on the LWR circle), so only a run that does not follow the path (e.g. T_s far
 #: too coarse) trips it
 TASK_ERROR_WARN = 0.01
+#: a completed run is flagged when its oscillation number (metrics.oscillation: RMS of ‖q̇‖ minus
+#: its 0.1 s moving average) exceeds OSC_WARN_REL × its own max ‖q̇‖ and OSC_WARN_ABS [rad/s].
+#: Measured on labkit's runs (model plant; ratio osc / max‖q̇‖): the 20 registered task × method
+#: runs are ≤ 0.055 except MTN on the LWR circle (0.103, the oscillation the thesis shows for
+#: MTN); the sweeps' healthy previews ≤ 0.047, the ones the thesis calls bad 0.096-0.18 (LWR line
+#: T ≥ 15 T_s: 0.096, 0.102, 0.130; UR10 T ≥ 60 T_s: 0.120, 0.179). 0.075 sits in that gap;
+#: the floor keeps round-off of a run at rest from tripping it
+OSC_WARN_REL = 0.075
+OSC_WARN_ABS = 0.01
 
 
 @dataclass
@@ -339,7 +348,7 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
 
     q_viol = joint_limit_violations(t[sl], out["q"][sl], robot.q_min, robot.q_max)
     warnings, ratio = run_warnings(robot, out["x"][sl], xs_d[sl], out["tau"][sl], stopped_at=diverged_at,
-                                   q_violations=q_viol)
+                                   q_violations=q_viol, t=t[sl], qd=out["qd"][sl])
     if diverged_at is None and warnings:
         status = "warning: " + "; ".join(w.split(":")[0] for w in warnings)
     params = {"ts": ts_, "tf": p["tf"], "preview": T if method in PREVIEW_METHODS else None,
@@ -356,10 +365,13 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
                q_limit_violations=q_viol)
 
 
-def run_warnings(robot, x, x_d, tau, stopped_at=None, q_violations=()) -> tuple[list[str], Optional[float]]:
+def run_warnings(robot, x, x_d, tau, stopped_at=None, q_violations=(), t=None,
+                 qd=None) -> tuple[list[str], Optional[float]]:
     """What is wrong with a run: a max task error above TASK_ERROR_WARN, torques beyond the
-    robot's limits (peak |τ_i|/τ_max,i > 1) and joint positions outside [q_min, q_max]
-    (``q_violations`` of metrics.joint_limit_violations). None stops a run: the thesis' runs have
+    robot's limits (peak |τ_i|/τ_max,i > 1), joint positions outside [q_min, q_max]
+    (``q_violations`` of metrics.joint_limit_violations) and, for a run that completed with ``t``
+    and ``qd`` given, an oscillation number above OSC_WARN_REL·max‖q̇‖ (and OSC_WARN_ABS).
+    None stops a run: the thesis' runs have
     no torque limits, the PyBullet plant reports position limits but does not enforce them, and
     divergence is the ‖q̇‖ > 10 ‖q̇_max‖ rule. ``stopped_at`` is the divergence time
     of a run that was stopped (the wording then says so). Each warning is one sentence, its part
@@ -386,6 +398,14 @@ def run_warnings(robot, x, x_d, tau, stopped_at=None, q_violations=()) -> tuple[
                 out.append(head + "torque limits stop no run (the thesis' Ch. 3 runs have none); this "
                            f"one was stopped by the divergence rule at t = {stopped_at:.3f} s. A real "
                            "arm would saturate")
+    if stopped_at is None and t is not None and qd is not None and len(t) >= 3:
+        from .metrics import norms, oscillation
+
+        osc, vmax = oscillation(t, qd), float(np.max(norms(qd)))
+        if osc > OSC_WARN_REL * vmax and osc > OSC_WARN_ABS:
+            out.append(f"oscillation {osc:.2g} rad/s > {OSC_WARN_REL:g}·max‖q̇‖ = {OSC_WARN_REL * vmax:.2g} rad/s: "
+                       "‖q̇‖ oscillates fast (MTN's symptom in Figs. 3.7, 3.12; MBP with too long a "
+                       "preview in Figs. 3.6, 3.10); MTND/MBPD or a shorter --preview usually help")
     if q_violations:
         joints = ", ".join(str(v["joint"]) for v in q_violations)
         detail = "; ".join(f"joint {v['joint']} reaches {v['worst']:.4g} rad outside [{v['range'][0]:g}, "
@@ -402,4 +422,4 @@ def simulate_all(robot, task, methods=METHODS, **kw) -> list[Run]:
 
 
 __all__ = ["METHODS", "PLANTS", "Run", "simulate", "simulate_all", "check_method", "resolve_params",
-           "run_warnings", "TASK_ERROR_WARN", "LabkitError"]
+           "run_warnings", "TASK_ERROR_WARN", "OSC_WARN_REL", "OSC_WARN_ABS", "LabkitError"]

@@ -270,6 +270,11 @@ def test_spatial_arms_complete_and_mtn_oscillates_most(robot, task, preview):
                           if not rob.q_min[i] <= run.q[k, i] <= rob.q_max[i]})
         assert [v["joint"] for v in s[m]["q_limit_violations"]] == outside
         assert bool(outside) == any(w.startswith("q outside its limits") for w in run.warnings)
+        # the oscillation rule: only MTN on the LWR circle (osc / max‖q̇‖ = 0.10; the rest ≤ 0.055)
+        flagged = any(w.startswith("oscillation") for w in run.warnings)
+        assert flagged == (robot == "lwr4" and task == "circle" and m == "mtn"), (m, s[m]["oscillation"])
+        if robot != "lwr4" or task != "circle":
+            assert run.status == "ok"
     assert s["mtn"]["oscillation"] > 2 * max(s[m]["oscillation"] for m in ("mtnd", "mbp", "mbpd"))
     for v in s.values():
         assert v["max_task_error"] < 5e-3
@@ -386,9 +391,9 @@ def test_check_qp_goes_through_the_impl_switch(monkeypatch):
 
 
 def test_joint_limit_violations_are_reported_not_stopped():
-    import copy
+    from labkit.robots import Robot, spec
 
-    rob = copy.copy(load("planar3r-hs"))
+    rob = Robot(spec("planar3r-hs"))  # a private instance (copy.copy would return the cached one)
     q0 = np.array(TT.Q0_3R)
     # joint 1 may not move more than 0.01 rad above q0, joint 3 not below q0 − 0.02
     rob.q_min = np.array([-np.inf, -np.inf, q0[2] - 0.02])
@@ -407,3 +412,29 @@ def test_joint_limit_violations_are_reported_not_stopped():
     w = [w for w in run.warnings if w.startswith("q outside")][0]
     assert f"first at t = {expect[0][2]:.3f} s" in w and "not stopped" in w
     assert MX.summary(run)["q_limit_violations"] == run.q_limit_violations
+
+
+def test_oscillation_warning_rule():
+    from labkit import control as C
+
+    rob = load("planar3r-hs")
+    t = np.linspace(0.0, 2.0, 201)
+    smooth = np.column_stack([np.sin(np.pi * t / 2), 0 * t, 0 * t])
+    x = np.zeros((t.size, 2))
+
+    def warned(qd):
+        w, _ = C.run_warnings(rob, x, x, np.zeros_like(qd), t=t, qd=qd)
+        return [s for s in w if s.startswith("oscillation")]
+
+    # a 25 Hz wiggle of amplitude a on a unit hump: RMS of the fast part ≈ a/√2 = 0.14 (independent of
+    # labkit's moving average; 0.13 measured), so a = 0.2 (0.14 > 0.075·1.2) trips it and a = 0.05 (0.035) does not
+    wig = np.column_stack([np.sin(2 * np.pi * 25 * t), 0 * t, 0 * t])
+    assert warned(smooth) == [] and warned(smooth + 0.05 * wig) == []
+    w = warned(smooth + 0.2 * wig)
+    assert len(w) == 1 and w[0].startswith("oscillation 0.1") and "> 0.075·max‖q̇‖" in w[0]
+    assert 0.12 <= float(w[0].split()[1]) <= 0.15
+    # the same shape at rest-level speeds is round-off, not oscillation: the absolute floor
+    assert warned(1e-4 * (smooth + 0.2 * wig)) == []
+    # a stopped run is judged by its divergence, not its oscillation
+    w, _ = C.run_warnings(rob, x, x, np.zeros((t.size, 3)), stopped_at=1.0, t=t, qd=smooth + 0.2 * wig)
+    assert not [s for s in w if s.startswith("oscillation")]

@@ -55,6 +55,13 @@ def test_fig_3_4_sweep_shows_the_interval(results):
     assert res["interval"].startswith("good interval T ∈ [0.1,")
 
 
+def test_fig_3_10_long_preview_oscillation_is_flagged(results):
+    # quick sweep T = T_s, 10 T_s, 30 T_s: only 30 T_s oscillates (3.1 rad/s vs MTN 0.053)
+    rows = {r["T"]: r for r in results["fig-3.10"]["rows"]}
+    assert rows[0.3]["status"].startswith("warning: ") and "oscillation" in rows[0.3]["status"]
+    assert rows[0.0]["status"] == rows[0.01]["status"] == rows[0.1]["status"] == "ok"
+
+
 def test_fig_3_6_and_3_10_report_an_interval(results):
     for name in ("fig-3.6", "fig-3.10"):
         res = results[name]
@@ -76,7 +83,10 @@ def test_tables_print_the_thesis_numbers_beside_ours(results, name, keys):
             assert isinstance(r[k], float)
         if name == "table-3.3":
             # our circle placement takes LWR joint 4 (and 5) past its limits (a warning, not a stop)
-            assert r["status"].startswith("warning: q outside its limits (joint") and r["completed"]
+            assert r["status"].startswith("warning: ") and r["completed"]
+            assert "q outside its limits (joint" in r["status"]
+            # MTN's oscillation (the thesis' point) is above the OSC_WARN_REL rule, the others' not
+            assert ("oscillation" in r["status"]) == (r["method"] == "MTN")
         else:
             assert r["status"] == "ok"
         assert 0.5 * r["thesis_mean_tau_norm"] < r["mean_tau_norm"] < 2 * r["thesis_mean_tau_norm"]
