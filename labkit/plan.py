@@ -75,6 +75,10 @@ def thesis_delta(delta_per_step: float, ds: float = DEFAULT_DS) -> float:
     return float(delta_per_step) / float(ds)
 
 
+#: the method parameters plan() takes (MethodParams' fields but the method)
+PARAM_NAMES = ("delta", "gamma", "gamma_mode", "delta2", "delta1_max", "damping", "kp", "kd")
+
+
 @dataclass
 class MethodParams:
     """The parameters of one method (only those it uses are reported)."""
@@ -89,7 +93,14 @@ class MethodParams:
     kp: float = DEFAULT_KP  # ACC: Kp = kp·I (2.28)
     kd: float = DEFAULT_KD  # ACC: Kd = kd·I (2.28)
 
-    def validate(self) -> "MethodParams":
+    def validate(self, names=None) -> "MethodParams":
+        """Refuse values out of range; ``names`` maps a field to what the user wrote (default the
+        CLI option, e.g. ``--delta``; a task file's value is named by its key)."""
+        names = names or {}
+
+        def name(k):
+            return names.get(k, "--" + k.replace("_", "-"))
+
         if self.method not in METHODS:
             raise UnknownNameError("method", self.method, METHODS)
         if self.gamma_mode not in GAMMA_MODES:
@@ -97,13 +108,14 @@ class MethodParams:
         for k in ("delta", "gamma", "delta2", "delta1_max", "damping", "kp", "kd"):
             v = getattr(self, k)
             if not np.isfinite(v):
-                raise InputError(f"--{k.replace('_', '-')} must be a finite number, got {v}")
+                raise InputError(f"{name(k)} must be a finite number, got {v}")
             if v < 0:
-                raise InputError(f"--{k.replace('_', '-')} = {v:g} is negative; the thesis requires "
+                raise InputError(f"{name(k)} = {v:g} is negative; the thesis requires "
                                  f"{k} ≥ 0 (gains and weights of (2.12)-(2.28) are non-negative)")
         if self.delta2 > 1:
-            raise InputError(f"--delta2 = {self.delta2:g}: (2.25) requires δ2 ∈ [0, 1]")
+            raise InputError(f"{name('delta2')} = {self.delta2:g}: (2.25) requires δ2 ∈ [0, 1]")
         return self
+
 
     def used(self) -> dict:
         if self.method == "pgv":
@@ -442,16 +454,65 @@ def student_steps(impl: str):
         raise InputError(f"--impl {impl}: {what} (implement it, or run with --impl solutions)") from None
 
 
-def check_run_options(ds: float, grid: int, tau_scale: float, qd_scale: float):
+#: joint angles beyond this [rad] are refused: no arm needs more than a few turns, and fk of a
+#: huge angle overflows (NaN) instead of failing clearly
+Q_ABS_MAX = 1e3
+#: f(q0) farther than this [m] from x(0) (path and q0 kept as given) is refused: the methods would
+#: plan a different motion (ACC's PD term would first fly the arm to the path)
+FAR_START = 0.05
+#: offsets of f(q0) from x(0) below this [m] get no note (round-off of a q0 printed to 4 digits)
+NOTE_OFFSET = 1e-4
+
+
+def check_q0(robot, q0, what: str = "q0") -> np.ndarray:
+    """q0 as a checked array: the robot's length, finite, and |q0_i| ≤ :data:`Q_ABS_MAX` rad.
+
+    Example:
+        >>> from labkit.robots import load
+        >>> try:
+        ...     check_q0(load("planar3r"), [2.0 ** 1000, 1, 1])
+        ... except InputError as e:
+        ...     print(str(e).split(";")[0])
+        q0 = [1.07e+301, 1, 1]: joint 1 is beyond ±1000 rad
+    """
+    q = robot.check_q(q0, what)
+    big = np.flatnonzero(np.abs(q) > Q_ABS_MAX)
+    if big.size:
+        raise InputError(f"{what} = [{', '.join(f'{v:.3g}' for v in q)}]: joint"
+                         f"{'s' if big.size > 1 else ''} {', '.join(str(i + 1) for i in big)} "
+                         f"{'are' if big.size > 1 else 'is'} beyond ±{Q_ABS_MAX:g} rad; joint angles "
+                         f"must lie in [−{Q_ABS_MAX:g}, {Q_ABS_MAX:g}] rad (±π covers every "
+                         f"configuration of a revolute joint)")
+    return q
+
+
+def check_start(robot, path, q0, e0: float, what: str = "q0") -> None:
+    """Refuse a start whose f(q0) is more than :data:`FAR_START` from x(0)."""
+    if e0 <= FAR_START:
+        return
+    x0 = path_x(path, 0.0)
+    raise InputError(
+        f"f({what}) = {np.round(robot.fk(q0), 4).tolist()} m is {e0 * 100:.1f} cm from the path start "
+        f"x(0) = {np.round(x0, 4).tolist()} m (more than {FAR_START * 100:g} cm): the joint path would "
+        f"not follow this path. Use --shift-path (translate the path to start at f(q0)), --auto-q0 "
+        f"(move q0 onto x(0) with (2.29)), or give a q0 whose f(q0) is on x(0)")
+
+
+def check_run_options(ds: float, grid: int, tau_scale: float, qd_scale: float, names=None):
+    """Refuse a Δs, grid or limit fraction out of range; ``names`` maps tau_scale/qd_scale to what
+    the user wrote (default the CLI option), e.g. a task file's [limits] key."""
     if not (np.isfinite(ds) and 0 < ds <= 0.1):
         raise InputError(f"--ds = {ds:g}: the path sample must be in (0, 0.1] (the thesis uses 0.001)")
     if int(grid) < 10:
         raise InputError(f"--grid = {grid}: TOPP needs at least 10 grid points (the thesis-like "
                          f"default is {DEFAULT_GRID})")
-    for name, v in (("--tau-scale", tau_scale), ("--qd-scale", qd_scale)):
-        if not (np.isfinite(v) and v > 0):
-            raise InputError(f"{name} = {v:g}: the fraction of the nominal limits must be positive "
-                             f"(the experiments use 0.95)")
+    names = names or {}
+    for key, v in (("tau_scale", tau_scale), ("qd_scale", qd_scale)):
+        name = names.get(key, "--" + key.replace("_", "-"))
+        if not (np.isfinite(v) and 0 < v <= 1):
+            raise InputError(f"{name} = {v:g}: it is the fraction of the robot's nominal limits TOPP "
+                             f"imposes and must be in (0, 1] (the experiments use 0.95; 1 = the "
+                             f"nominal {'τ_max' if key == 'tau_scale' else 'q̇_max'})")
 
 
 def plan(robot="planar3r", task: Optional[str] = "line", method: str = "acc", *, path=None,
@@ -459,7 +520,7 @@ def plan(robot="planar3r", task: Optional[str] = "line", method: str = "acc", *,
          tau_scale: float = 1.0, qd_scale: float = 1.0, velocity_limits: Optional[bool] = None,
          ds: float = DEFAULT_DS, grid: int = DEFAULT_GRID, task_defaults: bool = True,
          q0_delta1: Optional[float] = None, q0_damping: Optional[float] = None,
-         q0_tmax: Optional[float] = None, **params) -> PlanResult:
+         q0_tmax: Optional[float] = None, names: Optional[dict] = None, **params) -> PlanResult:
     """Run both steps (Fig. 2.2) and return a :class:`PlanResult`.
 
     ``task`` names a task of labkit.plan_tasks (its path, q0, velocity-limit setting and the
@@ -467,7 +528,12 @@ def plan(robot="planar3r", task: Optional[str] = "line", method: str = "acc", *,
     labkit.paths object) and ``q0``. ``params`` are MethodParams fields (delta, gamma, gamma_mode,
     delta2, delta1_max, damping, kp, kd); ``None`` values take the task's/the defaults.
     ``q0_delta1``, ``q0_damping`` (D = d·I), ``q0_tmax`` are the δ1, D and t_max of (2.29) used with
-    ``auto_q0`` (default: the task's ``auto_q0_params``, else :data:`AUTO_Q0`).
+    ``auto_q0`` (default: the task's ``auto_q0_params``, else :data:`AUTO_Q0`). ``names`` maps
+    a parameter (a method parameter, tau_scale, qd_scale, q0) to the words the messages use for
+    it (default: the ``labkit plan`` option; the CLI names a task file's keys).
+
+    Refused (InputError) before integrating: |q0_i| > :data:`Q_ABS_MAX`, and f(q0) farther than
+    :data:`FAR_START` from x(0) with the path and q0 kept as given.
     """
     from . import impl as impl_loader
     from . import plan_tasks
@@ -481,7 +547,8 @@ def plan(robot="planar3r", task: Optional[str] = "line", method: str = "acc", *,
         raise UnknownNameError("q0 policy", q0_policy, Q0_POLICIES)
     if auto_q0:
         q0_policy = "project"
-    check_run_options(ds, grid, tau_scale, qd_scale)
+    names = dict(names or {})
+    check_run_options(ds, grid, tau_scale, qd_scale, names)
 
     tk = None
     task_name = task if path is None else (task or "custom")
@@ -492,15 +559,16 @@ def plan(robot="planar3r", task: Optional[str] = "line", method: str = "acc", *,
         path = tk.path()
     check_path_dimension(rob, path)
     given = {k: v for k, v in params.items() if v is not None}
-    unknown = set(given) - (set(MethodParams.__dataclass_fields__) - {"method"})
+    unknown = set(given) - set(PARAM_NAMES)
     if unknown:
-        raise InputError(f"unknown method parameter(s) {sorted(unknown)}")
+        raise InputError(f"unknown method parameter(s) {', '.join(sorted(unknown))}; the method "
+                         f"parameters are {', '.join(PARAM_NAMES)}")
     base = dict(tk.params.get(method, {})) if (tk is not None and task_defaults) else {}
     base.update(given)
-    p = MethodParams(method=method, **base).validate()
+    p = MethodParams(method=method, **base).validate(names)
 
     q0 = np.asarray(tk.q0 if (q0 is None and tk is not None) else (rob.home if q0 is None else q0), float)
-    q0 = rob.check_q(q0, "q0")
+    q0 = check_q0(rob, q0, names.get("q0", "q0"))
     if velocity_limits is None:
         velocity_limits = tk.velocity_limits if tk is not None else True
 
@@ -513,7 +581,8 @@ def plan(robot="planar3r", task: Optional[str] = "line", method: str = "acc", *,
         q0_used, path_used, n0 = resolve_q0(rob, path, q0, q0_policy, imod, p, q0_params)
     notes += n0
     e0 = float(np.linalg.norm(path_x(path_used, 0.0) - rob.fk(q0_used)))
-    if e0 > 1e-6:
+    check_start(rob, path_used, q0_used, e0, names.get("q0", "q0"))
+    if e0 >= NOTE_OFFSET:
         carry = ("the PD term of (2.28) pulls the task point onto the path" if method == "acc" else
                  "a first-order scheme integrates x' only, so this offset is carried along the whole path")
         notes.append(f"f(q0) is {e0 * 1000:.2f} mm from x(0): {carry} (use --shift-path or --auto-q0 "

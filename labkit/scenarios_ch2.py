@@ -190,7 +190,7 @@ def _plan_row(robot: str, task: str, method: str, st: dict, gamma_mode: Optional
               thesis_tf: Optional[float] = None, label: Optional[str] = None, **kw) -> dict:
     """One row: t_f of ``method`` on ``robot``/``task`` with the task's (thesis') parameters, the
     joint path's length and largest |q'_i|, or tf None and the error where it fails."""
-    from .plan import plan
+    from .plan import NOTE_OFFSET, plan
 
     extra = {} if gamma_mode is None else {"gamma_mode": gamma_mode}
     row = {"task": task, "method": label or method.upper(), "reading": gamma_mode or "-",
@@ -201,7 +201,7 @@ def _plan_row(robot: str, task: str, method: str, st: dict, gamma_mode: Optional
         row.update(tf=None, params=None, note=f"{type(e).__name__}: {str(e)[:200]}",
                    joint_path_length=None, max_qp=None)
     else:
-        notes = [f"f(q0) {1000 * r.initial_task_error:.1f} mm from x(0)"] if r.initial_task_error > 1e-6 else []
+        notes = [f"f(q0) {1000 * r.initial_task_error:.1f} mm from x(0)"] if r.initial_task_error >= NOTE_OFFSET else []
         notes += [q_limit_flag(r.q_limit_violations)] if r.q_limit_violations else []
         row.update(tf=r.tf, params=r.params.used(), joint_path_length=float(r.jpath.length),
                    max_qp=float(np.abs(r.jpath.qp).max()), q_limit_violations=r.q_limit_violations,

@@ -199,6 +199,38 @@ def test_cli_warns_about_joint_ranges_and_json_lists_them(capsys):
     assert code == 0 and d["q_limit_violations"] == [] and d["warnings"] == []  # planar3r: no limits
 
 
+# -- the start: refused when absurd, noted only when it matters -----------------------------------
+def test_far_start_is_refused_with_the_ways_out():
+    with pytest.raises(InputError, match=r"192\.1 cm .*--shift-path .*--auto-q0 .*a q0 whose f\(q0\) is on x\(0\)"):
+        plan("planar3r", "line", "pgv", q0=[0.0, 0.0, 0.0], ds=0.02, grid=50)
+
+
+@pytest.mark.parametrize("offset,noted", [(1e-5, False), (2e-4, True), (0.04, True)])
+def test_start_offset_note_only_from_a_tenth_of_a_millimetre(offset, noted):
+    from labkit.paths import from_spec
+
+    r = load("planar3r")
+    q0 = np.array([np.pi / 4] * 3)
+    x0 = r.fk(q0) + np.array([offset, 0.0])
+    res = plan(r, None, "wpv", gamma=0.0, path=from_spec({"type": "line", "p0": x0.tolist(), "p1": [0.75, 0.2]}),
+               q0=q0, ds=0.02, grid=50)
+    assert res.initial_task_error == pytest.approx(offset, rel=1e-6)
+    assert any(n.startswith("f(q0) is") for n in res.notes) == noted
+
+
+def test_huge_q0_is_refused_before_integrating_without_numpy_warnings(capsys):
+    import warnings
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        code, out, err = run_cli(["plan", "--q0", "2**1000,1,1", *FAST], capsys)
+    assert code == 2 and not [w for w in caught if issubclass(w.category, RuntimeWarning)]
+    text = " ".join(err.split())
+    assert "q0 = [1.07e+301, 1, 1]: joint 1 is beyond ±1000 rad" in text and "NaN" not in text
+    assert plan("planar3r", "line", "pgv", q0=[np.pi / 4 + 2 * np.pi, np.pi / 4, np.pi / 4], ds=0.02,
+                grid=50).tf > 0  # a turn or two is fine
+
+
 # -- conventions -----------------------------------------------------------------------------------
 def test_thesis_delta_is_per_sample():
     assert thesis_delta(0.005) == pytest.approx(5.0)
@@ -289,6 +321,10 @@ BAD = [
     (["--kp", "-5"], "negative"),
     (["--q0", "1,2"], "3"),
     (["--ds", "0"], "--ds"),
+    (["--tau-scale", "2"], "--tau-scale = 2: it is the fraction of the robot's nominal limits"),
+    (["--qd-scale", "1.5"], "must be in (0, 1]"),
+    (["--tau-scale", "0"], "must be in (0, 1]"),
+    (["--q0", "0,0,0"], "is 192.1 cm from the path start x(0) = [0.0, 1.2] m (more than 5 cm)"),
 ]
 
 
