@@ -58,8 +58,8 @@ def register(app):
         task: Optional[str] = typer.Option(
             None, "--task", help="planar3r-hs: short | long (default); ur10: half-circle; lwr4: line | circle; "
                                  "'list' prints them"),
-        method: str = typer.Option("mbpd", "--method", help="mtn (3.11) | mtnd (3.26) | mbp (3.19)-(3.21) | "
-                                                            "mbpd (3.27) | all"),
+        method: Optional[str] = typer.Option(None, "--method", help="mtn (3.11) | mtnd (3.26) | mbp (3.19)-(3.21) | "
+                                                                    "mbpd (3.27, the default) | all"),
         preview: Optional[float] = typer.Option(None, "--preview", help="preview window T > 0 [s] of MBP/MBPD "
                                                                         "(default: the task's thesis value)"),
         damping: Optional[float] = typer.Option(None, "--damping", help="D = d·I ≥ 0 of MTND, D_k of MBPD"),
@@ -76,11 +76,12 @@ def register(app):
         impl: str = typer.Option("solutions", "--impl", help="solutions | exercises | PATH to your step files"),
         check_qp: bool = typer.Option(False, "--check-qp", help="also solve every step with OSQP; print the "
                                                                 "worst relative gap"),
-        sweep: Optional[str] = typer.Option(None, "--sweep", help="MBP preview sweep over these T [s] (≥ T_s), "
-                                                                  "e.g. 0.001,0.1,0.5,1, beside MTN (T = 0): a "
-                                                                  "table, and with --out its figure (Fig. 3.4)"),
+        sweep: Optional[str] = typer.Option(None, "--sweep", help="run only an MBP preview sweep over these T [s] "
+                                                                  "(≥ T_s), e.g. 0.001,0.1,0.5,1, beside MTN (T = 0): "
+                                                                  "a table, and with --out its figure (Fig. 3.4); "
+                                                                  "no --method/--preview/--check-qp"),
         as_json: bool = typer.Option(False, "--json", help="print JSON (a list for --method all; with --sweep "
-                                                           "{\"runs\": ..., \"sweep\": [...]})"),
+                                                           "{\"sweep\": [...], \"figures\": [...]})"),
         out: Optional[Path] = typer.Option(None, "--out", help="write PNG figures to this folder"),
         force: bool = typer.Option(False, "--force", help="overwrite existing figures in --out"),
     ):
@@ -108,38 +109,63 @@ def register(app):
         rob = load(spec(robot).name)
         default = {"planar3r-hs": "long"}.get(rob.name) or (track_tasks.names(rob.name) or ["none"])[0]
         tk = track_tasks.get(rob.name, task or default)
-        methods = _methods(method)
+        if sweep is not None:
+            _check_sweep_options(method, preview, check_qp)
+        methods = _methods(method or "mbpd")
         wv = parse_vector(weights, "--weights", 2)
         qv = parse_vector(q0, "--q0", rob.dof)
         folder = out_dir(out)
-        previews = _previews(sweep, ts or tk.ts) if sweep is not None else None
         kw = dict(impl=impl, plant=plant, ts=ts, preview=preview, damping=damping, damping_next=damping_next,
                   kp=kp, kd=kd, weights=None if wv is None else tuple(wv), check_qp=check_qp, q0=qv, tf=tf)
+        if sweep is not None:
+            # --sweep is a study of its own (README: "runs MBP over those previews"): MTN as the
+            # T = 0 reference and MBP at each T, nothing else is run or drawn
+            previews = _previews(sweep, ts or tk.ts)
+            _check_params(rob, tk, ["mtn"], kw)
+            for T in previews:
+                _check_params(rob, tk, ["mbp"], {**kw, "preview": T})
+            with outputs.allow_overwrite(force):
+                if folder is not None:  # an existing figure is refused before minutes of simulation
+                    outputs.claim(sweep_figure_path(rob, tk, folder))
+                sweep_runs = _run_sweep(rob, tk, previews, kw, as_json)
+                figs = [] if folder is None else [write_sweep_figure(rob, tk, sweep_runs, folder)]
+            sweep_rows = [_sweep_row(r) for r in sweep_runs]
+            if as_json:
+                if folder is None:
+                    err_console.print("note: the sweep's figure needs --out FOLDER")
+                print_json({"sweep": sweep_rows, "figures": [str(f) for f in figs]})
+            else:
+                _print_sweep(console, rob, tk, sweep_rows, figs, sweep_runs[0].params)
+            _exit_if_diverged(err_console, sweep_runs)
+            return
         _check_params(rob, tk, methods, kw)
         with outputs.allow_overwrite(force):
             if folder is not None:  # an existing figure is refused before minutes of simulation
-                for f in figure_paths(rob, tk, methods, folder, bool(previews)).values():
+                for f in figure_paths(rob, tk, methods, folder).values():
                     outputs.claim(f)
             runs = _run_all(rob, tk, methods, kw, as_json)
-            # the sweep is a computation of its own: its table is printed with or without --out
-            sweep_runs = _run_sweep(rob, tk, previews, kw, as_json) if previews else None
-            figs = []
-            if folder is not None:
-                figs = write_figures(rob, tk, runs, folder, sweep_runs)
+            figs = [] if folder is None else write_figures(rob, tk, runs, folder)
         rows = [summary(r) for r in runs]
         for r in rows:
             r["figures"] = [str(f) for f in figs]
-        sweep_rows = None if sweep_runs is None else [_sweep_row(r) for r in sweep_runs]
         if as_json:
-            if sweep_rows is not None and folder is None:
-                err_console.print("note: the sweep's figure needs --out FOLDER")
-            res = rows if len(rows) > 1 else rows[0]
-            print_json(res if sweep_rows is None else {"runs": res, "sweep": sweep_rows})
+            print_json(rows if len(rows) > 1 else rows[0])
         else:
-            _print_table(console, rob, tk, rows, [f for f in figs if "_sweep" not in f.name])
-            if sweep_rows is not None:
-                _print_sweep(console, rob, tk, sweep_rows, [f for f in figs if "_sweep" in f.name])
-        _exit_if_diverged(err_console, runs + (sweep_runs or []))
+            _print_table(console, rob, tk, rows, figs)
+        _exit_if_diverged(err_console, runs)
+
+
+def _check_sweep_options(method, preview, check_qp) -> None:
+    """--sweep fixes the methods (MTN and MBP) and the previews; refuse what it would ignore."""
+    from .errors import InputError
+
+    if method is not None and method.lower() != "mbp":
+        raise InputError(f"--sweep runs MTN (T = 0) and MBP at each preview; --method {method} does not apply: "
+                         "drop --method (or run it without --sweep)")
+    if preview is not None:
+        raise InputError("--sweep gives the previews itself; drop --preview")
+    if check_qp:
+        raise InputError("--check-qp is not available with --sweep; run one method with --check-qp instead")
 
 
 def _exit_if_diverged(err_console, runs) -> None:
@@ -187,13 +213,15 @@ def _sweep_row(run) -> dict:
     return {"method": run.method, "T": run.params["preview"] or 0.0, **{k: s[k] for k in keys}}
 
 
-def _print_sweep(console, rob, tk, rows, figs) -> None:
+def _print_sweep(console, rob, tk, rows, figs, p) -> None:
     from rich.markup import escape
     from rich.table import Table
 
     from .control import OSC_WARN_ABS, OSC_WARN_REL
 
-    console.print(f"[bold]MBP preview sweep[/bold], {rob.name} {tk.name} (T = 0: MTN)")
+    console.print(f"[bold]MBP preview sweep[/bold], {rob.name} {tk.name} (T = 0: MTN): {tk.title}; "
+                  f"T_s = {p['ts']:g} s, t_f = {p['tf']:g} s, Kp = {p['Kp'][0]:g}, Kd = {p['Kd'][0]:g}, "
+                  f"plant {p['plant']}, impl {p['impl']}")
     t = Table()
     for c in ("T [s]", "method", "mean‖τ‖", "peak‖τ‖", "pk2/pk1", "‖q̇‖ end", "max‖e‖", "osc.", "status"):
         t.add_column(escape(c), overflow="fold")  # "[s]" would be rich's strike-through tag
@@ -214,31 +242,36 @@ def _print_sweep(console, rob, tk, rows, figs) -> None:
         console.print("the sweep's figure needs --out FOLDER")
 
 
-def figure_paths(rob, tk, methods, folder: Path, sweep: bool = False) -> dict[str, Path]:
-    """Where :func:`write_figures` puts each figure (FIGURES) for these methods."""
+def figure_paths(rob, tk, methods, folder: Path) -> dict[str, Path]:
+    """Where :func:`write_figures` puts each figure (norms, joints, strobe) for these methods."""
     base = f"{rob.name}_{tk.name}"
     tag = methods[0] if len(methods) == 1 else "all"
-    paths = {k: Path(folder) / f"{base}_{tag}_{k}.png" for k in FIGURES if k != "sweep"}
-    if sweep:
-        paths["sweep"] = Path(folder) / f"{base}_mbp_sweep.png"
-    return paths
+    return {k: Path(folder) / f"{base}_{tag}_{k}.png" for k in FIGURES if k != "sweep"}
 
 
-def write_figures(rob, tk, runs, folder: Path, sweep_runs=None) -> list[Path]:
-    """The Ch. 3 figures of these runs in ``folder``: norms, joints, strobe (and the MBP sweep
-    of ``sweep_runs`` = [MTN, MBP at each T] when given). An existing file is refused unless
-    inside ``outputs.allow_overwrite(True)`` (``--force``)."""
+def sweep_figure_path(rob, tk, folder: Path) -> Path:
+    """Where :func:`write_sweep_figure` puts the sweep's figure."""
+    return Path(folder) / f"{rob.name}_{tk.name}_mbp_sweep.png"
+
+
+def write_figures(rob, tk, runs, folder: Path) -> list[Path]:
+    """The Ch. 3 figures of these runs in ``folder``: norms, joints, strobe. An existing file is
+    refused unless inside ``outputs.allow_overwrite(True)`` (``--force``)."""
     from . import plots_ch3 as P
 
-    where = figure_paths(rob, tk, [r.method for r in runs], folder, bool(sweep_runs))
+    where = figure_paths(rob, tk, [r.method for r in runs], folder)
     title = f"{rob.name}, {tk.name}: {tk.title}"
-    figs = [P.save_norms(runs, where["norms"], title=title),
+    return [P.save_norms(runs, where["norms"], title=title),
             P.save_joints(runs, where["joints"], title=f"Joint positions — {title}"),
             P.save_strobe(rob, runs, where["strobe"], title=f"Stroboscopic view — {title}")]
-    if sweep_runs:
-        figs.append(P.save_preview_sweep(sweep_runs, where["sweep"],
-                                         title=f"MBP preview sweep — {rob.name}, {tk.name}"))
-    return figs
+
+
+def write_sweep_figure(rob, tk, sweep_runs, folder: Path) -> Path:
+    """The MBP sweep figure (Figs. 3.4, 3.6, 3.10) of ``sweep_runs`` = [MTN, MBP at each T]."""
+    from . import plots_ch3 as P
+
+    return P.save_preview_sweep(sweep_runs, sweep_figure_path(rob, tk, folder),
+                                title=f"MBP preview sweep — {rob.name}, {tk.name}")
 
 
 def _print_table(console, rob, tk, rows, figs) -> None:

@@ -76,12 +76,16 @@ def test_pybullet_plant_and_impl_path(capsys):
 
 
 def test_figures_only_with_out(tmp_path, capsys):
-    code, out, err = run_cli(capsys, "track", *SHORT, "--method", "all", "--out", str(tmp_path),
-                             "--sweep", "0.001,0.1")
+    code, out, err = run_cli(capsys, "track", *SHORT, "--method", "all", "--out", str(tmp_path))
     assert code == 0, err
     pngs = sorted(p.name for p in tmp_path.glob("*.png"))
     assert pngs == ["planar3r-hs_short_all_joints.png", "planar3r-hs_short_all_norms.png",
-                    "planar3r-hs_short_all_strobe.png", "planar3r-hs_short_mbp_sweep.png"]
+                    "planar3r-hs_short_all_strobe.png"]
+    # --sweep runs only the sweep: one figure, no run of the default method
+    code, out, err = run_cli(capsys, "track", *SHORT, "--out", str(tmp_path / "s"), "--sweep", "0.001,0.1")
+    assert code == 0, err
+    assert sorted(p.name for p in (tmp_path / "s").glob("*.png")) == ["planar3r-hs_short_mbp_sweep.png"]
+    pngs = list(tmp_path.glob("*.png")) + list((tmp_path / "s").glob("*.png"))
     for p in tmp_path.glob("*.png"):
         w, h = Image.open(p).size
         assert w > 300 and h > 200
@@ -129,6 +133,9 @@ def test_spatial_robot_default_task_and_list(capsys, tmp_path):
     (["--ts", "1", "--tf", "2"], "MBPD: the task's default preview T = 0.1 s is shorter than the sample time T_s = 1 s"),
     (["--tf", "0.0005"], "t_f = 0.0005 s is shorter than one sample T_s = 0.001 s"),
     (["--sweep", "0.0005,0.1", "--method", "mbp"], "shorter than the sample time T_s = 0.001 s"),
+    (["--sweep", "0.1", "--method", "mtnd"], "--sweep runs MTN (T = 0) and MBP at each preview; --method mtnd does not apply"),
+    (["--sweep", "0.1", "--preview", "0.2"], "--sweep gives the previews itself; drop --preview"),
+    (["--sweep", "0.1", "--check-qp"], "--check-qp is not available with --sweep"),
 ])
 def test_errors_exit_2_without_traceback(capsys, tmp_path, args, msg):
     args = [str(tmp_path) if a == "OUT" else a for a in args]
@@ -167,23 +174,27 @@ def test_warnings_in_table_and_json(capsys):
 
 def test_sweep_without_out_prints_its_table(capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)  # nothing may be written anywhere without --out
-    code, out, err = run_cli(capsys, "track", *SHORT, "--method", "mbp", "--sweep", "0.001,0.05")
+    code, out, err = run_cli(capsys, "track", *SHORT, "--sweep", "0.001,0.05")
     assert code == 0, err
     assert "MBP preview sweep" in out and "the sweep's figure needs --out FOLDER" in out
     lines = [ln for ln in out.splitlines() if ln.startswith("│")]
-    sweep = [ln.split("│")[1:3] for ln in lines[1:]]  # after the run's own row
+    sweep = [ln.split("│")[1:3] for ln in lines]  # the sweep's rows only: no MBPD (default) row
     assert [(a.strip(), b.strip()) for a, b in sweep] == [("0", "MTN"), ("0.001", "MBP"), ("0.05", "MBP")]
+    assert "MBPD" not in out and "a warning above 0.075·max‖q̇‖" in out.replace("\n", " ")
     assert list(tmp_path.iterdir()) == []
+    code, out2, err = run_cli(capsys, "track", *SHORT, "--method", "mbp", "--sweep", "0.001,0.05")
+    assert code == 0 and out2 == out  # --method mbp is the sweep's own method: allowed, same result
 
 
 def test_sweep_json_matches_direct_runs(capsys):
     from labkit.control import simulate
     from labkit.metrics import summary
 
-    code, out, err = run_cli(capsys, "track", *SHORT, "--method", "mtnd", "--sweep", "0.02", "--json")
+    code, out, err = run_cli(capsys, "track", *SHORT, "--sweep", "0.02", "--json")
     assert code == 0, err
     d = json.loads(out)
-    assert d["runs"]["method"] == "mtnd" and [r["T"] for r in d["sweep"]] == [0.0, 0.02]
+    assert set(d) == {"sweep", "figures"} and [r["T"] for r in d["sweep"]] == [0.0, 0.02]
+    assert [r["method"] for r in d["sweep"]] == ["mtn", "mbp"] and d["figures"] == []
     assert "needs --out" in err
     direct = summary(simulate("planar3r-hs", "short", "mbp", plant="model", tf=0.1, preview=0.02))
     assert d["sweep"][1]["mean_tau_norm"] == pytest.approx(direct["mean_tau_norm"], rel=1e-12)
