@@ -59,14 +59,21 @@ def _mark_end(ax, run):
         ax.axvline(run.t[-1], color=METHOD_COLORS.get(run.method, "k"), lw=0.8, ls=":")
 
 
+#: on a log axis, values below this fraction of the highest peak are taken as zero (round-off of a
+#: run at rest), which a log axis cannot show anyway
+LOG_FLOOR = 1e-6
+
+
 def _clip_axis(ax, curves, factor=20.0):
     """Keep a blow-up from flattening the other curves: when one run's peak is more than
-    ``factor`` × another's, switch to a log axis (every curve stays readable)."""
+    ``factor`` × another's, switch to a log axis (every curve stays readable). The lower limit
+    is the smallest positive value drawn (a percentile cut MTN's and MBP's ‖τ‖ dips near
+    t = 1.1 s on the 3R long path), down to LOG_FLOOR × the highest peak."""
     peaks = [float(np.nanmax(c)) for c in curves if len(c) and np.nanmax(c) > 0]
     if len(peaks) >= 2 and max(peaks) > factor * min(peaks):
         pos = np.concatenate([np.asarray(c)[np.asarray(c) > 0] for c in curves if len(c)])
         ax.set_yscale("log")
-        ax.set_ylim(max(np.percentile(pos, 2), 1e-4 * max(peaks)), 2 * max(peaks))
+        ax.set_ylim(0.8 * max(float(np.nanmin(pos)), LOG_FLOOR * max(peaks)), 2 * max(peaks))
         ax.text(0.99, 0.03, "log scale: the peaks differ by more than 20×", ha="right", va="bottom",
                 transform=ax.transAxes, fontsize=7, color="0.35")
 

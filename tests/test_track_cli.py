@@ -323,3 +323,42 @@ def test_method_all_exits_1_if_any_diverged(capsys):
     assert "mtn" in bad and all(f"{m.upper()} " in err for m in bad)
     code, _, _ = run_cli(capsys, "track", *SHORT, "--method", "all", "--json")
     assert code == 0
+
+
+def test_log_axes_show_every_curve_down_to_its_minimum(tmp_path):
+    # a peak 1e4× the others forces the log axis; the dips (2 Nm, 0.17 Nm at the end, as MTN and
+    # MTND on the 3R long path) must lie inside the axis, not below it (a percentile cut them)
+    from types import SimpleNamespace
+
+    import matplotlib.pyplot as plt
+
+    from labkit import plots_ch3 as P
+
+    t = np.linspace(0.0, 1.8, 1801)
+    base = 5.0 + 100.0 * np.exp(-((t - 0.85) / 0.15) ** 2)
+    dip = base - 3.0 * np.exp(-((t - 1.15) / 0.03) ** 2)  # down to 2 Nm
+    spike = dip + 1.4e4 * np.exp(-((t - 1.78) / 0.005) ** 2)
+    end = base.copy()
+    end[-1] = 0.17
+
+    def run(m, tn, T=None):
+        tau = np.column_stack([tn, 0 * t, 0 * t])
+        return SimpleNamespace(method=m, t=t, tau=tau, qd=np.column_stack([1 + 0 * t, 0 * t, 0 * t]),
+                               params={"preview": T}, ok=True, diverged_at=None)
+
+    runs = [run("mtn", spike), run("mtnd", end), run("mbp", dip, 0.1)]
+    fig, (a1, a2) = plt.subplots(2, 1)
+    P.norms_over_time(a1, a2, runs)
+    lo, hi = a2.get_ylim()
+    assert a2.get_yscale() == "log" and lo <= 0.17 and hi >= 1.4e4
+    for line in a2.get_lines():
+        y = np.asarray(line.get_ydata(), float)
+        assert lo <= y[y > 0].min() and y.max() <= hi
+    plt.close(fig)
+    # the sweep figure uses the same rule
+    path = P.save_preview_sweep(runs, tmp_path / "sweep.png")
+    assert path.exists()
+    fig, ax = plt.subplots()
+    P._clip_axis(ax, [spike, end, dip])
+    assert ax.get_ylim()[0] == pytest.approx(0.8 * 0.17)
+    plt.close(fig)
