@@ -11,9 +11,17 @@ controller solves the problem with your ex05 ``lq_solve``. Check shapes: Kp and 
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from labkit.errors import InputError
+
+
+def _finite(a: np.ndarray) -> bool:
+    """True if every entry of ``a`` is finite: one Python sum (a NaN or inf makes it non-finite,
+    and unlike numpy's it never warns on overflow; entries that large are refused too)."""
+    return math.isfinite(sum(a.ravel().tolist()))
 
 
 def _vec(v, m: int, what: str) -> np.ndarray:
@@ -24,6 +32,8 @@ def _vec(v, m: int, what: str) -> np.ndarray:
         raise InputError(f"{what} must be {m} numbers, got {v!r}") from None
     if a.shape != (m,):
         raise InputError(f"{what} must have shape ({m},), got {a.shape}")
+    if not _finite(a):
+        raise InputError(f"{what} has NaN or infinite entries: {a.tolist()}")
     return a
 
 
@@ -36,6 +46,8 @@ def _gain(K, m: int, what: str) -> np.ndarray:
     if a.shape != (m, m):
         raise InputError(f"{what} must be an {m} x {m} matrix (e.g. 10*np.eye({m})), got shape "
                          f"{a.shape}")
+    if not _finite(a):
+        raise InputError(f"{what} has NaN or infinite entries")
     return a
 
 
@@ -52,10 +64,14 @@ def task_accel(xdd_d, xd_d, x_d, xd, x, Kp, Kd) -> np.ndarray:
         >>> task_accel([1.0, 0.0], [0.5, 0.0], [1.0, 1.0], [0.0, 0.0], [1.0, 0.75], 10 * I, I).tolist()
         [1.5, 2.5]
     """
-    xdd_d = np.asarray(xdd_d, dtype=float)
+    try:
+        xdd_d = np.asarray(xdd_d, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"xdd_d must be a task vector of numbers, got {xdd_d!r}") from None
     m = xdd_d.shape[0] if xdd_d.ndim == 1 else -1
     if m < 1:
         raise InputError(f"xdd_d must be a task vector (m,), got shape {xdd_d.shape}")
+    xdd_d = _vec(xdd_d, m, "xdd_d")  # the finiteness test
     xd_d, x_d = _vec(xd_d, m, "xd_d"), _vec(x_d, m, "x_d")
     xd, x = _vec(xd, m, "xd"), _vec(x, m, "x")
     Kp, Kd = _gain(Kp, m, "Kp"), _gain(Kd, m, "Kd")

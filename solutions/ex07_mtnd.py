@@ -12,6 +12,8 @@ Hints: start from your ex06 ``mtn_problem`` and change r. Since n = S q̇ + g (1
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from labkit.errors import InputError
@@ -41,14 +43,24 @@ def damping_torque(D, M, qd) -> np.ndarray:
         >>> damping_torque(10 * np.eye(2), np.diag([2.0, 1.0]), [1.0, -0.5]).tolist()
         [-20.0, 5.0]
     """
-    M = np.asarray(M, dtype=float)
+    try:
+        M = np.asarray(M, dtype=float)
+        qd = np.asarray(qd, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"M and qd must be an n x n matrix and an n-vector of numbers, got "
+                         f"{M!r} and {qd!r}") from None
     n = M.shape[0] if M.ndim == 2 and M.shape[0] == M.shape[1] else -1
     if n < 1:
         raise InputError(f"M must be a square inertia matrix, got shape {M.shape}")
-    qd = np.asarray(qd, dtype=float)
     if qd.shape != (n,):
         raise InputError(f"qd must have shape ({n},) to match M {M.shape}, got {qd.shape}")
-    return -(_damping(D, n) @ (M @ qd))
+    tau = -(_damping(D, n) @ (M @ qd))
+    if not math.isfinite(sum(tau.tolist())):  # one test of the result; a NaN/inf in M or qd shows
+        for name, v in (("M", M), ("qd", qd)):
+            if not np.all(np.isfinite(v)):
+                raise InputError(f"{name} has NaN or infinite entries")
+        raise InputError("D M qd overflows: M, qd or D has entries too large for floats")
+    return tau
 
 
 def mtnd_problem(dyn, xdd, D):
