@@ -56,6 +56,9 @@ def weighted_pinv(J, W=None) -> np.ndarray:
     """
     J = _matrix(J, "J")
     m, n = J.shape
+    if m == 0:
+        raise InputError(f"J is {m} x {n}: it has no rows; pass the m x n task Jacobian "
+                         f"(1 <= m <= n)")
     if m > n:
         raise InputError(f"J is {m} x {n}: a redundant task Jacobian has at most as many rows "
                          f"(task dimensions) as columns (joints)")

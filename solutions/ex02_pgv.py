@@ -118,7 +118,11 @@ def pgv_qp(robot, q, xp, t, delta) -> np.ndarray:
     q = _vector(q, robot.dof, "q")
     xp = _vector(xp, robot.m, "x' (path derivative)")
     t = _tangent(t, robot.m)
-    delta = float(delta)
+    try:
+        delta = float(delta)
+    except (TypeError, ValueError):
+        raise InputError(f"delta must be a number ≥ 0 (gradient gain of 2.12), "
+                         f"got {delta!r}") from None
     if not (math.isfinite(delta) and delta >= 0.0):
         raise InputError(f"delta must be a finite number ≥ 0 (gradient gain of 2.12), got {delta}")
     J = robot.J(q)
