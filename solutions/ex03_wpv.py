@@ -25,7 +25,7 @@ import numpy as np
 
 from labkit.errors import InputError
 
-from .ex01_pinv import weighted_pinv
+from .ex01_pinv import RCOND, weighted_pinv
 
 MODES = ("matrix", "elementwise")  # do not modify
 #: relative asymmetry ‖Q − Qᵀ‖ / ‖Q‖ tolerated (rounding) before Q is refused as not symmetric
@@ -69,6 +69,27 @@ def _gamma_mode(gamma, mode):
         raise InputError(f"mode must be one of {', '.join(MODES)} (matrix power as in (2.17), or "
                          f"MATLAB's entry-wise Q.^gamma), got {mode!r}")
     return g
+
+
+#: λ^γ must stay inside this range: J Q_γ⁻¹ Jᵀ and its 2 x 2 determinant multiply such numbers,
+#: which must neither overflow nor underflow (sqrt of the float range, with margin)
+POW_RANGE = (1e-150, 1e150)
+
+
+def _power_error(lmin: float, lmax: float, g: float):
+    """None if Q_γ with eigenvalues in [lmin^γ, lmax^γ] is a usable weight, else the message
+    of the InputError: λ^γ under/overflows, or Q_γ is numerically singular in the sense of ex01
+    (λ_min^γ ≤ RCOND λ_max^γ). Python floats: an overflow raises here instead of warning."""
+    try:
+        lo, hi = lmin**g, lmax**g
+    except OverflowError:
+        lo, hi = lmin**g if lmin < 1.0 else math.inf, math.inf
+    if lo > RCOND * hi and POW_RANGE[0] < lo and hi < POW_RANGE[1]:
+        return None
+    ratio = (lmin / lmax) ** g  # ≤ 1: cannot overflow
+    return (f"γ too large: Q_γ is numerically singular (λ_min^γ/λ_max^γ = {ratio:.3g}, with "
+            f"λ_min^γ = {lo:.3g}, λ_max^γ = {hi:.3g} for gamma = {g:g}; the eigenvalues of Q span "
+            f"[{lmin:.3g}, {lmax:.3g}]); lower gamma (the thesis uses gamma ≤ 1.3)")
 
 
 def torque_weight(M, tau_max) -> np.ndarray:
@@ -128,17 +149,32 @@ def q_gamma(Q, gamma, mode="matrix") -> np.ndarray:
                              f"eigenvalue is {lam[0]:.3g} (is M singular or a tau_max infinite?)")
         if g == 0.0:
             return np.eye(n)  # exp(0 · ln Q) = I exactly, not V Vᵀ up to rounding
+        err = _power_error(float(lam[0]), float(lam[-1]), g)
+        if err is not None:
+            raise InputError(err)
         return (V * lam**g) @ V.T
     if g == 0.0:
         raise InputError("mode='elementwise' with gamma = 0 gives Q.^0, the matrix of signs of Q "
                          "(all ones for Q > 0), which is singular and no weight; use "
                          "mode='matrix' (gamma = 0 is then the identity, the plain pseudoinverse)")
-    Qg = np.sign(Q) * np.abs(Q) ** g
+    with np.errstate(over="ignore", under="ignore"):  # the range test below reports both
+        Qg = np.sign(Q) * np.abs(Q) ** g
+    if not math.isfinite(Qg.sum()):
+        raise InputError(f"γ too large: |Q_ij|^{g:g} (mode='elementwise') overflows (largest "
+                         f"|Q_ij| = {scale:.3g}); lower gamma or use mode='matrix'")
     try:
-        np.linalg.cholesky(Qg)
+        C = np.linalg.cholesky(Qg)
     except np.linalg.LinAlgError:
         raise InputError(f"sign(Q)|Q|^{g:g} (mode='elementwise') is not positive definite, so it "
                          f"cannot weigh (1.3); use mode='matrix' or another gamma") from None
+    # The Cholesky pivots C_ii² lie in [λ_min, λ_max] and so do the diagonal entries, so
+    # min C_ii² ≤ RCOND · max Qg_ii proves Q_γ numerically singular (as ex01 counts it), at the
+    # price of a few list operations instead of an eigendecomposition
+    piv, dia = min(C.diagonal().tolist()) ** 2, max(Qg.diagonal().tolist())
+    if not (piv > RCOND * dia and POW_RANGE[0] < piv and dia < POW_RANGE[1]):
+        raise InputError(f"sign(Q)|Q|^{g:g} (mode='elementwise') is numerically singular "
+                         f"(smallest Cholesky pivot / largest diagonal entry = {piv / dia:.3g}); "
+                         f"use a gamma closer to 1 or mode='matrix'")
     return Qg
 
 

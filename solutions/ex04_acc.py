@@ -31,7 +31,7 @@ from labkit.errors import (DivergenceError, InfeasibleError, InputError, LabkitE
                            SingularityError)
 
 from .ex01_pinv import RCOND, weighted_pinv
-from .ex03_wpv import q_gamma, torque_weight
+from .ex03_wpv import _power_error, q_gamma, torque_weight
 
 #: how far ‖t‖ may be from 1 before t is refused as "not a unit tangent"
 UNIT_TOL = 1e-6  # do not modify
@@ -66,6 +66,17 @@ def _vector(a, size: int, what: str) -> np.ndarray:
         raise InputError(f"{what} must have {size} entries, got {v.size}")
     if not math.isfinite(v.sum()):  # one reduction: this runs once per path sample
         raise InputError(f"{what} has NaN or infinite entries: {v.tolist()}")
+    return v
+
+
+def _any_vector(a, what: str) -> np.ndarray:
+    """``a`` as a 1-D float array of any length ≥ 1, or an InputError naming ``what``."""
+    try:
+        v = np.asarray(a, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"{what} must be a vector of numbers, got {a!r}") from None
+    if v.ndim != 1 or v.size == 0:
+        raise InputError(f"{what} must be a vector of shape (n,), got shape {v.shape}")
     return v
 
 
@@ -136,6 +147,9 @@ def _weight(Q, gamma: float, mode: str):
         if gamma == 0.0:
             n = lam.size
             return np.eye(n), np.eye(n), lambda E, v: np.zeros((E.shape[0], n))
+        err = _power_error(float(lam[0]), float(lam[-1]), gamma)
+        if err is not None:
+            raise InputError(err)
         lnl = np.log(lam)
         x = lnl[:, None] - lnl[None, :]  # ln(λ_i/λ_j)
         # (λ_i^γ − λ_j^γ)/(λ_i − λ_j) = λ_j^(γ−1) expm1(γx)/expm1(x): no cancellation when λ_i ≈ λ_j
@@ -184,6 +198,11 @@ def _k1_parts_eig(M, J, dM, dJ, t, tau_max, gamma, want_grad=True, want_k=True):
         q_gamma(Q, gamma, "matrix")  # raises the InputError that explains it
         raise InputError(f"Q of (2.16) is not positive definite (eigenvalues {lam.tolist()}); "
                          f"check M and tau_max")
+    # λ^γ must neither under- nor overflow (that, not J, is what a large γ breaks): two Python
+    # powers of the extreme eigenvalues, before numpy's, which would only warn
+    err = _power_error(lam.item(0), lam.item(-1), gamma)
+    if err is not None:
+        raise InputError(err)
     lg = lam**gamma  # eigenvalues of Q_γ (2.17)
     Jh = J.dot(V)
     Jhs = Jh / lg  # Ĵ Λ^-γ
@@ -392,9 +411,13 @@ def delta1_bound(task_term, null_grad, delta2, delta1_max) -> float:
     """
     delta2 = _scalar(delta2, "delta2", 0.0, 1.0)
     delta1_max = _scalar(delta1_max, "delta1_max")
-    a = np.asarray(task_term, float)
-    b = np.asarray(null_grad, float)
-    a, b = math.sqrt(a @ a), math.sqrt(b @ b)
+    a = _any_vector(task_term, "task_term (J#_Qγ(x'' − J'q') of 2.25)")
+    b = _any_vector(null_grad, "null_grad ((I − J#_Qγ J)∇k1 of 2.25)")
+    if a.size != b.size:
+        raise InputError(f"task_term and null_grad must have the same length n (2.25), got "
+                         f"{a.size} and {b.size}")
+    with np.errstate(over="ignore"):  # an overflowing norm is refused just below
+        a, b = math.sqrt(a @ a), math.sqrt(b @ b)
     if not (math.isfinite(a) and math.isfinite(b)):
         raise InputError("task_term and null_grad must be finite vectors (2.25)")
     return _delta1(a, b, delta2, delta1_max)
@@ -432,7 +455,9 @@ def acc_qpp(robot, q, qp, x, xp, xpp, t, gamma, delta2, delta1_max, D, Kp, Kd,
     # This runs four times per RK4 step: arrays of the right shape with a finite q go straight
     # to the computation, and a NaN/inf elsewhere shows up as a non-finite q'' (or an error),
     # after which the detailed checks below name the culprit.
-    fast = [a.shape for a in arrs] == _acc_shapes(n, m) and math.isfinite(arrs[0].dot(arrs[0]))
+    # q's finiteness as a Python sum: q·q would overflow (with a numpy RuntimeWarning) for a
+    # finite |q| ≳ 1e154, and a Python float sum never warns
+    fast = [a.shape for a in arrs] == _acc_shapes(n, m) and math.isfinite(sum(arrs[0].tolist()))
     if not fast:
         arrs = _acc_inputs(n, m, *raw)
     else:
@@ -447,8 +472,14 @@ def acc_qpp(robot, q, qp, x, xp, xpp, t, gamma, delta2, delta1_max, D, Kp, Kd,
             _acc_inputs(n, m, *raw)  # a bad argument is the better explanation
         raise
     if not math.isfinite(sum(qpp.tolist())):  # a NaN/inf entry makes the sum non-finite
-        if fast:
-            _acc_inputs(n, m, *raw)
+        arrs = _acc_inputs(n, m, *raw)
+        names = ("q' (pseudo-velocity)", "x (path point)", "x' (path derivative)",
+                 "x'' (second path derivative)", "t", "D", "Kp", "Kd")
+        for a, name in zip(arrs[1:], names):
+            big = float(np.abs(a).max())
+            if big > 1e150:  # finite, but (2.28) squares or multiplies it out of the float range
+                raise InputError(f"{name} has entries as large as {big:.3g}: (2.28) overflows; "
+                                 f"pass values of a physical size")
         raise SingularityError("(2.28) gave a non-finite q''; the weight Q_γ or J is numerically "
                                "singular at this q: lower gamma or move away from the singularity")
     return qpp
