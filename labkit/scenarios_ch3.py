@@ -19,8 +19,9 @@ COLUMNS = ["method", "mean_tau_norm", "peak_tau_norm", "peak_ratio_2nd_1st_half"
            "max_task_error", "oscillation", "tau_limit_ratio", "status"]
 MODEL_NOTE = ("our dynamic models differ from the thesis' (UR10: UR's published masses/COMs with "
               "URSim inertias instead of Gaz et al. 2018; LWR: the Gaz 2016 per-link set made physically "
-              "valid instead of Gaz et al. 2014; start configurations and path placements are labkit's "
-              "choices, track_tasks.py): compare orderings and oscillation, not the digits.")
+              "valid instead of Gaz et al. 2014; the numbers and their sources are in labkit/urdfgen.py "
+              "and the README section 'Robots'; start configurations and path placements are labkit's "
+              "choices, labkit/track_tasks.py): compare orderings and oscillation, not the digits.")
 
 
 def _runs(robot, task, methods=METHODS, plant="model", **kw):

@@ -84,7 +84,7 @@ def arc_from(p0, center, normal, angle):
 
 # -- the registry ---------------------------------------------------------------------------------
 # 3R (Hollerbach & Suh case). The thesis prints neither q0 nor the direction. The line runs at 45°
-# (Δx = Δy, robot-data.md §3); q0 was picked by search_3r below (grid q1 ∈ {0, π/4, ..}, q2 ∈
+# (Δx = Δy; the arm's data: labkit/urdfgen.py, README "Robots"); q0 was picked by search_3r below (grid q1 ∈ {0, π/4, ..}, q2 ∈
 # {π/6, .., 5π/6}, q3 ∈ {−5π/6, .., π}, all four methods on both paths, model plant): of the 480
 # starts it is one of the few where every claim of Sec. 3.5 shows (MTN's late torque peak ≥ 5× the
 # first half's, no such peak for MBP/MTND/MBPD, MTND and MBPD end with ‖q̇‖ ≤ 0.05 rad/s, the short

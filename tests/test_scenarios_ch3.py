@@ -92,6 +92,9 @@ def test_tables_print_the_thesis_numbers_beside_ours(results, name, keys):
         assert 0.5 * r["thesis_mean_tau_norm"] < r["mean_tau_norm"] < 2 * r["thesis_mean_tau_norm"]
     assert any("ordering" in n for n in res["notes"])
     assert any("models differ" in n for n in res["notes"])
+    # the notes cite what is in the repository (robot-data.md is not)
+    assert any("labkit/urdfgen.py" in n and "README section 'Robots'" in n for n in res["notes"])
+    assert not any("robot-data" in n for n in res["notes"])
 
 
 def test_lwr_tables_mtn_oscillates_most(results):
@@ -153,3 +156,8 @@ def test_controller_cost_warms_up_untimed(monkeypatch):
     # the median repeat is the middle one by total, its parts kept together
     reps = [np.array([1.0, 1.0, 9.0]), np.array([1.0, 1.0, 1.0]), np.array([2.0, 2.0, 1.0])]
     assert B.median_repeat(reps).tolist() == [2.0, 2.0, 1.0]
+
+
+def test_no_note_cites_a_file_outside_the_repository(results):
+    for name, res in results.items():
+        assert not any("robot-data" in n for n in res["notes"]), name
