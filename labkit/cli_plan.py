@@ -114,6 +114,7 @@ def register(app):
         meth = dict(spec["method"])
         method = method or meth.pop("name", None) or "acc"
         meth.pop("name", None)
+        _check_method_keys(meth, task_file)
         given = {"delta": delta, "gamma": gamma, "delta2": delta2, "delta1_max": delta1_max,
                  "damping": damping, "kp": kp, "kd": kd}
         given["gamma_mode"] = gamma_mode
@@ -123,9 +124,15 @@ def register(app):
                      q0_opts={"--q0-delta1": q0_delta1, "--q0-damping": q0_damping, "--q0-tmax": q0_tmax},
                      qd_scale=qd_scale, velocity_limits=velocity_limits)
         qv = parse_vector(q0, "--q0", rob.dof)
+        names = {}  # what the messages call a value: the option, or the task file's key
         if qv is None and "q0" in spec["robot"]:
-            qv = rob.check_q(spec["robot"]["q0"], "q0 of the task file")
+            names["q0"] = f"{task_file}: [robot] q0"
+            qv = rob.check_q(spec["robot"]["q0"], names["q0"])
+        names.update({k: f"{task_file}: [method] {k}" for k in meth if given.get(k) is None})
         lim = spec["limits"]
+        names.update({k: f"{task_file}: [limits] {k}" for k, v in (("tau_scale", tau_scale), ("qd_scale", qd_scale))
+                      if v is None and k in lim})
+        _check_impl(impl)
         which = [w.strip() for w in figures.split(",") if w.strip()]
         bad = [w for w in which if w not in FIGURES]
         if bad:
@@ -138,7 +145,7 @@ def register(app):
                        qd_scale=qd_scale if qd_scale is not None else lim.get("qd_scale", 1.0),
                        velocity_limits=velocity_limits if velocity_limits is not None else lim.get("velocity_limits"),
                        ds=ds, grid=grid, q0_delta1=q0_delta1, q0_damping=q0_damping, q0_tmax=q0_tmax,
-                       **params)
+                       names=names, **params)
         except LabkitError as e:
             e.args = (cli_words(str(e)),)  # the step files speak Python (mode='matrix'); users type options
             raise
@@ -152,10 +159,37 @@ def register(app):
         _print_summary(console, summ)
 
 
+def _check_method_keys(meth: dict, task_file) -> None:
+    """A task file's [method] keys must be method parameters (a typo would be silently dropped)."""
+    from .errors import InputError
+    from .plan import PARAM_NAMES
+
+    bad = sorted(set(meth) - set(PARAM_NAMES))
+    if bad:
+        raise InputError(f"{task_file}: [method] {', '.join(bad)} {'is not a' if len(bad) == 1 else 'are not'} "
+                         f"method parameter{'' if len(bad) == 1 else 's'}; allowed: name, "
+                         f"{', '.join(PARAM_NAMES)} (labkit plan --help describes each)")
+
+
+def _check_impl(impl: str) -> None:
+    """``--impl`` naming a file: say so (the loader only knows it is not a folder)."""
+    from .errors import InputError
+
+    from .impl import STEPS
+
+    p = Path(impl).expanduser()
+    if impl not in ("solutions", "exercises") and p.is_file():
+        hint = f" (this one is a step file: --impl {p.parent})" if p.stem in STEPS else ""
+        raise InputError(f"--impl {impl}: is a file, not a folder; give 'solutions', 'exercises' or the "
+                         f"folder holding your step files{hint}")
+
+
 #: Python keyword spellings in messages from the step files -> the options of labkit plan
 _CLI_WORDS = [(r"mode\s*=\s*['\"](matrix|elementwise)['\"]", r"--gamma-mode \1"),
               (r"\banother gamma\b", "another --gamma"), (r"\bor gamma ≥", "or --gamma ≥"),
-              (r"\bgamma = 0 is\b", "--gamma 0 is")]
+              (r"\bgamma = 0 is\b", "--gamma 0 is"),
+              # ex03: "cannot weigh (1.3)" reads like γ = 1.3; it is the weight W of eq. (1.3)
+              (r"\bcannot weigh \((\d+\.\d+)\)", r"cannot be the weight W of (\1)")]
 
 
 def cli_words(msg: str) -> str:

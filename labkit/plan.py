@@ -64,6 +64,16 @@ Q0_OPTIONS = {"q0_delta1": ("delta1", "--q0-delta1"), "q0_damping": ("damping", 
 TRACKING_TOL = 1e-3
 
 
+def times(n: int) -> str:
+    """'once', 'twice', '3 times'.
+
+    Example:
+        >>> [times(n) for n in (1, 2, 3)]
+        ['once', 'twice', '3 times']
+    """
+    return {1: "once", 2: "twice"}.get(n, f"{n} times")
+
+
 def thesis_delta(delta_per_step: float, ds: float = DEFAULT_DS) -> float:
     """PGV δ in labkit's units (those of (2.12)) from the thesis' per-sample δ of Table 2.1,
     which multiplies the gradient once per step of Δs: δ = δ_step / Δs.
@@ -298,11 +308,38 @@ def joint_path_for(impl_mod, robot, path, q0, p: MethodParams, ds: float):
     except SingularityError as e:
         s = where["s"]
         x = path_x(path, s)
-        raise WorkspaceError(
-            f"the {p.method.upper()} joint path became singular at s = {s:.3f} (path point "
-            f"{np.round(x, 4).tolist()} m, {np.linalg.norm(x):.3f} m from the base): the path "
-            f"leaves the workspace or crosses a singularity there; shorten or move the path, or "
-            f"change q0 ({e})") from None
+        q, why = _singular_parts(str(e))
+        if s == 0.0:
+            err = WorkspaceError(
+                f"q0 = {np.round(q0, 4).tolist()} is singular ({why}) at the path start x(0) = "
+                f"{np.round(x, 4).tolist()} m: the {p.method.upper()} joint path cannot start there; "
+                f"give another q0 (--q0), or start the path away from the singularity")
+        else:
+            err = WorkspaceError(
+                f"the {p.method.upper()} joint path became singular at s = {s:.3f}"
+                f"{f', q = {q}' if q else ''} (path point {np.round(x, 4).tolist()} m, "
+                f"{np.linalg.norm(x):.3f} m from the base; {why}): the path leaves the workspace or "
+                f"crosses a singularity there; shorten or move the path, or change q0")
+        err.singular = True  # not an integration-error drift: no advice about --ds
+        raise err from None
+
+
+def _singular_parts(msg: str) -> tuple:
+    """(q, what lost rank) of a SingularityError message from the integrator and the step files,
+    without their own advice (the caller gives it once, in plan's words).
+
+    Example:
+        >>> _singular_parts("at s = 0.5000, q = [1.0, 0.0]: J has lost row rank: smallest "
+        ...                 "singular value is 0; move the robot away or change the path")
+        ('[1.0, 0.0]', 'J has lost row rank: smallest singular value is 0')
+    """
+    import re
+
+    m = re.match(r"at s = [-\d.e]+, q = (\[[^\]]*\]): ", msg)
+    q = m.group(1) if m else ""
+    core = msg[m.end():] if m else msg
+    core = re.split(r";\s*(?:move|change|pick|give|the configuration is singular)\b", core)[0]
+    return q, core.strip()
 
 
 def joint_path_for_ds(impl_mod, robot, path, q0, p: MethodParams, ds: float):
@@ -312,7 +349,7 @@ def joint_path_for_ds(impl_mod, robot, path, q0, p: MethodParams, ds: float):
     try:
         return joint_path_for(impl_mod, robot, path, q0, p, ds)
     except WorkspaceError as e:
-        if ds <= DEFAULT_DS:
+        if ds <= DEFAULT_DS or getattr(e, "singular", False):
             raise
         raise WorkspaceError(f"{e}. At --ds {ds:g} the RK4 error alone can do this: a smaller --ds "
                              f"(thesis: {DEFAULT_DS:g}) may help") from None
@@ -599,8 +636,8 @@ def plan(robot="planar3r", task: Optional[str] = "line", method: str = "acc", *,
     t3 = time.perf_counter()
     if res.refinements:
         notes.append(f"TOPP imposes the bounds at its grid points only; the resampled trajectory "
-                     f"exceeded one by more than 1 %, so it was re-solved {len(res.refinements)} "
-                     f"time(s): {T.refinement_text(res.refinements)}")
+                     f"exceeded one by more than 1 %, so it was re-solved {times(len(res.refinements))}: "
+                     f"{T.refinement_text(res.refinements)}")
     timing = {"joint_path": t1 - t0, "topp": t3 - t2}
     viol = q_limit_violations(rob, jp)
     return PlanResult(robot=rob, task=task_name, method=method, params=p, path=path_used, q0=q0_used,

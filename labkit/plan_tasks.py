@@ -153,10 +153,15 @@ def get(robot: str, name: str) -> Task:
 
     key = spec(robot).name
     tasks = TASKS.get(key, {})
+    if not tasks:
+        from .errors import InputError
+
+        raise InputError(f"{key} has no named plan tasks (those exist for {', '.join(TASKS)}); give "
+                         f"it a path with --task-file FILE (format: labkit/paths.py module docstring), "
+                         f"or pick one of those robots")
     if name not in tasks:
-        known = list(tasks) or [f"(none for {key}; tasks exist for {', '.join(TASKS)})"]
-        err = UnknownNameError("task", name, known)
-        err.args = (f"{err} (for robot {key}; labkit plan --task list shows every robot's tasks)",)
+        err = UnknownNameError("task", name, list(tasks), plural=f"tasks for {key}")
+        err.args = (f"{err} (labkit plan --task list shows every robot's tasks)",)
         raise err
     return tasks[name]
 

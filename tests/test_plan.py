@@ -604,3 +604,56 @@ def test_docstring_examples():
     for mod in (labkit.plan, labkit.cli_plan):
         res = doctest.testmod(mod)
         assert res.attempted >= 1 and res.failed == 0
+
+
+# -- messages say what the user wrote, once ------------------------------------------------------
+_LINE = '[path]\ntype = "line"\np0 = [0.0, 1.2]\np1 = [0.75, 0.2]\n'
+
+
+@pytest.mark.parametrize("table,cli_args,words", [
+    ('[method]\nname = "pgv"\ndelta = -3\n', [], "[method] delta = -3 is negative"),
+    ('[method]\nname = "pgv"\ndelta = -3\n', ["--delta", "-2"], "--delta = -2 is negative"),
+    ('[method]\nname = "acc"\ndelta2 = 3\n', [], "[method] delta2 = 3: (2.25) requires δ2 ∈ [0, 1]"),
+    ('[method]\nname = "wpv"\ngama = 0.5\n', [],
+     "[method] gama is not a method parameter; allowed: name, delta, gamma, gamma_mode, delta2"),
+    ('[limits]\ntau_scale = 1.5\n', [], "[limits] tau_scale = 1.5: it is the fraction"),
+    ('[limits]\ntau_scale = 1.5\n', ["--tau-scale", "3"], "--tau-scale = 3: it is the fraction"),
+])
+def test_cli_names_the_task_file_key_or_the_option(table, cli_args, words, capsys, tmp_path):
+    f = tmp_path / "t.toml"
+    f.write_text(table + _LINE)
+    code, out, err = run_cli(["plan", "--task-file", str(f), *FAST, *cli_args], capsys)
+    text = " ".join(err.split())
+    assert code == 2 and words in text
+    if not cli_args:
+        assert f"{f}: [" in text and " --" not in text.split("(")[0]
+
+
+def test_singular_q0_is_said_once(capsys, tmp_path):
+    f = tmp_path / "s.toml"
+    f.write_text('[robot]\nname = "planar3r"\nq0 = [1.5707963267948966, 0.0, 0.0]\n[path]\ntype = "line"\np0 = [0.0, 1.5]\n'
+                 'p1 = [0.5, 0.5]\n')
+    for m in ("pgv", "acc"):
+        code, out, err = run_cli(["plan", "--task-file", str(f), "--method", m, *FAST], capsys)
+        text = " ".join(err.split())
+        assert code == 2 and "q0 = [1.5708, 0.0, 0.0] is singular (J has lost row rank" in text
+        assert text.count("lost row rank") == 1 and "move the robot away" not in text
+        assert "--ds" not in text  # not an integration drift
+
+
+def test_cli_other_messages(capsys, tmp_path):
+    f = tmp_path / "afile"
+    f.write_text("x")
+    code, out, err = run_cli(["plan", "--impl", str(f), *FAST], capsys)
+    assert code == 2 and "is a file, not a folder" in " ".join(err.split())
+    code, out, err = run_cli(["plan", "--robot", "planar3r-hs", *FAST], capsys)
+    text = " ".join(err.split())
+    assert code == 2 and "planar3r-hs has no named plan tasks" in text and "--task-file" in text
+    assert "(none" not in text
+    code, out, err = run_cli(["plan", "--robot", "ur10", "--task", "line", "--method", "wpv",
+                              "--gamma-mode", "elementwise", *FAST], capsys)
+    text = " ".join(err.split())
+    assert code == 2 and "cannot be the weight W of (1.3)" in text and "weigh (1.3)" not in text
+    from labkit.plan import times
+
+    assert [times(n) for n in (1, 2, 5)] == ["once", "twice", "5 times"]

@@ -273,7 +273,7 @@ def test_cli_prints_the_refinement(capsys):
     cli.main(["plan", "--robot", "ur10", "--task", "circle", "--method", "acc", "--json"])  # exits only on error
     d = json.loads(capsys.readouterr().out)
     assert d["max_qd_ratio"] <= 1.01 and d["refinements"] and d["topp_grid"] > d["grid"] == 1000
-    assert any("re-solved 1 time(s)" in n and "joint 4" in n for n in d["notes"])
+    assert any("re-solved once:" in n and "joint 4" in n for n in d["notes"])
 
 
 # -- switch segments: one labelling of the profile (profile_arcs), owned by labkit.topp ------------
