@@ -60,11 +60,11 @@ def register(app):
                                  "'list' prints them"),
         method: Optional[str] = typer.Option(None, "--method", help="mtn (3.11) | mtnd (3.26) | mbp (3.19)-(3.21) | "
                                                                     "mbpd (3.27, the default) | all"),
-        preview: Optional[float] = typer.Option(None, "--preview", help="preview window T > 0 [s] of MBP/MBPD "
+        preview: Optional[float] = typer.Option(None, "--preview", help="preview window T > 0 in seconds of MBP/MBPD "
                                                                         "(default: the task's thesis value)"),
         damping: Optional[float] = typer.Option(None, "--damping", help="D = d·I ≥ 0 of MTND, D_k of MBPD"),
         damping_next: Optional[float] = typer.Option(None, "--damping-next", help="D_{k+1} = d·I ≥ 0 of MBPD"),
-        ts: Optional[float] = typer.Option(None, "--ts", help="sample time T_s [s] (3R: 0.001, UR10/LWR: 0.01)"),
+        ts: Optional[float] = typer.Option(None, "--ts", help="sample time T_s in seconds (3R: 0.001, UR10/LWR: 0.01)"),
         tf: Optional[float] = typer.Option(None, "--tf", help="stop after this many seconds (default: t_f of "
                                                               "the timing law)"),
         kp: Optional[float] = typer.Option(None, "--kp", help="Kp = kp·I of the task PD (3.12)"),
@@ -76,7 +76,7 @@ def register(app):
         impl: str = typer.Option("solutions", "--impl", help="solutions | exercises | PATH to your step files"),
         check_qp: bool = typer.Option(False, "--check-qp", help="also solve every step with OSQP; print the "
                                                                 "worst relative gap"),
-        sweep: Optional[str] = typer.Option(None, "--sweep", help="run only an MBP preview sweep over these T [s] "
+        sweep: Optional[str] = typer.Option(None, "--sweep", help="run only an MBP preview sweep over these T in seconds "
                                                                   "(≥ T_s), e.g. 0.001,0.1,0.5,1, beside MTN (T = 0): "
                                                                   "a table, and with --out its figure (Fig. 3.4); "
                                                                   "no --method/--preview/--check-qp"),
