@@ -41,6 +41,29 @@ END_COLOR = "#1a9a3a"
 JOINT_COLORS = ["#d62728", "#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2"]
 
 
+def wrap_title(title: str, width_in: float, fontsize: float = 11.0) -> str:
+    """``title`` broken into lines that fit ``width_in`` inches at ``fontsize`` points (an average
+    glyph is about 0.55 em wide), so a long title does not widen the saved figure and squeeze the
+    axes; a break after the first comma is preferred when the first part fits.
+
+    Example:
+        >>> print(wrap_title("Normalized joint velocities and torques vs s, ACC on ur10 'line'", 3.0))
+        Normalized joint velocities and
+        torques vs s, ACC on ur10 'line'
+    """
+    import textwrap
+
+    chars = max(20, int(width_in * 72.0 / (0.55 * fontsize)))
+    return "\n".join(textwrap.wrap(title, chars)) or title
+
+
+def set_title(ax, title: str, fontsize: float = 10.0):
+    """A title wrapped to the width of ``ax``."""
+    fig = ax.figure
+    width = ax.get_position().width * fig.get_figwidth()
+    ax.set_title(wrap_title(title, width, fontsize), fontsize=fontsize)
+
+
 # -- phase plane ---------------------------------------------------------------------------------
 def phase_plane(ax, topp, title: str | None = None, mvc_cap: float | None = None):
     """Phase plane (s, ṡ) of a TOPP solution (Fig. 2.1, 2.4 d-f): MVC_t solid (cyan), MVC_v
@@ -73,7 +96,7 @@ def phase_plane(ax, topp, title: str | None = None, mvc_cap: float | None = None
     ax.grid(alpha=0.3)
     ax.legend(loc="best", fontsize=8)
     if title:
-        ax.set_title(title)
+        set_title(ax, title)
     return ax
 
 
@@ -145,7 +168,7 @@ def strobe(ax, robot, qs, path_xyz=None, n_frames: int = 10, title: str | None =
         ax.grid(alpha=0.3)
     ax.legend(loc="best", fontsize=8)
     if title:
-        ax.set_title(title)
+        set_title(ax, title)
     return ax
 
 
@@ -184,9 +207,11 @@ def normalized(ax_qd, ax_tau, topp, robot, against: str = "s", tau_scale: float 
         top = max(1.0, sc or 0.0, float(np.nanmax(np.abs(y))) if y.size else 1.0)
         ax.set_ylim(-1.12 * top, 1.12 * top)
         ax.grid(alpha=0.3)
-        ax.legend(loc="best", fontsize=7, ncol=min(4, y.shape[1] + 1), framealpha=0.85)
+        # outside the axes: inside, 'best' still lands on the ±1 bound lines the curves ride on
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, borderaxespad=0.0,
+                  frameon=False)
     if title:
-        (ax_qd or ax_tau).set_title(title)
+        set_title(ax_qd or ax_tau, title)
     return ax_qd, ax_tau
 
 
@@ -248,7 +273,7 @@ def save_sweep(xs, tfs, path, xlabel: str, title: str, failed=None) -> Path:
         ax.plot([xs[i]], [tfs[i]], "*", color="#d4a000", ms=14, label=f"best: {xs[i]:g} → {tfs[i]:.4f} s")
     ax.set_xlabel(xlabel)
     ax.set_ylabel(r"$t_f^*$ [s]")
-    ax.set_title(title)
+    set_title(ax, title)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     return _save(fig, path)

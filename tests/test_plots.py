@@ -119,3 +119,34 @@ def test_phase_plane_mvc_v_is_drawn_above_the_profile(planar_topp):
     assert prof.get_linewidth() < v.get_linewidth()
     # and the profile does ride MVC_v somewhere on this path (else the test shows nothing)
     assert np.any(np.isclose(res.sd[1:-1], res.mvc_v[1:-1], rtol=1e-6))
+
+
+LONG = ("Normalized joint velocities and torques vs s, ACC on ur10 'line', Q_γ = exp(γ ln Q) "
+        "(matrix, as in (2.17)), γ = 1 (cf. thesis Fig. 2.5/2.14)")
+
+
+def test_normalized_long_title_wraps_and_legends_sit_outside_the_bounds(planar_topp, tmp_path):
+    r, jp, res = planar_topp
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7.5, 6), sharex=True)
+    plots.normalized(a1, a2, res, r, qd_scale=0.9, tau_scale=0.9, title=LONG)
+    fig.canvas.draw()
+    ren = fig.canvas.get_renderer()
+    fig_box = fig.bbox
+    title = a1.title.get_window_extent(ren)
+    assert "\n" in a1.title.get_text() and a1.title.get_text().replace("\n", " ") == LONG
+    assert title.x0 >= fig_box.x0 and title.x1 <= fig_box.x1  # it fits: the axes keep their width
+    for ax in (a1, a2):
+        leg = ax.get_legend().get_window_extent(ren)
+        box = ax.get_window_extent(ren)
+        assert leg.x0 >= box.x1  # right of the axes: it cannot hide the ±scale bound lines
+    plt.close(fig)
+    # the saved PNG is about as wide as the figure (a one-line title made it ~1.45x wider)
+    p = plots.save_normalized(res, r, tmp_path / "n.png", title=LONG)
+    with Image.open(p) as im:
+        assert im.size[0] < 1.25 * 7.5 * 110
+
+
+def test_wrap_title_keeps_the_words():
+    t = plots.wrap_title(LONG, 4.0)
+    assert t.replace("\n", " ") == LONG and max(len(l) for l in t.split("\n")) <= int(4.0 * 72 / (0.55 * 11))
+    assert plots.wrap_title("short", 4.0) == "short"
