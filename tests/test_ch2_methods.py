@@ -378,29 +378,158 @@ def test_initial_pseudo_velocity_meets_the_task(name):
                                    rtol=1e-9, atol=1e-12)
 
 
-# -- the exercises mirror the solutions; the examples run -----------------------------------------
-@pytest.mark.parametrize("step", STEPS)
+# -- hardened input checks: each bad input is an InputError naming the argument ---------------------
+def test_pinv_refuses_a_jacobian_without_rows():
+    for f in (ex01_pinv.weighted_pinv, ex01_pinv.null_space_projector):
+        with pytest.raises(InputError, match=r"J is 0 x 3: it has no rows"):
+            f(np.zeros((0, 3)))
+        with pytest.raises(InputError, match=r"J is 0 x 3"):
+            f(np.zeros((0, 3)), np.eye(3))
+
+
+def test_pgv_delta_that_is_not_a_number_is_an_input_error():
+    r = load("planar3r")
+    q, xp = np.full(3, np.pi / 4), np.array([0.75, -1.0])
+    for bad in ("abc", [1.0, 2.0], None):
+        with pytest.raises(InputError, match="delta must be a number"):
+            ex02_pgv.pgv_qp(r, q, xp, xp / 1.25, bad)
+
+
+def test_delta1_bound_checks_the_shapes_of_its_vectors():
+    with pytest.raises(InputError, match=r"task_term .* shape \(n,\), got shape \(2, 2\)"):
+        ex04_acc.delta1_bound(np.ones((2, 2)), [0.0, 1.0], 0.1, 100.0)
+    with pytest.raises(InputError, match=r"null_grad .* got shape \(1, 2\)"):
+        ex04_acc.delta1_bound([3.0, 4.0], [[0.0, 1.0]], 0.1, 100.0)
+    with pytest.raises(InputError, match="task_term and null_grad must have the same length"):
+        ex04_acc.delta1_bound([3.0, 4.0], [0.0, 1.0, 2.0], 0.1, 100.0)
+    with pytest.raises(InputError, match="task_term .* vector of numbers"):
+        ex04_acc.delta1_bound(["a", "b"], [0.0, 1.0], 0.1, 100.0)
+
+
+def _gamma_limit(r, q):
+    """The γ at which (λ_min/λ_max)^γ of Q (2.16) reaches ex01's RCOND, from scipy's eigvalsh."""
+    lam = sla.eigvalsh(ex03_wpv.torque_weight(r.M(q), r.tau_max))
+    return np.log(ex01_pinv.RCOND) / np.log(lam[0] / lam[-1])
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_large_gamma_is_reported_as_such_without_warnings(name):
+    import warnings
+
+    r, rng, qs = states(name, count=1, seed=21)
+    q = qs[0]
+    n, m = r.dof, r.m
+    t = unit(rng, m)
+    Q = ex03_wpv.torque_weight(r.M(q), r.tau_max)
+    g_lim = _gamma_limit(r, q)
+    assert 1.3 < g_lim < 50.0  # the thesis' γ are well inside, γ = 50 well outside
+    acc_args = (r, q, np.zeros(n), r.fk(q), t, np.zeros(m), t)
+    acc_rest = (0.1, 100.0, np.eye(n), np.eye(m), np.eye(m))
+    calls = {
+        "q_gamma": lambda g: ex03_wpv.q_gamma(Q, g),
+        "wpv_qp": lambda g: ex03_wpv.wpv_qp(r, q, t, g),
+        "k1": lambda g: ex04_acc.k1(r, q, t, g),
+        "grad_k1": lambda g: ex04_acc.grad_k1(r, q, t, g),
+        "acc_qpp": lambda g: ex04_acc.acc_qpp(*acc_args, g, *acc_rest),
+        "initial_pseudo_velocity": lambda g: ex04_acc.initial_pseudo_velocity(r, q, t, t, g, 1.0),
+        "_weight": lambda g: ex04_acc._weight(Q, g, "matrix"),
+    }
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a RuntimeWarning fails the test
+        for label, f in calls.items():
+            for g in (50.0, 1.02 * g_lim, 1e4):
+                with pytest.raises(InputError, match=r"γ too large: Q_γ is numerically singular "
+                                                     r"\(λ_min\^γ/λ_max\^γ = "):
+                    f(g)
+            out = f(0.98 * g_lim)  # just inside: still a weight, no error
+            assert np.all(np.isfinite(out[0] if label == "_weight" else out)), label
+        W = ex03_wpv.q_gamma(Q, 0.98 * g_lim)
+        lam = sla.eigvalsh(W)
+        assert lam[0] > ex01_pinv.RCOND * lam[-1]
+
+
+def test_large_elementwise_gamma_is_reported_without_warnings():
+    import warnings
+
+    r = load("planar3r")
+    q = np.full(3, np.pi / 4)
+    t = np.array([0.6, -0.8])
+    Q = ex03_wpv.torque_weight(r.M(q), r.tau_max)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for f in (lambda g: ex03_wpv.q_gamma(Q, g, mode="elementwise"),
+                  lambda g: ex03_wpv.wpv_qp(r, q, t, g, mode="elementwise"),
+                  lambda g: ex04_acc.k1(r, q, t, g, mode="elementwise")):
+            with pytest.raises(InputError, match=r"mode='elementwise'\) is numerically singular"):
+                f(50.0)
+        with pytest.raises(InputError, match=r"γ too large: \|Q_ij\|\^1000 .* overflows"):
+            ex03_wpv.q_gamma(1e3 * np.eye(2) + 1.0, 1e3, mode="elementwise")
+    # the Cholesky-pivot test is only a sufficient condition: it refuses only what eigvalsh
+    # confirms to be numerically singular
+    refused = []
+    for g in (3.0, 6.0, 10.0, 20.0):
+        Qg = np.sign(Q) * np.abs(Q) ** g
+        lam = sla.eigvalsh(Qg)
+        try:
+            ex03_wpv.q_gamma(Q, g, mode="elementwise")
+        except InputError as e:
+            assert "numerically singular" in str(e) and lam[0] <= ex01_pinv.RCOND * lam[-1], g
+            refused.append(g)
+    assert refused == [10.0, 20.0]  # γ = 3, 6 (λ ratio 2e-7, 4e-12) are kept
+
+
+def test_acc_qpp_with_huge_inputs():
+    import warnings
+
+    r = load("planar3r")
+    n, m = 3, 2
+    xp = np.array([0.75, -1.0])
+    Kd = 2.0 * np.eye(m)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # |q| = 2**1000 used to leak an overflow RuntimeWarning
+        q = np.full(n, 2.0**1000)  # a finite angle: sin/cos are defined, so a valid input
+        qpp = ex04_acc.acc_qpp(r, q, np.zeros(n), r.fk(q), xp, np.zeros(m), xp / 1.25, 0.8, 0.1,
+                               100.0, 0.5 * np.eye(n), np.eye(m), Kd)
+        # q' = 0, x = f(q), x'' = 0: (2.28) gives J q'' = K_d x' (J'q' = 0)
+        np.testing.assert_allclose(r.J(q) @ qpp, Kd @ xp, atol=1e-9)
+    q = np.full(n, np.pi / 4)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the overflow of (2.28) itself may warn; the error names q'
+        with pytest.raises(InputError, match=r"q' \(pseudo-velocity\) has entries as large as"):
+            ex04_acc.acc_qpp(r, q, np.full(n, 2.0**600), r.fk(q), xp, np.zeros(m), xp / 1.25, 0.8,
+                             0.1, 100.0, 0.5 * np.eye(n), np.eye(m), Kd)
+
+
+# -- the exercises mirror the solutions; the examples run (all nine steps) ----------------------------
+ALL_STEPS = STEPS + ["ex05_lq", "ex06_mtn", "ex07_mtnd", "ex08_mbp", "ex09_mbpd"]
+#: public functions only the solutions have: an independent check, not an exercise
+SOLUTION_ONLY = {"ex05_lq": {"lq_solve_qp"}}
+
+
+def _public(mod):
+    return {k: f for k, f in vars(mod).items()
+            if inspect.isfunction(f) and f.__module__ == mod.__name__ and not k.startswith("_")}
+
+
+@pytest.mark.parametrize("step", ALL_STEPS)
 def test_exercise_stubs_mirror_solutions_and_raise(step):
     sol = importlib.import_module(f"solutions.{step}")
     exe = importlib.import_module(f"exercises.{step}")
-
-    def public(mod):
-        return {k: f for k, f in vars(mod).items()
-                if inspect.isfunction(f) and f.__module__ == mod.__name__ and not k.startswith("_")}
-
-    fs, fe = public(sol), public(exe)
-    assert list(fs) == list(fe)
+    fs, fe = _public(sol), _public(exe)
+    only = SOLUTION_ONLY.get(step, set())
+    assert only <= set(fs) and not only & set(fe)
+    assert list(fe) == [k for k in fs if k not in only] and fe
     assert exe.__doc__ == sol.__doc__ and "Hints" in exe.__doc__
     for name, f in fe.items():
-        assert inspect.signature(f) == inspect.signature(fs[name])
-        assert f.__doc__ == fs[name].__doc__
+        assert inspect.signature(f) == inspect.signature(fs[name]), name
+        assert f.__doc__ == fs[name].__doc__, name
         nargs = sum(p.default is inspect.Parameter.empty
                     for p in inspect.signature(f).parameters.values())
-        with pytest.raises(NotImplementedError, match=f"{step[:4]}: implement {name} \\(eq\\. "):
+        with pytest.raises(NotImplementedError, match=f"{step[:4]}: implement {name} \\(eq\\. \\d"):
             f(*[None] * nargs)
 
 
-@pytest.mark.parametrize("step", STEPS)
+@pytest.mark.parametrize("step", ALL_STEPS)
 def test_docstring_examples(step):
     mod = importlib.import_module(f"solutions.{step}")
     res = doctest.testmod(mod)

@@ -1,11 +1,8 @@
 """Tests of the Ch. 3 torque-optimization math (ex05-ex09): each equation against an independent
 computation — OSQP, the Lagrange conditions, torque-space least squares, Pinocchio's ABA, a
-direct expansion of the objective (3.17)/(3.27), finite differences."""
+direct expansion of the objective (3.17)/(3.27), finite differences. The exercise-mirror and
+docstring-example tests of all nine steps are in test_ch2_methods.py."""
 from __future__ import annotations
-
-import doctest
-import importlib
-import inspect
 
 import numpy as np
 import pytest
@@ -18,7 +15,6 @@ from solutions.ex07_mtnd import damping_torque, mtnd_problem
 from solutions.ex08_mbp import mbp_problem, preview_quantities
 from solutions.ex09_mbpd import mbpd_problem
 
-STEPS = ["ex05_lq", "ex06_mtn", "ex07_mtnd", "ex08_mbp", "ex09_mbpd"]
 #: sampling times of the thesis experiments (Sec. 3.5)
 TS = {"planar3r-hs": 1e-3, "ur10": 1e-2, "lwr4": 1e-2}
 
@@ -375,29 +371,109 @@ def test_mbp_bad_input_raises_input_error():
         mbpd_problem(robot, dyn, x0, x0, 0.1, np.eye(3), np.eye(2))
 
 
-# ---------------------------------------------------------------------------------------------
-# exercises mirror solutions; docstring examples run
-
-@pytest.mark.parametrize("step", STEPS)
-def test_exercise_stubs_mirror_solutions_and_raise(step):
-    sol = importlib.import_module(f"solutions.{step}")
-    ex = importlib.import_module(f"exercises.{step}")
-    public = [f for f, o in vars(sol).items() if inspect.isfunction(o) and not f.startswith("_")
-              and o.__module__ == sol.__name__ and f != "lq_solve_qp"]
-    assert public
-    for name in public:
-        fs, fe = getattr(sol, name), getattr(ex, name)
-        assert inspect.signature(fs) == inspect.signature(fe)
-        assert inspect.getdoc(fs) == inspect.getdoc(fe)
-        args = [None] * sum(p.default is inspect.Parameter.empty
-                            for p in inspect.signature(fe).parameters.values())
-        with pytest.raises(NotImplementedError, match=f"{step[:4]}: implement {name} \\(eq. 3"):
-            fe(*args)
-    assert "Hints" in ex.__doc__
-    assert not hasattr(ex, "lq_solve_qp")
+# -- hardened input checks: NaN, lists, shapes; each error names the argument ----------------------
+def test_task_accel_refuses_nan_in_each_argument():
+    I2 = np.eye(2)
+    args = {"xdd_d": [1.0, 0.0], "xd_d": [0.5, 0.0], "x_d": [1.0, 1.0], "xd": [0.0, 0.0],
+            "x": [1.0, 0.75], "Kp": 10 * I2, "Kd": I2}
+    ref = task_accel(*args.values())
+    np.testing.assert_allclose(ref, [1.5, 2.5])
+    for name in args:
+        bad = dict(args)
+        bad[name] = np.array(args[name], dtype=float)
+        bad[name].flat[-1] = np.nan if name != "x" else np.inf
+        with pytest.raises(InputError, match=f"^{name} has NaN or infinite entries"):
+            task_accel(*bad.values())
+    with pytest.raises(InputError, match="xdd_d must be a task vector of numbers"):
+        task_accel(["a", "b"], *list(args.values())[1:])
 
 
-@pytest.mark.parametrize("step", STEPS)
-def test_docstring_examples(step):
-    res = doctest.testmod(importlib.import_module(f"solutions.{step}"))
-    assert res.attempted > 0 and res.failed == 0
+def test_damping_torque_refuses_nan_in_M_and_qd():
+    M, qd = np.diag([2.0, 1.0]), np.array([1.0, -0.5])
+    with pytest.raises(InputError, match="^qd has NaN"):
+        damping_torque(np.eye(2), M, [np.nan, 0.0])
+    with pytest.raises(InputError, match="^M has NaN"):
+        damping_torque(np.eye(2), np.diag([np.nan, 1.0]), np.zeros(2))  # NaN · 0 is still NaN
+    with pytest.raises(InputError, match="^D has NaN"):
+        damping_torque(np.diag([np.inf, 1.0]), M, qd)
+    with pytest.raises(InputError, match="M and qd must be"):
+        damping_torque(np.eye(2), M, ["a", "b"])
+
+
+def test_mtn_and_mbp_refuse_a_nan_task_acceleration():
+    robot = load("planar3r-hs")
+    dyn = robot.dynamics(robot.home, np.array([0.1, -0.2, 0.3]))
+    x0, bad = np.zeros(2), np.array([np.nan, 0.0])
+    with pytest.raises(InputError, match="^xdd has NaN"):
+        mtn_problem(dyn, bad)
+    with pytest.raises(InputError, match="^xdd has NaN"):
+        mtnd_problem(dyn, bad, np.eye(3))
+    for f, extra in ((mbp_problem, ()), (mbpd_problem, (np.eye(3), np.eye(3)))):
+        with pytest.raises(InputError, match="^xdd_k has NaN"):
+            f(robot, dyn, bad, x0, 0.1, *extra)
+        with pytest.raises(InputError, match="^xdd_k1 has NaN"):
+            f(robot, dyn, x0, [0.0, np.inf], 0.1, *extra)
+
+
+def test_preview_cost_checks_T_lists_shapes_and_nan():
+    from solutions.ex08_mbp import preview_cost
+
+    rng = np.random.default_rng(5)
+    n = 3
+    Mk, Mkp = (X @ X.T + np.eye(n) for X in rng.standard_normal((2, n, n)))
+    Skp, ck, ckp = rng.standard_normal((n, n)), rng.standard_normal(n), rng.standard_normal(n)
+    Q, r = preview_cost(Mk, ck, Mkp, Skp, ckp, 0.1, 0.5, 2.0)
+    # against the direct sum of the two weighted torque terms (3.17): τ = P z + c
+    P0, P1 = np.hstack([Mk, 0 * Mk]), np.hstack([0.1 * Skp, Mkp])
+    np.testing.assert_allclose(Q, 0.5 * P0.T @ P0 + 2.0 * P1.T @ P1, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(r, 0.5 * P0.T @ ck + 2.0 * P1.T @ ckp, rtol=1e-12, atol=1e-12)
+    # lists give the same result (were an AttributeError)
+    Ql, rl = preview_cost(Mk.tolist(), ck.tolist(), Mkp.tolist(), Skp.tolist(), ckp.tolist(), 0.1,
+                          0.5, 2.0)
+    np.testing.assert_array_equal(Ql, Q)
+    np.testing.assert_array_equal(rl, r)
+    args = [Mk, ck, Mkp, Skp, ckp]
+    for T in (np.nan, np.inf, -0.1):
+        with pytest.raises(InputError, match="preview window T must be finite and ≥ 0"):
+            preview_cost(*args, T)
+    with pytest.raises(InputError, match="preview window T must be a number"):
+        preview_cost(*args, "0.1s")
+    wrong = {"ck": np.ones(n + 1), "Mkp": np.eye(n + 1), "Skp": np.ones((n, n + 1)),
+             "ckp": np.ones((n, 1))}
+    for i, name in enumerate(("Mk", "ck", "Mkp", "Skp", "ckp")):
+        if name in wrong:
+            bad = list(args)
+            bad[i] = wrong[name]
+            with pytest.raises(InputError, match=rf"^{name} must have shape \(3,( 3)?\) \(n = 3"):
+                preview_cost(*bad, 0.1)
+        bad = [np.array(a, dtype=float) for a in args]
+        bad[i].flat[0] = np.nan
+        with pytest.raises(InputError, match=f"^{name} has NaN or infinite entries"):
+            preview_cost(*bad, 0.1)
+    with pytest.raises(InputError, match="^Mk must be the n x n inertia matrix"):
+        preview_cost(np.ones(3), ck, Mkp, Skp, ckp, 0.1)
+    with pytest.raises(InputError, match="^Skp must be an array of numbers"):
+        preview_cost(Mk, ck, Mkp, [["a"] * 3] * 3, ckp, 0.1)
+
+
+def test_preview_constraint_checks_shapes():
+    from solutions.ex08_mbp import preview_constraint
+
+    Jk, Jkp = np.ones((1, 2)), 2 * np.ones((1, 2))
+    good = [Jk, Jkp, [0.5], [1.0], [1.0], [3.0]]
+    A, b = preview_constraint(*good)
+    np.testing.assert_array_equal(b, [0.5, 2.0])
+    for i, name in enumerate(("hk", "hkp", "xdd_k", "xdd_k1"), start=2):
+        bad = list(good)
+        bad[i] = [0.5, 1.0]  # was a broadcast ValueError
+        with pytest.raises(InputError, match=rf"^{name} must have shape \(1,\)"):
+            preview_constraint(*bad)
+        bad[i] = [np.nan]
+        with pytest.raises(InputError, match=f"^{name} has NaN"):
+            preview_constraint(*bad)
+    with pytest.raises(InputError, match=r"^Jkp must have the shape \(1, 2\) of Jk"):
+        preview_constraint(Jk, np.ones((2, 2)), *good[2:])
+    with pytest.raises(InputError, match="^Jk must be the m x n task Jacobian"):
+        preview_constraint([1.0, 1.0], Jkp, *good[2:])
+    A2, b2 = preview_constraint(Jk.tolist(), Jkp.tolist(), *good[2:])  # lists are fine
+    np.testing.assert_array_equal(A2, A)
