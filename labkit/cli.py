@@ -294,10 +294,15 @@ def demo(out: Path = typer.Option(Path("demo-output"), "--out", help="folder for
         console.rule(f"[bold]{title}[/bold]")
         console.print(f"$ labkit {' '.join(args)}", style="dim")
         try:
-            app(args=args, standalone_mode=False)
+            rc = app(args=args, standalone_mode=False)
+            if isinstance(rc, int) and rc:
+                failed.append(title)
         except LabkitError as e:
             err_console.print(f"[red]error:[/red] {escape(str(e))}")
             failed.append(title)
+        except SystemExit as e:  # a command that reports a failed run with its exit code
+            if e.code:
+                failed.append(title)
     console.rule()
     console.print(f"figures in {out}/")
     if failed:
@@ -315,7 +320,9 @@ for _m in (cli_show, cli_plan, cli_track, cli_grade):
 def main(argv=None) -> int:
     """Console entry point: LabkitError -> message on stderr, exit code 2, no traceback."""
     try:
-        app(args=argv, standalone_mode=False)
+        rc = app(args=argv, standalone_mode=False)
+        if isinstance(rc, int) and rc:
+            sys.exit(rc)  # standalone_mode=False returns typer.Exit's code instead of exiting
     except LabkitError as e:
         err_console.print(f"[red]error:[/red] {escape(str(e))}")
         sys.exit(2)

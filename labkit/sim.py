@@ -433,7 +433,7 @@ class PyBulletPlant(_PlantBase):
     def _floor_z(self) -> float:
         """Height of the floor: under the base cylinder (planar arms, UR10, whose base frame is at
         the foot), at the mounting flange of the LWR (its base frame is at the shoulder, 0.3105 m
-        above the mount, robot-data.md 1.1)."""
+        above the mount: 0.11 + 0.2005 m in the CentroEPiaggio LWR description)."""
         if self.robot.name == "lwr4":
             return -0.3105
         return -3.0 * _base_radius(self.robot)
