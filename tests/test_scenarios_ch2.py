@@ -151,6 +151,16 @@ def test_tables_2_4_2_6_three_q0(name, robot, x0):
     assert [n for n in res["notes"] if n.startswith("quick variant: Δs = 0.005, TOPP grid 200")]
 
 
+def test_notes_cite_files_that_exist(t25, t27):
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    notes = " ".join(t25["notes"] + t27["notes"])
+    assert "robot-data.md" not in notes  # not in the repository
+    assert "labkit/urdfgen.py" in notes and (root / "labkit" / "urdfgen.py").exists()
+    assert 'README section "Robots"' in notes and "\n## Robots\n" in (root / "README.md").read_text()
+
+
 def test_ordering_helper():
     from labkit.scenarios_ch2 import ordering
 
