@@ -180,8 +180,8 @@ def _spatial_settings(full: bool, robot: Optional[str] = None, task: Optional[st
 
 def quick_note(robot: str, tasks) -> str:
     """The quick variant's note: which Δs and grid each task used."""
-    special = [f"{robot} {t}: Δs = {QUICK_DS[(robot, t)]:g} (at 0.005 its ACC joint path drifts more "
-               f"than 1 mm off the path)" for t in tasks if (robot, t) in QUICK_DS]
+    special = [f"{robot} {t}: Δs = {QUICK_DS[(robot, t)]:g}, since at 0.005 its ACC joint path drifts more "
+               f"than 1 mm off the path" for t in tasks if (robot, t) in QUICK_DS]
     return ("quick variant: Δs = 0.005, TOPP grid 200" + (f" ({'; '.join(special)})" if special else "")
             + "; without --quick: Δs = 0.001, grid 1000 as in the thesis")
 
