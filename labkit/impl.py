@@ -52,8 +52,11 @@ class Impl:
 
 def _package_for_folder(folder: Path) -> str:
     folder = folder.resolve()
+    if folder.is_file():
+        raise InputError(f"--impl {folder}: is a file; give the folder that holds the step files "
+                         f"(e.g. a copy of exercises/), or 'solutions' / 'exercises'")
     if not folder.is_dir():
-        raise InputError(f"--impl {folder}: not a folder; give 'solutions', 'exercises' or a folder "
+        raise InputError(f"--impl {folder}: no such folder; give 'solutions', 'exercises' or a folder "
                          f"holding {', '.join(s + '.py' for s in STEPS)}")
     pkg = "labkit_student_" + hashlib.sha1(str(folder).encode()).hexdigest()[:10]
     if pkg not in sys.modules:

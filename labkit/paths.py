@@ -27,7 +27,7 @@ Task file format (TOML; only ``[path]`` is required)::
     gamma = 0.8
     delta2 = 0.1
 
-    [limits]                # optional: tau_scale, qd_scale (> 0), velocity_limits (bool)
+    [limits]                # optional: tau_scale, qd_scale (fractions in (0, 1]), velocity_limits (bool)
     tau_scale = 0.95
     qd_scale = 0.95
     velocity_limits = true
@@ -607,7 +607,7 @@ def from_spec(spec: dict) -> CartesianPath:
 
 
 _TASK_TABLES = ("robot", "path", "method", "limits")
-_LIMIT_KEYS = {"tau_scale": "number > 0", "qd_scale": "number > 0", "velocity_limits": "true/false"}
+_LIMIT_KEYS = {"tau_scale": "fraction in (0, 1]", "qd_scale": "fraction in (0, 1]", "velocity_limits": "true/false"}
 
 
 def _check_task(data: dict, where: str) -> dict:
@@ -660,7 +660,7 @@ def _check_task(data: dict, where: str) -> dict:
             if not isinstance(val, bool):
                 raise InputError(f"{where}: [limits] velocity_limits must be true or false")
         else:
-            _num(val, key, f"{where} [limits]", positive=True)
+            _num(val, key, f"{where} [limits]", positive=True)  # > 1 is refused by labkit.plan
     out["limits"] = lim
     return out
 

@@ -36,7 +36,7 @@ def test_syntax_error_names_the_broken_file_and_line(tmp_path):
 
 
 def test_folder_that_is_not_a_folder(tmp_path):
-    with pytest.raises(InputError, match="not a folder"):
+    with pytest.raises(InputError, match="no such folder"):
         impl.load(str(tmp_path / "nope"))
 
 
@@ -82,3 +82,14 @@ def test_grade_results_path_that_is_a_folder(tmp_path, capsys):
     assert e.value.code == 2
     err = capsys.readouterr().err
     assert "is a folder" in err and "Traceback" not in err
+
+
+def test_impl_that_is_a_file(tmp_path):
+    f = tmp_path / "f.py"
+    f.write_text("")
+    with pytest.raises(InputError, match="is a file"):
+        impl.load(str(f))
+    from labkit import grading
+
+    with pytest.raises(InputError, match="is a file"):
+        grading.resolve_impl(str(f))

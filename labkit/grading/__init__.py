@@ -139,6 +139,9 @@ def resolve_impl(impl: str) -> str:
         package_folder(impl)
         return impl
     p = Path(impl).expanduser()
+    if p.is_file():
+        raise InputError(f"--impl {impl}: is a file; give the folder that holds your step files "
+                         f"({', '.join(s + '.py' for s in STEPS)})")
     if not p.is_dir():
         raise InputError(f"--impl {impl}: no such folder; give 'solutions', 'exercises' or a folder holding "
                          f"your step files ({', '.join(s + '.py' for s in STEPS)})")
