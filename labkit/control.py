@@ -143,7 +143,7 @@ def resolve_params(robot, task, method, ts=None, preview=None, damping=None, dam
         raise InputError(f"--ts must be a positive sample time in seconds, got {ts}")
     tf = task.tf if tf is None else float(tf)
     if not np.isfinite(tf) or tf <= 0:
-        raise InputError(f"the horizon t_f must be positive, got {tf}")
+        raise InputError(f"the horizon t_f (--tf) must be a positive, finite time in seconds, got {tf}")
     if tf < ts * (1 - 1e-9):
         raise InputError(f"t_f = {tf:g} s is shorter than one sample T_s = {ts:g} s: give --tf ≥ {ts:g} "
                          "(or a smaller --ts)")
