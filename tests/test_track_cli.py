@@ -125,7 +125,7 @@ def test_spatial_robot_default_task_and_list(capsys, tmp_path):
     (["--ts", "0"], "positive sample time"),
     (["--kp", "-3"], "must be positive"),
     (["--sweep", "0,0.1", "--out", "OUT"], "every preview T must be > 0"),
-    (["--impl", "/nonexistent/folder"], "not a folder"),
+    (["--impl", "/nonexistent/folder"], "no such folder"),
     (["--impl", "exercises"], "implement"),
     (["--q0", "0,0,0"], "singular"),
     (["--preview", "0.0001", "--method", "mbp"], "MBP: --preview T = 0.0001 s is shorter than the sample time"),
