@@ -20,33 +20,10 @@ import numpy as np
 
 from labkit.errors import InputError
 
+from labkit.validate import UNIT_TOL  # noqa: F401 - the ‖t‖ tolerance, named as in the stub
+from labkit.validate import tangent as _tangent, vector as _vector
+
 from .ex01_pinv import weighted_pinv
-
-#: how far ‖t‖ may be from 1 before t is refused as "not a unit tangent"
-UNIT_TOL = 1e-6  # do not modify
-
-
-def _vector(a, size: int, what: str) -> np.ndarray:
-    try:
-        v = np.asarray(a, dtype=float)
-        if v.ndim != 1:
-            v = v.reshape(-1)
-    except (TypeError, ValueError):
-        raise InputError(f"{what} must be {size} numbers, got {a!r}") from None
-    if v.size != size:
-        raise InputError(f"{what} must have {size} entries, got {v.size}")
-    if not math.isfinite(v.sum()):  # one reduction: this runs once per path sample
-        raise InputError(f"{what} has NaN or infinite entries: {v.tolist()}")
-    return v
-
-
-def _tangent(t, m: int) -> np.ndarray:
-    t = _vector(t, m, "t (unit path tangent)")
-    nt = math.sqrt(t @ t)
-    if abs(nt - 1.0) > UNIT_TOL:
-        raise InputError(f"t must be the unit tangent of the path (‖t‖ = 1), got ‖t‖ = {nt:.6g}; "
-                         f"pass x'(s)/‖x'(s)‖")
-    return t
 
 
 def k_dyn(robot, q, t) -> float:

@@ -24,26 +24,13 @@ import math
 import numpy as np
 
 from labkit.errors import InputError
+from labkit.validate import vector as _vector
 
 from .ex01_pinv import RCOND, weighted_pinv
 
 MODES = ("matrix", "elementwise")  # do not modify
 #: relative asymmetry ‖Q − Qᵀ‖ / ‖Q‖ tolerated (rounding) before Q is refused as not symmetric
 SYM_TOL = 1e-9  # do not modify
-
-
-def _vector(a, size: int, what: str) -> np.ndarray:
-    try:
-        v = np.asarray(a, dtype=float)
-        if v.ndim != 1:
-            v = v.reshape(-1)
-    except (TypeError, ValueError):
-        raise InputError(f"{what} must be {size} numbers, got {a!r}") from None
-    if v.size != size:
-        raise InputError(f"{what} must have {size} entries, got {v.size}")
-    if not math.isfinite(v.sum()):  # one reduction: this runs once per path sample
-        raise InputError(f"{what} has NaN or infinite entries: {v.tolist()}")
-    return v
 
 
 def _square(A, what: str) -> np.ndarray:

@@ -29,12 +29,10 @@ import numpy as np
 
 from labkit.errors import (DivergenceError, InfeasibleError, InputError, LabkitError,
                            SingularityError)
+from labkit.validate import UNIT_TOL, gain as _gain, tangent as _tangent, vector as _vector
 
 from .ex01_pinv import RCOND, weighted_pinv
 from .ex03_wpv import _power_error, q_gamma, torque_weight
-
-#: how far ‖t‖ may be from 1 before t is refused as "not a unit tangent"
-UNIT_TOL = 1e-6  # do not modify
 
 try:  # the LAPACK kernel behind np.linalg.eigh: same routine, same bits, without the wrapper's
     # checks, which cost twice the 3 x 3 decomposition itself (1.6 vs 4.9 µs); NaN in gives NaN
@@ -55,20 +53,6 @@ def _eye(n: int) -> np.ndarray:
 
 
 # -- input checks ----------------------------------------------------------------------------------
-def _vector(a, size: int, what: str) -> np.ndarray:
-    try:
-        v = np.asarray(a, dtype=float)
-        if v.ndim != 1:
-            v = v.reshape(-1)
-    except (TypeError, ValueError):
-        raise InputError(f"{what} must be {size} numbers, got {a!r}") from None
-    if v.size != size:
-        raise InputError(f"{what} must have {size} entries, got {v.size}")
-    if not math.isfinite(v.sum()):  # one reduction: this runs once per path sample
-        raise InputError(f"{what} has NaN or infinite entries: {v.tolist()}")
-    return v
-
-
 def _any_vector(a, what: str) -> np.ndarray:
     """``a`` as a 1-D float array of any length ≥ 1, or an InputError naming ``what``."""
     try:
@@ -78,35 +62,6 @@ def _any_vector(a, what: str) -> np.ndarray:
     if v.ndim != 1 or v.size == 0:
         raise InputError(f"{what} must be a vector of shape (n,), got shape {v.shape}")
     return v
-
-
-def _tangent(t, m: int) -> np.ndarray:
-    t = _vector(t, m, "t (unit path tangent)")
-    nt = math.sqrt(t @ t)
-    if abs(nt - 1.0) > UNIT_TOL:
-        raise InputError(f"t must be the unit tangent of the path (‖t‖ = 1), got ‖t‖ = {nt:.6g}; "
-                         f"pass x'(s)/‖x'(s)‖")
-    return t
-
-
-def _gain(A, size: int, what: str) -> np.ndarray:
-    """A gain matrix (size x size); a scalar s means s·I and a vector d means diag(d)."""
-    try:
-        a = np.asarray(A, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(f"{what} must be a {size}x{size} matrix, got {A!r}") from None
-    if a.shape == (size, size) and math.isfinite(a.sum()):
-        return a
-    if a.ndim == 0:
-        a = float(a) * np.eye(size)
-    elif a.ndim == 1 and a.size == size:
-        a = np.diag(a)
-    if a.shape != (size, size):
-        raise InputError(f"{what} must be a {size}x{size} matrix (or a scalar / {size} diagonal "
-                         f"entries), got shape {a.shape}")
-    if not math.isfinite(a.sum()):
-        raise InputError(f"{what} has NaN or infinite entries")
-    return a
 
 
 def _scalar(x, what: str, lo: float = 0.0, hi: float = np.inf) -> float:

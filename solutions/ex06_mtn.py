@@ -11,44 +11,10 @@ controller solves the problem with your ex05 ``lq_solve``. Check shapes: Kp and 
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from labkit.errors import InputError
-
-
-def _finite(a: np.ndarray) -> bool:
-    """True if every entry of ``a`` is finite: one Python sum (a NaN or inf makes it non-finite,
-    and unlike numpy's it never warns on overflow; entries that large are refused too)."""
-    return math.isfinite(sum(a.ravel().tolist()))
-
-
-def _vec(v, m: int, what: str) -> np.ndarray:
-    """``v`` as a float vector of length m, or an InputError saying what was expected."""
-    try:
-        a = np.asarray(v, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(f"{what} must be {m} numbers, got {v!r}") from None
-    if a.shape != (m,):
-        raise InputError(f"{what} must have shape ({m},), got {a.shape}")
-    if not _finite(a):
-        raise InputError(f"{what} has NaN or infinite entries: {a.tolist()}")
-    return a
-
-
-def _gain(K, m: int, what: str) -> np.ndarray:
-    """``K`` as an m x m gain matrix, or an InputError."""
-    try:
-        a = np.asarray(K, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(f"{what} must be an {m} x {m} matrix, got {K!r}") from None
-    if a.shape != (m, m):
-        raise InputError(f"{what} must be an {m} x {m} matrix (e.g. 10*np.eye({m})), got shape "
-                         f"{a.shape}")
-    if not _finite(a):
-        raise InputError(f"{what} has NaN or infinite entries")
-    return a
+from labkit.validate import square_gain as _gain, task_vector as _vec
 
 
 def task_accel(xdd_d, xd_d, x_d, xd, x, Kp, Kd) -> np.ndarray:

@@ -17,22 +17,9 @@ import math
 import numpy as np
 
 from labkit.errors import InputError
+from labkit.validate import square_gain
 
 from .ex06_mtn import mtn_problem
-
-
-def _damping(D, n: int) -> np.ndarray:
-    """``D`` as an n x n damping matrix, or an InputError."""
-    try:
-        a = np.asarray(D, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(f"D must be an {n} x {n} matrix, got {D!r}") from None
-    if a.shape != (n, n):
-        raise InputError(f"D must be an {n} x {n} damping matrix (e.g. 10*np.eye({n})), got shape "
-                         f"{a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise InputError("D has NaN or infinite entries")
-    return a
 
 
 def damping_torque(D, M, qd) -> np.ndarray:
@@ -54,7 +41,8 @@ def damping_torque(D, M, qd) -> np.ndarray:
         raise InputError(f"M must be a square inertia matrix, got shape {M.shape}")
     if qd.shape != (n,):
         raise InputError(f"qd must have shape ({n},) to match M {M.shape}, got {qd.shape}")
-    tau = -(_damping(D, n) @ (M @ qd))
+    # entry-wise finiteness (overflow_ok): an overflowing D M q̇ is reported below, by name
+    tau = -(square_gain(D, n, "D", noun="damping matrix", overflow_ok=True) @ (M @ qd))
     if not math.isfinite(sum(tau.tolist())):  # one test of the result; a NaN/inf in M or qd shows
         for name, v in (("M", M), ("qd", qd)):
             if not np.all(np.isfinite(v)):

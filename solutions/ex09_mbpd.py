@@ -28,7 +28,11 @@ from .ex08_mbp import preview_constraint, preview_cost, preview_quantities
 
 
 def _damping(D, n: int, what: str = "D_k1") -> np.ndarray:
-    """``D`` as a finite n x n damping matrix, or an InputError."""
+    """``D`` as a finite n x n damping matrix, or an InputError.
+
+    Deliberately not ``labkit.validate.square_gain`` (ex07's check): this runs twice every
+    control step, so it tests shape and finiteness at once, with numpy's sum first, and its
+    message (one for both faults, hinting np.eye) is the one MBPD users already see."""
     try:
         a = np.asarray(D, dtype=float)
     except (TypeError, ValueError):

@@ -534,3 +534,43 @@ def test_docstring_examples(step):
     mod = importlib.import_module(f"solutions.{step}")
     res = doctest.testmod(mod)
     assert res.attempted > 0 and res.failed == 0
+
+
+# -- labkit/validate.py: the input checks ex02-ex04 share ---------------------------------------
+def test_validate_doctests_and_one_definition_per_helper():
+    from labkit import validate as V
+    res = doctest.testmod(V)
+    assert res.attempted > 0 and res.failed == 0
+    # the steps use the shared helpers, not copies of their own
+    assert ex02_pgv._vector is ex03_wpv._vector is ex04_acc._vector is V.vector
+    assert ex02_pgv._tangent is ex04_acc._tangent is V.tangent
+    assert ex04_acc._gain is V.gain
+    assert ex02_pgv.UNIT_TOL == ex04_acc.UNIT_TOL == V.UNIT_TOL == 1e-6
+
+
+def test_validate_vector_and_tangent_refuse_what_they_should():
+    from labkit.validate import UNIT_TOL, tangent, vector
+    np.testing.assert_array_equal(vector(np.ones((1, 3)), 3, "q"), np.ones(3))  # flattened
+    with pytest.raises(InputError, match=r"^q must be 3 numbers, got 'ab'"):
+        vector("ab", 3, "q")
+    with pytest.raises(InputError, match="^q has NaN or infinite entries"):
+        vector([1.0, np.inf, 0.0], 3, "q")
+    # the tolerance on ‖t‖ is UNIT_TOL, measured against the Euclidean norm
+    c, s = np.cos(0.3), np.sin(0.3)
+    tangent([c * (1 + 0.5 * UNIT_TOL), s * (1 + 0.5 * UNIT_TOL)], 2)
+    with pytest.raises(InputError, match=r"^t must be the unit tangent of the path \(‖t‖ = 1\)"):
+        tangent([c * (1 + 3 * UNIT_TOL), s * (1 + 3 * UNIT_TOL)], 2)
+    with pytest.raises(InputError, match=r"^t \(unit path tangent\) must have 2 entries, got 3"):
+        tangent([1.0, 0.0, 0.0], 2)
+
+
+def test_validate_gain_shorthands_are_scaled_identity_and_diagonal():
+    from labkit.validate import gain
+    np.testing.assert_array_equal(gain(2.5, 3, "D"), 2.5 * np.eye(3))
+    np.testing.assert_array_equal(gain([1, 2, 3], 3, "D"), np.diag([1.0, 2.0, 3.0]))
+    A = np.arange(9.0).reshape(3, 3)
+    np.testing.assert_array_equal(gain(A.tolist(), 3, "D"), A)
+    with pytest.raises(InputError, match=r"^D must be a 3x3 matrix \(or a scalar / 3 diagonal"):
+        gain([1, 2], 3, "D")
+    with pytest.raises(InputError, match="^D has NaN or infinite entries"):
+        gain(np.nan, 3, "D")

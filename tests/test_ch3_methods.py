@@ -477,3 +477,27 @@ def test_preview_constraint_checks_shapes():
         preview_constraint([1.0, 1.0], Jkp, *good[2:])
     A2, b2 = preview_constraint(Jk.tolist(), Jkp.tolist(), *good[2:])  # lists are fine
     np.testing.assert_array_equal(A2, A)
+
+
+# -- labkit/validate.py: the input checks ex06/ex07 share ---------------------------------------
+def test_validate_task_vector_and_square_gain_as_ex06_and_ex07_use_them():
+    from labkit import validate as V
+    from solutions import ex06_mtn
+    assert ex06_mtn._vec is V.task_vector and ex06_mtn._gain is V.square_gain
+    with pytest.raises(InputError, match=r"^x must have shape \(2,\), got \(1, 2\)"):
+        V.task_vector([[1.0, 2.0]], 2, "x")  # no flattening, unlike V.vector
+    with pytest.raises(InputError, match=r"^Kp must be an 2 x 2 matrix \(e\.g\. 10\*np\.eye\(2\)\)"):
+        V.square_gain(10.0, 2, "Kp")  # no scalar shorthand, unlike V.gain
+    # finite entries whose sum overflows: refused by default (ex06), accepted entry-wise (ex07)
+    huge = np.full((2, 2), 1e308)
+    assert not np.isfinite(sum(huge.ravel().tolist())) and np.isfinite(huge).all()
+    with pytest.raises(InputError, match="^Kp has NaN or infinite entries"):
+        V.square_gain(huge, 2, "Kp")
+    np.testing.assert_array_equal(V.square_gain(huge, 2, "D", overflow_ok=True), huge)
+    with pytest.raises(InputError, match="^D has NaN or infinite entries"):
+        V.square_gain([[np.nan, 0.0], [0.0, 1.0]], 2, "D", overflow_ok=True)
+    # ex07's D goes through it with the damping wording; the overflow is then named by damping_torque
+    with pytest.raises(InputError, match=r"^D must be an 2 x 2 damping matrix"):
+        damping_torque(np.eye(3), np.eye(2), [1.0, 1.0])
+    with pytest.raises(InputError, match="^D M qd overflows"), np.errstate(over="ignore"):
+        damping_torque(huge, np.eye(2), [1.0, 1.0])
