@@ -11,7 +11,8 @@ import numpy as np
 
 from ..errors import LabkitError
 from . import inputs as I
-from .core import Call, Fail, Plan, Tally, check, error_plan, rel_err, to_array, to_float
+from .core import (Call, Fail, Plan, Tally, check, error_plan, reference_check, reference_plan, rel_err, to_array,
+                   to_float)
 
 TOL = 1e-6  # closed forms: only round-off separates two correct implementations
 TOL_GRAD = 1e-5  # exact gradients vs each other
@@ -66,14 +67,7 @@ def _c11(ref):
     cases = _pinv_cases(I.rng_for("1.1"))
     calls = [_pinv_call("ex01_pinv.weighted_pinv", *c) for c in cases]
     refs = [ref.ex01_pinv.weighted_pinv(J, W) for _, J, W in cases]
-
-    def judge(outs):
-        t = Tally()
-        for c, o, r in zip(calls, outs, refs):
-            t.close(c, to_array(c, o, r.shape), r, TOL)
-        return t.note()
-
-    return Plan(calls, judge)
+    return reference_plan(calls, refs, TOL)
 
 
 @check("1.2", "ex01_pinv", "weighted_pinv is a right inverse, J J#_W = I, and W J#_W J is symmetric",
@@ -101,14 +95,7 @@ def _c13(ref):
     cases = _pinv_cases(I.rng_for("1.3"))
     calls = [_pinv_call("ex01_pinv.null_space_projector", *c) for c in cases]
     refs = [ref.ex01_pinv.null_space_projector(J, W) for _, J, W in cases]
-
-    def judge(outs):
-        t = Tally()
-        for c, o, r in zip(calls, outs, refs):
-            t.close(c, to_array(c, o, r.shape), r, TOL)
-        return t.note()
-
-    return Plan(calls, judge)
+    return reference_plan(calls, refs, TOL)
 
 
 @check("1.4", "ex01_pinv", "null_space_projector: J P = 0, P P = P, rank n − m", "null_space_projector",
@@ -189,31 +176,15 @@ def _k_cases(rng, per_robot=2):
 @check("2.1", "ex02_pgv", "k_dyn equals tᵀ(M J#)ᵀ(M J#)t (2.14)", "k_dyn")
 def _c21(ref):
     cases = _k_cases(I.rng_for("2.1"))
-    calls = [Call("ex02_pgv.k_dyn", (rob, q, t), {}, lab) for lab, rob, q, t in cases]
-    refs = [ref.ex02_pgv.k_dyn(rob, q, t) for _, rob, q, t in cases]
-
-    def judge(outs):
-        tl = Tally()
-        for c, o, r in zip(calls, outs, refs):
-            tl.close(c, to_float(c, o), r, TOL)
-        return tl.note()
-
-    return Plan(calls, judge)
+    return reference_check("ex02_pgv.k_dyn", [(lab, (rob, q, t), {}) for lab, rob, q, t in cases],
+                           ref.ex02_pgv.k_dyn, TOL, scalar=True)
 
 
 @check("2.2", "ex02_pgv", "grad_k_dyn equals the reference gradient of (2.14)", "grad_k_dyn", weight=2)
 def _c22(ref):
     cases = _k_cases(I.rng_for("2.2"))
-    calls = [Call("ex02_pgv.grad_k_dyn", (rob, q, t), {}, lab) for lab, rob, q, t in cases]
-    refs = [ref.ex02_pgv.grad_k_dyn(rob, q, t) for _, rob, q, t in cases]
-
-    def judge(outs):
-        tl = Tally()
-        for c, o, r in zip(calls, outs, refs):
-            tl.close(c, to_array(c, o, r.shape), r, TOL_GRAD)
-        return tl.note()
-
-    return Plan(calls, judge)
+    return reference_check("ex02_pgv.grad_k_dyn", [(lab, (rob, q, t), {}) for lab, rob, q, t in cases],
+                           ref.ex02_pgv.grad_k_dyn, TOL_GRAD)
 
 
 def _grad_fd_plan(number, grad_path, k_path, extra_of):
@@ -264,14 +235,7 @@ def _c24(ref):
         for delta in (0.0, d):
             calls.append(Call("ex02_pgv.pgv_qp", (rob, q, xp, t, delta), {}, f"{lab}, δ = {delta:.3g}"))
             refs.append(ref.ex02_pgv.pgv_qp(rob, q, xp, t, delta))
-
-    def judge(outs):
-        tl = Tally()
-        for c, o, r in zip(calls, outs, refs):
-            tl.close(c, to_array(c, o, r.shape), r, TOL_GRAD)
-        return tl.note()
-
-    return Plan(calls, judge)
+    return reference_plan(calls, refs, TOL_GRAD)
 
 
 @check("2.5", "ex02_pgv", "pgv_qp meets J q' = x', is J⁺x' at δ = 0, and q'(δ) − q'(0) = −δ(I − J⁺J)∇k",
@@ -331,16 +295,8 @@ def _tw_cases(rng):
 @check("3.1", "ex03_wpv", "torque_weight equals Q = (L⁻¹M)ᵀL⁻¹M (2.16)", "torque_weight")
 def _c31(ref):
     cases = _tw_cases(I.rng_for("3.1"))
-    calls = [Call("ex03_wpv.torque_weight", (M, tm), {}, lab) for lab, M, tm in cases]
-    refs = [ref.ex03_wpv.torque_weight(M, tm) for _, M, tm in cases]
-
-    def judge(outs):
-        tl = Tally()
-        for c, o, r in zip(calls, outs, refs):
-            tl.close(c, to_array(c, o, r.shape), r, TOL)
-        return tl.note()
-
-    return Plan(calls, judge)
+    return reference_check("ex03_wpv.torque_weight", [(lab, (M, tm), {}) for lab, M, tm in cases],
+                           ref.ex03_wpv.torque_weight, TOL)
 
 
 @check("3.2", "ex03_wpv", "torque_weight is symmetric and vᵀQv = ‖L⁻¹M v‖² (normalized torques (2.21))",
@@ -387,14 +343,7 @@ def _c33(ref):
                 calls.append(Call("ex03_wpv.q_gamma", (Q, g), {"mode": "elementwise"},
                                   f"Q of {lab}, γ = {g:.3g}, mode 'elementwise'"))
                 refs.append(r)
-
-    def judge(outs):
-        tl = Tally()
-        for c, o, r in zip(calls, outs, refs):
-            tl.close(c, to_array(c, o, r.shape), r, TOL)
-        return tl.note()
-
-    return Plan(calls, judge)
+    return reference_plan(calls, refs, TOL)
 
 
 @check("3.4", "ex03_wpv", "q_gamma: Q_0 = I, Q_1 = Q, Q_a Q_b = Q_(a+b); elementwise is entry by entry",
@@ -451,16 +400,9 @@ def _wpv_cases(rng):
 @check("3.5", "ex03_wpv", "wpv_qp equals q' = J#_Qγ x' (2.15)", "wpv_qp", weight=2)
 def _c35(ref):
     cases = _wpv_cases(I.rng_for("3.5"))
-    calls = [Call("ex03_wpv.wpv_qp", (rob, q, xp, g), {"mode": md}, lab) for lab, rob, q, xp, g, md in cases]
-    refs = [ref.ex03_wpv.wpv_qp(rob, q, xp, g, mode=md) for _, rob, q, xp, g, md in cases]
-
-    def judge(outs):
-        tl = Tally()
-        for c, o, r in zip(calls, outs, refs):
-            tl.close(c, to_array(c, o, r.shape), r, TOL)
-        return tl.note()
-
-    return Plan(calls, judge)
+    return reference_check("ex03_wpv.wpv_qp",
+                           [(lab, (rob, q, xp, g), {"mode": md}) for lab, rob, q, xp, g, md in cases],
+                           ref.ex03_wpv.wpv_qp, TOL)
 
 
 @check("3.6", "ex03_wpv", "wpv_qp meets J q' = x' and minimizes q'ᵀQ_γq' (Q_γ q' ⊥ null(J))", "wpv_qp",
@@ -502,31 +444,15 @@ def _k1_cases(rng):
 @check("4.1", "ex04_acc", "k1 equals tᵀ J#_Qγᵀ Q J#_Qγ t (2.23)", "k1")
 def _c41(ref):
     cases = _k1_cases(I.rng_for("4.1"))
-    calls = [Call("ex04_acc.k1", (rob, q, t, g), {}, lab) for lab, rob, q, t, g in cases]
-    refs = [ref.ex04_acc.k1(rob, q, t, g) for _, rob, q, t, g in cases]
-
-    def judge(outs):
-        tl = Tally()
-        for c, o, r in zip(calls, outs, refs):
-            tl.close(c, to_float(c, o), r, TOL)
-        return tl.note()
-
-    return Plan(calls, judge)
+    return reference_check("ex04_acc.k1", [(lab, (rob, q, t, g), {}) for lab, rob, q, t, g in cases],
+                           ref.ex04_acc.k1, TOL, scalar=True)
 
 
 @check("4.2", "ex04_acc", "grad_k1 equals the reference gradient of (2.23)", "grad_k1", weight=2)
 def _c42(ref):
     cases = _k1_cases(I.rng_for("4.2"))
-    calls = [Call("ex04_acc.grad_k1", (rob, q, t, g), {}, lab) for lab, rob, q, t, g in cases]
-    refs = [ref.ex04_acc.grad_k1(rob, q, t, g) for _, rob, q, t, g in cases]
-
-    def judge(outs):
-        tl = Tally()
-        for c, o, r in zip(calls, outs, refs):
-            tl.close(c, to_array(c, o, r.shape), r, TOL_GRAD)
-        return tl.note()
-
-    return Plan(calls, judge)
+    return reference_check("ex04_acc.grad_k1", [(lab, (rob, q, t, g), {}) for lab, rob, q, t, g in cases],
+                           ref.ex04_acc.grad_k1, TOL_GRAD)
 
 
 @check("4.3", "ex04_acc", "grad_k1 matches finite differences of your k1", ("grad_k1", "k1"), kind="property")
@@ -548,16 +474,8 @@ def _d1_cases(rng):
        "delta1_bound")
 def _c44(ref):
     cases = _d1_cases(I.rng_for("4.4"))
-    calls = [Call("ex04_acc.delta1_bound", (a, b, d2, dm), {}, lab) for lab, a, b, d2, dm in cases]
-    refs = [ref.ex04_acc.delta1_bound(a, b, d2, dm) for _, a, b, d2, dm in cases]
-
-    def judge(outs):
-        tl = Tally()
-        for c, o, r in zip(calls, outs, refs):
-            tl.close(c, to_float(c, o), r, TOL)
-        return tl.note()
-
-    return Plan(calls, judge)
+    return reference_check("ex04_acc.delta1_bound", [(lab, (a, b, d2, dm), {}) for lab, a, b, d2, dm in cases],
+                           ref.ex04_acc.delta1_bound, TOL, scalar=True)
 
 
 @check("4.5", "ex04_acc", "delta1_bound stays in [0, δ1,max] and scales as ‖task‖/‖null grad‖",
@@ -613,16 +531,8 @@ def _acc_cases(rng):
        "acc_qpp", weight=3)
 def _c46(ref):
     cases = _acc_cases(I.rng_for("4.6"))
-    calls = [Call("ex04_acc.acc_qpp", args, {}, lab) for lab, args in cases]
-    refs = [ref.ex04_acc.acc_qpp(*args) for _, args in cases]
-
-    def judge(outs):
-        tl = Tally()
-        for c, o, r in zip(calls, outs, refs):
-            tl.close(c, to_array(c, o, r.shape), r, TOL_GRAD)
-        return tl.note()
-
-    return Plan(calls, judge)
+    return reference_check("ex04_acc.acc_qpp", [(lab, args, {}) for lab, args in cases], ref.ex04_acc.acc_qpp,
+                           TOL_GRAD)
 
 
 @check("4.7", "ex04_acc", "acc_qpp obeys the error dynamics e'' + Kd e' + Kp e = 0 (2.27)", "acc_qpp",
@@ -664,18 +574,10 @@ def _init_cases(rng):
        weight=2)
 def _c48(ref):
     cases = _init_cases(I.rng_for("4.8"))
-    calls = [Call("ex04_acc.initial_configuration", args, kw, lab) for lab, _, args, kw in cases]
-    refs = [ref.ex04_acc.initial_configuration(*args, **kw) for _, _, args, kw in cases]
-
-    def judge(outs):
-        tl = Tally()
-        for c, o, r in zip(calls, outs, refs):
-            tl.close(c, to_array(c, o, r.shape), r, 1e-4,
-                     hint="integrate (2.29) by semi-implicit Euler (q̇ += dt q̈, then q += dt q̇) and stop "
-                          "as the docstring says")
-        return tl.note()
-
-    return Plan(calls, judge)
+    return reference_check("ex04_acc.initial_configuration", [(lab, args, kw) for lab, _, args, kw in cases],
+                           ref.ex04_acc.initial_configuration, 1e-4,
+                           hint="integrate (2.29) by semi-implicit Euler (q̇ += dt q̈, then q += dt q̇) and stop "
+                                "as the docstring says")
 
 
 @check("4.9", "ex04_acc", "initial_configuration ends at rest on x0: f(q0) = x0 and (I − J#J)∇k1(q0) ≈ 0",
@@ -732,16 +634,8 @@ def _ipv_cases(rng):
 @check("4.10", "ex04_acc", "initial_pseudo_velocity equals q'(0) of (2.30)", "initial_pseudo_velocity")
 def _c410(ref):
     cases = _ipv_cases(I.rng_for("4.10"))
-    calls = [Call("ex04_acc.initial_pseudo_velocity", args, {}, lab) for lab, _, args in cases]
-    refs = [ref.ex04_acc.initial_pseudo_velocity(*args) for _, _, args in cases]
-
-    def judge(outs):
-        tl = Tally()
-        for c, o, r in zip(calls, outs, refs):
-            tl.close(c, to_array(c, o, r.shape), r, TOL_GRAD)
-        return tl.note()
-
-    return Plan(calls, judge)
+    return reference_check("ex04_acc.initial_pseudo_velocity", [(lab, args, {}) for lab, _, args in cases],
+                           ref.ex04_acc.initial_pseudo_velocity, TOL_GRAD)
 
 
 @check("4.11", "ex04_acc", "initial_pseudo_velocity meets J q'0 = x'0", "initial_pseudo_velocity",

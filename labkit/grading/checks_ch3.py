@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import inputs as I
-from .core import Call, Fail, Plan, Tally, check, error_plan, rel_err, to_array, to_tuple
+from .core import Call, Fail, Plan, Tally, check, error_plan, reference_check, rel_err, to_array, to_tuple
 
 TOL = 1e-6
 PROBLEM = ("Q", "r", "A", "b")
@@ -50,16 +50,8 @@ def _lq_cases(rng):
 @check("5.1", "ex05_lq", "lq_solve equals q̈* = A#_Q(b + AQ⁻¹r) − Q⁻¹r (3.8)", "lq_solve", weight=2)
 def _c51(ref):
     cases = _lq_cases(I.rng_for("5.1"))
-    calls = [Call("ex05_lq.lq_solve", (Q, r, A, b), {}, lab) for lab, Q, r, A, b in cases]
-    refs = [ref.ex05_lq.lq_solve(Q, r, A, b) for _, Q, r, A, b in cases]
-
-    def judge(outs):
-        tl = Tally()
-        for c, o, rv in zip(calls, outs, refs):
-            tl.close(c, to_array(c, o, rv.shape), rv, TOL)
-        return tl.note()
-
-    return Plan(calls, judge)
+    return reference_check("ex05_lq.lq_solve", [(lab, (Q, r, A, b), {}) for lab, Q, r, A, b in cases],
+                           ref.ex05_lq.lq_solve, TOL)
 
 
 @check("5.2", "ex05_lq", "lq_solve satisfies the KKT conditions A q̈ = b, Q q̈ + r + Aᵀλ = 0 (3.3)-(3.4)",
@@ -146,16 +138,7 @@ def _ta_case(rng, m):
 def _c61(ref):
     rng = I.rng_for("6.1")
     cases = [(f"m = {m}", _ta_case(rng, m)) for m in (2, 3, 3)]
-    calls = [Call("ex06_mtn.task_accel", tuple(a), {}, lab) for lab, a in cases]
-    refs = [ref.ex06_mtn.task_accel(*a) for _, a in cases]
-
-    def judge(outs):
-        tl = Tally()
-        for c, o, rv in zip(calls, outs, refs):
-            tl.close(c, to_array(c, o, rv.shape), rv, TOL)
-        return tl.note()
-
-    return Plan(calls, judge)
+    return reference_check("ex06_mtn.task_accel", [(lab, a, {}) for lab, a in cases], ref.ex06_mtn.task_accel, TOL)
 
 
 @check("6.2", "ex06_mtn", "task_accel: ẍ_d on the reference, Kp e for a position error, Kd ė for a velocity error",
@@ -196,18 +179,7 @@ def _problem_numeric(number, path, args_of, ref_fn):
     """Plan: (Q, r, A, b) equal the reference, entry by entry."""
     cases = [(lab, rob, args_of(rob, dyn, xdd, I.rng_for(number + lab))) for lab, rob, dyn, xdd in
              _ch3_states(I.rng_for(number))]
-    calls = [Call(path, a, {}, lab) for lab, _, a in cases]
-    refs = [tuple(np.asarray(v, float) for v in ref_fn(*a)) for _, _, a in cases]
-
-    def judge(outs):
-        tl = Tally()
-        for c, o, rv in zip(calls, outs, refs):
-            got = to_tuple(c, o, [v.shape for v in rv], PROBLEM)
-            for name, g, r in zip(PROBLEM, got, rv):
-                tl.close(c, g, r, TOL, what=f"-> {name}")
-        return tl.note()
-
-    return Plan(calls, judge)
+    return reference_check(path, [(lab, a, {}) for lab, _, a in cases], ref_fn, TOL, names=PROBLEM)
 
 
 def _problem_solution(number, path, args_of, ref_fn, ref):
@@ -281,16 +253,8 @@ def _c71(ref):
     cases = []
     for lab, rob, d, _ in _ch3_states(rng):
         cases.append((lab, (I.diag(rng, rob.dof, 1.0, 10.0), d.M, d.qd)))
-    calls = [Call("ex07_mtnd.damping_torque", a, {}, lab) for lab, a in cases]
-    refs = [ref.ex07_mtnd.damping_torque(*a) for _, a in cases]
-
-    def judge(outs):
-        tl = Tally()
-        for c, o, rv in zip(calls, outs, refs):
-            tl.close(c, to_array(c, o, rv.shape), rv, TOL)
-        return tl.note()
-
-    return Plan(calls, judge)
+    return reference_check("ex07_mtnd.damping_torque", [(lab, a, {}) for lab, a in cases],
+                           ref.ex07_mtnd.damping_torque, TOL)
 
 
 @check("7.2", "ex07_mtnd", "damping_torque opposes the motion (q̇ᵀτ_D < 0 for D = dI), is linear in q̇, 0 at rest",
@@ -485,18 +449,9 @@ def _plus_model(rob, d, T):
        "preview_quantities")
 def _c84(ref):
     cases = _preview_states("8.4")
-    calls = [Call("ex08_mbp.preview_quantities", (rob, d, T), {}, f"{lab}, T = {T:g}") for lab, rob, d, T in cases]
-    refs = [tuple(np.asarray(v, float) for v in ref.ex08_mbp.preview_quantities(rob, d, T)) for _, rob, d, T in cases]
-
-    def judge(outs):
-        tl = Tally()
-        for c, o, rv in zip(calls, outs, refs):
-            got = to_tuple(c, o, [v.shape for v in rv], PREVIEW)
-            for name, g, r in zip(PREVIEW, got, rv):
-                tl.close(c, g, r, TOL, what=f"-> {name}")
-        return tl.note()
-
-    return Plan(calls, judge)
+    return reference_check("ex08_mbp.preview_quantities",
+                           [(f"{lab}, T = {T:g}", (rob, d, T), {}) for lab, rob, d, T in cases],
+                           ref.ex08_mbp.preview_quantities, TOL, names=PREVIEW)
 
 
 @check("8.5", "ex08_mbp", "preview_quantities: the model at q_k + q̇_k T (S_k+ q̇_k + g_k+ = n by RNEA), "
@@ -558,18 +513,7 @@ def _cost_cases(number):
 @check("8.6", "ex08_mbp", "preview_cost equals Q, r of (3.19)", "preview_cost")
 def _c86(ref):
     cases = _cost_cases("8.6")
-    calls = [Call("ex08_mbp.preview_cost", a, kw, lab) for lab, a, kw in cases]
-    refs = [tuple(np.asarray(v, float) for v in ref.ex08_mbp.preview_cost(*a, **kw)) for _, a, kw in cases]
-
-    def judge(outs):
-        tl = Tally()
-        for c, o, rv in zip(calls, outs, refs):
-            got = to_tuple(c, o, [v.shape for v in rv], ("Q", "r"))
-            for name, g, r in zip(("Q", "r"), got, rv):
-                tl.close(c, g, r, TOL, what=f"-> {name}")
-        return tl.note()
-
-    return Plan(calls, judge)
+    return reference_check("ex08_mbp.preview_cost", cases, ref.ex08_mbp.preview_cost, TOL, names=("Q", "r"))
 
 
 @check("8.7", "ex08_mbp", "preview_cost: ½zᵀQz + rᵀz = ½(w_k‖τ_k‖² + w_k+1‖τ_k+1‖²) up to a constant, "
@@ -623,18 +567,8 @@ def _constraint_cases(number):
 @check("8.8", "ex08_mbp", "preview_constraint equals A, b of (3.21)", "preview_constraint")
 def _c88(ref):
     cases = _constraint_cases("8.8")
-    calls = [Call("ex08_mbp.preview_constraint", a, {}, lab) for lab, a in cases]
-    refs = [tuple(np.asarray(v, float) for v in ref.ex08_mbp.preview_constraint(*a)) for _, a in cases]
-
-    def judge(outs):
-        tl = Tally()
-        for c, o, rv in zip(calls, outs, refs):
-            got = to_tuple(c, o, [v.shape for v in rv], ("A", "b"))
-            for name, g, r in zip(("A", "b"), got, rv):
-                tl.close(c, g, r, TOL, what=f"-> {name}")
-        return tl.note()
-
-    return Plan(calls, judge)
+    return reference_check("ex08_mbp.preview_constraint", [(lab, a, {}) for lab, a in cases],
+                           ref.ex08_mbp.preview_constraint, TOL, names=("A", "b"))
 
 
 @check("8.9", "ex08_mbp", "preview_constraint: A z − b are the task rows J_k q̈_k + h_k − ẍ_k and "

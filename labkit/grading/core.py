@@ -272,3 +272,47 @@ class Tally:
 
     def note(self) -> str:
         return f"max relative error {self.worst:.1e}"
+
+
+def reference_plan(calls, refs, tol: float, *, scalar: bool = False, names=None, hint: str = "") -> Plan:
+    """Plan: each call's output equals its reference value ``refs[i]`` to ``tol`` (:meth:`Tally.close`).
+
+    The output is read as a float (``scalar``), as a tuple of arrays named ``names`` (each item
+    compared on its own, the message saying which) or as an array of the reference's shape.
+
+    Example:
+        >>> c = Call("ex06_mtn.task_accel", label="m = 2")
+        >>> reference_plan([c], [np.array([1.0, 2.0])], 1e-6).judge([Outcome(True, [1.0, 2.0])])
+        'max relative error 0.0e+00'
+        >>> try:
+        ...     reference_plan([c], [np.array([1.0, 2.0])], 1e-6).judge([Outcome(True, [1.0, 2.1])])
+        ... except Fail as f:
+        ...     print(f)  # doctest: +ELLIPSIS
+        ex06_mtn.task_accel: differs from the reference by 5.00e-02 (...tolerance 1e-06) (input: m = 2)
+    """
+    if names is not None:
+        refs = [tuple(np.asarray(v, float) for v in r) for r in refs]
+
+    def judge(outs):
+        tl = Tally()
+        for c, o, r in zip(calls, outs, refs):
+            if names is not None:
+                got = to_tuple(c, o, [v.shape for v in r], names)
+                for name, g, rv in zip(names, got, r):
+                    tl.close(c, g, rv, tol, what=f"-> {name}", hint=hint)
+            elif scalar:
+                tl.close(c, to_float(c, o), r, tol, hint=hint)
+            else:
+                tl.close(c, to_array(c, o, r.shape), r, tol, hint=hint)
+        return tl.note()
+
+    return Plan(calls, judge)
+
+
+def reference_check(path: str, cases, ref_fn, tol: float, **how) -> Plan:
+    """Plan: ``path`` called on each case ``(label, args, kwargs)`` equals ``ref_fn(*args, **kwargs)``
+    (the reference runs here, in the parent); ``how`` as in :func:`reference_plan`."""
+    cases = list(cases)
+    calls = [Call(path, tuple(args), kwargs, label) for label, args, kwargs in cases]
+    refs = [ref_fn(*args, **kwargs) for _, args, kwargs in cases]
+    return reference_plan(calls, refs, tol, **how)
