@@ -745,16 +745,22 @@ def test_processes_started_by_student_code_do_not_outlive_the_grading(tmp_path):
 
     pidfile = tmp_path / "pid"
     linger = tmp_path / "linger.py"
-    linger.write_text(f"import os, time\nopen({str(pidfile)!r}, 'w').write(str(os.getpid()))\n"
+    linger.write_text(f"import os, time\nopen({str(pidfile) + '.tmp'!r}, 'w').write(str(os.getpid()))\n"
+                      f"os.replace({str(pidfile) + '.tmp'!r}, {str(pidfile)!r})  # appears whole\n"
                       f"while True:\n    time.sleep(0.05)\n")
-    spawn = (f"import builtins, subprocess, sys\nif not hasattr(builtins, 'spawned'):  # once per child\n"
-             f"    builtins.spawned = subprocess.Popen([sys.executable, {str(linger)!r}])\nreturn _orig(*a, **k)")
+    # the student code waits until the lingering process has really started (written its pid), so a
+    # slow start under load cannot make the test pass or fail by a race
+    spawn = (f"import builtins, os, subprocess, sys, time\nif not hasattr(builtins, 'spawned'):  # once per child\n"
+             f"    builtins.spawned = subprocess.Popen([sys.executable, {str(linger)!r}])\n"
+             f"    t_end = time.monotonic() + 20\n"
+             f"    while not os.path.exists({str(pidfile)!r}) and time.monotonic() < t_end:\n"
+             f"        time.sleep(0.02)\n"
+             f"return _orig(*a, **k)")
     folder = _student_copy(tmp_path, {"ex06_mtn.task_accel": spawn})
     rep = grade(str(folder), steps="6", timeout=30)
     assert rep.score == rep.max_score
+    assert pidfile.exists(), "the student code's process never started"
     deadline = time.monotonic() + 10
-    while not pidfile.exists() and time.monotonic() < deadline:
-        time.sleep(0.05)
     pid = int(pidfile.read_text())
 
     def running() -> bool:
