@@ -50,14 +50,25 @@ class Impl:
         return f"Impl({self.name!r})"
 
 
-def _package_for_folder(folder: Path) -> str:
-    folder = folder.resolve()
+def check_folder(impl: str) -> Path:
+    """The student folder named by ``--impl``, checked without importing anything (the grader's
+    parent must never run student code): a folder holding at least one step file."""
+    folder = Path(impl).expanduser().resolve()
+    listed = ", ".join(s + ".py" for s in STEPS)
     if folder.is_file():
-        raise InputError(f"--impl {folder}: is a file; give the folder that holds the step files "
-                         f"(e.g. a copy of exercises/), or 'solutions' / 'exercises'")
+        raise InputError(f"--impl {impl}: is a file; give the folder that holds the step files "
+                         f"({listed}; e.g. a copy of exercises/), or 'solutions' / 'exercises'")
     if not folder.is_dir():
-        raise InputError(f"--impl {folder}: no such folder; give 'solutions', 'exercises' or a folder "
-                         f"holding {', '.join(s + '.py' for s in STEPS)}")
+        raise InputError(f"--impl {impl}: no such folder; give 'solutions', 'exercises' or a folder "
+                         f"holding {listed}")
+    if not any((folder / f"{s}.py").exists() for s in STEPS):
+        raise InputError(f"--impl {impl}: the folder holds none of the step files ({listed}); "
+                         f"point it at your copy of exercises/")
+    return folder
+
+
+def _package_for_folder(folder: Path) -> str:
+    folder = check_folder(str(folder))
     pkg = "labkit_student_" + hashlib.sha1(str(folder).encode()).hexdigest()[:10]
     if pkg not in sys.modules:
         spec = importlib.util.spec_from_file_location(

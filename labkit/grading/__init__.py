@@ -26,7 +26,7 @@ from typing import Callable, Optional
 import numpy as np
 
 from ..errors import InputError, UnknownNameError
-from ..impl import STEPS
+from ..impl import STEPS, check_folder
 from . import checks_ch2, checks_ch3  # noqa: F401  — registers the checks
 from .core import CHECKS, Check, Fail
 from .runner import BatchFailure, Worker
@@ -138,17 +138,7 @@ def resolve_impl(impl: str) -> str:
     if impl in ("solutions", "exercises"):
         package_folder(impl)
         return impl
-    p = Path(impl).expanduser()
-    if p.is_file():
-        raise InputError(f"--impl {impl}: is a file; give the folder that holds your step files "
-                         f"({', '.join(s + '.py' for s in STEPS)})")
-    if not p.is_dir():
-        raise InputError(f"--impl {impl}: no such folder; give 'solutions', 'exercises' or a folder holding "
-                         f"your step files ({', '.join(s + '.py' for s in STEPS)})")
-    if not any((p / f"{s}.py").exists() for s in STEPS):
-        raise InputError(f"--impl {impl}: the folder holds none of the step files "
-                         f"({', '.join(s + '.py' for s in STEPS)}); point it at your copy of exercises/")
-    return str(p.resolve())
+    return str(check_folder(impl))
 
 
 def grade(impl: str = "solutions", steps=None, timeout: float = 20.0, reference: str = "solutions",
