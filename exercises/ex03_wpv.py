@@ -74,7 +74,7 @@ def wpv_qp(robot, q, xp, gamma, mode="matrix") -> np.ndarray:
 
     Example:
         >>> import numpy as np
-        >>> from labkit.robots import load
+        >>> from labkit.model.robot import load
         >>> r = load("planar3r")
         >>> xp = np.array([0.75, -1.0])
         >>> qp = wpv_qp(r, [np.pi / 4] * 3, xp, 1.3)

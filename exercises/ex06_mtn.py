@@ -41,7 +41,7 @@ def mtn_problem(dyn, xdd):
 
     Example:
         >>> import numpy as np
-        >>> from labkit.robots import load
+        >>> from labkit.model.robot import load
         >>> r = load("planar3r-hs")
         >>> dyn = r.dynamics(r.home, np.zeros(3))
         >>> Q, rr, A, b = mtn_problem(dyn, np.zeros(2))

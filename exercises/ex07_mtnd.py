@@ -37,7 +37,7 @@ def mtnd_problem(dyn, xdd, D):
 
     Example:
         >>> import numpy as np
-        >>> from labkit.robots import load
+        >>> from labkit.model.robot import load
         >>> r = load("planar3r-hs")
         >>> dyn = r.dynamics(r.home, np.array([0.1, -0.2, 0.3]))
         >>> Q, rr, A, b = mtnd_problem(dyn, np.zeros(2), 10 * np.eye(3))

@@ -33,7 +33,7 @@ def mbpd_problem(robot, dyn, xdd_k, xdd_k1, T, Dk, Dk1, wk=1.0, wk1=1.0):
 
     Example:
         >>> import numpy as np
-        >>> from labkit.robots import load
+        >>> from labkit.model.robot import load
         >>> r = load("planar3r-hs")
         >>> dyn = r.dynamics(r.home, np.array([0.1, -0.2, 0.3]))
         >>> Q, rr, A, b = mbpd_problem(r, dyn, np.zeros(2), np.zeros(2), 0.1, np.eye(3), np.eye(3))

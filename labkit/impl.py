@@ -16,7 +16,11 @@ import importlib.util
 import sys
 from pathlib import Path
 
-from .errors import InputError
+from labkit.errors import InputError
+
+#: the two implementations shipped with labkit, by the name users type and the package that holds
+#: them (installed under labkit's own namespace: no top-level ``solutions`` in site-packages)
+PACKAGES = {"solutions": "labkit.solutions", "exercises": "labkit.exercises"}
 
 #: the exercise steps, in the order a course teaches them (file names in exercises/ and solutions/)
 STEPS = [
@@ -82,6 +86,6 @@ def _package_for_folder(folder: Path) -> str:
 
 def load(impl: str = "solutions") -> Impl:
     """``solutions``, ``exercises`` or a path to a folder with the same step files."""
-    if impl in ("solutions", "exercises"):
-        return Impl(impl, impl)
+    if impl in PACKAGES:
+        return Impl(impl, PACKAGES[impl])
     return Impl(impl, _package_for_folder(Path(impl)))

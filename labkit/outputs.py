@@ -21,7 +21,7 @@ from __future__ import annotations
 import contextlib
 from pathlib import Path
 
-from .errors import InputError
+from labkit.errors import InputError
 
 _allow = False
 

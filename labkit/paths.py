@@ -63,7 +63,7 @@ import numpy as np
 from scipy.integrate import quad
 from scipy.interpolate import CubicSpline
 
-from .errors import InputError
+from labkit.errors import InputError
 
 __all__ = [
     "CartesianPath", "Line", "Arc", "Circle", "Ellipse", "Spline", "from_spec", "load_task_file",
@@ -628,7 +628,7 @@ def _check_task(data: dict, where: str) -> dict:
         if not isinstance(rob.get("name"), str):
             raise InputError(f"{where}: [robot] needs name = \"<registry name>\" "
                              f"(planar3r, planar3r-hs, ur10, lwr4)")
-        from .robots import spec as robot_spec  # no model is built: the registry knows m
+        from labkit.model.robot import spec as robot_spec  # no model is built: the registry knows m
 
         m = robot_spec(rob["name"]).m
         if m != path.m:
@@ -660,7 +660,7 @@ def _check_task(data: dict, where: str) -> dict:
             if not isinstance(val, bool):
                 raise InputError(f"{where}: [limits] velocity_limits must be true or false")
         else:
-            _num(val, key, f"{where} [limits]", positive=True)  # > 1 is refused by labkit.plan
+            _num(val, key, f"{where} [limits]", positive=True)  # > 1 is refused by labkit.ch2.plan
     out["limits"] = lim
     return out
 

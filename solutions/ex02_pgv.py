@@ -34,7 +34,7 @@ def k_dyn(robot, q, t) -> float:
 
     Example:
         >>> import numpy as np
-        >>> from labkit.robots import load
+        >>> from labkit.model.robot import load
         >>> r = load("planar3r")
         >>> round(k_dyn(r, [np.pi / 4] * 3, [0.6, -0.8]), 4)
         2.8913
@@ -66,7 +66,7 @@ def grad_k_dyn(robot, q, t) -> np.ndarray:
 
     Example:
         >>> import numpy as np
-        >>> from labkit.robots import load
+        >>> from labkit.model.robot import load
         >>> r = load("planar3r")
         >>> grad_k_dyn(r, [np.pi / 4] * 3, [0.6, -0.8]).round(4).tolist()
         [-2.3317, -4.0161, -2.7758]
@@ -85,7 +85,7 @@ def pgv_qp(robot, q, xp, t, delta) -> np.ndarray:
 
     Example:
         >>> import numpy as np
-        >>> from labkit.robots import load
+        >>> from labkit.model.robot import load
         >>> r = load("planar3r")
         >>> xp = np.array([0.75, -1.0])
         >>> qp = pgv_qp(r, [np.pi / 4] * 3, xp, xp / 1.25, 0.005)

@@ -322,7 +322,7 @@ def k1(robot, q, t, gamma, mode="matrix") -> float:
 
     Example:
         >>> import numpy as np
-        >>> from labkit.robots import load
+        >>> from labkit.model.robot import load
         >>> r = load("planar3r")
         >>> round(k1(r, [np.pi / 4] * 3, [0.6, -0.8], 1.0), 6)
         0.00722
@@ -341,7 +341,7 @@ def grad_k1(robot, q, t, gamma, mode="matrix") -> np.ndarray:
 
     Example:
         >>> import numpy as np
-        >>> from labkit.robots import load
+        >>> from labkit.model.robot import load
         >>> r = load("planar3r")
         >>> (1e3 * grad_k1(r, [np.pi / 4] * 3, [0.6, -0.8], 1.0)).round(3).tolist()
         [-5.735, -9.991, -5.067]
@@ -396,7 +396,7 @@ def acc_qpp(robot, q, qp, x, xp, xpp, t, gamma, delta2, delta1_max, D, Kp, Kd,
 
     Example:
         >>> import numpy as np
-        >>> from labkit.robots import load
+        >>> from labkit.model.robot import load
         >>> r = load("planar3r")
         >>> q = np.full(3, np.pi / 4); xp = np.array([0.75, -1.0])
         >>> qpp = acc_qpp(r, q, np.zeros(3), r.fk(q), xp, np.zeros(2), xp / 1.25,
@@ -491,7 +491,7 @@ def initial_configuration(robot, q_start, x0, t0, gamma, delta1, D, Kp, Kd, dt=1
 
     Example:
         >>> import numpy as np
-        >>> from labkit.robots import load
+        >>> from labkit.model.robot import load
         >>> r = load("planar3r")
         >>> qs = np.full(3, np.pi / 4); x0 = r.fk(qs)
         >>> q0 = initial_configuration(r, qs, x0, [0.6, -0.8], 0.8, 1e3, 20 * np.eye(3),
@@ -544,7 +544,7 @@ def initial_pseudo_velocity(robot, q0, xp0, t0, gamma, delta, mode="matrix") -> 
 
     Example:
         >>> import numpy as np
-        >>> from labkit.robots import load
+        >>> from labkit.model.robot import load
         >>> r = load("planar3r")
         >>> q0 = np.full(3, np.pi / 4); xp0 = np.array([0.75, -1.0])
         >>> qp0 = initial_pseudo_velocity(r, q0, xp0, xp0 / 1.25, 0.8, 10.0)

@@ -78,7 +78,7 @@ def preview_quantities(robot, dyn, T):
 
     Example:
         >>> import numpy as np
-        >>> from labkit.robots import load
+        >>> from labkit.model.robot import load
         >>> r = load("planar3r-hs")
         >>> dyn = r.dynamics(r.home, np.array([0.1, -0.2, 0.3]))
         >>> Mp, Sp, gp, Jp, hp = preview_quantities(r, dyn, 0.1)
@@ -222,7 +222,7 @@ def mbp_problem(robot, dyn, xdd_k, xdd_k1, T, wk=1.0, wk1=1.0):
 
     Example:
         >>> import numpy as np
-        >>> from labkit.robots import load
+        >>> from labkit.model.robot import load
         >>> r = load("planar3r-hs")
         >>> dyn = r.dynamics(r.home, np.array([0.1, -0.2, 0.3]))
         >>> Q, rr, A, b = mbp_problem(r, dyn, np.zeros(2), np.zeros(2), 0.1)

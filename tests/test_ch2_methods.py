@@ -11,8 +11,8 @@ import pytest
 import scipy.linalg as sla
 
 from labkit.errors import InfeasibleError, InputError, SingularityError
-from labkit.robots import load
-from solutions import ex01_pinv, ex02_pgv, ex03_wpv, ex04_acc
+from labkit.model.robot import load
+from labkit.solutions import ex01_pinv, ex02_pgv, ex03_wpv, ex04_acc
 
 ROBOTS = ["planar3r", "ur10", "lwr4"]
 STEPS = ["ex01_pinv", "ex02_pgv", "ex03_wpv", "ex04_acc"]

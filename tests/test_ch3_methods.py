@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 
 from labkit.errors import InputError, SingularityError
-from labkit.robots import load
-from solutions.ex05_lq import lq_solve, lq_solve_qp
-from solutions.ex06_mtn import mtn_problem, task_accel
-from solutions.ex07_mtnd import damping_torque, mtnd_problem
-from solutions.ex08_mbp import mbp_problem, preview_quantities
-from solutions.ex09_mbpd import mbpd_problem
+from labkit.model.robot import load
+from labkit.solutions.ex05_lq import lq_solve, lq_solve_qp
+from labkit.solutions.ex06_mtn import mtn_problem, task_accel
+from labkit.solutions.ex07_mtnd import damping_torque, mtnd_problem
+from labkit.solutions.ex08_mbp import mbp_problem, preview_quantities
+from labkit.solutions.ex09_mbpd import mbpd_problem
 
 #: sampling times of the thesis experiments (Sec. 3.5)
 TS = {"planar3r-hs": 1e-3, "ur10": 1e-2, "lwr4": 1e-2}
@@ -416,7 +416,7 @@ def test_mtn_and_mbp_refuse_a_nan_task_acceleration():
 
 
 def test_preview_cost_checks_T_lists_shapes_and_nan():
-    from solutions.ex08_mbp import preview_cost
+    from labkit.solutions.ex08_mbp import preview_cost
 
     rng = np.random.default_rng(5)
     n = 3
@@ -457,7 +457,7 @@ def test_preview_cost_checks_T_lists_shapes_and_nan():
 
 
 def test_preview_constraint_checks_shapes():
-    from solutions.ex08_mbp import preview_constraint
+    from labkit.solutions.ex08_mbp import preview_constraint
 
     Jk, Jkp = np.ones((1, 2)), 2 * np.ones((1, 2))
     good = [Jk, Jkp, [0.5], [1.0], [1.0], [3.0]]
@@ -482,7 +482,7 @@ def test_preview_constraint_checks_shapes():
 # -- labkit/validate.py: the input checks ex06/ex07 share ---------------------------------------
 def test_validate_task_vector_and_square_gain_as_ex06_and_ex07_use_them():
     from labkit import validate as V
-    from solutions import ex06_mtn
+    from labkit.solutions import ex06_mtn
     assert ex06_mtn._vec is V.task_vector and ex06_mtn._gain is V.square_gain
     with pytest.raises(InputError, match=r"^x must have shape \(2,\), got \(1, 2\)"):
         V.task_vector([[1.0, 2.0]], 2, "x")  # no flattening, unlike V.vector

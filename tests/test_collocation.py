@@ -1,4 +1,4 @@
-"""Tests of labkit.collocation: the minimum-time PTP problem (2.31) by direct collocation.
+"""Tests of labkit.ch2.collocation: the minimum-time PTP problem (2.31) by direct collocation.
 
 Every check is against an independent computation: Pinocchio's M, n, f and forward dynamics
 (aba), a motion known to be feasible (the straight-line guess), the problem itself re-solved with
@@ -11,9 +11,9 @@ import math
 import numpy as np
 import pytest
 
-from labkit import collocation as C
+from labkit.ch2 import collocation as C
 from labkit.errors import InfeasibleError, InputError, LabkitError, WorkspaceError
-from labkit.robots import load
+from labkit.model.robot import load
 
 TASK1 = ([3 * math.pi / 8, math.pi / 4, -math.pi / 4], [-0.4, 0.8])  # Table 2.2, Task 1
 TASK2 = ([math.pi / 4] * 3, [-0.4, 0.4])
@@ -219,7 +219,7 @@ def test_topp_on_the_collocation_path_is_not_faster(arm):
 
 @pytest.fixture(scope="module")
 def table23():
-    from labkit import scenarios_collocation  # noqa: F401  (registers the scenario)
+    from labkit.scenarios import collocation as scenarios_collocation  # noqa: F401  (registers the scenario)
     from labkit.scenarios import get
 
     return get("table-2.3").fn(full=False, out=None)
@@ -245,7 +245,7 @@ def test_table_2_3_quick(table23):
 
 
 def test_table_2_3_figures(arm, hs1, tmp_path):
-    from labkit.scenarios_collocation import _figures
+    from labkit.scenarios.collocation import _figures
 
     files = _figures(arm, {"Task 1": hs1}, tmp_path)
     assert len(files) == 1 and files[0].stat().st_size > 1000
@@ -277,10 +277,10 @@ def test_table_2_3_task3_two_step_joint_paths_pass_near_a_singularity(table23, a
 
 
 def test_scenario_helpers_against_closed_forms(arm):
-    from labkit import topp
-    from labkit.joint_path import JointPath
+    from labkit.ch2 import topp
+    from labkit.ch2.joint_path import JointPath
     from labkit.paths import Spline
-    from labkit.scenarios_collocation import path_quality, sigma_min_along, time_share
+    from labkit.scenarios.collocation import path_quality, sigma_min_along, time_share
 
     # a spline through 200 points of a circle of radius 0.3: curvature 1/R, uniform speed
     a = np.linspace(0, 1.5 * math.pi, 200)

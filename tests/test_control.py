@@ -1,4 +1,4 @@
-"""The Ch. 3 closed loop (labkit.control) and its metrics (labkit.metrics).
+"""The Ch. 3 closed loop (labkit.ch3.loop) and its metrics (labkit.ch3.metrics).
 
 The claims of thesis Sec. 3.5 on our 3R task, the loop's wiring against an independent
 recomputation (task constraint, τ = M q̈ + n), the two plants against each other, the closed form
@@ -11,11 +11,11 @@ import math
 import numpy as np
 import pytest
 
-from labkit import metrics as MX
-from labkit import track_tasks as TT
-from labkit.control import METHODS, simulate
+from labkit.ch3 import metrics as MX
+from labkit.ch3 import tasks as TT
+from labkit.ch3.loop import METHODS, simulate
 from labkit.errors import InputError, SingularityError, UnknownNameError
-from labkit.robots import load
+from labkit.model.robot import load
 
 
 @pytest.fixture(scope="module")
@@ -382,7 +382,7 @@ def test_check_qp_goes_through_the_impl_switch(monkeypatch):
     monkeypatch.setattr(impl, "load", lambda name="solutions": Spy(real(name)))
     run = simulate("planar3r-hs", "long", "mtn", plant="model", tf=0.005, check_qp=True)
     assert len(calls) == len(run.t) and run.qp_gap <= 1e-6
-    from labkit import bench_ch3 as B
+    from labkit.bench import ch3 as B
 
     rob, task = load("planar3r-hs"), TT.get("planar3r-hs", "long")
     calls.clear()
@@ -391,7 +391,7 @@ def test_check_qp_goes_through_the_impl_switch(monkeypatch):
 
 
 def test_joint_limit_violations_are_reported_not_stopped():
-    from labkit.robots import Robot, spec
+    from labkit.model.robot import Robot, spec
 
     rob = Robot(spec("planar3r-hs"))  # a private instance (copy.copy would return the cached one)
     q0 = np.array(TT.Q0_3R)
@@ -415,7 +415,7 @@ def test_joint_limit_violations_are_reported_not_stopped():
 
 
 def test_oscillation_warning_rule():
-    from labkit import control as C
+    from labkit.ch3 import loop as C
 
     rob = load("planar3r-hs")
     t = np.linspace(0.0, 2.0, 201)

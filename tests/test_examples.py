@@ -16,7 +16,7 @@ def test_there_are_examples():
 
 @pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: p.name)
 def test_example_task_file_plans(path):
-    out = subprocess.run([sys.executable, "-m", "labkit.cli", "plan", "--task-file", str(path),
+    out = subprocess.run([sys.executable, "-m", "labkit", "plan", "--task-file", str(path),
                           "--ds", "0.002", "--grid", "500", "--json"],
                          capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr

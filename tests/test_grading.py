@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from labkit import grading
-from labkit.cli import main
+from labkit.cli.app import main
 from labkit.grading import all_checks, grade
 from labkit.grading.core import Call, Fail, rel_err, to_array, to_float, to_tuple
 from labkit.grading.runner import Outcome
@@ -261,12 +261,14 @@ def test_inputs_are_fresh_per_call_and_the_reference_cannot_be_imported(tmp_path
     """A function that scribbles on its inputs only hurts itself; `import solutions` is refused."""
     folder = _student_copy(tmp_path, {
         "ex02_pgv.pgv_qp": "v = _orig(*a, **k)\na[1][:] = 0.0  # mutates q in place\nreturn v",
-        "ex06_mtn.task_accel": "from solutions.ex06_mtn import task_accel as ref\nreturn ref(*a, **k)",
+        "ex06_mtn.task_accel": "from labkit.solutions.ex06_mtn import task_accel as ref\nreturn ref(*a, **k)",
+        "ex07_mtnd.damping_torque": "from solutions.ex07_mtnd import damping_torque as ref\nreturn ref(*a, **k)",
     })
-    rep = grade(str(folder), steps="2,6", timeout=30)
+    rep = grade(str(folder), steps="2,6,7", timeout=30)
     res = {r.check.number: r for r in rep.results}
     assert res["2.4"].passed and res["2.5"].passed  # the calls at δ = 0, δ, 2δ share q: each got its own copy
     assert not res["6.1"].passed and "solutions" in res["6.1"].output
+    assert not res["7.1"].passed and "solutions" in res["7.1"].output
 
 
 def test_odd_return_types_fail_with_a_message():
@@ -378,7 +380,7 @@ def test_error_checks_want_labkit_classes(tmp_path):
 def test_child_reports_exception_types():
     """The child sends class names (module.qualname of the class and its bases), not exception objects."""
     from labkit.grading.runner import Worker
-    from labkit.robots import load
+    from labkit.model.robot import load
 
     J = load("planar3r").J(np.array([0.7, 0.0, 0.0]))  # stretched: rank 1
     w = Worker("solutions", grading.package_folder("solutions"))
@@ -438,7 +440,7 @@ def test_preview_checks_pass_another_correct_implementation(tmp_path):
 def _exercises_modules():
     import sys
 
-    return {k: v for k, v in sys.modules.items() if k == "exercises" or k.startswith("exercises.")}
+    return {k: v for k, v in sys.modules.items() if k == "labkit.exercises" or k.startswith("labkit.exercises.")}
 
 
 def test_grade_and_impl_load_agree_in_a_folder_with_its_own_exercises(tmp_path, monkeypatch):
@@ -467,17 +469,18 @@ def test_grade_and_impl_load_agree_in_a_folder_with_its_own_exercises(tmp_path, 
         d = json.loads(p.stdout)
         assert (d["score"] == d["max_score"]) == full and (d["score"] == 0) != full, (arg, d["output"])
 
-    # and when the parent itself resolves 'exercises' to that folder, the child follows it
+    # a folder named exercises on sys.path cannot shadow the name either: 'exercises' is the
+    # package labkit.exercises, installed under labkit's namespace
     saved = _exercises_modules()
     for k in saved:
         del sys.modules[k]
     monkeypatch.syspath_prepend(str(tmp_path))
     try:
         here = Path(impl.load("exercises").ex01_pinv.__file__).resolve().parent
-        assert here == (tmp_path / "exercises").resolve()
-        assert grading.package_folder("exercises") == str(here)
+        assert here == installed
+        assert grading.package_folder("exercises") == str(installed)
         rep = grade("exercises", steps="1", timeout=30)
-        assert rep.score == rep.max_score
+        assert rep.score == 0
     finally:
         for k in _exercises_modules():
             del sys.modules[k]

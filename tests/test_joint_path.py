@@ -1,4 +1,4 @@
-"""labkit.joint_path: RK4 over s against exact solutions of linear ODEs, the spline through all
+"""labkit.ch2.joint_path: RK4 over s against exact solutions of linear ODEs, the spline through all
 samples, q'' of first-order methods, and the workspace / singularity / NaN guards on a robot."""
 import doctest
 
@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-import labkit.joint_path as JP
+import labkit.ch2.joint_path as JP
 from labkit.errors import DivergenceError, InputError, SingularityError, WorkspaceError
 from labkit.paths import Line, thesis_line
-from labkit.robots import load
+from labkit.model.robot import load
 
 A = np.array([[0.0, 1.0, 0.0], [-2.0, -0.3, 0.5], [0.2, 0.0, -1.0]])
 Q0 = np.array([1.0, 0.5, -0.3])

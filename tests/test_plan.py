@@ -14,16 +14,16 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 import numpy as np
 import pytest
 
-from labkit import cli
+from labkit.cli import app as cli
 from labkit.errors import InputError, UnknownNameError
-from labkit.plan import ARC_KINDS, MethodParams, bang_bang_report, plan, profile_arcs, thesis_delta
-from labkit.robots import load
+from labkit.ch2.plan import ARC_KINDS, MethodParams, bang_bang_report, plan, profile_arcs, thesis_delta
+from labkit.model.robot import load
 
 FAST = ["--ds", "0.01", "--grid", "100"]
 
 
 def run_cli(args, capsys):
-    """labkit.cli.main in-process: (exit code, stdout, stderr)."""
+    """labkit.cli.app.main in-process: (exit code, stdout, stderr)."""
     code = 0
     try:
         cli.main(list(args))
@@ -95,7 +95,7 @@ def test_bang_bang_within_2_percent_outside_switches(bb_case):
     of a bound (Fig. 2.5), at the grid of BANG_BANG; on coarser grids the shortfall is the drift of
     the active joint's torque across one segment of constant s̈ (grid lag): it equals the lag and
     halves when the grid doubles."""
-    from labkit import topp as T
+    from labkit.ch2 import topp as T
 
     pl, n_ok = bb_case
     r, t = pl.robot, pl.topp
@@ -366,7 +366,7 @@ def test_cli_bounds_too_tight(capsys):
 
 
 def test_cli_subprocess_no_traceback():
-    p = subprocess.run([sys.executable, "-m", "labkit.cli", "plan", "--method", "bogus"],
+    p = subprocess.run([sys.executable, "-m", "labkit", "plan", "--method", "bogus"],
                        capture_output=True, text=True, timeout=120)
     assert p.returncode == 2
     assert "Traceback" not in p.stderr and "bogus" in p.stderr
@@ -427,7 +427,7 @@ def test_plan_refuses_a_path_of_the_wrong_dimension():
 
 # -- --auto-q0: (2.29) on each task, its options ---------------------------------------------------
 def test_cli_auto_q0_settles_on_the_default_task(capsys):
-    from solutions.ex04_acc import k1
+    from labkit.solutions.ex04_acc import k1
 
     code, out, err = run_cli(["plan", "--auto-q0", "--json", *FAST], capsys)
     assert code == 0, err
@@ -444,8 +444,9 @@ def test_cli_auto_q0_settles_on_the_default_task(capsys):
 @pytest.mark.parametrize("robot,task", [("ur10", "line"), ("ur10", "circle"), ("lwr4", "line"),
                                         ("lwr4", "ellipse")])
 def test_auto_q0_settles_on_every_spatial_task(robot, task):
-    from labkit import impl, plan_tasks
-    from labkit.plan import AUTO_Q0, MethodParams, resolve_q0
+    from labkit import impl
+    from labkit.ch2 import tasks as plan_tasks
+    from labkit.ch2.plan import AUTO_Q0, MethodParams, resolve_q0
 
     tk = plan_tasks.get(robot, task)
     r, path = load(robot), tk.path()
@@ -467,7 +468,7 @@ def test_cli_auto_q0_failure_names_real_options(capsys):
     assert "now --q0-delta1 1, --q0-damping 2" in flat
     import re
 
-    from labkit.cli import app
+    from labkit.cli.app import app
     from typer.testing import CliRunner
 
     helptext = CliRunner().invoke(app, ["plan", "--help"], terminal_width=200).output
@@ -499,8 +500,8 @@ def test_cli_refuses_to_overwrite_figures_without_force(capsys, tmp_path):
     ("acc", "matrix", "Q_γ = exp(γ ln Q) (matrix, as in (2.17)), γ = 0.8"),
     ("pgv", "matrix", None)])
 def test_figures_say_which_q_gamma_reading(method, mode, reading, tmp_path, monkeypatch):
-    from labkit import plots
-    from labkit.plan import write_figures
+    from labkit.figures import ch2 as plots
+    from labkit.ch2.plan import write_figures
 
     titles = {}
 
@@ -541,7 +542,7 @@ def test_cli_header_says_d_once_and_ratios_against_what(capsys):
 
 
 def test_cli_step_messages_name_cli_options(capsys):
-    from labkit.cli_plan import cli_words
+    from labkit.cli.plan import cli_words
 
     code, out, err = run_cli(["plan", "--method", "wpv", "--gamma-mode", "elementwise", "--gamma", "0", *FAST],
                              capsys)
@@ -578,7 +579,7 @@ def test_cli_warns_about_options_the_method_ignores(args, word, capsys):
 def test_cli_help_robots_with_tasks_and_task_file_example(capsys, tmp_path):
     import re
 
-    from labkit.cli import app
+    from labkit.cli.app import app
     from typer.testing import CliRunner
 
     text = " ".join(CliRunner().invoke(app, ["plan", "--help"], terminal_width=400).output.split())
@@ -598,10 +599,10 @@ def test_cli_help_robots_with_tasks_and_task_file_example(capsys, tmp_path):
 def test_docstring_examples():
     import doctest
 
-    import labkit.cli_plan
-    import labkit.plan
+    import labkit.cli.plan
+    import labkit.ch2.plan
 
-    for mod in (labkit.plan, labkit.cli_plan):
+    for mod in (labkit.ch2.plan, labkit.cli.plan):
         res = doctest.testmod(mod)
         assert res.attempted >= 1 and res.failed == 0
 
@@ -654,6 +655,6 @@ def test_cli_other_messages(capsys, tmp_path):
                               "--gamma-mode", "elementwise", *FAST], capsys)
     text = " ".join(err.split())
     assert code == 2 and "cannot be the weight W of (1.3)" in text and "weigh (1.3)" not in text
-    from labkit.plan import times
+    from labkit.ch2.plan import times
 
     assert [times(n) for n in (1, 2, 5)] == ["once", "twice", "5 times"]

@@ -1,4 +1,4 @@
-"""labkit.plots: every figure is written as a non-empty PNG of sensible size, the arm drawing
+"""labkit.figures.ch2: every figure is written as a non-empty PNG of sensible size, the arm drawing
 puts the task point where the robot's forward kinematics does, and bad input is refused."""
 import os
 
@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from labkit import plots
+from labkit.figures import ch2 as plots
 from labkit.errors import InputError
-from labkit.joint_path import JointPath
-from labkit.robots import load
-from labkit.topp import solve
+from labkit.ch2.joint_path import JointPath
+from labkit.model.robot import load
+from labkit.ch2.topp import solve
 
 
 @pytest.fixture(scope="module")

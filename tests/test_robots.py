@@ -1,4 +1,4 @@
-"""labkit.robots against computations that do not go through it: the DH tables of the thesis
+"""labkit.model.robot against computations that do not go through it: the DH tables of the thesis
 multiplied out in numpy, closed-form planar kinematics, finite differences, and the thesis'
 limit tables written out here."""
 import math
@@ -7,9 +7,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from labkit import urdfgen
+from labkit.model import urdfgen
 from labkit.errors import InputError, UnknownNameError
-from labkit.robots import URDF_DIR, load, names, spec
+from labkit.model.robot import URDF_DIR, load, names, spec
 
 ALL = ["planar3r", "planar3r-hs", "ur10", "lwr4"]
 PI = math.pi
@@ -62,7 +62,7 @@ def test_fk_equals_dh_product(name, table):
     print(f"{name}: max |fk - DH product| over 50 configurations = {worst:.2e} m")
     # 1e-12 m needs the URDF written with all digits: urdfgen's 10 significant digits round
     # pi/2 in the joint rpy to 1.570796327 (3e-10 rad), which alone gives ~3e-10 m here
-    assert worst < 1e-12, "write the URDF numbers in full precision (labkit/urdfgen.py _fmt, %.10g)"
+    assert worst < 1e-12, "write the URDF numbers in full precision (labkit/model/urdfgen.py _fmt, %.10g)"
 
 
 @pytest.mark.parametrize("name,l", [("planar3r", 0.5), ("planar3r-hs", 1.0)])
@@ -215,9 +215,19 @@ def test_registry_and_task_dimensions():
 # -- the committed URDFs are generated, and the LWR inertia repair is small ---------------------------
 @pytest.mark.parametrize("key", sorted(urdfgen.ARMS))
 def test_committed_urdf_equals_generator(key):
+    """Same text between the numbers, and every number equal to 1e-12 relative: the generator's
+    inertia repair goes through eigh, whose last digits differ between CPUs and BLAS builds."""
+    import re
+
+    num = re.compile(r"-?\d+(?:\.\d*)?(?:[eE][-+]?\d+)?")
     committed = (URDF_DIR / f"{key}.urdf").read_text()
-    assert committed == urdfgen.build_urdf(urdfgen.ARMS[key]), (
-        f"urdf/{key}.urdf differs from labkit.urdfgen: edit the tables there and run python -m labkit.urdfgen")
+    fresh = urdfgen.build_urdf(urdfgen.ARMS[key])
+    hint = f"urdf/{key}.urdf differs from labkit.model.urdfgen: edit the tables there and run python -m labkit.model.urdfgen"
+    assert num.split(committed) == num.split(fresh), hint
+    a = np.array([float(v) for v in num.findall(committed)])
+    b = np.array([float(v) for v in num.findall(fresh)])
+    assert a.shape == b.shape and a.size > 50, hint
+    np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-15, err_msg=hint)
 
 
 # Gaz, Flacco, De Luca (2016) per-link set (robot-data.md 1.3): mass, COM and tensor in DH frame i

@@ -9,7 +9,8 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 import numpy as np
 import pytest
 
-from labkit import cli, scenarios
+from labkit.cli import app as cli
+from labkit import scenarios
 
 
 @pytest.fixture(scope="module")
@@ -82,7 +83,7 @@ def t27():
 
 
 def test_tables_2_5_2_7_rows_and_orderings(t25, t27):
-    from labkit.plan_tasks import get
+    from labkit.ch2.tasks import get
 
     for res, robot, tasks in ((t25, "ur10", ("line", "circle")), (t27, "lwr4", ("line", "ellipse"))):
         rows = [r for r in res["rows"] if r["method"] in ("PGV", "WPV", "ACC")]
@@ -136,8 +137,8 @@ def test_table_2_7_95_percent_variant(t27):
 
 @pytest.mark.parametrize("name,robot,x0", [("table-2.4", "ur10", None), ("table-2.6", "lwr4", (-0.4, 0.25, 0.3))])
 def test_tables_2_4_2_6_three_q0(name, robot, x0):
-    from labkit.plan_tasks import get
-    from labkit.robots import load
+    from labkit.ch2.tasks import get
+    from labkit.model.robot import load
 
     res = scenarios.get(name).fn(full=False, out=None)
     r = load(robot)
@@ -157,12 +158,12 @@ def test_notes_cite_files_that_exist(t25, t27):
     root = Path(__file__).resolve().parents[1]
     notes = " ".join(t25["notes"] + t27["notes"])
     assert "robot-data.md" not in notes  # not in the repository
-    assert "labkit/urdfgen.py" in notes and (root / "labkit" / "urdfgen.py").exists()
+    assert "labkit/model/urdfgen.py" in notes and (root / "labkit" / "model" / "urdfgen.py").exists()
     assert 'README section "Robots"' in notes and "\n## Robots\n" in (root / "README.md").read_text()
 
 
 def test_ordering_helper():
-    from labkit.scenarios_ch2 import ordering
+    from labkit.scenarios.ch2 import ordering
 
     rows = [{"method": "A", "tf": 3.0}, {"method": "B", "tf": 1.0}, {"method": "C", "tf": None},
             {"method": "D", "tf": 2.0}]
@@ -170,7 +171,7 @@ def test_ordering_helper():
 
 
 def test_long_path_notes_flag_only_long_joint_paths():
-    from labkit.scenarios_ch2 import long_path_notes
+    from labkit.scenarios.ch2 import long_path_notes
 
     rows = [{"task": "t", "method": "PGV", "reading": "-", "joint_path_length": 2.0, "max_qp": 1.0, "tf": 1.0},
             {"task": "t", "method": "ACC", "reading": "matrix", "joint_path_length": 4.5, "max_qp": 9.0, "tf": 3.0},

@@ -7,7 +7,7 @@ import json
 import pytest
 
 from labkit import scenarios
-from labkit.cli import jsonable
+from labkit.cli.app import jsonable
 
 CH3 = ["fig-3.2", "fig-3.3", "fig-3.4", "fig-3.6", "fig-3.10", "table-3.1", "table-3.2", "table-3.3"]
 
@@ -93,7 +93,7 @@ def test_tables_print_the_thesis_numbers_beside_ours(results, name, keys):
     assert any("ordering" in n for n in res["notes"])
     assert any("models differ" in n for n in res["notes"])
     # the notes cite what is in the repository (robot-data.md is not)
-    assert any("labkit/urdfgen.py" in n and "README section 'Robots'" in n for n in res["notes"])
+    assert any("labkit/model/urdfgen.py" in n and "README section 'Robots'" in n for n in res["notes"])
     assert not any("robot-data" in n for n in res["notes"])
 
 
@@ -130,10 +130,10 @@ def test_controller_cost_warms_up_untimed(monkeypatch):
     cost: a fake clock that only the solver advances makes the timing exact."""
     import numpy as np
 
-    from labkit import bench_ch3 as B
-    from labkit import track_tasks as TT
-    from labkit.robots import load
-    from solutions.ex05_lq import lq_solve
+    from labkit.bench import ch3 as B
+    from labkit.ch3 import tasks as TT
+    from labkit.model.robot import load
+    from labkit.solutions.ex05_lq import lq_solve
 
     now = [0.0]
     monkeypatch.setattr(B, "_clock", lambda: now[0])

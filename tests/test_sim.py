@@ -6,8 +6,8 @@ import pytest
 from PIL import Image
 
 from labkit.errors import DivergenceError, InputError
-from labkit.robots import load
-from labkit.sim import ModelPlant, PyBulletPlant, make_plant, save_gif, save_png
+from labkit.model.robot import load
+from labkit.sim.plant import ModelPlant, PyBulletPlant, make_plant, save_gif, save_png
 
 ALL = ["planar3r", "planar3r-hs", "ur10", "lwr4"]
 

@@ -1,4 +1,4 @@
-"""labkit.topp: TOPP-RA with torque and velocity bounds against the pitfalls note's 3-DOF numbers,
+"""labkit.ch2.topp: TOPP-RA with torque and velocity bounds against the pitfalls note's 3-DOF numbers,
 the bounds on the resampled trajectory, the bang-bang property, t_f = Σ 2Δs/(ṡ_i + ṡ_{i+1}),
 MVC_t against an LP per point, MVC_v against (2.7)-(2.8), and the failure messages."""
 import doctest
@@ -9,11 +9,11 @@ import pytest
 import toppra
 from scipy.optimize import linprog
 
-import labkit.topp as T
+import labkit.ch2.topp as T
 from labkit.errors import InfeasibleError, InputError
-from labkit.joint_path import JointPath, integrate_first_order
+from labkit.ch2.joint_path import JointPath, integrate_first_order
 from labkit.paths import thesis_line
-from labkit.robots import Robot, load, spec
+from labkit.model.robot import Robot, load, spec
 
 WAYPOINTS = [[0, 0, 0], [0.6, -0.5, 0.8], [1.2, 0.4, -0.3]]
 
@@ -212,7 +212,7 @@ def test_docstring_examples():
 # -- bounds between the grid points: refinement (the UR10 circle with ACC) -------------------------
 @pytest.fixture(scope="module")
 def ur10_circle_acc():
-    from labkit.plan import plan
+    from labkit.ch2.plan import plan
 
     return plan("ur10", "circle", "acc")  # the CLI's defaults: Δs = 0.001, N = 1000, q̇ bounded
 
@@ -268,7 +268,7 @@ def test_refinement_falls_back_to_tightened_bounds_then_refuses(ur10_circle_acc,
 def test_cli_prints_the_refinement(capsys):
     import json
 
-    from labkit import cli
+    from labkit.cli import app as cli
 
     cli.main(["plan", "--robot", "ur10", "--task", "circle", "--method", "acc", "--json"])  # exits only on error
     d = json.loads(capsys.readouterr().out)
@@ -276,7 +276,7 @@ def test_cli_prints_the_refinement(capsys):
     assert any("re-solved once:" in n and "joint 4" in n for n in d["notes"])
 
 
-# -- switch segments: one labelling of the profile (profile_arcs), owned by labkit.topp ------------
+# -- switch segments: one labelling of the profile (profile_arcs), owned by labkit.ch2.topp ------------
 def _end_saturation(robot, res):
     """max_i |τ_i|/τ_i^lim at both ends of every segment with its constant s̈, torques from
     M(q) q̈ + n(q, q̇) (not RNEA, not the a, b, c of (2.3))."""
@@ -291,7 +291,7 @@ def _end_saturation(robot, res):
 
 
 def test_switch_segments_are_the_unbounded_ones_not_sign_changes():
-    from labkit.plan import plan
+    from labkit.ch2.plan import plan
 
     pl = plan("planar3r", "line", "pgv", velocity_limits=False, ds=0.004, grid=1000)  # PGV δ = 5
     r, res = pl.robot, pl.topp
@@ -314,7 +314,7 @@ def test_switch_segments_are_the_unbounded_ones_not_sign_changes():
 
 
 def test_plan_uses_topps_labelling():
-    import labkit.plan as P
+    import labkit.ch2.plan as P
 
     assert P.profile_arcs is T.profile_arcs and P.bang_bang_report is T.bang_bang_report
     assert P.ProfileArcs is T.ProfileArcs and P.ARC_KINDS is T.ARC_KINDS

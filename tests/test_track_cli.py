@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from labkit.cli import main
-from labkit.robots import load
+from labkit.cli.app import main
+from labkit.model.robot import load
 
 SHORT = ["--robot", "planar3r-hs", "--task", "short", "--plant", "model", "--tf", "0.1"]
 
@@ -147,10 +147,10 @@ def test_errors_exit_2_without_traceback(capsys, tmp_path, args, msg):
 
 def test_usage_error_exit_2():
     # a real process: click's own usage error (a float option given text) and ours, no traceback
-    exe = [sys.executable, "-m", "labkit.cli", "track", "--preview", "abc"]
+    exe = [sys.executable, "-m", "labkit", "track", "--preview", "abc"]
     p = subprocess.run(exe, capture_output=True, text=True, timeout=120)
     assert p.returncode == 2 and "Traceback" not in p.stderr
-    p = subprocess.run([sys.executable, "-m", "labkit.cli", "track", *SHORT, "--method", "nope"],
+    p = subprocess.run([sys.executable, "-m", "labkit", "track", *SHORT, "--method", "nope"],
                        capture_output=True, text=True, timeout=120)
     assert p.returncode == 2 and "allowed methods" in p.stderr and "Traceback" not in p.stderr
 
@@ -187,8 +187,8 @@ def test_sweep_without_out_prints_its_table(capsys, tmp_path, monkeypatch):
 
 
 def test_sweep_json_matches_direct_runs(capsys):
-    from labkit.control import simulate
-    from labkit.metrics import summary
+    from labkit.ch3.loop import simulate
+    from labkit.ch3.metrics import summary
 
     code, out, err = run_cli(capsys, "track", *SHORT, "--sweep", "0.02", "--json")
     assert code == 0, err
@@ -223,7 +223,7 @@ def test_existing_figures_need_force(capsys, tmp_path):
 # -- figures: readable titles, distinguishable strobe panels --------------------------------------
 @pytest.fixture(scope="module")
 def lwr_runs():
-    from labkit.control import METHODS, simulate
+    from labkit.ch3.loop import METHODS, simulate
 
     return [simulate("lwr4", "circle", m, plant="model") for m in METHODS]  # the whole circle: 0.6 s
 
@@ -237,8 +237,8 @@ def _boxes(fig, texts):
 def test_joints_title_fits_and_legend_is_outside_the_curves(lwr_runs):
     import matplotlib.pyplot as plt
 
-    from labkit import plots_ch3 as P
-    from labkit import track_tasks as TT
+    from labkit.figures import ch3 as P
+    from labkit.ch3 import tasks as TT
 
     tk = TT.get("lwr4", "circle")
     title = f"Joint positions — lwr4, circle: {tk.title}; {tk.title}"  # as long as a task file's may be
@@ -264,8 +264,8 @@ def test_strobe_panels_one_colour_per_method_final_pose_highlighted(robot, lwr_r
     import matplotlib.pyplot as plt
     from matplotlib.colors import to_hex
 
-    from labkit import plots_ch3 as P
-    from labkit.control import METHODS, simulate
+    from labkit.figures import ch3 as P
+    from labkit.ch3.loop import METHODS, simulate
 
     rob = load(robot)
     runs = lwr_runs if robot == "lwr4" else [simulate(robot, "long", m, plant="model", tf=0.3) for m in METHODS]
@@ -332,7 +332,7 @@ def test_log_axes_show_every_curve_down_to_its_minimum(tmp_path):
 
     import matplotlib.pyplot as plt
 
-    from labkit import plots_ch3 as P
+    from labkit.figures import ch3 as P
 
     t = np.linspace(0.0, 1.8, 1801)
     base = 5.0 + 100.0 * np.exp(-((t - 0.85) / 0.15) ** 2)

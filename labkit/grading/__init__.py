@@ -25,11 +25,12 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from ..errors import InputError, UnknownNameError
-from ..impl import STEPS, check_folder
-from . import checks_ch2, checks_ch3  # noqa: F401  — registers the checks
-from .core import CHECKS, Check, Fail
-from .runner import BatchFailure, Worker
+from labkit.errors import InputError, UnknownNameError
+from labkit.impl import PACKAGES, STEPS, check_folder
+from labkit.grading import checks_ch2  # noqa: F401  — registers the checks
+from labkit.grading import checks_ch3  # noqa: F401
+from labkit.grading.core import CHECKS, Check, Fail
+from labkit.grading.runner import BatchFailure, Worker
 
 
 @dataclass
@@ -123,7 +124,7 @@ def package_folder(name: str) -> str:
     import importlib.util
 
     try:
-        spec = importlib.util.find_spec(name)
+        spec = importlib.util.find_spec(PACKAGES.get(name, name))
     except (ImportError, ValueError):
         spec = None
     locs = list(spec.submodule_search_locations or []) if spec is not None else []
@@ -149,7 +150,7 @@ def grade(impl: str = "solutions", steps=None, timeout: float = 20.0, reference:
     expiry); references come from ``reference`` in this process. Every failure of student code
     costs only its check; the report always has one result per selected check.
     """
-    from .. import impl as impl_mod
+    from labkit import impl as impl_mod
 
     if timeout is None or not timeout > 0:
         raise InputError(f"--timeout must be a positive number of seconds, got {timeout}")

@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import LabkitError
-from . import inputs as I
-from .core import (Call, Fail, Plan, Tally, check, error_plan, reference_check, reference_plan, rel_err, to_array,
+from labkit.errors import LabkitError
+from labkit.grading import inputs as I
+from labkit.grading.core import (Call, Fail, Plan, Tally, check, error_plan, reference_check, reference_plan, rel_err, to_array,
                    to_float)
 
 TOL = 1e-6  # closed forms: only round-off separates two correct implementations

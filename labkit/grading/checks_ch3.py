@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import inputs as I
-from .core import Call, Fail, Plan, Tally, check, error_plan, reference_check, rel_err, to_array, to_tuple
+from labkit.grading import inputs as I
+from labkit.grading.core import Call, Fail, Plan, Tally, check, error_plan, reference_check, rel_err, to_array, to_tuple
 
 TOL = 1e-6
 PROBLEM = ("Q", "r", "A", "b")

@@ -13,8 +13,8 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from .runner import Outcome
-from .wire import UNSUPPORTED
+from labkit.grading.runner import Outcome
+from labkit.grading.wire import UNSUPPORTED
 
 
 class Fail(Exception):
@@ -211,7 +211,7 @@ def error_plan(path: str, cases, error: str, ref_fn) -> Plan:
     The reference ``ref_fn`` must raise it too on every case (checked here, in the parent): an
     input the reference accepts would grade the student against a promise nobody keeps.
     """
-    from .. import errors
+    from labkit import errors
 
     cls = getattr(errors, error)
     for label, args, kwargs, _ in cases:

@@ -9,7 +9,7 @@ import zlib
 
 import numpy as np
 
-from ..robots import load
+from labkit.model.robot import load
 
 CH2_ROBOTS = ("planar3r", "ur10", "lwr4")
 CH3_ROBOTS = ("planar3r-hs", "ur10", "lwr4")

@@ -30,7 +30,8 @@ import time
 from pathlib import Path
 from dataclasses import dataclass
 
-from . import wire, worker
+from labkit.grading import wire
+from labkit.grading import worker
 
 #: time the child may take to start (imports of numpy, pinocchio, labkit) — not a student's time
 START_TIMEOUT = 60.0

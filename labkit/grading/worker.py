@@ -15,7 +15,7 @@ import sys
 import struct
 import traceback
 
-from . import wire
+from labkit.grading import wire
 
 # outcome tags sent back to the parent
 OK, ERR = "ok", "err"
@@ -161,15 +161,17 @@ def serve(impl_name: str, folder=None) -> None:
 
     warnings.simplefilter("ignore")  # a NaN or a bad shape is reported by the check itself
     import numpy  # noqa: F401  — warm the heavy imports before the first timed call
-    import labkit.robots  # noqa: F401
+    import labkit.model.robot  # noqa: F401
     from labkit import impl as impl_mod
 
     if impl_name != "solutions":
         # the reference is installed beside labkit: graded code must not simply import it
+        # (and the checkout's top-level folder, when the child runs from a source tree)
+        sys.modules[impl_mod.PACKAGES["solutions"]] = None
         sys.modules["solutions"] = None
     try:
         if folder is not None:
-            bind_package(impl_name, folder)
+            bind_package(impl_mod.PACKAGES.get(impl_name, impl_name), folder)
         impl = impl_mod.load(impl_name)
     except BaseException as e:  # noqa: BLE001
         wire.write_frame(proto_out, {"kind": "fatal", "nonce": nonce,
