@@ -335,5 +335,7 @@ def test_desired_rejects_a_law_of_another_length():
 
 def test_errors_are_labkit_errors_and_docstring_examples_run():
     assert issubclass(InputError, LabkitError)
-    res = doctest.testmod(P)
-    assert res.attempted > 10 and res.failed == 0
+    from labkit.paths import geometry, taskfile, timing
+
+    runs = [doctest.testmod(m) for m in (geometry, taskfile, timing)]
+    assert sum(r.attempted for r in runs) > 10 and sum(r.failed for r in runs) == 0

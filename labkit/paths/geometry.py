@@ -1,4 +1,4 @@
-"""Parametrized Cartesian paths x(s), s ∈ [0, 1], and the rest-to-rest timing laws of Ch. 3.
+"""Parametrized Cartesian paths x(s), s ∈ [0, 1] (Ch. 2 and 3).
 
 A path lives in R^m (m = 2 for the planar arms, m = 3 for the spatial ones) and gives the
 position ``x(s)`` and its derivatives ``xp(s) = x'(s)``, ``xpp(s) = x''(s)`` with respect to
@@ -7,30 +7,8 @@ the path parameter (' = d/ds, as in (2.2)). Every method is vectorized: a scalar
 
 Paths: :class:`Line` (the thesis' path (2.33) is ``Line((0, 1.2), (0.75, 0.2))``),
 :class:`Arc` / :class:`Circle`, :class:`Ellipse`, :class:`Spline` (cubic spline through points,
-parametrized by normalized chord length). ``from_spec`` / ``to_spec`` describe a path as plain
-data; :func:`load_task_file` reads a TOML task file.
-
-Task file format (TOML; only ``[path]`` is required)::
-
-    # my_task.toml
-    [robot]                 # optional: name = a registry name; q0 = start configuration
-    name = "planar3r"
-    q0 = [0.7853981634, 0.7853981634, 0.7853981634]
-
-    [path]                  # required: a path spec, see from_spec
-    type = "line"
-    p0 = [0.0, 1.2]
-    p1 = [0.75, 0.2]
-
-    [method]                # optional: name and the method's parameters (passed on as given)
-    name = "acc"
-    gamma = 0.8
-    delta2 = 0.1
-
-    [limits]                # optional: tau_scale, qd_scale (fractions in (0, 1]), velocity_limits (bool)
-    tau_scale = 0.95
-    qd_scale = 0.95
-    velocity_limits = true
+parametrized by normalized chord length). :func:`from_spec` / ``to_spec`` describe a path as
+plain data (the ``[path]`` table of a task file, :mod:`labkit.paths.taskfile`).
 
 Path specs (``type`` and its keys; lists are coordinates of length m):
 
@@ -40,24 +18,15 @@ Path specs (``type`` and its keys; lists are coordinates of length m):
     ellipse  center, major_axis_dir, a, b, normal (3-D only), angle (default 2π), phase (default 0)
     spline   points (list of ≥ 2 points), bc (optional: not-a-knot, natural, clamped, periodic)
 
-Timing laws (3.30)-(3.33): :func:`trapezoid` and :func:`bang_bang` give a :class:`TimingLaw`
-σ(t) along the arc length l, and :func:`desired` turns a path and a law into x_d, ẋ_d, ẍ_d by
-(3.29) with s = σ/l (3.30).
-
 Example:
     >>> p = Line((0, 1.2), (0.75, 0.2))
     >>> p.x(0.5).tolist(), round(p.length, 4)
     ([0.375, 0.7], 1.25)
-    >>> law = trapezoid(1.885, v_max=0.2, a_max=0.2)
-    >>> round(law.tf, 3)
-    10.425
 """
 from __future__ import annotations
 
 import math
-import tomllib
 from abc import ABC, abstractmethod
-from pathlib import Path
 
 import numpy as np
 from scipy.integrate import quad
@@ -65,10 +34,7 @@ from scipy.interpolate import CubicSpline
 
 from labkit.errors import InputError
 
-__all__ = [
-    "CartesianPath", "Line", "Arc", "Circle", "Ellipse", "Spline", "from_spec", "load_task_file",
-    "dump_task_file", "TimingLaw", "trapezoid", "bang_bang", "desired", "thesis_line",
-]
+__all__ = ["CartesianPath", "Line", "Arc", "Circle", "Ellipse", "Spline", "from_spec", "thesis_line"]
 
 _TOL_UNIT = 1e-6  # how far from 1 the norm of a "unit" normal may be (rounding in typed data)
 
@@ -604,269 +570,3 @@ def from_spec(spec: dict) -> CartesianPath:
         return Ellipse(k["center"], k.get("normal"), k["major_axis_dir"], k["a"], k["b"],
                        k.get("angle", 2 * math.pi), k.get("phase", 0.0))
     return Spline(k["points"], k.get("bc", "not-a-knot"))
-
-
-_TASK_TABLES = ("robot", "path", "method", "limits")
-_LIMIT_KEYS = {"tau_scale": "fraction in (0, 1]", "qd_scale": "fraction in (0, 1]", "velocity_limits": "true/false"}
-
-
-def _check_task(data: dict, where: str) -> dict:
-    extra = sorted(set(data) - set(_TASK_TABLES))
-    if extra:
-        raise InputError(f"{where}: unknown table(s) {', '.join(extra)}; allowed: "
-                         f"[{'], ['.join(_TASK_TABLES)}]")
-    for t in _TASK_TABLES:
-        if t in data and not isinstance(data[t], dict):
-            raise InputError(f"{where}: {t} must be a table [{t}], got {data[t]!r}")
-    if "path" not in data:
-        raise InputError(f"{where}: the task file needs a [path] table (e.g. type = \"line\", "
-                         f"p0 = [0.0, 1.2], p1 = [0.75, 0.2])")
-    path = from_spec(data["path"])
-    out = {"path": path, "path_spec": dict(data["path"]), "robot": {}, "method": {}, "limits": {}}
-    rob = dict(data.get("robot", {}))
-    if rob:
-        if not isinstance(rob.get("name"), str):
-            raise InputError(f"{where}: [robot] needs name = \"<registry name>\" "
-                             f"(planar3r, planar3r-hs, ur10, lwr4)")
-        from labkit.model.robot import spec as robot_spec  # no model is built: the registry knows m
-
-        m = robot_spec(rob["name"]).m
-        if m != path.m:
-            raise InputError(f"{where}: robot {rob['name']!r} has a {m}-D task but the path has "
-                             f"{path.m} coordinates")
-        extra = sorted(set(rob) - {"name", "q0"})
-        if extra:
-            raise InputError(f"{where}: [robot] unknown key(s) {', '.join(extra)}; "
-                             f"allowed: name, q0")
-        if "q0" in rob:
-            try:
-                q0 = np.asarray(rob["q0"], float)
-            except (TypeError, ValueError):
-                raise InputError(f"{where}: [robot] q0 must be a list of numbers") from None
-            if q0.ndim != 1 or not np.all(np.isfinite(q0)):
-                raise InputError(f"{where}: [robot] q0 must be a list of finite numbers")
-    out["robot"] = rob
-    meth = dict(data.get("method", {}))
-    if meth and not isinstance(meth.get("name"), str):
-        raise InputError(f"{where}: [method] needs name = \"<method>\" "
-                         f"(e.g. \"acc\", \"wpv\", \"pgv\")")
-    out["method"] = meth
-    lim = dict(data.get("limits", {}))
-    for key, val in lim.items():
-        if key not in _LIMIT_KEYS:
-            raise InputError(f"{where}: [limits] unknown key {key!r}; allowed: "
-                             + ", ".join(f"{k} ({v})" for k, v in _LIMIT_KEYS.items()))
-        if key == "velocity_limits":
-            if not isinstance(val, bool):
-                raise InputError(f"{where}: [limits] velocity_limits must be true or false")
-        else:
-            _num(val, key, f"{where} [limits]", positive=True)  # > 1 is refused by labkit.ch2.plan
-    out["limits"] = lim
-    return out
-
-
-def load_task_file(path) -> dict:
-    """Read a TOML task file (format in the module docstring).
-
-    Returns ``{"path": CartesianPath, "path_spec": dict, "robot": dict, "method": dict,
-    "limits": dict}`` (empty dicts for absent tables). Malformed files raise InputError.
-    """
-    p = Path(path)
-    if not p.is_file():
-        raise InputError(f"task file {str(p)!r} does not exist")
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as e:
-        raise InputError(f"task file {str(p)!r} is not valid TOML: {e}") from None
-    except UnicodeDecodeError:
-        raise InputError(f"task file {str(p)!r} is not UTF-8 text") from None
-    return _check_task(data, f"task file {p.name}")
-
-
-def _toml_value(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, (int, np.integer)):
-        return str(int(v))
-    if isinstance(v, (float, np.floating)):
-        return repr(float(v))
-    if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    if isinstance(v, (list, tuple, np.ndarray)):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    raise InputError(f"cannot write {v!r} ({type(v).__name__}) to a task file")
-
-
-def dump_task_file(path, path_spec, robot=None, method=None, limits=None) -> Path:
-    """Write a task file that :func:`load_task_file` reads back (flat tables only)."""
-    if isinstance(path_spec, CartesianPath):
-        path_spec = path_spec.to_spec()
-    data = {"robot": robot or {}, "path": path_spec, "method": method or {}, "limits": limits or {}}
-    _check_task({k: v for k, v in data.items() if v or k == "path"}, "task")
-    lines = []
-    for table in _TASK_TABLES:
-        if not data[table]:
-            continue
-        lines.append(f"[{table}]")
-        lines += [f"{k} = {_toml_value(v)}" for k, v in data[table].items()]
-        lines.append("")
-    p = Path(path)
-    p.write_text("\n".join(lines), encoding="utf-8")
-    return p
-
-
-# ---------------------------------------------------------------------------------------------
-# timing laws (3.30)-(3.33)
-# ---------------------------------------------------------------------------------------------
-class TimingLaw:
-    """Rest-to-rest trapezoidal speed along the arc length, (3.31)-(3.33).
-
-    σ(t) accelerates at a_max for t_s, coasts at the peak speed v_p, and decelerates at a_max.
-    With l ≤ v_max²/a_max the coast vanishes (bang-bang): v_p = √(l a_max), t_s = √(l/a_max),
-    t_f = 2 t_s. Outside [0, t_f] the law holds its end values (σ = 0 before, l after, at rest).
-
-    Attributes: ``length`` (l), ``v_max``, ``a_max``, ``v_peak``, ``ts``, ``tf``.
-    """
-
-    def __init__(self, length, v_max, a_max):
-        self.length = _num(length, "length", "timing law", positive=True)
-        self.a_max = _num(a_max, "a_max", "timing law", positive=True)
-        if v_max is None or (isinstance(v_max, float) and math.isinf(v_max) and v_max > 0):
-            self.v_max = math.inf
-        else:
-            self.v_max = _num(v_max, "v_max", "timing law", positive=True)
-        # peak speed: v_max if the coast phase exists, else the bang-bang peak
-        self.v_peak = min(self.v_max, math.sqrt(self.length * self.a_max))
-        self.ts = self.v_peak / self.a_max  # (3.32)
-        self.tf = self.length / self.v_peak + self.v_peak / self.a_max  # (3.32) when coasting
-        self.coast = self.v_max ** 2 / self.a_max < self.length
-
-    def __repr__(self):
-        return (f"TimingLaw(length={self.length:.6g}, v_max={self.v_max:.6g}, "
-                f"a_max={self.a_max:.6g}, ts={self.ts:.6g}, tf={self.tf:.6g})")
-
-    def _t(self, t):
-        a = np.asarray(t, dtype=float)
-        if not np.all(np.isfinite(a)):
-            raise InputError("timing law: t has NaN or infinite entries")
-        return np.atleast_1d(a), a.ndim == 0
-
-    def _phases(self, t):
-        tc = np.clip(t, 0.0, self.tf)
-        acc = tc <= self.ts
-        dec = tc >= self.tf - self.ts
-        return tc, acc, dec
-
-    def sigma(self, t):
-        """σ(t), the arc length covered at time t (3.31)."""
-        t, scalar = self._t(t)
-        tc, acc, dec = self._phases(t)
-        a, v, tf = self.a_max, self.v_peak, self.tf
-        out = v * tc - v * v / (2 * a)
-        out = np.where(acc, 0.5 * a * tc ** 2, out)
-        out = np.where(dec & ~acc, -0.5 * a * (tc - tf) ** 2 + v * tf - v * v / a, out)
-        # the bang-bang law meets at t_s exactly: both branches give l/2 there
-        return out[0] if scalar else out
-
-    def sigma_d(self, t):
-        """σ̇(t) (3.33), zero outside [0, t_f]."""
-        t, scalar = self._t(t)
-        tc, acc, dec = self._phases(t)
-        out = np.full(tc.shape, self.v_peak)
-        out = np.where(acc, self.a_max * tc, out)
-        out = np.where(dec & ~acc, self.a_max * (self.tf - tc), out)
-        out = np.where((t < 0) | (t > self.tf), 0.0, out)
-        return out[0] if scalar else out
-
-    def sigma_dd(self, t):
-        """σ̈(t) (3.33): +a_max on [0, t_s), 0 on the coast, −a_max on [t_f − t_s, t_f);
-        zero before 0 and from t_f on."""
-        t, scalar = self._t(t)
-        out = np.zeros(t.shape)
-        out = np.where((t >= 0) & (t < self.ts), self.a_max, out)
-        # half-open phases: at a switching instant the later phase's value is taken
-        # (bang-bang: −a_max at t_s; 0 from t_f on, the arm is at rest)
-        out = np.where((t >= self.tf - self.ts) & (t >= self.ts) & (t < self.tf), -self.a_max, out)
-        return out[0] if scalar else out
-
-    def s(self, t):
-        """s(t) = σ(t)/l (3.30)."""
-        return self.sigma(t) / self.length
-
-    def s_d(self, t):
-        return self.sigma_d(t) / self.length
-
-    def s_dd(self, t):
-        return self.sigma_dd(t) / self.length
-
-    def times(self, Ts):
-        """Sample instants 0, T_s, 2T_s, … up to and including the first ≥ t_f."""
-        Ts = _num(Ts, "Ts", "timing law", positive=True)
-        n = int(math.ceil(self.tf / Ts - 1e-9))
-        return np.arange(n + 1) * Ts
-
-
-def trapezoid(length, v_max, a_max) -> TimingLaw:
-    """Rest-to-rest trapezoidal speed profile (3.31)-(3.32) along arc length ``length``.
-
-    Example:
-        >>> round(trapezoid(0.5, 0.2, 0.2).tf, 6), round(trapezoid(0.5, 0.2, 0.2).ts, 6)
-        (3.5, 1.0)
-    """
-    return TimingLaw(length, v_max, a_max)
-
-
-def bang_bang(length, a_max) -> TimingLaw:
-    """Bang-bang speed (no coast): accelerate at a_max to half way, then decelerate.
-
-    Example:
-        >>> round(bang_bang(1.1738, math.sqrt(2)).ts, 4)
-        0.911
-    """
-    return TimingLaw(length, math.inf, a_max)
-
-
-def desired(path: CartesianPath, law: TimingLaw, t, arc_length: bool = False):
-    """Desired task trajectory (x_d, ẋ_d, ẍ_d) at time(s) t along ``path`` timed by ``law``.
-
-    As written in the thesis, s = σ/l, ṡ = σ̇/l, s̈ = σ̈/l (3.30) and (3.29):
-    ẋ = x' ṡ, ẍ = x' s̈ + x'' ṡ². This moves at the law's speed only on paths with constant
-    ‖x'‖ (lines, arcs, circles — all the thesis uses). ``arc_length=True`` is the other
-    reading: s = s(σ) by inverting the arc length, so ‖ẋ‖ = σ̇ exactly on any path
-    (ṡ = σ̇/‖x'‖, s̈ = σ̈/‖x'‖ − (x'·x'') σ̇²/‖x'‖⁴).
-
-    ``law.length`` must equal ``path.length`` (otherwise s would not end at 1).
-
-    Example:
-        >>> p = Line((0, 0), (0.5, 0))
-        >>> xd, vd, ad = desired(p, trapezoid(p.length, 0.2, 0.2), 3.5)
-        >>> xd.tolist(), vd.tolist(), ad.tolist()
-        ([0.5, 0.0], [0.0, 0.0], [0.0, 0.0])
-    """
-    if abs(law.length - path.length) > 1e-6 * max(1.0, path.length):
-        raise InputError(f"timing law length {law.length:.6g} differs from the path's arc length "
-                         f"{path.length:.6g}; build the law with length=path.length")
-    tt = np.asarray(t, dtype=float)
-    scalar = tt.ndim == 0
-    tt = np.atleast_1d(tt)
-    if arc_length:
-        sig = law.sigma(tt)
-        s = path.s_of_arc_length(sig)
-        xp = path.xp(s)
-        xpp = path.xpp(s)
-        sp = np.linalg.norm(xp, axis=1)
-        sd = law.sigma_d(tt) / sp
-        curv = np.einsum("ij,ij->i", xp, xpp)
-        sdd = law.sigma_dd(tt) / sp - curv * law.sigma_d(tt) ** 2 / sp ** 4
-    else:
-        s = law.s(tt)
-        sd = law.s_d(tt)
-        sdd = law.s_dd(tt)
-        xp = path.xp(s)
-        xpp = path.xpp(s)
-    x = path.x(s)
-    xd = xp * sd[:, None]
-    xdd = xp * sdd[:, None] + xpp * (sd ** 2)[:, None]
-    if scalar:
-        return x[0], xd[0], xdd[0]
-    return x, xd, xdd
