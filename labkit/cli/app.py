@@ -327,7 +327,9 @@ def main(argv=None) -> int:
         if isinstance(rc, int) and rc:
             sys.exit(rc)  # standalone_mode=False returns typer.Exit's code instead of exiting
     except LabkitError as e:
-        err_console.print(f"[red]error:[/red] {escape(str(e))}")
+        from labkit.cli.errors import user_message
+
+        err_console.print(f"[red]error:[/red] {escape(user_message(e))}")
         sys.exit(2)
     except typer.Exit as e:
         sys.exit(e.exit_code)
