@@ -29,6 +29,23 @@ from labkit.errors import InputError, LabkitError  # noqa: E402
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="labkit: optimal redundancy control of robot manipulators (Al Khudir's thesis), "
                        "headless in PyBullet with Pinocchio dynamics.")
+
+
+def _version(value: bool) -> None:
+    if value:
+        from labkit import __version__
+
+        typer.echo(f"labkit {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(version: bool = typer.Option(False, "--version", callback=_version, is_eager=True,
+                                       help="print labkit's version and exit")) -> None:
+    """labkit: optimal redundancy control of robot manipulators (Al Khudir's thesis), headless in
+    PyBullet with Pinocchio dynamics."""
+
+
 # Piped output (make demo, CI logs) would otherwise be cut at 80 columns, breaking numbers.
 console = Console(width=None if sys.stdout.isatty() else 160)
 err_console = Console(stderr=True, width=None if sys.stderr.isatty() else 160)

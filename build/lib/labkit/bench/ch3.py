@@ -1,0 +1,118 @@
+"""Bench items of thesis Ch. 3 (see labkit.bench): the controller's cost per step for each method
+on each robot, closed form (3.8) vs the OSQP QP (after an untimed warm-up, median of repeats), and the closed loop's real-time factor on the 3R
+long run (1.8 s at 1 ms). The issue's goals: MBPD on the LWR < 100 µs a step in closed form and
+≥ 10× faster than the QP; the 3R long run ≥ 10× faster than real time.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from labkit.bench import bench_item
+
+_clock = time.perf_counter  # a module attribute, so tests can drive the timing with a fake clock
+
+ROBOT_TASKS = (("planar3r-hs", "long"), ("ur10", "half-circle"), ("lwr4", "line"))
+
+
+def _states(robot, task, n):
+    """n states (q, q̇) along a short MBPD run: realistic inputs for the timing."""
+    from labkit.ch3.loop import simulate
+
+    run = simulate(robot, task, "mbpd", plant="model", tf=n * task.ts)
+    return run.q[:n], run.qd[:n], run.t[:n]
+
+
+def controller_cost(robot, task, method, states, impl="solutions", qp=False, warmup=3, solve=None):
+    """Mean µs per step of model evaluation + problem building + solve (closed form or OSQP),
+    [model, build, solve]. The first ``warmup`` states are run untimed first: OSQP's first
+    solve in a process pays a one-off set-up that once made planar3r-hs MTN look 135× slower
+    than the closed form. ``solve`` replaces the solver (tests)."""
+    from labkit import impl as impl_mod
+    from labkit.ch3.loop import _problem_builder, resolve_params
+
+    mod = impl_mod.load(impl)
+    p = resolve_params(robot, task, method)
+    build = _problem_builder(mod, robot, method, p)
+    if solve is None and qp:
+        solve = impl_mod.load("solutions").ex05_lq.lq_solve_qp  # the reference QP for every impl
+    elif solve is None:
+        solve = mod.ex05_lq.lq_solve
+    accel = mod.ex06_mtn.task_accel
+    Kp, Kd = p["Kp"], p["Kd"]
+    qs, qds, ts = states
+    x, xd, xdd = task.desired(ts)
+    xdd1 = task.desired(ts + p["preview"])[2]
+    for k in range(min(warmup, len(qs))):
+        dyn = robot.dynamics(qs[k], qds[k])
+        solve(*build(dyn, accel(xdd[k], xd[k], x[k], dyn.xd, dyn.x, Kp, Kd), xdd1[k]))
+    clock = _clock
+    parts = np.zeros(3)
+    for k in range(len(qs)):
+        c0 = clock()
+        dyn = robot.dynamics(qs[k], qds[k])
+        c1 = clock()
+        Q, r, A, b = build(dyn, accel(xdd[k], xd[k], x[k], dyn.xd, dyn.x, Kp, Kd), xdd1[k])
+        c2 = clock()
+        solve(Q, r, A, b)
+        c3 = clock()
+        parts += (c1 - c0, c2 - c1, c3 - c2)
+    return parts / len(qs) * 1e6
+
+
+def median_repeat(costs) -> np.ndarray:
+    """Of several repeats' [model, build, solve] costs, the repeat with the median total (its
+    parts still add up to it; a lower or upper median for an even count)."""
+    costs = sorted(costs, key=lambda a: float(np.sum(a)))
+    return np.asarray(costs[(len(costs) - 1) // 2])
+
+
+@bench_item("ch3-controller")
+def bench_controller(quick: bool) -> list[dict]:
+    """Controller time per step, every method on every robot, closed form vs OSQP."""
+    from labkit.ch3 import tasks as TT
+    from labkit.ch3.loop import METHODS
+    from labkit.model.robot import load
+
+    n, repeats = (20, 3) if quick else (200, 5)
+    rows = []
+    for rname, tname in ROBOT_TASKS:
+        rob, task = load(rname), TT.get(rname, tname)
+        st = _states(rob, task, n)
+        for m in METHODS:
+            # closed form and QP alternate, so a slow spell of the shared machine hits both
+            cf, qps = [], []
+            for _ in range(repeats):
+                cf.append(controller_cost(rob, task, m, st))
+                qps.append(controller_cost(rob, task, m, st, qp=True))
+            closed, qp = median_repeat(cf), median_repeat(qps)
+            row = {"name": f"ch3 controller {rname} {m}", "robot": rname, "method": m, "repeats": repeats,
+                   "us_per_step": float(closed.sum()), "model_us": float(closed[0]), "build_us": float(closed[1]),
+                   "solve_us": float(closed[2]), "qp_us_per_step": float(qp.sum()),
+                   "qp_speedup": float(qp.sum() / closed.sum()),
+                   # the solve alone: OSQP vs (3.8), same Q, r, A, b
+                   "qp_solve_us": float(qp[2]), "solve_speedup": float(qp[2] / closed[2])}
+            if rname == "lwr4" and m == "mbpd":
+                row["goal"] = "< 100 µs closed form, ≥ 10× faster than the QP"
+            rows.append(row)
+    return rows
+
+
+@bench_item("ch3-realtime")
+def bench_realtime(quick: bool) -> list[dict]:
+    """The 3R long run (1.8 s at T_s = 1 ms) in closed loop on the PyBullet plant."""
+    from labkit.ch3.loop import METHODS, simulate
+
+    rows = []
+    for m in (("mtn", "mbpd") if quick else METHODS):
+        best = None
+        for _ in range(1 if quick else 3):
+            run = simulate("planar3r-hs", "long", m, plant="pybullet", tf=0.3 if quick else None)
+            if best is None or run.wall < best.wall:
+                best = run
+        rows.append({"name": f"ch3 3R long run {m}", "method": m, "steps": len(best.t),
+                     "seconds": best.wall, "real_time_factor": best.real_time_factor,
+                     **{k: round(float(v), 1) for k, v in best.timings.items()},
+                     "goal": "≥ 10× faster than real time"})
+    return rows

@@ -1,0 +1,301 @@
+"""Joint paths q(s) from a redundancy-resolution method, integrated over s ∈ [0, 1].
+
+A first-order method (PGV (2.12), WPV (2.15)) gives the pseudo-velocity q' = f(s, q); a
+second-order one (ACC (2.24)) gives the pseudo-acceleration q'' = f(s, q, q'). Both are
+integrated with classical RK4 on the uniform grid s_k = k Δs (the thesis samples every
+Δs = 0.001). The result is a :class:`JointPath`: the samples s, q, q', q'' and a not-a-knot
+cubic spline through ALL samples (a ``toppra.SplineInterpolator``, ready for TOPP), as in
+Sec. 2.4 ("all the available joint configurations samples are used within the cubic splines
+interpolation").
+
+q'' of a first-order method: the derivative of a cubic spline through the q' samples (the
+samples are the method's exact q' at the RK4 q). Measured on q' = A q (3×3, Δs = 1e-3, see
+tests/test_joint_path.py): its largest error is 1.5e-9, against 1.8e-6 for central differences
+of q' (O(Δs²), one-sided at the ends) and 3.7e-6 for the second derivative of the spline
+through q (piecewise linear, and the q samples carry the RK4 error twice differentiated).
+
+Cost: the method's 4N + 1 evaluations dominate (ACC on planar3r: ~55 µs each, ~0.27 s for
+N = 1000). The integrator's own overhead for N = 1000 (measured with a no-op method): 6 ms first
+order, 10.5 ms second order, +2.5 ms for the task-error check (one forward kinematics per
+sample). ``JointPath.info`` records the wall time of each path.
+
+Example:
+    >>> import numpy as np
+    >>> jp = integrate_first_order(lambda s, q: -q, np.array([1.0]), ds=0.01)
+    >>> bool(abs(jp.q[-1, 0] - np.exp(-1.0)) < 1e-9), round(jp.length, 6)
+    (True, 0.632121)
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import toppra
+from scipy.integrate import simpson
+from scipy.interpolate import CubicSpline
+
+from labkit.errors import DivergenceError, InputError, SingularityError, WorkspaceError
+
+__all__ = ["JointPath", "integrate_first_order", "integrate_second_order", "grid"]
+
+
+class JointPath:
+    """Samples of a joint path and the cubic spline through all of them.
+
+    Attributes: ``s`` (N+1,), ``q``, ``qp``, ``qpp`` (N+1, n), ``spline`` (a
+    ``toppra.SplineInterpolator``, not-a-knot), ``length`` = ∫‖q'‖ ds, ``dof``, ``info``
+    (dict: method order, number of evaluations, wall time, largest task error if checked).
+    ``jp(s, order)`` evaluates the spline (order 0, 1, 2) like a toppra path.
+    """
+
+    def __init__(self, s, q, qp=None, qpp=None, info=None):
+        s = np.asarray(s, float)
+        q = np.asarray(q, float)
+        if s.ndim != 1 or s.size < 2 or np.any(np.diff(s) <= 0):
+            raise InputError("joint path: s must be an increasing 1-D array of at least 2 values")
+        if q.ndim != 2 or q.shape[0] != s.size:
+            raise InputError(f"joint path: q must have shape ({s.size}, n), got {q.shape}")
+        if not np.all(np.isfinite(q)):
+            raise InputError("joint path: q has NaN or infinite samples")
+        self.s, self.q = s, q
+        self.dof = q.shape[1]
+        self.spline = toppra.SplineInterpolator(s, q, bc_type="not-a-knot")
+        self.qp = self.spline(s, 1) if qp is None else np.asarray(qp, float)
+        self.qpp = self.spline(s, 2) if qpp is None else np.asarray(qpp, float)
+        self.info = dict(info or {})
+        self.length = float(simpson(np.linalg.norm(self.qp, axis=1), x=s))
+
+    @property
+    def path_interval(self):
+        return np.array([self.s[0], self.s[-1]])
+
+    def __call__(self, s, order=0):
+        """q(s), q'(s) or q''(s) from the spline; (n,) for scalar s, (N, n) for an array."""
+        return self.spline(s, order)
+
+    def __repr__(self):
+        return (f"JointPath(dof={self.dof}, samples={self.s.size}, length={self.length:.4f} rad, "
+                f"q0={np.round(self.q[0], 4).tolist()}, q1={np.round(self.q[-1], 4).tolist()})")
+
+
+def grid(ds: float) -> np.ndarray:
+    """The uniform sample grid s_k = k/N on [0, 1], N = round(1/ds) (1/ds need not be whole:
+    then N = ceil(1/ds) and the actual step is 1/N ≤ ds)."""
+    try:
+        ds = float(ds)
+    except (TypeError, ValueError):
+        raise InputError(f"ds must be a number, got {ds!r}") from None
+    if not (math.isfinite(ds) and 0 < ds <= 0.5):
+        raise InputError(f"ds must be in (0, 0.5], got {ds} (the thesis uses 0.001)")
+    N = round(1.0 / ds)
+    if abs(N * ds - 1.0) > 1e-9:
+        N = math.ceil(1.0 / ds)
+    return np.linspace(0.0, 1.0, N + 1)
+
+
+class _TaskCheck:
+    """‖x(s) − f(q(s))‖ along the integration: raises WorkspaceError when it grows past
+    ‖e(0)‖ + tol (the start offset is allowed to persist, e.g. the 7 mm of Table 2.1's q0)."""
+
+    def __init__(self, path, robot, s, q0, tol):
+        if (path is None) != (robot is None):
+            raise InputError("give both path and robot to check the task error, or neither")
+        self.on = path is not None
+        if not self.on:
+            return
+        if robot.m != path.m:
+            raise InputError(f"the path is {path.m}-D but {robot.name}'s task is {robot.m}-D")
+        self.robot = robot
+        self.xs = path.x(s)  # all path points at once: one vectorized call
+        self.tol = float(tol)
+        self.e0 = float(np.linalg.norm(self.xs[0] - robot.fk(q0)))
+        self.limit = self.e0 + self.tol
+        self.worst = self.e0
+
+    def __call__(self, k, sk, q):
+        e = self.xs[k] - self.robot.fk(q)
+        d = math.sqrt(e.dot(e))
+        if d > self.worst:
+            self.worst = d
+            if d > self.limit:
+                raise WorkspaceError(
+                    f"the joint path cannot follow the Cartesian path at s = {sk:.4f}: the task "
+                    f"point is {d:.4g} m from x(s) = {np.round(self.xs[k], 4).tolist()} (start "
+                    f"offset {self.e0:.3g} m, allowed growth {self.tol:g} m). The path leaves "
+                    f"the workspace there or the method cannot track it (near a singularity); "
+                    f"shorten or move the path, or change the start configuration")
+
+
+def _bad(v) -> bool:
+    # one dot product is the cheapest NaN/inf test of a small vector
+    return not math.isfinite(v.dot(v))
+
+
+def _reraise(exc, sk, q):
+    if isinstance(exc, SingularityError):
+        raise SingularityError(f"at s = {sk:.4f}, q = {np.round(q, 4).tolist()}: {exc}") from exc
+    if isinstance(exc, np.linalg.LinAlgError):
+        raise SingularityError(f"at s = {sk:.4f}, q = {np.round(q, 4).tolist()}: the method hit "
+                               f"a singular matrix ({exc}); the configuration is singular "
+                               f"(J has lost rank) — move the path away from it") from exc
+    raise exc
+
+
+def _diverged(what, sk, q, s_next=None):
+    where = f"s = {sk:.4f}" if s_next is None else f"s = {sk:.4f} (RK4 step to s = {s_next:.4f})"
+    raise DivergenceError(f"the method returned NaN/inf {what} at {where} "
+                          f"(q = {np.round(q, 4).tolist()}); usually a singular configuration "
+                          f"or a method that diverges — check the method's parameters")
+
+
+def _first_eval(f, args, n, what):
+    out = np.asarray(f(*args), dtype=float)
+    if out.shape != (n,):
+        raise InputError(f"the method must return {what} of shape ({n},), got {out.shape}")
+    return out
+
+
+def _start(q0, robot, what="q0"):
+    if robot is not None:
+        return robot.check_q(q0, what)
+    try:
+        a = np.asarray(q0, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise InputError(f"{what} must be a list of numbers, got {q0!r}") from None
+    if a.size == 0 or not np.all(np.isfinite(a)):
+        raise InputError(f"{what} must be a nonempty vector of finite numbers, got {q0!r}")
+    return a
+
+
+def _qpp_from_qp(s, qp):
+    """q'' of a first-order method: derivative of the not-a-knot cubic spline through q'."""
+    return CubicSpline(s, qp, bc_type="not-a-knot", axis=0)(s, 1)
+
+
+def integrate_first_order(f, q0, ds=1e-3, path=None, robot=None, task_tol=0.01) -> JointPath:
+    """Integrate q' = f(s, q) from q(0) = q0 over s ∈ [0, 1] by RK4 (PGV (2.12), WPV (2.15)).
+
+    ``f(s, q) -> q'`` is the method with the path bound in. With ``path`` and ``robot`` the task
+    error ‖x(s) − f(q(s))‖ is checked at every sample (WorkspaceError with s and the distance
+    when it grows by more than ``task_tol`` m). A SingularityError / LinAlgError from the method
+    is re-raised as SingularityError with the s; NaN/inf gives DivergenceError.
+
+    q'' samples: derivative of the cubic spline through the q' samples (see the module doc).
+
+    Example:
+        >>> import numpy as np
+        >>> jp = integrate_first_order(lambda s, q: np.array([1.0, 2 * s]), [0.0, 0.0], ds=0.1)
+        >>> np.round(jp.q[-1], 12).tolist(), np.round(jp.qpp[5], 9).tolist()
+        ([1.0, 1.0], [0.0, 2.0])
+    """
+    s = grid(ds)
+    q0 = _start(q0, robot)
+    n = q0.size
+    N = s.size - 1
+    h = 1.0 / N
+    h2, h6 = 0.5 * h, h / 6.0
+    Q = np.empty((N + 1, n))
+    QP = np.empty((N + 1, n))
+    check = _TaskCheck(path, robot, s, q0, task_tol)
+    t0 = time.perf_counter()
+    q = q0.copy()
+    Q[0] = q
+    k = 0
+    sk = 0.0
+    sl = s.tolist()  # Python floats: the same numbers, cheaper to index and add
+    asarray = np.asarray
+    try:
+        k1 = _first_eval(f, (0.0, q), n, "q'")
+        for k in range(N):
+            sk = sl[k]
+            if _bad(k1):
+                _diverged("q'", sk, q)
+            QP[k] = k1
+            k2 = asarray(f(sk + h2, q + h2 * k1), dtype=float)
+            k3 = asarray(f(sk + h2, q + h2 * k2), dtype=float)
+            k4 = asarray(f(sk + h, q + h * k3), dtype=float)
+            q = q + h6 * (k1 + 2.0 * (k2 + k3) + k4)
+            if _bad(q):
+                _diverged("q", sk, Q[k], sl[k + 1])
+            Q[k + 1] = q
+            if check.on:
+                check(k + 1, sl[k + 1], q)
+            sk = sl[k + 1]
+            k1 = asarray(f(sk, q), dtype=float)
+        if _bad(k1):
+            _diverged("q'", sk, q)
+        QP[N] = k1
+    except (SingularityError, np.linalg.LinAlgError) as exc:
+        _reraise(exc, sk, q)
+    elapsed = time.perf_counter() - t0
+    info = {"order": 1, "ds": h, "samples": N + 1, "evaluations": 4 * N + 1,
+            "elapsed_s": elapsed, "us_per_eval": 1e6 * elapsed / (4 * N + 1),
+            "max_task_error": check.worst if check.on else None}
+    return JointPath(s, Q, QP, _qpp_from_qp(s, QP), info)
+
+
+def integrate_second_order(f, q0, qp0, ds=1e-3, path=None, robot=None,
+                           task_tol=0.01) -> JointPath:
+    """Integrate q'' = f(s, q, q') from (q0, q'0) over s ∈ [0, 1] by RK4 (ACC (2.24)).
+
+    The state is (q, q'); the q'' samples are the method's own values at the samples.
+    Checks and errors as in :func:`integrate_first_order`.
+
+    Example:
+        >>> import numpy as np
+        >>> jp = integrate_second_order(lambda s, q, qp: -q, [1.0], [0.0], ds=0.01)
+        >>> bool(abs(jp.q[-1, 0] - np.cos(1.0)) < 1e-9)
+        True
+    """
+    s = grid(ds)
+    q0 = _start(q0, robot)
+    n = q0.size
+    qp0 = _start(qp0, None, "qp0")
+    if qp0.size != n:
+        raise InputError(f"qp0 must have {n} entries like q0, got {qp0.size}")
+    N = s.size - 1
+    h = 1.0 / N
+    h2, h6 = 0.5 * h, h / 6.0
+    Q = np.empty((N + 1, n))
+    QP = np.empty((N + 1, n))
+    QPP = np.empty((N + 1, n))
+    check = _TaskCheck(path, robot, s, q0, task_tol)
+    t0 = time.perf_counter()
+    q, v = q0.copy(), qp0.copy()
+    Q[0], QP[0] = q, v
+    sk = 0.0
+    sl = s.tolist()  # Python floats: the same numbers, cheaper to index and add
+    asarray = np.asarray
+    try:
+        a1 = _first_eval(f, (0.0, q, v), n, "q''")
+        for k in range(N):
+            sk = sl[k]
+            if _bad(a1):
+                _diverged("q''", sk, q)
+            QPP[k] = a1
+            v2 = v + h2 * a1
+            a2 = asarray(f(sk + h2, q + h2 * v, v2), dtype=float)
+            v3 = v + h2 * a2
+            a3 = asarray(f(sk + h2, q + h2 * v2, v3), dtype=float)
+            v4 = v + h * a3
+            a4 = asarray(f(sk + h, q + h * v3, v4), dtype=float)
+            q = q + h6 * (v + 2.0 * (v2 + v3) + v4)
+            v = v + h6 * (a1 + 2.0 * (a2 + a3) + a4)
+            if _bad(q) or _bad(v):
+                _diverged("q, q'", sk, Q[k], sl[k + 1])
+            Q[k + 1], QP[k + 1] = q, v
+            if check.on:
+                check(k + 1, sl[k + 1], q)
+            sk = sl[k + 1]
+            a1 = asarray(f(sk, q, v), dtype=float)
+        if _bad(a1):
+            _diverged("q''", sk, q)
+        QPP[N] = a1
+    except (SingularityError, np.linalg.LinAlgError) as exc:
+        _reraise(exc, sk, q)
+    elapsed = time.perf_counter() - t0
+    info = {"order": 2, "ds": h, "samples": N + 1, "evaluations": 4 * N + 1,
+            "elapsed_s": elapsed, "us_per_eval": 1e6 * elapsed / (4 * N + 1),
+            "max_task_error": check.worst if check.on else None}
+    return JointPath(s, Q, QP, QPP, info)

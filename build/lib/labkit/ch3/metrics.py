@@ -1,0 +1,192 @@
+"""Performance indices of a closed-loop run (thesis Sec. 3.5).
+
+- mean torque norm (1/t_f) ∫ ‖τ‖ dt, by the trapezoid rule (the index of Tables 3.1-3.3);
+- peak torque norm max ‖τ(t)‖, and the ratio of the peak in the second half of the motion to the
+  peak in the first half (Fig. 3.3: MTN's "sudden and high peak ... near the end");
+- ‖q̇(t)‖ over time and at the end (Figs. 3.2-3.3: "zero final joint velocities in practice");
+- Cartesian error ‖x_d − f(q)‖: max and time mean;
+- an oscillation number for ‖q̇‖ (Figs. 3.7, 3.12, 3.15: MTN's "rapid oscillatory behavior"),
+  see :func:`oscillation`.
+
+Example:
+    >>> import numpy as np
+    >>> t = np.linspace(0.0, 1.0, 101)
+    >>> tau = np.column_stack([np.full_like(t, 3.0), np.full_like(t, 4.0)])
+    >>> round(mean_tau_norm(t, tau), 12), peak_tau_norm(tau)
+    (5.0, 5.0)
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from labkit.errors import InputError
+
+#: default low-pass window of :func:`oscillation` [s]
+OSC_WINDOW = 0.1
+
+
+def _trapz(y, t) -> float:
+    y, t = np.asarray(y, float), np.asarray(t, float)
+    return float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(t)))
+
+
+def norms(a) -> np.ndarray:
+    """Row-wise Euclidean norm: ‖τ(t_k)‖ or ‖q̇(t_k)‖ for every sample."""
+    return np.linalg.norm(np.atleast_2d(np.asarray(a, float)), axis=1)
+
+
+def mean_tau_norm(t, tau) -> float:
+    """(1/t_f) ∫_0^{t_f} ‖τ‖₂ dt (text before Table 3.1), trapezoid rule over the samples.
+
+    Example:
+        >>> mean_tau_norm([0.0, 1.0, 2.0], [[0.0], [2.0], [0.0]])
+        1.0
+    """
+    t = np.asarray(t, float)
+    if t.size < 2 or t[-1] <= t[0]:
+        raise InputError("mean torque norm needs at least two samples spanning a positive time")
+    return _trapz(norms(tau), t) / float(t[-1] - t[0])
+
+
+def peak_tau_norm(tau) -> float:
+    """max_k ‖τ_k‖₂ (Table 3.1, second row)."""
+    return float(norms(tau).max())
+
+
+def peak_ratio(t, tau) -> float:
+    """max ‖τ‖ over the second half of the motion / max ‖τ‖ over the first half: well above 1
+    when the torque peaks near the end (MTN on the long 3R path, Fig. 3.3), about 1 for a motion
+    symmetric in time (Fig. 3.2)."""
+    t = np.asarray(t, float)
+    tn = norms(tau)
+    half = t <= t[0] + 0.5 * (t[-1] - t[0])
+    first = float(tn[half].max())
+    return float(tn[~half].max()) / first if first > 0 else float("inf")
+
+
+def task_error(x, x_d) -> np.ndarray:
+    """‖x_d(t_k) − f(q_k)‖ at every sample."""
+    return norms(np.asarray(x_d, float) - np.asarray(x, float))
+
+
+def tau_limit_ratio(tau, tau_max) -> tuple[float, int, int]:
+    """The worst use of the torque limits, max_{k,i} |τ_i(t_k)| / τ_max,i, with the sample k and
+    the joint i where it happens: > 1 means the run commanded more than the robot can give
+    (the bounds (2.3) of Ch. 2; the thesis' Ch. 3 runs do not limit the torque).
+
+    Example:
+        >>> tau_limit_ratio([[10.0, -5.0], [30.0, 80.0]], [20.0, 100.0])
+        (1.5, 1, 0)
+    """
+    tau = np.atleast_2d(np.asarray(tau, float))
+    lim = np.asarray(tau_max, float)
+    if lim.shape != (tau.shape[1],) or not np.all(lim > 0):
+        raise InputError(f"tau_max must be {tau.shape[1]} positive limits, got {lim.tolist()}")
+    u = np.abs(tau) / lim
+    k, i = np.unravel_index(int(np.argmax(u)), u.shape)
+    return float(u[k, i]), int(k), int(i)
+
+
+def joint_limit_violations(t, q, q_min, q_max) -> list[dict]:
+    """Joints whose position q_i(t_k) leaves [q_min,i, q_max,i] at some sample (the URDF's limits,
+    Tables A.1 / B.1; infinite bounds never trip): one dict per such joint with ``joint``
+    (1-based), ``worst`` (the value farthest outside), ``range`` [lo, hi], ``excess`` (how far
+    outside, rad) and ``first_t`` (the first sample outside).
+
+    Example:
+        >>> joint_limit_violations([0.0, 0.1, 0.2], [[0.0, 1.0], [0.5, 2.5], [0.2, 3.0]],
+        ...                        [-1.0, -2.0], [1.0, 2.0])
+        [{'joint': 2, 'worst': 3.0, 'range': [-2.0, 2.0], 'excess': 1.0, 'first_t': 0.1}]
+    """
+    t = np.asarray(t, float)
+    q = np.atleast_2d(np.asarray(q, float))
+    lo, hi = np.broadcast_to(np.asarray(q_min, float), q.shape[1:]), np.broadcast_to(np.asarray(q_max, float), q.shape[1:])
+    out = []
+    for i in range(q.shape[1]):
+        below, above = lo[i] - q[:, i], q[:, i] - hi[i]  # > 0 outside
+        over = np.maximum(below, above)
+        if not np.any(over > 0):
+            continue
+        k = int(np.argmax(over))
+        out.append({"joint": i + 1, "worst": float(q[k, i]), "range": [float(lo[i]), float(hi[i])],
+                    "excess": float(over[k]), "first_t": float(t[int(np.argmax(over > 0))])})
+    return out
+
+
+def moving_average(y, width: int) -> np.ndarray:
+    """Centred moving average over ``width`` samples (odd). The ends are padded by point
+    reflection (2 y_0 − y_i), which keeps a straight line straight: a ramp has no residual, so
+    the start and end of a rest-to-rest motion do not count as oscillation.
+
+    Example:
+        >>> moving_average([0.0, 1.0, 2.0, 3.0, 4.0], 3).tolist()
+        [0.0, 1.0, 2.0, 3.0, 4.0]
+    """
+    y = np.asarray(y, float)
+    w = max(1, int(width)) | 1
+    h = min(w // 2, y.size - 1)
+    if h < 1:
+        return y.copy()
+    w = 2 * h + 1
+    pad = np.concatenate([2 * y[0] - y[h:0:-1], y, 2 * y[-1] - y[-2:-h - 2:-1]])
+    c = np.cumsum(np.concatenate([[0.0], pad]))
+    return (c[w:] - c[:-w]) / w
+
+
+def oscillation(t, qd, window: float = OSC_WINDOW) -> float:
+    """Oscillation number of ‖q̇(t)‖ [rad/s]: the RMS over time of ‖q̇‖ minus its centred
+    moving average over ``window`` seconds,
+
+        osc = sqrt( (1/t_f) ∫ (v(t) − v̄_w(t))² dt ),   v = ‖q̇‖,
+
+    i.e. the energy of the part of ‖q̇‖ faster than about 1/window Hz. A smooth rest-to-rest
+    profile (a few humps, corners where the timing law switches) scores near 0; the rapid
+    oscillations of MTN on the UR10 and LWR (Figs. 3.7, 3.12) score far above. With
+    ``window`` = 0.1 s at T_s = 10 ms the average spans 11 samples.
+
+    Example:
+        >>> t = np.linspace(0, 2, 201)
+        >>> smooth = np.column_stack([np.sin(np.pi * t / 2), 0 * t])
+        >>> wiggly = smooth + 0.1 * np.column_stack([np.sin(2 * np.pi * 25 * t), 0 * t])
+        >>> oscillation(t, smooth) < 1e-3 < 0.05 < oscillation(t, wiggly)
+        True
+    """
+    t = np.asarray(t, float)
+    v = norms(qd)
+    if t.size < 3:
+        return 0.0
+    ts = float(np.median(np.diff(t)))
+    width = int(round(window / ts)) | 1
+    res = v - moving_average(v, width)
+    return float(np.sqrt(_trapz(res ** 2, t) / float(t[-1] - t[0])))
+
+
+def summary(run, window: float = OSC_WINDOW) -> dict:
+    """All indices of one :class:`labkit.ch3.loop.Run` (the ``--json`` fields)."""
+    v = norms(run.qd)
+    e = task_error(run.x, run.x_d)
+    out = {
+        "robot": run.robot, "task": run.task, "method": run.method,
+        "mean_tau_norm": mean_tau_norm(run.t, run.tau),
+        "peak_tau_norm": peak_tau_norm(run.tau),
+        "peak_ratio_2nd_1st_half": peak_ratio(run.t, run.tau),
+        "final_qd_norm": float(v[-1]),
+        "max_qd_norm": float(v.max()),
+        "max_task_error": float(e.max()),
+        "mean_task_error": _trapz(e, run.t) / float(run.t[-1] - run.t[0]),
+        "oscillation": oscillation(run.t, run.qd, window),
+        "status": run.status,
+        "completed": run.ok,  # False only when the divergence rule stopped the run
+        # the first sample whose state was invalid (None: completed); t_end is the last valid one
+        "diverged_at": getattr(run, "diverged_at", None),
+        "warnings": list(getattr(run, "warnings", [])),
+        "tau_limit_ratio": getattr(run, "tau_limit_ratio", None),
+        "q_limit_violations": list(getattr(run, "q_limit_violations", [])),
+        "t_end": float(run.t[-1]),
+    }
+    if run.qp_gap is not None:
+        out["qp_gap"] = run.qp_gap
+    out["params"] = run.params
+    out["us_per_step"] = {k: round(float(x), 2) for k, x in run.timings.items()}
+    out["real_time_factor"] = run.real_time_factor
+    return out

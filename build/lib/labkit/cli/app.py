@@ -1,0 +1,367 @@
+"""The ``labkit`` command line: thin; parses, calls, prints.
+
+Every error labkit raises on purpose (:class:`labkit.errors.LabkitError`) is printed as one
+message and exits with code 2, never a traceback. Commands live in small modules that each
+``register(app)``: this file holds the app, the shared helpers and the robot/reproduce/bench
+commands.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+from pathlib import Path
+from typing import Optional
+
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+import numpy as np  # noqa: E402
+import typer  # noqa: E402
+from rich.console import Console  # noqa: E402
+from rich.table import Table  # noqa: E402
+
+from rich.markup import escape  # noqa: E402
+
+from labkit import outputs  # noqa: E402
+from labkit.errors import InputError, LabkitError  # noqa: E402
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+                  help="labkit: optimal redundancy control of robot manipulators (Al Khudir's thesis), "
+                       "headless in PyBullet with Pinocchio dynamics.")
+
+
+def _version(value: bool) -> None:
+    if value:
+        from labkit import __version__
+
+        typer.echo(f"labkit {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(version: bool = typer.Option(False, "--version", callback=_version, is_eager=True,
+                                       help="print labkit's version and exit")) -> None:
+    """labkit: optimal redundancy control of robot manipulators (Al Khudir's thesis), headless in
+    PyBullet with Pinocchio dynamics."""
+
+
+# Piped output (make demo, CI logs) would otherwise be cut at 80 columns, breaking numbers.
+console = Console(width=None if sys.stdout.isatty() else 160)
+err_console = Console(stderr=True, width=None if sys.stderr.isatty() else 160)
+
+
+# -- shared helpers for command modules ---------------------------------------------------------
+def _number(text: str) -> float:
+    """A number or a small arithmetic expression of numbers and ``pi`` (``pi/4``, ``-2*pi/3``);
+    nothing else is evaluated."""
+    import ast
+    import operator
+
+    ops = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul,
+           ast.Div: operator.truediv, ast.Pow: operator.pow}
+
+    def ev(n):
+        if isinstance(n, ast.Constant) and isinstance(n.value, (int, float)) and not isinstance(n.value, bool):
+            return float(n.value)
+        if isinstance(n, ast.Name) and n.id == "pi":
+            return math.pi
+        if isinstance(n, ast.Name) and n.id in ("nan", "inf"):
+            return float(n.id)
+        if isinstance(n, ast.UnaryOp) and isinstance(n.op, (ast.USub, ast.UAdd)):
+            v = ev(n.operand)
+            return -v if isinstance(n.op, ast.USub) else v
+        if isinstance(n, ast.BinOp) and type(n.op) in ops:
+            return ops[type(n.op)](ev(n.left), ev(n.right))
+        raise ValueError(text)
+
+    return ev(ast.parse(text, mode="eval").body)
+
+
+def parse_vector(text: Optional[str], what: str, length: Optional[int] = None) -> Optional[np.ndarray]:
+    """'0.1,0.2,pi/4' -> array; a clear InputError on anything else.
+
+    Example:
+        >>> parse_vector("0, pi/2, -1e-3", "--q").round(4).tolist()
+        [0.0, 1.5708, -0.001]
+    """
+    if text is None:
+        return None
+    parts = [p.strip() for p in text.replace(";", ",").split(",") if p.strip()]
+    vals = []
+    for p in parts:
+        try:
+            vals.append(_number(p))
+        except (ValueError, SyntaxError, TypeError, ZeroDivisionError, OverflowError):
+            raise InputError(f"{what}: {p!r} is not a number (give comma-separated values, e.g. 0.1,0.2,pi/4)") from None
+    a = np.array(vals, float)
+    if length is not None and a.size != length:
+        raise InputError(f"{what} must have {length} comma-separated values, got {a.size}")
+    if not np.all(np.isfinite(a)):
+        raise InputError(f"{what} has NaN or infinite entries: {text}")
+    return a
+
+
+def jsonable(obj):
+    """numpy arrays/scalars -> plain JSON types; non-finite floats -> None."""
+    if isinstance(obj, dict):
+        return {str(k): jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return jsonable(obj.tolist())
+    if isinstance(obj, (np.floating, float)):
+        v = float(obj)
+        return v if math.isfinite(v) else None
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, (np.bool_,)):
+        return bool(obj)
+    if isinstance(obj, Path):
+        return str(obj)
+    return obj
+
+
+def print_json(obj) -> None:
+    sys.stdout.write(json.dumps(jsonable(obj), indent=2) + "\n")
+
+
+def out_dir(path: Optional[Path]) -> Optional[Path]:
+    """Make ``--out DIR`` (never deletes anything in it)."""
+    if path is None:
+        return None
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise InputError(f"--out {path}: exists and is not a folder; give a folder name")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise InputError(f"--out {path}: cannot create this folder ({e.strerror or e}); give a "
+                         "folder you can write to") from None
+    return path
+
+
+# -- robots --------------------------------------------------------------------------------------
+@app.command()
+def robots(as_json: bool = typer.Option(False, "--json", help="print a JSON list instead of a table")):
+    """List the robots: active joints n, task dimension m, limits, frozen joints, sources."""
+    from labkit.model import robot as R
+
+    rows = [R.load(n).limits() for n in R.names()]
+    if as_json:
+        print_json(rows)
+        return
+    t = Table(title="labkit robots", show_lines=True)
+    for c in ("name", "n", "m", "τ_max [Nm]", "q̇_max [rad/s]", "q range [rad]", "frozen"):
+        t.add_column(c, overflow="fold")
+
+    def fmt(v):
+        return ", ".join("—" if x is None else f"{x:g}" for x in v)
+
+    for r in rows:
+        rng = "none" if all(v is None for v in r["q_max"]) else ", ".join(
+            f"±{hi:g}" if lo is not None and abs(lo + hi) < 1e-12 else f"[{lo:g}, {hi:g}]"
+            for lo, hi in zip(r["q_min"], r["q_max"]))
+        frozen = ", ".join(f"{k} = {v:g}" for k, v in r["frozen"].items()) or "—"
+        t.add_row(r["name"], str(r["n"]), str(r["m"]), fmt(r["tau_max"]), fmt(r["qd_max"]), rng, frozen)
+    console.print(t)
+    for r in rows:
+        console.print(f"[bold]{r['name']}[/bold]: {r['thesis']}. Numbers: {r['sources']}."
+                      + (f" Limits: {r['limits_note']}." if r["limits_note"] else ""))
+    console.print("Inertial data: the thesis used identified models that are not public "
+                  "(Gaz et al. 2014 for the LWR, Gaz et al. 2018 for the UR10); labkit uses the best "
+                  "public sets (see README, 'Where the robot numbers come from').")
+
+
+# -- reproduce -----------------------------------------------------------------------------------
+@app.command()
+def reproduce(
+    name: str = typer.Argument(..., help="scenario, e.g. table-2.1, fig-3.3 (labkit reproduce list)"),
+    as_json: bool = typer.Option(False, "--json", help="print JSON"),
+    out: Optional[Path] = typer.Option(None, "--out", help="write figures to this folder"),
+    quick: bool = typer.Option(False, "--quick", help="coarse variant (what the tests run)"),
+    force: bool = typer.Option(False, "--force", help="overwrite existing figures in --out"),
+):
+    """Re-run one of the thesis' tables or figures and print our numbers beside the thesis'."""
+    from labkit import scenarios
+
+    if name == "list":
+        sc = scenarios.all_scenarios()
+        if as_json:
+            print_json([{"name": s.name, "title": s.title} for s in sc.values()])
+        else:
+            for s in sc.values():
+                console.print(f"[bold]{s.name}[/bold]  {s.title}")
+        return
+    sc = scenarios.get(name)
+    with outputs.allow_overwrite(force):
+        res = sc.fn(full=not quick, out=out_dir(out))
+    from labkit.cli.plan import cli_words  # notes may quote a library message: say it in option names
+
+    res["notes"] = [cli_words(str(n)) for n in res.get("notes", [])]
+    for row in res.get("rows", []):
+        if isinstance(row.get("note"), str):
+            row["note"] = cli_words(row["note"])
+    if out is not None and not res.get("figures"):
+        res.setdefault("notes", []).append(f"{sc.name} writes no figures: --out {out} was left empty")
+    if as_json:
+        print_json(res)
+        return
+    print_result_table(res, title=f"{sc.name}: {sc.title}")
+
+
+def print_result_table(res: dict, title: str = "") -> None:
+    """Rows of dicts as a table; when the table is wider than the terminal and has few rows it is
+    printed transposed (one column per row), so no cell is squeezed to nothing or cut."""
+    rows = res.get("rows", [])
+    cols = res.get("columns") or (list(rows[0].keys()) if rows else [])
+    cells = [[escape(_cell(r.get(c))) for c in cols] for r in rows]
+    widths = [max([len(c)] + [len(row[i]) for row in cells]) for i, c in enumerate(cols)]
+    too_wide = sum(w + 3 for w in widths) + 1 > console.width
+    if too_wide and 0 < len(rows) <= 12:
+        t = Table(title=title, show_lines=False)
+        t.add_column("", style="bold", overflow="fold")
+        for row in cells:
+            t.add_column(row[0], overflow="fold")
+        for i, c in enumerate(cols[1:], start=1):
+            t.add_row(escape(c), *[row[i] for row in cells])
+    else:
+        t = Table(title=title, show_lines=False)
+        for i, c in enumerate(cols):
+            numeric = any(isinstance(r.get(c), (int, float)) and not isinstance(r.get(c), bool) for r in rows)
+            # numbers are never broken across lines (a '4.3e-' / '04' cell reads as another number)
+            t.add_column(c, overflow="fold", no_wrap=numeric, justify="right" if numeric else "left",
+                         min_width=min(widths[i], 12) if numeric else min(len(c), 10))
+        for row in cells:
+            t.add_row(*row)
+    console.print(t)
+    for n in res.get("notes", []):
+        console.print(f"• {escape(str(n))}")
+    for f in res.get("figures", []):
+        console.print(f"figure: {escape(str(f))}")
+
+
+def _cell(v) -> str:
+    if v is None:
+        return "—"
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    if isinstance(v, dict):
+        return ", ".join(f"{k}={_cell(x)}" for k, x in v.items())
+    return str(v)
+
+
+# -- bench ---------------------------------------------------------------------------------------
+@app.command()
+def bench(
+    as_json: bool = typer.Option(False, "--json", help="print JSON"),
+    quick: bool = typer.Option(False, "--quick", help="fewer repeats"),
+    only: Optional[str] = typer.Option(None, "--only", help="run the items whose name contains this"),
+):
+    """Wall time of the hot paths (TOPP, joint-path integration, controllers per step)."""
+    from labkit import bench as B
+
+    rows = []
+    benches = B.all_benches()
+    if only and not any(only in name for name in benches):
+        raise InputError(f"--only {only!r} matches no bench item; items: {', '.join(benches)}")
+    for name, fn in benches.items():
+        if only and only not in name:
+            continue
+        rows.extend(fn(quick))
+    if as_json:
+        print_json(rows)
+        return
+    # one table per run of rows sharing their keys: items report different quantities
+    import itertools
+
+    for _, grp in itertools.groupby(rows, key=lambda r: tuple(r)):
+        grp = list(grp)
+        print_result_table({"rows": grp, "columns": list(grp[0])})
+    console.print("wall time on this machine (best or median of repeats, as each item says); goals are labkit's, see README")
+
+
+# -- demo ----------------------------------------------------------------------------------------
+DEMO_STEPS = [
+    ("The robots and their limits", ["robots"]),
+    ("The KUKA LWR IV at its home pose (PyBullet, headless)", ["show", "lwr4", "--out", "{out}/robots", "--force"]),
+    ("The UR10 at its home pose", ["show", "ur10", "--out", "{out}/robots", "--force"]),
+    ("The 3R arm of Ch. 2 at q(0) = (π/4, π/4, π/4)", ["show", "planar3r", "--out", "{out}/robots", "--force"]),
+    ("Ch. 2: ACC + TOPP on the line (2.33), Table 2.1 setting, Q_γ of (2.17) as written",
+     ["plan", "--robot", "planar3r", "--task", "line", "--method", "acc", "--out", "{out}/plan-acc", "--force"]),
+    ("Ch. 2: the same ACC with Q_γ = Q.^γ entry by entry (the reading that gives Table 2.1's 0.3840 s)",
+     ["plan", "--robot", "planar3r", "--task", "line", "--method", "acc", "--gamma-mode", "elementwise",
+      "--out", "{out}/plan-acc", "--force"]),
+    ("Ch. 2: WPV (γ = 1.3) on the same line, for comparison",
+     ["plan", "--robot", "planar3r", "--task", "line", "--method", "wpv", "--gamma", "1.3", "--out", "{out}/plan-wpv", "--force"]),
+    ("Ch. 3: the four torque optimizers on the long 3R path (Fig. 3.3)",
+     ["track", "--robot", "planar3r-hs", "--task", "long", "--method", "all", "--out", "{out}/track-long", "--force"]),
+    ("Grading the reference solutions (what a student sees)", ["grade", "--impl", "solutions",
+                                                              "--results", "{out}/results.json", "--force"]),
+]
+
+
+@app.command()
+def demo(out: Path = typer.Option(Path("demo-output"), "--out", help="folder for the figures")):
+    """A short tour: the robots, a time-optimal plan (Ch. 2), the torque optimizers (Ch. 3), the grader."""
+    out = out_dir(out)
+    failed = []
+    for title, args in DEMO_STEPS:
+        args = [a.format(out=out) for a in args]
+        console.rule(f"[bold]{title}[/bold]")
+        console.print(f"$ labkit {' '.join(args)}", style="dim")
+        try:
+            rc = app(args=args, standalone_mode=False)
+            if isinstance(rc, int) and rc:
+                failed.append(title)
+        except LabkitError as e:
+            err_console.print(f"[red]error:[/red] {escape(str(e))}")
+            failed.append(title)
+        except SystemExit as e:  # a command that reports a failed run with its exit code
+            if e.code:
+                failed.append(title)
+    console.rule()
+    console.print(f"figures in {out}/")
+    if failed:
+        err_console.print(f"[red]{len(failed)} demo step(s) failed:[/red] " + "; ".join(failed))
+        raise typer.Exit(1)
+
+
+# -- registration of the command modules ---------------------------------------------------------
+from labkit.cli import grade as cli_grade  # noqa: E402
+from labkit.cli import plan as cli_plan
+from labkit.cli import show as cli_show
+from labkit.cli import track as cli_track
+
+for _m in (cli_show, cli_plan, cli_track, cli_grade):
+    _m.register(app)
+
+
+def main(argv=None) -> int:
+    """Console entry point: LabkitError -> message on stderr, exit code 2, no traceback."""
+    try:
+        rc = app(args=argv, standalone_mode=False)
+        if isinstance(rc, int) and rc:
+            sys.exit(rc)  # standalone_mode=False returns typer.Exit's code instead of exiting
+    except LabkitError as e:
+        from labkit.cli.errors import user_message
+
+        err_console.print(f"[red]error:[/red] {escape(user_message(e))}")
+        sys.exit(2)
+    except typer.Exit as e:
+        sys.exit(e.exit_code)
+    except typer.Abort:
+        err_console.print("aborted")
+        sys.exit(1)
+    except SystemExit:
+        raise
+    except Exception as e:  # click's usage errors (typer vendors click, so match by shape)
+        if hasattr(e, "show") and hasattr(e, "exit_code"):
+            e.show()
+            sys.exit(e.exit_code)
+        raise
+    return 0
+
+
+if __name__ == "__main__":
+    main()

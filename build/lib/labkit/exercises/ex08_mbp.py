@@ -1,0 +1,98 @@
+"""ex08 — model-based preview (MBP): minimize the torque now and one preview window T ahead
+(thesis eqs. 3.13-3.22, App. C).
+
+MBP chooses q̈_k and q̈_{k+1} together, minimizing ½(w_k‖τ_k‖² + w_{k+1}‖τ_{k+1}‖²) (3.14). To
+keep an LQ problem, the dynamics at t_k + T are evaluated at the "k+" state q_k + q̇_k T
+(M_{k+}, g_{k+}, J_{k+}, and S_{k+} = S(q_k + q̇_k T, q̇_k)), while the velocity keeps its
+dependence on q̈_k: q̇_{k+1} = q̇_k + T q̈_k (3.13). Then (3.17)
+
+    τ_k     = M_k q̈_k + n_k
+    τ_{k+1} = M_{k+} q̈_{k+1} + S_{k+}(q̇_k + T q̈_k) + g_{k+}
+    ẍ_k     = J_k q̈_k + h_k
+    ẍ_{k+1} = J_{k+} q̈_{k+1} + (J_{k+} − J_k) q̈_k + h_{k+},   h_{k+} = (J_{k+} − J_k) q̇_k / T  (3.15)
+
+and H₂ = ½zᵀQz + rᵀz + s in z = (q̈_k, q̈_{k+1}) with Q, r of (3.19) and A, b of (3.21).
+Q is symmetric positive definite for w_k, w_{k+1} > 0 (App. C): zᵀQz = w_k‖M_k v₁‖² +
+w_{k+1}‖M_{k+} v₂ + T S_{k+} v₁‖². Only q̈_k is applied; the controller discards q̈_{k+1}.
+
+Hints: write τ_{k+1} = [T S_{k+}, M_{k+}] z + (S_{k+} q̇_k + g_{k+}) and τ_k = [M_k, 0] z + n_k;
+for τ = Pz + c, ½‖τ‖² = ½zᵀ(PᵀP)z + (Pᵀc)ᵀz + ½cᵀc. Compute the robot quantities at the k+
+state once. As T → 0 the two instants decouple and q̈_k tends to the MTN solution.
+"""
+from __future__ import annotations
+
+import numpy as np  # noqa: F401
+
+from labkit.errors import InputError, SingularityError  # noqa: F401
+
+
+def preview_quantities(robot, dyn, T):
+    """The "k+" quantities of (3.15)-(3.16): (M_{k+}, S_{k+}, g_{k+}, J_{k+}, h_{k+}).
+
+    All at q_k + q̇_k T; S_{k+} = S(q_k + q̇_k T, q̇_k) and h_{k+} = (J_{k+} − J_k) q̇_k / T.
+    ``dyn`` is ``robot.dynamics(q_k, q̇_k)``; T > 0 is the preview window.
+
+    Example:
+        >>> import numpy as np
+        >>> from labkit.model.robot import load
+        >>> r = load("planar3r-hs")
+        >>> dyn = r.dynamics(r.home, np.array([0.1, -0.2, 0.3]))
+        >>> Mp, Sp, gp, Jp, hp = preview_quantities(r, dyn, 0.1)
+        >>> bool(np.allclose(Jp, r.J(dyn.q + 0.1 * dyn.qd)))
+        True
+    """
+    raise NotImplementedError("ex08: implement preview_quantities (eq. 3.15)")
+
+
+def preview_cost(Mk, ck, Mkp, Skp, ckp, T, wk=1.0, wk1=1.0):
+    """Q and r of (3.19) for z = (q̈_k, q̈_{k+1}):
+
+        Q = [[w_k M_k² + w_{k+1} T² S_{k+}ᵀS_{k+},  w_{k+1} T S_{k+}ᵀM_{k+}],
+             [symm,                                w_{k+1} M_{k+}²        ]]
+        r = [w_k M_k c_k + w_{k+1} T S_{k+}ᵀ c_{k+};  w_{k+1} M_{k+} c_{k+}]
+
+    with c_k = S_k q̇_k + g_k = n_k and c_{k+} = S_{k+} q̇_k + g_{k+}. MBPD (3.27) calls it with
+    S_k + D_k M_k inside c_k and S_{k+} + D_{k+1} M_{k+} in place of S_{k+}.
+
+    Example:
+        >>> import numpy as np
+        >>> I = np.eye(2)
+        >>> Q, r = preview_cost(I, np.ones(2), I, np.zeros((2, 2)), np.ones(2), 0.1)
+        >>> Q.tolist(), r.tolist()
+        ([[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]], [1.0, 1.0, 1.0, 1.0])
+    """
+    raise NotImplementedError("ex08: implement preview_cost (eq. 3.19)")
+
+
+def preview_constraint(Jk, Jkp, hk, hkp, xdd_k, xdd_k1):
+    """A and b of (3.21): A = [[J_k, 0], [J_{k+} − J_k, J_{k+}]], b = (ẍ_k − h_k, ẍ_{k+1} − h_{k+}).
+
+    Example:
+        >>> import numpy as np
+        >>> A, b = preview_constraint(np.ones((1, 2)), 2 * np.ones((1, 2)), [0.5], [1.0], [1.0], [3.0])
+        >>> A.tolist(), b.tolist()
+        ([[1.0, 1.0, 0.0, 0.0], [1.0, 1.0, 2.0, 2.0]], [0.5, 2.0])
+    """
+    raise NotImplementedError("ex08: implement preview_constraint (eq. 3.21)")
+
+
+def mbp_problem(robot, dyn, xdd_k, xdd_k1, T, wk=1.0, wk1=1.0):
+    """The MBP problem (3.17) as (Q, r, A, b) of (3.1) in z = (q̈_k, q̈_{k+1}), 2n unknowns.
+
+    Q, r of (3.19), A, b of (3.21), with the k+ quantities of (3.15)-(3.16) at q_k + q̇_k T.
+    ``dyn = robot.dynamics(q_k, q̇_k)``; ``xdd_k`` is ẍ_k with the PD term of (3.12),
+    ``xdd_k1`` the desired ẍ_{d,k+1} (no feedback); T > 0 is the preview window (T = Ts or
+    longer); w_k, w_k1 > 0 weigh the two torque norms (App. C needs both > 0).
+
+    Example:
+        >>> import numpy as np
+        >>> from labkit.model.robot import load
+        >>> r = load("planar3r-hs")
+        >>> dyn = r.dynamics(r.home, np.array([0.1, -0.2, 0.3]))
+        >>> Q, rr, A, b = mbp_problem(r, dyn, np.zeros(2), np.zeros(2), 0.1)
+        >>> Q.shape, rr.shape, A.shape, b.shape
+        ((6, 6), (6,), (4, 6), (4,))
+        >>> bool(np.all(np.linalg.eigvalsh(Q) > 0))
+        True
+    """
+    raise NotImplementedError("ex08: implement mbp_problem (eq. 3.17)")

@@ -1,0 +1,283 @@
+"""Figures of thesis Ch. 2 (and reusable by Ch. 3): phase plane, stroboscopic view of the arm,
+joint velocities and torques normalized by their limits.
+
+Everything draws on a matplotlib ``Axes`` the caller owns (so a figure can combine panels), and
+the ``save_*`` helpers build a whole figure, write a PNG and close it. The backend is Agg: labkit
+never opens a window (``plt.show`` is never called).
+
+Example:
+    >>> import matplotlib.pyplot as plt
+    >>> from labkit.model.robot import load
+    >>> fig, ax = plt.subplots()
+    >>> strobe(ax, load("planar3r"), [[0.785, 0.785, 0.785], [0.5, 0.9, 1.0]])  # doctest: +ELLIPSIS
+    <Axes: ...>
+    >>> plt.close(fig)
+"""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+import matplotlib  # noqa: E402
+
+matplotlib.use("Agg", force=False)
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np
+
+from labkit.outputs import claim  # noqa: E402
+import pinocchio as pin  # noqa: E402
+
+from labkit.errors import InputError  # noqa: E402
+
+# thesis colours: MVC cyan, profile black, initial arm blue, final arm green; MVC_v its own
+# colour, since on velocity-limited arcs the profile runs along it and would hide a cyan dotted line
+MVC_COLOR = "#00a5c8"
+MVC_V_COLOR = "#e6550d"
+PROFILE_COLOR = "black"
+START_COLOR = "#1f4fd1"
+END_COLOR = "#1a9a3a"
+JOINT_COLORS = ["#d62728", "#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2"]
+
+
+def wrap_title(title: str, width_in: float, fontsize: float = 11.0) -> str:
+    """``title`` broken into lines that fit ``width_in`` inches at ``fontsize`` points (an average
+    glyph is about 0.55 em wide), so a long title does not widen the saved figure and squeeze the
+    axes; a break after the first comma is preferred when the first part fits.
+
+    Example:
+        >>> print(wrap_title("Normalized joint velocities and torques vs s, ACC on ur10 'line'", 3.0))
+        Normalized joint velocities and
+        torques vs s, ACC on ur10 'line'
+    """
+    import textwrap
+
+    chars = max(20, int(width_in * 72.0 / (0.55 * fontsize)))
+    return "\n".join(textwrap.wrap(title, chars)) or title
+
+
+def set_title(ax, title: str, fontsize: float = 10.0):
+    """A title wrapped to the width of ``ax``."""
+    fig = ax.figure
+    width = ax.get_position().width * fig.get_figwidth()
+    ax.set_title(wrap_title(title, width, fontsize), fontsize=fontsize)
+
+
+# -- phase plane ---------------------------------------------------------------------------------
+def phase_plane(ax, topp, title: str | None = None, mvc_cap: float | None = None):
+    """Phase plane (s, ṡ) of a TOPP solution (Fig. 2.1, 2.4 d-f): MVC_t solid (cyan), MVC_v
+    dotted (orange) and the time-optimal profile ṡ*(s) (black). Where velocity limits bind the
+    profile lies on MVC_v, so MVC_v is drawn on top of it (higher zorder) and the profile a bit
+    thinner: both stay visible. MVC_v is drawn only where velocity limits were imposed
+    (``topp.mvc_v`` finite); after a bound refinement (``topp.refinements``) it is that of the
+    bounds TOPP imposed, and the legend says so. ``mvc_cap`` clips the MVCs for display when one
+    of them is far above the profile (Fig. 2.13: "MVC_t is too high to be shown"); default 3 ×
+    max ṡ*.
+    """
+    s = np.asarray(topp.grid, float)
+    sd = np.asarray(topp.sd, float)
+    cap = mvc_cap if mvc_cap is not None else 3.0 * max(float(np.nanmax(sd)), 1e-9)
+    mvc_t = _clip(getattr(topp, "mvc_t", None), cap)
+    mvc_v = _clip(getattr(topp, "mvc_v", None), cap) if getattr(topp, "velocity_limits", True) else None
+    if mvc_t is not None:
+        ax.plot(s, mvc_t, "-", color=MVC_COLOR, lw=1.6, zorder=2, label=r"MVC$_t$ (torque)")
+    ax.plot(s, sd, "-", color=PROFILE_COLOR, lw=1.3, zorder=3,
+            label=rf"optimal $\dot s^*(s)$, $t_f$ = {float(topp.tf):.4f} s")
+    if mvc_v is not None and np.any(np.isfinite(mvc_v)):
+        tight = any(d.get("action") == "bound" and d.get("bound") == "velocity"
+                    for d in getattr(topp, "refinements", []) or [])
+        ax.plot(s, mvc_v, ":", color=MVC_V_COLOR, lw=2.0, zorder=4,
+                label=r"MVC$_v$ (velocity" + (", tightened bounds TOPP imposed)" if tight else ")"))
+    ax.set_xlabel("path parameter s [-]")
+    ax.set_ylabel(r"$\dot s$ [1/s]")
+    ax.set_xlim(s[0], s[-1])
+    ax.set_ylim(0, None)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    if title:
+        set_title(ax, title)
+    return ax
+
+
+def _clip(v, cap):
+    if v is None:
+        return None
+    v = np.asarray(v, float).copy()
+    if v.size == 0:
+        return None
+    v[np.isposinf(v)] = cap  # no bound binds there: the curve is above the plot
+    return np.minimum(v, cap)
+
+
+# -- stroboscopic view ---------------------------------------------------------------------------
+def joint_points(robot, q) -> np.ndarray:
+    """Positions of the joint origins and of the task point (flange) at configuration q, shape
+    (n + 2, 3): base, joint 1..n ... flange. Used to draw the arm as a polyline."""
+    q = robot.check_q(q)
+    model = robot.model
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, q)
+    pts = [np.zeros(3)] + [data.oMi[i].translation.copy() for i in range(1, model.njoints)]
+    pts.append(data.oMf[robot.frame_id].translation.copy())
+    return np.array(pts)
+
+
+def strobe(ax, robot, qs, path_xyz=None, n_frames: int = 10, title: str | None = None,
+           show_start_end: bool = True, color: str = "0.55"):
+    """Stroboscopic view of the arm along a motion (Fig. 2.4 a-c, 2.8, 2.12): ``n_frames`` poses
+    taken evenly from ``qs`` (k × n), the first in blue and the last in green, and the Cartesian
+    path ``path_xyz`` (N × m, m = 2 or 3) in black. A 3D axes (``projection="3d"``) gets a 3D
+    drawing; a 2D axes gets the x-y plane (planar arms).
+    """
+    qs = np.atleast_2d(np.asarray(qs, float))
+    if qs.shape[1] != robot.dof:
+        raise InputError(f"strobe: configurations must have {robot.dof} columns for {robot.name}, "
+                         f"got {qs.shape[1]}")
+    is3d = getattr(ax, "name", "") == "3d"
+    k = qs.shape[0]
+    idx = np.unique(np.linspace(0, k - 1, max(2, min(n_frames, k))).round().astype(int))
+    for j, i in enumerate(idx):
+        pts = joint_points(robot, qs[i])
+        first, last = j == 0, j == len(idx) - 1
+        c = START_COLOR if (first and show_start_end) else END_COLOR if (last and show_start_end) else color
+        lw = 2.6 if (first or last) else 1.3
+        lab = "initial configuration" if first else "final configuration" if last else None
+        if is3d:
+            ax.plot(pts[:, 0], pts[:, 1], pts[:, 2], "-o", color=c, lw=lw, ms=3, label=lab)
+        else:
+            ax.plot(pts[:, 0], pts[:, 1], "-o", color=c, lw=lw, ms=3.5, label=lab,
+                    zorder=3 if (first or last) else 2)
+    if path_xyz is not None:
+        p = np.atleast_2d(np.asarray(path_xyz, float))
+        if is3d:
+            z = p[:, 2] if p.shape[1] > 2 else np.zeros(len(p))
+            ax.plot(p[:, 0], p[:, 1], z, "k-", lw=2.2, label="Cartesian path")
+        else:
+            ax.plot(p[:, 0], p[:, 1], "k-", lw=2.2, label="Cartesian path", zorder=4)
+    if is3d:
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        ax.set_zlabel("z [m]")
+        _equal_3d(ax)
+    else:
+        ax.plot([0], [0], "ks", ms=7)
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        ax.grid(alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    if title:
+        set_title(ax, title)
+    return ax
+
+
+def _equal_3d(ax):
+    lims = np.array([ax.get_xlim3d(), ax.get_ylim3d(), ax.get_zlim3d()])
+    c, r = lims.mean(axis=1), 0.5 * (lims[:, 1] - lims[:, 0]).max()
+    ax.set_xlim3d(c[0] - r, c[0] + r)
+    ax.set_ylim3d(c[1] - r, c[1] + r)
+    ax.set_zlim3d(c[2] - r, c[2] + r)
+
+
+# -- normalized velocities and torques -----------------------------------------------------------
+def normalized(ax_qd, ax_tau, topp, robot, against: str = "s", tau_scale: float = 1.0,
+               qd_scale: float = 1.0, title: str | None = None):
+    """Joint velocities q̇_i/q̇_max,i and torques τ_i/τ_max,i of a TOPP solution against s or t
+    (Fig. 2.5, 2.14). The bounds actually imposed (``tau_scale``, ``qd_scale`` times the nominal
+    limits) are drawn as dashed lines at ±scale; 1 is the nominal limit."""
+    if against not in ("s", "t"):
+        raise InputError(f"normalized: against must be 's' or 't', got {against!r}")
+    x = np.asarray(_s_samples(topp) if against == "s" else topp.t, float)
+    qd = np.asarray(topp.qd, float) / robot.qd_max
+    tau = np.asarray(topp.tau, float) / robot.tau_max
+    xl = "path parameter s [-]" if against == "s" else "time t [s]"
+    for ax, y, sc, lab in ((ax_qd, qd, qd_scale, r"$\dot q_i / \dot q_{i,\max}$"),
+                           (ax_tau, tau, tau_scale, r"$\tau_i / \tau_{i,\max}$")):
+        if ax is None:
+            continue
+        for i in range(y.shape[1]):
+            ax.plot(x, y[:, i], color=JOINT_COLORS[i % len(JOINT_COLORS)], lw=1.3, label=f"joint {i + 1}")
+        if sc:  # no line for bounds that were not imposed (Table 2.1: torque only)
+            for v in (sc, -sc):
+                ax.axhline(v, color="0.3", ls="--", lw=0.9, label="imposed bound" if v > 0 else None)
+        ax.set_ylabel(lab)
+        ax.set_xlabel(xl)
+        ax.set_xlim(x[0], x[-1])
+        top = max(1.0, sc or 0.0, float(np.nanmax(np.abs(y))) if y.size else 1.0)
+        ax.set_ylim(-1.12 * top, 1.12 * top)
+        ax.grid(alpha=0.3)
+        # outside the axes: inside, 'best' still lands on the ±1 bound lines the curves ride on
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, borderaxespad=0.0,
+                  frameon=False)
+    if title:
+        set_title(ax_qd or ax_tau, title)
+    return ax_qd, ax_tau
+
+
+def _s_samples(topp):
+    s = getattr(topp, "s_t", None)
+    return topp.s if s is None else s
+
+
+# -- whole figures written to PNG ----------------------------------------------------------------
+def _save(fig, path) -> Path:
+    try:
+        path = claim(path)  # refuses to overwrite an existing file without --force
+        fig.savefig(path, dpi=110, bbox_inches="tight")
+    finally:
+        plt.close(fig)
+    return path
+
+
+def save_phase_plane(topp, path, title: str = "Phase plane (cf. thesis Fig. 2.1/2.4)") -> Path:
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    phase_plane(ax, topp, title=title)
+    return _save(fig, path)
+
+
+def save_strobe(robot, qs, path, path_xyz=None, title: str = "Stroboscopic view (cf. thesis Fig. 2.4/2.8)",
+                n_frames: int = 10) -> Path:
+    spatial = robot.m >= 3
+    fig = plt.figure(figsize=(6.5, 6))
+    ax = fig.add_subplot(111, projection="3d") if spatial else fig.add_subplot(111)
+    strobe(ax, robot, qs, path_xyz=path_xyz, n_frames=n_frames, title=title)
+    return _save(fig, path)
+
+
+def save_normalized(topp, robot, path, against: str = "s", tau_scale: float = 1.0, qd_scale: float = 1.0,
+                    title: str = "Normalized joint velocities and torques (cf. thesis Fig. 2.5/2.14)") -> Path:
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7.5, 6), sharex=True)
+    normalized(a1, a2, topp, robot, against=against, tau_scale=tau_scale, qd_scale=qd_scale, title=title)
+    a1.set_xlabel("")
+    return _save(fig, path)
+
+
+def save_sweep(xs, tfs, path, xlabel: str, title: str, failed=None) -> Path:
+    """t_f against a method parameter (Fig. 2.11); parameter values where TOPP failed are marked
+    with red crosses on the axis and shaded."""
+    xs = np.asarray(xs, float)
+    tfs = np.asarray([np.nan if v is None else v for v in tfs], float)
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ok = np.isfinite(tfs)
+    ax.plot(xs[ok], tfs[ok], "o-", color="black", ms=4, label=r"$t_f^*$")
+    bad = ~ok if failed is None else np.asarray(failed, bool)
+    if bad.any():
+        y0 = np.nanmin(tfs) if ok.any() else 0.0
+        ax.plot(xs[bad], np.full(bad.sum(), y0), "x", color="red", ms=8,
+                label="not time-parameterizable (TOPP failed)")
+        for x in xs[bad]:
+            ax.axvspan(x - 0.5 * _step(xs), x + 0.5 * _step(xs), color="red", alpha=0.08, lw=0)
+    if ok.any():
+        i = int(np.nanargmin(tfs))
+        ax.plot([xs[i]], [tfs[i]], "*", color="#d4a000", ms=14, label=f"best: {xs[i]:g} → {tfs[i]:.4f} s")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(r"$t_f^*$ [s]")
+    set_title(ax, title)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return _save(fig, path)
+
+
+def _step(xs):
+    return float(np.min(np.diff(xs))) if len(xs) > 1 else 1.0

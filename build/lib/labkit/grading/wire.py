@@ -1,0 +1,244 @@
+"""What the grader's child may send its parent: plain data in JSON frames, never a pickle.
+
+The child runs student code, so every byte it writes is the student's to choose: a pickle read
+in the parent would let a returned object's ``__reduce__`` (``exec``, ...) run in the process
+that keeps the score. A frame here is an 8-byte little-endian length and UTF-8 JSON built only
+from None / bool / int / float / str / list and a few tagged objects (``{"$": tag, ...}``):
+tuple, dict, complex, bytes, and numeric numpy arrays / scalars as dtype + shape + raw bytes.
+Nothing in a frame can name a class or a function; the parent builds every array itself from
+bytes of a whitelisted dtype, and refuses anything else with :class:`WireError`.
+
+(The other direction, parent -> child, stays pickle: the child trusts its parent.)
+
+Example:
+    >>> import numpy as np
+    >>> v = (np.arange(3.0), 2.5, [1 + 2j, None], {"k": np.float64(1.5)})
+    >>> back = decode_value(encode_value(v))
+    >>> type(back).__name__, back[0].dtype, back[2][0], type(back[3]["k"]).__name__
+    ('tuple', dtype('float64'), (1+2j), 'float64')
+    >>> try:
+    ...     encode_value({"Q": object()})
+    ... except Unsupported as e:
+    ...     print(e)
+    your function returned an object of type object (the value at 'Q' of a dict); return numpy arrays / floats (or tuples / lists of them)
+"""
+from __future__ import annotations
+
+import base64
+import binascii
+import json
+import math
+import re
+import struct
+
+import numpy as np
+
+#: the error name the parent reports for a value that is not plain data
+UNSUPPORTED = "UnsupportedResult"
+#: frames above this are refused unread (a forged length must not make the parent allocate GBs)
+MAX_FRAME = 256 * 2**20
+#: one returned value, encoded; the checks use arrays of a few dozen numbers
+MAX_VALUE = 8 * 2**20
+#: nesting of lists / tuples / dicts (a self-containing list would never end)
+MAX_DEPTH = 16
+
+_HINT = "return numpy arrays / floats (or tuples / lists of them)"
+_DTYPE = re.compile(r"[<>|][biufc]\d{1,2}")  # numeric dtypes only: no object, string, record
+_NUMERIC = "biufc"
+
+
+class WireError(Exception):
+    """The parent refuses a frame or a value: not the plain data this module writes."""
+
+
+class Unsupported(Exception):
+    """The child cannot send a returned value: it is not plain data (message says what to return)."""
+
+
+def _type_name(v) -> str:
+    """"ex07_mtnd.Evil", "set", "numpy.matrix": the type as the student knows it (without the
+    package name labkit.impl gives a student's folder)."""
+    t = type(v)
+    module, name = str(getattr(t, "__module__", "?")), str(getattr(t, "__qualname__", t.__name__))
+    if module.startswith("labkit_student_"):
+        module = module.partition(".")[2]
+    return name if module in ("builtins", "") else f"{module}.{name}"
+
+
+# -- child side: value -> JSON tree ------------------------------------------------------------
+def encode_value(v, depth: int = 0, inside: str = ""):
+    """A returned value as a JSON-ready tree, or :class:`Unsupported` naming the offending type."""
+    if depth > MAX_DEPTH:
+        raise Unsupported(f"your function returned data nested more than {MAX_DEPTH} levels deep{inside}; {_HINT}")
+    if v is None or type(v) is bool:
+        return v
+    if isinstance(v, (np.ndarray, np.generic)):
+        return _encode_numpy(v, inside)
+    if isinstance(v, int):
+        # beyond 64 bits JSON readers disagree; such an "int" is a float answer anyway
+        return int(v) if -2**63 <= v < 2**63 else float(v)
+    if isinstance(v, float):
+        return float(v)
+    if isinstance(v, complex):
+        return {"$": "complex", "re": float(v.real), "im": float(v.imag)}
+    if isinstance(v, str):
+        return str.__str__(v)
+    if isinstance(v, (bytes, bytearray)):
+        return {"$": "bytes", "data": base64.b64encode(bytes(v)).decode("ascii")}
+    if isinstance(v, (tuple, list)):
+        kind = "tuple" if isinstance(v, tuple) else "list"
+        items = [encode_value(x, depth + 1, f" (item {i} of a {kind}{inside})") for i, x in enumerate(v)]
+        return {"$": "tuple", "items": items} if kind == "tuple" else items
+    if isinstance(v, dict):
+        return {"$": "dict", "items": [[encode_value(k, depth + 1, f" (a key of a dict{inside})"),
+                                        encode_value(x, depth + 1, f" (the value at {k!r:.40} of a dict{inside})")]
+                                       for k, x in v.items()]}
+    raise Unsupported(f"your function returned an object of type {_type_name(v)}{inside}; {_HINT}")
+
+
+def _encode_numpy(v, inside: str):
+    dt = v.dtype
+    if dt.kind not in _NUMERIC or dt.fields is not None or dt.subdtype is not None:
+        raise Unsupported(f"your function returned a numpy {'array' if isinstance(v, np.ndarray) else 'scalar'} "
+                          f"of dtype {dt}{inside}; {_HINT} of real numbers")
+    if isinstance(v, np.generic):
+        return {"$": "npscalar", "dtype": dt.str, "data": base64.b64encode(v.tobytes()).decode("ascii")}
+    # a subclass (np.matrix, a masked array) goes as the plain array of its numbers
+    a = np.asarray(v).view(np.ndarray)  # tobytes() is C order whatever the strides
+    return {"$": "ndarray", "dtype": dt.str, "shape": list(a.shape),
+            "data": base64.b64encode(a.tobytes()).decode("ascii")}
+
+
+def encode_checked(v):
+    """:func:`encode_value`, and refuse a value too big to send (:data:`MAX_VALUE`)."""
+    tree = encode_value(v)
+    size = len(json.dumps(tree))
+    if size > MAX_VALUE:
+        raise Unsupported(f"your function returned {size / 2**20:.0f} MB of data; the checks expect small "
+                          f"arrays (at most {MAX_VALUE // 2**20} MB)")
+    return tree
+
+
+# -- parent side: JSON tree -> value, trusting nothing ------------------------------------------
+def decode_value(t, depth: int = 0):
+    """Rebuild a value from a tree :func:`encode_value` wrote; :class:`WireError` on anything else.
+
+    Only builtins and plain numeric numpy arrays / scalars come out: no class is looked up by name.
+    """
+    if depth > MAX_DEPTH:
+        raise WireError(f"data nested more than {MAX_DEPTH} levels deep")
+    if t is None or type(t) in (bool, int, float, str):
+        return t
+    if type(t) is list:
+        return [decode_value(x, depth + 1) for x in t]
+    if type(t) is not dict:
+        raise WireError(f"unexpected JSON value of type {type(t).__name__}")
+    tag = t.get("$")
+    if tag == "tuple":
+        return tuple(decode_value(x, depth + 1) for x in _field(t, "items", list))
+    if tag == "dict":
+        out = {}
+        for pair in _field(t, "items", list):
+            if type(pair) is not list or len(pair) != 2:
+                raise WireError("a dict entry is not a [key, value] pair")
+            k = decode_value(pair[0], depth + 1)
+            try:
+                hash(k)
+            except TypeError:
+                raise WireError(f"a dict key of type {type(k).__name__} is not hashable") from None
+            out[k] = decode_value(pair[1], depth + 1)
+        return out
+    if tag == "complex":
+        re_, im = _field(t, "re", (int, float)), _field(t, "im", (int, float))
+        return complex(re_, im)
+    if tag == "bytes":
+        return _b64(t)
+    if tag in ("ndarray", "npscalar"):
+        return _decode_numpy(t, tag)
+    raise WireError(f"unknown tag {str(tag)[:40]!r}")
+
+
+def _field(t: dict, key: str, types):
+    v = t.get(key)
+    types = types if isinstance(types, tuple) else (types,)
+    if type(v) not in types:
+        raise WireError(f"field {key!r} missing or of type {type(v).__name__}")
+    return v
+
+
+def _b64(t: dict) -> bytes:
+    try:
+        return base64.b64decode(_field(t, "data", str), validate=True)
+    except (binascii.Error, ValueError):
+        raise WireError("field 'data' is not base64") from None
+
+
+def _decode_numpy(t: dict, tag: str):
+    code = _field(t, "dtype", str)
+    if not _DTYPE.fullmatch(code):
+        raise WireError(f"dtype {code[:20]!r} is not a numeric dtype")
+    try:
+        dt = np.dtype(code)
+    except TypeError:
+        raise WireError(f"dtype {code!r} is not known to numpy") from None
+    if dt.kind not in _NUMERIC or dt.fields is not None or dt.subdtype is not None:
+        raise WireError(f"dtype {code!r} is not a numeric dtype")
+    raw = _b64(t)
+    if tag == "npscalar":
+        if len(raw) != dt.itemsize:
+            raise WireError(f"a {dt} scalar needs {dt.itemsize} bytes, got {len(raw)}")
+        return np.frombuffer(raw, dtype=dt)[0]
+    shape = _field(t, "shape", list)
+    if len(shape) > 32 or any(type(s) is not int or s < 0 for s in shape):
+        raise WireError("shape is not a list of at most 32 non-negative ints")
+    if math.prod(shape) * dt.itemsize != len(raw):
+        raise WireError(f"shape {shape} of {dt} needs {math.prod(shape) * dt.itemsize} bytes, got {len(raw)}")
+    # a copy: writable, and no longer tied to the frame's buffer
+    return np.frombuffer(raw, dtype=dt).reshape(tuple(shape)).copy()
+
+
+# -- frames --------------------------------------------------------------------------------------
+def write_frame(stream, obj: dict) -> None:
+    """Child: one JSON frame (obj holds only JSON-ready values)."""
+    data = json.dumps(obj, separators=(",", ":")).encode("utf-8")
+    stream.write(struct.pack("<Q", len(data)) + data)
+    stream.flush()
+
+
+def _constant(name: str) -> float:
+    return {"NaN": math.nan, "Infinity": math.inf, "-Infinity": -math.inf}[name]
+
+
+def read_frame(stream) -> dict:
+    """Parent: the next frame as a JSON object; EOFError when the stream ends, WireError when
+    the bytes are not a frame of this format (a pickle, garbage, an oversized length)."""
+    head = stream.read(8)
+    if not head:
+        raise EOFError
+    if len(head) < 8:
+        raise WireError("the stream ended inside a frame header")
+    (size,) = struct.unpack("<Q", head)
+    if size > MAX_FRAME:
+        raise WireError(f"a frame of {size} bytes announced (at most {MAX_FRAME})")
+    data = stream.read(size)
+    if len(data) < size:
+        raise WireError(f"the stream ended inside a frame ({len(data)} of {size} bytes)")
+    try:
+        msg = json.loads(data.decode("utf-8"), parse_constant=_constant)
+    except (UnicodeDecodeError, ValueError, RecursionError) as e:
+        raise WireError(f"not a JSON frame ({type(e).__name__})") from None
+    if type(msg) is not dict:
+        raise WireError("a frame is not a JSON object")
+    return msg
+
+
+_CONTROL = re.compile(r"[\x00-\x08\x0b-\x1f\x7f]")
+
+
+def text(v, limit: int = 500) -> str:
+    """Parent: a string field of a frame, checked and made printable (no terminal escapes, no
+    lone surrogates that would break printing the table)."""
+    if type(v) is not str:
+        raise WireError(f"a text field of type {type(v).__name__}")
+    v = v[:limit].encode("utf-8", "replace").decode("utf-8")
+    return _CONTROL.sub("?", v)

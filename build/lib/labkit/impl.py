@@ -1,0 +1,91 @@
+"""The one switch between the reference math and a student's: every method labkit runs is
+reached through :func:`load`, so each demo can run on ``solutions`` (default), on
+``exercises`` (the stubs a student fills in) or on a folder holding the same files.
+
+Example:
+    >>> from labkit import impl
+    >>> m = impl.load("solutions")
+    >>> m.ex01_pinv.weighted_pinv  # doctest: +ELLIPSIS
+    <function weighted_pinv at ...>
+"""
+from __future__ import annotations
+
+import hashlib
+import importlib
+import importlib.util
+import sys
+from pathlib import Path
+
+from labkit.errors import InputError
+
+#: the two implementations shipped with labkit, by the name users type and the package that holds
+#: them (installed under labkit's own namespace: no top-level ``solutions`` in site-packages)
+PACKAGES = {"solutions": "labkit.solutions", "exercises": "labkit.exercises"}
+
+#: the exercise steps, in the order a course teaches them (file names in exercises/ and solutions/)
+STEPS = [
+    "ex01_pinv", "ex02_pgv", "ex03_wpv", "ex04_acc",
+    "ex05_lq", "ex06_mtn", "ex07_mtnd", "ex08_mbp", "ex09_mbpd",
+]
+
+
+class Impl:
+    """Attribute access to the step modules of one implementation: ``impl.ex04_acc.acc_qpp``."""
+
+    def __init__(self, name: str, package: str):
+        self.name, self.package = name, package
+
+    def __getattr__(self, step):
+        if step not in STEPS:
+            raise AttributeError(step)
+        try:
+            return importlib.import_module(f"{self.package}.{step}")
+        except SyntaxError as e:
+            bad = Path(e.filename).name if e.filename else f"{step}.py"
+            raise InputError(f"--impl {self.name}: {bad} does not compile: {e.msg} at line "
+                             f"{e.lineno}; fix it (python -m py_compile {e.filename})") from None
+        except ImportError as e:
+            if getattr(e, "name", None) == f"{self.package}.{step}":
+                raise InputError(f"--impl {self.name}: there is no {step}.py; the folder must hold "
+                                 f"the step files {', '.join(s + '.py' for s in STEPS)} (copy exercises/)") from None
+            raise InputError(f"--impl {self.name}: importing {step}.py failed: {e}") from None
+
+    def __repr__(self):
+        return f"Impl({self.name!r})"
+
+
+def check_folder(impl: str) -> Path:
+    """The student folder named by ``--impl``, checked without importing anything (the grader's
+    parent must never run student code): a folder holding at least one step file."""
+    folder = Path(impl).expanduser().resolve()
+    listed = ", ".join(s + ".py" for s in STEPS)
+    if folder.is_file():
+        raise InputError(f"--impl {impl}: is a file; give the folder that holds the step files "
+                         f"({listed}; e.g. a copy of exercises/), or 'solutions' / 'exercises'")
+    if not folder.is_dir():
+        raise InputError(f"--impl {impl}: no such folder; give 'solutions', 'exercises' or a folder "
+                         f"holding {listed}")
+    if not any((folder / f"{s}.py").exists() for s in STEPS):
+        raise InputError(f"--impl {impl}: the folder holds none of the step files ({listed}); "
+                         f"point it at your copy of exercises/")
+    return folder
+
+
+def _package_for_folder(folder: Path) -> str:
+    folder = check_folder(str(folder))
+    pkg = "labkit_student_" + hashlib.sha1(str(folder).encode()).hexdigest()[:10]
+    if pkg not in sys.modules:
+        spec = importlib.util.spec_from_file_location(
+            pkg, folder / "__init__.py", submodule_search_locations=[str(folder)])
+        mod = importlib.util.module_from_spec(spec)
+        sys.modules[pkg] = mod
+        if (folder / "__init__.py").exists():
+            spec.loader.exec_module(mod)
+    return pkg
+
+
+def load(impl: str = "solutions") -> Impl:
+    """``solutions``, ``exercises`` or a path to a folder with the same step files."""
+    if impl in PACKAGES:
+        return Impl(impl, PACKAGES[impl])
+    return Impl(impl, _package_for_folder(Path(impl)))

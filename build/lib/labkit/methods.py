@@ -1,0 +1,187 @@
+"""One record per method (as toppra has one class per constraint and pink one class per task).
+
+A :class:`Method` says everything the rest of labkit needs to know about a redundancy-
+resolution method: its name and label, its chapter and place in the course, the equations and
+the exercise step it implements, its parameters (a dataclass whose fields carry defaults and
+valid ranges, see :func:`param`), its colour in figures, and ``build``, which reaches the
+chosen implementation (``labkit.impl``) and returns what the chapter's machinery runs:
+
+* Chapter 2 (``labkit.ch2.methods``): ``build(impl, robot, path, params)`` returns the right-
+  hand side of the joint-path scheme in s;
+* Chapter 3 (``labkit.ch3.methods``): ``build(impl, robot, params)`` returns the LQ problem of
+  one control step.
+
+``plan``, ``track``, the CLI, the figures, the scenarios, the bench and the grader read the
+records from :data:`METHODS`; adding a method is one record plus its exercise step.
+
+Example:
+    >>> from dataclasses import dataclass
+    >>> @dataclass
+    ... class ToyParams:
+    ...     gain: float = param(1.0, lo=0.0, help="a non-negative gain", eq="(9.9)")
+    >>> toy = Method(name="toy", label="TOY", chapter=2, order=99, title="a toy", equations="(9.9)",
+    ...              step="ex02_pgv", functions=("ex02_pgv.pgv_qp",), params=ToyParams,
+    ...              colour="#000000", build=lambda *a: None)
+    >>> toy.make_params({"gain": 2}).gain, toy.param_names()
+    (2.0, ['gain'])
+    >>> try:
+    ...     toy.make_params({"gain": -1})
+    ... except InputError as e:
+    ...     print(e.name, e.value, "|", e)
+    gain -1.0 | gain = -1: expected a number ≥ 0 (a non-negative gain, (9.9))
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any, Callable, Optional
+
+from labkit.errors import InputError
+from labkit.registry import Registry
+
+
+def param(default, *, lo: Optional[float] = None, hi: Optional[float] = None, lo_open: bool = False,
+          hi_open: bool = False, choices: tuple = (), help: str = "", eq: str = "", unit: str = ""):
+    """A method parameter: a dataclass field with its default and what values are valid
+    (a number in [lo, hi], ends open where said, or one of ``choices``)."""
+    meta = {"lo": lo, "hi": hi, "lo_open": lo_open, "hi_open": hi_open, "choices": tuple(choices),
+            "help": help, "eq": eq, "unit": unit}
+    return field(default=default, metadata={"labkit": meta})
+
+
+def spec_of(f: dataclasses.Field) -> dict:
+    """The validity metadata of a parameter field (empty ranges for a plain field)."""
+    return f.metadata.get("labkit", {"lo": None, "hi": None, "lo_open": False, "hi_open": False,
+                                     "choices": (), "help": "", "eq": "", "unit": ""})
+
+
+def expected_text(meta: dict) -> str:
+    """What a parameter accepts, in words: 'a number ≥ 0', 'a number in [0, 1]', 'one of a, b'."""
+    if meta["choices"]:
+        return "one of " + ", ".join(map(str, meta["choices"]))
+    lo, hi = meta["lo"], meta["hi"]
+    if lo is not None and hi is not None:
+        return (f"a number in {'(' if meta['lo_open'] else '['}{lo:g}, {hi:g}"
+                f"{')' if meta['hi_open'] else ']'}")
+    if lo is not None:
+        return f"a number {'>' if meta['lo_open'] else '≥'} {lo:g}"
+    if hi is not None:
+        return f"a number {'<' if meta['hi_open'] else '≤'} {hi:g}"
+    return "a finite number"
+
+
+def check_value(name: str, value, meta: dict):
+    """``value`` converted and checked against ``meta`` (:func:`param`), or an InputError with
+    fields name, value, expected."""
+    why = ", ".join(x for x in (meta.get("help"), meta.get("eq")) if x)
+    expected = expected_text(meta) + (f" ({why})" if why else "")
+    if meta["choices"]:
+        if not isinstance(value, str) or value.strip().lower() not in meta["choices"]:
+            raise InputError(name=name, value=value, expected=expected)
+        return value.strip().lower()
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        try:
+            if isinstance(value, bool) or isinstance(value, (str, bytes, list, tuple, dict)):
+                raise TypeError
+            value = float(value)
+        except (TypeError, ValueError, OverflowError):
+            raise InputError(name=name, value=value, expected=expected) from None
+    try:
+        x = float(value)
+    except OverflowError:
+        raise InputError(name=name, value=value, expected=expected) from None
+    lo, hi = meta["lo"], meta["hi"]
+    bad = not math.isfinite(x)
+    bad = bad or (lo is not None and (x < lo or (meta["lo_open"] and x == lo)))
+    bad = bad or (hi is not None and (x > hi or (meta["hi_open"] and x == hi)))
+    if bad:
+        raise InputError(name=name, value=x, expected=expected)
+    return x
+
+
+@dataclass(frozen=True)
+class Method:
+    """A redundancy-resolution method of the thesis (see the module docstring)."""
+
+    name: str  #: registry name, lower case ("pgv")
+    label: str  #: how figures and tables call it ("PGV")
+    chapter: int  #: 2 (time-optimal planning) or 3 (torque optimization)
+    order: int  #: place in the course and in every listing
+    title: str  #: one line: what it is
+    equations: str  #: the thesis' equations it implements, e.g. "(2.12)-(2.14)"
+    step: str  #: the exercise step holding its functions ("ex02_pgv")
+    functions: tuple  #: the impl functions it calls, "step.function"
+    params: type  #: dataclass of its parameters (fields made with :func:`param`)
+    colour: str  #: one colour per method in every figure
+    build: Callable  #: reaches the implementation; signature per chapter (module docstring)
+    style: str = "-"  #: line style in figures
+    #: chapter-specific facts other layers read (Ch. 2: "scheme" = 1 or 2; Ch. 3: "preview",
+    #: "damped"), kept as data so that no layer tests the method's name
+    traits: dict = field(default_factory=dict)
+
+    def param_fields(self) -> list[dataclasses.Field]:
+        return list(dataclasses.fields(self.params))
+
+    def param_names(self) -> list[str]:
+        return [f.name for f in self.param_fields()]
+
+    def defaults(self):
+        return self.params()
+
+    def make_params(self, given: Optional[dict] = None, base: Optional[dict] = None):
+        """The parameters from ``base`` (e.g. a task's thesis values) updated by ``given``
+        (``None`` values ignored), each checked against its range. An unknown name is an
+        InputError listing this method's parameters."""
+        values: dict[str, Any] = {}
+        for src in (base or {}, given or {}):
+            values.update({k: v for k, v in src.items() if v is not None})
+        known = {f.name: f for f in self.param_fields()}
+        unknown = sorted(set(values) - set(known))
+        if unknown:
+            raise InputError(name=unknown[0], value=None,
+                             expected=f"a parameter of {self.label}: {', '.join(known) or 'none'}")
+        checked = {k: check_value(k, v, spec_of(known[k])) for k, v in values.items()}
+        return self.params(**checked)
+
+    def used(self, p) -> dict:
+        """The parameter values as a plain dict (what results and JSON report)."""
+        return dataclasses.asdict(p)
+
+    def describe(self, p=None) -> str:
+        """'PGV δ = 5': the label with the parameter values, for titles and tables."""
+        p = p if p is not None else self.defaults()
+        vals = ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}"
+                         for k, v in self.used(p).items())
+        return f"{self.label} {vals}".strip()
+
+    def tag(self, p=None) -> str:
+        """A file-name tag: 'pgv_delta5', 'wpv_gamma1.3_gamma_mode-matrix'."""
+        p = p if p is not None else self.defaults()
+        parts = [self.name]
+        for k, v in self.used(p).items():
+            parts.append(f"{k}{v:g}" if isinstance(v, float) else f"{k}-{v}")
+        return "_".join(parts).replace("/", "-")
+
+
+#: every method labkit knows, filled by the chapters' method modules on first use
+METHODS: Registry[Method] = Registry("method", providers=("labkit.ch2.methods", "labkit.ch3.methods"))
+
+
+def register(m: Method) -> Method:
+    """Add a method record (what a new method, or a test's toy method, does once)."""
+    return METHODS.add(m.name, m)
+
+
+def get(name: str) -> Method:
+    return METHODS.get(name)
+
+
+def of_chapter(chapter: int) -> list[Method]:
+    """The methods of one chapter, in course order."""
+    return sorted((m for m in METHODS.values() if m.chapter == chapter), key=lambda m: m.order)
+
+
+def names(chapter: Optional[int] = None) -> list[str]:
+    return [m.name for m in (of_chapter(chapter) if chapter else
+                             sorted(METHODS.values(), key=lambda m: (m.chapter, m.order)))]

@@ -1,0 +1,179 @@
+"""Rest-to-rest timing laws of Ch. 3 along a path's arc length.
+
+Timing laws (3.30)-(3.33): :func:`trapezoid` and :func:`bang_bang` give a :class:`TimingLaw`
+σ(t) along the arc length l, and :func:`desired` turns a path and a law into x_d, ẋ_d, ẍ_d by
+(3.29) with s = σ/l (3.30).
+
+Example:
+    >>> law = trapezoid(1.885, v_max=0.2, a_max=0.2)
+    >>> round(law.tf, 3)
+    10.425
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from labkit.errors import InputError
+from labkit.paths.geometry import CartesianPath, _num
+
+__all__ = ["TimingLaw", "trapezoid", "bang_bang", "desired"]
+
+
+# ---------------------------------------------------------------------------------------------
+# timing laws (3.30)-(3.33)
+# ---------------------------------------------------------------------------------------------
+class TimingLaw:
+    """Rest-to-rest trapezoidal speed along the arc length, (3.31)-(3.33).
+
+    σ(t) accelerates at a_max for t_s, coasts at the peak speed v_p, and decelerates at a_max.
+    With l ≤ v_max²/a_max the coast vanishes (bang-bang): v_p = √(l a_max), t_s = √(l/a_max),
+    t_f = 2 t_s. Outside [0, t_f] the law holds its end values (σ = 0 before, l after, at rest).
+
+    Attributes: ``length`` (l), ``v_max``, ``a_max``, ``v_peak``, ``ts``, ``tf``.
+    """
+
+    def __init__(self, length, v_max, a_max):
+        self.length = _num(length, "length", "timing law", positive=True)
+        self.a_max = _num(a_max, "a_max", "timing law", positive=True)
+        if v_max is None or (isinstance(v_max, float) and math.isinf(v_max) and v_max > 0):
+            self.v_max = math.inf
+        else:
+            self.v_max = _num(v_max, "v_max", "timing law", positive=True)
+        # peak speed: v_max if the coast phase exists, else the bang-bang peak
+        self.v_peak = min(self.v_max, math.sqrt(self.length * self.a_max))
+        self.ts = self.v_peak / self.a_max  # (3.32)
+        self.tf = self.length / self.v_peak + self.v_peak / self.a_max  # (3.32) when coasting
+        self.coast = self.v_max ** 2 / self.a_max < self.length
+
+    def __repr__(self):
+        return (f"TimingLaw(length={self.length:.6g}, v_max={self.v_max:.6g}, "
+                f"a_max={self.a_max:.6g}, ts={self.ts:.6g}, tf={self.tf:.6g})")
+
+    def _t(self, t):
+        a = np.asarray(t, dtype=float)
+        if not np.all(np.isfinite(a)):
+            raise InputError("timing law: t has NaN or infinite entries")
+        return np.atleast_1d(a), a.ndim == 0
+
+    def _phases(self, t):
+        tc = np.clip(t, 0.0, self.tf)
+        acc = tc <= self.ts
+        dec = tc >= self.tf - self.ts
+        return tc, acc, dec
+
+    def sigma(self, t):
+        """σ(t), the arc length covered at time t (3.31)."""
+        t, scalar = self._t(t)
+        tc, acc, dec = self._phases(t)
+        a, v, tf = self.a_max, self.v_peak, self.tf
+        out = v * tc - v * v / (2 * a)
+        out = np.where(acc, 0.5 * a * tc ** 2, out)
+        out = np.where(dec & ~acc, -0.5 * a * (tc - tf) ** 2 + v * tf - v * v / a, out)
+        # the bang-bang law meets at t_s exactly: both branches give l/2 there
+        return out[0] if scalar else out
+
+    def sigma_d(self, t):
+        """σ̇(t) (3.33), zero outside [0, t_f]."""
+        t, scalar = self._t(t)
+        tc, acc, dec = self._phases(t)
+        out = np.full(tc.shape, self.v_peak)
+        out = np.where(acc, self.a_max * tc, out)
+        out = np.where(dec & ~acc, self.a_max * (self.tf - tc), out)
+        out = np.where((t < 0) | (t > self.tf), 0.0, out)
+        return out[0] if scalar else out
+
+    def sigma_dd(self, t):
+        """σ̈(t) (3.33): +a_max on [0, t_s), 0 on the coast, −a_max on [t_f − t_s, t_f);
+        zero before 0 and from t_f on."""
+        t, scalar = self._t(t)
+        out = np.zeros(t.shape)
+        out = np.where((t >= 0) & (t < self.ts), self.a_max, out)
+        # half-open phases: at a switching instant the later phase's value is taken
+        # (bang-bang: −a_max at t_s; 0 from t_f on, the arm is at rest)
+        out = np.where((t >= self.tf - self.ts) & (t >= self.ts) & (t < self.tf), -self.a_max, out)
+        return out[0] if scalar else out
+
+    def s(self, t):
+        """s(t) = σ(t)/l (3.30)."""
+        return self.sigma(t) / self.length
+
+    def s_d(self, t):
+        return self.sigma_d(t) / self.length
+
+    def s_dd(self, t):
+        return self.sigma_dd(t) / self.length
+
+    def times(self, Ts):
+        """Sample instants 0, T_s, 2T_s, … up to and including the first ≥ t_f."""
+        Ts = _num(Ts, "Ts", "timing law", positive=True)
+        n = int(math.ceil(self.tf / Ts - 1e-9))
+        return np.arange(n + 1) * Ts
+
+
+def trapezoid(length, v_max, a_max) -> TimingLaw:
+    """Rest-to-rest trapezoidal speed profile (3.31)-(3.32) along arc length ``length``.
+
+    Example:
+        >>> round(trapezoid(0.5, 0.2, 0.2).tf, 6), round(trapezoid(0.5, 0.2, 0.2).ts, 6)
+        (3.5, 1.0)
+    """
+    return TimingLaw(length, v_max, a_max)
+
+
+def bang_bang(length, a_max) -> TimingLaw:
+    """Bang-bang speed (no coast): accelerate at a_max to half way, then decelerate.
+
+    Example:
+        >>> round(bang_bang(1.1738, math.sqrt(2)).ts, 4)
+        0.911
+    """
+    return TimingLaw(length, math.inf, a_max)
+
+
+def desired(path: CartesianPath, law: TimingLaw, t, arc_length: bool = False):
+    """Desired task trajectory (x_d, ẋ_d, ẍ_d) at time(s) t along ``path`` timed by ``law``.
+
+    As written in the thesis, s = σ/l, ṡ = σ̇/l, s̈ = σ̈/l (3.30) and (3.29):
+    ẋ = x' ṡ, ẍ = x' s̈ + x'' ṡ². This moves at the law's speed only on paths with constant
+    ‖x'‖ (lines, arcs, circles — all the thesis uses). ``arc_length=True`` is the other
+    reading: s = s(σ) by inverting the arc length, so ‖ẋ‖ = σ̇ exactly on any path
+    (ṡ = σ̇/‖x'‖, s̈ = σ̈/‖x'‖ − (x'·x'') σ̇²/‖x'‖⁴).
+
+    ``law.length`` must equal ``path.length`` (otherwise s would not end at 1).
+
+    Example:
+        >>> from labkit.paths.geometry import Line
+        >>> p = Line((0, 0), (0.5, 0))
+        >>> xd, vd, ad = desired(p, trapezoid(p.length, 0.2, 0.2), 3.5)
+        >>> xd.tolist(), vd.tolist(), ad.tolist()
+        ([0.5, 0.0], [0.0, 0.0], [0.0, 0.0])
+    """
+    if abs(law.length - path.length) > 1e-6 * max(1.0, path.length):
+        raise InputError(f"timing law length {law.length:.6g} differs from the path's arc length "
+                         f"{path.length:.6g}; build the law with length=path.length")
+    tt = np.asarray(t, dtype=float)
+    scalar = tt.ndim == 0
+    tt = np.atleast_1d(tt)
+    if arc_length:
+        sig = law.sigma(tt)
+        s = path.s_of_arc_length(sig)
+        xp = path.xp(s)
+        xpp = path.xpp(s)
+        sp = np.linalg.norm(xp, axis=1)
+        sd = law.sigma_d(tt) / sp
+        curv = np.einsum("ij,ij->i", xp, xpp)
+        sdd = law.sigma_dd(tt) / sp - curv * law.sigma_d(tt) ** 2 / sp ** 4
+    else:
+        s = law.s(tt)
+        sd = law.s_d(tt)
+        sdd = law.s_dd(tt)
+        xp = path.xp(s)
+        xpp = path.xpp(s)
+    x = path.x(s)
+    xd = xp * sd[:, None]
+    xdd = xp * sdd[:, None] + xpp * (sd ** 2)[:, None]
+    if scalar:
+        return x[0], xd[0], xdd[0]
+    return x, xd, xdd

@@ -1,0 +1,246 @@
+"""Scenarios of thesis Ch. 3 (see labkit.scenarios): the 3R arm on the short and long lines
+(Figs. 3.1-3.4), the UR10 half circle (Fig. 3.6, Table 3.1) and the LWR line and circle
+(Fig. 3.10, Tables 3.2-3.3). Each prints our numbers beside the thesis' where it prints any.
+
+Our dynamic models are not the thesis' (Gaz et al. 2014/2018 are not public; the 3R arm's start is
+our choice), so the numbers cannot match: compare orderings, the presence of MTN's peak or
+oscillation, and the preview intervals.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from labkit.scenarios import scenario
+
+METHODS = ("mtn", "mtnd", "mbp", "mbpd")
+COLUMNS = ["method", "mean_tau_norm", "peak_tau_norm", "peak_ratio_2nd_1st_half", "final_qd_norm",
+           "max_task_error", "oscillation", "tau_limit_ratio", "status"]
+MODEL_NOTE = ("our dynamic models differ from the thesis' (UR10: UR's published masses/COMs with "
+              "URSim inertias instead of Gaz et al. 2018; LWR: the Gaz 2016 per-link set made physically "
+              "valid instead of Gaz et al. 2014; the numbers and their sources are in labkit/model/urdfgen.py "
+              "and the README section 'Robots'; start configurations and path placements are labkit's "
+              "choices, labkit/ch3/tasks.py): compare orderings and oscillation, not the digits.")
+
+
+def _runs(robot, task, methods=METHODS, plant="model", **kw):
+    from labkit.ch3.loop import simulate
+
+    return {m: simulate(robot, task, m, plant=plant, **kw) for m in methods}
+
+
+def _rows(runs: dict, thesis: dict | None = None) -> list[dict]:
+    from labkit.ch3.metrics import summary
+
+    rows = []
+    for m, run in runs.items():
+        s = summary(run)
+        row = {k: s[k] for k in COLUMNS}
+        row["completed"] = s["completed"]
+        row["method"] = m.upper()
+        row["preview"] = run.params["preview"]
+        for key, vals in (thesis or {}).items():
+            if isinstance(vals, dict) and m in vals:
+                row[f"thesis_{key}"] = vals[m]
+        rows.append(row)
+    return rows
+
+
+def _warning_notes(runs: dict) -> list[str]:
+    """One note per warning of a completed run (task error, torque limits; control.run_warnings)."""
+    return [f"warning ({m.upper()}): {w}" for m, run in runs.items() for w in run.warnings]
+
+
+def _figs(robot, task, runs: dict, out: Path | None, tag: str) -> list[str]:
+    if out is None:
+        return []
+    from labkit.figures import ch3 as P
+    from labkit.model.robot import load
+
+    rob = load(robot)
+    title = f"{rob.name}, {task}"
+    rs = list(runs.values())
+    return [str(P.save_norms(rs, out / f"{tag}_norms.png", title=f"‖q̇‖ and ‖τ‖ — {title}")),
+            str(P.save_strobe(rob, rs, out / f"{tag}_strobe.png", title=f"Stroboscopic view — {title}")),
+            str(P.save_joints(rs, out / f"{tag}_joints.png", title=f"Joint positions — {title}"))]
+
+
+# -- 3R arm: Figs. 3.1-3.3 -----------------------------------------------------------------------
+def _three_r(which: str, full: bool, out, tag: str, figure: str) -> dict:
+    from labkit.ch3 import tasks as TT
+
+    plant = "pybullet" if full else "model"
+    runs = _runs("planar3r-hs", which, plant=plant)
+    rows = _rows(runs)
+    other = _runs("planar3r-hs", "short" if which == "long" else "long", plant=plant)
+    by = {r["method"].lower(): r for r in rows}
+    from labkit.ch3.metrics import summary
+
+    oth = {m: summary(r) for m, r in other.items()}
+    long_s, short_s = (by, oth) if which == "long" else (oth, by)
+    claims = TT.claims_3r(long_s, short_s)
+    err = max(r["max_task_error"] for r in rows)
+    notes = [
+        f"{figure}, planar3r-hs {which} path ({TT.get('planar3r-hs', which).length:.4f} m, bang-bang "
+        f"a_max = √2, T_s = 1 ms, Kp = 10, Kd = 1, D = 10 I, T = 0.1 s), {plant} plant.",
+        "thesis (Sec. 3.5): all four alike on the short path, ending at rest; on the long path MTN's "
+        "‖q̇‖ grows and ‖τ‖ peaks near the end, MBP has the lowest torques, MTND and MBPD end at rest; "
+        "task error ~1e-4 m.",
+        "claims on our runs: " + ", ".join(f"{k} = {v}" for k, v in claims.items()),
+        f"our worst task error: {err:.1e} m; lowest mean ‖τ‖: "
+        f"{min(rows, key=lambda r: r['mean_tau_norm'])['method']}.",
+        TT._NOTE_3R,
+    ] + _warning_notes(runs)
+    return {"scenario": tag, "rows": rows, "columns": COLUMNS, "notes": notes, "claims": claims,
+            "figures": _figs("planar3r-hs", which, runs, out, tag)}
+
+
+@scenario("fig-3.2", "3R arm, short line: ‖q̇‖ and ‖τ‖ of MTN, MTND, MBP, MBPD (Figs. 3.1-3.2)")
+def fig_3_2(full: bool = True, out: Path | None = None) -> dict:
+    return _three_r("short", full, out, "fig-3.2", "Fig. 3.2")
+
+
+@scenario("fig-3.3", "3R arm, long line: MTN's late torque peak vs MBP, MTND, MBPD (Figs. 3.1, 3.3)")
+def fig_3_3(full: bool = True, out: Path | None = None) -> dict:
+    return _three_r("long", full, out, "fig-3.3", "Fig. 3.3")
+
+
+# -- preview sweeps: Figs. 3.4, 3.6, 3.10 --------------------------------------------------------
+def _sweep(robot, task, previews, good, full, out, tag, title, plant="model", **kw):
+    from labkit.ch3.loop import simulate
+    from labkit.ch3.metrics import summary
+
+    mtn = simulate(robot, task, "mtn", plant=plant, **kw)
+    runs = [simulate(robot, task, "mbp", preview=T, plant=plant, **kw) for T in previews]
+    sm = summary(mtn)
+    rows = [{"T": 0.0, "method": "MTN", **{k: sm[k] for k in COLUMNS[1:]}, "good": good(sm, sm)}]
+    for T, run in zip(previews, runs):
+        s = summary(run)
+        rows.append({"T": float(T), "method": "MBP", **{k: s[k] for k in COLUMNS[1:]}, "good": good(s, sm)})
+    figs = []
+    if out is not None:
+        from labkit.figures import ch3 as P
+
+        figs.append(str(P.save_preview_sweep([mtn] + runs, out / f"{tag}_sweep.png", title=title)))
+    return rows, figs, mtn, runs
+
+
+def _interval(rows) -> str:
+    """The first contiguous run of good previews (T > 0) and where it ends."""
+    Ts = [r["T"] for r in rows if r["T"] > 0]
+    ok = [r["good"] for r in rows if r["T"] > 0]
+    if not any(ok):
+        return "no preview in the sweep was good"
+    i = ok.index(True)
+    j = i
+    while j + 1 < len(ok) and ok[j + 1]:
+        j += 1
+    tail = f"; bad again from T = {Ts[j + 1]:g} s" if j + 1 < len(ok) else "; good up to the largest T tried"
+    head = f"bad below (T = {Ts[i - 1]:g} s is bad)" if i > 0 else "good from the smallest T tried"
+    return f"good interval T ∈ [{Ts[i]:g}, {Ts[j]:g}] s ({head}{tail})"
+
+
+@scenario("fig-3.4", "3R arm, long line: MBP with preview windows T from T_s to 1.2 s (Fig. 3.4)")
+def fig_3_4(full: bool = True, out: Path | None = None) -> dict:
+    previews = ([0.001, 0.01, 0.05, 0.1, 0.2, 0.3, 0.5, 0.7, 0.9, 1.0, 1.2, 1.5, 2.0] if full
+                else [0.001, 0.1, 0.5, 1.2])
+
+    def good(s, mtn):
+        # no late torque peak (Fig. 3.3's symptom) and the run completes
+        return s["completed"] and s["peak_ratio_2nd_1st_half"] < 2.0
+
+    rows, figs, mtn, runs = _sweep("planar3r-hs", "long", previews, good, full, out, "fig-3.4",
+                                   "MBP preview sweep, 3R long line (cf. Fig. 3.4)")
+    like = {"mtn_peak_ratio": rows[0]["peak_ratio_2nd_1st_half"],
+            "mbp_ts_peak_ratio": rows[1]["peak_ratio_2nd_1st_half"]}
+    notes = ["thesis: T = T_s behaves like MTN; T ∈ [0.1, 0.9] s good; T = 1 s bad again (torque too large).",
+             f"ours ('good' = completes with peak ‖τ‖ of the 2nd half < 2× the 1st half's): {_interval(rows)}.",
+             f"T = {previews[0]:g} s: late-peak ratio {like['mbp_ts_peak_ratio']:.3g} (MTN: "
+             f"{like['mtn_peak_ratio']:.3g}), i.e. the MTN behaviour.",
+             "model plant" if not full else "model plant (Pinocchio; equals the PyBullet plant to round-off)"]
+    return {"scenario": "fig-3.4", "rows": rows, "columns": ["T", "method"] + COLUMNS[1:] + ["good"],
+            "notes": notes, "interval": _interval(rows), "like_mtn": like, "figures": figs}
+
+
+@scenario("fig-3.6", "UR10 half circle: MBP with preview windows T (Fig. 3.6)")
+def fig_3_6(full: bool = True, out: Path | None = None) -> dict:
+    ts = 0.01
+    mult = [1, 5, 10, 20, 30, 40, 50, 60, 80] if full else [1, 20, 50]
+
+    def good(s, mtn):
+        return s["completed"] and s["oscillation"] < 0.5 * mtn["oscillation"]
+
+    rows, figs, _, _ = _sweep("ur10", "half-circle", [k * ts for k in mult], good, full, out, "fig-3.6",
+                              "MBP preview sweep, UR10 half circle (cf. Fig. 3.6)")
+    notes = ["thesis: ‖q̇‖ smoother for increasing T until T = 60 T_s, where high-frequency oscillations "
+             "appear along the whole path.",
+             f"ours ('good' = oscillation below half of MTN's): {_interval(rows)}.", MODEL_NOTE]
+    return {"scenario": "fig-3.6", "rows": rows, "columns": ["T", "method"] + COLUMNS[1:] + ["good"],
+            "notes": notes, "interval": _interval(rows), "figures": figs}
+
+
+@scenario("fig-3.10", "LWR line: MBP with preview windows T (Fig. 3.10)")
+def fig_3_10(full: bool = True, out: Path | None = None) -> dict:
+    ts = 0.01
+    mult = [1, 2, 5, 10, 15, 20, 30] if full else [1, 10, 30]
+
+    def good(s, mtn):
+        return s["completed"] and s["oscillation"] < 0.5 * mtn["oscillation"]
+
+    rows, figs, _, _ = _sweep("lwr4", "line", [k * ts for k in mult], good, full, out, "fig-3.10",
+                              "MBP preview sweep, LWR line (cf. Fig. 3.10)")
+    notes = ["thesis: large oscillations for T = 0 (MTN); fine for T_s ≤ T ≤ 10 T_s; unacceptable for "
+             "T ≥ 15 T_s.", f"ours ('good' = oscillation below half of MTN's): {_interval(rows)}.", MODEL_NOTE]
+    return {"scenario": "fig-3.10", "rows": rows, "columns": ["T", "method"] + COLUMNS[1:] + ["good"],
+            "notes": notes, "interval": _interval(rows), "figures": figs}
+
+
+# -- tables 3.1-3.3 ------------------------------------------------------------------------------
+def _order(vals: dict, tie: float) -> str:
+    """'A > B = C': keys by value, highest first, '=' where two differ by at most ``tie``."""
+    ks = sorted(vals, key=lambda k: -vals[k])
+    out = ks[0].upper()
+    for a, b in zip(ks, ks[1:]):
+        out += (" = " if vals[a] - vals[b] <= tie else " > ") + b.upper()
+    return out
+
+
+def _table(tag, robot, task, full, out, what):
+    from labkit.ch3 import tasks as TT
+
+    tk = TT.get(robot, task)
+    runs = _runs(robot, task, plant="pybullet" if full else "model")
+    rows = _rows(runs, tk.thesis)
+    ours = sorted(rows, key=lambda r: -r["mean_tau_norm"])
+    th = tk.thesis["mean_tau_norm"]
+    osc = {r["method"]: r["oscillation"] for r in rows}
+    mtn_osc = osc["MTN"]
+    rest = max(v for k, v in osc.items() if k != "MTN")
+    notes = [
+        f"{tk.thesis['table']}: {what}. Thesis mean ‖τ‖ " + ", ".join(f"{m.upper()} {v}" for m, v in th.items())
+        + "; ours " + ", ".join(f"{r['method']} {r['mean_tau_norm']:.1f}" for r in rows) + " Nm.",
+        f"ordering of the mean torque norm, highest first: thesis {_order(th, 0.05)}; ours "
+        f"{_order({r['method']: r['mean_tau_norm'] for r in rows}, 0.05)} ('=' within 0.05 Nm).",
+        f"oscillation of ‖q̇‖ (RMS above a 0.1 s moving average): MTN {mtn_osc:.3g} rad/s, the others at "
+        f"most {rest:.3g} rad/s ({'MTN highest' if mtn_osc > rest else 'MTN not the highest'}).",
+        f"MBP/MBPD preview T = {tk.preview:g} s (the thesis' value for this task).", MODEL_NOTE, tk.note]
+    notes += _warning_notes(runs)
+    cols = ["method"] + [c for c in rows[0] if c.startswith("thesis_")] + COLUMNS[1:] + ["preview"]
+    return {"scenario": tag, "rows": rows, "columns": cols, "notes": notes,
+            "figures": _figs(robot, task, runs, out, tag)}
+
+
+@scenario("table-3.1", "UR10 half circle: mean and peak torque norms of the four methods (Table 3.1)")
+def table_3_1(full: bool = True, out: Path | None = None) -> dict:
+    return _table("table-3.1", "ur10", "half-circle", full, out, "UR10 half circle, mean and peak ‖τ‖")
+
+
+@scenario("table-3.2", "LWR line: mean torque norms of the four methods (Table 3.2)")
+def table_3_2(full: bool = True, out: Path | None = None) -> dict:
+    return _table("table-3.2", "lwr4", "line", full, out, "LWR line, mean ‖τ‖ (V-REP simulation row)")
+
+
+@scenario("table-3.3", "LWR circle: mean torque norms of the four methods (Table 3.3)")
+def table_3_3(full: bool = True, out: Path | None = None) -> dict:
+    return _table("table-3.3", "lwr4", "circle", full, out, "LWR circle, mean ‖τ‖ (V-REP simulation row)")

@@ -1,0 +1,279 @@
+"""Scenarios based on the direct-collocation reference (see labkit.scenarios).
+
+``table-2.3``: the second comparison collection of Sec. 2.4. For each task of Table 2.2 the
+global minimum-time PTP motion (2.31) with the terminal constraint (2.34) is solved by direct
+collocation (labkit.ch2.collocation); TOPP is run on its joint path (the thesis: "exactly equal");
+its Cartesian curve (a cubic spline through f(q*(t_k))) is handed to ACC, WPV and PGV with the
+parameters Table 2.3 prints (labkit.ch2.plan), all from the same q0, with torque and velocity bounds
+±20 Nm, ±10 rad/s (procedure of Fig. 2.3). A last row is a (2.35) example in the spirit of the
+thesis' 0.4544 s one, whose q0 and q_f the thesis does not print.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+
+from labkit.outputs import claim
+
+from labkit.errors import LabkitError
+from labkit.scenarios import scenario
+
+PI = math.pi
+#: Table 2.2 (q0, x_f) and Table 2.3 (times and best parameters)
+TASKS = {
+    "Task 1": {
+        "q0": (3 * PI / 8, PI / 4, -PI / 4), "xf": (-0.4, 0.8),
+        "thesis": {"collocation": 0.2499, "acc": 0.2689, "wpv": 0.3357, "pgv": 0.4394},
+        "params": {"acc": {"gamma": 0.655, "delta2": 1.0, "delta1_max": 210.0, "damping": 2.0},
+                   "wpv": {"gamma": 0.5}, "pgv": {"delta": 0.0}},
+    },
+    "Task 2": {
+        "q0": (PI / 4, PI / 4, PI / 4), "xf": (-0.4, 0.4),
+        "thesis": {"collocation": 0.2699, "acc": 0.3021, "wpv": 0.3100, "pgv": 0.3867},
+        "params": {"acc": {"gamma": 1.0, "delta2": 0.8, "delta1_max": 3500.0, "damping": 160.0},
+                   "wpv": {"gamma": 1.0}, "pgv": {"delta": 0.1}},
+    },
+    "Task 3": {
+        "q0": (PI / 4, PI / 4, PI / 4), "xf": (0.0, -1.0),
+        "thesis": {"collocation": 0.4415, "acc": 0.5332, "wpv": 0.5513, "pgv": 0.5550},
+        "params": {"acc": {"gamma": 0.0, "delta2": 0.6, "delta1_max": 300.0, "damping": 16.0},
+                   "wpv": {"gamma": 0.1}, "pgv": {"delta": 1.0}},
+    },
+}
+THESIS_235 = {"collocation": 0.4544, "acc": 0.4502, "wpv": 0.5673, "pgv": 0.6220}
+METHODS = ("acc", "wpv", "pgv")
+
+
+def _settings(full: bool) -> dict:
+    # quick: a coarse collocation grid and a coarser s sample / TOPP grid, for tests
+    if full:
+        return {"N": 100, "scheme": "trapezoidal", "ds": 0.001, "grid": 1000}
+    return {"N": 20, "scheme": "trapezoidal", "ds": 0.002, "grid": 300}
+
+
+def _two_step(robot, path, q0, method, params, cfg):
+    """The two-step plan (labkit.ch2.plan) of one method on the collocation path, or the reason it has
+    none: (PlanResult or None, message or None)."""
+    from labkit.ch2.plan import plan
+
+    try:
+        r = plan(robot, task=None, path=path, q0=q0, method=method, velocity_limits=True,
+                 ds=cfg["ds"], grid=cfg["grid"], **params)
+        return r, None
+    except LabkitError as e:
+        return None, f"{type(e).__name__}: {e}"
+
+
+def sigma_min_along(robot, qs, every: int = 1) -> float:
+    """Smallest singular value of J(q) over the configurations ``qs`` [m/rad]: how close a joint
+    path comes to a singularity (0 = singular)."""
+    qs = np.asarray(qs, float)[::max(1, int(every))]
+    return float(min(np.linalg.svd(robot.J(q), compute_uv=False).min() for q in qs))
+
+
+def time_share(res_topp, s0: float) -> float:
+    """Share of t_f the TOPP profile spends on s ≥ s0."""
+    from labkit.ch2.topp import segment_times
+
+    dt = segment_times(res_topp.grid, res_topp.sd)
+    return float(dt[res_topp.grid[:-1] >= s0].sum() / dt.sum())
+
+
+def path_quality(path, n: int = 2001) -> dict:
+    """How well the chord-length spline is parametrized: max/min of ‖x'(s)‖ (1 = uniform speed in
+    s) and the largest curvature κ = |x' × x''|/‖x'‖³ [1/m] with its s (a hook in the curve)."""
+    s = np.linspace(0.0, 1.0, n)
+    xp = np.array([path.xp(v) for v in s])
+    xpp = np.array([path.xpp(v) for v in s])
+    sp = np.linalg.norm(xp, axis=1)
+    if xp.shape[1] == 2:
+        cross = np.abs(xp[:, 0] * xpp[:, 1] - xp[:, 1] * xpp[:, 0])
+    else:
+        cross = np.linalg.norm(np.cross(xp, xpp), axis=1)
+    kappa = cross / sp ** 3
+    k = int(np.argmax(kappa))
+    return {"speed_ratio": float(sp.max() / sp.min()), "max_curvature": float(kappa[k]),
+            "s_max_curvature": float(s[k])}
+
+
+#: the other reading of Q_γ (2.17), Q.^γ (labkit: sign(Q)|Q|^γ); γ = 0 is refused (all-ones matrix)
+EL_METHODS = ("acc", "wpv")
+
+
+def _row(robot, name, q0, cfg, thesis, params, xf=None, qf=None, notes=None):
+    from labkit.ch2 import collocation as C
+
+    notes = notes if notes is not None else []
+    res = C.min_time_ptp(robot, q0, xf=xf, qf=qf, N=cfg["N"], scheme=cfg["scheme"])
+    gap = C.topp_gap(robot, res, grid=cfg["grid"])
+    row = {"task": name, "colloc": res.tf, "thesis_colloc": thesis["collocation"],
+           "topp_on_path": gap["tf_topp"],
+           "q_final": np.round(res.q[-1], 4).tolist(),
+           "sv_colloc": sigma_min_along(robot, res.q)}
+    path = C.cartesian_path_of(robot, res)
+    row["path"] = path_quality(path)
+    late = {}
+    for m in METHODS:
+        r, err = _two_step(robot, path, q0, m, params.get(m, {}), cfg)
+        row[m] = None if r is None else r.tf
+        row[f"thesis_{m}"] = thesis[m]
+        if r is not None:
+            row[f"sv_{m}"] = sigma_min_along(robot, r.jpath.q, every=10)
+            late[m] = time_share(r.topp, 0.7)
+        if err:
+            notes.append(f"{name} {m.upper()}: {err}")
+    row["late_share"] = late
+    for m in EL_METHODS:
+        pm = dict(params.get(m, {}))
+        if pm.get("gamma", 1.0) == 0.0:
+            row[f"{m}_el"] = None
+            notes.append(f"{name} {m.upper()} elementwise: not defined for γ = 0 (Q.^0 is the all-ones "
+                         f"matrix, singular; solutions.ex03_wpv.q_gamma refuses it)")
+            continue
+        r, err = _two_step(robot, path, q0, m, {**pm, "gamma_mode": "elementwise"}, cfg)
+        row[f"{m}_el"] = None if r is None else r.tf
+        if err:
+            notes.append(f"{name} {m.upper()} elementwise (γ = {pm['gamma']:g}): {err[:240]}")
+    if "pgv" in params and params["pgv"].get("delta", 0.0) != 0.0:
+        from labkit.ch2.plan import thesis_delta
+
+        d = params["pgv"]["delta"]
+        # per sample of the thesis' Δs = 0.001, whatever Δs this run integrates with
+        r, err = _two_step(robot, path, q0, "pgv", {"delta": thesis_delta(d)}, cfg)
+        row["pgv_per_step"] = None if r is None else r.tf
+        if err:
+            notes.append(f"{name} PGV (δ = {d:g} per Δs step): {err[:240]}")
+    return row, res
+
+
+@scenario("table-2.3", "Sec. 2.4 second collection: direct collocation (2.31) vs ACC/WPV/PGV on its "
+                       "Cartesian path (Tables 2.2, 2.3) and a (2.35) example")
+def table_2_3(full: bool = True, out: Optional[Path] = None) -> dict:
+    from labkit.model.robot import load
+
+    robot = load("planar3r")
+    cfg = _settings(full)
+    notes: list[str] = []
+    rows = []
+    results = {}
+    for name, tk in TASKS.items():
+        row, res = _row(robot, name, np.array(tk["q0"]), cfg, tk["thesis"], tk["params"],
+                        xf=np.array(tk["xf"]), notes=notes)
+        rows.append(row)
+        results[name] = res
+
+    # (2.35): the thesis prints neither q0 ("chosen randomly") nor q_f of its 0.4544 s example
+    from labkit.ch2 import collocation as C
+
+    q0 = np.array(TASKS["Task 3"]["q0"])
+    qf = C.ik_closest(robot, q0, np.array(TASKS["Task 3"]["xf"]))
+    row, res = _row(robot, "(2.35) q_f given", q0, cfg, THESIS_235, TASKS["Task 3"]["params"],
+                    qf=qf, notes=notes)
+    rows.append(row)
+    results["2.35"] = res
+
+    gaps = [(r["topp_on_path"] - r["colloc"]) / r["colloc"] for r in rows]
+    t3 = rows[2]
+    sv = ", ".join(f"{m.upper()} {t3[f'sv_{m}']:.3f}" for m in METHODS if f"sv_{m}" in t3)
+    late = ", ".join(f"{m.upper()} {100 * v:.0f} %" for m, v in t3["late_share"].items())
+    pq = [r["path"] for r in rows[:3]]
+    notes += [
+        "Task 3 investigation: the collocation motion flips the elbow (q2 from 0.785 to "
+        f"{t3['q_final'][1]:.2f} rad, through π) and its task point passes "
+        "0.23 m from the base; the Cartesian spline is well parametrized (‖x'‖ max/min "
+        f"{pq[2]['speed_ratio']:.3f}, largest curvature {pq[2]['max_curvature']:.1f} 1/m), starts exactly at "
+        "f(q0) (no offset) and Δs = 0.0005 changes no t_f by more than 0.2 % (measured). What differs is "
+        f"the joint path: smallest σ(J) along it {sv} against {t3['sv_colloc']:.3f} along the optimum, "
+        f"and the two-step profiles spend {late} of t_f on s ≥ 0.7, where they pass closest to a "
+        "singular posture: they cross q2 = π where the path is |x| ≈ 0.5 m from the base, so links 1-2 "
+        "fold with link 3 nearly in line (measured: ACC q = (1.42, 3.19, 0.12) at s = 0.736, "
+        "σ = 0.049; WPV q3 = 0.40 at s = 0.733), while the optimum crosses q2 = π with q3 ≈ 1.9 "
+        "rad. The thesis' 0.53-0.56 s "
+        "are not reached with its printed parameters; its q0 and tuning procedure (a grid search per "
+        "task) are as printed, so the cause is presumably a different joint path (the thesis' dynamics "
+        "give a 3 % different optimum, whose Cartesian curve the methods follow differently near the "
+        "fold); we did not tune to close it",
+        "Cartesian spline of the optimum: Task 1's curve has a hook at its start (curvature "
+        f"{pq[0]['max_curvature']:.0f} 1/m at s = {pq[0]['s_max_curvature']:.3f}: the rest-to-rest "
+        "motion first moves the task point across the later direction); resampling the motion at 400 "
+        "instants instead of the knots (cartesian_path_of(samples=400)) sharpens it and ACC then loses "
+        "the path at s ≈ 0.04 (measured); WPV/PGV change by < 0.3 %",
+        "elementwise reading Q.^γ (acc_el, wpv_el; labkit's sign(Q)|Q|^γ where Q has negative entries, "
+        "MATLAB would return complex numbers there): identical to the matrix reading at γ = 1 (Task 2), "
+        "not defined at γ = 0 (Task 3 ACC), and for γ < 1 Q.^γ is not positive definite along these "
+        "paths (Task 1 WPV γ = 0.5, Task 3 WPV γ = 0.1) or ACC loses the path (Task 1, γ = 0.655): "
+        "with Table 2.3's parameters that reading gives numbers only where it equals the matrix one",
+        "PGV δ conventions: as written in (2.12) (pgv) and per Δs sample (pgv_per_step, δ/Δs, the reading "
+        "that reproduces Table 2.1); Task 1 has δ = 0, where both agree; on Tasks 2-3 the per-sample "
+        "reading is much slower or loses the path, so Table 2.3's δ reads as written",
+    ]
+    ratios = [r["colloc"] / r["thesis_colloc"] for r in rows[:3]]
+    notes += [
+        f"direct collocation: {cfg['scheme']}, N = {cfg['N']} intervals, IPOPT (CasADi); bounds "
+        f"±20 Nm, ±10 rad/s, q̇(0) = q̇(t_f) = 0; initial guess: straight joint line to the IK "
+        f"solution of x_f nearest q0 (measured once at N = 30 against guesses aimed at 12 random IK "
+        f"branches: none gave a shorter t_f)",
+        "labkit's collocation times are "
+        + ", ".join(f"{100 * (x - 1):+.1f} %" for x in ratios)
+        + " from the thesis' on Tasks 1-3: a uniform offset, as a model difference would give (t_f "
+          "scales with √(inertia/torque)); nothing was tuned to close it",
+        "TOPP on the collocation joint path (not-a-knot spline through the knots, chord-length s, "
+        f"grid {cfg['grid']}): " + ", ".join(f"{100 * g:+.2f} %" for g in gaps)
+        + " longer than collocation (thesis: 'exactly equal'); collocation enforces the bounds "
+          "at its knots only, TOPP along the whole spline; the gap shrinks with N "
+          "(measured on Task 1: 1.5 % at N = 60, 1.0 % at N = 240)",
+        "the two-step methods follow the Cartesian spline through f(q*(t_k)) from the same q0 "
+        f"(labkit.ch2.plan, Δs = {cfg['ds']:g}, TOPP grid {cfg['grid']}, velocity bounds on), with "
+        "Table 2.3's parameters: D = d·I, PGV δ as written in (2.12); `pgv_per_step` is the other "
+        "reading (δ per Δs sample, δ/Δs in (2.12), as labkit.ch2.plan reads Table 2.1)",
+        "columns: colloc = direct-collocation t_f [s], topp_on_path = TOPP on its joint path, "
+        "acc/wpv/pgv = two-step t_f on its Cartesian path, thesis_* = Table 2.3 (Sec. 2.4 text for "
+        "the (2.35) row)",
+        "between knots the trapezoidal q̇ interpolant overshoots the velocity bound by a few % "
+        "(q̈ ringing); min_time_ptp(..., smoothing=1e-4) removes it for +0.4 % t_f on Task 1",
+        "(2.35) row: the thesis' 0.4544 s example (Fig. 2.12) prints neither its q0 ('chosen "
+        "randomly') nor q_f, so it cannot be reproduced; labkit's example uses Task 3's q0 and "
+        "x_f with q_f = the IK solution nearest q0, Task 3's two-step parameters, and shows the "
+        "thesis' point: (2.35) fixes the final configuration, (2.34) does not, so its optimum is "
+        "longer and a two-step method may beat it",
+    ]
+    figures = _figures(robot, results, Path(out)) if out is not None else []
+    columns = ["task", "colloc", "thesis_colloc", "topp_on_path",
+               "acc", "acc_el", "thesis_acc", "wpv", "wpv_el", "thesis_wpv", "pgv", "pgv_per_step",
+               "thesis_pgv"]
+    return {"scenario": "table-2.3", "rows": rows, "columns": columns, "notes": notes,
+            "figures": [str(f) for f in figures]}
+
+
+def _figures(robot, results, out: Path) -> list:
+    """Fig. 2.6-like plot (normalized joint velocities and torques of the optimum) per task."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out.mkdir(parents=True, exist_ok=True)
+    files = []
+    for name, res in results.items():
+        t = np.linspace(0, res.tf, 20 * res.N + 1)
+        _, qd, tau = res.sample(t)
+        fig, ax = plt.subplots(2, 1, figsize=(6, 5), sharex=True)
+        for i in range(robot.dof):
+            ax[0].plot(t, qd[:, i] / res.qd_bound[i], label=f"joint {i + 1}")
+            ax[1].plot(t, tau[:, i] / res.tau_bound[i])
+        ax[0].set_ylabel("q̇ / q̇_max")
+        ax[1].set_ylabel("τ / τ_max")
+        ax[1].set_xlabel("t [s]")
+        ax[0].legend(loc="best", fontsize=8)
+        ax[0].set_title(f"direct collocation, {name}: t_f = {res.tf:.4f} s")
+        fig.tight_layout()
+        f = out / f"table-2.3_{name.replace(' ', '').lower()}_collocation.png"
+        try:
+            fig.savefig(claim(f), dpi=110)
+        finally:
+            plt.close(fig)
+        files.append(f)
+    return files

@@ -1,0 +1,237 @@
+"""ex08 — model-based preview (MBP): minimize the torque now and one preview window T ahead
+(thesis eqs. 3.13-3.22, App. C).
+
+MBP chooses q̈_k and q̈_{k+1} together, minimizing ½(w_k‖τ_k‖² + w_{k+1}‖τ_{k+1}‖²) (3.14). To
+keep an LQ problem, the dynamics at t_k + T are evaluated at the "k+" state q_k + q̇_k T
+(M_{k+}, g_{k+}, J_{k+}, and S_{k+} = S(q_k + q̇_k T, q̇_k)), while the velocity keeps its
+dependence on q̈_k: q̇_{k+1} = q̇_k + T q̈_k (3.13). Then (3.17)
+
+    τ_k     = M_k q̈_k + n_k
+    τ_{k+1} = M_{k+} q̈_{k+1} + S_{k+}(q̇_k + T q̈_k) + g_{k+}
+    ẍ_k     = J_k q̈_k + h_k
+    ẍ_{k+1} = J_{k+} q̈_{k+1} + (J_{k+} − J_k) q̈_k + h_{k+},   h_{k+} = (J_{k+} − J_k) q̇_k / T  (3.15)
+
+and H₂ = ½zᵀQz + rᵀz + s in z = (q̈_k, q̈_{k+1}) with Q, r of (3.19) and A, b of (3.21).
+Q is symmetric positive definite for w_k, w_{k+1} > 0 (App. C): zᵀQz = w_k‖M_k v₁‖² +
+w_{k+1}‖M_{k+} v₂ + T S_{k+} v₁‖². Only q̈_k is applied; the controller discards q̈_{k+1}.
+
+Hints: write τ_{k+1} = [T S_{k+}, M_{k+}] z + (S_{k+} q̇_k + g_{k+}) and τ_k = [M_k, 0] z + n_k;
+for τ = Pz + c, ½‖τ‖² = ½zᵀ(PᵀP)z + (Pᵀc)ᵀz + ½cᵀc. Compute the robot quantities at the k+
+state once. As T → 0 the two instants decouple and q̈_k tends to the MTN solution.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from labkit.errors import InputError
+
+
+def _positive(v, what: str, hint: str) -> float:
+    """``v`` as a finite float > 0, or an InputError."""
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        raise InputError(f"{what} must be a number, got {v!r}") from None
+    if not (math.isfinite(f) and f > 0.0):
+        raise InputError(f"{what} must be finite and > 0, got {f!r}; {hint}")
+    return f
+
+
+def _array(v, what: str) -> np.ndarray:
+    try:
+        return np.asarray(v, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"{what} must be an array of numbers, got {v!r}") from None
+
+
+def _task_vec(v, m: int, what: str) -> np.ndarray:
+    a = _array(v, what)
+    if a.shape != (m,):
+        raise InputError(f"{what} must have shape ({m},) (the task dimension), got {a.shape}")
+    return a
+
+
+def _shapes_agree(arrays, names, shapes, what: str) -> None:
+    """InputError naming the first array whose shape is not the expected one."""
+    for a, name, shape in zip(arrays, names, shapes):
+        if a.shape != shape:
+            raise InputError(f"{name} must have shape {shape} {what}, got {a.shape}")
+
+
+def _first_non_finite(arrays, names) -> None:
+    """InputError naming the first array with a NaN or infinite entry (the slow path: called
+    only once a cheap test of the result has failed)."""
+    for a, name in zip(arrays, names):
+        if not np.all(np.isfinite(a)):
+            raise InputError(f"{name} has NaN or infinite entries; check the robot state and "
+                             f"the commanded task accelerations")
+    raise InputError(f"{', '.join(names)} have entries so large that (3.19)/(3.21) overflow")
+
+
+def preview_quantities(robot, dyn, T):
+    """The "k+" quantities of (3.15)-(3.16): (M_{k+}, S_{k+}, g_{k+}, J_{k+}, h_{k+}).
+
+    All at q_k + q̇_k T; S_{k+} = S(q_k + q̇_k T, q̇_k) and h_{k+} = (J_{k+} − J_k) q̇_k / T.
+    ``dyn`` is ``robot.dynamics(q_k, q̇_k)``; T > 0 is the preview window.
+
+    Example:
+        >>> import numpy as np
+        >>> from labkit.model.robot import load
+        >>> r = load("planar3r-hs")
+        >>> dyn = r.dynamics(r.home, np.array([0.1, -0.2, 0.3]))
+        >>> Mp, Sp, gp, Jp, hp = preview_quantities(r, dyn, 0.1)
+        >>> bool(np.allclose(Jp, r.J(dyn.q + 0.1 * dyn.qd)))
+        True
+    """
+    T = _positive(T, "the preview window T", "use T = Ts (one sample) or a few samples")
+    qd = dyn.qd
+    q_plus = dyn.q + qd * T
+    # four direct model calls: measured faster than robot.dynamics(q_plus, qd) (no h, x, nle)
+    Jp = robot.J(q_plus)
+    return robot.M(q_plus), robot.S(q_plus, qd), robot.g(q_plus), Jp, (Jp - dyn.J).dot(qd) / T
+
+
+def preview_cost(Mk, ck, Mkp, Skp, ckp, T, wk=1.0, wk1=1.0):
+    """Q and r of (3.19) for z = (q̈_k, q̈_{k+1}):
+
+        Q = [[w_k M_k² + w_{k+1} T² S_{k+}ᵀS_{k+},  w_{k+1} T S_{k+}ᵀM_{k+}],
+             [symm,                                w_{k+1} M_{k+}²        ]]
+        r = [w_k M_k c_k + w_{k+1} T S_{k+}ᵀ c_{k+};  w_{k+1} M_{k+} c_{k+}]
+
+    with c_k = S_k q̇_k + g_k = n_k and c_{k+} = S_{k+} q̇_k + g_{k+}. MBPD (3.27) calls it with
+    S_k + D_k M_k inside c_k and S_{k+} + D_{k+1} M_{k+} in place of S_{k+}.
+
+    Example:
+        >>> import numpy as np
+        >>> I = np.eye(2)
+        >>> Q, r = preview_cost(I, np.ones(2), I, np.zeros((2, 2)), np.ones(2), 0.1)
+        >>> Q.tolist(), r.tolist()
+        ([[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]], [1.0, 1.0, 1.0, 1.0])
+    """
+    wk = _positive(wk, "the weight w_k", "Q of (3.19) is positive definite only for w_k > 0 (App. C)")
+    wk1 = _positive(wk1, "the weight w_k1", "Q of (3.19) is positive definite only for w_k1 > 0 "
+                    "(App. C)")
+    try:  # this runs every control step: one conversion and one shape test when all is well
+        T = float(T)
+        arrs = Mk, ck, Mkp, Skp, ckp = (np.asarray(Mk, dtype=float), np.asarray(ck, dtype=float),
+                                        np.asarray(Mkp, dtype=float), np.asarray(Skp, dtype=float),
+                                        np.asarray(ckp, dtype=float))
+    except (TypeError, ValueError):
+        arrs = None
+    sh = Mk.shape if arrs is not None else ()
+    n = sh[0] if len(sh) == 2 else 0
+    if (arrs is None or not (math.isfinite(T) and T >= 0.0) or n == 0
+            or (sh, ck.shape, Mkp.shape, Skp.shape, ckp.shape) != ((n, n), (n,), sh, sh, (n,))):
+        _cost_input_error(Mk, ck, Mkp, Skp, ckp, T)
+    # (τ_k, τ_{k+1}) = P z + c with P = [[M_k, 0], [T S_{k+}, M_{k+}]], c = (c_k, c_{k+}) (3.17),
+    # so with the weights in P (rows scaled by √w): Q = PᵀP and r = Pᵀc (module hints). PᵀP
+    # is one symmetric rank-k update (numpy's syrk for Pᵀ·P), so Q is exactly symmetric.
+    P = np.zeros((2 * n, 2 * n))
+    P[:n, :n] = Mk
+    P[n:, :n] = T * Skp
+    P[n:, n:] = Mkp
+    c = np.concatenate((ck, ckp))
+    if wk != 1.0 or wk1 != 1.0:  # w = 1, the thesis' default, needs no scaling (exactly)
+        sw = np.repeat((math.sqrt(wk), math.sqrt(wk1)), n)
+        P *= sw[:, None]
+        c *= sw
+    Q, r = P.T.dot(P), P.T.dot(c)
+    # A NaN/inf anywhere in P reaches the diagonal of Q = PᵀP (a sum of squares) and one in c
+    # reaches r (NaN · 0 is NaN): one test of the result covers every argument
+    if not math.isfinite(sum(r.tolist()) + sum(Q.diagonal().tolist())):
+        _first_non_finite(arrs, ("Mk", "ck", "Mkp", "Skp", "ckp"))
+    return Q, r
+
+
+def _cost_input_error(Mk, ck, Mkp, Skp, ckp, T):
+    """The InputError that says which argument of preview_cost is malformed (the slow path)."""
+    try:
+        T = float(T)
+    except (TypeError, ValueError):
+        raise InputError(f"the preview window T must be a number, got {T!r}") from None
+    if not (math.isfinite(T) and T >= 0.0):  # T = 0 is the decoupled limit of (3.19): allowed
+        raise InputError(f"the preview window T must be finite and ≥ 0, got {T!r}; use T = Ts "
+                         f"(one sample) or a few samples")
+    names = ("Mk", "ck", "Mkp", "Skp", "ckp")
+    arrs = [_array(v, k) for v, k in zip((Mk, ck, Mkp, Skp, ckp), names)]
+    Mk = arrs[0]
+    if Mk.ndim != 2 or Mk.shape[0] != Mk.shape[1] or Mk.size == 0:
+        raise InputError(f"Mk must be the n x n inertia matrix M_k, got shape {Mk.shape}")
+    n = Mk.shape[0]
+    _shapes_agree(arrs, names, ((n, n), (n,), (n, n), (n, n), (n,)), f"(n = {n} joints, from Mk)")
+    raise AssertionError("unreachable: preview_cost's inputs passed the detailed checks")
+
+
+def preview_constraint(Jk, Jkp, hk, hkp, xdd_k, xdd_k1):
+    """A and b of (3.21): A = [[J_k, 0], [J_{k+} − J_k, J_{k+}]], b = (ẍ_k − h_k, ẍ_{k+1} − h_{k+}).
+
+    Example:
+        >>> import numpy as np
+        >>> A, b = preview_constraint(np.ones((1, 2)), 2 * np.ones((1, 2)), [0.5], [1.0], [1.0], [3.0])
+        >>> A.tolist(), b.tolist()
+        ([[1.0, 1.0, 0.0, 0.0], [1.0, 1.0, 2.0, 2.0]], [0.5, 2.0])
+    """
+    try:
+        arrs = Jk, Jkp, hk, hkp, x0, x1 = (np.asarray(Jk, dtype=float),
+                                           np.asarray(Jkp, dtype=float),
+                                           np.asarray(hk, dtype=float), np.asarray(hkp, dtype=float),
+                                           np.asarray(xdd_k, dtype=float),
+                                           np.asarray(xdd_k1, dtype=float))
+        sh = Jk.shape
+        m, n = sh if len(sh) == 2 else (0, 0)
+        ok = n > 0 and (Jkp.shape, hk.shape, hkp.shape, x0.shape, x1.shape) == (sh,) + ((m,),) * 4
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
+        _constraint_input_error(Jk, Jkp, hk, hkp, xdd_k, xdd_k1)
+    A = np.zeros((2 * m, 2 * n))
+    A[:m, :n] = Jk
+    A[m:, :n] = Jkp - Jk
+    A[m:, n:] = Jkp
+    b = np.empty(2 * m)
+    b[:m] = x0 - hk
+    b[m:] = x1 - hkp
+    # one test of b: a NaN/inf in ẍ or h (J_k, J_k+ come from the model; lq_solve checks A)
+    if not math.isfinite(sum(b.tolist())):
+        _first_non_finite(arrs[2:], ("hk", "hkp", "xdd_k", "xdd_k1"))
+    return A, b
+
+
+def _constraint_input_error(Jk, Jkp, hk, hkp, xdd_k, xdd_k1):
+    """The InputError that says which argument of preview_constraint is malformed."""
+    Jk, Jkp = _array(Jk, "Jk"), _array(Jkp, "Jkp")
+    if Jk.ndim != 2 or Jk.size == 0:
+        raise InputError(f"Jk must be the m x n task Jacobian J_k, got shape {Jk.shape}")
+    m, n = Jk.shape
+    if Jkp.shape != (m, n):
+        raise InputError(f"Jkp must have the shape {(m, n)} of Jk, got {Jkp.shape}")
+    for v, name in ((hk, "hk"), (hkp, "hkp"), (xdd_k, "xdd_k"), (xdd_k1, "xdd_k1")):
+        _task_vec(v, m, name)
+    raise AssertionError("unreachable: preview_constraint's inputs passed the detailed checks")
+
+
+def mbp_problem(robot, dyn, xdd_k, xdd_k1, T, wk=1.0, wk1=1.0):
+    """The MBP problem (3.17) as (Q, r, A, b) of (3.1) in z = (q̈_k, q̈_{k+1}), 2n unknowns.
+
+    Q, r of (3.19), A, b of (3.21), with the k+ quantities of (3.15)-(3.16) at q_k + q̇_k T.
+    ``dyn = robot.dynamics(q_k, q̇_k)``; ``xdd_k`` is ẍ_k with the PD term of (3.12),
+    ``xdd_k1`` the desired ẍ_{d,k+1} (no feedback); T > 0 is the preview window (T = Ts or
+    longer); w_k, w_k1 > 0 weigh the two torque norms (App. C needs both > 0).
+
+    Example:
+        >>> import numpy as np
+        >>> from labkit.model.robot import load
+        >>> r = load("planar3r-hs")
+        >>> dyn = r.dynamics(r.home, np.array([0.1, -0.2, 0.3]))
+        >>> Q, rr, A, b = mbp_problem(r, dyn, np.zeros(2), np.zeros(2), 0.1)
+        >>> Q.shape, rr.shape, A.shape, b.shape
+        ((6, 6), (6,), (4, 6), (4,))
+        >>> bool(np.all(np.linalg.eigvalsh(Q) > 0))
+        True
+    """
+    Mkp, Skp, gkp, Jkp, hkp = preview_quantities(robot, dyn, T)
+    Q, r = preview_cost(dyn.M, dyn.n, Mkp, Skp, Skp.dot(dyn.qd) + gkp, float(T), wk, wk1)
+    A, b = preview_constraint(dyn.J, Jkp, dyn.h, hkp, xdd_k, xdd_k1)
+    return Q, r, A, b

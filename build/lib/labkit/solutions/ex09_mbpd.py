@@ -1,0 +1,72 @@
+"""ex09 — model-based preview with damping (MBPD) (thesis eq. 3.27).
+
+MBPD combines MBP (ex08) and MTND (ex07): it minimizes
+½(w_k‖τ_k − τ_{D,k}‖² + w_{k+1}‖τ_{k+1} − τ_{D,k+1}‖²) (3.27) with τ_{D,k} = −D_k M_k q̇_k (3.23)
+and the preview target τ_{D,k+1} = −D_{k+1} M_{k+}(q̇_k + T q̈_k). Because τ_{k+1} of (3.17)
+contains S_{k+}(q̇_k + T q̈_k), subtracting τ_{D,k+1} only turns S_{k+} into S_{k+} + D_{k+1}M_{k+};
+likewise S_k becomes S_k + D_k M_k in τ_k − τ_{D,k}. So Q, r are (3.19) with those
+replacements, and A, b are (3.21) unchanged.
+
+Reading of the thesis: (3.27) prints τ_{D,k+1} = −D_{k+1} M_{k+1}(q̇_k + T q̇_k). The second q̇
+is a typo for q̈_k (q̇_{k+1} = q̇_k + T q̈_k by (3.13)) — only that makes the stated replacement
+"S_{k+} by S_{k+} + D_{k+1} M_{k+}" exact — and M_{k+1} is taken as M_{k+}, as everywhere in
+the LQ approximation (3.17).
+
+Hints: reuse your ex08 helpers (the k+ quantities, the (3.19) builder and (3.21)), and your
+ex07 ``damping_torque``: (S_k + D_k M_k) q̇_k + g_k = n_k − τ_{D,k}. With D_k = D_{k+1} = 0 you
+must get MBP back exactly.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from labkit.errors import InputError
+
+from .ex08_mbp import preview_constraint, preview_cost, preview_quantities
+
+
+def _damping(D, n: int, what: str = "D_k1") -> np.ndarray:
+    """``D`` as a finite n x n damping matrix, or an InputError.
+
+    Deliberately not ``labkit.validate.square_gain`` (ex07's check): this runs twice every
+    control step, so it tests shape and finiteness at once, with numpy's sum first, and its
+    message (one for both faults, hinting np.eye) is the one MBPD users already see."""
+    try:
+        a = np.asarray(D, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"{what} must be an {n} x {n} matrix, got {D!r}") from None
+    # one sum tests finiteness (this runs every control step); np.isfinite only if it fails
+    if a.shape != (n, n) or not (math.isfinite(a.sum()) or np.all(np.isfinite(a))):
+        raise InputError(f"{what} must be a finite {n} x {n} damping matrix (e.g. np.eye({n})), "
+                         f"got shape {a.shape}")
+    return a
+
+
+def mbpd_problem(robot, dyn, xdd_k, xdd_k1, T, Dk, Dk1, wk=1.0, wk1=1.0):
+    """The MBPD problem (3.27) as (Q, r, A, b) of (3.1) in z = (q̈_k, q̈_{k+1}).
+
+    (3.19) with S_k → S_k + D_k M_k in r and every S_{k+} → S_{k+} + D_{k+1} M_{k+} in Q and r;
+    A, b of (3.21). Arguments as :func:`ex08_mbp.mbp_problem`, plus the n x n damping matrices
+    D_k (current instant) and D_{k+1} (preview instant). τ_{D,k+1} uses M_{k+} and
+    q̇_k + T q̈_k (the thesis prints q̇_k + T q̇_k, a typo; see the module docstring).
+
+    Example:
+        >>> import numpy as np
+        >>> from labkit.model.robot import load
+        >>> r = load("planar3r-hs")
+        >>> dyn = r.dynamics(r.home, np.array([0.1, -0.2, 0.3]))
+        >>> Q, rr, A, b = mbpd_problem(r, dyn, np.zeros(2), np.zeros(2), 0.1, np.eye(3), np.eye(3))
+        >>> Q.shape, rr.shape, A.shape, b.shape
+        ((6, 6), (6,), (4, 6), (4,))
+    """
+    n = dyn.M.shape[0]
+    Mkp, Skp, gkp, Jkp, hkp = preview_quantities(robot, dyn, T)
+    # (S_k + D_k M_k) q̇_k + g_k = n_k − τ_D,k with τ_D,k = −D_k M_k q̇_k (3.23), the product
+    # ex07's damping_torque forms (written out here: its input checks cost more than it)
+    ck = dyn.n + _damping(Dk, n, "D_k").dot(dyn.M.dot(dyn.qd))
+    Sd = Skp + _damping(Dk1, n).dot(Mkp)  # S_{k+} + D_{k+1} M_{k+}
+    Q, r = preview_cost(dyn.M, ck, Mkp, Sd, Sd.dot(dyn.qd) + gkp, float(T), wk, wk1)
+    A, b = preview_constraint(dyn.J, Jkp, dyn.h, hkp, xdd_k, xdd_k1)
+    return Q, r, A, b

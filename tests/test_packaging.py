@@ -1,0 +1,116 @@
+"""labkit installs anywhere, not only as an editable checkout: a wheel built from the checkout,
+installed in a fresh venv outside it, finds its URDFs, plans and grades; nothing but ``labkit``
+is installed at the top level (no ``solutions`` / ``exercises`` packages to collide with another
+course's); ``labkit --version`` prints the version pyproject takes from ``labkit.__version__``."""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import tomllib
+import zipfile
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _pyproject() -> dict:
+    return tomllib.loads((ROOT / "pyproject.toml").read_text())
+
+
+def test_pyproject_lists_every_package_folder():
+    """setuptools installs only the packages it is told of: a new folder under labkit/ that is not
+    listed would be missing from every wheel."""
+    listed = set(_pyproject()["tool"]["setuptools"]["packages"])
+    found = {".".join(p.parent.relative_to(ROOT).parts) for p in (ROOT / "labkit").rglob("__init__.py")
+             if "__pycache__" not in p.parts}
+    assert found - listed == set(), f"add to pyproject [tool.setuptools] packages: {sorted(found - listed)}"
+    mapped = _pyproject()["tool"]["setuptools"]["package-dir"]
+    assert mapped == {"labkit.exercises": "exercises", "labkit.solutions": "solutions", "labkit.urdf": "urdf"}
+    assert listed - found - set(mapped) == set(), "pyproject lists packages that do not exist"
+
+
+def test_version_is_the_package_version(capsys):
+    from labkit import __version__
+    from labkit.cli import main
+
+    try:
+        rc = main(["--version"])
+    except SystemExit as e:
+        rc = e.code
+    assert rc in (0, None)
+    assert capsys.readouterr().out.strip() == f"labkit {__version__}"
+    assert "version" in _pyproject()["project"]["dynamic"]
+
+
+@pytest.fixture(scope="module")
+def wheel(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("wheel")
+    # no build isolation: the venv's setuptools builds it, no download of a build environment
+    p = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q",
+                        "-w", str(out), str(ROOT)], capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr[-2000:]
+    (w,) = out.glob("labkit-*.whl")
+    return w
+
+
+def test_wheel_holds_only_labkit_and_its_data(wheel):
+    names = zipfile.ZipFile(wheel).namelist()
+    top = {n.split("/")[0] for n in names if not n.split("/")[0].endswith((".dist-info", ".data"))}
+    assert top == {"labkit"}, top
+    for robot in ("planar3r", "planar3r_hs", "ur10", "lwr4"):
+        assert f"labkit/urdf/{robot}.urdf" in names
+    assert "labkit/solutions/ex04_acc.py" in names and "labkit/exercises/ex04_acc.py" in names
+
+
+@pytest.fixture(scope="module")
+def fresh_venv(wheel, tmp_path_factory) -> Path:
+    """A new venv outside the checkout with the wheel and its dependencies installed by pip (at the
+    tested versions of constraints.txt; pip's cache makes this a local install)."""
+    venv = tmp_path_factory.mktemp("venv") / "v"
+    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=300)
+    py = venv / "bin" / "python"
+    p = subprocess.run([str(py), "-m", "pip", "install", "-q", "--disable-pip-version-check",
+                        "-c", str(ROOT / "constraints.txt"), str(wheel)],
+                       capture_output=True, text=True, timeout=1200)
+    assert p.returncode == 0, p.stderr[-3000:]
+    return venv
+
+
+def _run(venv: Path, *args, cwd: Path) -> subprocess.CompletedProcess:
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
+    env["MPLBACKEND"] = "Agg"
+    return subprocess.run([str(venv / "bin" / args[0]), *args[1:]], capture_output=True, text=True,
+                          timeout=900, cwd=cwd, env=env)
+
+
+def test_installed_wheel_runs_outside_the_checkout(fresh_venv, tmp_path):
+    p = _run(fresh_venv, "labkit", "robots", "--json", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert [r["name"] for r in json.loads(p.stdout)] == ["planar3r", "planar3r-hs", "ur10", "lwr4"]
+
+    p = _run(fresh_venv, "labkit", "plan", "--robot", "planar3r", "--task", "line", "--method", "pgv",
+             "--json", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    tf = json.loads(p.stdout)["tf"]
+    assert 0.3 < tf < 2.0
+
+    p = _run(fresh_venv, "labkit", "grade", "--impl", "solutions", "--no-results", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr[-2000:]
+
+    p = _run(fresh_venv, "labkit", "--version", cwd=tmp_path)
+    assert p.returncode == 0 and p.stdout.startswith("labkit ")
+
+
+def test_installed_wheel_has_nothing_top_level_but_labkit(fresh_venv, tmp_path):
+    code = ("import importlib.util as u, labkit.solutions, labkit.exercises, labkit.urdf;"
+            "print(u.find_spec('solutions') is None, u.find_spec('exercises') is None,"
+            " labkit.__file__)")
+    p = _run(fresh_venv, "python", "-c", code, cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    no_sol, no_ex, where = p.stdout.split()
+    assert no_sol == "True" and no_ex == "True"
+    assert not Path(where).resolve().is_relative_to(ROOT), where
