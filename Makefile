@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test setup clean
+.PHONY: demo test setup sysdeps clean
 
 $(STAMP): pyproject.toml constraints.txt
 	@echo "== setting up $(VENV): labkit and its pinned dependencies (constraints.txt); a few minutes the first time, seconds after"
@@ -19,10 +19,22 @@ $(STAMP): pyproject.toml constraints.txt
 
 setup: $(STAMP)
 
+# System packages the tests use, from Debian (CI runs as root on a fresh machine): headless
+# Chromium for the report and replay pages. Without root or apt-get those tests are skipped.
+sysdeps:
+	@if ! command -v chromium >/dev/null 2>&1; then \
+	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+	    echo "== installing Debian's chromium for the browser tests (apt-get; about a minute)"; \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; \
+	  else \
+	    echo "== chromium not found and apt-get needs root: the browser tests will be skipped (apt-get install chromium)"; \
+	  fi; \
+	fi
+
 demo: $(STAMP)
 	MPLBACKEND=Agg $(BIN)/labkit demo --out demo-output
 
-test: $(STAMP)
+test: sysdeps $(STAMP)
 	MPLBACKEND=Agg $(BIN)/python -m pytest
 
 clean:
