@@ -7,7 +7,8 @@ from PIL import Image
 
 from labkit.errors import DivergenceError, InputError
 from labkit.model.robot import load
-from labkit.sim.plant import ModelPlant, PyBulletPlant, make_plant, save_gif, save_png
+from labkit.sim.plant import ModelPlant, PyBulletPlant, make_plant
+from labkit.sim.render import save_gif, save_png
 
 ALL = ["planar3r", "planar3r-hs", "ur10", "lwr4"]
 

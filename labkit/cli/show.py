@@ -26,7 +26,8 @@ def show(
     """Render ROBOT at a configuration and write OUT/<robot>.png."""
     from labkit.model import robot as R
     from labkit.cli.app import console, out_dir, parse_vector
-    from labkit.sim.plant import PyBulletPlant, _check_size, save_png
+    from labkit.sim.plant import PyBulletPlant
+    from labkit.sim.render import check_size as _check_size, save_png
 
     rb = R.load(R.spec(robot).name)  # UnknownNameError lists the known names
     if q is None:

@@ -42,6 +42,24 @@ class RobotSpec:
     sources: str
     limits_note: str = ""
     aliases: tuple = field(default_factory=tuple)
+    #: the link (or URDF frame) whose point is the task point x = f(q), and the point's offset in
+    #: that link's frame [m]
+    task_frame: str = "flange"
+    task_offset: tuple = (0.0, 0.0, 0.0)
+    #: limits that replace the URDF's: any of tau_max, qd_max, q_min, q_max (one value per active joint)
+    limits: dict = field(default_factory=dict)
+    #: how pictures show the arm (labkit.sim.render): ``base_radius`` [m] (sizes the floor margin),
+    #: ``floor_z`` [m] (height of the floor under the base frame), ``pedestal`` = {"radius", "top"}
+    #: (a column between the floor and the base, for arms whose base frame is above their mount)
+    render: dict = field(default_factory=dict)
+    #: the robot file this spec was read from ("" for the built-in robots)
+    source_file: str = ""
+
+    @property
+    def urdf_path(self) -> Path:
+        """The URDF file: ``urdf`` itself when absolute (robot files), else in labkit's URDF folder."""
+        u = Path(self.urdf)
+        return u if u.is_absolute() else URDF_DIR / u
 
 
 SPECS: dict[str, RobotSpec] = {
@@ -50,6 +68,7 @@ SPECS: dict[str, RobotSpec] = {
         home=(math.pi / 4,) * 3, home_note="q(0) of Table 2.1: (π/4, π/4, π/4)",
         thesis="Ch. 2, Sec. 2.4: 3R planar arm, links 0.5 m / 1 kg",
         sources="thesis Sec. 2.4 (lengths, masses, limits); uniform rods I = m l²/12",
+        render={"base_radius": 0.03},
     ),
     "planar3r-hs": RobotSpec(
         name="planar3r-hs", urdf="planar3r_hs.urdf", m=2, frozen={},
@@ -58,6 +77,7 @@ SPECS: dict[str, RobotSpec] = {
         sources="thesis Sec. 3.5 (lengths, masses); limits are labkit's generous choice",
         limits_note="thesis states no limits: 1000 Nm and 20 rad/s chosen by labkit (divergence detection only)",
         aliases=("planar3r_hs",),
+        render={"base_radius": 0.05},
     ),
     "ur10": RobotSpec(
         name="ur10", urdf="ur10.urdf", m=3, frozen={"joint6": 0.0},
@@ -65,6 +85,7 @@ SPECS: dict[str, RobotSpec] = {
         thesis="App. A: UR10, DH Table A.2 (d6 = 0.0922), limits Table A.1, joint 6 frozen",
         sources="DH Table A.2, limits Table A.1; inertia: UR published masses/COMs + URSim tensors "
         "(thesis used Gaz et al. 2018, not public)",
+        render={"base_radius": 0.06},
     ),
     "lwr4": RobotSpec(
         name="lwr4", urdf="lwr4.urdf", m=3, frozen={"joint7": 0.0},
@@ -72,6 +93,10 @@ SPECS: dict[str, RobotSpec] = {
         thesis="App. B: KUKA LWR IV, DH Table B.2, limits Table B.1, joint 7 frozen",
         sources="DH Table B.2, limits Table B.1; inertia: Gaz et al. 2016 per-link set, made "
         "physically valid (thesis used Gaz et al. 2014 coefficients, not public)",
+        # the base frame is at the shoulder, 0.3105 m above the mounting flange (0.11 + 0.2005 m
+        # in the CentroEPiaggio LWR description): the floor is there, a pedestal column below
+        # the URDF's base cylinder fills the gap
+        render={"base_radius": 0.06, "floor_z": -0.3105, "pedestal": {"radius": 0.07, "top": -0.17}},
     ),
 }
 _ALIASES = {a: k for k, s in SPECS.items() for a in s.aliases}
@@ -122,7 +147,7 @@ class Robot:
     def __init__(self, sp: RobotSpec):
         self.spec = sp
         self.name = sp.name
-        self.urdf_path = URDF_DIR / sp.urdf
+        self.urdf_path = sp.urdf_path
         full = pin.buildModelFromUrdf(str(self.urdf_path))
         self.full_model = full
         self.joint_names_full = [full.names[i] for i in range(1, full.njoints)]
@@ -133,8 +158,10 @@ class Robot:
             lock_ids.append(jid)
             q_ref[full.joints[jid].idx_q] = val
         self.model = pin.buildReducedModel(full, lock_ids, q_ref) if lock_ids else full
+        self.task_frame = sp.task_frame
+        self.task_offset = np.array(sp.task_offset, float)
+        self.frame_id = self._task_frame_id(sp)
         self.data = self.model.createData()
-        self.frame_id = self.model.getFrameId("flange")
         self.dof = self.model.nv
         self.m = sp.m
         self.active_joint_names = [self.model.names[i] for i in range(1, self.model.njoints)]
@@ -146,6 +173,8 @@ class Robot:
         lo[lo <= -1e3] = -np.inf
         hi[hi >= 1e3] = np.inf
         self.q_min, self.q_max = lo, hi
+        for k, v in sp.limits.items():  # a robot file's limits replace the URDF's
+            setattr(self, k, np.array(v, float).copy())
         self.frozen = dict(sp.frozen)
         self.home = np.array(sp.home, float)
         self._eye = np.eye(self.dof)
@@ -157,12 +186,35 @@ class Robot:
         self._base_joint_free = md.parents[1] == 0 and j1.nv == 1 and j1.idx_v == 0
         self._zeros = np.zeros(self.dof)
 
+    def _task_frame_id(self, sp: RobotSpec) -> int:
+        """The Pinocchio frame of the task point: the task link's own frame, or (with an offset)
+        a frame ``labkit_task`` added at the offset in it."""
+        md = self.model
+        if not md.existFrame(sp.task_frame):
+            raise InputError(f"{sp.name}: the task frame {sp.task_frame!r} is not a link or frame of "
+                             f"{self.urdf_path.name}")
+        fid = md.getFrameId(sp.task_frame)
+        if not np.any(self.task_offset):
+            return fid
+        fr = md.frames[fid]
+        placement = fr.placement * pin.SE3(np.eye(3), self.task_offset)
+        return md.addFrame(pin.Frame("labkit_task", fr.parentJoint, fid, placement, pin.FrameType.OP_FRAME))
+
     # -- housekeeping -------------------------------------------------------------------------
     def __repr__(self):
         return f"Robot({self.name!r}, dof={self.dof}, m={self.m})"
 
-    def __reduce__(self):  # picklable by name (for the grader's child processes)
+    def __reduce__(self):  # picklable by name (for the grader's child processes), or by robot file
+        if self.spec.source_file:
+            from labkit.model.robotfile import load_robot_file
+
+            return (load_robot_file, (self.spec.source_file,))
         return (load, (self.name,))
+
+    def task_point(self, q) -> np.ndarray:
+        """The task point in 3-D world coordinates (for the planar arms ``fk`` keeps x, y only)."""
+        pin.forwardKinematics(self.model, self.data, np.asarray(q, float))
+        return pin.updateFramePlacement(self.model, self.data, self.frame_id).translation.copy()
 
     def check_q(self, q, what: str = "q") -> np.ndarray:
         """``q`` as a float array of length dof, or an InputError saying what was expected."""
@@ -202,6 +254,8 @@ class Robot:
             "frozen": self.frozen, "home": self.home.tolist(),
             "thesis": self.spec.thesis, "sources": self.spec.sources,
             "limits_note": self.spec.limits_note,
+            "task_frame": self.task_frame, "task_offset": self.task_offset.tolist(),
+            "urdf": str(self.urdf_path), "robot_file": self.spec.source_file or None,
         }
 
     # -- kinematics ----------------------------------------------------------------------------
