@@ -113,3 +113,19 @@ def test_payload_refused_where_the_task_link_has_mass(tmp_path):
     rob = Robot(sp)
     with pytest.raises(InputError, match="massless task link"):
         PyBulletPlant(rob, mismatch=Mismatch(payload=0.5))
+
+
+@pytest.mark.parametrize("name", ["lwr4", "planar3r"])
+def test_substeps_agree_and_approach_the_continuous_motion(name):
+    """k physics steps of dt/k with the torque held: PyBullet's numSubSteps and the model plant's
+    loop agree, and the motion converges (first order) to the one of a much finer integration."""
+    r = load(name)
+    taus = _torques(r, n=200)
+    with PyBulletPlant(r, substeps=10, mismatch=DEFAULT_MISMATCH) as pb:
+        qa = _run(pb, taus, r.home)
+    qb = _run(ModelPlant(r, substeps=10, mismatch=DEFAULT_MISMATCH), taus, r.home)
+    assert np.max(np.abs(qa - qb)) < 1e-8
+    fine = _run(ModelPlant(r, substeps=100), taus, r.home)
+    err = [np.max(np.abs(_run(ModelPlant(r, substeps=k), taus, r.home) - fine)) for k in (1, 10)]
+    print(f"{name}: 1 and 10 substeps vs 100: {err[0]:.1e}, {err[1]:.1e} rad")
+    assert err[1] < 0.2 * err[0]

@@ -328,12 +328,13 @@ def demo(out: Path = typer.Option(Path("demo-output"), "--out", help="folder for
 
 
 # -- registration of the command modules ---------------------------------------------------------
-from labkit.cli import grade as cli_grade  # noqa: E402
+from labkit.cli import execute as cli_execute  # noqa: E402
+from labkit.cli import grade as cli_grade
 from labkit.cli import plan as cli_plan
 from labkit.cli import show as cli_show
 from labkit.cli import track as cli_track
 
-for _m in (cli_show, cli_plan, cli_track, cli_grade):
+for _m in (cli_show, cli_plan, cli_execute, cli_track, cli_grade):  # execute reuses plan's options
     _m.register(app)
 
 

@@ -74,7 +74,8 @@ class Mismatch:
 
     ``payload`` [kg]: a solid sphere of radius :data:`PAYLOAD_RADIUS` centred on the task point
     (the flange centre of the spatial arms); ``friction`` [N·m·s/rad]: viscous friction −c·q̇ on
-    every active joint; ``torque_delay`` [samples]: the torque commanded at t_k acts during
+    every active joint, evaluated at the velocity of each sample's start (as PyBullet's joint damping
+    is); ``torque_delay`` [samples]: the torque commanded at t_k acts during
     [t_{k+d}, t_{k+d+1}) (before the first command, the plant holds the nominal gravity torque of
     the start pose, what held the arm at rest there).
 
@@ -181,10 +182,13 @@ class _PlantBase:
     kind = "base"
 
     def __init__(self, robot: Union[str, Robot], dt: float = 1e-3, mismatch: Optional[Mismatch] = None,
-                 tau_limit=None):
+                 tau_limit=None, substeps: int = 1):
         self.robot = _as_robot(robot)
         self.dt = _check_dt(dt)
         self.t = 0.0
+        if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or not 1 <= substeps <= 100:
+            raise InputError(name="substeps", value=substeps, expected="a whole number in [1, 100]")
+        self.substeps = int(substeps)
         if mismatch is not None and not isinstance(mismatch, Mismatch):
             raise InputError(f"mismatch must be a labkit.sim.plant.Mismatch, got {type(mismatch).__name__}")
         self.mismatch = mismatch or Mismatch()
@@ -455,8 +459,8 @@ class ModelPlant(_PlantBase):
     kind = "model"
 
     def __init__(self, robot: Union[str, Robot], dt: float = 1e-3, mismatch: Optional[Mismatch] = None,
-                 tau_limit=None):
-        super().__init__(robot, dt, mismatch, tau_limit)
+                 tau_limit=None, substeps: int = 1):
+        super().__init__(robot, dt, mismatch, tau_limit, substeps)
         self._q = self.robot.home.copy()
         self._qd = np.zeros(self.robot.dof)
         self._model, self._data = self._plant_model()
@@ -488,11 +492,13 @@ class ModelPlant(_PlantBase):
         tau = self._check_tau(tau)
         if self.actuated:
             tau = self._actuate(tau)
-        if self._c:
+        h = self.dt / self.substeps
+        if self._c:  # PyBullet's joint damping: −c·q̇ of the sample's start, over all its substeps
             tau = tau - self._c * self._qd
-        a = pin.aba(self._model, self._data, self._q, self._qd, tau)
-        self._qd = self._qd + self.dt * a
-        self._q = self._q + self.dt * self._qd
+        for _ in range(self.substeps):  # τ held over the sample, as PyBullet's numSubSteps does
+            a = pin.aba(self._model, self._data, self._q, self._qd, tau)
+            self._qd = self._qd + h * a
+            self._q = self._q + h * self._qd
         self.t += self.dt
         self._check_state(self._q, self._qd)
 
@@ -519,15 +525,17 @@ class PyBulletPlant(_PlantBase):
     kind = "pybullet"
 
     def __init__(self, robot: Union[str, Robot], dt: float = 1e-3, floor: bool = True,
-                 mismatch: Optional[Mismatch] = None, tau_limit=None):
-        super().__init__(robot, dt, mismatch, tau_limit)
+                 mismatch: Optional[Mismatch] = None, tau_limit=None, substeps: int = 1):
+        super().__init__(robot, dt, mismatch, tau_limit, substeps)
         r = self.robot
         self.cid = p.connect(p.DIRECT)
         cid = self.cid
         try:
             p.setGravity(*GRAVITY, physicsClientId=cid)
             p.setTimeStep(self.dt, physicsClientId=cid)
-            p.setPhysicsEngineParameter(numSubSteps=0, physicsClientId=cid)
+            # k internal steps of dt/k with the torque held (1: none, exactly one Euler step)
+            p.setPhysicsEngineParameter(numSubSteps=self.substeps if self.substeps > 1 else 0,
+                                        physicsClientId=cid)
             self.body = p.loadURDF(str(r.urdf_path), useFixedBase=True,
                                    flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=cid)
             names = {p.getJointInfo(self.body, j, physicsClientId=cid)[1].decode(): j
@@ -720,10 +728,12 @@ def _expand(r: Robot, active, frozen_values: dict) -> np.ndarray:
 
 
 def make_plant(robot: Union[str, Robot], kind: str = "pybullet", dt: float = 1e-3,
-               mismatch: Optional[Mismatch] = None, tau_limit=None):
-    """``kind="pybullet"`` → :class:`PyBulletPlant`; ``kind="model"`` → :class:`ModelPlant`."""
+               mismatch: Optional[Mismatch] = None, tau_limit=None, substeps: int = 1):
+    """``kind="pybullet"`` → :class:`PyBulletPlant`; ``kind="model"`` → :class:`ModelPlant`.
+    ``substeps``: the physics takes that many steps of dt/substeps per :meth:`step`, the torque
+    held (a zero-order hold: the controller samples at dt, the arm moves in between)."""
     if kind == "pybullet":
-        return PyBulletPlant(robot, dt, mismatch=mismatch, tau_limit=tau_limit)
+        return PyBulletPlant(robot, dt, mismatch=mismatch, tau_limit=tau_limit, substeps=substeps)
     if kind == "model":
-        return ModelPlant(robot, dt, mismatch=mismatch, tau_limit=tau_limit)
+        return ModelPlant(robot, dt, mismatch=mismatch, tau_limit=tau_limit, substeps=substeps)
     raise InputError(f"unknown plant kind {kind!r}; known: pybullet, model")
