@@ -1,0 +1,169 @@
+"""Your own robot: the robot file is checked as it loads (one line and exit 2 for each broken
+thing), and the example robot works in robots, plan, execute, show and the Ch. 3 loop."""
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from labkit.errors import InputError
+from labkit.model import urdfgen
+from labkit.model.robotfile import EXAMPLES, inertia_problem, load_robot_file
+
+LABKIT = Path(sys.executable).with_name("labkit")
+EXAMPLE = EXAMPLES / "planar4r.toml"
+TASK = EXAMPLES / "planar4r_line.toml"
+
+
+def run(*args, cwd=None, timeout=300):
+    r = subprocess.run([str(LABKIT), *args], capture_output=True, text=True, cwd=cwd, timeout=timeout,
+                       env={"MPLBACKEND": "Agg", "COLUMNS": "200", "PATH": "/usr/bin:/bin"})
+    assert "Traceback" not in r.stdout + r.stderr, r.stdout + r.stderr
+    return r
+
+
+def test_example_urdf_is_the_generators():
+    import re
+
+    num = re.compile(r"-?\d+(?:\.\d+)?(?:e-?\d+)?")
+    committed = (EXAMPLES / "planar4r.urdf").read_text()
+    fresh = urdfgen.build_urdf(urdfgen.EXAMPLE_ARMS["planar4r"])
+    assert num.split(committed) == num.split(fresh), "run python -m labkit.model.urdfgen"
+    a = np.array([float(v) for v in num.findall(committed)])
+    b = np.array([float(v) for v in num.findall(fresh)])
+    assert np.allclose(a, b, rtol=1e-12, atol=0)
+
+
+def test_example_loads_with_its_numbers():
+    r = load_robot_file(EXAMPLE)
+    assert (r.name, r.dof, r.m) == ("planar4r", 4, 2)
+    assert np.allclose(r.tau_max, 20.0) and np.allclose(r.qd_max, 10.0)
+    assert np.all(np.isinf(r.q_min)) and np.all(np.isinf(r.q_max))
+    # the tip of four 0.4 m links: an independent product of planar rotations
+    q = np.array([0.3, -0.7, 1.1, 0.2])
+    c = np.cumsum(q)
+    assert np.allclose(r.fk(q), 0.4 * np.array([np.cos(c).sum(), np.sin(c).sum()]), atol=1e-12)
+    # the uniform rods' M(q): M11 at q = 0 is Σ m (l_c² + I) + parallel axes = (1/3 + 7/3 + 19/3 + 37/3) m l²
+    assert r.M(np.zeros(4))[0, 0] == pytest.approx((1 + 7 + 19 + 37) / 3 * 0.16, rel=1e-6)
+    import pickle
+
+    assert pickle.loads(pickle.dumps(r)).name == "planar4r"
+
+
+def test_task_offset_moves_the_task_point(tmp_path):
+    shutil.copy(EXAMPLES / "planar4r.urdf", tmp_path / "a.urdf")
+    (tmp_path / "a.toml").write_text('urdf = "a.urdf"\ntask_dim = 2\n[task_frame]\nlink = "link4"\n'
+                                     'offset = [0.2, 0.0, 0.0]\n')
+    r = load_robot_file(tmp_path / "a.toml")
+    q = np.array([0.3, -0.7, 1.1, 0.2])
+    c = np.cumsum(q)
+    # link4's frame is at joint 4; 0.2 m along its x is the middle of the last link
+    expect = 0.4 * np.array([np.cos(c[:3]).sum(), np.sin(c[:3]).sum()]) + 0.2 * np.array([np.cos(c[3]), np.sin(c[3])])
+    assert np.allclose(r.fk(q), expect, atol=1e-12)
+
+
+def _broken(tmp_path, toml: str, urdf_edit=None) -> Path:
+    text = (EXAMPLES / "planar4r.urdf").read_text()
+    if urdf_edit:
+        text = urdf_edit(text)
+    (tmp_path / "arm.urdf").write_text(text)
+    f = tmp_path / "arm.toml"
+    f.write_text(toml)
+    return f
+
+
+BROKEN = {
+    "urdf path": ('urdf = "missing.urdf"\n', None, "no such file"),
+    "unknown link": ('urdf = "arm.urdf"\ntask_dim = 2\n[task_frame]\nlink = "tool0"\n', None,
+                     "'tool0' is not a link"),
+    "unknown frozen joint": ('urdf = "arm.urdf"\ntask_dim = 2\n[frozen]\njoint9 = 0.0\n', None,
+                             "has no joint 'joint9'"),
+    "invalid inertia": ('urdf = "arm.urdf"\ntask_dim = 2\n',
+                        lambda t: t.replace('ixx="0.0002"', 'ixx="0.5"', 1), "not physically valid"),
+    "no inertial": ('urdf = "arm.urdf"\ntask_dim = 2\n',
+                    lambda t: t.replace('  <link name="flange">\n    <inertial><origin xyz="0 0 0"/><mass value="0"/>'
+                                        '<inertia ixx="0" iyy="0" izz="0" ixy="0" ixz="0" iyz="0"/></inertial>\n',
+                                        '  <link name="flange">\n'), "has no <inertial>"),
+    "bad toml": ('urdf = "arm.urdf\n', None, "not valid TOML"),
+    "unknown key": ('urdf = "arm.urdf"\ntaskdim = 2\n', None, "unknown key taskdim"),
+    "not planar": ('urdf = "arm.urdf"\ntask_dim = 2\n',
+                   lambda t: t.replace('<axis xyz="0 0 1"/>', '<axis xyz="1 0 0"/>', 2).replace(
+                       '<axis xyz="1 0 0"/>', '<axis xyz="0 0 1"/>', 1), "moves along z"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BROKEN))
+def test_broken_robot_files_get_one_line_and_exit_2(tmp_path, case):
+    toml, edit, words = BROKEN[case]
+    f = _broken(tmp_path, toml, edit)
+    with pytest.raises(InputError, match=words.replace("(", r"\(").replace(")", r"\)")):
+        load_robot_file(f)
+    r = run("robots", "--robot-file", str(f))
+    assert r.returncode == 2 and words in r.stderr, r.stderr
+    assert len(r.stderr.strip().splitlines()) <= 3
+
+
+def test_disagreeing_plants_are_refused(tmp_path):
+    """A model whose M(q) is 0.1 % off PyBullet's (a stand-in for a URDF the two read differently)
+    is refused by the agreement check, which names the configuration and the size of the gap."""
+    from labkit.model import robotfile
+
+    r = load_robot_file(EXAMPLE)
+    orig = r.M
+
+    class Off:
+        def __getattr__(self, k):
+            return getattr(r, k)
+
+        def M(self, q):
+            return orig(q) * 1.001
+
+    with pytest.raises(InputError, match="disagree on"):
+        robotfile.check_agreement(Off(), "test")
+
+
+def test_inertia_rule():
+    assert inertia_problem(0.1, 0.1, 0.1, 0, 0, 0) is None
+    assert "triangle" in inertia_problem(0.1, 0.1, 0.3, 0, 0, 0)
+    assert "not all ≥ 0" in inertia_problem(0.1, 0.1, 0.1, 0.2, 0, 0)
+
+
+def test_example_in_robots_plan_execute_show(tmp_path):
+    r = run("robots", "--robot-file", str(EXAMPLE), "--json")
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout)[0]
+    assert d["name"] == "planar4r" and d["n"] == 4
+    r = run("plan", "--robot-file", str(EXAMPLE), "--task-file", str(TASK), "--json", "--ds", "0.002", "--grid", "400")
+    assert r.returncode == 0, r.stderr
+    p = json.loads(r.stdout)
+    assert p["robot"] == "planar4r" and p["tf"] > 0 and p["max_tau_ratio"] <= 1.01  # of the imposed 0.95·τ_max
+    r = run("execute", "--robot-file", str(EXAMPLE), "--task-file", str(TASK), "--json", "--ds", "0.002",
+            "--grid", "400")
+    assert r.returncode == 0, r.stderr
+    e = json.loads(r.stdout)
+    assert e["robot"] == "planar4r" and e["tf"] == pytest.approx(p["tf"]) and e["mean_error"] < 1e-3
+    r = run("show", "--robot-file", str(EXAMPLE), "--out", str(tmp_path))
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "planar4r.png").is_file()
+
+
+def test_example_tracks_in_the_ch3_loop():
+    """The Ch. 3 controllers on the example robot: MBPD along a short line from its home."""
+    from labkit import paths
+    from labkit.ch3.loop import simulate
+    from labkit.ch3.tasks import TrackTask, get
+
+    rob = load_robot_file(EXAMPLE)
+    base = get("planar3r-hs", "short")
+    x0 = rob.fk(rob.home)
+    path = paths.Line(x0, x0 + np.array([0.2, -0.2]))
+    task = TrackTask(name="line", robot="planar4r", title="example", path=path,
+                     law=paths.bang_bang(float(path.length), 2.0), q0=rob.home,
+                     ts=base.ts, kp=base.kp, kd=base.kd, preview=base.preview, damping_mtnd=base.damping_mtnd,
+                     damping_k=base.damping_k, damping_k1=base.damping_k1)
+    run_ = simulate(rob, task, "mbpd", plant="pybullet", tf=0.2)
+    assert run_.status in ("ok",) or run_.status.startswith("warning")
+    assert np.max(np.linalg.norm(run_.x - run_.x_d, axis=1)) < 0.01
