@@ -9,7 +9,7 @@ import time
 from typing import Callable
 
 BENCHES: dict[str, Callable] = {}
-_PROVIDERS = ["labkit.bench.ch2", "labkit.bench.ch3"]
+_PROVIDERS = ["labkit.bench.ch2", "labkit.bench.ch3", "labkit.bench.execute"]
 
 
 def bench_item(name: str):

@@ -35,14 +35,14 @@ OPTIONS = {
 def with_options(fn, extra: dict = OPTIONS):
     """``fn`` with the media options appended to its signature (typer reads the signature), so
     the command receives them as keyword arguments."""
-    sig = inspect.signature(fn)
-    params = list(sig.parameters.values())
+    sig = inspect.signature(fn, eval_str=True)
+    params = [p for p in sig.parameters.values() if p.kind is not inspect.Parameter.VAR_KEYWORD]
     have = {p.name for p in params}
     for name, (default, ann) in extra.items():
         if name not in have:
             params.append(inspect.Parameter(name, inspect.Parameter.KEYWORD_ONLY, default=default, annotation=ann))
     fn.__signature__ = sig.replace(parameters=params)
-    fn.__annotations__ = {**getattr(fn, "__annotations__", {}), **{k: a for k, (_, a) in extra.items()}}
+    fn.__annotations__ = {p.name: p.annotation for p in params}
     return fn
 
 
@@ -63,7 +63,7 @@ def check(opts: dict, folder: Optional[Path]) -> dict:
     if opts.get("mp4") and not render.mp4_available():
         raise InputError("--mp4 needs an MP4 encoder: pip install 'labkit[video]' (imageio-ffmpeg), or use --gif")
     w, h = render.parse_size(opts.get("size") or "480x360")
-    fps = float(opts.get("fps") or 25.0)
+    fps = 25.0 if opts.get("fps") is None else float(opts["fps"])
     render.frame_times(0.0, fps)  # the range check of --fps
     speed = opts.get("speed")
     if speed is not None and not (0.01 <= speed <= 100):

@@ -29,7 +29,8 @@ _DELTA_HELP = ("PGV gain δ of (2.12) in the units of (2.12) as written (per uni
 
 
 def register(app):
-    @app.command("plan")
+    from labkit.cli import media
+
     def plan_cmd(
         robot: Optional[str] = typer.Option(
             None, "--robot", help=f"planar3r (default), ur10, lwr4 have named tasks ({plan_tasks.help_text()}); "
@@ -82,6 +83,7 @@ def register(app):
         figures: str = typer.Option("phase,strobe,normalized-s,normalized-t", "--figures",
                                     help="which figures --out writes (comma list)"),
         force: bool = typer.Option(False, "--force", help="overwrite existing figures in --out"),
+        **media_opts,  # --gif, --mp4, --html and their settings (labkit.cli.media)
     ):
         """Time-optimal motion along a Cartesian path: a redundancy method (PGV, WPV or ACC) makes the
         joint path, TOPP times it under the torque (and velocity) bounds (thesis Ch. 2)."""
@@ -108,10 +110,19 @@ def register(app):
 
         rob = robot_from_options(robot, robot_file) if robot_file is not None else None
         folder = out_dir(out)
+        settings = media.check(media_opts, folder)
         res = plan_from_options(**opts, robot_obj=rob)
         if folder is not None:
             with outputs.allow_overwrite(force):
                 write_figures(res, folder, which)
+                if settings:  # the planned motion, played kinematically (no plant)
+                    stem = f"{res.robot.name}_{res.task}_{res.method}_planned".replace("/", "-")
+                    tp = res.topp
+                    cap = (f"{res.method.upper()} on {res.robot.name} '{res.task}' (planned): t_f = {res.tf:.4f} s, "
+                           f"{res.tau_scale:g}·τ_max, {res.qd_scale:g}·q̇_max")
+                    res.figures.extend(media.write(settings, res.robot, tp.t, tp.q, folder, stem, cap,
+                                                   path_xyz=[res.robot.task_point(q) for q in tp.q[::20]],
+                                                   extra={"tf": res.tf, "method": res.method}))
         summ = res.summary()
         if as_json:
             print_json(summ)
@@ -120,6 +131,7 @@ def register(app):
 
 
 
+    app.command("plan")(media.with_options(plan_cmd))
     global PLAN_COMMAND
     PLAN_COMMAND = plan_cmd  # its options are labkit execute's too (labkit.cli.execute)
 

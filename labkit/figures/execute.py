@@ -182,3 +182,22 @@ def write_figures(ex, folder, which=FIGURES) -> list:
 
 def stem(ex) -> str:
     return f"{ex.robot.name}_{ex.plan.task}_{ex.plan.method}_executed".replace("/", "-")
+
+
+def save_table_2_8(rows, path, title: str = ""):
+    """Table 2.8 as two panels against τ_max %: t_f, and the mean Cartesian error (ours, ours under
+    computed torque, the thesis')."""
+    x = [r["tau_percent"] for r in rows]
+    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4.0), constrained_layout=True)
+    a.plot(x, [r["tf"] for r in rows], "o-", color="#d62728", label="labkit")
+    a.plot(x, [r["thesis_tf"] for r in rows], "s--", color="k", label="thesis")
+    a.set_xlabel(r"% of $\tau_{\max}$"), a.set_ylabel(r"$t_f^*$ [s]"), a.grid(alpha=0.3), a.legend(fontsize=8)
+    b.plot(x, [1000 * r["mean_error"] for r in rows], "o-", color="#d62728", label="labkit (pd, mismatch)")
+    if all("mean_error_ct" in r for r in rows):
+        b.plot(x, [1000 * r["mean_error_ct"] for r in rows], "^-", color="#1f77b4",
+               label="labkit, computed torque, same mismatch")
+    b.plot(x, [1000 * r["thesis_mean_error"] for r in rows], "s--", color="k", label="thesis (real LWR)")
+    b.set_xlabel(r"% of $\tau_{\max}$"), b.set_ylabel("mean Cartesian error [mm]"), b.grid(alpha=0.3)
+    b.legend(fontsize=8)
+    fig.suptitle(title or "Table 2.8", fontsize=10)
+    return _save(fig, path)

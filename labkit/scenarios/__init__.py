@@ -23,7 +23,8 @@ class Scenario:
 
 SCENARIOS: dict[str, Scenario] = {}
 # modules that register scenarios; imported on first use so the CLI starts fast
-_PROVIDERS = ["labkit.scenarios.ch2", "labkit.scenarios.ch3", "labkit.scenarios.collocation"]
+_PROVIDERS = ["labkit.scenarios.ch2", "labkit.scenarios.ch3", "labkit.scenarios.collocation",
+              "labkit.scenarios.execute"]
 
 
 def scenario(name: str, title: str):

@@ -427,12 +427,19 @@ def project(points, view, proj, width: int, height: int, depth=None):
 
 # -- overlays --------------------------------------------------------------------------------------
 def _font(size: int):
+    """DejaVu Sans (matplotlib ships it; it has the Greek letters and dots of τ_max, q̇), else
+    Pillow's own font."""
     from PIL import ImageFont
 
     try:
-        return ImageFont.load_default(size=size)
-    except TypeError:  # Pillow without FreeType: the fixed bitmap font
-        return ImageFont.load_default()
+        from matplotlib import font_manager
+
+        return ImageFont.truetype(font_manager.findfont("DejaVu Sans", fallback_to_default=True), size)
+    except Exception:  # no matplotlib font or no FreeType: Pillow's own
+        try:
+            return ImageFont.load_default(size=size)
+        except TypeError:
+            return ImageFont.load_default()
 
 
 def _blend(rgb, amount: float):

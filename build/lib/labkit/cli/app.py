@@ -143,11 +143,18 @@ def out_dir(path: Optional[Path]) -> Optional[Path]:
 
 # -- robots --------------------------------------------------------------------------------------
 @app.command()
-def robots(as_json: bool = typer.Option(False, "--json", help="print a JSON list instead of a table")):
+def robots(as_json: bool = typer.Option(False, "--json", help="print a JSON list instead of a table"),
+           robot_file: Optional[Path] = typer.Option(None, "--robot-file", help="show your own robot (TOML; "
+                                                     "README, 'Your own robot'), checked as it loads")):
     """List the robots: active joints n, task dimension m, limits, frozen joints, sources."""
     from labkit.model import robot as R
 
-    rows = [R.load(n).limits() for n in R.names()]
+    if robot_file is not None:
+        from labkit.model.robotfile import load_robot_file
+
+        rows = [load_robot_file(robot_file).limits()]
+    else:
+        rows = [R.load(n).limits() for n in R.names()]
     if as_json:
         print_json(rows)
         return
@@ -168,6 +175,10 @@ def robots(as_json: bool = typer.Option(False, "--json", help="print a JSON list
     for r in rows:
         console.print(f"[bold]{r['name']}[/bold]: {r['thesis']}. Numbers: {r['sources']}."
                       + (f" Limits: {r['limits_note']}." if r["limits_note"] else ""))
+    if robot_file is not None:
+        console.print(f"{robot_file}: loaded and checked (inertias valid; Pinocchio and PyBullet agree on "
+                      f"M(q) and g(q))")
+        return
     console.print("Inertial data: the thesis used identified models that are not public "
                   "(Gaz et al. 2014 for the LWR, Gaz et al. 2018 for the UR10); labkit uses the best "
                   "public sets (see README, 'Where the robot numbers come from').")
@@ -328,12 +339,13 @@ def demo(out: Path = typer.Option(Path("demo-output"), "--out", help="folder for
 
 
 # -- registration of the command modules ---------------------------------------------------------
-from labkit.cli import grade as cli_grade  # noqa: E402
+from labkit.cli import execute as cli_execute  # noqa: E402
+from labkit.cli import grade as cli_grade
 from labkit.cli import plan as cli_plan
 from labkit.cli import show as cli_show
 from labkit.cli import track as cli_track
 
-for _m in (cli_show, cli_plan, cli_track, cli_grade):
+for _m in (cli_show, cli_plan, cli_execute, cli_track, cli_grade):  # execute reuses plan's options
     _m.register(app)
 
 

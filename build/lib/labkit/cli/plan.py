@@ -9,6 +9,9 @@ import typer
 
 from labkit.ch2 import tasks as plan_tasks
 
+#: the ``labkit plan`` command function, once registered (labkit.cli.execute reuses its options)
+PLAN_COMMAND = None
+
 #: which methods each method option applies to (the others get a warning, not an error)
 APPLIES = {"delta": ("pgv", "acc"), "gamma": ("wpv", "acc"), "gamma_mode": ("wpv", "acc"),
            "delta2": ("acc",), "delta1_max": ("acc",), "damping": ("acc",), "kp": ("acc",), "kd": ("acc",)}
@@ -26,7 +29,8 @@ _DELTA_HELP = ("PGV gain δ of (2.12) in the units of (2.12) as written (per uni
 
 
 def register(app):
-    @app.command("plan")
+    from labkit.cli import media
+
     def plan_cmd(
         robot: Optional[str] = typer.Option(
             None, "--robot", help=f"planar3r (default), ur10, lwr4 have named tasks ({plan_tasks.help_text()}); "
@@ -34,6 +38,8 @@ def register(app):
         task: Optional[str] = typer.Option(
             None, "--task", help=f"named task (default line; 'list' prints them): {plan_tasks.help_text()}"),
         task_file: Optional[Path] = typer.Option(None, "--task-file", help=_TASK_FILE_HELP),
+        robot_file: Optional[Path] = typer.Option(None, "--robot-file", help="your own robot (TOML; README, "
+                                                                              "'Your own robot') instead of --robot"),
         method: Optional[str] = typer.Option(None, "--method", help="pgv (2.12) | wpv (2.15) | acc (2.28); default acc"),
         impl: str = typer.Option("solutions", "--impl", help="solutions | exercises | PATH to your step files"),
         delta: Optional[float] = typer.Option(None, "--delta", help=_DELTA_HELP),
@@ -77,6 +83,7 @@ def register(app):
         figures: str = typer.Option("phase,strobe,normalized-s,normalized-t", "--figures",
                                     help="which figures --out writes (comma list)"),
         force: bool = typer.Option(False, "--force", help="overwrite existing figures in --out"),
+        **media_opts,  # --gif, --mp4, --html and their settings (labkit.cli.media)
     ):
         """Time-optimal motion along a Cartesian path: a redundancy method (PGV, WPV or ACC) makes the
         joint path, TOPP times it under the torque (and velocity) bounds (thesis Ch. 2)."""
@@ -94,70 +101,109 @@ def register(app):
                 for r in rows:
                     console.print(f"[bold]{r['robot']} {r['name']}[/bold]: {r['description']}")
             return
-        spec = {"robot": {}, "method": {}, "limits": {}}
-        path = None
-        if task_file is not None:
-            if task is not None:
-                raise InputError("give either --task or --task-file, not both")
-            from labkit.paths import load_task_file
-
-            if task_file.is_dir():
-                raise InputError(f"--task-file {task_file}: is a folder; give a TOML file in it (format: "
-                                 f"labkit/paths.py module docstring)")
-            spec = load_task_file(task_file)
-            path = spec["path"]
-        rob = load(robot or spec["robot"].get("name") or "planar3r")
-        if path is not None:
-            from labkit.ch2.plan import check_path_dimension
-
-            check_path_dimension(rob, path, assumed=robot is None and not spec["robot"].get("name"))
-        meth = dict(spec["method"])
-        method = method or meth.pop("name", None) or "acc"
-        meth.pop("name", None)
-        _check_method_keys(meth, task_file)
-        given = {"delta": delta, "gamma": gamma, "delta2": delta2, "delta1_max": delta1_max,
-                 "damping": damping, "kp": kp, "kd": kd}
-        given["gamma_mode"] = gamma_mode
-        params = {**meth, **{k: v for k, v in given.items() if v is not None}}
-        params.setdefault("gamma_mode", "matrix")
-        _warn_unused(method, given, meth, auto_q0=auto_q0, shift_path=shift_path,
-                     q0_opts={"--q0-delta1": q0_delta1, "--q0-damping": q0_damping, "--q0-tmax": q0_tmax},
-                     qd_scale=qd_scale, velocity_limits=velocity_limits)
-        qv = parse_vector(q0, "--q0", rob.dof)
-        names = {}  # what the messages call a value: the option, or the task file's key
-        if qv is None and "q0" in spec["robot"]:
-            names["q0"] = f"{task_file}: [robot] q0"
-            qv = rob.check_q(spec["robot"]["q0"], names["q0"])
-        names.update({k: f"{task_file}: [method] {k}" for k in meth if given.get(k) is None})
-        lim = spec["limits"]
-        names.update({k: f"{task_file}: [limits] {k}" for k, v in (("tau_scale", tau_scale), ("qd_scale", qd_scale))
-                      if v is None and k in lim})
-        _check_impl(impl)
         which = [w.strip() for w in figures.split(",") if w.strip()]
         bad = [w for w in which if w not in FIGURES]
         if bad:
             raise InputError(f"--figures: unknown {', '.join(bad)}; allowed: {', '.join(FIGURES)}")
+        opts = {k: v for k, v in locals().items() if k in PLAN_OPTIONS}
+        from labkit.model.robotfile import robot_from_options
+
+        rob = robot_from_options(robot, robot_file) if robot_file is not None else None
         folder = out_dir(out)
-        try:
-            res = plan(rob, task=(task or "line") if path is None else task_file.stem, method=method, path=path,
-                       q0=qv, impl=impl, q0_policy="shift" if shift_path else "keep", auto_q0=auto_q0,
-                       tau_scale=tau_scale if tau_scale is not None else lim.get("tau_scale", 1.0),
-                       qd_scale=qd_scale if qd_scale is not None else lim.get("qd_scale", 1.0),
-                       velocity_limits=velocity_limits if velocity_limits is not None else lim.get("velocity_limits"),
-                       ds=ds, grid=grid, q0_delta1=q0_delta1, q0_damping=q0_damping, q0_tmax=q0_tmax,
-                       names=names, **params)
-        except LabkitError as e:
-            e.args = (cli_words(str(e)),)  # the step files speak Python (mode='matrix'); users type options
-            raise
+        settings = media.check(media_opts, folder)
+        res = plan_from_options(**opts, robot_obj=rob)
         if folder is not None:
             with outputs.allow_overwrite(force):
                 write_figures(res, folder, which)
+                if settings:  # the planned motion, played kinematically (no plant)
+                    stem = f"{res.robot.name}_{res.task}_{res.method}_planned".replace("/", "-")
+                    tp = res.topp
+                    cap = (f"{res.method.upper()} on {res.robot.name} '{res.task}' (planned): t_f = {res.tf:.4f} s, "
+                           f"{res.tau_scale:g}·τ_max, {res.qd_scale:g}·q̇_max")
+                    res.figures.extend(media.write(settings, res.robot, tp.t, tp.q, folder, stem, cap,
+                                                   path_xyz=[res.robot.task_point(q) for q in tp.q[::20]],
+                                                   extra={"tf": res.tf, "method": res.method}))
         summ = res.summary()
         if as_json:
             print_json(summ)
             return
         _print_summary(console, summ)
 
+
+
+    app.command("plan")(media.with_options(plan_cmd))
+    global PLAN_COMMAND
+    PLAN_COMMAND = plan_cmd  # its options are labkit execute's too (labkit.cli.execute)
+
+#: the options of ``labkit plan`` that choose the plan (``labkit execute`` takes the same ones)
+PLAN_OPTIONS = ("robot", "task", "task_file", "method", "impl", "delta", "gamma", "gamma_mode", "delta2",
+                "delta1_max", "damping", "kp", "kd", "q0", "auto_q0", "q0_delta1", "q0_damping", "q0_tmax",
+                "shift_path", "tau_scale", "qd_scale", "velocity_limits", "ds", "grid")
+
+
+def plan_from_options(robot=None, task=None, task_file=None, method=None, impl="solutions", delta=None,
+                      gamma=None, gamma_mode=None, delta2=None, delta1_max=None, damping=None, kp=None,
+                      kd=None, q0=None, auto_q0=False, q0_delta1=None, q0_damping=None, q0_tmax=None,
+                      shift_path=False, tau_scale=None, qd_scale=None, velocity_limits=None, ds=0.001,
+                      grid=1000, robot_obj=None):
+    """The plan ``labkit plan`` makes from its options (a :class:`labkit.ch2.plan.PlanResult`);
+    ``robot_obj`` is a Robot given instead of ``--robot`` (``--robot-file``)."""
+    from labkit.cli.app import parse_vector
+    from labkit.errors import InputError, LabkitError
+    from labkit.ch2.plan import plan
+    from labkit.model.robot import load
+
+    spec = {"robot": {}, "method": {}, "limits": {}}
+    path = None
+    if task_file is not None:
+        if task is not None:
+            raise InputError("give either --task or --task-file, not both")
+        from labkit.paths import load_task_file
+
+        if task_file.is_dir():
+            raise InputError(f"--task-file {task_file}: is a folder; give a TOML file in it (format: "
+                             f"labkit/paths.py module docstring)")
+        spec = load_task_file(task_file)
+        path = spec["path"]
+    rob = robot_obj if robot_obj is not None else load(robot or spec["robot"].get("name") or "planar3r")
+    if path is not None:
+        from labkit.ch2.plan import check_path_dimension
+
+        check_path_dimension(rob, path, assumed=robot is None and robot_obj is None and not spec["robot"].get("name"))
+    meth = dict(spec["method"])
+    method = method or meth.pop("name", None) or "acc"
+    meth.pop("name", None)
+    _check_method_keys(meth, task_file)
+    given = {"delta": delta, "gamma": gamma, "delta2": delta2, "delta1_max": delta1_max,
+             "damping": damping, "kp": kp, "kd": kd}
+    given["gamma_mode"] = gamma_mode
+    params = {**meth, **{k: v for k, v in given.items() if v is not None}}
+    params.setdefault("gamma_mode", "matrix")
+    _warn_unused(method, given, meth, auto_q0=auto_q0, shift_path=shift_path,
+                 q0_opts={"--q0-delta1": q0_delta1, "--q0-damping": q0_damping, "--q0-tmax": q0_tmax},
+                 qd_scale=qd_scale, velocity_limits=velocity_limits)
+    qv = parse_vector(q0, "--q0", rob.dof)
+    names = {}  # what the messages call a value: the option, or the task file's key
+    if qv is None and "q0" in spec["robot"]:
+        names["q0"] = f"{task_file}: [robot] q0"
+        qv = rob.check_q(spec["robot"]["q0"], names["q0"])
+    names.update({k: f"{task_file}: [method] {k}" for k in meth if given.get(k) is None})
+    lim = spec["limits"]
+    names.update({k: f"{task_file}: [limits] {k}" for k, v in (("tau_scale", tau_scale), ("qd_scale", qd_scale))
+                  if v is None and k in lim})
+    _check_impl(impl)
+    try:
+        res = plan(rob, task=(task or "line") if path is None else task_file.stem, method=method, path=path,
+                   q0=qv, impl=impl, q0_policy="shift" if shift_path else "keep", auto_q0=auto_q0,
+                   tau_scale=tau_scale if tau_scale is not None else lim.get("tau_scale", 1.0),
+                   qd_scale=qd_scale if qd_scale is not None else lim.get("qd_scale", 1.0),
+                   velocity_limits=velocity_limits if velocity_limits is not None else lim.get("velocity_limits"),
+                   ds=ds, grid=grid, q0_delta1=q0_delta1, q0_damping=q0_damping, q0_tmax=q0_tmax,
+                   names=names, **params)
+    except LabkitError as e:
+        e.args = (cli_words(str(e)),)  # the step files speak Python (mode='matrix'); users type options
+        raise
+    return res
 
 def _check_method_keys(meth: dict, task_file) -> None:
     """A task file's [method] keys must be method parameters (a typo would be silently dropped)."""

@@ -1,8 +1,11 @@
-"""``labkit show ROBOT``: a picture of the arm at a configuration (headless PyBullet, tiny renderer).
+"""``labkit show ROBOT``: a picture of the arm at a configuration (headless PyBullet, tiny renderer),
+with a caption (robot, q) and a camera that frames the arm.
 
 Example (shell):
-    labkit show lwr4 --out pics                 # home pose -> pics/lwr4.png
-    labkit show planar3r --q 0.3,pi/4,-0.5      # -> ./planar3r.png
+    labkit show lwr4 --out pics                          # home pose -> pics/lwr4.png
+    labkit show planar3r --q 0.3,pi/4,-0.5               # -> ./planar3r.png
+    labkit show lwr4 --camera 30,20,2.5 --size 800x600   # yaw, pitch [deg], distance [m]
+    labkit show --robot-file examples/robots/planar4r.toml
 """
 from __future__ import annotations
 
@@ -15,20 +18,31 @@ from labkit.errors import InputError
 
 
 def show(
-    robot: str = typer.Argument(..., help="robot name (labkit robots lists them)"),
+    robot: Optional[str] = typer.Argument(None, help="robot name (labkit robots lists them); or --robot-file"),
     q: Optional[str] = typer.Option(None, "--q", help="active joint angles [rad], comma-separated "
                                     "(pi allowed); default: the robot's documented home pose"),
     out: Path = typer.Option(Path("."), "--out", help="folder for <robot>.png"),
-    width: int = typer.Option(640, "--width", help="image width [px]"),
-    height: int = typer.Option(480, "--height", help="image height [px]"),
+    size: Optional[str] = typer.Option(None, "--size", help="picture size WIDTHxHEIGHT in pixels (default 640x480)"),
+    width: Optional[int] = typer.Option(None, "--width", help="image width [px] (or --size)"),
+    height: Optional[int] = typer.Option(None, "--height", help="image height [px] (or --size)"),
+    camera: Optional[str] = typer.Option(None, "--camera", help="yaw,pitch[,distance]: azimuth about z from +x "
+                                         "and elevation above the horizontal in degrees, distance in m from "
+                                         "the arm's centre (default: a fitted 3/4 view; planar arms from "
+                                         "above)"),
+    caption: bool = typer.Option(True, "--caption/--no-caption", help="write robot, q and camera on the picture"),
+    robot_file: Optional[Path] = typer.Option(None, "--robot-file", help="your own robot (TOML) instead of ROBOT"),
     force: bool = typer.Option(False, "--force", help="overwrite an existing picture"),
 ):
     """Render ROBOT at a configuration and write OUT/<robot>.png."""
-    from labkit.model import robot as R
+    from labkit import outputs
     from labkit.cli.app import console, out_dir, parse_vector
-    from labkit.sim.plant import PyBulletPlant, _check_size, save_png
+    from labkit.model.robotfile import robot_from_options
+    from labkit.sim import render
+    from labkit.sim.plant import PyBulletPlant
 
-    rb = R.load(R.spec(robot).name)  # UnknownNameError lists the known names
+    if robot is None and robot_file is None:
+        raise InputError("give a robot name (labkit robots lists them) or --robot-file FILE")
+    rb = robot_from_options(robot, robot_file)
     if q is None:
         qv, what = rb.home, f"home pose ({rb.spec.home_note})"
     else:
@@ -43,16 +57,33 @@ def show(
         except InputError as e:
             raise InputError(f"{e}; {example}") from None
         what = "--q"
-    _check_size(width, height)
+    if size is not None and (width is not None or height is not None):
+        raise InputError("give either --size WIDTHxHEIGHT or --width/--height, not both")
+    w, h = render.parse_size(size) if size is not None else render.check_size(width or 640, height or 480)
+    cam = None
+    if camera is not None:
+        yaw, pitch, dist = render.parse_camera(camera)
+        cam = {"yaw": yaw, "pitch": pitch, **({"distance": dist} if dist is not None else {})}
     path = Path(out) / f"{rb.name}.png"
-    if path.exists() and not force:
-        raise InputError(f"{path} exists; pass --force to overwrite it or choose another --out folder")
-    folder = out_dir(Path(out))
-    with PyBulletPlant(rb) as plant:
-        img = plant.render(qv, width=width, height=height)
-    save_png(img, folder / f"{rb.name}.png")
-    console.print(f"wrote {path} ({width}x{height}): {rb.name} at q = "
-                  f"[{', '.join(f'{v:.4g}' for v in qv)}] rad, {what}")
+    with outputs.allow_overwrite(force):
+        if path.exists() and not force:
+            raise InputError(f"{path} exists; pass --force to overwrite it or choose another --out folder")
+        folder = out_dir(Path(out))
+        with PyBulletPlant(rb) as plant:
+            used = render.camera_for(plant, [qv], cam)
+            img = render.render(plant, qv, width=w, height=h, camera=used)
+        yaw, pitch, dist = render.camera_angles(used)
+        if caption:
+            from PIL import Image
+
+            qtxt = ", ".join(f"{v:.3g}" for v in qv)
+            img = render.draw_text(Image.fromarray(img), [f"{rb.name} at q = ({qtxt}) rad"], "top")
+            img = render.draw_text(img, [f"camera yaw {yaw:.0f}°, pitch {pitch:.0f}°, distance {dist:.2f} m"],
+                                   "bottom")
+        render.save_png(img, outputs.claim(folder / f"{rb.name}.png"))
+    console.print(f"wrote {path} ({w}x{h}): {rb.name} at q = "
+                  f"[{', '.join(f'{v:.4g}' for v in qv)}] rad, {what}; camera --camera "
+                  f"{yaw:.0f},{pitch:.0f},{dist:.2f}")
 
 
 def register(app):

@@ -262,6 +262,33 @@ Masses and COMs are unchanged, so g(q) is unchanged; the change in M(q) is measu
 }
 
 
+#: example arms for "your own robot" (not registered robots): written to examples/robots/ by
+#: :func:`write_examples`, each beside the robot file (TOML) that uses it
+EXAMPLE_ARMS = {
+    "planar4r": Arm(
+        name="planar4r",
+        links=[_rod(0.4, 1.0) for _ in range(4)],
+        q_min=[-1e3] * 4, q_max=[1e3] * 4,
+        tau_max=[20.0] * 4, qd_max=[10.0] * 4,
+        comment="""Example robot for labkit's robot files (examples/robots/planar4r.toml): a 4R planar arm,
+links 0.4 m, 1 kg uniform rods, I = m l^2/12 about mid-link, joint axes along z, gravity along -z
+(no gravity torque). Limits 20 Nm and 10 rad/s per joint, as the thesis' 3R arm of Ch. 2.""",
+        radius=0.03,
+    ),
+}
+EXAMPLES_DIR = Path(__file__).resolve().parents[2] / "examples" / "robots"
+
+
+def write_examples(directory: Path = EXAMPLES_DIR) -> list[Path]:
+    directory.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for key, arm in EXAMPLE_ARMS.items():
+        p = directory / f"{key}.urdf"
+        p.write_text(build_urdf(arm))
+        paths.append(p)
+    return paths
+
+
 def write_all(directory: Path = URDF_DIR) -> list[Path]:
     directory.mkdir(parents=True, exist_ok=True)
     paths = []
@@ -273,5 +300,5 @@ def write_all(directory: Path = URDF_DIR) -> list[Path]:
 
 
 if __name__ == "__main__":
-    for p in write_all():
+    for p in write_all() + write_examples():
         print("wrote", p)

@@ -20,9 +20,15 @@ one constraint row that PyBullet solves exactly, so the active joints move as in
 Pinocchio model (the constraint force is the reaction torque of a locked joint). The joint is
 also re-set to its exact value before every step so round-off cannot accumulate.
 
-Also here: trajectory playback under computed torque (:meth:`PyBulletPlant.play`), camera frames
-with the tiny renderer (:meth:`PyBulletPlant.render`, :meth:`PyBulletPlant.strobe`) and
-:func:`save_png`, :func:`save_gif`.
+What the plant may have that the controller's model has not (:class:`Mismatch`, for ``labkit
+execute``): a payload on the task link, viscous joint friction, a torque delay of whole samples.
+Both plants apply them the same way (PyBullet: the payload as the task link's mass, friction as
+its explicit joint damping −c·q̇; the model plant: a body appended to Pinocchio's model and
+τ − c·q̇), so the two still agree to round-off with a mismatch (tests/test_sim.py). ``tau_limit``
+makes the actuators saturate: a command beyond it is clipped and counted (:attr:`clipped_steps`).
+
+Also here: trajectory playback under computed torque (:meth:`PyBulletPlant.play`). Pictures of a
+plant (camera, frames, strobe, GIF/MP4) are in :mod:`labkit.sim.render`.
 
 Example:
     >>> from labkit.sim.plant import make_plant
@@ -36,35 +42,15 @@ Example:
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Optional, Sequence, Union
 
 import numpy as np
 
-
-def _import_pybullet_quietly():
-    """pybullet's C extension prints its build date on stderr at import: every labkit command
-    would start with that line, so fd 2 is pointed at /dev/null for the import only."""
-    import os
-    import sys
-
-    sys.stderr.flush()
-    saved = os.dup(2)
-    try:
-        with open(os.devnull, "w") as devnull:
-            os.dup2(devnull.fileno(), 2)
-            import pybullet
-    finally:
-        os.dup2(saved, 2)
-        os.close(saved)
-    return pybullet
-
-
-p = _import_pybullet_quietly()
-
 from labkit.errors import DivergenceError, InputError
 from labkit.model.robot import Robot, load
+from labkit.sim._bullet import p
 
 GRAVITY = (0.0, 0.0, -9.81)
 WIDE_LIMIT = 1e6  # rad: position limits widened so PyBullet never creates limit constraint rows
@@ -74,6 +60,110 @@ DIVERGED_VELOCITY = 1e3  # rad/s: beyond this a state is a blow-up, not a motion
 
 def _as_robot(robot: Union[str, Robot]) -> Robot:
     return load(robot) if isinstance(robot, str) else robot
+
+
+#: radius of the payload sphere [m]: a point mass has no inertia, a 6 cm sphere is a tool-sized one
+PAYLOAD_RADIUS = 0.03
+#: the most samples a torque may be delayed
+MAX_TORQUE_DELAY = 100
+
+
+@dataclass(frozen=True)
+class Mismatch:
+    """What the plant has and the controller's model does not.
+
+    ``payload`` [kg]: a solid sphere of radius :data:`PAYLOAD_RADIUS` centred on the task point
+    (the flange centre of the spatial arms); ``friction`` [N·m·s/rad]: viscous friction −c·q̇ on
+    every active joint, evaluated at the velocity of each sample's start (as PyBullet's joint damping
+    is); ``torque_delay`` [samples]: the torque commanded at t_k acts during
+    [t_{k+d}, t_{k+d+1}) (before the first command, the plant holds the nominal gravity torque of
+    the start pose, what held the arm at rest there).
+
+    Example:
+        >>> Mismatch.parse("payload=0.5,friction=0.1,torque-delay=1")
+        Mismatch(payload=0.5, friction=0.1, torque_delay=1)
+        >>> Mismatch.parse("none").is_none, Mismatch.parse("default") == DEFAULT_MISMATCH
+        (True, True)
+    """
+
+    payload: float = 0.0
+    friction: float = 0.0
+    torque_delay: int = 0
+
+    def __post_init__(self):
+        for k, hi in (("payload", 1e3), ("friction", 1e4)):
+            v = getattr(self, k)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0 or v > hi:
+                raise InputError(name=f"mismatch {k}", value=v, expected=f"a number in [0, {hi:g}]")
+        d = self.torque_delay
+        if isinstance(d, bool) or not isinstance(d, (int, np.integer)) or not 0 <= d <= MAX_TORQUE_DELAY:
+            raise InputError(name="mismatch torque-delay", value=d,
+                             expected=f"a whole number of samples in [0, {MAX_TORQUE_DELAY}]")
+
+    @property
+    def is_none(self) -> bool:
+        return self.payload == 0 and self.friction == 0 and self.torque_delay == 0
+
+    @classmethod
+    def parse(cls, text: str) -> "Mismatch":
+        """``none``, ``default`` (:data:`DEFAULT_MISMATCH`) or ``key=value`` pairs separated by
+        commas, keys payload (kg), friction (N·m·s/rad), torque-delay (samples)."""
+        text = str(text).strip()
+        if text.lower() in ("", "none", "0"):
+            return cls()
+        if text.lower() == "default":
+            return DEFAULT_MISMATCH
+        keys = {"payload": "payload", "friction": "friction", "torque-delay": "torque_delay",
+                "torque_delay": "torque_delay", "delay": "torque_delay"}
+        vals = {}
+        for part in text.split(","):
+            k, sep, v = part.partition("=")
+            k = k.strip().lower()
+            if not sep or k not in keys:
+                raise InputError(f"--mismatch {text!r}: {part.strip()!r} is not key=value with a key of "
+                                 f"payload (kg), friction (N·m·s/rad), torque-delay (samples); e.g. "
+                                 f"--mismatch payload=0.5,friction=0.1,torque-delay=1, or 'default', 'none'")
+            try:
+                x = float(v)
+            except ValueError:
+                raise InputError(f"--mismatch {text!r}: {k} = {v.strip()!r} is not a number") from None
+            if keys[k] == "torque_delay":
+                if not (math.isfinite(x) and x == int(x)):
+                    raise InputError(f"--mismatch {text!r}: torque-delay counts whole samples, got {v.strip()}")
+                x = int(x)
+            vals[keys[k]] = x
+        return cls(**vals)
+
+    def describe(self) -> str:
+        """One phrase for tables and captions.
+
+        Example:
+            >>> DEFAULT_MISMATCH.describe()
+            'payload 0.5 kg, friction 0.1 N·m·s/rad, torque delay 1 sample'
+        """
+        if self.is_none:
+            return "none"
+        parts = []
+        if self.payload:
+            parts.append(f"payload {self.payload:g} kg")
+        if self.friction:
+            parts.append(f"friction {self.friction:g} N·m·s/rad")
+        if self.torque_delay:
+            parts.append(f"torque delay {self.torque_delay} sample{'s' if self.torque_delay > 1 else ''}")
+        return ", ".join(parts)
+
+    def as_dict(self) -> dict:
+        return {"payload": self.payload, "friction": self.friction, "torque_delay": self.torque_delay}
+
+
+#: ``--mismatch default``: what a real arm has and a rigid-body model misses, in round numbers: a
+#: half-kilogram tool, viscous friction of 0.1 N·m·s/rad per joint, one sample of torque delay
+DEFAULT_MISMATCH = Mismatch(payload=0.5, friction=0.1, torque_delay=1)
+
+
+def payload_inertia(mass: float) -> np.ndarray:
+    """Principal moments [kg·m²] of the payload sphere (2/5 m r²)."""
+    return np.full(3, 0.4 * mass * PAYLOAD_RADIUS ** 2)
 
 
 def _check_dt(dt) -> float:
@@ -91,10 +181,60 @@ class _PlantBase:
 
     kind = "base"
 
-    def __init__(self, robot: Union[str, Robot], dt: float = 1e-3):
+    def __init__(self, robot: Union[str, Robot], dt: float = 1e-3, mismatch: Optional[Mismatch] = None,
+                 tau_limit=None, substeps: int = 1):
         self.robot = _as_robot(robot)
         self.dt = _check_dt(dt)
         self.t = 0.0
+        if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or not 1 <= substeps <= 100:
+            raise InputError(name="substeps", value=substeps, expected="a whole number in [1, 100]")
+        self.substeps = int(substeps)
+        if mismatch is not None and not isinstance(mismatch, Mismatch):
+            raise InputError(f"mismatch must be a labkit.sim.plant.Mismatch, got {type(mismatch).__name__}")
+        self.mismatch = mismatch or Mismatch()
+        self.tau_limit = None if tau_limit is None else self._check_limit(tau_limit)
+        self._delay: deque = deque()
+        self._reset_actuators(self.robot.home)
+
+    def _check_limit(self, lim) -> np.ndarray:
+        a = np.asarray(lim, float).reshape(-1)
+        if a.size == 1:
+            a = np.full(self.robot.dof, float(a[0]))
+        if a.size != self.robot.dof or not np.all(a > 0):
+            raise InputError(f"tau_limit must be {self.robot.dof} positive numbers (N·m), got {lim!r}")
+        return a
+
+    # -- actuators: saturation and delay ---------------------------------------------------------
+    def _reset_actuators(self, q) -> None:
+        """Counters to zero; the delay line holds the nominal gravity torque at q."""
+        self.steps = 0
+        self.clipped_steps = 0
+        self.clipped_joint_steps = np.zeros(self.robot.dof, int)
+        self.max_command_ratio = 0.0
+        d = self.mismatch.torque_delay
+        self._delay = deque([self.robot.g(q)] * d) if d else deque()
+
+    def _actuate(self, tau: np.ndarray) -> np.ndarray:
+        """The torque the joints get now for the command ``tau``: clipped at ``tau_limit``, then
+        delayed by ``mismatch.torque_delay`` samples."""
+        self.steps += 1
+        if self.tau_limit is not None:
+            ratio = np.abs(tau) / self.tau_limit
+            over = ratio > 1.0
+            self.max_command_ratio = max(self.max_command_ratio, float(ratio.max()))
+            if over.any():
+                self.clipped_steps += 1
+                self.clipped_joint_steps += over
+                tau = np.clip(tau, -self.tau_limit, self.tau_limit)
+        if self._delay:
+            self._delay.append(tau)
+            tau = self._delay.popleft()
+        return tau
+
+    @property
+    def actuated(self) -> bool:
+        """Whether commands pass through saturation or a delay (else they act as given)."""
+        return self.tau_limit is not None or self.mismatch.torque_delay > 0
 
     # -- context manager ------------------------------------------------------------------------
     def __enter__(self):
@@ -318,22 +458,47 @@ class ModelPlant(_PlantBase):
 
     kind = "model"
 
-    def __init__(self, robot: Union[str, Robot], dt: float = 1e-3):
-        super().__init__(robot, dt)
+    def __init__(self, robot: Union[str, Robot], dt: float = 1e-3, mismatch: Optional[Mismatch] = None,
+                 tau_limit=None, substeps: int = 1):
+        super().__init__(robot, dt, mismatch, tau_limit, substeps)
         self._q = self.robot.home.copy()
         self._qd = np.zeros(self.robot.dof)
+        self._model, self._data = self._plant_model()
+        self._c = float(self.mismatch.friction)
+
+    def _plant_model(self):
+        """The robot's Pinocchio model, with the payload appended to the task frame's joint."""
+        import pinocchio as pin
+
+        r, m = self.robot, self.mismatch.payload
+        if not m:
+            return r.model, r.model.createData()
+        model = pin.Model(r.model)
+        fr = model.frames[r.frame_id]
+        model.appendBodyToJoint(fr.parentJoint, pin.Inertia(m, np.zeros(3), np.diag(payload_inertia(m))),
+                                fr.placement)
+        return model, model.createData()
 
     def reset(self, q, qd=None) -> None:
         r = self.robot
         self._q = r.check_q(q).copy()
         self._qd = np.zeros(r.dof) if qd is None else r.check_q(qd, "qd").copy()
         self.t = 0.0
+        self._reset_actuators(self._q)
 
     def step(self, tau) -> None:
+        import pinocchio as pin
+
         tau = self._check_tau(tau)
-        a = self.robot.aba(self._q, self._qd, tau)
-        self._qd = self._qd + self.dt * a
-        self._q = self._q + self.dt * self._qd
+        if self.actuated:
+            tau = self._actuate(tau)
+        h = self.dt / self.substeps
+        if self._c:  # PyBullet's joint damping: −c·q̇ of the sample's start, over all its substeps
+            tau = tau - self._c * self._qd
+        for _ in range(self.substeps):  # τ held over the sample, as PyBullet's numSubSteps does
+            a = pin.aba(self._model, self._data, self._q, self._qd, tau)
+            self._qd = self._qd + h * a
+            self._q = self._q + h * self._qd
         self.t += self.dt
         self._check_state(self._q, self._qd)
 
@@ -359,15 +524,18 @@ class PyBulletPlant(_PlantBase):
 
     kind = "pybullet"
 
-    def __init__(self, robot: Union[str, Robot], dt: float = 1e-3, floor: bool = True):
-        super().__init__(robot, dt)
+    def __init__(self, robot: Union[str, Robot], dt: float = 1e-3, floor: bool = True,
+                 mismatch: Optional[Mismatch] = None, tau_limit=None, substeps: int = 1):
+        super().__init__(robot, dt, mismatch, tau_limit, substeps)
         r = self.robot
         self.cid = p.connect(p.DIRECT)
         cid = self.cid
         try:
             p.setGravity(*GRAVITY, physicsClientId=cid)
             p.setTimeStep(self.dt, physicsClientId=cid)
-            p.setPhysicsEngineParameter(numSubSteps=0, physicsClientId=cid)
+            # k internal steps of dt/k with the torque held (1: none, exactly one Euler step)
+            p.setPhysicsEngineParameter(numSubSteps=self.substeps if self.substeps > 1 else 0,
+                                        physicsClientId=cid)
             self.body = p.loadURDF(str(r.urdf_path), useFixedBase=True,
                                    flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=cid)
             names = {p.getJointInfo(self.body, j, physicsClientId=cid)[1].decode(): j
@@ -375,8 +543,9 @@ class PyBulletPlant(_PlantBase):
             self.joints = [names[jn] for jn in r.active_joint_names]  # PyBullet indices, active
             self.frozen_joints = {names[jn]: float(v) for jn, v in r.frozen.items()}
             self.movable = sorted(self.joints + list(self.frozen_joints))  # URDF order, as q_full
-            self.flange_link = names["flange_joint"]
+            self.task_link = self._link_index(r.task_frame)
             self._faithful_settings()
+            self._apply_mismatch()
         except Exception:
             p.disconnect(cid)
             raise
@@ -385,6 +554,33 @@ class PyBulletPlant(_PlantBase):
         self.reset(r.home)
 
     # -- set-up ---------------------------------------------------------------------------------
+    def _link_index(self, link: str) -> int:
+        """PyBullet's index of the link named ``link`` (the child link of joint index j is j)."""
+        cid = self.cid
+        for j in range(p.getNumJoints(self.body, physicsClientId=cid)):
+            if p.getJointInfo(self.body, j, physicsClientId=cid)[12].decode() == link:
+                return j
+        raise InputError(f"{self.robot.name}: the task frame {link!r} is not a link PyBullet loaded "
+                         f"from {self.robot.urdf_path.name} (give a link that a joint moves)")
+
+    def _apply_mismatch(self) -> None:
+        """The payload as the task link's mass (a massless link whose inertial frame is the task
+        point, as the flange of every built-in arm), friction as explicit joint damping."""
+        mm, b, cid = self.mismatch, self.body, self.cid
+        if mm.payload:
+            info = p.getDynamicsInfo(b, self.task_link, physicsClientId=cid)
+            if info[0] != 0 or np.any(np.abs(info[3]) > 1e-12) or np.any(self.robot.task_offset):
+                raise InputError(f"{self.robot.name}: a payload needs a massless task link whose "
+                                 f"inertial origin is the task point (link {self.robot.task_frame!r} "
+                                 f"has mass {info[0]:g} kg, inertial origin {list(info[3])}, task "
+                                 f"offset {self.robot.task_offset.tolist()}); add a massless tool link "
+                                 f"at the task point to the URDF")
+            p.changeDynamics(b, self.task_link, mass=float(mm.payload),
+                             localInertiaDiagonal=payload_inertia(mm.payload).tolist(), physicsClientId=cid)
+        if mm.friction:
+            for j in self.joints:  # PyBullet applies it as −c·q̇ from the step's start velocity
+                p.changeDynamics(b, j, jointDamping=float(mm.friction), physicsClientId=cid)
+
     def _faithful_settings(self) -> None:
         """Pitfalls A1, A2, A5: motors off, damping zeroed, limits widened, frozen joints held."""
         b, cid = self.body, self.cid
@@ -401,56 +597,6 @@ class PyBulletPlant(_PlantBase):
             p.setJointMotorControl2(b, j, p.VELOCITY_CONTROL, targetVelocity=0.0, force=1e12,
                                     physicsClientId=cid)
 
-    def _add_floor(self) -> None:
-        """A floor with a 1-2-5 metre grid and the world x (red) and y (green) axes under the arm,
-        visual only: no collision shape, no mass, so the dynamics cannot see it. For the LWR a
-        pedestal column stands between the floor and the shoulder (its base frame is there)."""
-        cid = self.cid
-        R = self.reach()
-        half = 1.2 * R
-        z0 = self._floor_z()
-        tex = _grid_texture(half, _nice_step(half / 3))
-        quad = p.createVisualShape(
-            p.GEOM_MESH, vertices=[[-half, -half, 0], [half, -half, 0], [half, half, 0], [-half, half, 0]],
-            indices=[0, 1, 2, 0, 2, 3], uvs=[[0, 0], [1, 0], [1, 1], [0, 1]],
-            normals=[[0, 0, 1]] * 4, rgbaColor=[1, 1, 1, 1], physicsClientId=cid)
-        body = p.createMultiBody(0, -1, quad, basePosition=[0, 0, z0], physicsClientId=cid)
-        p.changeVisualShape(body, -1, textureUniqueId=tex(cid), physicsClientId=cid)
-        self._decor.append(body)
-        L, w = 0.2 * R, 0.006 * R
-        for pos, he, rgba in (([L / 2, 0, 0], [L / 2, w, w], [0.85, 0.1, 0.1, 1]),
-                              ([0, L / 2, 0], [w, L / 2, w], [0.1, 0.65, 0.1, 1])):
-            vs = p.createVisualShape(p.GEOM_BOX, halfExtents=he, rgbaColor=rgba, physicsClientId=cid)
-            self._decor.append(p.createMultiBody(0, -1, vs, basePosition=[pos[0], pos[1], z0 + w],
-                                                 physicsClientId=cid))
-        if self.robot.name == "lwr4":
-            top = -0.17  # below the URDF's base cylinder, which sits just under the shoulder
-            vs = p.createVisualShape(p.GEOM_CYLINDER, radius=0.07, length=top - z0,
-                                     rgbaColor=[0.55, 0.55, 0.58, 1], physicsClientId=cid)
-            self._decor.append(p.createMultiBody(0, -1, vs, basePosition=[0, 0, (top + z0) / 2],
-                                                 physicsClientId=cid))
-
-    def _floor_z(self) -> float:
-        """Height of the floor: under the base cylinder (planar arms, UR10, whose base frame is at
-        the foot), at the mounting flange of the LWR (its base frame is at the shoulder, 0.3105 m
-        above the mount: 0.11 + 0.2005 m in the CentroEPiaggio LWR description)."""
-        if self.robot.name == "lwr4":
-            return -0.3105
-        return -3.0 * _base_radius(self.robot)
-
-    def reach(self) -> float:
-        """Sum of the distances between consecutive joint origins: a bound on the arm's reach."""
-        if getattr(self, "_reach", None) is None:
-            pts = self._joint_points()
-            self._reach = float(sum(np.linalg.norm(b - a) for a, b in zip(pts[:-1], pts[1:])))
-        return self._reach
-
-    def _joint_points(self) -> np.ndarray:
-        """World positions of the base, every joint origin and the flange, at the current q."""
-        pts = [np.zeros(3)] + [np.array(p.getLinkState(self.body, j, physicsClientId=self.cid)[4])
-                               for j in self.movable + [self.flange_link]]
-        return np.array(pts)
-
     # -- simulation -----------------------------------------------------------------------------
     def reset(self, q, qd=None) -> None:
         """Put the arm at q (active joints) with velocity qd (default 0); time restarts at 0."""
@@ -462,6 +608,7 @@ class PyBulletPlant(_PlantBase):
             p.resetJointState(self.body, j, float(qj), float(vj), physicsClientId=self.cid)
         self._hold_frozen()
         self.t = 0.0
+        self._reset_actuators(q)
 
     def _hold_frozen(self) -> None:
         for j, v in self.frozen_joints.items():
@@ -477,6 +624,8 @@ class PyBulletPlant(_PlantBase):
                 forces = self._check_tau(tau).tolist()  # raises the InputError that explains it
         else:
             forces = self._check_tau(tau).tolist()
+        if self.actuated:
+            forces = self._actuate(np.asarray(forces)).tolist()
         self._hold_frozen()
         self._last = None
         p.setJointMotorControlArray(self.body, self.joints, p.TORQUE_CONTROL, forces=forces,
@@ -540,154 +689,31 @@ class PyBulletPlant(_PlantBase):
         idx = [self.movable.index(j) for j in self.joints]
         return np.array(tau)[idx]
 
-    # -- pictures -------------------------------------------------------------------------------
+    # -- pictures (labkit.sim.render does them) ----------------------------------------------------
     def default_camera(self, qs=None) -> dict:
-        """A camera that fits the arm at the configurations ``qs`` (default: the current one).
+        """:func:`labkit.sim.render.fit_camera` for this plant."""
+        from labkit.sim import render
 
-        Planar arms are seen from straight above (x right, y up). Spatial arms get a 3/4 view:
-        from 25° above the floor, 60° to the side of the direction the arm reaches, at the
-        distance that fits every joint, the base and a margin into the picture.
-        Returns ``{"eye", "target", "up", "fov"}`` (fov in degrees, vertical).
-        """
-        pts = self._points_at(qs)
-        fov = 40.0
-        if self.robot.m == 2:
-            lo, hi = pts[:, :2].min(0), pts[:, :2].max(0)
-            c = (lo + hi) / 2
-            half = max((hi - lo).max() / 2, 0.2 * self.reach()) + 4 * _base_radius(self.robot)
-            d = 1.25 * half / math.tan(math.radians(fov / 2))
-            return {"eye": [c[0], c[1], d], "target": [c[0], c[1], 0.0], "up": [0.0, 1.0, 0.0], "fov": fov}
-        z0 = self._floor_z()
-        pts = np.vstack([pts, [[0.0, 0.0, z0]]])
-        c = (pts.min(0) + pts.max(0)) / 2
-        rad = max(float(np.max(np.linalg.norm(pts - c, axis=1))), 0.3 * self.reach())
-        xy = pts[1:, :2].mean(0)
-        az = math.atan2(xy[1], xy[0]) if np.linalg.norm(xy) > 1e-3 else 0.0
-        az -= math.radians(60.0)
-        el = math.radians(25.0)
-        d = 1.3 * rad / math.sin(math.radians(fov / 2))
-        eye = c + d * np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
-        return {"eye": eye.tolist(), "target": c.tolist(), "up": [0.0, 0.0, 1.0], "fov": fov}
-
-    def _points_at(self, qs) -> np.ndarray:
-        """Joint points (see :meth:`_joint_points`) stacked over the configurations ``qs``."""
-        if qs is None:
-            return self._joint_points()
-        saved = p.getJointStates(self.body, self.joints, physicsClientId=self.cid)
-        self._last = None  # the joints are moved below (and put back)
-        try:
-            out = []
-            for q in qs:
-                for j, qj in zip(self.joints, self.robot.check_q(q)):
-                    p.resetJointState(self.body, j, float(qj), 0.0, physicsClientId=self.cid)
-                out.append(self._joint_points())
-        finally:
-            for j, s in zip(self.joints, saved):
-                p.resetJointState(self.body, j, s[0], s[1], physicsClientId=self.cid)
-        return np.vstack(out)
-
-    def _camera_matrices(self, camera, width, height, qs=None):
-        if camera is None or not {"eye", "target"} <= set(camera):
-            cam = self.default_camera(qs)
-            cam.update(camera or {})
-        else:
-            cam = dict(camera)
-        eye = np.asarray(cam["eye"], float)
-        target = np.asarray(cam["target"], float)
-        up = np.asarray(cam.get("up", [0.0, 0.0, 1.0]), float)
-        fov = float(cam.get("fov", 40.0))
-        dist = float(np.linalg.norm(eye - target))
-        if not (np.all(np.isfinite(eye)) and np.all(np.isfinite(target)) and dist > 1e-6 and 1 <= fov <= 170):
-            raise InputError(f"camera needs a finite eye != target and fov in [1, 170] degrees, got {cam}")
-        view = p.computeViewMatrix(eye.tolist(), target.tolist(), up.tolist(), physicsClientId=self.cid)
-        proj = p.computeProjectionMatrixFOV(fov, width / height, 0.02 * dist, 10.0 * dist,
-                                            physicsClientId=self.cid)
-        return view, proj
+        return render.fit_camera(self, qs)
 
     def render(self, q=None, width: int = 640, height: int = 480, camera: Optional[dict] = None,
                shadow: Optional[bool] = None) -> np.ndarray:
-        """An RGB uint8 image (height, width, 3) of the arm at q (default: the current state),
-        rendered headless with ``ER_TINY_RENDERER``. The simulation state is left unchanged.
+        """:func:`labkit.sim.render.render` of this plant's arm at q."""
+        from labkit.sim import render
 
-        ``camera``: ``{"eye", "target", "up", "fov"}`` (metres, degrees); a dict without eye and
-        target only overrides entries of the default camera, which fits the arm at q
-        (:meth:`default_camera`). ``shadow``: default on for the spatial arms (it shows the
-        height), off for the planar arms seen from above.
-        """
-        width, height = _check_size(width, height)
-        if self._want_floor and not self._decor:
-            self._add_floor()
-        if shadow is None:
-            shadow = self.robot.m == 3
-        saved = None
-        if q is not None:
-            q = self.robot.check_q(q)
-            saved = p.getJointStates(self.body, self.joints, physicsClientId=self.cid)
-            self._last = None  # the joints are moved below (and put back)
-            for j, qj in zip(self.joints, q):
-                p.resetJointState(self.body, j, float(qj), 0.0, physicsClientId=self.cid)
-        try:
-            view, proj = self._camera_matrices(camera, width, height)  # fits the pose now set
-            img = p.getCameraImage(width, height, view, proj, renderer=p.ER_TINY_RENDERER,
-                                   shadow=int(bool(shadow)), lightDirection=[1.0, 1.5, 3.0],
-                                   flags=p.ER_NO_SEGMENTATION_MASK, physicsClientId=self.cid)
-        finally:
-            if saved is not None:
-                for j, s in zip(self.joints, saved):
-                    p.resetJointState(self.body, j, s[0], s[1], physicsClientId=self.cid)
-        rgba = np.reshape(np.asarray(img[2], dtype=np.uint8), (height, width, 4))
-        return np.ascontiguousarray(rgba[:, :, :3])
+        return render.render(self, q, width, height, camera, shadow)
 
     def strobe(self, qs: Sequence, width: int = 640, height: int = 480,
                camera: Optional[dict] = None) -> np.ndarray:
-        """Stroboscopic picture: the pixel-wise minimum of the frames at the configurations ``qs``
-        (works because the background is white: a darker pixel is where some pose was)."""
-        qs = [self.robot.check_q(q, f"qs[{i}]") for i, q in enumerate(qs)]
-        if not qs:
-            raise InputError("strobe needs at least one configuration")
-        if camera is None or not {"eye", "target"} <= set(camera):
-            camera = {**self.default_camera(qs), **(camera or {})}  # one camera for every frame
-        img = None
-        for q in qs:
-            f = self.render(q, width, height, camera, shadow=False)
-            img = f if img is None else np.minimum(img, f)
-        return img
+        """:func:`labkit.sim.render.strobe` of this plant's arm at the configurations ``qs``."""
+        from labkit.sim import render
 
+        return render.strobe(self, qs, width, height, camera)
 
-def _base_radius(robot: Robot) -> float:
-    """The visual radius labkit.model.urdfgen gave the arm (sizes the floor offset and the camera margin)."""
-    from labkit.model.urdfgen import ARMS
+    def reach(self) -> float:
+        from labkit.sim import render
 
-    arm = ARMS.get(Path(robot.urdf_path).stem)
-    return float(arm.radius) if arm is not None else 0.05
-
-
-def _grid_texture(half: float, step: float, px: int = 1024):
-    """A light floor texture with grid lines every ``step`` metres on a (2·half)² m square;
-    returns a loader ``cid -> texture id`` (PyBullet reads textures from files only)."""
-    import os
-    import tempfile
-
-    from PIL import Image
-
-    img = np.full((px, px, 3), 238, np.uint8)
-    k = int(half // step)
-    for i in range(-k, k + 1):
-        u = int(round((half + i * step) / (2 * half) * (px - 1)))
-        w = 3 if i == 0 else 1
-        img[max(u - w, 0):u + w + 1, :] = 175
-        img[:, max(u - w, 0):u + w + 1] = 175
-
-    def load_into(cid) -> int:
-        fd, path = tempfile.mkstemp(suffix=".png", prefix="labkit-floor-")
-        os.close(fd)
-        try:
-            Image.fromarray(img).save(path)
-            return p.loadTexture(path, physicsClientId=cid)
-        finally:
-            os.unlink(path)
-
-    return load_into
+        return render.reach(self)
 
 
 def _expand(r: Robot, active, frozen_values: dict) -> np.ndarray:
@@ -701,61 +727,13 @@ def _expand(r: Robot, active, frozen_values: dict) -> np.ndarray:
     return np.array(out, float)
 
 
-def _nice_step(x: float) -> float:
-    """The 1-2-5 number nearest below x (grid spacing that reads as metres)."""
-    e = 10 ** math.floor(math.log10(x))
-    for m in (5, 2, 1):
-        if m * e <= x:
-            return m * e
-    return e
-
-
-def _check_size(width, height):
-    try:
-        w, h = int(width), int(height)
-    except (TypeError, ValueError):
-        raise InputError(f"image size must be whole numbers of pixels, got {width}x{height}") from None
-    if not (16 <= w <= 4096 and 16 <= h <= 4096):
-        raise InputError(f"image size {w}x{h} out of range: give 16..4096 pixels per side")
-    return w, h
-
-
-def make_plant(robot: Union[str, Robot], kind: str = "pybullet", dt: float = 1e-3):
-    """``kind="pybullet"`` → :class:`PyBulletPlant`; ``kind="model"`` → :class:`ModelPlant`."""
+def make_plant(robot: Union[str, Robot], kind: str = "pybullet", dt: float = 1e-3,
+               mismatch: Optional[Mismatch] = None, tau_limit=None, substeps: int = 1):
+    """``kind="pybullet"`` → :class:`PyBulletPlant`; ``kind="model"`` → :class:`ModelPlant`.
+    ``substeps``: the physics takes that many steps of dt/substeps per :meth:`step`, the torque
+    held (a zero-order hold: the controller samples at dt, the arm moves in between)."""
     if kind == "pybullet":
-        return PyBulletPlant(robot, dt)
+        return PyBulletPlant(robot, dt, mismatch=mismatch, tau_limit=tau_limit, substeps=substeps)
     if kind == "model":
-        return ModelPlant(robot, dt)
+        return ModelPlant(robot, dt, mismatch=mismatch, tau_limit=tau_limit, substeps=substeps)
     raise InputError(f"unknown plant kind {kind!r}; known: pybullet, model")
-
-
-# -- image files ----------------------------------------------------------------------------------
-def _as_image(img):
-    from PIL import Image
-
-    a = np.asarray(img)
-    if a.ndim != 3 or a.shape[2] not in (3, 4) or a.dtype != np.uint8:
-        raise InputError(f"an image must be a (height, width, 3) uint8 array, got {a.shape} {a.dtype}")
-    return Image.fromarray(np.ascontiguousarray(a[:, :, :3]))
-
-
-def save_png(img, path) -> Path:
-    """Write an RGB uint8 array as PNG; returns the path."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    _as_image(img).save(path, format="PNG")
-    return path
-
-
-def save_gif(frames, path, duration_ms: int = 40, loop: int = 0) -> Path:
-    """Write frames (RGB uint8 arrays) as an animated GIF, ``duration_ms`` per frame."""
-    frames = [_as_image(f) for f in frames]
-    if not frames:
-        raise InputError("save_gif needs at least one frame")
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    frames[0].save(path, format="GIF", save_all=True, append_images=frames[1:],
-                   duration=int(duration_ms), loop=int(loop))
-    return path
-
-

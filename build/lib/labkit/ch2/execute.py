@@ -1,0 +1,302 @@
+"""A planned time-optimal motion played on a plant (thesis Sec. 2.4, Figs. 2.16-2.21, Table 2.8).
+
+The thesis ran its ACC/PGV/WPV plans on a real LWR through the FRI library in position control
+mode; unmodelled dynamics and the low-level controller turned the planned torque
+discontinuities into Cartesian errors. labkit plays the plan of :func:`labkit.ch2.plan.plan` on a
+plant at T_s = 1 ms under one of two joint controllers, with the nominal model in the
+controller and, optionally, a :class:`~labkit.sim.plant.Mismatch` in the plant only:
+
+* ``computed-torque``: τ = M̂(q)(ā_k + K_p e + K_d ė) + n̂(q, q̇), e = q_r − q (Siciliano et al.
+  2008, eq. 8.57): on the exact model the error obeys ë + K_d ė + K_p e = 0, so with no mismatch
+  the executed motion is the plan (a check of plan and plant together). The feed-forward is the
+  reference acceleration averaged over the sample, ā_k = (q̇_r(t_{k+1}) − q̇_r(t_k))/T_s: TOPP's
+  profile switches s̈ inside a sample (bang-bang, Sec. 2.2), and q̈_r(t_k) held for the whole
+  sample past a switch would put a velocity error of up to T_s·Δq̈ into the plant. M̂ and n̂ are
+  taken at the state predicted half a sample ahead, (q + q̇T_s/2, q̇ + aT_s/2), the middle of the
+  interval the torque is held over: at t_k itself the held torque is off by ~τ̇T_s/2, an error
+  that grows with the speed of the motion;
+* ``pd``: τ = ĝ(q) + K_P e + K_D ė with K_P = ω² diag M̂(q_0), K_D = 2ω diag M̂(q_0): a joint
+  position loop with gravity compensation and no inertial feed-forward, standing in for the
+  robot's own position controller the thesis fed with the planned joint positions.
+
+Both have the error dynamics' natural frequency ω (``bandwidth``, rad/s) and damping ratio 1.
+The plant's torques saturate at τ_max (the nominal limits, not the fraction TOPP planned with):
+a command beyond them is clipped and counted.
+
+The planned Cartesian motion is x_p(t) = f(q_r(t)) (the task point of the planned joints: the
+path up to the planner's own tracking error, which the plan reports); the Cartesian error is
+e_x(t) = x_p(t) − f(q(t)). Its mean and peak are taken over [0, t_f], the final error at the first
+sample at or after t_f. After t_f the reference holds the final pose at rest for ``hold`` s.
+
+Example:
+    >>> from labkit.ch2.plan import plan
+    >>> pr = plan("planar3r", task="line", method="pgv", ds=0.01, grid=100)  # doctest: +SKIP
+    >>> ex = execute(pr, plant="model")  # doctest: +SKIP
+    >>> ex.summary()["mean_error"] < 1e-4  # doctest: +SKIP
+    True
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Optional
+
+import numpy as np
+
+from labkit.errors import DivergenceError, InputError, UnknownNameError
+
+CONTROLLERS = ("computed-torque", "pd")
+_ALIASES = {"ct": "computed-torque", "computed_torque": "computed-torque", "computed-torque": "computed-torque",
+            "pd": "pd", "position": "pd"}
+PLANTS = ("pybullet", "model")
+#: the error dynamics' natural frequency ω [rad/s] of each controller, unless given: computed torque
+#: with K_p = 400, K_d = 40 (what labkit's playback and ACC's task PD use); the position loop one
+#: and a half times stiffer (it has no inertial feed-forward to lean on), far below the limit below
+DEFAULT_BANDWIDTH = {"computed-torque": 20.0, "pd": 30.0}
+#: ω·T_s above this makes the explicit 1 ms loop ring or diverge (semi-implicit Euler of
+#: ë + 2ωė + ω²e = 0 is stable for ω·T_s < 1 with these gains; joint coupling lowers it)
+MAX_BANDWIDTH_DT = 0.5
+#: the sample time of the thesis' FRI experiments that labkit plays at [s]
+DEFAULT_DT = 1e-3
+#: the longest hold after t_f [s]
+MAX_HOLD = 10.0
+#: physics steps per control sample: the arm moves in steps of T_s/10 under the torque held over
+#: the sample (a zero-order hold), so the plant stands for continuous-time dynamics rather than
+#: for one explicit Euler step of T_s, whose own error would be most of the "tracking error"
+SUBSTEPS = 10
+
+
+def controller_name(name: str) -> str:
+    key = str(name).strip().lower()
+    if key not in _ALIASES:
+        raise UnknownNameError("controller", name, CONTROLLERS)
+    return _ALIASES[key]
+
+
+@dataclass
+class Gains:
+    """Joint gains of one controller: ``kp``, ``kd`` per joint (for computed torque they multiply
+    the acceleration, for pd they are torques per rad and per rad/s)."""
+
+    controller: str
+    bandwidth: float
+    kp: np.ndarray
+    kd: np.ndarray
+
+    def as_dict(self) -> dict:
+        return {"controller": self.controller, "bandwidth": self.bandwidth, "damping_ratio": 1.0,
+                "kp": self.kp.tolist(), "kd": self.kd.tolist()}
+
+
+def gains(robot, controller: str, bandwidth: Optional[float] = None, q0=None, dt: float = DEFAULT_DT) -> Gains:
+    """The gains of ``controller`` for ``robot`` at natural frequency ω = ``bandwidth`` (damping
+    ratio 1): computed torque K_p = ω², K_d = 2ω; pd K_P = ω² diag M̂(q0), K_D = 2ω diag M̂(q0)."""
+    controller = controller_name(controller)
+    w = DEFAULT_BANDWIDTH[controller] if bandwidth is None else bandwidth
+    if isinstance(w, bool) or not isinstance(w, (int, float)) or not math.isfinite(w) or w <= 0:
+        raise InputError(name="bandwidth", value=w, expected="a natural frequency > 0 rad/s")
+    if w * dt > MAX_BANDWIDTH_DT:
+        raise InputError(name="bandwidth", value=w,
+                         expected=f"at most {MAX_BANDWIDTH_DT / dt:g} rad/s at T_s = {dt:g} s (ω·T_s ≤ "
+                                  f"{MAX_BANDWIDTH_DT:g}: the discrete loop rings or diverges beyond)")
+    n = robot.dof
+    if controller == "computed-torque":
+        return Gains(controller, float(w), np.full(n, w * w), np.full(n, 2.0 * w))
+    m = np.diag(robot.M(robot.home if q0 is None else q0)).copy()
+    return Gains(controller, float(w), w * w * m, 2.0 * w * m)
+
+
+@dataclass
+class Reference:
+    """The planned trajectory sampled at t_k = k T_s, k = 0..N, N = ⌈(t_f + hold)/T_s⌉; after t_f
+    the final pose at rest. ``tau`` is the planned torque rnea(q_r, q̇_r, q̈_r) of the nominal model."""
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    tau: np.ndarray
+    tf: float
+
+    @property
+    def qdd_mean(self) -> np.ndarray:
+        """ā_k = (q̇_r(t_{k+1}) − q̇_r(t_k))/T_s: the acceleration that takes the sampled plant from
+        q̇_r(t_k) to q̇_r(t_{k+1}) in one sample (the last row: 0, the reference is at rest)."""
+        dt = self.t[1] - self.t[0] if self.t.size > 1 else 1.0
+        a = np.zeros_like(self.qd)
+        a[:-1] = np.diff(self.qd, axis=0) / dt
+        return a
+
+
+def reference(plan_result, dt: float = DEFAULT_DT, hold: float = 0.0) -> Reference:
+    """Sample the plan's time-optimal trajectory (toppra's constant-s̈ segments) every ``dt``."""
+    traj = plan_result.topp.traj
+    robot = plan_result.robot
+    tf = float(plan_result.tf)
+    N = int(math.ceil((tf + hold) / dt - 1e-9))
+    t = np.arange(N + 1) * dt
+    inside = t <= tf
+    ti = t[inside]
+    q = np.empty((N + 1, robot.dof))
+    qd = np.zeros_like(q)
+    qdd = np.zeros_like(q)
+    q[inside], qd[inside], qdd[inside] = traj(ti), traj(ti, 1), traj(ti, 2)
+    q[~inside] = traj(tf)  # hold the end pose at rest (toppra's q̈(t_f) is the last segment's)
+    tau = np.array([robot.rnea(a, b, c) for a, b, c in zip(q, qd, qdd)])
+    return Reference(t, q, qd, qdd, tau, tf)
+
+
+@dataclass
+class Execution:
+    """One plan played on a plant. Rows are the samples t_k; ``tau_cmd`` is what the controller
+    commanded at t_k, ``tau`` what the joints got (clipped at τ_max; delayed with a torque delay)."""
+
+    plan: object
+    ref: Reference
+    gains: Gains
+    mismatch: object
+    plant: str
+    dt: float
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    tau_cmd: np.ndarray
+    tau: np.ndarray
+    x_ref: np.ndarray
+    x: np.ndarray
+    clipped_steps: int
+    clipped_joint_steps: np.ndarray
+    max_command_ratio: float
+    wall: float
+    status: str = "ok"
+    diverged_at: Optional[float] = None
+    notes: list = field(default_factory=list)
+
+    @property
+    def robot(self):
+        return self.plan.robot
+
+    @property
+    def error(self) -> np.ndarray:
+        """Cartesian error x_p − f(q) per sample (rows), m."""
+        return self.x_ref - self.x
+
+    @property
+    def error_norm(self) -> np.ndarray:
+        return np.linalg.norm(self.error, axis=1)
+
+    @property
+    def real_time_factor(self) -> float:
+        """Simulated time over the playback's wall time (> 1: faster than real time)."""
+        return float(self.t[-1] - self.t[0]) / self.wall if self.wall > 0 else math.inf
+
+    def summary(self) -> dict:
+        e = self.error_norm
+        tf = self.ref.tf
+        during = self.t <= tf + 1e-12
+        k_final = min(int(np.searchsorted(self.t, tf - 1e-12)), len(self.t) - 1)
+        r = self.robot
+        qerr = np.abs(self.ref.q[: len(self.t)] - self.q)
+        steps = max(len(self.t) - 1, 1)
+        dtau = np.abs(self.tau - self.ref.tau[: len(self.t)])[:-1] / r.tau_max
+        return {
+            "robot": r.name, "task": self.plan.task, "method": self.plan.method, "impl": self.plan.impl,
+            "tf": tf, "controller": self.gains.controller, "bandwidth": self.gains.bandwidth,
+            "plant": self.plant, "dt": self.dt, "mismatch": self.mismatch.as_dict(),
+            "mismatch_text": self.mismatch.describe(),
+            "tau_scale": self.plan.tau_scale, "qd_scale": self.plan.qd_scale,
+            "mean_error": float(np.mean(e[during])), "peak_error": float(np.max(e[during])),
+            "peak_error_t": float(self.t[during][int(np.argmax(e[during]))]),
+            "final_error": float(e[k_final]), "end_error": float(e[-1]), "t_end": float(self.t[-1]),
+            "max_joint_error": float(np.max(qerr)),
+            "max_joint_error_per_joint": np.max(qerr, axis=0).tolist(),
+            "clipped_fraction": self.clipped_steps / steps,
+            "clipped_fraction_per_joint": (self.clipped_joint_steps / steps).tolist(),
+            "max_command_ratio": self.max_command_ratio,
+            "planned_max_tau_ratio": float(np.max(np.abs(self.ref.tau) / r.tau_max)),
+            "max_tau_diff_ratio": float(np.max(dtau)) if dtau.size else 0.0,
+            "rms_tau_diff": float(np.sqrt(np.mean(np.sum((self.tau - self.ref.tau[: len(self.t)])[:-1] ** 2,
+                                                        axis=1)))) if dtau.size else 0.0,
+            "status": self.status, "diverged_at": self.diverged_at,
+            "playback_wall_s": self.wall, "real_time_factor": self.real_time_factor,
+            "plan_timing_s": dict(self.plan.timing), "gains": self.gains.as_dict(),
+            "notes": list(self.notes),
+        }
+
+
+def execute(plan_result, controller: str = "computed-torque", mismatch=None, plant: str = "pybullet",
+            dt: float = DEFAULT_DT, hold: float = 0.0, bandwidth: Optional[float] = None,
+            saturate: bool = True, substeps: int = SUBSTEPS) -> Execution:
+    """Play ``plan_result`` (a :class:`labkit.ch2.plan.PlanResult`) on ``plant`` under
+    ``controller`` with the plant's ``mismatch`` (a :class:`~labkit.sim.plant.Mismatch`, or its
+    text as ``--mismatch`` takes it), torques clipped at τ_max unless ``saturate`` is False."""
+    from labkit.sim.plant import Mismatch, make_plant
+
+    if plant not in PLANTS:
+        raise UnknownNameError("plant", plant, PLANTS)
+    if isinstance(mismatch, str) or mismatch is None:
+        mismatch = Mismatch.parse(mismatch or "none")
+    if not (isinstance(dt, (int, float)) and math.isfinite(dt) and 1e-4 <= dt <= 1e-2):
+        raise InputError(name="dt", value=dt, expected="a sample time in [1e-4, 1e-2] s (the thesis' FRI loop: 1e-3)")
+    if not (isinstance(hold, (int, float)) and math.isfinite(hold) and 0 <= hold <= MAX_HOLD):
+        raise InputError(name="hold", value=hold, expected=f"a number of seconds in [0, {MAX_HOLD:g}]")
+    robot = plan_result.robot
+    ref = reference(plan_result, dt, hold)
+    g = gains(robot, controller, bandwidth, ref.q[0], dt)
+    lim = robot.tau_max if saturate else None
+    import pinocchio as pin
+
+    model, data = robot.model, robot.data
+    rnea, grav = pin.rnea, pin.computeGeneralizedGravity
+    N = ref.t.size - 1
+    Q = np.full((N + 1, robot.dof), np.nan)
+    QD, TC, TA = Q.copy(), Q.copy(), Q.copy()
+    status, diverged_at = "ok", None
+    kp, kd = g.kp, g.kd
+    ct = g.controller == "computed-torque"
+    ff = ref.qdd_mean
+    half = 0.5 * dt
+    t0 = time.perf_counter()
+    with make_plant(robot, plant, dt, mismatch=mismatch, tau_limit=lim, substeps=substeps) as pl:
+        pl.reset(ref.q[0], ref.qd[0])
+        last = N
+        for k in range(N + 1):
+            q, qd = pl.state()
+            e, ed = ref.q[k] - q, ref.qd[k] - qd
+            if ct:
+                a = ff[k] + kp * e + kd * ed
+                # evaluated half a sample ahead: the torque is held over [t_k, t_k+1], and M, n at its
+                # midpoint make the held torque right to second order in T_s (at t_k: first order)
+                tau = rnea(model, data, q + half * qd, qd + half * a, a)
+            else:
+                tau = grav(model, data, q) + kp * e + kd * ed
+            Q[k], QD[k], TC[k] = q, qd, tau
+            TA[k] = tau if lim is None else np.clip(tau, -lim, lim)
+            if k == N:
+                break
+            try:
+                pl.step(tau)
+            except DivergenceError as err:
+                status = f"diverged at t = {(k + 1) * dt:.4f} s ({err}); metrics on [0, {k * dt:.4f}] s"
+                diverged_at, last = (k + 1) * dt, k
+                break
+        clipped = (pl.clipped_steps, pl.clipped_joint_steps.copy(), pl.max_command_ratio)
+    wall = time.perf_counter() - t0
+    if mismatch.torque_delay:  # what the joints got at t_k is the command of t_{k−d}
+        d = mismatch.torque_delay
+        held = np.array([robot.g(ref.q[0])] * d)
+        TA = np.vstack([held, TA[:-d]]) if N + 1 > d else held[: N + 1]
+    sl = slice(0, last + 1)
+    t, Q, QD, TC, TA = ref.t[sl], Q[sl], QD[sl], TC[sl], TA[sl]
+    x_ref = np.array([robot.fk(qk) for qk in ref.q[sl]])
+    x = np.array([robot.fk(qk) for qk in Q])
+    notes = []
+    if mismatch.is_none and plant == "pybullet":
+        notes.append("no mismatch: the plant has the controller's model (PyBullet agrees with Pinocchio "
+                     "to round-off), so the error measures plan, sampling and controller only")
+    return Execution(plan=plan_result, ref=ref, gains=g, mismatch=mismatch, plant=plant, dt=float(dt),
+                     t=t, q=Q, qd=QD, tau_cmd=TC, tau=TA, x_ref=x_ref, x=x,
+                     clipped_steps=int(clipped[0]), clipped_joint_steps=clipped[1],
+                     max_command_ratio=float(clipped[2]), wall=wall, status=status,
+                     diverged_at=diverged_at, notes=notes)

@@ -1,0 +1,167 @@
+"""``labkit execute``: plan as ``labkit plan`` does (same options and task files), then play the
+time-optimal trajectory on a plant under a joint controller (:mod:`labkit.ch2.execute`) and report
+the Cartesian error, planned against executed torques and joints, and the clipping at τ_max.
+
+Example (shell):
+    labkit execute --robot lwr4 --task line --method acc --tau-scale 0.95 --qd-scale 0.95
+    labkit execute --robot lwr4 --task line --controller pd --mismatch default --out figs --gif
+"""
+from __future__ import annotations
+
+import inspect
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+#: the options ``labkit execute`` adds to ``labkit plan``'s
+EXEC_OPTIONS = {
+    "controller": (typer.Option("computed-torque", "--controller",
+                                help="computed-torque (model feed-forward + joint PD; default) | pd (a joint "
+                                     "position loop with gravity compensation, standing in for the FRI "
+                                     "position mode the thesis used)"), str),
+    "bandwidth": (typer.Option(None, "--bandwidth", help="natural frequency ω [rad/s] of the joint error "
+                                                         "dynamics, damping ratio 1 (default: computed-torque "
+                                                         "20, i.e. Kp = 400, Kd = 40; pd 30)"), Optional[float]),
+    "mismatch": (typer.Option("none", "--mismatch",
+                              help="what the plant has and the controller's model not: 'none' (default), "
+                                   "'default' (payload=0.5,friction=0.1,torque-delay=1) or key=value pairs: "
+                                   "payload [kg] at the task point, friction [N·m·s/rad] viscous on every "
+                                   "joint, torque-delay [samples]"), str),
+    "plant": (typer.Option("pybullet", "--plant", help="pybullet (default) | model (Pinocchio, same integrator)"), str),
+    "hold": (typer.Option(0.0, "--hold", help="keep the final pose for this many seconds after t_f"), float),
+    "robot_file": (typer.Option(None, "--robot-file", help="your own robot (TOML; README, 'Your own robot') "
+                                                           "instead of --robot"), Optional[Path]),
+    "as_json": (typer.Option(False, "--json", help="print JSON"), bool),
+    "out": (typer.Option(None, "--out", help="write the figures (Figs. 2.16-2.19 of the thesis) to this folder"),
+            Optional[Path]),
+    "figures": (typer.Option("joints,path", "--figures", help="which figures --out writes: joints (Fig. 2.16/2.17: "
+                                                              "phase plane, joints, normalized velocities and "
+                                                              "torques), path (Fig. 2.18/2.19: path and "
+                                                              "Cartesian error)"), str),
+    "force": (typer.Option(False, "--force", help="overwrite existing files in --out"), bool),
+}
+
+
+def execute_cmd(**kw):
+    """Plan a time-optimal motion (as labkit plan), then play it on the PyBullet plant at 1 ms under a
+    joint controller, torques clipped at τ_max, with an optional model mismatch; report the mean,
+    peak and final Cartesian error (thesis Sec. 2.4, Figs. 2.16-2.21, Table 2.8).
+
+    Exit code: 0 when the run completed, 1 when the plant diverged (the report is still printed),
+    2 for bad input."""
+    from labkit import outputs
+    from labkit.ch2.execute import controller_name, execute, gains
+    from labkit.cli import media
+    from labkit.cli.app import console, err_console, out_dir, print_json
+    from labkit.cli.plan import PLAN_OPTIONS, plan_from_options
+    from labkit.errors import InputError
+    from labkit.figures import execute as F
+    from labkit.model.robotfile import robot_from_options
+    from labkit.sim.plant import Mismatch
+
+    if kw.get("task") == "list":
+        raise InputError("--task list: use labkit plan --task list (execute runs one task)")
+    controller = controller_name(kw["controller"])
+    mismatch = Mismatch.parse(kw["mismatch"])
+    which = [w.strip() for w in kw["figures"].split(",") if w.strip()]
+    bad = [w for w in which if w not in F.FIGURES]
+    if bad:
+        raise InputError(f"--figures: unknown {', '.join(bad)}; allowed: {', '.join(F.FIGURES)}")
+    rob = robot_from_options(kw.get("robot"), kw.get("robot_file"))
+    if rob is not None:
+        gains(rob, controller, kw["bandwidth"])  # refuse a bad --bandwidth before planning
+    folder = out_dir(kw["out"])
+    settings = media.check(kw, folder)
+    opts = {k: kw[k] for k in PLAN_OPTIONS if k in kw}
+    with outputs.allow_overwrite(kw["force"]):
+        pr = plan_from_options(**opts, robot_obj=rob)
+        ex_stem = f"{pr.robot.name}_{pr.task}_{pr.method}_executed".replace("/", "-")
+        targets = []
+        if folder is not None:
+            targets = [folder / f"{ex_stem}_{w}.png" for w in which] + media.paths(settings, folder, ex_stem)
+            for f in targets:  # refused before the run, not after it
+                outputs.claim(f)
+        ex = execute(pr, controller=controller, mismatch=mismatch, plant=kw["plant"], hold=kw["hold"],
+                     bandwidth=kw["bandwidth"])
+        files = F.write_figures(ex, folder, which) if folder is not None else []
+        if settings:
+            s = ex.summary()
+            cap = (f"{pr.method.upper()} on {pr.robot.name} '{pr.task}' executed: {controller}, "
+                   f"mismatch {mismatch.describe()}; mean error {s['mean_error'] * 1000:.2f} mm")
+            files += media.write(settings, pr.robot, ex.t, ex.q, folder, ex_stem, cap,
+                                 path_xyz=[pr.robot.task_point(q) for q in ex.ref.q[:: 10]],
+                                 ref_q=ex.ref.q[: len(ex.t)],
+                                 extra={k: s[k] for k in ("tf", "mean_error", "peak_error", "final_error",
+                                                          "clipped_fraction")})
+    summ = ex.summary()
+    summ["plan"] = pr.summary()
+    summ["figures"] = [str(f) for f in files]
+    if as_json_of(kw):
+        print_json(summ)
+    else:
+        _print(console, summ)
+    if ex.diverged_at is not None:
+        err_console.print(f"[red]{ex.status}[/red]")
+        raise typer.Exit(1)
+
+
+def as_json_of(kw) -> bool:
+    return bool(kw.get("as_json"))
+
+
+def _print(console, s: dict) -> None:
+    from rich.markup import escape
+    from rich.table import Table
+
+    p = s["plan"]
+    console.print(f"[bold]{s['method'].upper()}[/bold] on [bold]{s['robot']}[/bold], task [bold]{s['task']}[/bold] "
+                  f"({s['impl']}), planned with {s['tau_scale']:g}·τ_max, {s['qd_scale']:g}·q̇_max, then "
+                  f"executed")
+    t = Table(show_header=False, box=None)
+    t.add_column(style="bold")
+    t.add_column()
+    g = s["gains"]
+    rows = [
+        ("t_f", f"{s['tf']:.4f} s (planning took {sum(s['plan_timing_s'].values()):.2f} s)"),
+        ("plant", f"{s['plant']} at T_s = {s['dt'] * 1000:g} ms, mismatch: {s['mismatch_text']}"),
+        ("controller", f"{s['controller']}, ω = {g['bandwidth']:g} rad/s, damping ratio 1"),
+        ("Cartesian error", f"mean {s['mean_error'] * 1000:.4g} mm, peak {s['peak_error'] * 1000:.4g} mm "
+                            f"(t = {s['peak_error_t']:.3f} s), final {s['final_error'] * 1000:.4g} mm (at t_f)"),
+        ("joint error", f"max |q_planned − q| {s['max_joint_error'] * 1000:.4g} mrad"),
+        ("torques", f"planned peak {s['planned_max_tau_ratio']:.3f}·τ_max, commanded peak "
+                    f"{s['max_command_ratio']:.3f}·τ_max; clipped at τ_max in {100 * s['clipped_fraction']:.2f} % "
+                    f"of the samples; max |τ − τ_planned| {s['max_tau_diff_ratio']:.3f}·τ_max"),
+        ("playback", f"{s['playback_wall_s']:.3f} s wall for {s['t_end']:.3f} s simulated: "
+                     f"{s['real_time_factor']:.1f}× real time"),
+        ("status", s["status"]),
+    ]
+    for k, v in rows:
+        t.add_row(k, escape(v))
+    console.print(t)
+    for w in p.get("warnings", []):
+        console.print(f"[yellow]warning:[/yellow] {escape(str(w))}")
+    for n in p.get("notes", []) + s.get("notes", []):
+        console.print(f"• {escape(str(n))}")
+    for f in s["figures"]:
+        console.print(f"file: {escape(f)}")
+
+
+def register(app):
+    from labkit.cli import media
+    from labkit.cli import plan as cli_plan
+
+    base = inspect.signature(cli_plan.PLAN_COMMAND, eval_str=True)
+    params = [prm for prm in base.parameters.values() if prm.name in cli_plan.PLAN_OPTIONS]
+    have = {prm.name for prm in params}
+    for name, (default, ann) in {**EXEC_OPTIONS, **media.OPTIONS}.items():
+        if name not in have:
+            params.append(inspect.Parameter(name, inspect.Parameter.KEYWORD_ONLY, default=default, annotation=ann))
+
+    def execute(**kw):
+        return execute_cmd(**kw)
+
+    execute.__doc__ = execute_cmd.__doc__
+    execute.__signature__ = inspect.Signature(params)
+    execute.__annotations__ = {prm.name: prm.annotation for prm in params}
+    app.command("execute")(execute)

@@ -1,0 +1,113 @@
+"""What ``--gif``, ``--mp4`` and ``--html`` write for ``labkit plan``, ``track`` and ``execute``:
+the run animated (rendered headless by PyBullet, :func:`labkit.sim.render.animate`) and an
+interactive 3-D replay (:mod:`labkit.sim.replay`), into the ``--out`` folder.
+
+The options are declared once here (:data:`OPTIONS`) and added to each command's signature.
+"""
+from __future__ import annotations
+
+import inspect
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+#: name -> (default typer.Option, annotation) of the media options every run command takes
+OPTIONS = {
+    "gif": (typer.Option(False, "--gif", help="write an animated GIF of the run into --out (rendered "
+                                               "headless by PyBullet: the arm, the path, the task-point "
+                                               "trace, the time, a caption)"), bool),
+    "mp4": (typer.Option(False, "--mp4", help="write the animation as MP4 too (needs imageio-ffmpeg: "
+                                               "pip install 'labkit[video]')"), bool),
+    "html": (typer.Option(False, "--html", help="write an interactive 3-D replay into --out: one "
+                                                 "self-contained HTML file (no network) to orbit the arm "
+                                                 "and scrub time in a browser"), bool),
+    "fps": (typer.Option(25.0, "--fps", help="animation frames per simulated second"), float),
+    "speed": (typer.Option(None, "--speed", help="playback speed of the animation (1 = real time; "
+                                                  "default: slowed so a short run lasts 2 s)"), Optional[float]),
+    "size": (typer.Option("480x360", "--size", help="animation size WIDTHxHEIGHT in pixels"), str),
+    "camera": (typer.Option(None, "--camera", help="camera yaw,pitch[,distance] in degrees, degrees, "
+                                                    "metres around the arm (default: fitted 3/4 view; "
+                                                    "planar arms from above)"), Optional[str]),
+}
+
+
+def with_options(fn, extra: dict = OPTIONS):
+    """``fn`` with the media options appended to its signature (typer reads the signature), so
+    the command receives them as keyword arguments."""
+    sig = inspect.signature(fn, eval_str=True)
+    params = [p for p in sig.parameters.values() if p.kind is not inspect.Parameter.VAR_KEYWORD]
+    have = {p.name for p in params}
+    for name, (default, ann) in extra.items():
+        if name not in have:
+            params.append(inspect.Parameter(name, inspect.Parameter.KEYWORD_ONLY, default=default, annotation=ann))
+    fn.__signature__ = sig.replace(parameters=params)
+    fn.__annotations__ = {p.name: p.annotation for p in params}
+    return fn
+
+
+def wanted(opts: dict) -> bool:
+    return bool(opts.get("gif") or opts.get("mp4") or opts.get("html"))
+
+
+def check(opts: dict, folder: Optional[Path]) -> dict:
+    """Refuse bad media options before any work (one line each); returns the parsed settings."""
+    from labkit.errors import InputError
+    from labkit.sim import render
+
+    if not wanted(opts):
+        return {}
+    asked = [f"--{k}" for k in ("gif", "mp4", "html") if opts.get(k)]
+    if folder is None:
+        raise InputError(f"{' and '.join(asked)} write into a folder: give --out FOLDER")
+    if opts.get("mp4") and not render.mp4_available():
+        raise InputError("--mp4 needs an MP4 encoder: pip install 'labkit[video]' (imageio-ffmpeg), or use --gif")
+    w, h = render.parse_size(opts.get("size") or "480x360")
+    fps = float(opts.get("fps") or 25.0)
+    render.frame_times(0.0, fps)  # the range check of --fps
+    speed = opts.get("speed")
+    if speed is not None and not (0.01 <= speed <= 100):
+        raise InputError(f"--speed {speed:g}: give a playback speed in [0.01, 100] (1 = real time)")
+    cam = None
+    if opts.get("camera"):
+        yaw, pitch, dist = render.parse_camera(opts["camera"])
+        cam = {"yaw": yaw, "pitch": pitch}
+        if dist is not None:
+            cam["distance"] = dist
+    return {"gif": bool(opts.get("gif")), "mp4": bool(opts.get("mp4")), "html": bool(opts.get("html")),
+            "width": w, "height": h, "fps": fps, "speed": speed, "camera": cam}
+
+
+def paths(settings: dict, folder: Path, stem: str) -> list[Path]:
+    """The files the media options will write (claimed before the run, like figures)."""
+    out = []
+    for k, ext in (("gif", ".gif"), ("mp4", ".mp4"), ("html", ".html")):
+        if settings.get(k):
+            out.append(Path(folder) / f"{stem}{ext}")
+    return out
+
+
+def write(settings: dict, robot, t, q, folder: Path, stem: str, caption: str, path_xyz=None,
+          ref_q=None, extra: Optional[dict] = None) -> list[Path]:
+    """Write what ``settings`` asks for; ``ref_q`` (planned joints at ``t``) is drawn as a ghost
+    in the HTML replay; ``extra`` is shown there as a table (numbers of the run)."""
+    if not settings:
+        return []
+    from labkit import outputs
+    from labkit.sim import render
+    from labkit.sim.plant import PyBulletPlant
+
+    files = []
+    if settings["gif"] or settings["mp4"]:
+        with PyBulletPlant(robot) as pl:
+            anim = render.animate(pl, t, q, path_xyz=path_xyz, caption=caption, fps=settings["fps"],
+                                  speed=settings["speed"], width=settings["width"], height=settings["height"],
+                                  camera=settings["camera"])
+        files += render.write_animation(anim, Path(folder) / stem, gif=settings["gif"], mp4=settings["mp4"])
+    if settings["html"]:
+        from labkit.sim import replay
+
+        f = outputs.claim(Path(folder) / f"{stem}.html")
+        files.append(replay.write_html(f, robot, t, q, path_xyz=path_xyz, caption=caption, ref_q=ref_q,
+                                       info=extra or {}))
+    return files

@@ -1,0 +1,203 @@
+"""Figures of an executed plan (thesis Figs. 2.16-2.21): what was planned against what the plant did.
+
+* :func:`save_joints` (Figs. 2.16, 2.17): [from top] the optimal phase-plane profile, planned
+  (dashed) and executed (solid) joint positions, normalized joint velocities and torques;
+* :func:`save_path` (Figs. 2.18, 2.19): planned and executed path [top], the Cartesian error
+  components and their norm;
+* :func:`save_error_components` (Fig. 2.20): the error components of several runs, one panel each;
+* :func:`save_error_norms` (Fig. 2.21): the error norms of several runs on one axis.
+
+Each takes :class:`labkit.ch2.execute.Execution` objects; the ``save_*`` helpers claim the file
+(no overwrite without ``--force``), write a PNG and close the figure.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from labkit.figures.ch2 import JOINT_COLORS, _save, phase_plane, plt, set_title
+
+#: one colour per method, as in the thesis' Fig. 2.21
+METHOD_COLORS = {"acc": "#d62728", "wpv": "#1f77b4", "pgv": "#2ca02c"}
+AXIS_COLORS = ["#d62728", "#2ca02c", "#1f77b4"]  # x, y, z
+
+
+def label(ex) -> str:
+    """'ACC on lwr4 line, pd ω = 30 rad/s, mismatch: …' for titles and legends."""
+    return (f"{ex.plan.method.upper()} on {ex.robot.name} '{ex.plan.task}', {ex.gains.controller} "
+            f"ω = {ex.gains.bandwidth:g} rad/s, {ex.plant} plant, mismatch: {ex.mismatch.describe()}")
+
+
+def _legend_right(ax):
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, borderaxespad=0.0, frameon=False)
+
+
+def _mark_tf(ax, ex):
+    ax.axvline(ex.ref.tf, color="0.5", lw=0.8, ls=":")
+
+
+def joints_figure(ex, title: str = ""):
+    r = ex.robot
+    fig, axs = plt.subplots(4, 1, figsize=(8.5, 11.0), constrained_layout=True)
+    phase_plane(axs[0], ex.plan.topp, title="optimal phase-plane profile (planned)")
+    t = ex.t
+    n = len(t)
+    for ax, planned, executed, scale, ylab, bound in (
+            (axs[1], ex.ref.q[:n], ex.q, None, "q [rad]", None),
+            (axs[2], ex.ref.qd[:n] / r.qd_max, ex.qd / r.qd_max, None, r"$\dot q_i/\dot q_{i,\max}$",
+             ex.plan.qd_scale if ex.plan.velocity_limits else None),
+            (axs[3], ex.ref.tau[:n] / r.tau_max, ex.tau / r.tau_max, None, r"$\tau_i/\tau_{i,\max}$",
+             ex.plan.tau_scale)):
+        for i in range(r.dof):
+            c = JOINT_COLORS[i % len(JOINT_COLORS)]
+            ax.plot(t, planned[:, i], color=c, lw=1.0, ls="--")
+            ax.plot(t, executed[:, i], color=c, lw=1.3, label=f"joint {i + 1}")
+        ax.plot([], [], color="0.3", ls="--", lw=1.0, label="planned")
+        ax.plot([], [], color="0.3", lw=1.3, label="executed")
+        if bound:
+            for v in (bound, -bound):
+                ax.axhline(v, color="0.4", lw=0.8, ls="-.", label="planned bound" if v > 0 else None)
+            for v in (1.0, -1.0):
+                ax.axhline(v, color="k", lw=0.8, label="nominal limit" if v > 0 else None)
+        _mark_tf(ax, ex)
+        ax.set_ylabel(ylab)
+        ax.set_xlabel("t [s]")
+        ax.set_xlim(t[0], t[-1])
+        ax.grid(alpha=0.3)
+        _legend_right(ax)
+    axs[1].set_title("planned (dashed) and executed (solid) joint positions", fontsize=10)
+    axs[2].set_title("normalized joint velocities", fontsize=10)
+    axs[3].set_title("normalized joint torques: planned, and applied by the plant "
+                     f"(clipped at τ_max in {100 * ex.summary()['clipped_fraction']:.1f} % of the samples)",
+                     fontsize=10)
+    fig.suptitle(title or label(ex), fontsize=11)
+    return fig
+
+
+def save_joints(ex, path, title: str = ""):
+    """Figs. 2.16/2.17 for one execution."""
+    return _save(joints_figure(ex, title), path)
+
+
+def _error_panel(ax, ex, title=""):
+    e = ex.error
+    comps = "xyz"[: e.shape[1]]
+    for j, c in enumerate(comps):
+        ax.plot(ex.t, e[:, j] * 1000, color=AXIS_COLORS[j], lw=1.2, label=f"$e_{c}$")
+    ax.plot(ex.t, ex.error_norm * 1000, color="k", lw=1.5, label=r"$\|e\|$")
+    _mark_tf(ax, ex)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("Cartesian error [mm]")
+    ax.set_xlim(ex.t[0], ex.t[-1])
+    ax.grid(alpha=0.3)
+    _legend_right(ax)
+    if title:
+        set_title(ax, title)
+
+
+def path_figure(ex, title: str = ""):
+    m = ex.robot.m
+    fig = plt.figure(figsize=(8.5, 8.0), constrained_layout=True)
+    gs = fig.add_gridspec(2, 1, height_ratios=[1.4, 1.0])
+    xp, x = ex.x_ref * 1000, ex.x * 1000
+    if m == 3:
+        ax = fig.add_subplot(gs[0], projection="3d")
+        ax.plot(*xp.T, color="k", ls="--", lw=1.4, label="planned")
+        ax.plot(*x.T, color="#d62728", lw=1.4, label="executed")
+        ax.scatter(*xp[0], color="#1f4fd1", s=20, label="start")
+        ax.set_xlabel("x [mm]"), ax.set_ylabel("y [mm]"), ax.set_zlabel("z [mm]")
+        lo, hi = np.minimum(xp.min(0), x.min(0)), np.maximum(xp.max(0), x.max(0))
+        c, h = (lo + hi) / 2, max(float((hi - lo).max()) / 2, 1.0)
+        ax.set_xlim(c[0] - h, c[0] + h), ax.set_ylim(c[1] - h, c[1] + h), ax.set_zlim(c[2] - h, c[2] + h)
+    else:
+        ax = fig.add_subplot(gs[0])
+        ax.plot(*xp.T, color="k", ls="--", lw=1.4, label="planned")
+        ax.plot(*x.T, color="#d62728", lw=1.4, label="executed")
+        ax.scatter(*xp[0], color="#1f4fd1", s=20, label="start", zorder=3)
+        ax.set_xlabel("x [mm]"), ax.set_ylabel("y [mm]")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="upper left")
+    ax.set_title("planned and executed path of the task point", fontsize=10)
+    s = ex.summary()
+    _error_panel(fig.add_subplot(gs[1]), ex,
+                 f"Cartesian error x_planned − f(q): mean {s['mean_error'] * 1000:.3g} mm, peak "
+                 f"{s['peak_error'] * 1000:.3g} mm at t = {s['peak_error_t']:.3f} s, final "
+                 f"{s['final_error'] * 1000:.3g} mm (at t_f, dotted)")
+    fig.suptitle(title or label(ex), fontsize=11)
+    return fig
+
+
+def save_path(ex, path, title: str = ""):
+    """Figs. 2.18/2.19 for one execution."""
+    return _save(path_figure(ex, title), path)
+
+
+def save_error_components(executions, path, title: str = ""):
+    """Fig. 2.20: the error components of each execution, one panel per run."""
+    k = len(executions)
+    fig, axs = plt.subplots(k, 1, figsize=(8.5, 3.2 * k), constrained_layout=True, squeeze=False)
+    for ax, ex in zip(axs[:, 0], executions):
+        s = ex.summary()
+        _error_panel(ax, ex, f"{ex.plan.method.upper()} (t_f = {ex.ref.tf:.3f} s): mean "
+                             f"{s['mean_error'] * 1000:.3g} mm, peak {s['peak_error'] * 1000:.3g} mm, "
+                             f"final {s['final_error'] * 1000:.3g} mm")
+    fig.suptitle(title or "Cartesian error components", fontsize=11)
+    return _save(fig, path)
+
+
+def save_error_norms(executions, path, title: str = ""):
+    """Fig. 2.21: the Cartesian error norms of several executions (one colour per method)."""
+    fig, ax = plt.subplots(figsize=(8.5, 4.2), constrained_layout=True)
+    for ex in executions:
+        m = ex.plan.method
+        ax.plot(ex.t, ex.error_norm * 1000, color=METHOD_COLORS.get(m, None), lw=1.4,
+                label=f"{m.upper()} (t_f = {ex.ref.tf:.3f} s)")
+        ax.axvline(ex.ref.tf, color=METHOD_COLORS.get(m, "0.5"), lw=0.8, ls=":")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel(r"$\|e\|$ [mm]")
+    ax.grid(alpha=0.3)
+    _legend_right(ax)
+    set_title(ax, title or "Cartesian error norm")
+    return _save(fig, path)
+
+
+FIGURES = ("joints", "path")
+
+
+def write_figures(ex, folder, which=FIGURES) -> list:
+    """The figures of one execution into ``folder`` (``<robot>_<task>_<method>_executed_<kind>.png``)."""
+    from pathlib import Path
+
+    from labkit.errors import UnknownNameError
+
+    out = []
+    for w in which:
+        if w not in FIGURES:
+            raise UnknownNameError("figure", w, FIGURES)
+    for w in which:
+        f = Path(folder) / f"{stem(ex)}_{w}.png"
+        out.append(save_joints(ex, f) if w == "joints" else save_path(ex, f))
+    return out
+
+
+def stem(ex) -> str:
+    return f"{ex.robot.name}_{ex.plan.task}_{ex.plan.method}_executed".replace("/", "-")
+
+
+def save_table_2_8(rows, path, title: str = ""):
+    """Table 2.8 as two panels against τ_max %: t_f, and the mean Cartesian error (ours, ours under
+    computed torque, the thesis')."""
+    x = [r["tau_percent"] for r in rows]
+    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4.0), constrained_layout=True)
+    a.plot(x, [r["tf"] for r in rows], "o-", color="#d62728", label="labkit")
+    a.plot(x, [r["thesis_tf"] for r in rows], "s--", color="k", label="thesis")
+    a.set_xlabel(r"% of $\tau_{\max}$"), a.set_ylabel(r"$t_f^*$ [s]"), a.grid(alpha=0.3), a.legend(fontsize=8)
+    b.plot(x, [1000 * r["mean_error"] for r in rows], "o-", color="#d62728", label="labkit (pd, mismatch)")
+    if all("mean_error_ct" in r for r in rows):
+        b.plot(x, [1000 * r["mean_error_ct"] for r in rows], "^-", color="#1f77b4",
+               label="labkit, computed torque, same mismatch")
+    b.plot(x, [1000 * r["thesis_mean_error"] for r in rows], "s--", color="k", label="thesis (real LWR)")
+    b.set_xlabel(r"% of $\tau_{\max}$"), b.set_ylabel("mean Cartesian error [mm]"), b.grid(alpha=0.3)
+    b.legend(fontsize=8)
+    fig.suptitle(title or "Table 2.8", fontsize=10)
+    return _save(fig, path)

@@ -1,0 +1,328 @@
+"""Your own robot: a TOML robot file naming a URDF, the task frame, frozen joints and limits,
+usable wherever a robot name is (``--robot-file`` on ``robots``, ``plan``, ``track``, ``execute``,
+``show``).
+
+The format (every key but ``urdf`` optional)::
+
+    name = "planar4r"              # default: the file's stem
+    urdf = "planar4r.urdf"         # relative to this file
+    task_dim = 2                   # 2: the task point's x, y (an arm moving in the x-y plane); 3: x, y, z
+    home = [0.6, 0.5, 0.4, 0.3]    # rad, one per active joint (default: zeros)
+    description = "a 4R planar arm"
+
+    [task_frame]
+    link = "flange"                # the link whose point is the task point (default "flange")
+    offset = [0.0, 0.0, 0.0]       # m, the point in that link's frame (default: its origin)
+
+    [frozen]                       # joints locked at a value [rad]: not part of q
+    joint5 = 0.0
+
+    [limits]                       # "urdf" (default: the URDF's <limit>) or one value per active joint
+    tau_max = "urdf"               # N·m
+    qd_max = [3.0, 3.0, 3.0, 3.0]  # rad/s
+    q_min = "urdf"                 # rad ("none" for no position limits)
+    q_max = "urdf"
+
+    [render]                       # pictures only
+    base_radius = 0.04             # m
+    floor_z = -0.1                 # m, the floor under the base frame
+
+Checked at load time, each failure one :class:`~labkit.errors.InputError` line: the file and the
+URDF exist and parse; every link's inertia is physically valid (mass ≥ 0, principal moments ≥ 0
+and the triangle inequality: PyBullet silently zeroes tensors that break them) and every moving
+link has an ``<inertial>`` (PyBullet gives a link without one 1 kg, Pinocchio 0); the task link and
+the frozen joints exist; limits are positive; and Pinocchio and PyBullet, both loading the URDF,
+agree on the mass matrix and gravity torque at seeded random configurations.
+
+Example:
+    >>> from labkit.model.robotfile import load_robot_file, EXAMPLES
+    >>> r = load_robot_file(EXAMPLES / "planar4r.toml")
+    >>> r.name, r.dof, r.m
+    ('planar4r', 4, 2)
+"""
+from __future__ import annotations
+
+import math
+import tomllib
+import xml.etree.ElementTree as ET
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+
+from labkit.errors import InputError
+
+#: the example robot files shipped in the repository (``examples/robots``)
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples" / "robots"
+#: Pinocchio and PyBullet must agree on M(q) and g(q) to this relative tolerance
+AGREE_TOL = 1e-8
+#: how many seeded random configurations the agreement is checked at
+AGREE_SAMPLES = 5
+_KEYS = {"name", "urdf", "task_dim", "home", "description", "task_frame", "frozen", "limits", "render"}
+_LIMIT_KEYS = ("tau_max", "qd_max", "q_min", "q_max")
+
+_CACHE: dict = {}
+
+
+def robot_from_options(name: Optional[str], robot_file) -> Optional[object]:
+    """The Robot that ``--robot NAME`` / ``--robot-file FILE`` choose (None when neither is given)."""
+    from labkit.model import robot as R
+
+    if robot_file is not None and name is not None:
+        raise InputError("give either --robot or --robot-file, not both")
+    if robot_file is not None:
+        return load_robot_file(robot_file)
+    if name is not None:
+        return R.load(R.spec(name).name)
+    return None
+
+
+def load_robot_file(path) -> "object":
+    """The :class:`~labkit.model.robot.Robot` a robot file describes (checked; cached per file
+    and modification time)."""
+    path = Path(path).expanduser()
+    where = f"--robot-file {path}"
+    if not path.exists():
+        raise InputError(f"{where}: no such file; give the path of a robot TOML file (README, 'Your own robot')")
+    if not path.is_file():
+        raise InputError(f"{where}: is not a file; give the path of a robot TOML file")
+    key = (str(path.resolve()), path.stat().st_mtime_ns)
+    if key in _CACHE:
+        return _CACHE[key]
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8-sig"))
+    except (OSError, UnicodeDecodeError) as e:
+        raise InputError(f"{where}: cannot read it ({e})") from None
+    except tomllib.TOMLDecodeError as e:
+        raise InputError(f"{where}: not valid TOML ({e})") from None
+    robot = _build(path.resolve(), data, where)
+    _CACHE[key] = robot
+    return robot
+
+
+def _build(path: Path, data: dict, where: str):
+    from labkit.model.robot import Robot, RobotSpec
+
+    unknown = sorted(set(data) - _KEYS)
+    if unknown:
+        raise InputError(f"{where}: unknown key{'s' if len(unknown) > 1 else ''} {', '.join(unknown)}; "
+                         f"allowed: {', '.join(sorted(_KEYS))}")
+    if "urdf" not in data or not isinstance(data["urdf"], str) or not data["urdf"].strip():
+        raise InputError(f"{where}: needs urdf = \"FILE.urdf\" (a path relative to the robot file)")
+    urdf = (path.parent / data["urdf"]).resolve()
+    if not urdf.is_file():
+        raise InputError(f"{where}: urdf = {data['urdf']!r}: no such file ({urdf}); give the URDF's path "
+                         f"relative to the robot file")
+    name = _text(data.get("name", path.stem), f"{where}: name")
+    m = data.get("task_dim", 3)
+    if m not in (2, 3) or isinstance(m, bool):
+        raise InputError(f"{where}: task_dim = {m!r}: give 2 (the task point's x, y) or 3 (x, y, z)")
+    tf = data.get("task_frame", {})
+    if not isinstance(tf, dict) or set(tf) - {"link", "offset"}:
+        raise InputError(f"{where}: [task_frame] takes link = \"NAME\" and offset = [x, y, z] (m)")
+    link = _text(tf.get("link", "flange"), f"{where}: [task_frame] link")
+    offset = _vector(tf.get("offset", [0.0, 0.0, 0.0]), 3, f"{where}: [task_frame] offset")
+    frozen = data.get("frozen", {})
+    if not isinstance(frozen, dict):
+        raise InputError(f"{where}: [frozen] is a table of joint = value [rad]")
+    frozen = {str(k): _number(v, f"{where}: [frozen] {k}") for k, v in frozen.items()}
+    render = data.get("render", {})
+    if not isinstance(render, dict) or set(render) - {"base_radius", "floor_z"}:
+        raise InputError(f"{where}: [render] takes base_radius and floor_z (m)")
+    render = {k: _number(v, f"{where}: [render] {k}") for k, v in render.items()}
+
+    info = _urdf_info(urdf, where)
+    _check_inertias(info, where)
+    if link not in info["links"]:
+        raise InputError(f"{where}: [task_frame] link = {link!r} is not a link of {urdf.name} (links: "
+                         f"{', '.join(info['links'])})")
+    movable = info["movable"]
+    for jn in frozen:
+        if jn not in info["joints"]:
+            raise InputError(f"{where}: [frozen] {jn}: {urdf.name} has no joint {jn!r} (joints: "
+                             f"{', '.join(info['joints']) or 'none'})")
+        if jn not in movable:
+            raise InputError(f"{where}: [frozen] {jn}: a {info['joints'][jn]} joint does not move; freeze a "
+                             f"revolute or prismatic joint ({', '.join(movable)})")
+    cont = [j for j in movable if info["joints"][j] == "continuous"]
+    if cont:
+        raise InputError(f"{where}: joint{'s' if len(cont) > 1 else ''} {', '.join(cont)} of {urdf.name} "
+                         f"{'are' if len(cont) > 1 else 'is'} continuous (Pinocchio gives it two coordinates, "
+                         f"PyBullet one); make {'them' if len(cont) > 1 else 'it'} revolute with limits")
+    active = [j for j in movable if j not in frozen]
+    n = len(active)
+    if n < m:
+        raise InputError(f"{where}: {n} active joint{'s' if n != 1 else ''} cannot move a {m}-D task point")
+    home = _vector(data.get("home", [0.0] * n), n, f"{where}: home (one angle per active joint: "
+                                                     f"{', '.join(active)})")
+    limits = _limits(data.get("limits", {}), n, where)
+    spec = RobotSpec(
+        name=name, urdf=str(urdf), m=m, frozen=frozen, home=tuple(home),
+        home_note=f"home of {path.name}" if "home" in data else "zeros (the robot file gives no home)",
+        thesis=f"your robot: {path}", sources=str(data.get("description", f"URDF {urdf}")),
+        task_frame=link, task_offset=tuple(offset), limits=limits, render=render, source_file=str(path))
+    try:
+        robot = Robot(spec)
+    except InputError:
+        raise
+    except Exception as e:  # Pinocchio's own URDF errors: one line
+        raise InputError(f"{where}: Pinocchio cannot build {urdf.name}: {str(e).splitlines()[0] if str(e) else e}") from None
+    for k in ("tau_max", "qd_max"):
+        v = getattr(robot, k)
+        if not np.all(np.isfinite(v) & (v > 0)):
+            raise InputError(f"{where}: {k} = {v.tolist()} from the URDF's <limit> is not positive everywhere; "
+                             f"give [limits] {k} = [...] (one value per active joint)")
+    if m == 2:
+        _check_planar(robot, where)
+    check_agreement(robot, where)
+    return robot
+
+
+def _text(v, what) -> str:
+    if not isinstance(v, str) or not v.strip():
+        raise InputError(f"{what} must be a non-empty string, got {v!r}")
+    return v.strip()
+
+
+def _number(v, what) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise InputError(f"{what} must be a finite number, got {v!r}")
+    return float(v)
+
+
+def _vector(v, n, what) -> np.ndarray:
+    if not isinstance(v, list) or len(v) != n:
+        raise InputError(f"{what} must be a list of {n} numbers, got {v!r}")
+    return np.array([_number(x, what) for x in v])
+
+
+def _limits(lim, n, where) -> dict:
+    if not isinstance(lim, dict) or set(lim) - set(_LIMIT_KEYS):
+        raise InputError(f"{where}: [limits] takes {', '.join(_LIMIT_KEYS)}, each \"urdf\" or {n} numbers")
+    out = {}
+    for k, v in lim.items():
+        if v == "urdf":
+            continue
+        if v == "none" and k in ("q_min", "q_max"):
+            out[k] = np.full(n, -np.inf if k == "q_min" else np.inf)
+            continue
+        a = _vector(v, n, f"{where}: [limits] {k}")
+        if k in ("tau_max", "qd_max") and np.any(a <= 0):
+            raise InputError(f"{where}: [limits] {k} = {a.tolist()}: limits must be positive")
+        out[k] = a
+    if "q_min" in out and "q_max" in out and np.any(out["q_min"] > out["q_max"]):
+        raise InputError(f"{where}: [limits] q_min > q_max for some joint")
+    return out
+
+
+def _urdf_info(urdf: Path, where: str) -> dict:
+    """Links, joints (name -> type), moving joints in file order, and every link's inertial."""
+    try:
+        root = ET.parse(urdf).getroot()
+    except ET.ParseError as e:
+        raise InputError(f"{where}: {urdf.name} is not valid XML ({e})") from None
+    if root.tag != "robot":
+        raise InputError(f"{where}: {urdf.name} is not a URDF (its root element is <{root.tag}>, not <robot>)")
+    links = {}
+    for el in root.findall("link"):
+        links[el.get("name")] = el.find("inertial")
+    joints, children = {}, set()
+    for el in root.findall("joint"):
+        joints[el.get("name")] = el.get("type")
+        c = el.find("child")
+        if c is not None:
+            children.add(c.get("link"))
+    movable = [j for j, t in joints.items() if t in ("revolute", "prismatic", "continuous")]
+    return {"links": list(links), "inertials": links, "joints": joints, "movable": movable,
+            "children": children}
+
+
+def inertia_problem(ixx, iyy, izz, ixy, ixz, iyz, tol: float = 1e-12) -> Optional[str]:
+    """Why an inertia tensor is not physically valid (None if it is): principal moments must be
+    ≥ 0 and each at most the sum of the other two.
+
+    Example:
+        >>> inertia_problem(1, 1, 1, 0, 0, 0) is None, inertia_problem(1, 1, 3, 0, 0, 0)
+        (True, 'principal moments [1, 1, 3] break the triangle inequality (3 > 1 + 1)')
+    """
+    T = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]], float)
+    if not np.all(np.isfinite(T)):
+        return "it has non-finite entries"
+    w = np.linalg.eigvalsh(T)
+    scale = max(float(np.max(np.abs(w))), 1e-300)
+    shown = "[" + ", ".join(f"{v:.4g}" for v in w) + "]"
+    if w[0] < -tol * scale:
+        return f"principal moments {shown} are not all ≥ 0 (not positive semi-definite)"
+    if w[2] > w[0] + w[1] + tol * scale:
+        return f"principal moments {shown} break the triangle inequality ({w[2]:.4g} > {w[0]:.4g} + {w[1]:.4g})"
+    return None
+
+
+def _check_inertias(info: dict, where: str) -> None:
+    for name, el in info["inertials"].items():
+        if el is None:
+            if name in info["children"]:
+                raise InputError(f"{where}: link {name!r} has no <inertial>: PyBullet gives such a link 1 kg "
+                                 f"and Pinocchio 0 kg; add <inertial> with <mass value=\"0\"/> (a massless "
+                                 f"link) or its real mass")
+            continue
+        mass_el, I_el = el.find("mass"), el.find("inertia")
+        try:
+            mass = float(mass_el.get("value")) if mass_el is not None else 0.0
+            I = [float(I_el.get(k, 0.0)) for k in ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")] if I_el is not None else [0.0] * 6
+        except (TypeError, ValueError):
+            raise InputError(f"{where}: link {name!r}: <mass>/<inertia> values must be numbers") from None
+        if not (math.isfinite(mass) and mass >= 0):
+            raise InputError(f"{where}: link {name!r} has mass {mass:g}: a mass must be ≥ 0")
+        why = inertia_problem(*I)
+        if why:
+            raise InputError(f"{where}: link {name!r}: its inertia is not physically valid: {why}; PyBullet "
+                             f"would silently zero it (labkit.model.urdfgen.clip_inertia projects a tensor "
+                             f"onto a valid one)")
+
+
+def _check_planar(robot, where: str) -> None:
+    """task_dim = 2 needs the task point to move in the x-y plane only."""
+    import pinocchio as pin
+
+    rng = np.random.default_rng(0)
+    for _ in range(3):
+        q = rng.uniform(-np.pi, np.pi, robot.dof)
+        Jf = pin.computeFrameJacobian(robot.model, robot.data, q, robot.frame_id, pin.LOCAL_WORLD_ALIGNED)
+        if np.max(np.abs(Jf[2])) > 1e-9 * max(np.max(np.abs(Jf[:2])), 1e-12):
+            raise InputError(f"{where}: task_dim = 2, but the task point moves along z (∂z/∂q = "
+                             f"{np.round(Jf[2], 4).tolist()}); give task_dim = 3, or an arm whose joint axes "
+                             f"are along z")
+
+
+def check_agreement(robot, where: str = "") -> float:
+    """Pinocchio's and PyBullet's M(q) and g(q) at :data:`AGREE_SAMPLES` seeded random q (within
+    the joint ranges where there are any); returns the worst relative difference, or an InputError."""
+    from labkit.sim._bullet import p as pb
+    from labkit.sim.plant import PyBulletPlant
+
+    where = where or robot.name
+    try:
+        plant = PyBulletPlant(robot, floor=False)
+    except pb.error as e:
+        raise InputError(f"{where}: PyBullet cannot load {robot.urdf_path.name} ({e}; a mesh file it names "
+                         f"may be missing)") from None
+    rng = np.random.default_rng(7)
+    lo = np.where(np.isfinite(robot.q_min), robot.q_min, -np.pi)
+    hi = np.where(np.isfinite(robot.q_max), robot.q_max, np.pi)
+    worst = 0.0
+    with plant:
+        for _ in range(AGREE_SAMPLES):
+            q = rng.uniform(lo, hi)
+            M1, M2 = robot.M(q), plant.mass_matrix(q)
+            g1, g2 = robot.g(q), plant.inverse_dynamics(q, np.zeros(robot.dof), np.zeros(robot.dof))
+            dM = float(np.max(np.abs(M1 - M2)) / max(np.max(np.abs(M1)), 1e-300))
+            dg = float(np.max(np.abs(g1 - g2)) / max(np.max(np.abs(g1)), np.max(np.abs(M1)) * 9.81, 1e-300))
+            worst = max(worst, dM, dg)
+            if dM > AGREE_TOL or dg > AGREE_TOL:
+                raise InputError(
+                    f"{where}: Pinocchio and PyBullet disagree on {robot.urdf_path.name} at q = "
+                    f"{np.round(q, 3).tolist()}: mass matrix {dM:.2g}, gravity torque {dg:.2g} relative "
+                    f"(more than {AGREE_TOL:g}); check for links without <inertial>, mesh-based inertia, "
+                    f"or joints PyBullet and Pinocchio read differently")
+    return worst

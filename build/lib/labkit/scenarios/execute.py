@@ -1,0 +1,205 @@
+"""Scenarios of the thesis' executed plans (Sec. 2.4 after Table 2.7): Table 2.8 and the executed
+runs of Figs. 2.16-2.21, on the LWR.
+
+The thesis executed its plans on the real KUKA LWR IV through the FRI library in position control
+mode. labkit executes them on the PyBullet plant (:mod:`labkit.ch2.execute`) under a stated
+controller and a stated mismatch: the ``pd`` position loop with gravity compensation (the stand-in
+for FRI's position mode) and ``--mismatch default`` (a 0.5 kg payload at the flange, viscous
+friction 0.1 N·m·s/rad on every joint, one sample of torque delay). Our errors therefore come from
+a simulated plant, not a real robot, and the rows say so; the computed-torque column shows how much
+of the error a model-based controller removes under the same mismatch.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+
+from labkit import thesis
+from labkit.scenarios import scenario
+
+#: what the scenarios execute with (see the module docstring)
+CONTROLLER = "pd"
+MISMATCH = "default"
+TAU_PERCENTS = tuple(int(p) for p, _, _ in thesis.TABLE_2_8)
+
+
+def _settings(full: bool) -> dict:
+    # quick: Δs 2x and 40 % of the thesis' grid: t_f moves by well under a percent on the LWR line
+    return {"ds": 0.001, "grid": 1000} if full else {"ds": 0.002, "grid": 400}
+
+
+def _plan(task: str, method: str, tau: float, st: dict):
+    from labkit.ch2.plan import plan
+
+    return plan("lwr4", task=task, method=method, tau_scale=tau, qd_scale=0.95, **st)
+
+
+def _execute(pr, controller: str = CONTROLLER, mismatch: str = MISMATCH):
+    from labkit.ch2.execute import execute
+
+    return execute(pr, controller=controller, mismatch=mismatch)
+
+
+def _setting_note() -> str:
+    from labkit.ch2.execute import DEFAULT_BANDWIDTH
+    from labkit.sim.plant import DEFAULT_MISMATCH
+
+    return (f"our errors come from the simulated PyBullet plant with a stated mismatch ({DEFAULT_MISMATCH.describe()}) "
+            f"under labkit's stand-in for FRI's position mode ({CONTROLLER}: joint PD with gravity compensation, "
+            f"ω = {DEFAULT_BANDWIDTH[CONTROLLER]:g} rad/s, no inertial feed-forward), not from a real robot; the "
+            f"thesis' come from the real LWR (unmodelled friction, joint elasticity, sensor noise, KUKA's own "
+            f"position controller)")
+
+
+def _quick_note(full: bool) -> list:
+    return [] if full else ["quick variant: Δs = 0.002, TOPP grid 400; without --quick: Δs = 0.001, grid 1000 as "
+                            "in the thesis"]
+
+
+def _row(ex, extra: Optional[dict] = None) -> dict:
+    s = ex.summary()
+    row = {"method": s["method"].upper(), "task": s["task"], "tau_percent": round(100 * s["tau_scale"]),
+           "tf": s["tf"], "mean_error": s["mean_error"], "peak_error": s["peak_error"],
+           "final_error": s["final_error"], "clipped_fraction": s["clipped_fraction"]}
+    row.update(extra or {})
+    return row
+
+
+def _trend(xs, ys) -> float:
+    """Spearman's rank correlation of ys against xs (1: ys rises with xs, −1: falls)."""
+    from scipy.stats import spearmanr
+
+    return float(spearmanr(xs, ys).statistic)
+
+
+@scenario("table-2.8", "Table 2.8: LWR line, ACC at 95 % q̇_max and 35-95 % τ_max, planned then executed: "
+                       "t_f and mean Cartesian error")
+def table_2_8(full: bool = True, out: Optional[Path] = None) -> dict:
+    st = _settings(full)
+    rows, figures = [], []
+    for tau_pct, thesis_tf, thesis_err in thesis.TABLE_2_8:
+        pr = _plan("line", "acc", tau_pct / 100.0, st)
+        ex = _execute(pr)
+        ct = _execute(pr, controller="computed-torque").summary()
+        rows.append({"tau_percent": tau_pct, "tf": pr.tf, "mean_error": ex.summary()["mean_error"],
+                     "thesis_tf": thesis_tf, "thesis_mean_error": thesis_err,
+                     "peak_error": ex.summary()["peak_error"], "mean_error_ct": ct["mean_error"],
+                     "clipped_fraction": ex.summary()["clipped_fraction"]})
+    tfs = [r["tf"] for r in rows]
+    errs = [r["mean_error"] for r in rows]
+    taus = [r["tau_percent"] for r in rows]
+    mono = all(b <= a + 1e-9 for a, b in zip(tfs, tfs[1:]))
+    rho = _trend(taus, errs)
+    rho_t = _trend([r["tau_percent"] for r in rows], [r["thesis_mean_error"] for r in rows])
+    spread = (max(errs) - min(errs)) / max(np.mean(errs), 1e-300)
+    tf_change = (tfs[0] - tfs[-1]) / tfs[0]
+    notes = [
+        _setting_note(),
+        f"t_f {'does not increase' if mono else 'is NOT monotone'} as τ % rises: {tfs[0]:.3f} s at "
+        f"{taus[0]} % to {tfs[-1]:.3f} s at {taus[-1]} % (thesis 0.556 → 0.496 s); our t_f are longer than the "
+        f"thesis' because our ACC joint path differs (README, Table 2.7: LWR line ACC)",
+        f"the trade-off (faster plan, larger error): ours goes from {errs[0] * 1000:.3f} to "
+        f"{errs[-1] * 1000:.3f} mm (spread {100 * spread:.2g} % of the mean; rank correlation with τ % "
+        f"{rho:+.2f}), the thesis' from 6.8 to 9.5 mm (rank correlation {rho_t:+.2f}): "
+        f"{_trade_off_words(rho, spread, tf_change)}",
+        "mean_error_ct: the same plan and mismatch under computed torque (model feed-forward, ω = 20 rad/s)",
+    ] + _quick_note(full)
+    if out is not None:
+        from labkit.figures import execute as F
+
+        figures.append(F.save_table_2_8(rows, Path(out) / "table-2.8_lwr4_line_acc_executed.png",
+                                        title="Table 2.8: LWR line, ACC, 95 % q̇_max: t_f and mean Cartesian "
+                                              f"error against τ_max % (ours: {CONTROLLER}, mismatch "
+                                              f"{MISMATCH}; thesis: the real LWR)"))
+    return {"scenario": "table-2.8", "rows": rows,
+            "columns": ["tau_percent", "tf", "thesis_tf", "mean_error", "thesis_mean_error", "peak_error",
+                        "mean_error_ct", "clipped_fraction"],
+            "notes": notes, "figures": [str(f) for f in figures]}
+
+
+def _trade_off_words(rho: float, spread: float, tf_change: float) -> str:
+    if spread < 0.01:
+        return (f"no trade-off appears: the errors differ by less than 1 %, because our plan hardly changes "
+                f"(t_f by {100 * tf_change:.1f} % from 35 to 95 %: on our LWR model the ACC line is held by the "
+                f"velocity bounds, not the torque bounds the rows downrate)")
+    if rho > 0.5:
+        return "the trade-off appears"
+    if rho < -0.5:
+        return "the opposite of the thesis' trade-off appears"
+    return "no clear trade-off appears"
+
+
+def _executed_runs(task: str, methods, full: bool):
+    st = _settings(full)
+    return [_execute(_plan(task, m, 0.95, st)) for m in methods]
+
+
+def _figure_result(name: str, runs, notes, figures, thesis_tf=None) -> dict:
+    rows = [_row(ex, {"thesis_tf": (thesis_tf or {}).get(ex.plan.method)}) for ex in runs]
+    return {"scenario": name, "rows": rows,
+            "columns": ["method", "task", "tau_percent", "tf", "thesis_tf", "mean_error", "peak_error",
+                        "final_error", "clipped_fraction"],
+            "notes": notes, "figures": [str(f) for f in figures]}
+
+
+def _acc_figures(name: str, task: str, figs: tuple, full: bool, out) -> dict:
+    from labkit.figures import execute as F
+
+    (ex,) = _executed_runs(task, ("acc",), full)
+    files = []
+    if out is not None:
+        stem = f"{name}_lwr4_{task}_acc_executed"
+        files.append(F.save_joints(ex, Path(out) / f"{stem}_joints.png",
+                                   title=f"Fig. {figs[0]}: LWR {task}, ACC at 95 % limits, executed "
+                                         f"({CONTROLLER}, mismatch {MISMATCH}): phase plane, joints, normalized "
+                                         f"velocities and torques"))
+        files.append(F.save_path(ex, Path(out) / f"{stem}_path.png",
+                                 title=f"Fig. {figs[1]}: LWR {task}, ACC at 95 % limits: planned and executed "
+                                       f"path, Cartesian error components"))
+    s = ex.summary()
+    notes = [_setting_note(),
+             f"peak error at t = {s['peak_error_t']:.3f} s of t_f = {s['tf']:.3f} s; the thesis sees its highest "
+             f"errors near the switching points of the bang-bang profile"] + _quick_note(full)
+    return _figure_result(name, [ex], notes, files, {"acc": thesis.EXPERIMENT_TF_95[task]})
+
+
+@scenario("fig-2.16", "Figs. 2.16 and 2.18: LWR line, ACC at 95 % limits, planned and executed")
+def fig_2_16(full: bool = True, out: Optional[Path] = None) -> dict:
+    return _acc_figures("fig-2.16", "line", ("2.16", "2.18"), full, out)
+
+
+@scenario("fig-2.17", "Figs. 2.17 and 2.19: LWR ellipse, ACC at 95 % limits, planned and executed")
+def fig_2_17(full: bool = True, out: Optional[Path] = None) -> dict:
+    return _acc_figures("fig-2.17", "ellipse", ("2.17", "2.19"), full, out)
+
+
+@scenario("fig-2.20", "Figs. 2.20 and 2.21: LWR line at 95 % limits, PGV and WPV (and ACC) executed: "
+                      "Cartesian error components and norms")
+def fig_2_20(full: bool = True, out: Optional[Path] = None) -> dict:
+    from labkit.figures import execute as F
+
+    runs = _executed_runs("line", ("acc", "pgv", "wpv"), full)
+    files = []
+    if out is not None:
+        files.append(F.save_error_components(runs[1:], Path(out) / "fig-2.20_lwr4_line_pgv_wpv_executed_error.png",
+                                             title=f"Fig. 2.20: LWR line at 95 % limits, PGV [top] and WPV "
+                                                   f"[bottom] executed ({CONTROLLER}, mismatch {MISMATCH})"))
+        files.append(F.save_error_norms(runs, Path(out) / "fig-2.21_lwr4_line_executed_error_norms.png",
+                                        title=f"Fig. 2.21: Cartesian error norm, LWR line at 95 % limits, the "
+                                              f"three two-step solutions ({CONTROLLER}, mismatch {MISMATCH})"))
+    by = {ex.plan.method: ex.summary() for ex in runs}
+    peak = max(by, key=lambda m: by[m]["peak_error"])
+    fastest = min(by, key=lambda m: by[m]["tf"])
+    notes = [_setting_note(),
+             f"largest peak error: {peak.upper()}; fastest plan: {fastest.upper()} (thesis: ACC has both)",
+             "final errors: " + ", ".join(f"{m.upper()} {by[m]['final_error'] * 1000:.2f} mm" for m in by)
+             + " (thesis: ACC's vanishes at the end, PGV and WPV keep some)"] + _quick_note(full)
+    thesis_tf = {"acc": thesis.EXPERIMENT_TF_95["line"]}
+    return _figure_result("fig-2.20", runs, notes, files, thesis_tf)
+
+
+scenario("fig-2.18", "Fig. 2.18: see fig-2.16 (the same executed run)")(fig_2_16)
+scenario("fig-2.19", "Fig. 2.19: see fig-2.17 (the same executed run)")(fig_2_17)
+scenario("fig-2.21", "Fig. 2.21: see fig-2.20 (the same executed runs)")(fig_2_20)

@@ -1,0 +1,700 @@
+"""Pictures of a labkit robot, rendered headless by PyBullet's tiny renderer (no display, no GPU).
+
+The scene is a :class:`~labkit.sim.plant.PyBulletPlant`'s world: the arm, and, at the first
+picture, a floor with a 1-2-5 metre grid and the world x (red) and y (green) axes, plus the
+robot's render hints (``RobotSpec.render``: the LWR's pedestal). Everything here is visual
+only: no collision shape, no mass, so the dynamics cannot see it.
+
+* cameras: :func:`fit_camera` frames the arm at a set of poses; :func:`orbit_camera` is the same
+  framing seen from a given yaw, pitch and distance (``labkit show --camera``);
+* :func:`render` (one RGB frame), :func:`strobe` (the pixel-wise minimum of poses on white);
+* overlays drawn in the scene: :func:`project` maps world points to pixels with the camera's own
+  matrices and the depth buffer says which are hidden behind the arm, so a path or a trace is
+  drawn where the camera sees it (hidden parts lighter), and text (time, caption);
+* :func:`animate` turns a joint trajectory into frames at a chosen frame rate;
+  :func:`save_png`, :func:`save_gif`, :func:`save_mp4` write them (MP4 through imageio-ffmpeg,
+  the optional ``video`` extra).
+
+Example:
+    >>> from labkit.sim.plant import PyBulletPlant
+    >>> from labkit.sim import render as R
+    >>> with PyBulletPlant("planar3r") as pl:
+    ...     img = R.render(pl, [0.3, 0.5, 0.2], width=64, height=48)
+    >>> img.shape, img.dtype.name
+    ((48, 64, 3), 'uint8')
+"""
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Optional, Sequence
+
+import numpy as np
+
+from labkit.errors import InputError
+from labkit.sim._bullet import p
+
+#: field of view of every camera [degrees, vertical]
+FOV = 40.0
+#: size limits of a picture [px per side]
+MIN_SIZE, MAX_SIZE = 16, 4096
+#: colours of the overlays (RGB): planned path, executed trace, text
+PATH_RGB = (40, 40, 40)
+TRACE_RGB = (214, 39, 40)
+TEXT_RGB = (20, 20, 20)
+
+
+# -- sizes and the robot's render hints ------------------------------------------------------------
+def check_size(width, height) -> tuple[int, int]:
+    """Whole numbers of pixels in [16, 4096], or an InputError saying so."""
+    try:
+        w, h = int(width), int(height)
+    except (TypeError, ValueError, OverflowError):
+        raise InputError(f"image size must be whole numbers of pixels, got {width}x{height}") from None
+    if not (MIN_SIZE <= w <= MAX_SIZE and MIN_SIZE <= h <= MAX_SIZE):
+        raise InputError(f"image size {w}x{h} out of range: give {MIN_SIZE}..{MAX_SIZE} pixels per side")
+    return w, h
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """``"640x480"`` -> (640, 480) (``labkit show --size``).
+
+    Example:
+        >>> parse_size("320x240")
+        (320, 240)
+    """
+    parts = str(text).lower().replace("×", "x").split("x")
+    if len(parts) != 2 or not all(s.strip().isdigit() for s in parts):
+        raise InputError(f"--size {text!r}: give WIDTHxHEIGHT in pixels, e.g. 640x480")
+    return check_size(int(parts[0]), int(parts[1]))
+
+
+def base_radius(robot) -> float:
+    """The visual radius of the arm's base [m] (sizes the floor offset and the camera margin)."""
+    return float(robot.spec.render.get("base_radius", 0.05))
+
+
+def floor_z(robot) -> float:
+    """Height of the floor [m]: the robot's hint (the LWR's mounting flange), else just under the
+    base cylinder (planar arms, UR10: their base frame is at the foot)."""
+    z = robot.spec.render.get("floor_z")
+    return float(z) if z is not None else -3.0 * base_radius(robot)
+
+
+# -- the scene -------------------------------------------------------------------------------------
+def joint_points(plant) -> np.ndarray:
+    """World positions of the base, every joint origin and the task link, at the plant's q."""
+    pts = [np.zeros(3)] + [np.array(p.getLinkState(plant.body, j, physicsClientId=plant.cid)[4])
+                           for j in plant.movable + [plant.task_link]]
+    return np.array(pts)
+
+
+def reach(plant) -> float:
+    """Sum of the distances between consecutive joint origins: a bound on the arm's reach."""
+    if getattr(plant, "_reach", None) is None:
+        pts = joint_points(plant)
+        plant._reach = float(sum(np.linalg.norm(b - a) for a, b in zip(pts[:-1], pts[1:])))
+    return plant._reach
+
+
+def _points_at(plant, qs) -> np.ndarray:
+    """:func:`joint_points` stacked over the configurations ``qs`` (the plant's state is kept)."""
+    if qs is None:
+        return joint_points(plant)
+    with _posed(plant):
+        out = []
+        for q in qs:
+            _set_q(plant, plant.robot.check_q(q))
+            out.append(joint_points(plant))
+    return np.vstack(out)
+
+
+class _posed:
+    """Within this block the joints may be moved for a picture; they are put back at its end."""
+
+    def __init__(self, plant):
+        self.plant = plant
+
+    def __enter__(self):
+        pl = self.plant
+        self.saved = p.getJointStates(pl.body, pl.joints, physicsClientId=pl.cid)
+        pl._last = None  # the plant's cached state is stale while the joints are moved
+        return self
+
+    def __exit__(self, *exc):
+        pl = self.plant
+        for j, s in zip(pl.joints, self.saved):
+            p.resetJointState(pl.body, j, s[0], s[1], physicsClientId=pl.cid)
+        return False
+
+
+def _set_q(plant, q) -> None:
+    for j, qj in zip(plant.joints, q):
+        p.resetJointState(plant.body, j, float(qj), 0.0, physicsClientId=plant.cid)
+
+
+def add_floor(plant) -> None:
+    """The floor, the world axes and the robot's pedestal (visual only), once per plant."""
+    if plant._decor:
+        return
+    cid, robot = plant.cid, plant.robot
+    R = reach(plant)
+    half = 1.2 * R
+    z0 = floor_z(robot)
+    tex = _grid_texture(half, _nice_step(half / 3))
+    quad = p.createVisualShape(
+        p.GEOM_MESH, vertices=[[-half, -half, 0], [half, -half, 0], [half, half, 0], [-half, half, 0]],
+        indices=[0, 1, 2, 0, 2, 3], uvs=[[0, 0], [1, 0], [1, 1], [0, 1]],
+        normals=[[0, 0, 1]] * 4, rgbaColor=[1, 1, 1, 1], physicsClientId=cid)
+    body = p.createMultiBody(0, -1, quad, basePosition=[0, 0, z0], physicsClientId=cid)
+    p.changeVisualShape(body, -1, textureUniqueId=tex(cid), physicsClientId=cid)
+    plant._decor.append(body)
+    L, w = 0.2 * R, 0.006 * R
+    for pos, he, rgba in (([L / 2, 0, 0], [L / 2, w, w], [0.85, 0.1, 0.1, 1]),
+                          ([0, L / 2, 0], [w, L / 2, w], [0.1, 0.65, 0.1, 1])):
+        vs = p.createVisualShape(p.GEOM_BOX, halfExtents=he, rgbaColor=rgba, physicsClientId=cid)
+        plant._decor.append(p.createMultiBody(0, -1, vs, basePosition=[pos[0], pos[1], z0 + w],
+                                              physicsClientId=cid))
+    ped = robot.spec.render.get("pedestal")
+    if ped:
+        top = float(ped["top"])
+        vs = p.createVisualShape(p.GEOM_CYLINDER, radius=float(ped["radius"]), length=top - z0,
+                                 rgbaColor=[0.55, 0.55, 0.58, 1], physicsClientId=cid)
+        plant._decor.append(p.createMultiBody(0, -1, vs, basePosition=[0, 0, (top + z0) / 2],
+                                              physicsClientId=cid))
+
+
+def _grid_texture(half: float, step: float, px: int = 1024):
+    """A light floor texture with grid lines every ``step`` metres on a (2·half)² m square;
+    returns a loader ``cid -> texture id`` (PyBullet reads textures from files only)."""
+    from PIL import Image
+
+    img = np.full((px, px, 3), 238, np.uint8)
+    k = int(half // step)
+    for i in range(-k, k + 1):
+        u = int(round((half + i * step) / (2 * half) * (px - 1)))
+        w = 3 if i == 0 else 1
+        img[max(u - w, 0):u + w + 1, :] = 175
+        img[:, max(u - w, 0):u + w + 1] = 175
+
+    def load_into(cid) -> int:
+        fd, path = tempfile.mkstemp(suffix=".png", prefix="labkit-floor-")
+        os.close(fd)
+        try:
+            Image.fromarray(img).save(path)
+            return p.loadTexture(path, physicsClientId=cid)
+        finally:
+            os.unlink(path)
+
+    return load_into
+
+
+def _nice_step(x: float) -> float:
+    """The 1-2-5 number nearest below x (grid spacing that reads as metres).
+
+    Example:
+        >>> _nice_step(0.7), _nice_step(3.9)
+        (0.5, 2)
+    """
+    e = 10 ** math.floor(math.log10(x))
+    for m in (5, 2, 1):
+        if m * e <= x:
+            return m * e
+    return e
+
+
+# -- cameras ---------------------------------------------------------------------------------------
+def fit_camera(plant, qs=None) -> dict:
+    """A camera that fits the arm at the configurations ``qs`` (default: the current one).
+
+    Planar arms are seen from straight above (x right, y up). Spatial arms get a 3/4 view:
+    from 25° above the floor, 60° to the side of the direction the arm reaches, at the
+    distance that fits every joint, the base and a margin into the picture.
+    Returns ``{"eye", "target", "up", "fov"}`` (metres; fov in degrees, vertical).
+    """
+    pts = _points_at(plant, qs)
+    robot = plant.robot
+    if robot.m == 2:
+        lo, hi = pts[:, :2].min(0), pts[:, :2].max(0)
+        c = (lo + hi) / 2
+        half = max((hi - lo).max() / 2, 0.2 * reach(plant)) + 4 * base_radius(robot)
+        d = 1.25 * half / math.tan(math.radians(FOV / 2))
+        return {"eye": [c[0], c[1], d], "target": [c[0], c[1], 0.0], "up": [0.0, 1.0, 0.0], "fov": FOV}
+    pts = np.vstack([pts, [[0.0, 0.0, floor_z(robot)]]])
+    c = (pts.min(0) + pts.max(0)) / 2
+    rad = max(float(np.max(np.linalg.norm(pts - c, axis=1))), 0.3 * reach(plant))
+    xy = pts[1:, :2].mean(0)
+    az = math.atan2(xy[1], xy[0]) if np.linalg.norm(xy) > 1e-3 else 0.0
+    az -= math.radians(60.0)
+    el = math.radians(25.0)
+    d = 1.3 * rad / math.sin(math.radians(FOV / 2))
+    eye = c + d * np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
+    return {"eye": eye.tolist(), "target": c.tolist(), "up": [0.0, 0.0, 1.0], "fov": FOV}
+
+
+def orbit_camera(target, yaw: float, pitch: float, distance: float, fov: float = FOV) -> dict:
+    """The camera at ``distance`` [m] from ``target``, seen from azimuth ``yaw`` (degrees about
+    the world z axis from +x) and elevation ``pitch`` (degrees above the horizontal; 90 looks
+    straight down, with the screen's up pointing away from the eye's azimuth).
+
+    Example:
+        >>> cam = orbit_camera([0, 0, 0], yaw=0, pitch=0, distance=2)
+        >>> [round(v, 6) + 0.0 for v in cam["eye"]], cam["up"]
+        ([2.0, 0.0, 0.0], [0.0, 0.0, 1.0])
+    """
+    vals = {"yaw": yaw, "pitch": pitch, "distance": distance}
+    for k, v in vals.items():
+        if not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise InputError(f"camera {k} must be a finite number, got {v!r}")
+    if not distance > 0:
+        raise InputError(f"camera distance must be > 0 m, got {distance:g}")
+    if not -90.0 <= pitch <= 90.0:
+        raise InputError(f"camera pitch must be in [-90, 90] degrees, got {pitch:g}")
+    t = np.asarray(target, float)
+    a, e = math.radians(yaw), math.radians(pitch)
+    eye = t + distance * np.array([math.cos(e) * math.cos(a), math.cos(e) * math.sin(a), math.sin(e)])
+    if abs(pitch) > 89.0:  # looking straight down (or up): z cannot be the screen's up
+        up = [-math.cos(a), -math.sin(a), 0.0]
+    else:
+        up = [0.0, 0.0, 1.0]
+    return {"eye": eye.tolist(), "target": t.tolist(), "up": up, "fov": float(fov)}
+
+
+def camera_angles(cam: dict) -> tuple[float, float, float]:
+    """(yaw, pitch, distance) of a camera dict, the inverse of :func:`orbit_camera` (for captions
+    and for ``--camera`` to start from the fitted view).
+
+    Example:
+        >>> [round(v, 6) for v in camera_angles(orbit_camera([1, 2, 3], 30, 20, 1.5))]
+        [30.0, 20.0, 1.5]
+    """
+    d = np.asarray(cam["eye"], float) - np.asarray(cam["target"], float)
+    r = float(np.linalg.norm(d))
+    pitch = math.degrees(math.asin(max(-1.0, min(1.0, d[2] / r)))) if r > 0 else 0.0
+    if math.hypot(d[0], d[1]) < 1e-9 * max(r, 1e-300):  # straight above: the up vector has the azimuth
+        up = np.asarray(cam.get("up", [0, 1, 0]), float)
+        yaw = math.degrees(math.atan2(-up[1], -up[0]))
+    else:
+        yaw = math.degrees(math.atan2(d[1], d[0]))
+    return yaw, pitch, r
+
+
+def parse_camera(text: str) -> tuple[float, float, Optional[float]]:
+    """``"yaw,pitch[,distance]"`` in degrees, degrees, metres (``--camera``); a missing distance
+    keeps the fitted one.
+
+    Example:
+        >>> parse_camera("45, 30, 2.5"), parse_camera("0,90")
+        ((45.0, 30.0, 2.5), (0.0, 90.0, None))
+    """
+    parts = [s.strip() for s in str(text).split(",")]
+    try:
+        vals = [float(s) for s in parts]
+    except ValueError:
+        vals = []
+    if len(vals) not in (2, 3) or not all(math.isfinite(v) for v in vals):
+        raise InputError(f"--camera {text!r}: give yaw,pitch[,distance] (degrees, degrees, metres), "
+                         f"e.g. --camera 45,30,2.5")
+    yaw, pitch = vals[0], vals[1]
+    dist = vals[2] if len(vals) == 3 else None
+    orbit_camera([0, 0, 0], yaw, pitch, 1.0 if dist is None else dist)  # the same range checks
+    return yaw, pitch, dist
+
+
+def camera_for(plant, qs=None, camera=None) -> dict:
+    """The camera a picture uses: ``camera`` if it has an eye and a target; ``{"yaw", "pitch",
+    "distance"}`` (any of them) orbit the fitted camera's target; other entries override the
+    fitted camera's (e.g. ``{"fov": 30}``)."""
+    camera = dict(camera or {})
+    if {"eye", "target"} <= set(camera):
+        return camera
+    cam = fit_camera(plant, qs)
+    orbit = {k: camera.pop(k) for k in ("yaw", "pitch", "distance") if k in camera}
+    if orbit:
+        yaw, pitch, dist = camera_angles(cam)
+        cam = orbit_camera(cam["target"], orbit.get("yaw", yaw), orbit.get("pitch", pitch),
+                           orbit.get("distance") or dist, cam["fov"])
+    cam.update(camera)
+    return cam
+
+
+def _matrices(plant, cam: dict, width: int, height: int):
+    eye = np.asarray(cam["eye"], float)
+    target = np.asarray(cam["target"], float)
+    up = np.asarray(cam.get("up", [0.0, 0.0, 1.0]), float)
+    fov = float(cam.get("fov", FOV))
+    dist = float(np.linalg.norm(eye - target))
+    if not (np.all(np.isfinite(eye)) and np.all(np.isfinite(target)) and dist > 1e-6 and 1 <= fov <= 170):
+        raise InputError(f"camera needs a finite eye != target and fov in [1, 170] degrees, got {cam}")
+    view = p.computeViewMatrix(eye.tolist(), target.tolist(), up.tolist(), physicsClientId=plant.cid)
+    proj = p.computeProjectionMatrixFOV(fov, width / height, 0.02 * dist, 10.0 * dist,
+                                        physicsClientId=plant.cid)
+    return view, proj
+
+
+# -- frames ----------------------------------------------------------------------------------------
+@dataclass
+class Frame:
+    """One rendered picture and what is needed to draw in its scene."""
+
+    rgb: np.ndarray  # (h, w, 3) uint8
+    depth: np.ndarray  # (h, w) float, PyBullet's depth buffer in [0, 1]
+    view: tuple
+    proj: tuple
+
+    def project(self, points) -> tuple[np.ndarray, np.ndarray]:
+        return project(points, self.view, self.proj, self.rgb.shape[1], self.rgb.shape[0], self.depth)
+
+
+def render(plant, q=None, width: int = 640, height: int = 480, camera: Optional[dict] = None,
+           shadow: Optional[bool] = None, frame: bool = False):
+    """An RGB uint8 image (height, width, 3) of the arm at q (default: the current state); the
+    simulation state is left unchanged. ``camera``: see :func:`camera_for` (fitted to the pose
+    at q by default). ``shadow``: default on for the spatial arms (it shows the height), off for
+    the planar arms seen from above. ``frame=True`` returns a :class:`Frame` (image, depth
+    buffer and camera matrices) for drawing overlays."""
+    width, height = check_size(width, height)
+    if plant._want_floor:
+        add_floor(plant)
+    if shadow is None:
+        shadow = plant.robot.m == 3
+    with _posed(plant):
+        if q is not None:
+            _set_q(plant, plant.robot.check_q(q))
+        cam = camera_for(plant, None, camera)  # fits the pose now set
+        view, proj = _matrices(plant, cam, width, height)
+        img = p.getCameraImage(width, height, view, proj, renderer=p.ER_TINY_RENDERER,
+                               shadow=int(bool(shadow)), lightDirection=[1.0, 1.5, 3.0],
+                               flags=p.ER_NO_SEGMENTATION_MASK, physicsClientId=plant.cid)
+    rgba = np.reshape(np.asarray(img[2], dtype=np.uint8), (height, width, 4))
+    rgb = np.ascontiguousarray(rgba[:, :, :3])
+    if not frame:
+        return rgb
+    depth = np.reshape(np.asarray(img[3], dtype=float), (height, width))
+    return Frame(rgb, depth, view, proj)
+
+
+def strobe(plant, qs: Sequence, width: int = 640, height: int = 480,
+           camera: Optional[dict] = None) -> np.ndarray:
+    """Stroboscopic picture: the pixel-wise minimum of the frames at the configurations ``qs``
+    (works because the background is white: a darker pixel is where some pose was)."""
+    qs = [plant.robot.check_q(q, f"qs[{i}]") for i, q in enumerate(qs)]
+    if not qs:
+        raise InputError("strobe needs at least one configuration")
+    cam = camera_for(plant, qs, camera)  # one camera for every frame
+    img = None
+    for q in qs:
+        f = render(plant, q, width, height, cam, shadow=False)
+        img = f if img is None else np.minimum(img, f)
+    return img
+
+
+def project(points, view, proj, width: int, height: int, depth=None):
+    """Pixel coordinates (k, 2) of world points (k, 3) through a camera's view and projection
+    matrices (PyBullet's, column-major), and for each whether it is visible: in front of the
+    camera, inside the picture and, given the depth buffer, not behind what was rendered there.
+
+    Example:
+        >>> import pybullet as pb
+        >>> V = pb.computeViewMatrix([0, 0, 2], [0, 0, 0], [0, 1, 0])
+        >>> P = pb.computeProjectionMatrixFOV(40, 1.0, 0.1, 10)
+        >>> uv, vis = project([[0, 0, 0]], V, P, 100, 100)
+        >>> uv.round(1).tolist(), vis.tolist()
+        ([[50.0, 50.0]], [True])
+    """
+    X = np.atleast_2d(np.asarray(points, float))
+    V = np.asarray(view, float).reshape(4, 4).T
+    P = np.asarray(proj, float).reshape(4, 4).T
+    hom = np.hstack([X, np.ones((X.shape[0], 1))]) @ (P @ V).T
+    w = hom[:, 3]
+    front = w > 1e-9
+    ndc = hom[:, :3] / np.where(front, w, 1.0)[:, None]
+    u = (ndc[:, 0] + 1.0) / 2.0 * width
+    v = (1.0 - ndc[:, 1]) / 2.0 * height
+    inside = front & (u >= 0) & (u < width) & (v >= 0) & (v < height) & (np.abs(ndc[:, 2]) <= 1)
+    visible = inside.copy()
+    if depth is not None and np.any(inside):
+        iu = np.clip(u[inside].astype(int), 0, width - 1)
+        iv = np.clip(v[inside].astype(int), 0, height - 1)
+        z = (ndc[inside, 2] + 1.0) / 2.0  # the depth buffer's convention
+        # a small tolerance: a point on a surface must not hide behind that same surface
+        visible[inside] = z <= depth[iv, iu] + 2e-4
+    return np.column_stack([u, v]), visible
+
+
+# -- overlays --------------------------------------------------------------------------------------
+def _font(size: int):
+    """DejaVu Sans (matplotlib ships it; it has the Greek letters and dots of τ_max, q̇), else
+    Pillow's own font."""
+    from PIL import ImageFont
+
+    try:
+        from matplotlib import font_manager
+
+        return ImageFont.truetype(font_manager.findfont("DejaVu Sans", fallback_to_default=True), size)
+    except Exception:  # no matplotlib font or no FreeType: Pillow's own
+        try:
+            return ImageFont.load_default(size=size)
+        except TypeError:
+            return ImageFont.load_default()
+
+
+def _blend(rgb, amount: float):
+    """A colour faded towards white (hidden parts of a drawn curve)."""
+    return tuple(int(round(c + (255 - c) * amount)) for c in rgb)
+
+
+def draw_curve(img, frame: Frame, points, rgb, width_px: int = 2, hidden_fade: float = 0.65):
+    """Draw the polyline through world ``points`` into the PIL image ``img`` as the camera of
+    ``frame`` sees it: full colour where visible, faded where behind the arm."""
+    from PIL import ImageDraw
+
+    pts = np.atleast_2d(np.asarray(points, float))
+    if pts.shape[0] < 2:
+        return
+    uv, vis = frame.project(pts)
+    d = ImageDraw.Draw(img)
+    faded = _blend(rgb, hidden_fade)
+    for k in range(pts.shape[0] - 1):
+        if not (np.isfinite(uv[k]).all() and np.isfinite(uv[k + 1]).all()):
+            continue
+        seen = vis[k] and vis[k + 1]
+        d.line([tuple(uv[k]), tuple(uv[k + 1])], fill=rgb if seen else faded,
+               width=width_px if seen else max(1, width_px - 1))
+
+
+def draw_marker(img, frame: Frame, point, rgb, radius_px: int = 4):
+    from PIL import ImageDraw
+
+    uv, vis = frame.project([point])
+    if not np.isfinite(uv).all():
+        return
+    u, v = uv[0]
+    ImageDraw.Draw(img).ellipse([u - radius_px, v - radius_px, u + radius_px, v + radius_px],
+                                fill=rgb if vis[0] else _blend(rgb, 0.6))
+
+
+def draw_text(img, lines: Sequence[str], corner: str = "top", size: Optional[int] = None):
+    """Lines of text on a translucent white band at the top or bottom of the picture, wrapped to
+    its width."""
+    from PIL import Image, ImageDraw
+
+    lines = [s for s in lines if s]
+    if not lines:
+        return img
+    W, H = img.size
+    size = size or max(10, min(18, H // 26))
+    font = _font(size)
+    d = ImageDraw.Draw(img)
+    wrapped = []
+    for line in lines:
+        words, cur = line.split(), ""
+        for w in words:
+            trial = f"{cur} {w}".strip()
+            if d.textlength(trial, font=font) <= W - 12 or not cur:
+                cur = trial
+            else:
+                wrapped.append(cur)
+                cur = w
+        wrapped.append(cur)
+    lh = int(size * 1.3)
+    band = lh * len(wrapped) + 8
+    y0 = 0 if corner == "top" else H - band
+    overlay = Image.new("RGBA", img.size, (255, 255, 255, 0))
+    ImageDraw.Draw(overlay).rectangle([0, y0, W, y0 + band], fill=(255, 255, 255, 190))
+    out = Image.alpha_composite(img.convert("RGBA"), overlay).convert("RGB")
+    d = ImageDraw.Draw(out)
+    for i, line in enumerate(wrapped):
+        d.text((6, y0 + 4 + i * lh), line, fill=TEXT_RGB, font=font)
+    return out
+
+
+# -- animations ------------------------------------------------------------------------------------
+@dataclass
+class Animation:
+    """Frames of a run: ``times[k]`` is the simulated time of frame k, ``durations_ms[k]`` how
+    long a player shows it (the last is held longer so a looping GIF pauses on the end pose)."""
+
+    frames: list
+    times: np.ndarray
+    fps: float
+    speed: float
+    durations_ms: list = field(default_factory=list)
+    caption: str = ""
+
+    @property
+    def size(self) -> tuple[int, int]:
+        h, w = self.frames[0].shape[:2]
+        return w, h
+
+
+def frame_times(duration: float, fps: float) -> np.ndarray:
+    """Simulated times of an animation's frames: t_k = k / fps for k = 0 … ⌈duration·fps⌉, the
+    last one clamped to the end, so the count is ⌈duration·fps⌉ + 1 and the end pose is shown.
+
+    Example:
+        >>> frame_times(0.1, 25).round(3).tolist()
+        [0.0, 0.04, 0.08, 0.1]
+    """
+    if not (math.isfinite(duration) and duration >= 0):
+        raise InputError(f"an animation needs a finite duration ≥ 0 s, got {duration}")
+    if not (math.isfinite(fps) and 1 <= fps <= 1000):
+        raise InputError(f"--fps {fps:g}: give 1..1000 frames per simulated second")
+    n = int(math.ceil(duration * fps - 1e-9))
+    if n + 1 > MAX_FRAMES:
+        raise InputError(f"{n + 1} frames at --fps {fps:g} for {duration:.3g} s: more than "
+                         f"{MAX_FRAMES}; lower --fps to at most {MAX_FRAMES / max(duration, 1e-9):.3g}")
+    return np.minimum(np.arange(n + 1) / fps, duration)
+
+
+#: the most frames one animation may have (a 40 s run at 25 fps)
+MAX_FRAMES = 1000
+#: how long a player holds the last frame [ms]
+END_HOLD_MS = 1000
+
+
+def animate(plant, t, q, *, path_xyz=None, caption: str = "", fps: float = 25.0,
+            speed: Optional[float] = None, width: int = 480, height: int = 360,
+            camera: Optional[dict] = None, trace: bool = True) -> Animation:
+    """Frames of the joint trajectory ``q`` (rows at the times ``t``) at ``fps`` frames per
+    simulated second: the arm, the planned path ``path_xyz`` (world points; 2-D points lie in
+    the plane z = 0), the trace of the task point up to each frame's time, the time and the
+    ``caption``. ``speed`` is the playback speed (0.25: four times slower than real time;
+    default: real time for runs of at least 2 s, slowed so a shorter run lasts 2 s).
+    One camera (:func:`camera_for`) frames the whole run."""
+    from PIL import Image
+
+    t = np.asarray(t, float).reshape(-1)
+    q = np.atleast_2d(np.asarray(q, float))
+    if t.size < 1 or q.shape[0] != t.size or np.any(np.diff(t) < 0):
+        raise InputError(f"animate: t must be non-decreasing with one row of q per time "
+                         f"(got {t.size} times, {q.shape[0]} rows)")
+    robot = plant.robot
+    T = float(t[-1] - t[0])
+    times = frame_times(T, fps)
+    if speed is None:
+        speed = 1.0 if T >= 2.0 else max(T, 1e-3) / 2.0
+    if not (math.isfinite(speed) and 0.01 <= speed <= 100):
+        raise InputError(f"--speed {speed:g}: give a playback speed in [0.01, 100] (1 = real time)")
+    qs = np.array([[np.interp(tk, t - t[0], q[:, j]) for j in range(q.shape[1])] for tk in times])
+    poses = qs[np.linspace(0, len(qs) - 1, min(len(qs), 9)).round().astype(int)]
+    cam = camera_for(plant, poses, camera)
+    path = None if path_xyz is None else _as_xyz(path_xyz)
+    # the task point at every sample of the run, drawn up to each frame's time
+    trace_pts = np.array([robot.task_point(qk) for qk in q]) if trace else None
+    frames = []
+    for k, (tk, qk) in enumerate(zip(times, qs)):
+        fr = render(plant, qk, width, height, cam, frame=True)
+        img = Image.fromarray(fr.rgb)
+        if path is not None:
+            draw_curve(img, fr, path, PATH_RGB, width_px=2)
+        if trace_pts is not None:
+            upto = np.searchsorted(t - t[0], tk, side="right")
+            pts = np.vstack([trace_pts[:max(upto, 1)], robot.task_point(qk)])
+            draw_curve(img, fr, pts, TRACE_RGB, width_px=3)
+            draw_marker(img, fr, pts[-1], TRACE_RGB)
+        speed_note = "" if abs(speed - 1) < 1e-9 else f" (×{speed:.3g} speed)"
+        img = draw_text(img, [caption], "top")
+        img = draw_text(img, [f"t = {tk:.3f} s of {T:.3f} s{speed_note}"], "bottom")
+        frames.append(np.asarray(img))
+    per = 1000.0 / (fps * speed)
+    durations = [max(20, int(round(per)))] * len(frames)
+    durations[-1] = max(durations[-1], END_HOLD_MS)
+    return Animation(frames=frames, times=times, fps=float(fps), speed=float(speed),
+                     durations_ms=durations, caption=caption)
+
+
+def _as_xyz(points) -> np.ndarray:
+    pts = np.atleast_2d(np.asarray(points, float))
+    if pts.shape[1] == 2:
+        pts = np.hstack([pts, np.zeros((pts.shape[0], 1))])
+    if pts.shape[1] != 3 or not np.all(np.isfinite(pts)):
+        raise InputError(f"path points must be finite (k, 2) or (k, 3) arrays, got shape {pts.shape}")
+    return pts
+
+
+# -- image files -----------------------------------------------------------------------------------
+def _as_image(img):
+    from PIL import Image
+
+    a = np.asarray(img)
+    if a.ndim != 3 or a.shape[2] not in (3, 4) or a.dtype != np.uint8:
+        raise InputError(f"an image must be a (height, width, 3) uint8 array, got {a.shape} {a.dtype}")
+    return Image.fromarray(np.ascontiguousarray(a[:, :, :3]))
+
+
+def save_png(img, path) -> Path:
+    """Write an RGB uint8 array as PNG; returns the path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    _as_image(img).save(path, format="PNG")
+    return path
+
+
+def save_gif(frames, path, duration_ms=40, loop: int = 0) -> Path:
+    """Write frames (RGB uint8 arrays) as an animated GIF; ``duration_ms`` per frame (one number,
+    or one per frame)."""
+    frames = [_as_image(f) for f in frames]
+    if not frames:
+        raise InputError("save_gif needs at least one frame")
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    dur = [int(d) for d in duration_ms] if isinstance(duration_ms, (list, tuple)) else int(duration_ms)
+    frames[0].save(path, format="GIF", save_all=True, append_images=frames[1:], duration=dur,
+                   loop=int(loop), optimize=False)
+    return path
+
+
+def mp4_available() -> bool:
+    """Whether an MP4 encoder is installed (imageio-ffmpeg, ``pip install labkit[video]``)."""
+    try:
+        import imageio_ffmpeg  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def save_mp4(frames, path, fps: float) -> Path:
+    """Write frames as an H.264 MP4 at ``fps`` frames per second of playback (imageio-ffmpeg's
+    ffmpeg; frames are padded to even sizes, which yuv420p needs)."""
+    if not mp4_available():
+        raise InputError("--mp4 needs an MP4 encoder: pip install 'labkit[video]' (imageio-ffmpeg), "
+                         "or use --gif")
+    import imageio_ffmpeg
+
+    frames = [np.asarray(_as_image(f)) for f in frames]
+    if not frames:
+        raise InputError("save_mp4 needs at least one frame")
+    h, w = frames[0].shape[:2]
+    H, W = h + h % 2, w + w % 2
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    writer = imageio_ffmpeg.write_frames(str(path), (W, H), fps=float(fps), codec="libx264",
+                                         pix_fmt_in="rgb24", pix_fmt_out="yuv420p", quality=7,
+                                         macro_block_size=1, ffmpeg_log_level="error")
+    writer.send(None)
+    try:
+        for f in frames:
+            if f.shape[:2] != (H, W):
+                f = np.pad(f, ((0, H - f.shape[0]), (0, W - f.shape[1]), (0, 0)), constant_values=255)
+            writer.send(np.ascontiguousarray(f))
+    finally:
+        writer.close()
+    return path
+
+
+def write_animation(anim: Animation, stem, gif: bool = False, mp4: bool = False) -> list[Path]:
+    """The animation as ``stem.gif`` and/or ``stem.mp4`` (names claimed through labkit.outputs,
+    so an existing file is kept unless ``--force``)."""
+    from labkit import outputs
+
+    files = []
+    stem = Path(stem)
+    if gif:
+        files.append(save_gif(anim.frames, outputs.claim(stem.with_suffix(".gif")), anim.durations_ms))
+    if mp4:
+        files.append(save_mp4(anim.frames, outputs.claim(stem.with_suffix(".mp4")), anim.fps * anim.speed))
+    return files

@@ -1,0 +1,134 @@
+"""The arm seen moving: --gif / --mp4 / --html on plan and execute, the animation's frames, the
+camera and overlays of labkit.sim.render, and the executed-plan scenarios (quick variants)."""
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image, ImageSequence
+
+from labkit.errors import InputError
+from labkit.model.robot import load
+from labkit.sim import render
+from labkit.sim.plant import PyBulletPlant
+
+LABKIT = Path(sys.executable).with_name("labkit")
+QUICK = ["--robot", "planar3r", "--task", "line", "--method", "pgv", "--ds", "0.005", "--grid", "200"]
+
+
+def run(*args, timeout=600):
+    r = subprocess.run([str(LABKIT), *args], capture_output=True, text=True, timeout=timeout,
+                       env={"MPLBACKEND": "Agg", "COLUMNS": "200", "PATH": "/usr/bin:/bin"})
+    assert "Traceback" not in r.stdout + r.stderr, r.stdout + r.stderr
+    return r
+
+
+def _frames(path):
+    im = Image.open(path)
+    return [np.asarray(f.convert("RGB")) for f in ImageSequence.Iterator(im)], im
+
+
+def test_execute_gif_frames_move_and_count_matches_duration(tmp_path):
+    r = run("execute", *QUICK, "--out", str(tmp_path), "--gif", "--fps", "20", "--json", "--figures", "path")
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout)
+    gif = tmp_path / "planar3r_line_pgv_executed.gif"
+    assert str(gif) in d["figures"]
+    frames, im = _frames(gif)
+    duration = d["t_end"]
+    assert len(frames) == math.ceil(duration * 20 - 1e-9) + 1
+    # the arm moves: consecutive frames differ, and the first and last differ a lot
+    diffs = [np.mean(np.abs(a.astype(int) - b.astype(int))) for a, b in zip(frames, frames[1:])]
+    assert min(diffs) > 0
+    assert np.mean(np.abs(frames[0].astype(int) - frames[-1].astype(int))) > np.mean(diffs)
+    assert frames[0].shape == (360, 480, 3)
+
+
+def test_plan_gif_and_html(tmp_path):
+    r = run("plan", *QUICK, "--out", str(tmp_path), "--figures", "phase", "--gif", "--html", "--size", "320x240")
+    assert r.returncode == 0, r.stderr
+    gif, html = tmp_path / "planar3r_line_pgv_planned.gif", tmp_path / "planar3r_line_pgv_planned.html"
+    frames, _ = _frames(gif)
+    assert frames[0].shape == (240, 320, 3) and len(frames) > 3
+    text = html.read_text()
+    assert 'id="labkit-data"' in text and "http://" not in text.split("<script")[0]
+
+
+@pytest.mark.skipif(not render.mp4_available(), reason="imageio-ffmpeg is not installed (pip install 'labkit[video]')")
+def test_execute_mp4(tmp_path):
+    r = run("execute", *QUICK, "--out", str(tmp_path), "--mp4", "--fps", "10", "--figures", "path")
+    assert r.returncode == 0, r.stderr
+    mp4 = tmp_path / "planar3r_line_pgv_executed.mp4"
+    head = mp4.read_bytes()[:64]
+    assert b"ftyp" in head and mp4.stat().st_size > 2000
+
+
+def test_media_options_are_checked_before_the_run(tmp_path):
+    for args, words in ((["--gif"], "--out"), (["--out", str(tmp_path), "--gif", "--size", "10x10"], "out of range"),
+                        (["--out", str(tmp_path), "--gif", "--camera", "a,b"], "yaw,pitch"),
+                        (["--out", str(tmp_path), "--gif", "--fps", "0"], "--fps"),
+                        (["--out", str(tmp_path), "--gif", "--speed", "1000"], "--speed")):
+        r = run("plan", *QUICK, *args)
+        assert r.returncode == 2 and words in r.stderr, (args, r.stderr)
+
+
+def test_frame_times_and_camera_helpers():
+    t = render.frame_times(0.5, 25)
+    assert len(t) == 14 and t[0] == 0 and t[-1] == 0.5 and np.all(np.diff(t) > 0)
+    assert len(render.frame_times(0.48, 25)) == 13
+    with pytest.raises(InputError, match="--fps"):
+        render.frame_times(1.0, 0.5)
+    cam = render.orbit_camera([1, 0, 0], yaw=90, pitch=0, distance=2)
+    assert np.allclose(cam["eye"], [1, 2, 0], atol=1e-12)
+    assert np.allclose(render.camera_angles(cam), (90, 0, 2))
+    top = render.orbit_camera([0, 0, 0], yaw=-90, pitch=90, distance=3)
+    assert np.allclose(top["up"], [0, 1, 0], atol=1e-12)
+    assert np.allclose(render.camera_angles(top)[:2], (-90, 90))
+
+
+def test_projection_puts_the_task_point_on_the_rendered_arm():
+    """A world point projected with the camera's own matrices lands where the renderer drew it: the
+    flange sphere of the LWR (dark pixels around the projected task point), and the depth test
+    sees it in front (visible)."""
+    r = load("lwr4")
+    with PyBulletPlant(r) as pl:
+        fr = render.render(pl, r.home, 320, 240, frame=True)
+        cam = render.fit_camera(pl, [r.home])
+    eye, target = np.asarray(cam["eye"]), np.asarray(cam["target"])
+    x = r.task_point(r.home)
+    towards = (eye - x) / np.linalg.norm(eye - x)
+    uv, vis = fr.project([x, x + 0.06 * towards])  # the flange sphere's centre, and a point in front of it
+    u, v = int(uv[0, 0]), int(uv[0, 1])
+    patch = fr.rgb[v - 2:v + 3, u - 2:u + 3].astype(int)
+    assert patch.mean() < 120  # the flange sphere is dark grey; the floor is light
+    assert not vis[0] and vis[1]  # the centre is inside the sphere (hidden), the point before it is seen
+    _, vis2 = fr.project([eye + (eye - target)])  # behind the camera
+    assert not vis2[0]
+
+
+def test_show_camera_and_size(tmp_path):
+    r = run("show", "lwr4", "--out", str(tmp_path), "--camera", "30,20,2.5", "--size", "400x300")
+    assert r.returncode == 0, r.stderr
+    img = Image.open(tmp_path / "lwr4.png")
+    assert img.size == (400, 300)
+    assert "--camera 30,20,2.50" in r.stdout
+    bad = run("show", "lwr4", "--out", str(tmp_path / "b"), "--camera", "30,100")
+    assert bad.returncode == 2 and "pitch" in bad.stderr
+
+
+def test_table_2_8_quick_has_seven_rows():
+    r = run("reproduce", "table-2.8", "--quick", "--json", timeout=900)
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout)
+    rows = d["rows"]
+    assert [row["tau_percent"] for row in rows] == [35, 45, 55, 65, 75, 85, 95]
+    for row in rows:
+        assert {"tau_percent", "tf", "mean_error", "thesis_tf", "thesis_mean_error"} <= set(row)
+        assert row["mean_error"] > 0
+    tfs = [row["tf"] for row in rows]
+    assert all(b <= a + 1e-9 for a, b in zip(tfs, tfs[1:]))  # a looser torque bound never slows TOPP
+    assert [row["thesis_tf"] for row in rows] == [0.556, 0.530, 0.518, 0.510, 0.505, 0.501, 0.496]
+    assert any("not from a real robot" in n for n in d["notes"])
