@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 import tomllib
@@ -49,9 +50,14 @@ def test_version_is_the_package_version(capsys):
 @pytest.fixture(scope="module")
 def wheel(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("wheel")
+    # built from a copy of the sources: setuptools writes build/ into the source folder, and a
+    # stale build/lib (a module since removed) would end up in the wheel and dirty the checkout
+    src = tmp_path_factory.mktemp("src") / "labkit-src"
+    shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns(
+        ".git", ".venv", "build", "dist", "*.egg-info", "__pycache__", ".pytest_cache", "demo-output"))
     # no build isolation: the venv's setuptools builds it, no download of a build environment
     p = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q",
-                        "-w", str(out), str(ROOT)], capture_output=True, text=True, timeout=600)
+                        "-w", str(out), str(src)], capture_output=True, text=True, timeout=600)
     assert p.returncode == 0, p.stderr[-2000:]
     (w,) = out.glob("labkit-*.whl")
     return w
