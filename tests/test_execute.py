@@ -147,3 +147,16 @@ def test_cli_execute_refuses_bad_options(args, words):
             "--grid", "200", *args)
     assert r.returncode == 2 and words in r.stderr, r.stderr
     assert len(r.stderr.strip().splitlines()) <= 3  # one message (wrapped at most)
+
+
+def test_bench_items_for_execute_run_and_report_the_ratio():
+    """labkit bench times planning apart from playback and gives the playback's real-time factor
+    (the run's simulated duration over its own wall time): the rows exist, nothing about speed is
+    asserted."""
+    r = run("bench", "--quick", "--only", "execute lwr4", "--json", timeout=900)
+    assert r.returncode == 0, r.stderr
+    rows = json.loads(r.stdout)
+    names = [row["name"] for row in rows]
+    assert any("planning" in n for n in names) and sum("playback" in n for n in names) == 2
+    assert all(row["seconds"] > 0 for row in rows)
+    assert all("real-time factor" in row["note"] for row in rows if "playback" in row["name"])

@@ -167,3 +167,29 @@ def test_example_tracks_in_the_ch3_loop():
     run_ = simulate(rob, task, "mbpd", plant="pybullet", tf=0.2)
     assert run_.status in ("ok",) or run_.status.startswith("warning")
     assert np.max(np.linalg.norm(run_.x - run_.x_d, axis=1)) < 0.01
+
+
+def test_a_robot_file_of_the_lwr_urdf_is_the_builtin_lwr(tmp_path):
+    """The built-in LWR's URDF through a robot file (joint 7 frozen at 0, task frame the flange,
+    the thesis' limits from the URDF): the same model as labkit's registered lwr4, and a task offset
+    along the flange's z moves the task point along its z axis."""
+    from labkit.model.data import URDF_DIR
+    from labkit.model.robot import load
+
+    (tmp_path / "lwr.toml").write_text(f'urdf = "{URDF_DIR / "lwr4.urdf"}"\nhome = [-1.12, 1.80, -0.55, 1.71, 2.43, 0.29]\n'
+                                       '[frozen]\njoint7 = 0.0\n')
+    mine, ref = load_robot_file(tmp_path / "lwr.toml"), load("lwr4")
+    rng = np.random.default_rng(4)
+    for _ in range(5):
+        q = rng.uniform(-2, 2, 6)
+        assert np.allclose(mine.M(q), ref.M(q), atol=1e-12) and np.allclose(mine.fk(q), ref.fk(q), atol=1e-12)
+    assert np.allclose(mine.tau_max, ref.tau_max) and np.allclose(mine.q_max, ref.q_max)
+    (tmp_path / "lwr_tool.toml").write_text(f'urdf = "{URDF_DIR / "lwr4.urdf"}"\n[frozen]\njoint7 = 0.0\n'
+                                            '[task_frame]\nlink = "flange"\noffset = [0.0, 0.0, 0.1]\n')
+    tool = load_robot_file(tmp_path / "lwr_tool.toml")
+    import pinocchio as pin
+
+    q = np.array([0.3, -0.5, 0.2, 1.0, -0.4, 0.6])
+    pin.framesForwardKinematics(ref.model, ref.data, q)
+    R = ref.data.oMf[ref.frame_id].rotation
+    assert np.allclose(tool.fk(q), ref.fk(q) + R @ [0.0, 0.0, 0.1], atol=1e-12)
