@@ -97,17 +97,13 @@ def execute_cmd(**kw):
     summ = ex.summary()
     summ["plan"] = pr.summary()
     summ["figures"] = [str(f) for f in files]
-    if as_json_of(kw):
+    if kw.get("as_json"):
         print_json(summ)
     else:
         _print(console, summ)
     if ex.diverged_at is not None:
         err_console.print(f"[red]{ex.status}[/red]")
         raise typer.Exit(1)
-
-
-def as_json_of(kw) -> bool:
-    return bool(kw.get("as_json"))
 
 
 def _print(console, s: dict) -> None:
