@@ -132,3 +132,13 @@ def test_table_2_8_quick_has_seven_rows():
     assert all(b <= a + 1e-9 for a, b in zip(tfs, tfs[1:]))  # a looser torque bound never slows TOPP
     assert [row["thesis_tf"] for row in rows] == [0.556, 0.530, 0.518, 0.510, 0.505, 0.501, 0.496]
     assert any("not from a real robot" in n for n in d["notes"])
+
+
+def test_track_gif_and_html(tmp_path):
+    r = run("track", "--robot", "planar3r-hs", "--task", "short", "--method", "mbpd", "--plant", "model",
+            "--tf", "0.3", "--out", str(tmp_path), "--gif", "--html", "--fps", "20", "--size", "320x240")
+    assert r.returncode == 0, r.stderr
+    frames, _ = _frames(tmp_path / "planar3r-hs_short_mbpd_tracked.gif")
+    assert len(frames) == math.ceil(0.3 * 20 - 1e-9) + 1 and frames[0].shape == (240, 320, 3)
+    assert np.mean(np.abs(frames[0].astype(int) - frames[-1].astype(int))) > 0
+    assert (tmp_path / "planar3r-hs_short_mbpd_tracked.html").is_file()

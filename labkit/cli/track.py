@@ -52,7 +52,8 @@ def _check_params(rob, tk, methods, kw) -> None:
 
 
 def register(app):
-    @app.command("track")
+    from labkit.cli import media
+
     def track(
         robot: str = typer.Option("planar3r-hs", "--robot", help="planar3r-hs (default), ur10, lwr4"),
         task: Optional[str] = typer.Option(
@@ -84,6 +85,7 @@ def register(app):
                                                            "{\"sweep\": [...], \"figures\": [...]})"),
         out: Optional[Path] = typer.Option(None, "--out", help="write PNG figures to this folder"),
         force: bool = typer.Option(False, "--force", help="overwrite existing figures in --out"),
+        **media_opts,  # --gif, --mp4, --html and their settings (labkit.cli.media)
     ):
         """Track a Cartesian path with a torque-optimizing controller (thesis Ch. 3): MTN goes
         unstable on long paths, MBP's short preview and MTND's momentum damping keep it stable.
@@ -140,12 +142,20 @@ def register(app):
             _exit_if_diverged(err_console, sweep_runs)
             return
         _check_params(rob, tk, methods, kw)
+        settings = media.check(media_opts, folder)
         with outputs.allow_overwrite(force):
             if folder is not None:  # an existing figure is refused before minutes of simulation
                 for f in figure_paths(rob, tk, methods, folder).values():
                     outputs.claim(f)
+                for m in methods:
+                    for f in media.paths(settings, folder, f"{rob.name}_{tk.name}_{m}_tracked"):
+                        outputs.claim(f)
             runs = _run_all(rob, tk, methods, kw, as_json)
             figs = [] if folder is None else write_figures(rob, tk, runs, folder)
+            for run in runs if settings else []:  # the arm under each controller, animated
+                cap = f"{run.method.upper()} on {rob.name} '{tk.name}' (Ch. 3): {run.status}"
+                figs += media.write(settings, rob, run.t, run.q, folder, f"{rob.name}_{tk.name}_{run.method}_tracked",
+                                    cap, path_xyz=run.x_d[::5], extra={"method": run.method, "status": run.status})
         rows = [summary(r) for r in runs]
         for r in rows:
             r["figures"] = [str(f) for f in figs]
@@ -154,6 +164,8 @@ def register(app):
         else:
             _print_table(console, rob, tk, rows, figs)
         _exit_if_diverged(err_console, runs)
+
+    app.command("track")(media.with_options(track))
 
 
 def _check_sweep_options(method, preview, check_qp) -> None:
