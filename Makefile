@@ -14,6 +14,7 @@ $(STAMP): pyproject.toml constraints.txt
 	  $(BIN)/pip install --disable-pip-version-check --progress-bar off -c constraints.txt -e ".[dev]" \
 	    | grep -E "^(Successfully|ERROR)" ; \
 	  test "$${PIPESTATUS[0]}" = 0 || exit 1; \
+	  $(BIN)/python -m labkit.ch2.fast || exit 1; \
 	  echo "== $(VENV) ready in $$(( $$(date +%s) - start )) s"
 	touch $(STAMP)
 

@@ -173,7 +173,41 @@ def _qpp_from_qp(s, qp):
     return CubicSpline(s, qp, bc_type="not-a-knot", axis=0)(s, 1)
 
 
-def integrate_first_order(f, q0, ds=1e-3, path=None, robot=None, task_tol=0.01) -> JointPath:
+def _run_compiled(compiled, f, s, y0, check, order):
+    """The joint path from a compiled scheme (``labkit.ch2.fast.Scheme``), or (None, why) when
+    the readable loop must run instead: the readable f refuses the start (it then raises its own
+    error there), the compiled first value differs from f's beyond the scheme's tolerance, or the
+    compiled loop stopped (a singular or refused state, a diverging path, the task point off the
+    path: the readable loop then meets the same and raises its own error)."""
+    from labkit.ch2 import fast
+
+    t0 = time.perf_counter()
+    try:
+        ref = np.asarray(f(0.0, *y0), dtype=float)  # the readable right-hand side checks the inputs
+    except Exception:
+        return None, "the readable right-hand side refused s = 0"
+    run = compiled.run(s, *y0, xs=check.xs if check.on else None,
+                       limit=check.limit if check.on else math.inf)
+    if not run.ok:
+        return None, f"the compiled loop stopped at s = {s[run.k]:.4f}: {run.reason}"
+    first = run.QP[0] if order == 1 else run.QPP[0]
+    if ref.shape != first.shape:
+        return None, f"the readable right-hand side returns shape {ref.shape}"
+    diff = float(np.abs(first - ref).max()) / max(1.0, float(np.abs(ref).max()))
+    if not diff <= fast.TOLERANCE:
+        return None, f"the compiled right-hand side differs from the readable one by {diff:.3g} at s = 0"
+    elapsed = time.perf_counter() - t0
+    N = s.size - 1
+    qpp = run.QPP if order == 2 else _qpp_from_qp(s, run.QP)
+    info = {"order": order, "ds": 1.0 / N, "samples": N + 1, "evaluations": 4 * N + 1,
+            "elapsed_s": elapsed, "us_per_eval": 1e6 * elapsed / (4 * N + 1),
+            "max_task_error": max(check.e0, run.worst) if check.on else None,
+            "compiled": True, "compiled_note": None}
+    return JointPath(s, run.Q, run.QP, qpp, info), None
+
+
+def integrate_first_order(f, q0, ds=1e-3, path=None, robot=None, task_tol=0.01,
+                          compiled=None) -> JointPath:
     """Integrate q' = f(s, q) from q(0) = q0 over s ∈ [0, 1] by RK4 (PGV (2.12), WPV (2.15)).
 
     ``f(s, q) -> q'`` is the method with the path bound in. With ``path`` and ``robot`` the task
@@ -182,6 +216,9 @@ def integrate_first_order(f, q0, ds=1e-3, path=None, robot=None, task_tol=0.01) 
     is re-raised as SingularityError with the s; NaN/inf gives DivergenceError.
 
     q'' samples: derivative of the cubic spline through the q' samples (see the module doc).
+
+    ``compiled``: a scheme of ``labkit.ch2.fast`` for the same f; it integrates the path in
+    compiled code, and this loop runs only where it cannot (``info["compiled_note"]`` says why).
 
     Example:
         >>> import numpy as np
@@ -198,6 +235,11 @@ def integrate_first_order(f, q0, ds=1e-3, path=None, robot=None, task_tol=0.01) 
     Q = np.empty((N + 1, n))
     QP = np.empty((N + 1, n))
     check = _TaskCheck(path, robot, s, q0, task_tol)
+    why = None
+    if compiled is not None:
+        jp, why = _run_compiled(compiled, f, s, (q0,), check, 1)
+        if jp is not None:
+            return jp
     t0 = time.perf_counter()
     q = q0.copy()
     Q[0] = q
@@ -231,16 +273,17 @@ def integrate_first_order(f, q0, ds=1e-3, path=None, robot=None, task_tol=0.01) 
     elapsed = time.perf_counter() - t0
     info = {"order": 1, "ds": h, "samples": N + 1, "evaluations": 4 * N + 1,
             "elapsed_s": elapsed, "us_per_eval": 1e6 * elapsed / (4 * N + 1),
-            "max_task_error": check.worst if check.on else None}
+            "max_task_error": check.worst if check.on else None,
+            "compiled": False, "compiled_note": why}
     return JointPath(s, Q, QP, _qpp_from_qp(s, QP), info)
 
 
 def integrate_second_order(f, q0, qp0, ds=1e-3, path=None, robot=None,
-                           task_tol=0.01) -> JointPath:
+                           task_tol=0.01, compiled=None) -> JointPath:
     """Integrate q'' = f(s, q, q') from (q0, q'0) over s ∈ [0, 1] by RK4 (ACC (2.24)).
 
     The state is (q, q'); the q'' samples are the method's own values at the samples.
-    Checks and errors as in :func:`integrate_first_order`.
+    Checks, errors and ``compiled`` as in :func:`integrate_first_order`.
 
     Example:
         >>> import numpy as np
@@ -261,6 +304,11 @@ def integrate_second_order(f, q0, qp0, ds=1e-3, path=None, robot=None,
     QP = np.empty((N + 1, n))
     QPP = np.empty((N + 1, n))
     check = _TaskCheck(path, robot, s, q0, task_tol)
+    why = None
+    if compiled is not None:
+        jp, why = _run_compiled(compiled, f, s, (q0, qp0), check, 2)
+        if jp is not None:
+            return jp
     t0 = time.perf_counter()
     q, v = q0.copy(), qp0.copy()
     Q[0], QP[0] = q, v
@@ -297,5 +345,6 @@ def integrate_second_order(f, q0, qp0, ds=1e-3, path=None, robot=None,
     elapsed = time.perf_counter() - t0
     info = {"order": 2, "ds": h, "samples": N + 1, "evaluations": 4 * N + 1,
             "elapsed_s": elapsed, "us_per_eval": 1e6 * elapsed / (4 * N + 1),
-            "max_task_error": check.worst if check.on else None}
+            "max_task_error": check.worst if check.on else None,
+            "compiled": False, "compiled_note": why}
     return JointPath(s, Q, QP, QPP, info)

@@ -1,0 +1,48 @@
+"""``python -m labkit.ch2.fast``: compile the kernels into numba's on-disk cache (or load them
+from it) and check one compiled ACC, WPV and PGV right-hand side against the readable solution
+on every robot. ``make setup`` runs it, so that the first plan or test does not pay the
+compilation; prints the time it took and the largest relative difference."""
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+
+
+def main() -> int:
+    from labkit import impl
+    from labkit.ch2 import fast
+    from labkit.ch2 import tasks as plan_tasks
+    from labkit.ch2.joint_path import grid
+    from labkit.ch2.plan import MethodParams, method_functions
+    from labkit.model.robot import load
+
+    if not fast.available():
+        print(f"labkit.ch2.fast: no compiled schemes: {fast.why_not(None, 'acc')}")
+        return 0
+    t0 = time.perf_counter()
+    sol = impl.load("solutions")
+    worst = 0.0
+    for rname, tname in (("planar3r", "line"), ("ur10", "line"), ("lwr4", "line")):
+        r = load(rname)
+        task = plan_tasks.get(rname, tname)
+        path = task.path()
+        q0 = np.asarray(task.q0, float)
+        for method in ("pgv", "wpv", "acc"):
+            p = MethodParams(method=method, **task.params[method]).validate()
+            sch = fast.scheme(r, path, method, p)
+            f = method_functions(sol, r, path, p)
+            qp = np.zeros(r.dof)
+            args = (0.3, q0) if sch.order == 1 else (0.3, q0, qp)
+            ref = np.asarray(f(*args), float)
+            worst = max(worst, float(np.abs(sch.rhs(*args) - ref).max()) / max(1.0, float(np.abs(ref).max())))
+            s = grid(0.1)
+            sch.run(s, q0, qp if sch.order == 2 else None, xs=path.x(s), limit=np.inf)
+    print(f"labkit.ch2.fast: kernels ready in {time.perf_counter() - t0:.1f} s; largest relative "
+          f"difference from the readable solution {worst:.1e} (tolerance {fast.TOLERANCE:g})")
+    return 0 if worst <= fast.TOLERANCE else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
