@@ -693,6 +693,14 @@ def acc(mdl, ints, par, q, qp, x, xp, xpp, out):
 
 
 @njit
+def first_order_rhs(mdl, ints, par, q, xp, out):
+    """q' of PGV or WPV (the first-order loop compiles only these two); a status."""
+    if ints[0] == PGV:
+        return pgv(mdl, ints, par, q, xp, out)
+    return wpv(mdl, ints, par, q, xp, out)
+
+
+@njit
 def rhs(mdl, ints, par, q, qp, x, xp, xpp, out):
     """The scheme's right-hand side: q' (PGV, WPV; ``qp``, ``x``, ``xpp`` unused) or q'' (ACC)
     at one point of the path; a status. ``mdl`` is the chain unpacked by :func:`unpack`."""

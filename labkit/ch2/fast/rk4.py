@@ -58,8 +58,6 @@ def first_order(geo, ints, par, q0, h, G, H, E, check, xs, limit, Q, QP, worst):
     h2 = 0.5 * h
     h6 = h / 6.0
     tool_link = ints[2]
-    zero = np.zeros(n)
-    xz = np.zeros(m)
     k1 = np.empty(n)
     k2 = np.empty(n)
     k3 = np.empty(n)
@@ -67,7 +65,7 @@ def first_order(geo, ints, par, q0, h, G, H, E, check, xs, limit, Q, QP, worst):
     y = np.empty(n)
     q = q0.copy()
     Q[0] = q
-    st = K.rhs(mdl, ints, par, q, zero, xz, G[0, 1], xz, k1)
+    st = K.first_order_rhs(mdl, ints, par, q, G[0, 1], k1)
     if st != K.OK:
         return st, 0
     for k in range(N):
@@ -76,17 +74,17 @@ def first_order(geo, ints, par, q0, h, G, H, E, check, xs, limit, Q, QP, worst):
         QP[k] = k1
         for i in range(n):
             y[i] = q[i] + h2 * k1[i]
-        st = K.rhs(mdl, ints, par, y, zero, xz, H[k, 1], xz, k2)
+        st = K.first_order_rhs(mdl, ints, par, y, H[k, 1], k2)
         if st != K.OK:
             return st, k
         for i in range(n):
             y[i] = q[i] + h2 * k2[i]
-        st = K.rhs(mdl, ints, par, y, zero, xz, H[k, 1], xz, k3)
+        st = K.first_order_rhs(mdl, ints, par, y, H[k, 1], k3)
         if st != K.OK:
             return st, k
         for i in range(n):
             y[i] = q[i] + h * k3[i]
-        st = K.rhs(mdl, ints, par, y, zero, xz, E[k, 1], xz, k4)
+        st = K.first_order_rhs(mdl, ints, par, y, E[k, 1], k4)
         if st != K.OK:
             return st, k
         for i in range(n):
@@ -100,7 +98,7 @@ def first_order(geo, ints, par, q0, h, G, H, E, check, xs, limit, Q, QP, worst):
                 worst[0] = d
                 if d > limit:
                     return K.WORKSPACE, k + 1
-        st = K.rhs(mdl, ints, par, q, zero, xz, G[k + 1, 1], xz, k1)
+        st = K.first_order_rhs(mdl, ints, par, q, G[k + 1, 1], k1)
         if st != K.OK:
             return st, k + 1
     if not _finite_dot(k1):
@@ -132,7 +130,7 @@ def second_order(geo, ints, par, q0, qp0, h, G, H, E, check, xs, limit, Q, QP, Q
     v = qp0.copy()
     Q[0] = q
     QP[0] = v
-    st = K.rhs(mdl, ints, par, q, v, G[0, 0], G[0, 1], G[0, 2], a1)
+    st = K.acc(mdl, ints, par, q, v, G[0, 0], G[0, 1], G[0, 2], a1)
     if st != K.OK:
         return st, 0
     for k in range(N):
@@ -142,19 +140,19 @@ def second_order(geo, ints, par, q0, qp0, h, G, H, E, check, xs, limit, Q, QP, Q
         for i in range(n):
             v2[i] = v[i] + h2 * a1[i]
             y[i] = q[i] + h2 * v[i]
-        st = K.rhs(mdl, ints, par, y, v2, H[k, 0], H[k, 1], H[k, 2], a2)
+        st = K.acc(mdl, ints, par, y, v2, H[k, 0], H[k, 1], H[k, 2], a2)
         if st != K.OK:
             return st, k
         for i in range(n):
             v3[i] = v[i] + h2 * a2[i]
             y[i] = q[i] + h2 * v2[i]
-        st = K.rhs(mdl, ints, par, y, v3, H[k, 0], H[k, 1], H[k, 2], a3)
+        st = K.acc(mdl, ints, par, y, v3, H[k, 0], H[k, 1], H[k, 2], a3)
         if st != K.OK:
             return st, k
         for i in range(n):
             v4[i] = v[i] + h * a3[i]
             y[i] = q[i] + h * v3[i]
-        st = K.rhs(mdl, ints, par, y, v4, E[k, 0], E[k, 1], E[k, 2], a4)
+        st = K.acc(mdl, ints, par, y, v4, E[k, 0], E[k, 1], E[k, 2], a4)
         if st != K.OK:
             return st, k
         for i in range(n):
@@ -170,7 +168,7 @@ def second_order(geo, ints, par, q0, qp0, h, G, H, E, check, xs, limit, Q, QP, Q
                 worst[0] = d
                 if d > limit:
                     return K.WORKSPACE, k + 1
-        st = K.rhs(mdl, ints, par, q, v, G[k + 1, 0], G[k + 1, 1], G[k + 1, 2], a1)
+        st = K.acc(mdl, ints, par, q, v, G[k + 1, 0], G[k + 1, 1], G[k + 1, 2], a1)
         if st != K.OK:
             return st, k + 1
     if not _finite_dot(a1):
