@@ -16,6 +16,20 @@ Example:
     'J lost row rank at s = 0.25, q = [1, 0] (smallest singular value 0)'
     >>> e.s, e.sigma_min
     (0.25, 0.0)
+
+A message may name a parameter with :class:`Param` instead of writing its name into the text: a
+Python caller reads ``ds=0.005``, the command line reads ``--ds 0.005`` (``labkit.cli.errors``
+renders it), and a layer that calls a step function under other names renames the reference
+(:meth:`LabkitError.rename`), so rewording a message can never silently break the advice:
+
+    >>> e = InputError((Param("mode", "elementwise"), " with ", Param("gamma", 0.0), " is singular"),
+    ...                hint=("use ", Param("mode", "matrix")), name="gamma", value=0.0)
+    >>> str(e)
+    "mode='elementwise' with gamma=0 is singular; use mode='matrix'"
+    >>> str(e.rename({"mode": "gamma_mode"}))
+    "gamma_mode='elementwise' with gamma=0 is singular; use gamma_mode='matrix'"
+    >>> e.render(lambda name, *value: "--" + name.replace("_", "-") + "".join(f" {v}" for v in value))
+    '--gamma-mode elementwise with --gamma 0.0 is singular; use --gamma-mode matrix'
 """
 from __future__ import annotations
 
@@ -38,33 +52,154 @@ def _fmt(v) -> str:
     return str(v)
 
 
+#: no value given to :class:`Param`
+_UNSET = object()
+
+
+class Param:
+    """A parameter named inside a message, ``Param("ds")`` or with a value ``Param("ds", 0.005)``.
+
+    Rendered by a *namer* ``namer(name)`` / ``namer(name, value)``: :func:`python_name` by
+    default (``ds``, ``ds=0.005``, ``mode='matrix'``), ``labkit.cli.errors`` for options."""
+
+    __slots__ = ("name", "value")
+
+    def __init__(self, name: str, value=_UNSET):
+        self.name, self.value = str(name), value
+
+    def render(self, namer=None) -> str:
+        namer = namer or python_name
+        return namer(self.name) if self.value is _UNSET else namer(self.name, self.value)
+
+    def renamed(self, mapping: dict) -> "Param":
+        return Param(mapping.get(self.name, self.name), self.value)
+
+    def __repr__(self):
+        return f"Param({self.name!r})" if self.value is _UNSET else f"Param({self.name!r}, {self.value!r})"
+
+
+def python_name(name: str, *value) -> str:
+    """How a Python caller reads a parameter reference: ``ds``, ``ds=0.005``, ``mode='matrix'``."""
+    if not value:
+        return name
+    v = value[0]
+    return f"{name}={v!r}" if isinstance(v, str) else f"{name}={_fmt(v)}"
+
+
+def _parts(msg):
+    """A message as a tuple of parts (str, :class:`Param`, nested :class:`LabkitError`), or None."""
+    if msg is None:
+        return None
+    if isinstance(msg, (str, Param, LabkitError)):
+        return (msg,)
+    return tuple(msg)
+
+
+def _render(parts, namer) -> str:
+    out = []
+    for x in parts:
+        if isinstance(x, Param):
+            out.append(x.render(namer))
+        elif isinstance(x, LabkitError):
+            out.append(x.render(namer, hint=False))
+        else:
+            out.append(str(x))
+    return "".join(out)
+
+
+def _renamed(parts, mapping):
+    if parts is None:
+        return None
+    out = []
+    for x in parts:
+        if isinstance(x, Param):
+            x = x.renamed(mapping)
+        elif isinstance(x, LabkitError):
+            x.rename(mapping)
+        out.append(x)
+    return tuple(out)
+
+
 class LabkitError(Exception):
     """Base class of every error labkit raises on purpose.
 
-    ``LabkitError(message)`` keeps a hand-written message; subclasses also take keyword fields
+    ``LabkitError(message)`` keeps a hand-written message (a string, or a sequence of strings,
+    :class:`Param` parameter references and quoted errors); subclasses also take keyword fields
     (see each class), stored as attributes, from which the message is built when none is given.
-    ``hint`` is what to do about it, appended after a semicolon."""
+    ``hint`` is what to do about it (same kinds of parts), appended after a semicolon."""
 
     #: the fields a subclass knows, in message order
     FIELDS: tuple = ()
 
-    def __init__(self, message: str | None = None, *, hint: str | None = None, **fields):
+    def __init__(self, message=None, *, hint=None, **fields):
         unknown = set(fields) - set(self.FIELDS)
         if unknown:
             raise TypeError(f"{type(self).__name__} has no field(s) {', '.join(sorted(unknown))}")
         for k in self.FIELDS:
             setattr(self, k, fields.get(k))
-        self.hint = hint
-        if message is None:
-            message = self.describe()
-        if hint:
-            message = f"{message}; {hint}"
-        super().__init__(message)
+        self._msg, self._hint = _parts(message), _parts(hint)
+        self._where: dict = {}
+        self._sync()
 
-    def describe(self) -> str:
-        """The message built from the fields (subclasses say it in their words)."""
+    def _sync(self) -> None:
+        self.hint = _render(self._hint, None) if self._hint else None
+        self._said = self.render(None)
+        Exception.__init__(self, self._said)
+
+    def describe(self, namer=None) -> str:
+        """The message built from the fields (subclasses say it in their words); ``namer``
+        renders parameter names (:class:`Param`)."""
         parts = [f"{k} = {_fmt(getattr(self, k))}" for k in self.FIELDS if getattr(self, k) is not None]
         return type(self).__name__ + (": " + ", ".join(parts) if parts else "")
+
+    def render(self, namer=None, hint: bool = True) -> str:
+        """The message with parameter references rendered by ``namer`` (default: Python names).
+        A message replaced from outside (``e.args = (...)``) is returned as it now reads."""
+        if self.args and getattr(self, "_said", None) is not None and self.args[0] != self._said:
+            return str(self.args[0])
+        head = self.describe(namer) if self._msg is None else _render(self._msg, namer)
+        if self._msg is not None and self._where:
+            head += " (at " + ", ".join(f"{k} = {_fmt(v)}" for k, v in self._where.items()) + ")"
+        if hint and self._hint:
+            head += "; " + _render(self._hint, namer)
+        return head
+
+    def rename(self, mapping: dict) -> "LabkitError":
+        """Rename parameter references (and an InputError's ``name``) in place, e.g. a step
+        function's ``mode`` to the planner's ``gamma_mode``; returns the error itself."""
+        if not mapping:
+            return self
+        name = getattr(self, "name", None)
+        if "name" in self.FIELDS and isinstance(name, str):
+            self.name = mapping.get(name, name)
+        self._msg, self._hint = _renamed(self._msg, mapping), _renamed(self._hint, mapping)
+        replaced = self.args and self.args[0] != self._said
+        if not replaced:
+            self._sync()
+        return self
+
+    def locate(self, **where) -> "LabkitError":
+        """Say where it happened (fields such as ``s``, ``t``, ``q``) when the code that raised
+        it did not know, e.g. a step function called by the integrator: fields already set are
+        kept; a message built from the fields now says it, a hand-written one gets
+        "(at s = …, q = …)" appended. Returns the error itself.
+
+        Example:
+            >>> str(SingularityError(what="J", sigma_min=0.0).locate(s=0.5, q=[1.0, 0.0]))
+            'J lost row rank at s = 0.5, q = [1, 0] (smallest singular value 0)'
+            >>> str(SingularityError("J has lost rank").locate(s=0.5))
+            'J has lost rank (at s = 0.5)'
+        """
+        unknown = set(where) - set(self.FIELDS)
+        if unknown:
+            raise TypeError(f"{type(self).__name__} has no field(s) {', '.join(sorted(unknown))}")
+        for k, v in where.items():
+            if getattr(self, k) is None and v is not None:
+                setattr(self, k, v)
+                self._where[k] = v
+        if not (self.args and self.args[0] != self._said):
+            self._sync()
+        return self
 
     def fields(self) -> dict:
         """The fields that are set, by name."""
@@ -83,8 +218,9 @@ class InputError(LabkitError, ValueError):
 
     FIELDS = ("name", "value", "expected")
 
-    def describe(self) -> str:
-        head = self.name if self.value is None else f"{self.name} = {_fmt(self.value)}"
+    def describe(self, namer=None) -> str:
+        name = (namer or python_name)(self.name) if isinstance(self.name, str) else self.name
+        head = name if self.value is None else f"{name} = {_fmt(self.value)}"
         return f"{head}: expected {self.expected}" if self.expected else f"{head} is not valid"
 
 
@@ -99,6 +235,9 @@ class UnknownNameError(InputError):
         super().__init__(f"unknown {kind} {name!r}; known {plural}: {listed}")
         self.name, self.value, self.expected = kind, name, listed
 
+    def rename(self, mapping: dict) -> "UnknownNameError":
+        return self  # its name field is the kind of thing, not a parameter
+
 
 class SingularityError(LabkitError):
     """A Jacobian / task matrix lost full row rank.
@@ -108,7 +247,7 @@ class SingularityError(LabkitError):
 
     FIELDS = ("what", "s", "t", "q", "sigma_min")
 
-    def describe(self) -> str:
+    def describe(self, namer=None) -> str:
         where = ", ".join(f"{k} = {_fmt(getattr(self, k))}" for k in ("s", "t", "q")
                           if getattr(self, k) is not None)
         msg = f"{self.what or 'the task matrix'} lost row rank" + (f" at {where}" if where else "")
@@ -125,7 +264,7 @@ class InfeasibleError(LabkitError):
 
     FIELDS = ("s", "joint", "bound", "value", "limit")
 
-    def describe(self) -> str:
+    def describe(self, namer=None) -> str:
         msg = "no feasible time parameterization"
         if self.s is not None:
             msg += f" at s = {_fmt(self.s)}"
@@ -143,7 +282,7 @@ class DivergenceError(LabkitError):
 
     FIELDS = ("t", "s", "q", "cause")
 
-    def describe(self) -> str:
+    def describe(self, namer=None) -> str:
         where = ", ".join(f"{k} = {_fmt(getattr(self, k))}" for k in ("t", "s", "q")
                           if getattr(self, k) is not None)
         return f"the simulation diverged{' at ' + where if where else ''}" + (
@@ -158,7 +297,7 @@ class WorkspaceError(LabkitError):
 
     FIELDS = ("s", "q", "x", "error", "singular")
 
-    def describe(self) -> str:
+    def describe(self, namer=None) -> str:
         msg = "the path leaves the workspace"
         if self.s is not None:
             msg += f" at s = {_fmt(self.s)}"

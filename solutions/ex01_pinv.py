@@ -16,24 +16,11 @@ import math
 import numpy as np
 
 from labkit.errors import InputError, SingularityError
+from labkit.validate import matrix as _matrix
 
 #: J W⁻¹ Jᵀ counts as singular when λ_min ≤ RCOND · λ_max, i.e. when J W^{-1/2} has a
 #: condition number above RCOND^{-1/2} = 1e7: below that, rounding dominates J#.
 RCOND = 1e-14  # do not modify
-
-
-def _matrix(A, what: str, shape=None) -> np.ndarray:
-    """``A`` as a finite 2-D float array (of ``shape`` if given), or an InputError."""
-    try:
-        a = np.asarray(A, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(f"{what} must be a matrix of numbers, got {A!r}") from None
-    if a.ndim != 2 or (shape is not None and a.shape != shape):
-        want = f"shape {shape}" if shape is not None else "a 2-D array"
-        raise InputError(f"{what} must be {want}, got shape {a.shape}")
-    if not math.isfinite(a.sum()):  # one reduction, not an isfinite array: this runs per sample
-        raise InputError(f"{what} has NaN or infinite entries")
-    return a
 
 
 def weighted_pinv(J, W=None) -> np.ndarray:
@@ -56,12 +43,10 @@ def weighted_pinv(J, W=None) -> np.ndarray:
     """
     J = _matrix(J, "J")
     m, n = J.shape
-    if m == 0:
-        raise InputError(f"J is {m} x {n}: it has no rows; pass the m x n task Jacobian "
-                         f"(1 <= m <= n)")
-    if m > n:
-        raise InputError(f"J is {m} x {n}: a redundant task Jacobian has at most as many rows "
-                         f"(task dimensions) as columns (joints)")
+    if not 1 <= m <= n:
+        raise InputError(f"J is {m} x {n}: " + ("it has no rows; pass the m x n task Jacobian" if m == 0 else
+                         "a redundant task Jacobian has at most as many rows (task dimensions) as "
+                         "columns (joints)"), name="J", value=(m, n), expected="an m x n matrix, 1 <= m <= n")
     if W is None:
         A = J.T
     else:
@@ -70,20 +55,19 @@ def weighted_pinv(J, W=None) -> np.ndarray:
             A = np.linalg.solve(W, J.T)  # W⁻¹Jᵀ without forming W⁻¹
         except np.linalg.LinAlgError:
             raise InputError("W is singular; the weight of (1.3) must be symmetric positive "
-                             "definite") from None
+                             "definite", name="W", expected="a symmetric positive definite matrix") from None
     B = J @ A
     B = 0.5 * (B + B.T)  # J W⁻¹ Jᵀ is symmetric up to rounding
     # one eigendecomposition of the small m x m matrix gives both the rank test and its inverse
     lam, U = np.linalg.eigh(B)
     if W is not None and lam[0] < -1e-8 * abs(lam[-1]):
         raise InputError("W is not positive definite (J W⁻¹ Jᵀ has a negative eigenvalue); "
-                         "the weight of (1.3) must be symmetric positive definite")
+                         "the weight of (1.3) must be symmetric positive definite", name="W",
+                         expected="a symmetric positive definite matrix")
     if not lam[-1] > 0.0 or lam[0] <= RCOND * lam[-1]:
-        smin = math.sqrt(max(lam[0], 0.0))
-        raise SingularityError(
-            f"J has lost row rank: smallest singular value of J W^(-1/2) is {smin:.3g} "
-            f"(largest {math.sqrt(max(lam[-1], 0.0)):.3g}); move the robot away from this "
-            f"singular configuration or change the path")
+        raise SingularityError(what="J", sigma_min=math.sqrt(max(lam[0], 0.0)),
+                               hint="move the robot away from this singular configuration or change "
+                                    "the path")
     return A @ ((U / lam) @ U.T)
 
 

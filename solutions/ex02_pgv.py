@@ -14,14 +14,10 @@ the loop over i. Check your gradient against central finite differences of k_dyn
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
-from labkit.errors import InputError
-
 from labkit.validate import UNIT_TOL  # noqa: F401 - the ‖t‖ tolerance, named as in the stub
-from labkit.validate import tangent as _tangent, vector as _vector
+from labkit.validate import number as _number, tangent as _tangent, vector as _vector
 
 from .ex01_pinv import weighted_pinv
 
@@ -95,13 +91,7 @@ def pgv_qp(robot, q, xp, t, delta) -> np.ndarray:
     q = _vector(q, robot.dof, "q")
     xp = _vector(xp, robot.m, "x' (path derivative)")
     t = _tangent(t, robot.m)
-    try:
-        delta = float(delta)
-    except (TypeError, ValueError):
-        raise InputError(f"delta must be a number ≥ 0 (gradient gain of 2.12), "
-                         f"got {delta!r}") from None
-    if not (math.isfinite(delta) and delta >= 0.0):
-        raise InputError(f"delta must be a finite number ≥ 0 (gradient gain of 2.12), got {delta}")
+    delta = _number(delta, "delta", why="the gradient gain of (2.12)")
     J = robot.J(q)
     if delta == 0.0:
         return weighted_pinv(J) @ xp

@@ -23,8 +23,8 @@ import math
 
 import numpy as np
 
-from labkit.errors import InputError
-from labkit.validate import vector as _vector
+from labkit.errors import InputError, Param
+from labkit.validate import choice as _choice, number as _number, square as _square, vector as _vector
 
 from .ex01_pinv import RCOND, weighted_pinv
 
@@ -33,28 +33,10 @@ MODES = ("matrix", "elementwise")  # do not modify
 SYM_TOL = 1e-9  # do not modify
 
 
-def _square(A, what: str) -> np.ndarray:
-    try:
-        a = np.asarray(A, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(f"{what} must be a square matrix of numbers, got {A!r}") from None
-    if a.ndim != 2 or a.shape[0] != a.shape[1]:
-        raise InputError(f"{what} must be a square matrix, got shape {a.shape}")
-    if not math.isfinite(a.sum()):
-        raise InputError(f"{what} has NaN or infinite entries")
-    return a
-
-
 def _gamma_mode(gamma, mode):
-    try:
-        g = float(gamma)
-    except (TypeError, ValueError):
-        raise InputError(f"gamma must be a number ≥ 0, got {gamma!r}") from None
-    if not (math.isfinite(g) and g >= 0.0):
-        raise InputError(f"gamma must be a finite number ≥ 0 (2.17), got {gamma!r}")
-    if mode not in MODES:
-        raise InputError(f"mode must be one of {', '.join(MODES)} (matrix power as in (2.17), or "
-                         f"MATLAB's entry-wise Q.^gamma), got {mode!r}")
+    """γ ≥ 0 of (2.17) and one of the two readings of it."""
+    g = _number(gamma, "gamma", why="the exponent of (2.17)")
+    _choice(mode, "mode", MODES, why="the matrix power as in (2.17), or MATLAB's entry-wise Q.^gamma")
     return g
 
 
@@ -64,8 +46,8 @@ POW_RANGE = (1e-150, 1e150)
 
 
 def _power_error(lmin: float, lmax: float, g: float):
-    """None if Q_γ with eigenvalues in [lmin^γ, lmax^γ] is a usable weight, else the message
-    of the InputError: λ^γ under/overflows, or Q_γ is numerically singular in the sense of ex01
+    """None if Q_γ with eigenvalues in [lmin^γ, lmax^γ] is a usable weight, else the InputError
+    to raise: λ^γ under/overflows, or Q_γ is numerically singular in the sense of ex01
     (λ_min^γ ≤ RCOND λ_max^γ). Python floats: an overflow raises here instead of warning."""
     try:
         lo, hi = lmin**g, lmax**g
@@ -74,9 +56,11 @@ def _power_error(lmin: float, lmax: float, g: float):
     if lo > RCOND * hi and POW_RANGE[0] < lo and hi < POW_RANGE[1]:
         return None
     ratio = (lmin / lmax) ** g  # ≤ 1: cannot overflow
-    return (f"γ too large: Q_γ is numerically singular (λ_min^γ/λ_max^γ = {ratio:.3g}, with "
-            f"λ_min^γ = {lo:.3g}, λ_max^γ = {hi:.3g} for gamma = {g:g}; the eigenvalues of Q span "
-            f"[{lmin:.3g}, {lmax:.3g}]); lower gamma (the thesis uses gamma ≤ 1.3)")
+    return InputError(("γ too large: Q_γ is numerically singular (λ_min^γ/λ_max^γ = ", f"{ratio:.3g}, with "
+                       f"λ_min^γ = {lo:.3g}, λ_max^γ = {hi:.3g} for ", Param("gamma", g), "; the eigenvalues of "
+                       f"Q span [{lmin:.3g}, {lmax:.3g}])"),
+                      hint=("lower ", Param("gamma"), " (the thesis uses γ ≤ 1.3)"),
+                      name="gamma", value=g, expected="a smaller γ")
 
 
 def torque_weight(M, tau_max) -> np.ndarray:
@@ -90,8 +74,8 @@ def torque_weight(M, tau_max) -> np.ndarray:
     M = _square(M, "M")
     tau_max = _vector(tau_max, M.shape[0], "tau_max")
     if not tau_max.min() > 0.0:
-        raise InputError(f"tau_max must be positive torque bounds (L = diag(tau_max) of 2.16), "
-                         f"got {tau_max.tolist()}")
+        raise InputError(name="tau_max", value=tau_max, expected="positive torque bounds (L = diag(tau_max) "
+                                                                  "of (2.16))")
     A = M / tau_max[:, None]  # L⁻¹M without forming L⁻¹
     return A.T @ A
 
@@ -125,43 +109,51 @@ def q_gamma(Q, gamma, mode="matrix") -> np.ndarray:
     g = _gamma_mode(gamma, mode)
     scale = float(np.abs(Q).max())
     if float(np.abs(Q - Q.T).max()) > SYM_TOL * max(scale, 1e-300):
-        raise InputError("Q must be symmetric (2.16 gives (L⁻¹M)ᵀL⁻¹M); got a non-symmetric matrix")
+        raise InputError("Q must be symmetric (2.16 gives (L⁻¹M)ᵀL⁻¹M); got a non-symmetric matrix",
+                         name="Q", expected="a symmetric matrix")
     Q = 0.5 * (Q + Q.T)
     n = Q.shape[0]
     if mode == "matrix":
         lam, V = np.linalg.eigh(Q)
         if not lam[0] > 0.0:
-            raise InputError(f"Q must be symmetric positive definite for ln Q in (2.17); its "
-                             f"smallest "
-                             f"eigenvalue is {lam[0]:.3g} (is M singular or a tau_max infinite?)")
+            raise InputError(f"Q must be symmetric positive definite for ln Q in (2.17); its smallest "
+                             f"eigenvalue is {lam[0]:.3g} (is M singular or a tau_max infinite?)",
+                             name="Q", expected="a symmetric positive definite matrix")
         if g == 0.0:
             return np.eye(n)  # exp(0 · ln Q) = I exactly, not V Vᵀ up to rounding
         err = _power_error(float(lam[0]), float(lam[-1]), g)
         if err is not None:
-            raise InputError(err)
+            raise err
         return (V * lam**g) @ V.T
+    elementwise = Param("mode", "elementwise")
     if g == 0.0:
-        raise InputError("mode='elementwise' with gamma = 0 gives Q.^0, the matrix of signs of Q "
-                         "(all ones for Q > 0), which is singular and no weight; use "
-                         "mode='matrix' (gamma = 0 is then the identity, the plain pseudoinverse)")
+        raise InputError((elementwise, " with ", Param("gamma", 0.0), " gives Q.^0, the matrix of signs of Q "
+                          "(all ones for Q > 0), which is singular and no weight"),
+                         hint=("use ", Param("mode", "matrix"), " (", Param("gamma", 0.0), " is then the identity, "
+                               "the plain pseudoinverse)"), name="gamma", value=g, expected="γ > 0")
     with np.errstate(over="ignore", under="ignore"):  # the range test below reports both
         Qg = np.sign(Q) * np.abs(Q) ** g
     if not math.isfinite(Qg.sum()):
-        raise InputError(f"γ too large: |Q_ij|^{g:g} (mode='elementwise') overflows (largest "
-                         f"|Q_ij| = {scale:.3g}); lower gamma or use mode='matrix'")
+        raise InputError((f"γ too large: |Q_ij|^{g:g} (", elementwise, f") overflows (largest "
+                          f"|Q_ij| = {scale:.3g})"), hint=("lower ", Param("gamma"), " or use ", Param("mode", "matrix")),
+                         name="gamma", value=g, expected="a smaller γ")
     try:
         C = np.linalg.cholesky(Qg)
     except np.linalg.LinAlgError:
-        raise InputError(f"sign(Q)|Q|^{g:g} (mode='elementwise') is not positive definite, so it "
-                         f"cannot weigh (1.3); use mode='matrix' or another gamma") from None
+        raise InputError((f"sign(Q)|Q|^{g:g} (", elementwise, ") is not positive definite, so it "
+                          "cannot be the weight W of (1.3)"),
+                         hint=("use ", Param("mode", "matrix"), " or another ", Param("gamma")),
+                         name="gamma", value=g, expected="a γ for which sign(Q)|Q|^γ is positive definite"
+                         ) from None
     # The Cholesky pivots C_ii² lie in [λ_min, λ_max] and so do the diagonal entries, so
     # min C_ii² ≤ RCOND · max Qg_ii proves Q_γ numerically singular (as ex01 counts it), at the
     # price of a few list operations instead of an eigendecomposition
     piv, dia = min(C.diagonal().tolist()) ** 2, max(Qg.diagonal().tolist())
     if not (piv > RCOND * dia and POW_RANGE[0] < piv and dia < POW_RANGE[1]):
-        raise InputError(f"sign(Q)|Q|^{g:g} (mode='elementwise') is numerically singular "
-                         f"(smallest Cholesky pivot / largest diagonal entry = {piv / dia:.3g}); "
-                         f"use a gamma closer to 1 or mode='matrix'")
+        raise InputError((f"sign(Q)|Q|^{g:g} (", elementwise, ") is numerically singular (smallest "
+                          f"Cholesky pivot / largest diagonal entry = {piv / dia:.3g})"),
+                         hint=("use a ", Param("gamma"), " closer to 1 or ", Param("mode", "matrix")),
+                         name="gamma", value=g, expected="a γ closer to 1")
     return Qg
 
 

@@ -27,9 +27,10 @@ import math
 
 import numpy as np
 
-from labkit.errors import (DivergenceError, InfeasibleError, InputError, LabkitError,
+from labkit.errors import (DivergenceError, InfeasibleError, InputError, LabkitError, Param,
                            SingularityError)
-from labkit.validate import UNIT_TOL, gain as _gain, tangent as _tangent, vector as _vector
+from labkit.validate import UNIT_TOL, any_vector as _any_vector, arguments as _arguments, gain as _gain
+from labkit.validate import number as _scalar, tangent as _tangent, vector as _vector
 
 from .ex01_pinv import RCOND, weighted_pinv
 from .ex03_wpv import _power_error, q_gamma, torque_weight
@@ -53,39 +54,15 @@ def _eye(n: int) -> np.ndarray:
 
 
 # -- input checks ----------------------------------------------------------------------------------
-def _any_vector(a, what: str) -> np.ndarray:
-    """``a`` as a 1-D float array of any length ≥ 1, or an InputError naming ``what``."""
-    try:
-        v = np.asarray(a, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(f"{what} must be a vector of numbers, got {a!r}") from None
-    if v.ndim != 1 or v.size == 0:
-        raise InputError(f"{what} must be a vector of shape (n,), got shape {v.shape}")
-    return v
-
-
-def _scalar(x, what: str, lo: float = 0.0, hi: float = np.inf) -> float:
-    try:
-        v = float(x)
-    except (TypeError, ValueError):
-        raise InputError(f"{what} must be a number, got {x!r}") from None
-    if not (math.isfinite(v) and lo <= v <= hi):
-        rng = f"in [{lo:g}, {hi:g}]" if np.isfinite(hi) else f"≥ {lo:g}"
-        raise InputError(f"{what} must be a finite number {rng}, got {x!r}")
-    return v
-
-
 def _acc_inputs(n, m, q, qp, x, xp, xpp, t, D, Kp, Kd):
-    """The arguments of acc_qpp as checked float arrays: one shape test and one finiteness test
-    when all is well (this runs four times per RK4 step), the detailed checks otherwise."""
-    arrs = [np.asarray(a, dtype=float) for a in (q, qp, x, xp, xpp, t, D, Kp, Kd)]
-    shapes = ((n,), (n,), (m,), (m,), (m,), (m,), (n, n), (m, m), (m, m))
-    if not (tuple(a.shape for a in arrs) == shapes
-            and np.isfinite(np.concatenate([a.ravel() for a in arrs])).all()):
-        arrs = [_vector(q, n, "q"), _vector(qp, n, "q' (pseudo-velocity)"),
-                _vector(x, m, "x (path point)"), _vector(xp, m, "x' (path derivative)"),
-                _vector(xpp, m, "x'' (second path derivative)"), t,
-                _gain(D, n, "D"), _gain(Kp, m, "Kp"), _gain(Kd, m, "Kd")]
+    """The arguments of acc_qpp as checked float arrays (labkit.validate.arguments: one shape
+    and one finiteness test when all is well, the argument's own check otherwise)."""
+    arrs = _arguments(
+        (q, qp, x, xp, xpp, t, D, Kp, Kd), ((n,), (n,), (m,), (m,), (m,), (m,), (n, n), (m, m), (m, m)),
+        (lambda v: _vector(v, n, "q"), lambda v: _vector(v, n, "q' (pseudo-velocity)"),
+         lambda v: _vector(v, m, "x (path point)"), lambda v: _vector(v, m, "x' (path derivative)"),
+         lambda v: _vector(v, m, "x'' (second path derivative)"), None,
+         lambda v: _gain(v, n, "D"), lambda v: _gain(v, m, "Kp"), lambda v: _gain(v, m, "Kd")))
     arrs[5] = _tangent(t, m)
     return arrs
 
@@ -104,7 +81,7 @@ def _weight(Q, gamma: float, mode: str):
             return np.eye(n), np.eye(n), lambda E, v: np.zeros((E.shape[0], n))
         err = _power_error(float(lam[0]), float(lam[-1]), gamma)
         if err is not None:
-            raise InputError(err)
+            raise err
         lnl = np.log(lam)
         x = lnl[:, None] - lnl[None, :]  # ln(λ_i/λ_j)
         # (λ_i^γ − λ_j^γ)/(λ_i − λ_j) = λ_j^(γ−1) expm1(γx)/expm1(x): no cancellation when λ_i ≈ λ_j
@@ -120,9 +97,10 @@ def _weight(Q, gamma: float, mode: str):
     A = np.abs(Q)
     zero = A == 0.0
     if gamma < 1.0 and zero.any():
-        raise InputError(f"mode='elementwise' with gamma = {gamma:g} < 1 is not differentiable "
-                         f"where Q has a zero entry (|Q_ij|^gamma has an infinite slope at 0); use "
-                         f"mode='matrix' or gamma ≥ 1")
+        raise InputError((Param("mode", "elementwise"), " with ", Param("gamma", gamma), " < 1 is not differentiable "
+                          "where Q has a zero entry (|Q_ij|^γ has an infinite slope at 0)"),
+                         hint=("use ", Param("mode", "matrix"), " or ", Param("gamma"), " ≥ 1"),
+                         name="gamma", value=gamma, expected="γ ≥ 1 where Q has a zero entry")
     with np.errstate(divide="ignore"):
         fac = gamma * np.where(zero, 0.0 if gamma > 1.0 else 1.0, A ** (gamma - 1.0))
     return Qg, None, lambda E, v: (fac * E) @ v
@@ -152,20 +130,19 @@ def _k1_parts_eig(M, J, dM, dJ, t, tau_max, gamma, want_grad=True, want_k=True):
     if not lam[0] > 0.0:
         q_gamma(Q, gamma, "matrix")  # raises the InputError that explains it
         raise InputError(f"Q of (2.16) is not positive definite (eigenvalues {lam.tolist()}); "
-                         f"check M and tau_max")
+                         f"check M and tau_max", name="Q", expected="a positive definite matrix")
     # λ^γ must neither under- nor overflow (that, not J, is what a large γ breaks): two Python
     # powers of the extreme eigenvalues, before numpy's, which would only warn
     err = _power_error(lam.item(0), lam.item(-1), gamma)
     if err is not None:
-        raise InputError(err)
+        raise err
     lg = lam**gamma  # eigenvalues of Q_γ (2.17)
     Jh = J.dot(V)
     Jhs = Jh / lg  # Ĵ Λ^-γ
     Binv = _spd_inv(Jhs.dot(Jh.T))  # (J Q_γ⁻¹ Jᵀ)⁻¹, or None if it is singular
     if Binv is None:
         weighted_pinv(J, (V * lg).dot(V.T))  # raises the SingularityError of ex01
-        raise SingularityError("J Q_γ⁻¹ Jᵀ is singular; move away from this singular "
-                               "configuration")
+        raise SingularityError(what="J Q_γ⁻¹ Jᵀ", hint="move away from this singular configuration")
     Jwh = Jhs.T.dot(Binv)  # Vᵀ J#_{Qγ}
     Jw = V.dot(Jwh)
     bt = Binv.dot(t)
@@ -370,11 +347,12 @@ def delta1_bound(task_term, null_grad, delta2, delta1_max) -> float:
     b = _any_vector(null_grad, "null_grad ((I − J#_Qγ J)∇k1 of 2.25)")
     if a.size != b.size:
         raise InputError(f"task_term and null_grad must have the same length n (2.25), got "
-                         f"{a.size} and {b.size}")
+                         f"{a.size} and {b.size}", name="null_grad", value=b.size, expected=f"{a.size} entries")
     with np.errstate(over="ignore"):  # an overflowing norm is refused just below
         a, b = math.sqrt(a @ a), math.sqrt(b @ b)
     if not (math.isfinite(a) and math.isfinite(b)):
-        raise InputError("task_term and null_grad must be finite vectors (2.25)")
+        raise InputError("task_term and null_grad must be finite vectors (2.25)", name="task_term",
+                         expected="finite vectors")
     return _delta1(a, b, delta2, delta1_max)
 
 
@@ -433,10 +411,12 @@ def acc_qpp(robot, q, qp, x, xp, xpp, t, gamma, delta2, delta1_max, D, Kp, Kd,
         for a, name in zip(arrs[1:], names):
             big = float(np.abs(a).max())
             if big > 1e150:  # finite, but (2.28) squares or multiplies it out of the float range
-                raise InputError(f"{name} has entries as large as {big:.3g}: (2.28) overflows; "
-                                 f"pass values of a physical size")
-        raise SingularityError("(2.28) gave a non-finite q''; the weight Q_γ or J is numerically "
-                               "singular at this q: lower gamma or move away from the singularity")
+                raise InputError(f"{name} has entries as large as {big:.3g}: (2.28) overflows",
+                                 hint="pass values of a physical size", name=name.split()[0], value=big,
+                                 expected="values of a physical size")
+        raise SingularityError("(2.28) gave a non-finite q''", what="Q_γ or J",
+                               hint=("the weight Q_γ or J is numerically singular at this q: lower ",
+                                     Param("gamma"), " or move away from the singularity"))
     return qpp
 
 
@@ -509,7 +489,7 @@ def initial_configuration(robot, q_start, x0, t0, gamma, delta1, D, Kp, Kd, dt=1
     eps = _scalar(eps, "eps")
     t_max = _scalar(t_max, "t_max")
     if dt == 0.0 or eps == 0.0:
-        raise InputError("dt and eps must be positive")
+        raise InputError(name="dt" if dt == 0.0 else "eps", value=0.0, expected="a positive number")
     D, Kp, Kd = _gain(D, n, "D"), _gain(Kp, m, "Kp"), _gain(Kd, m, "Kd")
     qd_lim = np.asarray(robot.qd_max, float)
     qd_lim = qd_lim[np.isfinite(qd_lim)]
@@ -530,12 +510,14 @@ def initial_configuration(robot, q_start, x0, t0, gamma, delta1, D, Kp, Kd, dt=1
         q += dt * qd
         vnorm = float(np.linalg.norm(qd))
         if not np.isfinite(vnorm) or vnorm > blowup:
-            raise DivergenceError(f"(2.29) diverged after {k * dt:.3g} s (‖q̇‖ = {vnorm:.3g} "
-                                  f"rad/s); "
-                                  f"lower dt or delta1, or raise the damping D")
+            raise DivergenceError(f"(2.29) diverged after {k * dt:.3g} s (‖q̇‖ = {vnorm:.3g} rad/s)",
+                                  hint=("lower ", Param("dt"), " or ", Param("delta1"), ", or raise the damping ",
+                                        Param("D")), t=k * dt, q=q.copy(), cause=f"‖q̇‖ = {vnorm:.3g} rad/s")
         moved = moved or vnorm >= eps
-    raise InfeasibleError(f"(2.29) did not settle within t_max = {t_max:g} s: ‖q̇‖ = {vnorm:.3g} "
-                          f"rad/s is still ≥ eps = {eps:g}; raise D or t_max, or lower delta1")
+    raise InfeasibleError(("(2.29) did not settle within ", Param("t_max", t_max), f" s: ‖q̇‖ = {vnorm:.3g} "
+                           f"rad/s is still ≥ eps = {eps:g}"),
+                          hint=("raise ", Param("D"), " or ", Param("t_max"), ", or lower ", Param("delta1")),
+                          value=vnorm, limit=eps)
 
 
 def initial_pseudo_velocity(robot, q0, xp0, t0, gamma, delta, mode="matrix") -> np.ndarray:

@@ -390,9 +390,10 @@ def test_pinv_refuses_a_jacobian_without_rows():
 def test_pgv_delta_that_is_not_a_number_is_an_input_error():
     r = load("planar3r")
     q, xp = np.full(3, np.pi / 4), np.array([0.75, -1.0])
-    for bad in ("abc", [1.0, 2.0], None):
-        with pytest.raises(InputError, match="delta must be a number"):
+    for bad in ("abc", [1.0, 2.0], None, -1.0, float("nan")):
+        with pytest.raises(InputError, match=r"^delta = .*: expected a finite number ≥ 0") as ei:
             ex02_pgv.pgv_qp(r, q, xp, xp / 1.25, bad)
+        assert ei.value.name == "delta"  # a field the planner and the CLI read, not the text
 
 
 def test_delta1_bound_checks_the_shapes_of_its_vectors():

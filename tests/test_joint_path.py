@@ -102,8 +102,9 @@ def test_nan_from_the_method_is_reported_with_its_s():
     def f(s, q):
         return np.array([np.nan]) if s > 0.5 else np.array([1.0])
 
-    with pytest.raises(DivergenceError, match=r"s = 0\.50"):
+    with pytest.raises(DivergenceError, match=r"NaN/inf q.* \(at s = 0\.5, q = \[") as ei:
         JP.integrate_first_order(f, [0.0], ds=0.01)
+    assert ei.value.s == pytest.approx(0.5) and ei.value.q.shape == (1,)
     with pytest.raises(DivergenceError, match="NaN"):
         JP.integrate_second_order(lambda s, q, qp: np.array([np.inf]) if s > 0.2 else -q,
                                   [0.0], [1.0], ds=0.01)
@@ -149,13 +150,14 @@ def test_path_leaving_the_workspace_raises_with_s_and_distance():
 
     with pytest.raises(WorkspaceError) as ei:
         JP.integrate_first_order(f, q0, ds=1e-3, path=path, robot=R3)
-    msg = str(ei.value)
-    s_rep = float(msg.split("s = ")[1].split(":")[0])
-    assert s_exit < s_rep < s_exit + 0.05, msg
-    assert " m from x(s)" in msg
-    # a method that refuses near-singular J: its SingularityError comes back with the s added
-    with pytest.raises(SingularityError, match=r"at s = 0\.3\d+, q = .*lost rank"):
+    e = ei.value
+    assert s_exit < e.s < s_exit + 0.05, str(e)
+    assert " m from x(s)" in str(e) and e.error > 1e-2 and not e.singular
+    assert np.linalg.norm(R3.fk(e.q) - e.x) == pytest.approx(e.error)  # the fields say where it left
+    # a method that refuses near-singular J: its SingularityError comes back with s and q added
+    with pytest.raises(SingularityError, match=r"lost rank \(at s = 0\.3\d*, q = \[") as ei:
         JP.integrate_first_order(_pinv_method(R3, path, 0.05), q0, ds=1e-3, path=path, robot=R3)
+    assert 0.3 <= ei.value.s < 0.4 and ei.value.q.shape == (3,)
 
 
 def test_second_order_with_robot_check():

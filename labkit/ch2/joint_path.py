@@ -122,9 +122,10 @@ class _TaskCheck:
                 raise WorkspaceError(
                     f"the joint path cannot follow the Cartesian path at s = {sk:.4f}: the task "
                     f"point is {d:.4g} m from x(s) = {np.round(self.xs[k], 4).tolist()} (start "
-                    f"offset {self.e0:.3g} m, allowed growth {self.tol:g} m). The path leaves "
-                    f"the workspace there or the method cannot track it (near a singularity); "
-                    f"shorten or move the path, or change the start configuration")
+                    f"offset {self.e0:.3g} m, allowed growth {self.tol:g} m)",
+                    hint="the path leaves the workspace there or the method cannot track it (near a "
+                         "singularity); shorten or move the path, or change the start configuration",
+                    s=float(sk), q=np.array(q), x=np.array(self.xs[k]), error=d, singular=False)
 
 
 def _bad(v) -> bool:
@@ -132,21 +133,23 @@ def _bad(v) -> bool:
     return not math.isfinite(v.dot(v))
 
 
-def _reraise(exc, sk, q):
+def _located(exc, sk, q):
+    """The method's error with where it happened (s, q as fields): a SingularityError from a
+    step function, or numpy's LinAlgError as one."""
+    q = np.array(q, float)
     if isinstance(exc, SingularityError):
-        raise SingularityError(f"at s = {sk:.4f}, q = {np.round(q, 4).tolist()}: {exc}") from exc
-    if isinstance(exc, np.linalg.LinAlgError):
-        raise SingularityError(f"at s = {sk:.4f}, q = {np.round(q, 4).tolist()}: the method hit "
-                               f"a singular matrix ({exc}); the configuration is singular "
-                               f"(J has lost rank) — move the path away from it") from exc
-    raise exc
+        return exc.locate(s=float(sk), q=q)
+    return SingularityError(f"the method hit a singular matrix ({exc})",
+                            hint="the configuration is singular (J has lost rank): move the path away "
+                                 "from it").locate(s=float(sk), q=q)
 
 
 def _diverged(what, sk, q, s_next=None):
-    where = f"s = {sk:.4f}" if s_next is None else f"s = {sk:.4f} (RK4 step to s = {s_next:.4f})"
-    raise DivergenceError(f"the method returned NaN/inf {what} at {where} "
-                          f"(q = {np.round(q, 4).tolist()}); usually a singular configuration "
-                          f"or a method that diverges — check the method's parameters")
+    step = "" if s_next is None else f" within the RK4 step to s = {s_next:.4g}"
+    cause = f"the method returned NaN/inf {what}{step}"
+    raise DivergenceError(cause, cause=cause, hint="usually a singular configuration or a method that "
+                                                   "diverges; check the method's parameters"
+                          ).locate(s=float(sk), q=np.array(q, float))
 
 
 def _first_eval(f, args, n, what):
@@ -269,7 +272,7 @@ def integrate_first_order(f, q0, ds=1e-3, path=None, robot=None, task_tol=0.01,
             _diverged("q'", sk, q)
         QP[N] = k1
     except (SingularityError, np.linalg.LinAlgError) as exc:
-        _reraise(exc, sk, q)
+        raise _located(exc, sk, q) from (None if isinstance(exc, SingularityError) else exc)
     elapsed = time.perf_counter() - t0
     info = {"order": 1, "ds": h, "samples": N + 1, "evaluations": 4 * N + 1,
             "elapsed_s": elapsed, "us_per_eval": 1e6 * elapsed / (4 * N + 1),
@@ -341,7 +344,7 @@ def integrate_second_order(f, q0, qp0, ds=1e-3, path=None, robot=None,
             _diverged("q''", sk, q)
         QPP[N] = a1
     except (SingularityError, np.linalg.LinAlgError) as exc:
-        _reraise(exc, sk, q)
+        raise _located(exc, sk, q) from (None if isinstance(exc, SingularityError) else exc)
     elapsed = time.perf_counter() - t0
     info = {"order": 2, "ds": h, "samples": N + 1, "evaluations": 4 * N + 1,
             "elapsed_s": elapsed, "us_per_eval": 1e6 * elapsed / (4 * N + 1),

@@ -1,42 +1,85 @@
 """The one place where labkit's errors become what a user of the command line reads.
 
 Core code raises errors with fields (:mod:`labkit.errors`) and names parameters by their Python
-names (``ds``, ``q0_tmax``, ``gamma_mode``). This module alone knows the ``--options``: it turns
-a parameter name into the option that sets it, and an error into one line of text.
+names (``ds``, ``q0_tmax``, ``gamma_mode``), in a message either as the ``name`` field of an
+InputError or as a :class:`labkit.errors.Param` reference. This module alone knows the
+``--options``: it turns a parameter name (and value) into the option that sets it, and an error
+into one line of text. A value that came from a task file is named by its file and key (the
+command passes ``names``, e.g. ``{"delta": "t.toml: [method] delta"}``).
 
 Example:
-    >>> from labkit.errors import InputError
+    >>> from labkit.errors import InputError, Param
     >>> option_for("q0_tmax"), option_for("tf")
     ('--q0-tmax', '--tf')
     >>> user_message(InputError(name="ds", value=0.5, expected="a number in (0, 0.1]"))
     '--ds = 0.5: expected a number in (0, 0.1]'
+    >>> option_text("q0_policy", "shift"), option_text("gamma_mode", "matrix"), option_text("auto_q0", True)
+    ('--shift-path', '--gamma-mode matrix', '--auto-q0')
+    >>> e = InputError(("at ", Param("ds", 0.005), " the error grows"), hint=("lower ", Param("ds")))
+    >>> user_message(e), str(e)
+    ('at --ds 0.005 the error grows; lower --ds', 'at ds=0.005 the error grows; lower ds')
+    >>> user_message(InputError(name="delta", value=-3.0, expected="a number ≥ 0"),
+    ...              names={"delta": "t.toml: [method] delta"})
+    't.toml: [method] delta = -3: expected a number ≥ 0'
 """
 from __future__ import annotations
 
-from labkit.errors import LabkitError
+from typing import Optional
+
+from labkit.errors import LabkitError, _fmt
 
 #: Python parameter names whose option is not simply ``--`` + the name with dashes
-OPTIONS: dict[str, str] = {}
+OPTIONS: dict[str, str] = {
+    "path": "--task-file",  # plan(path=...) is what a task file's [path] gives
+}
+
+#: (parameter, value) pairs that one flag sets
+VALUE_OPTIONS: dict[tuple, str] = {
+    ("q0_policy", "shift"): "--shift-path",
+    ("q0_policy", "project"): "--auto-q0",
+    ("auto_q0", True): "--auto-q0",
+    ("velocity_limits", True): "--velocity-limits",
+    ("velocity_limits", False): "--no-velocity-limits",
+}
+
+
+def _is_key(name: str) -> bool:
+    """A task file's key ('t.toml: [method] delta') or an option already: kept as written."""
+    return not name or ":" in name or name.startswith("-") or " " in name
 
 
 def option_for(name: str) -> str:
     """The command-line option that sets the parameter ``name`` (a task file's key, written as
     ``file: [table] key``, is returned unchanged)."""
-    if not name or ":" in name or name.startswith("-") or " " in name:
+    if _is_key(name):
         return name
     return OPTIONS.get(name, "--" + name.replace("_", "-"))
 
 
-def user_message(e: LabkitError) -> str:
-    """The error as one line for the terminal: a field-built message names the option instead
-    of the Python parameter; a hand-written message is kept as written."""
-    name = getattr(e, "name", None)
-    if isinstance(name, str) and getattr(e, "expected", None) is not None and e.args:
-        built = e.describe() + (f"; {e.hint}" if e.hint else "")
-        if str(e) == built:  # the message came from the fields: say it in option names
-            shown = type(e).__new__(type(e))
-            for k in e.FIELDS:
-                setattr(shown, k, getattr(e, k))
-            shown.name = option_for(name)
-            return shown.describe() + (f"; {e.hint}" if e.hint else "")
-    return str(e)
+def option_text(name: str, *value) -> str:
+    """How the command line sets ``name`` (to ``value``): ``--ds``, ``--ds 0.005``,
+    ``--shift-path``; a task file's key reads ``t.toml: [method] delta = 0.5``."""
+    if not value:
+        return option_for(name)
+    v = value[0]
+    if _is_key(name):
+        return f"{name} = {v if isinstance(v, str) else _fmt(v)}"
+    try:
+        flag = VALUE_OPTIONS.get((name, v))
+    except TypeError:  # an unhashable value (a vector)
+        flag = None
+    if flag:
+        return flag
+    if v is True:
+        return option_for(name)
+    return f"{option_for(name)} {v if isinstance(v, str) else _fmt(v)}"
+
+
+def user_message(e: LabkitError, names: Optional[dict] = None) -> str:
+    """The error as one line for the terminal, with every parameter named as the user set it:
+    by its option, or by its task-file key where ``names`` says so."""
+    names = names or {}
+    render = getattr(e, "render", None)
+    if render is None:
+        return str(e)
+    return render(lambda name, *value: option_text(names.get(name, name), *value))
