@@ -9,6 +9,9 @@ k1 is the squared norm of the torque, normalised by τ_max, that a unit Cartesia
 along the tangent t costs (q̇ = 0, no gravity): (2.21)-(2.22). Q is the weight (2.16) and Q_γ its
 power (2.17); as written in (2.23), Q_γ enters through the pseudoinverse only and Q itself sits
 in the middle. The path starts from the configuration (2.29) finds and the pseudo-velocity (2.30).
+The reference solutions write (2.23)-(2.28) out plainly a second time, as ``k1_reference``,
+``grad_k1_reference`` and ``acc_qpp_reference``: those are the ones to read; their ``k1``,
+``grad_k1`` and ``acc_qpp`` are a fast path that gives the same numbers.
 
 Hints: with W = Q_γ, v = J#_W t and P = I − J#_W J, the derivative of the weighted pseudoinverse
 for a full-row-rank J is

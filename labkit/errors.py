@@ -95,6 +95,14 @@ def _parts(msg):
     return tuple(msg)
 
 
+def render_parts(parts, namer=None) -> str:
+    """A message given as parts (a string, or a sequence of strings, :class:`Param` references
+    and quoted errors) as text, parameters rendered by ``namer`` (default: Python names)."""
+    if isinstance(parts, str):
+        return parts
+    return _render(_parts(parts), namer)
+
+
 def _render(parts, namer) -> str:
     out = []
     for x in parts:
@@ -152,13 +160,24 @@ class LabkitError(Exception):
         parts = [f"{k} = {_fmt(getattr(self, k))}" for k in self.FIELDS if getattr(self, k) is not None]
         return type(self).__name__ + (": " + ", ".join(parts) if parts else "")
 
-    def render(self, namer=None, hint: bool = True) -> str:
-        """The message with parameter references rendered by ``namer`` (default: Python names).
-        A message replaced from outside (``e.args = (...)``) is returned as it now reads."""
+    @property
+    def hint_parts(self):
+        """The hint as given (parts naming parameters), to pass on to an error that wraps this one."""
+        return self._hint
+
+    @property
+    def hand_written(self) -> bool:
+        """True when the message was given, False when it is built from the fields."""
+        return self._msg is not None
+
+    def render(self, namer=None, hint: bool = True, where: bool = True) -> str:
+        """The message with parameter references rendered by ``namer`` (default: Python names),
+        with the hint and (for a hand-written message) where :meth:`locate` put it, unless told
+        not to. A message replaced from outside (``e.args = (...)``) is returned as it now reads."""
         if self.args and getattr(self, "_said", None) is not None and self.args[0] != self._said:
             return str(self.args[0])
         head = self.describe(namer) if self._msg is None else _render(self._msg, namer)
-        if self._msg is not None and self._where:
+        if self._msg is not None and self._where and where:
             head += " (at " + ", ".join(f"{k} = {_fmt(v)}" for k, v in self._where.items()) + ")"
         if hint and self._hint:
             head += "; " + _render(self._hint, namer)

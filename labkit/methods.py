@@ -42,18 +42,22 @@ from labkit.registry import Registry
 
 
 def param(default, *, lo: Optional[float] = None, hi: Optional[float] = None, lo_open: bool = False,
-          hi_open: bool = False, choices: tuple = (), help: str = "", eq: str = "", unit: str = ""):
+          hi_open: bool = False, choices: tuple = (), help: str = "", eq: str = "", unit: str = "",
+          sweep: tuple = (), thesis: bool = True):
     """A method parameter: a dataclass field with its default and what values are valid
-    (a number in [lo, hi], ends open where said, or one of ``choices``)."""
+    (a number in [lo, hi], ends open where said, or one of ``choices``). ``sweep`` is the range
+    (lo, hi) a search over the parameter explores (Fig. 2.11, the best-γ rows of Table 2.1);
+    ``thesis=False`` marks a parameter the thesis does not state (labkit chose its default)."""
     meta = {"lo": lo, "hi": hi, "lo_open": lo_open, "hi_open": hi_open, "choices": tuple(choices),
-            "help": help, "eq": eq, "unit": unit}
+            "help": help, "eq": eq, "unit": unit, "sweep": tuple(sweep), "thesis": bool(thesis)}
     return field(default=default, metadata={"labkit": meta})
 
 
 def spec_of(f: dataclasses.Field) -> dict:
     """The validity metadata of a parameter field (empty ranges for a plain field)."""
     return f.metadata.get("labkit", {"lo": None, "hi": None, "lo_open": False, "hi_open": False,
-                                     "choices": (), "help": "", "eq": "", "unit": ""})
+                                     "choices": (), "help": "", "eq": "", "unit": "", "sweep": (),
+                                     "thesis": True})
 
 
 def expected_text(meta: dict) -> str:
@@ -119,12 +123,22 @@ class Method:
     #: chapter-specific facts other layers read (Ch. 2: "scheme" = 1 or 2; Ch. 3: "preview",
     #: "damped"), kept as data so that no layer tests the method's name
     traits: dict = field(default_factory=dict)
+    #: the step functions' argument names that differ from the parameter names ({"mode":
+    #: "gamma_mode"}): an error a step raises is renamed with it, so it names what the caller set
+    arg_names: dict = field(default_factory=dict)
 
     def param_fields(self) -> list[dataclasses.Field]:
         return list(dataclasses.fields(self.params))
 
     def param_names(self) -> list[str]:
         return [f.name for f in self.param_fields()]
+
+    def param_spec(self, name: str) -> dict:
+        """The metadata of parameter ``name`` (:func:`param`): range, help, equation, sweep."""
+        for f in self.param_fields():
+            if f.name == name:
+                return spec_of(f)
+        raise KeyError(name)
 
     def defaults(self):
         return self.params()
@@ -145,8 +159,10 @@ class Method:
         return self.params(**checked)
 
     def used(self, p) -> dict:
-        """The parameter values as a plain dict (what results and JSON report)."""
-        return dataclasses.asdict(p)
+        """The parameter values as a plain dict (what results and JSON report): the params
+        class's own ``report()`` where it has one, else its fields."""
+        report = getattr(p, "report", None)
+        return report() if callable(report) else dataclasses.asdict(p)
 
     def describe(self, p=None) -> str:
         """'PGV δ = 5': the label with the parameter values, for titles and tables."""

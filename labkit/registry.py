@@ -55,7 +55,12 @@ class Registry(Generic[T]):
 
     def _load(self) -> None:
         while self._providers:
-            importlib.import_module(self._providers.pop(0))
+            mod = self._providers.pop(0)
+            try:
+                importlib.import_module(mod)
+            except ModuleNotFoundError as e:
+                if e.name != mod:  # a provider that is absent (a chapter not written yet) adds nothing;
+                    raise          # an import failing inside one is a real error
 
     def get(self, name: str) -> T:
         self._load()

@@ -9,6 +9,9 @@ k1 is the squared norm of the torque, normalised by τ_max, that a unit Cartesia
 along the tangent t costs (q̇ = 0, no gravity): (2.21)-(2.22). Q is the weight (2.16) and Q_γ its
 power (2.17); as written in (2.23), Q_γ enters through the pseudoinverse only and Q itself sits
 in the middle. The path starts from the configuration (2.29) finds and the pseudo-velocity (2.30).
+The reference solutions write (2.23)-(2.28) out plainly a second time, as ``k1_reference``,
+``grad_k1_reference`` and ``acc_qpp_reference``: those are the ones to read; their ``k1``,
+``grad_k1`` and ``acc_qpp`` are a fast path that gives the same numbers.
 
 Hints: with W = Q_γ, v = J#_W t and P = I − J#_W J, the derivative of the weighted pseudoinverse
 for a full-row-rank J is
@@ -67,6 +70,119 @@ def _acc_inputs(n, m, q, qp, x, xp, xpp, t, D, Kp, Kd):
     return arrs
 
 
+# -- the equations, plainly: read these first -------------------------------------------------------
+# k1_reference, grad_k1_reference and acc_qpp_reference compute (2.23)-(2.28) as the thesis writes
+# them, in joint coordinates, from ex01 and ex03. The public k1, grad_k1 and acc_qpp below give the
+# same numbers (tests/test_ch2_methods.py checks it) through a fast path: the eigenbasis of Q, a
+# closed-form 2 x 2 inverse, cached scalings, and checks that cost one shape test when all is well.
+def dq_gamma_reference(Q, gamma, mode="matrix"):
+    """The derivative of Q_γ (2.17) as a map E ↦ dQ_γ[E] (E symmetric, the change of Q).
+
+    ``mode="matrix"``: the Daleckii–Krein formula, with Q = V diag(λ) Vᵀ,
+    dQ_γ[E] = V (F ∘ (Vᵀ E V)) Vᵀ, F_ij = (λ_i^γ − λ_j^γ)/(λ_i − λ_j), F_ii = γ λ_i^(γ−1).
+    ``mode="elementwise"``: d(Q.^γ)[E] = γ |Q|^(γ−1) ∘ E (labkit's sign(Q)|Q|^γ).
+
+    Example:
+        >>> import numpy as np
+        >>> Q, E = np.array([[4.0, 1.0], [1.0, 3.0]]), np.array([[1.0, 0.0], [0.0, 0.0]])
+        >>> h = 1e-6
+        >>> fd = (q_gamma(Q + h * E, 0.5) - q_gamma(Q - h * E, 0.5)) / (2 * h)
+        >>> bool(np.allclose(dq_gamma_reference(Q, 0.5)(E), fd, atol=1e-8))
+        True
+    """
+    if mode == "elementwise":
+        return lambda E: gamma * np.abs(Q) ** (gamma - 1.0) * E
+    lam, V = np.linalg.eigh(Q)
+    li, lj = lam[:, None], lam[None, :]
+    same = np.isclose(li, lj, rtol=1e-12, atol=0.0)
+    F = np.where(same, gamma * li ** (gamma - 1.0), (li ** gamma - lj ** gamma) / np.where(same, 1.0, li - lj))
+    return lambda E: V @ (F * (V.T @ E @ V)) @ V.T
+
+
+def k1_reference(robot, q, t, gamma, mode="matrix") -> float:
+    """k1 = tᵀ J#_{Qγ}ᵀ Q J#_{Qγ} t (2.23), the norm (2.22) of the normalized torque (2.21)
+    τ̃ = L⁻¹M J#_{Qγ} ẍ per unit Cartesian acceleration along t, written plainly (:func:`k1` is
+    the fast path with the same value).
+
+    Example:
+        >>> import numpy as np
+        >>> from labkit.model.robot import load
+        >>> r = load("planar3r")
+        >>> round(k1_reference(r, [np.pi / 4] * 3, [0.6, -0.8], 1.0), 6)
+        0.00722
+    """
+    q, t = _vector(q, robot.dof, "q"), _tangent(t, robot.m)
+    Q = torque_weight(robot.M(q), robot.tau_max)  # (2.16)
+    Jw = weighted_pinv(robot.J(q), q_gamma(Q, gamma, mode))  # J#_{Qγ}, (1.12) with W = Q_γ (2.17)
+    v = Jw @ t
+    return float(v @ Q @ v)
+
+
+def grad_k1_reference(robot, q, t, gamma, mode="matrix") -> np.ndarray:
+    """∇k1 of (2.23), written plainly (:func:`grad_k1` is the fast path with the same value).
+
+    With W = Q_γ, v = J#_W t, P = I − J#_W J and B = J W⁻¹ Jᵀ:
+    ∂k1/∂q_i = vᵀ ∂Q_i v + 2 (Q v)ᵀ ∂v_i,
+    ∂v_i = P W⁻¹ (∂J_iᵀ B⁻¹ t − ∂W_i v) − J#_W ∂J_i v,
+    ∂Q_i = ∂M_iᵀ L⁻² M + Mᵀ L⁻² ∂M_i,  ∂W_i = dQ_γ[∂Q_i] (:func:`dq_gamma_reference`).
+
+    Example:
+        >>> import numpy as np
+        >>> from labkit.model.robot import load
+        >>> r = load("planar3r")
+        >>> (1e3 * grad_k1_reference(r, [np.pi / 4] * 3, [0.6, -0.8], 1.0)).round(3).tolist()
+        [-5.735, -9.991, -5.067]
+    """
+    q, t = _vector(q, robot.dof, "q"), _tangent(t, robot.m)
+    M, J, dM, dJ = robot.M(q), robot.J(q), robot.dM_dq(q), robot.dJ_dq(q)
+    L2 = np.diag(1.0 / np.asarray(robot.tau_max, float) ** 2)  # L⁻²
+    Q = torque_weight(M, robot.tau_max)
+    W = q_gamma(Q, gamma, mode)
+    dW = dq_gamma_reference(Q, gamma, mode)
+    Winv = np.linalg.inv(W)
+    Jw = weighted_pinv(J, W)
+    P = np.eye(robot.dof) - Jw @ J
+    Binv_t = np.linalg.solve(J @ Winv @ J.T, t)
+    v = Jw @ t
+    grad = np.empty(robot.dof)
+    for i in range(robot.dof):
+        dQ = dM[i].T @ L2 @ M + M.T @ L2 @ dM[i]
+        dv = P @ Winv @ (dJ[i].T @ Binv_t - dW(dQ) @ v) - Jw @ (dJ[i] @ v)
+        grad[i] = v @ dQ @ v + 2.0 * (Q @ v) @ dv
+    return grad
+
+
+def acc_qpp_reference(robot, q, qp, x, xp, xpp, t, gamma, delta2, delta1_max, D, Kp, Kd,
+                      mode="matrix") -> np.ndarray:
+    """ACC's pseudo-acceleration (2.28), written as the thesis derives it: the task term of (2.19)
+    with the PD of (2.26)-(2.27) on the task error, and the null-space term (2.20) with q0'' of
+    (2.24) at the δ1 bound (2.25); J' = dJ/ds of (2.18). This is the version to read and to
+    write in ex04: :func:`acc_qpp` is a fast path that returns the same numbers.
+
+    Example:
+        >>> import numpy as np
+        >>> from labkit.model.robot import load
+        >>> r = load("planar3r")
+        >>> q, qp = np.full(3, np.pi / 4), np.array([0.2, -0.4, 0.3]); xp = np.array([0.75, -1.0])
+        >>> args = (r, q, qp, r.fk(q), xp, np.zeros(2), xp / 1.25, 0.8, 0.1, 100.0, 0.5 * np.eye(3),
+        ...         400 * np.eye(2), 40 * np.eye(2))
+        >>> bool(np.allclose(acc_qpp_reference(*args), acc_qpp(*args), rtol=1e-10, atol=1e-12))
+        True
+    """
+    n, m = robot.dof, robot.m
+    q, qp, x, xp, xpp, t, D, Kp, Kd = _acc_inputs(n, m, q, qp, x, xp, xpp, t, D, Kp, Kd)
+    J = robot.J(q)
+    Jw = weighted_pinv(J, q_gamma(torque_weight(robot.M(q), robot.tau_max), gamma, mode))  # J#_{Qγ}
+    P = np.eye(n) - Jw @ J  # (I − J#_{Qγ} J)
+    grad = grad_k1_reference(robot, q, t, gamma, mode)  # ∇k1 (2.23)
+    task = Jw @ (xpp - robot.Jp(q, qp) @ qp)  # J#_{Qγ}(x'' − J'q') (2.19), J' of (2.18)
+    delta1 = delta1_bound(task, P @ grad, delta2, delta1_max)  # (2.25)
+    qpp0 = -delta1 * grad - D @ qp  # (2.24)
+    e, ep = x - robot.fk(q), xp - J @ qp  # (2.26)
+    return task + Jw @ (Kd @ ep + Kp @ e) + P @ qpp0  # (2.28)
+
+
+# -- the fast path: the kernels behind k1, grad_k1 and acc_qpp (same numbers as the *_reference) -----
 # -- the weight Q_γ and its derivative ------------------------------------------------------------
 def _weight(Q, gamma: float, mode: str):
     """Q_γ of (2.17), its inverse (None: not known cheaply) and a map (E, v) ↦ dQ_γ[E_i] v for E
@@ -384,17 +500,7 @@ def acc_qpp(robot, q, qp, x, xp, xpp, t, gamma, delta2, delta1_max, D, Kp, Kd,
     """
     n, m = robot.dof, robot.m
     raw = q, qp, x, xp, xpp, t, D, Kp, Kd
-    arrs = [np.asarray(a, dtype=float) for a in raw]
-    # This runs four times per RK4 step: arrays of the right shape with a finite q go straight
-    # to the computation, and a NaN/inf elsewhere shows up as a non-finite q'' (or an error),
-    # after which the detailed checks below name the culprit.
-    # q's finiteness as a Python sum: q·q would overflow (with a numpy RuntimeWarning) for a
-    # finite |q| ≳ 1e154, and a Python float sum never warns
-    fast = [a.shape for a in arrs] == _acc_shapes(n, m) and math.isfinite(sum(arrs[0].tolist()))
-    if not fast:
-        arrs = _acc_inputs(n, m, *raw)
-    else:
-        arrs[5] = _tangent_fast(arrs[5], t, m)
+    fast, arrs = _acc_arguments(n, m, raw)
     gamma = _scalar(gamma, "gamma")
     delta2 = _scalar(delta2, "delta2", 0.0, 1.0)
     delta1_max = _scalar(delta1_max, "delta1_max")
@@ -405,19 +511,38 @@ def acc_qpp(robot, q, qp, x, xp, xpp, t, gamma, delta2, delta1_max, D, Kp, Kd,
             _acc_inputs(n, m, *raw)  # a bad argument is the better explanation
         raise
     if not math.isfinite(sum(qpp.tolist())):  # a NaN/inf entry makes the sum non-finite
-        arrs = _acc_inputs(n, m, *raw)
-        names = ("q' (pseudo-velocity)", "x (path point)", "x' (path derivative)",
-                 "x'' (second path derivative)", "t", "D", "Kp", "Kd")
-        for a, name in zip(arrs[1:], names):
-            big = float(np.abs(a).max())
-            if big > 1e150:  # finite, but (2.28) squares or multiplies it out of the float range
-                raise InputError(f"{name} has entries as large as {big:.3g}: (2.28) overflows",
-                                 hint="pass values of a physical size", name=name.split()[0], value=big,
-                                 expected="values of a physical size")
-        raise SingularityError("(2.28) gave a non-finite q''", what="Q_γ or J",
-                               hint=("the weight Q_γ or J is numerically singular at this q: lower ",
-                                     Param("gamma"), " or move away from the singularity"))
+        raise _non_finite_qpp(n, m, raw)
     return qpp
+
+
+def _acc_arguments(n, m, raw):
+    """(fast, arrays) of acc_qpp's arguments. This runs four times per RK4 step: arrays of the
+    right shape with a finite q go straight to the computation, and a NaN/inf elsewhere shows
+    up as a non-finite q'' (or an error), after which :func:`_non_finite_qpp` names the culprit.
+    q's finiteness as a Python sum: q·q would overflow (with a numpy RuntimeWarning) for a
+    finite |q| ≳ 1e154, and a Python float sum never warns."""
+    arrs = [np.asarray(a, dtype=float) for a in raw]
+    fast = [a.shape for a in arrs] == _acc_shapes(n, m) and math.isfinite(sum(arrs[0].tolist()))
+    if not fast:
+        return False, _acc_inputs(n, m, *raw)
+    arrs[5] = _tangent_fast(arrs[5], raw[5], m)
+    return True, arrs
+
+
+def _non_finite_qpp(n, m, raw):
+    """The error for a non-finite q'': the argument too large for (2.28), else a singular weight."""
+    arrs = _acc_inputs(n, m, *raw)
+    names = ("q' (pseudo-velocity)", "x (path point)", "x' (path derivative)",
+             "x'' (second path derivative)", "t", "D", "Kp", "Kd")
+    for a, name in zip(arrs[1:], names):
+        big = float(np.abs(a).max())
+        if big > 1e150:  # finite, but (2.28) squares or multiplies it out of the float range
+            return InputError(f"{name} has entries as large as {big:.3g}: (2.28) overflows",
+                              hint="pass values of a physical size", name=name.split()[0], value=big,
+                              expected="values of a physical size")
+    return SingularityError("(2.28) gave a non-finite q''", what="Q_γ or J",
+                            hint=("the weight Q_γ or J is numerically singular at this q: lower ",
+                                  Param("gamma"), " or move away from the singularity"))
 
 
 _SHAPES: dict = {}

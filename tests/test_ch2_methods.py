@@ -504,7 +504,8 @@ def test_acc_qpp_with_huge_inputs():
 # -- the exercises mirror the solutions; the examples run (all nine steps) ----------------------------
 ALL_STEPS = STEPS + ["ex05_lq", "ex06_mtn", "ex07_mtnd", "ex08_mbp", "ex09_mbpd"]
 #: public functions only the solutions have: an independent check, not an exercise
-SOLUTION_ONLY = {"ex05_lq": {"lq_solve_qp"}}
+SOLUTION_ONLY = {"ex05_lq": {"lq_solve_qp"},
+                 "ex04_acc": {"dq_gamma_reference", "k1_reference", "grad_k1_reference", "acc_qpp_reference"}}
 
 
 def _public(mod):
@@ -575,3 +576,55 @@ def test_validate_gain_shorthands_are_scaled_identity_and_diagonal():
         gain([1, 2], 3, "D")
     with pytest.raises(InputError, match="^D has NaN or infinite entries"):
         gain(np.nan, 3, "D")
+
+
+# -- ex04: the fast path against the plain reference the students read ------------------------------
+import zlib  # noqa: E402
+
+@pytest.mark.parametrize("robot", ["planar3r", "ur10", "lwr4"])
+@pytest.mark.parametrize("mode,gamma", [("matrix", 0.8), ("matrix", 0.0), ("matrix", 1.3), ("elementwise", 1.3),
+                                        ("elementwise", 2.0)])
+def test_acc_fast_path_equals_the_plain_reference(robot, mode, gamma):
+    """k1, ∇k1 and q'' of (2.23)-(2.28): the eigenbasis kernels behind k1/grad_k1/acc_qpp give the
+    numbers of k1_reference/grad_k1_reference/acc_qpp_reference (joint coordinates, ex01/ex03)."""
+    r = load(robot)
+    rng = np.random.default_rng(zlib.crc32(f"{robot} {mode} {gamma}".encode()))  # the same inputs every run
+    n, m = r.dof, r.m
+    checked = 0
+    for _ in range(4):
+        q, qp = rng.uniform(-2, 2, n), rng.uniform(-1, 1, n)
+        xp, xpp = rng.standard_normal(m), rng.standard_normal(m)
+        t = xp / np.linalg.norm(xp)
+        x = r.fk(q) + 0.01 * rng.standard_normal(m)
+        try:
+            ref = ex04_acc.acc_qpp_reference(r, q, qp, x, xp, xpp, t, gamma, 0.3, 50.0, 0.5 * np.eye(n),
+                                             400 * np.eye(m), 40 * np.eye(m), mode=mode)
+        except InputError:  # Q.^γ not positive definite at this q: both must refuse it
+            with pytest.raises(InputError):
+                ex04_acc.acc_qpp(r, q, qp, x, xp, xpp, t, gamma, 0.3, 50.0, 0.5 * np.eye(n),
+                                 400 * np.eye(m), 40 * np.eye(m), mode=mode)
+            continue
+        fast = ex04_acc.acc_qpp(r, q, qp, x, xp, xpp, t, gamma, 0.3, 50.0, 0.5 * np.eye(n),
+                                400 * np.eye(m), 40 * np.eye(m), mode=mode)
+        np.testing.assert_allclose(fast, ref, rtol=1e-8, atol=1e-10 * np.abs(ref).max())
+        np.testing.assert_allclose(ex04_acc.k1(r, q, t, gamma, mode), ex04_acc.k1_reference(r, q, t, gamma, mode),
+                                   rtol=1e-10)
+        g_ref = ex04_acc.grad_k1_reference(r, q, t, gamma, mode)
+        np.testing.assert_allclose(ex04_acc.grad_k1(r, q, t, gamma, mode), g_ref, rtol=1e-8,
+                                   atol=1e-10 * np.abs(g_ref).max())
+        checked += 1
+    assert checked >= 1
+
+
+def test_reference_gradient_against_finite_differences_of_k1():
+    """The reference ∇k1 is itself checked independently: central differences of k1_reference."""
+    r = load("lwr4")
+    rng = np.random.default_rng(7)
+    q = rng.uniform(-1.5, 1.5, r.dof)
+    t = np.array([0.6, 0.0, -0.8])
+    for mode, gamma in (("matrix", 0.7), ("elementwise", 1.5)):
+        g = ex04_acc.grad_k1_reference(r, q, t, gamma, mode)
+        h = 1e-6
+        fd = np.array([(ex04_acc.k1_reference(r, q + h * e, t, gamma, mode)
+                        - ex04_acc.k1_reference(r, q - h * e, t, gamma, mode)) / (2 * h) for e in np.eye(r.dof)])
+        np.testing.assert_allclose(g, fd, rtol=1e-5, atol=1e-7 * np.abs(fd).max())

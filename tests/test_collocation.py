@@ -104,7 +104,7 @@ def test_optimum_beats_a_known_feasible_motion(arm, hs1, tr1):
     T = C.straight_line_guess(arm, q0, qf, arm.tau_max, arm.qd_max)
     worst_tau = worst_qd = 0.0
     for sig in np.linspace(0, 1, 201):
-        s, sp, spp = C._quintic(sig)
+        s, sp, spp = C.nlp._quintic(sig)
         q, qd, qdd = q0 + s * (qf - q0), sp * (qf - q0) / T, spp * (qf - q0) / T ** 2
         worst_tau = max(worst_tau, float(np.max(np.abs(arm.rnea(q, qd, qdd)) / arm.tau_max)))
         worst_qd = max(worst_qd, float(np.max(np.abs(qd) / arm.qd_max)))

@@ -16,7 +16,11 @@ import pytest
 
 from labkit.cli import app as cli
 from labkit.errors import InputError, UnknownNameError
-from labkit.ch2.plan import ARC_KINDS, MethodParams, bang_bang_report, plan, profile_arcs, thesis_delta
+from labkit import methods
+from labkit.ch2.methods import thesis_delta
+from labkit.ch2.plan import plan
+from labkit.ch2.topp import ARC_KINDS, bang_bang_report, profile_arcs
+from labkit.cli.errors import user_message
 from labkit.model.robot import load
 
 FAST = ["--ds", "0.01", "--grid", "100"]
@@ -201,8 +205,11 @@ def test_cli_warns_about_joint_ranges_and_json_lists_them(capsys):
 
 # -- the start: refused when absurd, noted only when it matters -----------------------------------
 def test_far_start_is_refused_with_the_ways_out():
-    with pytest.raises(InputError, match=r"192\.1 cm .*--shift-path .*--auto-q0 .*a q0 whose f\(q0\) is on x\(0\)"):
+    # a Python caller reads the keywords to pass, the command line its options (same error)
+    with pytest.raises(InputError, match=r"192\.1 cm .*q0_policy='shift' .*auto_q0=True .*a q0 whose f\(q0\) "
+                                         r"is on x\(0\)") as ei:
         plan("planar3r", "line", "pgv", q0=[0.0, 0.0, 0.0], ds=0.02, grid=50)
+    assert "use --shift-path (translate the path" in user_message(ei.value) and "--auto-q0" in user_message(ei.value)
 
 
 @pytest.mark.parametrize("offset,noted", [(1e-5, False), (2e-4, True), (0.04, True)])
@@ -215,7 +222,7 @@ def test_start_offset_note_only_from_a_tenth_of_a_millimetre(offset, noted):
     res = plan(r, None, "wpv", gamma=0.0, path=from_spec({"type": "line", "p0": x0.tolist(), "p1": [0.75, 0.2]}),
                q0=q0, ds=0.02, grid=50)
     assert res.initial_task_error == pytest.approx(offset, rel=1e-6)
-    assert any(n.startswith("f(q0) is") for n in res.notes) == noted
+    assert any(n.startswith("f(q0) is") for n in res.summary()["notes"]) == noted
 
 
 def test_huge_q0_is_refused_before_integrating_without_numpy_warnings(capsys):
@@ -255,11 +262,18 @@ def test_shift_and_project_start_on_the_path():
 
 def test_method_params_refuse_bad_values():
     with pytest.raises(UnknownNameError, match="pgv"):
-        MethodParams(method="foo").validate()
-    with pytest.raises(InputError, match="negative"):
-        MethodParams(method="acc", kp=-1).validate()
-    with pytest.raises(InputError, match="δ2"):
-        MethodParams(method="acc", delta2=1.5).validate()
+        plan("planar3r", "line", "foo")
+    acc = methods.get("acc")
+    with pytest.raises(InputError, match=r"^kp = -1: expected a number ≥ 0") as ei:
+        acc.make_params({"kp": -1})
+    assert (ei.value.name, ei.value.value) == ("kp", -1.0)
+    with pytest.raises(InputError, match=r"^delta2 = 1.5: expected a number in \[0, 1\] \(δ2 of the δ1 bound, \(2.25\)\)"):
+        acc.make_params({"delta2": 1.5})
+    with pytest.raises(InputError, match="gamma_mode = exp: expected one of matrix, elementwise"):
+        acc.make_params({"gamma_mode": "exp"})
+    # a parameter the method does not have is refused, not ignored (a typo would change nothing)
+    with pytest.raises(InputError, match="gamma: expected a parameter of PGV: delta"):
+        plan("planar3r", "line", "pgv", gamma=1.0, ds=0.02, grid=50)
 
 
 # -- CLI -------------------------------------------------------------------------------------------
@@ -317,13 +331,14 @@ BAD = [
     (["--method", "foo"], "known methods: acc, pgv, wpv"),
     (["--task", "nope"], "line"),
     (["--robot", "r2d2"], "planar3r"),
-    (["--damping", "-1"], "negative"),
-    (["--kp", "-5"], "negative"),
+    (["--damping", "-1"], "--damping = -1: expected a number ≥ 0 (null-space damping D = d·I, (2.24))"),
+    (["--kp", "-5"], "--kp = -5: expected a number ≥ 0"),
     (["--q0", "1,2"], "3"),
     (["--ds", "0"], "--ds"),
-    (["--tau-scale", "2"], "--tau-scale = 2: it is the fraction of the robot's nominal limits"),
-    (["--qd-scale", "1.5"], "must be in (0, 1]"),
-    (["--tau-scale", "0"], "must be in (0, 1]"),
+    (["--tau-scale", "2"], "--tau-scale = 2: expected a number in (0, 1]: the fraction of the robot's nominal τ_max"),
+    (["--qd-scale", "1.5"], "--qd-scale = 1.5: expected a number in (0, 1]"),
+    (["--tau-scale", "0"], "--tau-scale = 0: expected a number in (0, 1]"),
+    (["--method", "ACC", "--grid", "5"], "--grid = 5: expected an integer ≥ 10"),
     (["--q0", "0,0,0"], "is 192.1 cm from the path start x(0) = [0.0, 1.2] m (more than 5 cm)"),
 ]
 
@@ -353,8 +368,10 @@ def test_workspace_error_at_a_coarse_ds_suggests_a_smaller_one():
     from labkit.errors import WorkspaceError
 
     # the UR10 circle with ACC: RK4 at Δs = 0.005 drifts > 1 mm off the path, Δs = 0.002 does not
-    with pytest.raises(WorkspaceError, match=r"At --ds 0.005 .* a smaller --ds \(thesis: 0.001\) may help"):
+    with pytest.raises(WorkspaceError, match=r"At ds=0.005 .* a smaller ds \(thesis: 0.001\) may help") as ei:
         plan("ur10", "circle", "acc", ds=0.005, grid=50)
+    assert "At --ds 0.005 the RK4 error alone" in user_message(ei.value) and not ei.value.singular
+    assert 0 < ei.value.s < 1 and ei.value.error > 1e-3  # the fields say where and how far
     assert plan("ur10", "circle", "acc", ds=0.002, grid=50).max_task_error < 1e-3
 
 
@@ -446,13 +463,13 @@ def test_cli_auto_q0_settles_on_the_default_task(capsys):
 def test_auto_q0_settles_on_every_spatial_task(robot, task):
     from labkit import impl
     from labkit.ch2 import tasks as plan_tasks
-    from labkit.ch2.plan import AUTO_Q0, MethodParams, resolve_q0
+    from labkit.ch2.start import AUTO_Q0, resolve_q0
 
     tk = plan_tasks.get(robot, task)
     r, path = load(robot), tk.path()
-    p = MethodParams(method="acc", **tk.params["acc"])
-    q, _, notes = resolve_q0(r, path, np.array(tk.q0), "project", impl.load("solutions"), p,
-                             tk.auto_q0_params)
+    acc = methods.get("acc")
+    q, _, notes = resolve_q0(r, path, np.array(tk.q0), "project", impl.load("solutions"), acc,
+                             acc.make_params(tk.params["acc"]), tk.auto_q0_params)
     assert np.linalg.norm(r.fk(q) - path.x(0.0)) < 1e-4  # on x(0) (the task's q0 is 0-2 mm off)
     assert f"D = {AUTO_Q0['damping']:g}·I" in notes[0]
 
@@ -501,7 +518,7 @@ def test_cli_refuses_to_overwrite_figures_without_force(capsys, tmp_path):
     ("pgv", "matrix", None)])
 def test_figures_say_which_q_gamma_reading(method, mode, reading, tmp_path, monkeypatch):
     from labkit.figures import ch2 as plots
-    from labkit.ch2.plan import write_figures
+    from labkit.figures.plan import write_figures
 
     titles = {}
 
@@ -515,7 +532,7 @@ def test_figures_say_which_q_gamma_reading(method, mode, reading, tmp_path, monk
     monkeypatch.setattr(plots, "save_phase_plane", record("phase"))
     monkeypatch.setattr(plots, "save_normalized", record("normalized"))
     monkeypatch.setattr(plots, "save_strobe", record("strobe"))
-    pl = plan("planar3r", "line", method, gamma_mode=mode, ds=0.02, grid=50)
+    pl = plan("planar3r", "line", method, **({"gamma_mode": mode} if method != "pgv" else {}), ds=0.02, grid=50)
     write_figures(pl, tmp_path)
     assert len(titles) == 4
     for name, title in titles.items():
@@ -542,13 +559,14 @@ def test_cli_header_says_d_once_and_ratios_against_what(capsys):
 
 
 def test_cli_step_messages_name_cli_options(capsys):
-    from labkit.cli.plan import cli_words
-
     code, out, err = run_cli(["plan", "--method", "wpv", "--gamma-mode", "elementwise", "--gamma", "0", *FAST],
                              capsys)
     flat = " ".join(err.split())
     assert code == 2 and "use --gamma-mode matrix" in flat and "mode='" not in flat
-    assert cli_words("use mode=\"elementwise\" or gamma ≥ 1") == "use --gamma-mode elementwise or --gamma ≥ 1"
+    assert "--gamma-mode elementwise with --gamma 0 gives Q.^0" in flat
+    # the same error from Python names the keywords of plan(): the step's mode is plan's gamma_mode
+    with pytest.raises(InputError, match=r"^gamma_mode='elementwise' with gamma=0 gives Q.\^0.*use gamma_mode='matrix'"):
+        plan("planar3r", "line", "wpv", gamma=0.0, gamma_mode="elementwise", ds=0.02, grid=50)
 
 
 def test_cli_task_file_folder_and_robot_table_without_name(capsys, tmp_path):
@@ -585,7 +603,8 @@ def test_cli_help_robots_with_tasks_and_task_file_example(capsys, tmp_path):
     text = " ".join(CliRunner().invoke(app, ["plan", "--help"], terminal_width=400).output.split())
     text = re.sub(r"\s+", " ", text.replace("│", " "))  # rich's box and wrapping
     assert "planar3r-hs has none" in text and "ur10: line, circle" in text
-    assert "labkit/paths.py" in text and "[robot]" in text
+    assert "taskfile.py in labkit/paths/" in text and "[robot]" in text
+    assert "(PGV, default 0)" not in text and "PGV, default 0)" in text  # the options come from the records
     # the two-line example in --help is a task file that runs
     m = re.search(r"Two-line example: (robot = \{.*?\}) then (path = \{.*?\})", text)
     assert m, text
@@ -599,12 +618,15 @@ def test_cli_help_robots_with_tasks_and_task_file_example(capsys, tmp_path):
 def test_docstring_examples():
     import doctest
 
-    import labkit.cli.plan
+    import labkit.ch2.limits
+    import labkit.ch2.methods
     import labkit.ch2.plan
+    import labkit.ch2.start
+    import labkit.cli.errors
 
-    for mod in (labkit.ch2.plan, labkit.cli.plan):
+    for mod in (labkit.ch2.plan, labkit.ch2.start, labkit.ch2.limits, labkit.ch2.methods, labkit.cli.errors):
         res = doctest.testmod(mod)
-        assert res.attempted >= 1 and res.failed == 0
+        assert res.attempted >= 1 and res.failed == 0, mod.__name__
 
 
 # -- messages say what the user wrote, once ------------------------------------------------------
@@ -612,13 +634,14 @@ _LINE = '[path]\ntype = "line"\np0 = [0.0, 1.2]\np1 = [0.75, 0.2]\n'
 
 
 @pytest.mark.parametrize("table,cli_args,words", [
-    ('[method]\nname = "pgv"\ndelta = -3\n', [], "[method] delta = -3 is negative"),
-    ('[method]\nname = "pgv"\ndelta = -3\n', ["--delta", "-2"], "--delta = -2 is negative"),
-    ('[method]\nname = "acc"\ndelta2 = 3\n', [], "[method] delta2 = 3: (2.25) requires δ2 ∈ [0, 1]"),
+    ('[method]\nname = "pgv"\ndelta = -3\n', [], "[method] delta = -3: expected a number ≥ 0"),
+    ('[method]\nname = "pgv"\ndelta = -3\n', ["--delta", "-2"], "--delta = -2: expected a number ≥ 0"),
+    ('[method]\nname = "acc"\ndelta2 = 3\n', [], "[method] delta2 = 3: expected a number in [0, 1] (δ2 of the δ1 "
+                                                  "bound, (2.25))"),
     ('[method]\nname = "wpv"\ngama = 0.5\n', [],
      "[method] gama is not a method parameter; allowed: name, delta, gamma, gamma_mode, delta2"),
-    ('[limits]\ntau_scale = 1.5\n', [], "[limits] tau_scale = 1.5: it is the fraction"),
-    ('[limits]\ntau_scale = 1.5\n', ["--tau-scale", "3"], "--tau-scale = 3: it is the fraction"),
+    ('[limits]\ntau_scale = 1.5\n', [], "[limits] tau_scale = 1.5: expected a number in (0, 1]: the fraction"),
+    ('[limits]\ntau_scale = 1.5\n', ["--tau-scale", "3"], "--tau-scale = 3: expected a number in (0, 1]: the fraction"),
 ])
 def test_cli_names_the_task_file_key_or_the_option(table, cli_args, words, capsys, tmp_path):
     f = tmp_path / "t.toml"

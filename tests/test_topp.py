@@ -10,6 +10,7 @@ import toppra
 from scipy.optimize import linprog
 
 import labkit.ch2.topp as T
+import labkit.ch2.topp.solver  # noqa: F401 - the module, for monkeypatching its constants
 from labkit.errors import InfeasibleError, InputError
 from labkit.ch2.joint_path import JointPath, integrate_first_order
 from labkit.paths import thesis_line
@@ -108,7 +109,7 @@ def _mvc_lp(a, b, c, lim):
 def test_mvc_t_against_an_lp_and_mvc_v_against_2_7(arm, path3, res1000):
     r = res1000
     idx = np.arange(0, 1001, 50)
-    a, b, c = T._abc(arm, path3, r.grid[idx])
+    a, b, c = T.abc(arm, path3, r.grid[idx])
     lp = np.array([_mvc_lp(a[k], b[k], c[k], r.tau_lim) for k in range(idx.size)])
     np.testing.assert_allclose(r.mvc_t[idx], lp, rtol=1e-6)
     np.testing.assert_allclose(T.mvc_torque(a, b, c, r.tau_lim), lp, rtol=1e-6)
@@ -125,7 +126,7 @@ def test_mvc_above_toppras_cap_is_filled_from_the_closed_form():
     jp = JointPath(s, np.outer(s, [0.02, -0.01, 0.015]))  # tiny motion: MVC_t far above 100
     res = T.solve(r3, jp, grid=50)
     assert res.mvc_t_capped.all()
-    a, b, c = T._abc(r3, jp.spline, res.grid[::10])
+    a, b, c = T.abc(r3, jp.spline, res.grid[::10])
     lp = np.array([_mvc_lp(a[k], b[k], c[k], res.tau_lim) for k in range(a.shape[0])])
     np.testing.assert_allclose(res.mvc_t[::10], lp, rtol=1e-6)
     assert np.all(res.mvc_t > 100)
@@ -250,7 +251,7 @@ def test_velocity_bound_between_grid_points_is_refined(ur10_circle_acc):
 def test_refinement_falls_back_to_tightened_bounds_then_refuses(ur10_circle_acc, monkeypatch):
     r = ur10_circle_acc
     # one pass allowed: no grid pass left, so the offending joints' bounds are divided by the excess
-    monkeypatch.setattr(T, "MAX_REFINEMENTS", 1)
+    monkeypatch.setattr(T.solver, "MAX_REFINEMENTS", 1)
     res = T.solve(r.robot, r.jpath, grid=1000)
     (d,) = res.refinements
     assert d["action"] == "bound" and res.max_qd_ratio <= T.BOUND_TOL
@@ -260,7 +261,7 @@ def test_refinement_falls_back_to_tightened_bounds_then_refuses(ur10_circle_acc,
     assert np.array_equal(res.qd_lim, r.robot.qd_max)  # ratios stay against the user's bounds
     assert res.tf > T.solve(r.robot, r.jpath, grid=1000, refine=False).tf
     # no pass allowed: refused, saying which joint and by how much
-    monkeypatch.setattr(T, "MAX_REFINEMENTS", 0)
+    monkeypatch.setattr(T.solver, "MAX_REFINEMENTS", 0)
     with pytest.raises(InfeasibleError, match=r"could not keep \|q̇\| of joint 4 .* still 1\.06"):
         T.solve(r.robot, r.jpath, grid=1000)
 
@@ -310,21 +311,23 @@ def test_switch_segments_are_the_unbounded_ones_not_sign_changes():
     assert res.bang_bang_gap() == pytest.approx(T.bang_bang_report(r, res)["gap"])
     assert res.bang_bang_gap() < 0.01 < res.bang_bang_gap(skip_switches=False)
     fine = T.solve(r, pl.jpath, velocity_limits=False, grid=4000)
-    assert fine.bang_bang_gap() < 0.002 < res.bang_bang_gap()  # the docstring's numbers
+    assert fine.bang_bang_gap() < 0.002 < res.bang_bang_gap()  # the grid lag shrinks with the grid
 
 
-def test_plan_uses_topps_labelling():
-    import labkit.ch2.plan as P
+def test_one_labelling_of_the_profile():
+    """profile_arcs lives in labkit.ch2.topp.profile; the package and the result use that one."""
+    from labkit.ch2.topp import profile, result
 
-    assert P.profile_arcs is T.profile_arcs and P.bang_bang_report is T.bang_bang_report
-    assert P.ProfileArcs is T.ProfileArcs and P.ARC_KINDS is T.ARC_KINDS
+    assert T.profile_arcs is profile.profile_arcs and T.bang_bang_report is profile.bang_bang_report
+    assert T.ProfileArcs is profile.ProfileArcs and T.ARC_KINDS is profile.ARC_KINDS
+    assert T.ToppResult is result.ToppResult and not hasattr(T, "_abc")
 
 
 def test_mvc_t_is_computed_once_after_the_last_refinement_pass(ur10_circle_acc, monkeypatch):
     r = ur10_circle_acc
     calls = []
-    real = T._mvc_t
-    monkeypatch.setattr(T, "_mvc_t", lambda *a: calls.append(a[2].size) or real(*a))
+    real = T.mvc_t
+    monkeypatch.setattr(T.solver, "mvc_t", lambda *a: calls.append(a[2].size) or real(*a))
     res = T.solve(r.robot, r.jpath, grid=1000)
     assert len(res.refinements) >= 1  # several TOPPRA passes ...
     assert calls == [res.grid.size]  # ... one MVC_t, on the final (refined) grid
@@ -337,7 +340,7 @@ def test_profile_arcs_are_cached_on_the_result(arm, path3, monkeypatch):
     res = T.solve(arm, path3, grid=200, velocity_limits=False)
     calls = []
     real = T.profile_arcs
-    monkeypatch.setattr(T, "profile_arcs", lambda *a, **k: calls.append(1) or real(*a, **k))
+    monkeypatch.setattr(T.profile, "profile_arcs", lambda *a, **k: calls.append(1) or real(*a, **k))
     sw, gap = res.switch_segments, res.bang_bang_gap()
     assert res.arcs() is res.arcs() and calls == [1]
     # the cached labels are those a fresh computation gives

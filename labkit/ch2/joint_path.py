@@ -9,15 +9,10 @@ Sec. 2.4 ("all the available joint configurations samples are used within the cu
 interpolation").
 
 q'' of a first-order method: the derivative of a cubic spline through the q' samples (the
-samples are the method's exact q' at the RK4 q). Measured on q' = A q (3×3, Δs = 1e-3, see
-tests/test_joint_path.py): its largest error is 1.5e-9, against 1.8e-6 for central differences
-of q' (O(Δs²), one-sided at the ends) and 3.7e-6 for the second derivative of the spline
-through q (piecewise linear, and the q samples carry the RK4 error twice differentiated).
-
-Cost: the method's 4N + 1 evaluations dominate (ACC on planar3r: ~55 µs each, ~0.27 s for
-N = 1000). The integrator's own overhead for N = 1000 (measured with a no-op method): 6 ms first
-order, 10.5 ms second order, +2.5 ms for the task-error check (one forward kinematics per
-sample). ``JointPath.info`` records the wall time of each path.
+samples are the method's exact q' at the RK4 q), which is more accurate than central differences
+of q' or the second derivative of the spline through q (tests/test_joint_path.py compares the
+three on q' = A q). ``JointPath.info`` records the wall time of each path; ``labkit bench`` times
+the integrator against the method calls.
 
 Example:
     >>> import numpy as np
@@ -41,7 +36,7 @@ __all__ = ["JointPath", "integrate_first_order", "integrate_second_order", "grid
 
 
 class JointPath:
-    """Samples of a joint path and the cubic spline through all of them.
+    """Samples of a joint path q(s), s ∈ [0, 1] (2.1), and the cubic spline through all of them.
 
     Attributes: ``s`` (N+1,), ``q``, ``qp``, ``qpp`` (N+1, n), ``spline`` (a
     ``toppra.SplineInterpolator``, not-a-knot), ``length`` = ∫‖q'‖ ds, ``dof``, ``info``

@@ -207,12 +207,6 @@ def reproduce(
     sc = scenarios.get(name)
     with outputs.allow_overwrite(force):
         res = sc.fn(full=not quick, out=out_dir(out))
-    from labkit.cli.plan import cli_words  # notes may quote a library message: say it in option names
-
-    res["notes"] = [cli_words(str(n)) for n in res.get("notes", [])]
-    for row in res.get("rows", []):
-        if isinstance(row.get("note"), str):
-            row["note"] = cli_words(row["note"])
     if out is not None and not res.get("figures"):
         res.setdefault("notes", []).append(f"{sc.name} writes no figures: --out {out} was left empty")
     if as_json:

@@ -75,11 +75,17 @@ def option_text(name: str, *value) -> str:
     return f"{option_for(name)} {v if isinstance(v, str) else _fmt(v)}"
 
 
+def namer(names: Optional[dict] = None):
+    """The namer (see labkit.errors.Param) of the command line: a parameter by its option, or by
+    the task-file key ``names`` gives for it."""
+    names = names or {}
+    return lambda name, *value: option_text(names.get(name, name), *value)
+
+
 def user_message(e: LabkitError, names: Optional[dict] = None) -> str:
     """The error as one line for the terminal, with every parameter named as the user set it:
     by its option, or by its task-file key where ``names`` says so."""
-    names = names or {}
     render = getattr(e, "render", None)
     if render is None:
         return str(e)
-    return render(lambda name, *value: option_text(names.get(name, name), *value))
+    return render(namer(names))

@@ -1,7 +1,15 @@
 """``labkit plan``: time-optimal motion along a Cartesian path (thesis Ch. 2). Thin: parses the
-options, calls :func:`labkit.ch2.plan.plan`, prints (or writes figures)."""
+options, calls :func:`labkit.ch2.plan.plan`, prints (or writes figures).
+
+The method options (``--delta``, ``--gamma``, ...) are made from the Ch. 2 method records
+(:mod:`labkit.ch2.methods`): one option per parameter name, its help from the parameter's
+metadata, and which methods it applies to from the records; an option the chosen method does not
+have gets a warning and is ignored. A method registered before this module is imported gets its
+options too.
+"""
 from __future__ import annotations
 
+import inspect
 from pathlib import Path
 from typing import Optional
 
@@ -11,146 +19,121 @@ from labkit.ch2 import tasks as plan_tasks
 
 #: the ``labkit plan`` command function, once registered (labkit.cli.execute reuses its options)
 PLAN_COMMAND = None
+#: the options of ``labkit plan`` that choose the plan, besides the method parameters
+#: (``labkit execute`` takes the same ones; :func:`plan_options` lists them all)
+_FIXED_PLAN_OPTIONS = ("robot", "task", "task_file", "method", "impl", "q0", "auto_q0", "q0_delta1",
+                       "q0_damping", "q0_tmax", "shift_path", "tau_scale", "qd_scale", "velocity_limits", "ds",
+                       "grid")
 
-#: which methods each method option applies to (the others get a warning, not an error)
-APPLIES = {"delta": ("pgv", "acc"), "gamma": ("wpv", "acc"), "gamma_mode": ("wpv", "acc"),
-           "delta2": ("acc",), "delta1_max": ("acc",), "damping": ("acc",), "kp": ("acc",), "kd": ("acc",)}
+
+def plan_options() -> tuple:
+    """The options that choose a plan: the fixed ones and one per Ch. 2 method parameter."""
+    from labkit.ch2.methods import parameter_names
+
+    return _FIXED_PLAN_OPTIONS[:5] + tuple(parameter_names()) + _FIXED_PLAN_OPTIONS[5:]
+
+
+#: :func:`plan_options` of the methods registered when the CLI was built
+PLAN_OPTIONS = plan_options()
 
 # (``\\[`` keeps rich from reading a TOML table name as markup)
-_TASK_FILE_HELP = ("TOML task file; the format is documented in the module docstring of labkit/paths.py "
+_TASK_FILE_HELP = ("TOML task file; the format is documented in the module docstring of taskfile.py in labkit/paths/ "
                    "(tables \\[robot] name, q0; \\[path] (required); \\[method] name and its parameters; "
                    "\\[limits]). Two-line example: robot = {name = \"planar3r\"}  then  "
                    "path = {type = \"line\", p0 = [0.0, 1.2], p1 = [0.75, 0.2]}")
 
-_DELTA_HELP = ("PGV gain δ of (2.12) in the units of (2.12) as written (per unit of s, s ∈ [0, 1]). "
-               "The thesis' Table 2.1 δ = 0.005 multiplies the gradient once per Δs = 0.001 sample, "
-               "i.e. it is --delta 5 here (labkit reproduce table-2.1 converts it). For ACC: the δ of "
-               "the initial pseudo-velocity (2.30) (default 0). Default: the task's thesis value.")
+
+def applies(name: str) -> tuple:
+    """The names of the Ch. 2 methods that have parameter ``name`` (what ``--name`` applies to)."""
+    from labkit.ch2.methods import applies_to
+
+    return tuple(m.name for m in applies_to(name))
 
 
-def register(app):
+def _option_help(name: str) -> str:
+    """The help of a method option, from the records of the methods that have the parameter
+    (methods that mean the same by it share one sentence)."""
+    from labkit.ch2.methods import applies_to
+    from labkit.methods import spec_of
+
+    groups: dict = {}
+    for m in applies_to(name):
+        f = next(f for f in m.param_fields() if f.name == name)
+        meta = spec_of(f)
+        rng = "" if meta["choices"] else (f"in \\[{meta['lo']:g}, {meta['hi']:g}]" if meta["hi"] is not None
+                                          else f"≥ {meta['lo']:g}" if meta["lo"] is not None else "")
+        default = f"{f.default:g}" if isinstance(f.default, float) else f.default
+        groups.setdefault((meta["help"], ", ".join(x for x in (rng, meta["eq"]) if x), default), []).append(m.label)
+    return "; ".join(f"{text} ({where}; {' and '.join(labels)}, default {default})"
+                     for (text, where, default), labels in groups.items()) \
+        + ". Default: the task's thesis value where it has one"
+
+
+def _method_help() -> str:
+    from labkit import methods
+    from labkit.ch2.methods import DEFAULT_METHOD
+
+    return " | ".join(f"{m.name} {m.equations}" for m in methods.of_chapter(2)) + f"; default {DEFAULT_METHOD}"
+
+
+def plan_command(**kw):
+    """Time-optimal motion along a Cartesian path: a redundancy method (PGV, WPV, ACC, ...) makes the
+    joint path, TOPP times it under the torque (and velocity) bounds (thesis Ch. 2)."""
+    from labkit import outputs
     from labkit.cli import media
+    from labkit.cli.app import console, out_dir, print_json
+    from labkit.cli.errors import namer
+    from labkit.errors import InputError
+    from labkit.figures.plan import FIGURES, tag, write_figures
+    from labkit.model.robotfile import robot_from_options
 
-    def plan_cmd(
-        robot: Optional[str] = typer.Option(
-            None, "--robot", help=f"planar3r (default), ur10, lwr4 have named tasks ({plan_tasks.help_text()}); "
-                                  "planar3r-hs has none: use it with --task-file"),
-        task: Optional[str] = typer.Option(
-            None, "--task", help=f"named task (default line; 'list' prints them): {plan_tasks.help_text()}"),
-        task_file: Optional[Path] = typer.Option(None, "--task-file", help=_TASK_FILE_HELP),
-        robot_file: Optional[Path] = typer.Option(None, "--robot-file", help="your own robot (TOML; README, "
-                                                                              "'Your own robot') instead of --robot"),
-        method: Optional[str] = typer.Option(None, "--method", help="pgv (2.12) | wpv (2.15) | acc (2.28); default acc"),
-        impl: str = typer.Option("solutions", "--impl", help="solutions | exercises | PATH to your step files"),
-        delta: Optional[float] = typer.Option(None, "--delta", help=_DELTA_HELP),
-        gamma: Optional[float] = typer.Option(None, "--gamma", help="γ ≥ 0 of Q_γ (2.17) (WPV, ACC)"),
-        gamma_mode: Optional[str] = typer.Option(None, "--gamma-mode",
-                                       help="matrix: Q_γ = exp(γ ln Q) as written in (2.17); "
-                                            "elementwise: MATLAB's Q.^γ (the other reading); default matrix"),
-        delta2: Optional[float] = typer.Option(None, "--delta2", help="δ2 ∈ [0, 1] of the δ1 bound (2.25) (ACC)"),
-        delta1_max: Optional[float] = typer.Option(None, "--delta1-max", help="δ1,max of (2.25) (ACC)"),
-        damping: Optional[float] = typer.Option(None, "--damping", help="null-space damping D = d·I of (2.24) (ACC; the D of "
-                                                                          "(2.29) is --q0-damping)"),
-        kp: Optional[float] = typer.Option(None, "--kp", help="Kp = kp·I of the task PD (2.28) (ACC; thesis: "
-                                                               "unstated; labkit default 400)"),
-        kd: Optional[float] = typer.Option(None, "--kd", help="Kd = kd·I of (2.28) (ACC; default 40: critically "
-                                                               "damped with Kp = 400)"),
-        q0: Optional[str] = typer.Option(None, "--q0", help="initial configuration v1,..,vn [rad] (pi allowed); "
-                                                            "default: the task's q0"),
-        auto_q0: bool = typer.Option(False, "--auto-q0", help="move q0 onto x(0) and optimize it with (2.29) "
-                                                              "before planning (see --q0-delta1, --q0-damping, "
-                                                              "--q0-tmax)"),
-        q0_delta1: Optional[float] = typer.Option(
-            None, "--q0-delta1", help="δ1 ≥ 0 of (2.29) with --auto-q0 (default 1; planar3r line: 10; "
-                                       "labkit plan --task list --json shows each task's)"),
-        q0_damping: Optional[float] = typer.Option(
-            None, "--q0-damping", help="the D = d·I of (2.29) with --auto-q0 (default 10); ACC's own D "
-                                       "(2.24) is --damping"),
-        q0_tmax: Optional[float] = typer.Option(
-            None, "--q0-tmax", help="give up (2.29) after this many seconds of simulated motion "
-                                                   "(default 20; planar3r line: 40)"),
-        shift_path: bool = typer.Option(False, "--shift-path", help="translate the path so that x(0) = f(q0) "
-                                                                    "(default: keep both, report the error)"),
-        tau_scale: Optional[float] = typer.Option(None, "--tau-scale", help="fraction of τ_max used (experiments: 0.95)"),
-        qd_scale: Optional[float] = typer.Option(None, "--qd-scale", help="fraction of q̇_max used"),
-        velocity_limits: Optional[bool] = typer.Option(
-            None, "--velocity-limits/--no-velocity-limits",
-            help="impose |q̇| ≤ q̇_max (2.7); default: the task's setting (Table 2.1: torque only)"),
-        ds: float = typer.Option(0.001, "--ds", help="sample of s for the joint path (thesis: 0.001)"),
-        grid: int = typer.Option(1000, "--grid", help="TOPP grid points"),
-        as_json: bool = typer.Option(False, "--json", help="print JSON"),
-        out: Optional[Path] = typer.Option(None, "--out", help="write PNG figures to this folder"),
-        figures: str = typer.Option("phase,strobe,normalized-s,normalized-t", "--figures",
-                                    help="which figures --out writes (comma list)"),
-        force: bool = typer.Option(False, "--force", help="overwrite existing figures in --out"),
-        **media_opts,  # --gif, --mp4, --html and their settings (labkit.cli.media)
-    ):
-        """Time-optimal motion along a Cartesian path: a redundancy method (PGV, WPV or ACC) makes the
-        joint path, TOPP times it under the torque (and velocity) bounds (thesis Ch. 2)."""
-        from labkit import outputs
-        from labkit.cli.app import console, out_dir, parse_vector, print_json
-        from labkit.errors import InputError, LabkitError
-        from labkit.ch2.plan import FIGURES, plan, write_figures
-        from labkit.model.robot import load
-
-        if task == "list":
-            rows = plan_tasks.listing()
-            if as_json:
-                print_json(rows)
-            else:
-                for r in rows:
-                    console.print(f"[bold]{r['robot']} {r['name']}[/bold]: {r['description']}")
-            return
-        which = [w.strip() for w in figures.split(",") if w.strip()]
-        bad = [w for w in which if w not in FIGURES]
-        if bad:
-            raise InputError(f"--figures: unknown {', '.join(bad)}; allowed: {', '.join(FIGURES)}")
-        opts = {k: v for k, v in locals().items() if k in PLAN_OPTIONS}
-        from labkit.model.robotfile import robot_from_options
-
-        rob = robot_from_options(robot, robot_file) if robot_file is not None else None
-        folder = out_dir(out)
-        settings = media.check(media_opts, folder)
-        res = plan_from_options(**opts, robot_obj=rob)
-        if folder is not None:
-            with outputs.allow_overwrite(force):
-                write_figures(res, folder, which)
-                if settings:  # the planned motion, played kinematically (no plant)
-                    stem = f"{res.robot.name}_{res.task}_{res.method}_planned".replace("/", "-")
-                    tp = res.topp
-                    cap = (f"{res.method.upper()} on {res.robot.name} '{res.task}' (planned): t_f = {res.tf:.4f} s, "
-                           f"{res.tau_scale:g}·τ_max, {res.qd_scale:g}·q̇_max")
-                    res.figures.extend(media.write(settings, res.robot, tp.t, tp.q, folder, stem, cap,
-                                                   path_xyz=[res.robot.task_point(q) for q in tp.q[::20]],
-                                                   extra={"tf": res.tf, "method": res.method}))
-        summ = res.summary()
-        if as_json:
-            print_json(summ)
-            return
-        _print_summary(console, summ)
+    if kw["task"] == "list":
+        rows = plan_tasks.listing()
+        if kw["as_json"]:
+            print_json(rows)
+        else:
+            for r in rows:
+                console.print(f"[bold]{r['robot']} {r['name']}[/bold]: {r['description']}")
+        return
+    which = [w.strip() for w in kw["figures"].split(",") if w.strip()]
+    bad = [w for w in which if w not in FIGURES]
+    if bad:
+        raise InputError(f"--figures: unknown {', '.join(bad)}; allowed: {', '.join(FIGURES)}")
+    rob = robot_from_options(kw["robot"], kw["robot_file"]) if kw["robot_file"] is not None else None
+    folder = out_dir(kw["out"])
+    settings = media.check(kw, folder)
+    res, names = plan_from_options(**{k: kw[k] for k in plan_options()}, robot_obj=rob, with_names=True)
+    if folder is not None:
+        with outputs.allow_overwrite(kw["force"]):
+            write_figures(res, folder, which)
+            if settings:  # the planned motion, played kinematically (no plant)
+                stem = f"{res.robot.name}_{res.task}_{res.method}_planned".replace("/", "-")
+                tp = res.topp
+                cap = (f"{tag(res)} (planned): t_f = {res.tf:.4f} s, {res.tau_scale:g}·τ_max, "
+                       f"{res.qd_scale:g}·q̇_max")
+                res.figures.extend(media.write(settings, res.robot, tp.t, tp.q, folder, stem, cap,
+                                               path_xyz=[res.robot.task_point(q) for q in tp.q[::20]],
+                                               extra={"tf": res.tf, "method": res.method}))
+    summ = res.summary(namer=namer(names))
+    if kw["as_json"]:
+        print_json(summ)
+        return
+    _print_summary(console, res.method_record, summ)
 
 
-
-    app.command("plan")(media.with_options(plan_cmd))
-    global PLAN_COMMAND
-    PLAN_COMMAND = plan_cmd  # its options are labkit execute's too (labkit.cli.execute)
-
-#: the options of ``labkit plan`` that choose the plan (``labkit execute`` takes the same ones)
-PLAN_OPTIONS = ("robot", "task", "task_file", "method", "impl", "delta", "gamma", "gamma_mode", "delta2",
-                "delta1_max", "damping", "kp", "kd", "q0", "auto_q0", "q0_delta1", "q0_damping", "q0_tmax",
-                "shift_path", "tau_scale", "qd_scale", "velocity_limits", "ds", "grid")
-
-
-def plan_from_options(robot=None, task=None, task_file=None, method=None, impl="solutions", delta=None,
-                      gamma=None, gamma_mode=None, delta2=None, delta1_max=None, damping=None, kp=None,
-                      kd=None, q0=None, auto_q0=False, q0_delta1=None, q0_damping=None, q0_tmax=None,
-                      shift_path=False, tau_scale=None, qd_scale=None, velocity_limits=None, ds=0.001,
-                      grid=1000, robot_obj=None):
+def plan_from_options(robot=None, task=None, task_file=None, method=None, impl="solutions", q0=None,
+                      auto_q0=False, q0_delta1=None, q0_damping=None, q0_tmax=None, shift_path=False,
+                      tau_scale=None, qd_scale=None, velocity_limits=None, ds=0.001, grid=1000, robot_obj=None,
+                      with_names=False, **method_params):
     """The plan ``labkit plan`` makes from its options (a :class:`labkit.ch2.plan.PlanResult`);
-    ``robot_obj`` is a Robot given instead of ``--robot`` (``--robot-file``)."""
+    ``robot_obj`` is a Robot given instead of ``--robot`` (``--robot-file``); ``method_params``
+    are the method options (``delta=``, ``gamma=``, ..., None where not given). With
+    ``with_names`` also the names the messages use for values a task file gave."""
+    from labkit import methods
+    from labkit.ch2.methods import DEFAULT_METHOD, parameter_names
+    from labkit.ch2.plan import check_path_dimension, plan, robots_of_dimension
     from labkit.cli.app import parse_vector
-    from labkit.errors import InputError, LabkitError
-    from labkit.ch2.plan import plan
+    from labkit.errors import InputError, LabkitError, UnknownNameError
     from labkit.model.robot import load
 
     spec = {"robot": {}, "method": {}, "limits": {}}
@@ -162,28 +145,40 @@ def plan_from_options(robot=None, task=None, task_file=None, method=None, impl="
 
         if task_file.is_dir():
             raise InputError(f"--task-file {task_file}: is a folder; give a TOML file in it (format: "
-                             f"labkit/paths.py module docstring)")
+                             f"labkit/paths/taskfile.py module docstring)")
         spec = load_task_file(task_file)
         path = spec["path"]
     rob = robot_obj if robot_obj is not None else load(robot or spec["robot"].get("name") or "planar3r")
     if path is not None:
-        from labkit.ch2.plan import check_path_dimension
-
-        check_path_dimension(rob, path, assumed=robot is None and robot_obj is None and not spec["robot"].get("name"))
+        try:
+            check_path_dimension(rob, path)
+        except InputError:
+            if robot is None and robot_obj is None and not spec["robot"].get("name"):  # not chosen: say so
+                m = int(path.m)
+                raise InputError(f"the path is {m}-D but {rob.name} (the default robot: no --robot, no [robot] "
+                                 f"name) is {rob.m}-D; pick a {m}-D robot ({', '.join(robots_of_dimension(m))}) with "
+                                 f"--robot NAME or [robot] name = \"NAME\"") from None
+            raise
     meth = dict(spec["method"])
-    method = method or meth.pop("name", None) or "acc"
+    method = method or meth.pop("name", None) or DEFAULT_METHOD
     meth.pop("name", None)
     _check_method_keys(meth, task_file)
-    given = {"delta": delta, "gamma": gamma, "delta2": delta2, "delta1_max": delta1_max,
-             "damping": damping, "kp": kp, "kd": kd}
-    given["gamma_mode"] = gamma_mode
-    params = {**meth, **{k: v for k, v in given.items() if v is not None}}
-    params.setdefault("gamma_mode", "matrix")
-    _warn_unused(method, given, meth, auto_q0=auto_q0, shift_path=shift_path,
-                 q0_opts={"--q0-delta1": q0_delta1, "--q0-damping": q0_damping, "--q0-tmax": q0_tmax},
+    if str(method).strip().lower() not in methods.names(2):
+        raise UnknownNameError("method", method, methods.names(2))
+    record = methods.get(method)
+    unknown = sorted(set(method_params) - set(parameter_names()))
+    if unknown:
+        raise InputError(f"unknown method option(s) {', '.join(unknown)}; the method options are "
+                         f"{', '.join(parameter_names())}")
+    given = {k: method_params.get(k) for k in parameter_names()}
+    chosen = set(record.param_names())
+    _warn_unused(record, given, meth, auto_q0=auto_q0, shift_path=shift_path,
+                 q0_opts={"q0_delta1": q0_delta1, "q0_damping": q0_damping, "q0_tmax": q0_tmax},
                  qd_scale=qd_scale, velocity_limits=velocity_limits)
+    params = {k: v for k, v in meth.items() if k in chosen}
+    params.update({k: v for k, v in given.items() if v is not None and k in chosen})
     qv = parse_vector(q0, "--q0", rob.dof)
-    names = {}  # what the messages call a value: the option, or the task file's key
+    names = {}  # the values a task file gave, by the file and key the user wrote
     if qv is None and "q0" in spec["robot"]:
         names["q0"] = f"{task_file}: [robot] q0"
         qv = rob.check_q(spec["robot"]["q0"], names["q0"])
@@ -193,34 +188,102 @@ def plan_from_options(robot=None, task=None, task_file=None, method=None, impl="
                   if v is None and k in lim})
     _check_impl(impl)
     try:
-        res = plan(rob, task=(task or "line") if path is None else task_file.stem, method=method, path=path,
-                   q0=qv, impl=impl, q0_policy="shift" if shift_path else "keep", auto_q0=auto_q0,
+        res = plan(rob, task=(task or "line") if path is None else task_file.stem, method=record.name,
+                   path=path, q0=qv, impl=impl, q0_policy="shift" if shift_path else "keep", auto_q0=auto_q0,
                    tau_scale=tau_scale if tau_scale is not None else lim.get("tau_scale", 1.0),
                    qd_scale=qd_scale if qd_scale is not None else lim.get("qd_scale", 1.0),
                    velocity_limits=velocity_limits if velocity_limits is not None else lim.get("velocity_limits"),
-                   ds=ds, grid=grid, q0_delta1=q0_delta1, q0_damping=q0_damping, q0_tmax=q0_tmax,
-                   names=names, **params)
+                   ds=ds, grid=grid, q0_delta1=q0_delta1, q0_damping=q0_damping, q0_tmax=q0_tmax, **params)
     except LabkitError as e:
-        e.args = (cli_words(str(e)),)  # the step files speak Python (mode='matrix'); users type options
-        raise
-    return res
+        raise e.rename(names)  # labkit.cli.errors names the rest by their options
+    return (res, names) if with_names else res
+
+
+def _signature() -> inspect.Signature:
+    """The options of ``labkit plan``: the fixed ones, and one per Ch. 2 method parameter."""
+    from labkit.ch2.methods import parameter_names
+    from labkit.methods import spec_of
+    from labkit import methods
+
+    def opt(name, default, typ, *decls, help=""):
+        return inspect.Parameter(name, inspect.Parameter.KEYWORD_ONLY, annotation=typ,
+                                 default=typer.Option(default, *decls, help=help))
+
+    fields = {}
+    for m in methods.of_chapter(2):
+        for f in m.param_fields():
+            fields.setdefault(f.name, f)
+    method_opts = []
+    for name in parameter_names():
+        f = fields[name]
+        typ = Optional[str] if isinstance(f.default, str) or spec_of(f)["choices"] else Optional[float]
+        method_opts.append(opt(name, None, typ, "--" + name.replace("_", "-"), help=_option_help(name)))
+    return inspect.Signature([
+        opt("robot", None, Optional[str], "--robot",
+            help=f"planar3r (default), ur10, lwr4 have named tasks ({plan_tasks.help_text()}); "
+                 "planar3r-hs has none: use it with --task-file"),
+        opt("task", None, Optional[str], "--task",
+            help=f"named task (default line; 'list' prints them): {plan_tasks.help_text()}"),
+        opt("task_file", None, Optional[Path], "--task-file", help=_TASK_FILE_HELP),
+        opt("robot_file", None, Optional[Path], "--robot-file",
+            help="your own robot (TOML; README, 'Your own robot') instead of --robot"),
+        opt("method", None, Optional[str], "--method", help=_method_help()),
+        opt("impl", "solutions", str, "--impl", help="solutions | exercises | PATH to your step files"),
+        *method_opts,
+        opt("q0", None, Optional[str], "--q0", help="initial configuration v1,..,vn \\[rad] (pi allowed); "
+                                                    "default: the task's q0"),
+        opt("auto_q0", False, bool, "--auto-q0", help="move q0 onto x(0) and optimize it with (2.29) before "
+                                                      "planning (see --q0-delta1, --q0-damping, --q0-tmax)"),
+        opt("q0_delta1", None, Optional[float], "--q0-delta1",
+            help="δ1 ≥ 0 of (2.29) with --auto-q0 (default 1; planar3r line: 10; labkit plan --task list --json "
+                 "shows each task's)"),
+        opt("q0_damping", None, Optional[float], "--q0-damping",
+            help="the D = d·I of (2.29) with --auto-q0 (default 10); ACC's own D (2.24) is --damping"),
+        opt("q0_tmax", None, Optional[float], "--q0-tmax",
+            help="give up (2.29) after this many seconds of simulated motion (default 20; planar3r line: 40)"),
+        opt("shift_path", False, bool, "--shift-path",
+            help="translate the path so that x(0) = f(q0) (default: keep both, report the error)"),
+        opt("tau_scale", None, Optional[float], "--tau-scale", help="fraction of τ_max used (experiments: 0.95)"),
+        opt("qd_scale", None, Optional[float], "--qd-scale", help="fraction of q̇_max used"),
+        opt("velocity_limits", None, Optional[bool], "--velocity-limits/--no-velocity-limits",
+            help="impose |q̇| ≤ q̇_max (2.7); default: the task's setting (Table 2.1: torque only)"),
+        opt("ds", 0.001, float, "--ds", help="sample of s for the joint path (thesis: 0.001)"),
+        opt("grid", 1000, int, "--grid", help="TOPP grid points"),
+        opt("as_json", False, bool, "--json", help="print JSON"),
+        opt("out", None, Optional[Path], "--out", help="write PNG figures to this folder"),
+        opt("figures", "phase,strobe,normalized-s,normalized-t", str, "--figures",
+            help="which figures --out writes (comma list)"),
+        opt("force", False, bool, "--force", help="overwrite existing figures in --out"),
+    ])
+
+
+def register(app):
+    from labkit.cli import media
+
+    global PLAN_COMMAND
+    sig = _signature()
+    plan_command.__signature__ = sig
+    plan_command.__annotations__ = {p.name: p.annotation for p in sig.parameters.values()}
+    app.command("plan")(media.with_options(plan_command))  # --gif, --mp4, --html and their settings
+    PLAN_COMMAND = plan_command  # its options are labkit execute's too (labkit.cli.execute)
+
 
 def _check_method_keys(meth: dict, task_file) -> None:
     """A task file's [method] keys must be method parameters (a typo would be silently dropped)."""
+    from labkit.ch2.methods import parameter_names
     from labkit.errors import InputError
-    from labkit.ch2.plan import PARAM_NAMES
 
-    bad = sorted(set(meth) - set(PARAM_NAMES))
+    allowed = parameter_names()
+    bad = sorted(set(meth) - set(allowed))
     if bad:
         raise InputError(f"{task_file}: [method] {', '.join(bad)} {'is not a' if len(bad) == 1 else 'are not'} "
                          f"method parameter{'' if len(bad) == 1 else 's'}; allowed: name, "
-                         f"{', '.join(PARAM_NAMES)} (labkit plan --help describes each)")
+                         f"{', '.join(allowed)} (labkit plan --help describes each)")
 
 
 def _check_impl(impl: str) -> None:
     """``--impl`` naming a file: say so (the loader only knows it is not a folder)."""
     from labkit.errors import InputError
-
     from labkit.impl import STEPS
 
     p = Path(impl).expanduser()
@@ -230,44 +293,29 @@ def _check_impl(impl: str) -> None:
                          f"folder holding your step files{hint}")
 
 
-#: Python keyword spellings in messages from the step files -> the options of labkit plan
-_CLI_WORDS = [(r"mode\s*=\s*['\"](matrix|elementwise)['\"]", r"--gamma-mode \1"),
-              (r"\banother gamma\b", "another --gamma"), (r"\bor gamma ≥", "or --gamma ≥"),
-              (r"\bgamma = 0 is\b", "--gamma 0 is"),
-              # ex03: "cannot weigh (1.3)" reads like γ = 1.3; it is the weight W of eq. (1.3)
-              (r"\bcannot weigh \((\d+\.\d+)\)", r"cannot be the weight W of (\1)")]
-
-
-def cli_words(msg: str) -> str:
-    """A library message in the words of ``labkit plan``'s options.
-
-    Example:
-        >>> cli_words("not positive definite; use mode='matrix' or another gamma")
-        'not positive definite; use --gamma-mode matrix or another --gamma'
-    """
-    import re
-
-    for pat, rep in _CLI_WORDS:
-        msg = re.sub(pat, rep, msg)
-    return msg
-
-
-def _warn_unused(method, given, from_file, auto_q0, shift_path, q0_opts, qd_scale, velocity_limits):
+def _warn_unused(record, given, from_file, auto_q0, shift_path, q0_opts, qd_scale, velocity_limits):
     """One line on stderr per option that the chosen run ignores (not an error: the run goes on)."""
-    from labkit.cli.app import err_console
     from rich.markup import escape
 
+    from labkit.cli.app import err_console
+    from labkit.cli.errors import option_for
+
+    def users(k):
+        from labkit import methods
+
+        return " and ".join(methods.get(n).label for n in applies(k))
+
     notes = []
+    mine = set(record.param_names())
     for k, v in given.items():
-        if v is not None and method not in APPLIES[k]:
-            users = " and ".join(m.upper() for m in APPLIES[k])
-            notes.append(f"--{k.replace('_', '-')} applies to {users} only; ignored with --method {method}")
+        if v is not None and k not in mine:
+            notes.append(f"{option_for(k)} applies to {users(k)} only; ignored with --method {record.name}")
     for k in from_file:
-        if k in APPLIES and method not in APPLIES[k] and given.get(k) is None:
-            notes.append(f"[method] {k} of the task file applies to {' and '.join(m.upper() for m in APPLIES[k])} "
-                         f"only; ignored with --method {method}")
+        if k not in mine and given.get(k) is None:
+            notes.append(f"[method] {k} of the task file applies to {users(k)} only; ignored with "
+                         f"--method {record.name}")
     if not auto_q0:
-        notes += [f"{o} applies with --auto-q0 only; ignored" for o, v in q0_opts.items() if v is not None]
+        notes += [f"{option_for(k)} applies with --auto-q0 only; ignored" for k, v in q0_opts.items() if v is not None]
     elif shift_path:
         notes.append("--shift-path is ignored with --auto-q0 (q0 is moved onto the path instead)")
     if qd_scale is not None and velocity_limits is False:
@@ -284,13 +332,13 @@ def _ratio_text(r: float, scale: float, nominal: str) -> str:
     return f"{r * scale:.4f}  (imposed bound {scale:g}·{nominal}; {r:.4f} of it)"
 
 
-def _print_summary(console, s: dict) -> None:
+def _print_summary(console, record, s: dict) -> None:
     from rich.markup import escape
     from rich.table import Table
 
     p = ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}" for k, v in s["params"].items()
                   if k != "damping")  # the D entry already says it (D = d·I)
-    console.print(f"[bold]{s['method'].upper()}[/bold] on [bold]{s['robot']}[/bold], task "
+    console.print(f"[bold]{record.label}[/bold] on [bold]{s['robot']}[/bold], task "
                   f"[bold]{s['task']}[/bold] ({s['impl']}): {p}")
     t = Table(show_header=False, box=None)
     t.add_column(style="bold")

@@ -281,3 +281,34 @@ def save_sweep(xs, tfs, path, xlabel: str, title: str, failed=None) -> Path:
 
 def _step(xs):
     return float(np.min(np.diff(xs))) if len(xs) > 1 else 1.0
+
+
+# -- several methods on one path -------------------------------------------------------------------
+def profiles(ax, runs, title: str | None = None):
+    """The optimal profiles ṡ*(s) of several methods on one Cartesian path (Fig. 2.4 d-f and
+    2.8 e-h side by side): ``runs`` is a list of (method record, result with ``.topp`` and
+    ``.tf``), each drawn in the method's colour and line style and labelled with its label and
+    t_f; where a run imposed velocity bounds its MVC_v is drawn thin and dotted in the same colour."""
+    for m, r in runs:
+        t = r.topp
+        s, sd = np.asarray(t.grid, float), np.asarray(t.sd, float)
+        ax.plot(s, sd, m.style or "-", color=m.colour, lw=1.6, label=f"{m.label}: $t_f$ = {float(t.tf):.4f} s")
+        mv = getattr(t, "mvc_v", None)
+        if getattr(t, "velocity_limits", False) and mv is not None:
+            cap = 3.0 * max(float(np.nanmax(sd)), 1e-9)
+            ax.plot(s, _clip(mv, cap), ":", color=m.colour, lw=0.9)
+    ax.set_xlabel("path parameter s [-]")
+    ax.set_ylabel(r"$\dot s^*$ [1/s]")
+    ax.set_xlim(0.0, 1.0)
+    ax.set_ylim(0, None)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    if title:
+        set_title(ax, title)
+    return ax
+
+
+def save_profiles(runs, path, title: str = "Optimal profiles of the methods (cf. thesis Fig. 2.4)") -> Path:
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    profiles(ax, runs, title=title)
+    return _save(fig, path)

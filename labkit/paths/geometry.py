@@ -120,7 +120,7 @@ def _plane_frame(center: np.ndarray, normal, first_dir: np.ndarray, where: str):
 # paths
 # ---------------------------------------------------------------------------------------------
 class CartesianPath(ABC):
-    """A task-space path x(s), s ∈ [0, 1], in R^m.
+    """A task-space path x(s), s ∈ [0, 1], in R^m (2.9).
 
     Subclasses implement ``_x``, ``_xp``, ``_xpp`` on a 1-D array of s and return (N, m).
     """

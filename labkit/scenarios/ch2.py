@@ -1,11 +1,14 @@
-"""Scenarios of thesis Ch. 2 (see labkit.scenarios): Table 2.1 and Fig. 2.11 on the 3R arm.
+"""Scenarios of thesis Ch. 2 (see labkit.scenarios): Table 2.1 and Fig. 2.11 on the 3R arm, Tables
+2.4-2.7 on the UR10 and the LWR. The thesis' numbers come from :mod:`labkit.thesis`, the methods
+from their records (:mod:`labkit.ch2.methods`): a method registered there gets its row in every
+table (with the task's thesis parameters where the thesis has them, else its defaults).
 
 Table 2.1 (path (2.33), q0 = (π/4, π/4, π/4), torque bounds only) is re-run as the thesis states
 it, plus the readings where the text is ambiguous:
 
 * PGV δ = 0.005 is the thesis' per-sample gain (Δs = 0.001), i.e. δ = 5 in the units of (2.12);
-* WPV and ACC with Q_γ = exp(γ ln Q) as written (matrix power) and with MATLAB's Q.^γ
-  (elementwise), and the best γ under the matrix reading on a γ grid;
+* methods with Q_γ under both readings of (2.17), exp(γ ln Q) as written (matrix power) and
+  MATLAB's Q.^γ (elementwise), and the best γ under the matrix reading on a γ grid;
 * ACC's Kp, Kd are not printed: labkit uses Kp = 400 I, Kd = 40 I (critically damped; a note
   gives t_f with Kp = Kd = 0 too). f(q0) is 7.1 mm off x(0): kept, as printed.
 """
@@ -16,15 +19,31 @@ from typing import Optional
 
 import numpy as np
 
+from labkit import thesis
 from labkit.errors import LabkitError
 from labkit.scenarios import scenario
 
-_THESIS = {"pgv0": 0.6082, "pgv": 0.5535, "wpv": 0.4346, "acc": 0.3840}
-_ACC = {"gamma": 0.8, "delta2": 0.1, "delta1_max": 100.0, "damping": 0.5}
+
+def _methods():
+    from labkit import methods
+
+    return methods.of_chapter(2)
+
+
+def _method(name):
+    from labkit import methods
+
+    return methods.get(name)
+
+
+def _readings(m):
+    from labkit.ch2.methods import readings
+
+    return readings(m)
 
 
 def _settings(full: bool) -> dict:
-    # quick: half the samples of s and 40 % of the grid; t_f moves by < 1 % (measured)
+    # quick: half the samples of s and 40 % of the grid; enough for the orderings and 1 % on t_f
     return {"ds": 0.001, "grid": 1000} if full else {"ds": 0.002, "grid": 400}
 
 
@@ -48,71 +67,101 @@ def _best(method: str, name: str, values, **kw):
     return best[1], best[0], tfs
 
 
+def _grid(m, name: str, step: float) -> np.ndarray:
+    """The values a search over parameter ``name`` of ``m`` explores (its ``sweep`` range)."""
+    lo, hi = m.param_spec(name)["sweep"]
+    return np.round(np.arange(lo, hi + 0.01, step), 3)
+
+
 def _row(method, params, tf, thesis_tf, note):
     return {"method": method, "params": params, "tf": tf, "thesis_tf": thesis_tf,
-            "diff_%": None if tf is None else 100.0 * (tf - thesis_tf) / thesis_tf, "note": note}
+            "diff_%": None if (tf is None or thesis_tf is None) else 100.0 * (tf - thesis_tf) / thesis_tf,
+            "note": note}
+
+
+_READING_NOTE = {"matrix": "(2.17) as written: matrix power exp(γ ln Q)",
+                 "elementwise": "the other reading: MATLAB's Q.^γ entry by entry"}
 
 
 @scenario("table-2.1", "Table 2.1: 3R arm, line (2.33), PGV / WPV / ACC + TOPP, torque bounds only")
 def table_2_1(full: bool = True, out: Optional[Path] = None) -> dict:
-    from labkit.ch2.plan import DEFAULT_KD, DEFAULT_KP, thesis_delta, write_figures
+    from labkit.ch2.methods import thesis_delta
+    from labkit.figures.plan import write_comparison, write_figures
 
     st = _settings(full)
-    rows, figures = [], []
-    r = _run("pgv", delta=0.0, **st)
-    rows.append(_row("PGV", {"delta": 0.0}, r.tf, _THESIS["pgv0"], "δ = 0 is the plain pseudoinverse (2.11)"))
-    d = thesis_delta(0.005)
-    r = _run("pgv", delta=d, **st)
-    rows.append(_row("PGV", {"delta_thesis": 0.005, "delta": d}, r.tf, _THESIS["pgv"],
-                     f"thesis δ = 0.005 per Δs = 0.001 sample = δ {d:g} in (2.12) (labkit's --delta)"))
+    rows, figures, extra_notes = [], [], []
+    by_method: dict = {}
+    for t in thesis.TABLE_2_1["rows"]:
+        by_method.setdefault(t["method"], []).append(t)
+    compared = []  # one plan per method for the comparison figure: the reading that reproduces
+    for m in _methods():
+        mine = by_method.get(m.name, [{"params": {}, "tf": None}])
+        for t in mine:
+            last = t is mine[-1]  # the method's best row: the one its figures show
+            given = dict(t["params"])
+            shown = dict(given)
+            per_step = [k for k in m.traits.get("per_step", ()) if k + "_per_step" in given]
+            for k in per_step:  # printed per sample of Δs: δ/Δs in the units of (2.12)
+                v = given.pop(k + "_per_step")
+                given[k] = thesis_delta(v) if v else 0.0
+                shown = {k: given[k]} if v == 0.0 else {f"{k}_thesis": v, k: given[k]}
+            for reading in _readings(m):
+                kw = dict(given, **({"gamma_mode": reading} if reading else {}))
+                r = _run(m.name, **kw, **st)
+                params = dict(shown, **({"gamma_mode": reading} if reading else {}))
+                if m.traits.get("task_pd"):
+                    params.update({"Kp": r.params.kp, "Kd": r.params.kd})
+                if t["tf"] is None:
+                    note = f"not in {thesis.TABLE_2_1['source']}: labkit's {m.label} with its defaults"
+                elif per_step:
+                    d = given[per_step[0]]
+                    note = ("δ = 0 is the plain pseudoinverse (2.11)" if d == 0 else
+                            f"thesis δ = {t['params'][per_step[0] + '_per_step']:g} per Δs = {thesis.DS:g} sample "
+                            f"= δ {d:g} in (2.12) (labkit's --delta)")
+                elif m.traits.get("task_pd"):
+                    note = (f"{'(2.17) as written' if reading == 'matrix' else 'Q.^γ reading'}; joint path "
+                            f"{r.jpath.length:.2f} rad long")
+                else:
+                    note = _READING_NOTE[reading] + (" (reproduces the thesis)" if reading == "elementwise" else "")
+                rows.append(_row(m.label, params, r.tf, t["tf"], note))
+                if last and reading in (None, "elementwise"):
+                    compared.append(r)
+                    if out is not None and t["tf"] is not None:
+                        figures += write_figures(r, out, ("phase", "strobe") if not m.traits.get("task_pd") else
+                                                 ("phase", "strobe", "normalized-s", "normalized-t"))
+            pd = m.traits.get("pd_gains", ())
+            if pd and t["tf"] is not None:
+                tf0 = _try_tf(m.name, gamma_mode="elementwise", **{**given, **{k: 0.0 for k in pd}}, **st)
+                if tf0 is not None:
+                    extra_notes.append(f"{m.label} (elementwise) with {' = '.join(k.capitalize() for k in pd)} = 0 "
+                                       f"(no PD, the 7.1 mm start error stays): t_f = {tf0:.4f} s; "
+                                       f"{', '.join(k.capitalize() for k in pd)} hardly matter here")
+        if "gamma" in m.param_names() and m.name in by_method:
+            # the best γ under the matrix reading, the others at the thesis' values
+            base = {k: v for k, v in by_method[m.name][-1]["params"].items() if k != "gamma"}
+            gam = _grid(m, "gamma", 0.1 if full else 0.5)
+            g_best, tf_best, _ = _best(m.name, "gamma", gam, gamma_mode="matrix", **base, **st)
+            rows.append(_row(m.label, {**base, "gamma": g_best, "gamma_mode": "matrix",
+                                       "searched": f"{gam[0]:g}..{gam[-1]:g} step {gam[1] - gam[0]:g}"},
+                             tf_best, by_method[m.name][-1]["tf"], "best γ on the grid under the matrix reading"))
     if out is not None:
-        figures += write_figures(r, out, ("phase", "strobe"))
-    r = _run("wpv", gamma=1.3, gamma_mode="matrix", **st)
-    rows.append(_row("WPV", {"gamma": 1.3, "gamma_mode": "matrix"}, r.tf, _THESIS["wpv"],
-                     "(2.17) as written: matrix power exp(γ ln Q)"))
-    r = _run("wpv", gamma=1.3, gamma_mode="elementwise", **st)
-    rows.append(_row("WPV", {"gamma": 1.3, "gamma_mode": "elementwise"}, r.tf, _THESIS["wpv"],
-                     "the other reading: MATLAB's Q.^γ entry by entry (reproduces the thesis)"))
-    if out is not None:
-        figures += write_figures(r, out, ("phase", "strobe"))
-    gam = np.round(np.arange(0.0, 3.01, 0.1 if full else 0.5), 3)
-    g_best, tf_best, _ = _best("wpv", "gamma", gam, gamma_mode="matrix", **st)
-    rows.append(_row("WPV", {"gamma": g_best, "gamma_mode": "matrix", "searched": f"{gam[0]:g}..{gam[-1]:g}"
-                             f" step {gam[1] - gam[0]:g}"}, tf_best, _THESIS["wpv"],
-                     "best γ on the grid under the matrix reading"))
-    acc_notes = []
-    r = _run("acc", gamma_mode="matrix", **_ACC, **st)
-    rows.append(_row("ACC", {**_ACC, "gamma_mode": "matrix", "Kp": DEFAULT_KP, "Kd": DEFAULT_KD}, r.tf,
-                     _THESIS["acc"], f"(2.17) as written; joint path {r.jpath.length:.2f} rad long"))
-    r = _run("acc", gamma_mode="elementwise", **_ACC, **st)
-    rows.append(_row("ACC", {**_ACC, "gamma_mode": "elementwise", "Kp": DEFAULT_KP, "Kd": DEFAULT_KD}, r.tf,
-                     _THESIS["acc"], f"Q.^γ reading; joint path {r.jpath.length:.2f} rad long"))
-    if out is not None:
-        figures += write_figures(r, out)
-    tf0 = _try_tf("acc", gamma_mode="elementwise", **{**_ACC, "kp": 0.0, "kd": 0.0}, **st)
-    if tf0 is not None:
-        acc_notes.append(f"ACC (elementwise) with Kp = Kd = 0 (no PD, the 7.1 mm start error stays): "
-                         f"t_f = {tf0:.4f} s; Kp, Kd hardly matter here")
-    gam_acc = np.round(np.arange(0.0, 2.01, 0.1 if full else 0.5), 3)
-    ga_best, tfa_best, _ = _best("acc", "gamma", gam_acc, gamma_mode="matrix",
-                                 **{k: v for k, v in _ACC.items() if k != "gamma"}, **st)
-    rows.append(_row("ACC", {**{k: v for k, v in _ACC.items() if k != "gamma"}, "gamma": ga_best,
-                             "gamma_mode": "matrix", "searched": f"{gam_acc[0]:g}..{gam_acc[-1]:g} step "
-                             f"{gam_acc[1] - gam_acc[0]:g}"},
-                     tfa_best, _THESIS["acc"], "best γ on the grid under the matrix reading"))
+        figures.append(write_comparison(compared, Path(out) / "table-2.1_profiles.png",
+                                        "Table 2.1: the optimal profiles ṡ*(s) of the methods on the 3R line "
+                                        "(2.33), Q.^γ reading (cf. thesis Fig. 2.4 d-f)"))
+    acc = _method(thesis.CH2_PROPOSED)
     notes = [
         "Path (2.33) x(s) = (0.75 s, 1.2 − s), q0 = (π/4, π/4, π/4), |τ| ≤ 20 Nm, no velocity limits, "
         f"Δs = {st['ds']:g}, TOPP grid {st['grid']} (seidel, interpolation discretization, rest to rest).",
         "f(q0) = (0, 1.2071) is 7.1 mm off x(0) = (0, 1.2): path and q0 are kept as printed; the first-order "
-        "methods carry the offset, ACC's PD term removes it.",
+        f"methods carry the offset, {acc.label}'s PD term removes it.",
         "δ convention: labkit's --delta is the δ of (2.12) per unit s; the thesis' 0.005 multiplies the "
         "gradient once per Δs = 0.001 sample, i.e. --delta 5.",
         "Q_γ (2.17): the matrix power as written does not reproduce WPV's 0.4346 s nor ACC's 0.3840 s; the "
         "entry-wise MATLAB power Q.^γ does. labkit defaults to the text (--gamma-mode matrix) and offers "
         "--gamma-mode elementwise.",
-        f"ACC Kp = {DEFAULT_KP:g} I, Kd = {DEFAULT_KD:g} I (unstated in the thesis; critically damped, ω = 20 "
-        "per unit s); q'0 from (2.30) with δ = 0.",
-    ] + acc_notes
+        f"{acc.label} Kp = {acc.defaults().kp:g} I, Kd = {acc.defaults().kd:g} I (unstated in the thesis; critically "
+        "damped, ω = 20 per unit s); q'0 from (2.30) with δ = 0.",
+    ] + extra_notes
     if not full:
         notes.append("quick variant: coarser Δs, grid and γ grids than the thesis' (use without --quick "
                      "for Δs = 0.001, 1000 grid points, γ step 0.1)")
@@ -121,27 +170,34 @@ def table_2_1(full: bool = True, out: Optional[Path] = None) -> dict:
             "notes": notes, "figures": [str(f) for f in figures]}
 
 
+#: how many values of each parameter Fig. 2.11's sweeps run (labkit's choice; the figure has no numbers)
+_FIG_2_11_POINTS = {"full": {"delta": 21, "gamma": 31}, "quick": {"delta": 6, "gamma": 7}}
+
+
 @scenario("fig-2.11", "Fig. 2.11: t_f against PGV δ and WPV γ on the 3R line (2.33), TOPP failures marked")
 def fig_2_11(full: bool = True, out: Optional[Path] = None) -> dict:
     from labkit.figures import ch2 as plots
 
     st = _settings(full)
-    deltas = np.round(np.linspace(0.0, 20.0, 21 if full else 6), 4)
-    gammas = np.round(np.linspace(0.0, 3.0, 31 if full else 7), 4)
     rows, figures = [], []
-    sweeps = (("pgv", "delta", deltas, {}), ("wpv", "gamma", gammas, {"gamma_mode": "matrix"}),
-              ("wpv", "gamma", gammas[gammas > 0], {"gamma_mode": "elementwise"}))
-    for method, name, vals, extra in sweeps:
-        _, _, tfs = _best(method, name, vals, **extra, **st)
-        label = method.upper() + (f" ({extra['gamma_mode']})" if extra else "")
-        for v, t in zip(vals, tfs):
-            rows.append({"method": label, "parameter": name, "value": float(v), "tf": t,
-                         "topp_failed": t is None})
-        if out is not None:
-            xl = r"$\delta$ of (2.12) [per unit s]" if name == "delta" else r"$\gamma$ of (2.17)"
-            figures.append(plots.save_sweep(vals, tfs, Path(out) / f"fig-2.11_{method}_{name}"
-                                            f"{'_' + extra['gamma_mode'] if extra else ''}.png", xl,
-                                            f"Fig. 2.11: {label}, t_f vs {name} (3R line (2.33))"))
+    for method, name in thesis.FIG_2_11["sweeps"]:
+        m = _method(method)
+        lo, hi = m.param_spec(name)["sweep"]
+        vals = np.round(np.linspace(lo, hi, _FIG_2_11_POINTS["full" if full else "quick"][name]), 4)
+        for reading in _readings(m):
+            extra = {} if reading is None else {"gamma_mode": reading}
+            # Q.^0 is the all-ones matrix, no weight: the elementwise sweep starts above 0
+            vs = vals[vals > 0] if reading == "elementwise" and name == "gamma" else vals
+            _, _, tfs = _best(m.name, name, vs, **extra, **st)
+            label = m.label + (f" ({reading})" if reading else "")
+            for v, t in zip(vs, tfs):
+                rows.append({"method": label, "parameter": name, "value": float(v), "tf": t,
+                             "topp_failed": t is None})
+            if out is not None:
+                xl = rf"$\{name}$ of {m.param_spec(name)['eq']}" + (" [per unit s]" if name == "delta" else "")
+                figures.append(plots.save_sweep(vs, tfs, Path(out) / f"fig-2.11_{m.name}_{name}"
+                                                f"{'_' + reading if reading else ''}.png", xl,
+                                                f"Fig. 2.11: {label}, t_f vs {name} (3R line (2.33))"))
     notes = ["t_f = None: TOPP (or the method) failed for that value; the thesis' Fig. 2.11 shows only the "
              "range where the path can be time-parameterized.",
              "δ per unit s (the thesis' per-sample δ times 1000)."]
@@ -151,23 +207,9 @@ def fig_2_11(full: bool = True, out: Optional[Path] = None) -> dict:
 
 
 # -- Tables 2.4-2.7: the UR10 and the LWR ------------------------------------------------------------
-#: Table 2.4 / 2.6: ACC from three initial configurations (thesis t_f)
-Q0_ROWS = {
-    "ur10": [("a", (0.87, -0.28, -1.29, -2.05, -2.49), 0.5924),
-             ("b", (0.67, -1.26, 0.41, -4.69, -5.18), 0.6437),
-             ("c", (0.62, -0.28, -1.34, -2.17, -0.76), 0.6511)],
-    "lwr4": [("a", (-1.12, 1.80, -0.55, 1.71, 2.43, 0.29), 0.4743),
-             ("b", (-0.34, 1.94, 0.16, 1.71, 1.20, -0.43), 0.5144),
-             ("c", (-0.72, 1.94, -0.08, 1.73, 1.60, 0.51), 0.5242)],
-}
-#: the LWR experiments' conservative re-run of ACC at 95 % of τ_max and q̇_max (Sec. 2.4)
-THESIS_95 = {"line": 0.496, "ellipse": 1.081}
-LWR_X0 = (-0.4, 0.25, 0.3)
-
-
 #: the quick variant's Δs where 0.005 does not work: ACC on the UR10 circle (q5 turns ~10 rad)
-#: drifts 1.1-2.0 mm off the path at Δs = 0.0025-0.005 (RK4 error, > labkit.ch2.plan.TRACKING_TOL)
-#: and stays within 0.39 mm at 0.002 (0.17 mm at 0.001), t_f within 0.5 % of the Δs = 0.001 one
+#: drifts more than 1 mm off the path at Δs = 0.005 (RK4 error, > labkit.ch2.plan.TRACKING_TOL)
+#: and stays on it at 0.002, with t_f within 0.5 % of the Δs = 0.001 one
 QUICK_DS = {("ur10", "circle"): 0.002}
 
 
@@ -193,7 +235,7 @@ def _plan_row(robot: str, task: str, method: str, st: dict, gamma_mode: Optional
     from labkit.ch2.plan import NOTE_OFFSET, plan
 
     extra = {} if gamma_mode is None else {"gamma_mode": gamma_mode}
-    row = {"task": task, "method": label or method.upper(), "reading": gamma_mode or "-",
+    row = {"task": task, "method": label or _method(method).label, "reading": gamma_mode or "-",
            "thesis_tf": thesis_tf}
     try:
         r = plan(robot, task, method, **extra, **st, **kw)
@@ -203,7 +245,7 @@ def _plan_row(robot: str, task: str, method: str, st: dict, gamma_mode: Optional
     else:
         notes = [f"f(q0) {1000 * r.initial_task_error:.1f} mm from x(0)"] if r.initial_task_error >= NOTE_OFFSET else []
         notes += [q_limit_flag(r.q_limit_violations)] if r.q_limit_violations else []
-        row.update(tf=r.tf, params=r.params.used(), joint_path_length=float(r.jpath.length),
+        row.update(tf=r.tf, params=r.summary()["params"], joint_path_length=float(r.jpath.length),
                    max_qp=float(np.abs(r.jpath.qp).max()), q_limit_violations=r.q_limit_violations,
                    note="; ".join(notes))
     row["diff_%"] = None if (row["tf"] is None or thesis_tf is None) else \
@@ -218,10 +260,10 @@ def q_limit_flag(violations) -> str:
         >>> q_limit_flag([{"joint": 5, "worst": 4.964, "q_min": -2.967, "q_max": 2.967, "s": 0.224}])
         'q outside the joint range (not imposed): joint 5 reaches 4.96 rad (±2.97) from s = 0.22'
     """
-    from labkit.ch2.plan import _range
+    from labkit.ch2.limits import range_text
 
     return "q outside the joint range (not imposed): " + ", ".join(
-        f"joint {v['joint']} reaches {v['worst']:.3g} rad ({_range(round(v['q_min'], 2), round(v['q_max'], 2))}) "
+        f"joint {v['joint']} reaches {v['worst']:.3g} rad ({range_text(round(v['q_min'], 2), round(v['q_max'], 2))}) "
         f"from s = {v['s']:.2f}" for v in violations)
 
 
@@ -237,56 +279,66 @@ def ordering(rows, key: str = "tf") -> str:
 
 
 def _method_table(robot: str, tasks, full: bool, scale: float = 1.0) -> tuple[list, list]:
-    """Rows PGV / WPV / ACC per task, both Q_γ readings, with the task's thesis parameters, and the
-    orderings (ours and the thesis') per task and reading."""
+    """Rows per task for every Ch. 2 method, under both Q_γ readings where the method has Q_γ,
+    with the task's thesis parameters, and the orderings (ours and the thesis') per task and
+    reading (a method without Q_γ takes part in both)."""
     from labkit.ch2 import tasks as plan_tasks
+    from labkit.ch2.methods import GAMMA_MODES
 
     rows, orders = [], []
     for task in tasks:
         st = _spatial_settings(full, robot, task)
         tk = plan_tasks.get(robot, task)
-        by_mode = {}
-        for mode in GAMMA_READINGS:
-            rs = [_plan_row(robot, task, "pgv", st, thesis_tf=tk.thesis_tf["pgv"],
-                            tau_scale=scale, qd_scale=scale)] if mode == "matrix" else []
-            rs += [_plan_row(robot, task, m, st, gamma_mode=mode, thesis_tf=tk.thesis_tf[m],
-                             tau_scale=scale, qd_scale=scale) for m in ("wpv", "acc")]
-            rows += rs
-            by_mode[mode] = rs
-        pgv = by_mode["matrix"][0]
+        by_mode: dict = {mode: [] for mode in GAMMA_MODES}
+        plain: list = []
+        for mode in GAMMA_MODES:
+            for m in _methods():
+                reading = _readings(m)
+                if reading == (None,):
+                    if mode == GAMMA_MODES[0]:
+                        plain.append(_plan_row(robot, task, m.name, st, thesis_tf=tk.thesis_tf.get(m.name),
+                                               tau_scale=scale, qd_scale=scale))
+                        rows.append(plain[-1])
+                    continue
+                r = _plan_row(robot, task, m.name, st, gamma_mode=mode, thesis_tf=tk.thesis_tf.get(m.name),
+                              tau_scale=scale, qd_scale=scale)
+                rows.append(r)
+                by_mode[mode].append(r)
         for mode, rs in by_mode.items():
-            group = rs if mode == "matrix" else [pgv] + rs
+            group = plain + rs
             orders.append({"task": task, "reading": mode, "ours": ordering(group),
                            "thesis": ordering(group, "thesis_tf"),
-                           "acc_fastest": _acc_fastest(group)})
+                           "acc_fastest": _proposed_fastest(group)})
     return rows, orders
 
 
 def long_path_notes(rows) -> list:
-    """Notes for method rows whose joint path is over 2x as long as PGV's on the same task: there
-    the null-space term spins low-inertia joints, and the velocity bounds (2.8) set t_f."""
+    """Notes for method rows whose joint path is over 2x as long as the first method's (PGV, the
+    plain gradient scheme) on the same task: there the null-space term spins low-inertia joints,
+    and the velocity bounds (2.8) set t_f."""
+    base = _methods()[0].label
     out = []
     for r in rows:
-        pgv = [p for p in rows if p["task"] == r["task"] and p["method"] == "PGV"]
-        if r["method"] == "PGV" or not pgv or r.get("joint_path_length") is None \
-                or pgv[0].get("joint_path_length") is None:
+        ref = [p for p in rows if p["task"] == r["task"] and p["method"] == base]
+        if r["method"] == base or not ref or r.get("joint_path_length") is None \
+                or ref[0].get("joint_path_length") is None:
             continue
-        if r["joint_path_length"] > 2 * pgv[0]["joint_path_length"]:
+        if r["joint_path_length"] > 2 * ref[0]["joint_path_length"]:
             out.append(f"{r['task']} {r['method']} ({r['reading']}): joint path {r['joint_path_length']:.1f} rad "
-                       f"long (PGV {pgv[0]['joint_path_length']:.1f}), largest |q'_i| {r['max_qp']:.0f} rad per "
+                       f"long ({base} {ref[0]['joint_path_length']:.1f}), largest |q'_i| {r['max_qp']:.0f} rad per "
                        f"unit s: the profile is held down by the velocity MVC, t_f = {r['tf']:.3f} s")
     return out
 
 
-def _acc_fastest(group) -> Optional[bool]:
-    acc = [r["tf"] for r in group if r["method"] == "ACC"]
-    others = [r["tf"] for r in group if r["method"] != "ACC" and r["tf"] is not None]
+def _proposed_fastest(group) -> Optional[bool]:
+    """Whether the thesis' proposed method (ACC) is the fastest of the group (None: no data)."""
+    label = _method(thesis.CH2_PROPOSED).label
+    acc = [r["tf"] for r in group if r["method"] == label]
+    others = [r["tf"] for r in group if r["method"] != label and r["tf"] is not None]
     if not acc or acc[0] is None or not others:
         return None
     return bool(acc[0] < min(others))
 
-
-GAMMA_READINGS = ("matrix", "elementwise")
 
 _SPATIAL_NOTES = [
     "Our UR10/LWR dynamics are labkit's URDFs (generated by labkit/model/urdfgen.py from its tables; "
@@ -300,16 +352,24 @@ _SPATIAL_NOTES = [
 ]
 
 
-def _q0_table(robot: str, full: bool, x0=None) -> tuple[list, list]:
-    """Table 2.4 / 2.6: ACC with the line task's parameters from each printed q0, plus ‖f(q0) − x0‖."""
+def _gains(table: dict, task: str) -> str:
+    """'23.9 % / 35.8 % below WPV / PGV' from a table's printed gains of the proposed method."""
+    g = table["acc_gain_%"][task]
+    return " / ".join(f"{v:g} %" for v in g.values()) + " below " + " / ".join(_method(k).label for k in g)
+
+
+def _q0_table(table: dict, robot: str, full: bool, x0=None) -> tuple[list, list]:
+    """Table 2.4 / 2.6: the printed method with the line task's parameters from each printed q0,
+    plus ‖f(q0) − x0‖."""
     from labkit.model.robot import load
 
-    st = _spatial_settings(full, robot, "line")
+    st = _spatial_settings(full, robot, table["task"])
     rob = load(robot)
+    label = _method(table["method"]).label
     rows, notes = [], []
-    for name, q0, thesis in Q0_ROWS[robot]:
+    for name, q0, tf in table["rows"]:
         q = np.array(q0, float)
-        row = _plan_row(robot, "line", "acc", st, thesis_tf=thesis, label=f"ACC q0({name})", q0=q)
+        row = _plan_row(robot, table["task"], table["method"], st, thesis_tf=tf, label=f"{label} q0({name})", q0=q)
         row["q0"] = list(q0)
         ref = np.asarray(x0 if x0 is not None else _line_start(robot), float)
         row["f_q0_to_x0_mm"] = 1000.0 * float(np.linalg.norm(rob.fk(q) - ref))
@@ -332,10 +392,11 @@ def _tables_result(name: str, rows, orders, notes) -> dict:
 
 @scenario("table-2.5", "Table 2.5: UR10 line and circle, PGV / WPV / ACC + TOPP with the thesis' parameters")
 def table_2_5(full: bool = True, out: Optional[Path] = None) -> dict:
+    t = thesis.TABLE_2_5
     rows, orders = _method_table("ur10", ("line", "circle"), full)
     notes = list(_SPATIAL_NOTES) + [
-        "Thesis: ACC is fastest on both tasks (23.9 % / 35.8 % below WPV / PGV on the line; 40 % / "
-        "33.7 % on the circle).",
+        f"Thesis: {_method(thesis.CH2_PROPOSED).label} is fastest on both tasks ({_gains(t, 'line')} on the line; "
+        f"{_gains(t, 'circle')} on the circle).",
         "orderings: " + "; ".join(f"{o['task']} ({o['reading']}): ours {o['ours']}, thesis {o['thesis']}"
                                   for o in orders),
     ]
@@ -348,30 +409,39 @@ def table_2_5(full: bool = True, out: Optional[Path] = None) -> dict:
 @scenario("table-2.7", "Table 2.7: LWR line and ellipse, PGV / WPV / ACC + TOPP, and ACC at 95 % limits")
 def table_2_7(full: bool = True, out: Optional[Path] = None) -> dict:
     from labkit.ch2 import tasks as plan_tasks
+    from labkit.ch2.methods import readings
 
+    t95 = thesis.LWR_95
+    acc = _method(thesis.CH2_PROPOSED)
+    label95 = f"{acc.label} {100 * t95['scale']:g} %"
     rows, orders = _method_table("lwr4", ("line", "ellipse"), full)
     for task in ("line", "ellipse"):
         st = _spatial_settings(full, "lwr4", task)
-        for mode in GAMMA_READINGS:
-            rows.append(_plan_row("lwr4", task, "acc", st, gamma_mode=mode, thesis_tf=THESIS_95[task],
-                                  label="ACC 95 %", tau_scale=0.95, qd_scale=0.95))
+        for mode in readings(acc):
+            rows.append(_plan_row("lwr4", task, acc.name, st, gamma_mode=mode, thesis_tf=t95["tf"][task],
+                                  label=label95, tau_scale=t95["scale"], qd_scale=t95["scale"]))
     for task in ("line", "ellipse"):
-        full_rows = [r for r in rows if r["task"] == task and r["method"] == "ACC"]
-        r95 = [r for r in rows if r["task"] == task and r["method"] == "ACC 95 %"]
+        full_rows = [r for r in rows if r["task"] == task and r["method"] == acc.label]
+        r95 = [r for r in rows if r["task"] == task and r["method"] == label95]
         for a, b in zip(full_rows, r95):
             b["vs_100"] = None if (a["tf"] is None or b["tf"] is None) else b["tf"] / a["tf"]
+    t = thesis.TABLE_2_7
+    tk = {name: plan_tasks.get("lwr4", name) for name in ("line", "ellipse")}
+    ratio = {task: t95["tf"][task] / tk[task].thesis_tf[acc.name] for task in ("line", "ellipse")}
     notes = list(_SPATIAL_NOTES) + [
-        "Thesis: ACC fastest (line: 22.6 % / 31.7 % below WPV / PGV; ellipse: 14.6 % below both); "
-        "the experiments re-ran ACC at 95 % of τ_max and q̇_max: 0.496 s (line), 1.081 s (ellipse), "
-        "i.e. ×1.046 and ×1.055 of Table 2.7 (√(1/0.95) = 1.026 if only torque bounds were active, "
+        f"Thesis: {acc.label} fastest (line: {_gains(t, 'line')}; ellipse: {t['acc_gain_%']['ellipse']['wpv']:g} % "
+        f"below both); the experiments re-ran {acc.label} at {100 * t95['scale']:g} % of τ_max and q̇_max: "
+        f"{t95['tf']['line']:g} s (line), {t95['tf']['ellipse']:g} s (ellipse), i.e. ×{ratio['line']:.3f} and "
+        f"×{ratio['ellipse']:.3f} of Table 2.7 (√(1/0.95) = 1.026 if only torque bounds were active, "
         "1/0.95 = 1.053 if only velocity bounds were).",
         "orderings: " + "; ".join(f"{o['task']} ({o['reading']}): ours {o['ours']}, thesis {o['thesis']}"
                                   for o in orders),
-        f"LWR ellipse: q0 = {list(plan_tasks.get('lwr4', 'ellipse').q0)} is "
-        f"{_dist_mm('lwr4', plan_tasks.get('lwr4', 'ellipse').q0, (0.2, 0.6, 0.2)):.1f} mm from the "
-        "printed x0 = (0.2, 0.6, 0.2) m (the path starts at x0; ACC's PD removes the offset).",
+        f"LWR ellipse: q0 = {list(tk['ellipse'].q0)} is "
+        f"{_dist_mm('lwr4', tk['ellipse'].q0, thesis.LWR_PATHS['ellipse_x0']):.1f} mm from the "
+        f"printed x0 = {tuple(thesis.LWR_PATHS['ellipse_x0'])} m (the path starts at x0; {acc.label}'s PD removes "
+        "the offset).",
     ]
-    notes += long_path_notes([r for r in rows if r["method"] != "ACC 95 %"])
+    notes += long_path_notes([r for r in rows if r["method"] != label95])
     if not full:
         notes.append(quick_note("lwr4", ("line", "ellipse")))
     return _tables_result("table-2.7", rows, orders, notes)
@@ -386,13 +456,15 @@ def _dist_mm(robot, q, x) -> float:
 
 @scenario("table-2.4", "Table 2.4: UR10 line, ACC from the three printed initial configurations")
 def table_2_4(full: bool = True, out: Optional[Path] = None) -> dict:
-    rows, notes = _q0_table("ur10", full)
+    t = thesis.TABLE_2_4
+    rows, notes = _q0_table(t, "ur10", full)
+    lo, hi = t["a_gain_%"]
     notes = [
         "The thesis gives no x(0) for the UR10 line; labkit's line starts at f(q0(a)). q0(b) and q0(c) "
         "(printed to 2 decimals, 'all associated to the desired initial position x(0)') are "
         + ", ".join(f"{r['f_q0_to_x0_mm']:.1f} mm" for r in rows[1:])
-        + " from it: kept as printed; ACC's PD term (2.28) pulls the task point onto the path.",
-        "Thesis: q0(a), found with (2.29), is 8-9 % faster than (b) and (c).",
+        + f" from it: kept as printed; {_method(t['method']).label}'s PD term (2.28) pulls the task point onto the path.",
+        f"Thesis: q0(a), found with (2.29), is {lo:g}-{hi:g} % faster than (b) and (c).",
         f"ours: {ordering(rows)}; thesis: {ordering(rows, 'thesis_tf')}",
     ] + _SPATIAL_NOTES[:1]
     if not full:
@@ -404,13 +476,16 @@ def table_2_4(full: bool = True, out: Optional[Path] = None) -> dict:
 
 @scenario("table-2.6", "Table 2.6: LWR line, ACC from the three printed initial configurations")
 def table_2_6(full: bool = True, out: Optional[Path] = None) -> dict:
-    rows, _ = _q0_table("lwr4", full, x0=LWR_X0)
+    t = thesis.TABLE_2_6
+    x0 = tuple(thesis.LWR_PATHS["line_x0"])
+    rows, _ = _q0_table(t, "lwr4", full, x0=x0)
+    lo, hi = t["a_gain_%"]
     notes = [
-        f"x0 = {LWR_X0} m is printed; f(q0) of the rows (q0 printed to 2 decimals) is "
+        f"x0 = {x0} m is printed; f(q0) of the rows (q0 printed to 2 decimals) is "
         + ", ".join(f"{r['f_q0_to_x0_mm']:.1f} mm" for r in rows)
         + " from it (consistent with rounding: 0.005 rad on a 0.8 m lever is 4 mm); kept as printed, "
-          "ACC's PD term (2.28) removes the offset.",
-        "Thesis: q0(a), found with (2.29), is 8.5-10.5 % faster than (b) and (c).",
+          f"{_method(t['method']).label}'s PD term (2.28) removes the offset.",
+        f"Thesis: q0(a), found with (2.29), is {lo:g}-{hi:g} % faster than (b) and (c).",
         f"ours: {ordering(rows)}; thesis: {ordering(rows, 'thesis_tf')}",
     ] + _SPATIAL_NOTES[:1]
     if not full:

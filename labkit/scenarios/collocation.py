@@ -10,7 +10,6 @@ thesis' 0.4544 s one, whose q0 and q_f the thesis does not print.
 """
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Optional
 
@@ -18,33 +17,17 @@ import numpy as np
 
 from labkit.outputs import claim
 
+from labkit import thesis
 from labkit.errors import LabkitError
 from labkit.scenarios import scenario
 
-PI = math.pi
-#: Table 2.2 (q0, x_f) and Table 2.3 (times and best parameters)
-TASKS = {
-    "Task 1": {
-        "q0": (3 * PI / 8, PI / 4, -PI / 4), "xf": (-0.4, 0.8),
-        "thesis": {"collocation": 0.2499, "acc": 0.2689, "wpv": 0.3357, "pgv": 0.4394},
-        "params": {"acc": {"gamma": 0.655, "delta2": 1.0, "delta1_max": 210.0, "damping": 2.0},
-                   "wpv": {"gamma": 0.5}, "pgv": {"delta": 0.0}},
-    },
-    "Task 2": {
-        "q0": (PI / 4, PI / 4, PI / 4), "xf": (-0.4, 0.4),
-        "thesis": {"collocation": 0.2699, "acc": 0.3021, "wpv": 0.3100, "pgv": 0.3867},
-        "params": {"acc": {"gamma": 1.0, "delta2": 0.8, "delta1_max": 3500.0, "damping": 160.0},
-                   "wpv": {"gamma": 1.0}, "pgv": {"delta": 0.1}},
-    },
-    "Task 3": {
-        "q0": (PI / 4, PI / 4, PI / 4), "xf": (0.0, -1.0),
-        "thesis": {"collocation": 0.4415, "acc": 0.5332, "wpv": 0.5513, "pgv": 0.5550},
-        "params": {"acc": {"gamma": 0.0, "delta2": 0.6, "delta1_max": 300.0, "damping": 16.0},
-                   "wpv": {"gamma": 0.1}, "pgv": {"delta": 1.0}},
-    },
-}
-THESIS_235 = {"collocation": 0.4544, "acc": 0.4502, "wpv": 0.5673, "pgv": 0.6220}
-METHODS = ("acc", "wpv", "pgv")
+def _methods() -> list:
+    """The Ch. 2 methods in the column order of Table 2.3 (ACC, WPV, PGV), then any other."""
+    from labkit import methods
+
+    order = list(thesis.TABLE_2_3["tasks"]["Task 1"]["params"])
+    ms = methods.of_chapter(2)
+    return sorted(ms, key=lambda m: (order.index(m.name) if m.name in order else len(order), m.order))
 
 
 def _settings(full: bool) -> dict:
@@ -99,53 +82,54 @@ def path_quality(path, n: int = 2001) -> dict:
             "s_max_curvature": float(s[k])}
 
 
-#: the other reading of Q_γ (2.17), Q.^γ (labkit: sign(Q)|Q|^γ); γ = 0 is refused (all-ones matrix)
-EL_METHODS = ("acc", "wpv")
-
-
-def _row(robot, name, q0, cfg, thesis, params, xf=None, qf=None, notes=None):
+def _row(robot, name, q0, cfg, thesis_tf, params, xf=None, qf=None, notes=None):
     from labkit.ch2 import collocation as C
 
     notes = notes if notes is not None else []
     res = C.min_time_ptp(robot, q0, xf=xf, qf=qf, N=cfg["N"], scheme=cfg["scheme"])
     gap = C.topp_gap(robot, res, grid=cfg["grid"])
-    row = {"task": name, "colloc": res.tf, "thesis_colloc": thesis["collocation"],
+    row = {"task": name, "colloc": res.tf, "thesis_colloc": thesis_tf["collocation"],
            "topp_on_path": gap["tf_topp"],
            "q_final": np.round(res.q[-1], 4).tolist(),
            "sv_colloc": sigma_min_along(robot, res.q)}
     path = C.cartesian_path_of(robot, res)
     row["path"] = path_quality(path)
     late = {}
-    for m in METHODS:
-        r, err = _two_step(robot, path, q0, m, params.get(m, {}), cfg)
-        row[m] = None if r is None else r.tf
-        row[f"thesis_{m}"] = thesis[m]
+    for m in _methods():
+        r, err = _two_step(robot, path, q0, m.name, params.get(m.name, {}), cfg)
+        row[m.name] = None if r is None else r.tf
+        row[f"thesis_{m.name}"] = thesis_tf.get(m.name)
         if r is not None:
-            row[f"sv_{m}"] = sigma_min_along(robot, r.jpath.q, every=10)
-            late[m] = time_share(r.topp, 0.7)
+            row[f"sv_{m.name}"] = sigma_min_along(robot, r.jpath.q, every=10)
+            late[m.name] = time_share(r.topp, 0.7)
         if err:
-            notes.append(f"{name} {m.upper()}: {err}")
+            notes.append(f"{name} {m.label}: {err}")
     row["late_share"] = late
-    for m in EL_METHODS:
-        pm = dict(params.get(m, {}))
+    # the other reading of Q_γ (2.17), Q.^γ (labkit: sign(Q)|Q|^γ); γ = 0 is refused (all-ones matrix)
+    for m in (m for m in _methods() if m.traits.get("q_gamma")):
+        pm = dict(params.get(m.name, {}))
         if pm.get("gamma", 1.0) == 0.0:
-            row[f"{m}_el"] = None
-            notes.append(f"{name} {m.upper()} elementwise: not defined for γ = 0 (Q.^0 is the all-ones "
+            row[f"{m.name}_el"] = None
+            notes.append(f"{name} {m.label} elementwise: not defined for γ = 0 (Q.^0 is the all-ones "
                          f"matrix, singular; solutions.ex03_wpv.q_gamma refuses it)")
             continue
-        r, err = _two_step(robot, path, q0, m, {**pm, "gamma_mode": "elementwise"}, cfg)
-        row[f"{m}_el"] = None if r is None else r.tf
+        r, err = _two_step(robot, path, q0, m.name, {**pm, "gamma_mode": "elementwise"}, cfg)
+        row[f"{m.name}_el"] = None if r is None else r.tf
         if err:
-            notes.append(f"{name} {m.upper()} elementwise (γ = {pm['gamma']:g}): {err[:240]}")
-    if "pgv" in params and params["pgv"].get("delta", 0.0) != 0.0:
-        from labkit.ch2.plan import thesis_delta
+            notes.append(f"{name} {m.label} elementwise (γ = {pm.get('gamma', 1.0):g}): {err[:240]}")
+    # a parameter the thesis prints per sample of Δs elsewhere (PGV's δ in Table 2.1): that reading too
+    for m in _methods():
+        for k in m.traits.get("per_step", ()):
+            d = params.get(m.name, {}).get(k, 0.0)
+            if d == 0.0:
+                continue
+            from labkit.ch2.methods import thesis_delta
 
-        d = params["pgv"]["delta"]
-        # per sample of the thesis' Δs = 0.001, whatever Δs this run integrates with
-        r, err = _two_step(robot, path, q0, "pgv", {"delta": thesis_delta(d)}, cfg)
-        row["pgv_per_step"] = None if r is None else r.tf
-        if err:
-            notes.append(f"{name} PGV (δ = {d:g} per Δs step): {err[:240]}")
+            # per sample of the thesis' Δs = 0.001, whatever Δs this run integrates with
+            r, err = _two_step(robot, path, q0, m.name, {**params[m.name], k: thesis_delta(d)}, cfg)
+            row[f"{m.name}_per_step"] = None if r is None else r.tf
+            if err:
+                notes.append(f"{name} {m.label} ({k} = {d:g} per Δs step): {err[:240]}")
     return row, res
 
 
@@ -159,8 +143,9 @@ def table_2_3(full: bool = True, out: Optional[Path] = None) -> dict:
     notes: list[str] = []
     rows = []
     results = {}
-    for name, tk in TASKS.items():
-        row, res = _row(robot, name, np.array(tk["q0"]), cfg, tk["thesis"], tk["params"],
+    tasks = thesis.TABLE_2_3["tasks"]
+    for name, tk in tasks.items():
+        row, res = _row(robot, name, np.array(tk["q0"]), cfg, tk["tf"], tk["params"],
                         xf=np.array(tk["xf"]), notes=notes)
         rows.append(row)
         results[name] = res
@@ -168,17 +153,18 @@ def table_2_3(full: bool = True, out: Optional[Path] = None) -> dict:
     # (2.35): the thesis prints neither q0 ("chosen randomly") nor q_f of its 0.4544 s example
     from labkit.ch2 import collocation as C
 
-    q0 = np.array(TASKS["Task 3"]["q0"])
-    qf = C.ik_closest(robot, q0, np.array(TASKS["Task 3"]["xf"]))
-    row, res = _row(robot, "(2.35) q_f given", q0, cfg, THESIS_235, TASKS["Task 3"]["params"],
+    q0 = np.array(tasks["Task 3"]["q0"])
+    qf = C.ik_closest(robot, q0, np.array(tasks["Task 3"]["xf"]))
+    row, res = _row(robot, "(2.35) q_f given", q0, cfg, thesis.FIG_2_12["tf"], tasks["Task 3"]["params"],
                     qf=qf, notes=notes)
     rows.append(row)
     results["2.35"] = res
 
     gaps = [(r["topp_on_path"] - r["colloc"]) / r["colloc"] for r in rows]
     t3 = rows[2]
-    sv = ", ".join(f"{m.upper()} {t3[f'sv_{m}']:.3f}" for m in METHODS if f"sv_{m}" in t3)
-    late = ", ".join(f"{m.upper()} {100 * v:.0f} %" for m, v in t3["late_share"].items())
+    labels = {m.name: m.label for m in _methods()}
+    sv = ", ".join(f"{labels[m]} {t3[f'sv_{m}']:.3f}" for m in labels if f"sv_{m}" in t3)
+    late = ", ".join(f"{labels[m]} {100 * v:.0f} %" for m, v in t3["late_share"].items())
     pq = [r["path"] for r in rows[:3]]
     notes += [
         "Task 3 investigation: the collocation motion flips the elbow (q2 from 0.785 to "
@@ -241,9 +227,10 @@ def table_2_3(full: bool = True, out: Optional[Path] = None) -> dict:
         "longer and a two-step method may beat it",
     ]
     figures = _figures(robot, results, Path(out)) if out is not None else []
-    columns = ["task", "colloc", "thesis_colloc", "topp_on_path",
-               "acc", "acc_el", "thesis_acc", "wpv", "wpv_el", "thesis_wpv", "pgv", "pgv_per_step",
-               "thesis_pgv"]
+    columns = ["task", "colloc", "thesis_colloc", "topp_on_path"]
+    for m in _methods():
+        columns += [m.name] + ([f"{m.name}_el"] if m.traits.get("q_gamma") else []) + \
+            [f"{m.name}_per_step" for _ in m.traits.get("per_step", ())] + [f"thesis_{m.name}"]
     return {"scenario": "table-2.3", "rows": rows, "columns": columns, "notes": notes,
             "figures": [str(f) for f in figures]}
 

@@ -1,0 +1,150 @@
+"""What the optimum of (2.31) gives the rest of Ch. 2 and how well it holds: an independent check
+of the solution (:func:`check_solution`), the Cartesian curve it traces and its joint path
+(:func:`cartesian_path_of`, :func:`joint_path_of`), handed to the two-step methods as in Fig. 2.3,
+and TOPP on its own joint path (:func:`topp_gap`; the thesis: "exactly equal")."""
+from __future__ import annotations
+
+from typing import Optional
+
+import numpy as np
+
+from labkit.ch2.collocation.nlp import CollocationResult
+from labkit.errors import InputError
+
+
+def check_solution(robot, res: CollocationResult, per_interval: int = 8, integrate: bool = True) -> dict:
+    """How well a solution of (2.31) holds, measured independently of the NLP:
+
+    * ``knot_tau_excess`` / ``knot_qd_excess``: the worst |τ_i|/τ_bound,i − 1 and |q̇_i|/q̇_bound,i − 1
+      at the knots (≤ solver tolerance), and the same on the scheme's interpolants between the
+      knots (``tau_excess``, ``qd_excess``), sampled ``per_interval`` times per interval;
+    * ``q0_error``, ``qd0_error``, ``qdf_error``, ``terminal_error`` (‖f(q(t_f)) − x_f‖ or ‖q(t_f) − q_f‖);
+    * ``residual``: max |M q̈ + n − τ| at the knots with Pinocchio's M and n;
+    * with ``integrate``: the open-loop forward dynamics q̈ = aba(q, q̇, τ(t)) (Pinocchio) driven by the
+      interpolated τ, integrated over each interval from the knot state (``defect_q``, ``defect_qd``:
+      worst mismatch with the next knot) and over the whole horizon from (q0, q̇0) (``end_q_error``,
+      ``end_qd_error``: drift at t_f, which grows with the collocation error).
+    """
+    from scipy.integrate import solve_ivp
+
+    tb = np.where(np.isfinite(res.tau_bound), res.tau_bound, np.inf)
+    vb = np.where(np.isfinite(res.qd_bound), res.qd_bound, np.inf)
+    ts = np.linspace(0, res.tf, res.N * per_interval + 1)
+    q_s, qd_s, u_s = res.sample(ts)
+    out = {
+        "knot_tau_excess": float(np.max(np.abs(res.tau) / tb) - 1),
+        "knot_qd_excess": float(np.max(np.abs(res.qd) / vb) - 1),
+        "tau_excess": float(np.max(np.abs(u_s) / tb) - 1),
+        "qd_excess": float(np.max(np.abs(qd_s) / vb) - 1),
+        "q0_error": float(np.max(np.abs(res.q[0] - res.q0))),
+        "qd0_error": float(np.max(np.abs(res.qd[0]))),
+        "qdf_error": float(np.max(np.abs(res.qd[-1]))),
+        "residual": float(max(np.max(np.abs(robot.rnea(q, v, a) - u))
+                              for q, v, a, u in zip(res.q, res.qd, res.qdd, res.tau))),
+    }
+    if res.terminal == "xf":
+        out["terminal_error"] = float(np.linalg.norm(robot.fk(res.q[-1]) - res.target))
+    else:
+        out["terminal_error"] = float(np.linalg.norm(res.q[-1] - res.target))
+    lo = np.where(np.isfinite(robot.q_min), robot.q_min, -np.inf)
+    hi = np.where(np.isfinite(robot.q_max), robot.q_max, np.inf)
+    out["q_limit_excess"] = float(max(np.max(lo - q_s), np.max(q_s - hi), -np.inf))
+    if not integrate:
+        return out
+    n = robot.dof
+
+    def rhs(t, y):
+        _, _, u = res.sample([t])
+        return np.concatenate([y[n:], robot.aba(y[:n], y[n:], u[0])])
+
+    dq = dv = 0.0
+    for k in range(res.N):
+        y0 = np.concatenate([res.q[k], res.qd[k]])
+        sol = solve_ivp(rhs, (res.t[k], res.t[k + 1]), y0, rtol=1e-10, atol=1e-12)
+        y1 = sol.y[:, -1]
+        dq = max(dq, float(np.max(np.abs(y1[:n] - res.q[k + 1]))))
+        dv = max(dv, float(np.max(np.abs(y1[n:] - res.qd[k + 1]))))
+    out["defect_q"], out["defect_qd"] = dq, dv
+    # the knots of τ are kinks of the interpolant: integrate piece by piece so the step control sees them
+    y = np.concatenate([res.q[0], res.qd[0]])
+    for k in range(res.N):
+        y = solve_ivp(rhs, (res.t[k], res.t[k + 1]), y, rtol=1e-10, atol=1e-12).y[:, -1]
+    out["end_q_error"] = float(np.max(np.abs(y[:n] - res.q[-1])))
+    out["end_qd_error"] = float(np.max(np.abs(y[n:] - res.qd[-1])))
+    if res.terminal == "xf":
+        out["end_task_error"] = float(np.linalg.norm(robot.fk(y[:n]) - res.target))
+    return out
+
+
+def cartesian_path_of(robot, res: CollocationResult, samples: Optional[int] = None):
+    """The task-space curve of the optimal motion (Fig. 2.3): the points f(q*(t_k)) joined by a
+    cubic spline parametrized by normalized chord length (:class:`labkit.paths.Spline`), the
+    reference the two-step methods then follow from the same q0.
+
+    ``samples=None`` uses the knots, as the thesis does ("a corresponding sequence of end-effector
+    positions ... interpolated in the Cartesian space using cubic splines"); an integer resamples
+    the motion at that many instants with the scheme's interpolant first.
+    """
+    from labkit.paths import Spline
+
+    if samples is None:
+        qs = res.q
+    else:
+        if int(samples) < 2:
+            raise InputError(f"samples must be ≥ 2 (or None for the knots), got {samples!r}")
+        qs, _, _ = res.sample(np.linspace(0, res.tf, int(samples)))
+    pts = np.array([robot.fk(q) for q in qs])
+    # a knot where the arm is at rest in task space (e.g. a pure self-motion step) would repeat a point
+    keep = np.r_[True, np.linalg.norm(np.diff(pts, axis=0), axis=1) > 1e-9]
+    keep[-1] = True
+    pts = pts[keep]
+    if len(pts) > 2 and np.linalg.norm(pts[-1] - pts[-2]) <= 1e-9:
+        pts = np.delete(pts, -2, axis=0)
+    return Spline(pts)
+
+
+def joint_path_of(res: CollocationResult, param: str = "chord", samples: Optional[int] = None):
+    """The joint path of the optimal motion as a :class:`labkit.ch2.joint_path.JointPath` (a not-a-knot
+    cubic spline through the q samples), the input of TOPP in the thesis' check ("the joint path
+    corresponding to the global time-optimal solution ... fed into the TOPP algorithm").
+
+    ``param="chord"``: s = normalized joint-space chord length; ``"time"``: s = t / t_f (then
+    q'(s) vanishes at the rest-to-rest ends). ``samples=None`` uses the knots; an integer resamples
+    the motion with the scheme's interpolant first.
+    """
+    from labkit.ch2.joint_path import JointPath
+
+    if param not in ("chord", "time"):
+        raise InputError(f"param must be 'chord' or 'time', got {param!r}")
+    if samples is None:
+        t, q = res.t, res.q
+    else:
+        if int(samples) < 2:
+            raise InputError(f"samples must be ≥ 2 (or None for the knots), got {samples!r}")
+        t = np.linspace(0, res.tf, int(samples))
+        q, _, _ = res.sample(t)
+    if param == "time":
+        s = t / res.tf
+    else:
+        step = np.linalg.norm(np.diff(q, axis=0), axis=1)
+        keep = np.r_[True, step > 1e-12]
+        q, step = q[keep], step[step > 1e-12]
+        s = np.concatenate([[0.0], np.cumsum(step)]) / step.sum()
+    return JointPath(s, q, info={"source": "collocation", "param": param, "tf": res.tf})
+
+
+def topp_gap(robot, res: CollocationResult, grid: int = 1000, param: str = "chord",
+             samples: Optional[int] = None) -> dict:
+    """t_f of TOPP (labkit.ch2.topp, rest to rest, the same torque and velocity bounds) on the
+    collocation joint path, beside the collocation t_f. The thesis found them "exactly equal";
+    here TOPP enforces the bounds everywhere along the spline while collocation enforces them at
+    its points only, so TOPP's time is a little longer and the gap shrinks as N grows.
+    """
+    from labkit.ch2 import topp
+
+    jp = joint_path_of(res, param=param, samples=samples)
+    tr = topp.solve(robot, jp, tau_scale=res.tau_scale, qd_scale=res.qd_scale,
+                    velocity_limits=bool(np.all(np.isfinite(res.qd_bound))), grid=int(grid))
+    return {"tf_collocation": res.tf, "tf_topp": float(tr.tf), "gap": float(tr.tf) - res.tf,
+            "gap_rel": (float(tr.tf) - res.tf) / res.tf, "param": param, "grid": int(grid),
+            "N": res.N, "scheme": res.scheme}

@@ -1,0 +1,71 @@
+"""Joint position ranges along a Ch. 2 joint path: reported, not imposed.
+
+The thesis' Ch. 2 experiments impose torque (2.4) and velocity (2.7) bounds but no joint position
+limits, so labkit does not enforce them either; it finds the joints whose q_i(s) leaves
+[q_min,i, q_max,i] (:func:`q_limit_violations`) and words a warning for each
+(:func:`q_limit_warnings`).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+#: why joint ranges are reported and not imposed (said in every warning about them)
+Q_LIMITS_WHY = ("the thesis' Ch. 2 experiments do not impose joint position limits, so labkit "
+                "reports them and does not enforce them")
+
+
+def q_limit_violations(robot, jpath) -> list:
+    """The joints whose samples q_i(s) leave [q_min,i, q_max,i], one dict each: joint (1-based),
+    name, worst (the value farthest outside), q_min, q_max, s (where it first leaves; 0 when q0
+    is already outside). Empty for joints without limits (planar arms).
+
+    Example:
+        >>> from labkit.model.robot import load
+        >>> from labkit.ch2.joint_path import JointPath
+        >>> r = load("lwr4"); s = np.linspace(0, 1, 11)
+        >>> v = q_limit_violations(r, JointPath(s, np.outer(s, [0, 0, 0, 0, 4.0, 0])))
+        >>> [(d["joint"], d["worst"], round(d["s"], 1)) for d in v]
+        [(5, 4.0, 0.8)]
+    """
+    q = np.asarray(jpath.q, float)
+    s = np.asarray(jpath.s, float)
+    lo, hi = np.asarray(robot.q_min, float), np.asarray(robot.q_max, float)
+    out = []
+    for i in range(q.shape[1]):
+        below, above = q[:, i] < lo[i], q[:, i] > hi[i]
+        outside = below | above
+        if not outside.any():
+            continue
+        excess = np.where(below, lo[i] - q[:, i], np.where(above, q[:, i] - hi[i], 0.0))
+        k = int(np.argmax(excess))
+        out.append({"joint": i + 1, "name": robot.active_joint_names[i], "worst": float(q[k, i]),
+                    "q_min": float(lo[i]), "q_max": float(hi[i]), "s": float(s[int(np.argmax(outside))])})
+    return out
+
+
+def range_text(lo: float, hi: float) -> str:
+    """'±2.967' for a symmetric range, '[a, b]' otherwise.
+
+    Example:
+        >>> range_text(-2.967, 2.967), range_text(-1.0, 2.0)
+        ('±2.967', '[-1, 2]')
+    """
+    return f"±{hi:.4g}" if abs(lo + hi) < 1e-9 else f"[{lo:.4g}, {hi:.4g}]"
+
+
+def q_limit_warnings(robot, q0, violations) -> list:
+    """The warning lines for q0 outside the joint ranges and for each joint of ``violations``."""
+    q0 = np.asarray(q0, float)
+    bad0 = [i for i in range(q0.size) if not robot.q_min[i] <= q0[i] <= robot.q_max[i]]
+    out = []
+    if bad0:
+        out.append("q0 is outside the joint range: " + ", ".join(
+            f"joint {i + 1} = {q0[i]:.4g} rad (range {range_text(robot.q_min[i], robot.q_max[i])} rad)"
+            for i in bad0))
+    for v in violations:
+        where = "is outside it from s = 0 (q0)" if v["s"] == 0 else f"leaves it at s = {v['s']:.3f}"
+        out.append(f"joint {v['joint']} ({v['name']}) range {range_text(v['q_min'], v['q_max'])} rad: q(s) {where} "
+                   f"and reaches {v['worst']:.4g} rad")
+    if out:  # the reason once, not on every line
+        out[0] += f" ({Q_LIMITS_WHY})"
+    return out

@@ -1,0 +1,242 @@
+"""The three redundancy-resolution methods of thesis Ch. 2, one :class:`labkit.methods.Method`
+record each: PGV (2.12)-(2.14), WPV (2.15)-(2.17) and ACC (2.23)-(2.30).
+
+A record says what the planner, the CLI, the figures, the scenarios and the bench need: the
+parameter dataclass (defaults and valid ranges), the label and colour, the equations and the
+exercise step, and ``build(impl, robot, path, params)``, which reaches the chosen
+implementation (``labkit.impl``) and returns the :class:`Scheme` the joint-path integrator runs.
+Traits (data, so that no layer tests a method's name):
+
+* ``scheme``: 1 (q' = f(s, q), first order) or 2 (q'' = f(s, q, q') from q'(0), second order);
+* ``q_gamma``: the method weighs with Q_γ of (2.17) and so has ``gamma`` and ``gamma_mode``;
+* ``task_pd``: the equation whose PD term feeds the task error back (ACC's K_p, K_d of (2.28)),
+  so a start offset f(q0) ≠ x(0) is pulled in instead of carried along; empty for none;
+* ``pd_gains``: the parameters that are the gains of that PD term (unstated in the thesis);
+* ``per_step``: parameters the thesis prints per sample of Δs (PGV's δ, Table 2.1), which a
+  table also runs in that reading (δ/Δs).
+
+``arg_names`` maps the step functions' argument names to the parameter names (``mode`` of
+``wpv_qp`` is the planner's ``gamma_mode``), so an error a step raises speaks of the parameter
+the caller set.
+
+Conventions where the thesis is ambiguous: δ of PGV is the gain of (2.12) as written, per unit
+of s (Table 2.1's δ = 0.005 per sample of Δs = 0.001 is δ = 5 here, :func:`thesis_delta`); Q_γ
+is the matrix power as written (``gamma_mode="matrix"``), ``"elementwise"`` (MATLAB's Q.^γ) the
+other reading; ACC's K_p, K_d are unstated in the thesis (:data:`DEFAULT_KP`, :data:`DEFAULT_KD`).
+
+Example:
+    >>> from labkit import methods
+    >>> [m.label for m in methods.of_chapter(2)]
+    ['PGV', 'WPV', 'ACC']
+    >>> acc = methods.get("ACC")
+    >>> acc.traits["scheme"], acc.make_params({"gamma": 0.8}).gamma
+    (2, 0.8)
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable, Optional
+
+import numpy as np
+
+from labkit.errors import InputError
+from labkit.methods import Method, param, register
+
+#: the method ``labkit plan`` runs when none is named
+DEFAULT_METHOD = "acc"
+#: the thesis' sample of s (Sec. 2.4): the δ of Table 2.1 is per sample of this Δs
+THESIS_DS = 0.001
+#: ACC's task PD gains (2.27)-(2.28), unstated in the thesis: critically damped error dynamics
+#: e'' + Kd e' + Kp e = 0 with ω = 20 per unit s, so an initial task error is down to 1e-3 of
+#: itself by s ≈ 0.45 while the PD term stays small beside x'' along the rest of the path.
+DEFAULT_KP = 400.0
+DEFAULT_KD = 40.0
+#: the two readings of Q_γ (2.17)
+GAMMA_MODES = ("matrix", "elementwise")
+
+
+def thesis_delta(delta_per_step: float, ds: float = THESIS_DS) -> float:
+    """PGV δ in labkit's units (those of (2.12)) from the thesis' per-sample δ of Table 2.1,
+    which multiplies the gradient once per step of Δs: δ = δ_step / Δs.
+
+    Example:
+        >>> thesis_delta(0.005)
+        5.0
+    """
+    return float(delta_per_step) / float(ds)
+
+
+@dataclass(frozen=True)
+class Scheme:
+    """What a Ch. 2 method gives the joint-path integrator: ``rhs(s, q) -> q'`` (order 1) or
+    ``rhs(s, q, q') -> q''`` (order 2), and for order 2 ``initial_velocity(q0) -> q'(0)``."""
+
+    order: int
+    rhs: Callable
+    initial_velocity: Optional[Callable] = None
+
+
+def unit_tangent(v, s) -> np.ndarray:
+    """t = x'/‖x'‖ of (2.14)/(2.23) from an x'(s) already evaluated; an InputError where the
+    path does not move (x'(s) = 0: t is undefined).
+
+    Example:
+        >>> unit_tangent(np.array([0.75, -1.0]), 0.0).tolist()
+        [0.6, -0.8]
+    """
+    n = math.sqrt(float(v.dot(v)))
+    if n < 1e-12:
+        raise InputError(f"x'(s) = 0 at s = {float(s):g}: the tangent t(s) of (2.14) is undefined there",
+                         hint="reparameterize the path so that it moves at every s",
+                         name="path", expected="a path with x'(s) ≠ 0")
+    return v / n
+
+
+# -- PGV ------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class PGVParams:
+    delta: float = param(0.0, lo=0.0, eq="(2.12)", sweep=(0.0, 20.0),
+                         help="gradient gain δ per unit s; Table 2.1's 0.005 per Δs = 0.001 sample is 5")
+
+
+def _build_pgv(impl, robot, path, p: PGVParams) -> Scheme:
+    fn = impl.ex02_pgv.pgv_qp
+    xp, delta = path.xp, p.delta  # bound once: RK4 calls this 4000 times per path
+
+    def pgv(s, q):
+        v = xp(s)  # x'(s) once: t(s) is its direction
+        return fn(robot, q, v, unit_tangent(v, s), delta)
+    return Scheme(1, pgv)
+
+
+register(Method(
+    name="pgv", label="PGV", chapter=2, order=1, colour="#1f77b4", style="-",
+    title="projected gradient at the velocity level: q' = J#x' − δ(I − J#J)∇k, k of (2.14)",
+    equations="(2.12)-(2.14)", step="ex02_pgv", functions=("ex02_pgv.pgv_qp",), params=PGVParams,
+    build=_build_pgv, traits={"scheme": 1, "q_gamma": False, "task_pd": "", "per_step": ("delta",)}))
+
+
+# -- WPV ------------------------------------------------------------------------------------------
+def _gamma(sweep):
+    return param(1.0, lo=0.0, eq="(2.17)", help="exponent γ of Q_γ", sweep=sweep)
+
+
+def _gamma_mode():
+    return param("matrix", choices=GAMMA_MODES, eq="(2.17)",
+                 help="matrix: Q_γ = exp(γ ln Q) as written; elementwise: MATLAB's Q.^γ (the other reading)")
+
+
+@dataclass(frozen=True)
+class WPVParams:
+    gamma: float = _gamma((0.0, 3.0))
+    gamma_mode: str = _gamma_mode()
+
+
+def _build_wpv(impl, robot, path, p: WPVParams) -> Scheme:
+    fn = impl.ex03_wpv.wpv_qp
+    xp, gamma, mode = path.xp, p.gamma, p.gamma_mode
+    return Scheme(1, lambda s, q: fn(robot, q, xp(s), gamma, mode=mode))
+
+
+register(Method(
+    name="wpv", label="WPV", chapter=2, order=2, colour="#2ca02c", style="--",
+    title="weighted pseudoinverse at the velocity level: q' = J#_{Qγ} x', Q of (2.16), Q_γ of (2.17)",
+    equations="(2.15)-(2.17)", step="ex03_wpv", functions=("ex03_wpv.wpv_qp",), params=WPVParams,
+    build=_build_wpv, traits={"scheme": 1, "q_gamma": True, "task_pd": ""},
+    arg_names={"mode": "gamma_mode"}))
+
+
+# -- ACC ------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class ACCParams:
+    gamma: float = _gamma((0.0, 2.0))
+    gamma_mode: str = _gamma_mode()
+    delta2: float = param(0.1, lo=0.0, hi=1.0, eq="(2.25)", help="δ2 of the δ1 bound")
+    delta1_max: float = param(100.0, lo=0.0, eq="(2.25)", help="δ1,max of the δ1 bound")
+    damping: float = param(0.5, lo=0.0, eq="(2.24)", help="null-space damping D = d·I")
+    kp: float = param(DEFAULT_KP, lo=0.0, eq="(2.28)", help="task PD gain Kp = kp·I (unstated in the thesis)",
+                      thesis=False)
+    kd: float = param(DEFAULT_KD, lo=0.0, eq="(2.28)", help="task PD gain Kd = kd·I (unstated in the thesis)",
+                      thesis=False)
+    delta: float = param(0.0, lo=0.0, eq="(2.30)", help="the δ of the initial pseudo-velocity q'(0)")
+
+    def report(self) -> dict:
+        """What results and JSON say (the matrices D, Kp, Kd by their scalars)."""
+        return {"gamma": self.gamma, "gamma_mode": self.gamma_mode, "delta2": self.delta2,
+                "delta1_max": self.delta1_max, "D": f"{self.damping:g}·I", "damping": self.damping,
+                "Kp": self.kp, "Kd": self.kd, "delta_qp0": self.delta}
+
+
+def _build_acc(impl, robot, path, p: ACCParams) -> Scheme:
+    step = impl.ex04_acc
+    fn = step.acc_qpp
+    D = p.damping * np.eye(robot.dof)
+    Kp, Kd = p.kp * np.eye(robot.m), p.kd * np.eye(robot.m)
+    g, d2, d1, mode = p.gamma, p.delta2, p.delta1_max, p.gamma_mode
+    x, xp, xpp = path.x, path.xp, path.xpp
+
+    def acc(s, q, qp):
+        v = xp(s)
+        return fn(robot, q, qp, x(s), v, xpp(s), unit_tangent(v, s), g, d2, d1, D, Kp, Kd, mode=mode)
+
+    def qp0(q0):  # (2.30)
+        v = np.asarray(xp(0.0), float)
+        return np.asarray(step.initial_pseudo_velocity(robot, q0, v, unit_tangent(v, 0.0), g, p.delta,
+                                                       mode=mode), float)
+    return Scheme(2, acc, qp0)
+
+
+register(Method(
+    name="acc", label="ACC", chapter=2, order=3, colour="#d62728", style="-.",
+    title="pseudo-acceleration level with task PD and null-space k1 descent (2.28), q0 (2.29), q'0 (2.30)",
+    equations="(2.23)-(2.30)", step="ex04_acc",
+    functions=("ex04_acc.acc_qpp", "ex04_acc.initial_pseudo_velocity", "ex04_acc.initial_configuration"),
+    params=ACCParams, build=_build_acc,
+    traits={"scheme": 2, "q_gamma": True, "task_pd": "(2.28)", "pd_gains": ("kp", "kd")},
+    arg_names={"mode": "gamma_mode", "D": "damping", "Kp": "kp", "Kd": "kd"}))
+
+
+def q_gamma_reading(method: Method, p) -> str:
+    """Which reading of Q_γ (2.17) a run used, for figure titles ('' for a method without Q_γ).
+
+    Example:
+        >>> from labkit import methods
+        >>> wpv = methods.get("wpv")
+        >>> q_gamma_reading(wpv, wpv.make_params({"gamma": 1.3, "gamma_mode": "elementwise"}))
+        'Q_γ = Q.^γ (elementwise), γ = 1.3'
+    """
+    if not method.traits.get("q_gamma"):
+        return ""
+    if p.gamma_mode == "elementwise":
+        return f"Q_γ = Q.^γ (elementwise), γ = {p.gamma:g}"
+    return f"Q_γ = exp(γ ln Q) (matrix, as in (2.17)), γ = {p.gamma:g}"
+
+
+def readings(method: Method) -> tuple:
+    """The Q_γ readings a table runs the method under: both for a method with Q_γ, else one
+    (``None``: the method has no reading to choose)."""
+    return GAMMA_MODES if method.traits.get("q_gamma") else (None,)
+
+
+def parameter_names(chapter_methods=None) -> list:
+    """Every Ch. 2 method parameter, in course order, each once (the options of ``labkit plan``
+    and the keys a task file's [method] table may hold)."""
+    from labkit import methods
+
+    out: list = []
+    for m in chapter_methods or methods.of_chapter(2):
+        out += [n for n in m.param_names() if n not in out]
+    return out
+
+
+def applies_to(name: str) -> list:
+    """The Ch. 2 methods that have the parameter ``name``."""
+    from labkit import methods
+
+    return [m for m in methods.of_chapter(2) if name in m.param_names()]
+
+
+__all__ = ["DEFAULT_METHOD", "DEFAULT_KP", "DEFAULT_KD", "GAMMA_MODES", "THESIS_DS", "Scheme", "thesis_delta",
+           "unit_tangent", "PGVParams", "WPVParams", "ACCParams", "q_gamma_reading", "readings",
+           "parameter_names", "applies_to"]

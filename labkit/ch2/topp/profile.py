@@ -1,0 +1,140 @@
+"""The bang-bang property of the optimal profile (Sec. 2.2, Fig. 2.5): which bound fixes s̈ on each
+segment of the discrete TOPP-RA profile (:func:`profile_arcs`), and how close to a bound the
+trajectory stays between the switches (:func:`bang_bang_report`)."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from labkit.ch2.topp.phase import abc
+from labkit.ch2.topp.result import ToppResult
+
+
+#: per-segment kinds of the discrete TOPP-RA profile (:func:`profile_arcs`)
+ARC_KINDS = ("accel", "decel", "velocity", "switch")
+
+
+@dataclass
+class ProfileArcs:
+    """What bounds the optimal profile on each TOPP grid segment (``kind[k]`` for [s_k, s_k+1]).
+
+    ``accel``: some joint's torque is at its bound on the side that limits s̈ from above (β of
+    (2.6)); ``decel``: on the side that limits it from below (α); ``velocity``: a joint velocity is
+    at its bound (the profile slides on MVC_v (2.8)); ``switch``: no bound is active at either end
+    of the segment. ``start_sat``/``end_sat`` are max_i |τ_i|/τ_i^max at s_k and at s_k+1 with the
+    segment's own constant s̈ (TOPP-RA's interpolation scheme imposes the bounds at both ends).
+    """
+
+    grid: np.ndarray
+    kind: np.ndarray
+    start_sat: np.ndarray
+    end_sat: np.ndarray
+    a: np.ndarray  # (N+1, n) inertia coefficients a_i(s) of (2.3)
+
+    def switch_runs(self) -> list:
+        """(first, last, kind before, kind after) for each run of consecutive switch segments."""
+        idx = np.flatnonzero(self.kind == "switch")
+        runs = []
+        for k in idx:
+            if runs and runs[-1][1] == k - 1:
+                runs[-1][1] = k
+            else:
+                runs.append([k, k])
+        n = self.kind.size
+        return [(a, b, self.kind[a - 1] if a > 0 else "start", self.kind[b + 1] if b + 1 < n else "end")
+                for a, b in runs]
+
+
+def profile_arcs(robot, topp, tol: float = 1e-4) -> ProfileArcs:
+    """Classify each segment of the discrete optimal profile by the bound that fixes its s̈.
+
+    Time-optimal control along a path (Sec. 2.2) is bang-bang: s̈ = β(s, ṡ) (maximum acceleration)
+    or α(s, ṡ) (maximum deceleration), or the profile slides along the velocity MVC. With the
+    profile piecewise constant in s̈ (TOPP-RA), the switch from a β-arc to the following α-arc falls
+    inside one segment, whose s̈ lands the profile on the controllable set and is intermediate:
+    no bound is active there (``switch``). ``tol`` is the relative distance to a bound that counts
+    as active (toppra's controllable sets are accurate to about 1e-6).
+
+    Example:
+        >>> from labkit.model.robot import load
+        >>> from labkit.ch2.joint_path import JointPath
+        >>> s = np.linspace(0, 1, 11)
+        >>> from labkit.ch2.topp import solve
+        >>> res = solve(load("planar3r"), JointPath(s, np.outer(s, [1.0, -0.5, 0.8])), grid=100)
+        >>> arcs = profile_arcs(load("planar3r"), res)
+        >>> [(r[2], r[3]) for r in arcs.switch_runs()]
+        [('accel', 'decel')]
+    """
+    g, u = np.asarray(topp.grid, float), np.asarray(topp.sdd, float)
+    x = np.asarray(topp.sd, float) ** 2
+    a, b, c = abc(robot, topp.path, g)
+    L = np.asarray(topp.tau_lim_topp, float)  # the bounds TOPP imposed (tighter after a refinement)
+    ts = a[:-1] * u[:, None] + b[:-1] * x[:-1, None] + c[:-1]
+    te = a[1:] * u[:, None] + b[1:] * x[1:, None] + c[1:]
+    rs, re = np.abs(ts) / L, np.abs(te) / L
+    kind = np.full(u.size, "switch", dtype=object)
+    for k in range(u.size):
+        for tau, r, aa in ((ts[k], rs[k], a[k]), (te[k], re[k], a[k + 1])):
+            i = int(np.argmax(r))
+            if r[i] >= 1.0 - tol:
+                # at +τ_max with a_i > 0 (or −τ_max with a_i < 0) joint i caps s̈ from above: β
+                kind[k] = "accel" if np.sign(tau[i]) == np.sign(aa[i]) else "decel"
+                break
+    if topp.velocity_limits:
+        qp = topp.path(g, 1)
+        v = np.max(np.abs(qp) * np.sqrt(x)[:, None] / np.asarray(topp.qd_lim_topp, float), axis=1)
+        at_v = (v[:-1] >= 1.0 - tol) | (v[1:] >= 1.0 - tol)
+        kind[(kind == "switch") & at_v] = "velocity"
+    return ProfileArcs(grid=g, kind=kind, start_sat=rs.max(axis=1), end_sat=re.max(axis=1), a=a)
+
+
+def bang_bang_report(robot, topp, margin: float = 0.02, level: float = 0.98, tol: float = 1e-4) -> dict:
+    """The bang-bang property of Sec. 2.2 / Fig. 2.5 checked on a TOPP result.
+
+    Returns ``gap_all`` (largest 1 − saturation of the resampled trajectory over s ∈ [margin,
+    1 − margin]), ``gap`` (the same with the switch segments of :func:`profile_arcs` left out),
+    ``switches`` (s and the arcs on either side of each run of switch segments), ``unbounded``
+    (interior segments with no active bound that are not an isolated β → α switch: should be
+    empty) and, at the worst remaining sample, its s, saturation, segment kind and why it falls
+    short of ``level``: ``"zero-inertia"`` when some a_i(s) changes sign within two segments (the
+    α/β of that joint jump there), else ``"grid lag"``: s̈ is constant on each segment while the
+    active bound moves, so the torque sits at the bound at one end of the segment and drifts from
+    it by ``lag`` (largest |Δτ_i|/τ_i^max of the active joint across the segment); both shrink
+    in proportion to the segment length.
+    """
+    # a ToppResult keeps its labels (ToppResult.arcs); another robot model gets its own
+    same = isinstance(topp, ToppResult) and robot is topp.robot
+    arcs = topp.arcs(tol) if same else profile_arcs(robot, topp, tol=tol)
+    g = arcs.grid
+    sat = topp.saturation()
+    s_t = np.asarray(topp.s_t, float)
+    seg = np.clip(np.searchsorted(g, s_t, side="right") - 1, 0, arcs.kind.size - 1)
+    inner = (s_t >= g[0] + margin) & (s_t <= g[-1] - margin)
+    rep = {"gap_all": float(np.max(1.0 - sat[inner])) if inner.any() else 0.0}
+    keep = inner & (arcs.kind[seg] != "switch")
+    runs = arcs.switch_runs()
+    lo, hi = g[0] + margin, g[-1] - margin
+    interior = [r for r in runs if g[r[1] + 1] > lo and g[r[0]] < hi]
+    rep["switches"] = [{"s": float(g[a0]), "segments": int(b0 - a0 + 1), "from": k0, "to": k1}
+                       for a0, b0, k0, k1 in interior]
+    rep["unbounded"] = [d for d in rep["switches"]
+                        if not (d["segments"] == 1 and d["from"] == "accel" and d["to"] == "decel")]
+    if not keep.any():
+        rep.update(gap=0.0, worst_s=None, worst_sat=None, worst_kind=None, cause=None, lag=0.0)
+        return rep
+    i = np.flatnonzero(keep)[int(np.argmin(sat[keep]))]
+    k = int(seg[i])
+    rep.update(gap=float(1.0 - sat[i]), worst_s=float(s_t[i]), worst_sat=float(sat[i]),
+               worst_kind=str(arcs.kind[k]))
+    a = arcs.a
+    win = a[max(k - 2, 0):min(k + 4, a.shape[0])]
+    zero = bool(np.any(np.sign(win.min(axis=0)) != np.sign(win.max(axis=0))))
+    # the active joint's torque at both ends of the segment, with the segment's constant s̈
+    aa, bb, cc = abc(robot, topp.path, g[k:k + 2])
+    x = np.asarray(topp.sd[k:k + 2], float) ** 2
+    tau = aa * topp.sdd[k] + bb * x[:, None] + cc
+    lag = float(np.max(np.abs(tau[1] - tau[0]) / topp.tau_lim_topp))
+    rep["lag"] = lag
+    rep["cause"] = None if rep["gap"] <= 1.0 - level else ("zero-inertia" if zero else "grid lag")
+    return rep

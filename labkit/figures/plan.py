@@ -1,0 +1,70 @@
+"""The figures of one Ch. 2 plan (``labkit plan --out DIR``): phase plane (Fig. 2.1/2.4 d-f),
+stroboscopic view (Fig. 2.4 a-c), normalized joint velocities and torques against s and against t
+(Fig. 2.5/2.14), each titled with the method's label, the robot, the task and (for a method that
+weighs with Q_γ) the reading of (2.17) it used. Drawing is :mod:`labkit.figures.ch2`'s."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from labkit.errors import UnknownNameError
+
+#: the figures a plan can write, by the names ``--figures`` takes
+FIGURES = ("phase", "strobe", "normalized-s", "normalized-t")
+
+
+def stem(r) -> str:
+    """The file-name stem of a plan's figures: robot, task, method, and the Q_γ reading when it
+    is the other one (so both readings can live in one folder)."""
+    out = f"{r.robot.name}_{r.task}_{r.method}".replace("/", "-")
+    if getattr(r.params, "gamma_mode", None) == "elementwise" and r.method_record.traits.get("q_gamma"):
+        out += "_elementwise"
+    return out
+
+
+def tag(r) -> str:
+    """'ACC on planar3r 'line', Q_γ = …': what every title of the plan says."""
+    from labkit.ch2.methods import q_gamma_reading
+
+    m = r.method_record
+    out = f"{m.label} on {r.robot.name} '{r.task}'"
+    reading = q_gamma_reading(m, r.params)
+    return out + (f", {reading}" if reading else "")
+
+
+def write_figures(r, out, which=FIGURES) -> list:
+    """PNG figures of a plan (a labkit.ch2.plan.PlanResult) into folder ``out``; returns the
+    paths written (also appended to ``r.figures``)."""
+    from labkit.ch2.plan import path_samples
+    from labkit.figures import ch2 as plots
+
+    out = Path(out)
+    name, title = stem(r), tag(r)
+    files = []
+    for w in which:
+        if w not in FIGURES:
+            raise UnknownNameError("figure", w, FIGURES)
+        if w == "phase":
+            files.append(plots.save_phase_plane(
+                r.topp, out / f"{name}_phase.png", title=f"Phase plane, {title} (cf. thesis Fig. 2.1/2.4)"))
+        elif w == "strobe":
+            files.append(plots.save_strobe(
+                r.robot, r.jpath.q, out / f"{name}_strobe.png", path_xyz=path_samples(r.path),
+                title=f"Stroboscopic view, {title} (cf. thesis Fig. 2.4)"))
+        else:
+            against = w.split("-")[1]
+            files.append(plots.save_normalized(
+                r.topp, r.robot, out / f"{name}_normalized_{against}.png", against=against,
+                tau_scale=r.tau_scale, qd_scale=r.qd_scale if r.velocity_limits else 0.0,
+                title=f"Normalized joint velocities and torques vs {against}, {title} "
+                      f"(cf. thesis Fig. 2.5/2.14)"))
+    r.figures.extend(files)
+    return files
+
+
+def write_comparison(results, path, title: str):
+    """One phase plane with the optimal profile ṡ*(s) of each plan in ``results`` (one task,
+    several methods), each in its method's colour and labelled with its label (cf. Fig. 2.4 d-f,
+    2.8 e-h, which show them side by side)."""
+    from labkit.figures import ch2 as plots
+
+    return plots.save_profiles([(r.method_record, r) for r in results], path, title=title)
