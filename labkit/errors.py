@@ -98,15 +98,41 @@ def _parts(msg):
 def render_parts(parts, namer=None) -> str:
     """A message given as parts (a string, or a sequence of strings, :class:`Param` references
     and quoted errors) as text, parameters rendered by ``namer`` (default: Python names)."""
+    if isinstance(parts, Message):
+        return parts.render(namer)
     if isinstance(parts, str):
         return parts
     return _render(_parts(parts), namer)
 
 
+class Message(str):
+    """Text that names parameters with :class:`Param` parts: it reads (as a ``str``) with Python
+    names, and ``render(namer)`` says it with other names (the CLI's options). Notes of results
+    and scenario rows are Messages, so the command line can show them in its own words.
+    ``limit`` cuts every rendering to that many characters.
+
+    Example:
+        >>> m = Message(("use ", Param("q0_policy", "shift"), " to start on the path"))
+        >>> str(m), m.render(lambda name, *v: "--shift-path")
+        ("use q0_policy='shift' to start on the path", 'use --shift-path to start on the path')
+    """
+
+    def __new__(cls, parts, limit=None):
+        parts = _parts(parts) or ()
+        text = _render(parts, None)
+        obj = super().__new__(cls, text if limit is None else text[:limit])
+        obj.parts, obj.limit = parts, limit
+        return obj
+
+    def render(self, namer=None) -> str:
+        text = _render(self.parts, namer)
+        return text if self.limit is None else text[:self.limit]
+
+
 def _render(parts, namer) -> str:
     out = []
     for x in parts:
-        if isinstance(x, Param):
+        if isinstance(x, (Param, Message)):
             out.append(x.render(namer))
         elif isinstance(x, LabkitError):
             out.append(x.render(namer, hint=False))
@@ -219,6 +245,12 @@ class LabkitError(Exception):
         if not (self.args and self.args[0] != self._said):
             self._sync()
         return self
+
+    def as_message(self, prefix: str = "", limit=None) -> "Message":
+        """The error's text, hint included, as a :class:`Message` (for a note that quotes it)."""
+        if self.args and self.args[0] != self._said:  # replaced from outside: plain text
+            return Message(prefix + str(self.args[0]), limit=limit)
+        return Message((prefix, self, *(("; ", *self._hint) if self._hint else ())), limit=limit)
 
     def fields(self) -> dict:
         """The fields that are set, by name."""

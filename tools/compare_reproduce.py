@@ -29,7 +29,8 @@ import sys
 import time
 from pathlib import Path
 
-NUMBER = re.compile(r"[-+]?(?:\d+\.\d*|\.\d+|\d+)(?:[eE][-+]?\d+)?")
+#: a number in a text, not a digit inside a name (labkit.ch2.plan, ex04_acc, table-2.1's "2.1" counts)
+NUMBER = re.compile(r"(?<![A-Za-z_\d.])[-+]?(?:\d+\.\d*|\.\d+|\d+)(?:[eE][-+]?\d+)?")
 
 
 class Report:

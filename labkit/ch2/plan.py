@@ -72,7 +72,7 @@ class PlanResult:
     max_task_error: float
     timing: dict
     impl: str
-    #: one message each (a string or message parts naming parameters, see labkit.errors.Param)
+    #: one line each (a str, or a labkit.errors.Message that names parameters)
     notes: list = field(default_factory=list)
     figures: list = field(default_factory=list)
     #: joints whose q(s) leaves [q_min, q_max] (:func:`labkit.ch2.limits.q_limit_violations`);

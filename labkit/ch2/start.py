@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from labkit.errors import DivergenceError, InfeasibleError, InputError, LabkitError, Param
+from labkit.errors import DivergenceError, InfeasibleError, InputError, LabkitError, Message, Param
 from labkit.validate import number
 
 #: the start policies, as ``plan(q0_policy=...)`` takes them
@@ -93,7 +93,7 @@ def check_start(robot, path, q0, e0: float, what: str = "q0") -> None:
 
 
 def start_note(method, e0: float):
-    """The note (message parts) on an initial task error of ``e0`` m, none below
+    """The note (a Message naming parameters) on an initial task error of ``e0`` m, none below
     :data:`NOTE_OFFSET`: what the method's scheme does with it (traits ``task_pd``, ``scheme``)."""
     if e0 < NOTE_OFFSET:
         return None
@@ -104,8 +104,8 @@ def start_note(method, e0: float):
         carry = "a first-order scheme integrates x' only, so this offset is carried along the whole path"
     else:
         carry = "the scheme has no task feedback, so this offset is carried along the whole path"
-    return (f"f(q0) is {e0 * 1000:.2f} mm from x(0): {carry} (use ", Param("q0_policy", "shift"), " or ",
-            Param("auto_q0", True), " to start on the path)")
+    return Message((f"f(q0) is {e0 * 1000:.2f} mm from x(0): {carry} (use ", Param("q0_policy", "shift"), " or ",
+                    Param("auto_q0", True), " to start on the path)"))
 
 
 def resolve_q0(robot, path, q0, policy: str, impl_mod, method, p, q0_params=None):

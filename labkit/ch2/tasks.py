@@ -13,7 +13,7 @@ away from singularities from the thesis' q0).
 Example:
     >>> from labkit.ch2.tasks import get
     >>> t = get("planar3r", "line")
-    >>> t.title.split(":")[0], t.thesis_tf["acc"], t.params["pgv"]
+    >>> t.title.split(":")[0], t.thesis_tf["acc"], t.params["pgv"]  # Table 2.1's δ = 0.005 per Δs sample
     ('Thesis (2.33)', 0.384, {'delta': 5.0})
 """
 from __future__ import annotations
@@ -59,6 +59,18 @@ class Ch2Task(registry.Task):
         return d
 
 
+def _thesis_params(row: dict) -> dict:
+    """A row's parameters in labkit's units: one printed per sample of Δs (PGV's δ in Table 2.1,
+    the method record's ``per_step`` trait) becomes the gain of the equation as written."""
+    from labkit import methods
+
+    p = dict(row["params"])
+    for k in methods.get(row["method"]).traits.get("per_step", ()):
+        if k + "_per_step" in p:
+            p[k] = thesis_delta(p.pop(k + "_per_step"))
+    return p
+
+
 def _table(table: dict, task: str) -> tuple[dict, dict]:
     """(params, t_f) per method of one task of Table 2.5 / 2.7."""
     rows = table[task]
@@ -77,8 +89,7 @@ registry.register(Ch2Task(
          "and reports the initial task error (see --shift-path, --auto-q0)",
     spec={"type": "line", "p0": [0.0, _LINE["b"]], "p1": [_LINE["a"], round(_LINE["b"] - 1.0, 12)]},
     q0=tuple(_LINE["q0"]), velocity_limits=_LINE["velocity_limits"],
-    params={"pgv": {"delta": thesis_delta(_T21["pgv"]["params"]["delta_per_step"])},
-            "wpv": dict(_T21["wpv"]["params"]), "acc": dict(_T21["acc"]["params"])},
+    params={m: _thesis_params(r) for m, r in _T21.items()},
     thesis={"tf": {m: r["tf"] for m, r in _T21.items()}, "table": thesis.TABLE_2_1["source"]},
     source="Sec. 2.4, eq. (2.33), Table 2.1 (PGV δ = 0.005 per Δs = 0.001 step = 5 in (2.12))",
     # the thesis did not use (2.29) here; with δ1 = 1, D = 2..10 the self-motion still creeps at

@@ -207,6 +207,9 @@ def reproduce(
     sc = scenarios.get(name)
     with outputs.allow_overwrite(force):
         res = sc.fn(full=not quick, out=out_dir(out))
+    from labkit.cli.errors import render_messages  # notes that name parameters: say them as options
+
+    res = render_messages(res)
     if out is not None and not res.get("figures"):
         res.setdefault("notes", []).append(f"{sc.name} writes no figures: --out {out} was left empty")
     if as_json:

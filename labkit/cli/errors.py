@@ -26,7 +26,7 @@ from __future__ import annotations
 
 from typing import Optional
 
-from labkit.errors import LabkitError, _fmt
+from labkit.errors import LabkitError, Message, _fmt
 
 #: Python parameter names whose option is not simply ``--`` + the name with dashes
 OPTIONS: dict[str, str] = {
@@ -89,3 +89,15 @@ def user_message(e: LabkitError, names: Optional[dict] = None) -> str:
     if render is None:
         return str(e)
     return render(namer(names))
+
+
+def render_messages(obj, names: Optional[dict] = None):
+    """``obj`` (a result: dicts, lists, strings) with every :class:`labkit.errors.Message` in it
+    said with the command line's options (what ``labkit reproduce`` prints)."""
+    if isinstance(obj, Message):
+        return obj.render(namer(names))
+    if isinstance(obj, dict):
+        return {k: render_messages(v, names) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [render_messages(v, names) for v in obj]
+    return obj

@@ -240,7 +240,7 @@ def _plan_row(robot: str, task: str, method: str, st: dict, gamma_mode: Optional
     try:
         r = plan(robot, task, method, **extra, **st, **kw)
     except LabkitError as e:
-        row.update(tf=None, params=None, note=f"{type(e).__name__}: {str(e)[:200]}",
+        row.update(tf=None, params=None, note=e.as_message(f"{type(e).__name__}: ", limit=200 + len(type(e).__name__) + 2),
                    joint_path_length=None, max_qp=None)
     else:
         notes = [f"f(q0) {1000 * r.initial_task_error:.1f} mm from x(0)"] if r.initial_task_error >= NOTE_OFFSET else []

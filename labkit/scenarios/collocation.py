@@ -18,7 +18,7 @@ import numpy as np
 from labkit.outputs import claim
 
 from labkit import thesis
-from labkit.errors import LabkitError
+from labkit.errors import LabkitError, Message
 from labkit.scenarios import scenario
 
 def _methods() -> list:
@@ -47,7 +47,7 @@ def _two_step(robot, path, q0, method, params, cfg):
                  ds=cfg["ds"], grid=cfg["grid"], **params)
         return r, None
     except LabkitError as e:
-        return None, f"{type(e).__name__}: {e}"
+        return None, e.as_message(f"{type(e).__name__}: ")
 
 
 def sigma_min_along(robot, qs, every: int = 1) -> float:
@@ -103,7 +103,7 @@ def _row(robot, name, q0, cfg, thesis_tf, params, xf=None, qf=None, notes=None):
             row[f"sv_{m.name}"] = sigma_min_along(robot, r.jpath.q, every=10)
             late[m.name] = time_share(r.topp, 0.7)
         if err:
-            notes.append(f"{name} {m.label}: {err}")
+            notes.append(Message((f"{name} {m.label}: ", err)))
     row["late_share"] = late
     # the other reading of Q_γ (2.17), Q.^γ (labkit: sign(Q)|Q|^γ); γ = 0 is refused (all-ones matrix)
     for m in (m for m in _methods() if m.traits.get("q_gamma")):
@@ -116,7 +116,8 @@ def _row(robot, name, q0, cfg, thesis_tf, params, xf=None, qf=None, notes=None):
         r, err = _two_step(robot, path, q0, m.name, {**pm, "gamma_mode": "elementwise"}, cfg)
         row[f"{m.name}_el"] = None if r is None else r.tf
         if err:
-            notes.append(f"{name} {m.label} elementwise (γ = {pm.get('gamma', 1.0):g}): {err[:240]}")
+            notes.append(Message((f"{name} {m.label} elementwise (γ = {pm.get('gamma', 1.0):g}): ",
+                                  Message(err.parts, limit=240))))
     # a parameter the thesis prints per sample of Δs elsewhere (PGV's δ in Table 2.1): that reading too
     for m in _methods():
         for k in m.traits.get("per_step", ()):
@@ -129,7 +130,7 @@ def _row(robot, name, q0, cfg, thesis_tf, params, xf=None, qf=None, notes=None):
             r, err = _two_step(robot, path, q0, m.name, {**params[m.name], k: thesis_delta(d)}, cfg)
             row[f"{m.name}_per_step"] = None if r is None else r.tf
             if err:
-                notes.append(f"{name} {m.label} ({k} = {d:g} per Δs step): {err[:240]}")
+                notes.append(Message((f"{name} {m.label} ({k} = {d:g} per Δs step): ", Message(err.parts, limit=240))))
     return row, res
 
 
