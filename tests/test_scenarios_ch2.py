@@ -1,6 +1,6 @@
-"""reproduce table-2.1 (quick) and fig-2.11: structure, and the Table 2.1 numbers the issue
-measured independently (PGV δ = 0 → 0.6085 s, PGV δ = 0.005 per sample → 0.5535 s, WPV γ = 1.3:
-≈ 0.60 s with the matrix power, ≈ 0.435 s with Q.^γ) plus ACC within 5 % of 0.3840 s."""
+"""reproduce table-2.1 (quick) and fig-2.11: structure, and the Table 2.1 numbers against the thesis'
+(labkit.thesis): PGV within 1 %, WPV γ = 1.3 with Q.^γ within 2 % (≈ 0.60 s with the matrix power),
+ACC with Q.^γ within 5 %; Tables 2.4-2.7 (UR10, LWR) quick."""
 import json
 import os
 
@@ -9,8 +9,11 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 import numpy as np
 import pytest
 
+from labkit import scenarios, thesis
 from labkit.cli import app as cli
-from labkit import scenarios
+
+#: Table 2.1's printed t_f [s] by (method, printed parameter)
+T21 = {(r["method"], tuple(r["params"].items())): r["tf"] for r in thesis.TABLE_2_1["rows"]}
 
 
 @pytest.fixture(scope="module")
@@ -35,22 +38,23 @@ def test_structure(table):
 
 
 def test_pgv_rows(table):
-    assert _row(table, "PGV", delta=0.0)["tf"] == pytest.approx(0.6085, rel=0.01)
+    assert _row(table, "PGV", delta=0.0)["tf"] == pytest.approx(T21["pgv", (("delta_per_step", 0.0),)], rel=0.01)
     r = _row(table, "PGV", delta=5.0)
     assert r["params"]["delta_thesis"] == 0.005
-    assert r["tf"] == pytest.approx(0.5535, rel=0.01)
+    assert r["tf"] == pytest.approx(T21["pgv", (("delta_per_step", 0.005),)], rel=0.01)
 
 
 def test_wpv_readings(table):
     assert _row(table, "WPV", gamma=1.3, gamma_mode="matrix")["tf"] == pytest.approx(0.60, rel=0.03)
-    assert _row(table, "WPV", gamma=1.3, gamma_mode="elementwise")["tf"] == pytest.approx(0.435, rel=0.02)
+    assert _row(table, "WPV", gamma=1.3, gamma_mode="elementwise")["tf"] == pytest.approx(T21["wpv", (("gamma", 1.3),)],
+                                                                                         rel=0.02)
     best = [r for r in table["rows"] if r["method"] == "WPV" and "searched" in r["params"]][0]
     assert best["tf"] <= _row(table, "WPV", gamma=1.3, gamma_mode="matrix")["tf"]
 
 
 def test_acc_within_5_percent(table):
     r = _row(table, "ACC", gamma=0.8, gamma_mode="elementwise")
-    assert r["tf"] <= 1.05 * 0.3840
+    assert r["tf"] <= 1.05 * r["thesis_tf"] and r["thesis_tf"] == thesis.TABLE_2_1["rows"][-1]["tf"]
     # as written (matrix power) ACC with γ = 0.8 is far slower: reported, not hidden
     assert _row(table, "ACC", gamma=0.8, gamma_mode="matrix")["tf"] > 0.5
 
@@ -129,13 +133,13 @@ def test_table_2_7_95_percent_variant(t27):
     """With q̇_max and τ_max both scaled by 0.95, a profile held by velocity bounds slows by
     1/0.95, one held by torque bounds by 1/√0.95: the ratio must lie between them."""
     r95 = [r for r in t27["rows"] if r["method"] == "ACC 95 %" and r["reading"] == "matrix"]
-    assert {r["thesis_tf"] for r in r95} == {0.496, 1.081}
+    assert {r["thesis_tf"] for r in r95} == set(thesis.LWR_95["tf"].values())
     for r in r95:
         assert r["tf"] is not None
         assert 1 / 0.95 ** 0.5 - 1e-3 <= r["vs_100"] <= 1 / 0.95 + 1e-3
 
 
-@pytest.mark.parametrize("name,robot,x0", [("table-2.4", "ur10", None), ("table-2.6", "lwr4", (-0.4, 0.25, 0.3))])
+@pytest.mark.parametrize("name,robot,x0", [("table-2.4", "ur10", None), ("table-2.6", "lwr4", thesis.LWR_PATHS["line_x0"])])
 def test_tables_2_4_2_6_three_q0(name, robot, x0):
     from labkit.ch2.tasks import get
     from labkit.model.robot import load

@@ -42,7 +42,8 @@ def solve(robot, jpath, tau_scale=1.0, qd_scale=1.0, velocity_limits=True, grid=
 
     TOPP-RA imposes the bounds at the gridpoints only; between them (s̈ constant per segment)
     |q̇_i| = |q_i'(s)| ṡ can pass q̇_i^max where q_i' grows inside a segment (the UR10 circle with
-    ACC does, ``labkit plan --robot ur10 --task circle`` prints it). So the trajectory is resampled (``n_per_grid`` per segment) and, where a joint exceeds its bound by
+    ACC does, ``labkit plan --robot ur10 --task circle`` prints it). So the trajectory is
+    resampled (``n_per_grid`` per segment) and, where a joint exceeds its bound by
     more than 1 % (:data:`BOUND_TOL`) and ``refine`` is on, TOPP is solved again: first (up to
     :data:`MAX_REFINEMENTS` − 1 passes) with the offending segments split (:func:`_subdivide`,
     which leaves t_f as it is up to the discretization), then once with the offending joints'
