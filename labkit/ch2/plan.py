@@ -168,7 +168,7 @@ def _singular(e: SingularityError, method, path, q0) -> WorkspaceError:
         return WorkspaceError(
             f"q0 = {np.round(q0, 4).tolist()} is singular ({why}) at the path start x(0) = "
             f"{np.round(x, 4).tolist()} m: the {method.label} joint path cannot start there",
-            hint=("give another ", Param("q0"), ", or start the path away from the singularity"),
+            hint=("give another q0 (", Param("q0"), "), or start the path away from the singularity"),
             s=0.0, q=q0, x=x, singular=True)
     q = np.asarray(e.q, float) if e.q is not None else None
     return WorkspaceError(
