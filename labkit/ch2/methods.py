@@ -111,7 +111,7 @@ def _build_pgv(impl, robot, path, p: PGVParams) -> Scheme:
 
 
 register(Method(
-    name="pgv", label="PGV", chapter=2, order=1, colour="#1f77b4", style="-",
+    name="pgv", label="PGV", chapter=2, order=1, colour="#2ca02c", style="-",
     title="projected gradient at the velocity level: q' = J#x' − δ(I − J#J)∇k, k of (2.14)",
     equations="(2.12)-(2.14)", step="ex02_pgv", functions=("ex02_pgv.pgv_qp",), params=PGVParams,
     build=_build_pgv, traits={"scheme": 1, "q_gamma": False, "task_pd": "", "per_step": ("delta",)}))
@@ -140,7 +140,7 @@ def _build_wpv(impl, robot, path, p: WPVParams) -> Scheme:
 
 
 register(Method(
-    name="wpv", label="WPV", chapter=2, order=2, colour="#2ca02c", style="--",
+    name="wpv", label="WPV", chapter=2, order=2, colour="#1f77b4", style="--",
     title="weighted pseudoinverse at the velocity level: q' = J#_{Qγ} x', Q of (2.16), Q_γ of (2.17)",
     equations="(2.15)-(2.17)", step="ex03_wpv", functions=("ex03_wpv.wpv_qp",), params=WPVParams,
     build=_build_wpv, traits={"scheme": 1, "q_gamma": True, "task_pd": ""},

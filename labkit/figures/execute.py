@@ -16,14 +16,12 @@ import numpy as np
 
 from labkit.figures.ch2 import JOINT_COLORS, _save, phase_plane, plt, set_title
 
-#: one colour per method, as in the thesis' Fig. 2.21
-METHOD_COLORS = {"acc": "#d62728", "wpv": "#1f77b4", "pgv": "#2ca02c"}
 AXIS_COLORS = ["#d62728", "#2ca02c", "#1f77b4"]  # x, y, z
 
 
 def label(ex) -> str:
     """'ACC on lwr4 line, pd ω = 30 rad/s, mismatch: …' for titles and legends."""
-    return (f"{ex.plan.method.upper()} on {ex.robot.name} '{ex.plan.task}', {ex.gains.controller} "
+    return (f"{ex.plan.method_record.label} on {ex.robot.name} '{ex.plan.task}', {ex.gains.controller} "
             f"ω = {ex.gains.bandwidth:g} rad/s, {ex.plant} plant, mismatch: {ex.mismatch.describe()}")
 
 
@@ -138,7 +136,7 @@ def save_error_components(executions, path, title: str = ""):
     fig, axs = plt.subplots(k, 1, figsize=(8.5, 3.2 * k), constrained_layout=True, squeeze=False)
     for ax, ex in zip(axs[:, 0], executions):
         s = ex.summary()
-        _error_panel(ax, ex, f"{ex.plan.method.upper()} (t_f = {ex.ref.tf:.3f} s): mean "
+        _error_panel(ax, ex, f"{ex.plan.method_record.label} (t_f = {ex.ref.tf:.3f} s): mean "
                              f"{s['mean_error'] * 1000:.3g} mm, peak {s['peak_error'] * 1000:.3g} mm, "
                              f"final {s['final_error'] * 1000:.3g} mm")
     fig.suptitle(title or "Cartesian error components", fontsize=11)
@@ -149,10 +147,9 @@ def save_error_norms(executions, path, title: str = ""):
     """Fig. 2.21: the Cartesian error norms of several executions (one colour per method)."""
     fig, ax = plt.subplots(figsize=(8.5, 4.2), constrained_layout=True)
     for ex in executions:
-        m = ex.plan.method
-        ax.plot(ex.t, ex.error_norm * 1000, color=METHOD_COLORS.get(m, None), lw=1.4,
-                label=f"{m.upper()} (t_f = {ex.ref.tf:.3f} s)")
-        ax.axvline(ex.ref.tf, color=METHOD_COLORS.get(m, "0.5"), lw=0.8, ls=":")
+        m = ex.plan.method_record  # one colour per method in every figure (the record's)
+        ax.plot(ex.t, ex.error_norm * 1000, color=m.colour, lw=1.4, label=f"{m.label} (t_f = {ex.ref.tf:.3f} s)")
+        ax.axvline(ex.ref.tf, color=m.colour, lw=0.8, ls=":")
     ax.set_xlabel("t [s]")
     ax.set_ylabel(r"$\|e\|$ [mm]")
     ax.grid(alpha=0.3)
