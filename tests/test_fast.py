@@ -21,7 +21,8 @@ from labkit.ch2 import tasks as T
 from labkit.ch2.fast import chain as C
 from labkit.ch2.fast import kernels as K
 from labkit.ch2.fast import linalg as la
-from labkit.ch2.plan import TRACKING_TOL, MethodParams, method_functions
+from labkit import methods
+from labkit.ch2.plan import TRACKING_TOL
 from labkit.errors import WorkspaceError
 from labkit.model.robot import load
 from labkit.paths import Line
@@ -44,8 +45,9 @@ def _setup(robot, task, method, mode):
     base = dict(tk.params.get(method, {}))
     if method != "pgv":
         base["gamma_mode"] = mode
-    p = MethodParams(method=method, **base).validate()
-    return r, tk, path, p, method_functions(SOL, r, path, p), fast.scheme(r, path, method, p)
+    m = methods.get(method)
+    p = m.make_params(base)
+    return r, tk, path, p, m.build(SOL, r, path, p).rhs, fast.scheme(r, path, method, p)
 
 
 def _rel(a, b):
@@ -161,7 +163,8 @@ def test_rhs_refuses_a_gamma_whose_power_leaves_the_float_range():
     with pytest.raises(ValueError, match="λ\\^γ"):
         big.rhs(0.0, np.asarray(tk.q0))
     with pytest.raises(Exception, match="γ too large"):
-        method_functions(SOL, r, path, MethodParams(method="wpv", gamma=500.0))(0.0, np.asarray(tk.q0))
+        wpv = methods.get("wpv")
+        wpv.build(SOL, r, path, wpv.make_params({"gamma": 500.0})).rhs(0.0, np.asarray(tk.q0))
 
 
 # -- whole joint paths --------------------------------------------------------------------------------
@@ -248,8 +251,9 @@ def test_a_path_leaving_the_workspace_raises_the_readable_error():
     q0 = np.array([0.3, 1.2, 0.8])
     x0 = r.fk(q0)
     path = Line(x0, x0 + 1.2 * x0 / np.linalg.norm(x0))  # out past the 1.5 m reach
-    p = MethodParams(method="wpv", gamma=1.0)
-    f = method_functions(SOL, r, path, p)
+    wpv = methods.get("wpv")
+    p = wpv.make_params({"gamma": 1.0})
+    f = wpv.build(SOL, r, path, p).rhs
     sch = fast.scheme(r, path, "wpv", p)
     run = sch.run(JP.grid(0.01), q0, xs=path.x(JP.grid(0.01)), limit=TRACKING_TOL)
     assert run.status == K.WORKSPACE and run.k == 29  # stopped at the sample the readable loop stops at

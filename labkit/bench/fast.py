@@ -27,15 +27,16 @@ def _acc_setup(robot_name: str, task_name: str):
     from labkit import impl
     from labkit.ch2 import fast
     from labkit.ch2 import tasks as plan_tasks
-    from labkit.ch2.plan import MethodParams, method_functions
+    from labkit import methods
     from labkit.model.robot import load
 
     r = load(robot_name)
     task = plan_tasks.get(robot_name, task_name)
     path = task.path()
-    p = MethodParams(method="acc", **task.params["acc"]).validate()
+    acc = methods.get("acc")
+    p = acc.make_params(task.params["acc"])
     sol = impl.load("solutions")
-    f = method_functions(sol, r, path, p)
+    f = acc.build(sol, r, path, p).rhs
     sch = fast.scheme(r, path, "acc", p)
     q0 = np.asarray(task.q0, float)
     xp0 = np.asarray(path.xp(0.0), float)

@@ -230,7 +230,7 @@ class Scheme:
 
 def scheme(robot, path, method: str, params: Any = None) -> Optional[Scheme]:
     """The compiled scheme of ``method`` ("pgv", "wpv", "acc") on ``robot`` along ``path`` with
-    ``params`` (a mapping, or an object such as plan's MethodParams, holding the method's
+    ``params`` (a mapping, or an object such as a method record's parameters, holding the method's
     :data:`PARAMS`: delta; gamma, gamma_mode; delta2, delta1_max, damping (D = d·I), kp, kd
     (Kp = kp·I, Kd = kd·I)), or None when there is none (:func:`why_not` says why).
 

@@ -15,7 +15,7 @@ def main() -> int:
     from labkit.ch2 import fast
     from labkit.ch2 import tasks as plan_tasks
     from labkit.ch2.joint_path import grid
-    from labkit.ch2.plan import MethodParams, method_functions
+    from labkit import methods
     from labkit.model.robot import load
 
     if not fast.available():
@@ -29,10 +29,13 @@ def main() -> int:
         task = plan_tasks.get(rname, tname)
         path = task.path()
         q0 = np.asarray(task.q0, float)
-        for method in ("pgv", "wpv", "acc"):
-            p = MethodParams(method=method, **task.params[method]).validate()
+        for rec in methods.of_chapter(2):
+            method = rec.name
+            if fast.why_not(r, method, rec.defaults()) is not None:
+                continue  # a method without a compiled scheme
+            p = rec.make_params(task.params.get(method, {}))
             sch = fast.scheme(r, path, method, p)
-            f = method_functions(sol, r, path, p)
+            f = rec.build(sol, r, path, p).rhs
             qp = np.zeros(r.dof)
             args = (0.3, q0) if sch.order == 1 else (0.3, q0, qp)
             ref = np.asarray(f(*args), float)
