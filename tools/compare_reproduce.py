@@ -112,6 +112,18 @@ def _names(saved: Path, labkit: str) -> list[str]:
     return sorted(p.name[: -len(".quick.json")] for p in saved.glob("*.quick.json"))
 
 
+def _new_scenarios(labkit: str, saved: set, chapter) -> list[str]:
+    """Scenarios ``labkit reproduce list`` has now that the saved run does not."""
+    p = subprocess.run([labkit, "reproduce", "list", "--json"], capture_output=True, text=True)
+    try:
+        now = [d["name"] for d in json.loads(p.stdout)]
+    except (json.JSONDecodeError, KeyError, TypeError):
+        return []
+    if chapter is not None:
+        now = [n for n in now if re.match(rf"^(table|fig)-{chapter}\.", n)]
+    return [n for n in now if n not in saved]
+
+
 def run(name: str, labkit: str) -> tuple[int, object, str, float]:
     t0 = time.monotonic()
     p = subprocess.run([labkit, "reproduce", name, "--quick", "--json"], capture_output=True, text=True)
@@ -169,11 +181,14 @@ def main(argv=None) -> int:
                 print(f"  reworded {w}\n      before: {o}\n      after:  {n}")
             for w in rep.added:
                 print(f"  added {w}")
+    new = _new_scenarios(a.labkit, set(_names(a.saved, a.labkit)), a.chapter)
     if a.json:
-        print(json.dumps(results, indent=2, ensure_ascii=False))
+        print(json.dumps({"results": results, "new_without_saved_run": new}, indent=2, ensure_ascii=False))
     else:
         print(f"{len(names) - bad} of {len(names)} scenarios print every number they printed before"
               f" (relative {a.rtol:g})")
+        if new:
+            print(f"new since the saved run (nothing to compare): {', '.join(new)}")
     return 1 if bad else 0
 
 
