@@ -152,9 +152,11 @@ register(Method(
 class ACCParams:
     gamma: float = _gamma((0.0, 2.0))
     gamma_mode: str = _gamma_mode()
-    delta2: float = param(0.1, lo=0.0, hi=1.0, eq="(2.25)", help="δ2 of the δ1 bound")
-    delta1_max: float = param(100.0, lo=0.0, eq="(2.25)", help="δ1,max of the δ1 bound")
-    damping: float = param(0.5, lo=0.0, eq="(2.24)", help="null-space damping D = d·I")
+    # search ranges (labkit tune) around the values Tables 2.1 and 2.3 print (δ2 0.1-1,
+    # δ1,max 100-3500, D 0.5-160 I), a decade or more beyond them where the thesis shows no bound
+    delta2: float = param(0.1, lo=0.0, hi=1.0, eq="(2.25)", help="δ2 of the δ1 bound", sweep=(0.01, 1.0))
+    delta1_max: float = param(100.0, lo=0.0, eq="(2.25)", help="δ1,max of the δ1 bound", sweep=(1.0, 5000.0))
+    damping: float = param(0.5, lo=0.0, eq="(2.24)", help="null-space damping D = d·I", sweep=(0.01, 300.0))
     kp: float = param(DEFAULT_KP, lo=0.0, eq="(2.28)", help="task PD gain Kp = kp·I (unstated in the thesis)",
                       thesis=False)
     kd: float = param(DEFAULT_KD, lo=0.0, eq="(2.28)", help="task PD gain Kd = kd·I (unstated in the thesis)",

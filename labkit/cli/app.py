@@ -341,8 +341,10 @@ from labkit.cli import grade as cli_grade
 from labkit.cli import plan as cli_plan
 from labkit.cli import show as cli_show
 from labkit.cli import track as cli_track
+from labkit.cli import sweep as cli_sweep
 
-for _m in (cli_show, cli_plan, cli_execute, cli_track, cli_grade):  # execute reuses plan's options
+# execute and sweep reuse plan's options: registered after it
+for _m in (cli_show, cli_plan, cli_execute, cli_track, cli_grade, cli_sweep):
     _m.register(app)
 
 

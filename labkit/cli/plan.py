@@ -129,11 +129,33 @@ def plan_from_options(robot=None, task=None, task_file=None, method=None, impl="
     ``robot_obj`` is a Robot given instead of ``--robot`` (``--robot-file``); ``method_params``
     are the method options (``delta=``, ``gamma=``, ..., None where not given). With
     ``with_names`` also the names the messages use for values a task file gave."""
+    from labkit.ch2.plan import plan
+    from labkit.errors import LabkitError
+
+    kwargs, names = plan_request(robot=robot, task=task, task_file=task_file, method=method, impl=impl, q0=q0,
+                                 auto_q0=auto_q0, q0_delta1=q0_delta1, q0_damping=q0_damping, q0_tmax=q0_tmax,
+                                 shift_path=shift_path, tau_scale=tau_scale, qd_scale=qd_scale,
+                                 velocity_limits=velocity_limits, ds=ds, grid=grid, robot_obj=robot_obj,
+                                 **method_params)
+    try:
+        res = plan(**kwargs)
+    except LabkitError as e:
+        raise e.rename(names)  # labkit.cli.errors names the rest by their options
+    return (res, names) if with_names else res
+
+
+def plan_request(robot=None, task=None, task_file=None, method=None, impl="solutions", q0=None,
+                 auto_q0=False, q0_delta1=None, q0_damping=None, q0_tmax=None, shift_path=False,
+                 tau_scale=None, qd_scale=None, velocity_limits=None, ds=0.001, grid=1000, robot_obj=None,
+                 **method_params) -> tuple[dict, dict]:
+    """What :func:`plan_from_options` passes to :func:`labkit.ch2.plan.plan` for these options,
+    without planning: (the keyword arguments of ``plan``, the names messages use for values a task
+    file gave). ``labkit sweep`` and ``labkit tune`` run many plans from one such request."""
     from labkit import methods
     from labkit.ch2.methods import DEFAULT_METHOD, parameter_names
-    from labkit.ch2.plan import check_path_dimension, plan, robots_of_dimension
+    from labkit.ch2.plan import check_path_dimension, robots_of_dimension
     from labkit.cli.app import parse_vector
-    from labkit.errors import InputError, LabkitError, UnknownNameError
+    from labkit.errors import InputError, UnknownNameError
     from labkit.model.robot import load
 
     spec = {"robot": {}, "method": {}, "limits": {}}
@@ -187,16 +209,13 @@ def plan_from_options(robot=None, task=None, task_file=None, method=None, impl="
     names.update({k: f"{task_file}: [limits] {k}" for k, v in (("tau_scale", tau_scale), ("qd_scale", qd_scale))
                   if v is None and k in lim})
     _check_impl(impl)
-    try:
-        res = plan(rob, task=(task or "line") if path is None else task_file.stem, method=record.name,
-                   path=path, q0=qv, impl=impl, q0_policy="shift" if shift_path else "keep", auto_q0=auto_q0,
-                   tau_scale=tau_scale if tau_scale is not None else lim.get("tau_scale", 1.0),
-                   qd_scale=qd_scale if qd_scale is not None else lim.get("qd_scale", 1.0),
-                   velocity_limits=velocity_limits if velocity_limits is not None else lim.get("velocity_limits"),
-                   ds=ds, grid=grid, q0_delta1=q0_delta1, q0_damping=q0_damping, q0_tmax=q0_tmax, **params)
-    except LabkitError as e:
-        raise e.rename(names)  # labkit.cli.errors names the rest by their options
-    return (res, names) if with_names else res
+    kwargs = dict(robot=rob, task=(task or "line") if path is None else task_file.stem, method=record.name,
+                  path=path, q0=qv, impl=impl, q0_policy="shift" if shift_path else "keep", auto_q0=auto_q0,
+                  tau_scale=tau_scale if tau_scale is not None else lim.get("tau_scale", 1.0),
+                  qd_scale=qd_scale if qd_scale is not None else lim.get("qd_scale", 1.0),
+                  velocity_limits=velocity_limits if velocity_limits is not None else lim.get("velocity_limits"),
+                  ds=ds, grid=grid, q0_delta1=q0_delta1, q0_damping=q0_damping, q0_tmax=q0_tmax, **params)
+    return kwargs, names
 
 
 def _signature() -> inspect.Signature:

@@ -1,0 +1,219 @@
+"""``labkit sweep``: t_f over a grid of method parameters and limit fractions (thesis Fig. 2.11),
+each failure marked by its cause; thin: parses, calls :func:`labkit.study.sweep.sweep`, prints.
+
+It takes ``labkit plan``'s options (the robot, the task or task file, the method and its fixed
+parameters, q0, the limits, Δs; the TOPP grid is ``--topp-grid`` here, since ``--grid`` gives an
+axis) and adds the axes and where to run them. The helpers for those shared options (also used by
+``labkit tune``) live here.
+
+Example (shell):
+    labkit sweep --robot planar3r --task line --method wpv --grid gamma=0:3:31 --out sweeps/wpv
+    labkit sweep --method acc --grid gamma=0.2:1.6:8 --grid damping=0.1:100:7:log --workers 2 --out sweeps/acc
+    labkit sweep ... --out sweeps/acc --resume        # after an interrupt: plans only what is missing
+"""
+from __future__ import annotations
+
+import contextlib
+import inspect
+from pathlib import Path
+from typing import List, Optional
+
+import typer
+
+#: options every study command adds to labkit plan's (name -> (typer.Option, annotation))
+RUN_OPTIONS = {
+    "topp_grid": (typer.Option(1000, "--topp-grid", help="TOPP grid points of every plan (labkit plan's --grid)"),
+                  int),
+    "robot_file": (typer.Option(None, "--robot-file", help="your own robot (TOML; README, 'Your own robot') instead "
+                                                           "of --robot; every worker reads it"), Optional[Path]),
+    "workers": (typer.Option(None, "--workers", help="local worker processes (default: the cores this process may "
+                                                     "use; 1 = plan here)"), Optional[int]),
+    "scheduler": (typer.Option(None, "--scheduler", help="run on the Dask cluster whose scheduler is at "
+                                                         "tcp://HOST:PORT (pip install 'labkit[cluster]'; labkit "
+                                                         "installed on its workers)"), Optional[str]),
+    "scheduler_timeout": (typer.Option(10.0, "--scheduler-timeout", help="seconds to wait for the scheduler to "
+                                                                         "answer"), float),
+    "as_json": (typer.Option(False, "--json", help="print JSON"), bool),
+}
+SWEEP_OPTIONS = {
+    "grid": (typer.Option(..., "--grid", help="an axis NAME=LO:HI:N (N points, ends included), NAME=LO:HI:N:log or "
+                                              "NAME=V1,V2,...; NAME is a parameter of the method or tau_scale / "
+                                              "qd_scale; repeat for more axes (a heat map for two)"), List[str]),
+    "out": (typer.Option(None, "--out", help="folder for the rows (written as each point finishes: sweep-rows.csv, "
+                                             "sweep-rows.jsonl), sweep.json and the figure"), Optional[Path]),
+    "resume": (typer.Option(False, "--resume", help="continue the interrupted sweep in --out: plan only the points "
+                                                    "it has no row for"), bool),
+    "force": (typer.Option(False, "--force", help="start over: overwrite the sweep files in --out"), bool),
+}
+
+
+def plan_parameters(extra: dict) -> list:
+    """labkit plan's options (less its --grid) and ``extra``, as signature parameters."""
+    from labkit.cli import plan as cli_plan
+
+    base = inspect.signature(cli_plan.PLAN_COMMAND, eval_str=True)
+    params = [p for p in base.parameters.values() if p.name in cli_plan.PLAN_OPTIONS and p.name != "grid"]
+    have = {p.name for p in params}
+    for name, (default, ann) in extra.items():
+        if name not in have:
+            params.append(inspect.Parameter(name, inspect.Parameter.KEYWORD_ONLY, default=default, annotation=ann))
+    return params
+
+
+def problem_from_options(kw: dict):
+    """The :class:`labkit.study.problem.Problem` of labkit plan's options in ``kw`` and the names
+    messages use for values a task file gave."""
+    from labkit.cli import plan as cli_plan
+    from labkit.errors import LabkitError
+    from labkit.model.robotfile import robot_from_options
+    from labkit.study.problem import Problem
+
+    rob = robot_from_options(kw.get("robot"), kw.get("robot_file")) if kw.get("robot_file") is not None else None
+    opts = {k: kw[k] for k in cli_plan.PLAN_OPTIONS if k in kw and k != "grid"}
+    kwargs, names = cli_plan.plan_request(**opts, grid=kw["topp_grid"], robot_obj=rob)
+    problem = Problem.from_plan_kwargs(kwargs, robot_file=kw.get("robot_file"))
+    try:
+        problem.check()
+    except LabkitError as e:
+        raise e.rename(names)
+    return problem, names
+
+
+def given_params(kw: dict) -> dict:
+    """The method and limit options the command line set (not None)."""
+    from labkit.ch2.methods import parameter_names
+
+    return {k: kw[k] for k in list(parameter_names()) + ["tau_scale", "qd_scale"] if kw.get(k) is not None}
+
+
+@contextlib.contextmanager
+def progress_bar(title: str, total: int, enabled: bool = True):
+    """A progress bar on a terminal's stderr (nothing when stderr is not a terminal): yields
+    ``update(done, total, row)``."""
+    from labkit.cli.app import err_console
+
+    if not (enabled and err_console.is_terminal):
+        yield lambda done, total, row=None: None
+        return
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, \
+        TimeRemainingColumn
+
+    best = {"tf": None, "failed": 0}
+    with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                  TextColumn("eta"), TimeRemainingColumn(), console=err_console, transient=True) as bar:
+        task = bar.add_task(title, total=total)
+
+        def update(done, total_, row=None):
+            if row is not None:
+                if row.get("tf") is not None and (best["tf"] is None or row["tf"] < best["tf"]):
+                    best["tf"] = row["tf"]
+                if row.get("status") != "ok":
+                    best["failed"] += 1
+            extra = (f" · best {best['tf']:.4f} s" if best["tf"] is not None else "") + \
+                    (f" · {best['failed']} failed" if best["failed"] else "")
+            bar.update(task, completed=done, total=total_, description=title + extra)
+        yield update
+
+
+def sweep_cmd(**kw):
+    """t_f at every point of a grid of method parameters (and τ/q̇ fractions), each failure
+    marked by its cause (TOPP infeasible, Q_γ not positive definite, path left the workspace,
+    singular); rows are written as they finish, --resume continues an interrupted sweep
+    (thesis Fig. 2.11, Sec. 2.4)."""
+    from labkit import outputs
+    from labkit.cli.app import console, err_console, out_dir, print_json
+    from labkit.cli.errors import option_for
+    from labkit.errors import InputError
+    from labkit.study.axes import check_axes, parse_axis
+    from labkit.study.sweep import sweep
+
+    if kw.get("task") == "list":
+        raise InputError("--task list: use labkit plan --task list (a sweep runs one task)")
+    if kw["resume"] and kw["force"]:
+        raise InputError("give either --resume (continue the sweep in --out) or --force (start it over), not both")
+    problem, names = problem_from_options(kw)
+    axes = [parse_axis(t, problem.record) for t in kw["grid"]]
+    check_axes(axes)
+    given = given_params(kw)
+    both = [a.name for a in axes if a.name in given]
+    if both:
+        raise InputError(f"{option_for(both[0])} and --grid {both[0]}=...: give the parameter as an axis or as a "
+                         f"fixed value, not both")
+    folder = out_dir(kw["out"])
+    total = 1
+    for a in axes:
+        total *= len(a.values)
+    done = {"n": 0}
+    title = f"sweep {problem.record.label} {problem.robot} {problem.task or 'path'}"
+    with outputs.allow_overwrite(kw["force"]), progress_bar(title, total, not kw["as_json"]) as bar:
+        def update(n, total_, row=None):
+            done["n"] = n
+            bar(n, total_, row)
+        try:
+            res = sweep(problem, axes, workers=kw["workers"], scheduler=kw["scheduler"],
+                        timeout=kw["scheduler_timeout"], out=folder, resume=kw["resume"], progress=update)
+        except KeyboardInterrupt:
+            left = total - done["n"]
+            where = (f"their rows are in {folder}; rerun the same command with --resume to plan the other {left}"
+                     if folder is not None else "nothing was written (no --out)")
+            err_console.print(f"interrupted: {done['n']} of {total} points finished; {where}")
+            raise typer.Exit(130)
+    if kw["as_json"]:
+        print_json(res.to_dict())
+        return
+    _print(console, res)
+
+
+def _print(console, res) -> None:
+    from rich.markup import escape
+    from rich.table import Table
+
+    from labkit.study import causes
+    from labkit.study.explain import shares_text
+
+    s = res.summary()
+    names = [a.name for a in res.axes]
+    rows = res.rows
+    shown = rows
+    if len(rows) > 100:  # the CSV has them all
+        shown = sorted((r for r in rows if r["tf"] is not None), key=lambda r: r["tf"])[:20]
+    t = Table(title=f"sweep: {res.problem.record.label} on {res.problem.robot}, "
+                    f"{res.problem.task or 'task file'} ({s['points']} points)")
+    for c in ["#", *names, "t_f [s]", "failed: cause", "joint path [rad]", "bounds held (share of t_f)"]:
+        t.add_column(escape(c), justify="right" if c in ("#", "t_f [s]", "joint path [rad]") else "left")
+    best = s["best"]["index"] if s["best"] else None
+    for r in shown:
+        vals = [r["point"][n] for n in names]
+        tf = "—" if r["tf"] is None else f"{r['tf']:.4f}" + (" ★" if r["index"] == best else "")
+        why = "" if r["status"] == "ok" else causes.LABELS.get(r["cause"], r["cause"]) + (
+            f" at s = {r['s']:.3f}" if r.get("s") is not None else "")
+        jl = "" if r["joint_path_length"] is None else f"{r['joint_path_length']:.3f}"
+        sh = shares_text(r["bound_shares"]) if r.get("bound_shares") else ""
+        t.add_row(str(r["index"]), *[f"{v:g}" if isinstance(v, float) else str(v) for v in vals], tf, escape(why),
+                  jl, escape(sh))
+    console.print(t)
+    if shown is not rows:
+        console.print(f"(the 20 fastest of {len(rows)} points; every row is in the CSV)")
+    if s["best"]:
+        p = ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}" for k, v in s["best"]["point"].items())
+        console.print(f"best: {p} → t_f = {s['best']['tf']:.4f} s")
+    else:
+        console.print("no point could be planned")
+    if s["failed"]:
+        console.print("failed: " + ", ".join(f"{causes.LABELS[k]} {v}" for k, v in s["failed"].items()))
+    console.print(f"planned on {res.where} in {res.seconds:.1f} s"
+                  + (f"; {res.resumed} rows kept from the interrupted run" if res.resumed else ""))
+    for f in res.files + res.figures:
+        console.print(f"file: {escape(str(f))}")
+
+
+def register(app):
+    params = plan_parameters({**RUN_OPTIONS, **SWEEP_OPTIONS})
+
+    def sweep(**kw):
+        return sweep_cmd(**kw)
+
+    sweep.__doc__ = sweep_cmd.__doc__
+    sweep.__signature__ = inspect.Signature(params)
+    sweep.__annotations__ = {p.name: p.annotation for p in params}
+    app.command("sweep")(sweep)

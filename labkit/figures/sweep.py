@@ -1,0 +1,185 @@
+"""Figures of a sweep (thesis Fig. 2.11): t_f against one parameter, or a heat map of t_f over two,
+with every point that has no t_f marked by its cause (:mod:`labkit.study.causes`: TOPP
+infeasible, Q_γ not positive definite, the path left the workspace, singular, ...), each cause
+in its own colour and marker and counted in the legend.
+
+With more than two axes the heat map shows, for each pair of values of the first two, the best
+t_f over the other axes (the title says so).
+"""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+import matplotlib  # noqa: E402
+
+matplotlib.use("Agg", force=False)
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from labkit.figures.ch2 import _save, set_title  # noqa: E402
+from labkit.study import causes  # noqa: E402
+
+BEST_COLOR = "#d4a000"
+
+
+def _label(axis) -> str:
+    return axis.name + (" (log scale)" if axis.scale == "log" else "")
+
+
+def _title(res, extra: str = "") -> str:
+    p = res.problem
+    where = p.task if p.path is None else (p.task or "path from a task file")
+    n = res.summary()
+    swept = {a.name for a in res.axes}
+    fixed = {k: v for k, v in p.record.used(p.base_params()).items() if k not in swept and k != "D"}
+    fixed_text = ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}" for k, v in fixed.items())
+    return (f"{p.record.label} on {p.robot}, task '{where}': t_f over {n['points']} points, {n['ok']} planned"
+            + (f"; {extra}" if extra else "") + (f" ({fixed_text})" if fixed_text else ""))
+
+
+def line(ax, res) -> None:
+    """t_f against the one axis of ``res``, failures marked below the curve by cause."""
+    a = res.axes[0]
+    xs = [r["point"][a.name] for r in res.rows]
+    numeric = a.numeric
+    pos = np.asarray(xs, float) if numeric else np.arange(len(xs), dtype=float)
+    tf = np.array([np.nan if r["tf"] is None else r["tf"] for r in res.rows], float)
+    ok = np.isfinite(tf)
+    if ok.any():
+        ax.plot(pos[ok], tf[ok], "o-", color="black", ms=4, lw=1.2, label=r"$t_f^*$")
+        lo, hi = float(np.nanmin(tf)), float(np.nanmax(tf))
+    else:
+        lo, hi = 0.0, 1.0
+    y_fail = lo - 0.06 * max(hi - lo, 0.1 * abs(lo) or 1.0)
+    step = float(np.min(np.diff(np.sort(pos)))) if pos.size > 1 else 1.0
+    for code in causes.LABELS:
+        sel = np.array([r["cause"] == code for r in res.rows])
+        if not sel.any():
+            continue
+        colour, marker = causes.STYLE[code]
+        ax.plot(pos[sel], np.full(sel.sum(), y_fail), marker, color=colour, ms=7, ls="none",
+                label=f"{causes.LABELS[code]} ({int(sel.sum())})")
+        if a.scale != "log":
+            for x in pos[sel]:
+                ax.axvspan(x - 0.5 * step, x + 0.5 * step, color=colour, alpha=0.07, lw=0)
+    best = res.summary()["best"]
+    if best is not None:
+        i = best["index"]
+        ax.plot([pos[i]], [tf[i]], "*", color=BEST_COLOR, ms=14, ls="none",
+                label=f"best: {a.name} = {_fmt(xs[i])} → {tf[i]:.4f} s")
+    if a.scale == "log":
+        ax.set_xscale("log")
+    if not numeric:
+        ax.set_xticks(pos, [str(x) for x in xs])
+    ax.set_xlabel(_label(a))
+    ax.set_ylabel(r"$t_f^*$ [s]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="best")
+
+
+def _fmt(v) -> str:
+    return f"{v:g}" if isinstance(v, float) else str(v)
+
+
+def heatmap(ax, res) -> str:
+    """t_f over the first two axes of ``res`` (best over the others), failed cells in their
+    cause's colour with its marker; returns a note for the title ('' with two axes)."""
+    a, b = res.axes[0], res.axes[1]
+    ia = {v: i for i, v in enumerate(a.values)}
+    ib = {v: i for i, v in enumerate(b.values)}
+    tf = np.full((len(b.values), len(a.values)), np.nan)
+    cause = np.full(tf.shape, None, dtype=object)
+    for r in res.rows:
+        i, j = ib[r["point"][b.name]], ia[r["point"][a.name]]
+        if r["tf"] is not None:
+            if not np.isfinite(tf[i, j]) or r["tf"] < tf[i, j]:
+                tf[i, j] = r["tf"]
+        elif cause[i, j] is None:
+            cause[i, j] = r["cause"]
+    im = ax.imshow(np.ma.masked_invalid(tf), origin="lower", aspect="auto", cmap="viridis_r",
+                   extent=(-0.5, len(a.values) - 0.5, -0.5, len(b.values) - 0.5), interpolation="nearest")
+    cb = ax.figure.colorbar(im, ax=ax, fraction=0.046, pad=0.03)
+    cb.set_label(r"$t_f^*$ [s]")
+    shown = set()
+    for (i, j), code in np.ndenumerate(cause):
+        if code is None or np.isfinite(tf[i, j]):
+            continue
+        colour, marker = causes.STYLE[code]
+        ax.add_patch(plt.Rectangle((j - 0.5, i - 0.5), 1, 1, color=colour, alpha=0.35, lw=0))
+        n = int(sum(1 for c in cause.ravel() if c == code))
+        ax.plot([j], [i], marker, color=colour, ms=6, ls="none",
+                label=None if code in shown else f"{causes.LABELS[code]} ({n})")
+        shown.add(code)
+    if np.isfinite(tf).any():
+        i, j = np.unravel_index(np.nanargmin(tf), tf.shape)
+        ax.plot([j], [i], "*", color=BEST_COLOR, ms=15, mec="black", mew=0.6, ls="none",
+                label=f"best: {a.name} = {_fmt(a.values[j])}, {b.name} = {_fmt(b.values[i])} → {tf[i, j]:.4f} s")
+    for setter, axis, n in ((ax.set_xticks, a, len(a.values)), (ax.set_yticks, b, len(b.values))):
+        every = max(1, int(np.ceil(n / 12)))
+        idx = list(range(0, n, every))
+        setter(idx, [_fmt(axis.values[k]) for k in idx])
+    ax.set_xlabel(_label(a))
+    ax.set_ylabel(_label(b))
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(0.0, -0.14), ncol=2, frameon=False)
+    return "" if len(res.axes) == 2 else "best over " + ", ".join(x.name for x in res.axes[2:])
+
+
+def save_sweep_figure(res, path) -> Path:
+    """The sweep's figure: :func:`line` for one axis, :func:`heatmap` for two or more."""
+    if len(res.axes) == 1:
+        fig, ax = plt.subplots(figsize=(7, 4.2))
+        line(ax, res)
+        set_title(ax, _title(res) + " (cf. thesis Fig. 2.11)")
+    else:
+        fig, ax = plt.subplots(figsize=(7.5, 5.6))
+        note = heatmap(ax, res)
+        set_title(ax, _title(res, note))
+    return _save(fig, path)
+
+
+#: colours of the tuning phases (labkit.study.tune)
+PHASE_COLORS = {"start": "#1f4fd1", "grid": "0.55", "local": "#2ca02c"}
+
+
+def save_tune_figure(res, path) -> Path:
+    """A tuning run (:class:`labkit.study.tune.TuneResult`): t_f of every plan against its number,
+    coloured by phase (start, grid, coordinate search), the best so far as a step line, and the
+    plans that failed marked below by cause."""
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    h = res.history
+    n = np.arange(1, len(h) + 1)
+    tf = np.array([np.nan if r["tf"] is None else r["tf"] for r in h], float)
+    for phase, colour in PHASE_COLORS.items():
+        sel = np.array([r.get("phase") == phase for r in h]) & np.isfinite(tf)
+        if sel.any():
+            ax.plot(n[sel], tf[sel], "o", color=colour, ms=3.5, ls="none", label=f"{phase} ({int(sel.sum())})")
+    if np.isfinite(tf).any():
+        run = np.fmin.accumulate(np.where(np.isfinite(tf), tf, np.inf))
+        ok = np.isfinite(run)
+        ax.step(n[ok], run[ok], where="post", color="black", lw=1.2, label="best so far")
+        lo, hi = float(np.nanmin(tf)), float(np.nanmax(tf))
+        ax.set_ylim(lo - 0.08 * (hi - lo or lo), min(hi, 3 * lo) + 0.05 * (hi - lo or lo))
+        y_fail = lo - 0.05 * (hi - lo or lo)
+    else:
+        y_fail = 0.0
+    for code in causes.LABELS:
+        sel = np.array([r.get("cause") == code for r in h])
+        if sel.any():
+            colour, marker = causes.STYLE[code]
+            ax.plot(n[sel], np.full(sel.sum(), y_fail), marker, color=colour, ms=5, ls="none",
+                    label=f"{causes.LABELS[code]} ({int(sel.sum())})")
+    ax.set_xlabel("plan")
+    ax.set_ylabel(r"$t_f^*$ [s]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="upper right")
+    p = res.problem
+    best = "no plan succeeded" if res.best is None else f"best {res.best['tf']:.4f} s"
+    set_title(ax, f"tune {p.record.label} on {p.robot}, task '{p.task or 'path'}': {res.plans} of {res.budget} "
+                  f"plans, {best} (values above 3× the best are off the axes)")
+    return _save(fig, path)
+
+
+__all__ = ["line", "heatmap", "save_sweep_figure", "save_tune_figure"]

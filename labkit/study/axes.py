@@ -1,0 +1,249 @@
+"""The axes of a sweep or a tuning run: a method parameter (its name, range and search range come
+from the method's record, :func:`labkit.methods.param`) or one of the run's limit fractions
+``tau_scale`` / ``qd_scale`` (TOPP imposes tau_scale·τ_max and qd_scale·q̇_max).
+
+An axis is written ``NAME=VALUES``:
+
+* ``gamma=0:1.5:31``: 31 evenly spaced values from 0 to 1.5, both ends included;
+* ``delta1_max=10:5000:12:log``: 12 values evenly spaced in log scale (both ends > 0);
+* ``delta2=0.1,0.4``: the values listed (numbers, or a choice such as ``gamma_mode=matrix,elementwise``);
+* ``damping=0.5``: one value.
+
+Every value is checked against the parameter's valid range before anything runs, and a grid
+with no points, a name the method does not have (the message lists the ones it has) or a value
+out of range is an InputError.
+
+Example:
+    >>> from labkit import methods
+    >>> acc = methods.get("acc")
+    >>> a = parse_axis("gamma=0:1:5", acc)
+    >>> a.name, a.values
+    ('gamma', (0.0, 0.25, 0.5, 0.75, 1.0))
+    >>> [p for p in points([a, parse_axis("delta2=0.1,0.4", acc)])][:3]
+    [{'gamma': 0.0, 'delta2': 0.1}, {'gamma': 0.0, 'delta2': 0.4}, {'gamma': 0.25, 'delta2': 0.1}]
+    >>> parse_axis("damping=1:100:3:log", acc).values
+    (1.0, 10.0, 100.0)
+"""
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+from labkit.errors import InputError, Param
+from labkit.methods import check_value, spec_of
+
+#: the run's limit fractions, axes like the method parameters (the τ/q̇ scales of labkit plan)
+LIMIT_AXES = {
+    "tau_scale": {"lo": 0.0, "hi": 1.0, "lo_open": True, "hi_open": False, "choices": (),
+                  "help": "fraction of τ_max TOPP imposes", "eq": "(2.4)", "unit": "", "sweep": (0.5, 1.0),
+                  "thesis": True},
+    "qd_scale": {"lo": 0.0, "hi": 1.0, "lo_open": True, "hi_open": False, "choices": (),
+                 "help": "fraction of q̇_max TOPP imposes", "eq": "(2.7)", "unit": "", "sweep": (0.5, 1.0),
+                 "thesis": True},
+}
+#: significant digits a generated axis value keeps (0.15, not 0.15000000000000002)
+DIGITS = 12
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One axis: the parameter ``name``, its ``values`` in order, and how they were spaced
+    (``"linear"``, ``"log"`` or ``"list"``); ``text`` is how it was written."""
+
+    name: str
+    values: tuple
+    scale: str
+    text: str
+
+    @property
+    def numeric(self) -> bool:
+        return all(isinstance(v, float) for v in self.values)
+
+
+def axis_names(method) -> list[str]:
+    """What a sweep of ``method`` can vary: its parameters, then the limit fractions."""
+    return method.param_names() + list(LIMIT_AXES)
+
+
+def spec_for(method, name: str) -> dict:
+    """The range metadata of axis ``name`` (a parameter of ``method`` or a limit fraction), or
+    an InputError listing what the method has."""
+    if name in method.param_names():
+        return method.param_spec(name)
+    if name in LIMIT_AXES:
+        return LIMIT_AXES[name]
+    raise InputError((Param("grid", f"{name}=…"), f": {name!r} is not a parameter of {method.label}; its "
+                      f"parameters are {', '.join(method.param_names()) or 'none'}, and the limit fractions "
+                      f"{', '.join(LIMIT_AXES)}"),
+                     name="grid", value=name, expected=f"one of {', '.join(axis_names(method))}")
+
+
+def _round(x: float) -> float:
+    return float(f"{x:.{DIGITS}g}")
+
+
+def _number(text: str, name: str, axis: str) -> float:
+    try:
+        x = float(text)
+    except ValueError:
+        raise InputError((Param("grid", axis), f": {text!r} is not a number"), name="grid", value=axis,
+                         expected=f"{name}=LO:HI:N, {name}=LO:HI:N:log or {name}=V1,V2,...") from None
+    return x
+
+
+def parse_axis(text: str, method) -> Axis:
+    """The axis ``text`` (``NAME=LO:HI:N[:log]`` or ``NAME=V1,V2,...``) of ``method``, every value
+    checked against the parameter's range (InputError naming the axis otherwise)."""
+    raw = str(text).strip()
+    name, eq, body = raw.partition("=")
+    name, body = name.strip().lower().replace("-", "_"), body.strip()
+    form = f"{name or 'NAME'}=LO:HI:N, {name or 'NAME'}=LO:HI:N:log or {name or 'NAME'}=V1,V2,..."
+    if not eq or not name:
+        raise InputError((Param("grid", raw), f": expected {form} (e.g. gamma=0:1.5:31)"), name="grid",
+                         value=raw, expected=form)
+    meta = spec_for(method, name)
+    if not body:
+        raise InputError((Param("grid", raw), f": the grid has no points; give {form}"), name="grid",
+                         value=raw, expected=form)
+    if ":" in body:
+        if meta["choices"]:
+            raise InputError((Param("grid", raw), f": {name} is a choice ({', '.join(meta['choices'])}); list "
+                              f"the values, e.g. {name}={','.join(meta['choices'])}"), name="grid", value=raw,
+                             expected=f"{name}={','.join(meta['choices'])}")
+        parts = [p.strip() for p in body.split(":")]
+        log = len(parts) == 4 and parts[3].lower() == "log"
+        if len(parts) not in (3, 4) or (len(parts) == 4 and not log):
+            raise InputError((Param("grid", raw), f": expected {form}"), name="grid", value=raw, expected=form)
+        lo, hi = _number(parts[0], name, raw), _number(parts[1], name, raw)
+        try:
+            n = int(parts[2])
+            if str(n) != parts[2].lstrip("+"):
+                raise ValueError
+        except ValueError:
+            raise InputError((Param("grid", raw), f": the number of points {parts[2]!r} is not a whole "
+                              "number"), name="grid", value=raw, expected=form) from None
+        if n < 1:
+            raise InputError((Param("grid", raw), f": the grid has no points (N = {n}); give N ≥ 1"),
+                             name="grid", value=raw, expected="N ≥ 1 points")
+        if n == 1 and lo != hi:
+            raise InputError((Param("grid", raw), f": one point between {lo:g} and {hi:g} is ambiguous; give "
+                              f"N ≥ 2, or the single value {name}={lo:g}"), name="grid", value=raw,
+                             expected="N ≥ 2 points, or one value")
+        if log and not (lo > 0 and hi > 0):
+            raise InputError((Param("grid", raw), ": a log-spaced axis needs LO > 0 and HI > 0"), name="grid",
+                             value=raw, expected="LO > 0 and HI > 0 with :log")
+        vals = np.geomspace(lo, hi, n) if log else np.linspace(lo, hi, n)
+        values = tuple(_round(float(v)) for v in vals)
+        values = (values[0],) + values[1:-1] + ((_round(hi),) if n > 1 else ())
+        scale = "log" if log else "linear"
+    else:
+        items = [p.strip() for p in body.split(",")]
+        if any(not p for p in items):
+            raise InputError((Param("grid", raw), ": an empty value in the list"), name="grid", value=raw,
+                             expected=form)
+        values = tuple(items if meta["choices"] else (_number(p, name, raw) for p in items))
+        scale = "list"
+    checked = []
+    for v in values:
+        try:
+            checked.append(check_value(name, v, meta))
+        except InputError as e:
+            raise InputError((Param("grid", raw), f": {name} = {v if isinstance(v, str) else f'{v:g}'} is out of "
+                              f"range: expected {e.expected}"), name="grid", value=raw,
+                             expected=e.expected) from None
+    if len(set(checked)) != len(checked):
+        raise InputError((Param("grid", raw), f": {name} has repeated values"), name="grid", value=raw,
+                         expected="distinct values")
+    return Axis(name=name, values=tuple(checked), scale=scale, text=raw)
+
+
+def check_axes(axes: list) -> None:
+    """Each parameter on one axis only."""
+    seen: dict = {}
+    for a in axes:
+        if a.name in seen:
+            raise InputError((Param("grid", a.text), f": {a.name} is already an axis ({seen[a.name]}); give it "
+                              "once"), name="grid", value=a.text, expected="each parameter on one axis")
+        seen[a.name] = a.text
+    if not axes:
+        raise InputError(("the sweep has no axes: give at least one ", Param("grid", "NAME=LO:HI:N")),
+                         name="grid", value=None, expected="one axis or more")
+
+
+def points(axes: list) -> list[dict]:
+    """Every combination of the axes' values, the first axis varying slowest."""
+    return [dict(zip([a.name for a in axes], combo)) for combo in itertools.product(*[a.values for a in axes])]
+
+
+# -- search ranges (labkit tune) -----------------------------------------------------------------------
+@dataclass(frozen=True)
+class Dim:
+    """One dimension a tuning run searches: ``lo``..``hi`` (the parameter's ``sweep`` range of its
+    record) in ``scale`` "log" (a positive range spanning a decade or more) or "linear"."""
+
+    name: str
+    lo: float
+    hi: float
+    scale: str
+
+    def value(self, u: float) -> float:
+        """The parameter value at the normalized coordinate u ∈ [0, 1], to 5 significant digits."""
+        u = min(1.0, max(0.0, float(u)))
+        x = self.lo * (self.hi / self.lo) ** u if self.scale == "log" else self.lo + u * (self.hi - self.lo)
+        return float(f"{x:.5g}")
+
+    def coord(self, x: float) -> float:
+        """The normalized coordinate of the value x (clipped to [0, 1])."""
+        x = float(x)
+        if self.scale == "log":
+            u = math.log(max(x, self.lo) / self.lo) / math.log(self.hi / self.lo)
+        else:
+            u = (x - self.lo) / (self.hi - self.lo)
+        return min(1.0, max(0.0, u))
+
+
+def search_dims(method, names: Optional[list] = None) -> list[Dim]:
+    """The dimensions ``labkit tune`` searches for ``method``: ``names`` (default: every numeric
+    parameter whose record gives a search range, ``sweep=``), each with its record's range;
+    log scale where the range is positive and spans a decade or more, else linear."""
+    have = method.param_names()
+    default = [n for n in have if not spec_of(_field(method, n))["choices"] and spec_of(_field(method, n))["sweep"]]
+    chosen = list(default if not names else names)
+    out = []
+    for n in chosen:
+        if n not in have:
+            raise InputError((Param("params", ",".join(chosen)), f": {n!r} is not a parameter of {method.label}; its "
+                              f"parameters are {', '.join(have) or 'none'}"),
+                             name="params", value=n, expected=f"parameters of {method.label}: {', '.join(have)}")
+        meta = method.param_spec(n)
+        if meta["choices"]:
+            raise InputError((Param("params", ",".join(chosen)), f": {n} is a choice ({', '.join(meta['choices'])}), "
+                              f"not searched; set it with ", Param(n, meta["choices"][0])),
+                             name="params", value=n, expected="numeric parameters")
+        if not meta["sweep"]:
+            raise InputError((Param("params", ",".join(chosen)), f": {method.label}'s {n} has no search range in "
+                              f"its record (labkit.ch2.methods: param(..., sweep=(lo, hi))); searchable: "
+                              f"{', '.join(default) or 'none'}"),
+                             name="params", value=n, expected=f"one of {', '.join(default)}")
+        lo, hi = (float(v) for v in meta["sweep"])
+        scale = "log" if lo > 0 and hi / lo >= 10 else "linear"
+        out.append(Dim(n, lo, hi, scale))
+    if len({d.name for d in out}) != len(out):
+        raise InputError((Param("params", ",".join(chosen)), ": a parameter is named twice"), name="params",
+                         value=",".join(chosen), expected="each parameter once")
+    if not out:
+        raise InputError(f"{method.label} has no parameter to tune", name="params", value=None,
+                         expected="a method with parameters")
+    return out
+
+
+def _field(method, name):
+    return next(f for f in method.param_fields() if f.name == name)
+
+
+__all__ = ["Axis", "Dim", "LIMIT_AXES", "axis_names", "spec_for", "parse_axis", "check_axes", "points",
+           "search_dims"]

@@ -1,0 +1,232 @@
+"""One plan's settings as data (:class:`Problem`), and :func:`evaluate`: the plan of one point of a
+sweep, as one row.
+
+A :class:`Problem` holds what :func:`labkit.ch2.plan.plan` is called with (the robot by its
+registry name or its robot file, the task or the path, q0, the method and its fixed parameters,
+the limit fractions, Δs and the TOPP grid), so a worker process, local or on a Dask cluster,
+receives it by pickling and plans exactly what ``labkit plan`` with the same options plans. A
+point is a dict of values for the axes (method parameters or ``tau_scale`` / ``qd_scale``).
+
+A row holds only what the plan determines (no wall times), so the same sweep gives identical
+rows wherever it runs.
+
+Example:
+    >>> p = Problem(robot="planar3r", method="wpv", task="line", ds=0.01, grid=100)
+    >>> row = evaluate(p, {"gamma": 0.0}, index=0)
+    >>> row["status"], round(row["tf"], 2), row["point"]
+    ('ok', 0.61, {'gamma': 0.0})
+    >>> bad = evaluate(p, {"gamma": 0.0, "gamma_mode": "elementwise"}, index=1)
+    >>> bad["status"], bad["cause"]
+    ('failed', 'q_gamma')
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any, Optional
+
+import numpy as np
+
+from labkit.errors import InputError, LabkitError
+from labkit.study import causes
+from labkit.study.axes import LIMIT_AXES
+
+#: the plan() keywords a Problem carries besides robot, method and the method parameters
+PLAN_KEYS = ("task", "path", "q0", "impl", "q0_policy", "auto_q0", "tau_scale", "qd_scale", "velocity_limits",
+             "ds", "grid", "task_defaults", "q0_delta1", "q0_damping", "q0_tmax")
+#: a row's message is cut to this many characters (a table cell, not a log)
+MESSAGE_LIMIT = 300
+
+
+@dataclass(frozen=True)
+class Problem:
+    """What one plan needs besides the point's values (see the module docstring)."""
+
+    robot: str = "planar3r"  #: registry name (or the robot file's robot name, with ``robot_file``)
+    method: str = "acc"
+    task: Optional[str] = "line"
+    path: Any = None  #: a labkit.paths object (a task file's path) instead of the task's
+    q0: Optional[tuple] = None
+    params: dict = field(default_factory=dict)  #: fixed method parameters
+    robot_file: Optional[str] = None  #: a robot TOML file, read by each worker (must be readable there)
+    impl: str = "solutions"
+    q0_policy: str = "keep"
+    auto_q0: bool = False
+    tau_scale: float = 1.0
+    qd_scale: float = 1.0
+    velocity_limits: Optional[bool] = None
+    ds: float = 0.001
+    grid: int = 1000
+    task_defaults: bool = True
+    q0_delta1: Optional[float] = None
+    q0_damping: Optional[float] = None
+    q0_tmax: Optional[float] = None
+
+    @classmethod
+    def from_plan_kwargs(cls, kwargs: dict, robot_file=None) -> "Problem":
+        """The problem of the keyword arguments ``labkit plan`` would call plan() with
+        (labkit.cli.plan.plan_request): robot (a Robot or a name), method, the plan keywords,
+        and the method parameters."""
+        kw = dict(kwargs)
+        rob = kw.pop("robot")
+        method = kw.pop("method")
+        own = {k: kw.pop(k) for k in list(kw) if k in PLAN_KEYS}
+        if own.get("q0") is not None:
+            own["q0"] = tuple(float(v) for v in np.asarray(own["q0"], float))
+        name = rob if isinstance(rob, str) else rob.name
+        return cls(robot=name, method=str(method), params=dict(kw),
+                   robot_file=str(Path(robot_file).expanduser().resolve()) if robot_file else None, **own)
+
+    @property
+    def record(self):
+        from labkit import methods
+
+        return methods.get(self.method)
+
+    def load_robot(self):
+        """The Robot (cached per process, so a worker loads it once)."""
+        if self.robot_file:
+            from labkit.model.robotfile import load_robot_file
+
+            return load_robot_file(self.robot_file)
+        from labkit.model.robot import load
+
+        return load(self.robot)
+
+    def base(self) -> dict:
+        """The method parameters a point starts from: the task's thesis values (with
+        ``task_defaults`` and a named task), updated by the fixed ones."""
+        out: dict = {}
+        if self.path is None and self.task is not None and self.task_defaults:
+            from labkit.ch2 import tasks as plan_tasks
+
+            out.update(plan_tasks.get(self.load_robot().name, self.task).params.get(self.record.name, {}))
+        out.update({k: v for k, v in self.params.items() if v is not None})
+        return out
+
+    def base_params(self):
+        """The method's parameter dataclass at :meth:`base` (checked against the ranges)."""
+        return self.record.make_params(self.base())
+
+    def with_point(self, point: dict) -> "Problem":
+        """This problem with the point's values in place: limit fractions as such, the rest as
+        method parameters."""
+        lim = {k: float(v) for k, v in point.items() if k in LIMIT_AXES}
+        params = dict(self.params)
+        params.update({k: v for k, v in point.items() if k not in LIMIT_AXES})
+        return replace(self, params=params, **lim)
+
+    def plan_kwargs(self) -> dict:
+        kw = {k: getattr(self, k) for k in PLAN_KEYS}
+        if kw["q0"] is not None:
+            kw["q0"] = np.asarray(kw["q0"], float)
+        kw.update(self.params)
+        return kw
+
+    def plan(self, point: Optional[dict] = None):
+        """The plan (a labkit.ch2.plan.PlanResult) of this problem at ``point``."""
+        from labkit.ch2.plan import plan
+
+        p = self.with_point(point or {})
+        return plan(p.load_robot(), method=p.method, **p.plan_kwargs())
+
+    def check(self) -> None:
+        """Refuse what would fail at every point before any runs: an unknown robot, task or method,
+        a fixed parameter out of range, a Δs, grid or limit fraction out of range."""
+        from labkit import methods
+        from labkit.ch2.plan import check_run_options
+        from labkit.errors import UnknownNameError
+
+        if str(self.method).strip().lower() not in methods.names(2):
+            raise UnknownNameError("method", self.method, methods.names(2))
+        self.load_robot()
+        self.base_params()
+        check_run_options(self.ds, self.grid, self.tau_scale, self.qd_scale)
+
+    def describe(self) -> dict:
+        """The problem as plain data (JSON): what a resumed sweep must match, what a table says."""
+        out = {"robot": self.robot, "robot_file": self.robot_file, "method": self.method, "task": self.task,
+               "path": None if self.path is None else _spec(self.path),
+               "q0": None if self.q0 is None else list(self.q0), "params": _plain(self.params)}
+        out.update({k: _plain(getattr(self, k)) for k in PLAN_KEYS if k not in ("task", "path", "q0")})
+        return out
+
+
+def _spec(path) -> Any:
+    to_spec = getattr(path, "to_spec", None)
+    return _plain(to_spec()) if callable(to_spec) else repr(path)
+
+
+def _plain(v):
+    if isinstance(v, dict):
+        return {str(k): _plain(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_plain(x) for x in v]
+    if isinstance(v, np.ndarray):
+        return _plain(v.tolist())
+    if isinstance(v, (np.floating,)):
+        return float(v)
+    if isinstance(v, (np.integer,)):
+        return int(v)
+    if isinstance(v, (np.bool_,)):
+        return bool(v)
+    return v
+
+
+def _num(v) -> Optional[float]:
+    x = float(v)
+    return x if math.isfinite(x) else None
+
+
+def evaluate(problem: Problem, point: dict, index: Optional[int] = None) -> dict:
+    """Plan ``problem`` at ``point`` and return its row: ``index``, ``point``, ``status`` ("ok" or
+    "failed"), ``tf`` [s] (None when failed), ``cause`` (:mod:`labkit.study.causes`, None when
+    ok), ``message`` (the error, one line), where it failed (``s``, ``joint``, ``bound``), and
+    for a plan the joint path length [rad], the largest |τ|/τ_max and |q̇|/q̇_max, the final task
+    error [m] and :func:`labkit.study.explain.bound_shares`."""
+    from labkit.study.explain import bound_shares
+
+    row: dict = {"index": index, "point": dict(point), "status": "ok", "tf": None, "cause": None,
+                 "message": "", "s": None, "joint": None, "bound": None, "joint_path_length": None,
+                 "max_tau_ratio": None, "max_qd_ratio": None, "final_task_error": None, "bound_shares": None}
+    try:
+        r = problem.plan(point)
+    except LabkitError as e:
+        row.update(status="failed", cause=causes.classify(e), message=str(e)[:MESSAGE_LIMIT], **causes.where(e))
+        return row
+    except (ArithmeticError, ValueError, np.linalg.LinAlgError, RuntimeError) as e:  # not raised on purpose
+        row.update(status="failed", cause="error", message=f"{type(e).__name__}: {e}"[:MESSAGE_LIMIT])
+        return row
+    row.update(tf=_num(r.tf), joint_path_length=_num(r.jpath.length), max_tau_ratio=_num(r.topp.max_tau_ratio),
+               max_qd_ratio=_num(r.topp.max_qd_ratio), final_task_error=_num(r.final_task_error),
+               bound_shares=bound_shares(r.topp))
+    if row["tf"] is None:
+        row.update(status="failed", cause="error", message="t_f is not finite")
+    return row
+
+
+def evaluate_many(problem: Problem, items: list) -> list:
+    """:func:`evaluate` of each (index, point) of ``items``, in order (a worker's batch)."""
+    return [evaluate(problem, point, index) for index, point in items]
+
+
+def velocity_limits_on(problem: Problem) -> bool:
+    """Whether the plans impose |q̇| ≤ q̇_max: as given, else the named task's setting, else on."""
+    if problem.velocity_limits is not None:
+        return bool(problem.velocity_limits)
+    if problem.path is None and problem.task is not None:
+        from labkit.ch2 import tasks as plan_tasks
+
+        return bool(plan_tasks.get(problem.load_robot().name, problem.task).velocity_limits)
+    return True
+
+
+def check_point(problem: Problem, point: dict) -> None:
+    """Refuse a point whose limit axis has no effect (``qd_scale`` without velocity limits)."""
+    if "qd_scale" in point and not velocity_limits_on(problem):
+        raise InputError("a qd_scale axis has no effect without velocity limits (the run imposes |τ| only)",
+                         name="qd_scale", value=point["qd_scale"], expected="velocity limits on")
+
+
+__all__ = ["Problem", "evaluate", "evaluate_many", "check_point", "velocity_limits_on", "PLAN_KEYS"]

@@ -1,0 +1,204 @@
+"""Where the points of a sweep or a tuning run are planned: in this process, on the local cores,
+or on a Dask distributed cluster. Nothing here distributes work by itself: the local pool is the
+standard library's ``concurrent.futures.ProcessPoolExecutor``, the cluster is Dask's
+``distributed.Client`` (the optional extra ``pip install 'labkit[cluster]'``).
+
+Every point runs :func:`labkit.study.problem.evaluate` on a pickled
+:class:`~labkit.study.problem.Problem`, so a row is the same wherever it was computed; rows
+come back as they finish, in any order (the caller sorts them by index).
+
+On the local cores the first point of the first batch runs in this process before the workers
+start: they are forked from it with the robot model, the implementation and the compiled
+joint-path kernels already loaded (on a platform without ``fork`` they start fresh). Workers
+ignore Ctrl-C; an interrupt stops them here, and the rows that finished are kept by the caller.
+
+Example:
+    >>> from labkit.study.problem import Problem
+    >>> p = Problem(robot="planar3r", method="wpv", task="line", ds=0.02, grid=50)
+    >>> with Pool(workers=1) as pool:
+    ...     rows = sorted(pool.run(p, [(0, {"gamma": 0.0}), (1, {"gamma": 1.0})]), key=lambda r: r["index"])
+    >>> [r["status"] for r in rows], pool.where
+    (['ok', 'ok'], 'this process')
+"""
+from __future__ import annotations
+
+import multiprocessing
+import os
+import signal
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from typing import Iterator, Optional
+
+from labkit.errors import InputError, Param
+from labkit.study.problem import Problem, evaluate
+
+#: seconds to wait for a Dask scheduler to answer before saying it does not
+DEFAULT_TIMEOUT = 10.0
+
+
+def default_workers() -> int:
+    """The local cores this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def check_workers(workers) -> int:
+    if workers is None:
+        return default_workers()
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise InputError(name="workers", value=workers, expected="a whole number ≥ 1 of local worker processes")
+    return int(workers)
+
+
+def _quiet_worker() -> None:
+    """A local worker: Ctrl-C is for the parent, which stops the workers itself."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+class Pool:
+    """Run points in this process (``workers=1``), on ``workers`` local processes (default: the
+    cores this process may use), or on the Dask cluster whose scheduler is at ``scheduler``
+    (``tcp://HOST:PORT``; an InputError naming the address when none answers within ``timeout``
+    seconds). Use as a context manager; :meth:`run` yields rows as they finish."""
+
+    def __init__(self, workers: Optional[int] = None, scheduler: Optional[str] = None,
+                 timeout: float = DEFAULT_TIMEOUT):
+        if scheduler is not None and workers is not None:
+            raise InputError(("give either ", Param("workers"), " (local cores) or ", Param("scheduler"),
+                              " (a Dask cluster), not both"), name="workers", value=workers,
+                             expected="no --workers with --scheduler")
+        self.scheduler = scheduler
+        self.workers = 1 if scheduler else check_workers(workers)
+        if not (isinstance(timeout, (int, float)) and 0 < timeout < float("inf")):
+            raise InputError(name="scheduler_timeout", value=timeout, expected="a number of seconds > 0")
+        self.timeout = float(timeout)
+        self._executor = None
+        self._client = None
+        if scheduler is not None:
+            self._client = _connect(scheduler, self.timeout)
+            self.workers = max(1, len(self._client.scheduler_info().get("workers", {})))
+
+    @property
+    def where(self) -> str:
+        if self._client is not None:
+            return f"the Dask cluster at {self.scheduler} ({self.workers} worker{'s' * (self.workers != 1)})"
+        if self.workers == 1:
+            return "this process"
+        return f"{self.workers} local worker processes"
+
+    def __enter__(self) -> "Pool":
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        self.close(abort=exc_type is not None)
+
+    def close(self, abort: bool = False) -> None:
+        """Stop the workers (at once with ``abort``: on an interrupt or an error)."""
+        if self._executor is not None:
+            if abort:
+                # ProcessPoolExecutor.shutdown waits for running points; an interrupted sweep must
+                # not, so its worker processes are ended here (the executor keeps them in _processes)
+                for proc in list((getattr(self._executor, "_processes", None) or {}).values()):
+                    proc.terminate()
+            self._executor.shutdown(wait=not abort, cancel_futures=True)
+            self._executor = None
+        if self._client is not None:
+            self._client.close()
+            self._client = None
+
+    def run(self, problem: Problem, items: list) -> Iterator[dict]:
+        """The rows of ``items`` (a list of (index, point)), each as soon as it is planned."""
+        items = list(items)
+        if not items:
+            return
+        if self._client is not None:
+            yield from self._run_dask(problem, items)
+        elif self.workers == 1:
+            for index, point in items:
+                yield evaluate(problem, point, index)
+        else:
+            yield from self._run_local(problem, items)
+
+    def _run_local(self, problem, items):
+        if self._executor is None:
+            first, items = items[0], items[1:]
+            yield evaluate(problem, first[1], first[0])  # loads what the forked workers inherit
+            methods = multiprocessing.get_all_start_methods()
+            ctx = multiprocessing.get_context("fork" if "fork" in methods else None)
+            self._executor = ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx, initializer=_quiet_worker)
+        pending = {self._executor.submit(evaluate, problem, point, index) for index, point in items}
+        while pending:
+            done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for f in done:
+                yield f.result()
+
+    def _run_dask(self, problem, items):
+        from distributed import as_completed
+
+        futures = [self._client.submit(evaluate, problem, point, index, pure=False) for index, point in items]
+        try:
+            for f in as_completed(futures, loop=self._client.loop):  # no default client: set_as_default=False
+                yield f.result()
+        finally:
+            self._client.cancel([f for f in futures if not f.done()])
+
+
+def _no_answer(address: str, timeout: float) -> InputError:
+    return InputError((f"no Dask scheduler answered at {address} within {timeout:g} s: start one (dask "
+                       "scheduler), check ", Param("scheduler"), ", or run on the local cores (",
+                       Param("workers"), ")"),
+                      name="scheduler", value=address, expected="the address of a running Dask scheduler")
+
+
+def _probe(address: str, timeout: float) -> None:
+    """A plain TCP connection to a tcp:// or tls:// address first: a Client that cannot connect
+    leaves an object whose clean-up prints a traceback at exit, a refused socket does not."""
+    import socket
+    from urllib.parse import urlsplit
+
+    u = urlsplit(str(address))
+    if u.scheme not in ("tcp", "tls"):
+        return
+    try:
+        host, port = u.hostname, u.port
+    except ValueError:
+        host, port = None, None
+    if not host or port is None:
+        raise InputError((Param("scheduler", address), ": expected a scheduler address tcp://HOST:PORT"),
+                         name="scheduler", value=address, expected="tcp://HOST:PORT")
+    try:
+        with socket.create_connection((host, port), timeout=timeout):
+            pass
+    except OSError:
+        raise _no_answer(address, timeout) from None
+
+
+def _connect(address: str, timeout: float):
+    """A Dask client of the scheduler at ``address``, or an InputError saying it did not answer."""
+    try:
+        from distributed import Client
+    except ImportError:
+        raise InputError((Param("scheduler", address), " needs Dask's distributed scheduler, which is not "
+                          "installed: pip install 'labkit[cluster]'"), name="scheduler", value=address,
+                         expected="dask[distributed] installed") from None
+    if "://" not in str(address):
+        raise InputError((Param("scheduler", address), ": expected a scheduler address tcp://HOST:PORT"),
+                         name="scheduler", value=address, expected="tcp://HOST:PORT")
+    _probe(address, timeout)
+    import logging
+
+    quiet = [logging.getLogger(n) for n in ("distributed", "distributed.client", "distributed.comm")]
+    levels = [lg.level for lg in quiet]
+    for lg in quiet:  # a scheduler that does not answer is reported below, in one line
+        lg.setLevel(logging.CRITICAL)
+    try:
+        return Client(address, timeout=f"{timeout}s", set_as_default=False)
+    except (OSError, TimeoutError, ValueError):
+        raise _no_answer(address, timeout) from None
+    finally:
+        for lg, lv in zip(quiet, levels):
+            lg.setLevel(lv)
+
+
+__all__ = ["Pool", "DEFAULT_TIMEOUT", "default_workers", "check_workers"]

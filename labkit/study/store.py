@@ -1,0 +1,187 @@
+"""The files of one sweep, written as its points finish, so that an interrupted sweep keeps what it
+computed and a resumed one (``--resume``) plans only the rest.
+
+In the sweep's folder:
+
+* ``sweep-settings.json``: the problem and the axes, written first; a resumed sweep must match it;
+* ``sweep-rows.jsonl``: one JSON row per finished point, appended (and flushed to disk) as it
+  finishes, in the order the points finished;
+* ``sweep-rows.csv``: the same rows as a table (the point's values as columns);
+* ``sweep.json``: every row in index order with the sweep's summary, written when it completes.
+
+Whole files are written atomically (a temporary file in the folder, then renamed); a row is
+one appended line, so an interrupt can at worst cut the last line, which a resume drops and
+plans again. Every name is claimed (:func:`labkit.outputs.claim`) before the first point runs:
+an existing sweep is not overwritten without ``--force``.
+
+Example:
+    >>> import tempfile, pathlib
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> st = RowStore(d, {"axes": ["gamma=0:1:2"]}, ["gamma"])
+    >>> st.add({"index": 0, "point": {"gamma": 0.0}, "status": "ok", "tf": 0.5})
+    >>> sorted(RowStore(d, {"axes": ["gamma=0:1:2"]}, ["gamma"], resume=True).done)
+    [0]
+"""
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import Iterable, Optional
+
+from labkit import outputs
+from labkit.errors import InputError, Param
+from labkit.study import causes
+
+SETTINGS = "sweep-settings.json"
+ROWS = "sweep-rows.jsonl"
+CSV = "sweep-rows.csv"
+FINAL = "sweep.json"
+#: the CSV columns after the index and the axes
+CSV_COLUMNS = ("status", "tf", "cause", "cause_label", "s", "joint", "bound", "joint_path_length", "max_tau_ratio",
+               "max_qd_ratio", "final_task_error", "bounds", "message")
+
+
+def write_atomic(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file in the same folder and a rename, so a
+    reader never sees half a file."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def to_json(obj) -> str:
+    """A row (or any result) as JSON, non-finite numbers as null."""
+    from labkit.study.problem import _plain
+
+    return json.dumps(_plain(obj), allow_nan=False, ensure_ascii=False, default=str)
+
+
+def csv_row(row: dict, axes: list) -> list:
+    from labkit.study.explain import shares_text
+
+    point = row.get("point", {})
+    shares = row.get("bound_shares")
+    vals = {"cause_label": causes.LABELS.get(row.get("cause"), "") if row.get("cause") else "",
+            "bounds": shares_text(shares) if shares else ""}
+    out = [row.get("index")] + [point.get(a) for a in axes]
+    for c in CSV_COLUMNS:
+        v = vals[c] if c in vals else row.get(c)
+        out.append("" if v is None else (repr(v) if isinstance(v, float) else v))
+    return out
+
+
+class RowStore:
+    """The files of one sweep in ``folder`` (see the module docstring). ``settings``: what the
+    sweep is (plain data); ``axes``: the axis names (CSV columns); ``resume``: continue the sweep
+    whose files are there (its settings must equal these); ``extra``: other file names the sweep
+    will write (figures), claimed with the rest."""
+
+    def __init__(self, folder, settings: dict, axes: list, resume: bool = False, extra: Iterable = ()):
+        self.folder = Path(folder)
+        self.settings, self.axes = json.loads(to_json(settings)), list(axes)
+        self.done: dict[int, dict] = {}
+        self.dropped = 0  # torn lines a resume dropped
+        if resume:
+            self._reopen()
+        else:
+            if (self.folder / SETTINGS).exists():
+                try:
+                    outputs.claim(self.folder / SETTINGS)
+                except outputs.OverwriteError:
+                    raise InputError((Param("out", str(self.folder)), " already holds a sweep: continue it with ",
+                                      Param("resume", True), ", start it over with ", Param("force", True),
+                                      ", or give another folder"), name="out", value=str(self.folder),
+                                     expected="a folder without a sweep") from None
+            for name in (SETTINGS, ROWS, CSV, FINAL):
+                outputs.claim(self.folder / name)
+            for f in extra:
+                outputs.claim(f)
+            write_atomic(self.folder / SETTINGS, json.dumps(self.settings, indent=2, ensure_ascii=False) + "\n")
+            write_atomic(self.folder / ROWS, "")
+            write_atomic(self.folder / CSV, self._csv_text([]))
+
+    def _csv_text(self, rows: list) -> str:
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(["index", *self.axes, *CSV_COLUMNS])
+        for r in rows:
+            w.writerow(csv_row(r, self.axes))
+        return buf.getvalue()
+
+    def _reopen(self) -> None:
+        f = self.folder / SETTINGS
+        if not f.is_file():
+            raise InputError((Param("out", str(self.folder)), f": nothing to resume (no {SETTINGS}); run the sweep "
+                              "without ", Param("resume", True), " to start it"),
+                             name="resume", value=str(self.folder), expected="a folder holding an interrupted sweep")
+        try:
+            old = json.loads(f.read_text(encoding="utf-8"))
+        except (OSError, ValueError) as e:
+            raise InputError(f"{f}: cannot be read ({e}); start the sweep again with --force") from None
+        if old != self.settings:
+            diff = sorted(k for k in set(old) | set(self.settings) if old.get(k) != self.settings.get(k))
+            raise InputError((Param("out", str(self.folder)), f" holds a sweep with other settings ({', '.join(diff)} "
+                              "differ); resume it with the same options, or start this one in another folder "
+                              "(or with ", Param("force", True), ")"),
+                             name="resume", value=str(self.folder), expected="the settings of the sweep there")
+        rows = []
+        path = self.folder / ROWS
+        text = path.read_text(encoding="utf-8") if path.exists() else ""
+        for line in text.splitlines():
+            if not line.strip():
+                continue
+            try:
+                r = json.loads(line)
+            except ValueError:  # a line cut by the interrupt: planned again
+                self.dropped += 1
+                continue
+            if isinstance(r, dict) and isinstance(r.get("index"), int):
+                rows.append(r)
+        self.done = {r["index"]: r for r in rows}
+        ordered = [self.done[i] for i in sorted(self.done)]
+        write_atomic(path, "".join(to_json(r) + "\n" for r in ordered))
+        write_atomic(self.folder / CSV, self._csv_text(ordered))
+
+    def add(self, row: dict) -> None:
+        """Append one finished row to the JSON lines and the CSV, and flush both to disk."""
+        self.done[row["index"]] = row
+        for name, text in ((ROWS, to_json(row) + "\n"), (CSV, self._csv_line(row))):
+            with open(self.folder / name, "a", encoding="utf-8") as f:
+                f.write(text)
+                f.flush()
+                os.fsync(f.fileno())
+
+    def _csv_line(self, row: dict) -> str:
+        buf = io.StringIO()
+        csv.writer(buf, lineterminator="\n").writerow(csv_row(row, self.axes))
+        return buf.getvalue()
+
+    def finish(self, result: dict) -> Path:
+        """Write ``sweep.json`` (the whole result) atomically; returns its path."""
+        path = self.folder / FINAL
+        write_atomic(path, json.dumps(json.loads(to_json(result)), indent=2, ensure_ascii=False) + "\n")
+        return path
+
+    def files(self) -> list:
+        return [self.folder / n for n in (SETTINGS, ROWS, CSV)]
+
+
+def point_matches(row: dict, point: dict) -> bool:
+    """Whether a stored row is the given point (a resumed sweep checks every row it keeps)."""
+    return json.loads(to_json(row.get("point", {}))) == json.loads(to_json(point))
+
+
+__all__ = ["RowStore", "write_atomic", "to_json", "point_matches", "SETTINGS", "ROWS", "CSV", "FINAL"]

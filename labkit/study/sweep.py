@@ -1,0 +1,140 @@
+"""``labkit sweep``: t_f at every point of a grid of method parameters and limit fractions (the
+thesis' Fig. 2.11 and the tuning "on a discretized grid" of Sec. 2.4), for any robot, task and
+method, with each failure marked by its cause (:mod:`labkit.study.causes`).
+
+The points run where :class:`labkit.study.runner.Pool` says (this process, the local cores, a
+Dask cluster); with a folder, each row is on disk as soon as its point finishes
+(:mod:`labkit.study.store`), an interrupted sweep keeps its rows and ``resume=True`` plans only
+the points that have none; the finished table and its figure (t_f against one parameter, a heat
+map for two, :mod:`labkit.figures.sweep`) are written when every point is done.
+
+Example:
+    >>> from labkit import methods
+    >>> from labkit.study.axes import parse_axis
+    >>> from labkit.study.problem import Problem
+    >>> p = Problem(robot="planar3r", method="wpv", task="line", ds=0.02, grid=50)
+    >>> res = sweep(p, [parse_axis("gamma=0:1:3", methods.get("wpv"))], workers=1)
+    >>> [r["status"] for r in res.rows], res.summary()["best"]["point"]
+    (['ok', 'ok', 'ok'], {'gamma': 0.0})
+"""
+from __future__ import annotations
+
+import contextlib
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Optional
+
+from labkit import outputs
+from labkit.errors import InputError, Param
+from labkit.study import causes
+from labkit.study.axes import check_axes, points
+from labkit.study.problem import Problem, check_point
+from labkit.study.runner import DEFAULT_TIMEOUT, Pool
+from labkit.study.store import RowStore, point_matches
+
+
+@dataclass
+class SweepResult:
+    """A finished sweep: the problem, the axes, one row per point in index order, where the points
+    ran, how many rows a resume kept, the wall time of this run [s] and the files written."""
+
+    problem: Problem
+    axes: list
+    rows: list
+    where: str
+    resumed: int = 0
+    seconds: float = 0.0
+    files: list = field(default_factory=list)
+    figures: list = field(default_factory=list)
+
+    def summary(self) -> dict:
+        """Counts per status and cause, and the best point."""
+        ok = [r for r in self.rows if r["status"] == "ok"]
+        failed: dict = {}
+        for r in self.rows:
+            if r["status"] != "ok":
+                failed[r["cause"]] = failed.get(r["cause"], 0) + 1
+        best = min(ok, key=lambda r: (r["tf"], r["index"])) if ok else None
+        return {"points": len(self.rows), "ok": len(ok),
+                "failed": {k: failed[k] for k in causes.LABELS if k in failed},
+                "best": None if best is None else {"index": best["index"], "point": best["point"], "tf": best["tf"]}}
+
+    def to_dict(self) -> dict:
+        return {"settings": settings_of(self.problem, self.axes), "summary": self.summary(), "rows": self.rows,
+                "where": self.where, "resumed": self.resumed, "seconds": self.seconds,
+                "files": [str(f) for f in self.files], "figures": [str(f) for f in self.figures]}
+
+
+def settings_of(problem: Problem, axes: list) -> dict:
+    """What a sweep is, as plain data (what a resumed sweep must match)."""
+    return {"problem": problem.describe(),
+            "axes": [{"name": a.name, "text": a.text, "values": list(a.values)} for a in axes]}
+
+
+def figure_path(folder: Path, axes: list) -> Path:
+    return Path(folder) / ("sweep_tf_" + "_".join(a.name for a in axes[:2]) + ".png")
+
+
+def sweep(problem: Problem, axes: list, *, workers: Optional[int] = None, scheduler: Optional[str] = None,
+          timeout: float = DEFAULT_TIMEOUT, out=None, resume: bool = False, figures: bool = True,
+          progress: Optional[Callable] = None, pool: Optional[Pool] = None) -> SweepResult:
+    """Plan ``problem`` at every point of ``axes`` (a list of :class:`labkit.study.axes.Axis`).
+
+    ``workers`` / ``scheduler`` / ``timeout``: where (:class:`labkit.study.runner.Pool`), or an
+    open ``pool``. ``out``: the folder for the rows and the figure (None: nothing written;
+    ``resume`` needs it). ``progress(done, total, row)`` is called after each point (``row``
+    None for the rows a resume kept). A KeyboardInterrupt stops the workers and propagates; the
+    rows that finished are on disk."""
+    check_axes(axes)
+    problem.check()
+    pts = points(axes)
+    check_point(problem, pts[0])
+    items = list(enumerate(pts))
+    if resume and out is None:
+        raise InputError((Param("resume", True), " needs the folder of the interrupted sweep: give ", Param("out", "DIR")),
+                         name="resume", value=True, expected="--out DIR")
+    fig = figure_path(out, axes) if (out is not None and figures) else None
+    store = RowStore(out, settings_of(problem, axes), [a.name for a in axes], resume=resume,
+                     extra=[fig] if fig is not None else []) if out is not None else None
+    done: dict = {}
+    if store is not None:
+        for i, r in store.done.items():
+            if 0 <= i < len(items) and point_matches(r, items[i][1]):
+                done[i] = r
+    todo = [it for it in items if it[0] not in done]
+    total = len(items)
+    if progress is not None and done:
+        progress(len(done), total, None)
+    t0 = time.perf_counter()
+    own = pool is None
+    pool = pool or Pool(workers=workers, scheduler=scheduler, timeout=timeout)
+    try:
+        for row in pool.run(problem, todo):
+            done[row["index"]] = row
+            if store is not None:
+                store.add(row)
+            if progress is not None:
+                progress(len(done), total, row)
+    except BaseException:
+        if own:
+            pool.close(abort=True)
+        raise
+    where = pool.where
+    if own:
+        pool.close()
+    res = SweepResult(problem=problem, axes=list(axes), rows=[done[i] for i in sorted(done)], where=where,
+                      resumed=total - len(todo), seconds=time.perf_counter() - t0)
+    if store is not None:
+        res.files = store.files()
+        # a resumed sweep writes its own table and figure again (claimed when it started)
+        with outputs.allow_overwrite(True) if resume else contextlib.nullcontext():
+            if fig is not None:
+                from labkit.figures.sweep import save_sweep_figure
+
+                res.figures = [save_sweep_figure(res, fig)]
+            res.files.append(store.finish(res.to_dict()))
+    return res
+
+
+__all__ = ["sweep", "SweepResult", "settings_of", "figure_path"]
