@@ -315,3 +315,42 @@ def test_docstring_examples():
     for mod in (fast, C, B):
         res = doctest.testmod(mod)
         assert res.failed == 0 and res.attempted > 0
+
+
+# -- plan -------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("robot,task,method", [("planar3r", "line", "acc"), ("planar3r", "line", "wpv"),
+                                               ("lwr4", "line", "pgv")])
+def test_plan_runs_the_compiled_path_and_equals_the_readable_plan(robot, task, method):
+    from labkit.ch2.plan import plan
+
+    a = plan(robot, task=task, method=method, ds=0.01, grid=100, fast=False)
+    b = plan(robot, task=task, method=method, ds=0.01, grid=100, fast=True)
+    c = plan(robot, task=task, method=method, ds=0.01, grid=100)  # built by now: compiled too
+    assert a.summary()["compiled_joint_path"] is False
+    assert b.summary()["compiled_joint_path"] is True and c.summary()["compiled_joint_path"] is True
+    assert np.abs(b.jpath.q - a.jpath.q).max() < TOL
+    assert b.tf == pytest.approx(a.tf, rel=1e-9) and c.tf == b.tf
+    assert not any("compiled" in n for n in b.notes)
+
+
+def test_only_the_reference_solution_has_a_compiled_copy():
+    r, tk, path, p, f, sch = _setup("planar3r", "line", "acc", "matrix")
+    for kw, words in (({"impl": "exercises"}, "runs as written"), ({"fast": False}, "fast=False")):
+        s, why = fast.for_plan(r, path, "acc", p, **kw)
+        assert s is None and words in why
+    s, why = fast.for_plan(r, path, "acc", p, fast=True)
+    assert s is not None and why is None and fast.ready("acc") and fast.ready("pgv")
+
+
+def test_a_changed_source_drops_the_cached_kernels(tmp_path):
+    from labkit.ch2.fast import jit
+
+    (tmp_path / "k.py311.nbi").write_bytes(b"x")
+    (tmp_path / "k.py311.1.nbc").write_bytes(b"x")
+    (tmp_path / jit.STAMP).write_text("an older digest\n")
+    assert jit.drop_stale_cache(tmp_path) is True
+    assert not list(tmp_path.glob("*.nb?"))
+    assert (tmp_path / jit.STAMP).read_text().strip() == jit.sources_digest()
+    (tmp_path / "k.py311.nbi").write_bytes(b"x")
+    assert jit.drop_stale_cache(tmp_path) is False  # same sources: the cache stays
+    assert (tmp_path / "k.py311.nbi").exists()

@@ -120,6 +120,7 @@ class PlanResult:
             "topp_grid": int(np.size(self.topp.grid) - 1),
             "refinements": list(getattr(self.topp, "refinements", [])),
             "timing_s": self.timing,
+            "compiled_joint_path": bool(self.jpath.info.get("compiled")),
             "notes": [render_parts(n, namer) for n in self.notes],
             "q_limit_violations": [dict(v) for v in self.q_limit_violations],
             "warnings": list(self.warnings),
@@ -133,11 +134,13 @@ def path_samples(path, n: int = 400) -> np.ndarray:
 
 
 # -- step 1: the joint path --------------------------------------------------------------------------
-def joint_path_for(impl_mod, robot, path, q0, method, p, ds: float):
+def joint_path_for(impl_mod, robot, path, q0, method, p, ds: float, compiled=None):
     """Step 1: the joint path q(s) of ``method`` (a Ch. 2 record) with parameters ``p`` (a
     labkit.ch2.joint_path.JointPath). An error of the method's step functions is renamed to the
     method's parameters (``Method.arg_names``); a singular Jacobian becomes a WorkspaceError
-    saying where (at q0, or at which s and q along the path)."""
+    saying where (at q0, or at which s and q along the path). ``compiled``: a labkit.ch2.fast
+    scheme of the same method and parameters, which integrates the path in compiled code (the
+    readable right-hand side still checks the start, and runs wherever the compiled one stops)."""
     from labkit.ch2 import joint_path as JP
 
     q0 = np.asarray(q0, float)
@@ -146,8 +149,9 @@ def joint_path_for(impl_mod, robot, path, q0, method, p, ds: float):
         if scheme.order == 2:
             qp0 = scheme.initial_velocity(q0)
             return JP.integrate_second_order(scheme.rhs, q0, qp0, ds, path=path, robot=robot,
-                                             task_tol=TRACKING_TOL)
-        return JP.integrate_first_order(scheme.rhs, q0, ds, path=path, robot=robot, task_tol=TRACKING_TOL)
+                                             task_tol=TRACKING_TOL, compiled=compiled)
+        return JP.integrate_first_order(scheme.rhs, q0, ds, path=path, robot=robot, task_tol=TRACKING_TOL,
+                                        compiled=compiled)
     except SingularityError as e:
         raise _singular(e, method, path, q0) from None
     except LabkitError as e:
@@ -179,12 +183,12 @@ def _singular(e: SingularityError, method, path, q0) -> WorkspaceError:
              "change q0", s=s, q=q, x=x, singular=True)
 
 
-def joint_path_for_ds(impl_mod, robot, path, q0, method, p, ds: float):
+def joint_path_for_ds(impl_mod, robot, path, q0, method, p, ds: float, compiled=None):
     """:func:`joint_path_for`; a WorkspaceError at a Δs coarser than the thesis' says that the
     integration error may be the cause (the UR10 circle with ACC drifts more than 1 mm off the
     path at Δs = 0.005 and stays on it at 0.002, see ``labkit reproduce table-2.5``)."""
     try:
-        return joint_path_for(impl_mod, robot, path, q0, method, p, ds)
+        return joint_path_for(impl_mod, robot, path, q0, method, p, ds, compiled)
     except WorkspaceError as e:
         if ds <= DEFAULT_DS or e.singular:
             raise
@@ -263,7 +267,7 @@ def plan(robot="planar3r", task: Optional[str] = "line", method: str = DEFAULT_M
          tau_scale: float = 1.0, qd_scale: float = 1.0, velocity_limits: Optional[bool] = None,
          ds: float = DEFAULT_DS, grid: int = DEFAULT_GRID, task_defaults: bool = True,
          q0_delta1: Optional[float] = None, q0_damping: Optional[float] = None,
-         q0_tmax: Optional[float] = None, **params) -> PlanResult:
+         q0_tmax: Optional[float] = None, fast: Optional[bool] = None, **params) -> PlanResult:
     """Run both steps (Fig. 2.2) and return a :class:`PlanResult`.
 
     ``method`` names a Ch. 2 method record (``labkit.methods.names(2)``). ``task`` names a task
@@ -274,6 +278,12 @@ def plan(robot="planar3r", task: Optional[str] = "line", method: str = DEFAULT_M
     InputError). ``q0_delta1``, ``q0_damping`` (D = d·I), ``q0_tmax`` are the δ1, D and t_max of
     (2.29) used with ``auto_q0`` (default: the task's ``auto_q0_params``, else
     labkit.ch2.start.AUTO_Q0).
+
+    ``fast``: integrate the joint path with the compiled copy of the reference solution
+    (labkit.ch2.fast; ``impl="solutions"`` only), which equals the readable one to
+    ``labkit.ch2.fast.TOLERANCE`` (tests/test_fast.py). None (default): when its kernels are built
+    (``make setup`` builds them); True: build them first if needed; False: the readable path.
+    ``summary()["compiled_joint_path"]`` says which ran.
 
     Refused (InputError) before integrating: |q0_i| > labkit.ch2.start.Q_ABS_MAX, and f(q0)
     farther than labkit.ch2.start.FAR_START from x(0) with the path and q0 kept as given.
@@ -325,10 +335,21 @@ def plan(robot="planar3r", task: Optional[str] = "line", method: str = DEFAULT_M
     if note:
         notes.append(note)
 
+    scheme = None
+    if fast is not False and str(impl) == "solutions":  # numba is imported only for these
+        from labkit.ch2 import fast as compiled_paths
+
+        scheme, no_scheme = compiled_paths.for_plan(rob, path_used, m.name, p, impl=str(impl),
+                                                    fast=fast)
+        if fast is True and scheme is None:
+            notes.append(f"the joint path ran readable: {no_scheme}")
     t0 = time.perf_counter()
     with student_steps(impl):
-        jp = joint_path_for_ds(imod, rob, path_used, q0_used, m, p, ds)
+        jp = joint_path_for_ds(imod, rob, path_used, q0_used, m, p, ds, compiled=scheme)
     t1 = time.perf_counter()
+    if scheme is not None and not jp.info.get("compiled"):
+        notes.append(f"the compiled joint path was not used ({jp.info.get('compiled_note')}); the "
+                     f"readable one ran")
     max_err, final_err = check_tracking(rob, path_used, jp)
     t2 = time.perf_counter()
     res = T.solve(rob, jp, tau_scale=tau_scale, qd_scale=qd_scale, velocity_limits=velocity_limits,

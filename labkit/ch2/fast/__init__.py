@@ -35,6 +35,7 @@ Example:
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass
 from typing import Any, Optional
 
@@ -53,7 +54,8 @@ METHODS = tuple(K.METHOD_CODES)
 PARAMS = {"pgv": ("delta",), "wpv": ("gamma", "gamma_mode"),
           "acc": ("gamma", "gamma_mode", "delta2", "delta1_max", "damping", "kp", "kd")}
 
-_CHAINS: dict = {}
+#: the chain of each robot object (a robot file's arm may share a registered arm's name)
+_CHAINS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 
 
 def available() -> bool:
@@ -61,14 +63,36 @@ def available() -> bool:
     return jit.AVAILABLE
 
 
+def ready(method: str = "acc") -> bool:
+    """The compiled loop of ``method`` is built: in this process, or in numba's on-disk cache for
+    these sources (loading it then takes about a second, building it a minute or more, once)."""
+    if not jit.AVAILABLE:
+        return False
+    from labkit.ch2.fast import rk4
+
+    d = rk4.second_order if str(method).lower() == "acc" else rk4.first_order
+    if d.overloads:
+        return True
+    try:  # numba's cache index of this function, empty when missing or built from other sources
+        return bool(d._cache._cache_file._load_index())
+    except Exception:  # another numba layout: say "not built", the readable path runs
+        return False
+
+
 def _chain(robot):
     from labkit.ch2.fast import chain as C
 
-    key = robot.name
-    if key not in _CHAINS:
-        reason = C.why_not(robot)
-        _CHAINS[key] = (None, reason) if reason else (C.chain_of(robot), None)
-    return _CHAINS[key]
+    try:
+        return _CHAINS[robot]
+    except (KeyError, TypeError):
+        pass
+    reason = C.why_not(robot)
+    out = (None, reason) if reason else (C.chain_of(robot), None)
+    try:
+        _CHAINS[robot] = out
+    except TypeError:  # not weak-referenceable: no cache
+        pass
+    return out
 
 
 def why_not(robot, method: str, params: Any = None) -> Optional[str]:
@@ -260,4 +284,24 @@ def scheme(robot, path, method: str, params: Any = None) -> Optional[Scheme]:
     return Scheme(robot, ch, path, method, mode, vals, ints, par)
 
 
-__all__ = ["scheme", "why_not", "available", "Scheme", "Run", "TOLERANCE", "METHODS"]
+def for_plan(robot, path, method: str, params: Any, impl: str = "solutions",
+             fast: Optional[bool] = None):
+    """(scheme, why) for labkit.ch2.plan: the compiled scheme, or None and the reason there is
+    none. ``fast`` None: only when the kernels are built already (:func:`ready`; ``make setup``
+    and ``python -m labkit.ch2.fast`` build them), True: build them if needed, False: never.
+    Only ``impl="solutions"`` has a compiled copy: a student's code always runs as written."""
+    if fast is False:
+        return None, "the readable joint path was asked for (fast=False)"
+    if impl != "solutions":
+        return None, f"--impl {impl} runs as written (only the reference solutions have a compiled copy)"
+    reason = why_not(robot, method, params)
+    if reason is not None:
+        return None, reason
+    if fast is None and not ready(method):
+        return None, ("the compiled kernels are not built yet: `python -m labkit.ch2.fast` builds "
+                      "them once (a minute or more), then plans run their joint paths compiled")
+    return scheme(robot, path, method, params), None
+
+
+__all__ = ["scheme", "for_plan", "why_not", "available", "ready", "Scheme", "Run", "TOLERANCE",
+           "METHODS"]

@@ -1,7 +1,16 @@
 """The compiler of the fast path: numba's ``njit`` with an on-disk cache, or, where numba cannot
 be imported, a decorator that leaves the function as plain Python (then :data:`AVAILABLE` is
-False and labkit.ch2.fast offers no scheme, saying why)."""
+False and labkit.ch2.fast offers no scheme, saying why).
+
+numba invalidates a cached function when its own source file changes, not when a function it
+calls in another file does; so this module keeps a digest of all the package's sources beside
+the cache and drops the package's cached kernels when any source changed (a stale kernel would
+compute the old equations).
+"""
 from __future__ import annotations
+
+import hashlib
+from pathlib import Path
 
 try:
     import numba as _numba
@@ -12,6 +21,44 @@ else:
     WHY_NOT = None
 
 AVAILABLE = _numba is not None
+
+HERE = Path(__file__).resolve().parent
+STAMP = "labkit-fast-sources.sha256"
+
+
+def sources_digest() -> str:
+    """sha256 of the package's Python sources, in name order."""
+    h = hashlib.sha256()
+    for f in sorted(HERE.glob("*.py")):
+        h.update(f.name.encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()
+
+
+def drop_stale_cache(cache: Path | None = None) -> bool:
+    """Remove the package's numba cache files when the sources differ from those they were built
+    from (by :data:`STAMP`); True if it removed any. A cache elsewhere (NUMBA_CACHE_DIR) or a
+    read-only folder is left alone: numba then recompiles what changed in its own file only."""
+    if _numba is None or getattr(_numba.config, "CACHE_DIR", ""):
+        return False
+    cache = cache or HERE / "__pycache__"
+    try:
+        digest = sources_digest()
+        stamp = cache / STAMP
+        if stamp.is_file() and stamp.read_text().strip() == digest:
+            return False
+        removed = False
+        for f in list(cache.glob("*.nbi")) + list(cache.glob("*.nbc")):
+            f.unlink()
+            removed = True
+        cache.mkdir(exist_ok=True)
+        stamp.write_text(digest + "\n")
+        return removed
+    except OSError:
+        return False
+
+
+drop_stale_cache()
 
 
 def njit(fn=None, **kw):
