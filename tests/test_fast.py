@@ -343,7 +343,12 @@ def test_only_the_reference_solution_has_a_compiled_copy():
 
 
 def test_a_changed_source_drops_the_cached_kernels(tmp_path):
+    import numba
+
     from labkit.ch2.fast import jit
+
+    if numba.config.CACHE_DIR:
+        pytest.skip("NUMBA_CACHE_DIR is set: the cache lives elsewhere and is left alone")
 
     (tmp_path / "k.py311.nbi").write_bytes(b"x")
     (tmp_path / "k.py311.1.nbc").write_bytes(b"x")
