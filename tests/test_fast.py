@@ -359,3 +359,39 @@ def test_a_changed_source_drops_the_cached_kernels(tmp_path):
     (tmp_path / "k.py311.nbi").write_bytes(b"x")
     assert jit.drop_stale_cache(tmp_path) is False  # same sources: the cache stays
     assert (tmp_path / "k.py311.nbi").exists()
+
+
+def test_a_renamed_copy_of_a_method_runs_its_compiled_kernel():
+    import dataclasses
+
+    rec = dataclasses.replace(methods.get("pgv"), name="toy2", label="TOY2")
+    assert fast.kernel_of(rec) == "pgv" and fast.kernel_of("WPV") == "wpv"
+    other = dataclasses.replace(methods.get("pgv"), name="toy3", build=lambda *a: None)
+    assert fast.kernel_of(other) is None and fast.kernel_of("mtn") is None
+    r, tk, path, p, f, sch = _setup("planar3r", "line", "pgv", "matrix")
+    s, why = fast.for_plan(r, path, other, p)
+    assert s is None and "toy3" in why
+
+
+def test_bench_prints_ratio_rows_with_goal_and_verdict(monkeypatch, capsys):
+    """`labkit bench` prints ratio rows as one line each (ratio, goal, verdict), notes below."""
+    from labkit import bench
+    from labkit.cli.app import main
+
+    rows = [bench.ratio_row("toy path: compiled / TOPP", 0.03, 0.05, 1.0, note="readable 2 s"),
+            bench.ratio_row("toy rhs: compiled / computeAllTerms", 0.3, 0.01, 10.0),
+            bench.ratio_row("toy sweep: 2 workers / 1", None, 1.0, 0.6)]
+    monkeypatch.setattr(bench, "all_benches", lambda: {"toy": lambda quick: rows})
+    rc = main(["bench", "--only", "toy"])
+    assert rc in (0, None)
+    lines = capsys.readouterr().out.splitlines()
+    head = next(ln for ln in lines if "verdict" in ln)
+    assert "goal" in head and "ratio" in head and "baseline [s]" in head
+
+    def line_of(name):
+        return " ".join(next(ln for ln in lines if name in ln).split())
+
+    assert "0.6" in line_of("toy path") and "≤ 1×" in line_of("toy path") and line_of("toy path").endswith("met │")
+    assert "30" in line_of("toy rhs") and "not met" in line_of("toy rhs")
+    assert "not measured" in line_of("toy sweep")
+    assert any(ln.startswith("• toy path: compiled / TOPP: readable 2 s") for ln in lines)

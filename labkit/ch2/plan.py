@@ -339,8 +339,7 @@ def plan(robot="planar3r", task: Optional[str] = "line", method: str = DEFAULT_M
     if fast is not False and str(impl) == "solutions":  # numba is imported only for these
         from labkit.ch2 import fast as compiled_paths
 
-        scheme, no_scheme = compiled_paths.for_plan(rob, path_used, m.name, p, impl=str(impl),
-                                                    fast=fast)
+        scheme, no_scheme = compiled_paths.for_plan(rob, path_used, m, p, impl=str(impl), fast=fast)
         if fast is True and scheme is None:
             notes.append(f"the joint path ran readable: {no_scheme}")
     t0 = time.perf_counter()

@@ -285,8 +285,29 @@ def bench(
 
     for _, grp in itertools.groupby(rows, key=lambda r: tuple(r)):
         grp = list(grp)
-        print_result_table({"rows": grp, "columns": list(grp[0])})
+        if "verdict" in grp[0]:
+            _print_ratio_rows(grp)
+        else:
+            print_result_table({"rows": grp, "columns": list(grp[0])})
     console.print("wall time on this machine (best or median of repeats, as each item says); goals are labkit's, see README")
+
+
+def _print_ratio_rows(rows: list[dict]) -> None:
+    """Rows of labkit.bench.ratio_row: one line each with its ratio, goal and verdict (the notes,
+    which make a table too wide to read, below it)."""
+    t = Table(show_lines=False)
+    t.add_column("item", overflow="fold", ratio=1)
+    for c in ("time [s]", "baseline [s]", "ratio", "goal", "verdict"):
+        t.add_column(escape(c), no_wrap=True, justify="left" if c in ("goal", "verdict") else "right")
+    for r in rows:
+        verdict = r.get("verdict", "")
+        style = {"met": "green", "not met": "red"}.get(verdict, "yellow")
+        t.add_row(escape(str(r.get("name", ""))), _cell(r.get("seconds")), _cell(r.get("baseline_s")),
+                  _cell(r.get("ratio")), escape(str(r.get("goal", ""))), f"[{style}]{escape(verdict)}[/{style}]")
+    console.print(t)
+    for r in rows:
+        if r.get("note"):
+            console.print(f"• {escape(str(r.get('name', '')))}: {escape(str(r['note']))}")
 
 
 # -- demo ----------------------------------------------------------------------------------------

@@ -284,12 +284,36 @@ def scheme(robot, path, method: str, params: Any = None) -> Optional[Scheme]:
     return Scheme(robot, ch, path, method, mode, vals, ints, par)
 
 
-def for_plan(robot, path, method: str, params: Any, impl: str = "solutions",
+def kernel_of(method) -> Optional[str]:
+    """The compiled kernel ("pgv", "wpv", "acc") of a method given by name, or by its Ch. 2
+    record: the kernel whose record has the same exercise step and the same build (a renamed
+    copy of PGV is PGV); None when there is none."""
+    if isinstance(method, str):
+        name = method.strip().lower()
+        return name if name in K.METHOD_CODES else None
+    from labkit import methods
+
+    for name in K.METHOD_CODES:
+        try:
+            ref = methods.get(name)
+        except Exception:  # noqa: BLE001 - a registry without it: no kernel
+            continue
+        if getattr(method, "build", None) is ref.build and getattr(method, "step", None) == ref.step:
+            return name
+    return None
+
+
+def for_plan(robot, path, method, params: Any, impl: str = "solutions",
              fast: Optional[bool] = None):
-    """(scheme, why) for labkit.ch2.plan: the compiled scheme, or None and the reason there is
-    none. ``fast`` None: only when the kernels are built already (:func:`ready`; ``make setup``
-    and ``python -m labkit.ch2.fast`` build them), True: build them if needed, False: never.
-    Only ``impl="solutions"`` has a compiled copy: a student's code always runs as written."""
+    """(scheme, why) for labkit.ch2.plan: the compiled scheme of ``method`` (a name or a Ch. 2
+    record, see :func:`kernel_of`), or None and the reason there is none. ``fast`` None: only
+    when the kernels are built already (:func:`ready`; ``make setup`` and ``python -m
+    labkit.ch2.fast`` build them), True: build them if needed, False: never. Only
+    ``impl="solutions"`` has a compiled copy: a student's code always runs as written."""
+    kernel = kernel_of(method)
+    if kernel is None:
+        return None, f"no compiled scheme for method {getattr(method, 'name', method)!r}"
+    method = kernel
     if fast is False:
         return None, "the readable joint path was asked for (fast=False)"
     if impl != "solutions":
@@ -303,5 +327,5 @@ def for_plan(robot, path, method: str, params: Any, impl: str = "solutions",
     return scheme(robot, path, method, params), None
 
 
-__all__ = ["scheme", "for_plan", "why_not", "available", "ready", "Scheme", "Run", "TOLERANCE",
+__all__ = ["scheme", "for_plan", "kernel_of", "why_not", "available", "ready", "Scheme", "Run", "TOLERANCE",
            "METHODS"]
