@@ -1,0 +1,185 @@
+"""``labkit compare``: the comparison procedure of thesis Fig. 2.3 for any start and goal
+(:mod:`labkit.study.compare`); thin: parses, calls, prints.
+
+Example (shell):
+    labkit compare --task 1                                  # Table 2.2's Task 1 with Table 2.3's parameters
+    labkit compare --q0 pi/4,pi/4,pi/4 --xf -0.4,0.4 --tune --budget 100 --out figs/
+    labkit compare --q0 pi/4,pi/4,pi/4 --xf 0,-1 --methods acc,wpv --set acc.gamma=0.5 --json
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import List, Optional
+
+import typer
+
+
+def _sets(items: list) -> dict:
+    """--set METHOD.NAME=VALUE items as {method: {name: value}}."""
+    from labkit.errors import InputError
+
+    out: dict = {}
+    for it in items or []:
+        key, eq, val = str(it).partition("=")
+        meth, dot, name = key.strip().partition(".")
+        if not (eq and dot and meth and name and val.strip()):
+            raise InputError(f"--set {it}: expected METHOD.PARAMETER=VALUE, e.g. --set acc.gamma=0.8")
+        v: object = val.strip()
+        try:
+            v = float(v)
+        except ValueError:
+            pass
+        out.setdefault(meth.strip().lower(), {})[name.strip().lower().replace("-", "_")] = v
+    return out
+
+
+def register(app):
+    @app.command("compare")
+    def compare_cmd(
+        robot: str = typer.Option("planar3r", "--robot", help="the robot (the thesis' comparison uses planar3r)"),
+        task: Optional[str] = typer.Option(None, "--task", help="Table 2.2's task 1, 2 or 3: its q0 and x_f, with "
+                                                                "Table 2.3's parameters"),
+        q0: Optional[str] = typer.Option(None, "--q0", help="start configuration v1,..,vn [rad] (pi allowed), at rest"),
+        xf: Optional[str] = typer.Option(None, "--xf", help="goal: the task position x_f [m] (2.34)"),
+        qf: Optional[str] = typer.Option(None, "--qf", help="goal: the final configuration q_f [rad] (2.35), instead "
+                                                            "of --xf"),
+        methods: Optional[str] = typer.Option(None, "--methods", help="comma list of Ch. 2 methods (default: all)"),
+        sets: List[str] = typer.Option([], "--set", help="a method parameter METHOD.NAME=VALUE (repeat), e.g. "
+                                                         "--set acc.gamma=0.8 (default: the method's defaults; "
+                                                         "with --task Table 2.3's)"),
+        tune: bool = typer.Option(False, "--tune", help="tune each method on the optimum's path first (labkit tune: "
+                                                        "the same budget and search for every method)"),
+        budget: int = typer.Option(200, "--budget", help="plans each method's tuning may make"),
+        intervals: Optional[int] = typer.Option(None, "--intervals", help="collocation intervals N (default 100)"),
+        scheme: str = typer.Option("trapezoidal", "--scheme", help="collocation: trapezoidal | hermite-simpson"),
+        ds: Optional[float] = typer.Option(None, "--ds", help="sample of s of the two-step joint paths (default 0.001)"),
+        grid: Optional[int] = typer.Option(None, "--grid", help="TOPP grid points (default 1000)"),
+        tau_scale: float = typer.Option(1.0, "--tau-scale", help="fraction of τ_max every solution may use"),
+        qd_scale: float = typer.Option(1.0, "--qd-scale", help="fraction of q̇_max every solution may use"),
+        quick: bool = typer.Option(False, "--quick", help="the coarse settings of reproduce table-2.3 --quick "
+                                                          "(N = 20, Δs = 0.002, TOPP grid 300)"),
+        impl: str = typer.Option("solutions", "--impl", help="solutions | exercises | PATH to your step files"),
+        workers: Optional[int] = typer.Option(None, "--workers", help="local worker processes for --tune"),
+        scheduler: Optional[str] = typer.Option(None, "--scheduler", help="a Dask scheduler tcp://HOST:PORT for "
+                                                                          "--tune"),
+        scheduler_timeout: float = typer.Option(10.0, "--scheduler-timeout", help="seconds to wait for it"),
+        as_json: bool = typer.Option(False, "--json", help="print JSON"),
+        out: Optional[Path] = typer.Option(None, "--out", help="folder for compare.json and the figures"),
+        force: bool = typer.Option(False, "--force", help="overwrite existing files in --out"),
+    ):
+        """The comparison procedure of thesis Fig. 2.3: the global minimum-time motion from q0 to x_f
+        (direct collocation), TOPP on its joint path, and each two-step method (tuned with --tune)
+        along its Cartesian path from the same q0, with the % over the optimum."""
+        from labkit import outputs
+        from labkit.cli.app import console, out_dir, parse_vector, print_json
+        from labkit.cli.sweep import progress_bar
+        from labkit.errors import InputError
+        from labkit.model.robot import load
+        from labkit.study import compare as C
+        from labkit.study.store import to_json, write_atomic
+
+        rob = load(robot)
+        params = {}
+        name = ""
+        if task is not None:
+            if q0 is not None or xf is not None or qf is not None:
+                raise InputError("--task gives q0 and x_f (Table 2.2): leave out --q0, --xf and --qf, or drop --task")
+            if rob.name != "planar3r":
+                raise InputError(f"--task names Table 2.2's tasks of the 3R arm; --robot {rob.name} has none "
+                                 "(give --q0 and --xf)")
+            t = C.thesis_task(task)
+            q, goal_x, goal_q, name = t["q0"], t["xf"], None, t["name"]
+            params = {k: dict(v) for k, v in t["params"].items()}
+        else:
+            if q0 is None:
+                raise InputError("give the start --q0 (and the goal --xf or --qf), or a Table 2.2 task with --task 1")
+            q = parse_vector(q0, "--q0", rob.dof)
+            goal_x = parse_vector(xf, "--xf", rob.m)
+            goal_q = parse_vector(qf, "--qf", rob.dof)
+        mlist = None if methods is None else [m.strip() for m in methods.split(",") if m.strip()]
+        if mlist is not None and not mlist:
+            raise InputError("--methods: no method named; give a comma list, e.g. --methods acc,wpv,pgv")
+        if mlist is not None:  # Table 2.3's parameters of the methods compared
+            keep = {m.lower() for m in mlist}
+            params = {k: v for k, v in params.items() if k in keep}
+        for m, vals in _sets(sets).items():
+            params.setdefault(m, {}).update(vals)
+        base = C.SETTINGS["quick" if quick else "full"]
+        folder = out_dir(out)
+        targets = ([folder / "compare.json", folder / "compare_strobe.png", folder / "compare_profiles.png"]
+                   if folder is not None else [])
+        with outputs.allow_overwrite(force):
+            for f in targets:
+                outputs.claim(f)
+            with progress_bar("compare: tuning", budget, tune and not as_json) as bar:
+                res = C.compare(rob, q0=q, xf=goal_x, qf=goal_q, methods=mlist, params=params, tune=tune,
+                                budget=budget, N=intervals if intervals is not None else base["N"], scheme=scheme,
+                                ds=ds if ds is not None else base["ds"],
+                                grid=grid if grid is not None else base["grid"], tau_scale=tau_scale,
+                                qd_scale=qd_scale, impl=impl, workers=workers, scheduler=scheduler,
+                                timeout=scheduler_timeout, name=name,
+                                progress=lambda m, done, total, row: bar(done, total, row))
+            d = res.to_dict()
+            if folder is not None:
+                from labkit.figures import compare as F
+
+                d["figures"] = [str(F.save_strobes(res, targets[1])), str(F.save_profiles(res, targets[2]))]
+                write_atomic(targets[0], to_json(d) + "\n")
+                d["files"] = [str(targets[0])]
+        if as_json:
+            print_json(d)
+            return
+        _print(console, res, d)
+
+
+def _print(console, res, d: dict) -> None:
+    from rich.markup import escape
+    from rich.table import Table
+
+    from labkit.study import causes
+
+    c = d["collocation"]
+    goal = "x_f = " + ", ".join(f"{v:g}" for v in d["goal"]["xf"]) if "xf" in d["goal"] else \
+        "q_f = " + ", ".join(f"{v:.4g}" for v in d["goal"]["qf"])
+    console.print(f"[bold]{res.robot.name}[/bold]{' ' + res.name if res.name else ''}: from q0 = "
+                  f"{', '.join(f'{v:.4g}' for v in d['q0'])} to {goal}, torque and velocity bounds "
+                  f"({d['settings']['tau_scale']:g}·τ_max, {d['settings']['qd_scale']:g}·q̇_max)")
+    t = Table()
+    for col in ("solution", "t_f [s]", "over the optimum", "parameters", "plans", "joint path [rad]",
+                "null-space share", "held by"):
+        t.add_column(escape(col), justify="right" if col in ("t_f [s]", "over the optimum", "plans", "joint path [rad]",
+                                                   "null-space share") else "left")
+    t.add_row(f"direct collocation (N = {c['N']}, {c['scheme']})", f"{c['tf']:.4f}", "—", "", "", "", "", "")
+    tp = d["topp_on_optimal_path"]
+    t.add_row("TOPP on the optimal joint path", f"{tp['tf_topp']:.4f}", f"{100 * tp['gap_rel']:+.2f} %", "", "", "",
+              "", "")
+    for r in d["rows"]:
+        p = ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}" for k, v in r["params"].items()
+                      if k in _shown(r["method"]))
+        if r["tf"] is None:
+            t.add_row(r["method"] + (" tuned" if r["tuned"] else ""), "—", escape(causes.LABELS.get(r["cause"], "failed")),
+                      escape(p), str(r["plans"]), "", "", "")
+            continue
+        t.add_row(r["method"] + (" tuned" if r["tuned"] else ""), f"{r['tf']:.4f}", f"{r['over_optimum_%']:+.1f} %",
+                  escape(p), str(r["plans"]), f"{r['joint_path_length']:.3f}", f"{100 * r['null_space_share']:.0f} %",
+                  escape(r["held_by"] or ""))
+    console.print(t)
+    console.print(f"ordering: {d['ordering']}")
+    for r in d["rows"]:
+        if r["note"]:
+            console.print(f"• {r['method']}: {escape(r['note'])}")
+        if r.get("at_edge"):
+            console.print(f"• {r['method']}: the tuned {', '.join(r['at_edge'])} lies at an end of its search range")
+    for n in d["notes"]:
+        console.print(f"• {escape(n)}")
+    for f in d.get("files", []) + d.get("figures", []):
+        console.print(f"file: {escape(f)}")
+
+
+def _shown(label: str) -> tuple:
+    """The parameters a table shows for a method (the thesis' ones: Table 2.3's columns)."""
+    from labkit import methods
+
+    from labkit.methods import spec_of
+
+    return tuple(f.name for f in methods.get(label).param_fields() if spec_of(f)["thesis"])

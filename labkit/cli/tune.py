@@ -1,0 +1,139 @@
+"""``labkit tune``: the best parameters of a method on a task within a budget of plans, by the same
+search for every method (:mod:`labkit.study.tune`: a grid, then a coordinate search in the
+records' ranges, log scale where a range spans decades); thin: parses, calls, prints.
+
+Example (shell):
+    labkit tune --robot planar3r --task line --method acc --budget 200
+    labkit tune --robot ur10 --task circle --method acc --params gamma,damping --json
+"""
+from __future__ import annotations
+
+import inspect
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+TUNE_OPTIONS = {
+    "budget": (typer.Option(200, "--budget", help="plans the search may make (the same for every method)"), int),
+    "params": (typer.Option(None, "--params", help="comma list of the parameters to search (default: every "
+                                                   "parameter of the method with a search range in its record: "
+                                                   "PGV delta; WPV gamma; ACC gamma, delta2, delta1_max, damping)"),
+               Optional[str]),
+    "out": (typer.Option(None, "--out", help="folder for tune.json (every plan of the search) and the search's "
+                                             "figure"), Optional[Path]),
+    "force": (typer.Option(False, "--force", help="overwrite tune.json and the figure in --out"), bool),
+}
+
+
+def tune_cmd(**kw):
+    """Tune a method's parameters on a task: a grid, then a coordinate search (log scale where a
+    range spans decades), within a budget of plans, the same for every method; prints the best
+    parameters, t_f, the plans used and the spread (thesis Sec. 2.4: 'the best values are
+    searched on a discretized grid')."""
+    from labkit import outputs
+    from labkit.cli.app import console, err_console, out_dir, print_json
+    from labkit.cli.errors import option_for
+    from labkit.cli.sweep import given_params, problem_from_options, progress_bar
+    from labkit.errors import InputError
+    from labkit.study.store import to_json, write_atomic
+    from labkit.study.tune import check_budget, tune
+
+    if kw.get("task") == "list":
+        raise InputError("--task list: use labkit plan --task list (tune runs one task)")
+    budget = check_budget(kw["budget"])
+    problem, names = problem_from_options(kw)
+    chosen = None if kw["params"] is None else [p.strip().lower().replace("-", "_") for p in kw["params"].split(",")
+                                                if p.strip()]
+    if chosen is not None and not chosen:
+        raise InputError("--params: no parameter named; give a comma list, e.g. --params gamma,damping")
+    from labkit.study.axes import search_dims
+
+    dims = search_dims(problem.record, chosen)
+    fixed = [d.name for d in dims if d.name in given_params(kw)]
+    if fixed:
+        raise InputError(f"{option_for(fixed[0])} fixes {fixed[0]}, which tune searches; leave it out of --params "
+                         f"(its search range: {dims[[d.name for d in dims].index(fixed[0])].lo:g} to "
+                         f"{dims[[d.name for d in dims].index(fixed[0])].hi:g}) or drop the option")
+    folder = out_dir(kw["out"])
+    targets = [folder / "tune.json", folder / "tune_search.png"] if folder is not None else []
+    with outputs.allow_overwrite(kw["force"]):
+        for f in targets:
+            outputs.claim(f)
+        title = f"tune {problem.record.label} {problem.robot} {problem.task or 'path'}"
+        with progress_bar(title, budget, not kw["as_json"]) as bar:
+            try:
+                res = tune(problem, [d.name for d in dims], budget, workers=kw["workers"], scheduler=kw["scheduler"],
+                           timeout=kw["scheduler_timeout"], progress=bar)
+            except KeyboardInterrupt:
+                err_console.print("interrupted: the search was stopped; nothing was written")
+                raise typer.Exit(130)
+        d = res.to_dict()
+        if folder is not None:
+            from labkit.figures.sweep import save_tune_figure
+
+            write_atomic(targets[0], to_json(d) + "\n")
+            d["files"] = [str(targets[0]), str(save_tune_figure(res, targets[1]))]
+    if kw["as_json"]:
+        print_json(d)
+    else:
+        _print(console, res, d)
+    if res.best is None:
+        raise typer.Exit(1)
+
+
+def _print(console, res, d: dict) -> None:
+    from rich.markup import escape
+
+    from labkit.study import causes
+
+    rec = res.problem.record
+    console.print(f"[bold]{rec.label}[/bold] on [bold]{res.problem.robot}[/bold], task "
+                  f"[bold]{res.problem.task or 'task file'}[/bold]: searched "
+                  + ", ".join(f"{s['name']} in [{s['lo']:g}, {s['hi']:g}] ({s['scale']})" for s in d["searched"]))
+    st = d["start"]
+    start = ", ".join(f"{k} = {v:g}" for k, v in st["point"].items())
+    console.print(f"start ({'the task’s thesis values' if res.problem.task_defaults and res.problem.path is None else 'defaults'}"
+                  f"): {start} → " + (f"{st['tf']:.4f} s" if st["tf"] is not None else
+                                      causes.LABELS.get(st["cause"], "failed")))
+    if res.best is None:
+        console.print(f"[red]no parameter set could be planned in {res.plans} plans[/red]")
+    else:
+        best = ", ".join(f"{k} = {v:g}" for k, v in res.best["point"].items())
+        gain = d["vs_start_%"]
+        console.print(f"[bold]best: {escape(best)} → t_f = {res.best['tf']:.4f} s[/bold]"
+                      + (f" ({gain:+.1f} % against the start)" if gain is not None else ""))
+        console.print("parameters in full: " + ", ".join(
+            f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}" for k, v in d["params"].items() if k != "damping"))
+    sp = d["spread"]
+    srch = d["search"]
+    console.print(f"plans: {res.plans} of a budget of {res.budget} ({srch['grid_points']} on a grid of "
+                  f"{srch['grid_k']} per parameter, {srch['local_steps']} coordinate-search steps, "
+                  f"{srch['restarts']} restarts) on {srch['where']}")
+    if sp["planned"]:
+        nb = sp["near_best"]
+        rng = "; ".join(f"{k} {lo:g}..{hi:g}" for k, (lo, hi) in nb["ranges"].items())
+        console.print(f"spread: t_f {sp['tf_min']:.4f} / {sp['tf_median']:.4f} / {sp['tf_max']:.4f} s (min / median / "
+                      f"max of {sp['planned']} plans); within {100 * nb['within']:g} % of the best: {nb['points']} "
+                      f"points, {rng}")
+    if sp["failed"]:
+        console.print("failed: " + ", ".join(f"{causes.LABELS[k]} {v}" for k, v in sp["failed"].items()))
+    if d["at_edge"]:
+        console.print(f"[yellow]note:[/yellow] the best {', '.join(d['at_edge'])} lies at an end of its search "
+                      "range: the range may be what limits t_f (labkit sweep beyond it to see)")
+    for f in d.get("files", []):
+        console.print(f"file: {escape(f)}")
+
+
+def register(app):
+    from labkit.cli.sweep import RUN_OPTIONS, plan_parameters
+
+    params = plan_parameters({**RUN_OPTIONS, **TUNE_OPTIONS})
+
+    def tune(**kw):
+        return tune_cmd(**kw)
+
+    tune.__doc__ = tune_cmd.__doc__
+    tune.__signature__ = inspect.Signature(params)
+    tune.__annotations__ = {p.name: p.annotation for p in params}
+    app.command("tune")(tune)

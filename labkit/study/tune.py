@@ -1,0 +1,242 @@
+"""``labkit tune``: the best parameters of a method on a task, found within a budget of plans by
+the same search for every method, so that methods are compared tuned alike (the thesis tuned
+each method per task "on a discretized grid by evaluating a large number of simulations",
+Sec. 2.4, with ranges and grids it does not print).
+
+The search, in the normalized coordinates u ∈ [0, 1] of each searched parameter (its record's
+``sweep`` range, log scale where that range is positive and spans a decade or more,
+:func:`labkit.study.axes.search_dims`):
+
+1. **start**: the task's thesis values (or the method's defaults), one plan;
+2. **grid**: k values per parameter, both ends included, k = ⌊(budget · GRID_SHARE)^(1/d)⌋ for d
+   parameters (no grid when k < 2);
+3. **coordinate search** (compass search) from the best point so far: plan the 2d neighbours
+   u ± h·e_i, move to the best of them if it is faster, else halve h; h starts at half the grid
+   spacing and the search ends below MIN_STEP; with budget left, it restarts from the best grid
+   point not yet near a finished search.
+
+A failed plan counts as t_f = ∞, a point already planned is not planned again, and the search
+stops when the budget of plans is used. It is deterministic: the neighbours of one step are
+planned together (in parallel on a pool) and compared in a fixed order, so the result does not
+depend on the number of workers.
+
+Example:
+    >>> from labkit.study.problem import Problem
+    >>> r = tune(Problem(robot="planar3r", method="wpv", task="line", ds=0.02, grid=50), budget=8, workers=1)
+    >>> r.plans <= 8, r.best["tf"] == min(h["tf"] for h in r.history if h["tf"] is not None)
+    (True, True)
+"""
+from __future__ import annotations
+
+import math
+import statistics
+from dataclasses import dataclass, field
+from typing import Callable, Optional
+
+from labkit.errors import InputError
+from labkit.study import causes
+from labkit.study.axes import search_dims
+from labkit.study.problem import Problem
+from labkit.study.runner import DEFAULT_TIMEOUT, Pool
+
+#: the share of the budget the grid may take
+GRID_SHARE = 0.5
+#: the smallest coordinate step (in u) the coordinate search takes
+MIN_STEP = 1.0 / 256
+#: points within this fraction of the best t_f count as near the best (the spread of the optimum)
+NEAR = 0.01
+#: the default budget of plans (the same for every method)
+DEFAULT_BUDGET = 200
+#: an improvement smaller than this (relative) is no move
+EPS = 1e-9
+
+
+def check_budget(budget) -> int:
+    if isinstance(budget, bool) or not isinstance(budget, int) or budget < 1:
+        raise InputError(name="budget", value=budget, expected="a whole number ≥ 1 of plans")
+    return int(budget)
+
+
+@dataclass
+class TuneResult:
+    """The search's outcome (see the module docstring): ``best`` (point, params, tf; None if no
+    plan succeeded), ``start`` (the row of the start point), ``plans`` used of ``budget``,
+    ``history`` (every row with its ``phase``: start, grid, local) and the search's description."""
+
+    problem: Problem
+    dims: list
+    budget: int
+    history: list
+    best: Optional[dict]
+    start: dict
+    grid_k: int
+    steps: int
+    restarts: int
+    where: str
+    params: dict = field(default_factory=dict)  #: the best parameters in full (base + searched)
+
+    @property
+    def plans(self) -> int:
+        return len(self.history)
+
+    def spread(self) -> dict:
+        """t_f over the plans that succeeded (count, min, median, max), the failures per cause,
+        and the range of each searched parameter over the points within NEAR of the best t_f."""
+        tfs = sorted(h["tf"] for h in self.history if h["tf"] is not None)
+        failed: dict = {}
+        for h in self.history:
+            if h["tf"] is None:
+                failed[h["cause"]] = failed.get(h["cause"], 0) + 1
+        out = {"planned": len(tfs), "failed": {k: failed[k] for k in causes.LABELS if k in failed}}
+        if tfs:
+            out.update(tf_min=tfs[0], tf_median=statistics.median(tfs), tf_max=tfs[-1])
+            near = [h for h in self.history if h["tf"] is not None and h["tf"] <= tfs[0] * (1 + NEAR)]
+            out["near_best"] = {"within": NEAR, "points": len(near),
+                                "ranges": {d.name: [min(h["point"][d.name] for h in near),
+                                                    max(h["point"][d.name] for h in near)] for d in self.dims}}
+        return out
+
+    def at_edge(self) -> list:
+        """The searched parameters whose best value lies at an end of its search range (the
+        range, not the method, may be what limits t_f there)."""
+        if self.best is None:
+            return []
+        return [d.name for d in self.dims if self.best["point"][d.name] in (d.value(0.0), d.value(1.0))]
+
+    def to_dict(self) -> dict:
+        start_tf = self.start.get("tf")
+        gain = None if (self.best is None or start_tf is None) else 100.0 * (self.best["tf"] / start_tf - 1.0)
+        return {"method": self.problem.method, "robot": self.problem.robot, "task": self.problem.task,
+                "problem": self.problem.describe(), "budget": self.budget, "plans": self.plans,
+                "searched": [{"name": d.name, "lo": d.lo, "hi": d.hi, "scale": d.scale} for d in self.dims],
+                "best": self.best, "params": self.params,
+                "start": {"point": self.start["point"], "tf": start_tf, "cause": self.start.get("cause")},
+                "vs_start_%": gain, "spread": self.spread(), "at_edge": self.at_edge(),
+                "search": {"grid_k": self.grid_k, "grid_points": self.grid_k ** len(self.dims) if self.grid_k else 0,
+                           "local_steps": self.steps, "restarts": self.restarts, "grid_share": GRID_SHARE,
+                           "min_step": MIN_STEP, "where": self.where},
+                "history": self.history}
+
+
+class _Search:
+    """The bookkeeping of one tuning run: the plans made, by point, within the budget."""
+
+    def __init__(self, problem, dims, budget, pool, progress):
+        self.problem, self.dims, self.budget, self.pool, self.progress = problem, dims, budget, pool, progress
+        self.seen: dict = {}
+        self.history: list = []
+
+    def key(self, point: dict) -> tuple:
+        return tuple(point[d.name] for d in self.dims)
+
+    def left(self) -> int:
+        return self.budget - len(self.history)
+
+    def run(self, pts: list, phase: str) -> list:
+        """The rows of ``pts`` (planned now, or from before), in order; points past the budget
+        are left out."""
+        new, seen_now = [], set()
+        for p in pts:
+            k = self.key(p)
+            if k not in self.seen and k not in seen_now and len(new) < self.left():
+                new.append(p)
+                seen_now.add(k)
+        base = len(self.history)
+        items = [(base + i, p) for i, p in enumerate(new)]
+        rows = sorted(self.pool.run(self.problem, items), key=lambda r: r["index"])
+        for r in rows:
+            r["phase"] = phase
+            self.seen[self.key(r["point"])] = r
+            self.history.append(r)
+            if self.progress is not None:
+                self.progress(len(self.history), self.budget, r)
+        return [self.seen[self.key(p)] for p in pts if self.key(p) in self.seen]
+
+    def point(self, u) -> dict:
+        return {d.name: d.value(x) for d, x in zip(self.dims, u)}
+
+
+def _tf(row) -> float:
+    return math.inf if (row is None or row.get("tf") is None) else float(row["tf"])
+
+
+def tune(problem: Problem, names: Optional[list] = None, budget: int = DEFAULT_BUDGET, *,
+         workers: Optional[int] = None, scheduler: Optional[str] = None, timeout: float = DEFAULT_TIMEOUT,
+         pool: Optional[Pool] = None, progress: Optional[Callable] = None) -> TuneResult:
+    """Search ``names`` (default: every parameter of the method whose record gives a search range)
+    of ``problem``'s method within ``budget`` plans (see the module docstring). ``progress(done,
+    budget, row)`` is called after each plan."""
+    budget = check_budget(budget)
+    dims = search_dims(problem.record, names)
+    problem.check()
+    base = problem.base_params()
+    own = pool is None
+    pool = pool or Pool(workers=workers, scheduler=scheduler, timeout=timeout)
+    try:
+        srch = _Search(problem, dims, budget, pool, progress)
+        start_point = {d.name: float(getattr(base, d.name)) for d in dims}
+        start = srch.run([start_point], "start")[0]
+        d = len(dims)
+        k = int(math.floor((budget * GRID_SHARE) ** (1.0 / d) + 1e-9))
+        k = k if k >= 2 else 0
+        grid_rows = []
+        if k:
+            import itertools
+
+            us = [i / (k - 1) for i in range(k)]
+            grid_rows = srch.run([srch.point(u) for u in itertools.product(us, repeat=d)], "grid")
+        h0 = 0.5 / (k - 1) if k else 0.25
+        starts = sorted([start] + grid_rows, key=lambda r: (_tf(r), r["index"]))
+        finished: list = []
+        steps = restarts = 0
+        for cand in starts:
+            if srch.left() <= 0 or (finished and not math.isfinite(_tf(cand))):
+                break  # no budget left, or only failed points left to start from
+            u0 = [dm.coord(cand["point"][dm.name]) for dm in dims]
+            if any(max(abs(a - b) for a, b in zip(u0, f)) <= 2 * h0 for f in finished):
+                continue  # an earlier search already went through here
+            if finished:
+                restarts += 1
+            center, c_row, h = u0, cand, h0
+            while srch.left() > 0 and h >= MIN_STEP:
+                poll = []
+                for i in range(d):
+                    for sgn in (1.0, -1.0):
+                        u = list(center)
+                        u[i] = min(1.0, max(0.0, u[i] + sgn * h))
+                        if u != center:
+                            poll.append(u)
+                pts = [srch.point(u) for u in poll]
+                rows = srch.run(pts, "local")
+                steps += 1
+                by_key = {srch.key(r["point"]): r for r in rows}
+                best_u, best_r = None, None
+                for u, p in zip(poll, pts):
+                    r = by_key.get(srch.key(p))
+                    if r is not None and _tf(r) < _tf(best_r):
+                        best_u, best_r = u, r
+                if best_r is not None and _tf(best_r) < _tf(c_row) * (1 - EPS):
+                    center, c_row = best_u, best_r
+                else:
+                    h *= 0.5
+            finished.append(center)
+        where = pool.where
+    except BaseException:
+        if own:
+            pool.close(abort=True)
+        raise
+    if own:
+        pool.close()
+    ok = [r for r in srch.history if r["tf"] is not None]
+    best_row = min(ok, key=lambda r: (r["tf"], r["index"])) if ok else None
+    params = {}
+    best = None
+    if best_row is not None:
+        params = problem.record.used(problem.with_point(best_row["point"]).base_params())
+        best = {"point": best_row["point"], "tf": best_row["tf"], "index": best_row["index"],
+                "phase": best_row["phase"]}
+    return TuneResult(problem=problem, dims=dims, budget=budget, history=srch.history, best=best, start=start,
+                      grid_k=k, steps=steps, restarts=restarts, where=where, params=params)
+
+
+__all__ = ["tune", "TuneResult", "check_budget", "DEFAULT_BUDGET", "GRID_SHARE", "MIN_STEP", "NEAR"]

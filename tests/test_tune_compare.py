@@ -1,0 +1,153 @@
+"""labkit tune (the same grid and coordinate search for every method, within a budget of plans) and
+labkit compare (the Fig. 2.3 procedure for any start and goal): the best is the best of what was
+planned, the search does not depend on where it runs, compare on Table 2.2's Task 1 is what
+reproduce table-2.3 computes, and bad input is one line with exit 2.
+
+Plans are coarse (Δs = 0.02, a TOPP grid of 50; the --quick settings for compare)."""
+import doctest
+import importlib
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from labkit.errors import InputError
+from labkit.study.problem import Problem
+from labkit.study.tune import GRID_SHARE, tune
+
+LABKIT = Path(sys.executable).with_name("labkit")
+COARSE = ["--ds", "0.02", "--topp-grid", "50"]
+
+
+def run(*args, timeout=400):
+    r = subprocess.run([str(LABKIT), *args], capture_output=True, text=True, timeout=timeout,
+                       env={"MPLBACKEND": "Agg", "COLUMNS": "200", "PATH": "/usr/bin:/bin"})
+    assert "Traceback" not in r.stdout + r.stderr, r.stdout + r.stderr
+    return r
+
+
+def one_line(r, says):
+    lines = [x for x in r.stderr.splitlines() if x.strip()]
+    assert r.returncode == 2 and len(lines) == 1 and says in lines[0], r.stdout + r.stderr
+
+
+# -- tune -------------------------------------------------------------------------------------------
+def test_tune_does_not_depend_on_the_number_of_workers():
+    p = Problem(robot="planar3r", method="wpv", task="line", ds=0.02, grid=50)
+    a = tune(p, budget=12, workers=1)
+    b = tune(p, budget=12, workers=2)
+    assert [(h["point"], h["tf"], h["phase"]) for h in a.history] == [(h["point"], h["tf"], h["phase"])
+                                                                      for h in b.history]
+    assert a.plans == 12 and a.best == b.best
+    # 1-D: a grid of budget·GRID_SHARE values, then the coordinate search
+    assert a.grid_k == math.floor(12 * GRID_SHARE) and [h["phase"] for h in a.history][:1] == ["start"]
+    assert a.best["tf"] <= a.start["tf"]
+
+
+def test_tune_acc_json_is_no_worse_than_its_best_grid_point(tmp_path):
+    r = run("tune", "--method", "acc", "--robot", "planar3r", "--task", "line", "--budget", "40", *COARSE,
+            "--workers", "1", "--json", "--out", str(tmp_path))
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout)
+    hist = d["history"]
+    assert d["plans"] == len(hist) <= 40
+    assert {s["name"] for s in d["searched"]} == {"gamma", "delta2", "delta1_max", "damping"}
+    planned = [h["tf"] for h in hist if h["tf"] is not None]
+    grid = [h["tf"] for h in hist if h["phase"] == "grid" and h["tf"] is not None]
+    assert d["best"]["tf"] == min(planned) and (not grid or d["best"]["tf"] <= min(grid))
+    assert d["best"]["tf"] <= d["start"]["tf"]
+    # the best point planned again is the reported t_f, and its parameters are complete
+    from labkit.ch2.plan import plan
+
+    again = plan("planar3r", task="line", method="acc", ds=0.02, grid=50, **d["best"]["point"])
+    assert again.tf == pytest.approx(d["best"]["tf"], rel=1e-12)
+    assert {"gamma", "gamma_mode", "delta2", "delta1_max", "damping", "Kp", "Kd"} <= set(d["params"])
+    sp = d["spread"]
+    assert sp["tf_min"] <= sp["tf_median"] <= sp["tf_max"] and sp["planned"] == len(planned)
+    assert json.loads((tmp_path / "tune.json").read_text())["best"] == d["best"]
+    assert (tmp_path / "tune_search.png").stat().st_size > 10_000
+
+
+def test_tune_prints_best_plans_and_spread():
+    r = run("tune", "--method", "pgv", "--task", "line", "--budget", "6", *COARSE, "--workers", "1")
+    assert r.returncode == 0, r.stderr
+    for s in ("best: delta = ", "plans: 6 of a budget of 6", "spread: t_f"):
+        assert s in r.stdout, r.stdout
+
+
+@pytest.mark.parametrize("args, says", [
+    (["--budget", "0"], "--budget = 0: expected a whole number ≥ 1"),
+    (["--budget", "-5"], "--budget = -5"),
+    (["--params", "gamma,nope"], "'nope' is not a parameter of ACC; its parameters are gamma, gamma_mode, delta2"),
+    (["--params", "gamma_mode"], "is a choice"),
+    (["--params", "gamma", "--gamma", "0.5"], "which tune searches"),
+])
+def test_bad_tune_input_is_one_line_exit_2(args, says):
+    one_line(run("tune", "--method", "acc", *COARSE, *args), says)
+
+
+def test_search_dims_refuse_what_they_cannot_search():
+    from labkit import methods
+    from labkit.study.axes import search_dims
+
+    with pytest.raises(InputError, match="no search range"):
+        search_dims(methods.get("acc"), ["kp"])
+    with pytest.raises(InputError, match="named twice"):
+        search_dims(methods.get("acc"), ["gamma", "gamma"])
+
+
+# -- compare ----------------------------------------------------------------------------------------
+def test_compare_task1_is_what_reproduce_table_2_3_computes():
+    from labkit import thesis
+    from labkit.model.robot import load
+    from labkit.scenarios import collocation as S
+
+    r = run("compare", "--task", "1", "--quick", "--json")
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout)
+    task = thesis.TABLE_2_3["tasks"]["Task 1"]
+    row, _ = S._row(load("planar3r"), "Task 1", np.array(task["q0"]), S._settings(False), task["tf"],
+                    task["params"], xf=np.array(task["xf"]), notes=[])
+    assert d["collocation"]["tf"] == pytest.approx(row["colloc"], rel=1e-6)
+    assert d["topp_on_optimal_path"]["tf_topp"] == pytest.approx(row["topp_on_path"], rel=1e-6)
+    by = {x["method"]: x for x in d["rows"]}
+    for m in ("acc", "wpv", "pgv"):
+        assert by[m.upper()]["tf"] == pytest.approx(row[m], rel=1e-6), m
+        assert by[m.upper()]["over_optimum_%"] == pytest.approx(100 * (row[m] / row["colloc"] - 1), rel=1e-6)
+        assert by[m.upper()]["plans"] == 1 and not by[m.upper()]["tuned"]
+    assert by["PGV"]["null_space_share"] == pytest.approx(0.0, abs=1e-6)  # δ = 0: J⁺x' only
+    assert d["ordering"].split(" < ")[0] == "ACC"
+
+
+def test_compare_tuned_from_any_start_writes_table_and_figures(tmp_path):
+    r = run("compare", "--q0", "pi/4,pi/4,pi/4", "--xf", "-0.4,0.4", "--methods", "wpv,pgv", "--tune", "--budget",
+            "6", "--quick", "--workers", "1", "--out", str(tmp_path))
+    assert r.returncode == 0, r.stderr
+    assert "WPV tuned" in r.stdout and "direct collocation" in r.stdout and "over the optimum" in r.stdout
+    d = json.loads((tmp_path / "compare.json").read_text())
+    for x in d["rows"]:
+        assert x["tuned"] and x["plans"] <= 6 and x["tf"] <= x["tuned_from_tf"] + 1e-12
+        assert x["tf"] > d["collocation"]["tf"]
+    for f in ("compare_strobe.png", "compare_profiles.png"):
+        assert (tmp_path / f).stat().st_size > 10_000
+
+
+@pytest.mark.parametrize("args, says", [
+    (["--q0", "0,0,0", "--xf", "3,3"], "is not reachable by planar3r (no IK solution"),
+    (["--q0", "0,0,0"], "give exactly one goal"),
+    (["--q0", "0,0,0", "--xf", "0.5,0.5", "--tune", "--budget", "0"], "--budget = 0"),
+    (["--task", "7"], "Table 2.2 task"),
+    (["--q0", "0,0,0", "--xf", "0.5,0.5", "--methods", "acc,zzz"], "zzz"),
+])
+def test_bad_compare_input_is_one_line_exit_2(args, says):
+    one_line(run("compare", "--quick", *args), says)
+
+
+@pytest.mark.parametrize("module", ["tune", "compare"])
+def test_docstring_examples(module):
+    res = doctest.testmod(importlib.import_module(f"labkit.study.{module}"))
+    assert res.attempted > 0 and res.failed == 0
