@@ -6,13 +6,33 @@ from, and what labkit chose where the thesis is silent. Chapter 2 tasks add the 
 setting and the thesis' best method parameters (:mod:`labkit.ch2.tasks`); Chapter 3 tasks add
 the timing law and the controller gains (:mod:`labkit.ch3.tasks`). Both register here, under
 the same conventions, and a task file can say everything a registered task says.
+
+Both chapters also refuse the same starts: f(q0) farther than :data:`FAR_START` from the path
+start x(0) (:func:`check_start`), unless the path is translated to start at f(q0)
+(:func:`translate_spec`).
+
+Example:
+    >>> spec = {"type": "line", "p0": [0.0, 1.0], "p1": [1.0, 1.0]}
+    >>> translate_spec(spec, [0.5, -1.0])
+    {'type': 'line', 'p0': [0.5, 0.0], 'p1': [1.5, 0.0]}
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 from typing import Optional
 
-from labkit.errors import UnknownNameError
+import numpy as np
+
+from labkit.errors import InputError, StartOffPathError, UnknownNameError
+
+#: f(q0) farther than this [m] from x(0) is refused (with the path and q0 kept as given): the
+#: methods would start by flying the arm to the path instead of following it
+FAR_START = 0.05
+
+#: the point-valued keys of each path type (what a translation moves); the other keys are
+#: directions, lengths and angles
+POINT_KEYS = {"line": ("p0", "p1"), "arc": ("center", "start"), "circle": ("center", "start"),
+              "ellipse": ("center",), "spline": ("points",)}
 
 
 @dataclass(frozen=True)
@@ -39,6 +59,65 @@ class Task:
         return {"name": self.name, "robot": self.robot, "chapter": self.chapter, "title": self.title,
                 "path": dict(self.spec), "q0": list(self.q0), "source": self.source, "note": self.note,
                 "thesis": dict(self.thesis)}
+
+
+def translate_spec(spec: dict, offset) -> dict:
+    """The path spec moved by ``offset`` (every point key of :data:`POINT_KEYS`; directions,
+    lengths and angles unchanged): what ``shift_path`` does to make x(0) = f(q0)."""
+    off = np.asarray(offset, float)
+    out = dict(spec)
+    for k in POINT_KEYS.get(spec.get("type"), ()):
+        if k in out:
+            out[k] = (np.asarray(out[k], float) + off).tolist()
+    return out
+
+
+#: joint angles beyond this [rad] are refused: no arm needs more than a few turns, and fk of a
+#: huge angle overflows (NaN) instead of failing clearly
+Q_ABS_MAX = 1e3
+
+
+def check_q0(robot, q0, name: str = "q0") -> np.ndarray:
+    """``q0`` as a checked array: the robot's length, finite, |q0_i| ≤ :data:`Q_ABS_MAX` rad;
+    otherwise an InputError with fields name, value, expected."""
+    q = robot.check_q(q0, name)
+    big = np.flatnonzero(np.abs(q) > Q_ABS_MAX)
+    if big.size:
+        raise InputError(name=name, value=q, expected=f"joint angles in [−{Q_ABS_MAX:g}, {Q_ABS_MAX:g}] rad "
+                         f"(joint {', '.join(str(i + 1) for i in big)} beyond; ±π covers every "
+                         "configuration of a revolute joint)")
+    return q
+
+
+#: the remedy both chapters offer for a far start: (parameter, what it does)
+SHIFT_PATH = ("shift_path", "translate the path to start at f(q0)")
+
+
+def check_start(robot, path, q0, name: str = "q0", remedies: tuple = (SHIFT_PATH,)) -> float:
+    """‖f(q0) − x(0)‖ [m], or a :class:`~labkit.errors.StartOffPathError` when it exceeds
+    :data:`FAR_START`. ``remedies`` are (parameter, what it does) pairs that would fix it,
+    parameters by Python name (the CLI shows them as options).
+
+    Example:
+        >>> from labkit.model.robot import load
+        >>> from labkit.paths import Line
+        >>> r = load("planar3r-hs")
+        >>> x = r.fk(r.home)
+        >>> check_start(r, Line(x, x + [0.1, 0.0]), r.home)
+        0.0
+        >>> try:
+        ...     check_start(r, Line(x + [0.3, 0.0], x + [0.4, 0.0]), r.home)
+        ... except StartOffPathError as e:
+        ...     print(round(e.distance, 3), e.remedies[0][0])
+        0.3 shift_path
+    """
+    x0 = np.asarray(path.x(0.0), float)
+    fx0 = np.asarray(robot.fk(np.asarray(q0, float)), float)
+    e0 = float(np.linalg.norm(fx0 - x0))
+    if e0 > FAR_START:
+        raise StartOffPathError(name=name, value=np.asarray(q0, float), distance=e0, limit=FAR_START,
+                                x0=x0, fx0=fx0, remedies=tuple(remedies))
+    return e0
 
 
 _TASKS: dict[tuple[int, str, str], Task] = {}
@@ -78,6 +157,12 @@ def get(robot: str, name: str, chapter: int) -> Task:
         raise UnknownNameError(f"robot with Ch. {chapter} tasks", robot, robots(chapter),
                                plural=f"robots with Ch. {chapter} tasks")
     raise UnknownNameError(f"task for {robot}", name, names(robot, chapter), plural=f"tasks for {robot}")
+
+
+def of_chapter(chapter: int) -> list[Task]:
+    """The tasks of one chapter, in registration order."""
+    _load()
+    return [t for (c, _, _), t in _TASKS.items() if c == chapter]
 
 
 def listing(chapter: Optional[int] = None) -> list[dict]:

@@ -141,3 +141,119 @@ PLANAR3R_LIMITS = {"tau_max": 20.0, "qd_max": 10.0, "source": "Sec. 2.4"}
 
 
 # -- Chapter 3: stable torque optimization ----------------------------------------------------------
+# Every value below is quoted from Sec. 3.5 (the text around Figs. 3.1-3.10 and Tables 3.1-3.3).
+# Method names are labkit's registry names (labkit.ch3.methods); torques in Nm, times in s.
+
+#: the 3R planar arm of Hollerbach & Suh (Sec. 3.5, "3R planar arm", before Fig. 3.1)
+CH3_3R = {
+    "source": "Sec. 3.5, 3R planar arm (text before Fig. 3.1)",
+    "link_length": 1.0,  # l [m], equal links
+    "link_mass": 10.0,  # m_l [kg], uniformly distributed, I_l = m_l l² / 12
+    "short_length": 0.2828,  # L_1 [m]
+    "long_length": 1.1738,  # L_2 [m], "four times longer"
+    "law": "bang-bang",
+    "a_max": 1.4142,  # printed as √2 = 1.4142 [m/s²]
+    "ts": 0.001,  # T_s [s], MATLAB, fixed step
+    "kp": 10.0,  # K_p = 10 I
+    "kd": 1.0,  # K_d = I
+    "damping": 10.0,  # D_k = 10 I, "constant at all discrete times for both MTND and MBPD"
+    "weights": (1.0, 1.0),  # ω_k = ω_k+1 = 1
+    "preview": 0.1,  # T = 100 T_s for MBP and MBPD (Fig. 3.1)
+    "long_switch_time": 0.91,  # t_s = √(L_2/a_max) ≈ 0.91 s (Fig. 3.3 text)
+    "task_error": 1e-4,  # "in the order of 10^-4 [m]"
+}
+
+#: what Sec. 3.5 says of the four methods on the 3R arm (Figs. 3.1-3.3), as registry names
+CH3_3R_CLAIMS = {
+    "source": "Sec. 3.5, text of Figs. 3.2-3.3",
+    "late_peak": "mtn",  # "the sudden and high peak in the joint torques near the end"
+    "no_late_peak": ("mtnd", "mbp", "mbpd"),  # "this undesired behavior is eliminated"
+    "lowest_mean_tau": "mbp",  # "with the MBP method having the minimum values for the joint torques norm"
+    "end_at_rest": ("mtnd", "mbpd"),  # "the joint velocities vanishing at the end of the task"
+}
+
+#: Fig. 3.4: MBP on the 3R long line with preview windows T (text after Fig. 3.4)
+FIG_3_4 = {
+    "source": "Sec. 3.5, text of Fig. 3.4",
+    "method": "mbp",
+    "like_mtn": 0.001,  # T = T_s "had no practical effect and returned the same bad behavior of MTN"
+    "good": (0.1, 0.9),  # "T ∈ [0.1, 0.9] s ... similarly good"
+    "bad_again": 1.0,  # "the peaks appear back (here, for T = 1000 T_s = 1 [s])"
+    "best_torque": 0.1,  # "T = 100 T_s = 0.1 [s] gives the best result in terms of torque norm"
+    "best_velocity": 0.9,  # "T = 900 T_s = 0.9 s gives the best result for the joint velocity norm"
+}
+
+#: the UR10 half circle (Sec. 3.5, "UR10 manipulator"); the thesis gives no task gains for it
+CH3_UR10 = {
+    "source": "Sec. 3.5, UR10 manipulator",
+    "radius": 0.6,  # R [m]
+    "length": 1.885,  # l_c [m]
+    "tf": 10.4,  # t_f [s] as printed ((3.32) gives 10.42)
+    "law": "trapezoid",
+    "v_max": 0.2,  # [m/s]
+    "a_max": 0.2,  # [m/s²]
+    "ts": 0.01,  # T_s = 10 ms (C++ and V-REP)
+    "damping_mtnd": 10.0,  # D_k = 10 I for MTND
+    "damping_mbpd": 1.0,  # D_k = D_k+1 = I for MBPD
+    "weights": (1.0, 1.0),
+    "preview": 0.5,  # T = 50 T_s for MBP and MBPD (text of Fig. 3.8)
+    "tau_norm_spread": 1.0,  # "the difference between the torque norms is less than 1 [Nm]"
+}
+
+#: Fig. 3.6: MBP on the UR10 half circle with preview windows T
+FIG_3_6 = {
+    "source": "Sec. 3.5, text of Fig. 3.6",
+    "method": "mbp",
+    "unstable_from": 0.6,  # T = 60 T_s: "instability appears along the whole path"
+}
+
+#: Table 3.1: performance indices of the UR10 simulation [Nm]
+TABLE_3_1 = {
+    "source": "Table 3.1",
+    "mean_tau_norm": {"mtn": 63.5, "mtnd": 63.0, "mbp": 63.2, "mbpd": 63.1},
+    "peak_tau_norm": {"mtn": 63.9, "mtnd": 63.7, "mbp": 63.7, "mbpd": 63.7},
+}
+
+#: the KUKA LWR IV line and circle (Sec. 3.5, "KUKA LWR IV", Simulations)
+CH3_LWR = {
+    "source": "Sec. 3.5, KUKA LWR IV, Simulations",
+    "line_length": 0.5,  # l [m]
+    "line_tf": 3.5,  # t_f [s]
+    "circle_radius": 0.2,  # R [m]
+    "circle_length": 1.256,  # l_c [m]
+    "circle_tf": 7.28,  # t_f [s]
+    "law": "trapezoid",
+    "v_max": 0.2,
+    "a_max": 0.2,
+    "ts": 0.01,  # T_s = 10 ms, "the lowest refresh rate for V-REP"
+    "kp": 300.0,  # K_p = 300 I
+    "kd": 50.0,  # K_d = 50 I
+    "damping": 5.0,  # D_k = 5 I for MTND and MBPD
+    "damping_next": 1.0,  # D_k+1 = I for MBPD
+    "weights": (1.0, 1.0),
+    "preview": 0.01,  # T = T_s (text before Figs. 3.11-3.13)
+    "experiment_ts": 0.005,  # the lab experiments ran at T_s = 5 ms (FRI position mode)
+    "circle_max_task_error": 7e-4,  # "about 7×10^-4 [m] for the circular path" (Fig. 3.17, experiments)
+}
+
+#: Fig. 3.10: MBP on the LWR line with preview windows T
+FIG_3_10 = {
+    "source": "Sec. 3.5, text of Fig. 3.10",
+    "method": "mbp",
+    "good": (0.01, 0.1),  # "Between T = T_s = 10 [ms] and T = 10 T_s = 100 [ms], MBP works fine"
+    "bad_from": 0.15,  # "For T = 15 T_s = 150 [ms] or larger ... unacceptable again"
+}
+
+#: Table 3.2: mean joint torque norm [Nm], LWR line
+TABLE_3_2 = {
+    "source": "Table 3.2",
+    "mean_tau_norm": {"mtn": 35.9, "mtnd": 35.8, "mbp": 35.9, "mbpd": 35.8},  # V-REP simulation
+    "experiment": {"mtn": 36.3, "mtnd": 36.6, "mbp": 36.4, "mbpd": 36.6},  # lab experiment
+}
+
+#: Table 3.3: mean joint torque norm [Nm], LWR circle
+TABLE_3_3 = {
+    "source": "Table 3.3",
+    "mean_tau_norm": {"mtn": 34.1, "mtnd": 34.1, "mbp": 34.1, "mbpd": 34.1},
+    "experiment": {"mtn": 35.0, "mtnd": 35.0, "mbp": 35.0, "mbpd": 35.0},
+}

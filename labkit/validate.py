@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from labkit.errors import InputError
+from labkit.errors import InputError, SingularityError
 
 #: how far ‖t‖ may be from 1 before t is refused as "not a unit tangent"
 UNIT_TOL = 1e-6
@@ -288,3 +288,266 @@ def arguments(values, shapes, checks) -> list:
         return arrs
     out = [check(v) if check is not None else np.asarray(v, dtype=float) for v, check in zip(values, checks)]
     return out
+
+
+# -- Chapter 3 (ex05-ex09): the LQ problem (3.1) and the inputs of the torque-optimization steps --
+# These raise errors with fields (name = the argument, value, expected): a student's code can
+# read e.name; the message is built from the fields.
+
+#: A counts as rank deficient when σ_min(A) ≤ RANK_RTOL · σ_max(A) (condition number > 1e7,
+#: the same bound ex01 puts on J): beyond it rounding, not the task, decides q̈*.
+RANK_RTOL = 1e-7
+#: Q counts as symmetric when max|Q − Qᵀ| ≤ SYM_RTOL · max|Q| (M² built in floating point is
+#: symmetric only up to rounding).
+SYM_RTOL = 1e-9
+
+
+def _shown(a: np.ndarray):
+    """What a message shows of an argument: a short vector in full, otherwise nothing."""
+    return a.tolist() if a.ndim == 1 and a.size <= 12 else None
+
+
+def array(v, name: str) -> np.ndarray:
+    """``v`` as a float array, or an InputError naming the argument.
+
+    Example:
+        >>> array([[1, 2]], "J").shape
+        (1, 2)
+        >>> array("x", "J")
+        Traceback (most recent call last):
+        ...
+        labkit.errors.InputError: J = x: expected an array of numbers
+    """
+    try:
+        return np.asarray(v, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(name=name, value=v, expected="an array of numbers") from None
+
+
+def shaped(a: np.ndarray, shape: tuple, name: str, why: str = "") -> np.ndarray:
+    """``a`` if it has ``shape``, else an InputError (``why`` says where the shape comes from).
+
+    Example:
+        >>> shaped(np.zeros(3), (2,), "xdd_k", "(m = 2 task coordinates)")
+        Traceback (most recent call last):
+        ...
+        labkit.errors.InputError: xdd_k: expected shape (2,) (m = 2 task coordinates), got (3,)
+    """
+    if a.shape != tuple(shape):
+        raise InputError(name=name, expected=f"shape {tuple(shape)}{' ' + why if why else ''}, got {a.shape}")
+    return a
+
+
+def all_finite(**arrays) -> None:
+    """An InputError naming the first argument with a NaN or an infinite entry (none: returns).
+    Called only once a cheap test of a result has failed, so the hot path pays nothing.
+
+    Example:
+        >>> all_finite(hk=np.zeros(2), xdd_k=np.array([np.nan, 0.0]))
+        Traceback (most recent call last):
+        ...
+        labkit.errors.InputError: xdd_k = [nan, 0]: expected finite numbers (no NaN or infinity)
+    """
+    for name, a in arrays.items():
+        a = np.asarray(a, dtype=float)
+        if not np.all(np.isfinite(a)):
+            raise InputError(name=name, value=_shown(a), expected="finite numbers (no NaN or infinity)")
+
+
+def positive(v, name: str, why: str = "") -> float:
+    """``v`` as a finite float > 0, or an InputError (``why``: what needs it).
+
+    Example:
+        >>> positive(0.1, "T")
+        0.1
+        >>> positive(0.0, "wk", "Q of (3.19) is positive definite only for w_k > 0, App. C")
+        Traceback (most recent call last):
+        ...
+        labkit.errors.InputError: wk = 0: expected a finite number > 0 (Q of (3.19) is positive definite only for w_k > 0, App. C)
+    """
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        raise InputError(name=name, value=v, expected="a number") from None
+    if not (math.isfinite(f) and f > 0.0):
+        raise InputError(name=name, value=f, expected="a finite number > 0" + (f" ({why})" if why else ""))
+    return f
+
+
+def lq_problem(Q, r, A, b):
+    """(Q, r, A, b) of (3.1) as float arrays of consistent shapes (a single constraint row and
+    column vectors are accepted): Q (n, n), r (n,), A (m, n), b (m,) with 1 ≤ m ≤ n, or an
+    InputError naming the shapes.
+
+    Example:
+        >>> [a.shape for a in lq_problem(np.eye(2), [0, 0], [1, 1], [1])]
+        [(2, 2), (2,), (1, 2), (1,)]
+    """
+    Q, r, A, b = array(Q, "Q"), array(r, "r"), array(A, "A"), array(b, "b")
+    if A.ndim == 1:  # a single constraint row
+        A = A[None, :]
+    if r.ndim == 2 and 1 in r.shape:
+        r = r.reshape(-1)
+    if b.ndim != 1 and (b.ndim == 0 or (b.ndim == 2 and 1 in b.shape)):
+        b = b.reshape(-1)
+    if (Q.ndim != 2 or Q.shape[0] != Q.shape[1] or r.shape != (Q.shape[0],) or A.ndim != 2
+            or A.shape[1] != Q.shape[0] or b.shape != (A.shape[0],)):
+        raise InputError(name="Q, r, A, b", value=None,
+                         expected=f"shapes Q (n, n), r (n,), A (m, n), b (m,); the LQ problem shapes disagree: "
+                                  f"Q {Q.shape}, r {r.shape}, A {A.shape}, b {b.shape}")
+    n, m = Q.shape[0], A.shape[0]
+    if m > n or m == 0:
+        raise InputError(name="A", value=None, expected=f"1 <= m <= n constraint rows (no more task rows than "
+                                                        f"unknowns), got {m} x {n}")
+    return Q, r, A, b
+
+
+def spd(Q: np.ndarray, name: str = "Q", why: str = "") -> np.ndarray:
+    """``Q`` if it is symmetric positive definite (a Cholesky factorization succeeds), else an
+    InputError saying which property fails (``why``: what makes it so).
+
+    Example:
+        >>> spd(np.diag([1.0, -1.0]))
+        Traceback (most recent call last):
+        ...
+        labkit.errors.InputError: Q: expected a symmetric positive definite matrix (smallest eigenvalue -1)
+    """
+    from scipy.linalg import lapack
+
+    d = Q - Q.T
+    # Frobenius norms via vdot: a NaN makes the comparison False and lands here too
+    if not np.vdot(d, d) <= SYM_RTOL ** 2 * np.vdot(Q, Q):
+        all_finite(**{name: Q})
+        raise InputError(name=name, expected=f"a symmetric positive definite matrix (it is not symmetric: "
+                                             f"max|{name} - {name}^T| = {np.abs(d).max():.3g})")
+    if lapack.dpotrf(Q, lower=1, clean=0)[1] != 0:
+        lam = np.linalg.eigvalsh(0.5 * (Q + Q.T))[0]
+        raise InputError(name=name, expected=f"a symmetric positive definite matrix (smallest eigenvalue "
+                                             f"{lam:.3g}{'; ' + why if why else ''})")
+    return Q
+
+
+def full_row_rank(A: np.ndarray, name: str = "A", rtol: float = RANK_RTOL) -> np.ndarray:
+    """``A`` if σ_min(A) > rtol · σ_max(A), else a SingularityError with ``sigma_min``.
+
+    Example:
+        >>> full_row_rank(np.array([[1.0, 0.0], [2.0, 0.0]]))
+        Traceback (most recent call last):
+        ...
+        labkit.errors.SingularityError: A lost row rank (smallest singular value 0); the configuration is singular: move the robot away from it or change the task
+    """
+    from scipy.linalg import lapack
+
+    sv, info = lapack.dgesdd(A, compute_uv=0)[1::2]
+    if info != 0 or not sv[-1] > rtol * sv[0]:
+        all_finite(**{name: A})
+        raise SingularityError(what=name, sigma_min=float(sv[-1]),
+                               hint="the configuration is singular: move the robot away from it or change the task")
+    return A
+
+
+def task_dim(v, name: str) -> int:
+    """The task dimension m of a task vector ``v`` (its length), or an InputError.
+
+    Example:
+        >>> task_dim([0.0, 1.0], "xdd_d")
+        2
+    """
+    a = array(v, name)
+    if a.ndim != 1 or a.size < 1:
+        raise InputError(name=name, expected=f"a task vector (m,), got shape {a.shape}")
+    return a.shape[0]
+
+
+def inertia_and_velocity(M, qd):
+    """(M, q̇) as an n x n matrix and an n-vector of numbers, or an InputError naming which.
+
+    Example:
+        >>> [a.shape for a in inertia_and_velocity(np.eye(2), [1.0, 2.0])]
+        [(2, 2), (2,)]
+    """
+    M, qd = array(M, "M"), array(qd, "qd")
+    if M.ndim != 2 or M.shape[0] != M.shape[1] or M.size == 0:
+        raise InputError(name="M", expected=f"a square inertia matrix, got shape {M.shape}")
+    return M, shaped(qd, (M.shape[0],), "qd", f"to match M {M.shape}")
+
+
+def damping_matrix(D, n: int, name: str = "D") -> np.ndarray:
+    """``D`` as a finite n x n damping matrix, or an InputError. One sum tests finiteness (this
+    runs every control step in MBPD); np.isfinite only when it fails.
+
+    Example:
+        >>> damping_matrix(np.eye(2), 3, "D_k")
+        Traceback (most recent call last):
+        ...
+        labkit.errors.InputError: D_k: expected a finite 3 x 3 damping matrix (e.g. np.eye(3)), got shape (2, 2)
+    """
+    a = array(D, name)
+    if a.shape != (n, n) or not (math.isfinite(a.sum()) or np.all(np.isfinite(a))):
+        raise InputError(name=name, expected=f"a finite {n} x {n} damping matrix (e.g. np.eye({n})), got shape {a.shape}")
+    return a
+
+
+def preview_cost_args(Mk, ck, Mkp, Skp, ckp, T):
+    """The arguments of (3.19) as float arrays of the shapes n x n / n (n from ``Mk``) and T as a
+    finite float ≥ 0 (T = 0 is the decoupled limit), or an InputError naming the first that is
+    not. The usual case costs one conversion and one shape test (it runs every control step).
+
+    Example:
+        >>> args = preview_cost_args(np.eye(2), [1, 1], np.eye(2), np.zeros((2, 2)), [1, 1], 0.1)
+        >>> [a.shape for a in args[:5]], args[5]
+        ([(2, 2), (2,), (2, 2), (2, 2), (2,)], 0.1)
+    """
+    names = ("Mk", "ck", "Mkp", "Skp", "ckp")
+    try:
+        arrs = [np.asarray(v, dtype=float) for v in (Mk, ck, Mkp, Skp, ckp)]
+        T = float(T)
+    except (TypeError, ValueError):
+        arrs = None
+    if arrs is not None and math.isfinite(T) and T >= 0.0:
+        sh = arrs[0].shape
+        n = sh[0] if len(sh) == 2 else 0
+        if n and tuple(a.shape for a in arrs) == ((n, n), (n,), sh, sh, (n,)):
+            return (*arrs, T)
+    # the slow path: say which argument is malformed
+    try:
+        T = float(T)
+    except (TypeError, ValueError):
+        raise InputError(name="T", value=T, expected="a number (the preview window)") from None
+    if not (math.isfinite(T) and T >= 0.0):
+        raise InputError(name="T", value=T, expected="a finite preview window T ≥ 0 (T = T_s is one sample)")
+    arrs = [array(v, k) for v, k in zip((Mk, ck, Mkp, Skp, ckp), names)]
+    if arrs[0].ndim != 2 or arrs[0].shape[0] != arrs[0].shape[1] or arrs[0].size == 0:
+        raise InputError(name="Mk", expected=f"the n x n inertia matrix M_k, got shape {arrs[0].shape}")
+    n = arrs[0].shape[0]
+    for a, k, shape in zip(arrs, names, ((n, n), (n,), (n, n), (n, n), (n,))):
+        shaped(a, shape, k, f"(n = {n} joints, from Mk)")
+    raise AssertionError("unreachable: the arguments of (3.19) passed the detailed checks")
+
+
+def preview_constraint_args(Jk, Jkp, hk, hkp, xdd_k, xdd_k1):
+    """The arguments of (3.21) as float arrays: J_k and J_k+ of shape m x n, the four task
+    vectors of shape (m,), or an InputError naming the first that is not (one conversion and
+    one shape test in the usual case).
+
+    Example:
+        >>> [a.shape for a in preview_constraint_args(np.ones((1, 2)), np.ones((1, 2)), [0], [0], [0], [0])]
+        [(1, 2), (1, 2), (1,), (1,), (1,), (1,)]
+    """
+    names = ("Jk", "Jkp", "hk", "hkp", "xdd_k", "xdd_k1")
+    try:
+        arrs = [np.asarray(v, dtype=float) for v in (Jk, Jkp, hk, hkp, xdd_k, xdd_k1)]
+        sh = arrs[0].shape
+        m, n = sh if len(sh) == 2 else (0, 0)
+        if n > 0 and tuple(a.shape for a in arrs[1:]) == (sh,) + ((m,),) * 4:
+            return arrs
+    except (TypeError, ValueError):
+        pass
+    Jk, Jkp = array(Jk, "Jk"), array(Jkp, "Jkp")
+    if Jk.ndim != 2 or Jk.size == 0:
+        raise InputError(name="Jk", expected=f"the m x n task Jacobian J_k, got shape {Jk.shape}")
+    m, n = Jk.shape
+    shaped(Jkp, (m, n), "Jkp", "(that of Jk)")
+    for v, name in zip((hk, hkp, xdd_k, xdd_k1), names[2:]):
+        shaped(array(v, name), (m,), name, f"(m = {m} task coordinates, from Jk)")
+    raise AssertionError("unreachable: the arguments of (3.21) passed the detailed checks")

@@ -13,8 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from labkit.errors import InputError
-from labkit.validate import square_gain as _gain, task_vector as _vec
+from labkit.validate import square_gain as _gain, task_dim, task_vector as _vec
 
 
 def task_accel(xdd_d, xd_d, x_d, xd, x, Kp, Kd) -> np.ndarray:
@@ -30,15 +29,8 @@ def task_accel(xdd_d, xd_d, x_d, xd, x, Kp, Kd) -> np.ndarray:
         >>> task_accel([1.0, 0.0], [0.5, 0.0], [1.0, 1.0], [0.0, 0.0], [1.0, 0.75], 10 * I, I).tolist()
         [1.5, 2.5]
     """
-    try:
-        xdd_d = np.asarray(xdd_d, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(f"xdd_d must be a task vector of numbers, got {xdd_d!r}") from None
-    m = xdd_d.shape[0] if xdd_d.ndim == 1 else -1
-    if m < 1:
-        raise InputError(f"xdd_d must be a task vector (m,), got shape {xdd_d.shape}")
-    xdd_d = _vec(xdd_d, m, "xdd_d")  # the finiteness test
-    xd_d, x_d = _vec(xd_d, m, "xd_d"), _vec(x_d, m, "x_d")
+    m = task_dim(xdd_d, "xdd_d")
+    xdd_d, xd_d, x_d = _vec(xdd_d, m, "xdd_d"), _vec(xd_d, m, "xd_d"), _vec(x_d, m, "x_d")
     xd, x = _vec(xd, m, "xd"), _vec(x, m, "x")
     Kp, Kd = _gain(Kp, m, "Kp"), _gain(Kd, m, "Kd")
     return xdd_d + Kd @ (xd_d - xd) + Kp @ (x_d - x)

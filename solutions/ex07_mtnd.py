@@ -12,12 +12,10 @@ Hints: start from your ex06 ``mtn_problem`` and change r. Since n = S q̇ + g (1
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from labkit.errors import InputError
-from labkit.validate import square_gain
+from labkit.validate import all_finite, finite_sum, inertia_and_velocity, square_gain
 
 from .ex06_mtn import mtn_problem
 
@@ -30,24 +28,14 @@ def damping_torque(D, M, qd) -> np.ndarray:
         >>> damping_torque(10 * np.eye(2), np.diag([2.0, 1.0]), [1.0, -0.5]).tolist()
         [-20.0, 5.0]
     """
-    try:
-        M = np.asarray(M, dtype=float)
-        qd = np.asarray(qd, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(f"M and qd must be an n x n matrix and an n-vector of numbers, got "
-                         f"{M!r} and {qd!r}") from None
-    n = M.shape[0] if M.ndim == 2 and M.shape[0] == M.shape[1] else -1
-    if n < 1:
-        raise InputError(f"M must be a square inertia matrix, got shape {M.shape}")
-    if qd.shape != (n,):
-        raise InputError(f"qd must have shape ({n},) to match M {M.shape}, got {qd.shape}")
+    M, qd = inertia_and_velocity(M, qd)
     # entry-wise finiteness (overflow_ok): an overflowing D M q̇ is reported below, by name
-    tau = -(square_gain(D, n, "D", noun="damping matrix", overflow_ok=True) @ (M @ qd))
-    if not math.isfinite(sum(tau.tolist())):  # one test of the result; a NaN/inf in M or qd shows
-        for name, v in (("M", M), ("qd", qd)):
-            if not np.all(np.isfinite(v)):
-                raise InputError(f"{name} has NaN or infinite entries")
-        raise InputError("D M qd overflows: M, qd or D has entries too large for floats")
+    D = square_gain(D, M.shape[0], "D", noun="damping matrix", overflow_ok=True)
+    tau = -(D @ (M @ qd))
+    if not finite_sum(tau):  # one test of the result: a NaN/inf in M or qd shows here
+        all_finite(M=M, qd=qd)
+        raise InputError(name="D M qd", expected="a finite product: M, qd or D has entries too large "
+                                                 "for floats (it overflows)")
     return tau
 
 

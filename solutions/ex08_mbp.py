@@ -25,49 +25,10 @@ import math
 
 import numpy as np
 
-from labkit.errors import InputError
+from labkit.validate import all_finite, positive, preview_constraint_args, preview_cost_args
 
-
-def _positive(v, what: str, hint: str) -> float:
-    """``v`` as a finite float > 0, or an InputError."""
-    try:
-        f = float(v)
-    except (TypeError, ValueError):
-        raise InputError(f"{what} must be a number, got {v!r}") from None
-    if not (math.isfinite(f) and f > 0.0):
-        raise InputError(f"{what} must be finite and > 0, got {f!r}; {hint}")
-    return f
-
-
-def _array(v, what: str) -> np.ndarray:
-    try:
-        return np.asarray(v, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(f"{what} must be an array of numbers, got {v!r}") from None
-
-
-def _task_vec(v, m: int, what: str) -> np.ndarray:
-    a = _array(v, what)
-    if a.shape != (m,):
-        raise InputError(f"{what} must have shape ({m},) (the task dimension), got {a.shape}")
-    return a
-
-
-def _shapes_agree(arrays, names, shapes, what: str) -> None:
-    """InputError naming the first array whose shape is not the expected one."""
-    for a, name, shape in zip(arrays, names, shapes):
-        if a.shape != shape:
-            raise InputError(f"{name} must have shape {shape} {what}, got {a.shape}")
-
-
-def _first_non_finite(arrays, names) -> None:
-    """InputError naming the first array with a NaN or infinite entry (the slow path: called
-    only once a cheap test of the result has failed)."""
-    for a, name in zip(arrays, names):
-        if not np.all(np.isfinite(a)):
-            raise InputError(f"{name} has NaN or infinite entries; check the robot state and "
-                             f"the commanded task accelerations")
-    raise InputError(f"{', '.join(names)} have entries so large that (3.19)/(3.21) overflow")
+#: why both weights must be positive
+_APP_C = "Q of (3.19) is positive definite only for w_k, w_k1 > 0 (App. C)"
 
 
 def preview_quantities(robot, dyn, T):
@@ -85,7 +46,7 @@ def preview_quantities(robot, dyn, T):
         >>> bool(np.allclose(Jp, r.J(dyn.q + 0.1 * dyn.qd)))
         True
     """
-    T = _positive(T, "the preview window T", "use T = Ts (one sample) or a few samples")
+    T = positive(T, "T", "the preview window: T = T_s (one sample) or a few samples")
     qd = dyn.qd
     q_plus = dyn.q + qd * T
     # four direct model calls: measured faster than robot.dynamics(q_plus, qd) (no h, x, nle)
@@ -110,21 +71,9 @@ def preview_cost(Mk, ck, Mkp, Skp, ckp, T, wk=1.0, wk1=1.0):
         >>> Q.tolist(), r.tolist()
         ([[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]], [1.0, 1.0, 1.0, 1.0])
     """
-    wk = _positive(wk, "the weight w_k", "Q of (3.19) is positive definite only for w_k > 0 (App. C)")
-    wk1 = _positive(wk1, "the weight w_k1", "Q of (3.19) is positive definite only for w_k1 > 0 "
-                    "(App. C)")
-    try:  # this runs every control step: one conversion and one shape test when all is well
-        T = float(T)
-        arrs = Mk, ck, Mkp, Skp, ckp = (np.asarray(Mk, dtype=float), np.asarray(ck, dtype=float),
-                                        np.asarray(Mkp, dtype=float), np.asarray(Skp, dtype=float),
-                                        np.asarray(ckp, dtype=float))
-    except (TypeError, ValueError):
-        arrs = None
-    sh = Mk.shape if arrs is not None else ()
-    n = sh[0] if len(sh) == 2 else 0
-    if (arrs is None or not (math.isfinite(T) and T >= 0.0) or n == 0
-            or (sh, ck.shape, Mkp.shape, Skp.shape, ckp.shape) != ((n, n), (n,), sh, sh, (n,))):
-        _cost_input_error(Mk, ck, Mkp, Skp, ckp, T)
+    wk, wk1 = positive(wk, "wk", _APP_C), positive(wk1, "wk1", _APP_C)
+    Mk, ck, Mkp, Skp, ckp, T = preview_cost_args(Mk, ck, Mkp, Skp, ckp, T)
+    n = Mk.shape[0]
     # (τ_k, τ_{k+1}) = P z + c with P = [[M_k, 0], [T S_{k+}, M_{k+}]], c = (c_k, c_{k+}) (3.17),
     # so with the weights in P (rows scaled by √w): Q = PᵀP and r = Pᵀc (module hints). PᵀP
     # is one symmetric rank-k update (numpy's syrk for Pᵀ·P), so Q is exactly symmetric.
@@ -141,27 +90,8 @@ def preview_cost(Mk, ck, Mkp, Skp, ckp, T, wk=1.0, wk1=1.0):
     # A NaN/inf anywhere in P reaches the diagonal of Q = PᵀP (a sum of squares) and one in c
     # reaches r (NaN · 0 is NaN): one test of the result covers every argument
     if not math.isfinite(sum(r.tolist()) + sum(Q.diagonal().tolist())):
-        _first_non_finite(arrs, ("Mk", "ck", "Mkp", "Skp", "ckp"))
+        all_finite(Mk=Mk, ck=ck, Mkp=Mkp, Skp=Skp, ckp=ckp)
     return Q, r
-
-
-def _cost_input_error(Mk, ck, Mkp, Skp, ckp, T):
-    """The InputError that says which argument of preview_cost is malformed (the slow path)."""
-    try:
-        T = float(T)
-    except (TypeError, ValueError):
-        raise InputError(f"the preview window T must be a number, got {T!r}") from None
-    if not (math.isfinite(T) and T >= 0.0):  # T = 0 is the decoupled limit of (3.19): allowed
-        raise InputError(f"the preview window T must be finite and ≥ 0, got {T!r}; use T = Ts "
-                         f"(one sample) or a few samples")
-    names = ("Mk", "ck", "Mkp", "Skp", "ckp")
-    arrs = [_array(v, k) for v, k in zip((Mk, ck, Mkp, Skp, ckp), names)]
-    Mk = arrs[0]
-    if Mk.ndim != 2 or Mk.shape[0] != Mk.shape[1] or Mk.size == 0:
-        raise InputError(f"Mk must be the n x n inertia matrix M_k, got shape {Mk.shape}")
-    n = Mk.shape[0]
-    _shapes_agree(arrs, names, ((n, n), (n,), (n, n), (n, n), (n,)), f"(n = {n} joints, from Mk)")
-    raise AssertionError("unreachable: preview_cost's inputs passed the detailed checks")
 
 
 def preview_constraint(Jk, Jkp, hk, hkp, xdd_k, xdd_k1):
@@ -173,43 +103,19 @@ def preview_constraint(Jk, Jkp, hk, hkp, xdd_k, xdd_k1):
         >>> A.tolist(), b.tolist()
         ([[1.0, 1.0, 0.0, 0.0], [1.0, 1.0, 2.0, 2.0]], [0.5, 2.0])
     """
-    try:
-        arrs = Jk, Jkp, hk, hkp, x0, x1 = (np.asarray(Jk, dtype=float),
-                                           np.asarray(Jkp, dtype=float),
-                                           np.asarray(hk, dtype=float), np.asarray(hkp, dtype=float),
-                                           np.asarray(xdd_k, dtype=float),
-                                           np.asarray(xdd_k1, dtype=float))
-        sh = Jk.shape
-        m, n = sh if len(sh) == 2 else (0, 0)
-        ok = n > 0 and (Jkp.shape, hk.shape, hkp.shape, x0.shape, x1.shape) == (sh,) + ((m,),) * 4
-    except (TypeError, ValueError):
-        ok = False
-    if not ok:
-        _constraint_input_error(Jk, Jkp, hk, hkp, xdd_k, xdd_k1)
+    Jk, Jkp, hk, hkp, xdd_k, xdd_k1 = preview_constraint_args(Jk, Jkp, hk, hkp, xdd_k, xdd_k1)
+    m, n = Jk.shape
     A = np.zeros((2 * m, 2 * n))
     A[:m, :n] = Jk
     A[m:, :n] = Jkp - Jk
     A[m:, n:] = Jkp
     b = np.empty(2 * m)
-    b[:m] = x0 - hk
-    b[m:] = x1 - hkp
+    b[:m] = xdd_k - hk
+    b[m:] = xdd_k1 - hkp
     # one test of b: a NaN/inf in ẍ or h (J_k, J_k+ come from the model; lq_solve checks A)
     if not math.isfinite(sum(b.tolist())):
-        _first_non_finite(arrs[2:], ("hk", "hkp", "xdd_k", "xdd_k1"))
+        all_finite(hk=hk, hkp=hkp, xdd_k=xdd_k, xdd_k1=xdd_k1)
     return A, b
-
-
-def _constraint_input_error(Jk, Jkp, hk, hkp, xdd_k, xdd_k1):
-    """The InputError that says which argument of preview_constraint is malformed."""
-    Jk, Jkp = _array(Jk, "Jk"), _array(Jkp, "Jkp")
-    if Jk.ndim != 2 or Jk.size == 0:
-        raise InputError(f"Jk must be the m x n task Jacobian J_k, got shape {Jk.shape}")
-    m, n = Jk.shape
-    if Jkp.shape != (m, n):
-        raise InputError(f"Jkp must have the shape {(m, n)} of Jk, got {Jkp.shape}")
-    for v, name in ((hk, "hk"), (hkp, "hkp"), (xdd_k, "xdd_k"), (xdd_k1, "xdd_k1")):
-        _task_vec(v, m, name)
-    raise AssertionError("unreachable: preview_constraint's inputs passed the detailed checks")
 
 
 def mbp_problem(robot, dyn, xdd_k, xdd_k1, T, wk=1.0, wk1=1.0):

@@ -18,30 +18,9 @@ must get MBP back exactly.
 """
 from __future__ import annotations
 
-import math
-
-import numpy as np
-
-from labkit.errors import InputError
+from labkit.validate import damping_matrix
 
 from .ex08_mbp import preview_constraint, preview_cost, preview_quantities
-
-
-def _damping(D, n: int, what: str = "D_k1") -> np.ndarray:
-    """``D`` as a finite n x n damping matrix, or an InputError.
-
-    Deliberately not ``labkit.validate.square_gain`` (ex07's check): this runs twice every
-    control step, so it tests shape and finiteness at once, with numpy's sum first, and its
-    message (one for both faults, hinting np.eye) is the one MBPD users already see."""
-    try:
-        a = np.asarray(D, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(f"{what} must be an {n} x {n} matrix, got {D!r}") from None
-    # one sum tests finiteness (this runs every control step); np.isfinite only if it fails
-    if a.shape != (n, n) or not (math.isfinite(a.sum()) or np.all(np.isfinite(a))):
-        raise InputError(f"{what} must be a finite {n} x {n} damping matrix (e.g. np.eye({n})), "
-                         f"got shape {a.shape}")
-    return a
 
 
 def mbpd_problem(robot, dyn, xdd_k, xdd_k1, T, Dk, Dk1, wk=1.0, wk1=1.0):
@@ -65,8 +44,8 @@ def mbpd_problem(robot, dyn, xdd_k, xdd_k1, T, Dk, Dk1, wk=1.0, wk1=1.0):
     Mkp, Skp, gkp, Jkp, hkp = preview_quantities(robot, dyn, T)
     # (S_k + D_k M_k) q̇_k + g_k = n_k − τ_D,k with τ_D,k = −D_k M_k q̇_k (3.23), the product
     # ex07's damping_torque forms (written out here: its input checks cost more than it)
-    ck = dyn.n + _damping(Dk, n, "D_k").dot(dyn.M.dot(dyn.qd))
-    Sd = Skp + _damping(Dk1, n).dot(Mkp)  # S_{k+} + D_{k+1} M_{k+}
+    ck = dyn.n + damping_matrix(Dk, n, "D_k").dot(dyn.M.dot(dyn.qd))
+    Sd = Skp + damping_matrix(Dk1, n, "D_k1").dot(Mkp)  # S_{k+} + D_{k+1} M_{k+}
     Q, r = preview_cost(dyn.M, ck, Mkp, Sd, Sd.dot(dyn.qd) + gkp, float(T), wk, wk1)
     A, b = preview_constraint(dyn.J, Jkp, dyn.h, hkp, xdd_k, xdd_k1)
     return Q, r, A, b

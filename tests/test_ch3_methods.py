@@ -361,14 +361,18 @@ def test_mbp_bad_input_raises_input_error():
     dyn = robot.dynamics(robot.home, np.zeros(3))
     x0 = np.zeros(2)
     for T in (0.0, -0.1, np.nan):
-        with pytest.raises(InputError, match="preview window T"):
+        with pytest.raises(InputError, match="preview window") as e:
             mbp_problem(robot, dyn, x0, x0, T)
-    with pytest.raises(InputError, match="App. C"):
+        assert e.value.name == "T"
+    with pytest.raises(InputError, match="App. C") as e:
         mbp_problem(robot, dyn, x0, x0, 0.1, wk=0.0)
-    with pytest.raises(InputError, match=r"xdd_k1 must have shape \(2,\)"):
+    assert (e.value.name, e.value.value) == ("wk", 0.0)
+    with pytest.raises(InputError, match=r"shape \(2,\)") as e:
         mbp_problem(robot, dyn, x0, np.zeros(3), 0.1)
-    with pytest.raises(InputError, match="3 x 3"):
+    assert e.value.name == "xdd_k1"
+    with pytest.raises(InputError, match="3 x 3") as e:
         mbpd_problem(robot, dyn, x0, x0, 0.1, np.eye(3), np.eye(2))
+    assert e.value.name == "D_k1"
 
 
 # -- hardened input checks: NaN, lists, shapes; each error names the argument ----------------------
@@ -384,20 +388,22 @@ def test_task_accel_refuses_nan_in_each_argument():
         bad[name].flat[-1] = np.nan if name != "x" else np.inf
         with pytest.raises(InputError, match=f"^{name} has NaN or infinite entries"):
             task_accel(*bad.values())
-    with pytest.raises(InputError, match="xdd_d must be a task vector of numbers"):
+    with pytest.raises(InputError, match="an array of numbers") as e:
         task_accel(["a", "b"], *list(args.values())[1:])
+    assert e.value.name == "xdd_d"
 
 
 def test_damping_torque_refuses_nan_in_M_and_qd():
     M, qd = np.diag([2.0, 1.0]), np.array([1.0, -0.5])
-    with pytest.raises(InputError, match="^qd has NaN"):
-        damping_torque(np.eye(2), M, [np.nan, 0.0])
-    with pytest.raises(InputError, match="^M has NaN"):
-        damping_torque(np.eye(2), np.diag([np.nan, 1.0]), np.zeros(2))  # NaN · 0 is still NaN
+    for args, name in (((np.eye(2), M, [np.nan, 0.0]), "qd"),
+                       ((np.eye(2), np.diag([np.nan, 1.0]), np.zeros(2)), "M"),  # NaN · 0 is still NaN
+                       ((np.eye(2), M, ["a", "b"]), "qd"), ((np.eye(2), np.ones(2), qd), "M"),
+                       ((np.eye(2), M, [1.0, 2.0, 3.0]), "qd")):
+        with pytest.raises(InputError) as e:
+            damping_torque(*args)
+        assert e.value.name == name, (args, str(e.value))
     with pytest.raises(InputError, match="^D has NaN"):
         damping_torque(np.diag([np.inf, 1.0]), M, qd)
-    with pytest.raises(InputError, match="M and qd must be"):
-        damping_torque(np.eye(2), M, ["a", "b"])
 
 
 def test_mtn_and_mbp_refuse_a_nan_task_acceleration():
@@ -409,10 +415,12 @@ def test_mtn_and_mbp_refuse_a_nan_task_acceleration():
     with pytest.raises(InputError, match="^xdd has NaN"):
         mtnd_problem(dyn, bad, np.eye(3))
     for f, extra in ((mbp_problem, ()), (mbpd_problem, (np.eye(3), np.eye(3)))):
-        with pytest.raises(InputError, match="^xdd_k has NaN"):
+        with pytest.raises(InputError, match="finite numbers") as e:
             f(robot, dyn, bad, x0, 0.1, *extra)
-        with pytest.raises(InputError, match="^xdd_k1 has NaN"):
+        assert e.value.name == "xdd_k" and np.isnan(e.value.value[0])
+        with pytest.raises(InputError, match="finite numbers") as e:
             f(robot, dyn, x0, [0.0, np.inf], 0.1, *extra)
+        assert e.value.name == "xdd_k1" and e.value.value == [0.0, np.inf]
 
 
 def test_preview_cost_checks_T_lists_shapes_and_nan():
@@ -434,26 +442,31 @@ def test_preview_cost_checks_T_lists_shapes_and_nan():
     np.testing.assert_array_equal(rl, r)
     args = [Mk, ck, Mkp, Skp, ckp]
     for T in (np.nan, np.inf, -0.1):
-        with pytest.raises(InputError, match="preview window T must be finite and ≥ 0"):
+        with pytest.raises(InputError, match="a finite preview window T ≥ 0") as e:
             preview_cost(*args, T)
-    with pytest.raises(InputError, match="preview window T must be a number"):
+        assert e.value.name == "T"
+    with pytest.raises(InputError, match="a number") as e:
         preview_cost(*args, "0.1s")
+    assert (e.value.name, e.value.value) == ("T", "0.1s")
     wrong = {"ck": np.ones(n + 1), "Mkp": np.eye(n + 1), "Skp": np.ones((n, n + 1)),
              "ckp": np.ones((n, 1))}
     for i, name in enumerate(("Mk", "ck", "Mkp", "Skp", "ckp")):
         if name in wrong:
             bad = list(args)
             bad[i] = wrong[name]
-            with pytest.raises(InputError, match=rf"^{name} must have shape \(3,( 3)?\) \(n = 3"):
+            with pytest.raises(InputError, match=rf"^{name}: expected shape \(3,( 3)?\) \(n = 3") as e:
                 preview_cost(*bad, 0.1)
+            assert e.value.name == name
         bad = [np.array(a, dtype=float) for a in args]
         bad[i].flat[0] = np.nan
-        with pytest.raises(InputError, match=f"^{name} has NaN or infinite entries"):
+        with pytest.raises(InputError, match="finite numbers") as e:
             preview_cost(*bad, 0.1)
-    with pytest.raises(InputError, match="^Mk must be the n x n inertia matrix"):
+        assert e.value.name == name
+    with pytest.raises(InputError, match="^Mk: expected the n x n inertia matrix"):
         preview_cost(np.ones(3), ck, Mkp, Skp, ckp, 0.1)
-    with pytest.raises(InputError, match="^Skp must be an array of numbers"):
+    with pytest.raises(InputError, match="an array of numbers") as e:
         preview_cost(Mk, ck, Mkp, [["a"] * 3] * 3, ckp, 0.1)
+    assert e.value.name == "Skp"
 
 
 def test_preview_constraint_checks_shapes():
@@ -466,14 +479,14 @@ def test_preview_constraint_checks_shapes():
     for i, name in enumerate(("hk", "hkp", "xdd_k", "xdd_k1"), start=2):
         bad = list(good)
         bad[i] = [0.5, 1.0]  # was a broadcast ValueError
-        with pytest.raises(InputError, match=rf"^{name} must have shape \(1,\)"):
+        with pytest.raises(InputError, match=rf"^{name}: expected shape \(1,\)"):
             preview_constraint(*bad)
         bad[i] = [np.nan]
-        with pytest.raises(InputError, match=f"^{name} has NaN"):
+        with pytest.raises(InputError, match=rf"^{name} = \[nan\]: expected finite numbers"):
             preview_constraint(*bad)
-    with pytest.raises(InputError, match=r"^Jkp must have the shape \(1, 2\) of Jk"):
+    with pytest.raises(InputError, match=r"^Jkp: expected shape \(1, 2\) \(that of Jk\)"):
         preview_constraint(Jk, np.ones((2, 2)), *good[2:])
-    with pytest.raises(InputError, match="^Jk must be the m x n task Jacobian"):
+    with pytest.raises(InputError, match="^Jk: expected the m x n task Jacobian"):
         preview_constraint([1.0, 1.0], Jkp, *good[2:])
     A2, b2 = preview_constraint(Jk.tolist(), Jkp.tolist(), *good[2:])  # lists are fine
     np.testing.assert_array_equal(A2, A)
@@ -499,5 +512,5 @@ def test_validate_task_vector_and_square_gain_as_ex06_and_ex07_use_them():
     # ex07's D goes through it with the damping wording; the overflow is then named by damping_torque
     with pytest.raises(InputError, match=r"^D must be an 2 x 2 damping matrix"):
         damping_torque(np.eye(3), np.eye(2), [1.0, 1.0])
-    with pytest.raises(InputError, match="^D M qd overflows"), np.errstate(over="ignore"):
+    with pytest.raises(InputError, match="^D M qd: expected a finite product"), np.errstate(over="ignore"):
         damping_torque(huge, np.eye(2), [1.0, 1.0])

@@ -12,9 +12,13 @@ import numpy as np
 import pytest
 
 from labkit.ch3 import metrics as MX
+from labkit.ch3 import research as RS
 from labkit.ch3 import tasks as TT
-from labkit.ch3.loop import METHODS, simulate
-from labkit.errors import InputError, SingularityError, UnknownNameError
+from labkit.ch3.loop import simulate
+from labkit.ch3.methods import names
+from labkit.errors import DivergenceError, InputError, SingularityError, StartOffPathError, UnknownNameError
+
+METHODS = names()
 from labkit.model.robot import load
 
 
@@ -63,7 +67,7 @@ def test_task_error_small_on_long_path(long_runs):
         e = MX.task_error(r.x, r.x_d)
         assert e.max() < 2e-3, m
         # the trajectory really went along the path: end point within the error of x_d(t_f)
-        assert np.linalg.norm(r.x_d[-1] - TT.get("planar3r-hs", "long").path.x(1.0)) < 1e-12
+        assert np.linalg.norm(r.x_d[-1] - TT.get("planar3r-hs", "long").path().x(1.0)) < 1e-12
 
 
 def test_torque_limit_exceedance_is_a_warning_not_a_stop(long_runs):
@@ -90,7 +94,8 @@ def test_a_run_that_does_not_track_is_flagged():
     e = max(np.linalg.norm(run.x_d[k] - rob.fk(run.q[k])) for k in range(len(run.t)))
     assert e > 0.01 and run.ok
     assert run.status.startswith(f"warning: task error {e:.2g} m > 0.01 m")
-    assert any("--ts" in w for w in run.warnings)
+    assert any("a shorter sample time T_s" in w for w in run.warnings)
+    assert not any("--" in w for w in run.warnings)  # core code names no CLI option
     # the same path at the thesis' 1 ms stays far below the threshold: no warning
     ok = simulate("planar3r-hs", "long", "mtn", plant="model", tf=0.2)
     assert ok.status == "ok" and ok.warnings == [] and MX.task_error(ok.x, ok.x_d).max() < 1e-3
@@ -98,24 +103,42 @@ def test_a_run_that_does_not_track_is_flagged():
 
 @pytest.mark.parametrize("method", ["mbp", "mbpd"])
 def test_preview_shorter_than_the_sample_is_refused(method):
-    with pytest.raises(InputError, match=r"--preview T = 0.0001 s is shorter than the sample time T_s = 0.001 s"):
+    with pytest.raises(InputError, match=r"T_s = 0.001 s") as e:
         simulate("planar3r-hs", "long", method, plant="model", tf=0.01, preview=1e-4)
-    # the task's default T = 0.1 s against T_s = 1 s: the message says it was the default
-    with pytest.raises(InputError, match="the task's default preview T = 0.1 s .* give --preview 1 or more"):
+    assert (e.value.name, e.value.value) == ("preview", 1e-4)
+    # the task's T = 0.1 s against T_s = 1 s: refused the same way (the task's value is checked too)
+    with pytest.raises(InputError, match=r"T_s = 1 s") as e:
         simulate("planar3r-hs", "long", method, plant="model", ts=1.0)
+    assert (e.value.name, e.value.value) == ("preview", 0.1)
     # T = T_s is the shortest preview and is accepted (float noise included)
     run = simulate("planar3r-hs", "long", method, plant="model", tf=0.01, preview=0.1 * 0.01)
     assert run.params["preview"] == pytest.approx(1e-3)
 
 
 def test_preview_is_not_checked_for_methods_without_one():
+    # against T_s, that is: a preview of a method without one is ignored, but must still be a
+    # valid preview (one set of values serves --method all)
     run = simulate("planar3r-hs", "long", "mtnd", plant="model", tf=0.01, preview=1e-4)
     assert run.params["preview"] is None
+    with pytest.raises(InputError) as e:
+        simulate("planar3r-hs", "long", "mtnd", plant="model", tf=0.01, preview=-1.0)
+    assert e.value.name == "preview"
+
+
+def test_preview_defaults_to_one_sample_where_no_task_sets_it():
+    import dataclasses
+
+    task = dataclasses.replace(TT.get("lwr4", "line"), method={})
+    run = simulate("lwr4", task, "mbp", plant="model", tf=0.05, ts=0.02)
+    assert run.params["preview"] == 0.02 and run.params["weights"] == [1.0, 1.0]
+    run = simulate("lwr4", task, "mbpd", plant="model", tf=0.05, damping=3.0)
+    assert run.params["D"] == run.params["D_next"] == [3.0] * 6  # D_k+1 = D_k unless given
 
 
 def test_horizon_shorter_than_one_sample_is_refused():
-    with pytest.raises(InputError, match=r"t_f = 0.0005 s is shorter than one sample T_s = 0.001 s"):
+    with pytest.raises(InputError, match=r"one sample T_s = 0.001 s") as e:
         simulate("planar3r-hs", "long", "mtn", plant="model", tf=5e-4)
+    assert (e.value.name, e.value.value) == ("tf", 5e-4)
     run = simulate("planar3r-hs", "long", "mtn", plant="model", tf=1e-3)  # exactly one sample
     assert run.t.tolist() == [0.0, 0.001]
 
@@ -123,7 +146,7 @@ def test_horizon_shorter_than_one_sample_is_refused():
 def test_claims_helper_agrees(long_runs, short_runs):
     L = {m: MX.summary(r) for m, r in long_runs.items()}
     S = {m: MX.summary(r) for m, r in short_runs.items()}
-    assert all(TT.claims_3r(L, S).values())
+    assert all(RS.claims_3r(L, S).values())
 
 
 # -- wiring of the loop, checked against an independent recomputation ----------------------------
@@ -183,6 +206,10 @@ def test_divergence_is_stopped_and_reported():
     assert run.t[-1] < run.diverged_at
     assert run.diverged_at == pytest.approx(run.t[-1] + 0.01)  # the first invalid sample
     assert f"metrics on [0, {run.t[-1]:.3f}] s" in run.status and "‖q̇‖ = " in run.status
+    # the cause travels as data
+    d = run.divergence
+    assert isinstance(d, DivergenceError) and d.t == run.diverged_at and d.cause.startswith("‖q̇‖ = ")
+    assert np.linalg.norm(d.q - run.q[-1]) > 0  # the state of the first invalid sample
     assert np.linalg.norm(run.qd[-1]) <= 10 * np.linalg.norm(rob.qd_max)
     s = MX.summary(run)  # metrics on the valid part
     assert np.isfinite(s["mean_tau_norm"]) and s["status"] == run.status
@@ -207,48 +234,81 @@ def test_absurd_gain_diverges_with_a_report():
 
 
 def test_singular_start_reports_step_time_and_configuration():
-    with pytest.raises(SingularityError, match=r"step k = 0 \(t = 0\.0000 s\), q = \[0\.0000"):
+    # q = 0 stretches the arm: f(q0) = (3, 0), so the path is moved to start there
+    with pytest.raises(SingularityError, match=r"lost row rank at t = 0, q = \[0, 0, 0\]") as e:
+        simulate("planar3r-hs", "long", "mtn", plant="model", q0=[0.0, 0.0, 0.0], tf=0.01, shift_path=True)
+    assert e.value.t == 0.0 and e.value.q.tolist() == [0.0, 0.0, 0.0]
+    assert e.value.sigma_min is not None and e.value.sigma_min < 1e-6
+
+
+def test_a_start_off_the_path_is_refused_unless_the_path_is_shifted():
+    with pytest.raises(StartOffPathError) as e:
         simulate("planar3r-hs", "long", "mtn", plant="model", q0=[0.0, 0.0, 0.0], tf=0.01)
+    rob, task = load("planar3r-hs"), TT.get("planar3r-hs", "long")
+    assert e.value.name == "q0" and e.value.distance == pytest.approx(
+        np.linalg.norm(rob.fk(np.zeros(3)) - task.path().x(0.0)))
+    assert e.value.remedies[0][0] == "shift_path" and "--" not in str(e.value)
+    # 4 cm off is accepted (and reported), the path unchanged
+    q0 = np.array(TT.Q0_3R) + [0.0, 0.0, 0.04]
+    run = simulate(rob, task, "mbpd", plant="model", q0=q0, tf=0.01)
+    assert run.start_offset == pytest.approx(np.linalg.norm(rob.fk(q0) - task.path().x(0.0)))
+    assert 0.01 < run.start_offset < 0.05 and np.allclose(run.x_d[0], task.path().x(0.0))
+    # shifted: the path starts at f(q0), same length and timing
+    run = simulate(rob, task, "mbpd", plant="model", q0=q0, tf=0.01, shift_path=True)
+    assert run.start_offset < 1e-12 and np.allclose(run.x_d[0], rob.fk(q0), atol=1e-12)
 
 
-@pytest.mark.parametrize("kw, msg", [
-    ({"preview": 0.0}, "preview T must be > 0"),
-    ({"preview": -0.1}, "preview T must be > 0"),
-    ({"damping": -1.0}, "must be non-negative"),
-    ({"damping_next": -2.0}, "must be non-negative"),
-    ({"kp": 0.0}, "must be positive"),
-    ({"ts": 0.0}, "positive sample time"),
-    ({"weights": (0.0, 0.0)}, "must both be > 0"),
-    ({"weights": (1.0, 0.0)}, r"must both be > 0 \(Q of \(3.19\) is singular if either is 0, App. C\), got 1,0"),
-    ({"weights": (0.0, 1.0)}, "must both be > 0"),
-    ({"weights": (1.0, -1.0)}, r"must both be > 0 \(Q of \(3.19\) is singular if either is 0, App. C\), got 1,-1"),
-    ({"q0": [0.1, 0.2]}, "must have 3 entries"),
-    ({"plant": "vrep"}, "allowed plants: pybullet, model"),
+@pytest.mark.parametrize("kw, name, value, words", [
+    ({"preview": 0.0}, "preview", 0.0, "a number > 0"),
+    ({"preview": -0.1}, "preview", -0.1, "a number > 0"),
+    ({"damping": -1.0}, "damping", -1.0, "a number ≥ 0"),
+    ({"damping_next": -2.0}, "damping_next", -2.0, "a number ≥ 0"),
+    ({"kp": 0.0}, "kp", 0.0, "positive"),
+    ({"kd": [1.0, -1.0]}, "kd", [1.0, -1.0], "positive"),
+    ({"ts": 0.0}, "ts", 0.0, "positive, finite sample time"),
+    ({"tf": float("inf")}, "tf", float("inf"), "positive, finite horizon"),
+    ({"weights": (0.0, 0.0)}, "wk", 0.0, "App. C"),
+    ({"weights": (1.0, 0.0)}, "wk1", 0.0, "Q of (3.19) is singular if a weight is 0, App. C"),
+    ({"weights": (0.0, 1.0)}, "wk", 0.0, "> 0"),
+    ({"weights": (1.0, -1.0)}, "wk1", -1.0, "> 0"),
+    ({"weights": (1.0,)}, "weights", (1.0,), "two numbers"),
+    ({"q0": [0.1, 0.2]}, None, None, "must have 3 entries"),
+    ({"q0": [1e4, 0.0, 0.0]}, "q0", None, "joint angles in"),
+    ({"plant": "vrep"}, "plant", "vrep", "one of pybullet, model"),
 ])
-def test_bad_input_is_an_input_error(kw, msg):
+def test_bad_input_is_an_input_error(kw, name, value, words):
     kw = {"plant": "model", "tf": 0.01, **kw}
-    with pytest.raises(InputError, match=msg):
+    with pytest.raises(InputError) as e:
         simulate("planar3r-hs", "long", "mbpd", **kw)
+    assert words in str(e.value)
+    if name is not None:
+        assert e.value.name == name
+    if value is not None:
+        assert e.value.value == value or (isinstance(value, list) and list(e.value.value) == value)
+    assert "--" not in str(e.value)  # core code names parameters, not CLI options
 
 
 def test_unknown_method_lists_the_allowed_ones():
-    with pytest.raises(InputError, match="allowed methods: mtn, mtnd, mbp, mbpd"):
+    with pytest.raises(InputError, match="expected one of mtn, mtnd, mbp, mbpd") as e:
         simulate("planar3r-hs", "long", "mpc", plant="model", tf=0.01)
+    assert (e.value.name, e.value.value) == ("method", "mpc")
 
 
 def test_unknown_task_and_robot():
     with pytest.raises(UnknownNameError, match="known tasks for planar3r-hs: long, short$"):
         TT.get("planar3r-hs", "circle")
-    with pytest.raises(UnknownNameError, match="known robots with tracking tasks: lwr4, planar3r-hs, ur10"):
+    with pytest.raises(UnknownNameError, match="known robots with Ch. 3 tasks: lwr4, planar3r-hs, ur10") as e:
         TT.get("planar3r", "long")
+    assert "the 3R arm of Ch. 3 is planar3r-hs" in str(e.value)
     with pytest.raises(UnknownNameError) as e:
         TT.get("ur10", "line")
     assert "taskss" not in str(e.value) and "known tasks for ur10: half-circle" in str(e.value)
 
 
 def test_unimplemented_exercises_give_a_clear_error():
-    with pytest.raises(InputError, match=r"--impl exercises: ex0\d: implement"):
+    with pytest.raises(InputError, match=r"impl = exercises: .*ex0\d: implement") as e:
         simulate("planar3r-hs", "long", "mtn", impl="exercises", plant="model", tf=0.01)
+    assert e.value.name == "impl"
 
 
 # -- UR10 and LWR ---------------------------------------------------------------------------------
@@ -282,7 +342,7 @@ def test_spatial_arms_complete_and_mtn_oscillates_most(robot, task, preview):
 
 def test_settled_starts_are_at_rest():
     for name, q0 in (("ur10", TT.Q0_UR10), ("lwr4", TT.Q0_LWR)):
-        q, v, e = TT.settle_start(name, q0, seconds=1.0)
+        q, v, e = RS.settle_start(name, q0, seconds=1.0)
         assert v < 1e-4 and e < 1e-9  # Q0 is rounded to 4 decimals
         assert np.max(np.abs(q - np.array(q0))) < 1e-3
 
@@ -294,8 +354,8 @@ def test_task_geometry_matches_the_thesis():
     for (r, t), (L, tf) in cases.items():
         tk = TT.get(r, t)
         assert abs(tk.length - L) < 1e-3 and abs(tk.tf - tf) < 1e-2
-        assert np.allclose(load(r).fk(tk.q0), tk.path.x(0.0), atol=1e-12)
-    d = TT.get("planar3r-hs", "long").path.x(1.0) - TT.get("planar3r-hs", "long").path.x(0.0)
+        assert np.allclose(load(r).fk(tk.q0), tk.path().x(0.0), atol=1e-12)
+    d = TT.get("planar3r-hs", "long").path().x(1.0) - TT.get("planar3r-hs", "long").path().x(0.0)
     assert np.allclose(d, [0.83, 0.83])
 
 

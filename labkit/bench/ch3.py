@@ -1,6 +1,6 @@
 """Bench items of thesis Ch. 3 (see labkit.bench): the controller's cost per step for each method
-on each robot, closed form (3.8) vs the OSQP QP (after an untimed warm-up, median of repeats), and the closed loop's real-time factor on the 3R
-long run (1.8 s at 1 ms). The issue's goals: MBPD on the LWR < 100 µs a step in closed form and
+on each robot, closed form (3.8) vs the OSQP QP (after an untimed warm-up, median of repeats),
+and the closed loop's real-time factor on the 3R long run (1.8 s at 1 ms). The issue's goals: MBPD on the LWR < 100 µs a step in closed form and
 ≥ 10× faster than the QP; the 3R long run ≥ 10× faster than real time.
 """
 from __future__ import annotations
@@ -14,36 +14,37 @@ from labkit.bench import bench_item
 _clock = time.perf_counter  # a module attribute, so tests can drive the timing with a fake clock
 
 ROBOT_TASKS = (("planar3r-hs", "long"), ("ur10", "half-circle"), ("lwr4", "line"))
+#: the robot and method of the speed goal of issue 4 (the largest problem: 2n = 12 unknowns, 2m = 6 rows)
+GOAL = ("lwr4", "mbpd")
 
 
 def _states(robot, task, n):
-    """n states (q, q̇) along a short MBPD run: realistic inputs for the timing."""
+    """n states (q, q̇) along a short run of the default method: realistic inputs for the timing."""
     from labkit.ch3.loop import simulate
+    from labkit.ch3.methods import default
 
-    run = simulate(robot, task, "mbpd", plant="model", tf=n * task.ts)
+    run = simulate(robot, task, default(), plant="model", tf=n * task.ts)
     return run.q[:n], run.qd[:n], run.t[:n]
 
 
 def controller_cost(robot, task, method, states, impl="solutions", qp=False, warmup=3, solve=None):
     """Mean µs per step of model evaluation + problem building + solve (closed form or OSQP),
     [model, build, solve]. The first ``warmup`` states are run untimed first: OSQP's first
-    solve in a process pays a one-off set-up that once made planar3r-hs MTN look 135× slower
-    than the closed form. ``solve`` replaces the solver (tests)."""
+    solve in a process pays a one-off set-up that would otherwise be charged to the QP.
+    ``solve`` replaces the solver (tests)."""
     from labkit import impl as impl_mod
-    from labkit.ch3.loop import _problem_builder, resolve_params
+    from labkit.ch3.loop import problem_builder, resolve
 
-    mod = impl_mod.load(impl)
-    p = resolve_params(robot, task, method)
-    build = _problem_builder(mod, robot, method, p)
+    st = resolve(robot, task, method)
+    build, lq_solve, accel = problem_builder(impl, robot, st)
     if solve is None and qp:
         solve = impl_mod.load("solutions").ex05_lq.lq_solve_qp  # the reference QP for every impl
     elif solve is None:
-        solve = mod.ex05_lq.lq_solve
-    accel = mod.ex06_mtn.task_accel
-    Kp, Kd = p["Kp"], p["Kd"]
+        solve = lq_solve
+    Kp, Kd = st.Kp, st.Kd
     qs, qds, ts = states
     x, xd, xdd = task.desired(ts)
-    xdd1 = task.desired(ts + p["preview"])[2]
+    xdd1 = task.desired(ts + (st.preview or 0.0))[2]
     for k in range(min(warmup, len(qs))):
         dyn = robot.dynamics(qs[k], qds[k])
         solve(*build(dyn, accel(xdd[k], xd[k], x[k], dyn.xd, dyn.x, Kp, Kd), xdd1[k]))
@@ -72,7 +73,7 @@ def median_repeat(costs) -> np.ndarray:
 def bench_controller(quick: bool) -> list[dict]:
     """Controller time per step, every method on every robot, closed form vs OSQP."""
     from labkit.ch3 import tasks as TT
-    from labkit.ch3.loop import METHODS
+    from labkit.ch3.methods import chapter_methods
     from labkit.model.robot import load
 
     n, repeats = (20, 3) if quick else (200, 5)
@@ -80,7 +81,8 @@ def bench_controller(quick: bool) -> list[dict]:
     for rname, tname in ROBOT_TASKS:
         rob, task = load(rname), TT.get(rname, tname)
         st = _states(rob, task, n)
-        for m in METHODS:
+        for rec in chapter_methods():
+            m = rec.name
             # closed form and QP alternate, so a slow spell of the shared machine hits both
             cf, qps = [], []
             for _ in range(repeats):
@@ -93,7 +95,7 @@ def bench_controller(quick: bool) -> list[dict]:
                    "qp_speedup": float(qp.sum() / closed.sum()),
                    # the solve alone: OSQP vs (3.8), same Q, r, A, b
                    "qp_solve_us": float(qp[2]), "solve_speedup": float(qp[2] / closed[2])}
-            if rname == "lwr4" and m == "mbpd":
+            if rname == GOAL[0] and m == GOAL[1]:
                 row["goal"] = "< 100 µs closed form, ≥ 10× faster than the QP"
             rows.append(row)
     return rows
@@ -102,10 +104,13 @@ def bench_controller(quick: bool) -> list[dict]:
 @bench_item("ch3-realtime")
 def bench_realtime(quick: bool) -> list[dict]:
     """The 3R long run (1.8 s at T_s = 1 ms) in closed loop on the PyBullet plant."""
-    from labkit.ch3.loop import METHODS, simulate
+    from labkit.ch3.loop import simulate
+    from labkit.ch3.methods import chapter_methods, default
 
+    # quick: the first method of the course (MTN, the smallest problem) and the default (MBPD, the largest)
+    methods = [chapter_methods()[0], default()] if quick else chapter_methods()
     rows = []
-    for m in (("mtn", "mbpd") if quick else METHODS):
+    for m in (rec.name for rec in methods):
         best = None
         for _ in range(1 if quick else 3):
             run = simulate("planar3r-hs", "long", m, plant="pybullet", tf=0.3 if quick else None)

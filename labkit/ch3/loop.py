@@ -2,15 +2,10 @@
 read the state (q_k, q̇_k) from the plant, evaluate the model, build the LQ problem (3.1) of the
 chosen method, solve it in closed form (3.8), apply τ_k = M_k q̈_k + n_k (3.1b) for one sample.
 
-Methods (the math lives in ``solutions/`` or a student's folder, reached via :mod:`labkit.impl`):
-
-- ``mtn``  minimum torque norm, Hollerbach & Suh (3.10)-(3.11);
-- ``mtnd`` MTN with momentum damping τ_D = −D M q̇ (3.23)-(3.26);
-- ``mbp``  model-based preview over [t_k, t_k + T] (3.13)-(3.22): only q̈_k is applied;
-- ``mbpd`` MBP with damping at both instants (3.27).
-
-In every method the task PD (3.12) enters the current instant only; the preview instant uses the
-feed-forward ẍ_d(t_k + T) (text after (3.22)).
+The methods are the records of :mod:`labkit.ch3.methods` (MTN, MTND, MBP, MBPD); their math
+lives in ``solutions/`` or a student's folder, reached via :mod:`labkit.impl` by each record's
+``build``. In every method the task PD (3.12) enters the current instant only; a preview method
+gets the feed-forward ẍ_d(t_k + T) for the preview instant (text after (3.22)).
 
 Example:
     >>> from labkit.ch3.loop import simulate
@@ -20,34 +15,31 @@ Example:
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Callable, Optional
+from typing import Optional
 
 import numpy as np
 
 from labkit import impl as impl_mod
 from labkit.errors import DivergenceError, InputError, LabkitError, SingularityError
+from labkit.methods import Method
 
-METHODS = ("mtn", "mtnd", "mbp", "mbpd")
-PREVIEW_METHODS = ("mbp", "mbpd")
-DAMPED_METHODS = ("mtnd", "mbpd")
 PLANTS = ("pybullet", "model")
 #: a run is stopped when ‖q̇‖ exceeds this multiple of ‖q̇_max‖ (issue 4: "beyond the limits by 10×")
 DIVERGENCE_FACTOR = 10.0
 #: a completed run whose max task error ‖x_d − f(q)‖ exceeds this [m] is flagged with a warning:
-#: 100× the thesis' order of 1e-4 m (Sec. 3.5) and ~5× the worst of labkit's registered runs
-#: (2.1e-3 m, MTN on the LWR circle), so only a run that does not follow the path (e.g. T_s far
-#: too coarse) trips it
+#: 100× the thesis' order of 1e-4 m (Sec. 3.5), so only a run that does not follow the path
+#: (e.g. T_s far too coarse) trips it; labkit's registered runs stay well below (README, Ch. 3)
 TASK_ERROR_WARN = 0.01
 #: a completed run is flagged when its oscillation number (metrics.oscillation: RMS of ‖q̇‖ minus
 #: its 0.1 s moving average) exceeds OSC_WARN_REL × its own max ‖q̇‖ and OSC_WARN_ABS [rad/s].
-#: Measured on labkit's runs (model plant; ratio osc / max‖q̇‖): the 20 registered task × method
-#: runs are ≤ 0.055 except MTN on the LWR circle (0.103, the oscillation the thesis shows for
-#: MTN); the sweeps' healthy previews ≤ 0.047, the ones the thesis calls bad 0.096-0.18 (LWR line
-#: T ≥ 15 T_s: 0.096, 0.102, 0.130; UR10 T ≥ 60 T_s: 0.120, 0.179). 0.075 sits in that gap;
-#: the floor keeps round-off of a run at rest from tripping it
+#: The ratio separates the runs the thesis calls healthy from the ones it calls oscillating
+#: (MTN on the LWR circle; MBP with too long a preview, Figs. 3.6, 3.10); the ratios of labkit's
+#: runs are in the README (Ch. 3) and tests/test_control.py checks both sides. The floor keeps
+#: round-off of a run at rest from tripping it.
 OSC_WARN_REL = 0.075
 OSC_WARN_ABS = 0.01
 
@@ -72,12 +64,15 @@ class Run:
     xd_d: np.ndarray
     status: str = "ok"  # "ok", "warning: ..." (completed, see warnings) or "diverged at ..."
     diverged_at: Optional[float] = None
+    #: why the run was stopped (fields t, q, cause), None for a run that completed
+    divergence: Optional[DivergenceError] = None
     qp_gap: Optional[float] = None  # worst relative gap closed form vs OSQP (check_qp only)
     timings: dict = field(default_factory=dict)  # µs per step: model, build, solve, plant, total
     wall: float = 0.0  # wall time of the loop [s]
     warnings: list = field(default_factory=list)  # full sentences: what is off and what to do
     tau_limit_ratio: Optional[float] = None  # max_{k,i} |τ_i|/τ_max,i (> 1: limits exceeded)
     q_limit_violations: list = field(default_factory=list)  # metrics.joint_limit_violations
+    start_offset: float = 0.0  # ‖f(q0) − x_d(0)‖ [m] (after shift_path: ~0)
 
     @property
     def ok(self) -> bool:
@@ -88,34 +83,68 @@ class Run:
         """Simulated time / wall time (> 1: faster than real time)."""
         return float(self.t[-1] - self.t[0]) / self.wall if self.wall > 0 else float("inf")
 
+    @property
+    def record(self) -> Method:
+        """The method's record (label, colour, traits)."""
+        from labkit.ch3.methods import method
 
-# -- argument checks ------------------------------------------------------------------------------
-def check_method(method: str) -> str:
-    m = str(method).lower()
-    if m not in METHODS:
-        raise InputError(f"unknown method {method!r}; allowed methods: {', '.join(METHODS)} "
-                         "(the CLI also takes 'all')")
-    return m
+        return method(self.method)
 
 
-def _gain(value, size: int, what: str, allow_zero: bool) -> np.ndarray:
-    """A scalar d -> d I, a vector -> diag, a matrix as is; non-negative (or positive) diagonal."""
-    a = np.asarray(value, dtype=float)
+# -- the settings of one run ----------------------------------------------------------------------
+@dataclass(frozen=True)
+class Settings:
+    """What one run uses: the method and its parameters (preview resolved: None → T_s), and
+    the controller's sample time T_s, horizon t_f and task PD gains of (3.12)."""
+
+    method: Method
+    params: object  #: the method's parameter dataclass
+    ts: float
+    tf: float
+    Kp: np.ndarray
+    Kd: np.ndarray
+
+    @property
+    def preview(self) -> Optional[float]:
+        """T of a preview method, None for the others."""
+        return self.params.preview if self.method.traits.get("preview") else None
+
+    def report(self, n: int) -> dict:
+        """The parameters a run reports (``Run.params``): D, D_next as n diagonal entries, the
+        weights as a pair; None where the method has no such parameter."""
+        v = dataclasses.asdict(self.params)
+        return {"ts": self.ts, "tf": self.tf, "preview": self.preview,
+                "D": [float(v["damping"])] * n if "damping" in v else None,
+                "D_next": [float(v["damping_next"])] * n if "damping_next" in v else None,
+                "Kp": np.diag(self.Kp).tolist(), "Kd": np.diag(self.Kd).tolist(),
+                "weights": [v["wk"], v["wk1"]] if "wk" in v else None, "method_params": v}
+
+
+def _gain(value, size: int, name: str) -> np.ndarray:
+    """A task gain of (3.12): a scalar k -> k I, a vector -> diag, a matrix as is; a positive
+    diagonal."""
+    expected = f"a positive number, {size} positive numbers or a {size} x {size} matrix with a positive diagonal"
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(name=name, value=value, expected=expected) from None
     if a.ndim == 0:
         a = a * np.eye(size)
-    elif a.ndim == 1:
-        if a.size != size:
-            raise InputError(f"{what} must be a number or {size} numbers, got {a.size}")
+    elif a.ndim == 1 and a.size == size:
         a = np.diag(a)
-    elif a.shape != (size, size):
-        raise InputError(f"{what} must be a number, {size} numbers or a {size}x{size} matrix, got shape {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise InputError(f"{what} has NaN or infinite entries")
-    d = np.diag(a)
-    if np.any(d < 0) or (not allow_zero and np.any(d <= 0)):
-        rule = "non-negative" if allow_zero else "positive"
-        raise InputError(f"{what} must be {rule} (got diagonal {d.tolist()}); give e.g. 10")
+    if a.shape != (size, size) or not np.all(np.isfinite(a)) or np.any(np.diag(a) <= 0):
+        raise InputError(name=name, value=value, expected=expected)
     return a
+
+
+def _seconds(value, name: str, what: str) -> float:
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        x = math.nan
+    if not (math.isfinite(x) and x > 0):
+        raise InputError(name=name, value=value, expected=f"a positive, finite {what} in seconds")
+    return x
 
 
 def _robot(robot):
@@ -130,136 +159,132 @@ def _task(robot, task):
     return task if isinstance(task, track_tasks.TrackTask) else track_tasks.get(robot.name, str(task))
 
 
-def resolve_params(robot, task, method, ts=None, preview=None, damping=None, damping_next=None,
-                   kp=None, kd=None, weights=None, tf=None) -> dict:
-    """The parameters of one run: the task's thesis defaults, overridden by what is given.
+def method_values(preview=None, damping=None, damping_next=None, weights=None) -> dict:
+    """The method parameters of :func:`simulate`'s keywords, by the records' names (``weights``
+    is the pair (w_k, w_k+1)); None values are left out."""
+    out = {"preview": preview, "damping": damping, "damping_next": damping_next}
+    if weights is not None:
+        try:
+            wk, wk1 = weights
+        except (TypeError, ValueError):
+            raise InputError(name="weights", value=weights, expected="two numbers (w_k, w_k+1)") from None
+        out.update(wk=wk, wk1=wk1)
+    return {k: v for k, v in out.items() if v is not None}
 
-    ``damping`` is D of MTND and D_k of MBPD; ``damping_next`` is D_{k+1} of MBPD. A preview
-    T ≤ 0, a negative damping, non-positive gains or a weight ≤ 0 raise InputError.
-    """
-    n, m = robot.dof, robot.m
-    ts = task.ts if ts is None else float(ts)
-    if not np.isfinite(ts) or ts <= 0:
-        raise InputError(f"--ts must be a positive sample time in seconds, got {ts}")
-    tf = task.tf if tf is None else float(tf)
-    if not np.isfinite(tf) or tf <= 0:
-        raise InputError(f"the horizon t_f (--tf) must be a positive, finite time in seconds, got {tf}")
+
+def resolve(robot, task, method, ts=None, tf=None, kp=None, kd=None, **given) -> Settings:
+    """The settings of one run: the task's thesis values, overridden by what is given.
+
+    ``given`` holds method parameters by name (preview, damping, damping_next, wk, wk1). A value
+    for a parameter the method does not have is still checked (by a method that has it) and then
+    left out, so one set of values serves ``--method all``. Out of range values, a T_s or t_f ≤ 0,
+    t_f < T_s, a preview T < T_s or gains ≤ 0 raise InputError naming the parameter."""
+    from labkit.ch3.methods import having, method as get_method
+
+    rec = method if isinstance(method, Method) else get_method(method)
+    ts = _seconds(task.ts if ts is None else ts, "ts", "sample time T_s")
+    tf = _seconds(task.tf if tf is None else tf, "tf", "horizon t_f")
     if tf < ts * (1 - 1e-9):
-        raise InputError(f"t_f = {tf:g} s is shorter than one sample T_s = {ts:g} s: give --tf ≥ {ts:g} "
-                         "(or a smaller --ts)")
-    default_preview = preview is None
-    if default_preview:
-        preview = task.preview
-    preview = float(preview)
-    if not np.isfinite(preview) or preview <= 0:
-        raise InputError(f"--preview T must be > 0 seconds (T = T_s is the shortest preview, "
-                         f"T_s = {ts:g} s here), got {preview:g}")
-    # Sec. 3.3 derives the preview from T = T_s (3.13) and widens it: a window ending before the
-    # next sample previews nothing the plant will see (a 1e-4 s window behaves like MTN, silently)
-    if method in PREVIEW_METHODS and preview < ts * (1 - 1e-9):
-        which = "the task's default preview" if default_preview else "--preview"
-        raise InputError(f"{method.upper()}: {which} T = {preview:g} s is shorter than the sample time "
-                         f"T_s = {ts:g} s; T = T_s is the shortest preview: give --preview {ts:g} or more")
-    if damping is None:
-        damping = task.damping_mtnd if method == "mtnd" else task.damping_k
-    if damping_next is None:
-        damping_next = task.damping_k1
-    D = _gain(damping, n, "--damping D", allow_zero=True)
-    D1 = _gain(damping_next, n, "--damping-next D_{k+1}", allow_zero=True)
-    Kp = _gain(task.kp if kp is None else kp, m, "--kp", allow_zero=False)
-    Kd = _gain(task.kd if kd is None else kd, m, "--kd", allow_zero=False)
-    w = task.weights if weights is None else weights
-    try:
-        wk, wk1 = (float(v) for v in w)
-    except (TypeError, ValueError):
-        raise InputError(f"weights must be two numbers (w_k, w_k+1), got {w!r}") from None
-    # App. C: zᵀQz = w_k‖M_k v₁‖² + w_k+1‖M_k+ v₂ + T S_k+ v₁‖² (3.19); with w_k+1 = 0 every
-    # z = (0, v₂) is in Q's null space, with w_k = 0 every z = (v₁, −T M_k+⁻¹ S_k+ v₁)
-    if not (np.isfinite(wk) and np.isfinite(wk1) and wk > 0 and wk1 > 0):
-        raise InputError(f"--weights w_k,w_k+1 of (3.14) must both be > 0 (Q of (3.19) is singular if "
-                         f"either is 0, App. C), got {wk:g},{wk1:g}; give e.g. 1,1")
-    return {"ts": ts, "tf": tf, "preview": preview, "D": D, "D_next": D1, "Kp": Kp, "Kd": Kd,
-            "weights": (wk, wk1)}
+        raise InputError(name="tf", value=tf, expected=f"a horizon ≥ one sample T_s = {ts:g} s")
+    given = {k: v for k, v in given.items() if v is not None}
+    own = set(rec.param_names())
+    for k, v in given.items():
+        if k not in own:
+            others = having(k)
+            if not others:
+                raise InputError(name=k, value=v, expected="a parameter of a Ch. 3 method")
+            others[0].make_params({k: v})
+    p = rec.make_params({k: v for k, v in given.items() if k in own}, base=task.method_params(rec.name))
+    if rec.traits.get("preview"):
+        if p.preview is None:
+            p = dataclasses.replace(p, preview=ts)  # (3.13): T = T_s, the next sample
+        # Sec. 3.3 derives the preview from T = T_s (3.13) and widens it: a window ending before
+        # the next sample previews nothing the plant will see (a 1e-4 s window behaves like MTN)
+        elif p.preview < ts * (1 - 1e-9):
+            raise InputError(name="preview", value=p.preview,
+                             expected=f"a preview T ≥ the sample time T_s = {ts:g} s (T = T_s is the "
+                                      f"shortest, (3.13)) for {rec.label}")
+    Kp = _gain(task.kp if kp is None else kp, robot.m, "kp")
+    Kd = _gain(task.kd if kd is None else kd, robot.m, "kd")
+    return Settings(method=rec, params=p, ts=ts, tf=tf, Kp=Kp, Kd=Kd)
 
 
 # -- the loop -------------------------------------------------------------------------------------
-def _problem_builder(mod, robot, method, p) -> Callable:
-    """fn(dyn, xdd_k, xdd_k1) -> (Q, r, A, b) for one method of one implementation."""
-    T, D, D1 = p["preview"], p["D"], p["D_next"]
-    wk, wk1 = p["weights"]
-    if method == "mtn":
-        f = mod.ex06_mtn.mtn_problem
-        return lambda dyn, xk, xk1: f(dyn, xk)
-    if method == "mtnd":
-        f = mod.ex07_mtnd.mtnd_problem
-        return lambda dyn, xk, xk1: f(dyn, xk, D)
-    if method == "mbp":
-        f = mod.ex08_mbp.mbp_problem
-        return lambda dyn, xk, xk1: f(robot, dyn, xk, xk1, T, wk, wk1)
-    f = mod.ex09_mbpd.mbpd_problem
-    return lambda dyn, xk, xk1: f(robot, dyn, xk, xk1, T, D, D1, wk, wk1)
-
-
-def _where(k, t, q) -> str:
-    return f"at step k = {k} (t = {t:.4f} s), q = [{', '.join(f'{v:.4f}' for v in q)}]"
-
-
 def _qp_gap(a: np.ndarray, b: np.ndarray) -> float:
     """‖a − b‖ / max(‖b‖, 1): relative, but not inflated near rest where OSQP's absolute
     tolerance dominates."""
     return float(np.linalg.norm(a - b) / max(float(np.linalg.norm(b)), 1.0))
 
 
+def problem_builder(impl, robot, settings: Settings):
+    """The method's per-step problem ``fn(dyn, xdd_k, xdd_k1) -> (Q, r, A, b)`` of one
+    implementation (a name for :func:`labkit.impl.load`, or a loaded one), with its
+    ``lq_solve`` and ``task_accel``. A folder without the Ch. 3 steps is an InputError."""
+    mod = impl_mod.load(impl) if isinstance(impl, str) else impl
+    try:
+        return (settings.method.build(mod, robot, settings.params), mod.ex05_lq.lq_solve,
+                mod.ex06_mtn.task_accel)
+    except (ImportError, AttributeError) as e:
+        raise InputError(name="impl", value=str(impl),
+                         expected=f"'solutions', 'exercises' or a folder holding the Ch. 3 steps "
+                                  f"ex05_lq.py ... ex09_mbpd.py ({e})") from None
+
+
 def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, preview=None,
              damping=None, damping_next=None, kp=None, kd=None, weights=None, check_qp=False,
-             q0=None, progress=None, tf=None) -> Run:
+             q0=None, progress=None, tf=None, shift_path=False) -> Run:
     """Run ``method`` on ``task`` in closed loop (Sec. 3.2-3.3): τ_k = M_k q̈_k + n_k (3.1b) with
     q̈_k the first n entries of the closed-form solution (3.8) of the method's LQ problem.
 
-    ``robot`` and ``task`` are objects or registry names (``track_tasks``); parameters left None
-    take the task's thesis defaults. ``tf`` shortens (or lengthens) the horizon; desired values
-    past the timing law's end hold the final point at rest. ``progress(k, N)`` is called now and
-    then. With ``check_qp`` every step is also solved by OSQP (``impl.load("solutions").ex05_lq.lq_solve_qp``)
-    and the worst relative gap is kept in ``Run.qp_gap``.
+    ``robot``, ``task`` and ``method`` are objects or registry names; parameters left None take
+    the task's thesis values (:func:`resolve`). ``weights`` is (w_k, w_k+1). ``tf`` shortens (or
+    lengthens) the horizon; desired values past the timing law's end hold the final point at
+    rest. ``q0`` replaces the task's start: f(q0) farther than ``labkit.tasks.FAR_START`` from
+    x(0) is refused (StartOffPathError) unless ``shift_path`` translates the path to start at
+    f(q0). ``progress(k, N)`` is called now and then. With ``check_qp`` every step is also
+    solved by OSQP (``impl.load("solutions").ex05_lq.lq_solve_qp``) and the worst relative gap
+    is kept in ``Run.qp_gap``.
 
-    A run whose ‖q̇‖ exceeds 10 ‖q̇_max‖ stops: ``status`` says when and the arrays hold the
-    valid part. A singular task matrix raises SingularityError naming step, time and q.
+    A run whose ‖q̇‖ exceeds 10 ‖q̇_max‖ stops: ``status`` and ``divergence`` (a DivergenceError
+    with t, q, cause) say when and why, and the arrays hold the valid part; a run that diverges
+    at its first sample raises that DivergenceError. A singular task matrix raises
+    SingularityError with the time t, the configuration q and σ_min.
 
     Example:
         >>> run = simulate("planar3r-hs", "long", "mtn", plant="model", tf=0.02)
         >>> float(run.t[-1]), run.status
         (0.02, 'ok')
     """
+    from labkit.ch3.methods import method as get_method
+    from labkit.tasks import check_q0, check_start
+
     robot = _robot(robot)
     task = _task(robot, task)
-    method = check_method(method)
+    rec = method if isinstance(method, Method) else get_method(method)
     if plant not in PLANTS:
-        raise InputError(f"unknown plant {plant!r}; allowed plants: {', '.join(PLANTS)}")
-    p = resolve_params(robot, task, method, ts, preview, damping, damping_next, kp, kd, weights, tf)
-    q0 = task.q0 if q0 is None else robot.check_q(q0, "q0")
-    mod = impl_mod.load(impl)
-    try:
-        lq_solve = mod.ex05_lq.lq_solve
-        task_accel = mod.ex06_mtn.task_accel
-        build = _problem_builder(mod, robot, method, p)
-    except (ImportError, AttributeError) as e:
-        raise InputError(f"--impl {impl}: cannot load the Ch. 3 steps ({e}); give 'solutions', "
-                         "'exercises' or a folder holding ex05_lq.py ... ex09_mbpd.py") from None
+        raise InputError(name="plant", value=plant, expected="one of " + ", ".join(PLANTS))
+    st = resolve(robot, task, rec, ts, tf, kp, kd, **method_values(preview, damping, damping_next, weights))
+    if q0 is not None or shift_path:
+        q0 = task.q0 if q0 is None else check_q0(robot, q0, "q0")
+        task = task.starting_at(q0, robot, shift_path=shift_path)
+    q0 = np.asarray(task.q0, float)
+    start_offset = check_start(robot, task.path(), q0)
+    build, lq_solve, task_accel = problem_builder(impl, robot, st)
     # the reference QP, not student work (exercises/ has no lq_solve_qp), through the one switch
     qp_solve = impl_mod.load("solutions").ex05_lq.lq_solve_qp if check_qp else None
 
-    ts_, T = p["ts"], p["preview"]
+    ts_, T = st.ts, st.preview
     # up to and including the first sample at or after t_f, so the run ends on x_d(t_f) at rest
-    N = int(np.ceil(p["tf"] / ts_ - 1e-9))  # ≥ 1: resolve_params refuses t_f < T_s
+    N = int(np.ceil(st.tf / ts_ - 1e-9))  # ≥ 1: resolve refuses t_f < T_s
     t = np.arange(N + 1) * ts_
     xs_d, xds_d, xdds_d = task.desired(t)
-    xdds_d1 = task.desired(t + T)[2] if method in PREVIEW_METHODS else xdds_d
-    Kp, Kd = p["Kp"], p["Kd"]
+    xdds_d1 = task.desired(t + T)[2] if T is not None else xdds_d
+    Kp, Kd = st.Kp, st.Kd
     n, m = robot.dof, robot.m
     out = {k: np.full((N + 1, s), np.nan) for k, s in
            (("q", n), ("qd", n), ("qdd", n), ("tau", n), ("x", m), ("xd", m))}
     limit = DIVERGENCE_FACTOR * float(np.linalg.norm(robot.qd_max))
-    status, diverged_at, why, worst_gap = "ok", None, "", 0.0
+    status, divergence, last, worst_gap = "ok", None, N, 0.0
     t_model = t_build = t_solve = t_plant = 0.0  # seconds (plain floats: cheap to add)
     every = max(1, N // 100)
     clock = time.perf_counter
@@ -268,7 +293,6 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
     from labkit.sim.plant import make_plant
 
     pl = make_plant(robot, kind=plant, dt=ts_)
-    last = N
     t_start = clock()
     try:
         pl.reset(q0, np.zeros(n))
@@ -277,8 +301,10 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
             q, qd = pl.state()
             vnorm = math.sqrt(qd.dot(qd))
             if not math.isfinite(vnorm) or vnorm > limit:
-                diverged_at, last = float(t[k]), k - 1
-                why = f"‖q̇‖ = {vnorm:.3g} rad/s > {DIVERGENCE_FACTOR:g}·‖q̇_max‖ = {limit:.3g} rad/s"
+                last = k - 1
+                divergence = DivergenceError(
+                    t=float(t[k]), q=q, cause=f"‖q̇‖ = {vnorm:.3g} rad/s > {DIVERGENCE_FACTOR:g}·‖q̇_max‖ = "
+                                              f"{limit:.3g} rad/s")
                 break
             dyn = robot.dynamics(q, qd)
             c1 = clock()
@@ -288,16 +314,16 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
             try:
                 sol = np.asarray(lq_solve(Q, r, A, b), float)
             except (SingularityError, np.linalg.LinAlgError) as e:
-                raise SingularityError(
-                    f"{method.upper()}: the LQ problem is singular {_where(k, t[k], q)}: {e}. The task "
-                    "matrix A lost full row rank (a singular configuration): start elsewhere (--q0) "
-                    "or move the path away from the workspace boundary") from None
+                raise SingularityError(what=f"{rec.label}: the task matrix A", t=float(t[k]), q=q,
+                                       sigma_min=getattr(e, "sigma_min", None),
+                                       hint="a singular configuration: start elsewhere (q0) or move "
+                                            "the path away from the workspace boundary") from None
             # a NaN/inf makes the sum non-finite; np.isfinite decides only then (sums overflow)
             if sol.shape[0] < n or not (math.isfinite(sum(sol.tolist()))
                                         or np.all(np.isfinite(sol))):
-                raise SingularityError(
-                    f"{method.upper()}: lq_solve returned a non-finite or short q̈ {_where(k, t[k], q)}; "
-                    "A has probably lost full row rank there (singular configuration)")
+                raise SingularityError(what=f"{rec.label}: the task matrix A", t=float(t[k]), q=q,
+                                       hint="lq_solve returned a non-finite or short q̈; A has probably "
+                                            "lost full row rank there (a singular configuration)")
             qdd = sol[:n]
             tau = dyn.M.dot(qdd) + dyn.n  # a.dot(b): the BLAS call of a @ b, less overhead
             c3 = clock()
@@ -306,16 +332,18 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
             c3b = clock()
             if k < N:
                 if not (math.isfinite(sum(tau.tolist())) or np.all(np.isfinite(tau))):
-                    diverged_at, last, why = float(t[k]), k - 1, "non-finite torque"
+                    last = k - 1
+                    divergence = DivergenceError(t=float(t[k]), q=q, cause="non-finite torque")
                     break
                 try:
                     pl.step(tau)
                 except DivergenceError:
                     # the plant's own blow-up guard (|q̇_i| > 1e3 rad/s) fired within the step to
                     # t_k+1: the state at t_k+1 is lost, t_k is the last valid sample
-                    diverged_at, last = float(t[k + 1]), k
-                    why = (f"the plant's velocity guard |q̇_i| > 1e3 rad/s fired in the step from "
-                           f"t = {t[k]:.3f} s")
+                    last = k
+                    divergence = DivergenceError(
+                        t=float(t[k + 1]), q=q, cause=f"the plant's velocity guard |q̇_i| > 1e3 rad/s "
+                                                      f"fired in the step from t = {t[k]:.3f} s")
             c4 = clock()
             t_model += c1 - c0
             t_build += c2 - c1
@@ -323,21 +351,24 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
             t_plant += c4 - c3b
             out_q[k], out_qd[k], out_qdd[k], out_tau[k] = q, qd, qdd, tau
             out_x[k], out_xd[k] = dyn.x, dyn.xd
-            if diverged_at is not None:
+            if divergence is not None:
                 break
             if progress is not None and (k % every == 0 or k == N):
                 progress(k, N)
     except NotImplementedError as e:
-        raise InputError(f"--impl {impl}: {e} (implement it, or run with --impl solutions)") from None
+        raise InputError(name="impl", value=str(impl),
+                         expected=f"an implementation of every step {rec.label} runs ({e}; implement "
+                                  "it, or use the reference: 'solutions')") from None
     finally:
         wall = clock() - t_start
         pl.close()
-    if diverged_at is not None:
+    diverged_at = None if divergence is None else float(divergence.t)
+    if divergence is not None:
         # diverged_at = the first sample whose state is invalid; the arrays end one sample earlier
-        status = (f"diverged at t = {diverged_at:.3f} s ({why}); run stopped, metrics on "
+        status = (f"diverged at t = {diverged_at:.3f} s ({divergence.cause}); run stopped, metrics on "
                   f"[0, {float(t[max(last, 0)]):.3f}] s")
     if last < 1:
-        raise DivergenceError(f"{method.upper()} diverged at the first sample: {status}")
+        raise divergence
     steps = max(last, 1)
     timings = {"model_us": t_model / steps * 1e6, "build_us": t_build / steps * 1e6,
                "solve_us": t_solve / steps * 1e6, "plant_us": t_plant / steps * 1e6}
@@ -351,18 +382,13 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
                                    q_violations=q_viol, t=t[sl], qd=out["qd"][sl])
     if diverged_at is None and warnings:
         status = "warning: " + "; ".join(w.split(":")[0] for w in warnings)
-    params = {"ts": ts_, "tf": p["tf"], "preview": T if method in PREVIEW_METHODS else None,
-              "D": np.diag(p["D"]).tolist() if method in DAMPED_METHODS else None,
-              "D_next": np.diag(p["D_next"]).tolist() if method == "mbpd" else None,
-              "Kp": np.diag(Kp).tolist(), "Kd": np.diag(Kd).tolist(),
-              "weights": list(p["weights"]) if method in PREVIEW_METHODS else None,
-              "plant": plant, "impl": str(impl), "q0": np.asarray(q0).tolist()}
-    return Run(robot=robot.name, task=task.name, method=method, params=params, t=t[sl], q=out["q"][sl],
+    params = {**st.report(n), "plant": plant, "impl": str(impl), "q0": q0.tolist()}
+    return Run(robot=robot.name, task=task.name, method=rec.name, params=params, t=t[sl], q=out["q"][sl],
                qd=out["qd"][sl], qdd=out["qdd"][sl], tau=out["tau"][sl], x=out["x"][sl],
                x_d=xs_d[sl], xd=out["xd"][sl], xd_d=xds_d[sl], status=status,
-               diverged_at=diverged_at, qp_gap=worst_gap if check_qp else None,
+               diverged_at=diverged_at, divergence=divergence, qp_gap=worst_gap if check_qp else None,
                timings=timings, wall=wall, warnings=warnings, tau_limit_ratio=ratio,
-               q_limit_violations=q_viol)
+               q_limit_violations=q_viol, start_offset=start_offset)
 
 
 def run_warnings(robot, x, x_d, tau, stopped_at=None, q_violations=(), t=None,
@@ -383,8 +409,8 @@ def run_warnings(robot, x, x_d, tau, stopped_at=None, q_violations=(), t=None,
     e = float(np.max(task_error(x, x_d)))
     if e > TASK_ERROR_WARN:
         out.append(f"task error {e:.2g} m > {TASK_ERROR_WARN:g} m: the arm does not follow the path "
-                   f"(the thesis' runs stay near 1e-4 m); a shorter --ts, other --kp/--kd or a --q0 on "
-                   "the path's start usually help")
+                   f"(the thesis' runs stay near 1e-4 m); a shorter sample time T_s, other task gains "
+                   "Kp/Kd or a start q0 on the path usually help")
     ratio = None
     if robot.tau_max is not None and np.all(np.asarray(robot.tau_max) > 0):
         ratio, k, i = tau_limit_ratio(tau, robot.tau_max)
@@ -405,21 +431,24 @@ def run_warnings(robot, x, x_d, tau, stopped_at=None, q_violations=(), t=None,
         if osc > OSC_WARN_REL * vmax and osc > OSC_WARN_ABS:
             out.append(f"oscillation {osc:.2g} rad/s > {OSC_WARN_REL:g}·max‖q̇‖ = {OSC_WARN_REL * vmax:.2g} rad/s: "
                        "‖q̇‖ oscillates fast (MTN's symptom in Figs. 3.7, 3.12; MBP with too long a "
-                       "preview in Figs. 3.6, 3.10); MTND/MBPD or a shorter --preview usually help")
+                       "preview in Figs. 3.6, 3.10); damping (MTND, MBPD) or a shorter preview T usually help")
     if q_violations:
         joints = ", ".join(str(v["joint"]) for v in q_violations)
         detail = "; ".join(f"joint {v['joint']} reaches {v['worst']:.4g} rad outside [{v['range'][0]:g}, "
                            f"{v['range'][1]:g}] rad, first at t = {v['first_t']:.3f} s" for v in q_violations)
         out.append(f"q outside its limits (joint{'s' if len(q_violations) > 1 else ''} {joints}): {detail}; "
                    "the run was not stopped (the plant does not enforce position limits, nor does the "
-                   "controller of Ch. 3), but a real arm would hit its stops: another --q0 or path placement")
+                   "controller of Ch. 3), but a real arm would hit its stops: another start q0 or path placement")
     return out, ratio
 
 
-def simulate_all(robot, task, methods=METHODS, **kw) -> list[Run]:
-    """The same task with several methods (``labkit track --method all``)."""
-    return [simulate(robot, task, m, **kw) for m in methods]
+def simulate_all(robot, task, methods=None, **kw) -> list[Run]:
+    """The same task with several methods (default: every Ch. 3 method; ``labkit track
+    --method all``)."""
+    from labkit.ch3.methods import chapter_methods
+
+    return [simulate(robot, task, m, **kw) for m in (methods or chapter_methods())]
 
 
-__all__ = ["METHODS", "PLANTS", "Run", "simulate", "simulate_all", "check_method", "resolve_params",
-           "run_warnings", "TASK_ERROR_WARN", "OSC_WARN_REL", "OSC_WARN_ABS", "LabkitError"]
+__all__ = ["PLANTS", "Run", "Settings", "simulate", "simulate_all", "resolve", "problem_builder",
+           "method_values", "run_warnings", "TASK_ERROR_WARN", "OSC_WARN_REL", "OSC_WARN_ABS", "LabkitError"]

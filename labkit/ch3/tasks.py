@@ -1,308 +1,335 @@
-"""The Cartesian tracking tasks of thesis Sec. 3.5, with the thesis' parameters as defaults.
+"""The Cartesian tracking tasks of thesis Sec. 3.5, registered in :mod:`labkit.tasks` with the
+thesis' parameters (:mod:`labkit.thesis`) as defaults.
 
-Each task is a path x(σ) (labkit.paths) with a rest-to-rest timing law (3.28)-(3.33), a start
-configuration q0 with f(q0) = x(0), and the controller settings the thesis used for it.
-What the thesis leaves out (q0, the path's placement and direction) is labkit's choice and is
-documented in each task's ``note``.
+A :class:`TrackTask` is a path given as data (the ``[path]`` table of a task file), a rest-to-rest
+timing law (3.28)-(3.33) as data (``[timing]``), a start configuration q0, the controller
+settings (``[controller]``: T_s and the task PD gains of (3.12)) and the methods' parameters
+(``[method]``: shared values, and a sub-table per method where the thesis uses different ones,
+e.g. D of MTND and D_k of MBPD on the UR10). What the thesis leaves out (q0, the path's placement
+and direction) is labkit's choice and is documented in each task's ``note``; how those choices
+were made is in :mod:`labkit.ch3.research`.
 
 Example:
-    >>> from labkit.ch3.tasks import get
     >>> task = get("planar3r-hs", "long")
     >>> round(task.length, 4), round(task.tf, 3), task.ts
     (1.1738, 1.822, 0.001)
+    >>> task.method_params("mtnd"), task.method_params("mtn")
+    ({'damping': 10.0}, {})
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
-from typing import Callable
+from functools import cached_property
+from pathlib import Path
 
 import numpy as np
 
-from labkit.errors import UnknownNameError
+from labkit import tasks as registry
+from labkit import thesis
+from labkit.errors import InputError, UnknownNameError
+from labkit.tasks import Task, translate_spec
 
-SQRT2 = math.sqrt(2.0)
+CHAPTER = 3
+#: the controller settings a task file may leave out: the thesis' LWR values (Sec. 3.5)
+CONTROLLER_DEFAULTS = {"ts": thesis.CH3_LWR["ts"], "kp": thesis.CH3_LWR["kp"], "kd": thesis.CH3_LWR["kd"]}
 
 
-@dataclass
-class TrackTask:
-    """One tracking task and its thesis defaults (gains as scalars: K = k I)."""
+@dataclass(frozen=True, kw_only=True)
+class TrackTask(Task):
+    """A Ch. 3 tracking task (see the module docstring); gains as scalars: K = k I."""
 
-    name: str
-    robot: str
-    title: str
-    path: object  # labkit.paths path
-    law: object  # labkit.paths TimingLaw
-    q0: np.ndarray
-    ts: float
-    kp: float
-    kd: float
-    preview: float  # T of MBP/MBPD [s]
-    damping_mtnd: float  # D of MTND
-    damping_k: float  # D_k of MBPD
-    damping_k1: float  # D_{k+1} of MBPD
-    weights: tuple = (1.0, 1.0)
-    note: str = ""
-    thesis: dict = field(default_factory=dict)  # the thesis' numbers for this task
+    timing: dict  #: timing-law spec: law = "trapezoid" | "bang-bang" and v_max, a_max or t_f
+    controller: dict  #: ts [s], kp, kd of (3.12)
+    #: method parameters: values for every method that has them, and per-method tables by name
+    method: dict = field(default_factory=dict)
+    #: the robot's task ``labkit track`` runs when none is named
+    default: bool = False
+
+    @cached_property
+    def _path(self):
+        return Task.path(self)
+
+    def path(self):
+        """The Cartesian path x(s) (built once)."""
+        return self._path
+
+    @cached_property
+    def law(self):
+        """The timing law σ(t) (3.31) along the path's arc length."""
+        from labkit.paths.timing import law_from_spec
+
+        return law_from_spec(dict(self.timing), self.length)
+
+    @property
+    def length(self) -> float:
+        return float(self._path.length)
 
     @property
     def tf(self) -> float:
         return float(self.law.tf)
 
     @property
-    def length(self) -> float:
-        return float(self.path.length)
+    def ts(self) -> float:
+        return float(self.controller["ts"])
+
+    @property
+    def kp(self):
+        return self.controller["kp"]
+
+    @property
+    def kd(self):
+        return self.controller["kd"]
+
+    def method_params(self, name: str) -> dict:
+        """The parameter values this task sets for method ``name``: the shared values the method
+        has, updated by its own table."""
+        from labkit.methods import get
+
+        known = set(get(name).param_names())
+        out = {k: v for k, v in self.method.items() if not isinstance(v, dict) and k in known}
+        out.update(self.method.get(name.lower(), {}))
+        return out
 
     def desired(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """x_d, ẋ_d, ẍ_d (3.28)-(3.29) at the times ``t`` (shape (N, m) each); before 0 and
         after t_f the timing law holds the end points at rest."""
-        from labkit import paths
+        from labkit.paths.timing import desired
 
         t = np.atleast_1d(np.asarray(t, float))
-        x, xd, xdd = paths.desired(self.path, self.law, t)
+        x, xd, xdd = desired(self._path, self.law, t)
         return np.atleast_2d(x), np.atleast_2d(xd), np.atleast_2d(xdd)
 
+    def starting_at(self, q0, robot, shift_path: bool = False) -> "TrackTask":
+        """The same task from ``q0``; with ``shift_path`` the path is translated so that
+        x(0) = f(q0) (the timing law is unchanged: a translation keeps the arc length)."""
+        q0 = tuple(float(v) for v in q0)
+        spec = self.spec
+        if shift_path:
+            spec = translate_spec(self.spec, robot.fk(np.asarray(q0)) - self._path.x(0.0))
+        return dataclasses.replace(self, q0=q0, spec=spec)
 
-# -- path construction (thin adapters onto labkit.paths) ------------------------------------------
-def line_from(p0, direction, length):
-    """Straight segment from p0 along ``direction`` (normalized) of the given length."""
-    from labkit import paths
-
-    p0 = np.asarray(p0, float)
-    u = np.asarray(direction, float)
-    u = u / np.linalg.norm(u)
-    return paths.Line(p0, p0 + length * u)
-
-
-def arc_from(p0, center, normal, angle):
-    """Arc starting at p0 around ``center`` (in the plane ⟂ ``normal``; None in 2-D), turning
-    ``angle`` rad right-handed about ``normal``."""
-    from labkit import paths
-
-    return paths.Arc(np.asarray(center, float), normal, np.asarray(p0, float), angle)
+    def summary(self) -> dict:
+        return {**super().summary(), "timing": dict(self.timing), "controller": dict(self.controller),
+                "method": {k: dict(v) if isinstance(v, dict) else v for k, v in self.method.items()},
+                "tf": self.tf, "length": self.length}
 
 
-# -- the registry ---------------------------------------------------------------------------------
+def register(task: TrackTask) -> TrackTask:
+    return registry.register(task)
+
+
+def names(robot: str | None = None) -> list[str]:
+    """The Ch. 3 task names of ``robot`` (or "robot task" for every robot)."""
+    if robot is None:
+        return [f"{t.robot} {t.name}" for t in registry.of_chapter(CHAPTER)]
+    return registry.names(_robot_name(robot), CHAPTER)
+
+
+def robots() -> list[str]:
+    return registry.robots(CHAPTER)
+
+
+def all_tasks() -> list[TrackTask]:
+    return registry.of_chapter(CHAPTER)
+
+
+def _robot_name(robot: str) -> str:
+    from labkit.model.robot import spec
+
+    return spec(robot).name
+
+
+def get(robot: str, task: str) -> TrackTask:
+    """The task registered for ``robot`` under ``task`` (e.g. ``get("planar3r-hs", "long")``)."""
+    rname = _robot_name(robot)
+    try:
+        return registry.get(rname, task, CHAPTER)
+    except UnknownNameError as e:
+        if rname == "planar3r" and e.kind.startswith("robot"):
+            # the Ch. 2 arm (0.5 m / 1 kg) has no Ch. 3 task: the thesis tracks with the heavier one
+            e.args = (f"{e.args[0]} (the 3R arm of Ch. 3 is planar3r-hs)",)
+        raise
+
+
+def default_task(robot: str) -> str:
+    """The task ``labkit track`` runs on ``robot`` when none is named: the one marked
+    ``default`` (the 3R arm's long line, where the methods differ), else its first."""
+    found = [t for t in all_tasks() if t.robot == _robot_name(robot)]
+    if not found:
+        raise UnknownNameError(f"robot with Ch. {CHAPTER} tasks", robot, robots(),
+                               plural=f"robots with Ch. {CHAPTER} tasks")
+    return next((t for t in found if t.default), found[0]).name
+
+
+def _renamed(e: InputError, where: str) -> InputError:
+    """The error ``e`` of a parameter check, naming the value by where it was written."""
+    return InputError(name=f"{where} {e.name}", value=e.value, expected=e.expected)
+
+
+def check_method_table(table: dict, prefix: str = "") -> dict:
+    """A Ch. 3 ``[method]`` table: ``name`` (optional), values shared by every method that has
+    the parameter, and a sub-table per method (``[method.mtnd]``). Every key must be a
+    parameter of some Ch. 3 method (of that method, in its sub-table) and every value in its
+    range; an error names the value as written (``prefix`` + ``[method] damping``, ``prefix``
+    + ``[method.mtnd] damping``). Returns the table without ``name``."""
+    from labkit.ch3.methods import chapter_methods, method as get_method
+
+    methods = chapter_methods()
+    out = {}
+    for k, v in table.items():
+        if k == "name":
+            continue
+        if isinstance(v, dict):
+            m = get_method(k, name=f"{prefix}[method.{k}]")
+            try:
+                m.make_params(v)
+            except InputError as e:
+                raise _renamed(e, f"{prefix}[method.{k}]") from None
+            out[m.name] = dict(v)
+            continue
+        having = [m for m in methods if k in m.param_names()]
+        if not having:
+            allowed = sorted({p for m in methods for p in m.param_names()})
+            raise InputError(name=f"{prefix}[method] {k}", value=v,
+                             expected="a parameter of a Ch. 3 method: " + ", ".join(allowed)
+                             + " (or a table [method.NAME] of one method's values)")
+        try:
+            having[0].make_params({k: v})  # the range check, by the first method that has it
+        except InputError as e:
+            raise _renamed(e, f"{prefix}[method]") from None
+        out[k] = v
+    return out
+
+
+# -- the registered tasks -----------------------------------------------------------------------
 # 3R (Hollerbach & Suh case). The thesis prints neither q0 nor the direction. The line runs at 45°
-# (Δx = Δy; the arm's data: labkit/model/urdfgen.py, README "Robots"); q0 was picked by search_3r below (grid q1 ∈ {0, π/4, ..}, q2 ∈
-# {π/6, .., 5π/6}, q3 ∈ {−5π/6, .., π}, all four methods on both paths, model plant): of the 480
-# starts it is one of the few where every claim of Sec. 3.5 shows (MTN's late torque peak ≥ 5× the
-# first half's, no such peak for MBP/MTND/MBPD, MTND and MBPD end with ‖q̇‖ ≤ 0.05 rad/s, the short
-# path ends near rest for all four, task error ~1e-4..1e-3 m) and the one where MBP also has the
-# lowest mean torque of the four, as the thesis reports.
+# from f(q0) (Δx = Δy = 0.2 / 0.83 m, so L = 0.2√2 / 0.83√2: the thesis' L1 = 0.2828, L2 = 1.1738);
+# q0 was picked by research.search_3r as a start where every claim of Sec. 3.5 shows, and the one
+# where MBP also has the lowest mean torque of the four, as the thesis reports. The points below
+# are f(q0) and f(q0) + L (1, 1)/√2 as computed once (test_ch3_tasks checks them against fk).
 Q0_3R = (math.pi, math.pi / 2, -2 * math.pi / 3)
-DIR_3R = (1.0, 1.0)  # 45°: Δx = Δy = +0.2 / +0.83 m
+DIR_3R = (1.0, 1.0)
+_P0_3R = [-1.8660254037844388, -0.49999999999999994]
 
 _NOTE_3R = ("planar3r-hs: the thesis prints neither q0 nor the direction. The 45° line (Δx = Δy = 0.2 / "
             "0.83 m) is inferred from L1 = 0.2√2, L2 = 0.83√2 and a_max = √2 (1 m/s² per axis); "
-            "q0 = (π, π/2, −2π/3) was chosen by a scripted grid search (track_tasks.search_3r) as a "
-            "start where all the claims of Sec. 3.5 show.")
+            "q0 = (π, π/2, −2π/3) was chosen by a scripted grid search (labkit.ch3.research.search_3r) "
+            "as a start where all the claims of Sec. 3.5 show.")
 
+_3R = thesis.CH3_3R
+_CONTROLLER_3R = {"ts": _3R["ts"], "kp": _3R["kp"], "kd": _3R["kd"]}
+_METHOD_3R = {"preview": _3R["preview"], "damping": _3R["damping"], "damping_next": _3R["damping"],
+              "wk": _3R["weights"][0], "wk1": _3R["weights"][1]}
+#: a_max = √2 (printed 1.4142): 1 m/s² along each axis of the 45° line
+_TIMING_3R = {"law": _3R["law"], "a_max": math.sqrt(2.0)}
 
-def claims_3r(long_runs: dict, short_runs: dict) -> dict:
-    """The thesis' claims on the 3R arm (Sec. 3.5, Figs. 3.2-3.3) as booleans, from the
-    metrics.summary dicts of the four methods on the long and the short path."""
-    L, S = long_runs, short_runs
-    others = ("mtnd", "mbp", "mbpd")
-    return {
-        "mtn_late_peak_5x": L["mtn"]["peak_ratio_2nd_1st_half"] >= 5.0,
-        "others_no_late_peak": all(L[m]["peak_ratio_2nd_1st_half"] < 2.0 for m in others),
-        "damped_end_at_rest": all(L[m]["final_qd_norm"] <= 0.05 for m in ("mtnd", "mbpd")),
-        "short_all_near_rest": all(S[m]["final_qd_norm"] <= 0.05 for m in S),
-        # completed = not stopped by the divergence rule (MTN's late peak exceeds the torque
-        # limits, a warning, not a failure: the thesis' runs have no torque limits)
-        "all_complete": all(r["completed"] for r in list(L.values()) + list(S.values())),
-    }
+register(TrackTask(
+    name="short", robot="planar3r-hs", chapter=CHAPTER,
+    title="3R planar arm, short line L = 0.2828 m, bang-bang a_max = √2",
+    spec={"type": "line", "p0": _P0_3R, "p1": [-1.6660254037844389, -0.29999999999999993]},
+    q0=Q0_3R, timing=_TIMING_3R, controller=_CONTROLLER_3R, method=_METHOD_3R,
+    source="Sec. 3.5, Figs. 3.1-3.2", note=_NOTE_3R,
+    thesis={"figure": "Fig. 3.2", "task_error": "order 1e-4 m"}))
 
-
-def search_3r(q1s=None, q2s=None, q3s=None, impl="solutions", plant="model", progress=None) -> list[dict]:
-    """The search that chose Q0_3R: every start q0 of the grid, the path from f(q0) along
-    DIR_3R, all four methods on both paths; rows sorted with the starts meeting every claim
-    (:func:`claims_3r`) first, then by the short path's worst final ‖q̇‖. The default grid is
-    8 × 5 × 12 starts (about 15 min on one core); pass coarser lists to try it.
-
-    Example:
-        >>> rows = search_3r([math.pi], [math.pi / 2], [-2 * math.pi / 3])  # doctest: +SKIP
-    """
-    import dataclasses
-
-    from labkit import paths
-    from labkit.ch3.loop import METHODS, simulate
-    from labkit.errors import LabkitError
-    from labkit.ch3.metrics import summary
-    from labkit.model.robot import load
-
-    q1s = np.arange(8) * math.pi / 4 if q1s is None else q1s
-    q2s = np.arange(1, 6) * math.pi / 6 if q2s is None else q2s
-    q3s = np.arange(-5, 7) * math.pi / 6 if q3s is None else q3s
-    r = load("planar3r-hs")
-    rows = []
-    grid = [(a, b, c) for a in q1s for b in q2s for c in q3s]
-    for i, q0 in enumerate(grid):
-        q0 = np.array(q0, float)
-        res = {}
-        try:
-            for which in ("long", "short"):
-                base = get("planar3r-hs", which)
-                path = line_from(r.fk(q0), DIR_3R, base.length)
-                tk = dataclasses.replace(base, path=path, law=paths.bang_bang(base.length, SQRT2), q0=q0)
-                res[which] = {m: summary(simulate(r, tk, m, impl=impl, plant=plant)) for m in METHODS}
-            c = claims_3r(res["long"], res["short"])
-            rows.append({"q0": q0.tolist(), "all_claims": all(c.values()), **c,
-                         "mtn_peak_ratio": res["long"]["mtn"]["peak_ratio_2nd_1st_half"],
-                         "short_worst_final_qd": max(s["final_qd_norm"] for s in res["short"].values()),
-                         "mbp_lowest_mean_tau": min(res["long"], key=lambda m: res["long"][m]["mean_tau_norm"]) == "mbp"})
-        except LabkitError as e:
-            rows.append({"q0": q0.tolist(), "all_claims": False, "error": str(e)})
-        if progress is not None:
-            progress(i + 1, len(grid))
-    rows.sort(key=lambda x: (not x["all_claims"], x.get("short_worst_final_qd", np.inf)))
-    return rows
-
-
-def _planar3r(which: str) -> TrackTask:
-    from labkit import paths
-    from labkit.model.robot import load
-
-    r = load("planar3r-hs")
-    q0 = np.array(Q0_3R, float)
-    d = 0.2 if which == "short" else 0.83
-    L = d * SQRT2
-    path = line_from(r.fk(q0), DIR_3R, L)
-    law = paths.bang_bang(L, SQRT2)
-    return TrackTask(
-        name=which, robot="planar3r-hs",
-        title=f"3R planar arm, {'short' if which == 'short' else 'long'} line L = {L:.4f} m, bang-bang a_max = √2",
-        path=path, law=law, q0=q0, ts=1e-3, kp=10.0, kd=1.0, preview=0.1,
-        damping_mtnd=10.0, damping_k=10.0, damping_k1=10.0, note=_NOTE_3R,
-        thesis={"figure": "Fig. 3.2" if which == "short" else "Fig. 3.3",
-                "task_error": "order 1e-4 m"})
-
+register(TrackTask(
+    name="long", robot="planar3r-hs", chapter=CHAPTER,
+    title="3R planar arm, long line L = 1.1738 m, bang-bang a_max = √2",
+    spec={"type": "line", "p0": _P0_3R, "p1": [-1.036025403784439, 0.3299999999999999]},
+    q0=Q0_3R, timing=_TIMING_3R, controller=_CONTROLLER_3R, method=_METHOD_3R, default=True,
+    source="Sec. 3.5, Figs. 3.1, 3.3-3.4", note=_NOTE_3R,
+    thesis={"figure": "Fig. 3.3", "task_error": "order 1e-4 m"}))
 
 # UR10 / LWR starts: the thesis prints none. Starting at the registry home pose (q0(a) of Tables
 # 2.4 / 2.6) puts the arm far from a null-space equilibrium, and every method then begins with a
 # violent null-space swing under gravity. So q0 is where the home pose *settles* when the arm
 # holds f(home) at rest under MTND (D = 10 I, 10 s, model plant): the momentum damping takes the
-# self-motion to a stable rest, from which no method gets a kick at t = 0 (see settle_start).
+# self-motion to a stable rest, from which no method gets a kick at t = 0 (research.settle_start).
 Q0_UR10 = (0.7403, -0.2906, -1.1742, -2.9084, -1.5525)
 Q0_LWR = (-0.5578, 1.9693, 0.0196, 1.7259, 2.3962, 0.1938)
 
+_UR = thesis.CH3_UR10
+# the half circle in the horizontal plane through f(q0), its centre R = 0.6 m from f(q0) towards the
+# base axis: it sweeps around the base at constant height (points as computed once from fk(Q0_UR10))
+register(TrackTask(
+    name="half-circle", robot="ur10", chapter=CHAPTER,
+    title="UR10 half circle R = 0.6 m (1.885 m), trapezoid v_max = a_max = 0.2 (t_f = 10.4 s)",
+    spec={"type": "arc", "center": [-0.0038243224074554494, -0.00627520846869678, 0.9973754617484377],
+          "start": [0.30841964609848377, 0.5060759446788902, 0.9973754617484377],
+          "angle": math.pi, "normal": [0.0, 0.0, 1.0]},
+    q0=Q0_UR10, timing={"law": _UR["law"], "v_max": _UR["v_max"], "a_max": _UR["a_max"]},
+    # the thesis gives no task gains for the UR10: the LWR's (same V-REP setup at T_s = 10 ms)
+    controller={"ts": _UR["ts"], "kp": thesis.CH3_LWR["kp"], "kd": thesis.CH3_LWR["kd"]},
+    method={"preview": _UR["preview"], "damping": _UR["damping_mbpd"], "damping_next": _UR["damping_mbpd"],
+            "wk": _UR["weights"][0], "wk1": _UR["weights"][1], "mtnd": {"damping": _UR["damping_mtnd"]}},
+    source="Sec. 3.5, Figs. 3.5-3.9, Table 3.1",
+    note="ur10: the thesis gives no q0, centre or task gains. q0 = the settled home pose "
+         "(settle_start), the half circle in the horizontal plane through f(q0) with its centre "
+         "0.6 m towards the base axis; Kp = 300, Kd = 50 (the thesis' LWR gains, same V-REP setup "
+         "at T_s = 10 ms).",
+    thesis={"table": thesis.TABLE_3_1["source"], "mean_tau_norm": thesis.TABLE_3_1["mean_tau_norm"],
+            "peak_tau_norm": thesis.TABLE_3_1["peak_tau_norm"]}))
 
-def _ur10() -> TrackTask:
-    from labkit import paths
-    from labkit.model.robot import load
-
-    r = load("ur10")
-    q0 = np.array(Q0_UR10)
-    x0 = r.fk(q0)
-    R = 0.6
-    # centre towards the base axis: the half circle sweeps around the base at constant height
-    u = -x0[:2] / np.linalg.norm(x0[:2])
-    c = x0 + R * np.array([u[0], u[1], 0.0])
-    path = arc_from(x0, c, (0, 0, 1), math.pi)
-    law = paths.trapezoid(path.length, 0.2, 0.2)
-    return TrackTask(
-        name="half-circle", robot="ur10",
-        title="UR10 half circle R = 0.6 m (1.885 m), trapezoid v_max = a_max = 0.2 (t_f = 10.4 s)",
-        path=path, law=law, q0=q0, ts=0.01, kp=300.0, kd=50.0, preview=50 * 0.01,
-        damping_mtnd=10.0, damping_k=1.0, damping_k1=1.0,
-        note="ur10: the thesis gives no q0, centre or task gains. q0 = the settled home pose "
-             "(settle_start), the half circle in the horizontal plane through f(q0) with its centre "
-             "0.6 m towards the base axis; Kp = 300, Kd = 50 (the thesis' LWR gains, same V-REP setup "
-             "at T_s = 10 ms).",
-        thesis={"mean_tau_norm": {"mtn": 63.5, "mtnd": 63.0, "mbp": 63.2, "mbpd": 63.1},
-                "peak_tau_norm": {"mtn": 63.9, "mtnd": 63.7, "mbp": 63.7, "mbpd": 63.7},
-                "table": "Table 3.1"})
-
-
-def _lwr(which: str) -> TrackTask:
-    from labkit import paths
-    from labkit.model.robot import load
-
-    r = load("lwr4")
-    q0 = np.array(Q0_LWR)
-    x0 = r.fk(q0)
-    if which == "line":
-        path = line_from(x0, (0.0, -1.0, 0.0), 0.5)
-        title = "LWR line 0.5 m, trapezoid v_max = a_max = 0.2 (t_f = 3.5 s)"
-        thesis = {"mean_tau_norm": {"mtn": 35.9, "mtnd": 35.8, "mbp": 35.9, "mbpd": 35.8},
-                  "experiment": {"mtn": 36.3, "mtnd": 36.6, "mbp": 36.4, "mbpd": 36.6},
-                  "table": "Table 3.2"}
-    else:
-        u = np.array([1.0, 1.0, 0.0]) / math.sqrt(2.0)
-        path = arc_from(x0, x0 + 0.2 * u, (0, 0, 1), 2 * math.pi)
-        title = "LWR circle R = 0.2 m (1.256 m), trapezoid v_max = a_max = 0.2 (t_f = 7.28 s)"
-        thesis = {"mean_tau_norm": {"mtn": 34.1, "mtnd": 34.1, "mbp": 34.1, "mbpd": 34.1},
-                  "experiment": {"mtn": 35.0, "mtnd": 35.0, "mbp": 35.0, "mbpd": 35.0},
-                  "table": "Table 3.3"}
-    law = paths.trapezoid(path.length, 0.2, 0.2)
-    return TrackTask(
-        name=which, robot="lwr4", title=title, path=path, law=law, q0=q0, ts=0.01, kp=300.0,
-        kd=50.0, preview=0.01, damping_mtnd=5.0, damping_k=5.0, damping_k1=1.0,
-        note="lwr4: the thesis gives no q0 or placement. q0 = the settled home pose (settle_start); "
+_LWR = thesis.CH3_LWR
+_LWR_P0 = [-0.39974684763951984, 0.24799926853483675, 0.3003353290815749]  # f(Q0_LWR)
+_LWR_COMMON = dict(
+    robot="lwr4", chapter=CHAPTER, q0=Q0_LWR,
+    timing={"law": _LWR["law"], "v_max": _LWR["v_max"], "a_max": _LWR["a_max"]},
+    controller={"ts": _LWR["ts"], "kp": _LWR["kp"], "kd": _LWR["kd"]},
+    method={"preview": _LWR["preview"], "damping": _LWR["damping"], "damping_next": _LWR["damping_next"],
+            "wk": _LWR["weights"][0], "wk1": _LWR["weights"][1]})
+_LWR_NOTE = ("lwr4: the thesis gives no q0 or placement. q0 = the settled home pose (settle_start); "
              "the line runs 0.5 m along −y, the circle's centre is 0.2 m from f(q0) at 45° in the "
              "horizontal plane (of the 8 directions tried, ones where every method completes and "
              "MTN's oscillation stands out; the other directions run into the workspace boundary or "
-             "the wrist alignment q6 ≈ 0)." + (" The circle takes joint 4 to 2.19 rad (limit 2.09) and, "
-             "except under MTN, joint 5 to 3.0-3.3 rad (limit 2.97): reported as a warning "
-             "(q_limit_violations); the plants do not enforce position limits." if which == "circle" else ""),
-        thesis=thesis)
+             "the wrist alignment q6 ≈ 0).")
+
+register(TrackTask(
+    name="line", title="LWR line 0.5 m, trapezoid v_max = a_max = 0.2 (t_f = 3.5 s)",
+    spec={"type": "line", "p0": _LWR_P0, "p1": [_LWR_P0[0], -0.2520007314651632, _LWR_P0[2]]},
+    source="Sec. 3.5, Figs. 3.10-3.13, Table 3.2", note=_LWR_NOTE,
+    thesis={"table": thesis.TABLE_3_2["source"], "mean_tau_norm": thesis.TABLE_3_2["mean_tau_norm"],
+            "experiment": thesis.TABLE_3_2["experiment"]},
+    **_LWR_COMMON))
+
+register(TrackTask(
+    name="circle", title="LWR circle R = 0.2 m (1.256 m), trapezoid v_max = a_max = 0.2 (t_f = 7.28 s)",
+    spec={"type": "arc", "center": [-0.25832549140221034, 0.38942062477214623, _LWR_P0[2]],
+          "start": _LWR_P0, "angle": 2 * math.pi, "normal": [0.0, 0.0, 1.0]},
+    source="Sec. 3.5, Figs. 3.14-3.17, Table 3.3",
+    note=_LWR_NOTE + " The circle takes joint 4 to 2.19 rad (limit 2.09) and, except under MTN, joint 5 "
+                     "to 3.0-3.3 rad (limit 2.97): reported as a warning (q_limit_violations); the plants "
+                     "do not enforce position limits.",
+    thesis={"table": thesis.TABLE_3_3["source"], "mean_tau_norm": thesis.TABLE_3_3["mean_tau_norm"],
+            "experiment": thesis.TABLE_3_3["experiment"]},
+    **_LWR_COMMON))
 
 
-class _Hold(TrackTask):
-    """Hold one point at rest (used by settle_start)."""
+# -- tasks from a TOML task file ------------------------------------------------------------------
+def from_task_file(tf, robot) -> TrackTask:
+    """The tracking task a task file describes (:class:`labkit.paths.taskfile.TaskFile`), on
+    ``robot`` (a Robot): its path, ``[timing]`` (required), ``[controller]`` (defaults
+    :data:`CONTROLLER_DEFAULTS`), ``[method]`` (checked against the Ch. 3 records) and q0
+    (default: the robot's home). Errors name the file's key (``t.toml: [timing] v_max``)."""
+    from labkit.paths.timing import LAWS, law_from_spec
+    from labkit.tasks import check_q0
 
-    def desired(self, t):
-        t = np.atleast_1d(np.asarray(t, float))
-        x = np.tile(self.x_hold, (t.size, 1))
-        return x, np.zeros_like(x), np.zeros_like(x)
-
-
-def settle_start(robot: str, q_guess, seconds: float = 10.0, damping: float = 10.0, ts: float = 0.01,
-                 impl: str = "solutions"):
-    """Where ``q_guess`` comes to rest when the arm holds f(q_guess) under MTND (3.26) with
-    D = damping·I: a start on a stable null-space rest, used for Q0_UR10 and Q0_LWR.
-    Returns (q, ‖q̇‖ at the end, ‖f(q) − f(q_guess)‖)."""
-    from labkit.ch3.loop import simulate
-    from labkit.model.robot import load
-
-    r = load(robot)
-    q_guess = r.check_q(q_guess, "q_guess")
-    base = get(r.name, names(r.name)[0])
-    h = _Hold(**{**base.__dict__, "q0": q_guess})
-    h.x_hold = r.fk(q_guess)
-    run = simulate(r, h, "mtnd", impl=impl, plant="model", tf=seconds, damping=damping, ts=ts)
-    return run.q[-1], float(np.linalg.norm(run.qd[-1])), float(np.linalg.norm(run.x[-1] - h.x_hold))
-
-
-_BUILDERS: dict[str, dict[str, Callable[[], TrackTask]]] = {
-    "planar3r-hs": {"short": lambda: _planar3r("short"), "long": lambda: _planar3r("long")},
-    "ur10": {"half-circle": _ur10},
-    "lwr4": {"line": lambda: _lwr("line"), "circle": lambda: _lwr("circle")},
-}
-_CACHE: dict[tuple, TrackTask] = {}
-
-
-def names(robot: str | None = None) -> list[str]:
-    if robot is None:
-        return [f"{r} {t}" for r, ts in _BUILDERS.items() for t in ts]
-    return list(_BUILDERS.get(robot, {}))
-
-
-def get(robot: str, task: str) -> TrackTask:
-    """The task registered for ``robot`` under ``task`` (e.g. ``get("planar3r-hs", "long")``)."""
-    from labkit.model.robot import spec
-
-    rname = spec(robot).name
-    if rname not in _BUILDERS:
-        e = UnknownNameError("robot with tracking tasks", robot, _BUILDERS, plural="robots with tracking tasks")
-        if rname == "planar3r":
-            # the Ch. 2 arm (0.5 m / 1 kg) has no Ch. 3 task: the thesis tracks with the heavier one
-            e.args = (f"{e.args[0]} (the 3R arm of Ch. 3 is planar3r-hs: --robot planar3r-hs)",)
-        raise e
-    if task not in _BUILDERS[rname]:
-        raise UnknownNameError(f"task for {rname}", task, _BUILDERS[rname], plural=f"tasks for {rname}")
-    key = (rname, task)
-    if key not in _CACHE:
-        _CACHE[key] = _BUILDERS[rname][task]()
-    return _CACHE[key]
+    if not tf.timing:
+        raise InputError(name=tf.key("timing"), value=None,
+                         expected=f"a [timing] table for labkit track: law = one of {', '.join(LAWS)}, with "
+                                  "two of v_max, a_max, t_f (trapezoid) or one of a_max, t_f (bang-bang)")
+    try:
+        law = law_from_spec(dict(tf.timing), tf.path.length)
+    except InputError as e:
+        raise _renamed(e, tf.key("timing")) from None
+    controller = {**CONTROLLER_DEFAULTS, **tf.controller}
+    method = check_method_table(tf.method, prefix=f"{tf.source}: ")
+    q0 = check_q0(robot, tf.robot["q0"], tf.key("robot", "q0")) if "q0" in tf.robot else robot.home
+    speed = (f"v_max = {law.v_max:g} m/s, " if math.isfinite(law.v_max) else "") + f"a_max = {law.a_max:.4g} m/s²"
+    return TrackTask(
+        name=tf.stem, robot=robot.name, chapter=CHAPTER,
+        title=f"task file {Path(tf.source).name}: {tf.path_spec['type']} {tf.path.length:.4g} m, "
+              f"{tf.timing['law']} {speed} (t_f = {law.tf:.4g} s)",
+        spec=dict(tf.path_spec), q0=tuple(float(v) for v in q0), timing=dict(tf.timing),
+        controller=controller, method=method, source=tf.source)

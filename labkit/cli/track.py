@@ -1,9 +1,11 @@
-"""``labkit track``: the Ch. 3 closed loop (MTN, MTND, MBP, MBPD) on a tracking task. Thin:
-parses, calls :func:`labkit.ch3.loop.simulate`, prints a table or JSON, writes figures with --out.
+"""``labkit track``: the Ch. 3 closed loop (the methods of :mod:`labkit.ch3.methods`) on a
+registered tracking task or a TOML task file. Thin: parses, calls
+:func:`labkit.ch3.loop.simulate`, prints a table or JSON, writes figures with --out.
 
 Example (shell):
     labkit track --robot planar3r-hs --task long --method all --plant model --out figs
     labkit track --robot lwr4 --task line --method mbp --preview 0.05 --json
+    labkit track --task-file examples/ch3_planar3r_long_line.toml --method all --plant model
 """
 from __future__ import annotations
 
@@ -14,14 +16,50 @@ import typer
 
 #: the figures ``--out`` writes
 FIGURES = ("norms", "joints", "strobe", "sweep")
+#: the method options of ``track`` and the record parameters they set (``--weights`` sets two)
+METHOD_OPTIONS = {"preview": ("preview",), "damping": ("damping",), "damping_next": ("damping_next",),
+                  "weights": ("wk", "wk1")}
 
 
-def _methods(method: str) -> list[str]:
-    from labkit.ch3.loop import METHODS, check_method
+def _records():
+    from labkit.ch3.methods import chapter_methods
 
-    if method.lower() == "all":
-        return list(METHODS)
-    return [check_method(method)]
+    return chapter_methods()
+
+
+def _method_help() -> str:
+    recs = _records()
+    default = next(m.name for m in recs if m.traits.get("default"))
+    return (" | ".join(f"{m.name} {m.equations}" for m in recs) + f" | all; default {default} (or the task "
+            "file's \\[method] name)")
+
+
+def _param_help(option: str) -> str:
+    """An option's help from the records: what the parameter is and which methods have it."""
+    from labkit.ch3.methods import having
+    from labkit.methods import spec_of
+
+    pname = METHOD_OPTIONS[option][0]
+    recs = having(pname)
+    if not recs:
+        return ""
+    meta = spec_of(next(f for f in recs[0].param_fields() if f.name == pname))
+    eq = "" if meta["eq"] in meta["help"] else f" {meta['eq']}"
+    return (f"{meta['help']}{eq} ({' and '.join(m.label for m in recs)}; default: the task's "
+            "value)").replace("[s]", "in seconds")
+
+
+def _selected(method: Optional[str], file_method: Optional[str]):
+    """The method records a run uses: one by name, all for 'all', else the file's or the default."""
+    from labkit.ch3.methods import default, method as get_method
+
+    if method is not None and method.strip().lower() == "all":
+        return _records()
+    if method is not None:
+        return [get_method(method)]
+    if file_method is not None:
+        return [get_method(file_method, name="[method] name")]
+    return [default()]
 
 
 def _previews(text: Optional[str], ts: float) -> list[float]:
@@ -30,62 +68,104 @@ def _previews(text: Optional[str], ts: float) -> list[float]:
 
     v = parse_vector(text, "--sweep")
     if v is None or v.size == 0:
-        raise InputError("--sweep needs comma-separated previews T in seconds, e.g. 0.001,0.1,0.5,1")
-    if (v <= 0).any():
-        raise InputError(f"--sweep: every preview T must be > 0 s (T_s = {ts:g} s is the shortest), "
-                         f"got {v.tolist()}")
-    short = v[v < ts * (1 - 1e-9)]
-    if short.size:
-        raise InputError(f"--sweep: previews {short.tolist()} are shorter than the sample time T_s = {ts:g} s; "
-                         f"T = T_s is the shortest preview: give values ≥ {ts:g}")
+        raise InputError(name="sweep", value=text, expected="comma-separated previews T in seconds, e.g. 0.001,0.1,0.5,1")
+    bad = v[~(v >= ts * (1 - 1e-9))]
+    if bad.size:
+        raise InputError(name="sweep", value=bad.tolist(),
+                         expected=f"previews T ≥ the sample time T_s = {ts:g} s (T = T_s is the shortest)")
     return v.tolist()
 
 
-def _check_params(rob, tk, methods, kw) -> None:
-    """Every method's parameters, before the first run: a bad --preview for MBP fails at once,
-    not after MTN and MTND have run."""
-    from labkit.ch3.loop import resolve_params
+def _given(preview, damping, damping_next, weights) -> dict:
+    """The method options given, by the records' parameter names."""
+    from labkit.ch3.loop import method_values
 
-    for m in methods:
-        resolve_params(rob, tk, m, kw["ts"], kw["preview"], kw["damping"], kw["damping_next"], kw["kp"],
-                       kw["kd"], kw["weights"], kw["tf"])
+    return method_values(preview, damping, damping_next, None if weights is None else tuple(weights))
+
+
+def _warn_unused(err_console, methods, given_options: dict, ignored_tables, source) -> None:
+    """One line on stderr per option the chosen methods do not have (not an error: the run goes
+    on), and per table of a task file that track does not read."""
+    from rich.markup import escape
+
+    from labkit.ch3.methods import having
+    from labkit.cli.errors import option_for
+
+    names = {m.name for m in methods}
+    notes = []
+    for option, value in given_options.items():
+        if value is None:
+            continue
+        users = having(METHOD_OPTIONS[option][0])
+        if not names & {m.name for m in users}:
+            notes.append(f"{option_for(option)} applies to {' and '.join(m.label for m in users)} only; "
+                         f"ignored with --method {', '.join(sorted(names))}")
+    notes += [f"{source}: [{t}] is read by labkit plan (Ch. 2), not by track; ignored" for t in ignored_tables]
+    for n in notes:
+        err_console.print(f"[yellow]warning:[/yellow] {escape(n)}")
+
+
+def _task_and_robot(robot, task, task_file):
+    """(robot, task, task file or None): a registered task, or the task a file describes."""
+    from labkit.ch3 import tasks as TT
+    from labkit.errors import InputError
+    from labkit.model.robot import load, spec
+
+    if task_file is None:
+        rob = load(spec(robot or "planar3r-hs").name)
+        return rob, TT.get(rob.name, task or TT.default_task(rob.name)), None
+    if task is not None:
+        raise InputError(name="task", value=task, expected="either --task or --task-file, not both")
+    from labkit.paths import load_task_file
+
+    tf = load_task_file(task_file)
+    rob = load(spec(robot or tf.robot.get("name") or "planar3r-hs").name)
+    if rob.m != tf.path.m:
+        raise InputError(name="robot", value=rob.name,
+                         expected=f"a robot whose task has the path's {tf.path.m} coordinates ({rob.name} has "
+                                  f"{rob.m}; the file {task_file} names {tf.robot.get('name', 'no robot')})")
+    return rob, TT.from_task_file(tf, rob), tf
 
 
 def register(app):
-    from labkit.cli import media
-
+    @app.command("track")
     def track(
-        robot: str = typer.Option("planar3r-hs", "--robot", help="planar3r-hs (default), ur10, lwr4"),
+        robot: Optional[str] = typer.Option(None, "--robot", help="planar3r-hs (default), ur10, lwr4, or the task "
+                                                                  "file's \\[robot] name"),
         task: Optional[str] = typer.Option(
             None, "--task", help="planar3r-hs: short | long (default); ur10: half-circle; lwr4: line | circle; "
                                  "'list' prints them"),
-        method: Optional[str] = typer.Option(None, "--method", help="mtn (3.11) | mtnd (3.26) | mbp (3.19)-(3.21) | "
-                                                                    "mbpd (3.27, the default) | all"),
-        preview: Optional[float] = typer.Option(None, "--preview", help="preview window T > 0 in seconds of MBP/MBPD "
-                                                                        "(default: the task's thesis value)"),
-        damping: Optional[float] = typer.Option(None, "--damping", help="D = d·I ≥ 0 of MTND, D_k of MBPD"),
-        damping_next: Optional[float] = typer.Option(None, "--damping-next", help="D_{k+1} = d·I ≥ 0 of MBPD"),
+        task_file: Optional[Path] = typer.Option(
+            None, "--task-file", help="TOML task file (docs/task-file.md): \\[robot] name, q0; \\[path]; "
+                                      "\\[timing] law and v_max, a_max or t_f; \\[controller] ts, kp, kd; "
+                                      "\\[method] name and parameters"),
+        method: Optional[str] = typer.Option(None, "--method", help=_method_help()),
+        preview: Optional[float] = typer.Option(None, "--preview", help=_param_help("preview")),
+        damping: Optional[float] = typer.Option(None, "--damping", help=_param_help("damping")),
+        damping_next: Optional[float] = typer.Option(None, "--damping-next", help=_param_help("damping_next")),
+        weights: Optional[str] = typer.Option(None, "--weights", help="w_k,w_k+1 > 0 of (3.14) "
+                                                                      f"({_param_help('weights').split('(')[-1]}"),
         ts: Optional[float] = typer.Option(None, "--ts", help="sample time T_s in seconds (3R: 0.001, UR10/LWR: 0.01)"),
         tf: Optional[float] = typer.Option(None, "--tf", help="stop after this many seconds (default: t_f of "
                                                               "the timing law)"),
         kp: Optional[float] = typer.Option(None, "--kp", help="Kp = kp·I of the task PD (3.12)"),
         kd: Optional[float] = typer.Option(None, "--kd", help="Kd = kd·I of (3.12)"),
-        weights: Optional[str] = typer.Option(None, "--weights", help="w_k,w_k+1 of (3.14) (default 1,1)"),
-        q0: Optional[str] = typer.Option(None, "--q0", help="start configuration [rad] (pi allowed); the path "
-                                                            "is not moved, so f(q0) should lie on x(0)"),
+        q0: Optional[str] = typer.Option(None, "--q0", help="start configuration in rad (pi allowed); f(q0) must be "
+                                                            "within 5 cm of the path start x(0) (see --shift-path)"),
+        shift_path: bool = typer.Option(False, "--shift-path", help="translate the path so that x(0) = f(q0)"),
         plant: str = typer.Option("pybullet", "--plant", help="pybullet (default) | model (Pinocchio, same integrator)"),
         impl: str = typer.Option("solutions", "--impl", help="solutions | exercises | PATH to your step files"),
         check_qp: bool = typer.Option(False, "--check-qp", help="also solve every step with OSQP; print the "
                                                                 "worst relative gap"),
-        sweep: Optional[str] = typer.Option(None, "--sweep", help="run only an MBP preview sweep over these T in seconds "
-                                                                  "(≥ T_s), e.g. 0.001,0.1,0.5,1, beside MTN (T = 0): "
-                                                                  "a table, and with --out its figure (Fig. 3.4); "
-                                                                  "no --method/--preview/--check-qp"),
+        sweep: Optional[str] = typer.Option(None, "--sweep", help="run only a preview sweep over these T in seconds "
+                                                                  "(≥ T_s), e.g. 0.001,0.1,0.5,1, of a preview method "
+                                                                  "(default mbp) beside the method it is at T = 0: a "
+                                                                  "table, and with --out its figure (Fig. 3.4); no "
+                                                                  "--preview/--check-qp"),
         as_json: bool = typer.Option(False, "--json", help="print JSON (a list for --method all; with --sweep "
                                                            "{\"sweep\": [...], \"figures\": [...]})"),
         out: Optional[Path] = typer.Option(None, "--out", help="write PNG figures to this folder"),
         force: bool = typer.Option(False, "--force", help="overwrite existing figures in --out"),
-        **media_opts,  # --gif, --mp4, --html and their settings (labkit.cli.media)
     ):
         """Track a Cartesian path with a torque-optimizing controller (thesis Ch. 3): MTN goes
         unstable on long paths, MBP's short preview and MTND's momentum damping keep it stable.
@@ -95,67 +175,70 @@ def register(app):
         any run) — the input was valid and the table or JSON is still printed; 2 for bad input
         (one error message, nothing run)."""
         from labkit import outputs
-        from labkit.ch3 import tasks as track_tasks
+        from labkit.ch3 import tasks as TT
         from labkit.cli.app import console, err_console, out_dir, parse_vector, print_json
         from labkit.ch3.metrics import summary
-        from labkit.model.robot import load, spec
+        from labkit.tasks import check_q0, check_start
 
         if task == "list":
-            rows = [{"robot": r, "task": t, "title": track_tasks.get(r, t).title}
-                    for r in track_tasks._BUILDERS for t in track_tasks.names(r)]
+            rows = [{"robot": t.robot, "task": t.name, "title": t.title} for t in TT.all_tasks()]
             if as_json:
                 print_json(rows)
             else:
                 for r in rows:
                     console.print(f"[bold]{r['robot']} {r['task']}[/bold]: {r['title']}")
             return
-        rob = load(spec(robot).name)
-        default = {"planar3r-hs": "long"}.get(rob.name) or (track_tasks.names(rob.name) or ["none"])[0]
-        tk = track_tasks.get(rob.name, task or default)
-        if sweep is not None:
-            _check_sweep_options(method, preview, check_qp)
-        methods = _methods(method or "mbpd")
+        rob, tk, tfile = _task_and_robot(robot, task, task_file)
+        file_method = tfile.method.get("name") if tfile is not None else None
         wv = parse_vector(weights, "--weights", 2)
-        qv = parse_vector(q0, "--q0", rob.dof)
-        folder = out_dir(out)
-        kw = dict(impl=impl, plant=plant, ts=ts, preview=preview, damping=damping, damping_next=damping_next,
-                  kp=kp, kd=kd, weights=None if wv is None else tuple(wv), check_qp=check_qp, q0=qv, tf=tf)
+        options = {"preview": preview, "damping": damping, "damping_next": damping_next, "weights": weights}
+        given = _given(preview, damping, damping_next, wv)
         if sweep is not None:
-            # --sweep is a study of its own (README: "runs MBP over those previews"): MTN as the
-            # T = 0 reference and MBP at each T, nothing else is run or drawn
-            previews = _previews(sweep, ts or tk.ts)
-            _check_params(rob, tk, ["mtn"], kw)
+            _check_sweep_options(preview, check_qp)
+        methods = _selected(method, file_method)
+        if sweep is not None:
+            methods = _sweep_methods(method, file_method)
+        _warn_unused(err_console, methods, options,
+                     tfile.ignored_by(3) if tfile is not None else [], task_file)
+        # the start: a q0 given (or the file's) must put f(q0) on the path start, as in plan
+        qv = parse_vector(q0, "--q0", rob.dof)
+        q_name = "q0"
+        if qv is None and tfile is not None and "q0" in tfile.robot:
+            q_name = tfile.key("robot", "q0")
+        qv = check_q0(rob, tk.q0 if qv is None else qv, q_name)
+        tk = tk.starting_at(qv, rob, shift_path=shift_path)
+        check_start(rob, tk.path(), qv, name=q_name)
+        folder = out_dir(out)
+        kw = dict(impl=impl, plant=plant, ts=ts, kp=kp, kd=kd, check_qp=check_qp, tf=tf)
+        if sweep is not None:
+            from labkit.ch3.loop import resolve
+
+            rec, ref = methods
+            previews = _previews(sweep, resolve(rob, tk, ref, ts, tf, kp, kd).ts)
+            _check_params(rob, tk, [ref], kw, given)
             for T in previews:
-                _check_params(rob, tk, ["mbp"], {**kw, "preview": T})
+                _check_params(rob, tk, [rec], kw, {**given, "preview": T})
             with outputs.allow_overwrite(force):
                 if folder is not None:  # an existing figure is refused before minutes of simulation
-                    outputs.claim(sweep_figure_path(rob, tk, folder))
-                sweep_runs = _run_sweep(rob, tk, previews, kw, as_json)
-                figs = [] if folder is None else [write_sweep_figure(rob, tk, sweep_runs, folder)]
+                    outputs.claim(sweep_figure_path(rob, tk, rec, folder))
+                sweep_runs = _run_sweep(rob, tk, rec, ref, previews, kw, given)
+                figs = [] if folder is None else [write_sweep_figure(rob, tk, rec, sweep_runs, folder)]
             sweep_rows = [_sweep_row(r) for r in sweep_runs]
             if as_json:
                 if folder is None:
                     err_console.print("note: the sweep's figure needs --out FOLDER")
                 print_json({"sweep": sweep_rows, "figures": [str(f) for f in figs]})
             else:
-                _print_sweep(console, rob, tk, sweep_rows, figs, sweep_runs[0].params)
+                _print_sweep(console, rob, tk, rec, sweep_rows, figs, sweep_runs[0].params)
             _exit_if_diverged(err_console, sweep_runs)
             return
-        _check_params(rob, tk, methods, kw)
-        settings = media.check(media_opts, folder)
+        _check_params(rob, tk, methods, kw, given)
         with outputs.allow_overwrite(force):
             if folder is not None:  # an existing figure is refused before minutes of simulation
                 for f in figure_paths(rob, tk, methods, folder).values():
                     outputs.claim(f)
-                for m in methods:
-                    for f in media.paths(settings, folder, f"{rob.name}_{tk.name}_{m}_tracked"):
-                        outputs.claim(f)
-            runs = _run_all(rob, tk, methods, kw, as_json)
+            runs = _run_all(rob, tk, methods, kw, given, as_json)
             figs = [] if folder is None else write_figures(rob, tk, runs, folder)
-            for run in runs if settings else []:  # the arm under each controller, animated
-                cap = f"{run.method.upper()} on {rob.name} '{tk.name}' (Ch. 3): {run.status}"
-                figs += media.write(settings, rob, run.t, run.q, folder, f"{rob.name}_{tk.name}_{run.method}_tracked",
-                                    cap, path_xyz=run.x_d[::5], extra={"method": run.method, "status": run.status})
         rows = [summary(r) for r in runs]
         for r in rows:
             r["figures"] = [str(f) for f in figs]
@@ -165,20 +248,44 @@ def register(app):
             _print_table(console, rob, tk, rows, figs)
         _exit_if_diverged(err_console, runs)
 
-    app.command("track")(media.with_options(track))
+
+def _check_params(rob, tk, methods, kw, given) -> None:
+    """Every method's settings, before the first run: a bad --preview for MBP fails at once,
+    not after MTN and MTND have run."""
+    from labkit.ch3.loop import resolve
+
+    for m in methods:
+        resolve(rob, tk, m, kw["ts"], kw["tf"], kw["kp"], kw["kd"], **given)
 
 
-def _check_sweep_options(method, preview, check_qp) -> None:
-    """--sweep fixes the methods (MTN and MBP) and the previews; refuse what it would ignore."""
+def _check_sweep_options(preview, check_qp) -> None:
+    """--sweep fixes the previews; refuse what it would ignore."""
     from labkit.errors import InputError
 
-    if method is not None and method.lower() != "mbp":
-        raise InputError(f"--sweep runs MTN (T = 0) and MBP at each preview; --method {method} does not apply: "
-                         "drop --method (or run it without --sweep)")
     if preview is not None:
-        raise InputError("--sweep gives the previews itself; drop --preview")
+        raise InputError(name="preview", value=preview, expected="no --preview with --sweep (the sweep gives "
+                                                                 "the previews)")
     if check_qp:
-        raise InputError("--check-qp is not available with --sweep; run one method with --check-qp instead")
+        raise InputError(name="check_qp", value=True, expected="no --check-qp with --sweep (run one method "
+                                                               "with --check-qp instead)")
+
+
+def _sweep_methods(method, file_method):
+    """(the swept method, its T = 0 reference): a preview method, the first in course order
+    by default (MBP), beside its record's ``zero_preview`` (MTN for MBP)."""
+    from labkit.ch3.methods import method as get_method
+    from labkit.errors import InputError
+
+    previewing = [m for m in _records() if m.traits.get("preview")]
+    name = method or file_method
+    if name is None:
+        rec = previewing[0]
+    else:
+        rec = get_method(name)
+        if not rec.traits.get("preview"):
+            raise InputError(name="method", value=name,
+                             expected=f"a method with a preview for --sweep: {', '.join(m.name for m in previewing)}")
+    return rec, get_method(rec.traits["zero_preview"])
 
 
 def _exit_if_diverged(err_console, runs) -> None:
@@ -187,7 +294,7 @@ def _exit_if_diverged(err_console, runs) -> None:
     if bad:
         def name(r):
             T = r.params["preview"]
-            return r.method.upper() + ("" if T is None else f" (T = {T:g} s)")
+            return r.record.label + ("" if T is None else f" (T = {T:g} s)")
 
         err_console.print("exit code 1: " + "; ".join(f"{name(r)} diverged at t = {r.diverged_at:.3f} s"
                                                       for r in bad))
@@ -195,7 +302,7 @@ def _exit_if_diverged(err_console, runs) -> None:
         raise SystemExit(1)
 
 
-def _run_all(rob, tk, methods, kw, quiet):
+def _run_all(rob, tk, methods, kw, given, quiet):
     from rich.progress import Progress
 
     from labkit.cli.app import err_console
@@ -204,17 +311,27 @@ def _run_all(rob, tk, methods, kw, quiet):
     runs = []
     with Progress(console=err_console, transient=True, disable=quiet or not err_console.is_terminal) as prog:
         for m in methods:
-            bar = prog.add_task(f"{m.upper():5s} {rob.name} {tk.name}", total=1.0)
-            runs.append(simulate(rob, tk, m, progress=lambda k, N, b=bar: prog.update(b, completed=k / N), **kw))
+            bar = prog.add_task(f"{m.label:5s} {rob.name} {tk.name}", total=1.0)
+            runs.append(simulate(rob, tk, m, progress=lambda k, N, b=bar: prog.update(b, completed=k / N),
+                                 **kw, **_for_simulate(given)))
     return runs
 
 
-def _run_sweep(rob, tk, previews, kw, quiet):
-    """MTN (the T = 0 reference) and MBP at every preview T of ``previews`` (Figs. 3.4, 3.6, 3.10)."""
+def _for_simulate(given: dict) -> dict:
+    """The record parameters back as simulate's keywords (wk, wk1 -> weights)."""
+    out = {k: v for k, v in given.items() if k not in ("wk", "wk1")}
+    if "wk" in given:
+        out["weights"] = (given["wk"], given["wk1"])
+    return out
+
+
+def _run_sweep(rob, tk, rec, ref, previews, kw, given):
+    """The reference (the method at T = 0) and ``rec`` at every preview T (Figs. 3.4, 3.6, 3.10)."""
     from labkit.ch3.loop import simulate
 
-    kw = {k: v for k, v in kw.items() if k not in ("preview", "check_qp")}
-    return [simulate(rob, tk, "mtn", **kw)] + [simulate(rob, tk, "mbp", preview=T, **kw) for T in previews]
+    kw = {k: v for k, v in kw.items() if k != "check_qp"}
+    g = _for_simulate({k: v for k, v in given.items() if k != "preview"})
+    return [simulate(rob, tk, ref, **kw, **g)] + [simulate(rob, tk, rec, preview=T, **kw, **g) for T in previews]
 
 
 def _sweep_row(run) -> dict:
@@ -226,20 +343,22 @@ def _sweep_row(run) -> dict:
     return {"method": run.method, "T": run.params["preview"] or 0.0, **{k: s[k] for k in keys}}
 
 
-def _print_sweep(console, rob, tk, rows, figs, p) -> None:
+def _print_sweep(console, rob, tk, rec, rows, figs, p) -> None:
     from rich.markup import escape
     from rich.table import Table
 
     from labkit.ch3.loop import OSC_WARN_ABS, OSC_WARN_REL
+    from labkit.ch3.methods import method as get_method
 
-    console.print(f"[bold]MBP preview sweep[/bold], {rob.name} {tk.name} (T = 0: MTN): {tk.title}; "
+    ref = get_method(rec.traits["zero_preview"])
+    console.print(f"[bold]{rec.label} preview sweep[/bold], {rob.name} {tk.name} (T = 0: {ref.label}): {tk.title}; "
                   f"T_s = {p['ts']:g} s, t_f = {p['tf']:g} s, Kp = {p['Kp'][0]:g}, Kd = {p['Kd'][0]:g}, "
                   f"plant {p['plant']}, impl {p['impl']}")
     t = Table()
     for c in ("T [s]", "method", "mean‖τ‖", "peak‖τ‖", "pk2/pk1", "‖q̇‖ end", "max‖e‖", "osc.", "status"):
         t.add_column(escape(c), overflow="fold")  # "[s]" would be rich's strike-through tag
     for r in rows:
-        t.add_row(f"{r['T']:g}", r["method"].upper(), f"{r['mean_tau_norm']:.4g}", f"{r['peak_tau_norm']:.4g}",
+        t.add_row(f"{r['T']:g}", get_method(r["method"]).label, f"{r['mean_tau_norm']:.4g}", f"{r['peak_tau_norm']:.4g}",
                   f"{r['peak_ratio_2nd_1st_half']:.3g}", f"{r['final_qd_norm']:.3g}", f"{r['max_task_error']:.1e}",
                   f"{r['oscillation']:.2g}", escape(r["status"]))
     console.print(t)
@@ -248,7 +367,7 @@ def _print_sweep(console, rob, tk, rows, figs, p) -> None:
                          "half / 1st half"))
     for r in rows:
         for w in r["warnings"]:
-            console.print(f"[yellow]warning[/yellow] ({r['method'].upper()}, T = {r['T']:g} s): {escape(w)}")
+            console.print(f"[yellow]warning[/yellow] ({get_method(r['method']).label}, T = {r['T']:g} s): {escape(w)}")
     for f in figs:
         console.print(f"figure: {f}")
     if not figs:
@@ -258,13 +377,13 @@ def _print_sweep(console, rob, tk, rows, figs, p) -> None:
 def figure_paths(rob, tk, methods, folder: Path) -> dict[str, Path]:
     """Where :func:`write_figures` puts each figure (norms, joints, strobe) for these methods."""
     base = f"{rob.name}_{tk.name}"
-    tag = methods[0] if len(methods) == 1 else "all"
+    tag = methods[0].name if len(methods) == 1 else "all"
     return {k: Path(folder) / f"{base}_{tag}_{k}.png" for k in FIGURES if k != "sweep"}
 
 
-def sweep_figure_path(rob, tk, folder: Path) -> Path:
+def sweep_figure_path(rob, tk, rec, folder: Path) -> Path:
     """Where :func:`write_sweep_figure` puts the sweep's figure."""
-    return Path(folder) / f"{rob.name}_{tk.name}_mbp_sweep.png"
+    return Path(folder) / f"{rob.name}_{tk.name}_{rec.name}_sweep.png"
 
 
 def write_figures(rob, tk, runs, folder: Path) -> list[Path]:
@@ -272,19 +391,19 @@ def write_figures(rob, tk, runs, folder: Path) -> list[Path]:
     refused unless inside ``outputs.allow_overwrite(True)`` (``--force``)."""
     from labkit.figures import ch3 as P
 
-    where = figure_paths(rob, tk, [r.method for r in runs], folder)
+    where = figure_paths(rob, tk, [r.record for r in runs], folder)
     title = f"{rob.name}, {tk.name}: {tk.title}"
     return [P.save_norms(runs, where["norms"], title=title),
             P.save_joints(runs, where["joints"], title=f"Joint positions — {title}"),
             P.save_strobe(rob, runs, where["strobe"], title=f"Stroboscopic view — {title}")]
 
 
-def write_sweep_figure(rob, tk, sweep_runs, folder: Path) -> Path:
-    """The MBP sweep figure (Figs. 3.4, 3.6, 3.10) of ``sweep_runs`` = [MTN, MBP at each T]."""
+def write_sweep_figure(rob, tk, rec, sweep_runs, folder: Path) -> Path:
+    """The preview sweep figure (Figs. 3.4, 3.6, 3.10) of ``sweep_runs`` = [reference, rec at each T]."""
     from labkit.figures import ch3 as P
 
-    return P.save_preview_sweep(sweep_runs, sweep_figure_path(rob, tk, folder),
-                                title=f"MBP preview sweep — {rob.name}, {tk.name}")
+    return P.save_preview_sweep(sweep_runs, sweep_figure_path(rob, tk, rec, folder),
+                                title=f"{rec.label} preview sweep — {rob.name}, {tk.name}")
 
 
 def _print_table(console, rob, tk, rows, figs) -> None:
@@ -292,6 +411,7 @@ def _print_table(console, rob, tk, rows, figs) -> None:
     from rich.table import Table
 
     from labkit.ch3.loop import OSC_WARN_ABS, OSC_WARN_REL
+    from labkit.ch3.methods import method as get_method
 
     r0 = rows[0]
     p = r0["params"]
@@ -308,7 +428,7 @@ def _print_table(console, rob, tk, rows, figs) -> None:
     for r in rows:
         pr = r["params"]
         D = "—" if pr["D"] is None else f"{pr['D'][0]:g}" + ("" if pr["D_next"] is None else f"/{pr['D_next'][0]:g}")
-        cells = [r["method"].upper(), "—" if pr["preview"] is None else f"{pr['preview']:g}", D,
+        cells = [get_method(r["method"]).label, "—" if pr["preview"] is None else f"{pr['preview']:g}", D,
                  f"{r['mean_tau_norm']:.4g}", f"{r['peak_tau_norm']:.4g}", f"{r['peak_ratio_2nd_1st_half']:.3g}",
                  f"{r['final_qd_norm']:.3g}", f"{r['max_task_error']:.1e}", f"{r['oscillation']:.2g}", escape(r["status"])]
         if has_gap:
@@ -317,11 +437,12 @@ def _print_table(console, rob, tk, rows, figs) -> None:
     console.print(t)
     console.print(escape("T preview [s]; D damping (D_k/D_k+1); ‖τ‖ in Nm; pk2/pk1 = peak ‖τ‖ of the 2nd half / 1st half; "
                   "‖q̇‖ end in rad/s; e = x_d − f(q) in m; osc. = RMS of ‖q̇‖ minus its 0.1 s moving average "
-                  f"[rad/s], a warning above {OSC_WARN_REL:g}·max‖q̇‖ (and {OSC_WARN_ABS:g} rad/s); controller + plant {rows[0]['us_per_step']['total_us']:.0f} µs/step "
-                  f"({rows[0]['method'].upper()}), --json for all timings"))
+                  f"[rad/s], a warning above {OSC_WARN_REL:g}·max‖q̇‖ (and {OSC_WARN_ABS:g} rad/s); controller + plant "
+                  f"{rows[0]['us_per_step']['total_us']:.0f} µs/step "
+                  f"({get_method(rows[0]['method']).label}), --json for all timings"))
     for r in rows:
         for w in r["warnings"]:
-            console.print(f"[yellow]warning[/yellow] ({r['method'].upper()}): {escape(w)}")
+            console.print(f"[yellow]warning[/yellow] ({get_method(r['method']).label}): {escape(w)}")
     if has_gap:
         worst = max(r["qp_gap"] for r in rows)
         console.print(f"closed form (3.8) vs OSQP: worst relative gap over all steps {worst:.2e}")

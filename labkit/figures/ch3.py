@@ -26,13 +26,27 @@ from labkit.outputs import claim  # noqa: E402
 
 from labkit.ch3.metrics import norms  # noqa: E402
 
-#: one colour per method, the same in every figure
-METHOD_COLORS = {"mtn": "#d62728", "mtnd": "#1f77b4", "mbp": "#2ca02c", "mbpd": "#9467bd"}
-METHOD_STYLES = {"mtn": "-", "mtnd": "--", "mbp": "-", "mbpd": "-."}
+def _record(run):
+    """The run's method record (labkit.methods), or None for a name no record has."""
+    from labkit.methods import METHODS
+
+    return METHODS.get(run.method) if run.method in METHODS else None
+
+
+def colour(run, fallback: str = "0.3") -> str:
+    """The method's colour (its record's), the same in every figure."""
+    rec = _record(run)
+    return rec.colour if rec is not None else fallback
+
+
+def style(run) -> str:
+    rec = _record(run)
+    return rec.style if rec is not None else "-"
 
 
 def _label(run) -> str:
-    lab = run.method.upper()
+    rec = _record(run)
+    lab = rec.label if rec is not None else run.method.upper()
     if run.params.get("preview") is not None:
         lab += f" (T = {run.params['preview']:g} s)"
     if not run.ok:
@@ -56,7 +70,7 @@ def _suptitle(fig, title: str, fontsize: float = 11.0):
 
 def _mark_end(ax, run):
     if not run.ok:
-        ax.axvline(run.t[-1], color=METHOD_COLORS.get(run.method, "k"), lw=0.8, ls=":")
+        ax.axvline(run.t[-1], color=colour(run, "k"), lw=0.8, ls=":")
 
 
 #: on a log axis, values below this fraction of the highest peak are taken as zero (round-off of a
@@ -67,8 +81,8 @@ LOG_FLOOR = 1e-6
 def _clip_axis(ax, curves, factor=20.0):
     """Keep a blow-up from flattening the other curves: when one run's peak is more than
     ``factor`` × another's, switch to a log axis (every curve stays readable). The lower limit
-    is the smallest positive value drawn (a percentile cut MTN's and MBP's ‖τ‖ dips near
-    t = 1.1 s on the 3R long path), down to LOG_FLOOR × the highest peak."""
+    is the smallest positive value drawn (a percentile would cut the dips of the curves), down to
+    LOG_FLOOR × the highest peak."""
     peaks = [float(np.nanmax(c)) for c in curves if len(c) and np.nanmax(c) > 0]
     if len(peaks) >= 2 and max(peaks) > factor * min(peaks):
         pos = np.concatenate([np.asarray(c)[np.asarray(c) > 0] for c in curves if len(c)])
@@ -82,7 +96,7 @@ def norms_over_time(ax_qd, ax_tau, runs, title: str | None = None):
     """‖q̇(t)‖ on ``ax_qd`` and ‖τ(t)‖ on ``ax_tau`` for every run (Figs. 3.2-3.3)."""
     vq, vt = [], []
     for run in runs:
-        c, ls = METHOD_COLORS.get(run.method, None), METHOD_STYLES.get(run.method, "-")
+        c, ls = colour(run), style(run)
         v, tn = norms(run.qd), norms(run.tau)
         vq.append(v)
         vt.append(tn)
@@ -126,7 +140,7 @@ def joints_figure(runs, title: str = "Joint positions"):
         for i in range(run.q.shape[1]):
             ax.plot(run.t, run.q[:, i], color=colors[i % len(colors)], lw=1.4, label=f"q{i + 1}")
         ax.set_ylabel("q [rad]")
-        ax.set_title(_label(run), fontsize=9, loc="left", color=METHOD_COLORS.get(run.method, "k"))
+        ax.set_title(_label(run), fontsize=9, loc="left", color=colour(run, "k"))
         ax.grid(alpha=0.3)
         _mark_end(ax, run)
     # outside the axes: inside, it hides the very curves the figure is about
@@ -173,7 +187,7 @@ def strobe_panel(ax, robot, run, n_frames: int = 12, trace_samples: int = 400):
 
     from labkit.figures.ch2 import joint_points
 
-    c = METHOD_COLORS.get(run.method, "0.3")
+    c = colour(run)
     is3d = ax.name == "3d"
     d = 3 if is3d else 2
     k = len(run.q)
@@ -256,7 +270,8 @@ def save_preview_sweep(runs, path, title: str = "MBP with different preview wind
     for i, run in enumerate(runs):
         c = cmap(i / max(1, len(runs) - 1))
         T = run.params.get("preview")
-        lab = "T = 0 (MTN)" if T is None else f"T = {T:g} s"
+        rec = _record(run)
+        lab = f"T = 0 ({rec.label if rec else run.method.upper()})" if T is None else f"T = {T:g} s"
         if not run.ok:
             lab += f" (diverged at {run.diverged_at:.2f} s)"
         v = norms(run.qd)

@@ -1,109 +1,261 @@
-"""The TOML task file: a path, optionally the robot and q0, the method and its parameters, the
-limits. One reader (:func:`load_task_file`) and one writer (:func:`dump_task_file`).
+"""The TOML task file, one typed schema for both chapters: a path, optionally the robot and q0,
+the method and its parameters, and per chapter the limits (``labkit plan``, Ch. 2) or the
+timing law and the controller (``labkit track``, Ch. 3). One reader (:func:`load_task_file`),
+one writer (:func:`dump_task_file`); every key, its unit and its default are in
+``docs/task-file.md`` (a test checks the page lists every key of :data:`KEYS`).
 
-Task file format (TOML; only ``[path]`` is required)::
+Example (a Ch. 3 file; only ``[path]`` is required, and ``labkit track`` also needs ``[timing]``)::
 
-    # my_task.toml
-    [robot]                 # optional: name = a registry name; q0 = start configuration
-    name = "planar3r"
-    q0 = [0.7853981634, 0.7853981634, 0.7853981634]
+    [robot]
+    name = "planar3r-hs"
+    q0 = [3.141592653589793, 1.5707963267948966, -2.0943951023931953]
 
-    [path]                  # required: a path spec, see from_spec
+    [path]                  # the [path] keys of each type: labkit.paths.geometry
     type = "line"
-    p0 = [0.0, 1.2]
-    p1 = [0.75, 0.2]
+    p0 = [-1.8660254037844388, -0.49999999999999994]
+    p1 = [-1.036025403784439, 0.3299999999999999]
 
-    [method]                # optional: name and the method's parameters (passed on as given)
-    name = "acc"
-    gamma = 0.8
-    delta2 = 0.1
+    [timing]                # Ch. 3: the rest-to-rest law (3.30)-(3.33)
+    law = "bang-bang"
+    a_max = 1.4142135623730951
 
-    [limits]                # optional: tau_scale, qd_scale (fractions in (0, 1]), velocity_limits (bool)
-    tau_scale = 0.95
-    qd_scale = 0.95
-    velocity_limits = true
+    [controller]            # Ch. 3: T_s and the task PD of (3.12)
+    ts = 0.001
+    kp = 10.0
+    kd = 1.0
 
-The ``[path]`` keys of each path type are listed in :mod:`labkit.paths.geometry`.
+    [method]                # a method's name and parameters (the method records say which)
+    name = "mbpd"
+    preview = 0.1
+    damping = 10.0
+
+    [method.mtnd]           # values for one method only (here D of MTND)
+    damping = 5.0
+
+Example:
+    >>> import tempfile, pathlib
+    >>> f = pathlib.Path(tempfile.mkdtemp()) / "t.toml"
+    >>> _ = f.write_text('[path]\\ntype = "line"\\np0 = [0, 0]\\np1 = [0.3, 0.4]\\n[timing]\\nlaw = "bang-bang"\\nt_f = 1.0\\n')
+    >>> t = load_task_file(f)
+    >>> t.path.length, t.timing, t.chapters()
+    (0.5, {'law': 'bang-bang', 't_f': 1.0}, [3])
 """
 from __future__ import annotations
 
+import math
 import tomllib
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Optional
 
 import numpy as np
 
 from labkit.errors import InputError
-from labkit.paths.geometry import CartesianPath, _num, from_spec
+from labkit.paths.geometry import CartesianPath, from_spec
 
-__all__ = ["load_task_file", "dump_task_file"]
-
-
-_TASK_TABLES = ("robot", "path", "method", "limits")
-_LIMIT_KEYS = {"tau_scale": "fraction in (0, 1]", "qd_scale": "fraction in (0, 1]", "velocity_limits": "true/false"}
+__all__ = ["TaskFile", "Key", "KEYS", "TABLES", "load_task_file", "dump_task_file"]
 
 
-def _check_task(data: dict, where: str) -> dict:
-    extra = sorted(set(data) - set(_TASK_TABLES))
+@dataclass(frozen=True)
+class Key:
+    """One key of a task file: its table, type, unit, default and meaning (``docs/task-file.md``
+    is written from these)."""
+
+    table: str
+    name: str
+    kind: str  #: "string", "number", "positive", "fraction", "boolean", "vector", "choice"
+    unit: str = ""
+    default: str = ""  #: what applies when the key is absent, in words
+    help: str = ""
+    choices: tuple = ()
+
+
+#: the tables, in file order: (chapter that reads it, or None for both; what it holds)
+TABLES = {
+    "robot": (None, "the robot and its start configuration"),
+    "path": (None, "the Cartesian path x(s) (required)"),
+    "method": (None, "the method's name and parameters; [method.NAME] sub-tables (Ch. 3) hold one method's values"),
+    "limits": (2, "the fraction of the robot's limits TOPP imposes"),
+    "timing": (3, "the rest-to-rest timing law along the path (3.30)-(3.33)"),
+    "controller": (3, "the sample time and the task PD gains of (3.12)"),
+}
+
+#: every key of the fixed tables ([path] keys: labkit.paths.geometry; [method] parameters: the
+#: method records, labkit.methods)
+KEYS = [
+    Key("robot", "name", "string", default="plan: planar3r; track: planar3r-hs (or --robot)",
+        help="a robot registry name (labkit robots)"),
+    Key("robot", "q0", "vector", "rad", default="the robot's home configuration (or --q0)",
+        help="start configuration, one value per active joint; f(q0) must be within 5 cm of x(0)"),
+    Key("method", "name", "string", default="plan: acc; track: mbpd (or --method)",
+        help="the method; its parameters are the other keys of [method]"),
+    # (0, 1] is checked by labkit.ch2.plan, which names the file's key or the option
+    Key("limits", "tau_scale", "positive", default="1", help="fraction of τ_max TOPP imposes, in (0, 1]"),
+    Key("limits", "qd_scale", "positive", default="1", help="fraction of q̇_max TOPP imposes, in (0, 1]"),
+    Key("limits", "velocity_limits", "boolean", default="false (the bounds (2.7) are not imposed)",
+        help="impose |q̇| ≤ q̇_max (2.7) as well as the torque bounds"),
+    Key("timing", "law", "choice", default="required by track", help="the speed profile along the path",
+        choices=("trapezoid", "bang-bang")),
+    Key("timing", "v_max", "positive", "m/s", default="—", help="peak speed of a trapezoid (3.31)"),
+    Key("timing", "a_max", "positive", "m/s²", default="—", help="acceleration of both ramps (3.31)"),
+    Key("timing", "t_f", "positive", "s", default="—",
+        help="motion time (3.32): with v_max or a_max for a trapezoid, alone for bang-bang"),
+    Key("controller", "ts", "positive", "s", default="0.01 (the thesis' LWR value)",
+        help="sample time T_s of the control loop"),
+    Key("controller", "kp", "positive", "1/s²", default="300 (the thesis' LWR value)", help="K_p = kp·I of (3.12)"),
+    Key("controller", "kd", "positive", "1/s", default="50 (the thesis' LWR value)", help="K_d = kd·I of (3.12)"),
+]
+_BY_TABLE = {t: {k.name: k for k in KEYS if k.table == t} for t in TABLES}
+
+
+@dataclass
+class TaskFile:
+    """A task file as read: the path (built and as data) and each table as a checked dict
+    (empty when absent). ``t["path"]`` reads a field like ``t.path``."""
+
+    source: str  #: the file name as given (messages name keys as ``source: [table] key``)
+    path: CartesianPath
+    path_spec: dict
+    robot: dict = field(default_factory=dict)
+    method: dict = field(default_factory=dict)
+    limits: dict = field(default_factory=dict)
+    timing: dict = field(default_factory=dict)
+    controller: dict = field(default_factory=dict)
+
+    def __getitem__(self, key: str):
+        return getattr(self, key)
+
+    def key(self, table: str, name: str = "") -> str:
+        """How messages name a value of the file: ``'t.toml: [method] damping'``."""
+        return f"{self.source}: [{table}]" + (f" {name}" if name else "")
+
+    @property
+    def stem(self) -> str:
+        return Path(self.source).stem
+
+    def chapters(self) -> list[int]:
+        """The chapters its chapter-specific tables belong to ([limits]: 2; [timing],
+        [controller]: 3)."""
+        return sorted({TABLES[t][0] for t in TABLES if TABLES[t][0] and getattr(self, t)})
+
+    def ignored_by(self, chapter: int) -> list[str]:
+        """The tables present that a command of ``chapter`` does not read."""
+        return [t for t, (ch, _) in TABLES.items() if ch not in (None, chapter) and getattr(self, t)]
+
+
+def _bad(where: str, table: str, key: str, value, expected: str):
+    return InputError(name=f"{where}: [{table}] {key}", value=value, expected=expected)
+
+
+def _check_value(where: str, k: Key, v):
+    """``v`` of key ``k`` converted and checked, or an InputError naming ``where: [table] key``."""
+    if k.kind == "string":
+        if not isinstance(v, str):
+            raise _bad(where, k.table, k.name, v, "a string in quotes")
+        return v
+    if k.kind == "boolean":
+        if not isinstance(v, bool):
+            raise _bad(where, k.table, k.name, v, "true or false")
+        return v
+    if k.kind == "choice":
+        if v not in k.choices:
+            raise _bad(where, k.table, k.name, v, "one of " + ", ".join(f'"{c}"' for c in k.choices))
+        return v
+    if k.kind == "vector":
+        ok = isinstance(v, list) and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)
+        a = np.asarray(v, float) if ok else None
+        if a is None or a.ndim != 1 or a.size == 0 or not np.all(np.isfinite(a)):
+            raise _bad(where, k.table, k.name, v, "a list of finite numbers")
+        return [float(x) for x in v]
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)):
+        raise _bad(where, k.table, k.name, v, "a finite number" + (f" in {k.unit}" if k.unit else ""))
+    x = float(v)
+    if k.kind == "positive" and not x > 0:
+        raise _bad(where, k.table, k.name, x, "a number > 0" + (f" in {k.unit}" if k.unit else ""))
+    if k.kind == "fraction" and not 0 < x <= 1:
+        raise _bad(where, k.table, k.name, x, "a fraction > 0 and ≤ 1 of the nominal limit")
+    return x
+
+
+def _check_table(where: str, table: str, data: dict) -> dict:
+    keys = _BY_TABLE[table]
+    extra = sorted(set(data) - set(keys))
     if extra:
-        raise InputError(f"{where}: unknown table(s) {', '.join(extra)}; allowed: "
-                         f"[{'], ['.join(_TASK_TABLES)}]")
-    for t in _TASK_TABLES:
-        if t in data and not isinstance(data[t], dict):
-            raise InputError(f"{where}: {t} must be a table [{t}], got {data[t]!r}")
-    if "path" not in data:
-        raise InputError(f"{where}: the task file needs a [path] table (e.g. type = \"line\", "
-                         f"p0 = [0.0, 1.2], p1 = [0.75, 0.2])")
-    path = from_spec(data["path"])
-    out = {"path": path, "path_spec": dict(data["path"]), "robot": {}, "method": {}, "limits": {}}
-    rob = dict(data.get("robot", {}))
-    if rob:
-        if not isinstance(rob.get("name"), str):
-            raise InputError(f"{where}: [robot] needs name = \"<registry name>\" "
-                             f"(planar3r, planar3r-hs, ur10, lwr4)")
-        from labkit.model.robot import spec as robot_spec  # no model is built: the registry knows m
+        raise _bad(where, table, extra[0], data[extra[0]],
+                   "a key of [" + table + "]; allowed: " + ", ".join(
+                       f"{k.name} ({k.help})" if table == "limits" else k.name for k in keys.values()))
+    return {name: _check_value(where, keys[name], v) for name, v in data.items()}
 
-        m = robot_spec(rob["name"]).m
-        if m != path.m:
-            raise InputError(f"{where}: robot {rob['name']!r} has a {m}-D task but the path has "
-                             f"{path.m} coordinates")
-        extra = sorted(set(rob) - {"name", "q0"})
-        if extra:
-            raise InputError(f"{where}: [robot] unknown key(s) {', '.join(extra)}; "
-                             f"allowed: name, q0")
-        if "q0" in rob:
-            try:
-                q0 = np.asarray(rob["q0"], float)
-            except (TypeError, ValueError):
-                raise InputError(f"{where}: [robot] q0 must be a list of numbers") from None
-            if q0.ndim != 1 or not np.all(np.isfinite(q0)):
-                raise InputError(f"{where}: [robot] q0 must be a list of finite numbers")
-    out["robot"] = rob
-    meth = dict(data.get("method", {}))
-    if meth and not isinstance(meth.get("name"), str):
-        raise InputError(f"{where}: [method] needs name = \"<method>\" "
-                         f"(e.g. \"acc\", \"wpv\", \"pgv\")")
-    out["method"] = meth
-    lim = dict(data.get("limits", {}))
-    for key, val in lim.items():
-        if key not in _LIMIT_KEYS:
-            raise InputError(f"{where}: [limits] unknown key {key!r}; allowed: "
-                             + ", ".join(f"{k} ({v})" for k, v in _LIMIT_KEYS.items()))
-        if key == "velocity_limits":
-            if not isinstance(val, bool):
-                raise InputError(f"{where}: [limits] velocity_limits must be true or false")
+
+def _method_value(where: str, table: str, key: str, v):
+    if isinstance(v, bool) or isinstance(v, str) or (isinstance(v, (int, float)) and math.isfinite(float(v))):
+        return v
+    raise _bad(where, table, key, v, "a finite number, a string or true/false")
+
+
+def _check_method(where: str, data: dict) -> dict:
+    """[method]: ``name`` (string, required when the table has parameters), the parameters,
+    and sub-tables [method.NAME] of parameters; which parameters a method has is checked by
+    the command that runs it (against the method records)."""
+    if data and not isinstance(data.get("name"), str) and any(not isinstance(v, dict) for v in data.values()):
+        raise _bad(where, "method", "name", data.get("name"),
+                   'name = "<method>" (e.g. "acc", "wpv", "pgv"; "mtn", "mtnd", "mbp", "mbpd")')
+    out = {}
+    for key, v in data.items():
+        if key == "name":
+            out[key] = v
+        elif isinstance(v, dict):
+            out[key] = {k: _method_value(where, f"method.{key}", k, x) for k, x in v.items()}
         else:
-            _num(val, key, f"{where} [limits]", positive=True)  # > 1 is refused by labkit.ch2.plan
-    out["limits"] = lim
+            out[key] = _method_value(where, "method", key, v)
     return out
 
 
-def load_task_file(path) -> dict:
-    """Read a TOML task file (format in the module docstring).
+def _check_task(data: dict, where: str) -> TaskFile:
+    extra = sorted(set(data) - set(TABLES))
+    if extra:
+        raise InputError(name=f"{where}: [{extra[0]}]", value=None,
+                         expected="one of the tables [" + "], [".join(TABLES) + "] (unknown: "
+                         + ", ".join(extra) + "; allowed: the tables of docs/task-file.md)")
+    for t in TABLES:
+        if t in data and not isinstance(data[t], dict):
+            raise InputError(name=f"{where}: {t}", value=data[t], expected=f"a table [{t}]")
+    if "path" not in data:
+        raise InputError(name=f"{where}: [path]", value=None,
+                         expected='a [path] table (e.g. type = "line", p0 = [0.0, 1.2], p1 = [0.75, 0.2])')
+    try:
+        path = from_spec(data["path"])
+    except InputError as e:
+        raise InputError(f"{where}: [path] {e}") from None
+    robot = _check_table(where, "robot", dict(data.get("robot", {})))
+    if robot and "name" not in robot:
+        raise InputError(f'{where}: [robot] needs name = "<registry name>" (planar3r, planar3r-hs, ur10, lwr4)',
+                         name=f"{where}: [robot] name", value=None, expected="a robot registry name")
+    if "name" in robot:
+        from labkit.model.robot import spec as robot_spec  # no model is built: the registry knows m
 
-    Returns ``{"path": CartesianPath, "path_spec": dict, "robot": dict, "method": dict,
-    "limits": dict}`` (empty dicts for absent tables). Malformed files raise InputError.
+        m = robot_spec(robot["name"]).m
+        if m != path.m:
+            raise InputError(name=f"{where}: [robot] name", value=robot["name"],
+                             expected=f"a robot whose task has the path's {path.m} coordinates "
+                                      f"({robot['name']!r} has a {m}-D task)")
+    return TaskFile(source=where, path=path, path_spec=dict(data["path"]), robot=robot,
+                    method=_check_method(where, dict(data.get("method", {}))),
+                    limits=_check_table(where, "limits", dict(data.get("limits", {}))),
+                    timing=_check_table(where, "timing", dict(data.get("timing", {}))),
+                    controller=_check_table(where, "controller", dict(data.get("controller", {}))))
+
+
+def load_task_file(path) -> TaskFile:
+    """Read and check a TOML task file (format in the module docstring and docs/task-file.md).
+
+    The keys of the fixed tables are checked here (type, range, unknown keys); a method's
+    parameters by the command that runs the method. Malformed files raise InputError naming
+    the file, the table and the key.
     """
     p = Path(path)
+    if p.is_dir():
+        raise InputError(name=str(p), value=None, expected="a TOML task file, not a folder")
     if not p.is_file():
         raise InputError(f"task file {str(p)!r} does not exist")
     try:
@@ -112,7 +264,7 @@ def load_task_file(path) -> dict:
         raise InputError(f"task file {str(p)!r} is not valid TOML: {e}") from None
     except UnicodeDecodeError:
         raise InputError(f"task file {str(p)!r} is not UTF-8 text") from None
-    return _check_task(data, f"task file {p.name}")
+    return _check_task(data, str(path))
 
 
 def _toml_value(v) -> str:
@@ -126,22 +278,31 @@ def _toml_value(v) -> str:
         return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
     if isinstance(v, (list, tuple, np.ndarray)):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    raise InputError(f"cannot write {v!r} ({type(v).__name__}) to a task file")
+    raise InputError(name="value", value=v, expected="a number, string, boolean or list for a task file")
 
 
-def dump_task_file(path, path_spec, robot=None, method=None, limits=None) -> Path:
-    """Write a task file that :func:`load_task_file` reads back (flat tables only)."""
+def dump_task_file(path, path_spec, robot=None, method=None, limits=None, timing=None,
+                   controller=None) -> Path:
+    """Write a task file that :func:`load_task_file` reads back (``[method.NAME]`` sub-tables
+    for the dict values of ``method``)."""
     if isinstance(path_spec, CartesianPath):
         path_spec = path_spec.to_spec()
-    data = {"robot": robot or {}, "path": path_spec, "method": method or {}, "limits": limits or {}}
+    data = {"robot": robot or {}, "path": path_spec, "method": method or {}, "limits": limits or {},
+            "timing": timing or {}, "controller": controller or {}}
     _check_task({k: v for k, v in data.items() if v or k == "path"}, "task")
     lines = []
-    for table in _TASK_TABLES:
-        if not data[table]:
-            continue
-        lines.append(f"[{table}]")
-        lines += [f"{k} = {_toml_value(v)}" for k, v in data[table].items()]
-        lines.append("")
+    for table in TABLES:
+        flat = {k: v for k, v in data[table].items() if not isinstance(v, dict)}
+        subs = {k: v for k, v in data[table].items() if isinstance(v, dict)}
+        if flat:
+            lines.append(f"[{table}]")
+            lines += [f"{k} = {_toml_value(v)}" for k, v in flat.items()]
+            lines.append("")
+        for name, sub in subs.items():
+            lines.append(f"[{table}.{name}]")
+            lines += [f"{k} = {_toml_value(v)}" for k, v in sub.items()]
+            lines.append("")
     p = Path(path)
     p.write_text("\n".join(lines), encoding="utf-8")
     return p
+

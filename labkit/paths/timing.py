@@ -18,7 +18,12 @@ import numpy as np
 from labkit.errors import InputError
 from labkit.paths.geometry import CartesianPath, _num
 
-__all__ = ["TimingLaw", "trapezoid", "bang_bang", "desired"]
+__all__ = ["TimingLaw", "trapezoid", "bang_bang", "desired", "law_from_spec", "LAWS", "TIMING_KEYS"]
+
+#: the timing laws a task names (``[timing] law``)
+LAWS = ("trapezoid", "bang-bang")
+#: the keys of a timing spec besides ``law``, with their units
+TIMING_KEYS = {"v_max": "m/s", "a_max": "m/s²", "t_f": "s"}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -46,6 +51,12 @@ class TimingLaw:
         self.ts = self.v_peak / self.a_max  # (3.32)
         self.tf = self.length / self.v_peak + self.v_peak / self.a_max  # (3.32) when coasting
         self.coast = self.v_max ** 2 / self.a_max < self.length
+
+    def to_spec(self) -> dict:
+        """The plain-data description: ``law_from_spec(law.to_spec(), law.length)`` rebuilds it."""
+        if math.isinf(self.v_max):
+            return {"law": "bang-bang", "a_max": self.a_max}
+        return {"law": "trapezoid", "v_max": self.v_max, "a_max": self.a_max}
 
     def __repr__(self):
         return (f"TimingLaw(length={self.length:.6g}, v_max={self.v_max:.6g}, "
@@ -177,3 +188,68 @@ def desired(path: CartesianPath, law: TimingLaw, t, arc_length: bool = False):
     if scalar:
         return x[0], xd[0], xdd[0]
     return x, xd, xdd
+
+
+def _positive(spec: dict, key: str) -> float:
+    v = spec[key]
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)) or v <= 0:
+        raise InputError(name=key, value=v, expected=f"a positive number in {TIMING_KEYS[key]}")
+    return float(v)
+
+
+def law_from_spec(spec: dict, length: float) -> TimingLaw:
+    """The rest-to-rest law (3.31)-(3.33) a timing spec describes, along a path of arc length
+    ``length`` [m]. ``spec["law"]`` is ``"trapezoid"`` or ``"bang-bang"``:
+
+    * trapezoid: two of ``v_max`` [m/s], ``a_max`` [m/s²], ``t_f`` [s]. From v_max and t_f,
+      a_max = v_max² / (v_max t_f − l) by (3.32), which needs l < v_max t_f ≤ 2l (beyond 2l
+      the speed v_max would never be reached); from a_max and t_f, v_max is the smaller root of
+      v² − a_max t_f v + a_max l = 0, which needs t_f ≥ 2√(l/a_max);
+    * bang-bang (no coast phase): one of ``a_max``, ``t_f`` (a_max = 4l/t_f²).
+
+    Wrong or missing keys raise InputError naming the key (``name="t_f"`` ...).
+
+    Example:
+        >>> law = law_from_spec({"law": "trapezoid", "v_max": 0.2, "t_f": 3.5}, 0.5)
+        >>> round(law.a_max, 12), round(law.tf, 12)
+        (0.2, 3.5)
+        >>> round(law_from_spec({"law": "bang-bang", "t_f": 2.0}, 1.0).a_max, 12)
+        1.0
+    """
+    if not isinstance(spec, dict):
+        raise InputError(name="timing", value=spec, expected="a table with law = \"trapezoid\" or \"bang-bang\"")
+    law = spec.get("law")
+    if law not in LAWS:
+        raise InputError(name="law", value=law, expected="one of " + ", ".join(f'"{x}"' for x in LAWS))
+    extra = sorted(set(spec) - {"law"} - set(TIMING_KEYS))
+    if extra:
+        raise InputError(name=extra[0], value=spec[extra[0]],
+                         expected="a key of the timing law: law, " + ", ".join(TIMING_KEYS))
+    given = {k: _positive(spec, k) for k in TIMING_KEYS if k in spec}
+    l = float(length)
+    if law == "bang-bang":
+        if "v_max" in given:
+            raise InputError(name="v_max", value=given["v_max"],
+                             expected="no v_max for a bang-bang law (it has no coast phase; use law = \"trapezoid\")")
+        if len(given) != 1:
+            raise InputError(name="a_max", value=None, expected="exactly one of a_max, t_f for a bang-bang law")
+        a = given["a_max"] if "a_max" in given else 4.0 * l / given["t_f"] ** 2
+        return bang_bang(l, a)
+    if len(given) != 2:
+        raise InputError(name="t_f" if "t_f" in given else "v_max", value=None,
+                         expected="exactly two of v_max, a_max, t_f for a trapezoid law")
+    if "t_f" not in given:
+        return trapezoid(l, given["v_max"], given["a_max"])
+    tf = given["t_f"]
+    if "v_max" in given:
+        v = given["v_max"]
+        if not l < v * tf <= 2.0 * l:
+            raise InputError(name="t_f", value=tf, expected=f"a motion time in ({l / v:.6g}, {2 * l / v:.6g}] s "
+                             f"for v_max = {v:g} m/s along {l:.6g} m (l < v_max t_f ≤ 2l)")
+        return trapezoid(l, v, v * v / (v * tf - l))
+    a = given["a_max"]
+    disc = a * a * tf * tf - 4.0 * a * l
+    if disc < 0:
+        raise InputError(name="t_f", value=tf, expected=f"a motion time ≥ {2 * math.sqrt(l / a):.6g} s "
+                         f"(the bang-bang time 2√(l/a_max) for a_max = {a:g} m/s² along {l:.6g} m)")
+    return trapezoid(l, 0.5 * (a * tf - math.sqrt(disc)), a)

@@ -10,11 +10,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
-
+from labkit import thesis
 from labkit.scenarios import scenario
 
-METHODS = ("mtn", "mtnd", "mbp", "mbpd")
 COLUMNS = ["method", "mean_tau_norm", "peak_tau_norm", "peak_ratio_2nd_1st_half", "final_qd_norm",
            "max_task_error", "oscillation", "tau_limit_ratio", "status"]
 MODEL_NOTE = ("our dynamic models differ from the thesis' (UR10: UR's published masses/COMs with "
@@ -24,10 +22,18 @@ MODEL_NOTE = ("our dynamic models differ from the thesis' (UR10: UR's published 
               "choices, labkit/ch3/tasks.py): compare orderings and oscillation, not the digits.")
 
 
-def _runs(robot, task, methods=METHODS, plant="model", **kw):
-    from labkit.ch3.loop import simulate
+def _label(name: str) -> str:
+    from labkit.ch3.methods import method
 
-    return {m: simulate(robot, task, m, plant=plant, **kw) for m in methods}
+    return method(name).label
+
+
+def _runs(robot, task, methods=None, plant="model", **kw):
+    """One run per method (default: every Ch. 3 method), keyed by method name."""
+    from labkit.ch3.loop import simulate
+    from labkit.ch3.methods import names
+
+    return {m: simulate(robot, task, m, plant=plant, **kw) for m in (methods or names())}
 
 
 def _rows(runs: dict, thesis: dict | None = None) -> list[dict]:
@@ -38,7 +44,7 @@ def _rows(runs: dict, thesis: dict | None = None) -> list[dict]:
         s = summary(run)
         row = {k: s[k] for k in COLUMNS}
         row["completed"] = s["completed"]
-        row["method"] = m.upper()
+        row["method"] = _label(m)
         row["preview"] = run.params["preview"]
         for key, vals in (thesis or {}).items():
             if isinstance(vals, dict) and m in vals:
@@ -49,7 +55,7 @@ def _rows(runs: dict, thesis: dict | None = None) -> list[dict]:
 
 def _warning_notes(runs: dict) -> list[str]:
     """One note per warning of a completed run (task error, torque limits; control.run_warnings)."""
-    return [f"warning ({m.upper()}): {w}" for m, run in runs.items() for w in run.warnings]
+    return [f"warning ({_label(m)}): {w}" for m, run in runs.items() for w in run.warnings]
 
 
 def _figs(robot, task, runs: dict, out: Path | None, tag: str) -> list[str]:
@@ -67,30 +73,46 @@ def _figs(robot, task, runs: dict, out: Path | None, tag: str) -> list[str]:
 
 
 # -- 3R arm: Figs. 3.1-3.3 -----------------------------------------------------------------------
+def _thesis_3r_text() -> str:
+    """What Sec. 3.5 says of the 3R runs, in one note built from :data:`labkit.thesis.CH3_3R_CLAIMS`."""
+    c = thesis.CH3_3R_CLAIMS
+    rest = " and ".join(_label(m) for m in c["end_at_rest"])
+    return (f"thesis (Sec. 3.5): all four alike on the short path, ending at rest; on the long path "
+            f"{_label(c['late_peak'])}'s ‖q̇‖ grows and ‖τ‖ peaks near the end, {_label(c['lowest_mean_tau'])} "
+            f"has the lowest torques, {rest} end at rest; task error ~{_sci(thesis.CH3_3R['task_error'])} m.")
+
+
+def _sci(v: float) -> str:
+    """1e-4 written as the thesis writes it ('1e-4', not '0.0001' or '1e-04')."""
+    mant, exp = f"{v:.0e}".split("e")
+    return f"{mant}e{int(exp)}"
+
+
 def _three_r(which: str, full: bool, out, tag: str, figure: str) -> dict:
     from labkit.ch3 import tasks as TT
+    from labkit.ch3.metrics import summary
+    from labkit.ch3.research import claims_3r
 
     plant = "pybullet" if full else "model"
+    tk = TT.get("planar3r-hs", which)
     runs = _runs("planar3r-hs", which, plant=plant)
     rows = _rows(runs)
     other = _runs("planar3r-hs", "short" if which == "long" else "long", plant=plant)
-    by = {r["method"].lower(): r for r in rows}
-    from labkit.ch3.metrics import summary
-
+    by = dict(zip(runs, rows))
     oth = {m: summary(r) for m, r in other.items()}
     long_s, short_s = (by, oth) if which == "long" else (oth, by)
-    claims = TT.claims_3r(long_s, short_s)
+    claims = claims_3r(long_s, short_s)
     err = max(r["max_task_error"] for r in rows)
+    c, mp = tk.controller, tk.method_params("mbpd")
     notes = [
-        f"{figure}, planar3r-hs {which} path ({TT.get('planar3r-hs', which).length:.4f} m, bang-bang "
-        f"a_max = √2, T_s = 1 ms, Kp = 10, Kd = 1, D = 10 I, T = 0.1 s), {plant} plant.",
-        "thesis (Sec. 3.5): all four alike on the short path, ending at rest; on the long path MTN's "
-        "‖q̇‖ grows and ‖τ‖ peaks near the end, MBP has the lowest torques, MTND and MBPD end at rest; "
-        "task error ~1e-4 m.",
+        f"{figure}, planar3r-hs {which} path ({tk.length:.4f} m, bang-bang a_max = √2, "
+        f"T_s = {c['ts'] * 1000:g} ms, Kp = {c['kp']:g}, Kd = {c['kd']:g}, D = {mp['damping']:g} I, "
+        f"T = {mp['preview']:g} s), {plant} plant.",
+        _thesis_3r_text(),
         "claims on our runs: " + ", ".join(f"{k} = {v}" for k, v in claims.items()),
         f"our worst task error: {err:.1e} m; lowest mean ‖τ‖: "
         f"{min(rows, key=lambda r: r['mean_tau_norm'])['method']}.",
-        TT._NOTE_3R,
+        tk.note,
     ] + _warning_notes(runs)
     return {"scenario": tag, "rows": rows, "columns": COLUMNS, "notes": notes, "claims": claims,
             "figures": _figs("planar3r-hs", which, runs, out, tag)}
@@ -107,23 +129,28 @@ def fig_3_3(full: bool = True, out: Path | None = None) -> dict:
 
 
 # -- preview sweeps: Figs. 3.4, 3.6, 3.10 --------------------------------------------------------
-def _sweep(robot, task, previews, good, full, out, tag, title, plant="model", **kw):
+def _sweep(robot, task, method, previews, good, out, tag, title, plant="model", **kw):
+    """``method`` (a preview method) at every T of ``previews``, beside the method it becomes at
+    T = 0 (its record's ``zero_preview``; MTN for MBP): rows with ``good`` judged on each."""
     from labkit.ch3.loop import simulate
+    from labkit.ch3.methods import method as get_method
     from labkit.ch3.metrics import summary
 
-    mtn = simulate(robot, task, "mtn", plant=plant, **kw)
-    runs = [simulate(robot, task, "mbp", preview=T, plant=plant, **kw) for T in previews]
-    sm = summary(mtn)
-    rows = [{"T": 0.0, "method": "MTN", **{k: sm[k] for k in COLUMNS[1:]}, "good": good(sm, sm)}]
+    rec = get_method(method)
+    base = get_method(rec.traits["zero_preview"])
+    ref = simulate(robot, task, base.name, plant=plant, **kw)
+    runs = [simulate(robot, task, rec.name, preview=T, plant=plant, **kw) for T in previews]
+    sm = summary(ref)
+    rows = [{"T": 0.0, "method": base.label, **{k: sm[k] for k in COLUMNS[1:]}, "good": good(sm, sm)}]
     for T, run in zip(previews, runs):
         s = summary(run)
-        rows.append({"T": float(T), "method": "MBP", **{k: s[k] for k in COLUMNS[1:]}, "good": good(s, sm)})
+        rows.append({"T": float(T), "method": rec.label, **{k: s[k] for k in COLUMNS[1:]}, "good": good(s, sm)})
     figs = []
     if out is not None:
         from labkit.figures import ch3 as P
 
-        figs.append(str(P.save_preview_sweep([mtn] + runs, out / f"{tag}_sweep.png", title=title)))
-    return rows, figs, mtn, runs
+        figs.append(str(P.save_preview_sweep([ref] + runs, out / f"{tag}_sweep.png", title=title)))
+    return rows, figs, ref, runs
 
 
 def _interval(rows) -> str:
@@ -141,20 +168,31 @@ def _interval(rows) -> str:
     return f"good interval T ∈ [{Ts[i]:g}, {Ts[j]:g}] s ({head}{tail})"
 
 
+def _samples(T: float, ts: float) -> str:
+    """'60 T_s' for a preview of 0.6 s at T_s = 10 ms ('T_s' for one sample)."""
+    k = f"{T / ts:.3g}"
+    return "T_s" if k == "1" else f"{k} T_s"
+
+
 @scenario("fig-3.4", "3R arm, long line: MBP with preview windows T from T_s to 1.2 s (Fig. 3.4)")
 def fig_3_4(full: bool = True, out: Path | None = None) -> dict:
+    F = thesis.FIG_3_4
     previews = ([0.001, 0.01, 0.05, 0.1, 0.2, 0.3, 0.5, 0.7, 0.9, 1.0, 1.2, 1.5, 2.0] if full
                 else [0.001, 0.1, 0.5, 1.2])
 
     def good(s, mtn):
         # no late torque peak (Fig. 3.3's symptom) and the run completes
-        return s["completed"] and s["peak_ratio_2nd_1st_half"] < 2.0
+        from labkit.ch3.research import NO_PEAK
 
-    rows, figs, mtn, runs = _sweep("planar3r-hs", "long", previews, good, full, out, "fig-3.4",
+        return s["completed"] and s["peak_ratio_2nd_1st_half"] < NO_PEAK
+
+    rows, figs, mtn, runs = _sweep("planar3r-hs", "long", F["method"], previews, good, out, "fig-3.4",
                                    "MBP preview sweep, 3R long line (cf. Fig. 3.4)")
     like = {"mtn_peak_ratio": rows[0]["peak_ratio_2nd_1st_half"],
             "mbp_ts_peak_ratio": rows[1]["peak_ratio_2nd_1st_half"]}
-    notes = ["thesis: T = T_s behaves like MTN; T ∈ [0.1, 0.9] s good; T = 1 s bad again (torque too large).",
+    lo, hi = F["good"]
+    notes = [f"thesis: T = T_s behaves like MTN; T ∈ [{lo:g}, {hi:g}] s good; T = {F['bad_again']:g} s bad "
+             "again (torque too large).",
              f"ours ('good' = completes with peak ‖τ‖ of the 2nd half < 2× the 1st half's): {_interval(rows)}.",
              f"T = {previews[0]:g} s: late-peak ratio {like['mbp_ts_peak_ratio']:.3g} (MTN: "
              f"{like['mtn_peak_ratio']:.3g}), i.e. the MTN behaviour.",
@@ -163,18 +201,21 @@ def fig_3_4(full: bool = True, out: Path | None = None) -> dict:
             "notes": notes, "interval": _interval(rows), "like_mtn": like, "figures": figs}
 
 
+def _oscillation_halved(s, ref):
+    """'good' of Figs. 3.6 and 3.10: the run completes with less than half the oscillation of
+    the T = 0 run (MTN's, the thesis' "rapid oscillatory behavior")."""
+    return s["completed"] and s["oscillation"] < 0.5 * ref["oscillation"]
+
+
 @scenario("fig-3.6", "UR10 half circle: MBP with preview windows T (Fig. 3.6)")
 def fig_3_6(full: bool = True, out: Path | None = None) -> dict:
-    ts = 0.01
+    F = thesis.FIG_3_6
+    ts = thesis.CH3_UR10["ts"]
     mult = [1, 5, 10, 20, 30, 40, 50, 60, 80] if full else [1, 20, 50]
-
-    def good(s, mtn):
-        return s["completed"] and s["oscillation"] < 0.5 * mtn["oscillation"]
-
-    rows, figs, _, _ = _sweep("ur10", "half-circle", [k * ts for k in mult], good, full, out, "fig-3.6",
-                              "MBP preview sweep, UR10 half circle (cf. Fig. 3.6)")
-    notes = ["thesis: ‖q̇‖ smoother for increasing T until T = 60 T_s, where high-frequency oscillations "
-             "appear along the whole path.",
+    rows, figs, _, _ = _sweep("ur10", "half-circle", F["method"], [k * ts for k in mult], _oscillation_halved,
+                              out, "fig-3.6", "MBP preview sweep, UR10 half circle (cf. Fig. 3.6)")
+    notes = ["thesis: ‖q̇‖ smoother for increasing T until T = "
+             f"{_samples(F['unstable_from'], ts)}, where high-frequency oscillations appear along the whole path.",
              f"ours ('good' = oscillation below half of MTN's): {_interval(rows)}.", MODEL_NOTE]
     return {"scenario": "fig-3.6", "rows": rows, "columns": ["T", "method"] + COLUMNS[1:] + ["good"],
             "notes": notes, "interval": _interval(rows), "figures": figs}
@@ -182,16 +223,15 @@ def fig_3_6(full: bool = True, out: Path | None = None) -> dict:
 
 @scenario("fig-3.10", "LWR line: MBP with preview windows T (Fig. 3.10)")
 def fig_3_10(full: bool = True, out: Path | None = None) -> dict:
-    ts = 0.01
+    F = thesis.FIG_3_10
+    ts = thesis.CH3_LWR["ts"]
     mult = [1, 2, 5, 10, 15, 20, 30] if full else [1, 10, 30]
-
-    def good(s, mtn):
-        return s["completed"] and s["oscillation"] < 0.5 * mtn["oscillation"]
-
-    rows, figs, _, _ = _sweep("lwr4", "line", [k * ts for k in mult], good, full, out, "fig-3.10",
-                              "MBP preview sweep, LWR line (cf. Fig. 3.10)")
-    notes = ["thesis: large oscillations for T = 0 (MTN); fine for T_s ≤ T ≤ 10 T_s; unacceptable for "
-             "T ≥ 15 T_s.", f"ours ('good' = oscillation below half of MTN's): {_interval(rows)}.", MODEL_NOTE]
+    rows, figs, _, _ = _sweep("lwr4", "line", F["method"], [k * ts for k in mult], _oscillation_halved, out,
+                              "fig-3.10", "MBP preview sweep, LWR line (cf. Fig. 3.10)")
+    lo, hi = F["good"]
+    notes = [f"thesis: large oscillations for T = 0 (MTN); fine for {_samples(lo, ts)} ≤ T ≤ {_samples(hi, ts)}; "
+             f"unacceptable for T ≥ {_samples(F['bad_from'], ts)}.",
+             f"ours ('good' = oscillation below half of MTN's): {_interval(rows)}.", MODEL_NOTE]
     return {"scenario": "fig-3.10", "rows": rows, "columns": ["T", "method"] + COLUMNS[1:] + ["good"],
             "notes": notes, "interval": _interval(rows), "figures": figs}
 
@@ -200,9 +240,9 @@ def fig_3_10(full: bool = True, out: Path | None = None) -> dict:
 def _order(vals: dict, tie: float) -> str:
     """'A > B = C': keys by value, highest first, '=' where two differ by at most ``tie``."""
     ks = sorted(vals, key=lambda k: -vals[k])
-    out = ks[0].upper()
+    out = ks[0]
     for a, b in zip(ks, ks[1:]):
-        out += (" = " if vals[a] - vals[b] <= tie else " > ") + b.upper()
+        out += (" = " if vals[a] - vals[b] <= tie else " > ") + b
     return out
 
 
@@ -212,19 +252,21 @@ def _table(tag, robot, task, full, out, what):
     tk = TT.get(robot, task)
     runs = _runs(robot, task, plant="pybullet" if full else "model")
     rows = _rows(runs, tk.thesis)
-    ours = sorted(rows, key=lambda r: -r["mean_tau_norm"])
-    th = tk.thesis["mean_tau_norm"]
+    th = {_label(m): v for m, v in tk.thesis["mean_tau_norm"].items()}
     osc = {r["method"]: r["oscillation"] for r in rows}
-    mtn_osc = osc["MTN"]
-    rest = max(v for k, v in osc.items() if k != "MTN")
+    base = _label(thesis.CH3_3R_CLAIMS["late_peak"])  # MTN: the method the others stabilize
+    base_osc = osc[base]
+    rest = max(v for k, v in osc.items() if k != base)
+    previews = sorted({r["preview"] for r in rows if r["preview"] is not None})
     notes = [
-        f"{tk.thesis['table']}: {what}. Thesis mean ‖τ‖ " + ", ".join(f"{m.upper()} {v}" for m, v in th.items())
+        f"{tk.thesis['table']}: {what}. Thesis mean ‖τ‖ " + ", ".join(f"{m} {v}" for m, v in th.items())
         + "; ours " + ", ".join(f"{r['method']} {r['mean_tau_norm']:.1f}" for r in rows) + " Nm.",
         f"ordering of the mean torque norm, highest first: thesis {_order(th, 0.05)}; ours "
         f"{_order({r['method']: r['mean_tau_norm'] for r in rows}, 0.05)} ('=' within 0.05 Nm).",
-        f"oscillation of ‖q̇‖ (RMS above a 0.1 s moving average): MTN {mtn_osc:.3g} rad/s, the others at "
-        f"most {rest:.3g} rad/s ({'MTN highest' if mtn_osc > rest else 'MTN not the highest'}).",
-        f"MBP/MBPD preview T = {tk.preview:g} s (the thesis' value for this task).", MODEL_NOTE, tk.note]
+        f"oscillation of ‖q̇‖ (RMS above a 0.1 s moving average): {base} {base_osc:.3g} rad/s, the others at "
+        f"most {rest:.3g} rad/s ({f'{base} highest' if base_osc > rest else f'{base} not the highest'}).",
+        f"MBP/MBPD preview T = {', '.join(f'{T:g}' for T in previews)} s (the thesis' value for this task).",
+        MODEL_NOTE, tk.note]
     notes += _warning_notes(runs)
     cols = ["method"] + [c for c in rows[0] if c.startswith("thesis_")] + COLUMNS[1:] + ["preview"]
     return {"scenario": tag, "rows": rows, "columns": cols, "notes": notes,

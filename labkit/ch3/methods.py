@@ -1,0 +1,169 @@
+"""The torque-optimization methods of thesis Ch. 3, one :class:`labkit.methods.Method` record
+each: MTN (3.10)-(3.12), MTND (3.23)-(3.26), MBP (3.13)-(3.22) and MBPD (3.27).
+
+Every method is an LQ problem (3.1) solved in closed form (3.8) at each sample t_k. A record's
+``build(impl, robot, params)`` reaches the chosen implementation (``labkit.impl``) and returns
+``problem(dyn, xdd_k, xdd_k1) -> (Q, r, A, b)``: ``dyn = robot.dynamics(q_k, q̇_k)``, ``xdd_k``
+the commanded task acceleration with the PD term (3.12), ``xdd_k1`` the desired acceleration at
+t_k + T (preview methods only; the others ignore it).
+
+Traits other layers read instead of testing names:
+
+* ``preview``: the method looks ahead by T (field ``preview``), so the loop evaluates
+  ẍ_d(t_k + T) and checks T ≥ T_s;
+* ``damped``: the method has a damping D (field ``damping``) of (3.23);
+* ``zero_preview``: the method it becomes at T = 0 (text after (3.14): "When T = 0, the MBP
+  method collapses into the original MTN one"), the reference of a preview sweep;
+* ``default``: what ``labkit track`` runs when no method is named (the thesis' conclusion:
+  "MBPD seems the best optimization method").
+
+Example:
+    >>> from labkit.methods import of_chapter
+    >>> [m.label for m in of_chapter(3)]
+    ['MTN', 'MTND', 'MBP', 'MBPD']
+    >>> from labkit.methods import get
+    >>> p = get("mbpd").make_params({"damping": 5})
+    >>> p.damping, p.damping_next, p.preview
+    (5.0, 5.0, None)
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+from labkit.errors import InputError
+from labkit.methods import Method, param, register
+
+#: the functions every Ch. 3 method runs besides its own problem builder
+COMMON = ("ex05_lq.lq_solve", "ex06_mtn.task_accel")
+
+_PREVIEW_HELP = "preview window T [s] of (3.13), ≥ T_s (T_s, the next sample, where no task sets it)"
+_WEIGHT_HELP = "Q of (3.19) is singular if a weight is 0, App. C"
+
+
+@dataclass
+class MTNParams:
+    """MTN has no parameters of its own (the task PD gains belong to the controller)."""
+
+
+@dataclass
+class MTNDParams:
+    damping: float = param(10.0, lo=0.0, help="D = d·I of the damping torque τ_D = −D M q̇", eq="(3.23)",
+                           unit="1/s")
+
+
+@dataclass
+class MBPParams:
+    preview: Optional[float] = param(None, lo=0.0, lo_open=True, help=_PREVIEW_HELP, eq="(3.13)", unit="s")
+    wk: float = param(1.0, lo=0.0, lo_open=True, help="weight ω_k of ‖τ_k‖²; " + _WEIGHT_HELP, eq="(3.14)")
+    wk1: float = param(1.0, lo=0.0, lo_open=True, help="weight ω_k+1 of ‖τ_k+1‖²; " + _WEIGHT_HELP,
+                       eq="(3.14)")
+
+
+@dataclass
+class MBPDParams:
+    preview: Optional[float] = param(None, lo=0.0, lo_open=True, help=_PREVIEW_HELP, eq="(3.13)", unit="s")
+    damping: float = param(10.0, lo=0.0, help="D_k = d·I of τ_D,k at the current instant", eq="(3.27)",
+                           unit="1/s")
+    #: None: D_k+1 = D_k ("constant at all discrete times", Sec. 3.5)
+    damping_next: Optional[float] = param(None, lo=0.0, help="D_k+1 = d·I of τ_D,k+1 at the preview instant "
+                                                             "(default: D_k)", eq="(3.27)", unit="1/s")
+    wk: float = param(1.0, lo=0.0, lo_open=True, help="weight ω_k; " + _WEIGHT_HELP, eq="(3.27)")
+    wk1: float = param(1.0, lo=0.0, lo_open=True, help="weight ω_k+1; " + _WEIGHT_HELP, eq="(3.27)")
+
+    def __post_init__(self):
+        if self.damping_next is None:
+            self.damping_next = self.damping
+
+
+def _eye(robot, d: float) -> np.ndarray:
+    return float(d) * np.eye(robot.dof)
+
+
+def _build_mtn(impl, robot, p: MTNParams):
+    f = impl.ex06_mtn.mtn_problem
+    return lambda dyn, xdd_k, xdd_k1: f(dyn, xdd_k)
+
+
+def _build_mtnd(impl, robot, p: MTNDParams):
+    f, D = impl.ex07_mtnd.mtnd_problem, _eye(robot, p.damping)
+    return lambda dyn, xdd_k, xdd_k1: f(dyn, xdd_k, D)
+
+
+def _build_mbp(impl, robot, p: MBPParams):
+    f, T, wk, wk1 = impl.ex08_mbp.mbp_problem, p.preview, p.wk, p.wk1
+    return lambda dyn, xdd_k, xdd_k1: f(robot, dyn, xdd_k, xdd_k1, T, wk, wk1)
+
+
+def _build_mbpd(impl, robot, p: MBPDParams):
+    f, T, wk, wk1 = impl.ex09_mbpd.mbpd_problem, p.preview, p.wk, p.wk1
+    Dk, Dk1 = _eye(robot, p.damping), _eye(robot, p.damping_next)
+    return lambda dyn, xdd_k, xdd_k1: f(robot, dyn, xdd_k, xdd_k1, T, Dk, Dk1, wk, wk1)
+
+
+MTN = register(Method(
+    name="mtn", label="MTN", chapter=3, order=1,
+    title="minimum torque norm at each instant (Hollerbach & Suh)", equations="(3.10)-(3.12)",
+    step="ex06_mtn", functions=COMMON + ("ex06_mtn.mtn_problem",), params=MTNParams,
+    colour="#d62728", style="-", build=_build_mtn,
+    traits={"preview": False, "damped": False}))
+
+MTND = register(Method(
+    name="mtnd", label="MTND", chapter=3, order=2,
+    title="minimum distance to a momentum-damping torque", equations="(3.23)-(3.26)",
+    step="ex07_mtnd", functions=COMMON + ("ex07_mtnd.damping_torque", "ex07_mtnd.mtnd_problem"),
+    params=MTNDParams, colour="#1f77b4", style="--", build=_build_mtnd,
+    traits={"preview": False, "damped": True}))
+
+MBP = register(Method(
+    name="mbp", label="MBP", chapter=3, order=3,
+    title="model-based preview: torque now and at t_k + T", equations="(3.13)-(3.22)",
+    step="ex08_mbp", functions=COMMON + ("ex08_mbp.preview_quantities", "ex08_mbp.preview_cost",
+                                         "ex08_mbp.preview_constraint", "ex08_mbp.mbp_problem"),
+    params=MBPParams, colour="#2ca02c", style="-", build=_build_mbp,
+    traits={"preview": True, "damped": False, "zero_preview": "mtn"}))
+
+MBPD = register(Method(
+    name="mbpd", label="MBPD", chapter=3, order=4,
+    title="model-based preview with damping at both instants", equations="(3.27)",
+    step="ex09_mbpd", functions=COMMON + ("ex09_mbpd.mbpd_problem",), params=MBPDParams,
+    colour="#9467bd", style="-.", build=_build_mbpd,
+    traits={"preview": True, "damped": True, "zero_preview": "mtnd", "default": True}))
+
+
+# -- what the other layers ask of the records ---------------------------------------------------
+def chapter_methods() -> list[Method]:
+    """The Ch. 3 method records, in course order."""
+    from labkit.methods import of_chapter
+
+    return of_chapter(3)
+
+
+def names() -> list[str]:
+    return [m.name for m in chapter_methods()]
+
+
+def method(value: str, name: str = "method") -> Method:
+    """The Ch. 3 record called ``value`` (any case), or an InputError with fields name (what
+    gave it: ``"method"`` or a task file's key), value and expected (the Ch. 3 methods; a
+    Ch. 2 method is said to be one)."""
+    from labkit.methods import METHODS
+
+    key = str(value).strip().lower()
+    known = names()
+    if key in METHODS and METHODS.get(key).chapter == 3:
+        return METHODS.get(key)
+    other = f" ({value} is a Ch. {METHODS.get(key).chapter} method)" if key in METHODS else ""
+    raise InputError(name=name, value=value, expected="one of " + ", ".join(known) + other)
+
+
+def default() -> Method:
+    """The method run when none is named (trait ``default``)."""
+    return next(m for m in chapter_methods() if m.traits.get("default"))
+
+
+def having(param_name: str) -> list[Method]:
+    """The Ch. 3 methods with a parameter called ``param_name`` (which options apply to whom)."""
+    return [m for m in chapter_methods() if param_name in m.param_names()]
