@@ -107,33 +107,41 @@ def test_spatial_robot_default_task_and_list(capsys, tmp_path):
 
 
 @pytest.mark.parametrize("args, msg", [
-    (["--preview", "0"], "preview T must be > 0"),
-    (["--preview", "-1"], "preview T must be > 0"),
-    (["--damping", "-1"], "non-negative"),
-    (["--damping-next", "-1"], "non-negative"),
-    (["--method", "mpc"], "allowed methods: mtn, mtnd, mbp, mbpd"),
-    (["--plant", "vrep"], "allowed plants"),
+    (["--preview", "0"], "--preview = 0: expected a number > 0"),
+    (["--preview", "-1"], "--preview = -1: expected a number > 0"),
+    (["--damping", "-1"], "--damping = -1: expected a number ≥ 0"),
+    (["--damping-next", "-1"], "--damping-next = -1: expected a number ≥ 0"),
+    (["--method", "mpc"], "--method = mpc: expected one of mtn, mtnd, mbp, mbpd"),
+    (["--plant", "vrep"], "--plant = vrep: expected one of pybullet, model"),
     (["--robot", "puma"], "unknown robot"),
     (["--task", "circle"], "unknown task for planar3r-hs 'circle'; known tasks for planar3r-hs: long, short"),
-    (["--robot", "planar3r"], "known robots with tracking tasks: lwr4, planar3r-hs, ur10 (the 3R arm of Ch. 3 "
+    (["--robot", "planar3r"], "known robots with Ch. 3 tasks: lwr4, planar3r-hs, ur10 (the 3R arm of Ch. 3 "
                               "is planar3r-hs"),
     (["--q0", "1,2"], "--q0 must have 3"),
     (["--weights", "1"], "--weights must have 2"),
-    (["--weights", "0,0"], "must both be > 0"),
-    (["--weights", "1,0"], "--weights w_k,w_k+1 of (3.14) must both be > 0 (Q of (3.19) is singular if either is 0"),
-    (["--weights", "1,-1"], "--weights w_k,w_k+1 of (3.14) must both be > 0 (Q of (3.19) is singular if either is 0"),
-    (["--ts", "0"], "positive sample time"),
-    (["--kp", "-3"], "must be positive"),
-    (["--sweep", "0,0.1", "--out", "OUT"], "every preview T must be > 0"),
+    (["--weights", "0,0"], "--weights (w_k) = 0: expected a number > 0"),
+    (["--weights", "1,0"], "--weights (w_k+1) = 0: expected a number > 0 (weight ω_k+1; Q of (3.19) is singular "
+                           "if a weight is 0, App. C"),
+    (["--weights", "1,-1"], "--weights (w_k+1) = -1: expected a number > 0"),
+    (["--ts", "0"], "--ts = 0: expected a positive, finite sample time"),
+    (["--kp", "-3"], "--kp = -3: expected a positive number"),
+    (["--sweep", "0,0.1", "--out", "OUT"], "--sweep = [0]: expected previews T ≥ the sample time T_s = 0.001 s"),
     (["--impl", "/nonexistent/folder"], "no such folder"),
     (["--impl", "exercises"], "implement"),
-    (["--q0", "0,0,0"], "singular"),
-    (["--preview", "0.0001", "--method", "mbp"], "MBP: --preview T = 0.0001 s is shorter than the sample time"),
-    (["--preview", "0.0001", "--method", "all"], "MBP: --preview T = 0.0001 s is shorter than the sample time"),
-    (["--ts", "1", "--tf", "2"], "MBPD: the task's default preview T = 0.1 s is shorter than the sample time T_s = 1 s"),
-    (["--tf", "0.0005"], "t_f = 0.0005 s is shorter than one sample T_s = 0.001 s"),
-    (["--sweep", "0.0005,0.1", "--method", "mbp"], "shorter than the sample time T_s = 0.001 s"),
-    (["--sweep", "0.1", "--method", "mtnd"], "--sweep runs MTN (T = 0) and MBP at each preview; --method mtnd does not apply"),
+    (["--q0", "0,0,0"], "--q0: f(q0) = [3, 0] m is 489.2 cm from the path start x(0) = [-1.866, -0.5] m (more than "
+                        "5 cm): the method would not follow this path; use --shift-path (translate the path to start "
+                        "at f(q0)), or give a q0 whose f(q0) is on x(0)"),
+    (["--q0", "0,0,0", "--shift-path"], "the task matrix A lost row rank at t = 0, q = [0, 0, 0] (smallest singular "
+                                        "value 0)"),
+    (["--preview", "0.0001", "--method", "mbp"], "--preview = 0.0001: expected a preview T ≥ the sample time T_s = "
+                                                 "0.001 s for MBP"),
+    (["--preview", "0.0001", "--method", "all"], "--preview = 0.0001: expected a preview T ≥ the sample time"),
+    (["--ts", "1", "--tf", "2"], "--preview = 0.1: expected a preview T ≥ the sample time T_s = 1 s for MBPD (T = "
+                                 "T_s is the shortest, (3.13); 0.1 s is the task's value)"),
+    (["--tf", "0.0005"], "--tf = 0.0005: expected a horizon ≥ one sample T_s = 0.001 s"),
+    (["--sweep", "0.0005,0.1", "--method", "mbp"], "--sweep = [0.0005]: expected previews T ≥ the sample time T_s "
+                                                   "= 0.001 s"),
+    (["--sweep", "0.1", "--method", "mtnd"], "--method = mtnd: expected a method with a preview for --sweep: mbp, mbpd"),
     (["--sweep", "0.1", "--preview", "0.2"], "--sweep gives the previews itself; drop --preview"),
     (["--sweep", "0.1", "--check-qp"], "--check-qp is not available with --sweep"),
 ])
@@ -141,7 +149,7 @@ def test_errors_exit_2_without_traceback(capsys, tmp_path, args, msg):
     args = [str(tmp_path) if a == "OUT" else a for a in args]
     code, out, err = run_cli(capsys, "track", *SHORT, *args)
     assert code == 2, (out, err)
-    assert msg in err.replace("\n", " ")
+    assert msg in " ".join(err.split())  # rich wraps long lines
     assert "Traceback" not in err + out
 
 
@@ -152,7 +160,7 @@ def test_usage_error_exit_2():
     assert p.returncode == 2 and "Traceback" not in p.stderr
     p = subprocess.run([sys.executable, "-m", "labkit", "track", *SHORT, "--method", "nope"],
                        capture_output=True, text=True, timeout=120)
-    assert p.returncode == 2 and "allowed methods" in p.stderr and "Traceback" not in p.stderr
+    assert p.returncode == 2 and "expected one of mtn" in p.stderr and "Traceback" not in p.stderr
 
 
 def test_warnings_in_table_and_json(capsys):
@@ -223,9 +231,10 @@ def test_existing_figures_need_force(capsys, tmp_path):
 # -- figures: readable titles, distinguishable strobe panels --------------------------------------
 @pytest.fixture(scope="module")
 def lwr_runs():
-    from labkit.ch3.loop import METHODS, simulate
+    from labkit.ch3.loop import simulate
+    from labkit.ch3.methods import names
 
-    return [simulate("lwr4", "circle", m, plant="model") for m in METHODS]  # the whole circle: 0.6 s
+    return [simulate("lwr4", "circle", m, plant="model") for m in names()]  # the whole circle: 0.6 s
 
 
 def _boxes(fig, texts):
@@ -265,18 +274,22 @@ def test_strobe_panels_one_colour_per_method_final_pose_highlighted(robot, lwr_r
     from matplotlib.colors import to_hex
 
     from labkit.figures import ch3 as P
-    from labkit.ch3.loop import METHODS, simulate
+    from labkit.ch3.loop import simulate
+    from labkit.ch3.methods import chapter_methods
+    from labkit.methods import get
 
     rob = load(robot)
-    runs = lwr_runs if robot == "lwr4" else [simulate(robot, "long", m, plant="model", tf=0.3) for m in METHODS]
+    runs = lwr_runs if robot == "lwr4" else [simulate(robot, "long", m, plant="model", tf=0.3)
+                                             for m in chapter_methods()]
+    colours = {m.name: m.colour for m in chapter_methods()}  # one colour per method, from its record
     fig = P.strobe_figure(rob, runs, "Stroboscopic view")
     try:
         axes = fig.axes
         assert len(axes) == 4
         for ax, run in zip(axes, runs):
-            mine = P.METHOD_COLORS[run.method]
+            mine = get(run.method).colour
             cols = {to_hex(ln.get_color()) for ln in ax.get_lines()}
-            assert mine in cols and not cols & (set(P.METHOD_COLORS.values()) - {mine}), (run.method, cols)
+            assert mine in cols and not cols & (set(colours.values()) - {mine}), (run.method, cols)
             assert to_hex(ax.title.get_color()) == mine
             # the thickest line is the final pose, in the method's colour, ending at f(q(t_f))
             thick = max(ax.get_lines(), key=lambda ln: ln.get_linewidth())

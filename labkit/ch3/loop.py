@@ -201,9 +201,10 @@ def resolve(robot, task, method, ts=None, tf=None, kp=None, kd=None, **given) ->
         # Sec. 3.3 derives the preview from T = T_s (3.13) and widens it: a window ending before
         # the next sample previews nothing the plant will see (a 1e-4 s window behaves like MTN)
         elif p.preview < ts * (1 - 1e-9):
+            whose = "" if "preview" in given else f"; {p.preview:g} s is the task's value"
             raise InputError(name="preview", value=p.preview,
-                             expected=f"a preview T ≥ the sample time T_s = {ts:g} s (T = T_s is the "
-                                      f"shortest, (3.13)) for {rec.label}")
+                             expected=f"a preview T ≥ the sample time T_s = {ts:g} s for {rec.label} "
+                                      f"(T = T_s is the shortest, (3.13){whose})")
     Kp = _gain(task.kp if kp is None else kp, robot.m, "kp")
     Kd = _gain(task.kd if kd is None else kd, robot.m, "kd")
     return Settings(method=rec, params=p, ts=ts, tf=tf, Kp=Kp, Kd=Kd)

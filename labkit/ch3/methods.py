@@ -39,7 +39,7 @@ from labkit.methods import Method, param, register
 #: the functions every Ch. 3 method runs besides its own problem builder
 COMMON = ("ex05_lq.lq_solve", "ex06_mtn.task_accel")
 
-_PREVIEW_HELP = "preview window T [s] of (3.13), ≥ T_s (T_s, the next sample, where no task sets it)"
+_PREVIEW_HELP = "preview window T [s], ≥ T_s (T_s, the next sample, where no task sets it)"
 _WEIGHT_HELP = "Q of (3.19) is singular if a weight is 0, App. C"
 
 

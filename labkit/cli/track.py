@@ -262,12 +262,13 @@ def _check_sweep_options(preview, check_qp) -> None:
     """--sweep fixes the previews; refuse what it would ignore."""
     from labkit.errors import InputError
 
+    # the CLI's own rules, so they are said in its options
     if preview is not None:
-        raise InputError(name="preview", value=preview, expected="no --preview with --sweep (the sweep gives "
-                                                                 "the previews)")
+        raise InputError("--sweep gives the previews itself; drop --preview", name="preview", value=preview,
+                         expected="no preview with a sweep")
     if check_qp:
-        raise InputError(name="check_qp", value=True, expected="no --check-qp with --sweep (run one method "
-                                                               "with --check-qp instead)")
+        raise InputError("--check-qp is not available with --sweep; run one method with --check-qp instead",
+                         name="check_qp", value=True, expected="no QP check with a sweep")
 
 
 def _sweep_methods(method, file_method):
