@@ -124,7 +124,9 @@ def mbp_problem(robot, dyn, xdd_k, xdd_k1, T, wk=1.0, wk1=1.0):
     Q, r of (3.19), A, b of (3.21), with the k+ quantities of (3.15)-(3.16) at q_k + q̇_k T.
     ``dyn = robot.dynamics(q_k, q̇_k)``; ``xdd_k`` is ẍ_k with the PD term of (3.12),
     ``xdd_k1`` the desired ẍ_{d,k+1} (no feedback); T > 0 is the preview window (T = Ts or
-    longer); w_k, w_k1 > 0 weigh the two torque norms (App. C needs both > 0).
+    longer); w_k, w_k1 > 0 weigh the two torque norms (App. C needs both > 0). Its solution by
+    (3.8) is z* = (q̈_k, q̈_{k+1}) with ‖τ*‖² = w_k‖τ_k‖² + w_{k+1}‖τ_{k+1}‖² (3.22); the
+    controller applies q̈_k only.
 
     Example:
         >>> import numpy as np

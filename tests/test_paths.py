@@ -224,7 +224,13 @@ def test_task_file_reads_the_documented_example_and_round_trips(tmp_path):
     ("[path]\ntype = \"line\"\np0 = [0, 0]\np1 = [1, 1]\n[robot]\nname = \"puma\"\n", ["puma", "lwr4"]),
     ("[path]\ntype = \"line\"\np0 = [0, 0]\np1 = [1, 1]\n[limits]\ntau_scale = -1\n", ["tau_scale", "> 0"]),
     ("[path]\ntype = \"line\"\np0 = [0, 0]\np1 = [1, 1]\n[limits]\nspeed = 1\n", ["speed", "qd_scale"]),
-    ("[path]\ntype = \"line\"\np0 = [0, 0]\np1 = [1, 1]\n[method]\ngamma = 1\n", ["[method]", "name"]),
+    ("[path]\ntype = \"line\"\np0 = [0, 0]\np1 = [1, 1]\n[method]\nname = 1\n", ["[method] name = 1", "quotes"]),
+    ("[path]\ntype = \"line\"\np0 = [0, 0]\np1 = [1, 1]\n[timing]\nlaw = \"trapezoid\"\nv_max = true\n",
+     ["[timing] v_max = True", "a finite number"]),
+    ("[path]\ntype = \"line\"\np0 = [0, 0]\np1 = [1, 1]\n[controller]\nkp = \"10\"\n", ["[controller] kp = 10",
+                                                                                 "a finite number"]),
+    ("[path]\ntype = \"line\"\np0 = [0, 0]\np1 = [1, 1]\n[method]\nname = \"mbpd\"\ndamping = [1, 2]\n",
+     ["[method] damping", "a finite number, a string or true/false"]),
     ("[path]\ntype = \"circle\"\ncenter = [0, 0]\n", ["missing", "start"]),
 ])
 def test_bad_task_files(tmp_path, text, words):

@@ -183,6 +183,8 @@ def summary(run, window: float = OSC_WINDOW) -> dict:
         "tau_limit_ratio": getattr(run, "tau_limit_ratio", None),
         "q_limit_violations": list(getattr(run, "q_limit_violations", [])),
         "t_end": float(run.t[-1]),
+        # ‖f(q0) − x_d(0)‖ [m]: how far the start was from the path (after shift_path: ~0)
+        "start_offset": float(getattr(run, "start_offset", 0.0)),
     }
     if run.qp_gap is not None:
         out["qp_gap"] = run.qp_gap

@@ -194,12 +194,12 @@ def _method_value(where: str, table: str, key: str, v):
 
 
 def _check_method(where: str, data: dict) -> dict:
-    """[method]: ``name`` (string, required when the table has parameters), the parameters,
+    """[method]: ``name`` (optional: the command's default method otherwise), the parameters,
     and sub-tables [method.NAME] of parameters; which parameters a method has is checked by
     the command that runs it (against the method records)."""
-    if data and not isinstance(data.get("name"), str) and any(not isinstance(v, dict) for v in data.values()):
-        raise _bad(where, "method", "name", data.get("name"),
-                   'name = "<method>" (e.g. "acc", "wpv", "pgv"; "mtn", "mtnd", "mbp", "mbpd")')
+    if "name" in data and not isinstance(data["name"], str):
+        raise _bad(where, "method", "name", data["name"],
+                   'name = "<method>" in quotes (e.g. "acc", "wpv", "pgv"; "mtn", "mtnd", "mbp", "mbpd")')
     out = {}
     for key, v in data.items():
         if key == "name":

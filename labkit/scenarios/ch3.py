@@ -103,11 +103,11 @@ def _three_r(which: str, full: bool, out, tag: str, figure: str) -> dict:
     long_s, short_s = (by, oth) if which == "long" else (oth, by)
     claims = claims_3r(long_s, short_s)
     err = max(r["max_task_error"] for r in rows)
-    c, mp = tk.controller, tk.method_params("mbpd")
+    c, th = tk.controller, thesis.CH3_3R
     notes = [
         f"{figure}, planar3r-hs {which} path ({tk.length:.4f} m, bang-bang a_max = √2, "
-        f"T_s = {c['ts'] * 1000:g} ms, Kp = {c['kp']:g}, Kd = {c['kd']:g}, D = {mp['damping']:g} I, "
-        f"T = {mp['preview']:g} s), {plant} plant.",
+        f"T_s = {c['ts'] * 1000:g} ms, Kp = {c['kp']:g}, Kd = {c['kd']:g}, D = {th['damping']:g} I, "
+        f"T = {th['preview']:g} s), {plant} plant.",
         _thesis_3r_text(),
         "claims on our runs: " + ", ".join(f"{k} = {v}" for k, v in claims.items()),
         f"our worst task error: {err:.1e} m; lowest mean ‖τ‖: "
