@@ -92,7 +92,7 @@ KEYS = [
     # (0, 1] is checked by labkit.ch2.plan, which names the file's key or the option
     Key("limits", "tau_scale", "positive", default="1", help="fraction of τ_max TOPP imposes, in (0, 1]"),
     Key("limits", "qd_scale", "positive", default="1", help="fraction of q̇_max TOPP imposes, in (0, 1]"),
-    Key("limits", "velocity_limits", "boolean", default="false (the bounds (2.7) are not imposed)",
+    Key("limits", "velocity_limits", "boolean", default="true (a named task: its setting)",
         help="impose |q̇| ≤ q̇_max (2.7) as well as the torque bounds"),
     Key("timing", "law", "choice", default="required by track", help="the speed profile along the path",
         choices=("trapezoid", "bang-bang")),

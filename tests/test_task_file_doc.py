@@ -1,0 +1,54 @@
+"""docs/task-file.md is the one page users read about task files: it lists every key the schema
+knows (labkit.paths.taskfile.KEYS), every path type and its keys, every parameter of every
+method record, and every example file (which exists)."""
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+from labkit.methods import METHODS
+from labkit.paths import taskfile
+from labkit.paths.geometry import _SPEC_KEYS
+
+ROOT = Path(__file__).resolve().parent.parent
+DOC = (ROOT / "docs" / "task-file.md").read_text(encoding="utf-8")
+
+
+def section(table: str) -> str:
+    """The part of the page under the heading of ``[table]``."""
+    m = re.search(rf"^## `\[{table}\]`.*?(?=^## |\Z)", DOC, flags=re.S | re.M)
+    assert m, f"no section for [{table}]"
+    return m.group(0)
+
+
+def test_every_table_and_key_is_documented_with_its_default():
+    for table in taskfile.TABLES:
+        text = section(table)
+        for k in (k for k in taskfile.KEYS if k.table == table):
+            row = next((ln for ln in text.splitlines() if ln.startswith(f"| `{k.name}` |")), None)
+            assert row is not None, (table, k.name)
+            assert row.count("|") >= 5, row  # type, unit or default, meaning
+
+
+def test_every_path_type_and_key_is_documented():
+    text = section("path")
+    for typ, (req, opt) in _SPEC_KEYS.items():
+        row = next((ln for ln in text.splitlines() if ln.startswith(f"| `{typ}` |")), None)
+        assert row is not None, typ
+        for key in req + opt:
+            assert f"`{key}`" in row, (typ, key)
+
+
+def test_every_method_parameter_is_documented():
+    from labkit.ch2.plan import PARAM_NAMES
+
+    text = section("method")
+    names = set(PARAM_NAMES) | {p for m in METHODS.values() for p in m.param_names()}
+    for p in sorted(names):
+        assert f"| `{p}` |" in text, p
+
+
+def test_the_examples_listed_exist_and_every_example_is_listed():
+    listed = set(re.findall(r"`(examples/[\w.]+\.toml)`", DOC))
+    on_disk = {f"examples/{p.name}" for p in (ROOT / "examples").glob("*.toml")}
+    assert listed == on_disk
