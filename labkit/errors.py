@@ -164,9 +164,6 @@ class LabkitError(Exception):
 
     #: the fields a subclass knows, in message order
     FIELDS: tuple = ()
-    #: the fields that hold parameter names (a name, or a tuple of names or of (name, words)
-    #: pairs): the CLI shows them as its ``--options`` (labkit.cli.errors)
-    PARAMETER_FIELDS: tuple = ("name",)
 
     def __init__(self, message=None, *, hint=None, **fields):
         unknown = set(fields) - set(self.FIELDS)
@@ -293,28 +290,6 @@ class UnknownNameError(InputError):
         return self  # its name field is the kind of thing, not a parameter
 
 
-class StartOffPathError(InputError):
-    """The start configuration puts the end effector far from the path start x(0).
-
-    Fields: ``name`` (what gave q0: ``"q0"`` or a task file's key), ``value`` (q0),
-    ``distance`` (‖f(q0) − x(0)‖ [m]), ``limit`` (the largest accepted [m]), ``x0``, ``fx0``,
-    ``remedies`` ((parameter, what it does) pairs that would fix it)."""
-
-    FIELDS = ("name", "value", "expected", "distance", "limit", "x0", "fx0", "remedies")
-    PARAMETER_FIELDS = ("name", "remedies")
-
-    def __init__(self, message: str | None = None, *, hint: str | None = None, **fields):
-        fields.setdefault("expected", f"f(q0) within {_fmt(fields.get('limit'))} m of the path start x(0)")
-        super().__init__(message, hint=hint, **fields)
-
-    def describe(self) -> str:
-        msg = (f"{self.name}: f(q0) = {_fmt(self.fx0)} m is {self.distance * 100:.1f} cm from the path "
-               f"start x(0) = {_fmt(self.x0)} m (more than {self.limit * 100:g} cm): the method would not "
-               "follow this path")
-        fixes = [f"{r} ({words})" for r, words in (self.remedies or ())]
-        return msg + "; use " + ", ".join(fixes + ["or give a q0 whose f(q0) is on x(0)"])
-
-
 class SingularityError(LabkitError):
     """A Jacobian / task matrix lost full row rank.
 
@@ -380,3 +355,26 @@ class WorkspaceError(LabkitError):
         if self.x is not None:
             msg += f" (path point {_fmt(self.x)} m)"
         return msg
+
+
+class StartOffPathError(InputError):
+    """The start configuration puts the end effector far from the path start x(0).
+
+    Fields: ``name`` (what gave q0: ``"q0"`` or a task file's key), ``value`` (q0),
+    ``distance`` (‖f(q0) − x(0)‖ [m]), ``limit`` (the largest accepted [m]), ``x0``, ``fx0``,
+    ``remedies`` ((parameter, what it does) pairs that would fix it, named as the caller of
+    :func:`labkit.tasks.check_start` says them: Python names, or the CLI's options)."""
+
+    FIELDS = ("name", "value", "expected", "distance", "limit", "x0", "fx0", "remedies")
+
+    def __init__(self, message=None, *, hint=None, **fields):
+        fields.setdefault("expected", f"f(q0) within {_fmt(fields.get('limit'))} m of the path start x(0)")
+        super().__init__(message, hint=hint, **fields)
+
+    def describe(self, namer=None) -> str:
+        name = namer(self.name) if namer is not None and isinstance(self.name, str) else self.name
+        msg = (f"{name}: f(q0) = {_fmt(self.fx0)} m is {self.distance * 100:.1f} cm from the path "
+               f"start x(0) = {_fmt(self.x0)} m (more than {self.limit * 100:g} cm): the method would not "
+               "follow this path")
+        fixes = [f"{r} ({words})" for r, words in (self.remedies or ())]
+        return msg + "; use " + ", ".join(fixes + ["or give a q0 whose f(q0) is on x(0)"])

@@ -101,3 +101,7 @@ def render_messages(obj, names: Optional[dict] = None):
     if isinstance(obj, list):
         return [render_messages(v, names) for v in obj]
     return obj
+
+
+# Ch. 3 (labkit track): the weights (w_k, w_k+1) of (3.14) are given together, as --weights
+OPTIONS.update({"wk": "--weights (w_k)", "wk1": "--weights (w_k+1)"})
