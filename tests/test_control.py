@@ -348,12 +348,19 @@ def test_settled_starts_are_at_rest():
 
 
 def test_task_geometry_matches_the_thesis():
-    cases = {("planar3r-hs", "short"): (0.2828, 0.894), ("planar3r-hs", "long"): (1.1738, 1.822),
-             ("ur10", "half-circle"): (1.885, 10.42), ("lwr4", "line"): (0.5, 3.5),
-             ("lwr4", "circle"): (1.256, 7.28)}
+    from labkit import thesis as TH
+
+    bang = 2 * math.sqrt(TH.CH3_3R["long_length"] / TH.CH3_3R["a_max"])  # t_f of the bang-bang law
+    cases = {("planar3r-hs", "short"): (TH.CH3_3R["short_length"], None),
+             ("planar3r-hs", "long"): (TH.CH3_3R["long_length"], bang),
+             ("ur10", "half-circle"): (TH.CH3_UR10["length"], TH.CH3_UR10["tf"]),
+             ("lwr4", "line"): (TH.CH3_LWR["line_length"], TH.CH3_LWR["line_tf"]),
+             ("lwr4", "circle"): (TH.CH3_LWR["circle_length"], TH.CH3_LWR["circle_tf"])}
     for (r, t), (L, tf) in cases.items():
         tk = TT.get(r, t)
-        assert abs(tk.length - L) < 1e-3 and abs(tk.tf - tf) < 1e-2
+        # the thesis prints 4 digits of lengths and 3 of times (10.4 for (3.32)'s 10.42 s)
+        assert abs(tk.length - L) < 1e-3 and (tf is None or abs(tk.tf - tf) < 3e-2), (r, t, tk.length, tk.tf)
+    assert TT.get("planar3r-hs", "long").law.ts == pytest.approx(TH.CH3_3R["long_switch_time"], abs=5e-3)
         assert np.allclose(load(r).fk(tk.q0), tk.path().x(0.0), atol=1e-12)
     d = TT.get("planar3r-hs", "long").path().x(1.0) - TT.get("planar3r-hs", "long").path().x(0.0)
     assert np.allclose(d, [0.83, 0.83])

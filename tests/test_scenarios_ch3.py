@@ -161,3 +161,28 @@ def test_controller_cost_warms_up_untimed(monkeypatch):
 def test_no_note_cites_a_file_outside_the_repository(results):
     for name, res in results.items():
         assert not any("robot-data" in n for n in res["notes"]), name
+
+
+def test_the_thesis_numbers_come_from_labkit_thesis(results):
+    """Every thesis number a Ch. 3 table prints is the one labkit.thesis holds for it (one
+    place, with its source), and the registered tasks carry the thesis' parameters."""
+    from labkit import thesis
+    from labkit.ch3 import tasks as TT
+
+    for name, T in (("table-3.1", thesis.TABLE_3_1), ("table-3.2", thesis.TABLE_3_2), ("table-3.3", thesis.TABLE_3_3)):
+        for r in results[name]["rows"]:
+            m = r["method"].lower()
+            for key, vals in T.items():
+                if isinstance(vals, dict):
+                    assert r[f"thesis_{key}"] == vals[m], (name, key, m)
+        assert T["source"] in results[name]["notes"][0]
+    lwr, ur, r3 = TT.get("lwr4", "line"), TT.get("ur10", "half-circle"), TT.get("planar3r-hs", "long")
+    assert (lwr.ts, lwr.kp, lwr.kd) == (thesis.CH3_LWR["ts"], thesis.CH3_LWR["kp"], thesis.CH3_LWR["kd"])
+    assert lwr.method_params("mbpd")["damping_next"] == thesis.CH3_LWR["damping_next"]
+    assert ur.method_params("mtnd")["damping"] == thesis.CH3_UR10["damping_mtnd"]
+    assert ur.method_params("mbpd")["damping"] == thesis.CH3_UR10["damping_mbpd"]
+    assert ur.method_params("mbp")["preview"] == thesis.CH3_UR10["preview"]
+    assert r3.method_params("mbp")["preview"] == thesis.CH3_3R["preview"] and r3.kp == thesis.CH3_3R["kp"]
+    # the figures' notes quote the thesis' intervals from the same place
+    lo, hi = thesis.FIG_3_4["good"]
+    assert f"T ∈ [{lo:g}, {hi:g}] s good" in results["fig-3.4"]["notes"][0]
