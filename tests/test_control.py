@@ -360,8 +360,8 @@ def test_task_geometry_matches_the_thesis():
         tk = TT.get(r, t)
         # the thesis prints 4 digits of lengths and 3 of times (10.4 for (3.32)'s 10.42 s)
         assert abs(tk.length - L) < 1e-3 and (tf is None or abs(tk.tf - tf) < 3e-2), (r, t, tk.length, tk.tf)
+        assert np.allclose(load(r).fk(tk.q0), tk.path().x(0.0), atol=1e-12)  # the path data start at f(q0)
     assert TT.get("planar3r-hs", "long").law.ts == pytest.approx(TH.CH3_3R["long_switch_time"], abs=5e-3)
-        assert np.allclose(load(r).fk(tk.q0), tk.path().x(0.0), atol=1e-12)
     d = TT.get("planar3r-hs", "long").path().x(1.0) - TT.get("planar3r-hs", "long").path().x(0.0)
     assert np.allclose(d, [0.83, 0.83])
 

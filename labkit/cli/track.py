@@ -49,8 +49,9 @@ def _param_help(option: str) -> str:
             "value)").replace("[s]", "in seconds")
 
 
-def _selected(method: Optional[str], file_method: Optional[str]):
-    """The method records a run uses: one by name, all for 'all', else the file's or the default."""
+def _selected(method: Optional[str], file_method: Optional[str], file_key: str = "[method] name"):
+    """The method records a run uses: one by name, all for 'all', else the file's (named by
+    ``file_key`` in messages) or the default."""
     from labkit.ch3.methods import default, method as get_method
 
     if method is not None and method.strip().lower() == "all":
@@ -58,7 +59,7 @@ def _selected(method: Optional[str], file_method: Optional[str]):
     if method is not None:
         return [get_method(method)]
     if file_method is not None:
-        return [get_method(file_method, name="[method] name")]
+        return [get_method(file_method, name=file_key)]
     return [default()]
 
 
@@ -195,9 +196,9 @@ def register(app):
         given = _given(preview, damping, damping_next, wv)
         if sweep is not None:
             _check_sweep_options(preview, check_qp)
-        methods = _selected(method, file_method)
+        methods = _selected(method, file_method, tfile.key("method", "name") if tfile is not None else "")
         if sweep is not None:
-            methods = _sweep_methods(method, file_method)
+            methods = _sweep_methods(method, file_method, tfile.key("method", "name") if tfile is not None else "")
         _warn_unused(err_console, methods, options,
                      tfile.ignored_by(3) if tfile is not None else [], task_file)
         # the start: a q0 given (or the file's) must put f(q0) on the path start, as in plan
@@ -271,7 +272,7 @@ def _check_sweep_options(preview, check_qp) -> None:
                          name="check_qp", value=True, expected="no QP check with a sweep")
 
 
-def _sweep_methods(method, file_method):
+def _sweep_methods(method, file_method, file_key=""):
     """(the swept method, its T = 0 reference): a preview method, the first in course order
     by default (MBP), beside its record's ``zero_preview`` (MTN for MBP)."""
     from labkit.ch3.methods import method as get_method
@@ -279,12 +280,13 @@ def _sweep_methods(method, file_method):
 
     previewing = [m for m in _records() if m.traits.get("preview")]
     name = method or file_method
+    key = "method" if method else file_key
     if name is None:
         rec = previewing[0]
     else:
-        rec = get_method(name)
+        rec = get_method(name, name=key)
         if not rec.traits.get("preview"):
-            raise InputError(name="method", value=name,
+            raise InputError(name=key, value=name,
                              expected=f"a method with a preview for --sweep: {', '.join(m.name for m in previewing)}")
     return rec, get_method(rec.traits["zero_preview"])
 
