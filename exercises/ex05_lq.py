@@ -9,7 +9,9 @@ Qq̈ + r + Aᵀλ = 0 (3.3) and Aq̈ = b (3.4) have the unique solution
 
     q̈* = A#_Q (b + A Q⁻¹ r) − Q⁻¹ r,   A#_Q = Q⁻¹Aᵀ(AQ⁻¹Aᵀ)⁻¹               (3.8)
 
-which is also A#_Q b − (I − A#_Q A) Q⁻¹ r (3.9): a task part plus a null-space part.
+which is also A#_Q b − (I − A#_Q A) Q⁻¹ r (3.9): a task part plus a null-space part. The
+steps: the Lagrangian L = H + λᵀ(Aq̈ − b) (3.2); (3.3) gives q̈ = −Q⁻¹(r + Aᵀλ) (3.5); put into
+(3.4), λ = −(AQ⁻¹Aᵀ)⁻¹(b + AQ⁻¹r) (3.6); back into (3.5), the solution (3.7), written as (3.8).
 
 Hints: (3.8) *is* the solution of the linear system of (3.3)-(3.4),
 [[Q, Aᵀ], [A, 0]] [q̈; λ] = [−r; b]. Either solve that system in one call, or follow (3.8)

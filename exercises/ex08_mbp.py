@@ -11,7 +11,8 @@ dependence on q̈_k: q̇_{k+1} = q̇_k + T q̈_k (3.13). Then (3.17)
     ẍ_k     = J_k q̈_k + h_k
     ẍ_{k+1} = J_{k+} q̈_{k+1} + (J_{k+} − J_k) q̈_k + h_{k+},   h_{k+} = (J_{k+} − J_k) q̇_k / T  (3.15)
 
-and H₂ = ½zᵀQz + rᵀz + s in z = (q̈_k, q̈_{k+1}) with Q, r of (3.19) and A, b of (3.21).
+and H₂ = ½zᵀQz + rᵀz + s (3.18) in z = (q̈_k, q̈_{k+1}) with Q, r of (3.19) and Az = b (3.20)
+with A, b of (3.21).
 Q is symmetric positive definite for w_k, w_{k+1} > 0 (App. C): zᵀQz = w_k‖M_k v₁‖² +
 w_{k+1}‖M_{k+} v₂ + T S_{k+} v₁‖². Only q̈_k is applied; the controller discards q̈_{k+1}.
 
@@ -45,7 +46,7 @@ def preview_quantities(robot, dyn, T):
 
 
 def preview_cost(Mk, ck, Mkp, Skp, ckp, T, wk=1.0, wk1=1.0):
-    """Q and r of (3.19) for z = (q̈_k, q̈_{k+1}):
+    """Q and r of (3.19), the quadratic form H₂ = ½zᵀQz + rᵀz + s (3.18) of z = (q̈_k, q̈_{k+1}):
 
         Q = [[w_k M_k² + w_{k+1} T² S_{k+}ᵀS_{k+},  w_{k+1} T S_{k+}ᵀM_{k+}],
              [symm,                                w_{k+1} M_{k+}²        ]]
@@ -65,7 +66,8 @@ def preview_cost(Mk, ck, Mkp, Skp, ckp, T, wk=1.0, wk1=1.0):
 
 
 def preview_constraint(Jk, Jkp, hk, hkp, xdd_k, xdd_k1):
-    """A and b of (3.21): A = [[J_k, 0], [J_{k+} − J_k, J_{k+}]], b = (ẍ_k − h_k, ẍ_{k+1} − h_{k+}).
+    """A and b of (3.21), the task constraint Az = b (3.20) at both instants:
+    A = [[J_k, 0], [J_{k+} − J_k, J_{k+}]], b = (ẍ_k − h_k, ẍ_{k+1} − h_{k+}).
 
     Example:
         >>> import numpy as np

@@ -50,12 +50,16 @@ class MTNParams:
 
 @dataclass
 class MTNDParams:
+    """MTND's parameter: the damping D of τ_D = −D M q̇ (3.23)."""
+
     damping: float = param(10.0, lo=0.0, help="D = d·I of the damping torque τ_D = −D M q̇", eq="(3.23)",
                            unit="1/s")
 
 
 @dataclass
 class MBPParams:
+    """MBP's parameters: the preview window T of (3.13) and the weights ω_k, ω_k+1 of (3.14)."""
+
     preview: Optional[float] = param(None, lo=0.0, lo_open=True, help=_PREVIEW_HELP, eq="(3.13)", unit="s")
     wk: float = param(1.0, lo=0.0, lo_open=True, help="weight ω_k of ‖τ_k‖²; " + _WEIGHT_HELP, eq="(3.14)")
     wk1: float = param(1.0, lo=0.0, lo_open=True, help="weight ω_k+1 of ‖τ_k+1‖²; " + _WEIGHT_HELP,
@@ -64,6 +68,8 @@ class MBPParams:
 
 @dataclass
 class MBPDParams:
+    """MBPD's parameters (3.27): MBP's, and the dampings D_k, D_k+1 of τ_D (3.23) at both instants."""
+
     preview: Optional[float] = param(None, lo=0.0, lo_open=True, help=_PREVIEW_HELP, eq="(3.13)", unit="s")
     damping: float = param(10.0, lo=0.0, help="D_k = d·I of τ_D,k at the current instant", eq="(3.27)",
                            unit="1/s")

@@ -298,9 +298,9 @@ register(TrackTask(
     spec={"type": "arc", "center": [-0.25832549140221034, 0.38942062477214623, _LWR_P0[2]],
           "start": _LWR_P0, "angle": 2 * math.pi, "normal": [0.0, 0.0, 1.0]},
     source="Sec. 3.5, Figs. 3.14-3.17, Table 3.3",
-    note=_LWR_NOTE + " The circle takes joint 4 to 2.19 rad (limit 2.09) and, except under MTN, joint 5 "
-                     "to 3.0-3.3 rad (limit 2.97): reported as a warning (q_limit_violations); the plants "
-                     "do not enforce position limits.",
+    note=_LWR_NOTE + " The circle takes joint 4 (and, except under MTN, joint 5) past its limits: "
+                     "reported as a warning with the values reached (q_limit_violations); the plants do "
+                     "not enforce position limits.",
     thesis={"table": thesis.TABLE_3_3["source"], "mean_tau_norm": thesis.TABLE_3_3["mean_tau_norm"],
             "experiment": thesis.TABLE_3_3["experiment"]},
     **_LWR_COMMON))

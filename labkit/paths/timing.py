@@ -144,7 +144,8 @@ def bang_bang(length, a_max) -> TimingLaw:
 
 
 def desired(path: CartesianPath, law: TimingLaw, t, arc_length: bool = False):
-    """Desired task trajectory (x_d, ẋ_d, ẍ_d) at time(s) t along ``path`` timed by ``law``.
+    """Desired task trajectory (x_d, ẋ_d, ẍ_d) at time(s) t along ``path`` timed by ``law``:
+    x = x(s), s = s(t) (3.28).
 
     As written in the thesis, s = σ/l, ṡ = σ̇/l, s̈ = σ̈/l (3.30) and (3.29):
     ẋ = x' ṡ, ẍ = x' s̈ + x'' ṡ². This moves at the law's speed only on paths with constant
