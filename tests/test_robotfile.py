@@ -152,18 +152,17 @@ def test_example_in_robots_plan_execute_show(tmp_path):
 
 def test_example_tracks_in_the_ch3_loop():
     """The Ch. 3 controllers on the example robot: MBPD along a short line from its home."""
-    from labkit import paths
     from labkit.ch3.loop import simulate
     from labkit.ch3.tasks import TrackTask, get
 
     rob = load_robot_file(EXAMPLE)
     base = get("planar3r-hs", "short")
     x0 = rob.fk(rob.home)
-    path = paths.Line(x0, x0 + np.array([0.2, -0.2]))
-    task = TrackTask(name="line", robot="planar4r", title="example", path=path,
-                     law=paths.bang_bang(float(path.length), 2.0), q0=rob.home,
-                     ts=base.ts, kp=base.kp, kd=base.kd, preview=base.preview, damping_mtnd=base.damping_mtnd,
-                     damping_k=base.damping_k, damping_k1=base.damping_k1)
+    # a task is data: the path as a task file's [path], the timing law as its [timing]
+    task = TrackTask(name="line", robot="planar4r", chapter=3, title="example",
+                     spec={"type": "line", "p0": x0.tolist(), "p1": (x0 + np.array([0.2, -0.2])).tolist()},
+                     q0=tuple(rob.home), timing={"law": "bang-bang", "a_max": 2.0},
+                     controller=dict(base.controller), method=dict(base.method))
     run_ = simulate(rob, task, "mbpd", plant="pybullet", tf=0.2)
     assert run_.status in ("ok",) or run_.status.startswith("warning")
     assert np.max(np.linalg.norm(run_.x - run_.x_d, axis=1)) < 0.01
