@@ -14,7 +14,7 @@ import pytest
 from labkit import impl as impl_mod
 from labkit.ch3 import methods as CM
 from labkit.cli.app import main
-from labkit.methods import METHODS, Method, get, register
+from labkit.methods import METHODS, get, register
 from labkit.model.robot import load
 
 ROOT = Path(__file__).resolve().parent.parent
