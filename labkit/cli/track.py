@@ -129,7 +129,8 @@ def _task_and_robot(robot, task, task_file):
 
 
 def register(app):
-    @app.command("track")
+    from labkit.cli import media
+
     def track(
         robot: Optional[str] = typer.Option(None, "--robot", help="planar3r-hs (default), ur10, lwr4, or the task "
                                                                   "file's \\[robot] name"),
@@ -167,6 +168,7 @@ def register(app):
                                                            "{\"sweep\": [...], \"figures\": [...]})"),
         out: Optional[Path] = typer.Option(None, "--out", help="write PNG figures to this folder"),
         force: bool = typer.Option(False, "--force", help="overwrite existing figures in --out"),
+        **media_opts,  # --gif, --mp4, --html and their settings (labkit.cli.media)
     ):
         """Track a Cartesian path with a torque-optimizing controller (thesis Ch. 3): MTN goes
         unstable on long paths, MBP's short preview and MTND's momentum damping keep it stable.
@@ -234,12 +236,20 @@ def register(app):
             _exit_if_diverged(err_console, sweep_runs)
             return
         _check_params(rob, tk, methods, kw, given)
+        settings = media.check(media_opts, folder)
         with outputs.allow_overwrite(force):
             if folder is not None:  # an existing figure is refused before minutes of simulation
                 for f in figure_paths(rob, tk, methods, folder).values():
                     outputs.claim(f)
+                for m in methods:
+                    for f in media.paths(settings, folder, f"{rob.name}_{tk.name}_{m.name}_tracked"):
+                        outputs.claim(f)
             runs = _run_all(rob, tk, methods, kw, given, as_json)
             figs = [] if folder is None else write_figures(rob, tk, runs, folder)
+            for run in runs if settings else []:  # the arm under each controller, animated
+                cap = f"{run.record.label} on {rob.name} '{tk.name}' (Ch. 3): {run.status}"
+                figs += media.write(settings, rob, run.t, run.q, folder, f"{rob.name}_{tk.name}_{run.method}_tracked",
+                                    cap, path_xyz=run.x_d[::5], extra={"method": run.method, "status": run.status})
         rows = [summary(r) for r in runs]
         for r in rows:
             r["figures"] = [str(f) for f in figs]
@@ -248,6 +258,8 @@ def register(app):
         else:
             _print_table(console, rob, tk, rows, figs)
         _exit_if_diverged(err_console, runs)
+
+    app.command("track")(media.with_options(track))
 
 
 def _check_params(rob, tk, methods, kw, given) -> None:
