@@ -362,19 +362,30 @@ class StartOffPathError(InputError):
 
     Fields: ``name`` (what gave q0: ``"q0"`` or a task file's key), ``value`` (q0),
     ``distance`` (‖f(q0) − x(0)‖ [m]), ``limit`` (the largest accepted [m]), ``x0``, ``fx0``,
-    ``remedies`` ((parameter, what it does) pairs that would fix it, named as the caller of
-    :func:`labkit.tasks.check_start` says them: Python names, or the CLI's options)."""
+    ``remedies`` ((parameter, what it does) pairs that would fix it). The advice names the
+    remedies as :class:`Param` references (``shift_path=True``; on the command line
+    ``--shift-path``).
+
+    Example:
+        >>> e = StartOffPathError(name="q0", value=[0.0], distance=0.2, limit=0.05, x0=[0.0, 1.0],
+        ...                       fx0=[0.2, 1.0], remedies=(("shift_path", "translate the path"),))
+        >>> str(e).split("; ")[1]
+        'use shift_path=True (translate the path), or give a q0 whose f(q0) is on x(0)'
+    """
 
     FIELDS = ("name", "value", "expected", "distance", "limit", "x0", "fx0", "remedies")
 
     def __init__(self, message=None, *, hint=None, **fields):
         fields.setdefault("expected", f"f(q0) within {_fmt(fields.get('limit'))} m of the path start x(0)")
+        if hint is None:
+            hint = ["use "]
+            for r, words in fields.get("remedies") or ():
+                hint += [Param(r, True), f" ({words}), "]
+            hint.append("or give a q0 whose f(q0) is on x(0)")
         super().__init__(message, hint=hint, **fields)
 
     def describe(self, namer=None) -> str:
-        name = namer(self.name) if namer is not None and isinstance(self.name, str) else self.name
-        msg = (f"{name}: f(q0) = {_fmt(self.fx0)} m is {self.distance * 100:.1f} cm from the path "
-               f"start x(0) = {_fmt(self.x0)} m (more than {self.limit * 100:g} cm): the method would not "
-               "follow this path")
-        fixes = [f"{r} ({words})" for r, words in (self.remedies or ())]
-        return msg + "; use " + ", ".join(fixes + ["or give a q0 whose f(q0) is on x(0)"])
+        name = (namer or python_name)(self.name) if isinstance(self.name, str) else self.name
+        return (f"{name}: f(q0) = {_fmt(self.fx0)} m is {self.distance * 100:.1f} cm from the path "
+                f"start x(0) = {_fmt(self.x0)} m (more than {self.limit * 100:g} cm): the method would not "
+                "follow this path")

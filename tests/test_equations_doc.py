@@ -1,6 +1,6 @@
 """docs/equations.md says where each equation of the thesis lives: every row's file and function
 exist, the function's docstring cites the equation (itself or in a range), and no equation of a
-chapter is left out (Chapter 2: (2.1)-(2.35))."""
+chapter is left out (Chapter 2: (2.1)-(2.35); Chapter 3: (3.1)-(3.33))."""
 import importlib
 import re
 from pathlib import Path
@@ -10,7 +10,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 DOC = ROOT / "docs" / "equations.md"
 #: how many numbered equations each chapter of the thesis has
-EQUATIONS = {2: 35}
+EQUATIONS = {2: 35, 3: 33}
 
 
 def _rows(chapter: int) -> list[tuple]:
@@ -45,7 +45,7 @@ def cites(doc: str, eq: str) -> bool:
     return False
 
 
-@pytest.mark.parametrize("row", _rows(2), ids=lambda r: f"{r[0]} {r[2]}")
+@pytest.mark.parametrize("row", _rows(2) + _rows(3), ids=lambda r: f"{r[0]} {r[2]}")
 def test_each_row_names_a_function_whose_docstring_cites_it(row):
     eq, path, name = row
     obj = _module(path)

@@ -40,12 +40,18 @@ def test_every_path_type_and_key_is_documented():
 
 
 def test_every_method_parameter_is_documented():
-    from labkit.ch2.plan import PARAM_NAMES
-
     text = section("method")
-    names = set(PARAM_NAMES) | {p for m in METHODS.values() for p in m.param_names()}
-    for p in sorted(names):
-        assert f"| `{p}` |" in text, p
+    for chapter in (2, 3):
+        part = text.split(f"**Ch. {chapter}**", 1)[1].split("**Ch. ", 1)[0]
+        for m in (m for m in METHODS.values() if m.chapter == chapter):
+            for p in m.param_names():
+                row = next((ln for ln in part.splitlines() if ln.startswith(f"| `{p}` |")), None)
+                assert row is not None, (chapter, m.name, p)
+                assert m.label in row.split("|")[2], (m.name, p, row)  # the row says which methods have it
+                default = next(f.default for f in m.param_fields() if f.name == p)
+                if default is not None:  # and the default (None: a rule the row states, e.g. T_s)
+                    shown = f"{default:g}" if isinstance(default, float) else f"`{default}`"
+                    assert shown in row.split("|")[4], (m.name, p, shown, row)
 
 
 def test_the_examples_listed_exist_and_every_example_is_listed():

@@ -18,16 +18,12 @@ from __future__ import annotations
 import numpy as np
 
 from labkit.errors import DivergenceError, InfeasibleError, InputError, LabkitError, Message, Param
+#: |q0_i| and ‖f(q0) − x(0)‖ beyond these are refused, by both chapters
+from labkit.tasks import FAR_START, Q_ABS_MAX
 from labkit.validate import number
 
 #: the start policies, as ``plan(q0_policy=...)`` takes them
 Q0_POLICIES = ("keep", "shift", "project")
-#: joint angles beyond this [rad] are refused: no arm needs more than a few turns, and fk of a
-#: huge angle overflows (NaN) instead of failing clearly
-Q_ABS_MAX = 1e3
-#: f(q0) farther than this [m] from x(0) (path and q0 kept as given) is refused: the methods would
-#: plan a different motion (ACC's PD term would first fly the arm to the path)
-FAR_START = 0.05
 #: offsets of f(q0) from x(0) below this [m] get no note (round-off of a q0 printed to 4 digits)
 NOTE_OFFSET = 1e-4
 #: (2.29) in the time domain (semi-implicit Euler at 1 ms until ‖q̇‖ < 1e-3, or t_max): δ1, D = d·I,

@@ -235,7 +235,7 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
              damping=None, damping_next=None, kp=None, kd=None, weights=None, check_qp=False,
              q0=None, progress=None, tf=None, shift_path=False) -> Run:
     """Run ``method`` on ``task`` in closed loop (Sec. 3.2-3.3): τ_k = M_k q̈_k + n_k (3.1b) with
-    q̈_k the first n entries of the closed-form solution (3.8) of the method's LQ problem.
+    q̈_k the first n entries of the closed-form solution (3.8) of the method's LQ problem (3.1).
 
     ``robot``, ``task`` and ``method`` are objects or registry names; parameters left None take
     the task's thesis values (:func:`resolve`). ``weights`` is (w_k, w_k+1). ``tf`` shortens (or

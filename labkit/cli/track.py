@@ -181,7 +181,7 @@ def register(app):
         from labkit.ch3 import tasks as TT
         from labkit.cli.app import console, err_console, out_dir, parse_vector, print_json
         from labkit.ch3.metrics import summary
-        from labkit.tasks import SHIFT_PATH, check_q0, check_start
+        from labkit.tasks import check_q0, check_start
 
         if task == "list":
             rows = [{"robot": t.robot, "task": t.name, "title": t.title} for t in TT.all_tasks()]
@@ -210,7 +210,7 @@ def register(app):
             q_name = tfile.key("robot", "q0")
         qv = check_q0(rob, tk.q0 if qv is None else qv, q_name)
         tk = tk.starting_at(qv, rob, shift_path=shift_path)
-        check_start(rob, tk.path(), qv, name=q_name, remedies=(("--shift-path", SHIFT_PATH[1]),))
+        check_start(rob, tk.path(), qv, name=q_name)
         folder = out_dir(out)
         kw = dict(impl=impl, plant=plant, ts=ts, kp=kp, kd=kd, check_qp=check_qp, tf=tf)
         if sweep is not None:
