@@ -186,3 +186,23 @@ def test_the_thesis_numbers_come_from_labkit_thesis(results):
     # the figures' notes quote the thesis' intervals from the same place
     lo, hi = thesis.FIG_3_4["good"]
     assert f"T ∈ [{lo:g}, {hi:g}] s good" in results["fig-3.4"]["notes"][0]
+
+
+def test_the_limits_note_is_built_from_the_runs_violations():
+    from types import SimpleNamespace as NS
+
+    from labkit.scenarios.ch3 import _limits_note
+
+    def v(joint, worst, lim):
+        return {"joint": joint, "worst": worst, "range": [-lim, lim], "excess": abs(worst) - lim, "first_t": 1.0}
+
+    runs = {"mtn": NS(q_limit_violations=[v(4, 2.186, 2.0944)]),
+            "mtnd": NS(q_limit_violations=[v(4, 2.185, 2.0944), v(5, 3.276, 2.9671)]),
+            "mbp": NS(q_limit_violations=[v(4, 2.186, 2.0944), v(5, 3.009, 2.9671)])}
+    assert _limits_note("circle", runs) == (
+        " The circle takes joint 4 to 2.19 rad (limit 2.09) and, except under MTN, joint 5 to 3.0-3.3 rad "
+        "(limit 2.97): reported as a warning (q_limit_violations); the plants do not enforce position limits.")
+    only = {"mtn": NS(q_limit_violations=[]), "mtnd": NS(q_limit_violations=[]),
+            "mbp": NS(q_limit_violations=[v(2, -1.5, 1.0)])}
+    assert _limits_note("line", only).startswith(" The line takes, under MBP, joint 2 to -1.50 rad (limit 1.00)")
+    assert _limits_note("line", {"mtn": NS(q_limit_violations=[])}) == ""

@@ -298,9 +298,8 @@ register(TrackTask(
     spec={"type": "arc", "center": [-0.25832549140221034, 0.38942062477214623, _LWR_P0[2]],
           "start": _LWR_P0, "angle": 2 * math.pi, "normal": [0.0, 0.0, 1.0]},
     source="Sec. 3.5, Figs. 3.14-3.17, Table 3.3",
-    note=_LWR_NOTE + " The circle takes joint 4 (and, except under MTN, joint 5) past its limits: "
-                     "reported as a warning with the values reached (q_limit_violations); the plants do "
-                     "not enforce position limits.",
+    # which joints leave their limits, and how far, the scenarios say from the runs (scenarios/ch3.py)
+    note=_LWR_NOTE,
     thesis={"table": thesis.TABLE_3_3["source"], "mean_tau_norm": thesis.TABLE_3_3["mean_tau_norm"],
             "experiment": thesis.TABLE_3_3["experiment"]},
     **_LWR_COMMON))

@@ -58,6 +58,31 @@ def _warning_notes(runs: dict) -> list[str]:
     return [f"warning ({_label(m)}): {w}" for m, run in runs.items() for w in run.warnings]
 
 
+def _limits_note(task: str, runs: dict) -> str:
+    """One sentence on the joints the runs take past their limits, from the runs'
+    ``q_limit_violations`` (empty when none does): the farthest value reached (0.01 rad; a spread
+    over methods to 0.1 rad), the limit, and which methods do it."""
+    joints: dict[int, dict] = {}
+    for m, run in runs.items():
+        for v in run.q_limit_violations:
+            joints.setdefault(v["joint"], {})[m] = v
+    if not joints:
+        return ""
+    parts = []
+    for j, by in sorted(joints.items()):
+        worst = [v["worst"] for v in by.values()]
+        lim = max(abs(b) for b in next(iter(by.values()))["range"])
+        spread = len({f"{w:.2f}" for w in worst}) > 1
+        reach = f"{min(worst):.1f}-{max(worst):.1f}" if spread else f"{worst[0]:.2f}"
+        missing = [_label(m) for m in runs if m not in by]
+        who = ("" if not missing else f"except under {', '.join(missing)}, " if len(missing) < len(by)
+               else f"under {', '.join(_label(m) for m in by)}, ")
+        sep = (" and" if parts else "") + ("," if who else "")
+        parts.append(f"{sep} {who}joint {j} to {reach} rad (limit {lim:.2f})")
+    return (f" The {task} takes" + "".join(parts) + ": reported as a warning (q_limit_violations); "
+            "the plants do not enforce position limits.")
+
+
 def _figs(robot, task, runs: dict, out: Path | None, tag: str) -> list[str]:
     if out is None:
         return []
@@ -266,7 +291,7 @@ def _table(tag, robot, task, full, out, what):
         f"oscillation of ‖q̇‖ (RMS above a 0.1 s moving average): {base} {base_osc:.3g} rad/s, the others at "
         f"most {rest:.3g} rad/s ({f'{base} highest' if base_osc > rest else f'{base} not the highest'}).",
         f"MBP/MBPD preview T = {', '.join(f'{T:g}' for T in previews)} s (the thesis' value for this task).",
-        MODEL_NOTE, tk.note]
+        MODEL_NOTE, tk.note + _limits_note(task, runs)]
     notes += _warning_notes(runs)
     cols = ["method"] + [c for c in rows[0] if c.startswith("thesis_")] + COLUMNS[1:] + ["preview"]
     return {"scenario": tag, "rows": rows, "columns": cols, "notes": notes,
