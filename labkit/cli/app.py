@@ -187,15 +187,27 @@ def robots(as_json: bool = typer.Option(False, "--json", help="print a JSON list
 # -- reproduce -----------------------------------------------------------------------------------
 @app.command()
 def reproduce(
-    name: str = typer.Argument(..., help="scenario, e.g. table-2.1, fig-3.3 (labkit reproduce list)"),
+    name: str = typer.Argument(..., help="scenario, e.g. table-2.1, fig-3.3; 'all' for every scenario and "
+                                         "report.html; 'list' to list them"),
     as_json: bool = typer.Option(False, "--json", help="print JSON"),
-    out: Optional[Path] = typer.Option(None, "--out", help="write figures to this folder"),
+    out: Optional[Path] = typer.Option(None, "--out", help="write figures to this folder (all: JSON, figures "
+                                       "and report.html, default reproduce-output)"),
     quick: bool = typer.Option(False, "--quick", help="coarse variant (what the tests run)"),
     force: bool = typer.Option(False, "--force", help="overwrite existing figures in --out"),
+    only: Optional[str] = typer.Option(None, "--only", help="with all: the scenarios whose name contains this"),
 ):
-    """Re-run one of the thesis' tables or figures and print our numbers beside the thesis'."""
+    """Re-run one of the thesis' tables or figures (or all of them) and print our numbers beside the thesis'."""
     from labkit import scenarios
 
+    if name.lower() == "all":
+        from labkit.cli.reproduce import reproduce_all
+
+        rc = reproduce_all(out, quick=quick, force=force, as_json=as_json, only=only)
+        if rc:
+            raise typer.Exit(rc)
+        return
+    if only is not None:
+        raise InputError(name="only", value=only, expected="used with 'labkit reproduce all' only")
     if name == "list":
         sc = scenarios.all_scenarios()
         if as_json:

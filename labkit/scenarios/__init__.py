@@ -7,9 +7,11 @@ where and why they cannot match. ``full=False`` is the quick variant tests use.
 """
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import importlib
 from dataclasses import dataclass
-from typing import Callable
+from typing import Callable, Iterable
 
 from labkit.errors import UnknownNameError
 
@@ -32,6 +34,42 @@ def scenario(name: str, title: str):
         SCENARIOS[name] = Scenario(name, title, fn)
         return fn
     return deco
+
+
+# whoever watches the run (labkit.report.run.Progress); None: nobody, steps() only iterates
+_watcher: contextvars.ContextVar = contextvars.ContextVar("labkit_scenario_progress", default=None)
+
+
+@contextlib.contextmanager
+def reporting(progress):
+    """Within this block, :func:`steps` inside scenarios reports to ``progress``."""
+    token = _watcher.set(progress)
+    try:
+        yield
+    finally:
+        _watcher.reset(token)
+
+
+def steps(items: Iterable, label: str):
+    """Iterate ``items`` (a scenario's long loop: its rows, grid points, preview windows) and tell
+    the run's progress about each one; plain iteration when nobody watches.
+
+    Example:
+        >>> list(steps([1, 2, 3], "rows"))
+        [1, 2, 3]
+    """
+    items = list(items)
+    watcher = _watcher.get()
+    if watcher is None:
+        yield from items
+        return
+    watcher.steps_start(label, len(items))
+    try:
+        for x in items:
+            yield x
+            watcher.step()
+    finally:
+        watcher.steps_end()
 
 
 def all_scenarios() -> dict[str, Scenario]:

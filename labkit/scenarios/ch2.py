@@ -21,7 +21,7 @@ import numpy as np
 
 from labkit import thesis
 from labkit.errors import LabkitError
-from labkit.scenarios import scenario
+from labkit.scenarios import scenario, steps
 
 
 def _methods():
@@ -94,7 +94,7 @@ def table_2_1(full: bool = True, out: Optional[Path] = None) -> dict:
     for t in thesis.TABLE_2_1["rows"]:
         by_method.setdefault(t["method"], []).append(t)
     compared = []  # one plan per method for the comparison figure: the reading that reproduces
-    for m in _methods():
+    for m in steps(_methods(), "methods"):
         mine = by_method.get(m.name, [{"params": {}, "tf": None}])
         for t in mine:
             last = t is mine[-1]  # the method's best row: the one its figures show
@@ -180,7 +180,7 @@ def fig_2_11(full: bool = True, out: Optional[Path] = None) -> dict:
 
     st = _settings(full)
     rows, figures = [], []
-    for method, name in thesis.FIG_2_11["sweeps"]:
+    for method, name in steps(thesis.FIG_2_11["sweeps"], "sweeps"):
         m = _method(method)
         lo, hi = m.param_spec(name)["sweep"]
         vals = np.round(np.linspace(lo, hi, _FIG_2_11_POINTS["full" if full else "quick"][name]), 4)
@@ -286,7 +286,7 @@ def _method_table(robot: str, tasks, full: bool, scale: float = 1.0) -> tuple[li
     from labkit.ch2.methods import GAMMA_MODES
 
     rows, orders = [], []
-    for task in tasks:
+    for task in steps(tasks, "tasks"):
         st = _spatial_settings(full, robot, task)
         tk = plan_tasks.get(robot, task)
         by_mode: dict = {mode: [] for mode in GAMMA_MODES}

@@ -11,7 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from labkit import thesis
-from labkit.scenarios import scenario
+from labkit.scenarios import scenario, steps
 
 COLUMNS = ["method", "mean_tau_norm", "peak_tau_norm", "peak_ratio_2nd_1st_half", "final_qd_norm",
            "max_task_error", "oscillation", "tau_limit_ratio", "status"]
@@ -164,7 +164,7 @@ def _sweep(robot, task, method, previews, good, out, tag, title, plant="model", 
     rec = get_method(method)
     base = get_method(rec.traits["zero_preview"])
     ref = simulate(robot, task, base.name, plant=plant, **kw)
-    runs = [simulate(robot, task, rec.name, preview=T, plant=plant, **kw) for T in previews]
+    runs = [simulate(robot, task, rec.name, preview=T, plant=plant, **kw) for T in steps(previews, "preview windows")]
     sm = summary(ref)
     rows = [{"T": 0.0, "method": base.label, **{k: sm[k] for k in COLUMNS[1:]}, "good": good(sm, sm)}]
     for T, run in zip(previews, runs):

@@ -19,7 +19,7 @@ from labkit.outputs import claim
 
 from labkit import thesis
 from labkit.errors import LabkitError, Message
-from labkit.scenarios import scenario
+from labkit.scenarios import scenario, steps
 
 def _methods() -> list:
     """The Ch. 2 methods in the column order of Table 2.3 (ACC, WPV, PGV), then any other."""
@@ -145,7 +145,7 @@ def table_2_3(full: bool = True, out: Optional[Path] = None) -> dict:
     rows = []
     results = {}
     tasks = thesis.TABLE_2_3["tasks"]
-    for name, tk in tasks.items():
+    for name, tk in steps(tasks.items(), "tasks"):
         row, res = _row(robot, name, np.array(tk["q0"]), cfg, tk["tf"], tk["params"],
                         xf=np.array(tk["xf"]), notes=notes)
         rows.append(row)

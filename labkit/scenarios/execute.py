@@ -17,7 +17,7 @@ from typing import Optional
 import numpy as np
 
 from labkit import thesis
-from labkit.scenarios import scenario
+from labkit.scenarios import scenario, steps
 
 #: what the scenarios execute with (see the module docstring)
 CONTROLLER = "pd"
@@ -79,7 +79,7 @@ def _trend(xs, ys) -> float:
 def table_2_8(full: bool = True, out: Optional[Path] = None) -> dict:
     st = _settings(full)
     rows, figures = [], []
-    for tau_pct, thesis_tf, thesis_err in thesis.TABLE_2_8:
+    for tau_pct, thesis_tf, thesis_err in steps(thesis.TABLE_2_8, "τ_max rows"):
         pr = _plan("line", "acc", tau_pct / 100.0, st)
         ex = _execute(pr)
         ct = _execute(pr, controller="computed-torque").summary()
@@ -133,7 +133,7 @@ def _trade_off_words(rho: float, spread: float, tf_change: float) -> str:
 
 def _executed_runs(task: str, methods, full: bool):
     st = _settings(full)
-    return [_execute(_plan(task, m, 0.95, st)) for m in methods]
+    return [_execute(_plan(task, m, 0.95, st)) for m in steps(methods, "methods")]
 
 
 def _figure_result(name: str, runs, notes, figures, thesis_tf=None) -> dict:

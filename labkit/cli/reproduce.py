@@ -1,0 +1,137 @@
+"""``labkit reproduce all``: every scenario, progress over them and inside the long ones, one
+summary table, each result's JSON and figures, and ``report.html``."""
+from __future__ import annotations
+
+import shlex
+import sys
+import time
+from pathlib import Path
+from typing import Optional
+
+from labkit.report.run import Progress
+
+DEFAULT_OUT = Path("reproduce-output")
+
+
+class LineProgress(Progress):
+    """Piped output (CI logs, make): one plain line per finished scenario, on stderr."""
+
+    def __init__(self, stream=None):
+        self.stream = stream or sys.stderr
+
+    def scenario_start(self, i, n, name, title):
+        print(f"[{i + 1}/{n}] {name} ...", file=self.stream, flush=True)
+
+    def scenario_end(self, i, n, entry):
+        print(f"[{i + 1}/{n}] {entry['name']}: {entry['status']} ({entry['seconds']:.1f} s)",
+              file=self.stream, flush=True)
+
+
+class BarProgress(Progress):
+    """A terminal: a rich bar over the scenarios and one inside the current scenario's loop."""
+
+    def __init__(self, console):
+        from rich.progress import BarColumn, MofNCompleteColumn, Progress as RP, TextColumn, TimeElapsedColumn
+
+        self.bars = RP(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+                       TimeElapsedColumn(), console=console, transient=True)
+        self.outer = None
+        self.inner = None
+
+    def __enter__(self):
+        self.bars.__enter__()
+        return self
+
+    def __exit__(self, *exc):
+        return self.bars.__exit__(*exc)
+
+    def scenario_start(self, i, n, name, title):
+        if self.outer is None:
+            self.outer = self.bars.add_task("scenarios", total=n)
+        self.bars.update(self.outer, description=f"scenarios: {name}", completed=i)
+
+    def scenario_end(self, i, n, entry):
+        self.bars.update(self.outer, completed=i + 1)
+        self.bars.console.print(f"{entry['name']}: {entry['status']} ({entry['seconds']:.1f} s)")
+
+    depth = 0  # loops inside loops: only the outermost one gets a bar
+
+    def steps_start(self, label, total):
+        self.depth += 1
+        if self.depth == 1:
+            self.inner = self.bars.add_task(f"  {label}", total=total)
+
+    def step(self):
+        if self.depth == 1:
+            self.bars.advance(self.inner)
+
+    def steps_end(self):
+        if self.depth == 1:
+            self.bars.remove_task(self.inner)
+            self.inner = None
+        self.depth -= 1
+
+
+def _progress(console, as_json: bool):
+    import contextlib
+
+    if console.is_terminal and sys.stderr.isatty():
+        return BarProgress(console)
+    return contextlib.nullcontext(LineProgress())
+
+
+def reproduce_all(out: Optional[Path], quick: bool, force: bool, as_json: bool,
+                  only: Optional[str] = None) -> int:
+    """The work of ``labkit reproduce all``; returns the exit code (1 when a scenario failed)."""
+    from labkit import outputs, scenarios
+    from labkit.cli.app import console, err_console, out_dir, print_json, print_result_table
+    from labkit.cli.errors import render_messages
+    from labkit.errors import InputError
+    from labkit.report import html, machine
+    from labkit.report.run import outputs_of, run_all, summary_rows, write_json
+    from rich.markup import escape
+
+    chosen = scenarios.all_scenarios()
+    if only:
+        chosen = {k: v for k, v in chosen.items() if only.lower() in k.lower()}
+        if not chosen:
+            raise InputError(name="only", value=only, expected="part of a scenario name (labkit reproduce list)")
+    out = out_dir(out or DEFAULT_OUT)
+    report = out / "report.html"
+    with outputs.allow_overwrite(force):
+        # every name this run writes, claimed before any work (figures are the scenarios' own)
+        for p in [report, out / "summary.json", *outputs_of(chosen, out)]:
+            outputs.claim(p)
+        for name in chosen:
+            d = out / name
+            if d.is_dir() and any(d.iterdir()) and not force:
+                raise outputs.OverwriteError(f"{d} holds figures of an earlier run: rerun with --force to "
+                                             "overwrite them, or give another --out folder")
+        t0 = time.perf_counter()
+        prog_cm = _progress(err_console, as_json)
+        with prog_cm as prog:
+            entries = run_all(chosen, full=not quick, out=out, progress=prog, render=render_messages)
+        wall = time.perf_counter() - t0
+        cmd = "labkit reproduce all" + (" --quick" if quick else "") + (f" --only {shlex.quote(only)}" if only else "")
+        info = machine.describe()
+        html.write_report(report, entries, title="labkit: the thesis reproduced", wall_time=wall,
+                          machine=info, command=cmd,
+                          intro="Every scenario labkit knows, ours beside the numbers Al Khudir's thesis prints. "
+                                + ("Quick variant: coarse grids, numbers move slightly. " if quick else ""))
+        summary = {"command": cmd, "quick": quick, "wall_time_s": wall, "machine": info,
+                   "report": str(report), "scenarios": summary_rows(entries)}
+        write_json(out / "summary.json", summary)
+    failed = [e for e in entries if e["status"] == "failed"]
+    if as_json:
+        print_json(summary)
+    else:
+        rows = summary_rows(entries)
+        print_result_table({"rows": rows, "columns": ["scenario", "ours", "thesis", "ratio", "status"]},
+                           title=f"labkit reproduce all{' --quick' if quick else ''}")
+        for r in rows:
+            console.print(f"[bold]{escape(r['scenario'])}[/bold] ({escape(r['compared'])}): {escape(r['reason'])}",
+                          highlight=False)
+        console.print(f"wall time {wall:.1f} s on {info['cores']} cores ({info['cpu']})")
+        console.print(f"JSON and figures in {out}/")
+        console.print(str(report))
+    return 1 if failed else 0

@@ -1,0 +1,185 @@
+"""``report.html``: one self-contained page of a run (every image embedded as a data URI, no
+script, no font or style from anywhere): the summary table, then a section per thesis table or
+figure with ours beside the thesis', the notes on what differs and why, the figures, and the
+versions, the machine and the wall time.
+"""
+from __future__ import annotations
+
+import base64
+import datetime as _dt
+import math
+import os
+import re
+from html import escape
+from pathlib import Path
+
+from labkit.report import compare
+
+_MIME = {".png": "image/png", ".gif": "image/gif", ".jpg": "image/jpeg", ".jpeg": "image/jpeg",
+         ".svg": "image/svg+xml"}
+
+_STYLE = """
+body{font-family:'DejaVu Sans',Helvetica,Arial,sans-serif;margin:0 auto;max-width:1100px;padding:1em 2em;color:#222}
+h1{font-size:1.6em;margin-bottom:.2em} h2{margin-top:2em;border-bottom:1px solid #ccc}
+h3{margin-top:1.6em} table{border-collapse:collapse;margin:.6em 0;font-size:.88em}
+td,th{border:1px solid #ddd;padding:.2em .5em;text-align:left;vertical-align:top}
+td.n{text-align:right;font-variant-numeric:tabular-nums;white-space:nowrap} th{background:#f4f4f4}
+.s{font-weight:bold;white-space:nowrap} .reproduced{color:#1a7f37} .differs{color:#b35900}
+.not-comparable{color:#555} .failed{color:#c62828} .meta{color:#555;font-size:.9em}
+figure{display:inline-block;margin:.5em;vertical-align:top;max-width:100%}
+figure img{max-width:100%;height:auto;border:1px solid #eee} figcaption{font-size:.8em;color:#555}
+pre{background:#f7f7f7;padding:.6em;overflow-x:auto;font-size:.85em} ul.notes li{margin:.3em 0}
+nav a{margin-right:.6em}
+"""
+
+
+def data_uri(path: Path) -> str:
+    """The file as a ``data:`` URI (what makes the page self-contained)."""
+    path = Path(path)
+    mime = _MIME.get(path.suffix.lower(), "application/octet-stream")
+    return f"data:{mime};base64," + base64.b64encode(path.read_bytes()).decode("ascii")
+
+
+def fmt(v) -> str:
+    """A cell: floats to 4 significant digits, missing values as a dash, dicts as k=v."""
+    if v is None:
+        return "—"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, float):
+        return "—" if not math.isfinite(v) else f"{v:.4g}"
+    if isinstance(v, dict):
+        return ", ".join(f"{k}={fmt(x)}" for k, x in v.items())
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(fmt(x) for x in v) + "]" if all(not isinstance(x, (dict, list)) for x in v) else f"{len(v)} items"
+    return str(v)
+
+
+def _slug(name: str) -> str:
+    return re.sub(r"[^a-z0-9]+", "-", name.lower()).strip("-")
+
+
+def _status(s: str) -> str:
+    return f'<span class="s {_slug(s)}">{escape(s)}</span>'
+
+
+def _num(v) -> str:
+    return f'<td class="n">{escape(fmt(v))}</td>'
+
+
+def _table(rows: list[dict], cols: list[str]) -> str:
+    head = "".join(f"<th>{escape(c)}</th>" for c in cols)
+    body = []
+    for r in rows:
+        cells = []
+        for c in cols:
+            v = r.get(c)
+            cells.append(_num(v) if isinstance(v, (int, float)) and not isinstance(v, bool)
+                         else f"<td>{escape(fmt(v))}</td>")
+        body.append("<tr>" + "".join(cells) + "</tr>")
+    return f"<table><tr>{head}</tr>{''.join(body)}</table>"
+
+
+def _pairs_table(pairs: list[dict]) -> str:
+    rows = ["<tr><th>row</th><th>ours</th><th>thesis</th><th>ours / thesis</th><th>within "
+            f"{compare.TOLERANCE:.0%}</th></tr>"]
+    for p in pairs:
+        rows.append(f"<tr><td>{escape(p['label'])}</td>{_num(p['ours'])}{_num(p['thesis'])}{_num(p['ratio'])}"
+                    f"<td>{'yes' if p['within'] else 'no'}</td></tr>")
+    return "<table>" + "".join(rows) + "</table>"
+
+
+def _figures(paths, root: Path | None) -> str:
+    out = []
+    for f in paths:
+        f = Path(f)
+        if not f.is_file():
+            out.append(f"<p class='failed'>figure missing: {escape(str(f))}</p>")
+            continue
+        name = f.name if root is None else os.path.relpath(f, root)
+        out.append(f'<figure><img src="{data_uri(f)}" alt="{escape(f.stem)}"><figcaption>{escape(name)}'
+                   "</figcaption></figure>")
+    return "".join(out)
+
+
+def _chapter(name: str) -> str:
+    m = re.search(r"(\d+)\.\d+", name)
+    return f"Chapter {m.group(1)}" if m else "Other"
+
+
+def section(e: dict, root: Path | None = None) -> str:
+    """One scenario (or demo step) as an HTML section."""
+    res = e.get("result") or {}
+    parts = [f'<h3 id="{_slug(e["name"])}">{escape(e["name"])}: {escape(e.get("title", ""))}</h3>',
+             f"<p>{_status(e['status'])}: {escape(e.get('reason') or '')}. "
+             f"<span class='meta'>{e.get('seconds', 0):.1f} s</span></p>"]
+    if e.get("error"):
+        parts.append(f"<pre class='failed'>{escape(e['error'])}</pre>")
+        if e.get("traceback"):
+            parts.append(f"<details><summary>traceback</summary><pre>{escape(e['traceback'])}</pre></details>")
+    if e.get("pairs"):
+        parts.append("<p><b>Ours beside the thesis'</b></p>" + _pairs_table(e["pairs"]))
+    rows = res.get("rows") or []
+    if rows:
+        cols = res.get("columns") or list(rows[0])
+        tab = _table(rows, cols)
+        parts.append(tab if len(rows) <= 12 else
+                     f"<details><summary>all {len(rows)} rows</summary>{tab}</details>")
+    if e.get("text"):
+        parts.append(f"<pre>{escape(e['text'])}</pre>")
+    notes = res.get("notes") or []
+    if notes:
+        parts.append("<p><b>What differs and why</b></p><ul class='notes'>"
+                     + "".join(f"<li>{escape(str(n))}</li>" for n in notes) + "</ul>")
+    parts.append(_figures(e.get("figures") or [], root))
+    return "<section>" + "".join(parts) + "</section>"
+
+
+def write_report(path: Path, entries: list[dict], *, title: str, wall_time: float, machine: dict,
+                 command: str, intro: str = "") -> Path:
+    """Write the page to ``path`` (atomically) and return it."""
+    from labkit import outputs
+
+    path = outputs.claim(path)
+    root = path.parent
+    counts: dict = {}
+    for e in entries:
+        counts[e["status"]] = counts.get(e["status"], 0) + 1
+    summary = ["<tr><th>scenario</th><th>compared</th><th>ours</th><th>thesis</th><th>ratio</th>"
+               "<th>status</th><th>reason</th><th>time [s]</th></tr>"]
+    for e in entries:
+        h = e.get("headline") or {}
+        summary.append(f"<tr><td><a href='#{_slug(e['name'])}'>{escape(e['name'])}</a></td>"
+                       f"<td>{escape(h.get('label', '—'))}</td>{_num(h.get('ours'))}{_num(h.get('thesis'))}"
+                       f"{_num(h.get('ratio'))}<td>{_status(e['status'])}</td><td>{escape(e.get('reason') or '')}</td>"
+                       f"{_num(round(e.get('seconds', 0.0), 1))}</tr>")
+    chapters: dict = {}
+    for e in entries:
+        chapters.setdefault(_chapter(e["name"]), []).append(e)
+    body = [f"<h1>{escape(title)}</h1>",
+            f"<p class='meta'>{escape(command)} · {_dt.datetime.now().astimezone():%Y-%m-%d %H:%M %Z} · "
+            f"wall time {wall_time:.1f} s · " + ", ".join(f"{n} {escape(s)}" for s, n in counts.items()) + "</p>"]
+    if intro:
+        body.append(f"<p>{escape(intro)}</p>")
+    body.append("<nav>" + "".join(f"<a href='#{_slug(c)}'>{escape(c)}</a>" for c in chapters)
+                + "<a href='#machine'>Versions and machine</a></nav>")
+    body.append("<h2 id='summary'>Summary</h2><p>A number is <i>reproduced</i> when ours is within "
+                f"{compare.TOLERANCE:.0%} of the thesis'; the row shown is the first (all reproduced) or "
+                "the one farthest from the thesis.</p><table>" + "".join(summary) + "</table>")
+    for c, es in chapters.items():
+        body.append(f"<h2 id='{_slug(c)}'>{escape(c)}</h2>" + "".join(section(e, root) for e in es))
+    v = machine.get("versions", {})
+    body.append("<h2 id='machine'>Versions and machine</h2>"
+                f"<p>{escape(str(machine.get('cpu')))}, {machine.get('cores')} usable cores, "
+                f"{escape(str(machine.get('os')))}; wall time of the whole run {wall_time:.1f} s.</p>"
+                + _table([v], list(v)))
+    page = ("<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>"
+            f"<title>{escape(title)}</title><style>{_STYLE}</style></head><body>"
+            + "".join(body) + "</body></html>\n")
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        tmp.write_text(page, encoding="utf-8")
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return path

@@ -1,0 +1,40 @@
+"""What a run ran on: labkit's and its dependencies' versions, the CPU, the cores, the OS."""
+from __future__ import annotations
+
+import os
+import platform
+import sys
+from importlib import metadata
+
+#: the packages whose versions decide the numbers
+PACKAGES = ("numpy", "scipy", "pin", "pybullet", "toppra", "osqp", "numba", "matplotlib", "typer", "rich")
+
+
+def _cpu_model() -> str:
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def describe() -> dict:
+    """Versions, CPU model, usable cores, OS and Python, as a flat dict for the report."""
+    from labkit import __version__
+
+    versions = {"labkit": __version__, "python": platform.python_version()}
+    for p in PACKAGES:
+        try:
+            versions[p] = metadata.version(p)
+        except metadata.PackageNotFoundError:
+            versions[p] = "not installed"
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        cores = os.cpu_count()
+    return {"versions": versions, "cpu": _cpu_model(), "cores": cores,
+            "os": f"{platform.system()} {platform.release()} ({platform.machine()})",
+            "python_executable": sys.executable}
