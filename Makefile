@@ -32,8 +32,9 @@ sysdeps:
 	  fi; \
 	fi
 
+# `make demo DEMO_ARGS=--force` replaces an earlier demo-output/ (refused otherwise, like every command)
 demo: $(STAMP)
-	MPLBACKEND=Agg $(BIN)/labkit demo --out demo-output
+	MPLBACKEND=Agg $(BIN)/labkit demo --out demo-output $(DEMO_ARGS)
 
 test: sysdeps $(STAMP)
 	MPLBACKEND=Agg $(BIN)/python -m pytest

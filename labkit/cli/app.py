@@ -322,54 +322,9 @@ def _print_ratio_rows(rows: list[dict]) -> None:
             console.print(f"• {escape(str(r.get('name', '')))}: {escape(str(r['note']))}")
 
 
-# -- demo ----------------------------------------------------------------------------------------
-DEMO_STEPS = [
-    ("The robots and their limits", ["robots"]),
-    ("The KUKA LWR IV at its home pose (PyBullet, headless)", ["show", "lwr4", "--out", "{out}/robots", "--force"]),
-    ("The UR10 at its home pose", ["show", "ur10", "--out", "{out}/robots", "--force"]),
-    ("The 3R arm of Ch. 2 at q(0) = (π/4, π/4, π/4)", ["show", "planar3r", "--out", "{out}/robots", "--force"]),
-    ("Ch. 2: ACC + TOPP on the line (2.33), Table 2.1 setting, Q_γ of (2.17) as written",
-     ["plan", "--robot", "planar3r", "--task", "line", "--method", "acc", "--out", "{out}/plan-acc", "--force"]),
-    ("Ch. 2: the same ACC with Q_γ = Q.^γ entry by entry (the reading that gives Table 2.1's 0.3840 s)",
-     ["plan", "--robot", "planar3r", "--task", "line", "--method", "acc", "--gamma-mode", "elementwise",
-      "--out", "{out}/plan-acc", "--force"]),
-    ("Ch. 2: WPV (γ = 1.3) on the same line, for comparison",
-     ["plan", "--robot", "planar3r", "--task", "line", "--method", "wpv", "--gamma", "1.3", "--out", "{out}/plan-wpv", "--force"]),
-    ("Ch. 3: the four torque optimizers on the long 3R path (Fig. 3.3)",
-     ["track", "--robot", "planar3r-hs", "--task", "long", "--method", "all", "--out", "{out}/track-long", "--force"]),
-    ("Grading the reference solutions (what a student sees)", ["grade", "--impl", "solutions",
-                                                              "--results", "{out}/results.json", "--force"]),
-]
-
-
-@app.command()
-def demo(out: Path = typer.Option(Path("demo-output"), "--out", help="folder for the figures")):
-    """A short tour: the robots, a time-optimal plan (Ch. 2), the torque optimizers (Ch. 3), the grader."""
-    out = out_dir(out)
-    failed = []
-    for title, args in DEMO_STEPS:
-        args = [a.format(out=out) for a in args]
-        console.rule(f"[bold]{title}[/bold]")
-        console.print(f"$ labkit {' '.join(args)}", style="dim")
-        try:
-            rc = app(args=args, standalone_mode=False)
-            if isinstance(rc, int) and rc:
-                failed.append(title)
-        except LabkitError as e:
-            err_console.print(f"[red]error:[/red] {escape(str(e))}")
-            failed.append(title)
-        except SystemExit as e:  # a command that reports a failed run with its exit code
-            if e.code:
-                failed.append(title)
-    console.rule()
-    console.print(f"figures in {out}/")
-    if failed:
-        err_console.print(f"[red]{len(failed)} demo step(s) failed:[/red] " + "; ".join(failed))
-        raise typer.Exit(1)
-
-
 # -- registration of the command modules ---------------------------------------------------------
-from labkit.cli import execute as cli_execute  # noqa: E402
+from labkit.cli import demo as cli_demo  # noqa: E402
+from labkit.cli import execute as cli_execute
 from labkit.cli import grade as cli_grade
 from labkit.cli import plan as cli_plan
 from labkit.cli import show as cli_show
@@ -379,7 +334,7 @@ from labkit.cli import sweep as cli_sweep
 from labkit.cli import tune as cli_tune
 
 # execute, sweep and tune reuse plan's options: registered after it
-for _m in (cli_show, cli_plan, cli_execute, cli_track, cli_grade, cli_sweep, cli_tune, cli_compare):
+for _m in (cli_show, cli_plan, cli_execute, cli_track, cli_grade, cli_sweep, cli_tune, cli_compare, cli_demo):
     _m.register(app)
 
 

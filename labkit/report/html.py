@@ -25,7 +25,7 @@ h3{margin-top:1.6em} table{border-collapse:collapse;margin:.6em 0;font-size:.88e
 td,th{border:1px solid #ddd;padding:.2em .5em;text-align:left;vertical-align:top}
 td.n{text-align:right;font-variant-numeric:tabular-nums;white-space:nowrap} th{background:#f4f4f4}
 .s{font-weight:bold;white-space:nowrap} .reproduced{color:#1a7f37} .differs{color:#b35900}
-.not-comparable{color:#555} .failed{color:#c62828} .meta{color:#555;font-size:.9em}
+.not-comparable{color:#555} .ran{color:#1a5fb4} .failed{color:#c62828} .meta{color:#555;font-size:.9em}
 figure{display:inline-block;margin:.5em;vertical-align:top;max-width:100%}
 figure img{max-width:100%;height:auto;border:1px solid #eee} figcaption{font-size:.8em;color:#555}
 pre{background:#f7f7f7;padding:.6em;overflow-x:auto;font-size:.85em} ul.notes li{margin:.3em 0}
@@ -113,6 +113,8 @@ def section(e: dict, root: Path | None = None) -> str:
     parts = [f'<h3 id="{_slug(e["name"])}">{escape(e["name"])}: {escape(e.get("title", ""))}</h3>',
              f"<p>{_status(e['status'])}: {escape(e.get('reason') or '')}. "
              f"<span class='meta'>{e.get('seconds', 0):.1f} s</span></p>"]
+    if e.get("command"):
+        parts.append(f"<pre>$ {escape(e['command'])}</pre>")
     if e.get("error"):
         parts.append(f"<pre class='failed'>{escape(e['error'])}</pre>")
         if e.get("traceback"):

@@ -1,0 +1,185 @@
+"""``labkit demo`` (what ``make demo`` runs): the headline experiments at full resolution, written
+into one folder with the same kind of ``report.html`` as ``labkit reproduce all``.
+
+The steps: Table 2.1 with its phase planes; the 3R long path, MTN against MBPD and the other
+torque optimizers (Fig. 3.3); one spatial arm (the LWR on its line, ACC at 95 % limits) planned,
+executed on the PyBullet plant and animated; the grader on ``exercises`` and on ``solutions``.
+Each step is one labkit command run in-process with ``--json``, so the demo shows exactly what the
+commands do; a step that fails is reported and the others go on.
+"""
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import shlex
+import time
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+#: (name, title, arguments of the labkit command; {out} is the step's folder)
+STEPS = [
+    ("table-2.1", "Ch. 2: Table 2.1, PGV / WPV / ACC + TOPP on the 3R line, with phase planes",
+     ["reproduce", "table-2.1", "--out", "{out}", "--json"]),
+    ("fig-3.3", "Ch. 3: the 3R long path, MTN's late torque peak against MBPD, MTND and MBP (Fig. 3.3)",
+     ["reproduce", "fig-3.3", "--out", "{out}", "--json"]),
+    ("execute-lwr4", "Ch. 2: the LWR on its line, ACC at 95 % limits, planned, executed on the PyBullet plant "
+                     "(pd position loop, payload and friction the controller does not know) and animated",
+     ["execute", "--robot", "lwr4", "--task", "line", "--method", "acc", "--tau-scale", "0.95", "--qd-scale",
+      "0.95", "--controller", "pd", "--mismatch", "default", "--out", "{out}", "--gif", "--json"]),
+    ("grade-exercises", "The grader on the untouched exercises (what a student starts from)",
+     ["grade", "--impl", "exercises", "--no-results", "--json"]),
+    ("grade-solutions", "The grader on the reference solutions (full marks)",
+     ["grade", "--impl", "solutions", "--no-results", "--json"]),
+]
+
+#: quick variant (tests, CI): coarse grids; the grader on one step
+QUICK = {"table-2.1": ["--quick"], "fig-3.3": ["--quick"], "execute-lwr4": ["--ds", "0.005", "--grid", "200"],
+         "grade-exercises": ["--step", "ex01"], "grade-solutions": ["--step", "ex01"]}
+
+
+def _run_command(args: list[str]):
+    """Run ``labkit ARGS`` in this process; (exit code, parsed JSON or None, error text)."""
+    from labkit.cli.app import app
+    from labkit.cli.errors import user_message
+    from labkit.errors import LabkitError
+
+    buf = io.StringIO()
+    code, err = 0, None
+    try:
+        with contextlib.redirect_stdout(buf):
+            rc = app(args=args, standalone_mode=False)
+        code = rc if isinstance(rc, int) else 0
+    except LabkitError as e:
+        code, err = 2, f"{type(e).__name__}: {user_message(e)}"
+    except typer.Exit as e:
+        code = e.exit_code
+    except SystemExit as e:
+        code = e.code if isinstance(e.code, int) else 1
+    except (KeyboardInterrupt, MemoryError):
+        raise
+    except Exception as e:  # noqa: BLE001 - one step's bug must not stop the demo
+        code, err = 1, f"{type(e).__name__}: {e}"
+    text = buf.getvalue()
+    try:
+        data = json.loads(text) if text.strip() else None
+    except json.JSONDecodeError:
+        data = None
+    return code, data, err
+
+
+def _grade_result(data: dict) -> dict:
+    tests = data.get("tests", [])
+    passed = sum(1 for t in tests if t.get("score", 0) >= t.get("max_score", 1))
+    rows = [{"check": t.get("name"), "score": t.get("score"), "max": t.get("max_score"),
+             "output": (t.get("output") or "")[:160]} for t in tests]
+    return {"rows": rows, "columns": ["check", "score", "max", "output"],
+            "notes": [f"score {data.get('score')}/{data.get('max_score')}, {passed} of {len(tests)} checks passed, "
+                      f"{data.get('execution_time', 0):.1f} s"]}
+
+
+def _execute_result(data: dict, folder: Path) -> dict:
+    flat = {k: v for k, v in data.items() if isinstance(v, (int, float, str, bool)) or v is None}
+    figs = sorted(str(p) for p in folder.glob("*") if p.suffix in (".png", ".gif"))
+    return {"rows": [flat], "columns": list(flat)[:12], "notes": [], "figures": figs}
+
+
+def _step_entry(name, title, args, folder: Path) -> dict:
+    from labkit.report import compare
+
+    t0 = time.perf_counter()
+    code, data, err = _run_command(args)
+    entry = {"name": name, "title": title, "command": "labkit " + " ".join(shlex.quote(a) for a in args),
+             "seconds": 0.0, "result": None, "error": err, "pairs": [], "figures": []}
+    if err is None and code not in (0, None):
+        entry["error"] = f"exit code {code}"
+    if data is not None:
+        if name.startswith("grade"):
+            res = _grade_result(data)
+        elif name.startswith("execute"):
+            res = _execute_result(data, folder)
+        elif isinstance(data, list):  # a listing (robots --json): its rows
+            res = {"rows": data, "columns": list(data[0]) if data else [], "notes": []}
+        else:
+            res = data
+        entry["result"] = res
+        entry["figures"] = list(res.get("figures", []))
+        entry["pairs"] = compare.pairs(res)
+    entry["seconds"] = time.perf_counter() - t0
+    if entry["error"]:
+        entry.update(compare.verdict({}, entry["error"]))
+    elif entry["pairs"] or (entry["result"] or {}).get("claims"):
+        entry.update(compare.verdict(entry["result"]))
+    else:
+        note = (entry["result"] or {}).get("notes") or [""]
+        entry.update({"status": "ran", "reason": note[0] or "ran", "headline": None})
+    return entry
+
+
+def register(app):
+    @app.command()
+    def demo(
+        out: Path = typer.Option(Path("demo-output"), "--out", help="folder for the figures, the JSON and report.html"),
+        force: bool = typer.Option(False, "--force", help="overwrite an earlier demo in --out"),
+        quick: bool = typer.Option(False, "--quick", help="coarse grids and one graded step (what the tests run)"),
+        as_json: bool = typer.Option(False, "--json", help="print the run's summary as JSON (the last line is "
+                                                           "still written to report.html)"),
+    ):
+        """The headline experiments in one run (Table 2.1 with phase planes, MTN against MBPD, the LWR
+        planned, executed and animated, the grader) and a report.html; the last line printed is its path."""
+        from labkit import outputs
+        from labkit.cli.app import console, err_console, out_dir, print_json
+        from labkit.report import html, machine
+        from labkit.report.run import write_json
+
+        folder = out_dir(out)
+        report = folder / "report.html"
+        with outputs.allow_overwrite(force):
+            outputs.claim(report)  # an earlier demo is refused before any work
+            outputs.claim(folder / "summary.json")
+            for name, *_ in STEPS:
+                d = folder / name
+                if d.is_dir() and any(d.iterdir()) and not force:
+                    raise outputs.OverwriteError(f"{d} holds an earlier demo: rerun with --force to overwrite "
+                                                 "it, or give another --out folder")
+            entries = []
+            t0 = time.perf_counter()
+            for i, (name, title, args) in enumerate(STEPS):
+                step_dir = folder / name
+                args = [a.format(out=step_dir) for a in args] + (QUICK.get(name, []) if quick else [])
+                if force and "--out" in args:
+                    args.append("--force")
+                if not as_json:
+                    console.rule(f"[bold]{i + 1}/{len(STEPS)} {title}[/bold]")
+                    console.print(f"$ labkit {' '.join(shlex.quote(a) for a in args)}", style="dim", highlight=False)
+                e = _step_entry(name, title, args, step_dir)
+                entries.append(e)
+                if not as_json:
+                    style = "red" if e["status"] == "failed" else None
+                    console.print(f"{e['status']}: {e['reason']} ({e['seconds']:.1f} s)", style=style,
+                                  highlight=False, markup=False)
+            wall = time.perf_counter() - t0
+            info = machine.describe()
+            html.write_report(report, entries, title="labkit demo", wall_time=wall, machine=info,
+                              command="labkit demo" + (" --quick" if quick else ""),
+                              intro="The headline experiments of Al Khudir's thesis in labkit, each step one labkit "
+                                    "command (shown in its section).")
+            summary = {"wall_time_s": wall, "report": str(report), "machine": info,
+                       "steps": [{k: e.get(k) for k in ("name", "command", "status", "reason", "seconds", "figures")}
+                                 for e in entries]}
+            write_json(folder / "summary.json", summary)
+        failed = [e["name"] for e in entries if e["status"] == "failed"]
+        if as_json:
+            print_json(summary)
+        else:
+            console.rule()
+            console.print(f"{len(entries) - len(failed)} of {len(entries)} steps ran in {wall:.0f} s; "
+                          f"figures, JSON and the report in {folder}/")
+        if failed:
+            err_console.print(f"[red]{len(failed)} demo step(s) failed:[/red] {', '.join(failed)}")
+        if not as_json:
+            console.print(str(report), highlight=False, markup=False, soft_wrap=True)
+        if failed:
+            raise typer.Exit(1)

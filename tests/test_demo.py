@@ -1,0 +1,44 @@
+"""labkit demo: every step one labkit command, a failing step reported while the others go on,
+report.html and summary.json written, the last line printed is the report's path, an earlier demo
+refused before any work without --force. The steps here are quick commands; the real steps are
+the scenarios, execute and grade commands their own tests run."""
+import json
+
+import pytest
+
+from labkit.cli import demo as D
+from labkit.cli.app import main
+
+
+@pytest.fixture
+def cheap_steps(monkeypatch):
+    steps = [("robots", "the robots", ["robots", "--json"]),
+             ("broken", "a step that fails", ["plan", "--robot", "no-such-robot", "--json"]),
+             ("grade-solutions", "the grader on one step", ["grade", "--impl", "solutions", "--step", "ex01",
+                                                            "--no-results", "--json"])]
+    monkeypatch.setattr(D, "STEPS", steps)
+    monkeypatch.setattr(D, "QUICK", {})
+    return steps
+
+
+def test_demo_reports_every_step_and_ends_with_the_report(cheap_steps, tmp_path, capsys):
+    out = tmp_path / "demo"
+    with pytest.raises(SystemExit) as ex:
+        main(["demo", "--out", str(out)])
+    assert ex.value.code == 1  # one step failed; the others ran
+    printed = capsys.readouterr()
+    assert printed.out.strip().splitlines()[-1] == str(out / "report.html")
+    assert "no-such-robot" in (out / "report.html").read_text()
+    summary = json.loads((out / "summary.json").read_text())
+    status = {s["name"]: s["status"] for s in summary["steps"]}
+    assert status == {"robots": "ran", "broken": "failed", "grade-solutions": "ran"}
+    graded = [s for s in summary["steps"] if s["name"] == "grade-solutions"][0]
+    assert graded["reason"].startswith("score ") and "checks passed" in graded["reason"]
+    # run again: refused before any step runs; with --force it runs
+    with pytest.raises(SystemExit) as ex:
+        main(["demo", "--out", str(out)])
+    assert ex.value.code == 2 and "--force" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as ex:
+        main(["demo", "--out", str(out), "--force", "--json"])
+    data = json.loads(capsys.readouterr().out)
+    assert data["report"] == str(out / "report.html") and len(data["steps"]) == 3
