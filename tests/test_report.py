@@ -26,8 +26,9 @@ def test_pairs_and_status_rules():
     assert ps[1]["ratio"] == pytest.approx(1.25) and not ps[1]["within"]
     assert ps[2]["ratio"] is None and not ps[2]["within"]
     v = compare.verdict({"rows": rows})
-    # the summary shows the pair farthest from the thesis: the failed run
-    assert v["status"] == "differs" and v["headline"]["label"] == "WPV tf" and (v["within"], v["compared"]) == (1, 3)
+    # the summary shows the pair farthest from the thesis among our runs; a failed run is counted
+    assert v["status"] == "differs" and v["headline"]["label"] == "ACC matrix tf" and (v["within"], v["compared"]) == (1, 3)
+    assert "1 of our runs failed" in v["reason"]
     assert compare.verdict({"rows": rows[:2]})["headline"]["label"] == "ACC matrix tf"
     assert compare.verdict({"rows": rows[:1]})["status"] == "reproduced"
     # just inside and just outside the tolerance

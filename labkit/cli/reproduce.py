@@ -107,18 +107,19 @@ def reproduce_all(out: Optional[Path], quick: bool, force: bool, as_json: bool,
             if d.is_dir() and any(d.iterdir()) and not force:
                 raise outputs.OverwriteError(f"{d} holds figures of an earlier run: rerun with --force to "
                                              "overwrite them, or give another --out folder")
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         prog_cm = _progress(err_console, as_json)
         with prog_cm as prog:
             entries = run_all(chosen, full=not quick, out=out, progress=prog, render=render_messages)
-        wall = time.perf_counter() - t0
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
         cmd = "labkit reproduce all" + (" --quick" if quick else "") + (f" --only {shlex.quote(only)}" if only else "")
         info = machine.describe()
+        info["cpu_time_s"] = cpu
         html.write_report(report, entries, title="labkit: the thesis reproduced", wall_time=wall,
                           machine=info, command=cmd,
                           intro="Every scenario labkit knows, ours beside the numbers Al Khudir's thesis prints. "
                                 + ("Quick variant: coarse grids, numbers move slightly. " if quick else ""))
-        summary = {"command": cmd, "quick": quick, "wall_time_s": wall, "machine": info,
+        summary = {"command": cmd, "quick": quick, "wall_time_s": wall, "cpu_time_s": cpu, "machine": info,
                    "report": str(report), "scenarios": summary_rows(entries)}
         write_json(out / "summary.json", summary)
     failed = [e for e in entries if e["status"] == "failed"]
@@ -131,7 +132,8 @@ def reproduce_all(out: Optional[Path], quick: bool, force: bool, as_json: bool,
         for r in rows:
             console.print(f"[bold]{escape(r['scenario'])}[/bold] ({escape(r['compared'])}): {escape(r['reason'])}",
                           highlight=False)
-        console.print(f"wall time {wall:.1f} s on {info['cores']} cores ({info['cpu']})")
+        # CPU time beside wall time: on a shared machine the wall time says more about the others
+        console.print(f"wall time {wall:.1f} s, CPU time {cpu:.1f} s on {info['cores']} cores ({info['cpu']})")
         console.print(f"JSON and figures in {out}/")
         console.print(str(report))
     return 1 if failed else 0

@@ -107,9 +107,12 @@ def verdict(result: dict, error: str | None = None) -> dict:
         reason = f"all {len(ps)} numbers within {TOLERANCE:.0%} of the thesis'"
         status = REPRODUCED
     else:
-        head = max(ps, key=_gap)
+        ran = [p for p in ps if p["ratio"] is not None]
+        failed = len(ps) - len(ran)
+        head = max(ran, key=_gap) if ran else ps[0]
         gap = "our run failed" if head["ratio"] is None else f"{head['ratio']:.3g}×"
-        reason = (f"{len(within)} of {len(ps)} numbers within {TOLERANCE:.0%} of the thesis'; farthest: "
-                  f"{head['label']} ({gap})")
+        reason = (f"{len(within)} of {len(ps)} numbers within {TOLERANCE:.0%} of the thesis'"
+                  + (f", {failed} of our runs failed (see the rows)" if failed else "")
+                  + f"; farthest: {head['label']} ({gap})")
         status = DIFFERS
     return {"status": status, "reason": reason, "headline": head, "within": len(within), "compared": len(ps)}

@@ -173,7 +173,10 @@ def write_report(path: Path, entries: list[dict], *, title: str, wall_time: floa
     v = machine.get("versions", {})
     body.append("<h2 id='machine'>Versions and machine</h2>"
                 f"<p>{escape(str(machine.get('cpu')))}, {machine.get('cores')} usable cores, "
-                f"{escape(str(machine.get('os')))}; wall time of the whole run {wall_time:.1f} s.</p>"
+                f"{escape(str(machine.get('os')))}; wall time of the whole run {wall_time:.1f} s"
+                + (f", CPU time of labkit's process {machine['cpu_time_s']:.1f} s (the difference is "
+                   "time the machine gave to other work)" if machine.get("cpu_time_s") is not None else "")
+                + ".</p>"
                 + _table([v], list(v)))
     page = ("<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>"
             f"<title>{escape(title)}</title><style>{_STYLE}</style></head><body>"
