@@ -109,7 +109,7 @@ def acc_rhs_vs_all_terms(quick: bool = False) -> list[dict]:
     from labkit.ch2.fast import rk4
 
     rows = []
-    n_states, repeat = (200, 2) if quick else (1000, 5)
+    n_states, repeat = (200, 7) if quick else (1000, 9)  # cheap; more repeats steady the min on a busy machine
     for rname, tname in RHS_ROBOTS:
         r, task, path, p, sol, f, sch, q0, qp0 = _acc_setup(rname, tname)
         rng = np.random.default_rng(0)
