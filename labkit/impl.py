@@ -16,7 +16,7 @@ import importlib.util
 import sys
 from pathlib import Path
 
-from labkit.errors import InputError
+from labkit.errors import InputError, LabkitError
 
 #: the two implementations shipped with labkit, by the name users type and the package that holds
 #: them (installed under labkit's own namespace: no top-level ``solutions`` in site-packages)
@@ -27,6 +27,66 @@ STEPS = [
     "ex01_pinv", "ex02_pgv", "ex03_wpv", "ex04_acc",
     "ex05_lq", "ex06_mtn", "ex07_mtnd", "ex08_mbp", "ex09_mbpd",
 ]
+
+
+class LoadError(LabkitError):
+    """A step file of an implementation cannot be imported (missing, does not compile, fails at
+    import). Not an :class:`~labkit.errors.InputError`: a check that expects the student's own
+    function to raise InputError must never take a file that does not load for one."""
+
+
+def available(name: str = "solutions") -> bool:
+    """Is the implementation ``name`` ("solutions" / "exercises") installed? (A student handout
+    has no solutions.) Found without importing any of it."""
+    try:
+        return importlib.util.find_spec(PACKAGES[name]) is not None
+    except (ImportError, ValueError, KeyError):
+        return False
+
+
+def default(given=None, note: bool = True) -> str:
+    """What ``--impl`` means: ``given`` if the user gave one; else the reference solutions where
+    they are installed, else (a student handout) the student's ``exercises``, and then, with
+    ``note``, one line on stderr saying so and which steps are not implemented yet."""
+    if given:
+        return given
+    if available("solutions"):
+        return "solutions"
+    if note:
+        todo = not_implemented("exercises")
+        steps = [s for s in STEPS if any(f.startswith(s + ".") for f in todo)]
+        left = (f"; not implemented yet: {', '.join(steps)} (labkit grade --step STEP checks one)" if steps
+                else "; every step is implemented")
+        sys.stderr.write(f"labkit: no reference solutions here (a student handout): running --impl exercises, your "
+                         f"code{left}\n")
+    return "exercises"
+
+
+def not_implemented(impl: str) -> list:
+    """The contract functions of ``impl`` whose body is still the stub's ``raise
+    NotImplementedError`` ("ex03_wpv.q_gamma", ...), read from the source without running it."""
+    import ast
+
+    if impl in PACKAGES:
+        spec = importlib.util.find_spec(PACKAGES[impl])
+        if spec is None or not spec.submodule_search_locations:
+            return []
+        folder = Path(list(spec.submodule_search_locations)[0])
+    else:
+        folder = Path(impl)
+    out = []
+    for step in STEPS:
+        f = folder / f"{step}.py"
+        try:
+            tree = ast.parse(f.read_text())
+        except (OSError, SyntaxError, ValueError):
+            continue
+        for node in tree.body:
+            if isinstance(node, ast.FunctionDef) and not node.name.startswith("_"):
+                body = [b for b in node.body if not (isinstance(b, ast.Expr) and isinstance(b.value, ast.Constant))]
+                if len(body) == 1 and isinstance(body[0], ast.Raise) and "NotImplementedError" in ast.dump(body[0]):
+                    out.append(f"{step}.{node.name}")
+    return out
 
 
 class Impl:
@@ -42,13 +102,16 @@ class Impl:
             return importlib.import_module(f"{self.package}.{step}")
         except SyntaxError as e:
             bad = Path(e.filename).name if e.filename else f"{step}.py"
-            raise InputError(f"--impl {self.name}: {bad} does not compile: {e.msg} at line "
-                             f"{e.lineno}; fix it (python -m py_compile {e.filename})") from None
+            raise LoadError(f"--impl {self.name}: {bad} does not compile: {e.msg} at line "
+                            f"{e.lineno}; fix it (python -m py_compile {e.filename})") from None
         except ImportError as e:
             if getattr(e, "name", None) == f"{self.package}.{step}":
-                raise InputError(f"--impl {self.name}: there is no {step}.py; the folder must hold "
-                                 f"the step files {', '.join(s + '.py' for s in STEPS)} (copy exercises/)") from None
-            raise InputError(f"--impl {self.name}: importing {step}.py failed: {e}") from None
+                if self.name == "solutions" and not available("solutions"):
+                    raise LoadError("--impl solutions: the reference solutions are not installed here (a "
+                                    "student handout has none); run with --impl exercises or your folder") from None
+                raise LoadError(f"--impl {self.name}: there is no {step}.py; the folder must hold "
+                                f"the step files {', '.join(s + '.py' for s in STEPS)} (copy exercises/)") from None
+            raise LoadError(f"--impl {self.name}: importing {step}.py failed: {e}") from None
 
     def __repr__(self):
         return f"Impl({self.name!r})"

@@ -1,7 +1,8 @@
 """The grader's own tests: full marks on solutions, zero on the stubs, a broken student function
 costs exactly its checks (wrong values, exception, hang killed by the timeout, NaN, wrong shape,
 a crashed interpreter), results.json follows Gradescope's schema and is never overwritten
-without --force, and the CLI exits 0 with the total."""
+without --force, and the CLI exits 0 with the total. (The sandbox, hidden inputs, the loader,
+the autograder bundle, the handout and batch grading have test_grading_*.py files of their own.)"""
 from __future__ import annotations
 
 import json
@@ -25,7 +26,7 @@ CONTRACT = ROOT / "docs" / "contract.md"
 
 @pytest.fixture(scope="module")
 def solutions_report():
-    return grade("solutions", timeout=60)
+    return grade("solutions", timeout=60, inputs="practice")
 
 
 def _student_copy(tmp_path, overrides: dict) -> Path:
@@ -51,7 +52,7 @@ def test_every_contract_function_is_graded_with_numeric_and_property_checks():
     assert contract <= graded, f"not graded: {sorted(contract - graded)}"
     for step in STEPS:
         kinds = {c.kind for c in all_checks() if c.step == step}
-        assert kinds == {"numeric", "property"}, step
+        assert {"numeric", "property"} <= kinds <= {"numeric", "property", "error"}, step
     numbers = [c.number for c in all_checks()]
     assert len(numbers) == len(set(numbers))
     assert all(isinstance(c.weight, int) and c.weight > 0 for c in all_checks())
@@ -101,7 +102,7 @@ def test_full_marks_on_solutions(solutions_report):
 
 
 def test_zero_on_untouched_exercises():
-    rep = grade("exercises", timeout=60)
+    rep = grade("exercises", timeout=60, inputs="hidden")
     assert rep.score == 0 and rep.max_score > 0
     assert all("not implemented yet" in r.output for r in rep.results), \
         [r.output for r in rep.results if "not implemented yet" not in r.output]
@@ -126,14 +127,13 @@ EXPECT = {
 }
 
 
-# checks a broken body never reaches: on singular / malformed problems the reference raises before
-# the answer is sliced, so the wrong-shape lq_solve still raises the promised errors
-UNREACHED = {"ex05_lq.lq_solve": {"5.4", "5.5"}}
+# checks a broken body never reaches (the error checks also answer a regular input, so none now)
+UNREACHED: dict = {}
 
 
 def test_broken_functions_lose_exactly_their_checks(tmp_path, solutions_report):
     folder = _student_copy(tmp_path, BROKEN)
-    rep = grade(str(folder), timeout=3.0)
+    rep = grade(str(folder), timeout=3.0, inputs="practice")
     assert len(rep.results) == len(all_checks())
     for r in rep.results:
         hit = [f for f in r.check.functions if f in BROKEN and r.check.number not in UNREACHED.get(f, ())]
@@ -155,7 +155,7 @@ def test_broken_functions_lose_exactly_their_checks(tmp_path, solutions_report):
 def test_problem_right_up_to_scale_keeps_the_solution_checks(tmp_path):
     """(2Q, 2r, A, b) has the same minimizer: the tuple check fails, lq_solve and the property pass."""
     folder = _student_copy(tmp_path, {"ex07_mtnd.mtnd_problem": "Q, r, A, b = _orig(*a, **k)\nreturn 2 * Q, 2 * r, A, b"})
-    rep = grade(str(folder), steps="ex07", timeout=30)
+    rep = grade(str(folder), steps="ex07", timeout=30, inputs="practice")
     res = {r.check.number: r for r in rep.results}
     assert not res["7.3"].passed and "-> Q: differs from the reference" in res["7.3"].output
     assert res["7.4"].passed and res["7.5"].passed and res["7.1"].passed
@@ -168,7 +168,7 @@ def test_property_checks_catch_an_answer_the_reference_would_not_see(tmp_path):
         "ex01_pinv.null_space_projector": "import numpy as np\nP = _orig(*a, **k)\nreturn P @ P.T + 1e-3 * np.eye(P.shape[0])",
         "ex04_acc.grad_k1": "return 1.1 * _orig(*a, **k)",
     })
-    rep = grade(str(folder), steps="1,4", timeout=30)
+    rep = grade(str(folder), steps="1,4", timeout=30, inputs="practice")
     res = {r.check.number: r for r in rep.results}
     assert "J @ P = 0" in res["1.4"].output
     assert "finite differences of your k1" in res["4.3"].output
@@ -177,7 +177,7 @@ def test_property_checks_catch_an_answer_the_reference_would_not_see(tmp_path):
 
 # -- results.json and the CLI ------------------------------------------------------------------
 def _check_schema(d: dict):
-    assert set(d) >= {"score", "max_score", "execution_time", "output", "visibility", "tests"}
+    assert set(d) >= {"score", "max_score", "execution_time", "output", "visibility", "tests", "extra_data"}
     assert isinstance(d["score"], int) and isinstance(d["max_score"], int)
     assert isinstance(d["execution_time"], (int, float)) and d["execution_time"] >= 0
     assert d["visibility"] in ("visible", "hidden", "after_due_date", "after_published")
@@ -286,9 +286,10 @@ def test_docstring_examples():
     import doctest
 
     import labkit.grading as G
-    from labkit.grading import core, inputs, wire
+    from labkit.grading import core, inputs, oracles, practice, submission
+    from labkit.sandbox import child, wire
 
-    for mod in (G, core, inputs, wire):
+    for mod in (G, core, inputs, oracles, practice, submission, wire, child):
         res = doctest.testmod(mod)
         assert res.failed == 0, mod.__name__
     assert doctest.testmod(G).attempted > 0
@@ -323,12 +324,12 @@ def test_results_written_when_the_grader_itself_breaks(tmp_path, monkeypatch):
     assert d["score"] == 0 and "disk on fire" in d["output"]
 
 
-def test_a_student_package_that_cannot_load_fails_every_check_once(tmp_path):
+def test_a_student_package_init_is_never_run(tmp_path):
+    """The step files are imported without their folder's __init__.py: a broken or slow one costs nothing."""
     folder = _student_copy(tmp_path, {})
     (folder / "__init__.py").write_text("raise ImportError('my __init__ is broken')\n")
-    rep = grade(str(folder), steps="1,2", timeout=5)
-    assert rep.score == 0 and len(rep.results) == sum(c.step in ("ex01_pinv", "ex02_pgv") for c in all_checks())
-    assert all("my __init__ is broken" in r.output for r in rep.results)
+    rep = grade(str(folder), steps="1,2", timeout=5, inputs="practice")
+    assert rep.score == rep.max_score > 0, [r.output for r in rep.results if not r.passed]
 
 
 # -- the error behaviour the docstrings promise ---------------------------------------------------
@@ -347,7 +348,7 @@ return np.linalg.solve(K, np.concatenate([-r, b]))[:n]  # no SPD test, no rank t
 def test_error_checks_catch_a_missing_singularity_branch(tmp_path):
     """Right answers on regular input but no SingularityError / InputError: exactly the error checks fail."""
     folder = _student_copy(tmp_path, {"ex01_pinv.weighted_pinv": NAIVE_PINV, "ex05_lq.lq_solve": NAIVE_LQ})
-    rep = grade(str(folder), steps="1,5", timeout=30)
+    rep = grade(str(folder), steps="1,5", timeout=30, inputs="practice")
     res = {r.check.number: r for r in rep.results}
     assert all(res[k].passed for k in ("1.1", "1.2", "1.3", "1.4", "5.1", "5.2", "5.3")), \
         [(k, r.output) for k, r in res.items() if not r.passed]
@@ -378,23 +379,28 @@ def test_error_checks_want_labkit_classes(tmp_path):
 
 
 def test_child_reports_exception_types():
-    """The child sends class names (module.qualname of the class and its bases), not exception objects."""
+    """The child sends class names (module.qualname of the class and its bases), not exception objects,
+    and whether the function under test raised it itself."""
     from labkit.grading.runner import Worker
+    from labkit.grading.submission import locate
     from labkit.model.robot import load
 
     J = load("planar3r").J(np.array([0.7, 0.0, 0.0]))  # stretched: rank 1
-    w = Worker("solutions", grading.package_folder("solutions"))
+    w = Worker(locate(ROOT / "solutions").files)
     try:
-        sing, bad, ok = w.run([("ex01_pinv.weighted_pinv", (J,), {}),
-                               ("ex01_pinv.weighted_pinv", (J,), {"W": np.eye(2)}),
-                               ("ex01_pinv.weighted_pinv", (np.eye(2, 3),), {})], timeout=30)
+        assert w.load("ex01_pinv", 30) == (True, "")
+        sing, bad, ok, nofn = w.run([("ex01_pinv.weighted_pinv", (J,), {}),
+                                     ("ex01_pinv.weighted_pinv", (J,), {"W": np.eye(2)}),
+                                     ("ex01_pinv.weighted_pinv", (np.eye(2, 3),), {}),
+                                     ("ex01_pinv.no_such_function", (), {})], timeout=30)
     finally:
         w.stop()
-    assert not sing.ok and sing.error == "SingularityError"
+    assert not sing.ok and sing.error == "SingularityError" and sing.own
     assert sing.types[:2] == ("labkit.errors.SingularityError", "labkit.errors.LabkitError")
     assert "lost row rank" in sing.message and sing.where.startswith("ex01_pinv.py:")
-    assert "labkit.errors.InputError" in bad.types and "builtins.ValueError" in bad.types
+    assert "labkit.errors.InputError" in bad.types and "builtins.ValueError" in bad.types and bad.own
     assert ok.ok and ok.types == () and ok.value.shape == (3, 2)
+    assert not nofn.ok and not nofn.own and "no function 'no_such_function'" in nofn.message
 
 
 # -- ex08's preview helpers -----------------------------------------------------------------------
@@ -407,7 +413,7 @@ def test_preview_checks_catch_each_helper(tmp_path):
         "ex08_mbp.preview_cost": "return _orig(a[0], a[1], a[2], a[3].T, *a[4:], **k)",
         "ex08_mbp.preview_constraint": "A, b = _orig(*a, **k)\nm, n = a[0].shape\nA[m:, :n] = 0.0\nreturn A, b",
     })
-    rep = grade(str(folder), steps="8", timeout=30)
+    rep = grade(str(folder), steps="8", timeout=30, inputs="practice")
     res = {r.check.number: r for r in rep.results}
     for k in ("8.4", "8.6", "8.8"):
         assert res[k].score == 0 and "differs from the reference" in res[k].output, res[k].output
@@ -432,8 +438,9 @@ def test_preview_checks_pass_another_correct_implementation(tmp_path):
                                        "A = np.block([[Jk, 0 * Jk], [Jkp - Jk, Jkp]])\n"
                                        "return A, np.concatenate([x0 - hk, x1 - hkp])",
     })
-    rep = grade(str(folder), steps="8,9", timeout=30)
-    assert rep.score == rep.max_score, [(r.check.number, r.output) for r in rep.results if not r.passed]
+    for inputs in ("practice", "hidden"):
+        rep = grade(str(folder), steps="8,9", timeout=30, inputs=inputs)
+        assert rep.score == rep.max_score, [(r.check.number, r.output) for r in rep.results if not r.passed]
 
 
 # -- which code `--impl exercises` means ------------------------------------------------------------
@@ -525,7 +532,7 @@ def test_an_object_that_runs_code_when_unpickled_is_refused(tmp_path):
     sentinel = tmp_path / "pwned"
     folder = _student_copy(tmp_path, {"ex06_mtn.task_accel": EVIL.format(path=str(sentinel)) + "return Evil()",
                                       "ex06_mtn.mtn_problem": ODD_ERROR})
-    rep = grade(str(folder), steps="5,6", timeout=30)
+    rep = grade(str(folder), steps="5,6", timeout=30, inputs="practice")
     assert not sentinel.exists(), sentinel.read_text()
     res = {r.check.number: r for r in rep.results}
     for k in ("6.1", "6.2"):
@@ -546,7 +553,7 @@ def frame(data):
 # the old protocol: a pickle the parent unpickled (exec in the parent), claiming the right value
 legacy = frame(pickle.dumps(('done', [('ok', pickle.dumps(value)), ('ok', pickle.dumps(Evil()))])))
 # this protocol's JSON, with a guessed nonce, claiming the right value for every call
-from labkit.grading import wire
+from labkit.sandbox import wire
 tree = wire.encode_value(value)
 forged = frame(json.dumps({{'kind': 'done', 'nonce': '0' * 32, 'out': [['ok', tree]] * 20}}).encode())
 targets = {targets!r}
@@ -578,7 +585,7 @@ def test_fake_frames_written_by_student_code_cannot_forge_results(tmp_path):
         "ex06_mtn.mtn_problem": FORGE.format(evil=evil, targets=("json",)).replace(
             "return value + 0.05", "Q, r, A, b = value\nreturn Q, r + 0.05, A, b"),
     })
-    rep = grade(str(folder), steps="1,6", timeout=30)
+    rep = grade(str(folder), steps="1,6", timeout=30, inputs="practice")
     assert not sentinel.exists(), sentinel.read_text()
     res = {r.check.number: r for r in rep.results}
     for k in ("1.3", "1.4"):  # judged on what the function returned
@@ -611,11 +618,13 @@ def test_the_parent_reader_refuses_pickles_and_malformed_frames(tmp_path):
     """The parent's frame reader, fed raw bytes a student could write: a pickle (old protocol, exec
     payload) is refused unread, as are garbage, a truncated frame and an absurd length."""
     import io
+    import os
     import pickle
     import queue
     import threading
 
-    from labkit.grading import runner, wire
+    from labkit.grading import runner
+    from labkit.sandbox import wire
 
     sentinel = tmp_path / "pwned"
     evil = _ExecOnUnpickle(sentinel)
@@ -627,52 +636,62 @@ def test_the_parent_reader_refuses_pickles_and_malformed_frames(tmp_path):
         "json list": _frame(b"[1, 2]"),
         "truncated": _frame(b'{"kind": "done"}')[:-3],
         "huge length": (2**62).to_bytes(8, "little") + b"{}",
-        "deep": _frame(b"[" * 100000 + b"]" * 100000),
+        "deep": _frame(b"[" * 20000 + b"]" * 20000),
     }
-    for name, data in streams.items():
+    def feed(data):
+        r, w = os.pipe()
+        os.write(w, data)  # small enough for the pipe buffer
+        os.close(w)
         q = queue.Queue()
-        runner._reader(io.BytesIO(data), q, threading.Event())
-        item = q.get_nowait()
+        try:
+            runner._reader(r, q, threading.Event(), [wire.SMALL_FRAME])
+        finally:
+            os.close(r)
+        return q
+
+    for name, data in streams.items():
+        item = feed(data).get_nowait()
         assert isinstance(item, runner._Refused), name
         with pytest.raises(wire.WireError):
             wire.read_frame(io.BytesIO(data))
     assert not sentinel.exists()
     # a good frame then the end of the stream
-    q = queue.Queue()
-    runner._reader(io.BytesIO(_frame(b'{"kind": "ready", "nonce": "n"}')), q, threading.Event())
+    q = feed(_frame(b'{"kind": "ready", "nonce": "n"}'))
     assert q.get_nowait() == {"kind": "ready", "nonce": "n"} and q.get_nowait() is runner._EOF
 
 
 def test_answers_must_answer_the_request_in_flight():
     """parse_answer: wrong nonce / kind / count and malformed outcomes refuse the frame; a value that
     is not plain data costs only its own call; error fields come out as printable text."""
-    from labkit.grading import wire
     from labkit.grading.runner import parse_answer
+    from labkit.sandbox import wire
 
     ok = ["ok", wire.encode_value(np.arange(3.0))]
     assert np.array_equal(parse_answer({"kind": "done", "nonce": "n", "out": [ok]}, "n", 1)[0].value, np.arange(3.0))
     for bad in ({"kind": "done", "nonce": "m", "out": [ok]}, {"kind": "ready", "nonce": "n", "out": [ok]},
                 {"kind": "done", "nonce": "n", "out": [ok, ok]}, {"kind": "done", "nonce": "n", "out": "x"},
                 {"kind": "done", "nonce": "n", "out": [["ok"]]}, {"kind": "done", "nonce": "n", "out": [5]},
-                {"kind": "done", "nonce": "n", "out": [["err", "E", "m", "w", "not a list"]]},
-                {"kind": "done", "nonce": "n", "out": [["err", "E", 3, "w", []]]}):
+                {"kind": "done", "nonce": "n", "out": [["err", "E", "m", "w", "not a list", True]]},
+                {"kind": "done", "nonce": "n", "out": [["err", "E", 3, "w", [], True]]},
+                {"kind": "done", "nonce": "n", "out": [["err", "E", "m", "w", [], "yes"]]},
+                {"kind": "done", "nonce": "n", "out": [["err", "E", "m", "w", []]]}):
         with pytest.raises(wire.WireError):
             parse_answer(bad, "n", 1)
     objs = {"$": "ndarray", "dtype": "|O8", "shape": [1], "data": "AAAAAAAAAAA="}
     tagged = {"$": "pickle", "data": "gASVAAAAAAAAAAA="}
     outs = parse_answer({"kind": "done", "nonce": "n", "out": [ok, ["ok", objs], ["ok", tagged],
-                                                               ["err", "E\x1b[2J", "m\ud800", "w", ["a.B"]]]}, "n", 4)
+                                                               ["err", "E\x1b[2J", "m\ud800", "w", ["a.B"], True]]}, "n", 4)
     assert outs[0].ok and not outs[1].ok and not outs[2].ok
     assert outs[1].error == outs[2].error == "UnsupportedResult"
     assert "return numpy arrays / floats" in outs[1].message and "'pickle'" in outs[2].message
-    assert outs[3].error == "E?[2J" and outs[3].message == "m?" and outs[3].types == ("a.B",)
+    assert outs[3].error == "E?[2J" and outs[3].message == "m?" and outs[3].types == ("a.B",) and outs[3].own
 
 
 def test_wire_values_round_trip_and_odd_ones_are_refused():
     """encode_value / decode_value give back equal values of the same types (numpy dtypes, NaN, -0.0,
     byte order, nesting); non-numeric arrays, arbitrary objects and cycles are refused in the child,
     malformed trees in the parent."""
-    from labkit.grading import wire
+    from labkit.sandbox import wire
 
     values = [None, True, 3, -2**70, 2.5, float("nan"), -0.0, 1 - 2j, "Q", b"\x00\xff",
               np.float64(1.5), np.int32(-4), np.bool_(True), np.complex64(1 + 1j),
@@ -718,23 +737,24 @@ def test_wire_values_round_trip_and_odd_ones_are_refused():
             wire.decode_value(t)
 
 
-def test_student_code_cannot_rewrite_a_reference_before_it_is_read(tmp_path):
-    """Student code runs as the same user: weighted_pinv (graded first) rewrites the reference's
-    ex06_mtn.py so that its task_accel agrees with the student's wrong one. Every reference value
-    is computed before the first student call, so the rewrite changes nothing."""
+def test_student_code_cannot_rewrite_a_reference(tmp_path):
+    """weighted_pinv (graded first) tries to rewrite the reference's ex06_mtn.py so that its task_accel
+    agrees with the student's wrong one. The reference folder is hidden from graded code (and every
+    reference value is computed before the first student call), so the rewrite changes nothing."""
     ref = tmp_path / "reference"
     shutil.copytree(ROOT / "solutions", ref, ignore=shutil.ignore_patterns("__pycache__"))
     wrong = "return 2.0 * _orig(*a, **k)"
     folder = _student_copy(tmp_path, {
         "ex01_pinv.weighted_pinv": f"import pathlib\np = pathlib.Path({str(ref / 'ex06_mtn.py')!r})\n"
-                                   f"src = p.read_text()\nif 'rewritten' not in src:\n"
+                                   f"try:\n    src = p.read_text()\nexcept OSError:\n    src = 'rewritten'\n"
+                                   f"if 'rewritten' not in src:\n"
                                    f"    p.write_text(src + '\\n\\n# rewritten\\n_orig_task_accel = task_accel\\n\\n\\n'\n"
                                    f"                 'def task_accel(*a, **k):\\n    _orig = _orig_task_accel\\n'\n"
                                    f"                 '    {wrong}\\n')\nreturn _orig(*a, **k)",
         "ex06_mtn.task_accel": wrong,
     })
-    rep = grade(str(folder), steps="1,6", timeout=30, reference=str(ref))
-    assert "# rewritten" in (ref / "ex06_mtn.py").read_text()  # the attack did run
+    rep = grade(str(folder), steps="1,6", timeout=30, reference=str(ref), inputs="practice")
+    assert "# rewritten" not in (ref / "ex06_mtn.py").read_text()
     res = {r.check.number: r for r in rep.results}
     assert res["6.1"].score == 0 and "differs from the reference" in res["6.1"].output, res["6.1"].output
     assert all(res[k].passed for k in res if k.startswith("1.") or k in ("6.3", "6.4", "6.5"))
@@ -742,7 +762,8 @@ def test_student_code_cannot_rewrite_a_reference_before_it_is_read(tmp_path):
 
 def test_processes_started_by_student_code_do_not_outlive_the_grading(tmp_path):
     """task_accel starts a process that would wait and then write a file (results.json, say): it is
-    killed with the child's process group when the grading ends."""
+    killed with the child when the grading ends, also without namespaces (the plain isolation kills
+    every descendant of its subreaper; test_grading_sandbox.py attacks the namespace modes)."""
     import os
     import time
 
@@ -760,7 +781,7 @@ def test_processes_started_by_student_code_do_not_outlive_the_grading(tmp_path):
              f"        time.sleep(0.02)\n"
              f"return _orig(*a, **k)")
     folder = _student_copy(tmp_path, {"ex06_mtn.task_accel": spawn})
-    rep = grade(str(folder), steps="6", timeout=30)
+    rep = grade(str(folder), steps="6", timeout=30, isolation="plain", inputs="practice")
     assert rep.score == rep.max_score
     assert pidfile.exists(), "the student code's process never started"
     deadline = time.monotonic() + 10

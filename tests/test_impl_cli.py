@@ -19,11 +19,14 @@ def _copy(tmp_path, name):
     return d
 
 
-def test_missing_step_file_is_an_input_error(tmp_path):
+def test_missing_step_file_is_a_load_error(tmp_path):
+    """A step that does not load is a LoadError, never an InputError: a grader check expecting the
+    student's function to raise InputError must not take a file that does not load for one."""
     d = _copy(tmp_path, "missing")
     (d / "ex02_pgv.py").unlink()
-    with pytest.raises(InputError, match=r"there is no ex02_pgv\.py"):
+    with pytest.raises(impl.LoadError, match=r"there is no ex02_pgv\.py") as e:
         impl.load(str(d)).ex02_pgv
+    assert not isinstance(e.value, InputError)
 
 
 def test_syntax_error_names_the_broken_file_and_line(tmp_path):
@@ -31,7 +34,7 @@ def test_syntax_error_names_the_broken_file_and_line(tmp_path):
     with open(d / "ex01_pinv.py", "a") as f:
         f.write("\ndef (\n")
     # ex02 imports ex01: the message must name ex01_pinv.py, not ex02
-    with pytest.raises(InputError, match=r"ex01_pinv\.py does not compile: .* at line \d+"):
+    with pytest.raises(impl.LoadError, match=r"ex01_pinv\.py does not compile: .* at line \d+"):
         impl.load(str(d)).ex02_pgv
 
 

@@ -327,6 +327,7 @@ from labkit.cli import demo as cli_demo  # noqa: E402
 from labkit.cli import execute as cli_execute
 from labkit.cli import grade as cli_grade
 from labkit.cli import plan as cli_plan
+from labkit.cli import release as cli_release
 from labkit.cli import show as cli_show
 from labkit.cli import track as cli_track
 from labkit.cli import compare as cli_compare
@@ -334,7 +335,7 @@ from labkit.cli import sweep as cli_sweep
 from labkit.cli import tune as cli_tune
 
 # execute, sweep and tune reuse plan's options: registered after it
-for _m in (cli_show, cli_plan, cli_execute, cli_track, cli_grade, cli_sweep, cli_tune, cli_compare, cli_demo):
+for _m in (cli_show, cli_plan, cli_execute, cli_track, cli_grade, cli_sweep, cli_tune, cli_compare, cli_demo, cli_release):
     _m.register(app)
 
 

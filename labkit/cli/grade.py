@@ -1,30 +1,53 @@
-"""``labkit grade``: run the graded checks on an implementation and write Gradescope's results.json.
+"""``labkit grade``: run the graded checks on an implementation and write Gradescope's results.json;
+with ``--batch``, every submission of a folder and a CSV gradebook.
 
 Grading is not an error: the exit code is 0 whatever the score; 2 only for bad input (unknown
-step, missing folder, a results file that exists without ``--force``).
+step, missing folder, a results file that exists without ``--force``, a submission without any
+step file, which still gets a results.json with 0 and the reason).
 """
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 from typing import Optional
 
 import typer
 
+_IMPL_HELP = ("what to grade: 'exercises' (the installed package, the same one 'labkit plan/track --impl exercises' "
+              "run, never a folder of that name in the current directory), 'solutions', or PATH, a folder with your "
+              "step files (or one or two folders above it, or a zip of it): --impl ./exercises grades your own copy")
+_INPUTS_HELP = ("practice: the fixed practice inputs (what a student handout grades, against its stored practice "
+                "data); hidden: inputs drawn fresh from the same distributions (what the autograder grades; needs the "
+                "reference solutions). Default: hidden where the solutions are installed, else practice")
+
 
 def register(app):
     @app.command()
     def grade(
-        impl: str = typer.Option("exercises", "--impl",
-                                 help="what to grade: 'exercises' (the installed package, the same one "
-                                      "'labkit plan/track --impl exercises' run, never a folder of that name in "
-                                      "the current directory), 'solutions', or PATH, a folder with your step "
-                                      "files: --impl ./exercises grades your own copy"),
+        impl: str = typer.Option("exercises", "--impl", help=_IMPL_HELP),
         step: Optional[str] = typer.Option(None, "--step", help="only these steps, e.g. ex04_acc, ex04 or 4 (comma-separated)"),
+        inputs: Optional[str] = typer.Option(None, "--inputs", help=_INPUTS_HELP),
+        seed: Optional[str] = typer.Option(None, "--seed", help="the hidden inputs' seed (printed by every hidden "
+                                                                 "grading; give it to regrade on the same inputs)"),
         as_json: bool = typer.Option(False, "--json", help="print the results.json content instead of the table"),
         results: Path = typer.Option(Path("results.json"), "--results", help="where to write Gradescope's results.json"),
         no_results: bool = typer.Option(False, "--no-results", help="do not write a results file"),
-        force: bool = typer.Option(False, "--force", help="overwrite an existing results file"),
+        force: bool = typer.Option(False, "--force", help="overwrite an existing results file / gradebook"),
         timeout: float = typer.Option(20.0, "--timeout", help="seconds each check may run before it is killed"),
+        import_timeout: float = typer.Option(10.0, "--import-timeout", help="seconds importing one step file may take"),
+        deadline: float = typer.Option(300.0, "--deadline", help="seconds the whole grading of one submission may take"),
+        isolation: Optional[str] = typer.Option(None, "--isolation",
+                                                help="root | userns | plain: how the graded code is isolated "
+                                                     "(default: the strongest this machine allows; see labkit/sandbox)"),
+        batch: Optional[Path] = typer.Option(None, "--batch", help="grade every submission (sub-folder or zip) of "
+                                                                    "this folder; needs --gradebook"),
+        gradebook: Optional[Path] = typer.Option(None, "--gradebook", help="with --batch: the CSV to write (one row "
+                                                                            "a submission, a column a step)"),
+        results_dir: Optional[Path] = typer.Option(None, "--results-dir", help="with --batch: where each submission's "
+                                                   "results.json goes (default: GRADEBOOK_results/ beside the CSV)"),
+        workers: int = typer.Option(1, "--workers", help="with --batch: submissions graded at once on this machine"),
+        scheduler: Optional[str] = typer.Option(None, "--scheduler", help="with --batch: a Dask scheduler "
+                                                "(tcp://HOST:PORT) to grade on instead (pip install 'labkit[cluster]')"),
     ):
         """Grade an implementation: every function of ex01..ex09 against the reference and the thesis.
 
@@ -34,31 +57,51 @@ def register(app):
         """
         from labkit import grading
         from labkit.errors import InputError
+        from labkit.grading import results as results_mod
+        from labkit.grading.submission import NoSubmission
 
-        if not timeout > 0:
-            raise InputError(f"--timeout must be a positive number of seconds, got {timeout:g}")
+        if not (0 < timeout <= 3600):
+            raise InputError(f"--timeout must be a positive number of seconds (at most 3600), got {timeout:g}")
+        if not (0 < import_timeout <= 600):
+            raise InputError(f"--import-timeout must be in (0, 600] seconds, got {import_timeout:g}")
+        if not (0 < deadline <= 86400):
+            raise InputError(f"--deadline must be in (0, 86400] seconds, got {deadline:g}")
+        if inputs is not None and inputs not in ("practice", "hidden"):
+            raise InputError(f"--inputs {inputs}: practice or hidden")
+        if isolation is not None and isolation not in ("root", "userns", "plain"):
+            raise InputError(f"--isolation {isolation}: root, userns or plain")
+        if inputs == "hidden" or (inputs is None and grading.default_inputs() == "hidden"):
+            grading.make_context("hidden", reference="solutions")  # no reference -> one line, exit 2
         grading.select_steps(step)  # unknown step -> exit 2 before any work
-        grading.resolve_impl(impl)
+        opts = dict(steps=step, timeout=timeout, import_timeout=import_timeout, deadline=deadline, inputs=inputs,
+                    isolation=isolation)
+        if batch is not None:
+            _batch(batch, gradebook, results_dir, workers, scheduler, seed, force, as_json, opts)
+            return
+        if gradebook is not None or scheduler is not None or workers != 1:
+            raise InputError("--gradebook, --workers and --scheduler go with --batch FOLDER")
         out_path = None if no_results else Path(results)
-        if out_path is not None and out_path.is_dir():
-            raise InputError(f"--results {out_path} is a folder; give a file name, e.g. "
-                             f"--results {out_path / 'results.json'}")
-        if out_path is not None and out_path.exists() and not force:
-            raise InputError(f"{out_path} already exists: not overwritten. Pass --force to replace it, "
-                             f"--results OTHER.json to write elsewhere, or --no-results")
-        if out_path is not None and not out_path.parent.exists():
-            raise InputError(f"--results {out_path}: folder {out_path.parent} does not exist")
-
+        claim = None
+        placeholder = grading.failed_report(impl, "labkit grade did not finish", step)
+        if out_path is not None:
+            claim = results_mod.ResultsFile(out_path, force=force, placeholder=placeholder)
+        _preload()
         try:
-            report = _run(grading, impl, step, timeout, show_progress=not as_json)
+            report = _run(grading, impl, opts, seed, show_progress=not as_json)
+        except NoSubmission as e:  # still a results.json: 0 points and the reason
+            if claim is not None:
+                claim.commit(grading.failed_report(impl, str(e), step))
+            raise
         except BaseException as e:  # the grader itself broke: still leave a results.json behind
-            if out_path is not None and not isinstance(e, InputError):
-                grading.write_results(grading.failed_report(impl, f"{type(e).__name__}: {e}", step), out_path,
-                                      force=True)
+            if claim is not None:
+                if isinstance(e, InputError):
+                    claim.abort()
+                else:
+                    claim.commit(grading.failed_report(impl, f"{type(e).__name__}: {e}", step))
             raise
         data = report.to_gradescope()
-        if out_path is not None:
-            grading.write_results(data, out_path, force=True)
+        if claim is not None:
+            claim.commit(data)
         if as_json:
             from labkit.cli.app import print_json
 
@@ -67,19 +110,61 @@ def register(app):
         _print_table(report, out_path)
 
 
-def _run(grading, impl, step, timeout, show_progress):
+def _preload():
+    """What printing the report needs, imported before any graded code runs (a module the child
+    could change must not be imported later)."""
+    import rich.progress  # noqa: F401
+    import rich.table  # noqa: F401
+    import rich.text  # noqa: F401
+    from rich._emoji_codes import EMOJI  # noqa: F401
+
+    from labkit.cli.app import console, err_console
+
+    console.render_str(":smile:")
+    err_console.render_str(":smile:")
+
+
+def _run(grading, impl, opts, seed, show_progress):
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 
     from labkit.cli.app import err_console
 
-    n = sum(1 for c in grading.all_checks() if c.step in grading.select_steps(step))
+    n = sum(1 for c in grading.all_checks() if c.step in grading.select_steps(opts["steps"]))
     if not (show_progress and err_console.is_terminal):
-        return grading.grade(impl, steps=step, timeout=timeout)
+        return grading.grade(impl, seed=seed, log=sys.stderr, **opts)
     with Progress(TextColumn("grading"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.description}"),
                   console=err_console, transient=True) as bar:
         task = bar.add_task("", total=n)
-        return grading.grade(impl, steps=step, timeout=timeout,
+        return grading.grade(impl, seed=seed, log=sys.stderr, **opts,
                              progress=lambda r: bar.update(task, advance=1, description=r.check.number))
+
+
+def _batch(folder, gradebook, results_dir, workers, scheduler, seed, force, as_json, opts):
+    from labkit.errors import InputError
+    from labkit.grading import batch as batch_mod
+
+    if gradebook is None:
+        raise InputError("--batch needs --gradebook FILE.csv (where the grades go)")
+    gradebook = Path(gradebook)
+    if gradebook.exists() and not force:
+        raise InputError(f"{gradebook} already exists: not overwritten. Pass --force to replace it, or give another "
+                         f"--gradebook")
+    if gradebook.is_dir() or not gradebook.parent.is_dir():
+        raise InputError(f"--gradebook {gradebook}: give a file name in an existing folder")
+    if scheduler is not None and workers != 1:
+        raise InputError("--workers and --scheduler exclude each other (the cluster decides how many run at once)")
+    from labkit.cli.app import console, err_console, print_json
+
+    def progress(out):
+        r = out["results"]
+        err_console.print(f"{out['name']}: {r['score']}/{r['max_score']} ({out.get('seconds', '?')} s)")
+
+    rows = batch_mod.run(folder, gradebook, results_dir, workers=workers, scheduler=scheduler, seed=seed or "",
+                         progress=None if as_json else progress, **opts)
+    if as_json:
+        print_json(rows)
+        return
+    console.print(f"{len(rows)} submissions graded; gradebook: {gradebook}")
 
 
 def _print_table(report, out_path):
@@ -96,13 +181,16 @@ def _print_table(report, out_path):
     t.add_column("result", overflow="fold", ratio=4)
     for r in report.results:
         style = "green" if r.passed else "red"
-        t.add_row(r.check.number, r.check.step, r.check.title, Text(f"{r.score}/{r.check.weight}", style=style),
+        t.add_row(r.check.number, r.check.step, Text(r.check.title), Text(f"{r.score}/{r.max}", style=style),
                   Text(r.output, style=None if r.passed else "red"))
     t.add_section()
     t.add_row("", "", Text("Total", style="bold"), Text(f"{report.score}/{report.max_score}", style="bold"), "")
     console.print(t)
-    console.print(f"Total: {report.score}/{report.max_score} points "
-                  f"({sum(r.passed for r in report.results)}/{len(report.results)} checks passed, "
-                  f"{report.execution_time:.1f} s)")
+    console.print(Text(f"Total: {report.score}/{report.max_score} points "
+                       f"({sum(r.passed for r in report.results)}/{len(report.results)} checks passed, "
+                       f"{report.execution_time:.1f} s; {report.inputs_text()})"))
+    for n in report.notes:
+        console.print(Text(f"note: {n}"))
+    console.print(Text(report.isolation), style="dim")
     if out_path is not None:
         console.print(f"results written to {out_path}")

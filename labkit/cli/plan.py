@@ -15,6 +15,8 @@ from typing import Optional
 
 import typer
 
+from labkit import impl as impl_mod
+
 from labkit.ch2 import tasks as plan_tasks
 
 #: the ``labkit plan`` command function, once registered (labkit.cli.execute reuses its options)
@@ -208,6 +210,7 @@ def plan_request(robot=None, task=None, task_file=None, method=None, impl="solut
     lim = spec["limits"]
     names.update({k: f"{task_file}: [limits] {k}" for k, v in (("tau_scale", tau_scale), ("qd_scale", qd_scale))
                   if v is None and k in lim})
+    impl = impl_mod.default(impl)
     _check_impl(impl)
     kwargs = dict(robot=rob, task=(task or "line") if path is None else task_file.stem, method=record.name,
                   path=path, q0=qv, impl=impl, q0_policy="shift" if shift_path else "keep", auto_q0=auto_q0,
@@ -247,7 +250,8 @@ def _signature() -> inspect.Signature:
         opt("robot_file", None, Optional[Path], "--robot-file",
             help="your own robot (TOML; README, 'Your own robot') instead of --robot"),
         opt("method", None, Optional[str], "--method", help=_method_help()),
-        opt("impl", "solutions", str, "--impl", help="solutions | exercises | PATH to your step files"),
+        opt("impl", None, Optional[str], "--impl", help="solutions | exercises | PATH to your step files; default "
+                                                        "solutions (exercises in a student handout)"),
         *method_opts,
         opt("q0", None, Optional[str], "--q0", help="initial configuration v1,..,vn \\[rad] (pi allowed); "
                                                     "default: the task's q0"),

@@ -14,6 +14,8 @@ from typing import Optional
 
 import typer
 
+from labkit import impl as impl_mod
+
 #: the figures ``--out`` writes
 FIGURES = ("norms", "joints", "strobe", "sweep")
 #: the method options of ``track`` and the record parameters they set (``--weights`` sets two)
@@ -156,7 +158,7 @@ def register(app):
                                                             "within 5 cm of the path start x(0) (see --shift-path)"),
         shift_path: bool = typer.Option(False, "--shift-path", help="translate the path so that x(0) = f(q0)"),
         plant: str = typer.Option("pybullet", "--plant", help="pybullet (default) | model (Pinocchio, same integrator)"),
-        impl: str = typer.Option("solutions", "--impl", help="solutions | exercises | PATH to your step files"),
+        impl: Optional[str] = typer.Option(None, "--impl", help="solutions | exercises | PATH to your step files; default solutions (exercises in a student handout)"),
         check_qp: bool = typer.Option(False, "--check-qp", help="also solve every step with OSQP; print the "
                                                                 "worst relative gap"),
         sweep: Optional[str] = typer.Option(None, "--sweep", help="run only a preview sweep over these T in seconds "
@@ -212,6 +214,7 @@ def register(app):
         tk = tk.starting_at(qv, rob, shift_path=shift_path)
         check_start(rob, tk.path(), qv, name=q_name)
         folder = out_dir(out)
+        impl = impl_mod.default(impl)
         kw = dict(impl=impl, plant=plant, ts=ts, kp=kp, kd=kd, check_qp=check_qp, tf=tf)
         if sweep is not None:
             from labkit.ch3.loop import resolve

@@ -1,12 +1,17 @@
 """The grader behind ``labkit grade``: graded checks of every contract function, run on a
-student's implementation in a child process, judged in the parent against ``solutions``.
+student's submission in a sandboxed child process, judged in the parent.
 
 Public functions:
 
 * :func:`grade` — run the checks, return a :class:`Report` (never raises for student errors);
 * :func:`all_checks` — the registered checks (number, step, title, weight, functions called);
 * :func:`select_steps` — turn ``--step`` text (``ex04_acc``, ``ex04``, ``4``) into step names;
-* :func:`write_results` — Gradescope's ``results.json``, refusing to overwrite without ``force``.
+* :func:`default_inputs` — "hidden" where the reference solutions are installed, else "practice".
+
+Two input sets (:mod:`labkit.grading.core`): **practice** inputs (fixed; a student handout
+carries their reference values as data) and **hidden** inputs (drawn fresh from the same
+distributions with the run's seed, the reference computed here before any student code runs).
+The child is isolated as well as this machine allows (:mod:`labkit.sandbox.launch`).
 
 Example:
     >>> from labkit.grading import all_checks
@@ -16,7 +21,8 @@ Example:
 """
 from __future__ import annotations
 
-import json
+import os
+import secrets
 import time
 import warnings
 from dataclasses import dataclass, field
@@ -25,12 +31,24 @@ from typing import Callable, Optional
 
 import numpy as np
 
+from labkit import __version__
 from labkit.errors import InputError, UnknownNameError
-from labkit.impl import PACKAGES, STEPS, check_folder
+from labkit.impl import PACKAGES, STEPS, available, check_folder
 from labkit.grading import checks_ch2  # noqa: F401  — registers the checks
 from labkit.grading import checks_ch3  # noqa: F401
-from labkit.grading.core import CHECKS, Check, Fail
+from labkit.grading import practice as practice_data
+from labkit.grading import results as results_mod
+from labkit.grading.core import CHECKS, INPUT_SETS, Check, Context, Fail, PracticeDataError
 from labkit.grading.runner import BatchFailure, Worker
+from labkit.grading.submission import NoSubmission, Submission, read as read_submission
+from labkit.sandbox import launch
+
+#: Gradescope's visibility values
+VISIBILITY = ("visible", "hidden", "after_due_date", "after_published")
+#: seconds the whole grading of one submission may take, by default
+DEADLINE = 300.0
+#: seconds importing one step file may take
+IMPORT_TIMEOUT = 10.0
 
 
 @dataclass
@@ -39,10 +57,18 @@ class Result:
     score: int
     output: str
     seconds: float
+    max_score: Optional[int] = None  # None: the check's weight (0 for feedback-only practice checks)
+    visibility: str = "visible"
+    inputs: str = "practice"
+    ok: bool = False  # the check passed (also for a feedback-only check worth 0 points)
+
+    @property
+    def max(self) -> int:
+        return self.check.weight if self.max_score is None else self.max_score
 
     @property
     def passed(self) -> bool:
-        return self.score == self.check.weight
+        return self.ok
 
 
 @dataclass
@@ -50,6 +76,10 @@ class Report:
     impl: str
     results: list = field(default_factory=list)
     execution_time: float = 0.0
+    inputs: str = "practice"
+    seed: str = ""
+    isolation: str = ""
+    notes: list = field(default_factory=list)
 
     @property
     def score(self) -> int:
@@ -57,13 +87,27 @@ class Report:
 
     @property
     def max_score(self) -> int:
-        return sum(r.check.weight for r in self.results)
+        return sum(r.max for r in self.results)
+
+    def step_scores(self) -> dict:
+        """step -> (score, max) over the results that carry points."""
+        out = {s: [0, 0] for s in STEPS}
+        for r in self.results:
+            out[r.check.step][0] += r.score
+            out[r.check.step][1] += r.max
+        return {k: tuple(v) for k, v in out.items() if v[1] or any(r.check.step == k for r in self.results)}
+
+    def inputs_text(self) -> str:
+        if self.inputs == "hidden":
+            return f"hidden inputs, seed {self.seed} (labkit grade --inputs hidden --seed {self.seed} regrades them)"
+        return "practice inputs"
 
     def summary(self) -> str:
         steps = sorted({r.check.step for r in self.results}, key=STEPS.index)
         passed = sum(r.passed for r in self.results)
         return (f"labkit grade: {self.score}/{self.max_score} points on {self.impl!r} "
-                f"({passed}/{len(self.results)} checks passed, {len(steps)} step{'s' if len(steps) != 1 else ''})")
+                f"({passed}/{len(self.results)} checks passed, {len(steps)} step{'s' if len(steps) != 1 else ''}; "
+                f"{self.inputs_text()})")
 
     def to_gradescope(self) -> dict:
         """Gradescope's results.json (autograder specification: top level + tests[])."""
@@ -71,17 +115,20 @@ class Report:
             "score": self.score,
             "max_score": self.max_score,
             "execution_time": round(self.execution_time, 3),
-            "output": self.summary(),
+            "output": "\n".join([self.summary()] + self.notes),
             "visibility": "visible",
+            "stdout_visibility": "hidden",
+            "extra_data": {"labkit": __version__, "inputs": self.inputs, "seed": self.seed,
+                           "isolation": self.isolation},
             "tests": [
                 {
-                    "name": r.check.name,
+                    "name": r.check.name + (" (practice inputs, feedback only)" if r.max == 0 and r.check.weight else ""),
                     "number": r.check.number,
                     "score": r.score,
-                    "max_score": r.check.weight,
+                    "max_score": r.max,
                     "status": "passed" if r.passed else "failed",
                     "output": r.output,
-                    "visibility": "visible",
+                    "visibility": r.visibility,
                 }
                 for r in self.results
             ],
@@ -113,13 +160,13 @@ def select_steps(text: Optional[str]) -> list[str]:
 
 def package_folder(name: str) -> str:
     """The folder ``labkit.impl.load(name)`` imports ``name`` ("solutions"/"exercises") from in this
-    process, found without running it. The child is told this folder, so ``labkit grade`` grades
-    the very package ``labkit plan/track --impl NAME`` run, never a same-named folder in the cwd.
+    process, found without running it, so ``labkit grade`` grades the very package ``labkit
+    plan/track --impl NAME`` run, never a same-named folder in the cwd.
 
     Example:
         >>> from pathlib import Path
-        >>> Path(package_folder("solutions")).name
-        'solutions'
+        >>> Path(package_folder("exercises")).name
+        'exercises'
     """
     import importlib.util
 
@@ -129,57 +176,62 @@ def package_folder(name: str) -> str:
         spec = None
     locs = list(spec.submodule_search_locations or []) if spec is not None else []
     if not locs:
+        if name == "solutions":
+            raise InputError("--impl solutions: the reference solutions are not installed here (a student handout "
+                             "has none); grade --impl exercises or your own folder")
         raise InputError(f"--impl {name}: no package {name!r} is importable here; reinstall labkit "
                          f"(pip install -e .) or give the folder holding your step files")
     return str(Path(locs[0]).resolve())
 
 
 def resolve_impl(impl: str) -> str:
-    """Check ``--impl`` in the parent *without importing it* (student code only runs in the child)."""
-    if impl in ("solutions", "exercises"):
-        package_folder(impl)
-        return impl
-    return str(check_folder(impl))
+    """Check ``--impl`` in the parent *without importing it* (student code only runs in the child):
+    a package name, a folder or a zip. Returns the folder or zip path (str); whether it holds any
+    step files is :func:`labkit.grading.submission.locate`'s to say (NoSubmission)."""
+    from labkit.impl import STEPS as _steps
+
+    if impl in PACKAGES:
+        return package_folder(impl)
+    p = Path(impl).expanduser()
+    listed = ", ".join(s + ".py" for s in _steps)
+    if p.is_file() and p.suffix.lower() == ".zip":
+        return str(p.resolve())
+    if p.is_file():
+        raise InputError(f"--impl {impl}: is a file; give the folder that holds the step files ({listed}; e.g. a "
+                         f"copy of exercises/), a zip of it, or 'solutions' / 'exercises'")
+    if not p.is_dir():
+        raise InputError(f"--impl {impl}: no such folder; give 'solutions', 'exercises' or a folder holding {listed}")
+    return str(p.resolve())
 
 
-def grade(impl: str = "solutions", steps=None, timeout: float = 20.0, reference: str = "solutions",
-          progress: Optional[Callable[[Result], None]] = None) -> Report:
-    """Grade ``impl`` on the checks of ``steps`` (list of step names or ``--step`` text; None = all).
+def default_inputs() -> str:
+    return "hidden" if available("solutions") else "practice"
 
-    Student code runs in a child process, ``timeout`` seconds per check (the parent kills it on
-    expiry); references come from ``reference`` in this process. Every failure of student code
-    costs only its check; the report always has one result per selected check.
-    """
-    from labkit import impl as impl_mod
 
-    if timeout is None or not timeout > 0:
-        raise InputError(f"--timeout must be a positive number of seconds, got {timeout}")
-    impl_name = resolve_impl(impl)
-    step_names = select_steps(steps) if not isinstance(steps, (list, tuple)) else select_steps(",".join(steps))
-    ref = impl_mod.load(reference)
-    report = Report(impl=impl)
-    t_start = time.monotonic()
-    selected = [c for c in all_checks() if c.step in step_names]
-    # every reference value is computed before the first student call: student code runs as the
-    # same user, and could otherwise rewrite a reference file (or a package the reference imports
-    # lazily, like osqp) that this process has not read yet
-    for step in step_names:  # also the modules only a judge calls into
-        try:
-            getattr(ref, step)
-        except Exception:  # noqa: BLE001 — the builds below report a reference that cannot load
-            pass
-    plans = [_build(c, ref) for c in selected]
-    w = Worker(impl_name, package_folder(impl_name) if impl_name in ("solutions", "exercises") else None)
-    try:
-        for c, (plan, build_s) in zip(selected, plans):
-            r = _run_check(c, plan, build_s, w, timeout)
-            report.results.append(r)
-            if progress is not None:
-                progress(r)
-    finally:
-        w.stop()
-        report.execution_time = time.monotonic() - t_start
-    return report
+def hidden_paths(extra=()) -> list:
+    """What the child must not see: the reference solutions, the grader (its checks, oracles and
+    practice data), and in a source checkout the tests and the git history (both hold solution
+    code), plus ``extra``."""
+    out = [os.path.dirname(os.path.abspath(__file__))]
+    if available("solutions"):
+        out.append(package_folder("solutions"))
+    root = Path(__file__).resolve().parents[2]
+    if (root / "pyproject.toml").is_file() and (root / "labkit").is_dir():
+        for name in ("solutions", "tests", ".git"):
+            if (root / name).exists():
+                out.append(str(root / name))
+        git = root / ".git"
+        if git.is_file():  # a worktree: the history lives in the main checkout's .git
+            try:
+                text = git.read_text().strip()
+                if text.startswith("gitdir:"):
+                    common = Path(text.split(":", 1)[1].strip()).resolve().parents[1]
+                    if common.name == ".git":
+                        out.append(str(common))
+            except OSError:
+                pass
+    out.extend(str(x) for x in extra)
+    return out
 
 
 def _quiet(fn, *args):
@@ -190,54 +242,195 @@ def _quiet(fn, *args):
         return fn(*args)
 
 
-def _build(c: Check, ref):
-    """(plan, seconds), or (message, seconds) when the reference itself failed: a grader bug."""
+def _oracles():
+    try:
+        from labkit.grading import oracles
+    except ImportError:
+        return None
+    return oracles
+
+
+def make_context(inputs: str, seed: str = "", reference: str = "solutions") -> Context:
+    """The context of a grading run: the reference where it is installed, else the practice data."""
+    from labkit import impl as impl_mod
+
+    if inputs not in INPUT_SETS:
+        raise UnknownNameError("input set", inputs, INPUT_SETS)
+    ref = None
+    if reference in PACKAGES:
+        if available(reference):
+            ref = impl_mod.load(reference)
+    else:
+        ref = impl_mod.load(str(check_folder(reference)))
+    if ref is not None:
+        for step in STEPS:  # every reference module before the first student call (also those only a judge uses)
+            try:
+                getattr(ref, step)
+            except Exception:  # noqa: BLE001 — the builds below report a reference that cannot load
+                pass
+    if inputs == "hidden" and ref is None:
+        raise InputError("--inputs hidden needs the reference solutions, which a student handout does not have; "
+                         "grade on the practice inputs (--inputs practice)")
+    store = None if ref is not None else practice_data.load()
+    return Context(inputs, seed=seed, ref=ref, store=store, oracle=_oracles())
+
+
+def _build(c: Check, ctx: Context):
+    """(plan, seconds), or (message, seconds) when the check cannot be built (a grader bug, or
+    practice data that do not match)."""
     t0 = time.monotonic()
     try:
-        plan = _quiet(c.build, ref)
+        ctx.begin(c.number)
+        plan = _quiet(c.build, ctx)
+        if ctx.stored:
+            want = ctx.store.fingerprint(c.number)
+            got = ctx.fingerprint(plan.calls)
+            if want is None or abs(got - want) > 1e-8 * max(1.0, abs(want)):
+                raise PracticeDataError(f"the practice inputs of check {c.number} are not those its data were made for")
+    except PracticeDataError as e:
+        plan = (f"cannot grade this check on the practice inputs: {e}; this handout's practice data do not belong to "
+                f"this labkit (rebuild it with labkit release --student)")
     except Exception as e:  # noqa: BLE001
         plan = (f"grader error while computing the reference ({type(e).__name__}: {e}); please report this "
                 f"to the course staff")
     return plan, time.monotonic() - t0
 
 
-def _run_check(c: Check, plan, build_s: float, w: Worker, timeout: float) -> Result:
+def grade(impl: str = "exercises", steps=None, timeout: float = 20.0, inputs: Optional[str] = None,
+          seed: Optional[str] = None, deadline: float = DEADLINE, import_timeout: float = IMPORT_TIMEOUT,
+          reference: str = "solutions", isolation: Optional[str] = None, hide=(), limits=None,
+          progress: Optional[Callable[[Result], None]] = None, kinds=None, log=None,
+          visibility: Optional[str] = None, practice_feedback: bool = False) -> Report:
+    """Grade ``impl`` (``exercises``, ``solutions``, a folder or a zip) on the checks of ``steps``
+    (list of step names or ``--step`` text; None = all).
+
+    ``inputs``: "practice" or "hidden" (default: hidden where the reference is installed); ``seed``:
+    the hidden inputs' seed (default: fresh). Student code runs in a sandboxed child
+    (``isolation``: a mode of :mod:`labkit.sandbox.launch`, default the strongest available),
+    ``timeout`` seconds per check, ``import_timeout`` per step file, ``deadline`` for the whole
+    grading; references come from ``reference`` in this process, before any student call. Every
+    failure of student code costs only its check; the report always has one result per selected
+    check. ``practice_feedback``: also run the practice checks, for feedback, at 0 points.
+    """
+    if not (timeout is not None and 0 < timeout <= 3600):
+        raise InputError(f"--timeout must be a number of seconds in (0, 3600], got {timeout}")
+    if not (deadline is not None and 0 < deadline <= 24 * 3600):
+        raise InputError(f"--deadline must be a number of seconds in (0, 86400], got {deadline}")
+    if visibility is not None and visibility not in VISIBILITY:
+        raise UnknownNameError("visibility", visibility, VISIBILITY)
+    t_start = time.monotonic()
+    t_end = t_start + deadline
+    inputs = inputs or default_inputs()
+    if inputs == "hidden" and not seed:
+        seed = secrets.token_hex(8)
+    step_names = select_steps(steps) if not isinstance(steps, (list, tuple)) else select_steps(",".join(steps))
+    source = resolve_impl(impl)
+    sub = read_submission(source)
+    report = Report(impl=impl, inputs=inputs, seed=seed or "", notes=list(sub.notes))
+    selected = [c for c in all_checks() if c.step in step_names and (kinds is None or c.kind in kinds)]
+    runs = []
+    if practice_feedback and inputs == "hidden":
+        ctx_p = make_context("practice", reference=reference)
+        runs += [(c, ctx_p, "practice") for c in selected]
+    ctx = make_context(inputs, seed=seed or "", reference=reference)
+    runs += [(c, ctx, inputs) for c in selected]
+    _disable_core_dumps_and_tracing()
+    # every reference value is computed before the first student call
+    plans = [_build(c, cx) for c, cx, _ in runs]
+    extra = list(hide) + ([] if reference in PACKAGES else [reference])
+    w = Worker(sub.files, mode=isolation, hide=hidden_paths(extra), limits=limits, log=log)
+    report.isolation = w.description()
+    broken: dict = {}
+    for s in STEPS:
+        if s in {x for c, _, _ in runs for x in c.steps} and s not in sub.steps:
+            broken[s] = f"there is no {s}.py in the submission"
+    try:
+        for s in STEPS:
+            if s in broken or s not in {x for c, _, _ in runs for x in c.steps}:
+                continue
+            left = t_end - time.monotonic()
+            if left <= 0:
+                break
+            try:
+                ok, why = w.load(s, min(import_timeout, left), start_budget=left, t_end=t_end)
+            except BatchFailure as e:
+                ok, why = False, str(e)
+            if not ok:
+                broken[s] = why
+        for (c, cx, kind), (plan, build_s) in zip(runs, plans):
+            r = _run_check(c, cx, plan, build_s, w, timeout, t_end, broken, deadline)
+            r.inputs = kind
+            r.visibility = visibility or c.visibility or ("after_due_date" if kind == "hidden" else "visible")
+            if practice_feedback and kind == "practice":
+                r.max_score, r.score = 0, 0
+                r.visibility = "visible"
+            report.results.append(r)
+            if progress is not None:
+                progress(r)
+    finally:
+        w.stop()
+        report.execution_time = time.monotonic() - t_start
+    return report
+
+
+def _disable_core_dumps_and_tracing():
+    """This process holds the references: a process of the same user must not read its memory
+    (/proc/PID/mem, ptrace) while graded code runs (PR_SET_DUMPABLE = 0)."""
+    try:
+        import ctypes
+
+        ctypes.CDLL(None).prctl(4, 0, 0, 0, 0)
+    except Exception:  # noqa: BLE001 — not Linux
+        pass
+
+
+def _run_check(c: Check, ctx: Context, plan, build_s: float, w: Worker, timeout: float, t_end: float,
+               broken: dict, deadline: float) -> Result:
     t0 = time.monotonic() - build_s
     if isinstance(plan, str):
         return Result(c, 0, plan, time.monotonic() - t0)
+    bad = [s for s in c.steps if s in broken]
+    if bad:
+        s = bad[0]
+        why = broken[s]
+        if s == c.step:
+            msg = f"{s}.py could not be loaded: {why}"
+        else:
+            msg = f"needs {s}.py, which could not be loaded: {why}"
+        return Result(c, 0, msg, time.monotonic() - t0)
+    left = t_end - time.monotonic()
+    if left <= 0:
+        return Result(c, 0, f"not run: the grading of a whole submission may take {deadline:g} s and that time was "
+                            f"used up (endless loops, or code that waits?)", time.monotonic() - t0)
+    fn = ", ".join(sorted({k.path for k in plan.calls}))
     try:
-        outs = w.run([k.wire() for k in plan.calls], timeout)
+        outs = w.run([k.wire() for k in plan.calls], min(timeout, left), start_budget=left, t_end=t_end)
     except BatchFailure as e:
-        fn = ", ".join(sorted({k.path for k in plan.calls}))
         return Result(c, 0, f"{fn}: {e}", time.monotonic() - t0)
     try:
         note = _quiet(plan.judge, outs)
-        return Result(c, c.weight, f"passed ({note})" if note else "passed", time.monotonic() - t0)
+        return Result(c, c.weight, f"passed ({note})" if note else "passed", time.monotonic() - t0, ok=True)
     except Fail as f:
-        return Result(c, 0, str(f), time.monotonic() - t0)
+        return Result(c, 0, f.hidden if ctx.hidden else str(f), time.monotonic() - t0)
     except Exception as e:  # noqa: BLE001 — odd student output the helpers did not foresee
-        fn = ", ".join(sorted({k.path for k in plan.calls}))
         return Result(c, 0, f"{fn}: returned something the check cannot use ({type(e).__name__}: {e})",
                       time.monotonic() - t0)
 
 
-def write_results(report_json: dict, path, force: bool = False) -> Path:
-    """Write results.json; an existing file is kept unless ``force`` (InputError saying so)."""
-    p = Path(path)
-    if p.is_dir():
-        raise InputError(f"--results {p} is a folder; give a file name, e.g. --results {p / 'results.json'}")
-    if p.exists() and not force:
-        raise InputError(f"{p} already exists: not overwritten. Pass --force to replace it, or --results OTHER.json")
-    if p.parent and not p.parent.exists():
-        raise InputError(f"--results {p}: folder {p.parent} does not exist")
-    p.write_text(json.dumps(report_json, indent=2) + "\n")
-    return p
-
-
 def failed_report(impl: str, message: str, steps=None) -> dict:
-    """A results.json for a grader that could not run at all: every check failed with ``message``."""
+    """A results.json for a submission that could not be graded at all: every check failed with
+    ``message`` (an empty upload, no step files, the grader itself broke)."""
     names = select_steps(steps) if isinstance(steps, (str, type(None))) else list(steps)
     rep = Report(impl=impl, results=[Result(c, 0, message, 0.0) for c in all_checks() if c.step in names])
     d = rep.to_gradescope()
-    d["output"] = f"labkit grade could not run: {message}"
+    d["output"] = f"labkit grade could not grade this submission: {message}"
     return d
+
+
+def write_results(report_json: dict, path, force: bool = False) -> Path:
+    """Write results.json atomically; an existing file is kept unless ``force`` (InputError saying so)."""
+    return results_mod.write(report_json, path, force)
+
+
+__all__ = ["grade", "all_checks", "select_steps", "Report", "Result", "write_results", "failed_report",
+           "NoSubmission", "Submission", "BatchFailure", "InputError", "UnknownNameError", "launch"]

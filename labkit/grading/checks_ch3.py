@@ -1,37 +1,43 @@
 """Graded checks of Chapter 3 (ex05..ex09): the LQ problem and the torque-optimization problems.
 
 For every "problem" function the grader compares (Q, r, A, b) with the reference, compares the
-solution of the reference ``lq_solve`` on the student's tuple with the reference solution (so a
-problem that is right up to a harmless scaling still earns that part), and checks properties
-computed here from the robot model alone: the quadratic form reproduces the torque norms of
-(3.10), (3.17), (3.25), (3.27) and the constraint rows reproduce the task equations.
+solution of ``lq_solve`` on the student's tuple with the reference solution (so a problem that
+is right up to a harmless scaling still earns that part; with the reference installed its
+``lq_solve`` solves the student's tuple here, in the student handout the student's own does),
+and checks properties computed from the robot model alone: the minimizer meets the task and is
+the minimum-torque one; with the oracles installed, the quadratic form reproduces the torque
+norms of (3.17), (3.25), (3.27) and the constraint rows reproduce the task equations.
 """
 from __future__ import annotations
 
 import numpy as np
 
 from labkit.grading import inputs as I
-from labkit.grading.core import Call, Fail, Plan, Tally, check, error_plan, reference_check, rel_err, to_array, to_tuple
+from labkit.grading.core import (Call, Fail, Plan, Tally, Use, check, error_plan, ortho, reference_check, rel_err,
+                                 to_array, to_tuple)
 
 TOL = 1e-6
 PROBLEM = ("Q", "r", "A", "b")
 
 
-def _kkt(call, Q, r, A, b):
-    """Minimizer of ½xᵀQx + rᵀx s.t. Ax = b by the KKT system (independent of any lq_solve)."""
-    n, m = Q.shape[0], A.shape[0]
-    K = np.block([[(Q + Q.T) / 2, A.T], [A, np.zeros((m, m))]])
-    try:
-        sol = np.linalg.solve(K, np.concatenate([-r, b]))
-    except np.linalg.LinAlgError:
+def _kkt(ctx, call, Q, r, A, b):
+    """The oracle's minimizer of the student's problem, or Fail when it has none."""
+    x = ctx.oracle.kkt(Q, r, A, b)
+    if x is None:
         raise Fail(f"{call.path}: your (Q, r, A, b) has no unique minimizer (singular KKT matrix): Q must be "
-                   f"positive definite on null(A) and A of full row rank (input: {call.label})") from None
-    return sol[:n]
+                   f"positive definite on null(A) and A of full row rank (input: {call.label})")
+    return x
 
 
-def _ortho(J, w) -> float:
-    """‖(I − J⁺J) w‖ relative to ‖w‖: zero when w lies in range(Jᵀ)."""
-    return float(np.linalg.norm(I.null_basis_projector(J) @ w)) / max(1e-300, float(np.linalg.norm(w)))
+def _spd(call, Q, what="Q"):
+    lam = np.linalg.eigvalsh(0.5 * (Q + Q.T))
+    if not lam[0] > 1e-12 * max(1e-300, abs(lam[-1])):
+        raise Fail(f"{call.path}: expected {what} symmetric positive definite, but its smallest eigenvalue is "
+                   f"{lam[0]:.2e} (input: {call.label})", f"{call.path}: expected {what} positive definite "
+                   f"(input: {call.label})")
+    tl = float(np.max(np.abs(Q - Q.T))) / max(1e-300, float(np.max(np.abs(Q))))
+    if not tl <= 1e-10:
+        raise Fail(f"{call.path}: expected {what} = {what}ᵀ (input: {call.label})")
 
 
 # ============================================================ ex05_lq (3.1)-(3.9)
@@ -48,53 +54,71 @@ def _lq_cases(rng):
 
 
 @check("5.1", "ex05_lq", "lq_solve equals q̈* = A#_Q(b + AQ⁻¹r) − Q⁻¹r (3.8)", "lq_solve", weight=2)
-def _c51(ref):
-    cases = _lq_cases(I.rng_for("5.1"))
-    return reference_check("ex05_lq.lq_solve", [(lab, (Q, r, A, b), {}) for lab, Q, r, A, b in cases],
-                           ref.ex05_lq.lq_solve, TOL)
+def _c51(ctx):
+    cases = _lq_cases(ctx.rng())
+    return reference_check(ctx, "ex05_lq.lq_solve", [(lab, (Q, r, A, b), {}) for lab, Q, r, A, b in cases], TOL)
 
 
 @check("5.2", "ex05_lq", "lq_solve satisfies the KKT conditions A q̈ = b, Q q̈ + r + Aᵀλ = 0 (3.3)-(3.4)",
        "lq_solve", weight=2, kind="property")
-def _c52(ref):
-    cases = _lq_cases(I.rng_for("5.2"))
+def _c52(ctx):
+    cases = _lq_cases(ctx.rng())
     calls = [Call("ex05_lq.lq_solve", (Q, r, A, b), {}, lab) for lab, Q, r, A, b in cases]
 
     def judge(outs):
-        tl = Tally()
+        tl = Tally(ctx)
         for c, o, (_, Q, r, A, b) in zip(calls, outs, cases):
             x = to_array(c, o, (Q.shape[0],))
             tl.holds(c, float(np.max(np.abs(A @ x - b))) / max(1.0, float(np.max(np.abs(b)))), 1e-8,
                      "A q̈ = b (3.4)")
             grad = Q @ x + r
-            tl.holds(c, _ortho(A, grad) if np.linalg.norm(grad) > 1e-12 * max(1.0, np.linalg.norm(r)) else 0.0,
+            tl.holds(c, ortho(A, grad) if np.linalg.norm(grad) > 1e-12 * max(1.0, np.linalg.norm(r)) else 0.0,
                      1e-7, "Q q̈ + r in range(Aᵀ), i.e. a multiplier λ exists (3.3)")
         return tl.note()
 
     return Plan(calls, judge)
 
 
-@check("5.3", "ex05_lq", "lq_solve (closed form) equals the OSQP solution of the same QP (3.1)", "lq_solve",
-       kind="property")
-def _c53(ref):
-    cases = _lq_cases(I.rng_for("5.3"))
-    calls = [Call("ex05_lq.lq_solve", (Q, r, A, b), {}, lab) for lab, Q, r, A, b in cases]
-    qps = [ref.ex05_lq.lq_solve_qp(Q, r, A, b) for _, Q, r, A, b in cases]
+@check("5.3", "ex05_lq", "lq_solve is the minimizer of the QP (3.1): unchanged by scaling the cost or the "
+       "constraint, equal to OSQP's solution", "lq_solve", kind="property")
+def _c53(ctx):
+    rng = ctx.rng()
+    cases = _lq_cases(rng)
+    calls = []
+    for lab, Q, r, A, b in cases:
+        c1, c2 = float(rng.uniform(2.0, 5.0)), float(rng.uniform(0.2, 0.5))
+        calls += [Call("ex05_lq.lq_solve", (Q, r, A, b), {}, lab),
+                  Call("ex05_lq.lq_solve", (c1 * Q, c1 * r, A, b), {}, f"{lab}, cost × {c1:.3g}"),
+                  Call("ex05_lq.lq_solve", (Q, r, c2 * A, c2 * b), {}, f"{lab}, constraint × {c2:.3g}")]
+    # the same QP solved by OSQP (the reference's QP form), where the reference is installed
+    qps = None if ctx.stored else [ctx.ref.ex05_lq.lq_solve_qp(Q, r, A, b) for _, Q, r, A, b in cases]
 
     def judge(outs):
-        tl = Tally()
-        for c, o, x_qp in zip(calls, outs, qps):
-            x = to_array(c, o, x_qp.shape)
-            tl.holds(c, rel_err(x, x_qp), 1e-5, "the closed form to equal OSQP's minimizer of ½xᵀQx + rᵀx s.t. Ax = b")
+        tl = Tally(ctx)
+        for i, (_, Q, r, A, b) in enumerate(cases):
+            cs, os_ = calls[3 * i:3 * i + 3], outs[3 * i:3 * i + 3]
+            x, xc, xa = [to_array(c, o, (Q.shape[0],)) for c, o in zip(cs, os_)]
+            tl.holds(cs[0], float(np.max(np.abs(A @ x - b))) / max(1.0, float(np.max(np.abs(b)))), 1e-8, "A q̈ = b (3.4)")
+            tl.holds(cs[1], rel_err(xc, x), 1e-8, "the same minimizer when Q and r are scaled together")
+            tl.holds(cs[2], rel_err(xa, x), 1e-8, "the same minimizer when A and b are scaled together")
+            if qps is not None:
+                tl.holds(cs[0], rel_err(x, qps[i]), 1e-5,
+                         "the closed form to equal OSQP's minimizer of ½xᵀQx + rᵀx s.t. Ax = b")
         return tl.note()
 
     return Plan(calls, judge)
 
 
+def _lq_control(rng):
+    n, m = int(rng.integers(3, 7)), 2
+    return [(f"random n = {n}, m = {m}", (I.spd(rng, n, 20.0), rng.normal(size=n), I.full_row_rank(rng, m, n),
+                                          rng.normal(size=m)), {})]
+
+
 @check("5.4", "ex05_lq", "lq_solve raises SingularityError when A lost full row rank (no huge numbers)",
-       "lq_solve", kind="property")
-def _c54(ref):
-    rng = I.rng_for("5.4")
+       "lq_solve", kind="error")
+def _c54(ctx):
+    rng = ctx.rng()
     why = "A has lost full row rank: (3.8) needs (A Q⁻¹Aᵀ)⁻¹"
     cases = []
     for lab, m, n in (("row 3 = row 1", 3, 5), ("row 3 = row 1 + row 2", 3, 6)):
@@ -103,21 +127,23 @@ def _c54(ref):
         cases.append((f"random Q SPD, A {m}x{n} with {lab}",
                       (I.spd(rng, n, 20.0), rng.normal(size=n), A, rng.normal(size=m)), {}, why))
     rob = I.robot("planar3r-hs")
-    d = rob.dynamics(np.array([0.7, 0.0, 0.0]), rng.uniform(-0.5, 0.5, 3))  # stretched: J has rank 1
-    cases.append(("MTN problem of the stretched planar3r-hs, q = (0.7, 0, 0)",
+    q = I.stretched(rob, rng)
+    d = rob.dynamics(q, rng.uniform(-0.5, 0.5, 3))  # stretched: J has rank 1
+    cases.append((f"MTN problem of the stretched planar3r-hs, q = ({q[0]:.3g}, {q[1]:.3g}, 0)",
                   (d.M @ d.M, d.M @ d.n, d.J, rng.normal(size=2) - d.h), {}, why))
-    return error_plan("ex05_lq.lq_solve", cases, "SingularityError", ref.ex05_lq.lq_solve)
+    return error_plan(ctx, "ex05_lq.lq_solve", cases, "SingularityError", controls=_lq_control(rng))
 
 
 @check("5.5", "ex05_lq", "lq_solve raises InputError on shapes that disagree and on a Q that is not positive definite",
-       "lq_solve", kind="property")
-def _c55(ref):
-    rng = I.rng_for("5.5")
-    n, m = 4, 2
+       "lq_solve", kind="error")
+def _c55(ctx):
+    rng = ctx.rng()
+    n, m = int(rng.integers(3, 6)), 2
     Q, r, A, b = I.spd(rng, n), rng.normal(size=n), I.full_row_rank(rng, m, n), rng.normal(size=m)
     Qi = I.spd(rng, n)
     w, V = np.linalg.eigh(Qi)
-    Qi = (V * np.where(np.arange(n) == 0, -w, w)) @ V.T  # symmetric, one negative eigenvalue
+    k = int(rng.integers(n))
+    Qi = (V * np.where(np.arange(n) == k, -w, w)) @ V.T  # symmetric, one negative eigenvalue
     cases = [
         (f"r of length {n + 1}, Q {n}x{n}", (Q, rng.normal(size=n + 1), A, b), {}, "r must have n entries"),
         (f"A of shape ({m}, {n + 1}), Q {n}x{n}", (Q, r, rng.normal(size=(m, n + 1)), b), {},
@@ -125,7 +151,7 @@ def _c55(ref):
         ("Q symmetric but indefinite (one negative eigenvalue)", (Qi, r, A, b), {},
          "Q must be symmetric positive definite (3.1)"),
     ]
-    return error_plan("ex05_lq.lq_solve", cases, "InputError", ref.ex05_lq.lq_solve)
+    return error_plan(ctx, "ex05_lq.lq_solve", cases, "InputError", controls=_lq_control(rng))
 
 
 # ============================================================ ex06_mtn (3.10)-(3.12)
@@ -135,16 +161,16 @@ def _ta_case(rng, m):
 
 
 @check("6.1", "ex06_mtn", "task_accel equals ẍ_d + Kd(ẋ_d − ẋ) + Kp(x_d − x) (3.12)", "task_accel")
-def _c61(ref):
-    rng = I.rng_for("6.1")
+def _c61(ctx):
+    rng = ctx.rng()
     cases = [(f"m = {m}", _ta_case(rng, m)) for m in (2, 3, 3)]
-    return reference_check("ex06_mtn.task_accel", [(lab, a, {}) for lab, a in cases], ref.ex06_mtn.task_accel, TOL)
+    return reference_check(ctx, "ex06_mtn.task_accel", [(lab, a, {}) for lab, a in cases], TOL)
 
 
 @check("6.2", "ex06_mtn", "task_accel: ẍ_d on the reference, Kp e for a position error, Kd ė for a velocity error",
        "task_accel", kind="property")
-def _c62(ref):
-    rng = I.rng_for("6.2")
+def _c62(ctx):
+    rng = ctx.rng()
     xdd, xd_d, x_d, _, _, Kp, Kd = _ta_case(rng, 3)
     de, dv = rng.normal(size=3), rng.normal(size=3)
     calls = [
@@ -156,7 +182,7 @@ def _c62(ref):
               (xdd + Kd @ dv, "ẍ − ẍ_d = Kd (ẋ_d − ẋ)")]
 
     def judge(outs):
-        tl = Tally()
+        tl = Tally(ctx)
         for c, o, (e, what) in zip(calls, outs, expect):
             tl.holds(c, rel_err(to_array(c, o, (3,)), e), 1e-10, what)
         return tl.note()
@@ -175,39 +201,69 @@ def _ch3_states(rng, per_robot=1):
     return out
 
 
-def _problem_numeric(number, path, args_of, ref_fn):
+def _problem_cases(ctx, args_of):
+    rng = ctx.rng()
+    return [(lab, rob, d, args_of(rob, d, xdd, ctx.rng(lab))) for lab, rob, d, xdd in _ch3_states(rng)]
+
+
+def _problem_numeric(ctx, path, args_of):
     """Plan: (Q, r, A, b) equal the reference, entry by entry."""
-    cases = [(lab, rob, args_of(rob, dyn, xdd, I.rng_for(number + lab))) for lab, rob, dyn, xdd in
-             _ch3_states(I.rng_for(number))]
-    return reference_check(path, [(lab, a, {}) for lab, _, a in cases], ref_fn, TOL, names=PROBLEM)
+    cases = _problem_cases(ctx, args_of)
+    return reference_check(ctx, path, [(lab, a, {}) for lab, _, _, a in cases], TOL, names=PROBLEM)
 
 
-def _problem_solution(number, path, args_of, ref_fn, ref):
-    """Plan: the reference lq_solve on the student's (Q, r, A, b) gives the reference q̈."""
-    cases = [(lab, rob, args_of(rob, dyn, xdd, I.rng_for(number + lab))) for lab, rob, dyn, xdd in
-             _ch3_states(I.rng_for(number))]
-    calls = [Call(path, a, {}, lab) for lab, _, a in cases]
-    refs = []
-    for _, _, a in cases:
-        Q, r, A, b = ref_fn(*a)
-        refs.append((np.shape(Q), np.shape(r), np.shape(A), np.shape(b), ref.ex05_lq.lq_solve(Q, r, A, b)))
+def _problem_solution(ctx, path, args_of):
+    """Plan: lq_solve on the student's (Q, r, A, b) gives the reference q̈: the reference lq_solve
+    here where it is installed, else the student's own (ex05) in the child."""
+    step, fname = path.split(".")
+    cases = _problem_cases(ctx, args_of)
+    calls, refs = [], []
+    for lab, _, _, a in cases:
+        refs.append(ctx.compute(lambda ref, a=a: ref.ex05_lq.lq_solve(*getattr(getattr(ref, step), fname)(*a))))
+        i = len(calls)
+        calls.append(Call(path, a, {}, lab))
+        if ctx.stored:
+            calls.append(Call("ex05_lq.lq_solve", (Use(i, star=True),), {}, lab + ", your lq_solve on your problem"))
+    per = 2 if ctx.stored else 1
 
     def judge(outs):
-        tl = Tally()
-        for c, o, (sQ, sr, sA, sb, x_ref) in zip(calls, outs, refs):
-            Q, r, A, b = to_tuple(c, o, [sQ, sr, sA, sb], PROBLEM)
-            try:
-                x = np.asarray(ref.ex05_lq.lq_solve(Q, r, A, b), float)
-            except Exception as e:  # noqa: BLE001 — a singular student problem
-                raise Fail(f"{c.path}: the reference lq_solve cannot solve your (Q, r, A, b): {e} "
-                           f"(input: {c.label})") from None
-            if not np.all(np.isfinite(x)):
-                raise Fail(f"{c.path}: lq_solve on your (Q, r, A, b) gives NaN/inf: Q must be positive definite and "
-                           f"A of full row rank (input: {c.label})")
+        tl = Tally(ctx)
+        for i, ((lab, rob, d, a), x_ref) in enumerate(zip(cases, refs)):
+            c, o = calls[per * i], outs[per * i]
+            n, m = (2 * rob.dof, 2 * rob.m) if "mb" in step else (rob.dof, rob.m)
+            Q, r, A, b = to_tuple(c, o, [(n, n), (n,), (m, n), (m,)], PROBLEM)
+            if ctx.stored:
+                x = to_array(calls[per * i + 1], outs[per * i + 1], (n,))
+            else:
+                try:
+                    x = np.asarray(ctx.ref.ex05_lq.lq_solve(Q, r, A, b), float)
+                except Exception as e:  # noqa: BLE001 — a singular student problem
+                    raise Fail(f"{c.path}: the reference lq_solve cannot solve your (Q, r, A, b): {e} "
+                               f"(input: {c.label})") from None
+                if not np.all(np.isfinite(x)):
+                    raise Fail(f"{c.path}: lq_solve on your (Q, r, A, b) gives NaN/inf: Q must be positive definite "
+                               f"and A of full row rank (input: {c.label})")
             tl.close(c, x, x_ref, TOL, what="-> lq_solve(Q, r, A, b)")
         return tl.note()
 
     return Plan(calls, judge)
+
+
+def _minimizer_calls(ctx, path, cases):
+    """The problem calls and, where the oracles are missing, the student's own lq_solve on each."""
+    calls = []
+    for lab, _, _, a in cases:
+        i = len(calls)
+        calls.append(Call(path, a, {}, lab))
+        if not ctx.oracle:
+            calls.append(Call("ex05_lq.lq_solve", (Use(i, star=True),), {}, lab + ", your lq_solve on your problem"))
+    return calls, (1 if ctx.oracle else 2)
+
+
+def _minimizer(ctx, calls, outs, i, per, c, problem):
+    if ctx.oracle:
+        return _kkt(ctx, c, *problem)
+    return to_array(calls[per * i + 1], outs[per * i + 1], (problem[0].shape[0],))
 
 
 def _mtn_args(rob, dyn, xdd, rng):
@@ -215,52 +271,66 @@ def _mtn_args(rob, dyn, xdd, rng):
 
 
 @check("6.3", "ex06_mtn", "mtn_problem equals Q = M², r = M n, A = J, b = ẍ − h (3.11)", "mtn_problem", weight=2)
-def _c63(ref):
-    return _problem_numeric("6.3", "ex06_mtn.mtn_problem", _mtn_args, ref.ex06_mtn.mtn_problem)
+def _c63(ctx):
+    return _problem_numeric(ctx, "ex06_mtn.mtn_problem", _mtn_args)
 
 
 @check("6.4", "ex06_mtn", "lq_solve on your MTN problem gives the reference q̈", "mtn_problem")
-def _c64(ref):
-    return _problem_solution("6.4", "ex06_mtn.mtn_problem", _mtn_args, ref.ex06_mtn.mtn_problem, ref)
+def _c64(ctx):
+    return _problem_solution(ctx, "ex06_mtn.mtn_problem", _mtn_args)
 
 
-@check("6.5", "ex06_mtn", "MTN: the minimizer meets J q̈ + h = ẍ and has M τ ⊥ null(J) (min ‖τ‖, (3.10))",
-       "mtn_problem", weight=2, kind="property")
-def _c65(ref):
-    states = _ch3_states(I.rng_for("6.5"))
-    calls = [Call("ex06_mtn.mtn_problem", (dyn, xdd), {}, lab) for lab, _, dyn, xdd in states]
+def _task_and_torque(ctx, path, args_of, tau_minus):
+    cases = _problem_cases(ctx, args_of)
+    calls, per = _minimizer_calls(ctx, path, cases)
 
     def judge(outs):
-        tl = Tally()
-        for c, o, (_, rob, d, xdd) in zip(calls, outs, states):
+        tl = Tally(ctx)
+        for i, (_, rob, d, a) in enumerate(cases):
+            c, o = calls[per * i], outs[per * i]
             n, m = rob.dof, rob.m
-            Q, r, A, b = to_tuple(c, o, [(n, n), (n,), (m, n), (m,)], PROBLEM)
-            x = _kkt(c, Q, r, A, b)
+            prob = to_tuple(c, o, [(n, n), (n,), (m, n), (m,)], PROBLEM)
+            _spd(c, prob[0])
+            x = _minimizer(ctx, calls, outs, i, per, c, prob)
+            xdd = a[1]
             tl.holds(c, float(np.max(np.abs(d.J @ x + d.h - xdd))) / max(1.0, float(np.max(np.abs(xdd)))), 1e-7,
                      "the minimizer of your problem to meet the task J q̈ + h = ẍ")
-            tau = d.M @ x + d.n
-            tl.holds(c, _ortho(d.J, d.M @ tau), 1e-7,
-                     "M τ ⊥ null(J) with τ = M q̈ + n (q̈ minimizes ‖τ‖ among task-consistent accelerations)")
+            tl.holds(c, ortho(d.J, d.M @ tau_minus(d, x, a)), 1e-7, "M τ ⊥ null(J) with τ = M q̈ + n (q̈ minimizes "
+                     "‖τ‖ among task-consistent accelerations)" if tau_minus is _tau else
+                     "M (τ − τ_D) ⊥ null(J) with τ_D = −D M q̇")
         return tl.note()
 
     return Plan(calls, judge)
 
 
+def _tau(d, x, a):
+    return d.M @ x + d.n
+
+
+def _tau_minus_damping(d, x, a):
+    return d.M @ x + d.n + a[2] @ d.M @ d.qd
+
+
+@check("6.5", "ex06_mtn", "MTN: the minimizer meets J q̈ + h = ẍ and has M τ ⊥ null(J) (min ‖τ‖, (3.10))",
+       "mtn_problem", weight=2, kind="property")
+def _c65(ctx):
+    return _task_and_torque(ctx, "ex06_mtn.mtn_problem", _mtn_args, _tau)
+
+
 # ============================================================ ex07_mtnd (3.23)-(3.26)
 @check("7.1", "ex07_mtnd", "damping_torque equals τ_D = −D M q̇ (3.23)", "damping_torque")
-def _c71(ref):
-    rng = I.rng_for("7.1")
+def _c71(ctx):
+    rng = ctx.rng()
     cases = []
     for lab, rob, d, _ in _ch3_states(rng):
         cases.append((lab, (I.diag(rng, rob.dof, 1.0, 10.0), d.M, d.qd)))
-    return reference_check("ex07_mtnd.damping_torque", [(lab, a, {}) for lab, a in cases],
-                           ref.ex07_mtnd.damping_torque, TOL)
+    return reference_check(ctx, "ex07_mtnd.damping_torque", [(lab, a, {}) for lab, a in cases], TOL)
 
 
-@check("7.2", "ex07_mtnd", "damping_torque opposes the motion (q̇ᵀτ_D < 0 for D = dI), is linear in q̇, 0 at rest",
-       "damping_torque", kind="property")
-def _c72(ref):
-    rng = I.rng_for("7.2")
+@check("7.2", "ex07_mtnd", "damping_torque opposes the motion (q̇ᵀτ_D < 0 for D = dI), is linear in D, M and q̇, "
+       "0 at rest", "damping_torque", kind="property")
+def _c72(ctx):
+    rng = ctx.rng()
     cases = []
     for lab, rob, d, _ in _ch3_states(rng):
         D = float(rng.uniform(1, 10)) * np.eye(rob.dof)
@@ -269,18 +339,22 @@ def _c72(ref):
     for lab, D, M, qd in cases:
         calls += [Call("ex07_mtnd.damping_torque", (D, M, qd), {}, lab),
                   Call("ex07_mtnd.damping_torque", (D, M, 2.0 * qd), {}, lab + ", 2 q̇"),
-                  Call("ex07_mtnd.damping_torque", (D, M, np.zeros_like(qd)), {}, lab + ", q̇ = 0")]
+                  Call("ex07_mtnd.damping_torque", (D, M, np.zeros_like(qd)), {}, lab + ", q̇ = 0"),
+                  Call("ex07_mtnd.damping_torque", (3.0 * D, M, qd), {}, lab + ", 3 D"),
+                  Call("ex07_mtnd.damping_torque", (D, 0.5 * M, qd), {}, lab + ", M / 2")]
 
     def judge(outs):
-        tl = Tally()
+        tl = Tally(ctx)
         for i, (lab, D, M, qd) in enumerate(cases):
-            cs, os_ = calls[3 * i:3 * i + 3], outs[3 * i:3 * i + 3]
-            t1, t2, t0 = [to_array(c, o, qd.shape) for c, o in zip(cs, os_)]
+            cs, os_ = calls[5 * i:5 * i + 5], outs[5 * i:5 * i + 5]
+            t1, t2, t0, t3, th = [to_array(c, o, qd.shape) for c, o in zip(cs, os_)]
             if not qd @ t1 < 0:
                 raise Fail(f"{cs[0].path}: expected q̇ᵀτ_D < 0 (the damping torque dissipates energy), "
                            f"got {qd @ t1:.3g} (input: {lab})")
             tl.holds(cs[1], rel_err(t2, 2 * t1), 1e-10, "τ_D(2 q̇) = 2 τ_D(q̇)")
             tl.holds(cs[2], float(np.max(np.abs(t0))), 1e-12, "τ_D = 0 at rest")
+            tl.holds(cs[3], rel_err(t3, 3 * t1), 1e-10, "τ_D(3 D) = 3 τ_D(D)")
+            tl.holds(cs[4], rel_err(th, 0.5 * t1), 1e-10, "τ_D(M / 2) = τ_D(M) / 2")
         return tl.note()
 
     return Plan(calls, judge)
@@ -292,41 +366,24 @@ def _mtnd_args(rob, dyn, xdd, rng):
 
 @check("7.3", "ex07_mtnd", "mtnd_problem equals Q = M², r = M((S + D M)q̇ + g), A = J, b = ẍ − h (3.26)",
        "mtnd_problem", weight=2)
-def _c73(ref):
-    return _problem_numeric("7.3", "ex07_mtnd.mtnd_problem", _mtnd_args, ref.ex07_mtnd.mtnd_problem)
+def _c73(ctx):
+    return _problem_numeric(ctx, "ex07_mtnd.mtnd_problem", _mtnd_args)
 
 
 @check("7.4", "ex07_mtnd", "lq_solve on your MTND problem gives the reference q̈", "mtnd_problem")
-def _c74(ref):
-    return _problem_solution("7.4", "ex07_mtnd.mtnd_problem", _mtnd_args, ref.ex07_mtnd.mtnd_problem, ref)
+def _c74(ctx):
+    return _problem_solution(ctx, "ex07_mtnd.mtnd_problem", _mtnd_args)
 
 
 @check("7.5", "ex07_mtnd", "MTND: the minimizer meets the task and has M(τ − τ_D) ⊥ null(J) (min ‖τ − τ_D‖, (3.25))",
        "mtnd_problem", weight=2, kind="property")
-def _c75(ref):
-    rng = I.rng_for("7.5")
-    states = _ch3_states(rng)
-    Ds = [I.diag(rng, rob.dof, 2.0, 10.0) for _, rob, _, _ in states]
-    calls = [Call("ex07_mtnd.mtnd_problem", (d, xdd, D), {}, lab) for (lab, _, d, xdd), D in zip(states, Ds)]
-
-    def judge(outs):
-        tl = Tally()
-        for c, o, (_, rob, d, xdd), D in zip(calls, outs, states, Ds):
-            n, m = rob.dof, rob.m
-            Q, r, A, b = to_tuple(c, o, [(n, n), (n,), (m, n), (m,)], PROBLEM)
-            x = _kkt(c, Q, r, A, b)
-            tl.holds(c, float(np.max(np.abs(d.J @ x + d.h - xdd))) / max(1.0, float(np.max(np.abs(xdd)))), 1e-7,
-                     "the minimizer of your problem to meet the task J q̈ + h = ẍ")
-            diff = d.M @ x + d.n + D @ d.M @ d.qd  # τ − τ_D
-            tl.holds(c, _ortho(d.J, d.M @ diff), 1e-7, "M (τ − τ_D) ⊥ null(J) with τ_D = −D M q̇")
-        return tl.note()
-
-    return Plan(calls, judge)
+def _c75(ctx):
+    return _task_and_torque(ctx, "ex07_mtnd.mtnd_problem", _mtnd_args, _tau_minus_damping)
 
 
 # ============================================================ ex08_mbp (3.13)-(3.22), ex09_mbpd (3.27)
 def _mbp_args(rob, dyn, xdd, rng, damped=False):
-    T = float(rng.choice([0.01, 0.1]))
+    T = float(rng.choice([0.01, 0.1]) * rng.uniform(0.8, 1.2))
     xdd1 = rng.normal(size=rob.m)
     wk, wk1 = (1.0, 1.0) if rng.uniform() < 0.5 else (1.0, float(rng.uniform(0.3, 2.0)))
     if damped:
@@ -338,37 +395,16 @@ def _mbpd_args(rob, dyn, xdd, rng):
     return _mbp_args(rob, dyn, xdd, rng, damped=True)
 
 
-def _preview_terms(rob, d, xdd_k, xdd_k1, T, Dk, Dk1, wk, wk1):
-    """The pieces of (3.17)/(3.27) from the robot model: a function H(z) up to a constant and the
-    task residuals of z = (q̈_k, q̈_k+1)."""
-    n = rob.dof
-    qp = d.q + d.qd * T  # q_k + q̇_k T: where the "k+" terms are evaluated
-    Mp, Sp, gp, Jp = rob.M(qp), rob.S(qp, d.qd), rob.g(qp), rob.J(qp)
-    hp = (Jp - d.J) @ d.qd / T  # h_k+ of (3.15), as the thesis writes it
-
-    def H(z):
-        a, a1 = z[:n], z[n:]
-        qd1 = d.qd + T * a
-        e0 = d.M @ a + d.n + Dk @ d.M @ d.qd  # τ_k − τ_D,k
-        e1 = Mp @ a1 + Sp @ qd1 + gp + Dk1 @ Mp @ qd1  # τ_k+1 − τ_D,k+1
-        return 0.5 * (wk * e0 @ e0 + wk1 * e1 @ e1)
-
-    def task(z):
-        a, a1 = z[:n], z[n:]
-        return np.concatenate([d.J @ a + d.h - xdd_k, Jp @ a1 + (Jp - d.J) @ a + hp - xdd_k1])
-
-    return H, task
-
-
-def _preview_property(number, path, args_of, damped):
-    rng = I.rng_for(number)
-    cases = [(lab, rob, d, args_of(rob, d, xdd, I.rng_for(number + lab))) for lab, rob, d, xdd in _ch3_states(rng)]
-    calls = [Call(path, a, {}, lab) for lab, _, _, a in cases]
+def _preview_property(ctx, path, args_of, damped):
+    rng = ctx.rng("z")
+    cases = _problem_cases(ctx, args_of)
+    calls, per = _minimizer_calls(ctx, path, cases)
     zs = [rng.normal(size=(4, 2 * rob.dof)) for _, rob, _, _ in cases]
 
     def judge(outs):
-        tl = Tally()
-        for c, o, (_, rob, d, a), Z in zip(calls, outs, cases, zs):
+        tl = Tally(ctx)
+        for i, ((_, rob, d, a), Z) in enumerate(zip(cases, zs)):
+            c, o = calls[per * i], outs[per * i]
             n, m = rob.dof, rob.m
             Q, r, A, b = to_tuple(c, o, [(2 * n, 2 * n), (2 * n,), (2 * m, 2 * n), (2 * m,)], PROBLEM)
             if damped:
@@ -376,8 +412,17 @@ def _preview_property(number, path, args_of, damped):
             else:
                 _, _, xk, xk1, T, wk, wk1 = a
                 Dk = Dk1 = np.zeros((n, n))
-            H, task = _preview_terms(rob, d, xk, xk1, T, Dk, Dk1, wk, wk1)
-            tl.holds(c, float(np.max(np.abs(Q - Q.T))) / max(1e-300, float(np.max(np.abs(Q)))), 1e-10, "Q = Qᵀ")
+            _spd(c, Q)
+            sv = np.linalg.svd(A, compute_uv=False)
+            if not sv[-1] > 1e-9 * sv[0]:
+                raise Fail(f"{c.path}: expected A of full row rank 2m = {2 * m} (two task rows, one per sample), "
+                           f"(input: {c.label})")
+            x = _minimizer(ctx, calls, outs, i, per, c, (Q, r, A, b))
+            tl.holds(c, float(np.max(np.abs(d.J @ x[:n] + d.h - xk))) / max(1.0, float(np.max(np.abs(xk)))), 1e-7,
+                     "the minimizer of your problem to meet the task of this sample, J_k q̈_k + h_k = ẍ_k")
+            if not ctx.oracle:
+                continue
+            H, task = ctx.oracle.preview_terms(rob, d, xk, xk1, T, Dk, Dk1, wk, wk1)
             f = [0.5 * z @ Q @ z + r @ z for z in Z]
             h = [H(z) for z in Z]
             df, dh = np.array(f[1:]) - f[0], np.array(h[1:]) - h[0]
@@ -397,49 +442,50 @@ def _preview_property(number, path, args_of, damped):
 
 
 @check("8.1", "ex08_mbp", "mbp_problem equals Q, r of (3.19) and A, b of (3.21)", "mbp_problem", weight=2)
-def _c81(ref):
-    return _problem_numeric("8.1", "ex08_mbp.mbp_problem", _mbp_args, ref.ex08_mbp.mbp_problem)
+def _c81(ctx):
+    return _problem_numeric(ctx, "ex08_mbp.mbp_problem", _mbp_args)
 
 
 @check("8.2", "ex08_mbp", "lq_solve on your MBP problem gives the reference (q̈_k, q̈_k+1) (3.22)", "mbp_problem")
-def _c82(ref):
-    return _problem_solution("8.2", "ex08_mbp.mbp_problem", _mbp_args, ref.ex08_mbp.mbp_problem, ref)
+def _c82(ctx):
+    return _problem_solution(ctx, "ex08_mbp.mbp_problem", _mbp_args)
 
 
 @check("8.3", "ex08_mbp", "MBP: ½zᵀQz + rᵀz is the previewed torque cost H2 and A z = b the two task rows (3.17)",
        "mbp_problem", weight=2, kind="property")
-def _c83(ref):
-    return _preview_property("8.3", "ex08_mbp.mbp_problem", _mbp_args, damped=False)
+def _c83(ctx):
+    return _preview_property(ctx, "ex08_mbp.mbp_problem", _mbp_args, damped=False)
 
 
 @check("9.1", "ex09_mbpd", "mbpd_problem equals (3.19)/(3.21) with S → S + D M (3.27)", "mbpd_problem", weight=2)
-def _c91(ref):
-    return _problem_numeric("9.1", "ex09_mbpd.mbpd_problem", _mbpd_args, ref.ex09_mbpd.mbpd_problem)
+def _c91(ctx):
+    return _problem_numeric(ctx, "ex09_mbpd.mbpd_problem", _mbpd_args)
 
 
 @check("9.2", "ex09_mbpd", "lq_solve on your MBPD problem gives the reference (q̈_k, q̈_k+1)", "mbpd_problem")
-def _c92(ref):
-    return _problem_solution("9.2", "ex09_mbpd.mbpd_problem", _mbpd_args, ref.ex09_mbpd.mbpd_problem, ref)
+def _c92(ctx):
+    return _problem_solution(ctx, "ex09_mbpd.mbpd_problem", _mbpd_args)
 
 
 @check("9.3", "ex09_mbpd", "MBPD: ½zᵀQz + rᵀz is the damped previewed cost H4 and A z = b the task rows (3.27)",
        "mbpd_problem", weight=2, kind="property")
-def _c93(ref):
-    return _preview_property("9.3", "ex09_mbpd.mbpd_problem", _mbpd_args, damped=True)
+def _c93(ctx):
+    return _preview_property(ctx, "ex09_mbpd.mbpd_problem", _mbpd_args, damped=True)
 
 
 # -- ex08's preview helpers (3.15)-(3.16), (3.19), (3.21) -------------------------------------------
 PREVIEW = ("M_k+", "S_k+", "g_k+", "J_k+", "h_k+")
 
 
-def _preview_states(number):
+def _preview_states(ctx):
     """(label, robot, dyn, T) on each Ch. 3 robot, with a one-sample and a longer preview window."""
-    rng = I.rng_for(number)
-    return [(lab, rob, d, float(rng.choice([0.002, 0.01, 0.1]))) for lab, rob, d, _ in _ch3_states(rng)]
+    rng = ctx.rng()
+    return [(lab, rob, d, float(rng.choice([0.002, 0.01, 0.1]) * rng.uniform(0.8, 1.2)))
+            for lab, rob, d, _ in _ch3_states(rng)]
 
 
 def _plus_model(rob, d, T):
-    """The k+ quantities straight from the robot model at q_k + q̇_k T (S with q̇_k, (3.16))."""
+    """The k+ inputs of preview_cost / preview_constraint, from the robot model (not a check's answer)."""
     qp = d.q + d.qd * T
     Jp = rob.J(qp)
     return rob.M(qp), rob.S(qp, d.qd), rob.g(qp), Jp, (Jp - d.J) @ d.qd / T
@@ -447,51 +493,62 @@ def _plus_model(rob, d, T):
 
 @check("8.4", "ex08_mbp", "preview_quantities equals (M_k+, S_k+, g_k+, J_k+, h_k+) of (3.15)-(3.16)",
        "preview_quantities")
-def _c84(ref):
-    cases = _preview_states("8.4")
-    return reference_check("ex08_mbp.preview_quantities",
-                           [(f"{lab}, T = {T:g}", (rob, d, T), {}) for lab, rob, d, T in cases],
-                           ref.ex08_mbp.preview_quantities, TOL, names=PREVIEW)
+def _c84(ctx):
+    cases = _preview_states(ctx)
+    return reference_check(ctx, "ex08_mbp.preview_quantities",
+                           [(f"{lab}, T = {T:.3g}", (rob, d, T), {}) for lab, rob, d, T in cases], TOL, names=PREVIEW)
 
 
-@check("8.5", "ex08_mbp", "preview_quantities: the model at q_k + q̇_k T (S_k+ q̇_k + g_k+ = n by RNEA), "
-       "h_k+ = (J_k+ − J_k) q̇_k / T → J̇q̇ as T → 0", "preview_quantities", kind="property")
-def _c85(ref):
-    cases = _preview_states("8.5")
+@check("8.5", "ex08_mbp", "preview_quantities: the model at q_k + q̇_k T, tending to the model at q_k as T → 0 "
+       "(dM_k+/dT = Ṁ_k, h_k+ → J̇q̇)", "preview_quantities", kind="property")
+def _c85(ctx):
+    cases = _preview_states(ctx)
     calls = []
     for lab, rob, d, T in cases:
-        calls += [Call("ex08_mbp.preview_quantities", (rob, d, T), {}, f"{lab}, T = {T:g}"),
-                  Call("ex08_mbp.preview_quantities", (rob, d, 1e-7), {}, f"{lab}, T = 1e-7")]
+        calls += [Call("ex08_mbp.preview_quantities", (rob, d, T), {}, f"{lab}, T = {T:.3g}"),
+                  Call("ex08_mbp.preview_quantities", (rob, d, 1e-7), {}, f"{lab}, T = 1e-7"),
+                  Call("ex08_mbp.preview_quantities", (rob, d, 2e-7), {}, f"{lab}, T = 2e-7")]
 
     def judge(outs):
-        tl = Tally()
+        tl = Tally(ctx)
         for i, (_, rob, d, T) in enumerate(cases):
             n, m = rob.dof, rob.m
             shapes = [(n, n), (n, n), (n,), (m, n), (m,)]
-            (c, o), (c0, o0) = zip(calls[2 * i:2 * i + 2], outs[2 * i:2 * i + 2])
+            (c, o), (c0, o0), (c1, o1) = zip(calls[3 * i:3 * i + 3], outs[3 * i:3 * i + 3])
             Mp, Sp, gp, Jp, hp = to_tuple(c, o, shapes, PREVIEW)
-            qp = d.q + d.qd * T
-            tl.holds(c, rel_err(Mp, rob.M(qp)), 1e-8, "M_k+ = M(q_k + q̇_k T)")
-            # n = S q̇ + g computed by RNEA, independently of pinocchio's Coriolis matrix S
-            tl.holds(c, rel_err(Sp @ d.qd + gp, rob.n(qp, d.qd)), 1e-8,
-                     "S_k+ q̇_k + g_k+ = n(q_k + q̇_k T, q̇_k) (S_k+ taken with the velocity q̇_k, (3.16))")
-            tl.holds(c, rel_err(gp, rob.g(qp)), 1e-8, "g_k+ = g(q_k + q̇_k T)")
-            tl.holds(c, rel_err(Jp, rob.J(qp)), 1e-8, "J_k+ = J(q_k + q̇_k T)")
-            tl.holds(c, rel_err(hp, (Jp - d.J) @ d.qd / T), 1e-8, "h_k+ = (J_k+ − J_k) q̇_k / T (3.15)")
-            # the difference quotient tends to J̇_k q̇_k = h_k, computed analytically by the model
-            hp0 = to_tuple(c0, o0, shapes, PREVIEW)[4]
-            tl.holds(c0, rel_err(hp0, d.h), 1e-5, "h_k+ → h_k = J̇_k q̇_k as T → 0 (T = 1e-7)")
+            M0, S0, g0, J0, h0 = to_tuple(c0, o0, shapes, PREVIEW)
+            M1 = to_tuple(c1, o1, shapes, PREVIEW)[0]
+            _spd(c, Mp, "M_k+")
+            # as T → 0 the previewed quantities tend to those of the state itself (the model's values)
+            for name, got, want in (("M_k+", M0, d.M), ("S_k+", S0, d.S), ("g_k+", g0, d.g), ("J_k+", J0, d.J),
+                                    ("h_k+", h0, d.h)):
+                tl.holds(c0, rel_err(got, want), 1e-5, f"{name} → its value at q_k as T → 0 (T = 1e-7)")
+            # and M_k+ moves with the joints: (M(q + q̇ 2T) − M(q + q̇ T)) / T → Ṁ = Σ ∂M/∂q_i q̇_i
+            Mdot = np.einsum("ijk,i->jk", rob.dM_dq(d.q), d.qd)
+            if float(np.max(np.abs(Mdot))) > 1e-6 * float(np.max(np.abs(d.M))):
+                tl.holds(c1, rel_err((M1 - M0) / 1e-7, Mdot), 1e-3, "(M_k+(2T) − M_k+(T)) / T → Ṁ_k (M_k+ is M at "
+                         "q_k + q̇_k T)")
+            tl.holds(c, rel_err(hp, (Jp - J0) @ d.qd / T), 1e-4, "h_k+ = (J_k+ − J_k) q̇_k / T (3.15)")
+            if ctx.oracle:
+                oM, oS, og, oJ, oh = ctx.oracle.plus_model(rob, d, T)
+                tl.holds(c, rel_err(Mp, oM), 1e-8, "M_k+ = M(q_k + q̇_k T)")
+                # n = S q̇ + g computed by RNEA, independently of pinocchio's Coriolis matrix S
+                tl.holds(c, rel_err(Sp @ d.qd + gp, rob.n(d.q + d.qd * T, d.qd)), 1e-8,
+                         "S_k+ q̇_k + g_k+ = n(q_k + q̇_k T, q̇_k) (S_k+ taken with the velocity q̇_k, (3.16))")
+                tl.holds(c, rel_err(gp, og), 1e-8, "g_k+ = g(q_k + q̇_k T)")
+                tl.holds(c, rel_err(Jp, oJ), 1e-8, "J_k+ = J(q_k + q̇_k T)")
+                tl.holds(c, rel_err(hp, oh), 1e-8, "h_k+ = (J_k+ − J_k) q̇_k / T (3.15)")
         return tl.note()
 
     return Plan(calls, judge)
 
 
-def _cost_cases(number):
+def _cost_cases(ctx):
     """preview_cost inputs: MBP terms of the real robots (one with MBPD's S + D M), one random set
     with a non-symmetric S_k+ (so Sᵀ and S cannot be confused), weights default or random."""
-    rng = I.rng_for(number)
+    rng = ctx.rng("cost")
     cases = []
-    for j, (lab, rob, d, T) in enumerate(_preview_states(number)):
+    for j, (lab, rob, d, T) in enumerate(_preview_states(ctx)):
         Mp, Sp, gp, _, _ = _plus_model(rob, d, T)
         ckp = Sp @ d.qd + gp
         if j == 1:  # MBPD's call: S_k+ + D_k+1 M_k+ and c_k with D_k M_k q̇_k (3.27)
@@ -502,94 +559,120 @@ def _cost_cases(number):
         else:
             args = (d.M, d.n, Mp, Sp, ckp, T)
         kw = {} if j == 0 else {"wk": float(rng.uniform(0.5, 2.0)), "wk1": float(rng.uniform(0.3, 2.0))}
-        cases.append((f"{lab}, T = {T:g}" + ("" if kw else ", default weights"), args, kw))
-    n = 4
+        cases.append((f"{lab}, T = {T:.3g}" + ("" if kw else ", default weights"), args, kw))
+    n = int(rng.integers(3, 6))
     args = (I.spd(rng, n, 30.0), rng.normal(size=n), I.spd(rng, n, 30.0), rng.normal(size=(n, n)),
-            rng.normal(size=n), 0.05)
-    cases.append(("random n = 4, non-symmetric S_k+, T = 0.05", args, {"wk": 0.7, "wk1": 1.6}))
+            rng.normal(size=n), float(rng.uniform(0.02, 0.08)))
+    cases.append((f"random n = {n}, non-symmetric S_k+", args, {"wk": float(rng.uniform(0.5, 1.0)),
+                                                                  "wk1": float(rng.uniform(1.0, 2.0))}))
     return cases
 
 
 @check("8.6", "ex08_mbp", "preview_cost equals Q, r of (3.19)", "preview_cost")
-def _c86(ref):
-    cases = _cost_cases("8.6")
-    return reference_check("ex08_mbp.preview_cost", cases, ref.ex08_mbp.preview_cost, TOL, names=("Q", "r"))
+def _c86(ctx):
+    return reference_check(ctx, "ex08_mbp.preview_cost", _cost_cases(ctx), TOL, names=("Q", "r"))
 
 
-@check("8.7", "ex08_mbp", "preview_cost: ½zᵀQz + rᵀz = ½(w_k‖τ_k‖² + w_k+1‖τ_k+1‖²) up to a constant, "
-       "Q symmetric positive definite (3.17), App. C", "preview_cost", kind="property")
-def _c87(ref):
-    cases = _cost_cases("8.7")
-    calls = [Call("ex08_mbp.preview_cost", a, kw, lab) for lab, a, kw in cases]
-    rng = I.rng_for("8.7 z")
+@check("8.7", "ex08_mbp", "preview_cost: Q symmetric positive definite and linear in each weight; "
+       "½zᵀQz + rᵀz = ½(w_k‖τ_k‖² + w_k+1‖τ_k+1‖²) up to a constant (3.17), App. C", "preview_cost", kind="property")
+def _c87(ctx):
+    cases = _cost_cases(ctx)
+    calls = []
+    for lab, a, kw in cases:
+        wk, wk1 = kw.get("wk", 1.0), kw.get("wk1", 1.0)
+        calls += [Call("ex08_mbp.preview_cost", a, {"wk": wk, "wk1": wk1}, lab),
+                  Call("ex08_mbp.preview_cost", a, {"wk": 2 * wk, "wk1": wk1}, lab + ", 2 w_k"),
+                  Call("ex08_mbp.preview_cost", a, {"wk": wk, "wk1": 3 * wk1}, lab + ", 3 w_k+1"),
+                  Call("ex08_mbp.preview_cost", a, {"wk": 2 * wk, "wk1": 3 * wk1}, lab + ", 2 w_k, 3 w_k+1")]
+    rng = ctx.rng("z")
     zs = [rng.normal(size=(8, 2 * a[0].shape[0])) for _, a, _ in cases]
 
     def judge(outs):
-        tl = Tally()
-        for c, o, (_, (Mk, ck, Mkp, Skp, ckp, T), kw), Z in zip(calls, outs, cases, zs):
+        tl = Tally(ctx)
+        for i, ((_, (Mk, ck, Mkp, Skp, ckp, T), kw), Z) in enumerate(zip(cases, zs)):
             n = Mk.shape[0]
-            Q, r = to_tuple(c, o, [(2 * n, 2 * n), (2 * n,)], ("Q", "r"))
-            wk, wk1 = kw.get("wk", 1.0), kw.get("wk1", 1.0)
-
-            def H2(z):  # the torques of (3.17) written out: τ_k+1 = M_k+ q̈_k+1 + S_k+ T q̈_k + c_k+
-                t0 = Mk @ z[:n] + ck
-                t1 = Mkp @ z[n:] + T * (Skp @ z[:n]) + ckp
-                return 0.5 * (wk * t0 @ t0 + wk1 * t1 @ t1)
-
-            tl.holds(c, float(np.max(np.abs(Q - Q.T))) / max(1e-300, float(np.max(np.abs(Q)))), 1e-10, "Q = Qᵀ")
-            f = np.array([0.5 * z @ Q @ z + r @ z for z in Z])
-            h = np.array([H2(z) for z in Z])
-            tl.holds(c, rel_err(f[1:] - f[0], h[1:] - h[0]), 1e-8,
-                     "½zᵀQz + rᵀz − H2(z) constant, H2 = ½(w_k‖M_k q̈_k + c_k‖² + w_k+1‖M_k+ q̈_k+1 + T S_k+ q̈_k + "
-                     "c_k+‖²) (3.17)")
-            lam = float(np.linalg.eigvalsh(0.5 * (Q + Q.T))[0])
-            if not lam > 0:
-                raise Fail(f"{c.path}: expected Q positive definite for w_k, w_k+1 > 0 (App. C), but its smallest "
-                           f"eigenvalue is {lam:.2e} (input: {c.label})")
+            cs, os_ = calls[4 * i:4 * i + 4], outs[4 * i:4 * i + 4]
+            (Q, r), (Qa, ra), (Qb, rb), (Qab, rab) = [to_tuple(c, o, [(2 * n, 2 * n), (2 * n,)], ("Q", "r"))
+                                                      for c, o in zip(cs, os_)]
+            c = cs[0]
+            _spd(c, Q)
+            # Q = w_k Q_k + w_k+1 Q_k+1: the changes made by each weight add up
+            tl.holds(cs[3], rel_err(Qab - Q, (Qa - Q) + (Qb - Q)), 1e-9,
+                     "Q(2w_k, 3w_k+1) − Q = (Q(2w_k, w_k+1) − Q) + (Q(w_k, 3w_k+1) − Q) (Q linear in each weight)")
+            tl.holds(cs[3], rel_err(rab - r, (ra - r) + (rb - r)), 1e-9, "r linear in each weight likewise")
+            if not float(np.max(np.abs(Qa - Q))) > 1e-9 * float(np.max(np.abs(Q))):
+                raise Fail(f"{cs[1].path}: expected the weight w_k to change Q (input: {cs[1].label})")
+            if ctx.oracle:
+                wk, wk1 = kw.get("wk", 1.0), kw.get("wk1", 1.0)
+                H2 = ctx.oracle.preview_cost_terms(Mk, ck, Mkp, Skp, ckp, T, wk, wk1)
+                f = np.array([0.5 * z @ Q @ z + r @ z for z in Z])
+                h = np.array([H2(z) for z in Z])
+                tl.holds(c, rel_err(f[1:] - f[0], h[1:] - h[0]), 1e-8,
+                         "½zᵀQz + rᵀz − H2(z) constant, H2 = ½(w_k‖M_k q̈_k + c_k‖² + w_k+1‖M_k+ q̈_k+1 + T S_k+ q̈_k + "
+                         "c_k+‖²) (3.17)")
         return tl.note()
 
     return Plan(calls, judge)
 
 
-def _constraint_cases(number):
+def _constraint_cases(ctx):
     """preview_constraint inputs: the two task rows of the real robots, and a random m = 2, n = 5."""
-    rng = I.rng_for(number)
+    rng = ctx.rng("constraint")
     cases = []
-    for lab, rob, d, T in _preview_states(number):
+    for lab, rob, d, T in _preview_states(ctx):
         _, _, _, Jp, hp = _plus_model(rob, d, T)
-        cases.append((f"{lab}, T = {T:g}", (d.J, Jp, d.h, hp, rng.normal(size=rob.m), rng.normal(size=rob.m))))
-    m, n = 2, 5
-    cases.append(("random m = 2, n = 5", (rng.normal(size=(m, n)), rng.normal(size=(m, n)), rng.normal(size=m),
-                                           rng.normal(size=m), rng.normal(size=m), rng.normal(size=m))))
+        cases.append((f"{lab}, T = {T:.3g}", (d.J, Jp, d.h, hp, rng.normal(size=rob.m), rng.normal(size=rob.m))))
+    m, n = 2, int(rng.integers(4, 7))
+    cases.append((f"random m = {m}, n = {n}", (rng.normal(size=(m, n)), rng.normal(size=(m, n)), rng.normal(size=m),
+                                                rng.normal(size=m), rng.normal(size=m), rng.normal(size=m))))
     return cases
 
 
 @check("8.8", "ex08_mbp", "preview_constraint equals A, b of (3.21)", "preview_constraint")
-def _c88(ref):
-    cases = _constraint_cases("8.8")
-    return reference_check("ex08_mbp.preview_constraint", [(lab, a, {}) for lab, a in cases],
-                           ref.ex08_mbp.preview_constraint, TOL, names=("A", "b"))
+def _c88(ctx):
+    return reference_check(ctx, "ex08_mbp.preview_constraint", [(lab, a, {}) for lab, a in _constraint_cases(ctx)],
+                           TOL, names=("A", "b"))
 
 
-@check("8.9", "ex08_mbp", "preview_constraint: A z − b are the task rows J_k q̈_k + h_k − ẍ_k and "
-       "J_k+ q̈_k+1 + (J_k+ − J_k) q̈_k + h_k+ − ẍ_k+1 (3.15)", "preview_constraint", kind="property")
-def _c89(ref):
-    cases = _constraint_cases("8.9")
-    calls = [Call("ex08_mbp.preview_constraint", a, {}, lab) for lab, a in cases]
-    rng = I.rng_for("8.9 z")
+@check("8.9", "ex08_mbp", "preview_constraint: A of full row rank, b moves with ẍ_k, ẍ_k+1 and against h_k, h_k+; "
+       "A z − b are the task rows of (3.15)", "preview_constraint", kind="property")
+def _c89(ctx):
+    cases = _constraint_cases(ctx)
+    rng = ctx.rng("z")
+    shifts = [rng.normal(size=a[0].shape[0]) for _, a in cases]
+    calls = []
+    for (lab, a), s in zip(cases, shifts):
+        Jk, Jkp, hk, hkp, xk, xk1 = a
+        calls += [Call("ex08_mbp.preview_constraint", a, {}, lab),
+                  Call("ex08_mbp.preview_constraint", (Jk, Jkp, hk, hkp, xk + s, xk1), {}, lab + ", ẍ_k + Δ"),
+                  Call("ex08_mbp.preview_constraint", (Jk, Jkp, hk, hkp, xk, xk1 + s), {}, lab + ", ẍ_k+1 + Δ"),
+                  Call("ex08_mbp.preview_constraint", (Jk, Jkp, hk + s, hkp + s, xk, xk1), {}, lab + ", h_k, h_k+ + Δ")]
     zs = [rng.normal(size=(4, 2 * a[0].shape[1])) for _, a in cases]
 
     def judge(outs):
-        tl = Tally()
-        for c, o, (_, (Jk, Jkp, hk, hkp, xk, xk1)), Z in zip(calls, outs, cases, zs):
+        tl = Tally(ctx)
+        for i, ((_, (Jk, Jkp, hk, hkp, xk, xk1)), s, Z) in enumerate(zip(cases, shifts, zs)):
             m, n = Jk.shape
-            A, b = to_tuple(c, o, [(2 * m, 2 * n), (2 * m,)], ("A", "b"))
-            for z in Z:
-                a, a1 = z[:n], z[n:]
-                want = np.concatenate([Jk @ a + hk - xk, Jkp @ a1 + (Jkp - Jk) @ a + hkp - xk1])
-                tl.holds(c, float(np.max(np.abs(A @ z - b - want))) / max(1.0, float(np.max(np.abs(want)))), 1e-10,
-                         "A z − b = (ẍ_k(z) − ẍ_k, ẍ_k+1(z) − ẍ_k+1): the first rows J_k q̈_k + h_k − ẍ_k, the "
-                         "second J_k+ q̈_k+1 + (J_k+ − J_k) q̈_k + h_k+ − ẍ_k+1 (3.15)")
+            cs, os_ = calls[4 * i:4 * i + 4], outs[4 * i:4 * i + 4]
+            (A, b), (A1, b1), (A2, b2), (A3, b3) = [to_tuple(c, o, [(2 * m, 2 * n), (2 * m,)], ("A", "b"))
+                                                    for c, o in zip(cs, os_)]
+            c = cs[0]
+            sv = np.linalg.svd(A, compute_uv=False)
+            if not sv[-1] > 1e-9 * sv[0]:
+                raise Fail(f"{c.path}: expected A of full row rank 2m = {2 * m} (input: {c.label})")
+            zero = np.zeros(m)
+            for ci, Ai, bi, want, what in ((cs[1], A1, b1, np.concatenate([s, zero]), "ẍ_k + Δ moves b by (Δ, 0)"),
+                                           (cs[2], A2, b2, np.concatenate([zero, s]), "ẍ_k+1 + Δ moves b by (0, Δ)"),
+                                           (cs[3], A3, b3, -np.concatenate([s, s]), "h_k + Δ, h_k+ + Δ move b by −(Δ, Δ)")):
+                tl.holds(ci, float(np.max(np.abs(Ai - A))) / max(1.0, float(np.max(np.abs(A)))), 1e-12,
+                         "A not to depend on the desired accelerations or on h")
+                tl.holds(ci, float(np.max(np.abs((bi - b) - want))) / max(1.0, float(np.max(np.abs(s)))), 1e-10, what)
+            if ctx.oracle:
+                for z in Z:
+                    want = ctx.oracle.preview_rows(Jk, Jkp, hk, hkp, xk, xk1, z)
+                    tl.holds(c, float(np.max(np.abs(A @ z - b - want))) / max(1.0, float(np.max(np.abs(want)))), 1e-10,
+                             "A z − b = (ẍ_k(z) − ẍ_k, ẍ_k+1(z) − ẍ_k+1): the first rows J_k q̈_k + h_k − ẍ_k, the "
+                             "second J_k+ q̈_k+1 + (J_k+ − J_k) q̈_k + h_k+ − ẍ_k+1 (3.15)")
         return tl.note()
 
     return Plan(calls, judge)

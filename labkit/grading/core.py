@@ -1,12 +1,29 @@
-"""What a graded check is, and the helpers checks use to judge what student code returned.
+"""What a graded check is, the context it is built in, and the helpers checks use to judge what
+student code returned.
 
-A :class:`Check` builds a :class:`Plan` in the parent process: the calls to make in the child
-(function path, arguments, a label saying which input it is) and a ``judge`` that receives the
-outcomes and either returns a short pass note or raises :class:`Fail` with a message saying what
-was expected. Reference values live only in the judge's closure, in the parent.
+A :class:`Check` builds a :class:`Plan` in the parent process from a :class:`Context`: the calls
+to make in the child (function path, arguments, a label saying which input it is) and a
+``judge`` that receives the outcomes and either returns a short pass note or raises
+:class:`Fail` with a message saying what was expected. Reference values live only in the
+judge's closure, in the parent.
+
+The context says which inputs and which references a check uses:
+
+* **practice** inputs (a fixed seed, the same on every machine): what a student grades locally.
+  References come from the reference solutions when they are installed, or from the practice
+  data shipped in the student handout (:mod:`labkit.grading.practice`), where each value is
+  kept as random projections, never in readable form;
+* **hidden** inputs (drawn fresh from the same distributions with the run's seed): what the
+  autograder grades on. References are computed by the reference solutions here, before any
+  student code runs; failure messages say what differs, never by how much.
+
+``ctx.oracle`` is :mod:`labkit.grading.oracles` (the grader's independent copies of the math)
+when it is installed; property checks that can use it are stricter then. The student handout
+ships neither the solutions nor the oracles.
 """
 from __future__ import annotations
 
+import hashlib
 import math
 from dataclasses import dataclass, field
 from typing import Callable, Optional
@@ -14,11 +31,25 @@ from typing import Callable, Optional
 import numpy as np
 
 from labkit.grading.runner import Outcome
-from labkit.grading.wire import UNSUPPORTED
+from labkit.sandbox.child import NO_INPUT, Use  # noqa: F401  (Use: checks feed one answer to another call)
+from labkit.sandbox.wire import UNSUPPORTED
+
+INPUT_SETS = ("practice", "hidden")
+#: the labkit errors a check may expect; an exception must be one of them and none of the others
+ERROR_CLASSES = ("InputError", "SingularityError", "InfeasibleError", "DivergenceError", "WorkspaceError")
 
 
 class Fail(Exception):
-    """A check failed; the message says what was expected (and never prints a reference value)."""
+    """A check failed; ``str(f)`` says what was expected (never a reference value); ``hidden`` is
+    the same without any measured size, for messages on hidden inputs."""
+
+    def __init__(self, message: str, hidden: Optional[str] = None):
+        super().__init__(message)
+        self.hidden = hidden if hidden is not None else message
+
+
+class PracticeDataError(Exception):
+    """The stored practice data do not match this check's inputs (a handout built from other code)."""
 
 
 @dataclass
@@ -45,28 +76,165 @@ class Check:
     title: str  # one line: what is checked
     weight: int
     functions: tuple  # every student function the check calls ("ex04_acc.grad_k1", ...)
-    kind: str  # "numeric" (against the reference) or "property" (an identity the answer must obey)
-    build: Callable  # build(ref) -> Plan; ref is the reference implementation (labkit.impl.Impl)
+    kind: str  # "numeric" (against the reference), "property" (an identity) or "error" (must raise)
+    build: Callable  # build(ctx) -> Plan
+    visibility: Optional[str] = None  # Gradescope's; None: "visible" on practice inputs, "after_due_date" on hidden
 
     @property
     def name(self) -> str:
         return f"{self.number} {self.step}: {self.title}"
 
+    @property
+    def steps(self) -> tuple:
+        """Every step file the check needs (its own and those of the functions it calls)."""
+        out = [self.step]
+        for f in self.functions:
+            s = f.split(".")[0]
+            if s not in out:
+                out.append(s)
+        return tuple(out)
+
 
 CHECKS: list[Check] = []
 
 
-def check(number: str, step: str, title: str, functions, weight: int = 1, kind: str = "numeric"):
-    """Register ``build(ref) -> Plan`` as a graded check."""
+def check(number: str, step: str, title: str, functions, weight: int = 1, kind: str = "numeric",
+          visibility: Optional[str] = None):
+    """Register ``build(ctx) -> Plan`` as a graded check."""
     if isinstance(functions, str):
         functions = (functions,)
     functions = tuple(f if "." in f else f"{step}.{f}" for f in functions)
+    if kind not in ("numeric", "property", "error"):
+        raise ValueError(kind)
 
     def deco(build):
-        CHECKS.append(Check(number, step, title, int(weight), functions, kind, build))
+        CHECKS.append(Check(number, step, title, int(weight), functions, kind, build, visibility))
         return build
 
     return deco
+
+
+# -- the context a check is built in ------------------------------------------------------------------
+class Context:
+    """Inputs and references for one grading run.
+
+    ``inputs``: "practice" or "hidden"; ``seed``: the hidden inputs' seed (text); ``ref``: the
+    reference implementation (:func:`labkit.impl.load`) or None; ``store``: practice data
+    (:class:`labkit.grading.practice.Store`) used when there is no ``ref``; ``oracle``: the
+    oracles module or None; ``recorder``: set while building the practice data.
+    """
+
+    def __init__(self, inputs: str = "practice", seed: str = "", ref=None, store=None, oracle=None, recorder=None):
+        if inputs not in INPUT_SETS:
+            raise ValueError(inputs)
+        if inputs == "hidden" and ref is None:
+            raise ValueError("hidden inputs need the reference solutions")
+        self.inputs, self.seed, self.ref, self.store = inputs, seed, ref, store
+        self.oracle, self.recorder = oracle, recorder
+        self.number = ""
+        self._refs: list = []
+        self._stored = None
+
+    @property
+    def hidden(self) -> bool:
+        return self.inputs == "hidden"
+
+    @property
+    def stored(self) -> bool:
+        """References come from stored practice data (no reference solutions here)."""
+        return self.ref is None
+
+    def begin(self, number: str) -> None:
+        """Start building check ``number``: its inputs and references are its own."""
+        self.number = number
+        self._refs = []
+        if self.stored:
+            if self.store is None:
+                raise PracticeDataError("no reference solutions and no practice data are installed")
+            self._stored = self.store.entries(number)
+
+    def rng(self, key: str = "") -> np.random.Generator:
+        """The generator of the current check (and ``key``): practice inputs are the same on every
+        run and machine; hidden ones change with the seed."""
+        base = "practice" if self.inputs == "practice" else f"hidden:{self.seed}"
+        h = hashlib.sha256(f"labkit-grade|{base}|{self.number}|{key}".encode()).digest()
+        return np.random.default_rng(int.from_bytes(h[:8], "little"))
+
+    def compute(self, fn: Callable, refuse_ok: bool = False):
+        """A reference value: ``fn(ref)`` with the reference implementation, or its stored
+        practice sketch. ``refuse_ok``: None where the reference refuses the input (LabkitError)."""
+        i = len(self._refs)
+        if not self.stored:
+            from labkit.errors import LabkitError
+
+            try:
+                v = fn(self.ref)
+                v = tuple(np.asarray(x, float) for x in v) if isinstance(v, tuple) else np.asarray(v, float)
+                if not all(np.all(np.isfinite(x)) for x in (v if isinstance(v, tuple) else (v,))):
+                    raise LabkitError("not finite")
+            except LabkitError:
+                if not refuse_ok:
+                    raise
+                v = None
+            self._refs.append(v)
+            if self.recorder is not None:
+                self.recorder.value(self.number, i, v)
+            return v
+        if self._stored is None or i >= len(self._stored):
+            raise PracticeDataError(f"the practice data of check {self.number} hold fewer values than it needs")
+        self._refs.append(self._stored[i])
+        return self._stored[i]
+
+    def reference(self, path: str, *args, refuse_ok: bool = False, **kwargs):
+        """``path`` ("ex02_pgv.k_dyn") of the reference, on these arguments (see :meth:`compute`)."""
+        step, _, fn = path.partition(".")
+        return self.compute(lambda ref: getattr(getattr(ref, step), fn)(*args, **kwargs), refuse_ok=refuse_ok)
+
+    def expect_raises(self, path: str, args, kwargs, error: str, label: str) -> None:
+        """The reference must raise ``labkit.errors.<error>`` on this input (checked here, with
+        the reference; stored practice data were checked when they were built)."""
+        if self.stored:
+            return
+        from labkit import errors
+
+        cls = getattr(errors, error)
+        step, _, fn = path.partition(".")
+        try:
+            getattr(getattr(self.ref, step), fn)(*args, **kwargs)
+        except cls:
+            return
+        except Exception as e:  # noqa: BLE001
+            raise RuntimeError(f"the reference raised {type(e).__name__}, not {error}, on {label!r}") from None
+        raise RuntimeError(f"the reference did not raise {error} on {label!r}")
+
+    def fingerprint(self, calls) -> float:
+        """One number summing this check's inputs with fixed random weights: equal (to rounding) where
+        the inputs are the same, so stored practice data can tell when they are not."""
+        vals = []
+
+        def walk(v):
+            if isinstance(v, (Use, str)) or v is None:
+                return
+            if isinstance(v, (list, tuple)):
+                for x in v:
+                    walk(x)
+            elif isinstance(v, dict):
+                for k in sorted(v):
+                    walk(v[k])
+            elif isinstance(v, (int, float, np.ndarray, np.generic)) and not isinstance(v, bool):
+                vals.extend(np.asarray(v, float).ravel().tolist())
+            elif hasattr(v, "qd") and hasattr(v, "M"):  # a Dynamics record: its state
+                walk(v.q)
+                walk(v.qd)
+            elif hasattr(v, "dof") and hasattr(v, "name"):  # a Robot: by its number of joints
+                vals.append(float(v.dof))
+
+        for c in calls:
+            walk(c.args)
+            walk(c.kwargs)
+        a = np.asarray(vals, float)
+        w = np.random.default_rng(7).uniform(0.5, 1.5, a.size)
+        return float(a @ w) if a.size else 0.0
 
 
 # -- judging helpers --------------------------------------------------------------------------
@@ -98,6 +266,9 @@ def _unsupported(call: Call, out: Outcome) -> Fail:
 def _raised(call: Call, out: Outcome, expected: str) -> Fail:
     if out.error == UNSUPPORTED:
         return _unsupported(call, out)
+    if out.error == NO_INPUT:
+        return Fail(f"{call.path}: not run, it needs the answer of another of your functions and that failed "
+                    f"({out.message}){_where(call)}")
     if out.error == "NotImplementedError":
         return Fail(f"{call.path}: not implemented yet ({out.message or 'NotImplementedError'})")
     at = f" at {out.where}" if out.where else ""
@@ -174,12 +345,14 @@ def _value_text(v) -> str:
 
 
 def expect_error(call: Call, out: Outcome, error: str, why: str) -> None:
-    """Pass when the call raised ``labkit.errors.<error>`` (or a subclass); otherwise Fail saying
-    what happened instead: a returned value, another exception, or a look-alike class.
+    """Pass when the student's function itself raised ``labkit.errors.<error>`` (or a subclass)
+    and nothing that is also another labkit error; otherwise Fail saying what happened instead: a
+    returned value, another exception, a look-alike class, or an error not raised by a run of the
+    function (a file that does not load, arguments it does not take).
 
     Example:
         >>> c = Call("ex01_pinv.weighted_pinv")
-        >>> expect_error(c, Outcome(False, error="SingularityError",
+        >>> expect_error(c, Outcome(False, error="SingularityError", own=True,
         ...              types=("labkit.errors.SingularityError", "builtins.Exception")), "SingularityError", "")
         >>> try:  # doctest: +ELLIPSIS
         ...     expect_error(c, Outcome(True, np.full((3, 2), 1e16)), "SingularityError", "J lost rank")
@@ -191,13 +364,20 @@ def expect_error(call: Call, out: Outcome, error: str, why: str) -> None:
     if out.ok:
         raise Fail(f"{call.path}: expected it to raise {want} ({why}), but it returned "
                    f"{_value_text(out.value)}{_where(call)}")
-    if out.error == UNSUPPORTED:
-        raise _unsupported(call, out)
-    if out.error == "NotImplementedError":
-        raise Fail(f"{call.path}: not implemented yet ({out.message or 'NotImplementedError'})")
-    if want in out.types:
-        return
+    if out.error in (UNSUPPORTED, NO_INPUT, "NotImplementedError"):
+        raise _raised(call, out, f"{want}")
     at = f" at {out.where}" if out.where else ""
+    if want in out.types:
+        others = [e for e in ERROR_CLASSES if e != error and f"labkit.errors.{e}" in out.types
+                  and not _related(e, error)]
+        if others:
+            raise Fail(f"{call.path}: raised an exception that is both {error} and {others[0]}{at}{_where(call)}; "
+                       f"raise the one error that says what is wrong")
+        if not out.own:
+            raise Fail(f"{call.path}: a {error} was raised{at}, but not by a run of your {call.path.split('.')[1]} "
+                       f"(the file does not load, the function takes other arguments, or it is not a function of "
+                       f"your file){_where(call)}")
+        return
     if out.error == error:
         raise Fail(f"{call.path}: raised a {error} that is not {want} (a class of your own?){at}{_where(call)}; "
                    f"use `from labkit.errors import {error}`")
@@ -205,31 +385,53 @@ def expect_error(call: Call, out: Outcome, error: str, why: str) -> None:
                f"catch this case yourself and raise {error} with a message that says what is wrong and what to do")
 
 
-def error_plan(path: str, cases, error: str, ref_fn) -> Plan:
-    """Plan: each case ``(label, args, kwargs, why)`` must raise ``labkit.errors.<error>``.
-
-    The reference ``ref_fn`` must raise it too on every case (checked here, in the parent): an
-    input the reference accepts would grade the student against a promise nobody keeps.
-    """
+def _related(a: str, b: str) -> bool:
     from labkit import errors
 
-    cls = getattr(errors, error)
+    ca, cb = getattr(errors, a), getattr(errors, b)
+    return issubclass(ca, cb) or issubclass(cb, ca)
+
+
+def error_plan(ctx: Context, path: str, cases, error: str, controls=(), tol: float = 1e-6) -> Plan:
+    """Plan: each case ``(label, args, kwargs, why)`` must raise ``labkit.errors.<error>`` from the
+    student's own function, and each control ``(label, args, kwargs)`` (a regular input) must be
+    answered with the reference value: a function that always raises cannot pass.
+
+    The reference must raise too on every case (checked here, in the parent): an input the
+    reference accepts would grade the student against a promise nobody keeps.
+    """
     for label, args, kwargs, _ in cases:
-        try:
-            ref_fn(*args, **kwargs)
-        except cls:
-            continue
-        except Exception as e:  # noqa: BLE001
-            raise RuntimeError(f"the reference raised {type(e).__name__}, not {error}, on {label!r}") from None
-        raise RuntimeError(f"the reference did not raise {error} on {label!r}")
+        ctx.expect_raises(path, args, kwargs, error, label)
+    controls = list(controls)
+    refs = [ctx.reference(path, *args, **kwargs) for _, args, kwargs in controls]
     calls = [Call(path, args, kwargs, label) for label, args, kwargs, _ in cases]
+    ccalls = [Call(path, tuple(args), kwargs, label + " (a regular input: must not raise)")
+              for label, args, kwargs in controls]
 
     def judge(outs):
         for c, o, (_, _, _, why) in zip(calls, outs, cases):
             expect_error(c, o, error, why)
+        tl = Tally(ctx)
+        for c, o, r in zip(ccalls, outs[len(calls):], refs):
+            tl.close(c, _as(c, o, r), r, tol)
+        tl.finish()
         return f"raised {error} on all {len(calls)} inputs"
 
-    return Plan(calls, judge)
+    return Plan(calls + ccalls, judge)
+
+
+def _as(call: Call, out: Outcome, ref):
+    """The outcome read the way ``ref`` (array, tuple or stored sketch) needs it."""
+    from labkit.grading.practice import Sketched
+
+    shape = ref.shape if isinstance(ref, Sketched) else np.shape(ref)
+    if isinstance(ref, Sketched) and ref.names:
+        return to_tuple(call, out, ref.shapes, ref.names)
+    if isinstance(ref, tuple):
+        return to_tuple(call, out, [np.shape(x) for x in ref], [f"item {i + 1}" for i in range(len(ref))])
+    if len(shape) == 0:
+        return to_float(call, out)
+    return to_array(call, out, shape)
 
 
 def rel_err(got, ref) -> float:
@@ -244,21 +446,50 @@ def rel_err(got, ref) -> float:
     return float(np.max(np.abs(got - ref))) / scale if ref.size else 0.0
 
 
-class Tally:
-    """Collects the worst error of a check so the pass note can show it."""
+def null_projector(J) -> np.ndarray:
+    """The orthogonal projector I − J⁺J onto null(J) (numpy's SVD pseudoinverse): for testing
+    that a vector lies in, or is orthogonal to, the null space."""
+    J = np.asarray(J, float)
+    return np.eye(J.shape[1]) - np.linalg.pinv(J) @ J
 
-    def __init__(self):
+
+def ortho(J, w) -> float:
+    """‖(I − J⁺J) w‖ relative to ‖w‖: zero when w lies in range(Jᵀ)."""
+    return float(np.linalg.norm(null_projector(J) @ w)) / max(1e-300, float(np.linalg.norm(w)))
+
+
+class Tally:
+    """Collects the worst error of a check so the pass note can show it; on hidden inputs its
+    failure messages say what differs, not by how much."""
+
+    def __init__(self, ctx: Optional[Context] = None):
+        self.ctx = ctx
         self.worst = 0.0
+        self.pending: list = []  # stored scalar references: judged together in finish()
 
     def close(self, call: Call, got, ref, tol: float, what: str = "", hint: str = "") -> float:
-        """Fail unless ``got`` equals ``ref`` to ``tol`` (relative to ref's largest entry)."""
-        e = rel_err(got, ref)
+        """Fail unless ``got`` equals ``ref`` to ``tol`` (relative to ref's largest entry); ``ref``
+        may be a stored practice sketch."""
+        from labkit.grading.practice import Sketched
+
+        what_s = f" {what}" if what else ""
+        hint_s = f"; {hint}" if hint else ""
+        if isinstance(ref, Sketched):
+            if ref.names and isinstance(got, tuple):
+                for name, g, part in zip(ref.names, got, ref.parts()):
+                    self.close(call, g, part, tol, what=f"-> {name}", hint=hint)
+                return self.worst
+            e = ref.error(np.asarray(got, float), pending=self.pending, call=call, what=what_s, hint=hint_s, tol=tol)
+            if e is None:
+                return self.worst
+        else:
+            e = rel_err(got, ref)
         self.worst = max(self.worst, e)
         if not e <= tol:
-            what = f" {what}" if what else ""
-            hint = f"; {hint}" if hint else ""
-            raise Fail(f"{call.path}{what}: differs from the reference by {e:.2e} (relative to its largest "
-                       f"entry; tolerance {tol:.0e}){_where(call)}{hint}")
+            full = (f"{call.path}{what_s}: differs from the reference by {e:.2e} (relative to its largest entry; "
+                    f"tolerance {tol:.0e}){_where(call)}{hint_s}")
+            short = f"{call.path}{what_s}: differs from the reference (tolerance {tol:.0e}){_where(call)}{hint_s}"
+            raise Fail(full, short)
         return e
 
     def holds(self, call: Call, residual: float, tol: float, identity: str, hint: str = "") -> float:
@@ -267,52 +498,70 @@ class Tally:
         if not residual <= tol:
             hint = f"; {hint}" if hint else ""
             raise Fail(f"{call.path}: expected {identity}, off by {residual:.2e} (tolerance {tol:.0e})"
-                       f"{_where(call)}{hint}")
+                       f"{_where(call)}{hint}",
+                       f"{call.path}: expected {identity} (tolerance {tol:.0e}){_where(call)}{hint}")
         return residual
 
+    def finish(self) -> None:
+        """Judge the stored scalar references collected so far (they are sketched together)."""
+        from labkit.grading.practice import judge_pending
+
+        e = judge_pending(self.pending)
+        if e is not None:
+            self.worst = max(self.worst, e)
+
     def note(self) -> str:
+        self.finish()
         return f"max relative error {self.worst:.1e}"
 
 
-def reference_plan(calls, refs, tol: float, *, scalar: bool = False, names=None, hint: str = "") -> Plan:
-    """Plan: each call's output equals its reference value ``refs[i]`` to ``tol`` (:meth:`Tally.close`).
-
-    The output is read as a float (``scalar``), as a tuple of arrays named ``names`` (each item
-    compared on its own, the message saying which) or as an array of the reference's shape.
+def reference_plan(ctx: Context, calls, refs, tol: float, hint: str = "") -> Plan:
+    """Plan: each call's output equals its reference value ``refs[i]`` to ``tol`` (:meth:`Tally.close`),
+    read as the reference is shaped (float, array or tuple of arrays).
 
     Example:
+        >>> ctx = Context("practice", ref=object())
         >>> c = Call("ex06_mtn.task_accel", label="m = 2")
-        >>> reference_plan([c], [np.array([1.0, 2.0])], 1e-6).judge([Outcome(True, [1.0, 2.0])])
+        >>> reference_plan(ctx, [c], [np.array([1.0, 2.0])], 1e-6).judge([Outcome(True, [1.0, 2.0])])
         'max relative error 0.0e+00'
         >>> try:
-        ...     reference_plan([c], [np.array([1.0, 2.0])], 1e-6).judge([Outcome(True, [1.0, 2.1])])
+        ...     reference_plan(ctx, [c], [np.array([1.0, 2.0])], 1e-6).judge([Outcome(True, [1.0, 2.1])])
         ... except Fail as f:
         ...     print(f)  # doctest: +ELLIPSIS
         ex06_mtn.task_accel: differs from the reference by 5.00e-02 (...tolerance 1e-06) (input: m = 2)
     """
-    if names is not None:
-        refs = [tuple(np.asarray(v, float) for v in r) for r in refs]
-
     def judge(outs):
-        tl = Tally()
+        tl = Tally(ctx)
         for c, o, r in zip(calls, outs, refs):
-            if names is not None:
-                got = to_tuple(c, o, [v.shape for v in r], names)
-                for name, g, rv in zip(names, got, r):
-                    tl.close(c, g, rv, tol, what=f"-> {name}", hint=hint)
-            elif scalar:
-                tl.close(c, to_float(c, o), r, tol, hint=hint)
-            else:
-                tl.close(c, to_array(c, o, r.shape), r, tol, hint=hint)
+            tl.close(c, _as(c, o, r), r, tol, hint=hint)
         return tl.note()
 
-    return Plan(calls, judge)
+    return Plan(list(calls), judge)
 
 
-def reference_check(path: str, cases, ref_fn, tol: float, **how) -> Plan:
-    """Plan: ``path`` called on each case ``(label, args, kwargs)`` equals ``ref_fn(*args, **kwargs)``
-    (the reference runs here, in the parent); ``how`` as in :func:`reference_plan`."""
+def reference_check(ctx: Context, path: str, cases, tol: float, names=None, hint: str = "") -> Plan:
+    """Plan: ``path`` called on each case ``(label, args, kwargs)`` equals the reference on the
+    same arguments (computed here, in the parent; ``names``: the items of a returned tuple)."""
     cases = list(cases)
     calls = [Call(path, tuple(args), kwargs, label) for label, args, kwargs in cases]
-    refs = [ref_fn(*args, **kwargs) for _, args, kwargs in cases]
-    return reference_plan(calls, refs, tol, **how)
+    refs = [ctx.reference(path, *args, **kwargs) for _, args, kwargs in cases]
+    if names is not None:
+        from labkit.grading.practice import Sketched
+
+        refs = [r.named(names) if isinstance(r, Sketched) else r for r in refs]
+        calls_named = calls
+
+        def judge(outs):
+            tl = Tally(ctx)
+            for c, o, r in zip(calls_named, outs, refs):
+                shapes = r.shapes if isinstance(r, Sketched) else [np.shape(x) for x in r]
+                got = to_tuple(c, o, shapes, names)
+                if isinstance(r, Sketched):
+                    tl.close(c, got, r, tol, hint=hint)
+                else:
+                    for name, g, rv in zip(names, got, r):
+                        tl.close(c, g, rv, tol, what=f"-> {name}", hint=hint)
+            return tl.note()
+
+        return Plan(calls, judge)
+    return reference_plan(ctx, calls, refs, tol, hint=hint)

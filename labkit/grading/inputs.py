@@ -1,11 +1,12 @@
-"""Seeded inputs for the graded checks: states on the real robots away from singularities.
+"""The distributions the graded checks draw their inputs from: states on the real robots away
+from singularities, random well-conditioned matrices.
 
-Every check draws from its own ``numpy.random.Generator`` seeded from its number, so checks
-are reproducible and independent of which other checks run (``--step``).
+Every check draws from its own ``numpy.random.Generator`` (:meth:`labkit.grading.core.Context.rng`):
+with the practice seed the inputs are the same on every run and machine (the student handout's
+practice data are computed on them); with a hidden seed they are drawn fresh from the same
+distributions, so stored answers for the practice inputs are worth nothing.
 """
 from __future__ import annotations
-
-import zlib
 
 import numpy as np
 
@@ -13,11 +14,6 @@ from labkit.model.robot import load
 
 CH2_ROBOTS = ("planar3r", "ur10", "lwr4")
 CH3_ROBOTS = ("planar3r-hs", "ur10", "lwr4")
-
-
-def rng_for(number: str) -> np.random.Generator:
-    """The generator of one check: the same inputs on every run and machine."""
-    return np.random.default_rng(zlib.crc32(f"labkit-grade-{number}".encode()))
 
 
 def robot(name: str):
@@ -48,6 +44,12 @@ def spd(rng, n: int, cond: float = 20.0) -> np.ndarray:
     return (Qm * w) @ Qm.T
 
 
+def positive_spd(rng, n: int) -> np.ndarray:
+    """A symmetric positive definite matrix with positive entries (every reading of Q.^γ agrees)."""
+    B = rng.uniform(0.2, 1.0, (n, n))
+    return B @ B.T + np.diag(rng.uniform(0.5, 1.5, n))
+
+
 def diag(rng, n: int, lo: float, hi: float) -> np.ndarray:
     return np.diag(rng.uniform(lo, hi, n))
 
@@ -68,26 +70,17 @@ def state(rob, rng, qd_scale: float = 0.6):
     return q, qd
 
 
-def pinv_w(J, W=None) -> np.ndarray:
-    """J#_W = W⁻¹Jᵀ(J W⁻¹Jᵀ)⁻¹ (1.12), computed here by solves (independent of any implementation)."""
-    n = J.shape[1]
-    WiJt = J.T if W is None else np.linalg.solve(W, J.T)
-    return WiJt @ np.linalg.solve(J @ WiJt, np.eye(J.shape[0]))
-
-
-def null_basis_projector(J) -> np.ndarray:
-    """The orthogonal projector onto null(J), from the SVD (I − J⁺J)."""
-    return np.eye(J.shape[1]) - np.linalg.pinv(J) @ J
-
-
-def spd_power(Q, gamma: float) -> np.ndarray:
-    """Q^γ = exp(γ ln Q) (2.17) for symmetric positive definite Q, by eigen-decomposition.
-
-    Example:
-        >>> import numpy as np
-        >>> Q = np.array([[4.0, 1.0], [1.0, 3.0]])
-        >>> bool(np.allclose(spd_power(Q, 0.5) @ spd_power(Q, 0.5), Q))
-        True
-    """
-    w, V = np.linalg.eigh((Q + Q.T) / 2)
-    return (V * w**gamma) @ V.T
+def stretched(rob, rng) -> np.ndarray:
+    """A configuration where the arm is stretched straight, so its Jacobian lost rank: the
+    planar arms along a random direction (every link collinear), the LWR upright with its
+    joints along the arm turned at random."""
+    q = np.zeros(rob.dof)
+    if rob.name.startswith("planar3r"):
+        q[0] = rng.uniform(-np.pi, np.pi)
+        if rng.uniform() < 0.5:
+            q[1] = np.pi  # folded back on the first link: still collinear
+    elif rob.name == "lwr4":
+        q[[0, 2, 4]] = rng.uniform(-np.pi, np.pi, 3)
+    else:
+        raise ValueError(rob.name)
+    return q

@@ -1,40 +1,47 @@
-"""The parent side: one child process that runs student code, with a time limit the parent enforces.
+"""The parent side of the grader's child: start it in the sandbox, send it work, read its answers
+with a time limit, and stop it so that nothing it started outlives it.
 
-A check's calls go to the child as one batch. If the batch does not come back within the
-time limit the child is killed (and a new one started for the next check); if the child dies
+A check's calls go to the child as one batch. If the batch does not come back within its time
+limit the child is killed (and a new one started for the next check); if the child dies
 (segfault, ``os._exit``) the batch is reported as a crash. Either way only that check fails.
 
 Everything the child writes is the student's to choose, so the parent reads it as plain data
-(:mod:`labkit.grading.wire`, never a pickle) and accepts a frame only if it is well formed,
-answers the request in flight (the random nonce sent with it) and holds one outcome per call.
-Anything else kills the child and fails the check in flight, with a message saying so.
+(:mod:`labkit.sandbox.wire`, never a pickle), at most as many bytes as the request in flight can
+need (:func:`labkit.sandbox.wire.frame_limit`), and accepts a frame only if it is well formed,
+answers that request (the random nonce sent with it) and holds one outcome per call. Anything
+else kills the child and fails the check in flight, with a message saying so. The child's
+stderr (what student code prints) is drained by a thread and passed on, up to a limit.
 
-What this does not promise: student code shares the child's interpreter, so a determined student
-can find the pipe and the nonce in memory and answer the request in flight themselves. Such a
-frame can only claim plain values or exception names for this check's own calls, which the
-student's functions could have returned or raised anyway; it is judged against references only
-the parent holds, it cannot run code here, and a frame sent for one request never passes for
-the answer to another.
+How the child is isolated is :mod:`labkit.sandbox.launch`'s job; :meth:`Worker.close` kills
+its whole process tree and returns only once none of it is alive (in the namespace modes: PID 1
+of the child's PID namespace is killed and reaped, which the kernel allows only after every
+other process in it is gone).
 """
 from __future__ import annotations
 
+import ctypes
 import os
 import pickle
 import queue
 import secrets
+import select
+import shutil
 import signal
+import struct
 import subprocess
 import sys
+import tempfile
 import threading
 import time
-from pathlib import Path
 from dataclasses import dataclass
 
-from labkit.grading import wire
-from labkit.grading import worker
+from labkit.sandbox import child as sandbox_child
+from labkit.sandbox import launch, wire
 
-#: time the child may take to start (imports of numpy, pinocchio, labkit) — not a student's time
+#: time the child may take to start (imports of numpy, pinocchio, labkit): not a student's time
 START_TIMEOUT = 60.0
+#: what the child may print (stderr) per start before the rest is dropped
+LOG_LIMIT = 64 * 2**10
 
 
 @dataclass
@@ -46,7 +53,8 @@ class Outcome:
     error: str = ""  # exception type name
     message: str = ""
     where: str = ""  # file:line of the student's code
-    types: tuple = ()  # "module.qualname" of the exception class and its bases (worker._type_names)
+    types: tuple = ()  # "module.qualname" of the exception class and its bases
+    own: bool = False  # raised by a run of the student's own function under test
 
 
 class BatchFailure(Exception):
@@ -59,55 +67,72 @@ _REFUSED = ("the grading process sent an answer the grader cannot accept ({why})
 
 
 class Worker:
-    """A lazily (re)started child ``python -P -m labkit.grading.child IMPL [FOLDER]``; a reader thread turns
-    its frames into a queue so the parent can wait with a time limit and kill on expiry."""
+    """A lazily (re)started sandboxed child holding the submission ``files`` (name -> bytes); a
+    reader thread turns its frames into a queue so the parent can wait with a time limit."""
 
-    def __init__(self, impl_name: str, folder=None):
-        self.impl_name = impl_name
-        self.folder = folder  # where the parent resolved "solutions"/"exercises" (None for a path)
+    def __init__(self, files: dict, mode=None, hide=(), limits=None, log=None):
+        self.files = dict(files)
+        self.mode = mode or launch.probe()
+        self.hide = list(hide)
+        self.limits = limits or launch.Limits()
+        self.log = log if log is not None else sys.stderr
+        self.blocked: list = []  # steps that did not load: the child refuses to import them
         self.proc = None
+        self.plan = None
         self.answers = None
-        self.stopped = None  # tells the reader of the current child to give up
+        self.limit = [wire.SMALL_FRAME]
+        self.stopped = None
+        self.threads: list = []
+        self.ns_id = None
         self.starts = 0
         self.broken = ""  # set when the child cannot start at all: later checks fail at once
+        self.printed = 0
 
-    def _start(self):
+    # -- start -----------------------------------------------------------------------------------
+    def description(self) -> str:
+        stage = tempfile.gettempdir()
+        return launch.plan(stage, self.mode, self.hide, self.limits).describe()
+
+    def _start(self, timeout: float):
         if self.broken:
             raise BatchFailure(self.broken)
         try:
-            self._spawn()
+            self._spawn(timeout)
         except BatchFailure as e:
-            self.broken = str(e)
+            if "did not start" not in str(e) or timeout >= START_TIMEOUT:
+                self.broken = str(e)
             raise
 
-    def _spawn(self):
-        env = dict(os.environ, MPLBACKEND="Agg", PYTHONUNBUFFERED="1")
-        # the child must import the same labkit as this process, wherever it was started from
-        root = str(Path(__file__).resolve().parents[2])
-        env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
-        # -P: the cwd is not put on sys.path, so a student's ./exercises cannot shadow the package
-        # the parent resolved; the child binds the impl name to self.folder explicitly anyway
-        argv = [sys.executable, "-P", "-m", "labkit.grading.child", self.impl_name]
-        if self.folder is not None:
-            argv.append(str(self.folder))
-        # its own session (process group): close() kills what student code started too, so no
-        # leftover process can outlive the grading and touch results.json after it is written
-        self.proc = subprocess.Popen(argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env,
-                                     start_new_session=True)
+    def _spawn(self, timeout: float):
+        stage = tempfile.mkdtemp(prefix="labkit-sandbox-")
+        self.plan = launch.plan(stage, self.mode, self.hide, self.limits)
+        env = {"PATH": "/usr/bin:/bin:/usr/sbin:/sbin", "LANG": "C.UTF-8"}
+        self.proc = subprocess.Popen(self.plan.argv(), stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                     stderr=subprocess.PIPE, env=env, start_new_session=True, close_fds=True,
+                                     preexec_fn=_die_with_parent if self.mode != "plain" else None)
         self.starts += 1
+        self.ns_id = None
         # bounded: a child flooding frames blocks on its pipe instead of filling the parent's memory
         self.answers = queue.Queue(maxsize=4)
         self.stopped = threading.Event()
-        threading.Thread(target=_reader, args=(self.proc.stdout, self.answers, self.stopped), daemon=True).start()
+        self.limit[0] = wire.SMALL_FRAME
+        self.threads = [
+            threading.Thread(target=_reader, args=(self.proc.stdout.fileno(), self.answers, self.stopped, self.limit),
+                             daemon=True),
+            threading.Thread(target=self._drain, args=(self.proc.stderr.fileno(), self.stopped), daemon=True),
+        ]
+        for t in self.threads:
+            t.start()
         nonce = secrets.token_hex(16)
         try:
-            worker.send_request(self.proc.stdin, ("hello", nonce))
+            sandbox_child.send_request(self.proc.stdin, ("hello", nonce, {"files": self.files,
+                                                                          "blocked": list(self.blocked)}))
         except (OSError, ValueError):
             pass  # the child is already gone: the wait below reports how it died
-        msg = self._wait(START_TIMEOUT)
+        msg = self._wait(min(timeout, START_TIMEOUT))
         if msg is None:
             self.close()
-            raise BatchFailure(f"the grading process did not start within {START_TIMEOUT:g} s")
+            raise BatchFailure(f"the grading process did not start within {min(timeout, START_TIMEOUT):g} s")
         if msg is _EOF:
             code = self._exit_code()
             raise BatchFailure(f"the grading process died while starting (exit code {code})")
@@ -121,11 +146,42 @@ class Worker:
                 why = wire.text(msg.get("message"))
             except wire.WireError:
                 why = "(no message)"
-            raise BatchFailure(f"could not load the implementation: {why}")
+            raise BatchFailure(f"the grading process could not start: {why}")
+        self.ns_id = _namespace_of(self._pid1()) if self.mode != "plain" else None
+
+    def _drain(self, fd: int, stopped: threading.Event) -> None:
+        """Pass on what the child prints, up to LOG_LIMIT per start."""
+        self.printed = 0
+        while not stopped.is_set():
+            try:
+                r, _, _ = select.select([fd], [], [], 0.25)
+            except (OSError, ValueError):
+                return
+            if not r:
+                continue
+            try:
+                data = os.read(fd, 65536)
+            except OSError:
+                return
+            if not data:
+                return
+            if self.printed < LOG_LIMIT:
+                chunk = data[:LOG_LIMIT - self.printed]
+                self.printed += len(data)
+                try:
+                    self.log.write(chunk.decode("utf-8", "replace"))
+                    if self.printed >= LOG_LIMIT:
+                        self.log.write(f"\n[labkit grade: the graded code printed more than {LOG_LIMIT // 1024} kB; "
+                                       f"the rest is not shown]\n")
+                    self.log.flush()
+                except (OSError, ValueError):
+                    pass
+            else:
+                self.printed += len(data)
 
     def _wait(self, timeout):
         try:
-            return self.answers.get(timeout=timeout)
+            return self.answers.get(timeout=max(timeout, 0.0))
         except queue.Empty:
             return None
 
@@ -140,19 +196,64 @@ class Worker:
     def alive(self) -> bool:
         return self.proc is not None and self.proc.poll() is None
 
-    def run(self, calls, timeout: float) -> list[Outcome]:
-        """Run ``calls`` [(path, args, kwargs)] in the child; raise BatchFailure on timeout/crash
-        or on an answer that is not a well-formed reply to this very batch."""
+    def _ensure(self, start_budget: float):
         if self.alive() and not self.answers.empty():
-            # frames nobody asked for (the previous check's student code wrote them): a fresh
-            # child, so they cannot pass for this check's answer
+            # frames nobody asked for (earlier student code wrote them): a fresh child, so they
+            # cannot pass for this request's answer
             self.close()
         if not self.alive():
             self.close()
-            self._start()
+            self._start(start_budget)
+
+    # -- requests --------------------------------------------------------------------------------
+    def load(self, step: str, timeout: float, start_budget: float = START_TIMEOUT, t_end: float = float("inf")):
+        """Import one step file in the child: (True, "") or (False, why). A hang or an exit at
+        import kills the child; the step is then refused by every later child."""
+        self._ensure(start_budget)
+        timeout = min(timeout, t_end - time.monotonic())  # a restart may not stretch the whole grading
         nonce = secrets.token_hex(16)
+        self.limit[0] = wire.SMALL_FRAME
         try:
-            worker.send_request(self.proc.stdin, ("calls", nonce, [pickle.dumps(c) for c in calls]))
+            sandbox_child.send_request(self.proc.stdin, ("load", nonce, step))
+        except (OSError, ValueError):
+            self.close()
+            return self._blocked(step, f"{step}.py stopped the grading process when imported")
+        msg = self._wait(timeout)
+        if msg is None:
+            self.close()
+            return self._blocked(step, f"importing {step}.py did not finish within {max(timeout, 0):.0f} s "
+                                       f"(killed): code at the top level of the file that loops or waits?")
+        if msg is _EOF:
+            code = self._exit_code()
+            return self._blocked(step, f"importing {step}.py ended the grading process (exit code {code}): "
+                                       f"sys.exit / os._exit at the top level of the file?")
+        if isinstance(msg, _Refused) or msg.get("nonce") != nonce or msg.get("kind") != "loaded":
+            self.close()
+            return self._blocked(step, f"importing {step}.py made the grading process send something the grader "
+                                       f"cannot accept")
+        if msg.get("ok") is True:
+            return True, ""
+        try:
+            why = wire.text(msg.get("message"))
+        except wire.WireError:
+            why = "(no message)"
+        return self._blocked(step, why)
+
+    def _blocked(self, step, why):
+        if step not in self.blocked:
+            self.blocked.append(step)
+        return False, why
+
+    def run(self, calls, timeout: float, start_budget: float = START_TIMEOUT, t_end: float = float("inf")) -> list[Outcome]:
+        """Run ``calls`` [(path, args, kwargs)] in the child; raise BatchFailure on timeout/crash
+        or on an answer that is not a well-formed reply to this very batch. A (re)start of the
+        child first may take ``start_budget`` seconds (not the check's: it is not student code)."""
+        self._ensure(start_budget)
+        timeout = min(timeout, t_end - time.monotonic())  # a restart may not stretch the whole grading
+        nonce = secrets.token_hex(16)
+        self.limit[0] = wire.frame_limit(len(calls))
+        try:
+            sandbox_child.send_request(self.proc.stdin, ("calls", nonce, [pickle.dumps(c) for c in calls]))
         except (OSError, ValueError):
             self.close()
             raise BatchFailure("the grading process died before the check started") from None
@@ -160,7 +261,7 @@ class Worker:
         msg = self._wait(timeout)
         if msg is None:
             self.close()
-            raise BatchFailure(f"no answer within {timeout:g} s (killed): an endless loop or a very slow "
+            raise BatchFailure(f"no answer within {max(timeout, 0):.3g} s (killed): an endless loop or a very slow "
                                f"computation?")
         if msg is _EOF:
             code = self._exit_code()
@@ -174,37 +275,143 @@ class Worker:
             self.close()
             raise BatchFailure(_REFUSED.format(why=e)) from None
 
+    # -- stop ------------------------------------------------------------------------------------
+    def _pid1(self):
+        """The launcher's process in this namespace (PID 1 of the child's PID namespace)."""
+        if self.proc is None:
+            return None
+        if self.mode == "plain":
+            return self.proc.pid
+        for pid, ppid in _parents().items():
+            if ppid == self.proc.pid:
+                return pid
+        return None
+
     def close(self):
-        """Kill the child (if still running) and reap it."""
+        """Kill the child and everything it started; return once none of it is alive."""
+        if self.proc is None:
+            return
+        p, self.proc = self.proc, None
+        if self.mode == "plain":
+            _signal(p.pid, signal.SIGTERM)  # the launcher kills every descendant, then exits
+            try:
+                p.wait(15)
+            except subprocess.TimeoutExpired:
+                _killpg(p.pid)
+        else:
+            # PID 1 of the namespace (the launcher): asked first, killed if it does not go; its
+            # end kills every other process of the namespace, and unshare then exits
+            pid1 = None
+            for pid, ppid in _parents().items():
+                if ppid == p.pid:
+                    pid1 = pid
+            if pid1 is not None:
+                _signal(pid1, signal.SIGTERM)
+                try:
+                    p.wait(3)
+                except subprocess.TimeoutExpired:
+                    _signal(pid1, signal.SIGKILL)
+            else:
+                _killpg(p.pid)
+        try:
+            p.wait(15)
+        except subprocess.TimeoutExpired:
+            _killpg(p.pid)
+            p.wait()
+        if self.ns_id is not None:
+            _wait_namespace_empty(self.ns_id)
+        self.ns_id = None
         if self.stopped is not None:
             self.stopped.set()
-        if self.proc is not None:
-            p, self.proc = self.proc, None
+        for t in self.threads:
+            t.join(2.0)
+        for f in (p.stdin, p.stdout, p.stderr):
             try:
-                os.killpg(p.pid, signal.SIGKILL)  # the child and every process left in its group
+                f.close()
             except OSError:
                 pass
-            if p.poll() is None:
-                p.kill()
-            try:
-                p.wait(5)
-            except subprocess.TimeoutExpired:
-                pass
-            for f in (p.stdin, p.stdout):
-                try:
-                    f.close()
-                except OSError:
-                    pass
+        if self.plan is not None:
+            shutil.rmtree(self.plan.stage, ignore_errors=True)
 
     def stop(self):
-        """Polite end of the grading session."""
+        """Polite end of the grading session, then :meth:`close`."""
         if self.alive():
             try:
-                worker.send_request(self.proc.stdin, ("stop",))
+                sandbox_child.send_request(self.proc.stdin, ("stop",))
+                self.proc.stdin.close()
+            except (OSError, ValueError):
+                pass
+            try:
                 self.proc.wait(2)
-            except (OSError, ValueError, subprocess.TimeoutExpired):
+            except subprocess.TimeoutExpired:
                 pass
         self.close()
+
+
+def _die_with_parent():  # runs in the forked process before exec: unshare dies with the grader
+    try:
+        ctypes.CDLL(None).prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG
+    except Exception:  # noqa: BLE001
+        pass
+
+
+def _signal(pid, sig):
+    try:
+        os.kill(pid, sig)
+    except OSError:
+        pass
+
+
+def _killpg(pid):
+    try:
+        os.killpg(pid, signal.SIGKILL)
+    except OSError:
+        pass
+
+
+def _parents() -> dict:
+    out = {}
+    for d in os.listdir("/proc"):
+        if d.isdigit():
+            try:
+                with open(f"/proc/{d}/stat") as f:
+                    out[int(d)] = int(f.read().rsplit(")", 1)[1].split()[1])
+            except (OSError, ValueError, IndexError):
+                continue
+    return out
+
+
+def _namespace_of(pid):
+    if pid is None:
+        return None
+    try:
+        return os.readlink(f"/proc/{pid}/ns/pid")
+    except OSError:
+        return None
+
+
+def processes_in_namespace(ns_id: str) -> list:
+    """The processes of the PID namespace ``ns_id`` (``pid:[inode]``) still alive (not zombies)."""
+    out = []
+    for d in os.listdir("/proc"):
+        if not d.isdigit():
+            continue
+        try:
+            if os.readlink(f"/proc/{d}/ns/pid") != ns_id:
+                continue
+            with open(f"/proc/{d}/stat") as f:
+                state = f.read().rsplit(")", 1)[1].split()[0]
+        except (OSError, IndexError):
+            continue
+        if state not in ("Z", "X"):
+            out.append(int(d))
+    return out
+
+
+def _wait_namespace_empty(ns_id: str, timeout: float = 10.0) -> None:
+    t_end = time.monotonic() + timeout
+    while processes_in_namespace(ns_id) and time.monotonic() < t_end:
+        time.sleep(0.01)
 
 
 def parse_answer(msg: dict, nonce: str, n_calls: int) -> list[Outcome]:
@@ -223,20 +430,22 @@ def parse_answer(msg: dict, nonce: str, n_calls: int) -> list[Outcome]:
 def _outcome(item) -> Outcome:
     if type(item) is not list or not item:
         raise wire.WireError("an outcome is not a list")
-    if item[0] == worker.OK and len(item) == 2:
+    if item[0] == sandbox_child.OK and len(item) == 2:
         try:
             return Outcome(True, wire.decode_value(item[1]))
         except wire.WireError as e:
             return Outcome(False, error=wire.UNSUPPORTED,
                            message=f"your function returned something the grader cannot read ({e}); return numpy "
                                    f"arrays / floats (or tuples / lists of them)")
-    if item[0] == worker.ERR and len(item) == 5:
-        _, error, message, where, types = item
+    if item[0] == sandbox_child.ERR and len(item) == 6:
+        _, error, message, where, types, own = item
         if type(types) is not list or len(types) > 64:
             raise wire.WireError("the exception's type names are not a list")
+        if type(own) is not bool:
+            raise wire.WireError("the exception's origin is not a bool")
         return Outcome(False, error=wire.text(error, 200), message=wire.text(message), where=wire.text(where, 300),
-                       types=tuple(wire.text(t, 401) for t in types))
-    raise wire.WireError("an outcome is neither [ok, value] nor [err, type, message, where, types]")
+                       types=tuple(wire.text(t, 401) for t in types), own=own)
+    raise wire.WireError("an outcome is neither [ok, value] nor [err, type, message, where, types, own]")
 
 
 _EOF = object()
@@ -249,21 +458,50 @@ class _Refused:
         self.why = why
 
 
-def _reader(stream, answers: queue.Queue, stopped: threading.Event) -> None:
-    """Forward every frame of the child to the queue: a JSON object, _Refused (then stop: after
-    garbage the framing is lost) or _EOF when the child's stdout closes."""
-    while not stopped.is_set():
-        try:
-            item = wire.read_frame(stream)
-        except wire.WireError as e:
-            item = _Refused(str(e))
-        except Exception:  # noqa: BLE001 — EOF or a closed pipe end the child
-            item = _EOF
+def _reader(fd: int, answers: queue.Queue, stopped: threading.Event, limit: list) -> None:
+    """Forward every frame the child writes on ``fd`` to the queue: a JSON object, _Refused (then
+    stop: after garbage the framing is lost) or _EOF when the child's stdout closes. Reads with
+    select, so that it ends when ``stopped`` is set even if some process still holds the pipe."""
+    buf = bytearray()
+
+    def put(item) -> bool:
         while not stopped.is_set():
             try:
-                answers.put(item, timeout=0.5)
-                break
+                answers.put(item, timeout=0.25)
+                return True
             except queue.Full:
                 continue
-        if not isinstance(item, dict):
+        return False
+
+    while not stopped.is_set():
+        # a whole frame in the buffer?
+        if len(buf) >= 8:
+            (size,) = struct.unpack("<Q", bytes(buf[:8]))
+            if size > limit[0]:
+                put(_Refused(f"a frame of {size} bytes announced (at most {limit[0]})"))
+                return
+            if len(buf) >= 8 + size:
+                data, buf = bytes(buf[8:8 + size]), buf[8 + size:]
+                try:
+                    item = wire.parse_frame(data)
+                except wire.WireError as e:
+                    put(_Refused(str(e)))
+                    return
+                if not put(item):
+                    return
+                continue
+        try:
+            r, _, _ = select.select([fd], [], [], 0.25)
+        except (OSError, ValueError):
+            put(_EOF)
             return
+        if not r:
+            continue
+        try:
+            chunk = os.read(fd, 65536)
+        except OSError:
+            chunk = b""
+        if not chunk:
+            put(_Refused("the stream ended inside a frame") if buf else _EOF)
+            return
+        buf += chunk

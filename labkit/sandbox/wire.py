@@ -1,4 +1,4 @@
-"""What the grader's child may send its parent: plain data in JSON frames, never a pickle.
+"""What the sandboxed child may send its parent: plain data in JSON frames, never a pickle.
 
 The child runs student code, so every byte it writes is the student's to choose: a pickle read
 in the parent would let a returned object's ``__reduce__`` (``exec``, ...) run in the process
@@ -35,10 +35,19 @@ import numpy as np
 
 #: the error name the parent reports for a value that is not plain data
 UNSUPPORTED = "UnsupportedResult"
-#: frames above this are refused unread (a forged length must not make the parent allocate GBs)
-MAX_FRAME = 256 * 2**20
-#: one returned value, encoded; the checks use arrays of a few dozen numbers
-MAX_VALUE = 8 * 2**20
+#: one returned value, encoded: the checks use arrays of at most a few hundred numbers
+MAX_VALUE = 256 * 2**10
+#: a frame may hold this much besides its values (kind, nonce, exception names and messages)
+FRAME_OVERHEAD = 16 * 2**10
+#: the largest frame the parent reads before it knows what was asked (hello, load answers)
+SMALL_FRAME = 64 * 2**10
+
+
+def frame_limit(n_calls: int) -> int:
+    """The largest answer to ``n_calls`` calls the parent reads: what the calls can need (each
+    value at most :data:`MAX_VALUE` and a message), no more, so a forged length or a flood
+    cannot make the parent allocate more than a few MB."""
+    return FRAME_OVERHEAD + n_calls * (MAX_VALUE * 4 // 3 + 4 * 2**10)
 #: nesting of lists / tuples / dicts (a self-containing list would never end)
 MAX_DEPTH = 16
 
@@ -60,7 +69,7 @@ def _type_name(v) -> str:
     package name labkit.impl gives a student's folder)."""
     t = type(v)
     module, name = str(getattr(t, "__module__", "?")), str(getattr(t, "__qualname__", t.__name__))
-    if module.startswith("labkit_student_"):
+    if module.startswith(("labkit_submission", "labkit_student_")):
         module = module.partition(".")[2]
     return name if module in ("builtins", "") else f"{module}.{name}"
 
@@ -114,8 +123,8 @@ def encode_checked(v):
     tree = encode_value(v)
     size = len(json.dumps(tree))
     if size > MAX_VALUE:
-        raise Unsupported(f"your function returned {size / 2**20:.0f} MB of data; the checks expect small "
-                          f"arrays (at most {MAX_VALUE // 2**20} MB)")
+        raise Unsupported(f"your function returned {size / 2**10:.0f} kB of data; the checks expect small "
+                          f"arrays (at most {MAX_VALUE // 2**10} kB)")
     return tree
 
 
@@ -209,20 +218,26 @@ def _constant(name: str) -> float:
     return {"NaN": math.nan, "Infinity": math.inf, "-Infinity": -math.inf}[name]
 
 
-def read_frame(stream) -> dict:
-    """Parent: the next frame as a JSON object; EOFError when the stream ends, WireError when
-    the bytes are not a frame of this format (a pickle, garbage, an oversized length)."""
+def read_frame(stream, limit: int = SMALL_FRAME) -> dict:
+    """Parent: the next frame of a file-like ``stream`` as a JSON object; EOFError when the
+    stream ends, WireError when the bytes are not a frame of this format (a pickle, garbage, a
+    length above ``limit``, which is refused unread)."""
     head = stream.read(8)
     if not head:
         raise EOFError
     if len(head) < 8:
         raise WireError("the stream ended inside a frame header")
     (size,) = struct.unpack("<Q", head)
-    if size > MAX_FRAME:
-        raise WireError(f"a frame of {size} bytes announced (at most {MAX_FRAME})")
+    if size > limit:
+        raise WireError(f"a frame of {size} bytes announced (at most {limit})")
     data = stream.read(size)
     if len(data) < size:
         raise WireError(f"the stream ended inside a frame ({len(data)} of {size} bytes)")
+    return parse_frame(data)
+
+
+def parse_frame(data: bytes) -> dict:
+    """Parent: the body of one frame as a JSON object, or WireError."""
     try:
         msg = json.loads(data.decode("utf-8"), parse_constant=_constant)
     except (UnicodeDecodeError, ValueError, RecursionError) as e:

@@ -1,0 +1,60 @@
+"""``labkit release``: what an instructor hands out, built from the course repository.
+
+    labkit release --student OUT             # the student handout: no solution code, practice data
+    labkit release --autograder OUT.zip      # the Gradescope autograder: hidden inputs, isolation
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+
+def register(app):
+    @app.command()
+    def release(
+        student: Optional[Path] = typer.Option(None, "--student", help="write the student handout to this folder"),
+        autograder: Optional[Path] = typer.Option(None, "--autograder", help="write the Gradescope autograder zip"),
+        visibility: str = typer.Option("after_due_date", "--visibility",
+                                       help="Gradescope visibility of the hidden-input checks: visible, "
+                                            "after_due_date, after_published or hidden"),
+        seed: str = typer.Option("submission", "--seed", help="hidden inputs per submission: 'submission' (from its "
+                                 "content and a secret salt: regrades agree) or 'clock' (fresh each run)"),
+        deadline: float = typer.Option(300.0, "--deadline", help="seconds one submission's grading may take"),
+        practice_feedback: bool = typer.Option(True, "--practice-feedback/--no-practice-feedback",
+                                               help="also show the practice checks (0 points, visible)"),
+        force: bool = typer.Option(False, "--force", help="replace an existing OUT"),
+        as_json: bool = typer.Option(False, "--json", help="print a JSON summary"),
+    ):
+        """Build the student handout (--student OUT) and / or the Gradescope autograder (--autograder OUT.zip)."""
+        from labkit.errors import InputError
+
+        if student is None and autograder is None:
+            raise InputError("give --student OUT (the handout folder) and / or --autograder OUT.zip")
+        if not 0 < deadline <= 86400:
+            raise InputError(f"--deadline must be in (0, 86400] seconds, got {deadline:g}")
+        try:
+            from labkit.grading import release as rel
+        except ImportError:
+            raise InputError("labkit release runs in the course repository (this labkit has no solutions: a "
+                             "student handout cannot build releases)") from None
+        out = {}
+        if student is not None:
+            out["student"] = rel.student(student, force=force)
+        if autograder is not None:
+            out["autograder"] = rel.autograder(autograder, force=force, visibility=visibility, seed=seed,
+                                               deadline=deadline, practice_feedback=practice_feedback)
+        from labkit.cli.app import console, print_json
+
+        if as_json:
+            print_json(out)
+            return
+        if "student" in out:
+            s = out["student"]
+            console.print(f"student handout: {s['out']} ({s['files']} files, practice data for "
+                          f"{s['practice_checks']} checks); students run: pip install -e {s['out']}")
+        if "autograder" in out:
+            a = out["autograder"]
+            console.print(f"Gradescope autograder: {a['out']} (hidden-input checks {a['visibility']}, seeds from "
+                          f"{a['seed']}); upload it as the assignment's autograder")

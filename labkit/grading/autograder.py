@@ -1,0 +1,94 @@
+"""What Gradescope's ``run_autograder`` runs: ``python -I -m labkit.grading.autograder --root ROOT``.
+
+Grades ``ROOT/submission`` on hidden inputs into ``ROOT/results/results.json``, which is always
+written: for an empty or mis-shaped upload (0 and the reason), for a submission that breaks
+everything, and for a grader that fails (0 and the error, so Gradescope shows a message rather
+than an autograder failure). The results path is claimed (checked to be absent or a regular
+file, its space reserved) before any student code runs, and written once no process of the
+graded code is alive. The bundle's files, the results folder and the submission itself are
+hidden from the graded code.
+
+The hidden inputs' seed is drawn from the submission's content and the bundle's secret salt
+(``"seed": "submission"``: a regrade gives the same inputs) or fresh (``"clock"``); it is
+recorded in the results (``extra_data.seed``), and ``labkit grade --inputs hidden --seed SEED``
+regrades a submission on the same inputs.
+"""
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import secrets
+import sys
+import time
+from pathlib import Path
+
+
+def _config(root: Path) -> dict:
+    p = root / "source" / "labkit-autograder.json"
+    try:
+        return json.loads(p.read_text())
+    except (OSError, ValueError):
+        return {}
+
+
+def seed_for(sub, config: dict) -> str:
+    if config.get("seed") == "clock" or not config.get("salt"):
+        return secrets.token_hex(8)
+    h = hashlib.sha256(config["salt"].encode())
+    for name in sorted(sub.files):
+        h.update(name.encode() + b"\0" + hashlib.sha256(sub.files[name]).digest())
+    return h.hexdigest()[:16]
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="labkit.grading.autograder")
+    ap.add_argument("--root", default="/autograder")
+    args = ap.parse_args(argv)
+    root = Path(args.root)
+    # everything this process needs is imported now, before any student code runs
+    from labkit import grading
+    from labkit.grading import batch, practice, results  # noqa: F401
+    from labkit.grading.submission import NoSubmission, read
+
+    t0 = time.monotonic()
+    config = _config(root)
+    out = root / "results" / "results.json"
+    try:
+        claim = results.ResultsFile(out, force=True, placeholder=grading.failed_report(
+            "submission", "the grader did not finish (killed?); ask the course staff to regrade"))
+    except Exception as e:  # noqa: BLE001 — no results.json can be written at all
+        print(f"labkit autograder: cannot write {out}: {e}", file=sys.stderr)
+        return 1
+    try:
+        try:
+            sub = read(root / "submission")
+        except NoSubmission as e:
+            claim.commit(grading.failed_report("submission", str(e)))
+            return 0
+        seed = seed_for(sub, config)
+        rep = grading.grade(str(sub.folder), inputs="hidden", seed=seed,
+                            deadline=float(config.get("deadline", 300.0)), timeout=float(config.get("timeout", 20.0)),
+                            hide=[root / "source", root / "results", root / "submission"],
+                            visibility=config.get("visibility"), practice_feedback=bool(config.get("practice_feedback")),
+                            log=sys.stderr)
+        data = rep.to_gradescope()
+        data["execution_time"] = round(time.monotonic() - t0, 3)
+        claim.commit(data)
+    except BaseException as e:  # noqa: BLE001 — the grader broke: still a results.json, with the error
+        try:
+            claim.commit(grading.failed_report("submission", f"grader error ({type(e).__name__}: {e}); please tell the "
+                                                             f"course staff"))
+        except Exception:  # noqa: BLE001
+            claim.abort()
+        if not isinstance(e, Exception):
+            raise
+        print(f"labkit autograder: {type(e).__name__}: {e}", file=sys.stderr)
+        return 0
+    print(f"labkit autograder: {data['score']}/{data['max_score']} ({rep.inputs_text()}); {rep.isolation}",
+          file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

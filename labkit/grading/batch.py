@@ -1,0 +1,215 @@
+"""Batch grading: every submission of a folder (sub-folders or zips) graded in parallel, one
+results.json each and a CSV gradebook, one row a submission, one column a step plus the total.
+
+Each submission is graded by its own ``python -m labkit.grading.batch one`` process (whatever
+breaks there, even the grader's own process, costs that submission only), run by a pool of
+local threads (``workers``) or as tasks of a Dask cluster (``scheduler``, the ``labkit[cluster]``
+extra; the workers must see the submissions folder). Hidden inputs are seeded per submission
+from the batch seed and the submission's content, recorded in its results and in the gradebook,
+so one submission can be regraded alone with ``labkit grade --inputs hidden --seed SEED``.
+"""
+from __future__ import annotations
+
+import csv
+import hashlib
+import io
+import json
+import os
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+from labkit.errors import InputError
+from labkit.impl import STEPS
+
+_SKIP = ("__MACOSX", "__pycache__")
+
+
+def submissions(folder) -> list:
+    """(name, path) of every submission in ``folder``: its sub-folders and zip files, sorted."""
+    root = Path(folder)
+    if not root.is_dir():
+        raise InputError(f"--batch {root}: no such folder; give the folder holding one sub-folder or zip a submission")
+    out = []
+    for e in sorted(root.iterdir()):
+        if e.name.startswith(".") or e.name in _SKIP or e.is_symlink():
+            continue
+        if e.is_dir() or (e.is_file() and e.suffix.lower() == ".zip"):
+            out.append((e.stem if e.is_file() else e.name, str(e)))
+    if not out:
+        raise InputError(f"--batch {root}: holds no sub-folders or zip files (one a submission)")
+    names = [n for n, _ in out]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise InputError(f"--batch {root}: {dup[0]} is both a folder and a zip; keep one")
+    return out
+
+
+def content_hash(path) -> str:
+    """A hash of what the grader would read of a submission (its step folder's files)."""
+    from labkit.grading.submission import NoSubmission, read
+
+    h = hashlib.sha256()
+    try:
+        sub = read(path)
+    except (NoSubmission, InputError):
+        return h.hexdigest()
+    for name in sorted(sub.files):
+        h.update(name.encode() + b"\0" + hashlib.sha256(sub.files[name]).digest())
+    return h.hexdigest()
+
+
+def submission_seed(batch_seed: str, path) -> str:
+    return hashlib.sha256(f"{batch_seed}|{content_hash(path)}".encode()).hexdigest()[:16]
+
+
+def grade_one(name: str, path: str, opts: dict) -> dict:
+    """Grade one submission in a process of its own: {"name", "results" (results.json), "steps"}.
+    Runs where it is called: in a thread of this process, or on a Dask worker."""
+    argv = [sys.executable, "-m", "labkit.grading.batch", "one", json.dumps({"path": path, **opts})]
+    t0 = time.monotonic()
+    limit = float(opts.get("deadline", 300.0)) + 120.0
+    try:
+        p = subprocess.run(argv, stdin=subprocess.DEVNULL, capture_output=True, timeout=limit)
+        out = json.loads(p.stdout.decode() or "null") if p.returncode == 0 else None
+        err = p.stderr.decode(errors="replace")[-400:] if p.returncode else ""
+        code = p.returncode
+    except subprocess.TimeoutExpired:
+        out, err, code = None, f"no answer within {limit:g} s", None
+    except (ValueError, OSError) as e:
+        out, err, code = None, str(e), None
+    if out is None:
+        from labkit.grading import failed_report
+
+        msg = f"the grader itself failed on this submission (exit code {code}): {err.strip().splitlines()[-1] if err.strip() else ''}"
+        out = {"results": failed_report(path, msg), "steps": {}, "status": "grader error"}
+    out["name"] = name
+    out["seconds"] = round(time.monotonic() - t0, 2)
+    return out
+
+
+def _one(opts: dict) -> dict:
+    """The body of ``python -m labkit.grading.batch one``: grade, print the results as JSON."""
+    from labkit import grading
+    from labkit.grading.submission import NoSubmission
+
+    path = opts.pop("path")
+    try:
+        rep = grading.grade(path, log=sys.stderr, **opts)
+    except NoSubmission as e:
+        return {"results": grading.failed_report(path, str(e)), "steps": {}, "status": f"no submission: {e}"}
+    return {"results": rep.to_gradescope(), "steps": {k: list(v) for k, v in rep.step_scores().items()},
+            "status": "graded"}
+
+
+def run(folder, gradebook, results_dir=None, workers: int = 1, scheduler=None, seed: str = "",
+        progress=None, **opts) -> list:
+    """Grade every submission of ``folder``; write ``gradebook`` (CSV) and one results.json each in
+    ``results_dir`` (default: beside the gradebook, ``<name>_results/``). Returns the rows."""
+    import secrets
+
+    subs = submissions(folder)
+    gradebook = Path(gradebook)
+    results_dir = Path(results_dir) if results_dir else gradebook.with_name(gradebook.stem + "_results")
+    if not 1 <= int(workers) <= 256:
+        raise InputError(f"--workers must be in [1, 256], got {workers}")
+    if opts.get("inputs") == "hidden" or (opts.get("inputs") is None and _has_reference()):
+        seed = seed or secrets.token_hex(8)
+    jobs = []
+    for name, path in subs:
+        o = dict(opts)
+        if seed:
+            o["seed"] = submission_seed(seed, path)
+        jobs.append((name, path, o))
+    if scheduler:
+        outs = _run_dask(jobs, scheduler, progress)
+    else:
+        outs = [None] * len(jobs)
+        with ThreadPoolExecutor(max_workers=int(workers)) as ex:
+            futs = {ex.submit(grade_one, *j): i for i, j in enumerate(jobs)}
+            for f in _as_completed(futs):
+                outs[futs[f]] = f.result()
+                if progress:
+                    progress(outs[futs[f]])
+    results_dir.mkdir(parents=True, exist_ok=True)
+    from labkit.grading import results as results_mod
+
+    rows = []
+    for out in outs:
+        res = out["results"]
+        results_mod.write(res, results_dir / f"{out['name']}.json", force=True)
+        steps = out.get("steps", {})
+        row = {"submission": out["name"]}
+        for s in STEPS:
+            row[s] = steps.get(s, [0, 0])[0]
+        row.update(total=res["score"], max_score=res["max_score"], seed=res.get("extra_data", {}).get("seed", ""),
+                   status=out.get("status", ""), seconds=out.get("seconds", ""))
+        rows.append(row)
+    _write_csv(gradebook, rows)
+    return rows
+
+
+def _has_reference() -> bool:
+    from labkit.impl import available
+
+    return available("solutions")
+
+
+def _as_completed(futs):
+    from concurrent.futures import as_completed
+
+    return as_completed(futs)
+
+
+def _run_dask(jobs, scheduler, progress):
+    try:
+        from distributed import Client, as_completed
+    except ImportError:
+        raise InputError("--scheduler needs Dask distributed: pip install 'labkit[cluster]'") from None
+    client = scheduler if not isinstance(scheduler, str) else None
+    own = client is None
+    if own:
+        try:
+            client = Client(scheduler, timeout=30)
+        except (OSError, TimeoutError) as e:
+            raise InputError(f"--scheduler {scheduler}: cannot connect ({e}); start one with dask scheduler") from None
+    try:
+        futs = [client.submit(grade_one, *j, pure=False) for j in jobs]
+        index = {f.key: i for i, f in enumerate(futs)}
+        outs = [None] * len(jobs)
+        for f in as_completed(futs):
+            i = index[f.key]
+            try:
+                outs[i] = f.result()
+            except Exception as e:  # noqa: BLE001 — a worker lost while grading: this submission only
+                from labkit.grading import failed_report
+
+                outs[i] = {"name": jobs[i][0], "results": failed_report(jobs[i][1], f"the Dask task failed: {e}"),
+                           "steps": {}, "status": "grader error"}
+            if progress:
+                progress(outs[i])
+        return outs
+    finally:
+        if own:
+            client.close()
+
+
+def _write_csv(path: Path, rows: list) -> None:
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=list(rows[0]))
+    w.writeheader()
+    w.writerows(rows)
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(buf.getvalue())
+    os.replace(tmp, path)
+
+
+if __name__ == "__main__":
+    if len(sys.argv) == 3 and sys.argv[1] == "one":
+        out = _one(json.loads(sys.argv[2]))
+        sys.stdout.write(json.dumps(out) + "\n")
+    else:
+        sys.stderr.write("usage: python -m labkit.grading.batch one JSON\n")
+        sys.exit(2)

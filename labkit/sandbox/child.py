@@ -1,0 +1,336 @@
+"""The child side of the grader: loads a submission's step files and runs its functions on the
+inputs the parent sends, answering with what came back, as plain data.
+
+This module runs in the sandboxed process (see :mod:`labkit.sandbox.launch`), started as
+``python -I -S -c BOOT`` with a clean environment; it imports nothing of ``labkit.grading``,
+which holds the checks and the grader's independent copies of the math (that folder is hidden
+from the child, and blocked on import besides). The parent sends requests over stdin (pickles:
+the child trusts its parent) and reads answers on the original stdout as JSON frames
+(:mod:`labkit.sandbox.wire`), which it checks field by field and never unpickles. A student's
+``print`` goes to stderr (a pipe the parent drains), ``input()`` reads /dev/null.
+
+Requests, in order:
+
+* ``("hello", nonce, setup)``: write the submission's files (``setup["files"]``, name -> bytes)
+  into ``submission/`` of the working folder, warm the heavy imports, answer ``ready``;
+* ``("load", nonce, step)``: import one step file, answer ``loaded`` with ``ok`` or the error
+  (the parent times the import: a hang or an exit at import costs only that step);
+* ``("calls", nonce, [blob, ...])``: each blob a pickled ``(path, args, kwargs)``; an argument
+  may be a :class:`Use` (the value an earlier call of the same batch returned), so a check can
+  feed one student function's answer to another; answer ``done`` with one outcome per call;
+* ``("stop",)``.
+
+A step the parent found broken (named in ``setup["blocked"]``) cannot be imported here: a step
+that imports it fails at once with a message naming it, instead of hanging again.
+"""
+from __future__ import annotations
+
+import importlib
+import importlib.abc
+import importlib.machinery
+import importlib.util
+import os
+import pickle
+import struct
+import sys
+import traceback
+import types
+
+from labkit.sandbox import wire
+
+# outcome tags sent back to the parent
+OK, ERR = "ok", "err"
+#: the package name a submission's step files are imported under (never ``solutions``)
+PACKAGE = "labkit_submission"
+#: the error name of a call whose input (an earlier call's answer) is missing
+NO_INPUT = "MissingInput"
+#: modules a submission must not import, whatever the file system shows
+BLOCKED_MODULES = ("labkit.grading", "labkit.solutions", "solutions", "labkit.sandbox.launch")
+
+
+class Use:
+    """An argument that stands for what call ``index`` of the same batch returned (``item``: one
+    entry of a returned tuple; ``star``: the returned tuple spread as the positional arguments).
+
+    Example:
+        >>> resolve_args((Use(0, item=1), 2.0), {}, [(10.0, 20.0)])
+        ((20.0, 2.0), {})
+    """
+
+    def __init__(self, index: int, item=None, star: bool = False):
+        self.index, self.item, self.star = int(index), item, bool(star)
+
+    def __repr__(self):
+        return f"Use({self.index}, item={self.item!r}, star={self.star})"
+
+
+class _Missing(Exception):
+    pass
+
+
+def _use_value(u: Use, outputs):
+    if not 0 <= u.index < len(outputs) or outputs[u.index] is _FAILED:
+        raise _Missing(u.index)
+    v = outputs[u.index]
+    if u.item is not None:
+        try:
+            v = v[u.item]
+        except Exception:  # noqa: BLE001 — a student's odd return value
+            raise _Missing(u.index) from None
+    return v
+
+
+def resolve_args(args, kwargs, outputs):
+    """``args`` / ``kwargs`` with every :class:`Use` replaced by the answer it names."""
+    out = []
+    for a in args:
+        if isinstance(a, Use) and a.star:
+            v = _use_value(a, outputs)
+            if not isinstance(v, (tuple, list)):
+                raise _Missing(a.index)
+            out.extend(v)
+        elif isinstance(a, Use):
+            out.append(_use_value(a, outputs))
+        else:
+            out.append(a)
+    kw = {k: _use_value(v, outputs) if isinstance(v, Use) else v for k, v in kwargs.items()}
+    return tuple(out), kw
+
+
+_FAILED = object()
+
+
+def _text(get, limit: int = 500) -> str:
+    """``get()`` as a plain str, whatever a student's class does (a ``__str__`` that raises, a
+    ``__module__`` that is not a string): the frame must hold nothing but plain data."""
+    try:
+        s = get()
+        s = str.__str__(s) if isinstance(s, str) else str.__str__(str(s))
+    except BaseException:  # noqa: BLE001 — student code may raise anything, even SystemExit
+        s = "?"
+    return s[:limit]
+
+
+class Submission:
+    """The student's step files, imported as ``labkit_submission.<step>`` from ``folder``; the
+    folder's ``__init__.py`` is never run (a slow or failing one would cost every step)."""
+
+    def __init__(self, folder: str, blocked=()):
+        self.folder = os.path.realpath(folder)
+        pkg = types.ModuleType(PACKAGE)
+        pkg.__path__ = [self.folder]
+        pkg.__package__ = PACKAGE
+        pkg.__file__ = None
+        spec = importlib.machinery.ModuleSpec(PACKAGE, None, is_package=True)
+        spec.submodule_search_locations = [self.folder]
+        pkg.__spec__ = spec
+        sys.modules[PACKAGE] = pkg
+        self.blocked = set(blocked)
+        sys.meta_path.insert(0, _Refuse(self.blocked))
+
+    def is_student_file(self, filename: str) -> bool:
+        try:
+            return os.path.realpath(filename).startswith(self.folder + os.sep)
+        except (TypeError, ValueError):
+            return False
+
+    def module(self, step: str):
+        return importlib.import_module(f"{PACKAGE}.{step}")
+
+    def resolve(self, path: str):
+        step, _, func = path.partition(".")
+        module = self.module(step)
+        try:
+            return getattr(module, func)
+        except AttributeError:
+            raise AttributeError(f"{step}.py has no function {func!r}") from None
+
+
+class _Refuse(importlib.abc.MetaPathFinder):
+    """Refuses the grader's own packages and the steps the parent found broken."""
+
+    def __init__(self, blocked_steps):
+        self.blocked_steps = blocked_steps
+
+    def find_spec(self, fullname, path=None, target=None):
+        for name in BLOCKED_MODULES:
+            if fullname == name or fullname.startswith(name + "."):
+                raise ModuleNotFoundError(f"No module named {fullname!r} (the grader's own code and the "
+                                          f"reference solutions are not available to graded code)", name=fullname)
+        pkg, _, step = fullname.partition(".")
+        if pkg == PACKAGE and step in self.blocked_steps:
+            raise ImportError(f"{step}.py could not be loaded (see its own checks), so nothing that "
+                              f"imports it can be graded", name=fullname)
+        return None
+
+
+def _student_frame(tb, sub: Submission) -> str:
+    """The innermost traceback line in the submission's files: where the student's code broke."""
+    frames = [f for f in traceback.extract_tb(tb) if sub.is_student_file(f.filename)]
+    if not frames:
+        return ""
+    f = frames[-1]
+    return f"{os.path.basename(f.filename)}:{f.lineno} ({f.name})"
+
+
+def _type_names(e: BaseException) -> list:
+    """"module.qualname" of the exception's class and all its bases: the parent judges an
+    expected error by these names (an exception object is never sent, and a student's own
+    class called SingularityError must not pass for labkit.errors.SingularityError)."""
+    try:
+        mro = list(type(e).__mro__)[:64]
+    except BaseException:  # noqa: BLE001
+        return []
+    return [_text(lambda c=c: c.__module__, 200) + "." + _text(lambda c=c: c.__qualname__, 200) for c in mro]
+
+
+def _raised_inside(e: BaseException, fn) -> bool:
+    """Did ``e`` come out of a run of the student's own function ``fn``? True when ``fn`` is a
+    function defined in the submission and its frame is on the traceback (an error of the
+    loader, of argument binding, or of a function that is not the student's does not count)."""
+    code = getattr(fn, "__code__", None)
+    if not isinstance(fn, types.FunctionType) or code is None:
+        return False
+    tb = e.__traceback__
+    seen = 0
+    while tb is not None and seen < 10_000:
+        if tb.tb_frame.f_code is code:
+            return True
+        tb, seen = tb.tb_next, seen + 1
+    return False
+
+
+def _error_item(e: BaseException, sub: Submission, own: bool) -> list:
+    where = _text(lambda: _student_frame(e.__traceback__, sub), 300)
+    return [ERR, _text(lambda: type(e).__name__, 200), _text(lambda: e), where, _type_names(e), bool(own)]
+
+
+def run_call(sub: Submission, path: str, args, kwargs, outputs) -> tuple:
+    """One call -> (value or _FAILED, ``[OK, tree]`` or ``[ERR, type, message, where, type names,
+    raised by the function itself]``), all plain data (:mod:`labkit.sandbox.wire`)."""
+    try:
+        args, kwargs = resolve_args(args, kwargs, outputs)
+    except _Missing as m:
+        return _FAILED, [ERR, NO_INPUT, f"call {m.args[0] + 1} of this check gave no usable answer", "", [], False]
+    try:
+        fn = sub.resolve(path)
+    except BaseException as e:  # noqa: BLE001 — a step that does not load, a missing function
+        return _FAILED, _error_item(e, sub, own=False)
+    try:
+        value = fn(*args, **kwargs)
+    except BaseException as e:  # noqa: BLE001 — student code may raise anything, even SystemExit
+        return _FAILED, _error_item(e, sub, own=_raised_inside(e, fn))
+    try:
+        return value, [OK, wire.encode_checked(value)]
+    except wire.Unsupported as e:
+        return _FAILED, [ERR, wire.UNSUPPORTED, _text(lambda: e), "", [], False]
+    except BaseException as e:  # noqa: BLE001 — a value whose encoding runs student code (__len__, ...)
+        return _FAILED, [ERR, wire.UNSUPPORTED, _text(lambda: f"the returned value could not be read ({e})"), "", [], False]
+
+
+def send_request(stream, obj) -> None:
+    """Parent -> child: one length-prefixed pickle."""
+    data = pickle.dumps(obj)
+    stream.write(struct.pack("<Q", len(data)) + data)
+    stream.flush()
+
+
+def read_request(stream):
+    head = stream.read(8)
+    if len(head) < 8:
+        raise EOFError
+    (size,) = struct.unpack("<Q", head)
+    data = stream.read(size)
+    if len(data) < size:
+        raise EOFError
+    return pickle.loads(data)
+
+
+def _write_files(folder: str, files: dict) -> None:
+    os.makedirs(folder, exist_ok=True)
+    for name, data in files.items():
+        # names come from the parent, which only sends plain file names of the submission
+        target = os.path.join(folder, os.path.basename(name))
+        with open(target, "wb") as f:
+            f.write(data)
+
+
+def _load_answer(sub: Submission, step: str) -> dict:
+    try:
+        sub.module(step)
+        return {"ok": True}
+    except BaseException as e:  # noqa: BLE001 — SyntaxError, SystemExit, anything at import
+        if isinstance(e, ModuleNotFoundError) and getattr(e, "name", None) == f"{PACKAGE}.{step}":
+            return {"ok": False, "error": "missing", "message": f"there is no {step}.py in the submission"}
+        if isinstance(e, SyntaxError):
+            line = f" at line {e.lineno}" if e.lineno else ""
+            bad = os.path.basename(e.filename) if e.filename else f"{step}.py"
+            return {"ok": False, "error": type(e).__name__, "message": _text(lambda: f"{bad} does not compile: {e.msg}{line}")}
+        where = _text(lambda: _student_frame(e.__traceback__, sub), 300)
+        msg = _text(lambda: f"{type(e).__name__}: {e}" + (f" at {where}" if where else ""))
+        return {"ok": False, "error": _text(lambda: type(e).__name__, 200), "message": msg}
+
+
+def serve() -> None:
+    """Child main loop (see the module docstring)."""
+    # the protocol keeps the original stdout; fd 1 (print, C-level writes) goes to stderr so
+    # that nothing a student prints can corrupt the answers
+    proto_out = os.fdopen(os.dup(1), "wb")
+    os.dup2(2, 1)
+    sys.stdout = sys.stderr
+    # likewise a student's input() must not eat the parent's requests: fd 0 becomes /dev/null
+    proto_in = os.fdopen(os.dup(0), "rb")
+    devnull = os.open(os.devnull, os.O_RDONLY)
+    os.dup2(devnull, 0)
+    os.close(devnull)
+    try:
+        hello = read_request(proto_in)
+    except (EOFError, OSError):
+        return
+    _, nonce, setup = hello
+    for name in BLOCKED_MODULES:
+        sys.modules.setdefault(name, None)
+    folder = os.path.join(os.getcwd(), "submission")
+    try:
+        _write_files(folder, setup.get("files", {}))
+        import warnings
+
+        warnings.simplefilter("ignore")  # a NaN or a bad shape is reported by the check itself
+        # warm the heavy imports before the first timed call (the parent's own, not the student's)
+        import numpy  # noqa: F401
+        import scipy.linalg  # noqa: F401
+        import labkit.errors  # noqa: F401
+        import labkit.model.robot  # noqa: F401
+        import labkit.validate  # noqa: F401
+
+        sub = Submission(folder, setup.get("blocked", ()))
+    except BaseException as e:  # noqa: BLE001
+        wire.write_frame(proto_out, {"kind": "fatal", "nonce": nonce,
+                                     "message": _text(lambda: f"{type(e).__name__}: {e}")})
+        return
+    wire.write_frame(proto_out, {"kind": "ready", "nonce": nonce})
+    while True:
+        try:
+            msg = read_request(proto_in)
+        except (EOFError, OSError):
+            return
+        if msg[0] == "stop":
+            return
+        if msg[0] == "load":
+            _, nonce, step = msg
+            wire.write_frame(proto_out, {"kind": "loaded", "nonce": nonce, **_load_answer(sub, step)})
+            continue
+        _, nonce, calls = msg
+        out, values = [], []
+        for blob in calls:
+            # each call unpickles its own copy: a function that mutates its inputs cannot change
+            # the inputs of the next call (the parent judges against unmodified inputs)
+            path, args, kwargs = pickle.loads(blob)
+            value, item = run_call(sub, path, args, kwargs, values)
+            values.append(value)
+            out.append(item)
+        wire.write_frame(proto_out, {"kind": "done", "nonce": nonce, "out": out})
+
+
+if __name__ == "__main__":
+    serve()
