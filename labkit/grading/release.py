@@ -72,11 +72,17 @@ def _ignore(src_root: Path):
 
 def handout_pyproject(text: str) -> str:
     """The repository's pyproject.toml without the solutions package (and with the practice data)."""
-    text = text.replace('"labkit.exercises", "labkit.solutions", "labkit.urdf"', '"labkit.exercises", "labkit.urdf"')
-    text = re.sub(r'^"labkit\.solutions" = "solutions"\n', "", text, flags=re.M)
-    text = text.replace('"labkit.urdf" = ["*.urdf"]', '"labkit.urdf" = ["*.urdf"]\n"labkit.grading" = ["practice.json"]')
-    if "labkit.solutions" in text:
-        raise RuntimeError("pyproject.toml still names labkit.solutions after removing it; update handout_pyproject")
+    import tomllib
+
+    text = re.sub(r'"labkit\.solutions",\s*', "", text)
+    text = re.sub(r'^"labkit\.solutions"\s*=\s*"solutions"\s*\n', "", text, flags=re.M)
+    text = re.sub(r'^("labkit\.urdf"\s*=\s*\["\*\.urdf"\])\s*$', r'\1\n"labkit.grading" = ["practice.json"]', text,
+                  count=1, flags=re.M)
+    cfg = tomllib.loads(text)["tool"]["setuptools"]
+    if "labkit.solutions" in cfg.get("packages", []) or "labkit.solutions" in cfg.get("package-dir", {}):
+        raise RuntimeError("pyproject.toml still installs labkit.solutions after removing it; update handout_pyproject")
+    if "practice.json" not in cfg.get("package-data", {}).get("labkit.grading", []):
+        raise RuntimeError("pyproject.toml of the handout does not ship the practice data; update handout_pyproject")
     return text
 
 
@@ -129,6 +135,7 @@ def student(out, force: bool = False) -> dict:
         (tmp / "tests" / "test_exercises.py").write_text(HANDOUT_TEST)
         data = practice.build(impl.load("solutions"), __version__)
         (tmp / "labkit" / "grading" / "practice.json").write_text(json.dumps(data, separators=(",", ":")) + "\n")
+        tmp.chmod(0o755)  # mkdtemp made it private; a handout is for everyone who may read its folder
         if out.exists():
             shutil.rmtree(out)
         os.replace(tmp, out)

@@ -52,10 +52,10 @@ CHILD_BOOT = (
     "import importlib.util, importlib.abc, os\n"
     "class _Labkit(importlib.abc.MetaPathFinder):\n"
     "    def find_spec(self, name, path=None, target=None):\n"
-    "        if name != 'labkit':\n"
+    "        d = cfg['packages'].get(name)\n"
+    "        if d is None:\n"
     "            return None\n"
-    "        d = cfg['labkit']\n"
-    "        return importlib.util.spec_from_file_location('labkit', os.path.join(d, '__init__.py'),\n"
+    "        return importlib.util.spec_from_file_location(name, os.path.join(d, '__init__.py'),\n"
     "                                                      submodule_search_locations=[d])\n"
     "sys.meta_path.insert(0, _Labkit())\n"
     "from labkit.sandbox.child import serve\n"
@@ -87,7 +87,7 @@ class Plan:
     child_python: str  # the child's interpreter, as the child sees it
     labkit_root: str  # the folder holding the labkit package, for the launcher
     child_path: list  # the child's sys.path besides the standard library (as the child sees it)
-    child_labkit: str  # the labkit package folder, as the child sees it
+    child_packages: dict  # labkit and its data package labkit.urdf -> their folders, as the child sees them
     stage: str  # an empty folder of the parent's: the child's tmpfs (root, userns) or its cwd (plain)
     uid: int = -1
     gid: int = -1
@@ -235,8 +235,11 @@ def plan(stage: str, mode: str | None = None, hide=(), limits: Limits | None = N
     real_python = os.path.realpath(sys.executable)
     prefix = os.path.realpath(sys.base_prefix)
     path = child_sys_path()
+    from labkit.model.data import URDF_DIR
+
+    packages = {"labkit": labkit_dir, "labkit.urdf": os.path.realpath(URDF_DIR)}
     p = Plan(mode=mode, python=sys.executable, child_python=real_python, labkit_root=labkit_root,
-             child_path=list(path), child_labkit=labkit_dir, stage=stage, limits=limits or Limits(),
+             child_path=list(path), child_packages=dict(packages), stage=stage, limits=limits or Limits(),
              unshare=_which("unshare"), setpriv=_which("setpriv"))
     p.env = {"PATH": "/usr/bin:/bin", "LANG": "C.UTF-8", "LC_ALL": "C.UTF-8", "MPLBACKEND": "Agg",
              "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
@@ -268,7 +271,7 @@ def plan(stage: str, mode: str | None = None, hide=(), limits: Limits | None = N
         new_prefix = reach(prefix)
         p.child_python = new_prefix + real_python[len(prefix):]
         p.child_path = [reach(os.path.realpath(x)) for x in path]
-        p.child_labkit = reach(labkit_dir)
+        p.child_packages = {k: reach(v) for k, v in packages.items()}
     return p
 
 
@@ -452,7 +455,7 @@ def _exec_child(cfg: dict, work: str) -> None:
     _set_limits(cfg["limits"], base)
     env = dict(cfg["env"], HOME=work, TMPDIR=work)
     child = [cfg["child_python"], "-I", "-S", "-B", "-c", CHILD_BOOT,
-             json.dumps({"path": cfg["child_path"], "labkit": cfg["child_labkit"]})]
+             json.dumps({"path": cfg["child_path"], "packages": cfg["child_packages"]})]
     drop = []
     if cfg["mode"] == "root":
         drop = [cfg["setpriv"], f"--reuid={cfg['uid']}", f"--regid={cfg['gid']}", "--clear-groups",
