@@ -1,0 +1,99 @@
+"""Helpers shared by the test_grading_*.py files: copies of the reference or the stubs with
+changes, submissions of degenerate answers, the rebased Gradescope layout."""
+from __future__ import annotations
+
+import ast
+import re
+import shutil
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+STEPS = [p.stem for p in sorted((ROOT / "solutions").glob("ex0*.py"))]
+
+
+def copy_of(tmp_path, which: str = "solutions", name: str = "student") -> Path:
+    """A copy of solutions/ or exercises/ in ``tmp_path / name``."""
+    dst = Path(tmp_path) / name
+    shutil.copytree(ROOT / which, dst, ignore=shutil.ignore_patterns("__pycache__"))
+    return dst
+
+
+def student_copy(tmp_path, overrides: dict, name: str = "student") -> Path:
+    """A copy of solutions/ where each "step.func" in ``overrides`` is replaced, at the end of its
+    module, by the given body (``_orig`` is the reference function)."""
+    dst = copy_of(tmp_path, "solutions", name)
+    for path, body in overrides.items():
+        step, func = path.split(".")
+        src = dst / f"{step}.py"
+        src.write_text(src.read_text() + f"\n\n_orig_{func} = {func}\n\n\ndef {func}(*a, **k):\n"
+                       f"    _orig = _orig_{func}\n" + "".join(f"    {ln}\n" for ln in body.splitlines()))
+    return dst
+
+
+def contract_functions() -> dict:
+    """step -> public function names of the reference (the ones the grader calls)."""
+    out = {}
+    for step in STEPS:
+        tree = ast.parse((ROOT / "solutions" / f"{step}.py").read_text())
+        out[step] = [n.name for n in tree.body if isinstance(n, ast.FunctionDef) and not n.name.startswith("_")]
+    return out
+
+
+DEGENERATE = {
+    # every array / number of the true answer replaced by zeros
+    "zeros": "def _degen(v, a):\n    return _map(v, lambda x: np.zeros_like(x))\n",
+    # by identities (square matrices) or ones
+    "ones": "def _degen(v, a):\n    return _map(v, lambda x: np.eye(x.shape[0]) if x.ndim == 2 and x.shape[0] == x.shape[1] "
+            "else np.ones_like(x))\n",
+    # by the first input of the same shape, echoed back (zeros where there is none)
+    "echo": "def _degen(v, a):\n    arrs = [np.asarray(x, float) for x in a if isinstance(x, (np.ndarray, float, int)) "
+            "and not isinstance(x, bool)]\n"
+            "    def pick(x):\n        for y in arrs:\n            if y.shape == x.shape:\n                return y.copy()\n"
+            "        return np.zeros_like(x)\n    return _map(v, pick)\n",
+}
+_DEGEN_HEAD = """import importlib
+import numpy as np
+from labkit.errors import InputError, SingularityError
+
+_R = importlib.import_module(__package__ + "._ref_{step}")
+
+
+class _Both(SingularityError, InputError):
+    pass
+
+
+def _map(v, f):
+    if isinstance(v, tuple):
+        return tuple(_map(x, f) for x in v)
+    x = np.asarray(v, float)
+    out = f(x)
+    return float(out) if x.ndim == 0 else out
+
+
+"""
+
+
+def degenerate_copy(tmp_path, kind: str) -> Path:
+    """A submission whose every contract function gives a degenerate answer of the right shape
+    (``zeros``, ``ones``, ``echo``) or always raises an error that is both SingularityError and
+    InputError (``raise``). The true answers (for the shapes) come from private copies of the
+    reference in the submission (``_ref_exNN.py``), which never raise out of the public functions."""
+    dst = Path(tmp_path) / f"degenerate_{kind}"
+    dst.mkdir()
+    (dst / "__init__.py").write_text("")
+    for step in STEPS:
+        src = (ROOT / "solutions" / f"{step}.py").read_text()
+        (dst / f"_ref_{step}.py").write_text(re.sub(r"from \.(ex0\d_\w+) import", r"from ._ref_\1 import", src))
+    for step, funcs in contract_functions().items():
+        text = _DEGEN_HEAD.format(step=step)
+        if kind != "raise":
+            text += DEGENERATE[kind] + "\n\n"
+        for f in funcs:
+            if kind == "raise":
+                body = "    raise _Both('degenerate')\n"
+            else:
+                body = ("    try:\n        v = _R.%s(*a, **k)\n    except Exception:\n        return np.zeros(1)\n"
+                        "    return _degen(v, a)\n" % f)
+            text += f"def {f}(*a, **k):\n{body}\n\n"
+        (dst / f"{step}.py").write_text(text)
+    return dst
