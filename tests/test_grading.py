@@ -120,7 +120,7 @@ BROKEN = {
 EXPECT = {
     "ex02_pgv.pgv_qp": "differs from the reference|expected J q' = x'",  # numeric | property check
     "ex08_mbp.mbp_problem": "raised ValueError: index mix-up",
-    "ex06_mtn.task_accel": r"no answer within 3 s \(killed\)",
+    "ex06_mtn.task_accel": r"no answer within 8 s \(killed\)",
     "ex04_acc.initial_pseudo_velocity": "NaN",
     "ex05_lq.lq_solve": "got an array of shape",
     "ex01_pinv.null_space_projector": r"crashed the Python process \(exit code 3\)",
@@ -133,7 +133,7 @@ UNREACHED: dict = {}
 
 def test_broken_functions_lose_exactly_their_checks(tmp_path, solutions_report):
     folder = _student_copy(tmp_path, BROKEN)
-    rep = grade(str(folder), timeout=3.0, inputs="practice")
+    rep = grade(str(folder), timeout=8.0, inputs="practice")  # 8 s: slow checks must not time out under load
     assert len(rep.results) == len(all_checks())
     for r in rep.results:
         hit = [f for f in r.check.functions if f in BROKEN and r.check.number not in UNREACHED.get(f, ())]

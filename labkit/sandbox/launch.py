@@ -1,17 +1,21 @@
-"""How the grader's child is started: in its own PID and mount namespace, as an unprivileged
-user, with the reference solutions and the grader hidden, limits on memory, CPU, file size and
-processes, a clean environment and a working folder of its own.
+"""How the grader's child is started: in its own PID and mount namespace, in a root of its own
+that holds only what it needs, as an unprivileged user, with limits on memory, CPU, file size
+and processes, a clean environment and a working folder of its own.
 
 Three isolation levels, the strongest this machine allows (:func:`probe`):
 
 * ``root`` (labkit runs as root, as on Gradescope): ``unshare --pid --fork --mount-proc -m``
-  starts :func:`main` as PID 1 of a new PID namespace; it hides the given folders under empty
-  tmpfs mounts, makes every other mount read-only, mounts a size-limited tmpfs as the child's
-  working folder, and starts the child as the sandbox user (``setpriv --reuid --regid
-  --clear-groups --no-new-privs``, all capabilities dropped) with ``env -i``. A folder the child
-  needs but that user cannot read (a Python under a 0700 home) is bind-mounted read-only to a
-  place it can. When PID 1 exits, the kernel kills every process left in the namespace: a double
-  fork cannot escape, and once ``unshare`` has reaped PID 1 no descendant is alive.
+  starts :func:`main` as PID 1 of a new PID namespace. It builds a new root on a size-limited
+  tmpfs: the system folders (``/usr``, ``/lib*``, ``/etc``), the interpreter's prefix, the
+  folders the child imports from and labkit itself, each bind-mounted read-only at its own
+  path; a fresh ``/proc``, a few device nodes, ``/tmp`` and the working folder ``/sandbox/work``
+  on the tmpfs; the grader (``labkit/grading``) and the reference solutions covered by empty
+  mounts. Nothing else of the machine (the course repository, the autograder's files, the
+  results folder, other users' homes) exists in it. It then ``chroot``s there and starts the
+  child as the sandbox user (``setpriv --reuid --regid --clear-groups --no-new-privs``, no
+  capabilities) with ``env -i``. When PID 1 exits, the kernel kills every process left in the
+  namespace: a double fork cannot escape, and once ``unshare`` has reaped PID 1 no descendant
+  is alive.
 * ``userns`` (an ordinary user whose kernel allows user namespaces): the same inside a user
   namespace, but the child keeps the user's uid (with no capabilities): it shares its user.
 * ``plain`` (neither): the child gets its own session, the limits and the clean environment;
@@ -20,7 +24,7 @@ Three isolation levels, the strongest this machine allows (:func:`probe`):
 
 The parent (:mod:`labkit.grading.runner`) builds a :class:`Plan` with :func:`plan`, runs
 :meth:`Plan.argv` with pipes for stdin / stdout / stderr (inherited by the child) and stops it
-with :meth:`Plan.stop`.
+by signalling PID 1 (see the runner).
 """
 from __future__ import annotations
 
@@ -40,8 +44,10 @@ MODES = ("root", "userns", "plain")
 #: the user the child runs as when labkit runs as root: a user made for it if there is one
 #: (the autograder's setup.sh creates it), else nobody
 SANDBOX_USERS = ("labkit-sandbox", "nobody")
-#: folders anyone may write on a usual Linux: made read-only for the child
-WORLD_WRITABLE = ("/tmp", "/var/tmp", "/dev/shm", "/run/lock", "/dev/mqueue")
+#: system folders every child's root has (read-only); links among them (a merged /usr) are kept as links
+SYSTEM = ("/usr", "/bin", "/sbin", "/lib", "/lib64", "/lib32", "/libx32", "/etc")
+#: the device nodes a Python process needs
+DEVICES = ("null", "zero", "full", "random", "urandom")
 
 #: the child's interpreter starts here: -I -S ignores every PYTHON* variable, the user site and
 #: .pth files; the paths it may import from come in argv[1]
@@ -91,8 +97,8 @@ class Plan:
     stage: str  # an empty folder of the parent's: the child's tmpfs (root, userns) or its cwd (plain)
     uid: int = -1
     gid: int = -1
-    hide: list = field(default_factory=list)  # folders / files the child must not see
-    binds: list = field(default_factory=list)  # [source, index]: mounted read-only at stage/ro/index
+    reads: list = field(default_factory=list)  # folders bind-mounted read-only into the child's root
+    hide: list = field(default_factory=list)  # folders / files inside them the child must not see
     limits: Limits = field(default_factory=Limits)
     unshare: str = ""
     setpriv: str = ""
@@ -113,13 +119,14 @@ class Plan:
     def describe(self) -> str:
         """One line for the report: what isolates the child here."""
         if self.mode == "root":
-            return (f"child isolated: runs as uid {self.uid} in its own PID and mount namespace, reference and "
-                    f"grader hidden, file system read-only but its {self.limits.workdir_size >> 20} MB working "
-                    f"folder, memory {self.limits.memory >> 20} MB, CPU {self.limits.cpu} s, clean environment")
+            return (f"child isolated: runs as uid {self.uid} in its own PID and mount namespace and a root of its "
+                    f"own (the system, Python and labkit read-only, the reference and the grader absent, a "
+                    f"{self.limits.workdir_size >> 20} MB working folder), memory {self.limits.memory >> 20} MB, "
+                    f"CPU {self.limits.cpu} s, a clean environment")
         if self.mode == "userns":
-            return ("child isolated in its own user, PID and mount namespace (reference and grader hidden, file "
-                    "system read-only but its working folder), but it shares your user: labkit does not run as "
-                    "root, so it cannot give the child a user of its own")
+            return ("child isolated in its own user, PID and mount namespace and a root of its own (reference and "
+                    "grader absent, read-only but its working folder), but it shares your user: labkit does not "
+                    "run as root, so it cannot give the child a user of its own")
         return ("child NOT isolated from your files: no namespaces on this machine, so it runs as your user and can "
                 "read and change what you can (limits, a clean environment and its own session still apply); "
                 "grade untrusted code as root (e.g. the Gradescope autograder)")
@@ -174,39 +181,6 @@ def sandbox_user():
     return None
 
 
-def can_read(path: str, uid: int, gid: int) -> bool:
-    """Can ``uid`` (primary group ``gid``, no others) reach and read ``path``? (Every folder on the
-    way needs x, the path itself r, and x if it is a folder.)"""
-    path = os.path.realpath(path)
-
-    def allowed(st, bit_u, bit_g, bit_o):
-        if st.st_uid == uid:
-            return bool(st.st_mode & bit_u)
-        if st.st_gid == gid:
-            return bool(st.st_mode & bit_g)
-        return bool(st.st_mode & bit_o)
-
-    parts = path.split(os.sep)
-    cur = os.sep
-    for p in parts[1:-1]:
-        cur = os.path.join(cur, p)
-        try:
-            st = os.stat(cur)
-        except OSError:
-            return False
-        if not allowed(st, 0o100, 0o010, 0o001):
-            return False
-    try:
-        st = os.stat(path)
-    except OSError:
-        return False
-    if not allowed(st, 0o400, 0o040, 0o004):
-        return False
-    import stat
-
-    return not stat.S_ISDIR(st.st_mode) or allowed(st, 0o100, 0o010, 0o001)
-
-
 def child_sys_path() -> list:
     """The folders the child imports third-party packages from: this interpreter's site folders
     and the package folders .pth files added (any path with a site-packages / dist-packages
@@ -246,33 +220,27 @@ def plan(stage: str, mode: str | None = None, hide=(), limits: Limits | None = N
     if mode == "plain":
         return p
     p.hide = sorted({os.path.realpath(h) for h in hide if os.path.exists(h)})
+    reads = [prefix] + [os.path.realpath(x) for x in path] + [os.path.realpath(v) for v in packages.values()]
+    p.reads = _outermost(reads)
     if mode == "root":
         user = sandbox_user()
         if user is None:
             raise RuntimeError("no user to run graded code as (create labkit-sandbox, or nobody must exist)")
         p.uid, p.gid = user
         p.base_tasks = _user_tasks(p.uid)
-        # what the sandbox user cannot read is bind-mounted read-only under stage/ro/<i>
-        maps = []
-
-        def reach(src: str) -> str:
-            for s, d in maps:
-                if src == s or src.startswith(s + os.sep):
-                    return d + src[len(s):]
-            if can_read(src, p.uid, p.gid):
-                return src
-            d = os.path.join(stage, "ro", str(len(maps)))
-            maps.append((src, d))
-            p.binds.append([src, len(maps) - 1])
-            return d + ""
-
         if not real_python.startswith(prefix + os.sep):
             raise RuntimeError(f"the interpreter {real_python} is not inside its prefix {prefix}")
-        new_prefix = reach(prefix)
-        p.child_python = new_prefix + real_python[len(prefix):]
-        p.child_path = [reach(os.path.realpath(x)) for x in path]
-        p.child_packages = {k: reach(v) for k, v in packages.items()}
     return p
+
+
+def _outermost(paths) -> list:
+    """The paths without those inside another one of them (or inside a system folder bound anyway)."""
+    out = []
+    for q in sorted(set(paths), key=len):
+        if any(q == o or q.startswith(o.rstrip(os.sep) + os.sep) for o in out + list(SYSTEM)):
+            continue
+        out.append(q)
+    return sorted(out)
 
 
 # -- the launcher: runs as PID 1 of the namespace (or as a subreaper), never runs student code ------
@@ -307,17 +275,6 @@ def _prctl(option, arg):
     _lib().prctl(option, ctypes.c_ulong(arg), 0, 0, 0)
 
 
-def _mounts():
-    """(mount point, per-mount options) of every mount this namespace sees, from mountinfo."""
-    out = []
-    with open("/proc/self/mountinfo") as f:
-        for line in f:
-            parts = line.split()
-            mp = parts[4].encode().decode("unicode_escape") if "\\" in parts[4] else parts[4]
-            out.append((mp, parts[5].split(",")))
-    return out
-
-
 def _log(msg: str) -> None:
     try:
         os.write(2, f"labkit sandbox: {msg}\n".encode())
@@ -325,47 +282,61 @@ def _log(msg: str) -> None:
         pass
 
 
+def _bind_ro(src: str, dst: str) -> None:
+    _mount(src, dst, None, MS_BIND | MS_REC)
+    _mount("", dst, None, MS_REMOUNT | MS_BIND | MS_RDONLY | MS_NOSUID | MS_NODEV)
+
+
+def _makedirs(path: str) -> None:
+    os.makedirs(path, mode=0o755, exist_ok=True)
+
+
 def _isolate(cfg: dict) -> str:
-    """Mounts of the root / userns modes; returns the child's working folder."""
+    """The child's root (root / userns modes): returns the working folder, as seen after chroot."""
     stage = cfg["stage"]
     lim = cfg["limits"]
-    # the child's tmpfs: its working folder, and the read-only binds of what it needs
     _mount("labkit-sandbox", stage, "tmpfs", MS_NOSUID | MS_NODEV, f"size={lim['workdir_size']},mode=0755")
-    work = os.path.join(stage, "work")
-    os.mkdir(work, 0o700)
+    new = os.path.join(stage, "root")
+    os.mkdir(new, 0o755)
+    for d in SYSTEM:
+        if os.path.islink(d):
+            os.symlink(os.readlink(d), new + d)
+        elif os.path.isdir(d):
+            _makedirs(new + d)
+            _bind_ro(d, new + d)
+    for d in cfg["reads"]:
+        if os.path.isdir(d) and not os.path.exists(new + d):
+            _makedirs(new + d)
+            _bind_ro(d, new + d)
+    _makedirs(new + "/dev")
+    for dev in DEVICES:
+        if os.path.exists(f"/dev/{dev}"):
+            open(f"{new}/dev/{dev}", "w").close()
+            _mount(f"/dev/{dev}", f"{new}/dev/{dev}", None, MS_BIND)
+    _makedirs(new + "/proc")
+    _mount("proc", new + "/proc", "proc", MS_NOSUID | MS_NODEV | MS_NOEXEC)
+    os.mkdir(new + "/tmp", 0o1777)
+    os.chmod(new + "/tmp", 0o1777)
+    _makedirs(new + "/sandbox")
+    os.mkdir(new + "/sandbox/work", 0o700)
     if cfg["mode"] == "root":
-        os.chown(work, cfg["uid"], cfg["gid"])
-    # hide first: the binds below copy the mount tree as it is then, hidden folders included
+        os.chown(new + "/sandbox/work", cfg["uid"], cfg["gid"])
+    # inside what is bound: the grader and the reference, covered by empty read-only mounts
     for h in cfg["hide"]:
+        t = new + h
+        if not os.path.lexists(t):
+            continue
         try:
-            if os.path.isdir(h):
-                _mount("labkit-hidden", h, "tmpfs", MS_NOSUID | MS_NODEV | MS_RDONLY, "size=4k,mode=0555")
+            if os.path.isdir(t):
+                _mount("labkit-hidden", t, "tmpfs", MS_NOSUID | MS_NODEV | MS_RDONLY, "size=4k,mode=0555")
             else:
-                _mount("/dev/null", h, None, MS_BIND)
+                _mount("/dev/null", t, None, MS_BIND)
         except OSError as e:
             _log(f"cannot hide {h}: {e}")
             raise SystemExit(70)
-    if cfg["binds"]:
-        os.mkdir(os.path.join(stage, "ro"), 0o755)
-    for src, i in cfg["binds"]:
-        dst = os.path.join(stage, "ro", str(i))
-        os.mkdir(dst, 0o755)
-        _mount(src, dst, None, MS_BIND | MS_REC)
-        _mount("", dst, None, MS_REMOUNT | MS_BIND | MS_RDONLY)
-    # everything else read-only: the child may write its working folder and nothing else
-    for mp, opts in _mounts():
-        if mp == stage or mp.startswith(stage + os.sep) or "ro" in opts:
-            continue
-        flags = MS_REMOUNT | MS_BIND | MS_RDONLY
-        for o in opts:
-            flags |= _OPT_FLAGS.get(o, 0)
-        try:
-            _mount("", mp, None, flags)
-        except OSError as e:
-            if mp in WORLD_WRITABLE or mp == "/":
-                _log(f"cannot make {mp} read-only: {e}")
-                raise SystemExit(70)
-    return work
+    os.chroot(new)
+    os.chdir("/")
+    return "/sandbox/work"
 
 
 def _set_limits(lim: dict, base_tasks: int) -> None:
@@ -453,7 +424,7 @@ def _exec_child(cfg: dict, work: str) -> None:
     # zero; plain: the user's own processes, counted here
     base = cfg["base_tasks"] if cfg["mode"] == "root" else _user_tasks(os.getuid()) if cfg["mode"] == "plain" else 0
     _set_limits(cfg["limits"], base)
-    env = dict(cfg["env"], HOME=work, TMPDIR=work)
+    env = dict(cfg["env"], HOME=work, TMPDIR="/tmp" if cfg["mode"] != "plain" else work)
     child = [cfg["child_python"], "-I", "-S", "-B", "-c", CHILD_BOOT,
              json.dumps({"path": cfg["child_path"], "packages": cfg["child_packages"]})]
     drop = []
