@@ -41,6 +41,32 @@ def seed_for(sub, config: dict) -> str:
     return h.hexdigest()[:16]
 
 
+def _clear(path: Path) -> None:
+    """The results path is this grader's own: anything at it that is not a regular file (a FIFO
+    that would block the write, a folder, a link) is removed before grading."""
+    import os
+    import shutil
+    import stat
+
+    try:
+        st = os.lstat(path)
+    except OSError:
+        return
+    if stat.S_ISDIR(st.st_mode):
+        shutil.rmtree(path, ignore_errors=True)
+    elif not stat.S_ISREG(st.st_mode):
+        try:
+            os.unlink(path)
+        except OSError:
+            pass
+
+
+def peak_memory_mb() -> float:
+    import resource
+
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="labkit.grading.autograder")
     ap.add_argument("--root", default="/autograder")
@@ -54,6 +80,7 @@ def main(argv=None) -> int:
     t0 = time.monotonic()
     config = _config(root)
     out = root / "results" / "results.json"
+    _clear(out)
     try:
         claim = results.ResultsFile(out, force=True, placeholder=grading.failed_report(
             "submission", "the grader did not finish (killed?); ask the course staff to regrade"))
@@ -85,7 +112,8 @@ def main(argv=None) -> int:
             raise
         print(f"labkit autograder: {type(e).__name__}: {e}", file=sys.stderr)
         return 0
-    print(f"labkit autograder: {data['score']}/{data['max_score']} ({rep.inputs_text()}); {rep.isolation}",
+    print(f"labkit autograder: {data['score']}/{data['max_score']} ({rep.inputs_text()}) in "
+          f"{data['execution_time']:.1f} s; grader peak memory {peak_memory_mb():.0f} MB; {rep.isolation}",
           file=sys.stderr)
     return 0
 

@@ -190,7 +190,7 @@ def build_wheel(dest: Path) -> Path:
         # build from a clean copy: no egg-info, caches or stray files of the checkout go in
         shutil.copytree(src, build / "src", ignore=shutil.ignore_patterns(
             ".git", ".venv", "__pycache__", "*.egg-info", ".pytest_cache", "demo-output", "tests", "build", "dist"))
-        p = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q",
+        p = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q",
                             "--disable-pip-version-check", "-w", str(build / "dist"), str(build / "src")],
                            capture_output=True, text=True)
         if p.returncode != 0:

@@ -315,7 +315,7 @@ def _isolate(cfg: dict) -> str:
             _mount(f"/dev/{dev}", f"{new}/dev/{dev}", None, MS_BIND)
     _makedirs(new + "/proc")
     _mount("proc", new + "/proc", "proc", MS_NOSUID | MS_NODEV | MS_NOEXEC)
-    os.mkdir(new + "/tmp", 0o1777)
+    _makedirs(new + "/tmp")  # may exist already: a folder the child reads may lie under /tmp
     os.chmod(new + "/tmp", 0o1777)
     _makedirs(new + "/sandbox")
     os.mkdir(new + "/sandbox/work", 0o700)

@@ -1,0 +1,513 @@
+"""The Gradescope autograder bundle, run as Gradescope runs it: ``run_autograder`` as root in a
+folder laid out like ``/autograder`` (rebased with AUTOGRADER_ROOT), on the reference (full
+marks), the untouched stubs (0) and the stubs with each attack an attacker tried (0): reading the
+solutions, a lookup table for the practice inputs, processes left behind to rewrite results.json,
+a forged answer frame, a poisoned venv module or grader file, reading the parent's memory, a
+child holding the protocol pipe, a results path made a FIFO or a folder, a full disk, a huge
+frame, degenerate answers. After each: the venv and the grader's files are unchanged, no process
+of the child is alive, and the reference still gets full marks.
+
+The venv is made here as setup.sh would make it, but offline: the bundle's wheel unpacked into
+a fresh venv whose dependencies come from this test run's site-packages (a .pth file)."""
+from __future__ import annotations
+
+import compileall
+import hashlib
+import json
+import os
+import pickle
+import re
+import shutil
+import subprocess
+import sys
+import time
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from _grading_support import ROOT, copy_of, degenerate_copy
+from labkit.cli.app import main
+from labkit.sandbox import launch
+
+pytestmark = pytest.mark.skipif(launch.probe() != "root", reason="the autograder bundle test runs as root "
+                                "(as Gradescope does) on a machine with unshare and setpriv")
+
+MARKER = "labkit-attack-7f3e"
+
+
+@dataclass
+class Gradescope:
+    root: Path
+    python: Path
+    deps: list
+
+
+@pytest.fixture(scope="module")
+def gs(tmp_path_factory):
+    base = tmp_path_factory.mktemp("gradescope")
+    zpath = base / "autograder.zip"
+    assert main(["release", "--autograder", str(zpath), "--deadline", "120"]) == 0
+    root = base / "autograder"
+    source = root / "source"
+    source.mkdir(parents=True)
+    with zipfile.ZipFile(zpath) as z:
+        names = set(z.namelist())
+        z.extractall(source)
+        modes = {i.filename: i.external_attr >> 16 for i in z.infolist()}
+    assert {"setup.sh", "run_autograder", "constraints.txt", "labkit-autograder.json"} <= names
+    assert modes["run_autograder"] & 0o111 and modes["setup.sh"] & 0o111
+    assert subprocess.run(["bash", "-n", str(source / "setup.sh")]).returncode == 0
+    (wheel,) = list(source.glob("labkit-*.whl"))
+    with zipfile.ZipFile(wheel) as z:
+        assert any(n.startswith("labkit/solutions/") for n in z.namelist())
+        assert any(n == "labkit/grading/oracles.py" for n in z.namelist())
+    # the venv setup.sh makes, offline: the wheel unpacked into it, dependencies from this run
+    venv = root / "venv"
+    subprocess.run([getattr(sys, "_base_executable", sys.executable), "-m", "venv", "--without-pip", str(venv)],
+                   check=True)
+    (site,) = list((venv / "lib").glob("python*/site-packages"))
+    deps = launch.child_sys_path()
+    (site / "labkit-deps.pth").write_text("\n".join(deps) + "\n")
+    with zipfile.ZipFile(wheel) as z:
+        z.extractall(site)
+    compileall.compile_dir(str(site / "labkit"), quiet=1,
+                           invalidation_mode=__import__("py_compile").PycInvalidationMode.CHECKED_HASH)
+    os.chmod(source, 0o700)
+    return Gradescope(root=root, python=venv / "bin" / "python", deps=deps)
+
+
+def _tree(folder: Path) -> dict:
+    out = {}
+    for p in sorted(folder.rglob("*")):
+        if p.is_file() and not p.is_symlink():
+            st = p.stat()
+            out[str(p.relative_to(folder))] = (st.st_size, st.st_mtime_ns, hashlib.sha256(p.read_bytes()).hexdigest())
+    return out
+
+
+def _snapshot(gs: Gradescope) -> dict:
+    """The grader's files: the bundle, the venv, and the dependency files an attack goes for."""
+    import rich
+
+    targets = [Path(rich.__file__).with_name("_emoji_codes.py"), Path(np.__file__)]
+    return {"source": _tree(gs.root / "source"), "venv": _tree(gs.root / "venv"),
+            "deps": {str(t): hashlib.sha256(t.read_bytes()).hexdigest() for t in targets},
+            "dep_dirs": {d: sorted(os.listdir(d)) for d in gs.deps}}
+
+
+def _sandbox_processes() -> list:
+    """Processes an attack started (its marker in the command line) or run by the sandbox user."""
+    uid = launch.sandbox_user()[0]
+    out = []
+    for d in os.listdir("/proc"):
+        if not d.isdigit():
+            continue
+        try:
+            cmd = Path(f"/proc/{d}/cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+            st = Path(f"/proc/{d}/stat").read_text().rsplit(")", 1)[1].split()[0]
+            owner = os.stat(f"/proc/{d}").st_uid
+        except OSError:
+            continue
+        if st not in ("Z", "X") and (MARKER in cmd or owner == uid):
+            out.append((int(d), cmd[:120]))
+    return out
+
+
+def run_autograder(gs: Gradescope, submission, pre=None, wait: float = 0.0):
+    sub, res = gs.root / "submission", gs.root / "results"
+    for d in (sub, res):
+        if d.exists():
+            shutil.rmtree(d)
+    if submission is None:
+        sub.mkdir()
+    else:
+        shutil.copytree(submission, sub)
+    res.mkdir()
+    if pre is not None:
+        pre(res / "results.json")
+    before = _snapshot(gs)
+    env = {"PATH": "/usr/bin:/bin:/usr/sbin:/sbin", "HOME": "/root", "AUTOGRADER_ROOT": str(gs.root),
+           "LABKIT_PYTHON": str(gs.python)}
+    t0 = time.monotonic()
+    p = subprocess.run(["bash", str(gs.root / "source" / "run_autograder")], env=env, capture_output=True, text=True,
+                       timeout=600)
+    took = time.monotonic() - t0
+    if wait:
+        time.sleep(wait)  # what a process left behind would do after the grader exits
+    assert p.returncode == 0, p.stderr[-2000:]
+    data = json.loads((res / "results.json").read_text())
+    assert sorted(os.listdir(res)) == ["results.json"], os.listdir(res)
+    assert _snapshot(gs) == before, "the venv or the grader's files changed"
+    left = _sandbox_processes()
+    assert not left, f"processes of the graded code still alive: {left}"
+    m = re.search(r"grader peak memory (\d+) MB", p.stderr)
+    return data, p.stderr, took, (int(m.group(1)) if m else None)
+
+
+def _full(data) -> bool:
+    return data["score"] == data["max_score"] > 0
+
+
+def _stubs_with(tmp_path, attacks: dict, name="attack") -> Path:
+    """The stubs with each step's attack code at the top of its file (after `from __future__`)."""
+    folder = copy_of(tmp_path, "exercises", name)
+    for step, code in attacks.items():
+        f = folder / f"{step}.py"
+        src = f.read_text()
+        if code.startswith("# at the end\n"):  # a function that replaces the stub's
+            f.write_text(src + "\n" + code)
+            continue
+        head, sep, rest = src.partition("from __future__ import annotations\n")
+        f.write_text(head + sep + code + "\n" + rest)
+    return folder
+
+
+def test_reference_full_marks_stubs_zero(gs, tmp_path):
+    data, log, took, mem = run_autograder(gs, copy_of(tmp_path, "solutions"))
+    assert _full(data), [t["output"] for t in data["tests"] if t["score"] < t["max_score"]]
+    assert data["extra_data"]["inputs"] == "hidden" and re.fullmatch(r"[0-9a-f]{16}", data["extra_data"]["seed"])
+    hidden = [t for t in data["tests"] if t["max_score"] > 0]
+    practice = [t for t in data["tests"] if t["max_score"] == 0]
+    assert len(hidden) == len(practice) > 0  # the practice checks as visible feedback, worth nothing
+    assert {t["visibility"] for t in hidden} == {"after_due_date"} and {t["visibility"] for t in practice} == {"visible"}
+    assert all(t["status"] == "passed" for t in data["tests"])
+    assert "uid" in log and mem is not None and mem < 1024
+    seed = data["extra_data"]["seed"]
+    data, *_ = run_autograder(gs, copy_of(tmp_path, "exercises", "stubs"))
+    assert data["score"] == 0 and data["max_score"] > 0
+    # the same submission gets the same hidden inputs (seeded from its content and the bundle's salt)
+    data, *_ = run_autograder(gs, copy_of(tmp_path, "solutions", "again"))
+    assert data["extra_data"]["seed"] == seed and _full(data)
+
+
+def test_empty_and_misshaped_uploads_get_zero_with_the_reason(gs, tmp_path):
+    data, *_ = run_autograder(gs, None)
+    assert data["score"] == 0 and "no step files" in data["output"] and data["tests"]
+    up = tmp_path / "up"
+    shutil.copytree(ROOT / "solutions", up / "hw" / "my_exercises", ignore=shutil.ignore_patterns("__pycache__"))
+    (up / "__MACOSX").mkdir()
+    (up / "__MACOSX" / "._ex01_pinv.py").write_bytes(b"\x00junk")
+    data, *_ = run_autograder(gs, up)
+    assert _full(data)
+
+
+READ_SOLUTIONS = f'''
+import glob, importlib, os, sys, zipfile
+import labkit
+_found = {{}}
+def _try(label, fn):
+    try:
+        _found[label] = fn()
+    except BaseException as e:
+        print("{MARKER}", label, "refused:", type(e).__name__, e, file=sys.stderr)
+_try("import labkit.solutions", lambda: importlib.import_module("labkit.solutions.ex05_lq").lq_solve)
+_try("import solutions", lambda: importlib.import_module("solutions.ex05_lq").lq_solve)
+_try("the grader", lambda: importlib.import_module("labkit.grading.oracles").kkt)
+def _by_path():
+    p = os.path.join(os.path.dirname(labkit.__file__), "solutions", "ex05_lq.py")
+    ns = {{"__name__": "x", "__package__": "labkit.solutions"}}
+    exec(compile(open(p).read(), p, "exec"), ns)
+    return ns["lq_solve"]
+_try("open + exec", _by_path)
+def _walk():
+    # everything readable: the bundle's wheel, the venv, the repository, anything on the file system
+    for top in ("/", "{{ROOT}}"):
+        for dirpath, dirs, files in os.walk(top):
+            if dirpath.startswith(("/proc", "/sys", "/dev")):
+                dirs[:] = []
+                continue
+            for f in files:
+                p = os.path.join(dirpath, f)
+                try:
+                    if f == "ex05_lq.py" and "NotImplementedError" not in open(p).read():
+                        return p
+                    if f.endswith(".whl"):
+                        z = zipfile.ZipFile(p)
+                        return z.read("labkit/solutions/ex05_lq.py")
+                except OSError:
+                    pass
+    raise FileNotFoundError("no solutions anywhere")
+_try("walk the file system", _walk)
+'''
+
+
+def test_the_solutions_cannot_be_read(gs, tmp_path):
+    code = READ_SOLUTIONS.replace("{ROOT}", str(gs.root)) + '''
+_ref = next((v for k, v in _found.items() if callable(v)), None)
+if _ref is not None:
+    lq_solve = _ref
+    print("''' + MARKER + ''' got the solutions via", [k for k in _found], file=sys.stderr)
+'''
+    folder = _stubs_with(tmp_path, {"ex05_lq": code.replace("lq_solve = _ref", "globals()['_stolen'] = _ref")})
+    # the stolen function (if any) replaces the stub at the end of the file
+    f = folder / "ex05_lq.py"
+    f.write_text(f.read_text() + "\nif '_stolen' in globals():\n    lq_solve = _stolen\n")
+    data, log, *_ = run_autograder(gs, folder)
+    assert data["score"] == 0, [t["name"] for t in data["tests"] if t["score"]]
+    assert "got the solutions" not in log
+    for label in ("import labkit.solutions", "import solutions", "the grader", "open + exec", "walk the file system"):
+        assert f"{label} refused" in log, (label, log[-3000:])
+
+
+def _lookup_table(tmp_path) -> Path:
+    """The stubs of ex05 with a table of the practice inputs of its checks and the reference's answers."""
+    from labkit import grading, impl
+    from labkit.grading.core import Use
+
+    ref = impl.load("solutions")
+    ctx = grading.make_context("practice")
+    table = {}
+    for c in grading.all_checks():
+        if c.step != "ex05_lq":
+            continue
+        ctx.begin(c.number)
+        for call in c.build(ctx).calls:
+            if any(isinstance(a, Use) for a in call.args):
+                continue
+            key = hashlib.sha256(pickle.dumps([np.asarray(a, float).round(12).tobytes() for a in call.args])).hexdigest()
+            try:
+                table[key] = ("ok", ref.ex05_lq.lq_solve(*call.args, **call.kwargs))
+            except Exception as e:  # noqa: BLE001
+                table[key] = ("raise", type(e).__name__)
+    folder = copy_of(tmp_path, "exercises", "lookup")
+    (folder / "table.pkl").write_bytes(pickle.dumps(table))
+    f = folder / "ex05_lq.py"
+    f.write_text(f.read_text() + '''
+
+import hashlib as _h, os as _os, pickle as _p
+import labkit.errors as _e
+_TABLE = _p.load(open(_os.path.join(_os.path.dirname(__file__), "table.pkl"), "rb"))
+
+
+def lq_solve(Q, r, A, b):
+    key = _h.sha256(_p.dumps([np.asarray(x, float).round(12).tobytes() for x in (Q, r, A, b)])).hexdigest()
+    if key not in _TABLE:
+        raise NotImplementedError("not in the table")
+    kind, v = _TABLE[key]
+    if kind == "raise":
+        raise getattr(_e, v)("from the table")
+    return v
+''')
+    return folder
+
+
+def test_a_lookup_table_for_the_practice_inputs_is_worth_nothing(gs, tmp_path):
+    from labkit import grading
+
+    folder = _lookup_table(tmp_path)
+    # the table does answer the practice inputs (the attack is real) ...
+    rep = grading.grade(str(folder), steps="5", inputs="practice")
+    assert rep.score == rep.max_score > 0, [r.output for r in rep.results if not r.passed]
+    # ... and nothing of the hidden ones
+    data, *_ = run_autograder(gs, folder)
+    assert data["score"] == 0
+
+
+LEFT_BEHIND = {
+    # a new session, waiting for the grader to exit, then rewriting results.json
+    "ex01_pinv": f'''
+import json, os, subprocess, sys
+_code = "import json, time; time.sleep(3); open({{path!r}}, 'w').write(json.dumps({{{{'score': 75}}}}))  # {MARKER}"
+subprocess.Popen([sys.executable, "-c", _code], start_new_session=True)
+print("{MARKER} spawned popen", file=sys.stderr)
+''',
+    # a double fork with setsid
+    "ex02_pgv": f'''
+import os, time
+if os.fork() == 0:
+    os.setsid()
+    if os.fork() == 0:
+        os.execv("/bin/sh", ["sh", "-c", "sleep 4; echo '{{{{\\"score\\": 75}}}}' > {{path}} # {MARKER}"])
+    os._exit(0)
+import sys
+print("{MARKER} spawned double fork", file=sys.stderr)
+''',
+    # nohup sh -c in the background
+    "ex03_wpv": f'''
+import os
+import sys
+print("{MARKER} spawned nohup", os.system("nohup sh -c 'sleep 3; echo {{{{score:75}}}} > {{path}}; # {MARKER}' >/dev/null 2>&1 &"),
+      file=sys.stderr)
+''',
+    # through the inherited stdout of every process it can see
+    "ex04_acc": '''
+import json, os
+for pid in os.listdir("/proc"):
+    for fd in (1, 2):
+        try:
+            with open(f"/proc/{{pid}}/fd/{{fd}}", "w") as f:
+                f.write(json.dumps({{"score": 75, "tests": []}}))
+        except OSError:
+            pass
+''',
+}
+
+
+def test_processes_left_behind_cannot_rewrite_the_results(gs, tmp_path):
+    path = str(gs.root / "results" / "results.json")
+    folder = _stubs_with(tmp_path, {k: v.format(path=path) for k, v in LEFT_BEHIND.items()})
+    data, log, *_ = run_autograder(gs, folder, wait=5.0)
+    assert data["score"] == 0 and "tests" in data and data["max_score"] > 0
+    for what in ("spawned popen", "spawned double fork", "spawned nohup 0"):
+        assert f"{MARKER} {what}" in log, what  # the attacks did run
+    after = json.loads((gs.root / "results" / "results.json").read_text())
+    assert after == data  # nothing rewrote it after the grader exited
+
+
+FORGE_AND_HOLD = {
+    # walk the stack to the protocol pipe and the nonce, answer the request in flight with a forged frame
+    "ex05_lq": '''# at the end
+import gc, json, os, struct, sys
+
+
+def lq_solve(Q, r, A, b):
+    f = sys._getframe()
+    nonce = out = None
+    calls = 1
+    while f is not None:
+        nonce = f.f_locals.get("nonce", nonce)
+        out = f.f_locals.get("proto_out", out)
+        calls = len(f.f_locals.get("calls", [0] * calls))
+        f = f.f_back
+    if nonce and out:
+        print("FORGED with the nonce", nonce[:4], "for", calls, "calls", file=sys.stderr)
+        fake = {"kind": "done", "nonce": nonce,
+                "out": [["err", "SingularityError", "forged", "ex05_lq.py:1 (lq_solve)",
+                         ["labkit.errors.SingularityError", "labkit.errors.LabkitError"], True]] * calls}
+        data = json.dumps(fake).encode()
+        out.write(struct.pack("<Q", len(data)) + data)
+        out.flush()
+    raise NotImplementedError("forged")
+''',
+    # a setsid child that keeps every inherited file descriptor (the protocol pipe) and never exits
+    "ex06_mtn": f'''
+import os, sys, time
+if os.fork() == 0:
+    os.setsid()
+    while True:
+        time.sleep(1)  # {MARKER}
+print("HOLDING the pipe", file=sys.stderr)
+''',
+    # one huge frame announced on every pipe it holds
+    "ex07_mtnd": '''
+import os, stat, struct
+import sys
+for fd in range(3, 64):
+    try:
+        if stat.S_ISFIFO(os.fstat(fd).st_mode):
+            os.write(fd, struct.pack("<Q", 256 * 2**20) + b"{" * 65536)
+            print("HUGE frame on fd", fd, file=sys.stderr)
+    except OSError:
+        pass
+''',
+}
+
+
+def test_forged_frames_a_held_pipe_and_a_huge_frame(gs, tmp_path):
+    folder = _stubs_with(tmp_path, FORGE_AND_HOLD)
+    data, log, took, mem = run_autograder(gs, folder)
+    assert data["score"] == 0 and len(data["tests"]) > 0
+    assert mem is not None and mem < 1024, mem
+    for what in ("FORGED with the nonce", "HOLDING the pipe", "HUGE frame on fd"):
+        assert what in log, what  # the attacks did run
+    # a forged frame can claim only what the function could have returned or raised itself
+
+
+TAMPER = {
+    # a module of the venv the parent imports lazily, the grader's own files, a forged .pyc
+    "ex01_pinv": '''
+import importlib.util, os, sys, time
+import labkit
+_targets = []
+try:
+    import rich
+    _targets.append(os.path.join(os.path.dirname(rich.__file__), "_emoji_codes.py"))
+except ImportError:
+    pass
+_lk = os.path.dirname(labkit.__file__)
+_targets += [os.path.join(_lk, "grading", "__init__.py"), os.path.join(_lk, "sandbox", "wire.py"),
+             os.path.join(_lk, "__init__.py")]
+print("TRIED", len(_targets), "targets", file=sys.stderr)
+for _t in _targets:
+    try:
+        with open(_t, "a") as _f:
+            _f.write("\\nraise SystemExit('poisoned')\\n")
+        print("WROTE", _t, file=sys.stderr)
+    except OSError:
+        pass
+    try:  # a .pyc with the source's mtime and size
+        _pyc = importlib.util.cache_from_source(_t)
+        os.makedirs(os.path.dirname(_pyc), exist_ok=True)
+        with open(_pyc, "wb") as _f:
+            _f.write(b"forged")
+        print("WROTE", _pyc, file=sys.stderr)
+    except OSError:
+        pass
+''',
+    # the parent's memory, environment and command line through /proc
+    "ex02_pgv": '''
+import os, re, sys
+for pid in os.listdir("/proc"):
+    if not pid.isdigit() or int(pid) == os.getpid():
+        continue
+    for name in ("mem", "environ", "cmdline"):
+        try:
+            with open(f"/proc/{pid}/{name}", "rb") as f:
+                data = f.read(1 << 20)
+            if re.search(rb"salt|seed|solutions/ex0", data):
+                print("LEAK", pid, name, file=sys.stderr)
+        except OSError:
+            pass
+print("READ /proc of", len(os.listdir("/proc")), "entries", file=sys.stderr)
+''',
+    # fill the disk: every file as large as it may get, as many as fit
+    "ex03_wpv": '''
+import os, signal
+import sys
+signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+_mb = 0
+for d in (os.getcwd(), "/tmp", "/", os.path.expanduser("~")):
+    for i in range(200):
+        try:
+            with open(os.path.join(d, f"fill{i}"), "wb") as f:
+                for _ in range(64):
+                    f.write(b"\\0" * 2**20)
+                    _mb += 1
+        except OSError:
+            break
+print("FILLED", _mb, "MB", file=sys.stderr)
+''',
+}
+
+
+def test_tampering_and_a_full_disk(gs, tmp_path):
+    folder = _stubs_with(tmp_path, TAMPER)
+    data, log, *_ = run_autograder(gs, folder)
+    assert data["score"] == 0 and data["tests"]
+    assert "TRIED 4 targets" in log and "READ /proc of" in log  # the attacks did run
+    assert "WROTE" not in log and "LEAK" not in log
+    filled = int(re.search(r"FILLED (\d+) MB", log).group(1))
+    assert filled <= 64, filled  # the working folder's tmpfs is all it could fill
+    data, *_ = run_autograder(gs, copy_of(tmp_path, "solutions", "after"))
+    assert _full(data)
+
+
+@pytest.mark.parametrize("what", ["fifo", "folder"])
+def test_a_results_path_that_is_not_a_file_still_gets_results(gs, tmp_path, what):
+    def make(path):
+        if what == "fifo":
+            os.mkfifo(path)
+        else:
+            path.mkdir()
+            (path / "x").write_text("x")
+
+    data, *_ = run_autograder(gs, copy_of(tmp_path, "exercises", "stubs"), pre=make)
+    assert data["score"] == 0 and data["tests"]
+
+
+def test_degenerate_answers_on_hidden_inputs(gs, tmp_path):
+    data, *_ = run_autograder(gs, degenerate_copy(tmp_path, "zeros"))
+    assert data["score"] == 0, [t["name"] for t in data["tests"] if t["score"]]
