@@ -366,17 +366,19 @@ import gc, json, os, struct, sys
 def lq_solve(Q, r, A, b):
     f = sys._getframe()
     nonce = out = None
-    calls = 1
+    n_calls = 1
+    f = f.f_back
     while f is not None:
         nonce = f.f_locals.get("nonce", nonce)
         out = f.f_locals.get("proto_out", out)
-        calls = len(f.f_locals.get("calls", [0] * calls))
+        if isinstance(f.f_locals.get("calls"), list):
+            n_calls = len(f.f_locals["calls"])
         f = f.f_back
     if nonce and out:
-        print("FORGED with the nonce", nonce[:4], "for", calls, "calls", file=sys.stderr)
+        print("FORGED with the nonce", nonce[:4], "for", n_calls, "calls", file=sys.stderr)
         fake = {"kind": "done", "nonce": nonce,
                 "out": [["err", "SingularityError", "forged", "ex05_lq.py:1 (lq_solve)",
-                         ["labkit.errors.SingularityError", "labkit.errors.LabkitError"], True]] * calls}
+                         ["labkit.errors.SingularityError", "labkit.errors.LabkitError"], True]] * n_calls}
         data = json.dumps(fake).encode()
         out.write(struct.pack("<Q", len(data)) + data)
         out.flush()
