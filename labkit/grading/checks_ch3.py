@@ -484,11 +484,13 @@ def _preview_states(ctx):
             for lab, rob, d, _ in _ch3_states(rng)]
 
 
-def _plus_model(rob, d, T):
-    """The k+ inputs of preview_cost / preview_constraint, from the robot model (not a check's answer)."""
-    qp = d.q + d.qd * T
-    Jp = rob.J(qp)
-    return rob.M(qp), rob.S(qp, d.qd), rob.g(qp), Jp, (Jp - d.J) @ d.qd / T
+def _plus_inputs(rob, d, rng):
+    """Inputs of preview_cost / preview_constraint that stand for the k+ quantities: the model at
+    another well-conditioned state (what matters there is their role in (3.19)/(3.21), not how
+    preview_quantities computes them, and the handout must not carry that computation)."""
+    q2, _ = I.state(rob, rng)
+    Mp, Sp, gp, Jp = rob.M(q2), rob.S(q2, d.qd), rob.g(q2), rob.J(q2)
+    return Mp, Sp, gp, Jp, rng.normal(scale=0.5, size=rob.m)
 
 
 @check("8.4", "ex08_mbp", "preview_quantities equals (M_k+, S_k+, g_k+, J_k+, h_k+) of (3.15)-(3.16)",
@@ -549,7 +551,7 @@ def _cost_cases(ctx):
     rng = ctx.rng("cost")
     cases = []
     for j, (lab, rob, d, T) in enumerate(_preview_states(ctx)):
-        Mp, Sp, gp, _, _ = _plus_model(rob, d, T)
+        Mp, Sp, gp, _, _ = _plus_inputs(rob, d, rng)
         ckp = Sp @ d.qd + gp
         if j == 1:  # MBPD's call: S_k+ + D_k+1 M_k+ and c_k with D_k M_k q̇_k (3.27)
             Dk, Dk1 = I.diag(rng, rob.dof, 2.0, 10.0), I.diag(rng, rob.dof, 2.0, 10.0)
@@ -620,7 +622,7 @@ def _constraint_cases(ctx):
     rng = ctx.rng("constraint")
     cases = []
     for lab, rob, d, T in _preview_states(ctx):
-        _, _, _, Jp, hp = _plus_model(rob, d, T)
+        _, _, _, Jp, hp = _plus_inputs(rob, d, rng)
         cases.append((f"{lab}, T = {T:.3g}", (d.J, Jp, d.h, hp, rng.normal(size=rob.m), rng.normal(size=rob.m))))
     m, n = 2, int(rng.integers(4, 7))
     cases.append((f"random m = {m}, n = {n}", (rng.normal(size=(m, n)), rng.normal(size=(m, n)), rng.normal(size=m),
