@@ -189,3 +189,34 @@ def test_hidden_inputs_change_with_the_seed_and_repeat_with_it():
     assert inputs_of("hidden", "a") != inputs_of("hidden", "b") != inputs_of("practice", "")
     assert inputs_of("practice", "") == inputs_of("practice", "x")  # practice ignores the seed
     assert isinstance(Context("practice", ref=object()).rng("k").uniform(), float)
+
+
+def _in_process(plan, folder):
+    """The outcomes of a plan's calls run here, on the step files of ``folder`` (the child's code
+    path without the sandbox: for many seeds at little cost)."""
+    from labkit.grading.runner import _outcome
+    from labkit.sandbox.child import Submission, run_call
+
+    sub = Submission(str(folder))
+    values, outs = [], []
+    for call in plan.calls:
+        value, item = run_call(sub, call.path, call.args, call.kwargs, values)
+        values.append(value)
+        outs.append(_outcome(json.loads(json.dumps(item))))
+    return outs
+
+
+@pytest.mark.parametrize("seed", ["0a", "1b", "2c", "3d"])
+def test_the_reference_passes_every_check_on_hidden_inputs(seed):
+    """Hidden inputs are drawn fresh: the reference must pass every check whatever the seed (the
+    runs here are in-process, without the sandbox, to afford several seeds)."""
+    from labkit.grading.core import Fail
+
+    ctx = grading.make_context("hidden", seed=seed)
+    for c in all_checks():
+        ctx.begin(c.number)
+        plan = c.build(ctx)
+        try:
+            plan.judge(_in_process(plan, ROOT / "solutions"))
+        except Fail as f:
+            pytest.fail(f"check {c.number}, seed {seed}: {f}")

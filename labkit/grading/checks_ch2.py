@@ -621,7 +621,7 @@ def _init_cases(rng):
         q_start = q_base + rng.uniform(-0.05, 0.05, 3)
         a = rng.uniform(-0.1, 0.1)
         t0 = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]]) @ t_base
-        kw = dict(dt=5e-3, eps=1e-4, t_max=5.0)
+        kw = dict(dt=5e-3, eps=1e-4, t_max=30.0)  # a few of the perturbed starts creep on for more than 5 s
         cases.append((f"planar3r, start {j + 1}", rob, (rob, q_start, rob.fk(q_start), t0, gamma, 200.0,
                                                        30.0 * np.eye(3), 100.0 * np.eye(2), 20.0 * np.eye(2)), kw))
     return cases

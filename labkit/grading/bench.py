@@ -1,0 +1,74 @@
+"""Bench items of the grader (see labkit.bench): one full grading of the reference on hidden
+inputs (the autograder's work for one submission; goal under 30 s on a 2-core machine), and a
+batch of 20 submissions graded with 2 local workers against 1 in the same run (goal: at most
+0.6x the time)."""
+from __future__ import annotations
+
+import shutil
+import tempfile
+import time
+from pathlib import Path
+
+from labkit.bench import bench_item
+
+
+def _reference_copy(folder: Path, name: str) -> Path:
+    from labkit import grading
+
+    dst = folder / name
+    shutil.copytree(grading.package_folder("solutions"), dst, ignore=shutil.ignore_patterns("__pycache__"))
+    return dst
+
+
+@bench_item("grading: one submission")
+def one_submission(quick: bool = False) -> list[dict]:
+    from labkit import grading
+
+    t0 = time.perf_counter()
+    rep = grading.grade("solutions", inputs="hidden")
+    full = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    stubs = grading.grade("exercises", inputs="hidden")
+    t_stubs = time.perf_counter() - t0
+    checks = ", ".join(f"{s} {sum(r.seconds for r in rep.results if r.check.step == s):.1f} s"
+                       for s in sorted({r.check.step for r in rep.results}))
+    return [
+        {"name": "grading: the reference, all steps, hidden inputs", "seconds": round(full, 2), "goal": "< 30 s",
+         "met": "yes" if full < 30 else "no",
+         "note": f"{rep.score}/{rep.max_score}; {rep.isolation.split(':')[0]}; by step: {checks}"},
+        {"name": "grading: the untouched stubs, all steps, hidden inputs", "seconds": round(t_stubs, 2), "goal": "",
+         "met": "", "note": f"{stubs.score}/{stubs.max_score}"},
+    ]
+
+
+@bench_item("grading: batch of 20")
+def batch_of_20(quick: bool = False) -> list[dict]:
+    """20 copies of the reference (each with its own hidden inputs), 1 worker then 2; --quick grades
+    two steps (ex01, ex05) instead of all nine."""
+    from labkit.grading import batch
+
+    tmp = Path(tempfile.mkdtemp(prefix="labkit-bench-batch-"))
+    try:
+        subs = tmp / "submissions"
+        subs.mkdir()
+        for i in range(20):
+            _reference_copy(subs, f"s{i:02d}")
+        steps = "1,5" if quick else None
+        times = {}
+        for workers in (1, 2):
+            t0 = time.perf_counter()
+            rows = batch.run(subs, tmp / f"grades{workers}.csv", workers=workers, steps=steps)
+            times[workers] = time.perf_counter() - t0
+            assert len(rows) == 20
+        ratio = times[2] / times[1]
+        full = sum(r["total"] == r["max_score"] for r in rows)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    what = "ex01 + ex05" if quick else "all steps"
+    return [
+        {"name": f"grading: batch of 20 ({what}), 1 worker", "seconds": round(times[1], 1), "goal": "", "met": "",
+         "note": "the baseline"},
+        {"name": f"grading: batch of 20 ({what}), 2 workers", "seconds": round(times[2], 1),
+         "goal": "≤ 0.6 × 1 worker", "met": "yes" if ratio <= 0.6 else "no",
+         "note": f"ratio {ratio:.2f}; {full}/20 at full marks"},
+    ]
