@@ -220,3 +220,16 @@ def test_the_reference_passes_every_check_on_hidden_inputs(seed):
             plan.judge(_in_process(plan, ROOT / "solutions"))
         except Fail as f:
             pytest.fail(f"check {c.number}, seed {seed}: {f}")
+
+
+@pytest.mark.parametrize("mode", ["userns", "plain"])
+def test_the_weaker_isolation_modes_grade_and_say_what_they_lack(mode):
+    """What an ordinary user gets: a user namespace where the kernel allows it (the child shares the
+    user), else only limits, a clean environment and a subreaper (not isolated from the files)."""
+    from labkit.sandbox import launch
+
+    if mode == "userns" and launch.probe() == "plain":
+        pytest.skip("this machine has no user namespaces")
+    rep = grade("solutions", steps="1", inputs="practice", isolation=mode)
+    assert rep.score == rep.max_score > 0
+    assert ("shares your user" if mode == "userns" else "NOT isolated") in rep.isolation
