@@ -613,7 +613,8 @@ def _init_cases(rng):
     """Two cheap runs of (2.29) on the planar arm that settle within a few hundred steps: starts
     near the thesis' (π/4, π/4, π/4) with the tangent of (2.33), and near a second start (a
     small random offset from each: from starts far from these the flow creeps on for seconds,
-    which would make the check slow)."""
+    which would make the check slow), with x0 a few mm off f(q_start), so the flow must move the
+    arm onto it (a start that is already stationary would make q0 = q_start a right answer)."""
     rob = I.robot("planar3r")
     cases = []
     for j, (q_base, t_base, gamma) in enumerate(((np.full(3, np.pi / 4), np.array([0.6, -0.8]), 1.0),
@@ -621,8 +622,9 @@ def _init_cases(rng):
         q_start = q_base + rng.uniform(-0.05, 0.05, 3)
         a = rng.uniform(-0.1, 0.1)
         t0 = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]]) @ t_base
+        x0 = rob.fk(q_start) + 0.005 * I.unit(rng, 2)
         kw = dict(dt=5e-3, eps=1e-4, t_max=30.0)  # a few of the perturbed starts creep on for more than 5 s
-        cases.append((f"planar3r, start {j + 1}", rob, (rob, q_start, rob.fk(q_start), t0, gamma, 200.0,
+        cases.append((f"planar3r, start {j + 1}", rob, (rob, q_start, x0, t0, gamma, 200.0,
                                                        30.0 * np.eye(3), 100.0 * np.eye(2), 20.0 * np.eye(2)), kw))
     return cases
 
@@ -636,7 +638,7 @@ def _c48(ctx):
                                       "as the docstring says")
 
 
-@check("4.9", "ex04_acc", "initial_configuration ends at rest on x0: f(q0) = x0, moved by the null-space flow, "
+@check("4.9", "ex04_acc", "initial_configuration ends at rest on x0: f(q0) = x0 (x0 off f(q_start)), "
        "(I − J#J)∇k1(q0) ≈ 0", "initial_configuration", kind="property")
 def _c49(ctx):
     cases = _init_cases(ctx.rng())
@@ -648,8 +650,8 @@ def _c49(ctx):
             q0 = to_array(c, o, (rob.dof,))
             q_start, x0, t0, g = args[1], args[2], args[3], args[4]
             tl.holds(c, float(np.linalg.norm(rob.fk(q0) - x0)), 1e-4, "f(q0) = x0 (the arm stays on the path's start)")
-            if not float(np.linalg.norm(q0 - q_start)) > 1e-3:
-                raise Fail(f"{c.path}: expected the null-space flow of (2.29) to move the arm from its start, but q0 "
+            if not float(np.linalg.norm(q0 - q_start)) > 1e-4:
+                raise Fail(f"{c.path}: expected (2.29) to move the arm from its start (x0 is off f(q_start)), but q0 "
                            f"is the start configuration (input: {c.label})")
             if ctx.oracle:
                 # at rest (q̇ = q̈ = 0) (2.29) leaves Kp e0 = 0 and (I − J#J)∇k1 = 0: a stationary point of k1
