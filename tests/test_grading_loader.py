@@ -198,12 +198,15 @@ def _in_process(plan, folder):
     from labkit.sandbox.child import Submission, run_call
 
     sub = Submission(str(folder))
-    values, outs = [], []
-    for call in plan.calls:
-        value, item = run_call(sub, call.path, call.args, call.kwargs, values)
-        values.append(value)
-        outs.append(_outcome(json.loads(json.dumps(item))))
-    return outs
+    try:
+        values, outs = [], []
+        for call in plan.calls:
+            value, item = run_call(sub, call.path, call.args, call.kwargs, values)
+            values.append(value)
+            outs.append(_outcome(json.loads(json.dumps(item))))
+        return outs
+    finally:
+        sub.uninstall()  # this process goes on: the child's import refusals must not stay
 
 
 @pytest.mark.parametrize("seed", ["0a", "1b", "2c", "3d"])

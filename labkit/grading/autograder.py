@@ -81,9 +81,13 @@ def main(argv=None) -> int:
     config = _config(root)
     out = root / "results" / "results.json"
     _clear(out)
+    unfinished = grading.failed_report("submission", "the grader did not finish (killed?); ask the course staff "
+                                                     "to regrade")
     try:
-        claim = results.ResultsFile(out, force=True, placeholder=grading.failed_report(
-            "submission", "the grader did not finish (killed?); ask the course staff to regrade"))
+        # a results.json at once (0, "did not finish"), replaced by the report at the end: even a
+        # grader killed from outside leaves Gradescope a results.json rather than an autograder failure
+        results.write(unfinished, out, force=True)
+        claim = results.ResultsFile(out, force=True, placeholder=unfinished)
     except Exception as e:  # noqa: BLE001 — no results.json can be written at all
         print(f"labkit autograder: cannot write {out}: {e}", file=sys.stderr)
         return 1

@@ -128,7 +128,15 @@ class Submission:
         pkg.__spec__ = spec
         sys.modules[PACKAGE] = pkg
         self.blocked = set(blocked)
-        sys.meta_path.insert(0, _Refuse(self.blocked))
+        self.finder = _Refuse(self.blocked)
+        sys.meta_path.insert(0, self.finder)
+
+    def uninstall(self) -> None:
+        """Undo the imports' set-up (for a use outside the child, where the process goes on)."""
+        if self.finder in sys.meta_path:
+            sys.meta_path.remove(self.finder)
+        for name in [m for m in sys.modules if m == PACKAGE or m.startswith(PACKAGE + ".")]:
+            del sys.modules[name]
 
     def is_student_file(self, filename: str) -> bool:
         try:
