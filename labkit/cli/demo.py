@@ -35,6 +35,22 @@ STEPS = [
      ["grade", "--impl", "solutions", "--no-results", "--json"]),
 ]
 
+#: the steps that run the reference solutions, whatever --impl says (a student handout has none)
+NEEDS_REFERENCE = ("table-2.1", "fig-3.3", "grade-solutions")
+
+
+def _steps() -> list:
+    """STEPS, without those that need the reference where it is not installed (a student handout:
+    there the other steps run on the student's exercises, and impl.default() says which steps are
+    not implemented yet)."""
+    from labkit import impl
+
+    if impl.available("solutions"):
+        return STEPS
+    impl.default()
+    return [s for s in STEPS if s[0] not in NEEDS_REFERENCE]
+
+
 #: quick variant (tests, CI): coarse grids; the grader on one step
 QUICK = {"table-2.1": ["--quick"], "fig-3.3": ["--quick"], "execute-lwr4": ["--ds", "0.005", "--grid", "200"],
          "grade-exercises": ["--step", "ex01"], "grade-solutions": ["--step", "ex01"]}
@@ -139,20 +155,21 @@ def register(app):
         with outputs.allow_overwrite(force):
             outputs.claim(report)  # an earlier demo is refused before any work
             outputs.claim(folder / "summary.json")
-            for name, *_ in STEPS:
+            steps = _steps()
+            for name, *_ in steps:
                 d = folder / name
                 if d.is_dir() and any(d.iterdir()) and not force:
                     raise outputs.OverwriteError(f"{d} holds an earlier demo: rerun with --force to overwrite "
                                                  "it, or give another --out folder")
             entries = []
             t0 = time.perf_counter()
-            for i, (name, title, args) in enumerate(STEPS):
+            for i, (name, title, args) in enumerate(steps):
                 step_dir = folder / name
                 args = [a.format(out=step_dir) for a in args] + (QUICK.get(name, []) if quick else [])
                 if force and "--out" in args:
                     args.append("--force")
                 if not as_json:
-                    console.rule(f"[bold]{i + 1}/{len(STEPS)} {title}[/bold]")
+                    console.rule(f"[bold]{i + 1}/{len(steps)} {title}[/bold]")
                     console.print(f"$ labkit {' '.join(shlex.quote(a) for a in args)}", style="dim", highlight=False)
                 e = _step_entry(name, title, args, step_dir)
                 entries.append(e)
