@@ -1,7 +1,8 @@
 """Bench items of thesis Ch. 3 (see labkit.bench): the controller's cost per step for each method
 on each robot, closed form (3.8) vs the OSQP QP (after an untimed warm-up, median of repeats),
-and the closed loop's real-time factor on the 3R long run (1.8 s at 1 ms). The issue's goals: MBPD on the LWR < 100 µs a step in closed form and
-≥ 10× faster than the QP; the 3R long run ≥ 10× faster than real time.
+and the closed loop's real-time factor on the 3R long run (1.8 s at 1 ms). The issue's goals:
+MBPD on the LWR < 100 µs a step in closed form and ≥ 10× faster than the QP; the 3R long run
+≥ 10× faster than real time.
 """
 from __future__ import annotations
 
