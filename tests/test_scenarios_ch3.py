@@ -56,7 +56,8 @@ def test_fig_3_4_sweep_shows_the_interval(results):
 
 
 def test_fig_3_10_long_preview_oscillation_is_flagged(results):
-    # quick sweep T = T_s, 10 T_s, 30 T_s: only 30 T_s oscillates (3.1 rad/s vs MTN 0.053)
+    # quick sweep T = T_s, 10 T_s, 30 T_s: only 30 T_s oscillates. That run is unstable: its digits
+    # follow the rounding of the model (a 1e-15 change moves them by tens of %), its verdict does not
     rows = {r["T"]: r for r in results["fig-3.10"]["rows"]}
     assert rows[0.3]["status"].startswith("warning: ") and "oscillation" in rows[0.3]["status"]
     assert rows[0.0]["status"] == rows[0.01]["status"] == rows[0.1]["status"] == "ok"
