@@ -221,9 +221,9 @@ def register(app):
 
             rec, ref = methods
             previews = _previews(sweep, resolve(rob, tk, ref, ts, tf, kp, kd).ts)
-            _check_params(rob, tk, [ref], kw, given)
+            _check_params(rob, tk, [ref], kw, given, tfile)
             for T in previews:
-                _check_params(rob, tk, [rec], kw, {**given, "preview": T})
+                _check_params(rob, tk, [rec], kw, {**given, "preview": T}, tfile)
             with outputs.allow_overwrite(force):
                 if folder is not None:  # an existing figure is refused before minutes of simulation
                     outputs.claim(sweep_figure_path(rob, tk, rec, folder))
@@ -238,7 +238,7 @@ def register(app):
                 _print_sweep(console, rob, tk, rec, sweep_rows, figs, sweep_runs[0].params)
             _exit_if_diverged(err_console, sweep_runs)
             return
-        _check_params(rob, tk, methods, kw, given)
+        _check_params(rob, tk, methods, kw, given, tfile)
         settings = media.check(media_opts, folder)
         with outputs.allow_overwrite(force):
             if folder is not None:  # an existing figure is refused before minutes of simulation
@@ -265,13 +265,32 @@ def register(app):
     app.command("track")(media.with_options(track))
 
 
-def _check_params(rob, tk, methods, kw, given) -> None:
+def _check_params(rob, tk, methods, kw, given, tfile=None) -> None:
     """Every method's settings, before the first run: a bad --preview for MBP fails at once,
-    not after MTN and MTND have run."""
+    not after MTN and MTND have run. A value the task file gave (not an option) is named by
+    its key in the file (``t.toml: [method] preview``)."""
     from labkit.ch3.loop import resolve
+    from labkit.errors import InputError
 
     for m in methods:
-        resolve(rob, tk, m, kw["ts"], kw["tf"], kw["kp"], kw["kd"], **given)
+        try:
+            resolve(rob, tk, m, kw["ts"], kw["tf"], kw["kp"], kw["kd"], **given)
+        except InputError as e:
+            key = _file_key(tfile, m, e.name) if given.get(e.name) is None else None
+            if key is None:
+                raise
+            raise InputError(name=key, value=e.value, expected=e.expected) from None
+
+
+def _file_key(tfile, rec, name):
+    """Where the task file wrote method parameter ``name`` for ``rec`` ([method.NAME] before
+    [method]), or None when the file did not write it."""
+    if tfile is None or not isinstance(name, str):
+        return None
+    own = tfile.method.get(rec.name)
+    if isinstance(own, dict) and name in own:
+        return tfile.key(f"method.{rec.name}", name)
+    return tfile.key("method", name) if name in tfile.method else None
 
 
 def _check_sweep_options(preview, check_qp) -> None:

@@ -197,8 +197,11 @@ def _check_method(where: str, data: dict) -> dict:
     and sub-tables [method.NAME] of parameters; which parameters a method has is checked by
     the command that runs it (against the method records)."""
     if "name" in data and not isinstance(data["name"], str):
+        from labkit.methods import names  # the records (loaded on this error path only)
+
         raise _bad(where, "method", "name", data["name"],
-                   'name = "<method>" in quotes (e.g. "acc", "wpv", "pgv"; "mtn", "mtnd", "mbp", "mbpd")')
+                   'name = "<method>" in quotes (Ch. 2: ' + ", ".join(f'"{n}"' for n in names(2))
+                   + '; Ch. 3: ' + ", ".join(f'"{n}"' for n in names(3)) + ")")
     out = {}
     for key, v in data.items():
         if key == "name":
