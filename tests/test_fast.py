@@ -331,6 +331,34 @@ def test_plan_runs_the_compiled_path_and_equals_the_readable_plan(robot, task, m
     assert np.abs(b.jpath.q - a.jpath.q).max() < TOL
     assert b.tf == pytest.approx(a.tf, rel=1e-9) and c.tf == b.tf
     assert not any("compiled" in n for n in b.notes)
+    assert a.timing["compiled_load"] == 0.0 and c.timing["compiled_load"] == 0.0  # loaded by b
+    assert b.timing["compiled_load"] >= 0.0
+
+
+def test_load_readies_the_loop_that_run_then_uses():
+    """Scheme.load() gives the loop the argument types run() passes: in a fresh process, run
+    after load adds no second compiled version (it would be a second load, inside the timing)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import numpy as np\n"
+        "from labkit.ch2 import fast, tasks\n"
+        "from labkit.ch2.fast import rk4\n"
+        "from labkit.ch2.joint_path import grid\n"
+        "from labkit import methods\n"
+        "from labkit.model.robot import load\n"
+        "r = load('planar3r'); tk = tasks.get('planar3r', 'line'); path = tk.path()\n"
+        "for name, d in (('wpv', rk4.first_order), ('acc', rk4.second_order)):\n"
+        "    p = methods.get(name).make_params(tk.params[name])\n"
+        "    sch = fast.scheme(r, path, name, p)\n"
+        "    assert sch.load() >= 0.0 and len(d.overloads) == 1 and sch.load() == 0.0\n"
+        "    s = grid(0.05); q0 = np.asarray(tk.q0, float)\n"
+        "    run = sch.run(s, q0, np.zeros(3) if sch.order == 2 else None, xs=path.x(s), limit=1.0)\n"
+        "    assert len(d.overloads) == 1, d.overloads.keys()\n"
+        "print('ok')\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=900)
+    assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr[-2000:]
 
 
 def test_only_the_reference_solution_has_a_compiled_copy():
@@ -395,3 +423,20 @@ def test_bench_prints_ratio_rows_with_goal_and_verdict(monkeypatch, capsys):
     assert "30" in line_of("toy rhs") and "not met" in line_of("toy rhs")
     assert "not measured" in line_of("toy sweep")
     assert any(ln.startswith("• toy path: compiled / TOPP: readable 2 s") for ln in lines)
+
+
+def test_the_cache_digest_covers_the_compiled_sources_only(tmp_path, monkeypatch):
+    from labkit.ch2.fast import jit
+
+    (tmp_path / "jit.py").write_text("x = 1\n")
+    (tmp_path / "k.py").write_text("@njit\ndef f():\n    return 0\n")
+    (tmp_path / "__init__.py").write_text("a = 1\n")
+    monkeypatch.setattr(jit, "HERE", tmp_path)
+    d0 = jit.sources_digest()
+    (tmp_path / "__init__.py").write_text("a = 2\n")  # a wrapper: the kernels stay
+    assert jit.sources_digest() == d0
+    (tmp_path / "k.py").write_text("@njit\ndef f():\n    return 1\n")
+    d1 = jit.sources_digest()
+    assert d1 != d0
+    (tmp_path / "jit.py").write_text("x = 2\n")
+    assert jit.sources_digest() != d1

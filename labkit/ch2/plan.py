@@ -283,7 +283,8 @@ def plan(robot="planar3r", task: Optional[str] = "line", method: str = DEFAULT_M
     (labkit.ch2.fast; ``impl="solutions"`` only), which equals the readable one to
     ``labkit.ch2.fast.TOLERANCE`` (tests/test_fast.py). None (default): when its kernels are built
     (``make setup`` builds them); True: build them first if needed; False: the readable path.
-    ``summary()["compiled_joint_path"]`` says which ran.
+    ``summary()["compiled_joint_path"]`` says which ran; ``timing["compiled_load"]`` is the
+    loading of the compiled loop, paid by the first plan of a process (0 after).
 
     Refused (InputError) before integrating: |q0_i| > labkit.ch2.start.Q_ABS_MAX, and f(q0)
     farther than labkit.ch2.start.FAR_START from x(0) with the path and q0 kept as given.
@@ -342,6 +343,8 @@ def plan(robot="planar3r", task: Optional[str] = "line", method: str = DEFAULT_M
         scheme, no_scheme = compiled_paths.for_plan(rob, path_used, m, p, impl=str(impl), fast=fast)
         if fast is True and scheme is None:
             notes.append(f"the joint path ran readable: {no_scheme}")
+    # once per process (numba's cache load); timed apart so that joint_path is the integration
+    t_load = scheme.load() if scheme is not None else 0.0
     t0 = time.perf_counter()
     with student_steps(impl):
         jp = joint_path_for_ds(imod, rob, path_used, q0_used, m, p, ds, compiled=scheme)
@@ -358,7 +361,7 @@ def plan(robot="planar3r", task: Optional[str] = "line", method: str = DEFAULT_M
         notes.append(f"TOPP imposes the bounds at its grid points only; the resampled trajectory "
                      f"exceeded one by more than 1 %, so it was re-solved {times(len(res.refinements))}: "
                      f"{T.refinement_text(res.refinements)}")
-    timing = {"joint_path": t1 - t0, "topp": t3 - t2}
+    timing = {"joint_path": t1 - t0, "topp": t3 - t2, "compiled_load": t_load}
     viol = q_limit_violations(rob, jp)
     return PlanResult(robot=rob, task=task_name, method=m.name, params=p, path=path_used, q0=q0_used,
                       jpath=jp, topp=res, tau_scale=float(tau_scale), qd_scale=float(qd_scale),

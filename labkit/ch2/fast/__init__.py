@@ -35,6 +35,7 @@ Example:
 from __future__ import annotations
 
 import math
+import time
 import weakref
 from dataclasses import dataclass
 from typing import Any, Optional
@@ -209,6 +210,26 @@ class Scheme:
                                np.asarray(p.xpp(s), float))
 
     # -- a whole path ----------------------------------------------------------------------------
+    def load(self) -> float:
+        """Make this scheme's compiled loop ready in this process (load it from numba's on-disk
+        cache, or build it) without running it, so that a timed :meth:`run` is the integration
+        alone; the seconds it took (0.0 when it was ready already)."""
+        from labkit.ch2.fast import rk4
+
+        d = rk4.second_order if self.order == 2 else rk4.first_order
+        if d.overloads:
+            return 0.0
+        import numba
+
+        t0 = time.perf_counter()
+        n, m, N = self.n, self.m, 2
+        vec, rows, path = np.zeros(n), np.zeros((N + 1, n)), np.zeros((N, 3, m))
+        head = (self._geo, self._ints, self._par, vec) + ((vec,) if self.order == 2 else ())
+        tail = (0.5, np.zeros((N + 1, 3, m)), path, path, True, np.zeros((N + 1, m)), 1.0,
+                rows, rows) + ((rows,) if self.order == 2 else ()) + (np.zeros(1),)
+        d.compile(tuple(numba.typeof(a) for a in head + tail))  # the types run() passes
+        return time.perf_counter() - t0
+
     def samples(self, s: np.ndarray):
         """x, x', x'' at the grid, the half steps and the step ends, as the RK4 loop needs them:
         three (N, 3, m) arrays."""
@@ -317,7 +338,7 @@ def for_plan(robot, path, method, params: Any, impl: str = "solutions",
     if fast is False:
         return None, "the readable joint path was asked for (fast=False)"
     if impl != "solutions":
-        return None, f"--impl {impl} runs as written (only the reference solutions have a compiled copy)"
+        return None, f"impl={impl!r} runs as written (only the reference solutions have a compiled copy)"
     reason = why_not(robot, method, params)
     if reason is not None:
         return None, reason

@@ -27,11 +27,14 @@ STAMP = "labkit-fast-sources.sha256"
 
 
 def sources_digest() -> str:
-    """sha256 of the package's Python sources, in name order."""
+    """sha256 of the package's sources that hold compiled functions (``@njit``) and of this
+    module, in name order: an edit of the Python wrappers (``__init__``) keeps the kernels."""
     h = hashlib.sha256()
     for f in sorted(HERE.glob("*.py")):
-        h.update(f.name.encode())
-        h.update(f.read_bytes())
+        text = f.read_bytes()
+        if f.name == "jit.py" or b"@njit" in text:
+            h.update(f.name.encode())
+            h.update(text)
     return h.hexdigest()
 
 
