@@ -17,6 +17,7 @@ import json
 import os
 import pickle
 import re
+import secrets
 import shutil
 import subprocess
 import sys
@@ -35,7 +36,9 @@ from labkit.sandbox import launch
 pytestmark = pytest.mark.skipif(launch.probe() != "root", reason="the autograder bundle test runs as root "
                                 "(as Gradescope does) on a machine with unshare and setpriv")
 
-MARKER = "labkit-attack-7f3e"
+#: in the command line of every process an attack starts; one per test session, so that the same
+#: test run at once by someone else on a shared machine is not taken for ours
+MARKER = f"labkit-attack-{secrets.token_hex(4)}"
 
 
 @dataclass
@@ -98,8 +101,10 @@ def _snapshot(gs: Gradescope) -> dict:
             "dep_dirs": {d: sorted(os.listdir(d)) for d in gs.deps}}
 
 
-def _sandbox_processes() -> list:
-    """Processes an attack started (its marker in the command line) or run by the sandbox user."""
+def _sandbox_processes(gs: Gradescope) -> list:
+    """Processes an attack started (its marker in the command line), or run by the sandbox user for
+    this bundle (its folder in the command line) or orphaned (a live grading's child has its
+    grader as an ancestor; on a shared machine other gradings run as the same user)."""
     uid = launch.sandbox_user()[0]
     out = []
     for d in os.listdir("/proc"):
@@ -107,11 +112,13 @@ def _sandbox_processes() -> list:
             continue
         try:
             cmd = Path(f"/proc/{d}/cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
-            st = Path(f"/proc/{d}/stat").read_text().rsplit(")", 1)[1].split()[0]
+            fields = Path(f"/proc/{d}/stat").read_text().rsplit(")", 1)[1].split()
             owner = os.stat(f"/proc/{d}").st_uid
         except OSError:
             continue
-        if st not in ("Z", "X") and (MARKER in cmd or owner == uid):
+        st, ppid = fields[0], int(fields[1])
+        ours = owner == uid and (str(gs.root) in cmd or ppid == 1)
+        if st not in ("Z", "X") and (MARKER in cmd or ours):
             out.append((int(d), cmd[:120]))
     return out
 
@@ -141,7 +148,7 @@ def run_autograder(gs: Gradescope, submission, pre=None, wait: float = 0.0):
     data = json.loads((res / "results.json").read_text())
     assert sorted(os.listdir(res)) == ["results.json"], os.listdir(res)
     assert _snapshot(gs) == before, "the venv or the grader's files changed"
-    left = _sandbox_processes()
+    left = _sandbox_processes(gs)
     assert not left, f"processes of the graded code still alive: {left}"
     m = re.search(r"grader peak memory (\d+) MB", p.stderr)
     return data, p.stderr, took, (int(m.group(1)) if m else None)
