@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test setup sysdeps clean
+.PHONY: demo test lint setup sysdeps clean
 
 $(STAMP): pyproject.toml constraints.txt
 	@echo "== setting up $(VENV): labkit and its pinned dependencies (constraints.txt); a few minutes the first time, seconds after"
@@ -36,7 +36,11 @@ sysdeps:
 demo: $(STAMP)
 	MPLBACKEND=Agg $(BIN)/labkit demo --out demo-output $(DEMO_ARGS)
 
-test: sysdeps $(STAMP)
+# The lint first (seconds; [tool.ruff] in pyproject.toml), then the suite.
+lint: $(STAMP)
+	$(BIN)/ruff check
+
+test: sysdeps $(STAMP) lint
 	MPLBACKEND=Agg $(BIN)/python -m pytest
 
 clean:

@@ -17,9 +17,9 @@ from labkit.ch3 import tasks as TT
 from labkit.ch3.loop import simulate
 from labkit.ch3.methods import names
 from labkit.errors import DivergenceError, InputError, SingularityError, StartOffPathError, UnknownNameError
+from labkit.model.robot import load
 
 METHODS = names()
-from labkit.model.robot import load
 
 
 @pytest.fixture(scope="module")

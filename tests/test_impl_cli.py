@@ -25,7 +25,7 @@ def test_missing_step_file_is_a_load_error(tmp_path):
     d = _copy(tmp_path, "missing")
     (d / "ex02_pgv.py").unlink()
     with pytest.raises(impl.LoadError, match=r"there is no ex02_pgv\.py") as e:
-        impl.load(str(d)).ex02_pgv
+        _ = impl.load(str(d)).ex02_pgv
     assert not isinstance(e.value, InputError)
 
 
@@ -35,7 +35,7 @@ def test_syntax_error_names_the_broken_file_and_line(tmp_path):
         f.write("\ndef (\n")
     # ex02 imports ex01: the message must name ex01_pinv.py, not ex02
     with pytest.raises(impl.LoadError, match=r"ex01_pinv\.py does not compile: .* at line \d+"):
-        impl.load(str(d)).ex02_pgv
+        _ = impl.load(str(d)).ex02_pgv
 
 
 def test_folder_that_is_not_a_folder(tmp_path):

@@ -5,7 +5,6 @@ finish, an interrupted sweep resumed without planning its rows again, and bad in
 Plans are coarse (Δs = 0.02, a TOPP grid of 50) so that a point takes a fraction of a second."""
 import json
 import math
-import os
 import signal
 import subprocess
 import sys

@@ -15,7 +15,6 @@ import json
 import shlex
 import time
 from pathlib import Path
-from typing import Optional
 
 import typer
 

@@ -233,9 +233,9 @@ def run_call(sub: Submission, path: str, args, kwargs, outputs) -> tuple:
     try:
         return value, [OK, wire.encode_checked(value)]
     except wire.Unsupported as e:
-        return _FAILED, [ERR, wire.UNSUPPORTED, _text(lambda: e), "", [], False]
+        return _FAILED, [ERR, wire.UNSUPPORTED, _text(lambda e=e: e), "", [], False]
     except BaseException as e:  # noqa: BLE001 — a value whose encoding runs student code (__len__, ...)
-        return _FAILED, [ERR, wire.UNSUPPORTED, _text(lambda: f"the returned value could not be read ({e})"), "", [], False]
+        return _FAILED, [ERR, wire.UNSUPPORTED, _text(lambda e=e: f"the returned value could not be read ({e})"), "", [], False]
 
 
 def send_request(stream, obj) -> None:
@@ -275,10 +275,10 @@ def _load_answer(sub: Submission, step: str) -> dict:
         if isinstance(e, SyntaxError):
             line = f" at line {e.lineno}" if e.lineno else ""
             bad = os.path.basename(e.filename) if e.filename else f"{step}.py"
-            return {"ok": False, "error": type(e).__name__, "message": _text(lambda: f"{bad} does not compile: {e.msg}{line}")}
-        where = _text(lambda: _student_frame(e.__traceback__, sub), 300)
-        msg = _text(lambda: f"{type(e).__name__}: {e}" + (f" at {where}" if where else ""))
-        return {"ok": False, "error": _text(lambda: type(e).__name__, 200), "message": msg}
+            return {"ok": False, "error": type(e).__name__, "message": _text(lambda e=e: f"{bad} does not compile: {e.msg}{line}")}
+        where = _text(lambda e=e: _student_frame(e.__traceback__, sub), 300)
+        msg = _text(lambda e=e: f"{type(e).__name__}: {e}" + (f" at {where}" if where else ""))
+        return {"ok": False, "error": _text(lambda e=e: type(e).__name__, 200), "message": msg}
 
 
 def serve() -> None:
@@ -316,7 +316,7 @@ def serve() -> None:
         sub = Submission(folder, setup.get("blocked", ()))
     except BaseException as e:  # noqa: BLE001
         wire.write_frame(proto_out, {"kind": "fatal", "nonce": nonce,
-                                     "message": _text(lambda: f"{type(e).__name__}: {e}")})
+                                     "message": _text(lambda e=e: f"{type(e).__name__}: {e}")})
         return
     wire.write_frame(proto_out, {"kind": "ready", "nonce": nonce})
     while True:
@@ -339,7 +339,7 @@ def serve() -> None:
                 path, args, kwargs = pickle.loads(blob)
             except Exception as e:  # noqa: BLE001 — the grader's own inputs do not load here: its bug
                 values.append(_FAILED)
-                out.append([ERR, GRADER_ERROR, _text(lambda: f"the grader could not pass the inputs to your function "
+                out.append([ERR, GRADER_ERROR, _text(lambda e=e: f"the grader could not pass the inputs to your function "
                                                              f"({type(e).__name__}: {e}); please report this"),
                             "", [], False])
                 continue
