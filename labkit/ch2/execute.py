@@ -30,9 +30,9 @@ sample at or after t_f. After t_f the reference holds the final pose at rest for
 
 Example:
     >>> from labkit.ch2.plan import plan
-    >>> pr = plan("planar3r", task="line", method="pgv", ds=0.01, grid=100)  # doctest: +SKIP
-    >>> ex = execute(pr, plant="model")  # doctest: +SKIP
-    >>> ex.summary()["mean_error"] < 1e-4  # doctest: +SKIP
+    >>> pr = plan("planar3r", task="line", method="pgv", ds=0.01, grid=100)
+    >>> ex = execute(pr, plant="model")
+    >>> ex.summary()["mean_error"] < 1e-4
     True
 """
 from __future__ import annotations

@@ -19,7 +19,8 @@ Example:
     >>> r = load("planar3r")
     >>> t = np.linspace(0, 1, 11); q = np.outer(t, [0.5, -0.3, 0.2]) + r.home
     >>> f = write_html(pathlib.Path(tempfile.mkdtemp()) / "run.html", r, t, q, caption="demo")
-    >>> html = f.read_text(); ("three.js" in html.lower(), "http://" in html or "https://" in html.split("<script")[0])
+    >>> import re
+    >>> html = f.read_text(); ("three.js" in html.lower(), re.search("(src|href) *= *.https?:", html) is not None)
     (True, False)
 """
 from __future__ import annotations
