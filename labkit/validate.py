@@ -499,16 +499,15 @@ def preview_cost_args(Mk, ck, Mkp, Skp, ckp, T):
         ([(2, 2), (2,), (2, 2), (2, 2), (2,)], 0.1)
     """
     names = ("Mk", "ck", "Mkp", "Skp", "ckp")
-    try:
-        arrs = [np.asarray(v, dtype=float) for v in (Mk, ck, Mkp, Skp, ckp)]
-        T = float(T)
+    try:  # written out (no loop, no generator): this runs every control step of MBP/MBPD
+        a0, a1, a2 = np.asarray(Mk, dtype=float), np.asarray(ck, dtype=float), np.asarray(Mkp, dtype=float)
+        a3, a4, Tf = np.asarray(Skp, dtype=float), np.asarray(ckp, dtype=float), float(T)
+        sh = a0.shape
+        if (len(sh) == 2 and sh[0] == sh[1] > 0 and a2.shape == a3.shape == sh and a1.shape == a4.shape == sh[:1]
+                and math.isfinite(Tf) and Tf >= 0.0):
+            return a0, a1, a2, a3, a4, Tf
     except (TypeError, ValueError):
-        arrs = None
-    if arrs is not None and math.isfinite(T) and T >= 0.0:
-        sh = arrs[0].shape
-        n = sh[0] if len(sh) == 2 else 0
-        if n and tuple(a.shape for a in arrs) == ((n, n), (n,), sh, sh, (n,)):
-            return (*arrs, T)
+        pass
     # the slow path: say which argument is malformed
     try:
         T = float(T)
@@ -535,12 +534,13 @@ def preview_constraint_args(Jk, Jkp, hk, hkp, xdd_k, xdd_k1):
         [(1, 2), (1, 2), (1,), (1,), (1,), (1,)]
     """
     names = ("Jk", "Jkp", "hk", "hkp", "xdd_k", "xdd_k1")
-    try:
-        arrs = [np.asarray(v, dtype=float) for v in (Jk, Jkp, hk, hkp, xdd_k, xdd_k1)]
-        sh = arrs[0].shape
-        m, n = sh if len(sh) == 2 else (0, 0)
-        if n > 0 and tuple(a.shape for a in arrs[1:]) == (sh,) + ((m,),) * 4:
-            return arrs
+    try:  # written out (no loop, no generator): this runs every control step of MBP/MBPD
+        a0, a1 = np.asarray(Jk, dtype=float), np.asarray(Jkp, dtype=float)
+        a2, a3 = np.asarray(hk, dtype=float), np.asarray(hkp, dtype=float)
+        a4, a5 = np.asarray(xdd_k, dtype=float), np.asarray(xdd_k1, dtype=float)
+        sh = a0.shape
+        if len(sh) == 2 and sh[1] > 0 and a1.shape == sh and a2.shape == a3.shape == a4.shape == a5.shape == sh[:1]:
+            return [a0, a1, a2, a3, a4, a5]
     except (TypeError, ValueError):
         pass
     Jk, Jkp = array(Jk, "Jk"), array(Jkp, "Jkp")
