@@ -208,6 +208,20 @@ def test_plan_runs_on_the_students_code_once_ex01_and_ex02_are_filled_in(handout
             (out / "exercises" / n).write_text(text)
 
 
+def test_demo_leaves_out_what_needs_the_reference_and_says_what_is_not_implemented(handout, tmp_path):
+    p = _labkit(handout, "demo", "--quick", "--json", "--out", str(tmp_path / "demo"))
+    assert "Traceback" not in p.stderr
+    assert "running --impl exercises" in p.stderr and "not implemented yet: ex01_pinv" in p.stderr
+    steps = {s["name"]: s for s in json.loads(p.stdout)["steps"]}
+    assert sorted(steps) == ["execute-lwr4", "grade-exercises"]  # no reproduce, no grading of the solutions
+    assert steps["grade-exercises"]["status"] != "failed"
+    # the untouched stubs cannot plan: that step fails, saying why, and the demo says a step failed
+    reason = steps["execute-lwr4"]["reason"]
+    assert steps["execute-lwr4"]["status"] == "failed" and "implement" in reason, reason
+    assert "solutions" not in reason  # there is no reference to run in a handout
+    assert p.returncode == 1
+
+
 def test_the_handouts_own_tests_run(handout):
     out, venv = handout
     p = subprocess.run([str(venv / "bin" / "python"), "-m", "pytest", "-o", "addopts=", "-q", "tests/test_exercises.py"],

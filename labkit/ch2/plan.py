@@ -255,9 +255,12 @@ def student_steps(impl: str):
     try:
         yield
     except NotImplementedError as e:
+        from labkit.impl import available
+
         what = str(e) or "a step raised NotImplementedError"
-        raise InputError((Param("impl", impl), f": {what} (implement it, or run with ",
-                          Param("impl", "solutions"), ")"), name="impl", value=impl,
+        # a student handout has no reference to point to
+        tail = (", or run with ", Param("impl", "solutions"), ")") if available("solutions") else (")",)
+        raise InputError((Param("impl", impl), f": {what} (implement it", *tail), name="impl", value=impl,
                          expected="an implementation with this step written") from None
 
 

@@ -357,9 +357,12 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
             if progress is not None and (k % every == 0 or k == N):
                 progress(k, N)
     except NotImplementedError as e:
+        from labkit.impl import available
+
+        ref = ", or use the reference: 'solutions'" if available("solutions") else ""  # none in a handout
         raise InputError(name="impl", value=str(impl),
                          expected=f"an implementation of every step {rec.label} runs ({e}; implement "
-                                  "it, or use the reference: 'solutions')") from None
+                                  f"it{ref})") from None
     finally:
         wall = clock() - t_start
         pl.close()
