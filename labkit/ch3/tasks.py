@@ -265,9 +265,9 @@ register(TrackTask(
             "wk": _UR["weights"][0], "wk1": _UR["weights"][1], "mtnd": {"damping": _UR["damping_mtnd"]}},
     source="Sec. 3.5, Figs. 3.5-3.9, Table 3.1",
     note="ur10: the thesis gives no q0, centre or task gains. q0 = the settled home pose "
-         "(settle_start), the half circle in the horizontal plane through f(q0) with its centre "
-         "0.6 m towards the base axis; Kp = 300, Kd = 50 (the thesis' LWR gains, same V-REP setup "
-         "at T_s = 10 ms).",
+         "(labkit.ch3.research.settle_start), the half circle in the horizontal plane through f(q0) "
+         "with its centre 0.6 m towards the base axis; Kp = 300, Kd = 50 (the thesis' LWR gains, "
+         "same V-REP setup at T_s = 10 ms).",
     thesis={"table": thesis.TABLE_3_1["source"], "mean_tau_norm": thesis.TABLE_3_1["mean_tau_norm"],
             "peak_tau_norm": thesis.TABLE_3_1["peak_tau_norm"]}))
 
@@ -279,11 +279,11 @@ _LWR_COMMON = dict(
     controller={"ts": _LWR["ts"], "kp": _LWR["kp"], "kd": _LWR["kd"]},
     method={"preview": _LWR["preview"], "damping": _LWR["damping"], "damping_next": _LWR["damping_next"],
             "wk": _LWR["weights"][0], "wk1": _LWR["weights"][1]})
-_LWR_NOTE = ("lwr4: the thesis gives no q0 or placement. q0 = the settled home pose (settle_start); "
-             "the line runs 0.5 m along −y, the circle's centre is 0.2 m from f(q0) at 45° in the "
-             "horizontal plane (of the 8 directions tried, ones where every method completes and "
-             "MTN's oscillation stands out; the other directions run into the workspace boundary or "
-             "the wrist alignment q6 ≈ 0).")
+_LWR_NOTE = ("lwr4: the thesis gives no q0 or placement. q0 = the settled home pose "
+             "(labkit.ch3.research.settle_start); the line runs 0.5 m along −y, the circle's centre "
+             "is 0.2 m from f(q0) at 45° in the horizontal plane (of the 8 directions tried, ones "
+             "where every method completes and MTN's oscillation stands out; the other directions "
+             "run into the workspace boundary or the wrist alignment q6 ≈ 0).")
 
 register(TrackTask(
     name="line", title="LWR line 0.5 m, trapezoid v_max = a_max = 0.2 (t_f = 3.5 s)",
