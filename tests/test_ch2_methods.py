@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 
+from conftest import central_diff, configurations, gradient_fd, spd, unit
 from labkit.errors import InfeasibleError, InputError, SingularityError
 from labkit.model.robot import load
 from labkit.solutions import ex01_pinv, ex02_pgv, ex03_wpv, ex04_acc
@@ -19,34 +20,10 @@ STEPS = ["ex01_pinv", "ex02_pgv", "ex03_wpv", "ex04_acc"]
 
 
 def states(name, count=3, seed=0):
-    """Seeded random configurations near the robot's home pose, away from singularities."""
+    """Robot ``name``, the seeded stream and ``count`` configurations away from singularities."""
     r = load(name)
-    rng = np.random.default_rng(seed)
-    out = []
-    while len(out) < count:
-        q = r.home + 0.3 * rng.standard_normal(r.dof)
-        if np.linalg.svd(r.J(q), compute_uv=False)[-1] > 0.05:
-            out.append(q)
-    return r, rng, out
-
-
-def unit(rng, m):
-    t = rng.standard_normal(m)
-    return t / np.linalg.norm(t)
-
-
-def central_fd(f, q, h):
-    """Fourth-order central differences of the scalar function f at q."""
-    g = np.empty(q.size)
-    for i, e in enumerate(np.eye(q.size)):
-        g[i] = (-f(q + 2 * h * e) + 8 * f(q + h * e) - 8 * f(q - h * e)
-                + f(q - 2 * h * e)) / (12 * h)
-    return g
-
-
-def spd(rng, n):
-    A = rng.standard_normal((n, n))
-    return A @ A.T + n * np.eye(n)
+    rng, qs = configurations(r, count, seed)
+    return r, rng, qs
 
 
 # -- ex01: (1.12), (1.13) ------------------------------------------------------------------------
@@ -111,7 +88,7 @@ def test_grad_k_dyn_matches_finite_differences(name):
     for q in qs:
         t = unit(rng, r.m)
         g = ex02_pgv.grad_k_dyn(r, q, t)
-        fd = central_fd(lambda qq: ex02_pgv.k_dyn(r, qq, t), q, 1e-4)
+        fd = gradient_fd(lambda qq: ex02_pgv.k_dyn(r, qq, t), q, 1e-4)
         np.testing.assert_allclose(g, fd, rtol=0, atol=1e-6 * np.abs(fd).max())
 
 
@@ -234,7 +211,7 @@ def test_grad_k1_matches_finite_differences(name, mode, gammas):
         t = unit(rng, r.m)
         for g in gammas:
             grad = ex04_acc.grad_k1(r, q, t, g, mode)
-            fd = central_fd(lambda qq: ex04_acc.k1(r, qq, t, g, mode), q, 1e-4)
+            fd = gradient_fd(lambda qq: ex04_acc.k1(r, qq, t, g, mode), q, 1e-4)
             np.testing.assert_allclose(grad, fd, rtol=0, atol=1e-5 * np.abs(fd).max(),
                                        err_msg=f"{name} {mode} gamma={g}")
 
@@ -262,7 +239,7 @@ def test_daleckii_krein_with_repeated_eigenvalues():
         for g in (0.4, 1.3):
             _, _, dWv = ex04_acc._weight(Q, g, "matrix")
             h = 1e-6
-            fd = (ex03_wpv.q_gamma(Q + h * E, g) - ex03_wpv.q_gamma(Q - h * E, g)) / (2 * h)
+            fd = central_diff(lambda W: ex03_wpv.q_gamma(W, g), Q, h, E)
             np.testing.assert_allclose(dWv(E[None], v)[0], fd @ v, atol=1e-7)
 
 
@@ -308,7 +285,7 @@ def test_acc_qpp_meets_the_task_with_pd(name, mode):
         qpp = ex04_acc.acc_qpp(r, q, qp, x, xp, xpp, t, gamma, delta2, delta1_max, D, Kp, Kd, mode)
         J = r.J(q)
         h = 1e-6  # J' = dJ/ds along q', by central differences of J
-        Jp = (r.J(q + h * qp) - r.J(q - h * qp)) / (2 * h)
+        Jp = central_diff(r.J, q, h, qp)
         e, ep = x - r.fk(q), xp - J @ qp
         np.testing.assert_allclose(J @ qpp + Jp @ qp, xpp + Kd @ ep + Kp @ e, atol=1e-7)
         # the null-space part is (I − J#J)(−δ1∇k1 − Dq') with δ1 at its bound (2.25)

@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from conftest import random_state
 from labkit.errors import InputError, SingularityError
 from labkit.model.robot import load
 from labkit.solutions.ex05_lq import lq_solve, lq_solve_qp
@@ -24,15 +25,6 @@ def random_lq(rng, n, m):
     X = rng.standard_normal((n, n))
     Q = X @ X.T + 0.1 * n * np.eye(n)
     return Q, rng.standard_normal(n), rng.standard_normal((m, n)), rng.standard_normal(m)
-
-
-def random_state(robot, rng, speed=0.5):
-    """A random (q, q̇): q within the joint limits (or ±π), q̇ a fraction of its limit."""
-    lo = np.where(np.isfinite(robot.q_min), robot.q_min, -np.pi)
-    hi = np.where(np.isfinite(robot.q_max), robot.q_max, np.pi)
-    q = lo + (hi - lo) * rng.uniform(0.1, 0.9, robot.dof)
-    qd = speed * robot.qd_max.clip(max=3.0) * rng.uniform(-1, 1, robot.dof)
-    return q, qd
 
 
 # ---------------------------------------------------------------------------------------------

@@ -13,21 +13,11 @@ import pytest
 
 from labkit import impl as impl_mod
 from labkit.ch3 import methods as CM
-from labkit.cli.app import main
+from conftest import run_main as run_cli
 from labkit.methods import METHODS, get, register
 from labkit.model.robot import load
 
 ROOT = Path(__file__).resolve().parent.parent
-
-
-def run_cli(capsys, *args):
-    code = 0
-    try:
-        main(list(args))
-    except SystemExit as e:
-        code = e.code
-    out = capsys.readouterr()
-    return code, out.out, out.err
 
 
 def test_the_four_methods_in_course_order_with_their_equations():

@@ -2,15 +2,13 @@
 the installed console script (so the exit codes and the absence of tracebacks are the real ones)."""
 import json
 import math
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 from PIL import Image
 
-LABKIT = Path(sys.executable).with_name("labkit")
+from conftest import labkit_subprocess as run
+
 PI = math.pi
 
 # the thesis' limits of the active joints (Tables A.1, B.1, Sec. 2.4), written out here
@@ -21,13 +19,6 @@ THESIS = {
     "lwr4": dict(n=6, m=3, tau=[176, 176, 100, 100, 100, 38], qd=[1.92, 1.92, 2.23, 2.23, 3.56, 3.21],
                  q=[2.97, 2.09, 2.97, 2.09, 2.97, 2.09], frozen={"joint7": 0.0}),
 }
-
-
-def run(*args, cwd=None):
-    r = subprocess.run([str(LABKIT), *args], capture_output=True, text=True, cwd=cwd, timeout=120,
-                       env={"MPLBACKEND": "Agg", "COLUMNS": "200", "PATH": "/usr/bin:/bin"})
-    assert "Traceback" not in r.stdout + r.stderr, r.stdout + r.stderr
-    return r
 
 
 def test_robots_json_has_the_four_robots_with_thesis_limits():

@@ -2,26 +2,17 @@
 numbers checked are properties with an independent side: the plan itself, the other plant, the
 clipping rule, the controller's definition."""
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from conftest import labkit_subprocess as run
 from labkit.ch2.execute import execute, gains, reference
 from labkit.ch2.plan import plan
 from labkit.errors import InputError, UnknownNameError
 from labkit.sim.plant import DEFAULT_MISMATCH, Mismatch
 
-LABKIT = Path(sys.executable).with_name("labkit")
-
-
-def run(*args, cwd=None, timeout=300):
-    r = subprocess.run([str(LABKIT), *args], capture_output=True, text=True, cwd=cwd, timeout=timeout,
-                       env={"MPLBACKEND": "Agg", "COLUMNS": "200", "PATH": "/usr/bin:/bin"})
-    assert "Traceback" not in r.stdout + r.stderr, r.stdout + r.stderr
-    return r
 
 
 @pytest.fixture(scope="module")

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import run_main
 from labkit import grading
 from labkit.cli.app import main
 from labkit.grading import all_checks, grade
@@ -495,12 +496,9 @@ def test_grade_and_impl_load_agree_in_a_folder_with_its_own_exercises(tmp_path, 
 
 
 def test_grade_help_says_how_to_grade_your_own_folder(capsys):
-    try:
-        rc = main(["grade", "--help"])
-    except SystemExit as e:
-        rc = e.code
+    rc, out, _ = run_main(capsys, "grade", "--help")
     assert rc == 0
-    text = re.sub(r"[\s│]+", " ", capsys.readouterr().out)
+    text = re.sub(r"[\s│]+", " ", out)
     assert "--impl ./exercises" in text and "--impl PATH" in text
     assert "installed" in text
 

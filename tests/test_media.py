@@ -2,28 +2,22 @@
 camera and overlays of labkit.sim.render, and the executed-plan scenarios (quick variants)."""
 import json
 import math
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 from PIL import Image, ImageSequence
 
+from conftest import labkit_subprocess
 from labkit.errors import InputError
 from labkit.model.robot import load
 from labkit.sim import render
 from labkit.sim.plant import PyBulletPlant
 
-LABKIT = Path(sys.executable).with_name("labkit")
 QUICK = ["--robot", "planar3r", "--task", "line", "--method", "pgv", "--ds", "0.005", "--grid", "200"]
 
 
-def run(*args, timeout=600):
-    r = subprocess.run([str(LABKIT), *args], capture_output=True, text=True, timeout=timeout,
-                       env={"MPLBACKEND": "Agg", "COLUMNS": "200", "PATH": "/usr/bin:/bin"})
-    assert "Traceback" not in r.stdout + r.stderr, r.stdout + r.stderr
-    return r
+def run(*args, timeout=600, **kw):
+    return labkit_subprocess(*args, timeout=timeout, **kw)
 
 
 def _frames(path):

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import labkit.paths as P
+from conftest import central_diff
 from labkit.errors import InputError, LabkitError
 
 S = np.linspace(0.02, 0.98, 25)
@@ -38,9 +39,9 @@ PATHS = _paths()
 def test_derivatives_match_finite_differences(name):
     p = PATHS[name]
     h = 1e-5
-    fd1 = (p.x(S + h) - p.x(S - h)) / (2 * h)
+    fd1 = central_diff(p.x, S, h)
     fd2 = (p.x(S + h) - 2 * p.x(S) + p.x(S - h)) / h ** 2
-    fd2b = (p.xp(S + h) - p.xp(S - h)) / (2 * h)
+    fd2b = central_diff(p.xp, S, h)
     scale1 = max(1.0, np.abs(p.xp(S)).max())
     scale2 = max(1.0, np.abs(p.xpp(S)).max())
     assert np.abs(p.xp(S) - fd1).max() < 1e-8 * scale1
@@ -292,9 +293,9 @@ def test_timing_law_continuity_rest_and_accelerations(law):
     # derivatives against finite differences away from the switches
     h = 1e-6
     far = np.min(np.abs(t[:, None] - np.array([ts, tf - ts])[None, :]), axis=1) > 1e-4
-    fd = (law.sigma(t + h) - law.sigma(t - h)) / (2 * h)
+    fd = central_diff(law.sigma, t, h)
     np.testing.assert_allclose(law.sigma_d(t)[far], fd[far], atol=1e-8)
-    fdd = (law.sigma_d(t + h) - law.sigma_d(t - h)) / (2 * h)
+    fdd = central_diff(law.sigma_d, t, h)
     np.testing.assert_allclose(sdd[far], fdd[far], atol=1e-6)
     assert law.sigma_d(t).max() == pytest.approx(min(law.v_max, math.sqrt(l * a)), rel=1e-3)
     np.testing.assert_allclose(law.s(t), law.sigma(t) / l)

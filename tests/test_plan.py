@@ -14,7 +14,7 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 import numpy as np
 import pytest
 
-from labkit.cli import app as cli
+from conftest import run_main
 from labkit.errors import InputError, UnknownNameError
 from labkit import methods
 from labkit.ch2.methods import thesis_delta
@@ -27,14 +27,7 @@ FAST = ["--ds", "0.01", "--grid", "100"]
 
 
 def run_cli(args, capsys):
-    """labkit.cli.app.main in-process: (exit code, stdout, stderr)."""
-    code = 0
-    try:
-        cli.main(list(args))
-    except SystemExit as e:
-        code = e.code if isinstance(e.code, int) else 1
-    out = capsys.readouterr()
-    return code, out.out, out.err
+    return run_main(capsys, *args)
 
 
 # -- the trajectory keeps the bounds and is bang-bang (Sec. 2.2, Fig. 2.5) -------------------------

@@ -2,27 +2,18 @@
 thing), and the example robot works in robots, plan, execute, show and the Ch. 3 loop."""
 import json
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from conftest import labkit_subprocess as run
 from labkit.errors import InputError
 from labkit.model import urdfgen
 from labkit.model.robotfile import EXAMPLES, inertia_problem, load_robot_file
 
-LABKIT = Path(sys.executable).with_name("labkit")
 EXAMPLE = EXAMPLES / "planar4r.toml"
 TASK = EXAMPLES / "planar4r_line.toml"
-
-
-def run(*args, cwd=None, timeout=300):
-    r = subprocess.run([str(LABKIT), *args], capture_output=True, text=True, cwd=cwd, timeout=timeout,
-                       env={"MPLBACKEND": "Agg", "COLUMNS": "200", "PATH": "/usr/bin:/bin"})
-    assert "Traceback" not in r.stdout + r.stderr, r.stdout + r.stderr
-    return r
 
 
 def test_example_urdf_is_the_generators():

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from labkit import scenarios, thesis
-from labkit.cli import app as cli
+from conftest import run_main
 
 #: Table 2.1's printed t_f [s] by (method, printed parameter)
 T21 = {(r["method"], tuple(r["params"].items())): r["tf"] for r in thesis.TABLE_2_1["rows"]}
@@ -60,11 +60,9 @@ def test_acc_within_5_percent(table):
 
 
 def test_cli_json(capsys):
-    try:
-        cli.main(["reproduce", "table-2.1", "--quick", "--json"])
-    except SystemExit as e:
-        assert e.code in (0, None)
-    d = json.loads(capsys.readouterr().out)
+    code, out, err = run_main(capsys, "reproduce", "table-2.1", "--quick", "--json")
+    assert code == 0, err
+    d = json.loads(out)
     assert d["scenario"] == "table-2.1" and [r["method"] for r in d["rows"]].count("ACC") == 3
 
 

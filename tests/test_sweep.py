@@ -7,13 +7,12 @@ import json
 import math
 import signal
 import subprocess
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
 
+from conftest import LABKIT, labkit_subprocess as run
 from labkit import methods
 from labkit.errors import InfeasibleError, InputError
 from labkit.study import causes
@@ -21,16 +20,8 @@ from labkit.study.axes import check_axes, parse_axis, points, search_dims
 from labkit.study.problem import Problem, evaluate
 from labkit.study.sweep import sweep
 
-LABKIT = Path(sys.executable).with_name("labkit")
 COARSE = ["--ds", "0.02", "--topp-grid", "50"]
 WPV_LINE = Problem(robot="planar3r", method="wpv", task="line", ds=0.02, grid=50)
-
-
-def run(*args, timeout=300):
-    r = subprocess.run([str(LABKIT), *args], capture_output=True, text=True, timeout=timeout,
-                       env={"MPLBACKEND": "Agg", "COLUMNS": "200", "PATH": "/usr/bin:/bin"})
-    assert "Traceback" not in r.stdout + r.stderr, r.stdout + r.stderr
-    return r
 
 
 # -- axes ------------------------------------------------------------------------------------------

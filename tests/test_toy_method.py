@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from labkit import methods, scenarios
-from labkit.cli import app as cli
+from conftest import run_main
 
 FAST = ["--ds", "0.01", "--grid", "100"]
 COLOUR = "#8c1aff"
@@ -26,13 +26,7 @@ def toy():
 
 
 def run_cli(args, capsys):
-    code = 0
-    try:
-        cli.main(list(args))
-    except SystemExit as e:
-        code = e.code if isinstance(e.code, int) else 1
-    out = capsys.readouterr()
-    return code, out.out, out.err
+    return run_main(capsys, *args)
 
 
 def test_toy_is_planned_by_the_cli(toy, capsys):

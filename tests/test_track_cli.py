@@ -11,21 +11,10 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from labkit.cli.app import main
+from conftest import run_main as run_cli
 from labkit.model.robot import load
 
 SHORT = ["--robot", "planar3r-hs", "--task", "short", "--plant", "model", "--tf", "0.1"]
-
-
-def run_cli(capsys, *args):
-    """(exit code, stdout, stderr) of ``labkit *args`` run in-process."""
-    code = 0
-    try:
-        main(list(args))
-    except SystemExit as e:
-        code = e.code
-    out = capsys.readouterr()
-    return code, out.out, out.err
 
 
 def test_json_single_method(capsys):

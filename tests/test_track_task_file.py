@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from labkit.cli.app import main
+from conftest import run_main
 from labkit.ch3 import tasks as TT
 from labkit.model.robot import load
 from labkit.paths import dump_task_file, load_task_file
@@ -17,13 +17,9 @@ LWR_Q0 = list(TT.Q0_LWR)
 
 
 def run_cli(capsys, *args):
-    code = 0
-    try:
-        main(list(args))
-    except SystemExit as e:
-        code = e.code
-    out = capsys.readouterr()
-    return code, out.out, " ".join(out.err.split())
+    """(exit code, stdout, stderr with its whitespace runs as single spaces: messages wrap at the terminal)."""
+    code, out, err = run_main(capsys, *args)
+    return code, out, " ".join(err.split())
 
 
 def lwr_line_file(tmp_path, name="t.toml", **tables):

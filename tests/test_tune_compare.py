@@ -8,26 +8,20 @@ import doctest
 import importlib
 import json
 import math
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
+from conftest import labkit_subprocess
 from labkit.errors import InputError
 from labkit.study.problem import Problem
 from labkit.study.tune import GRID_SHARE, tune
 
-LABKIT = Path(sys.executable).with_name("labkit")
 COARSE = ["--ds", "0.02", "--topp-grid", "50"]
 
 
-def run(*args, timeout=400):
-    r = subprocess.run([str(LABKIT), *args], capture_output=True, text=True, timeout=timeout,
-                       env={"MPLBACKEND": "Agg", "COLUMNS": "200", "PATH": "/usr/bin:/bin"})
-    assert "Traceback" not in r.stdout + r.stderr, r.stdout + r.stderr
-    return r
+def run(*args, timeout=400, **kw):
+    return labkit_subprocess(*args, timeout=timeout, **kw)
 
 
 def one_line(r, says):

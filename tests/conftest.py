@@ -1,0 +1,94 @@
+"""Helpers the test files share: running the CLI (in process and as the installed console script),
+finite differences, seeded robot states. Import them by name (``from conftest import run_main``):
+pytest puts this folder on ``sys.path`` for the test modules in it."""
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+
+# -- the CLI ----------------------------------------------------------------------------------------
+#: the console script of this venv: a subprocess runs what a user runs (exit codes, stderr, no traceback)
+LABKIT = Path(sys.executable).with_name("labkit")
+#: a user's shell without our venv on PATH: no display, a wide terminal (rich wraps at COLUMNS)
+USER_ENV = {"MPLBACKEND": "Agg", "COLUMNS": "200", "PATH": "/usr/bin:/bin"}
+
+
+def labkit_subprocess(*args, cwd=None, timeout: float = 300, env: dict | None = None) -> subprocess.CompletedProcess:
+    """``labkit *args`` as a subprocess of the console script with :data:`USER_ENV` (plus ``env``);
+    whatever the exit code, neither stream may hold a Python traceback."""
+    r = subprocess.run([str(LABKIT), *map(str, args)], capture_output=True, text=True, cwd=cwd, timeout=timeout,
+                       env={**USER_ENV, **(env or {})})
+    assert "Traceback" not in r.stdout + r.stderr, r.stdout + r.stderr
+    return r
+
+
+def run_main(capsys, *args) -> tuple[int, str, str]:
+    """``labkit *args`` in this process (``labkit.cli.app.main``): (exit code, stdout, stderr) as the
+    shell would see them (no exit: 0; ``sys.exit("text")``: 1)."""
+    from labkit.cli.app import main
+
+    code = 0
+    try:
+        main([str(a) for a in args])
+    except SystemExit as e:
+        code = 0 if e.code is None else e.code if isinstance(e.code, int) else 1
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+# -- finite differences -----------------------------------------------------------------------------
+def central_diff(f, x, h: float, direction=None):
+    """(f(x + h·d) − f(x − h·d)) / 2h: the derivative of f at x along d (d = 1 when x is a number),
+    error O(h²); f may return a number or an array."""
+    d = 1.0 if direction is None else np.asarray(direction, float)
+    return (np.asarray(f(x + h * d)) - np.asarray(f(x - h * d))) / (2 * h)
+
+
+def gradient_fd(f, q, h: float) -> np.ndarray:
+    """∇f(q) of a scalar f by fourth-order central differences, error O(h⁴)."""
+    q = np.asarray(q, float)
+    g = np.empty(q.size)
+    for i, e in enumerate(np.eye(q.size)):
+        g[i] = (-f(q + 2 * h * e) + 8 * f(q + h * e) - 8 * f(q - h * e) + f(q - 2 * h * e)) / (12 * h)
+    return g
+
+
+# -- seeded states ----------------------------------------------------------------------------------
+def configurations(robot, count: int = 3, seed: int = 0, spread: float = 0.3, sigma_min: float = 0.05):
+    """``count`` seeded configurations home + spread·N(0, I) whose Jacobian keeps its smallest singular
+    value above ``sigma_min`` (away from singularities); returns (rng, [q, ...]) so a test draws its
+    other inputs from the same stream."""
+    rng = np.random.default_rng(seed)
+    out = []
+    while len(out) < count:
+        q = robot.home + spread * rng.standard_normal(robot.dof)
+        if np.linalg.svd(robot.J(q), compute_uv=False)[-1] > sigma_min:
+            out.append(q)
+    return rng, out
+
+
+def random_state(robot, rng, speed: float = 0.5):
+    """A random (q, q̇): q inside the joint limits (or ±π where a joint has none), q̇ a fraction
+    ``speed`` of its limit (at most 3 rad/s)."""
+    lo = np.where(np.isfinite(robot.q_min), robot.q_min, -np.pi)
+    hi = np.where(np.isfinite(robot.q_max), robot.q_max, np.pi)
+    q = lo + (hi - lo) * rng.uniform(0.1, 0.9, robot.dof)
+    qd = speed * robot.qd_max.clip(max=3.0) * rng.uniform(-1, 1, robot.dof)
+    return q, qd
+
+
+def unit(rng, m: int) -> np.ndarray:
+    """A random unit vector of R^m."""
+    t = rng.standard_normal(m)
+    return t / np.linalg.norm(t)
+
+
+def spd(rng, n: int) -> np.ndarray:
+    """A random symmetric positive definite n×n matrix (eigenvalues ≥ n)."""
+    A = rng.standard_normal((n, n))
+    return A @ A.T + n * np.eye(n)
