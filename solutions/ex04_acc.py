@@ -39,7 +39,7 @@ from .ex01_pinv import RCOND, weighted_pinv
 from .ex03_wpv import _power_error, q_gamma, torque_weight
 
 try:  # the LAPACK kernel behind np.linalg.eigh: same routine, same bits, without the wrapper's
-    # checks, which cost twice the 3 x 3 decomposition itself (1.6 vs 4.9 µs); NaN in gives NaN
+    # checks, which cost more than a 3 x 3 decomposition itself; NaN in gives NaN
     # out (callers test the eigenvalues) instead of a LinAlgError
     from numpy.linalg._umath_linalg import eigh_lo as _eigh
 except ImportError:  # pragma: no cover - another numpy layout

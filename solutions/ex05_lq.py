@@ -54,8 +54,8 @@ def lq_solve(Q, r, A, b) -> np.ndarray:
     full_row_rank(A, "A", RANK_RTOL)
     n, m = Q.shape[0], A.shape[0]
     # (3.8) is the q̈-block of the solution of (3.3)-(3.4); one LU solve of that system avoids
-    # Q⁻¹ and (AQ⁻¹Aᵀ)⁻¹, is as accurate as the Cholesky route and, through LAPACK directly
-    # rather than numpy.linalg/scipy.linalg wrappers, several times faster (measured).
+    # Q⁻¹ and (AQ⁻¹Aᵀ)⁻¹, is as accurate as the Cholesky route, and calls LAPACK directly: at these
+    # sizes the numpy.linalg/scipy.linalg wrappers' checks and copies cost more than the solve.
     K = np.zeros((n + m, n + m))
     K[:n, :n] = Q
     K[:n, n:] = A.T

@@ -50,7 +50,7 @@ def preview_quantities(robot, dyn, T):
     T = positive(T, "T", "the preview window: T = T_s (one sample) or a few samples")
     qd = dyn.qd
     q_plus = dyn.q + qd * T
-    # four direct model calls: measured faster than robot.dynamics(q_plus, qd) (no h, x, nle)
+    # four direct model calls: robot.dynamics(q_plus, qd) would also compute h, x and nle, unused here
     Jp = robot.J(q_plus)
     return robot.M(q_plus), robot.S(q_plus, qd), robot.g(q_plus), Jp, (Jp - dyn.J).dot(qd) / T
 

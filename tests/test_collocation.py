@@ -86,7 +86,7 @@ def test_dynamics_hold_between_knots(arm, hs1, tr1):
     and the mismatch shrinks with the scheme's order and with N."""
     c_hs = C.check_solution(arm, hs1)
     c_tr = C.check_solution(arm, tr1)
-    assert c_hs["end_task_error"] < 5e-3  # 0.9 m of path; measured 1.4e-3
+    assert c_hs["end_task_error"] < 5e-3  # on 0.9 m of path
     assert c_hs["end_q_error"] < 0.02
     assert c_hs["defect_qd"] < c_tr["defect_qd"] / 5  # Hermite-Simpson: 4th order vs 2nd
     fine = C.min_time_ptp(arm, TASK1[0], xf=TASK1[1], N=60, scheme="trapezoidal", init=tr1)
@@ -141,7 +141,7 @@ def test_scaled_bounds_are_respected(arm):
 
 def test_smoothing_option_removes_velocity_overshoot_between_knots(arm):
     """Pure (2.31) with the trapezoid rule lets q̈ ring from knot to knot, and the quadratic q̇
-    interpolant overshoots the bound between knots (measured 6 % at N = 40); the optional penalty
+    interpolant overshoots the bound between knots; the optional penalty
     removes it at a small cost in t_f."""
     pure = C.min_time_ptp(arm, TASK1[0], xf=TASK1[1], N=40)
     smooth = C.min_time_ptp(arm, TASK1[0], xf=TASK1[1], N=40, smoothing=1e-4, init=pure)

@@ -494,7 +494,7 @@ def test_oscillation_warning_rule():
         return [s for s in w if s.startswith("oscillation")]
 
     # a 25 Hz wiggle of amplitude a on a unit hump: RMS of the fast part ≈ a/√2 = 0.14 (independent of
-    # labkit's moving average; 0.13 measured), so a = 0.2 (0.14 > 0.075·1.2) trips it and a = 0.05 (0.035) does not
+    # labkit's moving average), so a = 0.2 (0.14 > 0.075·1.2) trips it and a = 0.05 (0.035) does not
     wig = np.column_stack([np.sin(2 * np.pi * 25 * t), 0 * t, 0 * t])
     assert warned(smooth) == [] and warned(smooth + 0.05 * wig) == []
     w = warned(smooth + 0.2 * wig)

@@ -47,7 +47,7 @@ def test_bounds_hold_when_resampled(planned):
 
 
 #: (method, params, grid at which the bang-bang property holds to 2 % outside the switch segments:
-#: measured with Δs = 0.004 and velocity limits on, the shortfall halves each time N doubles)
+#: with Δs = 0.004 and velocity limits on; the shortfall halves each time N doubles)
 BANG_BANG = [
     ("pgv", {"delta": 5.0}, 1000),
     ("wpv", {"gamma": 1.3, "gamma_mode": "matrix"}, 8000),

@@ -362,7 +362,7 @@ class Robot:
         J = pin.getFrameJacobian(md, dd, fid, pin.LOCAL_WORLD_ALIGNED)[:m]
         x = pin.updateFramePlacement(md, dd, fid).translation[:m]  # the same placement as oMf[fid]
         # h = J̇q̇ from the J̇ this pass already has (data.dJ); h() gets the same from the
-        # classical acceleration of a second kinematics pass (they agree to 1e-15)
+        # classical acceleration of a second kinematics pass (they agree to rounding)
         h = pin.getFrameJacobianTimeVariation(md, dd, fid, pin.LOCAL_WORLD_ALIGNED)[:m].dot(qd)
         S = pin.computeCoriolisMatrix(md, dd, q, qd)
         return Dynamics(q, qd, x, J.dot(qd), J, h, M, S, g, n)  # field order of Dynamics

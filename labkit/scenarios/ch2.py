@@ -43,7 +43,7 @@ def _readings(m):
 
 
 def _settings(full: bool) -> dict:
-    # quick: half the samples of s and 40 % of the grid; enough for the orderings and 1 % on t_f
+    # quick: half the samples of s and 40 % of the grid; enough for the orderings the tables show
     return {"ds": 0.001, "grid": 1000} if full else {"ds": 0.002, "grid": 400}
 
 
@@ -209,7 +209,7 @@ def fig_2_11(full: bool = True, out: Optional[Path] = None) -> dict:
 # -- Tables 2.4-2.7: the UR10 and the LWR ------------------------------------------------------------
 #: the quick variant's Δs where 0.005 does not work: ACC on the UR10 circle (q5 turns ~10 rad)
 #: drifts more than 1 mm off the path at Δs = 0.005 (RK4 error, > labkit.ch2.plan.TRACKING_TOL)
-#: and stays on it at 0.002, with t_f within 0.5 % of the Δs = 0.001 one
+#: and stays on it at 0.002
 QUICK_DS = {("ur10", "circle"): 0.002}
 
 

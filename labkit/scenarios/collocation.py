@@ -170,24 +170,23 @@ def table_2_3(full: bool = True, out: Optional[Path] = None) -> dict:
     notes += [
         "Task 3 investigation: the collocation motion flips the elbow (q2 from 0.785 to "
         f"{t3['q_final'][1]:.2f} rad, through π) and its task point passes "
-        "0.23 m from the base; the Cartesian spline is well parametrized (‖x'‖ max/min "
+        "close to the base; the Cartesian spline is well parametrized (‖x'‖ max/min "
         f"{pq[2]['speed_ratio']:.3f}, largest curvature {pq[2]['max_curvature']:.1f} 1/m), starts exactly at "
-        "f(q0) (no offset) and Δs = 0.0005 changes no t_f by more than 0.2 % (measured). What differs is "
+        "f(q0) (no offset). What differs is "
         f"the joint path: smallest σ(J) along it {sv} against {t3['sv_colloc']:.3f} along the optimum, "
         f"and the two-step profiles spend {late} of t_f on s ≥ 0.7, where they pass closest to a "
         "singular posture: they cross q2 = π where the path is |x| ≈ 0.5 m from the base, so links 1-2 "
-        "fold with link 3 nearly in line (measured: ACC q = (1.42, 3.19, 0.12) at s = 0.736, "
-        "σ = 0.049; WPV q3 = 0.40 at s = 0.733), while the optimum crosses q2 = π with q3 ≈ 1.9 "
-        "rad. The thesis' 0.53-0.56 s "
+        "fold with link 3 nearly in line, while the optimum crosses q2 = π with link 3 bent. "
+        "The thesis' 0.53-0.56 s "
         "are not reached with its printed parameters; its q0 and tuning procedure (a grid search per "
         "task) are as printed, so the cause is presumably a different joint path (the thesis' dynamics "
-        "give a 3 % different optimum, whose Cartesian curve the methods follow differently near the "
+        "give a different optimum (the collocation note below), whose Cartesian curve the methods follow differently near the "
         "fold); we did not tune to close it",
         "Cartesian spline of the optimum: Task 1's curve has a hook at its start (curvature "
         f"{pq[0]['max_curvature']:.0f} 1/m at s = {pq[0]['s_max_curvature']:.3f}: the rest-to-rest "
         "motion first moves the task point across the later direction); resampling the motion at 400 "
         "instants instead of the knots (cartesian_path_of(samples=400)) sharpens it and ACC then loses "
-        "the path at s ≈ 0.04 (measured); WPV/PGV change by < 0.3 %",
+        "the path near its start; WPV/PGV barely change",
         "elementwise reading Q.^γ (acc_el, wpv_el; labkit's sign(Q)|Q|^γ where Q has negative entries, "
         "MATLAB would return complex numbers there): identical to the matrix reading at γ = 1 (Task 2), "
         "not defined at γ = 0 (Task 3 ACC), and for γ < 1 Q.^γ is not positive definite along these "
@@ -201,8 +200,7 @@ def table_2_3(full: bool = True, out: Optional[Path] = None) -> dict:
     notes += [
         f"direct collocation: {cfg['scheme']}, N = {cfg['N']} intervals, IPOPT (CasADi); bounds "
         f"±20 Nm, ±10 rad/s, q̇(0) = q̇(t_f) = 0; initial guess: straight joint line to the IK "
-        f"solution of x_f nearest q0 (measured once at N = 30 against guesses aimed at 12 random IK "
-        f"branches: none gave a shorter t_f)",
+        f"solution of x_f nearest q0 (guesses aimed at other IK branches gave no shorter t_f)",
         "labkit's collocation times are "
         + ", ".join(f"{100 * (x - 1):+.1f} %" for x in ratios)
         + " from the thesis' on Tasks 1-3: a uniform offset, as a model difference would give (t_f "
@@ -210,8 +208,7 @@ def table_2_3(full: bool = True, out: Optional[Path] = None) -> dict:
         "TOPP on the collocation joint path (not-a-knot spline through the knots, chord-length s, "
         f"grid {cfg['grid']}): " + ", ".join(f"{100 * g:+.2f} %" for g in gaps)
         + " longer than collocation (thesis: 'exactly equal'); collocation enforces the bounds "
-          "at its knots only, TOPP along the whole spline; the gap shrinks with N "
-          "(measured on Task 1: 1.5 % at N = 60, 1.0 % at N = 240)",
+          "at its knots only, TOPP along the whole spline; the gap shrinks with N",
         "the two-step methods follow the Cartesian spline through f(q*(t_k)) from the same q0 "
         f"(labkit.ch2.plan, Δs = {cfg['ds']:g}, TOPP grid {cfg['grid']}, velocity bounds on), with "
         "Table 2.3's parameters: D = d·I, PGV δ as written in (2.12); `pgv_per_step` is the other "
@@ -219,8 +216,8 @@ def table_2_3(full: bool = True, out: Optional[Path] = None) -> dict:
         "columns: colloc = direct-collocation t_f [s], topp_on_path = TOPP on its joint path, "
         "acc/wpv/pgv = two-step t_f on its Cartesian path, thesis_* = Table 2.3 (Sec. 2.4 text for "
         "the (2.35) row)",
-        "between knots the trapezoidal q̇ interpolant overshoots the velocity bound by a few % "
-        "(q̈ ringing); min_time_ptp(..., smoothing=1e-4) removes it for +0.4 % t_f on Task 1",
+        "between knots the trapezoidal q̇ interpolant overshoots the velocity bound "
+        "(q̈ ringing); min_time_ptp(..., smoothing=1e-4) removes it at a small cost in t_f",
         "(2.35) row: the thesis' 0.4544 s example (Fig. 2.12) prints neither its q0 ('chosen "
         "randomly') nor q_f, so it cannot be reproduced; labkit's example uses Task 3's q0 and "
         "x_f with q_f = the IK solution nearest q0, Task 3's two-step parameters, and shows the "

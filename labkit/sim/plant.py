@@ -616,7 +616,7 @@ class PyBulletPlant(_PlantBase):
 
     def step(self, tau) -> None:
         """One step of dt with τ held (the torque command lasts one step: re-sent every time)."""
-        # the per-step cost is mostly Python around a 3 µs stepSimulation: checks on plain
+        # the per-step cost is mostly Python around a short stepSimulation: checks on plain
         # lists, and the state read after the step is kept for the next state() call
         if isinstance(tau, np.ndarray) and tau.shape == (self.robot.dof,):
             forces = tau.tolist()
