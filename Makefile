@@ -36,9 +36,11 @@ sysdeps:
 demo: $(STAMP)
 	MPLBACKEND=Agg $(BIN)/labkit demo --out demo-output $(DEMO_ARGS)
 
-# The lint first (seconds; [tool.ruff] in pyproject.toml), then the suite.
+# The lint and the type check of the core packages first ([tool.ruff], [tool.mypy] in pyproject.toml),
+# then the suite.
 lint: $(STAMP)
 	$(BIN)/ruff check
+	$(BIN)/mypy
 
 test: sysdeps $(STAMP) lint
 	MPLBACKEND=Agg $(BIN)/python -m pytest

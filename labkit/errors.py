@@ -34,6 +34,7 @@ renders it), and a layer that calls a step function under other names renames th
 from __future__ import annotations
 
 import math
+from typing import Any
 
 
 def _fmt(v) -> str:
@@ -117,6 +118,9 @@ class Message(str):
         ("use q0_policy='shift' to start on the path", 'use --shift-path to start on the path')
     """
 
+    parts: tuple
+    limit: int | None
+
     def __new__(cls, parts, limit=None):
         parts = _parts(parts) or ()
         text = _render(parts, None)
@@ -162,8 +166,8 @@ class LabkitError(Exception):
     (see each class), stored as attributes, from which the message is built when none is given.
     ``hint`` is what to do about it (same kinds of parts), appended after a semicolon."""
 
-    #: the fields a subclass knows, in message order
-    FIELDS: tuple = ()
+    #: the fields a subclass knows, in message order (each also annotated, for type checkers)
+    FIELDS: tuple[str, ...] = ()
 
     def __init__(self, message=None, *, hint=None, **fields):
         unknown = set(fields) - set(self.FIELDS)
@@ -267,7 +271,10 @@ class InputError(LabkitError, ValueError):
     Fields: ``name`` (the Python parameter name, e.g. ``"ds"``, or a task file's key),
     ``value`` (what was given), ``expected`` (what would be accepted)."""
 
-    FIELDS = ("name", "value", "expected")
+    FIELDS: tuple[str, ...] = ("name", "value", "expected")
+    name: Any
+    value: Any
+    expected: Any
 
     def describe(self, namer=None) -> str:
         name = (namer or python_name)(self.name) if isinstance(self.name, str) else self.name
@@ -297,6 +304,11 @@ class SingularityError(LabkitError):
     ``sigma_min`` (its smallest singular value), ``what`` (which matrix: "J", "A", ...)."""
 
     FIELDS = ("what", "s", "t", "q", "sigma_min")
+    what: Any
+    s: Any
+    t: Any
+    q: Any
+    sigma_min: Any
 
     def describe(self, namer=None) -> str:
         where = ", ".join(f"{k} = {_fmt(getattr(self, k))}" for k in ("s", "t", "q")
@@ -314,6 +326,11 @@ class InfeasibleError(LabkitError):
     (``"torque"`` or ``"velocity"``), ``value`` (what the joint would need there), ``limit``."""
 
     FIELDS = ("s", "joint", "bound", "value", "limit")
+    s: Any
+    joint: Any
+    bound: Any
+    value: Any
+    limit: Any
 
     def describe(self, namer=None) -> str:
         msg = "no feasible time parameterization"
@@ -332,6 +349,10 @@ class DivergenceError(LabkitError):
     Fields: ``t`` (time, or ``s`` along a path), ``q``, ``cause`` (what grew: "‖q̇‖ > 10 q̇_max", ...)."""
 
     FIELDS = ("t", "s", "q", "cause")
+    t: Any
+    s: Any
+    q: Any
+    cause: Any
 
     def describe(self, namer=None) -> str:
         where = ", ".join(f"{k} = {_fmt(getattr(self, k))}" for k in ("t", "s", "q")
@@ -347,6 +368,11 @@ class WorkspaceError(LabkitError):
     (True when the cause is a singular configuration rather than drift)."""
 
     FIELDS = ("s", "q", "x", "error", "singular")
+    s: Any
+    q: Any
+    x: Any
+    error: Any
+    singular: Any
 
     def describe(self, namer=None) -> str:
         msg = "the path leaves the workspace"
@@ -374,6 +400,11 @@ class StartOffPathError(InputError):
     """
 
     FIELDS = ("name", "value", "expected", "distance", "limit", "x0", "fx0", "remedies")
+    distance: Any
+    limit: Any
+    x0: Any
+    fx0: Any
+    remedies: Any
 
     def __init__(self, message=None, *, hint=None, **fields):
         fields.setdefault("expected", f"f(q0) within {_fmt(fields.get('limit'))} m of the path start x(0)")

@@ -140,6 +140,7 @@ def _package_for_folder(folder: Path) -> str:
     if pkg not in sys.modules:
         spec = importlib.util.spec_from_file_location(
             pkg, folder / "__init__.py", submodule_search_locations=[str(folder)])
+        assert spec is not None and spec.loader is not None  # a .py location always has its loader
         mod = importlib.util.module_from_spec(spec)
         sys.modules[pkg] = mod
         if (folder / "__init__.py").exists():

@@ -66,7 +66,7 @@ def translate_spec(spec: dict, offset) -> dict:
     lengths and angles unchanged): what ``shift_path`` does to make x(0) = f(q0)."""
     off = np.asarray(offset, float)
     out = dict(spec)
-    for k in POINT_KEYS.get(spec.get("type"), ()):
+    for k in POINT_KEYS.get(str(spec.get("type")), ()):
         if k in out:
             out[k] = (np.asarray(out[k], float) + off).tolist()
     return out

@@ -123,7 +123,7 @@ def build_urdf(arm: Arm) -> str:
     out.append(f'    <visual><origin xyz="0 0 {-arm.radius * 1.5:.4g}"/><geometry><cylinder radius="{arm.radius * 2.2:.4g}" length="{arm.radius * 3:.4g}"/></geometry><material name="joint"/></visual>')
     out.append("  </link>")
     prev = "base_link"
-    prev_origin = ((0, 0, 0), (0, 0, 0))
+    prev_origin = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
     for i, L in enumerate(arm.links, start=1):
         name = f"link{i}"
         # joint i

@@ -81,7 +81,7 @@ def _plane_frame(center: np.ndarray, normal, first_dir: np.ndarray, where: str):
     In 2-D the plane is the x-y plane (n = +z implicit; a normal (0, 0, ±1) is accepted so a
     clockwise arc can also be written with a negative normal)."""
     m = center.size
-    nrm = np.linalg.norm(first_dir)
+    nrm = float(np.linalg.norm(first_dir))
     if nrm < 1e-12:
         raise InputError(f"{where}: the in-plane direction is zero (start point equal to the "
                          f"center, or a zero major_axis_dir); give a point/direction off the "

@@ -135,7 +135,7 @@ class TaskFile:
     def chapters(self) -> list[int]:
         """The chapters its chapter-specific tables belong to ([limits]: 2; [timing],
         [controller]: 3)."""
-        return sorted({TABLES[t][0] for t in TABLES if TABLES[t][0] and getattr(self, t)})
+        return sorted({ch for t, (ch, _) in TABLES.items() if ch is not None and getattr(self, t)})
 
     def ignored_by(self, chapter: int) -> list[str]:
         """The tables present that a command of ``chapter`` does not read."""
