@@ -1,4 +1,4 @@
-"""Bench items of the grader (see labkit.bench): one full grading of the reference on hidden
+"""Bench items of the grader (labkit.grading): one full grading of the reference on hidden
 inputs (the autograder's work for one submission; goal under 30 s on a 2-core machine), and a
 batch of 20 submissions graded with 2 local workers against 1 in the same run (goal: at most
 0.6x the time)."""
