@@ -51,10 +51,14 @@ def wrap_title(title: str, width_in: float, fontsize: float = 11.0) -> str:
         Normalized joint velocities and
         torques vs s, ACC on ur10 'line'
     """
+    import re
     import textwrap
 
     chars = max(20, int(width_in * 72.0 / (0.55 * fontsize)))
-    return "\n".join(textwrap.wrap(title, chars)) or title
+    # a line break inside $...$ would leave two halves of a formula that mathtext cannot parse
+    glue = "\x00"
+    held = re.sub(r"\$[^$]*\$", lambda m: m.group(0).replace(" ", glue), title)
+    return ("\n".join(textwrap.wrap(held, chars)) or held).replace(glue, " ")
 
 
 def set_title(ax, title: str, fontsize: float = 10.0):
@@ -78,8 +82,10 @@ def phase_plane(ax, topp, title: str | None = None, mvc_cap: float | None = None
     s = np.asarray(topp.grid, float)
     sd = np.asarray(topp.sd, float)
     cap = mvc_cap if mvc_cap is not None else 3.0 * max(float(np.nanmax(sd)), 1e-9)
-    mvc_t = _clip(getattr(topp, "mvc_t", None), cap)
-    mvc_v = _clip(getattr(topp, "mvc_v", None), cap) if getattr(topp, "velocity_limits", True) else None
+    raw_t = getattr(topp, "mvc_t", None)
+    raw_v = getattr(topp, "mvc_v", None) if getattr(topp, "velocity_limits", True) else None
+    mvc_t = _clip(raw_t, cap)
+    mvc_v = _clip(raw_v, cap)
     if mvc_t is not None:
         ax.plot(s, mvc_t, "-", color=MVC_COLOR, lw=1.6, zorder=2, label=r"MVC$_t$ (torque)")
     ax.plot(s, sd, "-", color=PROFILE_COLOR, lw=1.3, zorder=3,
@@ -89,15 +95,34 @@ def phase_plane(ax, topp, title: str | None = None, mvc_cap: float | None = None
                     for d in getattr(topp, "refinements", []) or [])
         ax.plot(s, mvc_v, ":", color=MVC_V_COLOR, lw=2.0, zorder=4,
                 label=r"MVC$_v$ (velocity" + (", tightened bounds TOPP imposed)" if tight else ")"))
-    ax.set_xlabel("path parameter s [-]")
+    capped = is_capped(raw_t, cap) or is_capped(raw_v, cap)
+    ax.set_xlabel("path parameter $s$ [-]")
     ax.set_ylabel(r"$\dot s$ [1/s]")
     ax.set_xlim(s[0], s[-1])
-    ax.set_ylim(0, None)
+    if capped:
+        # the plateau is the display cap, not a bound: shade above it and say so
+        top = 1.12 * cap
+        ax.axhspan(cap, top, color="0.85", alpha=0.6, lw=0, zorder=1)
+        ax.axhline(cap, color="0.45", ls=(0, (4, 3)), lw=0.9, zorder=1)
+        ax.text(0.5 * (s[0] + s[-1]), 0.5 * (cap + top), r"MVC above this line (drawn capped at 3 max $\dot s^*$)",
+                ha="center", va="center", fontsize=8, color="0.25", zorder=5)
+        ax.set_ylim(0, top)
+    else:
+        ax.set_ylim(0, None)
     ax.grid(alpha=0.3)
-    ax.legend(loc="best", fontsize=8)
+    # below the axes: inside, 'best' still covers an MVC dip or the profile's switch points
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=3, fontsize=8, frameon=False)
     if title:
         set_title(ax, title)
     return ax
+
+
+def is_capped(v, cap) -> bool:
+    """Whether an MVC rises above the display cap anywhere (then the figure marks the cap)."""
+    if v is None:
+        return False
+    v = np.asarray(v, float)
+    return bool(v.size and np.any(v[~np.isnan(v)] > cap))
 
 
 def _clip(v, cap):
@@ -191,16 +216,20 @@ def normalized(ax_qd, ax_tau, topp, robot, against: str = "s", tau_scale: float 
     x = np.asarray(_s_samples(topp) if against == "s" else topp.t, float)
     qd = np.asarray(topp.qd, float) / robot.qd_max
     tau = np.asarray(topp.tau, float) / robot.tau_max
-    xl = "path parameter s [-]" if against == "s" else "time t [s]"
+    xl = "path parameter $s$ [-]" if against == "s" else "time $t$ [s]"
     for ax, y, sc, lab in ((ax_qd, qd, qd_scale, r"$\dot q_i / \dot q_{i,\max}$"),
                            (ax_tau, tau, tau_scale, r"$\tau_i / \tau_{i,\max}$")):
         if ax is None:
             continue
         for i in range(y.shape[1]):
             ax.plot(x, y[:, i], color=JOINT_COLORS[i % len(JOINT_COLORS)], lw=1.3, label=f"joint {i + 1}")
-        if sc:  # no line for bounds that were not imposed (Table 2.1: torque only)
+        if sc:
             for v in (sc, -sc):
                 ax.axhline(v, color="0.3", ls="--", lw=0.9, label="imposed bound" if v > 0 else None)
+        else:  # no line for a bound that was not imposed (Table 2.1: torque only), and a word why
+            ax.text(0.99, 0.97, "not bounded: no limit imposed in this plan", transform=ax.transAxes,
+                    ha="right", va="top", fontsize=8, color="0.25",
+                    bbox={"facecolor": "white", "edgecolor": "0.7", "alpha": 0.9, "pad": 2})
         ax.set_ylabel(lab)
         ax.set_xlabel(xl)
         ax.set_xlim(x[0], x[-1])

@@ -25,6 +25,8 @@ import numpy as np
 from labkit.outputs import claim  # noqa: E402
 
 from labkit.ch3.metrics import norms  # noqa: E402
+from labkit.figures.ch2 import JOINT_COLORS  # noqa: E402  one colour per joint in every figure
+
 
 def _record(run):
     """The run's method record (labkit.methods), or None for a name no record has."""
@@ -42,6 +44,13 @@ def colour(run, fallback: str = "0.3") -> str:
 def style(run) -> str:
     rec = _record(run)
     return rec.style if rec is not None else "-"
+
+
+def method_colour(name: str, fallback: str = "0.3") -> str:
+    """A method's colour by its name (its record's)."""
+    from types import SimpleNamespace
+
+    return colour(SimpleNamespace(method=name), fallback)
 
 
 def _label(run) -> str:
@@ -70,7 +79,7 @@ def _suptitle(fig, title: str, fontsize: float = 11.0):
 
 def _mark_end(ax, run):
     if not run.ok:
-        ax.axvline(run.t[-1], color=colour(run, "k"), lw=0.8, ls=":")
+        ax.axvline(run.t[-1], color=colour(run), lw=0.8, ls=":")
 
 
 #: on a log axis, values below this fraction of the highest peak are taken as zero (round-off of a
@@ -106,13 +115,14 @@ def norms_over_time(ax_qd, ax_tau, runs, title: str | None = None):
         _mark_end(ax_tau, run)
     _clip_axis(ax_qd, vq)
     _clip_axis(ax_tau, vt)
-    ax_qd.set_ylabel("‖q̇‖ [rad/s]")
-    ax_tau.set_ylabel("‖τ‖ [Nm]")
-    ax_tau.set_xlabel("t [s]")
+    ax_qd.set_ylabel(r"$\|\dot q\|$ [rad/s]")
+    ax_tau.set_ylabel(r"$\|\tau\|$ [Nm]")
+    ax_tau.set_xlabel("$t$ [s]")
     for ax in (ax_qd, ax_tau):
         ax.grid(alpha=0.3)
         ax.set_xlim(left=0)
-    ax_qd.legend(fontsize=8, loc="best")
+    # outside the axes: inside, it covers the late peaks the figure is about
+    ax_qd.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
     if title:
         bbox = ax_qd.get_position()
         ax_qd.set_title(_wrap(title, 0.95 * bbox.width * ax_qd.figure.get_figwidth(), 10), fontsize=10)
@@ -124,28 +134,64 @@ def save_norms(runs, path, title: str = "Joint velocity and torque norms") -> Pa
     return _save(fig, path)
 
 
-def save_joints(runs, path, title: str = "Joint positions") -> Path:
-    """Joint positions q_i(t) of each run in its own panel (Figs. 3.9, 3.13)."""
-    return _save(joints_figure(runs, title), path)
+def save_joints(runs, path, title: str = "Joint positions", limits=None) -> Path:
+    """Joint positions q_i(t) of each run in its own panel (Figs. 3.9, 3.13), the joint limits
+    dashed in the joint's colour where a run comes near them or passes them."""
+    return _save(joints_figure(runs, title, limits), path)
 
 
-def joints_figure(runs, title: str = "Joint positions"):
-    """The figure of :func:`save_joints`, laid out (the caller closes or saves it)."""
+def _robot_limits(runs):
+    try:
+        from labkit.model.robot import load
+
+        r = load(runs[0].robot)
+        return np.asarray(r.q_min, float), np.asarray(r.q_max, float)
+    except Exception:  # noqa: BLE001 - a robot file run, or no robot: no limits to draw
+        return None
+
+
+def near_limits(runs, limits, margin: float = 0.1) -> list[int]:
+    """Joints whose motion in any run comes within ``margin`` × its range of a finite limit (or
+    passes it): the ones whose limits the figure draws."""
+    if limits is None:
+        return []
+    lo, hi = limits
+    out = []
+    for i in range(len(lo)):
+        if not (np.isfinite(lo[i]) and np.isfinite(hi[i])):
+            continue
+        m = margin * (hi[i] - lo[i])
+        if any(np.nanmin(r.q[:, i]) < lo[i] + m or np.nanmax(r.q[:, i]) > hi[i] - m for r in runs):
+            out.append(i)
+    return out
+
+
+def joints_figure(runs, title: str = "Joint positions", limits=None):
+    """The figure of :func:`save_joints`, laid out (the caller closes or saves it). ``limits``:
+    (q_min, q_max), default the robot's."""
     runs = list(runs)
+    limits = _robot_limits(runs) if limits is None else limits
+    shown = near_limits(runs, limits)
     # one y scale for all panels: the methods are compared by eye
     fig, axes = plt.subplots(len(runs), 1, figsize=(8.8, 2.3 * len(runs) + 0.9), sharex=True, sharey=True,
                              squeeze=False)
-    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for ax, run in zip(axes[:, 0], runs):
         for i in range(run.q.shape[1]):
-            ax.plot(run.t, run.q[:, i], color=colors[i % len(colors)], lw=1.4, label=f"q{i + 1}")
-        ax.set_ylabel("q [rad]")
-        ax.set_title(_label(run), fontsize=9, loc="left", color=colour(run, "k"))
+            ax.plot(run.t, run.q[:, i], color=JOINT_COLORS[i % len(JOINT_COLORS)], lw=1.4, label=f"$q_{i + 1}$")
+        for i in shown:
+            c = JOINT_COLORS[i % len(JOINT_COLORS)]
+            for v in (limits[0][i], limits[1][i]):
+                ax.axhline(v, color=c, ls=(0, (5, 3)), lw=0.9, alpha=0.8)
+        ax.set_ylabel("$q$ [rad]")
+        ax.set_title(_label(run), fontsize=9, loc="left", color=colour(run))
         ax.grid(alpha=0.3)
         _mark_end(ax, run)
+    if shown:
+        axes[0, 0].plot([], [], color="0.3", ls=(0, (5, 3)), lw=0.9,
+                        label="joint limit (" + ", ".join(f"$q_{i + 1}$" for i in shown) + ")")
     # outside the axes: inside, it hides the very curves the figure is about
     axes[0, 0].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
-    axes[-1, 0].set_xlabel("t [s]")
+    axes[-1, 0].set_xlabel("$t$ [s]")
     _suptitle(fig, title)
     fig.tight_layout()
     return fig
@@ -259,40 +305,109 @@ def strobe_figure(robot, runs, title: str = "Stroboscopic view", n_frames: int =
     return fig
 
 
+def _preview(run):
+    T = run.params.get("preview")
+    return 0.0 if T is None else float(T)
+
+
+def preview_highlights(runs, k: int = 4) -> list[int]:
+    """Indices of the runs a preview sweep draws over time: MTN (T = 0), the smallest and the
+    largest window, and the window with the smallest peak ‖τ‖ (the sweep's best), at most ``k``."""
+    from labkit.ch3.metrics import peak_tau_norm
+
+    order = sorted(range(len(runs)), key=lambda i: _preview(runs[i]))
+    mbp = [i for i in order if _preview(runs[i]) > 0]
+    pick = [order[0]]
+    if mbp:
+        best = min(mbp, key=lambda i: peak_tau_norm(runs[i].tau) if runs[i].ok else np.inf)
+        pick += [mbp[0], best, mbp[-1]]
+    out = []
+    for i in pick:
+        if i not in out:
+            out.append(i)
+    return out[:k]
+
+
 def save_preview_sweep(runs, path, title: str = "MBP with different preview windows T",
                        show_tau: bool = True) -> Path:
-    """‖q̇‖ (and ‖τ‖) of MBP for several previews T (Figs. 3.4, 3.6, 3.10), colour = T."""
+    """The figure of :func:`preview_sweep_figure` as a PNG."""
+    return _save(preview_sweep_figure(runs, title, show_tau), path, tight=False)
+
+
+def preview_sweep_figure(runs, title: str = "MBP with different preview windows T", show_tau: bool = True):
+    """MBP for several previews T (Figs. 3.4, 3.6, 3.10) as a summary and small multiples: the
+    mean and peak ‖τ‖ and the oscillation of ‖q̇‖ against T (MTN at T = 0 as a line), then ‖q̇‖(t)
+    and ‖τ‖(t) of a few highlighted windows (:func:`preview_highlights`), each in its own panel so
+    one window's oscillation does not cover the others."""
+    from labkit.ch3.metrics import mean_tau_norm, oscillation, peak_tau_norm
+
     runs = list(runs)
-    nrow = 2 if show_tau else 1
-    fig, axes = plt.subplots(nrow, 1, figsize=(8, 3.4 * nrow + 0.3), sharex=True, squeeze=False)
-    cmap = plt.get_cmap("viridis")
-    vq, vt = [], []
-    for i, run in enumerate(runs):
-        c = cmap(i / max(1, len(runs) - 1))
-        T = run.params.get("preview")
-        rec = _record(run)
-        lab = f"T = 0 ({rec.label if rec else run.method.upper()})" if T is None else f"T = {T:g} s"
-        if not run.ok:
-            lab += f" (diverged at {run.diverged_at:.2f} s)"
-        v = norms(run.qd)
-        vq.append(v)
-        axes[0, 0].plot(run.t, v, color=c, lw=1.3, label=lab)
-        if show_tau:
-            tn = norms(run.tau)
-            vt.append(tn)
-            axes[1, 0].plot(run.t, tn, color=c, lw=1.3, label=lab)
-    _clip_axis(axes[0, 0], vq)
-    axes[0, 0].set_ylabel("‖q̇‖ [rad/s]")
-    if show_tau:
-        _clip_axis(axes[1, 0], vt)
-        axes[1, 0].set_ylabel("‖τ‖ [Nm]")
-    for ax in axes[:, 0]:
+    mtn = [r for r in runs if _preview(r) == 0.0]
+    mbp = sorted([r for r in runs if _preview(r) > 0], key=_preview)
+    picks = [runs[i] for i in preview_highlights(runs)]
+    ncol = max(1, len(picks))
+    nrow = 3 if show_tau else 2
+    fig = plt.figure(figsize=(3.1 * ncol + 0.8, 2.6 * nrow + 0.9))
+    gs = fig.add_gridspec(nrow, ncol)
+    c_mbp, c_mtn = method_colour("mbp"), method_colour("mtn")
+    # summary: the metrics against T
+    ax_s = fig.add_subplot(gs[0, : max(1, ncol // 2 + ncol % 2)])
+    ax_o = fig.add_subplot(gs[0, max(1, ncol // 2 + ncol % 2):]) if ncol > 1 else None
+    Ts = np.array([_preview(r) for r in mbp])
+    done = np.array([r.ok for r in mbp], bool)
+    if len(mbp):
+        mean = np.array([mean_tau_norm(r.t, r.tau) for r in mbp])
+        peak = np.array([peak_tau_norm(r.tau) for r in mbp])
+        ax_s.plot(Ts, peak, "o-", color=c_mbp, lw=1.5, ms=4, label=r"MBP peak $\|\tau\|$")
+        ax_s.plot(Ts, mean, "s--", color=c_mbp, lw=1.2, ms=3.5, label=r"MBP mean $\|\tau\|$")
+        if (~done).any():
+            ax_s.plot(Ts[~done], peak[~done], "x", color="k", ms=8, label="diverged")
+        if ax_o is not None:
+            osc = np.array([oscillation(r.t, r.qd) for r in mbp])
+            ax_o.plot(Ts, osc, "o-", color=c_mbp, lw=1.5, ms=4, label="MBP")
+    for r in mtn:
+        ax_s.axhline(peak_tau_norm(r.tau), color=c_mtn, lw=1.2, label=r"MTN peak $\|\tau\|$ (T = 0)")
+        ax_s.axhline(mean_tau_norm(r.t, r.tau), color=c_mtn, lw=1.0, ls="--", label=r"MTN mean $\|\tau\|$")
+        if ax_o is not None:
+            ax_o.axhline(oscillation(r.t, r.qd), color=c_mtn, lw=1.2, label="MTN (T = 0)")
+    for ax in (ax_s, ax_o):
+        if ax is None:
+            continue
+        ax.set_xscale("log")
+        ax.set_xlabel("preview window $T$ [s]")
+        ax.grid(alpha=0.3, which="both")
+        vals = np.abs(np.concatenate([np.asarray(ln.get_ydata(), float) for ln in ax.get_lines()] or [[1.0]]))
+        vals = vals[np.isfinite(vals) & (vals > 0)]
+        if vals.size and vals.max() > 20 * vals.min():
+            ax.set_yscale("log")  # MTN's or a short window's peak is orders above the good windows'
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(0.0, -0.28), ncol=2, frameon=False)
+    ax_s.set_ylabel(r"$\|\tau\|$ [Nm]")
+    if ax_o is not None:
+        ax_o.set_ylabel(r"oscillation of $\|\dot q\|$ [rad/s]")
+    # small multiples of the highlighted windows, over time
+    for j, r in enumerate(picks):
+        c = c_mtn if _preview(r) == 0.0 else c_mbp
+        lab = "MTN (T = 0)" if _preview(r) == 0.0 else f"MBP, T = {_preview(r):g} s"
+        if not r.ok:
+            lab += f", diverged at {r.diverged_at:.2f} s"
+        ax = fig.add_subplot(gs[1, j])
+        ax.plot(r.t, norms(r.qd), color=c, lw=1.3)
+        ax.set_title(lab, fontsize=9, color=c)
         ax.grid(alpha=0.3)
-        ax.set_xlim(left=0)
-    axes[-1, 0].set_xlabel("t [s]")
-    axes[0, 0].legend(fontsize=7, ncol=2, loc="best")
-    axes[0, 0].set_title(title)
-    return _save(fig, path)
+        if j == 0:
+            ax.set_ylabel(r"$\|\dot q\|$ [rad/s]")
+        if show_tau:
+            ax2 = fig.add_subplot(gs[2, j], sharex=ax)
+            ax2.plot(r.t, norms(r.tau), color=c, lw=1.3)
+            ax2.grid(alpha=0.3)
+            ax2.set_xlabel("$t$ [s]")
+            if j == 0:
+                ax2.set_ylabel(r"$\|\tau\|$ [Nm]")
+        else:
+            ax.set_xlabel("$t$ [s]")
+    _suptitle(fig, title + f" ({len(mbp)} windows; over time: {len(picks)} of them, each on its own scale)")
+    fig.tight_layout()
+    return fig
 
 
 def _save(fig, path, tight: bool = True) -> Path:

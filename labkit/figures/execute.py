@@ -21,7 +21,9 @@ AXIS_COLORS = ["#d62728", "#2ca02c", "#1f77b4"]  # x, y, z
 
 def label(ex) -> str:
     """'ACC on lwr4 line, pd ω = 30 rad/s, mismatch: …' for titles and legends."""
-    return (f"{ex.plan.method_record.label} on {ex.robot.name} '{ex.plan.task}', {ex.gains.controller} "
+    from labkit.figures import labels
+
+    return (f"{labels.title(ex.plan.method_record, ex.plan.params)} on {ex.robot.name} '{ex.plan.task}', {ex.gains.controller} "
             f"ω = {ex.gains.bandwidth:g} rad/s, {ex.plant} plant, mismatch: {ex.mismatch.describe()}")
 
 
@@ -40,7 +42,7 @@ def joints_figure(ex, title: str = ""):
     t = ex.t
     n = len(t)
     for ax, planned, executed, scale, ylab, bound in (
-            (axs[1], ex.ref.q[:n], ex.q, None, "q [rad]", None),
+            (axs[1], ex.ref.q[:n], ex.q, None, "$q$ [rad]", None),
             (axs[2], ex.ref.qd[:n] / r.qd_max, ex.qd / r.qd_max, None, r"$\dot q_i/\dot q_{i,\max}$",
              ex.plan.qd_scale if ex.plan.velocity_limits else None),
             (axs[3], ex.ref.tau[:n] / r.tau_max, ex.tau / r.tau_max, None, r"$\tau_i/\tau_{i,\max}$",
@@ -56,19 +58,42 @@ def joints_figure(ex, title: str = ""):
                 ax.axhline(v, color="0.4", lw=0.8, ls="-.", label="planned bound" if v > 0 else None)
             for v in (1.0, -1.0):
                 ax.axhline(v, color="k", lw=0.8, label="nominal limit" if v > 0 else None)
+        elif ax is axs[2]:  # the plan imposed no velocity limit: no line, and a word why
+            ax.text(0.99, 0.97, "not bounded: no velocity limit imposed in the plan", transform=ax.transAxes,
+                    ha="right", va="top", fontsize=8, color="0.25",
+                    bbox={"facecolor": "white", "edgecolor": "0.7", "alpha": 0.9, "pad": 2})
+        if ax is axs[1]:
+            _joint_limits(ax, r, [planned, executed])
         _mark_tf(ax, ex)
         ax.set_ylabel(ylab)
-        ax.set_xlabel("t [s]")
+        ax.set_xlabel("$t$ [s]")
         ax.set_xlim(t[0], t[-1])
         ax.grid(alpha=0.3)
         _legend_right(ax)
     axs[1].set_title("planned (dashed) and executed (solid) joint positions", fontsize=10)
     axs[2].set_title("normalized joint velocities", fontsize=10)
     axs[3].set_title("normalized joint torques: planned, and applied by the plant "
-                     f"(clipped at τ_max in {100 * ex.summary()['clipped_fraction']:.1f} % of the samples)",
+                     rf"(clipped at $\tau_{{\max}}$ in {100 * ex.summary()['clipped_fraction']:.1f} % of the samples)",
                      fontsize=10)
     fig.suptitle(title or label(ex), fontsize=11)
     return fig
+
+
+def _joint_limits(ax, robot, qs):
+    """The limits of the joints that come near them (dashed, in the joint's colour)."""
+    from types import SimpleNamespace
+
+    from labkit.figures.ch3 import near_limits
+
+    lim = (np.asarray(robot.q_min, float), np.asarray(robot.q_max, float))
+    shown = near_limits([SimpleNamespace(q=np.asarray(q, float)) for q in qs], lim)
+    for i in shown:
+        for v in (lim[0][i], lim[1][i]):
+            ax.axhline(v, color=JOINT_COLORS[i % len(JOINT_COLORS)], ls=(0, (5, 3)), lw=0.9, alpha=0.8)
+    if shown:
+        ax.plot([], [], color="0.3", ls=(0, (5, 3)), lw=0.9,
+                label="joint limit (" + ", ".join(f"joint {i + 1}" for i in shown) + ")")
+    return shown
 
 
 def save_joints(ex, path, title: str = ""):
@@ -178,7 +203,9 @@ def write_figures(ex, folder, which=FIGURES) -> list:
 
 
 def stem(ex) -> str:
-    return f"{ex.robot.name}_{ex.plan.task}_{ex.plan.method}_executed".replace("/", "-")
+    from labkit.figures import labels
+
+    return f"{ex.robot.name}_{ex.plan.task}_{labels.tag(ex.plan.method_record, ex.plan.params)}_executed".replace("/", "-")
 
 
 def save_table_2_8(rows, path, title: str = ""):

@@ -13,22 +13,19 @@ FIGURES = ("phase", "strobe", "normalized-s", "normalized-t")
 
 
 def stem(r) -> str:
-    """The file-name stem of a plan's figures: robot, task, method, and the Q_γ reading when it
-    is the other one (so both readings can live in one folder)."""
-    out = f"{r.robot.name}_{r.task}_{r.method}".replace("/", "-")
-    if getattr(r.params, "gamma_mode", None) == "elementwise" and r.method_record.traits.get("q_gamma"):
-        out += "_elementwise"
-    return out
+    """The file-name stem of a plan's figures: robot, task, method and the parameters that tell
+    its runs apart (:func:`labkit.figures.labels.tag`: 'planar3r_line_pgv_delta5'), so plans
+    with other parameters or the other Q_γ reading can live in one folder."""
+    from labkit.figures import labels
+
+    return f"{r.robot.name}_{r.task}_{labels.tag(r.method_record, r.params)}".replace("/", "-")
 
 
 def tag(r) -> str:
-    """'ACC on planar3r 'line', Q_γ = …': what every title of the plan says."""
-    from labkit.ch2.methods import q_gamma_reading
+    """"PGV $\\delta$ = 5 on planar3r 'line'": what every title of the plan says (mathtext)."""
+    from labkit.figures import labels
 
-    m = r.method_record
-    out = f"{m.label} on {r.robot.name} '{r.task}'"
-    reading = q_gamma_reading(m, r.params)
-    return out + (f", {reading}" if reading else "")
+    return f"{labels.title(r.method_record, r.params)} on {r.robot.name} '{r.task}'"
 
 
 def write_figures(r, out, which=FIGURES) -> list:

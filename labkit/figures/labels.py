@@ -1,0 +1,83 @@
+"""What titles, legends and file names call a method run: its label with the parameters that
+tell one run from another, as mathtext (``PGV $\\delta$ = 5``) and as a file-name tag
+(``pgv_delta5``), both read from the method record (:meth:`labkit.methods.Method.used`).
+
+The parameters shown are the ones a user searches over (a ``sweep`` range in the record) and
+any the run set away from the record's default; the rest are in the run's JSON.
+
+Example:
+    >>> from labkit import methods
+    >>> pgv = methods.get("pgv")
+    >>> p = pgv.make_params({"delta": 5.0})
+    >>> title(pgv, p), tag(pgv, p)
+    ('PGV $\\\\delta$ = 5', 'pgv_delta5')
+    >>> wpv = methods.get("wpv")
+    >>> p = wpv.make_params({"gamma": 1.3, "gamma_mode": "elementwise"})
+    >>> title(wpv, p), tag(wpv, p)
+    ('WPV $\\\\gamma$ = 1.3, $Q_\\\\gamma = Q^{\\\\circ\\\\gamma}$ (entry-wise)', 'wpv_gamma1.3_elementwise')
+"""
+from __future__ import annotations
+
+import dataclasses
+
+#: mathtext symbol of each parameter name (the thesis' letters)
+SYMBOLS = {"delta": r"\delta", "gamma": r"\gamma", "delta2": r"\delta_2", "delta1_max": r"\delta_{1,\max}",
+           "damping": "d", "kp": "K_p", "kd": "K_d", "preview": "T", "ts": "T_s"}
+
+#: the readings of Q_γ (2.17), as titles say them
+READINGS = {"matrix": r"$Q_\gamma = \exp(\gamma \ln Q)$ (matrix)",
+            "elementwise": r"$Q_\gamma = Q^{\circ\gamma}$ (entry-wise)"}
+
+#: the parameter whose value is a reading, not a number: shown by name, in a tag only when it
+#: is not the default reading
+_READING = "gamma_mode"
+
+
+def shown(record, p) -> dict:
+    """The parameters a title shows: searched ones (a sweep range) and any away from the default,
+    in the record's order."""
+    if p is None:
+        return {}
+    values = dataclasses.asdict(p) if dataclasses.is_dataclass(p) else dict(p)
+    try:
+        default = dataclasses.asdict(record.defaults())
+    except TypeError:
+        default = {}
+    out = {}
+    for f in record.param_fields():
+        k = f.name
+        if k not in values:
+            continue
+        spec = record.param_spec(k)
+        if spec.get("sweep") or values[k] != default.get(k) or k == _READING and record.traits.get("q_gamma"):
+            out[k] = values[k]
+    return out
+
+
+def _num(v) -> str:
+    return f"{v:g}" if isinstance(v, (int, float)) and not isinstance(v, bool) else str(v)
+
+
+def title(record, p) -> str:
+    """'PGV $\\delta$ = 5', 'ACC $\\gamma$ = 0.8, $Q_\\gamma = Q^{\\circ\\gamma}$ (entry-wise)'."""
+    parts = []
+    for k, v in shown(record, p).items():
+        if k == _READING:
+            parts.append(READINGS.get(v, str(v)))
+        else:
+            sym = SYMBOLS.get(k)
+            parts.append(f"${sym}$ = {_num(v)}" if sym else f"{k} = {_num(v)}")
+    head = f"{record.label} {parts[0]}" if parts else record.label
+    return ", ".join([head] + parts[1:])
+
+
+def tag(record, p) -> str:
+    """'pgv_delta5', 'wpv_gamma1.3_elementwise': what file names carry."""
+    parts = [record.name]
+    for k, v in shown(record, p).items():
+        if k == _READING:
+            if v != "matrix":
+                parts.append(str(v))
+        else:
+            parts.append(f"{k}{_num(v)}")
+    return "_".join(parts).replace("/", "-").replace(" ", "")
