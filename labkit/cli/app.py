@@ -18,6 +18,7 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 
 import numpy as np  # noqa: E402
 import typer  # noqa: E402
+import typer.core  # noqa: E402
 from rich.console import Console  # noqa: E402
 from rich.table import Table  # noqa: E402
 
@@ -26,7 +27,22 @@ from rich.markup import escape  # noqa: E402
 from labkit import outputs  # noqa: E402
 from labkit.errors import InputError, LabkitError  # noqa: E402
 
-app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+#: the order ``labkit --help`` lists the commands in: look, plan, run, reproduce, learn, measure
+COMMAND_ORDER = ("robots", "show", "plan", "execute", "track", "sweep", "tune", "compare", "reproduce", "demo",
+                 "grade", "bench")
+
+
+class _Ordered(typer.core.TyperGroup):
+    def list_commands(self, ctx):
+        names = list(self.commands)
+        rank = {n: i for i, n in enumerate(COMMAND_ORDER)}
+        return sorted(names, key=lambda n: (rank.get(n, len(rank)), names.index(n)))
+
+
+# plain click help (rich_markup_mode=None): wraps to the terminal, readable at 80 columns, where
+# rich's boxed layout gives the help text a third of the width
+app = typer.Typer(cls=_Ordered, add_completion=True, no_args_is_help=True, pretty_exceptions_enable=False,
+                  rich_markup_mode=None,
                   help="labkit: optimal redundancy control of robot manipulators (Al Khudir's thesis), "
                        "headless in PyBullet with Pinocchio dynamics.")
 
@@ -47,8 +63,13 @@ def _root(version: bool = typer.Option(False, "--version", callback=_version, is
 
 
 # Piped output (make demo, CI logs) would otherwise be cut at 80 columns, breaking numbers.
-console = Console(width=None if sys.stdout.isatty() else 160)
-err_console = Console(stderr=True, width=None if sys.stderr.isatty() else 160)
+# COLUMNS set by the user wins in both cases.
+def _width(stream):
+    return None if stream.isatty() or os.environ.get("COLUMNS", "").isdigit() else 160
+
+
+console = Console(width=_width(sys.stdout))
+err_console = Console(stderr=True, width=_width(sys.stderr))
 
 
 # -- shared helpers for command modules ---------------------------------------------------------
@@ -231,34 +252,84 @@ def reproduce(
 
 
 def print_result_table(res: dict, title: str = "") -> None:
-    """Rows of dicts as a table; when the table is wider than the terminal and has few rows it is
-    printed transposed (one column per row), so no cell is squeezed to nothing or cut."""
+    """Rows of dicts as a table that fits the terminal without cutting a number: when all columns
+    do not fit, the numbers stay in the table (with the row's first column) and the text columns
+    (parameters, notes) are printed under it, one line per row; when even the numbers do not fit,
+    each row is printed as its own block of ``name: value`` lines."""
     rows = res.get("rows", [])
     cols = res.get("columns") or (list(rows[0].keys()) if rows else [])
-    cells = [[escape(_cell(r.get(c))) for c in cols] for r in rows]
-    widths = [max([len(c)] + [len(row[i]) for row in cells]) for i, c in enumerate(cols)]
-    too_wide = sum(w + 3 for w in widths) + 1 > console.width
-    if too_wide and 0 < len(rows) <= 12:
-        t = Table(title=title, show_lines=False)
-        t.add_column("", style="bold", overflow="fold")
-        for row in cells:
-            t.add_column(row[0], overflow="fold")
-        for i, c in enumerate(cols[1:], start=1):
-            t.add_row(escape(c), *[row[i] for row in cells])
-    else:
-        t = Table(title=title, show_lines=False)
-        for i, c in enumerate(cols):
-            numeric = any(isinstance(r.get(c), (int, float)) and not isinstance(r.get(c), bool) for r in rows)
-            # numbers are never broken across lines (a '4.3e-' / '04' cell reads as another number)
-            t.add_column(c, overflow="fold", no_wrap=numeric, justify="right" if numeric else "left",
-                         min_width=min(widths[i], 12) if numeric else min(len(c), 10))
-        for row in cells:
-            t.add_row(*row)
-    console.print(t)
+    width = console.width
+    if rows and cols:
+        text = {c: [_cell(r.get(c)) for r in rows] for c in cols}
+        text["#"] = [str(i + 1) for i in range(len(rows))]
+        numeric = [c for c in cols if any(_is_number(r.get(c)) for r in rows)]
+
+        def fits(cs):
+            return sum(max([len(c)] + [len(v) for v in text[c]]) + 3 for c in cs) + 1 <= width
+
+        if fits(cols):
+            _table(rows, cols, text, title)
+        else:
+            key = cols[0]
+            keys = [key]  # the short text columns before the numbers name the row (task, method)
+            for c in cols[1:]:
+                if c in numeric:
+                    break
+                if max(len(v) for v in text[c]) <= 14:
+                    keys.append(c)
+            table_cols = list(keys)
+            for c in numeric:  # the numbers, as many as fit; the others go to the lines below
+                if c not in table_cols and fits(["#"] + table_cols + [c]):
+                    table_cols.append(c)
+            if len(table_cols) == len(keys):
+                table_cols.append("")  # not even one number fits beside the names
+            rest = [c for c in cols if c not in table_cols]
+            num_w = [max(len(text[key][i]), *(len(text[c][i]) for c in numeric)) for i in range(len(rows))]
+            side = max(len(c) for c in cols)
+            if "" not in table_cols and len(rest) < len(numeric):
+                _table(rows, ["#"] + table_cols, text, title)
+                for i, r in enumerate(rows):
+                    extra = "; ".join(f"{c}: {text[c][i]}" for c in rest if r.get(c) not in (None, ""))
+                    if extra:
+                        console.print(f"{i + 1}. {escape(extra)}", highlight=False)
+            elif len(rows) <= 8 and side + sum(w + 3 for w in num_w) + 4 <= width:
+                # few rows, many numbers: one column per row (text cells fold, numbers never)
+                t = Table(title=title or None, show_lines=False)
+                t.add_column("", style="bold", overflow="fold")
+                for i in range(len(rows)):
+                    t.add_column(escape(text[key][i]), overflow="fold", justify="right", min_width=num_w[i])
+                for c in cols[1:]:
+                    t.add_row(escape(c), *[escape(text[c][i]) for i in range(len(rows))])
+                console.print(t)
+            else:
+                if title:
+                    console.print(f"[bold]{escape(title)}[/bold]")
+                for i, r in enumerate(rows):
+                    console.print(f"[bold]{i + 1}. {escape(text[key][i])}[/bold]", highlight=False)
+                    for c in cols[1:]:
+                        if r.get(c) not in (None, ""):
+                            console.print(f"   {escape(c)}: {escape(text[c][i])}", highlight=False)
+    elif title:
+        console.print(f"[bold]{escape(title)}[/bold] (no rows)")
     for n in res.get("notes", []):
         console.print(f"• {escape(str(n))}")
     for f in res.get("figures", []):
-        console.print(f"figure: {escape(str(f))}")
+        console.print(f"figure: {escape(str(f))}", soft_wrap=True)
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _table(rows, cols, text, title):
+    t = Table(title=title or None, show_lines=False)
+    for c in cols:
+        num = c == "#" or any(_is_number(r.get(c)) for r in rows)
+        # numbers are never broken across lines (a '4.3e-' / '04' cell reads as another number)
+        t.add_column(escape(c), no_wrap=num, overflow="fold", justify="right" if num else "left")
+    for i in range(len(rows)):
+        t.add_row(*[escape(text[c][i]) for c in cols])
+    console.print(t)
 
 
 def _cell(v) -> str:

@@ -14,9 +14,11 @@ from typing import Optional
 
 import typer
 
+from labkit.cli import choices as _choices
+
 #: the options ``labkit execute`` adds to ``labkit plan``'s
 EXEC_OPTIONS = {
-    "controller": (typer.Option("computed-torque", "--controller",
+    "controller": (typer.Option("computed-torque", "--controller", autocompletion=_choices.controllers,
                                 help="computed-torque (model feed-forward + joint PD; default) | pd (a joint "
                                      "position loop with gravity compensation, standing in for the FRI "
                                      "position mode the thesis used)"), str),
@@ -28,7 +30,7 @@ EXEC_OPTIONS = {
                                    "'default' (payload=0.5,friction=0.1,torque-delay=1) or key=value pairs: "
                                    "payload [kg] at the task point, friction [N·m·s/rad] viscous on every "
                                    "joint, torque-delay [samples]"), str),
-    "plant": (typer.Option("pybullet", "--plant", help="pybullet (default) | model (Pinocchio, same integrator)"), str),
+    "plant": (typer.Option("pybullet", "--plant", autocompletion=_choices.plants, help="pybullet (default) | model (Pinocchio, same integrator)"), str),
     "hold": (typer.Option(0.0, "--hold", help="keep the final pose for this many seconds after t_f"), float),
     "robot_file": (typer.Option(None, "--robot-file", help="your own robot (TOML; README, 'Your own robot') "
                                                            "instead of --robot"), Optional[Path]),
@@ -76,7 +78,9 @@ def execute_cmd(**kw):
     opts = {k: kw[k] for k in PLAN_OPTIONS if k in kw}
     with outputs.allow_overwrite(kw["force"]):
         pr = plan_from_options(**opts, robot_obj=rob)
-        ex_stem = f"{pr.robot.name}_{pr.task}_{pr.method}_executed".replace("/", "-")
+        from labkit.figures import labels  # the figures' names: robot, task, method and its parameters
+
+        ex_stem = f"{pr.robot.name}_{pr.task}_{labels.tag(pr.method_record, pr.params)}_executed".replace("/", "-")
         targets = []
         if folder is not None:
             targets = [folder / f"{ex_stem}_{w}.png" for w in which] + media.paths(settings, folder, ex_stem)

@@ -38,10 +38,9 @@ def plan_options() -> tuple:
 #: :func:`plan_options` of the methods registered when the CLI was built
 PLAN_OPTIONS = plan_options()
 
-# (``\\[`` keeps rich from reading a TOML table name as markup)
 _TASK_FILE_HELP = ("TOML task file; the format is documented in the module docstring of taskfile.py in labkit/paths/ "
-                   "(tables \\[robot] name, q0; \\[path] (required); \\[method] name and its parameters; "
-                   "\\[limits]). Two-line example: robot = {name = \"planar3r\"}  then  "
+                   "(tables [robot] name, q0; [path] (required); [method] name and its parameters; "
+                   "[limits]). Two-line example: robot = {name = \"planar3r\"}  then  "
                    "path = {type = \"line\", p0 = [0.0, 1.2], p1 = [0.75, 0.2]}")
 
 
@@ -62,7 +61,7 @@ def _option_help(name: str) -> str:
     for m in applies_to(name):
         f = next(f for f in m.param_fields() if f.name == name)
         meta = spec_of(f)
-        rng = "" if meta["choices"] else (f"in \\[{meta['lo']:g}, {meta['hi']:g}]" if meta["hi"] is not None
+        rng = "" if meta["choices"] else (f"in [{meta['lo']:g}, {meta['hi']:g}]" if meta["hi"] is not None
                                           else f"≥ {meta['lo']:g}" if meta["lo"] is not None else "")
         default = f"{f.default:g}" if isinstance(f.default, float) else f.default
         groups.setdefault((meta["help"], ", ".join(x for x in (rng, meta["eq"]) if x), default), []).append(m.label)
@@ -109,7 +108,9 @@ def plan_command(**kw):
         with outputs.allow_overwrite(kw["force"]):
             write_figures(res, folder, which)
             if settings:  # the planned motion, played kinematically (no plant)
-                stem = f"{res.robot.name}_{res.task}_{res.method}_planned".replace("/", "-")
+                from labkit.figures.plan import stem as figure_stem
+
+                stem = f"{figure_stem(res)}_planned"
                 tp = res.topp
                 cap = (f"{tag(res)} (planned): t_f = {res.tf:.4f} s, {res.tau_scale:g}·τ_max, "
                        f"{res.qd_scale:g}·q̇_max")
@@ -227,9 +228,11 @@ def _signature() -> inspect.Signature:
     from labkit.methods import spec_of
     from labkit import methods
 
-    def opt(name, default, typ, *decls, help=""):
+    from labkit.cli import choices
+
+    def opt(name, default, typ, *decls, help="", complete=None):
         return inspect.Parameter(name, inspect.Parameter.KEYWORD_ONLY, annotation=typ,
-                                 default=typer.Option(default, *decls, help=help))
+                                 default=typer.Option(default, *decls, help=help, autocompletion=complete))
 
     fields = {}
     for m in methods.of_chapter(2):
@@ -243,17 +246,18 @@ def _signature() -> inspect.Signature:
     return inspect.Signature([
         opt("robot", None, Optional[str], "--robot",
             help=f"planar3r (default), ur10, lwr4 have named tasks ({plan_tasks.help_text()}); "
-                 "planar3r-hs has none: use it with --task-file"),
+                 "planar3r-hs has none: use it with --task-file", complete=choices.robots),
         opt("task", None, Optional[str], "--task",
-            help=f"named task (default line; 'list' prints them): {plan_tasks.help_text()}"),
+            help=f"named task (default line; 'list' prints them): {plan_tasks.help_text()}",
+            complete=choices.ch2_tasks),
         opt("task_file", None, Optional[Path], "--task-file", help=_TASK_FILE_HELP),
         opt("robot_file", None, Optional[Path], "--robot-file",
             help="your own robot (TOML; README, 'Your own robot') instead of --robot"),
-        opt("method", None, Optional[str], "--method", help=_method_help()),
+        opt("method", None, Optional[str], "--method", help=_method_help(), complete=choices.ch2_methods),
         opt("impl", None, Optional[str], "--impl", help="solutions | exercises | PATH to your step files; default "
                                                         "solutions (exercises in a student handout)"),
         *method_opts,
-        opt("q0", None, Optional[str], "--q0", help="initial configuration v1,..,vn \\[rad] (pi allowed); "
+        opt("q0", None, Optional[str], "--q0", help="initial configuration v1,..,vn [rad] (pi allowed); "
                                                     "default: the task's q0"),
         opt("auto_q0", False, bool, "--auto-q0", help="move q0 onto x(0) and optimize it with (2.29) before "
                                                       "planning (see --q0-delta1, --q0-damping, --q0-tmax)"),

@@ -15,6 +15,7 @@ from typing import Optional
 import typer
 
 from labkit import impl as impl_mod
+from labkit.cli import choices as _choices
 
 #: the figures ``--out`` writes
 FIGURES = ("norms", "joints", "strobe", "sweep")
@@ -33,7 +34,7 @@ def _method_help() -> str:
     recs = _records()
     default = next(m.name for m in recs if m.traits.get("default"))
     return (" | ".join(f"{m.name} {m.equations}" for m in recs) + f" | all; default {default} (or the task "
-            "file's \\[method] name)")
+            "file's [method] name)")
 
 
 def _param_help(option: str) -> str:
@@ -134,16 +135,16 @@ def register(app):
     from labkit.cli import media
 
     def track(
-        robot: Optional[str] = typer.Option(None, "--robot", help="planar3r-hs (default), ur10, lwr4, or the task "
-                                                                  "file's \\[robot] name"),
+        robot: Optional[str] = typer.Option(None, "--robot", autocompletion=_choices.robots, help="planar3r-hs (default), ur10, lwr4, or the task "
+                                                                  "file's [robot] name"),
         task: Optional[str] = typer.Option(
-            None, "--task", help="planar3r-hs: short | long (default); ur10: half-circle; lwr4: line | circle; "
+            None, "--task", autocompletion=_choices.ch3_tasks, help="planar3r-hs: short | long (default); ur10: half-circle; lwr4: line | circle; "
                                  "'list' prints them"),
         task_file: Optional[Path] = typer.Option(
-            None, "--task-file", help="TOML task file (docs/task-file.md): \\[robot] name, q0; \\[path]; "
-                                      "\\[timing] law and v_max, a_max or t_f; \\[controller] ts, kp, kd; "
-                                      "\\[method] name and parameters"),
-        method: Optional[str] = typer.Option(None, "--method", help=_method_help()),
+            None, "--task-file", help="TOML task file (docs/task-file.md): [robot] name, q0; [path]; "
+                                      "[timing] law and v_max, a_max or t_f; [controller] ts, kp, kd; "
+                                      "[method] name and parameters"),
+        method: Optional[str] = typer.Option(None, "--method", help=_method_help(), autocompletion=_choices.ch3_methods),
         preview: Optional[float] = typer.Option(None, "--preview", help=_param_help("preview")),
         damping: Optional[float] = typer.Option(None, "--damping", help=_param_help("damping")),
         damping_next: Optional[float] = typer.Option(None, "--damping-next", help=_param_help("damping_next")),
@@ -157,7 +158,8 @@ def register(app):
         q0: Optional[str] = typer.Option(None, "--q0", help="start configuration in rad (pi allowed); f(q0) must be "
                                                             "within 5 cm of the path start x(0) (see --shift-path)"),
         shift_path: bool = typer.Option(False, "--shift-path", help="translate the path so that x(0) = f(q0)"),
-        plant: str = typer.Option("pybullet", "--plant", help="pybullet (default) | model (Pinocchio, same integrator)"),
+        plant: str = typer.Option("pybullet", "--plant", help="pybullet (default) | model (Pinocchio, same integrator)",
+                                   autocompletion=_choices.plants),
         impl: Optional[str] = typer.Option(None, "--impl", help="solutions | exercises | PATH to your step files; default solutions (exercises in a student handout)"),
         check_qp: bool = typer.Option(False, "--check-qp", help="also solve every step with OSQP; print the "
                                                                 "worst relative gap"),
