@@ -217,12 +217,12 @@ def test_cli_json_on_solutions(tmp_path, capsys):
 def test_existing_results_file_is_not_overwritten_without_force(tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
     default = tmp_path / "results.json"
-    default.write_text("keep me")
-    with pytest.raises(SystemExit) as e:
-        main(["grade", "--impl", "exercises", "--step", "1"])  # default path ./results.json
-    assert e.value.code == 2
-    assert "already exists" in capsys.readouterr().err
-    assert default.read_text() == "keep me"
+    # the default ./results.json is the grader's own: a student grading twice is not refused
+    for _ in range(2):
+        assert main(["grade", "--impl", "exercises", "--step", "1"]) == 0
+        assert json.loads(default.read_text())["max_score"] > 0
+    capsys.readouterr()
+    # a file the user named is theirs: refused without --force
     other = tmp_path / "mine.json"
     other.write_text("keep me too")
     with pytest.raises(SystemExit):

@@ -30,7 +30,9 @@ def register(app):
         seed: Optional[str] = typer.Option(None, "--seed", help="the hidden inputs' seed (printed by every hidden "
                                                                  "grading; give it to regrade on the same inputs)"),
         as_json: bool = typer.Option(False, "--json", help="print the results.json content instead of the table"),
-        results: Path = typer.Option(Path("results.json"), "--results", help="where to write Gradescope's results.json"),
+        results: Optional[Path] = typer.Option(None, "--results", help="where to write Gradescope's results.json "
+                                               "(default: results.json here, the grader's own file, replaced on "
+                                               "every run; a PATH you give is not overwritten without --force)"),
         no_results: bool = typer.Option(False, "--no-results", help="do not write a results file"),
         force: bool = typer.Option(False, "--force", help="overwrite an existing results file / gradebook"),
         timeout: float = typer.Option(20.0, "--timeout", help="seconds each check may run before it is killed"),
@@ -80,11 +82,12 @@ def register(app):
             return
         if gradebook is not None or scheduler is not None or workers != 1:
             raise InputError("--gradebook, --workers and --scheduler go with --batch FOLDER")
-        out_path = None if no_results else Path(results)
+        out_path = None if no_results else Path(results or "results.json")
         claim = None
         placeholder = grading.failed_report(impl, "labkit grade did not finish", step)
         if out_path is not None:
-            claim = results_mod.ResultsFile(out_path, force=force, placeholder=placeholder)
+            # grading twice must not be refused: the default ./results.json is the grader's to replace
+            claim = results_mod.ResultsFile(out_path, force=force or results is None, placeholder=placeholder)
         _preload()
         try:
             report = _run(grading, impl, opts, seed, show_progress=not as_json)
