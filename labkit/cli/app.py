@@ -262,7 +262,8 @@ def print_result_table(res: dict, title: str = "") -> None:
     if rows and cols:
         text = {c: [_cell(r.get(c)) for r in rows] for c in cols}
         text["#"] = [str(i + 1) for i in range(len(rows))]
-        numeric = [c for c in cols if any(_is_number(r.get(c)) for r in rows)]
+        numeric = [c for c in cols if any(_is_number(r.get(c)) for r in rows)
+                   and all(_is_number(r.get(c)) or r.get(c) in (None, "—", "-") for r in rows)]
 
         def fits(cs):
             return sum(max([len(c)] + [len(v) for v in text[c]]) + 3 for c in cs) + 1 <= width
@@ -318,13 +319,20 @@ def print_result_table(res: dict, title: str = "") -> None:
 
 
 def _is_number(v) -> bool:
+    """A number, or a cell already formatted as one ('1.445e+04'): either must not be cut."""
+    if isinstance(v, str):
+        try:
+            float(v)
+        except ValueError:
+            return False
+        return True
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
 def _table(rows, cols, text, title):
     t = Table(title=title or None, show_lines=False)
     for c in cols:
-        num = c == "#" or any(_is_number(r.get(c)) for r in rows)
+        num = c == "#" or all(_is_number(r.get(c)) or r.get(c) in (None, "—", "-") for r in rows)
         # numbers are never broken across lines (a '4.3e-' / '04' cell reads as another number)
         t.add_column(escape(c), no_wrap=num, overflow="fold", justify="right" if num else "left")
     for i in range(len(rows)):

@@ -384,7 +384,6 @@ def _sweep_row(run) -> dict:
 
 def _print_sweep(console, rob, tk, rec, rows, figs, p) -> None:
     from rich.markup import escape
-    from rich.table import Table
 
     from labkit.ch3.loop import OSC_WARN_ABS, OSC_WARN_REL
     from labkit.ch3.methods import method as get_method
@@ -393,14 +392,14 @@ def _print_sweep(console, rob, tk, rec, rows, figs, p) -> None:
     console.print(f"[bold]{rec.label} preview sweep[/bold], {rob.name} {tk.name} (T = 0: {ref.label}): {tk.title}; "
                   f"T_s = {p['ts']:g} s, t_f = {p['tf']:g} s, Kp = {p['Kp'][0]:g}, Kd = {p['Kd'][0]:g}, "
                   f"plant {p['plant']}, impl {p['impl']}")
-    t = Table()
-    for c in ("T [s]", "method", "mean‖τ‖", "peak‖τ‖", "pk2/pk1", "‖q̇‖ end", "max‖e‖", "osc.", "status"):
-        t.add_column(escape(c), overflow="fold")  # "[s]" would be rich's strike-through tag
-    for r in rows:
-        t.add_row(f"{r['T']:g}", get_method(r["method"]).label, f"{r['mean_tau_norm']:.4g}", f"{r['peak_tau_norm']:.4g}",
-                  f"{r['peak_ratio_2nd_1st_half']:.3g}", f"{r['final_qd_norm']:.3g}", f"{r['max_task_error']:.1e}",
-                  f"{r['oscillation']:.2g}", escape(r["status"]))
-    console.print(t)
+    from labkit.cli.app import print_result_table  # fits the terminal without cutting a number
+
+    cols = ("T [s]", "method", "mean‖τ‖", "peak‖τ‖", "pk2/pk1", "‖q̇‖ end", "max‖e‖", "osc.", "status")
+    cells = [dict(zip(cols, (f"{r['T']:g}", get_method(r["method"]).label, f"{r['mean_tau_norm']:.4g}",
+                             f"{r['peak_tau_norm']:.4g}", f"{r['peak_ratio_2nd_1st_half']:.3g}",
+                             f"{r['final_qd_norm']:.3g}", f"{r['max_task_error']:.1e}", f"{r['oscillation']:.2g}",
+                             r["status"]))) for r in rows]
+    print_result_table({"rows": cells, "columns": list(cols)})
     console.print(escape(f"osc. = RMS of ‖q̇‖ minus its 0.1 s moving average [rad/s], a warning above "
                          f"{OSC_WARN_REL:g}·max‖q̇‖ (and {OSC_WARN_ABS:g} rad/s); pk2/pk1 = peak ‖τ‖ of the 2nd "
                          "half / 1st half"))
@@ -447,7 +446,6 @@ def write_sweep_figure(rob, tk, rec, sweep_runs, folder: Path) -> Path:
 
 def _print_table(console, rob, tk, rows, figs) -> None:
     from rich.markup import escape
-    from rich.table import Table
 
     from labkit.ch3.loop import OSC_WARN_ABS, OSC_WARN_REL
     from labkit.ch3.methods import method as get_method
@@ -457,23 +455,23 @@ def _print_table(console, rob, tk, rows, figs) -> None:
     console.print(f"[bold]{rob.name}[/bold], task [bold]{tk.name}[/bold]: {tk.title}; T_s = {p['ts']:g} s, "
                   f"t_f = {p['tf']:g} s, Kp = {p['Kp'][0]:g}, Kd = {p['Kd'][0]:g}, plant {p['plant']}, "
                   f"impl {p['impl']}")
-    t = Table()
+    from labkit.cli.app import print_result_table  # fits the terminal without cutting a number
+
     cols = ["method", "T", "D", "mean‖τ‖", "peak‖τ‖", "pk2/pk1", "‖q̇‖ end", "max‖e‖", "osc.", "status"]
     has_gap = any("qp_gap" in r for r in rows)
     if has_gap:
         cols.insert(-1, "QP gap")
-    for c in cols:
-        t.add_column(c, overflow="fold")
+    table = []
     for r in rows:
         pr = r["params"]
         D = "—" if pr["D"] is None else f"{pr['D'][0]:g}" + ("" if pr["D_next"] is None else f"/{pr['D_next'][0]:g}")
         cells = [get_method(r["method"]).label, "—" if pr["preview"] is None else f"{pr['preview']:g}", D,
                  f"{r['mean_tau_norm']:.4g}", f"{r['peak_tau_norm']:.4g}", f"{r['peak_ratio_2nd_1st_half']:.3g}",
-                 f"{r['final_qd_norm']:.3g}", f"{r['max_task_error']:.1e}", f"{r['oscillation']:.2g}", escape(r["status"])]
+                 f"{r['final_qd_norm']:.3g}", f"{r['max_task_error']:.1e}", f"{r['oscillation']:.2g}", r["status"]]
         if has_gap:
             cells.insert(-1, f"{r['qp_gap']:.0e}")
-        t.add_row(*cells)
-    console.print(t)
+        table.append(dict(zip(cols, cells)))
+    print_result_table({"rows": table, "columns": cols})
     console.print(escape("T preview [s]; D damping (D_k/D_k+1); ‖τ‖ in Nm; pk2/pk1 = peak ‖τ‖ of the 2nd half / 1st half; "
                   "‖q̇‖ end in rad/s; e = x_d − f(q) in m; osc. = RMS of ‖q̇‖ minus its 0.1 s moving average "
                   f"[rad/s], a warning above {OSC_WARN_REL:g}·max‖q̇‖ (and {OSC_WARN_ABS:g} rad/s); controller + plant "
