@@ -118,7 +118,7 @@ def test_cli_execute_json_has_the_promised_keys(tmp_path):
     assert d["mismatch"] == {"payload": 0.5, "friction": 0.1, "torque_delay": 1}
     assert d["tf"] == pytest.approx(d["plan"]["tf"])
     names = sorted(Path(f).name for f in d["figures"])
-    assert names == ["planar3r_line_pgv_delta0_executed_joints.png", "planar3r_line_pgv_delta0_executed_path.png"]
+    assert names == ["planar3r_line_pgv_delta5_executed_joints.png", "planar3r_line_pgv_delta5_executed_path.png"]
     again = run("execute", "--robot", "planar3r", "--task", "line", "--method", "pgv", "--ds", "0.005",
                 "--grid", "200", "--out", str(tmp_path))
     assert again.returncode == 2 and "--force" in again.stderr  # figures are not overwritten

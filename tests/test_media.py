@@ -29,7 +29,7 @@ def test_execute_gif_frames_move_and_count_matches_duration(tmp_path):
     r = run("execute", *QUICK, "--out", str(tmp_path), "--gif", "--fps", "20", "--json", "--figures", "path")
     assert r.returncode == 0, r.stderr
     d = json.loads(r.stdout)
-    gif = tmp_path / "planar3r_line_pgv_delta0_executed.gif"
+    gif = tmp_path / "planar3r_line_pgv_delta5_executed.gif"
     assert str(gif) in d["figures"]
     frames, im = _frames(gif)
     duration = d["t_end"]
@@ -44,7 +44,7 @@ def test_execute_gif_frames_move_and_count_matches_duration(tmp_path):
 def test_plan_gif_and_html(tmp_path):
     r = run("plan", *QUICK, "--out", str(tmp_path), "--figures", "phase", "--gif", "--html", "--size", "320x240")
     assert r.returncode == 0, r.stderr
-    gif, html = tmp_path / "planar3r_line_pgv_delta0_planned.gif", tmp_path / "planar3r_line_pgv_delta0_planned.html"
+    gif, html = tmp_path / "planar3r_line_pgv_delta5_planned.gif", tmp_path / "planar3r_line_pgv_delta5_planned.html"
     frames, _ = _frames(gif)
     assert frames[0].shape == (240, 320, 3) and len(frames) > 3
     text = html.read_text()
