@@ -129,8 +129,9 @@ def test_titles_and_file_names_carry_the_parameters():
         title, tag = labels.title(m, p), labels.tag(m, p)
         assert title.startswith(m.label) and tag.startswith(m.name) and " " not in tag
         for k, v in given.items():
-            if isinstance(v, float):
-                assert f"{k}{v:g}" in tag and f"= {v:g}" in title
+            if isinstance(v, float):  # every given number in the title; in the name when not the default
+                assert f"= {v:g}" in title
+                assert (f"{k}{v:g}" in tag) == (v != getattr(m.defaults(), k))
         parser.parse(title)  # valid mathtext: no literal underscores or carets left to the reader
         assert "_" not in title.replace("$Q_\\gamma", "").split("$")[0]
     assert labels.tag(methods.get("pgv"), methods.get("pgv").make_params({"delta": 5.0})) == "pgv_delta5"

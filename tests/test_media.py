@@ -55,7 +55,7 @@ def test_plan_gif_and_html(tmp_path):
 def test_execute_mp4(tmp_path):
     r = run("execute", *QUICK, "--out", str(tmp_path), "--mp4", "--fps", "10", "--figures", "path")
     assert r.returncode == 0, r.stderr
-    mp4 = tmp_path / "planar3r_line_pgv_executed.mp4"
+    mp4 = tmp_path / "planar3r_line_pgv_delta5_executed.mp4"
     head = mp4.read_bytes()[:64]
     assert b"ftyp" in head and mp4.stat().st_size > 2000
 

@@ -60,8 +60,8 @@ def test_toy_in_figures_with_its_label_and_colour(toy, tmp_path):
 
     runs = [plan("planar3r", "line", name, ds=0.02, grid=50) for name in ("pgv", "toy")]
     files = write_figures(runs[1], tmp_path, ("phase",))
-    # the toy is PGV under another name: its searched parameter δ is in the name and the title
-    assert files[0].name == "planar3r_line_toy_delta0_phase.png"
+    # the toy is PGV under another name: its searched δ is in the title, at its default not in the name
+    assert files[0].name == "planar3r_line_toy_phase.png"
     assert tag(runs[1]).startswith("TOY $\\delta$ = 0 on planar3r")
     fig, ax = plt.subplots()
     plots.profiles(ax, [(r.method_record, r) for r in runs])

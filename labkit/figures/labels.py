@@ -2,8 +2,9 @@
 tell one run from another, as mathtext (``PGV $\\delta$ = 5``) and as a file-name tag
 (``pgv_delta5``), both read from the method record (:meth:`labkit.methods.Method.used`).
 
-The parameters shown are the ones a user searches over (a ``sweep`` range in the record) and
-any the run set away from the record's default; the rest are in the run's JSON.
+Titles show the parameters a user searches over (a ``sweep`` range in the record) and any the
+run set away from the record's default; file names only the latter; the rest are in the run's
+JSON.
 
 Example:
     >>> from labkit import methods
@@ -33,9 +34,10 @@ READINGS = {"matrix": r"$Q_\gamma = \exp(\gamma \ln Q)$ (matrix)",
 _READING = "gamma_mode"
 
 
-def shown(record, p) -> dict:
+def shown(record, p, changed_only: bool = False) -> dict:
     """The parameters a title shows: searched ones (a sweep range) and any away from the default,
-    in the record's order."""
+    in the record's order; ``changed_only``: only those away from the default (what a file name
+    carries, so that it stays short)."""
     if p is None:
         return {}
     values = dataclasses.asdict(p) if dataclasses.is_dataclass(p) else dict(p)
@@ -49,7 +51,8 @@ def shown(record, p) -> dict:
         if k not in values:
             continue
         spec = record.param_spec(k)
-        if spec.get("sweep") or values[k] != default.get(k) or k == _READING and record.traits.get("q_gamma"):
+        changed = values[k] != default.get(k)
+        if changed or not changed_only and (spec.get("sweep") or k == _READING and record.traits.get("q_gamma")):
             out[k] = values[k]
     return out
 
@@ -72,9 +75,10 @@ def title(record, p) -> str:
 
 
 def tag(record, p) -> str:
-    """'pgv_delta5', 'wpv_gamma1.3_elementwise': what file names carry."""
+    """'pgv_delta5', 'wpv_gamma1.3_elementwise': what file names carry (the parameters away from
+    the record's defaults)."""
     parts = [record.name]
-    for k, v in shown(record, p).items():
+    for k, v in shown(record, p, changed_only=True).items():
         if k == _READING:
             if v != "matrix":
                 parts.append(str(v))
