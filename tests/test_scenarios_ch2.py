@@ -161,7 +161,7 @@ def test_notes_cite_files_that_exist(t25, t27):
     notes = " ".join(t25["notes"] + t27["notes"])
     assert "robot-data.md" not in notes  # not in the repository
     assert "labkit/model/urdfgen.py" in notes and (root / "labkit" / "model" / "urdfgen.py").exists()
-    assert 'README section "Robots"' in notes and "\n## Robots\n" in (root / "README.md").read_text()
+    assert "docs/robots.md" in notes and "\n## Robots\n" in (root / "docs" / "robots.md").read_text()
 
 
 def test_ordering_helper():

@@ -94,7 +94,7 @@ def test_tables_print_the_thesis_numbers_beside_ours(results, name, keys):
     assert any("ordering" in n for n in res["notes"])
     assert any("models differ" in n for n in res["notes"])
     # the notes cite what is in the repository (robot-data.md is not)
-    assert any("labkit/model/urdfgen.py" in n and "README section 'Robots'" in n for n in res["notes"])
+    assert any("labkit/model/urdfgen.py" in n and "docs/robots.md" in n for n in res["notes"])
     assert not any("robot-data" in n for n in res["notes"])
 
 

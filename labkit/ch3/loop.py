@@ -32,13 +32,13 @@ PLANTS = ("pybullet", "model")
 DIVERGENCE_FACTOR = 10.0
 #: a completed run whose max task error ‖x_d − f(q)‖ exceeds this [m] is flagged with a warning:
 #: 100× the thesis' order of 1e-4 m (Sec. 3.5), so only a run that does not follow the path
-#: (e.g. T_s far too coarse) trips it; labkit's registered runs stay well below (README, Ch. 3)
+#: (e.g. T_s far too coarse) trips it; labkit's registered runs stay well below (docs/results.md, Ch. 3)
 TASK_ERROR_WARN = 0.01
 #: a completed run is flagged when its oscillation number (metrics.oscillation: RMS of ‖q̇‖ minus
 #: its 0.1 s moving average) exceeds OSC_WARN_REL × its own max ‖q̇‖ and OSC_WARN_ABS [rad/s].
 #: The ratio separates the runs the thesis calls healthy from the ones it calls oscillating
 #: (MTN on the LWR circle; MBP with too long a preview, Figs. 3.6, 3.10); the ratios of labkit's
-#: runs are in the README (Ch. 3) and tests/test_control.py checks both sides. The floor keeps
+#: runs are in docs/results.md (Ch. 3) and tests/test_control.py checks both sides. The floor keeps
 #: round-off of a run at rest from tripping it.
 OSC_WARN_REL = 0.075
 OSC_WARN_ABS = 0.01

@@ -166,7 +166,7 @@ def out_dir(path: Optional[Path]) -> Optional[Path]:
 @app.command()
 def robots(as_json: bool = typer.Option(False, "--json", help="print a JSON list instead of a table"),
            robot_file: Optional[Path] = typer.Option(None, "--robot-file", help="show your own robot (TOML; "
-                                                     "README, 'Your own robot'), checked as it loads")):
+                                                     "docs/robots.md, 'Your own robot'), checked as it loads")):
     """List the robots: active joints n, task dimension m, limits, frozen joints, sources."""
     from labkit.model import robot as R
 
@@ -202,7 +202,7 @@ def robots(as_json: bool = typer.Option(False, "--json", help="print a JSON list
         return
     console.print("Inertial data: the thesis used identified models that are not public "
                   "(Gaz et al. 2014 for the LWR, Gaz et al. 2018 for the UR10); labkit uses the best "
-                  "public sets (see README, 'Where the robot numbers come from').")
+                  "public sets (see docs/robots.md, 'Where the robot numbers come from').")
 
 
 # -- reproduce -----------------------------------------------------------------------------------
@@ -380,7 +380,7 @@ def bench(
             _print_ratio_rows(grp)
         else:
             print_result_table({"rows": grp, "columns": list(grp[0])})
-    console.print("wall time on this machine (best or median of repeats, as each item says); goals are labkit's, see README")
+    console.print("wall time on this machine (best or median of repeats, as each item says); goals are labkit's, see docs/development.md")
 
 
 def _print_ratio_rows(rows: list[dict]) -> None:

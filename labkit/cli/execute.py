@@ -32,7 +32,7 @@ EXEC_OPTIONS = {
                                    "joint, torque-delay [samples]"), str),
     "plant": (typer.Option("pybullet", "--plant", autocompletion=_choices.plants, help="pybullet (default) | model (Pinocchio, same integrator)"), str),
     "hold": (typer.Option(0.0, "--hold", help="keep the final pose for this many seconds after t_f"), float),
-    "robot_file": (typer.Option(None, "--robot-file", help="your own robot (TOML; README, 'Your own robot') "
+    "robot_file": (typer.Option(None, "--robot-file", help="your own robot (TOML; docs/robots.md, 'Your own robot') "
                                                            "instead of --robot"), Optional[Path]),
     "as_json": (typer.Option(False, "--json", help="print JSON"), bool),
     "out": (typer.Option(None, "--out", help="write the figures (Figs. 2.16-2.19 of the thesis) to this folder"),

@@ -252,7 +252,7 @@ def _signature() -> inspect.Signature:
             complete=choices.ch2_tasks),
         opt("task_file", None, Optional[Path], "--task-file", help=_TASK_FILE_HELP),
         opt("robot_file", None, Optional[Path], "--robot-file",
-            help="your own robot (TOML; README, 'Your own robot') instead of --robot"),
+            help="your own robot (TOML; docs/robots.md, 'Your own robot') instead of --robot"),
         opt("method", None, Optional[str], "--method", help=_method_help(), complete=choices.ch2_methods),
         opt("impl", None, Optional[str], "--impl", help="solutions | exercises | PATH to your step files; default "
                                                         "solutions (exercises in a student handout)"),

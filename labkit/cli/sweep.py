@@ -24,7 +24,7 @@ import typer
 RUN_OPTIONS = {
     "topp_grid": (typer.Option(1000, "--topp-grid", help="TOPP grid points of every plan (labkit plan's --grid)"),
                   int),
-    "robot_file": (typer.Option(None, "--robot-file", help="your own robot (TOML; README, 'Your own robot') instead "
+    "robot_file": (typer.Option(None, "--robot-file", help="your own robot (TOML; docs/robots.md, 'Your own robot') instead "
                                                            "of --robot; every worker reads it"), Optional[Path]),
     "workers": (typer.Option(None, "--workers", help="local worker processes (default: the cores this process may "
                                                      "use; 1 = plan here)"), Optional[int]),

@@ -83,7 +83,7 @@ def load_robot_file(path) -> "object":
     path = Path(path).expanduser()
     where = f"--robot-file {path}"
     if not path.exists():
-        raise InputError(f"{where}: no such file; give the path of a robot TOML file (README, 'Your own robot')")
+        raise InputError(f"{where}: no such file; give the path of a robot TOML file (docs/robots.md, 'Your own robot')")
     if not path.is_file():
         raise InputError(f"{where}: is not a file; give the path of a robot TOML file")
     key = (str(path.resolve()), path.stat().st_mtime_ns)

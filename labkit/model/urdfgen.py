@@ -1,5 +1,5 @@
 """Writes the four URDF files in ``urdf/`` from the thesis' DH tables and the best public inertial
-data (sources in each arm's comment below, in the URDFs and in the README, "Robots"). Run ``python -m labkit.model.urdfgen`` after changing a number here; a test checks
+data (sources in each arm's comment below, in the URDFs and in docs/robots.md). Run ``python -m labkit.model.urdfgen`` after changing a number here; a test checks
 that the committed files equal what this module generates.
 
 Frame convention (standard DH, T(i-1 -> i) = Rz(q_i) Tz(d_i) Tx(a_i) Rx(alpha_i)):

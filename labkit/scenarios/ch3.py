@@ -18,7 +18,7 @@ COLUMNS = ["method", "mean_tau_norm", "peak_tau_norm", "peak_ratio_2nd_1st_half"
 MODEL_NOTE = ("our dynamic models differ from the thesis' (UR10: UR's published masses/COMs with "
               "URSim inertias instead of Gaz et al. 2018; LWR: the Gaz 2016 per-link set made physically "
               "valid instead of Gaz et al. 2014; the numbers and their sources are in labkit/model/urdfgen.py "
-              "and the README section 'Robots'; start configurations and path placements are labkit's "
+              "and docs/robots.md; start configurations and path placements are labkit's "
               "choices, labkit/ch3/tasks.py): compare orderings and oscillation, not the digits.")
 
 

@@ -99,7 +99,7 @@ def table_2_8(full: bool = True, out: Optional[Path] = None) -> dict:
         _setting_note(),
         f"t_f {'does not increase' if mono else 'is NOT monotone'} as τ % rises: {tfs[0]:.3f} s at "
         f"{taus[0]} % to {tfs[-1]:.3f} s at {taus[-1]} % (thesis 0.556 → 0.496 s); our t_f are longer than the "
-        f"thesis' because our ACC joint path differs (README, Table 2.7: LWR line ACC)",
+        f"thesis' because our ACC joint path differs (docs/results.md, Table 2.7: LWR line ACC)",
         f"the trade-off (faster plan, larger error): ours goes from {errs[0] * 1000:.3f} to "
         f"{errs[-1] * 1000:.3f} mm (spread {100 * spread:.2g} % of the mean; rank correlation with τ % "
         f"{rho:+.2f}), the thesis' from 6.8 to 9.5 mm (rank correlation {rho_t:+.2f}): "

@@ -28,7 +28,7 @@ from labkit.errors import InfeasibleError, InputError, Param
 
 _log = logging.getLogger("toppra")
 
-#: the README's promise: the resampled trajectory keeps |τ| ≤ 1.01 τ_lim and |q̇| ≤ 1.01 q̇_lim
+#: the docs' promise (docs/results.md): the resampled trajectory keeps |τ| ≤ 1.01 τ_lim and |q̇| ≤ 1.01 q̇_lim
 BOUND_TOL = 1.01
 #: how many times :func:`solve` re-solves with tightened bounds before giving up
 MAX_REFINEMENTS = 4

@@ -1,0 +1,120 @@
+"""The README and docs/ cannot rot: every command they show names a labkit command and options
+that exist (checked against ``labkit COMMAND --help``), and the commands of the ``console`` blocks
+that finish in seconds are run, their exit code checked and every number the block quotes found
+in the real output (as a number, to the printed precision)."""
+import functools
+import math
+import os
+import re
+import shlex
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+LABKIT = [sys.executable, "-m", "labkit"]
+#: commands the doc test does not run (minutes of work), only checks: the slow scenarios, the
+#: whole reproduction, the demo, the benchmarks
+SLOW = re.compile(r"^(reproduce (all|table|fig)|demo|bench|execute|sweep|tune|compare)\b")
+NUMBER = re.compile(r"(?<![\w.])[-+]?\d+(?:\.\d+)?(?:e[-+]?\d+)?(?![\w.])")
+
+
+def _blocks(path: Path):
+    """(command, expected output lines, line number) from console blocks and code lines."""
+    text = path.read_text()
+    out = []
+    lines = text.splitlines()
+    i = 0
+    while i < len(lines):
+        line = lines[i]
+        if line.strip().startswith("```console"):
+            j = i + 1
+            cmd, expect, at = None, [], None
+            while j < len(lines) and not lines[j].strip().startswith("```"):
+                ln = lines[j]
+                if ln.startswith("$ "):
+                    if cmd:
+                        out.append((cmd, expect, at, True))
+                    cmd, expect, at = ln[2:].strip(), [], j + 1
+                elif cmd:
+                    expect.append(ln)
+                j += 1
+            if cmd:
+                out.append((cmd, expect, at, True))
+            i = j + 1
+            continue
+        s = line.strip()
+        if (line.startswith("    ") or line.startswith("\t")) and s.startswith("labkit "):
+            at = i + 1
+            while s.endswith("\\") and i + 1 < len(lines):  # a command continued on the next line
+                i += 1
+                s = s[:-1] + " " + lines[i].strip()
+            out.append((s, [], at, False))
+        i += 1
+    return out
+
+
+def _all():
+    return [(p, cmd, expect, at, console) for p in DOCS for cmd, expect, at, console in _blocks(p)]
+
+
+def _words(cmd: str) -> list[str]:
+    cmd = re.sub(r"\s+#.*$", "", cmd)  # a trailing comment
+    cmd = cmd.replace("[", " ").replace("]", " ")  # [--optional parts]: their options are checked too
+    return shlex.split(cmd)
+
+
+@functools.lru_cache(maxsize=None)
+def _help(sub: str) -> str:
+    r = subprocess.run([*LABKIT, *([sub] if sub else []), "--help"], capture_output=True, text=True, timeout=120,
+                       env={**os.environ, "COLUMNS": "200"})
+    assert r.returncode == 0, (sub, r.stderr)
+    return r.stdout
+
+
+def test_the_docs_show_commands():
+    found = _all()
+    assert sum(1 for *_, console in found if console) >= 3
+    assert len(found) >= 20
+
+
+@pytest.mark.parametrize("path,cmd,at", [(p, c, a) for p, c, _, a, _ in _all()],
+                         ids=lambda v: v.name if isinstance(v, Path) else str(v)[:50] if isinstance(v, str) else str(v))
+def test_every_command_and_option_exists(path, cmd, at):
+    words = _words(cmd)
+    assert words[0] == "labkit", f"{path.name}:{at}: {cmd}"
+    if len(words) < 2 or words[1].startswith("-"):
+        return
+    sub = words[1]
+    top = _help("")  # labkit's own help lists the commands
+    assert re.search(rf"^\s+{re.escape(sub)}\s", top, re.M), f"{path.name}:{at}: no command {sub!r}"
+    text = _help(sub)
+    for w in words[2:]:
+        if w.startswith("--"):
+            opt = w.split("=", 1)[0]
+            assert re.search(rf"(?<![\w-]){re.escape(opt)}(?![\w-])", text), \
+                f"{path.name}:{at}: labkit {sub} has no option {opt}"
+
+
+def _numbers(text: str) -> list[float]:
+    return [float(x) for x in NUMBER.findall(text)]
+
+
+def _runnable():
+    return [(p, c, e, a) for p, c, e, a, console in _all() if console and not SLOW.match(" ".join(_words(c)[1:]))]
+
+
+@pytest.mark.parametrize("path,cmd,expect,at", _runnable(),
+                         ids=lambda v: v.name if isinstance(v, Path) else str(v)[:50] if isinstance(v, str) else "")
+def test_quick_commands_run_and_print_the_quoted_numbers(path, cmd, expect, at, tmp_path):
+    words = _words(cmd)
+    r = subprocess.run([*LABKIT, *words[1:]], capture_output=True, text=True, timeout=900, cwd=tmp_path,
+                       env={**os.environ, "COLUMNS": "80", "MPLBACKEND": "Agg"})
+    assert r.returncode == 0, f"{path.name}:{at}: {cmd}\n{r.stderr[-2000:]}"
+    got = _numbers(r.stdout + r.stderr)
+    missing = [x for x in _numbers("\n".join(expect))
+               if not any(math.isclose(x, y, rel_tol=1e-3, abs_tol=1e-12) for y in got)]
+    assert not missing, f"{path.name}:{at}: {cmd}: quoted numbers not in the output: {missing}\n{r.stdout[-3000:]}"
