@@ -65,6 +65,18 @@ def test_show_writes_a_png_and_will_not_overwrite(tmp_path):
     assert r.returncode == 0 and png.read_bytes() != before
 
 
+def test_show_json_says_what_it_wrote(tmp_path):
+    import json
+
+    r = run("show", "planar3r", "--q", "0.3,pi/4,-0.5", "--size", "64x48", "--json", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout)  # stdout is the JSON only
+    assert d["robot"] == "planar3r" and (d["width"], d["height"]) == (64, 48)
+    assert np.allclose(d["q"], [0.3, np.pi / 4, -0.5]) and (tmp_path / d["file"]).is_file()
+    with Image.open(tmp_path / d["file"]) as im:
+        assert im.size == (64, 48)
+
+
 def test_show_default_folder_is_the_current_one(tmp_path):
     r = run("show", "planar3r", "--q", "0.3,pi/4,-0.5", "--width", "64", "--height", "48", cwd=tmp_path)
     assert r.returncode == 0, r.stderr

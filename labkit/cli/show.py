@@ -32,6 +32,7 @@ def show(
     caption: bool = typer.Option(True, "--caption/--no-caption", help="write robot, q and camera on the picture"),
     robot_file: Optional[Path] = typer.Option(None, "--robot-file", help="your own robot (TOML) instead of ROBOT"),
     force: bool = typer.Option(False, "--force", help="overwrite an existing picture"),
+    as_json: bool = typer.Option(False, "--json", help="print what was written as JSON (file, size, q, camera)"),
 ):
     """Render ROBOT at a configuration and write OUT/<robot>.png."""
     from labkit import outputs
@@ -81,6 +82,13 @@ def show(
             img = render.draw_text(img, [f"camera yaw {yaw:.0f}°, pitch {pitch:.0f}°, distance {dist:.2f} m"],
                                    "bottom")
         render.save_png(img, outputs.claim(folder / f"{rb.name}.png"))
+    if as_json:
+        from labkit.cli.app import print_json
+
+        print_json({"robot": rb.name, "file": str(path), "width": w, "height": h, "q": [float(v) for v in qv],
+                    "q_source": what, "camera": {"yaw": yaw, "pitch": pitch, "distance": dist},
+                    "caption": caption})
+        return
     console.print(f"wrote {path} ({w}x{h}): {rb.name} at q = "
                   f"[{', '.join(f'{v:.4g}' for v in qv)}] rad, {what}; camera --camera "
                   f"{yaw:.0f},{pitch:.0f},{dist:.2f}")
