@@ -146,3 +146,32 @@ def test_a_plans_figure_names_and_titles(tmp_path):
     assert stem(r) == "planar3r_line_pgv_delta5" and tag(r) == r"PGV $\delta$ = 5 on planar3r 'line'"
     [f] = write_figures(r, tmp_path, ("phase",))
     assert f.name == "planar3r_line_pgv_delta5_phase.png"
+
+
+@pytest.mark.parametrize("opts", [{"method": "pgv"}, {"method": "pgv", "delta": 3.0},
+                                  {"method": "wpv", "gamma_mode": "elementwise"}, {"method": "acc", "kp": 100.0}])
+def test_plan_knows_its_figure_names_before_planning(opts):
+    from labkit.cli.plan import expected_stem, plan_from_options, plan_options
+    from labkit.figures.plan import stem
+
+    given = {k: None for k in plan_options()}
+    given.update(robot="planar3r", task="line", impl="solutions", ds=0.02, grid=60, **opts)
+    for k in ("auto_q0", "shift_path"):
+        given[k] = False
+    assert expected_stem(**given) == stem(plan_from_options(**given))
+
+
+def test_plan_refuses_an_existing_figure_before_planning(tmp_path, monkeypatch, capsys):
+    from labkit.ch2 import plan as P
+    from labkit.cli.app import main
+
+    args = ["plan", "--method", "pgv", "--ds", "0.02", "--grid", "60", "--out", str(tmp_path), "--figures", "phase"]
+    assert main(args) == 0 and (tmp_path / "planar3r_line_pgv_delta5_phase.png").is_file()
+
+    def must_not_plan(*a, **k):
+        raise AssertionError("planned before refusing")
+
+    monkeypatch.setattr(P, "plan", must_not_plan)
+    with pytest.raises(SystemExit) as e:
+        main(args)
+    assert e.value.code == 2 and "planar3r_line_pgv_delta5_phase.png exists" in capsys.readouterr().err

@@ -103,6 +103,13 @@ def plan_command(**kw):
     rob = robot_from_options(kw["robot"], kw["robot_file"]) if kw["robot_file"] is not None else None
     folder = out_dir(kw["out"])
     settings = media.check(kw, folder)
+    if folder is not None and not kw["force"]:
+        # refuse an existing figure before the plan's seconds of work, not after them
+        stem = expected_stem(**{k: kw[k] for k in plan_options()}, robot_obj=rob)
+        if stem is not None:
+            for f in [folder / f"{stem}_{w.replace('-', '_')}.png" for w in which] + media.paths(
+                    settings, folder, f"{stem}_planned"):
+                outputs.claim(f)
     res, names = plan_from_options(**{k: kw[k] for k in plan_options()}, robot_obj=rob, with_names=True)
     if folder is not None:
         with outputs.allow_overwrite(kw["force"]):
@@ -145,6 +152,33 @@ def plan_from_options(robot=None, task=None, task_file=None, method=None, impl="
     except LabkitError as e:
         raise e.rename(names)  # labkit.cli.errors names the rest by their options
     return (res, names) if with_names else res
+
+
+def expected_stem(robot_obj=None, **options):
+    """The file-name stem the plan these options ask for will have (labkit.figures.plan.stem),
+    from its robot, task and parameters, without planning; None when that cannot be told here
+    (the plan itself then says what is wrong)."""
+    from labkit import methods
+    from labkit.ch2 import tasks as plan_tasks
+    from labkit.ch2.plan import DEFAULT_METHOD
+    from labkit.errors import LabkitError
+    from labkit.figures import labels
+    from labkit.model.robot import load
+
+    try:
+        kwargs, _ = plan_request(**options, robot_obj=robot_obj)
+        rob = kwargs.get("robot", "planar3r")
+        rob = rob if hasattr(rob, "dof") else load(rob)
+        m = methods.get(kwargs.get("method") or DEFAULT_METHOD)
+        task, path = kwargs.get("task", "line"), kwargs.get("path")
+        name = task if path is None else (task or "custom")
+        base = {}
+        if path is None and task is not None and kwargs.get("task_defaults", True):
+            base = dict(plan_tasks.get(rob.name, task).params.get(m.name, {}))
+        p = m.make_params({k: v for k, v in kwargs.items() if k in m.param_names()}, base=base)
+        return f"{rob.name}_{name}_{labels.tag(m, p)}".replace("/", "-")
+    except (LabkitError, KeyError, TypeError, ValueError):
+        return None
 
 
 def plan_request(robot=None, task=None, task_file=None, method=None, impl="solutions", q0=None,
