@@ -73,6 +73,17 @@ err_console = Console(stderr=True, width=_width(sys.stderr))
 
 
 # -- shared helpers for command modules ---------------------------------------------------------
+def busy(what: str):
+    """A spinner on stderr saying what runs (``with busy("planning"):``), on a terminal only:
+    piped output (logs, JSON) gets nothing."""
+    import contextlib
+
+    if not err_console.is_terminal:
+        return contextlib.nullcontext()
+    return err_console.status(f"{what} …", spinner="dots")
+
+
+
 def _number(text: str) -> float:
     """A number or a small arithmetic expression of numbers and ``pi`` (``pi/4``, ``-2*pi/3``);
     nothing else is evaluated."""

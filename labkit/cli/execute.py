@@ -77,7 +77,10 @@ def execute_cmd(**kw):
     settings = media.check(kw, folder)
     opts = {k: kw[k] for k in PLAN_OPTIONS if k in kw}
     with outputs.allow_overwrite(kw["force"]):
-        pr = plan_from_options(**opts, robot_obj=rob)
+        from labkit.cli.app import busy
+
+        with busy("planning: the method's joint path, then TOPP"):
+            pr = plan_from_options(**opts, robot_obj=rob)
         from labkit.figures import labels  # the figures' names: robot, task, method and its parameters
 
         ex_stem = f"{pr.robot.name}_{pr.task}_{labels.tag(pr.method_record, pr.params)}_executed".replace("/", "-")
@@ -86,8 +89,9 @@ def execute_cmd(**kw):
             targets = [folder / f"{ex_stem}_{w}.png" for w in which] + media.paths(settings, folder, ex_stem)
             for f in targets:  # refused before the run, not after it
                 outputs.claim(f)
-        ex = execute(pr, controller=controller, mismatch=mismatch, plant=kw["plant"], hold=kw["hold"],
-                     bandwidth=kw["bandwidth"])
+        with busy(f"executing on the {kw['plant']} plant at 1 ms"):
+            ex = execute(pr, controller=controller, mismatch=mismatch, plant=kw["plant"], hold=kw["hold"],
+                         bandwidth=kw["bandwidth"])
         files = F.write_figures(ex, folder, which) if folder is not None else []
         if settings:
             s = ex.summary()

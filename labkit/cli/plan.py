@@ -110,7 +110,10 @@ def plan_command(**kw):
             for f in [folder / f"{stem}_{w.replace('-', '_')}.png" for w in which] + media.paths(
                     settings, folder, f"{stem}_planned"):
                 outputs.claim(f)
-    res, names = plan_from_options(**{k: kw[k] for k in plan_options()}, robot_obj=rob, with_names=True)
+    from labkit.cli.app import busy
+
+    with busy("planning: the method's joint path, then TOPP"):
+        res, names = plan_from_options(**{k: kw[k] for k in plan_options()}, robot_obj=rob, with_names=True)
     if folder is not None:
         with outputs.allow_overwrite(kw["force"]):
             write_figures(res, folder, which)

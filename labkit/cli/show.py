@@ -70,7 +70,9 @@ def show(
         if path.exists() and not force:
             raise InputError(f"{path} exists; pass --force to overwrite it or choose another --out folder")
         folder = out_dir(Path(out))
-        with PyBulletPlant(rb) as plant:
+        from labkit.cli.app import busy
+
+        with busy(f"rendering {rb.name}"), PyBulletPlant(rb) as plant:
             used = render.camera_for(plant, [qv], cam)
             img = render.render(plant, qv, width=w, height=h, camera=used)
         yaw, pitch, dist = render.camera_angles(used)

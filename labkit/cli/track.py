@@ -369,8 +369,11 @@ def _run_sweep(rob, tk, rec, ref, previews, kw, given):
     from labkit.ch3.loop import simulate
 
     kw = {k: v for k, v in kw.items() if k != "check_qp"}
+    from labkit.cli.app import busy
+
     g = _for_simulate({k: v for k, v in given.items() if k != "preview"})
-    return [simulate(rob, tk, ref, **kw, **g)] + [simulate(rob, tk, rec, preview=T, **kw, **g) for T in previews]
+    with busy(f"{ref.label} and {rec.label} at {len(previews)} preview windows"):
+        return [simulate(rob, tk, ref, **kw, **g)] + [simulate(rob, tk, rec, preview=T, **kw, **g) for T in previews]
 
 
 def _sweep_row(run) -> dict:
