@@ -175,3 +175,24 @@ def test_plan_refuses_an_existing_figure_before_planning(tmp_path, monkeypatch, 
     with pytest.raises(SystemExit) as e:
         main(args)
     assert e.value.code == 2 and "planar3r_line_pgv_delta5_phase.png exists" in capsys.readouterr().err
+
+
+def test_sweep_marks_each_failure_by_its_cause(tmp_path, monkeypatch):
+    import matplotlib.pyplot as plt_mod
+
+    from labkit.study.causes import LABELS
+
+    seen = {}
+    real_save = F2._save
+
+    def keep(fig, path):
+        seen["labels"] = [ln.get_label() for ln in fig.axes[0].get_lines()]
+        return real_save(fig, path)
+
+    monkeypatch.setattr(F2, "_save", keep)
+    xs = [0.0, 0.5, 1.0, 1.5, 2.0]
+    F2.save_sweep(xs, [None, 0.5, 0.45, None, None], tmp_path / "s.png", "γ", "sweep",
+                  causes=["q_gamma", None, None, "topp", "topp"])
+    assert f"no $t_f$: {LABELS['q_gamma']}" in seen["labels"] and f"no $t_f$: {LABELS['topp']}" in seen["labels"]
+    assert (tmp_path / "s.png").is_file()
+    plt_mod.close("all")

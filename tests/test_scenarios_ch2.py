@@ -70,6 +70,11 @@ def test_fig_2_11_quick(tmp_path):
     res = scenarios.get("fig-2.11").fn(full=False, out=tmp_path)
     assert {r["method"] for r in res["rows"]} == {"PGV", "WPV (matrix)", "WPV (elementwise)"}
     assert all((r["tf"] is None) == r["topp_failed"] for r in res["rows"])
+    # each failure carries its cause (labkit.study.causes), a success none
+    from labkit.study.causes import LABELS
+
+    assert all((r["tf"] is None) == (r["cause"] in LABELS) and (r["tf"] is None or r["cause"] is None)
+               for r in res["rows"])
     assert len(res["figures"]) == 3 and all(os.path.getsize(f) > 5000 for f in res["figures"])
 
 

@@ -282,9 +282,13 @@ def save_normalized(topp, robot, path, against: str = "s", tau_scale: float = 1.
     return _save(fig, path)
 
 
-def save_sweep(xs, tfs, path, xlabel: str, title: str, failed=None) -> Path:
-    """t_f against a method parameter (Fig. 2.11); parameter values where TOPP failed are marked
-    with red crosses on the axis and shaded."""
+def save_sweep(xs, tfs, path, xlabel: str, title: str, failed=None, causes=None) -> Path:
+    """t_f against a method parameter (Fig. 2.11); parameter values where the plan failed are
+    marked on the axis and shaded, each by its cause (``causes``: a code of
+    :data:`labkit.study.causes.LABELS` per value, None where it worked) in its own colour and
+    marker, or all as one kind when no causes are given."""
+    from labkit.study.causes import LABELS, STYLE
+
     xs = np.asarray(xs, float)
     tfs = np.asarray([np.nan if v is None else v for v in tfs], float)
     fig, ax = plt.subplots(figsize=(6, 4))
@@ -293,10 +297,16 @@ def save_sweep(xs, tfs, path, xlabel: str, title: str, failed=None) -> Path:
     bad = ~ok if failed is None else np.asarray(failed, bool)
     if bad.any():
         y0 = np.nanmin(tfs) if ok.any() else 0.0
-        ax.plot(xs[bad], np.full(bad.sum(), y0), "x", color="red", ms=8,
-                label="not time-parameterizable (TOPP failed)")
-        for x in xs[bad]:
-            ax.axvspan(x - 0.5 * _step(xs), x + 0.5 * _step(xs), color="red", alpha=0.08, lw=0)
+        kinds = (["topp"] * len(xs) if causes is None else [c or "error" for c in causes])
+        for code in LABELS:
+            sel = bad & np.array([k == code for k in kinds])
+            if not sel.any():
+                continue
+            colour, marker = STYLE[code]
+            ax.plot(xs[sel], np.full(sel.sum(), y0), marker, color=colour, ms=8, ls="none",
+                    label=f"no $t_f$: {LABELS[code]}")
+            for x in xs[sel]:
+                ax.axvspan(x - 0.5 * _step(xs), x + 0.5 * _step(xs), color=colour, alpha=0.08, lw=0)
     if ok.any():
         i = int(np.nanargmin(tfs))
         ax.plot([xs[i]], [tfs[i]], "*", color="#d4a000", ms=14, label=f"best: {xs[i]:g} → {tfs[i]:.4f} s")
@@ -304,7 +314,7 @@ def save_sweep(xs, tfs, path, xlabel: str, title: str, failed=None) -> Path:
     ax.set_ylabel(r"$t_f^*$ [s]")
     set_title(ax, title)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
     return _save(fig, path)
 
 

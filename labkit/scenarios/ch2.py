@@ -60,6 +60,22 @@ def _try_tf(method: str, **kw) -> Optional[float]:
         return None  # TOPP (or the method) failed for this parameter: Fig. 2.11's "outside the range"
 
 
+def _sweep_causes(method: str, name: str, values, **kw) -> tuple[list, list]:
+    """t_f at each value of parameter ``name`` and, where the plan failed, why
+    (:func:`labkit.study.causes.classify`: TOPP infeasible, Q_γ not positive definite, ...)."""
+    from labkit.study.causes import classify
+
+    tfs, why = [], []
+    for v in values:
+        try:
+            tfs.append(_run(method, **{name: v}, **kw).tf)
+            why.append(None)
+        except LabkitError as e:
+            tfs.append(None)
+            why.append(classify(e))
+    return tfs, why
+
+
 def _best(method: str, name: str, values, **kw):
     tfs = [_try_tf(method, **{name: v}, **kw) for v in values]
     ok = [(t, v) for t, v in zip(tfs, values) if t is not None]
@@ -188,21 +204,23 @@ def fig_2_11(full: bool = True, out: Optional[Path] = None) -> dict:
             extra = {} if reading is None else {"gamma_mode": reading}
             # Q.^0 is the all-ones matrix, no weight: the elementwise sweep starts above 0
             vs = vals[vals > 0] if reading == "elementwise" and name == "gamma" else vals
-            _, _, tfs = _best(m.name, name, vs, **extra, **st)
+            tfs, why = _sweep_causes(m.name, name, vs, **extra, **st)
             label = m.label + (f" ({reading})" if reading else "")
-            for v, t in zip(vs, tfs):
+            for v, t, c in zip(vs, tfs, why):
                 rows.append({"method": label, "parameter": name, "value": float(v), "tf": t,
-                             "topp_failed": t is None})
+                             "topp_failed": t is None, "cause": c})
             if out is not None:
                 xl = rf"$\{name}$ of {m.param_spec(name)['eq']}" + (" [per unit s]" if name == "delta" else "")
                 figures.append(plots.save_sweep(vs, tfs, Path(out) / f"fig-2.11_{m.name}_{name}"
                                                 f"{'_' + reading if reading else ''}.png", xl,
-                                                f"Fig. 2.11: {label}, t_f vs {name} (3R line (2.33))"))
-    notes = ["t_f = None: TOPP (or the method) failed for that value; the thesis' Fig. 2.11 shows only the "
-             "range where the path can be time-parameterized.",
+                                                f"Fig. 2.11: {label}, $t_f$ vs {name} (3R line (2.33))",
+                                                causes=why))
+    notes = ["t_f = None: the plan failed for that value, and 'cause' says why (TOPP infeasible, Q_γ not "
+             "positive definite, ...); the thesis' Fig. 2.11 shows only the range where the path can be "
+             "time-parameterized.",
              "δ per unit s (the thesis' per-sample δ times 1000)."]
     return {"scenario": "fig-2.11", "rows": rows,
-            "columns": ["method", "parameter", "value", "tf", "topp_failed"], "notes": notes,
+            "columns": ["method", "parameter", "value", "tf", "cause"], "notes": notes,
             "figures": [str(f) for f in figures]}
 
 
