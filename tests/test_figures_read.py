@@ -193,6 +193,7 @@ def test_sweep_marks_each_failure_by_its_cause(tmp_path, monkeypatch):
     xs = [0.0, 0.5, 1.0, 1.5, 2.0]
     F2.save_sweep(xs, [None, 0.5, 0.45, None, None], tmp_path / "s.png", "γ", "sweep",
                   causes=["q_gamma", None, None, "topp", "topp"])
-    assert f"no $t_f$: {LABELS['q_gamma']}" in seen["labels"] and f"no $t_f$: {LABELS['topp']}" in seen["labels"]
+    assert "no $t_f$: $Q_\\gamma$ not positive definite" in seen["labels"]
+    assert f"no $t_f$: {LABELS['topp']}" in seen["labels"]
     assert (tmp_path / "s.png").is_file()
     plt_mod.close("all")

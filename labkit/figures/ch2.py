@@ -304,7 +304,7 @@ def save_sweep(xs, tfs, path, xlabel: str, title: str, failed=None, causes=None)
                 continue
             colour, marker = STYLE[code]
             ax.plot(xs[sel], np.full(sel.sum(), y0), marker, color=colour, ms=8, ls="none",
-                    label=f"no $t_f$: {LABELS[code]}")
+                    label="no $t_f$: " + LABELS[code].replace("Q_γ", r"$Q_\gamma$"))
             for x in xs[sel]:
                 ax.axvspan(x - 0.5 * _step(xs), x + 0.5 * _step(xs), color=colour, alpha=0.08, lw=0)
     if ok.any():
