@@ -185,3 +185,15 @@ def test_long_path_notes_flag_only_long_joint_paths():
             {"task": "t", "method": "WPV", "reading": "matrix", "joint_path_length": 3.9, "max_qp": 2.0, "tf": 1.2}]
     notes = long_path_notes(rows)
     assert len(notes) == 1 and notes[0].startswith("t ACC (matrix): joint path 4.5 rad")
+
+
+def test_table_2_1_status_for_the_report(table):
+    """What `labkit reproduce all` says of Table 2.1 (labkit.report.compare): PGV and the
+    entry-wise reading of (2.17) reproduce the thesis' t_f; the matrix reading does not, so the
+    table as a whole 'differs' and names the farthest row."""
+    from labkit.report import compare
+
+    ps = compare.pairs(table)
+    assert ps and all(p["within"] for p in ps if p["label"].startswith("PGV") or "elementwise" in p["label"])
+    v = compare.verdict(table)
+    assert v["status"] == compare.DIFFERS and "matrix" in v["headline"]["label"]

@@ -207,3 +207,14 @@ def test_the_limits_note_is_built_from_the_runs_violations():
             "mbp": NS(q_limit_violations=[v(2, -1.5, 1.0)])}
     assert _limits_note("line", only).startswith(" The line takes, under MBP, joint 2 to -1.50 rad (limit 1.00)")
     assert _limits_note("line", {"mtn": NS(q_limit_violations=[])}) == ""
+
+
+def test_every_result_gets_a_status_for_the_report(results):
+    """What `labkit reproduce all` says of each scenario (labkit.report.compare), on the runs above."""
+    from labkit.report import compare
+
+    for name, res in results.items():
+        v = compare.verdict(res)
+        assert v["status"] in (compare.REPRODUCED, compare.DIFFERS, compare.NOT_COMPARABLE) and v["reason"], name
+    # the 3R figures: the thesis' claims hold on our runs
+    assert compare.verdict(results["fig-3.3"])["status"] == compare.REPRODUCED

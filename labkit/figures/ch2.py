@@ -58,7 +58,7 @@ def wrap_title(title: str, width_in: float, fontsize: float = 11.0) -> str:
     # a line break inside $...$ would leave two halves of a formula that mathtext cannot parse
     glue = "\x00"
     held = re.sub(r"\$[^$]*\$", lambda m: m.group(0).replace(" ", glue), title)
-    return ("\n".join(textwrap.wrap(held, chars)) or held).replace(glue, " ")
+    return ("\n".join(textwrap.wrap(held, chars, break_on_hyphens=False)) or held).replace(glue, " ")
 
 
 def set_title(ax, title: str, fontsize: float = 10.0):
