@@ -197,3 +197,16 @@ def test_sweep_marks_each_failure_by_its_cause(tmp_path, monkeypatch):
     assert f"no $t_f$: {LABELS['topp']}" in seen["labels"]
     assert (tmp_path / "s.png").is_file()
     plt_mod.close("all")
+
+
+def test_an_animation_named_with_a_parameter_value_keeps_its_whole_name(tmp_path):
+    """'..._gamma0.5_delta20.4_executed' + '.gif', not '..._gamma0.gif' (a dot in a value is no suffix),
+    and it is the name the media options claim before the run."""
+    from labkit.cli import media
+    from labkit.sim import render
+
+    stem = tmp_path / "lwr4_line_acc_gamma0.5_delta20.4_executed"
+    frames = [np.full((8, 8, 3), v, np.uint8) for v in (0, 255)]
+    [gif] = render.write_animation(render.Animation(frames, np.array([0.0, 0.1]), 10.0, 1.0, [100, 100]), stem, gif=True)
+    assert gif.name == "lwr4_line_acc_gamma0.5_delta20.4_executed.gif" and gif.is_file()
+    assert media.paths({"gif": True}, tmp_path, stem.name) == [gif]

@@ -98,7 +98,11 @@ def _grade_result(data: dict) -> dict:
 def _execute_result(data: dict, folder: Path) -> dict:
     flat = {k: v for k, v in data.items() if isinstance(v, (int, float, str, bool)) or v is None}
     figs = sorted(str(p) for p in folder.glob("*") if p.suffix in (".png", ".gif"))
-    return {"rows": [flat], "columns": list(flat)[:12], "notes": [], "figures": figs}
+    notes = []
+    if all(isinstance(data.get(k), (int, float)) for k in ("tf", "mean_error", "peak_error")):
+        notes.append(f"t_f = {data['tf']:.4f} s planned; executed with a mean Cartesian error of "
+                     f"{1000 * data['mean_error']:.2f} mm, peak {1000 * data['peak_error']:.2f} mm")
+    return {"rows": [flat], "columns": list(flat)[:12], "notes": notes, "figures": figs}
 
 
 def _step_entry(name, title, args, folder: Path) -> dict:

@@ -693,8 +693,9 @@ def write_animation(anim: Animation, stem, gif: bool = False, mp4: bool = False)
 
     files = []
     stem = Path(stem)
+    # appended, not with_suffix: a stem may carry a parameter value with a dot ('..._gamma0.5_...')
     if gif:
-        files.append(save_gif(anim.frames, outputs.claim(stem.with_suffix(".gif")), anim.durations_ms))
+        files.append(save_gif(anim.frames, outputs.claim(stem.with_name(stem.name + ".gif")), anim.durations_ms))
     if mp4:
-        files.append(save_mp4(anim.frames, outputs.claim(stem.with_suffix(".mp4")), anim.fps * anim.speed))
+        files.append(save_mp4(anim.frames, outputs.claim(stem.with_name(stem.name + ".mp4")), anim.fps * anim.speed))
     return files
