@@ -196,3 +196,34 @@ def test_report_opens_in_headless_chromium_with_every_image_loaded(quick_run, tm
 
     with Image.open(shot) as im:  # a real picture of the page, not a blank one
         assert im.size == (1200, 1600) and len(np.unique(np.asarray(im.convert("L")))) > 8
+
+
+def _table_21_like():
+    rows = []
+    for i, (m, tf, th) in enumerate([("PGV", 0.608913378305611, 0.6082), ("PGV", 0.5543414372936715, 0.5535),
+                                     ("WPV", 0.6078, 0.4346), ("ACC", 0.9696, 0.384), ("ACC", 0.389, 0.384)]):
+        rows.append({"method": m, "params": {"gamma": 0.8, "delta2": 0.1, "delta1_max": 100.0, "damping": 0.5,
+                                             "gamma_mode": "elementwise", "Kp": 400.0, "Kd": 40.0},
+                     "tf": tf, "thesis_tf": th, "diff_%": 100 * (tf / th - 1),
+                     "note": "(2.17) as written: matrix power exp(γ ln Q); joint path 9.17 rad long"})
+    return {"rows": rows, "columns": ["method", "params", "tf", "thesis_tf", "diff_%", "note"]}
+
+
+@pytest.mark.parametrize("width", [80, 100, 60])
+def test_result_tables_fit_the_terminal_and_cut_no_number(width, monkeypatch):
+    import io
+
+    from rich.console import Console
+
+    from labkit.cli import app as A
+
+    buf = io.StringIO()
+    monkeypatch.setattr(A, "console", Console(file=buf, width=width, force_terminal=False, color_system=None))
+    res = _table_21_like()
+    A.print_result_table(res, title="table-2.1")
+    out = buf.getvalue()
+    assert max(len(line) for line in out.splitlines()) <= width
+    printed = {float(x) for x in re.findall(r"(?<![\w.])-?\d+\.\d+(?:e[-+]?\d+)?(?![\w.])", out)}
+    for r in res["rows"]:  # every number of the table, whole, as the table formats it
+        for c in ("tf", "thesis_tf", "diff_%"):
+            assert float(f"{r[c]:.4g}") in printed, (c, r[c], out)
