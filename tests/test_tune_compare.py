@@ -141,7 +141,54 @@ def test_bad_compare_input_is_one_line_exit_2(args, says):
     one_line(run("compare", "--quick", *args), says)
 
 
-@pytest.mark.parametrize("module", ["tune", "compare"])
+@pytest.mark.parametrize("module", ["tune", "compare", "tables"])
 def test_docstring_examples(module):
     res = doctest.testmod(importlib.import_module(f"labkit.study.{module}"))
     assert res.attempted > 0 and res.failed == 0
+
+
+# -- reproduce --tuned ------------------------------------------------------------------------------
+def test_reproduce_table_2_1_tuned_puts_thesis_parameters_beside_tuned_ones():
+    r = run("reproduce", "table-2.1", "--tuned", "--quick", "--budget", "3", "--json")
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout)
+    assert d["scenario"] == "table-2.1 --tuned" and d["budget"] == 3
+    assert [x["method"] for x in d["rows"]] == ["PGV", "WPV", "ACC"]
+    for x in d["rows"]:
+        assert 1 <= x["plans"] <= 3 and x["tf_tuned"] <= x["tf_thesis_params"]
+        assert x["gain_%"] == pytest.approx(100 * (x["tf_tuned"] / x["tf_thesis_params"] - 1), rel=1e-9)
+    (o,) = d["orderings"]
+    fastest = min(d["rows"], key=lambda x: x["tf_tuned"])["method"]
+    assert o["acc_fastest_tuned"] == (fastest == "ACC") and o["tuned"].startswith(fastest)
+    assert any(n.startswith("line: thesis' parameters") for n in d["notes"])
+
+
+def test_tuned_table_2_3_tunes_every_method_on_the_optimal_path():
+    from labkit.study.tables import tuned_compare_table
+
+    d = tuned_compare_table(budget=2, full=False, workers=1, tasks=("Task 1",), methods=("wpv", "pgv"))
+    assert [(x["task"], x["method"]) for x in d["rows"]] == [("Task 1", "WPV"), ("Task 1", "PGV")]
+    for x in d["rows"]:
+        assert x["plans"] <= 2 and x["tf_thesis_params"] is not None
+        assert x["tf_tuned"] > x["colloc"] and x["tf_tuned"] <= x["tf_thesis_params"]
+    assert len(d["orderings"]) == 1 and d["orderings"][0]["acc_fastest_tuned"] is None  # ACC not compared
+
+
+@pytest.mark.parametrize("args, says", [
+    (["table-2.1", "--budget", "3"], "add --tuned"),
+    (["fig-2.11", "--tuned"], "has no --tuned variant; the scenarios with one: table-2.1"),
+    (["table-2.5", "--tuned", "--budget", "0"], "--budget = 0"),
+])
+def test_bad_reproduce_tuned_input_is_one_line_exit_2(args, says):
+    one_line(run("reproduce", *args), says)
+
+
+def test_bench_sweep_scaling_reports_a_ratio_against_one_worker(monkeypatch):
+    from labkit.bench import study
+
+    monkeypatch.setattr(study, "POINTS", 4)
+    monkeypatch.setattr(study, "SETTINGS", {"quick": (0.02, 50), "full": (0.02, 50)})
+    (row,) = study.sweep_scaling(quick=True)
+    assert row["goal"] == "≤ 0.6×" and row["verdict"] in ("met", "not met")
+    assert row["ratio"] == pytest.approx(row["seconds"] / row["baseline_s"], abs=1e-3)
+    assert "identical rows" in row["note"]

@@ -13,7 +13,8 @@ import time
 from typing import Callable
 
 BENCHES: dict[str, Callable] = {}
-_PROVIDERS = ["labkit.bench.ch2", "labkit.bench.fast", "labkit.bench.ch3", "labkit.bench.execute", "labkit.bench.grading"]
+_PROVIDERS = ["labkit.bench.ch2", "labkit.bench.fast", "labkit.bench.ch3", "labkit.bench.execute",
+              "labkit.bench.grading", "labkit.bench.study"]
 
 
 def bench_item(name: str):

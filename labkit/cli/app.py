@@ -227,12 +227,20 @@ def reproduce(
     quick: bool = typer.Option(False, "--quick", help="coarse variant (what the tests run)"),
     force: bool = typer.Option(False, "--force", help="overwrite existing figures in --out"),
     only: Optional[str] = typer.Option(None, "--only", help="with all: the scenarios whose name contains this"),
+    tuned: bool = typer.Option(False, "--tuned", help="the thesis' parameters beside every method tuned alike "
+                                                      "(labkit tune; tables 2.1, 2.3, 2.5, 2.7)"),
+    budget: Optional[int] = typer.Option(None, "--budget", help="plans per method and task with --tuned "
+                                                                "(default 200; --quick 6)"),
 ):
     """Re-run one of the thesis' tables or figures (or all of them) and print our numbers beside the thesis'."""
     from labkit import scenarios
 
     if name.lower() == "all":
         from labkit.cli.reproduce import reproduce_all
+
+        if tuned or budget is not None:
+            raise InputError("--tuned runs one table (hundreds of plans per method): give its name, e.g. "
+                             "labkit reproduce table-2.5 --tuned")
 
         rc = reproduce_all(out, quick=quick, force=force, as_json=as_json, only=only)
         if rc:
@@ -243,14 +251,22 @@ def reproduce(
     if name == "list":
         sc = scenarios.all_scenarios()
         if as_json:
-            print_json([{"name": s.name, "title": s.title} for s in sc.values()])
+            print_json([{"name": s.name, "title": s.title, "tuned": s.tuned is not None} for s in sc.values()])
         else:
             for s in sc.values():
-                console.print(f"[bold]{s.name}[/bold]  {s.title}")
+                console.print(f"[bold]{s.name}[/bold]  {s.title}" + ("  (also --tuned)" if s.tuned else ""))
         return
     sc = scenarios.get(name)
+    if budget is not None and not tuned:
+        raise InputError("--budget is the tuning budget of --tuned: add --tuned, or drop --budget")
+    if tuned and sc.tuned is None:
+        have = [s.name for s in scenarios.all_scenarios().values() if s.tuned is not None]
+        raise InputError(f"{sc.name} has no --tuned variant; the scenarios with one: {', '.join(have)}")
     with outputs.allow_overwrite(force):
-        res = sc.fn(full=not quick, out=out_dir(out))
+        if tuned:
+            res = sc.tuned(full=not quick, out=out_dir(out), budget=budget)
+        else:
+            res = sc.fn(full=not quick, out=out_dir(out))
     from labkit.cli.errors import render_messages  # notes that name parameters: say them as options
 
     res = render_messages(res)
@@ -259,7 +275,7 @@ def reproduce(
     if as_json:
         print_json(res)
         return
-    print_result_table(res, title=f"{sc.name}: {sc.title}")
+    print_result_table(res, title=f"{res.get('scenario', sc.name)}: {sc.title}")
 
 
 def print_result_table(res: dict, title: str = "") -> None:

@@ -11,7 +11,7 @@ import contextlib
 import contextvars
 import importlib
 from dataclasses import dataclass
-from typing import Callable, Iterable
+from typing import Callable, Iterable, Optional
 
 from labkit.errors import UnknownNameError
 
@@ -21,6 +21,9 @@ class Scenario:
     name: str
     title: str
     fn: Callable
+    #: ``labkit reproduce NAME --tuned``: ``tuned(full, out, budget)``, every method tuned alike
+    #: (labkit.study.tables); None where the scenario has no such variant
+    tuned: Optional[Callable] = None
 
 
 SCENARIOS: dict[str, Scenario] = {}
@@ -70,6 +73,14 @@ def steps(items: Iterable, label: str):
             watcher.step()
     finally:
         watcher.steps_end()
+
+
+def tuned_variant(name: str):
+    """Register ``fn(full, out, budget)`` as the ``--tuned`` variant of scenario ``name``."""
+    def deco(fn):
+        SCENARIOS[name].tuned = fn
+        return fn
+    return deco
 
 
 def all_scenarios() -> dict[str, Scenario]:

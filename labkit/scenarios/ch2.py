@@ -21,7 +21,7 @@ import numpy as np
 
 from labkit import thesis
 from labkit.errors import LabkitError
-from labkit.scenarios import scenario, steps
+from labkit.scenarios import scenario, steps, tuned_variant
 
 
 def _methods():
@@ -463,6 +463,30 @@ def table_2_7(full: bool = True, out: Optional[Path] = None) -> dict:
     if not full:
         notes.append(quick_note("lwr4", ("line", "ellipse")))
     return _tables_result("table-2.7", rows, orders, notes)
+
+
+# -- --tuned: every method tuned alike (labkit.study.tables) ------------------------------------------
+@tuned_variant("table-2.1")
+def table_2_1_tuned(full: bool = True, out: Optional[Path] = None, budget: Optional[int] = None) -> dict:
+    from labkit.study.tables import budget_of, tuned_table
+
+    return tuned_table("table-2.1", "planar3r", ("line",), _settings(full), budget_of(full, budget))
+
+
+@tuned_variant("table-2.5")
+def table_2_5_tuned(full: bool = True, out: Optional[Path] = None, budget: Optional[int] = None) -> dict:
+    from labkit.study.tables import budget_of, tuned_table
+
+    return tuned_table("table-2.5", "ur10", ("line", "circle"), lambda r, t: _spatial_settings(full, r, t),
+                       budget_of(full, budget))
+
+
+@tuned_variant("table-2.7")
+def table_2_7_tuned(full: bool = True, out: Optional[Path] = None, budget: Optional[int] = None) -> dict:
+    from labkit.study.tables import budget_of, tuned_table
+
+    return tuned_table("table-2.7", "lwr4", ("line", "ellipse"), lambda r, t: _spatial_settings(full, r, t),
+                       budget_of(full, budget))
 
 
 def _dist_mm(robot, q, x) -> float:

@@ -19,7 +19,7 @@ from labkit.outputs import claim
 
 from labkit import thesis
 from labkit.errors import LabkitError, Message
-from labkit.scenarios import scenario, steps
+from labkit.scenarios import scenario, steps, tuned_variant
 
 def _methods() -> list:
     """The Ch. 2 methods in the column order of Table 2.3 (ACC, WPV, PGV), then any other."""
@@ -231,6 +231,14 @@ def table_2_3(full: bool = True, out: Optional[Path] = None) -> dict:
             [f"{m.name}_per_step" for _ in m.traits.get("per_step", ())] + [f"thesis_{m.name}"]
     return {"scenario": "table-2.3", "rows": rows, "columns": columns, "notes": notes,
             "figures": [str(f) for f in figures]}
+
+
+@tuned_variant("table-2.3")
+def table_2_3_tuned(full: bool = True, out: Optional[Path] = None, budget: Optional[int] = None) -> dict:
+    """Table 2.3 with every method tuned alike on each task's optimal Cartesian path."""
+    from labkit.study.tables import budget_of, tuned_compare_table
+
+    return tuned_compare_table(budget_of(full, budget), full)
 
 
 def _figures(robot, results, out: Path) -> list:

@@ -1,0 +1,45 @@
+"""Bench items of the studies (labkit sweep / tune): the sweep's scaling on the local cores.
+
+The goal of issue 10: the 31-point γ sweep of Fig. 2.11 (WPV on Table 2.1's line (2.33), γ over its
+record's search range) on 2 local workers in at most 0.6× the time of the same sweep in one process,
+both timed in the same run after one warm-up plan, with identical rows."""
+from __future__ import annotations
+
+import json
+import time
+
+from labkit.bench import bench_item, ratio_row
+
+#: the goal: 2 workers / 1 worker
+GOAL = 0.6
+POINTS = 31
+#: Δs and TOPP grid of the full and the quick run
+SETTINGS = {"full": (0.001, 1000), "quick": (0.002, 400)}
+
+
+@bench_item("sweep 2 workers vs 1")
+def sweep_scaling(quick: bool = False) -> list[dict]:
+    from labkit import methods
+    from labkit.study.axes import parse_axis
+    from labkit.study.problem import Problem
+    from labkit.study.runner import default_workers
+    from labkit.study.sweep import sweep
+
+    ds, grid = SETTINGS["quick" if quick else "full"]
+    wpv = methods.get("wpv")
+    lo, hi = wpv.param_spec("gamma")["sweep"]
+    axis = parse_axis(f"gamma={lo:g}:{hi:g}:{POINTS}", wpv)
+    problem = Problem(robot="planar3r", method="wpv", task="line", ds=ds, grid=grid)
+    problem.plan({"gamma": 1.0})  # loads the model and the kernels both runs then share
+    times, rows = {}, {}
+    for n in (1, 2):
+        t0 = time.perf_counter()
+        res = sweep(problem, [axis], workers=n)
+        times[n] = time.perf_counter() - t0
+        rows[n] = json.dumps(res.rows, sort_keys=True)
+    same = "identical rows" if rows[1] == rows[2] else "ROWS DIFFER"
+    ok = sum(r["status"] == "ok" for r in res.rows)
+    note = (f"WPV γ = {lo:g}..{hi:g} ({POINTS} points, {ok} planned, the rest failed by cause) on planar3r's line, "
+            f"Δs = {ds:g}, TOPP grid {grid}; {same}; this process may use {default_workers()} cores; the first "
+            f"point runs in this process before the workers fork")
+    return [ratio_row(f"sweep of {POINTS} points: 2 workers vs 1", times[2], times[1], GOAL, note)]

@@ -1,0 +1,188 @@
+"""The thesis' comparison tables with every method tuned alike (``labkit reproduce table-2.N
+--tuned``): the thesis' parameters beside the best ones :func:`labkit.study.tune.tune` finds
+within the same budget of plans and by the same search for every method, per task, with what
+explains the ordering where the proposed method (ACC) is not the fastest: the joint path
+length, the bound that holds the motion back, the share of null-space motion
+(:mod:`labkit.study.explain`).
+
+Q_γ is read as the matrix power (2.17) as written (``gamma_mode`` is a choice, not searched);
+``labkit tune --gamma-mode elementwise`` tunes the other reading.
+
+Example:
+    >>> res = tuned_table("table-2.1", "planar3r", ("line",), {"ds": 0.02, "grid": 50}, budget=3,
+    ...                   methods=("pgv",), workers=1)
+    >>> row = res["rows"][0]
+    >>> row["method"], row["plans"] <= 3, row["tf_tuned"] <= row["tf_thesis_params"]
+    ('PGV', True, True)
+"""
+from __future__ import annotations
+
+from typing import Callable, Optional, Union
+
+from labkit.study.explain import contrast, explain
+from labkit.study.problem import Problem
+from labkit.study.runner import Pool
+from labkit.study.tune import DEFAULT_BUDGET, tune
+
+#: the budget of the quick variants (what the tests run)
+QUICK_BUDGET = 6
+#: the proposed method (the one whose "fastest" the tables ask about)
+PROPOSED = "acc"
+
+
+def budget_of(full: bool, budget: Optional[int]) -> int:
+    from labkit.study.tune import check_budget
+
+    return check_budget(budget) if budget is not None else (DEFAULT_BUDGET if full else QUICK_BUDGET)
+
+
+def _fmt_point(point: dict) -> str:
+    return ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}" for k, v in point.items())
+
+
+def tuned_table(name: str, robot: str, tasks, settings: Union[dict, Callable], budget: int,
+                methods=None, workers: Optional[int] = None, pool: Optional[Pool] = None) -> dict:
+    """Every Ch. 2 method (or ``methods``) on each of ``tasks`` of ``robot``: t_f with the task's
+    thesis parameters and tuned within ``budget`` plans. ``settings``: {"ds", "grid"}, or a function
+    (robot, task) -> that dict. A scenario result (rows, columns, orderings, notes)."""
+    from labkit import methods as M
+    from labkit.model.robot import load
+
+    names = list(methods) if methods else [m.name for m in M.of_chapter(2)]
+    rob = load(robot)
+    rows, orders, notes = [], [], []
+    own = pool is None
+    pool = pool or Pool(workers=workers)
+    try:
+        for task in tasks:
+            st = settings(robot, task) if callable(settings) else settings
+            group = []
+            for m in names:
+                rec = M.get(m)
+                prob = Problem(robot=robot, method=m, task=task, ds=float(st["ds"]), grid=int(st["grid"]))
+                res = tune(prob, budget=budget, pool=pool)
+                row = {"task": task, "method": rec.label, "tf_thesis_params": res.start.get("tf"),
+                       "tf_tuned": None, "gain_%": None, "tuned": "", "plans": res.plans, "at_edge": "",
+                       "joint_path_length": None, "null_space_share": None, "held_by": "",
+                       "thesis_params": _fmt_point(res.start["point"]),
+                       "start_cause": res.start.get("cause")}
+                if res.best is not None:
+                    r = prob.plan(res.best["point"])
+                    e = explain(r)
+                    row.update(tf_tuned=res.best["tf"], tuned=_fmt_point(res.best["point"]),
+                               at_edge=", ".join(res.at_edge()), joint_path_length=e["joint_path_length"],
+                               null_space_share=e["null_space_share"], held_by=e["dominant"], _explain=e)
+                    if row["tf_thesis_params"] is not None:
+                        row["gain_%"] = 100.0 * (res.best["tf"] / row["tf_thesis_params"] - 1.0)
+                rows.append(row)
+                group.append(row)
+            orders.append(_ordering(task, group))
+    except BaseException:
+        if own:
+            pool.close(abort=True)
+        raise
+    where = pool.where
+    if own:
+        pool.close()
+    notes += order_notes(orders)
+    notes += [
+        f"tuned: labkit.study.tune with a budget of {budget} plans per method and task, the same grid and "
+        "coordinate search for every method (log scale where a range spans decades), from the thesis' "
+        "parameters of the task; ranges: the records' search ranges (labkit.ch2.methods); planned on "
+        f"{where}",
+        f"Q_γ as the matrix power (2.17) as written; Δs and TOPP grid: {_settings_text(settings, robot, tasks)}",
+        "at_edge: a tuned value at an end of its search range (the range may be what limits t_f there)",
+    ]
+    for r in rows:
+        r.pop("_explain", None)
+    return {"scenario": f"{name} --tuned", "rows": rows, "orderings": orders,
+            "columns": ["task", "method", "tf_thesis_params", "tf_tuned", "gain_%", "tuned", "plans", "at_edge",
+                        "joint_path_length", "null_space_share", "held_by"],
+            "notes": notes, "budget": budget}
+
+
+def _settings_text(settings, robot, tasks) -> str:
+    if not callable(settings):
+        return f"Δs = {settings['ds']:g}, grid {settings['grid']}"
+    return "; ".join(f"{t}: Δs = {settings(robot, t)['ds']:g}, grid {settings(robot, t)['grid']}" for t in tasks)
+
+
+def order_notes(orders: list) -> list:
+    """One note per task: the orderings with the thesis' parameters and tuned, and why where the
+    proposed method is not the fastest tuned."""
+    out = []
+    for o in orders:
+        verdict = {True: "yes", False: "no", None: "n/a"}[o["acc_fastest_tuned"]]
+        out.append(f"{o['task']}: thesis' parameters {o['thesis_params'] or '-'}; tuned {o['tuned'] or '-'} "
+                   f"(ACC fastest tuned: {verdict})" + (f"; {o['why']}" if o["why"] else ""))
+    return out
+
+
+def _ordering(task: str, group: list) -> dict:
+    """The orderings with the thesis' parameters and tuned, whether ACC is fastest tuned, and
+    where it is not, why (explain.contrast of ACC tuned against the fastest tuned)."""
+    from labkit import methods as M
+
+    def order(key):
+        ok = sorted((r[key], r["method"]) for r in group if r[key] is not None)
+        return " < ".join(m for _, m in ok)
+
+    label = M.get(PROPOSED).label
+    tuned = sorted((r for r in group if r["tf_tuned"] is not None), key=lambda r: r["tf_tuned"])
+    acc = next((r for r in group if r["method"] == label), None)
+    fastest = None if acc is None or not tuned else tuned[0]["method"] == label
+    why = ""
+    if acc is not None and fastest is False and acc.get("_explain"):
+        why = contrast(f"{label} tuned", acc["_explain"], f"{tuned[0]['method']} tuned", tuned[0]["_explain"])
+    elif acc is not None and acc["tf_tuned"] is None:
+        why = f"{label} could not be planned with any parameters tried"
+    return {"task": task, "thesis_params": order("tf_thesis_params"), "tuned": order("tf_tuned"),
+            "acc_fastest_tuned": fastest, "why": why}
+
+
+def tuned_compare_table(budget: int, full: bool, workers: Optional[int] = None, tasks=None, methods=None) -> dict:
+    """Table 2.3 with every method (or ``methods``) tuned on each Table 2.2 task's (or each of
+    ``tasks``') optimal Cartesian path (:func:`labkit.study.compare.compare` with ``tune=True``)."""
+    from labkit import thesis
+    from labkit.study.compare import SETTINGS, compare
+
+    cfg = SETTINGS["full" if full else "quick"]
+    rows, orders, notes = [], [], []
+    with Pool(workers=workers) as pool:
+        for name, tk in thesis.TABLE_2_3["tasks"].items():
+            if tasks is not None and name not in tasks:
+                continue
+            params = {k: v for k, v in tk["params"].items() if methods is None or k in methods}
+            res = compare("planar3r", q0=tk["q0"], xf=tk["xf"], params=params, methods=methods, tune=True,
+                          budget=budget,
+                          N=cfg["N"], scheme=cfg["scheme"], ds=cfg["ds"], grid=cfg["grid"], pool=pool, name=name)
+            t_opt = float(res.colloc.tf)
+            group = []
+            for run, r in zip(res.runs, res.rows()):
+                start = run.tuned.start.get("tf") if run.tuned is not None else None
+                row = {"task": name, "method": r["method"], "colloc": t_opt, "thesis_colloc": tk["tf"]["collocation"],
+                       "tf_thesis_params": start, "tf_tuned": r["tf"], "thesis_tf": tk["tf"].get(run.method),
+                       "over_optimum_%": r["over_optimum_%"],
+                       "gain_%": None if (start is None or r["tf"] is None) else 100.0 * (r["tf"] / start - 1.0),
+                       "tuned": _fmt_point(run.tuned.best["point"]) if run.tuned and run.tuned.best else "",
+                       "plans": r["plans"], "at_edge": ", ".join(r.get("at_edge") or []),
+                       "joint_path_length": r["joint_path_length"], "null_space_share": r["null_space_share"],
+                       "held_by": r["held_by"] or "", "_explain": run.explain}
+                rows.append(row)
+                group.append(row)
+            orders.append(_ordering(name, group))
+        where = pool.where
+    notes += order_notes(orders)
+    notes += [f"tuned on each task's optimal Cartesian path (labkit compare --tune): a budget of {budget} plans "
+              f"per method, the same search for every method, from Table 2.3's parameters; collocation N = "
+              f"{cfg['N']} ({cfg['scheme']}), Δs = {cfg['ds']:g}, TOPP grid {cfg['grid']}; planned on {where}",
+              "Q_γ as the matrix power (2.17) as written"]
+    for r in rows:
+        r.pop("_explain", None)
+    return {"scenario": "table-2.3 --tuned", "rows": rows, "orderings": orders,
+            "columns": ["task", "method", "colloc", "tf_thesis_params", "tf_tuned", "thesis_tf", "over_optimum_%",
+                        "gain_%", "tuned", "plans", "at_edge", "joint_path_length", "null_space_share", "held_by"],
+            "notes": notes, "budget": budget}
+
+
+__all__ = ["tuned_table", "tuned_compare_table", "budget_of", "QUICK_BUDGET"]
