@@ -77,7 +77,7 @@ def save_profiles(cmp, path) -> Path:
             label=f"TOPP on the optimal joint path: $t_f$ = {tr.tf:.4f} s (s: joint chord length)")
     profiles(ax, runs)
     set_title(ax, f"{cmp.robot.name}: optimal profiles on the optimum's Cartesian path (collocation t_f = "
-                  f"{cmp.colloc.tf:.4f} s; cf. thesis Fig. 2.8 e-h)")
+                  f"{cmp.colloc.tf:.4f} s; dotted: each method's velocity MVC; cf. thesis Fig. 2.8 e-h)")
     return _save(fig, path)
 
 
