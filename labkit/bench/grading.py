@@ -43,32 +43,37 @@ def one_submission(quick: bool = False) -> list[dict]:
 
 @bench_item("grading: batch of 20")
 def batch_of_20(quick: bool = False) -> list[dict]:
-    """20 copies of the reference (each with its own hidden inputs), 1 worker then 2; --quick grades
-    two steps (ex01, ex05) instead of all nine."""
+    """20 copies of the reference (each with its own hidden inputs) graded with 1 worker and with 2,
+    in the order 1, 2, 2, 1 so that a load that changes during the run weighs on both alike; the
+    ratio is the sum of the 2-worker times over the sum of the 1-worker times. --quick grades 10
+    copies on two steps (ex01, ex05) instead of 20 on all nine."""
     from labkit.grading import batch
 
+    n = 10 if quick else 20
     tmp = Path(tempfile.mkdtemp(prefix="labkit-bench-batch-"))
     try:
         subs = tmp / "submissions"
         subs.mkdir()
-        for i in range(20):
+        for i in range(n):
             _reference_copy(subs, f"s{i:02d}")
         steps = "1,5" if quick else None
-        times = {}
-        for workers in (1, 2):
+        times = {1: [], 2: []}
+        full = n
+        for k, workers in enumerate((1, 2, 2, 1)):
             t0 = time.perf_counter()
-            rows = batch.run(subs, tmp / f"grades{workers}.csv", workers=workers, steps=steps)
-            times[workers] = time.perf_counter() - t0
-            assert len(rows) == 20
-        ratio = times[2] / times[1]
-        full = sum(r["total"] == r["max_score"] for r in rows)
+            rows = batch.run(subs, tmp / f"grades{k}.csv", workers=workers, steps=steps)
+            times[workers].append(time.perf_counter() - t0)
+            assert len(rows) == n
+            full = min(full, sum(r["total"] == r["max_score"] for r in rows))
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    what = "ex01 + ex05" if quick else "all steps"
+    ratio = sum(times[2]) / sum(times[1])
+    what = f"{n}, ex01 + ex05" if quick else f"{n}, all steps"
+    each = lambda w: " and ".join(f"{t:.1f}" for t in times[w])  # noqa: E731
     return [
-        {"name": f"grading: batch of 20 ({what}), 1 worker", "seconds": round(times[1], 1), "goal": "", "met": "",
-         "note": "the baseline"},
-        {"name": f"grading: batch of 20 ({what}), 2 workers", "seconds": round(times[2], 1),
+        {"name": f"grading: batch of {what}, 1 worker", "seconds": round(sum(times[1]) / 2, 1), "goal": "",
+         "met": "", "note": f"the baseline; mean of {each(1)} s (first and last)"},
+        {"name": f"grading: batch of {what}, 2 workers", "seconds": round(sum(times[2]) / 2, 1),
          "goal": "≤ 0.6 × 1 worker", "met": "yes" if ratio <= 0.6 else "no",
-         "note": f"ratio {ratio:.2f}; {full}/20 at full marks"},
+         "note": f"ratio {ratio:.2f}; {each(2)} s (second and third); every run {full}/{n} at full marks"},
     ]
