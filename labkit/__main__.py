@@ -1,5 +1,5 @@
 """``python -m labkit``: the same entry point as the ``labkit`` command."""
-from labkit.cli.app import main
+from labkit.cli import main
 
 if __name__ == "__main__":
     main()

@@ -148,8 +148,18 @@ def _package_for_folder(folder: Path) -> str:
     return pkg
 
 
+def package_name(impl) -> str | None:
+    """'solutions' or 'exercises' when ``impl`` names an installed package (without regard to
+    case, as every name labkit knows, unless a folder of that spelling exists), else None."""
+    key = str(impl).strip().lower()
+    if key in PACKAGES and (key == str(impl) or not Path(impl).expanduser().exists()):
+        return key
+    return None
+
+
 def load(impl: str = "solutions") -> Impl:
     """``solutions``, ``exercises`` or a path to a folder with the same step files."""
-    if impl in PACKAGES:
-        return Impl(impl, PACKAGES[impl])
+    name = package_name(impl)
+    if name is not None:
+        return Impl(name, PACKAGES[name])
     return Impl(impl, _package_for_folder(Path(impl)))

@@ -318,8 +318,9 @@ def test_results_written_when_the_grader_itself_breaks(tmp_path, monkeypatch):
 
     monkeypatch.setattr(grading, "grade", boom)
     out = tmp_path / "results.json"
-    with pytest.raises(RuntimeError):
+    with pytest.raises(SystemExit) as e:  # a bug: one line, the trace saved, exit code 70 (labkit.cli.runner)
         main(["grade", "--impl", "exercises", "--step", "3", "--results", str(out)])
+    assert e.value.code == 70
     d = json.loads(out.read_text())
     _check_schema(d)
     assert d["score"] == 0 and "disk on fire" in d["output"]

@@ -20,6 +20,7 @@ Example:
 from __future__ import annotations
 
 import contextlib
+import math
 import time
 from dataclasses import dataclass, field
 from typing import Any, Optional
@@ -233,15 +234,23 @@ def check_path_dimension(robot, path) -> None:
 
 
 def check_run_options(ds: float, grid: int, tau_scale: float, qd_scale: float) -> None:
-    """Refuse a Δs, grid or limit fraction out of range (InputError naming the parameter)."""
-    if not (isinstance(ds, (int, float)) and np.isfinite(ds) and 0 < ds <= 0.1):
+    """Refuse a Δs, grid or limit fraction out of range (InputError naming the parameter); Δs and
+    the grid also against their work budgets (:mod:`labkit.budget`: 1/Δs joint-path samples,
+    grid points)."""
+    from labkit import budget
+
+    if isinstance(ds, bool) or not (isinstance(ds, (int, float)) and np.isfinite(ds) and 0 < ds <= 0.1):
         raise InputError(name="ds", value=ds, expected=f"a number in (0, 0.1]: the sample of s "
                                                        f"(the thesis uses {DEFAULT_DS:g})")
+    budget.check_count("ds", ds, 1.0 / ds if ds >= 1e-300 else math.inf, budget.JOINT_PATH_SAMPLES,
+                       "joint-path samples", largest=lambda n: 1.0 / n, kind="min", what="a sample of s")
     if isinstance(grid, bool) or not isinstance(grid, (int, np.integer)) or grid < 10:
         raise InputError(name="grid", value=grid, expected=f"an integer ≥ 10: the TOPP grid points (the "
                                                            f"thesis-like default is {DEFAULT_GRID})")
+    budget.check_count("grid", int(grid), float(grid), budget.TOPP_GRID, "TOPP grid points",
+                       largest=lambda n: math.floor(n), what="TOPP grid points")
     for key, v in (("tau_scale", tau_scale), ("qd_scale", qd_scale)):
-        if not (isinstance(v, (int, float)) and np.isfinite(v) and 0 < v <= 1):
+        if isinstance(v, bool) or not (isinstance(v, (int, float)) and np.isfinite(v) and 0 < v <= 1):
             nominal = "τ_max" if key == "tau_scale" else "q̇_max"
             raise InputError(name=key, value=v, expected=f"a number in (0, 1]: the fraction of the robot's "
                                                          f"nominal {nominal} TOPP imposes (the experiments use "
@@ -307,6 +316,10 @@ def plan(robot="planar3r", task: Optional[str] = "line", method: str = DEFAULT_M
     if auto_q0:
         q0_policy = "project"
     check_run_options(ds, grid, tau_scale, qd_scale)
+    if auto_q0 and q0_tmax is not None:  # refused before the path is built
+        from labkit.ch2.start import check_q0_tmax
+
+        check_q0_tmax(q0_tmax)
 
     tk = None
     task_name = task if path is None else (task or "custom")

@@ -31,6 +31,8 @@ NOTE_OFFSET = 1e-4
 #: D = 10·I settles the UR10 and LWR tasks; the planar3r line also needs δ1 = 10 (its task entry)
 AUTO_Q0 = {"delta1": 1.0, "damping": 10.0, "kp": 100.0, "kd": 20.0, "t_max": 20.0}
 #: plan()'s keywords for (2.29) -> the keys of AUTO_Q0
+#: the time step of (2.29) [s] (its cost: t_max / AUTO_Q0_DT steps, see labkit.budget)
+AUTO_Q0_DT = 1e-3
 Q0_KEYWORDS = {"q0_delta1": "delta1", "q0_damping": "damping", "q0_tmax": "t_max"}
 #: ex04_acc.initial_configuration's arguments -> plan()'s keywords (an error it raises speaks of these)
 Q0_ARG_NAMES = {"delta1": "q0_delta1", "D": "q0_damping", "t_max": "q0_tmax", "mode": "gamma_mode"}
@@ -104,6 +106,18 @@ def start_note(method, e0: float):
                     Param("auto_q0", True), " to start on the path)"))
 
 
+def check_q0_tmax(t_max) -> float:
+    """The seconds (2.29) may run: a number > 0 within the budget of :data:`labkit.budget.AUTO_Q0_STEPS`
+    steps of :data:`AUTO_Q0_DT`."""
+    from labkit import budget
+
+    if number(t_max, "q0_tmax", why="seconds of (2.29) before giving up; > 0") == 0.0:
+        raise InputError(name="q0_tmax", value=0.0, expected="a number > 0 (seconds of (2.29) before giving up)")
+    budget.check_count("q0_tmax", t_max, t_max / AUTO_Q0_DT, budget.AUTO_Q0_STEPS, f"steps of (2.29) at "
+                       f"{AUTO_Q0_DT * 1000:g} ms", largest=lambda n: n * AUTO_Q0_DT, what="seconds of (2.29)")
+    return float(t_max)
+
+
 def resolve_q0(robot, path, q0, policy: str, impl_mod, method, p, q0_params=None):
     """(q0, path, notes) actually used, per ``policy`` (keep | shift | project with (2.29));
     ``q0_params`` override :data:`AUTO_Q0` (delta1, damping, kp, kd, t_max). (2.29) weighs with
@@ -120,8 +134,7 @@ def resolve_q0(robot, path, q0, policy: str, impl_mod, method, p, q0_params=None
     a = {**AUTO_Q0, **(q0_params or {})}
     number(a["delta1"], "q0_delta1", why="δ1 of (2.29)")
     number(a["damping"], "q0_damping", why="the D = d·I of (2.29)")
-    if number(a["t_max"], "q0_tmax", why="seconds of (2.29) before giving up; > 0") == 0.0:
-        raise InputError(name="q0_tmax", value=0.0, expected="a number > 0 (seconds of (2.29) before giving up)")
+    check_q0_tmax(a["t_max"])
     v = np.asarray(path.xp(0.0), float)
     try:
         q = impl_mod.ex04_acc.initial_configuration(

@@ -172,6 +172,20 @@ def method_values(preview=None, damping=None, damping_next=None, weights=None) -
     return {k: v for k, v in out.items() if v is not None}
 
 
+def check_steps(ts: float, tf: float, name_ts: bool = False) -> int:
+    """The control steps t_f / T_s of one run, within :data:`labkit.budget.CONTROL_STEPS` (each
+    step stores its signals); refused naming ``ts`` when the sample time is what was changed."""
+    from labkit import budget
+
+    steps = tf / ts if ts >= 1e-300 else math.inf
+    if name_ts:
+        budget.check_count("ts", ts, steps, budget.CONTROL_STEPS, f"control steps over t_f = {tf:g} s",
+                           largest=lambda n: tf / n, kind="min", what="a sample time [s]")
+    budget.check_count("tf", tf, steps, budget.CONTROL_STEPS, f"control steps of T_s = {ts:g} s",
+                       largest=lambda n: n * ts, what="a horizon [s]")
+    return int(math.ceil(steps))
+
+
 def resolve(robot, task, method, ts=None, tf=None, kp=None, kd=None, **given) -> Settings:
     """The settings of one run: the task's thesis values, overridden by what is given.
 
@@ -182,8 +196,10 @@ def resolve(robot, task, method, ts=None, tf=None, kp=None, kd=None, **given) ->
     from labkit.ch3.methods import having, method as get_method
 
     rec = method if isinstance(method, Method) else get_method(method)
+    ts_given, tf_given = ts is not None, tf is not None
     ts = _seconds(task.ts if ts is None else ts, "ts", "sample time T_s")
     tf = _seconds(task.tf if tf is None else tf, "tf", "horizon t_f")
+    check_steps(ts, tf, ts_given and not tf_given)
     if tf < ts * (1 - 1e-9):
         raise InputError(name="tf", value=tf, expected=f"a horizon ≥ one sample T_s = {ts:g} s")
     given = {k: v for k, v in given.items() if v is not None}

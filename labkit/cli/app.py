@@ -1,9 +1,10 @@
 """The ``labkit`` command line: thin; parses, calls, prints.
 
-Every error labkit raises on purpose (:class:`labkit.errors.LabkitError`) is printed as one
-message and exits with code 2, never a traceback. Commands live in small modules that each
-``register(app)``: this file holds the app, the shared helpers and the robot/reproduce/bench
-commands.
+Every command runs through :mod:`labkit.cli.runner` (the app is its :class:`LabkitTyper`): an
+error labkit raises on purpose is one line and exit code 2, an interrupt exit code 130 with the
+files of the run removed, never a traceback. Commands write files only through
+:mod:`labkit.outputs`. Commands live in small modules that each ``register(app)``: this file
+holds the app, the shared helpers and the robot/reproduce/bench/demo commands.
 """
 from __future__ import annotations
 
@@ -14,7 +15,7 @@ import sys
 from pathlib import Path
 from typing import Optional
 
-os.environ.setdefault("MPLBACKEND", "Agg")
+os.environ["MPLBACKEND"] = "Agg"  # labkit never opens a window (and MPLBACKEND=weird fails at import)
 
 import numpy as np  # noqa: E402
 import typer  # noqa: E402
@@ -25,7 +26,8 @@ from rich.table import Table  # noqa: E402
 from rich.markup import escape  # noqa: E402
 
 from labkit import outputs  # noqa: E402
-from labkit.errors import InputError, LabkitError  # noqa: E402
+from labkit.cli.runner import LabkitTyper  # noqa: E402
+from labkit.errors import InputError  # noqa: E402
 
 #: the order ``labkit --help`` lists the commands in: look, plan, run, reproduce, learn, measure
 COMMAND_ORDER = ("robots", "show", "plan", "execute", "track", "sweep", "tune", "compare", "reproduce", "demo",
@@ -41,7 +43,7 @@ class _Ordered(typer.core.TyperGroup):
 
 # plain click help (rich_markup_mode=None): wraps to the terminal, readable at 80 columns, where
 # rich's boxed layout gives the help text a third of the width
-app = typer.Typer(cls=_Ordered, add_completion=True, no_args_is_help=True, pretty_exceptions_enable=False,
+app = LabkitTyper(cls=_Ordered, add_completion=True, no_args_is_help=True, pretty_exceptions_enable=False,
                   rich_markup_mode=None,
                   help="labkit: optimal redundancy control of robot manipulators (Al Khudir's thesis), "
                        "headless in PyBullet with Pinocchio dynamics.")
@@ -69,7 +71,15 @@ def _width(stream):
 
 
 console = Console(width=_width(sys.stdout))
-err_console = Console(stderr=True, width=_width(sys.stderr))
+# messages are never hard-wrapped: a long path or error stays one line in a log
+err_console = Console(stderr=True, width=_width(sys.stderr), soft_wrap=True)
+
+
+def _broken_pipe():  # rich exits 1 without a word; the runner makes it 141, as if killed by SIGPIPE
+    raise BrokenPipeError(32, "Broken pipe")
+
+
+console.on_broken_pipe = err_console.on_broken_pipe = _broken_pipe
 
 
 # -- shared helpers for command modules ---------------------------------------------------------
@@ -104,7 +114,10 @@ def _number(text: str) -> float:
             v = ev(n.operand)
             return -v if isinstance(n.op, ast.USub) else v
         if isinstance(n, ast.BinOp) and type(n.op) in ops:
-            return ops[type(n.op)](ev(n.left), ev(n.right))
+            v = ops[type(n.op)](ev(n.left), ev(n.right))
+            if not isinstance(v, float):  # (-8)**0.5 is complex
+                raise ValueError(text)
+            return v
         raise ValueError(text)
 
     return ev(ast.parse(text, mode="eval").body)
@@ -159,18 +172,9 @@ def print_json(obj) -> None:
 
 
 def out_dir(path: Optional[Path]) -> Optional[Path]:
-    """Make ``--out DIR`` (never deletes anything in it)."""
-    if path is None:
-        return None
-    path = Path(path)
-    if path.exists() and not path.is_dir():
-        raise InputError(f"--out {path}: exists and is not a folder; give a folder name")
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise InputError(f"--out {path}: cannot create this folder ({e.strerror or e}); give a "
-                         "folder you can write to") from None
-    return path
+    """``--out DIR`` made and proved writable before the work (:func:`labkit.outputs.folder`;
+    nothing in it is touched, and a folder this run made is removed again if the run fails)."""
+    return outputs.folder(path, "--out")
 
 
 # -- robots --------------------------------------------------------------------------------------
@@ -248,7 +252,7 @@ def reproduce(
         return
     if only is not None:
         raise InputError(name="only", value=only, expected="used with 'labkit reproduce all' only")
-    if name == "list":
+    if name.strip().lower() == "list":
         sc = scenarios.all_scenarios()
         if as_json:
             print_json([{"name": s.name, "title": s.title, "tuned": s.tuned is not None} for s in sc.values()])
@@ -446,29 +450,10 @@ for _m in (cli_show, cli_plan, cli_execute, cli_track, cli_grade, cli_sweep, cli
 
 
 def main(argv=None) -> int:
-    """Console entry point: LabkitError -> message on stderr, exit code 2, no traceback."""
-    try:
-        rc = app(args=argv, standalone_mode=False)
-        if isinstance(rc, int) and rc:
-            sys.exit(rc)  # standalone_mode=False returns typer.Exit's code instead of exiting
-    except LabkitError as e:
-        from labkit.cli.errors import user_message
+    """Console entry point (:func:`labkit.cli.runner.main`): exits with the command's code."""
+    from labkit.cli import runner
 
-        err_console.print(f"[red]error:[/red] {escape(user_message(e))}")
-        sys.exit(2)
-    except typer.Exit as e:
-        sys.exit(e.exit_code)
-    except typer.Abort:
-        err_console.print("aborted")
-        sys.exit(1)
-    except SystemExit:
-        raise
-    except Exception as e:  # click's usage errors (typer vendors click, so match by shape)
-        if hasattr(e, "show") and hasattr(e, "exit_code"):
-            e.show()
-            sys.exit(e.exit_code)
-        raise
-    return 0
+    return runner.main(argv)
 
 
 if __name__ == "__main__":

@@ -50,6 +50,10 @@ def show(
         example = f"e.g. --q {','.join(f'{v:g}' for v in rb.home)} (the home pose)"
         try:
             qv = parse_vector(q, "--q")
+            from labkit.ch2.start import Q_ABS_MAX
+
+            if any(abs(v) > Q_ABS_MAX for v in qv):  # as plan and track: fk of a huge angle is noise
+                raise InputError(name="q", value=q, expected=f"joint angles within ±{Q_ABS_MAX:g} rad")
         except InputError as e:
             raise InputError(f"{e}; {rb.name} expects {rb.dof} joint angles in rad "
                              f"({', '.join(rb.active_joint_names)}), {example}") from None

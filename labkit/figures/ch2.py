@@ -26,7 +26,7 @@ matplotlib.use("Agg", force=False)
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np
 
-from labkit.outputs import claim  # noqa: E402
+from labkit import outputs  # noqa: E402
 import pinocchio as pin  # noqa: E402
 
 from labkit.errors import InputError  # noqa: E402
@@ -251,12 +251,12 @@ def _s_samples(topp):
 
 # -- whole figures written to PNG ----------------------------------------------------------------
 def _save(fig, path) -> Path:
+    """``fig`` as a PNG at ``path`` through labkit.outputs (an existing file is refused without
+    --force; the write is atomic), then closed."""
     try:
-        path = claim(path)  # refuses to overwrite an existing file without --force
-        fig.savefig(path, dpi=110, bbox_inches="tight")
+        return outputs.save_figure(fig, path, dpi=110, bbox_inches="tight")
     finally:
         plt.close(fig)
-    return path
 
 
 def save_phase_plane(topp, path, title: str = "Phase plane (cf. thesis Fig. 2.1/2.4)") -> Path:

@@ -22,7 +22,7 @@ matplotlib.use("Agg", force=False)
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np
 
-from labkit.outputs import claim  # noqa: E402
+from labkit import outputs  # noqa: E402
 
 from labkit.ch3.metrics import norms  # noqa: E402
 from labkit.figures.ch2 import JOINT_COLORS  # noqa: E402  one colour per joint in every figure
@@ -411,11 +411,12 @@ def preview_sweep_figure(runs, title: str = "MBP with different preview windows 
 
 
 def _save(fig, path, tight: bool = True) -> Path:
+    """``fig`` as a PNG at ``path`` through labkit.outputs (refused without --force when it
+    exists; atomic), then closed."""
     try:
-        path = claim(path)  # refuses to overwrite an existing file without --force
+        outputs.claim(path)  # before the layout work
         if tight:
             fig.tight_layout()
-        fig.savefig(path, dpi=110)
+        return outputs.save_figure(fig, path, dpi=110)
     finally:
         plt.close(fig)
-    return path

@@ -189,9 +189,10 @@ def resolve_impl(impl: str) -> str:
     a package name, a folder or a zip. Returns the folder or zip path (str); whether it holds any
     step files is :func:`labkit.grading.submission.locate`'s to say (NoSubmission)."""
     from labkit.impl import STEPS as _steps
+    from labkit.impl import package_name
 
-    if impl in PACKAGES:
-        return package_folder(impl)
+    if package_name(impl) is not None:  # 'SOLUTIONS' too, as every name labkit knows
+        return package_folder(package_name(impl))
     p = Path(impl).expanduser()
     listed = ", ".join(s + ".py" for s in _steps)
     if p.is_file() and p.suffix.lower() == ".zip":

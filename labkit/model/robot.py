@@ -99,7 +99,7 @@ SPECS: dict[str, RobotSpec] = {
         render={"base_radius": 0.06, "floor_z": -0.3105, "pedestal": {"radius": 0.07, "top": -0.17}},
     ),
 }
-_ALIASES = {a: k for k, s in SPECS.items() for a in s.aliases}
+_ALIASES = {a.lower(): k for k, s in SPECS.items() for a in s.aliases}
 
 
 def names() -> list[str]:
@@ -107,7 +107,9 @@ def names() -> list[str]:
 
 
 def spec(name: str) -> RobotSpec:
-    key = _ALIASES.get(name, name)
+    """The spec registered under ``name`` or an alias (without regard to case)."""
+    key = str(name).strip().lower()
+    key = _ALIASES.get(key, key)
     if key not in SPECS:
         raise UnknownNameError("robot", name, SPECS)
     return SPECS[key]

@@ -27,8 +27,10 @@ The format (every key but ``urdf`` optional)::
     base_radius = 0.04             # m
     floor_z = -0.1                 # m, the floor under the base frame
 
-Checked at load time, each failure one :class:`~labkit.errors.InputError` line: the file and the
-URDF exist and parse; every link's inertia is physically valid (mass ≥ 0, principal moments ≥ 0
+Checked at load time, each failure one :class:`~labkit.errors.InputError` line: the file is read
+and every key checked by the typed schema of :mod:`labkit.schema` (a wrong type, a bool where a
+number belongs, an unknown key: one line naming the file, the table and the key); the URDF exists
+and parses; every link's inertia is physically valid (mass ≥ 0, principal moments ≥ 0
 and the triangle inequality: PyBullet silently zeroes tensors that break them) and every moving
 link has an ``<inertial>`` (PyBullet gives a link without one 1 kg, Pinocchio 0); the task link and
 the frozen joints exist; limits are positive; and Pinocchio and PyBullet, both loading the URDF,
@@ -43,13 +45,13 @@ Example:
 from __future__ import annotations
 
 import math
-import tomllib
 import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import Optional
 
 import numpy as np
 
+from labkit import schema
 from labkit.errors import InputError
 
 #: the example robot files shipped in the repository (``examples/robots``)
@@ -82,19 +84,10 @@ def load_robot_file(path) -> "object":
     and modification time)."""
     path = Path(path).expanduser()
     where = f"--robot-file {path}"
-    if not path.exists():
-        raise InputError(f"{where}: no such file; give the path of a robot TOML file (docs/robots.md, 'Your own robot')")
-    if not path.is_file():
-        raise InputError(f"{where}: is not a file; give the path of a robot TOML file")
+    data = schema.read_toml(path, "robot file", "--robot-file")  # missing, folder, FIFO, loop, BOM, ...
     key = (str(path.resolve()), path.stat().st_mtime_ns)
     if key in _CACHE:
         return _CACHE[key]
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8-sig"))
-    except (OSError, UnicodeDecodeError) as e:
-        raise InputError(f"{where}: cannot read it ({e})") from None
-    except tomllib.TOMLDecodeError as e:
-        raise InputError(f"{where}: not valid TOML ({e})") from None
     robot = _build(path.resolve(), data, where)
     _CACHE[key] = robot
     return robot
@@ -107,29 +100,27 @@ def _build(path: Path, data: dict, where: str):
     if unknown:
         raise InputError(f"{where}: unknown key{'s' if len(unknown) > 1 else ''} {', '.join(unknown)}; "
                          f"allowed: {', '.join(sorted(_KEYS))}")
-    if "urdf" not in data or not isinstance(data["urdf"], str) or not data["urdf"].strip():
+    if "urdf" not in data:
         raise InputError(f"{where}: needs urdf = \"FILE.urdf\" (a path relative to the robot file)")
-    urdf = (path.parent / data["urdf"]).resolve()
+    rel = schema.Text(max_len=4096, what='a path in quotes, urdf = "FILE.urdf"').check(data["urdf"], f"{where}: urdf")
+    urdf = (path.parent / rel).resolve()
     if not urdf.is_file():
         raise InputError(f"{where}: urdf = {data['urdf']!r}: no such file ({urdf}); give the URDF's path "
                          f"relative to the robot file")
     name = _text(data.get("name", path.stem), f"{where}: name")
-    m = data.get("task_dim", 3)
-    if m not in (2, 3) or isinstance(m, bool):
-        raise InputError(f"{where}: task_dim = {m!r}: give 2 (the task point's x, y) or 3 (x, y, z)")
-    tf = data.get("task_frame", {})
-    if not isinstance(tf, dict) or set(tf) - {"link", "offset"}:
-        raise InputError(f"{where}: [task_frame] takes link = \"NAME\" and offset = [x, y, z] (m)")
+    if "description" in data:
+        schema.Text(max_len=1000).check(data["description"], f"{where}: description")
+    m = schema.Integer(2, 3, what="2 (the task point's x, y) or 3 (x, y, z), a whole number").check(
+        data.get("task_dim", 3), f"{where}: task_dim")
+    tf = _table(data, "task_frame", {"link", "offset"}, where, "link = \"NAME\" and offset = [x, y, z] (m)")
     link = _text(tf.get("link", "flange"), f"{where}: [task_frame] link")
-    offset = _vector(tf.get("offset", [0.0, 0.0, 0.0]), 3, f"{where}: [task_frame] offset")
-    frozen = data.get("frozen", {})
-    if not isinstance(frozen, dict):
-        raise InputError(f"{where}: [frozen] is a table of joint = value [rad]")
-    frozen = {str(k): _number(v, f"{where}: [frozen] {k}") for k, v in frozen.items()}
-    render = data.get("render", {})
-    if not isinstance(render, dict) or set(render) - {"base_radius", "floor_z"}:
-        raise InputError(f"{where}: [render] takes base_radius and floor_z (m)")
-    render = {k: _number(v, f"{where}: [render] {k}") for k, v in render.items()}
+    offset = _vector(tf.get("offset", [0.0, 0.0, 0.0]), 3, f"{where}: [task_frame] offset", unit="m")
+    frozen = _table(data, "frozen", None, where, "joint = value [rad]")
+    frozen = {str(k): _number(v, f"{where}: [frozen] {k}", unit="rad") for k, v in frozen.items()}
+    render = _table(data, "render", {"base_radius", "floor_z"}, where, "base_radius and floor_z (m)")
+    render = {k: (schema.Number(0.0, 10.0, positive=True, unit="m") if k == "base_radius" else
+                  schema.Number(-100.0, 100.0, unit="m")).check(v, f"{where}: [render] {k}")
+              for k, v in render.items()}
 
     info = _urdf_info(urdf, where)
     _check_inertias(info, where)
@@ -154,7 +145,7 @@ def _build(path: Path, data: dict, where: str):
     if n < m:
         raise InputError(f"{where}: {n} active joint{'s' if n != 1 else ''} cannot move a {m}-D task point")
     home = _vector(data.get("home", [0.0] * n), n, f"{where}: home (one angle per active joint: "
-                                                     f"{', '.join(active)})")
+                                                     f"{', '.join(active)})", unit="rad")
     limits = _limits(data.get("limits", {}), n, where)
     spec = RobotSpec(
         name=name, urdf=str(urdf), m=m, frozen=frozen, home=tuple(home),
@@ -178,27 +169,40 @@ def _build(path: Path, data: dict, where: str):
     return robot
 
 
+#: the largest magnitude of a robot file's angles, offsets and limits (no arm needs more; fk of a
+#: huge angle overflows)
+_MAX_ABS = 1e3
+
+
 def _text(v, what) -> str:
-    if not isinstance(v, str) or not v.strip():
-        raise InputError(f"{what} must be a non-empty string, got {v!r}")
-    return v.strip()
+    return schema.Text().check(v, what)
 
 
-def _number(v, what) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        raise InputError(f"{what} must be a finite number, got {v!r}")
-    return float(v)
+def _number(v, what, unit: str = "") -> float:
+    return schema.Number(-_MAX_ABS, _MAX_ABS, unit=unit).check(v, what)
 
 
-def _vector(v, n, what) -> np.ndarray:
-    if not isinstance(v, list) or len(v) != n:
-        raise InputError(f"{what} must be a list of {n} numbers, got {v!r}")
-    return np.array([_number(x, what) for x in v])
+def _vector(v, n, what, unit: str = "", positive: bool = False) -> np.ndarray:
+    of = schema.Number(0.0 if positive else -_MAX_ABS, _MAX_ABS if not positive else 1e6, positive=positive,
+                       unit=unit)
+    return np.array(schema.Vector(length=n, of=of).check(v, what))
+
+
+def _table(data: dict, name: str, keys, where: str, takes: str) -> dict:
+    """The table ``[name]`` of the file (empty when absent); unknown keys are refused."""
+    t = data.get(name, {})
+    if not isinstance(t, dict):
+        raise InputError(name=f"{where}: {name}", value=schema.type_name(t), expected=f"a table [{name}] of {takes}")
+    extra = sorted(set(t) - set(keys)) if keys is not None else []
+    if extra:
+        raise InputError(name=f"{where}: [{name}] {extra[0]}", value=None,
+                         expected=f"a key of [{name}], which takes {takes}")
+    return t
 
 
 def _limits(lim, n, where) -> dict:
-    if not isinstance(lim, dict) or set(lim) - set(_LIMIT_KEYS):
-        raise InputError(f"{where}: [limits] takes {', '.join(_LIMIT_KEYS)}, each \"urdf\" or {n} numbers")
+    lim = _table({"limits": lim}, "limits", _LIMIT_KEYS, where, f"{', '.join(_LIMIT_KEYS)}, each \"urdf\" or {n} "
+                                                               f"numbers")
     out = {}
     for k, v in lim.items():
         if v == "urdf":
@@ -206,9 +210,11 @@ def _limits(lim, n, where) -> dict:
         if v == "none" and k in ("q_min", "q_max"):
             out[k] = np.full(n, -np.inf if k == "q_min" else np.inf)
             continue
-        a = _vector(v, n, f"{where}: [limits] {k}")
-        if k in ("tau_max", "qd_max") and np.any(a <= 0):
-            raise InputError(f"{where}: [limits] {k} = {a.tolist()}: limits must be positive")
+        if isinstance(v, str):
+            words = '"urdf", "none"' if k in ("q_min", "q_max") else '"urdf"'
+            raise InputError(name=f"{where}: [limits] {k}", value=v, expected=f"{words} or {n} numbers")
+        a = _vector(v, n, f"{where}: [limits] {k}", unit="N·m" if k == "tau_max" else "rad/s" if k == "qd_max"
+                    else "rad", positive=k in ("tau_max", "qd_max"))
         out[k] = a
     if "q_min" in out and "q_max" in out and np.any(out["q_min"] > out["q_max"]):
         raise InputError(f"{where}: [limits] q_min > q_max for some joint")

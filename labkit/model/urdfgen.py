@@ -279,24 +279,19 @@ links 0.4 m, 1 kg uniform rods, I = m l^2/12 about mid-link, joint axes along z,
 EXAMPLES_DIR = Path(__file__).resolve().parents[2] / "examples" / "robots"
 
 
+def _write(directory: Path, arms: dict) -> list[Path]:
+    from labkit import outputs
+
+    with outputs.allow_overwrite(True):  # regenerating the committed URDFs is the point
+        return [outputs.write_text(Path(directory) / f"{key}.urdf", build_urdf(arm)) for key, arm in arms.items()]
+
+
 def write_examples(directory: Path = EXAMPLES_DIR) -> list[Path]:
-    directory.mkdir(parents=True, exist_ok=True)
-    paths = []
-    for key, arm in EXAMPLE_ARMS.items():
-        p = directory / f"{key}.urdf"
-        p.write_text(build_urdf(arm))
-        paths.append(p)
-    return paths
+    return _write(directory, EXAMPLE_ARMS)
 
 
 def write_all(directory: Path = URDF_DIR) -> list[Path]:
-    directory.mkdir(parents=True, exist_ok=True)
-    paths = []
-    for key, arm in ARMS.items():
-        p = directory / f"{key}.urdf"
-        p.write_text(build_urdf(arm))
-        paths.append(p)
-    return paths
+    return _write(directory, ARMS)
 
 
 if __name__ == "__main__":

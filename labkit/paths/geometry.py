@@ -547,9 +547,12 @@ def from_spec(spec: dict) -> CartesianPath:
         return spec
     if not isinstance(spec, dict):
         raise InputError(f"a path spec must be a table/dict with a 'type' key, got {spec!r}")
-    typ = spec.get("type")
-    if typ not in _SPEC_KEYS:
-        raise InputError(f"path spec: type must be one of {', '.join(_SPEC_KEYS)}, got {typ!r}")
+    if "type" not in spec:
+        raise InputError(f"path spec: needs type = one of {', '.join(_SPEC_KEYS)}")
+    from labkit import schema
+
+    typ = schema.Choice(tuple(_SPEC_KEYS)).check(spec["type"], "path spec: type")
+    spec = {**spec, "type": typ}
     req, opt = _SPEC_KEYS[typ]
     missing = [k for k in req if k not in spec]
     if missing:
@@ -559,7 +562,52 @@ def from_spec(spec: dict) -> CartesianPath:
     if extra:
         raise InputError(f"path spec of type {typ!r}: unknown key(s) {', '.join(extra)}; allowed: "
                          f"{', '.join(('type',) + req + opt)}")
-    k = {key: spec[key] for key in req + opt if key in spec}
+    k = {key: _SPEC_KINDS[key]().check(spec[key], f"path spec of type {typ!r}: {key}")
+         for key in req + opt if key in spec}
+    path = _build(typ, k)
+    if not path.length >= MIN_LENGTH:  # below it TOPP's floor of t_f, not the robot, would set the time
+        raise InputError(f"path spec of type {typ!r}: the path is {path.length:.3g} m long, shorter than "
+                         f"{MIN_LENGTH:g} m, which no robot here resolves; give a longer path")
+    return path
+
+
+#: the shortest path a spec may describe [m]
+MIN_LENGTH = 1e-6
+#: the largest coordinate, radius or axis of a spec [m] (the arms reach 1-2 m)
+MAX_COORDINATE = 100.0
+#: the largest |angle| of an arc, circle or ellipse [rad]: four turns (the joint path is sampled
+#: uniformly in s, so more turns would alias it)
+MAX_ANGLE = 8 * math.pi
+
+
+def _coords():
+    from labkit import schema
+
+    return schema.Vector(lengths=(2, 3), of=schema.Number(-MAX_COORDINATE, MAX_COORDINATE, unit="m"))
+
+
+def _spec_kinds() -> dict:
+    from labkit import budget, schema
+
+    positive = lambda: schema.Number(0.0, MAX_COORDINATE, positive=True, unit="m")  # noqa: E731
+    angle = lambda: schema.Number(-MAX_ANGLE, MAX_ANGLE, unit="rad")  # noqa: E731
+    return {"p0": _coords, "p1": _coords, "center": _coords, "start": _coords, "normal": _coords,
+            "major_axis_dir": _coords, "radius": positive, "a": positive, "b": positive, "angle": angle,
+            "phase": angle, "bc": lambda: schema.Choice(_SPLINE_BC),
+            "points": lambda: schema.Points(min_points=2, max_points=int(budget.SPLINE_POINTS * budget.scale()))}
+
+
+class _Kinds(dict):
+    def __missing__(self, key):
+        self.update(_spec_kinds())
+        return dict.__getitem__(self, key)
+
+
+#: how each key of a spec is checked (labkit.schema)
+_SPEC_KINDS = _Kinds()
+
+
+def _build(typ: str, k: dict) -> CartesianPath:
     if typ == "line":
         return Line(k["p0"], k["p1"])
     if typ == "arc":

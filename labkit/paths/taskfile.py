@@ -43,7 +43,6 @@ Example:
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -256,16 +255,9 @@ def load_task_file(path) -> TaskFile:
     the file, the table and the key.
     """
     p = Path(path)
-    if p.is_dir():
-        raise InputError(name=str(p), value=None, expected="a TOML task file, not a folder")
-    if not p.is_file():
-        raise InputError(f"task file {str(p)!r} does not exist")
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as e:
-        raise InputError(f"task file {str(p)!r} is not valid TOML: {e}") from None
-    except UnicodeDecodeError:
-        raise InputError(f"task file {str(p)!r} is not UTF-8 text") from None
+    from labkit import schema
+
+    data = schema.read_toml(p, "task file", "--task-file")  # missing, folder, FIFO, device, loop, BOM, size
     return _check_task(data, str(path))
 
 
@@ -304,7 +296,7 @@ def dump_task_file(path, path_spec, robot=None, method=None, limits=None, timing
             lines.append(f"[{table}.{name}]")
             lines += [f"{k} = {_toml_value(v)}" for k, v in sub.items()]
             lines.append("")
-    p = Path(path)
-    p.write_text("\n".join(lines), encoding="utf-8")
-    return p
+    from labkit import outputs
+
+    return outputs.write_text(path, "\n".join(lines))
 

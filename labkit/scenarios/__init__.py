@@ -91,6 +91,7 @@ def all_scenarios() -> dict[str, Scenario]:
 
 def get(name: str) -> Scenario:
     sc = all_scenarios()
-    if name not in sc:
+    key = str(name).strip().lower()  # names are matched without regard to case, as everywhere
+    if key not in sc:
         raise UnknownNameError("scenario", name, sc)
-    return sc[name]
+    return sc[key]

@@ -15,7 +15,7 @@ from typing import Optional
 
 import numpy as np
 
-from labkit.outputs import claim
+from labkit import outputs
 
 from labkit import thesis
 from labkit.errors import LabkitError, Message
@@ -248,7 +248,7 @@ def _figures(robot, results, out: Path) -> list:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    out.mkdir(parents=True, exist_ok=True)
+    outputs.folder(out)
     files = []
     for name, res in results.items():
         t = np.linspace(0, res.tf, 20 * res.N + 1)
@@ -265,7 +265,7 @@ def _figures(robot, results, out: Path) -> list:
         fig.tight_layout()
         f = out / f"table-2.3_{name.replace(' ', '').lower()}_collocation.png"
         try:
-            fig.savefig(claim(f), dpi=110)
+            outputs.save_figure(fig, f, dpi=110)
         finally:
             plt.close(fig)
         files.append(f)

@@ -131,6 +131,8 @@ class Mismatch:
                 if not (math.isfinite(x) and x == int(x)):
                     raise InputError(f"--mismatch {text!r}: torque-delay counts whole samples, got {v.strip()}")
                 x = int(x)
+            if keys[k] in vals:  # which one was meant?
+                raise InputError(f"--mismatch {text!r}: {k} is given twice; give each key once")
             vals[keys[k]] = x
         return cls(**vals)
 

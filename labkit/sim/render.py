@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Optional, Sequence
@@ -181,13 +180,10 @@ def _grid_texture(half: float, step: float, px: int = 1024):
         img[:, max(u - w, 0):u + w + 1] = 175
 
     def load_into(cid) -> int:
-        fd, path = tempfile.mkstemp(suffix=".png", prefix="labkit-floor-")
-        os.close(fd)
-        try:
-            Image.fromarray(img).save(path)
-            return p.loadTexture(path, physicsClientId=cid)
-        finally:
-            os.unlink(path)
+        from labkit import outputs
+
+        with outputs.scratch_image(Image.fromarray(img)) as path:
+            return p.loadTexture(str(path), physicsClientId=cid)
 
     return load_into
 
@@ -235,6 +231,10 @@ def fit_camera(plant, qs=None) -> dict:
     return {"eye": eye.tolist(), "target": c.tolist(), "up": [0.0, 0.0, 1.0], "fov": FOV}
 
 
+#: the farthest camera [m] (an arm of 1-2 m is a few pixels at 100 m)
+MAX_CAMERA_DISTANCE = 100.0
+
+
 def orbit_camera(target, yaw: float, pitch: float, distance: float, fov: float = FOV) -> dict:
     """The camera at ``distance`` [m] from ``target``, seen from azimuth ``yaw`` (degrees about
     the world z axis from +x) and elevation ``pitch`` (degrees above the horizontal; 90 looks
@@ -249,8 +249,8 @@ def orbit_camera(target, yaw: float, pitch: float, distance: float, fov: float =
     for k, v in vals.items():
         if not isinstance(v, (int, float)) or not math.isfinite(v):
             raise InputError(f"camera {k} must be a finite number, got {v!r}")
-    if not distance > 0:
-        raise InputError(f"camera distance must be > 0 m, got {distance:g}")
+    if not 0 < distance <= MAX_CAMERA_DISTANCE:  # farther, the arm is under a pixel and the depth buffer breaks
+        raise InputError(f"camera distance must be in (0, {MAX_CAMERA_DISTANCE:g}] m, got {distance:g}")
     if not -90.0 <= pitch <= 90.0:
         raise InputError(f"camera pitch must be in [-90, 90] degrees, got {pitch:g}")
     t = np.asarray(target, float)
@@ -627,11 +627,11 @@ def _as_image(img):
 
 
 def save_png(img, path) -> Path:
-    """Write an RGB uint8 array as PNG; returns the path."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    _as_image(img).save(path, format="PNG")
-    return path
+    """Write an RGB uint8 array as PNG (through labkit.outputs: atomic, refused over an existing
+    file without --force); returns the path."""
+    from labkit import outputs
+
+    return outputs.save_image(_as_image(img), path, format="PNG")
 
 
 def save_gif(frames, path, duration_ms=40, loop: int = 0) -> Path:
@@ -640,12 +640,11 @@ def save_gif(frames, path, duration_ms=40, loop: int = 0) -> Path:
     frames = [_as_image(f) for f in frames]
     if not frames:
         raise InputError("save_gif needs at least one frame")
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    from labkit import outputs
+
     dur = [int(d) for d in duration_ms] if isinstance(duration_ms, (list, tuple)) else int(duration_ms)
-    frames[0].save(path, format="GIF", save_all=True, append_images=frames[1:], duration=dur,
-                   loop=int(loop), optimize=False)
-    return path
+    return outputs.save_image(frames[0], path, format="GIF", save_all=True, append_images=frames[1:],
+                              duration=dur, loop=int(loop), optimize=False)
 
 
 def mp4_available() -> bool:
@@ -670,20 +669,21 @@ def save_mp4(frames, path, fps: float) -> Path:
         raise InputError("save_mp4 needs at least one frame")
     h, w = frames[0].shape[:2]
     H, W = h + h % 2, w + w % 2
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    writer = imageio_ffmpeg.write_frames(str(path), (W, H), fps=float(fps), codec="libx264",
-                                         pix_fmt_in="rgb24", pix_fmt_out="yuv420p", quality=7,
-                                         macro_block_size=1, ffmpeg_log_level="error")
-    writer.send(None)
-    try:
-        for f in frames:
-            if f.shape[:2] != (H, W):
-                f = np.pad(f, ((0, H - f.shape[0]), (0, W - f.shape[1]), (0, 0)), constant_values=255)
-            writer.send(np.ascontiguousarray(f))
-    finally:
-        writer.close()
-    return path
+    from labkit import outputs
+
+    with outputs.writing(path) as tmp:  # ffmpeg writes a temporary file; renamed when complete
+        writer = imageio_ffmpeg.write_frames(str(tmp), (W, H), fps=float(fps), codec="libx264",
+                                             pix_fmt_in="rgb24", pix_fmt_out="yuv420p", quality=7,
+                                             macro_block_size=1, ffmpeg_log_level="error")
+        writer.send(None)
+        try:
+            for f in frames:
+                if f.shape[:2] != (H, W):
+                    f = np.pad(f, ((0, H - f.shape[0]), (0, W - f.shape[1]), (0, 0)), constant_values=255)
+                writer.send(np.ascontiguousarray(f))
+        finally:
+            writer.close()
+    return Path(path)
 
 
 def write_animation(anim: Animation, stem, gif: bool = False, mp4: bool = False) -> list[Path]:

@@ -154,10 +154,9 @@ def write_html(path, robot, t, q, *, path_xyz=None, caption: str = "", ref_q=Non
     data["info"] = {str(k): (float(v) if isinstance(v, (int, float, np.floating)) else str(v))
                     for k, v in (info or {}).items()}
     page = build_page(data)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(page, encoding="utf-8")
-    return path
+    from labkit import outputs
+
+    return outputs.write_text(path, page)
 
 
 def _script_text(s: str) -> str:

@@ -1,0 +1,92 @@
+"""Work budgets: how much work one command may be asked to do.
+
+Every option that sets an amount of work (the sample of s, the TOPP grid, a simulated horizon and
+its sample time, the seconds (2.29) may run, an animation's frames and pixels, a grader's time
+limit) is checked against a budget before the work starts: its cost is estimated from the value
+(samples, steps, bytes, seconds) and a value over the budget is refused with the estimate and the
+largest (or smallest) value that is accepted, e.g.::
+
+    --ds = 1e-07: expected a sample of s ≥ 1e-05: 1e-07 asks for 1e+07 joint-path samples, more
+    than the budget of 1e+05 (LABKIT_BUDGET=10 multiplies every budget by 10)
+
+The budgets are counts, not seconds, so a refusal does not depend on the machine; they are set
+where the thesis' own settings sit far inside them (Δs = 0.001: 1000 samples of 1e5; its longest
+Ch. 3 run: 1e4 steps of 1e6) and where the worst accepted run still ends within minutes and a
+few hundred MB. ``LABKIT_BUDGET`` (a factor ≥ 1, environment) raises them all for a user who
+means it.
+
+Example:
+    >>> check_count("ds", 0.001, 1 / 0.001, JOINT_PATH_SAMPLES, "joint-path samples",
+    ...             largest=lambda n: 1 / n, kind="min")
+    >>> try:
+    ...     check_count("ds", 1e-7, 1e7, JOINT_PATH_SAMPLES, "joint-path samples", largest=lambda n: 1 / n,
+    ...                 kind="min", what="a sample of s")
+    ... except InputError as e:
+    ...     print(str(e).split(" (")[0])
+    ds = 1e-07: expected a sample of s ≥ 1e-05: 1e-07 asks for 1e+07 joint-path samples, more than the budget of 1e+05
+"""
+from __future__ import annotations
+
+import math
+import os
+from typing import Callable, Optional
+
+from labkit.errors import InputError
+
+#: joint-path samples 1/Δs of one plan (RK4 steps along s ∈ [0, 1])
+JOINT_PATH_SAMPLES = 1e5
+#: TOPP grid points of one plan (also after its refinement)
+TOPP_GRID = 1e5
+#: time steps of (2.29) at 1 ms (``--q0-tmax`` seconds → 1000 steps a second)
+AUTO_Q0_STEPS = 1e6
+#: control steps t_f / T_s of all the Ch. 3 runs of one command (each stores its signals)
+CONTROL_STEPS = 1e6
+#: control steps (t_f + hold) / 1 ms of one executed plan
+EXECUTE_STEPS = 1e6
+#: bytes of the frames an animation holds before it is encoded
+ANIMATION_BYTES = 1 << 30
+#: seconds one grader check may run (``--timeout``)
+CHECK_SECONDS = 600.0
+#: bytes of a task or robot file
+FILE_BYTES = 1 << 20
+#: points of a spline path
+SPLINE_POINTS = 1e4
+
+
+def scale() -> float:
+    """``LABKIT_BUDGET`` (default 1; values below 1 or not numbers are ignored)."""
+    try:
+        k = float(os.environ.get("LABKIT_BUDGET", "1"))
+    except ValueError:
+        return 1.0
+    return k if math.isfinite(k) and k >= 1 else 1.0
+
+
+def _g(x: float) -> str:
+    return f"{x:.3g}"
+
+
+def check_count(name: str, value, cost: float, budget: float, unit: str,
+                largest: Optional[Callable[[float], float]] = None, kind: str = "max", what: str = "a value",
+                note: str = "") -> None:
+    """Refuse ``value`` of parameter ``name`` when its estimated ``cost`` (in ``unit``) is over
+    ``budget`` × :func:`scale`: an InputError naming the parameter, the estimate, and the
+    largest accepted value ``largest(budget)`` (the smallest for ``kind="min"``, e.g. a sample
+    time). ``cost`` may be inf or NaN (a value so large it cannot be counted)."""
+    limit = budget * scale()
+    if cost == cost and cost <= limit:  # NaN and inf fail
+        return
+    bound = ""
+    if largest is not None:
+        b = largest(limit)
+        bound = f" {'≥' if kind == 'min' else '≤'} {_g(b)}"
+    shown = _g(value) if isinstance(value, (int, float)) else value
+    asks = (f"{shown} is beyond any budget of {unit}" if not math.isfinite(cost) else
+            f"{shown} asks for {_g(cost)} {unit}, more than the budget of {_g(limit)}")
+    raise InputError(name=name, value=value,
+                     expected=f"{what}{bound}: {asks}{note} (LABKIT_BUDGET=10 multiplies every budget by 10)")
+
+
+def help_text(budget: float, unit: str) -> str:
+    """The budget as ``--help`` says it: '(budget: 1e+05 joint-path samples)'."""
+    return f"budget: {_g(budget)} {unit}"

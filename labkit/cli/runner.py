@@ -1,0 +1,512 @@
+"""The one place that runs a labkit command: what a user sees when something goes wrong.
+
+:func:`run` is the console entry (``labkit ...``, ``python -m labkit``); :func:`invoke` runs one
+command line inside it (``labkit demo`` runs its steps through it). Every command of the app is
+registered through :class:`LabkitTyper`, whose ``command()`` wraps the callback in
+:func:`command_body`, so no command can skip it (a test checks every registered command).
+
+The contract, whatever the input:
+
+==========================================  ===========================================  =====
+what happened                               what the user reads (stderr)                 exit
+==========================================  ===========================================  =====
+the command finished                        its output                                   0
+a Ch. 3 run diverged, an executed plan      the table, and the line saying which run     1
+diverged (valid input, a failed run)
+labkit refused the input                    ``error: <one line, the option, what to do>``  2
+(:class:`~labkit.errors.LabkitError`)
+a malformed option value, an unknown        ``error: --ds 'abc': expected a number; ...``  2
+option or command (click's usage errors)
+an OS error (a path that cannot be written  ``error: cannot write P: <reason>; <hint>``   2
+or read, stdout closed or full)
+Ctrl-C, SIGTERM, SIGHUP                     ``interrupted; removed the 2 figures ...``   130
+anything else (a bug)                       ``labkit bug: <what>; the full trace is in F``  70
+==========================================  ===========================================  =====
+
+Files a failed or interrupted command wrote are removed and the ones it replaced put back
+(:func:`labkit.outputs.session`). Warnings of numpy and the libraries (a RuntimeWarning for an
+overflow on the way to an error) are not printed: the error they predict is; with
+``LABKIT_DEBUG=1`` they are, and a bug prints its whole trace.
+
+The process is made safe to run in odd places first: closed standard streams are replaced
+(stdin reads nothing; a closed stdout is refused, since the results would vanish), a stream
+that cannot encode τ or q̇ (``PYTHONIOENCODING=ascii``, a C locale) gets ASCII spellings
+("tau", "qdot") instead of an exception, and matplotlib always draws with Agg (labkit never
+opens a window; ``MPLBACKEND=weird`` would otherwise fail at import).
+"""
+from __future__ import annotations
+
+import codecs
+import contextlib
+import functools
+import io
+import os
+import signal
+import sys
+import threading
+import traceback
+import warnings
+from typing import Optional
+
+import typer
+
+#: exit codes
+OK, FAILED_RUN, BAD_INPUT, BUG, INTERRUPTED = 0, 1, 2, 70, 130
+
+
+class Interrupted(BaseException):
+    """SIGINT, SIGTERM or SIGHUP arrived (a BaseException, so no ``except Exception`` in labkit or
+    a library swallows it, and not a KeyboardInterrupt, which typer turns into exit code 130
+    without a word)."""
+
+    def __init__(self, signum: int = signal.SIGINT):
+        super().__init__(signum)
+        self.signum = signum
+
+
+# -- ASCII spellings for streams that cannot encode labkit's symbols ---------------------------------
+_ASCII = {
+    "τ": "tau", "δ": "delta", "Δ": "Delta", "γ": "gamma", "σ": "sigma", "π": "pi", "θ": "theta", "ω": "omega",
+    "λ": "lambda", "μ": "mu", "µ": "u", "α": "alpha", "β": "beta", "ε": "eps", "ρ": "rho", "φ": "phi",
+    "\u0307": "dot", "\u0308": "ddot", "ṡ": "sdot", "ẋ": "xdot", "ẍ": "xddot", "q̇": "qdot",
+    "‖": "||", "≤": "<=", "≥": ">=", "≠": "!=", "≈": "~", "×": "x", "·": "*", "—": "--", "–": "-", "→": "->",
+    "←": "<-", "±": "+/-", "°": "deg", "²": "^2", "³": "^3", "⁻": "^-", "¹": "^1", "•": "*", "…": "...",
+    "′": "'", "″": "''", "∈": "in", "√": "sqrt", "∞": "inf", "∇": "grad", "’": "'", "‘": "'", "“": '"',
+    "”": '"', "₀": "0", "₁": "1", "₂": "2", "ₖ": "k", "⊤": "T", "ᵀ": "T", "⁺": "+", "∂": "d", "∑": "sum",
+    "━": "-", "─": "-", "│": "|", "┃": "|", "╭": "+", "╮": "+", "╰": "+", "╯": "+", "┏": "+", "┓": "+",
+    "┗": "+", "┛": "+", "┡": "+", "┩": "+", "╇": "+", "┳": "+", "┻": "+", "╋": "+", "┼": "+", "├": "+",
+    "┤": "+", "┬": "+", "┴": "+", "▏": "|", "█": "#", "▕": "|", "✓": "ok", "✗": "x",
+}
+
+
+def _ascii_spelling(err: UnicodeError):
+    if not isinstance(err, UnicodeEncodeError):
+        raise err
+    s = err.object[err.start:err.end]
+    return "".join(_ASCII.get(ch, "?") for ch in s), err.end
+
+
+codecs.register_error("labkit-ascii", _ascii_spelling)
+
+
+# -- the process ---------------------------------------------------------------------------------------
+_state = threading.local()
+
+
+def _closed(fd: int) -> bool:
+    try:
+        os.fstat(fd)
+        return False
+    except OSError:
+        return True
+
+
+def _encodes(stream, text: str) -> bool:
+    try:
+        text.encode(getattr(stream, "encoding", None) or "utf-8")
+        return True
+    except (UnicodeEncodeError, LookupError):
+        return False
+
+
+def prepare_process() -> dict:
+    """Make stdio, encodings and matplotlib safe before any command runs; returns what was wrong
+    (``{"stdout_closed": True}``)."""
+    found = {}
+    for fd in (0, 1, 2):
+        if _closed(fd):
+            found[("stdin_closed", "stdout_closed", "stderr_closed")[fd]] = True
+            nfd = os.open(os.devnull, os.O_RDWR)  # the lowest free descriptor: fd itself
+            if nfd != fd:
+                os.dup2(nfd, fd)
+                os.close(nfd)
+    if sys.stdin is None or found.get("stdin_closed"):
+        sys.stdin = open(0, "r", closefd=False)  # noqa: SIM115 — reads nothing (/dev/null)
+    for name, fd in (("stdout", 1), ("stderr", 2)):
+        stream = getattr(sys, name)
+        if stream is None:
+            setattr(sys, name, io.TextIOWrapper(open(fd, "wb", closefd=False), encoding="utf-8",  # noqa: SIM115
+                                                line_buffering=True))
+            stream = getattr(sys, name)
+        if not _encodes(stream, "τq̇‖≤—"):  # an ASCII or Latin-1 stream: spell the symbols out
+            with contextlib.suppress(AttributeError, ValueError, io.UnsupportedOperation):
+                stream.reconfigure(errors="labkit-ascii")
+    os.environ["MPLBACKEND"] = "Agg"
+    if "matplotlib" in sys.modules:
+        with contextlib.suppress(Exception):
+            sys.modules["matplotlib"].use("Agg")
+    return found
+
+
+@contextlib.contextmanager
+def interrupts():
+    """SIGINT, SIGTERM and SIGHUP raise :class:`Interrupted` (in the main thread), except while
+    labkit.outputs undoes or commits a run's files."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    from labkit import outputs
+
+    def handler(signum, frame):
+        if outputs.is_shielded():
+            return
+        raise Interrupted(signum)
+
+    sigs = [signal.SIGINT, signal.SIGTERM] + ([signal.SIGHUP] if hasattr(signal, "SIGHUP") else [])
+    old = {}
+    for s in sigs:
+        try:
+            old[s] = signal.signal(s, handler)
+        except (ValueError, OSError):
+            pass
+    try:
+        yield
+    finally:
+        for s, h in old.items():
+            with contextlib.suppress(ValueError, OSError):
+                signal.signal(s, h)
+
+
+def debug() -> bool:
+    return os.environ.get("LABKIT_DEBUG", "") not in ("", "0")
+
+
+# -- saying it -------------------------------------------------------------------------------------------
+def say(line: str, kind: str = "error") -> None:
+    """One line on stderr, never wrapped (a long path stays on one line in a log)."""
+    from rich.text import Text
+
+    from labkit.cli.app import err_console
+
+    style = {"error": "red", "interrupted": "yellow", "bug": "red bold", "warning": "yellow"}.get(kind, "")
+    text = Text()
+    text.append(f"{kind}:" if kind in ("error", "warning") else (kind if kind != "bug" else "labkit bug:"), style)
+    text.append(" " + line if kind != "interrupted" else line)
+    try:
+        err_console.print(text, soft_wrap=True, highlight=False)
+    except OSError:
+        pass
+
+
+def _with_cleanup(line: str) -> str:
+    from labkit import outputs
+
+    done = outputs.last_cleanup()
+    return f"{line} ({done})" if done else line
+
+
+def _os_error_line(e: OSError) -> str:
+    from labkit.outputs import os_error
+
+    name = e.filename if e.filename is not None else None
+    if name is None:
+        return f"{e.strerror or e}"
+    return os_error(name, e, "use").message
+
+
+def _raw_value(argv, opts) -> Optional[str]:
+    """The value the user gave an option (``--ds abc`` or ``--ds=abc``), from the command line."""
+    argv = list(argv or [])
+    for i, a in enumerate(argv):
+        for o in opts:
+            if a == o and i + 1 < len(argv):
+                return argv[i + 1]
+            if a.startswith(o + "="):
+                return a[len(o) + 1:]
+    return None
+
+
+def _kind_of(p) -> str:
+    """'float', 'integer', 'boolean', 'path' or '' for a click/typer parameter (typer 0.2x keeps
+    the annotation in ``type_descriptor``; click in ``type``)."""
+    import pathlib
+    import typing
+
+    name = getattr(getattr(p, "type", None), "name", "")
+    if name:
+        return name
+    ann = getattr(getattr(p, "type_descriptor", None), "annotation", None)
+    args = [a for a in typing.get_args(ann) if a is not type(None)] if typing.get_origin(ann) is not None else []
+    ann = args[0] if len(args) == 1 else ann
+    return {float: "float", int: "integer", bool: "boolean", pathlib.Path: "path"}.get(ann, "")
+
+
+def usage_line(e, argv=None) -> str:
+    """click's usage error (three lines and a box) as one line saying what to do."""
+    from typer._click import exceptions as ce
+
+    ctx = getattr(e, "ctx", None)
+    where = ctx.command_path if ctx is not None else "labkit"
+    helps = f"{where} --help lists {'the commands' if where == 'labkit' else 'the options'}"
+    if isinstance(e, ce.NoSuchOption):
+        alt = f" (did you mean {', '.join(sorted(e.possibilities))}?)" if e.possibilities else ""
+        return f"{where} has no option {e.option_name}{alt}; {helps}"
+    if isinstance(e, ce.MissingParameter):
+        p = e.param
+        if p is not None and p.opts and getattr(p, "param_type_name", "") == "option":
+            name = p.opts[0]
+        else:
+            name = (getattr(p, "human_readable_name", None) or (p.name or "").upper() or "an argument") \
+                if p is not None else "an argument"
+        return f"{where} needs {name}; {helps}"
+    if isinstance(e, ce.BadParameter):
+        p = e.param
+        opt = (p.opts[0] if p.opts else p.human_readable_name) if p is not None else "a value"
+        raw = _raw_value(argv, p.opts + p.secondary_opts) if p is not None else None
+        kind = _kind_of(p)
+        expected = {"float": "a number (such as 0.001, 1e-3)", "integer": "a whole number (such as 1000)",
+                    "boolean": "true or false", "path": "a path"}.get(kind)
+        shown = f"{opt} {raw!r}" if raw is not None else opt
+        if expected:
+            return f"{shown}: expected {expected}; {helps}"
+        return f"{shown}: {e.message}; {helps}"
+    msg = " ".join(e.format_message().split())
+    if "No such command" in msg:
+        return f"{msg.rstrip('.')}; {helps}"
+    return f"{msg.rstrip('.')}; {helps}"
+
+
+def _bug(e: BaseException, argv) -> int:
+    """An exception labkit did not expect: one line, the trace in a file, exit code 70."""
+    from labkit import outputs
+
+    tb = traceback.format_exception(type(e), e, e.__traceback__)
+    where = ""
+    for fr in reversed(traceback.extract_tb(e.__traceback__)):
+        if "labkit" in fr.filename or "solutions" in fr.filename or "exercises" in fr.filename:
+            parts = fr.filename.replace(os.sep, "/").split("/")
+            k = max(i for i, x in enumerate(parts) if x in ("labkit", "solutions", "exercises"))
+            where = f" (at {'/'.join(parts[k:])}:{fr.lineno})"
+            break
+    report = [f"labkit {' '.join(argv or sys.argv[1:])}\n", f"python {sys.version.split()[0]}\n\n", *tb]
+    recorded = getattr(_state, "warnings", None) or []
+    if recorded:
+        report.append("\nwarnings before it:\n")
+        report += [f"{w.filename}:{w.lineno}: {w.category.__name__}: {w.message}\n" for w in recorded]
+    saved = outputs.write_crash_report("".join(report))
+    what = " ".join(f"{type(e).__name__}: {e}".split())[:300]
+    if isinstance(e, MemoryError):
+        what = "out of memory (a work budget should have refused this run)"
+    if isinstance(e, RecursionError):
+        what = "RecursionError: " + str(e)[:200]
+    if debug():
+        sys.stderr.write("".join(tb))
+    say(_with_cleanup(f"{what}{where}; the full trace is in {saved or '(no folder could take it)'}: please "
+                      f"report it"), "bug")
+    return BUG
+
+
+# -- the command body --------------------------------------------------------------------------------------
+def command_body(fn):
+    """``fn`` (a command's callback) run inside a :func:`labkit.outputs.session` (its files are kept
+    only when it ends normally or by an exit code on purpose), with warnings recorded instead of
+    printed, and stdout flushed before the files are kept (a full or closed stdout fails the run)."""
+    if getattr(fn, "__labkit_runner__", False):
+        return fn
+
+    @functools.wraps(fn)
+    def body(*args, **kwargs):
+        from labkit import outputs
+
+        with warnings.catch_warnings(record=True) as recorded:
+            warnings.simplefilter("default")
+            _state.warnings = recorded
+            with outputs.session(completed=(SystemExit, typer.Exit)):
+                try:
+                    rv = fn(*args, **kwargs)
+                finally:
+                    if debug():
+                        for w in recorded:
+                            sys.stderr.write(warnings.formatwarning(w.message, w.category, w.filename, w.lineno))
+                _flush_stdout()
+                return rv
+
+    body.__labkit_runner__ = True
+    return body
+
+
+def _flush_stdout() -> None:
+    """stdout flushed; a full or failing one is one line (the results did not reach it)."""
+    try:
+        sys.stdout.flush()
+    except OSError as e:
+        if e.errno == 32:
+            raise
+        _quiet_stdout()
+        from labkit.outputs import OutputError
+
+        raise OutputError(f"cannot write to stdout: {e.strerror or e}; the results were not printed (redirect "
+                          f"stdout to a file with room, or > /dev/null)", name="stdout", path="stdout") from None
+
+
+class LabkitTyper(typer.Typer):
+    """The app's Typer: every command registered through it runs inside :func:`command_body`."""
+
+    def command(self, *args, **kwargs):
+        deco = super().command(*args, **kwargs)
+
+        def register(fn):
+            deco(command_body(fn))
+            return fn
+
+        return register
+
+
+# -- names ----------------------------------------------------------------------------------------------------
+#: options whose values are names labkit knows (robots, tasks, methods, ...): matched without
+#: regard to case by every command, and never blank
+NAME_OPTIONS = ("--robot", "--task", "--method", "--plant", "--controller", "--figures", "--gamma-mode", "--step",
+                "--only")
+
+
+def normalize_names(argv: list) -> list:
+    """``argv`` with the values of :data:`NAME_OPTIONS` stripped and in lower case (``--robot
+    LWR4`` is ``lwr4`` in every command); a blank one (``--figures ''``, ``--figures ','``) is
+    refused with the option's name."""
+    from labkit.errors import InputError
+
+    out = list(argv)
+    i = 0
+    while i < len(out):
+        a = out[i]
+        if a == "--":
+            break
+        opt, val, at = None, None, None
+        if a in NAME_OPTIONS and i + 1 < len(out):
+            opt, val, at = a, out[i + 1], i + 1
+        elif "=" in a and a.split("=", 1)[0] in NAME_OPTIONS:
+            opt, val = a.split("=", 1)
+            at = i
+        if opt is not None:
+            if not val.replace(",", " ").strip():
+                raise InputError(f"{opt} {val!r}: give a name (labkit {out[0] if out else ''} --help lists the "
+                                 f"choices)".replace("labkit  --help", "labkit --help"))
+            val = val.strip().lower()
+            out[at] = val if at != i else f"{opt}={val}"
+            i = at
+        i += 1
+    return out
+
+
+# -- running -------------------------------------------------------------------------------------------------
+def invoke(argv) -> int:
+    """Run one command line (a list of arguments) in this process and return its exit code;
+    every error becomes one line (see the module docstring). Re-entrant: ``labkit demo`` runs
+    its steps through it, and an interrupt inside a step ends the demo (Interrupted is
+    re-raised when ``_state.nested``)."""
+    from typer._click import exceptions as ce
+
+    from labkit import outputs
+    from labkit.cli.app import app
+    from labkit.errors import LabkitError
+
+    nested = getattr(_state, "depth", 0) > 0
+    if not nested:
+        outputs.reset_cleanup()
+    _state.depth = getattr(_state, "depth", 0) + 1
+    try:
+        rv = app(args=normalize_names(argv), standalone_mode=False, prog_name="labkit")
+        return rv if isinstance(rv, int) else OK
+    except Interrupted as e:
+        if nested:
+            raise
+        name = {signal.SIGINT: "", signal.SIGTERM: " (SIGTERM)"}.get(e.signum, f" (signal {e.signum})")
+        done = outputs.last_cleanup()
+        say(f"interrupted{name}; " + (done if done else "no file was written"), "interrupted")
+        return INTERRUPTED
+    except typer.Abort:
+        say("interrupted; no file was written", "interrupted")
+        return INTERRUPTED
+    except typer.Exit as e:
+        return e.exit_code
+    except ce.NoArgsIsHelpError as e:
+        with contextlib.suppress(OSError):
+            e.show()
+        return BAD_INPUT
+    except ce.ClickException as e:
+        say(usage_line(e, argv))
+        return BAD_INPUT
+    except LabkitError as e:
+        from labkit.cli.errors import user_message
+
+        say(_with_cleanup(" ".join(user_message(e).split("\n"))))
+        return BAD_INPUT
+    except SystemExit as e:
+        code = e.code
+        if code is None:
+            return OK
+        if isinstance(code, int):
+            return code
+        say(str(code))
+        return BAD_INPUT
+    except BrokenPipeError:
+        _quiet_stdout()
+        return 141  # the reader of our output went away (| head): as if killed by SIGPIPE
+    except OSError as e:
+        if e.errno == 32:
+            _quiet_stdout()
+            return 141
+        if e.filename is None and _stdout_broken(e):
+            say(_with_cleanup(f"cannot write to stdout: {e.strerror or e}; the results were not printed "
+                              f"(redirect stdout to a file with room, or > /dev/null)"))
+            return BAD_INPUT
+        say(_with_cleanup(_os_error_line(e)))
+        return BAD_INPUT
+    except (Exception, RecursionError, MemoryError) as e:  # noqa: BLE001 — the bug line is the point
+        return _bug(e, argv)
+    finally:
+        _state.depth -= 1
+
+
+def _stdout_broken(e: OSError) -> bool:
+    """Whether stdout is what failed: an OSError without a file name raised where rich writes
+    to a console (stderr is not the one: this line could not be read otherwise)."""
+    frames = traceback.extract_tb(e.__traceback__)
+    if any(f.filename.replace(os.sep, "/").endswith("rich/console.py") for f in frames):
+        _quiet_stdout()
+        return True
+    return False
+
+
+def _quiet_stdout() -> None:
+    """stdout cannot be written any more: point it at /dev/null so the interpreter's final flush
+    does not print 'Exception ignored'."""
+    with contextlib.suppress(OSError, ValueError):
+        fd = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(fd, 1)
+        os.close(fd)
+
+
+def run(argv=None) -> int:
+    """The console entry: prepare the process, run the command line, return the exit code."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    found = prepare_process()
+    if found.get("stdout_closed"):
+        say("stdout is closed, so labkit's results would be lost; redirect it instead (> FILE, or > /dev/null "
+            "to drop them)")
+        return BAD_INPUT
+    with interrupts():
+        try:
+            code = invoke(argv)
+        except Interrupted:  # between commands (demo's loop): the same clean exit
+            say("interrupted", "interrupted")
+            code = INTERRUPTED
+        try:
+            sys.stdout.flush()
+        except OSError as e:
+            _quiet_stdout()
+            if e.errno == 32:
+                return 141
+            say(f"cannot write to stdout: {e.strerror or e}")
+            return BAD_INPUT
+        except Interrupted:
+            return INTERRUPTED
+    return code
+
+
+def main(argv=None) -> int:
+    """``labkit`` and ``python -m labkit``: exit with :func:`run`'s code (0 returns)."""
+    code = run(argv)
+    if code:
+        sys.exit(code)
+    return 0

@@ -1,0 +1,309 @@
+"""The typed schema of labkit's input files (the task file, :mod:`labkit.paths.taskfile`; the robot
+file, :mod:`labkit.model.robotfile`): one reader for the file and one checker per kind of value,
+each failure one line naming the file, the table and the key.
+
+:func:`read_toml` reads any of them: a missing file, a folder, a device (``/dev/null``,
+``/dev/zero``), a FIFO (which would block), a symbolic-link loop, an unreadable or too large
+file each get their own line; a UTF-8 byte-order mark is accepted; TOML errors say the line and
+column; nesting too deep for the parser is refused.
+
+The value checkers (:class:`Number`, :class:`Integer`, :class:`Flag`, :class:`Text`,
+:class:`Choice`, :class:`Vector`, :class:`Points`) convert a value as TOML gave it or raise an
+:class:`~labkit.errors.InputError` whose ``name`` is where the value sits (``t.toml: [method]
+gamma``), whose ``value`` is what was written and whose ``expected`` says what is accepted.
+They are strict where Python is lenient: ``true`` is not a number, ``"0.5"`` is not a number,
+an integer too large for a float to hold exactly (20 digits) is not a number, ``[1, 2]`` is not
+a number and ``{a = 1}`` is not a list.
+
+Example:
+    >>> Number(lo=0).check(0.5, "t.toml: [method] gamma")
+    0.5
+    >>> try:
+    ...     Number(lo=0).check(True, "t.toml: [method] gamma")
+    ... except InputError as e:
+    ...     print(e)
+    t.toml: [method] gamma = True: expected a number ≥ 0, not true/false
+    >>> Vector(length=2).check([0, 1.5], "t.toml: [path] p0")
+    [0.0, 1.5]
+"""
+from __future__ import annotations
+
+import errno
+import math
+import os
+import stat
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Optional
+
+from labkit.errors import InputError
+
+__all__ = ["read_toml", "Number", "Integer", "Flag", "Text", "Choice", "Vector", "Points", "type_name",
+           "EXACT_INT"]
+
+#: integers beyond this cannot all be held by a float exactly (2^53)
+EXACT_INT = 2 ** 53
+
+
+def type_name(v) -> str:
+    """What a TOML value is, in the file's words: 'a string', 'an array', 'a table', 'true/false'."""
+    if isinstance(v, bool):
+        return "true/false"
+    if isinstance(v, int):
+        return "an integer"
+    if isinstance(v, float):
+        return "a number"
+    if isinstance(v, str):
+        return "a string"
+    if isinstance(v, list):
+        return "an array"
+    if isinstance(v, dict):
+        return "a table"
+    return f"a {type(v).__name__}"  # dates and times
+
+
+def _shown(v):
+    """A value as the message shows it: short (a 2 MB string or a deep array is cut)."""
+    if isinstance(v, str):
+        return repr(v if len(v) <= 60 else v[:57] + "...")
+    if isinstance(v, (list, dict)):
+        text = repr(v) if _depth(v) < 5 else ("[[[...]]]" if isinstance(v, list) else "{...}")
+        return text if len(text) <= 60 else text[:57] + "..."
+    return v
+
+
+def _depth(v, limit: int = 6) -> int:
+    d = 0
+    while isinstance(v, (list, dict)) and d < limit:
+        d += 1
+        v = next(iter(v.values() if isinstance(v, dict) else v), None)
+    return d
+
+
+def _bad(where: str, v, expected: str) -> InputError:
+    return InputError(name=where, value=_shown(v), expected=expected)
+
+
+# -- reading a file ---------------------------------------------------------------------------------------
+def read_toml(path, what: str = "task file", option: str = "--task-file", max_bytes: Optional[int] = None) -> dict:
+    """The TOML file ``path`` as a dict, or one InputError line saying why it cannot be read
+    (``what`` names the kind of file, ``option`` the option that gave it)."""
+    from labkit import budget
+
+    max_bytes = int(budget.FILE_BYTES * budget.scale()) if max_bytes is None else max_bytes
+    p = Path(path)
+    shown = f"{option} {p}" if option else str(p)
+    if str(path).strip() == "":
+        raise InputError(f"{option} '': give the path of a {what}")
+    try:
+        st = os.stat(p)
+    except OSError as e:
+        if e.errno == errno.ELOOP:
+            raise InputError(f"{shown}: a loop of symbolic links; give the {what} itself") from None
+        if e.errno == errno.ENOENT:
+            dangling = os.path.islink(p)
+            raise InputError(f"{shown}: no such file" + (f" (a symbolic link to {os.readlink(p)}, which does not "
+                                                          f"exist)" if dangling else "")
+                             + f"; give the path of a {what}") from None
+        if e.errno == errno.ENAMETOOLONG:
+            raise InputError(f"{shown}: the name is too long") from None
+        raise InputError(f"{shown}: cannot read it ({e.strerror or e})") from None
+    if stat.S_ISDIR(st.st_mode):
+        raise InputError(f"{shown}: is a folder; give a {what} (TOML) in it")
+    if not stat.S_ISREG(st.st_mode):
+        kind = ("a FIFO (named pipe): reading it would wait for a writer" if stat.S_ISFIFO(st.st_mode) else
+                "a device" if stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode) else
+                "a socket" if stat.S_ISSOCK(st.st_mode) else "not a regular file")
+        raise InputError(f"{shown}: is {kind}, not a file; give a {what} (TOML)")
+    if st.st_size > max_bytes:
+        raise InputError(f"{shown}: {st.st_size} bytes, more than a {what} needs (at most {max_bytes}); give the "
+                         f"{what} itself")
+    try:
+        with open(p, "rb") as f:
+            raw = f.read(max_bytes + 1)
+    except OSError as e:
+        raise InputError(f"{shown}: cannot read it ({e.strerror or e})") from None
+    if len(raw) > max_bytes:  # a file that grows, or a /proc file that lies about its size
+        raise InputError(f"{shown}: more than {max_bytes} bytes; give the {what} itself")
+    if raw.startswith((b"\xff\xfe", b"\xfe\xff")):
+        raise InputError(f"{shown}: is UTF-16 text; save it as UTF-8")
+    if raw.startswith(b"\xef\xbb\xbf"):
+        raw = raw[3:]  # the byte-order mark some editors write
+    if b"\x00" in raw:
+        raise InputError(f"{shown}: is a binary file, not TOML text; give a {what}")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        line = raw[: e.start].count(b"\n") + 1
+        raise InputError(f"{shown}: is not UTF-8 text (byte {raw[e.start]:#04x} on line {line}); save it as "
+                         f"UTF-8") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise InputError(f"{shown}: not valid TOML: {e}") from None
+    except RecursionError:
+        raise InputError(f"{shown}: arrays or tables nested too deeply for a {what}") from None
+
+
+# -- values -------------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Number:
+    """A finite number in [lo, hi] (an integer is taken as a number when a float holds it
+    exactly); ``positive`` excludes lo itself; ``unit`` is said in the message."""
+
+    lo: float = -math.inf
+    hi: float = math.inf
+    positive: bool = False
+    unit: str = ""
+    what: str = "a number"
+
+    def describe(self) -> str:
+        lo = "> " if self.positive else "≥ "
+        if math.isfinite(self.lo) and math.isfinite(self.hi):
+            rng = f" in {'(' if self.positive else '['}{self.lo:g}, {self.hi:g}]"
+        elif math.isfinite(self.lo):
+            rng = f" {lo}{self.lo:g}"
+        elif math.isfinite(self.hi):
+            rng = f" ≤ {self.hi:g}"
+        else:
+            rng = ""
+        return f"{self.what}{rng}" + (f" [{self.unit}]" if self.unit else "")
+
+    def check(self, v, where: str) -> float:
+        d = self.describe()
+        if isinstance(v, bool):
+            raise _bad(where, v, f"{d}, not true/false")
+        if isinstance(v, int):
+            if abs(v) > EXACT_INT:
+                raise _bad(where, v, f"{d}; an integer of {len(str(abs(v)))} digits is more than a number can "
+                                     f"hold exactly")
+            v = float(v)
+        if not isinstance(v, float):
+            raise _bad(where, v, f"{d}, not {type_name(v)}" + (" (write it without quotes)"
+                                                               if isinstance(v, str) and _numeric(v) else ""))
+        if not math.isfinite(v):
+            raise _bad(where, v, f"{d} (finite)")
+        if v < self.lo or v > self.hi or (self.positive and v == self.lo):
+            raise _bad(where, v, d)
+        return v
+
+
+def _numeric(s: str) -> bool:
+    try:
+        float(s)
+        return True
+    except ValueError:
+        return False
+
+
+@dataclass(frozen=True)
+class Integer:
+    """A whole number in [lo, hi] (an integral float such as 2.0 is refused: TOML writes 2)."""
+
+    lo: int = -EXACT_INT
+    hi: int = EXACT_INT
+    what: str = "a whole number"
+
+    def check(self, v, where: str) -> int:
+        d = f"{self.what} in [{self.lo}, {self.hi}]"
+        if isinstance(v, bool) or not isinstance(v, int):
+            raise _bad(where, v, f"{d}, not {type_name(v)}")
+        if not self.lo <= v <= self.hi:
+            raise _bad(where, v, d)
+        return v
+
+
+@dataclass(frozen=True)
+class Flag:
+    """true or false."""
+
+    def check(self, v, where: str) -> bool:
+        if not isinstance(v, bool):
+            raise _bad(where, v, f"true or false, not {type_name(v)}" + (" (write it without quotes)" if
+                                                                         v in ("true", "false") else ""))
+        return v
+
+
+@dataclass(frozen=True)
+class Text:
+    """A non-empty string (at most ``max_len`` characters)."""
+
+    max_len: int = 200
+    what: str = "a string in quotes"
+
+    def check(self, v, where: str) -> str:
+        if not isinstance(v, str):
+            raise _bad(where, v, f"{self.what}, not {type_name(v)}")
+        if not v.strip():
+            raise _bad(where, v, f"{self.what}, not empty")
+        if len(v) > self.max_len:
+            raise _bad(where, v, f"{self.what} of at most {self.max_len} characters")
+        return v.strip()
+
+
+@dataclass(frozen=True)
+class Choice:
+    """One of ``choices`` (a string; matched without regard to case, returned as listed)."""
+
+    choices: tuple
+
+    def check(self, v, where: str) -> str:
+        listed = ", ".join(f'"{c}"' for c in self.choices)
+        if not isinstance(v, str):
+            raise _bad(where, v, f"one of {listed}, not {type_name(v)}")
+        for c in self.choices:
+            if v.strip().lower() == str(c).lower():
+                return c
+        raise _bad(where, v, f"one of {listed}")
+
+
+@dataclass(frozen=True)
+class Vector:
+    """An array of numbers (each checked by ``of``), of ``length`` entries when given (or a
+    length in ``lengths``)."""
+
+    length: Optional[int] = None
+    lengths: tuple = ()
+    of: Number = Number()
+    what: str = ""
+
+    def describe(self) -> str:
+        n = (f"{self.length} " if self.length is not None else
+             " or ".join(str(k) for k in self.lengths) + " " if self.lengths else "")
+        return self.what or f"an array of {n}numbers" + (f" ({self.of.describe()} each)"
+                                                         if self.of != Number() else "")
+
+    def check(self, v, where: str) -> list:
+        d = self.describe()
+        if not isinstance(v, list):
+            raise _bad(where, v, f"{d}, not {type_name(v)}")
+        if (self.length is not None and len(v) != self.length) or (self.lengths and len(v) not in self.lengths):
+            raise _bad(where, v, f"{d}, not {len(v)} entr{'y' if len(v) == 1 else 'ies'}")
+        out = []
+        for i, x in enumerate(v):
+            if isinstance(x, (list, dict)):
+                raise _bad(where, v, f"{d}: entry {i + 1} is {type_name(x)}")
+            out.append(self.of.check(x, f"{where}[{i + 1}]"))
+        return out
+
+
+@dataclass(frozen=True)
+class Points:
+    """An array of at least ``min_points`` (at most ``max_points``) points, each a :class:`Vector`
+    of ``dims`` coordinates, all of one length."""
+
+    min_points: int = 2
+    max_points: int = 10_000
+    dims: tuple = (2, 3)
+
+    def check(self, v, where: str) -> list:
+        d = f"an array of {self.min_points} to {self.max_points} points, each [x, y] or [x, y, z]"
+        if not isinstance(v, list):
+            raise _bad(where, v, f"{d}, not {type_name(v)}")
+        if not self.min_points <= len(v) <= self.max_points:
+            raise _bad(where, f"{len(v)} points", d)
+        pts = [Vector(lengths=self.dims).check(p, f"{where}[{i + 1}]") for i, p in enumerate(v)]
+        if len({len(p) for p in pts}) > 1:
+            raise _bad(where, v, f"{d}, all of one dimension")
+        return pts

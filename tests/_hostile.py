@@ -1,0 +1,582 @@
+"""Hostile inputs, as a table: what a user who tries to break labkit types (issue 11).
+
+Each :class:`Case` is one command line (``{d}`` is a fresh folder of the case), the files it
+needs (:func:`prepare` makes them: text, or a special kind of file: FIFO, symlink loop, dangling
+symlink, device link, read-only folder), the environment, and what the contract allows:
+
+- ``ok``: exit 0 (a run that is valid, however odd it looks: ``--robot LWR4``);
+- ``refused``: exit 2 with one line on stderr, nothing run (``--ds 1e-320``);
+- ``either``: exit 0 or 2 (an input whose fate depends on the model, e.g. a huge gain);
+- ``ok_or_failed``: exit 0, or 1 (a valid Ch. 3 run that diverged: the table is printed);
+- ``any``: exit 0, 1 or 2.
+
+Whatever the expectation, no run may print a traceback, take longer than the time limit, or
+change a file that existed before without ``--force`` (tests/test_hostile.py checks it).
+``tests/test_hostile.py`` runs the table in-process through the runner (the environment cases
+in a subprocess); ``python tests/_hostile.py`` runs every case as a subprocess and prints a
+report (how the table was first measured).
+"""
+from __future__ import annotations
+
+import os
+import stat
+from dataclasses import dataclass, field
+from pathlib import Path
+
+#: options that keep a plan that is not under test short (the probes are about other options)
+Q = ["--ds", "0.01", "--grid", "100"]
+#: a short Ch. 3 run
+TQ = ["--robot", "planar3r-hs", "--task", "short", "--plant", "model", "--tf", "0.05"]
+
+LINE = '[path]\ntype = "line"\np0 = [0.0, 1.2]\np1 = [0.75, 0.2]\n'
+ROBOT_LINE = '[robot]\nname = "planar3r"\n' + LINE
+
+
+@dataclass
+class Case:
+    id: str
+    argv: list
+    expect: str = "refused"
+    files: dict = field(default_factory=dict)  #: name -> text, or a (kind, arg) tuple (see prepare)
+    env: dict = field(default_factory=dict)
+    #: a substring the error line must contain (the message says what is wrong)
+    says: str = ""
+    #: needs a fresh process (environment, stdio, signals)
+    subprocess: bool = False
+    #: files under {d} that exist before the run and must be unchanged after it
+    keep: tuple = ()
+    stdin: str = "inherit"   #: "closed" closes fd 0
+    stdout: str = "pipe"     #: "closed", "full" (/dev/full)
+
+
+def _c(*args, **kw) -> Case:
+    return Case(*args, **kw)
+
+
+CASES: list[Case] = []
+
+
+def add(*args, **kw):
+    CASES.append(_c(*args, **kw))
+
+
+# -- numbers on the plan's options ------------------------------------------------------------------
+_BAD_NUMBERS = ["0", "-1", "nan", "inf", "-inf", "abc", "", "1e999", "0x10", "1,5"]
+for opt in ("--ds", "--tau-scale", "--qd-scale", "--gamma", "--delta", "--delta2", "--delta1-max",
+            "--damping", "--kp", "--kd"):
+    for v in _BAD_NUMBERS:
+        if v in ("0",) and opt in ("--gamma", "--delta", "--damping", "--kp", "--kd", "--delta1-max", "--delta2"):
+            continue  # 0 is a valid value of these
+        method = "pgv" if opt == "--delta" else "acc"
+        add(f"plan {opt} {v!r}", ["plan", "--method", method, *Q, opt, v] if opt != "--ds" else
+            ["plan", "--method", method, "--grid", "100", opt, v])
+for v in ("1e-320", "1e-7", "1e-9", "5e-324"):
+    add(f"plan --ds {v}", ["plan", "--ds", v, "--grid", "100"], says="--ds")
+for v in ("10000000", "100000000", "2147483648", "99999999999999999999", "-5", "0", "5", "1e4", "abc"):
+    add(f"plan --grid {v}", ["plan", "--ds", "0.01", "--grid", v], says="--grid")
+for v in ("1e-320", "1e-300", "5e-324"):
+    add(f"plan --tau-scale {v}", ["plan", *Q, "--tau-scale", v])
+add("plan --tau-scale 1e-320 advice", ["plan", *Q, "--tau-scale", "1e-320"], says="--tau-scale")
+for v in ("1e308", "1e30"):
+    add(f"plan --gamma {v}", ["plan", *Q, "--method", "wpv", "--gamma", v], expect="either")
+    add(f"plan --kp {v}", ["plan", *Q, "--kp", v], expect="either")
+    add(f"plan --delta {v}", ["plan", *Q, "--method", "pgv", "--delta", v], expect="either")
+    add(f"plan --damping {v}", ["plan", *Q, "--damping", v], expect="either")
+add("plan --delta2 2", ["plan", *Q, "--delta2", "2"])
+add("plan --gamma-mode nope", ["plan", *Q, "--gamma-mode", "nope"])
+add("plan --gamma-mode MATRIX", ["plan", *Q, "--gamma-mode", "MATRIX"], expect="ok")
+
+# -- auto-q0 ----------------------------------------------------------------------------------------
+for v in ("1e308", "inf", "1e9", "nan", "-1", "0"):
+    add(f"plan --auto-q0 --q0-tmax {v}", ["plan", *Q, "--auto-q0", "--q0-tmax", v], says="--q0-tmax")
+for v in ("1e308", "nan", "-1"):
+    add(f"plan --auto-q0 --q0-delta1 {v}", ["plan", *Q, "--auto-q0", "--q0-delta1", v], expect="either")
+    add(f"plan --auto-q0 --q0-damping {v}", ["plan", *Q, "--auto-q0", "--q0-damping", v], expect="either")
+
+# -- vectors ----------------------------------------------------------------------------------------
+for v in ("", "a,b,c", "1,2", "1,2,3,4", "nan,0,0", "1e308,0,0", "1e4,0,0", "pi/0,0,0", "(-8)**0.5,0,0",
+          "9**9**9,0,0", "2**10000,0,0", "__import__('os'),0,0", "1;2;3;4", ",,,", "0x1,0,0", "1_0,0,0",
+          "True,0,0", "[1,2,3]"):
+    add(f"plan --q0 {v!r}", ["plan", *Q, "--q0", v])
+add("plan --q0 pi/4 x3", ["plan", *Q, "--q0", "pi/4,pi/4,pi/4"], expect="ok")
+
+# -- names in any case --------------------------------------------------------------------------------
+add("plan --robot LWR4", ["plan", *Q, "--robot", "LWR4", "--task", "line"], expect="ok")
+add("plan --task LINE", ["plan", *Q, "--task", "LINE"], expect="ok")
+add("plan --method ACC", ["plan", *Q, "--method", "ACC"], expect="ok")
+add("plan --method ' acc '", ["plan", *Q, "--method", " acc "], expect="ok")
+add("plan --robot Planar3R", ["plan", *Q, "--robot", "Planar3R"], expect="ok")
+add("plan --robot nope", ["plan", *Q, "--robot", "nope"], says="nope")
+add("plan --robot ''", ["plan", *Q, "--robot", ""])
+add("plan --task nope", ["plan", *Q, "--task", "nope"])
+add("plan --task ''", ["plan", *Q, "--task", ""])
+add("plan --method nope", ["plan", *Q, "--method", "nope"])
+add("plan --method ''", ["plan", *Q, "--method", ""])
+add("plan --task LIST", ["plan", "--task", "LIST"], expect="ok")
+add("track --robot PLANAR3R-HS", ["track", *TQ[2:], "--robot", "PLANAR3R-HS"], expect="ok_or_failed")
+add("track --task SHORT", ["track", "--robot", "planar3r-hs", "--task", "SHORT", "--plant", "model",
+                           "--tf", "0.05"], expect="ok_or_failed")
+add("track --method MBPD", ["track", *TQ, "--method", "MBPD"], expect="ok_or_failed")
+add("track --method ALL", ["track", *TQ, "--method", "ALL"], expect="ok_or_failed")
+add("track --plant MODEL", ["track", "--robot", "planar3r-hs", "--task", "short", "--plant", "MODEL",
+                            "--tf", "0.05"], expect="ok_or_failed")
+add("show LWR4", ["show", "LWR4", "--out", "{d}", "--size", "64x48"], expect="ok")
+add("show Lwr4 twice", ["show", "Lwr4", "--out", "{d}", "--size", "64x48"], expect="ok")
+add("reproduce TABLE-2.1", ["reproduce", "TABLE-2.1", "--quick", "--json"], expect="ok")
+add("reproduce LIST", ["reproduce", "LIST"], expect="ok")
+add("reproduce nope", ["reproduce", "nope"])
+add("reproduce ''", ["reproduce", ""])
+add("grade --step EX01", ["grade", "--impl", "solutions", "--step", "EX01", "--no-results"], expect="ok")
+add("grade --step nope", ["grade", "--impl", "solutions", "--step", "nope", "--no-results"])
+add("grade --step ''", ["grade", "--impl", "solutions", "--step", "", "--no-results"])
+add("grade --impl SOLUTIONS", ["grade", "--impl", "SOLUTIONS", "--step", "1", "--no-results"], expect="ok")
+add("plan --impl SOLUTIONS", ["plan", *Q, "--impl", "SOLUTIONS"], expect="ok")
+add("execute --controller PD", ["execute", *Q, "--controller", "PD", "--plant", "model"], expect="ok_or_failed")
+add("execute --plant MODEL", ["execute", *Q, "--plant", "MODEL"], expect="ok_or_failed")
+add("plan --figures PHASE", ["plan", *Q, "--out", "{d}/o", "--figures", "PHASE"], expect="ok")
+
+# -- --figures --------------------------------------------------------------------------------------
+add("plan --figures '' --out", ["plan", *Q, "--out", "{d}/o", "--figures", ""], says="--figures")
+add("plan --figures ',' --out", ["plan", *Q, "--out", "{d}/o", "--figures", ","], says="--figures")
+add("plan --figures nope", ["plan", *Q, "--out", "{d}/o", "--figures", "nope"])
+add("execute --figures ''", ["execute", *Q, "--plant", "model", "--out", "{d}/o", "--figures", ""], says="--figures")
+
+# -- track sizes ------------------------------------------------------------------------------------
+for v in ("1e-9", "1e-320", "1e-7", "0", "-1", "nan", "inf", "abc"):
+    add(f"track --ts {v}", ["track", *TQ[:-2], "--ts", v], says="--ts")
+for v in ("1e7", "1e308", "1e5", "inf", "nan", "0", "-1"):
+    add(f"track --tf {v}", ["track", *TQ[:-2], "--tf", v], says="--tf")
+for v in ("1e308", "1e9", "1e-9", "nan", "0", "-1", "inf"):
+    add(f"track --preview {v}", ["track", *TQ, "--method", "mbp", "--preview", v], expect="refused")
+for v in ("1e308", "nan", "-1", "inf"):
+    add(f"track --kp {v}", ["track", *TQ, "--kp", v], expect="either" if v == "1e308" else "refused")
+    add(f"track --damping {v}", ["track", *TQ, "--method", "mtnd", "--damping", v],
+        expect="any" if v == "1e308" else "refused")  # a valid run that may diverge (exit 1, its table)
+for v in ("", "1", "1,2,3", "0,1", "nan,1", "1e308,1e308", "a,b"):
+    add(f"track --weights {v!r}", ["track", *TQ, "--method", "mbp", "--weights", v],
+        expect="either" if v == "1e308,1e308" else "refused")
+for v in ("", "0", "1e-9", "nan", "a", ",".join(["0.01"] * 5000), "1e308"):
+    add(f"track --sweep {v[:20]!r}", ["track", *TQ, "--sweep", v])
+add("track --q0 1e308", ["track", *TQ, "--q0", "1e308,0,0"])
+add("track --q0 short", ["track", *TQ, "--q0", "1,2"])
+add("track --robot nope", ["track", "--robot", "nope"])
+add("track --plant nope", ["track", *TQ[:4], "--plant", "nope"])
+add("track --impl /dev/null", ["track", *TQ, "--impl", "/dev/null"])
+
+# -- show -------------------------------------------------------------------------------------------
+for v in ("1e308,0,0,0,0,0", "nan,0,0,0,0,0", "1e4,0,0,0,0,0", "0,0", "a", ""):
+    add(f"show --q {v!r}", ["show", "lwr4", "--out", "{d}", "--q", v], says="--q")
+for v in ("0x0", "100000x100000", "-1x5", "abc", "64", "64x48x3", "1e9x1e9", "65536x1"):
+    add(f"show --size {v}", ["show", "lwr4", "--out", "{d}", "--size", v])
+for v in ("nan,0", "0", "a,b", "0,0,-1", "0,0,1e308", "1e308,0", "0,0,0"):
+    add(f"show --camera {v}", ["show", "lwr4", "--out", "{d}", "--size", "64x48", "--camera", v],
+        expect="either" if v in ("1e308,0",) else "refused")
+add("show --width 100000", ["show", "lwr4", "--out", "{d}", "--width", "100000"])
+add("show --width -1", ["show", "lwr4", "--out", "{d}", "--width", "-1"])
+
+# -- grade ------------------------------------------------------------------------------------------
+for v in ("inf", "1e308", "0", "-1", "nan", "1e9", "abc"):
+    add(f"grade --timeout {v}", ["grade", "--impl", "solutions", "--step", "1", "--no-results", "--timeout", v],
+        says="--timeout")
+add("grade --impl nope", ["grade", "--impl", "{d}/nope", "--no-results"])
+add("grade --impl /dev/null", ["grade", "--impl", "/dev/null", "--no-results"])
+add("grade --impl ''", ["grade", "--impl", "", "--no-results"])
+
+# -- media ------------------------------------------------------------------------------------------
+for v in ("1e6", "1e-9", "0", "nan", "inf", "1e308"):
+    add(f"plan --gif --fps {v}", ["plan", *Q, "--out", "{d}/o", "--gif", "--fps", v])
+for v in ("20000x20000", "0x0", "1e9x1", "abc"):
+    add(f"plan --gif --size {v}", ["plan", *Q, "--out", "{d}/o", "--gif", "--size", v])
+for v in ("1e-9", "1e308", "nan", "0"):
+    add(f"plan --gif --speed {v}", ["plan", *Q, "--out", "{d}/o", "--gif", "--speed", v])
+add("plan --gif without --out", ["plan", *Q, "--gif"])
+
+# -- execute ----------------------------------------------------------------------------------------
+for v in ("1e7", "1e308", "inf", "nan", "-1", "1e5"):
+    add(f"execute --hold {v}", ["execute", *Q, "--plant", "model", "--hold", v], says="--hold")
+for v in ("payload=1e308", "payload=nan", "payload=-1", "a", "payload", "payload=1,payload=2",
+          "torque-delay=1e9", "torque-delay=0.5", "friction=1e308", "torque-delay=100000000000000000000"):
+    add(f"execute --mismatch {v}", ["execute", *Q, "--plant", "model", "--mismatch", v],
+        expect="either" if v in ("friction=1e308",) else "refused")
+for v in ("1e308", "0", "-1", "nan", "inf", "1e9"):
+    add(f"execute --bandwidth {v}", ["execute", *Q, "--plant", "model", "--bandwidth", v])
+add("execute --controller nope", ["execute", *Q, "--controller", "nope"])
+add("execute --task list", ["execute", "--task", "list"])
+
+# -- files and devices for outputs ------------------------------------------------------------------
+add("plan --out /dev/full", ["plan", *Q, "--out", "/dev/full"])
+add("plan --out /proc/self", ["plan", *Q, "--out", "/proc/self"])
+add("plan --out /proc/self/x", ["plan", *Q, "--out", "/proc/self/x"])
+add("plan --out a file", ["plan", *Q, "--out", "{d}/f"], files={"f": "keep me"}, keep=("f",))
+add("plan --out read-only", ["plan", *Q, "--out", "{d}/ro"], files={"ro": ("readonly_dir", None)}, says="ro")
+add("plan --out where a png is a folder", ["plan", *Q, "--out", "{d}/o"],
+    files={"o/planar3r_line_acc_phase.png": ("dir", None)}, says="planar3r_line_acc_phase.png")
+add("plan --out dangling symlink", ["plan", *Q, "--out", "{d}/o", "--figures", "phase"],
+    files={"o/planar3r_line_acc_phase.png": ("symlink", "{d}/elsewhere/target.png"), "elsewhere/x": "x"},
+    says="planar3r_line_acc_phase.png")
+add("plan --out symlink outside --force", ["plan", *Q, "--out", "{d}/o", "--figures", "phase", "--force"],
+    files={"o/planar3r_line_acc_phase.png": ("symlink", "{d}/victim.png"), "victim.png": "precious"},
+    keep=("victim.png",), says="planar3r_line_acc_phase.png")
+add("plan --out existing figure", ["plan", *Q, "--out", "{d}/o", "--figures", "phase"],
+    files={"o/planar3r_line_acc_phase.png": "old"}, keep=("o/planar3r_line_acc_phase.png",), says="--force")
+add("plan --out '' ", ["plan", *Q, "--out", ""], expect="either")
+add("plan --out device name", ["plan", *Q, "--out", "{d}/o", "--figures", "phase", "--force"],
+    files={"o/planar3r_line_acc_phase.png": ("devnull_node", None)}, says="planar3r_line_acc_phase.png")
+add("plan --out fifo name", ["plan", *Q, "--out", "{d}/o", "--figures", "phase", "--force"],
+    files={"o/planar3r_line_acc_phase.png": ("fifo", None)}, says="planar3r_line_acc_phase.png")
+add("grade --results /dev/full", ["grade", "--impl", "solutions", "--step", "1", "--results", "/dev/full"])
+add("grade --results /dev/full --force", ["grade", "--impl", "solutions", "--step", "1", "--results",
+                                          "/dev/full", "--force"])
+add("grade --results folder", ["grade", "--impl", "solutions", "--step", "1", "--results", "{d}"])
+add("grade --results in read-only", ["grade", "--impl", "solutions", "--step", "1", "--results", "{d}/ro/r.json"],
+    files={"ro": ("readonly_dir", None)}, says="ro")
+add("grade --results no folder", ["grade", "--impl", "solutions", "--step", "1", "--results", "{d}/no/r.json"],
+    expect="either")
+add("grade --results exists", ["grade", "--impl", "solutions", "--step", "1", "--results", "{d}/r.json"],
+    files={"r.json": "{}"}, keep=("r.json",))
+add("grade --results dangling", ["grade", "--impl", "solutions", "--step", "1", "--results", "{d}/r.json"],
+    files={"r.json": ("symlink", "{d}/gone/target.json")})
+add("show --out read-only", ["show", "lwr4", "--out", "{d}/ro", "--size", "64x48"],
+    files={"ro": ("readonly_dir", None)})
+add("show --out /dev/null", ["show", "lwr4", "--out", "/dev/null", "--size", "64x48"])
+add("show exists", ["show", "lwr4", "--out", "{d}", "--size", "64x48"], files={"lwr4.png": "old"},
+    keep=("lwr4.png",))
+add("reproduce --out a file", ["reproduce", "table-2.1", "--quick", "--out", "{d}/f"], files={"f": "x"},
+    keep=("f",))
+add("track --out read-only", ["track", *TQ, "--out", "{d}/ro"], files={"ro": ("readonly_dir", None)})
+add("track --out existing", ["track", *TQ, "--out", "{d}"],
+    files={"planar3r-hs_short_mbpd_norms.png": "old"}, keep=("planar3r-hs_short_mbpd_norms.png",))
+add("execute --out read-only", ["execute", *Q, "--plant", "model", "--out", "{d}/ro"],
+    files={"ro": ("readonly_dir", None)})
+add("demo --out a file", ["demo", "--out", "{d}/f"], files={"f": "x"}, keep=("f",))
+add("demo --out read-only", ["demo", "--out", "{d}/ro"], files={"ro": ("readonly_dir", None)})
+
+# -- task files -------------------------------------------------------------------------------------
+_TF = ["plan", *Q, "--task-file", "{d}/t.toml"]
+
+
+def task_file(id_, text, expect="refused", says="t.toml", **kw):
+    add(f"task file: {id_}", _TF, expect=expect, files={"t.toml": text}, says=says, **kw)
+
+
+for key, val in (("gamma", '"abc"'), ("gamma", "[1, 2]"), ("damping", "{a = 1}"), ("gamma", "12345678901234567890"),
+                 ("gamma", "true"), ("gamma", "1979-05-27"), ("gamma", "nan"), ("gamma", "inf"), ("gamma", "-1"),
+                 ("delta2", "1e999"), ("gamma", "[[1]]"), ("gamma", "0x10"), ("gamma", "1e308"),
+                 ("nope", "1"), ("gamma_mode", "1"), ("gamma_mode", '"nope"'), ("name", "1"), ("name", '"nope"'),
+                 ("name", "[1]"), ("delta", "1")):
+    expect = "either" if (key, val) in (("gamma", "1e308"), ("gamma", "0x10")) else "refused"
+    if (key, val) == ("delta", "1"):
+        expect = "ok"  # a PGV parameter in an ACC file: ignored with a warning
+    task_file(f"[method] {key} = {val}", ROBOT_LINE + f'[method]\nname = "acc"\n{key} = {val}\n' if key != "name"
+              else ROBOT_LINE + f"[method]\nname = {val}\n", expect=expect, says="" if expect != "refused" else key)
+for key, val in (("tau_scale", "true"), ("tau_scale", '"0.5"'), ("tau_scale", "2"), ("tau_scale", "0"),
+                 ("tau_scale", "12345678901234567890"), ("velocity_limits", "1"), ("velocity_limits", '"yes"'),
+                 ("qd_scale", "[0.5]"), ("nope", "1")):
+    task_file(f"[limits] {key} = {val}", ROBOT_LINE + f"[limits]\n{key} = {val}\n", says=key)
+for key, val in (("name", "1"), ("name", '"NOPE"'), ("name", "true"), ("q0", '"abc"'), ("q0", "[1, 2]"),
+                 ("q0", "[true, 0, 0]"), ("q0", '["a", 0, 0]'), ("q0", "[1e308, 0, 0]"), ("q0", "[[1], 0, 0]"),
+                 ("q0", "[12345678901234567890, 0, 0]"), ("q0", "1"), ("nope", "1"), ("q0", "[nan, 0, 0]")):
+    task_file(f"[robot] {key} = {val}", (f'[robot]\nname = "planar3r"\n{key} = {val}\n' if key != "name"
+                                         else f"[robot]\n{key} = {val}\n") + LINE, says=key)
+task_file("[robot] name = PLANAR3R", '[robot]\nname = "PLANAR3R"\n' + LINE, expect="ok")
+for key, val in (("p0", '"abc"'), ("p0", "[true, 1.2]"), ("p0", '["a", 1]'), ("p0", "[1e308, 1e308]"),
+                 ("p0", "[0.0]"), ("p0", "[0, 1, 2, 3]"), ("p0", "12345678901234567890"),
+                 ("p0", "[12345678901234567890, 0]"), ("p0", "{x = 1}"), ("p0", "[[0.0, 1.2]]"), ("nope", "1"),
+                 ("type", '"LINE"'), ("type", "1"), ("type", '"nope"')):
+    body = LINE.replace("p0 = [0.0, 1.2]\n", "") if key == "p0" else LINE
+    if key == "type":
+        body = body.replace('type = "line"\n', "")
+    task_file(f"[path] {key} = {val}", '[robot]\nname = "planar3r"\n' + body + f"{key} = {val}\n",
+              expect="ok" if val == '"LINE"' else "refused", says="" if val == '"LINE"' else key)
+task_file("zero-length line", '[robot]\nname = "planar3r"\n[path]\ntype = "line"\np0 = [0.0, 1.2]\np1 = [0.0, 1.2]\n')
+task_file("1e-11 m line", '[robot]\nname = "planar3r"\n[path]\ntype = "line"\np0 = [0.0, 1.2]\np1 = [1e-11, 1.2]\n',
+          says="")
+task_file("1e-6 m line", '[robot]\nname = "planar3r"\n[path]\ntype = "line"\np0 = [0.0, 1.2]\np1 = [1e-6, 1.2]\n',
+          expect="either", says="")
+task_file("1e6 m line", '[robot]\nname = "planar3r"\n[path]\ntype = "line"\np0 = [0.0, 1.2]\np1 = [1e6, 1.2]\n',
+          says="")
+task_file("circle radius 1e-12", '[robot]\nname = "planar3r"\n[path]\ntype = "circle"\ncenter = [0.0, 1.2]\n'
+                                 'start = [1e-12, 1.2]\n', says="")
+task_file("circle angle 1e308", '[robot]\nname = "planar3r"\n[path]\ntype = "circle"\ncenter = [0.3, 0.9]\n'
+                                'start = [0.0, 1.2071]\nangle = 1e308\n', says="angle")
+task_file("arc angle 1e6", '[robot]\nname = "planar3r"\n[path]\ntype = "arc"\ncenter = [0.3, 0.9]\n'
+                           'start = [0.0, 1.2071]\nangle = 1e6\n', says="angle")
+task_file("ellipse a = 1e308", '[robot]\nname = "planar3r"\n[path]\ntype = "ellipse"\ncenter = [0.0, 1.0]\n'
+                               'major_axis_dir = [1.0, 0.0]\na = 1e308\nb = 0.1\n', says="")
+task_file("spline 100000 points", '[robot]\nname = "planar3r"\n[path]\ntype = "spline"\npoints = ['
+          + ", ".join(f"[{i * 1e-6:.6f}, 1.2]" for i in range(100000)) + "]\n", says="points")
+task_file("spline repeated points", '[robot]\nname = "planar3r"\n[path]\ntype = "spline"\n'
+                                    'points = [[0.0, 1.2], [0.0, 1.2], [0.0, 1.2]]\n', says="points")
+task_file("spline bc nope", '[robot]\nname = "planar3r"\n[path]\ntype = "spline"\n'
+                            'points = [[0.0, 1.2], [0.3, 0.9]]\nbc = "nope"\n', says="bc")
+task_file("nested 2000", ROBOT_LINE + "[method]\ngamma = " + "[" * 2000 + "]" * 2000 + "\n", says="")
+task_file("nested 200000", ROBOT_LINE + "[method]\ngamma = " + "[" * 200000 + "]" * 200000 + "\n", says="")
+task_file("nested tables", ROBOT_LINE + "[method]\n" + "gamma = " + "{a = " * 500 + "1" + "}" * 500 + "\n", says="")
+task_file("BOM", "\ufeff" + ROBOT_LINE, expect="ok")
+task_file("UTF-16", ("\ufeff" + ROBOT_LINE).encode("utf-16").decode("latin-1"), says="")
+task_file("empty", "", says="[path]")
+task_file("not TOML", "this is not toml (", says="TOML")
+task_file("binary", "\x00\x01\x02\xff", says="")
+task_file("path not a table", 'path = "line"\n', says="path")
+task_file("unknown table", ROBOT_LINE + "[nope]\na = 1\n", says="nope")
+task_file("array of tables", '[[path]]\ntype = "line"\n', says="path")
+task_file("duplicate key", ROBOT_LINE + "[method]\ngamma = 1\ngamma = 2\n", says="")
+task_file("huge string", ROBOT_LINE + '[method]\nname = "' + "a" * 2_000_000 + '"\n', says="")
+task_file("10 MB comment", "#" + "x" * 10_000_000 + "\n" + ROBOT_LINE, says="")
+task_file("3-D path on 3R", '[robot]\nname = "planar3r"\n[path]\ntype = "line"\np0 = [0.0, 1.2, 0]\n'
+                            'p1 = [0.75, 0.2, 0]\n', says="")
+task_file("latin-1", ROBOT_LINE + '# caf\xe9\n', says="")
+add("task file: /dev/null", ["plan", *Q, "--task-file", "/dev/null"], says="/dev/null")
+add("task file: /dev/zero", ["plan", *Q, "--task-file", "/dev/zero"], says="/dev/zero")
+add("task file: /dev/stdin", ["plan", *Q, "--task-file", "/dev/stdin"], says="/dev/stdin", stdin="closed",
+    subprocess=True)
+add("task file: FIFO", _TF, files={"t.toml": ("fifo", None)}, says="FIFO")
+add("task file: symlink loop", _TF, files={"t.toml": ("symlink", "{d}/t.toml")}, says="link")
+add("task file: dangling symlink", _TF, files={"t.toml": ("symlink", "{d}/gone.toml")}, says="t.toml")
+add("task file: folder", _TF, files={"t.toml": ("dir", None)}, says="folder")
+add("task file: missing", _TF, says="t.toml")
+add("task file: unreadable", _TF, files={"t.toml": ("unreadable", ROBOT_LINE)}, says="t.toml")
+add("task file: and --task", ["plan", *Q, "--task", "line", "--task-file", "{d}/t.toml"], files={"t.toml": ROBOT_LINE})
+add("task file: /proc/self/mem", ["plan", *Q, "--task-file", "/proc/self/mem"], says="mem")
+add("task file: ''", ["plan", *Q, "--task-file", ""])
+
+# -- robot files ------------------------------------------------------------------------------------
+_RF = ["robots", "--robot-file", "{d}/r.toml"]
+_URDF = str(Path(__file__).resolve().parents[1] / "examples" / "robots" / "planar4r.urdf")
+_RBASE = f'urdf = "{_URDF}"\ntask_dim = 2\n'
+
+
+def robot_file(id_, text, expect="refused", says="r.toml", **kw):
+    add(f"robot file: {id_}", _RF, expect=expect, files={"r.toml": text}, says=says, **kw)
+
+
+robot_file("the example", _RBASE, expect="ok", says="")
+for key, val in (("task_dim", "true"), ("task_dim", "2.0"), ("task_dim", '"2"'), ("task_dim", "12345678901234567890"),
+                 ("home", "[true, 0, 0, 0]"), ("home", "[1e308, 0, 0, 0]"), ("home", '"abc"'), ("home", "[[0], 0, 0, 0]"),
+                 ("name", "1"), ("name", '""'), ("description", "1"), ("nope", "1"),
+                 ("urdf", "1"), ("urdf", '"/dev/null"'), ("urdf", '"/nope.urdf"'), ("urdf", '"/proc/self/mem"')):
+    body = _RBASE if key not in ("urdf", "task_dim") else (
+        "task_dim = 2\n" if key == "urdf" else f'urdf = "{_URDF}"\n')
+    robot_file(f"{key} = {val}", body + f"{key} = {val}\n", says=key)
+for table, key, val in (("limits", "tau_max", "[true, 1, 1, 1]"), ("limits", "tau_max", "[1e308, 1, 1, 1]"),
+                        ("limits", "tau_max", '"nope"'), ("limits", "qd_max", "[0, 1, 1, 1]"),
+                        ("limits", "q_min", "[1, 1, 1, 1]"), ("limits", "nope", "1"),
+                        ("task_frame", "link", "1"), ("task_frame", "link", '"nope"'),
+                        ("task_frame", "offset", "[1e308, 0, 0]"), ("task_frame", "offset", "[0, 0]"),
+                        ("frozen", "nope", "0.0"), ("frozen", "joint1", '"a"'), ("frozen", "joint1", "true"),
+                        ("render", "base_radius", "1e308"), ("render", "base_radius", "-1"), ("render", "nope", "1")):
+    robot_file(f"[{table}] {key} = {val}", _RBASE + f"[{table}]\n{key} = {val}\n", says=key,
+               expect="either" if val == "1e308" and key == "base_radius" else "refused")
+robot_file("BOM", "\ufeff" + _RBASE, expect="ok", says="")
+robot_file("nested 2000", _RBASE + "home = " + "[" * 2000 + "]" * 2000 + "\n", says="")
+robot_file("empty", "", says="urdf")
+add("robot file: FIFO", _RF, files={"r.toml": ("fifo", None)}, says="FIFO")
+add("robot file: /dev/null", ["robots", "--robot-file", "/dev/null"], says="/dev/null")
+add("robot file: symlink loop", _RF, files={"r.toml": ("symlink", "{d}/r.toml")}, says="link")
+add("robot file: and --robot", ["plan", *Q, "--robot", "planar3r", "--robot-file", "{d}/r.toml"],
+    files={"r.toml": _RBASE})
+add("robot file: a URDF given", ["robots", "--robot-file", _URDF], says="")
+
+# -- usage and messages -----------------------------------------------------------------------------
+add("plan --ds abc (usage block)", ["plan", "--ds", "abc"], says="--ds")
+add("plan --grid 1.5", ["plan", "--grid", "1.5"], says="--grid")
+add("plan --nope", ["plan", "--nope"], says="--nope")
+add("plan extra argument", ["plan", "extra"], says="extra")
+add("nope command", ["nope"], says="nope")
+add("show without robot", ["show"])
+add("reproduce without name", ["reproduce"])
+add("plan --velocity-limits=3", ["plan", "--velocity-limits=3"])
+add("plan --ds (no value)", ["plan", "--ds"], says="--ds")
+add("bench --only nope", ["bench", "--only", "nope"], says="nope")
+add("plan 1e-11 m path", ["plan", *Q, "--task-file", "{d}/t.toml"],
+    files={"t.toml": '[robot]\nname = "planar3r"\nq0 = [0.7853981634, 0.7853981634, 0.7853981634]\n'
+                     '[path]\ntype = "line"\np0 = [0.0, 1.2071067812]\np1 = [1e-11, 1.2071067812]\n'}, says="")
+add("plan --tau-scale 1e-320 (advice)", ["plan", *Q, "--tau-scale", "1e-320"], says="tau")
+
+# -- environment and stdio (each in a fresh process) -------------------------------------------------
+add("MPLBACKEND=weird robots", ["robots"], expect="ok", env={"MPLBACKEND": "weird"}, subprocess=True)
+add("MPLBACKEND=weird plan --out", ["plan", *Q, "--out", "{d}/o", "--figures", "phase"], expect="ok",
+    env={"MPLBACKEND": "weird"}, subprocess=True)
+add("PYTHONIOENCODING=ascii robots", ["robots"], expect="ok", env={"PYTHONIOENCODING": "ascii"}, subprocess=True)
+add("PYTHONIOENCODING=ascii plan", ["plan", *Q], expect="ok", env={"PYTHONIOENCODING": "ascii"}, subprocess=True)
+add("PYTHONIOENCODING=ascii error", ["plan", *Q, "--tau-scale", "2"], env={"PYTHONIOENCODING": "ascii"},
+    subprocess=True)
+add("C locale plan", ["plan", *Q], expect="ok", env={"LC_ALL": "C", "LANG": "C", "PYTHONCOERCECLOCALE": "0",
+                                                     "PYTHONUTF8": "0"}, subprocess=True)
+add("C locale track", ["track", *TQ], expect="ok_or_failed",
+    env={"LC_ALL": "C", "LANG": "C", "PYTHONCOERCECLOCALE": "0", "PYTHONUTF8": "0"}, subprocess=True)
+add("C locale grade", ["grade", "--impl", "solutions", "--step", "1", "--no-results"], expect="ok",
+    env={"LC_ALL": "C", "LANG": "C", "PYTHONCOERCECLOCALE": "0", "PYTHONUTF8": "0"}, subprocess=True)
+add("stdin closed plan", ["plan", *Q], expect="ok", stdin="closed", subprocess=True)
+add("stdin closed grade", ["grade", "--impl", "solutions", "--step", "1", "--no-results"], expect="ok",
+    stdin="closed", subprocess=True)
+add("stdout closed plan", ["plan", *Q], stdout="closed", subprocess=True)
+add("stdout closed robots --json", ["robots", "--json"], stdout="closed", subprocess=True)
+add("stdout /dev/full plan", ["plan", *Q, "--json"], stdout="full", subprocess=True)
+add("stdout /dev/full robots", ["robots"], stdout="full", subprocess=True)
+add("COLUMNS=5 plan", ["plan", *Q], expect="ok", env={"COLUMNS": "5"}, subprocess=True)
+add("TERM=dumb NO_COLOR plan error", ["plan", *Q, "--ds", "2"], env={"TERM": "dumb", "NO_COLOR": "1"},
+    subprocess=True)
+add("HOME unset plan", ["plan", *Q], expect="ok", env={"HOME": None}, subprocess=True)
+add("long error line not wrapped", ["plan", *Q, "--task-file", "{d}/" + "x" * 200 + ".toml"], says="x" * 200)
+
+
+# ---------------------------------------------------------------------------------------------------
+def prepare(case: Case, d: Path) -> None:
+    """Make the files of ``case`` under folder ``d``."""
+    for name, spec in case.files.items():
+        p = d / name
+        p.parent.mkdir(parents=True, exist_ok=True)
+        if isinstance(spec, str):
+            p.write_bytes(spec.encode("utf-8") if not spec.startswith("\ufeff\x00") else spec.encode("latin-1"))
+            continue
+        kind, arg = spec
+        arg = arg.format(d=d) if isinstance(arg, str) else arg
+        if kind == "dir":
+            p.mkdir(parents=True, exist_ok=True)
+        elif kind == "fifo":
+            os.mkfifo(p)
+        elif kind == "symlink":
+            p.symlink_to(arg)
+        elif kind == "devnull_node":
+            os.symlink("/dev/null", p) if os.geteuid() != 0 else os.mknod(p, 0o666 | stat.S_IFCHR, os.makedev(1, 3))
+        elif kind == "readonly_dir":
+            p.mkdir(parents=True, exist_ok=True)
+            p.chmod(0o555)
+        elif kind == "unreadable":
+            p.write_text(arg)
+            p.chmod(0o000)
+        else:
+            raise ValueError(kind)
+
+
+def argv_of(case: Case, d: Path) -> list[str]:
+    return [a.replace("{d}", str(d)) for a in case.argv]
+
+
+def snapshot(case: Case, d: Path) -> dict:
+    out = {}
+    for k in case.keep:
+        p = d / k
+        out[k] = p.read_bytes() if p.is_file() else None
+    return out
+
+
+def drop_permission_override() -> None:
+    """For root: drop CAP_DAC_OVERRIDE and CAP_DAC_READ_SEARCH from the bounding set, so the
+    program about to be executed obeys file modes (a read-only folder is read-only to it)."""
+    import ctypes
+
+    libc = ctypes.CDLL(None, use_errno=True)
+    PR_CAPBSET_DROP, CAP_DAC_OVERRIDE, CAP_DAC_READ_SEARCH = 24, 1, 2
+    for cap in (CAP_DAC_OVERRIDE, CAP_DAC_READ_SEARCH):
+        if libc.prctl(PR_CAPBSET_DROP, cap, 0, 0, 0) != 0:
+            raise OSError(ctypes.get_errno(), "prctl(PR_CAPBSET_DROP)")
+
+
+def run_subprocess(case: Case, d: Path, timeout: float = 60.0, python: str | None = None) -> dict:
+    """Run ``case`` as ``python -m labkit ...`` in folder ``d``; without root's permission
+    override when the case needs permissions to mean something (read-only folders)."""
+    import subprocess
+    import sys
+    import time
+
+    env = dict(os.environ)
+    for k, v in case.env.items():
+        if v is None:
+            env.pop(k, None)
+        else:
+            env[k] = v
+    stdin = subprocess.DEVNULL if case.stdin == "inherit" else None
+    fds = {}
+
+    def pre():
+        import resource
+
+        resource.setrlimit(resource.RLIMIT_AS, (4 << 30, 4 << 30))
+        if case.stdin == "closed":
+            os.close(0)
+        if case.stdout == "closed":
+            os.close(1)
+        if case.stdout == "full":
+            fd = os.open("/dev/full", os.O_WRONLY)
+            os.dup2(fd, 1)
+            os.close(fd)
+        if any(isinstance(s, tuple) and s[0] in ("readonly_dir", "unreadable") for s in case.files.values()) \
+                and os.geteuid() == 0:
+            drop_permission_override()
+
+    t0 = time.monotonic()
+    try:
+        p = subprocess.run([python or sys.executable, "-m", "labkit", *argv_of(case, d)], cwd=d, env=env,
+                           stdin=stdin, stdout=subprocess.PIPE, stderr=subprocess.PIPE, timeout=timeout,
+                           preexec_fn=pre)
+        rc, out, err = p.returncode, p.stdout.decode("utf-8", "replace"), p.stderr.decode("utf-8", "replace")
+    except subprocess.TimeoutExpired as e:
+        rc, out, err = "timeout", (e.stdout or b"").decode("utf-8", "replace"), (e.stderr or b"").decode("utf-8", "replace")
+    del fds
+    return {"rc": rc, "stdout": out, "stderr": err, "wall": time.monotonic() - t0}
+
+
+def verdict(case: Case, res: dict, before: dict, d: Path) -> list[str]:
+    """What about this run breaks the contract (empty: it held)."""
+    bad = []
+    rc, err = res["rc"], res["stderr"]
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    if rc == "timeout":
+        return ["no answer within the time limit"]
+    if "Traceback" in err or "Exception ignored" in err:
+        bad.append("traceback")
+    allowed = {"ok": {0}, "refused": {2}, "either": {0, 2}, "ok_or_failed": {0, 1}, "any": {0, 1, 2}}[case.expect]
+    if rc not in allowed:
+        bad.append(f"exit {rc} (expected {sorted(allowed)})")
+    if rc == 2:
+        errs = [ln for ln in lines if not ln.startswith("warning:")]
+        if len(errs) != 1:
+            bad.append(f"{len(errs)} lines on stderr")
+        elif case.says and case.says not in errs[0]:
+            bad.append(f"the line does not say {case.says!r}")
+        if any("RuntimeWarning" in ln for ln in lines):
+            bad.append("a RuntimeWarning printed")
+    if rc == 0 and ("nan" in res["stdout"].lower().split() or "NaN" in res["stdout"]):
+        bad.append("NaN in the output")
+    for k, old in before.items():
+        p = d / k
+        new = p.read_bytes() if p.is_file() else None
+        if new != old:
+            bad.append(f"{k} changed")
+    return bad
+
+
+if __name__ == "__main__":  # the survey: every case as a subprocess, a report
+    import json
+    import shutil
+    import sys
+    import tempfile
+
+    only = sys.argv[1] if len(sys.argv) > 1 else ""
+    broke = 0
+    rows = []
+    for i, case in enumerate(CASES):
+        if only and only not in case.id:
+            continue
+        d = Path(tempfile.mkdtemp(prefix="hostile-"))
+        prepare(case, d)
+        os.chmod(d, 0o777)
+        before = snapshot(case, d)
+        res = run_subprocess(case, d, timeout=float(os.environ.get("HOSTILE_TIMEOUT", 30)),
+                             python=os.environ.get("HOSTILE_PYTHON"))
+        bad = verdict(case, res, before, d)
+        last = (res["stderr"].strip().splitlines() or [""])[-1][:150]
+        rows.append({"id": case.id, "rc": res["rc"], "bad": bad, "last": last, "wall": round(res["wall"], 1)})
+        broke += bool(bad)
+        print(f"{'BROKE' if bad else 'held '} {case.id[:60]:60s} rc={res['rc']} {res['wall']:5.1f}s "
+              f"{'; '.join(bad)} | {last}", flush=True)
+        for p in d.rglob("*"):
+            try:
+                p.chmod(0o755) if p.is_dir() and not p.is_symlink() else None
+            except OSError:
+                pass
+        shutil.rmtree(d, ignore_errors=True)
+    print(f"{broke} of {len(rows)} broke the contract")
+    Path(os.environ.get("HOSTILE_REPORT", "/tmp/hostile-report.json")).write_text(json.dumps(rows, indent=1))

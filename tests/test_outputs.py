@@ -1,0 +1,382 @@
+"""labkit.outputs: names claimed before the work and exclusively, atomic writes, a failed or
+interrupted run leaves nothing behind, every OS error one line naming the path; and the rule that
+nothing under labkit/ writes a file any other way."""
+from __future__ import annotations
+
+import ast
+import os
+import resource
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pytest
+
+from labkit import outputs
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _leftovers(d: Path) -> list:
+    """labkit's temporary, backup and lock files in ``d``."""
+    return sorted(p.name for p in d.iterdir() if ".labkit-" in p.name)
+
+
+# -- claims -----------------------------------------------------------------------------------------
+def test_claim_refuses_an_existing_file_without_force(tmp_path):
+    p = tmp_path / "a.png"
+    p.write_bytes(b"old")
+    with pytest.raises(outputs.OverwriteError) as e:
+        outputs.claim(p)
+    assert str(p) in str(e.value) and "--force" in str(e.value)
+    with outputs.allow_overwrite(True):
+        assert outputs.claim(p) == p
+    assert p.read_bytes() == b"old"  # a claim writes nothing
+
+
+@pytest.mark.parametrize("kind", ["dir", "fifo", "devnull"])
+def test_claim_refuses_what_is_not_a_regular_file_even_with_force(tmp_path, kind):
+    p = tmp_path / "a.png"
+    if kind == "dir":
+        p.mkdir()
+    elif kind == "fifo":
+        os.mkfifo(p)
+    else:
+        p.symlink_to("/dev/null")
+    with outputs.allow_overwrite(True), pytest.raises(outputs.OutputError) as e:
+        outputs.claim(p)
+    assert str(p) in str(e.value)
+    assert "\n" not in str(e.value)
+
+
+def test_symlink_out_of_the_folder_is_refused_and_its_target_untouched(tmp_path):
+    victim = tmp_path / "victim.txt"
+    victim.write_text("precious")
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "a.txt").symlink_to(victim)
+    (out / "b.txt").symlink_to(tmp_path / "gone" / "x.txt")  # dangling, also outside
+    for name in ("a.txt", "b.txt"):
+        with outputs.allow_overwrite(True), pytest.raises(outputs.OutputError, match="symbolic link"):
+            outputs.write_text(out / name, "new")
+    assert victim.read_text() == "precious"
+    assert not (tmp_path / "gone").exists()
+
+
+def test_a_name_that_is_not_a_file_name(tmp_path):
+    for bad in ("", " ", str(tmp_path) + "/."):
+        with pytest.raises(outputs.OutputError):
+            outputs.claim(bad)
+
+
+def test_folder_made_by_a_failed_run_is_removed(tmp_path):
+    d = tmp_path / "new" / "deeper"
+    with pytest.raises(RuntimeError):
+        with outputs.session():
+            outputs.folder(d)
+            outputs.write_text(d / "a.txt", "x")
+            raise RuntimeError("the run failed")
+    assert not (tmp_path / "new").exists()
+
+
+def test_a_file_where_the_folder_should_be(tmp_path):
+    f = tmp_path / "f"
+    f.write_text("keep me")
+    with pytest.raises(outputs.OutputError) as e:
+        outputs.folder(f)
+    assert str(f) in str(e.value)
+    with pytest.raises(outputs.OutputError):
+        outputs.write_text(f / "a.png", "x")
+    assert f.read_text() == "keep me"
+
+
+def test_proc_and_dev_full_are_one_line(tmp_path):
+    for where in ("/proc/self", "/dev/full"):
+        with pytest.raises(outputs.OutputError) as e:
+            outputs.write_text(Path(where) / "a.png", "x")
+        assert where in str(e.value) and "\n" not in str(e.value)
+
+
+# -- atomic writes ------------------------------------------------------------------------------------
+def test_write_replaces_under_force_and_leaves_no_temporary(tmp_path):
+    p = tmp_path / "r.json"
+    outputs.write_json(p, {"a": 1})
+    with outputs.allow_overwrite(True):
+        outputs.write_json(p, {"a": 2})
+    assert p.read_text() == '{\n  "a": 2\n}\n'
+    assert _leftovers(tmp_path) == []
+
+
+def test_nan_is_not_written_as_json(tmp_path):
+    with pytest.raises(ValueError):
+        outputs.write_json(tmp_path / "r.json", {"a": float("nan")})
+    assert list(tmp_path.iterdir()) == []
+
+
+def _child(code: str, *args, preexec=None, timeout=60):
+    return subprocess.run([sys.executable, "-c", textwrap.dedent(code), *map(str, args)], capture_output=True,
+                          text=True, timeout=timeout, preexec_fn=preexec, cwd=REPO)
+
+
+def test_file_size_limit_under_force_keeps_the_old_file(tmp_path):
+    """RLIMIT_FSIZE: the new content does not fit; the old file stays, whole, and the error is one
+    line naming the path."""
+    p = tmp_path / "big.bin"
+    p.write_bytes(b"old content")
+
+    def limit():
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # EFBIG instead of a signal
+        resource.setrlimit(resource.RLIMIT_FSIZE, (4096, 4096))
+
+    r = _child("""
+        import sys
+        from labkit import outputs
+        try:
+            with outputs.allow_overwrite(True):
+                outputs.write_bytes(sys.argv[1], b"x" * 100000)
+        except outputs.OutputError as e:
+            print(e)
+            sys.exit(2)
+    """, p, preexec=limit)
+    assert r.returncode == 2, r.stderr
+    assert str(p) in r.stdout and "file-size limit" in r.stdout
+    assert p.read_bytes() == b"old content"
+    assert _leftovers(tmp_path) == []
+
+
+def test_sigkill_mid_write_keeps_the_old_file_and_the_next_run_cleans_up(tmp_path):
+    p = tmp_path / "fig.png"
+    p.write_bytes(b"old figure")
+    started = tmp_path / "started"
+    proc = subprocess.Popen([sys.executable, "-c", textwrap.dedent("""
+        import sys, time, pathlib
+        from labkit import outputs
+        def slow(tmp):
+            with open(tmp, "wb") as f:
+                f.write(b"half of the new")
+                f.flush()
+                pathlib.Path(sys.argv[2]).write_text("")
+                time.sleep(60)
+        with outputs.allow_overwrite(True):
+            outputs._write(sys.argv[1], slow)
+    """), str(p), str(started)], cwd=REPO)
+    try:
+        for _ in range(600):
+            if started.exists():
+                break
+            time.sleep(0.05)
+        assert started.exists()
+        proc.kill()
+        proc.wait(10)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert p.read_bytes() == b"old figure"
+    assert any(".labkit-part-" in n for n in _leftovers(tmp_path))  # what a killed run leaves
+    with outputs.allow_overwrite(True):
+        outputs.write_bytes(p, b"new figure")
+    assert p.read_bytes() == b"new figure"
+    assert [n for n in _leftovers(tmp_path) if ".labkit-part-" in n] == []
+
+
+# -- sessions --------------------------------------------------------------------------------------------
+def test_failed_run_removes_its_files_and_puts_back_the_replaced_one(tmp_path):
+    old = tmp_path / "old.png"
+    old.write_bytes(b"the good one")
+    outputs.reset_cleanup()
+    with pytest.raises(KeyboardInterrupt):
+        with outputs.session(), outputs.allow_overwrite(True):
+            outputs.write_bytes(tmp_path / "a.png", b"1")
+            outputs.write_bytes(tmp_path / "b.png", b"2")
+            outputs.write_bytes(old, b"replaced")
+            assert old.read_bytes() == b"replaced"
+            raise KeyboardInterrupt
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["old.png"]
+    assert old.read_bytes() == b"the good one"
+    assert outputs.last_cleanup() == "removed the 2 figures this run wrote; put back the 1 figure it had replaced"
+
+
+def test_kept_files_survive_a_failed_run(tmp_path):
+    with pytest.raises(RuntimeError):
+        with outputs.session():
+            outputs.write_json(tmp_path / "results.json", {"score": 0}, keep=True)
+            outputs.write_text(tmp_path / "other.txt", "x")
+            raise RuntimeError
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["results.json"]
+
+
+def test_successful_run_keeps_everything_and_releases_its_claims(tmp_path):
+    with outputs.session():
+        outputs.claim(tmp_path / "a.png")
+        assert _leftovers(tmp_path) == [".a.png.labkit-lock"]
+        outputs.write_bytes(tmp_path / "a.png", b"1")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.png"]
+
+
+def test_appending_keeps_rows_of_a_failed_run(tmp_path):
+    p = tmp_path / "rows.csv"
+    with pytest.raises(RuntimeError):
+        with outputs.session(), outputs.appending(p) as f:
+            f.write("a,b\n")
+            raise RuntimeError
+    assert p.read_text() == "a,b\n"
+    with outputs.appending(p, resume=True) as f:
+        f.write("1,2\n")
+    assert p.read_text() == "a,b\n1,2\n"
+
+
+# -- two runs at once ------------------------------------------------------------------------------------
+def test_a_claimed_name_is_refused_to_another_process(tmp_path):
+    p = tmp_path / "a.png"
+    ready = tmp_path / "ready"
+    holder = subprocess.Popen([sys.executable, "-c", textwrap.dedent("""
+        import sys, time, pathlib
+        from labkit import outputs
+        with outputs.session():
+            outputs.claim(sys.argv[1])
+            pathlib.Path(sys.argv[2]).write_text("")
+            time.sleep(60)
+    """), str(p), str(ready)], cwd=REPO)
+    try:
+        for _ in range(600):
+            if ready.exists():
+                break
+            time.sleep(0.05)
+        assert ready.exists()
+        with pytest.raises(outputs.ClaimedError) as e:
+            with outputs.session():
+                outputs.claim(p)
+        assert str(p) in str(e.value) and "another labkit run" in str(e.value)
+        holder.kill()
+        holder.wait(10)
+        with outputs.session():  # the kernel released the killed holder's lock
+            outputs.write_bytes(p, b"mine")
+        assert p.read_bytes() == b"mine"
+    finally:
+        if holder.poll() is None:
+            holder.kill()
+
+
+def test_two_plans_into_one_folder_never_both_succeed(tmp_path):
+    """The CLI end to end: two `labkit plan --out D` at once; one may write, the other is
+    refused (claimed by the first, or existing once the first has finished)."""
+    cmd = [sys.executable, "-m", "labkit", "plan", "--ds", "0.01", "--grid", "100", "--out", str(tmp_path),
+           "--figures", "phase"]
+    procs = [subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+             for _ in range(2)]
+    res = [(p.wait(120), p.stderr.read()) for p in procs]
+    codes = sorted(rc for rc, _ in res)
+    assert codes == [0, 2], res
+    err = next(e for rc, e in res if rc == 2).strip()
+    assert len(err.splitlines()) == 1 and "planar3r_line_acc_phase.png" in err, err
+    assert "Traceback" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["planar3r_line_acc_phase.png"]
+
+
+# -- interrupts ------------------------------------------------------------------------------------------
+def test_sigint_mid_run_exits_130_and_removes_the_runs_files(tmp_path):
+    """SIGINT after the names are claimed (the locks are there) and before the figures exist: one
+    line, exit code 130, nothing of the run left in the folder."""
+    out = tmp_path / "o"
+    proc = subprocess.Popen([sys.executable, "-m", "labkit", "plan", "--robot", "lwr4", "--task", "line",
+                             "--ds", "0.0005", "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+    try:
+        for _ in range(1200):
+            if out.exists() and any(".labkit-lock" in n for n in os.listdir(out)):
+                break
+            time.sleep(0.05)
+        assert out.exists(), "the run never claimed its names"
+        proc.send_signal(signal.SIGINT)
+        rc = proc.wait(60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    err = proc.stderr.read()
+    assert rc == 130, err
+    lines = [ln for ln in err.splitlines() if ln.strip() and not ln.startswith("warning:")]
+    assert len(lines) == 1 and lines[0].startswith("interrupted"), err
+    assert "Traceback" not in err
+    assert not out.exists() or list(out.iterdir()) == []
+
+
+# -- nothing writes around this module ---------------------------------------------------------------------
+#: files allowed to open a file for writing without labkit.outputs, and why
+ALLOWED = {
+    "labkit/outputs.py": "the module itself",
+    "labkit/sim/_bullet.py": "os.devnull, to silence PyBullet's C prints",
+    "labkit/cli/runner.py": "file descriptors 0-2 reopened on os.devnull",
+    "labkit/grading/worker.py": "os.devnull as the student child's stdin",
+}
+_WRITERS = {"savefig", "write_text", "write_bytes", "mkstemp", "NamedTemporaryFile", "mkdtemp", "makedirs",
+            "mkdir", "savez", "savetxt", "to_csv", "copyfile", "copy", "copy2", "move", "rename", "replace",
+            "symlink_to", "touch", "dump"}
+
+
+def _offences(path: Path) -> list:
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    bad = []
+    for node in ast.walk(tree):
+        if not isinstance(node, ast.Call):
+            continue
+        f = node.func
+        name = f.attr if isinstance(f, ast.Attribute) else f.id if isinstance(f, ast.Name) else ""
+        owner = f.value.id if isinstance(f, ast.Attribute) and isinstance(f.value, ast.Name) else ""
+        if owner == "outputs":
+            continue
+        if name in _WRITERS:
+            if name in ("replace", "copy", "dump") and owner not in ("os", "shutil", "json", "pickle"):
+                continue  # str.replace, dict.copy, dataclasses.replace, ...
+            if name == "rename" and owner not in ("os", "Path"):
+                continue
+            bad.append(f"{path.relative_to(REPO)}:{node.lineno}: {owner + '.' if owner else ''}{name}()")
+        elif name == "save" and isinstance(f, ast.Attribute) and owner not in ("np", "numpy", "self"):
+            bad.append(f"{path.relative_to(REPO)}:{node.lineno}: .save()")
+        elif name == "open" and (owner in ("", "os", "io", "gzip", "bz2", "lzma") or isinstance(f, ast.Attribute)):
+            mode = node.args[1] if len(node.args) > 1 else next((k.value for k in node.keywords if k.arg == "mode"),
+                                                                None)
+            if owner == "os" and len(node.args) > 1:
+                bad.append(f"{path.relative_to(REPO)}:{node.lineno}: os.open()")
+            elif isinstance(mode, ast.Constant) and isinstance(mode.value, str) and set(mode.value) & set("wax+"):
+                bad.append(f"{path.relative_to(REPO)}:{node.lineno}: open(..., {mode.value!r})")
+            elif mode is not None and not isinstance(mode, ast.Constant):
+                bad.append(f"{path.relative_to(REPO)}:{node.lineno}: open() with a computed mode")
+    return bad
+
+
+def test_nothing_under_labkit_writes_around_outputs():
+    found = []
+    for path in sorted((REPO / "labkit").rglob("*.py")):
+        rel = str(path.relative_to(REPO))
+        if rel in ALLOWED:
+            continue
+        found += _offences(path)
+    assert not found, "write through labkit.outputs (write_text/write_bytes/write_json/save_figure/save_image/" \
+                      "writing/appending), or add the file to ALLOWED with the reason:\n" + "\n".join(found)
+
+
+def test_the_offence_finder_finds_offences(tmp_path):
+    """The scan above is not vacuous: each kind of write it looks for is found."""
+    src = REPO / "labkit" / "_offence_probe_test.py"
+    code = textwrap.dedent("""
+        import json, os, shutil
+        from pathlib import Path
+        fig.savefig("a.png")
+        Path("a").write_text("x")
+        open("a", "w")
+        open("a", mode="ab")
+        img.save("a.png")
+        json.dump({}, f)
+        os.replace("a", "b")
+        shutil.copy("a", "b")
+        Path("d").mkdir()
+        os.open("a", os.O_WRONLY)
+    """)
+    try:
+        src.write_text(code)
+        assert len(_offences(src)) == 10, _offences(src)
+    finally:
+        src.unlink()

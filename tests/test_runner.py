@@ -1,0 +1,145 @@
+"""labkit.cli.runner: every command runs through it, and whatever happens the user reads one line
+with the right exit code (0 / 1 a failed run / 2 refused / 70 a bug / 130 interrupted)."""
+from __future__ import annotations
+
+import subprocess
+import sys
+import warnings
+from pathlib import Path
+
+import pytest
+import typer
+
+from labkit.cli import runner
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def test_every_registered_command_runs_through_the_runner():
+    from labkit.cli.app import app
+
+    assert isinstance(app, runner.LabkitTyper)
+    names = []
+    for c in app.registered_commands:
+        assert getattr(c.callback, "__labkit_runner__", False), f"{c.name or c.callback.__name__} bypasses the runner"
+        names.append(c.name or c.callback.__name__)
+    assert {"plan", "track", "grade", "show", "execute", "robots", "reproduce", "bench", "demo"} <= set(names)
+    assert not app.registered_groups, "a sub-app would need to be a LabkitTyper too"
+
+
+@pytest.fixture
+def extra_command():
+    """A command registered for one test and removed after."""
+    from labkit.cli.app import app
+
+    before = list(app.registered_commands)
+
+    def add(fn, name):
+        app.command(name)(fn)
+
+    yield add
+    app.registered_commands[:] = before
+
+
+def test_an_unexpected_exception_is_one_line_exit_70_and_a_saved_trace(extra_command, capsys, tmp_path,
+                                                                        monkeypatch):
+    monkeypatch.setenv("XDG_STATE_HOME", str(tmp_path))
+
+    def boom():
+        {}["missing"]
+
+    extra_command(boom, "boom-probe")
+    assert runner.invoke(["boom-probe"]) == runner.BUG
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith("labkit bug: KeyError"), err
+    assert "Traceback" not in err
+    crash = sorted((tmp_path / "labkit").glob("labkit-crash-*.txt"))
+    assert len(crash) == 1 and str(crash[0]) in err
+    assert "Traceback" in crash[0].read_text() and "boom" in crash[0].read_text()
+
+
+def test_warnings_before_an_error_are_not_printed(extra_command, capsys):
+    from labkit.errors import InputError
+
+    def warns():
+        import numpy as np
+
+        np.float64(1e308) * 10  # RuntimeWarning: overflow
+        warnings.warn("a library's complaint", UserWarning)
+        raise InputError(name="x", value=1, expected="something else")
+
+    extra_command(warns, "warn-probe")
+    assert runner.invoke(["warn-probe"]) == runner.BAD_INPUT
+    err = capsys.readouterr().err.strip()
+    assert err.splitlines() == ["error: --x = 1: expected something else"], err
+
+
+def test_an_exit_code_on_purpose_keeps_its_files(extra_command, tmp_path, capsys):
+    from labkit import outputs
+
+    def failed_run():
+        outputs.write_text(tmp_path / "table.txt", "the runs")
+        raise typer.Exit(1)  # a Ch. 3 run diverged: the table is the result
+
+    extra_command(failed_run, "exit-probe")
+    assert runner.invoke(["exit-probe"]) == runner.FAILED_RUN
+    assert (tmp_path / "table.txt").read_text() == "the runs"
+
+
+def test_an_error_after_writing_removes_the_files_and_says_so(extra_command, tmp_path, capsys):
+    from labkit import outputs
+    from labkit.errors import InputError
+
+    def half():
+        outputs.write_text(tmp_path / "a.png", "x")
+        outputs.write_text(tmp_path / "b.png", "y")
+        raise InputError("the third figure failed")
+
+    extra_command(half, "half-probe")
+    assert runner.invoke(["half-probe"]) == runner.BAD_INPUT
+    err = capsys.readouterr().err.strip()
+    assert err == "error: the third figure failed (removed the 2 figures this run wrote)"
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("argv, says", [
+    (["plan", "--ds", "abc"], "--ds 'abc': expected a number"),
+    (["plan", "--grid", "1.5"], "--grid '1.5': expected a whole number"),
+    (["plan", "--nope"], "has no option --nope"),
+    (["nope"], "nope"),
+    (["plan", "--ds"], "--ds"),
+])
+def test_usage_errors_are_one_line(argv, says, capsys):
+    assert runner.invoke(argv) == runner.BAD_INPUT
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith("error: ") and says in err, err
+    assert "Usage" not in err and "╭" not in err
+
+
+def test_ascii_only_stream_gets_ascii_spellings():
+    r = subprocess.run([sys.executable, "-m", "labkit", "plan", "--ds", "0.01", "--grid", "100", "--tau-scale", "2"],
+                       capture_output=True, cwd=REPO, env={**__import__("os").environ, "PYTHONIOENCODING": "ascii"})
+    assert r.returncode == 2
+    err = r.stderr.decode("ascii")  # would fail on a τ
+    assert "tau_max" in err and "Traceback" not in err
+
+
+def test_interrupt_between_steps_of_demo_ends_the_tour(monkeypatch, capsys):
+    """An interrupt inside one of demo's steps is not that step's failure: the tour ends."""
+    from labkit.cli import app as app_mod
+
+    calls = []
+
+    def fake_invoke(argv, _real=runner.invoke):
+        calls.append(argv)
+        if runner._state.depth > 0:
+            raise runner.Interrupted()
+        return _real(argv)
+
+    monkeypatch.setattr(runner, "invoke", fake_invoke)
+    monkeypatch.setattr(app_mod, "DEMO_STEPS", [("one", ["robots"]), ("two", ["robots"])])
+    runner._state.depth = 0
+    code = fake_invoke(["demo", "--out", str(Path(__import__("tempfile").mkdtemp()) / "d")])
+    assert code == runner.INTERRUPTED
+    assert len(calls) == 2  # demo, then its first step; not the second
+    assert capsys.readouterr().err.strip().startswith("interrupted")
