@@ -170,6 +170,7 @@ class _Claim:
     lock: Optional[Path]
     fd: Optional[int]
     keep: bool = False
+    force: bool = False  #: claimed under allow_overwrite: the run may replace it later
 
 
 @dataclass
@@ -491,6 +492,7 @@ def claim(path, keep: bool = False) -> Path:
     key = Path(os.path.abspath(p))
     s = current()
     if s is not None and key in s.claims:
+        s.claims[key].force |= _allow
         if keep:
             s.claims[key].keep = True
             s.kept.add(key)
@@ -506,7 +508,7 @@ def claim(path, keep: bool = False) -> Path:
                           name=str(p), path=str(p))
     lock = key.parent / f".{key.name}{_LOCK}"
     fd = _lock(lock, p)
-    c = _Claim(path=p, key=key, lock=lock, fd=fd, keep=keep)
+    c = _Claim(path=p, key=key, lock=lock, fd=fd, keep=keep, force=_allow)
     try:
         _check_space(key.parent, p.parent)
         _clean_stale(key)
@@ -560,7 +562,8 @@ def _commit(p: Path, key: Path, tmp: Path, s: Optional[Session], keep: bool) -> 
             s.new.append(key)
         return
     mine = s is not None and (key in s.new or key in s.replaced)
-    if not (_allow or mine):
+    forced = s is not None and key in s.claims and s.claims[key].force
+    if not (_allow or mine or forced):
         raise OverwriteError(f"{p} appeared while this run was writing it; not overwritten: rerun with --force "
                              f"to replace it", name=str(p), path=str(p))
     backup = None

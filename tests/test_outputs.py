@@ -310,6 +310,19 @@ ALLOWED = {
     "labkit/sim/_bullet.py": "os.devnull, to silence PyBullet's C prints",
     "labkit/cli/runner.py": "file descriptors 0-2 reopened on os.devnull",
     "labkit/grading/worker.py": "os.devnull as the student child's stdin",
+    # labkit's own files, not a user's outputs
+    "labkit/ch2/fast/jit.py": "numba's cache folder and its stamp",
+    "labkit/grading/bench.py": "scratch submissions in a temporary folder",
+    "labkit/grading/runner.py": "a temporary folder for the child",
+    "labkit/grading/submission.py": "a submission unpacked into a temporary folder",
+    "labkit/sandbox/child.py": "the sandboxed child's own files",
+    "labkit/sandbox/launch.py": "the sandbox's folders and its config",
+    # outputs with their own atomic writes, not yet through labkit.outputs (issue 11 follow-up)
+    "labkit/grading/results.py": "results.json: exclusive create and atomic replace (ResultsFile)",
+    "labkit/grading/batch.py": "the gradebook of --batch: temporary file + os.replace",
+    "labkit/grading/release.py": "the release zip, built in a temporary folder, then os.replace",
+    "labkit/study/store.py": "a resumable sweep: rows appended and fsynced (kept on interrupt), the rest "
+                             "temporary file + os.replace",
 }
 _WRITERS = {"savefig", "write_text", "write_bytes", "mkstemp", "NamedTemporaryFile", "mkdtemp", "makedirs",
             "mkdir", "savez", "savetxt", "to_csv", "copyfile", "copy", "copy2", "move", "rename", "replace",

@@ -124,22 +124,21 @@ def test_ascii_only_stream_gets_ascii_spellings():
     assert "tau_max" in err and "Traceback" not in err
 
 
-def test_interrupt_between_steps_of_demo_ends_the_tour(monkeypatch, capsys):
-    """An interrupt inside one of demo's steps is not that step's failure: the tour ends."""
-    from labkit.cli import app as app_mod
+def test_an_interrupt_inside_a_demo_step_ends_the_demo(monkeypatch, capsys, tmp_path):
+    """An interrupt inside one of demo's steps is not that step's failure: the demo ends (exit 130,
+    one line) and the folder it made is gone."""
+    from labkit.cli import demo
 
     calls = []
 
-    def fake_invoke(argv, _real=runner.invoke):
-        calls.append(argv)
-        if runner._state.depth > 0:
-            raise runner.Interrupted()
-        return _real(argv)
+    def step(args):
+        calls.append(args)
+        raise runner.Interrupted()
 
-    monkeypatch.setattr(runner, "invoke", fake_invoke)
-    monkeypatch.setattr(app_mod, "DEMO_STEPS", [("one", ["robots"]), ("two", ["robots"])])
-    runner._state.depth = 0
-    code = fake_invoke(["demo", "--out", str(Path(__import__("tempfile").mkdtemp()) / "d")])
-    assert code == runner.INTERRUPTED
-    assert len(calls) == 2  # demo, then its first step; not the second
-    assert capsys.readouterr().err.strip().startswith("interrupted")
+    monkeypatch.setattr(demo, "_run_command", step)
+    out = tmp_path / "d"
+    assert runner.invoke(["demo", "--out", str(out), "--quick"]) == runner.INTERRUPTED
+    assert len(calls) == 1  # the first step only
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith("interrupted"), err
+    assert not out.exists()

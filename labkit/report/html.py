@@ -181,10 +181,6 @@ def write_report(path: Path, entries: list[dict], *, title: str, wall_time: floa
     page = ("<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>"
             f"<title>{escape(title)}</title><style>{_STYLE}</style></head><body>"
             + "".join(body) + "</body></html>\n")
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        tmp.write_text(page, encoding="utf-8")
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-    return path
+    from labkit import outputs
+
+    return outputs.write_text(path, page)  # claimed, atomic, undone if the run fails

@@ -64,14 +64,7 @@ def _jsonable(obj):
 def write_json(path: Path, obj) -> Path:
     """``obj`` as JSON at ``path``, written to a temporary name first so a failed write never
     leaves half a file where a good one was."""
-    path = outputs.claim(path)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        tmp.write_text(json.dumps(_jsonable(obj), indent=2) + "\n")
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-    return path
+    return outputs.write_text(path, json.dumps(_jsonable(obj), indent=2) + "\n")
 
 
 def outputs_of(names, out: Path) -> list[Path]:
