@@ -41,6 +41,8 @@ TOPP_GRID = 1e5
 AUTO_Q0_STEPS = 1e6
 #: control steps t_f / T_s of all the Ch. 3 runs of one command (each stores its signals)
 CONTROL_STEPS = 1e6
+#: runs of one preview sweep (``track --sweep``: the previews and the reference run)
+SWEEP_RUNS = 100
 #: control steps (t_f + hold) / 1 ms of one executed plan
 EXECUTE_STEPS = 1e6
 #: bytes of the frames an animation holds before it is encoded
@@ -49,6 +51,8 @@ ANIMATION_BYTES = 1 << 30
 CHECK_SECONDS = 600.0
 #: bytes of a task or robot file
 FILE_BYTES = 1 << 20
+#: bytes of a URDF a robot file names
+URDF_BYTES = 1 << 26
 #: points of a spline path
 SPLINE_POINTS = 1e4
 

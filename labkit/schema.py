@@ -22,7 +22,7 @@ Example:
     ...     Number(lo=0).check(True, "t.toml: [method] gamma")
     ... except InputError as e:
     ...     print(e)
-    t.toml: [method] gamma = True: expected a number ≥ 0, not true/false
+    t.toml: [method] gamma = true: expected a number ≥ 0, not true/false
     >>> Vector(length=2).check([0, 1.5], "t.toml: [path] p0")
     [0.0, 1.5]
 """
@@ -65,6 +65,10 @@ def type_name(v) -> str:
 
 def _shown(v):
     """A value as the message shows it: short (a 2 MB string or a deep array is cut)."""
+    if isinstance(v, bool):
+        return "true" if v else "false"  # as TOML writes it
+    if isinstance(v, int) and abs(v) > EXACT_INT:
+        return str(v)  # every digit (a float would round it)
     if isinstance(v, str):
         return repr(v if len(v) <= 60 else v[:57] + "...")
     if isinstance(v, (list, dict)):

@@ -37,7 +37,7 @@ class Case:
     id: str
     argv: list
     expect: str = "refused"
-    files: dict = field(default_factory=dict)  #: name -> text, or a (kind, arg) tuple (see prepare)
+    files: dict = field(default_factory=dict)  #: name -> text, bytes, or a (kind, arg) tuple (see prepare)
     env: dict = field(default_factory=dict)
     #: a substring the error line must contain (the message says what is wrong)
     says: str = ""
@@ -304,7 +304,9 @@ task_file("arc angle 1e6", '[robot]\nname = "planar3r"\n[path]\ntype = "arc"\nce
 task_file("ellipse a = 1e308", '[robot]\nname = "planar3r"\n[path]\ntype = "ellipse"\ncenter = [0.0, 1.0]\n'
                                'major_axis_dir = [1.0, 0.0]\na = 1e308\nb = 0.1\n', says="")
 task_file("spline 100000 points", '[robot]\nname = "planar3r"\n[path]\ntype = "spline"\npoints = ['
-          + ", ".join(f"[{i * 1e-6:.6f}, 1.2]" for i in range(100000)) + "]\n", says="points")
+          + ", ".join(f"[{i * 1e-6:.6f}, 1.2]" for i in range(100000)) + "]\n", says="bytes")
+task_file("spline 20000 points", '[robot]\nname = "planar3r"\n[path]\ntype = "spline"\npoints = ['
+          + ", ".join(f"[{i * 1e-5:.5f}, 1.2]" for i in range(20000)) + "]\n", says="points")
 task_file("spline repeated points", '[robot]\nname = "planar3r"\n[path]\ntype = "spline"\n'
                                     'points = [[0.0, 1.2], [0.0, 1.2], [0.0, 1.2]]\n', says="points")
 task_file("spline bc nope", '[robot]\nname = "planar3r"\n[path]\ntype = "spline"\n'
@@ -313,7 +315,7 @@ task_file("nested 2000", ROBOT_LINE + "[method]\ngamma = " + "[" * 2000 + "]" * 
 task_file("nested 200000", ROBOT_LINE + "[method]\ngamma = " + "[" * 200000 + "]" * 200000 + "\n", says="")
 task_file("nested tables", ROBOT_LINE + "[method]\n" + "gamma = " + "{a = " * 500 + "1" + "}" * 500 + "\n", says="")
 task_file("BOM", "\ufeff" + ROBOT_LINE, expect="ok")
-task_file("UTF-16", ("\ufeff" + ROBOT_LINE).encode("utf-16").decode("latin-1"), says="")
+task_file("UTF-16", ("\ufeff" + ROBOT_LINE).encode("utf-16"), says="UTF-16")
 task_file("empty", "", says="[path]")
 task_file("not TOML", "this is not toml (", says="TOML")
 task_file("binary", "\x00\x01\x02\xff", says="")
@@ -325,7 +327,7 @@ task_file("huge string", ROBOT_LINE + '[method]\nname = "' + "a" * 2_000_000 + '
 task_file("10 MB comment", "#" + "x" * 10_000_000 + "\n" + ROBOT_LINE, says="")
 task_file("3-D path on 3R", '[robot]\nname = "planar3r"\n[path]\ntype = "line"\np0 = [0.0, 1.2, 0]\n'
                             'p1 = [0.75, 0.2, 0]\n', says="")
-task_file("latin-1", ROBOT_LINE + '# caf\xe9\n', says="")
+task_file("latin-1", (ROBOT_LINE + '# caf\xe9\n').encode("latin-1"), says="UTF-8")
 add("task file: /dev/null", ["plan", *Q, "--task-file", "/dev/null"], says="/dev/null")
 add("task file: /dev/zero", ["plan", *Q, "--task-file", "/dev/zero"], says="/dev/zero")
 add("task file: /dev/stdin", ["plan", *Q, "--task-file", "/dev/stdin"], says="/dev/stdin", stdin="closed",
@@ -427,8 +429,11 @@ def prepare(case: Case, d: Path) -> None:
     for name, spec in case.files.items():
         p = d / name
         p.parent.mkdir(parents=True, exist_ok=True)
+        if isinstance(spec, bytes):
+            p.write_bytes(spec)
+            continue
         if isinstance(spec, str):
-            p.write_bytes(spec.encode("utf-8") if not spec.startswith("\ufeff\x00") else spec.encode("latin-1"))
+            p.write_bytes(spec.encode("utf-8"))
             continue
         kind, arg = spec
         arg = arg.format(d=d) if isinstance(arg, str) else arg

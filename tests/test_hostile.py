@@ -21,37 +21,8 @@ import _hostile as H
 LIMIT = float(os.environ.get("LABKIT_HOSTILE_LIMIT", "120"))
 
 
-#: cases still broken (issue 11, being fixed): each must fail; one that passes is taken off the list
-KNOWN_BROKEN = {
-    'plan --tau-scale 1e-320 advice',
-    "track --sweep '0.01,0.01,0.01,0.01,'",
-    'task file: [method] name = "nope"',
-    'task file: [robot] name = "NOPE"',
-    'task file: [robot] name = PLANAR3R',
-    'task file: [path] p0 = [true, 1.2]',
-    'task file: [path] p0 = [1e308, 1e308]',
-    'task file: [path] p0 = [12345678901234567890, 0]',
-    'task file: [path] type = "LINE"',
-    'task file: zero-length line',
-    'task file: 1e-11 m line',
-    'task file: circle radius 1e-12',
-    'task file: circle angle 1e308',
-    'task file: arc angle 1e6',
-    'task file: spline 100000 points',
-    'task file: nested 2000',
-    'task file: nested 200000',
-    'task file: nested tables',
-    'task file: BOM',
-    'task file: 10 MB comment',
-    'task file: latin-1',
-    'task file: FIFO',
-    'task file: symlink loop',
-    'task file: /proc/self/mem',
-    'robot file: urdf = "/proc/self/mem"',
-    'robot file: [limits] q_min = [1, 1, 1, 1]',
-    'plan 1e-11 m path',
-    'plan --tau-scale 1e-320 (advice)',
-}
+#: cases still broken (none now): each must fail (strict xfail); one that passes is taken off the list
+KNOWN_BROKEN: set = set()
 
 
 class _Timeout(BaseException):

@@ -233,6 +233,11 @@ def check_path_dimension(robot, path) -> None:
                      name="robot", value=robot.name, expected=f"a {m}-D robot ({', '.join(fits) or 'none registered'})")
 
 
+#: the smallest fraction of the limits TOPP may impose (below it the squared speeds of the MVC
+#: underflow towards the subnormal floats and the forward pass breaks down)
+MIN_SCALE = 1e-3
+
+
 def check_run_options(ds: float, grid: int, tau_scale: float, qd_scale: float) -> None:
     """Refuse a Δs, grid or limit fraction out of range (InputError naming the parameter); Δs and
     the grid also against their work budgets (:mod:`labkit.budget`: 1/Δs joint-path samples,
@@ -250,9 +255,9 @@ def check_run_options(ds: float, grid: int, tau_scale: float, qd_scale: float) -
     budget.check_count("grid", int(grid), float(grid), budget.TOPP_GRID, "TOPP grid points",
                        largest=lambda n: math.floor(n), what="TOPP grid points")
     for key, v in (("tau_scale", tau_scale), ("qd_scale", qd_scale)):
-        if isinstance(v, bool) or not (isinstance(v, (int, float)) and np.isfinite(v) and 0 < v <= 1):
+        if isinstance(v, bool) or not (isinstance(v, (int, float)) and np.isfinite(v) and MIN_SCALE <= v <= 1):
             nominal = "τ_max" if key == "tau_scale" else "q̇_max"
-            raise InputError(name=key, value=v, expected=f"a number in (0, 1]: the fraction of the robot's "
+            raise InputError(name=key, value=v, expected=f"a number in [{MIN_SCALE:g}, 1]: the fraction of the robot's "
                                                          f"nominal {nominal} TOPP imposes (the experiments use "
                                                          f"0.95; 1 = the nominal {nominal})")
 

@@ -80,6 +80,20 @@ def _previews(text: Optional[str], ts: float) -> list[float]:
     return v.tolist()
 
 
+def _check_sweep_budget(previews: list, ts: float, tf: float) -> None:
+    """A sweep's runs (the previews and the reference) within the work budgets: at most
+    :data:`labkit.budget.SWEEP_RUNS` runs, and their control steps together within
+    :data:`labkit.budget.CONTROL_STEPS`."""
+    from labkit import budget
+
+    runs = len(previews) + 1
+    budget.check_count("sweep", f"{len(previews)} previews", runs, budget.SWEEP_RUNS, "runs",
+                       largest=lambda n: n - 1, what="previews")
+    budget.check_count("sweep", f"{len(previews)} previews", runs * tf / ts, budget.CONTROL_STEPS,
+                       f"control steps of T_s = {ts:g} s over t_f = {tf:g} s",
+                       largest=lambda n: max(n * ts / tf - 1, 0), what="previews")
+
+
 def _given(preview, damping, damping_next, weights) -> dict:
     """The method options given, by the records' parameter names."""
     from labkit.ch3.loop import method_values
@@ -222,7 +236,9 @@ def register(app):
             from labkit.ch3.loop import resolve
 
             rec, ref = methods
-            previews = _previews(sweep, resolve(rob, tk, ref, ts, tf, kp, kd).ts)
+            st0 = resolve(rob, tk, ref, ts, tf, kp, kd)
+            previews = _previews(sweep, st0.ts)
+            _check_sweep_budget(previews, st0.ts, st0.tf)
             _check_params(rob, tk, [ref], kw, given, tfile)
             for T in previews:
                 _check_params(rob, tk, [rec], kw, {**given, "preview": T}, tfile)

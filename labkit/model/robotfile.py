@@ -51,7 +51,7 @@ from typing import Optional
 
 import numpy as np
 
-from labkit import schema
+from labkit import budget, schema
 from labkit.errors import InputError
 
 #: the example robot files shipped in the repository (``examples/robots``)
@@ -107,6 +107,13 @@ def _build(path: Path, data: dict, where: str):
     if not urdf.is_file():
         raise InputError(f"{where}: urdf = {data['urdf']!r}: no such file ({urdf}); give the URDF's path "
                          f"relative to the robot file")
+    try:  # a regular file that cannot be read as one (/proc/self/mem) or is far too large for a URDF
+        with open(urdf, "rb") as f:
+            head = f.read(budget.URDF_BYTES + 1)
+    except OSError as e:
+        raise InputError(f"{where}: urdf = {data['urdf']!r}: cannot read it ({e.strerror or e})") from None
+    if len(head) > budget.URDF_BYTES:
+        raise InputError(f"{where}: urdf = {data['urdf']!r}: more than {budget.URDF_BYTES} bytes; give the URDF")
     name = _text(data.get("name", path.stem), f"{where}: name")
     if "description" in data:
         schema.Text(max_len=1000).check(data["description"], f"{where}: description")
@@ -158,6 +165,12 @@ def _build(path: Path, data: dict, where: str):
         raise
     except Exception as e:  # Pinocchio's own URDF errors: one line
         raise InputError(f"{where}: Pinocchio cannot build {urdf.name}: {str(e).splitlines()[0] if str(e) else e}") from None
+    lo, hi = np.asarray(robot.q_min, float), np.asarray(robot.q_max, float)
+    out_of = np.flatnonzero((np.asarray(home) < lo - 1e-12) | (np.asarray(home) > hi + 1e-12))
+    if out_of.size:  # the pose every command starts from would violate the limits
+        j = int(out_of[0])
+        raise InputError(f"{where}: home = {np.asarray(home).tolist()}: joint {j + 1} ({active[j]}) is outside its "
+                         f"limits [{lo[j]:g}, {hi[j]:g}] rad; give a home within [limits] q_min / q_max")
     for k in ("tau_max", "qd_max"):
         v = getattr(robot, k)
         if not np.all(np.isfinite(v) & (v > 0)):

@@ -145,34 +145,31 @@ def _bad(where: str, table: str, key: str, value, expected: str):
     return InputError(name=f"{where}: [{table}] {key}", value=value, expected=expected)
 
 
+def _checker(k: Key):
+    """The :mod:`labkit.schema` checker of key ``k``'s kind."""
+    from labkit import schema
+
+    unit = k.unit
+    return {
+        "string": lambda: schema.Text(),
+        "boolean": lambda: schema.Flag(),
+        "choice": lambda: schema.Choice(k.choices),
+        "vector": lambda: schema.Vector(of=schema.Number(-1e3, 1e3, unit=unit), what="an array of numbers"
+                                        + (f" [{unit}]" if unit else "") + " (each within ±1000)"),
+        "number": lambda: schema.Number(unit=unit, what="a finite number"),
+        "positive": lambda: schema.Number(0.0, positive=True, unit=unit),
+        "fraction": lambda: schema.Number(0.0, 1.0, positive=True, what="a fraction of the nominal limit"),
+    }[k.kind]()
+
+
 def _check_value(where: str, k: Key, v):
-    """``v`` of key ``k`` converted and checked, or an InputError naming ``where: [table] key``."""
-    if k.kind == "string":
-        if not isinstance(v, str):
-            raise _bad(where, k.table, k.name, v, "a string in quotes")
-        return v
-    if k.kind == "boolean":
-        if not isinstance(v, bool):
-            raise _bad(where, k.table, k.name, v, "true or false")
-        return v
-    if k.kind == "choice":
-        if v not in k.choices:
-            raise _bad(where, k.table, k.name, v, "one of " + ", ".join(f'"{c}"' for c in k.choices))
-        return v
-    if k.kind == "vector":
-        ok = isinstance(v, list) and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)
-        a = np.asarray(v, float) if ok else None
-        if a is None or a.ndim != 1 or a.size == 0 or not np.all(np.isfinite(a)):
-            raise _bad(where, k.table, k.name, v, "a list of finite numbers")
-        return [float(x) for x in v]
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)):
-        raise _bad(where, k.table, k.name, v, "a finite number" + (f" in {k.unit}" if k.unit else ""))
-    x = float(v)
-    if k.kind == "positive" and not x > 0:
-        raise _bad(where, k.table, k.name, x, "a number > 0" + (f" in {k.unit}" if k.unit else ""))
-    if k.kind == "fraction" and not 0 < x <= 1:
-        raise _bad(where, k.table, k.name, x, "a fraction > 0 and ≤ 1 of the nominal limit")
-    return x
+    """``v`` of key ``k`` converted and checked by the typed schema (:mod:`labkit.schema`: true
+    is not a number, "0.5" is not a number, a 20-digit integer is not a number, [1, 2] is not
+    a number), or an InputError naming ``where: [table] key``."""
+    out = _checker(k).check(v, f"{where}: [{k.table}] {k.name}")
+    if k.kind == "vector" and not out:
+        raise _bad(where, k.table, k.name, v, "a non-empty array of numbers")
+    return out
 
 
 def _check_table(where: str, table: str, data: dict) -> dict:
@@ -186,9 +183,16 @@ def _check_table(where: str, table: str, data: dict) -> dict:
 
 
 def _method_value(where: str, table: str, key: str, v):
-    if isinstance(v, bool) or isinstance(v, str) or (isinstance(v, (int, float)) and math.isfinite(float(v))):
+    """A method parameter as the file gave it (the method record checks its range): a string, true
+    or false, or a finite number a float holds (not a 20-digit integer)."""
+    from labkit import schema
+
+    if isinstance(v, (bool, str)):
         return v
-    raise _bad(where, table, key, v, "a finite number, a string or true/false")
+    if isinstance(v, (int, float)):
+        return schema.Number().check(v, f"{where}: [{table}] {key}")
+    raise _bad(where, table, key, schema._shown(v), f"a finite number, a string or true/false, not "
+                                                    f"{schema.type_name(v)}")
 
 
 def _check_method(where: str, data: dict) -> dict:
@@ -204,7 +208,13 @@ def _check_method(where: str, data: dict) -> dict:
     out = {}
     for key, v in data.items():
         if key == "name":
-            out[key] = v
+            from labkit import methods
+            from labkit.errors import UnknownNameError
+
+            try:
+                out[key] = methods.get(v).name  # any chapter's; the command says if it is not one of its own
+            except UnknownNameError as e:
+                raise InputError(f"{where}: [method] name: {e}") from None
         elif isinstance(v, dict):
             out[key] = {k: _method_value(where, f"method.{key}", k, x) for k, x in v.items()}
         else:
@@ -233,9 +243,13 @@ def _check_task(data: dict, where: str) -> TaskFile:
         raise InputError(f'{where}: [robot] needs name = "<registry name>" (planar3r, planar3r-hs, ur10, lwr4)',
                          name=f"{where}: [robot] name", value=None, expected="a robot registry name")
     if "name" in robot:
+        from labkit.errors import UnknownNameError
         from labkit.model.robot import spec as robot_spec  # no model is built: the registry knows m
 
-        m = robot_spec(robot["name"]).m
+        try:
+            m = robot_spec(robot["name"]).m
+        except UnknownNameError as e:
+            raise InputError(f"{where}: [robot] name: {e}") from None
         if m != path.m:
             raise InputError(name=f"{where}: [robot] name", value=robot["name"],
                              expected=f"a robot whose task has the path's {path.m} coordinates "
