@@ -146,8 +146,8 @@ def test_spec_round_trip(name):
     ({"type": "line", "p0": [0, 0], "p1": [1, 1], "colour": 3}, ["unknown", "colour", "p0"]),
     ({"type": "line", "p0": [0, 0], "p1": [0, 0]}, ["same point", "length"]),
     ({"type": "line", "p0": [0, 0], "p1": [1, 1, 1]}, ["p1", "2 coordinates"]),
-    ({"type": "line", "p0": [0, "a"], "p1": [1, 1]}, ["p0", "numbers"]),
-    ({"type": "line", "p0": [0, float("nan")], "p1": [1, 1]}, ["p0", "NaN"]),
+    ({"type": "line", "p0": [0, "a"], "p1": [1, 1]}, ["p0", "expected a number", "not a string"]),
+    ({"type": "line", "p0": [0, float("nan")], "p1": [1, 1]}, ["p0", "nan", "finite"]),
     ({"type": "arc", "center": [0, 0, 0], "normal": [0, 0, 2], "start": [1, 0, 0], "angle": 1},
      ["normal", "unit", "norm is 2"]),
     ({"type": "arc", "center": [0, 0, 0], "normal": [0, 0, 0], "start": [1, 0, 0], "angle": 1},
@@ -159,9 +159,9 @@ def test_spec_round_trip(name):
     ({"type": "arc", "center": [0, 0], "start": [1, 0], "angle": 0}, ["angle", "zero length"]),
     ({"type": "arc", "center": [0, 0], "start": [1, 0], "angle": 1, "normal": [1, 0, 0]},
      ["x-y plane", "normal"]),
-    ({"type": "ellipse", "center": [0, 0], "major_axis_dir": [1, 0], "a": -1, "b": 1}, ["a", "> 0"]),
+    ({"type": "ellipse", "center": [0, 0], "major_axis_dir": [1, 0], "a": -1, "b": 1}, ["a = -1", "(0, 100]"]),
     ({"type": "ellipse", "center": [0, 0], "major_axis_dir": [0, 0], "a": 1, "b": 1}, ["zero"]),
-    ({"type": "spline", "points": [[0, 0]]}, ["at least 2"]),
+    ({"type": "spline", "points": [[0, 0]]}, ["points", "2 to"]),
     ({"type": "spline", "points": [[0, 0], [0, 0], [1, 1]]}, ["coincide", "duplicate"]),
     ({"type": "spline", "points": [[0, 0], [1, 1]], "bc": "loose"}, ["bc", "not-a-knot"]),
     ({"type": "spline", "points": [[0, 0], [1, 1], [2, 0]], "bc": "periodic"}, ["periodic"]),
@@ -227,9 +227,9 @@ def test_task_file_reads_the_documented_example_and_round_trips(tmp_path):
     ("[path]\ntype = \"line\"\np0 = [0, 0]\np1 = [1, 1]\n[limits]\nspeed = 1\n", ["speed", "qd_scale"]),
     ("[path]\ntype = \"line\"\np0 = [0, 0]\np1 = [1, 1]\n[method]\nname = 1\n", ["[method] name = 1", "quotes"]),
     ("[path]\ntype = \"line\"\np0 = [0, 0]\np1 = [1, 1]\n[timing]\nlaw = \"trapezoid\"\nv_max = true\n",
-     ["[timing] v_max = True", "a finite number"]),
-    ("[path]\ntype = \"line\"\np0 = [0, 0]\np1 = [1, 1]\n[controller]\nkp = \"10\"\n", ["[controller] kp = 10",
-                                                                                 "a finite number"]),
+     ["[timing] v_max = true", "a number > 0", "not true/false"]),
+    ("[path]\ntype = \"line\"\np0 = [0, 0]\np1 = [1, 1]\n[controller]\nkp = \"10\"\n", ["[controller] kp = '10'",
+                                                                                 "a number > 0", "without quotes"]),
     ("[path]\ntype = \"line\"\np0 = [0, 0]\np1 = [1, 1]\n[method]\nname = \"mbpd\"\ndamping = [1, 2]\n",
      ["[method] damping", "a finite number, a string or true/false"]),
     ("[path]\ntype = \"circle\"\ncenter = [0, 0]\n", ["missing", "start"]),
@@ -241,7 +241,7 @@ def test_bad_task_files(tmp_path, text, words):
         P.load_task_file(f)
     for w in words:
         assert w in str(ei.value), (w, str(ei.value))
-    with pytest.raises(InputError, match="does not exist"):
+    with pytest.raises(InputError, match="no such file"):
         P.load_task_file(tmp_path / "nope.toml")
 
 

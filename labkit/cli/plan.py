@@ -15,6 +15,7 @@ from typing import Optional
 
 import typer
 
+from labkit import budget
 from labkit import impl as impl_mod
 
 from labkit.ch2 import tasks as plan_tasks
@@ -304,15 +305,17 @@ def _signature() -> inspect.Signature:
         opt("q0_damping", None, Optional[float], "--q0-damping",
             help="the D = d·I of (2.29) with --auto-q0 (default 10); ACC's own D (2.24) is --damping"),
         opt("q0_tmax", None, Optional[float], "--q0-tmax",
-            help="give up (2.29) after this many seconds of simulated motion (default 20; planar3r line: 40)"),
+            help="give up (2.29) after this many seconds of simulated motion (default 20; planar3r line: 40; "
+                 f"{budget.help_text(budget.AUTO_Q0_STEPS, 'steps of 1 ms')})"),
         opt("shift_path", False, bool, "--shift-path",
             help="translate the path so that x(0) = f(q0) (default: keep both, report the error)"),
         opt("tau_scale", None, Optional[float], "--tau-scale", help="fraction of τ_max used (experiments: 0.95)"),
         opt("qd_scale", None, Optional[float], "--qd-scale", help="fraction of q̇_max used"),
         opt("velocity_limits", None, Optional[bool], "--velocity-limits/--no-velocity-limits",
             help="impose |q̇| ≤ q̇_max (2.7); default: the task's setting (Table 2.1: torque only)"),
-        opt("ds", 0.001, float, "--ds", help="sample of s for the joint path (thesis: 0.001)"),
-        opt("grid", 1000, int, "--grid", help="TOPP grid points"),
+        opt("ds", 0.001, float, "--ds", help=f"sample of s for the joint path (thesis: 0.001; "
+                                              f"{budget.help_text(budget.JOINT_PATH_SAMPLES, 'samples 1/ds')})"),
+        opt("grid", 1000, int, "--grid", help=f"TOPP grid points ({budget.help_text(budget.TOPP_GRID, 'points')})"),
         opt("as_json", False, bool, "--json", help="print JSON"),
         opt("out", None, Optional[Path], "--out", help="write PNG figures to this folder"),
         opt("figures", "phase,strobe,normalized-s,normalized-t", str, "--figures",

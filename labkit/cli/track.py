@@ -14,6 +14,7 @@ from typing import Optional
 
 import typer
 
+from labkit import budget
 from labkit import impl as impl_mod
 from labkit.cli import choices as _choices
 
@@ -164,9 +165,10 @@ def register(app):
         damping_next: Optional[float] = typer.Option(None, "--damping-next", help=_param_help("damping_next")),
         weights: Optional[str] = typer.Option(None, "--weights", help="w_k,w_k+1 > 0 of (3.14) "
                                                                       f"({_param_help('weights').split('(')[-1]}"),
-        ts: Optional[float] = typer.Option(None, "--ts", help="sample time T_s in seconds (3R: 0.001, UR10/LWR: 0.01)"),
+        ts: Optional[float] = typer.Option(None, "--ts", help="sample time T_s in seconds (3R: 0.001, UR10/LWR: 0.01; "
+                                                              f"{budget.help_text(budget.CONTROL_STEPS, 'steps t_f/T_s')})"),
         tf: Optional[float] = typer.Option(None, "--tf", help="stop after this many seconds (default: t_f of "
-                                                              "the timing law)"),
+                                                              f"the timing law; {budget.help_text(budget.CONTROL_STEPS, 'steps t_f/T_s')})"),
         kp: Optional[float] = typer.Option(None, "--kp", help="Kp = kp·I of the task PD (3.12)"),
         kd: Optional[float] = typer.Option(None, "--kd", help="Kd = kd·I of (3.12)"),
         q0: Optional[str] = typer.Option(None, "--q0", help="start configuration in rad (pi allowed); f(q0) must be "
