@@ -55,7 +55,7 @@ from labkit.errors import InputError
 try:  # the claims' locks; without fcntl (not POSIX) names are still checked, not locked
     import fcntl
 except ImportError:  # pragma: no cover
-    fcntl = None
+    fcntl = None  # type: ignore[assignment]
 
 __all__ = ["OutputError", "OverwriteError", "ClaimedError", "allow_overwrite", "claim", "folder", "session",
            "write_text", "write_bytes", "write_json", "save_figure", "save_image", "writing", "appending",
@@ -117,7 +117,7 @@ _HINTS = {
 def os_error(path, e: OSError, doing: str = "write") -> OutputError:
     """``e`` as one line naming ``path``: ``cannot write figs/a.png: No space left on device; …``."""
     reason = e.strerror or str(e)
-    hint = _HINTS.get(e.errno)
+    hint = _HINTS.get(e.errno) if e.errno is not None else None
     return OutputError(f"cannot {doing} {path}: {reason}" + (f"; {hint}" if hint else ""),
                        name=str(path), value=None, expected=None, path=str(path), reason=reason)
 
@@ -453,7 +453,7 @@ def _lock(lock: Path, shown) -> Optional[int]:
 
 
 def _release(c: _Claim) -> None:
-    if c.fd is None:
+    if c.fd is None or c.lock is None:
         return
     try:
         if os.fstat(c.fd).st_ino == os.stat(c.lock, follow_symlinks=False).st_ino:
@@ -589,8 +589,9 @@ def _staged(path, keep: bool = False):
     s = current()
     c = None
     if s is None and fcntl is not None:  # no run holds the claim: take it for the write
-        c = _Claim(path=p, key=key, lock=key.parent / f".{key.name}{_LOCK}", fd=None)
-        c.fd = _lock(c.lock, p)
+        lock = key.parent / f".{key.name}{_LOCK}"
+        c = _Claim(path=p, key=key, lock=lock, fd=None)
+        c.fd = _lock(lock, p)
     tmp = None
     try:
         try:

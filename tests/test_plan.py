@@ -328,9 +328,9 @@ BAD = [
     (["--kp", "-5"], "--kp = -5: expected a number ≥ 0"),
     (["--q0", "1,2"], "3"),
     (["--ds", "0"], "--ds"),
-    (["--tau-scale", "2"], "--tau-scale = 2: expected a number in (0, 1]: the fraction of the robot's nominal τ_max"),
-    (["--qd-scale", "1.5"], "--qd-scale = 1.5: expected a number in (0, 1]"),
-    (["--tau-scale", "0"], "--tau-scale = 0: expected a number in (0, 1]"),
+    (["--tau-scale", "2"], "--tau-scale = 2: expected a number in [0.001, 1]: the fraction of the robot's nominal τ_max"),
+    (["--qd-scale", "1.5"], "--qd-scale = 1.5: expected a number in [0.001, 1]"),
+    (["--tau-scale", "0"], "--tau-scale = 0: expected a number in [0.001, 1]"),
     (["--method", "ACC", "--grid", "5"], "--grid = 5: expected an integer ≥ 10"),
     (["--q0", "0,0,0"], "is 192.1 cm from the path start x(0) = [0.0, 1.2] m (more than 5 cm)"),
 ]
@@ -506,8 +506,8 @@ def test_cli_refuses_to_overwrite_figures_without_force(capsys, tmp_path):
 
 
 @pytest.mark.parametrize("method,mode,reading", [
-    ("wpv", "elementwise", "Q_γ = Q.^γ (elementwise), γ = 1.3"),
-    ("acc", "matrix", "Q_γ = exp(γ ln Q) (matrix, as in (2.17)), γ = 0.8"),
+    ("wpv", "elementwise", r"$\gamma$ = 1.3, $Q_\gamma = Q^{\circ\gamma}$ (entry-wise)"),
+    ("acc", "matrix", r"$\gamma$ = 0.8, $Q_\gamma = \exp(\gamma \ln Q)$ (matrix)"),
     ("pgv", "matrix", None)])
 def test_figures_say_which_q_gamma_reading(method, mode, reading, tmp_path, monkeypatch):
     from labkit.figures import ch2 as plots
@@ -533,7 +533,7 @@ def test_figures_say_which_q_gamma_reading(method, mode, reading, tmp_path, monk
         if reading:
             assert reading in title, title
         else:
-            assert "Q_γ" not in title
+            assert "Q_" not in title and "Q_γ" not in title
 
 
 # -- messages a new user reads ---------------------------------------------------------------------
@@ -633,8 +633,8 @@ _LINE = '[path]\ntype = "line"\np0 = [0.0, 1.2]\np1 = [0.75, 0.2]\n'
                                                   "bound, (2.25))"),
     ('[method]\nname = "wpv"\ngama = 0.5\n', [],
      "[method] gama is not a method parameter; allowed: name, delta, gamma, gamma_mode, delta2"),
-    ('[limits]\ntau_scale = 1.5\n', [], "[limits] tau_scale = 1.5: expected a number in (0, 1]: the fraction"),
-    ('[limits]\ntau_scale = 1.5\n', ["--tau-scale", "3"], "--tau-scale = 3: expected a number in (0, 1]: the fraction"),
+    ('[limits]\ntau_scale = 1.5\n', [], "[limits] tau_scale = 1.5: expected a number in [0.001, 1]: the fraction"),
+    ('[limits]\ntau_scale = 1.5\n', ["--tau-scale", "3"], "--tau-scale = 3: expected a number in [0.001, 1]: the fraction"),
 ])
 def test_cli_names_the_task_file_key_or_the_option(table, cli_args, words, capsys, tmp_path):
     f = tmp_path / "t.toml"

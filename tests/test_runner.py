@@ -65,7 +65,7 @@ def test_warnings_before_an_error_are_not_printed(extra_command, capsys):
         import numpy as np
 
         np.float64(1e308) * 10  # RuntimeWarning: overflow
-        warnings.warn("a library's complaint", UserWarning)
+        warnings.warn("a library's complaint", UserWarning, stacklevel=2)
         raise InputError(name="x", value=1, expected="something else")
 
     extra_command(warns, "warn-probe")

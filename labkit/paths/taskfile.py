@@ -42,7 +42,6 @@ Example:
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -88,8 +87,8 @@ KEYS = [
     Key("method", "name", "string", default="plan: acc; track: mbpd (or --method)",
         help="the method; its parameters are the other keys of [method]"),
     # (0, 1] is checked by labkit.ch2.plan, which names the file's key or the option
-    Key("limits", "tau_scale", "positive", default="1", help="fraction of τ_max TOPP imposes, in (0, 1]"),
-    Key("limits", "qd_scale", "positive", default="1", help="fraction of q̇_max TOPP imposes, in (0, 1]"),
+    Key("limits", "tau_scale", "positive", default="1", help="fraction of τ_max TOPP imposes, in [0.001, 1]"),
+    Key("limits", "qd_scale", "positive", default="1", help="fraction of q̇_max TOPP imposes, in [0.001, 1]"),
     Key("limits", "velocity_limits", "boolean", default="true (a named task: its setting)",
         help="impose |q̇| ≤ q̇_max (2.7) as well as the torque bounds"),
     Key("timing", "law", "choice", default="required by track", help="the speed profile along the path",
@@ -205,7 +204,7 @@ def _check_method(where: str, data: dict) -> dict:
         raise _bad(where, "method", "name", data["name"],
                    'name = "<method>" in quotes (Ch. 2: ' + ", ".join(f'"{n}"' for n in names(2))
                    + '; Ch. 3: ' + ", ".join(f'"{n}"' for n in names(3)) + ")")
-    out = {}
+    out: dict = {}
     for key, v in data.items():
         if key == "name":
             from labkit import methods

@@ -14,7 +14,6 @@ Example (no scenario computed: a registry of one that fails):
 from __future__ import annotations
 
 import json
-import os
 import time
 import traceback
 from pathlib import Path

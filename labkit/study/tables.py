@@ -49,7 +49,7 @@ def tuned_table(name: str, robot: str, tasks, settings: Union[dict, Callable], b
     from labkit.model.robot import load
 
     names = list(methods) if methods else [m.name for m in M.of_chapter(2)]
-    rob = load(robot)
+    load(robot)  # an unknown robot is refused (one line) before any plan is started
     rows, orders, notes = [], [], []
     own = pool is None
     pool = pool or Pool(workers=workers)
