@@ -98,9 +98,12 @@ class Browser:
             os.close(self._cmd_w)
 
 
-def inspect_page(url: str, profile_dir, screenshot, width: int = 1200, height: int = 1600) -> dict:
+def inspect_page(url: str, profile_dir, screenshot, width: int = 1200, height: int = 1600,
+                 ready: str | None = None, ready_timeout: float = 60.0) -> dict:
     """Load ``url``; return its images (loaded or not), the console errors and uncaught
-    exceptions, and write a screenshot of the first ``height`` pixels to ``screenshot``."""
+    exceptions, and write a screenshot of the first ``height`` pixels to ``screenshot``. With
+    ``ready`` (a JavaScript expression), wait after the load event until it is truthy (a page that
+    draws after loading, e.g. WebGL) and return its value as ``ready`` (None if it never was)."""
     b = Browser(profile_dir)
     try:
         target = b.send("Target.createTarget", {"url": "about:blank"})["targetId"]
@@ -111,6 +114,14 @@ def inspect_page(url: str, profile_dir, screenshot, width: int = 1200, height: i
                {"width": width, "height": height, "deviceScaleFactor": 1, "mobile": False}, session=s)
         b.send("Page.navigate", {"url": url}, session=s)
         b.wait_event("Page.loadEventFired")
+        state = None
+        end = time.monotonic() + ready_timeout
+        while ready and time.monotonic() < end:
+            state = b.send("Runtime.evaluate", {"expression": ready, "returnByValue": True},
+                           session=s)["result"].get("value")
+            if state:
+                break
+            time.sleep(0.2)
         images = json.loads(b.send("Runtime.evaluate", {"expression": _IMAGES, "returnByValue": True},
                                    session=s)["result"]["value"])
         shot = b.send("Page.captureScreenshot", {"format": "png"}, session=s)
@@ -127,6 +138,6 @@ def inspect_page(url: str, profile_dir, screenshot, width: int = 1200, height: i
                 errors.append(p["entry"].get("text", ""))
         title = b.send("Runtime.evaluate", {"expression": "document.title", "returnByValue": True},
                        session=s)["result"]["value"]
-        return {"images": images, "errors": errors, "title": title}
+        return {"images": images, "errors": errors, "title": title, "ready": state or None}
     finally:
         b.close()

@@ -279,6 +279,9 @@ for key, val in (("name", "1"), ("name", '"NOPE"'), ("name", "true"), ("q0", '"a
     task_file(f"[robot] {key} = {val}", (f'[robot]\nname = "planar3r"\n{key} = {val}\n' if key != "name"
                                          else f"[robot]\n{key} = {val}\n") + LINE, says=key)
 task_file("[robot] name = PLANAR3R", '[robot]\nname = "PLANAR3R"\n' + LINE, expect="ok")
+for id_, robot in (("file = 1", "file = 1"), ('file = ""', 'file = ""'), ("file missing", 'file = "nope.toml"'),
+                   ("file a folder", 'file = "."'), ("file and name", 'name = "planar3r"\nfile = "arm.toml"')):
+    task_file(f"[robot] {id_}", f"[robot]\n{robot}\n" + LINE, says="[robot] file")
 for key, val in (("p0", '"abc"'), ("p0", "[true, 1.2]"), ("p0", '["a", 1]'), ("p0", "[1e308, 1e308]"),
                  ("p0", "[0.0]"), ("p0", "[0, 1, 2, 3]"), ("p0", "12345678901234567890"),
                  ("p0", "[12345678901234567890, 0]"), ("p0", "{x = 1}"), ("p0", "[[0.0, 1.2]]"), ("nope", "1"),

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from conftest import labkit_subprocess as run
+from conftest import run_main
 from labkit.ch2.execute import execute, gains, reference
 from labkit.ch2.plan import plan
 from labkit.errors import InputError, UnknownNameError
@@ -107,6 +108,31 @@ def test_position_loop_lags_more_than_computed_torque(lwr_line, lwr_exact):
 
 
 # -- the command -----------------------------------------------------------------------------------
+LWR_LINE = ("execute", "--robot", "lwr4", "--task", "line", "--method", "acc", "--tau-scale", "0.95",
+            "--qd-scale", "0.95", "--json")
+
+
+def test_cli_the_issues_lwr_line_with_and_without_mismatch(capsys, lwr_exact):
+    """The issue's command end to end: without mismatch plan and plant agree (mean and final
+    Cartesian error below 0.1 mm), the JSON has the promised keys and is the run of the API;
+    with --mismatch default the error grows and the JSON says what the plant had."""
+    code, out, err = run_main(capsys, *LWR_LINE)
+    assert code == 0, err
+    d = json.loads(out)
+    for k in ("mean_error", "peak_error", "final_error", "tf", "clipped_fraction"):
+        assert isinstance(d[k], float), k
+    assert d["mean_error"] < 1e-4 and d["final_error"] < 1e-4 and d["mean_error"] <= d["peak_error"]
+    assert d["clipped_fraction"] == 0.0 and d["mismatch"] == Mismatch().as_dict()
+    s = lwr_exact.summary()
+    assert d["tf"] == pytest.approx(s["tf"], rel=1e-12) and d["mean_error"] == pytest.approx(s["mean_error"], rel=1e-9)
+    code, out, err = run_main(capsys, *LWR_LINE, "--mismatch", "default")
+    assert code == 0, err
+    m = json.loads(out)
+    assert m["mismatch"] == {"payload": 0.5, "friction": 0.1, "torque_delay": 1}
+    assert m["mean_error"] > 10 * d["mean_error"] and m["final_error"] > d["final_error"]
+    assert m["tf"] == pytest.approx(d["tf"], rel=1e-12)  # the same plan, executed on another plant
+
+
 def test_cli_execute_json_has_the_promised_keys(tmp_path):
     r = run("execute", "--robot", "planar3r", "--task", "line", "--method", "pgv", "--ds", "0.005",
             "--grid", "200", "--mismatch", "default", "--json", "--out", str(tmp_path))

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from PIL import Image, ImageSequence
 
+import _browser
 from conftest import labkit_subprocess
 from labkit.errors import InputError
 from labkit.model.robot import load
@@ -25,10 +26,17 @@ def _frames(path):
     return [np.asarray(f.convert("RGB")) for f in ImageSequence.Iterator(im)], im
 
 
-def test_execute_gif_frames_move_and_count_matches_duration(tmp_path):
-    r = run("execute", *QUICK, "--out", str(tmp_path), "--gif", "--fps", "20", "--json", "--figures", "path")
+@pytest.fixture(scope="module")
+def executed(tmp_path_factory):
+    """One quick execute run with --gif and --html: (its JSON, the folder)."""
+    out = tmp_path_factory.mktemp("executed")
+    r = run("execute", *QUICK, "--out", str(out), "--gif", "--html", "--fps", "20", "--json", "--figures", "path")
     assert r.returncode == 0, r.stderr
-    d = json.loads(r.stdout)
+    return json.loads(r.stdout), out
+
+
+def test_execute_gif_frames_move_and_count_matches_duration(executed):
+    d, tmp_path = executed
     gif = tmp_path / "planar3r_line_pgv_delta5_executed.gif"
     assert str(gif) in d["figures"]
     frames, im = _frames(gif)
@@ -39,6 +47,35 @@ def test_execute_gif_frames_move_and_count_matches_duration(tmp_path):
     assert min(diffs) > 0
     assert np.mean(np.abs(frames[0].astype(int) - frames[-1].astype(int))) > np.mean(diffs)
     assert frames[0].shape == (360, 480, 3)
+
+
+def test_execute_html_carries_the_runs_numbers_with_units(executed):
+    import re
+
+    d, out = executed
+    text = (out / "planar3r_line_pgv_delta5_executed.html").read_text()
+    data = json.loads(re.search(r'<script[^>]*id="labkit-data"[^>]*>(.*?)</script>', text, re.S).group(1))
+    info = data["info"]
+    assert info["t_f [s]"] == pytest.approx(d["tf"]) and info["mean error [mm]"] == pytest.approx(1000 * d["mean_error"])
+    assert info["clipped at τ_max [% of samples]"] == pytest.approx(100 * d["clipped_fraction"])
+    assert data["caption"].startswith("PGV on planar3r 'line' (1·τ_max, 1·q̇_max) executed: computed-torque")
+
+
+@pytest.mark.skipif(_browser.CHROMIUM is None, reason=_browser.SKIP_REASON)
+def test_execute_html_replay_opens_in_headless_chromium(executed, tmp_path):
+    """The replay `execute --html` wrote, opened as a student would: it draws every frame of the
+    run (the page's own ready mark) and logs no console error or uncaught exception."""
+    from labkit.sim import replay
+
+    d, out = executed
+    page = out / "planar3r_line_pgv_delta5_executed.html"
+    assert str(page) in d["figures"]
+    seen = _browser.inspect_page(page.as_uri(), tmp_path / "profile", tmp_path / "replay.png", width=1000,
+                                 height=700, ready="document.body.dataset.labkitReady")
+    assert seen["errors"] == [], seen["errors"]
+    frames = min(replay.MAX_SAMPLES, math.ceil(d["t_end"] * replay.RATE) + 1)  # as labkit.sim.replay.record
+    assert seen["ready"] == f"frames:{frames}", seen["ready"]
+    assert Image.open(tmp_path / "replay.png").size == (1000, 700)
 
 
 def test_plan_gif_and_html(tmp_path):

@@ -1,5 +1,6 @@
 """Your own robot: the robot file is checked as it loads (one line and exit 2 for each broken
-thing), and the example robot works in robots, plan, execute, show and the Ch. 3 loop."""
+thing, in every command that takes one), and the example robot works in robots, plan, execute,
+show and track (given by --robot-file or by a task file's [robot] file)."""
 import json
 import shutil
 from pathlib import Path
@@ -8,12 +9,14 @@ import numpy as np
 import pytest
 
 from conftest import labkit_subprocess as run
+from conftest import run_main
 from labkit.errors import InputError
 from labkit.model import urdfgen
 from labkit.model.robotfile import EXAMPLES, inertia_problem, load_robot_file
 
 EXAMPLE = EXAMPLES / "planar4r.toml"
 TASK = EXAMPLES / "planar4r_line.toml"
+TRACK = EXAMPLES / "planar4r_track.toml"  # Ch. 3; its [robot] file is EXAMPLE
 
 
 def test_example_urdf_is_the_generators():
@@ -183,3 +186,104 @@ def test_a_robot_file_of_the_lwr_urdf_is_the_builtin_lwr(tmp_path):
     pin.framesForwardKinematics(ref.model, ref.data, q)
     R = ref.data.oMf[ref.frame_id].rotation
     assert np.allclose(tool.fk(q), ref.fk(q) + R @ [0.0, 0.0, 0.1], atol=1e-12)
+
+
+# -- every command that takes a robot ------------------------------------------------------------
+def _cli(capsys, *args):
+    """(exit code, stdout, stderr with whitespace runs as single spaces: messages wrap at the terminal)."""
+    code, out, err = run_main(capsys, *args)
+    return code, out, " ".join(err.split())
+
+
+def _uses(command: str, f, tmp_path) -> list:
+    """``command`` run on robot file ``f`` (with a task of the example robot where it needs one)."""
+    return {"robots": ["robots", "--robot-file", f],
+            "show": ["show", "--robot-file", f, "--out", tmp_path / "show"],
+            "plan": ["plan", "--robot-file", f, "--task-file", TASK, "--ds", "0.005", "--grid", "200"],
+            "execute": ["execute", "--robot-file", f, "--task-file", TASK, "--ds", "0.005", "--grid", "200"],
+            "track": ["track", "--robot-file", f, "--task-file", TRACK, "--tf", "0.05"]}[command]
+
+
+COMMANDS = ("robots", "show", "plan", "execute", "track")
+
+
+@pytest.mark.parametrize("case", ["urdf path", "unknown link", "unknown frozen joint", "invalid inertia"])
+def test_a_broken_robot_file_is_one_line_and_exit_2_in_every_command(capsys, tmp_path, case):
+    toml, edit, words = BROKEN[case]
+    f = _broken(tmp_path, toml, edit)
+    for command in COMMANDS:
+        code, out, err = run_main(capsys, *_uses(command, f, tmp_path))
+        assert code == 2 and out == "" and words in " ".join(err.split()), (command, err)
+        assert len(err.strip().splitlines()) <= 3, (command, err)
+    assert not (tmp_path / "show").exists() or not any((tmp_path / "show").iterdir())
+    # the same robot file named by a task file: the message names the task file's key
+    t = tmp_path / "t.toml"
+    t.write_text(TRACK.read_text().replace('file = "planar4r.toml"', f'file = "{f.name}"'))
+    code, out, err = _cli(capsys, "track", "--task-file", t, "--tf", "0.05")
+    assert code == 2 and out == "" and f"{t}: [robot] file = {f}" in err and words in err, err
+
+
+def _track_json(capsys, *args):
+    code, out, err = run_main(capsys, "track", *args, "--json")
+    assert code == 0, err
+    return json.loads(out)
+
+
+def test_example_tracks_from_its_task_file(capsys):
+    """track on your own robot: the task file's [robot] file and --robot-file give the same run,
+    which is the run of the Ch. 3 loop on a task built as data; the tip follows the line."""
+    from labkit.ch3.loop import simulate
+    from labkit.ch3.tasks import TrackTask
+
+    a = _track_json(capsys, "--task-file", TRACK, "--method", "mbpd", "--tf", "0.5")
+    b = _track_json(capsys, "--robot-file", EXAMPLE, "--task-file", TRACK, "--method", "mbpd", "--tf", "0.5")
+    assert a["robot"] == b["robot"] == "planar4r" and a["task"] == "planar4r_track" and a["completed"]
+    assert a["params"] == b["params"] and a["mean_tau_norm"] == pytest.approx(b["mean_tau_norm"], rel=1e-12)
+    rob = load_robot_file(EXAMPLE)
+    assert a["params"]["q0"] == pytest.approx(list(rob.home)) and a["start_offset"] < 1e-6
+    task = TrackTask(name="line", robot="planar4r", chapter=3, title="example",
+                     spec={"type": "line", "p0": [0.44898674, 1.37087698], "p1": [0.9, 0.5]}, q0=tuple(rob.home),
+                     timing={"law": "bang-bang", "t_f": 2.0}, controller={"ts": 0.001, "kp": 10.0, "kd": 1.0},
+                     method={"preview": 0.1, "damping": 10.0, "damping_next": 10.0})
+    run_ = simulate(rob, task, "mbpd", plant="pybullet", tf=0.5)
+    n = np.linalg.norm(run_.tau, axis=1)  # (1/t_f) ∫ ‖τ‖ dt by the trapezoid rule
+    mean = float(np.sum((n[1:] + n[:-1]) / 2 * np.diff(run_.t)) / (run_.t[-1] - run_.t[0]))
+    assert a["mean_tau_norm"] == pytest.approx(mean, rel=1e-9)
+    assert a["max_task_error"] == pytest.approx(float(np.max(np.linalg.norm(run_.x - run_.x_d, axis=1))), rel=1e-9)
+    assert a["max_task_error"] < 1e-3
+    # every Ch. 3 method runs on it, the whole motion
+    rows = _track_json(capsys, "--task-file", TRACK, "--method", "all", "--plant", "model")
+    assert [r["method"] for r in rows] == ["mtn", "mtnd", "mbp", "mbpd"] and all(r["completed"] for r in rows)
+    assert all(r["t_end"] == pytest.approx(2.0) for r in rows)
+
+
+def test_track_robot_file_needs_a_task_file_and_not_robot(capsys):
+    code, out, err = _cli(capsys, "track", "--robot-file", EXAMPLE, "--task", "long")
+    assert code == 2 and "--task-file" in err and "built-in robots" in err
+    code, out, err = _cli(capsys, "track", "--robot-file", EXAMPLE, "--robot", "lwr4", "--task-file", TRACK)
+    assert code == 2 and "either --robot or --robot-file" in err
+    # a 3-D path on the planar arm: the dimensions are checked against the robot file's
+    code, out, err = _cli(capsys, "track", "--robot-file", EXAMPLE, "--task-file",
+                          EXAMPLES.parent / "ch3_lwr4_circle.toml", "--tf", "0.05")
+    assert code == 2 and "path's 3 coordinates" in err and "planar4r has 2" in err
+
+
+def test_a_task_file_names_the_robot_file_for_plan(capsys, tmp_path):
+    """[robot] file (relative to the task file) in a Ch. 2 file: the plan --robot-file makes."""
+    shutil.copy(EXAMPLE, tmp_path / "mine.toml")
+    shutil.copy(EXAMPLES / "planar4r.urdf", tmp_path / "planar4r.urdf")
+    t = tmp_path / "line.toml"
+    t.write_text('[robot]\nfile = "mine.toml"\n' + TASK.read_text())
+    code, out, err = run_main(capsys, "plan", "--task-file", t, "--ds", "0.005", "--grid", "200", "--json")
+    assert code == 0, err
+    a = json.loads(out)
+    code, out, err = run_main(capsys, "plan", "--robot-file", EXAMPLE, "--task-file", TASK, "--ds", "0.005",
+                              "--grid", "200", "--json")
+    b = json.loads(out)
+    assert a["robot"] == b["robot"] == "planar4r"
+    assert a["tf"] == pytest.approx(b["tf"], rel=1e-12) and a["q0"] == pytest.approx(b["q0"])
+    for bad, words in (('[robot]\nfile = "mine.toml"\nname = "planar3r"\n', "not both"),
+                       ('[robot]\nfile = "nope.toml"\n', "no such file")):
+        t.write_text(bad + TASK.read_text())
+        code, out, err = _cli(capsys, "plan", "--task-file", t)
+        assert code == 2 and f"{t}: [robot] file" in err and words in err, err

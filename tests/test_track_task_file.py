@@ -131,9 +131,9 @@ def test_a_far_start_is_refused_as_plan_refuses_it(capsys, tmp_path):
     ({"timing": {"law": "trapezoid", "v_max": 0.2}}, "exactly two of v_max, a_max, t_f"),
     ({"timing": {"law": "trapezoid", "v_max": 0.2, "t_f": 1.0}}, "t.toml: [timing] t_f = 1: expected a motion time in (2.5, 5] s"),
     ({"timing": {"law": "trapezoid", "a_max": 0.2, "t_f": 1.0}}, "expected a motion time ≥ 3.16228 s"),
-    ({"timing": {"law": "linear", "a_max": 0.2}}, 't.toml: [timing] law = linear: expected one of "trapezoid", "bang-bang"'),
-    ({"timing": {"law": "trapezoid", "v_max": -1, "a_max": 1}}, "t.toml: [timing] v_max = -1: expected a number > 0 in m/s"),
-    ({"controller": {"ts": 0.0}}, "t.toml: [controller] ts = 0: expected a number > 0 in s"),
+    ({"timing": {"law": "linear", "a_max": 0.2}}, 't.toml: [timing] law = \'linear\': expected one of "trapezoid", "bang-bang"'),
+    ({"timing": {"law": "trapezoid", "v_max": -1, "a_max": 1}}, "t.toml: [timing] v_max = -1: expected a number > 0 [m/s]"),
+    ({"controller": {"ts": 0.0}}, "t.toml: [controller] ts = 0: expected a number > 0 [s]"),
     ({"controller": {"gain": 1.0}}, "t.toml: [controller] gain = 1: expected a key of [controller]; allowed: ts, kp, kd"),
     ({"method": {"name": "mbpd", "damping": -1.0}}, "t.toml: [method] damping = -1: expected a number ≥ 0"),
     ({"method": {"name": "mbpd", "gamma": 1.0}}, "t.toml: [method] gamma = 1: expected a parameter of a Ch. 3 method"),
@@ -158,9 +158,9 @@ def test_other_file_mistakes(capsys, tmp_path):
     code, out, err = run_cli(capsys, "track", "--task-file", str(f), "--robot", "planar3r-hs")
     assert code == 2 and "path's 3 coordinates" in err
     code, out, err = run_cli(capsys, "track", "--task-file", str(tmp_path))
-    assert code == 2 and "not a folder" in err
+    assert code == 2 and "is a folder" in err
     code, out, err = run_cli(capsys, "track", "--task-file", str(tmp_path / "none.toml"))
-    assert code == 2 and "does not exist" in err
+    assert code == 2 and "no such file" in err
 
 
 def test_tables_of_the_other_chapter_are_ignored_with_a_warning(capsys, tmp_path):

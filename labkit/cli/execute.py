@@ -95,13 +95,13 @@ def execute_cmd(**kw):
         files = F.write_figures(ex, folder, which) if folder is not None else []
         if settings:
             s = ex.summary()
-            cap = (f"{pr.method.upper()} on {pr.robot.name} '{pr.task}' executed: {controller}, "
-                   f"mismatch {mismatch.describe()}; mean error {s['mean_error'] * 1000:.2f} mm")
+            cap = (f"{pr.method.upper()} on {pr.robot.name} '{pr.task}' ({pr.tau_scale:g}·τ_max, "
+                   f"{pr.qd_scale:g}·q̇_max) executed: {controller}, mismatch {mismatch.describe()}; "
+                   f"mean error {s['mean_error'] * 1000:.2g} mm")
             files += media.write(settings, pr.robot, ex.t, ex.q, folder, ex_stem, cap,
                                  path_xyz=[pr.robot.task_point(q) for q in ex.ref.q[:: 10]],
                                  ref_q=ex.ref.q[: len(ex.t)],
-                                 extra={k: s[k] for k in ("tf", "mean_error", "peak_error", "final_error",
-                                                          "clipped_fraction")})
+                                 extra=replay_info(s))
     summ = ex.summary()
     summ["plan"] = pr.summary()
     summ["figures"] = [str(f) for f in files]
@@ -112,6 +112,12 @@ def execute_cmd(**kw):
     if ex.diverged_at is not None:
         err_console.print(f"[red]{ex.status}[/red]")
         raise typer.Exit(1)
+
+
+def replay_info(s: dict) -> dict:
+    """The run's numbers the HTML replay shows beside its caption, named with their units."""
+    return {"t_f [s]": s["tf"], "mean error [mm]": 1000 * s["mean_error"], "peak error [mm]": 1000 * s["peak_error"],
+            "final error [mm]": 1000 * s["final_error"], "clipped at τ_max [% of samples]": 100 * s["clipped_fraction"]}
 
 
 def _print(console, s: dict) -> None:

@@ -127,7 +127,7 @@ def plan_command(**kw):
                        f"{res.qd_scale:g}·q̇_max")
                 res.figures.extend(media.write(settings, res.robot, tp.t, tp.q, folder, stem, cap,
                                                path_xyz=[res.robot.task_point(q) for q in tp.q[::20]],
-                                               extra={"tf": res.tf, "method": res.method}))
+                                               extra={"t_f [s]": res.tf, "method": res.method_record.label}))
     summ = res.summary(namer=namer(names))
     if kw["as_json"]:
         print_json(summ)
@@ -197,10 +197,10 @@ def plan_request(robot=None, task=None, task_file=None, method=None, impl="solut
     from labkit.ch2.plan import check_path_dimension, robots_of_dimension
     from labkit.cli.app import parse_vector
     from labkit.errors import InputError, UnknownNameError
-    from labkit.model.robot import load
+    from labkit.model.robotfile import robot_for_task
 
     spec = {"robot": {}, "method": {}, "limits": {}}
-    path = None
+    path, tfile = None, None
     if task_file is not None:
         if task is not None:
             raise InputError("give either --task or --task-file, not both")
@@ -209,14 +209,15 @@ def plan_request(robot=None, task=None, task_file=None, method=None, impl="solut
         if task_file.is_dir():
             raise InputError(f"--task-file {task_file}: is a folder; give a TOML file in it (format: "
                              f"labkit/paths/taskfile.py module docstring)")
-        spec = load_task_file(task_file)
+        spec = tfile = load_task_file(task_file)
         path = spec["path"]
-    rob = robot_obj if robot_obj is not None else load(robot or spec["robot"].get("name") or "planar3r")
+    # --robot, --robot-file (robot_obj), the file's [robot] file or name, or planar3r
+    rob = robot_obj if robot_obj is not None else robot_for_task(robot, None, tfile, "planar3r")
     if path is not None:
         try:
             check_path_dimension(rob, path)
         except InputError:
-            if robot is None and robot_obj is None and not spec["robot"].get("name"):  # not chosen: say so
+            if robot is None and robot_obj is None and not spec["robot"]:  # not chosen: say so
                 m = int(path.m)
                 raise InputError(f"the path is {m}-D but {rob.name} (the default robot: no --robot, no [robot] "
                                  f"name) is {rob.m}-D; pick a {m}-D robot ({', '.join(robots_of_dimension(m))}) with "

@@ -6,6 +6,7 @@ Example (shell):
     labkit track --robot planar3r-hs --task long --method all --plant model --out figs
     labkit track --robot lwr4 --task line --method mbp --preview 0.05 --json
     labkit track --task-file examples/ch3_planar3r_long_line.toml --method all --plant model
+    labkit track --task-file examples/robots/planar4r_track.toml   # your own robot: its [robot] file
 """
 from __future__ import annotations
 
@@ -124,25 +125,32 @@ def _warn_unused(err_console, methods, given_options: dict, ignored_tables, sour
         err_console.print(f"[yellow]warning:[/yellow] {escape(n)}")
 
 
-def _task_and_robot(robot, task, task_file):
-    """(robot, task, task file or None): a registered task, or the task a file describes."""
+def _task_and_robot(robot, robot_file, task, task_file):
+    """(robot, task, task file or None): a registered task, or the task a file describes, on
+    ``--robot``, ``--robot-file`` or the file's robot (labkit.model.robotfile.robot_for_task)."""
     from labkit.ch3 import tasks as TT
     from labkit.errors import InputError
-    from labkit.model.robot import load, spec
+    from labkit.model.robotfile import robot_for_task
 
     if task_file is None:
-        rob = load(spec(robot or "planar3r-hs").name)
+        if robot_file is not None:  # the registered paths were made for the built-in arms
+            raise InputError(name="robot_file", value=str(robot_file),
+                             expected="a path for your robot from --task-file (the registered Ch. 3 tasks belong "
+                                      "to the built-in robots; docs/task-file.md)")
+        rob = robot_for_task(robot, None, None, "planar3r-hs")
         return rob, TT.get(rob.name, task or TT.default_task(rob.name)), None
     if task is not None:
         raise InputError(name="task", value=task, expected="either --task or --task-file, not both")
     from labkit.paths import load_task_file
 
     tf = load_task_file(task_file)
-    rob = load(spec(robot or tf.robot.get("name") or "planar3r-hs").name)
+    rob = robot_for_task(robot, robot_file, tf, "planar3r-hs")
     if rob.m != tf.path.m:
+        named = (f"names {tf.robot['name']}" if "name" in tf.robot else
+                 f"names the robot file {tf.robot['file']}" if "file" in tf.robot else "names no robot")
         raise InputError(name="robot", value=rob.name,
                          expected=f"a robot whose task has the path's {tf.path.m} coordinates ({rob.name} has "
-                                  f"{rob.m}; the file {task_file} names {tf.robot.get('name', 'no robot')})")
+                                  f"{rob.m}; the file {task_file} {named})")
     return rob, TT.from_task_file(tf, rob), tf
 
 
@@ -152,6 +160,9 @@ def register(app):
     def track(
         robot: Optional[str] = typer.Option(None, "--robot", autocompletion=_choices.robots, help="planar3r-hs (default), ur10, lwr4, or the task "
                                                                   "file's [robot] name"),
+        robot_file: Optional[Path] = typer.Option(
+            None, "--robot-file", help="your own robot (TOML; docs/robots.md, 'Your own robot') instead of --robot; "
+                                       "with a path from --task-file"),
         task: Optional[str] = typer.Option(
             None, "--task", autocompletion=_choices.ch3_tasks, help="planar3r-hs: short | long (default); ur10: half-circle; lwr4: line | circle; "
                                  "'list' prints them"),
@@ -211,7 +222,7 @@ def register(app):
                 for r in rows:
                     console.print(f"[bold]{r['robot']} {r['task']}[/bold]: {r['title']}")
             return
-        rob, tk, tfile = _task_and_robot(robot, task, task_file)
+        rob, tk, tfile = _task_and_robot(robot, robot_file, task, task_file)
         file_method = tfile.method.get("name") if tfile is not None else None
         wv = parse_vector(weights, "--weights", 2)
         options = {"preview": preview, "damping": damping, "damping_next": damping_next, "weights": weights}

@@ -70,7 +70,9 @@ def joints_figure(ex, title: str = ""):
         ax.set_xlim(t[0], t[-1])
         ax.grid(alpha=0.3)
         _legend_right(ax)
-    axs[1].set_title("planned (dashed) and executed (solid) joint positions", fontsize=10)
+    axs[1].set_title("planned (dashed) and executed (solid) joint positions"
+                     + (", joint limits dotted" if any(ln.get_label().startswith("joint limit")
+                                                       for ln in axs[1].get_lines()) else ""), fontsize=10)
     axs[2].set_title("normalized joint velocities", fontsize=10)
     axs[3].set_title("normalized joint torques: planned, and applied by the plant "
                      rf"(clipped at $\tau_{{\max}}$ in {100 * ex.summary()['clipped_fraction']:.1f} % of the samples)",
@@ -80,7 +82,8 @@ def joints_figure(ex, title: str = ""):
 
 
 def _joint_limits(ax, robot, qs):
-    """The limits of the joints that come near them (dashed, in the joint's colour)."""
+    """The limits of the joints that come near them (dotted, in the joint's colour: dashed is the
+    plan's)."""
     from types import SimpleNamespace
 
     from labkit.figures.ch3 import near_limits
@@ -89,9 +92,9 @@ def _joint_limits(ax, robot, qs):
     shown = near_limits([SimpleNamespace(q=np.asarray(q, float)) for q in qs], lim)
     for i in shown:
         for v in (lim[0][i], lim[1][i]):
-            ax.axhline(v, color=JOINT_COLORS[i % len(JOINT_COLORS)], ls=(0, (5, 3)), lw=0.9, alpha=0.8)
+            ax.axhline(v, color=JOINT_COLORS[i % len(JOINT_COLORS)], ls=(0, (1, 2)), lw=1.3, alpha=0.9)
     if shown:
-        ax.plot([], [], color="0.3", ls=(0, (5, 3)), lw=0.9,
+        ax.plot([], [], color="0.3", ls=(0, (1, 2)), lw=1.3,
                 label="joint limit (" + ", ".join(f"joint {i + 1}" for i in shown) + ")")
     return shown
 
@@ -127,6 +130,7 @@ def path_figure(ex, title: str = ""):
         ax.plot(*xp.T, color="k", ls="--", lw=1.4, label="planned")
         ax.plot(*x.T, color="#d62728", lw=1.4, label="executed")
         ax.scatter(*xp[0], color="#1f4fd1", s=20, label="start")
+        ax.scatter(*xp[-1], color="#1f4fd1", s=20, marker="s", label="end")
         ax.set_xlabel("x [mm]"), ax.set_ylabel("y [mm]"), ax.set_zlabel("z [mm]")
         lo, hi = np.minimum(xp.min(0), x.min(0)), np.maximum(xp.max(0), x.max(0))
         c, h = (lo + hi) / 2, max(float((hi - lo).max()) / 2, 1.0)
@@ -136,12 +140,19 @@ def path_figure(ex, title: str = ""):
         ax.plot(*xp.T, color="k", ls="--", lw=1.4, label="planned")
         ax.plot(*x.T, color="#d62728", lw=1.4, label="executed")
         ax.scatter(*xp[0], color="#1f4fd1", s=20, label="start", zorder=3)
+        ax.scatter(*xp[-1], color="#1f4fd1", s=20, marker="s", label="end", zorder=3)
         ax.set_xlabel("x [mm]"), ax.set_ylabel("y [mm]")
         ax.set_aspect("equal", adjustable="datalim")
         ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="upper left")
-    ax.set_title("planned and executed path of the task point", fontsize=10)
     s = ex.summary()
+    extent = float(np.max(np.ptp(xp, axis=0)))
+    # below a hundredth of the path's size the two curves are one line: say so rather than let a
+    # reader look for a difference (the panel below shows it)
+    same = s["peak_error"] * 1000 < 0.01 * extent
+    ax.set_title("planned and executed path of the task point" + (
+        f"\n(they coincide at this scale: peak error {s['peak_error'] * 1000:.3g} mm, below)" if same else ""),
+        fontsize=10)
     _error_panel(fig.add_subplot(gs[1]), ex,
                  f"Cartesian error x_planned − f(q): mean {s['mean_error'] * 1000:.3g} mm, peak "
                  f"{s['peak_error'] * 1000:.3g} mm at t = {s['peak_error_t']:.3f} s, final "

@@ -1,6 +1,6 @@
 """Your own robot: a TOML robot file naming a URDF, the task frame, frozen joints and limits,
 usable wherever a robot name is (``--robot-file`` on ``robots``, ``plan``, ``track``, ``execute``,
-``show``).
+``show``, ``sweep``; or ``[robot] file`` in a task file).
 
 The format (every key but ``urdf`` optional)::
 
@@ -79,12 +79,29 @@ def robot_from_options(name: Optional[str], robot_file) -> Optional[object]:
     return None
 
 
-def load_robot_file(path) -> "object":
+def robot_for_task(name: Optional[str], robot_file, task_file=None, default: str = "planar3r"):
+    """The Robot a command runs on: ``--robot NAME`` or ``--robot-file FILE`` (not both), else
+    the task file's ``[robot] file`` (a robot file, relative to the task file) or ``[robot] name``,
+    else the registered robot ``default``. ``task_file`` is a
+    :class:`~labkit.paths.taskfile.TaskFile` or None. An option wins over the file, as everywhere."""
+    from labkit.model import robot as R
+
+    rob = robot_from_options(name, robot_file)
+    if rob is not None:
+        return rob
+    given = task_file.robot if task_file is not None else {}
+    if "file" in given:
+        return load_robot_file(given["file"], given_as=task_file.key("robot", "file") + " =")
+    return R.load(R.spec(given.get("name") or default).name)
+
+
+def load_robot_file(path, given_as: str = "--robot-file") -> "object":
     """The :class:`~labkit.model.robot.Robot` a robot file describes (checked; cached per file
-    and modification time)."""
+    and modification time). ``given_as`` is how messages name where the path came from (the
+    option, or a task file's key)."""
     path = Path(path).expanduser()
-    where = f"--robot-file {path}"
-    data = schema.read_toml(path, "robot file", "--robot-file")  # missing, folder, FIFO, loop, BOM, ...
+    where = f"{given_as} {path}"
+    data = schema.read_toml(path, "robot file", given_as)  # missing, folder, FIFO, loop, BOM, ...
     key = (str(path.resolve()), path.stat().st_mtime_ns)
     if key in _CACHE:
         return _CACHE[key]

@@ -6,7 +6,7 @@ one writer (:func:`dump_task_file`); every key, its unit and its default are in
 
 Example (a Ch. 3 file; only ``[path]`` is required, and ``labkit track`` also needs ``[timing]``)::
 
-    [robot]
+    [robot]                 # name = a registered robot, or file = "my_arm.toml" (your own, relative to this file)
     name = "planar3r-hs"
     q0 = [3.141592653589793, 1.5707963267948966, -2.0943951023931953]
 
@@ -82,6 +82,8 @@ TABLES = {
 KEYS = [
     Key("robot", "name", "string", default="plan: planar3r; track: planar3r-hs (or --robot)",
         help="a robot registry name (labkit robots)"),
+    Key("robot", "file", "string", default="— (or --robot-file)",
+        help="your own robot: a robot file (TOML, docs/robots.md), relative to the task file; instead of name"),
     Key("robot", "q0", "vector", "rad", default="the robot's home configuration (or --q0)",
         help="start configuration, one value per active joint; f(q0) must be within 5 cm of x(0)"),
     Key("method", "name", "string", default="plan: acc; track: mbpd (or --method)",
@@ -238,9 +240,17 @@ def _check_task(data: dict, where: str) -> TaskFile:
     except InputError as e:
         raise InputError(f"{where}: [path] {e}") from None
     robot = _check_table(where, "robot", dict(data.get("robot", {})))
-    if robot and "name" not in robot:
-        raise InputError(f'{where}: [robot] needs name = "<registry name>" (planar3r, planar3r-hs, ur10, lwr4)',
-                         name=f"{where}: [robot] name", value=None, expected="a robot registry name")
+    if robot and "name" not in robot and "file" not in robot:
+        raise InputError(f'{where}: [robot] needs name = "<registry name>" (planar3r, planar3r-hs, ur10, lwr4) '
+                         f'or file = "<robot file>.toml"', name=f"{where}: [robot] name", value=None,
+                         expected="a robot registry name")
+    if "name" in robot and "file" in robot:
+        raise InputError(name=f"{where}: [robot] file", value=robot["file"],
+                         expected="either [robot] name (a registered robot) or file (your own), not both")
+    if "file" in robot:  # read by the command (labkit.model.robotfile.robot_for_task); a path from here
+        if not robot["file"].strip():
+            raise _bad(where, "robot", "file", robot["file"], "the path of a robot file (TOML)")
+        robot["file"] = str(Path(where).expanduser().parent / Path(robot["file"]).expanduser())
     if "name" in robot:
         from labkit.errors import UnknownNameError
         from labkit.model.robot import spec as robot_spec  # no model is built: the registry knows m

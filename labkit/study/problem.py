@@ -75,6 +75,8 @@ class Problem:
         if own.get("q0") is not None:
             own["q0"] = tuple(float(v) for v in np.asarray(own["q0"], float))
         name = rob if isinstance(rob, str) else rob.name
+        if robot_file is None and not isinstance(rob, str):  # a task file's [robot] file: workers read it too
+            robot_file = rob.spec.source_file or None
         return cls(robot=name, method=str(method), params=dict(kw),
                    robot_file=str(Path(robot_file).expanduser().resolve()) if robot_file else None, **own)
 
