@@ -45,7 +45,7 @@ def test_the_plant_is_the_model_so_the_other_plant_gives_the_same_run(lwr_line, 
     assert np.max(np.abs(ex_m.q - lwr_exact.q)) < 1e-8
 
 
-def test_default_mismatch_makes_the_error_grow_and_reports_it(lwr_line, lwr_exact):
+def test_default_mismatch_makes_the_error_grow_and_reports_it(lwr_line, lwr_exact, tmp_path):
     ex = execute(lwr_line, mismatch=DEFAULT_MISMATCH)
     s, s0 = ex.summary(), lwr_exact.summary()
     assert s["mismatch"] == {"payload": 0.5, "friction": 0.1, "torque_delay": 1}
@@ -55,6 +55,14 @@ def test_default_mismatch_makes_the_error_grow_and_reports_it(lwr_line, lwr_exac
     assert np.all(np.abs(ex.tau) <= r.tau_max + 1e-12)
     assert np.allclose(ex.tau[1:], np.clip(ex.tau_cmd[:-1], -r.tau_max, r.tau_max), atol=0)
     assert np.allclose(ex.tau[0], r.g(lwr_line.q0))
+    # the figures say the mismatch in their title without growing wider than the exact run's
+    from PIL import Image
+
+    from labkit.figures import execute as F
+
+    for save in (F.save_path, F.save_joints):
+        a, b = save(ex, tmp_path / f"m_{save.__name__}.png"), save(lwr_exact, tmp_path / f"e_{save.__name__}.png")
+        assert Image.open(a).size[0] == Image.open(b).size[0], save.__name__
 
 
 def test_clipping_is_counted_and_bounds_the_torque():

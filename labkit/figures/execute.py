@@ -20,11 +20,21 @@ AXIS_COLORS = ["#d62728", "#2ca02c", "#1f77b4"]  # x, y, z
 
 
 def label(ex) -> str:
-    """'ACC on lwr4 line, pd ω = 30 rad/s, mismatch: …' for titles and legends."""
+    """'ACC … on lwr4 'line'' over 'executed: pd ω = 30 rad/s, pybullet plant, mismatch: …': a
+    figure's title, the run wrapped (on one line a long mismatch widens the figure around its
+    panels)."""
     from labkit.figures import labels
 
-    return (f"{labels.title(ex.plan.method_record, ex.plan.params)} on {ex.robot.name} '{ex.plan.task}', {ex.gains.controller} "
-            f"ω = {ex.gains.bandwidth:g} rad/s, {ex.plant} plant, mismatch: {ex.mismatch.describe()}")
+    parts = [f"executed: {ex.gains.controller} ω = {ex.gains.bandwidth:g} rad/s", f"{ex.plant} plant",
+             *f"mismatch: {ex.mismatch.describe()}".split(", ")]
+    lines = [parts[0]]
+    for part in parts[1:]:  # wrapped between items, never inside one ("friction 0.1 N·m·s/rad")
+        if len(lines[-1]) + 2 + len(part) > 80:
+            lines[-1] += ","
+            lines.append(part)
+        else:
+            lines[-1] += ", " + part
+    return f"{labels.title(ex.plan.method_record, ex.plan.params)} on {ex.robot.name} '{ex.plan.task}'\n" + "\n".join(lines)
 
 
 def _legend_right(ax):
