@@ -364,3 +364,20 @@ def test_log_axes_show_every_curve_down_to_its_minimum(tmp_path):
     P._clip_axis(ax, [spike, end, dip])
     assert ax.get_ylim()[0] == pytest.approx(0.8 * 0.17)
     plt.close(fig)
+
+
+def test_one_methods_strobe_keeps_its_legend_inside_the_figure():
+    """track with one method draws one strobe panel: the legend below it fits the figure's width
+    (five keys in one row are wider than one panel) and does not cover the panel."""
+    from labkit.ch3.loop import simulate
+    from labkit.figures import ch3 as P
+
+    for n in (1, 2, 4):
+        runs = [simulate("planar3r-hs", "short", m, plant="model", tf=0.05) for m in ("mtn", "mtnd", "mbp", "mbpd")[:n]]
+        fig = P.strobe_figure(load("planar3r-hs"), runs)
+        fig.canvas.draw()
+        box, leg = fig.bbox, fig.legends[0].get_window_extent()
+        assert box.x0 <= leg.x0 and leg.x1 <= box.x1 and box.y0 <= leg.y0, (n, leg, box)
+        for ax in fig.axes:  # the panels (and their x labels) sit above the legend
+            assert ax.get_tightbbox().y0 >= leg.y1 - 1, n
+        P.plt.close(fig)

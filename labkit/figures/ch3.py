@@ -289,7 +289,10 @@ def strobe_figure(robot, runs, title: str = "Stroboscopic view", n_frames: int =
 
     runs = list(runs)
     is3d = robot.m == 3
-    fig = plt.figure(figsize=(3.6 * len(runs) + 0.4, 4.4))
+    # the five legend keys in one row need three panels' width; fewer panels stack them in rows
+    ncol = 5 if len(runs) >= 3 else 2 * len(runs)
+    rows = -(-5 // ncol)
+    fig = plt.figure(figsize=(3.6 * len(runs) + 0.4, 4.4 + 0.25 * (rows - 1)))
     for j, run in enumerate(runs):
         ax = fig.add_subplot(1, len(runs), j + 1, **({"projection": "3d"} if is3d else {}))
         strobe_panel(ax, robot, run, n_frames=n_frames)
@@ -299,9 +302,9 @@ def strobe_figure(robot, runs, title: str = "Stroboscopic view", n_frames: int =
             Line2D([], [], color="0.3", lw=1.3, ls=":"), Line2D([], [], color="k", lw=1.8)]
     fig.legend(keys, ["initial configuration", "intermediate (method colour)", "final configuration",
                       "path of the elbow", "desired path"],
-               loc="lower center", ncol=5, fontsize=8, frameon=False)
+               loc="lower center", ncol=ncol, fontsize=8, frameon=False)
     _suptitle(fig, title)
-    fig.tight_layout(rect=(0, 0.06, 1, 1))  # room for the legend below the panels
+    fig.tight_layout(rect=(0, 0.06 * rows, 1, 1))  # room for the legend below the panels
     return fig
 
 
