@@ -282,6 +282,13 @@ def test_a_task_file_names_the_robot_file_for_plan(capsys, tmp_path):
     b = json.loads(out)
     assert a["robot"] == b["robot"] == "planar4r"
     assert a["tf"] == pytest.approx(b["tf"], rel=1e-12) and a["q0"] == pytest.approx(b["q0"])
+    # a sweep's workers read the robot from the file the task file names (not a registry name)
+    from labkit.cli.plan import plan_request
+    from labkit.study.problem import Problem
+
+    kwargs, _ = plan_request(task_file=t, ds=0.005, grid=200)
+    problem = Problem.from_plan_kwargs(kwargs)
+    assert Path(problem.robot_file) == (tmp_path / "mine.toml").resolve() and problem.load_robot().dof == 4
     for bad, words in (('[robot]\nfile = "mine.toml"\nname = "planar3r"\n', "not both"),
                        ('[robot]\nfile = "nope.toml"\n', "no such file")):
         t.write_text(bad + TASK.read_text())
