@@ -10,10 +10,14 @@ STAMP := $(VENV)/.installed
 $(STAMP): pyproject.toml constraints.txt
 	@echo "== setting up $(VENV): labkit and its pinned dependencies (constraints.txt); a few minutes the first time, seconds after"
 	@start=$$(date +%s); \
-	  test -x $(BIN)/python || $(PY) -m venv $(VENV) && \
-	  $(BIN)/pip install --disable-pip-version-check --progress-bar off -c constraints.txt -e ".[dev]" \
-	    | grep -E "^(Successfully|ERROR)" ; \
+	  test -x $(BIN)/python || { echo "== creating $(VENV) with $$($(PY) --version)"; $(PY) -m venv $(VENV); } || exit 1; \
+	  echo "== pip install: one line per package as pip collects it, then the install (the longest step)"; \
+	  PYTHONUNBUFFERED=1 $(BIN)/pip install --disable-pip-version-check --progress-bar off -c constraints.txt -e ".[dev]" \
+	    | awk '/^Collecting /{ print "   " $$2; fflush(); next } \
+	           /^Installing collected/{ print "== installing the collected packages (a minute or two without output)"; fflush(); next } \
+	           /^Successfully installed/{ print "== installed " NF - 2 " packages"; fflush() }'; \
 	  test "$${PIPESTATUS[0]}" = 0 || exit 1; \
+	  echo "== pip done after $$(( $$(date +%s) - start )) s; compiling labkit's joint-path kernels (numba, kept in its cache; a minute or two the first time)"; \
 	  $(BIN)/python -m labkit.ch2.fast || exit 1; \
 	  echo "== $(VENV) ready in $$(( $$(date +%s) - start )) s"
 	touch $(STAMP)

@@ -227,3 +227,10 @@ def test_result_tables_fit_the_terminal_and_cut_no_number(width, monkeypatch):
     for r in res["rows"]:  # every number of the table, whole, as the table formats it
         for c in ("tf", "thesis_tf", "diff_%"):
             assert float(f"{r[c]:.4g}") in printed, (c, r[c], out)
+
+
+def test_pairs_of_one_method_are_told_apart_by_their_parameters():
+    rows = [{"method": "PGV", "params": {"delta": 0.0}, "tf": 0.6085, "thesis_tf": 0.6082},
+            {"method": "PGV", "params": {"delta_thesis": 0.005, "delta": 5.0}, "tf": 0.5537, "thesis_tf": 0.5535},
+            {"method": "ACC", "params": {"gamma": 0.8}, "tf": 0.3868, "thesis_tf": 0.384}]
+    assert [p["label"] for p in compare.pairs({"rows": rows})] == ["PGV delta=0 tf", "PGV delta=5 tf", "ACC tf"]

@@ -34,7 +34,8 @@ def _sets(items: list) -> dict:
 
 
 def register(app):
-    @app.command("compare")
+    # the short help is set here: click ends it at the first ". ", which is inside "Fig. 2.3"
+    @app.command("compare", short_help="Thesis Fig. 2.3: the global optimum against the two-step methods.")
     def compare_cmd(
         robot: str = typer.Option("planar3r", "--robot", help="the robot (the thesis' comparison uses planar3r)"),
         task: Optional[str] = typer.Option(None, "--task", help="Table 2.2's task 1, 2 or 3: its q0 and x_f, with "

@@ -34,6 +34,10 @@ STEPS = [
      ["grade", "--impl", "solutions", "--no-results", "--json"]),
 ]
 
+#: the report's section of each step (the scenarios' own chapter; execute-lwr4 is Sec. 2.4)
+CHAPTERS = {"table-2.1": "Chapter 2", "execute-lwr4": "Chapter 2", "fig-3.3": "Chapter 3",
+            "grade-exercises": "Grading", "grade-solutions": "Grading"}
+
 #: the steps that run the reference solutions, whatever --impl says (a student handout has none)
 NEEDS_REFERENCE = ("table-2.1", "fig-3.3", "grade-solutions")
 
@@ -111,6 +115,7 @@ def _step_entry(name, title, args, folder: Path) -> dict:
     t0 = time.perf_counter()
     code, data, err = _run_command(args)
     entry = {"name": name, "title": title, "command": "labkit " + " ".join(shlex.quote(a) for a in args),
+             "chapter": CHAPTERS.get(name),
              "seconds": 0.0, "result": None, "error": err, "pairs": [], "figures": []}
     if err is None and code not in (0, None):
         entry["error"] = f"exit code {code}"
@@ -165,7 +170,7 @@ def register(app):
                     raise outputs.OverwriteError(f"{d} holds an earlier demo: rerun with --force to overwrite "
                                                  "it, or give another --out folder")
             entries = []
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), machine.cpu_seconds()
             for i, (name, title, args) in enumerate(steps):
                 step_dir = folder / name
                 args = [a.format(out=step_dir) for a in args] + (QUICK.get(name, []) if quick else [])
@@ -180,13 +185,14 @@ def register(app):
                     style = "red" if e["status"] == "failed" else None
                     console.print(f"{e['status']}: {e['reason']} ({e['seconds']:.1f} s)", style=style,
                                   highlight=False, markup=False)
-            wall = time.perf_counter() - t0
+            wall, cpu = time.perf_counter() - t0, machine.cpu_seconds() - c0
             info = machine.describe()
+            info["cpu_time_s"] = cpu
             html.write_report(report, entries, title="labkit demo", wall_time=wall, machine=info,
                               command="labkit demo" + (" --quick" if quick else ""),
                               intro="The headline experiments of Al Khudir's thesis in labkit, each step one labkit "
                                     "command (shown in its section).")
-            summary = {"wall_time_s": wall, "report": str(report), "machine": info,
+            summary = {"wall_time_s": wall, "cpu_time_s": cpu, "report": str(report), "machine": info,
                        "steps": [{k: e.get(k) for k in ("name", "command", "status", "reason", "seconds", "figures")}
                                  for e in entries]}
             write_json(folder / "summary.json", summary)
@@ -195,8 +201,8 @@ def register(app):
             print_json(summary)
         else:
             console.rule()
-            console.print(f"{len(entries) - len(failed)} of {len(entries)} steps ran in {wall:.0f} s; "
-                          f"figures, JSON and the report in {folder}/")
+            console.print(f"{len(entries) - len(failed)} of {len(entries)} steps ran in {wall:.0f} s (CPU time "
+                          f"{cpu:.0f} s on {info['cores']} cores); figures, JSON and the report in {folder}/")
         if failed:
             err_console.print(f"[red]{len(failed)} demo step(s) failed:[/red] {', '.join(failed)}")
         if not as_json:

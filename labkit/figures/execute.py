@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from labkit.figures.ch2 import JOINT_COLORS, _save, phase_plane, plt, set_title
+from labkit.figures.ch2 import JOINT_COLORS, _save, phase_plane, plt, set_title, wrap_title
 
 AXIS_COLORS = ["#d62728", "#2ca02c", "#1f77b4"]  # x, y, z
 
@@ -35,6 +35,12 @@ def label(ex) -> str:
         else:
             lines[-1] += ", " + part
     return f"{labels.title(ex.plan.method_record, ex.plan.params)} on {ex.robot.name} '{ex.plan.task}'\n" + "\n".join(lines)
+
+
+def _suptitle(fig, title: str, fontsize: float = 11.0):
+    """A figure title wrapped to the figure's width: a long one would otherwise widen the saved
+    PNG (tight bounding box) and leave the axes narrow in its middle."""
+    fig.suptitle(wrap_title(title, 0.95 * fig.get_figwidth(), fontsize), fontsize=fontsize)
 
 
 def _legend_right(ax):
@@ -87,7 +93,7 @@ def joints_figure(ex, title: str = ""):
     axs[3].set_title("normalized joint torques: planned, and applied by the plant "
                      rf"(clipped at $\tau_{{\max}}$ in {100 * ex.summary()['clipped_fraction']:.1f} % of the samples)",
                      fontsize=10)
-    fig.suptitle(title or label(ex), fontsize=11)
+    _suptitle(fig, title or label(ex))
     return fig
 
 
@@ -167,7 +173,7 @@ def path_figure(ex, title: str = ""):
                  f"Cartesian error x_planned − f(q): mean {s['mean_error'] * 1000:.3g} mm, peak "
                  f"{s['peak_error'] * 1000:.3g} mm at t = {s['peak_error_t']:.3f} s, final "
                  f"{s['final_error'] * 1000:.3g} mm (at t_f, dotted)")
-    fig.suptitle(title or label(ex), fontsize=11)
+    _suptitle(fig, title or label(ex))
     return fig
 
 
@@ -185,7 +191,7 @@ def save_error_components(executions, path, title: str = ""):
         _error_panel(ax, ex, f"{ex.plan.method_record.label} (t_f = {ex.ref.tf:.3f} s): mean "
                              f"{s['mean_error'] * 1000:.3g} mm, peak {s['peak_error'] * 1000:.3g} mm, "
                              f"final {s['final_error'] * 1000:.3g} mm")
-    fig.suptitle(title or "Cartesian error components", fontsize=11)
+    _suptitle(fig, title or "Cartesian error components")
     return _save(fig, path)
 
 
@@ -244,5 +250,5 @@ def save_table_2_8(rows, path, title: str = ""):
     b.plot(x, [1000 * r["thesis_mean_error"] for r in rows], "s--", color="k", label="thesis (real LWR)")
     b.set_xlabel(r"% of $\tau_{\max}$"), b.set_ylabel("mean Cartesian error [mm]"), b.grid(alpha=0.3)
     b.legend(fontsize=8)
-    fig.suptitle(title or "Table 2.8", fontsize=10)
+    _suptitle(fig, title or "Table 2.8", 10.0)
     return _save(fig, path)

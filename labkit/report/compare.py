@@ -74,8 +74,24 @@ def pairs(result: dict) -> list[dict]:
                 ratio = ours / theirs
             label = " ".join(x for x in (row_label(row), q) if x)
             out.append({"label": label, "quantity": q, "ours": ours, "thesis": theirs, "ratio": ratio,
-                        "within": ratio is not None and abs(ratio - 1.0) <= TOLERANCE})
+                        "within": ratio is not None and abs(ratio - 1.0) <= TOLERANCE, "_row": row})
+    # rows of one method that only their parameters tell apart (Table 2.1's PGV δ = 0 and δ = 5)
+    seen: dict = {}
+    for p in out:
+        seen[p["label"]] = seen.get(p["label"], 0) + 1
+    for p in out:
+        row = p.pop("_row")
+        if seen[p["label"]] > 1 and _params_text(row):
+            p["label"] = " ".join(x for x in (row_label(row), _params_text(row), p["quantity"]) if x)
     return out
+
+
+def _params_text(row: dict) -> str:
+    """'delta=5' from a row's numeric parameters (not the thesis' own spelling of them)."""
+    params = row.get("params")
+    if not isinstance(params, dict):
+        return ""
+    return ", ".join(f"{k}={v:g}" for k, v in params.items() if _number(v) and not k.endswith("_thesis"))
 
 
 def _gap(p) -> float:

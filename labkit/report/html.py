@@ -26,8 +26,10 @@ td,th{border:1px solid #ddd;padding:.2em .5em;text-align:left;vertical-align:top
 td.n{text-align:right;font-variant-numeric:tabular-nums;white-space:nowrap} th{background:#f4f4f4}
 .s{font-weight:bold;white-space:nowrap} .reproduced{color:#1a7f37} .differs{color:#b35900}
 .not-comparable{color:#555} .ran{color:#1a5fb4} .failed{color:#c62828} .meta{color:#555;font-size:.9em}
-figure{display:inline-block;margin:.5em;vertical-align:top;max-width:100%}
-figure img{max-width:100%;height:auto;border:1px solid #eee} figcaption{font-size:.8em;color:#555}
+.figs{display:grid;grid-template-columns:repeat(auto-fill,minmax(460px,1fr));gap:1em;align-items:start}
+figure{margin:0} figure.wide{grid-column:1/-1}
+figure img{width:100%;height:auto;border:1px solid #eee} figure.small img{width:auto;max-width:100%}
+figcaption{font-size:.8em;color:#555;overflow-wrap:anywhere}
 pre{background:#f7f7f7;padding:.6em;overflow-x:auto;font-size:.85em} ul.notes li{margin:.3em 0}
 nav a{margin-right:.6em}
 """
@@ -89,21 +91,39 @@ def _pairs_table(pairs: list[dict]) -> str:
     return "<table>" + "".join(rows) + "</table>"
 
 
+def _shape(f: Path) -> str:
+    """'wide' for a figure much wider than tall (a row of panels: the page's full width), 'small'
+    for one smaller than a grid cell (an animation: its own size, not blown up), else ''."""
+    try:
+        from PIL import Image
+
+        with Image.open(f) as im:
+            w, h = im.size
+    except Exception:  # noqa: BLE001 - an image PIL cannot read is still shown, in a plain cell
+        return ""
+    return "wide" if w > 2.2 * h else "small" if w < 500 else ""
+
+
 def _figures(paths, root: Path | None) -> str:
-    out = []
+    out, missing = [], []
     for f in paths:
         f = Path(f)
         if not f.is_file():
-            out.append(f"<p class='failed'>figure missing: {escape(str(f))}</p>")
+            missing.append(f"<p class='failed'>figure missing: {escape(str(f))}</p>")
             continue
         name = f.name if root is None else os.path.relpath(f, root)
-        out.append(f'<figure><img src="{data_uri(f)}" alt="{escape(f.stem)}"><figcaption>{escape(name)}'
-                   "</figcaption></figure>")
-    return "".join(out)
+        cls = _shape(f)
+        out.append(f'<figure{f" class={cls!r}" if cls else ""}><img src="{data_uri(f)}" alt="{escape(f.stem)}">'
+                   f"<figcaption>{escape(name)}</figcaption></figure>")
+    return "".join(missing) + (f"<div class='figs'>{''.join(out)}</div>" if out else "")
 
 
-def _chapter(name: str) -> str:
-    m = re.search(r"(\d+)\.\d+", name)
+def _chapter(e: dict) -> str:
+    """The section a scenario (or demo step) goes in: its own ``chapter``, else the chapter its
+    name's number says (fig-3.3: Chapter 3)."""
+    if e.get("chapter"):
+        return e["chapter"]
+    m = re.search(r"(\d+)\.\d+", e["name"])
     return f"Chapter {m.group(1)}" if m else "Other"
 
 
@@ -157,7 +177,7 @@ def write_report(path: Path, entries: list[dict], *, title: str, wall_time: floa
                        f"{_num(round(e.get('seconds', 0.0), 1))}</tr>")
     chapters: dict = {}
     for e in entries:
-        chapters.setdefault(_chapter(e["name"]), []).append(e)
+        chapters.setdefault(_chapter(e), []).append(e)
     body = [f"<h1>{escape(title)}</h1>",
             f"<p class='meta'>{escape(command)} · {_dt.datetime.now().astimezone():%Y-%m-%d %H:%M %Z} · "
             f"wall time {wall_time:.1f} s · " + ", ".join(f"{n} {escape(s)}" for s, n in counts.items()) + "</p>"]

@@ -38,3 +38,12 @@ def describe() -> dict:
     return {"versions": versions, "cpu": _cpu_model(), "cores": cores,
             "os": f"{platform.system()} {platform.release()} ({platform.machine()})",
             "python_executable": sys.executable}
+
+
+def cpu_seconds() -> float:
+    """CPU time of this process and the children it waited for (the grader's sandboxes): on a
+    shared machine the part of the wall time that was labkit's own work."""
+    import resource
+
+    own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
