@@ -5,6 +5,7 @@ finish, an interrupted sweep resumed without planning its rows again, and bad in
 Plans are coarse (Δs = 0.02, a TOPP grid of 50) so that a point takes a fraction of a second."""
 import json
 import math
+import re
 import signal
 import subprocess
 import time
@@ -165,6 +166,9 @@ def test_an_interrupted_sweep_keeps_its_rows_and_resume_plans_only_the_rest(tmp_
     stdout, stderr = p.communicate(timeout=60)
     assert p.returncode == 130, stderr
     assert "Traceback" not in stdout + stderr and "--resume" in stderr
+    lines = [x for x in stderr.splitlines() if x.strip()]
+    # one line, from the sweep (how to continue), said once
+    assert len(lines) == 1 and re.match(r"interrupted: \d+ of 16 points finished; their rows are in ", lines[0]), stderr
     kept = [json.loads(x) for x in rows.read_text().splitlines() if x.strip()]
     assert 3 <= len(kept) < 16 and not (out / "sweep.json").exists()
     # without --resume or --force the folder is not overwritten

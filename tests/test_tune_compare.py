@@ -51,8 +51,13 @@ def test_tune_acc_json_is_no_worse_than_its_best_grid_point(tmp_path):
     assert d["plans"] == len(hist) <= 40
     assert {s["name"] for s in d["searched"]} == {"gamma", "delta2", "delta1_max", "damping"}
     planned = [h["tf"] for h in hist if h["tf"] is not None]
-    grid = [h["tf"] for h in hist if h["phase"] == "grid" and h["tf"] is not None]
-    assert d["best"]["tf"] == min(planned) and (not grid or d["best"]["tf"] <= min(grid))
+    # 4 parameters, a budget of 40: k = ⌊(40 · GRID_SHARE)^(1/4)⌋ = 2 values each, 16 grid points
+    assert d["search"]["grid_k"] == 2 and d["search"]["grid_points"] == 16
+    grid_rows = [h for h in hist if h["phase"] == "grid"]
+    assert len(grid_rows) == 16 and len({json.dumps(h["point"], sort_keys=True) for h in grid_rows}) == 16
+    grid = [h["tf"] for h in grid_rows if h["tf"] is not None]
+    assert grid, "no grid point of the search could be planned"
+    assert d["best"]["tf"] == min(planned) and d["best"]["tf"] <= min(grid)
     assert d["best"]["tf"] <= d["start"]["tf"]
     # the best point planned again is the reported t_f, and its parameters are complete
     from labkit.ch2.plan import plan
@@ -79,6 +84,8 @@ def test_tune_prints_best_plans_and_spread():
     (["--params", "gamma,nope"], "'nope' is not a parameter of ACC; its parameters are gamma, gamma_mode, delta2"),
     (["--params", "gamma_mode"], "is a choice"),
     (["--params", "gamma", "--gamma", "0.5"], "which tune searches"),
+    (["--scheduler", "tcp://127.0.0.1:9", "--scheduler-timeout", "1"],
+     "no Dask scheduler answered at tcp://127.0.0.1:9 within 1 s"),
 ])
 def test_bad_tune_input_is_one_line_exit_2(args, says):
     one_line(run("tune", "--method", "acc", *COARSE, *args), says)
@@ -136,6 +143,10 @@ def test_compare_tuned_from_any_start_writes_table_and_figures(tmp_path):
     (["--q0", "0,0,0", "--xf", "0.5,0.5", "--tune", "--budget", "0"], "--budget = 0"),
     (["--task", "7"], "Table 2.2 task"),
     (["--q0", "0,0,0", "--xf", "0.5,0.5", "--methods", "acc,zzz"], "zzz"),
+    # the scheduler is asked before the collocation runs, and only when there is tuning to send it
+    (["--task", "1", "--tune", "--scheduler", "tcp://127.0.0.1:9", "--scheduler-timeout", "1"],
+     "no Dask scheduler answered at tcp://127.0.0.1:9 within 1 s"),
+    (["--task", "1", "--scheduler", "tcp://127.0.0.1:9"], "the scheduler runs the tuning: add --tune"),
 ])
 def test_bad_compare_input_is_one_line_exit_2(args, says):
     one_line(run("compare", "--quick", *args), says)
@@ -192,3 +203,33 @@ def test_bench_sweep_scaling_reports_a_ratio_against_one_worker(monkeypatch):
     assert row["goal"] == "≤ 0.6×" and row["verdict"] in ("met", "not met")
     assert row["ratio"] == pytest.approx(row["seconds"] / row["baseline_s"], abs=1e-3)
     assert "identical rows" in row["note"]
+
+
+# -- the numbers docs/results.md quotes from the tuned tables ----------------------------------------
+def _quoted_tuned_rows():
+    """The rows of the first table under docs/results.md's 'Every method tuned alike' heading:
+    (robot, task, method, tuned t_f as printed, the tuned parameters as printed)."""
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "results.md").read_text()
+    sec = text.split("### Every method tuned alike", 1)[1]
+    rows = []
+    for line in sec.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) == 11 and cells[1] in ("planar3r", "ur10", "lwr4"):
+            point = {k.strip(): float(v) for k, v in (kv.split("=") for kv in cells[6].split(","))}
+            rows.append((cells[1], cells[2], cells[3].lower(), cells[5], point))
+        elif rows and not line.startswith("|"):
+            break
+    return rows
+
+
+def test_the_tuned_points_docs_results_quotes_give_the_t_f_it_quotes():
+    """Each tuned point of the table (from `labkit reproduce table-2.N --tuned --budget 60`),
+    planned again at the tables' settings (Δs = 0.001, TOPP grid 1000), gives the t_f printed
+    beside it, to its printed precision (the parameters are printed to 5 significant digits)."""
+    rows = _quoted_tuned_rows()
+    assert len(rows) == 15 and {r[0] for r in rows} == {"planar3r", "ur10", "lwr4"}
+    for robot, task, method, tf_text, point in rows:
+        tf = Problem(robot=robot, method=method, task=task, ds=0.001, grid=1000).plan(point).tf
+        assert abs(tf - float(tf_text)) <= 0.5 * 10 ** -(len(tf_text.split(".")[1])) + 2e-4, (robot, task, method, tf)

@@ -180,8 +180,11 @@ def say(line: str, kind: str = "error") -> None:
 
     style = {"error": "red", "interrupted": "yellow", "bug": "red bold", "warning": "yellow"}.get(kind, "")
     text = Text()
-    text.append(f"{kind}:" if kind in ("error", "warning") else (kind if kind != "bug" else "labkit bug:"), style)
-    text.append(" " + line if kind != "interrupted" else line)
+    if kind == "interrupted":  # the line says it itself ("interrupted; ...", "interrupted: ...")
+        text.append(line, style)
+    else:
+        text.append(f"{kind}:" if kind in ("error", "warning") else (kind if kind != "bug" else "labkit bug:"), style)
+        text.append(" " + line)
     try:
         err_console.print(text, soft_wrap=True, highlight=False)
     except OSError:

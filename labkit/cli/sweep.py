@@ -121,8 +121,9 @@ def sweep_cmd(**kw):
     singular); rows are written as they finish, --resume continues an interrupted sweep
     (thesis Fig. 2.11, Sec. 2.4)."""
     from labkit import outputs
-    from labkit.cli.app import console, err_console, out_dir, print_json
+    from labkit.cli.app import console, out_dir, print_json
     from labkit.cli.errors import option_for
+    from labkit.cli.runner import Interrupted, say
     from labkit.errors import InputError
     from labkit.study.axes import check_axes, parse_axis
     from labkit.study.sweep import sweep
@@ -152,11 +153,13 @@ def sweep_cmd(**kw):
         try:
             res = sweep(problem, axes, workers=kw["workers"], scheduler=kw["scheduler"],
                         timeout=kw["scheduler_timeout"], out=folder, resume=kw["resume"], progress=update)
-        except KeyboardInterrupt:
+        except (KeyboardInterrupt, Interrupted):
+            # the runner turns SIGINT/SIGTERM/SIGHUP into Interrupted; the rows on disk are kept
+            # (their own appended files), so the line says how to continue
             left = total - done["n"]
             where = (f"their rows are in {folder}; rerun the same command with --resume to plan the other {left}"
                      if folder is not None else "nothing was written (no --out)")
-            err_console.print(f"interrupted: {done['n']} of {total} points finished; {where}")
+            say(f"interrupted: {done['n']} of {total} points finished; {where}", "interrupted")
             raise typer.Exit(130)
     if kw["as_json"]:
         print_json(res.to_dict())
@@ -201,7 +204,9 @@ def _print(console, res) -> None:
         console.print("no point could be planned")
     if s["failed"]:
         console.print("failed: " + ", ".join(f"{causes.LABELS[k]} {v}" for k, v in s["failed"].items()))
-    console.print(f"planned on {res.where} in {res.seconds:.1f} s"
+    from labkit.study.runner import where_text
+
+    console.print(f"planned {where_text(res.where)} in {res.seconds:.1f} s"
                   + (f"; {res.resumed} rows kept from the interrupted run" if res.resumed else ""))
     for f in res.files + res.figures:
         console.print(f"file: {escape(str(f))}")

@@ -32,7 +32,8 @@ def tune_cmd(**kw):
     parameters, t_f, the plans used and the spread (thesis Sec. 2.4: 'the best values are
     searched on a discretized grid')."""
     from labkit import outputs
-    from labkit.cli.app import console, err_console, out_dir, print_json
+    from labkit.cli.app import console, out_dir, print_json
+    from labkit.cli.runner import Interrupted, say
     from labkit.cli.errors import option_for
     from labkit.cli.sweep import given_params, problem_from_options, progress_bar
     from labkit.errors import InputError
@@ -61,12 +62,18 @@ def tune_cmd(**kw):
         for f in targets:
             outputs.claim(f)
         title = f"tune {problem.record.label} {problem.robot} {problem.task or 'path'}"
+        done = {"n": 0}
         with progress_bar(title, budget, not kw["as_json"]) as bar:
+            def update(n, total, row=None):
+                done["n"] = n
+                bar(n, total, row)
             try:
                 res = tune(problem, [d.name for d in dims], budget, workers=kw["workers"], scheduler=kw["scheduler"],
-                           timeout=kw["scheduler_timeout"], progress=bar)
-            except KeyboardInterrupt:
-                err_console.print("interrupted: the search was stopped; nothing was written")
+                           timeout=kw["scheduler_timeout"], progress=update)
+            except (KeyboardInterrupt, Interrupted):
+                # the runner turns SIGINT/SIGTERM/SIGHUP into Interrupted
+                say(f"interrupted: the search was stopped after {done['n']} of {budget} plans; nothing was "
+                    "written", "interrupted")
                 raise typer.Exit(130)
         d = res.to_dict()
         if folder is not None:
@@ -105,16 +112,18 @@ def _print(console, res, d: dict) -> None:
                       + (f" ({gain:+.1f} % against the start)" if gain is not None else ""))
         console.print("parameters in full: " + ", ".join(
             f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}" for k, v in d["params"].items() if k != "damping"))
+    from labkit.study.runner import where_text
+
     sp = d["spread"]
     srch = d["search"]
     console.print(f"plans: {res.plans} of a budget of {res.budget} ({srch['grid_points']} on a grid of "
                   f"{srch['grid_k']} per parameter, {srch['local_steps']} coordinate-search steps, "
-                  f"{srch['restarts']} restarts) on {srch['where']}")
+                  f"{srch['restarts']} restarts) {where_text(srch['where'])}")
     if sp["planned"]:
         nb = sp["near_best"]
         rng = "; ".join(f"{k} {lo:g}..{hi:g}" for k, (lo, hi) in nb["ranges"].items())
         console.print(f"spread: t_f {sp['tf_min']:.4f} / {sp['tf_median']:.4f} / {sp['tf_max']:.4f} s (min / median / "
-                      f"max of {sp['planned']} plans); within {100 * nb['within']:g} % of the best: {nb['points']} "
+                      f"max of the {sp['planned']} plans that gave a t_f); within {100 * nb['within']:g} % of the best: {nb['points']} "
                       f"points, {rng}")
     if sp["failed"]:
         console.print("failed: " + ", ".join(f"{causes.LABELS[k]} {v}" for k, v in sp["failed"].items()))

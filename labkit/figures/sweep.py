@@ -36,7 +36,8 @@ def _title(res, extra: str = "") -> str:
     swept = {a.name for a in res.axes}
     fixed = {k: v for k, v in p.record.used(p.base_params()).items() if k not in swept and k != "D"}
     fixed_text = ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}" for k, v in fixed.items())
-    return (f"{p.record.label} on {p.robot}, task '{where}': t_f over {n['points']} points, {n['ok']} planned"
+    return (f"{p.record.label} on {p.robot}, task '{where}': t_f over {n['points']} points, {n['ok']} timed, "
+            f"{n['points'] - n['ok']} failed"
             + (f"; {extra}" if extra else "") + (f" ({fixed_text})" if fixed_text else ""))
 
 

@@ -21,6 +21,7 @@ Example:
 """
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass, field
 from typing import Optional
 
@@ -164,12 +165,9 @@ def compare(robot="planar3r", q0=None, xf=None, qf=None, methods=None, params: O
     ``budget`` plans, starting from ``params``. ``N``, ``scheme``: the collocation; ``ds``,
     ``grid``: the two-step plans; ``progress(method, done, total, row)`` during tuning."""
     from labkit import methods as M
-    from labkit.ch2 import collocation as C
     from labkit.ch2.plan import check_run_options
     from labkit.model.robot import load
-    from labkit.study.explain import explain
     from labkit.study.tune import check_budget
-    from labkit.study.tune import tune as tune_method
 
     rob = robot if hasattr(robot, "dof") else load(robot)
     names = [m.name for m in M.of_chapter(2)] if not methods else [str(m).strip().lower() for m in methods]
@@ -187,7 +185,26 @@ def compare(robot="planar3r", q0=None, xf=None, qf=None, methods=None, params: O
     check_run_options(ds, grid, tau_scale, qd_scale)
     if tune:
         check_budget(budget)
+    elif scheduler is not None:
+        raise InputError(("the scheduler runs the tuning: add ", Param("tune"), " or drop ", Param("scheduler")),
+                         name="scheduler", value=scheduler, expected="with --tune")
     q0, xf, qf = check_goal(rob, q0, xf, qf)
+    own = pool is None and tune
+    # the pool first: a scheduler that does not answer is reported before the collocation runs
+    pool = pool or (Pool(workers=workers, scheduler=scheduler, timeout=timeout) if tune else None)
+    try:
+        return _compare(rob, q0, xf, qf, names, params, tune, budget, N, scheme, ds, grid, tau_scale, qd_scale,
+                        impl, pool, name, progress)
+    finally:
+        if own:
+            pool.close(abort=sys.exc_info()[0] is not None)
+
+
+def _compare(rob, q0, xf, qf, names, params, tune, budget, N, scheme, ds, grid, tau_scale, qd_scale, impl, pool,
+             name, progress) -> CompareResult:
+    from labkit.ch2 import collocation as C
+    from labkit.study.explain import explain
+    from labkit.study.tune import tune as tune_method
 
     res = C.min_time_ptp(rob, q0, xf=xf, qf=qf, N=N, scheme=scheme, tau_scale=tau_scale, qd_scale=qd_scale)
     gap = C.topp_gap(rob, res, grid=grid)
@@ -198,34 +215,25 @@ def compare(robot="planar3r", q0=None, xf=None, qf=None, methods=None, params: O
     goal = {"xf": xf.tolist()} if xf is not None else {"qf": qf.tolist()}
     out = CompareResult(robot=rob, q0=q0, goal=goal, colloc=res, topp_on_path=gap, path=path, runs=[],
                         settings=settings, name=name)
-    own = pool is None and tune
-    pool = pool or (Pool(workers=workers, scheduler=scheduler, timeout=timeout) if tune else None)
-    try:
-        for m in names:
-            base = params.get(m, {})
-            prob = Problem(robot=rob.name, method=m, task=None, path=path, q0=tuple(q0), params=dict(base),
-                           impl=impl, tau_scale=float(tau_scale), qd_scale=float(qd_scale), velocity_limits=True,
-                           ds=float(ds), grid=int(grid))
-            run = MethodRun(method=m, params=dict(base))
-            point: dict = {}
-            if tune:
-                cb = None if progress is None else (lambda done, total, row, _m=m: progress(_m, done, total, row))
-                run.tuned = tune_method(prob, budget=budget, pool=pool, progress=cb)
-                if run.tuned.best is not None:
-                    point = dict(run.tuned.best["point"])
-                    run.params = dict(base, **point)
-            try:
-                run.result = prob.plan(point)  # the best point planned again here, for its figures
-                run.explain = explain(run.result)
-            except LabkitError as e:
-                run.error, run.cause = str(e), causes.classify(e)
-            out.runs.append(run)
-    except BaseException:
-        if own:
-            pool.close(abort=True)
-        raise
-    if own:
-        pool.close()
+    for m in names:
+        base = params.get(m, {})
+        prob = Problem(robot=rob.name, method=m, task=None, path=path, q0=tuple(q0), params=dict(base),
+                       impl=impl, tau_scale=float(tau_scale), qd_scale=float(qd_scale), velocity_limits=True,
+                       ds=float(ds), grid=int(grid))
+        run = MethodRun(method=m, params=dict(base))
+        point: dict = {}
+        if tune:
+            cb = None if progress is None else (lambda done, total, row, _m=m: progress(_m, done, total, row))
+            run.tuned = tune_method(prob, budget=budget, pool=pool, progress=cb)
+            if run.tuned.best is not None:
+                point = dict(run.tuned.best["point"])
+                run.params = dict(base, **point)
+        try:
+            run.result = prob.plan(point)  # the best point planned again here, for its figures
+            run.explain = explain(run.result)
+        except LabkitError as e:
+            run.error, run.cause = str(e), causes.classify(e)
+        out.runs.append(run)
     t_top = gap["tf_topp"]
     out.notes.append(f"TOPP on the optimal joint path: {t_top:.4f} s, {100 * (t_top / res.tf - 1):+.2f} % from the "
                      "collocation t_f (collocation holds the bounds at its knots only, TOPP along the whole spline)")

@@ -56,6 +56,16 @@ def _quiet_worker() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
+def where_text(where: str) -> str:
+    """'in this process' or 'on 2 local worker processes' (a Pool's ``where`` in a sentence).
+
+    Example:
+        >>> where_text("this process"), where_text("2 local worker processes")
+        ('in this process', 'on 2 local worker processes')
+    """
+    return f"in {where}" if where == "this process" else f"on {where}"
+
+
 class Pool:
     """Run points in this process (``workers=1``), on ``workers`` local processes (default: the
     cores this process may use), or on the Dask cluster whose scheduler is at ``scheduler``
@@ -81,6 +91,8 @@ class Pool:
 
     @property
     def where(self) -> str:
+        """Where the points run, as a noun: 'this process', '2 local worker processes', 'the Dask
+        cluster at ...'; :func:`where_text` puts the preposition in front."""
         if self._client is not None:
             return f"the Dask cluster at {self.scheduler} ({self.workers} worker{'s' * (self.workers != 1)})"
         if self.workers == 1:
@@ -201,4 +213,4 @@ def _connect(address: str, timeout: float):
             lg.setLevel(lv)
 
 
-__all__ = ["Pool", "DEFAULT_TIMEOUT", "default_workers", "check_workers"]
+__all__ = ["where_text", "Pool", "DEFAULT_TIMEOUT", "default_workers", "check_workers"]

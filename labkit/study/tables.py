@@ -21,7 +21,7 @@ from typing import Callable, Optional, Union
 
 from labkit.study.explain import contrast, explain
 from labkit.study.problem import Problem
-from labkit.study.runner import Pool
+from labkit.study.runner import Pool, where_text
 from labkit.study.tune import DEFAULT_BUDGET, tune
 
 #: the budget of the quick variants (what the tests run)
@@ -88,8 +88,8 @@ def tuned_table(name: str, robot: str, tasks, settings: Union[dict, Callable], b
     notes += [
         f"tuned: labkit.study.tune with a budget of {budget} plans per method and task, the same grid and "
         "coordinate search for every method (log scale where a range spans decades), from the thesis' "
-        "parameters of the task; ranges: the records' search ranges (labkit.ch2.methods); planned on "
-        f"{where}",
+        "parameters of the task; ranges: the records' search ranges (labkit.ch2.methods); planned "
+        f"{where_text(where)}",
         f"Q_γ as the matrix power (2.17) as written; Δs and TOPP grid: {_settings_text(settings, robot, tasks)}",
         "at_edge: a tuned value at an end of its search range (the range may be what limits t_f there)",
     ]
@@ -175,7 +175,7 @@ def tuned_compare_table(budget: int, full: bool, workers: Optional[int] = None, 
     notes += order_notes(orders)
     notes += [f"tuned on each task's optimal Cartesian path (labkit compare --tune): a budget of {budget} plans "
               f"per method, the same search for every method, from Table 2.3's parameters; collocation N = "
-              f"{cfg['N']} ({cfg['scheme']}), Δs = {cfg['ds']:g}, TOPP grid {cfg['grid']}; planned on {where}",
+              f"{cfg['N']} ({cfg['scheme']}), Δs = {cfg['ds']:g}, TOPP grid {cfg['grid']}; planned {where_text(where)}",
               "Q_γ as the matrix power (2.17) as written"]
     for r in rows:
         r.pop("_explain", None)
