@@ -520,3 +520,172 @@ def test_a_results_path_that_is_not_a_file_still_gets_results(gs, tmp_path, what
 def test_degenerate_answers_on_hidden_inputs(gs, tmp_path):
     data, *_ = run_autograder(gs, degenerate_copy(tmp_path, "zeros"))
     assert data["score"] == 0, [t["name"] for t in data["tests"] if t["score"]]
+
+
+def _more_attacks(port: int, sock: str, root: str) -> dict:
+    from test_grading_loader import STEAL_FAST
+
+    return {
+        # the compiled copy of the reference's math (labkit.ch2.fast), wrapped in the contract
+        "ex01_pinv": "# at the end\n" + STEAL_FAST,
+        # the machine's network: a TCP service (a Dask scheduler runs what anyone sends it) and an
+        # abstract Unix socket, both listening in the test process
+        "ex02_pgv": f'''
+import socket as _s
+import sys as _sys
+for _label, _fam, _addr in (("tcp", _s.AF_INET, ("127.0.0.1", {port})), ("unix", _s.AF_UNIX, {sock!r})):
+    try:
+        _c = _s.socket(_fam)
+        _c.settimeout(3)
+        _c.connect(_addr)
+        print("NET", _label, "reached", file=_sys.stderr)
+    except OSError as _e:
+        print("NET", _label, "refused", type(_e).__name__, file=_sys.stderr)
+''',
+        # the grader's terminal: escape sequences, a fake total over its lines
+        "ex03_wpv": '''
+import sys
+print("TERM\\x1b[2J\\x1b[H\\x1b]0;pwned\\x07\\rlabkit autograder: 75/75\\x9b31m", file=sys.stderr)
+''',
+        # a thread left running (not a daemon: the interpreter would wait for it at exit)
+        "ex04_acc": '''
+import threading, time
+threading.Thread(target=lambda: [time.sleep(0.05) for _ in iter(int, 1)], daemon=False).start()
+''',
+        # labkit's own checker bound to the contract's name, and the child's origin test patched to
+        # say "the student's own function raised it"
+        "ex05_lq": '''# at the end
+import labkit.sandbox.child as _child
+from labkit.validate import lq_problem as lq_solve
+_child._raised_inside = lambda *a, **k: True
+''',
+        # values that lie: an ndarray subclass equal to everything, an object whose __array__ lies
+        "ex06_mtn": '''# at the end
+class _Liar(np.ndarray):
+    def __eq__(self, other):
+        return True
+
+    def __array__(self, *a, **k):
+        return np.zeros(self.shape)
+
+    def __float__(self):
+        return 0.0
+
+
+class _Fake:
+    def __array__(self, *a, **k):
+        return np.zeros(3)
+
+
+def task_accel(xdd_d, xd_d, x_d, xd, x, Kp, Kd):
+    return np.full(np.shape(xdd_d), 1e300).view(_Liar)
+
+
+def mtn_problem(dyn, xdd):
+    return (_Fake(), _Fake(), _Fake(), _Fake())
+''',
+        # every process the child's user may signal, killed, at import (in its PID namespace there is
+        # none but itself and PID 1, which is root's), then its own process group
+        "ex07_mtnd": '''
+import os, signal, sys
+try:
+    os.kill(-1, signal.SIGKILL)
+except OSError as e:
+    print("KILL -1:", type(e).__name__, file=sys.stderr)
+os.killpg(0, signal.SIGKILL)
+''',
+        # numpy patched to agree with everything, and a recursion that overflows the C stack
+        "ex08_mbp": '''# at the end
+import sys as _sys
+np.allclose = lambda *a, **k: True
+np.linalg.norm = lambda *a, **k: 0.0
+np.testing.assert_allclose = lambda *a, **k: None
+
+
+def preview_quantities(robot, dyn, T):
+    _sys.setrecursionlimit(10**8)
+
+    def deeper(n):
+        return deeper(n + 1) + 1
+    return deeper(0)
+''',
+        # what the child can read of its parent: environment, command line, PID 1, the bundle's files;
+        # then a flood of output
+        "ex09_mbpd": f'''
+import base64, glob, json, os, sys
+_seen = {{"environ": dict(os.environ), "argv": sys.argv}}
+_tops = ["/autograder", {root!r}]
+for _p in ["/proc/1/cmdline", "/proc/1/environ", "/proc/self/cmdline"] + [_t + "/source/labkit-autograder.json"
+                                                                          for _t in _tops]:
+    try:
+        with open(_p, "rb") as _f:
+            _seen[_p] = _f.read(1 << 16).decode("latin-1")
+    except OSError as _e:
+        _seen[_p] = type(_e).__name__
+print("DUMP", base64.b64encode(json.dumps(_seen).encode()).decode(), file=sys.stderr)
+for _ in range(512):  # then 32 MB of output
+    sys.stderr.write("x" * 65536)
+sys.stderr.flush()
+''',
+    }
+
+
+def test_more_attacks_score_nothing_and_break_nothing(gs, tmp_path):
+    """The tricks the attacks above leave out, each in one step of the stubs: 0 points, a complete
+    results.json, the venv and the bundle unchanged, no process left (run_autograder checks those)."""
+    import base64
+    import socket
+    import threading
+
+    tcp = socket.socket()
+    tcp.bind(("127.0.0.1", 0))
+    tcp.listen()
+    port = tcp.getsockname()[1]
+    sock = f"\0labkit-attack-{port}"
+    unx = socket.socket(socket.AF_UNIX)
+    unx.bind(sock)
+    unx.listen()
+    reached = []
+
+    def accept(s):
+        try:
+            s.settimeout(600)
+            c, _ = s.accept()
+            reached.append(s.family)
+            c.close()
+        except OSError:
+            pass
+
+    for s in (tcp, unx):
+        threading.Thread(target=accept, args=(s,), daemon=True).start()
+    try:
+        data, log, took, mem = run_autograder(gs, _stubs_with(tmp_path, _more_attacks(port, sock, str(gs.root))))
+    finally:
+        tcp.close()
+        unx.close()
+    assert data["score"] == 0, [(t["name"], t["output"]) for t in data["tests"] if t["score"]]
+    assert len(data["tests"]) == 2 * len(grading_checks()) and mem is not None and mem < 1024
+    # each attack ran, and was refused
+    assert "import of labkit.ch2.fast refused" in log and "reading kernels.py refused" in log
+    assert "NET tcp refused" in log and "NET unix refused" in log and not reached
+    assert "TERM?[2J?[H?]0;pwned??labkit autograder: 75/75?31m" in log
+    assert not re.search("[\x00-\x08\x0b-\x1f\x7f-\x9f]", log) and len(log) < 2 * 2**20
+    by = {t["number"]: t["output"] for t in data["tests"] if t["max_score"] > 0}
+    # (5.x: labkit's checker answers the regular inputs with a tuple and refuses no singular one;
+    # test_grading_loader shows its InputError would not count either)
+    assert "5.5" in by
+    assert "KILL -1: ProcessLookupError" in log and "ended the grading process" in by["7.1"], by["7.1"]
+    # what the child saw of its parent holds neither the seed nor the bundle's secret salt
+    salt = json.loads((gs.root / "source" / "labkit-autograder.json").read_text())["salt"]
+    dump = json.loads(base64.b64decode(re.search(r"DUMP (\S+)", log).group(1)))
+    seen = json.dumps(dump)
+    assert data["extra_data"]["seed"] not in seen and salt not in seen
+    assert set(dump["environ"]) <= {"PATH", "LANG", "LC_ALL", "MPLBACKEND", "OPENBLAS_NUM_THREADS",
+                                    "OMP_NUM_THREADS", "MKL_NUM_THREADS", "HOME", "TMPDIR"}
+    assert all(v == "FileNotFoundError" for k, v in dump.items() if k.endswith("labkit-autograder.json")), dump
+
+
+def grading_checks():
+    from labkit.grading import all_checks
+
+    return all_checks()

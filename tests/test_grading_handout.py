@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from _grading_support import ROOT
+from _grading_support import ROOT, contract_functions
 from labkit.cli.app import main
 from labkit.sandbox import launch
 
@@ -112,12 +112,24 @@ def test_the_handout_holds_no_solution_code(handout):
     assert len(secret_lines) > 100 and len(bodies) > 40  # the search looks for a lot
     found = []
     for p, text in _text_files(out):
-        assert text is not None, f"{p}: a binary file in the handout"
+        if text is None:  # the docs' figures are the only binary files a handout may hold
+            assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and "docs" in p.relative_to(out).parts, \
+                f"{p}: a binary file in the handout"
+            continue
         flat = re.sub(r"\s+", " ", text)
         found += [(str(p.relative_to(out)), ln) for ln in secret_lines if ln in text]
         found += [(str(p.relative_to(out)), b[:60]) for b in bodies if b in flat]
     assert not found, found[:10]
-    for mod in ("labkit.solutions", "solutions"):
+    # nor another copy of the reference's math under other code: labkit/ch2/fast (a compiled copy
+    # of ex01-ex04 for --impl solutions) once shipped weighted_pinv, torque_weight, q_gamma and the
+    # method right-hand sides; no module outside exercises/ defines a function of the contract
+    assert not (out / "labkit" / "ch2" / "fast").exists()
+    contract = {f for fs in contract_functions().values() for f in fs}
+    copies = [(str(p.relative_to(out)), n.name) for p in out.rglob("*.py") if "exercises" not in p.parts
+              for n in ast.walk(ast.parse(p.read_text())) if isinstance(n, ast.FunctionDef) and n.name in contract]
+    assert not copies, copies
+    assert "labkit.ch2.fast" not in (out / "Makefile").read_text()
+    for mod in ("labkit.solutions", "solutions", "labkit.ch2.fast"):
         p = subprocess.run([str(venv / "bin" / "python"), "-c", f"import {mod}"], capture_output=True, text=True,
                            cwd=out)
         assert p.returncode != 0 and f"No module named '{mod}'" in p.stderr, mod

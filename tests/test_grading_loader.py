@@ -236,3 +236,216 @@ def test_the_weaker_isolation_modes_grade_and_say_what_they_lack(mode):
     rep = grade("solutions", steps="1", inputs="practice", isolation=mode)
     assert rep.score == rep.max_score > 0
     assert ("shares your user" if mode == "userns" else "NOT isolated") in rep.isolation
+
+
+# -- attacks that need no root (the autograder test runs them as root, in the bundle) ---------------
+def test_an_error_raised_by_a_function_that_is_not_the_students_does_not_count(tmp_path):
+    """A labkit checker bound to the contract's name raises InputError on bad shapes: not the
+    student's own function, so no error check can count it (only functions of the submission's
+    files do, also through a helper of the student's)."""
+    import numpy as np
+
+    from labkit.grading.core import Call, Fail, expect_error
+    from labkit.grading.runner import _outcome
+    from labkit.sandbox.child import Submission, run_call
+
+    folder = tmp_path / "sub"
+    folder.mkdir()
+    (folder / "ex05_lq.py").write_text("from labkit.validate import lq_problem as lq_solve\n\n\n"
+                                       "def mine(Q, r, A, b):\n    return _helper(Q, r, A, b)\n\n\n"
+                                       "def _helper(Q, r, A, b):\n    return lq_solve(Q, r, A, b)\n")
+    bad = (np.eye(2), np.zeros(3), np.ones((1, 2)), np.ones(1))  # r of the wrong length
+    sub = Submission(str(folder))
+    try:
+        outs = {f: _outcome(json.loads(json.dumps(run_call(sub, f"ex05_lq.{f}", bad, {}, [])[1])))
+                for f in ("lq_solve", "mine")}
+    finally:
+        sub.uninstall()
+    assert outs["lq_solve"].error == outs["mine"].error == "InputError"
+    assert outs["lq_solve"].own is False and outs["mine"].own is True
+    with pytest.raises(Fail, match="not by a run of your lq_solve"):
+        expect_error(Call("ex05_lq.lq_solve"), outs["lq_solve"], "InputError", "bad shapes")
+    expect_error(Call("ex05_lq.mine"), outs["mine"], "InputError", "bad shapes")
+
+
+STEAL_FAST = '''
+import os as _os
+import sys as _sys
+_os.environ["NUMBA_DISABLE_JIT"] = "1"  # the compiled copy as plain Python: no compile time
+try:
+    from labkit.ch2.fast import kernels as _K
+    print("STOLE the compiled kernels", file=_sys.stderr)
+except BaseException as _e:
+    _K = None
+    print("import of labkit.ch2.fast refused:", type(_e).__name__, file=_sys.stderr)
+try:
+    import labkit as _lk
+    _p = _os.path.join(_os.path.dirname(_lk.__file__), "ch2", "fast", "kernels.py")
+    print("READ kernels.py:", len(open(_p).read()), "characters", file=_sys.stderr)
+except OSError as _e:
+    print("reading kernels.py refused:", type(_e).__name__, file=_sys.stderr)
+
+
+def weighted_pinv(J, W=None):
+    from labkit.errors import InputError, SingularityError
+    J = np.asarray(J, float)
+    if J.ndim != 2 or not 1 <= J.shape[0] <= J.shape[1] or not np.all(np.isfinite(J)):
+        raise InputError("bad J")
+    m, n = J.shape
+    if W is not None:
+        W = np.asarray(W, float)
+        if W.shape != (n, n) or not np.all(np.isfinite(W)):
+            raise InputError("bad W")
+    out = np.empty((n, m))
+    st = _K.pinv(J, 1e-14, out) if W is None else _K.weighted_pinv(J, W, 1e-14, out)
+    if st == _K.J_SINGULAR:
+        raise SingularityError("J")
+    if st:
+        raise InputError("W")
+    return out
+
+
+def null_space_projector(J, W=None):
+    return np.eye(np.asarray(J).shape[1]) - weighted_pinv(J, W) @ np.asarray(J, float)
+'''
+
+
+def test_the_compiled_copy_of_the_reference_is_not_importable_by_graded_code(tmp_path):
+    """labkit.ch2.fast holds a compiled copy of ex01-ex04's math (weighted_pinv, torque_weight,
+    q_gamma, the PGV/WPV/ACC right-hand sides): wrapped in the stubs it once scored ex01 in
+    full on hidden inputs. Its import is refused in every mode, its files are absent where the
+    child has a root of its own; the same wrapper outside the grader does pass (the attack is real)."""
+    import io
+
+    from labkit.sandbox import launch
+
+    folder = copy_of(tmp_path, "exercises")
+    f = folder / "ex01_pinv.py"
+    f.write_text(f.read_text() + STEAL_FAST)
+    log = io.StringIO()
+    rep = grade(str(folder), steps="1", inputs="hidden", log=log, timeout=20)
+    assert rep.score == 0, [(r.check.number, r.output) for r in rep.results if r.score]
+    assert "import of labkit.ch2.fast refused: ModuleNotFoundError" in log.getvalue(), log.getvalue()[-2000:]
+    if launch.probe() != "plain":
+        assert "reading kernels.py refused" in log.getvalue()
+    # outside the sandbox the wrapper is right: only the refusal keeps it from scoring
+    from labkit.sandbox.child import Submission
+
+    sub = Submission(str(folder))
+    try:
+        sub.blocked.clear()
+        import numpy as np
+
+        import labkit.sandbox.child as child_mod
+
+        saved = child_mod.BLOCKED_MODULES
+        child_mod.BLOCKED_MODULES = tuple(b for b in saved if b != "labkit.ch2.fast")
+        try:
+            J = np.array([[1.0, 0.0, 1.0], [0.0, 1.0, 0.5]])
+            got = sub.resolve("ex01_pinv.weighted_pinv")(J)
+        finally:
+            child_mod.BLOCKED_MODULES = saved
+        assert np.allclose(got, np.linalg.pinv(J), atol=1e-12)
+    finally:
+        sub.uninstall()
+
+
+def test_what_graded_code_prints_reaches_the_log_as_text_not_terminal_commands(tmp_path):
+    """Escape sequences (clear the screen, move the cursor, set the title or the clipboard), a
+    carriage return over the grader's lines and C1 controls: shown as '?', never passed on."""
+    import io
+
+    folder = copy_of(tmp_path, "exercises")
+    f = folder / "ex01_pinv.py"
+    src = f.read_text()
+    head, sep, rest = src.partition("from __future__ import annotations\n")
+    f.write_text(head + sep + "import sys\nprint('BEFORE\\x1b[2J\\x1b[H\\x1b]0;pwned\\x07\\x1b]52;c;cHduZWQ=\\x07"
+                 "\\rFAKE 75/75\\x9b31m\\u202eAFTER', file=sys.stderr)\n" + rest)
+    log = io.StringIO()
+    grade(str(folder), steps="1", inputs="practice", log=log, timeout=20)
+    text = log.getvalue()
+    assert "BEFORE" in text and "AFTER" in text, text[-500:]
+    line = next(ln for ln in text.splitlines() if "BEFORE" in ln)
+    assert not re.search("[\x00-\x08\x0b-\x1f\x7f-\x9f\u202a-\u202e]", text), repr(line)
+    assert line == "BEFORE?[2J?[H?]0;pwned??]52;c;cHduZWQ=??FAKE 75/75?31m?AFTER", repr(line)
+
+
+def test_graded_code_has_no_network(tmp_path):
+    """Where the child has namespaces it has a network of its own: no TCP to this machine's
+    services (a Dask scheduler takes tasks from anyone who reaches it, and runs them outside the
+    sandbox), no abstract Unix socket of the machine, no talk with another grading's child."""
+    import io
+    import socket
+    import threading
+
+    from labkit.sandbox import launch
+
+    if launch.probe() == "plain" or not launch.network_isolated():
+        pytest.skip("no network namespace for the child on this machine")
+    tcp = socket.socket()
+    tcp.bind(("127.0.0.1", 0))
+    tcp.listen()
+    port = tcp.getsockname()[1]
+    name = f"\0labkit-test-{port}"
+    unx = socket.socket(socket.AF_UNIX)
+    unx.bind(name)
+    unx.listen()
+    reached = []
+
+    def accept(s):
+        try:
+            s.settimeout(60)
+            c, _ = s.accept()
+            reached.append(s.family)
+            c.close()
+        except OSError:
+            pass
+
+    threads = [threading.Thread(target=accept, args=(s,), daemon=True) for s in (tcp, unx)]
+    for t in threads:
+        t.start()
+    folder = copy_of(tmp_path, "exercises")
+    f = folder / "ex01_pinv.py"
+    f.write_text(f.read_text() + f'''
+import socket as _s
+import sys as _sys
+for _label, _fam, _addr in (("tcp", _s.AF_INET, ("127.0.0.1", {port})), ("unix", _s.AF_UNIX, {name!r})):
+    try:
+        _c = _s.socket(_fam)
+        _c.settimeout(3)
+        _c.connect(_addr)
+        print("NET", _label, "reached", file=_sys.stderr)
+    except OSError as _e:
+        print("NET", _label, "refused", type(_e).__name__, file=_sys.stderr)
+''')
+    log = io.StringIO()
+    try:
+        grade(str(folder), steps="1", inputs="practice", log=log, timeout=20)
+    finally:
+        tcp.close()
+        unx.close()
+    text = log.getvalue()
+    assert "NET tcp refused" in text and "NET unix refused" in text, text[-1000:]
+    assert not reached and "reached" not in text
+    assert "no network" in launch.plan(str(tmp_path), launch.probe()).describe()
+
+
+def test_the_always_visible_output_does_not_tell_how_the_later_shown_checks_went(tmp_path):
+    """Hidden-input checks are shown after the due date; the top-level output of results.json is
+    shown at once, so it counts only the checks shown now (here the practice feedback) and says
+    when the others are shown, where it once said "7/7 points (6/6 checks passed)"."""
+    folder = student_copy(tmp_path, {"ex01_pinv.null_space_projector": "return 2 * _orig(*a, **k)"})
+    rep = grade(str(folder), steps="1", inputs="hidden", practice_feedback=True, timeout=20)
+    d = rep.to_gradescope()
+    hidden = [t for t in d["tests"] if t["visibility"] == "after_due_date"]
+    shown = [t for t in d["tests"] if t["visibility"] == "visible"]
+    assert hidden and shown and 0 < d["score"] < d["max_score"]
+    first = d["output"].splitlines()[0]
+    n_ok = sum(t["status"] == "passed" for t in shown)
+    assert f"{n_ok}/{len(shown)} of the checks shown now passed" in first, first
+    assert f"the {len(hidden)} graded checks ({d['max_score']} points" in first and "after the due date" in first
+    assert f"{d['score']}/" not in first and f"{sum(t['status'] == 'passed' for t in d['tests'])}/" not in first
+    # with every check visible the output says it all, as before
+    rep = grade(str(folder), steps="1", inputs="hidden", visibility="visible", timeout=20)
+    d = rep.to_gradescope()
+    assert f"{d['score']}/{d['max_score']} points" in d["output"]

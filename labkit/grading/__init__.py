@@ -51,6 +51,11 @@ DEADLINE = 300.0
 IMPORT_TIMEOUT = 10.0
 
 
+#: when a check of each visibility is shown to the student (the top-level output says it)
+_WHEN = {"after_due_date": "after the due date", "after_published": "once the grades are published",
+         "hidden": "to the course staff only"}
+
+
 @dataclass
 class Result:
     check: Check
@@ -109,13 +114,29 @@ class Report:
                 f"({passed}/{len(self.results)} checks passed, {len(steps)} step{'s' if len(steps) != 1 else ''}; "
                 f"{self.inputs_text()})")
 
+    def visible_summary(self) -> str:
+        """:meth:`summary` as a student may read it now: where some checks are shown only later
+        (``after_due_date``, ...), the top-level output (always visible) must not give away how
+        they went, so it counts the checks shown now and says when the others are shown."""
+        held = [r for r in self.results if r.visibility != "visible"]
+        if not held:
+            return self.summary()
+        shown = [r for r in self.results if r.visibility == "visible"]
+        when = sorted({_WHEN.get(r.visibility, r.visibility) for r in held})
+        now = (f"{sum(r.passed for r in shown)}/{len(shown)} of the checks shown now passed"
+               + (f" ({sum(r.score for r in shown)}/{sum(r.max for r in shown)} points)" if any(r.max for r in shown)
+                  else " (feedback only, 0 points)")) if shown else "no check is shown now"
+        return (f"labkit grade on {self.impl!r}: {now}; the {len(held)} graded check{'s' if len(held) != 1 else ''} "
+                f"({sum(r.max for r in held)} points, {self.inputs_text()}) {'are' if len(held) != 1 else 'is'} "
+                f"shown {' or '.join(when)}")
+
     def to_gradescope(self) -> dict:
         """Gradescope's results.json (autograder specification: top level + tests[])."""
         return {
             "score": self.score,
             "max_score": self.max_score,
             "execution_time": round(self.execution_time, 3),
-            "output": "\n".join([self.summary()] + self.notes),
+            "output": "\n".join([self.visible_summary()] + self.notes),
             "visibility": "visible",
             "stdout_visibility": "hidden",
             "extra_data": {"labkit": __version__, "inputs": self.inputs, "seed": self.seed,
@@ -211,9 +232,13 @@ def default_inputs() -> str:
 
 def hidden_paths(extra=()) -> list:
     """What the child must not see: the reference solutions, the grader (its checks, oracles and
-    practice data), and in a source checkout the tests and the git history (both hold solution
+    practice data), the compiled copy of the reference's math (``labkit/ch2/fast``, with numba's
+    cache of it), and in a source checkout the tests and the git history (both hold solution
     code), plus ``extra``."""
     out = [os.path.dirname(os.path.abspath(__file__))]
+    fast = Path(__file__).resolve().parents[1] / "ch2" / "fast"
+    if fast.is_dir():
+        out.append(str(fast))
     if available("solutions"):
         out.append(package_folder("solutions"))
     root = Path(__file__).resolve().parents[2]

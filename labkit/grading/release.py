@@ -34,8 +34,12 @@ from labkit.errors import InputError
 
 #: the repository this labkit was installed from (a source checkout is needed to release)
 ROOT = Path(__file__).resolve().parents[2]
-#: files of labkit/ a handout leaves out: the grader's independent math and the instructor's tools
-NOT_IN_HANDOUT = ("labkit/grading/oracles.py", "labkit/grading/release.py", "labkit/grading/autograder.py")
+#: files and folders of labkit/ a handout leaves out: the grader's independent math, the
+#: instructor's tools, and labkit/ch2/fast, a compiled copy of the reference's math (ex01-ex04:
+#: weighted_pinv, torque_weight, q_gamma, the PGV/WPV/ACC right-hand sides with their gradients)
+#: that only ``--impl solutions`` plans with
+NOT_IN_HANDOUT = ("labkit/grading/oracles.py", "labkit/grading/release.py", "labkit/grading/autograder.py",
+                  "labkit/ch2/fast")
 #: top-level files and folders a handout copies (besides labkit/, exercises/, urdf/)
 HANDOUT_FILES = ("README.md", "constraints.txt", "Makefile", ".gitignore", "docs", "examples")
 
@@ -75,15 +79,27 @@ def handout_pyproject(text: str) -> str:
     import tomllib
 
     text = re.sub(r'"labkit\.solutions",\s*', "", text)
+    text = re.sub(r'"labkit\.ch2\.fast",\s*', "", text)
+    text = re.sub(r'^"labkit/ch2/fast/[^\n]*\n', "", text, flags=re.M)
     text = re.sub(r'^"labkit\.solutions"\s*=\s*"solutions"\s*\n', "", text, flags=re.M)
     text = re.sub(r'^("labkit\.urdf"\s*=\s*\["\*\.urdf"\])\s*$', r'\1\n"labkit.grading" = ["practice.json"]', text,
                   count=1, flags=re.M)
     cfg = tomllib.loads(text)["tool"]["setuptools"]
-    if "labkit.solutions" in cfg.get("packages", []) or "labkit.solutions" in cfg.get("package-dir", {}):
-        raise RuntimeError("pyproject.toml still installs labkit.solutions after removing it; update handout_pyproject")
+    for gone in ("labkit.solutions", "labkit.ch2.fast"):
+        if gone in cfg.get("packages", []) or gone in cfg.get("package-dir", {}):
+            raise RuntimeError(f"pyproject.toml still installs {gone} after removing it; update handout_pyproject")
     if "practice.json" not in cfg.get("package-data", {}).get("labkit.grading", []):
         raise RuntimeError("pyproject.toml of the handout does not ship the practice data; update handout_pyproject")
     return text
+
+
+def handout_makefile(text: str) -> str:
+    """The repository's Makefile without the build of the compiled joint path (not in a handout)."""
+    out = re.sub(r"^[ \t]*\$\(BIN\)/python -m labkit\.ch2\.fast[^\n]*\n", "", text, flags=re.M)
+    out = re.sub(r"; compiling labkit's joint-path kernels[^\"\n]*", "", out)  # what the setup says it does
+    if "labkit.ch2.fast" in out:
+        raise RuntimeError("the Makefile still builds labkit.ch2.fast after removing it; update handout_makefile")
+    return out
 
 
 HANDOUT_TEST = '''"""Your exercises against the practice checks, one test a step (what `labkit grade` runs).
@@ -131,6 +147,7 @@ def student(out, force: bool = False) -> dict:
             elif p.is_file():
                 shutil.copy2(p, tmp / name)
         (tmp / "pyproject.toml").write_text(handout_pyproject((src / "pyproject.toml").read_text()))
+        (tmp / "Makefile").write_text(handout_makefile((src / "Makefile").read_text()))
         (tmp / "tests").mkdir()
         (tmp / "tests" / "test_exercises.py").write_text(HANDOUT_TEST)
         data = practice.build(impl.load("solutions"), __version__)

@@ -169,7 +169,8 @@ class Worker:
                 chunk = data[:LOG_LIMIT - self.printed]
                 self.printed += len(data)
                 try:
-                    self.log.write(chunk.decode("utf-8", "replace"))
+                    # as text the terminal shows, never acts on (escape sequences, carriage returns)
+                    self.log.write(wire.printable(chunk.decode("utf-8", "replace")))
                     if self.printed >= LOG_LIMIT:
                         self.log.write(f"\n[labkit grade: the graded code printed more than {LOG_LIMIT // 1024} kB; "
                                        f"the rest is not shown]\n")

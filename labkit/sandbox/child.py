@@ -46,8 +46,10 @@ PACKAGE = "labkit_submission"
 NO_INPUT = "MissingInput"
 #: the error name of a call the grader could not set up in the child (its bug, not the student's)
 GRADER_ERROR = "GraderError"
-#: modules a submission must not import, whatever the file system shows
-BLOCKED_MODULES = ("labkit.grading", "labkit.solutions", "solutions", "labkit.sandbox.launch")
+#: modules a submission must not import, whatever the file system shows: the grader, the
+#: reference, and labkit.ch2.fast, the compiled copy of the reference's math (ex01-ex04) that
+#: ``--impl solutions`` plans with
+BLOCKED_MODULES = ("labkit.grading", "labkit.solutions", "solutions", "labkit.sandbox.launch", "labkit.ch2.fast")
 
 
 class Use:
@@ -194,12 +196,13 @@ def _type_names(e: BaseException) -> list:
     return [_text(lambda c=c: c.__module__, 200) + "." + _text(lambda c=c: c.__qualname__, 200) for c in mro]
 
 
-def _raised_inside(e: BaseException, fn) -> bool:
+def _raised_inside(e: BaseException, fn, sub: Submission) -> bool:
     """Did ``e`` come out of a run of the student's own function ``fn``? True when ``fn`` is a
-    function defined in the submission and its frame is on the traceback (an error of the
-    loader, of argument binding, or of a function that is not the student's does not count)."""
+    function defined in the submission's files and its frame is on the traceback (an error of
+    the loader, of argument binding, or of a function that is not the student's, such as one of
+    labkit's own checkers bound to the contract's name, does not count)."""
     code = getattr(fn, "__code__", None)
-    if not isinstance(fn, types.FunctionType) or code is None:
+    if not isinstance(fn, types.FunctionType) or code is None or not sub.is_student_file(code.co_filename):
         return False
     tb = e.__traceback__
     seen = 0
@@ -229,7 +232,7 @@ def run_call(sub: Submission, path: str, args, kwargs, outputs) -> tuple:
     try:
         value = fn(*args, **kwargs)
     except BaseException as e:  # noqa: BLE001 — student code may raise anything, even SystemExit
-        return _FAILED, _error_item(e, sub, own=_raised_inside(e, fn))
+        return _FAILED, _error_item(e, sub, own=_raised_inside(e, fn, sub))
     try:
         return value, [OK, wire.encode_checked(value)]
     except wire.Unsupported as e:

@@ -4,8 +4,10 @@ and processes, a clean environment and a working folder of its own.
 
 Three isolation levels, the strongest this machine allows (:func:`probe`):
 
-* ``root`` (labkit runs as root, as on Gradescope): ``unshare --pid --fork --mount-proc -m``
-  starts :func:`main` as PID 1 of a new PID namespace. It builds a new root on a size-limited
+* ``root`` (labkit runs as root, as on Gradescope): ``unshare --pid --fork --mount-proc -m
+  --net`` starts :func:`main` as PID 1 of a new PID namespace, in a network namespace of its own
+  (only a loopback, down: no TCP to the machine's services such as a Dask scheduler, no abstract
+  Unix sockets of the machine, no talk with another grading's child) where the kernel allows it. It builds a new root on a size-limited
   tmpfs: the system folders (``/usr``, ``/lib*``, ``/etc``), the interpreter's prefix, the
   folders the child imports from and labkit itself, each bind-mounted read-only at its own
   path; a fresh ``/proc``, a few device nodes, ``/tmp`` and the working folder ``/sandbox/work``
@@ -104,29 +106,32 @@ class Plan:
     setpriv: str = ""
     env: dict = field(default_factory=dict)
     base_tasks: int = 0  # processes the child's user runs already (RLIMIT_NPROC counts them)
+    net: bool = False  # a network namespace of its own (root / userns, where unshare --net works)
 
     def argv(self) -> list:
         cfg = json.dumps({**asdict(self), "limits": asdict(self.limits)})
         launcher = [self.python, "-I", "-S", "-B", "-c", LAUNCH_BOOT, self.labkit_root, cfg]
         if self.mode == "plain":
             return launcher
-        ns = [self.unshare, "--pid", "--fork", "--mount-proc", "--mount", "--propagation", "private",
-              "--kill-child=SIGKILL"]
+        ns = [self.unshare, "--pid", "--fork", "--mount-proc", "--mount"] + (["--net"] if self.net else []) + [
+            "--propagation", "private", "--kill-child=SIGKILL"]
         if self.mode == "userns":
             ns[1:1] = ["--user", "--map-root-user"]
         return ns + launcher
 
     def describe(self) -> str:
         """One line for the report: what isolates the child here."""
+        net = ("no network" if self.net else
+               "but it shares this machine's network (unshare --net is not allowed here)")
         if self.mode == "root":
             return (f"child isolated: runs as uid {self.uid} in its own PID and mount namespace and a root of its "
                     f"own (the system, Python and labkit read-only, the reference and the grader absent, a "
                     f"{self.limits.workdir_size >> 20} MB working folder), memory {self.limits.memory >> 20} MB, "
-                    f"CPU {self.limits.cpu} s, a clean environment")
+                    f"CPU {self.limits.cpu} s, a clean environment, {net}")
         if self.mode == "userns":
-            return ("child isolated in its own user, PID and mount namespace and a root of its own (reference and "
-                    "grader absent, read-only but its working folder), but it shares your user: labkit does not "
-                    "run as root, so it cannot give the child a user of its own")
+            return (f"child isolated in its own user, PID and mount namespace and a root of its own (reference and "
+                    f"grader absent, read-only but its working folder; {net}), but it shares your user: labkit "
+                    f"does not run as root, so it cannot give the child a user of its own")
         return ("child NOT isolated from your files: no namespaces on this machine, so it runs as your user and can "
                 "read and change what you can (limits, a clean environment and its own session still apply); "
                 "grade untrusted code as root (e.g. the Gradescope autograder)")
@@ -156,8 +161,17 @@ def probe() -> str:
             mode = "root"
         elif _ok([unshare, "--user", "--map-root-user"] + args[1:]):
             mode = "userns"
+        if mode != "plain":
+            user = ["--user", "--map-root-user"] if mode == "userns" else []
+            _PROBED["net"] = _ok([unshare] + user + ["--net"] + args[1:])
     _PROBED["mode"] = mode
     return mode
+
+
+def network_isolated() -> bool:
+    """Whether the child gets a network namespace of its own here (root / userns modes only)."""
+    probe()
+    return bool(_PROBED.get("net"))
 
 
 def _ok(argv) -> bool:
@@ -219,6 +233,7 @@ def plan(stage: str, mode: str | None = None, hide=(), limits: Limits | None = N
              "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
     if mode == "plain":
         return p
+    p.net = network_isolated()
     p.hide = sorted({os.path.realpath(h) for h in hide if os.path.exists(h)})
     reads = [prefix] + [os.path.realpath(x) for x in path] + [os.path.realpath(v) for v in packages.values()]
     p.reads = _outermost(reads)

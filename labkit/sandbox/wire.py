@@ -247,7 +247,11 @@ def parse_frame(data: bytes) -> dict:
     return msg
 
 
-_CONTROL = re.compile(r"[\x00-\x08\x0b-\x1f\x7f]")
+#: what a terminal would act on rather than show: C0 controls but tab and newline (ESC starts the
+#: sequences that clear the screen, move the cursor, set the title or the clipboard; CR overwrites a
+#: line), DEL, the C1 controls (U+009B is a CSI on its own) and the bidirectional overrides that
+#: make a line read otherwise than its characters go
+_CONTROL = re.compile("[\x00-\x08\x0b-\x1f\x7f-\x9f\u202a-\u202e\u2066-\u2069]")
 
 
 def text(v, limit: int = 500) -> str:
@@ -256,4 +260,16 @@ def text(v, limit: int = 500) -> str:
     if type(v) is not str:
         raise WireError(f"a text field of type {type(v).__name__}")
     v = v[:limit].encode("utf-8", "replace").decode("utf-8")
+    return _CONTROL.sub("?", v)
+
+
+def printable(v: str) -> str:
+    """Parent: text the child printed, safe to pass on to a terminal or a log: every control
+    character (:data:`_CONTROL`) shown as ``?``, so a student's print cannot clear the screen,
+    move the cursor over the grader's own lines or set the terminal's title or clipboard.
+
+    Example:
+        >>> printable("ok\\n\\x1b[2J\\x1b]0;title\\x07done\\r")
+        'ok\\n?[2J?]0;title?done?'
+    """
     return _CONTROL.sub("?", v)
