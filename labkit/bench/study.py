@@ -17,6 +17,16 @@ POINTS = 31
 SETTINGS = {"full": (0.001, 1000), "quick": (0.002, 400)}
 
 
+def _load():
+    """The 1-minute load average (None where the system does not say)."""
+    import os
+
+    try:
+        return os.getloadavg()[0]
+    except (AttributeError, OSError):
+        return None
+
+
 @bench_item("sweep 2 workers vs 1")
 def sweep_scaling(quick: bool = False) -> list[dict]:
     from labkit import methods
@@ -31,6 +41,8 @@ def sweep_scaling(quick: bool = False) -> list[dict]:
     axis = parse_axis(f"gamma={lo:g}:{hi:g}:{POINTS}", wpv)
     problem = Problem(robot="planar3r", method="wpv", task="line", ds=ds, grid=grid)
     problem.plan({"gamma": 1.0})  # loads the model and the kernels both runs then share
+    # the goal needs two free cores: the load average beside the ratio says whether it had them
+    load0 = _load()
     times, rows = {}, {}
     for n in (1, 2):
         t0 = time.perf_counter()
@@ -39,7 +51,11 @@ def sweep_scaling(quick: bool = False) -> list[dict]:
         rows[n] = json.dumps(res.rows, sort_keys=True)
     same = "identical rows" if rows[1] == rows[2] else "ROWS DIFFER"
     ok = sum(r["status"] == "ok" for r in res.rows)
-    note = (f"WPV γ = {lo:g}..{hi:g} ({POINTS} points, {ok} planned, the rest failed by cause) on planar3r's line, "
+    load1 = _load()
+    busy = ("" if load0 is None or load1 is None else
+            f"; load average {load0:.1f} before, {load1:.1f} after (other work shares the cores when it exceeds "
+            f"{default_workers()})")
+    note = (f"WPV γ = {lo:g}..{hi:g} ({POINTS} points, {ok} timed, the rest failed by cause) on planar3r's line, "
             f"Δs = {ds:g}, TOPP grid {grid}; {same}; this process may use {default_workers()} cores; the first "
-            f"point runs in this process before the workers fork")
+            f"point runs in this process before the workers fork{busy}")
     return [ratio_row(f"sweep of {POINTS} points: 2 workers vs 1", times[2], times[1], GOAL, note)]
