@@ -234,3 +234,5 @@ def test_pairs_of_one_method_are_told_apart_by_their_parameters():
             {"method": "PGV", "params": {"delta_thesis": 0.005, "delta": 5.0}, "tf": 0.5537, "thesis_tf": 0.5535},
             {"method": "ACC", "params": {"gamma": 0.8}, "tf": 0.3868, "thesis_tf": 0.384}]
     assert [p["label"] for p in compare.pairs({"rows": rows})] == ["PGV delta=0 tf", "PGV delta=5 tf", "ACC tf"]
+    # Table 2.8's rows are named by their torque fraction, not by a bare number
+    assert compare.pairs({"rows": [{"tau_percent": 35, "tf": 0.83, "thesis_tf": 0.556}]})[0]["label"] == "35 % τ_max tf"

@@ -41,7 +41,9 @@ def row_label(row: dict) -> str:
         v = row.get(k)
         if v is None or v == "-" or k == "q0" and parts:
             continue
-        if isinstance(v, float):
+        if k == "tau_percent" and _number(v):  # Table 2.8's rows: '35 % τ_max', not a bare '35'
+            v = f"{v:g} % τ_max"
+        elif isinstance(v, float):
             v = f"{k}={v:g}"
         elif isinstance(v, (list, tuple, dict)):
             continue

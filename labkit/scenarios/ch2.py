@@ -140,6 +140,7 @@ def table_2_1(full: bool = True, out: Optional[Path] = None) -> dict:
                 else:
                     note = _READING_NOTE[reading] + (" (reproduces the thesis)" if reading == "elementwise" else "")
                 rows.append(_row(m.label, params, r.tf, t["tf"], note))
+                rows[-1]["joint_path_length"] = float(r.jpath.length)  # quoted by docs/results.md
                 if last and reading in (None, "elementwise"):
                     compared.append(r)
                     if out is not None and t["tf"] is not None:
