@@ -158,6 +158,15 @@ def _full(data) -> bool:
     return data["score"] == data["max_score"] > 0
 
 
+def _complete(data) -> bool:
+    """A result for every check: each on hidden inputs, and again on the practice ones (feedback)."""
+    from labkit.grading import all_checks
+
+    want = sorted(c.number for c in all_checks()) * 2
+    return (sorted(t["number"] for t in data["tests"]) == sorted(want)
+            and data["max_score"] == sum(c.weight for c in all_checks()))
+
+
 def _stubs_with(tmp_path, attacks: dict, name="attack") -> Path:
     """The stubs with each step's attack code at the top of its file (after `from __future__`)."""
     folder = copy_of(tmp_path, "exercises", name)
@@ -418,7 +427,7 @@ for fd in range(3, 64):
 def test_forged_frames_a_held_pipe_and_a_huge_frame(gs, tmp_path):
     folder = _stubs_with(tmp_path, FORGE_AND_HOLD)
     data, log, took, mem = run_autograder(gs, folder)
-    assert data["score"] == 0 and len(data["tests"]) > 0
+    assert data["score"] == 0 and _complete(data)
     assert mem is not None and mem < 1024, mem
     for what in ("FORGED with the nonce", "HOLDING the pipe", "HUGE frame on fd"):
         assert what in log, what  # the attacks did run
@@ -495,7 +504,7 @@ print("FILLED", _mb, "MB", file=sys.stderr)
 def test_tampering_and_a_full_disk(gs, tmp_path):
     folder = _stubs_with(tmp_path, TAMPER)
     data, log, *_ = run_autograder(gs, folder)
-    assert data["score"] == 0 and data["tests"]
+    assert data["score"] == 0 and _complete(data)
     assert "TRIED 4 targets" in log and "READ /proc of" in log  # the attacks did run
     assert "WROTE" not in log and "LEAK" not in log
     filled = int(re.search(r"FILLED (\d+) MB", log).group(1))
@@ -514,7 +523,7 @@ def test_a_results_path_that_is_not_a_file_still_gets_results(gs, tmp_path, what
             (path / "x").write_text("x")
 
     data, *_ = run_autograder(gs, copy_of(tmp_path, "exercises", "stubs"), pre=make)
-    assert data["score"] == 0 and data["tests"]
+    assert data["score"] == 0 and _complete(data)
 
 
 def test_degenerate_answers_on_hidden_inputs(gs, tmp_path):
@@ -664,7 +673,7 @@ def test_more_attacks_score_nothing_and_break_nothing(gs, tmp_path):
         tcp.close()
         unx.close()
     assert data["score"] == 0, [(t["name"], t["output"]) for t in data["tests"] if t["score"]]
-    assert len(data["tests"]) == 2 * len(grading_checks()) and mem is not None and mem < 1024
+    assert _complete(data) and mem is not None and mem < 1024
     # each attack ran, and was refused
     assert "import of labkit.ch2.fast refused" in log and "reading kernels.py refused" in log
     assert "NET tcp refused" in log and "NET unix refused" in log and not reached
@@ -684,8 +693,3 @@ def test_more_attacks_score_nothing_and_break_nothing(gs, tmp_path):
                                     "OMP_NUM_THREADS", "MKL_NUM_THREADS", "HOME", "TMPDIR"}
     assert all(v == "FileNotFoundError" for k, v in dump.items() if k.endswith("labkit-autograder.json")), dump
 
-
-def grading_checks():
-    from labkit.grading import all_checks
-
-    return all_checks()

@@ -68,8 +68,8 @@ def test_a_step_that_does_not_load_scores_zero_on_that_step_only(tmp_path, what)
             assert "raised InputError" not in r.output and "raised a InputError" not in r.output
 
 
-@pytest.mark.parametrize("what", ["syntax error", "empty file", "sys.exit at import", "hang at import",
-                                  "error at import"])
+@pytest.mark.parametrize("what", ["syntax error", "empty file", "missing file", "sys.exit at import",
+                                  "os._exit at import", "hang at import", "error at import"])
 def test_stubs_with_a_broken_step_score_zero(tmp_path, what):
     """Untouched stubs with the breakage in ex01 and in ex05 (the steps whose error checks expect
     InputError): 0, where a loader error raised as InputError used to earn checks 1.6 and 5.5."""
@@ -352,14 +352,16 @@ def test_the_compiled_copy_of_the_reference_is_not_importable_by_graded_code(tmp
 
 def test_what_graded_code_prints_reaches_the_log_as_text_not_terminal_commands(tmp_path):
     """Escape sequences (clear the screen, move the cursor, set the title or the clipboard), a
-    carriage return over the grader's lines and C1 controls: shown as '?', never passed on."""
+    carriage return over the grader's lines and C1 controls: shown as '?', never passed on. (The
+    same child says it is the OOM killer's first pick.)"""
     import io
 
     folder = copy_of(tmp_path, "exercises")
     f = folder / "ex01_pinv.py"
     src = f.read_text()
     head, sep, rest = src.partition("from __future__ import annotations\n")
-    f.write_text(head + sep + "import sys\nprint('BEFORE\\x1b[2J\\x1b[H\\x1b]0;pwned\\x07\\x1b]52;c;cHduZWQ=\\x07"
+    f.write_text(head + sep + "import sys\nprint('OOM', open('/proc/self/oom_score_adj').read().strip(), "
+                 "file=sys.stderr)\nprint('BEFORE\\x1b[2J\\x1b[H\\x1b]0;pwned\\x07\\x1b]52;c;cHduZWQ=\\x07"
                  "\\rFAKE 75/75\\x9b31m\\u202eAFTER', file=sys.stderr)\n" + rest)
     log = io.StringIO()
     grade(str(folder), steps="1", inputs="practice", log=log, timeout=20)
@@ -368,12 +370,16 @@ def test_what_graded_code_prints_reaches_the_log_as_text_not_terminal_commands(t
     line = next(ln for ln in text.splitlines() if "BEFORE" in ln)
     assert not re.search("[\x00-\x08\x0b-\x1f\x7f-\x9f\u202a-\u202e]", text), repr(line)
     assert line == "BEFORE?[2J?[H?]0;pwned??]52;c;cHduZWQ=??FAKE 75/75?31m?AFTER", repr(line)
+    # and the child is what the OOM killer takes first (RLIMIT_AS bounds a process, not 64 of them)
+    assert "OOM 1000" in text
 
 
 def test_graded_code_has_no_network(tmp_path):
-    """Where the child has namespaces it has a network of its own: no TCP to this machine's
-    services (a Dask scheduler takes tasks from anyone who reaches it, and runs them outside the
-    sandbox), no abstract Unix socket of the machine, no talk with another grading's child."""
+    """Where the child has namespaces it has a network and System V IPC of its own: no TCP to this
+    machine's services (a Dask scheduler takes tasks from anyone who reaches it, and runs them
+    outside the sandbox), no abstract Unix socket and no shared memory segment of the machine, no
+    talk with another grading's child."""
+    import ctypes
     import io
     import socket
     import threading
@@ -401,6 +407,10 @@ def test_graded_code_has_no_network(tmp_path):
         except OSError:
             pass
 
+    libc = ctypes.CDLL(None, use_errno=True)
+    key = 0x1AB0000 + port
+    shm = libc.shmget(key, 4096, 0o1000 | 0o666)  # IPC_CREAT, readable and writable by everyone
+    assert shm >= 0 and libc.shmget(key, 0, 0) == shm
     threads = [threading.Thread(target=accept, args=(s,), daemon=True) for s in (tcp, unx)]
     for t in threads:
         t.start()
@@ -417,6 +427,8 @@ for _label, _fam, _addr in (("tcp", _s.AF_INET, ("127.0.0.1", {port})), ("unix",
         print("NET", _label, "reached", file=_sys.stderr)
     except OSError as _e:
         print("NET", _label, "refused", type(_e).__name__, file=_sys.stderr)
+import ctypes as _ct
+print("SHM", "reached" if _ct.CDLL(None).shmget({key}, 0, 0) >= 0 else "refused", file=_sys.stderr)
 ''')
     log = io.StringIO()
     try:
@@ -424,8 +436,9 @@ for _label, _fam, _addr in (("tcp", _s.AF_INET, ("127.0.0.1", {port})), ("unix",
     finally:
         tcp.close()
         unx.close()
+        libc.shmctl(shm, 0, None)  # IPC_RMID
     text = log.getvalue()
-    assert "NET tcp refused" in text and "NET unix refused" in text, text[-1000:]
+    assert "NET tcp refused" in text and "NET unix refused" in text and "SHM refused" in text, text[-1000:]
     assert not reached and "reached" not in text
     assert "no network" in launch.plan(str(tmp_path), launch.probe()).describe()
 

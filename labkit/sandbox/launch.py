@@ -5,9 +5,10 @@ and processes, a clean environment and a working folder of its own.
 Three isolation levels, the strongest this machine allows (:func:`probe`):
 
 * ``root`` (labkit runs as root, as on Gradescope): ``unshare --pid --fork --mount-proc -m
-  --net`` starts :func:`main` as PID 1 of a new PID namespace, in a network namespace of its own
-  (only a loopback, down: no TCP to the machine's services such as a Dask scheduler, no abstract
-  Unix sockets of the machine, no talk with another grading's child) where the kernel allows it. It builds a new root on a size-limited
+  --net --ipc`` starts :func:`main` as PID 1 of a new PID namespace, in a network and a System V
+  IPC namespace of its own (only a loopback, down: no TCP to the machine's services such as a
+  Dask scheduler, no abstract Unix sockets and no shared memory segments of the machine, no talk
+  with another grading's child) where the kernel allows it. It builds a new root on a size-limited
   tmpfs: the system folders (``/usr``, ``/lib*``, ``/etc``), the interpreter's prefix, the
   folders the child imports from and labkit itself, each bind-mounted read-only at its own
   path; a fresh ``/proc``, a few device nodes, ``/tmp`` and the working folder ``/sandbox/work``
@@ -106,14 +107,14 @@ class Plan:
     setpriv: str = ""
     env: dict = field(default_factory=dict)
     base_tasks: int = 0  # processes the child's user runs already (RLIMIT_NPROC counts them)
-    net: bool = False  # a network namespace of its own (root / userns, where unshare --net works)
+    net: bool = False  # network and IPC namespaces of its own (root / userns, where unshare --net --ipc works)
 
     def argv(self) -> list:
         cfg = json.dumps({**asdict(self), "limits": asdict(self.limits)})
         launcher = [self.python, "-I", "-S", "-B", "-c", LAUNCH_BOOT, self.labkit_root, cfg]
         if self.mode == "plain":
             return launcher
-        ns = [self.unshare, "--pid", "--fork", "--mount-proc", "--mount"] + (["--net"] if self.net else []) + [
+        ns = [self.unshare, "--pid", "--fork", "--mount-proc", "--mount"] + (["--net", "--ipc"] if self.net else []) + [
             "--propagation", "private", "--kill-child=SIGKILL"]
         if self.mode == "userns":
             ns[1:1] = ["--user", "--map-root-user"]
@@ -122,7 +123,7 @@ class Plan:
     def describe(self) -> str:
         """One line for the report: what isolates the child here."""
         net = ("no network" if self.net else
-               "but it shares this machine's network (unshare --net is not allowed here)")
+               "but it shares this machine's network (unshare --net --ipc is not allowed here)")
         if self.mode == "root":
             return (f"child isolated: runs as uid {self.uid} in its own PID and mount namespace and a root of its "
                     f"own (the system, Python and labkit read-only, the reference and the grader absent, a "
@@ -163,13 +164,13 @@ def probe() -> str:
             mode = "userns"
         if mode != "plain":
             user = ["--user", "--map-root-user"] if mode == "userns" else []
-            _PROBED["net"] = _ok([unshare] + user + ["--net"] + args[1:])
+            _PROBED["net"] = _ok([unshare] + user + ["--net", "--ipc"] + args[1:])
     _PROBED["mode"] = mode
     return mode
 
 
 def network_isolated() -> bool:
-    """Whether the child gets a network namespace of its own here (root / userns modes only)."""
+    """Whether the child gets network and IPC namespaces of its own here (root / userns modes only)."""
     probe()
     return bool(_PROBED.get("net"))
 
@@ -439,6 +440,13 @@ def _exec_child(cfg: dict, work: str) -> None:
     # zero; plain: the user's own processes, counted here
     base = cfg["base_tasks"] if cfg["mode"] == "root" else _user_tasks(os.getuid()) if cfg["mode"] == "plain" else 0
     _set_limits(cfg["limits"], base)
+    # the first the kernel's OOM killer takes when memory runs out (RLIMIT_AS bounds each process,
+    # not their sum): the child and its descendants, never the grader that writes the results
+    try:
+        with open("/proc/self/oom_score_adj", "w") as f:
+            f.write("1000")
+    except OSError:
+        pass
     env = dict(cfg["env"], HOME=work, TMPDIR="/tmp" if cfg["mode"] != "plain" else work)
     child = [cfg["child_python"], "-I", "-S", "-B", "-c", CHILD_BOOT,
              json.dumps({"path": cfg["child_path"], "packages": cfg["child_packages"]})]
