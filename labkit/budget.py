@@ -45,6 +45,14 @@ CONTROL_STEPS = 1e6
 SWEEP_RUNS = 100
 #: control steps (t_f + hold) / 1 ms of one executed plan
 EXECUTE_STEPS = 1e6
+#: plans of one search or sweep: a sweep's points (the product of its axes), a tuning run's
+#: ``--budget`` (``tune``; ``compare --tune`` and ``reproduce --tuned``: per method)
+PLANS = 1e4
+#: local worker processes of one command (``--workers``: sweep, tune, compare, grade --batch); each
+#: is a labkit process of its own
+LOCAL_WORKERS = 32
+#: collocation intervals N of one minimum-time NLP (``compare --intervals``)
+COLLOCATION_INTERVALS = 2000
 #: bytes of the frames an animation holds before it is encoded
 ANIMATION_BYTES = 1 << 30
 #: seconds one grader check may run (``--timeout``)
@@ -67,6 +75,8 @@ def scale() -> float:
 
 
 def _g(x: float) -> str:
+    if isinstance(x, int) and not isinstance(x, bool) and abs(x) < 10 ** 7:
+        return str(x)  # a count as the user wrote it (32 workers, not 3.2e+01)
     return f"{x:.3g}"
 
 

@@ -42,6 +42,7 @@ import contextlib
 import errno
 import json
 import os
+import shutil
 import stat
 import sys
 import tempfile
@@ -57,7 +58,8 @@ try:  # the claims' locks; without fcntl (not POSIX) names are still checked, no
 except ImportError:  # pragma: no cover
     fcntl = None  # type: ignore[assignment]
 
-__all__ = ["OutputError", "OverwriteError", "ClaimedError", "allow_overwrite", "claim", "folder", "session",
+__all__ = ["OutputError", "OverwriteError", "ClaimedError", "allow_overwrite", "claim", "claim_folder",
+           "staging_folder", "commit_folder", "folder", "session",
            "write_text", "write_bytes", "write_json", "save_figure", "save_image", "writing", "appending",
            "write_crash_report", "last_cleanup", "reset_cleanup"]
 
@@ -66,6 +68,11 @@ MIN_FREE_BYTES = 1 << 20
 _LOCK = ".labkit-lock"
 _PART = ".labkit-part-"
 _OLD = ".labkit-old-"
+#: the file a folder labkit wrote whole carries (the student handout): ``--force`` replaces only
+#: such a folder, never one of the user's
+FOLDER_MARK = ".labkit-folder"
+#: folders claimed with :func:`claim_folder` (what messages call "folder")
+_FOLDERS: set = set()
 
 _allow = False
 _sessions: list = []
@@ -143,7 +150,8 @@ def _kinds(paths) -> str:
              ".html": ("page", "pages"), ".csv": ("table", "tables")}
     counts: dict = {}
     for p in paths:
-        one, many = names.get(Path(p).suffix.lower(), ("file", "files"))
+        one, many = ("folder", "folders") if Path(p) in _FOLDERS else names.get(Path(p).suffix.lower(),
+                                                                                  ("file", "files"))
         c = counts.setdefault(one, [0, many])
         c[0] += 1
     parts = [f"{n} {one if n == 1 else many}" for one, (n, many) in counts.items()]
@@ -221,6 +229,8 @@ class Session:
                     continue
                 if b is not None:
                     try:
+                        if os.path.isdir(b) and not os.path.islink(b):
+                            _unlink(k)  # a folder is put back whole: the new one goes first
                         os.replace(b, k)
                         restored.append(k)
                         continue
@@ -313,10 +323,22 @@ def session(completed: tuple = (SystemExit,)):
 
 # -- folders and claims ------------------------------------------------------------------------------------
 def _unlink(p) -> bool:
+    """``p`` removed (a folder with what is in it: a staged or replaced folder output); False when
+    it was not there or could not be removed."""
     if p is None:
         return False
     try:
         os.unlink(p)
+        return True
+    except IsADirectoryError:
+        pass
+    except PermissionError:
+        if not (os.path.isdir(p) and not os.path.islink(p)):  # unlink of a folder is EPERM on some systems
+            return False
+    except OSError:
+        return False
+    try:
+        shutil.rmtree(p)
         return True
     except OSError:
         return False
@@ -521,6 +543,139 @@ def claim(path, keep: bool = False) -> Path:
         s.claims[key] = c
         if keep:
             s.kept.add(key)
+    return p
+
+
+def _precious(key: Path) -> Optional[str]:
+    """Why the folder ``key`` may never be replaced whole ("the current folder"), or None."""
+    try:
+        real = os.path.realpath(key)
+        if real == os.path.realpath(os.sep):
+            return "the root folder"
+        if _inside(os.path.realpath(os.getcwd()), real):
+            return "the current folder or one that holds it"
+        home = os.path.expanduser("~")
+        if home not in ("~", "") and _inside(os.path.realpath(home), real):
+            return "your home folder or one that holds it"
+    except OSError:
+        return None
+    return None
+
+
+def claim_folder(path) -> Path:
+    """Check and reserve ``path``, a folder a command writes whole (the student handout), before
+    the work; returns it. Like :func:`claim`: a new name, or under :func:`allow_overwrite` a
+    folder labkit wrote before (it holds :data:`FOLDER_MARK`); a folder of the user's, a file, a
+    device or a symbolic link at the name is refused whatever the flag, and so are the root, the
+    home and the current folder or any folder holding them."""
+    p = Path(path)
+    if str(path).strip() == "" or p.name in ("", ".", ".."):
+        raise OutputError(f"{str(path)!r} is not a folder name; give one", name=str(path), path=str(path))
+    key = Path(os.path.abspath(p))
+    why = _precious(key)
+    if why is not None:
+        raise OutputError(f"{p} is {why}: labkit writes a new folder there, it never replaces that one; give a "
+                          f"new folder name", name=str(p), path=str(p))
+    s = current()
+    if s is not None and key in s.claims:
+        s.claims[key].force |= _allow
+        return p
+    _make_folder(key.parent, p.parent)
+    try:
+        st = os.lstat(key)
+    except FileNotFoundError:
+        st = None
+    except OSError as e:
+        raise os_error(p, e, "use") from None
+    if st is not None:
+        if stat.S_ISLNK(st.st_mode):
+            raise OutputError(f"{p} is a symbolic link to {os.readlink(key)}: labkit does not write through links; "
+                              f"remove the link or give another name", name=str(p), path=str(p))
+        if not stat.S_ISDIR(st.st_mode):
+            what = "a file" if stat.S_ISREG(st.st_mode) else _kind(st.st_mode)
+            raise OutputError(f"{p} is {what}, where labkit would write a folder; give another name",
+                              name=str(p), path=str(p))
+        if not os.path.isfile(key / FOLDER_MARK):
+            raise OutputError(f"{p} is a folder labkit did not write (it has no {FOLDER_MARK}): it is not replaced, "
+                              f"even with --force; give a new folder name", name=str(p), path=str(p))
+        mine = s is not None and (key in s.new or key in s.replaced)
+        if not _allow and not mine:
+            raise OverwriteError(f"{p} exists: rerun with --force to replace it, or give another folder",
+                                 name=str(p), path=str(p))
+    lock = key.parent / f".{key.name}{_LOCK}"
+    fd = _lock(lock, p)
+    c = _Claim(path=p, key=key, lock=lock, fd=fd, force=_allow)
+    try:
+        _check_space(key.parent, p.parent)
+        _clean_stale(key)
+    except BaseException:
+        _release(c)
+        raise
+    _FOLDERS.add(key)
+    if s is None:
+        _release(c)
+    else:
+        s.claims[key] = c
+    return p
+
+
+def staging_folder(path) -> Path:
+    """A new temporary folder beside ``path`` (claimed with :func:`claim_folder` here if it was
+    not), holding :data:`FOLDER_MARK`, for the caller to fill; :func:`commit_folder` puts it in
+    place. A failed or interrupted run removes it."""
+    p = claim_folder(path)
+    key = Path(os.path.abspath(p))
+    try:
+        tmp = Path(tempfile.mkdtemp(prefix=f".{key.name}{_PART}", dir=key.parent))
+    except OSError as e:
+        raise os_error(p, e, "create a folder beside") from None
+    s = current()
+    if s is not None:
+        s.temps.add(tmp)
+    try:
+        os.chmod(tmp, 0o777 & ~_UMASK)  # mkdtemp makes it private; an output folder is as any other
+        with open(tmp / FOLDER_MARK, "w", encoding="utf-8") as f:
+            f.write(f"written by labkit {' '.join(sys.argv[1:])}\n"[:300])
+    except OSError as e:
+        _unlink(tmp)
+        raise os_error(p, e) from None
+    return tmp
+
+
+def commit_folder(tmp, path) -> Path:
+    """The filled ``tmp`` (from :func:`staging_folder`) renamed to ``path``; a folder labkit wrote
+    before at that name is moved aside until the run ends (put back if it fails)."""
+    p = Path(path)
+    key = Path(os.path.abspath(p))
+    s = current()
+    claim_folder(p)  # checked again: the name may have changed during the work
+    try:
+        exists = os.path.lexists(key)
+        backup = None
+        if exists:
+            backup = key.parent / f".{key.name}{_OLD}{os.getpid()}"
+            _unlink(backup)
+            os.rename(key, backup)
+        with shielded():
+            try:
+                os.rename(tmp, key)
+            except OSError:
+                if backup is not None:
+                    os.rename(backup, key)  # the old folder back at its name
+                raise
+            if s is not None:
+                s.temps.discard(Path(tmp))
+                if exists and key not in s.new and key not in s.replaced:
+                    s.replaced[key] = backup
+                elif not exists and key not in s.new:
+                    s.new.append(key)
+                elif backup is not None:
+                    _unlink(backup)
+            elif backup is not None:
+                _unlink(backup)
+    except OSError as e:
+        raise os_error(p, e) from None
+    _fsync_dir(key.parent)
     return p
 
 

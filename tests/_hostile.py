@@ -28,6 +28,10 @@ Q = ["--ds", "0.01", "--grid", "100"]
 #: a short Ch. 3 run
 TQ = ["--robot", "planar3r-hs", "--task", "short", "--plant", "model", "--tf", "0.05"]
 
+#: the phase-plane figure ``plan --method acc`` (ACC's default parameters) writes, which the output
+#: cases put things in the way of (test_hostile checks a plan still writes this name)
+PHASE = "planar3r_line_acc_gamma0.8_phase.png"
+
 LINE = '[path]\ntype = "line"\np0 = [0.0, 1.2]\np1 = [0.75, 0.2]\n'
 ROBOT_LINE = '[robot]\nname = "planar3r"\n' + LINE
 
@@ -210,20 +214,20 @@ add("plan --out /proc/self/x", ["plan", *Q, "--out", "/proc/self/x"])
 add("plan --out a file", ["plan", *Q, "--out", "{d}/f"], files={"f": "keep me"}, keep=("f",))
 add("plan --out read-only", ["plan", *Q, "--out", "{d}/ro"], files={"ro": ("readonly_dir", None)}, says="ro")
 add("plan --out where a png is a folder", ["plan", *Q, "--out", "{d}/o"],
-    files={"o/planar3r_line_acc_phase.png": ("dir", None)}, says="planar3r_line_acc_phase.png")
+    files={"o/" + PHASE: ("dir", None)}, says=PHASE)
 add("plan --out dangling symlink", ["plan", *Q, "--out", "{d}/o", "--figures", "phase"],
-    files={"o/planar3r_line_acc_phase.png": ("symlink", "{d}/elsewhere/target.png"), "elsewhere/x": "x"},
-    says="planar3r_line_acc_phase.png")
+    files={"o/" + PHASE: ("symlink", "{d}/elsewhere/target.png"), "elsewhere/x": "x"},
+    says=PHASE)
 add("plan --out symlink outside --force", ["plan", *Q, "--out", "{d}/o", "--figures", "phase", "--force"],
-    files={"o/planar3r_line_acc_phase.png": ("symlink", "{d}/victim.png"), "victim.png": "precious"},
-    keep=("victim.png",), says="planar3r_line_acc_phase.png")
+    files={"o/" + PHASE: ("symlink", "{d}/victim.png"), "victim.png": "precious"},
+    keep=("victim.png",), says=PHASE)
 add("plan --out existing figure", ["plan", *Q, "--out", "{d}/o", "--figures", "phase"],
-    files={"o/planar3r_line_acc_phase.png": "old"}, keep=("o/planar3r_line_acc_phase.png",), says="--force")
+    files={"o/" + PHASE: "old"}, keep=("o/" + PHASE,), says="--force")
 add("plan --out '' ", ["plan", *Q, "--out", ""], expect="either")
 add("plan --out device name", ["plan", *Q, "--out", "{d}/o", "--figures", "phase", "--force"],
-    files={"o/planar3r_line_acc_phase.png": ("devnull_node", None)}, says="planar3r_line_acc_phase.png")
+    files={"o/" + PHASE: ("devnull_node", None)}, says=PHASE)
 add("plan --out fifo name", ["plan", *Q, "--out", "{d}/o", "--figures", "phase", "--force"],
-    files={"o/planar3r_line_acc_phase.png": ("fifo", None)}, says="planar3r_line_acc_phase.png")
+    files={"o/" + PHASE: ("fifo", None)}, says=PHASE)
 add("grade --results /dev/full", ["grade", "--impl", "solutions", "--step", "1", "--results", "/dev/full"])
 add("grade --results /dev/full --force", ["grade", "--impl", "solutions", "--step", "1", "--results",
                                           "/dev/full", "--force"])
@@ -250,6 +254,69 @@ add("execute --out read-only", ["execute", *Q, "--plant", "model", "--out", "{d}
     files={"ro": ("readonly_dir", None)})
 add("demo --out a file", ["demo", "--out", "{d}/f"], files={"f": "x"}, keep=("f",))
 add("demo --out read-only", ["demo", "--out", "{d}/ro"], files={"ro": ("readonly_dir", None)})
+
+# -- the study commands: sweep, tune, compare (issue 11, second round) -------------------------------
+SW = ["sweep", "--ds", "0.02", "--topp-grid", "100", "--method", "wpv"]
+TU = ["tune", "--ds", "0.02", "--topp-grid", "100", "--method", "wpv", "--budget", "3"]
+for v in ("99999999999999999999", "2147483648", "10000000", "33", "0", "-1"):
+    add(f"sweep --workers {v}", [*SW, "--grid", "gamma=0:1:2", "--workers", v], says="--workers")
+    add(f"tune --workers {v}", [*TU, "--workers", v], says="--workers")
+add("grade --batch --workers 10000000", ["grade", "--batch", "{d}/subs", "--gradebook", "{d}/g.csv", "--workers",
+                                        "10000000"], files={"subs/a/x.txt": "x"}, says="--workers")
+add("grade --batch results exist", ["grade", "--batch", "{d}/subs", "--gradebook", "{d}/new.csv", "--results-dir",
+                                    "{d}/res", "--step", "1"],
+    files={"subs/a/x.txt": "x", "res/a.json": "{}"}, keep=("res/a.json",), says="a.json")
+for v in ("gamma=0:1:100000000", "gamma=0:1:99999999999999999999", "gamma=" + ",".join(str(i) for i in range(20000))):
+    add(f"sweep --grid {v[:24]}...", [*SW, "--grid", v, "--workers", "1"], says="--grid")
+add("sweep two axes past the budget", ["sweep", "--ds", "0.02", "--topp-grid", "100", "--method", "acc", "--grid",
+                                      "gamma=0.2:1.6:200", "--grid", "damping=0.1:100:200:log", "--workers", "1"],
+    says="plans")
+for v in ("99999999999999999999", "10000000", "10001"):
+    add(f"tune --budget {v}", [*TU[:-2], "--budget", v, "--workers", "1"], says="--budget")
+    add(f"compare --tune --budget {v}", ["compare", "--quick", "--task", "1", "--methods", "wpv", "--tune",
+                                          "--budget", v, "--workers", "1"], says="--budget")
+    add(f"reproduce --tuned --budget {v}", ["reproduce", "table-2.1", "--quick", "--tuned", "--budget", v],
+        says="--budget")
+for v in ("100000", "99999999999999999999", "2001"):
+    add(f"compare --intervals {v}", ["compare", "--quick", "--task", "1", "--methods", "wpv", "--intervals", v],
+        says="--intervals")
+for v in ("0", "99999999999999999999", "10000000"):
+    add(f"tune --topp-grid {v} says --topp-grid", [*TU, "--topp-grid", v, "--workers", "1"], says="--topp-grid")
+    add(f"sweep --topp-grid {v} says --topp-grid", [*SW, "--topp-grid", v, "--grid", "gamma=0:1:2", "--workers", "1"],
+        says="--topp-grid")
+for v in ("inproc://", "inproc://1.2.3.4/5/6", "ws://127.0.0.1:1", "udp://127.0.0.1:1", "127.0.0.1:1", ":::",
+          "tcp://127.0.0.1:99999", "tcp://127.0.0.1:1", ""):
+    add(f"sweep --scheduler {v!r}", [*SW, "--grid", "gamma=0:1:2", "--scheduler", v, "--scheduler-timeout", "2"],
+        says="scheduler" if v else "")
+    add(f"tune --scheduler {v!r}", [*TU, "--scheduler", v, "--scheduler-timeout", "2"], says="scheduler" if v else "")
+add("sweep --out a FIFO", [*SW, "--grid", "gamma=0:1:2", "--workers", "1", "--out", "{d}/f"],
+    files={"f": ("fifo", None)}, says="FIFO")
+add("sweep --out holds a sweep", [*SW, "--grid", "gamma=0:1:2", "--workers", "1", "--out", "{d}/o"],
+    files={"o/sweep-settings.json": "{}"}, keep=("o/sweep-settings.json",), says="--resume")
+add("sweep --resume nothing there", [*SW, "--grid", "gamma=0:1:2", "--workers", "1", "--out", "{d}/o", "--resume"],
+    says="resume")
+add("sweep --resume and --force", [*SW, "--grid", "gamma=0:1:2", "--workers", "1", "--out", "{d}/o", "--resume",
+                                   "--force"], says="--resume")
+add("tune --out existing tune.json", [*TU, "--workers", "1", "--out", "{d}"], files={"tune.json": "old"},
+    keep=("tune.json",), says="tune.json")
+
+# -- release: both outputs claimed before either is built, a folder of the user's never replaced ---------
+REL = ["release", "--student", "{d}/s"]
+for v in ("{d}/fifo.zip", "{d}/a.txt", "{d}/dir.zip", "/dev/null", "{d}/link.zip", "{d}/ro/a.zip"):
+    add(f"release --student and --autograder {v}", [*REL, "--autograder", v],
+        files={"fifo.zip": ("fifo", None), "dir.zip": ("dir", None), "link.zip": ("symlink", "{d}/elsewhere/a.zip"),
+               "ro": ("readonly_dir", None)})
+add("release --visibility nope with --student", [*REL, "--autograder", "{d}/a.zip", "--visibility", "nope"],
+    says="--visibility")
+add("release --student / --force", ["release", "--student", "/", "--force"])
+add("release --student . --force", ["release", "--student", ".", "--force"])
+add("release --student the current folder --force", ["release", "--student", "{d}", "--force"], says="current")
+add("release --student a folder of the user's --force", ["release", "--student", "{d}/mine", "--force"],
+    files={"mine/notes.txt": "keep me"}, keep=("mine/notes.txt",), says=".labkit-folder")
+add("release --student a file", ["release", "--student", "{d}/f"], files={"f": "keep me"}, keep=("f",), says="file")
+add("release --student a dangling link", ["release", "--student", "{d}/l"], files={"l": ("symlink", "{d}/gone")},
+    says="link")
+add("release --deadline nan", [*REL, "--deadline", "nan"], says="--deadline")
 
 # -- task files -------------------------------------------------------------------------------------
 _TF = ["plan", *Q, "--task-file", "{d}/t.toml"]

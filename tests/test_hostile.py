@@ -83,3 +83,13 @@ def test_hostile_input(case, tmp_path, capsys, monkeypatch):
                 p.chmod(0o755)
     assert not bad, f"{case.id}: {'; '.join(bad)}\nexit {res['rc']}\nstderr: {res['stderr'][-2000:]}"
     assert res["wall"] < LIMIT + (30 if _needs_subprocess(case) else 0), f"{case.id} took {res['wall']:.1f} s"
+
+
+def test_the_output_cases_aim_at_the_name_a_plan_writes(tmp_path, capsys):
+    """The output cases put folders, links and FIFOs where the phase figure goes: if the figure's
+    name changed they would test nothing, so a plan must still write exactly that name."""
+    from labkit.cli import runner
+
+    rc = runner.invoke(["plan", *H.Q, "--out", str(tmp_path / "o"), "--figures", "phase"])
+    assert rc == 0, capsys.readouterr().err
+    assert sorted(p.name for p in (tmp_path / "o").iterdir()) == [H.PHASE]

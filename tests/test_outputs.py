@@ -271,9 +271,9 @@ def test_two_plans_into_one_folder_never_both_succeed(tmp_path):
     codes = sorted(rc for rc, _ in res)
     assert codes == [0, 2], res
     err = next(e for rc, e in res if rc == 2).strip()
-    assert len(err.splitlines()) == 1 and "planar3r_line_acc_phase.png" in err, err
+    assert len(err.splitlines()) == 1 and "planar3r_line_acc_gamma0.8_phase.png" in err, err
     assert "Traceback" not in err
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["planar3r_line_acc_phase.png"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["planar3r_line_acc_gamma0.8_phase.png"]
 
 
 # -- interrupts ------------------------------------------------------------------------------------------
@@ -312,17 +312,17 @@ ALLOWED = {
     "labkit/grading/worker.py": "os.devnull as the student child's stdin",
     # labkit's own files, not a user's outputs
     "labkit/ch2/fast/jit.py": "numba's cache folder and its stamp",
-    "labkit/grading/bench.py": "scratch submissions in a temporary folder",
+    "labkit/bench/grading.py": "scratch submissions in a temporary folder",
     "labkit/grading/runner.py": "a temporary folder for the child",
     "labkit/grading/submission.py": "a submission unpacked into a temporary folder",
     "labkit/sandbox/child.py": "the sandboxed child's own files",
     "labkit/sandbox/launch.py": "the sandbox's folders and its config",
     # outputs with their own atomic writes, not yet through labkit.outputs (issue 11 follow-up)
     "labkit/grading/results.py": "results.json: exclusive create and atomic replace (ResultsFile)",
-    "labkit/grading/batch.py": "the gradebook of --batch: temporary file + os.replace",
-    "labkit/grading/release.py": "the release zip, built in a temporary folder, then os.replace",
-    "labkit/study/store.py": "a resumable sweep: rows appended and fsynced (kept on interrupt), the rest "
-                             "temporary file + os.replace",
+    "labkit/grading/release.py": "fills the staging folder of outputs.staging_folder (the handout) and builds "
+                                 "the wheel in a scratch folder; the zip goes through outputs.writing",
+    "labkit/study/store.py": "a resumable sweep's rows appended and fsynced to files written by outputs (kept on "
+                             "interrupt)",
 }
 _WRITERS = {"savefig", "write_text", "write_bytes", "mkstemp", "NamedTemporaryFile", "mkdtemp", "makedirs",
             "mkdir", "savez", "savetxt", "to_csv", "copyfile", "copy", "copy2", "move", "rename", "replace",

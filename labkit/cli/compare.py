@@ -125,7 +125,7 @@ def register(app):
                 from labkit.figures import compare as F
 
                 d["figures"] = [str(F.save_strobes(res, targets[1])), str(F.save_profiles(res, targets[2]))]
-                write_atomic(targets[0], to_json(d) + "\n")
+                write_atomic(targets[0], to_json(d) + "\n", keep=False)
                 d["files"] = [str(targets[0])]
         if as_json:
             print_json(d)

@@ -163,6 +163,7 @@ def _batch(folder, gradebook, results_dir, workers, scheduler, seed, force, as_j
         err_console.print(f"{out['name']}: {r['score']}/{r['max_score']} ({out.get('seconds', '?')} s)")
 
     rows = batch_mod.run(folder, gradebook, results_dir, workers=workers, scheduler=scheduler, seed=seed or "",
+                         force=force,
                          progress=None if as_json else progress, **opts)
     if as_json:
         print_json(rows)

@@ -39,6 +39,7 @@ def register(app):
         except ImportError:
             raise InputError("labkit release runs in the course repository (this labkit has no solutions: a "
                              "student handout cannot build releases)") from None
+        rel.claim_outputs(student, autograder, force=force, visibility=visibility, seed=seed)
         out = {}
         if student is not None:
             out["student"] = rel.student(student, force=force)

@@ -64,6 +64,7 @@ class Interrupted(BaseException):
         self.signum = signum
 
 
+
 # -- ASCII spellings for streams that cannot encode labkit's symbols ---------------------------------
 _ASCII = {
     "τ": "tau", "δ": "delta", "Δ": "Delta", "γ": "gamma", "σ": "sigma", "π": "pi", "θ": "theta", "ω": "omega",

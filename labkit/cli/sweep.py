@@ -68,14 +68,17 @@ def problem_from_options(kw: dict):
     from labkit.model.robotfile import robot_from_options
     from labkit.study.problem import Problem
 
-    rob = robot_from_options(kw.get("robot"), kw.get("robot_file")) if kw.get("robot_file") is not None else None
-    opts = {k: kw[k] for k in cli_plan.PLAN_OPTIONS if k in kw and k != "grid"}
-    kwargs, names = cli_plan.plan_request(**opts, grid=kw["topp_grid"], robot_obj=rob)
-    problem = Problem.from_plan_kwargs(kwargs, robot_file=kw.get("robot_file"))
     try:
-        problem.check()
+        rob = robot_from_options(kw.get("robot"), kw.get("robot_file")) if kw.get("robot_file") is not None else None
+        opts = {k: kw[k] for k in cli_plan.PLAN_OPTIONS if k in kw and k != "grid"}
+        kwargs, names = cli_plan.plan_request(**opts, grid=kw["topp_grid"], robot_obj=rob)
+        problem = Problem.from_plan_kwargs(kwargs, robot_file=kw.get("robot_file"))
+        try:
+            problem.check()
+        except LabkitError as e:
+            raise e.rename(names)
     except LabkitError as e:
-        raise e.rename(names)
+        raise e.rename({"grid": "topp_grid"})  # the plan's grid is --topp-grid here (--grid is an axis)
     return problem, names
 
 

@@ -79,7 +79,7 @@ def tune_cmd(**kw):
         if folder is not None:
             from labkit.figures.sweep import save_tune_figure
 
-            write_atomic(targets[0], to_json(d) + "\n")
+            write_atomic(targets[0], to_json(d) + "\n", keep=False)
             d["files"] = [str(targets[0]), str(save_tune_figure(res, targets[1]))]
     if kw["as_json"]:
         print_json(d)

@@ -10,11 +10,12 @@ so one submission can be regraded alone with ``labkit grade --inputs hidden --se
 """
 from __future__ import annotations
 
+import contextlib
+
 import csv
 import hashlib
 import io
 import json
-import os
 import subprocess
 import sys
 import time
@@ -105,16 +106,27 @@ def _one(opts: dict) -> dict:
 
 
 def run(folder, gradebook, results_dir=None, workers: int = 1, scheduler=None, seed: str = "",
-        progress=None, **opts) -> list:
+        progress=None, force: bool = False, **opts) -> list:
     """Grade every submission of ``folder``; write ``gradebook`` (CSV) and one results.json each in
-    ``results_dir`` (default: beside the gradebook, ``<name>_results/``). Returns the rows."""
+    ``results_dir`` (default: beside the gradebook, ``<name>_results/``), every name claimed
+    through labkit.outputs before the first submission is graded (an existing one needs
+    ``force``). Returns the rows."""
     import secrets
 
+    from labkit import budget, outputs
+
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise InputError(name="workers", value=workers, expected="a whole number ≥ 1 of submissions graded at once")
+    budget.check_count("workers", workers, workers, budget.LOCAL_WORKERS, "submissions graded at once",
+                       largest=lambda n: int(n), what="a whole number of submissions graded at once")
     subs = submissions(folder)
     gradebook = Path(gradebook)
     results_dir = Path(results_dir) if results_dir else gradebook.with_name(gradebook.stem + "_results")
-    if not 1 <= int(workers) <= 256:
-        raise InputError(f"--workers must be in [1, 256], got {workers}")
+    targets = {name: results_dir / f"{name}.json" for name, _ in subs}
+    with outputs.allow_overwrite(force):
+        outputs.claim(gradebook)
+        for t in targets.values():
+            outputs.claim(t)
     if opts.get("inputs") == "hidden" or (opts.get("inputs") is None and _has_reference()):
         seed = seed or secrets.token_hex(8)
     jobs = []
@@ -133,13 +145,13 @@ def run(folder, gradebook, results_dir=None, workers: int = 1, scheduler=None, s
                 outs[futs[f]] = f.result()
                 if progress:
                     progress(outs[futs[f]])
-    results_dir.mkdir(parents=True, exist_ok=True)
     from labkit.grading import results as results_mod
 
     rows = []
     for out in outs:
         res = out["results"]
-        results_mod.write(res, results_dir / f"{out['name']}.json", force=True)
+        with outputs.allow_overwrite(force):
+            outputs.write_text(targets[out["name"]], json.dumps(results_mod.fit(res), indent=2) + "\n")
         steps = out.get("steps", {})
         row = {"submission": out["name"]}
         for s in STEPS:
@@ -147,7 +159,8 @@ def run(folder, gradebook, results_dir=None, workers: int = 1, scheduler=None, s
         row.update(total=res["score"], max_score=res["max_score"], seed=res.get("extra_data", {}).get("seed", ""),
                    status=out.get("status", ""), seconds=out.get("seconds", ""))
         rows.append(row)
-    _write_csv(gradebook, rows)
+    with outputs.allow_overwrite(force):
+        _write_csv(gradebook, rows)
     return rows
 
 
@@ -165,17 +178,19 @@ def _as_completed(futs):
 
 def _run_dask(jobs, scheduler, progress):
     try:
-        from distributed import Client, as_completed
+        from distributed import as_completed
     except ImportError:
         raise InputError("--scheduler needs Dask distributed: pip install 'labkit[cluster]'") from None
     client = scheduler if not isinstance(scheduler, str) else None
     own = client is None
     if own:
-        try:
-            client = Client(scheduler, timeout=30)
-        except (OSError, TimeoutError) as e:
-            raise InputError(f"--scheduler {scheduler}: cannot connect ({e}); start one with dask scheduler") from None
+        from labkit.study.runner import connect  # one way to reach a scheduler: checked address, probe, one line
+
+        client = connect(scheduler, 30.0)
+    stack = contextlib.ExitStack()
     try:
+        if own:  # connect() does not make it the default client, which the futures below look up
+            stack.enter_context(client.as_current())
         futs = [client.submit(grade_one, *j, pure=False) for j in jobs]
         index = {f.key: i for i, f in enumerate(futs)}
         outs = [None] * len(jobs)
@@ -192,6 +207,7 @@ def _run_dask(jobs, scheduler, progress):
                 progress(outs[i])
         return outs
     finally:
+        stack.close()
         if own:
             client.close()
 
@@ -201,9 +217,9 @@ def _write_csv(path: Path, rows: list) -> None:
     w = csv.DictWriter(buf, fieldnames=list(rows[0]))
     w.writeheader()
     w.writerows(rows)
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(buf.getvalue())
-    os.replace(tmp, path)
+    from labkit import outputs
+
+    outputs.write_text(path, buf.getvalue())
 
 
 if __name__ == "__main__":

@@ -29,7 +29,7 @@ import tempfile
 import zipfile
 from pathlib import Path
 
-from labkit import __version__
+from labkit import __version__, outputs
 from labkit.errors import InputError
 
 #: the repository this labkit was installed from (a source checkout is needed to release)
@@ -52,14 +52,37 @@ def _source_root() -> Path:
 
 
 def _claim_out(out: Path, force: bool, kind: str) -> Path:
-    out = Path(out)
-    if out.exists() and not force:
-        raise InputError(f"{out} exists: not overwritten. Pass --force to replace it, or give another {kind}")
-    if out.exists() and out.is_dir() and kind == "file":
-        raise InputError(f"{out} is a folder; give a file name ending in .zip")
-    if not out.parent.is_dir():
-        raise InputError(f"{out}: folder {out.parent} does not exist")
-    return out
+    """``out`` claimed through labkit.outputs before the work (a folder: only a new name or, with
+    ``force``, a handout labkit wrote; a file: never a device, a folder or a link out of its folder)."""
+    with outputs.allow_overwrite(force):
+        if kind == "folder":
+            return outputs.claim_folder(out)
+        if Path(out).suffix.lower() != ".zip":
+            raise InputError(f"{out}: the autograder is a zip file; give a name ending in .zip")
+        return outputs.claim(out)
+
+
+def _check_autograder_options(visibility: str, seed: str) -> None:
+    from labkit.grading import VISIBILITY
+
+    if visibility not in VISIBILITY:
+        raise InputError(f"--visibility {visibility}: one of {', '.join(VISIBILITY)}")
+    if seed not in ("submission", "clock"):
+        raise InputError(f"--seed {seed}: 'submission' (from the submission's content and a secret salt: a regrade "
+                         f"gives the same inputs) or 'clock' (fresh each run)")
+
+
+def claim_outputs(student=None, autograder=None, force: bool = False, visibility: str = "after_due_date",
+                  seed: str = "submission") -> None:
+    """Every option checked and both outputs claimed before any is built (a refused autograder
+    name must not come after a handout was written)."""
+    if autograder is not None:
+        _check_autograder_options(visibility, seed)
+    _source_root()
+    if student is not None:
+        _claim_out(Path(student), force, "folder")
+    if autograder is not None:
+        _claim_out(Path(autograder), force, "file")
 
 
 def _ignore(src_root: Path):
@@ -135,7 +158,8 @@ def student(out, force: bool = False) -> dict:
 
     src = _source_root()
     out = _claim_out(Path(out), force, "folder")
-    tmp = Path(tempfile.mkdtemp(prefix=".labkit-handout-", dir=out.parent))
+    with outputs.allow_overwrite(force):
+        tmp = outputs.staging_folder(out)
     try:
         shutil.copytree(src / "labkit", tmp / "labkit", ignore=_ignore(src))
         shutil.copytree(src / "exercises", tmp / "exercises", ignore=_ignore(src))
@@ -152,10 +176,8 @@ def student(out, force: bool = False) -> dict:
         (tmp / "tests" / "test_exercises.py").write_text(HANDOUT_TEST)
         data = practice.build(impl.load("solutions"), __version__)
         (tmp / "labkit" / "grading" / "practice.json").write_text(json.dumps(data, separators=(",", ":")) + "\n")
-        tmp.chmod(0o755)  # mkdtemp made it private; a handout is for everyone who may read its folder
-        if out.exists():
-            shutil.rmtree(out)
-        os.replace(tmp, out)
+        with outputs.allow_overwrite(force):
+            outputs.commit_folder(tmp, out)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
@@ -223,24 +245,16 @@ def build_wheel(dest: Path) -> Path:
 def autograder(out, force: bool = False, visibility: str = "after_due_date", seed: str = "submission",
                deadline: float = 300.0, timeout: float = 20.0, practice_feedback: bool = True) -> dict:
     """Write the Gradescope autograder zip ``out``; returns a summary."""
-    from labkit.grading import VISIBILITY
-
-    if visibility not in VISIBILITY:
-        raise InputError(f"--visibility {visibility}: one of {', '.join(VISIBILITY)}")
-    if seed not in ("submission", "clock"):
-        raise InputError(f"--seed {seed}: 'submission' (from the submission's content and a secret salt: a regrade "
-                         f"gives the same inputs) or 'clock' (fresh each run)")
+    _check_autograder_options(visibility, seed)
     src = _source_root()
     out = _claim_out(Path(out), force, "file")
-    if out.suffix.lower() != ".zip":
-        raise InputError(f"{out}: the autograder is a zip file; give a name ending in .zip")
     work = Path(tempfile.mkdtemp(prefix="labkit-autograder-"))
     try:
         wheel = build_wheel(work)
         config = {"labkit": __version__, "visibility": visibility, "seed": seed, "salt": secrets.token_hex(32),
                   "deadline": deadline, "timeout": timeout, "practice_feedback": practice_feedback}
-        tmp = out.with_name(f".{out.name}.tmp")
-        with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+        with outputs.allow_overwrite(force), outputs.writing(out) as tmp, \
+                zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
             for name, text in (("setup.sh", SETUP_SH), ("run_autograder", RUN_AUTOGRADER)):
                 info = zipfile.ZipInfo(name)
                 info.external_attr = 0o100755 << 16
@@ -249,7 +263,6 @@ def autograder(out, force: bool = False, visibility: str = "after_due_date", see
             z.write(wheel, wheel.name)
             z.write(src / "constraints.txt", "constraints.txt")
             z.writestr("labkit-autograder.json", json.dumps(config, indent=2) + "\n")
-        os.replace(tmp, out)
     finally:
         shutil.rmtree(work, ignore_errors=True)
     return {"out": str(out), "wheel": wheel.name, "visibility": visibility, "seed": seed}

@@ -129,6 +129,7 @@ def parse_axis(text: str, method) -> Axis:
         if n < 1:
             raise InputError((Param("grid", raw), f": the grid has no points (N = {n}); give N ≥ 1"),
                              name="grid", value=raw, expected="N ≥ 1 points")
+        _check_points(raw, n)
         if n == 1 and lo != hi:
             raise InputError((Param("grid", raw), f": one point between {lo:g} and {hi:g} is ambiguous; give "
                               f"N ≥ 2, or the single value {name}={lo:g}"), name="grid", value=raw,
@@ -145,6 +146,7 @@ def parse_axis(text: str, method) -> Axis:
         if any(not p for p in items):
             raise InputError((Param("grid", raw), ": an empty value in the list"), name="grid", value=raw,
                              expected=form)
+        _check_points(raw, len(items))
         values = tuple(items if meta["choices"] else (_number(p, name, raw) for p in items))
         scale = "list"
     checked = []
@@ -161,8 +163,17 @@ def parse_axis(text: str, method) -> Axis:
     return Axis(name=name, values=tuple(checked), scale=scale, text=raw)
 
 
+def _check_points(axis: str, n: float) -> None:
+    """A sweep of ``n`` points (one axis, or all of them) within the budget of plans, before any
+    value is made."""
+    from labkit import budget
+
+    budget.check_count("grid", axis, n, budget.PLANS, "plans", largest=lambda k: int(k),
+                       what="a grid whose points (the product of its axes) number")
+
+
 def check_axes(axes: list) -> None:
-    """Each parameter on one axis only."""
+    """Each parameter on one axis only; all the points within the budget of plans."""
     seen: dict = {}
     for a in axes:
         if a.name in seen:
@@ -172,6 +183,8 @@ def check_axes(axes: list) -> None:
     if not axes:
         raise InputError(("the sweep has no axes: give at least one ", Param("grid", "NAME=LO:HI:N")),
                          name="grid", value=None, expected="one axis or more")
+    total = math.prod(len(a.values) for a in axes)
+    _check_points(" ".join(a.text for a in axes), total)
 
 
 def points(axes: list) -> list[dict]:

@@ -48,12 +48,27 @@ def check_workers(workers) -> int:
         return default_workers()
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise InputError(name="workers", value=workers, expected="a whole number ≥ 1 of local worker processes")
+    from labkit import budget
+
+    budget.check_count("workers", workers, workers, budget.LOCAL_WORKERS, "worker processes",
+                       largest=lambda n: int(n), what="a whole number of local worker processes")
     return int(workers)
 
 
-def _quiet_worker() -> None:
-    """A local worker: Ctrl-C is for the parent, which stops the workers itself."""
+def _quiet_worker(parent: Optional[int] = None) -> None:
+    """A local worker: Ctrl-C is for the parent, which stops the workers itself; and it ends with
+    its parent (Linux: PR_SET_PDEATHSIG), so a parent killed with SIGKILL leaves no worker
+    behind (they would wait on the task queue for ever: the other workers hold its pipe open)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, int(signal.SIGTERM), 0, 0, 0)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):  # not Linux: the parent's abort still ends them
+        return
+    if parent is not None and os.getppid() != parent:  # the parent died before the prctl
+        os._exit(1)
 
 
 def where_text(where: str) -> str:
@@ -86,7 +101,7 @@ class Pool:
         self._executor = None
         self._client = None
         if scheduler is not None:
-            self._client = _connect(scheduler, self.timeout)
+            self._client = connect(scheduler, self.timeout)
             self.workers = max(1, len(self._client.scheduler_info().get("workers", {})))
 
     @property
@@ -138,7 +153,8 @@ class Pool:
             yield evaluate(problem, first[1], first[0])  # loads what the forked workers inherit
             methods = multiprocessing.get_all_start_methods()
             ctx = multiprocessing.get_context("fork" if "fork" in methods else None)
-            self._executor = ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx, initializer=_quiet_worker)
+            self._executor = ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx, initializer=_quiet_worker,
+                                                 initargs=(os.getpid(),))
         pending = {self._executor.submit(evaluate, problem, point, index) for index, point in items}
         while pending:
             done, pending = wait(pending, return_when=FIRST_COMPLETED)
@@ -186,7 +202,7 @@ def _probe(address: str, timeout: float) -> None:
         raise _no_answer(address, timeout) from None
 
 
-def _connect(address: str, timeout: float):
+def connect(address: str, timeout: float):
     """A Dask client of the scheduler at ``address``, or an InputError saying it did not answer."""
     try:
         from distributed import Client
@@ -194,9 +210,22 @@ def _connect(address: str, timeout: float):
         raise InputError((Param("scheduler", address), " needs Dask's distributed scheduler, which is not "
                           "installed: pip install 'labkit[cluster]'"), name="scheduler", value=address,
                          expected="dask[distributed] installed") from None
-    if "://" not in str(address):
-        raise InputError((Param("scheduler", address), ": expected a scheduler address tcp://HOST:PORT"),
-                         name="scheduler", value=address, expected="tcp://HOST:PORT")
+    low = str(address).lower()
+    if low.startswith("inproc://"):
+        # a scheduler in this very process (a LocalCluster without processes): it is there or not
+        from distributed.comm import inproc
+
+        try:
+            there = inproc.global_manager.get_listener_for(str(address)[len("inproc://"):]) is not None
+        except ValueError:
+            there = False
+        if not there:
+            raise _no_answer(address, timeout)
+    elif not low.startswith(("tcp://", "tls://")):
+        # a Client of another kind of address that does not connect leaves an object whose
+        # clean-up prints a traceback at exit; the probe below speaks TCP only
+        raise InputError((Param("scheduler", address), ": expected a scheduler address tcp://HOST:PORT (or "
+                          "tls://HOST:PORT)"), name="scheduler", value=address, expected="tcp://HOST:PORT")
     _probe(address, timeout)
     import logging
 
@@ -213,4 +242,4 @@ def _connect(address: str, timeout: float):
             lg.setLevel(lv)
 
 
-__all__ = ["where_text", "Pool", "DEFAULT_TIMEOUT", "default_workers", "check_workers"]
+__all__ = ["where_text", "Pool", "DEFAULT_TIMEOUT", "default_workers", "check_workers", "connect"]

@@ -28,7 +28,6 @@ import csv
 import io
 import json
 import os
-import tempfile
 from pathlib import Path
 from typing import Iterable
 
@@ -45,21 +44,11 @@ CSV_COLUMNS = ("status", "tf", "cause", "cause_label", "s", "joint", "bound", "j
                "max_qd_ratio", "final_task_error", "bounds", "message")
 
 
-def write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file in the same folder and a rename, so a
-    reader never sees half a file."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+def write_atomic(path: Path, text: str, keep: bool = True) -> None:
+    """Write ``text`` to ``path`` through :func:`labkit.outputs.write_text` (claimed, a temporary
+    file in the same folder, flushed, renamed: a reader never sees half a file). ``keep``: the
+    file stays when the run fails or is interrupted (the rows a resume continues from)."""
+    outputs.write_text(path, text, keep=keep)
 
 
 def to_json(obj) -> str:
@@ -152,8 +141,9 @@ class RowStore:
                 rows.append(r)
         self.done = {r["index"]: r for r in rows}
         ordered = [self.done[i] for i in sorted(self.done)]
-        write_atomic(path, "".join(to_json(r) + "\n" for r in ordered))
-        write_atomic(self.folder / CSV, self._csv_text(ordered))
+        with outputs.allow_overwrite(True):  # the files of the sweep being resumed
+            write_atomic(path, "".join(to_json(r) + "\n" for r in ordered))
+            write_atomic(self.folder / CSV, self._csv_text(ordered))
 
     def add(self, row: dict) -> None:
         """Append one finished row to the JSON lines and the CSV, and flush both to disk."""

@@ -54,6 +54,10 @@ EPS = 1e-9
 def check_budget(budget) -> int:
     if isinstance(budget, bool) or not isinstance(budget, int) or budget < 1:
         raise InputError(name="budget", value=budget, expected="a whole number ≥ 1 of plans")
+    from labkit import budget as work
+
+    work.check_count("budget", budget, budget, work.PLANS, "plans", largest=lambda n: int(n),
+                     what="a whole number of plans")
     return int(budget)
 
 

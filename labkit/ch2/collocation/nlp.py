@@ -230,6 +230,10 @@ def min_time_ptp(robot, q0, xf=None, qf=None, N: int = 60, qd0=0.0, qdf=0.0, tau
         raise InputError(f"scheme must be one of {', '.join(SCHEMES)}, got {scheme!r}")
     if not isinstance(N, (int, np.integer)) or N < 2:
         raise InputError(f"N must be an integer ≥ 2 (number of collocation intervals), got {N!r}")
+    from labkit import budget
+
+    budget.check_count("intervals", int(N), int(N), budget.COLLOCATION_INTERVALS, "collocation intervals",
+                       largest=lambda n: int(n), what="a whole number of intervals")
     if not (np.isscalar(smoothing) and np.isfinite(smoothing) and smoothing >= 0):
         raise InputError(f"smoothing must be a number ≥ 0 (0 = pure minimum time), got {smoothing!r}")
     for val, what in ((tau_scale, "tau_scale"), (qd_scale, "qd_scale")):
