@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import ast
 import os
+import re
 import resource
 import signal
 import subprocess
@@ -298,7 +299,7 @@ def test_sigint_mid_run_exits_130_and_removes_the_runs_files(tmp_path):
     err = proc.stderr.read()
     assert rc == 130, err
     lines = [ln for ln in err.splitlines() if ln.strip() and not ln.startswith("warning:")]
-    assert len(lines) == 1 and lines[0].startswith("interrupted"), err
+    assert len(lines) == 1 and re.match(r"interrupted(;| \()", lines[0]), err
     assert "Traceback" not in err
     assert not out.exists() or list(out.iterdir()) == []
 

@@ -2,6 +2,7 @@
 with the right exit code (0 / 1 a failed run / 2 refused / 70 a bug / 130 interrupted)."""
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 import warnings
@@ -140,5 +141,5 @@ def test_an_interrupt_inside_a_demo_step_ends_the_demo(monkeypatch, capsys, tmp_
     assert runner.invoke(["demo", "--out", str(out), "--quick"]) == runner.INTERRUPTED
     assert len(calls) == 1  # the first step only
     err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and err.startswith("interrupted"), err
+    assert len(err.splitlines()) == 1 and re.match(r"interrupted(;| \()", err), err
     assert not out.exists()

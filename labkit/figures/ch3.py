@@ -352,7 +352,9 @@ def preview_sweep_figure(runs, title: str = "MBP with different preview windows 
     nrow = 3 if show_tau else 2
     fig = plt.figure(figsize=(3.1 * ncol + 0.8, 2.6 * nrow + 0.9))
     gs = fig.add_gridspec(nrow, ncol)
-    c_mbp, c_mtn = method_colour("mbp"), method_colour("mtn")
+    # the colours of the runs' own records: the sweep's windows and its T = 0 run
+    c_mbp = colour(mbp[0]) if mbp else "0.3"
+    c_mtn = colour(mtn[0]) if mtn else "0.3"
     # summary: the metrics against T
     ax_s = fig.add_subplot(gs[0, : max(1, ncol // 2 + ncol % 2)])
     ax_o = fig.add_subplot(gs[0, max(1, ncol // 2 + ncol % 2):]) if ncol > 1 else None
