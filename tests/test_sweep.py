@@ -54,6 +54,7 @@ def test_axes_come_from_the_record_with_its_ranges():
     ("gamma_mode=0:1:3", "a choice"),
     ("gamma_mode=matrix,other", "out of range"),
     ("gamma=1,1", "repeated"),
+    ("tau_scale=0.0005,1", "in [0.001, 1]"),  # labkit plan's lower end, refused before any plan
     ("gamma", "expected"),
 ])
 def test_bad_axes_are_refused_with_what_to_give(text, says):

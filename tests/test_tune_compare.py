@@ -147,6 +147,10 @@ def test_compare_tuned_from_any_start_writes_table_and_figures(tmp_path):
     (["--task", "1", "--tune", "--scheduler", "tcp://127.0.0.1:9", "--scheduler-timeout", "1"],
      "no Dask scheduler answered at tcp://127.0.0.1:9 within 1 s"),
     (["--task", "1", "--scheduler", "tcp://127.0.0.1:9"], "the scheduler runs the tuning: add --tune"),
+    # --set names the parameter as given, not as an option compare does not have
+    (["--task", "1", "--set", "acc.nope=1"], "--set acc.nope=1: 'nope' is not a parameter of ACC; its parameters are "
+                                             "gamma, gamma_mode"),
+    (["--task", "1", "--set", "acc.gamma=-1"], "--set acc.gamma=-1: expected a number ≥ 0"),
 ])
 def test_bad_compare_input_is_one_line_exit_2(args, says):
     one_line(run("compare", "--quick", *args), says)

@@ -16,6 +16,7 @@ import typer
 
 def _sets(items: list) -> dict:
     """--set METHOD.NAME=VALUE items as {method: {name: value}}."""
+    from labkit import methods as M
     from labkit.errors import InputError
 
     out: dict = {}
@@ -29,7 +30,18 @@ def _sets(items: list) -> dict:
             v = float(v)
         except ValueError:
             pass
-        out.setdefault(meth.strip().lower(), {})[name.strip().lower().replace("-", "_")] = v
+        m, pname = meth.strip().lower(), name.strip().lower().replace("-", "_")
+        if m in M.names(2) and pname not in M.get(m).param_names():
+            # named here: the record's own message would name an option --NAME that compare does not have
+            raise InputError(f"--set {it}: '{pname}' is not a parameter of {M.get(m).label}; its parameters are "
+                             f"{', '.join(M.get(m).param_names())}")
+        if m in M.names(2):
+            try:
+                M.get(m).make_params({pname: v})
+            except InputError as e:
+                raise InputError(f"--set {it}: expected {e.expected}", name="set", value=it,
+                                 expected=e.expected) from None
+        out.setdefault(m, {})[pname] = v
     return out
 
 

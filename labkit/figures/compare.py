@@ -51,7 +51,8 @@ def save_strobes(cmp, path) -> Path:
             else:
                 ax.plot([xf[0]], [xf[1]], "o", color=XF_COLOR, ms=6, zorder=5)
         over = "" if k == 0 else f", +{100 * (tf / t_opt - 1):.1f} %"
-        set_title(ax, f"{label}: t_f = {tf:.4f} s{over}")
+        # the name on one line, the time on the next: wrapped by width, "t_f" and its value came apart
+        ax.set_title(f"{label}\n$t_f$ = {tf:.4f} s{over}", fontsize=10)
         if k:
             leg = ax.get_legend()
             if leg is not None:
@@ -76,8 +77,10 @@ def save_profiles(cmp, path) -> Path:
     ax.plot(tr.grid, tr.sd, "-", color="black", lw=1.4,
             label=f"TOPP on the optimal joint path: $t_f$ = {tr.tf:.4f} s (s: joint chord length)")
     profiles(ax, runs)
-    set_title(ax, f"{cmp.robot.name}: optimal profiles on the optimum's Cartesian path (collocation t_f = "
-                  f"{cmp.colloc.tf:.4f} s; dotted: each method's velocity MVC; cf. thesis Fig. 2.8 e-h)")
+    ax.set_title(f"{cmp.robot.name}: optimal profiles on the optimum's Cartesian path (collocation $t_f$ = "
+                 f"{cmp.colloc.tf:.4f} s)\ndotted: each method's velocity MVC (cf. thesis Fig. 2.8 e-h)", fontsize=10)
+    # below the axes: inside, the legend covered the profiles wherever it was put
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2, fontsize=8, frameon=False)
     return _save(fig, path)
 
 

@@ -17,6 +17,7 @@ import matplotlib  # noqa: E402
 
 matplotlib.use("Agg", force=False)
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
 import numpy as np  # noqa: E402
 
 from labkit.figures.ch2 import _save, set_title  # noqa: E402
@@ -143,6 +144,7 @@ def save_sweep_figure(res, path) -> Path:
 
 #: colours of the tuning phases (labkit.study.tune)
 PHASE_COLORS = {"start": "#1f4fd1", "grid": "0.55", "local": "#2ca02c"}
+PHASE_LABELS = {"start": "start", "grid": "grid", "local": "coordinate search"}
 
 
 def save_tune_figure(res, path) -> Path:
@@ -156,7 +158,8 @@ def save_tune_figure(res, path) -> Path:
     for phase, colour in PHASE_COLORS.items():
         sel = np.array([r.get("phase") == phase for r in h]) & np.isfinite(tf)
         if sel.any():
-            ax.plot(n[sel], tf[sel], "o", color=colour, ms=3.5, ls="none", label=f"{phase} ({int(sel.sum())})")
+            ax.plot(n[sel], tf[sel], "o", color=colour, ms=3.5, ls="none",
+                    label=f"{PHASE_LABELS.get(phase, phase)} ({int(sel.sum())})")
     if np.isfinite(tf).any():
         run = np.fmin.accumulate(np.where(np.isfinite(tf), tf, np.inf))
         ok = np.isfinite(run)
@@ -173,9 +176,11 @@ def save_tune_figure(res, path) -> Path:
             ax.plot(n[sel], np.full(sel.sum(), y_fail), marker, color=colour, ms=5, ls="none",
                     label=f"{causes.LABELS[code]} ({int(sel.sum())})")
     ax.set_xlabel("plan")
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))  # plans are counted, not measured
     ax.set_ylabel(r"$t_f^*$ [s]")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, loc="upper right")
+    # below the axes: inside, it hid the plans of the last steps (top right)
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=3, frameon=False)
     p = res.problem
     best = "no plan succeeded" if res.best is None else f"best {res.best['tf']:.4f} s"
     set_title(ax, f"tune {p.record.label} on {p.robot}, task '{p.task or 'path'}': {res.plans} of {res.budget} "

@@ -33,15 +33,17 @@ from typing import Optional
 
 import numpy as np
 
+from labkit.ch2.plan import MIN_SCALE
 from labkit.errors import InputError, Param
 from labkit.methods import check_value, spec_of
 
-#: the run's limit fractions, axes like the method parameters (the τ/q̇ scales of labkit plan)
+#: the run's limit fractions, axes like the method parameters (the τ/q̇ scales of labkit plan, with
+#: its lower end: below MIN_SCALE the MVC underflows, so such a point is refused before the sweep)
 LIMIT_AXES = {
-    "tau_scale": {"lo": 0.0, "hi": 1.0, "lo_open": True, "hi_open": False, "choices": (),
+    "tau_scale": {"lo": MIN_SCALE, "hi": 1.0, "lo_open": False, "hi_open": False, "choices": (),
                   "help": "fraction of τ_max TOPP imposes", "eq": "(2.4)", "unit": "", "sweep": (0.5, 1.0),
                   "thesis": True},
-    "qd_scale": {"lo": 0.0, "hi": 1.0, "lo_open": True, "hi_open": False, "choices": (),
+    "qd_scale": {"lo": MIN_SCALE, "hi": 1.0, "lo_open": False, "hi_open": False, "choices": (),
                  "help": "fraction of q̇_max TOPP imposes", "eq": "(2.7)", "unit": "", "sweep": (0.5, 1.0),
                  "thesis": True},
 }

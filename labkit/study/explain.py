@@ -78,13 +78,25 @@ def shares_text(shares: dict, top: int = 3) -> str:
     return ", ".join(f"{label(k)} {100 * v:.0f} %" for v, k in named) or "no bound active"
 
 
-def dominant(shares: dict) -> str:
-    """'velocity (q̇5 71 %, ...)' or 'torque (...)': the kind of bound that holds the motion back
-    longest, with the joints."""
+def dominant(shares: dict, top: int = 3) -> str:
+    """The kind of bound that holds the motion back longest (summed over joints), with the
+    largest ``top`` bounds: that kind's first, the other kind's after a semicolon, so that the
+    list does not seem to contradict the kind when one bound of the other kind is the largest.
+
+    Example:
+        >>> dominant({"tau2": 0.32, "qd3": 0.32, "qd2": 0.14, "none": 0.22})
+        'velocity (q̇3 32 %, q̇2 14 %; τ2 32 %)'
+    """
     tau = sum(v for k, v in shares.items() if k.startswith("tau"))
     qd = sum(v for k, v in shares.items() if k.startswith("qd"))
     kind = "velocity" if qd > tau else "torque"
-    return f"{kind} ({shares_text(shares)})"
+    named = sorted(((v, k) for k, v in shares.items() if k != "none"), reverse=True)[:top]
+    prefix = "qd" if kind == "velocity" else "tau"
+    mine = {k: shares[k] for _, k in named if k.startswith(prefix)}
+    other = {k: shares[k] for _, k in named if not k.startswith(prefix)}
+    text = "; ".join(t for t in (shares_text(mine, top) if mine else "", shares_text(other, top) if other else "")
+                     if t)
+    return f"{kind} ({text or 'no bound active'})"
 
 
 def null_space_share(robot, jpath, samples: int = NULL_SAMPLES) -> float:
