@@ -17,7 +17,7 @@ $(STAMP): pyproject.toml constraints.txt
 	           /^Installing collected/{ print "== installing the collected packages (a minute or two without output)"; fflush(); next } \
 	           /^Successfully installed/{ print "== installed " NF - 2 " packages"; fflush() }'; \
 	  test "$${PIPESTATUS[0]}" = 0 || exit 1; \
-	  echo "== pip done after $$(( $$(date +%s) - start )) s; compiling labkit's joint-path kernels (numba, kept in its cache; a minute or two the first time)"; \
+	  echo "== pip done after $$(( $$(date +%s) - start )) s; compiling labkit's joint-path kernels (numba, kept in its cache; minutes the first time, silent)"; \
 	  $(BIN)/python -m labkit.ch2.fast || exit 1; \
 	  echo "== $(VENV) ready in $$(( $$(date +%s) - start )) s"
 	touch $(STAMP)

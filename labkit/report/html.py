@@ -151,7 +151,8 @@ def section(e: dict, root: Path | None = None) -> str:
         parts.append(f"<pre>{escape(e['text'])}</pre>")
     notes = res.get("notes") or []
     if notes:
-        parts.append("<p><b>What differs and why</b></p><ul class='notes'>"
+        head = "Notes" if e.get("status") == "ran" else "What differs and why"  # a demo step beside no thesis number
+        parts.append(f"<p><b>{head}</b></p><ul class='notes'>"
                      + "".join(f"<li>{escape(str(n))}</li>" for n in notes) + "</ul>")
     parts.append(_figures(e.get("figures") or [], root))
     return "<section>" + "".join(parts) + "</section>"
