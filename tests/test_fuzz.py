@@ -312,3 +312,93 @@ def test_fuzz_robot_files(tables, tmp_path_factory):
     out = held(run(argv, d), argv + [f"# {text[:400]!r}"])
     if out is not None:
         assert not _finite_numbers(out), (out, text)
+
+
+# -- the other commands' options: sweep, tune, execute, show --------------------------------------------
+AXIS_NAMES = st.sampled_from(["gamma", "GAMMA", "gamma_mode", "tau_scale", "qd_scale", "delta", "nope", "", " "])
+SMALL_COUNT = st.one_of(st.integers(-2, 4).map(str), st.sampled_from(["99999999999999999999", "10001", "1e3", "1.5"]),
+                        NUMBER_TEXT)
+
+
+@st.composite
+def axis_text(draw):
+    """A --grid axis: NAME=LO:HI:N[:log], NAME=V1,V2,... or something that is neither."""
+    name = draw(AXIS_NAMES)
+    form = draw(st.integers(0, 3))
+    if form == 0:
+        lo, hi = draw(st.one_of(st.floats(0, 2).map(lambda x: f"{x:.3g}"), NUMBER_TEXT)), \
+            draw(st.one_of(st.floats(0, 2).map(lambda x: f"{x:.3g}"), NUMBER_TEXT))
+        body = f"{lo}:{hi}:{draw(SMALL_COUNT)}" + draw(st.sampled_from(["", ":log", ":LOG", ":lin", ":"]))
+    elif form == 1:
+        body = ",".join(draw(st.lists(st.one_of(st.floats(0, 2).map(lambda x: f"{x:.3g}"), NUMBER_TEXT,
+                                                st.sampled_from(["matrix", "elementwise"])), min_size=0, max_size=3)))
+    elif form == 2:
+        body = draw(st.text(max_size=12))
+    else:
+        return draw(st.text(max_size=16))
+    return f"{name}={body}"
+
+
+@st.composite
+def study_argv(draw):
+    """labkit sweep or tune with cheap plans (Δs 0.05, a 50-point TOPP grid) and generated options
+    of their own; in this process (one worker), no scheduler (it would be a network address)."""
+    cmd = draw(st.sampled_from(["sweep", "tune"]))
+    argv = [cmd, "--json", "--method", draw(st.sampled_from(["wpv", "pgv", "acc"])), "--ds", "0.05"]
+    argv += ["--topp-grid", draw(st.one_of(st.just("50"), st.just("50"), SMALL_COUNT))]
+    argv += ["--workers", draw(st.one_of(st.just("1"), st.just("1"), SMALL_COUNT))]
+    if cmd == "sweep":
+        for _ in range(draw(st.integers(0, 2))):
+            argv += ["--grid", draw(axis_text())]
+    else:
+        argv += ["--budget", draw(st.one_of(st.integers(1, 3).map(str), SMALL_COUNT))]
+        if draw(st.booleans()):
+            argv += ["--params", draw(st.one_of(st.sampled_from(["gamma", "delta", "gamma,damping", ",", ""]),
+                                                st.text(max_size=8)))]
+    if draw(st.integers(0, 3)) == 0:
+        argv += ["--scheduler-timeout", draw(NUMBER_TEXT)]
+    return argv
+
+
+@FUZZ
+@given(argv=study_argv())
+def test_fuzz_study_options(argv, tmp_path_factory):
+    d = tmp_path_factory.mktemp("fuzz-study")
+    out = held(run(argv, d), argv)
+    if out is not None:
+        assert not _finite_numbers(out), (_finite_numbers(out), argv)
+
+
+@st.composite
+def run_argv(draw):
+    """labkit execute (the model plant, a short plan) or labkit show with generated options."""
+    if draw(st.booleans()):
+        argv = ["execute", "--json", "--plant", "model", "--ds", "0.02", "--grid", "100"]
+        for opt, values in (("--hold", st.one_of(st.sampled_from(["0", "0.1", "1"]), NUMBER_TEXT)),
+                            ("--bandwidth", st.one_of(st.sampled_from(["20", "50"]), NUMBER_TEXT)),
+                            ("--mismatch", st.one_of(st.sampled_from(["none", "payload=0.5", "friction=0.1",
+                                                                      "torque-delay=0.002", "payload=1,friction=0.1"]),
+                                                     st.text(max_size=16),
+                                                     NUMBER_TEXT.map(lambda v: f"payload={v}"))),
+                            ("--controller", _opt_value("name") | st.sampled_from(["pd", "computed-torque"]))):
+            if draw(st.booleans()):
+                argv += [opt, draw(values)]
+        return argv
+    argv = ["show", draw(st.sampled_from(["lwr4", "planar3r", "ur10", "LWR4"])), "--json"]
+    argv += ["--size", draw(st.one_of(st.just("64x48"), st.builds(lambda w, h: f"{w}x{h}", SMALL_COUNT, SMALL_COUNT),
+                                      st.text(max_size=8)))]
+    for opt, kind in (("--camera", "vector"), ("--q", "vector")):
+        if draw(st.booleans()):
+            argv += [opt, draw(_opt_value(kind))]
+    return argv
+
+
+@FUZZ
+@given(argv=run_argv())
+def test_fuzz_execute_and_show_options(argv, tmp_path_factory):
+    d = tmp_path_factory.mktemp("fuzz-run")
+    if argv[0] == "show":
+        argv = [*argv, "--out", str(d)]
+    out = held(run(argv, d), argv, allow_failed_run=argv[0] == "execute")
+    if out is not None:
+        assert not _finite_numbers(out), (_finite_numbers(out), argv)

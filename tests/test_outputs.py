@@ -277,6 +277,25 @@ def test_two_plans_into_one_folder_never_both_succeed(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["planar3r_line_acc_gamma0.8_phase.png"]
 
 
+@pytest.mark.parametrize("argv, name", [
+    (["grade", "--impl", "solutions", "--step", "1", "--results", "{d}/r.json"], "r.json"),
+    (["sweep", "--ds", "0.05", "--topp-grid", "50", "--method", "wpv", "--grid", "gamma=0:1:2", "--workers", "1",
+      "--out", "{d}/o"], "o"),
+    (["release", "--student", "{d}/h"], "h"),
+], ids=["grade --results", "sweep --out", "release --student"])
+def test_two_runs_of_the_other_commands_never_both_succeed(tmp_path, argv, name):
+    """As for plan: two runs at once into one results file, sweep folder or handout; one is
+    refused with the name (grade's results.json had no lock: both succeeded)."""
+    cmd = [sys.executable, "-m", "labkit", *[a.replace("{d}", str(tmp_path)) for a in argv]]
+    procs = [subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+             for _ in range(2)]
+    res = [(p.wait(300), p.stderr.read()) for p in procs]
+    assert sorted(rc for rc, _ in res) == [0, 2], res
+    err = next(e for rc, e in res if rc == 2).strip()
+    assert len(err.splitlines()) == 1 and name in err and "Traceback" not in err, err
+    assert not [p for p in tmp_path.rglob("*") if ".labkit-" in p.name and p.name != outputs.FOLDER_MARK]
+
+
 # -- interrupts ------------------------------------------------------------------------------------------
 def test_sigint_mid_run_exits_130_and_removes_the_runs_files(tmp_path):
     """SIGINT after the names are claimed (the locks are there) and before the figures exist: one
@@ -394,3 +413,43 @@ def test_the_offence_finder_finds_offences(tmp_path):
         assert len(_offences(src)) == 10, _offences(src)
     finally:
         src.unlink()
+
+
+# -- folder outputs (the student handout) ------------------------------------------------------------------
+def _folder_run(path, files: dict, fail: bool = False, force: bool = False):
+    with outputs.allow_overwrite(force), outputs.session():
+        tmp = outputs.staging_folder(path)
+        for name, text in files.items():
+            (tmp / name).write_text(text)
+        outputs.commit_folder(tmp, path)
+        if fail:
+            raise RuntimeError("the run failed after the folder was in place")
+
+
+def test_a_folder_output_is_replaced_whole_and_put_back_when_the_run_fails(tmp_path):
+    out = tmp_path / "h"
+    _folder_run(out, {"a.txt": "first"})
+    assert (out / "a.txt").read_text() == "first" and (out / outputs.FOLDER_MARK).is_file()
+    with pytest.raises(outputs.OverwriteError):
+        _folder_run(out, {"b.txt": "second"})
+    with pytest.raises(RuntimeError):
+        _folder_run(out, {"b.txt": "second"}, fail=True, force=True)
+    assert sorted(p.name for p in out.iterdir()) == sorted([outputs.FOLDER_MARK, "a.txt"])  # the old one back
+    _folder_run(out, {"b.txt": "second"}, force=True)
+    assert sorted(p.name for p in out.iterdir()) == sorted([outputs.FOLDER_MARK, "b.txt"])
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["h"]  # no staging, backup or lock left
+
+
+def test_a_folder_labkit_did_not_write_is_never_replaced(tmp_path, monkeypatch):
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("keep me")
+    (tmp_path / "f").write_text("a file")
+    monkeypatch.chdir(tmp_path)
+    with outputs.allow_overwrite(True):
+        for path, says in ((mine, ".labkit-folder"), (tmp_path / "f", "a file"), (tmp_path, "current folder"),
+                           (Path("/"), "not a folder name"), (Path("."), "not a folder name")):
+            with pytest.raises(outputs.OutputError) as e:
+                outputs.claim_folder(path)
+            assert says in str(e.value), (path, str(e.value))
+    assert (mine / "notes.txt").read_text() == "keep me"

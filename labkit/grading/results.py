@@ -60,6 +60,10 @@ class ResultsFile:
 
     def __init__(self, path, force: bool = False, placeholder: dict | None = None):
         self.path = check_path(path, force)
+        from labkit import outputs
+
+        with outputs.allow_overwrite(True):  # check_path applied --force; this takes the name's lock, so a
+            outputs.claim(self.path, keep=True)  # second grade into the same results file is refused
         self.tmp = self.path.parent / f".{self.path.name}.labkit-{os.getpid()}-{id(self):x}.tmp"
         flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0)
         try:
