@@ -440,3 +440,29 @@ def test_the_cache_digest_covers_the_compiled_sources_only(tmp_path, monkeypatch
     assert d1 != d0
     (tmp_path / "jit.py").write_text("x = 2\n")
     assert jit.sources_digest() != d1
+
+
+def test_with_numbas_jit_disabled_plan_runs_the_readable_path():
+    """NUMBA_DISABLE_JIT=1 turns @njit into plain Python (no overloads, no cache): labkit then
+    says the compiled scheme is not available and plans with the readable solution, the same t_f."""
+    import json
+    import os
+
+    from conftest import labkit_subprocess  # its environment is USER_ENV, not this process's
+
+    args = ("plan", "--robot", "planar3r", "--task", "line", "--method", "acc", "--ds", "0.01", "--grid", "100",
+            "--json")
+    off = labkit_subprocess(*args, env={"NUMBA_DISABLE_JIT": "1"})
+    assert off.returncode == 0, off.stderr
+    on = labkit_subprocess(*args)
+    assert on.returncode == 0, on.stderr
+    assert abs(json.loads(off.stdout)["tf"] - json.loads(on.stdout)["tf"]) < 1e-9
+    code = ("import labkit.ch2.fast as F, labkit.ch2.fast.jit as J; "
+            "print(F.available(), F.ready(), J.WHY_NOT)")
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_DISABLE_JIT"}
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+                       env={**env, "NUMBA_DISABLE_JIT": "1"})
+    assert p.returncode == 0 and p.stdout.split()[:2] == ["False", "False"] and "NUMBA_DISABLE_JIT" in p.stdout, p

@@ -4,6 +4,7 @@ counts only when the student's own function raised it), a results.json for every
 for degenerate answers, and no measured size in the messages on hidden inputs."""
 from __future__ import annotations
 
+import os
 import json
 import re
 import shutil
@@ -310,7 +311,7 @@ def null_space_projector(J, W=None):
 '''
 
 
-def test_the_compiled_copy_of_the_reference_is_not_importable_by_graded_code(tmp_path):
+def test_the_compiled_copy_of_the_reference_is_not_importable_by_graded_code(tmp_path, monkeypatch):
     """labkit.ch2.fast holds a compiled copy of ex01-ex04's math (weighted_pinv, torque_weight,
     q_gamma, the PGV/WPV/ACC right-hand sides): wrapped in the stubs it once scored ex01 in
     full on hidden inputs. Its import is refused in every mode, its files are absent where the
@@ -319,6 +320,9 @@ def test_the_compiled_copy_of_the_reference_is_not_importable_by_graded_code(tmp
 
     from labkit.sandbox import launch
 
+    # the wrapper sets NUMBA_DISABLE_JIT when it runs in this process (below): put it back after the
+    # test, or every later test's labkit subprocess would run without its compiled kernels
+    monkeypatch.setenv("NUMBA_DISABLE_JIT", os.environ.get("NUMBA_DISABLE_JIT", "0"))
     folder = copy_of(tmp_path, "exercises")
     f = folder / "ex01_pinv.py"
     f.write_text(f.read_text() + STEAL_FAST)

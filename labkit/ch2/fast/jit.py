@@ -18,9 +18,11 @@ except Exception as exc:  # pragma: no cover - numba is a dependency; this is th
     _numba = None
     WHY_NOT = f"numba cannot be imported ({type(exc).__name__}: {exc})"
 else:
-    WHY_NOT = None
+    # NUMBA_DISABLE_JIT=1 makes @njit return the plain function: no overloads, no cache, and the
+    # "compiled" loop would run as slow Python; the readable solution is the better path then
+    WHY_NOT = "numba's JIT is disabled (NUMBA_DISABLE_JIT)" if _numba.config.DISABLE_JIT else None
 
-AVAILABLE = _numba is not None
+AVAILABLE = _numba is not None and WHY_NOT is None
 
 HERE = Path(__file__).resolve().parent
 STAMP = "labkit-fast-sources.sha256"
