@@ -22,6 +22,8 @@ Example:
 """
 from __future__ import annotations
 
+import contextlib
+
 import multiprocessing
 import os
 import signal
@@ -79,6 +81,17 @@ def where_text(where: str) -> str:
         ('in this process', 'on 2 local worker processes')
     """
     return f"in {where}" if where == "this process" else f"on {where}"
+
+
+@contextlib.contextmanager
+def borrowed(pool: "Optional[Pool]", **kwargs) -> Iterator["Pool"]:
+    """``pool`` when the caller gave one (the caller closes it), else a new ``Pool(**kwargs)``
+    closed on the way out (at once, :meth:`Pool.close` with ``abort``, on an error or interrupt)."""
+    if pool is not None:
+        yield pool
+        return
+    with Pool(**kwargs) as own:
+        yield own
 
 
 class Pool:

@@ -30,7 +30,7 @@ from labkit.errors import InputError, Param
 from labkit.study import causes
 from labkit.study.axes import check_axes, points
 from labkit.study.problem import Problem, check_point
-from labkit.study.runner import DEFAULT_TIMEOUT, Pool
+from labkit.study.runner import DEFAULT_TIMEOUT, Pool, borrowed
 from labkit.study.store import RowStore, point_matches
 
 
@@ -107,22 +107,14 @@ def sweep(problem: Problem, axes: list, *, workers: Optional[int] = None, schedu
     if progress is not None and done:
         progress(len(done), total, None)
     t0 = time.perf_counter()
-    own = pool is None
-    pool = pool or Pool(workers=workers, scheduler=scheduler, timeout=timeout)
-    try:
+    with borrowed(pool, workers=workers, scheduler=scheduler, timeout=timeout) as pool:
         for row in pool.run(problem, todo):
             done[row["index"]] = row
             if store is not None:
                 store.add(row)
             if progress is not None:
                 progress(len(done), total, row)
-    except BaseException:
-        if own:
-            pool.close(abort=True)
-        raise
-    where = pool.where
-    if own:
-        pool.close()
+        where = pool.where
     res = SweepResult(problem=problem, axes=list(axes), rows=[done[i] for i in sorted(done)], where=where,
                       resumed=total - len(todo), seconds=time.perf_counter() - t0)
     if store is not None:

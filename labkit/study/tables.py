@@ -21,7 +21,7 @@ from typing import Callable, Optional, Union
 
 from labkit.study.explain import contrast, explain
 from labkit.study.problem import Problem
-from labkit.study.runner import Pool, where_text
+from labkit.study.runner import Pool, borrowed, where_text
 from labkit.study.tune import DEFAULT_BUDGET, tune
 
 #: the budget of the quick variants (what the tests run)
@@ -51,9 +51,7 @@ def tuned_table(name: str, robot: str, tasks, settings: Union[dict, Callable], b
     names = list(methods) if methods else [m.name for m in M.of_chapter(2)]
     load(robot)  # an unknown robot is refused (one line) before any plan is started
     rows, orders, notes = [], [], []
-    own = pool is None
-    pool = pool or Pool(workers=workers)
-    try:
+    with borrowed(pool, workers=workers) as pool:
         for task in tasks:
             st = settings(robot, task) if callable(settings) else settings
             group = []
@@ -77,13 +75,7 @@ def tuned_table(name: str, robot: str, tasks, settings: Union[dict, Callable], b
                 rows.append(row)
                 group.append(row)
             orders.append(_ordering(task, group))
-    except BaseException:
-        if own:
-            pool.close(abort=True)
-        raise
-    where = pool.where
-    if own:
-        pool.close()
+        where = pool.where
     notes += order_notes(orders)
     notes += [
         f"tuned: labkit.study.tune with a budget of {budget} plans per method and task, the same grid and "

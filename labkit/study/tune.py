@@ -37,7 +37,7 @@ from labkit.errors import InputError
 from labkit.study import causes
 from labkit.study.axes import search_dims
 from labkit.study.problem import Problem
-from labkit.study.runner import DEFAULT_TIMEOUT, Pool
+from labkit.study.runner import DEFAULT_TIMEOUT, Pool, borrowed
 
 #: the share of the budget the grid may take
 GRID_SHARE = 0.5
@@ -174,9 +174,7 @@ def tune(problem: Problem, names: Optional[list] = None, budget: int = DEFAULT_B
     dims = search_dims(problem.record, names)
     problem.check()
     base = problem.base_params()
-    own = pool is None
-    pool = pool or Pool(workers=workers, scheduler=scheduler, timeout=timeout)
-    try:
+    with borrowed(pool, workers=workers, scheduler=scheduler, timeout=timeout) as pool:
         srch = _Search(problem, dims, budget, pool, progress)
         start_point = {d.name: float(getattr(base, d.name)) for d in dims}
         start = srch.run([start_point], "start")[0]
@@ -225,12 +223,6 @@ def tune(problem: Problem, names: Optional[list] = None, budget: int = DEFAULT_B
                     h *= 0.5
             finished.append(center)
         where = pool.where
-    except BaseException:
-        if own:
-            pool.close(abort=True)
-        raise
-    if own:
-        pool.close()
     ok = [r for r in srch.history if r["tf"] is not None]
     best_row = min(ok, key=lambda r: (r["tf"], r["index"])) if ok else None
     params = {}
