@@ -500,6 +500,20 @@ def _clean_stale(key: Path) -> None:
             _unlink(key.parent / n)
 
 
+def _take(p: Path, key: Path, keep: bool = False) -> _Claim:
+    """The lock on ``key``'s name, once the folder has room and a stale temporary of a killed run
+    is gone; the lock is let go again if either check fails."""
+    lock = key.parent / f".{key.name}{_LOCK}"
+    c = _Claim(path=p, key=key, lock=lock, fd=_lock(lock, p), keep=keep, force=_allow)
+    try:
+        _check_space(key.parent, p.parent)
+        _clean_stale(key)
+    except BaseException:
+        _release(c)
+        raise
+    return c
+
+
 def claim(path, keep: bool = False) -> Path:
     """Check and reserve ``path`` before the work that will write it; returns it.
 
@@ -528,15 +542,7 @@ def claim(path, keep: bool = False) -> Path:
     if st is not None and stat.S_ISREG(st.st_mode) and os.geteuid() != 0 and not os.access(key, os.W_OK):
         raise OutputError(f"{p} is read-only: make it writable (chmod u+w) or give another name",
                           name=str(p), path=str(p))
-    lock = key.parent / f".{key.name}{_LOCK}"
-    fd = _lock(lock, p)
-    c = _Claim(path=p, key=key, lock=lock, fd=fd, keep=keep, force=_allow)
-    try:
-        _check_space(key.parent, p.parent)
-        _clean_stale(key)
-    except BaseException:
-        _release(c)
-        raise
+    c = _take(p, key, keep)
     if s is None:
         _release(c)  # no run to hold it for: the name was checked
     else:
@@ -602,15 +608,7 @@ def claim_folder(path) -> Path:
         if not _allow and not mine:
             raise OverwriteError(f"{p} exists: rerun with --force to replace it, or give another folder",
                                  name=str(p), path=str(p))
-    lock = key.parent / f".{key.name}{_LOCK}"
-    fd = _lock(lock, p)
-    c = _Claim(path=p, key=key, lock=lock, fd=fd, force=_allow)
-    try:
-        _check_space(key.parent, p.parent)
-        _clean_stale(key)
-    except BaseException:
-        _release(c)
-        raise
+    c = _take(p, key)
     _FOLDERS.add(key)
     if s is None:
         _release(c)
