@@ -8,6 +8,7 @@ import doctest
 import importlib
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,6 +18,7 @@ from labkit.errors import InputError
 from labkit.study.problem import Problem
 from labkit.study.tune import GRID_SHARE, tune
 
+REPO = Path(__file__).resolve().parents[1]
 COARSE = ["--ds", "0.02", "--topp-grid", "50"]
 
 
@@ -135,6 +137,26 @@ def test_compare_tuned_from_any_start_writes_table_and_figures(tmp_path):
         assert x["tf"] > d["collocation"]["tf"]
     for f in ("compare_strobe.png", "compare_profiles.png"):
         assert (tmp_path / f).stat().st_size > 10_000
+
+
+def test_compare_runs_on_a_robot_file_in_the_workers_too():
+    """``--robot-file``: the collocation and every method on the user's robot; the tuning's two
+    workers read the robot from its file (they are other processes)."""
+    from labkit.model.robotfile import load_robot_file
+
+    f = REPO / "examples" / "robots" / "planar4r.toml"
+    r = run("compare", "--robot-file", str(f), "--q0", "0.6,0.5,0.4,0.3", "--xf", "0.9,0.5", "--methods", "pgv",
+            "--tune", "--budget", "4", "--workers", "2", "--quick", "--json")
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout)
+    assert d["robot"] == "planar4r" and len(d["q0"]) == 4
+    rob = load_robot_file(f)
+    for q in (d["collocation"]["q_final"], d["rows"][0]["q_final"]):  # both end on the goal, on this robot's f(q)
+        assert np.allclose(rob.fk(np.asarray(q)), [0.9, 0.5], atol=2e-3)
+    (row,) = d["rows"]
+    assert row["tuned"] and 0 < row["plans"] <= 4 and row["tf"] > d["collocation"]["tf"]
+    one_line(run("compare", "--robot", "ur10", "--robot-file", str(f), "--q0", "0,0,0,0", "--xf", "1,1"),
+             "give either --robot or --robot-file, not both")
 
 
 @pytest.mark.parametrize("args, says", [

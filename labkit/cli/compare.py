@@ -5,6 +5,7 @@ Example (shell):
     labkit compare --task 1                                  # Table 2.2's Task 1 with Table 2.3's parameters
     labkit compare --q0 pi/4,pi/4,pi/4 --xf -0.4,0.4 --tune --budget 100 --out figs/
     labkit compare --q0 pi/4,pi/4,pi/4 --xf 0,-1 --methods acc,wpv --set acc.gamma=0.5 --json
+    labkit compare --robot-file examples/robots/planar4r.toml --q0 0.6,0.5,0.4,0.3 --xf 0.9,0.5 --quick
 """
 from __future__ import annotations
 
@@ -49,7 +50,10 @@ def register(app):
     # the short help is set here: click ends it at the first ". ", which is inside "Fig. 2.3"
     @app.command("compare", short_help="Thesis Fig. 2.3: the global optimum against the two-step methods.")
     def compare_cmd(
-        robot: str = typer.Option("planar3r", "--robot", help="the robot (the thesis' comparison uses planar3r)"),
+        robot: Optional[str] = typer.Option(None, "--robot", help="the robot (default planar3r, the thesis' "
+                                                                  "comparison's)"),
+        robot_file: Optional[Path] = typer.Option(None, "--robot-file", help="your own robot (TOML; docs/robots.md, "
+                                                                             "'Your own robot') instead of --robot"),
         task: Optional[str] = typer.Option(None, "--task", help="Table 2.2's task 1, 2 or 3: its q0 and x_f, with "
                                                                 "Table 2.3's parameters"),
         q0: Optional[str] = typer.Option(None, "--q0", help="start configuration v1,..,vn [rad] (pi allowed), at rest"),
@@ -87,11 +91,11 @@ def register(app):
         from labkit.cli.app import console, out_dir, parse_vector, print_json
         from labkit.cli.sweep import progress_bar
         from labkit.errors import InputError
-        from labkit.model.robot import load
+        from labkit.model.robotfile import robot_for_task
         from labkit.study import compare as C
         from labkit.study.store import to_json, write_atomic
 
-        rob = load(robot)
+        rob = robot_for_task(robot, robot_file)
         params = {}
         name = ""
         if task is not None:

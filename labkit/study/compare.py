@@ -21,6 +21,8 @@ Example:
 """
 from __future__ import annotations
 
+from pathlib import Path
+
 import sys
 from dataclasses import dataclass, field
 from typing import Optional
@@ -200,6 +202,12 @@ def compare(robot="planar3r", q0=None, xf=None, qf=None, methods=None, params: O
             pool.close(abort=sys.exc_info()[0] is not None)
 
 
+def _file_of(rob) -> Optional[str]:
+    """The robot file ``rob`` was read from, as an absolute path (None for a registered robot)."""
+    src = getattr(rob.spec, "source_file", "")
+    return str(Path(src).expanduser().resolve()) if src else None
+
+
 def _compare(rob, q0, xf, qf, names, params, tune, budget, N, scheme, ds, grid, tau_scale, qd_scale, impl, pool,
              name, progress) -> CompareResult:
     from labkit.ch2 import collocation as C
@@ -217,7 +225,9 @@ def _compare(rob, q0, xf, qf, names, params, tune, budget, N, scheme, ds, grid, 
                         settings=settings, name=name)
     for m in names:
         base = params.get(m, {})
-        prob = Problem(robot=rob.name, method=m, task=None, path=path, q0=tuple(q0), params=dict(base),
+        # a robot from a file is read again by each worker from its file
+        prob = Problem(robot=rob.name, robot_file=_file_of(rob), method=m,
+                       task=None, path=path, q0=tuple(q0), params=dict(base),
                        impl=impl, tau_scale=float(tau_scale), qd_scale=float(qd_scale), velocity_limits=True,
                        ds=float(ds), grid=int(grid))
         run = MethodRun(method=m, params=dict(base))
