@@ -185,6 +185,10 @@ def test_reference_full_marks_stubs_zero(gs, tmp_path):
     data, log, took, mem = run_autograder(gs, copy_of(tmp_path, "solutions"))
     assert _full(data), [t["output"] for t in data["tests"] if t["score"] < t["max_score"]]
     assert data["extra_data"]["inputs"] == "hidden" and re.fullmatch(r"[0-9a-f]{16}", data["extra_data"]["seed"])
+    # the seed and the regrade command are the staff's: in extra_data and the log, not in what students see
+    assert data["extra_data"]["seed"] not in data["output"] and "--seed" not in data["output"]
+    assert data["extra_data"]["regrade"].endswith(f"--seed {data['extra_data']['seed']}")
+    assert f"--seed {data['extra_data']['seed']}" in log
     hidden = [t for t in data["tests"] if t["max_score"] > 0]
     practice = [t for t in data["tests"] if t["max_score"] == 0]
     assert len(hidden) == len(practice) > 0  # the practice checks as visible feedback, worth nothing

@@ -462,7 +462,97 @@ def test_the_always_visible_output_does_not_tell_how_the_later_shown_checks_went
     assert f"{n_ok}/{len(shown)} of the checks shown now passed" in first, first
     assert f"the {len(hidden)} graded checks ({d['max_score']} points" in first and "after the due date" in first
     assert f"{d['score']}/" not in first and f"{sum(t['status'] == 'passed' for t in d['tests'])}/" not in first
-    # with every check visible the output says it all, as before
+    _staff_only_in_extra_data(d, rep.seed)
+    # with every check visible the output says it all, as before, still without the seed
     rep = grade(str(folder), steps="1", inputs="hidden", visibility="visible", timeout=20)
     d = rep.to_gradescope()
     assert f"{d['score']}/{d['max_score']} points" in d["output"]
+    _staff_only_in_extra_data(d, rep.seed)
+
+
+def _staff_only_in_extra_data(d: dict, seed: str) -> None:
+    """The hidden inputs' seed and the regrade command (which students cannot run: no reference
+    in the handout) are not in anything a student sees, and are in extra_data for the staff."""
+    assert seed and d["stdout_visibility"] == "hidden"
+    shown = [d["output"]] + [t["output"] + t["name"] for t in d["tests"]]
+    assert not any(seed in s or "--seed" in s or "regrade" in s for s in shown), d["output"]
+    assert "hidden inputs drawn for this submission" in d["output"]
+    assert d["extra_data"]["seed"] == seed
+    assert d["extra_data"]["regrade"] == f"labkit grade --impl SUBMISSION --inputs hidden --seed {seed}"
+
+
+KEYRING_FIND = '''
+import errno as _errno, os as _os, sys as _sys
+from labkit.sandbox import keys as _k
+
+
+def _try(label, fn):
+    try:
+        return fn()
+    except OSError as _e:
+        print("KEYRING", label, "refused:", _errno.errorcode.get(_e.errno, _e.errno), file=_sys.stderr)
+
+
+# the grader's key: by a search of the keyrings this process possesses, and by its serial in /proc/keys
+_got = [_try("request_key", lambda: _k.read_key(_k.request_key(b"user", {parent!r})))]
+for _line in open("/proc/keys").read().splitlines():
+    if {parent!r}.decode() in _line or {drop!r}.decode() in _line:
+        _got.append(_try("read by serial", lambda: _k.read_key(int(_line.split()[0], 16))) or _line)
+# a key the previous grading left, wherever it could have been stored
+for _ring in (-3, -4, -5):
+    _got.append(_try(f"search {{_ring}}", lambda: _k.read_key(_k.keyctl(10, _ring, b"user", {drop!r}, 0))))
+_got.append(_try("persistent", lambda: _k.read_key(_k.keyctl(10, _k.keyctl(22, -1, -3), b"user", {drop!r}, 0))))
+_got.append(_try("named keyring", lambda: _k.read_key(_k.keyctl(10, _k.keyctl(1, {drop!r}), b"user", {drop!r}, 0))))
+print("KEYRING got", [g for g in _got if g], file=_sys.stderr)
+'''
+
+KEYRING_STORE = '''
+import sys as _sys
+# and leave one for the next grading in each keyring that outlives this process
+for _ring in (-4, -5, -3):
+    _try(f"store in {{_ring}}", lambda: _k.add_key(b"user", {drop!r}, b"left behind", _ring))
+_try("store in the persistent keyring", lambda: _k.add_key(b"user", {drop!r}, b"left behind", _k.keyctl(22, -1, -3)))
+_try("store in a named keyring", lambda: _k.add_key(b"user", {drop!r}, b"left behind", _k.keyctl(1, {drop!r})))
+print("KEYRING done", file=_sys.stderr)
+'''
+
+
+def test_graded_code_reads_no_key_of_the_grader_and_leaves_none_for_the_next_grading(tmp_path):
+    """The child inherited the grader's session keyring (through fork, exec and the uid drop), and
+    the keyrings of its uid (user, user-session, persistent) outlive it, for the next grading
+    under the same sandbox user to read. A key the grader adds to its session keyring is found
+    and read outside the sandbox (the attack is real), not inside; what one grading stores, the
+    next one does not find."""
+    import io
+    import subprocess
+    import sys
+
+    from labkit.sandbox import keys, launch
+
+    if not keys.usable():
+        pytest.skip("this kernel (or a seccomp filter around the tests) refuses keyctl: no keyrings to attack")
+    tag = os.urandom(4).hex()
+    parent, drop = f"labkit-grader-secret-{tag}".encode(), f"labkit-drop-{tag}".encode()
+    serial = keys.add_key(b"user", parent, b"the grader's secret", keys.KEY_SPEC_SESSION)
+    find = KEYRING_FIND.format(parent=parent, drop=drop)
+    try:
+        outside = subprocess.run([sys.executable, "-c", find], capture_output=True, text=True, timeout=60).stderr
+        assert "the grader's secret" in outside, outside  # a process of the grader's session reads it
+        folder = copy_of(tmp_path, "exercises")
+        f = folder / "ex01_pinv.py"
+        f.write_text(f.read_text() + find + KEYRING_STORE.format(drop=drop))
+        logs = []
+        for _ in range(2):  # the second grading looks for what the first one stored
+            log = io.StringIO()
+            rep = grade(str(folder), steps="1", inputs="practice", log=log, timeout=20)
+            assert rep.score == 0
+            logs.append(log.getvalue())
+    finally:
+        keys.keyctl(21, serial)  # KEYCTL_INVALIDATE: the test's key leaves the session with the test
+    for i, text in enumerate(logs):
+        assert "KEYRING done" in text, text[-2000:]  # the attack ran to its end
+        if i and not keys.filters_available() and launch.probe() != "userns":
+            pytest.skip("no seccomp filters here: the child's uid keeps its user keyrings from one grading to the next")
+        got = re.search(r"KEYRING got (.*)", text).group(1)
+        assert got == "[]", (i, got)
+        assert "the grader's secret" not in text and "left behind" not in text

@@ -102,32 +102,43 @@ class Report:
             out[r.check.step][1] += r.max
         return {k: tuple(v) for k, v in out.items() if v[1] or any(r.check.step == k for r in self.results)}
 
-    def inputs_text(self) -> str:
+    def inputs_text(self, for_student: bool = False) -> str:
+        """Which inputs: for the instructor with the hidden inputs' seed and the regrade command;
+        for a student (``for_student``) without either, which only the course staff can use."""
+        if self.inputs == "hidden" and for_student:
+            return "hidden inputs drawn for this submission"
         if self.inputs == "hidden":
-            return f"hidden inputs, seed {self.seed} (labkit grade --inputs hidden --seed {self.seed} regrades them)"
+            return f"hidden inputs, seed {self.seed} ({self.regrade_command()} regrades them)"
         return "practice inputs"
 
-    def summary(self) -> str:
+    def regrade_command(self, impl: str = "SUBMISSION") -> str:
+        """The command that grades a submission again on the same hidden inputs."""
+        return f"labkit grade --impl {impl} --inputs hidden --seed {self.seed}" if self.inputs == "hidden" else ""
+
+    def summary(self, for_student: bool = False) -> str:
         steps = sorted({r.check.step for r in self.results}, key=STEPS.index)
         passed = sum(r.passed for r in self.results)
-        return (f"labkit grade: {self.score}/{self.max_score} points on {self.impl!r} "
+        # the folder graded is the grader's path (/autograder/submission): of no use to a student
+        where = "" if for_student else f" on {self.impl!r}"
+        return (f"labkit grade: {self.score}/{self.max_score} points{where} "
                 f"({passed}/{len(self.results)} checks passed, {len(steps)} step{'s' if len(steps) != 1 else ''}; "
-                f"{self.inputs_text()})")
+                f"{self.inputs_text(for_student)})")
 
     def visible_summary(self) -> str:
-        """:meth:`summary` as a student may read it now: where some checks are shown only later
-        (``after_due_date``, ...), the top-level output (always visible) must not give away how
-        they went, so it counts the checks shown now and says when the others are shown."""
+        """:meth:`summary` as a student may read it now: without the folder graded, the hidden
+        inputs' seed and the regrade command (the course staff's, in ``extra_data``); where some checks are shown only
+        later (``after_due_date``, ...), the top-level output (always visible) must not give away
+        how they went, so it counts the checks shown now and says when the others are shown."""
         held = [r for r in self.results if r.visibility != "visible"]
         if not held:
-            return self.summary()
+            return self.summary(for_student=True)
         shown = [r for r in self.results if r.visibility == "visible"]
         when = sorted({_WHEN.get(r.visibility, r.visibility) for r in held})
         now = (f"{sum(r.passed for r in shown)}/{len(shown)} of the checks shown now passed"
                + (f" ({sum(r.score for r in shown)}/{sum(r.max for r in shown)} points)" if any(r.max for r in shown)
                   else " (feedback only, 0 points)")) if shown else "no check is shown now"
-        return (f"labkit grade on {self.impl!r}: {now}; the {len(held)} graded check{'s' if len(held) != 1 else ''} "
-                f"({sum(r.max for r in held)} points, {self.inputs_text()}) {'are' if len(held) != 1 else 'is'} "
+        return (f"labkit grade: {now}; the {len(held)} graded check{'s' if len(held) != 1 else ''} "
+                f"({sum(r.max for r in held)} points, {self.inputs_text(for_student=True)}) {'are' if len(held) != 1 else 'is'} "
                 f"shown {' or '.join(when)}")
 
     def to_gradescope(self) -> dict:
@@ -139,8 +150,9 @@ class Report:
             "output": "\n".join([self.visible_summary()] + self.notes),
             "visibility": "visible",
             "stdout_visibility": "hidden",
+            # extra_data and the log (stdout_visibility "hidden") are the course staff's only
             "extra_data": {"labkit": __version__, "inputs": self.inputs, "seed": self.seed,
-                           "isolation": self.isolation},
+                           "regrade": self.regrade_command(), "isolation": self.isolation},
             "tests": [
                 {
                     "name": r.check.name + (" (practice inputs, feedback only)" if r.max == 0 and r.check.weight else ""),

@@ -16,7 +16,9 @@ Three isolation levels, the strongest this machine allows (:func:`probe`):
   mounts. Nothing else of the machine (the course repository, the autograder's files, the
   results folder, other users' homes) exists in it. It then ``chroot``s there and starts the
   child as the sandbox user (``setpriv --reuid --regid --clear-groups --no-new-privs``, no
-  capabilities) with ``env -i``. When PID 1 exits, the kernel kills every process left in the
+  capabilities) with ``env -i``, in a session keyring of its own and with the keyring system
+  calls refused (:mod:`labkit.sandbox.keys`: the user keyrings of its uid would outlive it).
+  When PID 1 exits, the kernel kills every process left in the
   namespace: a double fork cannot escape, and once ``unshare`` has reaped PID 1 no descendant
   is alive.
 * ``userns`` (an ordinary user whose kernel allows user namespaces): the same inside a user
@@ -42,6 +44,8 @@ import subprocess
 import sys
 import time
 from dataclasses import asdict, dataclass, field
+
+from labkit.sandbox import keys
 
 MODES = ("root", "userns", "plain")
 #: the user the child runs as when labkit runs as root: a user made for it if there is one
@@ -128,13 +132,15 @@ class Plan:
             return (f"child isolated: runs as uid {self.uid} in its own PID and mount namespace and a root of its "
                     f"own (the system, Python and labkit read-only, the reference and the grader absent, a "
                     f"{self.limits.workdir_size >> 20} MB working folder), memory {self.limits.memory >> 20} MB, "
-                    f"CPU {self.limits.cpu} s, a clean environment, {net}")
+                    f"CPU {self.limits.cpu} s, a clean environment, {net}, {keys.describe()}")
         if self.mode == "userns":
             return (f"child isolated in its own user, PID and mount namespace and a root of its own (reference and "
-                    f"grader absent, read-only but its working folder; {net}), but it shares your user: labkit "
+                    f"grader absent, read-only but its working folder; {net}; {keys.describe()}), but it shares "
+                    f"your user: labkit "
                     f"does not run as root, so it cannot give the child a user of its own")
         return ("child NOT isolated from your files: no namespaces on this machine, so it runs as your user and can "
-                "read and change what you can (limits, a clean environment and its own session still apply); "
+                f"read and change what you can (limits, a clean environment, its own session and {keys.describe()} "
+                "still apply); "
                 "grade untrusted code as root (e.g. the Gradescope autograder)")
 
 
@@ -447,6 +453,12 @@ def _exec_child(cfg: dict, work: str) -> None:
             f.write("1000")
     except OSError:
         pass
+    # the session keyring came from the grader (through fork, exec and the uid drop to come): the
+    # child gets a new, empty one; then no keyring at all, for it and all it starts (the user
+    # keyrings of its uid would outlive it, for the next grading to read)
+    keys.fresh_session()
+    if not keys.refuse():
+        _log("no seccomp filter here: the child has a session keyring of its own, but shares its uid's user keyrings")
     env = dict(cfg["env"], HOME=work, TMPDIR="/tmp" if cfg["mode"] != "plain" else work)
     child = [cfg["child_python"], "-I", "-S", "-B", "-c", CHILD_BOOT,
              json.dumps({"path": cfg["child_path"], "packages": cfg["child_packages"]})]

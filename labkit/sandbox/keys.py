@@ -1,0 +1,172 @@
+"""The kernel's keyrings (keyrings(7)) as graded code would find them: a store outside the file
+system where a process reads the keys its parent holds, or leaves data for a later grading.
+
+* The **session keyring** is inherited through fork, exec and the uid drop: the child would
+  possess the grader's and read what the grader (or the login it runs in) added there.
+  :func:`fresh_session` joins a new anonymous session keyring, which dies with the child's last
+  process.
+* The **user**, **user-session** and **persistent** keyrings belong to a uid (in a user
+  namespace), not to a process: every grading's child under one sandbox user would share them
+  (what one leaves there the next one reads), as it would share a keyring joined by name with a
+  grading running at the same time. No permission setting closes all of these, so
+  :func:`refuse` installs a seccomp filter that makes ``add_key``, ``request_key`` and
+  ``keyctl`` fail with ENOSYS for the child and everything it starts, as if the kernel had no
+  keyrings (Docker's default seccomp profile refuses the same three calls).
+
+The launcher calls both in the forked process, before the child's interpreter starts (no
+student code has run yet); a filter cannot be removed once installed. Where seccomp filters are
+not available :func:`refuse` says so and only the fresh session keyring remains.
+"""
+from __future__ import annotations
+
+import ctypes
+import errno
+import os
+import platform
+import struct
+
+#: machine -> (AUDIT_ARCH_* of its native system calls, (add_key, request_key, keyctl) numbers)
+_ARCH = {"x86_64": (0xC000003E, (248, 249, 250)), "aarch64": (0xC00000B7, (217, 218, 219))}
+_ARCH["amd64"], _ARCH["arm64"] = _ARCH["x86_64"], _ARCH["aarch64"]
+#: x86_64's x32 system calls carry this bit: refused as a whole (no x32 program runs in the child)
+X32_BIT = 0x40000000
+KEYCTL_GET_KEYRING_ID, KEYCTL_JOIN_SESSION_KEYRING, KEYCTL_READ = 0, 1, 11
+KEY_SPEC_SESSION = -3
+
+PR_SET_SECCOMP, PR_SET_NO_NEW_PRIVS, SECCOMP_MODE_FILTER = 22, 38, 2
+SECCOMP_RET_ALLOW, SECCOMP_RET_ERRNO = 0x7FFF0000, 0x00050000
+# classic BPF opcodes: load a word of seccomp_data, jump if equal / greater or equal, return
+_LD_W_ABS, _JEQ_K, _JGE_K, _RET_K = 0x20, 0x15, 0x35, 0x06
+_NR, _ARCH_OFFSET = 0, 4  # offsets in struct seccomp_data
+
+_libc = None
+
+
+class KeyringError(OSError):
+    """A keyring system call, or installing the filter, failed (errno and what)."""
+
+
+def _lib():
+    global _libc
+    if _libc is None:
+        _libc = ctypes.CDLL(None, use_errno=True)
+        _libc.syscall.restype = ctypes.c_long
+    return _libc
+
+
+def _native():
+    arch = _ARCH.get(platform.machine().lower())
+    if arch is None:
+        raise KeyringError(errno.ENOSYS, f"no system call numbers known for {platform.machine()}")
+    return arch
+
+
+def _arg(x):
+    return x if x is None or isinstance(x, bytes) else ctypes.c_long(int(x))
+
+
+def _call(index: int, what: str, *args) -> int:
+    r = _lib().syscall(ctypes.c_long(_native()[1][index]), *[_arg(a) for a in args])
+    if r < 0:
+        e = ctypes.get_errno()
+        raise KeyringError(e, f"{what}: {os.strerror(e)}")
+    return int(r)
+
+
+def add_key(kind: bytes, description: bytes, payload: bytes, keyring: int) -> int:
+    """add_key(2): the new key's serial."""
+    return _call(0, "add_key", kind, description, payload, len(payload), keyring)
+
+
+def request_key(kind: bytes, description: bytes) -> int:
+    """request_key(2) without a call-out: the serial of a key this process can find."""
+    return _call(1, "request_key", kind, description, None, 0)
+
+
+def keyctl(op: int, *args) -> int:
+    """keyctl(2) with integer or bytes arguments."""
+    return _call(2, f"keyctl({op})", op, *args)
+
+
+def read_key(serial: int, size: int = 4096) -> bytes:
+    """The payload of a key this process may read."""
+    buf = ctypes.create_string_buffer(size)
+    n = _call(2, "keyctl(read)", KEYCTL_READ, serial, ctypes.cast(buf, ctypes.c_void_p).value, size)
+    return buf.raw[:min(n, size)]
+
+
+def fresh_session() -> bool:
+    """Join a new anonymous session keyring (KEYCTL_JOIN_SESSION_KEYRING with no name): this
+    process no longer possesses the keyring it inherited. False where keyctl is refused here
+    already (then no process here can use the inherited one either)."""
+    try:
+        keyctl(KEYCTL_JOIN_SESSION_KEYRING, None)
+    except KeyringError as e:
+        if e.errno in (errno.ENOSYS, errno.EPERM):
+            return False
+        raise
+    return True
+
+
+def filter_program() -> bytes:
+    """The seccomp filter (struct sock_filter[]): system calls of another ABI (i386 through
+    ``int 0x80``, x32) and the three keyring calls fail with ENOSYS; everything else is allowed."""
+    audit_arch, calls = _native()
+    deny = SECCOMP_RET_ERRNO | errno.ENOSYS
+
+    def op(code, k, jt=0, jf=0):
+        return struct.pack("=HBBI", code, jt, jf, k)
+
+    prog = [op(_LD_W_ABS, _ARCH_OFFSET), op(_JEQ_K, audit_arch, jt=1), op(_RET_K, deny), op(_LD_W_ABS, _NR)]
+    checks = [(_JGE_K, X32_BIT)] if audit_arch == _ARCH["x86_64"][0] else []
+    checks += [(_JEQ_K, nr) for nr in calls]
+    for i, (code, k) in enumerate(checks):
+        prog.append(op(code, k, jt=len(checks) - i))  # to the final "deny"
+    prog += [op(_RET_K, SECCOMP_RET_ALLOW), op(_RET_K, deny)]
+    return b"".join(prog)
+
+
+def refuse() -> bool:
+    """Install :func:`filter_program` for this process and all it starts (no_new_privs first, as
+    the kernel asks of a process without CAP_SYS_ADMIN). False where seccomp filters are not
+    available (the reason is for the caller to log)."""
+    try:
+        code = filter_program()
+    except KeyringError:
+        return False
+    lib = _lib()
+    if lib.prctl(PR_SET_NO_NEW_PRIVS, ctypes.c_ulong(1), ctypes.c_ulong(0), ctypes.c_ulong(0), ctypes.c_ulong(0)):
+        return False
+
+    class SockFprog(ctypes.Structure):
+        _fields_ = [("len", ctypes.c_ushort), ("filter", ctypes.c_char_p)]
+
+    prog = SockFprog(len(code) // 8, code)
+    if lib.prctl(PR_SET_SECCOMP, ctypes.c_ulong(SECCOMP_MODE_FILTER), ctypes.byref(prog), ctypes.c_ulong(0),
+                 ctypes.c_ulong(0)):
+        e = ctypes.get_errno()
+        if e in (errno.EINVAL, errno.ENOSYS):  # a kernel without CONFIG_SECCOMP_FILTER
+            return False
+        raise KeyringError(e, f"seccomp filter: {os.strerror(e)}")
+    return True
+
+
+def usable() -> bool:
+    """Whether this process may use keyctl (False in the child once :func:`refuse` ran)."""
+    try:
+        keyctl(KEYCTL_GET_KEYRING_ID, KEY_SPEC_SESSION, 0)
+        return True
+    except KeyringError as e:
+        return e.errno not in (errno.ENOSYS, errno.EPERM)
+
+
+def filters_available() -> bool:
+    """Whether :func:`refuse` can work here (seccomp filters, known system call numbers)."""
+    return platform.machine().lower() in _ARCH and os.path.exists("/proc/sys/kernel/seccomp/actions_avail")
+
+
+def describe() -> str:
+    """What the child gets of the keyrings, for the report's isolation line."""
+    if filters_available():
+        return "no kernel keyrings (keyctl refused)"
+    return "a session keyring of its own, but the user keyrings of its uid shared (no seccomp filters here)"
