@@ -142,6 +142,12 @@ def test_example_in_robots_plan_execute_show(tmp_path):
     r = run("show", "--robot-file", str(EXAMPLE), "--out", str(tmp_path))
     assert r.returncode == 0, r.stderr
     assert (tmp_path / "planar4r.png").is_file()
+    # the figures of a task file named after its robot do not repeat the robot's name
+    r = run("plan", "--robot-file", str(EXAMPLE), "--task-file", str(TASK), "--ds", "0.002", "--grid", "400",
+            "--out", str(tmp_path / "plan"), "--figures", "phase")
+    assert r.returncode == 0, r.stderr
+    (fig,) = [f.name for f in (tmp_path / "plan").iterdir()]
+    assert fig.startswith("planar4r_line_acc") and fig.endswith("_phase.png"), fig
 
 
 def test_example_tracks_in_the_ch3_loop():

@@ -83,7 +83,7 @@ def execute_cmd(**kw):
             pr = plan_from_options(**opts, robot_obj=rob)
         from labkit.figures import labels  # the figures' names: robot, task, method and its parameters
 
-        ex_stem = f"{pr.robot.name}_{pr.task}_{labels.tag(pr.method_record, pr.params)}_executed".replace("/", "-")
+        ex_stem = labels.stem(pr.robot.name, pr.task, labels.tag(pr.method_record, pr.params), "executed")
         targets = []
         if folder is not None:
             targets = [folder / f"{ex_stem}_{w}.png" for w in which] + media.paths(settings, folder, ex_stem)

@@ -180,7 +180,7 @@ def expected_stem(robot_obj=None, **options):
         if path is None and task is not None and kwargs.get("task_defaults", True):
             base = dict(plan_tasks.get(rob.name, task).params.get(m.name, {}))
         p = m.make_params({k: v for k, v in kwargs.items() if k in m.param_names()}, base=base)
-        return f"{rob.name}_{name}_{labels.tag(m, p)}".replace("/", "-")
+        return labels.stem(rob.name, name, labels.tag(m, p))
     except (LabkitError, KeyError, TypeError, ValueError):
         return None
 

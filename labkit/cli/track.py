@@ -18,6 +18,7 @@ import typer
 from labkit import budget
 from labkit import impl as impl_mod
 from labkit.cli import choices as _choices
+from labkit.figures import labels
 
 #: the figures ``--out`` writes
 FIGURES = ("norms", "joints", "strobe", "sweep")
@@ -276,13 +277,13 @@ def register(app):
                 for f in figure_paths(rob, tk, methods, folder).values():
                     outputs.claim(f)
                 for m in methods:
-                    for f in media.paths(settings, folder, f"{rob.name}_{tk.name}_{m.name}_tracked"):
+                    for f in media.paths(settings, folder, labels.stem(rob.name, tk.name, m.name, "tracked")):
                         outputs.claim(f)
             runs = _run_all(rob, tk, methods, kw, given, as_json)
             figs = [] if folder is None else write_figures(rob, tk, runs, folder)
             for run in runs if settings else []:  # the arm under each controller, animated
                 cap = f"{run.record.label} on {rob.name} '{tk.name}' (Ch. 3): {run.status}"
-                figs += media.write(settings, rob, run.t, run.q, folder, f"{rob.name}_{tk.name}_{run.method}_tracked",
+                figs += media.write(settings, rob, run.t, run.q, folder, labels.stem(rob.name, tk.name, run.method, "tracked"),
                                     cap, path_xyz=run.x_d[::5], extra={"method": run.method, "status": run.status})
         rows = [summary(r) for r in runs]
         for r in rows:
@@ -446,14 +447,13 @@ def _print_sweep(console, rob, tk, rec, rows, figs, p) -> None:
 
 def figure_paths(rob, tk, methods, folder: Path) -> dict[str, Path]:
     """Where :func:`write_figures` puts each figure (norms, joints, strobe) for these methods."""
-    base = f"{rob.name}_{tk.name}"
     tag = methods[0].name if len(methods) == 1 else "all"
-    return {k: Path(folder) / f"{base}_{tag}_{k}.png" for k in FIGURES if k != "sweep"}
+    return {k: Path(folder) / f"{labels.stem(rob.name, tk.name, tag, k)}.png" for k in FIGURES if k != "sweep"}
 
 
 def sweep_figure_path(rob, tk, rec, folder: Path) -> Path:
     """Where :func:`write_sweep_figure` puts the sweep's figure."""
-    return Path(folder) / f"{rob.name}_{tk.name}_{rec.name}_sweep.png"
+    return Path(folder) / f"{labels.stem(rob.name, tk.name, rec.name, 'sweep')}.png"
 
 
 def write_figures(rob, tk, runs, folder: Path) -> list[Path]:

@@ -234,7 +234,7 @@ def write_figures(ex, folder, which=FIGURES) -> list:
 def stem(ex) -> str:
     from labkit.figures import labels
 
-    return f"{ex.robot.name}_{ex.plan.task}_{labels.tag(ex.plan.method_record, ex.plan.params)}_executed".replace("/", "-")
+    return labels.stem(ex.robot.name, ex.plan.task, labels.tag(ex.plan.method_record, ex.plan.params), "executed")
 
 
 def save_table_2_8(rows, path, title: str = ""):

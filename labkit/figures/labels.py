@@ -74,6 +74,18 @@ def title(record, p) -> str:
     return ", ".join([head] + parts[1:])
 
 
+def stem(robot: str, task, *rest: str) -> str:
+    """A file-name stem ``robot_task_rest…``; a task already named after its robot (a task file
+    ``planar4r_line.toml`` for the robot ``planar4r``) does not repeat it.
+
+        >>> stem("planar3r", "line", "pgv_delta5"), stem("planar4r", "planar4r_line", "acc")
+        ('planar3r_line_pgv_delta5', 'planar4r_line_acc')
+    """
+    task = str(task)
+    head = task if task == robot or task.startswith(f"{robot}_") else f"{robot}_{task}"
+    return "_".join([head, *rest]).replace("/", "-")
+
+
 def tag(record, p) -> str:
     """'pgv_delta5', 'wpv_gamma1.3_elementwise': what file names carry (the parameters away from
     the record's defaults)."""

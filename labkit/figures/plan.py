@@ -18,7 +18,7 @@ def stem(r) -> str:
     with other parameters or the other Q_γ reading can live in one folder."""
     from labkit.figures import labels
 
-    return f"{r.robot.name}_{r.task}_{labels.tag(r.method_record, r.params)}".replace("/", "-")
+    return labels.stem(r.robot.name, r.task, labels.tag(r.method_record, r.params))
 
 
 def tag(r) -> str:
