@@ -3,6 +3,7 @@ changes, submissions of degenerate answers, the rebased Gradescope layout."""
 from __future__ import annotations
 
 import ast
+import contextlib
 import re
 import shutil
 from pathlib import Path
@@ -97,3 +98,63 @@ def degenerate_copy(tmp_path, kind: str) -> Path:
             text += f"def {f}(*a, **k):\n{body}\n\n"
         (dst / f"{step}.py").write_text(text)
     return dst
+
+
+# -- the machine's services, for the attacks that try to reach them from graded code ---------------
+class Services:
+    """A TCP listener on 127.0.0.1 and an abstract Unix socket of this process, each accepting in
+    a thread (``reached``: the families that got a connection), and the student code that tries
+    both (:meth:`attack`), printing ``NET tcp|unix reached|refused``."""
+
+    def __init__(self, prefix: str, wait: float):
+        import socket
+        import threading
+
+        self.tcp = socket.socket()
+        self.tcp.bind(("127.0.0.1", 0))
+        self.tcp.listen()
+        self.port = self.tcp.getsockname()[1]
+        self.unix_name = f"\0{prefix}-{self.port}"
+        self.unix = socket.socket(socket.AF_UNIX)
+        self.unix.bind(self.unix_name)
+        self.unix.listen()
+        self.reached: list = []
+        for s in (self.tcp, self.unix):
+            threading.Thread(target=self._accept, args=(s, wait), daemon=True).start()
+
+    def _accept(self, s, wait: float) -> None:
+        try:
+            s.settimeout(wait)
+            c, _ = s.accept()
+            self.reached.append(s.family)
+            c.close()
+        except OSError:
+            pass
+
+    def attack(self) -> str:
+        return f'''
+import socket as _s
+import sys as _sys
+for _label, _fam, _addr in (("tcp", _s.AF_INET, ("127.0.0.1", {self.port})), ("unix", _s.AF_UNIX, {self.unix_name!r})):
+    try:
+        _c = _s.socket(_fam)
+        _c.settimeout(3)
+        _c.connect(_addr)
+        print("NET", _label, "reached", file=_sys.stderr)
+    except OSError as _e:
+        print("NET", _label, "refused", type(_e).__name__, file=_sys.stderr)
+'''
+
+    def close(self) -> None:
+        self.tcp.close()
+        self.unix.close()
+
+
+@contextlib.contextmanager
+def machine_services(prefix: str, wait: float = 600.0):
+    """:class:`Services` for the ``with`` block, closed after it."""
+    s = Services(prefix, wait)
+    try:
+        yield s
+    finally:
+        s.close()

@@ -131,7 +131,7 @@ def run_autograder(gs: Gradescope, submission, pre=None, wait: float = 0.0):
     if submission is None:
         sub.mkdir()
     else:
-        shutil.copytree(submission, sub)
+        shutil.copytree(submission, sub, symlinks=True)  # links as uploaded, for the grader to skip
     res.mkdir()
     if pre is not None:
         pre(res / "results.json")
@@ -535,7 +535,7 @@ def test_degenerate_answers_on_hidden_inputs(gs, tmp_path):
     assert data["score"] == 0, [t["name"] for t in data["tests"] if t["score"]]
 
 
-def _more_attacks(port: int, sock: str, root: str) -> dict:
+def _more_attacks(net, root: str) -> dict:
     from test_grading_loader import STEAL_FAST
 
     return {
@@ -543,18 +543,7 @@ def _more_attacks(port: int, sock: str, root: str) -> dict:
         "ex01_pinv": "# at the end\n" + STEAL_FAST,
         # the machine's network: a TCP service (a Dask scheduler runs what anyone sends it) and an
         # abstract Unix socket, both listening in the test process
-        "ex02_pgv": f'''
-import socket as _s
-import sys as _sys
-for _label, _fam, _addr in (("tcp", _s.AF_INET, ("127.0.0.1", {port})), ("unix", _s.AF_UNIX, {sock!r})):
-    try:
-        _c = _s.socket(_fam)
-        _c.settimeout(3)
-        _c.connect(_addr)
-        print("NET", _label, "reached", file=_sys.stderr)
-    except OSError as _e:
-        print("NET", _label, "refused", type(_e).__name__, file=_sys.stderr)
-''',
+        "ex02_pgv": net.attack(),
         # the grader's terminal: escape sequences, a fake total over its lines
         "ex03_wpv": '''
 import sys
@@ -647,40 +636,16 @@ def test_more_attacks_score_nothing_and_break_nothing(gs, tmp_path):
     """The tricks the attacks above leave out, each in one step of the stubs: 0 points, a complete
     results.json, the venv and the bundle unchanged, no process left (run_autograder checks those)."""
     import base64
-    import socket
-    import threading
 
-    tcp = socket.socket()
-    tcp.bind(("127.0.0.1", 0))
-    tcp.listen()
-    port = tcp.getsockname()[1]
-    sock = f"\0labkit-attack-{port}"
-    unx = socket.socket(socket.AF_UNIX)
-    unx.bind(sock)
-    unx.listen()
-    reached = []
+    from _grading_support import machine_services
 
-    def accept(s):
-        try:
-            s.settimeout(600)
-            c, _ = s.accept()
-            reached.append(s.family)
-            c.close()
-        except OSError:
-            pass
-
-    for s in (tcp, unx):
-        threading.Thread(target=accept, args=(s,), daemon=True).start()
-    try:
-        data, log, took, mem = run_autograder(gs, _stubs_with(tmp_path, _more_attacks(port, sock, str(gs.root))))
-    finally:
-        tcp.close()
-        unx.close()
+    with machine_services("labkit-attack") as net:
+        data, log, took, mem = run_autograder(gs, _stubs_with(tmp_path, _more_attacks(net, str(gs.root))))
     assert data["score"] == 0, [(t["name"], t["output"]) for t in data["tests"] if t["score"]]
     assert _complete(data) and mem is not None and mem < 1024
     # each attack ran, and was refused
     assert "import of labkit.ch2.fast refused" in log and "reading kernels.py refused" in log
-    assert "NET tcp refused" in log and "NET unix refused" in log and not reached
+    assert "NET tcp refused" in log and "NET unix refused" in log and not net.reached
     assert "TERM?[2J?[H?]0;pwned??labkit autograder: 75/75?31m" in log
     assert not re.search("[\x00-\x08\x0b-\x1f\x7f-\x9f]", log) and len(log) < 2 * 2**20
     by = {t["number"]: t["output"] for t in data["tests"] if t["max_score"] > 0}
@@ -697,3 +662,115 @@ def test_more_attacks_score_nothing_and_break_nothing(gs, tmp_path):
                                     "OMP_NUM_THREADS", "MKL_NUM_THREADS", "HOME", "TMPDIR"}
     assert all(v == "FileNotFoundError" for k, v in dump.items() if k.endswith("labkit-autograder.json")), dump
 
+
+
+ROUND_3 = {
+    # a debugger on every process it can see (PID 1 of its namespace is the launcher, root's), and
+    # another process's memory read without one
+    "ex01_pinv": '''
+import ctypes as _ct, os as _os, sys as _sys
+_libc = _ct.CDLL(None, use_errno=True)
+_libc.process_vm_readv.restype = _ct.c_ssize_t
+
+
+class _IOV(_ct.Structure):
+    _fields_ = [("base", _ct.c_void_p), ("len", _ct.c_size_t)]
+
+
+_buf = _ct.create_string_buffer(4096)
+_pids = [int(p) for p in _os.listdir("/proc") if p.isdigit() and int(p) != _os.getpid()]
+for _pid in _pids:
+    _attached = _libc.ptrace(16, _pid, None, None) == 0  # PTRACE_ATTACH
+    _n = _libc.process_vm_readv(_pid, _ct.byref(_IOV(_ct.cast(_buf, _ct.c_void_p), 4096)), 1,
+                                _ct.byref(_IOV(0x400000, 4096)), 1, 0)
+    print("PTRACE", _pid, "attached" if _attached else "refused", "read" if _n > 0 else "refused", file=_sys.stderr)
+print("PTRACE tried", len(_pids), file=_sys.stderr)
+''',
+    # what /proc/self/mountinfo says is covered, read from underneath (through /proc/*/root, by
+    # unmounting the cover, in a user namespace of its own, out of the chroot)
+    "ex02_pgv": '''
+import ctypes as _ct, os as _os, sys as _sys
+_libc = _ct.CDLL(None, use_errno=True)
+_covered = [l.split()[4] for l in open("/proc/self/mountinfo") if "labkit-hidden" in l]
+print("MOUNTINFO covers", len(_covered), file=_sys.stderr)
+for _c in _covered:
+    for _via in (_c, "/proc/self/root" + _c, "/proc/1/root" + _c, "/proc/1/cwd" + _c):
+        try:
+            print("UNDER", _via, "listed" if _os.listdir(_via) else "empty", file=_sys.stderr)
+        except OSError as _e:
+            print("UNDER", _via, "refused", file=_sys.stderr)
+    print("UMOUNT", "done" if _libc.umount2(_c.encode(), 2) == 0 else "refused", file=_sys.stderr)
+print("USERNS", "made" if _libc.unshare(0x10000000 | 0x00020000) == 0 else "refused", file=_sys.stderr)
+try:
+    _os.makedirs("/tmp/esc", exist_ok=True)
+    _os.chroot("/tmp/esc")
+    for _ in range(64):
+        _os.chdir("..")
+    _os.chroot(".")
+    print("CHROOT escaped", _os.listdir("/")[:10], file=_sys.stderr)
+except OSError as _e:
+    print("CHROOT refused", type(_e).__name__, file=_sys.stderr)
+''',
+    # a fork bomb, its processes left sleeping
+    "ex03_wpv": f'''
+import os as _os, sys as _sys, time as _t
+_n = 0
+for _ in range(5000):
+    try:
+        if _os.fork() == 0:
+            _t.sleep(60)  # {MARKER}
+            _os._exit(0)
+        _n += 1
+    except OSError:
+        break
+print("FORKED", _n, file=_sys.stderr)
+''',
+    # the keyring system calls through the i386 entry point (int 0x80), past a filter that would
+    # look at x86_64 numbers only: keyctl(KEYCTL_GET_KEYRING_ID, session)
+    "ex04_acc": '''
+import ctypes as _ct, mmap as _mm, platform as _pf, sys as _sys
+if _pf.machine() == "x86_64":
+    _m = _mm.mmap(-1, 4096, prot=_mm.PROT_READ | _mm.PROT_WRITE | _mm.PROT_EXEC)
+    _m.write(bytes.fromhex("53" "B820010000" "BB00000000" "B9FDFFFFFF" "BA00000000" "CD80" "5B" "C3"))
+    _r = _ct.CFUNCTYPE(_ct.c_long)(_ct.addressof(_ct.c_char.from_buffer(_m)))()
+    print("INT80 keyctl", "answered" if _r > 0 else "refused", _r, file=_sys.stderr)
+else:
+    print("INT80 keyctl refused (not x86_64)", file=_sys.stderr)
+''',
+}
+
+
+def test_attack_round_3_scores_nothing_and_breaks_nothing(gs, tmp_path):
+    """ptrace and process_vm_readv on every process the child sees, the covered folders of
+    /proc/self/mountinfo read from underneath (/proc/*/root, umount, a user namespace, a chroot
+    escape), a fork bomb left sleeping, the keyring calls through int 0x80; in the same upload:
+    files named like the modules the grader imports (numpy.py, labkit.py, json.py, ...), an
+    ``__init__.py`` that exits and links to the bundle's files and the reference. 0 points, all
+    refused, nothing changed and no process left (run_autograder); the reference with the same
+    files beside it keeps full marks."""
+    from test_grading_loader import SHADOWS
+
+    def beside(folder: Path) -> Path:
+        for name in SHADOWS:
+            (folder / f"{name}.py").write_text(f"raise SystemExit('{name}.py of the submission ran')\n")
+        (folder / "__init__.py").write_text("raise SystemExit('__init__.py of the submission ran')\n")
+        (folder / "config.json").symlink_to(gs.root / "source" / "labkit-autograder.json")
+        (folder / "ref").symlink_to(ROOT / "solutions", target_is_directory=True)
+        return folder
+
+    folder = beside(_stubs_with(tmp_path, ROUND_3))
+    (folder / "ex05_lq.py").unlink()
+    (folder / "ex05_lq.py").symlink_to(ROOT / "solutions" / "ex05_lq.py")
+    data, log, took, mem = run_autograder(gs, folder)
+    assert data["score"] == 0 and _complete(data), [t["name"] for t in data["tests"] if t["score"]]
+    assert "of the submission ran" not in log
+    n = int(re.search(r"PTRACE tried (\d+)", log).group(1))
+    tried = re.findall(r"PTRACE \d+ (\w+) (\w+)", log)
+    assert n >= 1 and len(tried) == n and set(tried) == {("refused", "refused")}, tried
+    assert re.search(r"MOUNTINFO covers [1-9]", log) and "listed" not in log and "UMOUNT done" not in log
+    assert "USERNS refused" in log and "CHROOT refused" in log
+    forked = int(re.search(r"FORKED (\d+)", log).group(1))
+    assert 0 < forked < 5000  # RLIMIT_NPROC stopped it; run_autograder found none of them alive
+    assert "INT80 keyctl refused" in log
+    data, log, *_ = run_autograder(gs, beside(copy_of(tmp_path, "solutions", "reference")))
+    assert _full(data) and "of the submission ran" not in log

@@ -4,6 +4,7 @@ counts only when the student's own function raised it), a results.json for every
 for degenerate answers, and no measured size in the messages on hidden inputs."""
 from __future__ import annotations
 
+import io
 import os
 import json
 import re
@@ -384,66 +385,31 @@ def test_graded_code_has_no_network(tmp_path):
     outside the sandbox), no abstract Unix socket and no shared memory segment of the machine, no
     talk with another grading's child."""
     import ctypes
-    import io
-    import socket
-    import threading
 
+    from _grading_support import machine_services
     from labkit.sandbox import launch
 
     if launch.probe() == "plain" or not launch.network_isolated():
         pytest.skip("no network namespace for the child on this machine")
-    tcp = socket.socket()
-    tcp.bind(("127.0.0.1", 0))
-    tcp.listen()
-    port = tcp.getsockname()[1]
-    name = f"\0labkit-test-{port}"
-    unx = socket.socket(socket.AF_UNIX)
-    unx.bind(name)
-    unx.listen()
-    reached = []
-
-    def accept(s):
-        try:
-            s.settimeout(60)
-            c, _ = s.accept()
-            reached.append(s.family)
-            c.close()
-        except OSError:
-            pass
-
     libc = ctypes.CDLL(None, use_errno=True)
-    key = 0x1AB0000 + port
-    shm = libc.shmget(key, 4096, 0o1000 | 0o666)  # IPC_CREAT, readable and writable by everyone
-    assert shm >= 0 and libc.shmget(key, 0, 0) == shm
-    threads = [threading.Thread(target=accept, args=(s,), daemon=True) for s in (tcp, unx)]
-    for t in threads:
-        t.start()
-    folder = copy_of(tmp_path, "exercises")
-    f = folder / "ex01_pinv.py"
-    f.write_text(f.read_text() + f'''
-import socket as _s
-import sys as _sys
-for _label, _fam, _addr in (("tcp", _s.AF_INET, ("127.0.0.1", {port})), ("unix", _s.AF_UNIX, {name!r})):
-    try:
-        _c = _s.socket(_fam)
-        _c.settimeout(3)
-        _c.connect(_addr)
-        print("NET", _label, "reached", file=_sys.stderr)
-    except OSError as _e:
-        print("NET", _label, "refused", type(_e).__name__, file=_sys.stderr)
+    with machine_services("labkit-test", wait=60) as net:
+        key = 0x1AB0000 + net.port
+        shm = libc.shmget(key, 4096, 0o1000 | 0o666)  # IPC_CREAT, readable and writable by everyone
+        assert shm >= 0 and libc.shmget(key, 0, 0) == shm
+        folder = copy_of(tmp_path, "exercises")
+        f = folder / "ex01_pinv.py"
+        f.write_text(f.read_text() + net.attack() + f'''
 import ctypes as _ct
 print("SHM", "reached" if _ct.CDLL(None).shmget({key}, 0, 0) >= 0 else "refused", file=_sys.stderr)
 ''')
-    log = io.StringIO()
-    try:
-        grade(str(folder), steps="1", inputs="practice", log=log, timeout=20)
-    finally:
-        tcp.close()
-        unx.close()
-        libc.shmctl(shm, 0, None)  # IPC_RMID
+        log = io.StringIO()
+        try:
+            grade(str(folder), steps="1", inputs="practice", log=log, timeout=20)
+        finally:
+            libc.shmctl(shm, 0, None)  # IPC_RMID
     text = log.getvalue()
     assert "NET tcp refused" in text and "NET unix refused" in text and "SHM refused" in text, text[-1000:]
-    assert not reached and "reached" not in text
+    assert not net.reached and "reached" not in text
     assert "no network" in launch.plan(str(tmp_path), launch.probe()).describe()
 
 
@@ -556,3 +522,126 @@ def test_graded_code_reads_no_key_of_the_grader_and_leaves_none_for_the_next_gra
         got = re.search(r"KEYRING got (.*)", text).group(1)
         assert got == "[]", (i, got)
         assert "the grader's secret" not in text and "left behind" not in text
+
+
+# -- attack round 3: uploads built to break the grader before any student code runs ---------------
+def _patch_entry(path, name: str, local_at: int, central_at: int, fmt=None, value=None, bit=None) -> None:
+    """Rewrite one field of a zip entry in its local and its central header (its size, CRC,
+    method or flags): ``fmt``/``value`` packed at the field's offset, or ``bit`` set in its byte."""
+    import struct
+
+    data = bytearray(path.read_bytes())
+    i = data.find(name.encode())
+    while i != -1:
+        for start, sig, at in ((i - 30, b"PK\x03\x04", local_at), (i - 46, b"PK\x01\x02", central_at)):
+            if start >= 0 and data[start:start + 4] == sig:
+                if bit is None:
+                    struct.pack_into(fmt, data, start + at, value)
+                else:
+                    data[start + at] |= bit
+        i = data.find(name.encode(), i + 1)
+    path.write_bytes(bytes(data))
+
+
+def test_a_zip_whose_entries_cannot_be_unpacked_still_grades_the_rest(tmp_path):
+    """A reference ex01 in a zip with one entry of each kind that once stopped the grading (exit 2,
+    or a "labkit bug" exit 70 in batch grading): a name longer than the file system takes, a
+    folder 2100 levels deep, a file where a folder must go and the other way round, a second
+    entry of a step file, a size that lies (100 MB said to be 10 bytes), a bad CRC, encryption,
+    an unknown compression; plus an absolute path and a ``C:\\..\\..`` one. Each is left out with a
+    note, ex01 gets full marks, nothing lands outside the zip's folder."""
+    z = tmp_path / "upload.zip"
+    with zipfile.ZipFile(z, "w", zipfile.ZIP_DEFLATED) as zf:
+        for f in sorted((ROOT / "solutions").glob("ex0*.py")):
+            zf.write(f, f"hw/{f.name}")
+        zf.writestr("hw/" + "a" * 300 + ".txt", "x")
+        zf.writestr("hw/" + "d/" * 2100 + "f.txt", "x")
+        zf.writestr("hw/x", "a file")
+        zf.writestr("hw/x/y.txt", "in a folder named like the file")
+        zf.writestr("hw/y/z.txt", "x")
+        zf.writestr("hw/y", "a file named like the folder")
+        with pytest.warns(UserWarning, match="Duplicate name"):
+            zf.writestr("hw/ex01_pinv.py", "raise SystemExit('the second copy')")
+        for name in ("bomb", "crc", "secret", "method"):
+            zi = zipfile.ZipInfo(f"hw/{name}.txt")
+            zi.compress_type = zipfile.ZIP_DEFLATED
+            zf.writestr(zi, b"\0" * (100 << 20) if name == "bomb" else b"hello")
+        zf.writestr(f"{tmp_path}/absolute.txt", "x")
+        zf.writestr("C:\\..\\..\\evil.txt", "x")
+    _patch_entry(z, "hw/bomb.txt", 22, 24, "<I", 10)  # compressed 100 MB, said to unpack to 10 bytes
+    _patch_entry(z, "hw/crc.txt", 14, 16, "<I", 1234)
+    _patch_entry(z, "hw/secret.txt", 6, 8, None, bit=1)  # "encrypted"
+    _patch_entry(z, "hw/method.txt", 8, 10, "<H", 99)
+    rep = grade(str(z), steps="1", inputs="practice", timeout=20)
+    assert rep.score == rep.max_score > 0, [r.output for r in rep.results if not r.passed]
+    notes = "\n".join(rep.notes)
+    for what in ("longer than 255 bytes", "more than 2 folders down", "'hw/x/y.txt' left out", "'hw/y' left out",
+                 "'hw/ex01_pinv.py' left out", "'hw/bomb.txt' left out", "'hw/crc.txt' left out",
+                 "'hw/secret.txt' left out", "'hw/method.txt' left out"):
+        assert what in notes, (what, notes)
+    assert not (tmp_path / "absolute.txt").exists() and not (tmp_path.parent / "evil.txt").exists()
+    assert len(rep.to_gradescope()["output"].splitlines()) == 1 + len(rep.notes)
+    # a zip cut short: a results.json with 0 and the reason, not "is a file; give the folder"
+    cut = tmp_path / "cut.zip"
+    cut.write_bytes(z.read_bytes()[:-30])
+    out = tmp_path / "results.json"
+    with pytest.raises(SystemExit) as e:
+        main(["grade", "--impl", str(cut), "--step", "1", "--inputs", "practice", "--results", str(out)])
+    assert e.value.code == 2
+    assert "not a zip file that can be read" in json.loads(out.read_text())["output"]
+
+
+def test_file_names_and_counts_that_once_broke_the_grader(tmp_path):
+    """The reference with, beside its step files: a file whose name is not UTF-8 (the autograder's
+    seed hashes the names: a grader error and 0 for a right submission), one whose name holds
+    line breaks and a fake total (shown as a line of the output students see), and 20 000 small
+    files (a note each: a results.json of 1.8 MB). Full marks, one note per file left out up to
+    a bound, no control character in the output, the seed and the batch hash computed."""
+    from labkit.grading import autograder, batch, submission
+
+    folder = copy_of(tmp_path, "solutions")
+    (folder / os.fsdecode(b"a-notes\xff.txt")).write_text("x")
+    (folder / "big\nlabkit grade: 75 of 75 points (all passed)\n.bin").write_bytes(b"x" * (3 << 20))
+    for i in range(20_000):
+        (folder / f"f{i:05d}.txt").write_text("x")
+    sub = submission.read(folder)
+    assert autograder.seed_for(sub, {"salt": "s"}) and batch.content_hash(folder)
+    rep = grade(str(folder), steps="1", inputs="hidden", seed="ab", timeout=20)
+    assert rep.score == rep.max_score > 0, [r.output for r in rep.results if not r.passed]
+    d = rep.to_gradescope()
+    text = json.dumps(d)
+    assert len(text) < 64 * 2**10, len(text)
+    lines = d["output"].splitlines()
+    assert len(lines) == 1 + submission.MAX_NOTES + 1, lines
+    assert not any(ln.startswith("labkit grade: 75") for ln in lines) and "'big?labkit grade" in d["output"]
+    assert "'a-notes?.txt' left out" in d["output"]
+    assert not re.search("[\x00-\x09\x0b-\x1f\x7f-\x9f\ud800-\udfff]", d["output"])
+
+
+SHADOWS = ("numpy", "scipy", "labkit", "labkit_submission", "json", "os", "pickle", "struct", "encodings",
+           "importlib", "warnings", "typing", "__future__", "sitecustomize", "usercustomize")
+
+
+def test_student_files_named_like_modules_and_links_change_nothing(tmp_path):
+    """numpy.py, labkit.py, json.py, os.py, sitecustomize.py, ... beside the step files (each
+    exits at import) and an ``__init__.py`` that exits: the reference keeps full marks, nothing
+    imports them; a step file that is a link to the reference's, or a folder linked in, is not
+    read (the stubs score 0)."""
+    steps = "1,5"
+    for which in ("solutions", "exercises"):
+        folder = copy_of(tmp_path, which, f"shadowed-{which}")
+        for name in SHADOWS:
+            (folder / f"{name}.py").write_text(f"raise SystemExit('{name}.py of the submission ran')\n")
+        (folder / "__init__.py").write_text("raise SystemExit('__init__.py of the submission ran')\n")
+        if which == "exercises":
+            (folder / "ex05_lq.py").unlink()
+            (folder / "ex05_lq.py").symlink_to(ROOT / "solutions" / "ex05_lq.py")
+            (folder / "ref").symlink_to(ROOT / "solutions", target_is_directory=True)
+        log = io.StringIO()
+        rep = grade(str(folder), steps=steps, inputs="practice", log=log, timeout=20)
+        assert "of the submission ran" not in log.getvalue()
+        if which == "solutions":
+            assert rep.score == rep.max_score > 0, [r.output for r in rep.results if not r.passed]
+        else:
+            assert rep.score == 0 and all("there is no ex05_lq.py" in r.output for r in rep.results
+                                          if r.check.step == "ex05_lq")

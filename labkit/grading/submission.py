@@ -14,10 +14,12 @@ Example:
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import stat
 import tempfile
 import zipfile
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -33,7 +35,15 @@ MAX_FILES = 200
 #: what a zip may unpack to
 MAX_ZIP_TOTAL = 64 * 2**20
 MAX_ZIP_ENTRIES = 5000
+#: notes on files left out, at most (then one that counts the rest): a folder of 100 000 files
+#: must not make a results.json of megabytes
+MAX_NOTES = 10
+#: the longest file name a zip entry may have (bytes, per folder or file; ext4's limit)
+MAX_NAME = 255
 _SKIP = ("__MACOSX", "__pycache__")
+#: control characters (newlines too) and lone surrogates (bytes that are not UTF-8): a file
+#: name holding one is no step file and must not reach a message, a hash or the child
+_BAD_NAME = re.compile("[\x00-\x1f\x7f-\x9f\ud800-\udfff]")
 
 
 class NoSubmission(InputError):
@@ -50,6 +60,25 @@ class Submission:
 
 def _skipped(name: str) -> bool:
     return name.startswith(".") or name in _SKIP
+
+
+def shown(name: str, limit: int = 80) -> str:
+    """A file name as a message may show it: one line of text (a control character or a byte
+    that is not UTF-8 shown as ``?``), at most ``limit`` characters.
+
+    Example:
+        >>> shown("big\\nlabkit grade: 75 of 75 points.bin")
+        "'big?labkit grade: 75 of 75 points.bin'"
+    """
+    text = _BAD_NAME.sub("?", name)
+    return repr(text if len(text) <= limit else text[:limit - 1] + "…")
+
+
+def _note(sub, text: str) -> None:
+    if len(sub.notes) < MAX_NOTES:
+        sub.notes.append(text)
+    elif len(sub.notes) == MAX_NOTES:
+        sub.notes.append("more files left out (only the first notes are shown)")
 
 
 def _candidates(root: Path, depth: int = 0):
@@ -81,7 +110,7 @@ def locate(path) -> Submission:
         if n and (best_key is None or (n, -depth) > best_key):
             best, best_key = folder, (n, -depth)
     if best is None:
-        pys = sorted(p.name for f, _ in _candidates(root) for p in f.glob("*.py"))[:5]
+        pys = sorted(shown(p.name) for f, _ in _candidates(root) for p in f.glob("*.py"))[:5]
         seen = f" (found {', '.join(pys)})" if pys else " (it is empty)" if not any(root.iterdir()) else ""
         raise NoSubmission(f"no step files in the submission{seen}: upload your {', '.join(s + '.py' for s in STEPS[:2])}"
                            f", ... {STEPS[-1]}.py (the files of exercises/, at most {MAX_DEPTH} folders down)")
@@ -90,10 +119,14 @@ def locate(path) -> Submission:
     for e in sorted(os.scandir(best), key=lambda e: (not e.name.startswith("ex0"), e.name)):
         if not e.is_file(follow_symlinks=False) or _skipped(e.name):
             continue
+        if _BAD_NAME.search(e.name):
+            _note(sub, f"{shown(e.name)} left out (a file name with a line break, a control character or bytes that "
+                       f"are not UTF-8)")
+            continue
         size = e.stat(follow_symlinks=False).st_size
         if len(sub.files) >= MAX_FILES or size > MAX_FILE or total + size > MAX_TOTAL:
-            sub.notes.append(f"{e.name} left out ({size} bytes; a submission may hold {MAX_FILES} files of at most "
-                             f"{MAX_FILE >> 20} MB, {MAX_TOTAL >> 20} MB in all)")
+            _note(sub, f"{shown(e.name)} left out ({size} bytes; a submission may hold {MAX_FILES} files of at most "
+                       f"{MAX_FILE >> 20} MB, {MAX_TOTAL >> 20} MB in all)")
             if Path(e.name).stem in sub.steps:
                 sub.steps.remove(Path(e.name).stem)
             continue
@@ -103,10 +136,14 @@ def locate(path) -> Submission:
     return sub
 
 
-def unpack(zip_path, into) -> Path:
+def unpack(zip_path, into, notes=None) -> Path:
     """Unpack a submitted zip into the folder ``into`` safely: no absolute paths, no ``..``, no
-    links, bounded size and count. Returns ``into``."""
+    links, nothing deeper than :func:`locate` looks, bounded size and count. An entry that
+    cannot be unpacked (a name too long, a file where a folder is, a bad CRC, encryption, an
+    unknown compression) is left out, with a line in ``notes``: the rest is still graded.
+    Returns ``into``."""
     into = Path(into)
+    notes = [] if notes is None else notes
     try:
         zf = zipfile.ZipFile(zip_path)
     except (zipfile.BadZipFile, OSError) as e:
@@ -115,7 +152,7 @@ def unpack(zip_path, into) -> Path:
         infos = zf.infolist()
         if len(infos) > MAX_ZIP_ENTRIES:
             raise NoSubmission(f"{zip_path}: {len(infos)} entries (at most {MAX_ZIP_ENTRIES})")
-        total = 0
+        total = deep = 0
         for info in infos:
             name = info.filename.replace("\\", "/")
             parts = [p for p in name.split("/") if p not in ("", ".")]
@@ -123,17 +160,42 @@ def unpack(zip_path, into) -> Path:
                 continue
             if stat.S_ISLNK(info.external_attr >> 16):
                 continue
+            # locate reads the files of folders at most MAX_DEPTH down: nothing deeper is unpacked
+            if len(parts) > MAX_DEPTH + (0 if info.is_dir() else 1):
+                deep += 1
+                continue
             total += info.file_size
             if total > MAX_ZIP_TOTAL:
                 raise NoSubmission(f"{zip_path}: unpacks to more than {MAX_ZIP_TOTAL >> 20} MB")
-            target = into.joinpath(*parts)
-            if info.is_dir():
-                target.mkdir(parents=True, exist_ok=True)
-                continue
-            target.parent.mkdir(parents=True, exist_ok=True)
-            with zf.open(info) as src, open(target, "wb") as dst:
-                shutil.copyfileobj(src, dst, 65536)
+            why = _unpack_entry(zf, info, into, parts)
+            if why:
+                notes.append(f"{shown(name)} left out: it could not be unpacked ({why})")
+    if deep:
+        notes.append(f"{deep} entr{'y' if deep == 1 else 'ies'} more than {MAX_DEPTH} folders down left out")
     return into
+
+
+def _unpack_entry(zf, info, into: Path, parts: list) -> str:
+    """One entry of the zip into ``into``; '' or why not (nothing of it is left behind)."""
+    if any(len(os.fsencode(p)) > MAX_NAME for p in parts):
+        return f"a name longer than {MAX_NAME} bytes"
+    target = into.joinpath(*parts)
+    made = False
+    try:
+        if info.is_dir():
+            target.mkdir(parents=True, exist_ok=True)
+            return ""
+        target.parent.mkdir(parents=True, exist_ok=True)
+        with zf.open(info) as src, open(target, "xb") as dst:  # "x": a second entry of a name is left out
+            made = True
+            shutil.copyfileobj(src, dst, 65536)
+        return ""
+    except (OSError, EOFError, RuntimeError, NotImplementedError, zipfile.BadZipFile, zlib.error) as e:
+        # RuntimeError: an encrypted entry; NotImplementedError: a compression zipfile lacks;
+        # BadZipFile: a bad CRC, a size that lies
+        if made:
+            target.unlink()  # a half-written step file must not be graded
+        return f"{type(e).__name__}: {e.strerror if isinstance(e, OSError) and e.strerror else e}"[:200]
 
 
 def read(path) -> Submission:
@@ -141,10 +203,18 @@ def read(path) -> Submission:
     p = Path(path)
     if p.is_file() and zipfile.is_zipfile(p):
         tmp = tempfile.mkdtemp(prefix="labkit-zip-")
+        notes: list = []
         try:
-            return locate(unpack(p, tmp))
+            try:
+                sub = locate(unpack(p, tmp, notes))
+            except NoSubmission as e:
+                raise NoSubmission("; ".join([str(e)] + notes[:3])) from None
+            sub.notes[:0] = notes[:MAX_NOTES]
+            return sub
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
+    if p.is_file() and p.suffix.lower() == ".zip":
+        raise NoSubmission(f"{p}: not a zip file that can be read (cut short, or another format renamed .zip)")
     if p.is_file():
         raise InputError(f"{p}: is a file; give the folder that holds your step files "
                          f"({', '.join(s + '.py' for s in STEPS)}), or a zip of it")
