@@ -115,15 +115,28 @@ def test_bench_items_run_quickly():
 
     items = {k: v for k, v in bench.all_benches().items() if k.startswith("ch3")}
     assert set(items) == {"ch3-controller", "ch3-realtime"}
-    rows = items["ch3-controller"](True)
+    every = items["ch3-controller"](True)
+    rows = [r for r in every if "robot" in r]
     names = {(r["robot"], r["method"]) for r in rows}
     assert ("lwr4", "mbpd") in names and ("planar3r-hs", "mtn") in names and ("ur10", "mbp") in names
     for r in rows:
         assert r["us_per_step"] > 0 and r["qp_us_per_step"] > 0 and r["qp_speedup"] > 0
         assert r["repeats"] == 3
         assert r["qp_speedup"] == pytest.approx(r["qp_us_per_step"] / r["us_per_step"])
+        assert "goal" not in r  # the goals are the ratio rows below the table
+    # issue 4's two goals on the LWR's MBPD, each with the verdict of its own ratio
+    lwr = next(r for r in rows if (r["robot"], r["method"]) == ("lwr4", "mbpd"))
+    step, qp = (r for r in every if "verdict" in r)
+    assert step["seconds"] == pytest.approx(lwr["us_per_step"] * 1e-6)
+    assert qp["ratio"] == pytest.approx(lwr["qp_speedup"], rel=1e-3)
+    assert qp["verdict"] == ("met" if qp["ratio"] >= 10 else "not met")
+    assert step["verdict"] == ("met" if step["ratio"] <= step["goal_ratio"] else "not met")
     rt = items["ch3-realtime"](True)
-    assert all(r["real_time_factor"] > 0 for r in rt)
+    assert [r["method"] for r in rt] == ["mtn", "mbpd"]
+    for r in rt:
+        assert r["real_time_factor"] > 0 and r["verdict"] in ("met", "not met") and r["steps"] == 300
+        assert r["verdict"] == ("met" if r["ratio"] <= r["goal_ratio"] else "not met")
+        assert r["median_real_time_factor"] == pytest.approx(1e-3 / r["seconds"])
 
 
 def test_controller_cost_warms_up_untimed(monkeypatch):

@@ -1,20 +1,37 @@
 """``labkit bench``: wall-clock figures of the hot paths. Benchmarks print; tests never assert
 timings. A bench item is ``fn(quick: bool) -> list[dict]`` registered with :func:`bench_item`;
-each dict has at least ``name``, ``seconds`` (or ``us_per_step``) and may carry ``goal`` and notes.
+each dict has at least ``name``, ``seconds`` (or ``us_per_step``) and may carry notes.
 
-A goal that is a ratio against a baseline timed in the same run (the compiled joint path against
-TOPP, one call against Pinocchio's, a sweep on 2 workers against 1) is printed by
-:func:`ratio_row`, with the goal and the verdict "met" / "not met".
+Every row that has a goal carries its verdict, computed from the numbers of the same run: the
+goal is a ratio of two times both timed in that run, printed by :func:`ratio_row` with the goal
+and the verdict "met" / "not met" ("not measured" when a time is missing). The baselines:
+
+* another computation of the same run (TOPP on the same joint path, a sweep on 1 worker, the
+  OSQP solve of the same problems);
+* for a goal that was a wall time (a plan in under 0.3 s, a control step of at most a tenth of
+  the sample time, a grading in under 30 s), the machine's own speed: one Pinocchio
+  ``computeAllTerms`` call on planar3r from Python (:func:`machine_unit`), timed in the same
+  run. Such a goal is the wall time divided by that call's time on the reference machine (the
+  2-core VM where labkit's numbers were measured, :data:`REFERENCE_UNIT_S`), so that a machine
+  twice as fast is held to half the wall time; the note keeps the wall time and the absolute
+  goal (docs/development.md lists every goal).
 """
 from __future__ import annotations
 
 import importlib
 import time
-from typing import Callable
+from typing import Callable, Optional
 
 BENCHES: dict[str, Callable] = {}
 _PROVIDERS = ["labkit.bench.ch2", "labkit.bench.fast", "labkit.bench.ch3", "labkit.bench.execute",
               "labkit.bench.grading", "labkit.bench.study"]
+
+#: one computeAllTerms call on planar3r from Python on the reference machine [s]: what turns a
+#: goal stated as a wall time into a number of such calls (docs/development.md says where it
+#: was measured)
+REFERENCE_UNIT_S = 3.3e-6
+
+_clock = time.perf_counter  # a module attribute, so tests can drive the timing with a fake clock
 
 
 def bench_item(name: str):
@@ -40,20 +57,102 @@ def best_of(fn, repeat: int = 3) -> float:
     return best
 
 
-def ratio_row(name: str, seconds, baseline, goal: float, note: str = "") -> dict:
-    """One bench row whose goal is ``seconds / baseline ≤ goal`` (both timed in the same run,
-    [s]): name, seconds, baseline, ratio, goal (as "≤ 2×"), verdict ("met", "not met", or
-    "not measured" when either time is missing) and a note.
+def machine_unit(groups: int = 300, calls: int = 10) -> float:
+    """The machine's speed unit [s]: one Pinocchio ``computeAllTerms`` call on planar3r from
+    Python, the median over ``groups`` groups of ``calls`` calls (a group lasts tens of µs: on a
+    shared machine other jobs interrupt a few groups, not most; the median, as for a control
+    step, is the speed of the machine as it is now)."""
+    import numpy as np
+    import pinocchio as pin
+
+    from labkit.model.robot import load
+
+    r = load("planar3r")
+    md, dd = r.model, r.data
+    rng = np.random.default_rng(0)
+    Q, QD = rng.normal(0.0, 1.0, (calls, r.dof)), rng.normal(0.0, 1.0, (calls, r.dof))
+    clock = _clock
+    took = []
+    for _ in range(groups):
+        t0 = clock()
+        for k in range(calls):
+            pin.computeAllTerms(md, dd, Q[k], QD[k])
+        took.append(clock() - t0)
+    return float(np.median(took)) / calls
+
+
+def units(seconds: float) -> float:
+    """A wall time on the reference machine as a number of :func:`machine_unit` calls."""
+    return seconds / REFERENCE_UNIT_S
+
+
+def load_average() -> Optional[float]:
+    """The 1-minute load average (None where the system does not say)."""
+    import os
+
+    try:
+        return os.getloadavg()[0]
+    except (AttributeError, OSError):
+        return None
+
+
+def ratio_row(name: str, seconds, baseline, goal: float, note: str = "", at_least: bool = False,
+              goal_text: str = "", **fields) -> dict:
+    """One bench row whose goal is ``seconds / baseline ≤ goal`` (``at_least``: ``≥ goal``), both
+    timed in the same run [s]: name, seconds, baseline, ratio, goal (as "≤ 2×", or
+    ``goal_text``), verdict ("met", "not met", or "not measured" when either time is missing),
+    a note and any further ``fields``.
 
     Example:
         >>> r = ratio_row("compiled / TOPP", 0.03, 0.05, 1.0)
         >>> r["ratio"], r["goal"], r["verdict"]
         (0.6, '≤ 1×', 'met')
+        >>> ratio_row("QP / closed form", 0.9, 0.1, 10.0, at_least=True)["verdict"]
+        'not met'
     """
     ratio = None
     if seconds is not None and baseline is not None and baseline > 0:
         ratio = float(seconds) / float(baseline)
-    verdict = "not measured" if ratio is None else ("met" if ratio <= goal else "not met")
+    if ratio is None:
+        verdict = "not measured"
+    else:
+        verdict = "met" if (ratio >= goal if at_least else ratio <= goal) else "not met"
     return {"name": name, "seconds": seconds, "baseline_s": baseline,
-            "ratio": None if ratio is None else round(ratio, 3), "goal": f"≤ {goal:g}×",
-            "verdict": verdict, "note": note}
+            "ratio": None if ratio is None else float(f"{ratio:.4g}"),
+            "goal": goal_text or f"{'≥' if at_least else '≤'} {goal:g}×", "goal_ratio": float(goal),
+            "verdict": verdict, "note": note, **fields}
+
+
+def unit_row(name: str, seconds, unit, goal_s: float, note: str = "", **fields) -> dict:
+    """A ratio row for a goal stated as a wall time ``goal_s`` on the reference machine: the
+    ratio of ``seconds`` to one :func:`machine_unit` call ``unit`` of the same run, the goal
+    ``goal_s / REFERENCE_UNIT_S`` such calls. The note gives the wall time and the goal.
+
+    Example:
+        >>> r = unit_row("plan", 0.1, 2e-6, 0.3)
+        >>> r["ratio"], round(r["goal_ratio"]), r["verdict"]
+        (50000.0, 90909, 'met')
+        >>> r["goal"]
+        '≤ 90,909 × computeAllTerms (0.3 s on the reference machine)'
+    """
+    goal = units(goal_s)
+    text = f"≤ {_count(goal)} × computeAllTerms ({_wall(goal_s)} on the reference machine)"
+    wall = "" if seconds is None else f"{_wall(seconds)} wall"
+    if seconds is not None and unit:
+        wall += f" (goal {_wall(goal_s)} on the reference machine; {_wall(goal * unit)} on this one)"
+    return ratio_row(name, seconds, unit, goal, note="; ".join(s for s in (wall, note) if s),
+                     goal_text=text, **fields)
+
+
+def _wall(seconds: float) -> str:
+    """A duration as people read it: 42 µs, 3.1 ms, 0.3 s, 12 s."""
+    if seconds < 1e-3:
+        return f"{seconds * 1e6:.3g} µs"
+    if seconds < 0.1:
+        return f"{seconds * 1e3:.3g} ms"
+    return f"{seconds:.3g} s" if seconds < 10 else f"{seconds:.0f} s"
+
+
+def _count(x: float) -> str:
+    """A count of calls: 30, 4.5, 100,000."""
+    return f"{x:,.0f}" if x >= 100 else f"{x:.3g}"

@@ -1,60 +1,75 @@
 """Bench items of thesis Ch. 2 (see labkit.bench): the two steps of ``labkit plan`` on planar3r,
 path (2.33), for every Ch. 2 method record with the thesis' Table 2.1 parameters (labkit.ch2.tasks),
-Δs = 0.001 and 1000 TOPP grid points; and the collocation reference. Goal for ACC: joint path +
-TOPP < 0.3 s (the thesis' MATLAB took seconds)."""
+Δs = 0.001 and 1000 TOPP grid points; and the collocation reference.
+
+Each plan is timed as ``labkit plan`` runs it (:func:`labkit.ch2.plan.plan` with its defaults:
+the compiled joint path of labkit.ch2.fast for ``--impl solutions`` when its kernels are built,
+the readable one otherwise), and again with the readable joint path of ``solutions/``, whose
+rows say so. The goal for ACC (the thesis' MATLAB took seconds): joint path + TOPP as
+``labkit plan`` runs them in under 0.3 s on the reference machine, i.e. at most
+``units(0.3)`` computeAllTerms calls timed in the same run (labkit.bench.unit_row)."""
 from __future__ import annotations
 
 import time
 
 from labkit import thesis
-from labkit.bench import bench_item
+from labkit.bench import bench_item, machine_unit, unit_row
 
-#: labkit's goals per method (wall time of joint path + TOPP)
-GOALS = {thesis.CH2_PROPOSED: "< 0.3 s"}
+#: labkit's goals per method: wall time of joint path + TOPP on the reference machine [s]
+GOALS_S = {thesis.CH2_PROPOSED: 0.3}
 
 
-def _steps(method: str, quick: bool) -> dict:
-    """Best-of wall times of the two steps (joint path integration, TOPP) [s]."""
-    import numpy as np
+def _plans(method: str, quick: bool) -> dict:
+    """Wall times of the two steps [s], as ``labkit plan`` runs them ("plan") and with the
+    readable joint path ("readable"), alternated so that a slow spell hits both; of the repeats,
+    the one whose total is the smallest multiple of the machine unit timed right after it."""
+    from labkit.ch2.plan import plan
 
-    from labkit import impl, methods
-    from labkit.ch2 import tasks as plan_tasks
-    from labkit.ch2 import topp
-    from labkit.ch2.plan import joint_path_for
-    from labkit.model.robot import load
+    def one(fast):
+        return plan("planar3r", task="line", method=method, ds=thesis.DS, grid=1000, fast=fast)
 
-    r = load("planar3r")
-    task = plan_tasks.get("planar3r", "line")
-    path = task.path()
-    m = methods.get(method)
-    p = m.make_params(task.params.get(m.name, {}))
-    imod = impl.load("solutions")
-    q0 = np.asarray(task.q0, float)
-    best_jp, best_tp, res = float("inf"), float("inf"), None
+    one(None)  # loads the compiled kernels (once per process) outside the timing
+    best: dict = {}
     for _ in range(1 if quick else 3):
-        t0 = time.perf_counter()
-        jp = joint_path_for(imod, r, path, q0, m, p, thesis.DS)
-        t1 = time.perf_counter()
-        res = topp.solve(r, jp, velocity_limits=task.velocity_limits, grid=1000)
-        t2 = time.perf_counter()
-        best_jp, best_tp = min(best_jp, t1 - t0), min(best_tp, t2 - t1)
-    evals = jp.info.get("evaluations") if hasattr(jp, "info") else None
-    return {"joint_path": best_jp, "topp": best_tp, "tf": res.tf, "evals": evals,
-            "topp_detail": dict(getattr(res, "timing", {}))}
+        for kind, fast in (("plan", None), ("readable", False)):
+            pr = one(fast)
+            unit = machine_unit()  # right after the plan: the machine's speed of the same moment
+            t = pr.timing
+            total = t["joint_path"] + t["topp"]
+            old = best.get(kind)
+            if old is None or total / unit < old["total"] / old["unit"]:
+                best[kind] = {"joint_path": t["joint_path"], "topp": t["topp"], "total": total, "unit": unit,
+                              "tf": pr.tf,
+                              "compiled": bool(pr.jpath.info.get("compiled")),
+                              "evals": pr.jpath.info.get("evaluations"),
+                              "topp_detail": dict(getattr(pr.topp, "timing", {}))}
+    return best
 
 
 def _rows(method: str, quick: bool) -> list[dict]:
-    t = _steps(method, quick)
-    us = 1e6 * t["joint_path"] / t["evals"] if t["evals"] else None
-    detail = ", ".join(f"{k} {v * 1000:.0f} ms" for k, v in t["topp_detail"].items())
+    b = _plans(method, quick)
+    p, r = b["plan"], b["readable"]
+    unit = p["unit"]
+    us = 1e6 * r["joint_path"] / r["evals"] if r["evals"] else None
+    detail = ", ".join(f"{k} {v * 1000:.0f} ms" for k, v in p["topp_detail"].items())
     name = f"{method} planar3r (Δs = 0.001, grid 1000)"
-    return [
-        {"name": f"{name}: joint path", "seconds": t["joint_path"],
-         "note": f"RK4, {t['evals']} method calls" + (f", {us:.0f} µs each" if us else "")},
-        {"name": f"{name}: TOPP", "seconds": t["topp"], "note": detail},
-        {"name": f"{name}: total", "seconds": t["joint_path"] + t["topp"], "goal": GOALS.get(method, ""),
-         "note": f"t_f = {t['tf']:.4f} s"},
+    kind = "compiled (labkit.ch2.fast)" if p["compiled"] else "readable: the compiled kernels are not built"
+    rows = [
+        {"name": f"{name}: joint path as labkit plan runs it", "seconds": p["joint_path"],
+         "note": f"{kind}; t_f = {p['tf']:.4f} s"},
+        {"name": f"{name}: joint path, readable solutions/", "seconds": r["joint_path"],
+         "note": f"RK4, {r['evals']} method calls" + (f", {us:.0f} µs each ({us * 1e-6 / r['unit']:.0f} × computeAllTerms)" if us else "")
+                 + f"; {r['joint_path'] / p['joint_path']:.1f}× the time of labkit plan's"},
+        {"name": f"{name}: TOPP", "seconds": p["topp"], "note": detail},
     ]
+    total = f"{name}: total as labkit plan runs it (joint path + TOPP)"
+    readable = (f"readable joint path + TOPP {r['total']:.3f} s, "
+                f"{r['total'] / r['unit']:,.0f} × computeAllTerms")
+    if method in GOALS_S:
+        rows.append(unit_row(total, p["total"], unit, GOALS_S[method], note=readable))
+    else:  # no goal: a row of the same table
+        rows.append({"name": total, "seconds": p["total"], "note": readable})
+    return rows
 
 
 def _register_methods() -> None:

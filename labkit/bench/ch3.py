@@ -1,8 +1,15 @@
 """Bench items of thesis Ch. 3 (see labkit.bench): the controller's cost per step for each method
 on each robot, closed form (3.8) vs the OSQP QP (after an untimed warm-up, median of repeats),
-and the closed loop's real-time factor on the 3R long run (1.8 s at 1 ms). The issue's goals:
-MBPD on the LWR < 100 µs a step in closed form and ≥ 10× faster than the QP; the 3R long run
-≥ 10× faster than real time.
+and the closed loop's real-time factor on the 3R long run (1.8 s at 1 ms).
+
+The goals of issue 4, each a ratio row with its verdict:
+
+* MBPD on the LWR: a closed-form step (model + build + solve) in under 100 µs on the reference
+  machine (at most ``units(100e-6)`` computeAllTerms calls of the same run), and the OSQP
+  step at least 10× the closed-form one;
+* the 3R long run at least 10× faster than real time: a control step (controller and plant)
+  in at most a tenth of T_s = 1 ms on the reference machine, i.e. at most ``units(1e-4)``
+  computeAllTerms calls; the note gives the real-time factor of this machine.
 """
 from __future__ import annotations
 
@@ -10,13 +17,17 @@ import time
 
 import numpy as np
 
-from labkit.bench import bench_item
+from labkit.bench import bench_item, machine_unit, ratio_row, unit_row
 
 _clock = time.perf_counter  # a module attribute, so tests can drive the timing with a fake clock
 
 ROBOT_TASKS = (("planar3r-hs", "long"), ("ur10", "half-circle"), ("lwr4", "line"))
 #: the robot and method of the speed goal of issue 4 (the largest problem: 2n = 12 unknowns, 2m = 6 rows)
 GOAL = ("lwr4", "mbpd")
+#: issue 4's goals: a closed-form step of GOAL on the reference machine [s], OSQP / closed form
+STEP_GOAL_S, QP_GOAL = 100e-6, 10.0
+#: the 3R long run: at least this many times faster than real time on the reference machine
+REAL_TIME_GOAL = 10.0
 
 
 def _states(robot, task, n):
@@ -78,7 +89,8 @@ def bench_controller(quick: bool) -> list[dict]:
     from labkit.model.robot import load
 
     n, repeats = (20, 3) if quick else (200, 5)
-    rows = []
+    rows, goal_rows = [], []
+    unit = machine_unit()
     for rname, tname in ROBOT_TASKS:
         rob, task = load(rname), TT.get(rname, tname)
         st = _states(rob, task, n)
@@ -96,29 +108,48 @@ def bench_controller(quick: bool) -> list[dict]:
                    "qp_speedup": float(qp.sum() / closed.sum()),
                    # the solve alone: OSQP vs (3.8), same Q, r, A, b
                    "qp_solve_us": float(qp[2]), "solve_speedup": float(qp[2] / closed[2])}
-            if rname == GOAL[0] and m == GOAL[1]:
-                row["goal"] = "< 100 µs closed form, ≥ 10× faster than the QP"
             rows.append(row)
-    return rows
+            if rname == GOAL[0] and m == GOAL[1]:
+                unit = min(unit, machine_unit())
+                label = f"ch3 controller {rname} {m}"
+                goal_rows.append(unit_row(f"{label}: closed-form step / computeAllTerms", closed.sum() * 1e-6,
+                                          unit, STEP_GOAL_S, note=f"median of {repeats} repeats of {n} steps"))
+                goal_rows.append(ratio_row(f"{label}: OSQP step / closed-form step", qp.sum() * 1e-6,
+                                           closed.sum() * 1e-6, QP_GOAL, at_least=True,
+                                           note=f"the solve alone: {qp[2] / closed[2]:.1f}×"))
+    return rows + goal_rows
 
 
 @bench_item("ch3-realtime")
 def bench_realtime(quick: bool) -> list[dict]:
-    """The 3R long run (1.8 s at T_s = 1 ms) in closed loop on the PyBullet plant."""
+    """The 3R long run (1.8 s at T_s = 1 ms) in closed loop on the PyBullet plant. A control step
+    (controller and plant) costs the median of the run's steps (``Run.step_seconds``: other jobs
+    on a shared machine interrupt some steps, not most), the best of the repeats; the note gives
+    the run's wall-clock real-time factor as well."""
     from labkit.ch3.loop import simulate
     from labkit.ch3.methods import chapter_methods, default
 
     # quick: the first method of the course (MTN, the smallest problem) and the default (MBPD, the largest)
-    methods = [chapter_methods()[0], default()] if quick else chapter_methods()
-    rows = []
-    for m in (rec.name for rec in methods):
-        best = None
-        for _ in range(1 if quick else 3):
+    names = [rec.name for rec in ([chapter_methods()[0], default()] if quick else chapter_methods())]
+    best: dict = {}
+    for _ in range(1 if quick else 3):
+        for m in names:  # methods alternate, so that a slow spell of the shared machine hits all
             run = simulate("planar3r-hs", "long", m, plant="pybullet", tf=0.3 if quick else None)
-            if best is None or run.wall < best.wall:
-                best = run
-        rows.append({"name": f"ch3 3R long run {m}", "method": m, "steps": len(best.t),
-                     "seconds": best.wall, "real_time_factor": best.real_time_factor,
-                     **{k: round(float(v), 1) for k, v in best.timings.items()},
-                     "goal": "≥ 10× faster than real time"})
+            # the unit right after the run: the machine's speed of the same moment
+            step, unit = float(np.median(run.step_seconds)), machine_unit()
+            if m not in best or step / unit < best[m][0] / best[m][1]:
+                best[m] = (step, unit, run)
+    rows = []
+    for m in names:
+        step, unit, run = best[m]
+        parts = {k: round(float(v), 1) for k, v in run.timings.items()}
+        ts = run.params["ts"]
+        note = (f"real-time factor {ts / step:.1f} from the median step, {run.real_time_factor:.1f} from the "
+                f"run's wall time {run.wall:.3f} s (goal ≥ {REAL_TIME_GOAL:g} on the reference machine); mean "
+                f"per step: model {parts['model_us']:g}, build {parts['build_us']:g}, solve "
+                f"{parts['solve_us']:g}, plant {parts['plant_us']:g} µs")
+        rows.append(unit_row(f"ch3 3R long run {m}: median control step / computeAllTerms", step, unit,
+                             ts / REAL_TIME_GOAL, note=note, method=m, steps=len(run.step_seconds),
+                             wall_s=run.wall, real_time_factor=run.real_time_factor,
+                             median_real_time_factor=ts / step, **parts))
     return rows

@@ -1,7 +1,11 @@
-"""Bench items of the grader (labkit.grading): one full grading of the reference on hidden
-inputs (the autograder's work for one submission; goal under 30 s on a 2-core machine), and a
-batch of 20 submissions graded with 2 local workers against 1 in the same run (goal: at most
-0.6x the time)."""
+"""Bench items of the grader (labkit.grading), each goal a ratio row with its verdict:
+
+* one full grading of the reference on hidden inputs (the autograder's work for one
+  submission): under 30 s on the reference machine, i.e. at most ``units(30)`` computeAllTerms
+  calls timed in the same run (labkit.bench.unit_row);
+* a batch of 20 submissions graded with 2 local workers against 1 in the same run: at most 0.6×
+  the time.
+"""
 from __future__ import annotations
 
 import shutil
@@ -9,7 +13,10 @@ import tempfile
 import time
 from pathlib import Path
 
-from labkit.bench import bench_item
+from labkit.bench import bench_item, machine_unit, ratio_row, unit_row
+
+#: one grading of the reference on the reference machine [s]; a batch on 2 workers / on 1
+ONE_GOAL_S, BATCH_GOAL = 30.0, 0.6
 
 
 def _reference_copy(folder: Path, name: str) -> Path:
@@ -24,6 +31,7 @@ def _reference_copy(folder: Path, name: str) -> Path:
 def one_submission(quick: bool = False) -> list[dict]:
     from labkit import grading
 
+    unit = machine_unit()
     t0 = time.perf_counter()
     rep = grading.grade("solutions", inputs="hidden")
     full = time.perf_counter() - t0
@@ -32,12 +40,11 @@ def one_submission(quick: bool = False) -> list[dict]:
     t_stubs = time.perf_counter() - t0
     checks = ", ".join(f"{s} {sum(r.seconds for r in rep.results if r.check.step == s):.1f} s"
                        for s in sorted({r.check.step for r in rep.results}))
+    unit = min(unit, machine_unit())
     return [
-        {"name": "grading: the reference, all steps, hidden inputs", "seconds": round(full, 2), "goal": "< 30 s",
-         "met": "yes" if full < 30 else "no",
-         "note": f"{rep.score}/{rep.max_score}; {rep.isolation.split(':')[0]}; by step: {checks}"},
-        {"name": "grading: the untouched stubs, all steps, hidden inputs", "seconds": round(t_stubs, 2), "goal": "",
-         "met": "", "note": f"{stubs.score}/{stubs.max_score}"},
+        unit_row("grading: the reference, all steps, hidden inputs", full, unit, ONE_GOAL_S,
+                 note=f"{rep.score}/{rep.max_score}; {rep.isolation.split(':')[0]}; by step: {checks}; "
+                      f"the untouched stubs: {t_stubs:.1f} s, {stubs.score}/{stubs.max_score}"),
     ]
 
 
@@ -67,13 +74,10 @@ def batch_of_20(quick: bool = False) -> list[dict]:
             full = min(full, sum(r["total"] == r["max_score"] for r in rows))
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    ratio = sum(times[2]) / sum(times[1])
     what = f"{n}, ex01 + ex05" if quick else f"{n}, all steps"
     each = lambda w: " and ".join(f"{t:.1f}" for t in times[w])  # noqa: E731
     return [
-        {"name": f"grading: batch of {what}, 1 worker", "seconds": round(sum(times[1]) / 2, 1), "goal": "",
-         "met": "", "note": f"the baseline; mean of {each(1)} s (first and last)"},
-        {"name": f"grading: batch of {what}, 2 workers", "seconds": round(sum(times[2]) / 2, 1),
-         "goal": "≤ 0.6 × 1 worker", "met": "yes" if ratio <= 0.6 else "no",
-         "note": f"ratio {ratio:.2f}; {each(2)} s (second and third); every run {full}/{n} at full marks"},
+        ratio_row(f"grading: batch of {what}, 2 workers vs 1", sum(times[2]) / 2, sum(times[1]) / 2, BATCH_GOAL,
+                  note=f"2 workers {each(2)} s (second and third run), 1 worker {each(1)} s (first and last); "
+                       f"every run {full}/{n} at full marks"),
     ]

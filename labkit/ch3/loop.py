@@ -69,6 +69,9 @@ class Run:
     qp_gap: Optional[float] = None  # worst relative gap closed form vs OSQP (check_qp only)
     timings: dict = field(default_factory=dict)  # µs per step: model, build, solve, plant, total
     wall: float = 0.0  # wall time of the loop [s]
+    #: wall time of each control step (controller and plant) [s]; its median is what a step costs
+    #: when no other job interrupts it (labkit bench)
+    step_seconds: np.ndarray = field(default_factory=lambda: np.zeros(0))
     warnings: list = field(default_factory=list)  # full sentences: what is off and what to do
     tau_limit_ratio: Optional[float] = None  # max_{k,i} |τ_i|/τ_max,i (> 1: limits exceeded)
     q_limit_violations: list = field(default_factory=list)  # metrics.joint_limit_violations
@@ -303,6 +306,7 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
     limit = DIVERGENCE_FACTOR * float(np.linalg.norm(robot.qd_max))
     status, divergence, last, worst_gap = "ok", None, N, 0.0
     t_model = t_build = t_solve = t_plant = 0.0  # seconds (plain floats: cheap to add)
+    step_s = np.zeros(N + 1)
     every = max(1, N // 100)
     clock = time.perf_counter
     out_q, out_qd, out_qdd, out_tau, out_x, out_xd = (out[k] for k in ("q", "qd", "qdd", "tau", "x", "xd"))
@@ -366,6 +370,7 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
             t_build += c2 - c1
             t_solve += c3 - c2
             t_plant += c4 - c3b
+            step_s[k] = c4 - c0 - (c3b - c3)  # the optional OSQP check is not part of the step
             out_q[k], out_qd[k], out_qdd[k], out_tau[k] = q, qd, qdd, tau
             out_x[k], out_xd[k] = dyn.x, dyn.xd
             if divergence is not None:
@@ -407,7 +412,7 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
                qd=out["qd"][sl], qdd=out["qdd"][sl], tau=out["tau"][sl], x=out["x"][sl],
                x_d=xs_d[sl], xd=out["xd"][sl], xd_d=xds_d[sl], status=status,
                diverged_at=diverged_at, divergence=divergence, qp_gap=worst_gap if check_qp else None,
-               timings=timings, wall=wall, warnings=warnings, tau_limit_ratio=ratio,
+               timings=timings, wall=wall, step_seconds=step_s[:steps], warnings=warnings, tau_limit_ratio=ratio,
                q_limit_violations=q_viol, start_offset=start_offset)
 
 

@@ -424,8 +424,11 @@ def _print_ratio_rows(rows: list[dict]) -> None:
     for r in rows:
         verdict = r.get("verdict", "")
         style = {"met": "green", "not met": "red"}.get(verdict, "yellow")
+        ratio = r.get("ratio")
+        # a count of baseline calls (tens of thousands of computeAllTerms) reads best in full
+        shown = f"{ratio:,.0f}" if isinstance(ratio, float) and ratio >= 1000 else _cell(ratio)
         t.add_row(escape(str(r.get("name", ""))), _cell(r.get("seconds")), _cell(r.get("baseline_s")),
-                  _cell(r.get("ratio")), escape(str(r.get("goal", ""))), f"[{style}]{escape(verdict)}[/{style}]")
+                  shown, escape(str(r.get("goal", ""))), f"[{style}]{escape(verdict)}[/{style}]")
     console.print(t)
     for r in rows:
         if r.get("note"):
