@@ -117,6 +117,21 @@ def test_usage_errors_are_one_line(argv, says, capsys):
     assert "Usage" not in err and "╭" not in err
 
 
+@pytest.mark.parametrize("sep", ["\x85", "\u2028", "\u2029", "\x1c", "\r", "\v", "\x1b[2J", "\t"])
+@pytest.mark.parametrize("argv", [["sweep", "--method", "wpv", "--grid", "a{}b"], ["tune", "--params", "a{}b"],
+                                  ["plan", "--task-file", "/nonexistent/x{}y.toml"]])
+def test_an_echoed_value_stays_on_one_line(argv, sep, capsys, tmp_path, monkeypatch):
+    """Found by the long fuzz run: a NEL (U+0085) in a --grid axis, echoed by its message, made
+    the one line five for every reader that splits lines; control characters (an escape sequence
+    would reach the terminal) are written as their escapes too."""
+    monkeypatch.chdir(tmp_path)
+    assert runner.invoke([a.format(sep) for a in argv]) == runner.BAD_INPUT
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and err.startswith("error: "), repr(err)
+    assert not any(c in err[:-1] for c in "\x85\u2028\u2029\x1c\r\v\x1b\t"), repr(err)
+    assert repr(sep)[1:-1][:4] in err, repr(err)  # the value is still told, as its escape
+
+
 def test_ascii_only_stream_gets_ascii_spellings():
     r = subprocess.run([sys.executable, "-m", "labkit", "plan", "--ds", "0.01", "--grid", "100", "--tau-scale", "2"],
                        capture_output=True, cwd=REPO, env={**__import__("os").environ, "PYTHONIOENCODING": "ascii"})

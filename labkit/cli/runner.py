@@ -173,9 +173,28 @@ def debug() -> bool:
 
 
 # -- saying it -------------------------------------------------------------------------------------------
+def one_line(text: str) -> str:
+    r"""``text`` with every control character and line or paragraph separator written as its
+    escape (``\n``, ``\x85``, ``\u2028``): a message echoes what the user typed, and a NEL or
+    U+2028 in it would otherwise break the one line in two for any reader that splits lines (and
+    an escape sequence would reach the terminal).
+
+        >>> one_line("--grid a\x85b: expected NAME=LO:HI:N")
+        '--grid a\\x85b: expected NAME=LO:HI:N'
+    """
+    import unicodedata
+
+    if text.isprintable():
+        return text
+    return "".join(c if c == " " or unicodedata.category(c) not in ("Cc", "Zl", "Zp") else repr(c)[1:-1]
+                   for c in text)
+
+
 def say(line: str, kind: str = "error") -> None:
     """One line on stderr, never wrapped (a long path stays on one line in a log)."""
     from rich.text import Text
+
+    line = one_line(line)
 
     from labkit.cli.app import err_console
 
