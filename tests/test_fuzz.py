@@ -364,7 +364,14 @@ def study_argv(draw):
 @given(argv=study_argv())
 def test_fuzz_study_options(argv, tmp_path_factory):
     d = tmp_path_factory.mktemp("fuzz-study")
-    out = held(run(argv, d), argv)
+    res = run(argv, d)
+    # tune exits 1 when no point of its search could be planned (a failed run on valid input,
+    # docs/robustness.md); its JSON then says so, with the cause of every failed plan
+    out = held(res, argv, allow_failed_run=argv[0] == "tune")
+    if res["rc"] == 1:
+        failed = json.loads(res["stdout"])
+        assert failed["best"] is None and failed["spread"]["planned"] == 0, argv
+        assert sum(failed["spread"]["failed"].values()) >= 1, (failed["spread"], argv)
     if out is not None:
         assert not _finite_numbers(out), (_finite_numbers(out), argv)
 
