@@ -59,7 +59,7 @@ except ImportError:  # pragma: no cover
     fcntl = None  # type: ignore[assignment]
 
 __all__ = ["OutputError", "OverwriteError", "ClaimedError", "allow_overwrite", "claim", "claim_folder",
-           "staging_folder", "commit_folder", "folder", "session",
+           "staging_folder", "commit_folder", "folder", "session", "reserve", "Reserved",
            "write_text", "write_bytes", "write_json", "save_figure", "save_image", "writing", "appending",
            "write_crash_report", "last_cleanup", "reset_cleanup"]
 
@@ -405,6 +405,11 @@ def _check_space(key: Path, shown) -> None:
                           f"free some space or write elsewhere", name=str(shown), path=str(shown))
 
 
+def _marked(key: Path) -> bool:
+    """Whether the folder ``key`` is one labkit wrote whole (it holds :data:`FOLDER_MARK`)."""
+    return os.path.isfile(key / FOLDER_MARK) and not os.path.islink(key / FOLDER_MARK)
+
+
 def _inside(target: str, base: str) -> bool:
     try:
         return os.path.commonpath([target, base]) == base
@@ -420,6 +425,8 @@ def _check_name(p: Path, key: Path) -> Optional[os.stat_result]:
         return None
     except OSError as e:
         raise os_error(p, e) from None
+    if stat.S_ISDIR(st.st_mode) and _allow and _marked(key):
+        return st  # a folder labkit wrote whole, where --force lets a file go: replaced at the commit
     if stat.S_ISLNK(st.st_mode):
         target = os.path.realpath(key)
         base = os.path.realpath(key.parent)
@@ -428,6 +435,9 @@ def _check_name(p: Path, key: Path) -> Optional[os.stat_result]:
                               f"write through links; remove the link or give another name", name=str(p), path=str(p))
     elif not stat.S_ISREG(st.st_mode):
         what = _kind(st.st_mode)
+        if stat.S_ISDIR(st.st_mode):
+            what = ("a folder labkit wrote (it has " + FOLDER_MARK + "; --force replaces it)" if _marked(key) else
+                    f"a folder labkit did not write (no {FOLDER_MARK}: never replaced, even with --force)")
         todo = "remove or rename it" if stat.S_ISDIR(st.st_mode) else "labkit writes regular files only"
         raise OutputError(f"{p} is {what}, where labkit would write a file; {todo}, or give another "
                           f"{'--out folder' if p.suffix != '.json' else 'name'}", name=str(p), path=str(p))
@@ -601,7 +611,7 @@ def claim_folder(path) -> Path:
             what = "a file" if stat.S_ISREG(st.st_mode) else _kind(st.st_mode)
             raise OutputError(f"{p} is {what}, where labkit would write a folder; give another name",
                               name=str(p), path=str(p))
-        if not os.path.isfile(key / FOLDER_MARK):
+        if not _marked(key):
             raise OutputError(f"{p} is a folder labkit did not write (it has no {FOLDER_MARK}): it is not replaced, "
                               f"even with --force; give a new folder name", name=str(p), path=str(p))
         mine = s is not None and (key in s.new or key in s.replaced)
@@ -632,7 +642,7 @@ def staging_folder(path) -> Path:
         s.temps.add(tmp)
     try:
         os.chmod(tmp, 0o777 & ~_UMASK)  # mkdtemp makes it private; an output folder is as any other
-        with open(tmp / FOLDER_MARK, "w", encoding="utf-8") as f:
+        with open(tmp / FOLDER_MARK, "w", encoding="utf-8", errors="backslashreplace") as f:
             f.write(f"written by labkit {' '.join(sys.argv[1:])}\n"[:300])
     except OSError as e:
         _unlink(tmp)
@@ -719,14 +729,21 @@ def _commit(p: Path, key: Path, tmp: Path, s: Optional[Session], keep: bool) -> 
     if not (_allow or mine or forced):
         raise OverwriteError(f"{p} appeared while this run was writing it; not overwritten: rerun with --force "
                              f"to replace it", name=str(p), path=str(p))
+    folder = stat.S_ISDIR(st.st_mode)
+    if folder and not _marked(key):  # made while the run worked (the claim refused one): never removed
+        raise OutputError(f"{p} is a folder labkit did not write (no {FOLDER_MARK}), made while this run was "
+                          f"working; it is not replaced: remove or rename it, or give another name",
+                          name=str(p), path=str(p))
     backup = None
     if s is not None and not mine and not keep:  # kept until the run ends, so a failure can put it back
         backup = key.parent / f".{key.name}{_OLD}{os.getpid()}"
         _unlink(backup)
         try:
-            os.link(key, backup, follow_symlinks=False)
+            os.rename(key, backup) if folder else os.link(key, backup, follow_symlinks=False)
         except OSError:
             backup = None
+    if folder and os.path.isdir(key):
+        _unlink(key)  # a folder labkit wrote (or its backup holds it): a file cannot be renamed over it
     os.replace(tmp, key)
     if s is not None and not mine:
         s.replaced[key] = backup
@@ -792,8 +809,10 @@ def write_bytes(path, data: bytes, keep: bool = False) -> Path:
 
 
 def write_text(path, text: str, keep: bool = False) -> Path:
-    """``text`` as UTF-8 into ``path``, atomically."""
-    return write_bytes(path, text.encode("utf-8"), keep=keep)
+    """``text`` as UTF-8 into ``path``, atomically; a byte of a non-UTF-8 file name in it (a
+    surrogate, as Python reads such names) is written as its escape ``\\udcff``, which is also
+    how a JSON string spells it."""
+    return write_bytes(path, text.encode("utf-8", "backslashreplace"), keep=keep)
 
 
 def write_json(path, obj, keep: bool = False) -> Path:
@@ -812,6 +831,82 @@ def save_image(img, path, **pil_kw) -> Path:
     for an animated GIF), atomically."""
     fmt = pil_kw.pop("format", None) or Path(path).suffix.lstrip(".").upper() or "PNG"
     return _write(path, lambda tmp: img.save(tmp, format=fmt, **pil_kw))
+
+
+class Reserved:
+    """A file claimed before long work, its disk space taken then (see :func:`reserve`):
+    :meth:`commit` writes the content and renames it over the name, :meth:`abort` gives it up."""
+
+    def __init__(self, p: Path, key: Path, tmp: Path, fd: int, keep: bool):
+        self.path, self._key, self.tmp, self._keep = p, key, tmp, keep
+        self._fd: Optional[int] = fd
+
+    def commit(self, data: bytes) -> Path:
+        """``data`` (at most the reserved size, which cannot then fail for want of space) over
+        the placeholder, flushed, renamed over the name as :func:`write_bytes` does."""
+        if self._fd is None:
+            raise RuntimeError(f"{self.path}: committed or aborted already")
+        s = current()
+        try:
+            os.pwrite(self._fd, data, 0)
+            os.ftruncate(self._fd, len(data))
+            os.fsync(self._fd)
+        except OSError as e:
+            raise os_error(self.path, e) from None
+        finally:
+            with contextlib.suppress(OSError):
+                os.close(self._fd)
+            self._fd = None
+        try:
+            _commit(self.path, self._key, self.tmp, s, self._keep)
+        except OSError as e:
+            raise os_error(self.path, e) from None
+        finally:
+            with shielded():
+                if os.path.lexists(self.tmp):
+                    _unlink(self.tmp)
+                if s is not None:
+                    s.temps.discard(self.tmp)
+        _fsync_dir(self._key.parent)
+        return self.path
+
+    def abort(self) -> None:
+        """The reservation given up: the temporary file removed, the name untouched."""
+        if self._fd is not None:
+            with contextlib.suppress(OSError):
+                os.close(self._fd)
+            self._fd = None
+        _unlink(self.tmp)
+        s = current()
+        if s is not None:
+            s.temps.discard(self.tmp)
+
+
+def reserve(path, placeholder: bytes, size: int, keep: bool = False) -> Reserved:
+    """Claim ``path`` (as :func:`claim`) and take ``size`` bytes of disk for it now: a temporary
+    file in the same folder holding ``placeholder`` padded to ``size``, so the write at the end of
+    a long run (the grader's report) cannot fail for a disk that filled up meanwhile. A failed or
+    interrupted run removes the temporary file (and, unless ``keep``, what was committed)."""
+    p = claim(path, keep=keep)
+    key = Path(os.path.abspath(p))
+    try:
+        fd, name = tempfile.mkstemp(dir=key.parent, prefix=f".{key.name}{_PART}", suffix=key.suffix)
+    except OSError as e:
+        raise os_error(p, e, "write in the folder of") from None
+    tmp = Path(name)
+    s = current()
+    if s is not None:
+        s.temps.add(tmp)
+    r = Reserved(p, key, tmp, fd, keep)
+    try:
+        os.fchmod(fd, 0o666 & ~_UMASK)
+        os.write(fd, placeholder + b" " * max(0, size - len(placeholder)))
+        os.fsync(fd)
+    except OSError as e:
+        r.abort()
+        raise OutputError(f"{p}: cannot reserve {size >> 10} kB for it ({e.strerror or e}); free some disk space "
+                          f"or write elsewhere", name=str(p), path=str(p)) from None
+    return r
 
 
 @contextlib.contextmanager

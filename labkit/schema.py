@@ -100,6 +100,9 @@ def read_toml(path, what: str = "task file", option: str = "--task-file", max_by
     shown = f"{option} {p}" if option else str(p)
     if str(path).strip() == "":
         raise InputError(f"{option} '': give the path of a {what}")
+    if control_character(str(path)):  # os.stat raises ValueError on a NUL; a newline would split the line
+        raise InputError(f"{shown}: the path holds a NUL or control character (a newline, a tab, ...); give the "
+                         f"{what}'s path without it", name=option, value=str(path), expected="a path")
     try:
         st = os.stat(p)
     except OSError as e:
@@ -231,10 +234,12 @@ class Flag:
 
 @dataclass(frozen=True)
 class Text:
-    """A non-empty string (at most ``max_len`` characters)."""
+    """A non-empty string (at most ``max_len`` characters); with ``path``, a file's path, which
+    may hold no NUL (the OS cannot take it) and no control character (it would split lines)."""
 
     max_len: int = 200
     what: str = "a string in quotes"
+    path: bool = False
 
     def check(self, v, where: str) -> str:
         if not isinstance(v, str):
@@ -243,7 +248,18 @@ class Text:
             raise _bad(where, v, f"{self.what}, not empty")
         if len(v) > self.max_len:
             raise _bad(where, v, f"{self.what} of at most {self.max_len} characters")
+        if self.path and control_character(v):
+            raise _bad(where, v, f"{self.what} without NUL or control characters (a newline, a tab, ...)")
         return v.strip()
+
+
+def control_character(text: str) -> bool:
+    """Whether ``text`` holds a NUL, another control character or a line or paragraph separator
+    (what would split a line that names it; a byte of a non-UTF-8 file name, which Python reads
+    as a surrogate, does not count)."""
+    import unicodedata
+
+    return any(unicodedata.category(ch) in ("Cc", "Zl", "Zp") for ch in str(text))
 
 
 @dataclass(frozen=True)

@@ -49,6 +49,9 @@ class Case:
     subprocess: bool = False
     #: files under {d} that exist before the run and must be unchanged after it
     keep: tuple = ()
+    #: runs a whole long command when it holds (demo): left to ``python tests/_hostile.py`` unless
+    #: LABKIT_HOSTILE_ALL=1
+    heavy: bool = False
     stdin: str = "inherit"   #: "closed" closes fd 0
     stdout: str = "pipe"     #: "closed", "full" (/dev/full)
 
@@ -493,6 +496,188 @@ add("HOME unset plan", ["plan", *Q], expect="ok", env={"HOME": None}, subprocess
 add("long error line not wrapped", ["plan", *Q, "--task-file", "{d}/" + "x" * 200 + ".toml"], says="x" * 200)
 
 
+# -- fixed in round 3 (issue 11's leftovers) ---------------------------------------------------------
+add("grade --results a folder of the user's --force", ["grade", "--impl", "solutions", "--step", "1", "--results",
+                                                       "{d}/mine", "--force"],
+    files={"mine/notes.txt": "keep me"}, keep=("mine/notes.txt",), says="did not write")
+add("grade --results a folder labkit wrote, no --force", ["grade", "--impl", "solutions", "--step", "1",
+                                                          "--results", "{d}/lk"],
+    files={"lk/.labkit-folder": "labkit", "lk/a.txt": "old"}, keep=("lk/a.txt",), says="--force")
+add("grade --results a folder labkit wrote --force", ["grade", "--impl", "solutions", "--step", "1", "--results",
+                                                      "{d}/lk", "--force"],
+    files={"lk/.labkit-folder": "labkit", "lk/a.txt": "old"}, expect="ok")
+add("plan --out a folder labkit wrote where a figure goes --force",
+    ["plan", *Q, "--out", "{d}/o", "--figures", "phase", "--force"],
+    files={"o/" + PHASE + "/.labkit-folder": "labkit"}, expect="ok")
+add("plan --out a folder of the user's where a figure goes --force",
+    ["plan", *Q, "--out", "{d}/o", "--figures", "phase", "--force"],
+    files={"o/" + PHASE + "/mine.txt": "keep me"}, keep=("o/" + PHASE + "/mine.txt",), says="did not write")
+for g in ("-1", "0:1:5", "1.5"):
+    add(f"sweep --grid {g} (no NAME=)", [*SW, "--grid", g, "--workers", "1"], says="an axis is NAME=VALUES")
+add("bench --only 0 (matches nothing)", ["bench", "--quick", "--only", "0"], says="grading: batch of 20")
+add("bench --only 'p' (matches every item but few)", ["bench", "--quick", "--only", "zzz"], says="the items")
+add("plan --gif '' (a flag given a value)", ["plan", *Q, "--out", "{d}/o", "--gif", ""], says="--gif is a flag")
+add("execute --html '' (a flag given a value)", ["execute", *Q, "--plant", "model", "--out", "{d}/o", "--html", ""],
+    says="--html is a flag")
+for v in ("0x10,0,0", "1_0,0,0", "５,0,0"):
+    add(f"plan --q0 {v!r} (the literals' syntax)", ["plan", *Q, "--q0", v], says="--q0")
+add("sweep --grid gamma=1_0 (the literals' syntax)", [*SW, "--grid", "gamma=1_0", "--workers", "1"], says="_")
+add("sweep --grid gamma=５", [*SW, "--grid", "gamma=５", "--workers", "1"], says="ASCII")
+add("show --size 6５x48", ["show", "lwr4", "--out", "{d}", "--size", "6５x48"], says="--size")
+add("execute --mismatch payload=1_0", ["execute", *Q, "--plant", "model", "--mismatch", "payload=1_0"], says="_")
+add("compare --set wpv.gamma=1_0", ["compare", "--quick", "--task", "1", "--methods", "wpv", "--set",
+                                    "wpv.gamma=1_0"], says="--set")
+# task and robot files: duplicate keys, CRLF line ends, a 10 MB string
+task_file("CRLF line ends", ROBOT_LINE.replace("\n", "\r\n"), expect="ok", says="")
+task_file("duplicate table", ROBOT_LINE + "[path]\ntype = \"line\"\n", says="t.toml")
+task_file("duplicate key in [robot]", '[robot]\nname = "planar3r"\nname = "lwr4"\n' + LINE, says="t.toml")
+task_file("10 MB string", ROBOT_LINE + '[method]\nname = "' + "a" * 10_000_000 + '"\n', says="bytes")
+task_file("[method] gamma = 0.8_0 (TOML's own syntax)", ROBOT_LINE + '[method]\nname = "acc"\ngamma = 0.8_0\n',
+          expect="ok", says="")
+task_file("[robot] file with a NUL", '[robot]\nfile = "a\\u0000b.toml"\n' + LINE, says="[robot] file")
+task_file("[robot] file with a newline", '[robot]\nfile = "a\\nb.toml"\n' + LINE, says="[robot] file")
+robot_file("CRLF line ends", _RBASE.replace("\n", "\r\n"), expect="ok", says="")
+robot_file("duplicate key", _RBASE + "task_dim = 3\n", says="r.toml")
+robot_file("10 MB string", _RBASE + 'description = "' + "a" * 10_000_000 + '"\n', says="bytes")
+robot_file("urdf with a NUL", 'urdf = "a\\u0000b.urdf"\ntask_dim = 2\n', says="urdf")
+
+
+# -- round 3, generated from the app: every path, float and integer option of every command ------------
+#: how each command is run so that it reaches the option under attack at once (a short plan, one
+#: grading step); ``{opt}`` is where the option goes (a command missing here fails
+#: test_every_command_has_a_base, so a new command gets attacked too)
+BASE = {
+    "plan": ["plan", *Q], "execute": ["execute", *Q, "--plant", "model"], "track": ["track", *TQ],
+    "sweep": [*SW, "--grid", "gamma=0:1:2", "--workers", "1"], "tune": [*TU, "--workers", "1"],
+    "compare": ["compare", "--quick", "--task", "1", "--methods", "wpv"],
+    "show": ["show", "lwr4", "--size", "64x48", "--out", "{d}"], "robots": ["robots"],
+    "reproduce": ["reproduce", "table-2.1", "--quick"], "grade": ["grade", "--impl", "solutions", "--step", "1",
+                                                                  "--no-results"],
+    "demo": ["demo", "--quick"], "release": ["release"], "bench": ["bench", "--quick", "--only", "pgv"],
+}
+#: options that need others with them to be read at all
+WITH = {
+    ("grade", "--results"): ["grade", "--impl", "solutions", "--step", "1"],
+    ("grade", "--batch"): ["grade", "--gradebook", "{d}/g.csv", "--step", "1"],
+    ("grade", "--gradebook"): ["grade", "--batch", "{d}/subs", "--step", "1"],
+    ("grade", "--results-dir"): ["grade", "--batch", "{d}/subs", "--gradebook", "{d}/g.csv", "--step", "1"],
+    ("grade", "--workers"): ["grade", "--batch", "{d}/subs", "--gradebook", "{d}/g.csv", "--step", "1"],
+    ("release", "--autograder"): ["release", "--student", "{d}/s"],
+    ("release", "--student"): ["release"],
+    ("show", "--out"): ["show", "lwr4", "--size", "64x48"],
+    ("show", "--robot-file"): ["show", "--size", "64x48", "--out", "{d}"],
+    ("plan", "--fps"): ["plan", *Q, "--out", "{d}/o", "--gif"], ("plan", "--speed"): ["plan", *Q, "--out", "{d}/o",
+                                                                                          "--gif"],
+    ("execute", "--fps"): ["execute", *Q, "--plant", "model", "--out", "{d}/o", "--gif"],
+    ("execute", "--speed"): ["execute", *Q, "--plant", "model", "--out", "{d}/o", "--gif"],
+    ("plan", "--grid"): ["plan", "--ds", "0.01"], ("plan", "--ds"): ["plan", "--grid", "100"],
+    ("execute", "--grid"): ["execute", "--ds", "0.01", "--plant", "model"],
+    ("execute", "--ds"): ["execute", "--grid", "100", "--plant", "model"],
+    ("track", "--tf"): ["track", *TQ[:-2]], ("track", "--task-file"): ["track", *TQ[:2], *TQ[4:]],
+    ("sweep", "--workers"): [*SW, "--grid", "gamma=0:1:2"],
+    ("tune", "--workers"): list(TU), ("tune", "--budget"): [*TU[:-2], "--workers", "1"],
+    ("sweep", "--topp-grid"): ["sweep", "--ds", "0.02", "--method", "wpv", "--grid", "gamma=0:1:2", "--workers", "1"],
+    ("tune", "--topp-grid"): ["tune", "--ds", "0.02", "--method", "wpv", "--budget", "3", "--workers", "1"],
+    ("sweep", "--ds"): ["sweep", "--topp-grid", "100", "--method", "wpv", "--grid", "gamma=0:1:2", "--workers", "1"],
+    ("tune", "--ds"): ["tune", "--topp-grid", "100", "--method", "wpv", "--budget", "3", "--workers", "1"],
+}
+#: path options that name a file or folder labkit reads (the others name what it writes)
+INPUTS = {"--task-file", "--robot-file", "--batch"}
+#: a file inside the case's folder, for the "path inside a file" case
+_SUBS = {"subs/a/x.txt": "x"}
+#: (label, value, files, expect, says): what round 3 gave every path option; ``{d}`` is the case's folder
+PATH_ATTACKS = [
+    ("empty", "", {}, "refused", "an empty path"),
+    ("blank", "   ", {}, "refused", "an empty path"),
+    ("a newline in it", "{d}/a\nb", {}, "refused", "control character"),
+    ("a carriage return in it", "{d}/a\rb", {}, "refused", "control character"),
+    ("a name > NAME_MAX", "{d}/" + "n" * 300, {}, "refused", "n" * 300),
+    ("a path > PATH_MAX", "{d}/" + "/".join(["p" * 200] * 25), {}, "refused", "p" * 200),
+    ("a path inside a file", "{d}/f.txt/out", {"f.txt": "keep me"}, "refused", "f.txt"),
+]
+#: outputs only
+OUTPUT_ATTACKS = [
+    ("on a read-only file system", "{d}/rofs/out", {"rofs": ("rofs", None)}, "refused", "rofs"),
+    ("non-UTF-8 bytes", "{d}/\udcff\udcfe-out", {}, "either", ""),
+    ("--force on a folder the user made", "{d}/mine", {"mine/notes.txt": "keep me"}, "either", ""),
+]
+#: inputs only
+INPUT_ATTACKS = [
+    ("non-UTF-8 bytes", "{d}/\udcff\udcfe.toml", {}, "refused", ""),
+]
+#: what round 3 gave every float and integer option (expect, says: "" = the option)
+NUMBER_ATTACKS = [("1_000", "refused", "_ separators"), ("0x10", "refused", "decimal"), ("1e", "refused", "exponent"),
+                  ("５", "refused", "ASCII digits"), ("１_０", "refused", "ASCII digits")]
+
+
+def _app_options() -> list:
+    """(command, option, kind) for every path, float and integer option of ``labkit --help``'s
+    commands, read from the app itself (a new option is attacked without editing this file)."""
+    import typer.main
+
+    from labkit.cli import runner
+    from labkit.cli.app import app
+
+    # runner.command() guards the options; the plain command has the same ones (an older labkit
+    # has no command(): the round can be run against it, to count what it broke)
+    cmd = runner.command() if hasattr(runner, "command") else typer.main.get_command(app)
+    out = []
+    for name, sub in sorted(cmd.commands.items()):
+        for p in sub.params:
+            kind = runner._kind_of(p)
+            if kind in ("path", "float", "integer") and p.opts and p.opts[0].startswith("--"):
+                out.append((name, p.opts[0], kind))
+    return out
+
+
+def _base(command: str, opt: str) -> list:
+    base = WITH.get((command, opt)) or BASE[command]
+    drop = {opt}
+    out, skip = [], False
+    for i, a in enumerate(base):  # the option under attack replaces the base's own value of it
+        if skip:
+            skip = False
+            continue
+        if a in drop:
+            skip = True
+            continue
+        out.append(a)
+    return out
+
+
+def generated() -> list[Case]:
+    """Round 3's cases, generated from the app (:func:`_app_options`): every path option against
+    PATH_ATTACKS (and OUTPUT_ATTACKS or INPUT_ATTACKS), every number option against NUMBER_ATTACKS."""
+    cases = []
+    for command, opt, kind in _app_options():
+        files_base = dict(_SUBS) if command == "grade" else {}
+        if kind == "path":
+            attacks = PATH_ATTACKS + (INPUT_ATTACKS if opt in INPUTS else OUTPUT_ATTACKS)
+            for label, value, files, expect, says in attacks:
+                argv = [*_base(command, opt), opt, value]
+                force = label.startswith("--force")
+                if force:
+                    argv.append("--force")
+                keep = tuple(k for k, v in files.items() if isinstance(v, str))
+                if command == "release" and opt == "--student" and force:
+                    expect, says = "refused", ".labkit-folder"
+                if opt in ("--results", "--gradebook", "--autograder") and force:
+                    expect, says = "refused", "mine"
+                cases.append(Case(f"round 3: {command} {opt} {label}", argv, expect=expect,
+                                  files={**files_base, **files}, says=says, keep=keep,
+                                  subprocess="non-UTF-8" in label,  # the streams as the runner makes them
+                                  heavy=command == "demo" and expect != "refused"))
+        else:
+            for value, expect, says in NUMBER_ATTACKS:
+                cases.append(Case(f"round 3: {command} {opt} {value!r}", [*_base(command, opt), opt, value],
+                                  expect=expect, files=dict(files_base), says=f"{opt} {value!r}"))
+    return cases
+
+
+GENERATED = generated()
+CASES += GENERATED
+
+
 # ---------------------------------------------------------------------------------------------------
 def prepare(case: Case, d: Path) -> None:
     """Make the files of ``case`` under folder ``d``."""
@@ -521,8 +706,35 @@ def prepare(case: Case, d: Path) -> None:
         elif kind == "unreadable":
             p.write_text(arg)
             p.chmod(0o000)
+        elif kind == "rofs":
+            p.mkdir(parents=True, exist_ok=True)
+            _mount_readonly(p)
         else:
             raise ValueError(kind)
+
+
+class Unavailable(Exception):
+    """This machine cannot make what a case needs (a read-only mount needs root)."""
+
+
+def _mount_readonly(p: Path) -> None:
+    """A read-only file system at ``p``: a tmpfs mounted read-only (root only)."""
+    import subprocess
+
+    if os.geteuid() != 0:
+        raise Unavailable("a read-only file system needs root (mount -t tmpfs -o ro)")
+    r = subprocess.run(["mount", "-t", "tmpfs", "-o", "ro,size=64k", "tmpfs", str(p)], capture_output=True, text=True)
+    if r.returncode != 0:
+        raise Unavailable(f"mount -t tmpfs -o ro failed: {r.stderr.strip()}")
+
+
+def cleanup(case: Case, d: Path) -> None:
+    """Undo what :func:`prepare` made that removing the folder cannot (a mount)."""
+    import subprocess
+
+    for name, spec in case.files.items():
+        if isinstance(spec, tuple) and spec[0] == "rofs" and os.path.ismount(d / name):
+            subprocess.run(["umount", "-l", str(d / name)], capture_output=True)
 
 
 def argv_of(case: Case, d: Path) -> list[str]:
@@ -636,7 +848,12 @@ if __name__ == "__main__":  # the survey: every case as a subprocess, a report
         if only and only not in case.id:
             continue
         d = Path(tempfile.mkdtemp(prefix="hostile-"))
-        prepare(case, d)
+        try:
+            prepare(case, d)
+        except Unavailable as e:
+            print(f"skip  {case.id[:60]:60s} {e}", flush=True)
+            cleanup(case, d)
+            continue
         os.chmod(d, 0o777)
         before = snapshot(case, d)
         res = run_subprocess(case, d, timeout=float(os.environ.get("HOSTILE_TIMEOUT", 30)),
@@ -647,6 +864,7 @@ if __name__ == "__main__":  # the survey: every case as a subprocess, a report
         broke += bool(bad)
         print(f"{'BROKE' if bad else 'held '} {case.id[:60]:60s} rc={res['rc']} {res['wall']:5.1f}s "
               f"{'; '.join(bad)} | {last}", flush=True)
+        cleanup(case, d)
         for p in d.rglob("*"):
             try:
                 p.chmod(0o755) if p.is_dir() and not p.is_symlink() else None

@@ -65,9 +65,15 @@ def _run_inprocess(case, d, capsys, monkeypatch) -> dict:
 @pytest.mark.parametrize("case", [pytest.param(c, marks=pytest.mark.xfail(strict=True, reason="known broken"))
                                   if c.id in KNOWN_BROKEN else c for c in H.CASES], ids=[c.id for c in H.CASES])
 def test_hostile_input(case, tmp_path, capsys, monkeypatch):
+    if case.heavy and not os.environ.get("LABKIT_HOSTILE_ALL"):
+        pytest.skip("a whole demo: python tests/_hostile.py runs it (or LABKIT_HOSTILE_ALL=1)")
     d = tmp_path / "case"
     d.mkdir()
-    H.prepare(case, d)
+    try:
+        H.prepare(case, d)
+    except H.Unavailable as e:
+        H.cleanup(case, d)
+        pytest.skip(str(e))
     os.chmod(d, 0o777)
     os.chmod(tmp_path, 0o777)
     before = H.snapshot(case, d)
@@ -78,6 +84,7 @@ def test_hostile_input(case, tmp_path, capsys, monkeypatch):
             res = _run_inprocess(case, d, capsys, monkeypatch)
         bad = H.verdict(case, res, before, d)
     finally:
+        H.cleanup(case, d)
         for p in d.rglob("*"):
             if p.is_dir() and not p.is_symlink():
                 p.chmod(0o755)
@@ -93,3 +100,38 @@ def test_the_output_cases_aim_at_the_name_a_plan_writes(tmp_path, capsys):
     rc = runner.invoke(["plan", *H.Q, "--out", str(tmp_path / "o"), "--figures", "phase"])
     assert rc == 0, capsys.readouterr().err
     assert sorted(p.name for p in (tmp_path / "o").iterdir()) == [H.PHASE]
+
+
+def test_round_3_is_generated_from_every_command_and_option_of_the_app():
+    """The generator reads the app: every command has a base command line, and every path, float
+    and integer option of it is attacked (so a new command or option is attacked too)."""
+    from labkit.cli import runner
+
+    cmd = runner.command()
+    assert set(cmd.commands) <= set(H.BASE), f"give these commands a base in tests/_hostile.py BASE: " \
+                                             f"{sorted(set(cmd.commands) - set(H.BASE))}"
+    attacked = {(c.argv[0], a) for c in H.GENERATED for a in c.argv if a.startswith("--")}
+    for command, opt, kind in H._app_options():
+        assert (command, opt) in attacked, (command, opt)
+        n = sum(1 for c in H.GENERATED if c.id.startswith(f"round 3: {command} {opt} "))
+        per = len(H.NUMBER_ATTACKS) if kind != "path" else len(H.PATH_ATTACKS) + (
+            len(H.INPUT_ATTACKS) if opt in H.INPUTS else len(H.OUTPUT_ATTACKS))
+        assert n == per, (command, opt, n, per)
+    assert len({c.id for c in H.CASES}) == len(H.CASES), "two cases share an id"
+
+
+def test_the_numbers_every_parser_reads_alike():
+    """labkit.literals against Python's own readers, on the texts round 3 tried: what it reads
+    as a number is what float() reads, and what it refuses float() or the eye would misread."""
+    from labkit import literals
+
+    for text in ("5", " 5 ", "-0.5", ".5", "5.", "1e-3", "+1E3", "inf", "nan", "1e999"):
+        x = literals.number(text)
+        assert x == float(text) or (x != x and float(text) != float(text))
+    for text in ("1_000", "0x10", "1e", "５", "", " ", "1,5", "0b1", "1e+", "--1", "1.2.3", "١"):
+        with pytest.raises(ValueError):
+            literals.number(text)
+    assert literals.whole(" 31 ") == 31
+    for text in ("1.5", "1e4", "0x10", "1_0", "５"):
+        with pytest.raises(ValueError):
+            literals.whole(text)

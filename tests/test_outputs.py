@@ -338,7 +338,6 @@ ALLOWED = {
     "labkit/sandbox/child.py": "the sandboxed child's own files",
     "labkit/sandbox/launch.py": "the sandbox's folders and its config",
     # outputs with their own atomic writes, not yet through labkit.outputs (issue 11 follow-up)
-    "labkit/grading/results.py": "results.json: exclusive create and atomic replace (ResultsFile)",
     "labkit/grading/release.py": "fills the staging folder of outputs.staging_folder (the handout) and builds "
                                  "the wheel in a scratch folder; the zip goes through outputs.writing",
     "labkit/study/store.py": "a resumable sweep's rows appended and fsynced to files written by outputs (kept on "
@@ -453,3 +452,58 @@ def test_a_folder_labkit_did_not_write_is_never_replaced(tmp_path, monkeypatch):
                 outputs.claim_folder(path)
             assert says in str(e.value), (path, str(e.value))
     assert (mine / "notes.txt").read_text() == "keep me"
+
+
+# -- a reserved file (the grader's results.json) -----------------------------------------------------------
+def test_a_reserved_file_is_written_whole_and_its_room_taken_before(tmp_path):
+    p = tmp_path / "r.json"
+    with outputs.session():
+        r = outputs.reserve(p, b'{"unfinished": 1}', 4096, keep=True)
+        assert r.tmp.stat().st_size == 4096 and not p.exists()  # the room is taken, the name still free
+        r.commit(b'{"score": 3}')
+    assert p.read_bytes() == b'{"score": 3}'
+    assert sorted(x.name for x in tmp_path.iterdir()) == ["r.json"]  # no temporary, no lock left
+
+
+def test_a_folder_of_the_users_made_during_the_work_is_never_removed(tmp_path):
+    """The name was free when claimed; a folder the user made there meanwhile stays as it is,
+    and the commit says so in one line (the old ResultsFile removed it with rmtree)."""
+    p = tmp_path / "r.json"
+    with pytest.raises(outputs.OutputError, match="did not write"):
+        with outputs.session():
+            r = outputs.reserve(p, b"{}", 1024, keep=True)
+            p.mkdir()
+            (p / "mine.txt").write_text("keep me")
+            with outputs.allow_overwrite(True):
+                r.commit(b'{"score": 3}')
+    assert (p / "mine.txt").read_text() == "keep me"
+    assert sorted(x.name for x in tmp_path.iterdir()) == ["r.json"]
+
+
+def test_a_folder_labkit_wrote_is_replaced_by_a_file_only_with_force(tmp_path):
+    p = tmp_path / "o"
+    p.mkdir()
+    (p / outputs.FOLDER_MARK).write_text("labkit")
+    with pytest.raises(outputs.OutputError, match="labkit wrote"):
+        outputs.write_text(p, "x")
+    assert p.is_dir()
+    with outputs.allow_overwrite(True), outputs.session():
+        outputs.write_text(p, "x")
+    assert p.read_text() == "x"
+    q = tmp_path / "mine"
+    q.mkdir()
+    with pytest.raises(outputs.OutputError, match="did not write"), outputs.allow_overwrite(True):
+        outputs.write_text(q, "x")
+    assert q.is_dir()
+
+
+def test_a_failed_run_puts_back_the_labkit_folder_it_replaced_with_a_file(tmp_path):
+    p = tmp_path / "o"
+    p.mkdir()
+    (p / outputs.FOLDER_MARK).write_text("labkit")
+    (p / "a.txt").write_text("old")
+    with pytest.raises(RuntimeError), outputs.allow_overwrite(True), outputs.session():
+        outputs.write_text(p, "x")
+        raise RuntimeError("the run fails after the write")
+    assert (p / "a.txt").read_text() == "old"
+    assert sorted(x.name for x in tmp_path.iterdir()) == ["o"]

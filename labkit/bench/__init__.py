@@ -19,6 +19,7 @@ and the verdict "met" / "not met" ("not measured" when a time is missing). The b
 from __future__ import annotations
 
 import importlib
+import re
 import time
 from typing import Callable, Optional
 
@@ -45,6 +46,36 @@ def all_benches() -> dict[str, Callable]:
     for mod in _PROVIDERS:
         importlib.import_module(mod)
     return BENCHES
+
+
+def _words(text: str) -> list[str]:
+    return re.findall(r"[a-z0-9]+", text.lower())
+
+
+def select(names, only: str) -> list[str]:
+    """The bench items ``--only`` picks: those in which each word of ``only`` begins a word of the
+    name (``acc`` picks 'acc+topp planar3r' and 'fast acc joint path vs topp'; ``0`` picks
+    nothing, where a substring test picked 'grading: batch of 20', the longest item). A filter
+    that picks no item, or every item, is an InputError listing the items.
+
+    Example:
+        >>> names = ["pgv+topp planar3r", "acc+topp planar3r", "ch3-controller"]
+        >>> select(names, "acc"), select(names, "topp planar")
+        (['acc+topp planar3r'], ['pgv+topp planar3r', 'acc+topp planar3r'])
+    """
+    from labkit.errors import InputError
+
+    names = list(names)
+    want = _words(only)
+    picked = [n for n in names if want and all(any(w.startswith(x) for w in _words(n)) for x in want)]
+    listed = "; ".join(names)
+    if not picked:
+        raise InputError(f"--only {only!r} matches no bench item (a word of the filter must begin a word of the "
+                         f"item's name); the items: {listed}", name="only", value=only, expected=listed)
+    if len(picked) == len(names) > 1:
+        raise InputError(f"--only {only!r} matches every bench item: leave --only out to run them all, or name "
+                         f"some of: {listed}", name="only", value=only, expected=listed)
+    return picked
 
 
 def best_of(fn, repeat: int = 3) -> float:

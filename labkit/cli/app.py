@@ -96,8 +96,14 @@ def busy(what: str):
 
 def _number(text: str) -> float:
     """A number or a small arithmetic expression of numbers and ``pi`` (``pi/4``, ``-2*pi/3``);
-    nothing else is evaluated."""
+    nothing else is evaluated, and every number in it is written as labkit.literals reads one
+    (``0x10``, ``1_0``, ``５`` are refused here as in every other option)."""
     import ast
+
+    from labkit import literals
+
+    if not text.isascii():
+        raise ValueError(text)
     import operator
 
     ops = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul,
@@ -105,7 +111,7 @@ def _number(text: str) -> float:
 
     def ev(n):
         if isinstance(n, ast.Constant) and isinstance(n.value, (int, float)) and not isinstance(n.value, bool):
-            return float(n.value)
+            return literals.number(ast.get_source_segment(text, n) or "")
         if isinstance(n, ast.Name) and n.id == "pi":
             return math.pi
         if isinstance(n, ast.Name) and n.id in ("nan", "inf"):
@@ -386,19 +392,19 @@ def _cell(v) -> str:
 def bench(
     as_json: bool = typer.Option(False, "--json", help="print JSON"),
     quick: bool = typer.Option(False, "--quick", help="fewer repeats"),
-    only: Optional[str] = typer.Option(None, "--only", help="run the items whose name contains this"),
+    only: Optional[str] = typer.Option(None, "--only", help="run the items in whose name each word of this begins a word (acc, topp planar3r); one that matches none or all is refused with the list"),
 ):
     """Wall time of the hot paths (TOPP, joint-path integration, controllers per step)."""
     from labkit import bench as B
 
     rows = []
     benches = B.all_benches()
-    if only and not any(only in name for name in benches):
-        raise InputError(f"--only {only!r} matches no bench item; items: {', '.join(benches)}")
-    for name, fn in benches.items():
-        if only and only not in name:
-            continue
-        rows.extend(fn(quick))
+    picked = list(benches) if only is None else B.select(benches, only)
+    if only is not None:
+        err_console.print(f"bench: {len(picked)} of {len(benches)} items: {'; '.join(picked)}", highlight=False,
+                          soft_wrap=True)
+    for name in picked:
+        rows.extend(benches[name](quick))
     if as_json:
         print_json(rows)
         return

@@ -9,6 +9,7 @@ Example (shell):
 """
 from __future__ import annotations
 
+import contextlib
 from pathlib import Path
 from typing import List, Optional
 
@@ -17,6 +18,7 @@ import typer
 
 def _sets(items: list) -> dict:
     """--set METHOD.NAME=VALUE items as {method: {name: value}}."""
+    from labkit import literals
     from labkit import methods as M
     from labkit.errors import InputError
 
@@ -27,10 +29,8 @@ def _sets(items: list) -> dict:
         if not (eq and dot and meth and name and val.strip()):
             raise InputError(f"--set {it}: expected METHOD.PARAMETER=VALUE, e.g. --set acc.gamma=0.8")
         v: object = val.strip()
-        try:
-            v = float(v)
-        except ValueError:
-            pass
+        with contextlib.suppress(ValueError):  # not a number: a choice (gamma_mode=matrix), checked below
+            v = literals.number(v)
         m, pname = meth.strip().lower(), name.strip().lower().replace("-", "_")
         if m in M.names(2) and pname not in M.get(m).param_names():
             # named here: the record's own message would name an option --NAME that compare does not have

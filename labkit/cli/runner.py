@@ -132,6 +132,11 @@ def prepare_process() -> dict:
         if not _encodes(stream, "τq̇‖≤—"):  # an ASCII or Latin-1 stream: spell the symbols out
             with contextlib.suppress(AttributeError, ValueError, io.UnsupportedOperation):
                 stream.reconfigure(errors="labkit-ascii")
+        elif getattr(stream, "errors", "strict") == "strict":
+            # a file name of non-UTF-8 bytes (Python reads them as surrogates) is printed as those
+            # bytes on stdout, as the shell gave them, and escaped on stderr; strict would raise
+            with contextlib.suppress(AttributeError, ValueError, io.UnsupportedOperation):
+                stream.reconfigure(errors="surrogateescape" if name == "stdout" else "backslashreplace")
     os.environ["MPLBACKEND"] = "Agg"
     if "matplotlib" in sys.modules:
         with contextlib.suppress(Exception):
@@ -191,7 +196,8 @@ def one_line(text: str) -> str:
 
 
 def say(line: str, kind: str = "error") -> None:
-    """One line on stderr, never wrapped (a long path stays on one line in a log)."""
+    """One line on stderr, never wrapped (a long path stays on one line in a log), its control
+    characters spelled out (a file name with a newline in it cannot split it)."""
     from rich.text import Text
 
     line = one_line(line)
@@ -209,6 +215,9 @@ def say(line: str, kind: str = "error") -> None:
         err_console.print(text, soft_wrap=True, highlight=False)
     except OSError:
         pass
+    except UnicodeError:  # a stream that refuses a character of the line (never prepared by run())
+        with contextlib.suppress(OSError, ValueError):
+            sys.stderr.write(text.plain.encode("ascii", "backslashreplace").decode("ascii") + "\n")
 
 
 def _with_cleanup(line: str) -> str:
@@ -284,9 +293,29 @@ def usage_line(e, argv=None) -> str:
             return f"{shown}: expected {expected}; {helps}"
         return f"{shown}: {e.message}; {helps}"
     msg = " ".join(e.format_message().split())
+    if msg.startswith("Got unexpected extra argument"):
+        return _extra_line(e.format_message(), ctx, argv, where, helps)
     if "No such command" in msg:
         return f"{msg.rstrip('.')}; {helps}"
     return f"{msg.rstrip('.')}; {helps}"
+
+
+def _extra_line(msg: str, ctx, argv, where: str, helps: str) -> str:
+    """click's "Got unexpected extra argument(s) ()" (an empty one shows as nothing) as the
+    arguments quoted, and, when one follows a flag (``--gif ''``), that the flag takes no value."""
+    msg = msg.replace("argument(s)", "arguments")
+    inside = msg[msg.find("(") + 1:msg.rfind(")")] if "(" in msg else ""
+    extra = inside.split(" ") if inside else [""]
+    argv = list(argv or [])
+    flags = {o for p in (getattr(getattr(ctx, "command", None), "params", None) or [])
+             if getattr(p, "is_flag", False) for o in p.opts + p.secondary_opts}
+    hint = ""
+    for i, a in enumerate(argv[1:], 1):
+        if a == extra[0] and argv[i - 1] in flags:
+            hint = f" ({argv[i - 1]} is a flag: it takes no value)"
+            break
+    shown = " ".join(repr(x) for x in extra)
+    return f"{where}: unexpected argument{'s' if len(extra) > 1 else ''} {shown}{hint}; {helps}"
 
 
 def _bug(e: BaseException, argv) -> int:
@@ -411,6 +440,67 @@ def normalize_names(argv: list) -> list:
     return out
 
 
+# -- values of the options, as typed --------------------------------------------------------------------
+def _checked_value(p, kind: str, value, ctx) -> None:
+    """A path or number option's value as typed (a str), refused in one line before typer reads
+    it: an empty path (typer would read '' as the current folder), a path with a control
+    character (every line naming it would break), a number labkit's one syntax does not read
+    (labkit.literals: typer would take 1_000 and refuse ５ where the next option did the
+    opposite)."""
+    from labkit import literals
+    from labkit.errors import InputError
+    from labkit.schema import control_character
+
+    if not isinstance(value, str):
+        return  # a default, or no value
+    opt = p.opts[0] if p.opts else (p.name or "a value")
+    where = ctx.command_path if ctx is not None else "labkit"
+    if kind == "path":
+        if not value.strip():
+            raise InputError(f"{opt} {value!r}: an empty path; give a name (. for the current folder)", name=opt,
+                             value=value, expected="a path")
+        if control_character(value):
+            raise InputError(f"{opt} '{one_line(value)}': the path holds a control character (a newline, a tab, ...), "
+                             f"which would break every line that names it; rename it", name=opt, value=value,
+                             expected="a path without control characters")
+        return
+    why = literals.hint(value, integer=kind == "integer")
+    if why is not None:  # worded as click's usage errors are (usage_line), with the reason when there is one
+        expected = "a whole number (such as 1000)" if kind == "integer" else "a number (such as 0.001, 1e-3)"
+        raise InputError(f"{opt} {one_line(repr(value))}: expected {expected}{': ' + why if why else ''}; {where} "
+                         f"--help lists the options", name=opt, value=value, expected=expected)
+
+
+def guard(cmd):
+    """``cmd`` (the click command of the app) with every path, float and integer option of every
+    command checked as typed (:func:`_checked_value`); returns it."""
+    for sub in getattr(cmd, "commands", {}).values():
+        guard(sub)
+    for p in getattr(cmd, "params", []):
+        kind = _kind_of(p)
+        if kind not in ("path", "float", "integer") or getattr(p, "__labkit_guard__", False):
+            continue
+        if getattr(p, "nargs", 1) != 1 or getattr(p, "multiple", False):
+            continue  # none so far; a list of values would arrive as a tuple
+
+        def process_value(ctx, value, _p=p, _kind=kind, _orig=p.process_value):
+            _checked_value(_p, _kind, value, ctx)
+            return _orig(ctx, value)
+
+        p.process_value = process_value
+        p.__labkit_guard__ = True
+    return cmd
+
+
+def command():
+    """The app as one click command, its options guarded (:func:`guard`)."""
+    import typer.main
+
+    from labkit.cli.app import app
+
+    return guard(typer.main.get_command(app))
+
+
 # -- running -------------------------------------------------------------------------------------------------
 def invoke(argv) -> int:
     """Run one command line (a list of arguments) in this process and return its exit code;
@@ -420,7 +510,6 @@ def invoke(argv) -> int:
     from typer._click import exceptions as ce
 
     from labkit import outputs
-    from labkit.cli.app import app
     from labkit.errors import LabkitError
 
     nested = getattr(_state, "depth", 0) > 0
@@ -428,7 +517,7 @@ def invoke(argv) -> int:
         outputs.reset_cleanup()
     _state.depth = getattr(_state, "depth", 0) + 1
     try:
-        rv = app(args=normalize_names(argv), standalone_mode=False, prog_name="labkit")
+        rv = command()(args=normalize_names(argv), standalone_mode=False, prog_name="labkit")
         return rv if isinstance(rv, int) else OK
     except Interrupted as e:
         if nested:

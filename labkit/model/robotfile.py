@@ -119,7 +119,8 @@ def _build(path: Path, data: dict, where: str):
                          f"allowed: {', '.join(sorted(_KEYS))}")
     if "urdf" not in data:
         raise InputError(f"{where}: needs urdf = \"FILE.urdf\" (a path relative to the robot file)")
-    rel = schema.Text(max_len=4096, what='a path in quotes, urdf = "FILE.urdf"').check(data["urdf"], f"{where}: urdf")
+    rel = schema.Text(max_len=4096, what='a path in quotes, urdf = "FILE.urdf"',
+                      path=True).check(data["urdf"], f"{where}: urdf")
     urdf = (path.parent / rel).resolve()
     if not urdf.is_file():
         raise InputError(f"{where}: urdf = {data['urdf']!r}: no such file ({urdf}); give the URDF's path "

@@ -48,6 +48,7 @@ from typing import Optional, Sequence, Union
 
 import numpy as np
 
+from labkit import literals
 from labkit.errors import DivergenceError, InputError
 from labkit.model.robot import Robot, load
 from labkit.sim._bullet import p
@@ -124,9 +125,9 @@ class Mismatch:
                                  f"payload (kg), friction (N·m·s/rad), torque-delay (samples); e.g. "
                                  f"--mismatch payload=0.5,friction=0.1,torque-delay=1, or 'default', 'none'")
             try:
-                x = float(v)
-            except ValueError:
-                raise InputError(f"--mismatch {text!r}: {k} = {v.strip()!r} is not a number") from None
+                x = literals.number(v)
+            except ValueError as e:
+                raise InputError(f"--mismatch {text!r}: {k} = {e}") from None
             if keys[k] == "torque_delay":
                 if not (math.isfinite(x) and x == int(x)):
                     raise InputError(f"--mismatch {text!r}: torque-delay counts whole samples, got {v.strip()}")

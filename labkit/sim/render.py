@@ -64,10 +64,12 @@ def parse_size(text: str) -> tuple[int, int]:
         >>> parse_size("320x240")
         (320, 240)
     """
+    from labkit import literals
+
     parts = str(text).lower().replace("×", "x").split("x")
-    if len(parts) != 2 or not all(s.strip().isdigit() for s in parts):
+    if len(parts) != 2 or not all(s.strip().isdigit() and literals.why_not(s, integer=True) is None for s in parts):
         raise InputError(f"--size {text!r}: give WIDTHxHEIGHT in pixels, e.g. 640x480")
-    return check_size(int(parts[0]), int(parts[1]))
+    return check_size(literals.whole(parts[0]), literals.whole(parts[1]))
 
 
 def base_radius(robot) -> float:

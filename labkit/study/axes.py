@@ -33,6 +33,7 @@ from typing import Optional
 
 import numpy as np
 
+from labkit import literals
 from labkit.ch2.plan import MIN_SCALE
 from labkit.errors import InputError, Param
 from labkit.methods import check_value, spec_of
@@ -90,11 +91,10 @@ def _round(x: float) -> float:
 
 def _number(text: str, name: str, axis: str) -> float:
     try:
-        x = float(text)
-    except ValueError:
-        raise InputError((Param("grid", axis), f": {text!r} is not a number"), name="grid", value=axis,
+        return literals.number(text)
+    except ValueError as e:
+        raise InputError((Param("grid", axis), f": {e}"), name="grid", value=axis,
                          expected=f"{name}=LO:HI:N, {name}=LO:HI:N:log or {name}=V1,V2,...") from None
-    return x
 
 
 def parse_axis(text: str, method) -> Axis:
@@ -104,9 +104,18 @@ def parse_axis(text: str, method) -> Axis:
     name, eq, body = raw.partition("=")
     name, body = name.strip().lower().replace("-", "_"), body.strip()
     form = f"{name or 'NAME'}=LO:HI:N, {name or 'NAME'}=LO:HI:N:log or {name or 'NAME'}=V1,V2,..."
-    if not eq or not name:
-        raise InputError((Param("grid", raw), f": expected {form} (e.g. gamma=0:1.5:31)"), name="grid",
+    if not eq and name in axis_names(method):
+        raise InputError((Param("grid", raw), f": expected {form} (e.g. {name}=0.2:1:5)"), name="grid",
                          value=raw, expected=form)
+    if not eq or not name:
+        # no NAME= before the values ('--grid -1', '--grid 0:1:5'): say what an axis is and which
+        # names this method has, not a form built from the text given
+        names = axis_names(method)
+        ex = names[0] if names else "tau_scale"
+        raise InputError((Param("grid", raw), f": an axis is NAME=VALUES with NAME one of {', '.join(names)}; "
+                          f"VALUES LO:HI:N (N points from LO to HI), LO:HI:N:log or V1,V2,... "
+                          f"(e.g. {ex}=0.2:1:5)"), name="grid", value=raw,
+                         expected=f"NAME=LO:HI:N with NAME one of {', '.join(names)}")
     meta = spec_for(method, name)
     if not body:
         raise InputError((Param("grid", raw), f": the grid has no points; give {form}"), name="grid",
@@ -122,9 +131,7 @@ def parse_axis(text: str, method) -> Axis:
             raise InputError((Param("grid", raw), f": expected {form}"), name="grid", value=raw, expected=form)
         lo, hi = _number(parts[0], name, raw), _number(parts[1], name, raw)
         try:
-            n = int(parts[2])
-            if str(n) != parts[2].lstrip("+"):
-                raise ValueError
+            n = literals.whole(parts[2])
         except ValueError:
             raise InputError((Param("grid", raw), f": the number of points {parts[2]!r} is not a whole "
                               "number"), name="grid", value=raw, expected=form) from None

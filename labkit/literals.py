@@ -1,0 +1,83 @@
+"""How labkit reads a number a user typed: one syntax for every option and every value inside one
+(``--ds``, ``--grid``'s ``gamma=0:1.5:31``, ``--q0``'s entries, ``--size``, ``--mismatch``, ``--set``).
+
+Python's own readers disagree with each other and with a reader's eye: ``float("1_000")`` is
+1000, ``float("５")`` (a fullwidth digit) is 5, ``int("0x10", 0)`` is 16 while ``float("0x10")``
+fails. Each parser of the command line called one of them, so the same text was a number in one
+option and refused by the next. Here a number is written in ASCII digits: an optional sign,
+digits with an optional decimal point (``5``, ``0.5``, ``.5``, ``5.``), an optional exponent
+(``1e-3``), or ``nan`` / ``inf`` (which the options' ranges then refuse with their own line);
+blanks around it are dropped (`` 5 `` is 5, a quoting slip). Refused, with the reason:
+``_`` separators, hexadecimal, octal and binary, digits of other scripts, an exponent without
+its digits (``1e``). A whole number (a count) is digits only, with an optional sign.
+
+Example:
+    >>> number(" 0.5 "), number("1e-3"), whole("+31")
+    (0.5, 0.001, 31)
+    >>> for text in ("1_000", "0x10", "1e", "５"):
+    ...     try:
+    ...         number(text)
+    ...     except ValueError as e:
+    ...         print(e)
+    '1_000' is not a number: write it without _ separators (1000)
+    '0x10' is not a number: write it in decimal digits
+    '1e' is not a number: the exponent has no digits (1e3, 1e-3)
+    '５' is not a number: write it in ASCII digits 0-9
+"""
+from __future__ import annotations
+
+import re
+import unicodedata
+
+#: a decimal number as labkit reads it (after the blanks around it are dropped)
+DECIMAL = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?\Z", re.ASCII)
+#: a whole number
+WHOLE = re.compile(r"[+-]?\d+\Z", re.ASCII)
+_SPECIAL = ("nan", "+nan", "-nan", "inf", "+inf", "-inf", "infinity", "+infinity", "-infinity")
+
+
+def hint(text: str, integer: bool = False) -> str | None:
+    """What is wrong with ``text`` as a number (a whole one with ``integer``): None when labkit
+    reads it, "" when it is plainly not one (``abc``), else the reason ("write it in ASCII digits
+    0-9")."""
+    s = str(text).strip()
+    if (WHOLE if integer else DECIMAL).match(s) or (not integer and s.lower() in _SPECIAL):
+        return None
+    if any(not ch.isascii() and unicodedata.category(ch) == "Nd" for ch in s):
+        return "write it in ASCII digits 0-9"
+    if "_" in s and (WHOLE if integer else DECIMAL).match(s.replace("_", "")):
+        return f"write it without _ separators ({s.replace('_', '')})"
+    if re.match(r"[+-]?0[xXoObB]", s):
+        return "write it in decimal digits"
+    if re.match(r"[+-]?(?:\d+\.?\d*|\.\d+)[eE][+-]?\Z", s, re.ASCII):
+        return "the exponent has no digits (1e3, 1e-3)"
+    return ""
+
+
+def why_not(text: str, integer: bool = False) -> str | None:
+    """Why ``text`` is not a number (a whole one with ``integer``) as labkit reads it, or None."""
+    h = hint(text, integer)
+    if h is None:
+        return None
+    shown = repr(str(text).strip() or str(text))
+    if not str(text).strip():
+        return f"{shown} is empty: give a {'whole ' if integer else ''}number"
+    if integer and not h and DECIMAL.match(str(text).strip()):
+        return f"{shown} is not a whole number (such as 1000)"
+    return f"{shown} is not a {'whole ' if integer else ''}number" + (f": {h}" if h else "")
+
+
+def number(text) -> float:
+    """``text`` as a float; ValueError saying why it is not a number otherwise."""
+    why = why_not(text)
+    if why is not None:
+        raise ValueError(why)
+    return float(str(text).strip())
+
+
+def whole(text) -> int:
+    """``text`` as an int; ValueError saying why it is not a whole number otherwise."""
+    why = why_not(text, integer=True)
+    if why is not None:
+        raise ValueError(why)
+    return int(str(text).strip())
