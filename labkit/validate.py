@@ -4,14 +4,47 @@ Validation is not method math: these helpers only turn user input into float arr
 expected shape, or raise an :class:`~labkit.errors.InputError` that says what was expected. Each
 keeps, word for word, the message and the check of the copy it replaces; where the steps'
 copies differed, the difference is a parameter (see :func:`square_gain`).
+
+A caller that checks a run's inputs once at its boundary and then builds every argument of the
+steps itself (the Ch. 3 loop, thousands of steps a run) runs the steps inside
+:func:`checked_by_caller`: the argument checks of the Ch. 3 steps then hand their arguments
+back as given. The checks of the problem itself (:func:`spd`, :func:`full_row_rank`) and the
+steps' own tests of their results stay on.
 """
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import math
 
 import numpy as np
+from scipy.linalg import lapack
 
 from labkit.errors import InputError, SingularityError
+
+#: True inside :func:`checked_by_caller`
+_CHECKED = contextvars.ContextVar("labkit_arguments_checked_by_caller", default=False)
+
+
+@contextlib.contextmanager
+def checked_by_caller():
+    """The argument checks of the Ch. 3 steps off inside: for a caller that checked its inputs
+    once and builds the steps' arguments itself (labkit.ch3.loop, once per run).
+
+    Example:
+        >>> with checked_by_caller():
+        ...     task_vector([1.0, float("nan")], 2, "x_d")  # not checked: handed back
+        [1.0, nan]
+        >>> task_vector([1.0, float("nan")], 2, "x_d")
+        Traceback (most recent call last):
+        ...
+        labkit.errors.InputError: x_d has NaN or infinite entries: [1.0, nan]
+    """
+    token = _CHECKED.set(True)
+    try:
+        yield
+    finally:
+        _CHECKED.reset(token)
 
 #: how far ‖t‖ may be from 1 before t is refused as "not a unit tangent"
 UNIT_TOL = 1e-6
@@ -114,6 +147,8 @@ def task_vector(v, m: int, what: str) -> np.ndarray:
         ...
         labkit.errors.InputError: x_d must have shape (2,), got (1, 2)
     """
+    if _CHECKED.get():  # the caller checked them once per run (checked_by_caller)
+        return v
     try:
         a = np.asarray(v, dtype=float)
     except (TypeError, ValueError):
@@ -141,6 +176,8 @@ def square_gain(K, n: int, what: str, noun: str = "matrix", overflow_ok: bool = 
         ...
         labkit.errors.InputError: D must be an 2 x 2 damping matrix (e.g. 10*np.eye(2)), got shape ()
     """
+    if _CHECKED.get():  # the caller checked them once per run (checked_by_caller)
+        return K
     try:
         a = np.asarray(K, dtype=float)
     except (TypeError, ValueError):
@@ -365,6 +402,8 @@ def positive(v, name: str, why: str = "") -> float:
         ...
         labkit.errors.InputError: wk = 0: expected a finite number > 0 (Q of (3.19) is positive definite only for w_k > 0, App. C)
     """
+    if _CHECKED.get():  # the caller checked them once per run (checked_by_caller)
+        return float(v)
     try:
         f = float(v)
     except (TypeError, ValueError):
@@ -383,6 +422,8 @@ def lq_problem(Q, r, A, b):
         >>> [a.shape for a in lq_problem(np.eye(2), [0, 0], [1, 1], [1])]
         [(2, 2), (2,), (1, 2), (1,)]
     """
+    if _CHECKED.get():  # the caller checked them once per run (checked_by_caller)
+        return Q, r, A, b
     Q, r, A, b = array(Q, "Q"), array(r, "r"), array(A, "A"), array(b, "b")
     if A.ndim == 1:  # a single constraint row
         A = A[None, :]
@@ -412,8 +453,6 @@ def spd(Q: np.ndarray, name: str = "Q", why: str = "") -> np.ndarray:
         ...
         labkit.errors.InputError: Q: expected a symmetric positive definite matrix (smallest eigenvalue -1)
     """
-    from scipy.linalg import lapack
-
     d = Q - Q.T
     # Frobenius norms via vdot: a NaN makes the comparison False and lands here too
     if not np.vdot(d, d) <= SYM_RTOL ** 2 * np.vdot(Q, Q):
@@ -436,8 +475,6 @@ def full_row_rank(A: np.ndarray, name: str = "A", rtol: float = RANK_RTOL) -> np
         ...
         labkit.errors.SingularityError: A lost row rank (smallest singular value 0); the configuration is singular: move the robot away from it or change the task
     """
-    from scipy.linalg import lapack
-
     sv, info = lapack.dgesdd(A, compute_uv=0)[1::2]
     if info != 0 or not sv[-1] > rtol * sv[0]:
         all_finite(**{name: A})
@@ -453,6 +490,8 @@ def task_dim(v, name: str) -> int:
         >>> task_dim([0.0, 1.0], "xdd_d")
         2
     """
+    if _CHECKED.get():  # the caller checked them once per run (checked_by_caller)
+        return len(v)
     a = array(v, name)
     if a.ndim != 1 or a.size < 1:
         raise InputError(name=name, expected=f"a task vector (m,), got shape {a.shape}")
@@ -466,6 +505,8 @@ def inertia_and_velocity(M, qd):
         >>> [a.shape for a in inertia_and_velocity(np.eye(2), [1.0, 2.0])]
         [(2, 2), (2,)]
     """
+    if _CHECKED.get():  # the caller checked them once per run (checked_by_caller)
+        return M, qd
     M, qd = array(M, "M"), array(qd, "qd")
     if M.ndim != 2 or M.shape[0] != M.shape[1] or M.size == 0:
         raise InputError(name="M", expected=f"a square inertia matrix, got shape {M.shape}")
@@ -482,6 +523,8 @@ def damping_matrix(D, n: int, name: str = "D") -> np.ndarray:
         ...
         labkit.errors.InputError: D_k: expected a finite 3 x 3 damping matrix (e.g. np.eye(3)), got shape (2, 2)
     """
+    if _CHECKED.get():  # the caller checked them once per run (checked_by_caller)
+        return D
     a = array(D, name)
     if a.shape != (n, n) or not (math.isfinite(a.sum()) or np.all(np.isfinite(a))):
         raise InputError(name=name, expected=f"a finite {n} x {n} damping matrix (e.g. np.eye({n})), got shape {a.shape}")
@@ -498,6 +541,8 @@ def preview_cost_args(Mk, ck, Mkp, Skp, ckp, T):
         >>> [a.shape for a in args[:5]], args[5]
         ([(2, 2), (2,), (2, 2), (2, 2), (2,)], 0.1)
     """
+    if _CHECKED.get():  # the caller checked them once per run (checked_by_caller)
+        return Mk, ck, Mkp, Skp, ckp, float(T)
     names = ("Mk", "ck", "Mkp", "Skp", "ckp")
     try:  # written out (no loop, no generator): this runs every control step of MBP/MBPD
         a0, a1, a2 = np.asarray(Mk, dtype=float), np.asarray(ck, dtype=float), np.asarray(Mkp, dtype=float)
@@ -533,6 +578,8 @@ def preview_constraint_args(Jk, Jkp, hk, hkp, xdd_k, xdd_k1):
         >>> [a.shape for a in preview_constraint_args(np.ones((1, 2)), np.ones((1, 2)), [0], [0], [0], [0])]
         [(1, 2), (1, 2), (1,), (1,), (1,), (1,)]
     """
+    if _CHECKED.get():  # the caller checked them once per run (checked_by_caller)
+        return [Jk, Jkp, hk, hkp, xdd_k, xdd_k1]
     names = ("Jk", "Jkp", "hk", "hkp", "xdd_k", "xdd_k1")
     try:  # written out (no loop, no generator): this runs every control step of MBP/MBPD
         a0, a1 = np.asarray(Jk, dtype=float), np.asarray(Jkp, dtype=float)

@@ -505,3 +505,54 @@ def test_oscillation_warning_rule():
     # a stopped run is judged by its divergence, not its oscillation
     w, _ = C.run_warnings(rob, x, x, np.zeros((t.size, 3)), stopped_at=1.0, t=t, qd=smooth + 0.2 * wig)
     assert not [s for s in w if s.startswith("oscillation")]
+
+
+# -- the steps' argument checks, once per run ------------------------------------------------------
+#: Σ|τ| over the 3R long run on the model plant, computed before the argument checks of the steps
+#: were moved to the run's boundary (labkit.validate.checked_by_caller); the runs must not move
+TAU_ABS_SUM_BEFORE = {"mtn": 140991.22110110888, "mtnd": 76080.44068602938, "mbp": 41237.51271761504,
+                      "mbpd": 73978.38122326141}
+
+
+def test_steps_without_their_argument_checks_give_the_same_run(long_runs, monkeypatch):
+    """The loop runs the steps inside checked_by_caller; with the checks on at every step
+    (the context replaced by a no-op) every method's long run is the same, and it is the run of
+    before the change."""
+    import contextlib
+
+    from labkit.ch3 import loop
+
+    monkeypatch.setattr(loop, "checked_by_caller", contextlib.nullcontext)
+    for m in METHODS:
+        checked = simulate("planar3r-hs", "long", m, plant="model")
+        fast = long_runs[m]
+        assert fast.t[-1] == checked.t[-1] == pytest.approx(1.823)
+        scale = float(np.abs(checked.tau).max())
+        assert float(np.abs(fast.tau - checked.tau).max()) <= 1e-10 * scale, m
+        assert float(np.abs(fast.q - checked.q).max()) <= 1e-10, m
+        assert float(np.abs(fast.tau).sum()) == pytest.approx(TAU_ABS_SUM_BEFORE[m], rel=1e-10), m
+
+
+def test_the_argument_checks_are_on_outside_the_loop():
+    """Outside a run the steps check their arguments as before (a NaN named by its argument),
+    and the loop refuses a desired motion with a NaN once, up front, naming it."""
+    from labkit import impl
+    from labkit.ch3.loop import simulate as sim
+
+    sol = impl.load("solutions")
+    I2 = np.eye(2)
+    with pytest.raises(InputError, match="^x_d has NaN"):
+        sol.ex06_mtn.task_accel(np.zeros(2), np.zeros(2), [np.nan, 0.0], np.zeros(2), np.zeros(2), I2, I2)
+    task = TT.get("planar3r-hs", "long")
+
+    class Broken(type(task)):
+        def desired(self, t):
+            x, xd, xdd = super().desired(t)
+            xdd = xdd.copy()
+            xdd[len(t) // 2, 0] = np.nan
+            return x, xd, xdd
+
+    bad = Broken(**{f: getattr(task, f) for f in task.__dataclass_fields__})
+    with pytest.raises(InputError) as e:
+        sim("planar3r-hs", bad, "mtn", plant="model", tf=0.05)
+    assert e.value.name == "xdd_d"

@@ -41,11 +41,12 @@ def _states(robot, task, n):
 
 def controller_cost(robot, task, method, states, impl="solutions", qp=False, warmup=3, solve=None):
     """Mean µs per step of model evaluation + problem building + solve (closed form or OSQP),
-    [model, build, solve]. The first ``warmup`` states are run untimed first: OSQP's first
-    solve in a process pays a one-off set-up that would otherwise be charged to the QP.
-    ``solve`` replaces the solver (tests)."""
+    [model, build, solve], the steps' argument checks off as in the loop. The first ``warmup``
+    states are run untimed first: OSQP's first solve in a process pays a one-off set-up that
+    would otherwise be charged to the QP. ``solve`` replaces the solver (tests)."""
     from labkit import impl as impl_mod
     from labkit.ch3.loop import problem_builder, resolve
+    from labkit.validate import checked_by_caller
 
     st = resolve(robot, task, method)
     build, lq_solve, accel = problem_builder(impl, robot, st)
@@ -57,20 +58,21 @@ def controller_cost(robot, task, method, states, impl="solutions", qp=False, war
     qs, qds, ts = states
     x, xd, xdd = task.desired(ts)
     xdd1 = task.desired(ts + (st.preview or 0.0))[2]
-    for k in range(min(warmup, len(qs))):
-        dyn = robot.dynamics(qs[k], qds[k])
-        solve(*build(dyn, accel(xdd[k], xd[k], x[k], dyn.xd, dyn.x, Kp, Kd), xdd1[k]))
-    clock = _clock
-    parts = np.zeros(3)
-    for k in range(len(qs)):
-        c0 = clock()
-        dyn = robot.dynamics(qs[k], qds[k])
-        c1 = clock()
-        Q, r, A, b = build(dyn, accel(xdd[k], xd[k], x[k], dyn.xd, dyn.x, Kp, Kd), xdd1[k])
-        c2 = clock()
-        solve(Q, r, A, b)
-        c3 = clock()
-        parts += (c1 - c0, c2 - c1, c3 - c2)
+    with checked_by_caller():  # as in the loop: its inputs were checked once per run
+        for k in range(min(warmup, len(qs))):
+            dyn = robot.dynamics(qs[k], qds[k])
+            solve(*build(dyn, accel(xdd[k], xd[k], x[k], dyn.xd, dyn.x, Kp, Kd), xdd1[k]))
+        clock = _clock
+        parts = np.zeros(3)
+        for k in range(len(qs)):
+            c0 = clock()
+            dyn = robot.dynamics(qs[k], qds[k])
+            c1 = clock()
+            Q, r, A, b = build(dyn, accel(xdd[k], xd[k], x[k], dyn.xd, dyn.x, Kp, Kd), xdd1[k])
+            c2 = clock()
+            solve(Q, r, A, b)
+            c3 = clock()
+            parts += (c1 - c0, c2 - c1, c3 - c2)
     return parts / len(qs) * 1e6
 
 

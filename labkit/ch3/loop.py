@@ -26,6 +26,7 @@ import numpy as np
 from labkit import impl as impl_mod
 from labkit.errors import DivergenceError, InputError, LabkitError, SingularityError
 from labkit.methods import Method
+from labkit.validate import all_finite, checked_by_caller
 
 PLANTS = ("pybullet", "model")
 #: a run is stopped when ‖q̇‖ exceeds this multiple of ‖q̇_max‖ (issue 4: "beyond the limits by 10×")
@@ -299,6 +300,10 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
     t = np.arange(N + 1) * ts_
     xs_d, xds_d, xdds_d = task.desired(t)
     xdds_d1 = task.desired(t + T)[2] if T is not None else xdds_d
+    # what the loop hands the method's steps, checked once per run here (they run inside
+    # checked_by_caller): the desired motion; the gains, T and the method's parameters were
+    # checked by resolve(), the state is checked at every step by the divergence rule below
+    all_finite(x_d=xs_d, xd_d=xds_d, xdd_d=xdds_d, xdd_d_preview=xdds_d1)
     Kp, Kd = st.Kp, st.Kd
     n, m = robot.dof, robot.m
     out = {k: np.full((N + 1, s), np.nan) for k, s in
@@ -315,78 +320,80 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
 
     pl = make_plant(robot, kind=plant, dt=ts_)
     t_start = clock()
-    try:
-        pl.reset(q0, np.zeros(n))
-        for k in range(N + 1):
-            c0 = clock()
-            q, qd = pl.state()
-            vnorm = math.sqrt(qd.dot(qd))
-            if not math.isfinite(vnorm) or vnorm > limit:
-                last = k - 1
-                divergence = DivergenceError(
-                    t=float(t[k]), q=q, cause=f"‖q̇‖ = {vnorm:.3g} rad/s > {DIVERGENCE_FACTOR:g}·‖q̇_max‖ = "
-                                              f"{limit:.3g} rad/s")
-                break
-            dyn = robot.dynamics(q, qd)
-            c1 = clock()
-            xdd_k = task_accel(xdds_d[k], xds_d[k], xs_d[k], dyn.xd, dyn.x, Kp, Kd)
-            Q, r, A, b = build(dyn, xdd_k, xdds_d1[k])
-            c2 = clock()
-            try:
-                sol = np.asarray(lq_solve(Q, r, A, b), float)
-            except (SingularityError, np.linalg.LinAlgError) as e:
-                raise SingularityError(what=f"{rec.label}: the task matrix A", t=float(t[k]), q=q,
-                                       sigma_min=getattr(e, "sigma_min", None),
-                                       hint="a singular configuration: start elsewhere (q0) or move "
-                                            "the path away from the workspace boundary") from None
-            # a NaN/inf makes the sum non-finite; np.isfinite decides only then (sums overflow)
-            if sol.shape[0] < n or not (math.isfinite(sum(sol.tolist()))
-                                        or np.all(np.isfinite(sol))):
-                raise SingularityError(what=f"{rec.label}: the task matrix A", t=float(t[k]), q=q,
-                                       hint="lq_solve returned a non-finite or short q̈; A has probably "
-                                            "lost full row rank there (a singular configuration)")
-            qdd = sol[:n]
-            tau = dyn.M.dot(qdd) + dyn.n  # a.dot(b): the BLAS call of a @ b, less overhead
-            c3 = clock()
-            if qp_solve is not None:
-                worst_gap = max(worst_gap, _qp_gap(sol, np.asarray(qp_solve(Q, r, A, b), float)))
-            c3b = clock()
-            if k < N:
-                if not (math.isfinite(sum(tau.tolist())) or np.all(np.isfinite(tau))):
+    # the steps' argument checks are off in the loop: the run's inputs were checked once, above
+    with checked_by_caller():
+        try:
+            pl.reset(q0, np.zeros(n))
+            for k in range(N + 1):
+                c0 = clock()
+                q, qd = pl.state()
+                vnorm = math.sqrt(qd.dot(qd))
+                if not math.isfinite(vnorm) or vnorm > limit:
                     last = k - 1
-                    divergence = DivergenceError(t=float(t[k]), q=q, cause="non-finite torque")
-                    break
-                try:
-                    pl.step(tau)
-                except DivergenceError:
-                    # the plant's own blow-up guard (|q̇_i| > 1e3 rad/s) fired within the step to
-                    # t_k+1: the state at t_k+1 is lost, t_k is the last valid sample
-                    last = k
                     divergence = DivergenceError(
-                        t=float(t[k + 1]), q=q, cause=f"the plant's velocity guard |q̇_i| > 1e3 rad/s "
-                                                      f"fired in the step from t = {t[k]:.3f} s")
-            c4 = clock()
-            t_model += c1 - c0
-            t_build += c2 - c1
-            t_solve += c3 - c2
-            t_plant += c4 - c3b
-            step_s[k] = c4 - c0 - (c3b - c3)  # the optional OSQP check is not part of the step
-            out_q[k], out_qd[k], out_qdd[k], out_tau[k] = q, qd, qdd, tau
-            out_x[k], out_xd[k] = dyn.x, dyn.xd
-            if divergence is not None:
-                break
-            if progress is not None and (k % every == 0 or k == N):
-                progress(k, N)
-    except NotImplementedError as e:
-        from labkit.impl import available
+                        t=float(t[k]), q=q, cause=f"‖q̇‖ = {vnorm:.3g} rad/s > {DIVERGENCE_FACTOR:g}·‖q̇_max‖ = "
+                                                  f"{limit:.3g} rad/s")
+                    break
+                dyn = robot.dynamics(q, qd)
+                c1 = clock()
+                xdd_k = task_accel(xdds_d[k], xds_d[k], xs_d[k], dyn.xd, dyn.x, Kp, Kd)
+                Q, r, A, b = build(dyn, xdd_k, xdds_d1[k])
+                c2 = clock()
+                try:
+                    sol = np.asarray(lq_solve(Q, r, A, b), float)
+                except (SingularityError, np.linalg.LinAlgError) as e:
+                    raise SingularityError(what=f"{rec.label}: the task matrix A", t=float(t[k]), q=q,
+                                           sigma_min=getattr(e, "sigma_min", None),
+                                           hint="a singular configuration: start elsewhere (q0) or move "
+                                                "the path away from the workspace boundary") from None
+                # a NaN/inf makes the sum non-finite; np.isfinite decides only then (sums overflow)
+                if sol.shape[0] < n or not (math.isfinite(sum(sol.tolist()))
+                                            or np.all(np.isfinite(sol))):
+                    raise SingularityError(what=f"{rec.label}: the task matrix A", t=float(t[k]), q=q,
+                                           hint="lq_solve returned a non-finite or short q̈; A has probably "
+                                                "lost full row rank there (a singular configuration)")
+                qdd = sol[:n]
+                tau = dyn.M.dot(qdd) + dyn.n  # a.dot(b): the BLAS call of a @ b, less overhead
+                c3 = clock()
+                if qp_solve is not None:
+                    worst_gap = max(worst_gap, _qp_gap(sol, np.asarray(qp_solve(Q, r, A, b), float)))
+                c3b = clock()
+                if k < N:
+                    if not (math.isfinite(sum(tau.tolist())) or np.all(np.isfinite(tau))):
+                        last = k - 1
+                        divergence = DivergenceError(t=float(t[k]), q=q, cause="non-finite torque")
+                        break
+                    try:
+                        pl.step(tau)
+                    except DivergenceError:
+                        # the plant's own blow-up guard (|q̇_i| > 1e3 rad/s) fired within the step to
+                        # t_k+1: the state at t_k+1 is lost, t_k is the last valid sample
+                        last = k
+                        divergence = DivergenceError(
+                            t=float(t[k + 1]), q=q, cause=f"the plant's velocity guard |q̇_i| > 1e3 rad/s "
+                                                          f"fired in the step from t = {t[k]:.3f} s")
+                c4 = clock()
+                t_model += c1 - c0
+                t_build += c2 - c1
+                t_solve += c3 - c2
+                t_plant += c4 - c3b
+                step_s[k] = c4 - c0 - (c3b - c3)  # the optional OSQP check is not part of the step
+                out_q[k], out_qd[k], out_qdd[k], out_tau[k] = q, qd, qdd, tau
+                out_x[k], out_xd[k] = dyn.x, dyn.xd
+                if divergence is not None:
+                    break
+                if progress is not None and (k % every == 0 or k == N):
+                    progress(k, N)
+        except NotImplementedError as e:
+            from labkit.impl import available
 
-        ref = ", or use the reference: 'solutions'" if available("solutions") else ""  # none in a handout
-        raise InputError(name="impl", value=str(impl),
-                         expected=f"an implementation of every step {rec.label} runs ({e}; implement "
-                                  f"it{ref})") from None
-    finally:
-        wall = clock() - t_start
-        pl.close()
+            ref = ", or use the reference: 'solutions'" if available("solutions") else ""  # none in a handout
+            raise InputError(name="impl", value=str(impl),
+                             expected=f"an implementation of every step {rec.label} runs ({e}; implement "
+                                      f"it{ref})") from None
+        finally:
+            wall = clock() - t_start
+            pl.close()
     diverged_at = None if divergence is None else float(divergence.t)
     if divergence is not None:
         # diverged_at = the first sample whose state is invalid; the arrays end one sample earlier
