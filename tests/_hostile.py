@@ -515,7 +515,7 @@ add("plan --out a folder of the user's where a figure goes --force",
 for g in ("-1", "0:1:5", "1.5"):
     add(f"sweep --grid {g} (no NAME=)", [*SW, "--grid", g, "--workers", "1"], says="an axis is NAME=VALUES")
 add("bench --only 0 (matches nothing)", ["bench", "--quick", "--only", "0"], says="grading: batch of 20")
-add("bench --only 'p' (matches every item but few)", ["bench", "--quick", "--only", "zzz"], says="the items")
+add("bench --only zzz (matches nothing)", ["bench", "--quick", "--only", "zzz"], says="the items")
 add("plan --gif '' (a flag given a value)", ["plan", *Q, "--out", "{d}/o", "--gif", ""], says="--gif is a flag")
 add("execute --html '' (a flag given a value)", ["execute", *Q, "--plant", "model", "--out", "{d}/o", "--html", ""],
     says="--html is a flag")
