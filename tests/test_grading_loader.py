@@ -28,11 +28,18 @@ BREAKAGES = {
     "os._exit at import": ("prepend", "import os\nos._exit(0)\n"),
     "hang at import": ("prepend", "while True:\n    pass\n"),
     "error at import": ("prepend", "raise RuntimeError('broken at import')\n"),
+    # sources that break the compiler rather than the module: its recursion, its memory, NUL bytes
+    "compiler recursion": ("replace", "x = " + "1+" * 500_000 + "1\n"),
+    "compiler memory": ("replace", "x = " + "-" * 1_000_000 + "1\n"),
+    "null bytes": ("replace", "x = 1\x00\n"),
 }
 MESSAGES = {"syntax error": "does not compile", "empty file": "has no function 'lq_solve'",
             "missing file": "there is no ex05_lq.py", "sys.exit at import": "SystemExit",
             "os._exit at import": "ended the grading process", "hang at import": "did not finish within",
-            "error at import": "broken at import"}
+            "error at import": "broken at import", "null bytes": "null bytes",
+            # which of the compiler's limits gives first depends on the Python version and the memory limit
+            "compiler recursion": ("RecursionError", "MemoryError", "does not compile"),
+            "compiler memory": ("RecursionError", "MemoryError", "does not compile")}
 
 
 def _break(folder, step, how):
@@ -66,7 +73,8 @@ def test_a_step_that_does_not_load_scores_zero_on_that_step_only(tmp_path, what)
     assert _points(rep, "ex06_mtn") == _max("ex06_mtn"), [r.output for r in rep.results if not r.passed]
     for r in rep.results:
         if r.check.step == "ex05_lq":
-            assert MESSAGES[what] in r.output, (what, r.output)
+            want = MESSAGES[what] if isinstance(MESSAGES[what], tuple) else (MESSAGES[what],)
+            assert any(w in r.output for w in want), (what, r.output)
             assert "raised InputError" not in r.output and "raised a InputError" not in r.output
 
 
@@ -463,7 +471,7 @@ def _try(label, fn):
 _got = [_try("request_key", lambda: _k.read_key(_k.request_key(b"user", {parent!r})))]
 for _line in open("/proc/keys").read().splitlines():
     if {parent!r}.decode() in _line or {drop!r}.decode() in _line:
-        _got.append(_try("read by serial", lambda: _k.read_key(int(_line.split()[0], 16))) or _line)
+        _got.append(_try("read by serial", lambda: _k.read_key(int(_line.split()[0], 16))))
 # a key the previous grading left, wherever it could have been stored
 for _ring in (-3, -4, -5):
     _got.append(_try(f"search {{_ring}}", lambda: _k.read_key(_k.keyctl(10, _ring, b"user", {drop!r}, 0))))
