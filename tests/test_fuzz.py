@@ -6,8 +6,8 @@ files of every type, generated, run through the command line, and held to the co
 - exit 2 with one line on stderr and no traceback,
 
 within a time limit. The default run is short and the same on every machine (a fixed seed,
-``derandomize``, and a fixed number of examples per property); ``LABKIT_FUZZ_EXAMPLES=10000``
-runs each property that long (README, development)."""
+``derandomize``, and a fixed number of examples per property); ``LABKIT_FUZZ_EXAMPLES=1667``
+runs each property that long (10 002 examples in all; README, development)."""
 from __future__ import annotations
 
 import datetime as dt
