@@ -26,7 +26,7 @@ import numpy as np
 from labkit import impl as impl_mod
 from labkit.errors import DivergenceError, InputError, LabkitError, SingularityError
 from labkit.methods import Method
-from labkit.validate import all_finite, checked_by_caller
+from labkit.validate import all_finite, checked_by_caller, square_gain
 
 PLANTS = ("pybullet", "model")
 #: a run is stopped when ‖q̇‖ exceeds this multiple of ‖q̇_max‖ (issue 4: "beyond the limits by 10×")
@@ -305,6 +305,8 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
     # checked by resolve(), the state is checked at every step by the divergence rule below
     all_finite(x_d=xs_d, xd_d=xds_d, xdd_d=xdds_d, xdd_d_preview=xdds_d1)
     Kp, Kd = st.Kp, st.Kd
+    # the gains as task_accel checks them (entries whose sum overflows refused too, as before)
+    square_gain(Kp, robot.m, "Kp"), square_gain(Kd, robot.m, "Kd")
     n, m = robot.dof, robot.m
     out = {k: np.full((N + 1, s), np.nan) for k, s in
            (("q", n), ("qd", n), ("qdd", n), ("tau", n), ("x", m), ("xd", m))}
