@@ -296,3 +296,35 @@ def test_lwr_clipped_inertias_change_M_little():
           f"M_ii: {', '.join(f'{v:.1%}' for v in worst_diag)}")
     assert worst_norm < 0.05
     assert worst_norm > 0  # the repair did change something (links 1-3, 5-7 were invalid)
+
+
+def test_threads_get_their_own_robot_and_never_mix_kinematics():
+    """A Dask worker runs plans in several threads of one process; labkit.model.robot.load gives
+    each thread its own Robot (its own Pinocchio Data). Two threads computing f(q) and M(q) for
+    different q at once must each read back their own (with one shared Data they read the other's
+    forward kinematics between two Pinocchio calls)."""
+    import threading
+
+
+    rob = load("lwr4")
+    rng = np.random.default_rng(3)
+    qs = [rng.uniform(-1, 1, rob.dof) for _ in range(2)]
+    want = [(rob.fk(q).copy(), rob.J(q).copy(), rob.M(q).copy()) for q in qs]
+    bad, robots = [], []
+
+    def work(i):
+        r = load("lwr4")
+        robots.append(r)
+        for _ in range(3000):
+            x, J, M = r.fk(qs[i]), r.J(qs[i]), r.M(qs[i])
+            if not (np.allclose(x, want[i][0]) and np.allclose(J, want[i][1]) and np.allclose(M, want[i][2])):
+                bad.append(i)
+                return
+
+    ts = [threading.Thread(target=work, args=(i,)) for i in range(2)]
+    for t in ts:
+        t.start()
+    for t in ts:
+        t.join()
+    assert not bad, f"thread(s) {bad} read another thread's kinematics"
+    assert robots[0] is not robots[1] and load("lwr4") is rob  # one per thread, and this thread's is kept

@@ -17,6 +17,7 @@ Example:
 from __future__ import annotations
 
 import math
+import threading
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -115,16 +116,18 @@ def spec(name: str) -> RobotSpec:
     return SPECS[key]
 
 
-_CACHE: dict[str, "Robot"] = {}
+_CACHE: dict[tuple[str, int], "Robot"] = {}
 
 
 def load(name: str) -> "Robot":
-    """The robot registered under ``name`` (cached: a Robot holds only read-only model data
-    and scratch buffers)."""
+    """The robot registered under ``name``, cached per thread: a Robot's Pinocchio ``Data`` is
+    scratch space every kinematics and dynamics call writes, so two threads sharing one (a Dask
+    worker with several threads) would read each other's intermediate results."""
     sp = spec(name)
-    if sp.name not in _CACHE:
-        _CACHE[sp.name] = Robot(sp)
-    return _CACHE[sp.name]
+    key = (sp.name, threading.get_ident())
+    if key not in _CACHE:
+        _CACHE[key] = Robot(sp)
+    return _CACHE[key]
 
 
 @dataclass

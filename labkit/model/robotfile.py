@@ -45,6 +45,7 @@ Example:
 from __future__ import annotations
 
 import math
+import threading
 import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import Optional
@@ -97,12 +98,13 @@ def robot_for_task(name: Optional[str], robot_file, task_file=None, default: str
 
 def load_robot_file(path, given_as: str = "--robot-file") -> "object":
     """The :class:`~labkit.model.robot.Robot` a robot file describes (checked; cached per file
-    and modification time). ``given_as`` is how messages name where the path came from (the
+    , modification time and thread). ``given_as`` is how messages name where the path came from (the
     option, or a task file's key)."""
     path = Path(path).expanduser()
     where = f"{given_as} {path}"
     data = schema.read_toml(path, "robot file", given_as)  # missing, folder, FIFO, loop, BOM, ...
-    key = (str(path.resolve()), path.stat().st_mtime_ns)
+    # per thread, as labkit.model.robot.load: each thread needs its own Pinocchio Data
+    key = (str(path.resolve()), path.stat().st_mtime_ns, threading.get_ident())
     if key in _CACHE:
         return _CACHE[key]
     robot = _build(path.resolve(), data, where)
