@@ -18,7 +18,6 @@ import contextvars
 import math
 
 import numpy as np
-from scipy.linalg import lapack
 
 from labkit.errors import InputError, SingularityError
 
@@ -45,6 +44,21 @@ def checked_by_caller():
         yield
     finally:
         _CHECKED.reset(token)
+
+_LAPACK = None
+
+
+def _lapack():
+    """scipy's LAPACK wrappers, imported at the first check that needs them: importing
+    scipy.linalg costs more than the rest of this module, and most commands (and every graded
+    step file, which imports this module) never check a matrix's definiteness or rank."""
+    global _LAPACK
+    if _LAPACK is None:
+        from scipy.linalg import lapack
+
+        _LAPACK = lapack
+    return _LAPACK
+
 
 #: how far ‖t‖ may be from 1 before t is refused as "not a unit tangent"
 UNIT_TOL = 1e-6
@@ -459,7 +473,7 @@ def spd(Q: np.ndarray, name: str = "Q", why: str = "") -> np.ndarray:
         all_finite(**{name: Q})
         raise InputError(name=name, expected=f"a symmetric positive definite matrix (it is not symmetric: "
                                              f"max|{name} - {name}^T| = {np.abs(d).max():.3g})")
-    if lapack.dpotrf(Q, lower=1, clean=0)[1] != 0:
+    if _lapack().dpotrf(Q, lower=1, clean=0)[1] != 0:
         lam = np.linalg.eigvalsh(0.5 * (Q + Q.T))[0]
         raise InputError(name=name, expected=f"a symmetric positive definite matrix (smallest eigenvalue "
                                              f"{lam:.3g}{'; ' + why if why else ''})")
@@ -475,7 +489,7 @@ def full_row_rank(A: np.ndarray, name: str = "A", rtol: float = RANK_RTOL) -> np
         ...
         labkit.errors.SingularityError: A lost row rank (smallest singular value 0); the configuration is singular: move the robot away from it or change the task
     """
-    sv, info = lapack.dgesdd(A, compute_uv=0)[1::2]
+    sv, info = _lapack().dgesdd(A, compute_uv=0)[1::2]
     if info != 0 or not sv[-1] > rtol * sv[0]:
         all_finite(**{name: A})
         raise SingularityError(what=name, sigma_min=float(sv[-1]),
