@@ -253,13 +253,18 @@ class Text:
         return v.strip()
 
 
-def control_character(text: str) -> bool:
-    """Whether ``text`` holds a NUL, another control character or a line or paragraph separator
-    (what would split a line that names it; a byte of a non-UTF-8 file name, which Python reads
-    as a surrogate, does not count)."""
+def is_control(ch: str) -> bool:
+    """Whether the character ``ch`` is a NUL, another control character or a line or paragraph
+    separator: what would split a line that shows it (a byte of a non-UTF-8 file name, which
+    Python reads as a surrogate, is not one)."""
     import unicodedata
 
-    return any(unicodedata.category(ch) in ("Cc", "Zl", "Zp") for ch in str(text))
+    return unicodedata.category(ch) in ("Cc", "Zl", "Zp")
+
+
+def control_character(text: str) -> bool:
+    """Whether ``text`` holds a character :func:`is_control` names."""
+    return any(is_control(ch) for ch in str(text))
 
 
 @dataclass(frozen=True)

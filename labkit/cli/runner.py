@@ -187,12 +187,11 @@ def one_line(text: str) -> str:
         >>> one_line("--grid a\x85b: expected NAME=LO:HI:N")
         '--grid a\\x85b: expected NAME=LO:HI:N'
     """
-    import unicodedata
+    from labkit.schema import is_control
 
     if text.isprintable():
         return text
-    return "".join(c if c == " " or unicodedata.category(c) not in ("Cc", "Zl", "Zp") else repr(c)[1:-1]
-                   for c in text)
+    return "".join(repr(c)[1:-1] if is_control(c) else c for c in text)
 
 
 def say(line: str, kind: str = "error") -> None:
