@@ -21,7 +21,6 @@ Example:
 """
 from __future__ import annotations
 
-from pathlib import Path
 
 import sys
 from dataclasses import dataclass, field
@@ -32,7 +31,7 @@ import numpy as np
 from labkit import thesis
 from labkit.errors import InputError, LabkitError, Param, UnknownNameError, WorkspaceError
 from labkit.study import causes
-from labkit.study.problem import Problem
+from labkit.study.problem import Problem, robot_file_of
 from labkit.study.runner import DEFAULT_TIMEOUT, Pool
 
 #: Table 2.2's tasks by the names ``labkit compare --task`` takes (with Table 2.3's parameters)
@@ -202,12 +201,6 @@ def compare(robot="planar3r", q0=None, xf=None, qf=None, methods=None, params: O
             pool.close(abort=sys.exc_info()[0] is not None)
 
 
-def _file_of(rob) -> Optional[str]:
-    """The robot file ``rob`` was read from, as an absolute path (None for a registered robot)."""
-    src = getattr(rob.spec, "source_file", "")
-    return str(Path(src).expanduser().resolve()) if src else None
-
-
 def _compare(rob, q0, xf, qf, names, params, tune, budget, N, scheme, ds, grid, tau_scale, qd_scale, impl, pool,
              name, progress) -> CompareResult:
     from labkit.ch2 import collocation as C
@@ -226,7 +219,7 @@ def _compare(rob, q0, xf, qf, names, params, tune, budget, N, scheme, ds, grid, 
     for m in names:
         base = params.get(m, {})
         # a robot from a file is read again by each worker from its file
-        prob = Problem(robot=rob.name, robot_file=_file_of(rob), method=m,
+        prob = Problem(robot=rob.name, robot_file=robot_file_of(rob), method=m,
                        task=None, path=path, q0=tuple(q0), params=dict(base),
                        impl=impl, tau_scale=float(tau_scale), qd_scale=float(qd_scale), velocity_limits=True,
                        ds=float(ds), grid=int(grid))

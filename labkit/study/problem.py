@@ -39,6 +39,15 @@ PLAN_KEYS = ("task", "path", "q0", "impl", "q0_policy", "auto_q0", "tau_scale", 
 MESSAGE_LIMIT = 300
 
 
+def robot_file_of(robot, given=None) -> Optional[str]:
+    """The robot file a problem's workers read the robot from, as an absolute path: ``given``
+    (``--robot-file``), else the file a Robot was read from (a task file's ``[robot] file``), else
+    None (a registered robot, loaded by name)."""
+    if given is None and not isinstance(robot, str):
+        given = robot.spec.source_file or None
+    return str(Path(given).expanduser().resolve()) if given else None
+
+
 @dataclass(frozen=True)
 class Problem:
     """What one plan needs besides the point's values (see the module docstring)."""
@@ -75,10 +84,8 @@ class Problem:
         if own.get("q0") is not None:
             own["q0"] = tuple(float(v) for v in np.asarray(own["q0"], float))
         name = rob if isinstance(rob, str) else rob.name
-        if robot_file is None and not isinstance(rob, str):  # a task file's [robot] file: workers read it too
-            robot_file = rob.spec.source_file or None
-        return cls(robot=name, method=str(method), params=dict(kw),
-                   robot_file=str(Path(robot_file).expanduser().resolve()) if robot_file else None, **own)
+        return cls(robot=name, method=str(method), params=dict(kw), robot_file=robot_file_of(rob, robot_file),
+                   **own)
 
     @property
     def record(self):
