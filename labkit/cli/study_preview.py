@@ -33,6 +33,7 @@ def _print_table(res: dict) -> None:
         t = Table(title=f"{robot}: {n} random lines (seed {res['seed']})")
         for c in ("setting", "late growth or unstable", "unstable", "median peak ‖τ‖ [Nm]", "median final ‖q̇‖ [rad/s]",
                   "median max task error [m]", "peak / best fixed of the line: median, max, lines > "
+                  f"{res['much_worse']:g}×", "peak / best fixed setting's: median, max, lines > "
                   f"{res['much_worse']:g}×", "unstable where a fixed one is stable"):
             t.add_column(c)
         for r in rows:
@@ -40,7 +41,9 @@ def _print_table(res: dict) -> None:
             t.add_row(r["setting"] + mark, f"{100 * r['late_share']:.1f} %", f"{100 * r['unstable_share']:.1f} %",
                       f(r["median_peak_tau"], ".1f"), f(r["median_final_qd"], ".3f"), f(r["median_max_error"], ".1e"),
                       f"{f(r['peak_over_best_median'], '.2f')}, {f(r['peak_over_best_max'], '.3g')}, "
-                      f"{r['much_worse_lines']}", str(r["unstable_where_fixed_stable"]))
+                      f"{r['much_worse_lines']}",
+                      f"{f(r['peak_over_setting_median'], '.2f')}, {f(r['peak_over_setting_max'], '.3g')}, "
+                      f"{r['much_worse_lines_setting']}", str(r["unstable_where_fixed_stable"]))
         console.print(t)
     console.print(f"late growth: peak ‖τ‖ of the second half over the first > {res['late_threshold']:g}; "
                   f"{res['seconds']:.0f} s")

@@ -182,7 +182,9 @@ def table(rows: list[dict]) -> list[dict]:
     setting (lowest late share, then lowest median peak) is marked; for every setting also
     ``unstable_where_fixed_stable`` (lines where it is unstable while some fixed setting is
     stable) and its peak over the best fixed peak of the same line (median, max, and how many
-    lines above :data:`MUCH_WORSE`)."""
+    lines above :data:`MUCH_WORSE`), and the same over the best fixed setting's peak on that line
+    (``peak_over_setting_*``: the one setting chosen after the fact, where the line's yardstick is
+    the best of every fixed setting)."""
     out = []
     for robot in dict.fromkeys(r["robot"] for r in rows):
         rr = [r for r in rows if r["robot"] == robot]
@@ -208,7 +210,16 @@ def table(rows: list[dict]) -> list[dict]:
                             "much_worse_lines": sum(x > MUCH_WORSE for x in rel)})
         fixed = [s for s in summary if s["method"] != ADAPTIVE]
         if fixed:
-            min(fixed, key=lambda s: (s["late_share"], s["median_peak_tau"]))["best_fixed"] = True
+            top = min(fixed, key=lambda s: (s["late_share"], s["median_peak_tau"]))
+            top["best_fixed"] = True
+            # the other reading of "the best fixed setting chosen after the fact": the one setting
+            # the study finds best, compared line by line (lines where it is stable)
+            for s in summary:
+                rel = [line[s["setting"]]["peak_tau"] / line[top["setting"]]["peak_tau"] for line in by_line.values()
+                       if line[top["setting"]]["stable"] and line[s["setting"]]["stable"]]
+                s.update({"peak_over_setting_median": _median(rel),
+                          "peak_over_setting_max": max(rel) if rel else math.nan,
+                          "much_worse_lines_setting": sum(x > MUCH_WORSE for x in rel)})
         out += summary
     return out
 

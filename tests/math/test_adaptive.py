@@ -158,6 +158,24 @@ def test_study_quick_is_reproducible_and_reports_every_setting():
     assert other[0].q0 != P.random_tasks("planar3r-hs", 2, 1)[0].q0
 
 
+def test_study_table_compares_against_each_line_best_and_the_best_setting():
+    import math
+
+    def run(line, setting, method, peak, late=False):
+        return {"robot": "r", "line": line, "setting": setting, "method": method, "stable": math.isfinite(peak),
+                "late": late or not math.isfinite(peak), "peak_tau": peak, "final_qd": 0.0, "max_error": 0.0}
+    # A is the best setting (never late); B is best on line 1; the adaptive run is 2x A there
+    rows = [run(0, "A", "mbp", 10.0), run(0, "B", "mbpd", 40.0, late=True), run(0, "ad", P.ADAPTIVE, 12.0),
+            run(1, "A", "mbp", 10.0), run(1, "B", "mbpd", 5.0, late=True), run(1, "ad", P.ADAPTIVE, 20.0),
+            run(2, "A", "mbp", math.inf), run(2, "B", "mbpd", 8.0), run(2, "ad", P.ADAPTIVE, 8.0)]
+    t = {r["setting"]: r for r in P.table(rows)}
+    assert t["A"]["best_fixed"] and not t["B"]["best_fixed"]
+    ad = t["ad"]
+    assert (ad["peak_over_best_max"], ad["much_worse_lines"]) == (4.0, 1)  # 20 / 5 on line 1
+    assert (ad["peak_over_setting_max"], ad["much_worse_lines_setting"]) == (2.0, 1)  # 20 / 10; line 2 has no A
+    assert ad["peak_over_setting_median"] == 1.6 and t["A"]["peak_over_setting_max"] == 1.0
+
+
 def test_study_command(capsys):
     rc, out, _ = run_main(capsys, "study-preview", "--robot", "planar3r-hs", "--lines", "1", "--json")
     assert rc == 0 and '"table"' in out
