@@ -51,7 +51,10 @@ lab: $(LAB_STAMP)
 # `make demo DEMO_ARGS=--force` replaces an earlier demo-output/ (refused otherwise, like every command).
 # The demo compiles nothing: its joint paths run readable unless the compiled path was built before.
 demo: $(STAMP)
-	MPLBACKEND=Agg $(BIN)/labkit demo --out demo-output $(DEMO_ARGS)
+	@echo "MPLBACKEND=Agg $(BIN)/labkit demo --out demo-output $(DEMO_ARGS)"
+	@MPLBACKEND=Agg $(BIN)/labkit demo --out demo-output $(DEMO_ARGS) || { rc=$$?; \
+	  if [ $$rc = 2 ] && [ -e demo-output ] && [ -z "$(DEMO_ARGS)" ]; then \
+	    echo "(under make, --force goes in DEMO_ARGS: make demo DEMO_ARGS=--force)"; fi; exit $$rc; }
 
 # The lint and the type check of the core packages first ([tool.ruff], [tool.mypy] in pyproject.toml),
 # then (where labkit has its compiled joint path: not in a student's handout) that path, built once up

@@ -118,3 +118,21 @@ def test_quick_commands_run_and_print_the_quoted_numbers(path, cmd, expect, at, 
     missing = [x for x in _numbers("\n".join(expect))
                if not any(math.isclose(x, y, rel_tol=1e-3, abs_tol=1e-12) for y in got)]
     assert not missing, f"{path.name}:{at}: {cmd}: quoted numbers not in the output: {missing}\n{r.stdout[-3000:]}"
+
+
+def test_the_check_and_point_counts_in_the_docs_are_the_graders():
+    """The docs quote how many checks and points the grader has and what the reference scores;
+    they went stale once (60 checks, 83 points, 75/75 after ex10 was added)."""
+    from labkit.grading import all_checks
+
+    checks = all_checks()
+    points = sum(c.weight for c in checks)
+    quoted = 0
+    for path in DOCS:
+        text = path.read_text()
+        for n, p in re.findall(r"\b(\d+) checks \((\d+) points", text):
+            assert (int(n), int(p)) == (len(checks), points), f"{path.name}: {n} checks ({p} points)"
+            quoted += 1
+        for got, of in re.findall(r"\((\d+)/(\d+)\)", text):
+            assert int(of) == points, f"{path.name}: ({got}/{of}) out of {points} points"
+    assert quoted >= 2
