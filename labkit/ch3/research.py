@@ -109,7 +109,9 @@ def settle_start(robot: str, q_guess, seconds: float = 10.0, damping: float = 10
                  impl: str = "solutions"):
     """Where ``q_guess`` comes to rest when the arm holds f(q_guess) under MTND (3.26) with
     D = damping·I: a start on a stable null-space rest, used for ``tasks.Q0_UR10`` and
-    ``tasks.Q0_LWR``. Returns (q, ‖q̇‖ at the end, ‖f(q) − f(q_guess)‖)."""
+    ``tasks.Q0_LWR``. Returns (q, ‖q̇‖ at the end, ‖f(q) − f(q_guess)‖). The reference's MTND step
+    runs compiled (built first where it is not yet, once), so a start is the same whether or not
+    the step was built before."""
     from labkit.ch3.loop import simulate
     from labkit.model.robot import load
     from labkit.tasks import check_q0
@@ -122,5 +124,8 @@ def settle_start(robot: str, q_guess, seconds: float = 10.0, damping: float = 10
     spec = {"type": "line", "p0": x0.tolist(), "p1": (x0 + 0.1 * np.eye(r.m)[0]).tolist()}
     fields = {f.name: getattr(base, f.name) for f in dataclasses.fields(base)}
     h = _Hold(**{**fields, "spec": spec, "q0": tuple(q_guess)})
-    run = simulate(r, h, "mtnd", impl=impl, plant="model", tf=seconds, damping=damping, ts=ts)
+    # compiled=True, not simulate's "compiled if built already": the compiled and the readable step
+    # differ in the last bits, and a start drawn one way or the other depending on the cache sends
+    # the chaotic runs that follow from it (labkit study-preview's borderline settings) elsewhere
+    run = simulate(r, h, "mtnd", impl=impl, plant="model", tf=seconds, damping=damping, ts=ts, compiled=True)
     return run.q[-1], float(np.linalg.norm(run.qd[-1])), float(np.linalg.norm(run.x[-1] - x0))

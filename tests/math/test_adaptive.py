@@ -158,6 +158,17 @@ def test_study_quick_is_reproducible_and_reports_every_setting():
     assert other[0].q0 != P.random_tasks("planar3r-hs", 2, 1)[0].q0
 
 
+def test_study_lines_do_not_depend_on_which_steps_are_built(monkeypatch):
+    # a UR10 / LWR line starts where MTND settles (research.settle_start): with the readable step
+    # where the compiled one was not built yet, the start moved in its last bits and the borderline
+    # settings' late shares with it, from one run of the command to the next
+    from labkit.ch3 import compiled as C
+
+    built = P.random_tasks("lwr4", 1, 0)[0].q0
+    monkeypatch.setattr(C, "ready", lambda method: False)  # as on a machine where nothing is built yet
+    assert P.random_tasks("lwr4", 1, 0)[0].q0 == built  # bitwise
+
+
 def test_study_table_compares_against_each_line_best_and_the_best_setting():
     import math
 
