@@ -169,7 +169,8 @@ lb.check("ex02");
 #
 # 1. **Vary δ and watch t_f** (Fig. 2.11, left). The cell below plans PGV for a few δ. Where is
 #    the best δ? What happens to the joint path length as δ grows, and why does the time go up
-#    again past the best δ? Try δ < 0: you *ascend* k.
+#    again past the best δ? labkit refuses δ < 0: what would that step do to k, and to the
+#    time TOPP finds?
 # 2. Replace t by the path's normal in `k_dyn` (a copy in the notebook is enough): which
 #    direction of the ellipsoid matters for TOPP, and why?
 # 3. Weighted pseudoinverse: with W = M, J#_M gives the q̇ of least kinetic energy. Plot

@@ -144,7 +144,9 @@ def _thesis_line(s: dict) -> str | None:
         return None
     line = f"the thesis prints t_f = {th['tf']:.4f} s ({th['source']}); ours is {th['diff_%']:+.1f} %"
     alt = th.get("other_reading")
-    if alt and abs(alt["diff_%"]) < abs(th["diff_%"]):
+    # offered only where it explains the gap: a reading that moves t_f by a rounding (Q_γ diagonal,
+    # or γ = 1) is no explanation, and the model's is the one to give
+    if alt and (abs(alt["diff_%"]) <= _CLOSE_PCT or abs(alt["diff_%"]) < abs(th["diff_%"]) - _CLOSE_PCT):
         how = ("the element-wise reading, MATLAB's Q.^γ" if alt["gamma_mode"] == "elementwise"
                else "the matrix power exp(γ ln Q) as (2.17) writes it")
         line += (f"; {how} (--gamma-mode {alt['gamma_mode']}) gives {alt['tf']:.4f} s ({alt['diff_%']:+.1f} %)"

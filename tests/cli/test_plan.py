@@ -682,6 +682,9 @@ def test_a_thesis_task_prints_the_thesis_tf_and_the_reading_that_gives_it(capsys
     code, out, err = run_main(capsys, "plan", "--robot", "planar3r", "--task", "line", "--method", "acc")
     line = next(ln for ln in out.splitlines() if "thesis prints" in ln)
     assert "0.3840 s (Table 2.1)" in line and "--gamma-mode elementwise" in line and "as written" in line
+    code, out, err = run_main(capsys, "plan", "--robot", "ur10", "--task", "circle", "--method", "acc")
+    line = next(ln for ln in out.splitlines() if "thesis prints" in ln)  # both readings give the same t_f here
+    assert "1.1293 s (Table 2.5)" in line and "--gamma-mode" not in line and "dynamic model" in line
     code, out, err = run_main(capsys, "plan", "--robot", "planar3r", "--task", "line", "--method", "pgv", "--json")
     th = json.loads(out)["thesis"]
     assert abs(th["diff_%"]) < 0.1 and "other_reading" not in th
