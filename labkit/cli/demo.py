@@ -112,8 +112,10 @@ def _execute_result(data: dict, folder: Path) -> dict:
     if data.get("q_limit_violations"):  # played on past a joint's range (--joint-limits report): say it
         from labkit.ch2.limits import ranges_text
 
-        notes.append(f"joint ranges: {ranges_text(data['q_limit_violations'])}; a real LWR stops there "
-                     "(labkit execute does without --joint-limits report)")
+        # first: the summary line of the report is the first note, and an error of a run no real arm
+        # could play is not the headline
+        notes.insert(0, f"joint ranges: {ranges_text(data['q_limit_violations'])}; a real LWR stops there "
+                        "(labkit execute does without --joint-limits report)")
     return {"rows": [flat], "columns": list(flat)[:12], "notes": notes, "figures": figs}
 
 

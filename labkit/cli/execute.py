@@ -90,7 +90,9 @@ def execute_cmd(**kw):
             s = ex.summary()
             cap = (f"{pr.method.upper()} on {pr.robot.name} '{pr.task}' ({pr.tau_scale:g}·τ_max, "
                    f"{pr.qd_scale:g}·q̇_max) executed: {controller}, mismatch {mismatch.describe()}; "
-                   f"mean error {s['mean_error'] * 1000:.2g} mm")
+                   f"mean error {s['mean_error'] * 1000:.2g} mm"
+                   # the frames end where the run did: the caption says why, not only the error so far
+                   + (f"; {ex.status.split(';')[0]}" if ex.diverged_at is not None or ex.stopped_at is not None else ""))
             files += media.write(settings, pr.robot, ex.t, ex.q, folder, ex_stem, cap,
                                  path_xyz=[pr.robot.task_point(q) for q in ex.ref.q[:: 10]],
                                  ref_q=ex.ref.q[: len(ex.t)],

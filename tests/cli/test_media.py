@@ -188,3 +188,17 @@ def test_track_gif_and_html(tmp_path):
     assert len(frames) == math.ceil(0.3 * 20 - 1e-9) + 1 and frames[0].shape == (240, 320, 3)
     assert np.mean(np.abs(frames[0].astype(int) - frames[-1].astype(int))) > 0
     assert (tmp_path / "planar3r-hs_short_mbpd_tracked.html").is_file()
+
+
+def test_a_stopped_execution_says_so_in_its_caption(tmp_path):
+    """The frames end where the run stopped (a joint reached its range): the caption drawn on them
+    says so, not only the error up to there."""
+    import re
+
+    p = run("execute", "--robot", "lwr4", "--task", "line", "--tau-scale", "0.95", "--qd-scale", "0.95",
+            "--out", str(tmp_path), "--html")
+    assert p.returncode == 1 and "stopped at t =" in p.stderr
+    page = next(tmp_path.glob("*_executed.html"))
+    data = json.loads(re.search(r'<script[^>]*id="labkit-data"[^>]*>(.*?)</script>', page.read_text(), re.S).group(1))
+    assert re.search(r"; stopped at t = [\d.]+ s: joint 5 reached its range", data["caption"]), data["caption"]
+    assert "metrics on" not in data["caption"]
