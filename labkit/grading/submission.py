@@ -119,6 +119,9 @@ def _not_utf8(data: bytes) -> str:
     return ""
 
 
+#: files of exercises/ that are not steps: an upload of the whole folder gets no note for them
+_SHIPPED = ("__init__.py", "README.md")
+
 #: why a zip inside the upload is left out
 _ZIP_NOTE = "a zip inside the upload is not opened: upload the zip itself, or the files in it"
 
@@ -146,8 +149,8 @@ def locate(path) -> Submission:
                            f"class challenge, your {CHALLENGE}.py)")
     sub = Submission(folder=best)
     for e in sorted(os.scandir(best), key=lambda e: (not e.name.startswith("ex0"), e.name)):
-        if not e.is_file(follow_symlinks=False) or _skipped(e.name) or e.name == "__init__.py":
-            continue  # the folder's __init__.py is never run: no note for every upload of exercises/
+        if not e.is_file(follow_symlinks=False) or _skipped(e.name) or e.name in _SHIPPED:
+            continue  # files exercises/ ships beside the steps, never run: no note for every upload of it
         if _BAD_NAME.search(e.name):
             _note(sub, f"{shown(e.name)} left out (a file name with a line break, a control character or bytes that "
                        f"are not UTF-8)")

@@ -640,3 +640,13 @@ def test_student_files_named_like_modules_and_links_change_nothing(tmp_path):
         else:
             assert rep.score == 0 and all("there is no ex05_lq.py" in r.output for r in rep.results
                                           if r.check.step == "ex05_lq")
+
+
+def test_an_upload_of_the_whole_exercises_folder_gets_no_note_for_its_readme(tmp_path):
+    """exercises/ ships a README.md and an __init__.py beside the steps: grading the folder as it
+    is says nothing about them (every student's output opened with a note on README.md)."""
+    folder = copy_of(tmp_path, "exercises", "whole")
+    assert (folder / "README.md").is_file()
+    (folder / "notes.txt").write_text("mine\n")
+    rep = grade(str(folder), steps="1", inputs="practice", timeout=20)
+    assert rep.notes == ["'notes.txt' left out: only the .py source of the step files is graded"], rep.notes
