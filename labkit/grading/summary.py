@@ -12,6 +12,8 @@ Example:
     ex01_pinv   1/3     1/2  checks  1.1 weighted_pinv: not implemented yet (ex01: implement it)
     >>> print(next_step(rs))
     Next: ex01_pinv.py passes 1 of its 2 checks; labkit grade --step ex01 shows each check and what it expects.
+    >>> print(next_step([Result(c11, 0, "ex01_pinv.py could not be loaded: it does not compile", 0.0)]))
+    Next: fix ex01_pinv.py, which could not be loaded (it does not compile).
 """
 from __future__ import annotations
 
@@ -36,7 +38,7 @@ def rows(results) -> list:
 def in_words(r) -> str:
     """What a failed check says, after its number and without the step's name it repeats."""
     text = r.output
-    if text.startswith(r.check.step + "."):
+    if text.startswith(r.check.step + ".") and not text.startswith(r.check.step + ".py "):  # a function's name
         text = text[len(r.check.step) + 1:]
     return f"{r.check.number} {text}"
 
@@ -60,6 +62,9 @@ def next_step(results) -> str | None:
         if step not in STEPS:  # the class challenge: its paths, not checks of a step
             return (f"Next: challenge.py runs {ok} of its {n} paths feasibly; labkit grade --challenge says why each "
                     f"other one is not (on the practice paths).")
+        unloaded = f"{step}.py could not be loaded: "
+        if first.output.startswith(unloaded):  # no check of the step can run: the load error is what to fix
+            return f"Next: fix {step}.py, which could not be loaded ({first.output[len(unloaded):]})."
         if ok == 0 and first.todo:
             return (f"Next: implement {step}.py (exercises/README.md gives the order and the hints); "
                     f"labkit grade --step {short} then shows its checks one by one.")

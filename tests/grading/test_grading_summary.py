@@ -67,3 +67,23 @@ def test_the_gradescope_summary_has_a_line_a_step_and_tells_nothing_of_later_che
     # nothing shown now: not a line of how the later checks went
     d = grade("exercises", inputs="hidden", visibility="after_due_date").to_gradescope()
     assert not any(ln.startswith(tuple(STEPS) + ("Next",)) for ln in d["output"].splitlines()), d["output"]
+
+
+def test_a_step_that_does_not_load_is_named_whole_and_is_what_to_fix_next(tmp_path):
+    """A syntax error in ex01: its line names ex01_pinv.py (it read 'py could not be loaded'), and
+    Next says to fix the load error, not that 0 of the checks pass."""
+    import shutil
+    from pathlib import Path
+
+    folder = tmp_path / "carol"
+    shutil.copytree(Path(__file__).resolve().parents[2] / "solutions", folder)
+    with open(folder / "ex01_pinv.py", "a") as f:
+        f.write("\ndef broken(:\n")
+    p = subprocess.run([sys.executable, "-m", "labkit", "grade", "--no-results", "--impl", str(folder)],
+                       capture_output=True, text=True, env={**os.environ, "COLUMNS": "250"}, timeout=600)
+    lines = p.stdout.splitlines()
+    ex01 = next(ln for ln in lines if ln.startswith("ex01_pinv "))
+    assert re.search(r"1\.1 ex01_pinv\.py could not be loaded: ex01_pinv\.py does not compile: invalid syntax", ex01)
+    assert any(ln.startswith("ex02_pgv ") and "2.1 ex02_pgv.py could not be loaded" in ln for ln in lines)
+    assert any(re.fullmatch(r"Next: fix ex01_pinv\.py, which could not be loaded \(ex01_pinv\.py does not compile: "
+                            r"invalid syntax at line \d+\)\.", ln) for ln in lines), lines
