@@ -104,7 +104,24 @@ def _one(opts: dict) -> dict:
         return {"results": grading.failed_report(path, str(e), challenge=opts.get("challenge")), "steps": {},
                 "status": f"no submission: {e}"}
     return {"results": rep.to_gradescope(), "steps": {k: list(v) for k, v in rep.step_scores().items()},
-            "status": "graded"}
+            "status": "graded", "problems": problems(rep.results)}
+
+
+def problems(results) -> str:
+    """What kept checks of a submission from running, for the gradebook (a blank and a broken
+    submission both score 0): the steps that could not be loaded, and how many checks crashed the
+    process or were killed at their time limit. Empty when every check ran."""
+    unloaded, crashed, killed = {}, 0, 0
+    for r in results:
+        head = f"{r.check.step}.py could not be loaded: "
+        if r.output.startswith(head):
+            unloaded.setdefault(r.output[len(head):], None)
+        crashed += "crashed the Python process" in r.output
+        killed += "(killed)" in r.output
+    out = list(unloaded)
+    out += [f"{crashed} check{'s' * (crashed != 1)} crashed the process"] if crashed else []
+    out += [f"{killed} check{'s' * (killed != 1)} killed at the time limit"] if killed else []
+    return "; ".join(out)
 
 
 def run(folder, gradebook, results_dir=None, workers: int = 1, scheduler=None, seed: str = "",
@@ -157,6 +174,7 @@ def run(folder, gradebook, results_dir=None, workers: int = 1, scheduler=None, s
         cols = _board_columns(res) if opts.get("challenge") else {s: steps.get(s, [0, 0])[0] for s in STEPS}
         rows.append({"submission": out["name"], **cols, "total": res["score"], "max_score": res["max_score"],
                      "seed": res.get("extra_data", {}).get("seed", ""), "status": out.get("status", ""),
+                     "problems": out.get("problems", ""),
                      "seconds": out.get("seconds", "")})
     if opts.get("challenge"):
         rows = rank(rows)

@@ -1,11 +1,12 @@
-"""Batch grading: a folder of five submissions (the reference, the stubs, one step done, one that
-crashes the grader's child, an empty one) gives five gradebook rows with the right totals and a
+"""Batch grading: a folder of six submissions (the reference, the stubs, one step done, one that
+crashes the grader's child, an empty one, one that does not compile) gives six gradebook rows with the right totals and a
 results.json each, on local worker processes and on a Dask LocalCluster."""
 from __future__ import annotations
 
 import csv
 import json
 import os
+import re
 import shutil
 import zipfile
 from pathlib import Path
@@ -39,8 +40,10 @@ def submissions(tmp_path_factory):
         for p in dave.glob("*.py"):
             z.write(p, f"dave_hw/{p.name}")
     (folder / "erin").mkdir()  # an empty upload
+    frank = copy_of(folder, "exercises", "frank")  # scores 0 as bob does, but his ex01 does not compile
+    (frank / "ex01_pinv.py").write_text((frank / "ex01_pinv.py").read_text() + "\ndef broken(:\n")
     expect = {"alice": _points("ex01_pinv") + _points("ex05_lq"), "bob": 0, "carol": _points("ex01_pinv"),
-              "dave": _points("ex01_pinv"), "erin": 0}
+              "dave": _points("ex01_pinv"), "erin": 0, "frank": 0}
     return folder, expect
 
 
@@ -58,7 +61,12 @@ def _check_gradebook(path, expect, results_dir):
     dave = json.loads((results_dir / "dave.json").read_text())
     assert any("crashed the Python process (exit code 3)" in t["output"] for t in dave["tests"])
     seeds = {r["seed"] for r in rows if r["submission"] != "erin"}
-    assert len(seeds) == 4  # hidden inputs seeded per submission
+    assert len(seeds) == 5  # hidden inputs seeded per submission
+    # a blank and a broken submission both score 0: the gradebook tells them apart
+    problems = {r["submission"]: r["problems"] for r in rows}
+    assert problems["alice"] == problems["bob"] == problems["carol"] == ""
+    assert re.fullmatch(r"ex01_pinv\.py does not compile: invalid syntax at line \d+", problems["frank"]), problems
+    assert re.fullmatch(r"\d+ checks? crashed the process", problems["dave"]), problems
     # nothing of the run's staging is left beside the gradebook or the results (issue 18, 7)
     assert sorted(os.listdir(results_dir)) == sorted(f"{n}.json" for n in expect)
     assert not [p for p in os.listdir(Path(path).parent) if p.startswith(".labkit")]
@@ -83,7 +91,7 @@ def test_batch_on_a_dask_cluster(submissions, tmp_path):
     book = tmp_path / "grades.csv"
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as cl:
         rows = batch.run(folder, book, workers=1, scheduler=cl.scheduler_address, steps=STEPS)
-    assert len(rows) == 5
+    assert len(rows) == len(expect)
     _check_gradebook(book, expect, tmp_path / "grades_results")
 
 
