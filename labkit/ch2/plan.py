@@ -277,9 +277,9 @@ def student_steps(impl: str):
         from labkit.impl import available
 
         what = str(e) or "a step raised NotImplementedError"
-        # a student handout has no reference to point to
-        tail = (", or run with ", Param("impl", "solutions"), ")") if available("solutions") else (")",)
-        raise InputError((Param("impl", impl), f": {what} (implement it", *tail), name="impl", value=impl,
+        # a student handout has no reference to point to, and the stub's own message says what to implement
+        tail = (" (implement it, or run with ", Param("impl", "solutions"), ")") if available("solutions") else ()
+        raise InputError((Param("impl", impl), f": {what}", *tail), name="impl", value=impl,
                          expected="an implementation with this step written") from None
 
 
