@@ -353,13 +353,12 @@ def preview_highlights(runs, k: int = 4) -> list[int]:
     return list(dict.fromkeys(pick))[:k]
 
 
-def save_preview_sweep(runs, path, title: str = "MBP with different preview windows T",
-                       show_tau: bool = True) -> Path:
+def save_preview_sweep(runs, path, title: str = "MBP with different preview windows T") -> Path:
     """The figure of :func:`preview_sweep_figure` as a PNG."""
-    return _save(preview_sweep_figure(runs, title, show_tau), path, tight=False)
+    return _save(preview_sweep_figure(runs, title), path, tight=False)
 
 
-def preview_sweep_figure(runs, title: str = "MBP with different preview windows T", show_tau: bool = True):
+def preview_sweep_figure(runs, title: str = "MBP with different preview windows T"):
     """MBP for several previews T (Figs. 3.4, 3.6, 3.10) as a summary and small multiples: the
     mean and peak ‖τ‖ and the oscillation of ‖q̇‖ against T (MTN at T = 0 as a line), then ‖q̇‖(t)
     and ‖τ‖(t) of a few highlighted windows (:func:`preview_highlights`), each in its own panel so
@@ -371,15 +370,17 @@ def preview_sweep_figure(runs, title: str = "MBP with different preview windows 
     mbp = sorted([r for r in runs if _preview(r) > 0], key=_preview)
     picks = [runs[i] for i in preview_highlights(runs)]
     ncol = max(1, len(picks))
-    nrow = 3 if show_tau else 2
-    fig = plt.figure(figsize=(3.1 * ncol + 0.8, 2.6 * nrow + 0.9))
-    gs = fig.add_gridspec(nrow, ncol)
+    # constrained layout with the summary row in a grid of its own: its legends below the axes need
+    # room that one grid's uniform spacing also put between the ‖q̇‖ and ‖τ‖ rows
+    fig = plt.figure(figsize=(3.1 * ncol + 0.8, 8.7), layout="constrained")
+    outer = fig.add_gridspec(2, 1, height_ratios=[1.25, 2])
+    top, gs = outer[0].subgridspec(1, ncol), outer[1].subgridspec(2, ncol)
     # the colours of the runs' own records: the sweep's windows and its T = 0 run
     c_mbp = colour(mbp[0]) if mbp else "0.3"
     c_mtn = colour(mtn[0]) if mtn else "0.3"
     # summary: the metrics against T
-    ax_s = fig.add_subplot(gs[0, : max(1, ncol // 2 + ncol % 2)])
-    ax_o = fig.add_subplot(gs[0, max(1, ncol // 2 + ncol % 2):]) if ncol > 1 else None
+    ax_s = fig.add_subplot(top[0, : max(1, ncol // 2 + ncol % 2)])
+    ax_o = fig.add_subplot(top[0, max(1, ncol // 2 + ncol % 2):]) if ncol > 1 else None
     Ts = np.array([_preview(r) for r in mbp])
     done = np.array([r.ok for r in mbp], bool)
     if len(mbp):
@@ -407,7 +408,7 @@ def preview_sweep_figure(runs, title: str = "MBP with different preview windows 
         vals = vals[np.isfinite(vals) & (vals > 0)]
         if vals.size and vals.max() > 20 * vals.min():
             ax.set_yscale("log")  # MTN's or a short window's peak is orders above the good windows'
-        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(0.0, -0.28), ncol=2, frameon=False)
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(0.0, -0.22), ncol=2, frameon=False)
     ax_s.set_ylabel(r"$\|\tau\|$ [Nm]")
     if ax_o is not None:
         ax_o.set_ylabel(r"oscillation of $\|\dot q\|$ [rad/s]")
@@ -417,23 +418,19 @@ def preview_sweep_figure(runs, title: str = "MBP with different preview windows 
         lab = "MTN (T = 0)" if _preview(r) == 0.0 else f"MBP, T = {_preview(r):g} s"
         if not r.ok:
             lab += f", diverged at {r.diverged_at:.2f} s"
-        ax = fig.add_subplot(gs[1, j])
+        ax = fig.add_subplot(gs[0, j])
         ax.plot(r.t, norms(r.qd), color=c, lw=1.3)
         ax.set_title(lab, fontsize=9, color=c)
         ax.grid(alpha=0.3)
         if j == 0:
             ax.set_ylabel(r"$\|\dot q\|$ [rad/s]")
-        if show_tau:
-            ax2 = fig.add_subplot(gs[2, j], sharex=ax)
-            ax2.plot(r.t, norms(r.tau), color=c, lw=1.3)
-            ax2.grid(alpha=0.3)
-            ax2.set_xlabel("$t$ [s]")
-            if j == 0:
-                ax2.set_ylabel(r"$\|\tau\|$ [Nm]")
-        else:
-            ax.set_xlabel("$t$ [s]")
+        ax2 = fig.add_subplot(gs[1, j], sharex=ax)
+        ax2.plot(r.t, norms(r.tau), color=c, lw=1.3)
+        ax2.grid(alpha=0.3)
+        ax2.set_xlabel("$t$ [s]")
+        if j == 0:
+            ax2.set_ylabel(r"$\|\tau\|$ [Nm]")
     _suptitle(fig, title + f" ({len(mbp)} windows; over time: {len(picks)} of them, each on its own scale)")
-    fig.tight_layout()
     return fig
 
 
