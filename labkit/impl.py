@@ -49,6 +49,26 @@ class LoadError(LabkitError):
     function to raise InputError must never take a file that does not load for one."""
 
 
+#: what every refusal of a run that needs the reference says (``labkit grade``, ``plan``, ``reproduce``, ...)
+NO_REFERENCE = "the reference solutions are not installed here (a student handout has none)"
+
+
+class NoReferenceError(LoadError):
+    """What needs the reference solutions where they are not installed (a student handout), refused
+    before any work in one line: ``what`` needs them (``--impl solutions``, ``labkit reproduce``),
+    and ``advice`` says what to do instead."""
+
+    def __init__(self, what: str = "--impl solutions", advice: str = "run with --impl exercises or your folder"):
+        super().__init__(f"{what}: {NO_REFERENCE}; {advice}")
+
+
+def require_reference(what: str, advice: str) -> None:
+    """Refuse (:class:`NoReferenceError`) where the reference solutions are not installed: called
+    by what runs them whatever ``--impl`` says, before its first step."""
+    if not available("solutions"):
+        raise NoReferenceError(what, advice)
+
+
 def available(name: str = "solutions") -> bool:
     """Is the implementation ``name`` ("solutions" / "exercises") installed? (A student handout
     has no solutions.) Found without importing any of it."""
@@ -74,6 +94,15 @@ def default(given=None, note: bool = True) -> str:
         sys.stderr.write(f"labkit: no reference solutions here (a student handout): running --impl exercises, your "
                          f"code{left}\n")
     return "exercises"
+
+
+def chosen(given=None) -> str:
+    """What ``--impl`` means (:func:`default`), checked before any work: a reference that is not
+    installed, or a folder without step files, is refused here, by the command that was given
+    it, and never counted as a failure of each plan a sweep makes."""
+    name = default(given)
+    load(name)
+    return name
 
 
 def not_implemented(impl: str) -> list:
@@ -117,8 +146,7 @@ class Impl:
         except ImportError as e:
             if getattr(e, "name", None) == f"{self.package}.{step}":
                 if self.name == "solutions" and not available("solutions"):
-                    raise LoadError("--impl solutions: the reference solutions are not installed here (a "
-                                    "student handout has none); run with --impl exercises or your folder") from None
+                    raise NoReferenceError() from None
                 raise LoadError(f"--impl {self.name}: there is no {step}.py; the folder must hold "
                                 f"the step files {', '.join(s + '.py' for s in _steps())} (copy exercises/)") from None
             raise LoadError(f"--impl {self.name}: importing {step}.py failed: {e}") from None
@@ -182,6 +210,10 @@ def package_name(impl) -> str | None:
 def load(impl: str = "solutions") -> Impl:
     """``solutions``, ``exercises`` or a path to a folder with the same step files."""
     name = package_name(impl)
+    if name == "solutions" and not available("solutions"):
+        # here, not at the first step: a run must not get as far as code that only the reference has
+        # (labkit.ch2.fast) or count the missing import as a failure of its own
+        raise NoReferenceError()
     if name is not None:
         return Impl(name, PACKAGES[name])
     return Impl(impl, _package_for_folder(Path(impl)))

@@ -346,6 +346,9 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
     build, lq_solve, task_accel = problem_builder(impl, robot, st)
     # the reference QP, not student work (exercises/ has no lq_solve_qp), through the one switch;
     # it needs each step's (Q, r, A, b), so a checked run is the readable one
+    if check_qp:
+        impl_mod.require_reference("--check-qp", "it checks each step's closed form against the reference's OSQP "
+                                   "solve; drop --check-qp")
     qp_solve = impl_mod.load("solutions").ex05_lq.lq_solve_qp if check_qp else None
     fast = compiled_step(impl, robot, st, build=bool(compiled)) if compiled is not False and not check_qp else None
 

@@ -16,9 +16,11 @@ def bench(
     only: Optional[str] = V.opt("--only", None),
 ):
     """Wall time of the hot paths (TOPP, joint-path integration, controllers per step)."""
-    from labkit import bench as B
+    from labkit import bench as B, impl
     from labkit.cli.common import console, err_console, print_json, print_result_table
 
+    impl.require_reference("labkit bench", "it is an instructor command (it times the reference's hot paths "
+                           "against labkit's goals)")
     rows = []
     benches = B.all_benches()
     picked = list(benches) if only is None else B.select(benches, only)

@@ -67,7 +67,7 @@ def register(app):
                                        help="the methods compared, a comma list (default: all)"),
         sets: List[str] = V.opt("--set", [], panel=method_panel,
                                 help="METHOD.NAME=VALUE, a parameter (repeat), e.g. acc.gamma=0.8"),
-        impl: str = V.opt("--impl", "solutions", panel=method_panel),
+        impl: Optional[str] = V.opt("--impl", None, panel=method_panel),
         tune: bool = V.opt("--tune", False, panel=V.STUDY, help="tune each method first (labkit tune's search)"),
         budget: int = V.opt("--budget", 200),
         intervals: Optional[int] = V.opt("--intervals", None, panel=run_panel,
@@ -92,6 +92,7 @@ def register(app):
         from labkit import outputs
         from labkit.cli.common import busy, console, parse_vector, print_json
         from labkit.cli.sweep import progress_bar
+        from labkit import impl as impl_mod
         from labkit.errors import InputError
         from labkit.model.robotfile import robot_for_task
         from labkit.study import compare as C
@@ -136,6 +137,7 @@ def register(app):
         folder = outputs.folder(out)
         targets = ([folder / "compare.json", folder / "compare_strobe.png", folder / "compare_profiles.png"]
                    if folder is not None else [])
+        impl = impl_mod.chosen(impl)
         with outputs.allow_overwrite(force):
             for f in targets:
                 outputs.claim(f)

@@ -258,7 +258,7 @@ def plan_request(robot=None, task=None, task_file=None, method=None, impl="solut
     lim = spec["limits"]
     names.update({k: f"{task_file}: [limits] {k}" for k, v in (("tau_scale", tau_scale), ("qd_scale", qd_scale))
                   if v is None and k in lim})
-    impl = impl_mod.default(impl)
+    impl = impl_mod.chosen(impl)
     kwargs = dict(robot=rob, task=(task or "line") if path is None else task_file.stem, method=record.name,
                   path=path, q0=qv, impl=impl, q0_policy="shift" if shift_path else "keep", auto_q0=auto_q0,
                   tau_scale=tau_scale if tau_scale is not None else lim.get("tau_scale", 1.0),

@@ -158,9 +158,14 @@ def reproduce(
     force: bool = V.opt("--force", False),
 ):
     """Re-run one of the thesis' tables or figures (or all of them) and print our numbers beside the thesis'."""
-    from labkit import outputs, scenarios
+    from labkit import impl, outputs, scenarios
     from labkit.cli.common import console, print_json, print_result_table
 
+    if name.strip().lower() != "list":  # the listing runs nothing
+        # every scenario is the reference's numbers beside the thesis' (docs/results.md): there is no
+        # --impl, as a student's run would be judged against causes documented for the reference
+        impl.require_reference("labkit reproduce", "it is an instructor command (the thesis' tables and figures "
+                               "on the reference); run your own steps with labkit plan or labkit track")
     if name.lower() == "all":
         if tuned or budget is not None:
             raise InputError("--tuned runs one table (hundreds of plans per method): give its name, e.g. "

@@ -251,7 +251,7 @@ def register(app):
         tk = tk.starting_at(qv, rob, shift_path=shift_path)
         check_start(rob, tk.path(), qv, name=q_name)
         folder = outputs.folder(out)
-        impl = impl_mod.default(impl)
+        impl = impl_mod.chosen(impl)
         kw = dict(impl=impl, plant=plant, ts=ts, kp=kp, kd=kd, check_qp=check_qp, tf=tf)
         if sweep is not None:
             from labkit.ch3.loop import resolve

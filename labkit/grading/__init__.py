@@ -205,8 +205,9 @@ def package_folder(name: str) -> str:
         folder = None
     if folder is None:
         if name == "solutions":
-            raise InputError("--impl solutions: the reference solutions are not installed here (a student handout "
-                             "has none); grade --impl exercises or your own folder")
+            from labkit.impl import NoReferenceError
+
+            raise NoReferenceError(advice="grade --impl exercises or your own folder")
         raise InputError(f"--impl {name}: no package {name!r} is importable here; reinstall labkit "
                          f"(pip install -e .) or give the folder holding your step files")
     return str(folder.resolve())

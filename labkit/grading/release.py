@@ -41,6 +41,9 @@ HANDOUT_FILES = ("constraints.txt", ".gitignore", "examples")
 HANDOUT_DOCS = ("contract.md", "equations.md", "robots.md", "task-file.md", "results.md", "sweep.md")
 #: the handout's README, the students' own (install, the steps, the self-checks, the lab book, submitting)
 HANDOUT_README = "docs/handout.md"
+#: what the docs name that runs the reference solutions whatever the student's code is (refused in a
+#: handout, labkit.impl.require_reference): a handout's copy of a doc that names one says so up front
+NEEDS_REFERENCE = ("labkit reproduce", "labkit bench", "--impl solutions")
 
 
 def _source_root() -> Path:
@@ -170,7 +173,26 @@ def handout_doc(text: str, folder: Path, where: Path) -> str:
         return m.group(1)
 
     text = re.sub(r"<!--.*?-->\n*", "", "".join(out), flags=re.S)  # notes to the maintainers
-    return re.sub(r"\[([^\]]+)\]\(([^)\s]+)\)", link, text)
+    text = re.sub(r"\[([^\]]+)\]\(([^)\s]+)\)", link, text)
+    note = reference_note(text)
+    if note:  # under the title: the page's own words promise runs a handout cannot make
+        text = re.sub(r"^(# [^\n]*\n)", lambda m: f"{m.group(1)}\n{note}", text, count=1, flags=re.M)
+    return text
+
+
+def reference_note(text: str) -> str | None:
+    """The note a handout's copy of a doc carries where the doc names what needs the reference
+    (:data:`NEEDS_REFERENCE`), else None."""
+    named = [n for n in NEEDS_REFERENCE if re.search(rf"{re.escape(n)}(?![\w-])", text)]
+    if not named:
+        return None
+    listed = ", ".join(f"`{n}`" for n in named[:-1]) + (" and " if len(named) > 1 else "") + f"`{named[-1]}`"
+    runs = (" The numbers on this page are the course's runs of the reference, not something to re-run here."
+            if "labkit reproduce" in named else "")
+    verb, refuse = ("run", "they refuse") if len(named) > 1 else ("runs", "it refuses")
+    return (f"> **In this handout:** {listed}, named on this page, {verb} the reference solutions, which a student "
+            f"handout does not hold: here {refuse}, saying so.{runs} Your own code runs with `labkit plan`, "
+            f"`labkit track` and the other commands (on `exercises/`, their default here).\n")
 
 
 HANDOUT_TEST = '''"""Your exercises against the practice checks, one test a step (what `labkit grade` runs).

@@ -263,6 +263,57 @@ def test_demo_leaves_out_what_needs_the_reference_and_says_what_is_not_implement
     assert p.returncode == 1
 
 
+#: in a handout, what needs the reference: the one line each says (exit 2), before any work
+NO_REFERENCE = "the reference solutions are not installed here (a student handout has none); "
+INSTRUCTOR_ONLY = {
+    "reproduce": "it is an instructor command (the thesis' tables and figures on the reference); run your own "
+                 "steps with labkit plan or labkit track",
+    "bench": "it is an instructor command (it times the reference's hot paths against labkit's goals)",
+}
+REFUSED = [
+    (("reproduce", "table-2.1", "--quick"), f"error: labkit reproduce: {NO_REFERENCE}{INSTRUCTOR_ONLY['reproduce']}"),
+    (("reproduce", "table-2.8", "--quick"), f"error: labkit reproduce: {NO_REFERENCE}{INSTRUCTOR_ONLY['reproduce']}"),
+    (("reproduce", "fig-3.3", "--quick"), f"error: labkit reproduce: {NO_REFERENCE}{INSTRUCTOR_ONLY['reproduce']}"),
+    (("bench", "--quick"), f"error: labkit bench: {NO_REFERENCE}{INSTRUCTOR_ONLY['bench']}"),
+    (("plan", "--impl", "solutions"), f"error: --impl solutions: {NO_REFERENCE}run with --impl exercises or your folder"),
+    (("sweep", "--robot", "planar3r", "--method", "pgv", "--axis", "delta=0:1:2", "--workers", "1", "--impl", "solutions"),
+     f"error: --impl solutions: {NO_REFERENCE}run with --impl exercises or your folder"),
+    (("grade", "--impl", "solutions"), f"error: --impl solutions: {NO_REFERENCE}grade --impl exercises or your own folder"),
+]
+
+
+def test_what_needs_the_reference_refuses_in_one_line(handout):
+    """reproduce and bench crashed in labkit.ch2.fast's import (exit 70) or named a failed import,
+    plan --impl solutions crashed alike, and a sweep counted every point refused with exit 0: now
+    each says what is missing and what to do instead."""
+    for args, line in REFUSED:
+        p = _labkit(handout, *args, timeout=120)
+        assert (p.returncode, p.stderr.strip().splitlines(), p.stdout) == (2, [line], ""), args
+
+
+def test_the_handouts_docs_say_what_needs_the_reference(handout):
+    """The handout's docs name labkit reproduce (results.md throughout), labkit bench and --impl
+    solutions, which refuse there: each page that names one says so under its title."""
+    out, _ = handout
+    from labkit.grading.release import NEEDS_REFERENCE
+
+    noted = []
+    for page in sorted((out / "docs").glob("*.md")):
+        head = page.read_text().split("\n")[:3]
+        if any(n in page.read_text() for n in NEEDS_REFERENCE):
+            noted.append(page.name)
+            assert head[0].startswith("# ") and head[2].startswith("> **In this handout:** "), (page.name, head)
+        else:
+            assert "In this handout" not in page.read_text(), page.name
+    assert {"results.md", "sweep.md", "robots.md"} <= set(noted)
+    results = (out / "docs" / "results.md").read_text().split("\n")[2]
+    assert results == ("> **In this handout:** `labkit reproduce` and `--impl solutions`, named on this page, run the "
+                       "reference solutions, which a student handout does not hold: here they refuse, saying so. The "
+                       "numbers on this page are the course's runs of the reference, not something to re-run here. "
+                       "Your own code runs with `labkit plan`, `labkit track` and the other commands (on "
+                       "`exercises/`, their default here).")
+
+
 def test_the_handouts_own_tests_run(handout):
     out, venv = handout
     p = subprocess.run([str(venv / "bin" / "python"), "-m", "pytest", "-o", "addopts=", "-q", "tests/test_exercises.py"],
