@@ -69,6 +69,23 @@ def require_reference(what: str, advice: str) -> None:
         raise NoReferenceError(what, advice)
 
 
+class NotImplementedYet(InputError):
+    """A run called a function its implementation has not written yet (an ``exercises/`` stub's
+    ``NotImplementedError``; ``todo`` is its text, "ex04: implement k1_of (eq. 2.23)"). An
+    InputError as any other refusal of the implementation; a class of its own so that the demo
+    can tell a step still to write from a run that failed."""
+
+    def __init__(self, message=None, *, todo: str = "", **fields):
+        super().__init__(message, **fields)
+        self.todo = todo
+
+    @property
+    def step(self) -> str | None:
+        """The step file to write ("ex04_acc.py"), where ``todo`` names it as the stubs do."""
+        head = self.todo.split(":", 1)[0].strip()
+        return next((s + ".py" for s in _steps() if head and s.split("_")[0] == head), None)
+
+
 def available(name: str = "solutions") -> bool:
     """Is the implementation ``name`` ("solutions" / "exercises") installed? (A student handout
     has no solutions.) Found without importing any of it."""
@@ -96,18 +113,9 @@ def default(given=None, note: bool = True) -> str:
     return "exercises"
 
 
-def chosen(given=None) -> str:
-    """What ``--impl`` means (:func:`default`), checked before any work: a reference that is not
-    installed, or a folder without step files, is refused here, by the command that was given
-    it, and never counted as a failure of each plan a sweep makes."""
-    name = default(given)
-    load(name)
-    return name
-
-
-def not_implemented(impl: str) -> list:
-    """The contract functions of ``impl`` whose body is still the stub's ``raise
-    NotImplementedError`` ("ex03_wpv.q_gamma", ...), read from the source without running it."""
+def _functions(impl: str) -> list:
+    """(step.function, still the stub?) for every public function of ``impl``'s step files, read
+    from the source without running it."""
     import ast
 
     folder = folder_of(impl)
@@ -123,9 +131,30 @@ def not_implemented(impl: str) -> list:
         for node in tree.body:
             if isinstance(node, ast.FunctionDef) and not node.name.startswith("_"):
                 body = [b for b in node.body if not (isinstance(b, ast.Expr) and isinstance(b.value, ast.Constant))]
-                if len(body) == 1 and isinstance(body[0], ast.Raise) and "NotImplementedError" in ast.dump(body[0]):
-                    out.append(f"{step}.{node.name}")
+                stub = len(body) == 1 and isinstance(body[0], ast.Raise) and "NotImplementedError" in ast.dump(body[0])
+                out.append((f"{step}.{node.name}", stub))
     return out
+
+
+def chosen(given=None) -> str:
+    """What ``--impl`` means (:func:`default`), checked before any work: a reference that is not
+    installed, or a folder without step files, is refused here, by the command that was given
+    it, and never counted as a failure of each plan a sweep makes."""
+    name = default(given)
+    load(name)
+    return name
+
+
+def not_implemented(impl: str) -> list:
+    """The contract functions of ``impl`` whose body is still the stub's ``raise
+    NotImplementedError`` ("ex03_wpv.q_gamma", ...), read from the source without running it."""
+    return [f for f, stub in _functions(impl) if stub]
+
+
+def written(impl: str) -> list:
+    """The public functions of ``impl``'s step files that are no longer the stub (none in the
+    exercises as handed out)."""
+    return [f for f, stub in _functions(impl) if not stub]
 
 
 class Impl:

@@ -274,13 +274,13 @@ def student_steps(impl: str):
     try:
         yield
     except NotImplementedError as e:
-        from labkit.impl import available
+        from labkit.impl import NotImplementedYet, available
 
         what = str(e) or "a step raised NotImplementedError"
         # a student handout has no reference to point to
         tail = (", or run with ", Param("impl", "solutions"), ")") if available("solutions") else (")",)
-        raise InputError((Param("impl", impl), f": {what} (implement it", *tail), name="impl", value=impl,
-                         expected="an implementation with this step written") from None
+        raise NotImplementedYet((Param("impl", impl), f": {what} (implement it", *tail), name="impl", value=impl,
+                                expected="an implementation with this step written", todo=what) from None
 
 
 # -- both steps --------------------------------------------------------------------------------------

@@ -5,7 +5,9 @@ The steps: Table 2.1 with its phase planes; the 3R long path, MTN against MBPD a
 torque optimizers (Fig. 3.3); one spatial arm (the LWR on its line, ACC at 95 % limits) planned,
 executed on the PyBullet plant and animated; the grader on ``exercises`` and on ``solutions``.
 Each step is one labkit command run in-process with ``--json``, so the demo shows exactly what the
-commands do; a step that fails is reported and the others go on.
+commands do; a step that fails is reported and the others go on. A step that calls a function
+the student has not written yet (a student handout's exercises) is skipped, saying which step to
+write; it is no failure: the demo shows what the steps written so far allow.
 """
 from __future__ import annotations
 
@@ -57,23 +59,44 @@ def _steps() -> list:
     return [s for s in STEPS if s[0] not in NEEDS_REFERENCE]
 
 
+#: the status of a step that meets a function not written yet
+SKIPPED = "skipped"
+
+
+def _title(name: str, title: str) -> str:
+    """The step's title as it fits the code it runs: the grader of the exercises says whose."""
+    if name != "grade-exercises":
+        return title
+    from labkit import impl
+
+    done = list(dict.fromkeys(f.split(".")[0] for f in impl.written("exercises")))
+    if not done:
+        return title
+    return f"The grader on your exercises (your code in {', '.join(done)})"
+
+
 #: quick variant (tests, CI): coarse grids; the grader on one step
 QUICK = {"table-2.1": ["--quick"], "fig-3.3": ["--quick"], "execute-lwr4": ["--ds", "0.005", "--topp-grid", "200"],
          "grade-exercises": ["--step", "ex01"], "grade-solutions": ["--step", "ex01"]}
 
 
 def _run_command(args: list[str]):
-    """Run ``labkit ARGS`` in this process; (exit code, parsed JSON or None, error text)."""
+    """Run ``labkit ARGS`` in this process; (exit code, parsed JSON or None, error text, why it is
+    skipped where the command met a function not written yet, else None)."""
     from labkit.cli.app import app
     from labkit.cli.errors import user_message
     from labkit.errors import LabkitError
+    from labkit.impl import NotImplementedYet
 
     buf = io.StringIO()
-    code, err = 0, None
+    code, err, todo = 0, None, None
     try:
         with contextlib.redirect_stdout(buf):
             rc = app(args=args, standalone_mode=False)
         code = rc if isinstance(rc, int) else 0
+    except NotImplementedYet as e:
+        code = 2
+        todo = (f"until exercises/{e.step} is written: " if e.step else "until this is written: ") + e.todo
     except LabkitError as e:
         code, err = 2, f"{type(e).__name__}: {user_message(e)}"
     except typer.Exit as e:
@@ -89,7 +112,7 @@ def _run_command(args: list[str]):
         data = json.loads(text) if text.strip() else None
     except json.JSONDecodeError:
         data = None
-    return code, data, err
+    return code, data, err, todo
 
 
 def _grade_result(data: dict) -> dict:
@@ -121,7 +144,7 @@ def _step_entry(name, title, args, folder: Path) -> dict:
     from labkit.report import compare
 
     t0 = time.perf_counter()
-    code, data, err = _run_command(args)
+    code, data, err, todo = _run_command(args)
     entry = {"name": name, "title": title, "command": "labkit " + " ".join(shlex.quote(a) for a in args),
              "chapter": CHAPTERS.get(name),
              "seconds": 0.0, "result": None, "error": err, "pairs": [], "figures": []}
@@ -140,7 +163,9 @@ def _step_entry(name, title, args, folder: Path) -> dict:
         entry["figures"] = list(res.get("figures", []))
         entry["pairs"] = compare.pairs(res)
     entry["seconds"] = time.perf_counter() - t0
-    if entry["error"]:
+    if todo is not None:
+        entry.update({"status": SKIPPED, "reason": todo, "headline": None, "error": None})
+    elif entry["error"]:
         entry.update(compare.verdict({}, entry["error"]))
     elif entry["pairs"] or (entry["result"] or {}).get("claims"):
         entry.update(compare.verdict(entry["result"]))
@@ -179,6 +204,7 @@ def register(app):
             entries = []
             t0, c0 = time.perf_counter(), machine.cpu_seconds()
             for i, (name, title, args) in enumerate(steps):
+                title = _title(name, title)
                 step_dir = folder / name
                 args = [a.format(out=step_dir) for a in args] + (QUICK.get(name, []) if quick else [])
                 if force and "--out" in args:
@@ -190,8 +216,9 @@ def register(app):
                 entries.append(e)
                 if not as_json:
                     style = "red" if e["status"] == "failed" else None
-                    console.print(f"{e['status']}: {e['reason']} ({e['seconds']:.1f} s)", style=style,
-                                  highlight=False, markup=False)
+                    took = "" if e["status"] == SKIPPED else f" ({e['seconds']:.1f} s)"
+                    console.print(f"{e['status']}: {e['reason']}{took}", style=style, highlight=False, markup=False,
+                                  soft_wrap=True)
             wall, cpu = time.perf_counter() - t0, machine.cpu_seconds() - c0
             info = machine.describe(cpu)
             html.write_report(report, entries, title="labkit demo", wall_time=wall, machine=info,
@@ -209,9 +236,15 @@ def register(app):
             console.rule()
             from labkit.report.compare import summary_line
 
-            console.print("against the thesis: " + summary_line(entries), highlight=False, markup=False)
-            console.print(f"{len(entries) - len(failed)} of {len(entries)} steps ran in {wall:.0f} s (CPU time "
-                          f"{cpu:.0f} s on {info['cores']} cores); figures, JSON and the report in {folder}/")
+            against = summary_line(entries)
+            if against:  # a handout's demo runs no scenario: nothing stands beside the thesis
+                console.print("against the thesis: " + against, highlight=False, markup=False)
+            skipped = sum(e["status"] == SKIPPED for e in entries)
+            ran = len(entries) - len(failed) - skipped
+            waiting = (f", {skipped} skipped until the steps {'it calls' if skipped == 1 else 'they call'} are "
+                       f"written" if skipped else "")
+            console.print(f"{ran} of {len(entries)} steps ran in {wall:.0f} s (CPU time {cpu:.0f} s on "
+                          f"{info['cores']} cores){waiting}; figures, JSON and the report in {folder}/")
         if failed:
             err_console.print(f"[red]{len(failed)} demo step(s) failed:[/red] {', '.join(failed)}")
         if not as_json:

@@ -255,12 +255,38 @@ def test_demo_leaves_out_what_needs_the_reference_and_says_what_is_not_implement
     assert "running --impl exercises" in p.stderr and "not implemented yet: ex01_pinv" in p.stderr
     steps = {s["name"]: s for s in json.loads(p.stdout)["steps"]}
     assert sorted(steps) == ["execute-lwr4", "grade-exercises"]  # no reproduce, no grading of the solutions
-    assert steps["grade-exercises"]["status"] != "failed"
-    # the untouched stubs cannot plan: that step fails, saying why, and the demo says a step failed
-    reason = steps["execute-lwr4"]["reason"]
-    assert steps["execute-lwr4"]["status"] == "failed" and "implement" in reason, reason
-    assert "solutions" not in reason  # there is no reference to run in a handout
-    assert p.returncode == 1
+    assert steps["grade-exercises"]["status"] == "ran"
+    # the untouched stubs cannot plan: that step waits for the step it calls, and is no failure
+    assert steps["execute-lwr4"]["status"] == "skipped"
+    assert steps["execute-lwr4"]["reason"] == SKIP_LINE.removeprefix("skipped: ")
+    assert p.returncode == 0
+
+
+#: what the demo says of its LWR step until ex04 is written (the stub ACC's start meets first)
+SKIP_LINE = "skipped: until exercises/ex04_acc.py is written: ex04: implement initial_pseudo_velocity (eq. 2.30)"
+
+
+def test_make_demo_runs_what_the_students_steps_allow(handout, tmp_path):
+    """ex01 and ex02 written: the LWR step (ACC, ex04) is skipped in one line, the grader's section
+    names the student's code, and the demo exits 0 (it failed on every handout before)."""
+    out, _ = handout
+    saved = {n: (out / "exercises" / n).read_text() for n in ("ex01_pinv.py", "ex02_pgv.py")}
+    try:
+        for n in saved:
+            shutil.copy(ROOT / "solutions" / n, out / "exercises" / n)
+        p = _labkit(handout, "demo", "--quick", "--out", str(tmp_path / "demo"))
+    finally:
+        for n, text in saved.items():
+            (out / "exercises" / n).write_text(text)
+    assert p.returncode == 0, (p.stdout[-2000:], p.stderr[-2000:])
+    lines = p.stdout.splitlines()
+    assert SKIP_LINE in lines, p.stdout
+    assert "The grader on your exercises (your code in ex01_pinv, ex02_pgv)" in p.stdout
+    assert "untouched" not in p.stdout and "failed" not in p.stdout + p.stderr
+    assert any(ln.startswith("1 of 2 steps ran in ") and "1 skipped until the steps it calls are written" in ln
+               for ln in lines), p.stdout
+    status = {s["name"]: s["status"] for s in json.loads((tmp_path / "demo" / "summary.json").read_text())["steps"]}
+    assert status == {"execute-lwr4": "skipped", "grade-exercises": "ran"}
 
 
 #: in a handout, what needs the reference: the one line each says (exit 2), before any work
