@@ -5,6 +5,7 @@ Example (shell):
     labkit study-preview                       # 200 3R lines, 50 on the UR10, 50 on the LWR
     labkit study-preview --quick --json        # a few lines per robot
     labkit study-preview --robot lwr4 --lines 20 --seed 4
+    labkit study-preview --impl exercises --robot planar3r-hs --lines 4   # on your own ex05-ex10
 """
 from __future__ import annotations
 
@@ -62,13 +63,14 @@ def register(app):
                                               "UR10 and the LWR; --quick: 4, 2, 2)"),
             seed: int = V.opt("--seed", 0, min=0, panel=task_panel),  # of the lines and starts
             quick: bool = V.opt("--quick", False, panel=study_panel),
+            impl: Optional[str] = V.opt("--impl", None, panel=study_panel),
             as_json: bool = V.opt("--json", False),
             out: Optional[Path] = V.opt("--out", None, panel=f"{V.OUTPUT}: --out holds {FIGURE} (MBP at three "
                                         "windows, MBPD and A-MBPD on the 3R long line, the chosen window over time, "
                                         "like Fig. 3.4)"),
             force: bool = V.opt("--force", False)):
         """MBP and MBPD at fixed T and D against A-MBPD (the adaptive window, ex10) on random lines."""
-        from labkit import outputs
+        from labkit import impl as impl_mod, outputs
         from labkit.cli.common import print_json
         from labkit.cli.sweep import progress_bar
         from labkit.errors import InputError
@@ -79,6 +81,7 @@ def register(app):
         if bad:
             raise InputError(name="robot", value=bad[0], expected="one of " + ", ".join(P.ROBOTS))
         robots = list(dict.fromkeys(robots))
+        impl = impl_mod.chosen(impl)
         base = P.QUICK_LINES if quick else P.LINES
         counts = {r: (lines if lines is not None else base[r]) for r in robots}
         folder = outputs.folder(out)
@@ -93,11 +96,11 @@ def register(app):
                 done[r] = i
                 bar(sum(done.values()), total)
 
-            res = P.study(robots, counts, seed, progress)
+            res = P.study(robots, counts, seed, progress, impl=impl)
         if folder is not None:
             from labkit.figures.adaptive import save_adaptive_window, standard_runs
 
-            fixed, adaptive = standard_runs()
+            fixed, adaptive = standard_runs(impl=impl)
             with outputs.allow_overwrite(True):  # claimed above (or refused without --force)
                 res["figure"] = str(save_adaptive_window(fixed, adaptive, folder / FIGURE,
                                                          title="3R long line: MBP at fixed windows, MBPD, A-MBPD"))

@@ -9,7 +9,7 @@ Every robot gets random straight lines drawn from one seed (:func:`random_tasks`
 * ur10, lwr4: the registered start perturbed by N(0, 0.3² rad²) per joint and settled under
   MTND as the registered starts were (:func:`labkit.ch3.research.settle_start`, 5 s), a
   direction uniform on the sphere, a length uniform in [0.2, 0.4] m, the registered tasks'
-  trapezoid v_max = a_max = 0.2.
+  trapezoid v_max = a_max = 0.2 (settled by the implementation studied: its own MTND, ex07).
 
 Every setting of :func:`settings` runs on every line (model plant, the task's gains and T_s).
 Per run: *stable* (completed: no divergence, no singular task matrix), *late growth* (peak ‖τ‖
@@ -35,6 +35,7 @@ from typing import Callable, Optional
 import numpy as np
 
 from labkit.ch3.research import NO_PEAK
+from labkit.errors import DivergenceError, SingularityError
 
 ROBOTS = ("planar3r-hs", "ur10", "lwr4")
 #: the issue's sizes: at least 200 random 3R lines and 50 on each of the UR10 and the LWR
@@ -46,6 +47,8 @@ LATE = NO_PEAK
 #: A-MBPD is "much worse" than the best fixed setting of a line when its peak ‖τ‖ exceeds this multiple
 MUCH_WORSE = 1.5
 ADAPTIVE = "ambpd"
+#: the failures that make a run unstable: the setting's own numerical failure
+NUMERICAL = (SingularityError, DivergenceError)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -91,9 +94,8 @@ def _line_3r(robot, base, rng):
             return dataclasses.replace(base, spec=spec, q0=tuple(float(v) for v in q0))
 
 
-def _line_3d(robot, base, rng):
+def _line_3d(robot, base, rng, impl="solutions"):
     from labkit.ch3.research import settle_start
-    from labkit.errors import LabkitError
 
     q_reg = np.asarray(base.q0, float)
     lo, hi = robot.q_min + 0.1, robot.q_max - 0.1
@@ -103,8 +105,8 @@ def _line_3d(robot, base, rng):
         u /= np.linalg.norm(u)
         L = rng.uniform(0.2, 0.4)
         try:
-            q0, v_end, _ = settle_start(robot.name, guess, seconds=5.0)
-        except LabkitError:
+            q0, v_end, _ = settle_start(robot.name, guess, seconds=5.0, impl=impl)
+        except NUMERICAL:  # another draw; a step not written or no reference would fail every draw alike
             continue
         if v_end > 1e-2 or not np.all((q0 > robot.q_min) & (q0 < robot.q_max)):
             continue  # not at rest after 5 s, or settled outside the joint range: draw again
@@ -115,21 +117,24 @@ def _line_3d(robot, base, rng):
                                    title=f"random line {L:.2f} m")
 
 
-def random_tasks(robot: str, count: int, seed: int) -> list:
-    """``count`` random lines of ``robot`` (module docstring), the same for the same seed."""
+def random_tasks(robot: str, count: int, seed: int, impl: str = "solutions") -> list:
+    """``count`` random lines of ``robot`` (module docstring), the same for the same seed (and
+    the same MTND: ``impl`` settles the starts of the UR10 and the LWR)."""
     from labkit.model.robot import load
 
     r, base = load(robot), _base_task(robot)
     rng = np.random.default_rng([int(seed), ROBOTS.index(robot)])
-    draw = _line_3r if robot == "planar3r-hs" else _line_3d
-    return [draw(r, base, rng) for _ in range(count)]
+    if robot == "planar3r-hs":
+        return [_line_3r(r, base, rng) for _ in range(count)]
+    return [_line_3d(r, base, rng, impl) for _ in range(count)]
 
 
 def run_one(robot, task, s: Setting, impl: str = "solutions") -> dict:
-    """One run of setting ``s`` with ``impl``: the study's numbers (module docstring)."""
+    """One run of setting ``s`` with ``impl``: the study's numbers (module docstring). Unstable
+    are the runs that fail numerically (:data:`NUMERICAL`); any other error is raised: a step not
+    written, a reference that is not installed or a bad input is no finding about the setting."""
     from labkit.ch3.loop import simulate
     from labkit.ch3.metrics import norms, peak_ratio, task_error
-    from labkit.errors import LabkitError
 
     # the setting's values as the task's own [method.NAME] table: every parameter of the record,
     # not only those simulate() has keywords for
@@ -137,7 +142,7 @@ def run_one(robot, task, s: Setting, impl: str = "solutions") -> dict:
     task = dataclasses.replace(task, method={**task.method, s.method: own})
     try:
         run = simulate(robot, task, s.method, impl=impl, plant="model", compiled=True)  # many runs: built once
-    except LabkitError as e:  # a singular task matrix, or a divergence at the first sample
+    except NUMERICAL as e:  # a singular task matrix, or a divergence at the first sample
         return {"stable": False, "late": True, "peak_tau": math.inf, "final_qd": math.inf,
                 "max_error": math.inf, "why": type(e).__name__}
     ok = run.ok
@@ -161,7 +166,7 @@ def run_study(robots=ROBOTS, lines: Optional[dict] = None, seed: int = 0,
     for robot in robots:
         r = load(robot)
         todo = [s for s in settings(robot) if methods_only is None or s.method in methods_only]
-        tasks = random_tasks(robot, int(lines.get(robot, 0)), seed)
+        tasks = random_tasks(robot, int(lines.get(robot, 0)), seed, impl)
         for i, task in enumerate(tasks):
             for s in todo:
                 rows.append({"robot": robot, "line": i, "setting": s.label, "method": s.method,

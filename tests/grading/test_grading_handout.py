@@ -304,6 +304,8 @@ REFUSED = [
     (("plan", "--impl", "solutions"), f"error: --impl solutions: {NO_REFERENCE}run with --impl exercises or your folder"),
     (("sweep", "--robot", "planar3r", "--method", "pgv", "--axis", "delta=0:1:2", "--workers", "1", "--impl", "solutions"),
      f"error: --impl solutions: {NO_REFERENCE}run with --impl exercises or your folder"),
+    (("study-preview", "--impl", "solutions", "--robot", "planar3r-hs", "--lines", "1"),
+     f"error: --impl solutions: {NO_REFERENCE}run with --impl exercises or your folder"),
     (("grade", "--impl", "solutions"), f"error: --impl solutions: {NO_REFERENCE}grade --impl exercises or your own folder"),
 ]
 
@@ -315,6 +317,16 @@ def test_what_needs_the_reference_refuses_in_one_line(handout):
     for args, line in REFUSED:
         p = _labkit(handout, *args, timeout=120)
         assert (p.returncode, p.stderr.strip().splitlines(), p.stdout) == (2, [line], ""), args
+
+
+def test_study_preview_counts_no_missing_step_as_unstable(handout):
+    """On the stubs it printed every setting 100 % unstable and exit 0: the stubs' NotImplementedError
+    was counted as the settings' instability. It runs on the student's code and says what to write."""
+    p = _labkit(handout, "study-preview", "--robot", "planar3r-hs", "--lines", "1", timeout=120)
+    assert p.returncode == 2 and p.stdout == "", p.stdout[-2000:]
+    assert p.stderr.strip().splitlines()[-1] == ("error: --impl = exercises: expected an implementation of every step "
+                                                 "MBP runs (ex06: implement task_accel (eq. 3.12); implement it)")
+    assert "running --impl exercises" in p.stderr
 
 
 def test_the_handouts_docs_say_what_needs_the_reference(handout):

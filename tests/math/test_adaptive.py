@@ -181,3 +181,23 @@ def test_study_command(capsys):
     assert rc == 0 and '"table"' in out
     rc, _, err = run_main(capsys, "study-preview", "--robot", "nope")
     assert rc == 2 and "expected one of planar3r-hs, ur10, lwr4" in err and "Traceback" not in err
+
+
+def test_study_counts_only_numerical_failures_as_unstable(monkeypatch):
+    """run_one counted every LabkitError as an unstable run: in a handout the missing reference's
+    LoadError made each setting 100 % unstable with exit 0. A singular task matrix or a divergence
+    is the setting's; a step not written, a reference not installed, a bad input are raised."""
+    import labkit.ch3.loop as loop
+    from labkit.errors import DivergenceError, SingularityError
+
+    robot, task = "planar3r-hs", P.random_tasks("planar3r-hs", 1, 0)[0]
+    setting = P.settings(robot)[0]
+    for err in (SingularityError(what="A", t=0.0), DivergenceError(t=0.0, cause="‖q̇‖")):
+        monkeypatch.setattr(loop, "simulate", lambda *a, err=err, **k: (_ for _ in ()).throw(err))
+        row = P.run_one(robot, task, setting)
+        assert (row["stable"], row["why"]) == (False, type(err).__name__)
+    for err in (impl.NoReferenceError(), impl.NotImplementedYet(name="impl", value="exercises", todo="ex06: x"),
+                InputError(name="preview", value=-1.0, expected="T ≥ T_s")):
+        monkeypatch.setattr(loop, "simulate", lambda *a, err=err, **k: (_ for _ in ()).throw(err))
+        with pytest.raises(type(err)):
+            P.run_one(robot, task, setting)
