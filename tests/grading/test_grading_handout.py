@@ -255,12 +255,101 @@ def test_demo_leaves_out_what_needs_the_reference_and_says_what_is_not_implement
     assert "running --impl exercises" in p.stderr and "not implemented yet: ex01_pinv" in p.stderr
     steps = {s["name"]: s for s in json.loads(p.stdout)["steps"]}
     assert sorted(steps) == ["execute-lwr4", "grade-exercises"]  # no reproduce, no grading of the solutions
-    assert steps["grade-exercises"]["status"] != "failed"
-    # the untouched stubs cannot plan: that step fails, saying why, and the demo says a step failed
-    reason = steps["execute-lwr4"]["reason"]
-    assert steps["execute-lwr4"]["status"] == "failed" and "implement" in reason, reason
-    assert "solutions" not in reason  # there is no reference to run in a handout
-    assert p.returncode == 1
+    assert steps["grade-exercises"]["status"] == "ran"
+    # the untouched stubs cannot plan: that step waits for the step it calls, and is no failure
+    assert steps["execute-lwr4"]["status"] == "skipped"
+    assert steps["execute-lwr4"]["reason"] == SKIP_LINE.removeprefix("skipped: ")
+    assert p.returncode == 0
+
+
+#: what the demo says of its LWR step until ex04 is written (the stub ACC's start meets first)
+SKIP_LINE = "skipped: until exercises/ex04_acc.py is written: ex04: implement initial_pseudo_velocity (eq. 2.30)"
+
+
+def test_make_demo_runs_what_the_students_steps_allow(handout, tmp_path):
+    """ex01 and ex02 written: the LWR step (ACC, ex04) is skipped in one line, the grader's section
+    names the student's code, and the demo exits 0 (it failed on every handout before)."""
+    out, _ = handout
+    saved = {n: (out / "exercises" / n).read_text() for n in ("ex01_pinv.py", "ex02_pgv.py")}
+    try:
+        for n in saved:
+            shutil.copy(ROOT / "solutions" / n, out / "exercises" / n)
+        p = _labkit(handout, "demo", "--quick", "--out", str(tmp_path / "demo"))
+    finally:
+        for n, text in saved.items():
+            (out / "exercises" / n).write_text(text)
+    assert p.returncode == 0, (p.stdout[-2000:], p.stderr[-2000:])
+    lines = p.stdout.splitlines()
+    assert SKIP_LINE in lines, p.stdout
+    assert "The grader on your exercises (your code in ex01_pinv, ex02_pgv)" in p.stdout
+    assert "untouched" not in p.stdout and "failed" not in p.stdout + p.stderr
+    assert any(ln.startswith("1 of 2 steps ran in ") and "1 skipped until the steps it calls are written" in ln
+               for ln in lines), p.stdout
+    status = {s["name"]: s["status"] for s in json.loads((tmp_path / "demo" / "summary.json").read_text())["steps"]}
+    assert status == {"execute-lwr4": "skipped", "grade-exercises": "ran"}
+
+
+#: in a handout, what needs the reference: the one line each says (exit 2), before any work
+NO_REFERENCE = "the reference solutions are not installed here (a student handout has none); "
+INSTRUCTOR_ONLY = {
+    "reproduce": "it is an instructor command (the thesis' tables and figures on the reference); run your own "
+                 "steps with labkit plan or labkit track",
+    "bench": "it is an instructor command (it times the reference's hot paths against labkit's goals)",
+}
+REFUSED = [
+    (("reproduce", "table-2.1", "--quick"), f"error: labkit reproduce: {NO_REFERENCE}{INSTRUCTOR_ONLY['reproduce']}"),
+    (("reproduce", "table-2.8", "--quick"), f"error: labkit reproduce: {NO_REFERENCE}{INSTRUCTOR_ONLY['reproduce']}"),
+    (("reproduce", "fig-3.3", "--quick"), f"error: labkit reproduce: {NO_REFERENCE}{INSTRUCTOR_ONLY['reproduce']}"),
+    (("bench", "--quick"), f"error: labkit bench: {NO_REFERENCE}{INSTRUCTOR_ONLY['bench']}"),
+    (("plan", "--impl", "solutions"), f"error: --impl solutions: {NO_REFERENCE}run with --impl exercises or your folder"),
+    (("sweep", "--robot", "planar3r", "--method", "pgv", "--axis", "delta=0:1:2", "--workers", "1", "--impl", "solutions"),
+     f"error: --impl solutions: {NO_REFERENCE}run with --impl exercises or your folder"),
+    (("study-preview", "--impl", "solutions", "--robot", "planar3r-hs", "--lines", "1"),
+     f"error: --impl solutions: {NO_REFERENCE}run with --impl exercises or your folder"),
+    (("grade", "--impl", "solutions"), f"error: --impl solutions: {NO_REFERENCE}grade --impl exercises or your own folder"),
+]
+
+
+def test_what_needs_the_reference_refuses_in_one_line(handout):
+    """reproduce and bench crashed in labkit.ch2.fast's import (exit 70) or named a failed import,
+    plan --impl solutions crashed alike, and a sweep counted every point refused with exit 0: now
+    each says what is missing and what to do instead."""
+    for args, line in REFUSED:
+        p = _labkit(handout, *args, timeout=120)
+        assert (p.returncode, p.stderr.strip().splitlines(), p.stdout) == (2, [line], ""), args
+
+
+def test_study_preview_counts_no_missing_step_as_unstable(handout):
+    """On the stubs it printed every setting 100 % unstable and exit 0: the stubs' NotImplementedError
+    was counted as the settings' instability. It runs on the student's code and says what to write."""
+    p = _labkit(handout, "study-preview", "--robot", "planar3r-hs", "--lines", "1", timeout=120)
+    assert p.returncode == 2 and p.stdout == "", p.stdout[-2000:]
+    assert p.stderr.strip().splitlines()[-1] == ("error: --impl = exercises: expected an implementation of every step "
+                                                 "MBP runs (ex06: implement task_accel (eq. 3.12); implement it)")
+    assert "running --impl exercises" in p.stderr
+
+
+def test_the_handouts_docs_say_what_needs_the_reference(handout):
+    """The handout's docs name labkit reproduce (results.md throughout), labkit bench and --impl
+    solutions, which refuse there: each page that names one says so under its title."""
+    out, _ = handout
+    from labkit.grading.release import NEEDS_REFERENCE
+
+    noted = []
+    for page in sorted((out / "docs").glob("*.md")):
+        head = page.read_text().split("\n")[:3]
+        if any(n in page.read_text() for n in NEEDS_REFERENCE):
+            noted.append(page.name)
+            assert head[0].startswith("# ") and head[2].startswith("> **In this handout:** "), (page.name, head)
+        else:
+            assert "In this handout" not in page.read_text(), page.name
+    assert {"results.md", "sweep.md", "robots.md"} <= set(noted)
+    results = (out / "docs" / "results.md").read_text().split("\n")[2]
+    assert results == ("> **In this handout:** `labkit reproduce` and `--impl solutions`, named on this page, run the "
+                       "reference solutions, which a student handout does not hold: here they refuse, saying so. The "
+                       "numbers on this page are the course's runs of the reference, not something to re-run here. "
+                       "Your own code runs with `labkit plan`, `labkit track` and the other commands (on "
+                       "`exercises/`, their default here).")
 
 
 def test_the_handouts_own_tests_run(handout):
