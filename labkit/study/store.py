@@ -2,7 +2,8 @@
 resume must match; ``sweep-rows.jsonl`` and ``sweep-rows.csv``, one row appended and flushed per
 finished point; ``sweep.json`` when it completes), so an interrupted sweep keeps what it computed
 and ``--resume`` plans only the rest; an interrupt can at worst cut the last line, which a resume
-plans again. Every name is claimed before the first point runs.
+plans again. Every name is claimed before the first point runs; the files are written from the
+first finished point on.
 
 Example:
     >>> import tempfile, pathlib
@@ -81,9 +82,15 @@ class RowStore:
                                   Param("resume", True), ", start it over with ", Param("force", True),
                                   ", or give another folder"), name="out", value=str(self.folder),
                                  expected="a folder without a sweep") from None
-            write_atomic(self.folder / SETTINGS, _pretty(self.settings))
-            write_atomic(self.folder / ROWS, "")
-            write_atomic(self.folder / CSV, self._csv_text([]))
+        # the files are started by the first finished row: a sweep refused or stopped before one
+        # (a step not written yet fails every point alike) leaves nothing to resume, and no file
+        self._started = resume
+
+    def _start(self) -> None:
+        write_atomic(self.folder / SETTINGS, _pretty(self.settings))
+        write_atomic(self.folder / ROWS, "")
+        write_atomic(self.folder / CSV, self._csv_text([]))
+        self._started = True
 
     def _csv_text(self, rows: list, header: bool = True) -> str:
         buf = io.StringIO()
@@ -122,6 +129,8 @@ class RowStore:
 
     def add(self, row: dict) -> None:
         """Append one finished row to the JSON lines and the CSV, and flush both to disk."""
+        if not self._started:
+            self._start()
         self.done[row["index"]] = row
         for name, text in ((ROWS, to_json(row) + "\n"), (CSV, self._csv_text([row], header=False))):
             with open(self.folder / name, "a", encoding="utf-8") as f:
@@ -131,6 +140,8 @@ class RowStore:
 
     def finish(self, result: dict) -> Path:
         """Write ``sweep.json`` (the whole result) atomically; returns its path."""
+        if not self._started:  # a sweep with nothing left to plan
+            self._start()
         write_atomic(self.folder / FINAL, _pretty(result))
         return self.folder / FINAL
 

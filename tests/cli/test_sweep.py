@@ -239,3 +239,14 @@ def test_docstring_examples(module):
 
     res = doctest.testmod(importlib.import_module(f"labkit.study.{module}"))
     assert res.attempted > 0 and res.failed == 0
+
+
+def test_a_sweep_on_a_step_not_written_yet_is_refused_in_one_line(tmp_path):
+    """Every point of a sweep on the stubs fails alike: one line naming the step and exit 2, not a
+    table of refused points and exit 0; nothing is written."""
+    p = run("sweep", "--impl", "exercises", "--method", "pgv", "--axis", "delta=0:10:2", "--workers", "2",
+            "--out", str(tmp_path / "out"))
+    lines = p.stderr.strip().splitlines()
+    assert p.returncode == 2 and lines == [
+        "error: --impl exercises: ex02: implement pgv_qp (eq. 2.12) (implement it, or run with --impl solutions)"], p.stderr
+    assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
