@@ -58,6 +58,12 @@ IMPL = lb.start()
 # your `self_motion_damping`. MBPD's $-\mathbf D \mathbf M \dot{\mathbf q}$ also "damps" the velocity
 # $\mathbf J^+ \dot{\mathbf x}$ the task asks for, a torque target the task constraint never lets it reach.
 #
+# The weights and the damping are chosen with the window, by the same rule: every window is solved
+# for each family $(\lambda_l, \mu_l) \in \{(1, 1), (1, \tfrac14), (\tfrac1{10}, 0)\}$, with
+# $\omega_{k+1} \to \lambda_l \omega_{k+1}$ and $\mathbf D \to \mu_l \mathbf D$ (A.6): the full damping, a quarter of it,
+# and an MTN-like candidate with no damping and a tenth of the weight at the preview instant. (A.4)
+# picks among all $J \cdot L$ candidates; `[method.ambpd] families = 1` keeps the full damping alone.
+#
 # The cost of one sample: J closed-form solves instead of one.
 
 # %%
@@ -111,8 +117,9 @@ lb.table([{"setting": r["setting"] + (" (best fixed)" if r["best_fixed"] else ""
 # 3. The figure's bottom panel switches between windows from one sample to the next. Where does
 #    it chatter, and does the torque show it? What would a hysteresis cost (the method would need
 #    a state, which no Ch. 3 method has)?
-# 4. The thesis' other open question: different weights $\omega_k \ne \omega_{k+1}$. Run A-MBPD with
-#    `weights=(1.0, 0.3)` and `(1.0, 3.0)`: does the chosen window move?
+# 4. The thesis' other open question: different weights $\omega_k \ne \omega_{k+1}$. (A.6) already
+#    scales $\omega_{k+1}$ per family; run A-MBPD with `weights=(1.0, 0.3)` and `(1.0, 3.0)`: does the
+#    chosen window move?
 
 # %%
 r1 = simulate(robot, "long", "ambpd", impl=IMPL, weights=(1.0, 0.3), compiled=False)

@@ -4,17 +4,20 @@ The thesis closes Ch. 3 with "Future work will address an adaptive choice of the
 window". Fig. 3.4 shows why: too short a T behaves like MTN (a late torque peak), too long a T
 brings the peaks back, and "the best choice for T will depend on the desired trajectory and on
 the dynamics of the specific robot". A-MBPD keeps every sample an LQ problem (3.1) solved in
-closed form (3.8); what it adds is a choice among J candidate windows, made from quantities the
-MBPD problem (3.27) already yields, and a damping target restricted to the self-motion:
+closed form (3.8); what it adds is a choice among candidate windows, weights and dampings, made
+from quantities the MBPD problem (3.27) already yields, and a damping target restricted to the
+self-motion:
 
     T_j = T_min (T_max / T_min)^((j−1)/(J−1)),  j = 1 … J                               (A.1)
+    (λ_l, μ_l) ∈ {(1, 1), (1, ¼), (1/10, 0)},  l = 1 … L  (L = 3)                        (A.6)
 
-    z_j = (q̈_k, q̈_k+1)_j  solves (3.27) with window T_j and the dampings of (A.5) (3.8)
+    z_j = (q̈_k, q̈_k+1)_j  solves (3.27) with window T_j, weights (ω_k, λ_l ω_k+1) and the
+          dampings μ_l D_k, μ_l D_k+1 of (A.5) (3.8); below, j stands for the pair (j, l)
     E_j = v_jᵀ M_k v_j,  v_j = P_k (q̇_k + T_1 q̈_k,j);   E_k = (P_k q̇_k)ᵀ M_k (P_k q̇_k)      (A.2)
     t_j = ‖τ_k,j‖ = ‖M_k q̈_k,j + n_k‖                                                        (A.3)
 
     𝒜_k = {j : E_j ≤ η E_k  or  ‖v_j‖ ≤ v₀},
-    j* = argmin_{j ∈ 𝒜_k} t_j  (the shortest on ties);  j* = argmin_j E_j  if 𝒜_k = ∅      (A.4)
+    j* = argmin_{j ∈ 𝒜_k} t_j  (the first on ties);  j* = argmin_j E_j  if 𝒜_k = ∅         (A.4)
 
     τ_D,k = −D_k M_k P_k q̇_k,   τ_D,k+1 = −D_k+1 M_k+ P_k+ (q̇_k + T_j q̈_k),   P = I − J⁺J (1.13)   (A.5)
 
@@ -28,6 +31,17 @@ first asks that a candidate not increase its energy (η = 1) — a decrease cond
 the solution — and among those that pass takes the least torque; where none passes it takes the
 candidate that brakes the self-motion most. v₀ [rad/s] admits a candidate whose self-motion stays
 below v₀ (at rest E_k = 0, and no candidate could pass otherwise).
+
+(A.6) answers the thesis' second open question, "the use of different weights for the torques
+at the two instants", in the same way: the weights and the damping are chosen with the window,
+by the same rule. With the full damping alone every candidate chases the target −D M P q̇ of
+(A.5), a decay at the rate D, however little braking the line needs to pass (A.4); the family
+μ = ¼ (the study's second damping, D/4) offers a weaker brake, and the family (λ, μ) = (1/10, 0)
+an MTN-like one: no damping, and a tenth of the weight at the preview instant (ω_k+1 → 0 with
+D = 0 turns (3.27) into MTN (3.10); not 0 itself, which makes Q of (3.19) singular, App. C).
+Each is taken only where (A.4) admits it and it costs the least torque now. The order of (A.6)
+settles ties: the full damping and the shortest window first. With L = 1 (the family (1, 1)
+alone) this is A-MBPD without (A.6).
 
 A first rule, kept in the history (docs/results.md), chose argmin ‖τ_k+1,j‖/‖τ_k,j‖ among the
 windows with T_j‖q̈_k,j‖ ≤ η(‖q̇_k‖ + v₀). It compared each window with its own future instant
@@ -64,9 +78,10 @@ Serv. Robot., 2021) stays with one-step (instantaneous) schemes, where there is 
 choose.
 
 The grid (A.1) is the method record's (``labkit.ch3.methods``, ``AMBPDParams.windows``): a
-setting, like T of MBP; the functions below take the windows as given. A sample costs J
-closed-form solves and J k+ model evaluations. The weights ω_k, ω_k+1 and the gains D_k, D_k+1
-are MBPD's, fixed; with D_k = D_k+1 = 0 this is MBP with an adaptive window.
+setting, like T of MBP, and so is the table (A.6) (``AMBPDParams.candidate_families``); the
+functions below take both as given. A sample costs J·L closed-form solves and J k+ model
+evaluations (the families share each window's model terms). ω_k, ω_k+1 and D_k, D_k+1 are MBPD's
+settings, which (A.6) scales; with D_k = D_k+1 = 0 and L = 1 this is MBP with an adaptive window.
 
 Hints: ``self_motion_damping`` is your ex01 ``null_space_projector`` and one linear solve (no
 inverse needed: Mᵀ D̃ᵀ = (D M P)ᵀ). Build each candidate with your ex09
@@ -74,6 +89,8 @@ inverse needed: Mᵀ D̃ᵀ = (D M P)ᵀ). Build each candidate with your ex09
 is M_k+ of window j), with D̃_k from (M_k, J_k) and D̃_k+1 from (M_k+, J_k+) of that window, and
 solve it with your ex05 ``lq_solve``; z[:n] is q̈_k, z[n:] is q̈_k+1. ``window_measures`` takes
 P_k (your ``null_space_projector(J_k)``, once per sample) and the common step T_1 = windows[0].
+A family l scales ω_k+1 by λ_l = ``families[l][0]`` and both dampings by μ_l = ``families[l][1]``
+(D̃ is linear in D: scale D̃_k and D̃_k+1).
 """
 from __future__ import annotations
 
@@ -147,20 +164,24 @@ def self_motion_damping(D, M, J):
     return np.linalg.solve(M.T, D.dot(M).dot(P).T).T  # D̃ = D M P M⁻¹: solve Mᵀ D̃ᵀ = (D M P)ᵀ
 
 
-def adaptive_problem(dyn, plus, xdd_k, xdd_k1, windows, Dk, Dk1, wk=1.0, wk1=1.0, eta=1.0, v0=0.05):
+def adaptive_problem(dyn, plus, xdd_k, xdd_k1, windows, Dk, Dk1, wk=1.0, wk1=1.0, eta=1.0, v0=0.05,
+                     families=((1.0, 1.0),)):
     """The A-MBPD problem of this sample: (Q, r, A, b, T) with (Q, r, A, b) the MBPD problem
-    (3.27) with the self-motion dampings (A.5) of the window T = T_j* chosen by (A.4), in
-    z = (q̈_k, q̈_k+1).
+    (3.27) with the self-motion dampings (A.5) of the candidate (T_j*, l*) chosen by (A.4), in
+    z = (q̈_k, q̈_k+1), and T = T_j*.
 
-    Every candidate T_j of ``windows`` (ascending, T_1 first) is solved in closed form (3.8) and
-    measured by ``window_measures`` with P_k and the common step T_1 (A.2)-(A.3); the admitted
-    candidates 𝒜_k = {j : E_j ≤ η E_k or ‖P_k(q̇_k + T_1 q̈_k,j)‖ ≤ v₀} are those whose
-    self-motion energy does not grow beyond η times today's, and j* is the least torque t_j
-    among them, the shortest on ties; with 𝒜_k empty, the least E_j (A.4). ``plus`` is
-    ``preview_set(robot, dyn, windows)``; ``xdd_k`` is ẍ_k with the PD term (3.12); ``xdd_k1``
-    holds ẍ_d(t_k + T_j) row by row (J, m); w_k, w_k+1 as in (3.27); D_k, D_k+1 the gains of
-    (A.5): every candidate is ``mbpd_problem`` with D̃_k = ``self_motion_damping(D_k, M_k, J_k)``
-    and D̃_k+1 = ``self_motion_damping(D_k+1, M_k+, J_k+)`` of its window (A.5').
+    The candidates are every family l of ``families`` (rows (λ_l, μ_l) of (A.6); the default, one
+    family (1, 1), is the windows alone) with every window T_j of ``windows`` (ascending, T_1
+    first): the MBPD problem with window T_j, weights (w_k, λ_l w_k+1) and dampings μ_l D_k,
+    μ_l D_k+1, solved in closed form (3.8) and measured by ``window_measures`` with P_k and the
+    common step T_1 (A.2)-(A.3). The admitted candidates 𝒜_k = {j : E_j ≤ η E_k or
+    ‖P_k(q̇_k + T_1 q̈_k,j)‖ ≤ v₀} are those whose self-motion energy does not grow beyond η times
+    today's, and j* is the least torque t_j among them, the first (family, then window) on ties;
+    with 𝒜_k empty, the least E_j (A.4). ``plus`` is ``preview_set(robot, dyn, windows)``;
+    ``xdd_k`` is ẍ_k with the PD term (3.12); ``xdd_k1`` holds ẍ_d(t_k + T_j) row by row (J, m);
+    w_k, w_k+1 as in (3.27); D_k, D_k+1 the gains of (A.5): every candidate is ``mbpd_problem``
+    with μ_l D̃_k, D̃_k = ``self_motion_damping(D_k, M_k, J_k)``, and μ_l D̃_k+1, D̃_k+1 =
+    ``self_motion_damping(D_k+1, M_k+, J_k+)`` of its window (A.5').
 
     Example:
         >>> import numpy as np
@@ -172,26 +193,35 @@ def adaptive_problem(dyn, plus, xdd_k, xdd_k1, windows, Dk, Dk1, wk=1.0, wk1=1.0
         ...                                   np.zeros((3, 3)), np.zeros((3, 3)))
         >>> Q.shape, A.shape, bool(T in W)
         ((6, 6), (4, 6), True)
+        >>> F = np.array([[1.0, 1.0], [1.0, 0.25], [0.1, 0.0]])  # (A.6)
+        >>> *_, T = adaptive_problem(dyn, preview_set(r, dyn, W), np.zeros(2), np.zeros((4, 2)), W,
+        ...                          np.eye(3), np.eye(3), families=F)
+        >>> bool(T in W)
+        True
     """
     Mp, Sp, gp, Jp, hp = plus
+    n = dyn.M.shape[0]
     P = null_space_projector(dyn.J)
     v = P.dot(dyn.qd)
     E_k = v.dot(dyn.M.dot(v))  # the self-motion's (twice) kinetic energy now (A.2)
     Dk = self_motion_damping(Dk, dyn.M, dyn.J)  # D̃_k (A.5'); D̃_k+1 with each window's M_k+, J_k+
-    best, best_t, best_E, admitted = 0, math.inf, math.inf, False
-    for j in range(windows.shape[0]):
-        pj = (Mp[j], Sp[j], gp[j], Jp[j], hp[j])
-        z = lq_solve(*mbpd_problem(dyn, pj, xdd_k, xdd_k1[j], windows[j], Dk,
-                                   self_motion_damping(Dk1, Mp[j], Jp[j]), wk, wk1))
-        t, E = window_measures(dyn, P, z, windows[0])
-        w = P.dot(dyn.qd + windows[0] * z[:dyn.M.shape[0]])
-        if E <= eta * E_k or math.sqrt(w.dot(w)) <= v0:  # j ∈ 𝒜_k (A.4)
-            if not admitted or t < best_t:  # strict: the shorter window on ties
-                best, best_t, admitted = j, t, True
-        elif not admitted and E < best_E:  # 𝒜_k empty so far: the candidate that brakes the self-motion most
-            best, best_E = j, E
+    best, best_l, best_t, best_E, admitted = 0, 0, math.inf, math.inf, False
+    for l in range(len(families)):
+        lam, mu = families[l][0], families[l][1]
+        for j in range(windows.shape[0]):
+            pj = (Mp[j], Sp[j], gp[j], Jp[j], hp[j])
+            z = lq_solve(*mbpd_problem(dyn, pj, xdd_k, xdd_k1[j], windows[j], mu * Dk,
+                                       mu * self_motion_damping(Dk1, Mp[j], Jp[j]), wk, lam * wk1))
+            t, E = window_measures(dyn, P, z, windows[0])
+            w = P.dot(dyn.qd + windows[0] * z[:n])
+            if E <= eta * E_k or math.sqrt(w.dot(w)) <= v0:  # j ∈ 𝒜_k (A.4)
+                if not admitted or t < best_t:  # strict: the earlier candidate on ties
+                    best, best_l, best_t, admitted = j, l, t, True
+            elif not admitted and E < best_E:  # 𝒜_k empty so far: the candidate that brakes the self-motion most
+                best, best_l, best_E = j, l, E
     T = windows[best]
+    lam, mu = families[best_l][0], families[best_l][1]
     pj = (Mp[best], Sp[best], gp[best], Jp[best], hp[best])
-    Q, r, A, b = mbpd_problem(dyn, pj, xdd_k, xdd_k1[best], T, Dk, self_motion_damping(Dk1, Mp[best], Jp[best]),
-                              wk, wk1)
+    Q, r, A, b = mbpd_problem(dyn, pj, xdd_k, xdd_k1[best], T, mu * Dk,
+                              mu * self_motion_damping(Dk1, Mp[best], Jp[best]), wk, lam * wk1)
     return Q, r, A, b, T

@@ -124,13 +124,14 @@ def mbpd(geo, shape, gravity, q, qd, xdd_d, xd_d, x_d, Kp, Kd, xdd_d1, T, Dk, Dk
     return _applied(dyn, Q, r, A, b)
 
 
-def ambpd(geo, shape, gravity, q, qd, xdd_d, xd_d, x_d, Kp, Kd, xdd_d1, windows, Dk, Dk1, wk, wk1, eta, v0):
-    """A-MBPD (ex10): the k+ terms of every window, ``xdd_d1`` (J, m); the windows and the admission rule
-    (A.1)-(A.4) in place of T."""
+def ambpd(geo, shape, gravity, q, qd, xdd_d, xd_d, x_d, Kp, Kd, xdd_d1, windows, Dk, Dk1, wk, wk1, eta, v0,
+          families):
+    """A-MBPD (ex10): the k+ terms of every window, ``xdd_d1`` (J, m); the windows, the admission rule
+    and the families (A.1)-(A.4), (A.6) in place of T."""
     ch, dyn = _state(geo, shape, gravity, q, qd)
     xdd_k = task_accel(xdd_d, xd_d, x_d, dyn.xd, dyn.x, Kp, Kd)
     Q, r, A, b, T = adaptive_problem(dyn, _plus_set(ch, gravity, dyn, windows), xdd_k, xdd_d1, windows, Dk, Dk1,
-                                     wk, wk1, eta, v0)
+                                     wk, wk1, eta, v0, families)
     return _applied(dyn, Q, r, A, b)
 
 
@@ -170,9 +171,9 @@ def controller(robot, st):
     from labkit.ch3.methods import step_args
 
     fast, Kp, Kd, args = steps()[st.method.name], st.Kp, st.Kd, step_args(robot, st.params)
-    if st.windows is not None:  # A-MBPD: the windows and the admission rule (η, v₀) as arguments, in place of T
+    if st.windows is not None:  # A-MBPD: the windows, the admission rule (η, v₀) and the families, in place of T
         p = st.params
-        args = (np.asarray(st.windows, float),) + args[1:] + (float(p.eta), float(p.v0))
+        args = (np.asarray(st.windows, float),) + args[1:] + (float(p.eta), float(p.v0), p.candidate_families())
     model = chain(robot)
 
     def step(q, qd, xdd_d, xd_d, x_d, xdd_d1):

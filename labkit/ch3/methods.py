@@ -1,7 +1,7 @@
 """The torque-optimization methods of thesis Ch. 3, one :class:`labkit.methods.Method` record
 each: MTN (3.10)-(3.12), MTND (3.23)-(3.26), MBP (3.13)-(3.22) and MBPD (3.27), and beyond the
-thesis A-MBPD (ex10: MBPD with the window chosen at every sample and the damping on the
-self-motion, (A.1)-(A.5)).
+thesis A-MBPD (ex10: MBPD with the window, the weight ω_k+1 and the damping chosen at every
+sample, the damping on the self-motion, (A.1)-(A.6)).
 
 Every method is an LQ problem (3.1) solved in closed form (3.8) at each sample t_k. A record's
 ``build(impl, robot, params)`` reaches the chosen implementation (``labkit.impl``) and returns
@@ -193,16 +193,25 @@ def having(param_name: str) -> list[Method]:
 
 
 # -- beyond the thesis: the adaptive window its conclusion leaves as future work (ex10) -----------
+#: (λ_l, μ_l) of (A.6): the factors of ω_k+1 and of D_k, D_k+1 of each candidate family, in the
+#: order (A.4) settles ties in: the full damping, the study's D/4, the MTN-like one (no damping,
+#: ω_k+1 / 10: not 0, which makes Q of (3.19) singular, App. C)
+FAMILIES = ((1.0, 1.0), (1.0, 0.25), (0.1, 0.0))
+
 @dataclass
 class AMBPDParams:
-    """A-MBPD's parameters: the candidate windows (A.1), the admission rule (A.4), the gains of the
-    self-motion damping (A.5) and MBPD's weights (3.27). ``t_min`` None: T_s (resolved by the loop)."""
+    """A-MBPD's parameters: the candidate windows (A.1) and families (A.6), the admission rule (A.4),
+    the gains of the self-motion damping (A.5) and MBPD's weights (3.27). ``t_min`` None: T_s
+    (resolved by the loop)."""
 
     t_min: Optional[float] = param(None, lo=0.0, lo_open=True, help="shortest candidate window T_1 [s], ≥ T_s "
                                    "(default T_s)", eq="(A.1)", unit="s", thesis=False)
     t_max: float = param(0.5, lo=0.0, lo_open=True, help="longest candidate window T_J [s]", eq="(A.1)", unit="s",
                          thesis=False)
     count: float = param(5, lo=1, hi=12, help="number J of candidate windows", eq="(A.1)", thesis=False)
+    families: float = param(3, lo=1, hi=len(FAMILIES), help="number L of candidate families (λ_l, μ_l) of "
+                            "(A.6), scaling ω_k+1 and D: 1 = the full damping alone, 2 = also D/4, 3 = also the "
+                            "MTN-like (1/10, 0)", eq="(A.6)", thesis=False)
     eta: float = param(1.0, lo=0.0, help="decrease condition η: a window is admitted while its self-motion energy "
                        "one step ahead E_j ≤ η E_k", eq="(A.4)", thesis=False)
     v0: float = param(0.05, lo=0.0, help="self-motion floor v₀ [rad/s]: a window whose self-motion one step ahead "
@@ -220,6 +229,10 @@ class AMBPDParams:
         if float(self.count) != int(self.count):
             raise InputError(name="count", value=self.count, expected="a whole number of windows J in [1, 12] (A.1)")
         self.count = int(self.count)
+        if float(self.families) != int(self.families):
+            raise InputError(name="families", value=self.families,
+                             expected=f"a whole number of families L in [1, {len(FAMILIES)}] (A.6)")
+        self.families = int(self.families)
 
     def resolved(self, ts: float) -> "AMBPDParams":
         """T_min = T_s where none is given; T_s ≤ T_min ≤ T_max, else InputError (as MBP refuses a
@@ -244,19 +257,29 @@ class AMBPDParams:
             return np.array([float(self.t_min)])
         return self.t_min * (self.t_max / self.t_min) ** (np.arange(self.count) / (self.count - 1.0))
 
+    def candidate_families(self) -> np.ndarray:
+        """The first L rows (λ_l, μ_l) of :data:`FAMILIES` (A.6), shape (L, 2).
+
+        Example:
+            >>> AMBPDParams(families=2).candidate_families().tolist()
+            [[1.0, 1.0], [1.0, 0.25]]
+        """
+        return np.array(FAMILIES[:self.families], float)
+
 
 def _build_ambpd(impl, robot, p: AMBPDParams):
     f, pset = impl.ex10_adaptive.adaptive_problem, impl.ex10_adaptive.preview_set
-    W, wk, wk1, eta, v0 = p.windows(), p.wk, p.wk1, p.eta, p.v0
+    W, F, wk, wk1, eta, v0 = p.windows(), p.candidate_families(), p.wk, p.wk1, p.eta, p.v0
     Dk, Dk1 = _eye(robot, p.damping), _eye(robot, p.damping_next)
-    # the chosen window's (Q, r, A, b): what the loop solves (and OSQP with check_qp); T is dropped here
-    return lambda dyn, xdd_k, xdd_k1: f(dyn, pset(robot, dyn, W), xdd_k, xdd_k1, W, Dk, Dk1, wk, wk1, eta, v0)[:4]
+    # the chosen candidate's (Q, r, A, b): what the loop solves (and OSQP with check_qp); T is dropped here
+    return lambda dyn, xdd_k, xdd_k1: f(dyn, pset(robot, dyn, W), xdd_k, xdd_k1, W, Dk, Dk1, wk, wk1, eta, v0,
+                                        F)[:4]
 
 
 AMBPD = register(Method(
     name="ambpd", label="A-MBPD", chapter=3, order=5,
     title="MBPD with the preview window chosen at every sample (beyond the thesis: its future work)",
-    equations="(3.27), (A.1)-(A.5)",
+    equations="(3.27), (A.1)-(A.6)",
     step="ex10_adaptive", functions=COMMON + ("ex01_pinv.null_space_projector", "ex08_mbp.preview_quantities",
                                               "ex09_mbpd.mbpd_problem", "ex10_adaptive.preview_set",
                                               "ex10_adaptive.window_measures", "ex10_adaptive.self_motion_damping",

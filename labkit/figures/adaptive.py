@@ -54,7 +54,7 @@ def chosen_windows(run, task=None):
         dyn = robot.dynamics(run.q[k], run.qd[k])
         xdd_k = task_accel(xdds_d[k], xds_d[k], xs_d[k], dyn.xd, dyn.x, st.Kp, st.Kd)
         out[k] = ex10.adaptive_problem(dyn, ex10.preview_set(robot, dyn, W), xdd_k, xdds_d1[k], W, Dk, Dk1,
-                                       p.wk, p.wk1, p.eta, p.v0)[4]
+                                       p.wk, p.wk1, p.eta, p.v0, p.candidate_families())[4]
     return np.asarray(run.t, float), out
 
 

@@ -1,12 +1,13 @@
 """Graded checks of ex10 (beyond the thesis): A-MBPD, MBPD with the window chosen at every sample
-and the damping on the self-motion ((A.1)-(A.5) of ``solutions/ex10_adaptive.py``), registered
+and the damping on the self-motion ((A.1)-(A.6) of ``solutions/ex10_adaptive.py``), registered
 like :mod:`labkit.grading.checks_ch3`.
 
 Numeric checks compare with the reference on each Ch. 3 robot; property checks need no
 reference: t is ‖M_k q̈_k + n_k‖, t and the self-motion energy E scale with the model, the chosen
 window is one of the candidates, η = v₀ = 0 takes the least E_j and a huge η the least t_j (A.4),
 with one window the problem is the student's own MBPD problem (3.27) with the student's own
-self-motion dampings (A.5'), and D̃ gives a task-space velocity no damping target and a
+self-motion dampings (A.5'), one family (λ, μ) of (A.6) is the windows alone with λ ω_k+1 and
+μ D, and D̃ gives a task-space velocity no damping target and a
 self-motion the target of (3.23).
 """
 from __future__ import annotations
@@ -29,8 +30,18 @@ def _stacked(rob, d, rng, J):
     return tuple(np.stack([p[i] for p in each]) for i in range(5))
 
 
-def _problem_cases(ctx, key=""):
-    """(label, robot, dyn, args of adaptive_problem) per Ch. 3 robot, J = 3 or 4 windows."""
+def _families(rng):
+    """L = 2 or 3 rows (λ_l, μ_l) of (A.6): the full family first, then random weight and damping factors
+    (one of them undamped)."""
+    rows = [(1.0, 1.0), (float(rng.uniform(0.05, 1.0)), 0.0)]
+    if rng.uniform() < 0.5:
+        rows.insert(1, (float(rng.uniform(0.3, 1.0)), float(rng.uniform(0.1, 0.9))))
+    return np.array(rows)
+
+
+def _problem_cases(ctx, key="", families=False):
+    """(label, robot, dyn, args of adaptive_problem) per Ch. 3 robot, J = 3 or 4 windows; with
+    ``families`` the last argument is a table (A.6) of 2 or 3 families (one family where absent)."""
     rng = ctx.rng("cases" + key)
     out = []
     for lab, rob, d, xdd in _ch3_states(rng):
@@ -40,6 +51,10 @@ def _problem_cases(ctx, key=""):
         wk, wk1 = (1.0, 1.0) if rng.uniform() < 0.5 else (1.0, float(rng.uniform(0.3, 2.0)))
         eta, v0 = float(rng.uniform(0.5, 2.0)), float(rng.uniform(0.01, 0.1))
         args = (d, _stacked(rob, d, rng, J), xdd, rng.normal(size=(J, rob.m)), W, Dk, Dk1, wk, wk1, eta, v0)
+        if families:
+            F = _families(rng)
+            args += (F,)
+            lab += f", L = {len(F)}"
         out.append((f"{lab}, J = {J}", rob, d, args))
     return out
 
@@ -97,7 +112,7 @@ def _your_steps(calls, label, a):
     """Calls of the steps adaptive_problem runs on (your self_motion_damping at both instants of
     window 1, your ex09 mbpd_problem with them, your ex05 lq_solve on it), so that a broken one is
     named as itself; returns the index of the lq_solve call."""
-    dyn, plus, xk, xk1, W, Dk, Dk1, wk, wk1, _, _ = a
+    dyn, plus, xk, xk1, W, Dk, Dk1, wk, wk1 = a[:9]
     p0 = tuple(p[0] for p in plus)
     i = len(calls)
     calls.append(Call("ex10_adaptive.self_motion_damping", (Dk, dyn.M, dyn.J), {}, label + ", your D̃_k"))
@@ -119,10 +134,10 @@ def _judge_steps(calls, outs, i_lq, rob):
 
 
 @check("10.4", "ex10_adaptive", "adaptive_problem equals the MBPD problem (3.27) with the dampings (A.5) of the "
-       "window (A.4) chooses", ("adaptive_problem", "self_motion_damping", "ex01_pinv.null_space_projector",
+       "candidate (A.4) chooses, among the windows alone and among the families (A.6) too", ("adaptive_problem", "self_motion_damping", "ex01_pinv.null_space_projector",
                                  "ex05_lq.lq_solve", "ex09_mbpd.mbpd_problem"), weight=2)
 def _c104(ctx):
-    cases = _problem_cases(ctx)
+    cases = _problem_cases(ctx) + _problem_cases(ctx, "families", families=True)
     calls, refs, steps = [], [], []
     for lab, rob, _, a in cases:
         steps.append(_your_steps(calls, lab, a))
@@ -141,13 +156,16 @@ def _c104(ctx):
 
 
 @check("10.5", "ex10_adaptive", "adaptive_problem: T is a candidate; η = v₀ = 0 takes the least E_j, a huge η the "
-       "least t_j (A.4); one window gives your MBPD problem (3.27) with your D̃_k, D̃_k+1 (A.5')",
+       "least t_j (A.4); one window gives your MBPD problem (3.27) with your D̃_k, D̃_k+1 (A.5'); one family "
+       "(λ, μ) is the windows alone with λ ω_k+1 and μ D_k, μ D_k+1 (A.6)",
        ("adaptive_problem", "self_motion_damping", "ex01_pinv.null_space_projector", "ex05_lq.lq_solve",
         "ex09_mbpd.mbpd_problem"), weight=2, kind="property")
 def _c105(ctx):
     cases = _problem_cases(ctx, "property")
+    rng = ctx.rng("family")
+    scales = [(float(rng.uniform(0.05, 1.0)), float(rng.choice([0.0, rng.uniform(0.1, 1.0)]))) for _ in cases]
     calls, starts, each = [], [], []
-    for lab, rob, d, a in cases:
+    for (lab, rob, d, a), (lam, mu) in zip(cases, scales):
         (dyn, plus, xk, xk1, W, Dk, Dk1, wk, wk1, eta, v0) = a
         one = tuple(p[:1] for p in plus)
         starts.append(_your_steps(calls, lab, a))
@@ -166,7 +184,11 @@ def _c105(ctx):
         calls += [Call("ex10_adaptive.adaptive_problem", a, {}, lab),
                   Call("ex10_adaptive.adaptive_problem", a[:9] + (0.0, 0.0), {}, lab + ", η = v₀ = 0"),
                   Call("ex10_adaptive.adaptive_problem", a[:9] + (1e300, v0), {}, lab + ", η = 1e300"),
-                  Call("ex10_adaptive.adaptive_problem", (dyn, one, xk, xk1[:1], W[:1]) + a[5:], {}, lab + ", J = 1")]
+                  Call("ex10_adaptive.adaptive_problem", (dyn, one, xk, xk1[:1], W[:1]) + a[5:], {}, lab + ", J = 1"),
+                  Call("ex10_adaptive.adaptive_problem", a + (np.array([[lam, mu]]),), {},
+                       f"{lab}, one family (λ, μ) = ({lam:.3g}, {mu:.3g})"),
+                  Call("ex10_adaptive.adaptive_problem", a[:5] + (mu * Dk, mu * Dk1, wk, lam * wk1, eta, v0), {},
+                       f"{lab}, μ D_k, μ D_k+1 and λ ω_k+1 with (λ, μ) = ({lam:.3g}, {mu:.3g})")]
 
     def judge(tl, outs):
         for (_, rob, _, _), i_lq in zip(cases, starts):
@@ -175,9 +197,9 @@ def _c105(ctx):
             n, m = rob.dof, rob.m
             dyn, W = a[0], a[4]
             i0 = lqs[-1] + 1
-            cs, os_ = calls[i0:i0 + 4], outs[i0:i0 + 4]
+            cs, os_ = calls[i0:i0 + 6], outs[i0:i0 + 6]
             shapes = [(2 * n, 2 * n), (2 * n,), (2 * m, 2 * n), (2 * m,), ()]
-            full, zero, every, one = [to_tuple(c, o, shapes, PROBLEM + ("T",)) for c, o in zip(cs, os_)]
+            full, zero, every, one, fam, scaled = [to_tuple(c, o, shapes, PROBLEM + ("T",)) for c, o in zip(cs, os_)]
             mine = to_tuple(calls[lqs[0] - 1], outs[lqs[0] - 1], shapes[:4], PROBLEM)
             T = float(full[4])
             if not np.min(np.abs(W - T)) <= 1e-12 * max(W):
@@ -201,6 +223,9 @@ def _c105(ctx):
             for k, name in enumerate(PROBLEM):
                 tl.holds(cs[3], rel_err(np.asarray(one[k]), np.asarray(mine[k])), 1e-10,
                          f"one window: {name} equal to your mbpd_problem's (3.27) with your D̃_k, D̃_k+1 (A.5')")
+            for k, name in enumerate(PROBLEM + ("T",)):
+                tl.holds(cs[4], rel_err(np.asarray(fam[k], float), np.asarray(scaled[k], float)), 1e-10,
+                         f"one family (λ, μ): {name} equal to the windows alone with ω_k+1 → λ ω_k+1 and D → μ D (A.6)")
 
     return judged(ctx, calls, judge)
 

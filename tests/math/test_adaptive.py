@@ -1,6 +1,7 @@
 """A-MBPD (ex10, beyond the thesis): the record runs through the loop like every Ch. 3 method,
 the compiled step equals the readable one, the chosen problem equals OSQP's at every step, one
-window is MBPD with that window, bad settings are refused by name, and the study of issue 23
+window is MBPD with that window, one family of (A.6) is the windows alone with its weight and
+damping, bad settings are refused by name, and the study of issue 23
 (labkit study-preview) runs on a few lines, reproducibly."""
 from __future__ import annotations
 
@@ -34,8 +35,9 @@ def test_one_window_is_mbp_with_that_window_and_mbpd_with_the_self_motion_dampin
     from labkit.ch3.methods import method
     from labkit.model.robot import load
 
-    # undamped, one window: the loop runs MBP at that window (A.5 vanishes with D = 0)
-    st_a = dict(t_min=0.05, t_max=0.05, count=1, damping=0.0, damping_next=0.0)
+    # undamped, one window, one family: the loop runs MBP at that window (A.5 vanishes with D = 0; the
+    # MTN-like family of (A.6) would scale ω_k+1)
+    st_a = dict(t_min=0.05, t_max=0.05, count=1, damping=0.0, damping_next=0.0, families=1)
     a = _run_with("planar3r-hs", "long", st_a, tf=0.4)
     b = simulate("planar3r-hs", "long", "mbp", plant="model", preview=0.05, tf=0.4)
     assert method("ambpd").traits["windows"]
@@ -103,7 +105,8 @@ def test_track_runs_it(capsys):
 
 
 @pytest.mark.parametrize("params, name", [({"t_min": 1e-4}, "t_min"), ({"t_min": 0.2, "t_max": 0.1}, "t_max"),
-                                          ({"count": 2.5}, "count"), ({"count": 0}, "count"), ({"eta": -1}, "eta")])
+                                          ({"count": 2.5}, "count"), ({"count": 0}, "count"), ({"eta": -1}, "eta"),
+                                          ({"families": 4}, "families"), ({"families": 1.5}, "families")])
 def test_bad_settings_are_refused_by_name(params, name):
     with pytest.raises(InputError) as e:
         _run_with("planar3r-hs", "long", params, tf=0.01)
@@ -111,38 +114,63 @@ def test_bad_settings_are_refused_by_name(params, name):
 
 
 def test_the_rule_picks_the_least_torque_among_the_admitted():
-    """(A.4): among the windows whose self-motion energy one step ahead does not grow (E_j ≤ η E_k,
-    or below v₀) the least torque now; with none admitted, the least E_j. Measured here
-    independently of window_measures."""
+    """(A.4): among the candidates, every family (A.6) at every window, whose self-motion energy one
+    step ahead does not grow (E_j ≤ η E_k, or below v₀) the least torque now; with none admitted,
+    the least E_j. Measured here independently of window_measures."""
+    from labkit.ch3.methods import FAMILIES
     from labkit.model.robot import load
 
     r = load("planar3r-hs")
     rng = np.random.default_rng(5)
-    seen = set()
-    for _ in range(12):
-        dyn = r.dynamics(rng.uniform(-np.pi, np.pi, 3), rng.normal(scale=1.0, size=3))
-        W = np.array([0.001, 0.01, 0.05, 0.2, 0.5])
-        plus, xk, xk1 = REF.preview_set(r, dyn, W), rng.normal(size=2), rng.normal(size=(5, 2))
-        D = 2.0 * np.eye(3)
-        *_, T = REF.adaptive_problem(dyn, plus, xk, xk1, W, D, D)
-        lq, mbpd = impl.load("solutions").ex05_lq.lq_solve, impl.load("solutions").ex09_mbpd.mbpd_problem
-        P = np.eye(3) - np.linalg.pinv(dyn.J) @ dyn.J
-        E_k = (P @ dyn.qd) @ dyn.M @ (P @ dyn.qd)
-        t, E, ok = [], [], []
-        Dk = REF.self_motion_damping(D, dyn.M, dyn.J)
-        for j, Tj in enumerate(W):
-            pj = tuple(p[j] for p in plus)
-            Dk1 = REF.self_motion_damping(D, pj[0], pj[3])
-            qdd = lq(*mbpd(dyn, pj, xk, xk1[j], Tj, Dk, Dk1))[:3]
-            v = P @ (dyn.qd + W[0] * qdd)
-            t.append(np.linalg.norm(dyn.M @ qdd + dyn.n))
-            E.append(v @ dyn.M @ v)
-            ok.append(E[-1] <= E_k or np.linalg.norm(v) <= 0.05)
-        admitted = [j for j in range(5) if ok[j]]
-        want = min(admitted, key=lambda j: t[j]) if admitted else int(np.argmin(E))
-        assert T == W[want]
-        seen.add(bool(admitted))
+    lq, mbpd = impl.load("solutions").ex05_lq.lq_solve, impl.load("solutions").ex09_mbpd.mbpd_problem
+    seen, families_seen = set(), set()
+    W = np.array([0.001, 0.01, 0.05, 0.2, 0.5])
+    for F in (np.array(FAMILIES[:1]), np.array(FAMILIES)):
+        for _ in range(12):
+            dyn = r.dynamics(rng.uniform(-np.pi, np.pi, 3), rng.normal(scale=1.0, size=3))
+            plus, xk, xk1 = REF.preview_set(r, dyn, W), rng.normal(size=2), rng.normal(size=(5, 2))
+            D = 2.0 * np.eye(3)
+            Q, rr, A, b, T = REF.adaptive_problem(dyn, plus, xk, xk1, W, D, D, families=F)
+            P = np.eye(3) - np.linalg.pinv(dyn.J) @ dyn.J
+            E_k = (P @ dyn.qd) @ dyn.M @ (P @ dyn.qd)
+            t, E, ok, problems = [], [], [], []
+            Dk = REF.self_motion_damping(D, dyn.M, dyn.J)
+            for lam, mu in F:
+                for j, Tj in enumerate(W):
+                    pj = tuple(p[j] for p in plus)
+                    Dk1 = REF.self_motion_damping(D, pj[0], pj[3])
+                    problems.append(mbpd(dyn, pj, xk, xk1[j], Tj, mu * Dk, mu * Dk1, 1.0, lam))
+                    qdd = lq(*problems[-1])[:3]
+                    v = P @ (dyn.qd + W[0] * qdd)
+                    t.append(np.linalg.norm(dyn.M @ qdd + dyn.n))
+                    E.append(v @ dyn.M @ v)
+                    ok.append(E[-1] <= E_k or np.linalg.norm(v) <= 0.05)
+            admitted = [c for c in range(len(t)) if ok[c]]
+            want = min(admitted, key=lambda c: t[c]) if admitted else int(np.argmin(E))
+            assert T == W[want % len(W)]
+            assert np.allclose(Q, problems[want][0], rtol=1e-12, atol=0.0) and np.allclose(rr, problems[want][1])
+            seen.add(bool(admitted))
+            families_seen.add(want // len(W))
     assert seen == {True, False}  # both branches of (A.4) were exercised
+    assert len(families_seen) > 1  # and (A.6) chose other families than the full damping
+
+
+def test_one_family_is_the_windows_alone_with_its_weight_and_damping():
+    """(A.6): the family (λ, μ) alone is A-MBPD without (A.6) at ω_k+1 → λ ω_k+1, D → μ D."""
+    from labkit.model.robot import load
+
+    r = load("lwr4")
+    rng = np.random.default_rng(8)
+    W = np.array([0.001, 0.02, 0.3])
+    for lam, mu in ((1.0, 1.0), (0.3, 0.25), (0.1, 0.0)):
+        dyn = r.dynamics(r.home + rng.normal(scale=0.3, size=r.dof), rng.normal(size=r.dof))
+        plus, xk, xk1 = REF.preview_set(r, dyn, W), rng.normal(size=r.m), rng.normal(size=(3, r.m))
+        Dk, Dk1 = 5.0 * np.eye(r.dof), 1.0 * np.eye(r.dof)
+        got = REF.adaptive_problem(dyn, plus, xk, xk1, W, Dk, Dk1, families=np.array([[lam, mu]]))
+        want = REF.adaptive_problem(dyn, plus, xk, xk1, W, mu * Dk, mu * Dk1, 1.0, lam)
+        assert got[4] == want[4]
+        for g, w in zip(got[:4], want[:4]):
+            assert np.allclose(g, w, rtol=1e-10, atol=1e-12 * np.max(np.abs(w)))
 
 
 def test_study_quick_is_reproducible_and_reports_every_setting():
