@@ -53,8 +53,8 @@ lab: $(LAB_STAMP)
 demo: $(STAMP)
 	@echo "MPLBACKEND=Agg $(BIN)/labkit demo --out demo-output $(DEMO_ARGS)"
 	@MPLBACKEND=Agg $(BIN)/labkit demo --out demo-output $(DEMO_ARGS) || { rc=$$?; \
-	  if [ $$rc = 2 ] && [ -e demo-output ] && [ -z "$(DEMO_ARGS)" ]; then \
-	    echo "(under make, --force goes in DEMO_ARGS: make demo DEMO_ARGS=--force)"; fi; exit $$rc; }
+	  case " $(DEMO_ARGS) " in *" --force "*) ;; *) if [ $$rc = 2 ] && [ -e demo-output ]; then \
+	    echo "(under make, --force goes in DEMO_ARGS: make demo DEMO_ARGS=--force)"; fi;; esac; exit $$rc; }
 
 # The lint and the type check of the core packages first ([tool.ruff], [tool.mypy] in pyproject.toml),
 # then (where labkit has its compiled joint path: not in a student's handout) that path, built once up

@@ -86,6 +86,18 @@ class NotImplementedYet(InputError):
         return next((s + ".py" for s in _steps() if head and s.split("_")[0] == head), None)
 
 
+def not_yet(impl, e: NotImplementedError) -> NotImplementedYet:
+    """The one line for a step ``impl`` has not written yet (``e``, an ``exercises/`` stub's
+    NotImplementedError), for every command: the stub's own words, and where the reference is
+    installed the way to run without the step (a handout has none to point to)."""
+    from labkit.errors import Param
+
+    what = str(e) or "a step raised NotImplementedError"
+    tail = (" (implement it, or run with ", Param("impl", "solutions"), ")") if available("solutions") else ()
+    return NotImplementedYet((Param("impl", str(impl)), f": {what}", *tail), name="impl", value=str(impl),
+                             expected="an implementation with this step written", todo=what)
+
+
 def available(name: str = "solutions") -> bool:
     """Is the implementation ``name`` ("solutions" / "exercises") installed? (A student handout
     has no solutions.) Found without importing any of it."""
@@ -105,11 +117,19 @@ def default(given=None, note: bool = True) -> str:
         return "solutions"
     if note:
         todo = not_implemented("exercises")
-        steps = [s for s in _steps() if any(f.startswith(s + ".") for f in todo)]
-        left = (f"; not implemented yet: {', '.join(steps)} (labkit grade --step STEP checks one)" if steps
-                else "; every step is implemented")
-        sys.stderr.write(f"labkit: no reference solutions here (a student handout): running --impl exercises, your "
-                         f"code{left}\n")
+        names = _steps()
+        left = [i for i, s in enumerate(names) if any(f.startswith(s + ".") for f in todo)]
+        # one line that fits a terminal: the steps by number, a run of them as "ex03-ex10"
+        runs, short = [], [s.split("_")[0] for s in names]
+        for i in left:
+            if runs and runs[-1][1] == i - 1:
+                runs[-1][1] = i
+            else:
+                runs.append([i, i])
+        which = ", ".join(short[a] if a == b else f"{short[a]}-{short[b]}" for a, b in runs)
+        rest = (f"; not written yet: {which} (labkit grade --step STEP checks one)" if left
+                else "; every step is written")
+        sys.stderr.write(f"labkit: running --impl exercises, your code (a student handout has no reference){rest}\n")
     return "exercises"
 
 

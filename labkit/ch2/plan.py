@@ -269,18 +269,14 @@ def check_run_options(ds: float, grid: int, tau_scale: float, qd_scale: float) -
 
 @contextlib.contextmanager
 def student_steps(impl: str):
-    """Turn a step the chosen implementation has not written yet (``NotImplementedError`` from an
-    ``exercises/`` stub) into an InputError naming the step, as ``labkit track`` does."""
+    """A step the chosen implementation has not written yet (``NotImplementedError`` from an
+    ``exercises/`` stub) as the one line of :func:`labkit.impl.not_yet`."""
     try:
         yield
     except NotImplementedError as e:
-        from labkit.impl import NotImplementedYet, available
+        from labkit.impl import not_yet
 
-        what = str(e) or "a step raised NotImplementedError"
-        # a student handout has no reference to point to, and the stub's own message says what to implement
-        tail = (" (implement it, or run with ", Param("impl", "solutions"), ")") if available("solutions") else ()
-        raise NotImplementedYet((Param("impl", impl), f": {what}", *tail), name="impl", value=impl,
-                                expected="an implementation with this step written", todo=what) from None
+        raise not_yet(impl, e) from None
 
 
 # -- both steps --------------------------------------------------------------------------------------

@@ -462,12 +462,7 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
             if progress is not None and (k % every == 0 or k == N):
                 progress(k, N)
     except NotImplementedError as e:
-        from labkit.impl import NotImplementedYet, available
-
-        ref = ", or use the reference: 'solutions'" if available("solutions") else ""  # none in a handout
-        raise NotImplementedYet(name="impl", value=str(impl),
-                                expected=f"an implementation of every step {rec.label} runs ({e}; implement "
-                                         f"it{ref})", todo=str(e) or "a step raised NotImplementedError") from None
+        raise impl_mod.not_yet(impl, e) from None
     finally:
         wall = clock() - t_start
         pl.close()

@@ -129,7 +129,11 @@ def register(app):
             report = _run(grading, impl, dict(opts, keep_runs=True) if out is not None else opts, seed, n_checks,
                           show_progress=not as_json)
         except BaseException as e:  # still a results.json: 0 points and the reason, or the grader's own error
-            if claim is not None and isinstance(e, InputError) and not isinstance(e, NoSubmission):
+            # refused input (a handout's missing reference too) writes nothing: a results.json there
+            # may be the student's last real grade
+            from labkit.impl import NoReferenceError
+
+            if claim is not None and isinstance(e, (InputError, NoReferenceError)) and not isinstance(e, NoSubmission):
                 claim.abort()
             elif claim is not None:
                 claim.commit(failed(str(e) if isinstance(e, NoSubmission) else f"{type(e).__name__}: {e}"))

@@ -153,8 +153,11 @@ def sweep_cmd(**kw):
     title = f"sweep {problem.record.label} {problem.robot} {problem.task or 'path'}"
 
     def says():  # the rows on disk are kept (their own appended files): how to continue
-        where = (f"their rows are in {folder}; rerun the same command with --resume to plan the other "
-                 f"{total - bar.done}" if folder is not None else "nothing was written (no --out)")
+        if folder is not None and (bar.done or kw["resume"]):
+            where = (f"their rows are in {folder}; rerun the same command with --resume to plan the other "
+                     f"{total - bar.done}")
+        else:  # a sweep's files start with its first finished point
+            where = "nothing was written (no --out)" if folder is None else "nothing was written; rerun the same command"
         return f"interrupted: {bar.done} of {total} points finished; {where}"
 
     with outputs.allow_overwrite(kw["force"]), progress_bar(title, total, not kw["as_json"]) as bar, \

@@ -60,6 +60,7 @@ class Result:
     inputs: str = "practice"
     passed: bool = False  # also for a feedback-only check worth 0 points
     todo: bool = False  # failed because a function it calls is still the stub
+    problem: str = ""  # "killed" (at its time limit) or "crashed" (the process): the grader's own word
 
     @property
     def max(self) -> int:
@@ -76,6 +77,7 @@ class Report:
     isolation: str = ""
     notes: list = field(default_factory=list)
     files: dict = field(default_factory=dict)  # the step files graded: name -> sha256, for the staff
+    unloaded: dict = field(default_factory=dict)  # step -> why it could not be loaded (its checks all fail)
     #: the class challenge's entry (Gradescope's ``leaderboard``: name, value, order), empty otherwise
     leaderboard: list = field(default_factory=list)
     runs: list = field(default_factory=list)  # the challenge's (case, baseline, run), for its figures
@@ -381,7 +383,7 @@ def grade(impl: str = "exercises", steps=None, timeout: float = 20.0, inputs: Op
             if s not in sub.steps or t_end > time.monotonic():  # out of time: the checks say so
                 why = load_step(w, sub, s, t_end, import_timeout)
                 if why:
-                    broken[s] = why
+                    broken[s] = report.unloaded[s] = why
         for (c, cx, kind), (plan, build_s) in zip(runs, plans):
             r = _run_check(c, cx, plan, build_s, w, timeout, t_end, broken, deadline)
             r.inputs = kind
@@ -452,7 +454,9 @@ def _run_check(c: Check, ctx: Context, plan, build_s: float, w: Worker, timeout:
     try:
         outs = w.run([k.wire() for k in plan.calls], timeout, t_end=t_end)
     except BatchFailure as e:
-        return failed(f"{fn}: {e}")
+        r = failed(f"{fn}: {e}")
+        r.problem = e.kind if e.kind in ("killed", "crashed") else ""
+        return r
     try:
         note = _quiet(plan.judge, outs)
         return Result(c, c.weight, f"passed ({note})" if note else "passed", time.monotonic() - t0, passed=True)

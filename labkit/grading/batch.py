@@ -104,23 +104,18 @@ def _one(opts: dict) -> dict:
         return {"results": grading.failed_report(path, str(e), challenge=opts.get("challenge")), "steps": {},
                 "status": f"no submission: {e}"}
     return {"results": rep.to_gradescope(), "steps": {k: list(v) for k, v in rep.step_scores().items()},
-            "status": "graded", "problems": problems(rep.results)}
+            "status": "graded", "problems": problems(rep)}
 
 
-def problems(results) -> str:
+def problems(rep) -> str:
     """What kept checks of a submission from running, for the gradebook (a blank and a broken
-    submission both score 0): the steps that could not be loaded, and how many checks crashed the
-    process or were killed at their time limit. Empty when every check ran."""
-    unloaded, crashed, killed = {}, 0, 0
-    for r in results:
-        head = f"{r.check.step}.py could not be loaded: "
-        if r.output.startswith(head):
-            unloaded.setdefault(r.output[len(head):], None)
-        crashed += "crashed the Python process" in r.output
-        killed += "(killed)" in r.output
-    out = list(unloaded)
-    out += [f"{crashed} check{'s' * (crashed != 1)} crashed the process"] if crashed else []
-    out += [f"{killed} check{'s' * (killed != 1)} killed at the time limit"] if killed else []
+    submission both score 0): each step that could not be loaded and why, and how many checks
+    crashed the process or were killed at their time limit (the grader's own record of it, not
+    the wording of a message). Empty when every check ran."""
+    out = [f"{step}: {why}" for step, why in rep.unloaded.items()]
+    for kind, says in (("crashed", "crashed the process"), ("killed", "killed at the time limit")):
+        n = sum(r.problem == kind for r in rep.results)
+        out += [f"{n} check{'s' * (n != 1)} {says}"] if n else []
     return "; ".join(out)
 
 

@@ -43,7 +43,7 @@ HANDOUT_DOCS = ("contract.md", "equations.md", "robots.md", "task-file.md", "res
 HANDOUT_README = "docs/handout.md"
 #: what the docs name that runs the reference solutions whatever the student's code is (refused in a
 #: handout, labkit.impl.require_reference): a handout's copy of a doc that names one says so up front
-NEEDS_REFERENCE = ("labkit reproduce", "labkit bench", "--impl solutions")
+NEEDS_REFERENCE = ("labkit reproduce", "labkit bench", "--impl solutions", "--check-qp")
 
 
 def _source_root() -> Path:

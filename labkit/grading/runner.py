@@ -53,7 +53,12 @@ class Outcome:
 
 
 class BatchFailure(Exception):
-    """The whole batch failed: timeout (killed), a crashed child, or an answer the parent refused."""
+    """The whole batch failed: timeout (``kind`` "killed"), a crashed child ("crashed"), or an
+    answer the parent refused ("refused"); the kind is the grader's, whatever the message quotes."""
+
+    def __init__(self, message: str, kind: str = "refused"):
+        super().__init__(message)
+        self.kind = kind
 
 
 #: why a frame is refused, for the message of the check in flight
@@ -182,13 +187,13 @@ class Worker:
         ``said[_EOF]`` (it exited, ``{code}``), ``said[_GONE]`` or ``said[_Refused]`` (a frame that
         is not an answer, ``{why}``; ``other``: the why of a frame of another request or kind)."""
         if msg is _GONE:
-            raise BatchFailure(said[_GONE])
+            raise BatchFailure(said[_GONE], "crashed")
         if msg is _EOF:
-            raise BatchFailure(said[_EOF].format(code=self._exit_code()))
+            raise BatchFailure(said[_EOF].format(code=self._exit_code()), "crashed")
         if msg is None or isinstance(msg, _Refused) or msg.get("nonce") != nonce or msg.get("kind") not in kinds:
             self.close()
             if msg is None:
-                raise BatchFailure(said[None])
+                raise BatchFailure(said[None], "killed")
             raise BatchFailure(said[_Refused].format(why=msg.why if isinstance(msg, _Refused) else other))
         return msg
 

@@ -44,6 +44,14 @@ STYLE = {
 Q_GAMMA_PARAMS = ("gamma",)
 
 
+def of_the_run(e: BaseException) -> bool:
+    """Whether ``e`` is the study's input rather than a point's result: a step its implementation
+    has not written yet fails every point alike, so it stops the study in one line."""
+    from labkit.impl import NotImplementedYet
+
+    return isinstance(e, NotImplementedYet)
+
+
 def classify(e: BaseException) -> str:
     """The cause code (a key of :data:`LABELS`) of a failed plan."""
     if isinstance(e, InfeasibleError):
@@ -79,4 +87,4 @@ def fastest(rows):
     return min((r for r in rows if r["tf"] is not None), key=lambda r: (r["tf"], r["index"]), default=None)
 
 
-__all__ = ["LABELS", "STYLE", "classify", "where", "counts", "fastest"]
+__all__ = ["LABELS", "STYLE", "classify", "of_the_run", "where", "counts", "fastest"]

@@ -225,6 +225,8 @@ def _run(m: str, prob: Problem, tune: bool, budget: int, pool, progress) -> Meth
         run.result = prob.plan(point)  # the best point planned again here, for its figures
         run.explain = explain(run.result)
     except LabkitError as e:
+        if causes.of_the_run(e):
+            raise
         run.error, run.cause = str(e), causes.classify(e)
     return run
 

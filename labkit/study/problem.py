@@ -166,13 +166,11 @@ def evaluate(problem: Problem, point: dict, index: Optional[int] = None) -> dict
     row: dict = {"index": index, "point": dict(point), "status": "ok", "tf": None, "cause": None,
                  "message": "", "s": None, "joint": None, "bound": None, "joint_path_length": None,
                  "max_tau_ratio": None, "max_qd_ratio": None, "final_task_error": None, "beyond_range": None, "bound_shares": None}
-    from labkit.impl import NotImplementedYet
-
     try:
         r = problem.plan(point)
-    except NotImplementedYet:
-        raise  # a step not written yet fails every point alike: the study's input, not a point's result
     except LabkitError as e:
+        if causes.of_the_run(e):
+            raise
         # a Message: it reads with Python names, and the command line says it with its options
         row.update(status="failed", cause=causes.classify(e), message=e.as_message(limit=MESSAGE_LIMIT),
                    **causes.where(e))

@@ -259,3 +259,12 @@ def test_the_tuned_points_docs_results_quotes_give_the_t_f_it_quotes():
     for robot, task, method, tf_text, point in rows:
         tf = Problem(robot=robot, method=method, task=task, ds=0.001, grid=1000).plan(point).tf
         assert abs(tf - float(tf_text)) <= 0.5 * 10 ** -(len(tf_text.split(".")[1])) + 2e-4, (robot, task, method, tf)
+
+
+@pytest.mark.parametrize("tuned", [False, True])
+def test_compare_on_a_step_not_written_yet_is_refused_in_one_line(tuned):
+    """Without --tune it printed a table of 'refused' methods and exit 0 (with --tune it refused):
+    a step not written yet stops the comparison in one line, with the option's name."""
+    p = run("compare", "--task", "1", "--quick", "--impl", "exercises", *(["--tune"] if tuned else []))
+    assert p.returncode == 2 and p.stdout == "" and p.stderr.strip().splitlines() == [
+        "error: --impl exercises: ex02: implement pgv_qp (eq. 2.12) (implement it, or run with --impl solutions)"]

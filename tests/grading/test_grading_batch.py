@@ -65,7 +65,7 @@ def _check_gradebook(path, expect, results_dir):
     # a blank and a broken submission both score 0: the gradebook tells them apart
     problems = {r["submission"]: r["problems"] for r in rows}
     assert problems["alice"] == problems["bob"] == problems["carol"] == ""
-    assert re.fullmatch(r"ex01_pinv\.py does not compile: invalid syntax at line \d+", problems["frank"]), problems
+    assert re.fullmatch(r"ex01_pinv: ex01_pinv\.py does not compile: invalid syntax at line \d+", problems["frank"]), problems
     assert re.fullmatch(r"\d+ checks? crashed the process", problems["dave"]), problems
     # nothing of the run's staging is left beside the gradebook or the results (issue 18, 7)
     assert sorted(os.listdir(results_dir)) == sorted(f"{n}.json" for n in expect)
@@ -146,3 +146,20 @@ def test_a_batch_of_challenge_submissions_ranks_in_a_csv(tmp_path, capsys):
     assert len({r["seed"] for r in rows if r["submission"] != "empty"}) == 1  # one class, the same paths
     d = json.loads((tmp_path / "class_results" / "acc.json").read_text())
     assert d["leaderboard"][0]["name"] == "Score"
+
+
+def test_problems_come_from_the_graders_record_not_from_what_a_message_says():
+    """A student's exception text "(killed)" or "crashed the Python process" is not a kill or a
+    crash; the grader's own record of one is, and each unloaded step is named with its reason."""
+    from labkit.grading import Report, Result, batch
+
+    c = all_checks()[0]
+    fake = [Result(c, 0, "ex01_pinv.pinv: raised RuntimeError: my solver gave up (killed)", 0.0),
+            Result(c, 0, "ex01_pinv.pinv: your code crashed the Python process (exit code 3)", 0.0)]
+    assert batch.problems(Report(impl="x", results=fake)) == ""
+    real = [Result(c, 0, "no answer within 20 s (killed)", 20.0, problem="killed"),
+            Result(c, 0, "no answer within 20 s (killed)", 20.0, problem="killed"),
+            Result(c, 0, "crashed", 0.1, problem="crashed")]
+    rep = Report(impl="x", results=real, unloaded={"ex02_pgv": "importing ex02_pgv.py did not finish within 10 s"})
+    assert batch.problems(rep) == ("ex02_pgv: importing ex02_pgv.py did not finish within 10 s; 1 check crashed the "
+                                   "process; 2 checks killed at the time limit")

@@ -235,14 +235,14 @@ def test_the_challenge_runs_in_the_handout_on_its_practice_paths(handout, tmp_pa
 def test_plan_runs_on_the_students_code_once_ex01_and_ex02_are_filled_in(handout):
     out, _ = handout
     p = _labkit(handout, "plan", "--robot", "planar3r", "--task", "line", "--method", "pgv", "--json")
-    assert p.returncode == 2 and "not implemented yet" in p.stderr and "Traceback" not in p.stderr
+    assert p.returncode == 2 and "not written yet: ex01-ex10" in p.stderr and "Traceback" not in p.stderr
     saved = {n: (out / "exercises" / n).read_text() for n in ("ex01_pinv.py", "ex02_pgv.py")}
     try:
         for n in saved:
             shutil.copy(ROOT / "solutions" / n, out / "exercises" / n)
         p = _labkit(handout, "plan", "--robot", "planar3r", "--task", "line", "--method", "pgv", "--json")
         assert p.returncode == 0, p.stderr[-2000:]
-        assert "running --impl exercises" in p.stderr and "not implemented yet: ex03_wpv" in p.stderr
+        assert "running --impl exercises" in p.stderr and "not written yet: ex03-ex10 (" in p.stderr
         assert json.loads(p.stdout)["tf"] > 0
     finally:
         for n, text in saved.items():
@@ -252,7 +252,7 @@ def test_plan_runs_on_the_students_code_once_ex01_and_ex02_are_filled_in(handout
 def test_demo_leaves_out_what_needs_the_reference_and_says_what_is_not_implemented(handout, tmp_path):
     p = _labkit(handout, "demo", "--quick", "--json", "--out", str(tmp_path / "demo"))
     assert "Traceback" not in p.stderr
-    assert "running --impl exercises" in p.stderr and "not implemented yet: ex01_pinv" in p.stderr
+    assert "running --impl exercises" in p.stderr and "not written yet: ex01-ex10 (" in p.stderr
     steps = {s["name"]: s for s in json.loads(p.stdout)["steps"]}
     assert sorted(steps) == ["execute-lwr4", "grade-exercises"]  # no reproduce, no grading of the solutions
     assert steps["grade-exercises"]["status"] == "ran"
@@ -307,6 +307,9 @@ REFUSED = [
     (("study-preview", "--impl", "solutions", "--robot", "planar3r-hs", "--lines", "1"),
      f"error: --impl solutions: {NO_REFERENCE}run with --impl exercises or your folder"),
     (("grade", "--impl", "solutions"), f"error: --impl solutions: {NO_REFERENCE}grade --impl exercises or your own folder"),
+    (("track", "--robot", "planar3r-hs", "--task", "long", "--method", "mtn", "--impl", "exercises", "--check-qp"),
+     f"error: --check-qp: {NO_REFERENCE}it checks each step's closed form against the reference's OSQP solve; "
+     "drop --check-qp"),
 ]
 
 
@@ -314,9 +317,16 @@ def test_what_needs_the_reference_refuses_in_one_line(handout):
     """reproduce and bench crashed in labkit.ch2.fast's import (exit 70) or named a failed import,
     plan --impl solutions crashed alike, and a sweep counted every point refused with exit 0: now
     each says what is missing and what to do instead."""
-    for args, line in REFUSED:
-        p = _labkit(handout, *args, timeout=120)
-        assert (p.returncode, p.stderr.strip().splitlines(), p.stdout) == (2, [line], ""), args
+    out, _ = handout
+    mark = b"the student's last grade\n"
+    (out / "results.json").write_bytes(mark)  # a refused command must not replace it
+    try:
+        for args, line in REFUSED:
+            p = _labkit(handout, *args, timeout=120)
+            assert (p.returncode, p.stderr.strip().splitlines(), p.stdout) == (2, [line], ""), args
+            assert (out / "results.json").read_bytes() == mark, args
+    finally:
+        (out / "results.json").unlink()
 
 
 def test_study_preview_counts_no_missing_step_as_unstable(handout):
@@ -324,8 +334,7 @@ def test_study_preview_counts_no_missing_step_as_unstable(handout):
     was counted as the settings' instability. It runs on the student's code and says what to write."""
     p = _labkit(handout, "study-preview", "--robot", "planar3r-hs", "--lines", "1", timeout=120)
     assert p.returncode == 2 and p.stdout == "", p.stdout[-2000:]
-    assert p.stderr.strip().splitlines()[-1] == ("error: --impl = exercises: expected an implementation of every step "
-                                                 "MBP runs (ex06: implement task_accel (eq. 3.12); implement it)")
+    assert p.stderr.strip().splitlines()[-1] == "error: --impl exercises: ex06: implement task_accel (eq. 3.12)"
     assert "running --impl exercises" in p.stderr
 
 
@@ -345,7 +354,8 @@ def test_the_handouts_docs_say_what_needs_the_reference(handout):
             assert "In this handout" not in page.read_text(), page.name
     assert {"results.md", "sweep.md", "robots.md"} <= set(noted)
     results = (out / "docs" / "results.md").read_text().split("\n")[2]
-    assert results == ("> **In this handout:** `labkit reproduce` and `--impl solutions`, named on this page, run the "
+    assert results == ("> **In this handout:** `labkit reproduce`, `--impl solutions` and `--check-qp`, named on this "
+                       "page, run the "
                        "reference solutions, which a student handout does not hold: here they refuse, saying so. The "
                        "numbers on this page are the course's runs of the reference, not something to re-run here. "
                        "Your own code runs with `labkit plan`, `labkit track` and the other commands (on "

@@ -190,8 +190,12 @@ def test_study_lines_do_not_depend_on_which_steps_are_built(monkeypatch):
     # a UR10 / LWR line starts where MTND settles (research.settle_start): with the readable step
     # where the compiled one was not built yet, the start moved in its last bits and the borderline
     # settings' late shares with it, from one run of the command to the next
+    from labkit import jit
     from labkit.ch3 import compiled as C
 
+    if not jit.AVAILABLE:
+        pytest.skip(jit.WHY_NOT)
+    monkeypatch.setattr(C, "ready", lambda method: True)  # as where every step is built (or cached)
     built = P.random_tasks("lwr4", 1, 0)[0].q0
     monkeypatch.setattr(C, "ready", lambda method: False)  # as on a machine where nothing is built yet
     assert P.random_tasks("lwr4", 1, 0)[0].q0 == built  # bitwise
