@@ -120,7 +120,8 @@ def default(given=None, note: bool = True) -> str:
         names = _steps()
         left = [i for i, s in enumerate(names) if any(f.startswith(s + ".") for f in todo)]
         # one line that fits a terminal: the steps by number, a run of them as "ex03-ex10"
-        runs, short = [], [s.split("_")[0] for s in names]
+        runs: list[list[int]] = []
+        short = [s.split("_")[0] for s in names]
         for i in left:
             if runs and runs[-1][1] == i - 1:
                 runs[-1][1] = i
