@@ -16,7 +16,7 @@ import numpy as np
 
 from labkit.grading import inputs as I
 from labkit.grading.checks_ch3 import PREVIEW, PROBLEM, TOL, _ch3_states, _plus_inputs
-from labkit.grading.core import Call, Fail, Use, _as, check, judged, numeric, rel_err, to_array, to_tuple
+from labkit.grading.core import Call, Fail, Use, _as, check, judged, numeric, per_case, rel_err, to_array, to_tuple
 
 
 def _windows(rng, J):
@@ -83,29 +83,28 @@ numeric("10.2", "ex10_adaptive", "window_measures equals t = ‖M_k q̈_k + n_k�
 @check("10.3", "ex10_adaptive", "window_measures: t = ‖M_k q̈_k + n_k‖; t and E scale with the model",
        "window_measures", kind="property")
 def _c103(ctx):
-    cases = _measure_cases(ctx)
     rng = ctx.rng("scale")
-    alphas = [float(rng.uniform(2.0, 5.0)) for _ in cases]
-    calls = []
-    for (lab, rob, (d, P, z, T)), a in zip(cases, alphas):
+    cases = [(lab, rob, args, float(rng.uniform(2.0, 5.0))) for lab, rob, args in _measure_cases(ctx)]
+
+    def calls_of(lab, rob, args, a):
+        d = args[0]
         ds = type(d)(**{**d.__dict__, "M": a * d.M, "S": a * d.S, "g": a * d.g, "n": a * d.n})
-        calls += [Call("ex10_adaptive.window_measures", (d, P, z, T), {}, lab),
-                  Call("ex10_adaptive.window_measures", (ds, P, z, T), {}, f"{lab}, model × {a:.3g}")]
+        return [Call("ex10_adaptive.window_measures", args, {}, lab),
+                Call("ex10_adaptive.window_measures", (ds, *args[1:]), {}, f"{lab}, model × {a:.3g}")]
 
-    def judge(tl, outs):
-        for i, ((_, rob, (d, P, z, T)), a) in enumerate(zip(cases, alphas)):
-            (c0, o0), (c1, o1) = zip(calls[2 * i:2 * i + 2], outs[2 * i:2 * i + 2])
-            t, E = (float(v) for v in to_tuple(c0, o0, [(), ()], ("t", "E")))
-            t1, E1 = (float(v) for v in to_tuple(c1, o1, [(), ()], ("t", "E")))
-            if not E >= -1e-12 * max(1.0, abs(E)):
-                raise Fail(f"{c0.path}: expected E ≥ 0 (vᵀMv with M positive definite) (input: {c0.label})")
-            tau = d.M @ z[:rob.dof] + d.n
-            tl.holds(c0, abs(t - float(np.linalg.norm(tau))) / max(1e-12, abs(t)), 1e-10,
-                     "t = ‖M_k q̈_k + n_k‖ with q̈_k = z[:n] (A.3)")
-            tl.holds(c1, abs(t1 - a * t) / max(1e-12, a * t), 1e-9, "t × α when every torque term is scaled by α")
-            tl.holds(c1, abs(E1 - a * E) / max(1e-12, a * abs(E)), 1e-9, "E × α when M is scaled by α (A.2)")
+    def judge(tl, cs, outs, lab, rob, args, a):
+        (c0, c1), (d, _, z, _) = cs, args
+        t, E = (float(v) for v in to_tuple(c0, outs[0], [(), ()], ("t", "E")))
+        t1, E1 = (float(v) for v in to_tuple(c1, outs[1], [(), ()], ("t", "E")))
+        if not E >= -1e-12 * max(1.0, abs(E)):
+            raise Fail(f"{c0.path}: expected E ≥ 0 (vᵀMv with M positive definite) (input: {c0.label})")
+        tau = d.M @ z[:rob.dof] + d.n
+        tl.holds(c0, abs(t - float(np.linalg.norm(tau))) / max(1e-12, abs(t)), 1e-10,
+                 "t = ‖M_k q̈_k + n_k‖ with q̈_k = z[:n] (A.3)")
+        tl.holds(c1, abs(t1 - a * t) / max(1e-12, a * t), 1e-9, "t × α when every torque term is scaled by α")
+        tl.holds(c1, abs(E1 - a * E) / max(1e-12, a * abs(E)), 1e-9, "E × α when M is scaled by α (A.2)")
 
-    return judged(ctx, calls, judge)
+    return per_case(ctx, cases, calls_of, judge)
 
 
 def _your_steps(calls, label, a):
@@ -244,22 +243,21 @@ numeric("10.6", "ex10_adaptive", "self_motion_damping equals D̃ = D M P M⁻¹ 
 @check("10.7", "ex10_adaptive", "self_motion_damping: −D̃ M v = −D M v for a self-motion v, 0 for a task-space "
        "velocity Jᵀy (A.5)", ("self_motion_damping", "ex01_pinv.null_space_projector"), kind="property")
 def _c107(ctx):
-    cases = _damping_cases(ctx, "property")
-    calls = [Call("ex10_adaptive.self_motion_damping", a, {}, lab) for lab, _, a in cases]
     rng = ctx.rng("directions")
-    probes = []
-    for _, rob, (D, M, J) in cases:
+    cases = []
+    for lab, rob, (D, M, J) in _damping_cases(ctx, "property"):
         _, _, Vt = np.linalg.svd(J)  # rows m.. of Vᵀ span the null space of J (independent of ex01)
         v = Vt[rob.m:].T @ rng.normal(size=rob.dof - rob.m)
-        probes.append((v, J.T @ rng.normal(size=rob.m)))
+        cases.append((lab, rob, (D, M, J), v, J.T @ rng.normal(size=rob.m)))
 
-    def judge(tl, outs):
-        for c, o, (_, rob, (D, M, J)), (v, w) in zip(calls, outs, cases, probes):
-            Dt = to_array(c, o, (rob.dof, rob.dof))
-            scale = float(np.linalg.norm(D @ M))
-            tl.holds(c, float(np.linalg.norm(Dt @ M @ v - D @ M @ v)) / (scale * np.linalg.norm(v)), 1e-9,
-                     "D̃ M v = D M v for a self-motion v (J v = 0): the target −D M P q̇ of (A.5) on it")
-            tl.holds(c, float(np.linalg.norm(Dt @ M @ w)) / (scale * np.linalg.norm(w)), 1e-9,
-                     "D̃ M Jᵀy = 0: a task-space velocity gets no damping target (A.5)")
+    def judge(tl, c, o, lab, rob, args, v, w):
+        D, M, J = args
+        Dt = to_array(c, o, (rob.dof, rob.dof))
+        scale = float(np.linalg.norm(D @ M))
+        tl.holds(c, float(np.linalg.norm(Dt @ M @ v - D @ M @ v)) / (scale * np.linalg.norm(v)), 1e-9,
+                 "D̃ M v = D M v for a self-motion v (J v = 0): the target −D M P q̇ of (A.5) on it")
+        tl.holds(c, float(np.linalg.norm(Dt @ M @ w)) / (scale * np.linalg.norm(w)), 1e-9,
+                 "D̃ M Jᵀy = 0: a task-space velocity gets no damping target (A.5)")
 
-    return judged(ctx, calls, judge)
+    return per_case(ctx, cases, lambda lab, rob, args, v, w: Call("ex10_adaptive.self_motion_damping", args, {}, lab),
+                    judge)
