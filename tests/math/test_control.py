@@ -308,9 +308,11 @@ def test_unknown_task_and_robot():
 
 
 def test_unimplemented_exercises_give_a_clear_error():
-    with pytest.raises(InputError, match=r"impl = exercises: .*ex0\d: implement") as e:
+    from labkit.impl import NotImplementedYet
+
+    with pytest.raises(NotImplementedYet, match=r"^impl='exercises': ex06: implement task_accel \(eq\. 3\.12\)") as e:
         simulate("planar3r-hs", "long", "mtn", impl="exercises", plant="model", tf=0.01)
-    assert e.value.name == "impl"
+    assert e.value.name == "impl" and e.value.step == "ex06_mtn.py"  # the one wording of plan's (impl.not_yet)
 
 
 # -- UR10 and LWR ---------------------------------------------------------------------------------
