@@ -204,14 +204,16 @@ def adaptive_problem(dyn, plus, xdd_k, xdd_k1, windows, Dk, Dk1, wk=1.0, wk1=1.0
     P = null_space_projector(dyn.J)
     v = P.dot(dyn.qd)
     E_k = v.dot(dyn.M.dot(v))  # the self-motion's (twice) kinetic energy now (A.2)
-    Dk = self_motion_damping(Dk, dyn.M, dyn.J)  # D̃_k (A.5'); D̃_k+1 with each window's M_k+, J_k+
+    Dk = self_motion_damping(Dk, dyn.M, dyn.J)  # D̃_k (A.5')
+    D1 = np.empty((windows.shape[0], n, n))  # D̃_k+1 of each window, the same in every family
+    for j in range(windows.shape[0]):
+        D1[j] = self_motion_damping(Dk1, Mp[j], Jp[j])
     best, best_l, best_t, best_E, admitted = 0, 0, math.inf, math.inf, False
     for l in range(len(families)):
         lam, mu = families[l][0], families[l][1]
         for j in range(windows.shape[0]):
             pj = (Mp[j], Sp[j], gp[j], Jp[j], hp[j])
-            z = lq_solve(*mbpd_problem(dyn, pj, xdd_k, xdd_k1[j], windows[j], mu * Dk,
-                                       mu * self_motion_damping(Dk1, Mp[j], Jp[j]), wk, lam * wk1))
+            z = lq_solve(*mbpd_problem(dyn, pj, xdd_k, xdd_k1[j], windows[j], mu * Dk, mu * D1[j], wk, lam * wk1))
             t, E = window_measures(dyn, P, z, windows[0])
             w = P.dot(dyn.qd + windows[0] * z[:n])
             if E <= eta * E_k or math.sqrt(w.dot(w)) <= v0:  # j ∈ 𝒜_k (A.4)
@@ -222,6 +224,5 @@ def adaptive_problem(dyn, plus, xdd_k, xdd_k1, windows, Dk, Dk1, wk=1.0, wk1=1.0
     T = windows[best]
     lam, mu = families[best_l][0], families[best_l][1]
     pj = (Mp[best], Sp[best], gp[best], Jp[best], hp[best])
-    Q, r, A, b = mbpd_problem(dyn, pj, xdd_k, xdd_k1[best], T, mu * Dk,
-                              mu * self_motion_damping(Dk1, Mp[best], Jp[best]), wk, lam * wk1)
+    Q, r, A, b = mbpd_problem(dyn, pj, xdd_k, xdd_k1[best], T, mu * Dk, mu * D1[best], wk, lam * wk1)
     return Q, r, A, b, T
