@@ -1,5 +1,6 @@
 """labkit installs anywhere, not only as an editable checkout: a wheel built from the checkout,
-installed in a fresh venv outside it, finds its URDFs, plans and grades; nothing but ``labkit``
+installed in a fresh venv outside it, finds its URDFs, plans and grades, and asks for the
+dependency versions constraints.txt pins; nothing but ``labkit``
 is installed at the top level (no ``solutions`` / ``exercises`` packages to collide with another
 course's); ``labkit --version`` prints the version pyproject takes from ``labkit.__version__``."""
 from __future__ import annotations
@@ -74,16 +75,47 @@ def test_wheel_holds_only_labkit_and_its_data(wheel):
 
 @pytest.fixture(scope="module")
 def fresh_venv(wheel, tmp_path_factory) -> Path:
-    """A new venv outside the checkout with the wheel and its dependencies installed by pip (at the
-    tested versions of constraints.txt; pip's cache makes this a local install)."""
+    """A new venv outside the checkout with the wheel installed by pip, its dependencies this
+    run's (a .pth to their site folders, as tests/grading/test_grading_handout.py does): a full
+    install from the index would repeat what ``make setup`` does; that the wheel asks for these
+    very versions is :func:`test_the_wheel_requires_what_constraints_txt_pins`."""
+    from labkit.sandbox import launch
+
     venv = tmp_path_factory.mktemp("venv") / "v"
-    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=300)
-    py = venv / "bin" / "python"
-    p = subprocess.run([str(py), "-m", "pip", "install", "-q", "--disable-pip-version-check",
-                        "-c", str(ROOT / "constraints.txt"), str(wheel)],
-                       capture_output=True, text=True, timeout=1200)
+    subprocess.run([getattr(sys, "_base_executable", sys.executable), "-m", "venv", "--without-pip", str(venv)],
+                   check=True, timeout=300)
+    (site,) = list((venv / "lib").glob("python*/site-packages"))
+    (site / "labkit-deps.pth").write_text("\n".join(launch.child_sys_path()) + "\n")
+    p = subprocess.run([sys.executable, "-m", "pip", "--python", str(venv / "bin" / "python"), "install", "-q",
+                        "--disable-pip-version-check", "--no-deps", str(wheel)],
+                       capture_output=True, text=True, timeout=600)
     assert p.returncode == 0, p.stderr[-3000:]
     return venv
+
+
+def test_the_wheel_requires_what_constraints_txt_pins(wheel):
+    """Every dependency the wheel declares (its METADATA, extras aside) is pinned in
+    constraints.txt, and the pinned version, the one this run tests, satisfies it."""
+    from importlib import metadata
+
+    from packaging.requirements import Requirement
+    from packaging.utils import canonicalize_name
+
+    with zipfile.ZipFile(wheel) as z:
+        meta = z.read(next(n for n in z.namelist() if n.endswith(".dist-info/METADATA"))).decode()
+    reqs = [Requirement(line.split(":", 1)[1].strip()) for line in meta.splitlines() if line.startswith("Requires-Dist:")]
+    core = [r for r in reqs if r.marker is None or r.marker.evaluate({"extra": ""})]
+    assert len(core) >= 5, core  # numpy, pin, pybullet, toppra, osqp, typer, matplotlib, ...
+    pins = {}
+    for line in (ROOT / "constraints.txt").read_text().splitlines():
+        name, sep, version = line.split("#")[0].strip().partition("==")
+        if sep:
+            pins[canonicalize_name(name)] = version.strip()
+    for r in core:
+        name = canonicalize_name(r.name)
+        assert name in pins, f"{r.name} is not pinned in constraints.txt"
+        assert r.specifier.contains(pins[name], prereleases=True), (str(r), pins[name])
+        assert metadata.version(r.name) == pins[name], (r.name, metadata.version(r.name), pins[name])
 
 
 def _run(venv: Path, *args, cwd: Path) -> subprocess.CompletedProcess:
