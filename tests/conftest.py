@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -44,6 +45,40 @@ def run_main(capsys, *args) -> tuple[int, str, str]:
         code = 0 if e.code is None else e.code if isinstance(e.code, int) else 1
     out = capsys.readouterr()
     return code, out.out, out.err
+
+
+# -- the one quick run of every scenario -------------------------------------------------------------
+@pytest.fixture(scope="session")
+def reproduce_quick(tmp_path_factory):
+    """``labkit reproduce all --quick --json --out DIR`` as a user runs it, once a suite: the first
+    pytest-xdist worker that asks runs it under a lock, the other reads its files. Returns (the
+    process's returncode, stdout, stderr as a namespace; DIR, with a scenario's JSON in DIR/NAME.json)."""
+    import fcntl
+    import json
+    from types import SimpleNamespace
+
+    base = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):  # the run's folder the workers share
+        base = base.parent
+    folder, out = base / "reproduce-all-quick", base / "reproduce-all-quick" / "run"
+    folder.mkdir(exist_ok=True)
+    with open(folder / "lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        done = folder / "process.json"
+        if not done.is_file():
+            r = subprocess.run([sys.executable, "-m", "labkit", "reproduce", "all", "--quick", "--json", "--out", str(out)],
+                               capture_output=True, text=True, timeout=3600,
+                               env={**os.environ, "MPLBACKEND": "Agg", "COLUMNS": "80"})
+            done.write_text(json.dumps({"returncode": r.returncode, "stdout": r.stdout, "stderr": r.stderr}))
+        return SimpleNamespace(**json.loads(done.read_text())), out
+
+
+def quick_result(out: Path, name: str) -> dict:
+    """Scenario ``name``'s result in :func:`reproduce_quick`'s folder (what ``labkit reproduce NAME
+    --quick --json`` prints)."""
+    import json
+
+    return json.loads((out / f"{name}.json").read_text())["result"]
 
 
 # -- finite differences -----------------------------------------------------------------------------

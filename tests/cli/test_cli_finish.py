@@ -1,13 +1,12 @@
 """A CLI that feels finished, as a user at an 80-column terminal sees it: ``labkit --help`` and
 ``labkit plan --help`` fit and keep every option whole, every command has ``--json``, and
 ``COLUMNS=80 labkit reproduce table-2.1`` prints every number of its JSON rows uncut."""
-import json
 import math
 import re
 
 import pytest
 
-from conftest import labkit_subprocess
+from conftest import labkit_subprocess, quick_result
 
 NARROW = {"COLUMNS": "80"}
 
@@ -48,14 +47,13 @@ def _numbers(text: str) -> list[float]:
     return [float(x) for x in re.findall(r"(?<![\w.])[-+]?\d+(?:\.\d+)?(?:e[-+]?\d+)?(?![\w.])", text)]
 
 
-def test_reproduce_table_2_1_at_80_columns_cuts_no_number():
+def test_reproduce_table_2_1_at_80_columns_cuts_no_number(reproduce_quick):
     table = labkit_subprocess("reproduce", "table-2.1", "--quick", env=NARROW, timeout=900)
-    data = labkit_subprocess("reproduce", "table-2.1", "--quick", "--json", timeout=900)
-    assert table.returncode == 0 and data.returncode == 0, table.stderr
+    assert table.returncode == 0, table.stderr
     lines = table.stdout.splitlines()
     assert max(len(ln) for ln in lines) <= 80, [ln for ln in lines if len(ln) > 80]
     printed = _numbers(table.stdout)
-    rows = json.loads(data.stdout)["rows"]
+    rows = quick_result(reproduce_quick[1], "table-2.1")["rows"]  # the suite's one reproduce all --quick --json
     missing = []
     for i, r in enumerate(rows):
         for c in ("tf", "thesis_tf", "diff_%"):

@@ -8,7 +8,7 @@ import pytest
 from PIL import Image, ImageSequence
 
 import _browser
-from conftest import labkit_subprocess
+from conftest import labkit_subprocess, quick_result
 from labkit.errors import InputError
 from labkit.model.robot import load
 from labkit.sim import render
@@ -150,10 +150,8 @@ def test_show_camera_and_size(tmp_path):
     assert bad.returncode == 2 and "pitch" in bad.stderr
 
 
-def test_table_2_8_quick_has_seven_rows():
-    r = run("reproduce", "table-2.8", "--quick", "--json", timeout=900)
-    assert r.returncode == 0, r.stderr
-    d = json.loads(r.stdout)
+def test_table_2_8_quick_has_seven_rows(reproduce_quick):
+    d = quick_result(reproduce_quick[1], "table-2.8")  # the suite's one reproduce all --quick
     fit = [row for row in d["rows"] if row.get("task") == "line-fit on lwr4-rotor"]
     rows = [row for row in d["rows"] if row not in fit]
     # the reconstructed line (Tables 2.6/2.7): calibrated on Table 2.7's three line t_f, shown, never

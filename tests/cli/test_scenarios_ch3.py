@@ -1,20 +1,23 @@
-"""The Ch. 3 scenarios (quick variants) and the Ch. 3 bench items: structure, the thesis' numbers
-printed beside ours, and the behaviour each scenario is about."""
+"""The Ch. 3 scenarios (quick variants, from the suite's one ``labkit reproduce all --quick`` run)
+and the Ch. 3 bench items: structure, the thesis' numbers printed beside ours, and the behaviour
+each scenario is about."""
 from __future__ import annotations
 
 import json
 
 import pytest
 
-from labkit import scenarios
+from conftest import quick_result
 from labkit.cli.common import jsonable
 
 CH3 = ["fig-3.2", "fig-3.3", "fig-3.4", "fig-3.6", "fig-3.10", "table-3.1", "table-3.2", "table-3.3"]
 
 
 @pytest.fixture(scope="module")
-def results():
-    return {n: scenarios.get(n).fn(full=False, out=None) for n in CH3}
+def results(reproduce_quick):
+    """Each scenario's quick result, from the suite's one ``labkit reproduce all --quick`` run."""
+    _, out = reproduce_quick
+    return {n: quick_result(out, n) for n in CH3}
 
 
 def test_registered_and_well_formed(results):
@@ -105,10 +108,10 @@ def test_lwr_tables_mtn_oscillates_most(results):
         assert osc["MTN"] > 2 * max(v for k, v in osc.items() if k != "MTN"), (name, osc)
 
 
-def test_figures_written_with_out(tmp_path):
-    res = scenarios.get("fig-3.10").fn(full=False, out=tmp_path)
-    assert [p.split("/")[-1] for p in res["figures"]] == ["fig-3.10_sweep.png"]
-    assert (tmp_path / "fig-3.10_sweep.png").stat().st_size > 10_000
+def test_figures_written_with_out(results, reproduce_quick):
+    _, out = reproduce_quick
+    assert [p.split("/")[-1] for p in results["fig-3.10"]["figures"]] == ["fig-3.10_sweep.png"]
+    assert (out / "fig-3.10" / "fig-3.10_sweep.png").stat().st_size > 10_000
 
 
 def test_bench_items_run_quickly():

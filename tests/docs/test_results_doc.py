@@ -4,7 +4,6 @@ recomputes their quick variants (``labkit reproduce all --quick --json``, the on
 scenario end to end, and the quick ``labkit execute`` sources) and finds each within the precision
 the page prints. The same run checks that every scenario ends with a status and none fails."""
 import json
-import os
 import subprocess
 import sys
 
@@ -46,13 +45,9 @@ def test_placeholders_lookup_and_the_printed_precision():
 
 
 @pytest.fixture(scope="module")
-def quick_all(tmp_path_factory):
-    """``labkit reproduce all --quick --json`` as a user runs it."""
-    out = tmp_path_factory.mktemp("quick") / "run"
-    r = subprocess.run([sys.executable, "-m", "labkit", "reproduce", "all", "--quick", "--json", "--out", str(out)],
-                       capture_output=True, text=True, timeout=3600,
-                       env={**os.environ, "MPLBACKEND": "Agg", "COLUMNS": "80"})
-    return r, out
+def quick_all(reproduce_quick):
+    """``labkit reproduce all --quick --json`` as a user runs it (once a suite: tests/conftest.py)."""
+    return reproduce_quick
 
 
 def test_reproduce_all_quick_gives_every_scenario_a_status(quick_all):
