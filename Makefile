@@ -64,7 +64,8 @@ lint: $(STAMP)
 	$(BIN)/ruff check
 	$(BIN)/mypy
 
-# both cores (pytest-xdist); a file's tests stay on one worker, so its module fixtures run once
+# both cores (pytest-xdist); a file's tests stay on one worker, so its module fixtures run once, and the
+# files go out in tests/conftest.py's order (the longest first), not by their count of tests
 WORKERS ?= 2
 # the compiled paths of --impl solutions built (or loaded from their cache) once, before the tests;
 # the two are independent, one a core
@@ -73,11 +74,11 @@ compiled: $(STAMP)
 	  wait $$ch2 && test $$ch3 = 0
 
 test: sysdeps $(STAMP) lint compiled
-	MPLBACKEND=Agg $(BIN)/python -m pytest -n $(WORKERS) --dist loadfile
+	MPLBACKEND=Agg $(BIN)/python -m pytest -n $(WORKERS) --dist loadfile --no-loadscope-reorder
 
 # the edit loop's quick lane: the lint, then every test but the slow files (tests/conftest.py SLOW_FILES)
 check: $(STAMP) lint compiled
-	MPLBACKEND=Agg $(BIN)/python -m pytest -n $(WORKERS) --dist loadfile -m "not slow"
+	MPLBACKEND=Agg $(BIN)/python -m pytest -n $(WORKERS) --dist loadfile --no-loadscope-reorder -m "not slow"
 
 clean:
 	rm -rf $(VENV) demo-output

@@ -137,19 +137,23 @@ def spd(rng, n: int) -> np.ndarray:
 # -- the quick lane -----------------------------------------------------------------------------------
 #: the files whose runs take most of the suite's time (an autograder bundle, a wheel in a fresh venv,
 #: every scenario, the examples, GIFs and videos, the grader's hang cases, the student handout built and
-#: run): marked ``slow``, which
-#: ``make check`` (the edit loop's lane) leaves out and ``make test`` runs; a single test that waits out
-#: a hang or a timeout carries the mark itself
-SLOW_FILES = {"test_grading_autograder.py", "test_grading_loader.py", "test_grading_batch.py", "test_packaging.py",
-              "test_results_doc.py", "test_examples.py", "test_media.py", "test_execute.py", "test_tune_compare.py",
-              "test_demo.py", "test_robotfile.py", "test_hostile.py", "test_fuzz.py", "test_cli_finish.py",
-              "test_sweep.py", "test_collocation.py", "test_labbook.py", "test_grading_handout.py", "test_grading_challenge.py",
-              "test_scenarios_ch3.py", "test_progress_and_paths.py"}
+#: run), the longest first: marked ``slow``, which ``make check`` (the edit loop's lane) leaves out and
+#: ``make test`` runs; a single test that waits out a hang or a timeout carries the mark itself
+SLOW_FILES = ("test_results_doc.py", "test_labbook.py", "test_grading_autograder.py", "test_hostile.py",
+              "test_grading_handout.py", "test_examples.py", "test_grading_loader.py", "test_tune_compare.py",
+              "test_scenarios_ch3.py", "test_grading_batch.py", "test_media.py", "test_cli_finish.py", "test_execute.py",
+              "test_sweep.py", "test_robotfile.py", "test_progress_and_paths.py", "test_collocation.py",
+              "test_grading_challenge.py", "test_packaging.py", "test_demo.py", "test_fuzz.py")
 
 
 def pytest_collection_modifyitems(config, items):
+    """Mark the slow files, and run them first, the longest first: pytest-xdist hands out whole
+    files (``--dist loadfile --no-loadscope-reorder``) in this order, so the suite's last minutes
+    are short files on both workers, not one long file on one of them."""
     import pytest
 
     for item in items:
         if item.path.name in SLOW_FILES:
             item.add_marker(pytest.mark.slow)
+    rank = {name: i for i, name in enumerate(SLOW_FILES)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable: a file's own order kept
