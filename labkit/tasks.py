@@ -16,7 +16,7 @@ from typing import Optional
 
 import numpy as np
 
-from labkit.errors import InputError, StartOffPathError, UnknownNameError
+from labkit.errors import InputError, Message, Param, StartOffPathError, UnknownNameError
 from labkit.registry import Registry
 
 #: f(q0) farther than this [m] from x(0) is refused (with the path and q0 kept as given): the
@@ -166,6 +166,10 @@ def get(robot: str, name: str, chapter: int) -> Task:
     key = f"{chapter}:{robot}:{name}"
     if key in TASKS:
         return TASKS.get(key)
+    if name.endswith(".toml") or "/" in name:  # a file given where a name goes
+        raise UnknownNameError(f"task for {robot}", name, names(robot, chapter), plural=f"tasks for {robot}",
+                               said=Message((f"{name!r} is a task file, not the name of a task: give it as ",
+                                             Param("task_file"))))
     if robot not in robots(chapter):
         raise UnknownNameError(f"robot with Ch. {chapter} tasks", robot, robots(chapter),
                                plural=f"robots with Ch. {chapter} tasks",

@@ -52,11 +52,17 @@ def line(ax, res) -> None:
     step = float(np.min(np.diff(np.sort(pos)))) if pos.size > 1 else 1.0
     mark_failures(ax, pos, [r["cause"] for r in res.rows], y_fail, 7, _counted,
                   shade=None if a.scale == "log" else step)
-    best = res.summary()["best"]
+    summary = res.summary()
+    best, within = summary["best"], summary.get("best_within_ranges")
     if best is not None:
         i = best["index"]
+        beyond = f" (beyond a joint range by {best['beyond_range']:.3f} rad)" if "beyond_range" in best else ""
         ax.plot([pos[i]], [tf[i]], "*", color=BEST_COLOR, ms=14, ls="none",
-                label=f"best: {a.name} = {_fmt(xs[i])} → {tf[i]:.4f} s")
+                label=f"best: {a.name} = {_fmt(xs[i])} → {tf[i]:.4f} s{beyond}")
+    if within is not None:
+        i = within["index"]
+        ax.plot([pos[i]], [tf[i]], "*", mfc="none", mec=BEST_COLOR, mew=1.5, ms=14, ls="none",
+                label=f"best within the joint ranges: {a.name} = {_fmt(xs[i])} → {tf[i]:.4f} s")
     if a.scale == "log":
         ax.set_xscale("log")
     if not numeric:

@@ -45,11 +45,18 @@ class SweepResult:
     figures: list = field(default_factory=list)
 
     def summary(self) -> dict:
-        """Counts per status and cause, and the best point."""
+        """Counts per status and cause, and the best point; where the best goes beyond a joint's
+        range (``beyond_range`` [rad]), also the best that stays within them (None: none does)."""
+        def brief(row):
+            return None if row is None else {k: row[k] for k in ("index", "point", "tf")}
+
         best = causes.fastest(self.rows)
-        return {"points": len(self.rows), "ok": sum(r["status"] == "ok" for r in self.rows),
-                "failed": causes.counts(self.rows),
-                "best": None if best is None else {k: best[k] for k in ("index", "point", "tf")}}
+        out = {"points": len(self.rows), "ok": sum(r["status"] == "ok" for r in self.rows),
+               "failed": causes.counts(self.rows), "best": brief(best)}
+        if best is not None and (best.get("beyond_range") or 0.0) > 0.0:
+            out["best"]["beyond_range"] = best["beyond_range"]
+            out["best_within_ranges"] = brief(causes.fastest([r for r in self.rows if r.get("beyond_range") == 0.0]))
+        return out
 
     def to_dict(self) -> dict:
         return {"settings": settings_of(self.problem, self.axes), "summary": self.summary(), "rows": self.rows,

@@ -250,3 +250,23 @@ def test_a_sweep_on_a_step_not_written_yet_is_refused_in_one_line(tmp_path):
     assert p.returncode == 2 and lines == [
         "error: --impl exercises: ex02: implement pgv_qp (eq. 2.12) (implement it, or run with --impl solutions)"], p.stderr
     assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
+
+
+def test_a_best_beyond_a_joint_range_is_said_beside_the_best_within_them():
+    """The fastest point leaves a joint's range: the summary says by how much, and gives the
+    fastest that stays within them (None where none does)."""
+    from labkit.study.sweep import SweepResult
+
+    def row(i, tf, beyond):
+        return {"index": i, "point": {"joint_range": 1000.0 * i}, "status": "ok", "tf": tf, "cause": None,
+                "beyond_range": beyond}
+
+    rows = [row(0, 0.77, 1.99), row(1, 0.87, 0.0), row(2, 1.09, 0.0), row(3, 0.80, 0.3)]
+    s = SweepResult(problem=None, axes=[], rows=rows, where="here").summary()
+    assert s["best"] == {"index": 0, "point": {"joint_range": 0.0}, "tf": 0.77, "beyond_range": 1.99}
+    assert s["best_within_ranges"] == {"index": 1, "point": {"joint_range": 1000.0}, "tf": 0.87}
+    assert SweepResult(None, [], rows[:1], "here").summary()["best_within_ranges"] is None
+    # within the ranges (or a robot without finite ranges: None) the summary is as it was
+    for beyond in (0.0, None):
+        s = SweepResult(None, [], [row(0, 0.77, beyond)], "here").summary()
+        assert s["best"] == {"index": 0, "point": {"joint_range": 0.0}, "tf": 0.77} and "best_within_ranges" not in s
