@@ -280,25 +280,14 @@ def _quiet(fn, *args):
         return fn(*args)
 
 
-def _oracles():
-    """The grader's own math, where installed (a student handout has none)."""
-    try:
-        from labkit.grading import oracles
-    except ImportError:
-        return None
-    return oracles
-
-
 def make_context(inputs: str, seed: str = "", reference: str = "solutions") -> Context:
     """The context of a grading run: the reference where it is installed, else the practice data."""
     from labkit import impl as impl_mod
 
     if inputs not in INPUT_SETS:
         raise UnknownNameError("input set", inputs, INPUT_SETS)
-    ref = None
     if reference in PACKAGES:
-        if available(reference):
-            ref = impl_mod.load(reference)
+        ref = impl_mod.load(reference) if available(reference) else None
     else:
         ref = impl_mod.load(str(check_folder(reference)))
     if ref is not None:
@@ -310,8 +299,11 @@ def make_context(inputs: str, seed: str = "", reference: str = "solutions") -> C
     if inputs == "hidden" and ref is None:
         raise InputError("--inputs hidden needs the reference solutions, which a student handout does not have; "
                          "grade on the practice inputs (--inputs practice)")
-    store = None if ref is not None else practice_data.load()
-    return Context(inputs, seed=seed, ref=ref, store=store, oracle=_oracles())
+    try:  # the grader's own math, where installed (a student handout has none)
+        from labkit.grading import oracles
+    except ImportError:
+        oracles = None  # type: ignore[assignment]
+    return Context(inputs, seed=seed, ref=ref, store=None if ref is not None else practice_data.load(), oracle=oracles)
 
 
 def _build(c: Check, ctx: Context):

@@ -41,6 +41,7 @@ from typing import Callable, Optional
 import numpy as np
 
 from labkit.errors import InputError, LabkitError
+from labkit.grading.inputs import seeded, unit
 
 #: the instructor's challenge file shipped with labkit
 DEFAULT_FILE = Path(__file__).with_name("challenge.toml")
@@ -173,16 +174,6 @@ class Case:
         return cls(d["label"], d["robot"], tuple(float(x) for x in d["q0"]), dict(d["spec"]))
 
 
-def _rng(base: str, k: int, attempt: int) -> np.random.Generator:
-    h = hashlib.sha256(f"labkit-challenge|{base}|{k}|{attempt}".encode()).digest()
-    return np.random.default_rng(int.from_bytes(h[:8], "little"))
-
-
-def _unit(rng, m=3) -> np.ndarray:
-    v = rng.normal(size=m)
-    return v / np.linalg.norm(v)
-
-
 def draw(config: Config, k: int, rng: np.random.Generator, family: Optional[int] = None) -> Case:
     """Path ``k`` of a run from ``family`` (default: ``k`` mod their number), drawn with ``rng``."""
     from labkit.model.robot import load
@@ -194,13 +185,13 @@ def draw(config: Config, k: int, rng: np.random.Generator, family: Optional[int]
     x0 = rob.fk(q0)
     if fam["shape"] == "line":
         L = rng.uniform(*fam["length"])
-        d = _unit(rng, rob.m)
+        d = unit(rng, rob.m)
         spec = {"type": "line", "p0": x0.round(12).tolist(), "p1": (x0 + L * d).round(12).tolist()}
         what = f"line {L:.2f} m"
     else:
         R = rng.uniform(*fam["radius"])
-        n = _unit(rng)
-        u = _unit(rng)
+        n = unit(rng, 3)
+        u = unit(rng, 3)
         u = u - n * (u @ n)
         u /= np.linalg.norm(u)
         spec = {"type": "circle", "center": (x0 - R * u).round(12).tolist(), "start": x0.round(12).tolist(),
@@ -342,7 +333,7 @@ def cases(config: Config, base: str, ref, progress: Optional[Callable] = None) -
         found = None
         # path k's own family first; should it give nothing in MAX_DRAWS, the next ones (a run never fails for it)
         for attempt in range(MAX_DRAWS * F):
-            case = draw(config, k, _rng(base, k, attempt), family=k + attempt // MAX_DRAWS)
+            case = draw(config, k, seeded("labkit-challenge", base, k, attempt), family=k + attempt // MAX_DRAWS)
             try:
                 run = method_run(ref, *BASELINE, case, config)
             except LabkitError:

@@ -127,17 +127,12 @@ def _singular_pinv_cases(rng):
     ]
 
 
-def _pinv_controls(rng):
-    rob = I.robot("planar3r")
-    return [("planar3r away from singularities", (rob.J(I.config(rob, rng)),), {})]
-
-
 @check("1.5", "ex01_pinv", "weighted_pinv raises SingularityError when J lost row rank (no huge numbers)",
        "weighted_pinv", kind="error")
 def _c15(ctx):
-    rng = ctx.rng()
+    rng, rob = ctx.rng(), I.robot("planar3r")
     return error_plan(ctx, "ex01_pinv.weighted_pinv", _singular_pinv_cases(rng), "SingularityError",
-                      controls=_pinv_controls(rng))
+                      controls=[("planar3r away from singularities", (rob.J(I.config(rob, rng)),), {})])
 
 
 # ============================================================ ex02_pgv (2.12)-(2.14)

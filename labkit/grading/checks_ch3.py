@@ -10,6 +10,8 @@ norms of (3.17), (3.25), (3.27) and the constraint rows reproduce the task equat
 """
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from labkit.grading import inputs as I
@@ -18,15 +20,6 @@ from labkit.grading.core import (Call, Fail, Use, arrays, check, error_plan, jud
 
 TOL = 1e-6
 PROBLEM = ("Q", "r", "A", "b")
-
-
-def _kkt(ctx, call, Q, r, A, b):
-    """The oracle's minimizer of the student's problem, or Fail when it has none."""
-    x = ctx.oracle.kkt(Q, r, A, b)
-    if x is None:
-        raise Fail(f"{call.path}: your (Q, r, A, b) has no unique minimizer (singular KKT matrix): Q must be "
-                   f"positive definite on null(A) and A of full row rank (input: {call.label})")
-    return x
 
 
 def _spd(call, Q, what="Q"):
@@ -220,16 +213,18 @@ def _problem_calls(path, own_lq: bool):
 
 
 def _minimizer(ctx, cs, outs, problem):
-    if ctx.oracle:
-        return _kkt(ctx, cs[0], *problem)
-    return to_array(cs[1], outs[1], (problem[0].shape[0],))
+    """The oracle's minimizer of the student's problem (Fail when it has none), else what the
+    student's own lq_solve gave for it."""
+    if not ctx.oracle:
+        return to_array(cs[1], outs[1], (problem[0].shape[0],))
+    x = ctx.oracle.kkt(*problem)
+    if x is None:
+        raise Fail(f"{cs[0].path}: your (Q, r, A, b) has no unique minimizer (singular KKT matrix): Q must be "
+                   f"positive definite on null(A) and A of full row rank (input: {cs[0].label})")
+    return x
 
 
-def _mtn_args(rob, dyn, xdd, rng):
-    return (dyn, xdd)
-
-
-def _task_and_torque(ctx, path, args_of, tau_minus):
+def _task_and_torque(ctx, path, args_of, damped):
     def judge(tl, cs, outs, _, rob, d, a):
         c, n, m = cs[0], rob.dof, rob.m
         prob = to_tuple(c, outs[0], [(n, n), (n,), (m, n), (m,)], PROBLEM)
@@ -237,19 +232,11 @@ def _task_and_torque(ctx, path, args_of, tau_minus):
         x = _minimizer(ctx, cs, outs, prob)
         xdd = a[1]
         tl.holds(c, resid(d.J @ x + d.h - xdd, xdd), 1e-7, "the minimizer of your problem to meet the task J q̈ + h = ẍ")
-        tl.holds(c, ortho(d.J, d.M @ tau_minus(d, x, a)), 1e-7, "M τ ⊥ null(J) with τ = M q̈ + n (q̈ minimizes "
-                 "‖τ‖ among task-consistent accelerations)" if tau_minus is _tau else
-                 "M (τ − τ_D) ⊥ null(J) with τ_D = −D M q̇")
+        tau = d.M @ x + d.n + (a[2] @ d.M @ d.qd if damped else 0.0)  # τ − τ_D with MTND's damping
+        tl.holds(c, ortho(d.J, d.M @ tau), 1e-7, "M (τ − τ_D) ⊥ null(J) with τ_D = −D M q̇" if damped else
+                 "M τ ⊥ null(J) with τ = M q̈ + n (q̈ minimizes ‖τ‖ among task-consistent accelerations)")
 
     return per_case(ctx, _problem_cases(ctx, args_of), _problem_calls(path, not ctx.oracle), judge)
-
-
-def _tau(d, x, a):
-    return d.M @ x + d.n
-
-
-def _tau_minus_damping(d, x, a):
-    return d.M @ x + d.n + a[2] @ d.M @ d.qd
 
 
 # ============================================================ ex07_mtnd (3.23)-(3.26)
@@ -291,10 +278,6 @@ def _c72(ctx):
     return per_case(ctx, cases, calls_of, judge)
 
 
-def _mtnd_args(rob, dyn, xdd, rng):
-    return (dyn, xdd, I.diag(rng, rob.dof, 2.0, 10.0))
-
-
 # ============================================================ ex08_mbp (3.13)-(3.22), ex09_mbpd (3.27)
 def _mbp_args(rob, dyn, xdd, rng, damped=False):
     T = float(rng.choice([0.01, 0.1]) * rng.uniform(0.8, 1.2))
@@ -304,10 +287,6 @@ def _mbp_args(rob, dyn, xdd, rng, damped=False):
     if damped:
         return (dyn, plus, xdd, xdd1, T, I.diag(rng, rob.dof, 2.0, 10.0), I.diag(rng, rob.dof, 2.0, 10.0), wk, wk1)
     return (dyn, plus, xdd, xdd1, T, wk, wk1)
-
-
-def _mbpd_args(rob, dyn, xdd, rng):
-    return _mbp_args(rob, dyn, xdd, rng, damped=True)
 
 
 def _preview_property(ctx, path, args_of, damped):
@@ -532,35 +511,35 @@ def _c89(ctx):
 
 
 # -- the three checks of each problem function of ex06-ex09 -------------------------------------------
-def _problem_checks(step, fn, functions, args_of, judge_property, numbers, titles) -> None:
+def _problem_checks(step, fn, functions, args_of, judge_property, damped, numbers, titles) -> None:
     """(Q, r, A, b) equal to the reference's; lq_solve on them gives the reference q̈
-    (:func:`_problem_solution`); and ``judge_property(ctx, path, args_of)``, the properties."""
+    (:func:`_problem_solution`); and ``judge_property(ctx, path, args_of, damped)``, the properties."""
     path = f"{step}.{fn}"
     numeric(numbers[0], step, titles[0], functions,
             lambda ctx: [(lab, a) for lab, _, _, a in _problem_cases(ctx, args_of)], TOL, weight=2, names=PROBLEM)
     check(numbers[1], step, titles[1], functions)(lambda ctx: _problem_solution(ctx, path, args_of))
     check(numbers[2], step, titles[2], functions, weight=2, kind="property")(
-        lambda ctx: judge_property(ctx, path, args_of))
+        lambda ctx: judge_property(ctx, path, args_of, damped))
 
 
 for _row in (
-    ("ex06_mtn", "mtn_problem", "mtn_problem", _mtn_args,
-     lambda ctx, path, args_of: _task_and_torque(ctx, path, args_of, _tau), ("6.3", "6.4", "6.5"),
+    ("ex06_mtn", "mtn_problem", "mtn_problem", lambda rob, dyn, xdd, rng: (dyn, xdd), _task_and_torque, False,
+     ("6.3", "6.4", "6.5"),
      ("mtn_problem equals Q = M², r = M n, A = J, b = ẍ − h (3.11)",
       "lq_solve on your MTN problem gives the reference q̈",
       "MTN: the minimizer meets J q̈ + h = ẍ and has M τ ⊥ null(J) (min ‖τ‖, (3.10))")),
-    ("ex07_mtnd", "mtnd_problem", ("mtnd_problem", "damping_torque"), _mtnd_args,
-     lambda ctx, path, args_of: _task_and_torque(ctx, path, args_of, _tau_minus_damping), ("7.3", "7.4", "7.5"),
+    ("ex07_mtnd", "mtnd_problem", ("mtnd_problem", "damping_torque"),
+     lambda rob, dyn, xdd, rng: (dyn, xdd, I.diag(rng, rob.dof, 2.0, 10.0)), _task_and_torque, True,
+     ("7.3", "7.4", "7.5"),
      ("mtnd_problem equals Q = M², r = M((S + D M)q̇ + g), A = J, b = ẍ − h (3.26)",
       "lq_solve on your MTND problem gives the reference q̈",
       "MTND: the minimizer meets the task and has M(τ − τ_D) ⊥ null(J) (min ‖τ − τ_D‖, (3.25))")),
-    ("ex08_mbp", "mbp_problem", "mbp_problem", _mbp_args,
-     lambda ctx, path, args_of: _preview_property(ctx, path, args_of, damped=False), ("8.1", "8.2", "8.3"),
+    ("ex08_mbp", "mbp_problem", "mbp_problem", _mbp_args, _preview_property, False, ("8.1", "8.2", "8.3"),
      ("mbp_problem equals Q, r of (3.19) and A, b of (3.21)",
       "lq_solve on your MBP problem gives the reference (q̈_k, q̈_k+1) (3.22)",
       "MBP: ½zᵀQz + rᵀz is the previewed torque cost H2 and A z = b the two task rows (3.17)")),
-    ("ex09_mbpd", "mbpd_problem", "mbpd_problem", _mbpd_args,
-     lambda ctx, path, args_of: _preview_property(ctx, path, args_of, damped=True), ("9.1", "9.2", "9.3"),
+    ("ex09_mbpd", "mbpd_problem", "mbpd_problem", functools.partial(_mbp_args, damped=True), _preview_property, True,
+     ("9.1", "9.2", "9.3"),
      ("mbpd_problem equals (3.19)/(3.21) with S → S + D M (3.27)",
       "lq_solve on your MBPD problem gives the reference (q̈_k, q̈_k+1)",
       "MBPD: ½zᵀQz + rᵀz is the damped previewed cost H4 and A z = b the task rows (3.27)")),

@@ -11,13 +11,13 @@ differs, never by how much. ``ctx.oracle`` is :mod:`labkit.grading.oracles` wher
 """
 from __future__ import annotations
 
-import hashlib
 import math
 from dataclasses import dataclass, field
 from typing import Callable, Optional
 
 import numpy as np
 
+from labkit.grading.inputs import seeded
 from labkit.grading.runner import Outcome
 from labkit.registry import Registry
 from labkit.sandbox.child import NO_INPUT, Use  # noqa: F401  (Use: checks feed one answer to another call)
@@ -137,8 +137,7 @@ class Context:
         """The generator of the current check (and ``key``): practice inputs are the same on every
         run and machine; hidden ones change with the seed."""
         base = "practice" if self.inputs == "practice" else f"hidden:{self.seed}"
-        h = hashlib.sha256(f"labkit-grade|{base}|{self.number}|{key}".encode()).digest()
-        return np.random.default_rng(int.from_bytes(h[:8], "little"))
+        return seeded("labkit-grade", base, self.number, key)
 
     def compute(self, fn: Callable, refuse_ok: bool = False):
         """A reference value: ``fn(ref)`` with the reference implementation, or its stored
@@ -513,23 +512,18 @@ def per_case(ctx: Context, cases, calls_of, judge_case) -> Plan:
     case's first call), judged case by case with ``judge_case(tally, calls, outs, *case)`` (the
     outcomes of that case's calls; a case of one :class:`Call` is judged as
     ``judge_case(tally, call, out, *case)``)."""
-    cases = list(cases)
-    made = [g if isinstance(g, Call) else list(g) for g in (calls_of(*case) for case in cases)]
-    single = [isinstance(g, Call) for g in made]
-    flat: list = []
-    for g, one in zip(made, single):
-        flat += [_rebased(c, len(flat)) for c in ([g] if one else g)]
+    cases, flat, groups = list(cases), [], []
+    for case in cases:
+        g = calls_of(*case)
+        one = isinstance(g, Call)
+        g = [g] if one else list(g)
+        groups.append((len(flat), len(g), one))
+        flat += [_rebased(c, len(flat)) for c in g]
 
     def each(tl, outs):
-        k = 0
-        for case, g, one in zip(cases, made, single):
-            n = 1 if one else len(g)
+        for case, (k, n, one) in zip(cases, groups):
             cs, os_ = flat[k:k + n], outs[k:k + n]
-            if one:
-                judge_case(tl, cs[0], os_[0], *case)
-            else:
-                judge_case(tl, cs, os_, *case)
-            k += n
+            judge_case(tl, *((cs[0], os_[0]) if one else (cs, os_)), *case)
 
     return judged(ctx, flat, each)
 

@@ -8,6 +8,8 @@ distributions, so stored answers for the practice inputs are worth nothing.
 """
 from __future__ import annotations
 
+import hashlib
+
 import numpy as np
 
 from labkit.model.robot import load
@@ -17,6 +19,11 @@ CH3_ROBOTS = ("planar3r-hs", "ur10", "lwr4")
 
 
 robot = load  # a robot by its name
+
+
+def seeded(*key) -> np.random.Generator:
+    """The generator of ``key`` (its parts joined by "|"): the same on every run and machine."""
+    return np.random.default_rng(int.from_bytes(hashlib.sha256("|".join(map(str, key)).encode()).digest()[:8], "little"))
 
 
 def config(rob, rng, spread: float = 0.35, min_sv: float = 0.08, max_cond: float = 60.0) -> np.ndarray:

@@ -33,16 +33,14 @@ from pathlib import Path
 
 import numpy as np
 
+from labkit.grading.inputs import seeded
+
 FORMAT = 2
 #: where the handout keeps the practice data (package data of labkit.grading)
 DATA_FILE = Path(__file__).with_name("practice.json")
 #: the grid levels: cells of 2^-L of a value's scale, from about 1e-3 to 1e-12 (the checks'
 #: tolerances lie between); a tolerance outside is judged at the nearest level
 LEVELS = range(10, 41)
-
-
-def _rng(*key) -> np.random.Generator:
-    return np.random.default_rng(int.from_bytes(hashlib.sha256("|".join(map(str, key)).encode()).digest()[:8], "little"))
 
 
 def level(tol: float) -> int:
@@ -59,7 +57,7 @@ class Commitment:
         self.exps = np.broadcast_to(np.asarray(exps, float), (n,))
         self.offsets = np.asarray(offsets, float)
         self.hashes = {int(k): v for k, v in hashes.items()}
-        self.shift = _rng(salt, "shift").uniform(0.0, 2.0 ** -LEVELS[0], n)  # where each grid starts
+        self.shift = seeded(salt, "shift").uniform(0.0, 2.0 ** -LEVELS[0], n)  # where each grid starts
 
     @classmethod
     def of(cls, y, salt: str, per_entry: bool = False) -> "Commitment":

@@ -229,10 +229,7 @@ def student(out, force: bool = False) -> dict:
     src = _source_root()
     out = _claim_out(Path(out), force, "folder")
     with outputs.allow_overwrite(force), outputs.writing(out, folder=True) as tmp:
-        shutil.copytree(src / "labkit", tmp / "labkit", ignore=_ignore(src))
-        shutil.copytree(src / "exercises", tmp / "exercises", ignore=_ignore(src))
-        shutil.copytree(src / "urdf", tmp / "urdf", ignore=_ignore(src))
-        for name in HANDOUT_FILES:
+        for name in ("labkit", "exercises", "urdf") + HANDOUT_FILES:
             p = src / name
             if p.is_dir():
                 shutil.copytree(p, tmp / name, ignore=_ignore(src))

@@ -86,7 +86,6 @@ class Worker:
         self.ns_id = None
         self.starts = 0
         self.broken = ""  # set when the child cannot start at all: later checks fail at once
-        self.printed = 0
 
     # -- start -----------------------------------------------------------------------------------
     def description(self) -> str:
@@ -147,32 +146,29 @@ class Worker:
         """Pass on what the child prints, up to LOG_LIMIT per start, as text a terminal shows
         but never acts on, every line marked with CHILD_MARK: a line the graded code prints
         ("labkit autograder: 75/75") cannot pass for one of the grader's in the staff log."""
-        self.printed = 0
         decode = codecs.getincrementaldecoder("utf-8")("replace").decode
-        partial = ""
-        try:
-            while not stopped.is_set():
-                try:
-                    r, _, _ = select.select([fd], [], [], 0.25)
-                    data = os.read(fd, 65536) if r else None
-                except (OSError, ValueError):
-                    return
-                if data == b"":
-                    return
-                if data is None or self.printed >= LOG_LIMIT:
-                    self.printed += len(data or b"")
-                    continue
-                *lines, partial = (partial + wire.printable(decode(data[:LOG_LIMIT - self.printed]))).split("\n")
-                self.printed += len(data)
-                if self.printed >= LOG_LIMIT:
-                    lines.append(partial)
-                    partial = ""
-                self._log("".join(f"{CHILD_MARK}{ln}\n" for ln in lines) + (
-                    f"[labkit grade: the graded code printed more than {LOG_LIMIT // 1024} kB; the rest is not "
-                    f"shown]\n" if self.printed >= LOG_LIMIT else ""))
-        finally:
-            if partial:
-                self._log(f"{CHILD_MARK}{partial}\n")
+        left, partial = LOG_LIMIT, ""
+        while not stopped.is_set():
+            try:
+                r, _, _ = select.select([fd], [], [], 0.25)
+                data = os.read(fd, 65536) if r else None
+            except (OSError, ValueError):
+                break
+            if data == b"":
+                break
+            if not data or left <= 0:
+                continue
+            *lines, partial = (partial + wire.printable(decode(data[:left]))).split("\n")
+            left -= len(data)
+            cut = left <= 0
+            if cut:
+                lines.append(partial)
+                partial = ""
+            self._log("".join(f"{CHILD_MARK}{ln}\n" for ln in lines) + (
+                f"[labkit grade: the graded code printed more than {LOG_LIMIT // 1024} kB; the rest is not "
+                f"shown]\n" if cut else ""))
+        if partial:
+            self._log(f"{CHILD_MARK}{partial}\n")
 
     def _log(self, text: str) -> None:
         try:
@@ -247,30 +243,24 @@ class Worker:
                 except BlockingIOError:
                     pass
 
-    def _ask(self, kind: str, payload, limit: list, timeout: float):
-        """(nonce, answer) to one request: the frame read within ``timeout`` (at most ``limit``
-        bytes and values), None when none came, _EOF, a _Refused, or _GONE (the child was gone)."""
-        nonce = secrets.token_hex(16)
+    def _request(self, kind: str, payload, limit: list, timeout: float, t_end: float, answer: str, said, other=""):
+        """(nonce, answer) to one request: a frame of kind ``answer`` of at most ``limit`` bytes and
+        values, within ``timeout`` and the grading's end ``t_end`` (a restart may not stretch the
+        whole grading); ``said(timeout, seconds)``: :meth:`_answer`'s messages, given the time
+        allowed and the time taken."""
+        self._ensure(t_end)
+        timeout = max(min(timeout, t_end - time.monotonic()), 0.0)
+        nonce, t0 = secrets.token_hex(16), time.monotonic()
         self.limit[:] = limit
-        t_end = time.monotonic() + max(timeout, 0.0)
         try:
             self._send((kind, nonce, payload), timeout)
+            msg = self._wait(t0 + timeout - time.monotonic())
         except TimeoutError:
-            return nonce, None  # the child stopped reading its requests: as good as no answer
+            msg = None  # the child stopped reading its requests: as good as no answer
         except (OSError, ValueError):
             self.close()
-            return nonce, _GONE
-        return nonce, self._wait(t_end - time.monotonic())
-
-    def _request(self, kind: str, payload, limit: list, timeout: float, t_end: float, answer: str, said, other=""):
-        """The answer (a frame of kind ``answer``) to one request, within ``timeout`` and the
-        grading's end ``t_end`` (a restart may not stretch the whole grading); ``said(timeout,
-        seconds)``: :meth:`_answer`'s messages, given the time allowed and the time taken."""
-        self._ensure(t_end)
-        timeout = min(timeout, t_end - time.monotonic())
-        t0 = time.monotonic()
-        nonce, msg = self._ask(kind, payload, limit, timeout)
-        return nonce, self._answer(msg, nonce, (answer,), said(max(timeout, 0), time.monotonic() - t0), other)
+            msg = _GONE
+        return nonce, self._answer(msg, nonce, (answer,), said(timeout, time.monotonic() - t0), other)
 
     def load(self, step: str, timeout: float, t_end: float = float("inf")):
         """Import one step file in the child within ``timeout`` and the grading's end ``t_end``:

@@ -29,8 +29,6 @@ OK, ERR = "ok", "err"
 PACKAGE = "labkit_submission"
 #: the error name of a call whose input (an earlier call's answer) is missing
 NO_INPUT = "MissingInput"
-#: the error name of a call the grader could not set up in the child (its bug, not the student's)
-GRADER_ERROR = "GraderError"
 #: modules a submission must not import, whatever the file system shows: the grader, the
 #: reference, and the compiled paths of ``--impl solutions``, which hand out the reference's
 #: functions (compiled and as ``py_func``): labkit.ch2.fast (ex01-ex04) and labkit.ch3.compiled (ex05-ex09)
@@ -342,14 +340,7 @@ def serve() -> None:
         for blob in calls:
             # each call unpickles its own copy: a function that mutates its inputs cannot change
             # the inputs of the next call (the parent judges against unmodified inputs)
-            try:
-                path, args, kwargs = pickle.loads(blob)
-            except Exception as e:  # noqa: BLE001 — the grader's own inputs do not load here: its bug
-                values.append(_FAILED)
-                out.append([ERR, GRADER_ERROR, _text(lambda e=e: f"the grader could not pass the inputs to your function "
-                                                             f"({type(e).__name__}: {e}); please report this"),
-                            "", [], False])
-                continue
+            path, args, kwargs = pickle.loads(blob)
             value, item = run_call(sub, path, args, kwargs, values)
             values.append(value)
             out.append(item)

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import ctypes
 import ctypes.util
+import functools
 import json
 import os
 import resource
@@ -131,36 +132,34 @@ class Plan:
 
 
 # -- the parent side: what this machine allows ------------------------------------------------------
-_PROBED: dict = {}
-
-
 def _which(name: str) -> str:
     return shutil.which(name, path="/usr/bin:/bin:/usr/sbin:/sbin") or shutil.which(name) or ""
 
 
-def probe() -> str:
-    """The strongest isolation mode available to this process (cached)."""
-    if "mode" in _PROBED:
-        return _PROBED["mode"]
-    mode = "plain"
+@functools.cache
+def _probed() -> tuple:
+    """(mode, whether unshare --net --ipc works in it), found once a process."""
     unshare, setpriv = _which("unshare"), _which("setpriv")
-    if sys.platform.startswith("linux") and unshare and setpriv:
-        args = [unshare, "--pid", "--fork", "--mount-proc", "--mount", "--propagation", "private", "true"]
-        if os.geteuid() == 0 and _ok(args) and sandbox_user() is not None:
-            mode = "root"
-        elif _ok([unshare, "--user", "--map-root-user"] + args[1:]):
-            mode = "userns"
-        if mode != "plain":
-            user = ["--user", "--map-root-user"] if mode == "userns" else []
-            _PROBED["net"] = _ok([unshare] + user + ["--net", "--ipc"] + args[1:])
-    _PROBED["mode"] = mode
-    return mode
+    if not (sys.platform.startswith("linux") and unshare and setpriv):
+        return "plain", False
+    args = [unshare, "--pid", "--fork", "--mount-proc", "--mount", "--propagation", "private", "true"]
+    if os.geteuid() == 0 and _ok(args) and sandbox_user() is not None:
+        user = []
+    elif _ok([unshare, "--user", "--map-root-user"] + args[1:]):
+        user = ["--user", "--map-root-user"]
+    else:
+        return "plain", False
+    return "userns" if user else "root", _ok([unshare] + user + ["--net", "--ipc"] + args[1:])
+
+
+def probe() -> str:
+    """The strongest isolation mode available to this process."""
+    return _probed()[0]
 
 
 def network_isolated() -> bool:
     """Whether the child gets network and IPC namespaces of its own here (root / userns modes only)."""
-    probe()
-    return bool(_PROBED.get("net"))
+    return _probed()[1]
 
 
 def _ok(argv) -> bool:
@@ -248,15 +247,11 @@ def _outermost(paths) -> list:
 
 
 # -- the launcher: runs as PID 1 of the namespace (or as a subreaper), never runs student code ------
-_libc = None
-
-
+@functools.cache
 def _lib():
-    global _libc
-    if _libc is None:
-        _libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
-        _libc.mount.argtypes = [ctypes.c_char_p, ctypes.c_char_p, ctypes.c_char_p, ctypes.c_ulong, ctypes.c_char_p]
-    return _libc
+    libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+    libc.mount.argtypes = [ctypes.c_char_p, ctypes.c_char_p, ctypes.c_char_p, ctypes.c_ulong, ctypes.c_char_p]
+    return libc
 
 
 MS_RDONLY, MS_NOSUID, MS_NODEV, MS_NOEXEC, MS_REMOUNT, MS_BIND, MS_REC = 1, 2, 4, 8, 32, 4096, 16384
@@ -283,6 +278,7 @@ def _log(msg: str) -> None:
 
 
 def _bind_ro(src: str, dst: str) -> None:
+    _makedirs(dst)
     _mount(src, dst, None, MS_BIND | MS_REC)
     _mount("", dst, None, MS_REMOUNT | MS_BIND | MS_RDONLY | MS_NOSUID | MS_NODEV)
 
@@ -302,11 +298,9 @@ def _isolate(cfg: dict) -> str:
         if os.path.islink(d):
             os.symlink(os.readlink(d), new + d)
         elif os.path.isdir(d):
-            _makedirs(new + d)
             _bind_ro(d, new + d)
     for d in cfg["reads"]:
         if os.path.isdir(d) and not os.path.exists(new + d):
-            _makedirs(new + d)
             _bind_ro(d, new + d)
     _makedirs(new + "/dev")
     for dev in DEVICES:

@@ -205,12 +205,10 @@ def _decode_numpy(t: dict, tag: str):
     code = _field(t, "dtype", str)
     if not _DTYPE.fullmatch(code):
         raise WireError(f"dtype {code[:20]!r} is not a numeric dtype")
-    try:
+    try:  # the pattern admits plain numeric dtypes only (no fields, no sub-arrays)
         dt = np.dtype(code)
     except TypeError:
         raise WireError(f"dtype {code!r} is not known to numpy") from None
-    if dt.kind not in _NUMERIC or dt.fields is not None or dt.subdtype is not None:
-        raise WireError(f"dtype {code!r} is not a numeric dtype")
     raw = _b64(t)
     if tag == "npscalar":
         if len(raw) != dt.itemsize:
