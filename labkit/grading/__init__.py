@@ -246,18 +246,14 @@ def hidden_paths(extra=()) -> list:
     the tests and the git history (both hold solution code), plus ``extra``."""
     from labkit import jit
 
-    out = [os.path.dirname(os.path.abspath(__file__))]
-    fast = Path(__file__).resolve().parents[1] / "ch2" / "fast"
-    for folder in (fast, jit.cache_root()):
-        if folder.is_dir():
-            out.append(str(folder))
+    # a path that does not exist is left out where the child's root is built (launch.plan)
+    out = [os.path.dirname(os.path.abspath(__file__)), str(Path(__file__).resolve().parents[1] / "ch2" / "fast"),
+           str(jit.cache_root())]
     if available("solutions"):
         out.append(package_folder("solutions"))
     root = Path(__file__).resolve().parents[2]
     if (root / "pyproject.toml").is_file() and (root / "labkit").is_dir():
-        for name in ("solutions", "tests", ".git"):
-            if (root / name).exists():
-                out.append(str(root / name))
+        out += [str(root / name) for name in ("solutions", "tests", ".git")]
         git = root / ".git"
         if git.is_file():  # a worktree: the history lives in the main checkout's .git
             try:
@@ -302,7 +298,7 @@ def make_context(inputs: str, seed: str = "", reference: str = "solutions") -> C
     try:  # the grader's own math, where installed (a student handout has none)
         from labkit.grading import oracles
     except ImportError:
-        oracles = None  # type: ignore[assignment]
+        oracles = None
     return Context(inputs, seed=seed, ref=ref, store=None if ref is not None else practice_data.load(), oracle=oracles)
 
 

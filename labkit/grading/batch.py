@@ -1,13 +1,8 @@
-"""Batch grading: every submission of a folder (sub-folders or zips) graded in parallel, one
-results.json each and a CSV gradebook, one row a submission, one column a step plus the total;
-for the class challenge (``challenge``), the rows ranked by the challenge's score, with t_f per path.
-
-Each submission is graded by its own ``python -m labkit.grading.batch one`` process (whatever
-breaks there, even the grader's own process, costs that submission only), run by a pool of
-local threads (``workers``) or as tasks of a Dask cluster (``scheduler``, the ``labkit[cluster]``
-extra; the workers must see the submissions folder). Hidden inputs are seeded per submission
-from the batch seed and the submission's content, recorded in its results and in the gradebook,
-so one submission can be regraded alone with ``labkit grade --inputs hidden --seed SEED``.
+"""Batch grading (docs/grading.md, "Batch grading and the gradebook"): every submission of a
+folder graded in its own ``python -m labkit.grading.batch one`` process (whatever breaks there
+costs that submission only), on local threads or as tasks of a Dask cluster, one results.json
+each and a CSV gradebook; hidden inputs seeded per submission from the batch seed and its content
+(the class challenge: one seed for all, the rows ranked by its score).
 """
 from __future__ import annotations
 

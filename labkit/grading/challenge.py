@@ -1,27 +1,14 @@
-"""The class challenge (``labkit grade --challenge``): a student's own joint-path method
-(``challenge.py``, :mod:`labkit.ch2.challenge`) run on paths drawn per run, timed by TOPP under
-the torque and velocity bounds (2.4)-(2.8), executed on the PyBullet plant under Table 2.8's
-controller, and ranked by the fastest feasible motion.
+"""The class challenge (``labkit grade --challenge``, docs/grading.md "The class challenge"): a
+student's own joint-path method (``challenge.py``, :mod:`labkit.ch2.challenge`) run on paths
+drawn per run, timed by TOPP under the bounds (2.4)-(2.8), played on the PyBullet plant under
+Table 2.8's controller, and ranked by the fastest feasible motion.
 
-Per path (a :class:`Case`: robot, q0, Cartesian path), the student's joint path is integrated in
-the sandboxed child (the method is called thousands of times: the child's driver
-``labkit:challenge`` runs labkit's integrator around it, under the per-path timeout and the
-grading's deadline); everything after runs here, in the parent, on the returned samples only
-(:func:`judge`): the joint path must start at q0, keep the task point on x(s) ((2.9), within
-:data:`labkit.ch2.plan.TRACKING_TOL`), stay inside the joint ranges and away from singularities
-(σ_min(J) ≥ ``min_singular_value``); TOPP must time it within the bounds; played on the plant it
-must neither stop at a joint's range nor diverge, and follow the planned motion within
-``max_path_error``. A path that fails any of these scores nothing and says why in one line.
-
-The score of a feasible path is t_f of the baseline (PGV at δ = 0, (2.11), the baseline of
-``exercises/challenge.py``) over the student's t_f: 1 is the baseline, more is faster; the
-leaderboard (results.json's ``leaderboard``) gives the summed score, the total t_f and t_f per path.
-The baseline is computed here with the reference solutions through the same pipeline (the PGV
-record at δ = 0); a student handout, which has no reference, reads the practice paths and their
-baselines from its practice data (:func:`practice_data`).
-
-The paths, robots and number of paths per run are the instructor's TOML file
-(:data:`DEFAULT_FILE`; :func:`load_config` checks it).
+The child integrates the student's joint path (its driver ``labkit:challenge``, under the
+per-path timeout and the grading's deadline) and returns the samples only; :func:`judge` makes
+every check that scores here, in the parent. A feasible path scores the baseline's t_f (PGV at
+δ = 0, (2.11), computed with the reference or read from a handout's practice data) over the
+student's; the paths and their number are the instructor's TOML (:data:`DEFAULT_FILE`,
+:func:`load_config`).
 
 Example:
     >>> cfg = load_config()
@@ -172,6 +159,10 @@ class Case:
     @classmethod
     def from_dict(cls, d: dict) -> "Case":
         return cls(d["label"], d["robot"], tuple(float(x) for x in d["q0"]), dict(d["spec"]))
+
+
+def _rng(base: str, k: int, attempt: int) -> np.random.Generator:
+    return seeded("labkit-challenge", base, k, attempt)
 
 
 def draw(config: Config, k: int, rng: np.random.Generator, family: Optional[int] = None) -> Case:
@@ -333,7 +324,7 @@ def cases(config: Config, base: str, ref, progress: Optional[Callable] = None) -
         found = None
         # path k's own family first; should it give nothing in MAX_DRAWS, the next ones (a run never fails for it)
         for attempt in range(MAX_DRAWS * F):
-            case = draw(config, k, seeded("labkit-challenge", base, k, attempt), family=k + attempt // MAX_DRAWS)
+            case = draw(config, k, _rng(base, k, attempt), family=k + attempt // MAX_DRAWS)
             try:
                 run = method_run(ref, *BASELINE, case, config)
             except LabkitError:

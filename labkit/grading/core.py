@@ -84,15 +84,14 @@ class Check:
 CHECKS: Registry[Check] = Registry("check")
 
 
-def check(number: str, step: str, title: str, functions, weight: int = 1, kind: str = "numeric",
-          visibility: Optional[str] = None):
+def check(number: str, step: str, title: str, functions, weight: int = 1, kind: str = "numeric"):
     """Register ``build(ctx) -> Plan`` as a graded check."""
     if isinstance(functions, str):
         functions = (functions,)
     functions = tuple(f if "." in f else f"{step}.{f}" for f in functions)
 
     def deco(build):
-        CHECKS.add(number, Check(number, step, title, int(weight), functions, kind, build, visibility))
+        CHECKS.add(number, Check(number, step, title, int(weight), functions, kind, build))
         return build
 
     return deco
@@ -439,8 +438,7 @@ class Tally:
     """Collects the worst error of a check so the pass note can show it; on hidden inputs its
     failure messages say what differs, not by how much."""
 
-    def __init__(self, ctx: Optional[Context] = None):
-        self.ctx = ctx
+    def __init__(self):
         self.worst = 0.0
         self.pending: list = []  # stored scalar references: judged together in finish()
 
@@ -500,7 +498,7 @@ def judged(ctx: Context, calls, each) -> Plan:
     """Plan: ``each(tally, outs)`` judges the outcomes of ``calls`` (raising :class:`Fail`); the
     pass note is the tally's worst error."""
     def judge(outs):
-        tl = Tally(ctx)
+        tl = Tally()
         each(tl, outs)
         return tl.note()
 

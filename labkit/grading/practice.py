@@ -1,21 +1,12 @@
 """Practice data: the reference values of the practice inputs, for a student handout that ships
-no reference solutions, stored so that an answer passes only by being the value, within the
-check's tolerance.
+no reference solutions, each stored as a fuzzy commitment (docs/grading.md, "What the practice
+data protect"): an answer passes only by being the value, within the check's tolerance.
 
-Each reference value y (n numbers) is kept as a fuzzy commitment. Its scale is the power of two
-2^e above its largest entry; each entry x = y/2^e lies in a grid of cells of width 2^-L, the
-grids of the levels L = 10 ... 40 nested in one another, each entry's grids placed so that x is
-the middle of its cell at every level; stored are where the grids lie (within the coarsest cell)
-and, per level, a keyed hash of the cell numbers. An answer z has the same cell numbers at level L exactly when
-every entry is within 2^-(L+1)·2^e of y's, so the hash at the level of a check's tolerance says
-whether the answer is within it (up to a factor of four), with no cell border to fall across.
-What the data give away: y's order of magnitude and, per entry, its digits below the coarsest
-cell (2^-10 of the scale); the rest is behind the hashes. A check's scalar references are
-committed together (one scalar alone would be a search of 2^11 cells).
-
-:func:`build` computes the data with the reference solutions on the practice inputs (what
-``labkit release --student`` ships as ``labkit/grading/practice.json``); :func:`load` reads
-them; :class:`Sketched` stands for one stored value in a check.
+Per value y: its scale 2^e (the power of two above its largest entry), where each entry's nested
+grids of cells of 2^-L of the scale (L in :data:`LEVELS`) lie, so that y is the middle of its cell
+at every level, and per level a keyed hash of the cell numbers. :func:`build` computes the data
+with the reference on the practice inputs (``labkit/grading/practice.json`` of a handout),
+:func:`load` reads them, :class:`Sketched` stands for one stored value in a check.
 
 Example:
     >>> y = np.array([[1.0, 2.0], [3.0, -4.0]])

@@ -1,13 +1,10 @@
-"""What an instructor hands out (docs/grading.md, 'The handout' and 'The autograder').
-
-:func:`student` writes the handout folder: labkit without ``solutions/``, the oracles, this module,
-the autograder entry and the compiled paths; ``exercises/``, the students' own README
-(``docs/handout.md``), the docs a student reads and the examples, the lab book, the practice data
-(:mod:`labkit.grading.practice`) and ``tests/test_exercises.py`` (the practice checks as pytest
-tests). :func:`autograder` writes Gradescope's zip: ``setup.sh``,
-``run_autograder`` (:mod:`labkit.grading.autograder`), labkit's wheel, ``constraints.txt`` and
-``labkit-autograder.json`` (visibility, limits, the secret salt of the hidden inputs);
-``AUTOGRADER_ROOT`` and ``LABKIT_PYTHON`` move it for a local test.
+"""What an instructor hands out (docs/grading.md, "The student handout" and "The Gradescope
+autograder"): :func:`student` writes the handout folder (labkit without the reference, the
+oracles, this module, the autograder entry and the compiled paths; exercises, the students' own
+README, their docs, the lab book, the practice data and the practice checks as pytest tests);
+:func:`autograder` writes Gradescope's zip (``setup.sh``, ``run_autograder``, labkit's wheel,
+``constraints.txt``, ``labkit-autograder.json``); ``AUTOGRADER_ROOT`` and ``LABKIT_PYTHON`` move
+it for a local test.
 """
 from __future__ import annotations
 

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from labkit.errors import InputError
 
-#: the largest report: every output is cut to fit (55 checks, twice, at most a few kB each)
+#: the largest report: every check twice (practice feedback and hidden), each output cut to MAX_OUTPUT
 RESERVE = 1 * 2**20
 #: one test's output at most
 MAX_OUTPUT = 4000

@@ -84,23 +84,11 @@ class Worker:
         self.stopped = None
         self.threads: list = []
         self.ns_id = None
-        self.starts = 0
-        self.broken = ""  # set when the child cannot start at all: later checks fail at once
 
     # -- start -----------------------------------------------------------------------------------
     def description(self) -> str:
         stage = tempfile.gettempdir()
         return launch.plan(stage, self.mode, self.hide, self.limits).describe()
-
-    def _start(self, timeout: float):
-        if self.broken:
-            raise BatchFailure(self.broken)
-        try:
-            self._spawn(timeout)
-        except BatchFailure as e:
-            if "did not start" not in str(e) or timeout >= START_TIMEOUT:
-                self.broken = str(e)  # later checks fail at once, with the same reason
-            raise
 
     def _spawn(self, timeout: float):
         stage = tempfile.mkdtemp(prefix="labkit-sandbox-")
@@ -114,7 +102,6 @@ class Worker:
         except BaseException:
             shutil.rmtree(stage, ignore_errors=True)  # close() removes it once a child runs in it
             raise
-        self.starts += 1
         self.ns_id = None
         # bounded: a child flooding frames blocks on its pipe instead of filling the parent's memory
         self.answers = queue.Queue(maxsize=4)
@@ -219,7 +206,7 @@ class Worker:
             self.close()
         if not self.alive():
             self.close()
-            self._start(START_TIMEOUT if t_end == float("inf") else max(t_end - time.monotonic(), 0.0))
+            self._spawn(START_TIMEOUT if t_end == float("inf") else max(t_end - time.monotonic(), 0.0))
 
     # -- requests --------------------------------------------------------------------------------
     def _send(self, obj, timeout: float) -> None:

@@ -214,12 +214,9 @@ def _raised_inside(e: BaseException, fn, sub: Submission) -> bool:
     if not isinstance(fn, types.FunctionType) or code is None or not sub.is_student_file(code.co_filename):
         return False
     tb = e.__traceback__
-    seen = 0
-    while tb is not None and seen < 10_000:
-        if tb.tb_frame.f_code is code:
-            return True
-        tb, seen = tb.tb_next, seen + 1
-    return False
+    while tb is not None and tb.tb_frame.f_code is not code:
+        tb = tb.tb_next
+    return tb is not None
 
 
 def _error_item(e: BaseException, sub: Submission, own: bool) -> list:
@@ -275,8 +272,6 @@ def _load_answer(sub: Submission, step: str) -> dict:
         sub.module(step)
         return {"ok": True}
     except BaseException as e:  # noqa: BLE001 — SyntaxError, SystemExit, anything at import
-        if isinstance(e, ModuleNotFoundError) and getattr(e, "name", None) == f"{PACKAGE}.{step}":
-            return {"ok": False, "error": "missing", "message": f"there is no {step}.py in the submission"}
         if isinstance(e, SyntaxError):
             line = f" at line {e.lineno}" if e.lineno else ""
             bad = os.path.basename(e.filename) if e.filename else f"{step}.py"

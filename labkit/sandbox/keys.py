@@ -1,11 +1,9 @@
-"""The kernel's keyrings (keyrings(7)), a store outside the file system: the child would read the
-keys of the session keyring it inherits from the grader (through fork, exec and the uid drop),
-and the user, user-session and persistent keyrings belong to its uid, not to it, so what one
-grading leaves there the next one reads. :func:`fresh_session` joins a new anonymous session
-keyring; :func:`refuse` installs a seccomp filter that makes ``add_key``, ``request_key`` and
-``keyctl`` (and every system call of another ABI) fail with ENOSYS for the child and all it
-starts, as Docker's default profile does. The launcher calls both before the child's interpreter
-starts. Without seccomp filters only the fresh session keyring remains.
+"""The kernel's keyrings (keyrings(7)), a store outside the file system: the child inherits the
+grader's session keyring, and the user keyrings belong to its uid, so what one grading leaves
+there the next one reads. :func:`fresh_session` joins a new anonymous session keyring;
+:func:`refuse` installs a seccomp filter that makes ``add_key``, ``request_key`` and ``keyctl``
+(and every system call of another ABI) fail with ENOSYS for the child and all it starts. The
+launcher calls both before the child's interpreter starts.
 """
 from __future__ import annotations
 

@@ -1,21 +1,17 @@
-"""How the grader's child is started: as isolated as this machine allows (:func:`probe`).
+"""How the grader's child is started: as isolated as this machine allows (:func:`probe`; docs/grading.md,
+"How graded code runs").
 
-* ``root`` (labkit runs as root, as on Gradescope): ``unshare --pid --fork --mount-proc -m --net
-  --ipc`` starts :func:`main` as PID 1 of new PID, mount, network and IPC namespaces (no TCP to
-  the machine's services such as a Dask scheduler, no abstract Unix sockets or shared memory, no
-  talk with another grading's child). It builds a root on a size-limited tmpfs holding only the
-  system folders, the interpreter's prefix, the child's import folders and labkit, bind-mounted
-  read-only, with the grader and the reference covered; a fresh ``/proc``, a few devices, ``/tmp``
-  and the working folder. It chroots there and starts the child as the sandbox user (``setpriv``,
-  no capabilities, ``env -i``), in a session keyring of its own with the keyring calls refused
-  (:mod:`labkit.sandbox.keys`). PID 1's exit kills every process left in the namespace.
-* ``userns`` (an ordinary user with user namespaces): the same in a user namespace; the child keeps
-  the user's uid.
+* ``root`` (as on Gradescope): ``unshare`` starts :func:`main` as PID 1 of new PID, mount, network
+  and IPC namespaces; it builds a root on a size-limited tmpfs of read-only binds (the system,
+  Python, the child's import folders, labkit) with the grader and the reference covered, chroots
+  there and starts the child as the sandbox user (``setpriv``, no capabilities, ``env -i``, a
+  keyring of its own: :mod:`labkit.sandbox.keys`). PID 1's exit kills every process left.
+* ``userns`` (an ordinary user with user namespaces): the same in a user namespace, as the user.
 * ``plain``: its own session, the limits and the clean environment; :func:`main` is a subreaper
   that kills every descendant before it exits. Nothing is hidden from the child.
 
-The parent (:mod:`labkit.grading.runner`) builds a :class:`Plan` with :func:`plan`, runs
-:meth:`Plan.argv` with pipes and stops it by signalling PID 1.
+The parent (:mod:`labkit.grading.runner`) runs :meth:`Plan.argv` of :func:`plan` with pipes and
+stops it by signalling PID 1.
 """
 from __future__ import annotations
 
