@@ -276,6 +276,15 @@ def _quiet(fn, *args):
         return fn(*args)
 
 
+def _oracles():
+    """The grader's own math, where installed (a student handout has none)."""
+    try:
+        from labkit.grading import oracles
+    except ImportError:
+        return None
+    return oracles
+
+
 def make_context(inputs: str, seed: str = "", reference: str = "solutions") -> Context:
     """The context of a grading run: the reference where it is installed, else the practice data."""
     from labkit import impl as impl_mod
@@ -295,11 +304,7 @@ def make_context(inputs: str, seed: str = "", reference: str = "solutions") -> C
     if inputs == "hidden" and ref is None:
         raise InputError("--inputs hidden needs the reference solutions, which a student handout does not have; "
                          "grade on the practice inputs (--inputs practice)")
-    try:  # the grader's own math, where installed (a student handout has none)
-        from labkit.grading import oracles
-    except ImportError:
-        oracles = None
-    return Context(inputs, seed=seed, ref=ref, store=None if ref is not None else practice_data.load(), oracle=oracles)
+    return Context(inputs, seed=seed, ref=ref, store=None if ref is not None else practice_data.load(), oracle=_oracles())
 
 
 def _build(c: Check, ctx: Context):
