@@ -246,18 +246,14 @@ def hidden_paths(extra=()) -> list:
     the tests and the git history (both hold solution code), plus ``extra``."""
     from labkit import jit
 
-    out = [os.path.dirname(os.path.abspath(__file__))]
-    fast = Path(__file__).resolve().parents[1] / "ch2" / "fast"
-    for folder in (fast, jit.cache_root()):
-        if folder.is_dir():
-            out.append(str(folder))
+    # a path that does not exist is left out where the child's root is built (launch.plan)
+    out = [os.path.dirname(os.path.abspath(__file__)), str(Path(__file__).resolve().parents[1] / "ch2" / "fast"),
+           str(jit.cache_root())]
     if available("solutions"):
         out.append(package_folder("solutions"))
     root = Path(__file__).resolve().parents[2]
     if (root / "pyproject.toml").is_file() and (root / "labkit").is_dir():
-        for name in ("solutions", "tests", ".git"):
-            if (root / name).exists():
-                out.append(str(root / name))
+        out += [str(root / name) for name in ("solutions", "tests", ".git")]
         git = root / ".git"
         if git.is_file():  # a worktree: the history lives in the main checkout's .git
             try:
@@ -295,10 +291,8 @@ def make_context(inputs: str, seed: str = "", reference: str = "solutions") -> C
 
     if inputs not in INPUT_SETS:
         raise UnknownNameError("input set", inputs, INPUT_SETS)
-    ref = None
     if reference in PACKAGES:
-        if available(reference):
-            ref = impl_mod.load(reference)
+        ref = impl_mod.load(reference) if available(reference) else None
     else:
         ref = impl_mod.load(str(check_folder(reference)))
     if ref is not None:
@@ -310,8 +304,7 @@ def make_context(inputs: str, seed: str = "", reference: str = "solutions") -> C
     if inputs == "hidden" and ref is None:
         raise InputError("--inputs hidden needs the reference solutions, which a student handout does not have; "
                          "grade on the practice inputs (--inputs practice)")
-    store = None if ref is not None else practice_data.load()
-    return Context(inputs, seed=seed, ref=ref, store=store, oracle=_oracles())
+    return Context(inputs, seed=seed, ref=ref, store=None if ref is not None else practice_data.load(), oracle=_oracles())
 
 
 def _build(c: Check, ctx: Context):

@@ -1,16 +1,15 @@
-"""The kernel's keyrings (keyrings(7)), a store outside the file system: the child would read the
-keys of the session keyring it inherits from the grader (through fork, exec and the uid drop),
-and the user, user-session and persistent keyrings belong to its uid, not to it, so what one
-grading leaves there the next one reads. :func:`fresh_session` joins a new anonymous session
-keyring; :func:`refuse` installs a seccomp filter that makes ``add_key``, ``request_key`` and
-``keyctl`` (and every system call of another ABI) fail with ENOSYS for the child and all it
-starts, as Docker's default profile does. The launcher calls both before the child's interpreter
-starts. Without seccomp filters only the fresh session keyring remains.
+"""The kernel's keyrings (keyrings(7)), a store outside the file system: the child inherits the
+grader's session keyring, and the user keyrings belong to its uid, so what one grading leaves
+there the next one reads. :func:`fresh_session` joins a new anonymous session keyring;
+:func:`refuse` installs a seccomp filter that makes ``add_key``, ``request_key`` and ``keyctl``
+(and every system call of another ABI) fail with ENOSYS for the child and all it starts. The
+launcher calls both before the child's interpreter starts.
 """
 from __future__ import annotations
 
 import ctypes
 import errno
+import functools
 import os
 import platform
 import struct
@@ -29,19 +28,15 @@ SECCOMP_RET_ALLOW, SECCOMP_RET_ERRNO = 0x7FFF0000, 0x00050000
 _LD_W_ABS, _JEQ_K, _JGE_K, _RET_K = 0x20, 0x15, 0x35, 0x06
 _NR, _ARCH_OFFSET = 0, 4  # offsets in struct seccomp_data
 
-_libc = None
-
-
 class KeyringError(OSError):
     """A keyring system call, or installing the filter, failed (errno and what)."""
 
 
+@functools.cache
 def _lib():
-    global _libc
-    if _libc is None:
-        _libc = ctypes.CDLL(None, use_errno=True)
-        _libc.syscall.restype = ctypes.c_long
-    return _libc
+    libc = ctypes.CDLL(None, use_errno=True)
+    libc.syscall.restype = ctypes.c_long
+    return libc
 
 
 def _native():

@@ -1,26 +1,23 @@
-"""How the grader's child is started: as isolated as this machine allows (:func:`probe`).
+"""How the grader's child is started: as isolated as this machine allows (:func:`probe`; docs/grading.md,
+"How graded code runs").
 
-* ``root`` (labkit runs as root, as on Gradescope): ``unshare --pid --fork --mount-proc -m --net
-  --ipc`` starts :func:`main` as PID 1 of new PID, mount, network and IPC namespaces (no TCP to
-  the machine's services such as a Dask scheduler, no abstract Unix sockets or shared memory, no
-  talk with another grading's child). It builds a root on a size-limited tmpfs holding only the
-  system folders, the interpreter's prefix, the child's import folders and labkit, bind-mounted
-  read-only, with the grader and the reference covered; a fresh ``/proc``, a few devices, ``/tmp``
-  and the working folder. It chroots there and starts the child as the sandbox user (``setpriv``,
-  no capabilities, ``env -i``), in a session keyring of its own with the keyring calls refused
-  (:mod:`labkit.sandbox.keys`). PID 1's exit kills every process left in the namespace.
-* ``userns`` (an ordinary user with user namespaces): the same in a user namespace; the child keeps
-  the user's uid.
+* ``root`` (as on Gradescope): ``unshare`` starts :func:`main` as PID 1 of new PID, mount, network
+  and IPC namespaces; it builds a root on a size-limited tmpfs of read-only binds (the system,
+  Python, the child's import folders, labkit) with the grader and the reference covered, chroots
+  there and starts the child as the sandbox user (``setpriv``, no capabilities, ``env -i``, a
+  keyring of its own: :mod:`labkit.sandbox.keys`). PID 1's exit kills every process left.
+* ``userns`` (an ordinary user with user namespaces): the same in a user namespace, as the user.
 * ``plain``: its own session, the limits and the clean environment; :func:`main` is a subreaper
   that kills every descendant before it exits. Nothing is hidden from the child.
 
-The parent (:mod:`labkit.grading.runner`) builds a :class:`Plan` with :func:`plan`, runs
-:meth:`Plan.argv` with pipes and stops it by signalling PID 1.
+The parent (:mod:`labkit.grading.runner`) runs :meth:`Plan.argv` of :func:`plan` with pipes and
+stops it by signalling PID 1.
 """
 from __future__ import annotations
 
 import ctypes
 import ctypes.util
+import functools
 import json
 import os
 import resource
@@ -131,36 +128,34 @@ class Plan:
 
 
 # -- the parent side: what this machine allows ------------------------------------------------------
-_PROBED: dict = {}
-
-
 def _which(name: str) -> str:
     return shutil.which(name, path="/usr/bin:/bin:/usr/sbin:/sbin") or shutil.which(name) or ""
 
 
-def probe() -> str:
-    """The strongest isolation mode available to this process (cached)."""
-    if "mode" in _PROBED:
-        return _PROBED["mode"]
-    mode = "plain"
+@functools.cache
+def _probed() -> tuple:
+    """(mode, whether unshare --net --ipc works in it), found once a process."""
     unshare, setpriv = _which("unshare"), _which("setpriv")
-    if sys.platform.startswith("linux") and unshare and setpriv:
-        args = [unshare, "--pid", "--fork", "--mount-proc", "--mount", "--propagation", "private", "true"]
-        if os.geteuid() == 0 and _ok(args) and sandbox_user() is not None:
-            mode = "root"
-        elif _ok([unshare, "--user", "--map-root-user"] + args[1:]):
-            mode = "userns"
-        if mode != "plain":
-            user = ["--user", "--map-root-user"] if mode == "userns" else []
-            _PROBED["net"] = _ok([unshare] + user + ["--net", "--ipc"] + args[1:])
-    _PROBED["mode"] = mode
-    return mode
+    if not (sys.platform.startswith("linux") and unshare and setpriv):
+        return "plain", False
+    args = [unshare, "--pid", "--fork", "--mount-proc", "--mount", "--propagation", "private", "true"]
+    if os.geteuid() == 0 and _ok(args) and sandbox_user() is not None:
+        user = []
+    elif _ok([unshare, "--user", "--map-root-user"] + args[1:]):
+        user = ["--user", "--map-root-user"]
+    else:
+        return "plain", False
+    return "userns" if user else "root", _ok([unshare] + user + ["--net", "--ipc"] + args[1:])
+
+
+def probe() -> str:
+    """The strongest isolation mode available to this process."""
+    return _probed()[0]
 
 
 def network_isolated() -> bool:
     """Whether the child gets network and IPC namespaces of its own here (root / userns modes only)."""
-    probe()
-    return bool(_PROBED.get("net"))
+    return _probed()[1]
 
 
 def _ok(argv) -> bool:
@@ -248,15 +243,11 @@ def _outermost(paths) -> list:
 
 
 # -- the launcher: runs as PID 1 of the namespace (or as a subreaper), never runs student code ------
-_libc = None
-
-
+@functools.cache
 def _lib():
-    global _libc
-    if _libc is None:
-        _libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
-        _libc.mount.argtypes = [ctypes.c_char_p, ctypes.c_char_p, ctypes.c_char_p, ctypes.c_ulong, ctypes.c_char_p]
-    return _libc
+    libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+    libc.mount.argtypes = [ctypes.c_char_p, ctypes.c_char_p, ctypes.c_char_p, ctypes.c_ulong, ctypes.c_char_p]
+    return libc
 
 
 MS_RDONLY, MS_NOSUID, MS_NODEV, MS_NOEXEC, MS_REMOUNT, MS_BIND, MS_REC = 1, 2, 4, 8, 32, 4096, 16384
@@ -283,6 +274,7 @@ def _log(msg: str) -> None:
 
 
 def _bind_ro(src: str, dst: str) -> None:
+    _makedirs(dst)
     _mount(src, dst, None, MS_BIND | MS_REC)
     _mount("", dst, None, MS_REMOUNT | MS_BIND | MS_RDONLY | MS_NOSUID | MS_NODEV)
 
@@ -302,11 +294,9 @@ def _isolate(cfg: dict) -> str:
         if os.path.islink(d):
             os.symlink(os.readlink(d), new + d)
         elif os.path.isdir(d):
-            _makedirs(new + d)
             _bind_ro(d, new + d)
     for d in cfg["reads"]:
         if os.path.isdir(d) and not os.path.exists(new + d):
-            _makedirs(new + d)
             _bind_ro(d, new + d)
     _makedirs(new + "/dev")
     for dev in DEVICES:
