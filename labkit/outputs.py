@@ -100,6 +100,10 @@ _WORDS = {".png": ("figure", "figures"), ".json": ("result file", "result files"
           ".gif": ("animation", "animations"), ".mp4": ("animation", "animations"), ".html": ("page", "pages")}
 
 
+def _kind(mode: int) -> str:
+    return _KINDS.get(stat.S_IFMT(mode), "not a regular file")
+
+
 def _kinds(paths) -> str:
     """'2 figures', '1 result file and 1 animation'."""
     counts: dict = {}
@@ -269,12 +273,13 @@ class _Stage:
                 os.rmdir(target)
             os.replace(src, target)
 
-    def undo(self) -> None:
-        """The run failed: its new files removed, the replaced ones put back."""
-        for name in reversed(self.new):
+    def end(self, ok: bool) -> None:
+        """The staging folder removed; when the run failed, its new files first, the replaced ones
+        put back."""
+        for name in [] if ok else reversed(self.new):
             if not self.claims[name]["keep"] and _remove(self.folder / name):
                 _undone["removed"].append((self.folder / name, self.claims[name]["folder"]))
-        for name in self.replaced:
+        for name in [] if ok else self.replaced:
             target, old = self.folder / name, self.dir / "old" / name
             try:
                 if os.path.isdir(old) or os.path.isdir(target) and not os.path.islink(target):
@@ -308,7 +313,7 @@ class Session:
     def end(self, ok: bool) -> None:
         with shielded():
             for st in reversed(self.stages):
-                st.undo() if not ok else st.close()
+                st.end(ok)
             for d in reversed(self.made if not ok else []):
                 with contextlib.suppress(OSError):
                     os.rmdir(d)
@@ -370,7 +375,7 @@ def _make_folder(path: Path, shown) -> None:
         p = p.parent
     if not os.path.isdir(p):
         try:
-            kind = _KINDS.get(stat.S_IFMT(os.stat(p).st_mode), "not a regular file")
+            kind = _kind(os.stat(p).st_mode)
         except OSError as e:
             raise os_error(shown, e, "use the folder") from None
         raise _error(OutputError, shown, f"{shown}: {p} is {kind}, not a folder; give a folder name")
@@ -383,12 +388,16 @@ def _make_folder(path: Path, shown) -> None:
             _sessions[-1].made.append(d)
 
 
-def _check_space(key: Path, shown) -> None:
+def _staged(folder: Path, shown) -> _Stage:
+    """The current session's stage in ``folder`` (made with the folder where new), on a disk with room."""
+    _make_folder(folder, shown)
+    stage = _sessions[-1].stage(folder, shown)
     with contextlib.suppress(OSError):
-        st = os.statvfs(key)
+        st = os.statvfs(folder)
         if st.f_blocks and st.f_bavail * st.f_frsize < MIN_FREE_BYTES:
             raise _error(OutputError, shown, f"cannot write in {shown}: its disk is full ({st.f_bavail * st.f_frsize} "
                          f"bytes free); free some space or write elsewhere")
+    return stage
 
 
 def folder(path, what: str = "--out") -> Optional[Path]:
@@ -398,13 +407,9 @@ def folder(path, what: str = "--out") -> Optional[Path]:
         return None
     if not str(path).strip():
         raise _error(OutputError, what, f"{what} '': give a folder name")
-    p = Path(path)
-    key = Path(os.path.abspath(p))
-    with _run() as s:
-        _make_folder(key, p)
-        s.stage(key, p)
-        _check_space(key, p)
-    return p
+    with _run():
+        _staged(Path(os.path.abspath(path)), Path(path))
+    return Path(path)
 
 
 def _precious(key: Path) -> Optional[str]:
@@ -437,10 +442,9 @@ def _check_existing(p: Path, key: Path, mode: int, is_folder: bool) -> None:
                          f"or give another name")
         return
     elif is_folder or not stat.S_ISREG(mode):
-        kind = _KINDS.get(stat.S_IFMT(mode), "not a regular file")
-        raise _error(OutputError, p, f"{p} is {kind}, where labkit would write a folder; give another name" if is_folder
-                     else f"{p} is {kind}, where labkit would write a file; labkit writes regular files only, or "
-                          f"give another {where}")
+        raise _error(OutputError, p, f"{p} is {_kind(mode)}, where labkit would write a folder; give another name"
+                     if is_folder else f"{p} is {_kind(mode)}, where labkit would write a file; labkit writes regular "
+                                       f"files only, or give another {where}")
     if not _allow:
         raise _error(OverwriteError, p, f"{p} exists: rerun with --force to overwrite it, or give another {where}")
     if stat.S_ISREG(mode) and os.geteuid() != 0 and not os.access(key, os.W_OK):
@@ -470,8 +474,7 @@ def _claim(path, keep: bool, is_folder: bool) -> tuple:
         pass
     except OSError as e:
         raise os_error(p, e) from None
-    stage = _sessions[-1].stage(key.parent, p.parent)
-    _check_space(key.parent, p.parent)
+    stage = _staged(key.parent, p.parent)
     stage.claim(key.name, p)
     stage.claims[key.name] = {"keep": keep, "force": _allow, "folder": is_folder}
     return p, key, stage
@@ -510,22 +513,19 @@ def writing(path, keep: bool = False, folder: bool = False):
     """
     with _run():
         p, key, stage = _claim(path, keep, folder)
-        if folder:
-            try:
+        try:
+            if folder:
                 tmp = Path(tempfile.mkdtemp(prefix="folder-", dir=stage.dir))
                 os.chmod(tmp, 0o777 & ~_UMASK)  # mkdtemp makes it private; an output folder is as any other
                 (tmp / FOLDER_MARK).write_text(f"written by labkit {' '.join(sys.argv[1:])}\n"[:300],
                                                encoding="utf-8", errors="backslashreplace")
-            except OSError as e:
-                raise os_error(p, e, "create a folder beside") from None
-        else:  # with the suffix of the name (writers read the format from it), as readable as any output
-            try:
+            else:  # with the suffix of the name (writers read the format from it), as readable as any output
                 fd, name = tempfile.mkstemp(dir=stage.dir, prefix="part-", suffix=key.suffix)
                 os.fchmod(fd, 0o666 & ~_UMASK)
                 os.close(fd)
-            except OSError as e:
-                raise os_error(p, e) from None
-            tmp = Path(name)
+                tmp = Path(name)
+        except OSError as e:
+            raise os_error(p, e, "create a folder beside" if folder else "write") from None
         try:
             yield tmp
             if not folder:

@@ -120,6 +120,15 @@ def print_json(obj) -> None:
     sys.stdout.write(json.dumps(jsonable(obj), indent=2) + "\n")
 
 
+def print_rows(rows: list, as_json: bool, line) -> None:
+    """A listing (``--task list``, ``reproduce list``): the rows as JSON, or ``line(row)`` a row."""
+    if as_json:
+        print_json(rows)
+    else:
+        for r in rows:
+            console.print(line(r), highlight=False)
+
+
 def print_files(paths, word: str = "file") -> None:
     """One line a file a command wrote (``file: figs/a.png``), a path never broken."""
     for f in paths:

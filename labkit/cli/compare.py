@@ -54,7 +54,7 @@ def register(app):
     run_panel = f"{V.RUN}: the global optimum by direct collocation, then TOPP on its joint path"
 
     # the short help is set here: click ends it at the first ". ", which is inside "Fig. 2.3"
-    @app.command("compare", short_help="Thesis Fig. 2.3: the global optimum against the two-step methods.")
+    @app.command("compare", lists=_print_tasks, short_help="Thesis Fig. 2.3: the global optimum against the two-step methods.")
     def compare_cmd(
         robot: Optional[str] = V.opt("--robot", None, panel=task_panel),
         robot_file: Optional[Path] = V.opt("--robot-file", None, panel=task_panel),
@@ -98,16 +98,6 @@ def register(app):
         from labkit.study import compare as C
         from labkit.study.store import to_json
 
-        if task is not None and task.strip().lower() == "list":
-            rows = [{"task": k, **{x: C.thesis_task(k)[x] for x in ("q0", "xf")}} for k in C.THESIS_TASKS]
-            if as_json:
-                print_json(rows)
-            else:
-                for r in rows:
-                    console.print(f"[bold]{r['task']}[/bold] (Table 2.2): q0 = "
-                                  f"{', '.join(f'{v:.4g}' for v in r['q0'])} rad, x_f = "
-                                  f"{', '.join(f'{v:g}' for v in r['xf'])} m", highlight=False)
-            return
         rob = robot_for_task(robot, robot_file)
         params = {}
         name = ""
@@ -138,31 +128,39 @@ def register(app):
         targets = ([folder / "compare.json", folder / "compare_strobe.png", folder / "compare_profiles.png"]
                    if folder is not None else [])
         impl = impl_mod.chosen(impl)
-        with outputs.allow_overwrite(force):
-            for f in targets:
-                outputs.claim(f)
-            # the collocation alone runs for many seconds: a spinner, or the tuning's bar with --tune
-            waiting = busy("compare: the optimum by direct collocation, then each method along its path") \
-                if not (tune or as_json) else contextlib.nullcontext()
-            with waiting, progress_bar("compare: collocation, then tuning", budget, tune and not as_json) as bar:
-                res = C.compare(rob, q0=q, xf=goal_x, qf=goal_q, methods=mlist, params=params, tune=tune,
-                                budget=budget, N=intervals if intervals is not None else base["N"], scheme=scheme,
-                                ds=ds if ds is not None else base["ds"],
-                                grid=topp_grid if topp_grid is not None else base["grid"], tau_scale=tau_scale,
-                                qd_scale=qd_scale, impl=impl, workers=workers, scheduler=scheduler,
-                                timeout=scheduler_timeout, name=name,
-                                progress=lambda m, done, total, row: bar(done, total, row))
-            d = res.to_dict()
-            if folder is not None:
-                from labkit.figures import compare as F
+        for f in targets:
+            outputs.claim(f)
+        # the collocation alone runs for many seconds: a spinner, or the tuning's bar with --tune
+        waiting = busy("compare: the optimum by direct collocation, then each method along its path") \
+            if not (tune or as_json) else contextlib.nullcontext()
+        with waiting, progress_bar("compare: collocation, then tuning", budget, tune and not as_json) as bar:
+            res = C.compare(rob, q0=q, xf=goal_x, qf=goal_q, methods=mlist, params=params, tune=tune,
+                            budget=budget, N=intervals if intervals is not None else base["N"], scheme=scheme,
+                            ds=ds if ds is not None else base["ds"],
+                            grid=topp_grid if topp_grid is not None else base["grid"], tau_scale=tau_scale,
+                            qd_scale=qd_scale, impl=impl, workers=workers, scheduler=scheduler,
+                            timeout=scheduler_timeout, name=name,
+                            progress=lambda m, done, total, row: bar(done, total, row))
+        d = res.to_dict()
+        if folder is not None:
+            from labkit.figures import compare as F
 
-                d["figures"] = [str(F.save_strobes(res, targets[1])), str(F.save_profiles(res, targets[2]))]
-                outputs.write_text(targets[0], to_json(d) + "\n")
-                d["files"] = [str(targets[0])]
+            d["figures"] = [str(F.save_strobes(res, targets[1])), str(F.save_profiles(res, targets[2]))]
+            outputs.write_text(targets[0], to_json(d) + "\n")
+            d["files"] = [str(targets[0])]
         if as_json:
             print_json(d)
             return
         _print(console, res, d)
+
+
+def _print_tasks(as_json: bool) -> None:
+    from labkit.cli.common import print_rows
+    from labkit.study import compare as C
+
+    print_rows([{"task": k, **{x: C.thesis_task(k)[x] for x in ("q0", "xf")}} for k in C.THESIS_TASKS], as_json,
+               lambda r: f"[bold]{r['task']}[/bold] (Table 2.2): q0 = {', '.join(f'{v:.4g}' for v in r['q0'])} "
+                         f"rad, x_f = {', '.join(f'{v:g}' for v in r['xf'])} m")
 
 
 def _print(console, res, d: dict) -> None:

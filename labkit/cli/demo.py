@@ -194,43 +194,42 @@ def register(app):
 
         folder = outputs.folder(out)
         report = folder / "report.html"
-        with outputs.allow_overwrite(force):
-            outputs.claim(report)  # an earlier demo is refused before any work
-            outputs.claim(folder / "summary.json")
-            steps = _steps()
-            for name, *_ in steps:
-                d = folder / name
-                if d.is_dir() and any(d.iterdir()) and not force:
-                    raise outputs.OverwriteError(f"{d} holds an earlier demo: rerun with --force to overwrite "
-                                                 "it, or give another --out folder")
-            entries = []
-            t0, c0 = time.perf_counter(), machine.cpu_seconds()
-            for i, (name, title, args) in enumerate(steps):
-                title = _title(name, title)
-                step_dir = folder / name
-                args = [a.format(out=step_dir) for a in args] + (QUICK.get(name, []) if quick else [])
-                if force and "--out" in args:
-                    args.append("--force")
-                if not as_json:
-                    console.rule(f"[bold]{i + 1}/{len(steps)} {title}[/bold]")
-                    console.print(f"$ labkit {' '.join(shlex.quote(a) for a in args)}", style="dim", highlight=False)
-                e = _step_entry(name, title, args, step_dir)
-                entries.append(e)
-                if not as_json:
-                    style = "red" if e["status"] == "failed" else None
-                    took = "" if e["status"] == SKIPPED else f" ({e['seconds']:.1f} s)"
-                    console.print(f"{e['status']}: {e['reason']}{took}", style=style, highlight=False, markup=False,
-                                  soft_wrap=True)
-            wall, cpu = time.perf_counter() - t0, machine.cpu_seconds() - c0
-            info = machine.describe(cpu)
-            html.write_report(report, entries, title="labkit demo", wall_time=wall, machine=info,
-                              command="labkit demo" + (" --quick" if quick else ""),
-                              intro="The headline experiments of Al Khudir's thesis in labkit, each step one labkit "
-                                    "command (shown in its section).")
-            summary = {"wall_time_s": wall, "cpu_time_s": cpu, "report": str(report), "machine": info,
-                       "steps": [{k: e.get(k) for k in ("name", "command", "status", "reason", "seconds", "figures")}
-                                 for e in entries]}
-            write_json(folder / "summary.json", summary)
+        outputs.claim(report)  # an earlier demo is refused before any work
+        outputs.claim(folder / "summary.json")
+        steps = _steps()
+        for name, *_ in steps:
+            d = folder / name
+            if d.is_dir() and any(d.iterdir()) and not force:
+                raise outputs.OverwriteError(f"{d} holds an earlier demo: rerun with --force to overwrite "
+                                             "it, or give another --out folder")
+        entries = []
+        t0, c0 = time.perf_counter(), machine.cpu_seconds()
+        for i, (name, title, args) in enumerate(steps):
+            title = _title(name, title)
+            step_dir = folder / name
+            args = [a.format(out=step_dir) for a in args] + (QUICK.get(name, []) if quick else [])
+            if force and "--out" in args:
+                args.append("--force")
+            if not as_json:
+                console.rule(f"[bold]{i + 1}/{len(steps)} {title}[/bold]")
+                console.print(f"$ labkit {' '.join(shlex.quote(a) for a in args)}", style="dim", highlight=False)
+            e = _step_entry(name, title, args, step_dir)
+            entries.append(e)
+            if not as_json:
+                style = "red" if e["status"] == "failed" else None
+                took = "" if e["status"] == SKIPPED else f" ({e['seconds']:.1f} s)"
+                console.print(f"{e['status']}: {e['reason']}{took}", style=style, highlight=False, markup=False,
+                              soft_wrap=True)
+        wall, cpu = time.perf_counter() - t0, machine.cpu_seconds() - c0
+        info = machine.describe(cpu)
+        html.write_report(report, entries, title="labkit demo", wall_time=wall, machine=info,
+                          command="labkit demo" + (" --quick" if quick else ""),
+                          intro="The headline experiments of Al Khudir's thesis in labkit, each step one labkit "
+                                "command (shown in its section).")
+        summary = {"wall_time_s": wall, "cpu_time_s": cpu, "report": str(report), "machine": info,
+                   "steps": [{k: e.get(k) for k in ("name", "command", "status", "reason", "seconds", "figures")}
+                             for e in entries]}
+        write_json(folder / "summary.json", summary)
         failed = [e["name"] for e in entries if e["status"] == "failed"]
         if as_json:
             print_json(summary)

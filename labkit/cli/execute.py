@@ -55,9 +55,6 @@ def execute_cmd(**kw):
     from labkit.model.robotfile import robot_from_options
     from labkit.sim.plant import Mismatch
 
-    if kw.get("task") == "list":
-        print_task_list(kw["as_json"])
-        return
     controller = controller_name(kw["controller"])
     if kw["joint_limits"] not in JOINT_LIMITS:
         raise InputError(name="joint_limits", value=kw["joint_limits"], expected="one of " + ", ".join(JOINT_LIMITS))
@@ -69,34 +66,33 @@ def execute_cmd(**kw):
     folder = outputs.folder(kw["out"])
     settings = media.check(kw, folder)
     opts = {k: kw[k] for k in PLAN_OPTIONS if k in kw}
-    with outputs.allow_overwrite(kw["force"]):
-        from labkit.cli.common import busy
+    from labkit.cli.common import busy
 
-        with busy("planning: the method's joint path, then TOPP"):
-            pr, names = plan_from_options(**opts, robot_obj=rob, with_names=True)
-        from labkit.figures import labels  # the figures' names: robot, task, method and its parameters
+    with busy("planning: the method's joint path, then TOPP"):
+        pr, names = plan_from_options(**opts, robot_obj=rob, with_names=True)
+    from labkit.figures import labels  # the figures' names: robot, task, method and its parameters
 
-        ex_stem = labels.stem(pr.robot.name, pr.task, labels.tag(pr.method_record, pr.params), "executed")
-        targets = []
-        if folder is not None:
-            targets = [folder / f"{ex_stem}_{w}.png" for w in which] + media.paths(settings, folder, ex_stem)
-            for f in targets:  # refused before the run, not after it
-                outputs.claim(f)
-        with busy(f"executing on the {kw['plant']} plant at 1 ms"):
-            ex = execute(pr, controller=controller, mismatch=mismatch, plant=kw["plant"], hold=kw["hold"],
-                         bandwidth=kw["bandwidth"], joint_limits=kw["joint_limits"])
-        files = F.write_figures(ex, folder, which) if folder is not None else []
-        if settings:
-            s = ex.summary()
-            cap = (f"{pr.method.upper()} on {pr.robot.name} '{pr.task}' ({pr.tau_scale:g}·τ_max, "
-                   f"{pr.qd_scale:g}·q̇_max) executed: {controller}, mismatch {mismatch.describe()}; "
-                   f"mean error {s['mean_error'] * 1000:.2g} mm"
-                   # the frames end where the run did: the caption says why, not only the error so far
-                   + (f"; {ex.status.split(';')[0]}" if ex.diverged_at is not None or ex.stopped_at is not None else ""))
-            files += media.write(settings, pr.robot, ex.t, ex.q, folder, ex_stem, cap,
-                                 path_xyz=[pr.robot.task_point(q) for q in ex.ref.q[:: 10]],
-                                 ref_q=ex.ref.q[: len(ex.t)],
-                                 extra=replay_info(s))
+    ex_stem = labels.stem(pr.robot.name, pr.task, labels.tag(pr.method_record, pr.params), "executed")
+    targets = []
+    if folder is not None:
+        targets = [folder / f"{ex_stem}_{w}.png" for w in which] + media.paths(settings, folder, ex_stem)
+        for f in targets:  # refused before the run, not after it
+            outputs.claim(f)
+    with busy(f"executing on the {kw['plant']} plant at 1 ms"):
+        ex = execute(pr, controller=controller, mismatch=mismatch, plant=kw["plant"], hold=kw["hold"],
+                     bandwidth=kw["bandwidth"], joint_limits=kw["joint_limits"])
+    files = F.write_figures(ex, folder, which) if folder is not None else []
+    if settings:
+        s = ex.summary()
+        cap = (f"{pr.method.upper()} on {pr.robot.name} '{pr.task}' ({pr.tau_scale:g}·τ_max, "
+               f"{pr.qd_scale:g}·q̇_max) executed: {controller}, mismatch {mismatch.describe()}; "
+               f"mean error {s['mean_error'] * 1000:.2g} mm"
+               # the frames end where the run did: the caption says why, not only the error so far
+               + (f"; {ex.status.split(';')[0]}" if ex.diverged_at is not None or ex.stopped_at is not None else ""))
+        files += media.write(settings, pr.robot, ex.t, ex.q, folder, ex_stem, cap,
+                             path_xyz=[pr.robot.task_point(q) for q in ex.ref.q[:: 10]],
+                             ref_q=ex.ref.q[: len(ex.t)],
+                             extra=replay_info(s))
     from labkit.cli.errors import namer, render_messages
 
     summ = render_messages(ex.summary(), names)
@@ -169,4 +165,4 @@ def register(app):
     from labkit.cli.common import set_signature
     from labkit.cli.sweep import plan_parameters
 
-    app.command("execute")(set_signature(execute_cmd, plan_parameters({**EXEC_OPTIONS, **media.OPTIONS})))
+    app.command("execute", lists=print_task_list)(set_signature(execute_cmd, plan_parameters({**EXEC_OPTIONS, **media.OPTIONS})))

@@ -105,9 +105,8 @@ def register(app):
                 from labkit import outputs
                 from labkit.figures.challenge import figure_name
 
-                with outputs.allow_overwrite(force):
-                    for k in range(1, cfg.paths_per_run + 1):
-                        outputs.claim(out / figure_name(k))
+                for k in range(1, cfg.paths_per_run + 1):
+                    outputs.claim(out / figure_name(k))
             opts["challenge"] = str(challenge_file.resolve()) if challenge_file is not None else True
         if out is not None and batch is not None:
             raise InputError("--out goes with one submission, not with --batch")
@@ -147,7 +146,7 @@ def register(app):
             print_json(data)
             return
         if challenge:
-            _print_challenge(report, out_path, out, force)
+            _print_challenge(report, out_path, out)
         elif verbose or step:
             _print_table(report, out_path)
         else:
@@ -279,7 +278,7 @@ def _print_table(report, out_path):
         console.print(f"results written to {out_path}")
 
 
-def _print_challenge(report, out_path, out=None, force: bool = False):
+def _print_challenge(report, out_path, out=None):
     """The challenge run: one line a path (t_f and the baseline's, or why it is infeasible), the total."""
     from rich.text import Text
 
@@ -297,11 +296,9 @@ def _print_challenge(report, out_path, out=None, force: bool = False):
                        style="bold"))
     _footer(report, None, [n for n in report.notes if not n.startswith("challenge score")][:2])
     if out is not None:
-        from labkit import outputs
         from labkit.figures.challenge import write_report
 
-        with outputs.allow_overwrite(force):
-            files = write_report(report, out)
+        files = write_report(report, out)
         console.print(f"figures: {len(files)} in {out}")
     if out_path is not None:
         console.print(f"results written to {out_path}")

@@ -77,15 +77,11 @@ def plan_command(**kw):
     from labkit.figures.plan import FIGURES, tag, write_figures
     from labkit.model.robotfile import robot_from_options
 
-    if kw["task"] == "list":
-        print_task_list(kw["as_json"])
-        return
     which = comma_list(kw["figures"], "--figures", FIGURES)
     rob = robot_from_options(kw["robot"], kw["robot_file"]) if kw["robot_file"] is not None else None
     folder = outputs.folder(kw["out"])
     settings = media.check(kw, folder)
-    if folder is not None and not kw["force"]:
-        # refuse an existing figure before the plan's seconds of work, not after them
+    if folder is not None:  # an existing figure refused before the plan's seconds of work, not after them
         stem = expected_stem(**{k: kw[k] for k in plan_options()}, robot_obj=rob)
         if stem is not None:
             for f in [folder / f"{stem}_{w.replace('-', '_')}.png" for w in which] + media.paths(
@@ -94,18 +90,17 @@ def plan_command(**kw):
     with busy("planning: the method's joint path, then TOPP"):
         res, names = plan_from_options(**{k: kw[k] for k in plan_options()}, robot_obj=rob, with_names=True)
     if folder is not None:
-        with outputs.allow_overwrite(kw["force"]):
-            write_figures(res, folder, which)
-            if settings:  # the planned motion, played kinematically (no plant)
-                from labkit.figures.plan import stem as figure_stem
+        write_figures(res, folder, which)
+        if settings:  # the planned motion, played kinematically (no plant)
+            from labkit.figures.plan import stem as figure_stem
 
-                stem = f"{figure_stem(res)}_planned"
-                tp = res.topp
-                cap = (f"{tag(res)} (planned): t_f = {res.tf:.4f} s, {res.tau_scale:g}·τ_max, "
-                       f"{res.qd_scale:g}·q̇_max")
-                res.figures.extend(media.write(settings, res.robot, tp.t, tp.q, folder, stem, cap,
-                                               path_xyz=[res.robot.task_point(q) for q in tp.q[::20]],
-                                               extra={"t_f [s]": res.tf, "method": res.method_record.label}))
+            stem = f"{figure_stem(res)}_planned"
+            tp = res.topp
+            cap = (f"{tag(res)} (planned): t_f = {res.tf:.4f} s, {res.tau_scale:g}·τ_max, "
+                   f"{res.qd_scale:g}·q̇_max")
+            res.figures.extend(media.write(settings, res.robot, tp.t, tp.q, folder, stem, cap,
+                                           path_xyz=[res.robot.task_point(q) for q in tp.q[::20]],
+                                           extra={"t_f [s]": res.tf, "method": res.method_record.label}))
     summ = res.summary(namer=namer(names))
     summ["thesis"] = _against_thesis(res, kw, rob)
     if kw["as_json"]:
@@ -333,14 +328,9 @@ def _signature() -> inspect.Signature:
 
 def print_task_list(as_json: bool) -> None:
     """``--task list`` of the commands that plan: the named Ch. 2 tasks."""
-    from labkit.cli.common import console, print_json
+    from labkit.cli.common import print_rows
 
-    rows = plan_tasks.listing()
-    if as_json:
-        print_json(rows)
-    else:
-        for r in rows:
-            console.print(f"[bold]{r['robot']} {r['name']}[/bold]: {r['description']}")
+    print_rows(plan_tasks.listing(), as_json, lambda r: f"[bold]{r['robot']} {r['name']}[/bold]: {r['description']}")
 
 
 def plan_task_panel() -> str:
@@ -362,7 +352,7 @@ def register(app):
     from labkit.cli.common import set_signature
 
     set_signature(plan_command, list(_signature().parameters.values()) + renamed_options())
-    app.command("plan")(media.with_options(plan_command))  # --gif, --mp4, --html and their settings
+    app.command("plan", lists=print_task_list)(media.with_options(plan_command))  # --gif, --mp4, --html and their settings
     PLAN_COMMAND = plan_command  # its options are labkit execute's too (labkit.cli.execute)
 
 

@@ -103,28 +103,27 @@ def reproduce_all(out: Optional[Path], quick: bool, force: bool, as_json: bool,
         chosen = {k: chosen[k] for k in select(chosen, only, what="scenario")}
     out = outputs.folder(out or DEFAULT_OUT)
     report = out / "report.html"
-    with outputs.allow_overwrite(force):
-        # every name this run writes, claimed before any work (figures are the scenarios' own)
-        for p in [report, out / "summary.json", *outputs_of(chosen, out)]:
-            outputs.claim(p)
-        for name in chosen:
-            d = out / name
-            if d.is_dir() and any(d.iterdir()) and not force:
-                raise outputs.OverwriteError(f"{d} holds figures of an earlier run: rerun with --force to "
-                                             "overwrite them, or give another --out folder")
-        t0, c0 = time.perf_counter(), time.process_time()
-        with _progress(err_console) as prog:
-            entries = run_all(chosen, full=not quick, out=out, progress=prog, render=render_messages)
-        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-        cmd = "labkit reproduce all" + (" --quick" if quick else "") + (f" --only {shlex.quote(only)}" if only else "")
-        info = machine.describe(cpu)
-        html.write_report(report, entries, title="labkit: the thesis reproduced", wall_time=wall,
-                          machine=info, command=cmd,
-                          intro="Every scenario labkit knows, ours beside the numbers Al Khudir's thesis prints. "
-                                + ("Quick variant: coarse grids, numbers move slightly. " if quick else ""))
-        summary = {"command": cmd, "quick": quick, "wall_time_s": wall, "cpu_time_s": cpu, "machine": info,
-                   "report": str(report), "scenarios": summary_rows(entries)}
-        write_json(out / "summary.json", summary)
+    # every name this run writes, claimed before any work (figures are the scenarios' own)
+    for p in [report, out / "summary.json", *outputs_of(chosen, out)]:
+        outputs.claim(p)
+    for name in chosen:
+        d = out / name
+        if d.is_dir() and any(d.iterdir()) and not force:
+            raise outputs.OverwriteError(f"{d} holds figures of an earlier run: rerun with --force to "
+                                         "overwrite them, or give another --out folder")
+    t0, c0 = time.perf_counter(), time.process_time()
+    with _progress(err_console) as prog:
+        entries = run_all(chosen, full=not quick, out=out, progress=prog, render=render_messages)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    cmd = "labkit reproduce all" + (" --quick" if quick else "") + (f" --only {shlex.quote(only)}" if only else "")
+    info = machine.describe(cpu)
+    html.write_report(report, entries, title="labkit: the thesis reproduced", wall_time=wall,
+                      machine=info, command=cmd,
+                      intro="Every scenario labkit knows, ours beside the numbers Al Khudir's thesis prints. "
+                            + ("Quick variant: coarse grids, numbers move slightly. " if quick else ""))
+    summary = {"command": cmd, "quick": quick, "wall_time_s": wall, "cpu_time_s": cpu, "machine": info,
+               "report": str(report), "scenarios": summary_rows(entries)}
+    write_json(out / "summary.json", summary)
     failed = [e for e in entries if e["status"] == "failed"]
     if as_json:
         print_json(summary)
@@ -178,12 +177,11 @@ def reproduce(
     if only is not None:
         raise InputError(name="only", value=only, expected="used with 'labkit reproduce all' only")
     if name.strip().lower() == "list":
-        sc = scenarios.all_scenarios()
-        if as_json:
-            print_json([{"name": s.name, "title": s.title, "tuned": s.tuned is not None} for s in sc.values()])
-        else:
-            for s in sc.values():
-                console.print(f"[bold]{s.name}[/bold]  {s.title}" + ("  (also --tuned)" if s.tuned else ""))
+        from labkit.cli.common import print_rows
+
+        print_rows([{"name": s.name, "title": s.title, "tuned": s.tuned is not None}
+                    for s in scenarios.all_scenarios().values()], as_json,
+                   lambda s: f"[bold]{s['name']}[/bold]  {s['title']}" + ("  (also --tuned)" if s["tuned"] else ""))
         return
     sc = scenarios.get(name)
     if budget is not None and not tuned:
@@ -191,7 +189,7 @@ def reproduce(
     if tuned and sc.tuned is None:
         have = [s.name for s in scenarios.all_scenarios().values() if s.tuned is not None]
         raise InputError(f"{sc.name} has no --tuned variant; the scenarios with one: {', '.join(have)}")
-    with outputs.allow_overwrite(force), _progress(console) as progress, scenarios.reporting(progress):
+    with _progress(console) as progress, scenarios.reporting(progress):
         if tuned:
             res = sc.tuned(full=not quick, out=outputs.folder(out), budget=budget)
         else:

@@ -299,20 +299,26 @@ def _report_bug(e: BaseException, argv) -> None:
 
 
 # -- the command body --------------------------------------------------------------------------------------
-def command_body(fn):
+def command_body(fn, lists=None):
     """``fn`` (a command's callback) run inside a :func:`labkit.outputs.session` (its files are kept
-    only when it ends normally or by an exit code on purpose), with warnings recorded instead of
-    printed, and stdout flushed before the files are kept (a full or closed stdout fails the run)."""
+    only when it ends normally or by an exit code on purpose), existing files replaced only when
+    its ``--force`` is given, with warnings recorded instead of printed, and stdout flushed before
+    the files are kept (a full or closed stdout fails the run). ``lists(as_json)`` prints the
+    command's tasks for ``--task list``, instead of the command."""
     @functools.wraps(fn)
     def body(*args, **kwargs):
         from labkit import outputs
 
+        call = fn if lists is None or kwargs.get("task") != "list" else \
+            lambda *_, **kw: lists(kw.get("as_json", False))
+
         with warnings.catch_warnings(record=True) as recorded:
             warnings.simplefilter("default")
             _state.warnings = recorded
-            with outputs.session(completed=(SystemExit, typer.Exit)):
+            with outputs.session(completed=(SystemExit, typer.Exit)), \
+                    outputs.allow_overwrite(bool(kwargs.get("force"))):
                 try:
-                    rv = fn(*args, **kwargs)
+                    rv = call(*args, **kwargs)
                 finally:
                     if debug():
                         for w in recorded:
@@ -349,10 +355,11 @@ class LabkitTyper(typer.Typer):
         from labkit.cli.vocabulary import PanelCommand
 
         kwargs.setdefault("cls", PanelCommand)  # --help in panels
+        lists = kwargs.pop("lists", None)  # the command's printer of --task list
         deco = super().command(*args, **kwargs)
 
         def register(fn):
-            deco(command_body(fn))
+            deco(command_body(fn, lists))
             return fn
 
         return register

@@ -67,22 +67,21 @@ def show(
     if camera is not None:
         yaw, pitch, dist = render.parse_camera(camera)
         cam = {"yaw": yaw, "pitch": pitch, **({"distance": dist} if dist is not None else {})}
-    with outputs.allow_overwrite(force):
-        path = outputs.claim(outputs.folder(Path(out)) / f"{rb.name}.png")  # refused before the rendering
-        from labkit.cli.common import busy
+    path = outputs.claim(outputs.folder(Path(out)) / f"{rb.name}.png")  # refused before the rendering
+    from labkit.cli.common import busy
 
-        with busy(f"rendering {rb.name}"), PyBulletPlant(rb) as plant:
-            used = render.camera_for(plant, [qv], cam)
-            img = render.render(plant, qv, width=w, height=h, camera=used)
-        yaw, pitch, dist = render.camera_angles(used)
-        if caption:
-            from PIL import Image
+    with busy(f"rendering {rb.name}"), PyBulletPlant(rb) as plant:
+        used = render.camera_for(plant, [qv], cam)
+        img = render.render(plant, qv, width=w, height=h, camera=used)
+    yaw, pitch, dist = render.camera_angles(used)
+    if caption:
+        from PIL import Image
 
-            qtxt = ", ".join(f"{v:.3g}" for v in qv)
-            img = render.draw_text(Image.fromarray(img), [f"{rb.name} at q = ({qtxt}) rad"], "top")
-            img = render.draw_text(img, [f"camera yaw {yaw:.0f}°, pitch {pitch:.0f}°, distance {dist:.2f} m"],
-                                   "bottom")
-        render.save_png(img, path)
+        qtxt = ", ".join(f"{v:.3g}" for v in qv)
+        img = render.draw_text(Image.fromarray(img), [f"{rb.name} at q = ({qtxt}) rad"], "top")
+        img = render.draw_text(img, [f"camera yaw {yaw:.0f}°, pitch {pitch:.0f}°, distance {dist:.2f} m"],
+                               "bottom")
+    render.save_png(img, path)
     if as_json:
         from labkit.cli.common import print_json
 

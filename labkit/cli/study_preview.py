@@ -86,8 +86,7 @@ def register(app):
         counts = {r: (lines if lines is not None else base[r]) for r in robots}
         folder = outputs.folder(out)
         if folder is not None:
-            with outputs.allow_overwrite(force):
-                outputs.claim(folder / FIGURE)  # refused before minutes of simulation
+            outputs.claim(folder / FIGURE)  # refused before minutes of simulation
         total = sum(counts.values())
         with progress_bar("study-preview: lines", total, not as_json) as bar:
             done = {r: 0 for r in robots}
@@ -101,9 +100,8 @@ def register(app):
             from labkit.figures.adaptive import save_adaptive_window, standard_runs
 
             fixed, adaptive = standard_runs(impl=impl)
-            with outputs.allow_overwrite(True):  # claimed above (or refused without --force)
-                res["figure"] = str(save_adaptive_window(fixed, adaptive, folder / FIGURE,
-                                                         title="3R long line: MBP at fixed windows, MBPD, A-MBPD"))
+            res["figure"] = str(save_adaptive_window(fixed, adaptive, folder / FIGURE,
+                                                     title="3R long line: MBP at fixed windows, MBPD, A-MBPD"))
         if as_json:
             print_json(res)
             return

@@ -135,9 +135,6 @@ def sweep_cmd(**kw):
     from labkit.study.axes import check_axes, parse_axis
     from labkit.study.sweep import sweep
 
-    if kw.get("task") == "list":
-        print_task_list(kw["as_json"])
-        return
     if kw["resume"] and kw["force"]:
         raise InputError("give either --resume (continue the sweep in --out) or --force (start it over), not both")
     problem, names = problem_from_options(kw)
@@ -160,8 +157,7 @@ def sweep_cmd(**kw):
             where = "nothing was written (no --out)" if folder is None else "nothing was written; rerun the same command"
         return f"interrupted: {bar.done} of {total} points finished; {where}"
 
-    with outputs.allow_overwrite(kw["force"]), progress_bar(title, total, not kw["as_json"]) as bar, \
-            interrupted(says):
+    with progress_bar(title, total, not kw["as_json"]) as bar, interrupted(says):
         res = sweep(problem, axes, workers=kw["workers"], scheduler=kw["scheduler"], timeout=kw["scheduler_timeout"],
                     out=folder, resume=kw["resume"], progress=bar)
     if kw["as_json"]:
@@ -229,6 +225,6 @@ def _print(console, res) -> None:
 def register(app):
     from labkit.cli.common import set_signature
 
-    app.command("sweep")(set_signature(sweep_cmd, plan_parameters({**RUN_OPTIONS, **SWEEP_OPTIONS},
+    app.command("sweep", lists=print_task_list)(set_signature(sweep_cmd, plan_parameters({**RUN_OPTIONS, **SWEEP_OPTIONS},
                                                                    renamed={"--grid": "--axis (a parameter axis, NAME=LO:HI:N); "
                                                                                   "the TOPP grid is --topp-grid"})))

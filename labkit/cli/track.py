@@ -209,21 +209,12 @@ def register(app):
         any run) — the input was valid and the table or JSON is still printed; 2 for bad input
         (one error message, nothing run)."""
         from labkit import outputs
-        from labkit.ch3 import tasks as TT
         from labkit.cli.common import console, err_console, parse_vector, print_json
         from labkit.ch3.loop import method_values
         from labkit.ch3.metrics import summary
         from labkit.errors import InputError
         from labkit.tasks import check_q0, check_start
 
-        if task == "list":
-            rows = [{"robot": t.robot, "task": t.name, "title": t.title} for t in TT.all_tasks()]
-            if as_json:
-                print_json(rows)
-            else:
-                for r in rows:
-                    console.print(f"[bold]{r['robot']} {r['task']}[/bold]: {r['title']}")
-            return
         rob, tk, tfile = _task_and_robot(robot, robot_file, task, task_file)
         file_method = tfile.method.get("name") if tfile is not None else None
         wv = parse_vector(weights, "--weights", 2)
@@ -263,15 +254,14 @@ def register(app):
             _check_params(rob, tk, [ref], kw, given, tfile)
             for T in previews:
                 _check_params(rob, tk, [rec], kw, {**given, "preview": T}, tfile)
-            with outputs.allow_overwrite(force):
-                if folder is not None:  # an existing figure is refused before minutes of simulation
-                    outputs.claim(sweep_figure_path(rob, tk, rec, folder))
-                sweep_runs = _run_sweep(rob, tk, rec, ref, previews, kw, given)
-                from labkit.figures import ch3 as P
+            if folder is not None:  # an existing figure is refused before minutes of simulation
+                outputs.claim(sweep_figure_path(rob, tk, rec, folder))
+            sweep_runs = _run_sweep(rob, tk, rec, ref, previews, kw, given)
+            from labkit.figures import ch3 as P
 
-                figs = [] if folder is None else [P.save_preview_sweep(
-                    sweep_runs, sweep_figure_path(rob, tk, rec, folder),
-                    title=f"{rec.label} preview sweep — {rob.name}, {tk.name}")]
+            figs = [] if folder is None else [P.save_preview_sweep(
+                sweep_runs, sweep_figure_path(rob, tk, rec, folder),
+                title=f"{rec.label} preview sweep — {rob.name}, {tk.name}")]
             sweep_rows = [_sweep_row(r) for r in sweep_runs]
             if as_json:
                 if folder is None:
@@ -283,19 +273,18 @@ def register(app):
             return
         _check_params(rob, tk, methods, kw, given, tfile)
         settings = media.check(media_opts, folder)
-        with outputs.allow_overwrite(force):
-            if folder is not None:  # an existing figure is refused before minutes of simulation
-                for f in figure_paths(rob, tk, methods, folder).values():
+        if folder is not None:  # an existing figure is refused before minutes of simulation
+            for f in figure_paths(rob, tk, methods, folder).values():
+                outputs.claim(f)
+            for m in methods:
+                for f in media.paths(settings, folder, labels.stem(rob.name, tk.name, m.name, "tracked")):
                     outputs.claim(f)
-                for m in methods:
-                    for f in media.paths(settings, folder, labels.stem(rob.name, tk.name, m.name, "tracked")):
-                        outputs.claim(f)
-            runs = _run_all(rob, tk, methods, kw, given, as_json)
-            figs = [] if folder is None else write_figures(rob, tk, runs, folder)
-            for run in runs if settings else []:  # the arm under each controller, animated
-                cap = f"{run.record.label} on {rob.name} '{tk.name}' (Ch. 3): {run.status}"
-                figs += media.write(settings, rob, run.t, run.q, folder, labels.stem(rob.name, tk.name, run.method, "tracked"),
-                                    cap, path_xyz=run.x_d[::5], extra={"method": run.method, "status": run.status})
+        runs = _run_all(rob, tk, methods, kw, given, as_json)
+        figs = [] if folder is None else write_figures(rob, tk, runs, folder)
+        for run in runs if settings else []:  # the arm under each controller, animated
+            cap = f"{run.record.label} on {rob.name} '{tk.name}' (Ch. 3): {run.status}"
+            figs += media.write(settings, rob, run.t, run.q, folder, labels.stem(rob.name, tk.name, run.method, "tracked"),
+                                cap, path_xyz=run.x_d[::5], extra={"method": run.method, "status": run.status})
         rows = [summary(r) for r in runs]
         for r in rows:
             r["figures"] = [str(f) for f in figs]
@@ -306,7 +295,15 @@ def register(app):
         _exit_if_diverged(err_console, runs)
 
     track.__doc__ += _plants_help()
-    app.command("track")(media.with_options(track))
+    app.command("track", lists=_print_tasks)(media.with_options(track))
+
+
+def _print_tasks(as_json: bool) -> None:
+    from labkit.ch3 import tasks as TT
+    from labkit.cli.common import print_rows
+
+    print_rows([{"robot": t.robot, "task": t.name, "title": t.title} for t in TT.all_tasks()], as_json,
+               lambda r: f"[bold]{r['robot']} {r['task']}[/bold]: {r['title']}")
 
 
 def _check_params(rob, tk, methods, kw, given, tfile=None) -> None:

@@ -39,9 +39,6 @@ def tune_cmd(**kw):
     from labkit.study.store import to_json
     from labkit.study.tune import check_budget, tune
 
-    if kw.get("task") == "list":
-        print_task_list(kw["as_json"])
-        return
     budget = check_budget(kw["budget"])
     problem, names = problem_from_options(kw)
     chosen = None if kw["params"] is None else [p.strip().lower().replace("-", "_") for p in kw["params"].split(",")
@@ -58,22 +55,21 @@ def tune_cmd(**kw):
                          f"(its search range: {dim.lo:g} to {dim.hi:g}) or drop the option")
     folder = outputs.folder(kw["out"])
     targets = [folder / "tune.json", folder / "tune_search.png"] if folder is not None else []
-    with outputs.allow_overwrite(kw["force"]):
-        for f in targets:
-            outputs.claim(f)
-        title = f"tune {problem.record.label} {problem.robot} {problem.task or 'path'}"
-        with progress_bar(title, budget, not kw["as_json"]) as bar, interrupted(
-                lambda: f"interrupted: the search was stopped after {bar.done} of {budget} plans; nothing was written"):
-            res = tune(problem, [d.name for d in dims], budget, workers=kw["workers"], scheduler=kw["scheduler"],
-                       timeout=kw["scheduler_timeout"], progress=bar)
-        from labkit.cli.errors import render_messages  # the plans' messages, in options
+    for f in targets:
+        outputs.claim(f)
+    title = f"tune {problem.record.label} {problem.robot} {problem.task or 'path'}"
+    with progress_bar(title, budget, not kw["as_json"]) as bar, interrupted(
+            lambda: f"interrupted: the search was stopped after {bar.done} of {budget} plans; nothing was written"):
+        res = tune(problem, [d.name for d in dims], budget, workers=kw["workers"], scheduler=kw["scheduler"],
+                   timeout=kw["scheduler_timeout"], progress=bar)
+    from labkit.cli.errors import render_messages  # the plans' messages, in options
 
-        d = render_messages(res.to_dict(), names)
-        if folder is not None:
-            from labkit.figures.sweep import save_tune_figure
+    d = render_messages(res.to_dict(), names)
+    if folder is not None:
+        from labkit.figures.sweep import save_tune_figure
 
-            outputs.write_text(targets[0], to_json(d) + "\n")
-            d["files"] = [str(targets[0]), str(save_tune_figure(res, targets[1]))]
+        outputs.write_text(targets[0], to_json(d) + "\n")
+        d["files"] = [str(targets[0]), str(save_tune_figure(res, targets[1]))]
     if kw["as_json"]:
         print_json(d)
     else:
@@ -131,4 +127,4 @@ def register(app):
     from labkit.cli.common import set_signature
     from labkit.cli.sweep import RUN_OPTIONS, plan_parameters
 
-    app.command("tune")(set_signature(tune_cmd, plan_parameters({**RUN_OPTIONS, **TUNE_OPTIONS})))
+    app.command("tune", lists=print_task_list)(set_signature(tune_cmd, plan_parameters({**RUN_OPTIONS, **TUNE_OPTIONS})))
