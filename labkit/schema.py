@@ -28,6 +28,7 @@ from pathlib import Path
 from typing import Optional
 
 from labkit.errors import InputError
+import unicodedata
 
 __all__ = ["read_toml", "Number", "Integer", "Flag", "Text", "Choice", "Vector", "Points", "type_name",
            "EXACT_INT"]
@@ -240,8 +241,6 @@ def is_control(ch: str) -> bool:
     """Whether the character ``ch`` is a NUL, another control character or a line or paragraph
     separator: what would split a line that shows it (a byte of a non-UTF-8 file name, which
     Python reads as a surrogate, is not one)."""
-    import unicodedata
-
     return unicodedata.category(ch) in ("Cc", "Zl", "Zp")
 
 

@@ -8,6 +8,9 @@ from typing import Optional
 from labkit.cli import vocabulary as V
 from rich.markup import escape
 from rich.table import Table
+from labkit import impl
+from labkit.cli.common import print_json, print_result_table, _cell
+from labkit.cli.sweep import progress_bar
 
 
 def bench(
@@ -16,8 +19,8 @@ def bench(
     only: Optional[str] = V.opt("--only", None),
 ):
     """Wall time of the hot paths (TOPP, joint-path integration, controllers per step)."""
-    from labkit import bench as B, impl
-    from labkit.cli.common import console, err_console, print_json, print_result_table
+    from labkit import bench as B
+    from labkit.cli.common import console, err_console
 
     impl.require_reference("labkit bench", "it is an instructor command (it times the reference's hot paths "
                            "against labkit's goals)")
@@ -27,8 +30,6 @@ def bench(
     if only is not None:
         err_console.print(f"bench: {len(picked)} of {len(benches)} items: {'; '.join(picked)}", highlight=False,
                           soft_wrap=True)
-    from labkit.cli.sweep import progress_bar
-
     with progress_bar("bench", len(picked), not as_json) as bar:
         for i, name in enumerate(picked):
             bar(i, len(picked))
@@ -51,7 +52,7 @@ def bench(
 def _print_ratio_rows(rows: list[dict]) -> None:
     """Rows of labkit.bench.ratio_row: one line each with its ratio, goal and verdict (the notes,
     which make a table too wide to read, below it)."""
-    from labkit.cli.common import _cell, console
+    from labkit.cli.common import console
 
     t = Table(show_lines=False)
     t.add_column("item", overflow="fold", ratio=1)

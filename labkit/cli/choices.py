@@ -2,6 +2,8 @@
 ``--controller``), read from labkit's registries, for shell completion
 (``labkit --install-completion``). Matching is case-insensitive, as the registries' look-up is."""
 from __future__ import annotations
+from labkit import methods, tasks as T
+from labkit.model import robot as R
 
 
 def _match(values, incomplete: str) -> list[str]:
@@ -10,26 +12,18 @@ def _match(values, incomplete: str) -> list[str]:
 
 
 def robots(incomplete: str = "") -> list[str]:
-    from labkit.model import robot as R
-
     return _match(R.names(), incomplete)
 
 
 def ch2_methods(incomplete: str = "") -> list[str]:
-    from labkit import methods
-
     return _match(methods.names(2), incomplete)
 
 
 def ch3_methods(incomplete: str = "") -> list[str]:
-    from labkit import methods
-
     return _match([*methods.names(3), "all"], incomplete)
 
 
 def _tasks(chapter: int, ctx, incomplete: str) -> list[str]:
-    from labkit import tasks as T
-
     robot = (getattr(ctx, "params", None) or {}).get("robot")
     names = T.names(robot if robot in T.robots(chapter) else None, chapter)
     return _match(sorted(set(names)) + ["list"], incomplete)

@@ -16,6 +16,10 @@ from rich.table import Table
 
 from labkit.outputs import jsonable
 from labkit.errors import InputError
+import ast
+import contextlib
+import inspect
+import operator
 
 
 # Piped output (make demo, CI logs) would otherwise be cut at 80 columns, breaking numbers.
@@ -40,8 +44,6 @@ console.on_broken_pipe = err_console.on_broken_pipe = _broken_pipe
 def busy(what: str):
     """A spinner on stderr saying what runs (``with busy("planning"):``), on a terminal only:
     piped output (logs, JSON) gets nothing."""
-    import contextlib
-
     if not err_console.is_terminal:
         return contextlib.nullcontext()
     return err_console.status(f"{what} …", spinner="dots")
@@ -52,14 +54,10 @@ def _number(text: str) -> float:
     """A number or a small arithmetic expression of numbers and ``pi`` (``pi/4``, ``-2*pi/3``);
     nothing else is evaluated, and every number in it is written as labkit.literals reads one
     (``0x10``, ``1_0``, ``５`` are refused here as in every other option)."""
-    import ast
-
     from labkit import literals
 
     if not text.isascii():
         raise ValueError(text)
-    import operator
-
     ops = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul,
            ast.Div: operator.truediv, ast.Pow: operator.pow}
 
@@ -138,8 +136,6 @@ def print_files(paths, word: str = "file") -> None:
 def options(params, extra: dict) -> list:
     """``params`` (inspect.Parameters) and the options of ``extra`` (name -> (typer.Option,
     annotation)) they do not have yet, keyword-only."""
-    import inspect
-
     have = {p.name for p in params}
     return list(params) + [inspect.Parameter(n, inspect.Parameter.KEYWORD_ONLY, default=d, annotation=a)
                            for n, (d, a) in extra.items() if n not in have]
@@ -147,8 +143,6 @@ def options(params, extra: dict) -> list:
 
 def set_signature(fn, params: list):
     """``fn`` taking the options ``params`` as keyword arguments (typer reads the signature)."""
-    import inspect
-
     fn.__signature__ = inspect.Signature(params)
     fn.__annotations__ = {p.name: p.annotation for p in params}
     return fn

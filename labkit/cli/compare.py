@@ -15,14 +15,16 @@ from typing import List, Optional
 
 
 from labkit.cli import vocabulary as V
+from labkit import methods as M, literals, methods, impl as impl_mod, outputs
+from labkit.cli.common import print_rows, print_files, busy, parse_vector, print_json
+from labkit.cli.sweep import progress_bar
+from labkit.errors import InputError
+from rich.markup import escape
+from rich.table import Table
 
 
 def _sets(items: list) -> dict:
     """--set METHOD.NAME=VALUE items as {method: {name: value}}."""
-    from labkit import literals
-    from labkit import methods as M
-    from labkit.errors import InputError
-
     out: dict = {}
     for it in items or []:
         key, eq, val = str(it).partition("=")
@@ -89,11 +91,7 @@ def register(app):
         """The comparison procedure of thesis Fig. 2.3: the global minimum-time motion from q0 to x_f
         (direct collocation), TOPP on its joint path, and each two-step method (tuned with --tune)
         along its Cartesian path from the same q0, with the % over the optimum."""
-        from labkit import outputs
-        from labkit.cli.common import busy, console, parse_vector, print_json
-        from labkit.cli.sweep import progress_bar
-        from labkit import impl as impl_mod
-        from labkit.errors import InputError
+        from labkit.cli.common import console
         from labkit.model.robotfile import robot_for_task
         from labkit.study import compare as C
         from labkit.study.store import to_json
@@ -155,7 +153,6 @@ def register(app):
 
 
 def _print_tasks(as_json: bool) -> None:
-    from labkit.cli.common import print_rows
     from labkit.study import compare as C
 
     print_rows([{"task": k, **{x: C.thesis_task(k)[x] for x in ("q0", "xf")}} for k in C.THESIS_TASKS], as_json,
@@ -164,10 +161,6 @@ def _print_tasks(as_json: bool) -> None:
 
 
 def _print(console, res, d: dict) -> None:
-    from labkit.cli.common import print_files
-    from rich.markup import escape
-    from rich.table import Table
-
     from labkit.study import causes
     from labkit.study.axes import point_text
 
@@ -207,7 +200,5 @@ def _print(console, res, d: dict) -> None:
 
 def _shown(label: str) -> tuple:
     """The parameters a table shows for a method (the thesis' ones: Table 2.3's columns)."""
-    from labkit import methods
-
     rec = methods.get(label)
     return tuple(n for n in rec.param_names() if rec.param_spec(n)["thesis"])

@@ -21,6 +21,14 @@ from pathlib import Path
 import typer
 
 from labkit.cli import vocabulary as V
+from labkit import impl, outputs
+from labkit.cli.common import print_json
+from labkit.cli.errors import user_message
+from labkit.errors import LabkitError
+from labkit.impl import NotImplementedYet
+from labkit.report import compare
+from labkit.report.compare import summary_line
+from labkit.report.run import write_json
 
 #: (name, title, arguments of the labkit command; {out} is the step's folder)
 STEPS = [
@@ -51,8 +59,6 @@ def _steps() -> list:
     """STEPS, without those that need the reference where it is not installed (a student handout:
     there the other steps run on the student's exercises, and impl.default() says which steps are
     not implemented yet)."""
-    from labkit import impl
-
     if impl.available("solutions"):
         return STEPS
     impl.default()
@@ -67,8 +73,6 @@ def _title(name: str, title: str) -> str:
     """The step's title as it fits the code it runs: the grader of the exercises says whose."""
     if name != "grade-exercises":
         return title
-    from labkit import impl
-
     done = list(dict.fromkeys(f.split(".")[0] for f in impl.written("exercises")))
     if not done:
         return title
@@ -84,9 +88,6 @@ def _run_command(args: list[str]):
     """Run ``labkit ARGS`` in this process; (exit code, parsed JSON or None, error text, why it is
     skipped where the command met a function not written yet, else None)."""
     from labkit.cli.app import app
-    from labkit.cli.errors import user_message
-    from labkit.errors import LabkitError
-    from labkit.impl import NotImplementedYet
 
     buf = io.StringIO()
     code, err, todo = 0, None, None
@@ -143,8 +144,6 @@ def _execute_result(data: dict, folder: Path) -> dict:
 
 
 def _step_entry(name, title, args, folder: Path) -> dict:
-    from labkit.report import compare
-
     t0 = time.perf_counter()
     code, data, err, todo = _run_command(args)
     entry = {"name": name, "title": title, "command": "labkit " + " ".join(shlex.quote(a) for a in args),
@@ -187,10 +186,8 @@ def register(app):
     ):
         """The headline experiments in one run (Table 2.1 with phase planes, MTN against MBPD, the LWR
         planned, executed and animated, the grader) and a report.html; the last line printed is its path."""
-        from labkit import outputs
-        from labkit.cli.common import console, err_console, print_json
+        from labkit.cli.common import console, err_console
         from labkit.report import html, machine
-        from labkit.report.run import write_json
 
         folder = outputs.folder(out)
         report = folder / "report.html"
@@ -235,8 +232,6 @@ def register(app):
             print_json(summary)
         else:
             console.rule()
-            from labkit.report.compare import summary_line
-
             against = summary_line(entries)
             if against:  # a handout's demo runs no scenario: nothing stands beside the thesis
                 console.print("against the thesis: " + against, highlight=False, markup=False)

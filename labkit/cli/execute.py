@@ -13,9 +13,16 @@ from typing import Optional
 
 import typer
 
-from labkit.cli import choices as _choices
+from labkit.cli import choices as _choices, media
 from labkit.cli import vocabulary as V
-from labkit.cli.plan import plan_task_panel, print_task_list
+from labkit.cli.plan import plan_task_panel, print_task_list, PLAN_OPTIONS, plan_from_options, params_text
+from labkit import outputs
+from labkit.cli.common import busy, comma_list, print_json, print_files, set_signature
+from labkit.cli.errors import namer, render_messages
+from labkit.cli.sweep import plan_parameters
+from labkit.errors import InputError
+from rich.markup import escape
+from rich.table import Table
 
 #: the options ``labkit execute`` adds to ``labkit plan``'s
 _RUN = f"{V.RUN}: the plan played on a plant at 1 ms under a joint controller, torques clipped at τ_max"
@@ -45,12 +52,8 @@ def execute_cmd(**kw):
 
     Exit code: 0 when the run completed, 1 when the plant diverged (the report is still printed),
     2 for bad input."""
-    from labkit import outputs
     from labkit.ch2.execute import JOINT_LIMITS, controller_name, execute, gains
-    from labkit.cli import media
-    from labkit.cli.common import comma_list, console, err_console, print_json
-    from labkit.cli.plan import PLAN_OPTIONS, plan_from_options
-    from labkit.errors import InputError
+    from labkit.cli.common import console, err_console
     from labkit.figures import execute as F
     from labkit.model.robotfile import robot_from_options
     from labkit.sim.plant import Mismatch
@@ -66,8 +69,6 @@ def execute_cmd(**kw):
     folder = outputs.folder(kw["out"])
     settings = media.check(kw, folder)
     opts = {k: kw[k] for k in PLAN_OPTIONS if k in kw}
-    from labkit.cli.common import busy
-
     with busy("planning: the method's joint path, then TOPP"):
         pr, names = plan_from_options(**opts, robot_obj=rob, with_names=True)
     from labkit.figures import labels  # the figures' names: robot, task, method and its parameters
@@ -93,8 +94,6 @@ def execute_cmd(**kw):
                              path_xyz=[pr.robot.task_point(q) for q in ex.ref.q[:: 10]],
                              ref_q=ex.ref.q[: len(ex.t)],
                              extra=replay_info(s))
-    from labkit.cli.errors import namer, render_messages
-
     summ = render_messages(ex.summary(), names)
     summ["plan"] = pr.summary(namer=namer(names))
     summ["figures"] = [str(f) for f in files]
@@ -104,8 +103,6 @@ def execute_cmd(**kw):
         _print(console, summ)
     if ex.diverged_at is not None or ex.stopped_at is not None:
         # a valid plan the arm could not play through: the report above, then exit code 1
-        from rich.markup import escape
-
         err_console.print(f"[red]{escape(ex.status)}[/red]")
         raise typer.Exit(1)
 
@@ -117,13 +114,7 @@ def replay_info(s: dict) -> dict:
 
 
 def _print(console, s: dict) -> None:
-    from labkit.cli.common import print_files
-    from rich.markup import escape
-    from rich.table import Table
-
     from labkit.ch2.limits import ranges_text
-
-    from labkit.cli.plan import params_text
 
     p = s["plan"]
     console.print(f"[bold]{s['method'].upper()}[/bold] on [bold]{s['robot']}[/bold], task [bold]{s['task']}[/bold] "
@@ -160,9 +151,4 @@ def _print(console, s: dict) -> None:
 
 
 def register(app):
-    from labkit.cli import media
-
-    from labkit.cli.common import set_signature
-    from labkit.cli.sweep import plan_parameters
-
     app.command("execute", lists=print_task_list)(set_signature(execute_cmd, plan_parameters({**EXEC_OPTIONS, **media.OPTIONS})))

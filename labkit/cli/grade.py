@@ -14,6 +14,12 @@ from typing import Optional
 import typer
 
 from labkit.cli.vocabulary import opt
+from labkit import outputs
+from labkit.cli.common import print_json, given
+from labkit.errors import InputError
+from labkit.impl import NoReferenceError
+from rich.table import Table
+from rich.text import Text
 
 _INPUTS_HELP = ("practice: the fixed practice inputs (what a student handout grades, against its stored practice "
                 "data); hidden: inputs drawn fresh from the same distributions (what the autograder grades; needs the "
@@ -69,7 +75,6 @@ def register(app):
         beside the baseline's.
         """
         from labkit import grading
-        from labkit.errors import InputError
         from labkit.grading import results as results_mod
         from labkit.grading.submission import NoSubmission
 
@@ -92,8 +97,6 @@ def register(app):
         if challenge:
             if step:
                 raise InputError("--step and --challenge exclude each other: the challenge grades challenge.py alone")
-            from labkit.cli.common import given
-
             if given(ctx, "timeout"):
                 raise InputError("--timeout is a graded step's; the challenge's time per path is its TOML's timeout "
                                  "(--challenge-file), and --deadline bounds the whole run")
@@ -102,7 +105,6 @@ def register(app):
             cfg = challenge_mod.load_config(challenge_file)  # a bad challenge file -> one line, exit 2, before any work
             n_checks = cfg.paths_per_run
             if out is not None:  # the figures' names claimed before the grading, not refused after it
-                from labkit import outputs
                 from labkit.figures.challenge import figure_name
 
                 for k in range(1, cfg.paths_per_run + 1):
@@ -130,8 +132,6 @@ def register(app):
         except BaseException as e:  # still a results.json: 0 points and the reason, or the grader's own error
             # refused input (a handout's missing reference too) writes nothing: a results.json there
             # may be the student's last real grade
-            from labkit.impl import NoReferenceError
-
             if claim is not None and isinstance(e, (InputError, NoReferenceError)) and not isinstance(e, NoSubmission):
                 claim.abort()
             elif claim is not None:
@@ -141,8 +141,6 @@ def register(app):
         if claim is not None:
             claim.commit(data)
         if as_json:
-            from labkit.cli.common import print_json
-
             print_json(data)
             return
         if challenge:
@@ -182,7 +180,6 @@ def _run(grading, impl, opts, seed, n, show_progress):
 
 
 def _batch(folder, gradebook, results_dir, workers, scheduler, seed, force, as_json, opts):
-    from labkit.errors import InputError
     from labkit.grading import batch as batch_mod
 
     if gradebook is None:
@@ -193,7 +190,7 @@ def _batch(folder, gradebook, results_dir, workers, scheduler, seed, force, as_j
         from labkit.study.runner import default_workers
 
         workers = default_workers()
-    from labkit.cli.common import console, err_console, print_json
+    from labkit.cli.common import console, err_console
 
     def progress(out):
         r = out["results"]
@@ -210,16 +207,12 @@ def _batch(folder, gradebook, results_dir, workers, scheduler, seed, force, as_j
 
 def _line(text, style=None):
     """One screen line: a long one ends in an ellipsis."""
-    from rich.text import Text
-
     from labkit.cli.common import console
 
     console.print(Text(text, style=style), no_wrap=True, overflow="ellipsis")
 
 
 def _total(report):
-    from rich.text import Text
-
     return Text(f"Total: {report.score}/{report.max_score} points "
                 f"({sum(r.passed for r in report.results)}/{len(report.results)} checks passed, "
                 f"{report.execution_time:.1f} s; {report.inputs_text()})")
@@ -237,8 +230,6 @@ def _footer(report, out_path, notes) -> None:
 
 def _print_summary(report, out_path):
     """One line a step, the total and what to do next: a screen, whatever the score."""
-    from rich.text import Text
-
     from labkit.cli.common import console
     from labkit.grading import summary
 
@@ -252,9 +243,6 @@ def _print_summary(report, out_path):
 
 
 def _print_table(report, out_path):
-    from rich.table import Table
-    from rich.text import Text
-
     from labkit.cli.common import console
 
     t = Table(title=f"labkit grade — {report.impl}", show_lines=False)
@@ -280,8 +268,6 @@ def _print_table(report, out_path):
 
 def _print_challenge(report, out_path, out=None):
     """The challenge run: one line a path (t_f and the baseline's, or why it is infeasible), the total."""
-    from rich.text import Text
-
     from labkit.cli.common import console
 
     console.print(Text(f"labkit grade --challenge — {report.impl}: {report.inputs_text()}", style="bold"))

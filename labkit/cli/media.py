@@ -12,6 +12,9 @@ from typing import Optional
 
 
 from labkit.cli.vocabulary import MEDIA, opt
+from labkit import outputs
+from labkit.cli.common import options, set_signature
+from labkit.errors import InputError
 
 #: name -> (default typer.Option, annotation) of the media options every run command takes
 OPTIONS = {
@@ -30,15 +33,12 @@ OPTIONS = {
 def with_options(fn, extra: dict = OPTIONS):
     """``fn`` with the media options appended to its signature (typer reads the signature), so
     the command receives them as keyword arguments."""
-    from labkit.cli.common import options, set_signature
-
     sig = inspect.signature(fn, eval_str=True)
     return set_signature(fn, options([p for p in sig.parameters.values() if p.kind is not p.VAR_KEYWORD], extra))
 
 
 def check(opts: dict, folder: Optional[Path]) -> dict:
     """Refuse bad media options before any work (one line each); returns the parsed settings."""
-    from labkit.errors import InputError
     from labkit.sim import render
 
     asked = [f"--{k}" for k in ("gif", "mp4", "html") if opts.get(k)]
@@ -79,7 +79,6 @@ def write(settings: dict, robot, t, q, folder: Path, stem: str, caption: str, pa
     in the HTML replay; ``extra`` is shown there as a table (numbers of the run)."""
     if not settings:
         return []
-    from labkit import outputs
     from labkit.sim import render
     from labkit.sim.plant import PyBulletPlant
 

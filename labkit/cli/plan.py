@@ -14,9 +14,20 @@ from pathlib import Path
 from typing import Optional
 
 
-from labkit import impl as impl_mod
+from labkit import impl as impl_mod, methods, outputs
 
 from labkit.ch2 import tasks as plan_tasks
+from labkit.ch2.methods import parameter_names, applies_to, DEFAULT_METHOD
+from labkit.ch2.tasks import thesis_tf
+from labkit.cli import media, vocabulary as V, choices
+from labkit.cli.common import busy, comma_list, print_json, parse_vector, print_rows, set_signature, print_files
+from labkit.cli.errors import namer, option_for
+from labkit.cli.vocabulary import renamed
+from labkit.errors import LabkitError, InputError, UnknownNameError
+from labkit.methods import spec_of
+from labkit.model.robot import load
+from rich.markup import escape
+from rich.table import Table
 
 #: the ``labkit plan`` command function, once registered (labkit.cli.execute reuses its options)
 PLAN_COMMAND = None
@@ -29,8 +40,6 @@ _FIXED_PLAN_OPTIONS = ("robot", "task", "task_file", "method", "impl", "q0", "au
 
 def plan_options() -> tuple:
     """The options that choose a plan: the fixed ones and one per Ch. 2 method parameter."""
-    from labkit.ch2.methods import parameter_names
-
     return _FIXED_PLAN_OPTIONS[:5] + tuple(parameter_names()) + _FIXED_PLAN_OPTIONS[5:]
 
 
@@ -41,9 +50,6 @@ def _option_help(name: str) -> tuple:
     """The help of a method option, one line from the records of the methods that have the
     parameter (methods that mean the same by it share one text: 'WPV, ACC: exponent γ of Q_γ
     (2.17); ≥ 0'), and its default as ``--help`` shows it ('1', '0 (PGV), 0.5 (ACC)')."""
-    from labkit.ch2.methods import applies_to
-    from labkit.methods import spec_of
-
     groups: dict = {}
     for m in applies_to(name):
         f = next(f for f in m.param_fields() if f.name == name)
@@ -61,19 +67,13 @@ def _option_help(name: str) -> tuple:
 
 
 def _method_help() -> str:
-    from labkit import methods
-    from labkit.ch2.methods import DEFAULT_METHOD
-
     return " | ".join(f"{m.name} {m.equations}" for m in methods.of_chapter(2)) + f"; default {DEFAULT_METHOD}"
 
 
 def plan_command(**kw):
     """Time-optimal motion along a Cartesian path: a redundancy method (PGV, WPV, ACC, ...) makes the
     joint path, TOPP times it under the torque (and velocity) bounds (thesis Ch. 2)."""
-    from labkit import outputs
-    from labkit.cli import media
-    from labkit.cli.common import busy, comma_list, console, print_json
-    from labkit.cli.errors import namer
+    from labkit.cli.common import console
     from labkit.figures.plan import FIGURES, tag, write_figures
     from labkit.model.robotfile import robot_from_options
 
@@ -117,9 +117,6 @@ def _against_thesis(res, kw, rob):
     """The thesis' t_f of this setting (labkit.ch2.tasks.thesis_tf) and, when ours is more than
     _CLOSE_PCT away and the method weighs with Q_γ, the t_f of the other reading of (2.17), which
     is the one that explains the thesis' WPV and ACC times on the 3R arm (docs/results.md)."""
-    from labkit.ch2.tasks import thesis_tf
-    from labkit.errors import LabkitError
-
     th = thesis_tf(res)
     if th is None or abs(th["diff_%"]) <= _CLOSE_PCT or not res.method_record.traits.get("q_gamma"):
         return th
@@ -157,7 +154,6 @@ def plan_from_options(robot_obj=None, with_names=False, **options):
     (``--robot-file``). With ``with_names`` also the names the messages use for values a task
     file gave."""
     from labkit.ch2.plan import plan
-    from labkit.errors import LabkitError
 
     kwargs, names = plan_request(**options, robot_obj=robot_obj)
     try:
@@ -171,11 +167,8 @@ def expected_stem(robot_obj=None, **options):
     """The file-name stem the plan these options ask for will have (labkit.figures.plan.stem),
     from its robot, task and parameters, without planning; None when that cannot be told here
     (the plan itself then says what is wrong)."""
-    from labkit import methods
     from labkit.ch2.plan import DEFAULT_METHOD
-    from labkit.errors import LabkitError
     from labkit.figures import labels
-    from labkit.model.robot import load
 
     try:
         kwargs, _ = plan_request(**options, robot_obj=robot_obj)
@@ -200,11 +193,7 @@ def plan_request(robot=None, task=None, task_file=None, method=None, impl="solut
     """What :func:`plan_from_options` passes to :func:`labkit.ch2.plan.plan` for these options,
     without planning: (the keyword arguments of ``plan``, the names messages use for values a task
     file gave). ``labkit sweep`` and ``labkit tune`` run many plans from one such request."""
-    from labkit import methods
-    from labkit.ch2.methods import DEFAULT_METHOD, parameter_names
     from labkit.ch2.plan import check_path_dimension, robots_of_dimension
-    from labkit.cli.common import parse_vector
-    from labkit.errors import InputError, UnknownNameError
     from labkit.model.robotfile import robot_for_task
 
     spec = {"robot": {}, "method": {}, "limits": {}}
@@ -267,12 +256,6 @@ def plan_request(robot=None, task=None, task_file=None, method=None, impl="solut
 
 def _signature() -> inspect.Signature:
     """The options of ``labkit plan``: the fixed ones, and one per Ch. 2 method parameter."""
-    from labkit.ch2.methods import parameter_names
-    from labkit.methods import spec_of
-    from labkit import methods
-
-    from labkit.cli import choices
-    from labkit.cli import vocabulary as V
 
     def opt(name, default, typ, *decls, help=None, panel=None, complete=None, **kw):
         return inspect.Parameter(name, inspect.Parameter.KEYWORD_ONLY, annotation=typ,
@@ -328,16 +311,12 @@ def _signature() -> inspect.Signature:
 
 def print_task_list(as_json: bool) -> None:
     """``--task list`` of the commands that plan: the named Ch. 2 tasks."""
-    from labkit.cli.common import print_rows
-
     print_rows(plan_tasks.listing(), as_json, lambda r: f"[bold]{r['robot']} {r['name']}[/bold]: {r['description']}")
 
 
 def plan_task_panel() -> str:
     """The Task panel's title of the commands that plan (plan, execute, sweep, tune): the named
     tasks and the default one."""
-    from labkit.cli import vocabulary as V
-
     return f"{V.TASK}: {plan_tasks.help_text()}; default planar3r line"
 
 
@@ -346,11 +325,7 @@ FIGURES_WRITTEN = ("phase", "strobe", "normalized-s", "normalized-t")
 
 
 def register(app):
-    from labkit.cli import media
-
     global PLAN_COMMAND
-    from labkit.cli.common import set_signature
-
     set_signature(plan_command, list(_signature().parameters.values()) + renamed_options())
     app.command("plan", lists=print_task_list)(media.with_options(plan_command))  # --gif, --mp4, --html and their settings
     PLAN_COMMAND = plan_command  # its options are labkit execute's too (labkit.cli.execute)
@@ -358,10 +333,6 @@ def register(app):
 
 def _check_method_keys(meth: dict, task_file) -> None:
     """A task file's [method] keys must be method parameters (a typo would be silently dropped)."""
-    from labkit import methods
-    from labkit.ch2.methods import parameter_names
-    from labkit.errors import InputError
-
     allowed = parameter_names()
     bad = sorted(set(meth) - set(allowed))
     if bad:
@@ -387,8 +358,6 @@ _NOW = {"--grid": "--topp-grid (TOPP grid points); labkit sweep's parameter axes
 def renamed_options(now: dict | None = None) -> list:
     """The hidden parameters of the renamed options (labkit.cli.vocabulary.renamed), each saying
     what it is called now; ``now`` (option -> text) where a command says it otherwise."""
-    from labkit.cli.vocabulary import renamed
-
     said = {**_NOW, **(now or {})}
     return [inspect.Parameter(k, inspect.Parameter.KEYWORD_ONLY, annotation=Optional[str],
                               default=renamed(o, said[o])) for k, o in RENAMED_OPTIONS.items()]
@@ -396,11 +365,7 @@ def renamed_options(now: dict | None = None) -> list:
 
 def _warn_unused(record, given, from_file, auto_q0, shift_path, q0_opts, qd_scale, velocity_limits):
     """One line on stderr per option that the chosen run ignores (not an error: the run goes on)."""
-    from rich.markup import escape
-
-    from labkit.ch2.methods import applies_to
     from labkit.cli.common import err_console
-    from labkit.cli.errors import option_for
 
     def users(k):  # the methods that have parameter k (what --k applies to)
         return " and ".join(m.label for m in applies_to(k))
@@ -446,10 +411,6 @@ def params_text(params: dict) -> str:
 
 
 def _print_summary(console, record, s: dict) -> None:
-    from labkit.cli.common import print_files
-    from rich.markup import escape
-    from rich.table import Table
-
     from labkit.ch2.limits import ranges_text
 
     console.print(f"[bold]{record.label}[/bold] on [bold]{s['robot']}[/bold], task "

@@ -12,6 +12,8 @@ from typing import Optional
 import typer
 
 from labkit.cli.vocabulary import opt, renamed
+from labkit.cli.common import print_json, given
+from labkit.errors import InputError
 
 
 def register(app):
@@ -39,13 +41,9 @@ def register(app):
         With --challenge the autograder is the class challenge's (challenge.py on its drawn paths,
         --challenge-file copied into the bundle), which posts each submission's leaderboard entry.
         """
-        from labkit.errors import InputError
-
         if student is None and autograder is None:
             raise InputError("give --student OUT (the handout folder) and / or --autograder OUT.zip")
         if autograder is None:
-            from labkit.cli.common import given
-
             unused = [o for n, o in (("visibility", "--visibility"), ("seed", "--hidden-inputs"),
                                      ("deadline", "--deadline"), ("practice_feedback", "--practice-feedback"))
                       if given(ctx, n)]
@@ -77,7 +75,7 @@ def register(app):
                                                deadline=deadline, practice_feedback=practice_feedback,
                                                challenge=(str(challenge_file) if challenge_file else True) if challenge
                                                else None)
-        from labkit.cli.common import console, print_json
+        from labkit.cli.common import console
 
         if as_json:
             print_json(out)

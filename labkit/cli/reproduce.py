@@ -14,7 +14,14 @@ import typer
 from labkit.cli import vocabulary as V
 
 from labkit.errors import InputError
-from labkit.report.run import Progress
+from labkit.report.run import Progress, outputs_of, run_all, summary_rows, write_json
+import contextlib
+from labkit import outputs, impl
+from labkit.cli.common import print_json, print_result_table, print_rows
+from labkit.cli.errors import render_messages
+from labkit.report import compare
+from labkit.report.compare import summary_line
+from rich.markup import escape
 
 DEFAULT_OUT = Path("reproduce-output")
 
@@ -79,8 +86,6 @@ class BarProgress(Progress):
 
 
 def _progress(console):
-    import contextlib
-
     if console.is_terminal and sys.stderr.isatty():
         return BarProgress(console)
     return contextlib.nullcontext(LineProgress())
@@ -89,12 +94,9 @@ def _progress(console):
 def reproduce_all(out: Optional[Path], quick: bool, force: bool, as_json: bool,
                   only: Optional[str] = None) -> int:
     """The work of ``labkit reproduce all``; returns the exit code (1 when a scenario failed)."""
-    from labkit import outputs, scenarios
-    from labkit.cli.common import console, err_console, print_json, print_result_table
-    from labkit.cli.errors import render_messages
+    from labkit import scenarios
+    from labkit.cli.common import console, err_console
     from labkit.report import html, machine
-    from labkit.report.run import outputs_of, run_all, summary_rows, write_json
-    from rich.markup import escape
 
     chosen = scenarios.all_scenarios()
     if only:
@@ -134,8 +136,6 @@ def reproduce_all(out: Optional[Path], quick: bool, force: bool, as_json: bool,
         for r in rows:
             console.print(f"[bold]{escape(r['scenario'])}[/bold] ({escape(r['compared'])}): {escape(r['reason'])}",
                           highlight=False)
-        from labkit.report.compare import summary_line
-
         console.print(summary_line(entries), highlight=False, markup=False)
         # CPU time beside wall time: on a shared machine the wall time says more about the others
         console.print(f"wall time {wall:.1f} s, CPU time {cpu:.1f} s on {info['cores']} cores ({info['cpu']})")
@@ -157,8 +157,8 @@ def reproduce(
     force: bool = V.opt("--force", False),
 ):
     """Re-run one of the thesis' tables or figures (or all of them) and print our numbers beside the thesis'."""
-    from labkit import impl, outputs, scenarios
-    from labkit.cli.common import console, print_json, print_result_table
+    from labkit import scenarios
+    from labkit.cli.common import console
 
     if name.strip().lower() != "list":  # the listing runs nothing
         # every scenario is the reference's numbers beside the thesis' (docs/results.md): there is no
@@ -177,8 +177,6 @@ def reproduce(
     if only is not None:
         raise InputError(name="only", value=only, expected="used with 'labkit reproduce all' only")
     if name.strip().lower() == "list":
-        from labkit.cli.common import print_rows
-
         print_rows([{"name": s.name, "title": s.title, "tuned": s.tuned is not None}
                     for s in scenarios.all_scenarios().values()], as_json,
                    lambda s: f"[bold]{s['name']}[/bold]  {s['title']}" + ("  (also --tuned)" if s["tuned"] else ""))
@@ -194,16 +192,12 @@ def reproduce(
             res = sc.tuned(full=not quick, out=outputs.folder(out), budget=budget)
         else:
             res = sc.fn(full=not quick, out=outputs.folder(out))
-    from labkit.cli.errors import render_messages  # notes that name parameters: say them as options
-
     res = render_messages(res)
     if out is not None and not res.get("figures"):
         res.setdefault("notes", []).append(f"{sc.name} writes no figures: --out {out} was left empty")
     if as_json:
         print_json(res)
         return
-    from labkit.report import compare
-
     print_result_table(compare.readable(res), title=f"{res.get('scenario', sc.name)}: {sc.title}")
     v = compare.verdict(res)
     for line in compare.held_out_lines(res):  # a reconstructed setup: what it was fitted on, what it predicts

@@ -23,6 +23,11 @@ import warnings
 from typing import Optional
 
 import typer
+import pathlib
+import typing
+from labkit import outputs
+from labkit.errors import InputError, LabkitError
+from labkit.outputs import OutputError, os_error
 
 #: exit codes
 OK, FAILED_RUN, BAD_INPUT, BUG, INTERRUPTED = 0, 1, 2, 70, 130
@@ -115,7 +120,6 @@ def interrupts():
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    from labkit import outputs
 
     def handler(signum, frame):
         if outputs.is_shielded():
@@ -174,8 +178,6 @@ def say(line: str, kind: str = "error") -> None:
 
 
 def _with_cleanup(line: str) -> str:
-    from labkit import outputs
-
     done = outputs.last_cleanup()
     return f"{line} ({done})" if done else line
 
@@ -195,9 +197,6 @@ def _raw_value(argv, opts) -> Optional[str]:
 def _kind_of(p) -> str:
     """'float', 'integer', 'boolean', 'path' or '' for a click/typer parameter (typer 0.2x keeps
     the annotation in ``type_descriptor``; click in ``type``)."""
-    import pathlib
-    import typing
-
     name = getattr(getattr(p, "type", None), "name", "")
     if name:
         return name
@@ -270,8 +269,6 @@ def _bug(e: BaseException, argv) -> int:
 
 
 def _report_bug(e: BaseException, argv) -> None:
-    from labkit import outputs
-
     tb = traceback.format_exception(type(e), e, e.__traceback__)
     where = ""
     for fr in reversed(traceback.extract_tb(e.__traceback__)):
@@ -307,8 +304,6 @@ def command_body(fn, lists=None):
     command's tasks for ``--task list``, instead of the command."""
     @functools.wraps(fn)
     def body(*args, **kwargs):
-        from labkit import outputs
-
         call = fn if lists is None or kwargs.get("task") != "list" else \
             lambda *_, **kw: lists(kw.get("as_json", False))
 
@@ -338,8 +333,6 @@ def _flush_stdout() -> None:
         if e.errno == errno.EPIPE:
             raise
         _quiet_stdout()
-        from labkit.outputs import OutputError
-
         raise OutputError(_stdout_line(e), name="stdout", path="stdout") from None
 
 
@@ -377,8 +370,6 @@ def normalize_names(argv: list) -> list:
     """``argv`` with the values of :data:`NAME_OPTIONS` stripped and in lower case (``--robot
     LWR4`` is ``lwr4`` in every command); a blank one (``--figures ''``, ``--figures ','``) is
     refused with the option's name."""
-    from labkit.errors import InputError
-
     out, i = list(argv), 0
     while i < len(out) and out[i] != "--":
         opt, eq, val = out[i].partition("=")
@@ -401,7 +392,6 @@ def _checked_value(p, kind: str, value, ctx) -> None:
     (labkit.literals: typer would take 1_000 and refuse ５ where the next option did the
     opposite)."""
     from labkit import literals
-    from labkit.errors import InputError
     from labkit.schema import control_character
 
     if not isinstance(value, str):
@@ -472,9 +462,6 @@ def invoke(argv) -> int:
     re-raised when ``_state.nested``)."""
     from typer._click import exceptions as ce
 
-    from labkit import outputs
-    from labkit.errors import LabkitError
-
     nested = getattr(_state, "depth", 0) > 0
     if not nested:
         outputs.reset_cleanup()
@@ -518,8 +505,6 @@ def invoke(argv) -> int:
         if e.filename is None and _stdout_broken(e):
             say(_with_cleanup(_stdout_line(e)))
             return BAD_INPUT
-        from labkit.outputs import os_error
-
         say(_with_cleanup(f"{e.strerror or e}" if e.filename is None else os_error(e.filename, e, "use").message))
         return BAD_INPUT
     except (Exception, RecursionError, MemoryError) as e:  # noqa: BLE001 — the bug line is the point

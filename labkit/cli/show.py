@@ -16,6 +16,8 @@ import typer
 
 from labkit.cli import vocabulary as V
 from labkit.errors import InputError
+from labkit import outputs
+from labkit.cli.common import print_json, busy, parse_vector
 
 
 def show(
@@ -33,8 +35,7 @@ def show(
     old_q: Optional[str] = V.renamed("--q", "--q0 (the configuration, as in every command)"),
 ):
     """Render ROBOT at a configuration and write OUT/<robot>.png."""
-    from labkit import outputs
-    from labkit.cli.common import console, parse_vector
+    from labkit.cli.common import console
     from labkit.model.robotfile import robot_from_options
     from labkit.sim import render
     from labkit.sim.plant import PyBulletPlant
@@ -68,8 +69,6 @@ def show(
         yaw, pitch, dist = render.parse_camera(camera)
         cam = {"yaw": yaw, "pitch": pitch, **({"distance": dist} if dist is not None else {})}
     path = outputs.claim(outputs.folder(Path(out)) / f"{rb.name}.png")  # refused before the rendering
-    from labkit.cli.common import busy
-
     with busy(f"rendering {rb.name}"), PyBulletPlant(rb) as plant:
         used = render.camera_for(plant, [qv], cam)
         img = render.render(plant, qv, width=w, height=h, camera=used)
@@ -83,8 +82,6 @@ def show(
                                "bottom")
     render.save_png(img, path)
     if as_json:
-        from labkit.cli.common import print_json
-
         print_json({"robot": rb.name, "file": str(path), "width": w, "height": h, "q": [float(v) for v in qv],
                     "q_source": what, "camera": {"yaw": yaw, "pitch": pitch, "distance": dist},
                     "caption": caption})

@@ -13,6 +13,11 @@ from pathlib import Path
 from typing import List, Optional
 
 from labkit.cli import vocabulary as V
+from labkit import impl as impl_mod, outputs
+from labkit.cli.common import print_json
+from labkit.cli.sweep import progress_bar
+from labkit.errors import InputError
+from rich.table import Table
 
 
 #: the figure ``--out`` writes
@@ -20,8 +25,6 @@ FIGURE = "adaptive_window.png"
 
 
 def _print_table(res: dict) -> None:
-    from rich.table import Table
-
     from labkit.cli.common import console
 
     def f(x, spec):
@@ -70,10 +73,6 @@ def register(app):
                                         "like Fig. 3.4)"),
             force: bool = V.opt("--force", False)):
         """MBP and MBPD at fixed T and D against A-MBPD (the adaptive window, ex10) on random lines."""
-        from labkit import impl as impl_mod, outputs
-        from labkit.cli.common import print_json
-        from labkit.cli.sweep import progress_bar
-        from labkit.errors import InputError
         from labkit.study import preview as P
 
         robots = [r.strip().lower() for r in (robot or P.ROBOTS)]

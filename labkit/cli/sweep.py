@@ -22,6 +22,13 @@ import typer
 
 from labkit.cli import vocabulary as V
 from labkit.cli.plan import plan_task_panel, print_task_list
+from labkit import outputs
+from labkit.ch2.methods import parameter_names
+from labkit.cli.common import options, print_json, print_files, set_signature
+from labkit.cli.errors import render_messages, option_for
+from labkit.errors import LabkitError, InputError
+from rich.markup import escape
+from rich.table import Table
 
 #: options every study command adds to labkit plan's (name -> (typer.Option, annotation))
 RUN_OPTIONS = {
@@ -47,8 +54,6 @@ def plan_parameters(extra: dict, renamed: dict | None = None) -> list:
     renamed names (``renamed``: option -> what it is called now, where not as in plan)."""
     from labkit.cli import plan as cli_plan
 
-    from labkit.cli.common import options
-
     base = inspect.signature(cli_plan.PLAN_COMMAND, eval_str=True)
     kept = [p for p in base.parameters.values() if p.name in cli_plan.PLAN_OPTIONS]
     return options(kept, extra) + cli_plan.renamed_options(renamed)
@@ -58,7 +63,6 @@ def problem_from_options(kw: dict):
     """The :class:`labkit.study.problem.Problem` of labkit plan's options in ``kw`` and the names
     messages use for values a task file gave."""
     from labkit.cli import plan as cli_plan
-    from labkit.errors import LabkitError
     from labkit.model.robotfile import robot_from_options
     from labkit.study.problem import Problem
 
@@ -76,8 +80,6 @@ def problem_from_options(kw: dict):
 
 def given_params(kw: dict) -> dict:
     """The method and limit options the command line set (not None)."""
-    from labkit.ch2.methods import parameter_names
-
     return {k: kw[k] for k in list(parameter_names()) + ["tau_scale", "qd_scale"] if kw.get(k) is not None}
 
 
@@ -128,10 +130,7 @@ def sweep_cmd(**kw):
     marked by its cause (TOPP infeasible, Q_γ not positive definite, path left the workspace,
     singular); rows are written as they finish, --resume continues an interrupted sweep
     (thesis Fig. 2.11, Sec. 2.4)."""
-    from labkit import outputs
-    from labkit.cli.common import console, print_json
-    from labkit.cli.errors import option_for
-    from labkit.errors import InputError
+    from labkit.cli.common import console
     from labkit.study.axes import check_axes, parse_axis
     from labkit.study.sweep import sweep
 
@@ -161,18 +160,12 @@ def sweep_cmd(**kw):
         res = sweep(problem, axes, workers=kw["workers"], scheduler=kw["scheduler"], timeout=kw["scheduler_timeout"],
                     out=folder, resume=kw["resume"], progress=bar)
     if kw["as_json"]:
-        from labkit.cli.errors import render_messages  # the rows' messages, in options
-
         print_json(render_messages(res.to_dict(), names))
         return
     _print(console, res)
 
 
 def _print(console, res) -> None:
-    from labkit.cli.common import print_files
-    from rich.markup import escape
-    from rich.table import Table
-
     from labkit.study import causes
     from labkit.study.axes import point_text
     from labkit.study.explain import shares_text
@@ -223,8 +216,6 @@ def _print(console, res) -> None:
 
 
 def register(app):
-    from labkit.cli.common import set_signature
-
     app.command("sweep", lists=print_task_list)(set_signature(sweep_cmd, plan_parameters({**RUN_OPTIONS, **SWEEP_OPTIONS},
                                                                    renamed={"--grid": "--axis (a parameter axis, NAME=LO:HI:N); "
                                                                                   "the TOPP grid is --topp-grid"})))

@@ -14,11 +14,19 @@ from pathlib import Path
 from typing import Optional
 
 
-from labkit import budget
+from labkit import budget, outputs
 from labkit import impl as impl_mod
-from labkit.cli import choices as _choices
+from labkit.cli import choices as _choices, media
 from labkit.cli import vocabulary as V
 from labkit.figures import labels
+from labkit.ch3.methods import chapter_methods, having, default, method as get_method
+from labkit.cli.common import parse_vector, print_rows, busy, print_result_table, print_files, print_json
+from labkit.cli.errors import option_for
+from labkit.errors import InputError
+from labkit.methods import spec_of
+from labkit.report.compare import header
+from labkit.tasks import check_q0, check_start
+from rich.markup import escape
 
 #: the figures ``--out`` writes
 FIGURES = ("norms", "joints", "strobe", "sweep")
@@ -28,8 +36,6 @@ METHOD_OPTIONS = {"preview": ("preview",), "damping": ("damping",), "damping_nex
 
 
 def _method_help() -> str:
-    from labkit.ch3.methods import chapter_methods
-
     recs = chapter_methods()
     default = next(m.name for m in recs if m.traits.get("default"))
     return " | ".join(f"{m.name} {m.equations}" for m in recs) + f" | all; default {default}"
@@ -47,9 +53,6 @@ def _task_help() -> str:
 
 def _param_help(option: str) -> str:
     """An option's help from the records: what the parameter is and which methods have it."""
-    from labkit.ch3.methods import having
-    from labkit.methods import spec_of
-
     pname = METHOD_OPTIONS[option][0]
     recs = having(pname)
     if not recs:
@@ -62,8 +65,6 @@ def _param_help(option: str) -> str:
 def _selected(method: Optional[str], file_method: Optional[str], file_key: str = "[method] name"):
     """The method records a run uses: one by name, all for 'all', else the file's (named by
     ``file_key`` in messages) or the default."""
-    from labkit.ch3.methods import chapter_methods, default, method as get_method
-
     if method is not None and method.strip().lower() == "all":
         return chapter_methods()
     if method is not None:
@@ -74,9 +75,6 @@ def _selected(method: Optional[str], file_method: Optional[str], file_key: str =
 
 
 def _previews(text: Optional[str], ts: float) -> list[float]:
-    from labkit.cli.common import parse_vector
-    from labkit.errors import InputError
-
     v = parse_vector(text, "--sweep")
     if v is None or v.size == 0:
         raise InputError(name="sweep", value=text, expected="comma-separated previews T in seconds, e.g. 0.001,0.1,0.5,1")
@@ -103,11 +101,6 @@ def _check_sweep_budget(previews: list, ts: float, tf: float) -> None:
 def _warn_unused(err_console, methods, given_options: dict, ignored_tables, source) -> None:
     """One line on stderr per option the chosen methods do not have (not an error: the run goes
     on), and per table of a task file that track does not read."""
-    from rich.markup import escape
-
-    from labkit.ch3.methods import having
-    from labkit.cli.errors import option_for
-
     names = {m.name for m in methods}
     notes = []
     for option, value in given_options.items():
@@ -126,7 +119,6 @@ def _task_and_robot(robot, robot_file, task, task_file):
     """(robot, task, task file or None): a registered task, or the task a file describes, on
     ``--robot``, ``--robot-file`` or the file's robot (labkit.model.robotfile.robot_for_task)."""
     from labkit.ch3 import tasks as TT
-    from labkit.errors import InputError
     from labkit.model.robotfile import robot_for_task
 
     if task_file is None:
@@ -163,8 +155,6 @@ def _plants_help() -> str:
 
 
 def register(app):
-    from labkit.cli import media
-
     task_panel = f"{V.TASK}: {_task_help()}; default planar3r-hs long"
     method_panel = f"{V.METHOD}: {_method_help()}; a parameter's default is the task's value"
     run_panel = f"{V.RUN}: the controller at every T_s on the plant, ẍ_d plus the task PD (3.12)"
@@ -208,12 +198,9 @@ def register(app):
         (stopped by ‖q̇‖ > 10 ‖q̇_max‖ or the plant's velocity guard; with --method all or --sweep:
         any run) — the input was valid and the table or JSON is still printed; 2 for bad input
         (one error message, nothing run)."""
-        from labkit import outputs
-        from labkit.cli.common import console, err_console, parse_vector, print_json
+        from labkit.cli.common import console, err_console
         from labkit.ch3.loop import method_values
         from labkit.ch3.metrics import summary
-        from labkit.errors import InputError
-        from labkit.tasks import check_q0, check_start
 
         rob, tk, tfile = _task_and_robot(robot, robot_file, task, task_file)
         file_method = tfile.method.get("name") if tfile is not None else None
@@ -300,7 +287,6 @@ def register(app):
 
 def _print_tasks(as_json: bool) -> None:
     from labkit.ch3 import tasks as TT
-    from labkit.cli.common import print_rows
 
     print_rows([{"robot": t.robot, "task": t.name, "title": t.title} for t in TT.all_tasks()], as_json,
                lambda r: f"[bold]{r['robot']} {r['task']}[/bold]: {r['title']}")
@@ -311,7 +297,6 @@ def _check_params(rob, tk, methods, kw, given, tfile=None) -> None:
     not after MTN and MTND have run. A value the task file gave (not an option) is named by
     its key in the file (``t.toml: [method] preview``)."""
     from labkit.ch3.loop import resolve
-    from labkit.errors import InputError
 
     for m in methods:
         try:
@@ -337,9 +322,6 @@ def _file_key(tfile, rec, name):
 def _sweep_methods(method, file_method, file_key=""):
     """(the swept method, its T = 0 reference): a preview method, the first in course order
     by default (MBP), beside its record's ``zero_preview`` (MTN for MBP)."""
-    from labkit.ch3.methods import chapter_methods, method as get_method
-    from labkit.errors import InputError
-
     previewing = [m for m in chapter_methods() if m.traits.get("preview")]
     name = method or file_method
     key = "method" if method else file_key
@@ -395,8 +377,6 @@ def _run_sweep(rob, tk, rec, ref, previews, kw, given):
     from labkit.ch3.loop import simulate
 
     kw = {k: v for k, v in kw.items() if k != "check_qp"}
-    from labkit.cli.common import busy
-
     g = _for_simulate({k: v for k, v in given.items() if k != "preview"})
     with busy(f"{ref.label} and {rec.label} at {len(previews)} preview windows"):
         return [simulate(rob, tk, ref, **kw, **g)] + [simulate(rob, tk, rec, preview=T, **kw, **g) for T in previews]
@@ -426,12 +406,7 @@ def _numbers(r: dict) -> list:
 def _print_rows(console, keys: list, cells: list, rows: list, figs, legend: str, tag) -> None:
     """The table of ``cells`` under ``keys``' headers, the legend, each run's warnings (``tag(r)``
     says whose) and the figures."""
-    from labkit.cli.common import print_files
-    from rich.markup import escape
-
     from labkit.ch3.loop import OSC_WARN_ABS, OSC_WARN_REL
-    from labkit.cli.common import print_result_table  # fits the terminal without cutting a number
-    from labkit.report.compare import header  # the headers every result table uses
 
     cols = [header(k) for k in keys]
     print_result_table({"rows": [dict(zip(cols, c)) for c in cells], "columns": cols})
@@ -444,8 +419,6 @@ def _print_rows(console, keys: list, cells: list, rows: list, figs, legend: str,
 
 
 def _print_sweep(console, rob, tk, rec, rows, figs, p) -> None:
-    from labkit.ch3.methods import method as get_method
-
     ref = get_method(rec.traits["zero_preview"])
     console.print(f"[bold]{rec.label} preview sweep[/bold], {rob.name} {tk.name} (T = 0: {ref.label}): {tk.title}; "
                   + _settings(p))
@@ -483,9 +456,6 @@ def write_figures(rob, tk, runs, folder: Path) -> list[Path]:
 
 
 def _print_table(console, rob, tk, rows, figs) -> None:
-    from labkit.cli.common import print_files
-    from labkit.ch3.methods import method as get_method
-
     console.print(f"[bold]{rob.name}[/bold], task [bold]{tk.name}[/bold]: {tk.title}; " + _settings(rows[0]["params"]))
     keys = ["method", "preview", "damping", "mean_tau_norm", "peak_tau_norm", "peak_ratio_2nd_1st_half",
             "final_qd_norm", "max_task_error", "oscillation", "joint_ranges", "status"]

@@ -14,7 +14,13 @@ from typing import Optional
 import typer
 
 from labkit.cli import vocabulary as V
-from labkit.cli.plan import print_task_list
+from labkit.cli.plan import print_task_list, params_text
+from labkit import outputs
+from labkit.cli.common import print_json, print_files, set_signature
+from labkit.cli.errors import render_messages, option_for
+from labkit.cli.sweep import given_params, interrupted, problem_from_options, progress_bar, RUN_OPTIONS, plan_parameters
+from labkit.errors import InputError
+from rich.markup import escape
 
 _SEARCH = f"{V.STUDY}: a grid, then a coordinate search in the records' ranges, within --budget plans"
 TUNE_OPTIONS = {
@@ -31,11 +37,7 @@ def tune_cmd(**kw):
     range spans decades), within a budget of plans, the same for every method; prints the best
     parameters, t_f, the plans used and the spread (thesis Sec. 2.4: 'the best values are
     searched on a discretized grid')."""
-    from labkit import outputs
-    from labkit.cli.common import console, print_json
-    from labkit.cli.errors import option_for
-    from labkit.cli.sweep import given_params, interrupted, problem_from_options, progress_bar
-    from labkit.errors import InputError
+    from labkit.cli.common import console
     from labkit.study.store import to_json
     from labkit.study.tune import check_budget, tune
 
@@ -62,8 +64,6 @@ def tune_cmd(**kw):
             lambda: f"interrupted: the search was stopped after {bar.done} of {budget} plans; nothing was written"):
         res = tune(problem, [d.name for d in dims], budget, workers=kw["workers"], scheduler=kw["scheduler"],
                    timeout=kw["scheduler_timeout"], progress=bar)
-    from labkit.cli.errors import render_messages  # the plans' messages, in options
-
     d = render_messages(res.to_dict(), names)
     if folder is not None:
         from labkit.figures.sweep import save_tune_figure
@@ -79,11 +79,7 @@ def tune_cmd(**kw):
 
 
 def _print(console, res, d: dict) -> None:
-    from labkit.cli.common import print_files
-    from rich.markup import escape
-
     from labkit.study import causes
-    from labkit.cli.plan import params_text
     from labkit.study.axes import point_text
 
     rec = res.problem.record
@@ -124,7 +120,4 @@ def _print(console, res, d: dict) -> None:
 
 
 def register(app):
-    from labkit.cli.common import set_signature
-    from labkit.cli.sweep import RUN_OPTIONS, plan_parameters
-
     app.command("tune", lists=print_task_list)(set_signature(tune_cmd, plan_parameters({**RUN_OPTIONS, **TUNE_OPTIONS})))

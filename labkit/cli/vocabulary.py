@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import typer
 import typer.core
+import re
+from labkit.errors import InputError
 
 #: the panels of ``--help``, in the order a command lists them (typer's ``rich_help_panel``,
 #: drawn as sections by :class:`labkit.cli.help.PanelCommand`)
@@ -79,8 +81,6 @@ def renamed(old: str, now: str):
     """A hidden option ``old`` that refuses itself in one line naming what it is called now."""
     def refuse(ctx, param, value):
         if value is not None and not getattr(ctx, "resilient_parsing", False):
-            from labkit.errors import InputError
-
             raise InputError(f"{old} is now {now}")
         return value
 
@@ -100,8 +100,6 @@ class PanelCommand(typer.core.TyperCommand):
                 "<float range>": "X"}
 
     def format_options(self, ctx, formatter):
-        import re
-
         from typer._click.formatting import wrap_text
 
         groups: dict = {}
