@@ -103,16 +103,6 @@ def _parts(msg):
     return tuple(msg)
 
 
-def render_parts(parts, namer=None) -> str:
-    """A message given as parts (a string, or a sequence of strings, :class:`Param` references
-    and quoted errors) as text, parameters rendered by ``namer`` (default: Python names)."""
-    if isinstance(parts, Message):
-        return parts.render(namer)
-    if isinstance(parts, str):
-        return parts
-    return _render(_parts(parts), namer)
-
-
 class Message(str):
     """Text that names parameters with :class:`Param` parts: it reads (as a ``str``) with Python
     names, and ``render(namer)`` says it with other names (the CLI's options). Notes of results
@@ -173,8 +163,13 @@ class LabkitError(Exception):
     (see each class), stored as attributes, from which the message is built when none is given.
     ``hint`` is what to do about it (same kinds of parts), appended after a semicolon."""
 
-    #: the fields a subclass knows, in message order (each also annotated, for type checkers)
+    #: the fields a subclass knows, in message order: the inherited ones, then its own annotations
     FIELDS: tuple[str, ...] = ()
+
+    def __init_subclass__(cls, **kw):
+        super().__init_subclass__(**kw)
+        own = [k for k in cls.__dict__.get("__annotations__", {}) if k != "FIELDS"]
+        cls.FIELDS = tuple(dict.fromkeys((*cls.FIELDS, *own)))
 
     def __init__(self, message=None, *, hint=None, **fields):
         unknown = set(fields) - set(self.FIELDS)
@@ -295,7 +290,6 @@ class InputError(LabkitError, ValueError):
     Fields: ``name`` (the Python parameter name, e.g. ``"ds"``, or a task file's key),
     ``value`` (what was given), ``expected`` (what would be accepted)."""
 
-    FIELDS: tuple[str, ...] = ("name", "value", "expected")
     name: Any
     value: Any
     expected: Any
@@ -328,7 +322,6 @@ class SingularityError(LabkitError):
     Fields: ``s`` (path parameter, Ch. 2) or ``t`` (time, Ch. 3), ``q`` (configuration),
     ``sigma_min`` (its smallest singular value), ``what`` (which matrix: "J", "A", ...)."""
 
-    FIELDS = ("what", "s", "t", "q", "sigma_min")
     what: Any
     s: Any
     t: Any
@@ -349,7 +342,6 @@ class InfeasibleError(LabkitError):
     Fields: ``s`` (where along the path), ``joint`` (1-based joint number), ``bound``
     (``"torque"`` or ``"velocity"``), ``value`` (what the joint would need there), ``limit``."""
 
-    FIELDS = ("s", "joint", "bound", "value", "limit")
     s: Any
     joint: Any
     bound: Any
@@ -372,7 +364,6 @@ class DivergenceError(LabkitError):
 
     Fields: ``t`` (time, or ``s`` along a path), ``q``, ``cause`` (what grew: "‖q̇‖ > 10 q̇_max", ...)."""
 
-    FIELDS = ("t", "s", "q", "cause")
     t: Any
     s: Any
     q: Any
@@ -390,7 +381,6 @@ class WorkspaceError(LabkitError):
     Fields: ``s``, ``q``, ``x`` (the path point), ``error`` (task error there, m), ``singular``
     (True when the cause is a singular configuration rather than drift)."""
 
-    FIELDS = ("s", "q", "x", "error", "singular")
     s: Any
     q: Any
     x: Any
@@ -443,7 +433,6 @@ class StartOffPathError(InputError):
         'use shift_path=True (translate the path), or give a q0 whose f(q0) is on x(0)'
     """
 
-    FIELDS = ("name", "value", "expected", "distance", "limit", "x0", "fx0", "remedies")
     distance: Any
     limit: Any
     x0: Any

@@ -23,12 +23,12 @@ import math
 import os
 import stat
 import tomllib
+import unicodedata
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional
 
 from labkit.errors import InputError
-import unicodedata
 
 __all__ = ["read_toml", "Number", "Integer", "Flag", "Text", "Choice", "Vector", "Points", "type_name",
            "EXACT_INT"]

@@ -31,8 +31,7 @@ from labkit.ch2.limits import has_ranges, q_limit_violations, q_limit_warnings
 from labkit.ch2.methods import DEFAULT_METHOD
 from labkit.ch2.start import (FAR_START, NOTE_OFFSET, Q0_KEYWORDS, Q0_POLICIES, Q_ABS_MAX, check_q0,
                               check_start, resolve_q0, start_note)
-from labkit.errors import InputError, LabkitError, Param, SingularityError, UnknownNameError, WorkspaceError
-from labkit.errors import render_parts
+from labkit.errors import InputError, LabkitError, Message, Param, SingularityError, UnknownNameError, WorkspaceError
 
 #: the thesis' sample of s (Sec. 2.4) and TOPP grid
 DEFAULT_DS = 0.001
@@ -122,7 +121,7 @@ class PlanResult:
             "refinements": list(getattr(self.topp, "refinements", [])),
             "timing_s": self.timing,
             "compiled_joint_path": bool(self.jpath.info.get("compiled")),
-            "notes": [render_parts(n, namer) for n in self.notes],
+            "notes": [Message(n).render(namer) for n in self.notes],
             "q_limit_violations": [dict(v) for v in self.q_limit_violations],
             "has_joint_ranges": has_ranges(self.robot),
             "warnings": list(self.warnings),

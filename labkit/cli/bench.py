@@ -4,12 +4,12 @@ from __future__ import annotations
 import itertools
 from typing import Optional
 
-
-from labkit.cli import vocabulary as V
 from rich.markup import escape
 from rich.table import Table
+
 from labkit import impl
-from labkit.cli.common import print_json, print_result_table, _cell
+from labkit.cli import vocabulary as V
+from labkit.cli.common import _cell, print_json, print_result_table
 from labkit.cli.sweep import progress_bar
 
 

@@ -2,7 +2,9 @@
 ``--controller``), read from labkit's registries, for shell completion
 (``labkit --install-completion``). Matching is case-insensitive, as the registries' look-up is."""
 from __future__ import annotations
-from labkit import methods, tasks as T
+
+from labkit import methods
+from labkit import tasks as T
 from labkit.model import robot as R
 
 

@@ -3,8 +3,12 @@ hard-wrapped), a spinner, the number and vector syntax of options, JSON output, 
 folder and the result table that fits the terminal without cutting a number."""
 from __future__ import annotations
 
+import ast
+import contextlib
+import inspect
 import json
 import math
+import operator
 import os
 import sys
 from typing import Optional
@@ -14,12 +18,8 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from labkit.outputs import jsonable
 from labkit.errors import InputError
-import ast
-import contextlib
-import inspect
-import operator
+from labkit.outputs import jsonable
 
 
 # Piped output (make demo, CI logs) would otherwise be cut at 80 columns, breaking numbers.

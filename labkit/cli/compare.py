@@ -13,14 +13,16 @@ import contextlib
 from pathlib import Path
 from typing import List, Optional
 
-
-from labkit.cli import vocabulary as V
-from labkit import methods as M, literals, methods, impl as impl_mod, outputs
-from labkit.cli.common import print_rows, print_files, busy, parse_vector, print_json
-from labkit.cli.sweep import progress_bar
-from labkit.errors import InputError
 from rich.markup import escape
 from rich.table import Table
+
+from labkit import impl as impl_mod
+from labkit import literals, methods, outputs
+from labkit import methods as M
+from labkit.cli import vocabulary as V
+from labkit.cli.common import busy, parse_vector, print_files, print_json, print_rows
+from labkit.cli.sweep import progress_bar
+from labkit.errors import InputError
 
 
 def _sets(items: list) -> dict:

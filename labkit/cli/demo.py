@@ -20,8 +20,8 @@ from pathlib import Path
 
 import typer
 
-from labkit.cli import vocabulary as V
 from labkit import impl, outputs
+from labkit.cli import vocabulary as V
 from labkit.cli.common import print_json
 from labkit.cli.errors import user_message
 from labkit.errors import LabkitError

@@ -12,17 +12,19 @@ from pathlib import Path
 from typing import Optional
 
 import typer
-
-from labkit.cli import choices as _choices, media
-from labkit.cli import vocabulary as V
-from labkit.cli.plan import plan_task_panel, print_task_list, PLAN_OPTIONS, plan_from_options, params_text
-from labkit import outputs
-from labkit.cli.common import busy, comma_list, print_json, print_files, set_signature
-from labkit.cli.errors import namer, render_messages
-from labkit.cli.sweep import plan_parameters
-from labkit.errors import InputError
 from rich.markup import escape
 from rich.table import Table
+
+from labkit import outputs
+from labkit.cli import choices as _choices
+from labkit.cli import media
+from labkit.cli import vocabulary as V
+from labkit.cli.common import busy, comma_list, print_files, print_json, set_signature
+from labkit.cli.errors import namer, render_messages
+from labkit.cli.plan import PLAN_OPTIONS, params_text, plan_from_options, plan_task_panel, print_task_list
+from labkit.cli.sweep import plan_parameters
+from labkit.errors import InputError
+from labkit.figures import labels
 
 #: the options ``labkit execute`` adds to ``labkit plan``'s
 _RUN = f"{V.RUN}: the plan played on a plant at 1 ms under a joint controller, torques clipped at τ_max"
@@ -71,8 +73,6 @@ def execute_cmd(**kw):
     opts = {k: kw[k] for k in PLAN_OPTIONS if k in kw}
     with busy("planning: the method's joint path, then TOPP"):
         pr, names = plan_from_options(**opts, robot_obj=rob, with_names=True)
-    from labkit.figures import labels  # the figures' names: robot, task, method and its parameters
-
     ex_stem = labels.stem(pr.robot.name, pr.task, labels.tag(pr.method_record, pr.params), "executed")
     targets = []
     if folder is not None:

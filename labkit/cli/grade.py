@@ -12,14 +12,14 @@ from pathlib import Path
 from typing import Optional
 
 import typer
-
-from labkit.cli.vocabulary import opt
-from labkit import outputs
-from labkit.cli.common import print_json, given
-from labkit.errors import InputError
-from labkit.impl import NoReferenceError
 from rich.table import Table
 from rich.text import Text
+
+from labkit import outputs
+from labkit.cli.common import given, print_json
+from labkit.cli.vocabulary import opt
+from labkit.errors import InputError
+from labkit.impl import NoReferenceError
 
 _INPUTS_HELP = ("practice: the fixed practice inputs (what a student handout grades, against its stored practice "
                 "data); hidden: inputs drawn fresh from the same distributions (what the autograder grades; needs the "

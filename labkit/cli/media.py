@@ -10,10 +10,9 @@ import inspect
 from pathlib import Path
 from typing import Optional
 
-
-from labkit.cli.vocabulary import MEDIA, opt
 from labkit import outputs
 from labkit.cli.common import options, set_signature
+from labkit.cli.vocabulary import MEDIA, opt
 from labkit.errors import InputError
 
 #: name -> (default typer.Option, annotation) of the media options every run command takes

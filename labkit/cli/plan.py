@@ -13,21 +13,23 @@ import inspect
 from pathlib import Path
 from typing import Optional
 
-
-from labkit import impl as impl_mod, methods, outputs
-
-from labkit.ch2 import tasks as plan_tasks
-from labkit.ch2.methods import parameter_names, applies_to, DEFAULT_METHOD
-from labkit.ch2.tasks import thesis_tf
-from labkit.cli import media, vocabulary as V, choices
-from labkit.cli.common import busy, comma_list, print_json, parse_vector, print_rows, set_signature, print_files
-from labkit.cli.errors import namer, option_for
-from labkit.cli.vocabulary import renamed
-from labkit.errors import LabkitError, InputError, UnknownNameError
-from labkit.methods import spec_of
-from labkit.model.robot import load
 from rich.markup import escape
 from rich.table import Table
+
+from labkit import impl as impl_mod
+from labkit import methods, outputs
+from labkit.ch2 import tasks as plan_tasks
+from labkit.ch2.methods import DEFAULT_METHOD, applies_to, parameter_names
+from labkit.ch2.tasks import thesis_tf
+from labkit.cli import choices, media
+from labkit.cli import vocabulary as V
+from labkit.cli.common import busy, comma_list, parse_vector, print_files, print_json, print_rows, set_signature
+from labkit.cli.errors import namer, option_for
+from labkit.cli.vocabulary import renamed
+from labkit.errors import InputError, LabkitError, UnknownNameError
+from labkit.figures import labels
+from labkit.methods import spec_of
+from labkit.model.robot import load
 
 #: the ``labkit plan`` command function, once registered (labkit.cli.execute reuses its options)
 PLAN_COMMAND = None
@@ -168,7 +170,6 @@ def expected_stem(robot_obj=None, **options):
     from its robot, task and parameters, without planning; None when that cannot be told here
     (the plan itself then says what is wrong)."""
     from labkit.ch2.plan import DEFAULT_METHOD
-    from labkit.figures import labels
 
     try:
         kwargs, _ = plan_request(**options, robot_obj=robot_obj)

@@ -11,8 +11,8 @@ from typing import Optional
 
 import typer
 
+from labkit.cli.common import given, print_json
 from labkit.cli.vocabulary import opt, renamed
-from labkit.cli.common import print_json, given
 from labkit.errors import InputError
 
 

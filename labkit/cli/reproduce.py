@@ -3,6 +3,7 @@
 summary table, each result's JSON and figures, and ``report.html``."""
 from __future__ import annotations
 
+import contextlib
 import shlex
 import sys
 import time
@@ -10,18 +11,16 @@ from pathlib import Path
 from typing import Optional
 
 import typer
+from rich.markup import escape
 
+from labkit import impl, outputs
 from labkit.cli import vocabulary as V
-
-from labkit.errors import InputError
-from labkit.report.run import Progress, outputs_of, run_all, summary_rows, write_json
-import contextlib
-from labkit import outputs, impl
 from labkit.cli.common import print_json, print_result_table, print_rows
 from labkit.cli.errors import render_messages
+from labkit.errors import InputError
 from labkit.report import compare
 from labkit.report.compare import summary_line
-from rich.markup import escape
+from labkit.report.run import Progress, outputs_of, run_all, summary_rows, write_json
 
 DEFAULT_OUT = Path("reproduce-output")
 
@@ -44,7 +43,8 @@ class BarProgress(Progress):
     """A terminal: a rich bar over the scenarios and one inside the current scenario's loop."""
 
     def __init__(self, console):
-        from rich.progress import BarColumn, MofNCompleteColumn, Progress as RP, TextColumn, TimeElapsedColumn
+        from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsedColumn
+        from rich.progress import Progress as RP
 
         self.bars = RP(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
                        TimeElapsedColumn(), console=console, transient=True)

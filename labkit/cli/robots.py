@@ -4,9 +4,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Optional
 
+from rich.table import Table
 
 from labkit.cli import vocabulary as V
-from rich.table import Table
 from labkit.cli.common import print_json
 from labkit.model import robot as R
 

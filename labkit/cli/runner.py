@@ -15,16 +15,17 @@ import errno
 import functools
 import io
 import os
+import pathlib
 import signal
 import sys
 import threading
 import traceback
+import typing
 import warnings
 from typing import Optional
 
 import typer
-import pathlib
-import typing
+
 from labkit import outputs
 from labkit.errors import InputError, LabkitError
 from labkit.outputs import OutputError, os_error

@@ -14,10 +14,10 @@ from typing import Optional
 
 import typer
 
-from labkit.cli import vocabulary as V
-from labkit.errors import InputError
 from labkit import outputs
-from labkit.cli.common import print_json, busy, parse_vector
+from labkit.cli import vocabulary as V
+from labkit.cli.common import busy, parse_vector, print_json
+from labkit.errors import InputError
 
 
 def show(

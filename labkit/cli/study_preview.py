@@ -12,13 +12,14 @@ from __future__ import annotations
 from pathlib import Path
 from typing import List, Optional
 
+from rich.table import Table
+
+from labkit import impl as impl_mod
+from labkit import outputs
 from labkit.cli import vocabulary as V
-from labkit import impl as impl_mod, outputs
 from labkit.cli.common import print_json
 from labkit.cli.sweep import progress_bar
 from labkit.errors import InputError
-from rich.table import Table
-
 
 #: the figure ``--out`` writes
 FIGURE = "adaptive_window.png"

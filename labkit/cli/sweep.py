@@ -19,16 +19,17 @@ from pathlib import Path
 from typing import List, Optional
 
 import typer
-
-from labkit.cli import vocabulary as V
-from labkit.cli.plan import plan_task_panel, print_task_list
-from labkit import outputs
-from labkit.ch2.methods import parameter_names
-from labkit.cli.common import options, print_json, print_files, set_signature
-from labkit.cli.errors import render_messages, option_for
-from labkit.errors import LabkitError, InputError
 from rich.markup import escape
 from rich.table import Table
+
+from labkit import outputs
+from labkit.ch2.methods import parameter_names
+from labkit.cli import vocabulary as V
+from labkit.cli.common import options, print_files, print_json, set_signature
+from labkit.cli.errors import option_for, render_messages
+from labkit.cli.plan import plan_task_panel, print_task_list
+from labkit.cli.runner import Interrupted, say
+from labkit.errors import InputError, LabkitError
 
 #: options every study command adds to labkit plan's (name -> (typer.Option, annotation))
 RUN_OPTIONS = {
@@ -87,8 +88,14 @@ def given_params(kw: dict) -> dict:
 def progress_bar(title: str, total: int, enabled: bool = True):
     """A progress bar on a terminal's stderr (nothing when stderr is not a terminal): yields
     ``update(done, total, row)``, which keeps the count done in ``update.done``."""
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, \
-        TimeRemainingColumn
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
 
     from labkit.cli.common import err_console
 
@@ -116,8 +123,6 @@ def progress_bar(title: str, total: int, enabled: bool = True):
 def interrupted(says):
     """An interrupt (the runner turns SIGINT/SIGTERM/SIGHUP into Interrupted) ends the command
     with the line ``says()`` and exit 130."""
-    from labkit.cli.runner import Interrupted, say
-
     try:
         yield
     except (KeyboardInterrupt, Interrupted):

@@ -13,20 +13,23 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Optional
 
+from rich.markup import escape
 
-from labkit import budget, outputs
+from labkit import budget, outputs, thesis
 from labkit import impl as impl_mod
-from labkit.cli import choices as _choices, media
+from labkit.ch3 import tasks as TT
+from labkit.ch3.methods import chapter_methods, default, having
+from labkit.ch3.methods import method as get_method
+from labkit.cli import choices as _choices
+from labkit.cli import media
 from labkit.cli import vocabulary as V
-from labkit.figures import labels
-from labkit.ch3.methods import chapter_methods, having, default, method as get_method
-from labkit.cli.common import parse_vector, print_rows, busy, print_result_table, print_files, print_json
+from labkit.cli.common import busy, parse_vector, print_files, print_json, print_result_table, print_rows
 from labkit.cli.errors import option_for
 from labkit.errors import InputError
+from labkit.figures import labels
 from labkit.methods import spec_of
 from labkit.report.compare import header
 from labkit.tasks import check_q0, check_start
-from rich.markup import escape
 
 #: the figures ``--out`` writes
 FIGURES = ("norms", "joints", "strobe", "sweep")
@@ -43,8 +46,6 @@ def _method_help() -> str:
 
 def _task_help() -> str:
     """The registered Ch. 3 tasks, by robot (the Task panel of ``labkit track --help``)."""
-    from labkit.ch3 import tasks as TT
-
     by: dict = {}
     for t in TT.all_tasks():
         by.setdefault(t.robot, []).append(t.name)
@@ -118,7 +119,6 @@ def _warn_unused(err_console, methods, given_options: dict, ignored_tables, sour
 def _task_and_robot(robot, robot_file, task, task_file):
     """(robot, task, task file or None): a registered task, or the task a file describes, on
     ``--robot``, ``--robot-file`` or the file's robot (labkit.model.robotfile.robot_for_task)."""
-    from labkit.ch3 import tasks as TT
     from labkit.model.robotfile import robot_for_task
 
     if task_file is None:
@@ -146,7 +146,6 @@ def _task_and_robot(robot, robot_file, task, task_file):
 def _plants_help() -> str:
     """The --plant paragraph of ``labkit track --help``: each plant and what it integrates, and
     which plant each of the thesis' Ch. 3 experiments ran on (:data:`labkit.thesis.CH3_PLANTS`)."""
-    from labkit import thesis
     from labkit.sim import PLANTS
 
     plants = "; ".join(f"{k}: {v}" for k, v in PLANTS.items())
@@ -198,9 +197,9 @@ def register(app):
         (stopped by ‖q̇‖ > 10 ‖q̇_max‖ or the plant's velocity guard; with --method all or --sweep:
         any run) — the input was valid and the table or JSON is still printed; 2 for bad input
         (one error message, nothing run)."""
-        from labkit.cli.common import console, err_console
         from labkit.ch3.loop import method_values
         from labkit.ch3.metrics import summary
+        from labkit.cli.common import console, err_console
 
         rob, tk, tfile = _task_and_robot(robot, robot_file, task, task_file)
         file_method = tfile.method.get("name") if tfile is not None else None
@@ -286,8 +285,6 @@ def register(app):
 
 
 def _print_tasks(as_json: bool) -> None:
-    from labkit.ch3 import tasks as TT
-
     print_rows([{"robot": t.robot, "task": t.name, "title": t.title} for t in TT.all_tasks()], as_json,
                lambda r: f"[bold]{r['robot']} {r['task']}[/bold]: {r['title']}")
 
@@ -352,8 +349,8 @@ def _exit_if_diverged(err_console, runs) -> None:
 def _run_all(rob, tk, methods, kw, given, quiet):
     from rich.progress import Progress
 
-    from labkit.cli.common import err_console
     from labkit.ch3.loop import simulate
+    from labkit.cli.common import err_console
 
     runs = []
     with Progress(console=err_console, transient=True, disable=quiet or not err_console.is_terminal) as prog:

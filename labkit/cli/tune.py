@@ -12,15 +12,15 @@ from pathlib import Path
 from typing import Optional
 
 import typer
-
-from labkit.cli import vocabulary as V
-from labkit.cli.plan import print_task_list, params_text
-from labkit import outputs
-from labkit.cli.common import print_json, print_files, set_signature
-from labkit.cli.errors import render_messages, option_for
-from labkit.cli.sweep import given_params, interrupted, problem_from_options, progress_bar, RUN_OPTIONS, plan_parameters
-from labkit.errors import InputError
 from rich.markup import escape
+
+from labkit import outputs
+from labkit.cli import vocabulary as V
+from labkit.cli.common import print_files, print_json, set_signature
+from labkit.cli.errors import option_for, render_messages
+from labkit.cli.plan import params_text, print_task_list
+from labkit.cli.sweep import RUN_OPTIONS, given_params, interrupted, plan_parameters, problem_from_options, progress_bar
+from labkit.errors import InputError
 
 _SEARCH = f"{V.STUDY}: a grid, then a coordinate search in the records' ranges, within --budget plans"
 TUNE_OPTIONS = {

@@ -13,9 +13,12 @@ Example:
 """
 from __future__ import annotations
 
+import re
+
 import typer
 import typer.core
-import re
+from typer._click.formatting import wrap_text
+
 from labkit.errors import InputError
 
 #: the panels of ``--help``, in the order a command lists them (typer's ``rich_help_panel``,
@@ -100,8 +103,6 @@ class PanelCommand(typer.core.TyperCommand):
                 "<float range>": "X"}
 
     def format_options(self, ctx, formatter):
-        from typer._click.formatting import wrap_text
-
         groups: dict = {}
         details: dict = {}  # panel -> the command's own facts of it (a title's text after ": ")
         for p in self.get_params(ctx):
