@@ -23,6 +23,7 @@ import math
 import os
 import stat
 import tomllib
+import unicodedata
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional
@@ -240,8 +241,6 @@ def is_control(ch: str) -> bool:
     """Whether the character ``ch`` is a NUL, another control character or a line or paragraph
     separator: what would split a line that shows it (a byte of a non-UTF-8 file name, which
     Python reads as a surrogate, is not one)."""
-    import unicodedata
-
     return unicodedata.category(ch) in ("Cc", "Zl", "Zp")
 
 

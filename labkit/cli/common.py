@@ -3,8 +3,12 @@ hard-wrapped), a spinner, the number and vector syntax of options, JSON output, 
 folder and the result table that fits the terminal without cutting a number."""
 from __future__ import annotations
 
+import ast
+import contextlib
+import inspect
 import json
 import math
+import operator
 import os
 import sys
 from typing import Optional
@@ -14,8 +18,8 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from labkit.outputs import jsonable
 from labkit.errors import InputError
+from labkit.outputs import jsonable
 
 
 # Piped output (make demo, CI logs) would otherwise be cut at 80 columns, breaking numbers.
@@ -40,8 +44,6 @@ console.on_broken_pipe = err_console.on_broken_pipe = _broken_pipe
 def busy(what: str):
     """A spinner on stderr saying what runs (``with busy("planning"):``), on a terminal only:
     piped output (logs, JSON) gets nothing."""
-    import contextlib
-
     if not err_console.is_terminal:
         return contextlib.nullcontext()
     return err_console.status(f"{what} …", spinner="dots")
@@ -52,14 +54,10 @@ def _number(text: str) -> float:
     """A number or a small arithmetic expression of numbers and ``pi`` (``pi/4``, ``-2*pi/3``);
     nothing else is evaluated, and every number in it is written as labkit.literals reads one
     (``0x10``, ``1_0``, ``５`` are refused here as in every other option)."""
-    import ast
-
     from labkit import literals
 
     if not text.isascii():
         raise ValueError(text)
-    import operator
-
     ops = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul,
            ast.Div: operator.truediv, ast.Pow: operator.pow}
 
@@ -120,6 +118,15 @@ def print_json(obj) -> None:
     sys.stdout.write(json.dumps(jsonable(obj), indent=2) + "\n")
 
 
+def print_rows(rows: list, as_json: bool, line) -> None:
+    """A listing (``--task list``, ``reproduce list``): the rows as JSON, or ``line(row)`` a row."""
+    if as_json:
+        print_json(rows)
+    else:
+        for r in rows:
+            console.print(line(r), highlight=False)
+
+
 def print_files(paths, word: str = "file") -> None:
     """One line a file a command wrote (``file: figs/a.png``), a path never broken."""
     for f in paths:
@@ -129,8 +136,6 @@ def print_files(paths, word: str = "file") -> None:
 def options(params, extra: dict) -> list:
     """``params`` (inspect.Parameters) and the options of ``extra`` (name -> (typer.Option,
     annotation)) they do not have yet, keyword-only."""
-    import inspect
-
     have = {p.name for p in params}
     return list(params) + [inspect.Parameter(n, inspect.Parameter.KEYWORD_ONLY, default=d, annotation=a)
                            for n, (d, a) in extra.items() if n not in have]
@@ -138,8 +143,6 @@ def options(params, extra: dict) -> list:
 
 def set_signature(fn, params: list):
     """``fn`` taking the options ``params`` as keyword arguments (typer reads the signature)."""
-    import inspect
-
     fn.__signature__ = inspect.Signature(params)
     fn.__annotations__ = {p.name: p.annotation for p in params}
     return fn

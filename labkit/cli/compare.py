@@ -13,16 +13,20 @@ import contextlib
 from pathlib import Path
 from typing import List, Optional
 
+from rich.markup import escape
+from rich.table import Table
 
+from labkit import impl as impl_mod
+from labkit import literals, methods, outputs
+from labkit import methods as M
 from labkit.cli import vocabulary as V
+from labkit.cli.common import busy, parse_vector, print_files, print_json, print_rows
+from labkit.cli.sweep import progress_bar
+from labkit.errors import InputError
 
 
 def _sets(items: list) -> dict:
     """--set METHOD.NAME=VALUE items as {method: {name: value}}."""
-    from labkit import literals
-    from labkit import methods as M
-    from labkit.errors import InputError
-
     out: dict = {}
     for it in items or []:
         key, eq, val = str(it).partition("=")
@@ -54,7 +58,7 @@ def register(app):
     run_panel = f"{V.RUN}: the global optimum by direct collocation, then TOPP on its joint path"
 
     # the short help is set here: click ends it at the first ". ", which is inside "Fig. 2.3"
-    @app.command("compare", short_help="Thesis Fig. 2.3: the global optimum against the two-step methods.")
+    @app.command("compare", lists=_print_tasks, short_help="Thesis Fig. 2.3: the global optimum against the two-step methods.")
     def compare_cmd(
         robot: Optional[str] = V.opt("--robot", None, panel=task_panel),
         robot_file: Optional[Path] = V.opt("--robot-file", None, panel=task_panel),
@@ -89,25 +93,11 @@ def register(app):
         """The comparison procedure of thesis Fig. 2.3: the global minimum-time motion from q0 to x_f
         (direct collocation), TOPP on its joint path, and each two-step method (tuned with --tune)
         along its Cartesian path from the same q0, with the % over the optimum."""
-        from labkit import outputs
-        from labkit.cli.common import busy, console, parse_vector, print_json
-        from labkit.cli.sweep import progress_bar
-        from labkit import impl as impl_mod
-        from labkit.errors import InputError
+        from labkit.cli.common import console
         from labkit.model.robotfile import robot_for_task
         from labkit.study import compare as C
         from labkit.study.store import to_json
 
-        if task is not None and task.strip().lower() == "list":
-            rows = [{"task": k, **{x: C.thesis_task(k)[x] for x in ("q0", "xf")}} for k in C.THESIS_TASKS]
-            if as_json:
-                print_json(rows)
-            else:
-                for r in rows:
-                    console.print(f"[bold]{r['task']}[/bold] (Table 2.2): q0 = "
-                                  f"{', '.join(f'{v:.4g}' for v in r['q0'])} rad, x_f = "
-                                  f"{', '.join(f'{v:g}' for v in r['xf'])} m", highlight=False)
-            return
         rob = robot_for_task(robot, robot_file)
         params = {}
         name = ""
@@ -138,38 +128,41 @@ def register(app):
         targets = ([folder / "compare.json", folder / "compare_strobe.png", folder / "compare_profiles.png"]
                    if folder is not None else [])
         impl = impl_mod.chosen(impl)
-        with outputs.allow_overwrite(force):
-            for f in targets:
-                outputs.claim(f)
-            # the collocation alone runs for many seconds: a spinner, or the tuning's bar with --tune
-            waiting = busy("compare: the optimum by direct collocation, then each method along its path") \
-                if not (tune or as_json) else contextlib.nullcontext()
-            with waiting, progress_bar("compare: collocation, then tuning", budget, tune and not as_json) as bar:
-                res = C.compare(rob, q0=q, xf=goal_x, qf=goal_q, methods=mlist, params=params, tune=tune,
-                                budget=budget, N=intervals if intervals is not None else base["N"], scheme=scheme,
-                                ds=ds if ds is not None else base["ds"],
-                                grid=topp_grid if topp_grid is not None else base["grid"], tau_scale=tau_scale,
-                                qd_scale=qd_scale, impl=impl, workers=workers, scheduler=scheduler,
-                                timeout=scheduler_timeout, name=name,
-                                progress=lambda m, done, total, row: bar(done, total, row))
-            d = res.to_dict()
-            if folder is not None:
-                from labkit.figures import compare as F
+        for f in targets:
+            outputs.claim(f)
+        # the collocation alone runs for many seconds: a spinner, or the tuning's bar with --tune
+        waiting = busy("compare: the optimum by direct collocation, then each method along its path") \
+            if not (tune or as_json) else contextlib.nullcontext()
+        with waiting, progress_bar("compare: collocation, then tuning", budget, tune and not as_json) as bar:
+            res = C.compare(rob, q0=q, xf=goal_x, qf=goal_q, methods=mlist, params=params, tune=tune,
+                            budget=budget, N=intervals if intervals is not None else base["N"], scheme=scheme,
+                            ds=ds if ds is not None else base["ds"],
+                            grid=topp_grid if topp_grid is not None else base["grid"], tau_scale=tau_scale,
+                            qd_scale=qd_scale, impl=impl, workers=workers, scheduler=scheduler,
+                            timeout=scheduler_timeout, name=name,
+                            progress=lambda m, done, total, row: bar(done, total, row))
+        d = res.to_dict()
+        if folder is not None:
+            from labkit.figures import compare as F
 
-                d["figures"] = [str(F.save_strobes(res, targets[1])), str(F.save_profiles(res, targets[2]))]
-                outputs.write_text(targets[0], to_json(d) + "\n")
-                d["files"] = [str(targets[0])]
+            d["figures"] = [str(F.save_strobes(res, targets[1])), str(F.save_profiles(res, targets[2]))]
+            outputs.write_text(targets[0], to_json(d) + "\n")
+            d["files"] = [str(targets[0])]
         if as_json:
             print_json(d)
             return
         _print(console, res, d)
 
 
-def _print(console, res, d: dict) -> None:
-    from labkit.cli.common import print_files
-    from rich.markup import escape
-    from rich.table import Table
+def _print_tasks(as_json: bool) -> None:
+    from labkit.study import compare as C
 
+    print_rows([{"task": k, **{x: C.thesis_task(k)[x] for x in ("q0", "xf")}} for k in C.THESIS_TASKS], as_json,
+               lambda r: f"[bold]{r['task']}[/bold] (Table 2.2): q0 = {', '.join(f'{v:.4g}' for v in r['q0'])} "
+                         f"rad, x_f = {', '.join(f'{v:g}' for v in r['xf'])} m")
+
+
+def _print(console, res, d: dict) -> None:
     from labkit.study import causes
     from labkit.study.axes import point_text
 
@@ -209,7 +202,5 @@ def _print(console, res, d: dict) -> None:
 
 def _shown(label: str) -> tuple:
     """The parameters a table shows for a method (the thesis' ones: Table 2.3's columns)."""
-    from labkit import methods
-
     rec = methods.get(label)
     return tuple(n for n in rec.param_names() if rec.param_spec(n)["thesis"])

@@ -20,7 +20,15 @@ from pathlib import Path
 
 import typer
 
+from labkit import impl, outputs
 from labkit.cli import vocabulary as V
+from labkit.cli.common import print_json
+from labkit.cli.errors import user_message
+from labkit.errors import LabkitError
+from labkit.impl import NotImplementedYet
+from labkit.report import compare
+from labkit.report.compare import summary_line
+from labkit.report.run import write_json
 
 #: (name, title, arguments of the labkit command; {out} is the step's folder)
 STEPS = [
@@ -51,8 +59,6 @@ def _steps() -> list:
     """STEPS, without those that need the reference where it is not installed (a student handout:
     there the other steps run on the student's exercises, and impl.default() says which steps are
     not implemented yet)."""
-    from labkit import impl
-
     if impl.available("solutions"):
         return STEPS
     impl.default()
@@ -67,8 +73,6 @@ def _title(name: str, title: str) -> str:
     """The step's title as it fits the code it runs: the grader of the exercises says whose."""
     if name != "grade-exercises":
         return title
-    from labkit import impl
-
     done = list(dict.fromkeys(f.split(".")[0] for f in impl.written("exercises")))
     if not done:
         return title
@@ -84,9 +88,6 @@ def _run_command(args: list[str]):
     """Run ``labkit ARGS`` in this process; (exit code, parsed JSON or None, error text, why it is
     skipped where the command met a function not written yet, else None)."""
     from labkit.cli.app import app
-    from labkit.cli.errors import user_message
-    from labkit.errors import LabkitError
-    from labkit.impl import NotImplementedYet
 
     buf = io.StringIO()
     code, err, todo = 0, None, None
@@ -143,8 +144,6 @@ def _execute_result(data: dict, folder: Path) -> dict:
 
 
 def _step_entry(name, title, args, folder: Path) -> dict:
-    from labkit.report import compare
-
     t0 = time.perf_counter()
     code, data, err, todo = _run_command(args)
     entry = {"name": name, "title": title, "command": "labkit " + " ".join(shlex.quote(a) for a in args),
@@ -187,57 +186,52 @@ def register(app):
     ):
         """The headline experiments in one run (Table 2.1 with phase planes, MTN against MBPD, the LWR
         planned, executed and animated, the grader) and a report.html; the last line printed is its path."""
-        from labkit import outputs
-        from labkit.cli.common import console, err_console, print_json
+        from labkit.cli.common import console, err_console
         from labkit.report import html, machine
-        from labkit.report.run import write_json
 
         folder = outputs.folder(out)
         report = folder / "report.html"
-        with outputs.allow_overwrite(force):
-            outputs.claim(report)  # an earlier demo is refused before any work
-            outputs.claim(folder / "summary.json")
-            steps = _steps()
-            for name, *_ in steps:
-                d = folder / name
-                if d.is_dir() and any(d.iterdir()) and not force:
-                    raise outputs.OverwriteError(f"{d} holds an earlier demo: rerun with --force to overwrite "
-                                                 "it, or give another --out folder")
-            entries = []
-            t0, c0 = time.perf_counter(), machine.cpu_seconds()
-            for i, (name, title, args) in enumerate(steps):
-                title = _title(name, title)
-                step_dir = folder / name
-                args = [a.format(out=step_dir) for a in args] + (QUICK.get(name, []) if quick else [])
-                if force and "--out" in args:
-                    args.append("--force")
-                if not as_json:
-                    console.rule(f"[bold]{i + 1}/{len(steps)} {title}[/bold]")
-                    console.print(f"$ labkit {' '.join(shlex.quote(a) for a in args)}", style="dim", highlight=False)
-                e = _step_entry(name, title, args, step_dir)
-                entries.append(e)
-                if not as_json:
-                    style = "red" if e["status"] == "failed" else None
-                    took = "" if e["status"] == SKIPPED else f" ({e['seconds']:.1f} s)"
-                    console.print(f"{e['status']}: {e['reason']}{took}", style=style, highlight=False, markup=False,
-                                  soft_wrap=True)
-            wall, cpu = time.perf_counter() - t0, machine.cpu_seconds() - c0
-            info = machine.describe(cpu)
-            html.write_report(report, entries, title="labkit demo", wall_time=wall, machine=info,
-                              command="labkit demo" + (" --quick" if quick else ""),
-                              intro="The headline experiments of Al Khudir's thesis in labkit, each step one labkit "
-                                    "command (shown in its section).")
-            summary = {"wall_time_s": wall, "cpu_time_s": cpu, "report": str(report), "machine": info,
-                       "steps": [{k: e.get(k) for k in ("name", "command", "status", "reason", "seconds", "figures")}
-                                 for e in entries]}
-            write_json(folder / "summary.json", summary)
+        outputs.claim(report)  # an earlier demo is refused before any work
+        outputs.claim(folder / "summary.json")
+        steps = _steps()
+        for name, *_ in steps:
+            d = folder / name
+            if d.is_dir() and any(d.iterdir()) and not force:
+                raise outputs.OverwriteError(f"{d} holds an earlier demo: rerun with --force to overwrite "
+                                             "it, or give another --out folder")
+        entries = []
+        t0, c0 = time.perf_counter(), machine.cpu_seconds()
+        for i, (name, title, args) in enumerate(steps):
+            title = _title(name, title)
+            step_dir = folder / name
+            args = [a.format(out=step_dir) for a in args] + (QUICK.get(name, []) if quick else [])
+            if force and "--out" in args:
+                args.append("--force")
+            if not as_json:
+                console.rule(f"[bold]{i + 1}/{len(steps)} {title}[/bold]")
+                console.print(f"$ labkit {' '.join(shlex.quote(a) for a in args)}", style="dim", highlight=False)
+            e = _step_entry(name, title, args, step_dir)
+            entries.append(e)
+            if not as_json:
+                style = "red" if e["status"] == "failed" else None
+                took = "" if e["status"] == SKIPPED else f" ({e['seconds']:.1f} s)"
+                console.print(f"{e['status']}: {e['reason']}{took}", style=style, highlight=False, markup=False,
+                              soft_wrap=True)
+        wall, cpu = time.perf_counter() - t0, machine.cpu_seconds() - c0
+        info = machine.describe(cpu)
+        html.write_report(report, entries, title="labkit demo", wall_time=wall, machine=info,
+                          command="labkit demo" + (" --quick" if quick else ""),
+                          intro="The headline experiments of Al Khudir's thesis in labkit, each step one labkit "
+                                "command (shown in its section).")
+        summary = {"wall_time_s": wall, "cpu_time_s": cpu, "report": str(report), "machine": info,
+                   "steps": [{k: e.get(k) for k in ("name", "command", "status", "reason", "seconds", "figures")}
+                             for e in entries]}
+        write_json(folder / "summary.json", summary)
         failed = [e["name"] for e in entries if e["status"] == "failed"]
         if as_json:
             print_json(summary)
         else:
             console.rule()
-            from labkit.report.compare import summary_line
-
             against = summary_line(entries)
             if against:  # a handout's demo runs no scenario: nothing stands beside the thesis
                 console.print("against the thesis: " + against, highlight=False, markup=False)

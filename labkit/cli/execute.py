@@ -12,10 +12,19 @@ from pathlib import Path
 from typing import Optional
 
 import typer
+from rich.markup import escape
+from rich.table import Table
 
+from labkit import outputs
 from labkit.cli import choices as _choices
+from labkit.cli import media
 from labkit.cli import vocabulary as V
-from labkit.cli.plan import plan_task_panel, print_task_list
+from labkit.cli.common import busy, comma_list, print_files, print_json, set_signature
+from labkit.cli.errors import namer, render_messages
+from labkit.cli.plan import PLAN_OPTIONS, params_text, plan_from_options, plan_task_panel, print_task_list
+from labkit.cli.sweep import plan_parameters
+from labkit.errors import InputError
+from labkit.figures import labels
 
 #: the options ``labkit execute`` adds to ``labkit plan``'s
 _RUN = f"{V.RUN}: the plan played on a plant at 1 ms under a joint controller, torques clipped at τ_max"
@@ -45,19 +54,12 @@ def execute_cmd(**kw):
 
     Exit code: 0 when the run completed, 1 when the plant diverged (the report is still printed),
     2 for bad input."""
-    from labkit import outputs
     from labkit.ch2.execute import JOINT_LIMITS, controller_name, execute, gains
-    from labkit.cli import media
-    from labkit.cli.common import comma_list, console, err_console, print_json
-    from labkit.cli.plan import PLAN_OPTIONS, plan_from_options
-    from labkit.errors import InputError
+    from labkit.cli.common import console, err_console
     from labkit.figures import execute as F
     from labkit.model.robotfile import robot_from_options
     from labkit.sim.plant import Mismatch
 
-    if kw.get("task") == "list":
-        print_task_list(kw["as_json"])
-        return
     controller = controller_name(kw["controller"])
     if kw["joint_limits"] not in JOINT_LIMITS:
         raise InputError(name="joint_limits", value=kw["joint_limits"], expected="one of " + ", ".join(JOINT_LIMITS))
@@ -69,36 +71,29 @@ def execute_cmd(**kw):
     folder = outputs.folder(kw["out"])
     settings = media.check(kw, folder)
     opts = {k: kw[k] for k in PLAN_OPTIONS if k in kw}
-    with outputs.allow_overwrite(kw["force"]):
-        from labkit.cli.common import busy
-
-        with busy("planning: the method's joint path, then TOPP"):
-            pr, names = plan_from_options(**opts, robot_obj=rob, with_names=True)
-        from labkit.figures import labels  # the figures' names: robot, task, method and its parameters
-
-        ex_stem = labels.stem(pr.robot.name, pr.task, labels.tag(pr.method_record, pr.params), "executed")
-        targets = []
-        if folder is not None:
-            targets = [folder / f"{ex_stem}_{w}.png" for w in which] + media.paths(settings, folder, ex_stem)
-            for f in targets:  # refused before the run, not after it
-                outputs.claim(f)
-        with busy(f"executing on the {kw['plant']} plant at 1 ms"):
-            ex = execute(pr, controller=controller, mismatch=mismatch, plant=kw["plant"], hold=kw["hold"],
-                         bandwidth=kw["bandwidth"], joint_limits=kw["joint_limits"])
-        files = F.write_figures(ex, folder, which) if folder is not None else []
-        if settings:
-            s = ex.summary()
-            cap = (f"{pr.method.upper()} on {pr.robot.name} '{pr.task}' ({pr.tau_scale:g}·τ_max, "
-                   f"{pr.qd_scale:g}·q̇_max) executed: {controller}, mismatch {mismatch.describe()}; "
-                   f"mean error {s['mean_error'] * 1000:.2g} mm"
-                   # the frames end where the run did: the caption says why, not only the error so far
-                   + (f"; {ex.status.split(';')[0]}" if ex.diverged_at is not None or ex.stopped_at is not None else ""))
-            files += media.write(settings, pr.robot, ex.t, ex.q, folder, ex_stem, cap,
-                                 path_xyz=[pr.robot.task_point(q) for q in ex.ref.q[:: 10]],
-                                 ref_q=ex.ref.q[: len(ex.t)],
-                                 extra=replay_info(s))
-    from labkit.cli.errors import namer, render_messages
-
+    with busy("planning: the method's joint path, then TOPP"):
+        pr, names = plan_from_options(**opts, robot_obj=rob, with_names=True)
+    ex_stem = labels.stem(pr.robot.name, pr.task, labels.tag(pr.method_record, pr.params), "executed")
+    targets = []
+    if folder is not None:
+        targets = [folder / f"{ex_stem}_{w}.png" for w in which] + media.paths(settings, folder, ex_stem)
+        for f in targets:  # refused before the run, not after it
+            outputs.claim(f)
+    with busy(f"executing on the {kw['plant']} plant at 1 ms"):
+        ex = execute(pr, controller=controller, mismatch=mismatch, plant=kw["plant"], hold=kw["hold"],
+                     bandwidth=kw["bandwidth"], joint_limits=kw["joint_limits"])
+    files = F.write_figures(ex, folder, which) if folder is not None else []
+    if settings:
+        s = ex.summary()
+        cap = (f"{pr.method.upper()} on {pr.robot.name} '{pr.task}' ({pr.tau_scale:g}·τ_max, "
+               f"{pr.qd_scale:g}·q̇_max) executed: {controller}, mismatch {mismatch.describe()}; "
+               f"mean error {s['mean_error'] * 1000:.2g} mm"
+               # the frames end where the run did: the caption says why, not only the error so far
+               + (f"; {ex.status.split(';')[0]}" if ex.diverged_at is not None or ex.stopped_at is not None else ""))
+        files += media.write(settings, pr.robot, ex.t, ex.q, folder, ex_stem, cap,
+                             path_xyz=[pr.robot.task_point(q) for q in ex.ref.q[:: 10]],
+                             ref_q=ex.ref.q[: len(ex.t)],
+                             extra=replay_info(s))
     summ = render_messages(ex.summary(), names)
     summ["plan"] = pr.summary(namer=namer(names))
     summ["figures"] = [str(f) for f in files]
@@ -108,8 +103,6 @@ def execute_cmd(**kw):
         _print(console, summ)
     if ex.diverged_at is not None or ex.stopped_at is not None:
         # a valid plan the arm could not play through: the report above, then exit code 1
-        from rich.markup import escape
-
         err_console.print(f"[red]{escape(ex.status)}[/red]")
         raise typer.Exit(1)
 
@@ -121,13 +114,7 @@ def replay_info(s: dict) -> dict:
 
 
 def _print(console, s: dict) -> None:
-    from labkit.cli.common import print_files
-    from rich.markup import escape
-    from rich.table import Table
-
     from labkit.ch2.limits import ranges_text
-
-    from labkit.cli.plan import params_text
 
     p = s["plan"]
     console.print(f"[bold]{s['method'].upper()}[/bold] on [bold]{s['robot']}[/bold], task [bold]{s['task']}[/bold] "
@@ -164,9 +151,4 @@ def _print(console, s: dict) -> None:
 
 
 def register(app):
-    from labkit.cli import media
-
-    from labkit.cli.common import set_signature
-    from labkit.cli.sweep import plan_parameters
-
-    app.command("execute")(set_signature(execute_cmd, plan_parameters({**EXEC_OPTIONS, **media.OPTIONS})))
+    app.command("execute", lists=print_task_list)(set_signature(execute_cmd, plan_parameters({**EXEC_OPTIONS, **media.OPTIONS})))

@@ -3,6 +3,7 @@
 summary table, each result's JSON and figures, and ``report.html``."""
 from __future__ import annotations
 
+import contextlib
 import shlex
 import sys
 import time
@@ -10,11 +11,16 @@ from pathlib import Path
 from typing import Optional
 
 import typer
+from rich.markup import escape
 
+from labkit import impl, outputs
 from labkit.cli import vocabulary as V
-
+from labkit.cli.common import print_json, print_result_table, print_rows
+from labkit.cli.errors import render_messages
 from labkit.errors import InputError
-from labkit.report.run import Progress
+from labkit.report import compare
+from labkit.report.compare import summary_line
+from labkit.report.run import Progress, outputs_of, run_all, summary_rows, write_json
 
 DEFAULT_OUT = Path("reproduce-output")
 
@@ -37,7 +43,8 @@ class BarProgress(Progress):
     """A terminal: a rich bar over the scenarios and one inside the current scenario's loop."""
 
     def __init__(self, console):
-        from rich.progress import BarColumn, MofNCompleteColumn, Progress as RP, TextColumn, TimeElapsedColumn
+        from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsedColumn
+        from rich.progress import Progress as RP
 
         self.bars = RP(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
                        TimeElapsedColumn(), console=console, transient=True)
@@ -79,8 +86,6 @@ class BarProgress(Progress):
 
 
 def _progress(console):
-    import contextlib
-
     if console.is_terminal and sys.stderr.isatty():
         return BarProgress(console)
     return contextlib.nullcontext(LineProgress())
@@ -89,12 +94,9 @@ def _progress(console):
 def reproduce_all(out: Optional[Path], quick: bool, force: bool, as_json: bool,
                   only: Optional[str] = None) -> int:
     """The work of ``labkit reproduce all``; returns the exit code (1 when a scenario failed)."""
-    from labkit import outputs, scenarios
-    from labkit.cli.common import console, err_console, print_json, print_result_table
-    from labkit.cli.errors import render_messages
+    from labkit import scenarios
+    from labkit.cli.common import console, err_console
     from labkit.report import html, machine
-    from labkit.report.run import outputs_of, run_all, summary_rows, write_json
-    from rich.markup import escape
 
     chosen = scenarios.all_scenarios()
     if only:
@@ -103,28 +105,27 @@ def reproduce_all(out: Optional[Path], quick: bool, force: bool, as_json: bool,
         chosen = {k: chosen[k] for k in select(chosen, only, what="scenario")}
     out = outputs.folder(out or DEFAULT_OUT)
     report = out / "report.html"
-    with outputs.allow_overwrite(force):
-        # every name this run writes, claimed before any work (figures are the scenarios' own)
-        for p in [report, out / "summary.json", *outputs_of(chosen, out)]:
-            outputs.claim(p)
-        for name in chosen:
-            d = out / name
-            if d.is_dir() and any(d.iterdir()) and not force:
-                raise outputs.OverwriteError(f"{d} holds figures of an earlier run: rerun with --force to "
-                                             "overwrite them, or give another --out folder")
-        t0, c0 = time.perf_counter(), time.process_time()
-        with _progress(err_console) as prog:
-            entries = run_all(chosen, full=not quick, out=out, progress=prog, render=render_messages)
-        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-        cmd = "labkit reproduce all" + (" --quick" if quick else "") + (f" --only {shlex.quote(only)}" if only else "")
-        info = machine.describe(cpu)
-        html.write_report(report, entries, title="labkit: the thesis reproduced", wall_time=wall,
-                          machine=info, command=cmd,
-                          intro="Every scenario labkit knows, ours beside the numbers Al Khudir's thesis prints. "
-                                + ("Quick variant: coarse grids, numbers move slightly. " if quick else ""))
-        summary = {"command": cmd, "quick": quick, "wall_time_s": wall, "cpu_time_s": cpu, "machine": info,
-                   "report": str(report), "scenarios": summary_rows(entries)}
-        write_json(out / "summary.json", summary)
+    # every name this run writes, claimed before any work (figures are the scenarios' own)
+    for p in [report, out / "summary.json", *outputs_of(chosen, out)]:
+        outputs.claim(p)
+    for name in chosen:
+        d = out / name
+        if d.is_dir() and any(d.iterdir()) and not force:
+            raise outputs.OverwriteError(f"{d} holds figures of an earlier run: rerun with --force to "
+                                         "overwrite them, or give another --out folder")
+    t0, c0 = time.perf_counter(), time.process_time()
+    with _progress(err_console) as prog:
+        entries = run_all(chosen, full=not quick, out=out, progress=prog, render=render_messages)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    cmd = "labkit reproduce all" + (" --quick" if quick else "") + (f" --only {shlex.quote(only)}" if only else "")
+    info = machine.describe(cpu)
+    html.write_report(report, entries, title="labkit: the thesis reproduced", wall_time=wall,
+                      machine=info, command=cmd,
+                      intro="Every scenario labkit knows, ours beside the numbers Al Khudir's thesis prints. "
+                            + ("Quick variant: coarse grids, numbers move slightly. " if quick else ""))
+    summary = {"command": cmd, "quick": quick, "wall_time_s": wall, "cpu_time_s": cpu, "machine": info,
+               "report": str(report), "scenarios": summary_rows(entries)}
+    write_json(out / "summary.json", summary)
     failed = [e for e in entries if e["status"] == "failed"]
     if as_json:
         print_json(summary)
@@ -135,8 +136,6 @@ def reproduce_all(out: Optional[Path], quick: bool, force: bool, as_json: bool,
         for r in rows:
             console.print(f"[bold]{escape(r['scenario'])}[/bold] ({escape(r['compared'])}): {escape(r['reason'])}",
                           highlight=False)
-        from labkit.report.compare import summary_line
-
         console.print(summary_line(entries), highlight=False, markup=False)
         # CPU time beside wall time: on a shared machine the wall time says more about the others
         console.print(f"wall time {wall:.1f} s, CPU time {cpu:.1f} s on {info['cores']} cores ({info['cpu']})")
@@ -158,8 +157,8 @@ def reproduce(
     force: bool = V.opt("--force", False),
 ):
     """Re-run one of the thesis' tables or figures (or all of them) and print our numbers beside the thesis'."""
-    from labkit import impl, outputs, scenarios
-    from labkit.cli.common import console, print_json, print_result_table
+    from labkit import scenarios
+    from labkit.cli.common import console
 
     if name.strip().lower() != "list":  # the listing runs nothing
         # every scenario is the reference's numbers beside the thesis' (docs/results.md): there is no
@@ -178,12 +177,9 @@ def reproduce(
     if only is not None:
         raise InputError(name="only", value=only, expected="used with 'labkit reproduce all' only")
     if name.strip().lower() == "list":
-        sc = scenarios.all_scenarios()
-        if as_json:
-            print_json([{"name": s.name, "title": s.title, "tuned": s.tuned is not None} for s in sc.values()])
-        else:
-            for s in sc.values():
-                console.print(f"[bold]{s.name}[/bold]  {s.title}" + ("  (also --tuned)" if s.tuned else ""))
+        print_rows([{"name": s.name, "title": s.title, "tuned": s.tuned is not None}
+                    for s in scenarios.all_scenarios().values()], as_json,
+                   lambda s: f"[bold]{s['name']}[/bold]  {s['title']}" + ("  (also --tuned)" if s["tuned"] else ""))
         return
     sc = scenarios.get(name)
     if budget is not None and not tuned:
@@ -191,21 +187,17 @@ def reproduce(
     if tuned and sc.tuned is None:
         have = [s.name for s in scenarios.all_scenarios().values() if s.tuned is not None]
         raise InputError(f"{sc.name} has no --tuned variant; the scenarios with one: {', '.join(have)}")
-    with outputs.allow_overwrite(force), _progress(console) as progress, scenarios.reporting(progress):
+    with _progress(console) as progress, scenarios.reporting(progress):
         if tuned:
             res = sc.tuned(full=not quick, out=outputs.folder(out), budget=budget)
         else:
             res = sc.fn(full=not quick, out=outputs.folder(out))
-    from labkit.cli.errors import render_messages  # notes that name parameters: say them as options
-
     res = render_messages(res)
     if out is not None and not res.get("figures"):
         res.setdefault("notes", []).append(f"{sc.name} writes no figures: --out {out} was left empty")
     if as_json:
         print_json(res)
         return
-    from labkit.report import compare
-
     print_result_table(compare.readable(res), title=f"{res.get('scenario', sc.name)}: {sc.title}")
     v = compare.verdict(res)
     for line in compare.held_out_lines(res):  # a reconstructed setup: what it was fitted on, what it predicts

@@ -15,14 +15,20 @@ import errno
 import functools
 import io
 import os
+import pathlib
 import signal
 import sys
 import threading
 import traceback
+import typing
 import warnings
 from typing import Optional
 
 import typer
+
+from labkit import outputs
+from labkit.errors import InputError, LabkitError
+from labkit.outputs import OutputError, os_error
 
 #: exit codes
 OK, FAILED_RUN, BAD_INPUT, BUG, INTERRUPTED = 0, 1, 2, 70, 130
@@ -115,7 +121,6 @@ def interrupts():
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    from labkit import outputs
 
     def handler(signum, frame):
         if outputs.is_shielded():
@@ -174,8 +179,6 @@ def say(line: str, kind: str = "error") -> None:
 
 
 def _with_cleanup(line: str) -> str:
-    from labkit import outputs
-
     done = outputs.last_cleanup()
     return f"{line} ({done})" if done else line
 
@@ -195,9 +198,6 @@ def _raw_value(argv, opts) -> Optional[str]:
 def _kind_of(p) -> str:
     """'float', 'integer', 'boolean', 'path' or '' for a click/typer parameter (typer 0.2x keeps
     the annotation in ``type_descriptor``; click in ``type``)."""
-    import pathlib
-    import typing
-
     name = getattr(getattr(p, "type", None), "name", "")
     if name:
         return name
@@ -270,8 +270,6 @@ def _bug(e: BaseException, argv) -> int:
 
 
 def _report_bug(e: BaseException, argv) -> None:
-    from labkit import outputs
-
     tb = traceback.format_exception(type(e), e, e.__traceback__)
     where = ""
     for fr in reversed(traceback.extract_tb(e.__traceback__)):
@@ -299,20 +297,24 @@ def _report_bug(e: BaseException, argv) -> None:
 
 
 # -- the command body --------------------------------------------------------------------------------------
-def command_body(fn):
+def command_body(fn, lists=None):
     """``fn`` (a command's callback) run inside a :func:`labkit.outputs.session` (its files are kept
-    only when it ends normally or by an exit code on purpose), with warnings recorded instead of
-    printed, and stdout flushed before the files are kept (a full or closed stdout fails the run)."""
+    only when it ends normally or by an exit code on purpose), existing files replaced only when
+    its ``--force`` is given, with warnings recorded instead of printed, and stdout flushed before
+    the files are kept (a full or closed stdout fails the run). ``lists(as_json)`` prints the
+    command's tasks for ``--task list``, instead of the command."""
     @functools.wraps(fn)
     def body(*args, **kwargs):
-        from labkit import outputs
+        call = fn if lists is None or kwargs.get("task") != "list" else \
+            lambda *_, **kw: lists(kw.get("as_json", False))
 
         with warnings.catch_warnings(record=True) as recorded:
             warnings.simplefilter("default")
             _state.warnings = recorded
-            with outputs.session(completed=(SystemExit, typer.Exit)):
+            with outputs.session(completed=(SystemExit, typer.Exit)), \
+                    outputs.allow_overwrite(bool(kwargs.get("force"))):
                 try:
-                    rv = fn(*args, **kwargs)
+                    rv = call(*args, **kwargs)
                 finally:
                     if debug():
                         for w in recorded:
@@ -332,8 +334,6 @@ def _flush_stdout() -> None:
         if e.errno == errno.EPIPE:
             raise
         _quiet_stdout()
-        from labkit.outputs import OutputError
-
         raise OutputError(_stdout_line(e), name="stdout", path="stdout") from None
 
 
@@ -349,10 +349,11 @@ class LabkitTyper(typer.Typer):
         from labkit.cli.vocabulary import PanelCommand
 
         kwargs.setdefault("cls", PanelCommand)  # --help in panels
+        lists = kwargs.pop("lists", None)  # the command's printer of --task list
         deco = super().command(*args, **kwargs)
 
         def register(fn):
-            deco(command_body(fn))
+            deco(command_body(fn, lists))
             return fn
 
         return register
@@ -370,8 +371,6 @@ def normalize_names(argv: list) -> list:
     """``argv`` with the values of :data:`NAME_OPTIONS` stripped and in lower case (``--robot
     LWR4`` is ``lwr4`` in every command); a blank one (``--figures ''``, ``--figures ','``) is
     refused with the option's name."""
-    from labkit.errors import InputError
-
     out, i = list(argv), 0
     while i < len(out) and out[i] != "--":
         opt, eq, val = out[i].partition("=")
@@ -394,7 +393,6 @@ def _checked_value(p, kind: str, value, ctx) -> None:
     (labkit.literals: typer would take 1_000 and refuse ５ where the next option did the
     opposite)."""
     from labkit import literals
-    from labkit.errors import InputError
     from labkit.schema import control_character
 
     if not isinstance(value, str):
@@ -465,9 +463,6 @@ def invoke(argv) -> int:
     re-raised when ``_state.nested``)."""
     from typer._click import exceptions as ce
 
-    from labkit import outputs
-    from labkit.errors import LabkitError
-
     nested = getattr(_state, "depth", 0) > 0
     if not nested:
         outputs.reset_cleanup()
@@ -511,8 +506,6 @@ def invoke(argv) -> int:
         if e.filename is None and _stdout_broken(e):
             say(_with_cleanup(_stdout_line(e)))
             return BAD_INPUT
-        from labkit.outputs import os_error
-
         say(_with_cleanup(f"{e.strerror or e}" if e.filename is None else os_error(e.filename, e, "use").message))
         return BAD_INPUT
     except (Exception, RecursionError, MemoryError) as e:  # noqa: BLE001 — the bug line is the point

@@ -14,7 +14,9 @@ from typing import Optional
 
 import typer
 
+from labkit import outputs
 from labkit.cli import vocabulary as V
+from labkit.cli.common import busy, parse_vector, print_json
 from labkit.errors import InputError
 
 
@@ -33,8 +35,7 @@ def show(
     old_q: Optional[str] = V.renamed("--q", "--q0 (the configuration, as in every command)"),
 ):
     """Render ROBOT at a configuration and write OUT/<robot>.png."""
-    from labkit import outputs
-    from labkit.cli.common import console, parse_vector
+    from labkit.cli.common import console
     from labkit.model.robotfile import robot_from_options
     from labkit.sim import render
     from labkit.sim.plant import PyBulletPlant
@@ -67,25 +68,20 @@ def show(
     if camera is not None:
         yaw, pitch, dist = render.parse_camera(camera)
         cam = {"yaw": yaw, "pitch": pitch, **({"distance": dist} if dist is not None else {})}
-    with outputs.allow_overwrite(force):
-        path = outputs.claim(outputs.folder(Path(out)) / f"{rb.name}.png")  # refused before the rendering
-        from labkit.cli.common import busy
+    path = outputs.claim(outputs.folder(Path(out)) / f"{rb.name}.png")  # refused before the rendering
+    with busy(f"rendering {rb.name}"), PyBulletPlant(rb) as plant:
+        used = render.camera_for(plant, [qv], cam)
+        img = render.render(plant, qv, width=w, height=h, camera=used)
+    yaw, pitch, dist = render.camera_angles(used)
+    if caption:
+        from PIL import Image
 
-        with busy(f"rendering {rb.name}"), PyBulletPlant(rb) as plant:
-            used = render.camera_for(plant, [qv], cam)
-            img = render.render(plant, qv, width=w, height=h, camera=used)
-        yaw, pitch, dist = render.camera_angles(used)
-        if caption:
-            from PIL import Image
-
-            qtxt = ", ".join(f"{v:.3g}" for v in qv)
-            img = render.draw_text(Image.fromarray(img), [f"{rb.name} at q = ({qtxt}) rad"], "top")
-            img = render.draw_text(img, [f"camera yaw {yaw:.0f}°, pitch {pitch:.0f}°, distance {dist:.2f} m"],
-                                   "bottom")
-        render.save_png(img, path)
+        qtxt = ", ".join(f"{v:.3g}" for v in qv)
+        img = render.draw_text(Image.fromarray(img), [f"{rb.name} at q = ({qtxt}) rad"], "top")
+        img = render.draw_text(img, [f"camera yaw {yaw:.0f}°, pitch {pitch:.0f}°, distance {dist:.2f} m"],
+                               "bottom")
+    render.save_png(img, path)
     if as_json:
-        from labkit.cli.common import print_json
-
         print_json({"robot": rb.name, "file": str(path), "width": w, "height": h, "q": [float(v) for v in qv],
                     "q_source": what, "camera": {"yaw": yaw, "pitch": pitch, "distance": dist},
                     "caption": caption})

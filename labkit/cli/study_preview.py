@@ -12,16 +12,20 @@ from __future__ import annotations
 from pathlib import Path
 from typing import List, Optional
 
-from labkit.cli import vocabulary as V
+from rich.table import Table
 
+from labkit import impl as impl_mod
+from labkit import outputs
+from labkit.cli import vocabulary as V
+from labkit.cli.common import print_json
+from labkit.cli.sweep import progress_bar
+from labkit.errors import InputError
 
 #: the figure ``--out`` writes
 FIGURE = "adaptive_window.png"
 
 
 def _print_table(res: dict) -> None:
-    from rich.table import Table
-
     from labkit.cli.common import console
 
     def f(x, spec):
@@ -70,10 +74,6 @@ def register(app):
                                         "like Fig. 3.4)"),
             force: bool = V.opt("--force", False)):
         """MBP and MBPD at fixed T and D against A-MBPD (the adaptive window, ex10) on random lines."""
-        from labkit import impl as impl_mod, outputs
-        from labkit.cli.common import print_json
-        from labkit.cli.sweep import progress_bar
-        from labkit.errors import InputError
         from labkit.study import preview as P
 
         robots = [r.strip().lower() for r in (robot or P.ROBOTS)]
@@ -86,8 +86,7 @@ def register(app):
         counts = {r: (lines if lines is not None else base[r]) for r in robots}
         folder = outputs.folder(out)
         if folder is not None:
-            with outputs.allow_overwrite(force):
-                outputs.claim(folder / FIGURE)  # refused before minutes of simulation
+            outputs.claim(folder / FIGURE)  # refused before minutes of simulation
         total = sum(counts.values())
         with progress_bar("study-preview: lines", total, not as_json) as bar:
             done = {r: 0 for r in robots}
@@ -101,9 +100,8 @@ def register(app):
             from labkit.figures.adaptive import save_adaptive_window, standard_runs
 
             fixed, adaptive = standard_runs(impl=impl)
-            with outputs.allow_overwrite(True):  # claimed above (or refused without --force)
-                res["figure"] = str(save_adaptive_window(fixed, adaptive, folder / FIGURE,
-                                                         title="3R long line: MBP at fixed windows, MBPD, A-MBPD"))
+            res["figure"] = str(save_adaptive_window(fixed, adaptive, folder / FIGURE,
+                                                     title="3R long line: MBP at fixed windows, MBPD, A-MBPD"))
         if as_json:
             print_json(res)
             return

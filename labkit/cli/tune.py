@@ -12,9 +12,15 @@ from pathlib import Path
 from typing import Optional
 
 import typer
+from rich.markup import escape
 
+from labkit import outputs
 from labkit.cli import vocabulary as V
-from labkit.cli.plan import print_task_list
+from labkit.cli.common import print_files, print_json, set_signature
+from labkit.cli.errors import option_for, render_messages
+from labkit.cli.plan import params_text, print_task_list
+from labkit.cli.sweep import RUN_OPTIONS, given_params, interrupted, plan_parameters, problem_from_options, progress_bar
+from labkit.errors import InputError
 
 _SEARCH = f"{V.STUDY}: a grid, then a coordinate search in the records' ranges, within --budget plans"
 TUNE_OPTIONS = {
@@ -31,17 +37,10 @@ def tune_cmd(**kw):
     range spans decades), within a budget of plans, the same for every method; prints the best
     parameters, t_f, the plans used and the spread (thesis Sec. 2.4: 'the best values are
     searched on a discretized grid')."""
-    from labkit import outputs
-    from labkit.cli.common import console, print_json
-    from labkit.cli.errors import option_for
-    from labkit.cli.sweep import given_params, interrupted, problem_from_options, progress_bar
-    from labkit.errors import InputError
+    from labkit.cli.common import console
     from labkit.study.store import to_json
     from labkit.study.tune import check_budget, tune
 
-    if kw.get("task") == "list":
-        print_task_list(kw["as_json"])
-        return
     budget = check_budget(kw["budget"])
     problem, names = problem_from_options(kw)
     chosen = None if kw["params"] is None else [p.strip().lower().replace("-", "_") for p in kw["params"].split(",")
@@ -58,22 +57,19 @@ def tune_cmd(**kw):
                          f"(its search range: {dim.lo:g} to {dim.hi:g}) or drop the option")
     folder = outputs.folder(kw["out"])
     targets = [folder / "tune.json", folder / "tune_search.png"] if folder is not None else []
-    with outputs.allow_overwrite(kw["force"]):
-        for f in targets:
-            outputs.claim(f)
-        title = f"tune {problem.record.label} {problem.robot} {problem.task or 'path'}"
-        with progress_bar(title, budget, not kw["as_json"]) as bar, interrupted(
-                lambda: f"interrupted: the search was stopped after {bar.done} of {budget} plans; nothing was written"):
-            res = tune(problem, [d.name for d in dims], budget, workers=kw["workers"], scheduler=kw["scheduler"],
-                       timeout=kw["scheduler_timeout"], progress=bar)
-        from labkit.cli.errors import render_messages  # the plans' messages, in options
+    for f in targets:
+        outputs.claim(f)
+    title = f"tune {problem.record.label} {problem.robot} {problem.task or 'path'}"
+    with progress_bar(title, budget, not kw["as_json"]) as bar, interrupted(
+            lambda: f"interrupted: the search was stopped after {bar.done} of {budget} plans; nothing was written"):
+        res = tune(problem, [d.name for d in dims], budget, workers=kw["workers"], scheduler=kw["scheduler"],
+                   timeout=kw["scheduler_timeout"], progress=bar)
+    d = render_messages(res.to_dict(), names)
+    if folder is not None:
+        from labkit.figures.sweep import save_tune_figure
 
-        d = render_messages(res.to_dict(), names)
-        if folder is not None:
-            from labkit.figures.sweep import save_tune_figure
-
-            outputs.write_text(targets[0], to_json(d) + "\n")
-            d["files"] = [str(targets[0]), str(save_tune_figure(res, targets[1]))]
+        outputs.write_text(targets[0], to_json(d) + "\n")
+        d["files"] = [str(targets[0]), str(save_tune_figure(res, targets[1]))]
     if kw["as_json"]:
         print_json(d)
     else:
@@ -83,11 +79,7 @@ def tune_cmd(**kw):
 
 
 def _print(console, res, d: dict) -> None:
-    from labkit.cli.common import print_files
-    from rich.markup import escape
-
     from labkit.study import causes
-    from labkit.cli.plan import params_text
     from labkit.study.axes import point_text
 
     rec = res.problem.record
@@ -128,7 +120,4 @@ def _print(console, res, d: dict) -> None:
 
 
 def register(app):
-    from labkit.cli.common import set_signature
-    from labkit.cli.sweep import RUN_OPTIONS, plan_parameters
-
-    app.command("tune")(set_signature(tune_cmd, plan_parameters({**RUN_OPTIONS, **TUNE_OPTIONS})))
+    app.command("tune", lists=print_task_list)(set_signature(tune_cmd, plan_parameters({**RUN_OPTIONS, **TUNE_OPTIONS})))

@@ -13,8 +13,13 @@ Example:
 """
 from __future__ import annotations
 
+import re
+
 import typer
 import typer.core
+from typer._click.formatting import wrap_text
+
+from labkit.errors import InputError
 
 #: the panels of ``--help``, in the order a command lists them (typer's ``rich_help_panel``,
 #: drawn as sections by :class:`labkit.cli.help.PanelCommand`)
@@ -79,8 +84,6 @@ def renamed(old: str, now: str):
     """A hidden option ``old`` that refuses itself in one line naming what it is called now."""
     def refuse(ctx, param, value):
         if value is not None and not getattr(ctx, "resilient_parsing", False):
-            from labkit.errors import InputError
-
             raise InputError(f"{old} is now {now}")
         return value
 
@@ -100,10 +103,6 @@ class PanelCommand(typer.core.TyperCommand):
                 "<float range>": "X"}
 
     def format_options(self, ctx, formatter):
-        import re
-
-        from typer._click.formatting import wrap_text
-
         groups: dict = {}
         details: dict = {}  # panel -> the command's own facts of it (a title's text after ": ")
         for p in self.get_params(ctx):
