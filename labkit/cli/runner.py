@@ -495,6 +495,10 @@ def invoke(argv) -> int:
         say(_with_cleanup(" ".join(user_message(e).split("\n"))))
         return BAD_INPUT
     except SystemExit as e:
+        ctx = e.__context__
+        if isinstance(ctx, OSError) and ctx.errno == errno.EPIPE:  # typer's own exit 1 on a closed pipe (| head)
+            _quiet_stdout()
+            return 141
         if e.code is None or isinstance(e.code, int):
             return e.code or OK
         say(str(e.code))

@@ -2,6 +2,7 @@
 with the right exit code (0 / 1 a failed run / 2 refused / 70 a bug / 130 interrupted)."""
 from __future__ import annotations
 
+import os
 import re
 import subprocess
 import sys
@@ -11,6 +12,7 @@ from pathlib import Path
 import pytest
 import typer
 
+from conftest import LABKIT, USER_ENV
 from labkit.cli import runner
 
 REPO = Path(__file__).resolve().parents[2]
@@ -193,3 +195,16 @@ def test_a_task_file_with_huge_spline_points_is_refused_in_one_line(tmp_path, ca
     assert runner.invoke(["plan", "--task-file", str(f), "--method", "pgv"]) == runner.BAD_INPUT
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "points" in err and "bug" not in err, err
+
+
+@pytest.mark.parametrize("args", [["robots"], ["reproduce", "list"], ["plan", "--task", "list"]])
+def test_a_reader_that_went_away_is_exit_141_in_silence(args):
+    """``labkit ... | head -1``: the pipe's reader is gone before the output is written; the
+    command exits 141 (as if killed by SIGPIPE), whether rich or typer meets the broken pipe."""
+    r, w = os.pipe()
+    os.close(r)  # no reader: the first write fails
+    try:
+        p = subprocess.run([str(LABKIT), *args], stdout=w, stderr=subprocess.PIPE, env=USER_ENV, timeout=300)
+    finally:
+        os.close(w)
+    assert p.returncode == 141 and p.stderr == b"", (p.returncode, p.stderr[-2000:])
