@@ -513,3 +513,37 @@ def test_a_slow_challenge_is_bounded_by_its_timeout_not_the_graders_patience(tmp
     outs = [r.output for r in rep.results]
     assert "no answer within 3 s (killed)" in outs[0] and "the same as path 1" in outs[1], outs  # said once
     assert took < 60, took  # two timeouts, the child restarted once, the baselines: not 2 × 250 × 4 × 0.5 s
+
+
+# -- what a submission prints: bounded in the log --------------------------------------------------
+#: at import: 4 MB printed in lines of non-ASCII text (2 and 4 bytes a character), then a last line
+FLOOD = '''
+import sys
+_line = "é😀" * 200
+for _i in range(4 * 2**20 // (len(_line.encode()) + 1)):
+    print(_line)
+print("FLOOD DONE", file=sys.stderr, flush=True)
+'''
+
+
+def test_a_submission_that_prints_megabytes_gets_the_log_cut_at_its_limit():
+    """A step file that prints 4 MB must not flood the staff log: what reaches it stops at
+    LOG_LIMIT (64 kB) of the child's bytes, every line still marked, and the log says the rest
+    is not shown; the step still loads."""
+    from labkit.grading.runner import CHILD_MARK, LOG_LIMIT
+
+    log: list = []
+    w = Worker({"ex01_pinv.py": FLOOD.encode()}, log=_Log(log))
+    try:
+        assert w.load("ex01_pinv", 30) == (True, "")  # the child wrote it all: the pipe was read to its end
+    finally:
+        w.stop()
+    text = "".join(log)
+    lines = text.splitlines()
+    assert lines and lines[0].startswith(CHILD_MARK + "é😀"), lines[:1]  # the flood began to reach the log
+    assert "FLOOD DONE" not in text
+    note = f"[labkit grade: the graded code printed more than {LOG_LIMIT // 1024} kB; the rest is not shown]"
+    assert lines[-1] == note and text.count(note) == 1, lines[-3:]
+    assert all(ln.startswith(CHILD_MARK) for ln in lines[:-1]), [ln[:40] for ln in lines if not ln.startswith(CHILD_MARK)]
+    # the child's first LOG_LIMIT bytes, a mark a line (lines of 1001 bytes) and the note: not 4 MB
+    assert len(text.encode()) < LOG_LIMIT + len(CHILD_MARK) * (LOG_LIMIT // 1000 + 2) + 2 * len(note), len(text.encode())
