@@ -16,12 +16,18 @@ RESERVE = 1 * 2**20
 MAX_OUTPUT = 4000
 
 
+def _cut(text: str) -> str:
+    return text if len(text) <= MAX_OUTPUT else text[:MAX_OUTPUT - 40] + " … (cut: the message was longer)"
+
+
 def fit(report: dict) -> dict:
-    """The report with every test output cut to MAX_OUTPUT characters."""
+    """The report with every test output, and every line of the top-level output (which repeats
+    each step's first failed check), cut to MAX_OUTPUT characters."""
     for t in report.get("tests", []):
-        out = t.get("output", "")
-        if len(out) > MAX_OUTPUT:
-            t["output"] = out[:MAX_OUTPUT - 40] + " … (cut: the message was longer)"
+        if "output" in t:
+            t["output"] = _cut(t["output"])
+    if isinstance(report.get("output"), str):
+        report["output"] = "\n".join(_cut(line) for line in report["output"].split("\n"))
     return report
 
 

@@ -515,7 +515,7 @@ def test_a_slow_challenge_is_bounded_by_its_timeout_not_the_graders_patience(tmp
     assert took < 60, took  # two timeouts, the child restarted once, the baselines: not 2 × 250 × 4 × 0.5 s
 
 
-# -- what a submission prints: bounded in the log --------------------------------------------------
+# -- what a submission prints and what a check says: bounded in the log and in results.json ------
 #: at import: 4 MB printed in lines of non-ASCII text (2 and 4 bytes a character), then a last line
 FLOOD = '''
 import sys
@@ -547,3 +547,62 @@ def test_a_submission_that_prints_megabytes_gets_the_log_cut_at_its_limit():
     assert all(ln.startswith(CHILD_MARK) for ln in lines[:-1]), [ln[:40] for ln in lines if not ln.startswith(CHILD_MARK)]
     # the child's first LOG_LIMIT bytes, a mark a line (lines of 1001 bytes) and the note: not 4 MB
     assert len(text.encode()) < LOG_LIMIT + len(CHILD_MARK) * (LOG_LIMIT // 1000 + 2) + 2 * len(note), len(text.encode())
+
+
+def _report_of_every_check(output_of):
+    """A Report as the autograder makes it (every check on practice inputs, as feedback worth 0,
+    and on hidden inputs), the output of each Result ``output_of(check, kind)``; the hidden checks
+    of even number passed."""
+    from labkit.grading import Report, Result, all_checks
+
+    rep = Report(impl="submission", inputs="hidden", seed="0123456789abcdef")
+    for kind in ("practice", "hidden"):
+        for c in all_checks():
+            passed = kind == "hidden" and int(c.number.split(".")[1]) % 2 == 0
+            rep.results.append(Result(c, c.weight if passed else 0, output_of(c, kind), 0.0,
+                                      max_score=0 if kind == "practice" else None, passed=passed, inputs=kind,
+                                      visibility="visible" if kind == "practice" else "after_due_date"))
+    return rep
+
+
+def test_results_json_of_huge_non_ascii_messages_stays_within_its_room_and_keeps_the_score(tmp_path):
+    """Every output cut to MAX_OUTPUT characters still makes a results.json of megabytes when the
+    messages are not ASCII (JSON escapes "é" in 6 bytes, "😀" in 12): over its reserved room
+    (RESERVE, 1 MB) the outputs are cut shorter, and the file still holds every test and the score."""
+    from labkit.grading import results
+
+    rep = _report_of_every_check(lambda c, kind: f"{c.number} ({kind}): " + "é😀ü" * 5000)
+    assert len(json.dumps(results.fit(rep.to_gradescope()), indent=2)) > 3 * results.RESERVE  # the attack is real
+    out = results.write(rep.to_gradescope(), tmp_path / "results.json")
+    size = out.stat().st_size
+    assert size <= results.RESERVE, f"results.json is {size / 2**20:.1f} MB"
+    d = json.loads(out.read_text())
+    assert (d["score"], d["max_score"]) == (rep.score, rep.max_score) and rep.score > 0
+    assert [(t["name"], t["score"], t["max_score"], t["status"]) for t in d["tests"]] == [
+        (t["name"], t["score"], t["max_score"], t["status"]) for t in rep.to_gradescope()["tests"]]
+    assert all(t["output"].startswith(f"{r.check.number} ({r.inputs}): é😀ü") for t, r in zip(d["tests"], rep.results))
+
+
+def test_a_check_message_longer_than_max_output_is_cut_and_says_so(tmp_path):
+    """What a check says is cut to MAX_OUTPUT (4000) characters in results.json, ASCII or not, and
+    says it was cut; a message of MAX_OUTPUT characters or fewer is shown whole. The top-level
+    output's line of a step, which quotes its first failed check, was not cut (fixed with this test)."""
+    from labkit.grading import results
+
+    long = {"1.1": "x" * 50_000, "1.2": "é😀" * 20_000, "1.3": "ü" * results.MAX_OUTPUT, "1.4": "short"}
+    rep = _report_of_every_check(lambda c, kind: long.get(c.number, "passed"))
+    d = json.loads(results.write(rep.to_gradescope(), tmp_path / "results.json").read_text())
+    assert len(d["tests"]) == len(rep.results)
+    for t, r in zip(d["tests"], rep.results):
+        assert len(t["output"]) <= results.MAX_OUTPUT, (r.check.number, len(t["output"]))
+        if len(r.output) > results.MAX_OUTPUT:
+            assert t["output"].startswith(r.output[:1000]) and t["output"].endswith("(cut: the message was longer)"), \
+                (r.check.number, t["output"][-60:])
+        else:
+            assert t["output"] == r.output
+    assert sum("(cut: the message was longer)" in t["output"] for t in d["tests"]) == 4  # 1.1, 1.2 twice
+    # the top-level output, which students see first, repeats each step's first failed check: cut alike
+    top = d["output"].split("\n")
+    assert all(len(ln) <= results.MAX_OUTPUT for ln in top), [len(ln) for ln in top]
+    assert any(ln.startswith("ex01_pinv") and " 1.1 xxx" in ln and ln.endswith("(cut: the message was longer)")
+               for ln in top), [ln[:80] for ln in top]
