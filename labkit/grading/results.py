@@ -16,8 +16,8 @@ RESERVE = 1 * 2**20
 MAX_OUTPUT = 4000
 
 
-def _cut(text: str) -> str:
-    return text if len(text) <= MAX_OUTPUT else text[:MAX_OUTPUT - 40] + " … (cut: the message was longer)"
+def _cut(text: str, limit: int = MAX_OUTPUT) -> str:
+    return text if len(text) <= limit else text[:limit - 40] + " … (cut: the message was longer)"
 
 
 def fit(report: dict) -> dict:
@@ -52,7 +52,7 @@ class ResultsFile:
         data = (json.dumps(fit(report), indent=2) + "\n").encode()
         if len(data) > RESERVE:
             for t in report.get("tests", []):
-                t["output"] = t.get("output", "")[:200]
+                t["output"] = _cut(t.get("output", ""), 200)
             data = (json.dumps(report) + "\n").encode()
         return self._file.commit(data)
 

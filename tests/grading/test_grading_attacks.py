@@ -581,6 +581,7 @@ def test_results_json_of_huge_non_ascii_messages_stays_within_its_room_and_keeps
     assert [(t["name"], t["score"], t["max_score"], t["status"]) for t in d["tests"]] == [
         (t["name"], t["score"], t["max_score"], t["status"]) for t in rep.to_gradescope()["tests"]]
     assert all(t["output"].startswith(f"{r.check.number} ({r.inputs}): é😀ü") for t, r in zip(d["tests"], rep.results))
+    assert all(len(t["output"]) <= 200 and t["output"].endswith("(cut: the message was longer)") for t in d["tests"])
 
 
 def test_a_check_message_longer_than_max_output_is_cut_and_says_so(tmp_path):
