@@ -73,12 +73,18 @@ def reproduce_quick(tmp_path_factory):
         return SimpleNamespace(**json.loads(done.read_text())), out
 
 
-def quick_result(out: Path, name: str) -> dict:
-    """Scenario ``name``'s result in :func:`reproduce_quick`'s folder (what ``labkit reproduce NAME
-    --quick --json`` prints)."""
+def quick_result(quick, name: str) -> dict:
+    """Scenario ``name``'s result in :func:`reproduce_quick`'s run ``quick`` (what ``labkit
+    reproduce NAME --quick --json`` prints); a scenario that failed, or a run that stopped before
+    it, fails the caller with why."""
     import json
 
-    return json.loads((out / f"{name}.json").read_text())["result"]
+    proc, out = quick
+    f = out / f"{name}.json"
+    assert f.is_file(), f"reproduce all --quick wrote no {f.name} (exit {proc.returncode}): {proc.stderr[-2000:]}"
+    d = json.loads(f.read_text())
+    assert d["result"] is not None, f"{name} failed in reproduce all --quick: {d.get('error')}"
+    return d["result"]
 
 
 # -- finite differences -----------------------------------------------------------------------------

@@ -84,6 +84,7 @@ class Worker:
         self.stopped = None
         self.threads: list = []
         self.ns_id = None
+        self.broken = ""  # why the child cannot start at all, once it could not
 
     # -- start -----------------------------------------------------------------------------------
     def description(self) -> str:
@@ -206,7 +207,15 @@ class Worker:
             self.close()
         if not self.alive():
             self.close()
-            self._spawn(START_TIMEOUT if t_end == float("inf") else max(t_end - time.monotonic(), 0.0))
+            if self.broken:  # the sandbox cannot start here: every later check fails at once, for that reason
+                raise BatchFailure(self.broken)
+            timeout = START_TIMEOUT if t_end == float("inf") else max(t_end - time.monotonic(), 0.0)
+            try:
+                self._spawn(timeout)
+            except BatchFailure as e:
+                if "did not start" not in str(e) or timeout >= START_TIMEOUT:  # not a start cut short by the deadline
+                    self.broken = str(e)
+                raise
 
     # -- requests --------------------------------------------------------------------------------
     def _send(self, obj, timeout: float) -> None:

@@ -53,7 +53,7 @@ def test_reproduce_table_2_1_at_80_columns_cuts_no_number(reproduce_quick):
     lines = table.stdout.splitlines()
     assert max(len(ln) for ln in lines) <= 80, [ln for ln in lines if len(ln) > 80]
     printed = _numbers(table.stdout)
-    rows = quick_result(reproduce_quick[1], "table-2.1")["rows"]  # the suite's one reproduce all --quick --json
+    rows = quick_result(reproduce_quick, "table-2.1")["rows"]  # the suite's one reproduce all --quick --json
     missing = []
     for i, r in enumerate(rows):
         for c in ("tf", "thesis_tf", "diff_%"):

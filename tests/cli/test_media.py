@@ -151,7 +151,7 @@ def test_show_camera_and_size(tmp_path):
 
 
 def test_table_2_8_quick_has_seven_rows(reproduce_quick):
-    d = quick_result(reproduce_quick[1], "table-2.8")  # the suite's one reproduce all --quick
+    d = quick_result(reproduce_quick, "table-2.8")  # the suite's one reproduce all --quick
     fit = [row for row in d["rows"] if row.get("task") == "line-fit on lwr4-rotor"]
     rows = [row for row in d["rows"] if row not in fit]
     # the reconstructed line (Tables 2.6/2.7): calibrated on Table 2.7's three line t_f, shown, never

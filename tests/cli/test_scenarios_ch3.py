@@ -16,8 +16,7 @@ CH3 = ["fig-3.2", "fig-3.3", "fig-3.4", "fig-3.6", "fig-3.10", "table-3.1", "tab
 @pytest.fixture(scope="module")
 def results(reproduce_quick):
     """Each scenario's quick result, from the suite's one ``labkit reproduce all --quick`` run."""
-    _, out = reproduce_quick
-    return {n: quick_result(out, n) for n in CH3}
+    return {n: quick_result(reproduce_quick, n) for n in CH3}
 
 
 def test_registered_and_well_formed(results):

@@ -1,6 +1,6 @@
 """labkit installs anywhere, not only as an editable checkout: a wheel built from the checkout,
 installed in a fresh venv outside it, finds its URDFs, plans and grades, and asks for the
-dependency versions constraints.txt pins; nothing but ``labkit``
+dependency versions constraints.txt pins and declares every package it imports; nothing but ``labkit``
 is installed at the top level (no ``solutions`` / ``exercises`` packages to collide with another
 course's); ``labkit --version`` prints the version pyproject takes from ``labkit.__version__``."""
 from __future__ import annotations
@@ -93,18 +93,50 @@ def fresh_venv(wheel, tmp_path_factory) -> Path:
     return venv
 
 
-def test_the_wheel_requires_what_constraints_txt_pins(wheel):
-    """Every dependency the wheel declares (its METADATA, extras aside) is pinned in
-    constraints.txt, and the pinned version, the one this run tests, satisfies it."""
+def _requirements(wheel):
+    """The wheel's Requires-Dist: (the core ones, those of every extra)."""
+    from packaging.requirements import Requirement
+
+    with zipfile.ZipFile(wheel) as z:
+        meta = z.read(next(n for n in z.namelist() if n.endswith(".dist-info/METADATA"))).decode()
+    reqs = [Requirement(line.split(":", 1)[1].strip()) for line in meta.splitlines() if line.startswith("Requires-Dist:")]
+    return [r for r in reqs if r.marker is None or r.marker.evaluate({"extra": ""})], reqs
+
+
+def _pulled_in(reqs) -> set:
+    """The distributions ``reqs`` install, with what they require in turn (as installed here)."""
     from importlib import metadata
 
     from packaging.requirements import Requirement
     from packaging.utils import canonicalize_name
 
-    with zipfile.ZipFile(wheel) as z:
-        meta = z.read(next(n for n in z.namelist() if n.endswith(".dist-info/METADATA"))).decode()
-    reqs = [Requirement(line.split(":", 1)[1].strip()) for line in meta.splitlines() if line.startswith("Requires-Dist:")]
-    core = [r for r in reqs if r.marker is None or r.marker.evaluate({"extra": ""})]
+    seen: set = set()
+    todo = list(reqs)
+    while todo:
+        r = todo.pop()
+        if (name := canonicalize_name(r.name)) in seen:
+            continue
+        seen.add(name)
+        try:
+            sub = [Requirement(x) for x in metadata.requires(r.name) or []]
+        except metadata.PackageNotFoundError:
+            continue
+        todo += [q for q in sub if q.marker is None or any(q.marker.evaluate({"extra": e}) for e in ("", *r.extras))]
+    return seen
+
+
+#: import names whose distribution metadata.packages_distributions() cannot tell (installed under cmeel.prefix)
+IMPORTED_FROM = {"pinocchio": "pin"}
+
+
+def test_the_wheel_requires_what_constraints_txt_pins(wheel):
+    """Every dependency the wheel declares (its METADATA, extras aside) is pinned in
+    constraints.txt, and the pinned version, the one this run tests, satisfies it."""
+    from importlib import metadata
+
+    from packaging.utils import canonicalize_name
+
+    core, _ = _requirements(wheel)
     assert len(core) >= 5, core  # numpy, pin, pybullet, toppra, osqp, typer, matplotlib, ...
     pins = {}
     for line in (ROOT / "constraints.txt").read_text().splitlines():
@@ -116,6 +148,37 @@ def test_the_wheel_requires_what_constraints_txt_pins(wheel):
         assert name in pins, f"{r.name} is not pinned in constraints.txt"
         assert r.specifier.contains(pins[name], prereleases=True), (str(r), pins[name])
         assert metadata.version(r.name) == pins[name], (r.name, metadata.version(r.name), pins[name])
+
+
+def test_what_the_wheel_imports_it_declares(wheel):
+    """Every third-party package the wheel's code imports (its source read, solutions included) is
+    one its Requires-Dist installs: at a module's top, a core dependency (or one of theirs); inside
+    a function, one of an extra's at least. The venv above sees this run's packages, so only this
+    test would tell an import the wheel forgot to declare."""
+    import ast
+    from importlib import metadata
+
+    from packaging.utils import canonicalize_name
+
+    core, every = _requirements(wheel)
+    from_core, from_any = _pulled_in(core), _pulled_in(every)
+    known = metadata.packages_distributions()
+    stdlib = set(sys.stdlib_module_names) | {"labkit", "__future__"}
+    wrong = []
+    with zipfile.ZipFile(wheel) as z:
+        for f in (n for n in z.namelist() if n.endswith(".py")):
+            def walk(node, inside: bool):
+                for ch in ast.iter_child_nodes(node):
+                    names = ([a.name for a in ch.names] if isinstance(ch, ast.Import) else
+                             [ch.module] if isinstance(ch, ast.ImportFrom) and ch.level == 0 and ch.module else [])
+                    for top in {n.split(".")[0] for n in names} - stdlib:
+                        dists = {canonicalize_name(d) for d in known.get(top, [IMPORTED_FROM.get(top, top)])}
+                        if not dists & (from_any if inside else from_core):
+                            wrong.append(f"{f}: {'in a function' if inside else 'at the top'}: {top} ({', '.join(dists)})")
+                    walk(ch, inside or isinstance(ch, (ast.FunctionDef, ast.AsyncFunctionDef)))
+
+            walk(ast.parse(z.read(f)), False)
+    assert not wrong, "imports the wheel does not declare:\n" + "\n".join(wrong)
 
 
 def _run(venv: Path, *args, cwd: Path) -> subprocess.CompletedProcess:

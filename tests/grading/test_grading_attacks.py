@@ -607,3 +607,31 @@ def test_a_check_message_longer_than_max_output_is_cut_and_says_so(tmp_path):
     assert all(len(ln) <= results.MAX_OUTPUT for ln in top), [len(ln) for ln in top]
     assert any(ln.startswith("ex01_pinv") and " 1.1 xxx" in ln and ln.endswith("(cut: the message was longer)")
                for ln in top), [ln[:80] for ln in top]
+
+
+def test_a_child_that_cannot_start_fails_every_later_step_at_once_with_its_reason(monkeypatch):
+    """Not an attack: a sandbox that cannot start on this machine. The first step says why; every
+    later one fails at once with the same reason, without a start of its own (each would wait for
+    the child and use up the grading's time, and the checks after it would blame the student)."""
+    import types
+
+    from labkit.grading import runner
+
+    spawned = []
+
+    def plan(stage, *args, **kw):
+        spawned.append(stage)
+        return types.SimpleNamespace(stage=stage, argv=lambda: ["/bin/sh", "-c", "exit 3"], describe=lambda: "test")
+
+    monkeypatch.setattr(runner.launch, "plan", plan)
+    w = Worker({"ex01_pinv.py": b"", "ex02_pgv.py": b""}, log=_Log([]))
+    reasons = []
+    try:
+        for step in ("ex01_pinv", "ex02_pgv", "ex02_pgv"):
+            with pytest.raises(BatchFailure) as e:
+                w.load(step, 30)
+            reasons.append(str(e.value))
+    finally:
+        w.stop()
+    assert len(spawned) == 1, spawned
+    assert reasons == [reasons[0]] * 3 and "died while starting (exit code 3)" in reasons[0], reasons
