@@ -33,6 +33,7 @@ renders it), and a layer that calls a step function under other names renames th
 """
 from __future__ import annotations
 
+import inspect
 import math
 from typing import Any
 
@@ -168,7 +169,7 @@ class LabkitError(Exception):
 
     def __init_subclass__(cls, **kw):
         super().__init_subclass__(**kw)
-        own = [k for k in cls.__dict__.get("__annotations__", {}) if k != "FIELDS"]
+        own = [k for k in inspect.get_annotations(cls) if k != "FIELDS"]  # the class's own (3.14: lazily made)
         cls.FIELDS = tuple(dict.fromkeys((*cls.FIELDS, *own)))
 
     def __init__(self, message=None, *, hint=None, **fields):

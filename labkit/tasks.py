@@ -168,8 +168,7 @@ def get(robot: str, name: str, chapter: int) -> Task:
         return TASKS.get(key)
     if name.endswith(".toml") or "/" in name:  # a file given where a name goes
         raise UnknownNameError(f"task for {robot}", name, names(robot, chapter), plural=f"tasks for {robot}",
-                               said=Message((f"{name!r} is a task file, not the name of a task: give it as ",
-                                             Param("task_file"))))
+                               said=Message(("a task file goes in ", Param("task_file"), ", not in ", Param("task"))))
     if robot not in robots(chapter):
         raise UnknownNameError(f"robot with Ch. {chapter} tasks", robot, robots(chapter),
                                plural=f"robots with Ch. {chapter} tasks",

@@ -496,7 +496,7 @@ def invoke(argv) -> int:
         return BAD_INPUT
     except SystemExit as e:
         ctx = e.__context__
-        if isinstance(ctx, OSError) and ctx.errno == errno.EPIPE:  # typer's own exit 1 on a closed pipe (| head)
+        if e.code == 1 and isinstance(ctx, OSError) and ctx.errno == errno.EPIPE:  # typer's own exit on a closed pipe (| head)
             _quiet_stdout()
             return 141
         if e.code is None or isinstance(e.code, int):

@@ -110,10 +110,17 @@ def heatmap(ax, res) -> str:
         ax.plot([j], [i], marker, color=colour, ms=6, ls="none",
                 label=None if code in shown else f"{causes.LABELS[code]} ({n})")
         shown.add(code)
-    if np.isfinite(tf).any():
-        i, j = np.unravel_index(np.nanargmin(tf), tf.shape)
-        ax.plot([j], [i], "*", color=BEST_COLOR, ms=15, mec="black", mew=0.6, ls="none",
-                label=f"best: {a.name} = {_fmt(a.values[j])}, {b.name} = {_fmt(b.values[i])} → {tf[i, j]:.4f} s")
+    summary = res.summary()
+    for key, style in (("best", {"color": BEST_COLOR}), ("best_within_ranges", {"mfc": "none", "mew": 1.5})):
+        row = summary.get(key)
+        if row is None:
+            continue
+        i, j = ib[row["point"][b.name]], ia[row["point"][a.name]]
+        beyond = f" (beyond a joint range by {row['beyond_range']:.3f} rad)" if "beyond_range" in row else ""
+        name = "best within the joint ranges" if key != "best" else "best"
+        ax.plot([j], [i], "*", ms=15, mec="black" if key == "best" else BEST_COLOR, ls="none",
+                **{"mew": 0.6, **style},
+                label=f"{name}: {a.name} = {_fmt(a.values[j])}, {b.name} = {_fmt(b.values[i])} → {row['tf']:.4f} s{beyond}")
     for setter, axis, n in ((ax.set_xticks, a, len(a.values)), (ax.set_yticks, b, len(b.values))):
         every = max(1, int(np.ceil(n / 12)))
         idx = list(range(0, n, every))

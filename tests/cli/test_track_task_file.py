@@ -163,7 +163,7 @@ def test_other_file_mistakes(capsys, tmp_path):
     assert code == 2 and "no such file" in err
     for cmd in (["track"], ["plan"], ["sweep", "--axis", "delta=0:1:2"]):  # a file given to --task
         code, out, err = run_cli(capsys, *cmd, "--task", str(f))
-        assert code == 2 and err.strip().endswith("is a task file, not the name of a task: give it as --task-file"), err
+        assert code == 2 and err.strip().endswith("a task file goes in --task-file, not in --task"), err
 
 
 def test_tables_of_the_other_chapter_are_ignored_with_a_warning(capsys, tmp_path):
