@@ -64,9 +64,11 @@ lint: $(STAMP)
 	$(BIN)/ruff check
 	$(BIN)/mypy
 
-# both cores (pytest-xdist); a file's tests stay on one worker, so its module fixtures run once, and the
-# files go out in tests/conftest.py's order (the longest first), not by their count of tests
-WORKERS ?= 2
+# pytest-xdist with one worker more than the machine has cores: many tests wait on a child process
+# (a sandboxed grading, a notebook's kernel, a deadline), and the extra worker uses the core they leave.
+# A file's tests stay on one worker, so its module fixtures run once, and the files go out in
+# tests/conftest.py's order (the longest first), not by their count of tests
+WORKERS ?= $(shell echo $$(( $$(nproc) + 1 )))
 # the compiled paths of --impl solutions built (or loaded from their cache) once, before the tests;
 # the two are independent, one a core
 compiled: $(STAMP)

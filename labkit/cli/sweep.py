@@ -41,9 +41,10 @@ RUN_OPTIONS = {
 }
 _AXES = f"{V.STUDY}: t_f at every point of the axes (a heat map for two)"
 SWEEP_OPTIONS = {
-    "axis": (V.opt("--axis", ..., panel=_AXES,
+    # not required by the parser, so that --task list runs without one
+    "axis": (V.opt("--axis", None, panel=_AXES,
                    help="NAME=LO:HI:N[:log] or NAME=V1,V2,...; NAME a method parameter, tau_scale or qd_scale; "
-                        "repeat for more axes"), List[str]),
+                        "repeat for more axes (at least one)"), Optional[List[str]]),
     "out": (V.opt("--out", None), Optional[Path]),
     "resume": (V.opt("--resume", False, panel=V.OUTPUT, help="continue the interrupted sweep in --out"), bool),
     "force": (V.opt("--force", False), bool),
@@ -139,6 +140,9 @@ def sweep_cmd(**kw):
     from labkit.study.axes import check_axes, parse_axis
     from labkit.study.sweep import sweep
 
+    if not kw["axis"]:
+        raise InputError("labkit sweep needs --axis (NAME=LO:HI:N, NAME a method parameter, tau_scale or qd_scale); "
+                         "labkit sweep --help lists the options")
     if kw["resume"] and kw["force"]:
         raise InputError("give either --resume (continue the sweep in --out) or --force (start it over), not both")
     problem, names = problem_from_options(kw)

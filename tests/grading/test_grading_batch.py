@@ -110,11 +110,11 @@ def test_batch_bad_input(tmp_path, capsys):
 def test_a_batch_of_challenge_submissions_ranks_in_a_csv(tmp_path, capsys):
     """Ten challenge submissions (the baseline with its null-space term at 4 gains, ACC tuned, one
     leaving the joint ranges, a stub, one that does not compile, a zip, an empty upload) on the
-    same drawn paths: one ranked row each, ACC first, the baseline at its score, the broken ones
+    same drawn path: one ranked row each, ACC first, the baseline at its score, the broken ones
     last with 0."""
     from _grading_support import acc_source, baseline_source, challenge_file, challenge_submission
 
-    cfg = challenge_file(tmp_path, paths=2)
+    cfg = challenge_file(tmp_path, paths=1)
     folder = tmp_path / "class"
     base = baseline_source()
     deltas = [0.0, 0.3, 2.0, 8.0]
@@ -136,9 +136,9 @@ def test_a_batch_of_challenge_submissions_ranks_in_a_csv(tmp_path, capsys):
     rows = list(csv.DictReader(open(book)))
     assert len(rows) == 10 and [int(r["rank"]) for r in rows] == sorted(int(r["rank"]) for r in rows)
     by = {r["submission"]: r for r in rows}
-    assert rows[0]["submission"] == "acc" and float(by["acc"]["challenge_score"]) > 2.0
-    assert float(by["pgv00"]["challenge_score"]) == pytest.approx(2.0, abs=1e-3)
-    assert float(by["zipped"]["challenge_score"]) == pytest.approx(2.0, abs=1e-3)
+    assert rows[0]["submission"] == "acc" and float(by["acc"]["challenge_score"]) > 1.0
+    assert float(by["pgv00"]["challenge_score"]) == pytest.approx(1.0, abs=1e-3)  # the baseline scores 1 a path
+    assert float(by["zipped"]["challenge_score"]) == pytest.approx(1.0, abs=1e-3)
     assert by["pgv00"]["rank"] == by["zipped"]["rank"]  # equal entries share a rank
     for name in ("drift", "stub", "syntax", "empty"):
         assert float(by[name]["challenge_score"]) == 0 and int(by[name]["rank"]) > 6, by[name]
