@@ -224,6 +224,7 @@ def test_sweep_cli_prints_the_table_and_marks_causes(tmp_path):
     (["--axis", "gamma=0,1", "--scheduler", "tcp://127.0.0.1:9", "--scheduler-timeout", "1"],
      "no Dask scheduler answered at tcp://127.0.0.1:9 within 1 s"),
     (["--axis", "gamma=0,1", "--resume"], "--resume needs"),
+    ([], "labkit sweep needs --axis (NAME=LO:HI:N"),
 ])
 def test_bad_sweep_input_is_one_line_exit_2(args, says):
     r = run("sweep", "--method", "wpv", *COARSE, *args)
@@ -270,3 +271,8 @@ def test_a_best_beyond_a_joint_range_is_said_beside_the_best_within_them():
     for beyond in (0.0, None):
         s = SweepResult(None, [], [row(0, 0.77, beyond)], "here").summary()
         assert s["best"] == {"index": 0, "point": {"joint_range": 0.0}, "tf": 0.77} and "best_within_ranges" not in s
+
+
+def test_task_list_needs_no_axis():
+    r = run("sweep", "--task", "list")
+    assert r.returncode == 0 and "planar3r line:" in r.stdout and not r.stderr, r.stderr
