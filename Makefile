@@ -64,11 +64,10 @@ lint: $(STAMP)
 	$(BIN)/ruff check
 	$(BIN)/mypy
 
-# pytest-xdist with one worker more than the machine has cores: many tests wait on a child process
-# (a sandboxed grading, a notebook's kernel, a deadline), and the extra worker uses the core they leave.
-# A file's tests stay on one worker, so its module fixtures run once, and the files go out in
-# tests/conftest.py's order (the longest first), not by their count of tests
-WORKERS ?= $(shell echo $$(( $$(nproc) + 1 )))
+# pytest-xdist, one worker a core (a worker more measured 449 s against 492 s on a warm checkout but
+# 507 s against 486 s on a fresh clone); a file's tests stay on one worker, so its module fixtures
+# run once, and the files go out in tests/conftest.py's order (the longest first), not by their count
+WORKERS ?= $(shell nproc)
 # the compiled paths of --impl solutions built (or loaded from their cache) once, before the tests;
 # the two are independent, one a core
 compiled: $(STAMP)

@@ -99,7 +99,9 @@ def _snapshot(gs: Gradescope) -> dict:
     targets = [Path(rich.__file__).with_name("_emoji_codes.py"), Path(np.__file__)]
     return {"source": _tree(gs.root / "source"), "venv": _tree(gs.root / "venv"),
             "deps": {str(t): hashlib.sha256(t.read_bytes()).hexdigest() for t in targets},
-            "dep_dirs": {d: sorted(os.listdir(d)) for d in gs.deps}}
+            # without __pycache__: Python makes it there when another test's process first imports a
+            # top-level module (not the graded code's doing; what is inside it this listing never saw)
+            "dep_dirs": {d: sorted(n for n in os.listdir(d) if n != "__pycache__") for d in gs.deps}}
 
 
 def _sandbox_processes(gs: Gradescope) -> list:
