@@ -206,9 +206,9 @@ def _print(console, res) -> None:
     if shown is not rows:
         console.print(f"(the 20 fastest of {len(rows)} points; every row is in the CSV)")
     if s["best"]:
-        b = s["best"]
-        beyond = f" (beyond a joint range by {b['beyond_range']:.3f} rad)" if "beyond_range" in b else ""
-        console.print(f"best: {point_text(b['point'])} → t_f = {b['tf']:.4f} s{beyond}")
+        from labkit.study.sweep import beyond_text
+
+        console.print(f"best: {point_text(s['best']['point'])} → t_f = {s['best']['tf']:.4f} s{beyond_text(s['best'])}")
         if "best_within_ranges" in s:
             w = s["best_within_ranges"]
             console.print("no point stays within the joint ranges" if w is None else

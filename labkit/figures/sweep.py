@@ -52,17 +52,7 @@ def line(ax, res) -> None:
     step = float(np.min(np.diff(np.sort(pos)))) if pos.size > 1 else 1.0
     mark_failures(ax, pos, [r["cause"] for r in res.rows], y_fail, 7, _counted,
                   shade=None if a.scale == "log" else step)
-    summary = res.summary()
-    best, within = summary["best"], summary.get("best_within_ranges")
-    if best is not None:
-        i = best["index"]
-        beyond = f" (beyond a joint range by {best['beyond_range']:.3f} rad)" if "beyond_range" in best else ""
-        ax.plot([pos[i]], [tf[i]], "*", color=BEST_COLOR, ms=14, ls="none",
-                label=f"best: {a.name} = {_fmt(xs[i])} → {tf[i]:.4f} s{beyond}")
-    if within is not None:
-        i = within["index"]
-        ax.plot([pos[i]], [tf[i]], "*", mfc="none", mec=BEST_COLOR, mew=1.5, ms=14, ls="none",
-                label=f"best within the joint ranges: {a.name} = {_fmt(xs[i])} → {tf[i]:.4f} s")
+    _mark_best(ax, res, lambda r: (pos[r["index"]], tf[r["index"]], f"{a.name} = {_fmt(xs[r['index']])}"), 14)
     if a.scale == "log":
         ax.set_xscale("log")
     if not numeric:
@@ -79,6 +69,22 @@ def _counted(code: str, n: int) -> str:
 
 def _fmt(v) -> str:
     return f"{v:g}" if isinstance(v, float) else str(v)
+
+
+def _mark_best(ax, res, at, size: float) -> None:
+    """The best point's star and, where it leaves a joint range, the best within the ranges
+    (hollow); ``at(row)`` gives a point's (x, y) on ``ax`` and how the legend names it."""
+    from labkit.study.sweep import beyond_text
+
+    summary = res.summary()
+    for key, name, style in (("best", "best", {"color": BEST_COLOR, "mec": "black", "mew": 0.6}),
+                             ("best_within_ranges", "best within the joint ranges",
+                              {"mfc": "none", "mec": BEST_COLOR, "mew": 1.5})):
+        row = summary.get(key)
+        if row is not None:
+            x, y, said = at(row)
+            ax.plot([x], [y], "*", ms=size, ls="none", label=f"{name}: {said} → {row['tf']:.4f} s{beyond_text(row)}",
+                    **style)
 
 
 def heatmap(ax, res) -> str:
@@ -110,17 +116,8 @@ def heatmap(ax, res) -> str:
         ax.plot([j], [i], marker, color=colour, ms=6, ls="none",
                 label=None if code in shown else f"{causes.LABELS[code]} ({n})")
         shown.add(code)
-    summary = res.summary()
-    for key, style in (("best", {"color": BEST_COLOR}), ("best_within_ranges", {"mfc": "none", "mew": 1.5})):
-        row = summary.get(key)
-        if row is None:
-            continue
-        i, j = ib[row["point"][b.name]], ia[row["point"][a.name]]
-        beyond = f" (beyond a joint range by {row['beyond_range']:.3f} rad)" if "beyond_range" in row else ""
-        name = "best within the joint ranges" if key != "best" else "best"
-        ax.plot([j], [i], "*", ms=15, mec="black" if key == "best" else BEST_COLOR, ls="none",
-                **{"mew": 0.6, **style},
-                label=f"{name}: {a.name} = {_fmt(a.values[j])}, {b.name} = {_fmt(b.values[i])} → {row['tf']:.4f} s{beyond}")
+    _mark_best(ax, res, lambda r: (ia[r["point"][a.name]], ib[r["point"][b.name]],
+                                   f"{a.name} = {_fmt(r['point'][a.name])}, {b.name} = {_fmt(r['point'][b.name])}"), 15)
     for setter, axis, n in ((ax.set_xticks, a, len(a.values)), (ax.set_yticks, b, len(b.values))):
         every = max(1, int(np.ceil(n / 12)))
         idx = list(range(0, n, every))

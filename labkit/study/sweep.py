@@ -64,6 +64,12 @@ class SweepResult:
                 "files": [str(f) for f in self.files], "figures": [str(f) for f in self.figures]}
 
 
+def beyond_text(row: dict) -> str:
+    """What a summary's best point says of the joint ranges: '' within them (or without finite
+    ones), else by how much it goes beyond."""
+    return f" (beyond a joint range by {row['beyond_range']:.3f} rad)" if "beyond_range" in row else ""
+
+
 def settings_of(problem: Problem, axes: list) -> dict:
     """What a sweep is, as plain data (what a resumed sweep must match)."""
     return {"problem": problem.describe(),

@@ -44,14 +44,8 @@ def test_placeholders_lookup_and_the_printed_precision():
     assert D.stale("ok", "warning: x") and D.stale(None, 0.5) and not D.stale(None, None)
 
 
-@pytest.fixture(scope="module")
-def quick_all(reproduce_quick):
-    """``labkit reproduce all --quick --json`` as a user runs it (once a suite: tests/conftest.py)."""
-    return reproduce_quick
-
-
-def test_reproduce_all_quick_gives_every_scenario_a_status(quick_all):
-    r, out = quick_all
+def test_reproduce_all_quick_gives_every_scenario_a_status(reproduce_quick):
+    r, out = reproduce_quick  # the suite's one run (tests/conftest.py)
     summary = json.loads(r.stdout)
     names = [row["scenario"] for row in summary["scenarios"]]
     listed = subprocess.run([sys.executable, "-m", "labkit", "reproduce", "list", "--json"], capture_output=True,
@@ -74,8 +68,8 @@ def _quick_outputs(out) -> dict:
     return got
 
 
-def test_the_numbers_the_page_quotes_are_current(quick_all):
-    _, out = quick_all
+def test_the_numbers_the_page_quotes_are_current(reproduce_quick):
+    _, out = reproduce_quick
     got = _quick_outputs(out)
     stale = []
     for path, factor, spec in QUOTED:
