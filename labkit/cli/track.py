@@ -295,14 +295,20 @@ def _check_params(rob, tk, methods, kw, given, tfile=None) -> None:
     its key in the file (``t.toml: [method] preview``)."""
     from labkit.ch3.loop import resolve
 
+    from labkit.cli.common import err_console
+
     for m in methods:
         try:
-            resolve(rob, tk, m, kw["ts"], kw["tf"], kw["kp"], kw["kd"], **given)
+            st = resolve(rob, tk, m, kw["ts"], kw["tf"], kw["kp"], kw["kd"], **given)
         except InputError as e:
             key = _file_key(tfile, m, e.name) if given.get(e.name) is None else None
             if key is None:
                 raise
             raise InputError(name=key, value=e.value, expected=e.expected) from None
+        T = getattr(st.params, "preview", None)
+        if T is not None and T > st.tf:  # allowed (the timing law holds x_d at rest after t_f), but rarely meant
+            err_console.print(f"note: {m.label}'s preview T = {T:g} s reaches past the motion's end t_f = {st.tf:g} s; "
+                              f"beyond t_f the window sees the task at rest")
 
 
 def _file_key(tfile, rec, name):
@@ -390,7 +396,12 @@ def _sweep_row(run) -> dict:
 
 def _settings(p: dict) -> str:
     """The run's settings as the line above its table says them."""
-    return (f"T_s = {p['ts']:g} s, t_f = {p['tf']:g} s, Kp = {p['Kp'][0]:g}, Kd = {p['Kd'][0]:g}, plant "
+    import math
+
+    # the loop runs whole samples (labkit.ch3.loop.simulate): said where the last one ends well past t_f
+    steps = math.ceil(p["tf"] / p["ts"] - 1e-9)
+    past = f" (run to {steps * p['ts']:g} s: {steps} whole samples)" if steps * p["ts"] > p["tf"] * 1.01 else ""
+    return (f"T_s = {p['ts']:g} s, t_f = {p['tf']:g} s{past}, Kp = {p['Kp'][0]:g}, Kd = {p['Kd'][0]:g}, plant "
             f"{p['plant']}, impl {p['impl']}")
 
 

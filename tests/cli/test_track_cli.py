@@ -150,6 +150,21 @@ def test_a_sample_time_longer_than_the_tasks_horizon_names_ts(capsys):
     assert code == 2 and "--ts = 5: expected a sample time ≤ the task's horizon t_f = 1.82209 s" in " ".join(err.split())
 
 
+def test_a_run_past_t_f_and_a_preview_past_the_motion_are_said(capsys):
+    """--ts 0.2 on a 1.822 s task runs 10 whole samples to 2 s, and a preview longer than the
+    motion previews the task at rest: both said, neither refused."""
+    code, out, err = run_cli(capsys, "track", "--robot", "planar3r-hs", "--task", "long", "--method", "mtn",
+                             "--ts", "0.2", "--plant", "model")
+    assert code == 0 and "t_f = 1.82209 s (run to 2 s: 10 whole samples)" in " ".join(out.split())
+    code, out, err = run_cli(capsys, "track", "--robot", "planar3r-hs", "--task", "long", "--method", "mtn",
+                             "--plant", "model", "--tf", "0.05")
+    assert code == 0 and "whole samples" not in out  # 50 samples of 1 ms end at t_f
+    code, out, err = run_cli(capsys, "track", *SHORT, "--method", "mbp", "--preview", "100")
+    assert code == 0 and "preview T = 100 s reaches past the motion's end" in " ".join(err.split()), err
+    code, out, err = run_cli(capsys, "track", *SHORT, "--method", "mbp", "--preview", "0.01")
+    assert code == 0 and "reaches past" not in err
+
+
 def test_usage_error_exit_2():
     # a real process: click's own usage error (a float option given text) and ours, no traceback
     exe = [sys.executable, "-m", "labkit", "track", "--preview", "abc"]
