@@ -94,13 +94,27 @@ class NotImplementedYet(InputError):
         return next((s + ".py" for s in _steps() if head and s.split("_")[0] == head), None)
 
 
-def not_yet(impl, e: NotImplementedError) -> NotImplementedYet:
+def not_yet(impl, e: NotImplementedError, method=None) -> NotImplementedYet:
     """The one line for a step ``impl`` has not written yet (``e``, an ``exercises/`` stub's
-    NotImplementedError), for every command: the stub's own words, and where the reference is
-    installed the way to run without the step (a handout has none to point to)."""
+    NotImplementedError), for every command: the stub's own words, the other stubs ``method`` (a
+    method record) runs (its ``functions`` and its own step file's), so that a student sees what
+    is left at once, and where the reference is installed the way to run without the step (a
+    handout has none)."""
     what = str(e) or "a step raised NotImplementedError"
-    tail = (" (implement it, or run with ", Param("impl", "solutions"), ")") if available("solutions") else ()
-    return NotImplementedYet((Param("impl", str(impl)), f": {what}", *tail), name="impl", value=str(impl),
+    stubs = set(not_implemented(str(impl))) if method is not None else set()
+    # the stub that raised names its function ("ex06: implement task_accel (eq. 3.12)")
+    own = [f for f in sorted(stubs) if f.split(".")[0] == getattr(method, "step", None)]  # its own step file's
+    left = [f for f in dict.fromkeys((*getattr(method, "functions", ()), *own))
+            if f in stubs and f" {f.split('.')[1]} " not in f" {what} "]
+    by_step: dict = {}
+    for f in left:
+        by_step.setdefault(f.split(".")[0].split("_")[0], []).append(f.split(".")[1])
+    also = (f"; still to write for {method.label}: " + "; ".join(f"{', '.join(fs)} ({st})" for st, fs in by_step.items())
+            if left else "")
+    ref = available("solutions")
+    tail = (("; implement them, or run with ", Param("impl", "solutions")) if left else
+            (" (implement it, or run with ", Param("impl", "solutions"), ")")) if ref else ()
+    return NotImplementedYet((Param("impl", str(impl)), f": {what}{also}", *tail), name="impl", value=str(impl),
                              expected="an implementation with this step written", todo=what)
 
 

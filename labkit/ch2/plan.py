@@ -264,15 +264,16 @@ def check_run_options(ds: float, grid: int, tau_scale: float, qd_scale: float) -
 
 
 @contextlib.contextmanager
-def student_steps(impl: str):
+def student_steps(impl: str, method=None):
     """A step the chosen implementation has not written yet (``NotImplementedError`` from an
-    ``exercises/`` stub) as the one line of :func:`labkit.impl.not_yet`."""
+    ``exercises/`` stub) as the one line of :func:`labkit.impl.not_yet` (naming the other stubs
+    ``method`` runs)."""
     try:
         yield
     except NotImplementedError as e:
         from labkit.impl import not_yet
 
-        raise not_yet(impl, e) from None
+        raise not_yet(impl, e, method) from None
 
 
 # -- both steps --------------------------------------------------------------------------------------
@@ -341,7 +342,7 @@ def plan(robot="planar3r", task: Optional[str] = "line", method: str = DEFAULT_M
     q0_params = dict(tk.auto_q0_params) if tk is not None else {}
     given_q0 = {"q0_delta1": q0_delta1, "q0_damping": q0_damping, "q0_tmax": q0_tmax}
     q0_params.update({Q0_KEYWORDS[k]: v for k, v in given_q0.items() if v is not None})
-    with student_steps(impl):
+    with student_steps(impl, m):
         q0_used, path_used, n0 = resolve_q0(rob, path, q0, q0_policy, imod, m, p, q0_params)
     notes += n0
     e0 = float(np.linalg.norm(np.asarray(path_used.x(0.0), float) - rob.fk(q0_used)))
@@ -360,7 +361,7 @@ def plan(robot="planar3r", task: Optional[str] = "line", method: str = DEFAULT_M
     # once per process (numba's cache load); timed apart so that joint_path is the integration
     t_load = scheme.load() if scheme is not None else 0.0
     t0 = time.perf_counter()
-    with student_steps(impl):
+    with student_steps(impl, m):
         jp = joint_path_for_ds(imod, rob, path_used, q0_used, m, p, ds, compiled=scheme)
     t1 = time.perf_counter()
     if scheme is not None and not jp.info.get("compiled"):

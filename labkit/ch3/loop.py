@@ -464,7 +464,7 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
             if progress is not None and (k % every == 0 or k == N):
                 progress(k, N)
     except NotImplementedError as e:
-        raise impl_mod.not_yet(impl, e) from None
+        raise impl_mod.not_yet(impl, e, st.method) from None
     finally:
         wall = clock() - t_start
         pl.close()

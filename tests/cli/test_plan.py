@@ -383,15 +383,21 @@ def test_cli_subprocess_no_traceback():
 
 
 # -- student code that is not written yet ----------------------------------------------------------
-@pytest.mark.parametrize("method,step", [("pgv", "ex02: implement pgv_qp (eq. 2.12)"),
-                                         ("wpv", "ex03: implement wpv_qp (eq. 2.15)"),
-                                         ("acc", "ex04: implement initial_pseudo_velocity (eq. 2.30)")])
-def test_cli_impl_exercises_names_the_missing_step(method, step, capsys):
+@pytest.mark.parametrize("method,step,left", [
+    ("pgv", "ex02: implement pgv_qp (eq. 2.12)", "weighted_pinv (ex01); grad_k_dyn, grad_k_of, k_dyn, k_of, pgv (ex02)"),
+    ("wpv", "ex03: implement wpv_qp (eq. 2.15)", "weighted_pinv (ex01); q_gamma, torque_weight, wpv (ex03)"),
+    ("acc", "ex04: implement initial_pseudo_velocity (eq. 2.30)",
+     "weighted_pinv (ex01); acc_qpp, initial_configuration, acc, delta1_bound, dq_gamma, grad_k1, k1, k1_of, "
+     "weighted_pinv_and_grad_k1 (ex04)")])
+def test_cli_impl_exercises_names_the_missing_step(method, step, left, capsys):
+    """The stub met first, and every other stub the method runs or its step file holds: a
+    student sees what is left at once, not one stub a run."""
     code, out, err = run_cli(["plan", "--impl", "exercises", "--method", method, *FAST], capsys)
     flat = " ".join(err.split())
     assert code == 2, err
-    assert f"error: --impl exercises: {step} (implement it, or run with --impl solutions)" in flat
-    assert "Traceback" not in err + out and len(err.strip().splitlines()) <= 3
+    assert (f"error: --impl exercises: {step}; still to write for {method.upper()}: {left}; implement them, "
+            f"or run with --impl solutions") in flat
+    assert "Traceback" not in err + out and len(err.strip().splitlines()) <= 4
 
 
 def test_cli_impl_folder_with_a_missing_step(capsys, tmp_path):

@@ -249,7 +249,7 @@ def test_a_sweep_on_a_step_not_written_yet_is_refused_in_one_line(tmp_path):
             "--out", str(tmp_path / "out"))
     lines = p.stderr.strip().splitlines()
     assert p.returncode == 2 and lines == [
-        "error: --impl exercises: ex02: implement pgv_qp (eq. 2.12) (implement it, or run with --impl solutions)"], p.stderr
+        "error: --impl exercises: ex02: implement pgv_qp (eq. 2.12); still to write for PGV: weighted_pinv (ex01); grad_k_dyn, grad_k_of, k_dyn, k_of, pgv (ex02); implement them, or run with --impl solutions"], p.stderr
     assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
 
 

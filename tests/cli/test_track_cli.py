@@ -165,6 +165,22 @@ def test_a_run_past_t_f_and_a_preview_past_the_motion_are_said(capsys):
     assert code == 0 and "reaches past" not in err
 
 
+def test_a_method_on_the_stubs_names_every_stub_it_runs(capsys, monkeypatch):
+    """MBPD on the exercises met task_accel first and said only that; the line names every stub
+    the method runs, by step, and a lone stub keeps the short form."""
+    code, out, err = run_cli(capsys, "track", *SHORT, "--method", "mbpd", "--impl", "exercises")
+    assert code == 2 and out == "", err
+    assert ("error: --impl exercises: ex06: implement task_accel (eq. 3.12); still to write for MBPD: lq_solve "
+            "(ex05); preview_quantities (ex08); mbpd_problem (ex09); implement them, or run with --impl "
+            "solutions") in " ".join(err.split())
+    from labkit import impl
+
+    monkeypatch.setattr(impl, "not_implemented", lambda name: ["ex06_mtn.task_accel"])
+    code, out, err = run_cli(capsys, "track", *SHORT, "--method", "mbpd", "--impl", "exercises")
+    assert code == 2 and ("error: --impl exercises: ex06: implement task_accel (eq. 3.12) (implement it, or run "
+                          "with --impl solutions)") in " ".join(err.split()), err
+
+
 def test_usage_error_exit_2():
     # a real process: click's own usage error (a float option given text) and ours, no traceback
     exe = [sys.executable, "-m", "labkit", "track", "--preview", "abc"]

@@ -267,4 +267,4 @@ def test_compare_on_a_step_not_written_yet_is_refused_in_one_line(tuned):
     a step not written yet stops the comparison in one line, with the option's name."""
     p = run("compare", "--task", "1", "--quick", "--impl", "exercises", *(["--tune"] if tuned else []))
     assert p.returncode == 2 and p.stdout == "" and p.stderr.strip().splitlines() == [
-        "error: --impl exercises: ex02: implement pgv_qp (eq. 2.12) (implement it, or run with --impl solutions)"]
+        "error: --impl exercises: ex02: implement pgv_qp (eq. 2.12); still to write for PGV: weighted_pinv (ex01); grad_k_dyn, grad_k_of, k_dyn, k_of, pgv (ex02); implement them, or run with --impl solutions"]

@@ -339,7 +339,9 @@ def test_study_preview_counts_no_missing_step_as_unstable(handout):
     was counted as the settings' instability. It runs on the student's code and says what to write."""
     p = _labkit(handout, "study-preview", "--robot", "planar3r-hs", "--lines", "1", timeout=120)
     assert p.returncode == 2 and p.stdout == "", p.stdout[-2000:]
-    assert p.stderr.strip().splitlines()[-1] == "error: --impl exercises: ex06: implement task_accel (eq. 3.12)"
+    assert " ".join(p.stderr.split()).endswith(
+        "error: --impl exercises: ex06: implement task_accel (eq. 3.12); still to write for MBP: lq_solve (ex05); "
+        "preview_quantities, preview_cost, preview_constraint, mbp_problem (ex08)"), p.stderr
     assert "running --impl exercises" in p.stderr
 
 
