@@ -46,7 +46,7 @@ JOINT_COLORS = ["#ff7f0e", "#8c564b", "#17becf", "#bcbd22", "#7f7f7f", "#000000"
 def wrap_title(title: str, width_in: float, fontsize: float = 11.0) -> str:
     """``title`` broken into lines that fit ``width_in`` inches at ``fontsize`` points (an average
     glyph is about 0.55 em wide), so a long title does not widen the saved figure and squeeze the
-    axes; never inside a ``$...$`` formula.
+    axes; never inside a ``$...$`` formula; the caller's own line breaks are kept.
 
     Example:
         >>> print(wrap_title("Normalized joint velocities and torques vs s, ACC on ur10 'line'", 3.0))
@@ -56,6 +56,8 @@ def wrap_title(title: str, width_in: float, fontsize: float = 11.0) -> str:
     import re
     import textwrap
 
+    if "\n" in title:
+        return "\n".join(wrap_title(line, width_in, fontsize) for line in title.split("\n"))
     chars = max(20, int(width_in * 72.0 / (0.55 * fontsize)))
     # a line break inside $...$ would leave two halves of a formula that mathtext cannot parse
     glue = "\x00"

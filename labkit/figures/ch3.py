@@ -10,14 +10,13 @@ Example:
 """
 from __future__ import annotations
 
-import textwrap
 from pathlib import Path
 
 import numpy as np
 
 from labkit import outputs
 from labkit.ch3.metrics import norms
-from labkit.figures.ch2 import JOINT_COLORS, plt  # one colour per joint in every figure; the Agg backend
+from labkit.figures.ch2 import JOINT_COLORS, plt, wrap_title  # one colour per joint in every figure; the Agg backend
 
 
 def _record(run):
@@ -56,13 +55,15 @@ def _label(run) -> str:
 
 
 def _wrap(title: str, width_in: float, fontsize: float = 11.0) -> str:
-    """``title`` broken into lines that fit ``width_in`` inches at ``fontsize`` points (a long
-    task title in one line is clipped on both sides of the figure)."""
-    chars = max(20, int(width_in * 72.0 / (0.55 * fontsize)))  # ~0.55 em per character
-    if len(title) > chars and ": " in title:  # break after "robot, task:" before anything else
+    """:func:`labkit.figures.ch2.wrap_title`, broken first after "robot, task:" (a long task title
+    in one line is clipped on both sides of the figure); the caller's own line breaks are kept."""
+    if "\n" in title:  # the caller's own lines are kept, each wrapped
+        return "\n".join(_wrap(line, width_in, fontsize) for line in title.split("\n"))
+    one = wrap_title(title, width_in, fontsize)
+    if "\n" in one and ": " in title:  # break after "robot, task:" before anything else
         head, tail = title.split(": ", 1)
-        return "\n".join(textwrap.wrap(head + ":", chars) + textwrap.wrap(tail, chars))
-    return "\n".join(textwrap.wrap(title, chars)) or title
+        return wrap_title(head + ":", width_in, fontsize) + "\n" + wrap_title(tail, width_in, fontsize)
+    return one
 
 
 def _suptitle(fig, title: str, fontsize: float = 11.0):

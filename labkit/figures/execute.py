@@ -34,7 +34,7 @@ def _suptitle(fig, title: str, fontsize: float = 11.0):
     """A figure title wrapped to the figure's width: a long one would otherwise widen the saved
     PNG (tight bounding box) and leave the axes narrow in its middle. Line breaks already in it
     (:func:`label`'s) are kept; only a line too long for the figure is broken."""
-    fig.suptitle("\n".join(wrap_title(line, 0.95 * fig.get_figwidth(), fontsize) for line in title.split("\n")),
+    fig.suptitle(wrap_title(title, 0.95 * fig.get_figwidth(), fontsize),
                  fontsize=fontsize)
 
 

@@ -150,3 +150,9 @@ def test_wrap_title_keeps_the_words():
     t = plots.wrap_title(LONG, 4.0)
     assert t.replace("\n", " ") == LONG and max(len(l) for l in t.split("\n")) <= int(4.0 * 72 / (0.55 * 11))
     assert plots.wrap_title("short", 4.0) == "short"
+    # the caller's own line breaks are kept, each line wrapped (the Ch. 3 figures' suptitles dropped them)
+    from labkit.figures.ch3 import _wrap
+
+    for wrap in (plots.wrap_title, _wrap):
+        t = wrap(f"{LONG}\nsecond line", 4.0)
+        assert t.endswith("\nsecond line") and t.replace("\n", " ") == f"{LONG} second line"
