@@ -305,7 +305,7 @@ def _singular(rec, t, q, A=None):
 
 def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, preview=None,
              damping=None, damping_next=None, kp=None, kd=None, weights=None, check_qp=False,
-             q0=None, progress=None, tf=None, shift_path=False, compiled=None) -> Run:
+             q0=None, progress=None, tf=None, shift_path=False, compiled=None, rollout_start=None) -> Run:
     """Run ``method`` on ``task`` in closed loop (Sec. 3.2-3.3): τ_k = M_k q̈_k + n_k (3.1b) with
     q̈_k the first n entries of the closed-form solution (3.8) of the method's LQ problem (3.1).
 
@@ -319,7 +319,10 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
     is kept in ``Run.qp_gap``. The reference runs compiled (one compiled call a step,
     :func:`compiled_step`) when ``compiled`` is True (built first if needed, saying so once) or
     None and the step is built already (as ``plan``'s ``fast``); False, ``check_qp`` (it needs
-    each step's problem) and every other implementation run as written.
+    each step's problem) and every other implementation run as written. A rollout (A.7,
+    :mod:`labkit.ch3.rollout`) follows at every sample the compiled step of the base policy its
+    last decision chose; ``rollout_start`` (base policy label -> its τ rows from t = 0 on the model
+    plant, None where it was unstable) hands it the motions a caller has run already.
 
     A run whose ‖q̇‖ exceeds 10 ‖q̇_max‖ stops: ``status`` and ``divergence`` (a DivergenceError
     with t, q, cause) say when and why, and the arrays hold the valid part; a run that diverges
@@ -353,6 +356,13 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
                                    "solve; drop --check-qp")
     qp_solve = impl_mod.load("solutions").ex05_lq.lq_solve_qp if check_qp else None
     fast = compiled_step(impl, robot, st, build=bool(compiled)) if compiled is not False and not check_qp else None
+    planner = None
+    if rec.traits.get("rollout"):  # (A.7): the study's settings simulated on the model, the best one followed
+        impl_mod.require_reference(f"--method {rec.name}", "it simulates the reference's compiled steps on the "
+                                   "model; run another method with your own code")
+        from labkit.ch3.rollout import Planner
+
+        planner = Planner(robot, task, st, st.params.interval, late=bool(st.params.late), start=rollout_start)
 
     ts_, T = st.ts, st.preview
     # up to and including the first sample at or after t_f, so the run ends on x_d(t_f) at rest
@@ -405,7 +415,14 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
                     t=float(t[k]), q=q, cause=f"‖q̇‖ = {vnorm:.3g} rad/s > {DIVERGENCE_FACTOR:g}·‖q̇_max‖ = "
                                               f"{limit:.3g} rad/s")
                 break
-            if fast is not None:  # the model terms inside the one compiled call
+            if planner is not None and qp_solve is None:  # the chosen base policy's compiled step
+                c1 = clock()
+                try:
+                    qdd, tau, x_k, xd_k = planner(k, q, qd)
+                except (SingularityError, np.linalg.LinAlgError):
+                    raise _singular(rec, float(t[k]), q) from None
+                c2 = c3 = clock()
+            elif fast is not None:  # the model terms inside the one compiled call
                 c1 = clock()
                 try:
                     qdd, tau, x_k, xd_k = controller(q, qd, xdds_d[k], xds_d[k], xs_d[k], xdds_d1[k])
@@ -420,7 +437,11 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
                 x_k, xd_k = dyn.x, dyn.xd
                 c1 = clock()
                 xdd_k = task_accel(xdds_d[k], xds_d[k], xs_d[k], dyn.xd, dyn.x, Kp, Kd)
-                Q, r, A, b = build(dyn, xdd_k, xdds_d1[k])
+                if planner is not None:  # --check-qp: the chosen setting's problem as written
+                    planner.advance(k, q, qd)
+                    Q, r, A, b = planner.readable_problem(k, dyn, xdd_k)
+                else:
+                    Q, r, A, b = build(dyn, xdd_k, xdds_d1[k])
                 c2 = clock()
                 try:
                     sol = np.asarray(lq_solve(Q, r, A, b), float)
@@ -428,6 +449,8 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
                     raise _singular(rec, float(t[k]), q, A) from None
                 qdd = sol[:n]
                 tau = dyn.M.dot(qdd) + dyn.n  # a.dot(b): the BLAS call of a @ b, less overhead
+                if planner is not None:
+                    planner.record(k, tau)
                 c3 = clock()
                 if qp_solve is not None:
                     worst_gap = max(worst_gap, _qp_gap(sol, np.asarray(qp_solve(Q, r, A, b), float)))
@@ -491,6 +514,8 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
     if diverged_at is None and warnings:
         status = "warning: " + "; ".join(w.split(":")[0] for w in warnings)
     params = {**st.report(n), "plant": plant, "impl": str(impl), "q0": q0.tolist()}
+    if planner is not None:
+        params["rollout"] = planner.summary()
     return Run(robot=robot.name, task=task.name, method=rec.name, params=params, t=t[sl], q=out["q"][sl],
                qd=out["qd"][sl], qdd=out["qdd"][sl], tau=out["tau"][sl], x=out["x"][sl],
                x_d=xs_d[sl], xd=out["xd"][sl], xd_d=xds_d[sl], status=status,

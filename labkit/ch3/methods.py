@@ -286,3 +286,37 @@ AMBPD = register(Method(
                                               "ex10_adaptive.adaptive_problem"),
     params=AMBPDParams, colour="#e377c2", style="-", build=_build_ambpd,
     traits={"preview": False, "windows": True, "damped": True, "beyond_thesis": True}))
+
+
+# -- beyond the thesis: rollout over the study's settings (A.7; issue 23) ---------------------------
+@dataclass
+class RolloutParams:
+    """The rollout's parameters (A.7): the decision interval Δ and the cost. The base policies are
+    the study's settings of the robot with the task's MBPD damping (``labkit.ch3.rollout.base_settings``)."""
+
+    interval: float = param(0.25, lo=0.0, lo_open=True, help="decision interval Δ [s]: every base policy is "
+                            "simulated to the end of the motion at t = 0, Δ, 2Δ, …", eq="(A.7)", unit="s",
+                            thesis=False)
+    late: float = param(0, lo=0, hi=1, help="1: late growth (peak ratio > 2) ranks before the peak ‖τ‖ in the cost "
+                        "C; 0: unstable, then the peak", eq="(A.7)", thesis=False)
+
+    def __post_init__(self):
+        if float(self.late) not in (0.0, 1.0):
+            raise InputError(name="late", value=self.late, expected="0 or 1 (A.7)")
+        self.late = int(self.late)
+
+
+def _build_rollout(impl, robot, p: RolloutParams):
+    def problem(dyn, xdd_k, xdd_k1):  # the loop asks the planner for the chosen setting's problem instead
+        raise InputError(name="method", value="rollout", expected="a run through labkit.ch3.loop.simulate")
+
+    return problem
+
+
+ROLLOUT = register(Method(
+    name="rollout", label="Rollout", chapter=3, order=6,
+    title="rollout over the study's fixed settings and A-MBPD: the best complete motion on the model, "
+          "re-decided every Δ (beyond the thesis)",
+    equations="(A.7)", step="ex10_adaptive", functions=COMMON,
+    params=RolloutParams, colour="#17becf", style=":", build=_build_rollout,
+    traits={"preview": False, "rollout": True, "damped": True, "beyond_thesis": True}))

@@ -47,6 +47,8 @@ LATE = NO_PEAK
 #: A-MBPD is "much worse" than the best fixed setting of a line when its peak ‖τ‖ exceeds this multiple
 MUCH_WORSE = 1.5
 ADAPTIVE = "ambpd"
+#: the rollout over the fixed settings and A-MBPD (A.7): not a fixed setting either
+ROLLOUT = "rollout"
 #: the failures that make a run unstable: the setting's own numerical failure
 NUMERICAL = (SingularityError, DivergenceError)
 
@@ -66,18 +68,24 @@ def _base_task(robot: str):
     return TT.get(robot, {"planar3r-hs": "long", "ur10": "half-circle", "lwr4": "line"}[robot])
 
 
-def settings(robot: str) -> list[Setting]:
+def settings(robot: str, damping: Optional[float] = None, rollout: bool = False) -> list[Setting]:
     """The fixed settings and A-MBPD on ``robot``: MBP at three windows, MBPD at three windows
     with the task's D and at the middle window with D/4, A-MBPD with its defaults and the
     task's D. The windows span the good intervals labkit found (docs/results.md, Ch. 3): the 3R
-    arm is good from 0.05 s on, the LWR up to 5 T_s, the UR10 up to 20 T_s."""
-    d = float(_base_task(robot).method_params("mbpd").get("damping", 10.0))
+    arm is good from 0.05 s on, the LWR up to 5 T_s, the UR10 up to 20 T_s. ``damping``: D in
+    place of the registered task's (a robot outside :data:`ROBOTS` needs it); ``rollout``: also
+    the rollout over these (:mod:`labkit.ch3.rollout`, (A.7)), last."""
+    if damping is None:
+        damping = _base_task(robot).method_params("mbpd").get("damping", 10.0)
+    d = float(damping)
     Ts = (0.02, 0.1, 0.5) if robot == "planar3r-hs" else (0.01, 0.05, 0.2)
     Td = (0.01, 0.05, 0.2)
     out = [Setting(f"MBP T={T:g}", "mbp", {"preview": T}) for T in Ts]
     out += [Setting(f"MBPD T={T:g} D={d:g}", "mbpd", {"preview": T, "damping": d}) for T in Td]
     out.append(Setting(f"MBPD T={Td[1]:g} D={d / 4:g}", "mbpd", {"preview": Td[1], "damping": d / 4}))
     out.append(Setting(f"A-MBPD D={d:g}", ADAPTIVE, {"damping": d}))
+    if rollout:
+        out.append(Setting("Rollout", ROLLOUT, {}))
     return out
 
 
@@ -129,10 +137,12 @@ def random_tasks(robot: str, count: int, seed: int, impl: str = "solutions") -> 
     return [_line_3d(r, base, rng, impl) for _ in range(count)]
 
 
-def run_one(robot, task, s: Setting, impl: str = "solutions") -> dict:
+def run_one(robot, task, s: Setting, impl: str = "solutions", keep: Optional[dict] = None) -> dict:
     """One run of setting ``s`` with ``impl``: the study's numbers (module docstring). Unstable
     are the runs that fail numerically (:data:`NUMERICAL`); any other error is raised: a step not
-    written, a reference that is not installed or a bad input is no finding about the setting."""
+    written, a reference that is not installed or a bad input is no finding about the setting.
+    ``keep``: a dict that gets the run's τ rows by label (None: unstable), and that a rollout
+    (:data:`ROLLOUT`) takes as its base policies' motions from t = 0 (the same, bit for bit)."""
     from labkit.ch3.loop import simulate
     from labkit.ch3.metrics import norms, peak_ratio, task_error
 
@@ -140,12 +150,17 @@ def run_one(robot, task, s: Setting, impl: str = "solutions") -> dict:
     # not only those simulate() has keywords for
     own = {**task.method.get(s.method, {}), **s.params}
     task = dataclasses.replace(task, method={**task.method, s.method: own})
+    extra = {"rollout_start": keep} if s.method == ROLLOUT else {}
     try:
-        run = simulate(robot, task, s.method, impl=impl, plant="model", compiled=True)  # many runs: built once
+        run = simulate(robot, task, s.method, impl=impl, plant="model", compiled=True, **extra)  # built once
     except NUMERICAL as e:  # a singular task matrix, or a divergence at the first sample
+        if keep is not None:
+            keep[s.label] = None
         return {"stable": False, "late": True, "peak_tau": math.inf, "final_qd": math.inf,
                 "max_error": math.inf, "why": type(e).__name__}
     ok = run.ok
+    if keep is not None:
+        keep[s.label] = run.tau if ok else None
     return {"stable": ok, "late": (not ok) or peak_ratio(run.t, run.tau) > LATE,
             "peak_tau": float(norms(run.tau).max()) if ok else math.inf,
             "final_qd": float(norms(run.qd)[-1]) if ok else math.inf,
@@ -155,7 +170,7 @@ def run_one(robot, task, s: Setting, impl: str = "solutions") -> dict:
 
 def run_study(robots=ROBOTS, lines: Optional[dict] = None, seed: int = 0,
               progress: Optional[Callable[[str, int, int], None]] = None, methods_only=None,
-              impl: str = "solutions") -> list[dict]:
+              impl: str = "solutions", rollout: bool = False) -> list[dict]:
     """Every setting on every random line of every robot: one dict per run (robot, line,
     setting, method and :func:`run_one`'s numbers). ``lines`` maps a robot to its count
     (default :data:`LINES`); ``methods_only`` keeps only those records (for quick looks)."""
@@ -165,12 +180,13 @@ def run_study(robots=ROBOTS, lines: Optional[dict] = None, seed: int = 0,
     rows = []
     for robot in robots:
         r = load(robot)
-        todo = [s for s in settings(robot) if methods_only is None or s.method in methods_only]
+        todo = [s for s in settings(robot, rollout=rollout) if methods_only is None or s.method in methods_only]
         tasks = random_tasks(robot, int(lines.get(robot, 0)), seed, impl)
         for i, task in enumerate(tasks):
+            keep: dict = {}  # the line's motions: a rollout (last) takes them as its first decision's
             for s in todo:
                 rows.append({"robot": robot, "line": i, "setting": s.label, "method": s.method,
-                             **run_one(r, task, s, impl)})
+                             **run_one(r, task, s, impl, keep if rollout else None)})
             if progress is not None:
                 progress(robot, i + 1, len(tasks))
     return rows
@@ -198,7 +214,7 @@ def table(rows: list[dict]) -> list[dict]:
             by_line.setdefault(r["line"], {})[r["setting"]] = r
         # the lowest peak of the stable fixed runs of each line (None: none stable), chosen after the
         # fact: the yardstick of A-MBPD, and of each fixed setting for comparison (≥ 1 where it is the best)
-        best = {k: min((r["peak_tau"] for r in line.values() if r["method"] != ADAPTIVE and r["stable"]), default=None)
+        best = {k: min((r["peak_tau"] for r in line.values() if r["method"] not in (ADAPTIVE, ROLLOUT) and r["stable"]), default=None)
                 for k, line in by_line.items()}
         summary = []
         for lab in dict.fromkeys(r["setting"] for r in rr):
@@ -213,7 +229,7 @@ def table(rows: list[dict]) -> list[dict]:
                             "best_fixed": False, "unstable_where_fixed_stable": sum(not r["stable"] for r, _ in mine),
                             "peak_over_best_median": _median(rel), "peak_over_best_max": max(rel) if rel else math.nan,
                             "much_worse_lines": sum(x > MUCH_WORSE for x in rel)})
-        fixed = [s for s in summary if s["method"] != ADAPTIVE]
+        fixed = [s for s in summary if s["method"] not in (ADAPTIVE, ROLLOUT)]
         if fixed:
             top = min(fixed, key=lambda s: (s["late_share"], s["median_peak_tau"]))
             top["best_fixed"] = True
@@ -238,5 +254,5 @@ def study(robots=ROBOTS, lines: Optional[dict] = None, seed: int = 0, progress=N
             "seconds": time.perf_counter() - t0}
 
 
-__all__ = ["ADAPTIVE", "LATE", "LINES", "MUCH_WORSE", "QUICK_LINES", "ROBOTS", "Setting", "random_tasks", "run_one",
+__all__ = ["ADAPTIVE", "ROLLOUT", "LATE", "LINES", "MUCH_WORSE", "QUICK_LINES", "ROBOTS", "Setting", "random_tasks", "run_one",
            "run_study", "settings", "study", "table"]

@@ -1,0 +1,242 @@
+"""Rollout over base policies (beyond the thesis; issue 23): at decision instants, simulate every
+base policy on the model from the current state to the end of the motion, score each complete
+trajectory, and follow the best one until the next decision.
+
+The base policies are the fixed settings of ``labkit study-preview`` on that robot (MBP at three
+windows, MBPD at three windows with the task's D and at the middle window with D/4) and memoryless
+A-MBPD (ex10), :func:`base_settings`. At every sample the controller is one of them: one LQ
+problem (3.1) of that setting solved in closed form (3.8), so ``--check-qp`` applies as to any
+other Ch. 3 method. What rollout adds is *which* base policy runs between two decisions:
+
+    t_i = i Δ,  i = 0, 1, …  (the decision instants; Δ = ``interval``)
+    π_i = argmin_{π ∈ Π} C(x_[0, t_i] ⊕ X_π(t_i → t_f)),  π_{i−1} kept on ties           (A.7)
+
+with Π the base policies, x_[0, t_i] the motion run so far, X_π(t_i → t_f) the motion base
+policy π would run from the state at t_i to the end of the task on the model plant
+(:class:`labkit.sim.plant.ModelPlant`, semi-implicit Euler with Pinocchio's ABA, the same step
+the study and ``--plant model`` run), and C the cost of the complete motion, lexicographic:
+
+    C = (unstable, peak_t ‖τ(t)‖)       (``late = 0``, the default)
+    C = (unstable, late, peak_t ‖τ(t)‖)  (``late = 1``: late growth, the study's peak ratio > 2, first)
+
+unstable (a divergence or a singular task matrix anywhere on the motion) is +∞. Because every
+base policy is memoryless and the model deterministic, continuing π_{i−1} reproduces at t_i the
+very motion it was chosen for at t_{i−1}, so its cost is a candidate's: C(π_i) ≤ C(π_{i−1}) ≤ …
+≤ min_π C(π from t = 0), the cost-improvement property of rollout (D. P. Bertsekas,
+"Reinforcement Learning and Optimal Control", Athena Scientific 2019, ch. 2; "Rollout, Policy
+Iteration, and Distributed Reinforcement Learning", 2020). On the model plant the motion run is
+the rollout's own prediction, so the run is never worse by C than the best base policy of that
+line run alone (tests/math/test_rollout.py checks it bit for bit). On another plant (PyBullet)
+the prediction differs from what runs; the property then holds for the predictions only.
+
+It needs what no Ch. 3 method needs: the model as a simulator and the whole task ahead. A
+candidate whose running peak already reaches the incumbent's cost can no longer win and is
+stopped early (exact: the cost is a running maximum).
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Optional
+
+import numpy as np
+
+from labkit.errors import DivergenceError, InputError, SingularityError
+
+#: the plant's blow-up guard (labkit.sim.plant.DIVERGED_VELOCITY), read at import
+from labkit.sim.plant import DIVERGED_VELOCITY
+#: the study's late-growth threshold (labkit.study.preview.LATE = research.NO_PEAK)
+from labkit.ch3.research import NO_PEAK as LATE
+
+
+def _norms(rows: np.ndarray) -> np.ndarray:
+    """‖τ‖ of each row, one expression for the prefix and the rollouts (so equal rows give equal costs)."""
+    return np.sqrt((rows * rows).sum(axis=1))
+
+
+def base_settings(robot: str, task) -> list:
+    """The base policies Π of (A.7): the study's settings of ``robot`` (``labkit.study.preview.settings``,
+    the fixed ones and A-MBPD), with the damping of ``task``'s MBPD."""
+    from labkit.study.preview import settings
+
+    return settings(robot, damping=float(task.method_params("mbpd").get("damping", 10.0)))
+
+
+@dataclasses.dataclass
+class Trajectory:
+    """One motion from sample 0: the state at each sample where known, the torque norms, and
+    whether it ran to the end (``stable``); ``policy`` per sample (index into Π)."""
+
+    q: np.ndarray
+    qd: np.ndarray
+    tau: np.ndarray
+    qdd: np.ndarray
+    x: np.ndarray
+    xd: np.ndarray
+    policy: np.ndarray
+    stable: bool
+    end: int  # last valid sample
+
+
+class Planner:
+    """The rollout controller of one run: ``(k, q, q̇) -> (q̈_k, τ_k, x_k, ẋ_k)``; decides at the
+    samples k with k·T_s on the grid of Δ (k = 0 first), simulating every base policy on the
+    model from (q_k, q̇_k) to the end."""
+
+    def __init__(self, robot, task, st, interval: float, late: bool = False, start: Optional[dict] = None):
+        from labkit.ch3.loop import compiled_step, resolve
+        from labkit.ch3.methods import method as get_method
+
+        self.robot, self.task = robot, task
+        self.ts, self.late = st.ts, bool(late)
+        N = int(np.ceil(st.tf / st.ts - 1e-9))
+        self.N = N
+        t = np.arange(N + 1) * st.ts
+        self.t = t
+        self.xs, self.xds, self.xdds = task.desired(t)
+        self.every = max(1, int(round(float(interval) / st.ts)))
+        self.policies, self.labels, self.steps, self.xdd1 = [], [], [], []
+        for s in base_settings(robot.name, task):
+            own = {**task.method.get(s.method, {}), **s.params}
+            tk = dataclasses.replace(task, method={**task.method, s.method: own})
+            pst = resolve(robot, tk, get_method(s.method), ts=st.ts, tf=st.tf, kp=st.Kp, kd=st.Kd)
+            step = compiled_step("solutions", robot, pst, build=True)
+            if step is None:
+                raise InputError(name="robot", value=robot.name,
+                                 expected="a chain of revolute joints (rollout runs its base policies compiled)")
+            if pst.windows is not None:
+                x1 = np.stack([task.desired(t + w)[2] for w in pst.windows], axis=1)
+            elif pst.preview is not None:
+                x1 = task.desired(t + pst.preview)[2]
+            else:
+                x1 = self.xdds
+            self.policies.append(pst)
+            self.labels.append(s.label)
+            self.steps.append(step)
+            self.xdd1.append(x1)
+        from labkit.ch3.loop import DIVERGENCE_FACTOR
+
+        self.limit = DIVERGENCE_FACTOR * float(np.linalg.norm(robot.qd_max))
+        self.model, self.data = robot.model, robot.model.createData()
+        n = robot.dof
+        self.tn = np.full(N + 1, np.nan)  # ‖τ‖ of the motion run so far (prefix)
+        self.current: Optional[int] = None
+        self.plan: Optional[tuple] = None  # (cost, torque norms of the complete motion) of the incumbent
+        self.decisions: list = []  # (k, chosen policy index, its cost)
+        self.chosen = np.full(N + 1, -1, int)
+        self.rollout_steps = 0
+        self._n = n
+        self._builds: dict = {}
+        #: the base policies' motions from t = 0 where already run on the model plant (label -> None when
+        #: unstable, else the τ rows): the first decision simulates only the others (bit for bit the same)
+        self.start = dict(start or {})
+
+    # -- the model ----------------------------------------------------------------------------
+    def simulate_from(self, p: int, k0: int, q, qd, bound: float = math.inf):
+        """Base policy ``p`` from sample ``k0`` at (q, q̇) to the end on the model plant, as
+        ``simulate(plant="model")`` runs it step for step. Returns (stable, τ rows from k0 on,
+        the last sample reached); stops early (stable None) once a ‖τ‖ exceeds ``bound``."""
+        import pinocchio as pin
+
+        step, x1, N, h = self.steps[p], self.xdd1[p], self.N, self.ts
+        xs, xds, xdds, model, data, limit = self.xs, self.xds, self.xdds, self.model, self.data, self.limit
+        q, qd = np.array(q, float), np.array(qd, float)
+        taus = np.empty((N + 1 - k0, self._n))
+        for k in range(k0, N + 1):
+            vn = math.sqrt(qd.dot(qd))
+            if not math.isfinite(vn) or vn > limit:
+                return False, taus[:k - k0], k - 1
+            try:
+                qdd, tau, _, _ = step(q, qd, xdds[k], xds[k], xs[k], x1[k])
+            except (SingularityError, np.linalg.LinAlgError):
+                return False, taus[:k - k0], k - 1
+            self.rollout_steps += 1
+            if not (np.all(np.isfinite(qdd)) and np.all(np.isfinite(tau))):
+                return False, taus[:k - k0], k - 1
+            taus[k - k0] = tau
+            if math.sqrt(tau.dot(tau)) > bound:
+                return None, taus[:k - k0 + 1], k
+            if k < N:
+                a = pin.aba(model, data, q, qd, tau)
+                qd = qd + h * a
+                q = q + h * qd
+                if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))) or np.max(np.abs(qd)) > DIVERGED_VELOCITY:
+                    return False, taus[:k - k0 + 1], k
+        return True, taus, N
+
+    def cost(self, stable: bool, tn: np.ndarray) -> tuple:
+        """C of (A.7) of a complete motion with torque norms ``tn`` (samples 0..N)."""
+        if not stable:
+            return (1, 1, math.inf) if self.late else (1, math.inf)
+        peak = float(tn.max())
+        if not self.late:
+            return (0, peak)
+        half = self.t <= self.t[0] + 0.5 * (self.t[-1] - self.t[0])
+        first = float(tn[half].max())
+        ratio = float(tn[~half].max()) / first if first > 0 else math.inf
+        return (0, int(ratio > LATE), peak)
+
+    def decide(self, k: int, q, qd) -> None:
+        """(A.7) at sample k from the state (q, q̇)."""
+        prefix = self.tn[:k]
+        best, best_p, best_tn = None, None, None
+        if self.current is not None:  # continuing: the motion it was chosen for (deterministic, memoryless)
+            best, best_p, best_tn = self.plan[0], self.current, self.plan[1]
+        order = [p for p in range(len(self.steps)) if p != self.current]
+        for p in order:
+            bound = math.inf
+            if best is not None and best[0] == 0 and (not self.late or best[1] == 0):
+                bound = best[-1] * (1 + 1e-9)  # a candidate above the incumbent's peak cannot win
+                if prefix.size and float(prefix.max()) >= best[-1]:
+                    break  # the peak lies behind: no candidate can be strictly better
+            if k == 0 and self.labels[p] in self.start:
+                taus = self.start[self.labels[p]]
+                stable, taus = taus is not None, (np.zeros((0, self._n)) if taus is None else taus)
+            else:
+                stable, taus, end = self.simulate_from(p, k, q, qd, bound)
+            if stable is None:
+                continue
+            tn = np.concatenate([prefix, _norms(taus)]) if taus.size else prefix.copy()
+            c = self.cost(stable, tn)
+            if best is None or c < best:
+                best, best_p, best_tn = c, p, tn
+        self.current, self.plan = best_p, (best, best_tn)
+        self.decisions.append((k, best_p, best))
+
+    def advance(self, k: int, q, qd) -> int:
+        """The base policy of sample k (deciding first at a decision instant)."""
+        if k % self.every == 0 or self.current is None:
+            self.decide(k, q, qd)
+        self.chosen[k] = self.current
+        return self.current
+
+    def record(self, k: int, tau) -> None:
+        """The torque applied at sample k (the prefix of the next decisions)."""
+        self.tn[k] = _norms(np.asarray(tau, float)[None, :])[0]
+
+    def __call__(self, k: int, q, qd):
+        p = self.advance(k, q, qd)
+        out = self.steps[p](q, qd, self.xdds[k], self.xds[k], self.xs[k], self.xdd1[p][k])
+        self.record(k, out[1])
+        return out
+
+    def readable_problem(self, k: int, dyn, xdd_k):
+        """The chosen base policy's LQ problem (Q, r, A, b) at sample k, as written (``--check-qp``)."""
+        from labkit.ch3.loop import problem_builder
+
+        p = self.current
+        if p not in self._builds:
+            self._builds[p] = problem_builder("solutions", self.robot, self.policies[p])[0]
+        return self._builds[p](dyn, xdd_k, self.xdd1[p][k])
+
+    def summary(self) -> dict:
+        """What the run reports: the decisions (t, the chosen base policy, its predicted cost), the
+        share of samples each base policy ran, and the model steps the rollouts took."""
+        counts = np.bincount(self.chosen[self.chosen >= 0], minlength=len(self.labels))
+        return {"decisions": [{"t": float(self.t[k]), "policy": self.labels[p], "cost": list(c)}
+                              for k, p, c in self.decisions],
+                "share": {lab: float(c) / max(1, int(counts.sum())) for lab, c in zip(self.labels, counts)},
+                "rollout_steps": int(self.rollout_steps), "interval": self.every * self.ts}
+
+
+__all__ = ["Planner", "base_settings"]
