@@ -360,6 +360,12 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
     if rec.traits.get("rollout"):  # (A.7): the study's settings simulated on the model, the best one followed
         impl_mod.require_reference(f"--method {rec.name}", "it simulates the reference's compiled steps on the "
                                    "model; run another method with your own code")
+        name = impl if isinstance(impl, str) else getattr(impl, "name", None)
+        if impl_mod.package_name(str(name)) != "solutions":
+            raise InputError(name="impl", value=str(name),
+                             expected=f"solutions for --method {rec.name} (it simulates the reference's compiled "
+                                      "steps on the model as its base policies; your own code runs with the other "
+                                      "methods)")
         from labkit.ch3.rollout import Planner
 
         planner = Planner(robot, task, st, st.params.interval, late=bool(st.params.late), start=rollout_start)

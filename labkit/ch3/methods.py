@@ -22,7 +22,7 @@ Traits other layers read instead of testing names:
 Example:
     >>> from labkit.methods import of_chapter
     >>> [m.label for m in of_chapter(3)]
-    ['MTN', 'MTND', 'MBP', 'MBPD', 'A-MBPD']
+    ['MTN', 'MTND', 'MBP', 'MBPD', 'A-MBPD', 'Rollout']
     >>> names(), method("ambpd").label  # the thesis' four run together; A-MBPD by name
     (['mtn', 'mtnd', 'mbp', 'mbpd'], 'A-MBPD')
     >>> from labkit.methods import get
@@ -294,7 +294,7 @@ class RolloutParams:
     """The rollout's parameters (A.7): the decision interval Δ and the cost. The base policies are
     the study's settings of the robot with the task's MBPD damping (``labkit.ch3.rollout.base_settings``)."""
 
-    interval: float = param(0.25, lo=0.0, lo_open=True, help="decision interval Δ [s]: every base policy is "
+    interval: float = param(0.5, lo=0.0, lo_open=True, help="decision interval Δ [s]: every base policy is "
                             "simulated to the end of the motion at t = 0, Δ, 2Δ, …", eq="(A.7)", unit="s",
                             thesis=False)
     late: float = param(0, lo=0, hi=1, help="1: late growth (peak ratio > 2) ranks before the peak ‖τ‖ in the cost "
@@ -318,5 +318,5 @@ ROLLOUT = register(Method(
     title="rollout over the study's fixed settings and A-MBPD: the best complete motion on the model, "
           "re-decided every Δ (beyond the thesis)",
     equations="(A.7)", step="ex10_adaptive", functions=COMMON,
-    params=RolloutParams, colour="#17becf", style=":", build=_build_rollout,
+    params=RolloutParams, colour="#66a61e", style=":", build=_build_rollout,
     traits={"preview": False, "rollout": True, "damped": True, "beyond_thesis": True}))

@@ -142,7 +142,7 @@ def test_a_far_start_is_refused_as_plan_refuses_it(capsys, tmp_path):
     ({"method": {"name": "acc"}}, "[method] name = acc: expected one of mtn, mtnd, mbp, mbpd"),
     ({"method": {"name": "mbpd", "preview": 0.001}}, "t.toml: [method] preview = 0.001: expected a preview T ≥ the sample time T_s = 0.01 s"),
     ({"method": {"name": "mbp", "mbp": {"preview": 0.002}}}, "t.toml: [method.mbp] preview = 0.002: expected a preview T ≥ the sample time"),
-    ({"method": {"name": 3}}, 't.toml: [method] name = 3: expected name = "<method>" in quotes (Ch. 2: "pgv", "wpv", "acc"; Ch. 3: "mtn", "mtnd", "mbp", "mbpd", "ambpd")'),
+    ({"method": {"name": 3}}, 't.toml: [method] name = 3: expected name = "<method>" in quotes (Ch. 2: "pgv", "wpv", "acc"; Ch. 3: "mtn", "mtnd", "mbp", "mbpd", "ambpd", "rollout")'),
 ])
 def test_mistakes_in_a_file_are_named_by_their_key(capsys, tmp_path, tables, words):
     f = lwr_line_file(tmp_path, **tables)
