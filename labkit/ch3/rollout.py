@@ -41,7 +41,7 @@ from typing import Optional
 
 import numpy as np
 
-from labkit.errors import DivergenceError, InputError, SingularityError
+from labkit.errors import InputError, SingularityError
 
 #: the plant's blow-up guard (labkit.sim.plant.DIVERGED_VELOCITY), read at import
 from labkit.sim.plant import DIVERGED_VELOCITY
@@ -177,7 +177,8 @@ class Planner:
         return (0, int(ratio > LATE), peak)
 
     def decide(self, k: int, q, qd) -> None:
-        """(A.7) at sample k from the state (q, q̇)."""
+        """(A.7) at sample k from the state (q, q̇): π = argmin C over the base policies, the
+        current one first (it wins ties: its motion is known, no simulation)."""
         prefix = self.tn[:k]
         best, best_p, best_tn = None, None, None
         if self.current is not None:  # continuing: the motion it was chosen for (deterministic, memoryless)

@@ -6,6 +6,7 @@ Example (shell):
     labkit study-preview --quick --json        # a few lines per robot
     labkit study-preview --robot lwr4 --lines 20 --seed 4
     labkit study-preview --impl exercises --robot planar3r-hs --lines 4   # on your own ex05-ex10
+    labkit study-preview --rollout             # also the rollout over the settings (A.7; about +35 % time)
 """
 from __future__ import annotations
 
@@ -68,6 +69,10 @@ def register(app):
             seed: int = V.opt("--seed", 0, min=0, panel=task_panel),  # of the lines and starts
             quick: bool = V.opt("--quick", False, panel=study_panel),
             impl: Optional[str] = V.opt("--impl", None, panel=study_panel),
+            rollout: bool = V.opt("--rollout", False, panel=study_panel,
+                                  help="also the rollout over these settings and A-MBPD (A.7, labkit.ch3.rollout: "
+                                       "every setting simulated on the model to the end every 0.5 s, the best "
+                                       "followed); the reference only; about a third more time"),
             as_json: bool = V.opt("--json", False),
             out: Optional[Path] = V.opt("--out", None, panel=f"{V.OUTPUT}: --out holds {FIGURE} (MBP at three "
                                         "windows, MBPD and A-MBPD on the 3R long line, the chosen window over time, "
@@ -82,6 +87,9 @@ def register(app):
             raise InputError(name="robot", value=bad[0], expected="one of " + ", ".join(P.ROBOTS))
         robots = list(dict.fromkeys(robots))
         impl = impl_mod.chosen(impl)
+        if rollout and impl_mod.package_name(str(impl)) != "solutions":
+            raise InputError(name="rollout", value=True, expected="--impl solutions with --rollout (the rollout "
+                                                                  "simulates the reference's compiled steps)")
         base = P.QUICK_LINES if quick else P.LINES
         counts = {r: (lines if lines is not None else base[r]) for r in robots}
         folder = outputs.folder(out)
@@ -95,7 +103,7 @@ def register(app):
                 done[r] = i
                 bar(sum(done.values()), total)
 
-            res = P.study(robots, counts, seed, progress, impl=impl)
+            res = P.study(robots, counts, seed, progress, impl=impl, rollout=rollout)
         if folder is not None:
             from labkit.figures.adaptive import save_adaptive_window, standard_runs
 

@@ -173,7 +173,9 @@ def run_study(robots=ROBOTS, lines: Optional[dict] = None, seed: int = 0,
               impl: str = "solutions", rollout: bool = False) -> list[dict]:
     """Every setting on every random line of every robot: one dict per run (robot, line,
     setting, method and :func:`run_one`'s numbers). ``lines`` maps a robot to its count
-    (default :data:`LINES`); ``methods_only`` keeps only those records (for quick looks)."""
+    (default :data:`LINES`); ``methods_only`` keeps only those records (for quick looks);
+    ``rollout`` adds the rollout over the settings (:data:`ROLLOUT`, (A.7)), run last on each line
+    with the line's runs as its first decision's motions."""
     from labkit.model.robot import load
 
     lines = dict(LINES if lines is None else lines)
@@ -245,10 +247,12 @@ def table(rows: list[dict]) -> list[dict]:
     return out
 
 
-def study(robots=ROBOTS, lines: Optional[dict] = None, seed: int = 0, progress=None, impl: str = "solutions") -> dict:
-    """:func:`run_study` and :func:`table` together, with the wall time: what the command prints."""
+def study(robots=ROBOTS, lines: Optional[dict] = None, seed: int = 0, progress=None, impl: str = "solutions",
+          rollout: bool = False) -> dict:
+    """:func:`run_study` and :func:`table` together, with the wall time: what the command prints
+    (``rollout``: with the rollout row, (A.7))."""
     t0 = time.perf_counter()
-    rows = run_study(robots, lines, seed, progress, impl=impl)
+    rows = run_study(robots, lines, seed, progress, impl=impl, rollout=rollout)
     return {"seed": seed, "lines": {r: int((lines or LINES).get(r, 0)) for r in robots},
             "late_threshold": LATE, "much_worse": MUCH_WORSE, "table": table(rows), "runs": rows,
             "seconds": time.perf_counter() - t0}

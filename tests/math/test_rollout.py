@@ -31,7 +31,7 @@ def test_never_worse_than_the_best_base_policy_on_the_long_line():
     task = TT.get("planar3r-hs", "long")
     base = {s.label: _alone("planar3r-hs", task, s) for s in base_settings("planar3r-hs", task)}
     peaks = {k: float(norms(r.tau).max()) for k, r in base.items() if r.ok}
-    run = _rollout("planar3r-hs", task)
+    run = _rollout("planar3r-hs", task, {"interval": 0.25})  # Δ = 0.5 s (the default) stays with A-MBPD here
     assert run.ok
     info = run.params["rollout"]
     costs = [d["cost"][-1] for d in info["decisions"]]
@@ -92,3 +92,11 @@ def test_base_policies_are_the_study_settings():
     assert [s.label for s in base_settings("planar3r-hs", task)] == [s.label for s in P.settings("planar3r-hs")]
     assert P.settings("planar3r-hs", rollout=True)[-1].method == P.ROLLOUT
     assert np.isclose(base_settings("planar3r-hs", task)[-1].params["damping"], 10.0)
+
+
+def test_study_command_with_the_rollout_row(capsys):
+    rc, out, _ = run_main(capsys, "study-preview", "--robot", "lwr4", "--lines", "1", "--rollout", "--json")
+    assert rc == 0 and '"setting": "Rollout"' in out
+    rc, _, err = run_main(capsys, "study-preview", "--robot", "lwr4", "--lines", "1", "--rollout", "--impl",
+                          "exercises")
+    assert rc == 2 and "--rollout" in err and "Traceback" not in err
