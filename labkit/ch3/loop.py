@@ -368,7 +368,8 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
                                       "methods)")
         from labkit.ch3.rollout import Planner
 
-        planner = Planner(robot, task, st, st.params.interval, late=bool(st.params.late), start=rollout_start)
+        planner = Planner(robot, task, st, st.params.interval, late=bool(st.params.late), start=rollout_start,
+                          reuse=plant == "model")
 
     ts_, T = st.ts, st.preview
     # up to and including the first sample at or after t_f, so the run ends on x_d(t_f) at rest

@@ -27,7 +27,9 @@ very motion it was chosen for at t_{i−1}, so its cost is a candidate's: C(π_i
 Iteration, and Distributed Reinforcement Learning", 2020). On the model plant the motion run is
 the rollout's own prediction, so the run is never worse by C than the best base policy of that
 line run alone (tests/math/test_rollout.py checks it bit for bit). On another plant (PyBullet)
-the prediction differs from what runs; the property then holds for the predictions only.
+the state moves off the prediction: there every decision simulates the current policy anew from
+the plant's state as well (``reuse`` False; it still wins ties), and the property holds for the
+predictions only.
 
 It needs what no Ch. 3 method needs: the model as a simulator and the whole task ahead. A
 candidate whose running peak already reaches the incumbent's cost can no longer win and is
@@ -83,7 +85,8 @@ class Planner:
     samples k with k·T_s on the grid of Δ (k = 0 first), simulating every base policy on the
     model from (q_k, q̇_k) to the end."""
 
-    def __init__(self, robot, task, st, interval: float, late: bool = False, start: Optional[dict] = None):
+    def __init__(self, robot, task, st, interval: float, late: bool = False, start: Optional[dict] = None,
+                 reuse: bool = True):
         from labkit.ch3.loop import compiled_step, resolve
         from labkit.ch3.methods import method as get_method
 
@@ -130,6 +133,9 @@ class Planner:
         #: the base policies' motions from t = 0 where already run on the model plant (label -> None when
         #: unstable, else the τ rows): the first decision simulates only the others (bit for bit the same)
         self.start = dict(start or {})
+        #: the current policy's motion is the one predicted at its decision (True on the model plant); on
+        #: another plant the state has moved off the prediction, and it is simulated anew as the others
+        self.reuse = bool(reuse)
 
     # -- the model ----------------------------------------------------------------------------
     def simulate_from(self, p: int, k0: int, q, qd, bound: float = math.inf):
@@ -181,9 +187,11 @@ class Planner:
         current one first (it wins ties: its motion is known, no simulation)."""
         prefix = self.tn[:k]
         best, best_p, best_tn = None, None, None
-        if self.current is not None:  # continuing: the motion it was chosen for (deterministic, memoryless)
+        if self.current is not None and self.reuse:  # continuing: the motion it was chosen for (deterministic)
             best, best_p, best_tn = self.plan[0], self.current, self.plan[1]
-        order = [p for p in range(len(self.steps)) if p != self.current]
+            order = [p for p in range(len(self.steps)) if p != self.current]
+        else:  # the current policy first, so that it wins ties
+            order = sorted(range(len(self.steps)), key=lambda p: p != self.current)
         for p in order:
             bound = math.inf
             if best is not None and best[0] == 0 and (not self.late or best[1] == 0):
@@ -234,7 +242,8 @@ class Planner:
         """What the run reports: the decisions (t, the chosen base policy, its predicted cost), the
         share of samples each base policy ran, and the model steps the rollouts took."""
         counts = np.bincount(self.chosen[self.chosen >= 0], minlength=len(self.labels))
-        return {"decisions": [{"t": float(self.t[k]), "policy": self.labels[p], "cost": list(c)}
+        return {"decisions": [{"t": float(self.t[k]), "policy": self.labels[p],
+                               "cost": [float(v) if math.isfinite(v) else None for v in c]}
                               for k, p, c in self.decisions],
                 "share": {lab: float(c) / max(1, int(counts.sum())) for lab, c in zip(self.labels, counts)},
                 "rollout_steps": int(self.rollout_steps), "interval": self.every * self.ts}
