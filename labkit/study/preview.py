@@ -18,7 +18,9 @@ of the second half of the motion over the first above :data:`LATE`, the threshol
 task error. Per setting (:func:`table`): the share of runs with late growth or unstable, and
 medians over the stable runs; and for every setting the lines where it is unstable while some
 fixed setting is stable, and its peak ‖τ‖ over the best fixed setting's of the same line (chosen
-after the fact: the lowest peak among the stable fixed runs), A-MBPD's yardstick.
+after the fact: the lowest peak among the stable fixed runs), A-MBPD's yardstick. With
+``rollout`` (``labkit study-preview --rollout``) a last row runs the rollout over the settings and
+A-MBPD (:mod:`labkit.ch3.rollout`, (A.7)), which takes the line's runs as its first decision's.
 
 Example:
     >>> rows = run_study(robots=("planar3r-hs",), lines={"planar3r-hs": 1}, seed=3, methods_only=("mbp",))
