@@ -43,10 +43,8 @@ from typing import Optional
 
 import numpy as np
 
-from labkit.errors import InputError, SingularityError
+from labkit.errors import DivergenceError, InputError, SingularityError
 
-#: the plant's blow-up guard (labkit.sim.plant.DIVERGED_VELOCITY), read at import
-from labkit.sim.plant import DIVERGED_VELOCITY
 #: the study's late-growth threshold (labkit.study.preview.LATE = research.NO_PEAK)
 from labkit.ch3.research import NO_PEAK as LATE
 
@@ -120,7 +118,9 @@ class Planner:
         from labkit.ch3.loop import DIVERGENCE_FACTOR
 
         self.limit = DIVERGENCE_FACTOR * float(np.linalg.norm(robot.qd_max))
-        self.model, self.data = robot.model, robot.model.createData()
+        from labkit.sim.plant import make_plant
+
+        self.plant = make_plant(robot, kind="model", dt=st.ts)  # the rollouts' model: the study's plant
         n = robot.dof
         self.tn = np.full(N + 1, np.nan)  # ‖τ‖ of the motion run so far (prefix)
         self.current: Optional[int] = None
@@ -140,34 +140,31 @@ class Planner:
     # -- the model ----------------------------------------------------------------------------
     def simulate_from(self, p: int, k0: int, q, qd, bound: float = math.inf):
         """Base policy ``p`` from sample ``k0`` at (q, q̇) to the end on the model plant, as
-        ``simulate(plant="model")`` runs it step for step. Returns (stable, τ rows from k0 on,
-        the last sample reached); stops early (stable None) once a ‖τ‖ exceeds ``bound``."""
-        import pinocchio as pin
-
-        step, x1, N, h = self.steps[p], self.xdd1[p], self.N, self.ts
-        xs, xds, xdds, model, data, limit = self.xs, self.xds, self.xdds, self.model, self.data, self.limit
-        q, qd = np.array(q, float), np.array(qd, float)
+        ``simulate(plant="model")`` runs it step for step (the same plant class, the same checks).
+        Returns (stable, τ rows from k0 on, the last sample reached); stops early (stable None)
+        once a ‖τ‖ exceeds ``bound``."""
+        step, x1, N, plant = self.steps[p], self.xdd1[p], self.N, self.plant
+        xs, xds, xdds, limit = self.xs, self.xds, self.xdds, self.limit
+        plant.reset(q, qd)
         taus = np.empty((N + 1 - k0, self._n))
         for k in range(k0, N + 1):
+            q, qd = plant.state()
             vn = math.sqrt(qd.dot(qd))
-            if not math.isfinite(vn) or vn > limit:
+            if not math.isfinite(vn) or vn > limit:  # the loop's divergence test
                 return False, taus[:k - k0], k - 1
             try:
                 qdd, tau, _, _ = step(q, qd, xdds[k], xds[k], xs[k], x1[k])
             except (SingularityError, np.linalg.LinAlgError):
                 return False, taus[:k - k0], k - 1
             self.rollout_steps += 1
-            if not (np.all(np.isfinite(qdd)) and np.all(np.isfinite(tau))):
-                return False, taus[:k - k0], k - 1
             taus[k - k0] = tau
             if math.sqrt(tau.dot(tau)) > bound:
                 return None, taus[:k - k0 + 1], k
             if k < N:
-                a = pin.aba(model, data, q, qd, tau)
-                qd = qd + h * a
-                q = q + h * qd
-                if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))) or np.max(np.abs(qd)) > DIVERGED_VELOCITY:
-                    return False, taus[:k - k0 + 1], k
+                try:
+                    plant.step(tau, qdd)
+                except (DivergenceError, InputError):  # a blow-up, or a torque that is not finite
+                    return False, taus[:k - k0 + 1 if np.all(np.isfinite(tau)) else k - k0], k
         return True, taus, N
 
     def cost(self, stable: bool, tn: np.ndarray) -> tuple:

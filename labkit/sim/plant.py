@@ -238,12 +238,13 @@ class _PlantBase:
         if a.size != r.dof:
             raise InputError(f"tau must have {r.dof} entries for {r.name} (active joints "
                              f"{', '.join(r.active_joint_names)}), got {a.size}")
-        if not np.all(np.isfinite(a)):
+        if not np.isfinite(a).all():  # the methods, not np.all(...): this runs at every sample
             raise InputError(f"tau has NaN or infinite entries: {a.tolist()}; check the controller")
         return a
 
     def _check_state(self, q, qd) -> None:
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))) or np.max(np.abs(qd)) > DIVERGED_VELOCITY:
+        # not (v <= limit) holds for a NaN too, so one reduction checks q̇ (a run's every sample)
+        if not (float(np.abs(qd).max()) <= DIVERGED_VELOCITY and np.isfinite(q).all()):
             raise DivergenceError(
                 f"{self.kind} simulation of {self.robot.name} diverged at t = {self.t:.4f} s "
                 f"(|q̇| = {np.max(np.abs(qd)):.3g} rad/s > {DIVERGED_VELOCITY:g}); lower the gains, "
