@@ -318,5 +318,5 @@ ROLLOUT = register(Method(
     title="rollout over the study's fixed settings and A-MBPD: the best complete motion on the model, "
           "re-decided every Δ (beyond the thesis)",
     equations="(A.7)", step="ex10_adaptive", functions=COMMON,
-    params=RolloutParams, colour="#66a61e", style=":", build=_build_rollout,
+    params=RolloutParams, colour="#00695c", style="--", build=_build_rollout,
     traits={"preview": False, "rollout": True, "damped": True, "beyond_thesis": True}))

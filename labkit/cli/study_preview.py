@@ -107,9 +107,10 @@ def register(app):
         if folder is not None:
             from labkit.figures.adaptive import save_adaptive_window, standard_runs
 
-            fixed, adaptive = standard_runs(impl=impl)
-            res["figure"] = str(save_adaptive_window(fixed, adaptive, folder / FIGURE,
-                                                     title="3R long line: MBP at fixed windows, MBPD, A-MBPD"))
+            fixed, adaptive, *ro = standard_runs(impl=impl, rollout=rollout)
+            res["figure"] = str(save_adaptive_window(
+                fixed, adaptive, folder / FIGURE, rollout=ro[0] if ro else None,
+                title="3R long line: MBP at fixed windows, MBPD, A-MBPD" + (", rollout" if ro else "")))
         if as_json:
             print_json(res)
             return

@@ -28,10 +28,11 @@ from labkit.ch3.metrics import norms  # noqa: E402
 from labkit.figures.ch3 import _clip_axis, _label, _save, _suptitle, colour, style  # noqa: E402
 
 
-def chosen_windows(run, task=None):
+def chosen_windows(run, task=None, params=None):
     """(t_k, T_k): the window A-MBPD chose at every sample of ``run`` (a Run of method ambpd),
     recomputed from its states with its own implementation; ``task`` defaults to the registered
-    task of the run's name (pass it for a task file or a random line)."""
+    task of the run's name (pass it for a task file or a random line); ``params``: A-MBPD's
+    parameters in place of the run's own (the rollout's A-MBPD base policy at the rollout's states)."""
     from labkit import impl as impl_mod
     from labkit.ch3 import tasks as TT
     from labkit.ch3.loop import resolve
@@ -39,7 +40,7 @@ def chosen_windows(run, task=None):
 
     robot = load(run.robot)
     task = task if task is not None else TT.get(run.robot, run.task)
-    mp = run.params["method_params"]
+    mp = run.params["method_params"] if params is None else params
     st = resolve(robot, task, "ambpd", ts=run.params["ts"], tf=run.params["tf"], kp=np.diag(run.params["Kp"]),
                  kd=np.diag(run.params["Kd"]), **{k: v for k, v in mp.items()})
     mod = impl_mod.load(run.params.get("impl", "solutions"))
@@ -58,21 +59,45 @@ def chosen_windows(run, task=None):
     return np.asarray(run.t, float), out
 
 
-def adaptive_window_figure(runs, adaptive, windows=None, title: str = "A-MBPD and fixed preview windows"):
-    """‖q̇(t)‖ and ‖τ(t)‖ of ``runs`` (fixed windows) and of ``adaptive`` (the A-MBPD run), and
-    below them the window T_k A-MBPD chose (``windows`` = :func:`chosen_windows` of it, computed
-    here when None), the candidate windows dotted."""
+def rollout_windows(run, task=None):
+    """(t_k, T_k): the window in effect at every sample of a rollout ``run`` (A.7): the preview of
+    the fixed setting it followed there, or, where it followed A-MBPD, the window A-MBPD chose at
+    the rollout's own states (:func:`chosen_windows`)."""
+    from labkit.ch3 import tasks as TT
+    from labkit.ch3.rollout import base_settings
+
+    task = task if task is not None else TT.get(run.robot, run.task)
+    base = {s.label: s for s in base_settings(run.robot, task)}
+    t = np.asarray(run.t, float)
+    starts = [(d["t"], base[d["policy"]]) for d in run.params["rollout"]["decisions"]]
+    T = np.empty(len(t))
+    for i, (t0, s) in enumerate(starts):
+        on = (t >= t0 - 1e-12) & (t < (starts[i + 1][0] if i + 1 < len(starts) else np.inf) - 1e-12)
+        if s.method == "ambpd":
+            own = {**task.method.get("ambpd", {}), **s.params}
+            T[on] = chosen_windows(run, task, params=own)[1][on]
+        else:
+            T[on] = s.params["preview"]
+    return t, T
+
+
+def adaptive_window_figure(runs, adaptive, windows=None, title: str = "A-MBPD and fixed preview windows",
+                           rollout=None):
+    """‖q̇(t)‖ and ‖τ(t)‖ of ``runs`` (fixed windows), of ``adaptive`` (the A-MBPD run) and of
+    ``rollout`` (a rollout run, (A.7), or None), and below them the window T_k A-MBPD chose
+    (``windows`` = :func:`chosen_windows` of it, computed here when None) and the rollout's window
+    in effect (:func:`rollout_windows`), the candidate windows dotted."""
     t, T = chosen_windows(adaptive) if windows is None else windows
-    allr = list(runs) + [adaptive]
+    allr = list(runs) + [adaptive] + ([rollout] if rollout is not None else [])
     fig, (ax_v, ax_t, ax_w) = plt.subplots(3, 1, figsize=(8.0, 8.6), sharex=True,
                                            gridspec_kw={"height_ratios": [1.0, 1.0, 0.8]})
     vq, vt = [], []
     dashes = ("-", "--", ":", "-.")
     seen: dict = {}
     for r in allr:
-        lw = 2.2 if r is adaptive else 1.3
+        lw = 2.2 if r is adaptive else 1.8 if r is rollout else 1.3
         # the record's colour; runs of one method at several windows told apart by their dashes
-        if r is adaptive:
+        if r is adaptive or r is rollout:
             ls = style(r)
         else:
             ls = dashes[seen.get(r.method, 0) % len(dashes)]
@@ -89,7 +114,12 @@ def adaptive_window_figure(runs, adaptive, windows=None, title: str = "A-MBPD an
     ax_v.legend(fontsize=7, ncol=2, frameon=False)
     for c in _candidates(adaptive):
         ax_w.axhline(c, color="0.75", lw=0.8, ls=":")
-    ax_w.step(t, T, where="post", color=colour(adaptive), lw=1.6)
+    ax_w.step(t, T, where="post", color=colour(adaptive), lw=1.6, label=_label(adaptive))
+    if rollout is not None:
+        tr, Tr = rollout_windows(rollout)
+        ax_w.step(tr, Tr, where="post", color=colour(rollout), lw=1.4, ls=style(rollout),
+                  label=f"{_label(rollout)} (window in effect)")
+        ax_w.legend(fontsize=7, frameon=False)
     ax_w.set_yscale("log")
     ax_w.set_ylabel("chosen window $T_k$ [s]")
     ax_w.set_xlabel("$t$ [s]")
@@ -108,19 +138,22 @@ def _candidates(run) -> np.ndarray:
 
 
 def standard_runs(robot: str = "planar3r-hs", task: str = "long", previews=(None, 0.05, 0.5), plant: str = "model",
-                  impl: str = "solutions"):
+                  impl: str = "solutions", rollout: bool = False):
     """The runs of the figure: MBP at ``previews`` (None: T = T_s, MTN's behaviour in Fig. 3.4),
-    MBPD at the task's window and A-MBPD, on a registered task. Returns (fixed runs, A-MBPD run)."""
+    MBPD at the task's window and A-MBPD, on a registered task. Returns (fixed runs, A-MBPD run),
+    and with ``rollout`` the rollout run (A.7) third."""
     from labkit.ch3.loop import simulate
 
     fixed = [simulate(robot, task, "mbp", plant=plant, impl=impl, preview=T) for T in previews]
     fixed.append(simulate(robot, task, "mbpd", plant=plant, impl=impl))
-    return fixed, simulate(robot, task, "ambpd", plant=plant, impl=impl)
+    out = (fixed, simulate(robot, task, "ambpd", plant=plant, impl=impl))
+    return (*out, simulate(robot, task, "rollout", plant=plant, impl=impl)) if rollout else out
 
 
-def save_adaptive_window(runs, adaptive, path, windows=None, title: str = "A-MBPD and fixed preview windows"):
+def save_adaptive_window(runs, adaptive, path, windows=None, title: str = "A-MBPD and fixed preview windows",
+                         rollout=None):
     """The figure of :func:`adaptive_window_figure` as a PNG (through labkit.outputs)."""
-    return _save(adaptive_window_figure(runs, adaptive, windows, title), path)
+    return _save(adaptive_window_figure(runs, adaptive, windows, title, rollout), path)
 
 
-__all__ = ["adaptive_window_figure", "chosen_windows", "save_adaptive_window", "standard_runs"]
+__all__ = ["adaptive_window_figure", "chosen_windows", "rollout_windows", "save_adaptive_window", "standard_runs"]

@@ -100,3 +100,29 @@ def test_study_command_with_the_rollout_row(capsys):
     rc, _, err = run_main(capsys, "study-preview", "--robot", "lwr4", "--lines", "1", "--rollout", "--impl",
                           "exercises")
     assert rc == 2 and "--rollout" in err and "Traceback" not in err
+
+
+def test_the_window_in_effect_and_the_studys_figure(capsys, tmp_path):
+    """The figure draws the rollout's window in effect: the followed fixed setting's T, or A-MBPD's
+    choice at the rollout's states; study-preview --rollout --out writes it beside A-MBPD's."""
+    import json
+
+    from PIL import Image
+
+    from labkit.figures.adaptive import chosen_windows, rollout_windows
+
+    task = TT.get("planar3r-hs", "long")
+    run = _rollout("planar3r-hs", task, {"interval": 0.25})
+    t, T = rollout_windows(run, task)
+    switch = next(d["t"] for d in run.params["rollout"]["decisions"] if d["policy"] == "MBP T=0.5")
+    after, before = t >= switch - 1e-12, t < switch - 1e-12
+    assert after.any() and before.any() and np.all(T[after] == 0.5)
+    own = {**task.method.get("ambpd", {}), "damping": 10.0}
+    assert np.array_equal(T[before], chosen_windows(run, task, params=own)[1][before])  # A-MBPD at its states
+    rc, out, err = run_main(capsys, "study-preview", "--robot", "lwr4", "--lines", "1", "--rollout", "--json",
+                            "--out", tmp_path / "figs")
+    assert rc == 0, err
+    fig = json.loads(out)["figure"]
+    assert fig.endswith("adaptive_window.png")
+    with Image.open(fig) as im:
+        assert im.size[0] > 400 and im.size[1] > 400
