@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test check compiled lint setup sysdeps clean lab
+.PHONY: demo test check compiled prepared lint setup sysdeps clean lab
 
 # --no-compile: no .pyc of every installed package up front (Python writes each at its first import)
 $(STAMP): pyproject.toml constraints.txt
@@ -56,10 +56,10 @@ demo: $(STAMP)
 	  case " $(DEMO_ARGS) " in *" --force "*) ;; *) if [ $$rc = 2 ] && [ -e demo-output ]; then \
 	    echo "(under make, --force goes in DEMO_ARGS: make demo DEMO_ARGS=--force)"; fi;; esac; exit $$rc; }
 
-# The lint and the type check of the core packages first ([tool.ruff], [tool.mypy] in pyproject.toml),
-# then (where labkit has its compiled joint path: not in a student's handout) that path, built once up
-# front (a minute or two the first time, seconds after: it is cached) so that no test pays it, then
-# the suite.
+# The lint and the type check of the core packages ([tool.ruff], [tool.mypy] in pyproject.toml) and
+# (where labkit has its compiled joint path: not in a student's handout) that path, built once up
+# front (a minute or two the first time, seconds after: it is cached) so that no test pays it, side
+# by side (`prepared`), then the suite.
 lint: $(STAMP)
 	$(BIN)/ruff check
 	$(BIN)/mypy
@@ -74,11 +74,20 @@ compiled: $(STAMP)
 	@$(BIN)/python -m labkit.ch2.fast & ch2=$$!; $(BIN)/python -m labkit.ch3.compiled; ch3=$$?; \
 	  wait $$ch2 && test $$ch3 = 0
 
-test: sysdeps $(STAMP) lint compiled
+# what the suite needs first, side by side: the Ch. 2 build on one core; the lint, then the Ch. 3 steps
+# on the other (the Ch. 2 build is the longer, so the lint costs no wall time; a lint error still
+# shows within seconds, and fails the target once the builds are done)
+prepared: $(STAMP)
+	@$(BIN)/python -m labkit.ch2.fast & ch2=$$!; \
+	  echo "$(BIN)/ruff check" && $(BIN)/ruff check && echo "$(BIN)/mypy" && $(BIN)/mypy; lint=$$?; \
+	  $(BIN)/python -m labkit.ch3.compiled; ch3=$$?; \
+	  wait $$ch2 && test $$ch3 = 0 && test $$lint = 0
+
+test: sysdeps $(STAMP) prepared
 	MPLBACKEND=Agg $(BIN)/python -m pytest -n $(WORKERS) --dist loadfile --no-loadscope-reorder
 
 # the edit loop's quick lane: the lint, then every test but the slow files (tests/conftest.py SLOW_FILES)
-check: $(STAMP) lint compiled
+check: $(STAMP) prepared
 	MPLBACKEND=Agg $(BIN)/python -m pytest -n $(WORKERS) --dist loadfile --no-loadscope-reorder -m "not slow"
 
 clean:
