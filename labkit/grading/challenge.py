@@ -297,9 +297,16 @@ def method_run(impl_mod, method: str, params: dict, case: Case, config: Config) 
 
     m = methods.get(method)
     rob = load(case.robot)
+    path, p = from_spec(case.spec), m.make_params(params)
+    compiled = None
+    if getattr(impl_mod, "name", None) == "solutions":
+        # the reference's joint path compiled where that is built, as `labkit plan --impl solutions`
+        # runs it (the readable right-hand side still checks the start; a student's code runs as written)
+        from labkit.ch2 import fast
+
+        compiled, _ = fast.for_plan(rob, path, m, p, impl="solutions", fast=None)
     try:
-        jp = joint_path_for(impl_mod, rob, from_spec(case.spec), np.asarray(case.q0), m, m.make_params(params),
-                            config.ds)
+        jp = joint_path_for(impl_mod, rob, path, np.asarray(case.q0), m, p, config.ds, compiled=compiled)
     except LabkitError as e:
         return _infeasible(_line(e.render(hint=False) if hasattr(e, "render") else str(e)))
     return judge(case, jp.s, jp.q, config)
