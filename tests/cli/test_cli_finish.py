@@ -6,7 +6,7 @@ import re
 
 import pytest
 
-from conftest import labkit_subprocess, quick_result
+from conftest import labkit_subprocess, quick_result, run_main
 
 NARROW = {"COLUMNS": "80"}
 
@@ -38,8 +38,10 @@ def test_help_is_readable_at_80_columns(args):
     assert not re.search(r"\b(Fig|Eq|Sec|Ch)\.\s*$", narrow.stdout, re.M)
 
 
-def test_every_command_that_computes_has_json():
-    lacking = [c for c in _commands() if "--json" not in labkit_subprocess(c, "--help").stdout]
+def test_every_command_that_computes_has_json(capsys):
+    # each command's help in this process (the list above is the console script's): the help is
+    # the same text, without an interpreter started and labkit imported again per command
+    lacking = [c for c in _commands() if "--json" not in run_main(capsys, c, "--help")[1]]
     assert not lacking, f"commands without --json: {lacking}"
 
 

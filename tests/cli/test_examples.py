@@ -3,12 +3,11 @@ path type for each chapter, each run by the command of its chapter ([timing] mak
 ``labkit track`` one), and the 3R long line from a file gives the registered task's numbers."""
 import json
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
+from conftest import run_main
 from labkit.paths import load_task_file
 
 EXAMPLES = sorted((Path(__file__).resolve().parents[2] / "examples").glob("*.toml"))
@@ -19,11 +18,13 @@ def _chapter(path) -> int:
     return 3 if 3 in load_task_file(path).chapters() else 2
 
 
-def _run(*args):
-    out = subprocess.run([sys.executable, "-m", "labkit", *args], capture_output=True, text=True, timeout=300)
-    assert out.returncode == 0, out.stderr
-    assert "Traceback" not in out.stderr
-    return json.loads(out.stdout)
+def _run(capsys, *args):
+    """``labkit ARGS --json`` in this process (a worker's imports and compiled paths loaded once,
+    not once a run): exit 0, no traceback, its JSON."""
+    code, out, err = run_main(capsys, *args)
+    assert code == 0, err
+    assert "Traceback" not in err
+    return json.loads(out)
 
 
 def test_every_path_type_has_an_example_for_each_chapter():
@@ -34,8 +35,8 @@ def test_every_path_type_has_an_example_for_each_chapter():
 
 
 @pytest.mark.parametrize("path", [p for p in EXAMPLES if _chapter(p) == 2], ids=lambda p: p.name)
-def test_example_task_file_plans(path):
-    d = _run("plan", "--task-file", str(path), "--ds", "0.002", "--topp-grid", "500", "--json")
+def test_example_task_file_plans(path, capsys):
+    d = _run(capsys, "plan", "--task-file", str(path), "--ds", "0.002", "--topp-grid", "500", "--json")
     assert math.isfinite(d["tf"]) and d["tf"] > 0
     assert d["max_tau_ratio"] <= 1.01 and d["max_qd_ratio"] <= 1.01
     # the methods keep an initial offset of f(q0) from x(0) (the thesis' 3R line: 7.1 mm), no more
@@ -43,8 +44,9 @@ def test_example_task_file_plans(path):
 
 
 @pytest.mark.parametrize("path", [p for p in EXAMPLES if _chapter(p) == 3], ids=lambda p: p.name)
-def test_example_task_file_tracks(path):
-    rows = _run("track", "--task-file", str(path), "--method", "all", "--plant", "model", "--tf", "0.3", "--json")
+def test_example_task_file_tracks(path, capsys):
+    rows = _run(capsys, "track", "--task-file", str(path), "--method", "all", "--plant", "model", "--tf", "0.3",
+                "--json")
     assert [r["method"] for r in rows] == ["mtn", "mtnd", "mbp", "mbpd"]
     for r in rows:
         assert r["completed"] and r["task"] == path.stem
@@ -52,11 +54,11 @@ def test_example_task_file_tracks(path):
         assert r["max_task_error"] < 2e-3 and r["t_end"] == pytest.approx(0.3)
 
 
-def test_the_3r_long_line_from_a_file_gives_the_registered_numbers():
+def test_the_3r_long_line_from_a_file_gives_the_registered_numbers(capsys):
     f = next(p for p in EXAMPLES if p.name == "ch3_planar3r_long_line.toml")
-    from_file = _run("track", "--task-file", str(f), "--method", "all", "--plant", "model", "--json")
-    registered = _run("track", "--robot", "planar3r-hs", "--task", "long", "--method", "all", "--plant", "model",
-                      "--json")
+    from_file = _run(capsys, "track", "--task-file", str(f), "--method", "all", "--plant", "model", "--json")
+    registered = _run(capsys, "track", "--robot", "planar3r-hs", "--task", "long", "--method", "all", "--plant",
+                      "model", "--json")
     keys = ("mean_tau_norm", "peak_tau_norm", "peak_ratio_2nd_1st_half", "final_qd_norm", "max_task_error",
             "oscillation", "tau_limit_ratio", "t_end")
     for a, b in zip(from_file, registered):
