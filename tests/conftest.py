@@ -152,14 +152,21 @@ SLOW_FILES = ("test_results_doc.py", "test_labbook.py", "test_grading_autograder
               "test_grading_challenge.py", "test_packaging.py", "test_demo.py", "test_fuzz.py")
 
 
+#: the quick lane's longest files (10-50 s each), the longest first: they go out right after the slow
+#: files (in ``make check``: first), so that the last files of either lane are short ones
+LONG_FILES = ("test_grading.py", "test_grading_attacks.py", "test_fast.py", "test_outputs.py", "test_plan.py",
+              "test_docs.py", "test_grading_wrong_math.py", "test_grading_summary.py", "test_cli_foundation.py",
+              "test_track_cli.py", "test_scenarios_ch2.py")
+
+
 def pytest_collection_modifyitems(config, items):
-    """Mark the slow files, and run them first, the longest first: pytest-xdist hands out whole
-    files (``--dist loadfile --no-loadscope-reorder``) in this order, so the suite's last minutes
-    are short files on both workers, not one long file on one of them."""
+    """Mark the slow files, and run them first, the longest first, then the quick lane's long files:
+    pytest-xdist hands out whole files (``--dist loadfile --no-loadscope-reorder``) in this order, so
+    the suite's last minutes are short files on both workers, not one long file on one of them."""
     import pytest
 
     for item in items:
         if item.path.name in SLOW_FILES:
             item.add_marker(pytest.mark.slow)
-    rank = {name: i for i, name in enumerate(SLOW_FILES)}
+    rank = {name: i for i, name in enumerate(SLOW_FILES + LONG_FILES)}
     items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable: a file's own order kept
