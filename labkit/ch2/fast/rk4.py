@@ -60,23 +60,21 @@ def acceleration(ch, par, q, qp, x, xp, xpp):
                par.delta2, par.delta1_max, par.D, par.Kp, par.Kd, par.mode)
 
 
-def rhs_packed(geo, tool_link, pf, method, elementwise, q, qp, x, xp, xpp):
-    """The method's right-hand side at one point: q' (PGV, WPV; ``qp`` and ``x``, ``xpp`` unused)
-    or q'' (ACC), with the chain packed (``chain.pack``) and the parameters in one vector (γ, δ,
-    δ2, δ1,max, then D, Kp, Kd row by row): the arguments of one call from Python.
+def rhs(ch, par, q, qp, x, xp, xpp):
+    """The method's right-hand side: q' (PGV, WPV; ``qp`` and ``x``, ``xpp`` unused) or q'' (ACC)."""
+    if par.method == ACC:
+        return acceleration(ch, par, q, qp, x, xp, xpp)
+    return velocity(ch, par, q, xp)
 
-    It calls :func:`acceleration` / :func:`velocity` itself, as :func:`rhs_repeat` does, rather
-    than through a shared dispatch function: numba links and optimizes every compiled function
-    with all it calls, so each such level costs a build of the whole tree again (about a tenth
-    of ``python -m labkit.ch2.fast``)."""
+
+def rhs_packed(geo, tool_link, pf, method, elementwise, q, qp, x, xp, xpp):
+    """:func:`rhs` with the chain packed (``chain.pack``) and the parameters in one vector (γ, δ,
+    δ2, δ1,max, then D, Kp, Kd row by row): the arguments of one call from Python."""
     n, m = q.size, x.size
     D, Kp, Kd = pf[4:4 + n * n], pf[4 + n * n:4 + n * n + m * m], pf[4 + n * n + m * m:]
     par = Params(method, "elementwise" if elementwise else "matrix", pf[0], pf[1], pf[2], pf[3], D.reshape((n, n)),
                  Kp.reshape((m, m)), Kd.reshape((m, m)))
-    ch = unpack(geo, n, m, tool_link)
-    if method == ACC:
-        return acceleration(ch, par, q, qp, x, xp, xpp)
-    return velocity(ch, par, q, xp)
+    return rhs(unpack(geo, n, m, tool_link), par, q, qp, x, xp, xpp)
 
 
 def _finite(v):
@@ -159,7 +157,4 @@ def rhs_repeat(ch, par, Qs, QPs, Xs, out):
     """The right-hand side at every row of Qs / QPs / Xs ((R, 3, m): x, x', x''), in one call:
     the cost of the method itself, without the Python call (``labkit bench``)."""
     for r in range(Qs.shape[0]):
-        if par.method == ACC:
-            out[r] = acceleration(ch, par, Qs[r], QPs[r], Xs[r, 0], Xs[r, 1], Xs[r, 2])
-        else:
-            out[r] = velocity(ch, par, Qs[r], Xs[r, 1])
+        out[r] = rhs(ch, par, Qs[r], QPs[r], Xs[r, 0], Xs[r, 1], Xs[r, 2])
