@@ -7,10 +7,11 @@ other given modules) are their compiled versions, so a compiled function calls c
 functions. The modules themselves are left alone: what a student, the grader and the readable
 path call stays plain Python.
 
-Compiled code is cached on disk, in one folder per set of modules and digest of every source
+Compiled code is cached on disk, in one folder per set of modules (by name and file: another
+install of labkit sharing the cache folder has its own) and digest of every source
 involved (the given modules, this file, numba's version): numba alone checks only a function's own file, and a
 function that calls an edited function in another file would keep the old equations. A changed
-source gives a new digest, a new folder and a fresh compilation; older folders are removed.
+source gives a new digest, a new folder and a fresh compilation; older folders of the same modules are removed.
 Where numba is missing, or its JIT is disabled, :data:`AVAILABLE` is False and :data:`WHY_NOT`
 says why; then nothing is compiled and the callers run the readable path.
 
@@ -240,8 +241,11 @@ def as_written(*modules, cache: bool = True) -> dict[str, types.SimpleNamespace]
     stamp = digest(modules)
     Cache = None
     if cache:
-        # one folder for this set of modules, and in it one per digest of their sources
-        key = hashlib.sha1(" ".join(sorted(m.__name__ for m in modules)).encode()).hexdigest()[:12]
+        # one folder for this set of modules where they are (two installs sharing a cache folder, a
+        # checkout and a wheel, keep theirs apart instead of removing each other's), and in it one per
+        # digest of their sources
+        key = hashlib.sha1(" ".join(sorted(f"{m.__name__}={getattr(m, '__file__', None)}" for m in modules))
+                           .encode()).hexdigest()[:12]
         folder = cache_root() / key / stamp
         try:
             folder.mkdir(parents=True, exist_ok=True)
