@@ -20,8 +20,11 @@ os.environ.pop("COLUMNS", None)
 # -- the CLI ----------------------------------------------------------------------------------------
 #: the console script of this venv: a subprocess runs what a user runs (exit codes, stderr, no traceback)
 LABKIT = Path(sys.executable).with_name("labkit")
-#: a user's shell without our venv on PATH: no display, a wide terminal (rich wraps at COLUMNS)
-USER_ENV = {"MPLBACKEND": "Agg", "COLUMNS": "200", "PATH": "/usr/bin:/bin"}
+#: a user's shell without our venv on PATH: no display, a wide terminal (rich wraps at COLUMNS), and
+#: LABKIT_CACHE_DIR where this run has it (the compiled paths `make test` built are there: without it
+#: each such command compiled them again, minutes, into the venv's own cache)
+USER_ENV = {"MPLBACKEND": "Agg", "COLUMNS": "200", "PATH": "/usr/bin:/bin",
+            **{k: os.environ[k] for k in ("LABKIT_CACHE_DIR",) if k in os.environ}}
 
 
 def labkit_subprocess(*args, cwd=None, timeout: float = 300, env: dict | None = None) -> subprocess.CompletedProcess:
@@ -142,20 +145,20 @@ def spd(rng, n: int) -> np.ndarray:
 
 # -- the quick lane -----------------------------------------------------------------------------------
 #: the files whose runs take most of the suite's time (an autograder bundle, a wheel in a fresh venv,
-#: every scenario, the examples, GIFs and videos, the grader's hang cases, the student handout built and
-#: run), the longest first: marked ``slow``, which ``make check`` (the edit loop's lane) leaves out and
+#: every scenario, the examples, GIFs and videos, the grader's hang cases and attacks, the student handout
+#: built and run), the longest first: marked ``slow``, which ``make check`` (the edit loop's lane) leaves out and
 #: ``make test`` runs; a single test that waits out a hang or a timeout carries the mark itself
 SLOW_FILES = ("test_results_doc.py", "test_labbook.py", "test_grading_autograder.py", "test_hostile.py",
-              "test_grading_handout.py", "test_examples.py", "test_grading_loader.py", "test_tune_compare.py",
-              "test_scenarios_ch3.py", "test_grading_batch.py", "test_media.py", "test_cli_finish.py", "test_execute.py",
-              "test_sweep.py", "test_robotfile.py", "test_progress_and_paths.py", "test_collocation.py",
-              "test_grading_challenge.py", "test_packaging.py", "test_demo.py", "test_fuzz.py")
+              "test_grading_handout.py", "test_grading_loader.py", "test_tune_compare.py", "test_grading_batch.py",
+              "test_grading_attacks.py", "test_media.py", "test_examples.py", "test_scenarios_ch3.py",
+              "test_grading_challenge.py", "test_execute.py", "test_sweep.py", "test_outputs.py",
+              "test_grading_wrong_math.py", "test_robotfile.py", "test_cli_finish.py", "test_progress_and_paths.py",
+              "test_packaging.py", "test_grading_summary.py", "test_collocation.py", "test_demo.py", "test_fuzz.py")
 
 
 #: the quick lane's longest files (10-50 s each), the longest first: they go out right after the slow
 #: files (in ``make check``: first), so that the last files of either lane are short ones
-LONG_FILES = ("test_grading.py", "test_grading_attacks.py", "test_fast.py", "test_outputs.py", "test_plan.py",
-              "test_docs.py", "test_grading_wrong_math.py", "test_grading_summary.py", "test_cli_foundation.py",
+LONG_FILES = ("test_grading.py", "test_fast.py", "test_plan.py", "test_docs.py", "test_cli_foundation.py",
               "test_track_cli.py", "test_scenarios_ch2.py")
 
 
