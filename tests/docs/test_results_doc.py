@@ -9,6 +9,7 @@ import sys
 
 import pytest
 
+from conftest import run_main
 from labkit.report import docs as D
 
 TEMPLATE = D.TEMPLATE.read_text()
@@ -59,18 +60,26 @@ def test_reproduce_all_quick_gives_every_scenario_a_status(reproduce_quick):
     assert summary == json.loads((out / "summary.json").read_text())
 
 
-def _quick_outputs(out) -> dict:
+def _run_here(capsys, args: list[str]):
+    """What :func:`labkit.report.docs.run_source` gives for ``labkit ARGS`` (exit 0 or 1 with its
+    JSON), run in this process: ten sources, one interpreter and one load of the compiled paths."""
+    code, out, err = run_main(capsys, *args)
+    assert code in (0, 1) and out.strip(), f"labkit {' '.join(args)}: exit {code}: {err.strip()[-400:]}"
+    return json.loads(out)
+
+
+def _quick_outputs(out, capsys) -> dict:
     """source -> its quick JSON: the scenarios from the reproduce-all run, the rest run here."""
     got = {}
     for src in sorted({p.partition("/")[0] for p, _, _ in QUOTED}):
         f = out / f"{src}.json"
-        got[src] = json.loads(f.read_text())["result"] if f.is_file() else D.run_source(D.SOURCES[src][1])
+        got[src] = json.loads(f.read_text())["result"] if f.is_file() else _run_here(capsys, D.SOURCES[src][1])
     return got
 
 
-def test_the_numbers_the_page_quotes_are_current(reproduce_quick):
+def test_the_numbers_the_page_quotes_are_current(reproduce_quick, capsys):
     _, out = reproduce_quick
-    got = _quick_outputs(out)
+    got = _quick_outputs(out, capsys)
     stale = []
     for path, factor, spec in QUOTED:
         src, _, rest = path.partition("/")
