@@ -117,8 +117,9 @@ def handout_pyproject(text: str) -> str:
 
 
 #: the repository's targets a handout has no use for: the system packages of the browser tests, the
-#: lint, the compiled paths and the whole suite (a handout's ``make test`` is the student's own)
-_NOT_IN_HANDOUT_MAKEFILE = ("sysdeps", "lint", "compiled", "test", "check")
+#: lint, the compiled paths (and the two side by side) and the whole suite (a handout's ``make test`` is
+#: the student's own)
+_NOT_IN_HANDOUT_MAKEFILE = ("sysdeps", "lint", "compiled", "prepared", "test", "check")
 
 
 def handout_makefile(text: str) -> str:
