@@ -158,7 +158,7 @@ SLOW_FILES = ("test_results_doc.py", "test_labbook.py", "test_grading_autograder
 
 #: the quick lane's longest files (10-50 s each), the longest first: they go out right after the slow
 #: files (in ``make check``: first), so that the last files of either lane are short ones
-LONG_FILES = ("test_grading.py", "test_fast.py", "test_plan.py", "test_docs.py", "test_cli_foundation.py",
+LONG_FILES = ("test_grading.py", "test_rollout.py", "test_fast.py", "test_plan.py", "test_docs.py", "test_cli_foundation.py",
               "test_track_cli.py", "test_scenarios_ch2.py")
 
 
