@@ -257,7 +257,7 @@ def register(app):
                 _print_sweep(console, rob, tk, rec, sweep_rows, figs, sweep_runs[0].params)
             _exit_if_diverged(err_console, sweep_runs)
             return
-        _check_params(rob, tk, methods, kw, given, tfile)
+        notes = _check_params(rob, tk, methods, kw, given, tfile)
         settings = media.check(media_opts, folder)
         if folder is not None:  # an existing figure is refused before minutes of simulation
             for f in figure_paths(rob, tk, methods, folder).values():
@@ -266,6 +266,8 @@ def register(app):
                 for f in media.paths(settings, folder, labels.stem(rob.name, tk.name, m.name, "tracked")):
                     outputs.claim(f)
         runs = _run_all(rob, tk, methods, kw, given, as_json)
+        for note in notes:  # after the runs: a refusal or a failed run stays one line
+            err_console.print(f"note: {escape(note)}")
         figs = [] if folder is None else write_figures(rob, tk, runs, folder)
         for run in runs if settings else []:  # the arm under each controller, animated
             cap = f"{run.record.label} on {rob.name} '{tk.name}' (Ch. 3): {run.status}"
@@ -289,14 +291,14 @@ def _print_tasks(as_json: bool) -> None:
                lambda r: f"[bold]{r['robot']} {r['task']}[/bold]: {r['title']}")
 
 
-def _check_params(rob, tk, methods, kw, given, tfile=None) -> None:
+def _check_params(rob, tk, methods, kw, given, tfile=None) -> list:
     """Every method's settings, before the first run: a bad --preview for MBP fails at once,
     not after MTN and MTND have run. A value the task file gave (not an option) is named by
-    its key in the file (``t.toml: [method] preview``)."""
+    its key in the file (``t.toml: [method] preview``). Returns the notes to print once the runs
+    are done (a preview past the motion's end)."""
     from labkit.ch3.loop import resolve
 
-    from labkit.cli.common import err_console
-
+    notes = []
     for m in methods:
         try:
             st = resolve(rob, tk, m, kw["ts"], kw["tf"], kw["kp"], kw["kd"], **given)
@@ -307,8 +309,9 @@ def _check_params(rob, tk, methods, kw, given, tfile=None) -> None:
             raise InputError(name=key, value=e.value, expected=e.expected) from None
         T = getattr(st.params, "preview", None)
         if T is not None and T > st.tf:  # allowed (the timing law holds x_d at rest after t_f), but rarely meant
-            err_console.print(f"note: {m.label}'s preview T = {T:g} s reaches past the motion's end t_f = {st.tf:g} s; "
-                              f"beyond t_f the window sees the task at rest")
+            notes.append(f"{m.label}'s preview T = {T:g} s reaches past the motion's end t_f = {st.tf:g} s; "
+                         f"beyond t_f the window sees the task at rest")
+    return notes
 
 
 def _file_key(tfile, rec, name):
