@@ -254,6 +254,15 @@ def _qp_gap(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.linalg.norm(a - b) / max(float(np.linalg.norm(b)), 1.0))
 
 
+def preview_accels(task, t, st: Settings, xdd: np.ndarray) -> np.ndarray:
+    """ẍ_d at the preview instants of the settings ``st`` for the times ``t``: ẍ_d(t + T) (MBP,
+    MBPD), ẍ_d(t + T_j) of every candidate window, shape (N + 1, J, m) (A-MBPD), or ``xdd`` = ẍ_d(t)
+    itself for a method without a preview."""
+    if st.windows is not None:
+        return np.stack([task.desired(t + w)[2] for w in st.windows], axis=1)
+    return task.desired(t + st.preview)[2] if st.preview is not None else xdd
+
+
 def problem_builder(impl, robot, settings: Settings):
     """The method's per-step problem ``fn(dyn, xdd_k, xdd_k1) -> (Q, r, A, b)`` of one
     implementation (a name for :func:`labkit.impl.load`, or a loaded one), with its
@@ -371,14 +380,12 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
         planner = Planner(robot, task, st, st.params.interval, late=bool(st.params.late), start=rollout_start,
                           reuse=plant == "model")
 
-    ts_, T = st.ts, st.preview
+    ts_ = st.ts
     # up to and including the first sample at or after t_f, so the run ends on x_d(t_f) at rest
     N = int(np.ceil(st.tf / ts_ - 1e-9))  # ≥ 1: resolve refuses t_f < T_s
     t = np.arange(N + 1) * ts_
     xs_d, xds_d, xdds_d = task.desired(t)
-    xdds_d1 = task.desired(t + T)[2] if T is not None else xdds_d
-    if st.windows is not None:  # ẍ_d(t_k + T_j) of every candidate window: shape (N + 1, J, m)
-        xdds_d1 = np.stack([task.desired(t + w)[2] for w in st.windows], axis=1)
+    xdds_d1 = preview_accels(task, t, st, xdds_d)
     # the desired motion enters here (the gains, T and the method's parameters were checked by
     # resolve(), the state is checked at every step by the divergence rule below)
     for name, a in (("x_d", xs_d), ("xd_d", xds_d), ("xdd_d", xdds_d), ("xdd_d_preview", xdds_d1)):

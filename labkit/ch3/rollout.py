@@ -85,7 +85,7 @@ class Planner:
 
     def __init__(self, robot, task, st, interval: float, late: bool = False, start: Optional[dict] = None,
                  reuse: bool = True):
-        from labkit.ch3.loop import compiled_step, resolve
+        from labkit.ch3.loop import compiled_step, preview_accels, resolve
         from labkit.ch3.methods import method as get_method
 
         self.robot, self.task = robot, task
@@ -98,23 +98,15 @@ class Planner:
         self.every = max(1, int(round(float(interval) / st.ts)))
         self.policies, self.labels, self.steps, self.xdd1 = [], [], [], []
         for s in base_settings(robot.name, task):
-            own = {**task.method.get(s.method, {}), **s.params}
-            tk = dataclasses.replace(task, method={**task.method, s.method: own})
-            pst = resolve(robot, tk, get_method(s.method), ts=st.ts, tf=st.tf, kp=st.Kp, kd=st.Kd)
+            pst = resolve(robot, s.on(task), get_method(s.method), ts=st.ts, tf=st.tf, kp=st.Kp, kd=st.Kd)
             step = compiled_step("solutions", robot, pst, build=True)
             if step is None:
                 raise InputError(name="robot", value=robot.name,
                                  expected="a chain of revolute joints (rollout runs its base policies compiled)")
-            if pst.windows is not None:
-                x1 = np.stack([task.desired(t + w)[2] for w in pst.windows], axis=1)
-            elif pst.preview is not None:
-                x1 = task.desired(t + pst.preview)[2]
-            else:
-                x1 = self.xdds
             self.policies.append(pst)
             self.labels.append(s.label)
             self.steps.append(step)
-            self.xdd1.append(x1)
+            self.xdd1.append(preview_accels(task, t, pst, self.xdds))
         from labkit.ch3.loop import DIVERGENCE_FACTOR
 
         self.limit = DIVERGENCE_FACTOR * float(np.linalg.norm(robot.qd_max))

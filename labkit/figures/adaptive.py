@@ -71,11 +71,13 @@ def rollout_windows(run, task=None):
     t = np.asarray(run.t, float)
     starts = [(d["t"], base[d["policy"]]) for d in run.params["rollout"]["decisions"]]
     T = np.empty(len(t))
+    amb = None  # A-MBPD's choice at every state of the run, computed once where it was followed
     for i, (t0, s) in enumerate(starts):
         on = (t >= t0 - 1e-12) & (t < (starts[i + 1][0] if i + 1 < len(starts) else np.inf) - 1e-12)
         if s.method == "ambpd":
-            own = {**task.method.get("ambpd", {}), **s.params}
-            T[on] = chosen_windows(run, task, params=own)[1][on]
+            if amb is None:
+                amb = chosen_windows(run, task, params=s.on(task).method["ambpd"])[1]
+            T[on] = amb[on]
         else:
             T[on] = s.params["preview"]
     return t, T

@@ -63,6 +63,12 @@ class Setting:
     method: str
     params: dict
 
+    def on(self, task):
+        """``task`` with this setting's values as its own [method.NAME] table: every parameter of
+        the record, not only those simulate() has keywords for."""
+        own = {**task.method.get(self.method, {}), **self.params}
+        return dataclasses.replace(task, method={**task.method, self.method: own})
+
 
 def _base_task(robot: str):
     from labkit.ch3 import tasks as TT
@@ -148,10 +154,7 @@ def run_one(robot, task, s: Setting, impl: str = "solutions", keep: Optional[dic
     from labkit.ch3.loop import simulate
     from labkit.ch3.metrics import norms, peak_ratio, task_error
 
-    # the setting's values as the task's own [method.NAME] table: every parameter of the record,
-    # not only those simulate() has keywords for
-    own = {**task.method.get(s.method, {}), **s.params}
-    task = dataclasses.replace(task, method={**task.method, s.method: own})
+    task = s.on(task)
     extra = {"rollout_start": keep} if s.method == ROLLOUT else {}
     try:
         run = simulate(robot, task, s.method, impl=impl, plant="model", compiled=True, **extra)  # built once

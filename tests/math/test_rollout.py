@@ -17,9 +17,7 @@ from labkit.study import preview as P
 
 
 def _alone(robot, task, s, **kw):
-    own = {**task.method.get(s.method, {}), **s.params}
-    t = dataclasses.replace(task, method={**task.method, s.method: own})
-    return simulate(robot, t, s.method, plant="model", compiled=True, **kw)
+    return simulate(robot, s.on(task), s.method, plant="model", compiled=True, **kw)
 
 
 def _rollout(robot, task, params=None, **kw):
