@@ -57,8 +57,12 @@ def peak_ratio(t, tau) -> float:
     """max ‖τ‖ over the second half of the motion / max ‖τ‖ over the first half: well above 1
     when the torque peaks near the end (MTN on the long 3R path, Fig. 3.3), about 1 for a motion
     symmetric in time (Fig. 3.2)."""
+    return norm_peak_ratio(t, norms(tau))
+
+
+def norm_peak_ratio(t, tn) -> float:
+    """:func:`peak_ratio` of the torque norms ``tn`` = ‖τ(t_k)‖ themselves."""
     t = np.asarray(t, float)
-    tn = norms(tau)
     half = t <= t[0] + 0.5 * (t[-1] - t[0])
     first = float(tn[half].max())
     return float(tn[~half].max()) / first if first > 0 else float("inf")

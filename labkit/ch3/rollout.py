@@ -43,15 +43,11 @@ from typing import Optional
 
 import numpy as np
 
+from labkit.ch3.metrics import norm_peak_ratio, norms
 from labkit.errors import DivergenceError, InputError, SingularityError
 
 #: the study's late-growth threshold (labkit.study.preview.LATE = research.NO_PEAK)
 from labkit.ch3.research import NO_PEAK as LATE
-
-
-def _norms(rows: np.ndarray) -> np.ndarray:
-    """‖τ‖ of each row, one expression for the prefix and the rollouts (so equal rows give equal costs)."""
-    return np.sqrt((rows * rows).sum(axis=1))
 
 
 def base_settings(robot: str, task) -> list:
@@ -166,10 +162,7 @@ class Planner:
         peak = float(tn.max())
         if not self.late:
             return (0, peak)
-        half = self.t <= self.t[0] + 0.5 * (self.t[-1] - self.t[0])
-        first = float(tn[half].max())
-        ratio = float(tn[~half].max()) / first if first > 0 else math.inf
-        return (0, int(ratio > LATE), peak)
+        return (0, int(norm_peak_ratio(self.t, tn) > LATE), peak)
 
     def decide(self, k: int, q, qd) -> None:
         """(A.7) at sample k from the state (q, q̇): π = argmin C over the base policies, the
@@ -194,7 +187,7 @@ class Planner:
                 stable, taus, end = self.simulate_from(p, k, q, qd, bound)
             if stable is None:
                 continue
-            tn = np.concatenate([prefix, _norms(taus)]) if taus.size else prefix.copy()
+            tn = np.concatenate([prefix, norms(taus)]) if taus.size else prefix.copy()
             c = self.cost(stable, tn)
             if best is None or c < best:
                 best, best_p, best_tn = c, p, tn
@@ -210,7 +203,7 @@ class Planner:
 
     def record(self, k: int, tau) -> None:
         """The torque applied at sample k (the prefix of the next decisions)."""
-        self.tn[k] = _norms(np.asarray(tau, float)[None, :])[0]
+        self.tn[k] = norms(tau)[0]
 
     def __call__(self, k: int, q, qd):
         p = self.advance(k, q, qd)
