@@ -71,17 +71,17 @@ WORKERS ?= $(shell nproc)
 # the compiled paths of --impl solutions built (or loaded from their cache) once, before the tests;
 # the two are independent, one a core
 compiled: $(STAMP)
-	@$(BIN)/python -m labkit.ch2.fast & ch2=$$!; $(BIN)/python -m labkit.ch3.compiled; ch3=$$?; \
-	  wait $$ch2 && test $$ch3 = 0
+	@$(BIN)/python -m labkit.ch3.compiled & ch3=$$!; $(BIN)/python -m labkit.ch2.fast; ch2=$$?; \
+	  wait $$ch3 && test $$ch2 = 0
 
-# what the suite needs first, side by side: the Ch. 2 build on one core; the lint, then the Ch. 3 steps
-# on the other (the Ch. 2 build is the longer, so the lint costs no wall time; a lint error still
+# what the suite needs first, side by side: the Ch. 3 steps on one core; the lint, then the Ch. 2 build
+# on the other (the Ch. 3 build is the longer, so the lint costs no wall time; a lint error still
 # shows within seconds, and fails the target once the builds are done)
 prepared: $(STAMP)
-	@$(BIN)/python -m labkit.ch2.fast & ch2=$$!; \
+	@$(BIN)/python -m labkit.ch3.compiled & ch3=$$!; \
 	  echo "$(BIN)/ruff check" && $(BIN)/ruff check && echo "$(BIN)/mypy" && $(BIN)/mypy; lint=$$?; \
-	  $(BIN)/python -m labkit.ch3.compiled; ch3=$$?; \
-	  wait $$ch2 && test $$ch3 = 0 && test $$lint = 0
+	  $(BIN)/python -m labkit.ch2.fast; ch2=$$?; \
+	  wait $$ch3 && test $$ch2 = 0 && test $$lint = 0
 
 test: sysdeps $(STAMP) prepared
 	MPLBACKEND=Agg $(BIN)/python -m pytest -n $(WORKERS) --dist loadfile --no-loadscope-reorder

@@ -230,10 +230,27 @@ def _plain_refcounts() -> None:
     nrtdynmod._labkit_plain = True
 
 
-def as_written(*modules, cache: bool = True) -> dict[str, types.SimpleNamespace]:
+def _at_level(compile_, level: int):
+    """``compile_`` (a dispatcher's) with LLVM's optimisation passes at ``level`` instead of
+    numba's (``NUMBA_OPT``, 3); the callees it compiles with it get the same level."""
+    def compile_at(sig):
+        from numba.core import config
+
+        old = config.OPT
+        config.OPT = config._OptLevel(level)
+        try:
+            return compile_(sig)
+        finally:
+            config.OPT = old
+
+    return compile_at
+
+
+def as_written(*modules, cache: bool = True, opt: int | None = None) -> dict[str, types.SimpleNamespace]:
     """Every function defined in ``modules``, compiled by numba as written, by module short name:
     ``as_written(ex01, ex03)["ex03_wpv"].q_gamma``. Compilation happens at a function's first call
-    (or is loaded from the cache). Raises RuntimeError when :data:`AVAILABLE` is False."""
+    (or is loaded from the cache). ``opt``: the LLVM optimisation level of their compilation (None:
+    numba's). Raises RuntimeError when :data:`AVAILABLE` is False."""
     if not AVAILABLE:
         raise RuntimeError(WHY_NOT)
     _install_small_matmul()
@@ -265,6 +282,8 @@ def as_written(*modules, cache: bool = True) -> dict[str, types.SimpleNamespace]
                 d = _numba.njit(g)  # holding the GIL: see _plain_refcounts
                 if Cache is not None:
                     d._cache = Cache(d.py_func)
+                if opt is not None:
+                    d.compile = _at_level(d.compile, opt)
                 compiled[f] = d
     for ns in spaces.values():  # names imported from a sibling module point at its compiled version
         for name, v in list(ns.items()):

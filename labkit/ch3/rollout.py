@@ -37,7 +37,6 @@ stopped early (exact: the cost is a running maximum).
 """
 from __future__ import annotations
 
-import dataclasses
 import math
 from typing import Optional
 
@@ -56,22 +55,6 @@ def base_settings(robot: str, task) -> list:
     from labkit.study.preview import settings
 
     return settings(robot, damping=float(task.method_params("mbpd").get("damping", 10.0)))
-
-
-@dataclasses.dataclass
-class Trajectory:
-    """One motion from sample 0: the state at each sample where known, the torque norms, and
-    whether it ran to the end (``stable``); ``policy`` per sample (index into Π)."""
-
-    q: np.ndarray
-    qd: np.ndarray
-    tau: np.ndarray
-    qdd: np.ndarray
-    x: np.ndarray
-    xd: np.ndarray
-    policy: np.ndarray
-    stable: bool
-    end: int  # last valid sample
 
 
 class Planner:

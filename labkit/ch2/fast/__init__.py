@@ -69,7 +69,10 @@ def compiled() -> types.SimpleNamespace:
         from labkit.ch2.fast import chain, rk4
         from labkit.solutions import ex01_pinv, ex02_pgv, ex03_wpv, ex04_acc
 
-        _COMPILED = types.SimpleNamespace(**jit.as_written(ex01_pinv, ex02_pgv, ex03_wpv, ex04_acc, chain, rk4))
+        # LLVM at -O1: these functions are LAPACK calls and loops over 2- to 7-element arrays, which
+        # -O3's passes do not make faster (labkit bench --only fast); they took most of the compilation
+        _COMPILED = types.SimpleNamespace(**jit.as_written(ex01_pinv, ex02_pgv, ex03_wpv, ex04_acc, chain, rk4,
+                                                           opt=1))
     return _COMPILED
 
 
