@@ -22,6 +22,7 @@ import hashlib
 import html as _html
 import json
 import math
+import re
 from pathlib import Path
 from typing import Optional
 
@@ -143,214 +144,14 @@ def write_html(path, robot, t, q, *, path_xyz=None, caption: str = "", ref_q=Non
     return outputs.write_text(path, page)
 
 
-def _script_text(s: str) -> str:
-    """Text safe inside a <script> element (no closing tag can appear in it)."""
-    return s.replace("</", "<\\/")
-
-
 def build_page(data: dict) -> str:
+    """The page (``static/replay.html``: the viewer's HTML, CSS and script) with three.js, its
+    OrbitControls and the data inlined; JSON cannot close the <script> element it sits in."""
     three = vendored(f"three-{THREE_VERSION}.module.min.js")
     orbit = vendored(f"OrbitControls-{THREE_VERSION}.js")
     if "</script" in three.lower() or "</script" in orbit.lower():
         raise InputError("a vendored script contains '</script': it cannot be inlined")
-    title = _html.escape(data.get("caption") or f"labkit replay: {data['robot']}")
-    return _PAGE.format(title=title, three=three, orbit=orbit, version=THREE_VERSION,
-                        data=_script_text(json.dumps(data, separators=(",", ":"))),
-                        app=_APP, css=_CSS)
-
-
-_CSS = """
-html, body { margin: 0; height: 100%; font: 14px/1.35 system-ui, sans-serif; background: #fff; }
-#view { position: absolute; inset: 0 0 64px 0; }
-#bar { position: absolute; left: 0; right: 0; bottom: 0; height: 64px; display: flex; gap: 10px;
-       align-items: center; padding: 0 12px; background: #f4f4f4; border-top: 1px solid #ddd; }
-#time { flex: 1; }
-#label { min-width: 170px; font-variant-numeric: tabular-nums; }
-#caption { position: absolute; left: 10px; top: 8px; right: 10px; pointer-events: none; }
-#caption h1 { font-size: 15px; margin: 0 0 4px; font-weight: 600; }
-#caption table { font-size: 12px; border-collapse: collapse; background: rgba(255,255,255,.75); }
-#caption td { padding: 0 8px 0 0; }
-#help { position: absolute; right: 10px; bottom: 72px; font-size: 12px; color: #555; }
-#nogl { position: absolute; top: 40%; width: 100%; text-align: center; display: none; }
-"""
-
-_PAGE = """<!DOCTYPE html>
-<html lang="en">
-<head>
-<meta charset="utf-8">
-<meta name="viewport" content="width=device-width, initial-scale=1">
-<title>{title}</title>
-<style>{css}</style>
-</head>
-<body>
-<div id="view"></div>
-<div id="caption"><h1>{title}</h1><table id="info"></table></div>
-<div id="help">drag: orbit · scroll: zoom · right-drag: pan · space: play/pause</div>
-<div id="nogl">This replay needs WebGL, which this browser does not offer.</div>
-<script>
-// errors of the page itself are kept on the document (and so seen by a headless check)
-window.labkitErrors = [];
-const keep = m => {{ window.labkitErrors.push(String(m)); document.documentElement.dataset.labkitErrors = window.labkitErrors.join(" | "); }};
-window.addEventListener("error", e => keep(e.message));
-window.addEventListener("unhandledrejection", e => keep(e.reason));
-const consoleError = console.error; console.error = (...a) => {{ keep(a.join(" ")); consoleError(...a); }};
-</script>
-<div id="bar">
-  <button id="play" type="button">▶ play</button>
-  <input id="time" type="range" min="0" max="0" step="1" value="0" aria-label="time">
-  <span id="label">t = 0.000 s</span>
-  <label>speed <select id="speed"><option>0.1</option><option>0.25</option><option selected>0.5</option>
-  <option>1</option><option>2</option></select></label>
-</div>
-<!-- three.js {version} (MIT licence, https://threejs.org), inlined so the page works offline -->
-<script type="text/plain" id="three-src">{three}</script>
-<script type="text/plain" id="orbit-src">{orbit}</script>
-<script type="application/json" id="labkit-data">{data}</script>
-<script type="module">{app}</script>
-</body>
-</html>
-"""
-
-_APP = r"""
-const src = id => document.getElementById(id).textContent;
-const blobURL = text => URL.createObjectURL(new Blob([text], {type: "text/javascript"}));
-const threeURL = blobURL(src("three-src"));
-const THREE = await import(threeURL);
-const {OrbitControls} = await import(blobURL(src("orbit-src").replace(/from\s+['"]three['"]/g, `from "${threeURL}"`)));
-const D = JSON.parse(src("labkit-data"));
-
-const info = document.getElementById("info");
-for (const [k, v] of Object.entries(D.info || {})) {
-  const tr = info.insertRow(); tr.insertCell().textContent = k;
-  tr.insertCell().textContent = typeof v === "number" ? (Math.abs(v) < 1e-2 && v !== 0 ? v.toExponential(3) : v.toPrecision(4)) : v;
-}
-
-const view = document.getElementById("view");
-let renderer;
-try {
-  renderer = new THREE.WebGLRenderer({antialias: true});
-} catch (e) {
-  document.getElementById("nogl").style.display = "block";
-  document.body.dataset.labkitReady = "no-webgl";
-  throw new Error("labkit replay: no WebGL (" + e.message + ")");
-}
-renderer.setPixelRatio(window.devicePixelRatio || 1);
-view.appendChild(renderer.domElement);
-const scene = new THREE.Scene();
-scene.background = new THREE.Color(0xffffff);
-scene.add(new THREE.HemisphereLight(0xffffff, 0x666677, 1.6));
-const sun = new THREE.DirectionalLight(0xffffff, 1.6); sun.position.set(2, 3, 6); scene.add(sun);
-
-const R = D.reach || 1;
-const grid = new THREE.GridHelper(2.4 * R, 12, 0x999999, 0xcccccc);
-grid.rotation.x = Math.PI / 2; grid.position.z = D.floor_z; scene.add(grid);
-const axes = new THREE.AxesHelper(0.2 * R); axes.position.z = D.floor_z + 1e-3; scene.add(axes);
-if (D.pedestal) {  // the column between the floor and an arm whose base frame is above its mount
-  const h = D.pedestal.top - D.floor_z;
-  const ped = new THREE.Mesh(new THREE.CylinderGeometry(D.pedestal.radius, D.pedestal.radius, h, 32),
-                             new THREE.MeshStandardMaterial({color: 0x8c8c94}));
-  ped.rotation.x = Math.PI / 2; ped.position.z = D.floor_z + h / 2; scene.add(ped);
-}
-
-function shape(v, ghost) {
-  let g;
-  if (v.kind === "sphere") g = new THREE.SphereGeometry(v.radius, 24, 16);
-  else if (v.kind === "box") g = new THREE.BoxGeometry(...v.size);
-  else if (v.kind === "capsule") g = new THREE.CapsuleGeometry(v.radius, v.length, 8, 16);
-  else g = new THREE.CylinderGeometry(v.radius, v.radius, v.length, 24);
-  const c = new THREE.Color(v.rgba[0], v.rgba[1], v.rgba[2]);
-  const mat = ghost ? new THREE.MeshStandardMaterial({color: 0x7f9fbf, transparent: true, opacity: 0.25, depthWrite: false})
-                    : new THREE.MeshStandardMaterial({color: c, roughness: 0.6, metalness: 0.1});
-  const mesh = new THREE.Mesh(g, mat);
-  // three's cylinders and capsules run along y, the URDF's along z
-  if (v.kind === "cylinder" || v.kind === "capsule") mesh.quaternion.setFromAxisAngle(new THREE.Vector3(1, 0, 0), Math.PI / 2);
-  const inLink = new THREE.Group();
-  inLink.position.set(...v.pos); inLink.quaternion.set(...v.quat); inLink.add(mesh);
-  return inLink;
-}
-
-function arm(ghost) {
-  const groups = {};
-  for (const k of D.links) { groups[k] = new THREE.Group(); scene.add(groups[k]); }
-  for (const v of D.visuals) groups[v.link].add(shape(v, ghost));
-  return groups;
-}
-const real = arm(false);
-const ghost = D.ghost ? arm(true) : null;
-
-function line(points, color, width) {
-  const g = new THREE.BufferGeometry().setFromPoints(points.map(p => new THREE.Vector3(...p)));
-  return new THREE.Line(g, new THREE.LineBasicMaterial({color, linewidth: width}));
-}
-if (D.path) scene.add(line(D.path, 0x333333, 1));
-const trace = line(D.trace, 0xd62728, 2); scene.add(trace);
-const tip = new THREE.Mesh(new THREE.SphereGeometry(0.012 * R, 12, 8), new THREE.MeshBasicMaterial({color: 0xd62728}));
-scene.add(tip);
-
-function pose(groups, frame) {
-  D.links.forEach((k, i) => {
-    const o = 7 * i;
-    groups[k].position.set(frame[o], frame[o + 1], frame[o + 2]);
-    groups[k].quaternion.set(frame[o + 3], frame[o + 4], frame[o + 5], frame[o + 6]);
-  });
-}
-
-// the camera frames every pose of the run
-const box = new THREE.Box3();
-for (const p of D.trace) box.expandByPoint(new THREE.Vector3(...p));
-box.expandByPoint(new THREE.Vector3(0, 0, D.floor_z));
-const centre = box.getCenter(new THREE.Vector3());
-const radius = Math.max(box.getSize(new THREE.Vector3()).length() / 2, 0.3 * R);
-const camera = new THREE.PerspectiveCamera(40, 1, 0.01 * radius, 100 * radius);
-camera.up.set(0, 0, 1);
-if (D.planar) camera.position.set(centre.x, centre.y - 0.05 * radius, centre.z + 4.0 * radius);
-else camera.position.set(centre.x + 2.6 * radius, centre.y - 2.0 * radius, centre.z + 1.7 * radius);
-const controls = new OrbitControls(camera, renderer.domElement);
-controls.target.copy(centre); controls.enableDamping = true; controls.update();
-
-const slider = document.getElementById("time"), label = document.getElementById("label");
-const playBtn = document.getElementById("play"), speedSel = document.getElementById("speed");
-const N = D.t.length; slider.max = String(N - 1);
-let k = 0, playing = false, simT = 0, last = null;
-function show(i) {
-  k = Math.max(0, Math.min(N - 1, i));
-  pose(real, D.frames[k]);
-  if (ghost) pose(ghost, D.ghost[k]);
-  trace.geometry.setDrawRange(0, k + 1);
-  tip.position.set(...D.trace[k]);
-  slider.value = String(k);
-  label.textContent = `t = ${D.t[k].toFixed(3)} s of ${D.t[N - 1].toFixed(3)} s`;
-}
-slider.addEventListener("input", () => { playing = false; playBtn.textContent = "▶ play"; show(+slider.value); simT = D.t[k]; });
-function toggle() {
-  playing = !playing; playBtn.textContent = playing ? "❚❚ pause" : "▶ play";
-  if (playing && k >= N - 1) { simT = 0; show(0); }
-  last = null;
-}
-playBtn.addEventListener("click", toggle);
-window.addEventListener("keydown", e => { if (e.code === "Space") { e.preventDefault(); toggle(); } });
-
-function resize() {
-  const w = view.clientWidth || 640, h = view.clientHeight || 480;
-  renderer.setSize(w, h, false); renderer.domElement.style.width = "100%"; renderer.domElement.style.height = "100%";
-  camera.aspect = w / h; camera.updateProjectionMatrix();
-}
-window.addEventListener("resize", resize); resize();
-
-function frame(now) {
-  if (playing) {
-    if (last !== null) simT += (now - last) / 1000 * parseFloat(speedSel.value);
-    last = now;
-    let i = k; while (i < N - 1 && D.t[i + 1] <= simT) i++;
-    show(i);
-    if (k >= N - 1) { playing = false; playBtn.textContent = "▶ play"; }
-  }
-  controls.update();
-  renderer.render(scene, camera);
-  requestAnimationFrame(frame);
-}
-show(0);
-renderer.render(scene, camera);
-document.body.dataset.labkitReady = `frames:${N}`;
-requestAnimationFrame(frame);
-"""
+    fill = {"title": _html.escape(data.get("caption") or f"labkit replay: {data['robot']}"), "three": three,
+            "orbit": orbit, "version": THREE_VERSION,
+            "data": json.dumps(data, separators=(",", ":")).replace("</", "<\\/")}
+    return re.sub(r"@@(\w+)@@", lambda m: fill[m.group(1)], (STATIC / "replay.html").read_text(encoding="utf-8"))
