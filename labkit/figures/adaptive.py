@@ -14,18 +14,10 @@ Example:
 """
 from __future__ import annotations
 
-import os
+import numpy as np
 
-os.environ.setdefault("MPLBACKEND", "Agg")
-
-import matplotlib  # noqa: E402
-
-matplotlib.use("Agg", force=False)
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from labkit.ch3.metrics import norms  # noqa: E402
-from labkit.figures.ch3 import _clip_axis, _label, _save, _suptitle, colour, style  # noqa: E402
+from labkit.ch3.metrics import norms
+from labkit.figures.ch3 import _clip_axis, _label, _save, _suptitle, colour, plt, style  # the Agg backend
 
 
 def chosen_windows(run, task=None, params=None):
@@ -156,6 +148,3 @@ def save_adaptive_window(runs, adaptive, path, windows=None, title: str = "A-MBP
                          rollout=None):
     """The figure of :func:`adaptive_window_figure` as a PNG (through labkit.outputs)."""
     return _save(adaptive_window_figure(runs, adaptive, windows, title, rollout), path)
-
-
-__all__ = ["adaptive_window_figure", "chosen_windows", "rollout_windows", "save_adaptive_window", "standard_runs"]

@@ -75,6 +75,3 @@ def save_profiles(cmp, path) -> Path:
     # below the axes: inside, the legend covered the profiles wherever it was put
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2, fontsize=8, frameon=False)
     return _save(fig, path)
-
-
-__all__ = ["save_strobes", "save_profiles"]

@@ -30,12 +30,8 @@ def label(ex) -> str:
     return f"{labels.title(ex.plan.method_record, ex.plan.params)} on {ex.robot.name} '{ex.plan.task}'\n" + "\n".join(lines)
 
 
-def _suptitle(fig, title: str, fontsize: float = 11.0):
-    """A figure title wrapped to the figure's width: a long one would otherwise widen the saved
-    PNG (tight bounding box) and leave the axes narrow in its middle. Line breaks already in it
-    (:func:`label`'s) are kept; only a line too long for the figure is broken."""
-    fig.suptitle(wrap_title(title, 0.95 * fig.get_figwidth(), fontsize),
-                 fontsize=fontsize)
+def _suptitle(fig, title: str, fontsize: float = 11.0):  # wrapped: a wider one would squeeze the axes
+    fig.suptitle(wrap_title(title, 0.95 * fig.get_figwidth(), fontsize), fontsize=fontsize)
 
 
 def _legend_right(ax):

@@ -173,6 +173,3 @@ def save_tune_figure(res, path) -> Path:
     set_title(ax, f"tune {p.record.label} on {p.robot}, task '{p.task or 'path'}': {res.plans} of {res.budget} "
                   f"plans, {best} (values above 3× the best are off the axes)")
     return _save(fig, path)
-
-
-__all__ = ["line", "heatmap", "save_sweep_figure", "save_tune_figure"]

@@ -130,10 +130,6 @@ def _params_text(row: dict) -> str:
     return ", ".join(f"{k}={v:g}" for k, v in params.items() if _number(v) and not k.endswith("_thesis"))
 
 
-def _gap(p) -> float:
-    return math.inf if p["ratio"] is None else abs(math.log(p["ratio"])) if p["ratio"] > 0 else math.inf
-
-
 def verdict(result: dict, error: str | None = None) -> dict:
     """The scenario's status, the reason, and the pair the summary shows (every pair reproduced:
     the first; otherwise the one farthest from the thesis)."""
@@ -155,7 +151,9 @@ def verdict(result: dict, error: str | None = None) -> dict:
         return {"status": NOT_COMPARABLE, "reason": reason, "headline": None, "within": 0, "compared": 0}
     calib = [p for p in ps if p["role"] == CALIBRATION]
     ps = [p for p in ps if p["role"] != CALIBRATION]  # a fit's own target tests nothing
-    fit = calibration_text(calib)
+    # 'calibrated on PGV tf, residual +0.2 %': what the setup was fitted on, and how close it came
+    fit = "calibrated on " + "; ".join(f"{p['label']}, residual " + (
+        "failed" if p["ratio"] is None else f"{100 * (p['ratio'] - 1):+.1f} %") for p in calib) if calib else ""
     if not ps:
         return {"status": NOT_COMPARABLE, "reason": f"nothing held out: every number was a calibration "
                 f"target ({fit})", "headline": calib[0], "within": 0, "compared": 0, "calibration": calib}
@@ -192,7 +190,7 @@ def verdict(result: dict, error: str | None = None) -> dict:
         off = [p for p in ps if not p["within"]]
         failed = sum(p["ratio"] is None for p in ps)
         ran = [p for p in off if p["ratio"] is not None]  # the farthest of those that differ, a failed run if all did
-        head = max(ran, key=_gap) if ran else off[0]
+        head = max(ran, key=lambda p: abs(math.log(p["ratio"])) if p["ratio"] > 0 else math.inf) if ran else off[0]
         gap = "our run failed" if head["ratio"] is None else f"{head['ratio']:.3g}×"
         why = "; ".join(f"{c} ({n})" for c, n in causes.items())
         reason = (f"{numbers} within {TOLERANCE:.0%} of the thesis'" + beside
@@ -201,16 +199,6 @@ def verdict(result: dict, error: str | None = None) -> dict:
         status = DIFFERS
     return {"status": status, "reason": reason, "headline": head, "within": len(within), "compared": len(ps),
             "causes": causes, "calibration": calib}
-
-
-def calibration_text(calib: list[dict]) -> str:
-    """'calibrated on PGV tf, residual +0.2 %': the pairs a reconstructed setup was fitted on and
-    how close the fit came (signed, ours vs the thesis')."""
-    if not calib:
-        return ""
-    parts = [f"{p['label']}, residual " + ("failed" if p["ratio"] is None else f"{100 * (p['ratio'] - 1):+.1f} %")
-             for p in calib]
-    return "calibrated on " + "; ".join(parts)
 
 
 def held_out_lines(result: dict) -> list[str]:
@@ -246,25 +234,18 @@ def held_out_lines(result: dict) -> list[str]:
               or ["held out, not within: none"])]
 
 
-def cause_counts(entries) -> dict:
-    """The causes of the differences over several scenarios' verdicts: {cause: pairs}."""
-    out: dict = {}
-    for e in entries:
-        for c, n in (e.get("causes") or {}).items():
-            out[c] = out.get(c, 0) + n
-    return out
-
-
 def summary_line(entries) -> str:
     """'2 reproduced · 3 differ · 1 not comparable; why they differ: our UR10 model (4 numbers)': the
     scenarios by status, then the causes of the differences counted over their numbers."""
     counts: dict = {}
+    causes: dict = {}
     for e in entries:
         counts[e["status"]] = counts.get(e["status"], 0) + 1
-    order = (REPRODUCED, DIFFERS, NOT_COMPARABLE, FAILED)
+        for c, n in (e.get("causes") or {}).items():
+            causes[c] = causes.get(c, 0) + n
     words = {DIFFERS: "differ"}
-    head = " · ".join(f"{counts[s]} {words.get(s, s)}" for s in order if counts.get(s))
-    causes = cause_counts(entries)
+    head = " · ".join(f"{counts[s]} {words.get(s, s)}" for s in (REPRODUCED, DIFFERS, NOT_COMPARABLE, FAILED)
+                      if counts.get(s))
     if causes:
         head += "; why they differ: " + ", ".join(
             f"{c} ({n} number{'s' if n > 1 else ''})" for c, n in sorted(causes.items(), key=lambda kv: -kv[1]))

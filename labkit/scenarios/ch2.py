@@ -59,19 +59,6 @@ def _sweep_causes(method: str, name: str, values, **kw) -> tuple[list, list]:
     return tfs, why
 
 
-def _best(method: str, name: str, values, **kw):
-    """The value of ``name`` with the shortest t_f, and that t_f ((None, None): every plan failed)."""
-    tfs, _ = _sweep_causes(method, name, values, **kw)
-    tf, v = min(((t, v) for t, v in zip(tfs, values) if t is not None), default=(None, None))
-    return v, tf
-
-
-def _grid(m, name: str, step: float) -> np.ndarray:
-    """The values a search over parameter ``name`` of ``m`` explores (its ``sweep`` range)."""
-    lo, hi = m.param_spec(name)["sweep"]
-    return np.round(np.arange(lo, hi + 0.01, step), 3)
-
-
 def _row(method, params, tf, thesis_tf, note):
     return {"method": method, "params": params, "tf": tf, "thesis_tf": thesis_tf,
             "diff_%": None if (tf is None or thesis_tf is None) else 100.0 * (tf - thesis_tf) / thesis_tf,
@@ -139,8 +126,10 @@ def table_2_1(full: bool = True, out: Optional[Path] = None) -> dict:
         if "gamma" in m.param_names() and m.name in by_method:
             # the best γ under the matrix reading, the others at the thesis' values
             base = {k: v for k, v in by_method[m.name][-1]["params"].items() if k != "gamma"}
-            gam = _grid(m, "gamma", 0.1 if full else 0.5)
-            g_best, tf_best = _best(m.name, "gamma", gam, gamma_mode="matrix", **base, **st)
+            lo, hi = m.param_spec("gamma")["sweep"]  # the record's search range
+            gam = np.round(np.arange(lo, hi + 0.01, 0.1 if full else 0.5), 3)
+            tfs, _ = _sweep_causes(m.name, "gamma", gam, gamma_mode="matrix", **base, **st)
+            tf_best, g_best = min(((t, v) for t, v in zip(tfs, gam) if t is not None), default=(None, None))
             rows.append(_row(m.label, {**base, "gamma": g_best, "gamma_mode": "matrix",
                                        "searched": f"{gam[0]:g}..{gam[-1]:g} step {gam[1] - gam[0]:g}"},
                              tf_best, by_method[m.name][-1]["tf"], "best γ on the grid under the matrix reading"))

@@ -15,9 +15,7 @@ from typing import Optional
 
 import numpy as np
 
-from labkit import methods, outputs
-
-from labkit import thesis
+from labkit import methods, outputs, thesis
 from labkit.errors import LabkitError, Message
 from labkit.scenarios import scenario, steps, tuned_variant
 
@@ -26,13 +24,6 @@ def _methods() -> list:
     order = list(thesis.TABLE_2_3["tasks"]["Task 1"]["params"])
     ms = methods.of_chapter(2)
     return sorted(ms, key=lambda m: (order.index(m.name) if m.name in order else len(order), m.order))
-
-
-def _settings(full: bool) -> dict:
-    # quick: a coarse collocation grid and a coarser s sample / TOPP grid, for tests
-    if full:
-        return {"N": 100, "scheme": "trapezoidal", "ds": 0.001, "grid": 1000}
-    return {"N": 20, "scheme": "trapezoidal", "ds": 0.002, "grid": 300}
 
 
 def _two_step(robot, path, q0, method, params, cfg):
@@ -136,8 +127,10 @@ def _row(robot, name, q0, cfg, thesis_tf, params, xf=None, qf=None, notes=None):
 def table_2_3(full: bool = True, out: Optional[Path] = None) -> dict:
     from labkit.model.robot import load
 
+    from labkit.study.compare import SETTINGS
+
     robot = load("planar3r")
-    cfg = _settings(full)
+    cfg = dict(SETTINGS["full" if full else "quick"])
     notes: list[str] = []
     rows = []
     results = {}

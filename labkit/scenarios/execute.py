@@ -13,15 +13,11 @@ import numpy as np
 
 from labkit import thesis
 from labkit.scenarios import scenario, steps
+from labkit.scenarios.ch2 import _settings  # quick: t_f moves by well under a percent on the LWR line
 
 #: what the scenarios execute with (see the module docstring)
 CONTROLLER = "pd"
 MISMATCH = "default"
-
-
-def _settings(full: bool) -> dict:
-    # quick: Δs 2x and 40 % of the thesis' grid: t_f moves by well under a percent on the LWR line
-    return {"ds": 0.001, "grid": 1000} if full else {"ds": 0.002, "grid": 400}
 
 
 def _plan(task: str, method: str, tau: float, st: dict):

@@ -1,17 +1,9 @@
-"""The plants a controller drives, one class each, named in :data:`labkit.sim.PLANTS` (``--plant``):
-
-:class:`PyBulletPlant` (``pybullet``, with the settings of ``notes/simulation-pitfalls.md``,
-section A, that make it a faithful rigid-body plant), :class:`ModelPlant` (``model``, the same
-semi-implicit Euler step with Pinocchio), :class:`ZOHPlant` (``zoh``, RK4 sub-steps under the held
-torque) and :class:`KinematicPlant` (``kinematic``, no dynamics); each class says what it integrates.
-
-All four take ``step(tau, qdd=None)``: the torque held over one sample, and the acceleration the
-controller meant by it (used by the kinematic plant only).
-
-:class:`Mismatch` is what the plant has and the controller's model has not (``labkit execute``): a
-payload on the task link, viscous friction, a torque delay; both plants apply it alike.
-``tau_limit`` saturates the actuators (clipped commands counted in :attr:`clipped_steps`).
-Pictures are in :mod:`labkit.sim.render`.
+"""The plants of :data:`labkit.sim.PLANTS` (``--plant``), one class each, every class saying what it
+integrates; :class:`PyBulletPlant` has the settings of ``notes/simulation-pitfalls.md`` (section A)
+that make it a faithful rigid-body plant. ``step(tau, qdd=None)`` holds the torque over one sample;
+``qdd``, the acceleration the controller meant, is for the kinematic plant. :class:`Mismatch` is
+what the plant has and the controller's model has not; ``tau_limit`` saturates the actuators
+(clipped commands counted in :attr:`clipped_steps`).
 
 Example:
     >>> from labkit.sim.plant import make_plant
@@ -149,16 +141,6 @@ def payload_inertia(mass: float) -> np.ndarray:
     return np.full(3, 0.4 * mass * PAYLOAD_RADIUS ** 2)
 
 
-def _check_dt(dt) -> float:
-    try:
-        dt = float(dt)
-    except (TypeError, ValueError):
-        raise InputError(f"dt must be a positive number of seconds, got {dt!r}") from None
-    if not (math.isfinite(dt) and dt > 0):
-        raise InputError(f"dt must be a positive number of seconds (e.g. 1e-3), got {dt}")
-    return dt
-
-
 class _PlantBase:
     """What both plants share: time, the robot, input checks, playback."""
 
@@ -167,23 +149,24 @@ class _PlantBase:
     def __init__(self, robot: Union[str, Robot], dt: float = 1e-3, mismatch: Optional[Mismatch] = None,
                  tau_limit=None, substeps: int = 1):
         self.robot = load(robot) if isinstance(robot, str) else robot
-        self.dt = _check_dt(dt)
+        try:
+            self.dt = float(dt)
+        except (TypeError, ValueError):
+            raise InputError(f"dt must be a positive number of seconds, got {dt!r}") from None
+        if not (math.isfinite(self.dt) and self.dt > 0):
+            raise InputError(f"dt must be a positive number of seconds (e.g. 1e-3), got {dt}")
         self.t = 0.0
         if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or not 1 <= substeps <= 100:
             raise InputError(name="substeps", value=substeps, expected="a whole number in [1, 100]")
         self.substeps = int(substeps)
         self.mismatch = mismatch or Mismatch()
-        self.tau_limit = None if tau_limit is None else self._check_limit(tau_limit)
-        self._delay: deque = deque()
+        self.tau_limit = None
+        if tau_limit is not None:
+            a = np.asarray(tau_limit, float).reshape(-1)
+            self.tau_limit = np.full(self.robot.dof, a[0]) if a.size == 1 else a
+            if self.tau_limit.size != self.robot.dof or not np.all(self.tau_limit > 0):
+                raise InputError(f"tau_limit must be {self.robot.dof} positive numbers (N·m), got {tau_limit!r}")
         self._reset_actuators(self.robot.home)
-
-    def _check_limit(self, lim) -> np.ndarray:
-        a = np.asarray(lim, float).reshape(-1)
-        if a.size == 1:
-            a = np.full(self.robot.dof, float(a[0]))
-        if a.size != self.robot.dof or not np.all(a > 0):
-            raise InputError(f"tau_limit must be {self.robot.dof} positive numbers (N·m), got {lim!r}")
-        return a
 
     # -- actuators: saturation and delay ---------------------------------------------------------
     def _reset_actuators(self, q) -> None:
@@ -217,7 +200,6 @@ class _PlantBase:
         """Whether commands pass through saturation or a delay (else they act as given)."""
         return self.tau_limit is not None or self.mismatch.torque_delay > 0
 
-    # -- context manager ------------------------------------------------------------------------
     def __enter__(self):
         return self
 
@@ -228,7 +210,6 @@ class _PlantBase:
     def close(self) -> None:  # pragma: no cover - overridden where there is something to free
         pass
 
-    # -- checks ---------------------------------------------------------------------------------
     def _check_tau(self, tau) -> np.ndarray:
         r = self.robot
         try:
@@ -260,32 +241,24 @@ class _PinocchioPlant(_PlantBase):
     model with the payload, reset and state; a subclass says in :meth:`_advance` how it carries
     (q_k, q̇_k) to t_k+1 under the torque held over the sample."""
 
-    #: sub-steps per sample when none are asked for
-    default_substeps = 1
-
     def __init__(self, robot: Union[str, Robot], dt: float = 1e-3, mismatch: Optional[Mismatch] = None,
                  tau_limit=None, substeps: Optional[int] = None):
-        super().__init__(robot, dt, mismatch, tau_limit, self._substeps(dt) if substeps is None else substeps)
-        self._q = self.robot.home.copy()
-        self._qd = np.zeros(self.robot.dof)
-        self._model, self._data = self._plant_model()
-        self._c = float(self.mismatch.friction)
-
-    def _substeps(self, dt: float) -> int:
-        return self.default_substeps
-
-    def _plant_model(self):
-        """The robot's Pinocchio model, with the payload appended to the task frame's joint."""
         import pinocchio as pin
 
+        super().__init__(robot, dt, mismatch, tau_limit, self._substeps(dt) if substeps is None else substeps)
         r, m = self.robot, self.mismatch.payload
-        if not m:
-            return r.model, r.model.createData()
-        model = pin.Model(r.model)
-        fr = model.frames[r.frame_id]
-        model.appendBodyToJoint(fr.parentJoint, pin.Inertia(m, np.zeros(3), np.diag(payload_inertia(m))),
-                                fr.placement)
-        return model, model.createData()
+        self._q, self._qd = r.home.copy(), np.zeros(r.dof)
+        self._model = r.model
+        if m:  # the payload appended to the task frame's joint
+            self._model = pin.Model(r.model)
+            fr = self._model.frames[r.frame_id]
+            self._model.appendBodyToJoint(fr.parentJoint, pin.Inertia(m, np.zeros(3), np.diag(payload_inertia(m))),
+                                          fr.placement)
+        self._data = self._model.createData()
+        self._c = float(self.mismatch.friction)
+
+    def _substeps(self, dt: float) -> int:  # sub-steps per sample when none are asked for
+        return 1
 
     def reset(self, q, qd=None) -> None:
         r = self.robot
@@ -480,7 +453,6 @@ class PyBulletPlant(_PlantBase):
         self._want_floor = floor  # built at the first picture: simulation-only plants skip its cost
         self.reset(r.home)
 
-    # -- set-up ---------------------------------------------------------------------------------
     def _link_index(self, link: str) -> int:
         """PyBullet's index of the link named ``link`` (the child link of joint index j is j)."""
         cid = self.cid
@@ -524,7 +496,6 @@ class PyBulletPlant(_PlantBase):
             p.setJointMotorControl2(b, j, p.VELOCITY_CONTROL, targetVelocity=0.0, force=1e12,
                                     physicsClientId=cid)
 
-    # -- simulation -----------------------------------------------------------------------------
     def reset(self, q, qd=None) -> None:
         """Put the arm at q (active joints) with velocity qd (default 0); time restarts at 0."""
         r = self.robot
@@ -570,9 +541,8 @@ class PyBulletPlant(_PlantBase):
 
     def state(self):
         """(q, q̇) of the active joints (new arrays on every call)."""
-        last = getattr(self, "_last", None)
-        if last is not None:  # read right after the last step; nothing has moved the arm since
-            return last[0].copy(), last[1].copy()
+        if self._last is not None:  # read right after the last step; nothing has moved the arm since
+            return self._last[0].copy(), self._last[1].copy()
         return self._read(self.joints)
 
     def frozen_state(self):
@@ -594,7 +564,7 @@ class PyBulletPlant(_PlantBase):
     def __del__(self):
         self.close()
 
-    # -- model queries from PyBullet's side (for cross-checks) ----------------------------------
+    # PyBullet's own model, for cross-checks
     def mass_matrix(self, q) -> np.ndarray:
         """PyBullet's ``calculateMassMatrix`` on the full joint vector, reduced to the active joints."""
         r = self.robot
@@ -614,31 +584,22 @@ class PyBulletPlant(_PlantBase):
                                          full[1].tolist(), physicsClientId=self.cid)
         return np.array(tau)[idx]
 
-    # -- pictures (labkit.sim.render does them) ----------------------------------------------------
+    # pictures: labkit.sim.render's, of this plant's arm
     def default_camera(self, qs=None) -> dict:
-        """:func:`labkit.sim.render.fit_camera` for this plant."""
         from labkit.sim import render
 
         return render.fit_camera(self, qs)
 
     def render(self, q=None, width: int = 640, height: int = 480, camera: Optional[dict] = None,
                shadow: Optional[bool] = None) -> np.ndarray:
-        """:func:`labkit.sim.render.render` of this plant's arm at q."""
         from labkit.sim import render
 
         return render.render(self, q, width, height, camera, shadow)
 
-    def strobe(self, qs: Sequence, width: int = 640, height: int = 480,
-               camera: Optional[dict] = None) -> np.ndarray:
-        """:func:`labkit.sim.render.strobe` of this plant's arm at the configurations ``qs``."""
+    def strobe(self, qs: Sequence, width: int = 640, height: int = 480, camera: Optional[dict] = None) -> np.ndarray:
         from labkit.sim import render
 
         return render.strobe(self, qs, width, height, camera)
-
-    def reach(self) -> float:
-        from labkit.sim import render
-
-        return render.reach(self)
 
 
 #: the class of each plant of :data:`labkit.sim.PLANTS` (the names and what each integrates)

@@ -28,17 +28,11 @@ from labkit import literals, outputs
 from labkit.errors import InputError
 from labkit.sim._bullet import p
 
-#: field of view of every camera [degrees, vertical]
-FOV = 40.0
-#: size limits of a picture [px per side]
-MIN_SIZE, MAX_SIZE = 16, 4096
-#: colours of the overlays (RGB): planned path, executed trace, text
-PATH_RGB = (40, 40, 40)
-TRACE_RGB = (214, 39, 40)
-TEXT_RGB = (20, 20, 20)
+FOV = 40.0  #: field of view of every camera [degrees, vertical]
+MIN_SIZE, MAX_SIZE = 16, 4096  #: size limits of a picture [px per side]
+PATH_RGB, TRACE_RGB, TEXT_RGB = (40, 40, 40), (214, 39, 40), (20, 20, 20)  #: the overlays' colours
 
 
-# -- sizes and the robot's render hints ------------------------------------------------------------
 def check_size(width, height) -> tuple[int, int]:
     """Whole numbers of pixels in [16, 4096], or an InputError saying so."""
     try:
@@ -63,8 +57,7 @@ def parse_size(text: str) -> tuple[int, int]:
     return check_size(literals.whole(parts[0]), literals.whole(parts[1]))
 
 
-def base_radius(robot) -> float:
-    """The visual radius of the arm's base [m] (sizes the floor offset and the camera margin)."""
+def base_radius(robot) -> float:  # the visual radius of the arm's base [m]: floor offset, camera margin
     return float(robot.spec.render.get("base_radius", 0.05))
 
 
@@ -75,7 +68,6 @@ def floor_z(robot) -> float:
     return float(z) if z is not None else -3.0 * base_radius(robot)
 
 
-# -- the scene -------------------------------------------------------------------------------------
 def joint_points(plant) -> np.ndarray:
     """World positions of the base, every joint origin and the task link, at the plant's q."""
     pts = [np.zeros(3)] + [np.array(p.getLinkState(plant.body, j, physicsClientId=plant.cid)[4])
@@ -91,18 +83,6 @@ def reach(plant) -> float:
     return plant._reach
 
 
-def _points_at(plant, qs) -> np.ndarray:
-    """:func:`joint_points` stacked over the configurations ``qs`` (the plant's state is kept)."""
-    if qs is None:
-        return joint_points(plant)
-    with _posed(plant):
-        out = []
-        for q in qs:
-            _set_q(plant, plant.robot.check_q(q))
-            out.append(joint_points(plant))
-    return np.vstack(out)
-
-
 @contextlib.contextmanager
 def _posed(plant):
     """Within this block the joints may be moved for a picture; they are put back at its end."""
@@ -115,7 +95,7 @@ def _posed(plant):
             p.resetJointState(plant.body, j, st[0], st[1], physicsClientId=plant.cid)
 
 
-def _set_q(plant, q) -> None:
+def _set_q(plant, q) -> None:  # the arm posed at q, at rest
     for j, qj in zip(plant.joints, q):
         p.resetJointState(plant.body, j, float(qj), 0.0, physicsClientId=plant.cid)
 
@@ -185,7 +165,6 @@ def _nice_step(x: float) -> float:
     return e
 
 
-# -- cameras ---------------------------------------------------------------------------------------
 def fit_camera(plant, qs=None) -> dict:
     """A camera that fits the arm at the configurations ``qs`` (default: the current one).
 
@@ -194,7 +173,11 @@ def fit_camera(plant, qs=None) -> dict:
     distance that fits every joint, the base and a margin into the picture.
     Returns ``{"eye", "target", "up", "fov"}`` (metres; fov in degrees, vertical).
     """
-    pts = _points_at(plant, qs)
+    if qs is None:
+        pts = joint_points(plant)
+    else:
+        with _posed(plant):
+            pts = np.vstack([_set_q(plant, plant.robot.check_q(q)) or joint_points(plant) for q in qs])
     robot = plant.robot
     if robot.m == 2:
         lo, hi = pts[:, :2].min(0), pts[:, :2].max(0)
@@ -317,7 +300,6 @@ def _matrices(plant, cam: dict, width: int, height: int):
     return view, proj
 
 
-# -- frames ----------------------------------------------------------------------------------------
 @dataclass
 class Frame:
     """One rendered picture and what is needed to draw in its scene."""
@@ -407,25 +389,15 @@ def project(points, view, proj, width: int, height: int, depth=None):
     return np.column_stack([u, v]), visible
 
 
-# -- overlays --------------------------------------------------------------------------------------
 def _font(size: int):
-    """DejaVu Sans (matplotlib ships it; it has the Greek letters and dots of τ_max, q̇), else
-    Pillow's own font."""
+    """DejaVu Sans, which matplotlib ships: it has the Greek letters and dots of τ_max, q̇."""
+    from matplotlib import font_manager
     from PIL import ImageFont
 
-    try:
-        from matplotlib import font_manager
-
-        return ImageFont.truetype(font_manager.findfont("DejaVu Sans", fallback_to_default=True), size)
-    except Exception:  # no matplotlib font or no FreeType: Pillow's own
-        try:
-            return ImageFont.load_default(size=size)
-        except TypeError:
-            return ImageFont.load_default()
+    return ImageFont.truetype(font_manager.findfont("DejaVu Sans"), size)
 
 
-def _blend(rgb, amount: float):
-    """A colour faded towards white (hidden parts of a drawn curve)."""
+def _blend(rgb, amount: float):  # faded towards white: the hidden parts of a curve
     return tuple(int(round(c + (255 - c) * amount)) for c in rgb)
 
 
@@ -452,11 +424,10 @@ def draw_marker(img, frame: Frame, point, rgb, radius_px: int = 4):
     from PIL import ImageDraw
 
     uv, vis = frame.project([point])
-    if not np.isfinite(uv).all():
-        return
-    u, v = uv[0]
-    ImageDraw.Draw(img).ellipse([u - radius_px, v - radius_px, u + radius_px, v + radius_px],
-                                fill=rgb if vis[0] else _blend(rgb, 0.6))
+    (u, v), = uv
+    if np.isfinite(uv).all():
+        ImageDraw.Draw(img).ellipse([u - radius_px, v - radius_px, u + radius_px, v + radius_px],
+                                    fill=rgb if vis[0] else _blend(rgb, 0.6))
 
 
 def draw_text(img, lines: Sequence[str], corner: str = "top", size: Optional[int] = None):
@@ -494,7 +465,6 @@ def draw_text(img, lines: Sequence[str], corner: str = "top", size: Optional[int
     return out
 
 
-# -- animations ------------------------------------------------------------------------------------
 @dataclass
 class Animation:
     """Frames of a run: ``times[k]`` is the simulated time of frame k, ``durations_ms[k]`` how
@@ -506,11 +476,6 @@ class Animation:
     speed: float
     durations_ms: list = field(default_factory=list)
     caption: str = ""
-
-    @property
-    def size(self) -> tuple[int, int]:
-        h, w = self.frames[0].shape[:2]
-        return w, h
 
 
 def frame_times(duration: float, fps: float) -> np.ndarray:
@@ -532,10 +497,8 @@ def frame_times(duration: float, fps: float) -> np.ndarray:
     return np.minimum(np.arange(n + 1) / fps, duration)
 
 
-#: the most frames one animation may have (a 40 s run at 25 fps)
-MAX_FRAMES = 1000
-#: how long a player holds the last frame [ms]
-END_HOLD_MS = 1000
+MAX_FRAMES = 1000  #: the most frames one animation may have (a 40 s run at 25 fps)
+END_HOLD_MS = 1000  #: how long a player holds the last frame [ms]
 
 
 def animate(plant, t, q, *, path_xyz=None, caption: str = "", fps: float = 25.0,
@@ -602,7 +565,6 @@ def _as_xyz(points) -> np.ndarray:
     return pts
 
 
-# -- image files -----------------------------------------------------------------------------------
 def _as_image(img):
     from PIL import Image
 

@@ -30,16 +30,10 @@ from labkit.methods import check_value
 
 #: the run's limit fractions, axes like the method parameters (the τ/q̇ scales of labkit plan, with
 #: its lower end: below MIN_SCALE the MVC underflows, so such a point is refused before the sweep)
-LIMIT_AXES = {
-    "tau_scale": {"lo": MIN_SCALE, "hi": 1.0, "lo_open": False, "hi_open": False, "choices": (),
-                  "help": "fraction of τ_max TOPP imposes", "eq": "(2.4)", "unit": "", "sweep": (0.5, 1.0),
-                  "thesis": True},
-    "qd_scale": {"lo": MIN_SCALE, "hi": 1.0, "lo_open": False, "hi_open": False, "choices": (),
-                 "help": "fraction of q̇_max TOPP imposes", "eq": "(2.7)", "unit": "", "sweep": (0.5, 1.0),
-                 "thesis": True},
-}
-#: significant digits a generated axis value keeps (0.15, not 0.15000000000000002)
-DIGITS = 12
+LIMIT_AXES = {k: {"lo": MIN_SCALE, "hi": 1.0, "lo_open": False, "hi_open": False, "choices": (),
+                  "help": f"fraction of {limit} TOPP imposes", "eq": eq, "unit": "", "sweep": (0.5, 1.0), "thesis": True}
+              for k, limit, eq in (("tau_scale", "τ_max", "(2.4)"), ("qd_scale", "q̇_max", "(2.7)"))}
+DIGITS = 12  #: significant digits a generated axis value keeps (0.15, not 0.15000000000000002)
 
 
 @dataclass(frozen=True)
@@ -246,7 +240,3 @@ def search_dims(method, names: Optional[list] = None) -> list[Dim]:
         raise InputError(f"{method.label} has no parameter to tune", name="params", value=None,
                          expected="a method with parameters")
     return out
-
-
-__all__ = ["Axis", "Dim", "LIMIT_AXES", "axis_names", "spec_for", "parse_axis", "check_axes", "points", "point_text",
-           "search_dims"]

@@ -20,26 +20,14 @@ from __future__ import annotations
 from labkit.errors import (DivergenceError, InfeasibleError, InputError, LabkitError, SingularityError,
                            WorkspaceError)
 
-#: short labels, in the order figures and tables list them
-LABELS = {
-    "topp": "TOPP infeasible",
-    "q_gamma": "Q_γ not positive definite",
-    "workspace": "path left the workspace",
-    "singular": "singular",
-    "diverged": "joint path diverged",
-    "refused": "refused",
-    "error": "unexpected error",
-}
-#: one colour and marker per cause in the sweep figures
-STYLE = {
-    "topp": ("#d62728", "x"),
-    "q_gamma": ("#9467bd", "s"),
-    "workspace": ("#ff7f0e", "^"),
-    "singular": ("#8c564b", "v"),
-    "diverged": ("#e377c2", "D"),
-    "refused": ("#7f7f7f", "o"),
-    "error": ("#000000", "*"),
-}
+#: every cause: its short label, and its colour and marker in the sweep figures, in the order
+#: figures and tables list them
+_CAUSES = {"topp": ("TOPP infeasible", "#d62728", "x"), "q_gamma": ("Q_γ not positive definite", "#9467bd", "s"),
+           "workspace": ("path left the workspace", "#ff7f0e", "^"), "singular": ("singular", "#8c564b", "v"),
+           "diverged": ("joint path diverged", "#e377c2", "D"), "refused": ("refused", "#7f7f7f", "o"),
+           "error": ("unexpected error", "#000000", "*")}
+LABELS = {k: v[0] for k, v in _CAUSES.items()}
+STYLE = {k: v[1:] for k, v in _CAUSES.items()}
 #: the parameters whose refusal by a method step means Q_γ is no weight (labkit.solutions.ex03_wpv)
 Q_GAMMA_PARAMS = ("gamma",)
 
@@ -85,6 +73,3 @@ def counts(rows) -> dict:
 def fastest(rows):
     """The row with the smallest t_f (the lowest index on a tie), None when none has one."""
     return min((r for r in rows if r["tf"] is not None), key=lambda r: (r["tf"], r["index"]), default=None)
-
-
-__all__ = ["LABELS", "STYLE", "classify", "of_the_run", "where", "counts", "fastest"]

@@ -106,8 +106,9 @@ class CompareResult:
         return out
 
     def ordering(self) -> str:
-        ok = sorted((r["tf"], r["method"]) for r in self.rows() if r["tf"] is not None)
-        return " < ".join(m for _, m in ok)
+        from labkit.scenarios.ch2 import ordering
+
+        return ordering(self.rows())
 
     def to_dict(self) -> dict:
         c = self.colloc
@@ -229,6 +230,3 @@ def _run(m: str, prob: Problem, tune: bool, budget: int, pool, progress) -> Meth
             raise
         run.error, run.cause = str(e), causes.classify(e)
     return run
-
-
-__all__ = ["compare", "CompareResult", "MethodRun", "check_goal", "thesis_task", "THESIS_TASKS", "SETTINGS"]

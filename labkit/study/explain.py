@@ -129,6 +129,3 @@ def contrast(slow_label: str, slow: dict, fast_label: str, fast: dict) -> str:
             f"{fast['joint_path_length']:.2f} (×{ratio:.2f}), {100 * slow['null_space_share']:.0f} % of it null-space "
             f"motion against {100 * fast['null_space_share']:.0f} %; {slow_label} held by {slow['dominant']}, "
             f"{fast_label} by {fast['dominant']}")
-
-
-__all__ = ["LEVEL", "bound_shares", "shares_text", "dominant", "null_space_share", "explain", "contrast"]

@@ -261,7 +261,3 @@ def study(robots=ROBOTS, lines: Optional[dict] = None, seed: int = 0, progress=N
     return {"seed": seed, "lines": {r: int((lines or LINES).get(r, 0)) for r in robots},
             "late_threshold": LATE, "much_worse": MUCH_WORSE, "table": table(rows), "runs": rows,
             "seconds": time.perf_counter() - t0}
-
-
-__all__ = ["ADAPTIVE", "ROLLOUT", "LATE", "LINES", "MUCH_WORSE", "QUICK_LINES", "ROBOTS", "Setting", "random_tasks", "run_one",
-           "run_study", "settings", "study", "table"]

@@ -201,6 +201,3 @@ def check_point(problem: Problem, point: dict) -> None:
     if "qd_scale" in point and not velocity_limits_on(problem):
         raise InputError("a qd_scale axis has no effect without velocity limits (the run imposes |τ| only)",
                          name="qd_scale", value=point["qd_scale"], expected="velocity limits on")
-
-
-__all__ = ["Problem", "evaluate", "check_point", "velocity_limits_on", "PLAN_KEYS"]

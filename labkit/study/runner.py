@@ -214,6 +214,3 @@ def connect(address: str, timeout: float):
     finally:
         for lg, lv in zip(quiet, levels):
             lg.setLevel(lv)
-
-
-__all__ = ["where_text", "Pool", "DEFAULT_TIMEOUT", "default_workers", "connect"]

@@ -152,6 +152,3 @@ class RowStore:
 def point_matches(row: dict, point: dict) -> bool:
     """Whether a stored row is the given point (a resumed sweep checks every row it keeps)."""
     return json.loads(to_json(row.get("point", {}))) == json.loads(to_json(point))
-
-
-__all__ = ["RowStore", "write_atomic", "to_json", "point_matches", "SETTINGS", "ROWS", "CSV", "FINAL"]

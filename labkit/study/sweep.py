@@ -128,6 +128,3 @@ def sweep(problem: Problem, axes: list, *, workers: Optional[int] = None, schedu
                 res.figures = [save_sweep_figure(res, fig)]
             res.files.append(store.finish(res.to_dict()))
     return res
-
-
-__all__ = ["sweep", "SweepResult", "settings_of", "figure_path"]

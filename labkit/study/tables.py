@@ -99,10 +99,7 @@ def _ordering(task: str, group: list) -> dict:
     """The orderings with the thesis' parameters and tuned, whether ACC is fastest tuned, and
     where it is not, why (explain.contrast of ACC tuned against the fastest tuned)."""
     from labkit import methods as M
-
-    def order(key):
-        ok = sorted((r[key], r["method"]) for r in group if r[key] is not None)
-        return " < ".join(m for _, m in ok)
+    from labkit.scenarios.ch2 import ordering
 
     label = M.get(PROPOSED).label
     tuned = sorted((r for r in group if r["tf_tuned"] is not None), key=lambda r: r["tf_tuned"])
@@ -113,7 +110,7 @@ def _ordering(task: str, group: list) -> dict:
         why = contrast(f"{label} tuned", acc["_explain"], f"{tuned[0]['method']} tuned", tuned[0]["_explain"])
     elif acc is not None and acc["tf_tuned"] is None:
         why = f"{label} could not be planned with any parameters tried"
-    return {"task": task, "thesis_params": order("tf_thesis_params"), "tuned": order("tf_tuned"),
+    return {"task": task, "thesis_params": ordering(group, "tf_thesis_params"), "tuned": ordering(group, "tf_tuned"),
             "acc_fastest_tuned": fastest, "why": why}
 
 
@@ -152,6 +149,3 @@ def tuned_compare_table(budget: int, full: bool, workers: Optional[int] = None, 
         "Q_γ as the matrix power (2.17) as written",
     ], ["task", "method", "colloc", "tf_thesis_params", "tf_tuned", "thesis_tf", "over_optimum_%", "gain_%", "tuned",
         "plans", "at_edge", "joint_path_length", "null_space_share", "held_by"])
-
-
-__all__ = ["tuned_table", "tuned_compare_table", "budget_of", "QUICK_BUDGET"]

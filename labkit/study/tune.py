@@ -193,6 +193,3 @@ def tune(problem: Problem, names: Optional[list] = None, budget: int = DEFAULT_B
                 "phase": best_row["phase"]}
     return TuneResult(problem=problem, dims=dims, budget=budget, history=history, best=best, start=start,
                       grid_k=k, steps=steps, restarts=restarts, where=where, params=params)
-
-
-__all__ = ["tune", "TuneResult", "check_budget", "DEFAULT_BUDGET", "GRID_SHARE", "MIN_STEP", "NEAR"]
