@@ -1,9 +1,6 @@
-"""Figures of thesis Ch. 2 (and reusable by Ch. 3): phase plane, stroboscopic view of the arm,
-joint velocities and torques normalized by their limits.
-
-Everything draws on a matplotlib ``Axes`` the caller owns (so a figure can combine panels), and
-the ``save_*`` helpers build a whole figure, write a PNG and close it. The backend is Agg: labkit
-never opens a window (``plt.show`` is never called).
+"""Figures of thesis Ch. 2 (and reusable by Ch. 3). Each draws on a matplotlib ``Axes`` the caller
+owns (a figure can combine panels); the ``save_*`` helpers build a whole figure, write a PNG and
+close it. The backend is Agg: labkit never opens a window.
 
 Example:
     >>> import matplotlib.pyplot as plt
@@ -152,8 +149,7 @@ def joint_points(robot, q) -> np.ndarray:
     return np.array(pts)
 
 
-def strobe(ax, robot, qs, path_xyz=None, n_frames: int = 10, title: str | None = None,
-           show_start_end: bool = True, color: str = "0.55"):
+def strobe(ax, robot, qs, path_xyz=None, n_frames: int = 10, title: str | None = None):
     """Stroboscopic view of the arm along a motion (Fig. 2.4 a-c, 2.8, 2.12): ``n_frames`` poses
     taken evenly from ``qs`` (k × n), the first in blue and the last in green, and the Cartesian
     path ``path_xyz`` (N × m, m = 2 or 3) in black. A 3D axes (``projection="3d"``) gets a 3D
@@ -169,7 +165,7 @@ def strobe(ax, robot, qs, path_xyz=None, n_frames: int = 10, title: str | None =
     for j, i in enumerate(idx):
         pts = joint_points(robot, qs[i])
         first, last = j == 0, j == len(idx) - 1
-        c = START_COLOR if (first and show_start_end) else END_COLOR if (last and show_start_end) else color
+        c = START_COLOR if first else END_COLOR if last else "0.55"
         lw = 2.6 if (first or last) else 1.3
         lab = "initial configuration" if first else "final configuration" if last else None
         if is3d:

@@ -1,7 +1,4 @@
-"""Figures of thesis Ch. 3: ‖q̇‖ and ‖τ‖ of several methods over time (Figs. 3.2-3.3, 3.7-3.8,
-3.11-3.12), joint positions (Figs. 3.9, 3.13), stroboscopic views with the path (Fig. 3.1) and
-the preview sweep of MBP (Figs. 3.4, 3.6, 3.10). Each ``save_*`` writes one PNG and returns
-its path; nothing opens a window.
+"""Figures of thesis Ch. 3 (Figs. 3.1-3.13): each ``save_*`` writes one PNG and returns its path.
 
 Example:
     >>> from labkit import methods
@@ -80,13 +77,13 @@ def _mark_end(ax, run):
 LOG_FLOOR = 1e-6
 
 
-def _clip_axis(ax, curves, factor=20.0):
+def _clip_axis(ax, curves):
     """Keep a blow-up from flattening the other curves: when one run's peak is more than
-    ``factor`` × another's, switch to a log axis (every curve stays readable). The lower limit
+    20 × another's, switch to a log axis (every curve stays readable). The lower limit
     is the smallest positive value drawn (a percentile would cut the dips of the curves), down to
     LOG_FLOOR × the highest peak."""
     peaks = [float(np.nanmax(c)) for c in curves if len(c) and np.nanmax(c) > 0]
-    if len(peaks) >= 2 and max(peaks) > factor * min(peaks):
+    if len(peaks) >= 2 and max(peaks) > 20.0 * min(peaks):
         pos = np.concatenate([np.asarray(c)[np.asarray(c) > 0] for c in curves if len(c)])
         ax.set_yscale("log")
         ax.set_ylim(0.8 * max(float(np.nanmin(pos)), LOG_FLOOR * max(peaks)), 2 * max(peaks))
@@ -251,7 +248,7 @@ def _elbow(pts) -> int:
     return 1 + int(np.argmax(dist[1:-1]))
 
 
-def strobe_panel(ax, robot, run, n_frames: int = 12, trace_samples: int = 400):
+def strobe_panel(ax, robot, run, n_frames: int = 12):
     """One run's stroboscopic view (Fig. 3.1) in its method's colour: the initial pose in grey,
     ``n_frames`` poses faint, the final pose thick, and the path of the elbow (:func:`_elbow`, where
     the methods' self-motions differ), over the desired path in black. A 3-D axes
@@ -266,7 +263,7 @@ def strobe_panel(ax, robot, run, n_frames: int = 12, trace_samples: int = 400):
     k = len(run.q)
     idx = np.unique(np.linspace(0, k - 1, max(2, min(n_frames, k))).round().astype(int))
     poses = [joint_points(robot, run.q[i])[:, :d] for i in idx]
-    sub = np.unique(np.linspace(0, k - 1, min(k, trace_samples)).round().astype(int))
+    sub = np.unique(np.linspace(0, k - 1, min(k, 400)).round().astype(int))
     pts = np.array([joint_points(robot, run.q[i])[:, :d] for i in sub])  # (samples, n + 2, d)
     j = _elbow(pts)
 

@@ -1,8 +1,5 @@
-"""Figures of an executed plan (thesis Figs. 2.16-2.21), planned against executed: :func:`save_joints`
-(2.16, 2.17: profile, joints, normalized velocities and torques), :func:`save_path` (2.18, 2.19:
-path and Cartesian error), :func:`save_error_components` (2.20) and :func:`save_error_norms` (2.21),
-each of :class:`labkit.ch2.execute.Execution` objects, written through labkit.outputs.
-"""
+"""Figures of an executed plan (:class:`labkit.ch2.execute.Execution`, thesis Figs. 2.16-2.21),
+planned against executed."""
 from __future__ import annotations
 
 import numpy as np

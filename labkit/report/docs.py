@@ -38,49 +38,27 @@ PAGE = ROOT / "docs" / "results.md"
 #: a placeholder: {{path*factor:format}}
 PLACEHOLDER = re.compile(r"\{\{\s*([^}*:]+?)\s*(?:\*\s*([0-9.eE+-]+))?\s*(?::\s*([^}]*?))?\s*\}\}")
 
-# played past the joint ranges (the plan leaves q5's), as the thesis' figures are compared; the page says so
-_EXECUTE_LWR_LINE = ["execute", "--robot", "lwr4", "--task", "line", "--method", "acc", "--tau-scale", "0.95",
-                     "--qd-scale", "0.95", "--joint-limits", "report"]
-#: the quick variant of an execute source: the quick grids of labkit demo --quick
-_EXECUTE_QUICK = ["--ds", "0.005", "--topp-grid", "200"]
-
-
+_LWR_LINE_95 = ["--robot", "lwr4", "--task", "line", "--method", "acc", "--tau-scale", "0.95", "--qd-scale", "0.95"]
+#: the quick variant of an execute or sweep source: the quick grids of labkit demo --quick
+_QUICK = ["--ds", "0.005", "--topp-grid", "200"]
 #: k(q) of (1.15) in the null space: the sweeps of the joint-range weight (docs/results.md, Table 2.8's section)
 _RANGE_SWEEPS = {
-    "range-lwr-line-acc": ["--robot", "lwr4", "--task", "line", "--method", "acc", "--tau-scale", "0.95", "--qd-scale",
-                           "0.95"],
-    "range-lwr-line-pgv": ["--robot", "lwr4", "--task", "line", "--method", "pgv", "--tau-scale", "0.95", "--qd-scale",
-                           "0.95"],
-    "range-lwr-line-wpv": ["--robot", "lwr4", "--task", "line", "--method", "wpv", "--tau-scale", "0.95", "--qd-scale",
-                           "0.95"],
+    **{f"range-lwr-line-{m}": [*_LWR_LINE_95[:5], m, *_LWR_LINE_95[6:]] for m in ("acc", "pgv", "wpv")},
     "range-lwr-arc": ["--task-file", "examples/ch2_lwr4_arc.toml"],
     "range-lwr-ellipse": ["--task-file", "examples/ch2_lwr4_ellipse.toml"],
     "range-ur10-line": ["--robot", "ur10", "--task", "line", "--method", "acc"],
 }
-
-
-def _range_sweep(args: list[str]) -> tuple[list[str], list[str]]:
-    full = ["sweep", *args, "--axis", "joint_range=0:4000:5", "--workers", "1", "--json"]
-    return full, full + _EXECUTE_QUICK
-
-
-def _scenario(name: str) -> tuple[list[str], list[str]]:
-    return ["reproduce", name, "--json"], ["reproduce", name, "--quick", "--json"]
-
-
-def _execute(controller: str, mismatch: str) -> tuple[list[str], list[str]]:
-    full = [*_EXECUTE_LWR_LINE, "--controller", controller, "--mismatch", mismatch, "--json"]
-    return full, full + _EXECUTE_QUICK
-
+# played past the joint ranges (the plan leaves q5's), as the thesis' figures are compared; the page says so
+_EXECUTE = {f"execute-{c}-{m}": ["execute", *_LWR_LINE_95, "--joint-limits", "report", "--controller", c, "--mismatch", m,
+                                 "--json"] for c in ("computed-torque", "pd") for m in ("none", "default")}
+_SWEEPS = {n: ["sweep", *a, "--axis", "joint_range=0:4000:5", "--workers", "1", "--json"] for n, a in _RANGE_SWEEPS.items()}
 
 #: source name -> (labkit arguments of the full run, of its quick variant); both print JSON
 SOURCES: dict[str, tuple[list[str], list[str]]] = {
-    **{n: _scenario(n) for n in ("table-2.1", "table-2.3", "table-2.4", "table-2.5", "table-2.6", "table-2.7",
-                                 "table-2.8", "fig-2.16",
-                                 "fig-2.17", "fig-2.20", "fig-3.3", "fig-3.2", "fig-3.4", "table-3.1", "table-3.2",
-                                 "table-3.3")},
-    **{f"execute-{c}-{m}": _execute(c, m) for c in ("computed-torque", "pd") for m in ("none", "default")},
-    **{n: _range_sweep(a) for n, a in _RANGE_SWEEPS.items()},
+    **{n: (["reproduce", n, "--json"], ["reproduce", n, "--quick", "--json"])
+       for n in ("table-2.1", "table-2.3", "table-2.4", "table-2.5", "table-2.6", "table-2.7", "table-2.8", "fig-2.16",
+                 "fig-2.17", "fig-2.20", "fig-3.3", "fig-3.2", "fig-3.4", "table-3.1", "table-3.2", "table-3.3")},
+    **{n: (a, a + _QUICK) for n, a in {**_EXECUTE, **_SWEEPS}.items()},
 }
 
 

@@ -1,8 +1,5 @@
 """``report.html``: one self-contained page of a run (every image embedded as a data URI, no
-script, no font or style from anywhere): the summary table, then a section per thesis table or
-figure with ours beside the thesis', the notes on what differs and why, the figures, and the
-versions, the machine and the wall time.
-"""
+script, no font or style from anywhere)."""
 from __future__ import annotations
 
 import base64
@@ -15,8 +12,7 @@ from pathlib import Path
 
 from labkit.report import compare
 
-_MIME = {".png": "image/png", ".gif": "image/gif", ".jpg": "image/jpeg", ".jpeg": "image/jpeg",
-         ".svg": "image/svg+xml"}
+_MIME = {".png": "image/png", ".gif": "image/gif"}  # what labkit draws
 
 _STYLE = """
 body{font-family:'DejaVu Sans',Helvetica,Arial,sans-serif;margin:0 auto;max-width:1100px;padding:1em 2em;color:#222}
@@ -33,13 +29,6 @@ figcaption{font-size:.8em;color:#555;overflow-wrap:anywhere}
 pre{background:#f7f7f7;padding:.6em;overflow-x:auto;font-size:.85em} ul.notes li{margin:.3em 0}
 nav a{margin-right:.6em}
 """
-
-
-def data_uri(path: Path) -> str:
-    """The file as a ``data:`` URI (what makes the page self-contained)."""
-    path = Path(path)
-    mime = _MIME.get(path.suffix.lower(), "application/octet-stream")
-    return f"data:{mime};base64," + base64.b64encode(path.read_bytes()).decode("ascii")
 
 
 def fmt(v) -> str:
@@ -115,7 +104,9 @@ def _figures(paths, root: Path | None) -> str:
             continue
         name = f.name if root is None else os.path.relpath(f, root)
         cls = _shape(f)
-        out.append(f'<figure{f" class={cls!r}" if cls else ""}><img src="{data_uri(f)}" alt="{escape(f.stem)}">'
+        uri = f"data:{_MIME.get(f.suffix.lower(), 'application/octet-stream')};base64," + \
+            base64.b64encode(f.read_bytes()).decode("ascii")
+        out.append(f'<figure{f" class={cls!r}" if cls else ""}><img src="{uri}" alt="{escape(f.stem)}">'
                    f"<figcaption>{escape(name)}</figcaption></figure>")
     return "".join(missing) + (f"<div class='figs'>{''.join(out)}</div>" if out else "")
 

@@ -1,10 +1,7 @@
-"""Pictures of a labkit robot, rendered headless by PyBullet's tiny renderer (no display, no GPU).
-
-The scene is a :class:`~labkit.sim.plant.PyBulletPlant`'s world plus, at the first picture, a
-visual-only floor with a 1-2-5 m grid, the world x/y axes and the robot's render hints (the LWR's
-pedestal). Cameras (:func:`fit_camera`, :func:`orbit_camera`), frames (:func:`render`,
-:func:`strobe`), overlays drawn where the camera sees them (:func:`project` with the depth buffer:
-hidden parts lighter), :func:`animate`, and :func:`save_png`, :func:`save_gif`, :func:`save_mp4`.
+"""Pictures of a labkit robot, rendered headless by PyBullet's tiny renderer (no display, no GPU):
+a :class:`~labkit.sim.plant.PyBulletPlant`'s world plus, at the first picture, a visual-only floor
+with a 1-2-5 m grid, the world x/y axes and the robot's render hints (the LWR's pedestal); overlays
+are drawn where the camera sees them (hidden parts lighter, from the depth buffer).
 
 Example:
     >>> from labkit.sim.plant import PyBulletPlant
@@ -131,11 +128,12 @@ def add_floor(plant) -> None:
                                               physicsClientId=cid))
 
 
-def _grid_texture(half: float, step: float, px: int = 1024):
+def _grid_texture(half: float, step: float):
     """A light floor texture with grid lines every ``step`` metres on a (2·half)² m square;
     returns a loader ``cid -> texture id`` (PyBullet reads textures from files only)."""
     from PIL import Image
 
+    px = 1024
     img = np.full((px, px, 3), 238, np.uint8)
     k = int(half // step)
     for i in range(-k, k + 1):
@@ -401,7 +399,7 @@ def _blend(rgb, amount: float):  # faded towards white: the hidden parts of a cu
     return tuple(int(round(c + (255 - c) * amount)) for c in rgb)
 
 
-def draw_curve(img, frame: Frame, points, rgb, width_px: int = 2, hidden_fade: float = 0.65):
+def draw_curve(img, frame: Frame, points, rgb, width_px: int = 2):
     """Draw the polyline through world ``points`` into the PIL image ``img`` as the camera of
     ``frame`` sees it: full colour where visible, faded where behind the arm."""
     from PIL import ImageDraw
@@ -411,7 +409,7 @@ def draw_curve(img, frame: Frame, points, rgb, width_px: int = 2, hidden_fade: f
         return
     uv, vis = frame.project(pts)
     d = ImageDraw.Draw(img)
-    faded = _blend(rgb, hidden_fade)
+    faded = _blend(rgb, 0.65)
     for k in range(pts.shape[0] - 1):
         if not (np.isfinite(uv[k]).all() and np.isfinite(uv[k + 1]).all()):
             continue
@@ -420,14 +418,13 @@ def draw_curve(img, frame: Frame, points, rgb, width_px: int = 2, hidden_fade: f
                width=width_px if seen else max(1, width_px - 1))
 
 
-def draw_marker(img, frame: Frame, point, rgb, radius_px: int = 4):
+def draw_marker(img, frame: Frame, point, rgb):
     from PIL import ImageDraw
 
     uv, vis = frame.project([point])
     (u, v), = uv
     if np.isfinite(uv).all():
-        ImageDraw.Draw(img).ellipse([u - radius_px, v - radius_px, u + radius_px, v + radius_px],
-                                    fill=rgb if vis[0] else _blend(rgb, 0.6))
+        ImageDraw.Draw(img).ellipse([u - 4, v - 4, u + 4, v + 4], fill=rgb if vis[0] else _blend(rgb, 0.6))
 
 
 def draw_text(img, lines: Sequence[str], corner: str = "top", size: Optional[int] = None):

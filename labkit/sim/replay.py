@@ -93,7 +93,7 @@ def _link_poses(plant, q) -> list[list[float]]:
     return poses
 
 
-def record(robot, t, q, ref_q=None, rate: float = RATE) -> dict:
+def record(robot, t, q, ref_q=None) -> dict:
     """The replay's data: visuals, per-sample link poses (and of the planned arm), times, trace."""
     from labkit.sim.plant import PyBulletPlant
     from labkit.sim.render import floor_z, reach, resample
@@ -104,7 +104,7 @@ def record(robot, t, q, ref_q=None, rate: float = RATE) -> dict:
         raise InputError(f"replay: t must be non-decreasing with one finite row of {robot.dof} joint values "
                          f"per time (got {t.size} times, q of shape {q.shape})")
     T = float(t[-1] - t[0])
-    n = int(min(MAX_SAMPLES, max(2, math.ceil(T * rate) + 1)))
+    n = int(min(MAX_SAMPLES, max(2, math.ceil(T * RATE) + 1)))
     ts = np.linspace(0.0, T, n)
 
     qs = resample(t, q, ts)
@@ -129,19 +129,17 @@ def record(robot, t, q, ref_q=None, rate: float = RATE) -> dict:
 
 
 def write_html(path, robot, t, q, *, path_xyz=None, caption: str = "", ref_q=None,
-               info: Optional[dict] = None, rate: float = RATE) -> Path:
+               info: Optional[dict] = None) -> Path:
     """Write the replay of the joint trajectory ``q`` (rows at times ``t``) of ``robot`` to
     ``path``: ``path_xyz`` the planned path (world points, 2-D points at z = 0), ``ref_q`` the
     planned joints at ``t`` (a ghost arm), ``info`` numbers shown beside the caption."""
-    data = record(robot, t, q, ref_q, rate)
     from labkit.sim.render import _as_xyz
 
-    data["path"] = None if path_xyz is None else [[round(float(x), 6) for x in p] for p in _as_xyz(path_xyz)]
-    data["caption"] = caption
-    data["info"] = {str(k): (float(v) if isinstance(v, (int, float, np.floating)) else str(v))
-                    for k, v in (info or {}).items()}
-    page = build_page(data)
-    return outputs.write_text(path, page)
+    data = record(robot, t, q, ref_q)
+    data.update(path=None if path_xyz is None else [[round(float(x), 6) for x in p] for p in _as_xyz(path_xyz)],
+                caption=caption, info={str(k): (float(v) if isinstance(v, (int, float, np.floating)) else str(v))
+                                       for k, v in (info or {}).items()})
+    return outputs.write_text(path, build_page(data))
 
 
 def build_page(data: dict) -> str:

@@ -1,9 +1,5 @@
-"""Why a plan takes the time it takes, for the tables where ACC is not the fastest (Sec. 2.4 explains
-its orderings by the joint paths and the MVCs; these are the same quantities, measured):
-:func:`bound_shares` (for how much of t_f each joint's torque (2.4) or velocity (2.7) bound holds
-the motion back), :func:`null_space_share` (∫‖(I − J⁺J) q'‖ ds / ∫‖q'‖ ds, the self-motion a
-null-space term (2.12), (2.24) adds), :func:`explain` (both, with t_f and the joint path length)
-and :func:`contrast` (one sentence of a slower plan against a faster one).
+"""Why a plan takes the time it takes, for the tables where ACC is not the fastest: Sec. 2.4 explains
+its orderings by the joint paths and the MVCs; these are the same quantities, measured.
 
 Example:
     >>> from labkit.ch2.plan import plan

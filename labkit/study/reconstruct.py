@@ -32,6 +32,7 @@ from typing import Callable, Optional
 import numpy as np
 
 from labkit import methods, thesis
+from labkit.model.robot import LWR4_ROTOR
 
 #: the settings the search scans with (the quick tables'), and those it refines and reports at
 #: (the thesis' Δs = 0.001 and labkit's full TOPP grid)
@@ -141,19 +142,13 @@ def _ur10_x0():
     return plan_tasks.get("ur10", "line").spec["p0"]
 
 
-def _circle_candidates(n: int) -> list:
-    return [(2 * math.pi * k / max(1, n // 2), s) for s in (1.0, -1.0) for k in range(max(1, n // 2))]
+def _ellipse_candidates(n: int) -> list:
+    return [(az, el, b) for az, el in _sphere_angles(max(1, n // 6)) for b in np.arange(6) * math.pi / 3]
 
 
 #: the rotor inertias [kg·m²] the "-rotor" fits scan (reflected: gear ratio² × rotor inertia; a
 #: harmonic drive of ratio 100-160 makes 1e-5..1e-4 kg·m² of rotor 0.1..2 kg·m² at the link)
 ROTOR_GRID = (0.0, 0.05, 0.1, 0.2, 0.35, 0.5, 1.0)
-
-def _lwr4_rotor() -> float:
-    from labkit.model.robot import LWR4_ROTOR
-
-    return LWR4_ROTOR
-
 
 _UL = thesis.UR10_PATHS["line_length"]
 _UR = thesis.UR10_PATHS["circle_radius"]
@@ -165,16 +160,14 @@ FITS = {f.name: f for f in (
         ("pgv", "wpv"), _sphere_angles, lambda u: line_spec(_ur10_x0(), _UL, *u),
         "ACC t_f from q0(a), (b), (c) (Tables 2.4-2.5), the quoted 23.9 % / 35.8 % and 8-9 %"),
     Fit("ur10-circle", "ur10", "circle", "the centre's angle α from x(0) in the xz-plane and the sense",
-        ("pgv",), _circle_candidates, lambda u: xz_circle_spec(_ur10_x0(), _UR, *u),
+        ("pgv",), lambda n: [(2 * math.pi * k / max(1, n // 2), s) for s in (1.0, -1.0) for k in range(max(1, n // 2))],
+        lambda u: xz_circle_spec(_ur10_x0(), _UR, *u),
         "WPV and ACC t_f (Table 2.5), the quoted 40 % / 33.7 %", discrete=(1,)),
     Fit("lwr4-line", "lwr4", "line", "the line's direction (azimuth, elevation) from the printed x0",
         ("pgv", "wpv"), _sphere_angles, lambda u: line_spec(_LW["line_x0"], _LW["line_length"], *u),
         "ACC t_f from q0(a), (b), (c) (Tables 2.6-2.7), ACC at 95 % (0.496 s), 22.6 % / 31.7 %"),
     Fit("lwr4-ellipse", "lwr4", "ellipse", "the major axis' direction from x0 (two angles) and the plane's "
-        "turn about it", ("pgv", "wpv"),
-        lambda n: [(az, el, b) for az, el in _sphere_angles(max(1, n // 6))
-                   for b in np.arange(6) * math.pi / 3],
-        lambda u: ellipse_spec(_LW["ellipse_x0"], _EA, _EB, *u),
+        "turn about it", ("pgv", "wpv"), _ellipse_candidates, lambda u: ellipse_spec(_LW["ellipse_x0"], _EA, _EB, *u),
         "ACC t_f (Table 2.7), ACC at 95 % (1.081 s), the quoted 14.6 %"),
     # the same with a rotor inertia on every joint as a third unknown, calibrated on ACC as well
     Fit("ur10-line-rotor", "ur10", "line", "the line's direction and a reflected rotor inertia on every joint",
@@ -191,10 +184,9 @@ FITS = {f.name: f for f in (
         "ACC t_f from q0(b), (c) (Table 2.6), ACC at 95 %, the ellipse (ACC)", armature=ROTOR_GRID),
     # the ellipse on the LWR with the line's rotor inertia (labkit.model.robot.LWR4_ROTOR, robot lwr4-rotor)
     Fit("lwr4-ellipse-rotor", "lwr4", "ellipse", "the major axis' direction from x0 (two angles) and the "
-        "plane's turn about it, on lwr4-rotor", ("pgv", "wpv"),
-        lambda n: [(az, el, b) for az, el in _sphere_angles(max(1, n // 6)) for b in np.arange(6) * math.pi / 3],
+        "plane's turn about it, on lwr4-rotor", ("pgv", "wpv"), _ellipse_candidates,
         lambda u: ellipse_spec(_LW["ellipse_x0"], _EA, _EB, *u),
-        "ACC t_f (Table 2.7), ACC at 95 % (1.081 s), the quoted 14.6 %", armature=(_lwr4_rotor(),)),
+        "ACC t_f (Table 2.7), ACC at 95 % (1.081 s), the quoted 14.6 %", armature=(LWR4_ROTOR,)),
 )}
 
 
