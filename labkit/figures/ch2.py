@@ -83,17 +83,15 @@ def phase_plane(ax, topp, title: str | None = None, mvc_cap: float | None = None
     s = np.asarray(topp.grid, float)
     sd = np.asarray(topp.sd, float)
     cap = mvc_cap if mvc_cap is not None else 3.0 * max(float(np.nanmax(sd)), 1e-9)
-    raw_t = getattr(topp, "mvc_t", None)
-    raw_v = getattr(topp, "mvc_v", None) if getattr(topp, "velocity_limits", True) else None
-    mvc_t = _clip(raw_t, cap)
-    mvc_v = _clip(raw_v, cap)
+    raw_t, raw_v = topp.mvc_t, topp.mvc_v if topp.velocity_limits else None
+    mvc_t, mvc_v = _clip(raw_t, cap), _clip(raw_v, cap)
     if mvc_t is not None:
         ax.plot(s, mvc_t, "-", color=MVC_COLOR, lw=1.6, zorder=2, label=r"MVC$_t$ (torque)")
     ax.plot(s, sd, "-", color=PROFILE_COLOR, lw=1.3, zorder=3,
             label=rf"optimal $\dot s^*(s)$, $t_f$ = {float(topp.tf):.4f} s")
     if mvc_v is not None and np.any(np.isfinite(mvc_v)):
         tight = any(d.get("action") == "bound" and d.get("bound") == "velocity"
-                    for d in getattr(topp, "refinements", []) or [])
+                    for d in topp.refinements)
         ax.plot(s, mvc_v, ":", color=MVC_V_COLOR, lw=2.0, zorder=4,
                 label=r"MVC$_v$ (velocity" + (", tightened bounds TOPP imposed)" if tight else ")"))
     capped = is_capped(raw_t, cap) or is_capped(raw_v, cap)
@@ -211,8 +209,7 @@ def normalized(ax_qd, ax_tau, topp, robot, against: str = "s", tau_scale: float 
     limits) are drawn as dashed lines at ±scale; 1 is the nominal limit."""
     if against not in ("s", "t"):
         raise InputError(f"normalized: against must be 's' or 't', got {against!r}")
-    s_t = getattr(topp, "s_t", None)
-    x = np.asarray((topp.s if s_t is None else s_t) if against == "s" else topp.t, float)
+    x = np.asarray((topp.s if topp.s_t is None else topp.s_t) if against == "s" else topp.t, float)
     qd = np.asarray(topp.qd, float) / robot.qd_max
     tau = np.asarray(topp.tau, float) / robot.tau_max
     xl = "path parameter $s$ [-]" if against == "s" else "time $t$ [s]"
@@ -355,10 +352,8 @@ def profiles(ax, runs, title: str | None = None):
         t = r.topp
         s, sd = np.asarray(t.grid, float), np.asarray(t.sd, float)
         ax.plot(s, sd, m.style or "-", color=m.colour, lw=1.6, label=f"{m.label}: $t_f$ = {float(t.tf):.4f} s")
-        mv = getattr(t, "mvc_v", None)
-        if getattr(t, "velocity_limits", False) and mv is not None:
-            cap = 3.0 * max(float(np.nanmax(sd)), 1e-9)
-            ax.plot(s, _clip(mv, cap), ":", color=m.colour, lw=0.9)
+        if t.velocity_limits:
+            ax.plot(s, _clip(t.mvc_v, 3.0 * max(float(np.nanmax(sd)), 1e-9)), ":", color=m.colour, lw=0.9)
     ax.set_xlabel("path parameter s [-]")
     ax.set_ylabel(r"$\dot s^*$ [1/s]")
     ax.set_xlim(0.0, 1.0)

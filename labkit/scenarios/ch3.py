@@ -110,15 +110,10 @@ def _thesis_3r_text() -> str:
     """What Sec. 3.5 says of the 3R runs, in one note built from :data:`labkit.thesis.CH3_3R_CLAIMS`."""
     c = thesis.CH3_3R_CLAIMS
     rest = " and ".join(_label(m) for m in c["end_at_rest"])
+    mant, exp = f"{thesis.CH3_3R['task_error']:.0e}".split("e")  # '1e-4' as the thesis writes it, not '1e-04'
     return (f"thesis (Sec. 3.5): all four alike on the short path, ending at rest; on the long path "
             f"{_label(c['late_peak'])}'s ‖q̇‖ grows and ‖τ‖ peaks near the end, {_label(c['lowest_mean_tau'])} "
-            f"has the lowest torques, {rest} end at rest; task error ~{_sci(thesis.CH3_3R['task_error'])} m.")
-
-
-def _sci(v: float) -> str:
-    """1e-4 written as the thesis writes it ('1e-4', not '0.0001' or '1e-04')."""
-    mant, exp = f"{v:.0e}".split("e")
-    return f"{mant}e{int(exp)}"
+            f"has the lowest torques, {rest} end at rest; task error ~{mant}e{int(exp)} m.")
 
 
 def _three_r(which: str, full: bool, out, tag: str, figure: str) -> dict:
