@@ -154,7 +154,7 @@ class _PlantBase:
         except (TypeError, ValueError):
             raise InputError(f"dt must be a positive number of seconds, got {dt!r}") from None
         if not (math.isfinite(self.dt) and self.dt > 0):
-            raise InputError(f"dt must be a positive number of seconds (e.g. 1e-3), got {dt}")
+            raise InputError(f"dt must be a positive number of seconds (e.g. 1e-3), got {self.dt}")
         self.t = 0.0
         if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or not 1 <= substeps <= 100:
             raise InputError(name="substeps", value=substeps, expected="a whole number in [1, 100]")

@@ -175,7 +175,11 @@ def fit_camera(plant, qs=None) -> dict:
         pts = joint_points(plant)
     else:
         with _posed(plant):
-            pts = np.vstack([_set_q(plant, plant.robot.check_q(q)) or joint_points(plant) for q in qs])
+            stacked = []
+            for q in qs:
+                _set_q(plant, plant.robot.check_q(q))
+                stacked.append(joint_points(plant))
+        pts = np.vstack(stacked)
     robot = plant.robot
     if robot.m == 2:
         lo, hi = pts[:, :2].min(0), pts[:, :2].max(0)

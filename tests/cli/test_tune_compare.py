@@ -108,12 +108,13 @@ def test_compare_task1_is_what_reproduce_table_2_3_computes():
     from labkit import thesis
     from labkit.model.robot import load
     from labkit.scenarios import collocation as S
+    from labkit.study.compare import SETTINGS
 
     r = run("compare", "--task", "1", "--quick", "--json")
     assert r.returncode == 0, r.stderr
     d = json.loads(r.stdout)
     task = thesis.TABLE_2_3["tasks"]["Task 1"]
-    row, _ = S._row(load("planar3r"), "Task 1", np.array(task["q0"]), S._settings(False), task["tf"],
+    row, _ = S._row(load("planar3r"), "Task 1", np.array(task["q0"]), SETTINGS["quick"], task["tf"],
                     task["params"], xf=np.array(task["xf"]), notes=[])
     assert d["collocation"]["tf"] == pytest.approx(row["colloc"], rel=1e-6)
     assert d["topp_on_optimal_path"]["tf_topp"] == pytest.approx(row["topp_on_path"], rel=1e-6)
