@@ -146,5 +146,4 @@ def standard_runs(robot: str = "planar3r-hs", task: str = "long", previews=(None
 
 def save_adaptive_window(runs, adaptive, path, windows=None, title: str = "A-MBPD and fixed preview windows",
                          rollout=None):
-    """The figure of :func:`adaptive_window_figure` as a PNG (through labkit.outputs)."""
     return _save(adaptive_window_figure(runs, adaptive, windows, title, rollout), path)

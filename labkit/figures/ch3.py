@@ -54,7 +54,7 @@ def _label(run) -> str:
 def _wrap(title: str, width_in: float, fontsize: float = 11.0) -> str:
     """:func:`labkit.figures.ch2.wrap_title`, broken first after "robot, task:" (a long task title
     in one line is clipped on both sides of the figure); the caller's own line breaks are kept."""
-    if "\n" in title:  # the caller's own lines are kept, each wrapped
+    if "\n" in title:
         return "\n".join(_wrap(line, width_in, fontsize) for line in title.split("\n"))
     one = wrap_title(title, width_in, fontsize)
     if "\n" in one and ": " in title:  # break after "robot, task:" before anything else
@@ -333,8 +333,7 @@ def strobe_figure(robot, runs, title: str = "Stroboscopic view", n_frames: int =
 
 
 def _preview(run):
-    T = run.params.get("preview")
-    return 0.0 if T is None else float(T)
+    return float(run.params.get("preview") or 0.0)
 
 
 def preview_highlights(runs, k: int = 4) -> list[int]:
@@ -352,7 +351,6 @@ def preview_highlights(runs, k: int = 4) -> list[int]:
 
 
 def save_preview_sweep(runs, path, title: str = "MBP with different preview windows T") -> Path:
-    """The figure of :func:`preview_sweep_figure` as a PNG."""
     return _save(preview_sweep_figure(runs, title), path, tight=False)
 
 
