@@ -1,8 +1,5 @@
-"""Figures of an executed plan (thesis Figs. 2.16-2.21), planned against executed: :func:`save_joints`
-(2.16, 2.17: profile, joints, normalized velocities and torques), :func:`save_path` (2.18, 2.19:
-path and Cartesian error), :func:`save_error_components` (2.20) and :func:`save_error_norms` (2.21),
-each of :class:`labkit.ch2.execute.Execution` objects, written through labkit.outputs.
-"""
+"""Figures of an executed plan (:class:`labkit.ch2.execute.Execution`, thesis Figs. 2.16-2.21),
+planned against executed."""
 from __future__ import annotations
 
 import numpy as np
@@ -30,12 +27,8 @@ def label(ex) -> str:
     return f"{labels.title(ex.plan.method_record, ex.plan.params)} on {ex.robot.name} '{ex.plan.task}'\n" + "\n".join(lines)
 
 
-def _suptitle(fig, title: str, fontsize: float = 11.0):
-    """A figure title wrapped to the figure's width: a long one would otherwise widen the saved
-    PNG (tight bounding box) and leave the axes narrow in its middle. Line breaks already in it
-    (:func:`label`'s) are kept; only a line too long for the figure is broken."""
-    fig.suptitle(wrap_title(title, 0.95 * fig.get_figwidth(), fontsize),
-                 fontsize=fontsize)
+def _suptitle(fig, title: str, fontsize: float = 11.0):  # wrapped: a wider one would squeeze the axes
+    fig.suptitle(wrap_title(title, 0.95 * fig.get_figwidth(), fontsize), fontsize=fontsize)
 
 
 def _legend_right(ax):

@@ -1,10 +1,7 @@
-"""Pictures of a labkit robot, rendered headless by PyBullet's tiny renderer (no display, no GPU).
-
-The scene is a :class:`~labkit.sim.plant.PyBulletPlant`'s world plus, at the first picture, a
-visual-only floor with a 1-2-5 m grid, the world x/y axes and the robot's render hints (the LWR's
-pedestal). Cameras (:func:`fit_camera`, :func:`orbit_camera`), frames (:func:`render`,
-:func:`strobe`), overlays drawn where the camera sees them (:func:`project` with the depth buffer:
-hidden parts lighter), :func:`animate`, and :func:`save_png`, :func:`save_gif`, :func:`save_mp4`.
+"""Pictures of a labkit robot, rendered headless by PyBullet's tiny renderer (no display, no GPU):
+a :class:`~labkit.sim.plant.PyBulletPlant`'s world plus, at the first picture, a visual-only floor
+with a 1-2-5 m grid, the world x/y axes and the robot's render hints (the LWR's pedestal); overlays
+are drawn where the camera sees them (hidden parts lighter, from the depth buffer).
 
 Example:
     >>> from labkit.sim.plant import PyBulletPlant
@@ -28,17 +25,11 @@ from labkit import literals, outputs
 from labkit.errors import InputError
 from labkit.sim._bullet import p
 
-#: field of view of every camera [degrees, vertical]
-FOV = 40.0
-#: size limits of a picture [px per side]
-MIN_SIZE, MAX_SIZE = 16, 4096
-#: colours of the overlays (RGB): planned path, executed trace, text
-PATH_RGB = (40, 40, 40)
-TRACE_RGB = (214, 39, 40)
-TEXT_RGB = (20, 20, 20)
+FOV = 40.0  #: field of view of every camera [degrees, vertical]
+MIN_SIZE, MAX_SIZE = 16, 4096  #: size limits of a picture [px per side]
+PATH_RGB, TRACE_RGB, TEXT_RGB = (40, 40, 40), (214, 39, 40), (20, 20, 20)  #: the overlays' colours
 
 
-# -- sizes and the robot's render hints ------------------------------------------------------------
 def check_size(width, height) -> tuple[int, int]:
     """Whole numbers of pixels in [16, 4096], or an InputError saying so."""
     try:
@@ -63,8 +54,7 @@ def parse_size(text: str) -> tuple[int, int]:
     return check_size(literals.whole(parts[0]), literals.whole(parts[1]))
 
 
-def base_radius(robot) -> float:
-    """The visual radius of the arm's base [m] (sizes the floor offset and the camera margin)."""
+def base_radius(robot) -> float:  # the visual radius of the arm's base [m]: floor offset, camera margin
     return float(robot.spec.render.get("base_radius", 0.05))
 
 
@@ -75,7 +65,6 @@ def floor_z(robot) -> float:
     return float(z) if z is not None else -3.0 * base_radius(robot)
 
 
-# -- the scene -------------------------------------------------------------------------------------
 def joint_points(plant) -> np.ndarray:
     """World positions of the base, every joint origin and the task link, at the plant's q."""
     pts = [np.zeros(3)] + [np.array(p.getLinkState(plant.body, j, physicsClientId=plant.cid)[4])
@@ -91,18 +80,6 @@ def reach(plant) -> float:
     return plant._reach
 
 
-def _points_at(plant, qs) -> np.ndarray:
-    """:func:`joint_points` stacked over the configurations ``qs`` (the plant's state is kept)."""
-    if qs is None:
-        return joint_points(plant)
-    with _posed(plant):
-        out = []
-        for q in qs:
-            _set_q(plant, plant.robot.check_q(q))
-            out.append(joint_points(plant))
-    return np.vstack(out)
-
-
 @contextlib.contextmanager
 def _posed(plant):
     """Within this block the joints may be moved for a picture; they are put back at its end."""
@@ -115,7 +92,7 @@ def _posed(plant):
             p.resetJointState(plant.body, j, st[0], st[1], physicsClientId=plant.cid)
 
 
-def _set_q(plant, q) -> None:
+def _set_q(plant, q) -> None:  # the arm posed at q, at rest
     for j, qj in zip(plant.joints, q):
         p.resetJointState(plant.body, j, float(qj), 0.0, physicsClientId=plant.cid)
 
@@ -151,11 +128,12 @@ def add_floor(plant) -> None:
                                               physicsClientId=cid))
 
 
-def _grid_texture(half: float, step: float, px: int = 1024):
+def _grid_texture(half: float, step: float):
     """A light floor texture with grid lines every ``step`` metres on a (2·half)² m square;
     returns a loader ``cid -> texture id`` (PyBullet reads textures from files only)."""
     from PIL import Image
 
+    px = 1024
     img = np.full((px, px, 3), 238, np.uint8)
     k = int(half // step)
     for i in range(-k, k + 1):
@@ -185,7 +163,6 @@ def _nice_step(x: float) -> float:
     return e
 
 
-# -- cameras ---------------------------------------------------------------------------------------
 def fit_camera(plant, qs=None) -> dict:
     """A camera that fits the arm at the configurations ``qs`` (default: the current one).
 
@@ -194,7 +171,15 @@ def fit_camera(plant, qs=None) -> dict:
     distance that fits every joint, the base and a margin into the picture.
     Returns ``{"eye", "target", "up", "fov"}`` (metres; fov in degrees, vertical).
     """
-    pts = _points_at(plant, qs)
+    if qs is None:
+        pts = joint_points(plant)
+    else:
+        with _posed(plant):
+            stacked = []
+            for q in qs:
+                _set_q(plant, plant.robot.check_q(q))
+                stacked.append(joint_points(plant))
+        pts = np.vstack(stacked)
     robot = plant.robot
     if robot.m == 2:
         lo, hi = pts[:, :2].min(0), pts[:, :2].max(0)
@@ -317,7 +302,6 @@ def _matrices(plant, cam: dict, width: int, height: int):
     return view, proj
 
 
-# -- frames ----------------------------------------------------------------------------------------
 @dataclass
 class Frame:
     """One rendered picture and what is needed to draw in its scene."""
@@ -407,29 +391,19 @@ def project(points, view, proj, width: int, height: int, depth=None):
     return np.column_stack([u, v]), visible
 
 
-# -- overlays --------------------------------------------------------------------------------------
 def _font(size: int):
-    """DejaVu Sans (matplotlib ships it; it has the Greek letters and dots of τ_max, q̇), else
-    Pillow's own font."""
+    """DejaVu Sans, which matplotlib ships: it has the Greek letters and dots of τ_max, q̇."""
+    from matplotlib import font_manager
     from PIL import ImageFont
 
-    try:
-        from matplotlib import font_manager
-
-        return ImageFont.truetype(font_manager.findfont("DejaVu Sans", fallback_to_default=True), size)
-    except Exception:  # no matplotlib font or no FreeType: Pillow's own
-        try:
-            return ImageFont.load_default(size=size)
-        except TypeError:
-            return ImageFont.load_default()
+    return ImageFont.truetype(font_manager.findfont("DejaVu Sans"), size)
 
 
-def _blend(rgb, amount: float):
-    """A colour faded towards white (hidden parts of a drawn curve)."""
+def _blend(rgb, amount: float):  # faded towards white: the hidden parts of a curve
     return tuple(int(round(c + (255 - c) * amount)) for c in rgb)
 
 
-def draw_curve(img, frame: Frame, points, rgb, width_px: int = 2, hidden_fade: float = 0.65):
+def draw_curve(img, frame: Frame, points, rgb, width_px: int = 2):
     """Draw the polyline through world ``points`` into the PIL image ``img`` as the camera of
     ``frame`` sees it: full colour where visible, faded where behind the arm."""
     from PIL import ImageDraw
@@ -439,7 +413,7 @@ def draw_curve(img, frame: Frame, points, rgb, width_px: int = 2, hidden_fade: f
         return
     uv, vis = frame.project(pts)
     d = ImageDraw.Draw(img)
-    faded = _blend(rgb, hidden_fade)
+    faded = _blend(rgb, 0.65)
     for k in range(pts.shape[0] - 1):
         if not (np.isfinite(uv[k]).all() and np.isfinite(uv[k + 1]).all()):
             continue
@@ -448,15 +422,13 @@ def draw_curve(img, frame: Frame, points, rgb, width_px: int = 2, hidden_fade: f
                width=width_px if seen else max(1, width_px - 1))
 
 
-def draw_marker(img, frame: Frame, point, rgb, radius_px: int = 4):
+def draw_marker(img, frame: Frame, point, rgb):
     from PIL import ImageDraw
 
     uv, vis = frame.project([point])
-    if not np.isfinite(uv).all():
-        return
-    u, v = uv[0]
-    ImageDraw.Draw(img).ellipse([u - radius_px, v - radius_px, u + radius_px, v + radius_px],
-                                fill=rgb if vis[0] else _blend(rgb, 0.6))
+    (u, v), = uv
+    if np.isfinite(uv).all():
+        ImageDraw.Draw(img).ellipse([u - 4, v - 4, u + 4, v + 4], fill=rgb if vis[0] else _blend(rgb, 0.6))
 
 
 def draw_text(img, lines: Sequence[str], corner: str = "top", size: Optional[int] = None):
@@ -494,7 +466,6 @@ def draw_text(img, lines: Sequence[str], corner: str = "top", size: Optional[int
     return out
 
 
-# -- animations ------------------------------------------------------------------------------------
 @dataclass
 class Animation:
     """Frames of a run: ``times[k]`` is the simulated time of frame k, ``durations_ms[k]`` how
@@ -506,11 +477,6 @@ class Animation:
     speed: float
     durations_ms: list = field(default_factory=list)
     caption: str = ""
-
-    @property
-    def size(self) -> tuple[int, int]:
-        h, w = self.frames[0].shape[:2]
-        return w, h
 
 
 def frame_times(duration: float, fps: float) -> np.ndarray:
@@ -532,10 +498,8 @@ def frame_times(duration: float, fps: float) -> np.ndarray:
     return np.minimum(np.arange(n + 1) / fps, duration)
 
 
-#: the most frames one animation may have (a 40 s run at 25 fps)
-MAX_FRAMES = 1000
-#: how long a player holds the last frame [ms]
-END_HOLD_MS = 1000
+MAX_FRAMES = 1000  #: the most frames one animation may have (a 40 s run at 25 fps)
+END_HOLD_MS = 1000  #: how long a player holds the last frame [ms]
 
 
 def animate(plant, t, q, *, path_xyz=None, caption: str = "", fps: float = 25.0,
@@ -602,7 +566,6 @@ def _as_xyz(points) -> np.ndarray:
     return pts
 
 
-# -- image files -----------------------------------------------------------------------------------
 def _as_image(img):
     from PIL import Image
 
