@@ -302,7 +302,10 @@ def test_sigint_mid_run_exits_130_and_removes_the_runs_files(tmp_path):
     out = tmp_path / "o"
     proc = subprocess.Popen([sys.executable, "-m", "labkit", "plan", "--robot", "lwr4", "--task", "line",
                              "--ds", "0.0005", "--out", str(out)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path,
+                            # the readable joint path (seconds): the compiled one can finish the whole run
+                            # before a loaded machine lets this loop see the staging folder
+                            env={**os.environ, "NUMBA_DISABLE_JIT": "1"})
     try:
         for _ in range(1200):
             if out.exists() and any(".labkit-stage-" in n for n in os.listdir(out)):
