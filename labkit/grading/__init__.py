@@ -1,8 +1,7 @@
-"""The grader behind ``labkit grade``: graded checks of every contract function, run on a
-student's submission in a sandboxed child process (:mod:`labkit.sandbox`), judged here:
-:func:`grade` (a :class:`Report`; never raises for student errors), :func:`all_checks`,
-:func:`select_steps` (``--step`` text), :func:`default_inputs` (hidden where the reference
-solutions are installed, else practice; :mod:`labkit.grading.core` says what each set is).
+"""The grader behind ``labkit grade``: checks of every contract function, run on a submission in
+a sandboxed child (:mod:`labkit.sandbox`) and judged here. :func:`grade` returns a :class:`Report`
+and never raises for student errors; inputs are hidden where the reference is installed, else
+practice (:mod:`labkit.grading.core`).
 
 Example:
     >>> from labkit.grading import all_checks
@@ -44,7 +43,7 @@ DEADLINE = 300.0
 IMPORT_TIMEOUT = 10.0
 
 
-#: when a check of each visibility is shown to the student (the top-level output says it)
+#: when a check of each visibility is shown to the student
 _WHEN = {"after_due_date": "after the due date", "after_published": "once the grades are published",
          "hidden": "to the course staff only"}
 
@@ -92,7 +91,7 @@ class Report:
         return sum(r.max for r in self.results)
 
     def step_scores(self) -> dict:
-        """step -> (score, max) of every step graded or carrying points (the challenge beside the steps)."""
+        """step -> (score, max) of every step graded or carrying points."""
         out = {s: [0, 0] for s in STEPS}
         for r in self.results:
             out.setdefault(r.check.step, [0, 0])[0] += r.score
@@ -100,8 +99,7 @@ class Report:
         return {k: tuple(v) for k, v in out.items() if v[1] or any(r.check.step == k for r in self.results)}
 
     def inputs_text(self, for_student: bool = False) -> str:
-        """Which inputs: for the instructor with the hidden inputs' seed and the regrade command;
-        for a student (``for_student``) without either, which only the course staff can use."""
+        """Which inputs; for the staff with the hidden seed and the regrade command (only theirs to use)."""
         if self.inputs == "hidden" and for_student:
             return "hidden inputs drawn for this submission"
         if self.inputs == "hidden":
@@ -109,7 +107,6 @@ class Report:
         return "practice inputs"
 
     def regrade_command(self, impl: str = "SUBMISSION") -> str:
-        """The command that grades a submission again on the same hidden inputs."""
         challenge = " --challenge" if self.challenge_config is not None else ""
         return f"labkit grade{challenge} --impl {impl} --inputs hidden --seed {self.seed}" if self.inputs == "hidden" else ""
 
@@ -123,10 +120,9 @@ class Report:
                 f"{self.inputs_text(for_student)})")
 
     def visible_summary(self) -> str:
-        """:meth:`summary` as a student may read it now: without the folder graded, the hidden
-        inputs' seed and the regrade command (the course staff's, in ``extra_data``); where some checks are shown only
-        later (``after_due_date``, ...), the top-level output (always visible) must not give away
-        how they went, so it counts the checks shown now and says when the others are shown."""
+        """:meth:`summary` as a student may read it now (the seed and regrade command are the staff's,
+        in ``extra_data``); the always-visible top-level output must not tell how checks shown later
+        went, so it counts those shown now and says when the others are."""
         held = [r for r in self.results if r.visibility != "visible"]
         if not held:
             return self.summary(for_student=True)
@@ -177,8 +173,10 @@ def all_checks() -> list[Check]:
     return sorted(CHECKS.values(), key=key)
 
 
-def select_steps(text: Optional[str]) -> list[str]:
-    """``None`` -> every step; otherwise comma-separated ``ex04_acc`` / ``ex04`` / ``4``."""
+def select_steps(text) -> list[str]:
+    """``None`` -> every step; otherwise ``ex04_acc`` / ``ex04`` / ``4``, comma-separated (or a list)."""
+    if isinstance(text, (list, tuple)):
+        text = ",".join(text)
     if text is None or not str(text).strip():
         return list(STEPS)
     out = []
@@ -192,9 +190,8 @@ def select_steps(text: Optional[str]) -> list[str]:
 
 
 def package_folder(name: str) -> str:
-    """The folder ``labkit.impl.load(name)`` imports ``name`` ("solutions"/"exercises") from in this
-    process, found without running it, so ``labkit grade`` grades the very package ``labkit
-    plan/track --impl NAME`` run, never a same-named folder in the cwd.
+    """The folder ``labkit.impl.load(name)`` imports ``name`` from, found without running it: the
+    package ``labkit plan --impl NAME`` runs, never a same-named folder in the cwd.
 
     Example:
         >>> from pathlib import Path
@@ -216,9 +213,9 @@ def package_folder(name: str) -> str:
 
 
 def resolve_impl(impl: str) -> str:
-    """Check ``--impl`` in the parent *without importing it* (student code only runs in the child):
-    a package name, a folder or a zip. Returns the folder or zip path (str); whether it holds any
-    step files is :func:`labkit.grading.submission.locate`'s to say (NoSubmission)."""
+    """``--impl`` checked *without importing it* (student code runs only in the child): the folder
+    or zip path of a package name, a folder or a zip (whether it holds step files is for
+    :func:`labkit.grading.submission.locate` to say)."""
     from labkit.impl import package_name
 
     if package_name(impl) is not None:  # 'SOLUTIONS' too, as every name labkit knows
@@ -240,10 +237,9 @@ def default_inputs() -> str:
 
 
 def hidden_paths(extra=()) -> list:
-    """What the child must not see: the reference solutions, the grader (its checks, oracles and
-    practice data), the compiled joint path (``labkit/ch2/fast``, which hands out the reference's
-    functions, and labkit.jit's disk cache, which holds them compiled), and in a source checkout
-    the tests and the git history (both hold solution code), plus ``extra``."""
+    """What the child must not see: the reference, the grader, the compiled joint path
+    (``labkit/ch2/fast`` and labkit.jit's cache hand out the reference's functions), and in a
+    checkout the tests and the git history (both hold solution code), plus ``extra``."""
     from labkit import jit
 
     # a path that does not exist is left out where the child's root is built (launch.plan)
@@ -269,8 +265,7 @@ def hidden_paths(extra=()) -> list:
 
 
 def _quiet(fn, *args):
-    # numpy warnings while building references or judging odd student values would only clutter
-    # the table: every problem they hint at is reported by the check's own message
+    # every problem a numpy warning hints at is reported by the check's own message
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         warnings.simplefilter("ignore")
         return fn(*args)
@@ -308,8 +303,7 @@ def make_context(inputs: str, seed: str = "", reference: str = "solutions") -> C
 
 
 def _build(c: Check, ctx: Context):
-    """(plan, seconds), or (message, seconds) when the check cannot be built (a grader bug, or
-    practice data that do not match)."""
+    """(plan or why it cannot be built, seconds)."""
     t0 = time.monotonic()
     try:
         ctx.begin(c.number)
@@ -335,18 +329,13 @@ def grade(impl: str = "exercises", steps=None, timeout: float = 20.0, inputs: Op
           visibility: Optional[str] = None, practice_feedback: bool = False, challenge=None,
           keep_runs: bool = False) -> Report:
     """Grade ``impl`` (``exercises``, ``solutions``, a folder or a zip) on the checks of ``steps``
-    (list of step names or ``--step`` text; None = all).
-
-    ``inputs``: "practice" or "hidden" (default: hidden where the reference is installed); ``seed``:
-    the hidden inputs' seed (default: fresh). Student code runs in a sandboxed child
-    (``isolation``: a mode of :mod:`labkit.sandbox.launch`, default the strongest available),
-    ``timeout`` seconds per check, ``import_timeout`` per step file, ``deadline`` for the whole
-    grading; references come from ``reference`` in this process, before any student call. Every
-    failure of student code costs only its check; the report always has one result per selected
-    check. ``practice_feedback``: also run the practice checks, for feedback, at 0 points.
-    ``challenge``: grade the class challenge instead (True: labkit's challenge file, or the path of
-    an instructor's; :mod:`labkit.grading.challenge`), with the same sandbox and deadline;
-    ``keep_runs``: keep the judged runs in ``Report.runs`` (for the challenge's figures).
+    (:func:`select_steps`). ``seed``: the hidden inputs' (default fresh); ``isolation``: a mode of
+    :mod:`labkit.sandbox.launch` (default the strongest); ``timeout`` per check, ``import_timeout``
+    per step file, ``deadline`` for the whole grading. References come from ``reference`` in this
+    process before any student call; a failure of student code costs only its check, and the
+    report has one result per selected check. ``practice_feedback``: the practice checks too, at 0
+    points. ``challenge``: the class challenge instead (True or an instructor's TOML path;
+    :mod:`labkit.grading.challenge`); ``keep_runs``: its judged runs in ``Report.runs``.
     """
     if challenge:
         from labkit.grading import challenge as challenge_mod
@@ -358,7 +347,7 @@ def grade(impl: str = "exercises", steps=None, timeout: float = 20.0, inputs: Op
         raise UnknownNameError("visibility", visibility, VISIBILITY)
     t_start = time.monotonic()
     t_end = t_start + deadline
-    step_names = select_steps(steps) if not isinstance(steps, (list, tuple)) else select_steps(",".join(steps))
+    step_names = select_steps(steps)
     sub, report = open_report(impl, inputs, seed)
     selected = [c for c in all_checks() if c.step in step_names and (kinds is None or c.kind in kinds)]
     runs = []
@@ -394,8 +383,7 @@ def grade(impl: str = "exercises", steps=None, timeout: float = 20.0, inputs: Op
 
 
 def open_report(impl: str, inputs: Optional[str], seed: Optional[str]):
-    """(submission, empty Report) of a grading of ``impl``: read in the parent, never imported;
-    hidden inputs (the default where the reference is installed) get a fresh seed unless given."""
+    """(submission read in the parent, never imported; empty Report), a fresh seed for hidden inputs."""
     inputs = inputs or default_inputs()
     seed = seed or (secrets.token_hex(8) if inputs == "hidden" else "")
     sub = read_submission(resolve_impl(impl))
@@ -404,9 +392,8 @@ def open_report(impl: str, inputs: Optional[str], seed: Optional[str]):
 
 
 def sandboxed(sub: Submission, report: Report, hide, isolation, limits, log) -> Worker:
-    """The sandboxed child of a grading (started at its first request), the grader and the
-    reference hidden from it. This process holds the references: a process of the same user must
-    not read its memory (/proc/PID/mem, ptrace) while graded code runs (PR_SET_DUMPABLE = 0)."""
+    """The sandboxed child of a grading (started at its first request). This process holds the
+    references: PR_SET_DUMPABLE = 0 keeps a process of the same user out of its memory (ptrace)."""
     import ctypes
 
     ctypes.CDLL(None).prctl(4, 0, 0, 0, 0)
@@ -460,15 +447,14 @@ def _run_check(c: Check, ctx: Context, plan, build_s: float, w: Worker, timeout:
 
 
 def failed_report(impl: str, message: str, steps=None, challenge=None) -> dict:
-    """A results.json for a submission that could not be graded at all: every check failed with
-    ``message`` (an empty upload, no step files, the grader itself broke). ``challenge`` (as
-    :func:`grade` takes it): every path of the challenge failed, and a leaderboard entry of 0."""
+    """results.json of a submission that could not be graded: every check (or challenge path,
+    leaderboard 0) failed with ``message``."""
     if challenge:
         from labkit.grading import challenge as challenge_mod
 
         rep = challenge_mod.failed(impl, message, None if challenge is True else challenge)
     else:
-        names = select_steps(steps) if isinstance(steps, (str, type(None))) else list(steps)
+        names = select_steps(steps)
         rep = Report(impl=impl, results=[Result(c, 0, message, 0.0) for c in all_checks() if c.step in names])
     d = rep.to_gradescope()
     d["output"] = f"labkit grade could not grade this submission: {message}"

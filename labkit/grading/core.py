@@ -1,13 +1,12 @@
-"""What a graded check is, the context it is built in, and the helpers checks use to judge what
-student code returned.
+"""What a graded check is, the context it is built in, and the helpers that judge what student
+code returned.
 
 A :class:`Check` builds a :class:`Plan` in the parent from a :class:`Context`: the calls to make
-in the child and a ``judge`` that gets their outcomes and returns a pass note or raises
-:class:`Fail` saying what was expected. Reference values live only in the judge's closure. On
-**practice** inputs (a fixed seed) the references come from the reference solutions or, in a
-student handout, from its practice data (:mod:`labkit.grading.practice`); on **hidden** inputs
-(the run's seed) from the reference, before any student code runs, and messages say what
-differs, never by how much. ``ctx.oracle`` is :mod:`labkit.grading.oracles` where installed.
+in the child and a ``judge`` of their outcomes that returns a pass note or raises :class:`Fail`
+saying what was expected (reference values live only in its closure). **Practice** inputs (a
+fixed seed) are judged against the reference or, in a handout, its practice data
+(:mod:`labkit.grading.practice`); **hidden** ones (the run's seed) against the reference, with
+messages that say what differs, never by how much.
 """
 from __future__ import annotations
 
@@ -29,8 +28,8 @@ ERROR_CLASSES = ("InputError", "SingularityError", "InfeasibleError", "Divergenc
 
 
 class Fail(Exception):
-    """A check failed; ``str(f)`` says what was expected (never a reference value); ``hidden`` is
-    the same without any measured size, for messages on hidden inputs."""
+    """A check failed; ``str(f)`` says what was expected (never a reference value), ``hidden`` the
+    same without a measured size."""
 
     def __init__(self, message: str, hidden: Optional[str] = None, todo: bool = False):
         super().__init__(message)
@@ -75,7 +74,7 @@ class Check:
 
     @property
     def steps(self) -> tuple:
-        """Every step file the check needs (its own and those of the functions it calls)."""
+        """Every step file the check needs."""
         return tuple(dict.fromkeys([self.step] + [f.split(".")[0] for f in self.functions]))
 
 
@@ -98,13 +97,9 @@ def check(number: str, step: str, title: str, functions, weight: int = 1, kind: 
 
 # -- the context a check is built in ------------------------------------------------------------------
 class Context:
-    """Inputs and references for one grading run.
-
-    ``inputs``: "practice" or "hidden"; ``seed``: the hidden inputs' seed (text); ``ref``: the
-    reference implementation (:func:`labkit.impl.load`) or None; ``store``: practice data
-    (:class:`labkit.grading.practice.Store`) used when there is no ``ref``; ``oracle``: the
-    oracles module or None; ``recorder``: set while building the practice data.
-    """
+    """Inputs and references for one grading run: ``ref`` the reference (:func:`labkit.impl.load`)
+    or None, then ``store`` (:class:`labkit.grading.practice.Store`); ``oracle``
+    (:mod:`labkit.grading.oracles`) or None; ``recorder`` while the practice data are built."""
 
     def __init__(self, inputs: str = "practice", seed: str = "", ref=None, store=None, oracle=None, recorder=None):
         self.inputs, self.seed, self.ref, self.store = inputs, seed, ref, store
@@ -119,11 +114,9 @@ class Context:
 
     @property
     def stored(self) -> bool:
-        """References come from stored practice data (no reference solutions here)."""
         return self.ref is None
 
     def begin(self, number: str) -> None:
-        """Start building check ``number``: its inputs and references are its own."""
         self.number = number
         self._refs = []
         if self.stored:
@@ -132,14 +125,12 @@ class Context:
             self._stored = self.store.entries(number)
 
     def rng(self, key: str = "") -> np.random.Generator:
-        """The generator of the current check (and ``key``): practice inputs are the same on every
-        run and machine; hidden ones change with the seed."""
+        """The generator of the current check (and ``key``): practice inputs are the same everywhere."""
         base = "practice" if self.inputs == "practice" else f"hidden:{self.seed}"
         return seeded("labkit-grade", base, self.number, key)
 
     def compute(self, fn: Callable, refuse_ok: bool = False):
-        """A reference value: ``fn(ref)`` with the reference implementation, or its stored
-        practice sketch. ``refuse_ok``: None where the reference refuses the input (LabkitError)."""
+        """``fn(ref)``, or its stored practice sketch; ``refuse_ok``: None where the reference refuses."""
         i = len(self._refs)
         if not self.stored:
             from labkit.errors import LabkitError
@@ -163,13 +154,12 @@ class Context:
         return self._stored[i]
 
     def reference(self, path: str, *args, refuse_ok: bool = False, **kwargs):
-        """``path`` ("ex02_pgv.k_dyn") of the reference, on these arguments (see :meth:`compute`)."""
+        """The reference's ``path`` ("ex02_pgv.k_dyn") on these arguments (:meth:`compute`)."""
         step, _, fn = path.partition(".")
         return self.compute(lambda ref: getattr(getattr(ref, step), fn)(*args, **kwargs), refuse_ok=refuse_ok)
 
     def expect_raises(self, path: str, args, kwargs, error: str, label: str) -> None:
-        """The reference must raise ``labkit.errors.<error>`` on this input (checked here, with
-        the reference; stored practice data were checked when they were built)."""
+        """The reference must raise ``labkit.errors.<error>`` here (practice data were checked when built)."""
         if self.stored:
             return
         from labkit import errors
@@ -185,8 +175,7 @@ class Context:
         raise RuntimeError(f"the reference did not raise {error} on {label!r}")
 
     def fingerprint(self, calls) -> float:
-        """One number summing this check's inputs with fixed random weights: equal (to rounding) where
-        the inputs are the same, so stored practice data can tell when they are not."""
+        """This check's inputs summed with fixed random weights: practice data can tell other inputs."""
         vals = []
 
         def walk(v):
@@ -318,9 +307,7 @@ def _value_text(v) -> str:
 
 def expect_error(call: Call, out: Outcome, error: str, why: str) -> None:
     """Pass when the student's function itself raised ``labkit.errors.<error>`` (or a subclass)
-    and nothing that is also another labkit error; otherwise Fail saying what happened instead: a
-    returned value, another exception, a look-alike class, or an error not raised by a run of the
-    function (a file that does not load, arguments it does not take).
+    that is no other labkit error; else Fail saying what happened instead.
 
     Example:
         >>> c = Call("ex01_pinv.weighted_pinv")
@@ -366,11 +353,8 @@ def _related(a: str, b: str) -> bool:
 
 def error_plan(ctx: Context, path: str, cases, error: str, controls=(), tol: float = 1e-6) -> Plan:
     """Plan: each case ``(label, args, kwargs, why)`` must raise ``labkit.errors.<error>`` from the
-    student's own function, and each control ``(label, args, kwargs)`` (a regular input) must be
-    answered with the reference value: a function that always raises cannot pass.
-
-    The reference must raise too on every case (checked here, in the parent): an input the
-    reference accepts would grade the student against a promise nobody keeps.
+    student's own function (the reference's too, or the promise is nobody's), and each control
+    ``(label, args, kwargs)`` be answered as the reference does (a function that always raises fails).
     """
     for label, args, kwargs, _ in cases:
         ctx.expect_raises(path, args, kwargs, error, label)
@@ -392,15 +376,14 @@ def error_plan(ctx: Context, path: str, cases, error: str, controls=(), tol: flo
 
 
 def _parts(ref):
-    """The items of a tuple reference (plain or stored), else None."""
     from labkit.grading.practice import Sketched
 
     return ref.parts() if isinstance(ref, Sketched) else ref if isinstance(ref, tuple) else None
 
 
 def _as(call: Call, out: Outcome, ref, names=None):
-    """The outcome read the way ``ref`` (array, tuple or stored sketch) needs it."""
-    def shape(x):  # an array's, a stored sketch's, a float's ()
+    """The outcome read as ``ref`` (array, tuple or stored sketch) is shaped."""
+    def shape(x):
         return x.shape if hasattr(x, "shape") else np.shape(x)
 
     parts = _parts(ref)
@@ -422,8 +405,7 @@ def rel_err(got, ref) -> float:
 
 
 def null_projector(J) -> np.ndarray:
-    """The orthogonal projector I − J⁺J onto null(J) (numpy's SVD pseudoinverse): for testing
-    that a vector lies in, or is orthogonal to, the null space."""
+    """I − J⁺J, numpy's SVD pseudoinverse."""
     J = np.asarray(J, float)
     return np.eye(J.shape[1]) - np.linalg.pinv(J) @ J
 
@@ -434,16 +416,14 @@ def ortho(J, w) -> float:
 
 
 class Tally:
-    """Collects the worst error of a check so the pass note can show it; on hidden inputs its
-    failure messages say what differs, not by how much."""
+    """The worst error of a check, for its pass note."""
 
     def __init__(self):
         self.worst = 0.0
         self.pending: list = []  # stored scalar references: judged together in finish()
 
     def close(self, call: Call, got, ref, tol: float, what: str = "", hint: str = "", names=None) -> float:
-        """Fail unless ``got`` equals ``ref`` to ``tol`` (relative to ref's largest entry); ``ref``
-        may be a stored practice sketch, or a tuple (``names``: its items') judged item by item."""
+        """Fail unless ``got`` equals ``ref`` (a stored sketch, or a tuple judged item by item) to ``tol``."""
         from labkit.grading.practice import Sketched
 
         parts = _parts(ref)
@@ -471,7 +451,7 @@ class Tally:
         return e
 
     def holds(self, call: Call, residual: float, tol: float, identity: str, hint: str = "") -> float:
-        """Fail unless an identity holds: ``residual`` (already relative) <= tol."""
+        """Fail unless an identity holds: the relative ``residual`` <= tol."""
         self.worst = max(self.worst, residual)
         if not residual <= tol:
             hint = f"; {hint}" if hint else ""
@@ -480,22 +460,17 @@ class Tally:
                        f"{call.path}: expected {identity} (tolerance {tol:.0e}){_where(call)}{hint}")
         return residual
 
-    def finish(self) -> None:
-        """Judge the stored scalar references collected so far (they are sketched together)."""
+    def note(self) -> str:
         from labkit.grading.practice import judge_pending
 
-        e = judge_pending(self.pending)
+        e = judge_pending(self.pending)  # the stored scalars, sketched together
         if e is not None:
             self.worst = max(self.worst, e)
-
-    def note(self) -> str:
-        self.finish()
         return f"max relative error {self.worst:.1e}"
 
 
 def judged(ctx: Context, calls, each) -> Plan:
-    """Plan: ``each(tally, outs)`` judges the outcomes of ``calls`` (raising :class:`Fail`); the
-    pass note is the tally's worst error."""
+    """Plan: ``each(tally, outs)`` judges the outcomes of ``calls``; the note is the worst error."""
     def judge(outs):
         tl = Tally()
         each(tl, outs)
@@ -505,10 +480,8 @@ def judged(ctx: Context, calls, each) -> Plan:
 
 
 def per_case(ctx: Context, cases, calls_of, judge_case) -> Plan:
-    """Plan: the calls ``calls_of(*case)`` of each case (a :class:`Use` in them counts from the
-    case's first call), judged case by case with ``judge_case(tally, calls, outs, *case)`` (the
-    outcomes of that case's calls; a case of one :class:`Call` is judged as
-    ``judge_case(tally, call, out, *case)``)."""
+    """Plan: the calls ``calls_of(*case)`` of each case (a :class:`Use` counts from the case's
+    first), judged with ``judge_case(tally, calls, outs, *case)`` (one Call: ``call, out``)."""
     cases, flat, groups = list(cases), [], []
     for case in cases:
         g = calls_of(*case)
@@ -533,18 +506,16 @@ def _rebased(call: Call, k: int) -> Call:
 
 
 def arrays(calls, outs, shape) -> list:
-    """The outcomes of ``calls`` as arrays of one ``shape`` (:func:`to_array`)."""
     return [to_array(c, o, shape) for c, o in zip(calls, outs)]
 
 
 def resid(x, scale, floor: float = 1.0) -> float:
-    """max |x| relative to the largest entry of ``scale`` (at least ``floor``): a residual of an identity."""
+    """max |x| relative to the largest entry of ``scale`` (at least ``floor``)."""
     return float(np.max(np.abs(x))) / max(floor, float(np.max(np.abs(scale))))
 
 
 def reference_plan(ctx: Context, calls, refs, tol: float, hint: str = "", names=None) -> Plan:
-    """Plan: each call's output equals its reference value ``refs[i]`` to ``tol`` (:meth:`Tally.close`),
-    read as the reference is shaped (float, array or tuple of arrays, ``names``: its items').
+    """Plan: each call's output equals ``refs[i]`` to ``tol`` (:meth:`Tally.close`; ``names``: a tuple's items).
 
     Example:
         >>> ctx = Context("practice", ref=object())
@@ -565,8 +536,7 @@ def reference_plan(ctx: Context, calls, refs, tol: float, hint: str = "", names=
 
 
 def reference_check(ctx: Context, path: str, cases, tol: float, names=None, hint: str = "") -> Plan:
-    """Plan: ``path`` called on each case ``(label, args[, kwargs])`` equals the reference on the
-    same arguments (computed here, in the parent; ``names``: the items of a returned tuple)."""
+    """Plan: ``path`` on each case ``(label, args[, kwargs])`` equals the reference's."""
     cases = [(c[0], tuple(c[1]), c[2] if len(c) > 2 else {}) for c in cases]
     calls = [Call(path, args, kwargs, label) for label, args, kwargs in cases]
     refs = [ctx.reference(path, *args, **kwargs) for _, args, kwargs in cases]
@@ -575,8 +545,7 @@ def reference_check(ctx: Context, path: str, cases, tol: float, names=None, hint
 
 def numeric(number: str, step: str, title: str, functions, cases, tol: float, weight: int = 1, names=None,
             hint: str = "", path: str = "") -> None:
-    """Register a numeric check: ``path`` (default: the first of ``functions``) on the inputs
-    ``cases(ctx)`` (:func:`reference_check`'s cases) equals the reference to ``tol``."""
+    """Register a check: ``path`` (default the first of ``functions``) on ``cases(ctx)`` equals the reference."""
     first = functions if isinstance(functions, str) else functions[0]
     target = path or (first if "." in first else f"{step}.{first}")
     check(number, step, title, functions, weight)(

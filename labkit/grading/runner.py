@@ -1,13 +1,11 @@
-"""The parent side of the grader's child: start it in the sandbox, send it a check's calls as
-one batch, read the answer within the check's time limit, and stop it so that nothing it started
-outlives it. A hang, a crash or an answer the parent refuses fails that check only (the child is
-killed and a new one started for the next).
+"""The parent side of the grader's child: start it in the sandbox, send a check's calls as one
+batch, read the answer within the check's time limit, stop it so nothing it started outlives it.
+A hang, a crash or a refused answer fails that check only (a new child runs the next).
 
 Everything the child writes is the student's to choose: the parent reads plain data
-(:mod:`labkit.sandbox.wire`, never a pickle), at most what the request in flight can need, and
-takes a frame only if it answers that request (its random nonce) with one outcome per call. Its
-every write to the child is bounded by the same time limit. :meth:`Worker.close` returns only
-once no process of the child is alive.
+(:mod:`labkit.sandbox.wire`), at most what the request in flight can need, and takes a frame only
+if it answers that request (its nonce) with one outcome per call; its writes to the child are
+bounded by the same time limit.
 """
 from __future__ import annotations
 
@@ -35,7 +33,7 @@ from labkit.sandbox import launch, wire
 START_TIMEOUT = 60.0
 #: what the child may print (stderr) per start before the rest is dropped
 LOG_LIMIT = 64 * 2**10
-#: opens every line the child printed in the log: no line it prints can look like the grader's
+#: opens every line the child printed in the log, so none can pass for the grader's
 CHILD_MARK = "graded code| "
 
 
@@ -53,22 +51,21 @@ class Outcome:
 
 
 class BatchFailure(Exception):
-    """The whole batch failed: timeout (``kind`` "killed"), a crashed child ("crashed"), or an
-    answer the parent refused ("refused"); the kind is the grader's, whatever the message quotes."""
+    """The whole batch failed; ``kind`` (the grader's, whatever the message quotes): "killed" at
+    the time limit, "crashed" or "refused" (an answer the parent refused)."""
 
     def __init__(self, message: str, kind: str = "refused"):
         super().__init__(message)
         self.kind = kind
 
 
-#: why a frame is refused, for the message of the check in flight
 _REFUSED = ("the grading process sent an answer the grader cannot accept ({why}); did your code "
             "write to file descriptors it did not open? The process was stopped and this check scores 0")
 
 
 class Worker:
     """A lazily (re)started sandboxed child holding the submission ``files`` (name -> bytes); a
-    reader thread turns its frames into a queue so the parent can wait with a time limit."""
+    reader thread queues its frames so the parent can wait with a time limit."""
 
     def __init__(self, files: dict, mode=None, hide=(), limits=None, log=None):
         self.files = dict(files)
@@ -86,10 +83,8 @@ class Worker:
         self.ns_id = None
         self.broken = ""  # why the child cannot start at all, once it could not
 
-    # -- start -----------------------------------------------------------------------------------
     def description(self) -> str:
-        stage = tempfile.gettempdir()
-        return launch.plan(stage, self.mode, self.hide, self.limits).describe()
+        return launch.plan(tempfile.gettempdir(), self.mode, self.hide, self.limits).describe()
 
     def _spawn(self, timeout: float):
         stage = tempfile.mkdtemp(prefix="labkit-sandbox-")
@@ -131,9 +126,8 @@ class Worker:
         self.ns_id = _namespace_of(self._pid1()) if self.mode != "plain" else None
 
     def _drain(self, fd: int, stopped: threading.Event) -> None:
-        """Pass on what the child prints, up to LOG_LIMIT per start, as text a terminal shows
-        but never acts on, every line marked with CHILD_MARK: a line the graded code prints
-        ("labkit autograder: 75/75") cannot pass for one of the grader's in the staff log."""
+        """Pass on what the child prints, up to LOG_LIMIT per start, as text a terminal never acts
+        on, every line marked with CHILD_MARK ("labkit autograder: 75/75" cannot pass for the grader's)."""
         decode = codecs.getincrementaldecoder("utf-8")("replace").decode
         left, partial = LOG_LIMIT, ""
         while not stopped.is_set():
@@ -167,9 +161,9 @@ class Worker:
 
     def _answer(self, msg, nonce: str, kinds, said: dict, other: str = ""):
         """``msg`` when it answers the request ``nonce`` with a frame of one of ``kinds``; else the
-        child is stopped and BatchFailure says why with ``said[None]`` (no answer in time),
-        ``said[_EOF]`` (it exited, ``{code}``), ``said[_GONE]`` or ``said[_Refused]`` (a frame that
-        is not an answer, ``{why}``; ``other``: the why of a frame of another request or kind)."""
+        child is stopped and BatchFailure says why: ``said[None]`` (no answer in time), ``said[_EOF]``
+        (exited, ``{code}``), ``said[_GONE]``, ``said[_Refused]`` (``{why}``, ``other`` for a frame
+        of another request or kind)."""
         if msg is _GONE:
             raise BatchFailure(said[_GONE], "crashed")
         if msg is _EOF:
@@ -199,17 +193,13 @@ class Worker:
         return self.proc is not None and self.proc.poll() is None
 
     def _ensure(self, t_end: float):
-        """A live child with no frame pending; a (re)start may take what is left of the grading
-        (not the check's time: it is not student code), at most START_TIMEOUT."""
-        if self.alive() and not self.answers.empty():
-            # frames nobody asked for (earlier student code wrote them): a fresh child, so they
-            # cannot pass for this request's answer
-            self.close()
-        if not self.alive():
+        """A live child with no frame pending (frames nobody asked for must not pass for this
+        request's answer); a (re)start may take what is left of the grading, at most START_TIMEOUT."""
+        if not self.alive() or not self.answers.empty():
             self.close()
             if self.broken:  # the sandbox cannot start here: every later check fails at once, for that reason
                 raise BatchFailure(self.broken)
-            timeout = START_TIMEOUT if t_end == float("inf") else max(t_end - time.monotonic(), 0.0)
+            timeout = min(START_TIMEOUT, max(t_end - time.monotonic(), 0.0))
             try:
                 self._spawn(timeout)
             except BatchFailure as e:
@@ -217,12 +207,10 @@ class Worker:
                     self.broken = str(e)
                 raise
 
-    # -- requests --------------------------------------------------------------------------------
     def _send(self, obj, timeout: float) -> None:
-        """One request to the child, written within ``timeout`` seconds whatever the child does to
-        its end of the pipe: graded code can shrink the pipe (F_SETPIPE_SZ), forge an answer and
-        stop reading, and a plain write of a larger request would then block for ever.
-        TimeoutError when the time is up, OSError when the child is gone."""
+        """One request, written within ``timeout`` whatever the child does to its end of the pipe
+        (shrink it with F_SETPIPE_SZ, forge an answer and stop reading: a plain write would block
+        for ever). TimeoutError when the time is up, OSError when the child is gone."""
         data = pickle.dumps(obj)
         view = memoryview(struct.pack("<Q", len(data)) + data)
         fd = self.proc.stdin.fileno()
@@ -241,9 +229,8 @@ class Worker:
 
     def _request(self, kind: str, payload, limit: list, timeout: float, t_end: float, answer: str, said, other=""):
         """(nonce, answer) to one request: a frame of kind ``answer`` of at most ``limit`` bytes and
-        values, within ``timeout`` and the grading's end ``t_end`` (a restart may not stretch the
-        whole grading); ``said(timeout, seconds)``: :meth:`_answer`'s messages, given the time
-        allowed and the time taken."""
+        values, within ``timeout`` and the grading's end ``t_end``; ``said(allowed, taken)``:
+        :meth:`_answer`'s messages."""
         self._ensure(t_end)
         timeout = max(min(timeout, t_end - time.monotonic()), 0.0)
         nonce, t0 = secrets.token_hex(16), time.monotonic()
@@ -259,9 +246,8 @@ class Worker:
         return nonce, self._answer(msg, nonce, (answer,), said(timeout, time.monotonic() - t0), other)
 
     def load(self, step: str, timeout: float, t_end: float = float("inf")):
-        """Import one step file in the child within ``timeout`` and the grading's end ``t_end``:
-        (True, "") or (False, why). A hang or an exit at import kills the child; the step is then
-        refused by every later child."""
+        """Import one step file in the child: (True, "") or (False, why). A hang or an exit at import
+        kills the child; every later child refuses the step."""
         self._ensure(t_end)  # a child that does not start: BatchFailure, the step not refused for it
         try:
             _, msg = self._request("load", step, [wire.SMALL_FRAME, wire.item_limit(1)], timeout, t_end, "loaded",
@@ -282,9 +268,8 @@ class Worker:
         return False, why
 
     def run(self, calls, timeout: float, t_end: float = float("inf")) -> list[Outcome]:
-        """Run ``calls`` [(path, args, kwargs)] in the child within ``timeout`` and ``t_end``; raise
-        BatchFailure on timeout/crash or on an answer that is not a well-formed reply to this very
-        batch."""
+        """The outcomes of ``calls`` [(path, args, kwargs)] run in the child; BatchFailure on a
+        timeout, a crash or an answer that is not a well-formed reply to this very batch."""
         nonce, msg = self._request("calls", [pickle.dumps(c) for c in calls],
                                    [wire.frame_limit(len(calls)), wire.item_limit(len(calls))], timeout, t_end, "done",
                                    lambda left, took: {
@@ -298,7 +283,6 @@ class Worker:
             self.close()
             raise BatchFailure(_REFUSED.format(why=e)) from None
 
-    # -- stop ------------------------------------------------------------------------------------
     def _pid1(self):
         """The launcher (PID 1 of the child's PID namespace; unshare's child)."""
         if self.proc is None or self.mode == "plain":
@@ -311,8 +295,8 @@ class Worker:
             return
         pid1 = self._pid1()
         p, self.proc = self.proc, None
-        # the launcher asked first (in plain mode it kills every descendant), killed if it does not
-        # go; in the namespace modes its end kills every other process there, and unshare exits
+        # the launcher asked first (in plain mode it kills every descendant), then killed; in the
+        # namespace modes its end kills every other process there
         if pid1 is None:
             _kill(os.killpg, p.pid)
         else:
@@ -357,7 +341,6 @@ class Worker:
 
 
 def _message(msg: dict) -> str:
-    """The ``message`` of a frame, as text that is safe to show."""
     try:
         return wire.text(msg.get("message"))
     except wire.WireError:
@@ -402,9 +385,8 @@ def _wait_namespace_empty(ns_id: str, timeout: float = 10.0) -> None:
 
 
 def parse_answer(msg: dict, nonce: str, n_calls: int) -> list[Outcome]:
-    """The outcomes of a "done" frame, checked field by field; WireError unless it answers the
-    request ``nonce`` with exactly ``n_calls`` well-formed outcomes. A value that is not plain
-    data costs only its own call (an UnsupportedResult outcome), not the batch."""
+    """The outcomes of a "done" frame answering ``nonce`` with exactly ``n_calls`` well-formed
+    outcomes, else WireError; a value that is not plain data costs only its own call."""
     if msg.get("kind") != "done" or msg.get("nonce") != nonce:
         raise wire.WireError("not the answer to the request in flight")
     items = msg.get("out")
@@ -446,9 +428,8 @@ class _Refused:
 
 
 def _reader(fd: int, answers: queue.Queue, stopped: threading.Event, limit: list) -> None:
-    """Forward every frame the child writes on ``fd`` to the queue: a JSON object, _Refused (then
-    stop: after garbage the framing is lost) or _EOF when the child's stdout closes. Reads with
-    select, so that it ends when ``stopped`` is set even if some process still holds the pipe."""
+    """Queue every frame the child writes on ``fd``: a JSON object, _Refused (then stop: the
+    framing is lost) or _EOF; select lets it end on ``stopped`` while a process holds the pipe."""
     buf = bytearray()
 
     def put(item) -> bool:
@@ -461,7 +442,6 @@ def _reader(fd: int, answers: queue.Queue, stopped: threading.Event, limit: list
         return False
 
     while not stopped.is_set():
-        # a whole frame in the buffer?
         if len(buf) >= 8:
             (size,) = struct.unpack("<Q", bytes(buf[:8]))
             if size > limit[0]:

@@ -1,17 +1,13 @@
-"""How the grader's child is started: as isolated as this machine allows (:func:`probe`; docs/grading.md,
-"How graded code runs").
+"""How the grader's child is started, as isolated as this machine allows (:func:`probe`;
+docs/grading.md, "How graded code runs"):
 
-* ``root`` (as on Gradescope): ``unshare`` starts :func:`main` as PID 1 of new PID, mount, network
-  and IPC namespaces; it builds a root on a size-limited tmpfs of read-only binds (the system,
-  Python, the child's import folders, labkit) with the grader and the reference covered, chroots
-  there and starts the child as the sandbox user (``setpriv``, no capabilities, ``env -i``, a
-  keyring of its own: :mod:`labkit.sandbox.keys`). PID 1's exit kills every process left.
-* ``userns`` (an ordinary user with user namespaces): the same in a user namespace, as the user.
-* ``plain``: its own session, the limits and the clean environment; :func:`main` is a subreaper
-  that kills every descendant before it exits. Nothing is hidden from the child.
-
-The parent (:mod:`labkit.grading.runner`) runs :meth:`Plan.argv` of :func:`plan` with pipes and
-stops it by signalling PID 1.
+* ``root`` (Gradescope): ``unshare`` starts :func:`main` as PID 1 of new PID, mount, network and IPC
+  namespaces; it builds a root of read-only binds on a size-limited tmpfs with the grader and the
+  reference covered, chroots there and starts the child as the sandbox user (``setpriv``, no
+  capabilities, ``env -i``, no keyrings: :mod:`labkit.sandbox.keys`). PID 1's exit kills the rest.
+* ``userns``: the same in a user namespace, as the user.
+* ``plain``: its own session, limits and clean environment; :func:`main` is a subreaper that kills
+  every descendant before it exits. Nothing is hidden.
 """
 from __future__ import annotations
 
@@ -31,16 +27,14 @@ from dataclasses import asdict, dataclass, field
 from labkit.sandbox import keys
 
 MODES = ("root", "userns", "plain")
-#: the user the child runs as when labkit runs as root: a user made for it if there is one
-#: (the autograder's setup.sh creates it), else nobody
+#: the user the child runs as under root: the autograder's setup.sh creates the first
 SANDBOX_USERS = ("labkit-sandbox", "nobody")
 #: system folders every child's root has (read-only); links among them (a merged /usr) are kept as links
 SYSTEM = ("/usr", "/bin", "/sbin", "/lib", "/lib64", "/lib32", "/libx32", "/etc")
 #: the device nodes a Python process needs
 DEVICES = ("null", "zero", "full", "random", "urandom")
 
-#: the child's interpreter starts here: -I -S ignores every PYTHON* variable, the user site and
-#: .pth files; the paths it may import from come in argv[1]
+#: -I -S ignores every PYTHON* variable, the user site and .pth files; the import paths come in argv[1]
 CHILD_BOOT = (
     "import sys, json\n"
     "cfg = json.loads(sys.argv[1])\n"
@@ -76,7 +70,7 @@ class Limits:
 
 @dataclass
 class Plan:
-    """Everything needed to start one child; ``argv()`` is what the parent runs."""
+    """Everything needed to start one child; the parent runs ``argv()``."""
 
     mode: str
     python: str  # the interpreter the launcher runs with (the parent's)
@@ -108,7 +102,7 @@ class Plan:
         return ns + launcher
 
     def describe(self) -> str:
-        """One line for the report: what isolates the child here."""
+        """What isolates the child here, for the report."""
         net = ("no network" if self.net else
                "but it shares this machine's network (unshare --net --ipc is not allowed here)")
         if self.mode == "root":
@@ -134,7 +128,7 @@ def _which(name: str) -> str:
 
 @functools.cache
 def _probed() -> tuple:
-    """(mode, whether unshare --net --ipc works in it), found once a process."""
+    """(the strongest mode, whether unshare --net --ipc works in it), once a process."""
     unshare, setpriv = _which("unshare"), _which("setpriv")
     if not (sys.platform.startswith("linux") and unshare and setpriv):
         return "plain", False
@@ -149,12 +143,10 @@ def _probed() -> tuple:
 
 
 def probe() -> str:
-    """The strongest isolation mode available to this process."""
     return _probed()[0]
 
 
 def network_isolated() -> bool:
-    """Whether the child gets network and IPC namespaces of its own here (root / userns modes only)."""
     return _probed()[1]
 
 
@@ -173,17 +165,16 @@ def sandbox_user():
     for name in SANDBOX_USERS:
         try:
             pw = pwd.getpwnam(name)
+            return pw.pw_uid, pw.pw_gid
         except KeyError:
-            continue
-        return pw.pw_uid, pw.pw_gid
+            pass
     return None
 
 
 def child_sys_path() -> list:
-    """The folders the child imports third-party packages from: this interpreter's site folders
-    and the package folders .pth files added (any path with a site-packages / dist-packages
-    folder in it); not the current folder, not a test runner's additions, not labkit's source
-    checkout (the child finds labkit through its own finder, without solutions beside it)."""
+    """The site folders and those .pth files added (a path with site-packages / dist-packages in
+    it): not the cwd, a test runner's additions or labkit's checkout (labkit comes through the
+    child's own finder, without solutions beside it)."""
     import site
 
     out = [p for p in site.getsitepackages() if os.path.isdir(p)]
@@ -195,8 +186,7 @@ def child_sys_path() -> list:
 
 
 def plan(stage: str, mode: str | None = None, hide=(), limits: Limits | None = None) -> Plan:
-    """The plan for one child: ``stage`` an empty folder of the parent's; ``hide`` the folders and
-    files the child must not see (ignored in plain mode, which cannot hide anything)."""
+    """The plan for one child in the empty folder ``stage``; ``hide``: what it must not see (not in plain mode)."""
     mode = mode or probe()
     if mode not in MODES:
         raise ValueError(f"isolation mode {mode!r}: one of {', '.join(MODES)}")
@@ -233,7 +223,7 @@ def plan(stage: str, mode: str | None = None, hide=(), limits: Limits | None = N
 
 
 def _outermost(paths) -> list:
-    """The paths without those inside another one of them (or inside a system folder bound anyway)."""
+    """The paths not inside another one (or a system folder, bound anyway)."""
     out = []
     for q in sorted(set(paths), key=len):
         if any(q == o or q.startswith(o.rstrip(os.sep) + os.sep) for o in out + list(SYSTEM)):
@@ -330,45 +320,37 @@ def _isolate(cfg: dict) -> str:
 
 
 def _set_limits(lim: dict, base_tasks: int) -> None:
-    def cap(which, value):
+    R = resource
+    for which, value in ((R.RLIMIT_AS, lim["memory"]), (R.RLIMIT_CPU, lim["cpu"]), (R.RLIMIT_FSIZE, lim["file_size"]),
+                         (R.RLIMIT_NOFILE, lim["open_files"]), (R.RLIMIT_CORE, 0),
+                         (R.RLIMIT_NPROC, base_tasks + int(lim["processes"]))):
         try:
-            resource.setrlimit(which, (value, value))
+            R.setrlimit(which, (int(value), int(value)))
         except (ValueError, OSError):
             pass
-
-    cap(resource.RLIMIT_AS, int(lim["memory"]))
-    cap(resource.RLIMIT_CPU, int(lim["cpu"]))
-    cap(resource.RLIMIT_FSIZE, int(lim["file_size"]))
-    cap(resource.RLIMIT_NOFILE, int(lim["open_files"]))
-    cap(resource.RLIMIT_CORE, 0)
-    cap(resource.RLIMIT_NPROC, base_tasks + int(lim["processes"]))
 
 
 def _user_tasks(uid: int) -> int:
     """Processes and threads the user runs now (RLIMIT_NPROC counts them all)."""
     n = 0
-    for d in os.listdir("/proc"):
-        if not d.isdigit():
-            continue
+    for d in filter(str.isdigit, os.listdir("/proc")):
         try:
-            st = os.stat(f"/proc/{d}")
-            if st.st_uid == uid:
+            if os.stat(f"/proc/{d}").st_uid == uid:
                 n += len(os.listdir(f"/proc/{d}/task"))
         except OSError:
-            continue
+            pass
     return n
 
 
 def parents() -> dict:
     """pid -> parent pid of every process this one sees (a scan of /proc)."""
     out = {}
-    for d in os.listdir("/proc"):
-        if d.isdigit():
-            try:
-                with open(f"/proc/{d}/stat") as f:
-                    out[int(d)] = int(f.read().rsplit(")", 1)[1].split()[1])
-            except (OSError, ValueError, IndexError):
-                continue
+    for d in filter(str.isdigit, os.listdir("/proc")):
+        try:
+            with open(f"/proc/{d}/stat") as f:
+                out[int(d)] = int(f.read().rsplit(")", 1)[1].split()[1])
+        except (OSError, ValueError, IndexError):
+            pass
     return out
 
 
@@ -384,30 +366,22 @@ def _descendants(root: int) -> list:
 
 def _kill_all() -> None:
     """Plain mode: kill every descendant (orphans were re-parented to this subreaper) and reap them."""
-    me = os.getpid()
     t_end = time.monotonic() + 10
-    while time.monotonic() < t_end:
-        pids = _descendants(me)
-        if not pids:
-            break
+    while True:
+        pids = _descendants(os.getpid()) if time.monotonic() < t_end else []
         for p in pids:
             try:
                 os.kill(p, signal.SIGKILL)
             except OSError:
                 pass
-        _reap_nowait()
-        time.sleep(0.01)
-    _reap_nowait()
-
-
-def _reap_nowait() -> None:
-    while True:
         try:
-            pid, _ = os.waitpid(-1, os.WNOHANG)
+            while os.waitpid(-1, os.WNOHANG)[0]:
+                pass
         except ChildProcessError:
+            pass
+        if not pids:
             return
-        if pid == 0:
-            return
+        time.sleep(0.01)
 
 
 def _exec_child(cfg: dict, work: str) -> None:
@@ -419,16 +393,14 @@ def _exec_child(cfg: dict, work: str) -> None:
     # zero; plain: the user's own processes, counted here
     base = cfg["base_tasks"] if cfg["mode"] == "root" else _user_tasks(os.getuid()) if cfg["mode"] == "plain" else 0
     _set_limits(cfg["limits"], base)
-    # the first the kernel's OOM killer takes when memory runs out (RLIMIT_AS bounds each process,
-    # not their sum): the child and its descendants, never the grader that writes the results
+    # the OOM killer's first pick (RLIMIT_AS bounds each process, not their sum), never the grader
     try:
         with open("/proc/self/oom_score_adj", "w") as f:
             f.write("1000")
     except OSError:
         pass
-    # the session keyring came from the grader (through fork, exec and the uid drop to come): the
-    # child gets a new, empty one; then no keyring at all, for it and all it starts (the user
-    # keyrings of its uid would outlive it, for the next grading to read)
+    # the session keyring came from the grader: a new, empty one, then no keyrings at all (its
+    # uid's user keyrings would outlive it, for the next grading to read)
     keys.fresh_session()
     if not keys.refuse():
         _log("no seccomp filter here: the child has a session keyring of its own, but shares its uid's user keyrings")
@@ -450,15 +422,15 @@ class _Stop(Exception):
     """SIGTERM / SIGINT / SIGHUP: stop the child (and, in plain mode, every descendant)."""
 
 
+def _raise_stop(*_):
+    raise _Stop()
+
+
 def main(cfg_text: str) -> None:
-    """The launcher (see the module docstring); exits with the child's exit status."""
+    """The launcher (the module docstring); exits with the child's exit status."""
     cfg = json.loads(cfg_text)
-
-    def on_signal(signum, frame):
-        raise _Stop()
-
     for s in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP):
-        signal.signal(s, on_signal)
+        signal.signal(s, _raise_stop)
     code = 0
     try:
         if cfg["mode"] == "plain":
