@@ -1,14 +1,12 @@
 """The class challenge (``labkit grade --challenge``, docs/grading.md "The class challenge"): a
-student's own joint-path method (``challenge.py``, :mod:`labkit.ch2.challenge`) run on paths
-drawn per run, timed by TOPP under the bounds (2.4)-(2.8), played on the PyBullet plant under
-Table 2.8's controller, and ranked by the fastest feasible motion.
+student's joint-path method (``challenge.py``, :mod:`labkit.ch2.challenge`) on paths drawn per
+run, timed by TOPP under the bounds (2.4)-(2.8), played on the PyBullet plant under Table 2.8's
+controller, ranked by the fastest feasible motion.
 
-The child integrates the student's joint path (its driver ``labkit:challenge``, under the
-per-path timeout and the grading's deadline) and returns the samples only; :func:`judge` makes
-every check that scores here, in the parent. A feasible path scores the baseline's t_f (PGV at
-δ = 0, (2.11), computed with the reference or read from a handout's practice data) over the
-student's; the paths and their number are the instructor's TOML (:data:`DEFAULT_FILE`,
-:func:`load_config`).
+The child integrates the joint path (driver ``labkit:challenge``) and returns the samples only;
+:func:`judge` makes every check that scores, in the parent. A feasible path scores the
+baseline's t_f (PGV at δ = 0, (2.11)) over the student's; the paths are the instructor's TOML
+(:func:`load_config`).
 
 Example:
     >>> cfg = load_config()
@@ -67,8 +65,8 @@ class Config:
 
 
 def load_config(path=None) -> Config:
-    """The challenge file (TOML) at ``path`` (default :data:`DEFAULT_FILE`), checked: an
-    InputError naming the file, the key and what it must be."""
+    """The challenge TOML at ``path`` (default :data:`DEFAULT_FILE`), checked: an InputError names
+    the file, the key and what it must be."""
     from labkit.ch2.execute import controller_name
     from labkit.model.robot import load
 
@@ -90,8 +88,7 @@ def load_config(path=None) -> Config:
         if key not in data:
             raise InputError(f"{p.name}: {key} is missing; labkit/grading/challenge.toml shows every key")
         v = data[key]
-        if typ is float and isinstance(v, int) and not isinstance(v, bool):
-            v = float(v)
+        v = float(v) if typ is float and type(v) is int else v
         if not isinstance(v, typ) or isinstance(v, bool):
             raise bad(key, f"a {typ.__name__}")
         vals[key] = v
@@ -101,10 +98,10 @@ def load_config(path=None) -> Config:
     for key, (_, ok, what) in _KEYS.items():
         if ok is not None and not ok(vals[key]):
             raise bad(key, what)
+    from labkit.sim.plant import Mismatch
+
     try:
         controller_name(vals["controller"])
-        from labkit.sim.plant import Mismatch
-
         Mismatch.parse(vals["mismatch"])
     except LabkitError as e:
         raise InputError(f"{p.name}: {e}") from None
@@ -129,9 +126,8 @@ def load_config(path=None) -> Config:
         if not (isinstance(rng, list) and len(rng) == 2 and all(isinstance(x, (int, float)) for x in rng)
                 and 0 < rng[0] <= rng[1] <= 2.0):
             raise InputError(f"{where}: {size} = {rng!r}: expected [lo, hi] in metres, 0 < lo ≤ hi ≤ 2")
-        posture = f.get("posture")
         try:
-            posture = rob.check_q(posture, f"{where}: posture")
+            posture = rob.check_q(f.get("posture"), f"{where}: posture")
         except LabkitError as e:
             raise InputError(str(e)) from None
         spread = f.get("q0_spread", 0.2)
@@ -156,9 +152,6 @@ class Case:
     q0: tuple
     spec: dict
 
-    @classmethod
-    def from_dict(cls, d: dict) -> "Case":
-        return cls(d["label"], d["robot"], tuple(float(x) for x in d["q0"]), dict(d["spec"]))
 
 
 def _rng(base: str, k: int, attempt: int) -> np.random.Generator:
@@ -210,8 +203,8 @@ def _infeasible(why: str, **kw) -> Run:
 
 
 def judge(case: Case, s, q, config: Config) -> Run:
-    """The checks a real arm would make of the joint path samples (s, q) of ``case``: start,
-    path error, joint ranges, singularities, TOPP within the bounds, the plant (module docstring)."""
+    """What a real arm would check of the joint path samples (s, q) of ``case``: start, path
+    error, singularities, joint ranges, TOPP within the bounds, the plant."""
     from labkit.ch2 import topp as T
     from labkit.ch2.execute import execute
     from labkit.ch2.joint_path import JointPath, grid
@@ -224,8 +217,7 @@ def judge(case: Case, s, q, config: Config) -> Run:
     path = from_spec(case.spec)
     want = grid(config.ds)
     try:
-        s = np.asarray(s, float)
-        q = np.asarray(q, float)
+        s, q = np.asarray(s, float), np.asarray(q, float)
     except (TypeError, ValueError):
         return _infeasible("the joint path is not an array of numbers")
     if s.shape != want.shape or not np.allclose(s, want, atol=1e-12, rtol=0):
@@ -288,8 +280,8 @@ def _line(text: str, limit: int = 240) -> str:
 
 
 def method_run(impl_mod, method: str, params: dict, case: Case, config: Config) -> Run:
-    """A Ch. 2 method record of ``impl_mod`` (the reference, for the baseline and the bar) on
-    ``case``, judged exactly as a student's joint path is."""
+    """A Ch. 2 method of ``impl_mod`` (the reference: the baseline, the bar) on ``case``, judged as a
+    student's joint path is."""
     from labkit import methods
     from labkit.ch2.plan import joint_path_for
     from labkit.model.robot import load
@@ -314,29 +306,23 @@ def method_run(impl_mod, method: str, params: dict, case: Case, config: Config) 
 
 #: the baseline every path is scored against: PGV at δ = 0, q' = J⁺x' (2.11)
 BASELINE = ("pgv", {"delta": 0.0})
-
-
 #: a drawn path is kept when the baseline's peak error on the plant is at most this fraction of
-#: ``max_path_error``
+#: ``max_path_error`` (a method a little off the baseline must not fail for it)
 ACCEPT_MARGIN = 0.75
 
 
 def cases(config: Config, base: str, ref, progress: Optional[Callable] = None) -> list:
-    """(case, baseline Run) for the ``config.paths_per_run`` paths of the run seeded ``base``:
-    each drawn again (up to :data:`MAX_DRAWS`) until the baseline runs it feasibly, its peak
-    error on the plant within :data:`ACCEPT_MARGIN` of the bound."""
+    """(case, baseline Run) for the paths of the run seeded ``base``, each drawn again (up to
+    :data:`MAX_DRAWS` a family, its own first) until the baseline runs it within :data:`ACCEPT_MARGIN`."""
     out = []
-    F = len(config.families)
     for k in range(config.paths_per_run):
         found = None
-        # path k's own family first; should it give nothing in MAX_DRAWS, the next ones (a run never fails for it)
-        for attempt in range(MAX_DRAWS * F):
+        for attempt in range(MAX_DRAWS * len(config.families)):
             case = draw(config, k, _rng(base, k, attempt), family=k + attempt // MAX_DRAWS)
             try:
                 run = method_run(ref, *BASELINE, case, config)
             except LabkitError:
                 continue
-            # with a margin on the plant's error: a method a little off the baseline must not fail for it
             if run.feasible and run.details["peak_error"] <= ACCEPT_MARGIN * config.max_path_error:
                 found = (case, run)
                 break
@@ -349,23 +335,20 @@ def cases(config: Config, base: str, ref, progress: Optional[Callable] = None) -
     return out
 
 
-def practice_data(ref) -> dict:
-    """The practice paths of the default challenge file and their baselines' t_f, for the
-    handout's practice data (:func:`labkit.grading.practice.build`)."""
-    config = load_config()
-    return {"config": config.digest,
-            "cases": [{**asdict(c), "q0": list(c.q0), "baseline_tf": r.tf,
-                       # every FIGURE_STEP-th sample of the baseline's joint path: for the handout's figures only
-                       "baseline_q": np.round(r.jpath.q[::FIGURE_STEP], 7).tolist()}
-                      for c, r in cases(config, "practice", ref)]}
-
-
 #: the baseline's joint path is stored for the handout's figures at every FIGURE_STEP-th sample
 FIGURE_STEP = 5
 
 
+def practice_data(ref) -> dict:
+    """The default file's practice paths and their baselines, for the handout's practice data."""
+    config = load_config()
+    return {"config": config.digest,
+            "cases": [{**asdict(c), "q0": list(c.q0), "baseline_tf": r.tf,
+                       "baseline_q": np.round(r.jpath.q[::FIGURE_STEP], 7).tolist()}
+                      for c, r in cases(config, "practice", ref)]}
+
+
 def _stored_cases(config: Config, store) -> list:
-    """The practice paths and baselines of a handout's practice data (no reference here)."""
     data = (store.data.get("challenge") if store is not None else None) or {}
     if not data:
         raise InputError("this handout's practice data hold no challenge paths; ask for a handout built by this "
@@ -373,7 +356,7 @@ def _stored_cases(config: Config, store) -> list:
     if data.get("config") != config.digest:
         raise InputError("--challenge-file: not the challenge file this handout's practice paths were made for; "
                          "grade without it (the handout's own, labkit/grading/challenge.toml)")
-    return [(Case.from_dict(d), Run(True, float(d["baseline_tf"]), details={"q": d.get("baseline_q")}))
+    return [(Case(d["label"], d["robot"], tuple(map(float, d["q0"])), dict(d["spec"])), Run(True, float(d["baseline_tf"]), details={"q": d.get("baseline_q")}))
             for d in data["cases"]]
 
 
@@ -385,13 +368,13 @@ def _check(k: int, title: str, weight: int):
 
 
 def _board(score, total, per_path) -> list:
-    """results.json's ``leaderboard``: the score, the total t_f and t_f per path."""
+    """results.json's ``leaderboard`` (Gradescope): the score, the total t_f and t_f per path."""
     return [{"name": "Score", "value": score, "order": "desc"}, {"name": "Total t_f [s]", "value": total, "order": "asc"}
             ] + [{"name": f"t_f path {k} [s]", "value": v, "order": "asc"} for k, v in enumerate(per_path, 1)]
 
 
 def _student_run(w, case: Case, config: Config, t_end: float, deadline: float):
-    """The student's joint path of ``case`` from the child, judged; (Run, todo)."""
+    """(the student's joint path of ``case`` from the child, judged; todo)."""
     from labkit.grading.runner import BatchFailure
     from labkit.model.robot import load
 
@@ -419,9 +402,8 @@ def _student_run(w, case: Case, config: Config, t_end: float, deadline: float):
 
 
 def leaderboard(runs) -> list:
-    """results.json's ``leaderboard`` (Gradescope) of ``runs`` [(case, baseline Run, Run)]: the
-    score (the baseline's t_f over the run's, summed over the paths; an infeasible path 0), the
-    total t_f, and t_f per path."""
+    """:func:`_board` of ``runs`` [(case, baseline Run, Run)]: the score sums the baseline's t_f over
+    the run's (an infeasible path 0)."""
     score = sum((base.tf / run.tf) if run.feasible else 0.0 for (_, base, run) in runs)
     feasible = [run for (_, _, run) in runs if run.feasible]
     total = round(sum(r.tf for r in feasible), 4) if len(feasible) == len(runs) else \
@@ -432,11 +414,9 @@ def leaderboard(runs) -> list:
 def grade(impl: str, inputs: Optional[str] = None, seed: Optional[str] = None, config=None,
           deadline: float = 300.0, isolation: Optional[str] = None, hide=(), limits=None, log=None,
           progress: Optional[Callable] = None, reference: str = "solutions", keep_runs: bool = False):
-    """Grade the challenge file of ``impl`` (a folder, a zip, 'exercises' or 'solutions'): a
-    :class:`labkit.grading.Report` with one result per path and ``leaderboard`` set. ``config``:
-    a challenge TOML path or a :class:`Config` (default :data:`DEFAULT_FILE`). On hidden inputs
-    (default where the reference is installed) the paths are drawn from ``seed``; on practice
-    ones they are the handout's fixed practice paths."""
+    """The :class:`labkit.grading.Report` of ``impl``'s challenge.py, one result per path and the
+    ``leaderboard``; ``config``: a TOML path or a :class:`Config`. Hidden inputs draw the paths
+    from ``seed``, practice ones are the fixed practice paths."""
     from labkit import grading as G
 
     t_start = time.monotonic()
@@ -482,8 +462,11 @@ def grade(impl: str, inputs: Optional[str] = None, seed: Optional[str] = None, c
     finally:
         w.stop()
         report.execution_time = time.monotonic() - t_start
-    report.leaderboard = leaderboard(runs)
-    report.notes.append(challenge_line(report.leaderboard, cfg))
+    report.leaderboard = board = leaderboard(runs)
+    score, total = board[0]["value"], board[1]["value"]
+    tot = f"total t_f {total:.4f} s" if isinstance(total, float) else f"total t_f: {total}"
+    report.notes.append(f"challenge score {score:.3f} over {len(board) - 2} paths (1 per path = the baseline, PGV at "
+                        f"δ = 0; more is faster); {tot}")
     report.challenge_config = cfg
     if keep_runs:
         report.runs = runs
@@ -491,8 +474,7 @@ def grade(impl: str, inputs: Optional[str] = None, seed: Optional[str] = None, c
 
 
 def failed(impl: str, message: str, config=None):
-    """The report of a challenge submission that could not be graded at all (an empty upload, a
-    grader that broke): each path 0 with ``message``, the leaderboard's score 0."""
+    """The report of a challenge submission that could not be graded: each path 0 with ``message``."""
     from labkit import grading as G
 
     try:
@@ -506,18 +488,9 @@ def failed(impl: str, message: str, config=None):
     return rep
 
 
-def challenge_line(board, config: Config) -> str:
-    """The run in one line: the score against the baseline and the total t_f."""
-    score, total = board[0]["value"], board[1]["value"]
-    tot = f"total t_f {total:.4f} s" if isinstance(total, float) else f"total t_f: {total}"
-    return (f"challenge score {score:.3f} over {len(board) - 2} paths (1 per path = the baseline, PGV at δ = 0; more "
-            f"is faster); {tot}")
-
-
 def bar(config=None, entries=None, seeds=("practice",), ref=None) -> list:
-    """What the reference methods score on the challenge (the instructor's bar): one row per
-    (label, method, params) of ``entries`` with t_f per path and the score, on the paths of
-    each seed base in ``seeds`` ("practice", or "hidden:SEED")."""
+    """The instructor's bar: a row per reference method (label, method, params) of ``entries`` and
+    seed base ("practice", "hidden:SEED") with t_f per path and the score."""
     from labkit import impl as impl_mod
 
     cfg = config if isinstance(config, Config) else load_config(config)
