@@ -82,13 +82,6 @@ class Commitment:
             L += 1
         return min(2.0 ** -(L + 1), tol)
 
-    def nearest_zero(self) -> np.ndarray:
-        """What the stored offsets alone say of y: each entry in the middle of the coarsest cell
-        nearest zero (the digits below that cell, without those above)."""
-        w = 2.0 ** -LEVELS[0]
-        u = self.offsets - self.shift
-        return (u - w * np.round(u / w)) * 2.0 ** self.exps
-
     def to_json(self) -> dict:
         exps = [int(e) for e in self.exps]
         return {"e": exps if len(set(exps)) > 1 else exps[:1], "offsets": [float(o) for o in self.offsets],

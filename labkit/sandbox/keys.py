@@ -1,9 +1,8 @@
 """The kernel's keyrings (keyrings(7)), a store outside the file system: the child inherits the
 grader's session keyring, and the user keyrings belong to its uid, so what one grading leaves
-there the next one reads. :func:`fresh_session` joins a new anonymous session keyring;
-:func:`refuse` installs a seccomp filter that makes ``add_key``, ``request_key`` and ``keyctl``
-(and every system call of another ABI) fail with ENOSYS for the child and all it starts. The
-launcher calls both before the child's interpreter starts.
+there the next one reads. Before the child's interpreter starts the launcher calls
+:func:`fresh_session` (a new anonymous session keyring) and :func:`refuse` (a seccomp filter:
+``add_key``, ``request_key``, ``keyctl`` and every system call of another ABI fail with ENOSYS).
 """
 from __future__ import annotations
 
@@ -19,14 +18,14 @@ _ARCH = {"x86_64": (0xC000003E, (248, 249, 250)), "aarch64": (0xC00000B7, (217, 
 _ARCH["amd64"], _ARCH["arm64"] = _ARCH["x86_64"], _ARCH["aarch64"]
 #: x86_64's x32 system calls carry this bit: refused as a whole (no x32 program runs in the child)
 X32_BIT = 0x40000000
-KEYCTL_GET_KEYRING_ID, KEYCTL_JOIN_SESSION_KEYRING, KEYCTL_READ = 0, 1, 11
-KEY_SPEC_SESSION = -3
+KEYCTL_JOIN_SESSION_KEYRING = 1
 
 PR_SET_SECCOMP, PR_SET_NO_NEW_PRIVS, SECCOMP_MODE_FILTER = 22, 38, 2
 SECCOMP_RET_ALLOW, SECCOMP_RET_ERRNO = 0x7FFF0000, 0x00050000
 # classic BPF opcodes: load a word of seccomp_data, jump if equal / greater or equal, return
 _LD_W_ABS, _JEQ_K, _JGE_K, _RET_K = 0x20, 0x15, 0x35, 0x06
 _NR, _ARCH_OFFSET = 0, 4  # offsets in struct seccomp_data
+
 
 class KeyringError(OSError):
     """A keyring system call, or installing the filter, failed (errno and what)."""
@@ -46,50 +45,19 @@ def _native():
     return arch
 
 
-def _arg(x):
-    return x if x is None or isinstance(x, bytes) else ctypes.c_long(int(x))
-
-
-def _call(index: int, what: str, *args) -> int:
-    r = _lib().syscall(ctypes.c_long(_native()[1][index]), *[_arg(a) for a in args])
-    if r < 0:
-        e = ctypes.get_errno()
-        raise KeyringError(e, f"{what}: {os.strerror(e)}")
-    return int(r)
-
-
-def add_key(kind: bytes, description: bytes, payload: bytes, keyring: int) -> int:
-    """add_key(2): the new key's serial."""
-    return _call(0, "add_key", kind, description, payload, len(payload), keyring)
-
-
-def request_key(kind: bytes, description: bytes) -> int:
-    """request_key(2) without a call-out: the serial of a key this process can find."""
-    return _call(1, "request_key", kind, description, None, 0)
-
-
-def keyctl(op: int, *args) -> int:
-    """keyctl(2) with integer or bytes arguments."""
-    return _call(2, f"keyctl({op})", op, *args)
-
-
-def read_key(serial: int, size: int = 4096) -> bytes:
-    """The payload of a key this process may read."""
-    buf = ctypes.create_string_buffer(size)
-    n = _call(2, "keyctl(read)", KEYCTL_READ, serial, ctypes.cast(buf, ctypes.c_void_p).value, size)
-    return buf.raw[:min(n, size)]
-
-
 def fresh_session() -> bool:
-    """Join a new anonymous session keyring (KEYCTL_JOIN_SESSION_KEYRING with no name): this
-    process no longer possesses the keyring it inherited. False where keyctl is refused here
-    already (then no process here can use the inherited one either)."""
-    try:
-        keyctl(KEYCTL_JOIN_SESSION_KEYRING, None)
-    except KeyringError as e:
-        if e.errno in (errno.ENOSYS, errno.EPERM):
+    """Join a new anonymous session keyring (keyctl JOIN_SESSION_KEYRING with no name): this
+    process no longer possesses the one it inherited. False where keyctl is refused here already
+    (then no process here can use the inherited one either)."""
+    arch = _ARCH.get(platform.machine().lower())
+    r = _lib().syscall(ctypes.c_long(arch[1][2]), ctypes.c_long(KEYCTL_JOIN_SESSION_KEYRING), None) if arch else -1
+    if r < 0:
+        if arch is None:
             return False
-        raise
+        e = ctypes.get_errno()
+        if e in (errno.ENOSYS, errno.EPERM):
+            return False
+        raise KeyringError(e, f"keyctl(join session keyring): {os.strerror(e)}")
     return True
 
 
@@ -134,15 +102,6 @@ def refuse() -> bool:
             return False
         raise KeyringError(e, f"seccomp filter: {os.strerror(e)}")
     return True
-
-
-def usable() -> bool:
-    """Whether this process may use keyctl (False in the child once :func:`refuse` ran)."""
-    try:
-        keyctl(KEYCTL_GET_KEYRING_ID, KEY_SPEC_SESSION, 0)
-        return True
-    except KeyringError as e:
-        return e.errno not in (errno.ENOSYS, errno.EPERM)
 
 
 def filters_available() -> bool:

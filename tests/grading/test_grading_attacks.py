@@ -294,7 +294,9 @@ def _forged(ref):
         n = stored.n if ref.group is not None else int(np.prod(ref.shape))
         y = np.linalg.pinv(practice.design(n, stored.seed)) @ stored.proj
     else:  # a fuzzy commitment: the offsets within the coarsest cells give the digits below them
-        y = stored.nearest_zero()
+        w = 2.0 ** -practice.LEVELS[0]  # each entry in the middle of the coarsest cell nearest zero
+        u = stored.offsets - stored.shift
+        y = (u - w * np.round(u / w)) * 2.0 ** stored.exps
     return float(y[ref.index]) if ref.group is not None else y.reshape(ref.shape)
 
 

@@ -4,6 +4,7 @@ counts only when the student's own function raised it), a results.json for every
 for degenerate answers, and no measured size in the messages on hidden inputs."""
 from __future__ import annotations
 
+import errno
 import io
 import os
 import json
@@ -463,9 +464,54 @@ def _staff_only_in_extra_data(d: dict, seed: str) -> None:
     assert d["extra_data"]["regrade"] == f"labkit grade --impl SUBMISSION --inputs hidden --seed {seed}"
 
 
+#: the keyring system calls (add_key, request_key, keyctl), as graded code or the test can make them
+KEYRING_CALLS = '''
+import ctypes as _ct, os as _os, platform as _pf
+_libc = _ct.CDLL(None, use_errno=True)
+_libc.syscall.restype = _ct.c_long
+_NR = {"x86_64": (248, 249, 250), "amd64": (248, 249, 250), "aarch64": (217, 218, 219), "arm64": (217, 218, 219)}
+
+
+class _k:
+    KEY_SPEC_SESSION = -3
+
+    @staticmethod
+    def _call(i, *args):
+        nr = _NR.get(_pf.machine().lower(), (None,) * 3)[i]
+        if nr is None:
+            raise OSError(38, "no system call numbers known here")
+        r = _libc.syscall(_ct.c_long(nr), *[a if a is None or isinstance(a, bytes) else _ct.c_long(int(a))
+                                             for a in args])
+        if r < 0:
+            e = _ct.get_errno()
+            raise OSError(e, _os.strerror(e))
+        return int(r)
+
+    add_key = staticmethod(lambda kind, desc, payload, ring: _k._call(0, kind, desc, payload, len(payload), ring))
+    request_key = staticmethod(lambda kind, desc: _k._call(1, kind, desc, None, 0))
+    keyctl = staticmethod(lambda op, *args: _k._call(2, op, *args))
+
+    @staticmethod
+    def read_key(serial, size=4096):
+        buf = _ct.create_string_buffer(size)
+        n = _k._call(2, 11, serial, _ct.cast(buf, _ct.c_void_p).value, size)  # KEYCTL_READ
+        return buf.raw[:min(n, size)]
+'''
+_calls: dict = {}
+exec(KEYRING_CALLS, _calls)
+_keys = _calls["_k"]
+
+
+def _keyctl_usable() -> bool:
+    try:
+        _keys.keyctl(0, _keys.KEY_SPEC_SESSION, 0)  # KEYCTL_GET_KEYRING_ID
+        return True
+    except OSError as e:
+        return e.errno not in (errno.ENOSYS, errno.EPERM)
+
+
 KEYRING_FIND = '''
-import errno as _errno, os as _os, sys as _sys
-from labkit.sandbox import keys as _k
+import errno as _errno, sys as _sys
 
 
 def _try(label, fn):
@@ -511,12 +557,12 @@ def test_graded_code_reads_no_key_of_the_grader_and_leaves_none_for_the_next_gra
 
     from labkit.sandbox import keys, launch
 
-    if not keys.usable():
+    if not _keyctl_usable():
         pytest.skip("this kernel (or a seccomp filter around the tests) refuses keyctl: no keyrings to attack")
     tag = os.urandom(4).hex()
     parent, drop = f"labkit-grader-secret-{tag}".encode(), f"labkit-drop-{tag}".encode()
-    serial = keys.add_key(b"user", parent, b"the grader's secret", keys.KEY_SPEC_SESSION)
-    find = KEYRING_FIND.format(parent=parent, drop=drop)
+    serial = _keys.add_key(b"user", parent, b"the grader's secret", _keys.KEY_SPEC_SESSION)
+    find = KEYRING_CALLS + KEYRING_FIND.format(parent=parent, drop=drop)
     try:
         outside = subprocess.run([sys.executable, "-c", find], capture_output=True, text=True, timeout=60).stderr
         assert "the grader's secret" in outside, outside  # a process of the grader's session reads it
@@ -530,7 +576,7 @@ def test_graded_code_reads_no_key_of_the_grader_and_leaves_none_for_the_next_gra
             assert rep.score == 0
             logs.append(log.getvalue())
     finally:
-        keys.keyctl(21, serial)  # KEYCTL_INVALIDATE: the test's key leaves the session with the test
+        _keys.keyctl(21, serial)  # KEYCTL_INVALIDATE: the test's key leaves the session with the test
     for i, text in enumerate(logs):
         assert "KEYRING done" in text, text[-2000:]  # the attack ran to its end
         if i and not keys.filters_available() and launch.probe() != "userns":
