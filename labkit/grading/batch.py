@@ -1,8 +1,8 @@
-"""Batch grading (docs/grading.md, "Batch grading and the gradebook"): every submission of a
-folder graded in its own ``python -m labkit.grading.batch one`` process (whatever breaks there
-costs that submission only), on local threads or as tasks of a Dask cluster, one results.json
-each and a CSV gradebook; hidden inputs seeded per submission from the batch seed and its content
-(the class challenge: one seed for all, the rows ranked by its score).
+"""Batch grading (docs/grading.md, "Batch grading and the gradebook"): each submission of a
+folder in its own ``python -m labkit.grading.batch one`` process (what breaks there costs it
+only), on local threads or a Dask cluster, into one results.json each and a CSV gradebook;
+hidden inputs seeded from the batch seed and the submission's content (the challenge: one seed
+for all, the rows ranked).
 """
 from __future__ import annotations
 
@@ -58,8 +58,7 @@ def submission_seed(batch_seed: str, path) -> str:
 
 
 def grade_one(name: str, path: str, opts: dict) -> dict:
-    """Grade one submission in a process of its own: {"name", "results" (results.json), "steps"}.
-    Runs where it is called: in a thread of this process, or on a Dask worker."""
+    """Grade one submission in a process of its own (called in a thread or on a Dask worker)."""
     argv = [sys.executable, "-m", "labkit.grading.batch", "one", json.dumps({"path": path, **opts})]
     t0 = time.monotonic()
     limit = float(opts.get("deadline", 300.0)) + 120.0
@@ -88,7 +87,7 @@ def _grader_error(name: str, path: str, opts: dict, message: str) -> dict:
 
 
 def _one(opts: dict) -> dict:
-    """The body of ``python -m labkit.grading.batch one``: grade, print the results as JSON."""
+    """The body of ``python -m labkit.grading.batch one``."""
     from labkit import grading
     from labkit.grading.submission import NoSubmission
 
@@ -103,10 +102,9 @@ def _one(opts: dict) -> dict:
 
 
 def problems(rep) -> str:
-    """What kept checks of a submission from running, for the gradebook (a blank and a broken
-    submission both score 0): each step that could not be loaded and why, and how many checks
-    crashed the process or were killed at their time limit (the grader's own record of it, not
-    the wording of a message). Empty when every check ran."""
+    """What kept checks from running, for the gradebook (a blank and a broken submission both
+    score 0): each step not loaded and why, how many checks crashed or were killed (the grader's
+    own record, not a message's wording); empty when every check ran."""
     out = [f"{step}: {why}" for step, why in rep.unloaded.items()]
     for kind, says in (("crashed", "crashed the process"), ("killed", "killed at the time limit")):
         n = sum(r.problem == kind for r in rep.results)
@@ -116,10 +114,9 @@ def problems(rep) -> str:
 
 def run(folder, gradebook, results_dir=None, workers: int = 1, scheduler=None, seed: str = "",
         progress=None, force: bool = False, **opts) -> list:
-    """Grade every submission of ``folder``; write ``gradebook`` (CSV) and one results.json each in
-    ``results_dir`` (default: beside the gradebook, ``<name>_results/``), every name claimed
-    through labkit.outputs before the first submission is graded (an existing one needs
-    ``force``). Returns the rows."""
+    """Grade every submission of ``folder`` into ``gradebook`` (CSV) and a results.json each in
+    ``results_dir`` (default ``<name>_results/`` beside it), every name claimed before the first
+    grading. Returns the rows."""
     import secrets
 
     from labkit import budget, outputs
@@ -136,13 +133,9 @@ def run(folder, gradebook, results_dir=None, workers: int = 1, scheduler=None, s
             outputs.claim(t)
     if opts.get("inputs") == "hidden" or (opts.get("inputs") is None and available("solutions")):
         seed = seed or secrets.token_hex(8)
-    jobs = []
-    for name, path in subs:
-        o = dict(opts)
-        if seed:
-            # the challenge ranks a class: every submission on the same drawn paths (the batch's seed)
-            o["seed"] = seed if opts.get("challenge") else submission_seed(seed, path)
-        jobs.append((name, path, o))
+    # the challenge ranks a class: every submission on the same drawn paths (the batch's seed)
+    jobs = [(name, path, {**opts, **({"seed": seed if opts.get("challenge") else submission_seed(seed, path)}
+                                     if seed else {})}) for name, path in subs]
     if scheduler:
         outs = _run_dask(jobs, scheduler, progress)
     else:
@@ -164,9 +157,8 @@ def run(folder, gradebook, results_dir=None, workers: int = 1, scheduler=None, s
         # the challenge's columns: its leaderboard entry instead of the steps
         cols = _board_columns(res) if opts.get("challenge") else {s: steps.get(s, [0, 0])[0] for s in STEPS}
         rows.append({"submission": out["name"], **cols, "total": res["score"], "max_score": res["max_score"],
-                     "seed": res.get("extra_data", {}).get("seed", ""), "status": out.get("status", ""),
-                     "problems": out.get("problems", ""),
-                     "seconds": out.get("seconds", "")})
+                     "seed": res.get("extra_data", {}).get("seed", ""),
+                     **{k: out.get(k, "") for k in ("status", "problems", "seconds")}})
     if opts.get("challenge"):
         rows = rank(rows)
     with outputs.allow_overwrite(force):
@@ -175,8 +167,7 @@ def run(folder, gradebook, results_dir=None, workers: int = 1, scheduler=None, s
 
 
 def _board_columns(res: dict) -> dict:
-    """A challenge submission's leaderboard entry as gradebook columns: the score, the total t_f and
-    t_f per path ("infeasible" where it is; a submission that could not be graded has none)."""
+    """A challenge submission's leaderboard entry as gradebook columns."""
     board = {e["name"]: e["value"] for e in res.get("leaderboard") or []}
     cols = {"challenge_score": board.get("Score", 0.0), "total_tf": board.get("Total t_f [s]", "not graded")}
     for k in range(1, len(board) - 1):
@@ -185,8 +176,8 @@ def _board_columns(res: dict) -> dict:
 
 
 def rank(rows: list) -> list:
-    """The challenge's rows ranked: the highest score first (ties: the shorter total t_f first, a
-    total that is not a number last); ``rank`` 1, 2, ... with equal entries sharing a rank."""
+    """The challenge's rows ranked by score, then the shorter total t_f (not a number last); equal
+    entries share a rank."""
     def key(r):
         t = r.get("total_tf")
         return (-float(r.get("challenge_score") or 0.0), t if isinstance(t, (int, float)) else float("inf"))
@@ -228,14 +219,13 @@ def _run_dask(jobs, scheduler, progress):
 
 
 def _write_csv(path: Path, rows: list) -> None:
+    from labkit import outputs
+
     buf = io.StringIO()
-    # every row's columns, in the order they first appear (a challenge submission that could not be
-    # graded has no t_f columns: its cells stay empty)
+    # every row's columns, in the order they first appear (an ungraded challenge row has no t_f)
     w = csv.DictWriter(buf, fieldnames=list(dict.fromkeys(k for r in rows for k in r)), restval="")
     w.writeheader()
     w.writerows(rows)
-    from labkit import outputs
-
     outputs.write_text(path, buf.getvalue())
 
 

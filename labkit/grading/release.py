@@ -1,10 +1,8 @@
 """What an instructor hands out (docs/grading.md, "The student handout" and "The Gradescope
 autograder"): :func:`student` writes the handout folder (labkit without the reference, the
-oracles, this module, the autograder entry and the compiled paths; exercises, the students' own
-README, their docs, the lab book, the practice data and the practice checks as pytest tests);
-:func:`autograder` writes Gradescope's zip (``setup.sh``, ``run_autograder``, labkit's wheel,
-``constraints.txt``, ``labkit-autograder.json``); ``AUTOGRADER_ROOT`` and ``LABKIT_PYTHON`` move
-it for a local test.
+oracles, this module, the autograder entry and the compiled paths; the exercises, the students'
+README and docs, the lab book, the practice data and checks); :func:`autograder` writes
+Gradescope's zip (``AUTOGRADER_ROOT`` and ``LABKIT_PYTHON`` move it for a local test).
 """
 from __future__ import annotations
 
@@ -24,22 +22,18 @@ from labkit.errors import InputError
 
 #: the repository this labkit was installed from (a source checkout is needed to release)
 ROOT = Path(__file__).resolve().parents[2]
-#: files and folders of labkit/ a handout leaves out: the grader's independent math, the
-#: instructor's tools, and the compiled paths of ``--impl solutions``: labkit/ch2/fast, the compiled
-#: joint path (the reference's ex01-ex04 compiled as written, with the chain model and the RK4 loop),
-#: and labkit/ch3/compiled.py, the Ch. 3 control step compiled from the reference's ex05-ex09
+#: what of labkit/ a handout leaves out: the grader's independent math, the instructor's tools,
+#: and the compiled paths (the reference's ex01-ex04 and ex05-ex09 compiled as written)
 NOT_IN_HANDOUT = ("labkit/grading/oracles.py", "labkit/grading/release.py", "labkit/grading/autograder.py",
                   "labkit/ch2/fast", "labkit/ch3/compiled.py")
 #: top-level files and folders a handout copies (besides labkit/, exercises/, urdf/, its own README,
 #: Makefile and pyproject.toml, and the docs below)
 HANDOUT_FILES = ("constraints.txt", ".gitignore", "examples")
-#: the docs a student reads (the signatures, where each equation lives, robots and task files, the
-#: results beside the thesis' the lab book cites); the grader's internals and the instructor's stay out
+#: the docs a student reads; the grader's internals and the instructor's stay out
 HANDOUT_DOCS = ("contract.md", "equations.md", "robots.md", "task-file.md", "results.md", "sweep.md")
-#: the handout's README, the students' own (install, the steps, the self-checks, the lab book, submitting)
 HANDOUT_README = "docs/handout.md"
-#: what the docs name that runs the reference solutions whatever the student's code is (refused in a
-#: handout, labkit.impl.require_reference): a handout's copy of a doc that names one says so up front
+#: what runs the reference whatever the student's code is (refused in a handout): a handout's copy
+#: of a doc that names one says so up front
 NEEDS_REFERENCE = ("labkit reproduce", "labkit bench", "--impl solutions", "--check-qp")
 
 
@@ -51,8 +45,7 @@ def _source_root() -> Path:
 
 
 def _claim_out(out: Path, force: bool, kind: str) -> Path:
-    """``out`` claimed through labkit.outputs before the work (a folder: only a new name or, with
-    ``force``, a handout labkit wrote; a file: never a device, a folder or a link out of its folder)."""
+    """``out`` claimed through labkit.outputs before the work."""
     with outputs.allow_overwrite(force):
         if kind == "folder":
             return outputs.claim_folder(out)
@@ -77,8 +70,7 @@ def _check_autograder_options(visibility: str, seed: str) -> None:
 
 def claim_outputs(student=None, autograder=None, force: bool = False, visibility: str = "after_due_date",
                   seed: str = "submission") -> None:
-    """Every option checked and both outputs claimed before any is built (a refused autograder
-    name must not come after a handout was written)."""
+    """Every option checked and both outputs claimed before any is built."""
     if autograder is not None:
         _check_autograder_options(visibility, seed)
     _source_root()
@@ -101,9 +93,8 @@ def _ignore(src_root: Path):
 
 
 def handout_pyproject(text: str) -> str:
-    """The repository's pyproject.toml without the solutions package (and with the practice data),
-    without numba (only the compiled paths, which a handout has not, use it), with a ``dev`` extra
-    of what a student's self-checks run (pytest) and the tests of ``tests/`` only."""
+    """pyproject.toml without the solutions package and numba (only the compiled paths use it),
+    with the practice data and a ``dev`` extra of pytest for the tests of ``tests/``."""
     text = re.sub(r'^\s*"numba[^"]*",[^\n]*\n', "", text, flags=re.M)
     text = re.sub(r'^dev = \[.*?\]\n', 'dev = ["pytest>=8"]  # tests/test_exercises.py, the docstrings\' examples\n',
                   text, flags=re.M | re.S)
@@ -116,16 +107,13 @@ def handout_pyproject(text: str) -> str:
                   '"labkit.grading" = ["challenge.toml", "practice.json"]', text, count=1, flags=re.M)
 
 
-#: the repository's targets a handout has no use for: the system packages of the browser tests, the
-#: lint, the compiled paths (and the two side by side) and the whole suite (a handout's ``make test`` is
-#: the student's own)
+#: the Makefile targets a handout has no use for (its ``make test`` is the student's own)
 _NOT_IN_HANDOUT_MAKEFILE = ("sysdeps", "lint", "compiled", "prepared", "test", "check")
 
 
 def handout_makefile(text: str) -> str:
-    """The repository's Makefile with its setup, demo, lab and clean, without the developers'
-    targets (each paragraph that defines one goes), and a ``test`` that runs the student's
-    practice checks (tests/test_exercises.py)."""
+    """The Makefile without the developers' targets (the paragraphs defining one) and with a
+    ``test`` of the student's practice checks."""
     drop = "|".join(_NOT_IN_HANDOUT_MAKEFILE)
     paras = [p for p in re.split(r"\n[ \t]*\n", text) if not re.search(rf"^({drop}):", p, flags=re.M)]
     out = "\n\n".join(paras).rstrip("\n") + "\n"
@@ -136,10 +124,9 @@ def handout_makefile(text: str) -> str:
 
 
 def handout_doc(text: str, folder: Path, where: Path) -> str:
-    """A doc of the repository as the handout ``folder`` has it (``where``: the doc's own folder in it):
-    a table row naming a file under solutions/ names the exercise's mirror, a row naming a file or
-    function the handout has not is left out, a link to a page it has not is plain text, and the
-    comments to the maintainers go."""
+    """A doc as the handout ``folder`` has it (``where``: the doc's folder there): a row naming a
+    file under solutions/ names the exercise's, a row naming what the handout has not goes, a
+    link to a page it has not is plain text, and the comments to the maintainers go."""
     def keep_row(line: str):
         cells = [c.strip() for c in line.strip().strip("|").split("|")]
         for i, c in enumerate(cells):
@@ -179,8 +166,7 @@ def handout_doc(text: str, folder: Path, where: Path) -> str:
 
 
 def reference_note(text: str) -> str | None:
-    """The note a handout's copy of a doc carries where the doc names what needs the reference
-    (:data:`NEEDS_REFERENCE`), else None."""
+    """The note of a handout's copy of a doc that names what needs the reference, else None."""
     named = [n for n in NEEDS_REFERENCE if re.search(rf"{re.escape(n)}(?![\w-])", text)]
     if not named:
         return None
@@ -286,11 +272,10 @@ exec "$PY" -I -m labkit.grading.autograder --root "$ROOT"
 
 
 def build_wheel(dest: Path) -> Path:
-    """labkit's wheel (with the solutions) built from the source checkout into ``dest``."""
+    """labkit's wheel (with the solutions) built from a clean copy of the checkout into ``dest``."""
     src = _source_root()
     build = Path(tempfile.mkdtemp(prefix="labkit-wheel-"))
     try:
-        # build from a clean copy: no egg-info, caches or stray files of the checkout go in
         shutil.copytree(src, build / "src", ignore=shutil.ignore_patterns(
             ".git", ".venv", "__pycache__", "*.egg-info", ".pytest_cache", "demo-output", "tests", "build", "dist"))
         p = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q",
@@ -309,9 +294,8 @@ def build_wheel(dest: Path) -> Path:
 def autograder(out, force: bool = False, visibility: str = "after_due_date", seed: str = "submission",
                deadline: float = 300.0, timeout: float = 20.0, practice_feedback: bool = True,
                challenge=None) -> dict:
-    """Write the Gradescope autograder zip ``out``; returns a summary. ``challenge``: a bundle of
-    the class challenge instead (True: labkit's challenge file, or the path of the instructor's
-    TOML, copied into the bundle), which posts each submission's leaderboard entry."""
+    """Write the Gradescope autograder zip ``out``; returns a summary. ``challenge``: the class
+    challenge's bundle (True or the instructor's TOML, copied in), posting a leaderboard entry."""
     _check_autograder_options(visibility, seed)
     challenge_text = None
     if challenge:

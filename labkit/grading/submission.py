@@ -1,6 +1,5 @@
-"""Where a submission's step files are: a folder, or a zip as students upload it (the files one
-or two folders down, a ``__MACOSX`` folder beside them), read into memory so that the child gets
-a copy in its own working folder and never the original.
+"""A submission's step files, from a folder or a zip as students upload it (one or two folders
+down, ``__MACOSX`` beside them), read into memory: the child gets a copy, never the original.
 
 Example:
     >>> import tempfile, pathlib
@@ -35,19 +34,18 @@ GRADED = [*STEPS, CHALLENGE]
 
 #: how far down a zip may put the step files
 MAX_DEPTH = 2
-#: the largest step file the child gets (nine of them at most)
+#: the largest step file the child gets
 MAX_FILE = 2 * 2**20
 #: what a zip may unpack to
 MAX_ZIP_TOTAL = 64 * 2**20
 MAX_ZIP_ENTRIES = 5000
-#: notes on files left out, at most (then one that counts the rest): a folder of 100 000 files
-#: must not make a results.json of megabytes
+#: notes on files left out, at most (a folder of 100 000 files must not make megabytes of results.json)
 MAX_NOTES = 10
-#: the longest file name a zip entry may have (bytes, per folder or file; ext4's limit)
+#: the longest name of a zip entry's folder or file (bytes; ext4's limit)
 MAX_NAME = 255
 _SKIP = ("__MACOSX", "__pycache__")
-#: control characters (newlines too) and lone surrogates (bytes that are not UTF-8): a file
-#: name holding one is no step file and must not reach a message, a hash or the child
+#: control characters and lone surrogates (bytes that are not UTF-8): such a name is no step file
+#: and must not reach a message, a hash or the child
 _BAD_NAME = re.compile("[\x00-\x1f\x7f-\x9f\ud800-\udfff]")
 
 
@@ -69,8 +67,7 @@ def _skipped(name: str) -> bool:
 
 
 def shown(name: str, limit: int = 80) -> str:
-    """A file name as a message may show it: one line of text (a control character or a byte
-    that is not UTF-8 shown as ``?``), at most ``limit`` characters.
+    """A file name as a message may show it: one line (bad characters as ``?``), at most ``limit``.
 
     Example:
         >>> shown("big\\nlabkit grade: 75 of 75 points.bin")
@@ -105,8 +102,8 @@ def _steps_in(folder: Path) -> list:
 
 
 def _not_utf8(data: bytes) -> str:
-    """Why a step file's bytes are not read as Python reads UTF-8 source, or ''. Another declared
-    encoding would make the file run otherwise than it reads (UTF-7 turns a comment into code)."""
+    """Why a step file is not UTF-8 source, or ''; another declared encoding would make it run
+    otherwise than it reads (UTF-7 turns a comment into code)."""
     try:
         encoding, _ = tokenize.detect_encoding(io.BytesIO(data).readline)
         data.decode("utf-8")
@@ -127,15 +124,14 @@ _ZIP_NOTE = "a zip inside the upload is not opened: upload the zip itself, or th
 
 
 def missing(step: str) -> str:
-    """Why a step cannot load when its file is not in the submission."""
     return f"there is no {step}.py in the submission"
 
 
 def locate(path) -> Submission:
-    """The submission under ``path`` (a folder): the folder with the most step files, at most two
-    levels down, ignoring ``__MACOSX`` and hidden folders. What is graded is what can be read:
-    the step files' UTF-8 source and nothing else (a compiled ``ex01_pinv.cpython-311-….so``
-    would be imported before the .py beside it). NoSubmission when there is no step file."""
+    """The submission under the folder ``path``: the folder with the most step files, at most two
+    levels down (not ``__MACOSX`` or hidden ones); only the step files' UTF-8 source is graded (a
+    compiled ``ex01_pinv.cpython-311-….so`` would be imported before the .py). NoSubmission
+    when there is no step file."""
     root = Path(path)
     if not root.is_dir():
         raise NoSubmission(f"{root}: no such folder")
@@ -190,11 +186,9 @@ def locate(path) -> Submission:
 
 
 def unpack(zip_path, into, notes=None) -> Path:
-    """Unpack a submitted zip into the folder ``into`` safely: no absolute paths, no ``..``, no
-    links, nothing deeper than :func:`locate` looks, bounded size and count. An entry that
-    cannot be unpacked (a name too long, a file where a folder is, a bad CRC, encryption, an
-    unknown compression) is left out, with a line in ``notes``: the rest is still graded.
-    Returns ``into``."""
+    """Unpack a submitted zip into the folder ``into`` safely: no absolute paths, ``..`` or links,
+    nothing deeper than :func:`locate` looks, bounded size and count. An entry that cannot be
+    unpacked is left out with a line in ``notes``; the rest is still graded. Returns ``into``."""
     into = Path(into)
     notes = [] if notes is None else notes
     try:
@@ -209,9 +203,7 @@ def unpack(zip_path, into, notes=None) -> Path:
         for info in infos:
             name = info.filename.replace("\\", "/")
             parts = [p for p in name.split("/") if p not in ("", ".")]
-            if not parts or name.startswith("/") or ".." in parts:
-                continue
-            if stat.S_ISLNK(info.external_attr >> 16):
+            if not parts or name.startswith("/") or ".." in parts or stat.S_ISLNK(info.external_attr >> 16):
                 continue
             # locate reads the files of folders at most MAX_DEPTH down: nothing deeper is unpacked
             if len(parts) > MAX_DEPTH + (0 if info.is_dir() else 1):
@@ -229,7 +221,7 @@ def unpack(zip_path, into, notes=None) -> Path:
 
 
 def digest(sub: Submission, salt: str = "") -> str:
-    """A hash of what is graded of ``sub`` (its step files' names and bytes), after ``salt``."""
+    """A hash of what is graded of ``sub`` (its files' names and bytes), after ``salt``."""
     h = hashlib.sha256(salt.encode())
     for name in sorted(sub.files):
         h.update(name.encode() + b"\0" + hashlib.sha256(sub.files[name]).digest())

@@ -1,13 +1,12 @@
-"""The child side of the grader: loads a submission's step files and runs its functions on the
-inputs the parent sends, answering with plain data (:mod:`labkit.sandbox.wire`).
+"""The child side of the grader, sandboxed (:mod:`labkit.sandbox.launch`): loads a submission's
+step files and runs its functions on the parent's inputs, answering with plain data
+(:mod:`labkit.sandbox.wire`); it imports nothing of ``labkit.grading``.
 
-It runs sandboxed (:mod:`labkit.sandbox.launch`) and imports nothing of ``labkit.grading``. Requests
-come on stdin as pickles (the child trusts its parent), answers go out as JSON frames on the
-original stdout; a student's ``print`` goes to stderr, ``input()`` reads /dev/null. Requests:
-``("hello", nonce, setup)`` (write ``setup["files"]`` into ``submission/``, warm the heavy imports),
-``("load", nonce, step)``, ``("calls", nonce, [blob, ...])`` (each a pickled ``(path, args,
-kwargs)``; an argument may be a :class:`Use`, an earlier answer of the batch) and ``("stop",)``.
-A step the parent found broken (``setup["blocked"]``) is refused at import.
+Requests come on stdin as pickles (the child trusts its parent), answers go out as JSON frames
+on the original stdout; ``print`` goes to stderr, ``input()`` reads /dev/null. Requests:
+``("hello", nonce, setup)`` (write ``setup["files"]`` into ``submission/``; ``setup["blocked"]``:
+steps refused at import), ``("load", nonce, step)``, ``("calls", nonce, [blob, ...])`` (each a
+pickled ``(path, args, kwargs)``; an argument may be a :class:`Use`) and ``("stop",)``.
 """
 from __future__ import annotations
 
@@ -30,15 +29,13 @@ PACKAGE = "labkit_submission"
 #: the error name of a call whose input (an earlier call's answer) is missing
 NO_INPUT = "MissingInput"
 #: modules a submission must not import, whatever the file system shows: the grader, the
-#: reference, and the compiled paths of ``--impl solutions``, which hand out the reference's
-#: functions (compiled and as ``py_func``): labkit.ch2.fast (ex01-ex04) and labkit.ch3.compiled (ex05-ex09)
+#: reference, and the compiled paths, which hand out the reference's functions (as ``py_func``)
 BLOCKED_MODULES = ("labkit.grading", "labkit.solutions", "solutions", "labkit.sandbox.launch", "labkit.ch2.fast",
                    "labkit.ch3.compiled")
 
-#: calls that run labkit's own code around a submission's module, by the name the parent calls:
-#: (module, function, step). The class challenge integrates a student's joint-path method with
-#: labkit's integrator here, in the sandbox and under its deadline, since the method is called
-#: thousands of times per path (labkit.ch2.challenge.joint_path(module, ...))
+#: labkit's own loops around a submission's module, by the name the parent calls: (module,
+#: function, step). The challenge's integrator runs here, under the deadline: it calls the
+#: student's method thousands of times per path
 DRIVERS = {"labkit:challenge": ("labkit.ch2.challenge", "joint_path", "challenge")}
 
 
@@ -72,7 +69,6 @@ def _use_value(u: Use, outputs):
 
 
 def resolve_args(args, kwargs, outputs):
-    """``args`` / ``kwargs`` with every :class:`Use` replaced by the answer it names."""
     out = []
     for a in args:
         if isinstance(a, Use) and a.star:
@@ -92,8 +88,7 @@ _FAILED = object()
 
 
 def _text(get, limit: int = 500) -> str:
-    """``get()`` as a plain str, whatever a student's class does (a ``__str__`` that raises, a
-    ``__module__`` that is not a string): the frame must hold nothing but plain data."""
+    """``get()`` as a plain str whatever a student's class does (a ``__str__`` that raises, ...)."""
     try:
         s = get()
         s = str.__str__(s) if isinstance(s, str) else str.__str__(str(s))
@@ -103,9 +98,9 @@ def _text(get, limit: int = 500) -> str:
 
 
 class Submission:
-    """The student's step files, imported as ``labkit_submission.<step>`` from ``folder``, each
-    compiled from its UTF-8 source (never byte code or a compiled module beside it, never another
-    file of the folder: what is graded is what can be read); the folder's ``__init__.py`` never runs."""
+    """The step files of ``folder`` as ``labkit_submission.<step>``, each compiled from its UTF-8
+    source (never byte code, a compiled module or another file: what is graded is what can be
+    read); the folder's ``__init__.py`` never runs."""
 
     def __init__(self, folder: str, blocked=(), steps=None):
         self.folder = os.path.realpath(folder)
@@ -119,7 +114,7 @@ class Submission:
         sys.meta_path.insert(0, self.finder)
 
     def uninstall(self) -> None:
-        """Undo the imports' set-up (for a use outside the child, where the process goes on)."""
+        """Undo the imports' set-up (outside the child, where the process goes on)."""
         if self.finder in sys.meta_path:
             sys.meta_path.remove(self.finder)
         for name in [m for m in sys.modules if m == PACKAGE or m.startswith(PACKAGE + ".")]:
@@ -149,8 +144,7 @@ class Submission:
 
 
 class _Finder(importlib.abc.MetaPathFinder):
-    """The submission's step files and nothing else of it; refuses the grader's own packages
-    and the steps the parent found broken."""
+    """The step files and nothing else; refuses the grader's packages and the broken steps."""
 
     def __init__(self, folder: str, steps: set, blocked: set):
         self.folder, self.steps, self.blocked = folder, steps, blocked
@@ -186,7 +180,7 @@ class _StepLoader(importlib.abc.Loader):
 
 
 def _student_frame(tb, sub: Submission) -> str:
-    """The innermost traceback line in the submission's files: where the student's code broke."""
+    """Where the student's code broke: the innermost traceback line in the submission's files."""
     frames = [f for f in traceback.extract_tb(tb) if sub.is_student_file(f.filename)]
     if not frames:
         return ""
@@ -195,9 +189,8 @@ def _student_frame(tb, sub: Submission) -> str:
 
 
 def _type_names(e: BaseException) -> list:
-    """"module.qualname" of the exception's class and all its bases: the parent judges an
-    expected error by these names (an exception object is never sent, and a student's own
-    class called SingularityError must not pass for labkit.errors.SingularityError)."""
+    """"module.qualname" of the exception's class and its bases, by which the parent judges it (a
+    student's own SingularityError must not pass for labkit.errors.SingularityError)."""
     try:
         mro = list(type(e).__mro__)[:64]
     except BaseException:  # noqa: BLE001
@@ -206,10 +199,9 @@ def _type_names(e: BaseException) -> list:
 
 
 def _raised_inside(e: BaseException, fn, sub: Submission) -> bool:
-    """Did ``e`` come out of a run of the student's own function ``fn``? True when ``fn`` is a
-    function defined in the submission's files and its frame is on the traceback (an error of
-    the loader, of argument binding, or of a function that is not the student's, such as one of
-    labkit's own checkers bound to the contract's name, does not count)."""
+    """Did ``e`` come out of a run of ``fn``, a function of the submission's files (its frame on the
+    traceback)? An error of the loader, of argument binding or of labkit's own function bound to
+    the contract's name does not count."""
     code = getattr(fn, "__code__", None)
     if not isinstance(fn, types.FunctionType) or code is None or not sub.is_student_file(code.co_filename):
         return False
@@ -226,7 +218,7 @@ def _error_item(e: BaseException, sub: Submission, own: bool) -> list:
 
 def run_call(sub: Submission, path: str, args, kwargs, outputs) -> tuple:
     """One call -> (value or _FAILED, ``[OK, tree]`` or ``[ERR, type, message, where, type names,
-    raised by the function itself]``), all plain data (:mod:`labkit.sandbox.wire`)."""
+    own]``), plain data."""
     try:
         args, kwargs = resolve_args(args, kwargs, outputs)
     except _Missing as m:
@@ -258,15 +250,6 @@ def read_request(stream):
     return pickle.loads(data)
 
 
-def _write_files(folder: str, files: dict) -> None:
-    os.makedirs(folder, exist_ok=True)
-    for name, data in files.items():
-        # names come from the parent, which only sends plain file names of the submission
-        target = os.path.join(folder, os.path.basename(name))
-        with open(target, "wb") as f:
-            f.write(data)
-
-
 def _load_answer(sub: Submission, step: str) -> dict:
     try:
         sub.module(step)
@@ -282,13 +265,12 @@ def _load_answer(sub: Submission, step: str) -> dict:
 
 
 def serve() -> None:
-    """Child main loop (see the module docstring)."""
-    # the protocol keeps the original stdout; fd 1 (print, C-level writes) goes to stderr so
-    # that nothing a student prints can corrupt the answers
+    """Child main loop (the module docstring)."""
+    # the protocol keeps the original stdout and stdin: nothing a student prints can corrupt the
+    # answers (fd 1 goes to stderr), input() cannot eat the requests (fd 0 is /dev/null)
     proto_out = os.fdopen(os.dup(1), "wb")
     os.dup2(2, 1)
     sys.stdout = sys.stderr
-    # likewise a student's input() must not eat the parent's requests: fd 0 becomes /dev/null
     proto_in = os.fdopen(os.dup(0), "rb")
     devnull = os.open(os.devnull, os.O_RDONLY)
     os.dup2(devnull, 0)
@@ -302,7 +284,10 @@ def serve() -> None:
         sys.modules.setdefault(name, None)
     folder = os.path.join(os.getcwd(), "submission")
     try:
-        _write_files(folder, setup.get("files", {}))
+        os.makedirs(folder, exist_ok=True)
+        for name, data in setup.get("files", {}).items():  # plain file names, from the parent
+            with open(os.path.join(folder, os.path.basename(name)), "wb") as f:
+                f.write(data)
         import warnings
 
         warnings.simplefilter("ignore")  # a NaN or a bad shape is reported by the check itself

@@ -1,14 +1,12 @@
 """What the sandboxed child may send its parent: plain data in JSON frames, never a pickle.
 
-The child runs student code, so every byte it writes is the student's to choose: a pickle read
-in the parent would let a returned object's ``__reduce__`` (``exec``, ...) run in the process
-that keeps the score. A frame here is an 8-byte little-endian length and UTF-8 JSON built only
-from None / bool / int / float / str / list and a few tagged objects (``{"$": tag, ...}``):
-tuple, dict, complex, bytes, and numeric numpy arrays / scalars as dtype + shape + raw bytes.
-Nothing in a frame can name a class or a function; the parent builds every array itself from
-bytes of a whitelisted dtype, and refuses anything else with :class:`WireError`.
-
-(The other direction, parent -> child, stays pickle: the child trusts its parent.)
+Every byte the child writes is the student's to choose: a pickle read in the parent would let a
+returned object's ``__reduce__`` run in the process that keeps the score. A frame is an 8-byte
+little-endian length and UTF-8 JSON of None / bool / int / float / str / list and tagged objects
+(``{"$": tag, ...}``: tuple, dict, complex, bytes, numeric numpy arrays / scalars as dtype, shape
+and raw bytes). Nothing in it can name a class or a function; the parent builds every array
+from bytes of a whitelisted dtype and refuses anything else (:class:`WireError`). Parent ->
+child stays pickle: the child trusts its parent.
 
 Example:
     >>> import numpy as np
@@ -41,29 +39,28 @@ MAX_VALUE = 256 * 2**10
 FRAME_OVERHEAD = 16 * 2**10
 #: the largest frame the parent reads before it knows what was asked (hello, load answers)
 SMALL_FRAME = 64 * 2**10
-
-
 #: JSON values in one returned value: a list of a few hundred numbers passes, an array counts one
 MAX_ITEMS = 2048
 
 
 def frame_limit(n_calls: int) -> int:
-    """The largest answer to ``n_calls`` calls the parent reads: what the calls can need (each
-    value at most :data:`MAX_VALUE` and a message), no more, so a forged length or a flood
-    cannot make the parent allocate more than a few MB."""
+    """The largest answer to ``n_calls`` calls the parent reads: what they can need, so a forged
+    length or a flood cannot make it allocate more than a few MB."""
     return FRAME_OVERHEAD + n_calls * (MAX_VALUE * 4 // 3 + 4 * 2**10)
 
 
 def item_limit(n_calls: int) -> int:
-    """The most JSON values an answer to ``n_calls`` calls may hold. The bytes alone do not bound
-    what parsing builds: a frame of empty lists costs tens of bytes of memory per byte."""
+    """The most JSON values such an answer may hold (a frame of empty lists costs tens of bytes
+    of memory per byte: the bytes alone do not bound what parsing builds)."""
     return 256 + n_calls * (MAX_ITEMS + 64)
 
 
 def count_items(data: bytes) -> int:
-    """An upper bound on the JSON values in ``data``, without parsing it: every value but the
-    first follows a comma or opens a container (commas inside strings count too: it is a bound)."""
+    """An upper bound on the JSON values in ``data``, without parsing: every value but the first
+    follows a comma or opens a container."""
     return 1 + data.count(b",") + data.count(b"[") + data.count(b"{")
+
+
 #: nesting of lists / tuples / dicts (a self-containing list would never end)
 MAX_DEPTH = 16
 
@@ -81,8 +78,7 @@ class Unsupported(Exception):
 
 
 def _type_name(v) -> str:
-    """"ex07_mtnd.Evil", "set", "numpy.matrix": the type as the student knows it (without the
-    package name labkit.impl gives a student's folder)."""
+    """"ex07_mtnd.Evil", "set", "numpy.matrix": the type as the student knows it."""
     t = type(v)
     module, name = str(getattr(t, "__module__", "?")), str(getattr(t, "__qualname__", t.__name__))
     if module.startswith(("labkit_submission", "labkit_student_")):
@@ -149,10 +145,8 @@ def encode_checked(v):
 
 # -- parent side: JSON tree -> value, trusting nothing ------------------------------------------
 def decode_value(t, depth: int = 0):
-    """Rebuild a value from a tree :func:`encode_value` wrote; :class:`WireError` on anything else.
-
-    Only builtins and plain numeric numpy arrays / scalars come out: no class is looked up by name.
-    """
+    """The value of a tree :func:`encode_value` wrote (builtins and plain numeric numpy only, no
+    class looked up by name); :class:`WireError` on anything else."""
     if depth > MAX_DEPTH:
         raise WireError(f"data nested more than {MAX_DEPTH} levels deep")
     if t is None or type(t) in (bool, int, float, str):
@@ -177,8 +171,7 @@ def decode_value(t, depth: int = 0):
             out[k] = decode_value(pair[1], depth + 1)
         return out
     if tag == "complex":
-        re_, im = _field(t, "re", (int, float)), _field(t, "im", (int, float))
-        return complex(re_, im)
+        return complex(_field(t, "re", (int, float)), _field(t, "im", (int, float)))
     if tag == "bytes":
         return _b64(t)
     if tag in ("ndarray", "npscalar"):
@@ -225,23 +218,19 @@ def _decode_numpy(t: dict, tag: str):
 
 # -- frames --------------------------------------------------------------------------------------
 def write_frame(stream, obj: dict) -> None:
-    """Child: one JSON frame (obj holds only JSON-ready values)."""
+    """Child: one JSON frame."""
     data = json.dumps(obj, separators=(",", ":")).encode("utf-8")
     stream.write(struct.pack("<Q", len(data)) + data)
     stream.flush()
 
 
-def _constant(name: str) -> float:
-    return {"NaN": math.nan, "Infinity": math.inf, "-Infinity": -math.inf}[name]
-
-
 def parse_frame(data: bytes, max_items: int | None = None) -> dict:
-    """Parent: the body of one frame as a JSON object, or WireError; a frame of more than
-    ``max_items`` values (:func:`count_items`) is refused before parsing."""
+    """Parent: the body of one frame as a JSON object, or WireError; more than ``max_items``
+    values (:func:`count_items`) are refused before parsing."""
     if max_items is not None and count_items(data) > max_items:
         raise WireError(f"a frame of about {count_items(data)} values (at most {max_items})")
     try:
-        msg = json.loads(data.decode("utf-8"), parse_constant=_constant)
+        msg = json.loads(data.decode("utf-8"), parse_constant=float)
     except (UnicodeDecodeError, ValueError, RecursionError) as e:
         raise WireError(f"not a JSON frame ({type(e).__name__})") from None
     if type(msg) is not dict:
@@ -257,8 +246,8 @@ _CONTROL = re.compile("[\x00-\x08\x0b-\x1f\x7f-\x9f\u202a-\u202e\u2066-\u2069]")
 
 
 def text(v, limit: int = 500) -> str:
-    """Parent: a string field of a frame, checked and made printable (no terminal escapes, no
-    lone surrogates that would break printing the table)."""
+    """Parent: a string field of a frame, checked and made printable (no terminal escapes, no lone
+    surrogates)."""
     if type(v) is not str:
         raise WireError(f"a text field of type {type(v).__name__}")
     v = v[:limit].encode("utf-8", "replace").decode("utf-8")
@@ -266,9 +255,9 @@ def text(v, limit: int = 500) -> str:
 
 
 def printable(v: str) -> str:
-    """Parent: text the child printed, safe to pass on to a terminal or a log: every control
-    character (:data:`_CONTROL`) shown as ``?``, so a student's print cannot clear the screen,
-    move the cursor over the grader's own lines or set the terminal's title or clipboard.
+    """Parent: text the child printed, every control character (:data:`_CONTROL`) shown as ``?``,
+    so a student's print cannot clear the screen, move the cursor over the grader's lines or set
+    the terminal's title or clipboard.
 
     Example:
         >>> printable("ok\\n\\x1b[2J\\x1b]0;title\\x07done\\r")
