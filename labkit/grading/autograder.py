@@ -1,27 +1,23 @@
 """What Gradescope's ``run_autograder`` runs: ``python -I -m labkit.grading.autograder --root ROOT``.
 
-``ROOT/results/results.json`` is always written: for an empty or mis-shaped upload, a submission
-that breaks everything, a grader that fails (0 and the reason). It is claimed before any student
-code runs and written once none of it is alive; the bundle, the results and the submission are
-hidden from the graded code. The hidden inputs' seed comes from the submission's content and the
-bundle's salt (a regrade gives the same inputs) or the clock, and is in ``extra_data.seed``.
+``ROOT/results/results.json`` is always written, also for an empty upload, a submission that
+breaks everything or a grader that fails (0 and the reason): claimed before any student code
+runs, written once none of it is alive. The bundle, the results and the submission are hidden
+from graded code. The hidden inputs' seed (``extra_data.seed``) comes from the submission's
+content and the bundle's salt (a regrade gives the same inputs) or the clock.
 """
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import resource
 import secrets
+import shutil
+import stat
 import sys
 import time
 from pathlib import Path
-
-
-def _config(root: Path) -> dict:
-    p = root / "source" / "labkit-autograder.json"
-    try:
-        return json.loads(p.read_text())
-    except (OSError, ValueError):
-        return {}
 
 
 def seed_for(sub, config: dict) -> str:
@@ -33,12 +29,8 @@ def seed_for(sub, config: dict) -> str:
 
 
 def _clear(path: Path) -> None:
-    """The results path is this grader's own: anything at it that is not a regular file (a FIFO
-    that would block the write, a folder, a link) is removed before grading."""
-    import os
-    import shutil
-    import stat
-
+    """The results path is this grader's own: anything there but a regular file (a FIFO that would
+    block the write, a folder, a link) is removed before grading."""
     try:
         st = os.lstat(path)
     except OSError:
@@ -52,12 +44,6 @@ def _clear(path: Path) -> None:
             pass
 
 
-def peak_memory_mb() -> float:
-    import resource
-
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="labkit.grading.autograder")
     ap.add_argument("--root", default="/autograder")
@@ -69,7 +55,10 @@ def main(argv=None) -> int:
     from labkit.grading.submission import NoSubmission, read
 
     t0 = time.monotonic()
-    config = _config(root)
+    try:
+        config = json.loads((root / "source" / "labkit-autograder.json").read_text())
+    except (OSError, ValueError):
+        config = {}
     out = root / "results" / "results.json"
     _clear(out)
     # a challenge bundle grades challenge.py on its paths (the TOML in the bundle) and posts the leaderboard
@@ -113,7 +102,7 @@ def main(argv=None) -> int:
     for name, digest in rep.files.items():
         print(f"labkit autograder: graded {name}, sha256 {digest}", file=sys.stderr)
     print(f"labkit autograder: {data['score']}/{data['max_score']} ({rep.inputs_text()}) in "
-          f"{data['execution_time']:.1f} s; grader peak memory {peak_memory_mb():.0f} MB; {rep.isolation}",
+          f"{data['execution_time']:.1f} s; grader peak memory {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB; {rep.isolation}",
           file=sys.stderr)
     return 0
 

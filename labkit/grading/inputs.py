@@ -1,10 +1,7 @@
-"""The distributions the graded checks draw their inputs from: states on the real robots away
-from singularities, random well-conditioned matrices.
-
-Every check draws from its own ``numpy.random.Generator`` (:meth:`labkit.grading.core.Context.rng`):
-with the practice seed the inputs are the same on every run and machine (the student handout's
-practice data are computed on them); with a hidden seed they are drawn fresh from the same
-distributions, so stored answers for the practice inputs are worth nothing.
+"""The distributions the graded checks draw their inputs from (states on the real robots away
+from singularities, well-conditioned matrices), each check with its own generator
+(:meth:`labkit.grading.core.Context.rng`): the practice seed's inputs are the same everywhere,
+a hidden seed draws fresh ones, so stored answers for the practice inputs are worth nothing.
 """
 from __future__ import annotations
 
@@ -27,9 +24,8 @@ def seeded(*key) -> np.random.Generator:
 
 
 def config(rob, rng, spread: float = 0.35, min_sv: float = 0.08, max_cond: float = 60.0) -> np.ndarray:
-    """A configuration near the robot's home pose whose Jacobian is well conditioned
-    (smallest singular value >= ``min_sv``, condition number below ``max_cond``), so every
-    pseudoinverse is far from a singularity."""
+    """A configuration near the home pose whose Jacobian is well conditioned (σ_min >= ``min_sv``,
+    condition number below ``max_cond``)."""
     for _ in range(200):
         q = rob.home + rng.uniform(-spread, spread, rob.dof)
         sv = np.linalg.svd(rob.J(q), compute_uv=False)
@@ -73,14 +69,12 @@ def full_row_rank(rng, m: int, n: int) -> np.ndarray:
 def state(rob, rng, qd_scale: float = 0.6):
     """(q, q̇) with a well-conditioned Jacobian and moderate joint speeds."""
     q = config(rob, rng)
-    qd = rng.uniform(-qd_scale, qd_scale, rob.dof)
-    return q, qd
+    return q, rng.uniform(-qd_scale, qd_scale, rob.dof)
 
 
 def stretched(rob, rng) -> np.ndarray:
-    """A configuration where the arm is stretched straight, so its Jacobian lost rank: the
-    planar arms along a random direction (every link collinear), the LWR upright with its
-    joints along the arm turned at random."""
+    """A configuration where the arm is stretched straight (its Jacobian lost rank): the planar arms
+    along a random direction, the LWR upright with its joints along the arm turned at random."""
     q = np.zeros(rob.dof)
     if rob.name.startswith("planar3r"):
         q[0] = rng.uniform(-np.pi, np.pi)

@@ -1,11 +1,7 @@
-"""The grader's independent copies of the math: each equation computed another way than the
-reference solutions do, from the robot model and numpy alone, so that a property check does
-not trust the reference it is meant to back up.
-
-This module is the autograder's: the student handout leaves it out (with it a student could
-copy the answers' math), and the sandboxed child cannot import it (``labkit.grading`` is
-hidden from graded code). Property checks that find it installed are stricter: besides the
-identities a student's answers must satisfy among themselves, they compare with these.
+"""The grader's independent copies of the math: each equation computed otherwise than the
+reference does, from the robot model and numpy alone, so a property check does not trust the
+reference it backs up. Where installed (not in a handout, never to graded code) property checks
+also compare with these.
 
 Example:
     >>> import numpy as np
@@ -51,12 +47,7 @@ def k1(rob, q, t, gamma) -> float:
 
 def fd_gradient(f, q, h: float = 1e-6) -> np.ndarray:
     """Central finite-difference gradient of a scalar function."""
-    g = np.empty(q.size)
-    for i in range(q.size):
-        e = np.zeros(q.size)
-        e[i] = h
-        g[i] = (f(q + e) - f(q - e)) / (2 * h)
-    return g
+    return np.array([(f(q + e) - f(q - e)) / (2 * h) for e in h * np.eye(q.size)])
 
 
 def kkt(Q, r, A, b):

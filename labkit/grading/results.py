@@ -1,7 +1,6 @@
-"""Gradescope's ``results.json``, written so that it is always there and always whole: claimed
-before grading with its room taken (:func:`labkit.outputs.reserve`, which checks the path as every
-output's), written over the placeholder and renamed into place at the end; the caller writes only
-after the graded code's whole process tree is gone.
+"""Gradescope's ``results.json``, always there and always whole: claimed before grading with its
+room taken (:func:`labkit.outputs.reserve`), written over the placeholder at the end, once the
+graded code's whole process tree is gone.
 """
 from __future__ import annotations
 
@@ -21,8 +20,7 @@ def _cut(text: str, limit: int = MAX_OUTPUT) -> str:
 
 
 def fit(report: dict) -> dict:
-    """The report with every test output, and every line of the top-level output (which repeats
-    each step's first failed check), cut to MAX_OUTPUT characters."""
+    """The report with every test output and every line of the top-level output cut to MAX_OUTPUT."""
     for t in report.get("tests", []):
         if "output" in t:
             t["output"] = _cut(t["output"])
@@ -32,8 +30,7 @@ def fit(report: dict) -> dict:
 
 
 def encode(report: dict) -> bytes:
-    """The report as results.json's bytes, within RESERVE: :func:`fit`, and where that is still too
-    large every test output cut to 200 characters."""
+    """results.json's bytes within RESERVE: :func:`fit`, and if still too large outputs of 200 characters."""
     data = (json.dumps(fit(report), indent=2) + "\n").encode()
     if len(data) > RESERVE:
         for t in report.get("tests", []):
@@ -43,8 +40,8 @@ def encode(report: dict) -> bytes:
 
 
 def written_by_labkit(path) -> bool:
-    """Whether ``path`` is a results.json of labkit's grader (its ``extra_data`` names labkit), which
-    the default ``./results.json`` may replace; anything else there is the user's."""
+    """Whether ``path`` is a results.json of labkit's grader (which the default ``./results.json``
+    may replace; anything else there is the user's)."""
     from labkit import outputs
 
     data = outputs.read_regular(path, RESERVE)
@@ -56,9 +53,8 @@ def written_by_labkit(path) -> bool:
 
 
 class ResultsFile:
-    """A results path claimed before grading, its room reserved (labkit.outputs.reserve):
-    :meth:`commit` writes the report, :meth:`abort` gives the claim up. The placeholder says the
-    grading did not finish."""
+    """A results path claimed before grading, its room reserved; the placeholder says the grading
+    did not finish until :meth:`commit`."""
 
     def __init__(self, path, force: bool = False, placeholder: dict | None = None):
         from labkit import outputs
@@ -80,5 +76,4 @@ class ResultsFile:
 
 
 def write(report: dict, path, force: bool = False) -> Path:
-    """Claim ``path`` and write ``report`` there at once."""
     return ResultsFile(path, force).commit(report)

@@ -1,7 +1,6 @@
-"""The grade at a glance: one line a step (its points, the checks it passed, its first failure in
-words) and what to do next. ``labkit grade`` prints it by default (``--verbose`` and ``--step``
-show every check), and results.json's top-level output, which students read first on Gradescope,
-carries it for the checks they are shown now.
+"""The grade at a glance: a line a step (its points, checks passed, first failure) and what to
+do next, printed by ``labkit grade`` and in results.json's top-level output (for the checks
+shown now).
 
 Example:
     >>> from labkit.grading import Result, all_checks
@@ -22,8 +21,7 @@ from labkit.impl import STEPS
 
 
 def rows(results) -> list:
-    """(step, points, max points, checks passed, checks, its first failed Result or None) for
-    each step graded, in course order."""
+    """(step, points, max, checks passed, checks, first failed Result or None) a step, in course order."""
     by: dict = {}
     for r in results:
         by.setdefault(r.check.step, []).append(r)
@@ -55,7 +53,7 @@ def lines(results, points: bool = True) -> list[str]:
 
 
 def next_step(results) -> str | None:
-    """What to do next: the first step in course order that has a failed check (None: every check passed)."""
+    """What to do next about the first step with a failed check (None: every check passed)."""
     for step, _, _, ok, n, first in rows(results):
         if first is None:
             continue
@@ -78,8 +76,7 @@ def next_step(results) -> str | None:
 
 
 def for_student(results) -> list[str]:
-    """The lines of results.json's top-level output after its summary: only the checks shown now
-    (a check shown after the due date must not be told here)."""
+    """results.json's top-level lines after its summary, of the checks shown now only."""
     shown = [r for r in results if r.visibility == "visible"]
     if not shown:
         return []
