@@ -1,13 +1,10 @@
 """Graded checks of Chapter 2 (ex01..ex04): pseudoinverses, PGV, WPV, ACC.
 
-Each step has numeric checks of the functions of arrays (the answer equals the reference within
-a tolerance), property checks of the functions on the robot (an identity of the thesis the
-answer must obey whatever the reference says: J J# = I, J P = 0, J q' = x', the ACC error
-dynamics (2.27), a gradient equal to finite differences of the student's own objective; with
-the oracles installed also against the grader's own computation), and an error check of the
-thesis' precondition (a J that lost row rank must raise SingularityError, and a regular input
-beside it must still be answered). Every input comes from the check's generator, so hidden
-inputs change with the seed.
+Numeric checks compare the functions of arrays with the reference; property checks hold the
+functions on the robot to identities of the thesis whatever the reference says (J J# = I, J P = 0,
+J q' = x', the error dynamics (2.27), a gradient equal to finite differences of the student's own
+objective; with the oracles also the grader's own computation); an error check holds a J that
+lost row rank to SingularityError, a regular input beside it still answered.
 """
 from __future__ import annotations
 
@@ -29,14 +26,10 @@ FD_STEP = 1e-6
 
 
 def _fd_calls(path, rob, q, extra, label):
-    """Calls of a scalar function at q ± h e_i (the student's own function)."""
-    calls = []
-    for i in range(rob.dof):
-        for sgn in (1.0, -1.0):
-            qq = q.copy()
-            qq[i] += sgn * FD_STEP
-            calls.append(Call(path, (rob, qq) + extra[0], dict(extra[1]), f"{label}, q {'+' if sgn > 0 else '-'} h e{i + 1}"))
-    return calls
+    """Calls of the student's scalar function at q ± h e_i."""
+    return [Call(path, (rob, q + sgn * FD_STEP * e) + extra[0], dict(extra[1]),
+                 f"{label}, q {'+' if sgn > 0 else '-'} h e{i + 1}")
+            for i, e in enumerate(np.eye(rob.dof)) for sgn in (1.0, -1.0)]
 
 
 def _fd_grad(values, n):
@@ -64,10 +57,8 @@ def _pinv_cases(rng):
     for name in I.CH2_ROBOTS:
         rob = I.robot(name)
         J = rob.J(I.config(rob, rng))
-        cases.append((f"J of {name}, W = None", J, None))
-        cases.append((f"J of {name}, W = M(q)", J, rob.M(I.config(rob, rng))))
-    cases.append(("random 2x5 J, W SPD", I.full_row_rank(rng, 2, 5), I.spd(rng, 5)))
-    return cases
+        cases += [(f"J of {name}, W = None", J, None), (f"J of {name}, W = M(q)", J, rob.M(I.config(rob, rng)))]
+    return cases + [("random 2x5 J, W SPD", I.full_row_rank(rng, 2, 5), I.spd(rng, 5))]
 
 
 def _pinv_inputs(ctx):
@@ -369,10 +360,8 @@ def _wpv_cases(rng):
     cases = []
     for name in I.CH2_ROBOTS:
         rob = I.robot(name)
-        q = I.config(rob, rng)
-        xp = rng.normal(size=rob.m)
-        for g in (0.0, float(rng.uniform(0.3, 1.3))):
-            cases.append((f"{name}, γ = {g:.3g}", rob, q, xp, g, "matrix"))
+        q, xp = I.config(rob, rng), rng.normal(size=rob.m)
+        cases += [(f"{name}, γ = {g:.3g}", rob, q, xp, g, "matrix") for g in (0.0, float(rng.uniform(0.3, 1.3)))]
     rob = I.robot("planar3r")
     cases.append(("planar3r, γ = 1, mode 'elementwise'", rob, I.config(rob, rng), rng.normal(size=2), 1.0, "elementwise"))
     return cases
@@ -409,11 +398,9 @@ def _k1_cases(rng):
     cases = []
     for name in I.CH2_ROBOTS:
         rob = I.robot(name)
-        q = I.config(rob, rng)
-        t = I.unit(rng, rob.m)
-        cases.append((f"{name}, γ = 1", rob, q, t, 1.0))
+        q, t = I.config(rob, rng), I.unit(rng, rob.m)
         g = float(rng.uniform(0.3, 0.9))
-        cases.append((f"{name}, γ = {g:.3g}", rob, q, t, g))
+        cases += [(f"{name}, γ = 1", rob, q, t, 1.0), (f"{name}, γ = {g:.3g}", rob, q, t, g)]
     return cases
 
 
@@ -447,8 +434,8 @@ def _d1_cases(rng):
         a, b = rng.normal(size=n), rng.normal(size=n)
         ratio = np.linalg.norm(a) / np.linalg.norm(b)
         d2 = float(rng.uniform(0.1, 0.9))
-        cases.append((f"n = {n}, ratio branch", a, b, d2, 10.0 * ratio))  # δ2·ratio < δ1,max
-        cases.append((f"n = {n}, capped at δ1,max", a, b, d2, 0.05 * ratio))  # δ1,max binds
+        cases += [(f"n = {n}, ratio branch", a, b, d2, 10.0 * ratio),  # δ2·ratio < δ1,max
+                  (f"n = {n}, capped at δ1,max", a, b, d2, 0.05 * ratio)]  # δ1,max binds
     return cases
 
 
@@ -464,14 +451,10 @@ def _c45(ctx):
     a, b = rng.normal(size=n), rng.normal(size=n)
     ratio = float(np.linalg.norm(a) / np.linalg.norm(b))
     d2, dmax = float(rng.uniform(0.2, 0.8)), 100.0 * ratio
-    calls = [
-        Call("ex04_acc.delta1_bound", (a, b, d2, dmax), {}, "ratio branch"),
-        Call("ex04_acc.delta1_bound", (3.0 * a, b, d2, dmax), {}, "task term × 3"),
-        Call("ex04_acc.delta1_bound", (a, 2.0 * b, d2, dmax), {}, "null gradient × 2"),
-        Call("ex04_acc.delta1_bound", (a, b, d2, 0.01 * ratio), {}, "tight δ1,max"),
-        Call("ex04_acc.delta1_bound", (a, b, 0.0, dmax), {}, "δ2 = 0"),
-        Call("ex04_acc.delta1_bound", (a, b, 0.5 * d2, dmax), {}, "δ2 / 2"),
-    ]
+    calls = [Call("ex04_acc.delta1_bound", args, {}, lab) for args, lab in (
+        ((a, b, d2, dmax), "ratio branch"), ((3.0 * a, b, d2, dmax), "task term × 3"),
+        ((a, 2.0 * b, d2, dmax), "null gradient × 2"), ((a, b, d2, 0.01 * ratio), "tight δ1,max"),
+        ((a, b, 0.0, dmax), "δ2 = 0"), ((a, b, 0.5 * d2, dmax), "δ2 / 2"))]
     # the calls below the cap, with their (task term, null gradient, δ2)
     ratio_branch = [(0, a, b, d2), (1, 3.0 * a, b, d2), (2, a, 2.0 * b, d2), (5, a, b, 0.5 * d2)]
 
@@ -502,8 +485,7 @@ def _acc_cases(rng):
                                          ("lwr4", 0.5, 0.4, 100.0, 5.0)):
         rob = I.robot(name)
         n, m = rob.dof, rob.m
-        q = I.config(rob, rng)
-        qp = rng.normal(scale=0.5, size=n)
+        q, qp = I.config(rob, rng), rng.normal(scale=0.5, size=n)
         x = rob.fk(q) + rng.normal(scale=0.01, size=m)
         xp = rob.J(q) @ qp + rng.normal(scale=0.05, size=m)
         xpp = rng.normal(size=m)
@@ -540,11 +522,10 @@ def _c47(ctx):
 
 
 def _init_cases(rng):
-    """Two cheap runs of (2.29) on the planar arm that settle within a few hundred steps: starts
-    near the thesis' (π/4, π/4, π/4) with the tangent of (2.33), and near a second start (a
-    small random offset from each: from starts far from these the flow creeps on for seconds,
-    which would make the check slow), with x0 a few mm off f(q_start), so the flow must move the
-    arm onto it (a start that is already stationary would make q0 = q_start a right answer)."""
+    """Two cheap runs of (2.29) on the planar arm that settle within a few hundred steps: small
+    offsets from the thesis' start (π/4, π/4, π/4) with the tangent of (2.33) and from a second
+    one (from farther starts the flow creeps on for seconds), x0 a few mm off f(q_start) so the
+    flow must move the arm (else q0 = q_start would be a right answer)."""
     rob = I.robot("planar3r")
     cases = []
     for j, (q_base, t_base, gamma) in enumerate(((np.full(3, np.pi / 4), np.array([0.6, -0.8]), 1.0),
@@ -603,8 +584,7 @@ def _ipv_cases(rng):
     cases = []
     for name, g, d in (("planar3r", 0.8, 0.2), ("ur10", 1.0, 0.3), ("lwr4", 0.5, 0.5)):
         rob = I.robot(name)
-        q0 = I.config(rob, rng)
-        xp0 = rng.normal(size=rob.m)
+        q0, xp0 = I.config(rob, rng), rng.normal(size=rob.m)
         cases.append((name, rob, (rob, q0, xp0, xp0 / np.linalg.norm(xp0), g, d * rng.uniform(0.7, 1.3))))
     return cases
 

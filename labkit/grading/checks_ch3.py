@@ -1,12 +1,10 @@
 """Graded checks of Chapter 3 (ex05..ex09): the LQ problem and the torque-optimization problems.
 
-For every "problem" function the grader compares (Q, r, A, b) with the reference, compares the
-solution of ``lq_solve`` on the student's tuple with the reference solution (so a problem that
-is right up to a harmless scaling still earns that part; with the reference installed its
-``lq_solve`` solves the student's tuple here, in the student handout the student's own does),
-and checks properties computed from the robot model alone: the minimizer meets the task and is
-the minimum-torque one; with the oracles installed, the quadratic form reproduces the torque
-norms of (3.17), (3.25), (3.27) and the constraint rows reproduce the task equations.
+Each "problem" function's (Q, r, A, b) is compared with the reference's; ``lq_solve`` on it
+(the reference's here, or in a handout the student's own) with the reference solution (a problem
+right up to a harmless scaling still earns that part); and properties from the robot model
+alone: the minimizer meets the task and is the minimum-torque one; with the oracles, the
+quadratic form reproduces the torque norms of (3.17), (3.25), (3.27) and the rows the task.
 """
 from __future__ import annotations
 
@@ -141,13 +139,10 @@ def _c62(ctx):
     rng = ctx.rng()
     xdd, xd_d, x_d, _, _, Kp, Kd = _ta_case(rng, 3)
     de, dv = rng.normal(size=3), rng.normal(size=3)
-    calls = [
-        Call("ex06_mtn.task_accel", (xdd, xd_d, x_d, xd_d.copy(), x_d.copy(), Kp, Kd), {}, "no error"),
-        Call("ex06_mtn.task_accel", (xdd, xd_d, x_d, xd_d.copy(), x_d - de, Kp, Kd), {}, "position error only"),
-        Call("ex06_mtn.task_accel", (xdd, xd_d, x_d, xd_d - dv, x_d.copy(), Kp, Kd), {}, "velocity error only"),
-        # both at once: a term in both errors (zero when either is) shows only here
-        Call("ex06_mtn.task_accel", (xdd, xd_d, x_d, xd_d - dv, x_d - de, Kp, Kd), {}, "both errors"),
-    ]
+    # both errors at once: a term in both (zero when either is) shows only there
+    calls = [Call("ex06_mtn.task_accel", (xdd, xd_d, x_d, xd, x, Kp, Kd), {}, lab) for xd, x, lab in (
+        (xd_d.copy(), x_d.copy(), "no error"), (xd_d.copy(), x_d - de, "position error only"),
+        (xd_d - dv, x_d.copy(), "velocity error only"), (xd_d - dv, x_d - de, "both errors"))]
     expect = [(xdd, "ẍ = ẍ_d when x = x_d and ẋ = ẋ_d"), (xdd + Kp @ de, "ẍ − ẍ_d = Kp (x_d − x)"),
               (xdd + Kd @ dv, "ẍ − ẍ_d = Kd (ẋ_d − ẋ)"),
               (xdd + Kp @ de + Kd @ dv, "ẍ − ẍ_d = Kp (x_d − x) + Kd (ẋ_d − ẋ) (the two errors add up)")]
@@ -159,25 +154,18 @@ def _c62(ctx):
     return judged(ctx, calls, judge)
 
 
-def _ch3_states(rng, per_robot=1):
-    out = []
-    for name in I.CH3_ROBOTS:
-        rob = I.robot(name)
-        for j in range(per_robot):
-            q, qd = I.state(rob, rng)
-            out.append((f"{name}" + (f", state {j + 1}" if per_robot > 1 else ""), rob, rob.dynamics(q, qd),
-                        rng.normal(size=rob.m)))
-    return out
+def _ch3_states(rng):
+    return [(name, rob, rob.dynamics(*I.state(rob, rng)), rng.normal(size=rob.m))
+            for name in I.CH3_ROBOTS for rob in [I.robot(name)]]
 
 
 def _problem_cases(ctx, args_of):
-    rng = ctx.rng()
-    return [(lab, rob, d, args_of(rob, d, xdd, ctx.rng(lab))) for lab, rob, d, xdd in _ch3_states(rng)]
+    return [(lab, rob, d, args_of(rob, d, xdd, ctx.rng(lab))) for lab, rob, d, xdd in _ch3_states(ctx.rng())]
 
 
 def _problem_solution(ctx, path, args_of):
-    """Plan: lq_solve on the student's (Q, r, A, b) gives the reference q̈: the reference lq_solve
-    here where it is installed, else the student's own (ex05) in the child."""
+    """Plan: lq_solve on the student's (Q, r, A, b) gives the reference q̈ (the reference's lq_solve
+    here where it is installed, else the student's own in the child)."""
     step, fname = path.split(".")
     cases = [(*c, ctx.compute(lambda ref, a=c[3]: ref.ex05_lq.lq_solve(*getattr(getattr(ref, step), fname)(*a))))
              for c in _problem_cases(ctx, args_of)]
@@ -203,8 +191,8 @@ def _problem_solution(ctx, path, args_of):
 
 
 def _problem_calls(path, own_lq: bool):
-    """The calls of a problem case (for :func:`per_case`): the problem, with ``own_lq`` followed by
-    the student's own lq_solve on its answer (where neither the reference nor the oracles solve it here)."""
+    """A problem case's calls (:func:`per_case`): the problem, with ``own_lq`` then the student's
+    lq_solve on it (where neither the reference nor the oracles solve it here)."""
     def calls_of(lab, rob, d, a, *_):
         own = [Call("ex05_lq.lq_solve", (Use(0, star=True),), {}, lab + ", your lq_solve on your problem")]
         return [Call(path, a, {}, lab)] + (own if own_lq else [])
@@ -213,8 +201,7 @@ def _problem_calls(path, own_lq: bool):
 
 
 def _minimizer(ctx, cs, outs, problem):
-    """The oracle's minimizer of the student's problem (Fail when it has none), else what the
-    student's own lq_solve gave for it."""
+    """The oracle's minimizer of the student's problem (Fail when none), else the student's lq_solve's."""
     if not ctx.oracle:
         return to_array(cs[1], outs[1], (problem[0].shape[0],))
     x = ctx.oracle.kkt(*problem)
@@ -334,17 +321,15 @@ PREVIEW = ("M_k+", "S_k+", "g_k+", "J_k+", "h_k+")
 
 
 def _preview_states(ctx):
-    """(label, robot, dyn, T) on each Ch. 3 robot, with a one-sample and a longer preview window."""
+    """(label, robot, dyn, T) on each Ch. 3 robot."""
     rng = ctx.rng()
     return [(lab, rob, d, float(rng.choice([0.002, 0.01, 0.1]) * rng.uniform(0.8, 1.2)))
             for lab, rob, d, _ in _ch3_states(rng)]
 
 
 def _plus_inputs(rob, d, rng):
-    """Inputs of preview_cost / preview_constraint / mbp(d)_problem that stand for the k+
-    quantities: the model at another well-conditioned state (what matters there is their role in
-    (3.19)/(3.21), not how preview_quantities computes them, and the handout must not carry that
-    computation)."""
+    """The k+ inputs of preview_cost / preview_constraint / mbp(d)_problem: the model at another
+    state (their role in (3.19)/(3.21) matters, and the handout must not carry their computation)."""
     q2, _ = I.state(rob, rng)
     Mp, Sp, gp, Jp = rob.M(q2), rob.S(q2, d.qd), rob.g(q2), rob.J(q2)
     return Mp, Sp, gp, Jp, rng.normal(scale=0.5, size=rob.m)
@@ -392,8 +377,8 @@ def _c85(ctx):
 
 
 def _cost_cases(ctx):
-    """preview_cost inputs: MBP terms of the real robots (one with MBPD's S + D M), one random set
-    with a non-symmetric S_k+ (so Sᵀ and S cannot be confused), weights default or random."""
+    """preview_cost inputs: MBP terms of the robots (one with MBPD's S + D M), a random set with a
+    non-symmetric S_k+ (Sᵀ and S cannot be confused), weights default or random."""
     rng = ctx.rng("cost")
     cases = []
     for j, (lab, rob, d, T) in enumerate(_preview_states(ctx)):
@@ -455,7 +440,7 @@ def _c87(ctx):
 
 
 def _constraint_cases(ctx):
-    """preview_constraint inputs: the two task rows of the real robots, and a random m = 2, n = 5."""
+    """preview_constraint inputs: the task rows of the robots, and a random m = 2."""
     rng = ctx.rng("constraint")
     cases = []
     for lab, rob, d, T in _preview_states(ctx):
@@ -480,10 +465,9 @@ def _c89(ctx):
 
     def calls_of(lab, a, s, Z):
         Jk, Jkp, hk, hkp, xk, xk1 = a
-        return [Call("ex08_mbp.preview_constraint", a, {}, lab),
-                Call("ex08_mbp.preview_constraint", (Jk, Jkp, hk, hkp, xk + s, xk1), {}, lab + ", ẍ_k + Δ"),
-                Call("ex08_mbp.preview_constraint", (Jk, Jkp, hk, hkp, xk, xk1 + s), {}, lab + ", ẍ_k+1 + Δ"),
-                Call("ex08_mbp.preview_constraint", (Jk, Jkp, hk + s, hkp + s, xk, xk1), {}, lab + ", h_k, h_k+ + Δ")]
+        return [Call("ex08_mbp.preview_constraint", args, {}, lab + what) for args, what in (
+            (a, ""), ((Jk, Jkp, hk, hkp, xk + s, xk1), ", ẍ_k + Δ"), ((Jk, Jkp, hk, hkp, xk, xk1 + s), ", ẍ_k+1 + Δ"),
+            ((Jk, Jkp, hk + s, hkp + s, xk, xk1), ", h_k, h_k+ + Δ"))]
 
     def judge(tl, cs, outs, _, a, s, Z):
         Jk, Jkp, hk, hkp, xk, xk1 = a
@@ -512,8 +496,8 @@ def _c89(ctx):
 
 # -- the three checks of each problem function of ex06-ex09 -------------------------------------------
 def _problem_checks(step, fn, functions, args_of, judge_property, damped, numbers, titles) -> None:
-    """(Q, r, A, b) equal to the reference's; lq_solve on them gives the reference q̈
-    (:func:`_problem_solution`); and ``judge_property(ctx, path, args_of, damped)``, the properties."""
+    """(Q, r, A, b) equal to the reference's; lq_solve on them gives the reference q̈; and
+    ``judge_property(ctx, path, args_of, damped)``."""
     path = f"{step}.{fn}"
     numeric(numbers[0], step, titles[0], functions,
             lambda ctx: [(lab, a) for lab, _, _, a in _problem_cases(ctx, args_of)], TOL, weight=2, names=PROBLEM)

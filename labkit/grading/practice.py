@@ -1,12 +1,11 @@
-"""Practice data: the reference values of the practice inputs, for a student handout that ships
-no reference solutions, each stored as a fuzzy commitment (docs/grading.md, "What the practice
-data protect"): an answer passes only by being the value, within the check's tolerance.
+"""Practice data: the reference values of the practice inputs for a handout without the
+reference, each a fuzzy commitment (docs/grading.md, "What the practice data protect"): an
+answer passes only by being the value, within the check's tolerance.
 
 Per value y: its scale 2^e (the power of two above its largest entry), where each entry's nested
-grids of cells of 2^-L of the scale (L in :data:`LEVELS`) lie, so that y is the middle of its cell
+grids of cells of 2^-L of the scale (L in :data:`LEVELS`) lie so that y is the middle of its cell
 at every level, and per level a keyed hash of the cell numbers. :func:`build` computes the data
-with the reference on the practice inputs (``labkit/grading/practice.json`` of a handout),
-:func:`load` reads them, :class:`Sketched` stands for one stored value in a check.
+(a handout's ``labkit/grading/practice.json``), :class:`Sketched` is one stored value.
 
 Example:
     >>> y = np.array([[1.0, 2.0], [3.0, -4.0]])
@@ -40,8 +39,8 @@ def level(tol: float) -> int:
 
 
 class Commitment:
-    """n numbers y, each relative to its own scale 2^e_i (one scale for an array, one a scalar of
-    a group), committed at every level of :data:`LEVELS`."""
+    """n numbers y relative to their scales 2^e_i (one for an array, one a scalar of a group),
+    committed at every level of :data:`LEVELS`."""
 
     def __init__(self, n: int, exps, offsets, hashes: dict, salt: str):
         self.n, self.salt = n, salt
@@ -70,8 +69,8 @@ class Commitment:
         return hashlib.sha256(f"{self.salt}|{L}|".encode() + cells.tobytes()).hexdigest()[:16]
 
     def error(self, z, tol: float) -> float:
-        """z's error relative to the scale as far as the hashes tell when it is within ``tol``
-        (2^-(L+1) at the finest level L that holds, at most ``tol``), else inf."""
+        """z's relative error as far as the hashes tell (2^-(L+1) at the finest level L that holds, at
+        most ``tol``), inf when not within ``tol``."""
         z = np.asarray(z, float).ravel()
         if z.size != self.n or not np.all(np.isfinite(z)):
             return math.inf
@@ -93,8 +92,8 @@ class Commitment:
 
 
 class Sketched:
-    """One stored reference value of a check: an array (its commitment), a tuple of them, or one
-    scalar of the check's group (judged with the group, :func:`judge_pending`)."""
+    """One stored reference value: an array (its commitment), a tuple of them, or a scalar of the
+    check's group (judged with the group, :func:`judge_pending`)."""
 
     def __init__(self, shape=(), commit=None, parts=None, group=None, index=None):
         self.shape, self.commit, self._parts, self.group, self.index = tuple(shape), commit, parts, group, index
@@ -124,8 +123,8 @@ class Sketched:
         return self._parts
 
     def error(self, got, pending=None, call=None, what="", hint="", tol=0.0):
-        """``got``'s error as far as the commitment tells (inf: not within ``tol``); for a scalar
-        of a group, None after queueing it in ``pending`` (:func:`judge_pending` judges the group)."""
+        """``got``'s error as far as the commitment tells (inf: not within ``tol``); a scalar of a group
+        is queued in ``pending`` (None)."""
         got = np.asarray(got, float)
         if self.group is not None:
             pending.append((self, float(got), call, what, hint, tol))
@@ -136,8 +135,7 @@ class Sketched:
 
 
 def judge_pending(pending: list):
-    """Judge the queued scalars of complete groups; raises Fail naming the inputs, returns the
-    worst error (or None when nothing was judged)."""
+    """Judge the queued scalars of complete groups (Fail naming the inputs): the worst error or None."""
     from labkit.grading.core import Fail
 
     worst = None
@@ -155,16 +153,15 @@ def judge_pending(pending: list):
         if not e <= tol:
             calls = [it[2] for it in items]
             labels = "; ".join(c.label for c in calls if c.label)
-            msg = (f"{calls[0].path}: differs from the practice reference on at least one of the {g.n} inputs "
-                   f"({labels}) by more than the tolerance {tol:.0e}{items[0][4]}")
-            raise Fail(msg)
+            raise Fail(f"{calls[0].path}: differs from the practice reference on at least one of the {g.n} inputs "
+                       f"({labels}) by more than the tolerance {tol:.0e}{items[0][4]}")
         for it in items:
             pending.remove(it)
     return worst
 
 
 class Recorder:
-    """Collects the reference values of every check while the practice data are built."""
+    """The reference values of every check, while the practice data are built."""
 
     def __init__(self):
         self.values: dict = {}
@@ -196,8 +193,7 @@ class Recorder:
 
 
 class Store:
-    """The practice data of a handout: ``entries(number)`` gives a check's stored references in
-    the order the check asks for them."""
+    """A handout's practice data: ``entries(number)``, a check's references in the order it asks."""
 
     def __init__(self, data: dict):
         if data.get("format") != FORMAT:
@@ -235,14 +231,11 @@ def build(ref_impl, version: str) -> dict:
         rec.prints[c.number] = ctx.fingerprint(plan.calls)
     from labkit.grading import challenge
 
-    # the challenge's practice paths and their baselines' t_f, in the open: the handout's own
-    # baseline file computes the same numbers (the hidden paths are drawn per run)
+    # the challenge's practice paths and baselines in the open: the handout's baseline file computes them
     return {**rec.to_json(version, secrets.token_hex(16)), "challenge": challenge.practice_data(ref_impl)}
 
 
 def load(path=None):
     """The installed practice data, or None."""
-    p = Path(path) if path is not None else DATA_FILE
-    if not p.is_file():
-        return None
-    return Store(json.loads(p.read_text()))
+    p = Path(path or DATA_FILE)
+    return Store(json.loads(p.read_text())) if p.is_file() else None
