@@ -1,14 +1,11 @@
 """Graded checks of ex10 (beyond the thesis): A-MBPD, MBPD with the window chosen at every sample
-and the damping on the self-motion ((A.1)-(A.6) of ``solutions/ex10_adaptive.py``), registered
-like :mod:`labkit.grading.checks_ch3`.
+and the damping on the self-motion ((A.1)-(A.6) of ``solutions/ex10_adaptive.py``).
 
-Numeric checks compare with the reference on each Ch. 3 robot; property checks need no
-reference: t is ‖M_k q̈_k + n_k‖, t and the self-motion energy E scale with the model, the chosen
-window is one of the candidates, η = v₀ = 0 takes the least E_j and a huge η the least t_j (A.4),
-with one window the problem is the student's own MBPD problem (3.27) with the student's own
-self-motion dampings (A.5'), one family (λ, μ) of (A.6) is the windows alone with λ ω_k+1 and
-μ D, and D̃ gives a task-space velocity no damping target and a
-self-motion the target of (3.23).
+Numeric checks compare with the reference on each Ch. 3 robot; property checks need none: t is
+‖M_k q̈_k + n_k‖, t and the self-motion energy E scale with the model, the chosen window is a
+candidate, η = v₀ = 0 takes the least E_j and a huge η the least t_j (A.4), one window is the
+student's own MBPD problem (3.27) with their dampings (A.5'), one family (λ, μ) of (A.6) is the
+windows alone with λ ω_k+1 and μ D, and D̃ damps a self-motion as (3.23) and no task velocity.
 """
 from __future__ import annotations
 
@@ -24,15 +21,13 @@ def _windows(rng, J):
 
 
 def _stacked(rob, d, rng, J):
-    """J sets of k+ inputs stacked as ``preview_set`` returns them (the model at other states:
-    what matters here is their role, as in checks_ch3)."""
+    """J sets of k+ inputs stacked as ``preview_set`` returns them (as in checks_ch3)."""
     each = [_plus_inputs(rob, d, rng) for _ in range(J)]
     return tuple(np.stack([p[i] for p in each]) for i in range(5))
 
 
 def _families(rng):
-    """L = 2 or 3 rows (λ_l, μ_l) of (A.6): the full family first, then random weight and damping factors
-    (one of them undamped)."""
+    """L = 2 or 3 rows (λ_l, μ_l) of (A.6): the full family first, then random ones (one undamped)."""
     rows = [(1.0, 1.0), (float(rng.uniform(0.05, 1.0)), 0.0)]
     if rng.uniform() < 0.5:
         rows.insert(1, (float(rng.uniform(0.3, 1.0)), float(rng.uniform(0.1, 0.9))))
@@ -41,7 +36,7 @@ def _families(rng):
 
 def _problem_cases(ctx, key="", families=False):
     """(label, robot, dyn, args of adaptive_problem) per Ch. 3 robot, J = 3 or 4 windows; with
-    ``families`` the last argument is a table (A.6) of 2 or 3 families (one family where absent)."""
+    ``families`` a last argument of 2 or 3 families (A.6)."""
     rng = ctx.rng("cases" + key)
     out = []
     for lab, rob, d, xdd in _ch3_states(rng):
@@ -109,22 +104,21 @@ def _c103(ctx):
 
 def _your_steps(calls, label, a):
     """Calls of the steps adaptive_problem runs on (your self_motion_damping at both instants of
-    window 1, your ex09 mbpd_problem with them, your ex05 lq_solve on it), so that a broken one is
-    named as itself; returns the index of the lq_solve call."""
+    window 1, your mbpd_problem with them, your lq_solve on it), so a broken one is named as
+    itself; returns the index of the lq_solve call."""
     dyn, plus, xk, xk1, W, Dk, Dk1, wk, wk1 = a[:9]
     p0 = tuple(p[0] for p in plus)
     i = len(calls)
-    calls.append(Call("ex10_adaptive.self_motion_damping", (Dk, dyn.M, dyn.J), {}, label + ", your D̃_k"))
-    calls.append(Call("ex10_adaptive.self_motion_damping", (Dk1, p0[0], p0[3]), {}, label + ", your D̃_k+1 of window 1"))
-    calls.append(Call("ex09_mbpd.mbpd_problem", (dyn, p0, xk, xk1[0], float(W[0]), Use(i), Use(i + 1), wk, wk1), {},
-                      label + ", your mbpd_problem of window 1 with them"))
-    calls.append(Call("ex05_lq.lq_solve", (Use(i + 2, star=True),), {}, label + ", your lq_solve on it"))
+    calls += [Call("ex10_adaptive.self_motion_damping", (Dk, dyn.M, dyn.J), {}, label + ", your D̃_k"),
+              Call("ex10_adaptive.self_motion_damping", (Dk1, p0[0], p0[3]), {}, label + ", your D̃_k+1 of window 1"),
+              Call("ex09_mbpd.mbpd_problem", (dyn, p0, xk, xk1[0], float(W[0]), Use(i), Use(i + 1), wk, wk1), {},
+                   label + ", your mbpd_problem of window 1 with them"),
+              Call("ex05_lq.lq_solve", (Use(i + 2, star=True),), {}, label + ", your lq_solve on it")]
     return i + 3
 
 
 def _judge_steps(calls, outs, i_lq, rob):
-    """Your self_motion_damping, mbpd_problem and lq_solve answer with the right shapes (else Fail
-    naming them)."""
+    """Your self_motion_damping, mbpd_problem and lq_solve answer with the right shapes."""
     n, m = rob.dof, rob.m
     for i in (i_lq - 3, i_lq - 2):
         to_array(calls[i], outs[i], (n, n))
@@ -172,12 +166,11 @@ def _c105(ctx):
         for j in range(1, len(W)):
             pj = tuple(p[j] for p in plus)
             i = len(calls)
-            calls.append(Call("ex10_adaptive.self_motion_damping", (Dk1, pj[0], pj[3]), {},
-                              f"{lab}, your D̃_k+1 of window {j + 1}"))
-            calls.append(Call("ex09_mbpd.mbpd_problem", (dyn, pj, xk, xk1[j], float(W[j]), Use(starts[-1] - 3),
-                                                         Use(i), wk, wk1), {},
-                              f"{lab}, your mbpd_problem of window {j + 1}"))
-            calls.append(Call("ex05_lq.lq_solve", (Use(i + 1, star=True),), {}, f"{lab}, your lq_solve of window {j + 1}"))
+            calls += [Call("ex10_adaptive.self_motion_damping", (Dk1, pj[0], pj[3]), {},
+                           f"{lab}, your D̃_k+1 of window {j + 1}"),
+                      Call("ex09_mbpd.mbpd_problem", (dyn, pj, xk, xk1[j], float(W[j]), Use(starts[-1] - 3), Use(i),
+                                                      wk, wk1), {}, f"{lab}, your mbpd_problem of window {j + 1}"),
+                      Call("ex05_lq.lq_solve", (Use(i + 1, star=True),), {}, f"{lab}, your lq_solve of window {j + 1}")]
             lqs.append(i + 2)
         each.append(lqs)
         calls += [Call("ex10_adaptive.adaptive_problem", a, {}, lab),
@@ -230,7 +223,7 @@ def _c105(ctx):
 
 
 def _damping_cases(ctx, key=""):
-    """(label, robot, (D, M, J)) per Ch. 3 robot: a diagonal D, M and J at a random state."""
+    """(label, robot, (D, M, J)) per Ch. 3 robot."""
     rng = ctx.rng("damping" + key)
     return [(lab, rob, (I.diag(rng, rob.dof, 0.5, 10.0), d.M, d.J)) for lab, rob, d, _ in _ch3_states(rng)]
 

@@ -155,8 +155,7 @@ class Context:
 
     def reference(self, path: str, *args, refuse_ok: bool = False, **kwargs):
         """The reference's ``path`` ("ex02_pgv.k_dyn") on these arguments (:meth:`compute`)."""
-        step, _, fn = path.partition(".")
-        return self.compute(lambda ref: getattr(getattr(ref, step), fn)(*args, **kwargs), refuse_ok=refuse_ok)
+        return self.compute(lambda ref: _function(ref, path)(*args, **kwargs), refuse_ok=refuse_ok)
 
     def expect_raises(self, path: str, args, kwargs, error: str, label: str) -> None:
         """The reference must raise ``labkit.errors.<error>`` here (practice data were checked when built)."""
@@ -164,11 +163,9 @@ class Context:
             return
         from labkit import errors
 
-        cls = getattr(errors, error)
-        step, _, fn = path.partition(".")
         try:
-            getattr(getattr(self.ref, step), fn)(*args, **kwargs)
-        except cls:
+            _function(self.ref, path)(*args, **kwargs)
+        except getattr(errors, error):
             return
         except Exception as e:  # noqa: BLE001
             raise RuntimeError(f"the reference raised {type(e).__name__}, not {error}, on {label!r}") from None
@@ -185,22 +182,23 @@ class Context:
                 for x in v:
                     walk(x)
             elif isinstance(v, dict):
-                for k in sorted(v):
-                    walk(v[k])
+                walk([v[k] for k in sorted(v)])
             elif isinstance(v, (int, float, np.ndarray, np.generic)) and not isinstance(v, bool):
                 vals.extend(np.asarray(v, float).ravel().tolist())
             elif hasattr(v, "qd") and hasattr(v, "M"):  # a Dynamics record: its state
-                walk(v.q)
-                walk(v.qd)
+                walk((v.q, v.qd))
             elif hasattr(v, "dof") and hasattr(v, "name"):  # a Robot: by its number of joints
                 vals.append(float(v.dof))
 
-        for c in calls:
-            walk(c.args)
-            walk(c.kwargs)
+        walk([(c.args, c.kwargs) for c in calls])
         a = np.asarray(vals, float)
         w = np.random.default_rng(7).uniform(0.5, 1.5, a.size)
         return float(a @ w) if a.size else 0.0
+
+
+def _function(impl, path: str):
+    step, _, fn = path.partition(".")
+    return getattr(getattr(impl, step), fn)
 
 
 # -- judging helpers --------------------------------------------------------------------------
