@@ -84,10 +84,8 @@ def _ignore(src_root: Path):
     skip = {str(src_root / p) for p in NOT_IN_HANDOUT}
 
     def ignore(folder, names):
-        out = {n for n in names if n in ("__pycache__", ".pytest_cache", ".venv", "labkit.egg-info")
-               or n.endswith((".pyc", ".egg-info"))}
-        out |= {n for n in names if os.path.join(folder, n) in skip}
-        return out
+        return {n for n in names if n in ("__pycache__", ".pytest_cache", ".venv", "labkit.egg-info")
+                or n.endswith((".pyc", ".egg-info")) or os.path.join(folder, n) in skip}
 
     return ignore
 

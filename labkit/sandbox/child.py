@@ -71,15 +71,13 @@ def _use_value(u: Use, outputs):
 def resolve_args(args, kwargs, outputs):
     out = []
     for a in args:
+        v = _use_value(a, outputs) if isinstance(a, Use) else a
         if isinstance(a, Use) and a.star:
-            v = _use_value(a, outputs)
             if not isinstance(v, (tuple, list)):
                 raise _Missing(a.index)
             out.extend(v)
-        elif isinstance(a, Use):
-            out.append(_use_value(a, outputs))
         else:
-            out.append(a)
+            out.append(v)
     kw = {k: _use_value(v, outputs) if isinstance(v, Use) else v for k, v in kwargs.items()}
     return tuple(out), kw
 

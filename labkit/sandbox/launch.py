@@ -113,12 +113,10 @@ class Plan:
         if self.mode == "userns":
             return (f"child isolated in its own user, PID and mount namespace and a root of its own (reference and "
                     f"grader absent, read-only but its working folder; {net}; {keys.describe()}), but it shares "
-                    f"your user: labkit "
-                    f"does not run as root, so it cannot give the child a user of its own")
+                    f"your user: labkit does not run as root, so it cannot give the child a user of its own")
         return ("child NOT isolated from your files: no namespaces on this machine, so it runs as your user and can "
                 f"read and change what you can (limits, a clean environment, its own session and {keys.describe()} "
-                "still apply); "
-                "grade untrusted code as root (e.g. the Gradescope autograder)")
+                "still apply); grade untrusted code as root (e.g. the Gradescope autograder)")
 
 
 # -- the parent side: what this machine allows ------------------------------------------------------
