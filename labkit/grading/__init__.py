@@ -417,14 +417,13 @@ def _run_check(c: Check, ctx: Context, plan, build_s: float, w: Worker, timeout:
                broken: dict, deadline: float) -> Result:
     t0 = time.monotonic() - build_s
 
-    def failed(message: str, todo: bool = False) -> Result:
-        return Result(c, 0, message, time.monotonic() - t0, todo=todo)
+    def failed(message: str, todo: bool = False, problem: str = "") -> Result:
+        return Result(c, 0, message, time.monotonic() - t0, todo=todo, problem=problem)
 
     if isinstance(plan, str):
         return failed(plan)
-    bad = [s for s in c.steps if s in broken]
-    if bad:
-        s = bad[0]
+    s = next((s for s in c.steps if s in broken), None)
+    if s:
         return failed((f"{s}.py could not be loaded" if s == c.step else f"needs {s}.py, which could not be loaded")
                       + f": {broken[s]}")
     if t_end <= time.monotonic():
@@ -434,9 +433,7 @@ def _run_check(c: Check, ctx: Context, plan, build_s: float, w: Worker, timeout:
     try:
         outs = w.run([k.wire() for k in plan.calls], timeout, t_end=t_end)
     except BatchFailure as e:
-        r = failed(f"{fn}: {e}")
-        r.problem = e.kind if e.kind in ("killed", "crashed") else ""
-        return r
+        return failed(f"{fn}: {e}", problem=e.kind if e.kind in ("killed", "crashed") else "")
     try:
         note = _quiet(plan.judge, outs)
         return Result(c, c.weight, f"passed ({note})" if note else "passed", time.monotonic() - t0, passed=True)

@@ -126,10 +126,7 @@ def load_config(path=None) -> Config:
         if not (isinstance(rng, list) and len(rng) == 2 and all(isinstance(x, (int, float)) for x in rng)
                 and 0 < rng[0] <= rng[1] <= 2.0):
             raise InputError(f"{where}: {size} = {rng!r}: expected [lo, hi] in metres, 0 < lo ≤ hi ≤ 2")
-        try:
-            posture = rob.check_q(f.get("posture"), f"{where}: posture")
-        except LabkitError as e:
-            raise InputError(str(e)) from None
+        posture = rob.check_q(f.get("posture"), f"{where}: posture")  # an InputError naming it
         spread = f.get("q0_spread", 0.2)
         if isinstance(spread, bool) or not isinstance(spread, (int, float)) or not 0 <= spread <= 1.0:
             raise InputError(f"{where}: q0_spread = {spread!r}: expected a number of radians in [0, 1]")

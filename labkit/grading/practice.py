@@ -106,8 +106,6 @@ class Sketched:
     def to_json(self) -> dict:
         if self._parts is not None:
             return {"kind": "tuple", "parts": [p.to_json() for p in self._parts]}
-        if self.group is not None:
-            return {"kind": "scalar", "index": self.index}
         return {"kind": "array", "shape": list(self.shape), **self.commit.to_json()}
 
     @classmethod
