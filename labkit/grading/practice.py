@@ -60,12 +60,10 @@ class Commitment:
         self.hashes = {L: self._hash(L, y) for L in LEVELS}
         return self
 
-    def _cells(self, L: int, z) -> np.ndarray:
-        u = np.asarray(z, float).ravel() / 2.0 ** self.exps + self.shift - self.offsets
-        return np.rint(u * 2.0 ** L).astype(np.int64)  # y itself: an exact integer, half a cell from each border
-
     def _hash(self, L: int, z) -> str:
-        cells = self._cells(L, z)
+        """The keyed hash of z's cell numbers at level L (y itself: exact integers, half a cell from each border)."""
+        u = np.asarray(z, float).ravel() / 2.0 ** self.exps + self.shift - self.offsets
+        cells = np.rint(u * 2.0 ** L).astype(np.int64)
         return hashlib.sha256(f"{self.salt}|{L}|".encode() + cells.tobytes()).hexdigest()[:16]
 
     def error(self, z, tol: float) -> float:

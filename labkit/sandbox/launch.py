@@ -12,7 +12,6 @@ docs/grading.md, "How graded code runs"):
 from __future__ import annotations
 
 import ctypes
-import ctypes.util
 import functools
 import json
 import os
@@ -231,27 +230,21 @@ def _outermost(paths) -> list:
 
 
 # -- the launcher: runs as PID 1 of the namespace (or as a subreaper), never runs student code ------
-@functools.cache
-def _lib():
-    libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
-    libc.mount.argtypes = [ctypes.c_char_p, ctypes.c_char_p, ctypes.c_char_p, ctypes.c_ulong, ctypes.c_char_p]
-    return libc
-
-
 MS_RDONLY, MS_NOSUID, MS_NODEV, MS_NOEXEC, MS_REMOUNT, MS_BIND, MS_REC = 1, 2, 4, 8, 32, 4096, 16384
 PR_SET_PDEATHSIG, PR_SET_CHILD_SUBREAPER = 1, 36
 
 
 def _mount(src, target, fstype, flags, data=None):
-    r = _lib().mount(src.encode() if src else None, target.encode(), fstype.encode() if fstype else None,
-                     flags, data.encode() if data else None)
-    if r != 0:
+    def c(text):
+        return text.encode() if text else None
+
+    if keys._lib().mount(c(src), c(target), c(fstype), ctypes.c_ulong(flags), c(data)) != 0:
         e = ctypes.get_errno()
         raise OSError(e, f"mount {target}: {os.strerror(e)}")
 
 
 def _prctl(option, arg):
-    _lib().prctl(option, ctypes.c_ulong(arg), 0, 0, 0)
+    keys._lib().prctl(option, ctypes.c_ulong(arg), 0, 0, 0)
 
 
 def _log(msg: str) -> None:
