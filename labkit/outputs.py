@@ -36,7 +36,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
-from typing import Callable, Optional
+from typing import Optional
 
 from labkit.errors import InputError
 
@@ -49,7 +49,7 @@ _STAGE = ".labkit-stage-"
 _allow = False
 _named_by: Optional[str] = None
 _shield = 0
-_sessions: list = []
+_sessions: list = []  #: the open sessions, innermost last
 _MINE: set = set()  #: this process's staging folders
 _undone: dict = {"removed": [], "restored": [], "lost": [], "kept": []}  #: (path, is folder) since reset_cleanup
 _UMASK = os.umask(0o022)
@@ -89,8 +89,7 @@ _HINTS = {
 
 def os_error(path, e: OSError, doing: str = "write") -> OutputError:
     """``e`` as one line naming ``path``: ``cannot write figs/a.png: No space left on device; …``."""
-    reason = e.strerror or str(e)
-    hint = _HINTS.get(e.errno or 0)
+    reason, hint = e.strerror or str(e), _HINTS.get(e.errno or 0)
     return OutputError(f"cannot {doing} {path}: {reason}" + (f"; {hint}" if hint else ""), name=str(path),
                        path=str(path), reason=reason)
 
@@ -170,6 +169,10 @@ def _link(src: Path, dst: Path) -> None:
         os.rename(src, dst)  # a file system without hard links
 
 
+def _mark(text: str) -> str:
+    return f"{text} {' '.join(sys.argv[1:])}"[:300]
+
+
 @contextlib.contextmanager
 def _locked(folder: Path, shown):
     """An flock on ``folder`` itself, so that two runs never both see a name free."""
@@ -189,10 +192,7 @@ class _Stage:
     (``old/``), the names it claimed (``claims/``); flocked while the run lives."""
 
     def __init__(self, folder: Path, shown):
-        self.folder = folder
-        self.claims: dict = {}  #: name -> {"keep", "force", "folder"}
-        self.new: list = []  #: names put in place that did not exist before
-        self.replaced: list = []  #: names whose old entry is in old/
+        self.folder, self.claims, self.new, self.replaced = folder, {}, [], []  # claims: name -> keep, force, folder
         with _locked(folder, shown):
             try:
                 self.dir = Path(tempfile.mkdtemp(prefix=_STAGE, dir=folder))
@@ -204,8 +204,8 @@ class _Stage:
         try:
             os.mkdir(self.dir / "old")
             os.mkdir(self.dir / "claims")
-            (self.dir / "owner").write_text(f"pid {os.getpid()}: labkit {' '.join(sys.argv[1:])}"[:300],
-                                            encoding="utf-8", errors="backslashreplace")
+            (self.dir / "owner").write_text(_mark(f"pid {os.getpid()}: labkit"), encoding="utf-8",
+                                            errors="backslashreplace")
         except OSError as e:
             self.close()
             raise os_error(shown, e, "write in") from None
@@ -243,6 +243,7 @@ class _Stage:
         kept in ``old/`` unless this run wrote it or it is a ``keep`` file."""
         target, c = self.folder / name, self.claims[name]
         mine = name in self.new or name in self.replaced
+        appeared = f"{shown} appeared while this run was writing it"
         with shielded():
             try:
                 st = os.lstat(target)
@@ -254,13 +255,12 @@ class _Stage:
                         _link(src, target)
                         os.unlink(src)
                 except FileExistsError:
-                    raise _error(OverwriteError, shown, f"{shown} appeared while this run was writing it (another "
-                                 f"program made it); not overwritten: rerun with --force to replace it") from None
+                    raise _error(OverwriteError, shown, f"{appeared} (another program made it); not overwritten: "
+                                 f"rerun with --force to replace it") from None
                 self.new.append(name)
                 return
             if not (c["force"] or _allow or mine):
-                raise _error(OverwriteError, shown, f"{shown} appeared while this run was writing it; not "
-                             f"overwritten: rerun with --force to replace it")
+                raise _error(OverwriteError, shown, f"{appeared}; not overwritten: rerun with --force to replace it")
             is_dir = stat.S_ISDIR(st.st_mode)
             if is_dir and not _marked(target):  # made while the run worked (the claim refused one)
                 raise _error(OutputError, shown, f"{shown} is a folder labkit did not write (no {FOLDER_MARK}), "
@@ -305,23 +305,17 @@ class _Stage:
 
 
 class Session:
-    """What one command run claimed and wrote: its staging folders and the folders it made."""
+    """What one command run claimed and wrote: its staging folders (by folder) and the folders it made."""
 
     def __init__(self) -> None:
-        self.stages: list = []
+        self.stages: dict = {}
         self.made: list = []
-
-    def stage(self, folder: Path, shown) -> _Stage:
-        found = [st for st in self.stages if st.folder == folder] or [_Stage(folder, shown)]
-        if found[0] not in self.stages:
-            self.stages.append(found[0])
-        return found[0]
 
     def end(self, ok: bool) -> None:
         with shielded():
-            for st in reversed(self.stages):
+            for st in reversed(self.stages.values()):
                 st.end(ok)
-            for d in reversed(self.made if not ok else []):
+            for d in [] if ok else reversed(self.made):
                 with contextlib.suppress(OSError):
                     os.rmdir(d)
 
@@ -334,7 +328,7 @@ def reset_cleanup() -> None:
 def last_cleanup() -> Optional[str]:
     """What failed sessions undid since :func:`reset_cleanup` ('removed the 2 figures this run
     wrote'), or None."""
-    removed, restored, lost, kept = (_undone[k] for k in ("removed", "restored", "lost", "kept"))
+    removed, restored, lost, kept = _undone.values()
     parts = ([f"removed the {_kinds(removed)} this run wrote"] if removed else []) \
         + ([f"put back the {_kinds(restored)} it had replaced"] if restored else []) \
         + ([f"could not put back {', '.join(str(p) for p, _ in lost)}"] if lost else []) \
@@ -359,7 +353,8 @@ def session(completed: tuple = (SystemExit,)):
     finally:
         _sessions.pop()
         if ok and _sessions:
-            _sessions[-1].stages += s.stages
+            for folder, st in s.stages.items():
+                _sessions[-1].stages.setdefault(folder, st)
             _sessions[-1].made += s.made
         else:
             s.end(ok)
@@ -375,9 +370,9 @@ def _run():
             yield s
 
 
-def _make_folder(path: Path, shown) -> None:
-    """``path`` (absolute) made with its parents; each level made is removed if the run fails."""
-    missing, p = [], path
+def _make_folder(folder: Path, shown) -> None:
+    """``folder`` (absolute) made with its parents; each level made is removed if the run fails."""
+    missing, p = [], folder
     while not os.path.lexists(p) and p.parent != p:
         missing.append(p)
         p = p.parent
@@ -392,20 +387,21 @@ def _make_folder(path: Path, shown) -> None:
             os.mkdir(d)
         except OSError as e:
             raise os_error(d, e, "create the folder") from None
-        if _sessions:
-            _sessions[-1].made.append(d)
+        _sessions[-1].made.append(d)
 
 
 def _staged(folder: Path, shown) -> _Stage:
     """The current session's stage in ``folder`` (made with the folder where new), on a disk with room."""
     _make_folder(folder, shown)
-    stage = _sessions[-1].stage(folder, shown)
+    stages = _sessions[-1].stages
+    if folder not in stages:
+        stages[folder] = _Stage(folder, shown)
     with contextlib.suppress(OSError):
         st = os.statvfs(folder)
         if st.f_blocks and st.f_bavail * st.f_frsize < MIN_FREE_BYTES:
             raise _error(OutputError, shown, f"cannot write in {shown}: its disk is full ({st.f_bavail * st.f_frsize} "
                          f"bytes free); free some space or write elsewhere")
-    return stage
+    return stages[folder]
 
 
 def folder(path, what: str = "--out") -> Optional[Path]:
@@ -469,8 +465,8 @@ def _claim(path, keep: bool, is_folder: bool) -> tuple:
     if why:
         raise _error(OutputError, p, f"{p} is {why}: labkit writes a new folder there, it never replaces that one; "
                      f"give a new folder name")
-    for st in (st for s_ in reversed(_sessions) for st in s_.stages):
-        if st.folder == key.parent and key.name in st.claims:  # claimed by this run already
+    for st in (s.stages.get(key.parent) for s in reversed(_sessions)):
+        if st is not None and key.name in st.claims:  # claimed by this run already
             c = st.claims[key.name]
             c["force"] |= _allow
             c["keep"] |= keep
@@ -525,8 +521,8 @@ def writing(path, keep: bool = False, folder: bool = False):
             if folder:
                 tmp = Path(tempfile.mkdtemp(prefix="folder-", dir=stage.dir))
                 os.chmod(tmp, 0o777 & ~_UMASK)  # mkdtemp makes it private; an output folder is as any other
-                (tmp / FOLDER_MARK).write_text(f"written by labkit {' '.join(sys.argv[1:])}\n"[:300],
-                                               encoding="utf-8", errors="backslashreplace")
+                (tmp / FOLDER_MARK).write_text(_mark("written by labkit") + "\n", encoding="utf-8",
+                                               errors="backslashreplace")
             else:  # with the suffix of the name (writers read the format from it), as readable as any output
                 fd, name = tempfile.mkstemp(dir=stage.dir, prefix="part-", suffix=key.suffix)
                 os.fchmod(fd, 0o666 & ~_UMASK)
@@ -550,7 +546,7 @@ def writing(path, keep: bool = False, folder: bool = False):
                 _remove(tmp)
 
 
-def _write(path, writer: Callable[[Path], object], keep: bool = False) -> Path:
+def _write(path, writer, keep: bool = False) -> Path:
     with writing(path, keep) as tmp:
         writer(tmp)
     return Path(path)
@@ -565,6 +561,24 @@ def write_text(path, text: str, keep: bool = False) -> Path:
     """``text`` as UTF-8 into ``path``, atomically; a surrogate (a byte of a non-UTF-8 file name)
     is written as its escape ``\\udcff``, as a JSON string spells it."""
     return write_bytes(path, text.encode("utf-8", "backslashreplace"), keep=keep)
+
+
+def write_json(path, obj, keep: bool = False) -> Path:
+    """``obj`` as indented JSON (no NaN: it is not JSON) into ``path``, atomically."""
+    return write_text(path, json.dumps(obj, indent=2, allow_nan=False) + "\n", keep=keep)
+
+
+def save_figure(fig, path, **savefig_kw) -> Path:
+    """A matplotlib figure written to ``path`` (format from its suffix), atomically."""
+    fmt = savefig_kw.pop("format", None) or Path(path).suffix.lstrip(".") or "png"
+    return _write(path, lambda tmp: fig.savefig(tmp, format=fmt, **savefig_kw))
+
+
+def save_image(img, path, **pil_kw) -> Path:
+    """A PIL image written to ``path`` (``format=`` or the suffix; ``save_all``/``append_images``
+    for an animated GIF), atomically."""
+    fmt = pil_kw.pop("format", None) or Path(path).suffix.lstrip(".").upper() or "PNG"
+    return _write(path, lambda tmp: img.save(tmp, format=fmt, **pil_kw))
 
 
 def read_regular(path, limit: int) -> Optional[bytes]:
@@ -600,30 +614,12 @@ def jsonable(obj):
     return str(obj) if isinstance(obj, Path) else obj
 
 
-def write_json(path, obj, keep: bool = False) -> Path:
-    """``obj`` as indented JSON (no NaN: it is not JSON) into ``path``, atomically."""
-    return write_text(path, json.dumps(obj, indent=2, allow_nan=False) + "\n", keep=keep)
-
-
-def save_figure(fig, path, **savefig_kw) -> Path:
-    """A matplotlib figure written to ``path`` (format from its suffix), atomically."""
-    fmt = savefig_kw.pop("format", None) or Path(path).suffix.lstrip(".") or "png"
-    return _write(path, lambda tmp: fig.savefig(tmp, format=fmt, **savefig_kw))
-
-
-def save_image(img, path, **pil_kw) -> Path:
-    """A PIL image written to ``path`` (``format=`` or the suffix; ``save_all``/``append_images``
-    for an animated GIF), atomically."""
-    fmt = pil_kw.pop("format", None) or Path(path).suffix.lstrip(".").upper() or "PNG"
-    return _write(path, lambda tmp: img.save(tmp, format=fmt, **pil_kw))
-
-
-class Reserved:
+class reserve:
     """Claim ``path`` and take ``size`` bytes of disk for it now (a temporary file holding
     ``placeholder`` padded to ``size``), so the write at the end of a long run (the grader's
-    report) cannot fail for a disk that filled up meanwhile: :meth:`commit` writes it over the
-    placeholder and puts it in place, :meth:`abort` gives it up (a ``writing`` block held open
-    from the claim to the commit)."""
+    report) cannot fail for a disk that filled up meanwhile: :meth:`commit` writes ``data`` (at
+    most ``size`` bytes) over it and puts it in place, :meth:`abort` gives it up (a committed file
+    stays). A :func:`writing` block held open from the claim to the commit."""
 
     def __init__(self, path, placeholder: bytes, size: int, keep: bool = False):
         self.path = Path(path)
@@ -639,8 +635,6 @@ class Reserved:
                          f"({e.strerror or e}); free some disk space or write elsewhere") from None
 
     def commit(self, data: bytes) -> Path:
-        """``data`` (at most the reserved size, so the disk cannot refuse it) over the placeholder,
-        flushed and put in place as :func:`write_bytes` does."""
         if self._writing is None:
             raise RuntimeError(f"{self.path}: committed or aborted already")
         w, self._writing = self._writing, None
@@ -655,14 +649,9 @@ class Reserved:
         return self.path
 
     def abort(self) -> None:
-        """The reservation given up (a committed file stays): the temporary file removed."""
         if self._writing is not None:
             w, self._writing = self._writing, None
             w.__exit__(RuntimeError, RuntimeError("aborted"), None)
-
-
-#: ``reserve(path, placeholder, size, keep=False)``: a file claimed with its room taken (:class:`Reserved`)
-reserve = Reserved
 
 
 @contextlib.contextmanager
