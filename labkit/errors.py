@@ -1,11 +1,9 @@
 """Errors labkit raises on bad input or on a problem it cannot solve.
 
-Every error carries its context as fields (as pink's ``NotWithinConfigurationLimits(joint,
-value, lower, upper)`` does): where along the path, at which configuration, which joint and
-bound. The message is built from the fields when none is given, and callers read the fields,
-never the text. Core code names parameters by their Python names (``name="ds"``); only
-:mod:`labkit.cli` turns a name into ``--option`` advice. The CLI prints one line and exits
-with code 2, never a traceback.
+Every error carries its context as fields (where along the path, which configuration, joint and
+bound); the message is built from them when none is given, and callers read the fields, never
+the text. Core code names parameters by their Python names (``name="ds"``); only
+:mod:`labkit.cli` turns a name into ``--option`` advice.
 
 Example:
     >>> e = InputError(name="ds", value=-1.0, expected="a number in (0, 0.1]")
@@ -17,10 +15,9 @@ Example:
     >>> e.s, e.sigma_min
     (0.25, 0.0)
 
-A message may name a parameter with :class:`Param` instead of writing its name into the text: a
-Python caller reads ``ds=0.005``, the command line reads ``--ds 0.005`` (``labkit.cli.errors``
-renders it), and a layer that calls a step function under other names renames the reference
-(:meth:`LabkitError.rename`), so rewording a message can never silently break the advice:
+A message names a parameter with :class:`Param`, not in its text: Python reads ``ds=0.005``, the
+command line ``--ds 0.005`` (``labkit.cli.errors``), and a layer that calls a step function under
+other names renames it (:meth:`LabkitError.rename`), so rewording can never break the advice:
 
     >>> e = InputError((Param("mode", "elementwise"), " with ", Param("gamma", 0.0), " is singular"),
     ...                hint=("use ", Param("mode", "matrix")), name="gamma", value=0.0)
@@ -61,19 +58,15 @@ _UNSET = object()
 
 
 class Param:
-    """A parameter named inside a message, ``Param("ds")`` or with a value ``Param("ds", 0.005)``.
-
-    Rendered by a *namer* ``namer(name)`` / ``namer(name, value)``: :func:`python_name` by
-    default (``ds``, ``ds=0.005``, ``mode='matrix'``), ``labkit.cli.errors`` for options."""
+    """A parameter named inside a message, ``Param("ds")`` or ``Param("ds", 0.005)``, rendered by a
+    *namer* ``namer(name[, value])``: :func:`python_name` by default, ``labkit.cli.errors`` for options."""
 
     __slots__ = ("name", "value")
 
     def __init__(self, name: str, value=_UNSET):
         self.name, self.value = str(name), value
 
-    def __reduce__(self):
-        # a Param without a value stays without one across processes (a sweep's workers send
-        # their errors as Messages): pickling would copy _UNSET into a stranger object
+    def __reduce__(self):  # without a value across processes too (pickling would copy _UNSET)
         return (Param, (self.name,) if self.value is _UNSET else (self.name, self.value))
 
     def render(self, namer=None) -> str:
@@ -82,9 +75,6 @@ class Param:
 
     def renamed(self, mapping: dict) -> "Param":
         return Param(mapping.get(self.name, self.name), self.value)
-
-    def __repr__(self):
-        return f"Param({self.name!r})" if self.value is _UNSET else f"Param({self.name!r}, {self.value!r})"
 
 
 def python_name(name: str, *value) -> str:
@@ -105,10 +95,8 @@ def _parts(msg):
 
 
 class Message(str):
-    """Text that names parameters with :class:`Param` parts: it reads (as a ``str``) with Python
-    names, and ``render(namer)`` says it with other names (the CLI's options). Notes of results
-    and scenario rows are Messages, so the command line can show them in its own words.
-    ``limit`` cuts every rendering to that many characters.
+    """Text with :class:`Param` parts (results' notes, scenario rows): a ``str`` with Python names,
+    ``render(namer)`` with others (the CLI's options); ``limit`` cuts every rendering.
 
     Example:
         >>> m = Message(("use ", Param("q0_policy", "shift"), " to start on the path"))
@@ -157,12 +145,9 @@ def _renamed(parts, mapping):
 
 
 class LabkitError(Exception):
-    """Base class of every error labkit raises on purpose.
-
-    ``LabkitError(message)`` keeps a hand-written message (a string, or a sequence of strings,
-    :class:`Param` parameter references and quoted errors); subclasses also take keyword fields
-    (see each class), stored as attributes, from which the message is built when none is given.
-    ``hint`` is what to do about it (same kinds of parts), appended after a semicolon."""
+    """Base class of every error labkit raises on purpose: ``LabkitError(message)`` with a message
+    (a string, or parts: strings, :class:`Param` references, quoted errors) or keyword fields of the
+    subclass, from which the message is built; ``hint`` (same parts) follows after a semicolon."""
 
     #: the fields a subclass knows, in message order: the inherited ones, then its own annotations
     FIELDS: tuple[str, ...] = ()
@@ -182,9 +167,7 @@ class LabkitError(Exception):
         self._where: dict = {}
         self._sync()
 
-    def __reduce__(self):
-        # whole, fields and parts: a sweep's worker sends its errors inside Messages, and
-        # Exception's own pickling would rebuild the error from its text (Python names and all)
+    def __reduce__(self):  # fields and parts across processes, not rebuilt from the text
         return (_restored, (type(self), self.args, self.__dict__.copy()))
 
     def _sync(self) -> None:
@@ -197,19 +180,16 @@ class LabkitError(Exception):
         return ", ".join(f"{k} = {_fmt(getattr(self, k))}" for k in keys if getattr(self, k) is not None)
 
     def describe(self, namer=None) -> str:
-        """The message built from the fields (subclasses say it in their words); ``namer``
-        renders parameter names (:class:`Param`)."""
+        """The message built from the fields (subclasses say it in their words)."""
         parts = self._at(self.FIELDS)
         return type(self).__name__ + (": " + parts if parts else "")
 
     @property
-    def hint_parts(self):
-        """The hint as given (parts naming parameters), to pass on to an error that wraps this one."""
+    def hint_parts(self):  # the hint's parts, for an error that wraps this one
         return self._hint
 
     @property
     def hand_written(self) -> bool:
-        """True when the message was given, False when it is built from the fields."""
         return self._msg is not None
 
     def render(self, namer=None, hint: bool = True, where: bool = True) -> str:
@@ -226,8 +206,8 @@ class LabkitError(Exception):
         return head
 
     def rename(self, mapping: dict) -> "LabkitError":
-        """Rename parameter references (and an InputError's ``name``) in place, e.g. a step
-        function's ``mode`` to the planner's ``gamma_mode``; returns the error itself."""
+        """Parameter references (and an InputError's ``name``) renamed in place (a step's ``mode``
+        is the planner's ``gamma_mode``); returns the error itself."""
         if not mapping:
             return self
         name = getattr(self, "name", None)
@@ -240,10 +220,8 @@ class LabkitError(Exception):
         return self
 
     def locate(self, **where) -> "LabkitError":
-        """Say where it happened (fields such as ``s``, ``t``, ``q``) when the code that raised
-        it did not know, e.g. a step function called by the integrator: fields already set are
-        kept; a message built from the fields now says it, a hand-written one gets
-        "(at s = …, q = …)" appended. Returns the error itself.
+        """Where it happened (``s``, ``t``, ``q``), said by the caller of the code that raised it (the
+        integrator): fields already set are kept; a hand-written message gets "(at s = …)". Returns self.
 
         Example:
             >>> str(SingularityError(what="J", sigma_min=0.0).locate(s=0.5, q=[1.0, 0.0]))
@@ -269,7 +247,6 @@ class LabkitError(Exception):
         return Message((prefix, self, *(("; ", *self._hint) if self._hint else ())), limit=limit)
 
     def fields(self) -> dict:
-        """The fields that are set, by name."""
         return {k: getattr(self, k) for k in self.FIELDS if getattr(self, k) is not None}
 
     @property

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import itertools
 import importlib
 import importlib.util
 import sys
@@ -27,10 +28,8 @@ STUDENT_PACKAGE = "labkit_student_"
 
 
 def is_students(module: str) -> bool:
-    """Whether ``module`` (a ``__name__``) is a student's step file: the installed exercises or
-    a folder given to ``--impl``."""
+    """Whether ``module`` (a ``__name__``) is a student's: the installed exercises or an ``--impl`` folder."""
     return module.split(".")[0] == "exercises" or module.startswith((PACKAGES["exercises"], STUDENT_PACKAGE))
-
 
 
 @functools.cache
@@ -52,9 +51,8 @@ def __getattr__(name):
 
 
 class LoadError(LabkitError):
-    """A step file of an implementation cannot be imported (missing, does not compile, fails at
-    import). Not an :class:`~labkit.errors.InputError`: a check that expects the student's own
-    function to raise InputError must never take a file that does not load for one."""
+    """A step file cannot be imported (missing, does not compile, fails at import); no InputError,
+    which a check may expect the student's own function to raise."""
 
 
 #: what every refusal of a run that needs the reference says (``labkit grade``, ``plan``, ``reproduce``, ...)
@@ -62,26 +60,22 @@ NO_REFERENCE = "the reference solutions are not installed here (a student handou
 
 
 class NoReferenceError(LoadError):
-    """What needs the reference solutions where they are not installed (a student handout), refused
-    before any work in one line: ``what`` needs them (``--impl solutions``, ``labkit reproduce``),
-    and ``advice`` says what to do instead."""
+    """``what`` needs the reference solutions, which a student handout has not; ``advice``: what to do instead."""
 
     def __init__(self, what: str = "--impl solutions", advice: str = "run with --impl exercises or your folder"):
         super().__init__(f"{what}: {NO_REFERENCE}; {advice}")
 
 
 def require_reference(what: str, advice: str) -> None:
-    """Refuse (:class:`NoReferenceError`) where the reference solutions are not installed: called
-    by what runs them whatever ``--impl`` says, before its first step."""
+    """:class:`NoReferenceError` before any work where the reference is not installed (for what runs it
+    whatever ``--impl`` says)."""
     if not available("solutions"):
         raise NoReferenceError(what, advice)
 
 
 class NotImplementedYet(InputError):
-    """A run called a function its implementation has not written yet (an ``exercises/`` stub's
-    ``NotImplementedError``; ``todo`` is its text, "ex04: implement k1_of (eq. 2.23)"). An
-    InputError as any other refusal of the implementation; a class of its own so that the demo
-    can tell a step still to write from a run that failed."""
+    """A run called a stub not written yet (``todo``: its text, "ex04: implement k1_of (eq. 2.23)");
+    a class of its own so that the demo tells a step still to write from a run that failed."""
 
     def __init__(self, message=None, *, todo: str = "", **fields):
         super().__init__(message, **fields)
@@ -95,11 +89,9 @@ class NotImplementedYet(InputError):
 
 
 def not_yet(impl, e: NotImplementedError, method=None) -> NotImplementedYet:
-    """The one line for a step ``impl`` has not written yet (``e``, an ``exercises/`` stub's
-    NotImplementedError), for every command: the stub's own words, the other stubs ``method`` (a
-    method record) runs (its ``functions`` and its own step file's), so that a student sees what
-    is left at once, and where the reference is installed the way to run without the step (a
-    handout has none)."""
+    """The one line for a stub's NotImplementedError ``e``, for every command: its words, the other
+    stubs the method record ``method`` runs (what is left, at once), and where the reference is
+    installed how to run without the step."""
     what = str(e) or "a step raised NotImplementedError"
     stubs = set(not_implemented(str(impl))) if method is not None else set()
     # the stub that raised names its function ("ex06: implement task_accel (eq. 3.12)")
@@ -119,8 +111,7 @@ def not_yet(impl, e: NotImplementedError, method=None) -> NotImplementedYet:
 
 
 def available(name: str = "solutions") -> bool:
-    """Is the implementation ``name`` ("solutions" / "exercises") installed? (A student handout
-    has no solutions.) Found without importing any of it."""
+    """Is the implementation ``name`` installed (a handout has no solutions)? Found without importing it."""
     try:
         return importlib.util.find_spec(PACKAGES[name]) is not None
     except (ImportError, ValueError, KeyError):
@@ -136,18 +127,11 @@ def default(given=None, note: bool = True) -> str:
     if available("solutions"):
         return "solutions"
     if note:
-        todo = not_implemented("exercises")
-        names = _steps()
-        left = [i for i, s in enumerate(names) if any(f.startswith(s + ".") for f in todo)]
+        todo, short = not_implemented("exercises"), [s.split("_")[0] for s in _steps()]
+        left = [i for i, s in enumerate(_steps()) if any(f.startswith(s + ".") for f in todo)]
         # one line that fits a terminal: the steps by number, a run of them as "ex03-ex10"
-        runs: list[list[int]] = []
-        short = [s.split("_")[0] for s in names]
-        for i in left:
-            if runs and runs[-1][1] == i - 1:
-                runs[-1][1] = i
-            else:
-                runs.append([i, i])
-        which = ", ".join(short[a] if a == b else f"{short[a]}-{short[b]}" for a, b in runs)
+        runs = [[i for _, i in g] for _, g in itertools.groupby(enumerate(left), lambda t: t[1] - t[0])]
+        which = ", ".join(short[r[0]] if len(r) == 1 else f"{short[r[0]]}-{short[r[-1]]}" for r in runs)
         rest = (f"; not written yet: {which} (labkit grade --step STEP checks one)" if left
                 else "; every step is written")
         sys.stderr.write(f"labkit: running --impl exercises, your code (a student handout has no reference){rest}\n")
@@ -178,9 +162,8 @@ def _functions(impl: str) -> list:
 
 
 def chosen(given=None) -> str:
-    """What ``--impl`` means (:func:`default`), checked before any work: a reference that is not
-    installed, or a folder without step files, is refused here, by the command that was given
-    it, and never counted as a failure of each plan a sweep makes."""
+    """What ``--impl`` means (:func:`default`), loaded before any work: refused by the command given
+    it, never counted as a failure of each plan a sweep makes."""
     name = default(given)
     load(name)
     return name
@@ -193,8 +176,7 @@ def not_implemented(impl: str) -> list:
 
 
 def written(impl: str) -> list:
-    """The public functions of ``impl``'s step files that are no longer the stub (none in the
-    exercises as handed out)."""
+    """The public functions of ``impl``'s step files that are no longer the stub."""
     return [f for f, stub in _functions(impl) if not stub]
 
 
@@ -269,8 +251,7 @@ def folder_of(impl: str) -> Path | None:
 
 
 def package_name(impl) -> str | None:
-    """'solutions' or 'exercises' when ``impl`` names an installed package (without regard to
-    case, as every name labkit knows, unless a folder of that spelling exists), else None."""
+    """'solutions' or 'exercises' when ``impl`` names one (any case, unless a folder of that spelling exists)."""
     key = str(impl).strip().lower()
     if key in PACKAGES and (key == str(impl) or not Path(impl).expanduser().exists()):
         return key

@@ -1,11 +1,8 @@
-"""One record per method (as toppra has one class per constraint and pink one class per task).
-
-A :class:`Method` holds the name, label, chapter and course order, the equations and exercise step
-it implements, its parameters (a dataclass whose fields carry defaults and ranges, :func:`param`),
-its colour, and ``build``, which reaches the chosen implementation (``labkit.impl``): Ch. 2
-``build(impl, robot, path, params)`` returns the joint-path right-hand side in s, Ch. 3
-``build(impl, robot, params)`` the LQ problem of one control step. Every layer reads the records
-from :data:`METHODS`; adding a method is one record plus its exercise step.
+"""One record per method: name, label, chapter and course order, equations and exercise step, its
+parameters (a dataclass whose fields carry defaults and ranges, :func:`param`), colour, and
+``build``, which reaches the chosen implementation: Ch. 2 ``build(impl, robot, path, params)`` is
+the joint-path right-hand side in s, Ch. 3 ``build(impl, robot, params)`` the LQ problem of a
+control step. Every layer reads :data:`METHODS`; a new method is one record plus its exercise step.
 
 Example:
     >>> from dataclasses import dataclass
@@ -37,23 +34,23 @@ from labkit.registry import Registry
 def param(default, *, lo: Optional[float] = None, hi: Optional[float] = None, lo_open: bool = False,
           hi_open: bool = False, choices: tuple = (), help: str = "", eq: str = "", unit: str = "",
           sweep: tuple = (), thesis: bool = True, quiet: bool = False):
-    """A method parameter: a dataclass field with its default and what values are valid
-    (a number in [lo, hi], ends open where said, or one of ``choices``). ``sweep`` is the range
-    (lo, hi) a search over the parameter explores (Fig. 2.11, the best-γ rows of Table 2.1);
-    ``thesis=False`` marks a parameter the thesis does not state (labkit chose its default);
-    ``quiet``: an addition to the method left out of results, titles and file names while it is
-    at its default (off), so that the method as the thesis writes it reads as before."""
+    """A method parameter: a dataclass field with its default and valid values (a number in [lo, hi],
+    ends open where said, or one of ``choices``). ``sweep``: the range (lo, hi) a search explores
+    (Fig. 2.11); ``thesis=False``: the thesis does not state it (labkit chose the default);
+    ``quiet``: an addition left out of results, titles and file names while at its default."""
     meta = {"lo": lo, "hi": hi, "lo_open": lo_open, "hi_open": hi_open, "choices": tuple(choices),
             "help": help, "eq": eq, "unit": unit, "sweep": tuple(sweep), "thesis": bool(thesis),
             "quiet": bool(quiet)}
     return field(default=default, metadata={"labkit": meta})
 
 
+#: the metadata of a plain field: no range
+_PLAIN = param(None).metadata["labkit"]
+
+
 def spec_of(f: dataclasses.Field) -> dict:
-    """The validity metadata of a parameter field (empty ranges for a plain field)."""
-    return f.metadata.get("labkit", {"lo": None, "hi": None, "lo_open": False, "hi_open": False,
-                                     "choices": (), "help": "", "eq": "", "unit": "", "sweep": (),
-                                     "thesis": True, "quiet": False})
+    """The validity metadata of a parameter field (no range for a plain field)."""
+    return f.metadata.get("labkit", _PLAIN)
 
 
 def expected_text(meta: dict) -> str:
@@ -135,9 +132,8 @@ class Method:
         return self.params()
 
     def make_params(self, given: Optional[dict] = None, base: Optional[dict] = None):
-        """The parameters from ``base`` (e.g. a task's thesis values) updated by ``given``
-        (``None`` values ignored), each checked against its range. An unknown name is an
-        InputError listing this method's parameters."""
+        """The parameters from ``base`` (a task's thesis values) updated by ``given`` (not None), each
+        checked; an unknown name is an InputError listing this method's."""
         values: dict[str, Any] = {}
         for src in (base or {}, given or {}):
             values.update({k: v for k, v in src.items() if v is not None})
@@ -150,8 +146,7 @@ class Method:
         return self.params(**checked)
 
     def used(self, p) -> dict:
-        """The parameter values as a plain dict (what results and JSON report): the params
-        class's own ``report()`` where it has one, else its fields."""
+        """The parameter values results report: the params class's ``report()``, else its fields."""
         report = getattr(p, "report", None)
         out = report() if callable(report) else dataclasses.asdict(p)
         for f in self.param_fields():  # a quiet parameter at its default: not said
@@ -180,7 +175,6 @@ METHODS: Registry[Method] = Registry("method", providers=("labkit.ch2.methods", 
 
 
 def register(m: Method) -> Method:
-    """Add a method record (what a new method, or a test's toy method, does once)."""
     return METHODS.add(m.name, m)
 
 

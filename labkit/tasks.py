@@ -1,8 +1,8 @@
 """One registry of named tasks for both chapters (``plan --task``, ``track --task``): a robot, a path
-as data (a task file's ``[path]`` table), q0, its source in the thesis and labkit's choices where
-the thesis is silent; :mod:`labkit.ch2.tasks` and :mod:`labkit.ch3.tasks` add their chapter's
-settings. Both refuse the same starts: f(q0) farther than :data:`FAR_START` from x(0)
-(:func:`check_start`), unless the path is translated to f(q0) (:func:`translate_spec`).
+as data (a task file's ``[path]``), q0, its source in the thesis and labkit's choices where it is
+silent; :mod:`labkit.ch2.tasks` and :mod:`labkit.ch3.tasks` add their settings. Both refuse f(q0)
+farther than :data:`FAR_START` from x(0) (:func:`check_start`) unless the path is translated
+(:func:`translate_spec`).
 
 Example:
     >>> spec = {"type": "line", "p0": [0.0, 1.0], "p1": [1.0, 1.0]}
@@ -44,7 +44,6 @@ class Task:
     thesis: dict = field(default_factory=dict)  #: the thesis' numbers for this task
 
     def path(self):
-        """The task's Cartesian path (a labkit.paths object)."""
         from labkit.paths import from_spec
 
         return from_spec(dict(self.spec))
@@ -56,8 +55,7 @@ class Task:
 
 
 def translate_spec(spec: dict, offset) -> dict:
-    """The path spec moved by ``offset`` (every point key of :data:`POINT_KEYS`; directions,
-    lengths and angles unchanged): what ``shift_path`` does to make x(0) = f(q0)."""
+    """The path spec moved by ``offset`` (its :data:`POINT_KEYS`): what ``shift_path`` does to make x(0) = f(q0)."""
     off = np.asarray(offset, float)
     out = dict(spec)
     for k in POINT_KEYS.get(str(spec.get("type")), ()):
@@ -72,8 +70,7 @@ Q_ABS_MAX = 1e3
 
 
 def check_q0(robot, q0, name: str = "q0") -> np.ndarray:
-    """``q0`` as a checked array: the robot's length, finite, |q0_i| ≤ :data:`Q_ABS_MAX` rad;
-    otherwise an InputError with fields name, value, expected."""
+    """``q0`` as an array of the robot's length, finite, |q0_i| ≤ :data:`Q_ABS_MAX` rad, or an InputError."""
     q = robot.check_q(q0, name)
     big = np.flatnonzero(np.abs(q) > Q_ABS_MAX)
     if big.size:
@@ -88,9 +85,8 @@ SHIFT_PATH = ("shift_path", "translate the path to start at f(q0)")
 
 
 def check_start(robot, path, q0, name: str = "q0", remedies: tuple = (SHIFT_PATH,)) -> float:
-    """‖f(q0) − x(0)‖ [m], or a :class:`~labkit.errors.StartOffPathError` when it exceeds
-    :data:`FAR_START`. ``remedies`` are (parameter, what it does) pairs that would fix it,
-    parameters by Python name (the CLI shows them as options).
+    """‖f(q0) − x(0)‖ [m], or a :class:`~labkit.errors.StartOffPathError` beyond :data:`FAR_START`
+    offering ``remedies``, (parameter, what it does) pairs.
 
     Example:
         >>> from labkit.model.robot import load
@@ -123,7 +119,6 @@ def register(task: Task) -> Task:
 
 
 def of_chapter(chapter: int) -> list[Task]:
-    """The tasks of one chapter, in registration order."""
     return [t for t in TASKS.values() if t.chapter == chapter]
 
 
@@ -141,9 +136,7 @@ COMMANDS = {2: "labkit plan", 3: "labkit track"}
 
 
 def elsewhere(robot: str, chapter: int) -> str:
-    """Where the tasks are, for a message on one that is not: the tasks of ``robot`` in the
-    command of every chapter, or the robots a chapter's command has tasks for, e.g. "`labkit
-    plan` has: line, ellipse; `labkit track` has: line, circle"."""
+    """Where the tasks are, for a message on one that is not: "`labkit plan` has: line, ellipse; ..."."""
     out = []
     for ch, cmd in sorted(COMMANDS.items(), key=lambda c: c[0] != chapter):
         mine = names(robot, ch)
@@ -153,8 +146,7 @@ def elsewhere(robot: str, chapter: int) -> str:
 
 
 def get(robot: str, name: str, chapter: int) -> Task:
-    """The task ``name`` of ``robot`` in ``chapter`` (names are matched without regard to case).
-    An unknown one is an UnknownNameError that says where the task, or the robot's tasks, are.
+    """The task ``name`` of ``robot`` in ``chapter``, or an UnknownNameError saying where it, or the robot's tasks, are.
 
     Example:
         >>> try:

@@ -127,6 +127,12 @@ def print_rows(rows: list, as_json: bool, line) -> None:
             console.print(line(r), highlight=False)
 
 
+def warn(lines, to=None) -> None:
+    """``warning: LINE`` a line, on stderr (or ``to``): what a run ignores or notes, not an error."""
+    for n in lines:
+        (to or err_console).print(f"[yellow]warning:[/yellow] {escape(str(n))}")
+
+
 def print_files(paths, word: str = "file") -> None:
     """One line a file a command wrote (``file: figs/a.png``), a path never broken."""
     for f in paths:

@@ -19,7 +19,7 @@ from labkit import outputs
 from labkit.cli import choices as _choices
 from labkit.cli import media
 from labkit.cli import vocabulary as V
-from labkit.cli.common import busy, comma_list, print_files, print_json, set_signature
+from labkit.cli.common import busy, comma_list, print_files, print_json, set_signature, warn
 from labkit.cli.errors import namer, render_messages
 from labkit.cli.plan import PLAN_OPTIONS, params_text, plan_from_options, plan_task_panel, print_task_list
 from labkit.cli.sweep import plan_parameters
@@ -143,8 +143,7 @@ def _print(console, s: dict) -> None:
     for k, v in rows:
         t.add_row(k, escape(v))
     console.print(t)
-    for w in p.get("warnings", []):
-        console.print(f"[yellow]warning:[/yellow] {escape(str(w))}")
+    warn(p.get("warnings", []), console)
     for n in p.get("notes", []) + s.get("notes", []):
         console.print(f"• {escape(str(n))}")
     print_files(s["figures"])

@@ -23,7 +23,8 @@ from labkit.ch2.methods import DEFAULT_METHOD, applies_to, parameter_names
 from labkit.ch2.tasks import thesis_tf
 from labkit.cli import choices, media
 from labkit.cli import vocabulary as V
-from labkit.cli.common import busy, comma_list, parse_vector, print_files, print_json, print_rows, set_signature
+from labkit.cli.common import (busy, comma_list, parse_vector, print_files, print_json, print_rows, set_signature,
+                               warn)
 from labkit.cli.errors import namer, option_for
 from labkit.cli.vocabulary import renamed
 from labkit.errors import InputError, LabkitError, UnknownNameError
@@ -80,17 +81,18 @@ def plan_command(**kw):
     from labkit.model.robotfile import robot_from_options
 
     which = comma_list(kw["figures"], "--figures", FIGURES)
+    opts = {k: kw[k] for k in plan_options()}
     rob = robot_from_options(kw["robot"], kw["robot_file"]) if kw["robot_file"] is not None else None
     folder = outputs.folder(kw["out"])
     settings = media.check(kw, folder)
     if folder is not None:  # an existing figure refused before the plan's seconds of work, not after them
-        stem = expected_stem(**{k: kw[k] for k in plan_options()}, robot_obj=rob)
+        stem = expected_stem(**opts, robot_obj=rob)
         if stem is not None:
             for f in [folder / f"{stem}_{w.replace('-', '_')}.png" for w in which] + media.paths(
                     settings, folder, f"{stem}_planned"):
                 outputs.claim(f)
     with busy("planning: the method's joint path, then TOPP"):
-        res, names = plan_from_options(**{k: kw[k] for k in plan_options()}, robot_obj=rob, with_names=True)
+        res, names = plan_from_options(**opts, robot_obj=rob, with_names=True)
     if folder is not None:
         write_figures(res, folder, which)
         if settings:  # the planned motion, played kinematically (no plant)
@@ -104,7 +106,7 @@ def plan_command(**kw):
                                            path_xyz=[res.robot.task_point(q) for q in tp.q[::20]],
                                            extra={"t_f [s]": res.tf, "method": res.method_record.label}))
     summ = res.summary(namer=namer(names))
-    summ["thesis"] = _against_thesis(res, kw, rob)
+    summ["thesis"] = _against_thesis(res, opts, rob)
     if kw["as_json"]:
         print_json(summ)
         return
@@ -115,7 +117,7 @@ def plan_command(**kw):
 _CLOSE_PCT = 5.0
 
 
-def _against_thesis(res, kw, rob):
+def _against_thesis(res, opts, rob):
     """The thesis' t_f of this setting (labkit.ch2.tasks.thesis_tf) and, when ours is more than
     _CLOSE_PCT away and the method weighs with Q_γ, the t_f of the other reading of (2.17), which
     is the one that explains the thesis' WPV and ACC times on the 3R arm (docs/results.md)."""
@@ -124,7 +126,7 @@ def _against_thesis(res, kw, rob):
         return th
     other = "elementwise" if res.params.gamma_mode == "matrix" else "matrix"
     try:
-        alt = plan_from_options(**{**{k: kw[k] for k in plan_options()}, "gamma_mode": other}, robot_obj=rob)
+        alt = plan_from_options(**{**opts, "gamma_mode": other}, robot_obj=rob)
     except LabkitError:
         return th
     th["other_reading"] = {"gamma_mode": other, "tf": alt.tf, "diff_%": 100.0 * (alt.tf / th["tf"] - 1.0)}
@@ -346,28 +348,23 @@ def _check_method_keys(meth: dict, task_file) -> None:
                          f"{', '.join(allowed)} (labkit plan --help describes each)")
 
 
-#: hidden options of the old names: each refuses itself with the new one
+#: the old option names, each a hidden option that refuses itself with what it is called now
 RENAMED_OPTIONS = {
-    "old_grid": "--grid",
-    "old_damping": "--damping",
-}
-_NOW = {"--grid": "--topp-grid (TOPP grid points); labkit sweep's parameter axes are --axis",
-        "--damping": "--null-damping (ACC's null-space D of (2.24)); labkit track's --damping is the damping "
-                     "torque of (3.23)"}
+    "--grid": "--topp-grid (TOPP grid points); labkit sweep's parameter axes are --axis",
+    "--damping": "--null-damping (ACC's null-space D of (2.24)); labkit track's --damping is the damping torque of "
+                 "(3.23)"}
 
 
 def renamed_options(now: dict | None = None) -> list:
-    """The hidden parameters of the renamed options (labkit.cli.vocabulary.renamed), each saying
-    what it is called now; ``now`` (option -> text) where a command says it otherwise."""
-    said = {**_NOW, **(now or {})}
-    return [inspect.Parameter(k, inspect.Parameter.KEYWORD_ONLY, annotation=Optional[str],
-                              default=renamed(o, said[o])) for k, o in RENAMED_OPTIONS.items()]
+    """The hidden parameters of the renamed options (labkit.cli.vocabulary.renamed); ``now``
+    (option -> text) where a command says what it is called now otherwise."""
+    said = {**RENAMED_OPTIONS, **(now or {})}
+    return [inspect.Parameter("old_" + o[2:], inspect.Parameter.KEYWORD_ONLY, annotation=Optional[str],
+                              default=renamed(o, said[o])) for o in RENAMED_OPTIONS]
 
 
 def _warn_unused(record, given, from_file, auto_q0, shift_path, q0_opts, qd_scale, velocity_limits):
     """One line on stderr per option that the chosen run ignores (not an error: the run goes on)."""
-    from labkit.cli.common import err_console
-
     def users(k):  # the methods that have parameter k (what --k applies to)
         return " and ".join(m.label for m in applies_to(k))
 
@@ -392,8 +389,7 @@ def _warn_unused(record, given, from_file, auto_q0, shift_path, q0_opts, qd_scal
         notes.append("--shift-path is ignored with --auto-q0 (q0 is moved onto the path instead)")
     if qd_scale is not None and velocity_limits is False:
         notes.append("--qd-scale is ignored with --no-velocity-limits")
-    for n in notes:
-        err_console.print(f"[yellow]warning:[/yellow] {escape(n)}")
+    warn(notes)
 
 
 def _ratio_text(r: float, scale: float, nominal: str) -> str:
@@ -441,8 +437,7 @@ def _print_summary(console, record, s: dict) -> None:
     line = _thesis_line(s)
     if line:
         console.print(f"• {escape(line)}", soft_wrap=True)
-    for w in s.get("warnings", []):
-        console.print(f"[yellow]warning:[/yellow] {escape(str(w))}")
+    warn(s.get("warnings", []), console)
     for n in s["notes"]:
         console.print(f"• {escape(str(n))}")
     print_files(s["figures"], "figure")

@@ -196,11 +196,7 @@ def _raw_value(argv, opts) -> Optional[str]:
 
 
 def _kind_of(p) -> str:
-    """'float', 'integer', 'boolean', 'path' or '' for a click/typer parameter (typer 0.2x keeps
-    the annotation in ``type_descriptor``; click in ``type``)."""
-    name = getattr(getattr(p, "type", None), "name", "")
-    if name:
-        return name
+    """'float', 'integer', 'boolean', 'path' or '' for a typer parameter (from its annotation)."""
     ann = getattr(getattr(p, "type_descriptor", None), "annotation", None)
     args = [a for a in typing.get_args(ann) if a is not type(None)] if typing.get_origin(ann) is not None else []
     ann = args[0] if len(args) == 1 else ann
@@ -302,10 +298,8 @@ def _bug(e: BaseException, argv) -> int:
     try:
         _report_bug(e, argv)
     except BaseException:  # noqa: BLE001 — nothing may escape the last handler
-        try:
+        with contextlib.suppress(BaseException):
             sys.stderr.write(f"labkit bug: {type(e).__name__} (and the crash report failed too); please report it\n")
-        except BaseException:  # noqa: BLE001
-            pass
     return BUG
 
 
@@ -481,18 +475,17 @@ _COMMAND: dict = {}
 
 def command():
     """The app as one click command, its options guarded (:func:`guard`); built once for the
-    commands registered (building it costs more than refusing a bad option)."""
+    commands registered (building it costs more than refusing a bad option; the key holds the
+    command records themselves, so a test's command added or removed builds it again)."""
     import typer.main
 
     from labkit.cli.app import app
 
-    key = tuple(map(id, app.registered_commands))
+    key = tuple(app.registered_commands)
     if key not in _COMMAND:
         _COMMAND.clear()
-        # the commands are kept with it: alive, their ids cannot be reused by a command registered
-        # after one was removed (a test's), which would find this stale build
-        _COMMAND[key] = (tuple(app.registered_commands), guard(typer.main.get_command(app)))
-    return _COMMAND[key][1]
+        _COMMAND[key] = guard(typer.main.get_command(app))
+    return _COMMAND[key]
 
 
 # -- running -------------------------------------------------------------------------------------------------

@@ -23,7 +23,7 @@ from labkit.ch3.methods import method as get_method
 from labkit.cli import choices as _choices
 from labkit.cli import media
 from labkit.cli import vocabulary as V
-from labkit.cli.common import busy, parse_vector, print_files, print_json, print_result_table, print_rows
+from labkit.cli.common import busy, parse_vector, print_files, print_json, print_result_table, print_rows, warn
 from labkit.cli.errors import option_for
 from labkit.errors import InputError
 from labkit.figures import labels
@@ -99,7 +99,7 @@ def _check_sweep_budget(previews: list, ts: float, tf: float) -> None:
                        largest=lambda n: max(n * ts / tf - 1, 0), what="previews")
 
 
-def _warn_unused(err_console, methods, given_options: dict, ignored_tables, source) -> None:
+def _warn_unused(methods, given_options: dict, ignored_tables, source) -> None:
     """One line on stderr per option the chosen methods do not have (not an error: the run goes
     on), and per table of a task file that track does not read."""
     names = {m.name for m in methods}
@@ -111,9 +111,7 @@ def _warn_unused(err_console, methods, given_options: dict, ignored_tables, sour
         if not names & {m.name for m in users}:
             notes.append(f"{option_for(option)} applies to {' and '.join(m.label for m in users)} only; "
                          f"ignored with --method {', '.join(sorted(names))}")
-    notes += [f"{source}: [{t}] is read by labkit plan (Ch. 2), not by track; ignored" for t in ignored_tables]
-    for n in notes:
-        err_console.print(f"[yellow]warning:[/yellow] {escape(n)}")
+    warn(notes + [f"{source}: [{t}] is read by labkit plan (Ch. 2), not by track; ignored" for t in ignored_tables])
 
 
 def _task_and_robot(robot, robot_file, task, task_file):
@@ -217,7 +215,7 @@ def register(app):
                              name="check_qp", value=True, expected="no QP check with a sweep")
         else:
             methods = _sweep_methods(method, file_method, file_key)
-        _warn_unused(err_console, methods, options,
+        _warn_unused(methods, options,
                      tfile.ignored_by(3) if tfile is not None else [], task_file)
         # the start: a q0 given (or the file's) must put f(q0) on the path start, as in plan
         qv = parse_vector(q0, "--q0", rob.dof)
