@@ -143,7 +143,7 @@ def is_shielded() -> bool:
 
 
 def _remove(p) -> bool:
-    """``p`` removed, a folder with what is in it; False when it was not there or stays."""
+    """``p`` removed, a folder whole; False when it was not there or stays."""
     try:
         shutil.rmtree(p) if os.path.isdir(p) and not os.path.islink(p) else os.unlink(p)
         return True
@@ -188,8 +188,8 @@ def _locked(folder: Path, shown):
 
 
 class _Stage:
-    """``.labkit-stage-*`` in ``folder``: the run's temporary files, the files it replaced
-    (``old/``), the names it claimed (``claims/``); flocked while the run lives."""
+    """``.labkit-stage-*`` in ``folder``: the run's temporary files, the ones it replaced (``old/``),
+    the names it claimed (``claims/``); flocked while the run lives."""
 
     def __init__(self, folder: Path, shown):
         self.folder, self.claims, self.new, self.replaced = folder, {}, [], []  # claims: name -> keep, force, folder
@@ -239,8 +239,8 @@ class _Stage:
                 raise os_error(shown, e) from None
 
     def put(self, name: str, src: Path, shown) -> None:
-        """``src`` (written whole in the staging folder) renamed to ``folder/name``; what was there
-        kept in ``old/`` unless this run wrote it or it is a ``keep`` file."""
+        """``src`` (written whole here) renamed to ``folder/name``; what was there kept in ``old/``
+        unless this run wrote it or it is a ``keep`` file."""
         target, c = self.folder / name, self.claims[name]
         mine = name in self.new or name in self.replaced
         appeared = f"{shown} appeared while this run was writing it"
@@ -279,8 +279,7 @@ class _Stage:
                 self.new.append(name)
 
     def end(self, ok: bool) -> None:
-        """The staging folder removed; when the run failed, its new files first, the replaced ones
-        put back."""
+        """The staging folder removed; when the run failed, its new files too, the replaced ones put back."""
         for name in [] if ok else reversed(self.new):
             if self.claims[name]["keep"]:  # a record of the failed run itself (a grade's results.json)
                 _undone["kept"].append((self.folder / name, False))
@@ -326,8 +325,7 @@ def reset_cleanup() -> None:
 
 
 def last_cleanup() -> Optional[str]:
-    """What failed sessions undid since :func:`reset_cleanup` ('removed the 2 figures this run
-    wrote'), or None."""
+    """What failed sessions undid since :func:`reset_cleanup` ('removed the 2 figures this run wrote')."""
     removed, restored, lost, kept = _undone.values()
     parts = ([f"removed the {_kinds(removed)} this run wrote"] if removed else []) \
         + ([f"put back the {_kinds(restored)} it had replaced"] if restored else []) \
@@ -338,9 +336,8 @@ def last_cleanup() -> Optional[str]:
 
 @contextlib.contextmanager
 def session(completed: tuple = (SystemExit,)):
-    """One command run: what is written inside is kept when the block ends normally (or by one
-    of the ``completed`` exceptions: an exit code on purpose) and undone otherwise (see
-    :func:`last_cleanup`). A nested session hands its files to the outer one when it succeeds."""
+    """One command run: its files are kept when the block ends normally or by a ``completed``
+    exception (an exit code on purpose), else undone; a nested one hands its files to the outer one."""
     s = Session()
     _sessions.append(s)
     ok = False
@@ -405,8 +402,7 @@ def _staged(folder: Path, shown) -> _Stage:
 
 
 def folder(path, what: str = "--out") -> Optional[Path]:
-    """The output folder ``path`` made (with its parents) and proved writable (the run's staging
-    folder is made in it), before any work; None when ``path`` is None."""
+    """The output folder ``path`` made and proved writable (the staging folder made in it), before any work."""
     if path is None:
         return None
     if not str(path).strip():
@@ -485,27 +481,24 @@ def _claim(path, keep: bool, is_folder: bool) -> tuple:
 
 
 def claim(path, keep: bool = False) -> Path:
-    """``path`` checked and reserved before the work that writes it (refused: an existing file
-    without :func:`allow_overwrite`; a folder, device, FIFO or link out of the folder at the
-    name; a folder that cannot be made or written; a full disk; a name another run holds).
+    """``path`` checked and reserved before the work that writes it (see docs/robustness.md);
     ``keep``: the file stays when the run fails (results.json). A second claim is harmless."""
     with _run():
         return _claim(path, keep, False)[0]
 
 
 def claim_folder(path) -> Path:
-    """``path`` reserved for a folder a command writes whole (the handout): a new name, or with
-    ``--force`` a folder labkit wrote; never a folder of the user's, a file, a link, nor the
-    root, home or current folder (or one holding them)."""
+    """``path`` reserved for a folder a command writes whole (the handout): new, or with ``--force``
+    one labkit wrote; never the user's, nor the root, home or current folder (or one holding them)."""
     with _run():
         return _claim(path, False, True)[0]
 
 
 @contextlib.contextmanager
 def writing(path, keep: bool = False, folder: bool = False):
-    """Claim ``path`` and yield a temporary path beside it for the caller to fill (an encoder in
-    another process; with ``folder``, a folder holding :data:`FOLDER_MARK`, the handout); when the
-    block ends normally it is flushed and renamed into place, otherwise removed.
+    """Claim ``path`` and yield a temporary path beside it to fill (an encoder in another process;
+    with ``folder``, a folder holding :data:`FOLDER_MARK`); flushed and renamed into place when the
+    block ends normally, otherwise removed.
 
     Example:
         >>> import tempfile, pathlib
@@ -558,8 +551,7 @@ def write_bytes(path, data: bytes, keep: bool = False) -> Path:
 
 
 def write_text(path, text: str, keep: bool = False) -> Path:
-    """``text`` as UTF-8 into ``path``, atomically; a surrogate (a byte of a non-UTF-8 file name)
-    is written as its escape ``\\udcff``, as a JSON string spells it."""
+    """``text`` as UTF-8 into ``path``, atomically; a surrogate (a byte of a non-UTF-8 name) as its escape ``\\udcff``."""
     return write_bytes(path, text.encode("utf-8", "backslashreplace"), keep=keep)
 
 
@@ -582,8 +574,8 @@ def save_image(img, path, **pil_kw) -> Path:
 
 
 def read_regular(path, limit: int) -> Optional[bytes]:
-    """The bytes of ``path`` where it is a regular file of at most ``limit`` bytes, else None: never
-    through a link, never blocked on a FIFO or a device (what may sit where labkit would write)."""
+    """The bytes of ``path`` if a regular file of at most ``limit`` bytes, else None (never through a
+    link, never blocked on a FIFO or a device)."""
     try:
         fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK)
     except OSError:
@@ -615,11 +607,9 @@ def jsonable(obj):
 
 
 class reserve:
-    """Claim ``path`` and take ``size`` bytes of disk for it now (a temporary file holding
-    ``placeholder`` padded to ``size``), so the write at the end of a long run (the grader's
-    report) cannot fail for a disk that filled up meanwhile: :meth:`commit` writes ``data`` (at
-    most ``size`` bytes) over it and puts it in place, :meth:`abort` gives it up (a committed file
-    stays). A :func:`writing` block held open from the claim to the commit."""
+    """Claim ``path`` and take ``size`` bytes of disk for it now (``placeholder`` padded), so the write
+    at the end of a long run (the grader's report) cannot fail for a full disk: :meth:`commit`
+    writes ``data`` (at most ``size``) in place, :meth:`abort` gives it up; a :func:`writing` held open."""
 
     def __init__(self, path, placeholder: bytes, size: int, keep: bool = False):
         self.path = Path(path)
@@ -656,8 +646,7 @@ class reserve:
 
 @contextlib.contextmanager
 def scratch_image(img, suffix: str = ".png"):
-    """A PIL image in a temporary file (not an output: no claim), removed when the block ends;
-    for a library that reads images from files only (PyBullet's textures)."""
+    """A PIL image in a temporary file (no output: no claim) for PyBullet's textures, removed after the block."""
     fd, name = tempfile.mkstemp(suffix=suffix, prefix="labkit-scratch-")
     os.close(fd)
     try:
@@ -668,8 +657,7 @@ def scratch_image(img, suffix: str = ".png"):
 
 
 def write_crash_report(text: str) -> Optional[Path]:
-    """The full trace of an unexpected error in a new file (labkit's state folder, or the
-    temporary folder); None when no folder takes it."""
+    """A bug's trace in a new file (labkit's state folder, or the temporary one); None when none takes it."""
     state = os.environ.get("XDG_STATE_HOME") or (os.path.join(os.path.expanduser("~"), ".local", "state")
                                                  if os.environ.get("HOME") else None)
     for base in ([Path(state) / "labkit"] if state else []) + [Path(tempfile.gettempdir())]:

@@ -131,6 +131,11 @@ def robots(chapter: int) -> list[str]:
     return list(dict.fromkeys(t.robot for t in of_chapter(chapter)))
 
 
+def help_text(chapter: int) -> str:
+    """The chapter's tasks by robot, "planar3r: line, ...; ur10: ..." (a command's Task panel)."""
+    return "; ".join(f"{r}: {', '.join(names(r, chapter))}" for r in robots(chapter))
+
+
 #: the command that runs each chapter's tasks (what a message on an unknown task points to)
 COMMANDS = {2: "labkit plan", 3: "labkit track"}
 

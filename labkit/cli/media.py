@@ -59,23 +59,23 @@ def check(opts: dict, folder: Optional[Path]) -> dict:
     speed = opts.get("speed")
     if speed is not None and not (0.01 <= speed <= 100):
         raise InputError(f"--speed {speed:g}: give a playback speed in [0.01, 100] (1 = real time)")
-    cam = None
-    if opts.get("camera"):
-        yaw, pitch, dist = render.parse_camera(opts["camera"])
-        cam = {"yaw": yaw, "pitch": pitch}
-        if dist is not None:
-            cam["distance"] = dist
     return {"gif": bool(opts.get("gif")), "mp4": bool(opts.get("mp4")), "html": bool(opts.get("html")),
-            "width": w, "height": h, "fps": fps, "speed": speed, "camera": cam}
+            "width": w, "height": h, "fps": fps, "speed": speed, "camera": camera(opts.get("camera") or None)}
+
+
+def camera(text: Optional[str]) -> Optional[dict]:
+    """``--camera yaw,pitch[,distance]`` as the renderer's camera (None: the fitted one)."""
+    if text is None:
+        return None
+    from labkit.sim import render
+
+    yaw, pitch, dist = render.parse_camera(text)
+    return {"yaw": yaw, "pitch": pitch, **({"distance": dist} if dist is not None else {})}
 
 
 def paths(settings: dict, folder: Path, stem: str) -> list[Path]:
     """The files the media options will write (claimed before the run, like figures)."""
-    out = []
-    for k, ext in (("gif", ".gif"), ("mp4", ".mp4"), ("html", ".html")):
-        if settings.get(k):
-            out.append(Path(folder) / f"{stem}{ext}")
-    return out
+    return [Path(folder) / f"{stem}.{k}" for k in ("gif", "mp4", "html") if settings.get(k)]
 
 
 def write(settings: dict, robot, t, q, folder: Path, stem: str, caption: str, path_xyz=None,

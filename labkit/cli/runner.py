@@ -36,7 +36,7 @@ OK, FAILED_RUN, BAD_INPUT, BUG, INTERRUPTED = 0, 1, 2, 70, 130
 
 class Interrupted(BaseException):
     """SIGINT, SIGTERM or SIGHUP (no ``except Exception`` swallows it; typer would turn a
-    KeyboardInterrupt into exit code 130 without a word)."""
+    KeyboardInterrupt into exit 130 without a word)."""
 
     def __init__(self, signum: int = signal.SIGINT):
         super().__init__(signum)
@@ -188,10 +188,8 @@ def _raw_value(argv, opts) -> Optional[str]:
     argv = list(argv or [])
     for i, a in enumerate(argv):
         for o in opts:
-            if a == o and i + 1 < len(argv):
-                return argv[i + 1]
-            if a.startswith(o + "="):
-                return a[len(o) + 1:]
+            if a == o and i + 1 < len(argv) or a.startswith(o + "="):
+                return argv[i + 1] if a == o else a[len(o) + 1:]
     return None
 
 
@@ -215,11 +213,8 @@ def usage_line(e, argv=None) -> str:
         return f"{where} has no option {e.option_name}{alt}; {helps}"
     if isinstance(e, ce.MissingParameter):
         p = e.param
-        if p is not None and p.opts and getattr(p, "param_type_name", "") == "option":
-            name = p.opts[0]
-        else:
-            name = (getattr(p, "human_readable_name", None) or (p.name or "").upper() or "an argument") \
-                if p is not None else "an argument"
+        name = p.opts[0] if p is not None and p.opts and p.param_type_name == "option" else \
+            getattr(p, "human_readable_name", None) or (getattr(p, "name", None) or "").upper() or "an argument"
         return f"{where} needs {name}; {helps}"
     if isinstance(e, ce.BadParameter):
         p = e.param

@@ -15,6 +15,7 @@ from typing import Optional
 import typer
 
 from labkit import outputs
+from labkit.cli import media
 from labkit.cli import vocabulary as V
 from labkit.cli.common import busy, parse_vector, print_json
 from labkit.errors import InputError
@@ -64,10 +65,7 @@ def show(
     if size is not None and (width is not None or height is not None):
         raise InputError("give either --size WIDTHxHEIGHT or --width/--height, not both")
     w, h = render.parse_size(size) if size is not None else render.check_size(width or 640, height or 480)
-    cam = None
-    if camera is not None:
-        yaw, pitch, dist = render.parse_camera(camera)
-        cam = {"yaw": yaw, "pitch": pitch, **({"distance": dist} if dist is not None else {})}
+    cam = media.camera(camera)
     path = outputs.claim(outputs.folder(Path(out)) / f"{rb.name}.png")  # refused before the rendering
     with busy(f"rendering {rb.name}"), PyBulletPlant(rb) as plant:
         used = render.camera_for(plant, [qv], cam)

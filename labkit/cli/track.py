@@ -29,7 +29,7 @@ from labkit.errors import InputError
 from labkit.figures import labels
 from labkit.methods import spec_of
 from labkit.report.compare import header
-from labkit.tasks import check_q0, check_start
+from labkit.tasks import check_q0, check_start, help_text
 
 #: the figures ``--out`` writes
 FIGURES = ("norms", "joints", "strobe", "sweep")
@@ -42,14 +42,6 @@ def _method_help() -> str:
     recs = chapter_methods()
     default = next(m.name for m in recs if m.traits.get("default"))
     return " | ".join(f"{m.name} {m.equations}" for m in recs) + f" | all; default {default}"
-
-
-def _task_help() -> str:
-    """The registered Ch. 3 tasks, by robot (the Task panel of ``labkit track --help``)."""
-    by: dict = {}
-    for t in TT.all_tasks():
-        by.setdefault(t.robot, []).append(t.name)
-    return "; ".join(f"{r}: {', '.join(n)}" for r, n in by.items())
 
 
 def _param_help(option: str) -> str:
@@ -152,7 +144,7 @@ def _plants_help() -> str:
 
 
 def register(app):
-    task_panel = f"{V.TASK}: {_task_help()}; default planar3r-hs long"
+    task_panel = f"{V.TASK}: {help_text(3)}; default planar3r-hs long"
     method_panel = f"{V.METHOD}: {_method_help()}; a parameter's default is the task's value"
     run_panel = f"{V.RUN}: the controller at every T_s on the plant, ẍ_d plus the task PD (3.12)"
 
