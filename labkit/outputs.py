@@ -192,7 +192,10 @@ class _Stage:
     the names it claimed (``claims/``); flocked while the run lives."""
 
     def __init__(self, folder: Path, shown):
-        self.folder, self.claims, self.new, self.replaced = folder, {}, [], []  # claims: name -> keep, force, folder
+        self.folder = folder
+        self.claims: dict = {}  #: name -> {"keep", "force", "folder"}
+        self.new: list = []  #: names put in place that did not exist before
+        self.replaced: list = []  #: names whose old entry is in old/
         with _locked(folder, shown):
             try:
                 self.dir = Path(tempfile.mkdtemp(prefix=_STAGE, dir=folder))
