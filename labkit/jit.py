@@ -276,6 +276,3 @@ def as_written(*modules, cache: bool = True) -> dict[str, types.SimpleNamespace]
         out[short] = types.SimpleNamespace(**{k: v for k, v in spaces[modname].items()
                                              if isinstance(v, _numba.core.registry.CPUDispatcher)})
     return out
-
-
-__all__ = ["AVAILABLE", "SMALL", "WHY_NOT", "as_written", "cache_root", "digest"]

@@ -259,7 +259,3 @@ def build(src=None, out=None, paired: bool = True, stale_only: bool = False) -> 
 if __name__ == "__main__":  # make lab: the notebooks of a checkout's sources (a handout carries them built)
     for f in build(stale_only=True) if any(SOURCES.glob("[0-9][0-9]_*.py")) else []:
         print(f"lab book: {f}")
-
-
-__all__ = ["IMPL", "QUICK", "NotWritten", "start", "step", "check", "replay", "table", "png", "build", "needs",
-           "missing"]

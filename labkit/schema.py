@@ -31,9 +31,6 @@ from typing import Optional
 from labkit import budget
 from labkit.errors import InputError
 
-__all__ = ["read_toml", "Number", "Integer", "Flag", "Text", "Choice", "Vector", "Points", "type_name",
-           "EXACT_INT"]
-
 #: integers beyond this cannot all be held by a float exactly (2^53)
 EXACT_INT = 2 ** 53
 

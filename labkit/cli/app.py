@@ -28,9 +28,7 @@ class _Ordered(typer.core.TyperGroup):
 # plain click help (rich_markup_mode=None): wraps to the terminal, readable at 80 columns, where
 # rich's boxed layout gives the help text a third of the width
 app = LabkitTyper(cls=_Ordered, add_completion=True, no_args_is_help=True, pretty_exceptions_enable=False,
-                  rich_markup_mode=None,
-                  help="labkit: optimal redundancy control of robot manipulators (Al Khudir's thesis), "
-                       "headless in PyBullet with Pinocchio dynamics.")
+                  rich_markup_mode=None)
 
 
 def _version(value: bool) -> None:

@@ -89,14 +89,7 @@ def given_params(kw: dict) -> dict:
 def progress_bar(title: str, total: int, enabled: bool = True):
     """A progress bar on a terminal's stderr (nothing when stderr is not a terminal): yields
     ``update(done, total, row)``, which keeps the count done in ``update.done``."""
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TextColumn,
-        TimeElapsedColumn,
-        TimeRemainingColumn,
-    )
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
     from labkit.cli.common import err_console
 

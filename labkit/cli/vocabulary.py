@@ -144,7 +144,3 @@ class PanelCommand(typer.core.TyperCommand):
                         lead += "\n" + " " * (len(pad) + first + 2)
                     body = wrap_text(text, max(formatter.width - len(pad) - first - 2, 20))
                     formatter.write(lead + body.replace("\n", "\n" + " " * (len(pad) + first + 2)) + "\n")
-
-
-__all__ = ["SHARED", "PANEL_ORDER", "PanelCommand", "opt", "renamed", "TASK", "METHOD", "START", "LIMITS", "RUN", "STUDY",
-           "OUTPUT", "MEDIA"]
