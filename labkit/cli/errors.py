@@ -36,12 +36,10 @@ OPTIONS: dict[str, str] = {
     "wk": "--weights (w_k)", "wk1": "--weights (w_k+1)",
 }
 
-#: (parameter, value) pairs that one flag sets
+#: (parameter, value) pairs that one flag sets (a parameter set True is its own flag)
 VALUE_OPTIONS: dict[tuple, str] = {
     ("q0_policy", "shift"): "--shift-path",
     ("q0_policy", "project"): "--auto-q0",
-    ("auto_q0", True): "--auto-q0",
-    ("velocity_limits", True): "--velocity-limits",
     ("velocity_limits", False): "--no-velocity-limits",
 }
 
@@ -88,10 +86,7 @@ def namer(names: Optional[dict] = None):
 def user_message(e: LabkitError, names: Optional[dict] = None) -> str:
     """The error as one line for the terminal, with every parameter named as the user set it:
     by its option, or by its task-file key where ``names`` says so."""
-    render = getattr(e, "render", None)
-    if render is None:
-        return str(e)
-    return render(namer(names))
+    return e.render(namer(names))
 
 
 def render_messages(obj, names: Optional[dict] = None):
