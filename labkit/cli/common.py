@@ -81,6 +81,11 @@ def _number(text: str) -> float:
     return ev(ast.parse(text, mode="eval").body)
 
 
+def method_list(records, default: str, *more: str) -> str:
+    """'pgv (2.12)-(2.14) | wpv (2.15)-(2.17) | ...; default acc': a command's Method panel."""
+    return " | ".join([f"{m.name} {m.equations}" for m in records] + list(more)) + f"; default {default}"
+
+
 def comma_list(text: str, option: str, allowed) -> list:
     """``--figures phase,strobe`` as its names, each one of ``allowed``, or an InputError listing them."""
     which = [w.strip() for w in text.split(",") if w.strip()]

@@ -23,8 +23,8 @@ from labkit.ch2.methods import DEFAULT_METHOD, applies_to, parameter_names
 from labkit.ch2.tasks import thesis_tf
 from labkit.cli import choices, media
 from labkit.cli import vocabulary as V
-from labkit.cli.common import (busy, comma_list, parse_vector, print_files, print_json, print_rows, set_signature,
-                               warn)
+from labkit.cli.common import (busy, comma_list, method_list, parse_vector, print_files, print_json, print_rows,
+                               set_signature, warn)
 from labkit.cli.errors import namer, option_for
 from labkit.cli.vocabulary import renamed
 from labkit.errors import InputError, LabkitError, UnknownNameError
@@ -67,10 +67,6 @@ def _option_help(name: str) -> tuple:
     shown = defaults[0][1] if len({d for _, d in defaults}) == 1 else \
         ", ".join(f"{d} ({lb})" for lb, d in defaults)
     return text, shown
-
-
-def _method_help() -> str:
-    return " | ".join(f"{m.name} {m.equations}" for m in methods.of_chapter(2)) + f"; default {DEFAULT_METHOD}"
 
 
 def plan_command(**kw):
@@ -270,7 +266,7 @@ def _signature() -> inspect.Signature:
         for f in m.param_fields():
             fields.setdefault(f.name, f)
     method_opts = []
-    method_panel = f"{V.METHOD}: {_method_help()}; a parameter's default is the task's thesis value where " \
+    method_panel = f"{V.METHOD}: {method_list(methods.of_chapter(2), DEFAULT_METHOD)}; a parameter's default is the task's thesis value where " \
                    "it has one, else the one shown"
     for name in parameter_names():
         f = fields[name]

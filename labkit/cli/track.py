@@ -23,7 +23,8 @@ from labkit.ch3.methods import method as get_method
 from labkit.cli import choices as _choices
 from labkit.cli import media
 from labkit.cli import vocabulary as V
-from labkit.cli.common import busy, parse_vector, print_files, print_json, print_result_table, print_rows, warn
+from labkit.cli.common import (busy, method_list, parse_vector, print_files, print_json, print_result_table,
+                               print_rows, warn)
 from labkit.cli.errors import option_for
 from labkit.errors import InputError
 from labkit.figures import labels
@@ -36,12 +37,6 @@ FIGURES = ("norms", "joints", "strobe", "sweep")
 #: the method options of ``track`` and the record parameters they set (``--weights`` sets two)
 METHOD_OPTIONS = {"preview": ("preview",), "damping": ("damping",), "damping_next": ("damping_next",),
                   "weights": ("wk", "wk1")}
-
-
-def _method_help() -> str:
-    recs = chapter_methods()
-    default = next(m.name for m in recs if m.traits.get("default"))
-    return " | ".join(f"{m.name} {m.equations}" for m in recs) + f" | all; default {default}"
 
 
 def _param_help(option: str) -> str:
@@ -145,7 +140,8 @@ def _plants_help() -> str:
 
 def register(app):
     task_panel = f"{V.TASK}: {help_text(3)}; default planar3r-hs long"
-    method_panel = f"{V.METHOD}: {_method_help()}; a parameter's default is the task's value"
+    method_panel = f"{V.METHOD}: {method_list(chapter_methods(), default().name, 'all')}; a parameter's default is the " \
+                   "task's value"
     run_panel = f"{V.RUN}: the controller at every T_s on the plant, ẍ_d plus the task PD (3.12)"
 
     def track(
