@@ -295,6 +295,3 @@ def as_written(*modules, cache: bool = True, opt: int | None = None) -> dict[str
         out[short] = types.SimpleNamespace(**{k: v for k, v in spaces[modname].items()
                                              if isinstance(v, _numba.core.registry.CPUDispatcher)})
     return out
-
-
-__all__ = ["AVAILABLE", "SMALL", "WHY_NOT", "as_written", "cache_root", "digest"]

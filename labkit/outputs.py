@@ -36,7 +36,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
-from typing import Callable, Optional
+from typing import Optional
 
 from labkit.errors import InputError
 
@@ -49,7 +49,7 @@ _STAGE = ".labkit-stage-"
 _allow = False
 _named_by: Optional[str] = None
 _shield = 0
-_sessions: list = []
+_sessions: list = []  #: the open sessions, innermost last
 _MINE: set = set()  #: this process's staging folders
 _undone: dict = {"removed": [], "restored": [], "lost": [], "kept": []}  #: (path, is folder) since reset_cleanup
 _UMASK = os.umask(0o022)
@@ -89,8 +89,7 @@ _HINTS = {
 
 def os_error(path, e: OSError, doing: str = "write") -> OutputError:
     """``e`` as one line naming ``path``: ``cannot write figs/a.png: No space left on device; …``."""
-    reason = e.strerror or str(e)
-    hint = _HINTS.get(e.errno or 0)
+    reason, hint = e.strerror or str(e), _HINTS.get(e.errno or 0)
     return OutputError(f"cannot {doing} {path}: {reason}" + (f"; {hint}" if hint else ""), name=str(path),
                        path=str(path), reason=reason)
 
@@ -144,7 +143,7 @@ def is_shielded() -> bool:
 
 
 def _remove(p) -> bool:
-    """``p`` removed, a folder with what is in it; False when it was not there or stays."""
+    """``p`` removed, a folder whole; False when it was not there or stays."""
     try:
         shutil.rmtree(p) if os.path.isdir(p) and not os.path.islink(p) else os.unlink(p)
         return True
@@ -170,6 +169,10 @@ def _link(src: Path, dst: Path) -> None:
         os.rename(src, dst)  # a file system without hard links
 
 
+def _mark(text: str) -> str:
+    return f"{text} {' '.join(sys.argv[1:])}"[:300]
+
+
 @contextlib.contextmanager
 def _locked(folder: Path, shown):
     """An flock on ``folder`` itself, so that two runs never both see a name free."""
@@ -185,8 +188,8 @@ def _locked(folder: Path, shown):
 
 
 class _Stage:
-    """``.labkit-stage-*`` in ``folder``: the run's temporary files, the files it replaced
-    (``old/``), the names it claimed (``claims/``); flocked while the run lives."""
+    """``.labkit-stage-*`` in ``folder``: the run's temporary files, the ones it replaced (``old/``),
+    the names it claimed (``claims/``); flocked while the run lives."""
 
     def __init__(self, folder: Path, shown):
         self.folder = folder
@@ -204,8 +207,8 @@ class _Stage:
         try:
             os.mkdir(self.dir / "old")
             os.mkdir(self.dir / "claims")
-            (self.dir / "owner").write_text(f"pid {os.getpid()}: labkit {' '.join(sys.argv[1:])}"[:300],
-                                            encoding="utf-8", errors="backslashreplace")
+            (self.dir / "owner").write_text(_mark(f"pid {os.getpid()}: labkit"), encoding="utf-8",
+                                            errors="backslashreplace")
         except OSError as e:
             self.close()
             raise os_error(shown, e, "write in") from None
@@ -239,10 +242,11 @@ class _Stage:
                 raise os_error(shown, e) from None
 
     def put(self, name: str, src: Path, shown) -> None:
-        """``src`` (written whole in the staging folder) renamed to ``folder/name``; what was there
-        kept in ``old/`` unless this run wrote it or it is a ``keep`` file."""
+        """``src`` (written whole here) renamed to ``folder/name``; what was there kept in ``old/``
+        unless this run wrote it or it is a ``keep`` file."""
         target, c = self.folder / name, self.claims[name]
         mine = name in self.new or name in self.replaced
+        appeared = f"{shown} appeared while this run was writing it"
         with shielded():
             try:
                 st = os.lstat(target)
@@ -254,13 +258,12 @@ class _Stage:
                         _link(src, target)
                         os.unlink(src)
                 except FileExistsError:
-                    raise _error(OverwriteError, shown, f"{shown} appeared while this run was writing it (another "
-                                 f"program made it); not overwritten: rerun with --force to replace it") from None
+                    raise _error(OverwriteError, shown, f"{appeared} (another program made it); not overwritten: "
+                                 f"rerun with --force to replace it") from None
                 self.new.append(name)
                 return
             if not (c["force"] or _allow or mine):
-                raise _error(OverwriteError, shown, f"{shown} appeared while this run was writing it; not "
-                             f"overwritten: rerun with --force to replace it")
+                raise _error(OverwriteError, shown, f"{appeared}; not overwritten: rerun with --force to replace it")
             is_dir = stat.S_ISDIR(st.st_mode)
             if is_dir and not _marked(target):  # made while the run worked (the claim refused one)
                 raise _error(OutputError, shown, f"{shown} is a folder labkit did not write (no {FOLDER_MARK}), "
@@ -279,8 +282,7 @@ class _Stage:
                 self.new.append(name)
 
     def end(self, ok: bool) -> None:
-        """The staging folder removed; when the run failed, its new files first, the replaced ones
-        put back."""
+        """The staging folder removed; when the run failed, its new files too, the replaced ones put back."""
         for name in [] if ok else reversed(self.new):
             if self.claims[name]["keep"]:  # a record of the failed run itself (a grade's results.json)
                 _undone["kept"].append((self.folder / name, False))
@@ -305,23 +307,17 @@ class _Stage:
 
 
 class Session:
-    """What one command run claimed and wrote: its staging folders and the folders it made."""
+    """What one command run claimed and wrote: its staging folders (by folder) and the folders it made."""
 
     def __init__(self) -> None:
-        self.stages: list = []
+        self.stages: dict = {}
         self.made: list = []
-
-    def stage(self, folder: Path, shown) -> _Stage:
-        found = [st for st in self.stages if st.folder == folder] or [_Stage(folder, shown)]
-        if found[0] not in self.stages:
-            self.stages.append(found[0])
-        return found[0]
 
     def end(self, ok: bool) -> None:
         with shielded():
-            for st in reversed(self.stages):
+            for st in reversed(self.stages.values()):
                 st.end(ok)
-            for d in reversed(self.made if not ok else []):
+            for d in [] if ok else reversed(self.made):
                 with contextlib.suppress(OSError):
                     os.rmdir(d)
 
@@ -332,9 +328,8 @@ def reset_cleanup() -> None:
 
 
 def last_cleanup() -> Optional[str]:
-    """What failed sessions undid since :func:`reset_cleanup` ('removed the 2 figures this run
-    wrote'), or None."""
-    removed, restored, lost, kept = (_undone[k] for k in ("removed", "restored", "lost", "kept"))
+    """What failed sessions undid since :func:`reset_cleanup` ('removed the 2 figures this run wrote')."""
+    removed, restored, lost, kept = _undone.values()
     parts = ([f"removed the {_kinds(removed)} this run wrote"] if removed else []) \
         + ([f"put back the {_kinds(restored)} it had replaced"] if restored else []) \
         + ([f"could not put back {', '.join(str(p) for p, _ in lost)}"] if lost else []) \
@@ -344,9 +339,8 @@ def last_cleanup() -> Optional[str]:
 
 @contextlib.contextmanager
 def session(completed: tuple = (SystemExit,)):
-    """One command run: what is written inside is kept when the block ends normally (or by one
-    of the ``completed`` exceptions: an exit code on purpose) and undone otherwise (see
-    :func:`last_cleanup`). A nested session hands its files to the outer one when it succeeds."""
+    """One command run: its files are kept when the block ends normally or by a ``completed``
+    exception (an exit code on purpose), else undone; a nested one hands its files to the outer one."""
     s = Session()
     _sessions.append(s)
     ok = False
@@ -359,7 +353,8 @@ def session(completed: tuple = (SystemExit,)):
     finally:
         _sessions.pop()
         if ok and _sessions:
-            _sessions[-1].stages += s.stages
+            for folder, st in s.stages.items():
+                _sessions[-1].stages.setdefault(folder, st)
             _sessions[-1].made += s.made
         else:
             s.end(ok)
@@ -375,9 +370,9 @@ def _run():
             yield s
 
 
-def _make_folder(path: Path, shown) -> None:
-    """``path`` (absolute) made with its parents; each level made is removed if the run fails."""
-    missing, p = [], path
+def _make_folder(folder: Path, shown) -> None:
+    """``folder`` (absolute) made with its parents; each level made is removed if the run fails."""
+    missing, p = [], folder
     while not os.path.lexists(p) and p.parent != p:
         missing.append(p)
         p = p.parent
@@ -392,25 +387,25 @@ def _make_folder(path: Path, shown) -> None:
             os.mkdir(d)
         except OSError as e:
             raise os_error(d, e, "create the folder") from None
-        if _sessions:
-            _sessions[-1].made.append(d)
+        _sessions[-1].made.append(d)
 
 
 def _staged(folder: Path, shown) -> _Stage:
     """The current session's stage in ``folder`` (made with the folder where new), on a disk with room."""
     _make_folder(folder, shown)
-    stage = _sessions[-1].stage(folder, shown)
+    stages = _sessions[-1].stages
+    if folder not in stages:
+        stages[folder] = _Stage(folder, shown)
     with contextlib.suppress(OSError):
         st = os.statvfs(folder)
         if st.f_blocks and st.f_bavail * st.f_frsize < MIN_FREE_BYTES:
             raise _error(OutputError, shown, f"cannot write in {shown}: its disk is full ({st.f_bavail * st.f_frsize} "
                          f"bytes free); free some space or write elsewhere")
-    return stage
+    return stages[folder]
 
 
 def folder(path, what: str = "--out") -> Optional[Path]:
-    """The output folder ``path`` made (with its parents) and proved writable (the run's staging
-    folder is made in it), before any work; None when ``path`` is None."""
+    """The output folder ``path`` made and proved writable (the staging folder made in it), before any work."""
     if path is None:
         return None
     if not str(path).strip():
@@ -469,8 +464,8 @@ def _claim(path, keep: bool, is_folder: bool) -> tuple:
     if why:
         raise _error(OutputError, p, f"{p} is {why}: labkit writes a new folder there, it never replaces that one; "
                      f"give a new folder name")
-    for st in (st for s_ in reversed(_sessions) for st in s_.stages):
-        if st.folder == key.parent and key.name in st.claims:  # claimed by this run already
+    for st in (s.stages.get(key.parent) for s in reversed(_sessions)):
+        if st is not None and key.name in st.claims:  # claimed by this run already
             c = st.claims[key.name]
             c["force"] |= _allow
             c["keep"] |= keep
@@ -489,27 +484,24 @@ def _claim(path, keep: bool, is_folder: bool) -> tuple:
 
 
 def claim(path, keep: bool = False) -> Path:
-    """``path`` checked and reserved before the work that writes it (refused: an existing file
-    without :func:`allow_overwrite`; a folder, device, FIFO or link out of the folder at the
-    name; a folder that cannot be made or written; a full disk; a name another run holds).
+    """``path`` checked and reserved before the work that writes it (see docs/robustness.md);
     ``keep``: the file stays when the run fails (results.json). A second claim is harmless."""
     with _run():
         return _claim(path, keep, False)[0]
 
 
 def claim_folder(path) -> Path:
-    """``path`` reserved for a folder a command writes whole (the handout): a new name, or with
-    ``--force`` a folder labkit wrote; never a folder of the user's, a file, a link, nor the
-    root, home or current folder (or one holding them)."""
+    """``path`` reserved for a folder a command writes whole (the handout): new, or with ``--force``
+    one labkit wrote; never the user's, nor the root, home or current folder (or one holding them)."""
     with _run():
         return _claim(path, False, True)[0]
 
 
 @contextlib.contextmanager
 def writing(path, keep: bool = False, folder: bool = False):
-    """Claim ``path`` and yield a temporary path beside it for the caller to fill (an encoder in
-    another process; with ``folder``, a folder holding :data:`FOLDER_MARK`, the handout); when the
-    block ends normally it is flushed and renamed into place, otherwise removed.
+    """Claim ``path`` and yield a temporary path beside it to fill (an encoder in another process;
+    with ``folder``, a folder holding :data:`FOLDER_MARK`); flushed and renamed into place when the
+    block ends normally, otherwise removed.
 
     Example:
         >>> import tempfile, pathlib
@@ -525,8 +517,8 @@ def writing(path, keep: bool = False, folder: bool = False):
             if folder:
                 tmp = Path(tempfile.mkdtemp(prefix="folder-", dir=stage.dir))
                 os.chmod(tmp, 0o777 & ~_UMASK)  # mkdtemp makes it private; an output folder is as any other
-                (tmp / FOLDER_MARK).write_text(f"written by labkit {' '.join(sys.argv[1:])}\n"[:300],
-                                               encoding="utf-8", errors="backslashreplace")
+                (tmp / FOLDER_MARK).write_text(_mark("written by labkit") + "\n", encoding="utf-8",
+                                               errors="backslashreplace")
             else:  # with the suffix of the name (writers read the format from it), as readable as any output
                 fd, name = tempfile.mkstemp(dir=stage.dir, prefix="part-", suffix=key.suffix)
                 os.fchmod(fd, 0o666 & ~_UMASK)
@@ -550,7 +542,7 @@ def writing(path, keep: bool = False, folder: bool = False):
                 _remove(tmp)
 
 
-def _write(path, writer: Callable[[Path], object], keep: bool = False) -> Path:
+def _write(path, writer, keep: bool = False) -> Path:
     with writing(path, keep) as tmp:
         writer(tmp)
     return Path(path)
@@ -562,14 +554,31 @@ def write_bytes(path, data: bytes, keep: bool = False) -> Path:
 
 
 def write_text(path, text: str, keep: bool = False) -> Path:
-    """``text`` as UTF-8 into ``path``, atomically; a surrogate (a byte of a non-UTF-8 file name)
-    is written as its escape ``\\udcff``, as a JSON string spells it."""
+    """``text`` as UTF-8 into ``path``, atomically; a surrogate (a byte of a non-UTF-8 name) as its escape ``\\udcff``."""
     return write_bytes(path, text.encode("utf-8", "backslashreplace"), keep=keep)
 
 
+def write_json(path, obj, keep: bool = False) -> Path:
+    """``obj`` as indented JSON (no NaN: it is not JSON) into ``path``, atomically."""
+    return write_text(path, json.dumps(obj, indent=2, allow_nan=False) + "\n", keep=keep)
+
+
+def save_figure(fig, path, **savefig_kw) -> Path:
+    """A matplotlib figure written to ``path`` (format from its suffix), atomically."""
+    fmt = savefig_kw.pop("format", None) or Path(path).suffix.lstrip(".") or "png"
+    return _write(path, lambda tmp: fig.savefig(tmp, format=fmt, **savefig_kw))
+
+
+def save_image(img, path, **pil_kw) -> Path:
+    """A PIL image written to ``path`` (``format=`` or the suffix; ``save_all``/``append_images``
+    for an animated GIF), atomically."""
+    fmt = pil_kw.pop("format", None) or Path(path).suffix.lstrip(".").upper() or "PNG"
+    return _write(path, lambda tmp: img.save(tmp, format=fmt, **pil_kw))
+
+
 def read_regular(path, limit: int) -> Optional[bytes]:
-    """The bytes of ``path`` where it is a regular file of at most ``limit`` bytes, else None: never
-    through a link, never blocked on a FIFO or a device (what may sit where labkit would write)."""
+    """The bytes of ``path`` if a regular file of at most ``limit`` bytes, else None (never through a
+    link, never blocked on a FIFO or a device)."""
     try:
         fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK)
     except OSError:
@@ -600,30 +609,10 @@ def jsonable(obj):
     return str(obj) if isinstance(obj, Path) else obj
 
 
-def write_json(path, obj, keep: bool = False) -> Path:
-    """``obj`` as indented JSON (no NaN: it is not JSON) into ``path``, atomically."""
-    return write_text(path, json.dumps(obj, indent=2, allow_nan=False) + "\n", keep=keep)
-
-
-def save_figure(fig, path, **savefig_kw) -> Path:
-    """A matplotlib figure written to ``path`` (format from its suffix), atomically."""
-    fmt = savefig_kw.pop("format", None) or Path(path).suffix.lstrip(".") or "png"
-    return _write(path, lambda tmp: fig.savefig(tmp, format=fmt, **savefig_kw))
-
-
-def save_image(img, path, **pil_kw) -> Path:
-    """A PIL image written to ``path`` (``format=`` or the suffix; ``save_all``/``append_images``
-    for an animated GIF), atomically."""
-    fmt = pil_kw.pop("format", None) or Path(path).suffix.lstrip(".").upper() or "PNG"
-    return _write(path, lambda tmp: img.save(tmp, format=fmt, **pil_kw))
-
-
-class Reserved:
-    """Claim ``path`` and take ``size`` bytes of disk for it now (a temporary file holding
-    ``placeholder`` padded to ``size``), so the write at the end of a long run (the grader's
-    report) cannot fail for a disk that filled up meanwhile: :meth:`commit` writes it over the
-    placeholder and puts it in place, :meth:`abort` gives it up (a ``writing`` block held open
-    from the claim to the commit)."""
+class reserve:
+    """Claim ``path`` and take ``size`` bytes of disk for it now (``placeholder`` padded), so the write
+    at the end of a long run (the grader's report) cannot fail for a full disk: :meth:`commit`
+    writes ``data`` (at most ``size``) in place, :meth:`abort` gives it up; a :func:`writing` held open."""
 
     def __init__(self, path, placeholder: bytes, size: int, keep: bool = False):
         self.path = Path(path)
@@ -639,8 +628,6 @@ class Reserved:
                          f"({e.strerror or e}); free some disk space or write elsewhere") from None
 
     def commit(self, data: bytes) -> Path:
-        """``data`` (at most the reserved size, so the disk cannot refuse it) over the placeholder,
-        flushed and put in place as :func:`write_bytes` does."""
         if self._writing is None:
             raise RuntimeError(f"{self.path}: committed or aborted already")
         w, self._writing = self._writing, None
@@ -655,20 +642,14 @@ class Reserved:
         return self.path
 
     def abort(self) -> None:
-        """The reservation given up (a committed file stays): the temporary file removed."""
         if self._writing is not None:
             w, self._writing = self._writing, None
             w.__exit__(RuntimeError, RuntimeError("aborted"), None)
 
 
-#: ``reserve(path, placeholder, size, keep=False)``: a file claimed with its room taken (:class:`Reserved`)
-reserve = Reserved
-
-
 @contextlib.contextmanager
 def scratch_image(img, suffix: str = ".png"):
-    """A PIL image in a temporary file (not an output: no claim), removed when the block ends;
-    for a library that reads images from files only (PyBullet's textures)."""
+    """A PIL image in a temporary file (no output: no claim) for PyBullet's textures, removed after the block."""
     fd, name = tempfile.mkstemp(suffix=suffix, prefix="labkit-scratch-")
     os.close(fd)
     try:
@@ -679,8 +660,7 @@ def scratch_image(img, suffix: str = ".png"):
 
 
 def write_crash_report(text: str) -> Optional[Path]:
-    """The full trace of an unexpected error in a new file (labkit's state folder, or the
-    temporary folder); None when no folder takes it."""
+    """A bug's trace in a new file (labkit's state folder, or the temporary one); None when none takes it."""
     state = os.environ.get("XDG_STATE_HOME") or (os.path.join(os.path.expanduser("~"), ".local", "state")
                                                  if os.environ.get("HOME") else None)
     for base in ([Path(state) / "labkit"] if state else []) + [Path(tempfile.gettempdir())]:

@@ -36,7 +36,7 @@ OK, FAILED_RUN, BAD_INPUT, BUG, INTERRUPTED = 0, 1, 2, 70, 130
 
 class Interrupted(BaseException):
     """SIGINT, SIGTERM or SIGHUP (no ``except Exception`` swallows it; typer would turn a
-    KeyboardInterrupt into exit code 130 without a word)."""
+    KeyboardInterrupt into exit 130 without a word)."""
 
     def __init__(self, signum: int = signal.SIGINT):
         super().__init__(signum)
@@ -188,19 +188,13 @@ def _raw_value(argv, opts) -> Optional[str]:
     argv = list(argv or [])
     for i, a in enumerate(argv):
         for o in opts:
-            if a == o and i + 1 < len(argv):
-                return argv[i + 1]
-            if a.startswith(o + "="):
-                return a[len(o) + 1:]
+            if a == o and i + 1 < len(argv) or a.startswith(o + "="):
+                return argv[i + 1] if a == o else a[len(o) + 1:]
     return None
 
 
 def _kind_of(p) -> str:
-    """'float', 'integer', 'boolean', 'path' or '' for a click/typer parameter (typer 0.2x keeps
-    the annotation in ``type_descriptor``; click in ``type``)."""
-    name = getattr(getattr(p, "type", None), "name", "")
-    if name:
-        return name
+    """'float', 'integer', 'boolean', 'path' or '' for a typer parameter (from its annotation)."""
     ann = getattr(getattr(p, "type_descriptor", None), "annotation", None)
     args = [a for a in typing.get_args(ann) if a is not type(None)] if typing.get_origin(ann) is not None else []
     ann = args[0] if len(args) == 1 else ann
@@ -219,11 +213,8 @@ def usage_line(e, argv=None) -> str:
         return f"{where} has no option {e.option_name}{alt}; {helps}"
     if isinstance(e, ce.MissingParameter):
         p = e.param
-        if p is not None and p.opts and getattr(p, "param_type_name", "") == "option":
-            name = p.opts[0]
-        else:
-            name = (getattr(p, "human_readable_name", None) or (p.name or "").upper() or "an argument") \
-                if p is not None else "an argument"
+        name = p.opts[0] if p is not None and p.opts and p.param_type_name == "option" else \
+            getattr(p, "human_readable_name", None) or (getattr(p, "name", None) or "").upper() or "an argument"
         return f"{where} needs {name}; {helps}"
     if isinstance(e, ce.BadParameter):
         p = e.param
@@ -302,10 +293,8 @@ def _bug(e: BaseException, argv) -> int:
     try:
         _report_bug(e, argv)
     except BaseException:  # noqa: BLE001 — nothing may escape the last handler
-        try:
+        with contextlib.suppress(BaseException):
             sys.stderr.write(f"labkit bug: {type(e).__name__} (and the crash report failed too); please report it\n")
-        except BaseException:  # noqa: BLE001
-            pass
     return BUG
 
 
@@ -481,18 +470,17 @@ _COMMAND: dict = {}
 
 def command():
     """The app as one click command, its options guarded (:func:`guard`); built once for the
-    commands registered (building it costs more than refusing a bad option)."""
+    commands registered (building it costs more than refusing a bad option; the key holds the
+    command records themselves, so a test's command added or removed builds it again)."""
     import typer.main
 
     from labkit.cli.app import app
 
-    key = tuple(map(id, app.registered_commands))
+    key = tuple(app.registered_commands)
     if key not in _COMMAND:
         _COMMAND.clear()
-        # the commands are kept with it: alive, their ids cannot be reused by a command registered
-        # after one was removed (a test's), which would find this stale build
-        _COMMAND[key] = (tuple(app.registered_commands), guard(typer.main.get_command(app)))
-    return _COMMAND[key][1]
+        _COMMAND[key] = guard(typer.main.get_command(app))
+    return _COMMAND[key]
 
 
 # -- running -------------------------------------------------------------------------------------------------
