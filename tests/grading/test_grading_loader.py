@@ -108,7 +108,9 @@ def test_a_submission_that_hangs_in_every_file_ends_within_the_deadline(tmp_path
     folder = copy_of(tmp_path, "exercises")
     for f in folder.glob("ex0*.py"):
         _break(folder, f.stem, ("prepend", "import time\nwhile True:\n    time.sleep(0.01)\n"))
-    deadline = 20.0
+    # 8 s: the import timeouts of the first few files, then the deadline cuts the rest (as 20 s did,
+    # at the ninth file: the same path through the grader, 12 s less waited)
+    deadline = 8.0
     t0 = time.monotonic()
     rep = grade(str(folder), inputs="practice", deadline=deadline, import_timeout=2, timeout=5)
     took = time.monotonic() - t0
