@@ -50,6 +50,29 @@ def run_main(capsys, *args) -> tuple[int, str, str]:
     return code, out.out, out.err
 
 
+def labkit_inprocess(*args) -> subprocess.CompletedProcess:
+    """``labkit *args`` in this process (``labkit.cli.main``), returned as :func:`labkit_subprocess`
+    returns it and held to the same: no traceback in either stream. For a test whose point is what
+    the command computes or writes, not the process (its exit code, signals, streams, the console
+    script: those run :func:`labkit_subprocess`): no interpreter to start and nothing to import
+    again, seconds a command."""
+    import contextlib
+    import io
+
+    from labkit.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    code = 0
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            main([str(a) for a in args])
+        except SystemExit as e:
+            code = 0 if e.code is None else e.code if isinstance(e.code, int) else 1
+    r = subprocess.CompletedProcess(["labkit", *map(str, args)], code, out.getvalue(), err.getvalue())
+    assert "Traceback" not in r.stdout + r.stderr, r.stdout + r.stderr
+    return r
+
+
 # -- the one quick run of every scenario -------------------------------------------------------------
 @pytest.fixture(scope="session")
 def reproduce_quick(tmp_path_factory):

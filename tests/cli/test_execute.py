@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import labkit_subprocess as run
+from conftest import labkit_inprocess as inproc, labkit_subprocess as run
 from conftest import run_main
 from labkit.ch2.execute import execute, gains, reference
 from labkit.ch2.plan import plan
@@ -147,7 +147,7 @@ def test_cli_the_issues_lwr_line_with_and_without_mismatch(capsys, lwr_exact):
 
 
 def test_cli_execute_json_has_the_promised_keys(tmp_path):
-    r = run("execute", "--robot", "planar3r", "--task", "line", "--method", "pgv", "--ds", "0.005",
+    r = inproc("execute", "--robot", "planar3r", "--task", "line", "--method", "pgv", "--ds", "0.005",
             "--topp-grid", "200", "--mismatch", "default", "--json", "--out", str(tmp_path))
     assert r.returncode == 0, r.stderr
     d = json.loads(r.stdout)
@@ -183,7 +183,7 @@ def test_bench_items_for_execute_run_and_report_the_ratio():
     """labkit bench times planning apart from playback and gives the playback's real-time factor
     (the run's simulated duration over its own wall time): the rows exist, nothing about speed is
     asserted."""
-    r = run("bench", "--quick", "--only", "execute lwr4", "--json", timeout=900)
+    r = inproc("bench", "--quick", "--only", "execute lwr4", "--json")
     assert r.returncode == 0, r.stderr
     rows = json.loads(r.stdout)
     names = [row["name"] for row in rows]

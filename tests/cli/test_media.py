@@ -1,5 +1,7 @@
 """The arm seen moving: --gif / --mp4 / --html on plan and execute, the animation's frames, the
-camera and overlays of labkit.sim.render, and the executed-plan scenarios (quick variants)."""
+camera and overlays of labkit.sim.render, and the executed-plan scenarios (quick variants). A test
+about the files a command writes runs it in this process (conftest.labkit_inprocess); one about its refusals
+(exit 2, stderr) runs the console script (:func:`run`)."""
 import json
 import math
 
@@ -8,7 +10,7 @@ import pytest
 from PIL import Image, ImageSequence
 
 import _browser
-from conftest import labkit_subprocess, quick_result
+from conftest import labkit_inprocess as inproc, labkit_subprocess, quick_result
 from labkit.errors import InputError
 from labkit.model.robot import load
 from labkit.sim import render
@@ -30,7 +32,7 @@ def _frames(path):
 def executed(tmp_path_factory):
     """One quick execute run with --gif and --html: (its JSON, the folder)."""
     out = tmp_path_factory.mktemp("executed")
-    r = run("execute", *QUICK, "--out", str(out), "--gif", "--html", "--fps", "20", "--json", "--figures", "path")
+    r = inproc("execute", *QUICK, "--out", str(out), "--gif", "--html", "--fps", "20", "--json", "--figures", "path")
     assert r.returncode == 0, r.stderr
     return json.loads(r.stdout), out
 
@@ -79,7 +81,7 @@ def test_execute_html_replay_opens_in_headless_chromium(executed, tmp_path):
 
 
 def test_plan_gif_and_html(tmp_path):
-    r = run("plan", *QUICK, "--out", str(tmp_path), "--figures", "phase", "--gif", "--html", "--size", "320x240")
+    r = inproc("plan", *QUICK, "--out", str(tmp_path), "--figures", "phase", "--gif", "--html", "--size", "320x240")
     assert r.returncode == 0, r.stderr
     gif, html = tmp_path / "planar3r_line_pgv_delta5_planned.gif", tmp_path / "planar3r_line_pgv_delta5_planned.html"
     frames, _ = _frames(gif)
@@ -90,7 +92,7 @@ def test_plan_gif_and_html(tmp_path):
 
 @pytest.mark.skipif(not render.mp4_available(), reason="imageio-ffmpeg is not installed (pip install 'labkit[video]')")
 def test_execute_mp4(tmp_path):
-    r = run("execute", *QUICK, "--out", str(tmp_path), "--mp4", "--fps", "10", "--figures", "path")
+    r = inproc("execute", *QUICK, "--out", str(tmp_path), "--mp4", "--fps", "10", "--figures", "path")
     assert r.returncode == 0, r.stderr
     mp4 = tmp_path / "planar3r_line_pgv_delta5_executed.mp4"
     head = mp4.read_bytes()[:64]
@@ -145,7 +147,7 @@ def test_projection_puts_the_task_point_on_the_rendered_arm():
 
 
 def test_show_camera_and_size(tmp_path):
-    r = run("show", "lwr4", "--out", str(tmp_path), "--camera", "30,20,2.5", "--size", "400x300")
+    r = inproc("show", "lwr4", "--out", str(tmp_path), "--camera", "30,20,2.5", "--size", "400x300")
     assert r.returncode == 0, r.stderr
     img = Image.open(tmp_path / "lwr4.png")
     assert img.size == (400, 300)
@@ -183,7 +185,7 @@ def test_table_2_8_quick_has_seven_rows(reproduce_quick):
 
 
 def test_track_gif_and_html(tmp_path):
-    r = run("track", "--robot", "planar3r-hs", "--task", "short", "--method", "mbpd", "--plant", "model",
+    r = inproc("track", "--robot", "planar3r-hs", "--task", "short", "--method", "mbpd", "--plant", "model",
             "--tf", "0.3", "--out", str(tmp_path), "--gif", "--html", "--fps", "20", "--size", "320x240")
     assert r.returncode == 0, r.stderr
     frames, _ = _frames(tmp_path / "planar3r-hs_short_mbpd_tracked.gif")
@@ -197,7 +199,7 @@ def test_a_stopped_execution_says_so_in_its_caption(tmp_path):
     says so, not only the error up to there."""
     import re
 
-    p = run("execute", "--robot", "lwr4", "--task", "line", "--tau-scale", "0.95", "--qd-scale", "0.95",
+    p = inproc("execute", "--robot", "lwr4", "--task", "line", "--tau-scale", "0.95", "--qd-scale", "0.95",
             "--out", str(tmp_path), "--html")
     assert p.returncode == 1 and "stopped at t =" in p.stderr
     page = next(tmp_path.glob("*_executed.html"))

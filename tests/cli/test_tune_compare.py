@@ -3,7 +3,9 @@ labkit compare (the Fig. 2.3 procedure for any start and goal): the best is the 
 planned, the search does not depend on where it runs, compare on Table 2.2's Task 1 is what
 reproduce table-2.3 computes, and bad input is one line with exit 2.
 
-Plans are coarse (Δs = 0.02, a TOPP grid of 50; the --quick settings for compare)."""
+Plans are coarse (Δs = 0.02, a TOPP grid of 50; the --quick settings for compare). A test about
+what a command computes runs it in this process (conftest.labkit_inprocess); one about its exit code
+and its one line on stderr runs the console script (:func:`run`)."""
 import doctest
 import importlib
 import json
@@ -13,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import labkit_subprocess
+from conftest import labkit_inprocess as inproc, labkit_subprocess
 from labkit.errors import InputError
 from labkit.study.problem import Problem
 from labkit.study.tune import GRID_SHARE, tune
@@ -45,7 +47,7 @@ def test_tune_does_not_depend_on_the_number_of_workers():
 
 
 def test_tune_acc_json_is_no_worse_than_its_best_grid_point(tmp_path):
-    r = run("tune", "--method", "acc", "--robot", "planar3r", "--task", "line", "--budget", "40", *COARSE,
+    r = inproc("tune", "--method", "acc", "--robot", "planar3r", "--task", "line", "--budget", "40", *COARSE,
             "--workers", "1", "--json", "--out", str(tmp_path))
     assert r.returncode == 0, r.stderr
     d = json.loads(r.stdout)
@@ -74,7 +76,7 @@ def test_tune_acc_json_is_no_worse_than_its_best_grid_point(tmp_path):
 
 
 def test_tune_prints_best_plans_and_spread():
-    r = run("tune", "--method", "pgv", "--task", "line", "--budget", "6", *COARSE, "--workers", "1")
+    r = inproc("tune", "--method", "pgv", "--task", "line", "--budget", "6", *COARSE, "--workers", "1")
     assert r.returncode == 0, r.stderr
     for s in ("best: delta = ", "plans: 6 of a budget of 6", "spread: t_f"):
         assert s in r.stdout, r.stdout
@@ -110,7 +112,7 @@ def test_compare_task1_is_what_reproduce_table_2_3_computes():
     from labkit.scenarios import collocation as S
     from labkit.study.compare import SETTINGS
 
-    r = run("compare", "--task", "1", "--quick", "--json")
+    r = inproc("compare", "--task", "1", "--quick", "--json")
     assert r.returncode == 0, r.stderr
     d = json.loads(r.stdout)
     task = thesis.TABLE_2_3["tasks"]["Task 1"]
@@ -128,7 +130,7 @@ def test_compare_task1_is_what_reproduce_table_2_3_computes():
 
 
 def test_compare_tuned_from_any_start_writes_table_and_figures(tmp_path):
-    r = run("compare", "--q0", "pi/4,pi/4,pi/4", "--xf", "-0.4,0.4", "--methods", "wpv,pgv", "--tune", "--budget",
+    r = inproc("compare", "--q0", "pi/4,pi/4,pi/4", "--xf", "-0.4,0.4", "--methods", "wpv,pgv", "--tune", "--budget",
             "6", "--quick", "--workers", "1", "--out", str(tmp_path))
     assert r.returncode == 0, r.stderr
     assert "WPV tuned" in r.stdout and "direct collocation" in r.stdout and "over the optimum" in r.stdout
@@ -146,7 +148,7 @@ def test_compare_runs_on_a_robot_file_in_the_workers_too():
     from labkit.model.robotfile import load_robot_file
 
     f = REPO / "examples" / "robots" / "planar4r.toml"
-    r = run("compare", "--robot-file", str(f), "--q0", "0.6,0.5,0.4,0.3", "--xf", "0.9,0.5", "--methods", "pgv",
+    r = inproc("compare", "--robot-file", str(f), "--q0", "0.6,0.5,0.4,0.3", "--xf", "0.9,0.5", "--methods", "pgv",
             "--tune", "--budget", "4", "--workers", "2", "--quick", "--json")
     assert r.returncode == 0, r.stderr
     d = json.loads(r.stdout)
@@ -187,7 +189,7 @@ def test_docstring_examples(module):
 
 # -- reproduce --tuned ------------------------------------------------------------------------------
 def test_reproduce_table_2_1_tuned_puts_thesis_parameters_beside_tuned_ones():
-    r = run("reproduce", "table-2.1", "--tuned", "--quick", "--budget", "3", "--json")
+    r = inproc("reproduce", "table-2.1", "--tuned", "--quick", "--budget", "3", "--json")
     assert r.returncode == 0, r.stderr
     d = json.loads(r.stdout)
     assert d["scenario"] == "table-2.1 --tuned" and d["budget"] == 3

@@ -819,8 +819,12 @@ def test_a_challenge_bundle_ranks_acc_above_the_baseline_and_its_leaderboard_is_
         # a fixed salt: the same drawn paths on every run of this test (the bundle's own salt is random,
         # and on some draws tuned ACC leaves a path: a fact of the method, not of the grader)
         cfg_path.write_text(json.dumps({**json.loads(saved), "challenge": "challenge.toml", "salt": "5" * 64}))
-        (gs.root / "source" / "challenge.toml").write_text(C.DEFAULT_FILE.read_text())
-        n = C.load_config().paths_per_run
+        # the default file with 3 paths a run, not 6: the same families, settings and draws (the first
+        # three of the six), half the plans and plant runs of each of the three uploads
+        text = C.DEFAULT_FILE.read_text()
+        assert "\npaths_per_run = 6\n" in text
+        (gs.root / "source" / "challenge.toml").write_text(text.replace("\npaths_per_run = 6\n", "\npaths_per_run = 3\n"))
+        n = C.load_config(gs.root / "source" / "challenge.toml").paths_per_run
         boards = {}
         snoop = baseline_source() + (
             "\nimport json as _j\nprint(_j.dumps({'leaderboard': [{'name': 'Score', 'value': 1e9}]}))\n"

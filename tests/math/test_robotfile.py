@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import labkit_subprocess as run
+from conftest import labkit_inprocess as inproc, labkit_subprocess as run
 from conftest import run_main
 from labkit.errors import InputError
 from labkit.model import urdfgen
@@ -126,24 +126,24 @@ def test_inertia_rule():
 
 
 def test_example_in_robots_plan_execute_show(tmp_path):
-    r = run("robots", "--robot-file", str(EXAMPLE), "--json")
+    r = inproc("robots", "--robot-file", str(EXAMPLE), "--json")
     assert r.returncode == 0, r.stderr
     d = json.loads(r.stdout)[0]
     assert d["name"] == "planar4r" and d["n"] == 4
-    r = run("plan", "--robot-file", str(EXAMPLE), "--task-file", str(TASK), "--json", "--ds", "0.002", "--topp-grid", "400")
+    r = inproc("plan", "--robot-file", str(EXAMPLE), "--task-file", str(TASK), "--json", "--ds", "0.002", "--topp-grid", "400")
     assert r.returncode == 0, r.stderr
     p = json.loads(r.stdout)
     assert p["robot"] == "planar4r" and p["tf"] > 0 and p["max_tau_ratio"] <= 1.01  # of the imposed 0.95·τ_max
-    r = run("execute", "--robot-file", str(EXAMPLE), "--task-file", str(TASK), "--json", "--ds", "0.002",
+    r = inproc("execute", "--robot-file", str(EXAMPLE), "--task-file", str(TASK), "--json", "--ds", "0.002",
             "--topp-grid", "400")
     assert r.returncode == 0, r.stderr
     e = json.loads(r.stdout)
     assert e["robot"] == "planar4r" and e["tf"] == pytest.approx(p["tf"]) and e["mean_error"] < 1e-3
-    r = run("show", "--robot-file", str(EXAMPLE), "--out", str(tmp_path))
+    r = inproc("show", "--robot-file", str(EXAMPLE), "--out", str(tmp_path))
     assert r.returncode == 0, r.stderr
     assert (tmp_path / "planar4r.png").is_file()
     # the figures of a task file named after its robot do not repeat the robot's name
-    r = run("plan", "--robot-file", str(EXAMPLE), "--task-file", str(TASK), "--ds", "0.002", "--topp-grid", "400",
+    r = inproc("plan", "--robot-file", str(EXAMPLE), "--task-file", str(TASK), "--ds", "0.002", "--topp-grid", "400",
             "--out", str(tmp_path / "plan"), "--figures", "phase")
     assert r.returncode == 0, r.stderr
     (fig,) = [f.name for f in (tmp_path / "plan").iterdir()]
