@@ -171,6 +171,15 @@ def _qpp_from_qp(s, qp):
     return CubicSpline(s, qp, bc_type="not-a-knot", axis=0)(s, 1)
 
 
+def _info(order, s, t0, task_error, compiled, note):
+    """``JointPath.info`` of a path integrated by RK4 (4N + 1 evaluations) since ``t0``."""
+    elapsed = time.perf_counter() - t0
+    N = s.size - 1
+    return {"order": order, "ds": 1.0 / N, "samples": N + 1, "evaluations": 4 * N + 1,
+            "elapsed_s": elapsed, "us_per_eval": 1e6 * elapsed / (4 * N + 1),
+            "max_task_error": task_error, "compiled": compiled, "compiled_note": note}
+
+
 def _run_compiled(compiled, f, s, y0, check, order):
     """The joint path from a compiled scheme (``labkit.ch2.fast.Scheme``), or (None, why) when
     the readable loop must run instead: the readable f refuses the start (it then raises its own
@@ -194,14 +203,16 @@ def _run_compiled(compiled, f, s, y0, check, order):
     diff = float(np.abs(first - ref).max()) / max(1.0, float(np.abs(ref).max()))
     if not diff <= fast.TOLERANCE:
         return None, f"the compiled right-hand side differs from the readable one by {diff:.3g} at s = 0"
-    elapsed = time.perf_counter() - t0
-    N = s.size - 1
-    qpp = run.QPP if order == 2 else _qpp_from_qp(s, run.QP)
-    info = {"order": order, "ds": 1.0 / N, "samples": N + 1, "evaluations": 4 * N + 1,
-            "elapsed_s": elapsed, "us_per_eval": 1e6 * elapsed / (4 * N + 1),
-            "max_task_error": max(check.e0, run.worst) if check.on else None,
-            "compiled": True, "compiled_note": None}
-    return JointPath(s, run.Q, run.QP, qpp, info), None
+    info = _info(order, s, t0, max(check.e0, run.worst) if check.on else None, True, None)
+    return JointPath(s, run.Q, run.QP, run.QPP if order == 2 else _qpp_from_qp(s, run.QP), info), None
+
+
+def _prepare(f, y0, ds, path, robot, task_tol, compiled):
+    """The grid, the task check and, with ``compiled``, the compiled path (or None and why not)."""
+    s = grid(ds)
+    check = _TaskCheck(path, robot, s, y0[0], task_tol)
+    jp, why = (None, None) if compiled is None else _run_compiled(compiled, f, s, y0, check, len(y0))
+    return s, check, jp, why
 
 
 def integrate_first_order(f, q0, ds=1e-3, path=None, robot=None, task_tol=0.01,
@@ -224,20 +235,15 @@ def integrate_first_order(f, q0, ds=1e-3, path=None, robot=None, task_tol=0.01,
         >>> np.round(jp.q[-1], 12).tolist(), np.round(jp.qpp[5], 9).tolist()
         ([1.0, 1.0], [0.0, 2.0])
     """
-    s = grid(ds)
     q0 = _start(q0, robot)
-    n = q0.size
-    N = s.size - 1
+    s, check, jp, why = _prepare(f, (q0,), ds, path, robot, task_tol, compiled)
+    if jp is not None:
+        return jp
+    n, N = q0.size, s.size - 1
     h = 1.0 / N
     h2, h6 = 0.5 * h, h / 6.0
     Q = np.empty((N + 1, n))
     QP = np.empty((N + 1, n))
-    check = _TaskCheck(path, robot, s, q0, task_tol)
-    why = None
-    if compiled is not None:
-        jp, why = _run_compiled(compiled, f, s, (q0,), check, 1)
-        if jp is not None:
-            return jp
     t0 = time.perf_counter()
     q = q0.copy()
     Q[0] = q
@@ -268,11 +274,7 @@ def integrate_first_order(f, q0, ds=1e-3, path=None, robot=None, task_tol=0.01,
         QP[N] = k1
     except (SingularityError, np.linalg.LinAlgError) as exc:
         raise _located(exc, sk, q) from (None if isinstance(exc, SingularityError) else exc)
-    elapsed = time.perf_counter() - t0
-    info = {"order": 1, "ds": h, "samples": N + 1, "evaluations": 4 * N + 1,
-            "elapsed_s": elapsed, "us_per_eval": 1e6 * elapsed / (4 * N + 1),
-            "max_task_error": check.worst if check.on else None,
-            "compiled": False, "compiled_note": why}
+    info = _info(1, s, t0, check.worst if check.on else None, False, why)
     return JointPath(s, Q, QP, _qpp_from_qp(s, QP), info)
 
 
@@ -289,24 +291,20 @@ def integrate_second_order(f, q0, qp0, ds=1e-3, path=None, robot=None,
         >>> bool(abs(jp.q[-1, 0] - np.cos(1.0)) < 1e-9)
         True
     """
-    s = grid(ds)
     q0 = _start(q0, robot)
     n = q0.size
     qp0 = _start(qp0, None, "qp0")
     if qp0.size != n:
         raise InputError(f"qp0 must have {n} entries like q0, got {qp0.size}")
+    s, check, jp, why = _prepare(f, (q0, qp0), ds, path, robot, task_tol, compiled)
+    if jp is not None:
+        return jp
     N = s.size - 1
     h = 1.0 / N
     h2, h6 = 0.5 * h, h / 6.0
     Q = np.empty((N + 1, n))
     QP = np.empty((N + 1, n))
     QPP = np.empty((N + 1, n))
-    check = _TaskCheck(path, robot, s, q0, task_tol)
-    why = None
-    if compiled is not None:
-        jp, why = _run_compiled(compiled, f, s, (q0, qp0), check, 2)
-        if jp is not None:
-            return jp
     t0 = time.perf_counter()
     q, v = q0.copy(), qp0.copy()
     Q[0], QP[0] = q, v
@@ -340,9 +338,5 @@ def integrate_second_order(f, q0, qp0, ds=1e-3, path=None, robot=None,
         QPP[N] = a1
     except (SingularityError, np.linalg.LinAlgError) as exc:
         raise _located(exc, sk, q) from (None if isinstance(exc, SingularityError) else exc)
-    elapsed = time.perf_counter() - t0
-    info = {"order": 2, "ds": h, "samples": N + 1, "evaluations": 4 * N + 1,
-            "elapsed_s": elapsed, "us_per_eval": 1e6 * elapsed / (4 * N + 1),
-            "max_task_error": check.worst if check.on else None,
-            "compiled": False, "compiled_note": why}
+    info = _info(2, s, t0, check.worst if check.on else None, False, why)
     return JointPath(s, Q, QP, QPP, info)

@@ -367,8 +367,7 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
     fast = compiled_step(impl, robot, st, build=bool(compiled)) if compiled is not False and not check_qp else None
     planner = None
     if rec.traits.get("rollout"):  # (A.7): the study's settings simulated on the model, the best one followed
-        impl_mod.require_reference(f"--method {rec.name}", "it simulates the reference's compiled steps on the "
-                                   "model; run another method with your own code")
+        # problem_builder has loaded impl: "solutions" here is installed
         name = impl if isinstance(impl, str) else getattr(impl, "name", None)
         if impl_mod.package_name(str(name)) != "solutions":
             raise InputError(name="impl", value=str(name),
