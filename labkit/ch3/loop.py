@@ -164,18 +164,6 @@ def _seconds(value, name: str, what: str) -> float:
     return x
 
 
-def _robot(robot):
-    from labkit.model.robot import Robot, load
-
-    return robot if isinstance(robot, Robot) else load(str(robot))
-
-
-def _task(robot, task):
-    from labkit.ch3 import tasks as track_tasks
-
-    return task if isinstance(task, track_tasks.TrackTask) else track_tasks.get(robot.name, str(task))
-
-
 def method_values(preview=None, damping=None, damping_next=None, weights=None) -> dict:
     """The method parameters of :func:`simulate`'s keywords, by the records' names (``weights``
     is the pair (w_k, w_k+1)); None values are left out."""
@@ -189,20 +177,6 @@ def method_values(preview=None, damping=None, damping_next=None, weights=None) -
     return {k: v for k, v in out.items() if v is not None}
 
 
-def check_steps(ts: float, tf: float, name_ts: bool = False) -> int:
-    """The control steps t_f / T_s of one run, within :data:`labkit.budget.CONTROL_STEPS` (each
-    step stores its signals); refused naming ``ts`` when the sample time is what was changed."""
-    from labkit import budget
-
-    steps = tf / ts if ts >= 1e-300 else math.inf
-    if name_ts:
-        budget.check_count("ts", ts, steps, budget.CONTROL_STEPS, f"control steps over t_f = {tf:g} s",
-                           largest=lambda n: tf / n, kind="min", what="a sample time [s]")
-    budget.check_count("tf", tf, steps, budget.CONTROL_STEPS, f"control steps of T_s = {ts:g} s",
-                       largest=lambda n: n * ts, what="a horizon [s]")
-    return int(math.ceil(steps))
-
-
 def resolve(robot, task, method, ts=None, tf=None, kp=None, kd=None, **given) -> Settings:
     """The settings of one run: the task's thesis values, overridden by what is given.
 
@@ -210,13 +184,21 @@ def resolve(robot, task, method, ts=None, tf=None, kp=None, kd=None, **given) ->
     for a parameter the method does not have is still checked (by a method that has it) and then
     left out, so one set of values serves ``--method all``. Out of range values, a T_s or t_f ≤ 0,
     t_f < T_s, a preview T < T_s or gains ≤ 0 raise InputError naming the parameter."""
+    from labkit import budget
     from labkit.ch3.methods import having, method as get_method
 
     rec = method if isinstance(method, Method) else get_method(method)
     ts_given, tf_given = ts is not None, tf is not None
     ts = _seconds(task.ts if ts is None else ts, "ts", "sample time T_s")
     tf = _seconds(task.tf if tf is None else tf, "tf", "horizon t_f")
-    check_steps(ts, tf, ts_given and not tf_given)
+    # the control steps t_f / T_s within budget.CONTROL_STEPS (each step stores its signals), refused
+    # naming ts when the sample time is what was changed
+    steps = tf / ts if ts >= 1e-300 else math.inf
+    if ts_given and not tf_given:
+        budget.check_count("ts", ts, steps, budget.CONTROL_STEPS, f"control steps over t_f = {tf:g} s",
+                           largest=lambda n: tf / n, kind="min", what="a sample time [s]")
+    budget.check_count("tf", tf, steps, budget.CONTROL_STEPS, f"control steps of T_s = {ts:g} s",
+                       largest=lambda n: n * ts, what="a horizon [s]")
     if tf < ts * (1 - 1e-9):
         if ts_given and not tf_given:  # the task's t_f: the sample time is what is wrong
             raise InputError(name="ts", value=ts, expected=f"a sample time ≤ the task's horizon t_f = {tf:g} s")
@@ -248,12 +230,6 @@ def resolve(robot, task, method, ts=None, tf=None, kp=None, kd=None, **given) ->
 
 
 # -- the loop -------------------------------------------------------------------------------------
-def _qp_gap(a: np.ndarray, b: np.ndarray) -> float:
-    """‖a − b‖ / max(‖b‖, 1): relative, but not inflated near rest where OSQP's absolute
-    tolerance dominates."""
-    return float(np.linalg.norm(a - b) / max(float(np.linalg.norm(b)), 1.0))
-
-
 def preview_accels(task, t, st: Settings, xdd: np.ndarray) -> np.ndarray:
     """ẍ_d at the preview instants of the settings ``st`` for the times ``t``: ẍ_d(t + T) (MBP,
     MBPD), ẍ_d(t + T_j) of every candidate window, shape (N + 1, J, m) (A-MBPD), or ``xdd`` = ẍ_d(t)
@@ -343,11 +319,13 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
         >>> float(run.t[-1]), run.status
         (0.02, 'ok')
     """
+    from labkit.ch3 import tasks as track_tasks
     from labkit.ch3.methods import method as get_method
+    from labkit.model.robot import Robot, load
     from labkit.tasks import check_q0, check_start
 
-    robot = _robot(robot)
-    task = _task(robot, task)
+    robot = robot if isinstance(robot, Robot) else load(str(robot))
+    task = task if isinstance(task, track_tasks.TrackTask) else track_tasks.get(robot.name, str(task))
     rec = method if isinstance(method, Method) else get_method(method)
     if plant not in PLANTS:
         raise InputError(name="plant", value=plant, expected="one of " + ", ".join(PLANTS))
@@ -392,15 +370,13 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
             raise InputError(name=name, expected=f"finite numbers (the desired motion of task {task.name})")
     Kp, Kd = st.Kp, st.Kd
     n, m = robot.dof, robot.m
-    out = {k: np.full((N + 1, s), np.nan) for k, s in
-           (("q", n), ("qd", n), ("qdd", n), ("tau", n), ("x", m), ("xd", m))}
+    out_q, out_qd, out_qdd, out_tau, out_x, out_xd = (np.full((N + 1, s), np.nan) for s in (n, n, n, n, m, m))
     limit = DIVERGENCE_FACTOR * float(np.linalg.norm(robot.qd_max))
     status, divergence, last, worst_gap = "ok", None, N, 0.0
     t_model = t_build = t_solve = t_plant = 0.0  # seconds (plain floats: cheap to add)
     step_s = np.zeros(N + 1)
     every = max(1, N // 100)
     clock = time.perf_counter
-    out_q, out_qd, out_qdd, out_tau, out_x, out_xd = (out[k] for k in ("q", "qd", "qdd", "tau", "x", "xd"))
     if fast is not None:
         from labkit.ch3.compiled import first_call, ready
 
@@ -465,8 +441,9 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
                 if planner is not None:
                     planner.record(k, tau)
                 c3 = clock()
-                if qp_solve is not None:
-                    worst_gap = max(worst_gap, _qp_gap(sol, np.asarray(qp_solve(Q, r, A, b), float)))
+                if qp_solve is not None:  # relative, but not inflated near rest (OSQP's absolute tolerance)
+                    ref = np.asarray(qp_solve(Q, r, A, b), float)
+                    worst_gap = max(worst_gap, float(np.linalg.norm(sol - ref) / max(float(np.linalg.norm(ref)), 1.0)))
             # a NaN/inf makes the sum non-finite; np.isfinite decides only then (sums overflow)
             if qdd.shape[0] < n or not (math.isfinite(sum(qdd.tolist())) or np.all(np.isfinite(qdd))):
                 raise SingularityError(what=f"{rec.label}: the task matrix A", t=float(t[k]), q=q,
@@ -512,26 +489,27 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
     if last < 1:
         raise divergence
     steps = max(last, 1)
-    us = {"model_us": t_model, "build_us": t_build, "solve_us": t_solve, "plant_us": t_plant}
-    if fast is not None:  # PD, problem and solve are one compiled call: no split of build and solve
-        us = {"model_us": t_model, "compiled_us": us.pop("build_us") + us.pop("solve_us"), "plant_us": t_plant}
+    # compiled, PD, problem and solve are one call: no split of build and solve
+    us = ({"model_us": t_model, "compiled_us": t_build + t_solve} if fast is not None
+          else {"model_us": t_model, "build_us": t_build, "solve_us": t_solve})
+    us["plant_us"] = t_plant
     timings = {k: v / steps * 1e6 for k, v in us.items()}
     timings["controller_us"] = sum(v for k, v in timings.items() if k != "plant_us")
     timings["total_us"] = timings["controller_us"] + timings["plant_us"]
     sl = slice(0, last + 1)
     from labkit.ch3.metrics import joint_limit_violations
 
-    q_viol = joint_limit_violations(t[sl], out["q"][sl], robot.q_min, robot.q_max)
-    warnings, ratio = run_warnings(robot, out["x"][sl], xs_d[sl], out["tau"][sl], stopped_at=diverged_at,
-                                   q_violations=q_viol, t=t[sl], qd=out["qd"][sl])
+    q_viol = joint_limit_violations(t[sl], out_q[sl], robot.q_min, robot.q_max)
+    warnings, ratio = run_warnings(robot, out_x[sl], xs_d[sl], out_tau[sl], stopped_at=diverged_at,
+                                   q_violations=q_viol, t=t[sl], qd=out_qd[sl])
     if diverged_at is None and warnings:
         status = "warning: " + "; ".join(w.split(":")[0] for w in warnings)
     params = {**st.report(n), "plant": plant, "impl": str(impl), "q0": q0.tolist()}
     if planner is not None:
         params["rollout"] = planner.summary()
-    return Run(robot=robot.name, task=task.name, method=rec.name, params=params, t=t[sl], q=out["q"][sl],
-               qd=out["qd"][sl], qdd=out["qdd"][sl], tau=out["tau"][sl], x=out["x"][sl],
-               x_d=xs_d[sl], xd=out["xd"][sl], xd_d=xds_d[sl], status=status,
+    return Run(robot=robot.name, task=task.name, method=rec.name, params=params, t=t[sl], q=out_q[sl],
+               qd=out_qd[sl], qdd=out_qdd[sl], tau=out_tau[sl], x=out_x[sl],
+               x_d=xs_d[sl], xd=out_xd[sl], xd_d=xds_d[sl], status=status,
                diverged_at=diverged_at, divergence=divergence, qp_gap=worst_gap if check_qp else None,
                timings=timings, wall=wall, step_seconds=step_s[:steps], warnings=warnings, tau_limit_ratio=ratio,
                q_limit_violations=q_viol, start_offset=start_offset)
@@ -588,13 +566,5 @@ def run_warnings(robot, x, x_d, tau, stopped_at=None, q_violations=(), t=None,
     return out, ratio
 
 
-def simulate_all(robot, task, methods=None, **kw) -> list[Run]:
-    """The same task with several methods (default: every Ch. 3 method; ``labkit track
-    --method all``)."""
-    from labkit.ch3.methods import chapter_methods
-
-    return [simulate(robot, task, m, **kw) for m in (methods or chapter_methods())]
-
-
-__all__ = ["PLANTS", "Run", "Settings", "simulate", "simulate_all", "resolve", "problem_builder", "compiled_step",
+__all__ = ["PLANTS", "Run", "Settings", "simulate", "resolve", "problem_builder", "compiled_step",
            "method_values", "run_warnings", "TASK_ERROR_WARN", "OSC_WARN_REL", "OSC_WARN_ABS", "LabkitError"]
