@@ -235,22 +235,6 @@ register(Method(
     arg_names={"mode": "gamma_mode", "D": "null_damping", "Kp": "kp", "Kd": "kd", "delta": "delta_qp0"}))
 
 
-def q_gamma_reading(method: Method, p) -> str:
-    """Which reading of Q_γ (2.17) a run used, for figure titles ('' for a method without Q_γ).
-
-    Example:
-        >>> from labkit import methods
-        >>> wpv = methods.get("wpv")
-        >>> q_gamma_reading(wpv, wpv.make_params({"gamma": 1.3, "gamma_mode": "elementwise"}))
-        'Q_γ = Q.^γ (elementwise), γ = 1.3'
-    """
-    if not method.traits.get("q_gamma"):
-        return ""
-    if p.gamma_mode == "elementwise":
-        return f"Q_γ = Q.^γ (elementwise), γ = {p.gamma:g}"
-    return f"Q_γ = exp(γ ln Q) (matrix, as in (2.17)), γ = {p.gamma:g}"
-
-
 def readings(method: Method) -> tuple:
     """The Q_γ readings a table runs the method under: both for a method with Q_γ, else one
     (``None``: the method has no reading to choose)."""
@@ -279,5 +263,5 @@ def applies_to(name: str) -> list:
 
 
 __all__ = ["DEFAULT_METHOD", "DEFAULT_KP", "DEFAULT_KD", "GAMMA_MODES", "THESIS_DS", "Scheme", "thesis_delta",
-           "unit_tangent", "PGVParams", "WPVParams", "ACCParams", "q_gamma_reading", "readings",
+           "unit_tangent", "PGVParams", "WPVParams", "ACCParams", "readings",
            "parameter_names", "applies_to"]

@@ -187,20 +187,6 @@ def _singular(e: SingularityError, method, path, q0) -> WorkspaceError:
              "change q0", s=s, q=q, x=x, singular=True)
 
 
-def joint_path_for_ds(impl_mod, robot, path, q0, method, p, ds: float, compiled=None):
-    """:func:`joint_path_for`; a WorkspaceError at a Δs coarser than the thesis' says that the
-    integration error may be the cause (the UR10 circle with ACC drifts more than 1 mm off the
-    path at Δs = 0.005 and stays on it at 0.002, see ``labkit reproduce table-2.5``)."""
-    try:
-        return joint_path_for(impl_mod, robot, path, q0, method, p, ds, compiled)
-    except WorkspaceError as e:
-        if ds <= DEFAULT_DS or e.singular:
-            raise
-        raise WorkspaceError(e, hint=(*(e.hint_parts or ()), ". At " if e.hint_parts else "At ", Param("ds", ds),
-                                      " the RK4 error alone can do this: a smaller ", Param("ds"),
-                                      f" (thesis: {DEFAULT_DS:g}) may help"), **e.fields()) from None
-
-
 def check_tracking(robot, path, jpath) -> tuple[float, float]:
     """Largest and final ‖x(s) − f(q(s))‖ along the joint path: how well the integrated joint path
     keeps the task on the Cartesian path (2.9), whose derivative the methods solve, x' = J q' (2.10). The largest is the integrator's
@@ -208,12 +194,7 @@ def check_tracking(robot, path, jpath) -> tuple[float, float]:
     :data:`TRACKING_TOL` (a WorkspaceError there already says where the task point left the path)."""
     q1 = np.asarray(jpath.q[-1], float)
     final = float(np.linalg.norm(np.asarray(path.x(float(jpath.s[-1])), float) - robot.fk(q1)))
-    worst = jpath.info.get("max_task_error")
-    if worst is None:  # a joint path integrated without the check: measure every sample now
-        q = np.asarray(jpath.q, float)
-        worst = max(float(np.linalg.norm(np.asarray(path.x(float(sk)), float) - robot.fk(qk)))
-                    for sk, qk in zip(jpath.s, q))
-    return float(max(worst, final)), final
+    return float(max(jpath.info["max_task_error"], final)), final
 
 
 # -- the run's options -------------------------------------------------------------------------------
@@ -361,8 +342,18 @@ def plan(robot="planar3r", task: Optional[str] = "line", method: str = DEFAULT_M
     # once per process (numba's cache load); timed apart so that joint_path is the integration
     t_load = scheme.load() if scheme is not None else 0.0
     t0 = time.perf_counter()
-    with student_steps(impl, m):
-        jp = joint_path_for_ds(imod, rob, path_used, q0_used, m, p, ds, compiled=scheme)
+    try:
+        with student_steps(impl, m):
+            jp = joint_path_for(imod, rob, path_used, q0_used, m, p, ds, compiled=scheme)
+    except WorkspaceError as e:
+        # at a Δs coarser than the thesis' the integration error may be the cause (the UR10 circle
+        # with ACC drifts more than 1 mm off the path at Δs = 0.005 and stays on it at 0.002, see
+        # ``labkit reproduce table-2.5``)
+        if ds <= DEFAULT_DS or e.singular:
+            raise
+        raise WorkspaceError(e, hint=(*(e.hint_parts or ()), ". At " if e.hint_parts else "At ", Param("ds", ds),
+                                      " the RK4 error alone can do this: a smaller ", Param("ds"),
+                                      f" (thesis: {DEFAULT_DS:g}) may help"), **e.fields()) from None
     t1 = time.perf_counter()
     if scheme is not None and not jp.info.get("compiled"):
         notes.append(f"the compiled joint path was not used ({jp.info.get('compiled_note')}); the "
@@ -386,6 +377,6 @@ def plan(robot="planar3r", task: Optional[str] = "line", method: str = DEFAULT_M
                       q_limit_violations=viol, warnings=q_limit_warnings(rob, q0_used, viol, getattr(p, "joint_range", 0.0)))
 
 
-__all__ = ["plan", "PlanResult", "joint_path_for", "joint_path_for_ds", "check_tracking",
+__all__ = ["plan", "PlanResult", "joint_path_for", "check_tracking",
            "check_path_dimension", "check_run_options", "robots_of_dimension", "student_steps", "times",
            "path_samples", "DEFAULT_DS", "DEFAULT_GRID", "TRACKING_TOL", "Q_ABS_MAX", "FAR_START", "NOTE_OFFSET"]

@@ -263,7 +263,7 @@ Masses and COMs are unchanged, so g(q) is unchanged; the change in M(q) is measu
 
 
 #: example arms for "your own robot" (not registered robots): written to examples/robots/ by
-#: :func:`write_examples`, each beside the robot file (TOML) that uses it
+#: ``python -m labkit.model.urdfgen``, each beside the robot file (TOML) that uses it
 EXAMPLE_ARMS = {
     "planar4r": Arm(
         name="planar4r",
@@ -286,14 +286,6 @@ def _write(directory: Path, arms: dict) -> list[Path]:
         return [outputs.write_text(Path(directory) / f"{key}.urdf", build_urdf(arm)) for key, arm in arms.items()]
 
 
-def write_examples(directory: Path = EXAMPLES_DIR) -> list[Path]:
-    return _write(directory, EXAMPLE_ARMS)
-
-
-def write_all(directory: Path = URDF_DIR) -> list[Path]:
-    return _write(directory, ARMS)
-
-
 if __name__ == "__main__":
-    for p in write_all() + write_examples():
+    for p in _write(URDF_DIR, ARMS) + _write(EXAMPLES_DIR, EXAMPLE_ARMS):
         print("wrote", p)
