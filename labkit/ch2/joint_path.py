@@ -207,12 +207,11 @@ def _run_compiled(compiled, f, s, y0, check, order):
     return JointPath(s, run.Q, run.QP, run.QPP if order == 2 else _qpp_from_qp(s, run.QP), info), None
 
 
-def _prepare(f, y0, ds, path, robot, task_tol, compiled):
-    """The grid, the task check and, with ``compiled``, the compiled path (or None and why not)."""
-    s = grid(ds)
+def _prepare(f, s, y0, path, robot, task_tol, compiled):
+    """The task check and, with ``compiled``, the compiled path (or None and why not)."""
     check = _TaskCheck(path, robot, s, y0[0], task_tol)
     jp, why = (None, None) if compiled is None else _run_compiled(compiled, f, s, y0, check, len(y0))
-    return s, check, jp, why
+    return check, jp, why
 
 
 def integrate_first_order(f, q0, ds=1e-3, path=None, robot=None, task_tol=0.01,
@@ -235,8 +234,9 @@ def integrate_first_order(f, q0, ds=1e-3, path=None, robot=None, task_tol=0.01,
         >>> np.round(jp.q[-1], 12).tolist(), np.round(jp.qpp[5], 9).tolist()
         ([1.0, 1.0], [0.0, 2.0])
     """
+    s = grid(ds)
     q0 = _start(q0, robot)
-    s, check, jp, why = _prepare(f, (q0,), ds, path, robot, task_tol, compiled)
+    check, jp, why = _prepare(f, s, (q0,), path, robot, task_tol, compiled)
     if jp is not None:
         return jp
     n, N = q0.size, s.size - 1
@@ -291,12 +291,13 @@ def integrate_second_order(f, q0, qp0, ds=1e-3, path=None, robot=None,
         >>> bool(abs(jp.q[-1, 0] - np.cos(1.0)) < 1e-9)
         True
     """
+    s = grid(ds)
     q0 = _start(q0, robot)
     n = q0.size
     qp0 = _start(qp0, None, "qp0")
     if qp0.size != n:
         raise InputError(f"qp0 must have {n} entries like q0, got {qp0.size}")
-    s, check, jp, why = _prepare(f, (q0, qp0), ds, path, robot, task_tol, compiled)
+    check, jp, why = _prepare(f, s, (q0, qp0), path, robot, task_tol, compiled)
     if jp is not None:
         return jp
     N = s.size - 1

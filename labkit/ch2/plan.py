@@ -188,12 +188,10 @@ def _singular(e: SingularityError, method, path, q0) -> WorkspaceError:
 
 
 def check_tracking(robot, path, jpath) -> tuple[float, float]:
-    """Largest and final ‖x(s) − f(q(s))‖ along the joint path: how well the integrated joint path
-    keeps the task on the Cartesian path (2.9), whose derivative the methods solve, x' = J q' (2.10). The largest is the integrator's
-    own, measured at every sample while it checked the task error against ‖e(0)‖ +
-    :data:`TRACKING_TOL` (a WorkspaceError there already says where the task point left the path)."""
-    q1 = np.asarray(jpath.q[-1], float)
-    final = float(np.linalg.norm(np.asarray(path.x(float(jpath.s[-1])), float) - robot.fk(q1)))
+    """Largest and final ‖x(s) − f(q(s))‖: how well the joint path keeps the task on the path (2.9),
+    whose derivative x' = J q' (2.10) the methods solve. The largest is the integrator's, measured at
+    every sample against ‖e(0)‖ + :data:`TRACKING_TOL` (beyond it a WorkspaceError said where)."""
+    final = float(np.linalg.norm(np.asarray(path.x(float(jpath.s[-1])), float) - robot.fk(jpath.q[-1])))
     return float(max(jpath.info["max_task_error"], final)), final
 
 
