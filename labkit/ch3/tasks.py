@@ -117,10 +117,6 @@ class TrackTask(Task):
                 "tf": self.tf, "length": self.length}
 
 
-def register(task: TrackTask) -> TrackTask:
-    return registry.register(task)
-
-
 def names(robot: str | None = None) -> list[str]:
     """The Ch. 3 task names of ``robot`` (or "robot task" for every robot)."""
     if robot is None:
@@ -229,7 +225,7 @@ _METHOD_3R = {"preview": _3R["preview"], "damping": _3R["damping"], "damping_nex
 #: a_max = √2 (printed 1.4142): 1 m/s² along each axis of the 45° line
 _TIMING_3R = {"law": _3R["law"], "a_max": math.sqrt(2.0)}
 
-register(TrackTask(
+registry.register(TrackTask(
     name="short", robot="planar3r-hs", chapter=CHAPTER,
     title="3R planar arm, short line L = 0.2828 m, bang-bang a_max = √2",
     spec={"type": "line", "p0": _P0_3R, "p1": [-1.6660254037844389, -0.29999999999999993]},
@@ -237,7 +233,7 @@ register(TrackTask(
     source="Sec. 3.5, Figs. 3.1-3.2", note=_NOTE_3R,
     thesis={"figure": "Fig. 3.2", "task_error": "order 1e-4 m"}))
 
-register(TrackTask(
+registry.register(TrackTask(
     name="long", robot="planar3r-hs", chapter=CHAPTER,
     title="3R planar arm, long line L = 1.1738 m, bang-bang a_max = √2",
     spec={"type": "line", "p0": _P0_3R, "p1": [-1.036025403784439, 0.3299999999999999]},
@@ -256,7 +252,7 @@ Q0_LWR = (-0.5578, 1.9693, 0.0196, 1.7259, 2.3962, 0.1938)
 _UR = thesis.CH3_UR10
 # the half circle in the horizontal plane through f(q0), its centre R = 0.6 m from f(q0) towards the
 # base axis: it sweeps around the base at constant height (points as computed once from fk(Q0_UR10))
-register(TrackTask(
+registry.register(TrackTask(
     name="half-circle", robot="ur10", chapter=CHAPTER,
     title="UR10 half circle R = 0.6 m (1.885 m), trapezoid v_max = a_max = 0.2 (t_f = 10.4 s)",
     spec={"type": "arc", "center": [-0.0038243224074554494, -0.00627520846869678, 0.9973754617484377],
@@ -289,7 +285,7 @@ _LWR_NOTE = ("lwr4: the thesis gives no q0 or placement. q0 = the settled home p
              "where every method completes and MTN's oscillation stands out; the other directions "
              "run into the workspace boundary or the wrist alignment q6 ≈ 0).")
 
-register(TrackTask(
+registry.register(TrackTask(
     name="line", title="LWR line 0.5 m, trapezoid v_max = a_max = 0.2 (t_f = 3.5 s)",
     spec={"type": "line", "p0": _LWR_P0, "p1": [_LWR_P0[0], -0.2520007314651632, _LWR_P0[2]]},
     source="Sec. 3.5, Figs. 3.10-3.13, Table 3.2", note=_LWR_NOTE,
@@ -297,7 +293,7 @@ register(TrackTask(
             "experiment": thesis.TABLE_3_2["experiment"]},
     **_LWR_COMMON))
 
-register(TrackTask(
+registry.register(TrackTask(
     name="circle", title="LWR circle R = 0.2 m (1.256 m), trapezoid v_max = a_max = 0.2 (t_f = 7.28 s)",
     spec={"type": "arc", "center": [-0.25832549140221034, 0.38942062477214623, _LWR_P0[2]],
           "start": _LWR_P0, "angle": 2 * math.pi, "normal": [0.0, 0.0, 1.0]},
@@ -319,7 +315,7 @@ _FIT_NOTE = ("reconstructed (labkit.ch3.reconstruct): {unknown} = {z:.4f} m fitt
              "mean ‖τ‖ of {table}; q0 = where the start point settles under MTND; labkit reproduce {tag} "
              "shows the held-out numbers.")
 
-register(dataclasses.replace(
+registry.register(dataclasses.replace(
     get("ur10", "half-circle"), name="half-circle-fit",
     title="UR10 half circle R = 0.6 m about the base axis at z = 0.328 m (reconstructed for Table 3.1)",
     q0=(0.7582578452, 0.9081475347, -2.1214971378, -2.5856689403, -1.6427892545),
@@ -329,7 +325,7 @@ register(dataclasses.replace(
     note=_FIT_NOTE.format(unknown="the height of the half circle's plane (its centre on the base axis)",
                           z=0.32821964973170087, table="Table 3.1", tag="table-3.1")))
 
-register(dataclasses.replace(
+registry.register(dataclasses.replace(
     get("lwr4", "line"), name="line-fit",
     title="LWR line 0.5 m along −y from (−0.4, 0.25, 0.400) (reconstructed for Table 3.2)",
     q0=(-0.5610158121, 1.7204326773, 0.023204387, 1.5189852556, 2.5366148814, 0.2725381381),
@@ -338,7 +334,7 @@ register(dataclasses.replace(
     note=_FIT_NOTE.format(unknown="the height of the line's start (−0.4, 0.25, z)", z=0.39968943799848583,
                           table="Table 3.2", tag="table-3.2")))
 
-register(dataclasses.replace(
+registry.register(dataclasses.replace(
     get("lwr4", "circle"), name="circle-fit",
     title="LWR circle R = 0.2 m from (−0.4, 0.25, 0.224) (reconstructed for Table 3.3)",
     q0=(-0.561026124, 2.1595715316, 0.0173848245, 1.8403519605, 2.2999380023, 0.1542255739),
