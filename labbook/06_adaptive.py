@@ -122,8 +122,9 @@ lb.table([{"setting": r["setting"] + (" (best fixed)" if r["best_fixed"] else ""
 #    chosen window move?
 
 # %%
-r1 = simulate(robot, "long", "ambpd", impl=IMPL, weights=(1.0, 0.3), compiled=False)
-r2 = simulate(robot, "long", "ambpd", impl=IMPL, weights=(1.0, 3.0), compiled=False)
+tf = 0.6 if lb.QUICK else None  # (the quick lane of the tests: the first third of the motion)
+r1 = simulate(robot, "long", "ambpd", impl=IMPL, weights=(1.0, 0.3), compiled=False, tf=tf)
+r2 = simulate(robot, "long", "ambpd", impl=IMPL, weights=(1.0, 3.0), compiled=False, tf=tf)
 lb.table([{"weights": w, "peak ‖τ‖ [Nm]": summary(r)["peak_tau_norm"],
            "median window [s]": float(np.median(FA.chosen_windows(r)[1]))} for w, r in (("1, 0.3", r1), ("1, 3", r2))],
          caption="A-MBPD with unequal weights")
