@@ -322,7 +322,9 @@ def test_inputs_are_fresh_per_call_and_the_reference_cannot_be_imported(tmp_path
     })
     rep = grade(str(folder), steps="2,6,7", timeout=30)
     res = {r.check.number: r for r in rep.results}
-    assert res["2.4"].passed and res["2.5"].passed  # the calls at δ = 0, δ, 2δ share q: each got its own copy
+    # the calls at δ = 0, δ, 2δ share q: each got its own copy (the seed and outputs said on failure: it
+    # failed once on a fresh clone, 2026-12-25, and passed on 30 seeds after)
+    assert res["2.4"].passed and res["2.5"].passed, (rep.seed, res["2.4"].output, res["2.5"].output)
     assert not res["6.1"].passed and "solutions" in res["6.1"].output
     assert not res["7.1"].passed and "solutions" in res["7.1"].output
 
