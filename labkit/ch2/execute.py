@@ -1,32 +1,21 @@
 """A planned time-optimal motion played on a plant (thesis Sec. 2.4, Figs. 2.16-2.21, Table 2.8).
 
-The thesis ran its ACC/PGV/WPV plans on a real LWR through the FRI library in position control
-mode; unmodelled dynamics and the low-level controller turned the planned torque
-discontinuities into Cartesian errors. labkit plays the plan of :func:`labkit.ch2.plan.plan` on a
-plant at T_s = 1 ms under one of two joint controllers, with the nominal model in the
-controller and, optionally, a :class:`~labkit.sim.plant.Mismatch` in the plant only:
+The thesis ran its plans on a real LWR (FRI, position control), where unmodelled dynamics turned
+the planned torque discontinuities into Cartesian errors. labkit plays the plan of
+:func:`labkit.ch2.plan.plan` at T_s = 1 ms, the nominal model in the controller and optionally a
+:class:`~labkit.sim.plant.Mismatch` in the plant only, under one of two joint controllers:
 
 * ``computed-torque``: τ = M̂(q)(ā_k + K_p e + K_d ė) + n̂(q, q̇), e = q_r − q (Siciliano et al.
-  2008, eq. 8.57): on the exact model the error obeys ë + K_d ė + K_p e = 0, so with no mismatch
-  the executed motion is the plan (a check of plan and plant together). The feed-forward is the
-  reference acceleration averaged over the sample, ā_k = (q̇_r(t_{k+1}) − q̇_r(t_k))/T_s: TOPP's
-  profile switches s̈ inside a sample (bang-bang, Sec. 2.2), and q̈_r(t_k) held for the whole
-  sample past a switch would put a velocity error of up to T_s·Δq̈ into the plant. M̂ and n̂ are
-  taken at the state predicted half a sample ahead, (q + q̇T_s/2, q̇ + aT_s/2), the middle of the
-  interval the torque is held over: at t_k itself the held torque is off by ~τ̇T_s/2, an error
-  that grows with the speed of the motion;
-* ``pd``: τ = ĝ(q) + K_P e + K_D ė with K_P = ω² diag M̂(q_0), K_D = 2ω diag M̂(q_0): a joint
-  position loop with gravity compensation and no inertial feed-forward, standing in for the
-  robot's own position controller the thesis fed with the planned joint positions.
+  2008, eq. 8.57): on the exact model the executed motion is the plan. The feed-forward
+  ā_k = (q̇_r(t_{k+1}) − q̇_r(t_k))/T_s averages over the sample because TOPP switches s̈ inside
+  one; M̂, n̂ are taken half a sample ahead, the middle of the interval the torque is held over;
+* ``pd``: τ = ĝ(q) + K_P e + K_D ė, K_P = ω² diag M̂(q_0), K_D = 2ω diag M̂(q_0): a position loop
+  with gravity compensation, standing in for the robot's own controller the thesis fed.
 
-Both have the error dynamics' natural frequency ω (``bandwidth``, rad/s) and damping ratio 1.
-The plant's torques saturate at τ_max (the nominal limits, not the fraction TOPP planned with):
-a command beyond them is clipped and counted.
-
-The planned Cartesian motion is x_p(t) = f(q_r(t)) (the task point of the planned joints: the
-path up to the planner's own tracking error, which the plan reports); the Cartesian error is
-e_x(t) = x_p(t) − f(q(t)). Its mean and peak are taken over [0, t_f], the final error at the first
-sample at or after t_f. After t_f the reference holds the final pose at rest for ``hold`` s.
+Both have natural frequency ω (``bandwidth``, rad/s) and damping ratio 1; the plant clips torques
+at τ_max (the nominal limits) and counts the clips. The Cartesian error is e_x(t) = x_p(t) − f(q(t))
+with x_p = f(q_r): mean and peak over [0, t_f], the final error at the first sample at or after
+t_f; after t_f the reference holds the final pose at rest for ``hold`` s.
 
 Example:
     >>> from labkit.ch2.plan import plan

@@ -1,18 +1,9 @@
-"""Joint paths q(s) from a redundancy-resolution method, integrated over s ∈ [0, 1].
-
-A first-order method (PGV (2.12), WPV (2.15)) gives the pseudo-velocity q' = f(s, q); a
-second-order one (ACC (2.24)) gives the pseudo-acceleration q'' = f(s, q, q'). Both are
-integrated with classical RK4 on the uniform grid s_k = k Δs (the thesis samples every
-Δs = 0.001). The result is a :class:`JointPath`: the samples s, q, q', q'' and a not-a-knot
-cubic spline through ALL samples (a ``toppra.SplineInterpolator``, ready for TOPP), as in
-Sec. 2.4 ("all the available joint configurations samples are used within the cubic splines
-interpolation").
-
-q'' of a first-order method: the derivative of a cubic spline through the q' samples (the
-samples are the method's exact q' at the RK4 q), which is more accurate than central differences
-of q' or the second derivative of the spline through q (tests/math/test_joint_path.py compares the
-three on q' = A q). ``JointPath.info`` records the wall time of each path; ``labkit bench`` times
-the integrator against the method calls.
+"""Joint paths q(s), s ∈ [0, 1], from a redundancy-resolution method: q' = f(s, q) (PGV (2.12), WPV
+(2.15)) or q'' = f(s, q, q') (ACC (2.24)), by classical RK4 on s_k = k Δs (the thesis: Δs = 0.001),
+into a :class:`JointPath` with a not-a-knot cubic spline through ALL samples, ready for TOPP (Sec.
+2.4: "all the available joint configurations samples are used within the cubic splines
+interpolation"). q'' of a first-order method is the derivative of the spline through the exact q'
+samples, more accurate than differences of q' or q (tests/math/test_joint_path.py compares the three).
 
 Example:
     >>> import numpy as np
@@ -36,13 +27,9 @@ __all__ = ["JointPath", "integrate_first_order", "integrate_second_order", "grid
 
 
 class JointPath:
-    """Samples of a joint path q(s), s ∈ [0, 1] (2.1), and the cubic spline through all of them.
-
-    Attributes: ``s`` (N+1,), ``q``, ``qp``, ``qpp`` (N+1, n), ``spline`` (a
-    ``toppra.SplineInterpolator``, not-a-knot), ``length`` = ∫‖q'‖ ds, ``dof``, ``info``
-    (dict: method order, number of evaluations, wall time, largest task error if checked).
-    ``jp(s, order)`` evaluates the spline (order 0, 1, 2) like a toppra path.
-    """
+    """Samples of a joint path q(s) (2.1): ``s`` (N+1,), ``q``, ``qp``, ``qpp`` (N+1, n), ``spline``
+    (not-a-knot ``toppra.SplineInterpolator``), ``length`` = ∫‖q'‖ ds, ``dof``, ``info`` (order,
+    evaluations, wall time, largest task error); ``jp(s, order)`` evaluates the spline like a toppra path."""
 
     def __init__(self, s, q, qp=None, qpp=None, info=None):
         s = np.asarray(s, float)
@@ -218,15 +205,10 @@ def integrate_first_order(f, q0, ds=1e-3, path=None, robot=None, task_tol=0.01,
                           compiled=None) -> JointPath:
     """Integrate q' = f(s, q) from q(0) = q0 over s ∈ [0, 1] by RK4 (PGV (2.12), WPV (2.15)).
 
-    ``f(s, q) -> q'`` is the method with the path bound in. With ``path`` and ``robot`` the task
-    error ‖x(s) − f(q(s))‖ is checked at every sample (WorkspaceError with s and the distance
-    when it grows by more than ``task_tol`` m). A SingularityError / LinAlgError from the method
-    is re-raised as SingularityError with the s; NaN/inf gives DivergenceError.
-
-    q'' samples: derivative of the cubic spline through the q' samples (see the module doc).
-
-    ``compiled``: a scheme of ``labkit.ch2.fast`` for the same f; it integrates the path in
-    compiled code, and this loop runs only where it cannot (``info["compiled_note"]`` says why).
+    With ``path`` and ``robot`` the task error ‖x(s) − f(q(s))‖ is checked at every sample
+    (WorkspaceError when it grows by more than ``task_tol`` m); the method's SingularityError or
+    LinAlgError is re-raised as SingularityError with s; NaN/inf gives DivergenceError. ``compiled``: a
+    labkit.ch2.fast scheme for the same f; this loop runs only where it cannot (``info["compiled_note"]``).
 
     Example:
         >>> import numpy as np
@@ -280,9 +262,7 @@ def integrate_first_order(f, q0, ds=1e-3, path=None, robot=None, task_tol=0.01,
 
 def integrate_second_order(f, q0, qp0, ds=1e-3, path=None, robot=None,
                            task_tol=0.01, compiled=None) -> JointPath:
-    """Integrate q'' = f(s, q, q') from (q0, q'0) over s ∈ [0, 1] by RK4 (ACC (2.24)).
-
-    The state is (q, q'); the q'' samples are the method's own values at the samples.
+    """Integrate q'' = f(s, q, q') from (q0, q'0) by RK4 (ACC (2.24)); q'' samples are the method's own.
     Checks, errors and ``compiled`` as in :func:`integrate_first_order`.
 
     Example:

@@ -1,28 +1,17 @@
 """The three redundancy-resolution methods of thesis Ch. 2, one :class:`labkit.methods.Method`
 record each: PGV (2.12)-(2.14), WPV (2.15)-(2.17) and ACC (2.23)-(2.30).
 
-A record says what the planner, the CLI, the figures, the scenarios and the bench need: the
-parameter dataclass (defaults and valid ranges), the label and colour, the equations and the
-exercise step, and ``build(impl, robot, path, params)``, which reaches the chosen
-implementation (``labkit.impl``) and returns the :class:`Scheme` the joint-path integrator runs.
-Traits (data, so that no layer tests a method's name):
+A record holds the parameter dataclass (defaults, ranges), label, colour, equations, exercise step
+and ``build(impl, robot, path, params)``, which returns the :class:`Scheme` the integrator runs.
+Traits, so that no layer tests a name: ``scheme`` (1: q' = f(s, q); 2: q'' = f(s, q, q')),
+``q_gamma`` (weighs with Q_γ (2.17): has ``gamma``, ``gamma_mode``), ``task_pd`` (the equation whose
+PD term pulls a start offset in: ACC's (2.28)), ``pd_gains`` (that term's gains), ``per_step``
+(printed per sample of Δs: PGV's δ, Table 2.1). ``arg_names`` maps step arguments to parameter
+names (``mode`` of ``wpv_qp`` is ``gamma_mode``), so errors speak of what the caller set.
 
-* ``scheme``: 1 (q' = f(s, q), first order) or 2 (q'' = f(s, q, q') from q'(0), second order);
-* ``q_gamma``: the method weighs with Q_γ of (2.17) and so has ``gamma`` and ``gamma_mode``;
-* ``task_pd``: the equation whose PD term feeds the task error back (ACC's K_p, K_d of (2.28)),
-  so a start offset f(q0) ≠ x(0) is pulled in instead of carried along; empty for none;
-* ``pd_gains``: the parameters that are the gains of that PD term (unstated in the thesis);
-* ``per_step``: parameters the thesis prints per sample of Δs (PGV's δ, Table 2.1), which a
-  table also runs in that reading (δ/Δs).
-
-``arg_names`` maps the step functions' argument names to the parameter names (``mode`` of
-``wpv_qp`` is the planner's ``gamma_mode``), so an error a step raises speaks of the parameter
-the caller set.
-
-Conventions where the thesis is ambiguous: δ of PGV is the gain of (2.12) as written, per unit
-of s (Table 2.1's δ = 0.005 per sample of Δs = 0.001 is δ = 5 here, :func:`thesis_delta`); Q_γ
-is the matrix power as written (``gamma_mode="matrix"``), ``"elementwise"`` (MATLAB's Q.^γ) the
-other reading; ACC's K_p, K_d are unstated in the thesis (:data:`DEFAULT_KP`, :data:`DEFAULT_KD`).
+Where the thesis is ambiguous: PGV's δ is the gain of (2.12) per unit s (Table 2.1's 0.005 per
+Δs = 0.001 is 5, :func:`thesis_delta`); Q_γ is the matrix power (``"elementwise"``, MATLAB's Q.^γ, the
+other reading); ACC's K_p, K_d are unstated (:data:`DEFAULT_KP`, :data:`DEFAULT_KD`).
 
 Example:
     >>> from labkit import methods
@@ -58,8 +47,7 @@ GAMMA_MODES = ("matrix", "elementwise")
 
 
 def thesis_delta(delta_per_step: float, ds: float = THESIS_DS) -> float:
-    """PGV δ in labkit's units (those of (2.12)) from the thesis' per-sample δ of Table 2.1,
-    which multiplies the gradient once per step of Δs: δ = δ_step / Δs.
+    """PGV δ of (2.12) from Table 2.1's per-sample δ (applied once a step of Δs): δ = δ_step / Δs.
 
     Example:
         >>> thesis_delta(0.005)
@@ -79,8 +67,7 @@ class Scheme:
 
 
 def unit_tangent(v, s) -> np.ndarray:
-    """t = x'/‖x'‖ of (2.14)/(2.23) from an x'(s) already evaluated; an InputError where the
-    path does not move (x'(s) = 0: t is undefined).
+    """t = x'/‖x'‖ of (2.14)/(2.23); InputError where x'(s) = 0 (t undefined).
 
     Example:
         >>> unit_tangent(np.array([0.75, -1.0]), 0.0).tolist()

@@ -1,15 +1,10 @@
-"""Time-optimal motion along a Cartesian path in two steps (thesis Ch. 2, Fig. 2.2):
+"""Time-optimal motion along a Cartesian path in two steps (thesis Ch. 2, Fig. 2.2): 1. a method
+record of :mod:`labkit.ch2.methods` turns x(s) into a joint path q(s) (:mod:`labkit.ch2.joint_path`,
+from a start of :mod:`labkit.ch2.start`); 2. TOPP (:mod:`labkit.ch2.topp`) finds the minimum time
+along q(s) under the torque (2.4) and velocity (2.7)-(2.8) bounds, rest to rest.
 
-1. a redundancy-resolution method (a record of :mod:`labkit.ch2.methods`: PGV, WPV, ACC, or one
-   you add) turns the path x(s) into a joint path q(s), integrated by :mod:`labkit.ch2.joint_path`
-   from a start chosen by :mod:`labkit.ch2.start`;
-2. TOPP (:mod:`labkit.ch2.topp`) finds the minimum time along q(s) under the torque (2.4) and
-   velocity (2.7)-(2.8) bounds, rest to rest.
-
-This module only orchestrates: it reads the method's record, reaches the chosen implementation
-through ``labkit.impl.load(impl)`` (the reference ``solutions``, the student's ``exercises`` or a
-folder), checks the run's options, and collects a :class:`PlanResult`. Joint ranges are reported
-by :mod:`labkit.ch2.limits`; figures are written by :mod:`labkit.figures.plan`.
+This module only orchestrates: it reads the record, reaches the implementation through
+``labkit.impl.load(impl)``, checks the options and collects a :class:`PlanResult`.
 
 Example:
     >>> from labkit.ch2.plan import plan
@@ -135,12 +130,10 @@ def path_samples(path, n: int = 400) -> np.ndarray:
 
 # -- step 1: the joint path --------------------------------------------------------------------------
 def joint_path_for(impl_mod, robot, path, q0, method, p, ds: float, compiled=None):
-    """Step 1: the joint path q(s) of ``method`` (a Ch. 2 record) with parameters ``p`` (a
-    labkit.ch2.joint_path.JointPath). An error of the method's step functions is renamed to the
-    method's parameters (``Method.arg_names``); a singular Jacobian becomes a WorkspaceError
-    saying where (at q0, or at which s and q along the path). ``compiled``: a labkit.ch2.fast
-    scheme of the same method and parameters, which integrates the path in compiled code (the
-    readable right-hand side still checks the start, and runs wherever the compiled one stops)."""
+    """Step 1: the joint path of ``method`` (a Ch. 2 record) with parameters ``p``. A step's error is
+    renamed to the method's parameters (``Method.arg_names``); a singular J becomes a WorkspaceError
+    saying where. ``compiled``: a labkit.ch2.fast scheme that integrates it compiled (the readable
+    right-hand side still checks the start and runs wherever the compiled one stops)."""
     from labkit.ch2 import joint_path as JP
 
     q0 = np.asarray(q0, float)
@@ -264,21 +257,14 @@ def plan(robot="planar3r", task: Optional[str] = "line", method: str = DEFAULT_M
          q0_tmax: Optional[float] = None, fast: Optional[bool] = None, **params) -> PlanResult:
     """Run both steps (Fig. 2.2) and return a :class:`PlanResult`.
 
-    ``method`` names a Ch. 2 method record (``labkit.methods.names(2)``). ``task`` names a task
-    of labkit.ch2.tasks (its path, q0, velocity-limit setting and, with ``task_defaults``, the
-    thesis' best parameters for the method fill whatever is not given), or give ``path`` (a
-    labkit.paths object) and ``q0``. ``params`` are the method's parameters (its dataclass'
-    fields; ``None`` values take the task's/the defaults; a name the method does not have is an
-    InputError). ``q0_delta1``, ``q0_damping`` (D = d·I), ``q0_tmax`` are the δ1, D and t_max of
-    (2.29) used with ``auto_q0`` (default: the task's ``auto_q0_params``, else
-    labkit.ch2.start.AUTO_Q0).
-
-    ``fast``: the compiled joint path (labkit.ch2.fast, ``impl="solutions"`` only): None (default)
-    when it is built, True builds it first, False runs the readable path; docs/development.md
-    ("When it runs") says more, ``summary()["compiled_joint_path"]`` which ran.
-
-    Refused (InputError) before integrating: |q0_i| > labkit.ch2.start.Q_ABS_MAX, and f(q0)
-    farther than labkit.ch2.start.FAR_START from x(0) with the path and q0 kept as given.
+    ``method`` names a Ch. 2 record; ``task`` a task of labkit.ch2.tasks (its path, q0, velocity-limit
+    setting and, with ``task_defaults``, the thesis' best parameters fill what is not given), or give
+    ``path`` and ``q0``. ``params``: the method's fields (None takes the defaults; an unknown name is an
+    InputError). ``q0_delta1``, ``q0_damping`` (D = d·I), ``q0_tmax``: δ1, D, t_max of (2.29) for
+    ``auto_q0`` (default: the task's ``auto_q0_params``, else labkit.ch2.start.AUTO_Q0). ``fast``: the
+    compiled joint path (``impl="solutions"`` only): None when built, True builds it, False readable;
+    ``summary()["compiled_joint_path"]`` says which ran. Refused before integrating: |q0_i| >
+    labkit.ch2.start.Q_ABS_MAX, and with the path and q0 kept, f(q0) farther than FAR_START from x(0).
     """
     from labkit import impl as impl_loader
     from labkit.ch2 import tasks as plan_tasks

@@ -1,14 +1,11 @@
 """The discrete-time torque-optimization loop of thesis Ch. 3 (Sec. 3.2-3.3): at every sample t_k
-read the state (q_k, q̇_k) from the plant, evaluate the model, build the LQ problem (3.1) of the
-chosen method, solve it in closed form (3.8), apply τ_k = M_k q̈_k + n_k (3.1b) for one sample.
+read (q_k, q̇_k) from the plant, build the chosen method's LQ problem (3.1), solve it in closed form
+(3.8) and apply τ_k = M_k q̈_k + n_k (3.1b) for one sample.
 
-The methods are the records of :mod:`labkit.ch3.methods` (MTN, MTND, MBP, MBPD); their math
-lives in ``solutions/`` or a student's folder, reached via :mod:`labkit.impl` by each record's
-``build``. With ``impl="solutions"`` a step is one call into the same functions compiled as
-written (:mod:`labkit.ch3.compiled`) after the model terms from Pinocchio; any other
-implementation runs as written in Python. In every method the task PD (3.12) enters the current
-instant only; a preview method gets the feed-forward ẍ_d(t_k + T) for the preview instant (text
-after (3.22)).
+The methods are the records of :mod:`labkit.ch3.methods`, their math reached via :mod:`labkit.impl`;
+with ``impl="solutions"`` a step is one call into those functions compiled as written
+(:mod:`labkit.ch3.compiled`). The task PD (3.12) enters the current instant only; a preview method
+gets the feed-forward ẍ_d(t_k + T) for the preview instant (text after (3.22)).
 
 Example:
     >>> from labkit.ch3.loop import simulate
@@ -178,12 +175,10 @@ def method_values(preview=None, damping=None, damping_next=None, weights=None) -
 
 
 def resolve(robot, task, method, ts=None, tf=None, kp=None, kd=None, **given) -> Settings:
-    """The settings of one run: the task's thesis values, overridden by what is given.
-
-    ``given`` holds method parameters by name (preview, damping, damping_next, wk, wk1). A value
-    for a parameter the method does not have is still checked (by a method that has it) and then
-    left out, so one set of values serves ``--method all``. Out of range values, a T_s or t_f ≤ 0,
-    t_f < T_s, a preview T < T_s or gains ≤ 0 raise InputError naming the parameter."""
+    """The settings of one run: the task's thesis values, overridden by ``given`` (method parameters by
+    name). A value for a parameter the method lacks is still range-checked, then left out (one set of
+    values serves ``--method all``); bad values, T_s or t_f ≤ 0, t_f < T_s, T < T_s or gains ≤ 0 raise
+    InputError naming the parameter."""
     from labkit import budget
     from labkit.ch3.methods import having, method as get_method
 
@@ -254,12 +249,9 @@ def problem_builder(impl, robot, settings: Settings):
 
 
 def compiled_step(impl, robot, st: Settings, build: bool = True):
-    """The compiled step of the reference (:func:`labkit.ch3.compiled.controller`: one compiled
-    call from the state to the torque) for the method of ``st``, or None where there is none: a
-    student's code, numba missing, a method without a compiled step, a robot that is not a chain
-    of revolute joints, or (``build=False``) a step not built yet (``python -m
-    labkit.ch3.compiled`` builds them once; a short run is faster as written than its
-    compilation)."""
+    """The reference's compiled step for ``st``'s method (:func:`labkit.ch3.compiled.controller`: one
+    call from state to torque), or None: a student's code, no numba, no compiled step, no revolute chain,
+    or (``build=False``) not built yet (``python -m labkit.ch3.compiled`` builds them once)."""
     name = impl if isinstance(impl, str) else getattr(impl, "name", None)
     if impl_mod.package_name(str(name)) != "solutions":
         return None  # numba not even imported: a student's run and a handout never need it
@@ -291,28 +283,22 @@ def _singular(rec, t, q, A=None):
 def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, preview=None,
              damping=None, damping_next=None, kp=None, kd=None, weights=None, check_qp=False,
              q0=None, progress=None, tf=None, shift_path=False, compiled=None, rollout_start=None) -> Run:
-    """Run ``method`` on ``task`` in closed loop (Sec. 3.2-3.3): τ_k = M_k q̈_k + n_k (3.1b) with
-    q̈_k the first n entries of the closed-form solution (3.8) of the method's LQ problem (3.1).
+    """Run ``method`` on ``task`` in closed loop (Sec. 3.2-3.3): τ_k = M_k q̈_k + n_k (3.1b), q̈_k the
+    first n entries of the closed-form solution (3.8) of the method's LQ problem (3.1).
 
-    ``robot``, ``task`` and ``method`` are objects or registry names; parameters left None take
-    the task's thesis values (:func:`resolve`). ``weights`` is (w_k, w_k+1). ``tf`` shortens (or
-    lengthens) the horizon; desired values past the timing law's end hold the final point at
-    rest. ``q0`` replaces the task's start: f(q0) farther than ``labkit.tasks.FAR_START`` from
-    x(0) is refused (StartOffPathError) unless ``shift_path`` translates the path to start at
-    f(q0). ``progress(k, N)`` is called now and then. With ``check_qp`` every step is also
-    solved by OSQP (``impl.load("solutions").ex05_lq.lq_solve_qp``) and the worst relative gap
-    is kept in ``Run.qp_gap``. The reference runs compiled (one compiled call a step,
-    :func:`compiled_step`) when ``compiled`` is True (built first if needed, saying so once) or
-    None and the step is built already (as ``plan``'s ``fast``); False, ``check_qp`` (it needs
-    each step's problem) and every other implementation run as written. A rollout (A.7,
-    :mod:`labkit.ch3.rollout`) follows at every sample the compiled step of the base policy its
-    last decision chose; ``rollout_start`` (base policy label -> its τ rows from t = 0 on the model
-    plant, None where it was unstable) hands it the motions a caller has run already.
+    ``robot``, ``task``, ``method``: objects or registry names; parameters left None take the task's
+    thesis values (:func:`resolve`); ``weights`` is (w_k, w_k+1); ``tf`` changes the horizon (past the
+    timing law the final point is held at rest). ``q0`` replaces the start: f(q0) farther than
+    ``labkit.tasks.FAR_START`` from x(0) raises StartOffPathError unless ``shift_path``. ``progress(k,
+    N)`` is called now and then. ``check_qp`` also solves every step by OSQP and keeps the worst relative
+    gap in ``Run.qp_gap``. ``compiled``: True builds the compiled step if needed, None uses it when built
+    (as ``plan``'s ``fast``), False, ``check_qp`` and other implementations run as written. A rollout
+    (A.7) follows the compiled step of its last chosen base policy; ``rollout_start`` (label -> τ rows
+    from t = 0 on the model plant, None if unstable) hands it motions already run.
 
-    A run whose ‖q̇‖ exceeds 10 ‖q̇_max‖ stops: ``status`` and ``divergence`` (a DivergenceError
-    with t, q, cause) say when and why, and the arrays hold the valid part; a run that diverges
-    at its first sample raises that DivergenceError. A singular task matrix raises
-    SingularityError with the time t, the configuration q and σ_min.
+    A run whose ‖q̇‖ exceeds 10 ‖q̇_max‖ stops (``status``, ``divergence``: t, q, cause; the arrays
+    hold the valid part); diverging at the first sample raises that DivergenceError. A singular task
+    matrix raises SingularityError(t, q, σ_min).
 
     Example:
         >>> run = simulate("planar3r-hs", "long", "mtn", plant="model", tf=0.02)
@@ -517,16 +503,12 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
 
 def run_warnings(robot, x, x_d, tau, stopped_at=None, q_violations=(), t=None,
                  qd=None) -> tuple[list[str], Optional[float]]:
-    """What is wrong with a run: a max task error above TASK_ERROR_WARN, torques beyond the
-    robot's limits (peak |τ_i|/τ_max,i > 1), joint positions outside [q_min, q_max]
-    (``q_violations`` of metrics.joint_limit_violations) and, for a run that completed with ``t``
-    and ``qd`` given, an oscillation number above OSC_WARN_REL·max‖q̇‖ (and OSC_WARN_ABS).
-    None stops a run: the thesis' runs have
-    no torque limits, the PyBullet plant reports position limits but does not enforce them, and
-    divergence is the ‖q̇‖ > 10 ‖q̇_max‖ rule. ``stopped_at`` is the divergence time
-    of a run that was stopped (the wording then says so). Each warning is one sentence, its part
-    before the first ':' short enough for a status line.
-    Returns (warnings, the torque-limit ratio or None when the robot has no limits)."""
+    """What is wrong with a run, one sentence each (its part before the first ':' fits a status line): a
+    max task error above TASK_ERROR_WARN, peak |τ_i|/τ_max,i > 1, joints outside [q_min, q_max]
+    (``q_violations``), and for a completed run with ``t``, ``qd`` an oscillation number above
+    OSC_WARN_REL·max‖q̇‖ and OSC_WARN_ABS. None stops a run (the thesis' runs have no torque limits;
+    ``stopped_at``, the divergence time, changes the wording). Returns (warnings, torque-limit ratio or
+    None without limits)."""
     from labkit.ch3.metrics import task_error, tau_limit_ratio
 
     out = []

@@ -1,23 +1,15 @@
-"""The torque-optimization methods of thesis Ch. 3, one :class:`labkit.methods.Method` record
-each: MTN (3.10)-(3.12), MTND (3.23)-(3.26), MBP (3.13)-(3.22) and MBPD (3.27), and beyond the
-thesis A-MBPD (ex10: MBPD with the window, the weight ω_k+1 and the damping chosen at every
-sample, the damping on the self-motion, (A.1)-(A.6)).
+"""The torque-optimization methods of thesis Ch. 3, one :class:`labkit.methods.Method` record each:
+MTN (3.10)-(3.12), MTND (3.23)-(3.26), MBP (3.13)-(3.22), MBPD (3.27), and beyond the thesis A-MBPD
+(ex10: MBPD choosing window, weight ω_k+1 and damping at every sample, (A.1)-(A.6)).
 
-Every method is an LQ problem (3.1) solved in closed form (3.8) at each sample t_k. A record's
-``build(impl, robot, params)`` reaches the chosen implementation (``labkit.impl``) and returns
-``problem(dyn, xdd_k, xdd_k1) -> (Q, r, A, b)``: ``dyn = robot.dynamics(q_k, q̇_k)``, ``xdd_k``
-the commanded task acceleration with the PD term (3.12), ``xdd_k1`` the desired acceleration at
-t_k + T (preview methods only; the others ignore it).
-
-Traits other layers read instead of testing names:
-
-* ``preview``: the method looks ahead by T (field ``preview``), so the loop evaluates
-  ẍ_d(t_k + T) and checks T ≥ T_s;
-* ``damped``: the method has a damping D (field ``damping``) of (3.23);
-* ``zero_preview``: the method it becomes at T = 0 (text after (3.14): "When T = 0, the MBP
-  method collapses into the original MTN one"), the reference of a preview sweep;
-* ``default``: what ``labkit track`` runs when no method is named (the thesis' conclusion:
-  "MBPD seems the best optimization method").
+Every method is an LQ problem (3.1) solved in closed form (3.8) at each t_k. A record's ``build(impl,
+robot, params)`` returns ``problem(dyn, xdd_k, xdd_k1) -> (Q, r, A, b)``: ``dyn =
+robot.dynamics(q_k, q̇_k)``, ``xdd_k`` the commanded task acceleration with the PD term (3.12),
+``xdd_k1`` the desired one at t_k + T (preview methods only). Traits other layers read instead of
+names: ``preview`` (looks ahead by T: the loop evaluates ẍ_d(t_k + T), checks T ≥ T_s), ``damped``
+(a damping D of (3.23)), ``zero_preview`` (the method at T = 0, text after (3.14): "the MBP method
+collapses into the original MTN one"), ``default`` (what ``labkit track`` runs: "MBPD seems the
+best optimization method").
 
 Example:
     >>> from labkit.methods import of_chapter

@@ -1,12 +1,7 @@
-"""Performance indices of a closed-loop run (thesis Sec. 3.5).
-
-- mean torque norm (1/t_f) ∫ ‖τ‖ dt, by the trapezoid rule (the index of Tables 3.1-3.3);
-- peak torque norm max ‖τ(t)‖, and the ratio of the peak in the second half of the motion to the
-  peak in the first half (Fig. 3.3: MTN's "sudden and high peak ... near the end");
-- ‖q̇(t)‖ over time and at the end (Figs. 3.2-3.3: "zero final joint velocities in practice");
-- Cartesian error ‖x_d − f(q)‖: max and time mean;
-- an oscillation number for ‖q̇‖ (Figs. 3.7, 3.12, 3.15: MTN's "rapid oscillatory behavior"),
-  see :func:`oscillation`.
+"""Performance indices of a closed-loop run (thesis Sec. 3.5): the mean torque norm (1/t_f) ∫ ‖τ‖ dt
+of Tables 3.1-3.3; the peak ‖τ‖ and its late/early ratio (Fig. 3.3: MTN's "sudden and high peak ...
+near the end"); ‖q̇‖ over time and at the end (Figs. 3.2-3.3); the Cartesian error; an oscillation
+number of ‖q̇‖ (Figs. 3.7, 3.12, 3.15, :func:`oscillation`).
 
 Example:
     >>> import numpy as np
@@ -74,9 +69,7 @@ def task_error(x, x_d) -> np.ndarray:
 
 
 def tau_limit_ratio(tau, tau_max) -> tuple[float, int, int]:
-    """The worst use of the torque limits, max_{k,i} |τ_i(t_k)| / τ_max,i, with the sample k and
-    the joint i where it happens: > 1 means the run commanded more than the robot can give
-    (the bounds (2.3) of Ch. 2; the thesis' Ch. 3 runs do not limit the torque).
+    """max_{k,i} |τ_i(t_k)| / τ_max,i with its sample k and joint i (> 1: beyond the bounds (2.3)).
 
     Example:
         >>> tau_limit_ratio([[10.0, -5.0], [30.0, 80.0]], [20.0, 100.0])
@@ -92,10 +85,8 @@ def tau_limit_ratio(tau, tau_max) -> tuple[float, int, int]:
 
 
 def joint_limit_violations(t, q, q_min, q_max) -> list[dict]:
-    """Joints whose position q_i(t_k) leaves [q_min,i, q_max,i] at some sample (the URDF's limits,
-    Tables A.1 / B.1; infinite bounds never trip): one dict per such joint with ``joint``
-    (1-based), ``worst`` (the value farthest outside), ``range`` [lo, hi], ``excess`` (how far
-    outside, rad) and ``first_t`` (the first sample outside).
+    """Joints whose q_i(t_k) leaves [q_min,i, q_max,i] (infinite bounds never trip): per joint
+    ``joint`` (1-based), ``worst`` value, ``range``, ``excess`` [rad] and ``first_t``.
 
     Example:
         >>> joint_limit_violations([0.0, 0.1, 0.2], [[0.0, 1.0], [0.5, 2.5], [0.2, 3.0]],
@@ -118,9 +109,8 @@ def joint_limit_violations(t, q, q_min, q_max) -> list[dict]:
 
 
 def moving_average(y, width: int) -> np.ndarray:
-    """Centred moving average over ``width`` samples (odd). The ends are padded by point
-    reflection (2 y_0 − y_i), which keeps a straight line straight: a ramp has no residual, so
-    the start and end of a rest-to-rest motion do not count as oscillation.
+    """Centred moving average over ``width`` (odd) samples, the ends padded by point reflection
+    (2 y_0 − y_i): a ramp has no residual, so rest-to-rest starts and ends are no oscillation.
 
     Example:
         >>> moving_average([0.0, 1.0, 2.0, 3.0, 4.0], 3).tolist()
@@ -138,15 +128,9 @@ def moving_average(y, width: int) -> np.ndarray:
 
 
 def oscillation(t, qd, window: float = OSC_WINDOW) -> float:
-    """Oscillation number of ‖q̇(t)‖ [rad/s]: the RMS over time of ‖q̇‖ minus its centred
-    moving average over ``window`` seconds,
-
-        osc = sqrt( (1/t_f) ∫ (v(t) − v̄_w(t))² dt ),   v = ‖q̇‖,
-
-    i.e. the energy of the part of ‖q̇‖ faster than about 1/window Hz. A smooth rest-to-rest
-    profile (a few humps, corners where the timing law switches) scores near 0; the rapid
-    oscillations of MTN on the UR10 and LWR (Figs. 3.7, 3.12) score far above. With
-    ``window`` = 0.1 s at T_s = 10 ms the average spans 11 samples.
+    """Oscillation number of ‖q̇(t)‖ [rad/s], osc = sqrt((1/t_f) ∫ (v − v̄_w)² dt), v = ‖q̇‖, v̄_w its
+    centred moving average over ``window`` s: the energy faster than about 1/window Hz. A smooth
+    rest-to-rest profile scores near 0, MTN's oscillations on the UR10 and LWR (Figs. 3.7, 3.12) far above.
 
     Example:
         >>> t = np.linspace(0, 2, 201)

@@ -1,27 +1,18 @@
 """Reconstructing what the thesis leaves out of Tables 3.1-3.3: fit on one number, test on the rest.
 
-The thesis prints the paths' sizes, timing laws, gains and method parameters of its UR10 and LWR
-runs, but neither the start configuration q0 nor where the path lies (Sec. 3.5). What its text
-does fix is used as a constraint; one unknown is left per experiment, and one printed number,
-declared here before any search (:data:`FITS`), is its *calibration target*: the unknown is searched
-so that our value of that number matches the thesis'. Every other printed number of the
-experiment is then *held out* (``labkit.report.compare``: the row key ``"fitted"``): a held-out
-number that matches is evidence the setup is the thesis'; one that does not is a finding.
+The thesis prints sizes, timing laws, gains and parameters of its UR10 and LWR runs, but neither q0
+nor where the path lies (Sec. 3.5). What its text fixes is a constraint; one unknown is left per
+experiment, and one printed number declared before any search (:data:`FITS`) is its *calibration
+target*. Every other printed number is *held out* (``labkit.report.compare``, row key ``"fitted"``):
+a match is evidence the setup is the thesis', a mismatch a finding. The target is MBPD's mean ‖τ‖
+in every table: the best-damped method measures the setup (the gravity load along the path), and
+the held-out numbers are what tells the methods apart.
 
-The target is MBPD's mean torque norm in every table: MBPD is the best-damped method and behaves
-alike on every plant, so its mean ‖τ‖ measures the setup (the gravity load along the path) and not
-the method or the integrator; the held-out numbers are then the other methods' means, the peaks
-(Table 3.1) and the orderings, i.e. what tells the methods apart.
-
-Each fit says how flat its search was (:func:`search`): the target over the whole grid, and the
-share of the grid within 5 % of the thesis' value (a target that most setups match tests little).
-q0 at every candidate is the one the candidate's start point settles to under MTND
-(:func:`labkit.ch3.research.settle_start`), as for labkit's own tasks, from the IK solution
-nearest labkit's own q0. Of several setups that match, the one nearest labkit's own is taken.
-
-The fitted setups are registered as named variants of the tasks (``half-circle-fit``,
-``line-fit``, ``circle-fit``; labkit's own setups stay); ``python -m labkit.ch3.reconstruct``
-recomputes them (``--write``: and writes their task files, ``examples/ch3_*_fit.toml``).
+Each fit says how flat its search was (:func:`search`); q0 at every candidate is where its start
+settles under MTND (:func:`labkit.ch3.research.settle_start`) from the IK solution nearest labkit's
+q0, and of several matches the one nearest labkit's own setup is taken. The fits are registered as
+task variants (``half-circle-fit``, ``line-fit``, ``circle-fit``); ``python -m
+labkit.ch3.reconstruct`` recomputes them (``--write``: also ``examples/ch3_*_fit.toml``).
 
 Example:
     >>> FITS["table-3.1"].target, FITS["table-3.1"].variant
@@ -174,12 +165,10 @@ def values_at(fit: Fit, value: float, methods, plant: str = THESIS_PLANT) -> dic
 
 
 def search(fit: Fit, quick: bool = False, progress=None) -> dict:
-    """The unknown of ``fit`` that matches its calibration target: the grid (every second value
-    with ``quick``), then a bounded scalar search of |ours/thesis − 1| on the grid interval around
-    the best match nearest labkit's own value. Returns value, ours, thesis, residual (ours/thesis
-    − 1), and the flatness: the grid with its target values, the share within :data:`MATCH`, the
-    target's range over the grid, the interval of the unknown within :data:`MATCH`, and how far the
-    target implies the other methods' values (``implied``, on :data:`IMPLIED_PLANT`)."""
+    """The unknown of ``fit`` that matches its target: the grid (every second value with ``quick``),
+    then a bounded scalar search of |ours/thesis − 1| around the best match nearest labkit's value.
+    Returns value, ours, thesis, residual and the flatness (the grid's target values, the share and
+    interval within :data:`MATCH`, the range, and the other methods' ``implied`` values)."""
     from scipy.optimize import minimize_scalar
 
     from labkit.ch3.methods import names

@@ -2,38 +2,28 @@
 base policy on the model from the current state to the end of the motion, score each complete
 trajectory, and follow the best one until the next decision.
 
-The base policies are the fixed settings of ``labkit study-preview`` on that robot (MBP at three
-windows, MBPD at three windows with the task's D and at the middle window with D/4) and memoryless
-A-MBPD (ex10), :func:`base_settings`. At every sample the controller is one of them: one LQ
-problem (3.1) of that setting solved in closed form (3.8), so ``--check-qp`` applies as to any
-other Ch. 3 method. What rollout adds is *which* base policy runs between two decisions:
+The base policies (:func:`base_settings`) are the fixed settings of ``labkit study-preview`` on that
+robot (MBP at three windows, MBPD at three with the task's D and at the middle one with D/4) and
+memoryless A-MBPD (ex10); each sample solves one LQ problem (3.1) in closed form (3.8), so
+``--check-qp`` applies. Rollout chooses *which* runs between decisions:
 
     t_i = i Δ,  i = 0, 1, …  (the decision instants; Δ = ``interval``)
     π_i = argmin_{π ∈ Π} C(x_[0, t_i] ⊕ X_π(t_i → t_f)),  π_{i−1} kept on ties           (A.7)
 
-with Π the base policies, x_[0, t_i] the motion run so far, X_π(t_i → t_f) the motion base
-policy π would run from the state at t_i to the end of the task on the model plant
-(:class:`labkit.sim.plant.ModelPlant`, semi-implicit Euler with Pinocchio's ABA, the same step
-the study and ``--plant model`` run), and C the cost of the complete motion, lexicographic:
+with X_π(t_i → t_f) what π would run from the state at t_i on the model plant
+(:class:`labkit.sim.plant.ModelPlant`) and C the lexicographic cost of the complete motion:
 
     C = (unstable, peak_t ‖τ(t)‖)       (``late = 0``, the default)
     C = (unstable, late, peak_t ‖τ(t)‖)  (``late = 1``: late growth, the study's peak ratio > 2, first)
 
-unstable (a divergence or a singular task matrix anywhere on the motion) is +∞. Because every
-base policy is memoryless and the model deterministic, continuing π_{i−1} reproduces at t_i the
-very motion it was chosen for at t_{i−1}, so its cost is a candidate's: C(π_i) ≤ C(π_{i−1}) ≤ …
-≤ min_π C(π from t = 0), the cost-improvement property of rollout (D. P. Bertsekas,
-"Reinforcement Learning and Optimal Control", Athena Scientific 2019, ch. 2; "Rollout, Policy
-Iteration, and Distributed Reinforcement Learning", 2020). On the model plant the motion run is
-the rollout's own prediction, so the run is never worse by C than the best base policy of that
-line run alone (tests/math/test_rollout.py checks it bit for bit). On another plant (PyBullet)
-the state moves off the prediction: there every decision simulates the current policy anew from
-the plant's state as well (``reuse`` False; it still wins ties), and the property holds for the
-predictions only.
-
-It needs what no Ch. 3 method needs: the model as a simulator and the whole task ahead. A
-candidate whose running peak already reaches the incumbent's cost can no longer win and is
-stopped early (exact: the cost is a running maximum).
+unstable (a divergence or singular task matrix anywhere) is +∞. The base policies are memoryless and
+the model deterministic, so continuing π_{i−1} reproduces the motion it was chosen for: C(π_i) ≤
+C(π_{i−1}) ≤ … ≤ min_π C(π from t = 0), rollout's cost improvement (D. P. Bertsekas, "Reinforcement
+Learning and Optimal Control", 2019, ch. 2). On the model plant the run is never worse by C than the
+best base policy alone (tests/math/test_rollout.py checks it bit for bit); on PyBullet every decision
+also re-simulates the current policy from the plant's state (``reuse`` False) and the property holds
+for the predictions only. A candidate whose running peak reaches the incumbent's cost is stopped
+early (exact: the cost is a running maximum).
 """
 from __future__ import annotations
 
