@@ -1,15 +1,9 @@
-"""The class challenge's method record: a student's own joint-path method (``challenge.py``) as a
-Ch. 2 method, integrated by the same joint-path integrator as PGV, WPV and ACC (step 1 of
-Fig. 2.2, :func:`labkit.ch2.plan.joint_path_for`).
-
-A challenge file holds ``ORDER``, ``joint_step``, optional ``PARAMS`` and, for ORDER 2,
-``initial_velocity``: the rules are in ``exercises/challenge.py``'s docstring.
-
-:func:`record` makes the :class:`labkit.methods.Method` record of such a module (not registered:
-``labkit plan`` does not list it), and :func:`joint_path` integrates it on one path from one q0.
-This module runs in the grader's sandboxed child (:mod:`labkit.sandbox.child` reaches it as the
-driver ``labkit:challenge``), so it imports nothing of ``labkit.grading``; the parent trusts none of
-what it returns and checks the joint path again (:mod:`labkit.grading.challenge`).
+"""The class challenge's method record: a student's own joint-path method (``challenge.py``: the
+rules are in ``exercises/challenge.py``'s docstring) as a Ch. 2 method, integrated like PGV, WPV and
+ACC (:func:`labkit.ch2.plan.joint_path_for`). :func:`record` makes its (unregistered) record,
+:func:`joint_path` integrates it on one path from one q0. It runs in the grader's sandboxed child
+(driver ``labkit:challenge``), so it imports nothing of ``labkit.grading``; the parent checks the
+joint path again (:mod:`labkit.grading.challenge`).
 
 Example:
     >>> import types, numpy as np
@@ -114,8 +108,7 @@ class JointPathError(LabkitError):
 
 
 def short(e: LabkitError) -> str:
-    """Where and why a joint path stopped, from the error's fields (the integrator's own messages
-    name the path point and the options of ``labkit plan``, too long for a line a path).
+    """Where and why a joint path stopped, from the error's fields (in one line a path).
 
     Example:
         >>> short(WorkspaceError("x", s=0.25, error=0.0021, singular=False))

@@ -1,11 +1,6 @@
-"""Joint position ranges along a Ch. 2 joint path: reported, not imposed.
-
-The thesis' Ch. 2 experiments impose torque (2.4) and velocity (2.7) bounds but no joint position
-limits, so labkit does not enforce them either; it finds the joints whose q_i(s) leaves
-[q_min,i, q_max,i] (:func:`q_limit_violations`) and words a warning for each
-(:func:`q_limit_warnings`). The remedy the thesis names, the joint-range objective k(q) of
-(1.15) in J's null space, is every method's ``joint_range`` weight
-(:func:`labkit.ch2.methods.with_joint_range`).
+"""Joint position ranges along a Ch. 2 joint path: reported, not imposed (the thesis' Ch. 2 imposes
+torque (2.4) and velocity (2.7) bounds only). The remedy the thesis names, the joint-range objective
+of (1.15), is every method's ``joint_range`` weight (:func:`labkit.ch2.methods.with_joint_range`).
 """
 from __future__ import annotations
 
@@ -32,9 +27,8 @@ def beyond(violations) -> float:
 
 
 def q_limit_violations(robot, jpath) -> list:
-    """The joints whose samples q_i(s) leave [q_min,i, q_max,i], one dict each: joint (1-based),
-    name, worst (the value farthest outside), q_min, q_max, s (where it first leaves; 0 when q0
-    is already outside). Empty for joints without limits (planar arms).
+    """The joints whose q_i(s) leave [q_min,i, q_max,i], a dict each: joint (1-based), name, worst,
+    q_min, q_max, s (where it first leaves). Empty for joints without limits.
 
     Example:
         >>> from labkit.model.robot import load
@@ -71,9 +65,8 @@ def range_text(lo: float, hi: float) -> str:
 
 
 def ranges_text(violations) -> str:
-    """One line for a summary's table: 'within' or, per joint that leaves its range, where it
-    first does and how far it goes. Takes :func:`q_limit_violations`' dicts (along s) and
-    labkit.ch3.metrics.joint_limit_violations' (along t).
+    """A summary's line: 'within', or per joint where it first leaves its range and how far it goes
+    (the dicts of :func:`q_limit_violations`, along s, or joint_limit_violations', along t).
 
     Example:
         >>> ranges_text([{"joint": 5, "worst": 4.964, "q_min": -2.967, "q_max": 2.967, "s": 0.224}])

@@ -1,17 +1,9 @@
-"""Where a Ch. 2 motion starts: the checks of q0, and the start-configuration policy.
-
-The thesis' 3R task starts from q0 = (π/4, π/4, π/4), whose f(q0) is 7.1 mm from x(0); its UR10
-and LWR tasks start from a q0 found with the preliminary optimization (2.29). A plan therefore
-has three ways to start (``q0_policy``):
-
-* ``keep``: the path and q0 as given; the initial task error is reported (a first-order scheme
-  carries it along, ACC's PD term pulls it in);
-* ``shift``: the path translated so that x(0) = f(q0);
-* ``project``: q0 moved onto x(0) and optimized in the null space with (2.29), in the time domain
-  (the step ``ex04_acc.initial_configuration``).
-
-Refused before anything is integrated: a q0 of the wrong length or with |q0_i| > :data:`Q_ABS_MAX`,
-and (with ``keep``) an f(q0) farther than :data:`FAR_START` from x(0).
+"""Where a Ch. 2 motion starts. The thesis' 3R task starts from q0 = (π/4, π/4, π/4), 7.1 mm off
+x(0); its UR10 and LWR tasks from a q0 found with (2.29). So ``q0_policy`` is ``keep`` (the initial
+task error is reported; ACC's PD term pulls it in), ``shift`` (the path translated to x(0) = f(q0))
+or ``project`` (q0 moved onto x(0) and optimized in the null space by (2.29),
+``ex04_acc.initial_configuration``). Refused first: a q0 of the wrong length or with |q0_i| >
+:data:`Q_ABS_MAX`, and (``keep``) f(q0) farther than :data:`FAR_START` from x(0).
 """
 from __future__ import annotations
 

@@ -1,30 +1,18 @@
-"""Global minimum-time point-to-point motion (2.31) by direct collocation (CasADi + IPOPT).
+"""Global minimum-time point-to-point motion (2.31) by direct collocation (CasADi + IPOPT):
+:mod:`~labkit.ch2.collocation.symbolic` (symbolic dynamics), :mod:`~labkit.ch2.collocation.nlp`
+(guess, transcription, :func:`min_time_ptp`), :mod:`~labkit.ch2.collocation.verify` (the
+independent check, the paths handed to the two-step methods, TOPP on the optimum).
 
-One module a job: :mod:`~labkit.ch2.collocation.symbolic` (the symbolic dynamics),
-:mod:`~labkit.ch2.collocation.nlp` (the guess, the transcription, :func:`min_time_ptp`),
-:mod:`~labkit.ch2.collocation.verify` (the independent check, the paths handed to the two-step
-methods, TOPP on the optimum).
-
-The thesis compares its two-step methods with a "global" time-optimal motion (Sec. 2.3, Fig. 2.3):
-solve the PTP problem (2.31) from q0 at rest to a terminal constraint, either the task position
-(2.32)/(2.34) f(q(t_f)) = x_f or a joint configuration (2.35) q(t_f) = q_f, read off the Cartesian
-curve the optimal motion traces (:func:`cartesian_path_of`), and hand that curve to ACC/WPV/PGV.
-
-The thesis used OptimTraj (MATLAB). Here the same transcription is written in CasADi:
-
-* state χ = (q, q̇), control τ, N intervals of length h = t_f / N, t_f a decision variable;
-* dynamics τ = M(q) q̈ + n(q, q̇) imposed at every collocation point in the implicit form, with q̈ as
-  an extra decision variable (identical to q̈ = M⁻¹(τ − n), without a symbolic inverse);
-* ``"trapezoidal"``: χ_{k+1} − χ_k = h/2 (f_k + f_{k+1}), τ piecewise linear;
-  ``"hermite-simpson"``: the separated Hermite-Simpson form with a midpoint per interval,
-  τ piecewise quadratic.
-
-M and n are written symbolically: in closed form for planar arms (:func:`planar_arm_dynamics`),
-and by a symbolic recursive Newton-Euler pass over the Pinocchio kinematic tree for the spatial
-arms (:func:`rnea_dynamics`), because ``pinocchio.casadi`` is not in the pin wheel.
-
-IPOPT finds a *local* optimum; "global" is the thesis' word for "not restricted to a path". The
-default initial guess is a straight joint-space line to the IK solution of x_f closest to q0.
+The thesis (Sec. 2.3, Fig. 2.3) solves (2.31) from q0 at rest to f(q(t_f)) = x_f (2.32)/(2.34) or
+q(t_f) = q_f (2.35), reads off the Cartesian curve of the optimum (:func:`cartesian_path_of`) and
+hands it to ACC/WPV/PGV. It used OptimTraj (MATLAB); here, in CasADi: state χ = (q, q̇), control τ,
+N intervals h = t_f / N with t_f a variable; τ = M(q) q̈ + n(q, q̇) imposed implicitly with q̈ a
+variable (no symbolic inverse); ``"trapezoidal"`` (τ piecewise linear) or ``"hermite-simpson"``
+(separated form, τ piecewise quadratic). M and n are closed-form for planar arms
+(:func:`planar_arm_dynamics`) and a symbolic RNEA over Pinocchio's tree otherwise
+(:func:`rnea_dynamics`: ``pinocchio.casadi`` is not in the pin wheel). IPOPT finds a *local*
+optimum ("global": not restricted to a path), from a straight joint line to the IK solution of x_f
+nearest q0.
 """
 from labkit.ch2.collocation.nlp import (CollocationResult, ik_closest, min_time_ptp,  # noqa: F401
                                         straight_line_guess)

@@ -202,15 +202,11 @@ def min_time_ptp(robot, q0, xf=None, qf=None, N: int = 60, qd0=0.0, qdf=0.0, tau
                        |τ| ≤ tau_scale·τ_max,  q(0) = q0,  q̇(0) = qd0,  q̇(t_f) = qdf,
                        and (2.32) f(q(t_f)) = x_f ((2.34) for the planar arm)  or  (2.35) q(t_f) = q_f.
 
-    ``init``: None (straight joint line to the IK solution of x_f nearest q0, or to q_f, timed by
-    :func:`straight_line_guess`), a :class:`CollocationResult` (warm start, any N/scheme) or a
-    joint configuration to aim the straight-line guess at instead of the IK solution.
-    ``solver_options``: IPOPT options (e.g. ``{"tol": 1e-10}``).
-    ``smoothing`` (default 0, i.e. (2.31) as written): weight of a penalty Σ‖Δq̈‖²/N on the scaled
-    accelerations added to t_f/t_guess, an option against the trapezoidal q̈ ringing on the fast
-    spatial arms (it trades a little t_f for a motion that holds the bounds between knots).
-
-    Raises InputError on malformed input and InfeasibleError with IPOPT's status on failure.
+    ``init``: None (:func:`straight_line_guess` to the IK solution nearest q0, or to q_f), a
+    :class:`CollocationResult` (warm start) or a configuration to aim that guess at. ``solver_options``:
+    IPOPT's. ``smoothing`` (default 0: (2.31) as written): weight of Σ‖Δq̈‖²/N on the scaled
+    accelerations, against trapezoidal q̈ ringing on the fast spatial arms. Raises InputError on bad
+    input, InfeasibleError with IPOPT's status on failure.
 
     Example:
         >>> import math

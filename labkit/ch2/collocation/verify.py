@@ -13,18 +13,12 @@ from labkit.errors import InputError
 
 
 def check_solution(robot, res: CollocationResult, per_interval: int = 8, integrate: bool = True) -> dict:
-    """How well a solution of (2.31) holds, measured independently of the NLP:
-
-    * ``knot_tau_excess`` / ``knot_qd_excess``: the worst |τ_i|/τ_bound,i − 1 and |q̇_i|/q̇_bound,i − 1
-      at the knots (≤ solver tolerance), and the same on the scheme's interpolants between the
-      knots (``tau_excess``, ``qd_excess``), sampled ``per_interval`` times per interval;
-    * ``q0_error``, ``qd0_error``, ``qdf_error``, ``terminal_error`` (‖f(q(t_f)) − x_f‖ or ‖q(t_f) − q_f‖);
-    * ``residual``: max |M q̈ + n − τ| at the knots with Pinocchio's M and n;
-    * with ``integrate``: the open-loop forward dynamics q̈ = aba(q, q̇, τ(t)) (Pinocchio) driven by the
-      interpolated τ, integrated over each interval from the knot state (``defect_q``, ``defect_qd``:
-      worst mismatch with the next knot) and over the whole horizon from (q0, q̇0) (``end_q_error``,
-      ``end_qd_error``: drift at t_f, which grows with the collocation error).
-    """
+    """How well a solution of (2.31) holds, measured apart from the NLP: ``knot_tau_excess`` /
+    ``knot_qd_excess`` (worst |τ_i|/τ_bound,i − 1, |q̇_i|/q̇_bound,i − 1 at the knots) and ``tau_excess``
+    / ``qd_excess`` (on the interpolants, ``per_interval`` samples an interval); ``q0_error``,
+    ``qd0_error``, ``qdf_error``, ``terminal_error``; ``residual`` (max |M q̈ + n − τ| at the knots,
+    Pinocchio's M, n); with ``integrate``, q̈ = aba(q, q̇, τ(t)) driven open loop by the interpolated τ,
+    per interval (``defect_q``, ``defect_qd``) and over the horizon (``end_q_error``, ``end_qd_error``)."""
     from scipy.integrate import solve_ivp
 
     tb = np.where(np.isfinite(res.tau_bound), res.tau_bound, np.inf)
@@ -77,14 +71,9 @@ def check_solution(robot, res: CollocationResult, per_interval: int = 8, integra
 
 
 def cartesian_path_of(robot, res: CollocationResult, samples: Optional[int] = None):
-    """The task-space curve of the optimal motion (Fig. 2.3): the points f(q*(t_k)) joined by a
-    cubic spline parametrized by normalized chord length (:class:`labkit.paths.Spline`), the
-    reference the two-step methods then follow from the same q0.
-
-    ``samples=None`` uses the knots, as the thesis does ("a corresponding sequence of end-effector
-    positions ... interpolated in the Cartesian space using cubic splines"); an integer resamples
-    the motion at that many instants with the scheme's interpolant first.
-    """
+    """The task-space curve of the optimum (Fig. 2.3): f(q*(t_k)) joined by a chord-length
+    :class:`labkit.paths.Spline`, the path the two-step methods then follow from q0. ``samples=None``
+    uses the knots, as the thesis does; an integer resamples the scheme's interpolant first."""
     from labkit.paths import Spline
 
     if samples is None:
@@ -104,14 +93,9 @@ def cartesian_path_of(robot, res: CollocationResult, samples: Optional[int] = No
 
 
 def joint_path_of(res: CollocationResult, param: str = "chord", samples: Optional[int] = None):
-    """The joint path of the optimal motion as a :class:`labkit.ch2.joint_path.JointPath` (a not-a-knot
-    cubic spline through the q samples), the input of TOPP in the thesis' check ("the joint path
-    corresponding to the global time-optimal solution ... fed into the TOPP algorithm").
-
-    ``param="chord"``: s = normalized joint-space chord length; ``"time"``: s = t / t_f (then
-    q'(s) vanishes at the rest-to-rest ends). ``samples=None`` uses the knots; an integer resamples
-    the motion with the scheme's interpolant first.
-    """
+    """The optimum's joint path (a not-a-knot spline through the q samples, a
+    :class:`labkit.ch2.joint_path.JointPath`), which the thesis feeds to TOPP. ``param="chord"``: s =
+    normalized joint chord length; ``"time"``: s = t / t_f. ``samples`` as in :func:`cartesian_path_of`."""
     from labkit.ch2.joint_path import JointPath
 
     if param not in ("chord", "time"):
