@@ -1,12 +1,8 @@
-"""The reconstructed setups of the UR10 and LWR experiments (thesis Sec. 2.4, Tables 2.4-2.7):
-named variants (``*-fit``) of labkit's own tasks, which stay as labkit's choice.
-
-The thesis prints each path's length or shape but not its direction, plane or centre.
-:mod:`labkit.study.reconstruct` searched those unknowns to match declared calibration targets
-(``FITS[...].targets``; its docstring says how); each task here is the best point of that search,
-with the targets in ``thesis["fitted"]`` and the search's command, residual and flatness in the
-task's note and in docs/results.md. On a ``*-rotor`` robot (labkit.model.robot) the fit also set
-a reflected rotor inertia on every joint. Every other printed number of the experiment is held out.
+"""The reconstructed setups of the UR10 and LWR experiments (Sec. 2.4, Tables 2.4-2.7): ``*-fit``
+variants of labkit's own tasks. :mod:`labkit.study.reconstruct` searched the unknown direction,
+plane or centre to match declared targets (``FITS[...].targets``); each task is the best point,
+with the targets in ``thesis["fitted"]`` and the search's command, residual and flatness in its note
+and docs/results.md (a ``*-rotor`` robot also got a reflected rotor inertia). The rest is held out.
 
 Example:
     >>> from labkit.ch2.tasks import get

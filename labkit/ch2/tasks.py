@@ -1,14 +1,8 @@
-"""Named Cartesian tasks of thesis Ch. 2 (``labkit plan --task NAME``; ``--task list`` prints them),
-registered into the one task registry of both chapters (:mod:`labkit.tasks`).
-
-A Ch. 2 task is a :class:`labkit.tasks.Task` (robot, path as data, q0, source, labkit's choices)
-plus whether the experiment imposes joint-velocity limits, the best parameters the thesis
-reports for each method on it (from :mod:`labkit.thesis`) and, where the defaults of (2.29) do
-not settle, the parameters ``--auto-q0`` uses.
-
-The thesis prints lengths and shapes but not the directions or centres of its UR10 and LWR
-paths; labkit's choices are in each task's ``note`` (they keep the arm inside its workspace and
-away from singularities from the thesis' q0).
+"""Named Cartesian tasks of thesis Ch. 2 (``labkit plan --task NAME``; ``--task list``) in the one
+task registry (:mod:`labkit.tasks`): a :class:`labkit.tasks.Task` plus the velocity-limit setting,
+the thesis' best parameters per method (:mod:`labkit.thesis`) and, where (2.29)'s defaults do not
+settle, ``--auto-q0``'s. The directions and centres of the UR10 and LWR paths, which the thesis
+does not print, are labkit's choices (each task's ``note``).
 
 Example:
     >>> from labkit.ch2.tasks import get

@@ -1,13 +1,8 @@
-"""The Cartesian tracking tasks of thesis Sec. 3.5, registered in :mod:`labkit.tasks` with the
-thesis' parameters (:mod:`labkit.thesis`) as defaults.
-
-A :class:`TrackTask` is a path given as data (the ``[path]`` table of a task file), a rest-to-rest
-timing law (3.28)-(3.33) as data (``[timing]``), a start configuration q0, the controller
-settings (``[controller]``: T_s and the task PD gains of (3.12)) and the methods' parameters
-(``[method]``: shared values, and a sub-table per method where the thesis uses different ones,
-e.g. D of MTND and D_k of MBPD on the UR10). What the thesis leaves out (q0, the path's placement
-and direction) is labkit's choice and is documented in each task's ``note``; how those choices
-were made is in :mod:`labkit.ch3.research`. The variants ``half-circle-fit``, ``line-fit`` and
+"""The Cartesian tracking tasks of thesis Sec. 3.5 in :mod:`labkit.tasks`, the thesis' parameters as
+defaults. A :class:`TrackTask` is a path (``[path]``), a rest-to-rest timing law (3.28)-(3.33)
+(``[timing]``), q0, the controller (``[controller]``: T_s and the PD gains of (3.12)) and the methods'
+parameters (``[method]``: shared values and a sub-table per method). What the thesis leaves out is
+labkit's choice, in each ``note`` (how: :mod:`labkit.ch3.research`); ``half-circle-fit``, ``line-fit``,
 ``circle-fit`` are the setups reconstructed for Tables 3.1-3.3 (:mod:`labkit.ch3.reconstruct`).
 
 Example:

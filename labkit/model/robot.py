@@ -1,10 +1,7 @@
-"""The three robots of the thesis (four registry entries) as Pinocchio models.
-
-A :class:`Robot` is built from a URDF in ``urdf/`` with its frozen joint locked
-(``pinocchio.buildReducedModel``) and exposes, for the active joints only, the quantities the
-thesis uses: task point ``fk``, Jacobian ``J``, ``h = J̇ q̇`` (1.29), the s-domain ``J'`` (2.18),
-``M``, a Coriolis factorization ``S`` with Ṁ = S + Sᵀ (1.34)-(1.35), ``g`` and ``n = S q̇ + g``
-(1.36), plus derivatives ∂M/∂q and ∂J/∂q used by the gradients of (2.14) and (2.23).
+"""The three robots of the thesis (four registry entries) as Pinocchio models: a :class:`Robot` from
+a URDF in ``urdf/``, frozen joints locked, with for the active joints ``fk``, ``J``, ``h = J̇ q̇``
+(1.29), the s-domain ``J'`` (2.18), ``M``, ``S`` with Ṁ = S + Sᵀ (1.34)-(1.35), ``g``, ``n = S q̇ + g``
+(1.36), and ∂M/∂q, ∂J/∂q for the gradients of (2.14) and (2.23).
 
 Example:
     >>> from labkit.model.robot import load

@@ -1,40 +1,23 @@
-"""Your own robot: a TOML robot file naming a URDF, the task frame, frozen joints and limits,
-usable wherever a robot name is (``--robot-file`` on ``robots``, ``plan``, ``track``, ``execute``,
-``show``, ``sweep``; or ``[robot] file`` in a task file).
-
-The format (every key but ``urdf`` optional)::
+"""Your own robot: a TOML robot file (docs/robots.md) naming a URDF, the task frame, frozen joints and
+limits, usable wherever a robot name is (``--robot-file``, or ``[robot] file`` in a task file).
+Every key but ``urdf`` is optional::
 
     name = "planar4r"              # default: the file's stem
     urdf = "planar4r.urdf"         # relative to this file
-    task_dim = 2                   # 2: the task point's x, y (an arm moving in the x-y plane); 3: x, y, z
+    task_dim = 2                   # 2: the task point's x, y; 3: x, y, z
     home = [0.6, 0.5, 0.4, 0.3]    # rad, one per active joint (default: zeros)
     description = "a 4R planar arm"
+    [task_frame]                   # link (default "flange"), offset [m] in its frame (default 0)
+    [frozen]                       # joint = value [rad], locked: not part of q
+    [limits]                       # tau_max, qd_max, q_min, q_max: "urdf" (default) or one value per
+                                   # active joint; q_min/q_max also "none"
+    [render]                       # pictures only: base_radius, floor_z [m]
 
-    [task_frame]
-    link = "flange"                # the link whose point is the task point (default "flange")
-    offset = [0.0, 0.0, 0.0]       # m, the point in that link's frame (default: its origin)
-
-    [frozen]                       # joints locked at a value [rad]: not part of q
-    joint5 = 0.0
-
-    [limits]                       # "urdf" (default: the URDF's <limit>) or one value per active joint
-    tau_max = "urdf"               # N·m
-    qd_max = [3.0, 3.0, 3.0, 3.0]  # rad/s
-    q_min = "urdf"                 # rad ("none" for no position limits)
-    q_max = "urdf"
-
-    [render]                       # pictures only
-    base_radius = 0.04             # m
-    floor_z = -0.1                 # m, the floor under the base frame
-
-Checked at load time, each failure one :class:`~labkit.errors.InputError` line: the file is read
-and every key checked by the typed schema of :mod:`labkit.schema` (a wrong type, a bool where a
-number belongs, an unknown key: one line naming the file, the table and the key); the URDF exists
-and parses; every link's inertia is physically valid (mass ≥ 0, principal moments ≥ 0
-and the triangle inequality: PyBullet silently zeroes tensors that break them) and every moving
-link has an ``<inertial>`` (PyBullet gives a link without one 1 kg, Pinocchio 0); the task link and
-the frozen joints exist; limits are positive; and Pinocchio and PyBullet, both loading the URDF,
-agree on the mass matrix and gravity torque at seeded random configurations.
+Checked at load time, each failure one :class:`~labkit.errors.InputError` line: every key by the
+typed schema of :mod:`labkit.schema`; the URDF exists and parses; inertias are physically valid
+(PyBullet silently zeroes those that break the triangle inequality) and every moving link has an
+``<inertial>`` (PyBullet gives it 1 kg, Pinocchio 0); task link and frozen joints exist; limits are
+positive; Pinocchio and PyBullet agree on M and g at seeded random configurations.
 
 Example:
     >>> from labkit.model.robotfile import load_robot_file, EXAMPLES

@@ -73,13 +73,10 @@ def _fmt(v):
 
 
 def clip_inertia(I6, floor=1e-6):
-    """Make an inertia tensor physically valid for PyBullet, which zeroes any tensor whose
-    principal moments are not positive or break the triangle inequality (p3 <= p1 + p2).
-
-    Principal moments below ``floor`` are raised to it; if the largest exceeds the sum of the
-    other two, the two smaller are raised by half the deficit each (plus ``floor``). Axes are
-    kept. Returns (tensor, changed).
-    """
+    """Make an inertia tensor valid for PyBullet (which zeroes one whose principal moments are not
+    positive or break p3 <= p1 + p2): moments below ``floor`` are raised to it, and a largest beyond
+    the sum of the other two raises each of those by half the deficit (plus ``floor``); axes kept.
+    Returns (tensor, changed)."""
     ixx, iyy, izz, ixy, ixz, iyz = I6
     T = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]], float)
     w, V = np.linalg.eigh(T)  # ascending

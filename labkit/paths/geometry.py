@@ -1,15 +1,8 @@
-"""Parametrized Cartesian paths x(s), s ∈ [0, 1] (Ch. 2 and 3).
-
-A path lives in R^m (m = 2 for the planar arms, m = 3 for the spatial ones) and gives the
-position ``x(s)`` and its derivatives ``xp(s) = x'(s)``, ``xpp(s) = x''(s)`` with respect to
-the path parameter (' = d/ds, as in (2.2)). Every method is vectorized: a scalar ``s`` gives an
-(m,) array, an array of N values gives (N, m).
-
-Paths: :class:`Line` (the thesis' path (2.33) is ``Line((0, 1.2), (0.75, 0.2))``),
-:class:`Arc` / :class:`Circle`, :class:`Ellipse`, :class:`Spline` (cubic spline through points,
-parametrized by normalized chord length). :func:`from_spec` / ``to_spec`` describe a path as
-plain data: the ``[path]`` table of a task file, its keys by type in docs/task-file.md and
-:data:`_SPEC_KEYS`.
+"""Parametrized Cartesian paths x(s), s ∈ [0, 1], in R^m (m = 2 planar, 3 spatial), with
+``xp(s) = x'(s)`` and ``xpp(s) = x''(s)`` (' = d/ds, as in (2.2)); vectorized: scalar s gives (m,),
+N values give (N, m). :class:`Line` (the thesis' (2.33) is ``Line((0, 1.2), (0.75, 0.2))``),
+:class:`Arc` / :class:`Circle`, :class:`Ellipse`, :class:`Spline` (chord-length cubic spline);
+:func:`from_spec` / ``to_spec``: the ``[path]`` table of a task file (docs/task-file.md, :data:`_SPEC_KEYS`).
 
 Example:
     >>> p = Line((0, 1.2), (0.75, 0.2))
@@ -229,10 +222,8 @@ class CartesianPath(ABC):
 
 
 class Line(CartesianPath):
-    """Straight segment x(s) = p0 + s (p1 − p0).
-
-    The thesis' path (2.33), x(s) = (a s, b − s) with a = 0.75, b = 1.2, is
-    ``Line((0, 1.2), (0.75, 0.2))``.
+    """Straight segment x(s) = p0 + s (p1 − p0); the thesis' (2.33), x(s) = (a s, b − s) with a = 0.75,
+    b = 1.2, is ``Line((0, 1.2), (0.75, 0.2))``.
 
     Example:
         >>> p = Line((0, 1.2), (0.75, 0.2))
@@ -281,11 +272,9 @@ def thesis_line() -> Line:
 
 
 class Arc(CartesianPath):
-    """Circular arc: in the plane through ``center`` with unit ``normal``, from the point
-    ``start``, sweeping ``angle`` rad right-handed about the normal (negative = clockwise).
-
-    x(s) = c + R (cos θ u + sin θ v), θ = angle·s, u = (start − c)/R, v = n × u.
-    In 2-D the plane is x-y and the normal (+z) is implicit.
+    """Circular arc from ``start`` about ``center``, sweeping ``angle`` rad right-handed about the unit
+    ``normal`` (negative: clockwise): x(s) = c + R (cos θ u + sin θ v), θ = angle·s, u = (start − c)/R,
+    v = n × u. In 2-D the plane is x-y and the normal (+z) is implicit.
 
     Example:
         >>> a = Arc((0, 0), None, (1, 0), math.pi / 2)
@@ -421,12 +410,9 @@ _SPLINE_BC = ("not-a-knot", "natural", "clamped", "periodic")
 
 
 class Spline(CartesianPath):
-    """Cubic spline through ``points`` (K ≥ 2, each of length m), parametrized by normalized
-    chord length: s_k = Σ_{j<k} ‖p_{j+1} − p_j‖ / Σ ‖p_{j+1} − p_j‖.
-
-    ``bc`` is the end condition of ``scipy.interpolate.CubicSpline``: "not-a-knot" (default),
-    "natural", "clamped" (x' = 0 at both ends: note the path then stops in s) or "periodic"
-    (first point = last point).
+    """Cubic spline through ``points`` (K ≥ 2) at normalized chord length s_k = Σ_{j<k} ‖p_{j+1} − p_j‖
+    / Σ ‖p_{j+1} − p_j‖. ``bc``: CubicSpline's end condition, "not-a-knot" (default), "natural",
+    "clamped" (x' = 0 at both ends: the path stops in s) or "periodic" (first point = last point).
 
     Example:
         >>> sp = Spline([[0, 0], [1, 0], [2, 0]])

@@ -235,12 +235,8 @@ def _check_task(data: dict, where: str) -> TaskFile:
 
 
 def load_task_file(path) -> TaskFile:
-    """Read and check a TOML task file (format in the module docstring and docs/task-file.md).
-
-    The keys of the fixed tables are checked here (type, range, unknown keys); a method's
-    parameters by the command that runs the method. Malformed files raise InputError naming
-    the file, the table and the key.
-    """
+    """Read and check a TOML task file (docs/task-file.md): the fixed tables' keys here (type, range,
+    unknown keys), a method's parameters by the command that runs it. InputError names file, table, key."""
     p = Path(path)
     data = schema.read_toml(p, "task file", "--task-file")  # missing, folder, FIFO, device, loop, BOM, size
     return _check_task(data, str(path))

@@ -1,8 +1,6 @@
-"""Rest-to-rest timing laws of Ch. 3 along a path's arc length.
-
-Timing laws (3.30)-(3.33): :func:`trapezoid` and :func:`bang_bang` give a :class:`TimingLaw`
-σ(t) along the arc length l, and :func:`desired` turns a path and a law into x_d, ẋ_d, ẍ_d by
-(3.29) with s = σ/l (3.30).
+"""Rest-to-rest timing laws (3.30)-(3.33) of Ch. 3 along a path's arc length: :func:`trapezoid`,
+:func:`bang_bang` give a :class:`TimingLaw` σ(t); :func:`desired` gives x_d, ẋ_d, ẍ_d by (3.29) with
+s = σ/l (3.30).
 
 Example:
     >>> law = trapezoid(1.885, v_max=0.2, a_max=0.2)
@@ -44,14 +42,10 @@ def _num(v, name: str, where: str, positive: bool = False) -> float:
 # timing laws (3.30)-(3.33)
 # ---------------------------------------------------------------------------------------------
 class TimingLaw:
-    """Rest-to-rest trapezoidal speed along the arc length, (3.31)-(3.33).
-
-    σ(t) accelerates at a_max for t_s, coasts at the peak speed v_p, and decelerates at a_max.
-    With l ≤ v_max²/a_max the coast vanishes (bang-bang): v_p = √(l a_max), t_s = √(l/a_max),
-    t_f = 2 t_s. Outside [0, t_f] the law holds its end values (σ = 0 before, l after, at rest).
-
-    Attributes: ``length`` (l), ``v_max``, ``a_max``, ``v_peak``, ``ts``, ``tf``.
-    """
+    """Rest-to-rest trapezoidal speed along the arc length, (3.31)-(3.33): accelerate at a_max for t_s,
+    coast at v_p, decelerate; with l ≤ v_max²/a_max no coast (bang-bang: v_p = √(l a_max), t_s =
+    √(l/a_max), t_f = 2 t_s). Outside [0, t_f] the end values hold at rest. Attributes: ``length`` (l),
+    ``v_max``, ``a_max``, ``v_peak``, ``ts``, ``tf``."""
 
     def __init__(self, length, v_max, a_max):
         self.length = _num(length, "length", "timing law", positive=True)
@@ -158,16 +152,11 @@ def bang_bang(length, a_max) -> TimingLaw:
 
 
 def desired(path: CartesianPath, law: TimingLaw, t, arc_length: bool = False):
-    """Desired task trajectory (x_d, ẋ_d, ẍ_d) at time(s) t along ``path`` timed by ``law``:
-    x = x(s), s = s(t) (3.28).
-
-    As written in the thesis, s = σ/l, ṡ = σ̇/l, s̈ = σ̈/l (3.30) and (3.29):
-    ẋ = x' ṡ, ẍ = x' s̈ + x'' ṡ². This moves at the law's speed only on paths with constant
-    ‖x'‖ (lines, arcs, circles — all the thesis uses). ``arc_length=True`` is the other
-    reading: s = s(σ) by inverting the arc length, so ‖ẋ‖ = σ̇ exactly on any path
-    (ṡ = σ̇/‖x'‖, s̈ = σ̈/‖x'‖ − (x'·x'') σ̇²/‖x'‖⁴).
-
-    ``law.length`` must equal ``path.length`` (otherwise s would not end at 1).
+    """(x_d, ẋ_d, ẍ_d) at time(s) t along ``path`` timed by ``law`` (3.28): as written, s = σ/l, ṡ = σ̇/l,
+    s̈ = σ̈/l (3.30) and ẋ = x' ṡ, ẍ = x' s̈ + x'' ṡ² (3.29), the law's speed only where ‖x'‖ is constant
+    (every path of the thesis). ``arc_length=True``, the other reading, inverts the arc length so that
+    ‖ẋ‖ = σ̇ on any path (ṡ = σ̇/‖x'‖, s̈ = σ̈/‖x'‖ − (x'·x'') σ̇²/‖x'‖⁴). ``law.length`` must equal
+    ``path.length``.
 
     Example:
         >>> from labkit.paths.geometry import Line
@@ -207,16 +196,11 @@ def _positive(spec: dict, key: str) -> float:
 
 
 def law_from_spec(spec: dict, length: float) -> TimingLaw:
-    """The rest-to-rest law (3.31)-(3.33) a timing spec describes, along a path of arc length
-    ``length`` [m]. ``spec["law"]`` is ``"trapezoid"`` or ``"bang-bang"``:
-
-    * trapezoid: two of ``v_max`` [m/s], ``a_max`` [m/s²], ``t_f`` [s]. From v_max and t_f,
-      a_max = v_max² / (v_max t_f − l) by (3.32), which needs l < v_max t_f ≤ 2l (beyond 2l
-      the speed v_max would never be reached); from a_max and t_f, v_max is the smaller root of
-      v² − a_max t_f v + a_max l = 0, which needs t_f ≥ 2√(l/a_max);
-    * bang-bang (no coast phase): one of ``a_max``, ``t_f`` (a_max = 4l/t_f²).
-
-    Wrong or missing keys raise InputError naming the key (``name="t_f"`` ...).
+    """The law (3.31)-(3.33) a timing spec describes along arc length ``length`` [m]. ``"trapezoid"``:
+    two of ``v_max``, ``a_max``, ``t_f`` (from v_max, t_f: a_max = v_max² / (v_max t_f − l) by (3.32),
+    needs l < v_max t_f ≤ 2l; from a_max, t_f: v_max the smaller root of v² − a_max t_f v + a_max l = 0,
+    needs t_f ≥ 2√(l/a_max)); ``"bang-bang"``: one of ``a_max``, ``t_f`` (a_max = 4l/t_f²). Wrong or
+    missing keys raise InputError naming the key.
 
     Example:
         >>> law = law_from_spec({"law": "trapezoid", "v_max": 0.2, "t_f": 3.5}, 0.5)

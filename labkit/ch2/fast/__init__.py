@@ -1,11 +1,7 @@
-"""The compiled joint path: the solutions' own PGV (2.12), WPV (2.15) and ACC (2.28), integrated
-by RK4 in compiled code, for sweeps and tuning runs that plan hundreds of paths.
-
-Nothing here writes a method's math: :func:`compiled` hands ``solutions/ex01``-``ex04`` as
-written, the chain model (:mod:`labkit.ch2.fast.chain`) and the RK4 loops
-(:mod:`labkit.ch2.fast.rk4`) to :func:`labkit.jit.as_written`. Where each function comes from,
-when the compiled path runs, how it checks itself while it runs and how the tests prove it:
-docs/development.md, "The compiled joint path".
+"""The compiled joint path: the solutions' own PGV (2.12), WPV (2.15) and ACC (2.28) integrated by
+RK4 in compiled code. :func:`compiled` hands ``solutions/ex01``-``ex04`` as written, the chain model
+and the RK4 loops to :func:`labkit.jit.as_written`; docs/development.md ("The compiled joint path")
+says where each function comes from, when it runs and how it is checked.
 
 Example:
     >>> import numpy as np
@@ -177,13 +173,9 @@ class Run:
 
 
 class Scheme:
-    """A compiled joint-path scheme: ``method`` with its parameters bound, on one robot and path.
-
-    ``order`` is 1 (q' = f(s, q): PGV, WPV) or 2 (q'' = f(s, q, q'): ACC). :meth:`rhs` evaluates
-    the right-hand side at one point (path sampled in Python), :meth:`method_rhs` with the path
-    values given, :meth:`run` integrates the whole path (what ``labkit.ch2.joint_path`` calls
-    with ``compiled=``).
-    """
+    """``method`` compiled with its parameters bound, on one robot and path; ``order`` 1 (q' = f(s, q))
+    or 2 (q'' = f(s, q, q')). :meth:`rhs` at one point, :meth:`method_rhs` with the path values given,
+    :meth:`run` the whole path (``labkit.ch2.joint_path``'s ``compiled=``)."""
 
     def __init__(self, robot, chain, path, method, params, par):
         self.robot, self.chain, self.path = robot, chain, path
@@ -274,13 +266,10 @@ class Scheme:
 
 
 def scheme(robot, path, method: str, params: Any = None) -> Optional[Scheme]:
-    """The compiled scheme of ``method`` ("pgv", "wpv", "acc") on ``robot`` along ``path`` with
-    ``params`` (a mapping, or an object such as a method record's parameters, holding the method's
-    :data:`PARAMS`: delta; gamma, gamma_mode; delta2, delta1_max, null_damping (D = d·I), kp, kd
-    (Kp = kp·I, Kd = kd·I)), or None when there is none (:func:`why_not` says why).
-
-    The values are not range-checked here: the readable right-hand side, which the integrator
-    calls once at s = 0, checks them and refuses bad ones in the solution's words."""
+    """The compiled scheme of ``method`` on ``robot`` along ``path``, ``params`` (a mapping or object)
+    holding its :data:`PARAMS` (null_damping: D = d·I; kp, kd: K = k·I), or None (:func:`why_not`).
+    Values are not range-checked here: the readable right-hand side, called once at s = 0, refuses bad
+    ones in the solution's words."""
     from labkit.ch2.fast.rk4 import Params
 
     method = str(method).lower()

@@ -39,15 +39,11 @@ def abc(robot, path, s):
 
 
 def mvc_torque(a, b, c, tau_lim, return_pair=False):
-    """Torque MVC_t(s) of (2.5)-(2.6) in closed form, from the coefficients a, b, c (N, n).
-
-    With x = ṡ², joint i bounds s̈ between α_i(x) and β_i(x), both linear in x (2.6). MVC_t is
-    the smallest ṡ where max_i α_i = min_j β_j: the smallest crossing x_ij of the lines
-    α_i(x) = β_j(x) over all pairs (i, j), and 0 where α(s, 0) > β(s, 0). A joint with
-    a_i ≈ 0 (zero-inertia point) bounds x directly through b_i x + c_i. inf where nothing binds
-    (or only beyond ṡ = 1e6, where the crossing is rounding noise).
-
-    With ``return_pair`` also the limiting joints (i, j) per point (−1 where unbounded).
+    """Torque MVC_t(s) of (2.5)-(2.6) in closed form from the coefficients a, b, c (N, n): with x = ṡ²
+    joint i bounds s̈ between the lines α_i(x), β_i(x) (2.6), so MVC_t is the smallest crossing of
+    α_i(x) = β_j(x) over all pairs, 0 where α(s, 0) > β(s, 0); a joint with a_i ≈ 0 (zero-inertia
+    point) bounds x by b_i x + c_i; inf where nothing binds (or only beyond ṡ = 1e6: rounding noise).
+    ``return_pair``: also the limiting joints (i, j) per point (−1 where unbounded).
 
     Example:
         >>> a = np.array([[1.0, 1.0]]); b = np.array([[1.0, -1.0]]); c = np.zeros((1, 2))

@@ -17,14 +17,10 @@ ARC_KINDS = ("accel", "decel", "velocity", "switch")
 
 @dataclass
 class ProfileArcs:
-    """What bounds the optimal profile on each TOPP grid segment (``kind[k]`` for [s_k, s_k+1]).
-
-    ``accel``: some joint's torque is at its bound on the side that limits s̈ from above (β of
-    (2.6)); ``decel``: on the side that limits it from below (α); ``velocity``: a joint velocity is
-    at its bound (the profile slides on MVC_v (2.8)); ``switch``: no bound is active at either end
-    of the segment. ``start_sat``/``end_sat`` are max_i |τ_i|/τ_i^max at s_k and at s_k+1 with the
-    segment's own constant s̈ (TOPP-RA's interpolation scheme imposes the bounds at both ends).
-    """
+    """What bounds the optimal profile on each TOPP segment [s_k, s_k+1] (``kind[k]``): ``accel`` (a
+    torque at the bound limiting s̈ from above, β of (2.6)), ``decel`` (from below, α), ``velocity``
+    (on MVC_v (2.8)), ``switch`` (no bound active at either end). ``start_sat``/``end_sat``: max_i
+    |τ_i|/τ_i^max at s_k and s_k+1 with the segment's constant s̈ (TOPP-RA imposes both ends)."""
 
     grid: np.ndarray
     kind: np.ndarray
@@ -47,14 +43,10 @@ class ProfileArcs:
 
 
 def profile_arcs(robot, topp, tol: float = 1e-4) -> ProfileArcs:
-    """Classify each segment of the discrete optimal profile by the bound that fixes its s̈.
-
-    Time-optimal control along a path (Sec. 2.2) is bang-bang: s̈ = β(s, ṡ) (maximum acceleration)
-    or α(s, ṡ) (maximum deceleration), or the profile slides along the velocity MVC. With the
-    profile piecewise constant in s̈ (TOPP-RA), the switch from a β-arc to the following α-arc falls
-    inside one segment, whose s̈ lands the profile on the controllable set and is intermediate:
-    no bound is active there (``switch``). ``tol`` is the relative distance to a bound that counts
-    as active (toppra's controllable sets are accurate to about 1e-6).
+    """Classify each segment of the optimal profile by the bound that fixes its s̈. Time-optimal control
+    along a path (Sec. 2.2) is bang-bang (s̈ = β or α) or slides on the velocity MVC; with s̈ piecewise
+    constant (TOPP-RA) a β → α switch falls inside one segment whose s̈ is intermediate (``switch``).
+    ``tol``: the relative distance to a bound that counts as active (toppra's sets are good to ~1e-6).
 
     Example:
         >>> from labkit.model.robot import load
@@ -90,19 +82,13 @@ def profile_arcs(robot, topp, tol: float = 1e-4) -> ProfileArcs:
 
 
 def bang_bang_report(robot, topp, margin: float = 0.02, level: float = 0.98, tol: float = 1e-4) -> dict:
-    """The bang-bang property of Sec. 2.2 / Fig. 2.5 checked on a TOPP result.
-
-    Returns ``gap_all`` (largest 1 − saturation of the resampled trajectory over s ∈ [margin,
-    1 − margin]), ``gap`` (the same with the switch segments of :func:`profile_arcs` left out),
-    ``switches`` (s and the arcs on either side of each run of switch segments), ``unbounded``
-    (interior segments with no active bound that are not an isolated β → α switch: should be
-    empty) and, at the worst remaining sample, its s, saturation, segment kind and why it falls
-    short of ``level``: ``"zero-inertia"`` when some a_i(s) changes sign within two segments (the
-    α/β of that joint jump there), else ``"grid lag"``: s̈ is constant on each segment while the
-    active bound moves, so the torque sits at the bound at one end of the segment and drifts from
-    it by ``lag`` (largest |Δτ_i|/τ_i^max of the active joint across the segment); both shrink
-    in proportion to the segment length.
-    """
+    """The bang-bang property of Sec. 2.2 / Fig. 2.5 checked on a TOPP result: ``gap_all`` (largest
+    1 − saturation over s ∈ [margin, 1 − margin]), ``gap`` (without :func:`profile_arcs`' switch
+    segments), ``switches`` (s and the arcs beside each switch run), ``unbounded`` (interior segments
+    without an active bound that are no β → α switch: should be empty) and, at the worst remaining
+    sample, its s, saturation, kind and why it is short of ``level``: ``"zero-inertia"`` (some a_i(s)
+    changes sign within two segments) or ``"grid lag"`` (s̈ constant while the active bound moves, by
+    ``lag`` = largest |Δτ_i|/τ_i^max across the segment); both shrink with the segment length."""
     # a ToppResult keeps its labels (ToppResult.arcs); another robot model gets its own
     same = isinstance(topp, ToppResult) and robot is topp.robot
     arcs = topp.arcs(tol) if same else profile_arcs(robot, topp, tol=tol)

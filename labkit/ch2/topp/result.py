@@ -18,17 +18,12 @@ if TYPE_CHECKING:
 
 @dataclass
 class ToppResult:
-    """What :func:`solve` found. Phase-plane arrays are on ``grid`` (N+1,); sampled arrays on
-    ``t`` (10 samples per grid segment, uniform in time within each segment, plus t_f).
-
-    Ratios are to the user's bounds (``tau_lim`` = tau_scale·τ_max, ``qd_lim`` = qd_scale·q̇_max).
-    TOPP imposed ``tau_lim_topp``, ``qd_lim_topp``: the same, or tighter for the joints listed in
-    ``refinements`` (see :func:`solve`); the MVCs and the profile are those of the imposed bounds.
-    ``mvc_t``: torque MVC from toppra's feasible sets with only the torque constraint
-    (Collocation, i.e. pointwise as in (2.5)); where toppra's cap ṡ = 100 was hit
-    (``mvc_t_capped``) the closed form of (2.6) (:func:`mvc_torque`) replaces it, inf where no
-    torque bound binds. ``K``: controllable sets as squared velocities (N+1, 2).
-    """
+    """What :func:`solve` found: phase-plane arrays on ``grid`` (N+1,), sampled arrays on ``t`` (10 a
+    segment, uniform in time, plus t_f). Ratios are to the user's bounds (``tau_lim``, ``qd_lim``); TOPP
+    imposed ``tau_lim_topp``, ``qd_lim_topp`` (tighter for the joints in ``refinements``), and the MVCs
+    and profile are theirs. ``mvc_t``: the torque-only MVC from toppra's sets (pointwise as (2.5)),
+    where toppra's cap ṡ = 100 was hit (``mvc_t_capped``) the closed form of (2.6), inf where no torque
+    binds. ``K``: controllable sets as squared velocities (N+1, 2)."""
 
     tf: float
     traj: object
@@ -136,13 +131,9 @@ class ToppResult:
         return np.flatnonzero(self.arcs().kind == "switch")
 
     def bang_bang_gap(self, margin: float = 0.02, skip_switches: bool = True) -> float:
-        """Largest 1 − saturation over samples with s in [margin, 1 − margin]: 0 means some joint
-        is always at a bound (Sec. 2.2, Fig. 2.5). With ``skip_switches`` the samples of the
-        :attr:`switch_segments` are left out (``gap`` of :func:`bang_bang_report`, else
-        ``gap_all``). What is left is grid lag, the drift of the active torque across one
-        segment of constant s̈, and halves when N doubles (tests/cli/test_plan.py measures it on
-        each method).
-        """
+        """Largest 1 − saturation over s in [margin, 1 − margin] (0: some joint always at a bound, Sec.
+        2.2, Fig. 2.5); ``skip_switches`` leaves out :attr:`switch_segments`. The rest is grid lag, which
+        halves when N doubles (tests/cli/test_plan.py measures it)."""
         from labkit.ch2.topp.profile import bang_bang_report
 
         rep = bang_bang_report(self.robot, self, margin=margin)

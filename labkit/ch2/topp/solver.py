@@ -1,13 +1,11 @@
 """Time-optimal parameterization of a joint path under torque and velocity bounds (Sec. 2.2).
 
-:func:`solve` runs TOPP-RA (toppra) with exactly the setup the pitfalls note (part B) found to
-be fast and to keep the bounds: ``JointTorqueConstraint`` on the robot's rigid-body inverse
-dynamics with ``DiscretizationType.Interpolation``, ``JointVelocityConstraint`` (2.7), the
-seidel solver, ``ParametrizeConstAccel`` output, rest to rest by default. Because TOPP-RA imposes
-the bounds at its grid points only, the result is resampled and, where it exceeds a bound
-between them, solved again on a refined grid (:func:`refinement_text` words each pass). It
-never returns None: an infeasible path raises :class:`~labkit.errors.InfeasibleError` saying
-where along s and which joint (:mod:`labkit.ch2.topp.diagnose`).
+:func:`solve` runs TOPP-RA with the setup the pitfalls note (part B) found fast and faithful:
+``JointTorqueConstraint`` on the rigid-body inverse dynamics with ``Interpolation``,
+``JointVelocityConstraint`` (2.7), the seidel solver, ``ParametrizeConstAccel``. TOPP-RA imposes
+the bounds at its grid points only, so the result is resampled and, where it exceeds a bound in
+between, solved again on a refined grid (:func:`refinement_text`). An infeasible path raises
+:class:`~labkit.errors.InfeasibleError` saying where and which joint (:mod:`labkit.ch2.topp.diagnose`).
 """
 from __future__ import annotations
 
@@ -36,25 +34,15 @@ MAX_REFINEMENTS = 4
 
 def solve(robot, jpath, tau_scale=1.0, qd_scale=1.0, velocity_limits=True, grid=1000,
           sd_start=0.0, sd_end=0.0, n_per_grid=10, refine=True) -> ToppResult:
-    """Minimum-time parameterization s(t) of ``jpath`` under |τ| ≤ tau_scale·τ_max and (unless
-    ``velocity_limits=False``) |q̇| ≤ qd_scale·q̇_max (2.5)-(2.8), ṡ(0) = sd_start,
-    ṡ(1) = sd_end (rest to rest by default), on ``grid`` + 1 uniform gridpoints.
+    """Minimum-time s(t) of ``jpath`` under |τ| ≤ tau_scale·τ_max and (unless ``velocity_limits=False``)
+    |q̇| ≤ qd_scale·q̇_max (2.5)-(2.8), ṡ(0) = sd_start, ṡ(1) = sd_end, on ``grid`` + 1 gridpoints.
 
-    TOPP-RA imposes the bounds at the gridpoints only; between them (s̈ constant per segment)
-    |q̇_i| = |q_i'(s)| ṡ can pass q̇_i^max where q_i' grows inside a segment (the UR10 circle with
-    ACC does, ``labkit plan --robot ur10 --task circle`` prints it). So the trajectory is
-    resampled (``n_per_grid`` per segment) and, where a joint exceeds its bound by
-    more than 1 % (:data:`BOUND_TOL`) and ``refine`` is on, TOPP is solved again: first (up to
-    :data:`MAX_REFINEMENTS` − 1 passes) with the offending segments split (:func:`_subdivide`,
-    which leaves t_f as it is up to the discretization), then once with the offending joints'
-    bounds divided by their measured excess. Each pass is recorded in
-    ``ToppResult.refinements`` (:func:`refinement_text` words it); when the bounds still cannot
-    be met, InfeasibleError says so.
-
-    MVC_t and MVC_v (a second, torque-only TOPPRA instance) are computed once, for the pass
-    returned, on its grid and under the bounds it imposed.
-
-    Raises InfeasibleError (where along s, which joint) when no parameterization exists.
+    Between gridpoints |q̇_i| = |q_i'(s)| ṡ can pass q̇_i^max (the UR10 circle with ACC does), so the
+    trajectory is resampled (``n_per_grid`` a segment) and, where a joint exceeds its bound by more than
+    :data:`BOUND_TOL` and ``refine`` is on, solved again: up to :data:`MAX_REFINEMENTS` − 1 passes with
+    the offending segments split (:func:`_subdivide`), then once with those joints' bounds divided by
+    their excess; each pass is in ``ToppResult.refinements``. MVC_t and MVC_v are computed once, for the
+    pass returned. Raises InfeasibleError (where along s, which joint) when nothing is feasible.
     """
     path = path_of(jpath)
     if robot.dof != path.dof:
