@@ -231,13 +231,10 @@ class Execution:
 def execute(plan_result, controller: str = "computed-torque", mismatch=None, plant: str = "pybullet",
             dt: float = DEFAULT_DT, hold: float = 0.0, bandwidth: Optional[float] = None,
             saturate: bool = True, substeps: int = SUBSTEPS, joint_limits: str = "stop") -> Execution:
-    """Play ``plan_result`` (a :class:`labkit.ch2.plan.PlanResult`) on ``plant`` under
-    ``controller`` with the plant's ``mismatch`` (a :class:`~labkit.sim.plant.Mismatch`, or its
-    text as ``--mismatch`` takes it), torques clipped at τ_max unless ``saturate`` is False.
-    ``joint_limits``: "stop" ends the run at the first sample where a joint is outside its range
-    [q_min, q_max], as a real arm's safety stop does (an arm without ranges never stops);
-    "report" plays on past them, as the thesis' Ch. 2 planning assumes (no position limits), and
-    the summary says where they were left."""
+    """Play ``plan_result`` on ``plant`` under ``controller`` with the plant's ``mismatch`` (a
+    :class:`~labkit.sim.plant.Mismatch` or its ``--mismatch`` text), torques clipped at τ_max unless
+    ``saturate`` is False. ``joint_limits``: "stop" ends the run where a joint leaves [q_min, q_max], as
+    a real arm's safety stop does; "report" plays on, as the thesis' Ch. 2 assumes, and says where."""
     from labkit.sim.plant import Mismatch, make_plant
 
     if plant not in PLANTS:

@@ -168,11 +168,9 @@ def _info(order, s, t0, task_error, compiled, note):
 
 
 def _run_compiled(compiled, f, s, y0, check, order):
-    """The joint path from a compiled scheme (``labkit.ch2.fast.Scheme``), or (None, why) when
-    the readable loop must run instead: the readable f refuses the start (it then raises its own
-    error there), the compiled first value differs from f's beyond the scheme's tolerance, or the
-    compiled loop stopped (a singular or refused state, a diverging path, the task point off the
-    path: the readable loop then meets the same and raises its own error)."""
+    """The joint path from a compiled scheme, or (None, why) when the readable loop must run: f refuses
+    the start, the compiled first value differs from f's beyond tolerance, or the compiled loop stopped
+    (the readable loop then meets the same and raises its own error)."""
     from labkit.ch2 import fast
 
     t0 = time.perf_counter()

@@ -107,11 +107,9 @@ class _Hold(TrackTask):
 
 def settle_start(robot: str, q_guess, seconds: float = 10.0, damping: float = 10.0, ts: float = 0.01,
                  impl: str = "solutions"):
-    """Where ``q_guess`` comes to rest when the arm holds f(q_guess) under MTND (3.26) with
-    D = damping·I: a start on a stable null-space rest, used for ``tasks.Q0_UR10`` and
-    ``tasks.Q0_LWR``. Returns (q, ‖q̇‖ at the end, ‖f(q) − f(q_guess)‖). The reference's MTND step
-    runs compiled (built first where it is not yet, once), so a start is the same whether or not
-    the step was built before."""
+    """Where ``q_guess`` comes to rest holding f(q_guess) under MTND (3.26), D = damping·I (the starts
+    ``tasks.Q0_UR10``, ``Q0_LWR``): (q, final ‖q̇‖, ‖f(q) − f(q_guess)‖). The MTND step runs compiled,
+    built first if needed, so the start does not depend on the cache."""
     from labkit.ch3.loop import simulate
     from labkit.model.robot import load
     from labkit.tasks import check_q0

@@ -164,11 +164,9 @@ def _renamed(e: InputError, where: str) -> InputError:
 
 
 def check_method_table(table: dict, prefix: str = "") -> dict:
-    """A Ch. 3 ``[method]`` table: ``name`` (optional), values shared by every method that has
-    the parameter, and a sub-table per method (``[method.mtnd]``). Every key must be a
-    parameter of some Ch. 3 method (of that method, in its sub-table) and every value in its
-    range; an error names the value as written (``prefix`` + ``[method] damping``, ``prefix``
-    + ``[method.mtnd] damping``). Returns the table without ``name``."""
+    """A Ch. 3 ``[method]`` table: optional ``name``, values shared by the methods that have them, a
+    sub-table per method (``[method.mtnd]``); every key a parameter in range, an error naming it as
+    written (``prefix`` + ``[method.mtnd] damping``). Returns the table without ``name``."""
     from labkit.ch3.methods import chapter_methods, method as get_method
 
     methods = chapter_methods()
@@ -342,10 +340,9 @@ registry.register(dataclasses.replace(
 
 # -- tasks from a TOML task file ------------------------------------------------------------------
 def from_task_file(tf, robot) -> TrackTask:
-    """The tracking task a task file describes (:class:`labkit.paths.taskfile.TaskFile`), on
-    ``robot`` (a Robot): its path, ``[timing]`` (required), ``[controller]`` (defaults
-    :data:`CONTROLLER_DEFAULTS`), ``[method]`` (checked against the Ch. 3 records) and q0
-    (default: the robot's home). Errors name the file's key (``t.toml: [timing] v_max``)."""
+    """The tracking task of a :class:`labkit.paths.taskfile.TaskFile` on ``robot``: its path, ``[timing]``
+    (required), ``[controller]`` (default :data:`CONTROLLER_DEFAULTS`), ``[method]`` and q0 (default
+    home). Errors name the file's key (``t.toml: [timing] v_max``)."""
     from labkit.paths.timing import LAWS, law_from_spec
     from labkit.tasks import check_q0
 

@@ -1,5 +1,3 @@
-"""The robots as models: :mod:`~labkit.model.robot` (``load(name)`` → a :class:`Robot` from its URDF
-through Pinocchio, frozen joints locked: fk, J, J̇q̇, M, S, g and the limits), :mod:`~labkit.model.urdfgen`
-(the URDFs generated from the thesis' DH tables and public inertial data),
-:mod:`~labkit.model.robotfile` (a TOML robot file for your own arm) and :mod:`~labkit.model.data`
-(where the URDFs live as package data)."""
+"""The robots as models: :mod:`~labkit.model.robot` (``load(name)``: a Pinocchio :class:`Robot`),
+:mod:`~labkit.model.urdfgen` (the URDFs from the thesis' DH tables), :mod:`~labkit.model.robotfile`
+(your own arm), :mod:`~labkit.model.data` (the URDFs as package data)."""

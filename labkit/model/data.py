@@ -1,7 +1,5 @@
-"""Where labkit's data files live: the URDFs are package data (``labkit.urdf``, the repository's
-top-level ``urdf/`` folder mapped into labkit's namespace by ``pyproject.toml``), read through
-:mod:`importlib.resources`, so an installed wheel finds them as an editable checkout does.
-"""
+"""Where labkit's data files live: the URDFs are package data (``labkit.urdf``, mapped from the
+top-level ``urdf/`` by ``pyproject.toml``), read through :mod:`importlib.resources`."""
 from __future__ import annotations
 
 import importlib.resources

@@ -363,10 +363,8 @@ class Robot:
         return np.triu(Mi) + np.triu(Mi, 1).T  # computeMinverse fills the upper triangle only
 
     def dM_dq(self, q) -> np.ndarray:
-        """∂M/∂q_i for every i, shape (n, n, n): ∂M/∂q_i = Ṁ(q, q̇ = e_i) = S(q, e_i) + S(q, e_i)ᵀ
-        (1.35), since Ṁ = Σ_i (∂M/∂q_i) q̇_i. n − 1 Coriolis matrices (∂M/∂q_1 = 0 for a first
-        joint on the fixed base) cost less than the n RNEA derivatives (and the gravity derivative
-        they need) used before; both agree to 1e-14."""
+        """∂M/∂q_i for every i, (n, n, n): Ṁ(q, q̇ = e_i) = S(q, e_i) + S(q, e_i)ᵀ (1.35), cheaper than n
+        RNEA derivatives (they agree to 1e-14)."""
         md, dd = self.model, self.data
         q = np.asarray(q, float)
         k = 1 if self._base_joint_free else 0  # ∂M/∂q_1 = 0 exactly then (see __init__)
@@ -376,10 +374,8 @@ class Robot:
         return dM
 
     def dynamics(self, q, qd) -> Dynamics:
-        """Every quantity of the Ch. 3 controllers at one state, from one set of Pinocchio passes.
-
-        Pinocchio's functions return new arrays, but ``data.M``, ``data.g``, ``data.nle`` are
-        views of its buffers, so those three are copied before the next pass overwrites them."""
+        """Every quantity of the Ch. 3 controllers at one state, from one set of Pinocchio passes
+        (``data.M``, ``data.g``, ``data.nle`` are copied: they are views of its buffers)."""
         q, qd = np.asarray(q, float), np.asarray(qd, float)
         md, dd, fid, m = self.model, self.data, self.frame_id, self.m
         pin.computeAllTerms(md, dd, q, qd)  # M (upper), nle, g, J, Coriolis, kinematics

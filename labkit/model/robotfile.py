@@ -64,10 +64,8 @@ def robot_from_options(name: Optional[str], robot_file) -> Optional[object]:
 
 
 def robot_for_task(name: Optional[str], robot_file, task_file=None, default: str = "planar3r"):
-    """The Robot a command runs on: ``--robot NAME`` or ``--robot-file FILE`` (not both), else
-    the task file's ``[robot] file`` (a robot file, relative to the task file) or ``[robot] name``,
-    else the registered robot ``default``. ``task_file`` is a
-    :class:`~labkit.paths.taskfile.TaskFile` or None. An option wins over the file, as everywhere."""
+    """The Robot a command runs on: ``--robot NAME`` or ``--robot-file FILE`` (not both; an option wins
+    over the file), else the task file's ``[robot] file`` (relative to it) or ``name``, else ``default``."""
     from labkit.model import robot as R
 
     rob = robot_from_options(name, robot_file)

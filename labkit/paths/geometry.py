@@ -26,9 +26,7 @@ __all__ = ["CartesianPath", "Line", "Arc", "Circle", "Ellipse", "Spline", "from_
 _TOL_UNIT = 1e-6  # how far from 1 the norm of a "unit" normal may be (rounding in typed data)
 
 
-# ---------------------------------------------------------------------------------------------
-# input checks
-# ---------------------------------------------------------------------------------------------
+# -- input checks -----------------------------------------------------------------------------
 def _vec(v, name: str, m: int | None = None, where: str = "path") -> np.ndarray:
     """``v`` as a float vector; of length m if given (the schema of :func:`from_spec` checked the rest)."""
     a = np.asarray(v, dtype=float)
@@ -45,10 +43,8 @@ def _angle(v, where: str) -> float:
 
 
 def _plane_frame(center: np.ndarray, normal, first_dir: np.ndarray, where: str):
-    """Orthonormal in-plane axes (u, v) with v = n × u, for a plane with normal n.
-
-    In 2-D the plane is the x-y plane (n = +z implicit; a normal (0, 0, ±1) is accepted so a
-    clockwise arc can also be written with a negative normal)."""
+    """Orthonormal in-plane axes (u, v), v = n × u; in 2-D the plane is x-y (a normal (0, 0, ±1) may
+    give the direction)."""
     m = center.size
     nrm = float(np.linalg.norm(first_dir))
     if nrm < 1e-12:
@@ -85,14 +81,9 @@ def _plane_frame(center: np.ndarray, normal, first_dir: np.ndarray, where: str):
     return u, v, n.tolist()
 
 
-# ---------------------------------------------------------------------------------------------
-# paths
-# ---------------------------------------------------------------------------------------------
+# -- paths ------------------------------------------------------------------------------------
 class CartesianPath(ABC):
-    """A task-space path x(s), s ∈ [0, 1], in R^m (2.9).
-
-    Subclasses implement ``_x``, ``_xp``, ``_xpp`` on a 1-D array of s and return (N, m).
-    """
+    """A task-space path x(s), s ∈ [0, 1], in R^m (2.9); subclasses give ``_x``, ``_xp``, ``_xpp`` (N, m)."""
 
     m: int
     type: str = ""
@@ -470,9 +461,7 @@ class Spline(CartesianPath):
         return d
 
 
-# ---------------------------------------------------------------------------------------------
-# specs and task files
-# ---------------------------------------------------------------------------------------------
+# -- specs and task files ---------------------------------------------------------------------
 _SPEC_KEYS = {
     # type: (required keys, optional keys)
     "line": (("p0", "p1"), ()),

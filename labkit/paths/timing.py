@@ -38,9 +38,7 @@ def _num(v, name: str, where: str, positive: bool = False) -> float:
     return x
 
 
-# ---------------------------------------------------------------------------------------------
-# timing laws (3.30)-(3.33)
-# ---------------------------------------------------------------------------------------------
+# -- timing laws (3.30)-(3.33) ----------------------------------------------------------------
 class TimingLaw:
     """Rest-to-rest trapezoidal speed along the arc length, (3.31)-(3.33): accelerate at a_max for t_s,
     coast at v_p, decelerate; with l ≤ v_max²/a_max no coast (bang-bang: v_p = √(l a_max), t_s =

@@ -1,7 +1,5 @@
-"""The minimum-time point-to-point problem (2.31) by direct collocation (CasADi + IPOPT): the
-initial guess (a straight joint line to the IK solution of x_f closest to q0, timed to meet the
-bounds), the transcription (trapezoidal or Hermite-Simpson), and :func:`min_time_ptp`, which
-returns a :class:`CollocationResult`."""
+"""The minimum-time point-to-point problem (2.31) by direct collocation (CasADi + IPOPT): the guess,
+the transcription (trapezoidal or Hermite-Simpson) and :func:`min_time_ptp` (a :class:`CollocationResult`)."""
 from __future__ import annotations
 
 import math
@@ -18,9 +16,7 @@ from labkit.errors import InfeasibleError, InputError, WorkspaceError
 from labkit.ch2.collocation.symbolic import SCHEMES, symbolic_model
 
 
-# ------------------------------------------------------------------------------------------------
-# initial guess
-# ------------------------------------------------------------------------------------------------
+# -- initial guess -------------------------------------------------------------------------------
 def ik_closest(robot, q0, xf, iters: int = 200, tol: float = 1e-12) -> np.ndarray:
     """A configuration q with f(q) = x_f reached from q0 by Newton steps Δq = J#(x_f − f(q)):
     each step is the minimum-norm joint change, so the result is an IK solution near q0.
@@ -53,11 +49,9 @@ def _quintic(sig):
 
 
 def straight_line_guess(robot, q0, qf, tau_max, qd_max, samples: int = 41) -> float:
-    """The duration T at which the straight joint line q0 → q_f, timed by a quintic blend, just meets
-    the velocity and torque bounds: an upper bound on the optimal t_f, used as its first guess.
-
-    With σ = t/T, q̇ = Δq s'/T and q̈ = Δq s''/T², so τ − g = (M Δq s'' + c(Δq s'))/T²; the bound
-    |τ_i| ≤ τ_max,i gives T² ≥ |M Δq s'' + c|_i / (τ_max,i − |g_i|)."""
+    """The duration T at which the straight joint line q0 → q_f, timed by a quintic blend, just meets the
+    velocity and torque bounds (an upper bound on t_f, its first guess): with σ = t/T, τ − g = (M Δq s''
+    + c(Δq s'))/T², so |τ_i| ≤ τ_max,i gives T² ≥ |M Δq s'' + c|_i / (τ_max,i − |g_i|)."""
     dq = np.asarray(qf, float) - np.asarray(q0, float)
     T = 1e-2
     for sig in np.linspace(0, 1, samples):
@@ -75,9 +69,7 @@ def straight_line_guess(robot, q0, qf, tau_max, qd_max, samples: int = 41) -> fl
     return T
 
 
-# ------------------------------------------------------------------------------------------------
-# the result
-# ------------------------------------------------------------------------------------------------
+# -- the result ----------------------------------------------------------------------------------
 @dataclass
 class CollocationResult:
     """Solution of (2.31). Knot arrays have N+1 rows; ``mid`` holds the Hermite-Simpson midpoints."""
@@ -149,9 +141,7 @@ class CollocationResult:
         }
 
 
-# ------------------------------------------------------------------------------------------------
-# the NLP (2.31)
-# ------------------------------------------------------------------------------------------------
+# -- the NLP (2.31) ------------------------------------------------------------------------------
 def _as_vec(v, n, what):
     a = np.asarray(v, float)
     if a.ndim == 0:
@@ -407,6 +397,4 @@ def _build_nlp(sm, robot, N, scheme, q0, qd0, qdf, terminal, target, tau_b, qd_b
     return nlp, bounds, np.concatenate(x0), unpack
 
 
-# ------------------------------------------------------------------------------------------------
-# checking a solution and handing it on (Fig. 2.3)
-# ------------------------------------------------------------------------------------------------
+# -- checking a solution and handing it on (Fig. 2.3) --------------------------------------------

@@ -1,8 +1,6 @@
-"""Symbolic kinematics and dynamics for the collocation NLP of (2.31): CasADi functions fk(q),
-M(q), n(q, q̇) and the residual M q̈ + n − τ, in closed form for planar arms
-(:func:`planar_arm_dynamics`) and by a symbolic recursive Newton-Euler pass over the Pinocchio
-kinematic tree for the spatial arms (:func:`rnea_dynamics`), because ``pinocchio.casadi`` is not
-in the pin wheel. The tests check both against Pinocchio."""
+"""Symbolic fk(q), M(q), n(q, q̇) and the residual M q̈ + n − τ for the collocation NLP of (2.31):
+closed form for planar arms (:func:`planar_arm_dynamics`), a symbolic RNEA over Pinocchio's tree
+otherwise (:func:`rnea_dynamics`; ``pinocchio.casadi`` is not in the pin wheel)."""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -15,9 +13,7 @@ from labkit.errors import InputError
 SCHEMES = ("trapezoidal", "hermite-simpson")
 
 
-# ------------------------------------------------------------------------------------------------
-# symbolic kinematics and dynamics
-# ------------------------------------------------------------------------------------------------
+# -- symbolic kinematics and dynamics ------------------------------------------------------------
 @dataclass
 class SymbolicModel:
     """CasADi Functions of one robot: ``fk(q) -> x`` (m,), ``M(q)`` (n, n), ``n(q, qd)`` (n,) and

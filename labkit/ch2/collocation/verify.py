@@ -119,11 +119,9 @@ def joint_path_of(res: CollocationResult, param: str = "chord", samples: Optiona
 
 def topp_gap(robot, res: CollocationResult, grid: int = 1000, param: str = "chord",
              samples: Optional[int] = None) -> dict:
-    """t_f of TOPP (labkit.ch2.topp, rest to rest, the same torque and velocity bounds) on the
-    collocation joint path, beside the collocation t_f. The thesis found them "exactly equal";
-    here TOPP enforces the bounds everywhere along the spline while collocation enforces them at
-    its points only, so TOPP's time is a little longer and the gap shrinks as N grows.
-    """
+    """TOPP's t_f (same bounds, rest to rest) on the collocation joint path beside the collocation t_f.
+    The thesis found them "exactly equal"; TOPP enforces the bounds all along the spline, collocation at
+    its points only, so TOPP's is a little longer and the gap shrinks as N grows."""
     from labkit.ch2 import topp
 
     jp = joint_path_of(res, param=param, samples=samples)

@@ -56,10 +56,8 @@ def available() -> bool:
 
 
 def compiled() -> types.SimpleNamespace:
-    """The compiled functions, by module short name (``compiled().ex04_acc.acc``,
-    ``compiled().rk4.second_order``): :func:`labkit.jit.as_written` over ex01-ex04, the chain
-    and the RK4 loops, made once per process (each function compiles, or loads from the disk
-    cache, at its first call)."""
+    """The compiled functions by module short name (``compiled().ex04_acc.acc``): :func:`labkit.jit.as_written`
+    over ex01-ex04, the chain and the RK4 loops, once per process (each compiles or loads at first call)."""
     global _COMPILED
     if _COMPILED is None:
         from labkit.ch2.fast import chain, rk4
@@ -310,11 +308,9 @@ def kernel_of(method) -> Optional[str]:
 
 def for_plan(robot, path, method, params: Any, impl: str = "solutions",
              fast: Optional[bool] = None):
-    """(scheme, why) for labkit.ch2.plan: the compiled scheme of ``method`` (a name or a Ch. 2
-    record, see :func:`kernel_of`), or None and the reason there is none. ``fast`` None: only
-    when it is built already (:func:`ready`; ``python -m labkit.ch2.fast`` and ``make test``
-    build it), True: build it if needed, False: never. Only ``impl="solutions"`` is compiled: a
-    student's code always runs as written."""
+    """(scheme, None) for labkit.ch2.plan, or (None, why not). ``method``: a name or a Ch. 2 record
+    (:func:`kernel_of`); ``fast`` None: only when built (:func:`ready`), True: build if needed, False:
+    never. Only ``impl="solutions"`` is compiled: a student's code always runs as written."""
     name = kernel_of(method)
     if name is None:
         return None, f"no compiled scheme for method {getattr(method, 'name', method)!r}"

@@ -1,7 +1,6 @@
-"""``python -m labkit.ch2.fast``: compile the compiled joint path into its disk cache (or load it
-from there) and check one compiled ACC, WPV and PGV right-hand side and a short path against the
-readable solution on every robot. ``make test`` runs it first, so that no test pays the
-compilation; prints the time it took and the largest relative difference."""
+"""``python -m labkit.ch2.fast``: build (or load) the compiled joint path and check one ACC, WPV, PGV
+right-hand side and a short path against the readable solution on every robot (``make test`` runs
+it first); prints the time and the largest relative difference."""
 from __future__ import annotations
 
 import sys

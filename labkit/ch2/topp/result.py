@@ -102,10 +102,8 @@ class ToppResult:
         return self
 
     def saturation(self, s=None) -> np.ndarray:
-        """Per sample, max over joints of |τ_i|/τ_i^max and (with velocity limits) |q̇_i|/q̇_i^max.
-
-        The bang-bang property of Sec. 2.2: away from the ends some joint is at a bound, i.e.
-        saturation ≥ 0.98. Given ``s``, the values are interpolated at those path points."""
+        """Per sample, max_i |τ_i|/τ_i^max and (with velocity limits) |q̇_i|/q̇_i^max, at ``s`` if given
+        (interpolated). Bang-bang (Sec. 2.2): ≥ 0.98 away from the ends."""
         r = np.max(np.abs(self.tau) / self.tau_lim, axis=1)
         if self.velocity_limits:
             r = np.maximum(r, np.max(np.abs(self.qd) / self.qd_lim, axis=1))
@@ -124,10 +122,8 @@ class ToppResult:
 
     @property
     def switch_segments(self) -> np.ndarray:
-        """Indices of the grid segments where no bound is active at either end: the β → α
-        switches of s̈ (the discrete profile puts one intermediate s̈ there, the switch falling
-        inside the segment), found by :func:`profile_arcs` from the torques and velocities at
-        the segment's ends, not from sign changes of s̈ (a switch need not change its sign)."""
+        """The grid segments with no bound active at either end: the β → α switches of s̈, found by
+        :func:`profile_arcs` from the bounds at the segment ends (a switch need not change s̈'s sign)."""
         return np.flatnonzero(self.arcs().kind == "switch")
 
     def bang_bang_gap(self, margin: float = 0.02, skip_switches: bool = True) -> float:
