@@ -1,30 +1,22 @@
 """Compiling the reference as written: numba's ``njit`` applied to the solutions' own functions.
 
-The math lives once, in ``solutions/``, as plain numpy on arrays. :func:`as_written` hands every
-function of the given modules to numba unchanged (the same code object), in a copy of the
-module's namespace where the names of the other functions (its own and those it imports from the
-other given modules) are their compiled versions, so a compiled function calls compiled
-functions. The modules themselves are left alone: what a student, the grader and the readable
-path call stays plain Python.
+:func:`as_written` hands every function of the given modules to numba unchanged (the same code
+object), in a copy of its module's namespace where the other given modules' functions are their
+compiled versions; the modules themselves stay plain Python for students, grader and readable path.
+The disk cache has one folder per set of modules (by name and file) and digest of every source
+involved (the modules, this file, numba's version): numba alone checks only a function's own file,
+so a caller of an edited function elsewhere would keep the old equations. Older digests of the same
+modules are removed. Without numba, or with its JIT disabled, :data:`AVAILABLE` is False and
+:data:`WHY_NOT` says why; the callers then run the readable path.
 
-Compiled code is cached on disk, in one folder per set of modules (by name and file: another
-install of labkit sharing the cache folder has its own) and digest of every source
-involved (the given modules, this file, numba's version): numba alone checks only a function's own file, and a
-function that calls an edited function in another file would keep the old equations. A changed
-source gives a new digest, a new folder and a fresh compilation; older folders of the same modules are removed.
-Where numba is missing, or its JIT is disabled, :data:`AVAILABLE` is False and :data:`WHY_NOT`
-says why; then nothing is compiled and the callers run the readable path.
+Two things differ from numba's defaults, because a robot's math is many operations on 2- to
+7-element arrays where numba's fixed costs dominate:
 
-Two things are compiled differently from numba's defaults, both because the math of a robot is
-many operations on 2- to 7-element arrays, where numba's fixed costs dominate:
-
-* ``a @ b`` of float64 vectors and matrices no larger than :data:`SMALL` runs as a plain loop
-  instead of a BLAS call (about 100 ns a call on 3 x 3 operands, five times the loop). The result
-  differs from BLAS's in the last bits only (another order of the sums).
-* numba counts the references of its arrays with lock-prefixed atomic instructions, 30 % of a
-  compiled ACC right-hand side on a 2-core VM; here they are plain increments
-  (:func:`_plain_refcounts`), which is exact because the compiled functions hold the GIL (they are
-  not ``nogil``): one thread at a time runs them.
+* ``a @ b`` of float64 operands no larger than :data:`SMALL` is a plain loop instead of a BLAS call
+  (about 100 ns a call on 3 x 3, five times the loop); the result differs in the last bits only;
+* reference counts are plain increments instead of lock-prefixed atomics (30 % of a compiled ACC
+  right-hand side on a 2-core VM; :func:`_plain_refcounts`), exact because the compiled functions
+  hold the GIL (they are not ``nogil``).
 
 Example:
     >>> import types
@@ -203,10 +195,9 @@ def _install_small_matmul() -> None:
 
 
 def _plain_refcounts() -> None:
-    """Make numba's runtime count references with plain loads and stores instead of atomic
-    read-modify-writes, if its runtime is not built yet in this process (else nothing changes:
-    the atomic counts stay, only slower). numba's own switch for this (``nrtdynmod.
-    _disable_atomicity``) returns the old count where the new one is expected, so it frees nothing."""
+    """Make numba's runtime count references with plain loads and stores, if it is not built yet in this
+    process (else the atomic counts stay, only slower). numba's own ``nrtdynmod._disable_atomicity``
+    returns the old count where the new one is expected, so it frees nothing."""
     try:  # numba's internals: where they are not as in the pinned numba, the atomic counts stay
         from numba.core.runtime import nrt, nrtdynmod
 
@@ -247,10 +238,9 @@ def _at_level(compile_, level: int):
 
 
 def as_written(*modules, cache: bool = True, opt: int | None = None) -> dict[str, types.SimpleNamespace]:
-    """Every function defined in ``modules``, compiled by numba as written, by module short name:
-    ``as_written(ex01, ex03)["ex03_wpv"].q_gamma``. Compilation happens at a function's first call
-    (or is loaded from the cache). ``opt``: the LLVM optimisation level of their compilation (None:
-    numba's). Raises RuntimeError when :data:`AVAILABLE` is False."""
+    """Every function of ``modules`` compiled as written, by module short name:
+    ``as_written(ex01, ex03)["ex03_wpv"].q_gamma``, compiled (or loaded) at first call; ``opt``: LLVM's
+    optimisation level (None: numba's). RuntimeError when :data:`AVAILABLE` is False."""
     if not AVAILABLE:
         raise RuntimeError(WHY_NOT)
     _install_small_matmul()

@@ -1,21 +1,17 @@
 """One control step of Ch. 3 in compiled code, made of the solutions' own functions.
 
 :func:`steps` hands ``solutions/ex05_lq.py`` ... ``ex09_mbpd.py`` and this module to
-:func:`labkit.jit.as_written`, which compiles them with numba as written. A step below is
-therefore the reference itself: ``task_accel`` (3.12), the method's problem builder
-(``mtn_problem`` (3.11), ``mtnd_problem`` (3.26), ``mbp_problem`` (3.17)-(3.21),
-``mbpd_problem`` (3.27)) and ``lq_solve`` (3.8), then τ_k = M_k q̈_k + n_k (3.1b). The model
-terms come from the compiled chain (:func:`labkit.ch2.fast.chain.dynamics_terms`, held against
-Pinocchio by the tests) inside the same call: at (q_k, q̇_k), and for a preview method at the k+
-state of the reference's ``_preview_state`` and ``_preview_drift`` (3.15)-(3.16), as its
-``preview_quantities`` takes them from the robot. So a sample is one compiled call from the state
-to the torque. Only ``impl="solutions"`` runs here, on a robot the chain models (a serial chain of
-revolute joints, :func:`labkit.ch2.fast.chain.why_not`); a student's code runs as written, in
-Python, through :mod:`labkit.impl`. The student handout has no such module.
+:func:`labkit.jit.as_written`, so a step is the reference itself: ``task_accel`` (3.12), the
+method's problem (``mtn_problem`` (3.11), ``mtnd_problem`` (3.26), ``mbp_problem`` (3.17)-(3.21),
+``mbpd_problem`` (3.27)), ``lq_solve`` (3.8), then τ_k = M_k q̈_k + n_k (3.1b), with the model terms
+from the compiled chain (:func:`labkit.ch2.fast.chain.dynamics_terms`) inside the same call, at
+(q_k, q̇_k) and for a preview method at the k+ state of ``_preview_state``, ``_preview_drift``
+(3.15)-(3.16): one compiled call from state to torque. Only ``impl="solutions"`` on a revolute chain
+runs here; a student's code runs as written, and the handout has no such module.
 
-Every step takes the same arguments; those a method has no use for are ignored:
-``(geo, shape, gravity, q, q̇, xdd_d, xd_d, x_d, Kp, Kd, xdd_d1, T, Dk, Dk1, wk, wk1) -> (q̈_k,
-τ_k, x_k, ẋ_k)``, with ``geo, shape`` the chain packed by :func:`chain`.
+Every step takes ``(geo, shape, gravity, q, q̇, xdd_d, xd_d, x_d, Kp, Kd, xdd_d1, T, Dk, Dk1, wk,
+wk1) -> (q̈_k, τ_k, x_k, ẋ_k)`` (``geo, shape``: the chain packed by :func:`chain`) and ignores what
+its method does not use.
 
 Example:
     >>> import numpy as np
@@ -183,9 +179,8 @@ def controller(robot, st):
 
 
 def first_call(label: str, call, cached: bool):
-    """``call()``; when the step is not ``cached`` (numba compiles it now, once on this machine),
-    saying so on stderr before and how long it took after. A cached step says nothing: loading it
-    takes a second or more on a busy machine, which is no news."""
+    """``call()``; a step not ``cached`` (numba compiles it now, once) says so on stderr before and how
+    long it took after; a cached one says nothing."""
     if cached:
         return call()
     sys.stderr.write(f"labkit: compiling the {label} control step from the solutions (numba; once, "

@@ -1,12 +1,7 @@
 """The model terms of the Ch. 2 methods and the Ch. 3 controllers for a serial chain of revolute
-joints, for the compiled paths.
-
-The methods need, at one configuration q, the task point f(q) (1.1), its Jacobian J (1.2), the
-inertia matrix M (1.32) and the derivatives ∂M/∂q and ∂J/∂q (for ∇k of (2.14) and ∇k1 of
-(2.23)), and J'q' (2.26). :class:`labkit.model.robot.Robot` gets them from Pinocchio, one Python
-call each; here they come from one compiled pass over the chain, with the geometry read from the
-same Pinocchio model (joint placements, axes, link inertias, the task frame), so nothing is typed
-twice.
+joints, for the compiled paths: f(q) (1.1), J (1.2), M (1.32), ∂M/∂q and ∂J/∂q (for ∇k of (2.14)
+and ∇k1 of (2.23)) and J'q' (2.26) in one compiled pass, the geometry read from the robot's
+Pinocchio model (placements, axes, link inertias, task frame), so nothing is typed twice.
 
 Spatial algebra in the world frame, Plücker coordinates (ω, v_O) at the world origin:
 
@@ -22,12 +17,8 @@ Spatial algebra in the world frame, Plücker coordinates (ω, v_O) at the world 
   ∂J_j/∂q_r = z_r × J_j (r ≤ j), z_j × J_r (r > j): the Hessian of a serial chain; J'q' of
   (2.26) is Σ_r q'_r ∂J/∂q_r q'.
 
-For the Ch. 3 controllers (:func:`dynamics_terms`, the terms of ``Robot.dynamics``) the same
-pass gives S by the Christoffel symbols of ∂M/∂q and g from the composite masses.
-
-Written as plain numpy and Python loops, compiled by :func:`labkit.jit.as_written` (see
-:func:`labkit.ch2.fast.compiled`). The tests hold every term against Pinocchio (crba,
-computeFrameJacobian, Robot.dM_dq, dJ_dq, h).
+For the Ch. 3 controllers (:func:`dynamics_terms`) the same pass gives S by the Christoffel symbols
+of ∂M/∂q and g from the composite masses. The tests hold every term against Pinocchio.
 
 Example:
     >>> import numpy as np
@@ -50,15 +41,11 @@ AXES = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0),
 
 
 class Chain(NamedTuple):
-    """The geometry and inertia of a serial revolute chain, as plain arrays (what the compiled
-    functions read).
-
-    ``rot`` (n, 3, 3), ``pos`` (n, 3): placement of joint i's frame in joint i−1's (Pinocchio's
-    ``jointPlacements``); ``axis`` (n, 3): the joint axis in its own frame; ``mass`` (n,),
-    ``lever`` (n, 3), ``inertia`` (n, 3, 3): link i's mass, centre of mass and rotational inertia
-    about it, in joint i's frame; ``tool`` (3,): the task point in the frame of joint ``tool_link``
-    (0-based); ``armature`` (n,): added to M's diagonal, as Pinocchio's crba does; ``m``: task rows.
-    """
+    """A serial revolute chain as the plain arrays the compiled functions read: ``rot`` (n, 3, 3), ``pos``
+    (n, 3): joint i's frame in joint i−1's (Pinocchio's ``jointPlacements``); ``axis`` (n, 3) in its own
+    frame; ``mass``, ``lever``, ``inertia``: link i's mass, centre of mass and rotational inertia about it
+    in joint i's frame; ``tool``: the task point in joint ``tool_link``'s frame (0-based); ``armature``:
+    added to M's diagonal as crba does; ``m``: task rows."""
 
     n: int
     m: int
@@ -158,10 +145,9 @@ def _inertia_times(mc, hc, Ic, s, out):
 
 # -- the kernels -----------------------------------------------------------------------------------
 def kinematics(rot, pos, axis, tool, tool_link, q, R, P, Z, xw, J3):
-    """Forward kinematics of the chain at q: world rotation R[i], origin P[i] and axis Z[i] of
-    every joint frame; the task point xw (3,) (f(q) of (1.1) is its first m entries) and the
-    3 x n Jacobian J3 of that point (J of (1.2) is its first m rows): J_j = z_j × (x − p_j) for
-    the joints up to the task point's link, 0 beyond."""
+    """Forward kinematics at q: world rotation R[i], origin P[i], axis Z[i] of every joint frame, the task
+    point xw (3,) (f(q) of (1.1): its first m entries) and its 3 x n Jacobian J3 (J of (1.2): the first
+    m rows), J_j = z_j × (x − p_j) up to the task point's link, 0 beyond."""
     n = q.shape[0]
     Rp = np.eye(3)
     pp = np.zeros(3)

@@ -1,19 +1,15 @@
-"""The RK4 loops of labkit.ch2.joint_path over the solutions' own PGV, WPV and ACC, compiled.
+"""The RK4 loops of labkit.ch2.joint_path over the solutions' own PGV, WPV and ACC, compiled with
+them (ex01-ex04) and :mod:`labkit.ch2.fast.chain` by :func:`labkit.jit.as_written`: the names
+imported below are their compiled versions there. A right-hand side takes the model terms from the
+chain and calls the solution's function of arrays (``pgv``, ``wpv``, ``acc``), as the robot-facing
+wrappers do with ``robot``.
 
-Written as plain numpy and compiled by :func:`labkit.jit.as_written` together with the solutions
-(ex01-ex04) and :mod:`labkit.ch2.fast.chain`: the names imported below are their compiled
-versions there. A right-hand side takes the model terms at q from the chain and calls the
-solution's function of arrays (``pgv``, ``wpv``, ``acc``), as the robot-facing wrappers of the
-solutions do with ``robot``.
-
-The loops take the same steps in the same order as ``integrate_first_order`` /
-``integrate_second_order`` (stage points s_k, s_k + Δs/2, s_k + Δs; the same update expressions),
-with the same checks after every step (a non-finite state; the task error ‖x(s) − f(q(s))‖
-against ‖e(0)‖ + tol at every sample). The path is sampled before the loop: x, x', x'' at the
-grid, at the half steps and at the step ends (``G``, ``H``, ``E``, each (N, 3, m) with rows x,
-x', x''). A loop returns (status, k): OK, DIVERGED or WORKSPACE and the step where it stopped;
-``at[0]`` is the step it is in, so that the caller knows where an error the solution raised
-(a singular J, a Q_γ that is no weight) stopped it.
+The loops take the steps, stage points and update expressions of ``integrate_first_order`` /
+``integrate_second_order``, with the same checks after every step (a non-finite state; ‖x(s) −
+f(q(s))‖ against ‖e(0)‖ + tol). The path is sampled before: x, x', x'' at the grid, the half steps
+and the step ends (``G``, ``H``, ``E``, each (N, 3, m)). A loop returns (status, k): OK, DIVERGED or
+WORKSPACE and the step where it stopped; ``at[0]`` is the step it is in, so the caller knows where
+an error the solution raised stopped it.
 """
 from __future__ import annotations
 
