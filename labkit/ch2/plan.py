@@ -89,36 +89,21 @@ class PlanResult:
         """The result as plain data; ``namer`` renders the parameters that notes name (default:
         Python names; the CLI passes its options)."""
         t = self.topp
+        own = lambda *keys: {k: getattr(self, k) for k in keys}  # noqa: E731 - the fields as they are
         return {
-            "tf": self.tf,
-            "joint_path_length": float(self.jpath.length),
+            "tf": self.tf, "joint_path_length": float(self.jpath.length),
             # both against the bounds imposed: tau_scale·τ_max and qd_scale·q̇_max
-            "max_tau_ratio": float(t.max_tau_ratio),
-            "max_qd_ratio": float(t.max_qd_ratio),
-            "method": self.method,
-            "params": self.method_record.used(self.params),
-            "robot": self.robot.name,
-            "task": self.task,
-            "impl": self.impl,
-            "q0": self.q0.tolist(),
-            "q_final": np.asarray(self.jpath.q[-1], float).tolist(),
-            "q0_policy": self.q0_policy,
-            "initial_task_error": self.initial_task_error,
-            "final_task_error": self.final_task_error,
-            "max_task_error": self.max_task_error,
-            "tau_scale": self.tau_scale,
-            "qd_scale": self.qd_scale,
-            "velocity_limits": self.velocity_limits,
-            "ds": self.ds,
-            "grid": self.grid,
+            "max_tau_ratio": float(t.max_tau_ratio), "max_qd_ratio": float(t.max_qd_ratio),
+            "method": self.method, "params": self.method_record.used(self.params), "robot": self.robot.name,
+            **own("task", "impl"), "q0": self.q0.tolist(), "q_final": np.asarray(self.jpath.q[-1], float).tolist(),
+            **own("q0_policy", "initial_task_error", "final_task_error", "max_task_error", "tau_scale", "qd_scale",
+                  "velocity_limits", "ds", "grid"),
             "topp_grid": int(np.size(self.topp.grid) - 1),
-            "refinements": list(getattr(self.topp, "refinements", [])),
-            "timing_s": self.timing,
+            "refinements": list(getattr(self.topp, "refinements", [])), "timing_s": self.timing,
             "compiled_joint_path": bool(self.jpath.info.get("compiled")),
             "notes": [Message(n).render(namer) for n in self.notes],
             "q_limit_violations": [dict(v) for v in self.q_limit_violations],
-            "has_joint_ranges": has_ranges(self.robot),
-            "warnings": list(self.warnings),
+            "has_joint_ranges": has_ranges(self.robot), "warnings": list(self.warnings),
             "figures": [str(f) for f in self.figures],
         }
 

@@ -1,9 +1,7 @@
-"""The TOML task file, one typed schema for both chapters: a path, optionally the robot and q0,
-the method and its parameters, and per chapter the limits (``labkit plan``, Ch. 2) or the
-timing law and the controller (``labkit track``, Ch. 3). One reader (:func:`load_task_file`),
-one writer (:func:`dump_task_file`); every key, its unit and its default are in
-``docs/task-file.md`` (a test checks the page lists every key of :data:`KEYS`), examples of each
-path type and chapter in ``examples/``.
+"""The TOML task file, one typed schema for both chapters: a path, optionally robot and q0, the method
+and its parameters, and per chapter the limits (``labkit plan``) or the timing law and controller
+(``labkit track``). One reader (:func:`load_task_file`), one writer (:func:`dump_task_file`); every
+key in ``docs/task-file.md`` (a test checks it lists :data:`KEYS`), examples in ``examples/``.
 
 Example:
     >>> import tempfile, pathlib

@@ -1,9 +1,6 @@
 """Step 2 of Ch. 2: the time-optimal parameterization of a joint path under the torque (2.4) and
-velocity (2.7) bounds (Sec. 2.2), with TOPP-RA (toppra).
-
-One module a job (each says its own): ``constraints``, ``solver`` (:func:`solve`), ``result``
-(:class:`ToppResult`), ``phase`` (the MVCs), ``profile`` (the bang-bang property, Fig. 2.5),
-``diagnose`` (why a path is not time-parameterizable).
+velocity (2.7) bounds (Sec. 2.2) with TOPP-RA: ``constraints``, ``solver`` (:func:`solve`), ``result``
+(:class:`ToppResult`), ``phase`` (the MVCs), ``profile`` (bang-bang, Fig. 2.5), ``diagnose``.
 
 Example:
     >>> from labkit.model.robot import load
