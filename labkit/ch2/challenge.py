@@ -85,9 +85,8 @@ def record(scheme: int = 1, label: str = "YOU", colour: str = "#9467bd") -> Meth
 
 
 def joint_path(module, robot, spec: dict, q0, ds: float) -> dict:
-    """The joint path of the challenge ``module`` along the path ``spec`` (labkit.paths) from
-    ``q0``, sampled every ``ds``, as plain data {"s", "q"}: the integrator's own checks hold (the
-    task point stays on the path, no singular or diverging step; typed errors say where)."""
+    """{"s", "q"}: the challenge ``module``'s joint path along ``spec`` from ``q0`` every ``ds``, under the
+    integrator's own checks (on the path, no singular or diverging step; typed errors say where)."""
     from labkit.ch2.plan import joint_path_for
     from labkit.paths.geometry import from_spec
 

@@ -89,9 +89,8 @@ def _joint_range():
 
 
 def with_joint_range(scheme: Scheme, impl, robot, weight: float) -> Scheme:
-    """``scheme`` with the joint-range term of (1.13), (1.15) (``ex01_pinv.joint_range_term``)
-    added to its q' or q'': the remedy the thesis names for staying within the joint ranges,
-    beside the method's own criterion. A robot without one finite range has nothing to keep."""
+    """``scheme`` plus the joint-range term of (1.13), (1.15) (``ex01_pinv.joint_range_term``), the remedy
+    the thesis names for the joint ranges; InputError on a robot without one finite range."""
     from labkit.ch2.limits import has_ranges
 
     lo, hi = np.asarray(robot.q_min, float), np.asarray(robot.q_max, float)
@@ -229,9 +228,8 @@ def readings(method: Method) -> tuple:
 
 
 def parameter_names(chapter_methods=None) -> list:
-    """Every Ch. 2 method parameter, in course order, each once (the options of ``labkit plan``
-    and the keys a task file's [method] table may hold); the quiet ones, additions every method
-    has (``joint_range``), last."""
+    """Every Ch. 2 method parameter once, in course order (``labkit plan``'s options, a task file's
+    [method] keys), the quiet ones every method has (``joint_range``) last."""
     from labkit.methods import spec_of
 
     out: list = []

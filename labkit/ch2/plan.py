@@ -166,9 +166,8 @@ def _singular(e: SingularityError, method, path, q0) -> WorkspaceError:
 
 
 def check_tracking(robot, path, jpath) -> tuple[float, float]:
-    """Largest and final ‖x(s) − f(q(s))‖: how well the joint path keeps the task on the path (2.9),
-    whose derivative x' = J q' (2.10) the methods solve. The largest is the integrator's, measured at
-    every sample against ‖e(0)‖ + :data:`TRACKING_TOL` (beyond it a WorkspaceError said where)."""
+    """Largest and final ‖x(s) − f(q(s))‖, how well the joint path keeps the task on the path (2.9)-(2.10);
+    the largest is the integrator's, checked at every sample against ‖e(0)‖ + :data:`TRACKING_TOL`."""
     final = float(np.linalg.norm(np.asarray(path.x(float(jpath.s[-1])), float) - robot.fk(jpath.q[-1])))
     return float(max(jpath.info["max_task_error"], final)), final
 
@@ -199,9 +198,8 @@ MIN_SCALE = 1e-3
 
 
 def check_run_options(ds: float, grid: int, tau_scale: float, qd_scale: float) -> None:
-    """Refuse a Δs, grid or limit fraction out of range (InputError naming the parameter); Δs and
-    the grid also against their work budgets (:mod:`labkit.budget`: 1/Δs joint-path samples,
-    grid points)."""
+    """Refuse a Δs, grid or limit fraction out of range or (Δs, grid) beyond :mod:`labkit.budget`
+    (InputError naming the parameter)."""
     if isinstance(ds, bool) or not (isinstance(ds, (int, float)) and np.isfinite(ds) and 0 < ds <= 0.1):
         raise InputError(name="ds", value=ds, expected=f"a number in (0, 0.1]: the sample of s "
                                                        f"(the thesis uses {DEFAULT_DS:g})")
@@ -222,9 +220,8 @@ def check_run_options(ds: float, grid: int, tau_scale: float, qd_scale: float) -
 
 @contextlib.contextmanager
 def student_steps(impl: str, method=None):
-    """A step the chosen implementation has not written yet (``NotImplementedError`` from an
-    ``exercises/`` stub) as the one line of :func:`labkit.impl.not_yet` (naming the other stubs
-    ``method`` runs)."""
+    """An ``exercises/`` stub's NotImplementedError as the one line of :func:`labkit.impl.not_yet`
+    (naming the other stubs ``method`` runs)."""
     try:
         yield
     except NotImplementedError as e:

@@ -110,9 +110,8 @@ def check_q0_tmax(t_max) -> float:
 
 
 def resolve_q0(robot, path, q0, policy: str, impl_mod, method, p, q0_params=None):
-    """(q0, path, notes) actually used, per ``policy`` (keep | shift | project with (2.29));
-    ``q0_params`` override :data:`AUTO_Q0` (delta1, damping, kp, kd, t_max). (2.29) weighs with
-    the method's Q_γ (γ = 1, matrix, for a method without one)."""
+    """(q0, path, notes) used per ``policy`` (keep | shift | project by (2.29), weighed with the method's
+    Q_γ, or γ = 1); ``q0_params`` override :data:`AUTO_Q0` (delta1, damping, kp, kd, t_max)."""
     x0 = np.asarray(path.x(0.0), float)
     if policy == "keep":
         return q0, path, []

@@ -226,18 +226,16 @@ def resolve(robot, task, method, ts=None, tf=None, kp=None, kd=None, **given) ->
 
 # -- the loop -------------------------------------------------------------------------------------
 def preview_accels(task, t, st: Settings, xdd: np.ndarray) -> np.ndarray:
-    """ẍ_d at the preview instants of the settings ``st`` for the times ``t``: ẍ_d(t + T) (MBP,
-    MBPD), ẍ_d(t + T_j) of every candidate window, shape (N + 1, J, m) (A-MBPD), or ``xdd`` = ẍ_d(t)
-    itself for a method without a preview."""
+    """ẍ_d at the preview instants of ``st`` for the times ``t``: ẍ_d(t + T) (MBP, MBPD), (N + 1, J, m)
+    for every candidate window (A-MBPD), else ``xdd`` itself."""
     if st.windows is not None:
         return np.stack([task.desired(t + w)[2] for w in st.windows], axis=1)
     return task.desired(t + st.preview)[2] if st.preview is not None else xdd
 
 
 def problem_builder(impl, robot, settings: Settings):
-    """The method's per-step problem ``fn(dyn, xdd_k, xdd_k1) -> (Q, r, A, b)`` of one
-    implementation (a name for :func:`labkit.impl.load`, or a loaded one), with its
-    ``lq_solve`` and ``task_accel``. A folder without the Ch. 3 steps is an InputError."""
+    """``(problem(dyn, xdd_k, xdd_k1) -> (Q, r, A, b), lq_solve, task_accel)`` of one implementation (a
+    name or loaded); a folder without the Ch. 3 steps is an InputError."""
     mod = impl_mod.load(impl) if isinstance(impl, str) else impl
     try:
         return (settings.method.build(mod, robot, settings.params), mod.ex05_lq.lq_solve,

@@ -148,9 +148,8 @@ MBPD = register(Method(
 
 # -- what the other layers ask of the records ---------------------------------------------------
 def chapter_methods(beyond: bool = False) -> list[Method]:
-    """The Ch. 3 method records, in course order: the thesis' four (what ``--method all``, the
-    scenarios and the searches run), and with ``beyond`` also those beyond the thesis (trait
-    ``beyond_thesis``: A-MBPD), which are run by name."""
+    """The Ch. 3 records in course order: the thesis' four (``--method all``, scenarios, searches), with
+    ``beyond`` also those beyond the thesis (trait ``beyond_thesis``), which run by name."""
     from labkit.methods import of_chapter
 
     return [m for m in of_chapter(3) if beyond or not m.traits.get("beyond_thesis")]
@@ -161,9 +160,8 @@ def names(beyond: bool = False) -> list[str]:
 
 
 def method(value: str, name: str = "method") -> Method:
-    """The Ch. 3 record called ``value`` (any case), or an InputError with fields name (what
-    gave it: ``"method"`` or a task file's key), value and expected (the Ch. 3 methods; a
-    Ch. 2 method is said to be one)."""
+    """The Ch. 3 record ``value`` (any case), else an InputError(name, value, expected) that lists the Ch. 3
+    methods and says if it is a Ch. 2 one; ``name``: what gave it (an option or a task file's key)."""
     from labkit.methods import METHODS
 
     key = str(value).strip().lower()
@@ -192,9 +190,8 @@ FAMILIES = ((1.0, 1.0), (1.0, 0.25), (0.1, 0.0))
 
 @dataclass
 class AMBPDParams:
-    """A-MBPD's parameters: the candidate windows (A.1) and families (A.6), the admission rule (A.4),
-    the gains of the self-motion damping (A.5) and MBPD's weights (3.27). ``t_min`` None: T_s
-    (resolved by the loop)."""
+    """A-MBPD's parameters: windows (A.1), families (A.6), the admission rule (A.4), the self-motion damping
+    (A.5) and MBPD's weights (3.27); ``t_min`` None is T_s (resolved by the loop)."""
 
     t_min: Optional[float] = param(None, lo=0.0, lo_open=True, help="shortest candidate window T_1 [s], ≥ T_s "
                                    "(default T_s)", eq="(A.1)", unit="s", thesis=False)

@@ -38,9 +38,8 @@ THESIS_PLANT = "kinematic"
 
 @dataclass(frozen=True)
 class Fit:
-    """One experiment's reconstruction: which task it reconstructs, the one unknown left after the
-    text's constraints (``constraints``), its search grid, and the calibration target (method,
-    quantity), declared before the search."""
+    """One experiment's reconstruction: its task, the one unknown the text's ``constraints`` leave, the
+    grid, and the calibration target (method, quantity), declared before the search."""
 
     experiment: str  #: the scenario, e.g. "table-3.1"
     robot: str
@@ -82,9 +81,8 @@ def _settled(robot: str, q_near, x0):
 
 
 def _ur10_half_circle(z: float):
-    """The half circle of R = 0.6 m about the base axis in the horizontal plane at height z, from
-    the azimuth of labkit's own start (gravity is symmetric about the base axis: the azimuth and
-    the sense do not matter)."""
+    """The R = 0.6 m half circle about the base axis, horizontal at height z, from the azimuth of
+    labkit's own start (gravity is symmetric about the axis: azimuth and sense do not matter)."""
     from labkit.ch3 import tasks as TT
     from labkit.model.robot import load
 

@@ -28,9 +28,8 @@ AT_REST = 0.05
 
 
 def claims_3r(long_runs: dict, short_runs: dict) -> dict:
-    """The thesis' claims on the 3R arm (Sec. 3.5, Figs. 3.2-3.3, :data:`labkit.thesis.CH3_3R_CLAIMS`)
-    as booleans, from the metrics.summary dicts of the methods on the long and the short path
-    (keyed by method name; a claim about a method that was not run is not judged)."""
+    """The thesis' claims on the 3R arm (Sec. 3.5, :data:`labkit.thesis.CH3_3R_CLAIMS`) as booleans, from
+    the methods' metrics.summary dicts on the long and short path (a method not run is not judged)."""
     c = thesis.CH3_3R_CLAIMS
     L, S = long_runs, short_runs
     peak = c["late_peak"]

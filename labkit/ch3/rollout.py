@@ -48,9 +48,8 @@ def base_settings(robot: str, task) -> list:
 
 
 class Planner:
-    """The rollout controller of one run: ``(k, q, q̇) -> (q̈_k, τ_k, x_k, ẋ_k)``; decides at the
-    samples k with k·T_s on the grid of Δ (k = 0 first), simulating every base policy on the
-    model from (q_k, q̇_k) to the end."""
+    """The rollout controller of one run, ``(k, q, q̇) -> (q̈_k, τ_k, x_k, ẋ_k)``: at the samples on the
+    grid of Δ (k = 0 first) it simulates every base policy on the model from (q_k, q̇_k) to the end."""
 
     def __init__(self, robot, task, st, interval: float, late: bool = False, start: Optional[dict] = None,
                  reuse: bool = True):

@@ -197,11 +197,9 @@ def check_method_table(table: dict, prefix: str = "") -> dict:
 
 
 # -- the registered tasks -----------------------------------------------------------------------
-# 3R (Hollerbach & Suh case). The thesis prints neither q0 nor the direction. The line runs at 45°
-# from f(q0) (Δx = Δy = 0.2 / 0.83 m, so L = 0.2√2 / 0.83√2: the thesis' L1 = 0.2828, L2 = 1.1738);
-# q0 was picked by research.search_3r as a start where every claim of Sec. 3.5 shows, and the one
-# where MBP also has the lowest mean torque of the four, as the thesis reports. The points below
-# are f(q0) and f(q0) + L (1, 1)/√2 as computed once (test_ch3_tasks checks them against fk).
+# 3R (Hollerbach & Suh case), _NOTE_3R; of the starts showing every claim, q0 is one where MBP also has
+# the lowest mean torque, as the thesis reports. The points are f(q0), f(q0) + L (1, 1)/√2 computed once
+# (test_ch3_tasks checks them against fk).
 Q0_3R = (math.pi, math.pi / 2, -2 * math.pi / 3)
 DIR_3R = (1.0, 1.0)
 _P0_3R = [-1.8660254037844388, -0.49999999999999994]
@@ -234,11 +232,9 @@ registry.register(TrackTask(
     source="Sec. 3.5, Figs. 3.1, 3.3-3.4", note=_NOTE_3R,
     thesis={"figure": "Fig. 3.3", "task_error": "order 1e-4 m"}))
 
-# UR10 / LWR starts: the thesis prints none. Starting at the registry home pose (q0(a) of Tables
-# 2.4 / 2.6) puts the arm far from a null-space equilibrium, and every method then begins with a
-# violent null-space swing under gravity. So q0 is where the home pose *settles* when the arm
-# holds f(home) at rest under MTND (D = 10 I, 10 s, model plant): the momentum damping takes the
-# self-motion to a stable rest, from which no method gets a kick at t = 0 (research.settle_start).
+# UR10 / LWR starts (the thesis prints none): the home pose (q0(a), Tables 2.4 / 2.6) is far from a
+# null-space rest and every method would start with a violent swing, so q0 is where it settles holding
+# f(home) under MTND (D = 10 I, 10 s, model plant; research.settle_start).
 Q0_UR10 = (0.7403, -0.2906, -1.1742, -2.9084, -1.5525)
 Q0_LWR = (-0.5578, 1.9693, 0.0196, 1.7259, 2.3962, 0.1938)
 
@@ -299,11 +295,8 @@ registry.register(TrackTask(
 
 
 # -- the reconstructed setups (labkit.ch3.reconstruct) ---------------------------------------------
-# Named variants of the three tasks above: the one unknown left by the thesis' text fitted to one
-# printed number (MBPD's mean ‖τ‖), every other number of the table held out (labkit reproduce
-# table-3.1 ... table-3.3). The values are as `python -m labkit.ch3.reconstruct` computed them
-# (tests/cli/test_scenarios_ch3.py holds them to a fresh search); their task files are
-# examples/ch3_*_fit.toml. The thesis ran these on V-REP's static mode: --plant kinematic.
+# As `python -m labkit.ch3.reconstruct` computed them (tests/cli/test_scenarios_ch3.py holds them to a
+# fresh search; task files examples/ch3_*_fit.toml). The thesis ran these on V-REP's static mode.
 _FIT_NOTE = ("reconstructed (labkit.ch3.reconstruct): {unknown} = {z:.4f} m fitted to the thesis' MBPD "
              "mean ‖τ‖ of {table}; q0 = where the start point settles under MTND; labkit reproduce {tag} "
              "shows the held-out numbers.")

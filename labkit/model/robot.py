@@ -134,9 +134,8 @@ _CACHE: dict[tuple[str, int], "Robot"] = {}
 
 
 def load(name: str) -> "Robot":
-    """The robot registered under ``name``, cached per thread: a Robot's Pinocchio ``Data`` is
-    scratch space every kinematics and dynamics call writes, so two threads sharing one (a Dask
-    worker with several threads) would read each other's intermediate results."""
+    """The robot registered under ``name``, cached per thread: its Pinocchio ``Data`` is scratch space
+    every call writes, which two threads must not share."""
     sp = spec(name)
     key = (sp.name, threading.get_ident())
     if key not in _CACHE:

@@ -78,9 +78,8 @@ def robot_for_task(name: Optional[str], robot_file, task_file=None, default: str
 
 
 def load_robot_file(path, given_as: str = "--robot-file") -> "object":
-    """The :class:`~labkit.model.robot.Robot` a robot file describes (checked; cached per file
-    , modification time and thread). ``given_as`` is how messages name where the path came from (the
-    option, or a task file's key)."""
+    """The checked :class:`~labkit.model.robot.Robot` of a robot file (cached per file, mtime and thread);
+    ``given_as`` names where the path came from in messages."""
     path = Path(path).expanduser()
     where = f"{given_as} {path}"
     data = schema.read_toml(path, "robot file", given_as)  # missing, folder, FIFO, loop, BOM, ...

@@ -1,6 +1,5 @@
-"""Cartesian paths x(s) (:mod:`~labkit.paths.geometry`), the Ch. 3 timing laws (3.30)-(3.33)
-(:mod:`~labkit.paths.timing`) and the TOML task-file format (:mod:`~labkit.paths.taskfile`).
-The names below are the public API of the three modules."""
+"""The public API of Cartesian paths x(s) (:mod:`~labkit.paths.geometry`), the Ch. 3 timing laws
+(3.30)-(3.33) (:mod:`~labkit.paths.timing`) and the TOML task file (:mod:`~labkit.paths.taskfile`)."""
 from labkit.paths.geometry import Arc, CartesianPath, Circle, Ellipse, Line, Spline, from_spec, thesis_line
 from labkit.paths.taskfile import dump_task_file, load_task_file
 from labkit.paths.timing import TimingLaw, bang_bang, desired, trapezoid

@@ -134,9 +134,8 @@ def _checker(k: Key):
 
 
 def _check_value(where: str, k: Key, v):
-    """``v`` of key ``k`` converted and checked by the typed schema (:mod:`labkit.schema`: true
-    is not a number, "0.5" is not a number, a 20-digit integer is not a number, [1, 2] is not
-    a number), or an InputError naming ``where: [table] key``."""
+    """``v`` of key ``k`` checked by the typed schema (true, "0.5", a 20-digit integer or [1, 2] is no
+    number), or an InputError naming ``where: [table] key``."""
     out = _checker(k).check(v, f"{where}: [{k.table}] {k.name}")
     if k.kind == "vector" and not out:
         raise _bad(where, k.table, k.name, v, "a non-empty array of numbers")
@@ -165,9 +164,8 @@ def _method_value(where: str, table: str, key: str, v):
 
 
 def _check_method(where: str, data: dict) -> dict:
-    """[method]: ``name`` (optional: the command's default method otherwise), the parameters,
-    and sub-tables [method.NAME] of parameters; which parameters a method has is checked by
-    the command that runs it (against the method records)."""
+    """[method]: an optional ``name``, parameters and [method.NAME] sub-tables; which parameters a method
+    has, the command that runs it checks."""
     if "name" in data and not isinstance(data["name"], str):
         from labkit.methods import names  # the records (loaded on this error path only)
 

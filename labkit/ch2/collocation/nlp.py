@@ -18,9 +18,8 @@ from labkit.ch2.collocation.symbolic import SCHEMES, symbolic_model
 
 # -- initial guess -------------------------------------------------------------------------------
 def ik_closest(robot, q0, xf, iters: int = 200, tol: float = 1e-12) -> np.ndarray:
-    """A configuration q with f(q) = x_f reached from q0 by Newton steps Δq = J#(x_f − f(q)):
-    each step is the minimum-norm joint change, so the result is an IK solution near q0.
-    Raises WorkspaceError if x_f is not reached (outside the workspace or a singular path)."""
+    """An IK solution f(q) = x_f near q0 by minimum-norm Newton steps Δq = J#(x_f − f(q)); WorkspaceError
+    where x_f is not reached (outside the workspace, or a singular path)."""
     q = np.array(q0, float)
     xf = np.asarray(xf, float)
     for _ in range(iters):
@@ -292,9 +291,8 @@ def min_time_ptp(robot, q0, xf=None, qf=None, N: int = 60, qd0=0.0, qdf=0.0, tau
 
 def _build_nlp(sm, robot, N, scheme, q0, qd0, qdf, terminal, target, tau_b, qd_b, guess, T_ref,
                smoothing=0.0):
-    """Decision vector w = [T/T_ref, q, q̇/v_ref, q̈/a_ref, τ/τ_ref (, midpoints)], scaled to O(1)
-    because the raw torques (tens of Nm), velocities and t_f (tenths of s) differ by orders of
-    magnitude; constraints are scaled the same way."""
+    """Decision vector w = [T/T_ref, q, q̇/v_ref, q̈/a_ref, τ/τ_ref (, midpoints)] and the constraints,
+    scaled to O(1) (raw torques, velocities and t_f differ by orders of magnitude)."""
     n = robot.dof
     hs = scheme == "hermite-simpson"
     v_ref = np.where(np.isfinite(qd_b), qd_b, 1.0)

@@ -181,9 +181,8 @@ def rnea_fk_sx(robot, q):
 
 
 def rnea_sx(robot, q, qd, qdd):
-    """Inverse dynamics τ = M(q) q̈ + n(q, q̇) (1.32) by the recursive Newton-Euler algorithm over the
-    Pinocchio kinematic tree, in CasADi SX (each body in its own joint frame; gravity enters as a
-    base acceleration −g₀)."""
+    """τ = M(q) q̈ + n(q, q̇) (1.32) by recursive Newton-Euler over Pinocchio's tree in CasADi SX (each body
+    in its joint frame; gravity as a base acceleration −g₀)."""
     md = robot.model
     tree = _kinematic_tree(robot, q)
     nb = len(tree)

@@ -239,9 +239,8 @@ class Scheme:
         return args, rows, worst, at
 
     def load(self) -> float:
-        """Make this scheme's compiled loop ready in this process (load it from the disk cache, or
-        build it, saying so on stderr first) without running it, so that a timed :meth:`run` is
-        the integration alone; the seconds it took (0.0 when it was ready already)."""
+        """Load (or build, saying so) this scheme's compiled loop without running it, so a timed :meth:`run`
+        is the integration alone; the seconds it took (0.0 when ready)."""
         d = _loop(self.method)
         if d.overloads:
             return 0.0
@@ -289,9 +288,8 @@ def scheme(robot, path, method: str, params: Any = None) -> Optional[Scheme]:
 
 
 def kernel_of(method) -> Optional[str]:
-    """The compiled scheme ("pgv", "wpv", "acc") of a method given by name, or by its Ch. 2
-    record: the one whose record has the same exercise step and the same build (a renamed copy
-    of PGV is PGV); None when there is none."""
+    """The compiled scheme ("pgv", "wpv", "acc") of a method name or Ch. 2 record (the one with the same
+    step and build: a renamed copy of PGV is PGV), or None."""
     if isinstance(method, str):
         name = method.strip().lower()
         return name if name in METHODS else None

@@ -34,9 +34,8 @@ def limits(robot, tau_scale, qd_scale):
 
 
 def inv_dyn(robot):
-    """τ = rnea(q, q̇, q̈) as a bare Pinocchio call when the robot is a labkit Robot (Pinocchio
-    returns a fresh array, so no copy is needed; this is 3x cheaper than the checked wrapper and
-    TOPP calls it 3(N+1) times per solve, the resampling 10N more)."""
+    """τ = rnea(q, q̇, q̈) as a bare Pinocchio call for a labkit Robot (a fresh array: no copy), 3x cheaper
+    than the checked wrapper; TOPP calls it 3(N+1) times a solve, the resampling 10N more."""
     model, data = getattr(robot, "model", None), getattr(robot, "data", None)
     if model is not None and data is not None and hasattr(model, "nv"):
         import pinocchio as pin

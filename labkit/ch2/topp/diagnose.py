@@ -1,6 +1,5 @@
-"""Why a path cannot be time-parameterized: the TOPP failure named by where along s it happens,
-which joint and which bound (the fields of :class:`~labkit.errors.InfeasibleError`), with the
-torque needed against the torque allowed."""
+"""Why a path cannot be time-parameterized: where along s, which joint and bound (the fields of
+:class:`~labkit.errors.InfeasibleError`), the torque needed against the torque allowed."""
 from __future__ import annotations
 
 import logging
@@ -40,9 +39,8 @@ def _interval(mask, gridpoints):
 
 
 def fail(robot, path, inst, gridpoints, tau_lim, qd_lim, velocity_limits, sd_start, sd_end):
-    """Raise the InfeasibleError that says why TOPP-RA failed on ``inst``: where along s (the
-    first empty controllable set of the backward pass, or the start), which joint and bound, the
-    torque needed against the bound (fields ``s``, ``joint``, ``bound``, ``value``, ``limit``)."""
+    """Raise the InfeasibleError of TOPP-RA's failure on ``inst``: where along s (the first empty
+    controllable set of the backward pass, or the start), joint, bound, torque needed and allowed."""
     pd = inst.problem_data
     K = pd.K
     level = _log.level

@@ -1,6 +1,5 @@
-"""The phase plane (s, ṡ) of a joint path (Sec. 2.2, Fig. 2.1): the coefficients a, b, c of
-τ(s) = a(s) s̈ + b(s) ṡ² + c(s) (2.3)-(2.4), the torque MVC_t (2.5)-(2.6) in closed form and
-from toppra's feasible sets, the velocity MVC_v (2.7)-(2.8), and the time of a profile."""
+"""The phase plane (s, ṡ) of a joint path (Sec. 2.2, Fig. 2.1): a, b, c of τ(s) = a s̈ + b ṡ² + c
+(2.3)-(2.4), the torque MVC_t (2.5)-(2.6), the velocity MVC_v (2.7)-(2.8), the time of a profile."""
 from __future__ import annotations
 
 import numpy as np

@@ -1,6 +1,5 @@
-"""The bang-bang property of the optimal profile (Sec. 2.2, Fig. 2.5): which bound fixes s̈ on each
-segment of the discrete TOPP-RA profile (:func:`profile_arcs`), and how close to a bound the
-trajectory stays between the switches (:func:`bang_bang_report`)."""
+"""The bang-bang property of the optimal profile (Sec. 2.2, Fig. 2.5): the bound that fixes s̈ on each
+segment (:func:`profile_arcs`) and how close to a bound it stays between switches (:func:`bang_bang_report`)."""
 from __future__ import annotations
 
 from dataclasses import dataclass

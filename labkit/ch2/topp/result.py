@@ -70,9 +70,8 @@ class ToppResult:
         return np.minimum(self.mvc_t, self.mvc_v) if self.velocity_limits else self.mvc_t
 
     def sample(self, n_per_grid: int = 10):
-        """Resample the trajectory, n_per_grid samples per grid segment (uniform in time in each),
-        with q̇ = q' ṡ and q̈ = q' s̈ + q'' ṡ² (2.2), compute τ = M q̈ + n by RNEA, and set t, s_t, sd_t, q, qd, qdd, tau, max_tau_ratio,
-        max_qd_ratio. Returns self."""
+        """Resample ``n_per_grid`` times a segment (uniform in time) with q̇ = q' ṡ, q̈ = q' s̈ + q'' ṡ² (2.2)
+        and τ = M q̈ + n by RNEA; sets t, s_t, sd_t, q, qd, qdd, tau and the max ratios. Returns self."""
         if not isinstance(n_per_grid, (int, np.integer)) or n_per_grid < 1:
             raise InputError(f"n_per_grid must be an integer ≥ 1, got {n_per_grid!r}")
         g, sd = self.grid, self.sd

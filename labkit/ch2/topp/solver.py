@@ -101,9 +101,9 @@ def solve(robot, jpath, tau_scale=1.0, qd_scale=1.0, velocity_limits=True, grid=
 
 
 def _subdivide(gridpoints, res):
-    """Split each segment whose resampled trajectory exceeds a bound by more than half the
-    tolerance into k = ceil(sqrt(excess / half)) pieces (2 ≤ k ≤ 8; the excess shrinks as the
-    square of the segment length), and its neighbours into 2. Returns (new grid, segments split)."""
+    """Split each segment exceeding a bound by more than half the tolerance into k = ceil(sqrt(excess /
+    half)) pieces (2 ≤ k ≤ 8: the excess shrinks as the square of the length), its neighbours into 2.
+    Returns (new grid, segments split)."""
     half = 0.5 * (BOUND_TOL - 1.0)
     r = np.max(np.abs(res.tau) / res.tau_lim, axis=1)
     if res.velocity_limits:
