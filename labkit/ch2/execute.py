@@ -42,9 +42,8 @@ _ALIASES = {"ct": "computed-torque", "computed_torque": "computed-torque", "comp
 PLANTS = tuple(_PLANTS)  # the plant names (labkit.sim.PLANTS says what each integrates)
 #: what the run does where a joint leaves its range (:func:`execute`)
 JOINT_LIMITS = ("stop", "report")
-#: the error dynamics' natural frequency ω [rad/s] of each controller, unless given: computed torque
-#: with K_p = 400, K_d = 40 (what labkit's playback and ACC's task PD use); the position loop one
-#: and a half times stiffer (it has no inertial feed-forward to lean on), far below the limit below
+#: the error dynamics' natural frequency ω [rad/s] unless given: computed torque K_p = 400, K_d = 40
+#: (as ACC's task PD); the position loop 1.5× stiffer (no inertial feed-forward to lean on)
 DEFAULT_BANDWIDTH = {"computed-torque": 20.0, "pd": 30.0}
 #: ω·T_s above this makes the explicit 1 ms loop ring or diverge (semi-implicit Euler of
 #: ë + 2ωė + ω²e = 0 is stable for ω·T_s < 1 with these gains; joint coupling lowers it)
@@ -53,9 +52,8 @@ MAX_BANDWIDTH_DT = 0.5
 DEFAULT_DT = 1e-3
 #: the longest hold after t_f [s]
 MAX_HOLD = 10.0
-#: physics steps per control sample: the arm moves in steps of T_s/10 under the torque held over
-#: the sample (a zero-order hold), so the plant stands for continuous-time dynamics rather than
-#: for one explicit Euler step of T_s, whose own error would be most of the "tracking error"
+#: physics steps per control sample under the held torque: the plant stands for continuous time, not
+#: for one Euler step of T_s, whose own error would be most of the "tracking error"
 SUBSTEPS = 10
 
 
@@ -164,8 +162,7 @@ class Execution:
     status: str = "ok"
     diverged_at: Optional[float] = None
     notes: list = field(default_factory=list)
-    #: t where a joint reached its range and the run stopped there, as the real arm stops
-    #: (``joint_limits="stop"``); None when it did not
+    #: t where a joint reached its range and the run stopped (``joint_limits="stop"``), else None
     stopped_at: Optional[float] = None
 
     @property

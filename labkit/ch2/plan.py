@@ -312,9 +312,8 @@ def plan(robot="planar3r", task: Optional[str] = "line", method: str = DEFAULT_M
         with student_steps(impl, m):
             jp = joint_path_for(imod, rob, path_used, q0_used, m, p, ds, compiled=scheme)
     except WorkspaceError as e:
-        # at a Δs coarser than the thesis' the integration error may be the cause (the UR10 circle
-        # with ACC drifts more than 1 mm off the path at Δs = 0.005 and stays on it at 0.002, see
-        # ``labkit reproduce table-2.5``)
+        # coarser than the thesis' Δs the RK4 error may be the cause (the UR10 circle with ACC drifts
+        # over 1 mm off the path at Δs = 0.005, stays on it at 0.002: ``labkit reproduce table-2.5``)
         if ds <= DEFAULT_DS or e.singular:
             raise
         raise WorkspaceError(e, hint=(*(e.hint_parts or ()), ". At " if e.hint_parts else "At ", Param("ds", ds),

@@ -19,9 +19,8 @@ from labkit.validate import number
 Q0_POLICIES = ("keep", "shift", "project")
 #: offsets of f(q0) from x(0) below this [m] get no note (round-off of a q0 printed to 4 digits)
 NOTE_OFFSET = 1e-4
-#: (2.29) in the time domain (semi-implicit Euler at 1 ms until ‖q̇‖ < 1e-3, or t_max): δ1, D = d·I,
-#: Kp, Kd and t_max [s] when neither the task (``Ch2Task.auto_q0_params``) nor the caller sets them.
-#: D = 10·I settles the UR10 and LWR tasks; the planar3r line also needs δ1 = 10 (its task entry)
+#: δ1, D = d·I, Kp, Kd, t_max [s] of (2.29) in the time domain (semi-implicit Euler at 1 ms until ‖q̇‖ <
+#: 1e-3, or t_max) unless task or caller set them; D = 10·I settles the UR10 and LWR tasks
 AUTO_Q0 = {"delta1": 1.0, "damping": 10.0, "kp": 100.0, "kd": 20.0, "t_max": 20.0}
 #: the time step of (2.29) [s] (its cost: t_max / AUTO_Q0_DT steps, see labkit.budget)
 AUTO_Q0_DT = 1e-3

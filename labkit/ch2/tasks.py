@@ -84,9 +84,8 @@ registry.register(Ch2Task(
     params={m: _thesis_params(r) for m, r in _T21.items()},
     thesis={"tf": {m: r["tf"] for m, r in _T21.items()}, "table": thesis.TABLE_2_1["source"]},
     source="Sec. 2.4, eq. (2.33), Table 2.1 (PGV δ = 0.005 per Δs = 0.001 step = 5 in (2.12))",
-    # the thesis did not use (2.29) here; with δ1 = 1, D = 2..10 the self-motion still creeps at
-    # 20 s; δ1 = 10, D = 10 settles (ACC γ = 0.8, either reading, and γ = 1, 1.3); t_max = 40 s
-    # leaves a margin
+    # not (2.29) in the thesis; δ1 = 1, D = 2..10 still creep at 20 s, δ1 = D = 10 settle (ACC γ = 0.8,
+    # both readings, γ = 1, 1.3); t_max = 40 s leaves a margin
     auto_q0_params={"delta1": 10.0, "damping": 10.0, "t_max": 40.0},
 ))
 

@@ -31,16 +31,13 @@ from labkit.sim import PLANTS as _PLANTS
 PLANTS = tuple(_PLANTS)  # the plant names (labkit.sim.PLANTS says what each integrates)
 #: a run is stopped when ‖q̇‖ exceeds this multiple of ‖q̇_max‖ (issue 4: "beyond the limits by 10×")
 DIVERGENCE_FACTOR = 10.0
-#: a completed run whose max task error ‖x_d − f(q)‖ exceeds this [m] is flagged with a warning:
-#: 100× the thesis' order of 1e-4 m (Sec. 3.5), so only a run that does not follow the path
-#: (e.g. T_s far too coarse) trips it; labkit's registered runs stay well below (docs/results.md, Ch. 3)
+#: a completed run whose max ‖x_d − f(q)‖ exceeds this [m] is warned about: 100× the thesis' 1e-4 m
+#: (Sec. 3.5), so only a run that does not follow the path (T_s far too coarse) trips it
 TASK_ERROR_WARN = 0.01
-#: a completed run is flagged when its oscillation number (metrics.oscillation: RMS of ‖q̇‖ minus
-#: its 0.1 s moving average) exceeds OSC_WARN_REL × its own max ‖q̇‖ and OSC_WARN_ABS [rad/s].
-#: The ratio separates the runs the thesis calls healthy from the ones it calls oscillating
-#: (MTN on the LWR circle; MBP with too long a preview, Figs. 3.6, 3.10); the ratios of labkit's
-#: runs are in docs/results.md (Ch. 3) and tests/math/test_control.py checks both sides. The floor keeps
-#: round-off of a run at rest from tripping it.
+#: a completed run is warned about when metrics.oscillation exceeds OSC_WARN_REL × its max ‖q̇‖ and
+#: OSC_WARN_ABS [rad/s]: the ratio separates the thesis' healthy runs from its oscillating ones (MTN on
+#: the LWR circle; MBP with too long a preview, Figs. 3.6, 3.10; tests/math/test_control.py checks both
+#: sides), the floor keeps round-off of a run at rest from tripping it
 OSC_WARN_REL = 0.075
 OSC_WARN_ABS = 0.01
 
@@ -68,12 +65,11 @@ class Run:
     #: why the run was stopped (fields t, q, cause), None for a run that completed
     divergence: Optional[DivergenceError] = None
     qp_gap: Optional[float] = None  # worst relative gap closed form vs OSQP (check_qp only)
-    #: µs per step: model (Pinocchio), build (the problem) and solve (3.8) in Python, or compiled
-    #: (PD, problem and solve in one compiled call; the model then includes the k+ terms), plant, total
+    #: µs per step: model, build (the problem) and solve (3.8) in Python, or compiled (PD, problem and
+    #: solve in one call, the model with the k+ terms), plant, total
     timings: dict = field(default_factory=dict)
     wall: float = 0.0  # wall time of the loop [s]
-    #: wall time of each control step (controller and plant) [s]; its median is what a step costs
-    #: when no other job interrupts it (labkit bench)
+    #: wall time of each control step (controller and plant) [s]; labkit bench takes the median
     step_seconds: np.ndarray = field(default_factory=lambda: np.zeros(0))
     warnings: list = field(default_factory=list)  # full sentences: what is off and what to do
     tau_limit_ratio: Optional[float] = None  # max_{k,i} |τ_i|/τ_max,i (> 1: limits exceeded)
@@ -347,8 +343,7 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
     t = np.arange(N + 1) * ts_
     xs_d, xds_d, xdds_d = task.desired(t)
     xdds_d1 = preview_accels(task, t, st, xdds_d)
-    # the desired motion enters here (the gains, T and the method's parameters were checked by
-    # resolve(), the state is checked at every step by the divergence rule below)
+    # the desired motion enters here (resolve() checked the rest; the divergence rule the state)
     for name, a in (("x_d", xs_d), ("xd_d", xds_d), ("xdd_d", xdds_d), ("xdd_d_preview", xdds_d1)):
         if not np.all(np.isfinite(a)):
             raise InputError(name=name, expected=f"finite numbers (the desired motion of task {task.name})")

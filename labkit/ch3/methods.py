@@ -183,9 +183,8 @@ def having(param_name: str) -> list[Method]:
 
 
 # -- beyond the thesis: the adaptive window its conclusion leaves as future work (ex10) -----------
-#: (λ_l, μ_l) of (A.6): the factors of ω_k+1 and of D_k, D_k+1 of each candidate family, in the
-#: order (A.4) settles ties in: the full damping, the study's D/4, the MTN-like one (no damping,
-#: ω_k+1 / 10: not 0, which makes Q of (3.19) singular, App. C)
+#: (λ_l, μ_l) of (A.6), the factors of ω_k+1 and D of each family in (A.4)'s tie order: full damping,
+#: the study's D/4, MTN-like (ω_k+1 / 10, not 0: that makes Q of (3.19) singular, App. C)
 FAMILIES = ((1.0, 1.0), (1.0, 0.25), (0.1, 0.0))
 
 @dataclass

@@ -121,8 +121,7 @@ def settle_start(robot: str, q_guess, seconds: float = 10.0, damping: float = 10
     spec = {"type": "line", "p0": x0.tolist(), "p1": (x0 + 0.1 * np.eye(r.m)[0]).tolist()}
     fields = {f.name: getattr(base, f.name) for f in dataclasses.fields(base)}
     h = _Hold(**{**fields, "spec": spec, "q0": tuple(q_guess)})
-    # compiled=True, not simulate's "compiled if built already": the compiled and the readable step
-    # differ in the last bits, and a start drawn one way or the other depending on the cache sends
-    # the chaotic runs that follow from it (labkit study-preview's borderline settings) elsewhere
+    # compiled=True, not "if built": the two steps differ in the last bits, and the chaotic runs from
+    # the start (labkit study-preview's borderline settings) would then depend on the cache
     run = simulate(r, h, "mtnd", impl=impl, plant="model", tf=seconds, damping=damping, ts=ts, compiled=True)
     return run.q[-1], float(np.linalg.norm(run.qd[-1])), float(np.linalg.norm(run.x[-1] - x0))

@@ -47,16 +47,13 @@ class RobotSpec:
     task_offset: tuple = (0.0, 0.0, 0.0)
     #: limits that replace the URDF's: any of tau_max, qd_max, q_min, q_max (one value per active joint)
     limits: dict = field(default_factory=dict)
-    #: how pictures show the arm (labkit.sim.render): ``base_radius`` [m] (sizes the floor margin),
-    #: ``floor_z`` [m] (height of the floor under the base frame), ``pedestal`` = {"radius", "top"}
-    #: (a column between the floor and the base, for arms whose base frame is above their mount)
+    #: how pictures show the arm (labkit.sim.render): ``base_radius`` [m], ``floor_z`` [m] under the base
+    #: frame, ``pedestal`` = {"radius", "top"} (a column for a base frame above its mount)
     render: dict = field(default_factory=dict)
     #: the robot file this spec was read from ("" for the built-in robots)
     source_file: str = ""
-    #: reflected rotor inertia per active joint [kg·m²] (gear ratio² × rotor inertia), added to
-    #: M's diagonal as Pinocchio's ``model.armature`` (crba and rnea include it; so does the
-    #: compiled chain, labkit.ch2.fast.chain); () = none. A URDF cannot say it, so the PyBullet
-    #: plant does not have it.
+    #: reflected rotor inertia per active joint [kg·m²] added to M's diagonal as Pinocchio's
+    #: ``model.armature`` (and the compiled chain); () = none. No URDF says it: PyBullet lacks it.
     armature: tuple = ()
 
     @property
@@ -103,10 +100,9 @@ _BUILT_IN = {
         render={"base_radius": 0.06, "floor_z": -0.3105, "pedestal": {"radius": 0.07, "top": -0.17}},
     ),
 }
-#: the reflected rotor inertia [kg·m²] on every LWR joint that, with the line's direction, fits
-#: Table 2.7's three line t_f together (``python -m labkit.study.reconstruct lwr4-line-rotor``;
-#: docs/results.md): labkit's reading of why the thesis' identified model (Gaz et al. 2014) and
-#: our link-only one differ
+#: the rotor inertia [kg·m²] on every LWR joint that, with the line's direction, fits Table 2.7's three
+#: line t_f (``python -m labkit.study.reconstruct lwr4-line-rotor``): labkit's reading of why the
+#: thesis' identified model (Gaz et al. 2014) and the link-only one differ
 LWR4_ROTOR = 0.480834
 _BUILT_IN["lwr4-rotor"] = RobotSpec(
     name="lwr4-rotor", urdf="lwr4.urdf", m=3, frozen={"joint7": 0.0},

@@ -29,9 +29,8 @@ import numpy as np
 
 from labkit import jit, methods
 
-#: largest difference from the readable solution accepted, relative to max(1, ‖value‖∞): at the
-#: first sample of every compiled path (else the readable integrator runs), and in the tests for
-#: whole paths
+#: largest difference from the readable solution, relative to max(1, ‖value‖∞), accepted at the first
+#: sample of every compiled path (else the readable integrator runs) and by the tests on whole paths
 TOLERANCE = 1e-10
 
 METHODS = ("pgv", "wpv", "acc")
