@@ -1,21 +1,18 @@
 """A planned time-optimal motion played on a plant (thesis Sec. 2.4, Figs. 2.16-2.21, Table 2.8).
 
-The thesis ran its plans on a real LWR (FRI, position control), where unmodelled dynamics turned
-the planned torque discontinuities into Cartesian errors. labkit plays the plan of
-:func:`labkit.ch2.plan.plan` at T_s = 1 ms, the nominal model in the controller and optionally a
-:class:`~labkit.sim.plant.Mismatch` in the plant only, under one of two joint controllers:
+The thesis ran its plans on a real LWR (FRI, position control), where unmodelled dynamics turned the
+planned torque jumps into Cartesian errors. labkit plays a plan at T_s = 1 ms with the nominal model
+in the controller (optionally a :class:`~labkit.sim.plant.Mismatch` in the plant only), under:
 
-* ``computed-torque``: τ = M̂(q)(ā_k + K_p e + K_d ė) + n̂(q, q̇), e = q_r − q (Siciliano et al.
-  2008, eq. 8.57): on the exact model the executed motion is the plan. The feed-forward
-  ā_k = (q̇_r(t_{k+1}) − q̇_r(t_k))/T_s averages over the sample because TOPP switches s̈ inside
-  one; M̂, n̂ are taken half a sample ahead, the middle of the interval the torque is held over;
-* ``pd``: τ = ĝ(q) + K_P e + K_D ė, K_P = ω² diag M̂(q_0), K_D = 2ω diag M̂(q_0): a position loop
-  with gravity compensation, standing in for the robot's own controller the thesis fed.
+* ``computed-torque``: τ = M̂(q)(ā_k + K_p e + K_d ė) + n̂(q, q̇), e = q_r − q (Siciliano et al. 2008,
+  eq. 8.57), exact on the exact model; ā_k = (q̇_r(t_{k+1}) − q̇_r(t_k))/T_s because TOPP switches s̈
+  inside a sample, M̂, n̂ half a sample ahead, the middle of the interval the torque is held over;
+* ``pd``: τ = ĝ(q) + K_P e + K_D ė, K_P = ω² diag M̂(q_0), K_D = 2ω diag M̂(q_0), standing in for the
+  robot's own position controller the thesis fed.
 
-Both have natural frequency ω (``bandwidth``, rad/s) and damping ratio 1; the plant clips torques
-at τ_max (the nominal limits) and counts the clips. The Cartesian error is e_x(t) = x_p(t) − f(q(t))
-with x_p = f(q_r): mean and peak over [0, t_f], the final error at the first sample at or after
-t_f; after t_f the reference holds the final pose at rest for ``hold`` s.
+Both: natural frequency ω (``bandwidth``), damping ratio 1; torques clipped at τ_max and counted.
+e_x(t) = f(q_r(t)) − f(q(t)): mean and peak over [0, t_f], final at the first sample ≥ t_f; after t_f
+the reference holds its end at rest for ``hold`` s.
 
 Example:
     >>> from labkit.ch2.plan import plan

@@ -1,13 +1,9 @@
-"""The three redundancy-resolution methods of thesis Ch. 2, one :class:`labkit.methods.Method`
-record each: PGV (2.12)-(2.14), WPV (2.15)-(2.17) and ACC (2.23)-(2.30).
-
-A record holds the parameter dataclass (defaults, ranges), label, colour, equations, exercise step
-and ``build(impl, robot, path, params)``, which returns the :class:`Scheme` the integrator runs.
-Traits, so that no layer tests a name: ``scheme`` (1: q' = f(s, q); 2: q'' = f(s, q, q')),
-``q_gamma`` (weighs with Q_γ (2.17): has ``gamma``, ``gamma_mode``), ``task_pd`` (the equation whose
-PD term pulls a start offset in: ACC's (2.28)), ``pd_gains`` (that term's gains), ``per_step``
-(printed per sample of Δs: PGV's δ, Table 2.1). ``arg_names`` maps step arguments to parameter
-names (``mode`` of ``wpv_qp`` is ``gamma_mode``), so errors speak of what the caller set.
+"""The three redundancy-resolution methods of thesis Ch. 2, one :class:`labkit.methods.Method` record
+each: PGV (2.12)-(2.14), WPV (2.15)-(2.17) and ACC (2.23)-(2.30); ``build(impl, robot, path, params)``
+returns the :class:`Scheme` the integrator runs. Traits: ``scheme`` (1: q' = f(s, q); 2: q'' =
+f(s, q, q')), ``q_gamma`` (Q_γ of (2.17): ``gamma``, ``gamma_mode``), ``task_pd`` (ACC's (2.28) pulls
+a start offset in), ``pd_gains``, ``per_step`` (printed per sample of Δs); ``arg_names`` maps step
+arguments to parameter names, so errors speak of what the caller set.
 
 Where the thesis is ambiguous: PGV's δ is the gain of (2.12) per unit s (Table 2.1's 0.005 per
 Δs = 0.001 is 5, :func:`thesis_delta`); Q_γ is the matrix power (``"elementwise"``, MATLAB's Q.^γ, the

@@ -277,22 +277,21 @@ def _singular(rec, t, q, A=None):
 def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, preview=None,
              damping=None, damping_next=None, kp=None, kd=None, weights=None, check_qp=False,
              q0=None, progress=None, tf=None, shift_path=False, compiled=None, rollout_start=None) -> Run:
-    """Run ``method`` on ``task`` in closed loop (Sec. 3.2-3.3): τ_k = M_k q̈_k + n_k (3.1b), q̈_k the
-    first n entries of the closed-form solution (3.8) of the method's LQ problem (3.1).
+    """Run ``method`` on ``task`` in closed loop (Sec. 3.2-3.3): τ_k = M_k q̈_k + n_k (3.1b), q̈_k from the
+    closed-form solution (3.8) of the method's LQ problem (3.1).
 
-    ``robot``, ``task``, ``method``: objects or registry names; parameters left None take the task's
-    thesis values (:func:`resolve`); ``weights`` is (w_k, w_k+1); ``tf`` changes the horizon (past the
-    timing law the final point is held at rest). ``q0`` replaces the start: f(q0) farther than
-    ``labkit.tasks.FAR_START`` from x(0) raises StartOffPathError unless ``shift_path``. ``progress(k,
-    N)`` is called now and then. ``check_qp`` also solves every step by OSQP and keeps the worst relative
-    gap in ``Run.qp_gap``. ``compiled``: True builds the compiled step if needed, None uses it when built
-    (as ``plan``'s ``fast``), False, ``check_qp`` and other implementations run as written. A rollout
-    (A.7) follows the compiled step of its last chosen base policy; ``rollout_start`` (label -> τ rows
-    from t = 0 on the model plant, None if unstable) hands it motions already run.
+    ``robot``, ``task``, ``method``: objects or names; parameters left None take the task's thesis values
+    (:func:`resolve`); ``weights`` = (w_k, w_k+1); ``tf`` changes the horizon (the end point held at rest
+    past the law). ``q0`` replaces the start (f(q0) beyond ``labkit.tasks.FAR_START`` from x(0) raises
+    StartOffPathError unless ``shift_path``). ``check_qp`` also solves every step by OSQP, the worst
+    relative gap in ``Run.qp_gap``. ``compiled`` (as ``plan``'s ``fast``): True builds the compiled step,
+    None uses it when built, False, ``check_qp`` and other implementations run as written. A rollout
+    (A.7) follows its chosen base policy's compiled step; ``rollout_start`` (label -> τ rows from t = 0 on
+    the model plant, None if unstable) hands it motions already run. ``progress(k, N)`` is called now and then.
 
-    A run whose ‖q̇‖ exceeds 10 ‖q̇_max‖ stops (``status``, ``divergence``: t, q, cause; the arrays
-    hold the valid part); diverging at the first sample raises that DivergenceError. A singular task
-    matrix raises SingularityError(t, q, σ_min).
+    A run whose ‖q̇‖ exceeds 10 ‖q̇_max‖ stops (``status``, ``divergence``; the arrays hold the valid
+    part), at its first sample it raises that DivergenceError; a singular task matrix raises
+    SingularityError(t, q, σ_min).
 
     Example:
         >>> run = simulate("planar3r-hs", "long", "mtn", plant="model", tf=0.02)

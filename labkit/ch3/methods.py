@@ -1,15 +1,12 @@
 """The torque-optimization methods of thesis Ch. 3, one :class:`labkit.methods.Method` record each:
 MTN (3.10)-(3.12), MTND (3.23)-(3.26), MBP (3.13)-(3.22), MBPD (3.27), and beyond the thesis A-MBPD
-(ex10: MBPD choosing window, weight ω_k+1 and damping at every sample, (A.1)-(A.6)).
+(ex10, (A.1)-(A.6)) and the rollout (A.7).
 
-Every method is an LQ problem (3.1) solved in closed form (3.8) at each t_k. A record's ``build(impl,
-robot, params)`` returns ``problem(dyn, xdd_k, xdd_k1) -> (Q, r, A, b)``: ``dyn =
-robot.dynamics(q_k, q̇_k)``, ``xdd_k`` the commanded task acceleration with the PD term (3.12),
-``xdd_k1`` the desired one at t_k + T (preview methods only). Traits other layers read instead of
-names: ``preview`` (looks ahead by T: the loop evaluates ẍ_d(t_k + T), checks T ≥ T_s), ``damped``
-(a damping D of (3.23)), ``zero_preview`` (the method at T = 0, text after (3.14): "the MBP method
-collapses into the original MTN one"), ``default`` (what ``labkit track`` runs: "MBPD seems the
-best optimization method").
+A record's ``build(impl, robot, params)`` returns ``problem(dyn, xdd_k, xdd_k1) -> (Q, r, A, b)`` of
+(3.1): ``dyn = robot.dynamics(q_k, q̇_k)``, ``xdd_k`` with the PD term (3.12), ``xdd_k1`` the desired
+acceleration at t_k + T. Traits: ``preview`` (looks ahead by T ≥ T_s), ``damped`` (a D of (3.23)),
+``zero_preview`` (the method at T = 0, text after (3.14)), ``default`` (``labkit track``'s: "MBPD
+seems the best optimization method").
 
 Example:
     >>> from labkit.methods import of_chapter

@@ -1,18 +1,10 @@
-"""Reconstructing what the thesis leaves out of Tables 3.1-3.3: fit on one number, test on the rest.
-
-The thesis prints sizes, timing laws, gains and parameters of its UR10 and LWR runs, but neither q0
-nor where the path lies (Sec. 3.5). What its text fixes is a constraint; one unknown is left per
-experiment, and one printed number declared before any search (:data:`FITS`) is its *calibration
-target*. Every other printed number is *held out* (``labkit.report.compare``, row key ``"fitted"``):
-a match is evidence the setup is the thesis', a mismatch a finding. The target is MBPD's mean ‖τ‖
-in every table: the best-damped method measures the setup (the gravity load along the path), and
-the held-out numbers are what tells the methods apart.
-
-Each fit says how flat its search was (:func:`search`); q0 at every candidate is where its start
-settles under MTND (:func:`labkit.ch3.research.settle_start`) from the IK solution nearest labkit's
-q0, and of several matches the one nearest labkit's own setup is taken. The fits are registered as
-task variants (``half-circle-fit``, ``line-fit``, ``circle-fit``); ``python -m
-labkit.ch3.reconstruct`` recomputes them (``--write``: also ``examples/ch3_*_fit.toml``).
+"""Reconstructing what the thesis leaves out of Tables 3.1-3.3 (q0, where the path lies): fit on one
+number, test on the rest. Its text fixes all but one unknown per experiment; one printed number,
+declared before any search (:data:`FITS`: MBPD's mean ‖τ‖, which measures the setup's gravity load,
+not the method), is the calibration target, every other one is held out (``labkit.report.compare``,
+row key ``"fitted"``). Each fit says how flat its search was (:func:`search`); q0 at every candidate
+is where the IK solution nearest labkit's q0 settles under MTND (:func:`labkit.ch3.research.settle_start`).
+``python -m labkit.ch3.reconstruct`` recomputes the registered variants (``--write``: their task files).
 
 Example:
     >>> FITS["table-3.1"].target, FITS["table-3.1"].variant

@@ -1,29 +1,23 @@
-"""Rollout over base policies (beyond the thesis; issue 23): at decision instants, simulate every
-base policy on the model from the current state to the end of the motion, score each complete
-trajectory, and follow the best one until the next decision.
+"""Rollout over base policies (beyond the thesis; issue 23): at decision instants, simulate every base
+policy on the model from the current state to the end, score each complete motion, follow the best.
 
-The base policies (:func:`base_settings`) are the fixed settings of ``labkit study-preview`` on that
-robot (MBP at three windows, MBPD at three with the task's D and at the middle one with D/4) and
-memoryless A-MBPD (ex10); each sample solves one LQ problem (3.1) in closed form (3.8), so
-``--check-qp`` applies. Rollout chooses *which* runs between decisions:
+The base policies (:func:`base_settings`): ``labkit study-preview``'s fixed settings on that robot and
+memoryless A-MBPD (ex10); each sample solves one LQ problem (3.1) by (3.8), so ``--check-qp`` applies.
 
     t_i = i Δ,  i = 0, 1, …  (the decision instants; Δ = ``interval``)
     π_i = argmin_{π ∈ Π} C(x_[0, t_i] ⊕ X_π(t_i → t_f)),  π_{i−1} kept on ties           (A.7)
 
-with X_π(t_i → t_f) what π would run from the state at t_i on the model plant
-(:class:`labkit.sim.plant.ModelPlant`) and C the lexicographic cost of the complete motion:
+X_π(t_i → t_f): what π would run from the state at t_i on the model plant; C, lexicographic:
 
     C = (unstable, peak_t ‖τ(t)‖)       (``late = 0``, the default)
     C = (unstable, late, peak_t ‖τ(t)‖)  (``late = 1``: late growth, the study's peak ratio > 2, first)
 
-unstable (a divergence or singular task matrix anywhere) is +∞. The base policies are memoryless and
-the model deterministic, so continuing π_{i−1} reproduces the motion it was chosen for: C(π_i) ≤
-C(π_{i−1}) ≤ … ≤ min_π C(π from t = 0), rollout's cost improvement (D. P. Bertsekas, "Reinforcement
-Learning and Optimal Control", 2019, ch. 2). On the model plant the run is never worse by C than the
-best base policy alone (tests/math/test_rollout.py checks it bit for bit); on PyBullet every decision
-also re-simulates the current policy from the plant's state (``reuse`` False) and the property holds
-for the predictions only. A candidate whose running peak reaches the incumbent's cost is stopped
-early (exact: the cost is a running maximum).
+unstable (a divergence or singular task matrix) is +∞. The policies are memoryless and the model
+deterministic, so continuing π_{i−1} reproduces its predicted motion: C(π_i) ≤ C(π_{i−1}) ≤ … ≤ min_π
+C(π from t = 0), rollout's cost improvement (Bertsekas, "Reinforcement Learning and Optimal Control",
+2019, ch. 2), checked bit for bit on the model plant by tests/math/test_rollout.py. On PyBullet every
+decision re-simulates the current policy too (``reuse`` False): the property holds for the
+predictions only. A candidate whose running peak reaches the incumbent's cost is stopped early.
 """
 from __future__ import annotations
 

@@ -351,45 +351,43 @@ def _build_nlp(sm, robot, N, scheme, q0, qd0, qdf, terminal, target, tau_b, qd_b
     def tile(a, cols):
         return np.tile(np.asarray(a, float)[:, None], (1, cols))
 
-    lQ, uQ = tile(qlo, K), tile(qhi, K)
-    lQ[:, 0] = uQ[:, 0] = q0
-    lV, uV = tile(-vb, K), tile(vb, K)
-    lV[:, 0] = uV[:, 0] = qd0 / v_ref
-    lV[:, -1] = uV[:, -1] = qdf / v_ref
-    lA, uA = tile([-inf] * n, K), tile([inf] * n, K)
-    lU, uU = tile(-ub_, K), tile(ub_, K)
+    # q, q̇, q̈, τ: their scales (value = scaled variable × scale) and bounds, at the knots and midpoints
+    keys, scale = ("q", "qd", "qdd", "tau"), (1.0, v_ref, a_ref, u_ref)
+    lo, hi = (qlo, -vb, [-inf] * n, -ub_), (qhi, vb, [inf] * n, ub_)
+    lK, uK = [tile(v, K) for v in lo], [tile(v, K) for v in hi]
+    lK[0][:, 0] = uK[0][:, 0] = q0
+    lK[1][:, 0] = uK[1][:, 0] = qd0 / v_ref
+    lK[1][:, -1] = uK[1][:, -1] = qdf / v_ref
     F = lambda a: a.ravel(order="F")  # noqa: E731  (casadi vec is column-major)
-    lbx = [np.array([1e-4 / T_ref]), F(lQ), F(lV), F(lA), F(lU)]
-    ubx = [np.array([20.0]), F(uQ), F(uV), F(uA), F(uU)]
-    x0 = [np.array([guess["T"] / T_ref]), F(guess["q"].T), F((guess["qd"] / v_ref).T),
-          F((guess["qdd"] / a_ref).T), F((guess["tau"] / u_ref).T)]
+
+    def scaled(d):
+        return [F((d[k] / c).T) for k, c in zip(keys, scale)]
+
+    lbx = [np.array([1e-4 / T_ref])] + [F(v) for v in lK]
+    ubx = [np.array([20.0])] + [F(v) for v in uK]
+    x0 = [np.array([guess["T"] / T_ref])] + scaled(guess)
     if hs:
-        lbx += [F(tile(qlo, N)), F(tile(-vb, N)), F(tile([-inf] * n, N)), F(tile(-ub_, N))]
-        ubx += [F(tile(qhi, N)), F(tile(vb, N)), F(tile([inf] * n, N)), F(tile(ub_, N))]
-        m = guess["mid"]
-        x0 += [F(m["q"].T), F((m["qd"] / v_ref).T), F((m["qdd"] / a_ref).T), F((m["tau"] / u_ref).T)]
+        lbx += [F(tile(v, N)) for v in lo]
+        ubx += [F(tile(v, N)) for v in hi]
+        x0 += scaled(guess["mid"])
     ng = gg.shape[0]
     bounds = {"lbx": np.concatenate(lbx), "ubx": np.concatenate(ubx),
               "lbg": np.zeros(ng), "ubg": np.zeros(ng)}
 
     def unpack(x):
-        i = 0
-
-        def take(rows, cols):
-            nonlocal i
-            blk = x[i:i + rows * cols].reshape((rows, cols), order="F")
-            i += rows * cols
-            return blk.T.copy()
-
-        out = {"T": x[0] * T_ref}
         i = 1
-        out["q"] = take(n, K)
-        out["qd"] = take(n, K) * v_ref
-        out["qdd"] = take(n, K) * a_ref
-        out["tau"] = take(n, K) * u_ref
+
+        def take(cols):
+            nonlocal i
+            out = {}
+            for k, c in zip(keys, scale):
+                out[k] = x[i:i + n * cols].reshape((n, cols), order="F").T.copy() * c
+                i += n * cols
+            return out
+
+        out = {"T": x[0] * T_ref, **take(K)}
         if hs:
-            out["mid"] = {"q": take(n, N), "qd": take(n, N) * v_ref, "qdd": take(n, N) * a_ref,
-                          "tau": take(n, N) * u_ref}
+            out["mid"] = take(N)
         return out
 
     return nlp, bounds, np.concatenate(x0), unpack
