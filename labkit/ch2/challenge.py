@@ -40,8 +40,7 @@ class ChallengeParams:
 
 
 def contract(module) -> tuple:
-    """(order, step, initial_velocity or None, params) of a challenge module, or an InputError
-    saying what the file must define."""
+    """(order, step, initial_velocity or None, params) of a challenge module, or an InputError saying what it lacks."""
     order = getattr(module, "ORDER", 1)
     if isinstance(order, bool) or order not in (1, 2):
         raise InputError(f"challenge.py: ORDER = {order!r}; set ORDER = 1 (joint_step returns q') or 2 (it returns q'')")
@@ -76,8 +75,7 @@ def _build(impl, robot, path, p: ChallengeParams):
 
 
 def record(scheme: int = 1, label: str = "YOU", colour: str = "#9467bd") -> Method:
-    """The method record of a challenge file of ORDER ``scheme`` (reached as ``impl.challenge`` by
-    ``build``)."""
+    """The method record of a challenge file of ORDER ``scheme`` (``build`` reaches ``impl.challenge``)."""
     return Method(name="challenge", label=label, chapter=2, order=99, colour=colour, style="-",
                   title="a student's own joint-path method (the class challenge)", equations="(2.1), (2.10)",
                   step=STEP, functions=(f"{STEP}.joint_step",), params=ChallengeParams, build=_build,

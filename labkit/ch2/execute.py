@@ -63,8 +63,7 @@ def controller_name(name: str) -> str:
 
 @dataclass
 class Gains:
-    """Joint gains of one controller: ``kp``, ``kd`` per joint (for computed torque they multiply
-    the acceleration, for pd they are torques per rad and per rad/s)."""
+    """One controller's joint gains ``kp``, ``kd`` (computed torque: on the acceleration; pd: N·m/rad, N·m·s/rad)."""
 
     controller: str
     bandwidth: float
@@ -181,8 +180,7 @@ class Execution:
         return float(self.t[-1] - self.t[0]) / self.wall if self.wall > 0 else math.inf
 
     def q_limit_violations(self) -> list:
-        """The joints whose executed q(t) leaves [q_min, q_max]
-        (labkit.ch3.metrics.joint_limit_violations); a stopped run reaches the range and stops."""
+        """The joints whose executed q(t) leaves [q_min, q_max] (labkit.ch3.metrics.joint_limit_violations)."""
         from labkit.ch3.metrics import joint_limit_violations
 
         return joint_limit_violations(self.t, self.q, self.robot.q_min, self.robot.q_max)

@@ -116,8 +116,7 @@ def _bad(v) -> bool:
 
 
 def _located(exc, sk, q):
-    """The method's error with where it happened (s, q as fields): a SingularityError from a
-    step function, or numpy's LinAlgError as one."""
+    """The method's SingularityError (or numpy's LinAlgError as one) with where it happened (s, q)."""
     q = np.array(q, float)
     if isinstance(exc, SingularityError):
         return exc.locate(s=float(sk), q=q)

@@ -218,8 +218,7 @@ register(Method(
 
 
 def readings(method: Method) -> tuple:
-    """The Q_γ readings a table runs the method under: both for a method with Q_γ, else one
-    (``None``: the method has no reading to choose)."""
+    """The Q_γ readings a table runs the method under: both with Q_γ, else ``(None,)``."""
     return GAMMA_MODES if method.traits.get("q_gamma") else (None,)
 
 

@@ -86,8 +86,7 @@ class PlanResult:
         return methods.get(self.method)
 
     def summary(self, namer=None) -> dict:
-        """The result as plain data; ``namer`` renders the parameters that notes name (default:
-        Python names; the CLI passes its options)."""
+        """The result as plain data; ``namer`` renders the parameters notes name (default: Python names)."""
         t = self.topp
         own = lambda *keys: {k: getattr(self, k) for k in keys}  # noqa: E731 - the fields as they are
         return {
@@ -141,8 +140,7 @@ def joint_path_for(impl_mod, robot, path, q0, method, p, ds: float, compiled=Non
 
 
 def _singular(e: SingularityError, method, path, q0) -> WorkspaceError:
-    """Where the joint path became singular, said once in the planner's words (the step's own
-    advice left out), from the error's fields."""
+    """Where the joint path became singular, once, in the planner's words, from the error's fields."""
     if e.what is not None and not e.hand_written:
         why = f"{e.what} has lost row rank" + (f": smallest singular value {e.sigma_min:.3g}"
                                                if e.sigma_min is not None else "")
@@ -181,8 +179,7 @@ def robots_of_dimension(m: int) -> list[str]:
 
 
 def check_path_dimension(robot, path) -> None:
-    """The path must live in the robot's task space (m = 2 for the planar arms, 3 for the spatial
-    ones): an InputError (name ``robot``) naming the robots that fit."""
+    """An InputError (name ``robot``, naming the robots that fit) unless the path has the robot's m coordinates."""
     m = int(np.size(np.asarray(path.x(0.0), float)))
     if m == robot.m:
         return

@@ -99,8 +99,7 @@ def start_note(method, e0: float):
 
 
 def check_q0_tmax(t_max) -> float:
-    """The seconds (2.29) may run: a number > 0 within the budget of :data:`labkit.budget.AUTO_Q0_STEPS`
-    steps of :data:`AUTO_Q0_DT`."""
+    """The seconds (2.29) may run: > 0, within :data:`labkit.budget.AUTO_Q0_STEPS` steps of :data:`AUTO_Q0_DT`."""
     if number(t_max, "q0_tmax", why="seconds of (2.29) before giving up; > 0") == 0.0:
         raise InputError(name="q0_tmax", value=0.0, expected="a number > 0 (seconds of (2.29) before giving up)")
     budget.check_count("q0_tmax", t_max, t_max / AUTO_Q0_DT, budget.AUTO_Q0_STEPS, f"steps of (2.29) at "

@@ -129,8 +129,7 @@ class Settings:
 
 
 def _gain(value, size: int, name: str) -> np.ndarray:
-    """A task gain of (3.12): a scalar k -> k I, a vector -> diag, a matrix as is; a positive
-    diagonal."""
+    """A task gain of (3.12) with a positive diagonal: k -> k I, a vector -> diag, a matrix as is."""
     expected = f"a positive number, {size} positive numbers or a {size} x {size} matrix with a positive diagonal"
     try:
         a = np.asarray(value, dtype=float)
@@ -158,8 +157,7 @@ def _seconds(value, name: str, what: str) -> float:
 
 
 def method_values(preview=None, damping=None, damping_next=None, weights=None) -> dict:
-    """The method parameters of :func:`simulate`'s keywords, by the records' names (``weights``
-    is the pair (w_k, w_k+1)); None values are left out."""
+    """:func:`simulate`'s method keywords by the records' names (``weights`` -> wk, wk1), None left out."""
     out = {"preview": preview, "damping": damping, "damping_next": damping_next}
     if weights is not None:
         try:

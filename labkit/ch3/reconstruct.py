@@ -137,8 +137,7 @@ def target_value(fit: Fit, value: float, plant: str = THESIS_PLANT) -> float:
 
 
 def values_at(fit: Fit, value: float, methods, plant: str = THESIS_PLANT) -> dict:
-    """The target's quantity under each of ``methods`` for the setup at ``value`` (nan where a run
-    fails or is stopped by the divergence rule)."""
+    """The target's quantity under each of ``methods`` for the setup at ``value`` (nan where a run fails or stops)."""
     from labkit.ch3.loop import simulate
     from labkit.ch3.metrics import summary
     from labkit.errors import LabkitError

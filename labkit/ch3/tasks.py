@@ -79,8 +79,7 @@ class TrackTask(Task):
         return self.controller["kd"]
 
     def method_params(self, name: str) -> dict:
-        """The parameter values this task sets for method ``name``: the shared values the method
-        has, updated by its own table."""
+        """The values this task sets for method ``name``: the shared ones it has, updated by its own table."""
         from labkit.methods import get
 
         known = set(get(name).param_names())
@@ -146,8 +145,7 @@ def get(robot: str, task: str) -> TrackTask:
 
 
 def default_task(robot: str) -> str:
-    """The task ``labkit track`` runs on ``robot`` when none is named: the one marked
-    ``default`` (the 3R arm's long line, where the methods differ), else its first."""
+    """The task ``labkit track`` runs on ``robot`` unnamed: the one marked ``default``, else its first."""
     found = [t for t in all_tasks() if t.robot == _robot_name(robot)]
     if not found:
         name = _robot_name(robot)

@@ -207,8 +207,7 @@ class Robot:
         self._zeros = np.zeros(self.dof)
 
     def _task_frame_id(self, sp: RobotSpec) -> int:
-        """The Pinocchio frame of the task point: the task link's own frame, or (with an offset)
-        a frame ``labkit_task`` added at the offset in it."""
+        """The task point's Pinocchio frame: the task link's, or a ``labkit_task`` frame at the offset in it."""
         md = self.model
         if not md.existFrame(sp.task_frame):
             raise InputError(f"{sp.name}: the task frame {sp.task_frame!r} is not a link or frame of "
@@ -251,8 +250,7 @@ class Robot:
         return a
 
     def q_full(self, q) -> np.ndarray:
-        """Active configuration -> full configuration (frozen joints at their locked value),
-        in URDF joint order (the order PyBullet uses)."""
+        """Active -> full configuration (frozen joints locked) in URDF joint order, PyBullet's."""
         q = np.asarray(q, float)
         out, k = [], 0
         for jn in self.joint_names_full:

@@ -27,8 +27,7 @@ __all__ = ["TaskFile", "Key", "KEYS", "TABLES", "load_task_file", "dump_task_fil
 
 @dataclass(frozen=True)
 class Key:
-    """One key of a task file: its table, type, unit, default and meaning (``docs/task-file.md``
-    is written from these)."""
+    """One key of a task file: table, type, unit, default and meaning (``docs/task-file.md`` is written from these)."""
 
     table: str
     name: str
@@ -105,8 +104,7 @@ class TaskFile:
         return Path(self.source).stem
 
     def chapters(self) -> list[int]:
-        """The chapters its chapter-specific tables belong to ([limits]: 2; [timing],
-        [controller]: 3)."""
+        """The chapters its chapter-specific tables belong to ([limits]: 2; [timing], [controller]: 3)."""
         return sorted({ch for t, (ch, _) in TABLES.items() if ch is not None and getattr(self, t)})
 
     def ignored_by(self, chapter: int) -> list[str]:
@@ -254,8 +252,7 @@ def _toml_value(v) -> str:
 
 def dump_task_file(path, path_spec, robot=None, method=None, limits=None, timing=None,
                    controller=None) -> Path:
-    """Write a task file that :func:`load_task_file` reads back (``[method.NAME]`` sub-tables
-    for the dict values of ``method``)."""
+    """Write a task file :func:`load_task_file` reads back (dict values of ``method``: ``[method.NAME]``)."""
     if isinstance(path_spec, CartesianPath):
         path_spec = path_spec.to_spec()
     data = {"robot": robot or {}, "path": path_spec, "method": method or {}, "limits": limits or {},

@@ -16,8 +16,7 @@ SCHEMES = ("trapezoidal", "hermite-simpson")
 # -- symbolic kinematics and dynamics ------------------------------------------------------------
 @dataclass
 class SymbolicModel:
-    """CasADi Functions of one robot: ``fk(q) -> x`` (m,), ``M(q)`` (n, n), ``n(q, qd)`` (n,) and
-    ``residual(q, qd, qdd, tau) = M qdd + n − tau`` (n,)."""
+    """CasADi Functions of one robot: ``fk(q)``, ``M(q)``, ``n(q, qd)``, ``residual = M qdd + n − tau``."""
 
     dof: int
     m: int
@@ -227,8 +226,7 @@ _SYM_CACHE: dict = {}
 
 
 def symbolic_model(robot, kind: str = "auto") -> SymbolicModel:
-    """The CasADi model of ``robot``: ``kind="planar"`` (closed form, planar arms), ``"rnea"`` (any
-    arm of revolute joints) or ``"auto"`` (planar when the arm is planar)."""
+    """The CasADi model of ``robot``, ``kind`` "planar" (closed form), "rnea" (any revolute arm) or "auto"."""
     if kind not in ("auto", "planar", "rnea"):
         raise InputError(f"kind must be 'auto', 'planar' or 'rnea', got {kind!r}")
     planar = _is_planar(robot.model)

@@ -75,8 +75,7 @@ def _loop(method: str):
 
 
 def _entry(d, args):
-    """The compiled function of dispatcher ``d`` for the types of ``args`` (built or loaded now);
-    the first build in a process says so on stderr, once."""
+    """Dispatcher ``d``'s compiled function for ``args``' types (built or loaded now; the first build says so)."""
     import numba
 
     global _SAID
@@ -95,8 +94,7 @@ def _entry(d, args):
 
 
 def ready(method: str = "acc") -> bool:
-    """The compiled loop of ``method`` is built: in this process, or in the disk cache for these
-    sources (loading it then takes seconds, building it minutes, once)."""
+    """The compiled loop of ``method`` is built, in this process or in the disk cache for these sources."""
     if not jit.AVAILABLE:
         return False
     d = _loop(method)
@@ -187,8 +185,7 @@ class Scheme:
         return f"Scheme({self.method}, {self.robot.name}, {vals})"
 
     def method_rhs(self, q, qp=None, x=None, xp=None, xpp=None) -> np.ndarray:
-        """q' (PGV, WPV: from q and x') or q'' (ACC: from q, q', x, x', x'') at one point; a state
-        the solution refuses raises the solution's error."""
+        """q' (PGV, WPV) or q'' (ACC) at one point, path values given; a refused state raises the solution's error."""
         if self._rhs is None:
             from labkit.ch2.fast.chain import pack
 
@@ -212,8 +209,7 @@ class Scheme:
         return self.method_rhs(q, qp, p.x(s), p.xp(s), p.xpp(s))
 
     def samples(self, s: np.ndarray):
-        """x, x', x'' at the grid, the half steps and the step ends, as the RK4 loop needs them:
-        three (N, 3, m) arrays."""
+        """x, x', x'' at the grid, the half steps and the step ends: the RK4 loop's three (N, 3, m) arrays."""
         h = 1.0 / (s.size - 1)
         out = []
         for u in (s, s[:-1] + 0.5 * h, s[:-1] + h):

@@ -1,5 +1,4 @@
-"""What :func:`labkit.ch2.topp.solve` finds: the profile ṡ(s) on its grid, the phase-plane data
-and the trajectory resampled in time with its torques (:class:`ToppResult`)."""
+"""What :func:`labkit.ch2.topp.solve` finds (:class:`ToppResult`): profile, phase plane, resampled trajectory."""
 from __future__ import annotations
 
 import math
@@ -111,8 +110,7 @@ class ToppResult:
         return np.interp(np.asarray(s, float), self.s_t, r)
 
     def arcs(self, tol: float = 1e-4) -> "ProfileArcs":
-        """The bound that fixes s̈ on each grid segment (:func:`profile_arcs`), computed once per
-        ``tol`` and kept: :attr:`switch_segments` and :meth:`bang_bang_gap` share it."""
+        """:func:`profile_arcs` for ``tol``, computed once and kept (:attr:`switch_segments`, :meth:`bang_bang_gap`)."""
         if tol not in self._arcs:
             from labkit.ch2.topp import profile
 

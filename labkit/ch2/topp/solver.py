@@ -153,8 +153,7 @@ def refinement_text(refinements) -> str:
 
 def _solve_once(robot, path, gridpoints, tau_lim, qd_lim, tau_topp, qd_topp, velocity_limits,
                 sd_start, sd_end, n_per_grid) -> ToppResult:
-    """One TOPP-RA solve imposing ``tau_topp``, ``qd_topp``; ratios are reported against the
-    user's ``tau_lim``, ``qd_lim``."""
+    """One TOPP-RA solve imposing ``tau_topp``, ``qd_topp``, ratios against the user's ``tau_lim``, ``qd_lim``."""
     t0 = time.perf_counter()
     cons = constraints(robot, tau_topp, qd_topp, velocity_limits,
                         tc.DiscretizationType.Interpolation)
