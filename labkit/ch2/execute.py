@@ -107,8 +107,7 @@ class Reference:
 
     @property
     def qdd_mean(self) -> np.ndarray:
-        """ā_k = (q̇_r(t_{k+1}) − q̇_r(t_k))/T_s: the acceleration that takes the sampled plant from
-        q̇_r(t_k) to q̇_r(t_{k+1}) in one sample (the last row: 0, the reference is at rest)."""
+        """ā_k = (q̇_r(t_{k+1}) − q̇_r(t_k))/T_s, taking the sampled plant to q̇_r(t_{k+1}) in one sample (last: 0)."""
         dt = self.t[1] - self.t[0] if self.t.size > 1 else 1.0
         a = np.zeros_like(self.qd)
         a[:-1] = np.diff(self.qd, axis=0) / dt

@@ -62,8 +62,7 @@ class JointPath:
 
 
 def grid(ds: float) -> np.ndarray:
-    """The uniform sample grid s_k = k/N on [0, 1], N = round(1/ds) (1/ds need not be whole:
-    then N = ceil(1/ds) and the actual step is 1/N ≤ ds)."""
+    """The uniform grid s_k = k/N on [0, 1], N = round(1/ds), or ceil(1/ds) when 1/ds is not whole (step 1/N ≤ ds)."""
     try:
         ds = float(ds)
     except (TypeError, ValueError):

@@ -54,8 +54,7 @@ def thesis_delta(delta_per_step: float, ds: float = THESIS_DS) -> float:
 
 @dataclass(frozen=True)
 class Scheme:
-    """What a Ch. 2 method gives the joint-path integrator: ``rhs(s, q) -> q'`` (order 1) or
-    ``rhs(s, q, q') -> q''`` (order 2), and for order 2 ``initial_velocity(q0) -> q'(0)``."""
+    """A Ch. 2 method for the integrator: ``rhs(s, q) -> q'`` or ``rhs(s, q, q') -> q''``, ``initial_velocity(q0)``."""
 
     order: int
     rhs: Callable

@@ -96,8 +96,7 @@ class Run:
 # -- the settings of one run ----------------------------------------------------------------------
 @dataclass(frozen=True)
 class Settings:
-    """What one run uses: the method and its parameters (preview resolved: None → T_s), and
-    the controller's sample time T_s, horizon t_f and task PD gains of (3.12)."""
+    """One run's method and parameters (preview None → T_s), sample time T_s, horizon t_f, PD gains of (3.12)."""
 
     method: Method
     params: object  #: the method's parameter dataclass
@@ -113,13 +112,11 @@ class Settings:
 
     @property
     def windows(self) -> Optional[tuple]:
-        """The candidate windows T_1 < ... < T_J of a method that chooses its preview at every
-        sample (trait ``windows``: its parameters' ``windows()``), None for the others."""
+        """The candidate windows T_1 < ... < T_J of a method with trait ``windows``, None for the others."""
         return tuple(self.params.windows()) if self.method.traits.get("windows") else None
 
     def report(self, n: int) -> dict:
-        """The parameters a run reports (``Run.params``): D, D_next as n diagonal entries, the
-        weights as a pair; None where the method has no such parameter."""
+        """``Run.params``: D, D_next as n diagonal entries, the weights as a pair, None where the method has none."""
         v = dataclasses.asdict(self.params)
         return {"ts": self.ts, "tf": self.tf, "preview": self.preview,
                 "D": [float(v["damping"])] * n if "damping" in v else None,

@@ -34,8 +34,7 @@ from labkit.ch3.research import NO_PEAK as LATE
 
 
 def base_settings(robot: str, task) -> list:
-    """The base policies Π of (A.7): the study's settings of ``robot`` (``labkit.study.preview.settings``,
-    the fixed ones and A-MBPD), with the damping of ``task``'s MBPD."""
+    """The base policies Π of (A.7): ``labkit.study.preview.settings`` of ``robot`` with ``task``'s MBPD damping."""
     from labkit.study.preview import settings
 
     return settings(robot, damping=float(task.method_params("mbpd").get("damping", 10.0)))
@@ -131,8 +130,7 @@ class Planner:
         return (0, int(norm_peak_ratio(self.t, tn) > LATE), peak)
 
     def decide(self, k: int, q, qd) -> None:
-        """(A.7) at sample k from the state (q, q̇): π = argmin C over the base policies, the
-        current one first (it wins ties: its motion is known, no simulation)."""
+        """(A.7) at sample k from (q, q̇): π = argmin C, the current policy first (it wins ties, its motion known)."""
         prefix = self.tn[:k]
         best, best_p, best_tn = None, None, None
         if self.current is not None and self.reuse:  # continuing: the motion it was chosen for (deterministic)
@@ -187,8 +185,7 @@ class Planner:
         return self._builds[p](dyn, xdd_k, self.xdd1[p][k])
 
     def summary(self) -> dict:
-        """What the run reports: the decisions (t, the chosen base policy, its predicted cost), the
-        share of samples each base policy ran, and the model steps the rollouts took."""
+        """The decisions (t, policy, predicted cost), each policy's share of samples, the rollouts' model steps."""
         counts = np.bincount(self.chosen[self.chosen >= 0], minlength=len(self.labels))
         return {"decisions": [{"t": float(self.t[k]), "policy": self.labels[p],
                                "cost": [float(v) if math.isfinite(v) else None for v in c]}

@@ -151,8 +151,7 @@ def why_not(robot, method: str, params: Any = None) -> Optional[str]:
 
 @dataclass
 class Run:
-    """What a compiled loop returned: ``status`` (0 = the whole path), the step ``k`` where it
-    stopped, the samples, the largest task error seen and, when it stopped, why."""
+    """A compiled loop's return: ``status`` (0: whole path), step ``k`` reached, samples, worst task error, why."""
 
     status: int
     k: int
@@ -244,8 +243,7 @@ class Scheme:
         return time.perf_counter() - t0
 
     def run(self, s, q0, qp0=None, xs=None, limit=math.inf) -> Run:
-        """RK4 over the grid ``s`` (uniform, s[0] = 0, s[-1] = 1) from q0 (and q'0 for ACC).
-        With ``xs`` (the path at the grid) the task error is checked against ``limit``."""
+        """RK4 over the uniform grid ``s`` from q0 (q'0 for ACC); ``xs``: the task error checked against ``limit``."""
         self.load()
         args, rows, worst, at = self._args(np.asarray(s, float), q0, qp0, xs, limit)
         Q, QP, QPP = rows if self.order == 2 else rows + (None,)

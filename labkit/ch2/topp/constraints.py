@@ -1,5 +1,4 @@
-"""The bounds of Sec. 2.2 as toppra constraints: |τ| ≤ τ_lim (2.4) on the robot's rigid-body
-inverse dynamics, |q̇| ≤ q̇_lim (2.7), and the checks of the limit fractions."""
+"""The bounds of Sec. 2.2 as toppra constraints, |τ| ≤ τ_lim (2.4) and |q̇| ≤ q̇_lim (2.7), and their checks."""
 from __future__ import annotations
 
 import math

@@ -101,8 +101,7 @@ def segment_times(grid, sd) -> np.ndarray:
 
 
 def mvc_t(robot, path, gridpoints, tau_lim):
-    """Torque-only MVC from toppra's feasible sets (Collocation = pointwise, as (2.5) defines
-    it); values at toppra's cap are replaced by the closed form of (2.6)."""
+    """Torque-only MVC from toppra's pointwise feasible sets (as (2.5)), its capped values by the closed form (2.6)."""
     cons = constraints(robot, tau_lim, None, False, tc.DiscretizationType.Collocation)
     inst = ta.TOPPRA(cons, path, gridpoints=gridpoints, solver_wrapper="seidel")
     X = inst.compute_feasible_sets()

@@ -124,8 +124,7 @@ def _subdivide(gridpoints, res):
 
 
 def _excess(res) -> list:
-    """(kind, joint, ratio to the user's bound, s of the worst sample) of each joint whose
-    resampled |τ| or |q̇| exceeds :data:`BOUND_TOL` times its bound."""
+    """(kind, joint, ratio, s of the worst sample) of each joint whose resampled |τ| or |q̇| passes :data:`BOUND_TOL`."""
     over = []
     checks = [("|τ|", res.tau, res.tau_lim)]
     if res.velocity_limits:
@@ -186,8 +185,7 @@ def _solve_once(robot, path, gridpoints, tau_lim, qd_lim, tau_topp, qd_topp, vel
 
 
 def _add_mvcs(res) -> "ToppResult":
-    """MVC_t (a second, torque-only TOPPRA instance) and MVC_v of the bounds ``res`` imposed, on
-    its grid; computed once, for the pass :func:`solve` returns."""
+    """MVC_t (a torque-only TOPPRA instance) and MVC_v of the bounds ``res`` imposed, on its grid."""
     t1 = time.perf_counter()
     res.mvc_t, res.mvc_t_capped = mvc_t(res.robot, res.path, res.grid, res.tau_lim_topp)
     res.mvc_v = mvc_velocity(res.path(res.grid, 1), res.qd_lim_topp)
