@@ -28,7 +28,7 @@ def beyond(violations) -> float:
 
 def q_limit_violations(robot, jpath) -> list:
     """The joints whose q_i(s) leave [q_min,i, q_max,i], a dict each: joint (1-based), name, worst,
-    q_min, q_max, s (where it first leaves). Empty for joints without limits.
+    q_min, q_max, s (where it first leaves), as labkit.ch3.metrics.joint_limit_violations finds them.
 
     Example:
         >>> from labkit.model.robot import load
@@ -38,20 +38,11 @@ def q_limit_violations(robot, jpath) -> list:
         >>> [(d["joint"], d["worst"], round(d["s"], 1)) for d in v]
         [(5, 4.0, 0.8)]
     """
-    q = np.asarray(jpath.q, float)
-    s = np.asarray(jpath.s, float)
-    lo, hi = np.asarray(robot.q_min, float), np.asarray(robot.q_max, float)
-    out = []
-    for i in range(q.shape[1]):
-        below, above = q[:, i] < lo[i], q[:, i] > hi[i]
-        outside = below | above
-        if not outside.any():
-            continue
-        excess = np.where(below, lo[i] - q[:, i], np.where(above, q[:, i] - hi[i], 0.0))
-        k = int(np.argmax(excess))
-        out.append({"joint": i + 1, "name": robot.active_joint_names[i], "worst": float(q[k, i]),
-                    "q_min": float(lo[i]), "q_max": float(hi[i]), "s": float(s[int(np.argmax(outside))])})
-    return out
+    from labkit.ch3.metrics import joint_limit_violations  # the same test along t
+
+    return [{"joint": v["joint"], "name": robot.active_joint_names[v["joint"] - 1], "worst": v["worst"],
+             "q_min": v["range"][0], "q_max": v["range"][1], "s": v["first_t"]}
+            for v in joint_limit_violations(jpath.s, jpath.q, robot.q_min, robot.q_max)]
 
 
 def range_text(lo: float, hi: float) -> str:
