@@ -53,10 +53,9 @@ def _3r_from(base: TrackTask, q0, robot) -> TrackTask:
 
 
 def search_3r(q1s=None, q2s=None, q3s=None, impl="solutions", plant="model", progress=None) -> list[dict]:
-    """The search that chose ``tasks.Q0_3R``: every start q0 of the grid, the path from f(q0)
-    along DIR_3R, every Ch. 3 method on both paths; rows sorted with the starts meeting every
-    claim (:func:`claims_3r`) first, then by the short path's worst final ‖q̇‖. The default grid
-    is 8 × 5 × 12 starts (minutes per start on one core: pass coarser lists to try it).
+    """The search that chose ``tasks.Q0_3R``: every grid start q0, the paths from f(q0) along DIR_3R, every
+    Ch. 3 method; rows with every claim (:func:`claims_3r`) met first, then by the short path's worst final
+    ‖q̇‖. The default 8 × 5 × 12 grid takes minutes per start: pass coarser lists to try it.
 
     Example:
         >>> rows = search_3r([math.pi], [math.pi / 2], [-2 * math.pi / 3])  # doctest: +SKIP

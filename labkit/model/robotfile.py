@@ -1,17 +1,10 @@
 """Your own robot: a TOML robot file (docs/robots.md) naming a URDF, the task frame, frozen joints and
-limits, usable wherever a robot name is (``--robot-file``, or ``[robot] file`` in a task file).
-Every key but ``urdf`` is optional::
-
-    name = "planar4r"              # default: the file's stem
-    urdf = "planar4r.urdf"         # relative to this file
-    task_dim = 2                   # 2: the task point's x, y; 3: x, y, z
-    home = [0.6, 0.5, 0.4, 0.3]    # rad, one per active joint (default: zeros)
-    description = "a 4R planar arm"
-    [task_frame]                   # link (default "flange"), offset [m] in its frame (default 0)
-    [frozen]                       # joint = value [rad], locked: not part of q
-    [limits]                       # tau_max, qd_max, q_min, q_max: "urdf" (default) or one value per
-                                   # active joint; q_min/q_max also "none"
-    [render]                       # pictures only: base_radius, floor_z [m]
+limits, usable wherever a robot name is (``--robot-file``, or ``[robot] file`` in a task file). Keys,
+all optional but ``urdf``: ``name`` (default the file's stem), ``urdf`` (relative to the file),
+``task_dim`` (2: x, y; 3: x, y, z, the default), ``home`` (rad, default zeros), ``description``,
+``[task_frame]`` link (default "flange") and offset [m], ``[frozen]`` joint = rad, ``[limits]``
+tau_max, qd_max, q_min, q_max ("urdf", the default, or one value per active joint; q_min, q_max also
+"none"), ``[render]`` base_radius, floor_z [m] (pictures only).
 
 Checked at load time, each failure one :class:`~labkit.errors.InputError` line: every key by the
 typed schema of :mod:`labkit.schema`; the URDF exists and parses; inertias are physically valid

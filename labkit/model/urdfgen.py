@@ -1,13 +1,11 @@
-"""Writes the four URDF files in ``urdf/`` from the thesis' DH tables and the best public inertial
-data (sources in each arm's comment below, in the URDFs and in docs/robots.md). Run ``python -m labkit.model.urdfgen`` after changing a number here; a test checks
-that the committed files equal what this module generates.
+"""Writes the four URDF files in ``urdf/`` from the thesis' DH tables and the best public inertial data
+(sources in each arm's comment, the URDFs and docs/robots.md); rerun ``python -m labkit.model.urdfgen``
+after changing a number (a test checks the committed files equal its output).
 
-Frame convention (standard DH, T(i-1 -> i) = Rz(q_i) Tz(d_i) Tx(a_i) Rx(alpha_i)):
-the URDF link ``link{i}`` is the body *after* joint i, with its frame at DH frame i-1 rotated by
-q_i about z_{i-1} (a URDF joint axis must pass through the child frame origin, so the body frame
-cannot be DH frame i itself). The fixed part Tz(d_i) Tx(a_i) Rx(alpha_i) is the origin of joint
-i+1 (or of the fixed ``flange`` joint after the last link). Inertial data given "about the COM,
-axes of DH frame i" is therefore placed at xyz = (a_i, 0, d_i) + Rx(alpha_i) com, rpy = (alpha_i, 0, 0).
+Standard DH, T(i-1 -> i) = Rz(q_i) Tz(d_i) Tx(a_i) Rx(alpha_i). ``link{i}``, the body after joint i,
+has its frame at DH frame i-1 turned by q_i about z_{i-1} (a URDF joint axis passes through the child
+frame origin); Tz(d_i) Tx(a_i) Rx(alpha_i) is the origin of joint i+1 (or ``flange``). An inertial
+"about the COM, axes of DH frame i" is at xyz = (a_i, 0, d_i) + Rx(alpha_i) com, rpy = (alpha_i, 0, 0).
 """
 from __future__ import annotations
 

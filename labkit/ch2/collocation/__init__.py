@@ -1,18 +1,12 @@
 """Global minimum-time point-to-point motion (2.31) by direct collocation (CasADi + IPOPT):
 :mod:`~labkit.ch2.collocation.symbolic` (symbolic dynamics), :mod:`~labkit.ch2.collocation.nlp`
-(guess, transcription, :func:`min_time_ptp`), :mod:`~labkit.ch2.collocation.verify` (the
-independent check, the paths handed to the two-step methods, TOPP on the optimum).
-
-The thesis (Sec. 2.3, Fig. 2.3) solves (2.31) from q0 at rest to f(q(t_f)) = x_f (2.32)/(2.34) or
-q(t_f) = q_f (2.35), reads off the Cartesian curve of the optimum (:func:`cartesian_path_of`) and
-hands it to ACC/WPV/PGV. It used OptimTraj (MATLAB); here, in CasADi: state χ = (q, q̇), control τ,
-N intervals h = t_f / N with t_f a variable; τ = M(q) q̈ + n(q, q̇) imposed implicitly with q̈ a
-variable (no symbolic inverse); ``"trapezoidal"`` (τ piecewise linear) or ``"hermite-simpson"``
-(separated form, τ piecewise quadratic). M and n are closed-form for planar arms
-(:func:`planar_arm_dynamics`) and a symbolic RNEA over Pinocchio's tree otherwise
-(:func:`rnea_dynamics`: ``pinocchio.casadi`` is not in the pin wheel). IPOPT finds a *local*
-optimum ("global": not restricted to a path), from a straight joint line to the IK solution of x_f
-nearest q0.
+(guess, transcription, :func:`min_time_ptp`), :mod:`~labkit.ch2.collocation.verify` (the check, the
+paths handed on, TOPP on the optimum). The thesis (Sec. 2.3, Fig. 2.3) solves (2.31) from q0 at rest
+to f(q(t_f)) = x_f (2.32)/(2.34) or q(t_f) = q_f (2.35) with OptimTraj and hands the Cartesian curve
+of the optimum (:func:`cartesian_path_of`) to ACC/WPV/PGV. Here: state (q, q̇), control τ, N
+intervals of h = t_f / N, t_f a variable, τ = M q̈ + n imposed implicitly (q̈ a variable, no symbolic
+inverse), ``"trapezoidal"`` or separated ``"hermite-simpson"``; IPOPT finds a *local* optimum
+("global": not restricted to a path) from a straight joint line to the IK solution nearest q0.
 """
 from labkit.ch2.collocation.nlp import (CollocationResult, ik_closest, min_time_ptp,  # noqa: F401
                                         straight_line_guess)
