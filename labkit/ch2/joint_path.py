@@ -199,12 +199,11 @@ def _prepare(f, s, y0, path, robot, task_tol, compiled):
 
 def integrate_first_order(f, q0, ds=1e-3, path=None, robot=None, task_tol=0.01,
                           compiled=None) -> JointPath:
-    """Integrate q' = f(s, q) from q(0) = q0 over s ∈ [0, 1] by RK4 (PGV (2.12), WPV (2.15)).
-
-    With ``path`` and ``robot`` the task error ‖x(s) − f(q(s))‖ is checked at every sample
-    (WorkspaceError when it grows by more than ``task_tol`` m); the method's SingularityError or
-    LinAlgError is re-raised as SingularityError with s; NaN/inf gives DivergenceError. ``compiled``: a
-    labkit.ch2.fast scheme for the same f; this loop runs only where it cannot (``info["compiled_note"]``).
+    """Integrate q' = f(s, q) from q(0) = q0 over s ∈ [0, 1] by RK4 (PGV (2.12), WPV (2.15)). With ``path``
+    and ``robot`` the task error ‖x(s) − f(q(s))‖ is checked at every sample (WorkspaceError beyond
+    ``task_tol`` m of growth); the method's singular J re-raises as SingularityError with s, NaN/inf as
+    DivergenceError. ``compiled``: a labkit.ch2.fast scheme of the same f (``info["compiled_note"]``
+    says why this loop ran instead).
 
     Example:
         >>> import numpy as np

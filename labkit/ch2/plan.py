@@ -236,14 +236,13 @@ def plan(robot="planar3r", task: Optional[str] = "line", method: str = DEFAULT_M
          q0_tmax: Optional[float] = None, fast: Optional[bool] = None, **params) -> PlanResult:
     """Run both steps (Fig. 2.2) and return a :class:`PlanResult`.
 
-    ``method`` names a Ch. 2 record; ``task`` a task of labkit.ch2.tasks (its path, q0, velocity-limit
+    ``method``: a Ch. 2 record's name; ``task``: a task of labkit.ch2.tasks (its path, q0, velocity-limit
     setting and, with ``task_defaults``, the thesis' best parameters fill what is not given), or give
-    ``path`` and ``q0``. ``params``: the method's fields (None takes the defaults; an unknown name is an
-    InputError). ``q0_delta1``, ``q0_damping`` (D = d·I), ``q0_tmax``: δ1, D, t_max of (2.29) for
-    ``auto_q0`` (default: the task's ``auto_q0_params``, else labkit.ch2.start.AUTO_Q0). ``fast``: the
-    compiled joint path (``impl="solutions"`` only): None when built, True builds it, False readable;
-    ``summary()["compiled_joint_path"]`` says which ran. Refused before integrating: |q0_i| >
-    labkit.ch2.start.Q_ABS_MAX, and with the path and q0 kept, f(q0) farther than FAR_START from x(0).
+    ``path`` and ``q0``. ``params``: the method's fields (None: the default; an unknown name: InputError).
+    ``q0_delta1``, ``q0_damping`` (D = d·I), ``q0_tmax``: (2.29)'s δ1, D, t_max for ``auto_q0`` (default:
+    the task's, else labkit.ch2.start.AUTO_Q0). ``fast`` (``impl="solutions"``): None runs the compiled
+    joint path when built, True builds it, False reads. Refused first: |q0_i| > Q_ABS_MAX, and (path and
+    q0 kept) f(q0) farther than FAR_START from x(0).
     """
     from labkit import impl as impl_loader
     from labkit.ch2 import tasks as plan_tasks

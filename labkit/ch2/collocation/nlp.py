@@ -192,10 +192,9 @@ def min_time_ptp(robot, q0, xf=None, qf=None, N: int = 60, qd0=0.0, qdf=0.0, tau
                        and (2.32) f(q(t_f)) = x_f ((2.34) for the planar arm)  or  (2.35) q(t_f) = q_f.
 
     ``init``: None (:func:`straight_line_guess` to the IK solution nearest q0, or to q_f), a
-    :class:`CollocationResult` (warm start) or a configuration to aim that guess at. ``solver_options``:
-    IPOPT's. ``smoothing`` (default 0: (2.31) as written): weight of Σ‖Δq̈‖²/N on the scaled
-    accelerations, against trapezoidal q̈ ringing on the fast spatial arms. Raises InputError on bad
-    input, InfeasibleError with IPOPT's status on failure.
+    :class:`CollocationResult` (warm start) or a configuration to aim that guess at; ``solver_options``:
+    IPOPT's; ``smoothing`` (0: (2.31) as written): weight of Σ‖Δq̈‖²/N against trapezoidal q̈ ringing on
+    the fast arms. InputError on bad input, InfeasibleError with IPOPT's status on failure.
 
     Example:
         >>> import math

@@ -34,15 +34,14 @@ MAX_REFINEMENTS = 4
 
 def solve(robot, jpath, tau_scale=1.0, qd_scale=1.0, velocity_limits=True, grid=1000,
           sd_start=0.0, sd_end=0.0, n_per_grid=10, refine=True) -> ToppResult:
-    """Minimum-time s(t) of ``jpath`` under |τ| ≤ tau_scale·τ_max and (unless ``velocity_limits=False``)
-    |q̇| ≤ qd_scale·q̇_max (2.5)-(2.8), ṡ(0) = sd_start, ṡ(1) = sd_end, on ``grid`` + 1 gridpoints.
+    """Minimum-time s(t) of ``jpath`` under |τ| ≤ tau_scale·τ_max and (``velocity_limits``) |q̇| ≤
+    qd_scale·q̇_max (2.5)-(2.8), ṡ(0) = sd_start, ṡ(1) = sd_end, on ``grid`` + 1 gridpoints.
 
-    Between gridpoints |q̇_i| = |q_i'(s)| ṡ can pass q̇_i^max (the UR10 circle with ACC does), so the
-    trajectory is resampled (``n_per_grid`` a segment) and, where a joint exceeds its bound by more than
-    :data:`BOUND_TOL` and ``refine`` is on, solved again: up to :data:`MAX_REFINEMENTS` − 1 passes with
-    the offending segments split (:func:`_subdivide`), then once with those joints' bounds divided by
-    their excess; each pass is in ``ToppResult.refinements``. MVC_t and MVC_v are computed once, for the
-    pass returned. Raises InfeasibleError (where along s, which joint) when nothing is feasible.
+    Between gridpoints |q̇_i| = |q_i'(s)| ṡ can pass q̇_i^max (the UR10 circle with ACC does): where the
+    resampled trajectory exceeds a bound by more than :data:`BOUND_TOL` and ``refine`` is on, it is solved
+    again, up to :data:`MAX_REFINEMENTS` − 1 times with the offending segments split (:func:`_subdivide`),
+    then once with those joints' bounds divided by their excess (``ToppResult.refinements``). MVC_t and
+    MVC_v are those of the pass returned. InfeasibleError (where along s, which joint) when none is feasible.
     """
     path = path_of(jpath)
     if robot.dof != path.dof:
