@@ -241,8 +241,8 @@ def plan(robot="planar3r", task: Optional[str] = "line", method: str = DEFAULT_M
     ``path`` and ``q0``. ``params``: the method's fields (None: the default; an unknown name: InputError).
     ``q0_delta1``, ``q0_damping`` (D = d·I), ``q0_tmax``: (2.29)'s δ1, D, t_max for ``auto_q0`` (default:
     the task's, else labkit.ch2.start.AUTO_Q0). ``fast`` (``impl="solutions"``): None runs the compiled
-    joint path when built, True builds it, False reads. Refused first: |q0_i| > Q_ABS_MAX, and (path and
-    q0 kept) f(q0) farther than FAR_START from x(0).
+    joint path when built, True builds it, False runs the readable one. Refused first: |q0_i| > Q_ABS_MAX,
+    and (path and q0 kept) f(q0) farther than FAR_START from x(0).
     """
     from labkit import impl as impl_loader
     from labkit.ch2 import tasks as plan_tasks
