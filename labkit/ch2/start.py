@@ -83,8 +83,7 @@ def check_start(robot, path, q0, e0: float, what: str = "q0") -> None:
 
 
 def start_note(method, e0: float):
-    """The note (a Message naming parameters) on an initial task error of ``e0`` m, none below
-    :data:`NOTE_OFFSET`: what the method's scheme does with it (traits ``task_pd``, ``scheme``)."""
+    """The note (a Message) on an initial task error of ``e0`` m, none below :data:`NOTE_OFFSET`, per the scheme."""
     if e0 < NOTE_OFFSET:
         return None
     pd = method.traits.get("task_pd")

@@ -105,9 +105,8 @@ class _Hold(TrackTask):
 
 def settle_start(robot: str, q_guess, seconds: float = 10.0, damping: float = 10.0, ts: float = 0.01,
                  impl: str = "solutions"):
-    """Where ``q_guess`` comes to rest holding f(q_guess) under MTND (3.26), D = damping·I (the starts
-    ``tasks.Q0_UR10``, ``Q0_LWR``): (q, final ‖q̇‖, ‖f(q) − f(q_guess)‖). The MTND step runs compiled,
-    built first if needed, so the start does not depend on the cache."""
+    """Where ``q_guess`` comes to rest holding f(q_guess) under MTND (3.26), D = damping·I (``tasks.Q0_UR10``,
+    ``Q0_LWR``): (q, final ‖q̇‖, ‖f(q) − f(q_guess)‖); the MTND step runs compiled, so the cache cannot matter."""
     from labkit.ch3.loop import simulate
     from labkit.model.robot import load
     from labkit.tasks import check_q0

@@ -88,8 +88,7 @@ class TrackTask(Task):
         return out
 
     def desired(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """x_d, ẋ_d, ẍ_d (3.28)-(3.29) at the times ``t`` (shape (N, m) each); before 0 and
-        after t_f the timing law holds the end points at rest."""
+        """x_d, ẋ_d, ẍ_d (3.28)-(3.29) at the times ``t``, (N, m) each; outside [0, t_f] the end points at rest."""
         from labkit.paths.timing import desired
 
         t = np.atleast_1d(np.asarray(t, float))
@@ -97,8 +96,7 @@ class TrackTask(Task):
         return np.atleast_2d(x), np.atleast_2d(xd), np.atleast_2d(xdd)
 
     def starting_at(self, q0, robot, shift_path: bool = False) -> "TrackTask":
-        """The same task from ``q0``; with ``shift_path`` the path is translated so that
-        x(0) = f(q0) (the timing law is unchanged: a translation keeps the arc length)."""
+        """The same task from ``q0``; ``shift_path`` translates the path to x(0) = f(q0) (same arc length, same law)."""
         q0 = tuple(float(v) for v in q0)
         spec = self.spec
         if shift_path:
@@ -331,9 +329,8 @@ registry.register(dataclasses.replace(
 
 # -- tasks from a TOML task file ------------------------------------------------------------------
 def from_task_file(tf, robot) -> TrackTask:
-    """The tracking task of a :class:`labkit.paths.taskfile.TaskFile` on ``robot``: its path, ``[timing]``
-    (required), ``[controller]`` (default :data:`CONTROLLER_DEFAULTS`), ``[method]`` and q0 (default
-    home). Errors name the file's key (``t.toml: [timing] v_max``)."""
+    """The tracking task of a :class:`labkit.paths.taskfile.TaskFile` on ``robot``: path, ``[timing]`` (required),
+    ``[controller]`` (:data:`CONTROLLER_DEFAULTS`), ``[method]``, q0 (home); errors name the file's key."""
     from labkit.paths.timing import LAWS, law_from_spec
     from labkit.tasks import check_q0
 

@@ -43,8 +43,7 @@ def _angle(v, where: str) -> float:
 
 
 def _plane_frame(center: np.ndarray, normal, first_dir: np.ndarray, where: str):
-    """Orthonormal in-plane axes (u, v), v = n × u; in 2-D the plane is x-y (a normal (0, 0, ±1) may
-    give the direction)."""
+    """Orthonormal in-plane axes (u, v), v = n × u; in 2-D the x-y plane (a normal (0, 0, ±1) gives the sense)."""
     m = center.size
     nrm = float(np.linalg.norm(first_dir))
     if nrm < 1e-12:

@@ -80,8 +80,7 @@ _BY_TABLE = {t: {k.name: k for k in KEYS if k.table == t} for t in TABLES}
 
 @dataclass
 class TaskFile:
-    """A task file as read: the path (built and as data) and each table as a checked dict
-    (empty when absent). ``t["path"]`` reads a field like ``t.path``."""
+    """A task file as read: the path (built and as data), each table a checked dict; ``t["path"]`` is ``t.path``."""
 
     source: str  #: the file name as given (messages name keys as ``source: [table] key``)
     path: CartesianPath
@@ -151,8 +150,7 @@ def _check_table(where: str, table: str, data: dict) -> dict:
 
 
 def _method_value(where: str, table: str, key: str, v):
-    """A method parameter as the file gave it (the method record checks its range): a string, true
-    or false, or a finite number a float holds (not a 20-digit integer)."""
+    """A method parameter as given (its record checks the range): a string, true/false, or a float-sized number."""
     if isinstance(v, (bool, str)):
         return v
     if isinstance(v, (int, float)):

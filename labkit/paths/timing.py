@@ -102,8 +102,7 @@ class TimingLaw:
         return out[0] if scalar else out
 
     def sigma_dd(self, t):
-        """σ̈(t) (3.33): +a_max on [0, t_s), 0 on the coast, −a_max on [t_f − t_s, t_f);
-        zero before 0 and from t_f on."""
+        """σ̈(t) (3.33): +a_max on [0, t_s), 0 coasting, −a_max on [t_f − t_s, t_f), zero outside [0, t_f)."""
         t, scalar = self._t(t)
         out = np.zeros(t.shape)
         out = np.where((t >= 0) & (t < self.ts), self.a_max, out)

@@ -1,7 +1,6 @@
 """What the optimum of (2.31) gives the rest of Ch. 2 and how well it holds: an independent check
-of the solution (:func:`check_solution`), the Cartesian curve it traces and its joint path
-(:func:`cartesian_path_of`, :func:`joint_path_of`), handed to the two-step methods as in Fig. 2.3,
-and TOPP on its own joint path (:func:`topp_gap`; the thesis: "exactly equal")."""
+(:func:`check_solution`), its Cartesian curve and joint path (:func:`cartesian_path_of`,
+:func:`joint_path_of`) for the two-step methods (Fig. 2.3), TOPP on it (:func:`topp_gap`)."""
 from __future__ import annotations
 
 from typing import Optional
@@ -71,9 +70,8 @@ def check_solution(robot, res: CollocationResult, per_interval: int = 8, integra
 
 
 def cartesian_path_of(robot, res: CollocationResult, samples: Optional[int] = None):
-    """The task-space curve of the optimum (Fig. 2.3): f(q*(t_k)) joined by a chord-length
-    :class:`labkit.paths.Spline`, the path the two-step methods then follow from q0. ``samples=None``
-    uses the knots, as the thesis does; an integer resamples the scheme's interpolant first."""
+    """The optimum's task-space curve (Fig. 2.3), f(q*(t_k)) joined by a chord-length :class:`labkit.paths.Spline`;
+    ``samples=None``: the knots, as the thesis; an integer resamples the scheme's interpolant first."""
     from labkit.paths import Spline
 
     if samples is None:
@@ -93,9 +91,8 @@ def cartesian_path_of(robot, res: CollocationResult, samples: Optional[int] = No
 
 
 def joint_path_of(res: CollocationResult, param: str = "chord", samples: Optional[int] = None):
-    """The optimum's joint path (a not-a-knot spline through the q samples, a
-    :class:`labkit.ch2.joint_path.JointPath`), which the thesis feeds to TOPP. ``param="chord"``: s =
-    normalized joint chord length; ``"time"``: s = t / t_f. ``samples`` as in :func:`cartesian_path_of`."""
+    """The optimum's joint path (a not-a-knot spline, the thesis' TOPP input); ``param`` "chord" (joint chord
+    length) or "time" (s = t / t_f); ``samples`` as in :func:`cartesian_path_of`."""
     from labkit.ch2.joint_path import JointPath
 
     if param not in ("chord", "time"):
