@@ -71,10 +71,9 @@ def _fmt(v):
 
 
 def clip_inertia(I6, floor=1e-6):
-    """Make an inertia tensor valid for PyBullet (which zeroes one whose principal moments are not
-    positive or break p3 <= p1 + p2): moments below ``floor`` are raised to it, and a largest beyond
-    the sum of the other two raises each of those by half the deficit (plus ``floor``); axes kept.
-    Returns (tensor, changed)."""
+    """An inertia tensor made valid for PyBullet (which zeroes one with a moment ≤ 0 or p3 > p1 + p2), axes
+    kept: moments below ``floor`` raised to it, a largest beyond the sum of the other two raising each of
+    those by half the deficit plus ``floor``. Returns (tensor, changed)."""
     ixx, iyy, izz, ixy, ixz, iyz = I6
     T = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]], float)
     w, V = np.linalg.eigh(T)  # ascending

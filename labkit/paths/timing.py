@@ -40,10 +40,9 @@ def _num(v, name: str, where: str, positive: bool = False) -> float:
 
 # -- timing laws (3.30)-(3.33) ----------------------------------------------------------------
 class TimingLaw:
-    """Rest-to-rest trapezoidal speed along the arc length, (3.31)-(3.33): accelerate at a_max for t_s,
-    coast at v_p, decelerate; with l ≤ v_max²/a_max no coast (bang-bang: v_p = √(l a_max), t_s =
-    √(l/a_max), t_f = 2 t_s). Outside [0, t_f] the end values hold at rest. Attributes: ``length`` (l),
-    ``v_max``, ``a_max``, ``v_peak``, ``ts``, ``tf``."""
+    """Rest-to-rest trapezoidal speed along the arc length (3.31)-(3.33): a_max for t_s, coast at v_p,
+    −a_max; with l ≤ v_max²/a_max no coast (bang-bang: v_p = √(l a_max), t_s = √(l/a_max), t_f = 2 t_s);
+    outside [0, t_f] the ends at rest. ``length`` (l), ``v_max``, ``a_max``, ``v_peak``, ``ts``, ``tf``."""
 
     def __init__(self, length, v_max, a_max):
         self.length = _num(length, "length", "timing law", positive=True)

@@ -16,10 +16,9 @@ ARC_KINDS = ("accel", "decel", "velocity", "switch")
 
 @dataclass
 class ProfileArcs:
-    """What bounds the optimal profile on each TOPP segment [s_k, s_k+1] (``kind[k]``): ``accel`` (a
-    torque at the bound limiting s̈ from above, β of (2.6)), ``decel`` (from below, α), ``velocity``
-    (on MVC_v (2.8)), ``switch`` (no bound active at either end). ``start_sat``/``end_sat``: max_i
-    |τ_i|/τ_i^max at s_k and s_k+1 with the segment's constant s̈ (TOPP-RA imposes both ends)."""
+    """The bound of each TOPP segment [s_k, s_k+1] (``kind[k]``): ``accel`` (a torque capping s̈ from above,
+    β of (2.6)), ``decel`` (from below, α), ``velocity`` (MVC_v (2.8)), ``switch`` (none at either end);
+    ``start_sat``/``end_sat``: max_i |τ_i|/τ_i^max at both ends with the segment's s̈."""
 
     grid: np.ndarray
     kind: np.ndarray
