@@ -248,9 +248,8 @@ def as_written(*modules, cache: bool = True, opt: int | None = None) -> dict[str
     stamp = digest(modules)
     Cache = None
     if cache:
-        # one folder for this set of modules where they are (two installs sharing a cache folder, a
-        # checkout and a wheel, keep theirs apart instead of removing each other's), and in it one per
-        # digest of their sources
+        # a folder per set of modules and their files (two installs sharing the cache keep theirs apart),
+        # in it one per digest of their sources
         key = hashlib.sha1(" ".join(sorted(f"{m.__name__}={getattr(m, '__file__', None)}" for m in modules))
                            .encode()).hexdigest()[:12]
         folder = cache_root() / key / stamp

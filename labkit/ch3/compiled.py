@@ -138,8 +138,7 @@ METHODS = ("mtn", "mtnd", "mbp", "mbpd", "ambpd")
 
 
 def steps() -> dict:
-    """The compiled step of each method in :data:`METHODS`, by name (numba compiles one at its
-    first call, or loads it from the on-disk cache of :func:`labkit.jit.as_written`)."""
+    """The compiled step of each method in :data:`METHODS` by name (compiled or loaded at first call)."""
     if not _STEPS:
         from labkit import jit
 
@@ -149,8 +148,7 @@ def steps() -> dict:
 
 
 def ready(method: str) -> bool:
-    """The compiled step of ``method`` is built: in this process, or in the disk cache for these
-    sources (loading it then takes a second or two; building it tens of seconds, once)."""
+    """The compiled step of ``method`` is built, in this process or in the disk cache for these sources."""
     d = steps()[method]
     if d.overloads:
         return True
@@ -161,9 +159,8 @@ def ready(method: str) -> bool:
 
 
 def controller(robot, st):
-    """The loop's compiled step for the method and parameters of ``st`` (``labkit.ch3.loop.Settings``):
-    ``step(q, q̇, xdd_d, xd_d, x_d, xdd_d1) -> (q̈_k, τ_k, x_k, ẋ_k)``, one compiled call from the
-    state to the torque. The robot must be a chain (:func:`labkit.ch2.fast.chain.why_not`)."""
+    """``step(q, q̇, xdd_d, xd_d, x_d, xdd_d1) -> (q̈_k, τ_k, x_k, ẋ_k)`` for ``st``'s method and parameters,
+    one compiled call from state to torque, on a chain (:func:`labkit.ch2.fast.chain.why_not`)."""
     from labkit.ch3.methods import step_args
 
     fast, Kp, Kd, args = steps()[st.method.name], st.Kp, st.Kd, step_args(robot, st.params)

@@ -84,8 +84,7 @@ def why_not(robot) -> str | None:
 
 
 def chain_of(robot) -> Chain:
-    """The :class:`Chain` of a :class:`labkit.model.robot.Robot` (its reduced Pinocchio model:
-    frozen joints already locked). Raises ValueError with :func:`why_not`'s reason otherwise."""
+    """The :class:`Chain` of a :class:`labkit.model.robot.Robot` (ValueError with :func:`why_not`'s reason)."""
     reason = why_not(robot)
     if reason is not None:
         raise ValueError(f"{robot.name}: {reason}")
@@ -284,8 +283,7 @@ def inertia_derivative(S, mc, hc, Ic, F, dM):
 
 
 def jacobian_derivative(Z, J3, tool_link, m, dJ):
-    """dJ[r] = ∂J/∂q_r, shape (n, m, n): column j is z_r × J_j (r ≤ j) or z_j × J_r (r > j),
-    with the 3-D columns of J3."""
+    """dJ[r] = ∂J/∂q_r (n, m, n): column j is z_r × J_j (r ≤ j) or z_j × J_r (r > j), from J3's columns."""
     n = Z.shape[0]
     o = np.empty(3)
     b = np.empty(3)
@@ -330,18 +328,15 @@ def _pass(ch, q):
 
 
 def model_terms(ch, q):
-    """f(q) (1.1), J (1.2), M (1.32), ∂M/∂q (n, n, n) and ∂J/∂q (n, m, n) of the chain at q, from
-    one pass over it."""
+    """f(q) (1.1), J (1.2), M (1.32), ∂M/∂q (n, n, n) and ∂J/∂q (n, m, n) of the chain at q, in one pass."""
     xw, J3, M, dM, dJ, P, Z, mc, hc = _pass(ch, q)
     return xw[:ch.m], J3[:ch.m], M, dM, dJ
 
 
 def dynamics_terms(ch, gravity, q, qd):
-    """The terms of ``Robot.dynamics(q, q̇)`` (the Ch. 3 controllers' model), from one pass:
-    x = f(q), ẋ = J q̇, J, h = J̇ q̇ = Σ_r q̇_r (∂J/∂q_r) q̇ (1.29), M, the Coriolis factor of the
-    Christoffel symbols S_ij = ½ Σ_k (∂M_ij/∂q_k + ∂M_ik/∂q_j − ∂M_jk/∂q_i) q̇_k (1.34)-(1.35),
-    the gravity torque g_i = −γ · (z_i × (h^c_i − m^c_i p_i)) (the work of gravity γ on links
-    i…n turning about joint i) and n = S q̇ + g."""
+    """``Robot.dynamics(q, q̇)``'s terms from one pass: x, ẋ = J q̇, J, h = Σ_r q̇_r (∂J/∂q_r) q̇ (1.29), M,
+    S_ij = ½ Σ_k (∂M_ij/∂q_k + ∂M_ik/∂q_j − ∂M_jk/∂q_i) q̇_k (1.34)-(1.35), g_i = −γ · (z_i × (h^c_i −
+    m^c_i p_i)) (gravity's work on links i…n about joint i) and n = S q̇ + g."""
     xw, J3, M, dM, dJ, P, Z, mc, hc = _pass(ch, q)
     n, m = q.shape[0], ch.m
     S = np.zeros((n, n))

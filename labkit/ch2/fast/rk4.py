@@ -1,15 +1,10 @@
-"""The RK4 loops of labkit.ch2.joint_path over the solutions' own PGV, WPV and ACC, compiled with
-them (ex01-ex04) and :mod:`labkit.ch2.fast.chain` by :func:`labkit.jit.as_written`: the names
-imported below are their compiled versions there. A right-hand side takes the model terms from the
-chain and calls the solution's function of arrays (``pgv``, ``wpv``, ``acc``), as the robot-facing
-wrappers do with ``robot``.
-
-The loops take the steps, stage points and update expressions of ``integrate_first_order`` /
-``integrate_second_order``, with the same checks after every step (a non-finite state; ‖x(s) −
-f(q(s))‖ against ‖e(0)‖ + tol). The path is sampled before: x, x', x'' at the grid, the half steps
-and the step ends (``G``, ``H``, ``E``, each (N, 3, m)). A loop returns (status, k): OK, DIVERGED or
-WORKSPACE and the step where it stopped; ``at[0]`` is the step it is in, so the caller knows where
-an error the solution raised stopped it.
+"""The RK4 loops of labkit.ch2.joint_path over the solutions' own PGV, WPV and ACC, compiled with them
+and :mod:`labkit.ch2.fast.chain` by :func:`labkit.jit.as_written` (the names imported below are their
+compiled versions there); a right-hand side calls the solution's function of arrays with the chain's
+model terms, as the robot-facing wrappers do with ``robot``. The loops take the steps, stage points,
+updates and checks of ``integrate_first_order`` / ``integrate_second_order``, on the path sampled
+before (``G``, ``H``, ``E``: x, x', x'' at the grid, half steps and step ends, (N, 3, m) each), and
+return (status, k): OK, DIVERGED or WORKSPACE and the step; ``at[0]`` is the step a raised error stopped.
 """
 from __future__ import annotations
 
@@ -116,8 +111,7 @@ def first_order(ch, par, q0, h, G, H, E, check, xs, limit, Q, QP, worst, at):
 
 
 def second_order(ch, par, q0, qp0, h, G, H, E, check, xs, limit, Q, QP, QPP, worst, at):
-    """q'' = f(s, q, q') by RK4 from (q0, q'0) (ACC); fills Q, QP, QPP (N+1 rows). Returns
-    (status, k)."""
+    """q'' = f(s, q, q') by RK4 from (q0, q'0) (ACC); fills Q, QP, QPP (N+1 rows); returns (status, k)."""
     N = Q.shape[0] - 1
     h2, h6 = 0.5 * h, h / 6.0
     q, v = q0.copy(), qp0.copy()
