@@ -190,6 +190,56 @@ def _run_compiled(compiled, f, s, y0, check, order):
     return JointPath(s, run.Q, run.QP, run.QPP if order == 2 else _qpp_from_qp(s, run.QP), info), None
 
 
+def _rk4(f, y0, s, check):
+    """Classical RK4 over the grid ``s`` of q' = f(s, q) from y0 = (q0,), or of the state y = (q, q') of
+    q'' = f(s, q, q') from (q0, q'0), with the checks after every step: the states (N+1, len(y)), the
+    values of f (N+1, n) and the start of the clock."""
+    order, n, N = len(y0), y0[0].size, s.size - 1
+    asarray = np.asarray
+    if order == 1:
+        def F(sk, y):
+            return asarray(f(sk, y), dtype=float)
+    else:
+        def F(sk, y):  # (q, q')' = (q', q'')
+            return np.concatenate([y[n:], asarray(f(sk, y[:n], y[n:]), dtype=float)])
+    what, moved = ("q'", "q") if order == 1 else ("q''", "q, q'")
+    h = 1.0 / N
+    h2, h6 = 0.5 * h, h / 6.0
+    Y = np.empty((N + 1, order * n))
+    D = np.empty((N + 1, n))
+    t0 = time.perf_counter()
+    y = np.concatenate(y0)
+    Y[0] = y
+    sk = 0.0
+    sl = s.tolist()  # Python floats: the same numbers, cheaper to index and add
+    try:
+        k1 = _first_eval(f, (0.0, *(v.copy() for v in y0)), n, what)
+        if order == 2:
+            k1 = np.concatenate([y0[1], k1])
+        for k in range(N):
+            sk = sl[k]
+            if _bad(k1[-n:]):
+                _diverged(what, sk, y[:n])
+            D[k] = k1[-n:]
+            k2 = F(sk + h2, y + h2 * k1)
+            k3 = F(sk + h2, y + h2 * k2)
+            k4 = F(sk + h, y + h * k3)
+            y = y + h6 * (k1 + 2.0 * (k2 + k3) + k4)
+            if _bad(y[:n]) or (order == 2 and _bad(y[n:])):
+                _diverged(moved, sk, Y[k, :n], sl[k + 1])
+            Y[k + 1] = y
+            if check.on:
+                check(k + 1, sl[k + 1], y[:n])
+            sk = sl[k + 1]
+            k1 = F(sk, y)
+        if _bad(k1[-n:]):
+            _diverged(what, sk, y[:n])
+        D[N] = k1[-n:]
+    except (SingularityError, np.linalg.LinAlgError) as exc:
+        raise _located(exc, sk, y[:n]) from (None if isinstance(exc, SingularityError) else exc)
+    return Y, D, t0
+
+
 def _prepare(f, s, y0, path, robot, task_tol, compiled):
     """The task check and, with ``compiled``, the compiled path (or None and why not)."""
     check = _TaskCheck(path, robot, s, y0[0], task_tol)
@@ -216,41 +266,7 @@ def integrate_first_order(f, q0, ds=1e-3, path=None, robot=None, task_tol=0.01,
     check, jp, why = _prepare(f, s, (q0,), path, robot, task_tol, compiled)
     if jp is not None:
         return jp
-    n, N = q0.size, s.size - 1
-    h = 1.0 / N
-    h2, h6 = 0.5 * h, h / 6.0
-    Q = np.empty((N + 1, n))
-    QP = np.empty((N + 1, n))
-    t0 = time.perf_counter()
-    q = q0.copy()
-    Q[0] = q
-    k = 0
-    sk = 0.0
-    sl = s.tolist()  # Python floats: the same numbers, cheaper to index and add
-    asarray = np.asarray
-    try:
-        k1 = _first_eval(f, (0.0, q), n, "q'")
-        for k in range(N):
-            sk = sl[k]
-            if _bad(k1):
-                _diverged("q'", sk, q)
-            QP[k] = k1
-            k2 = asarray(f(sk + h2, q + h2 * k1), dtype=float)
-            k3 = asarray(f(sk + h2, q + h2 * k2), dtype=float)
-            k4 = asarray(f(sk + h, q + h * k3), dtype=float)
-            q = q + h6 * (k1 + 2.0 * (k2 + k3) + k4)
-            if _bad(q):
-                _diverged("q", sk, Q[k], sl[k + 1])
-            Q[k + 1] = q
-            if check.on:
-                check(k + 1, sl[k + 1], q)
-            sk = sl[k + 1]
-            k1 = asarray(f(sk, q), dtype=float)
-        if _bad(k1):
-            _diverged("q'", sk, q)
-        QP[N] = k1
-    except (SingularityError, np.linalg.LinAlgError) as exc:
-        raise _located(exc, sk, q) from (None if isinstance(exc, SingularityError) else exc)
+    Q, QP, t0 = _rk4(f, (q0,), s, check)
     info = _info(1, s, t0, check.worst if check.on else None, False, why)
     return JointPath(s, Q, QP, _qpp_from_qp(s, QP), info)
 
@@ -275,44 +291,6 @@ def integrate_second_order(f, q0, qp0, ds=1e-3, path=None, robot=None,
     check, jp, why = _prepare(f, s, (q0, qp0), path, robot, task_tol, compiled)
     if jp is not None:
         return jp
-    N = s.size - 1
-    h = 1.0 / N
-    h2, h6 = 0.5 * h, h / 6.0
-    Q = np.empty((N + 1, n))
-    QP = np.empty((N + 1, n))
-    QPP = np.empty((N + 1, n))
-    t0 = time.perf_counter()
-    q, v = q0.copy(), qp0.copy()
-    Q[0], QP[0] = q, v
-    sk = 0.0
-    sl = s.tolist()  # Python floats: the same numbers, cheaper to index and add
-    asarray = np.asarray
-    try:
-        a1 = _first_eval(f, (0.0, q, v), n, "q''")
-        for k in range(N):
-            sk = sl[k]
-            if _bad(a1):
-                _diverged("q''", sk, q)
-            QPP[k] = a1
-            v2 = v + h2 * a1
-            a2 = asarray(f(sk + h2, q + h2 * v, v2), dtype=float)
-            v3 = v + h2 * a2
-            a3 = asarray(f(sk + h2, q + h2 * v2, v3), dtype=float)
-            v4 = v + h * a3
-            a4 = asarray(f(sk + h, q + h * v3, v4), dtype=float)
-            q = q + h6 * (v + 2.0 * (v2 + v3) + v4)
-            v = v + h6 * (a1 + 2.0 * (a2 + a3) + a4)
-            if _bad(q) or _bad(v):
-                _diverged("q, q'", sk, Q[k], sl[k + 1])
-            Q[k + 1], QP[k + 1] = q, v
-            if check.on:
-                check(k + 1, sl[k + 1], q)
-            sk = sl[k + 1]
-            a1 = asarray(f(sk, q, v), dtype=float)
-        if _bad(a1):
-            _diverged("q''", sk, q)
-        QPP[N] = a1
-    except (SingularityError, np.linalg.LinAlgError) as exc:
-        raise _located(exc, sk, q) from (None if isinstance(exc, SingularityError) else exc)
+    Y, QPP, t0 = _rk4(f, (q0, qp0), s, check)
     info = _info(2, s, t0, check.worst if check.on else None, False, why)
-    return JointPath(s, Q, QP, QPP, info)
+    return JointPath(s, Y[:, :n].copy(), Y[:, n:].copy(), QPP, info)
