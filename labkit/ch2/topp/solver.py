@@ -104,9 +104,7 @@ def _subdivide(gridpoints, res):
     half)) pieces (2 ≤ k ≤ 8: the excess shrinks as the square of the length), its neighbours into 2.
     Returns (new grid, segments split)."""
     half = 0.5 * (BOUND_TOL - 1.0)
-    r = np.max(np.abs(res.tau) / res.tau_lim, axis=1)
-    if res.velocity_limits:
-        r = np.maximum(r, np.max(np.abs(res.qd) / res.qd_lim, axis=1))
+    r = res.saturation()
     nseg = gridpoints.size - 1
     seg = np.clip(np.searchsorted(gridpoints, res.s_t, side="right") - 1, 0, nseg - 1)
     e = np.zeros(nseg)
