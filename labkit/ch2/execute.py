@@ -42,8 +42,7 @@ JOINT_LIMITS = ("stop", "report")
 #: the error dynamics' natural frequency ω [rad/s] unless given: computed torque K_p = 400, K_d = 40
 #: (as ACC's task PD); the position loop 1.5× stiffer (no inertial feed-forward to lean on)
 DEFAULT_BANDWIDTH = {"computed-torque": 20.0, "pd": 30.0}
-#: ω·T_s above this makes the explicit 1 ms loop ring or diverge (semi-implicit Euler of
-#: ë + 2ωė + ω²e = 0 is stable for ω·T_s < 1 with these gains; joint coupling lowers it)
+#: ω·T_s above this makes the 1 ms loop ring or diverge (stable for ω·T_s < 1; joint coupling lowers it)
 MAX_BANDWIDTH_DT = 0.5
 #: the sample time of the thesis' FRI experiments that labkit plays at [s]
 DEFAULT_DT = 1e-3

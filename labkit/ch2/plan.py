@@ -32,8 +32,7 @@ from labkit.errors import InputError, LabkitError, Message, Param, SingularityEr
 #: the thesis' sample of s (Sec. 2.4) and TOPP grid
 DEFAULT_DS = 0.001
 DEFAULT_GRID = 1000
-#: a joint path whose task point is this far from x(s) (beyond the initial error) has left the
-#: workspace or the method diverged
+#: a task point this far from x(s) beyond the initial error: the path left the workspace or the method diverged
 TRACKING_TOL = 1e-3
 
 
@@ -71,8 +70,7 @@ class PlanResult:
     #: one line each (a str, or a labkit.errors.Message that names parameters)
     notes: list = field(default_factory=list)
     figures: list = field(default_factory=list)
-    #: joints whose q(s) leaves [q_min, q_max] (:func:`labkit.ch2.limits.q_limit_violations`);
-    #: reported, not imposed
+    #: joints whose q(s) leaves [q_min, q_max] (:func:`labkit.ch2.limits.q_limit_violations`), not imposed
     q_limit_violations: list = field(default_factory=list)
     #: one line each: q0 or q(s) outside the joint ranges
     warnings: list = field(default_factory=list)
@@ -189,8 +187,7 @@ def check_path_dimension(robot, path) -> None:
                      name="robot", value=robot.name, expected=f"a {m}-D robot ({', '.join(fits) or 'none registered'})")
 
 
-#: the smallest fraction of the limits TOPP may impose (below it the squared speeds of the MVC
-#: underflow towards the subnormal floats and the forward pass breaks down)
+#: the smallest fraction of the limits TOPP may impose (below, the MVC's squared speeds underflow)
 MIN_SCALE = 1e-3
 
 

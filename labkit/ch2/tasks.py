@@ -32,8 +32,7 @@ class Ch2Task(registry.Task):
     #: the best parameters the thesis reports per method, PGV's δ in labkit's units (those of (2.12))
     params: dict = field(default_factory=dict)
     auto_q0: bool = False  #: the thesis found q0 with (2.29) for this task
-    #: δ1, damping (D = d·I), t_max of (2.29) for ``auto_q0`` where labkit.ch2.start.AUTO_Q0's do not
-    #: settle within t_max (measured from the task's q0 with the reference solutions)
+    #: δ1, damping (D = d·I), t_max of (2.29) for ``auto_q0`` where labkit.ch2.start.AUTO_Q0's do not settle
     auto_q0_params: dict = field(default_factory=dict)
 
     @property

@@ -177,8 +177,7 @@ def resolve(robot, task, method, ts=None, tf=None, kp=None, kd=None, **given) ->
     ts_given, tf_given = ts is not None, tf is not None
     ts = _seconds(task.ts if ts is None else ts, "ts", "sample time T_s")
     tf = _seconds(task.tf if tf is None else tf, "tf", "horizon t_f")
-    # the control steps t_f / T_s within budget.CONTROL_STEPS (each step stores its signals), refused
-    # naming ts when the sample time is what was changed
+    # t_f / T_s within budget.CONTROL_STEPS, refused naming ts when the sample time is what was changed
     steps = tf / ts if ts >= 1e-300 else math.inf
     if ts_given and not tf_given:
         budget.check_count("ts", ts, steps, budget.CONTROL_STEPS, f"control steps over t_f = {tf:g} s",
@@ -310,8 +309,7 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
     q0 = np.asarray(task.q0, float)
     start_offset = check_start(robot, task.path(), q0)
     build, lq_solve, task_accel = problem_builder(impl, robot, st)
-    # the reference QP, not student work (exercises/ has no lq_solve_qp), through the one switch;
-    # it needs each step's (Q, r, A, b), so a checked run is the readable one
+    # the reference's QP (exercises/ has none); it needs each step's (Q, r, A, b): a checked run is readable
     if check_qp:
         impl_mod.require_reference("--check-qp", "it checks each step's closed form against the reference's OSQP "
                                    "solve; drop --check-qp")
@@ -431,8 +429,7 @@ def simulate(robot, task, method, impl="solutions", plant="pybullet", ts=None, p
                 try:
                     pl.step(tau, qdd)  # q̈ for the kinematic plant: it follows the command
                 except DivergenceError:
-                    # the plant's own blow-up guard (|q̇_i| > 1e3 rad/s) fired within the step to
-                    # t_k+1: the state at t_k+1 is lost, t_k is the last valid sample
+                    # the plant's guard (|q̇_i| > 1e3 rad/s) fired: t_k is the last valid sample
                     last = k
                     divergence = DivergenceError(
                         t=float(t[k + 1]), q=q, cause=f"the plant's velocity guard |q̇_i| > 1e3 rad/s "

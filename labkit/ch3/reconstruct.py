@@ -21,8 +21,7 @@ import numpy as np
 
 #: a held-out or target number "matches" within this (labkit.report.compare.TOLERANCE)
 MATCH = 0.05
-#: the plant on which :func:`search` asks whether the target implies the other methods' values (the
-#: semi-implicit step: there every method completes on these setups)
+#: the plant on which :func:`search` asks whether the target implies the others (every method completes)
 IMPLIED_PLANT = "model"
 #: the plant the thesis' Ch. 3 UR10 and LWR numbers come from (V-REP's static mode: labkit.thesis.CH3_PLANTS)
 THESIS_PLANT = "kinematic"

@@ -38,8 +38,7 @@ def claims_3r(long_runs: dict, short_runs: dict) -> dict:
         "others_no_late_peak": all(L[m]["peak_ratio_2nd_1st_half"] < NO_PEAK for m in c["no_late_peak"] if m in L),
         "damped_end_at_rest": all(L[m]["final_qd_norm"] <= AT_REST for m in c["end_at_rest"] if m in L),
         "short_all_near_rest": all(S[m]["final_qd_norm"] <= AT_REST for m in S),
-        # completed = not stopped by the divergence rule (MTN's late peak exceeds the torque
-        # limits, a warning, not a failure: the thesis' runs have no torque limits)
+        # completed: not stopped by the divergence rule (MTN's late peak beyond τ_max is only a warning)
         "all_complete": all(r["completed"] for r in list(L.values()) + list(S.values())),
     }
 

@@ -83,11 +83,9 @@ class Planner:
         self.rollout_steps = 0
         self._n = n
         self._builds: dict = {}
-        #: the base policies' motions from t = 0 where already run on the model plant (label -> None when
-        #: unstable, else the τ rows): the first decision simulates only the others (bit for bit the same)
+        #: motions from t = 0 already run on the model plant (label -> τ rows, None if unstable): not re-run
         self.start = dict(start or {})
-        #: the current policy's motion is the one predicted at its decision (True on the model plant); on
-        #: another plant the state has moved off the prediction, and it is simulated anew as the others
+        #: the current policy's motion is its prediction (the model plant); elsewhere it is simulated anew
         self.reuse = bool(reuse)
 
     # -- the model ----------------------------------------------------------------------------

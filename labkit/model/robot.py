@@ -41,8 +41,7 @@ class RobotSpec:
     sources: str
     limits_note: str = ""
     aliases: tuple = field(default_factory=tuple)
-    #: the link (or URDF frame) whose point is the task point x = f(q), and the point's offset in
-    #: that link's frame [m]
+    #: the link (or URDF frame) of the task point x = f(q), and its offset in that frame [m]
     task_frame: str = "flange"
     task_offset: tuple = (0.0, 0.0, 0.0)
     #: limits that replace the URDF's: any of tau_max, qd_max, q_min, q_max (one value per active joint)
@@ -199,8 +198,7 @@ class Robot:
         self.home = np.array(sp.home, float)
         self._eye = np.eye(self.dof)
         self._units = [e.copy() for e in self._eye]  # e_i as separate arrays: no row views per call
-        # M does not depend on a joint whose axis is fixed in the world, i.e. a 1-DOF joint on the
-        # fixed base: turning it moves the whole arm rigidly (M = Σ JᵢᵀIᵢJᵢ is invariant)
+        # M does not depend on a 1-DOF joint on the fixed base: it turns the whole arm rigidly
         md = self.model
         j1 = md.joints[1]
         self._base_joint_free = md.parents[1] == 0 and j1.nv == 1 and j1.idx_v == 0
@@ -375,8 +373,7 @@ class Robot:
         M, g, n = dd.M.copy(), dd.g.copy(), dd.nle.copy()
         J = pin.getFrameJacobian(md, dd, fid, pin.LOCAL_WORLD_ALIGNED)[:m]
         x = pin.updateFramePlacement(md, dd, fid).translation[:m]  # the same placement as oMf[fid]
-        # h = J̇q̇ from the J̇ this pass already has (data.dJ); h() gets the same from the
-        # classical acceleration of a second kinematics pass (they agree to rounding)
+        # h = J̇q̇ from this pass's J̇ (h() gets it from a second pass; they agree to rounding)
         h = pin.getFrameJacobianTimeVariation(md, dd, fid, pin.LOCAL_WORLD_ALIGNED)[:m].dot(qd)
         S = pin.computeCoriolisMatrix(md, dd, q, qd)
         return Dynamics(q, qd, x, J.dot(qd), J, h, M, S, g, n)  # field order of Dynamics

@@ -175,8 +175,7 @@ def _build(path: Path, data: dict, where: str):
     return robot
 
 
-#: the largest magnitude of a robot file's angles, offsets and limits (no arm needs more; fk of a
-#: huge angle overflows)
+#: the largest magnitude of a robot file's angles, offsets and limits (fk of a huge angle overflows)
 _MAX_ABS = 1e3
 
 

@@ -256,8 +256,7 @@ Masses and COMs are unchanged, so g(q) is unchanged; the change in M(q) is measu
 }
 
 
-#: example arms for "your own robot" (not registered robots): written to examples/robots/ by
-#: ``python -m labkit.model.urdfgen``, each beside the robot file (TOML) that uses it
+#: example arms for "your own robot", written to examples/robots/ beside the robot files that use them
 EXAMPLE_ARMS = {
     "planar4r": Arm(
         name="planar4r",

@@ -95,8 +95,7 @@ class CartesianPath(ABC):
             raise InputError(f"s must be a number or a 1-D array, got shape {a.shape}")
         return np.atleast_1d(a), a.ndim == 0
 
-    # Scalar s takes a fast path (_x1, _xp1, _xpp1): the methods call these 4 times per RK4 step,
-    # so per-call overhead counts; arrays go through the vectorized _x, _xp, _xpp.
+    # a scalar s takes _x1, _xp1, _xpp1 (4 calls an RK4 step: the overhead counts), arrays _x, _xp, _xpp
     def _at(self, s, one, many):
         if type(s) is float or isinstance(s, (int, np.floating)) and not isinstance(s, bool):
             return one(float(s))
@@ -508,8 +507,7 @@ def from_spec(spec: dict) -> CartesianPath:
 MIN_LENGTH = 1e-6
 #: the largest coordinate, radius or axis of a spec [m] (the arms reach 1-2 m)
 MAX_COORDINATE = 100.0
-#: the largest |angle| of an arc, circle or ellipse [rad]: four turns (the joint path is sampled
-#: uniformly in s, so more turns would alias it)
+#: the largest |angle| of an arc, circle or ellipse [rad]: four turns (more would alias the s grid)
 MAX_ANGLE = 8 * math.pi
 
 

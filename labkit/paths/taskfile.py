@@ -48,8 +48,7 @@ TABLES = {
     "controller": (3, "the sample time and the task PD gains of (3.12)"),
 }
 
-#: every key of the fixed tables ([path] keys: labkit.paths.geometry; [method] parameters: the
-#: method records, labkit.methods)
+#: every key of the fixed tables ([path]: labkit.paths.geometry; [method]: the method records)
 KEYS = [
     Key("robot", "name", "string", default="plan: planar3r; track: planar3r-hs (or --robot)",
         help="a robot registry name (labkit robots)"),
