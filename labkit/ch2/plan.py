@@ -192,8 +192,7 @@ MIN_SCALE = 1e-3
 
 
 def check_run_options(ds: float, grid: int, tau_scale: float, qd_scale: float) -> None:
-    """Refuse a Δs, grid or limit fraction out of range or (Δs, grid) beyond :mod:`labkit.budget`
-    (InputError naming the parameter)."""
+    """InputError naming the parameter for a Δs, grid or limit fraction out of range or beyond :mod:`labkit.budget`."""
     if isinstance(ds, bool) or not (isinstance(ds, (int, float)) and np.isfinite(ds) and 0 < ds <= 0.1):
         raise InputError(name="ds", value=ds, expected=f"a number in (0, 0.1]: the sample of s "
                                                        f"(the thesis uses {DEFAULT_DS:g})")
@@ -214,8 +213,7 @@ def check_run_options(ds: float, grid: int, tau_scale: float, qd_scale: float) -
 
 @contextlib.contextmanager
 def student_steps(impl: str, method=None):
-    """An ``exercises/`` stub's NotImplementedError as the one line of :func:`labkit.impl.not_yet`
-    (naming the other stubs ``method`` runs)."""
+    """An ``exercises/`` stub's NotImplementedError as the one line of :func:`labkit.impl.not_yet`."""
     try:
         yield
     except NotImplementedError as e:

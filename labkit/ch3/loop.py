@@ -224,8 +224,7 @@ def preview_accels(task, t, st: Settings, xdd: np.ndarray) -> np.ndarray:
 
 
 def problem_builder(impl, robot, settings: Settings):
-    """``(problem(dyn, xdd_k, xdd_k1) -> (Q, r, A, b), lq_solve, task_accel)`` of one implementation (a
-    name or loaded); a folder without the Ch. 3 steps is an InputError."""
+    """``(problem, lq_solve, task_accel)`` of one implementation; InputError without the Ch. 3 steps."""
     mod = impl_mod.load(impl) if isinstance(impl, str) else impl
     try:
         return (settings.method.build(mod, robot, settings.params), mod.ex05_lq.lq_solve,

@@ -220,8 +220,7 @@ class AMBPDParams:
         self.families = int(self.families)
 
     def resolved(self, ts: float) -> "AMBPDParams":
-        """T_min = T_s where none is given; T_s ≤ T_min ≤ T_max, else InputError (as MBP refuses a
-        window shorter than the sample, Sec. 3.3)."""
+        """T_min = T_s where none is given; InputError unless T_s ≤ T_min ≤ T_max (as MBP's window, Sec. 3.3)."""
         p = dataclasses.replace(self, t_min=ts) if self.t_min is None else self
         if p.t_min < ts * (1 - 1e-9):
             raise InputError(name="t_min", value=p.t_min, expected=f"a shortest window T_1 ≥ the sample time T_s = "
@@ -276,8 +275,7 @@ AMBPD = register(Method(
 # -- beyond the thesis: rollout over the study's settings (A.7; issue 23) ---------------------------
 @dataclass
 class RolloutParams:
-    """The rollout's parameters (A.7): the decision interval Δ and the cost. The base policies are
-    the study's settings of the robot with the task's MBPD damping (``labkit.ch3.rollout.base_settings``)."""
+    """The rollout's parameters (A.7): the decision interval Δ and the cost (base policies: base_settings)."""
 
     interval: float = param(0.5, lo=0.0, lo_open=True, help="decision interval Δ [s]: every base policy is "
                             "simulated to the end of the motion at t = 0, Δ, 2Δ, …", eq="(A.7)", unit="s",

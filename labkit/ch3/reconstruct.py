@@ -87,8 +87,7 @@ def _ur10_half_circle(z: float):
 
 
 def _lwr_at_height(task: str):
-    """labkit's own LWR path (line or circle) translated so that it starts at (x0, y0, z), with
-    (x0, y0) of Ch. 2's LWR line start (−0.4, 0.25) (LWR_PATHS) and z the unknown."""
+    """labkit's own LWR path (line or circle) moved to start at (−0.4, 0.25, z), z the unknown (Ch. 2's x0)."""
     def build(z: float):
         from labkit import thesis
         from labkit.ch3 import tasks as TT

@@ -1,5 +1,4 @@
-"""Where labkit's data files live: the URDFs are package data (``labkit.urdf``, mapped from the
-top-level ``urdf/`` by ``pyproject.toml``), read through :mod:`importlib.resources`."""
+"""Where labkit's data files live: the URDFs as package data (``labkit.urdf``), read by :mod:`importlib.resources`."""
 from __future__ import annotations
 
 import importlib.resources

@@ -71,8 +71,7 @@ def robot_for_task(name: Optional[str], robot_file, task_file=None, default: str
 
 
 def load_robot_file(path, given_as: str = "--robot-file") -> "object":
-    """The checked :class:`~labkit.model.robot.Robot` of a robot file (cached per file, mtime and thread);
-    ``given_as`` names where the path came from in messages."""
+    """The checked Robot of a robot file, cached per file, mtime and thread; ``given_as``: how messages name it."""
     path = Path(path).expanduser()
     where = f"{given_as} {path}"
     data = schema.read_toml(path, "robot file", given_as)  # missing, folder, FIFO, loop, BOM, ...

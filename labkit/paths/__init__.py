@@ -1,5 +1,4 @@
-"""The public API of Cartesian paths x(s) (:mod:`~labkit.paths.geometry`), the Ch. 3 timing laws
-(3.30)-(3.33) (:mod:`~labkit.paths.timing`) and the TOML task file (:mod:`~labkit.paths.taskfile`)."""
+"""The public API of paths x(s) (:mod:`~labkit.paths.geometry`), timing laws (3.30)-(3.33) and the task file."""
 from labkit.paths.geometry import Arc, CartesianPath, Circle, Ellipse, Line, Spline, from_spec, thesis_line
 from labkit.paths.taskfile import dump_task_file, load_task_file
 from labkit.paths.timing import TimingLaw, bang_bang, desired, trapezoid

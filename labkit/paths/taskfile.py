@@ -159,8 +159,7 @@ def _method_value(where: str, table: str, key: str, v):
 
 
 def _check_method(where: str, data: dict) -> dict:
-    """[method]: an optional ``name``, parameters and [method.NAME] sub-tables; which parameters a method
-    has, the command that runs it checks."""
+    """[method]: an optional ``name``, parameters, [method.NAME] sub-tables (the running command checks which)."""
     if "name" in data and not isinstance(data["name"], str):
         from labkit.methods import names  # the records (loaded on this error path only)
 

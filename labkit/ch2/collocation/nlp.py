@@ -1,5 +1,4 @@
-"""The minimum-time point-to-point problem (2.31) by direct collocation (CasADi + IPOPT): the guess,
-the transcription (trapezoidal or Hermite-Simpson) and :func:`min_time_ptp` (a :class:`CollocationResult`)."""
+"""The minimum-time PTP problem (2.31) by direct collocation (CasADi + IPOPT), :func:`min_time_ptp`."""
 from __future__ import annotations
 
 import math

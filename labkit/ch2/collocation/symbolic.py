@@ -39,8 +39,7 @@ def _is_planar(model) -> bool:
 
 
 def _planar_params(robot):
-    """Link lengths a_i (joint i to joint i+1, last one to the task point), COM levers (cx, cy),
-    masses and z inertias about the COM, read from the Pinocchio model."""
+    """Base, link vectors a_i (the last to the task point), COM levers, masses, z inertias from the Pinocchio model."""
     md = robot.model
     n = robot.dof
     a = [np.array(md.jointPlacements[i].translation[:2]) for i in range(2, n + 1)]

@@ -281,8 +281,7 @@ def scheme(robot, path, method: str, params: Any = None) -> Optional[Scheme]:
 
 
 def kernel_of(method) -> Optional[str]:
-    """The compiled scheme ("pgv", "wpv", "acc") of a method name or Ch. 2 record (the one with the same
-    step and build: a renamed copy of PGV is PGV), or None."""
+    """The compiled scheme of a method name or record with the same step and build (a renamed PGV is PGV), or None."""
     if isinstance(method, str):
         name = method.strip().lower()
         return name if name in METHODS else None

@@ -45,8 +45,7 @@ def inv_dyn(robot):
 
 
 def constraints(robot, tau_lim, qd_lim, velocity_limits, scheme):
-    """The toppra constraints of the bounds: |τ| ≤ τ_lim (2.3), which along the path is (2.4) on the
-    robot's inverse dynamics, and (with ``velocity_limits``) |q̇| ≤ q̇_lim (2.7)."""
+    """The toppra constraints: |τ| ≤ τ_lim (2.3), along the path (2.4), and optionally |q̇| ≤ q̇_lim (2.7)."""
     n = tau_lim.size
     pc_tau = tc.JointTorqueConstraint(inv_dyn(robot), np.vstack([-tau_lim, tau_lim]).T,
                                       np.zeros(n),

@@ -1,5 +1,4 @@
-"""Why a path cannot be time-parameterized: where along s, which joint and bound (the fields of
-:class:`~labkit.errors.InfeasibleError`), the torque needed against the torque allowed."""
+"""Why a path cannot be time-parameterized: where, which joint and bound, needed against allowed torque."""
 from __future__ import annotations
 
 import logging
