@@ -62,8 +62,7 @@ def contract(module) -> tuple:
 
 
 def _build(impl, robot, path, p: ChallengeParams):
-    """The Scheme of the challenge module ``impl.challenge``: the step with the path's x, x', x''
-    at s (the same terms ACC's (2.24) takes) and the student's PARAMS."""
+    """The Scheme of ``impl.challenge``: its step with x, x', x'' at s (ACC's (2.24) terms) and its PARAMS."""
     from labkit.ch2.methods import Scheme
 
     order, step, qp0, params = contract(impl.challenge)

@@ -133,8 +133,7 @@ def reference(plan_result, dt: float = DEFAULT_DT, hold: float = 0.0) -> Referen
 
 @dataclass
 class Execution:
-    """One plan played on a plant. Rows are the samples t_k; ``tau_cmd`` is what the controller
-    commanded at t_k, ``tau`` what the joints got (clipped at τ_max; delayed with a torque delay)."""
+    """One plan played on a plant, rows at t_k: ``tau_cmd`` commanded, ``tau`` applied (clipped, maybe delayed)."""
 
     plan: object
     ref: Reference

@@ -76,8 +76,7 @@ def grid(ds: float) -> np.ndarray:
 
 
 class _TaskCheck:
-    """‖x(s) − f(q(s))‖ along the integration: raises WorkspaceError when it grows past
-    ‖e(0)‖ + tol (the start offset is allowed to persist, e.g. the 7 mm of Table 2.1's q0)."""
+    """‖x(s) − f(q(s))‖ along the integration: WorkspaceError past ‖e(0)‖ + tol (a start offset may persist)."""
 
     def __init__(self, path, robot, s, q0, tol):
         if (path is None) != (robot is None):

@@ -222,8 +222,7 @@ def readings(method: Method) -> tuple:
 
 
 def parameter_names(chapter_methods=None) -> list:
-    """Every Ch. 2 method parameter once, in course order (``labkit plan``'s options, a task file's
-    [method] keys), the quiet ones every method has (``joint_range``) last."""
+    """Every Ch. 2 method parameter once, in course order, the quiet ones (``joint_range``) last."""
     from labkit.methods import spec_of
 
     out: list = []

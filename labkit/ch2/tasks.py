@@ -53,8 +53,7 @@ class Ch2Task(registry.Task):
 
 
 def _thesis_params(row: dict) -> dict:
-    """A row's parameters in labkit's units: one printed per sample of Δs (PGV's δ in Table 2.1,
-    the method record's ``per_step`` trait) becomes the gain of the equation as written."""
+    """A row's parameters in labkit's units: a ``per_step`` one (PGV's δ, Table 2.1) as the gain of the equation."""
     p = dict(row["params"])
     for k in methods.get(row["method"]).traits.get("per_step", ()):
         if k + "_per_step" in p:

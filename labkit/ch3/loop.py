@@ -44,8 +44,7 @@ OSC_WARN_ABS = 0.01
 
 @dataclass
 class Run:
-    """One closed-loop run. Arrays are sampled at t_k = k T_s, k = 0..N (N = t_f / T_s); the
-    last sample's τ is what the controller would command at t_f (it is not applied)."""
+    """One closed-loop run sampled at t_k = k T_s, k = 0..N; the last τ is commanded at t_f, not applied."""
 
     robot: str
     task: str

@@ -145,8 +145,7 @@ MBPD = register(Method(
 
 # -- what the other layers ask of the records ---------------------------------------------------
 def chapter_methods(beyond: bool = False) -> list[Method]:
-    """The Ch. 3 records in course order: the thesis' four (``--method all``, scenarios, searches), with
-    ``beyond`` also those beyond the thesis (trait ``beyond_thesis``), which run by name."""
+    """The Ch. 3 records in course order: the thesis' four, with ``beyond`` also those beyond it (run by name)."""
     from labkit.methods import of_chapter
 
     return [m for m in of_chapter(3) if beyond or not m.traits.get("beyond_thesis")]
@@ -186,8 +185,7 @@ FAMILIES = ((1.0, 1.0), (1.0, 0.25), (0.1, 0.0))
 
 @dataclass
 class AMBPDParams:
-    """A-MBPD's parameters: windows (A.1), families (A.6), the admission rule (A.4), the self-motion damping
-    (A.5) and MBPD's weights (3.27); ``t_min`` None is T_s (resolved by the loop)."""
+    """A-MBPD's parameters: windows (A.1), families (A.6), admission (A.4), damping (A.5), weights (3.27); t_min None: T_s."""
 
     t_min: Optional[float] = param(None, lo=0.0, lo_open=True, help="shortest candidate window T_1 [s], ≥ T_s "
                                    "(default T_s)", eq="(A.1)", unit="s", thesis=False)

@@ -49,8 +49,7 @@ def peak_tau_norm(tau) -> float:
 
 
 def peak_ratio(t, tau) -> float:
-    """max ‖τ‖ over the second half of the motion / over the first: well above 1 for a late peak (MTN on
-    the long 3R path, Fig. 3.3), about 1 for a motion symmetric in time (Fig. 3.2)."""
+    """max ‖τ‖ of the second half / of the first: ≫ 1 for a late peak (MTN, Fig. 3.3), ~1 if symmetric (Fig. 3.2)."""
     return norm_peak_ratio(t, norms(tau))
 
 

@@ -29,8 +29,7 @@ THESIS_PLANT = "kinematic"
 
 @dataclass(frozen=True)
 class Fit:
-    """One experiment's reconstruction: its task, the one unknown the text's ``constraints`` leave, the
-    grid, and the calibration target (method, quantity), declared before the search."""
+    """One reconstruction: the task, the one unknown its ``constraints`` leave, the grid, the declared target."""
 
     experiment: str  #: the scenario, e.g. "table-3.1"
     robot: str

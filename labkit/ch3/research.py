@@ -28,8 +28,7 @@ AT_REST = 0.05
 
 
 def claims_3r(long_runs: dict, short_runs: dict) -> dict:
-    """The thesis' claims on the 3R arm (Sec. 3.5, :data:`labkit.thesis.CH3_3R_CLAIMS`) as booleans, from
-    the methods' metrics.summary dicts on the long and short path (a method not run is not judged)."""
+    """The 3R claims of Sec. 3.5 (:data:`labkit.thesis.CH3_3R_CLAIMS`) as booleans from the metrics.summary dicts."""
     c = thesis.CH3_3R_CLAIMS
     L, S = long_runs, short_runs
     peak = c["late_peak"]

@@ -129,8 +129,7 @@ _CACHE: dict[tuple[str, int], "Robot"] = {}
 
 
 def load(name: str) -> "Robot":
-    """The robot registered under ``name``, cached per thread: its Pinocchio ``Data`` is scratch space
-    every call writes, which two threads must not share."""
+    """The robot registered under ``name``, cached per thread (its Pinocchio ``Data`` is scratch space)."""
     sp = spec(name)
     key = (sp.name, threading.get_ident())
     if key not in _CACHE:
@@ -365,8 +364,7 @@ class Robot:
         return dM
 
     def dynamics(self, q, qd) -> Dynamics:
-        """Every quantity of the Ch. 3 controllers at one state, from one set of Pinocchio passes
-        (``data.M``, ``data.g``, ``data.nle`` are copied: they are views of its buffers)."""
+        """Every term of the Ch. 3 controllers at one state from one set of Pinocchio passes (buffers copied)."""
         q, qd = np.asarray(q, float), np.asarray(qd, float)
         md, dd, fid, m = self.model, self.data, self.frame_id, self.m
         pin.computeAllTerms(md, dd, q, qd)  # M (upper), nle, g, J, Coriolis, kinematics

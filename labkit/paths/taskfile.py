@@ -130,8 +130,7 @@ def _checker(k: Key):
 
 
 def _check_value(where: str, k: Key, v):
-    """``v`` of key ``k`` checked by the typed schema (true, "0.5", a 20-digit integer or [1, 2] is no
-    number), or an InputError naming ``where: [table] key``."""
+    """``v`` of key ``k`` by the typed schema (true, "0.5", 20 digits, [1, 2] are no number), else InputError."""
     out = _checker(k).check(v, f"{where}: [{k.table}] {k.name}")
     if k.kind == "vector" and not out:
         raise _bad(where, k.table, k.name, v, "a non-empty array of numbers")

@@ -17,8 +17,7 @@ from labkit.ch2.collocation.symbolic import SCHEMES, symbolic_model
 
 # -- initial guess -------------------------------------------------------------------------------
 def ik_closest(robot, q0, xf, iters: int = 200, tol: float = 1e-12) -> np.ndarray:
-    """An IK solution f(q) = x_f near q0 by minimum-norm Newton steps Δq = J#(x_f − f(q)); WorkspaceError
-    where x_f is not reached (outside the workspace, or a singular path)."""
+    """An IK solution of x_f near q0 by minimum-norm Newton steps J#(x_f − f(q)); WorkspaceError if not reached."""
     q = np.array(q0, float)
     xf = np.asarray(xf, float)
     for _ in range(iters):
@@ -289,8 +288,7 @@ def min_time_ptp(robot, q0, xf=None, qf=None, N: int = 60, qd0=0.0, qdf=0.0, tau
 
 def _build_nlp(sm, robot, N, scheme, q0, qd0, qdf, terminal, target, tau_b, qd_b, guess, T_ref,
                smoothing=0.0):
-    """Decision vector w = [T/T_ref, q, q̇/v_ref, q̈/a_ref, τ/τ_ref (, midpoints)] and the constraints,
-    scaled to O(1) (raw torques, velocities and t_f differ by orders of magnitude)."""
+    """The NLP in w = [T/T_ref, q, q̇/v_ref, q̈/a_ref, τ/τ_ref (, midpoints)], variables and constraints O(1)."""
     n = robot.dof
     hs = scheme == "hermite-simpson"
     v_ref = np.where(np.isfinite(qd_b), qd_b, 1.0)

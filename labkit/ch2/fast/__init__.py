@@ -55,8 +55,7 @@ def available() -> bool:
 
 
 def compiled() -> types.SimpleNamespace:
-    """The compiled functions by module short name (``compiled().ex04_acc.acc``): :func:`labkit.jit.as_written`
-    over ex01-ex04, the chain and the RK4 loops, once per process (each compiles or loads at first call)."""
+    """:func:`labkit.jit.as_written` over ex01-ex04, the chain and RK4, once a process (``compiled().ex04_acc.acc``)."""
     global _COMPILED
     if _COMPILED is None:
         from labkit.ch2.fast import chain, rk4
@@ -233,8 +232,7 @@ class Scheme:
         return args, rows, worst, at
 
     def load(self) -> float:
-        """Load (or build, saying so) this scheme's compiled loop without running it, so a timed :meth:`run`
-        is the integration alone; the seconds it took (0.0 when ready)."""
+        """Load or build this scheme's compiled loop, so a timed :meth:`run` is the integration alone; its seconds."""
         d = _loop(self.method)
         if d.overloads:
             return 0.0

@@ -1,5 +1,4 @@
-"""The phase plane (s, ṡ) of a joint path (Sec. 2.2, Fig. 2.1): a, b, c of τ(s) = a s̈ + b ṡ² + c
-(2.3)-(2.4), the torque MVC_t (2.5)-(2.6), the velocity MVC_v (2.7)-(2.8), the time of a profile."""
+"""The phase plane (s, ṡ) (Sec. 2.2, Fig. 2.1): a, b, c of (2.3)-(2.4), MVC_t (2.5)-(2.6), MVC_v (2.7)-(2.8)."""
 from __future__ import annotations
 
 import numpy as np

@@ -1,5 +1,4 @@
-"""The bang-bang property of the optimal profile (Sec. 2.2, Fig. 2.5): the bound that fixes s̈ on each
-segment (:func:`profile_arcs`) and how close to a bound it stays between switches (:func:`bang_bang_report`)."""
+"""The bang-bang property of the optimal profile (Sec. 2.2, Fig. 2.5): each segment's bound, the gaps between."""
 from __future__ import annotations
 
 from dataclasses import dataclass

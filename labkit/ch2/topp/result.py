@@ -100,8 +100,7 @@ class ToppResult:
         return self
 
     def saturation(self, s=None) -> np.ndarray:
-        """Per sample, max_i |τ_i|/τ_i^max and (with velocity limits) |q̇_i|/q̇_i^max, at ``s`` if given
-        (interpolated). Bang-bang (Sec. 2.2): ≥ 0.98 away from the ends."""
+        """Per sample max_i |τ_i|/τ_i^max and (velocity limits) |q̇_i|/q̇_i^max, at ``s`` if given; bang-bang: ≥ 0.98."""
         r = np.max(np.abs(self.tau) / self.tau_lim, axis=1)
         if self.velocity_limits:
             r = np.maximum(r, np.max(np.abs(self.qd) / self.qd_lim, axis=1))
@@ -119,8 +118,7 @@ class ToppResult:
 
     @property
     def switch_segments(self) -> np.ndarray:
-        """The grid segments with no bound active at either end: the β → α switches of s̈, found by
-        :func:`profile_arcs` from the bounds at the segment ends (a switch need not change s̈'s sign)."""
+        """Segments with no bound active at either end: β → α switches of s̈ (:func:`profile_arcs`, not s̈'s sign)."""
         return np.flatnonzero(self.arcs().kind == "switch")
 
     def bang_bang_gap(self, margin: float = 0.02, skip_switches: bool = True) -> float:
