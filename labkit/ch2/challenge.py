@@ -82,8 +82,7 @@ def record(scheme: int = 1, label: str = "YOU", colour: str = "#9467bd") -> Meth
 
 
 def joint_path(module, robot, spec: dict, q0, ds: float) -> dict:
-    """{"s", "q"}: the challenge ``module``'s joint path along ``spec`` from ``q0`` every ``ds``, under the
-    integrator's own checks (on the path, no singular or diverging step; typed errors say where)."""
+    """{"s", "q"}: the challenge ``module``'s joint path along ``spec`` from ``q0``, under the integrator's checks."""
     from labkit.ch2.plan import joint_path_for
     from labkit.paths.geometry import from_spec
 

@@ -162,8 +162,7 @@ def _singular(e: SingularityError, method, path, q0) -> WorkspaceError:
 
 
 def check_tracking(robot, path, jpath) -> tuple[float, float]:
-    """Largest and final ‖x(s) − f(q(s))‖, how well the joint path keeps the task on the path (2.9)-(2.10);
-    the largest is the integrator's, checked at every sample against ‖e(0)‖ + :data:`TRACKING_TOL`."""
+    """Largest and final ‖x(s) − f(q(s))‖ (2.9)-(2.10); the largest the integrator's, checked at every sample."""
     final = float(np.linalg.norm(np.asarray(path.x(float(jpath.s[-1])), float) - robot.fk(jpath.q[-1])))
     return float(max(jpath.info["max_task_error"], final)), final
 

@@ -215,8 +215,7 @@ def resolve(robot, task, method, ts=None, tf=None, kp=None, kd=None, **given) ->
 
 # -- the loop -------------------------------------------------------------------------------------
 def preview_accels(task, t, st: Settings, xdd: np.ndarray) -> np.ndarray:
-    """ẍ_d at the preview instants of ``st`` for the times ``t``: ẍ_d(t + T) (MBP, MBPD), (N + 1, J, m)
-    for every candidate window (A-MBPD), else ``xdd`` itself."""
+    """ẍ_d at the preview instants of ``st``: ẍ_d(t + T), (N + 1, J, m) for A-MBPD's windows, else ``xdd`` itself."""
     if st.windows is not None:
         return np.stack([task.desired(t + w)[2] for w in st.windows], axis=1)
     return task.desired(t + st.preview)[2] if st.preview is not None else xdd

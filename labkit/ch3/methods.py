@@ -156,8 +156,7 @@ def names(beyond: bool = False) -> list[str]:
 
 
 def method(value: str, name: str = "method") -> Method:
-    """The Ch. 3 record ``value`` (any case), else an InputError(name, value, expected) that lists the Ch. 3
-    methods and says if it is a Ch. 2 one; ``name``: what gave it (an option or a task file's key)."""
+    """The Ch. 3 record ``value`` (any case), else InputError(name, value, expected), saying if it is a Ch. 2 method."""
     from labkit.methods import METHODS
 
     key = str(value).strip().lower()
@@ -185,7 +184,7 @@ FAMILIES = ((1.0, 1.0), (1.0, 0.25), (0.1, 0.0))
 
 @dataclass
 class AMBPDParams:
-    """A-MBPD's parameters: windows (A.1), families (A.6), admission (A.4), damping (A.5), weights (3.27); t_min None: T_s."""
+    """A-MBPD's parameters: windows (A.1), families (A.6), admission (A.4), damping (A.5), weights (3.27)."""
 
     t_min: Optional[float] = param(None, lo=0.0, lo_open=True, help="shortest candidate window T_1 [s], ≥ T_s "
                                    "(default T_s)", eq="(A.1)", unit="s", thesis=False)

@@ -71,8 +71,7 @@ def _settled(robot: str, q_near, x0):
 
 
 def _ur10_half_circle(z: float):
-    """The R = 0.6 m half circle about the base axis, horizontal at height z, from the azimuth of
-    labkit's own start (gravity is symmetric about the axis: azimuth and sense do not matter)."""
+    """The R = 0.6 m half circle about the base axis at height z, from labkit's start azimuth (gravity is symmetric)."""
     from labkit.ch3 import tasks as TT
     from labkit.model.robot import load
 

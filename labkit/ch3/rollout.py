@@ -41,8 +41,7 @@ def base_settings(robot: str, task) -> list:
 
 
 class Planner:
-    """The rollout controller of one run, ``(k, q, q̇) -> (q̈_k, τ_k, x_k, ẋ_k)``: at the samples on the
-    grid of Δ (k = 0 first) it simulates every base policy on the model from (q_k, q̇_k) to the end."""
+    """The rollout controller ``(k, q, q̇) -> (q̈_k, τ_k, x_k, ẋ_k)``: every Δ it simulates each base policy."""
 
     def __init__(self, robot, task, st, interval: float, late: bool = False, start: Optional[dict] = None,
                  reuse: bool = True):

@@ -57,8 +57,7 @@ def robot_from_options(name: Optional[str], robot_file) -> Optional[object]:
 
 
 def robot_for_task(name: Optional[str], robot_file, task_file=None, default: str = "planar3r"):
-    """The Robot a command runs on: ``--robot NAME`` or ``--robot-file FILE`` (not both; an option wins
-    over the file), else the task file's ``[robot] file`` (relative to it) or ``name``, else ``default``."""
+    """The Robot of ``--robot`` or ``--robot-file`` (not both), else the task file's [robot], else ``default``."""
     from labkit.model import robot as R
 
     rob = robot_from_options(name, robot_file)

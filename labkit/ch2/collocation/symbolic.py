@@ -179,8 +179,7 @@ def rnea_fk_sx(robot, q):
 
 
 def rnea_sx(robot, q, qd, qdd):
-    """τ = M(q) q̈ + n(q, q̇) (1.32) by recursive Newton-Euler over Pinocchio's tree in CasADi SX (each body
-    in its joint frame; gravity as a base acceleration −g₀)."""
+    """τ = M(q) q̈ + n(q, q̇) (1.32) by recursive Newton-Euler over Pinocchio's tree in CasADi SX (gravity: −g₀)."""
     md = robot.model
     tree = _kinematic_tree(robot, q)
     nb = len(tree)
