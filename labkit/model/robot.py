@@ -353,7 +353,7 @@ class Robot:
         return np.triu(Mi) + np.triu(Mi, 1).T  # computeMinverse fills the upper triangle only
 
     def dM_dq(self, q) -> np.ndarray:
-        """∂M/∂q_i for every i, (n, n, n): S(q, e_i) + S(q, e_i)ᵀ (1.35), cheaper than RNEA derivatives (1e-14 apart)."""
+        """∂M/∂q_i for every i, (n, n, n): S(q, e_i) + S(q, e_i)ᵀ (1.35), cheaper than RNEA derivatives (1e-14 off)."""
         md, dd = self.model, self.data
         q = np.asarray(q, float)
         k = 1 if self._base_joint_free else 0  # ∂M/∂q_1 = 0 exactly then (see __init__)

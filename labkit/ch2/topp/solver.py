@@ -121,7 +121,7 @@ def _subdivide(gridpoints, res):
 
 
 def _excess(res) -> list:
-    """(kind, joint, ratio, s of the worst sample) of each joint whose resampled |τ| or |q̇| passes :data:`BOUND_TOL`."""
+    """(kind, joint, ratio, s of the worst sample) of each joint whose resampled |τ| or |q̇| passes BOUND_TOL."""
     over = []
     checks = [("|τ|", res.tau, res.tau_lim)]
     if res.velocity_limits:
