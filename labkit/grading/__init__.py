@@ -327,7 +327,7 @@ def grade(impl: str = "exercises", steps=None, timeout: float = 20.0, inputs: Op
           reference: str = "solutions", isolation: Optional[str] = None, hide=(), limits=None,
           progress: Optional[Callable[[Result], None]] = None, kinds=None, log=None,
           visibility: Optional[str] = None, practice_feedback: bool = False, challenge=None,
-          keep_runs: bool = False) -> Report:
+          keep_runs: bool = False, planned: Optional[dict] = None) -> Report:
     """Grade ``impl`` (``exercises``, ``solutions``, a folder or a zip) on the checks of ``steps``
     (:func:`select_steps`). ``seed``: the hidden inputs' (default fresh); ``isolation``: a mode of
     :mod:`labkit.sandbox.launch` (default the strongest); ``timeout`` per check, ``import_timeout``
@@ -335,14 +335,16 @@ def grade(impl: str = "exercises", steps=None, timeout: float = 20.0, inputs: Op
     process before any student call; a failure of student code costs only its check, and the
     report has one result per selected check. ``practice_feedback``: the practice checks too, at 0
     points. ``challenge``: the class challenge instead (True or an instructor's TOML path;
-    :mod:`labkit.grading.challenge`); ``keep_runs``: its judged runs in ``Report.runs``.
+    :mod:`labkit.grading.challenge`); ``keep_runs``: its judged runs in ``Report.runs``;
+    ``planned``: its paths and baselines made once for a batch (:func:`challenge.planned_data`).
     """
     if challenge:
         from labkit.grading import challenge as challenge_mod
 
         return challenge_mod.grade(impl, inputs=inputs, seed=seed, config=None if challenge is True else challenge,
                                    deadline=deadline, isolation=isolation, hide=hide, limits=limits, log=log,
-                                   progress=progress, reference=reference, keep_runs=keep_runs)
+                                   progress=progress, reference=reference, keep_runs=keep_runs,
+                                   planned=planned)
     if visibility is not None and visibility not in VISIBILITY:
         raise UnknownNameError("visibility", visibility, VISIBILITY)
     t_start = time.monotonic()

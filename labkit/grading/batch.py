@@ -133,7 +133,10 @@ def run(folder, gradebook, results_dir=None, workers: int = 1, scheduler=None, s
             outputs.claim(t)
     if opts.get("inputs") == "hidden" or (opts.get("inputs") is None and available("solutions")):
         seed = seed or secrets.token_hex(8)
-    # the challenge ranks a class: every submission on the same drawn paths (the batch's seed)
+    # the challenge ranks a class: every submission on the same drawn paths (the batch's seed),
+    # whose baseline runs are made here once, not in every submission's process
+    if opts.get("challenge") and seed:
+        opts = {**opts, "planned": _planned(opts, seed)}
     jobs = [(name, path, {**opts, **({"seed": seed if opts.get("challenge") else submission_seed(seed, path)}
                                      if seed else {})}) for name, path in subs]
     if scheduler:
@@ -164,6 +167,20 @@ def run(folder, gradebook, results_dir=None, workers: int = 1, scheduler=None, s
     with outputs.allow_overwrite(force):
         _write_csv(gradebook, rows)
     return rows
+
+
+def _planned(opts: dict, seed: str):
+    """The challenge's paths and baseline runs for the class seed (None: each submission's
+    process draws them, and reports what keeps it from doing so)."""
+    from labkit import grading
+    from labkit.grading import challenge
+
+    try:
+        cfg = challenge.load_config(None if opts["challenge"] is True else opts["challenge"])
+        ref = grading.make_context("hidden", seed=seed, reference=opts.get("reference", "solutions")).ref
+        return challenge.planned_data(cfg, f"hidden:{seed}", ref)
+    except Exception:  # noqa: BLE001 — a bad file, no reference, no feasible path: said per submission
+        return None
 
 
 def _board_columns(res: dict) -> dict:

@@ -336,13 +336,24 @@ def cases(config: Config, base: str, ref, progress: Optional[Callable] = None) -
 FIGURE_STEP = 5
 
 
+def planned_data(config: Config, base: str, ref, figures: bool = False) -> dict:
+    """:func:`cases` as JSON (the config's digest, the seed base, each case and its baseline's t_f;
+    ``figures``: its joint path every FIGURE_STEP-th sample): the handout's practice paths, and a
+    batch's class seed computed once for every submission (:func:`grade`'s ``planned``)."""
+    return {"config": config.digest, "base": base,
+            "cases": [{**asdict(c), "q0": list(c.q0), "baseline_tf": r.tf,
+                       **({"baseline_q": np.round(r.jpath.q[::FIGURE_STEP], 7).tolist()} if figures else {})}
+                      for c, r in cases(config, base, ref)]}
+
+
 def practice_data(ref) -> dict:
     """The default file's practice paths and their baselines, for the handout's practice data."""
-    config = load_config()
-    return {"config": config.digest,
-            "cases": [{**asdict(c), "q0": list(c.q0), "baseline_tf": r.tf,
-                       "baseline_q": np.round(r.jpath.q[::FIGURE_STEP], 7).tolist()}
-                      for c, r in cases(config, "practice", ref)]}
+    return planned_data(load_config(), "practice", ref, figures=True)
+
+
+def _planned(data: dict) -> list:
+    return [(Case(d["label"], d["robot"], tuple(map(float, d["q0"])), dict(d["spec"])),
+             Run(True, float(d["baseline_tf"]), details={"q": d.get("baseline_q")})) for d in data["cases"]]
 
 
 def _stored_cases(config: Config, store) -> list:
@@ -353,8 +364,7 @@ def _stored_cases(config: Config, store) -> list:
     if data.get("config") != config.digest:
         raise InputError("--challenge-file: not the challenge file this handout's practice paths were made for; "
                          "grade without it (the handout's own, labkit/grading/challenge.toml)")
-    return [(Case(d["label"], d["robot"], tuple(map(float, d["q0"])), dict(d["spec"])), Run(True, float(d["baseline_tf"]), details={"q": d.get("baseline_q")}))
-            for d in data["cases"]]
+    return _planned(data)
 
 
 # -- grading ------------------------------------------------------------------------------------
@@ -410,10 +420,12 @@ def leaderboard(runs) -> list:
 
 def grade(impl: str, inputs: Optional[str] = None, seed: Optional[str] = None, config=None,
           deadline: float = 300.0, isolation: Optional[str] = None, hide=(), limits=None, log=None,
-          progress: Optional[Callable] = None, reference: str = "solutions", keep_runs: bool = False):
+          progress: Optional[Callable] = None, reference: str = "solutions", keep_runs: bool = False,
+          planned: Optional[dict] = None):
     """The :class:`labkit.grading.Report` of ``impl``'s challenge.py, one result per path and the
     ``leaderboard``; ``config``: a TOML path or a :class:`Config`. Hidden inputs draw the paths
-    from ``seed``, practice ones are the fixed practice paths."""
+    from ``seed``, practice ones are the fixed practice paths; ``planned``: their
+    :func:`planned_data` made once for a batch (used when its config and seed base are this run's)."""
     from labkit import grading as G
 
     t_start = time.monotonic()
@@ -422,16 +434,19 @@ def grade(impl: str, inputs: Optional[str] = None, seed: Optional[str] = None, c
     sub, report = G.open_report(impl, inputs, seed)
     inputs = report.inputs
     ctx = G.make_context(inputs, seed=report.seed, reference=reference)
+    seed_base = "practice" if inputs == "practice" else f"hidden:{report.seed}"
     if ctx.stored:
-        planned = _stored_cases(cfg, ctx.store)
+        paths = _stored_cases(cfg, ctx.store)
+    elif planned and not keep_runs and (planned.get("config"), planned.get("base")) == (cfg.digest, seed_base):
+        paths = _planned(planned)  # the baselines of a batch's class seed, computed once (batch.run)
     else:
-        planned = cases(cfg, "practice" if inputs == "practice" else f"hidden:{report.seed}", ctx.ref)
+        paths = cases(cfg, seed_base, ctx.ref)
     runs = []
     w = G.sandboxed(sub, report, list(hide), isolation, limits, log)
     try:
         why = G.load_step(w, sub, "challenge", t_end)
         said: dict = {}  # a reason already given -> the path that gave it (said once, then referred to)
-        for k, (case, base) in enumerate(planned):
+        for k, (case, base) in enumerate(paths):
             t0 = time.monotonic()
             if why:
                 run, todo = _infeasible(why if why.startswith("challenge.py") else
