@@ -57,6 +57,28 @@ def test_the_baseline_file_scores_the_baseline_on_every_path(tmp_path):
     assert board["Total t_f [s]"] == pytest.approx(sum(b.tf for _, b, _ in rep.runs), abs=1e-3)
 
 
+def test_a_batch_hands_every_submission_the_baselines_it_made_once(tmp_path, monkeypatch):
+    """A batch draws the class seed's paths and baseline runs once (challenge.planned_data, in
+    batch.run); a submission's grading takes them only when they are of its own challenge file
+    and seed, and draws its own otherwise."""
+    from dataclasses import asdict
+
+    import numpy as np
+
+    cfg = challenge_file(tmp_path, paths=1)
+    config = C.load_config(cfg)
+    case = C.draw(config, 0, np.random.default_rng(0))
+    planned = {"config": config.digest, "base": "hidden:class",
+               "cases": [{**asdict(case), "q0": list(case.q0), "baseline_tf": 1.0}]}
+    drawn: list = []
+    monkeypatch.setattr(C, "cases", lambda *a, **k: drawn.append(a[1]) or [(case, C.Run(True, 2.0))])
+    sub = challenge_submission(tmp_path, "stub", "def joint_step(robot, s, q, qp, x, xp, xpp):\n    raise NotImplementedError\n")
+    rep = grading.grade(str(sub), challenge=str(cfg), inputs="hidden", seed="class", planned=planned)
+    assert drawn == [] and [r.check.title for r in rep.results] == [case.label]
+    grading.grade(str(sub), challenge=str(cfg), inputs="hidden", seed="other", planned=planned)
+    assert drawn == ["hidden:other"]  # another seed's paths are drawn again
+
+
 def test_cli_prints_tf_per_practice_path_and_the_total(tmp_path, capsys, monkeypatch):
     """... and with --out, results.json goes there beside the figures, not into the current folder."""
     cfg = challenge_file(tmp_path)
