@@ -1,11 +1,8 @@
 """Graded checks of ex10 (beyond the thesis): A-MBPD, MBPD with the window chosen at every sample
 and the damping on the self-motion ((A.1)-(A.6) of ``solutions/ex10_adaptive.py``).
 
-Numeric checks compare with the reference on each Ch. 3 robot; property checks need none: t is
-‖M_k q̈_k + n_k‖, t and the self-motion energy E scale with the model, the chosen window is a
-candidate, η = v₀ = 0 takes the least E_j and a huge η the least t_j (A.4), one window is the
-student's own MBPD problem (3.27) with their dampings (A.5'), one family (λ, μ) of (A.6) is the
-windows alone with λ ω_k+1 and μ D, and D̃ damps a self-motion as (3.23) and no task velocity.
+Numeric checks compare with the reference on each Ch. 3 robot; property checks (10.3, 10.5, 10.7:
+their titles say what each holds) need none.
 """
 from __future__ import annotations
 
