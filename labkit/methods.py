@@ -29,6 +29,7 @@ from typing import Any, Callable, Optional
 
 from labkit.errors import InputError
 from labkit.registry import Registry
+from labkit.schema import Number
 
 
 def param(default, *, lo: Optional[float] = None, hi: Optional[float] = None, lo_open: bool = False,
@@ -53,43 +54,18 @@ def spec_of(f: dataclasses.Field) -> dict:
     return f.metadata.get("labkit", _PLAIN)
 
 
-def expected_text(meta: dict) -> str:
-    """What a parameter accepts, in words: 'a number ≥ 0', 'a number in [0, 1]', 'one of a, b'."""
-    if meta["choices"]:
-        return "one of " + ", ".join(map(str, meta["choices"]))
-    lo, hi = meta["lo"], meta["hi"]
-    if lo is not None and hi is not None:
-        return (f"a number in {'(' if meta['lo_open'] else '['}{lo:g}, {hi:g}"
-                f"{')' if meta['hi_open'] else ']'}")
-    if lo is not None:
-        return f"a number {'>' if meta['lo_open'] else '≥'} {lo:g}"
-    if hi is not None:
-        return f"a number {'<' if meta['hi_open'] else '≤'} {hi:g}"
-    return "a finite number"
-
-
 def check_value(name: str, value, meta: dict):
-    """``value`` converted and checked against ``meta`` (:func:`param`), or an InputError with
-    fields name, value, expected."""
+    """``value`` checked against ``meta`` (:func:`param`): one of its choices, or a number in its range
+    (:class:`labkit.schema.Number`); else an InputError with fields name, value, expected."""
     why = ", ".join(x for x in (meta.get("help"), meta.get("eq")) if x)
-    expected = expected_text(meta) + (f" ({why})" if why else "")
     if meta["choices"]:
         if not isinstance(value, str) or value.strip().lower() not in meta["choices"]:
-            raise InputError(name=name, value=value, expected=expected)
+            raise InputError(name=name, value=value, expected="one of " + ", ".join(map(str, meta["choices"]))
+                             + (f" ({why})" if why else ""))
         return value.strip().lower()
-    if isinstance(value, (bool, str, bytes, list, tuple, dict)):  # true, "0.5", [1] are not numbers
-        raise InputError(name=name, value=value, expected=expected)
-    try:
-        x = float(value)
-    except (TypeError, ValueError, OverflowError):  # not a number, or an integer beyond any float
-        raise InputError(name=name, value=value, expected=expected) from None
     lo, hi = meta["lo"], meta["hi"]
-    bad = not math.isfinite(x)
-    bad = bad or (lo is not None and (x < lo or (meta["lo_open"] and x == lo)))
-    bad = bad or (hi is not None and (x > hi or (meta["hi_open"] and x == hi)))
-    if bad:
-        raise InputError(name=name, value=x, expected=expected)
-    return x
+    return Number(-math.inf if lo is None else lo, math.inf if hi is None else hi, positive=meta["lo_open"],
+                  hi_open=meta["hi_open"], why=why).check(value, name)
 
 
 @dataclass(frozen=True)

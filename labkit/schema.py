@@ -136,44 +136,44 @@ def read_toml(path, what: str = "task file", option: str = "--task-file", max_by
 # -- values -------------------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class Number:
-    """A finite number in [lo, hi] (an integer is taken as a number when a float holds it
-    exactly); ``positive`` excludes lo itself; ``unit`` is said in the message."""
+    """The one range check of a number (task and robot files, method parameters, (2.29)'s options): finite,
+    in [lo, hi] (``positive``, ``hi_open``: that end excluded); ``unit`` and ``why`` are said in the message."""
 
     lo: float = -math.inf
     hi: float = math.inf
     positive: bool = False
     unit: str = ""
     what: str = "a number"
+    hi_open: bool = False
+    why: str = ""
 
     def describe(self) -> str:
-        lo = "> " if self.positive else "≥ "
+        lo, hi = f"{'>' if self.positive else '≥'} {self.lo:g}", f"{'<' if self.hi_open else '≤'} {self.hi:g}"
         if math.isfinite(self.lo) and math.isfinite(self.hi):
-            rng = f" in {'(' if self.positive else '['}{self.lo:g}, {self.hi:g}]"
-        elif math.isfinite(self.lo):
-            rng = f" {lo}{self.lo:g}"
-        elif math.isfinite(self.hi):
-            rng = f" ≤ {self.hi:g}"
-        else:
-            rng = ""
-        return f"{self.what}{rng}" + (f" [{self.unit}]" if self.unit else "")
+            lo, hi = f"in {'(' if self.positive else '['}{self.lo:g},", f"{self.hi:g}{')' if self.hi_open else ']'}"
+        rng = " ".join(x for x, end in ((lo, self.lo), (hi, self.hi)) if math.isfinite(end))
+        return f"{self.what}{' ' + rng if rng else ''}" + (f" [{self.unit}]" if self.unit else "") + (
+            f" ({self.why})" if self.why else "")
 
     def check(self, v, where: str) -> float:
+        """``v`` as a float: ``true``, ``"0.5"``, ``[1]`` and an integer a float cannot hold exactly are refused."""
         d = self.describe()
         if isinstance(v, bool):
             raise _bad(where, v, f"{d}, not true/false")
-        if isinstance(v, int):
-            if abs(v) > EXACT_INT:
-                raise _bad(where, v, f"{d}; an integer of {len(str(abs(v)))} digits is more than a number can "
-                                     f"hold exactly")
-            v = float(v)
-        if not isinstance(v, float):
+        if isinstance(v, int) and abs(v) > EXACT_INT:
+            raise _bad(where, v, f"{d}; an integer of {len(str(abs(v)))} digits is more than a number can hold exactly")
+        try:
+            x = None if isinstance(v, (str, bytes, list, tuple, dict)) else float(v)
+        except (TypeError, ValueError, OverflowError):
+            x = None
+        if x is None:
             raise _bad(where, v, f"{d}, not {type_name(v)}" + (" (write it without quotes)"
                                                                if isinstance(v, str) and _numeric(v) else ""))
-        if not math.isfinite(v):
-            raise _bad(where, v, f"{d} (finite)")
-        if v < self.lo or v > self.hi or (self.positive and v == self.lo):
-            raise _bad(where, v, d)
-        return v
+        if not math.isfinite(x):
+            raise _bad(where, x, f"{d} (finite)")
+        if x < self.lo or x > self.hi or (self.positive and x == self.lo) or (self.hi_open and x == self.hi):
+            raise _bad(where, x, d)
+        return x
 
 
 def _numeric(s: str) -> bool:

@@ -10,31 +10,19 @@ import math
 import numpy as np
 
 from labkit.errors import InputError
+from labkit.schema import Number
 
 
 def number(x, name: str, lo: float = 0.0, hi: float = math.inf, why: str = "") -> float:
-    """``x`` as a finite float in [lo, hi], or an InputError with fields ``name``, ``value`` and
-    ``expected``; ``why`` says what the number is ("δ1 of (2.29)").
+    """``x`` as a float in [lo, hi] (:class:`labkit.schema.Number`); ``why`` says what it is ("δ1 of (2.29)").
 
     Example:
-        >>> number("0.5", "delta")
-        0.5
         >>> number(-1, "gamma", why="the exponent of (2.17)")
         Traceback (most recent call last):
         ...
-        labkit.errors.InputError: gamma = -1: expected a finite number ≥ 0 (the exponent of (2.17))
+        labkit.errors.InputError: gamma = -1: expected a number ≥ 0 (the exponent of (2.17))
     """
-    rng = f"in [{lo:g}, {hi:g}]" if math.isfinite(hi) else f"≥ {lo:g}"
-    expected = f"a finite number {rng}" + (f" ({why})" if why else "")
-    if isinstance(x, bool):
-        raise InputError(name=name, value=x, expected=expected)
-    try:
-        v = float(x)
-    except (TypeError, ValueError, OverflowError):
-        raise InputError(name=name, value=repr(x), expected=expected) from None
-    if not (math.isfinite(v) and lo <= v <= hi):
-        raise InputError(name=name, value=v, expected=expected)
-    return v
+    return Number(lo, hi, why=why).check(x, name)
 
 
 def lq_problem(Q, r, A, b):
