@@ -1,9 +1,6 @@
-"""Errors labkit raises on bad input or on a problem it cannot solve.
-
-Every error carries its context as fields (where along the path, which configuration, joint and
-bound); the message is built from them when none is given, and callers read the fields, never
-the text. Core code names parameters by their Python names (``name="ds"``); only
-:mod:`labkit.cli` turns a name into ``--option`` advice.
+"""Errors labkit raises on bad input or on a problem it cannot solve: each carries its context as
+fields, the message is built from them when none is given, and callers read the fields, never the
+text. Core code names parameters by their Python names; only :mod:`labkit.cli` says ``--option``.
 
 Example:
     >>> e = InputError(name="ds", value=-1.0, expected="a number in (0, 0.1]")
@@ -15,9 +12,8 @@ Example:
     >>> e.s, e.sigma_min
     (0.25, 0.0)
 
-A message names a parameter with :class:`Param`, not in its text: Python reads ``ds=0.005``, the
-command line ``--ds 0.005`` (``labkit.cli.errors``), and a layer that calls a step function under
-other names renames it (:meth:`LabkitError.rename`), so rewording can never break the advice:
+A message names a parameter with :class:`Param`, not in its text (Python reads ``ds=0.005``, the
+command line ``--ds 0.005``; :meth:`LabkitError.rename`), so rewording can never break the advice:
 
     >>> e = InputError((Param("mode", "elementwise"), " with ", Param("gamma", 0.0), " is singular"),
     ...                hint=("use ", Param("mode", "matrix")), name="gamma", value=0.0)
@@ -58,8 +54,7 @@ _UNSET = object()
 
 
 class Param:
-    """A parameter named inside a message, ``Param("ds")`` or ``Param("ds", 0.005)``, rendered by a
-    *namer* ``namer(name[, value])``: :func:`python_name` by default, ``labkit.cli.errors`` for options."""
+    """A parameter named in a message, ``Param("ds", 0.005)``, rendered by ``namer(name[, value])``."""
 
     __slots__ = ("name", "value")
 
@@ -95,8 +90,8 @@ def _parts(msg):
 
 
 class Message(str):
-    """Text with :class:`Param` parts (results' notes, scenario rows): a ``str`` with Python names,
-    ``render(namer)`` with others (the CLI's options); ``limit`` cuts every rendering.
+    """Text with :class:`Param` parts: a ``str`` with Python names, ``render(namer)`` with others;
+    ``limit`` cuts every rendering.
 
     Example:
         >>> m = Message(("use ", Param("q0_policy", "shift"), " to start on the path"))
@@ -145,9 +140,8 @@ def _renamed(parts, mapping):
 
 
 class LabkitError(Exception):
-    """Base class of every error labkit raises on purpose: ``LabkitError(message)`` with a message
-    (a string, or parts: strings, :class:`Param` references, quoted errors) or keyword fields of the
-    subclass, from which the message is built; ``hint`` (same parts) follows after a semicolon."""
+    """Every error labkit raises on purpose: a message (text, or parts: strings, :class:`Param`, quoted
+    errors) or the subclass's keyword fields it is built from; ``hint`` (same parts) follows after "; "."""
 
     #: the fields a subclass knows, in message order: the inherited ones, then its own annotations
     FIELDS: tuple[str, ...] = ()
@@ -158,9 +152,7 @@ class LabkitError(Exception):
         cls.FIELDS = tuple(dict.fromkeys((*cls.FIELDS, *own)))
 
     def __init__(self, message=None, *, hint=None, **fields):
-        unknown = set(fields) - set(self.FIELDS)
-        if unknown:
-            raise TypeError(f"{type(self).__name__} has no field(s) {', '.join(sorted(unknown))}")
+        self._known(fields)
         for k in self.FIELDS:
             setattr(self, k, fields.get(k))
         self._msg, self._hint = _parts(message), _parts(hint)
@@ -169,6 +161,15 @@ class LabkitError(Exception):
 
     def __reduce__(self):  # fields and parts across processes, not rebuilt from the text
         return (_restored, (type(self), self.args, self.__dict__.copy()))
+
+    def _known(self, names) -> None:
+        unknown = set(names) - set(self.FIELDS)
+        if unknown:
+            raise TypeError(f"{type(self).__name__} has no field(s) {', '.join(sorted(unknown))}")
+
+    @property
+    def _replaced(self) -> bool:  # the message was replaced from outside (``e.args = (...)``)
+        return bool(self.args) and getattr(self, "_said", None) is not None and self.args[0] != self._said
 
     def _sync(self) -> None:
         self.hint = _render(self._hint, None) if self._hint else None
@@ -193,10 +194,9 @@ class LabkitError(Exception):
         return self._msg is not None
 
     def render(self, namer=None, hint: bool = True, where: bool = True) -> str:
-        """The message with parameter references rendered by ``namer`` (default: Python names),
-        with the hint and (for a hand-written message) where :meth:`locate` put it, unless told
-        not to. A message replaced from outside (``e.args = (...)``) is returned as it now reads."""
-        if self.args and getattr(self, "_said", None) is not None and self.args[0] != self._said:
+        """The message, its :class:`Param` parts rendered by ``namer``, with the hint and where :meth:`locate`
+        put it; a message replaced from outside (``e.args = (...)``) as it now reads."""
+        if self._replaced:
             return str(self.args[0])
         head = self.describe(namer) if self._msg is None else _render(self._msg, namer)
         if self._msg is not None and self._where and where:
@@ -206,22 +206,20 @@ class LabkitError(Exception):
         return head
 
     def rename(self, mapping: dict) -> "LabkitError":
-        """Parameter references (and an InputError's ``name``) renamed in place (a step's ``mode``
-        is the planner's ``gamma_mode``); returns the error itself."""
+        """Parameter references (and ``name``) renamed in place (a step's ``mode`` is ``gamma_mode``); returns self."""
         if not mapping:
             return self
         name = getattr(self, "name", None)
         if "name" in self.FIELDS and isinstance(name, str):
             self.name = mapping.get(name, name)
         self._msg, self._hint = _renamed(self._msg, mapping), _renamed(self._hint, mapping)
-        replaced = self.args and self.args[0] != self._said
-        if not replaced:
+        if not self._replaced:
             self._sync()
         return self
 
     def locate(self, **where) -> "LabkitError":
-        """Where it happened (``s``, ``t``, ``q``), said by the caller of the code that raised it (the
-        integrator): fields already set are kept; a hand-written message gets "(at s = …)". Returns self.
+        """Where it happened (``s``, ``t``, ``q``), said by the caller (the integrator): fields already set
+        are kept; a hand-written message gets "(at s = …)". Returns self.
 
         Example:
             >>> str(SingularityError(what="J", sigma_min=0.0).locate(s=0.5, q=[1.0, 0.0]))
@@ -229,20 +227,18 @@ class LabkitError(Exception):
             >>> str(SingularityError("J has lost rank").locate(s=0.5))
             'J has lost rank (at s = 0.5)'
         """
-        unknown = set(where) - set(self.FIELDS)
-        if unknown:
-            raise TypeError(f"{type(self).__name__} has no field(s) {', '.join(sorted(unknown))}")
+        self._known(where)
         for k, v in where.items():
             if getattr(self, k) is None and v is not None:
                 setattr(self, k, v)
                 self._where[k] = v
-        if not (self.args and self.args[0] != self._said):
+        if not self._replaced:
             self._sync()
         return self
 
     def as_message(self, prefix: str = "", limit=None) -> "Message":
         """The error's text, hint included, as a :class:`Message` (for a note that quotes it)."""
-        if self.args and self.args[0] != self._said:  # replaced from outside: plain text
+        if self._replaced:  # plain text
             return Message(prefix + str(self.args[0]), limit=limit)
         return Message((prefix, self, *(("; ", *self._hint) if self._hint else ())), limit=limit)
 
@@ -263,10 +259,7 @@ def _restored(cls, args, state):
 
 
 class InputError(LabkitError, ValueError):
-    """A value the user gave is malformed (wrong length, NaN, unknown name, bad sign).
-
-    Fields: ``name`` (the Python parameter name, e.g. ``"ds"``, or a task file's key),
-    ``value`` (what was given), ``expected`` (what would be accepted)."""
+    """A value the user gave is malformed: ``name`` (a parameter or a task file's key), ``value``, ``expected``."""
 
     name: Any
     value: Any
@@ -294,91 +287,70 @@ class UnknownNameError(InputError):
         return self  # its name field is the kind of thing, not a parameter
 
 
-class SingularityError(LabkitError):
-    """A Jacobian / task matrix lost full row rank.
+class _Located(LabkitError):
+    """An error the math meets somewhere: ``HEAD``, " at " the fields of ``AT`` that are set, then each
+    ``TAIL`` part whose first field is set (fields as :func:`_fmt` writes them, unset ones empty)."""
 
-    Fields: ``s`` (path parameter, Ch. 2) or ``t`` (time, Ch. 3), ``q`` (configuration),
-    ``sigma_min`` (its smallest singular value), ``what`` (which matrix: "J", "A", ...)."""
+    HEAD, AT, TAIL, DEFAULT = "", (), (), {}
+
+    def describe(self, namer=None) -> str:
+        v = {k: "" if getattr(self, k) is None else _fmt(getattr(self, k)) for k in self.FIELDS}
+        v.update({k: d for k, d in self.DEFAULT.items() if not v[k]})
+        where = self._at(self.AT)
+        return (self.HEAD.format(**v) + (f" at {where}" if where else "")
+                + "".join(t.format(**v) for keys, t in self.TAIL if all(getattr(self, k) is not None for k in keys)))
+
+
+class SingularityError(_Located):
+    """A Jacobian / task matrix ``what`` ("J", "A") lost full row rank at ``s`` (Ch. 2) or ``t`` (Ch. 3), ``q``."""
 
     what: Any
     s: Any
     t: Any
     q: Any
     sigma_min: Any
-
-    def describe(self, namer=None) -> str:
-        where = self._at(("s", "t", "q"))
-        msg = f"{self.what or 'the task matrix'} lost row rank" + (f" at {where}" if where else "")
-        if self.sigma_min is not None:
-            msg += f" (smallest singular value {_fmt(self.sigma_min)})"
-        return msg
+    HEAD, AT, DEFAULT = "{what} lost row rank", ("s", "t", "q"), {"what": "the task matrix"}
+    TAIL = ((("sigma_min",), " (smallest singular value {sigma_min})"),)
 
 
-class InfeasibleError(LabkitError):
-    """A path cannot be time-parameterized (or a problem has no solution) under the bounds.
-
-    Fields: ``s`` (where along the path), ``joint`` (1-based joint number), ``bound``
-    (``"torque"`` or ``"velocity"``), ``value`` (what the joint would need there), ``limit``."""
+class InfeasibleError(_Located):
+    """A path cannot be time-parameterized under the bounds: at ``s``, ``joint`` (1-based), ``bound``
+    ("torque" or "velocity"), ``value`` (what the joint would need there), ``limit``."""
 
     s: Any
     joint: Any
     bound: Any
     value: Any
     limit: Any
-
-    def describe(self, namer=None) -> str:
-        msg = "no feasible time parameterization"
-        if self.s is not None:
-            msg += f" at s = {_fmt(self.s)}"
-        if self.joint is not None:
-            msg += f": joint {self.joint} {self.bound or ''} bound".rstrip()
-        if self.value is not None and self.limit is not None:
-            msg += f" ({_fmt(self.value)} needed, {_fmt(self.limit)} allowed)"
-        return msg
+    HEAD, AT = "no feasible time parameterization", ("s",)
+    TAIL = ((("joint",), ": joint {joint} {bound} bound"), (("value", "limit"), " ({value} needed, {limit} allowed)"))
 
 
-class DivergenceError(LabkitError):
-    """A simulation blew up (velocities far beyond their limits).
-
-    Fields: ``t`` (time, or ``s`` along a path), ``q``, ``cause`` (what grew: "‖q̇‖ > 10 q̇_max", ...)."""
+class DivergenceError(_Located):
+    """A simulation blew up (velocities far beyond their limits): at ``t`` (or ``s``), ``q``; ``cause``: what grew."""
 
     t: Any
     s: Any
     q: Any
     cause: Any
-
-    def describe(self, namer=None) -> str:
-        where = self._at(("t", "s", "q"))
-        return f"the simulation diverged{' at ' + where if where else ''}" + (
-            f": {self.cause}" if self.cause else "")
+    HEAD, AT, TAIL = "the simulation diverged", ("t", "s", "q"), ((("cause",), ": {cause}"),)
 
 
-class WorkspaceError(LabkitError):
-    """A path leaves the robot's reachable workspace.
-
-    Fields: ``s``, ``q``, ``x`` (the path point), ``error`` (task error there, m), ``singular``
-    (True when the cause is a singular configuration rather than drift)."""
+class WorkspaceError(_Located):
+    """A path leaves the reachable workspace: at ``s``, ``q``, path point ``x``, task ``error`` [m];
+    ``singular``: True when a singular configuration is the cause rather than drift."""
 
     s: Any
     q: Any
     x: Any
     error: Any
     singular: Any
-
-    def describe(self, namer=None) -> str:
-        msg = "the path leaves the workspace"
-        if self.s is not None:
-            msg += f" at s = {_fmt(self.s)}"
-        if self.x is not None:
-            msg += f" (path point {_fmt(self.x)} m)"
-        return msg
+    HEAD, AT, TAIL = "the path leaves the workspace", ("s",), ((("x",), " (path point {x} m)"),)
 
 
 class WeightError(InputError):
-    """Q_γ of (2.17) is no weight for (1.3): not positive definite, or numerically singular (too
-    large a γ). Raised by the math with a constant message, as compiled code can (``mode``: the
-    reading of (2.17) that failed, positional for the same reason); the advice names the
-    parameters as :class:`Param` references.
+    """Q_γ of (2.17) is no weight for (1.3): not positive definite, or numerically singular (too large a γ).
+    Raised by the math with a constant message and a positional ``mode``, as compiled code can.
 
     Example:
         >>> e = WeightError("Q_gamma is numerically singular")
@@ -396,13 +368,8 @@ class WeightError(InputError):
 
 
 class StartOffPathError(InputError):
-    """The start configuration puts the end effector far from the path start x(0).
-
-    Fields: ``name`` (what gave q0: ``"q0"`` or a task file's key), ``value`` (q0),
-    ``distance`` (‖f(q0) − x(0)‖ [m]), ``limit`` (the largest accepted [m]), ``x0``, ``fx0``,
-    ``remedies`` ((parameter, what it does) pairs that would fix it). The advice names the
-    remedies as :class:`Param` references (``shift_path=True``; on the command line
-    ``--shift-path``).
+    """f(q0) is far from the path start x(0): ``name`` (what gave q0), ``value`` (q0), ``distance``
+    ‖f(q0) − x(0)‖ and its ``limit`` [m], ``x0``, ``fx0``, ``remedies`` ((parameter, what it does) pairs).
 
     Example:
         >>> e = StartOffPathError(name="q0", value=[0.0], distance=0.2, limit=0.05, x0=[0.0, 1.0],
