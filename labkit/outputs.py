@@ -1,12 +1,9 @@
-"""Where labkit writes files: the one module that does (tests/robustness/test_outputs.py checks it).
+"""Where labkit writes files, the one module that does (docs/robustness.md "Files"; tests/robustness/test_outputs.py).
 
-A command run is a :func:`session`. In every folder it writes to it makes a staging folder
-``.labkit-stage-*``, flocked while the run lives, listing the names the run claimed. A file is
-written whole in it, flushed and renamed into place; the file it replaces is kept there (a hard
-link) until the run ends. An existing name needs ``--force`` (:func:`allow_overwrite`); a name
-another live run claimed is refused; a failed or interrupted run removes its new files, puts the
-replaced ones back and removes the folders it made (``keep=True`` files stay). ``--force``
-replaces only a folder labkit wrote (it holds :data:`FOLDER_MARK`). Every OS error is one line.
+A command run is a :func:`session`: in every folder it writes to, a flocked staging folder
+``.labkit-stage-*`` lists the names it claimed and holds each file written whole, flushed, then
+renamed into place (the file it replaces kept there until the run ends). A failed or interrupted
+run is undone (``keep=True`` files stay). Every OS error is one line.
 
 Example:
     >>> import tempfile, pathlib
@@ -36,6 +33,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Optional
 
 from labkit.errors import InputError
@@ -51,23 +49,26 @@ _named_by: Optional[str] = None
 _shield = 0
 _sessions: list = []  #: the open sessions, innermost last
 _MINE: set = set()  #: this process's staging folders
-_undone: dict = {"removed": [], "restored": [], "lost": [], "kept": []}  #: (path, is folder) since reset_cleanup
+#: what failed sessions undid since :func:`reset_cleanup`, (path, is folder) pairs, and how it is said
+_SAID = {"removed": "removed the {} this run wrote", "restored": "put back the {} it had replaced",
+         "lost": "could not put back {}", "kept": "kept {} (this run's record)"}
+_undone: dict = {k: [] for k in _SAID}
 _UMASK = os.umask(0o022)
 os.umask(_UMASK)
 
 
 class OutputError(InputError):
-    """An output cannot be written: the path, the reason, what to do, in one line."""
+    """An output cannot be written: the path, the reason, what to do."""
 
     FIELDS = InputError.FIELDS + ("path", "reason")
 
 
 class OverwriteError(OutputError):
-    """An output file exists and the user did not ask to overwrite it."""
+    """An output exists and ``--force`` was not given."""
 
 
 class ClaimedError(OutputError):
-    """Another labkit run is writing the same file."""
+    """Another live labkit run claimed the name."""
 
 
 def _error(cls, p, text: str):
@@ -105,7 +106,7 @@ def _kind(mode: int) -> str:
 
 
 def _kinds(paths) -> str:
-    """'2 figures', '1 result file and 1 animation'."""
+    """'2 figures', '1 result file and 1 animation' ((path, is folder) pairs)."""
     counts: dict = {}
     for p, is_folder in paths:
         one, many = ("folder", "folders") if is_folder else _WORDS.get(Path(p).suffix.lower(), ("file", "files"))
@@ -116,8 +117,7 @@ def _kinds(paths) -> str:
 
 @contextlib.contextmanager
 def allow_overwrite(flag: bool = True, named_by: Optional[str] = None):
-    """Within this block, existing output files may be replaced (``--force``); ``named_by``: what
-    named the files claimed in it ("--gradebook file"), for a refusal's "or give another ..."."""
+    """``--force`` within the block; ``named_by`` ("--gradebook file") ends a refusal's "or give another ..."."""
     global _allow, _named_by
     old, _allow = (_allow, _named_by), bool(flag)
     _named_by = named_by or old[1]
@@ -129,7 +129,7 @@ def allow_overwrite(flag: bool = True, named_by: Optional[str] = None):
 
 @contextlib.contextmanager
 def shielded():
-    """No interrupt while files are moved or put back (the runner's signal handler looks here)."""
+    """No interrupt while files are moved or put back (the runner's handler asks :func:`is_shielded`)."""
     global _shield
     _shield += 1
     try:
@@ -173,15 +173,25 @@ def _mark(text: str) -> str:
     return f"{text} {' '.join(sys.argv[1:])}"[:300]
 
 
+def _flock(path, flags: int = fcntl.LOCK_EX) -> int:
+    """An open descriptor of ``path`` holding an flock (OSError when ``LOCK_NB`` finds it held)."""
+    fd = os.open(path, os.O_RDONLY | os.O_DIRECTORY)
+    try:
+        fcntl.flock(fd, flags)
+    except OSError:
+        os.close(fd)
+        raise
+    return fd
+
+
 @contextlib.contextmanager
 def _locked(folder: Path, shown):
     """An flock on ``folder`` itself, so that two runs never both see a name free."""
     try:
-        fd = os.open(folder, os.O_RDONLY | os.O_DIRECTORY)
+        fd = _flock(folder)
     except OSError as e:
         raise os_error(shown, e, "write in") from None
     try:
-        fcntl.flock(fd, fcntl.LOCK_EX)
         yield
     finally:
         os.close(fd)
@@ -201,8 +211,7 @@ class _Stage:
                 self.dir = Path(tempfile.mkdtemp(prefix=_STAGE, dir=folder))
             except OSError as e:
                 raise os_error(shown, e, "write in") from None
-            self.fd = os.open(self.dir, os.O_RDONLY)
-            fcntl.flock(self.fd, fcntl.LOCK_EX)
+            self.fd = _flock(self.dir)
             _MINE.add(self.dir)
         try:
             os.mkdir(self.dir / "old")
@@ -214,36 +223,28 @@ class _Stage:
             raise os_error(shown, e, "write in") from None
 
     def claim(self, name: str, shown) -> None:
-        """Refuse ``name`` when another live run's staging folder lists it (one whose lock is free
-        was left by a killed run and is removed: nothing in it was ever put in place)."""
+        """Refuse ``name`` when another live run's staging folder lists it (removing those killed runs left)."""
         with _locked(self.folder, shown):
             for other in [self.folder / e for e in os.listdir(self.folder) if e.startswith(_STAGE)]:
-                if other in _MINE:
-                    continue
                 try:
-                    fd = os.open(other, os.O_RDONLY)
-                except OSError:
-                    continue
-                try:
-                    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-                    _remove(other)
-                except OSError:
+                    if other not in _MINE:  # a killed run's: nothing in it was ever put in place
+                        fd = _flock(other, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                        _remove(other)
+                        os.close(fd)
+                except OSError:  # held by a live run (or gone)
                     if os.path.lexists(other / "claims" / name):
                         who = "unknown"
                         with contextlib.suppress(OSError):
                             who = (other / "owner").read_text(encoding="utf-8", errors="replace")
                         raise _error(ClaimedError, shown, f"{shown} is being written by another labkit run ({who}); "
                                      f"wait for it to finish, or give another name or folder") from None
-                finally:
-                    os.close(fd)
             try:
                 (self.dir / "claims" / name).touch()
             except OSError as e:
                 raise os_error(shown, e) from None
 
     def put(self, name: str, src: Path, shown) -> None:
-        """``src`` (written whole here) renamed to ``folder/name``; what was there kept in ``old/``
-        unless this run wrote it or it is a ``keep`` file."""
+        """``src`` renamed to ``folder/name``; what was there kept in ``old/`` unless it is this run's or ``keep``."""
         target, c = self.folder / name, self.claims[name]
         mine = name in self.new or name in self.replaced
         appeared = f"{shown} appeared while this run was writing it"
@@ -306,22 +307,6 @@ class _Stage:
             os.close(self.fd)
 
 
-class Session:
-    """What one command run claimed and wrote: its staging folders (by folder) and the folders it made."""
-
-    def __init__(self) -> None:
-        self.stages: dict = {}
-        self.made: list = []
-
-    def end(self, ok: bool) -> None:
-        with shielded():
-            for st in reversed(self.stages.values()):
-                st.end(ok)
-            for d in [] if ok else reversed(self.made):
-                with contextlib.suppress(OSError):
-                    os.rmdir(d)
-
-
 def reset_cleanup() -> None:
     for v in _undone.values():
         v.clear()
@@ -329,19 +314,16 @@ def reset_cleanup() -> None:
 
 def last_cleanup() -> Optional[str]:
     """What failed sessions undid since :func:`reset_cleanup` ('removed the 2 figures this run wrote')."""
-    removed, restored, lost, kept = _undone.values()
-    parts = ([f"removed the {_kinds(removed)} this run wrote"] if removed else []) \
-        + ([f"put back the {_kinds(restored)} it had replaced"] if restored else []) \
-        + ([f"could not put back {', '.join(str(p) for p, _ in lost)}"] if lost else []) \
-        + ([f"kept {', '.join(str(p) for p, _ in kept)} (this run's record)"] if kept else [])
-    return "; ".join(parts) or None
+    return "; ".join(said.format(_kinds(v) if k in ("removed", "restored") else ", ".join(str(p) for p, _ in v))
+                     for k, said in _SAID.items() if (v := _undone[k])) or None
 
 
 @contextlib.contextmanager
 def session(completed: tuple = (SystemExit,)):
-    """One command run: its files are kept when the block ends normally or by a ``completed``
-    exception (an exit code on purpose), else undone; a nested one hands its files to the outer one."""
-    s = Session()
+    """One command run: its files kept when the block ends normally or by a ``completed`` exception (an
+    exit code on purpose), else undone; a nested one hands its files to the outer one. Yields what it
+    claimed and wrote: its stages (by folder) and the folders it made."""
+    s = SimpleNamespace(stages={}, made=[])
     _sessions.append(s)
     ok = False
     try:
@@ -357,7 +339,12 @@ def session(completed: tuple = (SystemExit,)):
                 _sessions[-1].stages.setdefault(folder, st)
             _sessions[-1].made += s.made
         else:
-            s.end(ok)
+            with shielded():
+                for st in reversed(s.stages.values()):
+                    st.end(ok)
+                for d in [] if ok else reversed(s.made):
+                    with contextlib.suppress(OSError):
+                        os.rmdir(d)
 
 
 @contextlib.contextmanager
@@ -405,7 +392,7 @@ def _staged(folder: Path, shown) -> _Stage:
 
 
 def folder(path, what: str = "--out") -> Optional[Path]:
-    """The output folder ``path`` made and proved writable (the staging folder made in it), before any work."""
+    """The output folder ``path`` made and proved writable (its staging folder made), before any work."""
     if path is None:
         return None
     if not str(path).strip():
@@ -455,7 +442,7 @@ def _check_existing(p: Path, key: Path, mode: int, is_folder: bool) -> None:
 
 
 def _claim(path, keep: bool, is_folder: bool) -> tuple:
-    """``path`` checked and claimed in the current session; returns (path, key, stage)."""
+    """``path`` checked and claimed in the current session (a second claim is harmless); (path, key, stage)."""
     p = Path(path)
     if not str(path).strip() or p.name in ("", ".", ".."):
         raise _error(OutputError, path, f"{str(path)!r} is not a {'folder' if is_folder else 'file'} name; give one")
@@ -483,25 +470,21 @@ def _claim(path, keep: bool, is_folder: bool) -> tuple:
     return p, key, stage
 
 
-def claim(path, keep: bool = False) -> Path:
-    """``path`` checked and reserved before the work that writes it (see docs/robustness.md);
-    ``keep``: the file stays when the run fails (results.json). A second claim is harmless."""
+def claim(path, keep: bool = False, folder: bool = False) -> Path:
+    """``path`` checked and reserved before the work; ``keep``: it stays when the run fails (results.json);
+    ``folder``: for a folder written whole (the handout), never the user's, the root, home or current one."""
     with _run():
-        return _claim(path, keep, False)[0]
+        return _claim(path, keep, folder)[0]
 
 
 def claim_folder(path) -> Path:
-    """``path`` reserved for a folder a command writes whole (the handout): new, or with ``--force``
-    one labkit wrote; never the user's, nor the root, home or current folder (or one holding them)."""
-    with _run():
-        return _claim(path, False, True)[0]
+    return claim(path, folder=True)
 
 
 @contextlib.contextmanager
 def writing(path, keep: bool = False, folder: bool = False):
-    """Claim ``path`` and yield a temporary path beside it to fill (an encoder in another process;
-    with ``folder``, a folder holding :data:`FOLDER_MARK`); flushed and renamed into place when the
-    block ends normally, otherwise removed.
+    """Claim ``path`` and yield a temporary path beside it to fill (with ``folder``, a folder holding
+    :data:`FOLDER_MARK`); flushed and renamed into place when the block ends normally, else removed.
 
     Example:
         >>> import tempfile, pathlib
@@ -570,15 +553,13 @@ def save_figure(fig, path, **savefig_kw) -> Path:
 
 
 def save_image(img, path, **pil_kw) -> Path:
-    """A PIL image written to ``path`` (``format=`` or the suffix; ``save_all``/``append_images``
-    for an animated GIF), atomically."""
+    """A PIL image written to ``path`` (``format=`` or the suffix; ``save_all`` for a GIF), atomically."""
     fmt = pil_kw.pop("format", None) or Path(path).suffix.lstrip(".").upper() or "PNG"
     return _write(path, lambda tmp: img.save(tmp, format=fmt, **pil_kw))
 
 
 def read_regular(path, limit: int) -> Optional[bytes]:
-    """The bytes of ``path`` if a regular file of at most ``limit`` bytes, else None (never through a
-    link, never blocked on a FIFO or a device)."""
+    """The bytes of ``path`` if a regular file of at most ``limit`` bytes, else None (no link, FIFO, device)."""
     try:
         fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK)
     except OSError:
@@ -610,9 +591,8 @@ def jsonable(obj):
 
 
 class reserve:
-    """Claim ``path`` and take ``size`` bytes of disk for it now (``placeholder`` padded), so the write
-    at the end of a long run (the grader's report) cannot fail for a full disk: :meth:`commit`
-    writes ``data`` (at most ``size``) in place, :meth:`abort` gives it up; a :func:`writing` held open."""
+    """Claim ``path`` and take ``size`` bytes of disk for it now (``placeholder`` padded), so the report at
+    the end of a long run cannot fail for a full disk: :meth:`commit` writes ``data`` there, :meth:`abort`."""
 
     def __init__(self, path, placeholder: bytes, size: int, keep: bool = False):
         self.path = Path(path)
@@ -649,7 +629,7 @@ class reserve:
 
 @contextlib.contextmanager
 def scratch_image(img, suffix: str = ".png"):
-    """A PIL image in a temporary file (no output: no claim) for PyBullet's textures, removed after the block."""
+    """A PIL image in a temporary file (no output, no claim) for PyBullet's textures, removed after the block."""
     fd, name = tempfile.mkstemp(suffix=suffix, prefix="labkit-scratch-")
     os.close(fd)
     try:
