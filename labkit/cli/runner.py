@@ -79,8 +79,8 @@ def _encodes(stream, text: str) -> bool:
 
 
 def prepare_process() -> dict:
-    """Closed standard streams, streams that cannot encode τ or q̇ and MPLBACKEND made safe before
-    any command runs; returns what was wrong (``{"stdout_closed": True}``)."""
+    """Closed standard streams, streams that cannot encode τ or q̇ and MPLBACKEND made safe; returns
+    what was wrong (``{"stdout_closed": True}``)."""
     found = {}
     for fd in (0, 1, 2):
         try:
@@ -99,14 +99,13 @@ def prepare_process() -> dict:
             setattr(sys, name, io.TextIOWrapper(open(fd, "wb", closefd=False), encoding="utf-8",  # noqa: SIM115
                                                 line_buffering=True))
             stream = getattr(sys, name)
-        if not _encodes(stream, "τq̇‖≤—"):  # an ASCII or Latin-1 stream: spell the symbols out
+        # an ASCII or Latin-1 stream spells the symbols out; a file name of non-UTF-8 bytes (surrogates to
+        # Python) is printed as those bytes on stdout, as the shell gave them, and escaped on stderr
+        errors = "labkit-ascii" if not _encodes(stream, "τq̇‖≤—") else None if getattr(
+            stream, "errors", "strict") != "strict" else "surrogateescape" if name == "stdout" else "backslashreplace"
+        if errors:
             with contextlib.suppress(AttributeError, ValueError, io.UnsupportedOperation):
-                stream.reconfigure(errors="labkit-ascii")
-        elif getattr(stream, "errors", "strict") == "strict":
-            # a file name of non-UTF-8 bytes (Python reads them as surrogates) is printed as those
-            # bytes on stdout, as the shell gave them, and escaped on stderr; strict would raise
-            with contextlib.suppress(AttributeError, ValueError, io.UnsupportedOperation):
-                stream.reconfigure(errors="surrogateescape" if name == "stdout" else "backslashreplace")
+                stream.reconfigure(errors=errors)
     os.environ["MPLBACKEND"] = "Agg"
     if "matplotlib" in sys.modules:
         with contextlib.suppress(Exception):
@@ -116,8 +115,7 @@ def prepare_process() -> dict:
 
 @contextlib.contextmanager
 def interrupts():
-    """SIGINT, SIGTERM and SIGHUP raise :class:`Interrupted` (in the main thread), except while
-    labkit.outputs undoes or commits a run's files."""
+    """SIGINT, SIGTERM and SIGHUP raise :class:`Interrupted` (main thread), except while files are moved."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -141,10 +139,8 @@ def debug() -> bool:
 
 # -- saying it -------------------------------------------------------------------------------------------
 def one_line(text: str) -> str:
-    r"""``text`` with every control character and line or paragraph separator written as its
-    escape (``\n``, ``\x85``, ``\u2028``): a message echoes what the user typed, and a NEL or
-    U+2028 in it would otherwise break the one line in two for any reader that splits lines (and
-    an escape sequence would reach the terminal).
+    r"""``text`` with every control character and line or paragraph separator as its escape (``\n``,
+    ``\x85``, ``\u2028``): a message echoes what the user typed, and must stay one line.
 
         >>> one_line("--axis a\x85b: expected NAME=LO:HI:N")
         '--axis a\\x85b: expected NAME=LO:HI:N'
@@ -161,8 +157,7 @@ _KINDS = {"error": ("error:", "red"), "bug": ("labkit bug:", "red bold"), "inter
 
 
 def say(line: str, kind: str = "error") -> None:
-    """One line on stderr, never wrapped (a long path stays on one line in a log), its control
-    characters spelled out (a file name with a newline in it cannot split it)."""
+    """One line on stderr, never wrapped, its control characters spelled out (:func:`one_line`)."""
     from rich.text import Text
 
     from labkit.cli.common import err_console
@@ -229,8 +224,8 @@ def usage_line(e, argv=None) -> str:
 
 
 def _extra_line(msg: str, ctx, argv, where: str, helps: str) -> str:
-    """click's "Got unexpected extra argument(s) ()" (an empty one shows as nothing) as the
-    arguments quoted, and, when one follows a flag (``--gif ''``), that the flag takes no value."""
+    """click's "Got unexpected extra argument(s) ()" as the arguments quoted, and, when one follows a
+    flag (``--gif ''``), that the flag takes no value."""
     msg = msg.replace("argument(s)", "arguments")
     inside = msg[msg.find("(") + 1:msg.rfind(")")] if "(" in msg else ""
     extra = inside.split(" ") if inside else [""]
@@ -247,10 +242,9 @@ def _extra_line(msg: str, ctx, argv, where: str, helps: str) -> str:
 
 
 def _student_trace(e: BaseException) -> tuple[list, int]:
-    """The frames of ``e``'s traceback from the first one in a student's step files (the installed
-    exercises or an --impl folder) on, and the index among them of the innermost student frame,
-    where the innermost of labkit's, the reference's and the student's frames is the student's;
-    ([], 0) where labkit's own code (or the reference's) raised."""
+    """``e``'s frames from the first one in a student's step files on, and the index among them of the
+    innermost student frame, when the innermost of labkit's, the reference's and the student's frames
+    is the student's; ([], 0) when labkit's own code (or the reference's) raised."""
     names, tb = [], e.__traceback__
     while tb is not None:
         n = tb.tb_frame.f_globals.get("__name__")
@@ -269,9 +263,7 @@ def _student_trace(e: BaseException) -> tuple[list, int]:
 
 def _students_error(e: BaseException, trace: list, at: int, argv) -> int:
     """An exception the student's own code raised: what and where (their innermost frame), then its
-    trace from the student's first frame on (what Python would print, without labkit's frames
-    above it); exit code 1. A message that cannot be read is still one line, a bug of labkit's
-    own here still :func:`_bug`."""
+    trace from their first frame on, without labkit's; exit code 1."""
     try:
         try:
             what = " ".join(str(e).split())[:300]
@@ -287,51 +279,43 @@ def _students_error(e: BaseException, trace: list, at: int, argv) -> int:
 
 
 def _bug(e: BaseException, argv) -> int:
-    """An exception labkit did not expect: one line, the trace in a file, exit code 70. The
-    handler of last resort: whatever fails in it (the trace, the file, the console) still ends
-    in one line and exit 70."""
+    """An exception labkit did not expect: one line, the trace in a file, exit code 70, whatever fails in it."""
     try:
-        _report_bug(e, argv)
+        tb = traceback.format_exception(type(e), e, e.__traceback__)
+        where = ""
+        for fr in reversed(traceback.extract_tb(e.__traceback__)):
+            parts = fr.filename.replace(os.sep, "/").split("/")
+            # the innermost frame of labkit's own folders (a venv in /opt/labkit-env is not one)
+            k = max((i for i, x in enumerate(parts) if x in ("labkit", "solutions", "exercises")), default=None)
+            if k is not None:
+                where = f" (at {'/'.join(parts[k:])}:{fr.lineno})"
+                break
+        report = [f"labkit {' '.join(argv or sys.argv[1:])}\n", f"python {sys.version.split()[0]}\n\n", *tb]
+        recorded = getattr(_state, "warnings", None) or []
+        if recorded:
+            report.append("\nwarnings before it:\n")
+            report += [f"{w.filename}:{w.lineno}: {w.category.__name__}: {w.message}\n" for w in recorded]
+        saved = outputs.write_crash_report("".join(report))
+        what = " ".join(f"{type(e).__name__}: {e}".split())[:300]
+        if isinstance(e, MemoryError):
+            what = "out of memory (a work budget should have refused this run)"
+        if isinstance(e, RecursionError):
+            what = "RecursionError: " + str(e)[:200]
+        if debug():
+            sys.stderr.write("".join(tb))
+        say(_with_cleanup(f"{what}{where}; the full trace is in {saved or '(no folder could take it)'}: please "
+                          f"report it"), "bug")
     except BaseException:  # noqa: BLE001 — nothing may escape the last handler
         with contextlib.suppress(BaseException):
             sys.stderr.write(f"labkit bug: {type(e).__name__} (and the crash report failed too); please report it\n")
     return BUG
 
 
-def _report_bug(e: BaseException, argv) -> None:
-    tb = traceback.format_exception(type(e), e, e.__traceback__)
-    where = ""
-    for fr in reversed(traceback.extract_tb(e.__traceback__)):
-        parts = fr.filename.replace(os.sep, "/").split("/")
-        # the innermost frame of labkit's own folders (a venv in /opt/labkit-env is not one)
-        k = max((i for i, x in enumerate(parts) if x in ("labkit", "solutions", "exercises")), default=None)
-        if k is not None:
-            where = f" (at {'/'.join(parts[k:])}:{fr.lineno})"
-            break
-    report = [f"labkit {' '.join(argv or sys.argv[1:])}\n", f"python {sys.version.split()[0]}\n\n", *tb]
-    recorded = getattr(_state, "warnings", None) or []
-    if recorded:
-        report.append("\nwarnings before it:\n")
-        report += [f"{w.filename}:{w.lineno}: {w.category.__name__}: {w.message}\n" for w in recorded]
-    saved = outputs.write_crash_report("".join(report))
-    what = " ".join(f"{type(e).__name__}: {e}".split())[:300]
-    if isinstance(e, MemoryError):
-        what = "out of memory (a work budget should have refused this run)"
-    if isinstance(e, RecursionError):
-        what = "RecursionError: " + str(e)[:200]
-    if debug():
-        sys.stderr.write("".join(tb))
-    say(_with_cleanup(f"{what}{where}; the full trace is in {saved or '(no folder could take it)'}: please "
-                      f"report it"), "bug")
-
-
 # -- the command body --------------------------------------------------------------------------------------
 def command_body(fn, lists=None):
-    """``fn`` (a command's callback) run inside a :func:`labkit.outputs.session` (its files are kept
-    only when it ends normally or by an exit code on purpose), existing files replaced only when
-    its ``--force`` is given, with warnings recorded instead of printed, and stdout flushed before
-    the files are kept (a full or closed stdout fails the run). ``lists(as_json)`` prints the
-    command's tasks for ``--task list``, instead of the command."""
+    """``fn`` (a command's callback) run inside a :func:`labkit.outputs.session`, under its ``--force``,
+    warnings recorded, stdout flushed before the files are kept (a full stdout fails the run);
+    ``lists(as_json)`` prints the command's tasks for ``--task list`` instead."""
     @functools.wraps(fn)
     def body(*args, **kwargs):
         call = fn if lists is None or kwargs.get("task") != "list" else \
@@ -392,14 +376,12 @@ class LabkitTyper(typer.Typer):
 #: options whose values are names labkit knows (robots, tasks, methods, ...): matched without
 #: regard to case by every command, and never blank
 NAME_OPTIONS = ("--robot", "--task", "--method", "--plant", "--controller", "--figures", "--gamma-mode", "--step",
-                "--joint-limits",
-                "--only")
+                "--joint-limits", "--only")
 
 
 def normalize_names(argv: list) -> list:
-    """``argv`` with the values of :data:`NAME_OPTIONS` stripped and in lower case (``--robot
-    LWR4`` is ``lwr4`` in every command); a blank one (``--figures ''``, ``--figures ','``) is
-    refused with the option's name."""
+    """``argv`` with the values of :data:`NAME_OPTIONS` stripped and in lower case; a blank one
+    (``--figures ','``) is refused with the option's name."""
     out, i = list(argv), 0
     while i < len(out) and out[i] != "--":
         opt, eq, val = out[i].partition("=")
@@ -416,11 +398,9 @@ def normalize_names(argv: list) -> list:
 
 # -- values of the options, as typed --------------------------------------------------------------------
 def _checked_value(p, kind: str, value, ctx) -> None:
-    """A path or number option's value as typed (a str), refused in one line before typer reads
-    it: an empty path (typer would read '' as the current folder), a path with a control
-    character (every line naming it would break), a number labkit's one syntax does not read
-    (labkit.literals: typer would take 1_000 and refuse ５ where the next option did the
-    opposite)."""
+    """A path or number option's value as typed, refused in one line before typer reads it: an empty
+    path (typer reads '' as the current folder), a path with a control character, a number
+    :mod:`labkit.literals` does not read (typer would take 1_000 and refuse ５)."""
     from labkit import literals
     from labkit.schema import control_character
 
@@ -469,9 +449,8 @@ _COMMAND: dict = {}
 
 
 def command():
-    """The app as one click command, its options guarded (:func:`guard`); built once for the
-    commands registered (building it costs more than refusing a bad option; the key holds the
-    command records themselves, so a test's command added or removed builds it again)."""
+    """The app as one click command, its options guarded (:func:`guard`); built once for the commands
+    registered (a test's command added or removed builds it again)."""
     import typer.main
 
     from labkit.cli.app import app
@@ -485,10 +464,8 @@ def command():
 
 # -- running -------------------------------------------------------------------------------------------------
 def invoke(argv) -> int:
-    """Run one command line (a list of arguments) in this process and return its exit code;
-    every error becomes one line (see the module docstring). Re-entrant: ``labkit demo`` runs
-    its steps through it, and an interrupt inside a step ends the demo (Interrupted is
-    re-raised when ``_state.nested``)."""
+    """Run one command line in this process and return its exit code, every error one line.
+    Re-entrant (``labkit demo``'s steps): a nested run re-raises an interrupt, which ends the demo."""
     from typer._click import exceptions as ce
 
     nested = getattr(_state, "depth", 0) > 0
@@ -525,16 +502,14 @@ def invoke(argv) -> int:
     except SystemExit as e:
         ctx = e.__context__
         if e.code == 1 and isinstance(ctx, OSError) and ctx.errno == errno.EPIPE:  # typer's own exit on a closed pipe (| head)
-            _quiet_stdout()
-            return 141
+            return _quiet_stdout(141)
         if e.code is None or isinstance(e.code, int):
             return e.code or OK
         say(str(e.code))
         return BAD_INPUT
     except OSError as e:
         if e.errno == errno.EPIPE:  # the reader of our output went away (| head): as if killed by SIGPIPE
-            _quiet_stdout()
-            return 141
+            return _quiet_stdout(141)
         if e.filename is None and _stdout_broken(e):
             say(_with_cleanup(_stdout_line(e)))
             return BAD_INPUT
@@ -548,23 +523,21 @@ def invoke(argv) -> int:
 
 
 def _stdout_broken(e: OSError) -> bool:
-    """Whether stdout is what failed: an OSError without a file name raised where rich writes
-    to a console or labkit's printers write stdout (``--json``); stderr is not the one: this line
-    could not be read otherwise."""
+    """Whether stdout failed: an OSError without a file name raised where rich or labkit's printers write."""
     frames = traceback.extract_tb(e.__traceback__)
-    if any(f.filename.replace(os.sep, "/").endswith(("rich/console.py", "labkit/cli/common.py")) for f in frames):
+    broken = any(f.filename.replace(os.sep, "/").endswith(("rich/console.py", "labkit/cli/common.py")) for f in frames)
+    if broken:
         _quiet_stdout()
-        return True
-    return False
+    return broken
 
 
-def _quiet_stdout() -> None:
-    """stdout cannot be written any more: point it at /dev/null so the interpreter's final flush
-    does not print 'Exception ignored'."""
+def _quiet_stdout(code: int = BAD_INPUT) -> int:
+    """stdout pointed at /dev/null, so the interpreter's final flush does not print 'Exception ignored'; ``code``."""
     with contextlib.suppress(OSError, ValueError):
         fd = os.open(os.devnull, os.O_WRONLY)
         os.dup2(fd, 1)
         os.close(fd)
+    return code
 
 
 def run(argv=None) -> int:
@@ -584,9 +557,9 @@ def run(argv=None) -> int:
         try:
             sys.stdout.flush()
         except OSError as e:
-            _quiet_stdout()
             if e.errno == errno.EPIPE:
-                return 141
+                return _quiet_stdout(141)
+            _quiet_stdout()
             say(f"cannot write to stdout: {e.strerror or e}")
             return BAD_INPUT
         except Interrupted:
