@@ -1,11 +1,7 @@
-"""Work budgets: how much work one command may be asked to do.
-
-Every option that sets an amount of work is checked before the work starts: its cost is estimated
-from the value (samples, steps, plans, bytes) and a value over the budget is refused with the
-estimate and the largest (or smallest) value accepted. The budgets are counts, not seconds, so a
-refusal does not depend on the machine; the thesis' own settings sit far inside them (Δs = 0.001:
-1000 samples of 1e5) and the worst accepted run ends within minutes. ``LABKIT_BUDGET`` (a factor
-≥ 1) raises them all.
+"""Work budgets: every option that sets an amount of work is checked before the work starts, its cost
+estimated from the value and a value over the budget refused with the estimate and the largest (or
+smallest) value accepted. Budgets are counts, not seconds, so a refusal does not depend on the
+machine; the thesis' settings sit far inside them. ``LABKIT_BUDGET`` (a factor ≥ 1) raises them all.
 
 Example:
     >>> check_count("ds", 0.001, 1 / 0.001, JOINT_PATH_SAMPLES, "joint-path samples",
@@ -69,10 +65,8 @@ def _g(x: float) -> str:
 def check_count(name: str, value, cost: float, budget: float, unit: str,
                 largest: Optional[Callable[[float], float]] = None, kind: str = "max", what: str = "a value",
                 note: str = "") -> None:
-    """Refuse ``value`` of parameter ``name`` when its estimated ``cost`` (in ``unit``) is over
-    ``budget`` × :func:`scale`: an InputError naming the parameter, the estimate, and the
-    largest accepted value ``largest(budget)`` (the smallest for ``kind="min"``, e.g. a sample
-    time). ``cost`` may be inf or NaN (a value so large it cannot be counted)."""
+    """Refuse ``value`` of ``name`` when its ``cost`` (in ``unit``; inf or NaN: beyond counting) is over
+    ``budget`` × :func:`scale`, saying the estimate and ``largest(budget)`` (the smallest for ``kind="min"``)."""
     limit = budget * scale()
     if cost == cost and cost <= limit:  # NaN and inf fail
         return

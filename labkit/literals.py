@@ -1,10 +1,7 @@
-"""How labkit reads a number a user typed: one syntax for every option and every value inside one
-(``--ds``, ``--axis``'s ``gamma=0:1.5:31``, ``--q0``'s entries, ``--size``, ``--mismatch``, ``--set``).
-
-Python's readers disagree (``float("1_000")`` is 1000, ``float("５")`` is 5, ``int("0x10", 0)`` is
-16), so each option read the same text differently. Here a number is ASCII: an optional sign,
-digits with an optional point and exponent, or ``nan`` / ``inf`` (which the options' ranges
-refuse); blanks around it are dropped. A whole number is digits with an optional sign.
+"""How labkit reads a number a user typed: one syntax for every option and every value inside one.
+Python's readers disagree (``float("1_000")`` is 1000, ``float("５")`` is 5), so here a number is
+ASCII: an optional sign, digits with an optional point and exponent, or ``nan`` / ``inf`` (which the
+options' ranges refuse), blanks around it dropped; a whole number is digits with an optional sign.
 
 Example:
     >>> number(" 0.5 "), number("1e-3"), whole("+31")
@@ -32,9 +29,8 @@ _SPECIAL = ("nan", "+nan", "-nan", "inf", "+inf", "-inf", "infinity", "+infinity
 
 
 def hint(text: str, integer: bool = False) -> str | None:
-    """What is wrong with ``text`` as a number (a whole one with ``integer``): None when labkit
-    reads it, "" when it is plainly not one (``abc``), else the reason ("write it in ASCII digits
-    0-9")."""
+    """What is wrong with ``text`` as a (whole) number: None when labkit reads it, "" when it is plainly
+    not one (``abc``), else the reason ("write it in ASCII digits 0-9")."""
     s = str(text).strip()
     if (WHOLE if integer else DECIMAL).match(s) or (not integer and s.lower() in _SPECIAL):
         return None
@@ -62,17 +58,13 @@ def why_not(text: str, integer: bool = False) -> str | None:
     return f"{shown} is not a {'whole ' if integer else ''}number" + (f": {h}" if h else "")
 
 
-def number(text) -> float:
-    """``text`` as a float; ValueError saying why it is not a number otherwise."""
-    why = why_not(text)
+def number(text, integer: bool = False):
+    """``text`` as a float (an int with ``integer``); ValueError saying why it is not one otherwise."""
+    why = why_not(text, integer)
     if why is not None:
         raise ValueError(why)
-    return float(str(text).strip())
+    return (int if integer else float)(str(text).strip())
 
 
 def whole(text) -> int:
-    """``text`` as an int; ValueError saying why it is not a whole number otherwise."""
-    why = why_not(text, integer=True)
-    if why is not None:
-        raise ValueError(why)
-    return int(str(text).strip())
+    return number(text, integer=True)

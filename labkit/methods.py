@@ -1,8 +1,7 @@
-"""One record per method: name, label, chapter and course order, equations and exercise step, its
-parameters (a dataclass whose fields carry defaults and ranges, :func:`param`), colour, and
-``build``, which reaches the chosen implementation: Ch. 2 ``build(impl, robot, path, params)`` is
-the joint-path right-hand side in s, Ch. 3 ``build(impl, robot, params)`` the LQ problem of a
-control step. Every layer reads :data:`METHODS`; a new method is one record plus its exercise step.
+"""One record per method: name, label, chapter and order, equations and exercise step, parameters (a
+dataclass of :func:`param` fields), colour, and ``build``, which reaches the chosen implementation (Ch. 2
+``build(impl, robot, path, params)``: the joint-path right-hand side in s; Ch. 3 ``build(impl, robot,
+params)``: a control step's LQ problem). Every layer reads :data:`METHODS`; a new method is one record.
 
 Example:
     >>> from dataclasses import dataclass
@@ -35,10 +34,9 @@ from labkit.schema import Number
 def param(default, *, lo: Optional[float] = None, hi: Optional[float] = None, lo_open: bool = False,
           hi_open: bool = False, choices: tuple = (), help: str = "", eq: str = "", unit: str = "",
           sweep: tuple = (), thesis: bool = True, quiet: bool = False):
-    """A method parameter: a dataclass field with its default and valid values (a number in [lo, hi],
-    ends open where said, or one of ``choices``). ``sweep``: the range (lo, hi) a search explores
-    (Fig. 2.11); ``thesis=False``: the thesis does not state it (labkit chose the default);
-    ``quiet``: an addition left out of results, titles and file names while at its default."""
+    """A method parameter: a dataclass field with its default and valid values (a number in [lo, hi], or
+    one of ``choices``). ``sweep``: the range a search explores (Fig. 2.11); ``thesis=False``: labkit
+    chose the default; ``quiet``: left out of results, titles and file names while at its default."""
     meta = {"lo": lo, "hi": hi, "lo_open": lo_open, "hi_open": hi_open, "choices": tuple(choices),
             "help": help, "eq": eq, "unit": unit, "sweep": tuple(sweep), "thesis": bool(thesis),
             "quiet": bool(quiet)}
@@ -108,8 +106,7 @@ class Method:
         return self.params()
 
     def make_params(self, given: Optional[dict] = None, base: Optional[dict] = None):
-        """The parameters from ``base`` (a task's thesis values) updated by ``given`` (not None), each
-        checked; an unknown name is an InputError listing this method's."""
+        """The parameters from ``base`` (a task's values) updated by ``given`` (not None), each checked."""
         values: dict[str, Any] = {}
         for src in (base or {}, given or {}):
             values.update({k: v for k, v in src.items() if v is not None})

@@ -1,8 +1,7 @@
-"""The one registry type for everything labkit knows by name: methods, tasks, scenarios, bench
-items, robots, grading checks. Names are matched without regard to case (``--method ACC`` is
-``acc`` everywhere), an entry may answer to aliases too, an unknown name is an
-:class:`~labkit.errors.UnknownNameError` that lists the known ones, and modules that fill a
-registry are imported on first use (``providers``), so the CLI starts fast.
+"""The one registry type for everything labkit knows by name (methods, tasks, scenarios, robots, ...):
+names matched without regard to case, aliases, an unknown name an
+:class:`~labkit.errors.UnknownNameError` listing the known ones, and the modules that fill a
+registry (``providers``) imported on first use, so the CLI starts fast.
 
 Example:
     >>> colours = Registry("colour")
@@ -40,8 +39,7 @@ class Registry(Generic[T]):
         return str(name).strip().lower()
 
     def add(self, name: str, entry: T, aliases: tuple = ()) -> T:
-        """Register ``entry`` under ``name`` (and ``aliases``, which listings leave out); a second
-        entry of the same name replaces the first (so a test can register a toy and remove it)."""
+        """Register ``entry`` under ``name`` (and ``aliases``, left out of listings); a second one replaces it."""
         self._entries[self.key(name)] = entry
         self._aliases.update({self.key(a): self.key(name) for a in aliases})
         return entry
@@ -71,21 +69,21 @@ class Registry(Generic[T]):
             raise UnknownNameError(self.kind, name, self._entries, plural=self.plural)
         return self._entries[k]
 
-    def __contains__(self, name) -> bool:
+    def _loaded(self) -> dict[str, T]:
         self._load()
-        return self._aliases.get(self.key(name), self.key(name)) in self._entries
+        return self._entries
+
+    def __contains__(self, name) -> bool:
+        return self._aliases.get(self.key(name), self.key(name)) in self._loaded()
 
     def names(self) -> list[str]:
-        self._load()
-        return list(self._entries)
+        return list(self._loaded())
 
     def items(self) -> list[tuple[str, T]]:
-        self._load()
-        return list(self._entries.items())
+        return list(self._loaded().items())
 
     def values(self) -> list[T]:
-        self._load()
-        return list(self._entries.values())
+        return list(self._loaded().values())
 
     def __iter__(self) -> Iterator[str]:
         return iter(self.names())

@@ -1,9 +1,7 @@
-"""The typed schema of labkit's input files (task files, :mod:`labkit.paths.taskfile`; robot files,
-:mod:`labkit.model.robotfile`): :func:`read_toml` reads one (a missing file, a folder, a device, a
-FIFO, a link loop, an unreadable, too large, binary or non-UTF-8 file, bad TOML, nesting too deep:
-each its own line), and one checker per kind of value converts a value as TOML gave it or raises an
-InputError naming where it sits (``t.toml: [method] gamma``). They are strict where Python is
-lenient: ``true``, ``"0.5"``, a 20-digit integer and ``[1, 2]`` are not numbers.
+"""The typed schema of labkit's input files (task and robot files): :func:`read_toml` reads one (each
+way a file cannot be read is its own line), and one checker per kind of value converts a value as
+TOML gave it or raises an InputError naming where it sits (``t.toml: [method] gamma``); strict where
+Python is lenient: ``true``, ``"0.5"``, a 20-digit integer and ``[1, 2]`` are not numbers.
 
 Example:
     >>> Number(lo=0).check(0.5, "t.toml: [method] gamma")
@@ -40,8 +38,7 @@ _TYPE_NAMES = ((bool, "true/false"), (int, "an integer"), (float, "a number"), (
 
 
 def type_name(v) -> str:
-    """What a TOML value is, in the file's words: 'a string', 'an array', 'a table', 'true/false'
-    (a date or a time: 'a date', 'a time')."""
+    """What a TOML value is, in the file's words: 'a string', 'an array', 'true/false', 'a date'."""
     return next((name for t, name in _TYPE_NAMES if isinstance(v, t)), f"a {type(v).__name__}")
 
 
@@ -73,8 +70,7 @@ def _bad(where: str, v, expected: str) -> InputError:
 
 # -- reading a file ---------------------------------------------------------------------------------------
 def read_toml(path, what: str = "task file", option: str = "--task-file", max_bytes: Optional[int] = None) -> dict:
-    """The TOML file ``path`` as a dict, or one InputError line saying why it cannot be read
-    (``what`` names the kind of file, ``option`` the option that gave it)."""
+    """The TOML file ``path`` (a ``what`` given by ``option``) as a dict, or one line saying why not."""
     max_bytes = int(budget.FILE_BYTES * budget.scale()) if max_bytes is None else max_bytes
     p = Path(path)
     shown = f"{option} {p}" if option else str(p)
@@ -186,7 +182,7 @@ def _numeric(s: str) -> bool:
 
 @dataclass(frozen=True)
 class Integer:
-    """A whole number in [lo, hi] (an integral float such as 2.0 is refused: TOML writes 2)."""
+    """A whole number in [lo, hi] (2.0 is refused: TOML writes 2)."""
 
     lo: int = -EXACT_INT
     hi: int = EXACT_INT
@@ -214,8 +210,7 @@ class Flag:
 
 @dataclass(frozen=True)
 class Text:
-    """A non-empty string (at most ``max_len`` characters); with ``path``, a file's path, which
-    may hold no NUL (the OS cannot take it) and no control character (it would split lines)."""
+    """A non-empty string of at most ``max_len`` characters; with ``path``, no NUL or control character."""
 
     max_len: int = 200
     what: str = "a string in quotes"
@@ -234,9 +229,8 @@ class Text:
 
 
 def is_control(ch: str) -> bool:
-    """Whether the character ``ch`` is a NUL, another control character or a line or paragraph
-    separator: what would split a line that shows it (a byte of a non-UTF-8 file name, which
-    Python reads as a surrogate, is not one)."""
+    """Whether ``ch`` is a control character or a line or paragraph separator: what would split a line
+    that shows it (a surrogate, a byte of a non-UTF-8 file name, is not one)."""
     return unicodedata.category(ch) in ("Cc", "Zl", "Zp")
 
 
@@ -263,8 +257,7 @@ class Choice:
 
 @dataclass(frozen=True)
 class Vector:
-    """An array of numbers (each checked by ``of``), of ``length`` entries when given (or a
-    length in ``lengths``)."""
+    """An array of numbers (each checked by ``of``) of ``length`` entries (or one of ``lengths``) when given."""
 
     length: Optional[int] = None
     lengths: tuple = ()
@@ -293,8 +286,7 @@ class Vector:
 
 @dataclass(frozen=True)
 class Points:
-    """An array of at least ``min_points`` (at most ``max_points``) points, each a :class:`Vector`
-    of ``dims`` coordinates, all of one length."""
+    """``min_points`` to ``max_points`` points, each a :class:`Vector` of ``dims`` coordinates, all of one length."""
 
     min_points: int = 2
     max_points: int = 10_000
