@@ -115,28 +115,15 @@ class Message(str):
 
 
 def _render(parts, namer) -> str:
-    out = []
-    for x in parts:
-        if isinstance(x, (Param, Message)):
-            out.append(x.render(namer))
-        elif isinstance(x, LabkitError):
-            out.append(x.render(namer, hint=False))
-        else:
-            out.append(str(x))
-    return "".join(out)
+    return "".join(x.render(namer, hint=False) if isinstance(x, LabkitError) else
+                   x.render(namer) if isinstance(x, (Param, Message)) else str(x) for x in parts)
 
 
 def _renamed(parts, mapping):
-    if parts is None:
-        return None
-    out = []
-    for x in parts:
-        if isinstance(x, Param):
-            x = x.renamed(mapping)
-        elif isinstance(x, LabkitError):
-            x.rename(mapping)
-        out.append(x)
-    return tuple(out)
+    """``parts`` with their :class:`Param` references renamed (a quoted error renamed in place)."""
+    return None if parts is None else tuple(
+        x.renamed(mapping) if isinstance(x, Param) else x.rename(mapping) if isinstance(x, LabkitError) else x
+        for x in parts)
 
 
 class LabkitError(Exception):

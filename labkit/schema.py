@@ -82,16 +82,11 @@ def read_toml(path, what: str = "task file", option: str = "--task-file", max_by
     try:
         st = os.stat(p)
     except OSError as e:
-        if e.errno == errno.ELOOP:
-            raise InputError(f"{shown}: a loop of symbolic links; give the {what} itself") from None
-        if e.errno == errno.ENOENT:
-            dangling = os.path.islink(p)
-            raise InputError(f"{shown}: no such file" + (f" (a symbolic link to {os.readlink(p)}, which does not "
-                                                          f"exist)" if dangling else "")
-                             + f"; give the path of a {what}") from None
-        if e.errno == errno.ENAMETOOLONG:
-            raise InputError(f"{shown}: the name is too long") from None
-        raise InputError(f"{shown}: cannot read it ({e.strerror or e})") from None
+        link = f" (a symbolic link to {os.readlink(p)}, which does not exist)" if os.path.islink(p) else ""
+        why = {errno.ELOOP: f"a loop of symbolic links; give the {what} itself",
+               errno.ENOENT: f"no such file{link}; give the path of a {what}",
+               errno.ENAMETOOLONG: "the name is too long"}.get(e.errno or 0, f"cannot read it ({e.strerror or e})")
+        raise InputError(f"{shown}: {why}") from None
     if stat.S_ISDIR(st.st_mode):
         raise InputError(f"{shown}: is a folder; give a {what} (TOML) in it")
     if not stat.S_ISREG(st.st_mode):
