@@ -1,6 +1,5 @@
-"""What the commands share: the consoles (stdout for results, stderr for messages, never
-hard-wrapped), a spinner, the number and vector syntax of options, JSON output, the ``--out``
-folder and the result table that fits the terminal without cutting a number."""
+"""What the commands share: the consoles (never hard-wrapped), a spinner, the vector syntax of options,
+JSON output and the result table that fits the terminal without cutting a number."""
 from __future__ import annotations
 
 import ast
@@ -22,14 +21,11 @@ from labkit.errors import InputError
 from labkit.outputs import jsonable
 
 
-# Piped output (make demo, CI logs) would otherwise be cut at 80 columns, breaking numbers.
-# COLUMNS set by the user wins in both cases.
-def _width(stream):
+def _width(stream):  # piped output (CI logs) would be cut at 80 columns, breaking numbers; COLUMNS wins
     return None if stream.isatty() or os.environ.get("COLUMNS", "").isdigit() else 160
 
 
 console = Console(width=_width(sys.stdout))
-# messages are never hard-wrapped: a long path or error stays one line in a log
 err_console = Console(stderr=True, width=_width(sys.stderr), soft_wrap=True)
 
 
@@ -42,18 +38,15 @@ console.on_broken_pipe = err_console.on_broken_pipe = _broken_pipe
 
 # -- shared helpers for command modules ---------------------------------------------------------
 def busy(what: str):
-    """A spinner on stderr saying what runs (``with busy("planning"):``), on a terminal only:
-    piped output (logs, JSON) gets nothing."""
+    """A spinner on stderr saying what runs (``with busy("planning"):``), on a terminal only."""
     if not err_console.is_terminal:
         return contextlib.nullcontext()
     return err_console.status(f"{what} …", spinner="dots")
 
 
-
 def _number(text: str) -> float:
-    """A number or a small arithmetic expression of numbers and ``pi`` (``pi/4``, ``-2*pi/3``);
-    nothing else is evaluated, and every number in it is written as labkit.literals reads one
-    (``0x10``, ``1_0``, ``５`` are refused here as in every other option)."""
+    """A number or a small arithmetic expression of numbers and ``pi`` (``-2*pi/3``), each number as
+    :mod:`labkit.literals` reads one; nothing else is evaluated."""
     from labkit import literals
 
     if not text.isascii():
@@ -145,8 +138,7 @@ def print_files(paths, word: str = "file") -> None:
 
 
 def options(params, extra: dict) -> list:
-    """``params`` (inspect.Parameters) and the options of ``extra`` (name -> (typer.Option,
-    annotation)) they do not have yet, keyword-only."""
+    """``params`` and the options of ``extra`` (name -> (typer.Option, annotation)) not among them, keyword-only."""
     have = {p.name for p in params}
     return list(params) + [inspect.Parameter(n, inspect.Parameter.KEYWORD_ONLY, default=d, annotation=a)
                            for n, (d, a) in extra.items() if n not in have]
@@ -160,16 +152,14 @@ def set_signature(fn, params: list):
 
 
 def given(ctx, name: str) -> bool:
-    """The user typed option ``name`` (not its default; typer bundles its own click, so the source
-    is compared by name)."""
+    """The user typed option ``name`` (typer bundles its own click: the source is compared by name)."""
     return getattr(ctx.get_parameter_source(name), "name", "") == "COMMANDLINE"
 
 
 def print_result_table(res: dict, title: str = "") -> None:
-    """Rows of dicts as a table that fits the terminal without cutting a number: when all columns
-    do not fit, the numbers stay in the table (with the row's first column) and the text columns
-    (parameters, notes) are printed under it, one line per row; when even the numbers do not fit,
-    each row is printed as its own block of ``name: value`` lines."""
+    """Rows of dicts as a table that fits the terminal without cutting a number: else the numbers stay in
+    the table (with the row's names) and the text columns go under it, a line a row; few rows turn into
+    columns; when even that does not fit, each row is a block of ``name: value`` lines."""
     rows = res.get("rows", [])
     cols = res.get("columns") or (list(rows[0].keys()) if rows else [])
     width = console.width
