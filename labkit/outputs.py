@@ -512,11 +512,8 @@ def writing(path, keep: bool = False, folder: bool = False):
         try:
             yield tmp
             if not folder:
-                fd = os.open(tmp, os.O_RDONLY)
-                try:
-                    os.fsync(fd)
-                finally:
-                    os.close(fd)
+                with open(tmp, "rb") as f:
+                    os.fsync(f.fileno())
             stage.put(key.name, tmp, p)
         except OSError as e:
             raise os_error(p, e) from None
@@ -561,16 +558,11 @@ def save_image(img, path, **pil_kw) -> Path:
 def read_regular(path, limit: int) -> Optional[bytes]:
     """The bytes of ``path`` if a regular file of at most ``limit`` bytes, else None (no link, FIFO, device)."""
     try:
-        fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK)
+        with open(os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK), "rb", buffering=0) as f:
+            st = os.fstat(f.fileno())
+            return f.read(limit) if stat.S_ISREG(st.st_mode) and st.st_size <= limit else None
     except OSError:
         return None
-    try:
-        st = os.fstat(fd)
-        return os.read(fd, limit) if stat.S_ISREG(st.st_mode) and st.st_size <= limit else None
-    except OSError:
-        return None
-    finally:
-        os.close(fd)
 
 
 def jsonable(obj):
