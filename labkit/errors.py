@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import inspect
 import math
-from typing import Any
+from typing import Any, ClassVar
 
 
 def _fmt(v) -> str:
@@ -135,7 +135,7 @@ class LabkitError(Exception):
 
     def __init_subclass__(cls, **kw):
         super().__init_subclass__(**kw)
-        own = [k for k in inspect.get_annotations(cls) if k != "FIELDS"]  # the class's own (3.14: lazily made)
+        own = [k for k in inspect.get_annotations(cls) if not k.isupper()]  # its own, not constants (3.14: lazy)
         cls.FIELDS = tuple(dict.fromkeys((*cls.FIELDS, *own)))
 
     def __init__(self, message=None, *, hint=None, **fields):
@@ -278,7 +278,10 @@ class _Located(LabkitError):
     """An error the math meets somewhere: ``HEAD``, " at " the fields of ``AT`` that are set, then each
     ``TAIL`` part whose first field is set (fields as :func:`_fmt` writes them, unset ones empty)."""
 
-    HEAD, AT, TAIL, DEFAULT = "", (), (), {}
+    HEAD: ClassVar[str] = ""
+    AT: ClassVar[tuple] = ()
+    TAIL: ClassVar[tuple] = ()
+    DEFAULT: ClassVar[dict] = {}
 
     def describe(self, namer=None) -> str:
         v = {k: "" if getattr(self, k) is None else _fmt(getattr(self, k)) for k in self.FIELDS}
