@@ -190,15 +190,15 @@ def print_result_table(res: dict, title: str = "") -> None:
                 table_cols.append("")  # not even one number fits beside the names
             rest = [c for c in cols if c not in table_cols]
             num_w = [max(len(text[key][i]), *(len(text[c][i]) for c in numeric)) for i in range(len(rows))]
-            side = max(len(c) for c in cols)
-            few = len(rows) <= 6 and side + sum(w + 3 for w in num_w) + 4 <= width
+            turned = max(len(c) for c in cols) + sum(w + 3 for w in num_w) + 4 <= width  # a column a row fits
+            few = len(rows) <= 6 and turned
             if "" not in table_cols and len(rest) < len(numeric) and not few:
                 _table(rows, ["#"] + table_cols, text, title)
                 for i, r in enumerate(rows):
                     extra = "; ".join(f"{c}: {text[c][i]}" for c in rest if r.get(c) not in (None, ""))
                     if extra:
                         console.print(f"{i + 1}. {escape(extra)}", highlight=False)
-            elif few or len(rows) <= 8 and side + sum(w + 3 for w in num_w) + 4 <= width:
+            elif len(rows) <= 8 and turned:
                 # few rows, many numbers: one column per row, a row per quantity (text cells fold,
                 # numbers never), rather than the numbers that do not fit as lines below the table
                 t = Table(title=title or None, show_lines=False)

@@ -232,11 +232,8 @@ def _extra_line(msg: str, ctx, argv, where: str, helps: str) -> str:
     argv = list(argv or [])
     flags = {o for p in (getattr(getattr(ctx, "command", None), "params", None) or [])
              if getattr(p, "is_flag", False) for o in p.opts + p.secondary_opts}
-    hint = ""
-    for i, a in enumerate(argv[1:], 1):
-        if a == extra[0] and argv[i - 1] in flags:
-            hint = f" ({argv[i - 1]} is a flag: it takes no value)"
-            break
+    hint = next((f" ({argv[i - 1]} is a flag: it takes no value)" for i, a in enumerate(argv[1:], 1)
+                 if a == extra[0] and argv[i - 1] in flags), "")
     shown = " ".join(repr(x) for x in extra)
     return f"{where}: unexpected argument{'s' if len(extra) > 1 else ''} {shown}{hint}; {helps}"
 
