@@ -1,8 +1,6 @@
-"""The input checks labkit still shares outside its entry points: :func:`number` (the options of
-(2.29), :mod:`labkit.ch2.start`) and :func:`lq_problem`, the shape check of (3.1) that the grader's
-attack tests bind under the contract's name (an InputError raised by labkit, not the student).
-The math in ``solutions/`` checks no argument; input is checked where it enters.
-"""
+"""Input checks shared outside the entry points: :func:`number` ((2.29)'s options) and :func:`lq_problem`,
+the shape check of (3.1) the grader's attack tests bind under the contract's name. The math in
+``solutions/`` checks no argument; input is checked where it enters."""
 from __future__ import annotations
 
 import math

@@ -1,11 +1,9 @@
 """The one place that runs a labkit command: what a user sees when something goes wrong.
 
-:func:`run` is the console entry, :func:`invoke` runs one command line (``labkit demo`` runs its
-steps through it); every command is registered through :class:`LabkitTyper`, which wraps it in
-:func:`command_body`. Exit codes (docs/robustness.md): 0 done, 1 a failed run on valid input, 2
-refused input or an OS error (``error: ...``, one line), 70 a bug (one line, the trace in a
-file), 130 interrupted (the run's files undone). ``LABKIT_DEBUG=1`` prints the libraries' warnings
-and a bug's trace.
+:func:`run` is the console entry, :func:`invoke` runs one command line; every command registered
+through :class:`LabkitTyper` runs in :func:`command_body`. Exit codes (docs/robustness.md): 0 done,
+1 a failed run on valid input, 2 refused input or an OS error (one line), 70 a bug (one line, the
+trace in a file), 130 interrupted (the run's files undone). ``LABKIT_DEBUG=1`` prints warnings and traces.
 """
 from __future__ import annotations
 
