@@ -168,10 +168,23 @@ class LabkitError(Exception):
         """'s = 0.25, q = [1, 0]': the fields of ``keys`` that are set."""
         return ", ".join(f"{k} = {_fmt(getattr(self, k))}" for k in keys if getattr(self, k) is not None)
 
+    #: the message built from the fields: ``HEAD``, " at " the fields of ``AT`` that are set, then each
+    #: ``TAIL`` part (fields, text) whose fields are all set (as :func:`_fmt` writes them, unset ones empty)
+    HEAD: ClassVar[str] = ""
+    AT: ClassVar[tuple] = ()
+    TAIL: ClassVar[tuple] = ()
+    DEFAULT: ClassVar[dict] = {}
+
     def describe(self, namer=None) -> str:
-        """The message built from the fields (subclasses say it in their words)."""
-        parts = self._at(self.FIELDS)
-        return type(self).__name__ + (": " + parts if parts else "")
+        """The message built from the fields (without ``HEAD``: 'Name: field = value, ...')."""
+        if not self.HEAD:
+            parts = self._at(self.FIELDS)
+            return type(self).__name__ + (": " + parts if parts else "")
+        v = {k: "" if getattr(self, k) is None else _fmt(getattr(self, k)) for k in self.FIELDS}
+        v.update({k: d for k, d in self.DEFAULT.items() if not v[k]})
+        where = self._at(self.AT)
+        return (self.HEAD.format(**v) + (f" at {where}" if where else "")
+                + "".join(t.format(**v) for keys, t in self.TAIL if all(getattr(self, k) is not None for k in keys)))
 
     @property
     def hint_parts(self):  # the hint's parts, for an error that wraps this one
@@ -275,24 +288,7 @@ class UnknownNameError(InputError):
         return self  # its name field is the kind of thing, not a parameter
 
 
-class _Located(LabkitError):
-    """An error the math meets somewhere: ``HEAD``, " at " the fields of ``AT`` that are set, then each
-    ``TAIL`` part whose first field is set (fields as :func:`_fmt` writes them, unset ones empty)."""
-
-    HEAD: ClassVar[str] = ""
-    AT: ClassVar[tuple] = ()
-    TAIL: ClassVar[tuple] = ()
-    DEFAULT: ClassVar[dict] = {}
-
-    def describe(self, namer=None) -> str:
-        v = {k: "" if getattr(self, k) is None else _fmt(getattr(self, k)) for k in self.FIELDS}
-        v.update({k: d for k, d in self.DEFAULT.items() if not v[k]})
-        where = self._at(self.AT)
-        return (self.HEAD.format(**v) + (f" at {where}" if where else "")
-                + "".join(t.format(**v) for keys, t in self.TAIL if all(getattr(self, k) is not None for k in keys)))
-
-
-class SingularityError(_Located):
+class SingularityError(LabkitError):
     """A Jacobian / task matrix ``what`` ("J", "A") lost full row rank at ``s`` (Ch. 2) or ``t`` (Ch. 3), ``q``."""
 
     what: Any
@@ -304,7 +300,7 @@ class SingularityError(_Located):
     TAIL = ((("sigma_min",), " (smallest singular value {sigma_min})"),)
 
 
-class InfeasibleError(_Located):
+class InfeasibleError(LabkitError):
     """A path cannot be time-parameterized under the bounds: at ``s``, ``joint`` (1-based), ``bound``
     ("torque" or "velocity"), ``value`` (what the joint would need there), ``limit``."""
 
@@ -317,7 +313,7 @@ class InfeasibleError(_Located):
     TAIL = ((("joint",), ": joint {joint} {bound} bound"), (("value", "limit"), " ({value} needed, {limit} allowed)"))
 
 
-class DivergenceError(_Located):
+class DivergenceError(LabkitError):
     """A simulation blew up (velocities far beyond their limits): at ``t`` (or ``s``), ``q``; ``cause``: what grew."""
 
     t: Any
@@ -327,7 +323,7 @@ class DivergenceError(_Located):
     HEAD, AT, TAIL = "the simulation diverged", ("t", "s", "q"), ((("cause",), ": {cause}"),)
 
 
-class WorkspaceError(_Located):
+class WorkspaceError(LabkitError):
     """A path leaves the reachable workspace: at ``s``, ``q``, path point ``x``, task ``error`` [m];
     ``singular``: True when a singular configuration is the cause rather than drift."""
 
