@@ -1,9 +1,7 @@
-"""The typed schema of labkit's input files (task files, :mod:`labkit.paths.taskfile`; robot files,
-:mod:`labkit.model.robotfile`): :func:`read_toml` reads one (a missing file, a folder, a device, a
-FIFO, a link loop, an unreadable, too large, binary or non-UTF-8 file, bad TOML, nesting too deep:
-each its own line), and one checker per kind of value converts a value as TOML gave it or raises an
-InputError naming where it sits (``t.toml: [method] gamma``). They are strict where Python is
-lenient: ``true``, ``"0.5"``, a 20-digit integer and ``[1, 2]`` are not numbers.
+"""The typed schema of labkit's input files (task and robot files): :func:`read_toml` reads one (each
+way a file cannot be read is its own line), and one checker per kind of value converts a value as
+TOML gave it or raises an InputError naming where it sits (``t.toml: [method] gamma``); strict where
+Python is lenient: ``true``, ``"0.5"``, a 20-digit integer and ``[1, 2]`` are not numbers.
 
 Example:
     >>> Number(lo=0).check(0.5, "t.toml: [method] gamma")
@@ -40,8 +38,7 @@ _TYPE_NAMES = ((bool, "true/false"), (int, "an integer"), (float, "a number"), (
 
 
 def type_name(v) -> str:
-    """What a TOML value is, in the file's words: 'a string', 'an array', 'a table', 'true/false'
-    (a date or a time: 'a date', 'a time')."""
+    """What a TOML value is, in the file's words: 'a string', 'an array', 'true/false', 'a date'."""
     return next((name for t, name in _TYPE_NAMES if isinstance(v, t)), f"a {type(v).__name__}")
 
 
@@ -73,8 +70,7 @@ def _bad(where: str, v, expected: str) -> InputError:
 
 # -- reading a file ---------------------------------------------------------------------------------------
 def read_toml(path, what: str = "task file", option: str = "--task-file", max_bytes: Optional[int] = None) -> dict:
-    """The TOML file ``path`` as a dict, or one InputError line saying why it cannot be read
-    (``what`` names the kind of file, ``option`` the option that gave it)."""
+    """The TOML file ``path`` (a ``what`` given by ``option``) as a dict, or one line saying why not."""
     max_bytes = int(budget.FILE_BYTES * budget.scale()) if max_bytes is None else max_bytes
     p = Path(path)
     shown = f"{option} {p}" if option else str(p)
@@ -86,16 +82,11 @@ def read_toml(path, what: str = "task file", option: str = "--task-file", max_by
     try:
         st = os.stat(p)
     except OSError as e:
-        if e.errno == errno.ELOOP:
-            raise InputError(f"{shown}: a loop of symbolic links; give the {what} itself") from None
-        if e.errno == errno.ENOENT:
-            dangling = os.path.islink(p)
-            raise InputError(f"{shown}: no such file" + (f" (a symbolic link to {os.readlink(p)}, which does not "
-                                                          f"exist)" if dangling else "")
-                             + f"; give the path of a {what}") from None
-        if e.errno == errno.ENAMETOOLONG:
-            raise InputError(f"{shown}: the name is too long") from None
-        raise InputError(f"{shown}: cannot read it ({e.strerror or e})") from None
+        link = f" (a symbolic link to {os.readlink(p)}, which does not exist)" if os.path.islink(p) else ""
+        why = {errno.ELOOP: f"a loop of symbolic links; give the {what} itself",
+               errno.ENOENT: f"no such file{link}; give the path of a {what}",
+               errno.ENAMETOOLONG: "the name is too long"}.get(e.errno or 0, f"cannot read it ({e.strerror or e})")
+        raise InputError(f"{shown}: {why}") from None
     if stat.S_ISDIR(st.st_mode):
         raise InputError(f"{shown}: is a folder; give a {what} (TOML) in it")
     if not stat.S_ISREG(st.st_mode):
@@ -136,44 +127,44 @@ def read_toml(path, what: str = "task file", option: str = "--task-file", max_by
 # -- values -------------------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class Number:
-    """A finite number in [lo, hi] (an integer is taken as a number when a float holds it
-    exactly); ``positive`` excludes lo itself; ``unit`` is said in the message."""
+    """The one range check of a number (task and robot files, method parameters, (2.29)'s options): finite,
+    in [lo, hi] (``positive``, ``hi_open``: that end excluded); ``unit`` and ``why`` are said in the message."""
 
     lo: float = -math.inf
     hi: float = math.inf
     positive: bool = False
     unit: str = ""
     what: str = "a number"
+    hi_open: bool = False
+    why: str = ""
 
     def describe(self) -> str:
-        lo = "> " if self.positive else "≥ "
+        lo, hi = f"{'>' if self.positive else '≥'} {self.lo:g}", f"{'<' if self.hi_open else '≤'} {self.hi:g}"
         if math.isfinite(self.lo) and math.isfinite(self.hi):
-            rng = f" in {'(' if self.positive else '['}{self.lo:g}, {self.hi:g}]"
-        elif math.isfinite(self.lo):
-            rng = f" {lo}{self.lo:g}"
-        elif math.isfinite(self.hi):
-            rng = f" ≤ {self.hi:g}"
-        else:
-            rng = ""
-        return f"{self.what}{rng}" + (f" [{self.unit}]" if self.unit else "")
+            lo, hi = f"in {'(' if self.positive else '['}{self.lo:g},", f"{self.hi:g}{')' if self.hi_open else ']'}"
+        rng = " ".join(x for x, end in ((lo, self.lo), (hi, self.hi)) if math.isfinite(end))
+        return f"{self.what}{' ' + rng if rng else ''}" + (f" [{self.unit}]" if self.unit else "") + (
+            f" ({self.why})" if self.why else "")
 
     def check(self, v, where: str) -> float:
+        """``v`` as a float: ``true``, ``"0.5"``, ``[1]`` and an integer a float cannot hold exactly are refused."""
         d = self.describe()
         if isinstance(v, bool):
             raise _bad(where, v, f"{d}, not true/false")
-        if isinstance(v, int):
-            if abs(v) > EXACT_INT:
-                raise _bad(where, v, f"{d}; an integer of {len(str(abs(v)))} digits is more than a number can "
-                                     f"hold exactly")
-            v = float(v)
-        if not isinstance(v, float):
+        if isinstance(v, int) and abs(v) > EXACT_INT:
+            raise _bad(where, v, f"{d}; an integer of {len(str(abs(v)))} digits is more than a number can hold exactly")
+        try:
+            x = None if isinstance(v, (str, bytes, list, tuple, dict)) else float(v)
+        except (TypeError, ValueError, OverflowError):
+            x = None
+        if x is None:
             raise _bad(where, v, f"{d}, not {type_name(v)}" + (" (write it without quotes)"
                                                                if isinstance(v, str) and _numeric(v) else ""))
-        if not math.isfinite(v):
-            raise _bad(where, v, f"{d} (finite)")
-        if v < self.lo or v > self.hi or (self.positive and v == self.lo):
-            raise _bad(where, v, d)
-        return v
+        if not math.isfinite(x):
+            raise _bad(where, x, f"{d} (finite)")
+        if x < self.lo or x > self.hi or (self.positive and x == self.lo) or (self.hi_open and x == self.hi):
+            raise _bad(where, x, d)
+        return x
 
 
 def _numeric(s: str) -> bool:
@@ -186,7 +177,7 @@ def _numeric(s: str) -> bool:
 
 @dataclass(frozen=True)
 class Integer:
-    """A whole number in [lo, hi] (an integral float such as 2.0 is refused: TOML writes 2)."""
+    """A whole number in [lo, hi] (2.0 is refused: TOML writes 2)."""
 
     lo: int = -EXACT_INT
     hi: int = EXACT_INT
@@ -214,8 +205,7 @@ class Flag:
 
 @dataclass(frozen=True)
 class Text:
-    """A non-empty string (at most ``max_len`` characters); with ``path``, a file's path, which
-    may hold no NUL (the OS cannot take it) and no control character (it would split lines)."""
+    """A non-empty string of at most ``max_len`` characters; with ``path``, no NUL or control character."""
 
     max_len: int = 200
     what: str = "a string in quotes"
@@ -234,9 +224,8 @@ class Text:
 
 
 def is_control(ch: str) -> bool:
-    """Whether the character ``ch`` is a NUL, another control character or a line or paragraph
-    separator: what would split a line that shows it (a byte of a non-UTF-8 file name, which
-    Python reads as a surrogate, is not one)."""
+    """Whether ``ch`` is a control character or a line or paragraph separator: what would split a line
+    that shows it (a surrogate, a byte of a non-UTF-8 file name, is not one)."""
     return unicodedata.category(ch) in ("Cc", "Zl", "Zp")
 
 
@@ -263,8 +252,7 @@ class Choice:
 
 @dataclass(frozen=True)
 class Vector:
-    """An array of numbers (each checked by ``of``), of ``length`` entries when given (or a
-    length in ``lengths``)."""
+    """An array of numbers (each checked by ``of``) of ``length`` entries (or one of ``lengths``) when given."""
 
     length: Optional[int] = None
     lengths: tuple = ()
@@ -293,8 +281,7 @@ class Vector:
 
 @dataclass(frozen=True)
 class Points:
-    """An array of at least ``min_points`` (at most ``max_points``) points, each a :class:`Vector`
-    of ``dims`` coordinates, all of one length."""
+    """``min_points`` to ``max_points`` points, each a :class:`Vector` of ``dims`` coordinates, all of one length."""
 
     min_points: int = 2
     max_points: int = 10_000
