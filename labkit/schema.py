@@ -138,13 +138,14 @@ class Number:
     hi_open: bool = False
     why: str = ""
 
-    def describe(self) -> str:
+    def describe(self, finite: bool = False) -> str:
         lo, hi = f"{'>' if self.positive else '≥'} {self.lo:g}", f"{'<' if self.hi_open else '≤'} {self.hi:g}"
         if math.isfinite(self.lo) and math.isfinite(self.hi):
             lo, hi = f"in {'(' if self.positive else '['}{self.lo:g},", f"{self.hi:g}{')' if self.hi_open else ']'}"
         rng = " ".join(x for x, end in ((lo, self.lo), (hi, self.hi)) if math.isfinite(end))
+        note = "; ".join(x for x in (self.why, "finite" if finite else "") if x)
         return f"{self.what}{' ' + rng if rng else ''}" + (f" [{self.unit}]" if self.unit else "") + (
-            f" ({self.why})" if self.why else "")
+            f" ({note})" if note else "")
 
     def check(self, v, where: str) -> float:
         """``v`` as a float: ``true``, ``"0.5"``, ``[1]`` and an integer a float cannot hold exactly are refused."""
@@ -161,7 +162,7 @@ class Number:
             raise _bad(where, v, f"{d}, not {type_name(v)}" + (" (write it without quotes)"
                                                                if isinstance(v, str) and _numeric(v) else ""))
         if not math.isfinite(x):
-            raise _bad(where, x, f"{d} (finite)")
+            raise _bad(where, x, self.describe(finite=True))
         if x < self.lo or x > self.hi or (self.positive and x == self.lo) or (self.hi_open and x == self.hi):
             raise _bad(where, x, d)
         return x
