@@ -34,9 +34,8 @@ def is_students(module: str) -> bool:
 
 @functools.cache
 def _steps() -> tuple:
-    """The exercise steps in the order a course teaches them, from the method records: for each
-    method in course order, the steps of the functions it calls, then its own (ex01_pinv comes
-    with PGV, ex05_lq with MTN)."""
+    """The exercise steps in course order, from the records: per method the steps of the functions it calls,
+    then its own (ex01_pinv comes with PGV)."""
     from labkit import methods
 
     steps = [s for m in sorted(methods.METHODS.values(), key=lambda m: (m.chapter, m.order))
@@ -89,9 +88,8 @@ class NotImplementedYet(InputError):
 
 
 def not_yet(impl, e: NotImplementedError, method=None) -> NotImplementedYet:
-    """The one line for a stub's NotImplementedError ``e``, for every command: its words, the other
-    stubs the method record ``method`` runs (what is left, at once), and where the reference is
-    installed how to run without the step."""
+    """The line for a stub's NotImplementedError ``e``: its words, the other stubs ``method`` runs, and (reference
+    installed) how to run without the step."""
     what = str(e) or "a step raised NotImplementedError"
     stubs = set(not_implemented(str(impl))) if method is not None else set()
     # the stub that raised names its function ("ex06: implement task_accel (eq. 3.12)")
@@ -119,9 +117,8 @@ def available(name: str = "solutions") -> bool:
 
 
 def default(given=None, note: bool = True) -> str:
-    """What ``--impl`` means: ``given`` if the user gave one; else the reference solutions where
-    they are installed, else (a student handout) the student's ``exercises``, and then, with
-    ``note``, one line on stderr saying so and which steps are not implemented yet."""
+    """What ``--impl`` means: ``given``; else the reference where installed, else the ``exercises`` and, with
+    ``note``, a line on stderr saying so and which steps are not implemented yet."""
     if given:
         return given
     if available("solutions"):

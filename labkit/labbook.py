@@ -51,9 +51,8 @@ def _step_name(step: str) -> str:
 
 
 def needs(step: str, impl: str | None = None) -> list[str]:
-    """The steps ``step`` runs on in ``impl``: those its file imports (``from .ex01_pinv import
-    ...``) and those of the functions its method's record calls (MBPD calls ex08's
-    preview_quantities), theirs in turn, and itself last; read from the source without running it."""
+    """The steps ``step`` runs on in ``impl``: those its file imports and those its method's record calls (MBPD:
+    ex08's preview_quantities), recursively, itself last; read from the source without running it."""
     impl = impl or IMPL
     folder = impl_mod.folder_of(impl)
     order = impl_mod.STEPS
@@ -158,11 +157,9 @@ TABLE_WIDTH = 110
 
 
 def check(steps: str, impl: str | None = None):
-    """Run the practice checks of ``steps`` ("ex02", or "ex01,ex02") on ``impl`` (default
-    :data:`IMPL`) and print the table and total of ``labkit grade --step STEPS --inputs
-    practice`` (the CLI's own printer); returns the :class:`labkit.grading.Report`.
-
-    The graded code is read from the files as they are now, in the sandboxed child of the grader."""
+    """Print the practice checks' table and total of ``steps`` ("ex02" or "ex01,ex02") on ``impl`` (default
+    :data:`IMPL`) as ``labkit grade --step STEPS --inputs practice`` does, on the files as they are now, in
+    the grader's sandboxed child; returns the :class:`labkit.grading.Report`."""
     from labkit import grading
     from labkit.cli import common
     from labkit.cli.grade import _print_table
@@ -227,11 +224,9 @@ SOURCES = Path(__file__).resolve().parents[1] / "labbook"
 
 
 def build(src=None, out=None, paired: bool = True, stale_only: bool = False) -> list[Path]:
-    """Write the ``.ipynb`` of every jupytext percent-format source ``src/NN_*.py`` (default: the
-    checkout's ``labbook/``) into ``out`` (default: beside them), without outputs; ``paired``:
-    saving in JupyterLab writes the source too (a checkout's ``make lab``; a handout has no
-    sources); ``stale_only``: only where the notebook is missing or older than its source (a
-    notebook saved from JupyterLab keeps its outputs). Needs jupytext (``labkit[lab]``)."""
+    """Write the ``.ipynb`` of every jupytext source ``src/NN_*.py`` (default: the checkout's ``labbook/``) into
+    ``out`` (default: beside them), no outputs; ``paired``: saving writes the source too (``make lab``);
+    ``stale_only``: only missing or older notebooks (a saved one keeps its outputs). Needs ``labkit[lab]``."""
     try:
         import jupytext
     except ImportError:

@@ -66,10 +66,8 @@ def select(names, only: str, what: str = "bench item") -> list[str]:
 
 
 def machine_unit(groups: int = 300, calls: int = 10) -> float:
-    """The machine's speed unit [s]: one Pinocchio ``computeAllTerms`` call on planar3r from
-    Python, the median over ``groups`` groups of ``calls`` calls (a group lasts tens of µs: on a
-    shared machine other jobs interrupt a few groups, not most; the median, as for a control
-    step, is the speed of the machine as it is now)."""
+    """The machine's speed unit [s]: the median over ``groups`` groups of ``calls`` Pinocchio ``computeAllTerms``
+    calls on planar3r (other jobs interrupt a few short groups, not most)."""
     import numpy as np
     import pinocchio as pin
 

@@ -19,9 +19,8 @@ GOALS_S = {thesis.CH2_PROPOSED: 0.3}
 
 
 def _plans(method: str, quick: bool) -> dict:
-    """Wall times of the two steps [s], as ``labkit plan`` runs them ("plan") and with the
-    readable joint path ("readable"), alternated so that a slow spell hits both; of the repeats,
-    the one whose total is the smallest multiple of the machine unit timed right after it."""
+    """Wall times of the two steps [s] as ``labkit plan`` runs them and with the readable joint path, alternated;
+    the repeat with the smallest total in machine units."""
     from labkit.ch2.plan import plan
 
     def one(fast):

@@ -33,11 +33,8 @@ def _states(robot, task, n):
 
 
 def controller_cost(robot, task, method, states, impl="solutions", qp=False, warmup=3, solve=None):
-    """Mean µs per step, [model, build, solve]: the model terms (``robot.dynamics``), the problem
-    and its solve (closed form, or OSQP with ``qp``; ``solve`` replaces the solver, for tests) as
-    written. For the reference's compiled step (``labkit.ch3.loop.compiled_step``; neither ``qp``
-    nor ``solve``) [0, the one compiled call (model, k+ terms, problem, solve), 0]. The first ``warmup`` states run untimed first: OSQP's first solve
-    in a process pays a one-off set-up that would otherwise be charged to the QP."""
+    """Mean µs per step, [model, build, solve], as written (``qp``: OSQP; ``solve`` replaces the solver, for
+    tests); the compiled step gives [0, its one call, 0]. ``warmup`` states run untimed first (OSQP's set-up)."""
     from labkit import impl as impl_mod
     from labkit.ch3.loop import compiled_step, problem_builder, resolve
 
@@ -126,10 +123,8 @@ def bench_controller(quick: bool) -> list[dict]:
 
 @bench_item("ch3-realtime")
 def bench_realtime(quick: bool) -> list[dict]:
-    """The 3R long run (1.8 s at T_s = 1 ms) in closed loop on the PyBullet plant. A control step
-    (controller and plant) costs the median of the run's steps (``Run.step_seconds``: other jobs
-    on a shared machine interrupt some steps, not most), the best of the repeats; the note gives
-    the run's wall-clock real-time factor as well."""
+    """The 3R long run (1.8 s at 1 ms) closed loop on PyBullet: a step costs the median of the run's steps, the
+    best of the repeats; the note gives the real-time factor."""
     from labkit.ch3.loop import simulate
     from labkit.ch3.methods import chapter_methods, default
 

@@ -45,10 +45,8 @@ def one_submission(quick: bool = False) -> list[dict]:
 
 @bench_item("grading: batch of 20")
 def batch_of_20(quick: bool = False) -> list[dict]:
-    """20 copies of the reference (each with its own hidden inputs) graded with 1 worker and with 2,
-    in the order 1, 2, 2, 1 so that a load that changes during the run weighs on both alike; the
-    ratio is the sum of the 2-worker times over the sum of the 1-worker times. --quick grades 10
-    copies on two steps (ex01, ex05) instead of 20 on all nine."""
+    """20 copies of the reference graded with 1 and 2 workers, in the order 1, 2, 2, 1 (a changing load weighs
+    alike); the ratio of the summed times. --quick: 10 copies on ex01 and ex05."""
     from labkit.grading import batch
 
     n = 10 if quick else 20

@@ -67,9 +67,7 @@ NEEDS_REFERENCE = ("table-2.1", "fig-3.3", "grade-solutions")
 
 
 def _steps() -> list:
-    """STEPS, where the reference is not installed (a student handout) without those that need it
-    and with HANDOUT_STEPS first: there every step runs on the student's exercises, and
-    impl.default() says which steps are not implemented yet."""
+    """STEPS; in a handout (no reference) without those needing it, HANDOUT_STEPS first, all on the exercises."""
     if impl.available("solutions"):
         return STEPS
     impl.default()

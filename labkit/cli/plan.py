@@ -50,9 +50,8 @@ def plan_options() -> tuple:
 PLAN_OPTIONS = plan_options()
 
 def _option_help(name: str) -> tuple:
-    """The help of a method option, one line from the records of the methods that have the
-    parameter (methods that mean the same by it share one text: 'WPV, ACC: exponent γ of Q_γ
-    (2.17); ≥ 0'), and its default as ``--help`` shows it ('1', '0 (PGV), 0.5 (ACC)')."""
+    """A method option's help, one line from the records (methods meaning the same share a text: 'WPV, ACC:
+    exponent γ of Q_γ (2.17); ≥ 0'), and its default as ``--help`` shows it ('0 (PGV), 0.5 (ACC)')."""
     groups: dict = {}
     for m in applies_to(name):
         f = next(f for f in m.param_fields() if f.name == name)
@@ -114,9 +113,8 @@ _CLOSE_PCT = 5.0
 
 
 def _against_thesis(res, opts, rob):
-    """The thesis' t_f of this setting (labkit.ch2.tasks.thesis_tf) and, when ours is more than
-    _CLOSE_PCT away and the method weighs with Q_γ, the t_f of the other reading of (2.17), which
-    is the one that explains the thesis' WPV and ACC times on the 3R arm (docs/results.md)."""
+    """The thesis' t_f of this setting and, when ours is over _CLOSE_PCT away and the method has Q_γ, t_f under
+    the other reading of (2.17), which explains the thesis' 3R WPV and ACC times (docs/results.md)."""
     th = thesis_tf(res)
     if th is None or abs(th["diff_%"]) <= _CLOSE_PCT or not res.method_record.traits.get("q_gamma"):
         return th
@@ -149,10 +147,8 @@ def _thesis_line(s: dict) -> str | None:
 
 
 def plan_from_options(robot_obj=None, with_names=False, **options):
-    """The plan ``labkit plan`` makes from its options (:func:`plan_request`'s, a
-    :class:`labkit.ch2.plan.PlanResult`); ``robot_obj`` is a Robot given instead of ``--robot``
-    (``--robot-file``). With ``with_names`` also the names the messages use for values a task
-    file gave."""
+    """The plan :func:`plan_request` asks for; ``robot_obj``: a Robot instead of ``--robot``; ``with_names``: also
+    the names messages use for a task file's values."""
     from labkit.ch2.plan import plan
 
     kwargs, names = plan_request(**options, robot_obj=robot_obj)
@@ -164,9 +160,8 @@ def plan_from_options(robot_obj=None, with_names=False, **options):
 
 
 def expected_stem(robot_obj=None, **options):
-    """The file-name stem the plan these options ask for will have (labkit.figures.plan.stem),
-    from its robot, task and parameters, without planning; None when that cannot be told here
-    (the plan itself then says what is wrong)."""
+    """The file-name stem these options' plan will have (labkit.figures.plan.stem), without planning; None when
+    it cannot be told here."""
     from labkit.ch2.plan import DEFAULT_METHOD
 
     try:
@@ -189,9 +184,8 @@ def plan_request(robot=None, task=None, task_file=None, method=None, impl="solut
                  auto_q0=False, q0_delta1=None, q0_damping=None, q0_tmax=None, shift_path=False,
                  tau_scale=None, qd_scale=None, velocity_limits=None, ds=0.001, topp_grid=1000, robot_obj=None,
                  **method_params) -> tuple[dict, dict]:
-    """What :func:`plan_from_options` passes to :func:`labkit.ch2.plan.plan` for these options,
-    without planning: (the keyword arguments of ``plan``, the names messages use for values a task
-    file gave). ``labkit sweep`` and ``labkit tune`` run many plans from one such request."""
+    """(plan()'s keywords, the names messages use for a task file's values) for these options, without planning;
+    ``labkit sweep`` and ``tune`` run many plans from one request."""
     from labkit.ch2.plan import check_path_dimension, robots_of_dimension
     from labkit.model.robotfile import robot_for_task
 

@@ -74,8 +74,7 @@ def _previews(text: Optional[str], ts: float) -> list[float]:
 
 
 def _check_sweep_budget(previews: list, ts: float, tf: float) -> None:
-    """A sweep's runs (the previews and the reference) within the work budgets: at most
-    :data:`labkit.budget.SWEEP_RUNS` runs, and their control steps together within
+    """A sweep's runs within :data:`labkit.budget.SWEEP_RUNS` and their control steps within
     :data:`labkit.budget.CONTROL_STEPS`."""
 
     runs = len(previews) + 1
@@ -278,10 +277,8 @@ def _print_tasks(as_json: bool) -> None:
 
 
 def _check_params(rob, tk, methods, kw, given, tfile=None) -> list:
-    """Every method's settings, before the first run: a bad --preview for MBP fails at once,
-    not after MTN and MTND have run. A value the task file gave (not an option) is named by
-    its key in the file (``t.toml: [method] preview``). Returns the notes to print once the runs
-    are done (a preview past the motion's end)."""
+    """Every method's settings before the first run (a bad --preview for MBP fails before MTN runs); a task
+    file's value is named by its key. Returns notes for after the runs (a preview past t_f)."""
     from labkit.ch3.loop import resolve
 
     notes = []

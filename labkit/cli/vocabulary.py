@@ -91,10 +91,8 @@ def renamed(old: str, now: str):
 
 
 class PanelCommand(typer.core.TyperCommand):
-    """A command whose ``--help`` lists its options in sections, one per panel (in
-    :data:`PANEL_ORDER`, then the command's own), as plain click help: it wraps to the terminal and
-    leaves the help text most of the width, where rich's boxed panels give it a third. A panel's
-    title may carry the command's own facts after a colon ("Task: planar3r line; ur10 ...")."""
+    """``--help`` in plain click sections, one per panel (:data:`PANEL_ORDER`, then the command's own): it wraps
+    to the terminal, where rich's boxed panels leave help a third; a title may carry facts after a colon."""
 
     #: the first column's width: most option names and metavars fit, their help starts beside them
     COLUMN = 19

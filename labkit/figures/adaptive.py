@@ -21,10 +21,8 @@ from labkit.figures.ch3 import _clip_axis, _label, _save, _suptitle, colour, plt
 
 
 def chosen_windows(run, task=None, params=None):
-    """(t_k, T_k): the window A-MBPD chose at every sample of ``run`` (a Run of method ambpd),
-    recomputed from its states with its own implementation; ``task`` defaults to the registered
-    task of the run's name (pass it for a task file or a random line); ``params``: A-MBPD's
-    parameters in place of the run's own (the rollout's A-MBPD base policy at the rollout's states)."""
+    """(t_k, T_k): the window A-MBPD chose at every sample of ``run``, recomputed from its states with its own
+    implementation; ``task``: default the registered one of the run; ``params``: in place of the run's own."""
     from labkit import impl as impl_mod
     from labkit.ch3 import tasks as TT
     from labkit.ch3.loop import resolve
@@ -52,9 +50,8 @@ def chosen_windows(run, task=None, params=None):
 
 
 def rollout_windows(run, task=None):
-    """(t_k, T_k): the window in effect at every sample of a rollout ``run`` (A.7): the preview of
-    the fixed setting it followed there, or, where it followed A-MBPD, the window A-MBPD chose at
-    the rollout's own states (:func:`chosen_windows`)."""
+    """(t_k, T_k): the window in effect at every sample of a rollout ``run`` (A.7): the followed setting's
+    preview, or where it followed A-MBPD, :func:`chosen_windows` at the rollout's states."""
     from labkit.ch3 import tasks as TT
     from labkit.ch3.rollout import base_settings
 
@@ -77,10 +74,8 @@ def rollout_windows(run, task=None):
 
 def adaptive_window_figure(runs, adaptive, windows=None, title: str = "A-MBPD and fixed preview windows",
                            rollout=None):
-    """‖q̇(t)‖ and ‖τ(t)‖ of ``runs`` (fixed windows), of ``adaptive`` (the A-MBPD run) and of
-    ``rollout`` (a rollout run, (A.7), or None), and below them the window T_k A-MBPD chose
-    (``windows`` = :func:`chosen_windows` of it, computed here when None) and the rollout's window
-    in effect (:func:`rollout_windows`), the candidate windows dotted."""
+    """‖q̇(t)‖ and ‖τ(t)‖ of the fixed ``runs``, ``adaptive`` (A-MBPD) and ``rollout`` ((A.7) or None), and below
+    the window A-MBPD chose (``windows``, :func:`chosen_windows` when None) and the rollout's, candidates dotted."""
     t, T = chosen_windows(adaptive) if windows is None else windows
     allr = list(runs) + [adaptive] + ([rollout] if rollout is not None else [])
     fig, (ax_v, ax_t, ax_w) = plt.subplots(3, 1, figsize=(8.0, 8.6), sharex=True,
@@ -133,9 +128,8 @@ def _candidates(run) -> np.ndarray:
 
 def standard_runs(robot: str = "planar3r-hs", task: str = "long", previews=(None, 0.05, 0.5), plant: str = "model",
                   impl: str = "solutions", rollout: bool = False):
-    """The runs of the figure: MBP at ``previews`` (None: T = T_s, MTN's behaviour in Fig. 3.4),
-    MBPD at the task's window and A-MBPD, on a registered task. Returns (fixed runs, A-MBPD run),
-    and with ``rollout`` the rollout run (A.7) third."""
+    """The figure's runs on a registered task: MBP at ``previews`` (None: T = T_s, MTN's behaviour), MBPD and
+    A-MBPD; returns (fixed runs, A-MBPD run), and with ``rollout`` the rollout run (A.7) third."""
     from labkit.ch3.loop import simulate
 
     fixed = [simulate(robot, task, "mbp", plant=plant, impl=impl, preview=T) for T in previews]

@@ -71,15 +71,10 @@ def set_title(ax, title: str, fontsize: float = 10.0):
 
 # -- phase plane ---------------------------------------------------------------------------------
 def phase_plane(ax, topp, title: str | None = None, mvc_cap: float | None = None):
-    """Phase plane (s, ṡ) of a TOPP solution (Fig. 2.1, 2.4 d-f): MVC_t solid (cyan), MVC_v
-    dotted (orange) and the time-optimal profile ṡ*(s) (black). Where velocity limits bind the
-    profile lies on MVC_v, so MVC_v is drawn on top of it (higher zorder) and the profile a bit
-    thinner: both stay visible. MVC_v is drawn only where velocity limits were imposed
-    (``topp.mvc_v`` finite); after a bound refinement (``topp.refinements``) it is that of the
-    bounds TOPP imposed, and the legend says so. ``mvc_cap`` clips the MVCs for display when one
-    of them is far above the profile (Fig. 2.13: "MVC_t is too high to be shown"); default 3 ×
-    max ṡ*.
-    """
+    """Phase plane (s, ṡ) of a TOPP solution (Fig. 2.1, 2.4 d-f): MVC_t solid, MVC_v dotted on top of the
+    profile ṡ*(s) (where velocity limits bind they coincide), drawn only where imposed and, after a bound
+    refinement, that of the bounds imposed. ``mvc_cap`` clips the MVCs far above the profile (Fig. 2.13:
+    "MVC_t is too high to be shown"); default 3 × max ṡ*."""
     s = np.asarray(topp.grid, float)
     sd = np.asarray(topp.sd, float)
     cap = mvc_cap if mvc_cap is not None else 3.0 * max(float(np.nanmax(sd)), 1e-9)
@@ -148,11 +143,8 @@ def joint_points(robot, q) -> np.ndarray:
 
 
 def strobe(ax, robot, qs, path_xyz=None, n_frames: int = 10, title: str | None = None):
-    """Stroboscopic view of the arm along a motion (Fig. 2.4 a-c, 2.8, 2.12): ``n_frames`` poses
-    taken evenly from ``qs`` (k × n), the first in blue and the last in green, and the Cartesian
-    path ``path_xyz`` (N × m, m = 2 or 3) in black. A 3D axes (``projection="3d"``) gets a 3D
-    drawing; a 2D axes gets the x-y plane (planar arms).
-    """
+    """Stroboscopic view (Fig. 2.4 a-c, 2.8, 2.12): ``n_frames`` poses of ``qs``, first blue, last green, and
+    the path ``path_xyz`` (N × 2 or 3) in black; 3-D axes get 3-D, 2-D axes the x-y plane."""
     qs = np.atleast_2d(np.asarray(qs, float))
     if qs.shape[1] != robot.dof:
         raise InputError(f"strobe: configurations must have {robot.dof} columns for {robot.name}, "
@@ -204,9 +196,8 @@ def _equal_3d(ax):
 # -- normalized velocities and torques -----------------------------------------------------------
 def normalized(ax_qd, ax_tau, topp, robot, against: str = "s", tau_scale: float = 1.0,
                qd_scale: float = 1.0, title: str | None = None):
-    """Joint velocities q̇_i/q̇_max,i and torques τ_i/τ_max,i of a TOPP solution against s or t
-    (Fig. 2.5, 2.14). The bounds actually imposed (``tau_scale``, ``qd_scale`` times the nominal
-    limits) are drawn as dashed lines at ±scale; 1 is the nominal limit."""
+    """q̇_i/q̇_max,i and τ_i/τ_max,i of a TOPP solution against s or t (Fig. 2.5, 2.14); the imposed bounds
+    (``tau_scale``, ``qd_scale``) dashed at ±scale; 1 is the nominal limit."""
     if against not in ("s", "t"):
         raise InputError(f"normalized: against must be 's' or 't', got {against!r}")
     x = np.asarray((topp.s if topp.s_t is None else topp.s_t) if against == "s" else topp.t, float)
@@ -281,10 +272,8 @@ def save_normalized(topp, robot, path, against: str = "s", tau_scale: float = 1.
 
 
 def save_sweep(xs, tfs, path, xlabel: str, title: str, failed=None, causes=None) -> Path:
-    """t_f against a method parameter (Fig. 2.11); parameter values where the plan failed are
-    marked on the axis and shaded, each by its cause (``causes``: a code of
-    :data:`labkit.study.causes.LABELS` per value, None where it worked) in its own colour and
-    marker, or all as one kind when no causes are given."""
+    """t_f against a method parameter (Fig. 2.11); failed values marked on the axis and shaded by cause
+    (``causes``: a :data:`labkit.study.causes.LABELS` code per value, None where it worked), or as one kind."""
     from labkit.study.causes import LABELS
 
     xs = np.asarray(xs, float)
@@ -314,11 +303,9 @@ FAIL_STRIP = 0.09
 
 
 def mark_failures(ax, xs, kinds, ms, label, shade=None, alpha=0.07):
-    """The points of ``xs`` whose kind (a code of :data:`labkit.study.causes.LABELS`, None: no
-    failure) says why they have no t_f, in the cause's colour and marker, labelled
-    ``label(code, count)``, and with ``shade`` a band of that width around each. They go in a
-    grey strip along the bottom of the axes, below every t_f (the limits are widened for it), so
-    that no failed point reads as a short t_f; call it after the limits are set."""
+    """The points of ``xs`` whose kind (a :data:`labkit.study.causes.LABELS` code, None: ok) says why they have no
+    t_f, in its colour and marker, labelled ``label(code, count)``, ``shade`` wide bands, in a grey strip below
+    every t_f (so no failure reads as a short t_f); call it after the limits are set."""
     from labkit.study.causes import LABELS, STYLE
 
     if all(k is None for k in kinds):
@@ -344,10 +331,8 @@ def _step(xs):
 
 # -- several methods on one path -------------------------------------------------------------------
 def profiles(ax, runs, title: str | None = None):
-    """The optimal profiles ṡ*(s) of several methods on one Cartesian path (Fig. 2.4 d-f and
-    2.8 e-h side by side): ``runs`` is a list of (method record, result with ``.topp`` and
-    ``.tf``), each drawn in the method's colour and line style and labelled with its label and
-    t_f; where a run imposed velocity bounds its MVC_v is drawn thin and dotted in the same colour."""
+    """The optimal profiles ṡ*(s) of ``runs`` ((record, result)) on one path (Fig. 2.4 d-f, 2.8 e-h), in each
+    method's colour and style with label and t_f, an imposed MVC_v thin and dotted."""
     for m, r in runs:
         t = r.topp
         s, sd = np.asarray(t.grid, float), np.asarray(t.sd, float)

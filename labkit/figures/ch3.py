@@ -78,10 +78,8 @@ LOG_FLOOR = 1e-6
 
 
 def _clip_axis(ax, curves):
-    """Keep a blow-up from flattening the other curves: when one run's peak is more than
-    20 × another's, switch to a log axis (every curve stays readable). The lower limit
-    is the smallest positive value drawn (a percentile would cut the dips of the curves), down to
-    LOG_FLOOR × the highest peak."""
+    """A log axis when one run's peak is over 20 × another's (a blow-up would flatten the rest), from the
+    smallest positive value drawn (a percentile cuts the dips) down to LOG_FLOOR × the highest peak."""
     peaks = [float(np.nanmax(c)) for c in curves if len(c) and np.nanmax(c) > 0]
     if len(peaks) >= 2 and max(peaks) > 20.0 * min(peaks):
         pos = np.concatenate([np.asarray(c)[np.asarray(c) > 0] for c in curves if len(c)])
@@ -155,10 +153,8 @@ OUTSIDE = {"hatch": "////", "edgecolor": "k", "facecolor": "none", "lw": 0.0}
 
 
 def draw_joint_limits(ax, t, qs, limits, ls=(0, (5, 3))) -> tuple:
-    """On a joint-position panel: the ranges of the joints that come near them (lines in the joint's
-    colour, style ``ls``), and every stretch where a curve of ``qs`` (arrays over ``t``) is outside
-    its joint's range hatched, with a cross where it first leaves. Returns (the joints drawn, the
-    joints that leave); the caller's legend gets one entry for each kind."""
+    """On a joint-position panel: the ranges of joints that come near them (style ``ls``), each stretch outside
+    hatched, a cross where it first leaves. Returns (joints drawn, joints that leave) for the legend."""
     from types import SimpleNamespace
 
     if limits is None:
@@ -237,9 +233,8 @@ def _equal_axes(ax, pts):
 
 
 def _elbow(pts) -> int:
-    """Index of the joint origin farthest, on average, from the segment base–task point, in
-    ``pts`` (samples × (n + 2) × d): the elbow, which carries the self-motion where the methods
-    differ (joints near the base stay put, a wrist just follows the tip)."""
+    """Index of the joint origin farthest on average from the segment base–task point in ``pts`` (samples × (n +
+    2) × d): the elbow, which carries the self-motion where the methods differ."""
     a, b = pts[:, :1, :], pts[:, -1:, :]
     ab = b - a
     s = np.clip(np.sum((pts - a) * ab, axis=2, keepdims=True) / np.maximum(np.sum(ab * ab, axis=2, keepdims=True),
@@ -249,10 +244,8 @@ def _elbow(pts) -> int:
 
 
 def strobe_panel(ax, robot, run, n_frames: int = 12):
-    """One run's stroboscopic view (Fig. 3.1) in its method's colour: the initial pose in grey,
-    ``n_frames`` poses faint, the final pose thick, and the path of the elbow (:func:`_elbow`, where
-    the methods' self-motions differ), over the desired path in black. A 3-D axes
-    (``projection="3d"``) gets x-y-z, a 2-D one the x-y plane."""
+    """One run's stroboscopic view (Fig. 3.1) in its method's colour: the start grey, ``n_frames`` poses faint,
+    the end thick, the elbow's path (:func:`_elbow`), over the desired path; 3-D axes get x-y-z, 2-D x-y."""
     from matplotlib.ticker import MaxNLocator
 
     from labkit.figures.ch2 import joint_points
@@ -355,10 +348,8 @@ def save_preview_sweep(runs, path, title: str = "MBP with different preview wind
 
 
 def preview_sweep_figure(runs, title: str = "MBP with different preview windows T"):
-    """MBP for several previews T (Figs. 3.4, 3.6, 3.10) as a summary and small multiples: the
-    mean and peak ‖τ‖ and the oscillation of ‖q̇‖ against T (MTN at T = 0 as a line), then ‖q̇‖(t)
-    and ‖τ‖(t) of a few highlighted windows (:func:`preview_highlights`), each in its own panel so
-    one window's oscillation does not cover the others."""
+    """MBP at several previews T (Figs. 3.4, 3.6, 3.10): mean and peak ‖τ‖ and oscillation against T (MTN at
+    T = 0 a line), then ‖q̇‖(t) and ‖τ‖(t) of :func:`preview_highlights`, each window in its own panel."""
     from labkit.ch3.metrics import mean_tau_norm, oscillation, peak_tau_norm
 
     runs = list(runs)

@@ -10,9 +10,7 @@ AXIS_COLORS = ["#d62728", "#2ca02c", "#1f77b4"]  # x, y, z
 
 
 def label(ex) -> str:
-    """'ACC … on lwr4 'line'' over 'executed: pd ω = 30 rad/s, pybullet plant, mismatch: …': a
-    figure's title, the run wrapped (on one line a long mismatch widens the figure around its
-    panels)."""
+    """A figure's title: the run over the execution, wrapped (a long mismatch on one line widens the figure)."""
     from labkit.figures import labels
 
     parts = [f"executed: {ex.gains.controller} ω = {ex.gains.bandwidth:g} rad/s", f"{ex.plant} plant",

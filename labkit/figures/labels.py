@@ -37,9 +37,8 @@ _READING = "gamma_mode"
 
 
 def shown(record, p, changed_only: bool = False) -> dict:
-    """The parameters a title shows: searched ones (a sweep range) and any away from the default,
-    in the record's order; ``changed_only``: only those away from the default (what a file name
-    carries, so that it stays short)."""
+    """The parameters a title shows, in record order: searched ones and any off the default; ``changed_only``:
+    only the latter (a file name's)."""
     if p is None:
         return {}
     values = dataclasses.asdict(p) if dataclasses.is_dataclass(p) else dict(p)

@@ -13,9 +13,8 @@ FIGURES = ("phase", "strobe", "normalized-s", "normalized-t")
 
 
 def stem(r) -> str:
-    """The file-name stem of a plan's figures: robot, task, method and the parameters that tell
-    its runs apart (:func:`labkit.figures.labels.tag`: 'planar3r_line_pgv_delta5'), so plans
-    with other parameters or the other Q_γ reading can live in one folder."""
+    """A plan's figures' file-name stem: robot, task, method and the parameters that tell runs apart
+    ('planar3r_line_pgv_delta5'), so plans with other parameters or readings share one folder."""
     from labkit.figures import labels
 
     return labels.stem(r.robot.name, r.task, labels.tag(r.method_record, r.params))
@@ -59,9 +58,7 @@ def write_figures(r, out, which=FIGURES) -> list:
 
 
 def write_comparison(results, path, title: str):
-    """One phase plane with the optimal profile ṡ*(s) of each plan in ``results`` (one task,
-    several methods), each in its method's colour and labelled with its label (cf. Fig. 2.4 d-f,
-    2.8 e-h, which show them side by side)."""
+    """One phase plane with each plan's optimal profile ṡ*(s) in its method's colour (cf. Fig. 2.4 d-f, 2.8 e-h)."""
     from labkit.figures import ch2 as plots
 
     return plots.save_profiles([(r.method_record, r) for r in results], path, title=title)

@@ -275,9 +275,8 @@ def header(key: str) -> str:
 
 
 def readable(result: dict) -> dict:
-    """A scenario's result as its table shows it: each row named by what it is (task, method,
-    reading, parameters where they tell rows apart), whether it is the thesis' setting or a
-    labkit variant, and headers a person reads."""
+    """A scenario's result as its table shows it: rows named by what they are, thesis' setting or labkit variant,
+    headers a person reads."""
     rows = result.get("rows", [])
     names = [row_label(r) for r in rows]
     twice = {n for n in names if names.count(n) > 1}

@@ -186,10 +186,8 @@ def _from_run(folder: Optional[Path], src: str):
 
 
 def generate(full_run: Optional[Path] = None, quick_run: Optional[Path] = None, only=None) -> dict:
-    """Run every source the template quotes (full and quick) and return the values file's content;
-    a scenario whose result is in ``full_run`` / ``quick_run`` (folders of ``labkit reproduce all
-    [--quick] --out``) is read from there instead of run again. ``only`` (source names): run just
-    those and keep the committed values of the others."""
+    """Run every source the template quotes (full and quick) and return the values file's content; scenarios in
+    ``full_run`` / ``quick_run`` (``reproduce all --out`` folders) are read from there; ``only``: run just those."""
     template = TEMPLATE.read_text()
     paths = sorted({p for p, _, _ in placeholders(template)})
     unknown = [p for p in paths if p.partition("/")[0] not in SOURCES]

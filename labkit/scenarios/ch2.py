@@ -273,9 +273,8 @@ def ordering(rows, key: str = "tf") -> str:
 
 
 def _method_table(robot: str, tasks, full: bool, scale: float = 1.0) -> tuple[list, list]:
-    """Rows per task for every Ch. 2 method, under both Q_γ readings where the method has Q_γ,
-    with the task's thesis parameters, and the orderings (ours and the thesis') per task and
-    reading (a method without Q_γ takes part in both)."""
+    """Rows per task for every Ch. 2 method with the thesis' parameters, under both Q_γ readings where it has Q_γ,
+    and the orderings (ours, the thesis') per task and reading."""
     from labkit.ch2 import tasks as plan_tasks
     from labkit.ch2.methods import GAMMA_MODES
 
@@ -303,9 +302,8 @@ def _method_table(robot: str, tasks, full: bool, scale: float = 1.0) -> tuple[li
 
 
 def long_path_notes(rows) -> list:
-    """Notes for method rows whose joint path is over 2x as long as the first method's (PGV, the
-    plain gradient scheme) on the same task: there the null-space term spins low-inertia joints,
-    and the velocity bounds (2.8) set t_f."""
+    """Notes for rows whose joint path is over 2x PGV's on the same task: the null-space term spins low-inertia
+    joints and the velocity bounds (2.8) set t_f."""
     base = methods.of_chapter(2)[0].label
     out = []
     for r in rows:

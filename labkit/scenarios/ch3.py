@@ -67,9 +67,8 @@ def _warning_notes(runs: dict) -> list[str]:
 
 
 def _limits_note(task: str, runs: dict) -> str:
-    """One sentence on the joints the runs take past their limits, from the runs'
-    ``q_limit_violations`` (empty when none does): the farthest value reached (0.01 rad; a spread
-    over methods to 0.1 rad), the limit, and which methods do it."""
+    """One sentence on the joints the runs take past their limits (empty when none): the farthest value (0.01 rad;
+    a spread to 0.1 rad), the limit, and which methods."""
     joints: dict[int, dict] = {}
     for m, run in runs.items():
         for v in run.q_limit_violations:
@@ -337,9 +336,8 @@ def _fit_cause(robot: str, plant: str, s: dict) -> str:
 
 
 def _reconstructed(tag: str, full: bool) -> dict:
-    """The experiment on its reconstructed setup (:mod:`labkit.ch3.reconstruct`): the fit, the rows
-    on the thesis' plant (the calibration target marked ``fitted``, the rest held out), the held-out
-    numbers and the text's claims on every plant of :data:`FIT_PLANTS`, and which plant comes closest."""
+    """The experiment on its reconstructed setup (:mod:`labkit.ch3.reconstruct`): the fit, the rows on the thesis'
+    plant (the target ``fitted``), the held-out numbers and claims on each of :data:`FIT_PLANTS`, the closest."""
     from labkit.ch3 import reconstruct as R
     from labkit.ch3.metrics import summary
 

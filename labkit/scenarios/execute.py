@@ -65,10 +65,8 @@ FIT_ROBOT, FIT_TASK = "lwr4-rotor", "line-fit"
 
 
 def _fit_rows(st: dict) -> list:
-    """Table 2.8's t_f column held out on the reconstructed line: its setup was calibrated on
-    Table 2.7's line t_f (shown as the calibration targets, at the full bounds), and the rows plan
-    ACC at 95 % q̇_max and each τ % with that setup. Planned only: a URDF cannot carry the rotor
-    inertia, so the PyBullet plant cannot execute it (no error column)."""
+    """Table 2.8's t_f held out on the reconstructed line (calibrated on Table 2.7's line t_f, shown as targets):
+    ACC at 95 % q̇_max and each τ %. Planned only: a URDF cannot carry the rotor inertia, so no error column."""
     from labkit import methods
     from labkit.ch2 import tasks as plan_tasks
     from labkit.ch2.plan import plan

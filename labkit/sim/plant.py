@@ -237,9 +237,8 @@ class _PlantBase:
 
 # -- the Pinocchio plants -------------------------------------------------------------------------
 class _PinocchioPlant(_PlantBase):
-    """What the three plants built on the robot's Pinocchio model share: the state (q, q̇), the
-    model with the payload, reset and state; a subclass says in :meth:`_advance` how it carries
-    (q_k, q̇_k) to t_k+1 under the torque held over the sample."""
+    """What the Pinocchio-model plants share (state, payload model, reset); :meth:`_advance` carries (q_k, q̇_k)
+    to t_k+1 under the held torque."""
 
     def __init__(self, robot: Union[str, Robot], dt: float = 1e-3, mismatch: Optional[Mismatch] = None,
                  tau_limit=None, substeps: Optional[int] = None):
@@ -268,9 +267,8 @@ class _PinocchioPlant(_PlantBase):
         self._reset_actuators(self._q)
 
     def step(self, tau, qdd=None) -> None:
-        """One sample of dt under the torque ``tau`` held over it (saturated and delayed as the
-        actuators say). ``qdd`` is the joint acceleration the controller meant by ``tau``
-        (τ = M q̈ + n, (3.1b)); only the kinematic plant uses it, the others find their own."""
+        """One sample of dt under ``tau`` held (saturated and delayed as the actuators say); ``qdd``, what the
+        controller meant (τ = M q̈ + n, (3.1b)), only the kinematic plant uses."""
         tau = self._check_tau(tau)
         if self.actuated:
             tau = self._actuate(tau)
@@ -609,10 +607,8 @@ assert tuple(PLANT_CLASSES) == tuple(PLANTS)
 
 def make_plant(robot: Union[str, Robot], kind: str = "pybullet", dt: float = 1e-3,
                mismatch: Optional[Mismatch] = None, tau_limit=None, substeps: Optional[int] = None):
-    """The plant of :data:`PLANTS` named ``kind``. ``substeps``: the physics takes that many steps
-    of dt/substeps per :meth:`step`, the torque held (a zero-order hold: the controller samples at
-    dt, the arm moves in between); None is the plant's own default (1; ``zoh``: sub-steps of at
-    most :data:`ZOH_SUBSTEP`; the kinematic plant integrates exactly and ignores it)."""
+    """The plant of :data:`PLANTS` named ``kind``; ``substeps`` physics steps per :meth:`step` under the held
+    torque (None: the plant's default: 1, ``zoh`` at most :data:`ZOH_SUBSTEP`, ignored by the kinematic plant)."""
     if kind not in PLANT_CLASSES:
         raise InputError(f"unknown plant kind {kind!r}; known: {', '.join(PLANTS)}")
     cls = PLANT_CLASSES[kind]

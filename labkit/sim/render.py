@@ -164,13 +164,9 @@ def _nice_step(x: float) -> float:
 
 
 def fit_camera(plant, qs=None) -> dict:
-    """A camera that fits the arm at the configurations ``qs`` (default: the current one).
-
-    Planar arms are seen from straight above (x right, y up). Spatial arms get a 3/4 view:
-    from 25° above the floor, 60° to the side of the direction the arm reaches, at the
-    distance that fits every joint, the base and a margin into the picture.
-    Returns ``{"eye", "target", "up", "fov"}`` (metres; fov in degrees, vertical).
-    """
+    """A camera fitting the arm at ``qs`` (default: now): planar arms from straight above; spatial arms a 3/4
+    view, 25° up, 60° aside from the reach, far enough for joints, base and margin.
+    Returns ``{"eye", "target", "up", "fov"}`` (metres; fov in degrees, vertical)."""
     if qs is None:
         pts = joint_points(plant)
     else:
@@ -272,9 +268,8 @@ def parse_camera(text: str) -> tuple[float, float, Optional[float]]:
 
 
 def camera_for(plant, qs=None, camera=None) -> dict:
-    """The camera a picture uses: ``camera`` if it has an eye and a target; ``{"yaw", "pitch",
-    "distance"}`` (any of them) orbit the fitted camera's target; other entries override the
-    fitted camera's (e.g. ``{"fov": 30}``)."""
+    """A picture's camera: ``camera`` with an eye and a target; ``{"yaw", "pitch", "distance"}`` orbit the
+    fitted camera's target; other entries override the fitted camera's (``{"fov": 30}``)."""
     camera = dict(camera or {})
     if {"eye", "target"} <= set(camera):
         return camera
@@ -317,11 +312,8 @@ class Frame:
 
 def render(plant, q=None, width: int = 640, height: int = 480, camera: Optional[dict] = None,
            shadow: Optional[bool] = None, frame: bool = False):
-    """An RGB uint8 image (height, width, 3) of the arm at q (default: the current state); the
-    simulation state is left unchanged. ``camera``: see :func:`camera_for` (fitted to the pose
-    at q by default). ``shadow``: default on for the spatial arms (it shows the height), off for
-    the planar arms seen from above. ``frame=True`` returns a :class:`Frame` (image, depth
-    buffer and camera matrices) for drawing overlays."""
+    """An RGB uint8 image (height, width, 3) of the arm at q (default: now), the state left unchanged;
+    ``camera``: :func:`camera_for`; ``shadow``: default on for spatial arms; ``frame=True``: a :class:`Frame`."""
     width, height = check_size(width, height)
     if plant._want_floor:
         add_floor(plant)
@@ -505,12 +497,9 @@ END_HOLD_MS = 1000  #: how long a player holds the last frame [ms]
 def animate(plant, t, q, *, path_xyz=None, caption: str = "", fps: float = 25.0,
             speed: Optional[float] = None, width: int = 480, height: int = 360,
             camera: Optional[dict] = None, trace: bool = True) -> Animation:
-    """Frames of the joint trajectory ``q`` (rows at the times ``t``) at ``fps`` frames per
-    simulated second: the arm, the planned path ``path_xyz`` (world points; 2-D points lie in
-    the plane z = 0), the trace of the task point up to each frame's time, the time and the
-    ``caption``. ``speed`` is the playback speed (0.25: four times slower than real time;
-    default: real time for runs of at least 2 s, slowed so a shorter run lasts 2 s).
-    One camera (:func:`camera_for`) frames the whole run."""
+    """Frames of ``q`` (rows at ``t``) at ``fps`` per simulated second: the arm, the path ``path_xyz`` (2-D at
+    z = 0), the trace so far, the time and ``caption``, one camera for the run. ``speed``: playback (0.25: 4×
+    slower; default real time, slowed so a run shorter than 2 s lasts 2 s)."""
     from PIL import Image
 
     t = np.asarray(t, float).reshape(-1)

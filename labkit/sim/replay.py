@@ -130,9 +130,8 @@ def record(robot, t, q, ref_q=None) -> dict:
 
 def write_html(path, robot, t, q, *, path_xyz=None, caption: str = "", ref_q=None,
                info: Optional[dict] = None) -> Path:
-    """Write the replay of the joint trajectory ``q`` (rows at times ``t``) of ``robot`` to
-    ``path``: ``path_xyz`` the planned path (world points, 2-D points at z = 0), ``ref_q`` the
-    planned joints at ``t`` (a ghost arm), ``info`` numbers shown beside the caption."""
+    """Write the replay of ``q`` (rows at ``t``) of ``robot`` to ``path``: ``path_xyz`` the planned path (2-D at
+    z = 0), ``ref_q`` the planned joints (a ghost arm), ``info`` beside the caption."""
     from labkit.sim.render import _as_xyz
 
     data = record(robot, t, q, ref_q)

@@ -28,11 +28,8 @@ def _weights(t: np.ndarray) -> np.ndarray:
 
 
 def bound_shares(topp, level: float = LEVEL) -> dict:
-    """Share of t_f during which each bound holds the motion back: keys ``tau<i>`` (joint i's
-    torque bound) and ``qd<i>`` (its velocity bound, with velocity limits on), 1-based, and
-    ``none`` (no joint within ``level`` of a bound: the switches and the ends). At every resampled
-    instant the bound nearest to active (largest |τ_i|/τ_i,max or |q̇_i|/q̇_i,max, against the
-    bounds TOPP imposed) is the one counted."""
+    """Share of t_f each bound holds the motion back: ``tau<i>``, ``qd<i>`` (1-based) and ``none`` (no joint
+    within ``level`` of a bound); at every instant the bound nearest to active (of those TOPP imposed) counts."""
     t = np.asarray(topp.t, float)
     r = [np.abs(np.asarray(topp.tau, float)) / np.asarray(topp.tau_lim_topp, float)]
     keys = [f"tau{i + 1}" for i in range(r[0].shape[1])]
@@ -101,9 +98,8 @@ def null_space_share(robot, jpath, samples: int = NULL_SAMPLES) -> float:
 
 
 def explain(result) -> dict:
-    """What a plan's t_f comes from (a :class:`labkit.ch2.plan.PlanResult`): t_f, the joint path
-    length [rad], the largest |q'_i| [rad per unit s], :func:`bound_shares` and their
-    :func:`dominant` kind, and :func:`null_space_share`."""
+    """What a plan's t_f comes from: t_f, the joint path length, the largest |q'_i|, :func:`bound_shares`, their
+    :func:`dominant` kind and :func:`null_space_share`."""
     shares = bound_shares(result.topp)
     return {"tf": float(result.tf), "joint_path_length": float(result.jpath.length),
             "max_qp": float(np.abs(result.jpath.qp).max()), "bound_shares": shares,

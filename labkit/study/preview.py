@@ -77,12 +77,10 @@ def _base_task(robot: str):
 
 
 def settings(robot: str, damping: Optional[float] = None, rollout: bool = False) -> list[Setting]:
-    """The fixed settings and A-MBPD on ``robot``: MBP at three windows, MBPD at three windows
-    with the task's D and at the middle window with D/4, A-MBPD with its defaults and the
-    task's D. The windows span the good intervals labkit found (docs/results.md, Ch. 3): the 3R
-    arm is good from 0.05 s on, the LWR up to 5 T_s, the UR10 up to 20 T_s. ``damping``: D in
-    place of the registered task's (a robot outside :data:`ROBOTS` needs it); ``rollout``: also
-    the rollout over these (:mod:`labkit.ch3.rollout`, (A.7)), last."""
+    """The settings on ``robot``: MBP and MBPD at three windows (MBPD with the task's D, and D/4 at the middle
+    window), A-MBPD with its defaults; the windows span the good intervals of docs/results.md (Ch. 3).
+    ``damping``: D in place of the task's (a robot outside :data:`ROBOTS` needs it); ``rollout``: the rollout
+    over these last (:mod:`labkit.ch3.rollout`, (A.7))."""
     if damping is None:
         damping = _base_task(robot).method_params("mbpd").get("damping", 10.0)
     d = float(damping)
@@ -146,11 +144,9 @@ def random_tasks(robot: str, count: int, seed: int, impl: str = "solutions") -> 
 
 
 def run_one(robot, task, s: Setting, impl: str = "solutions", keep: Optional[dict] = None) -> dict:
-    """One run of setting ``s`` with ``impl``: the study's numbers (module docstring). Unstable
-    are the runs that fail numerically (:data:`NUMERICAL`); any other error is raised: a step not
-    written, a reference that is not installed or a bad input is no finding about the setting.
-    ``keep``: a dict that gets the run's τ rows by label (None: unstable), and that a rollout
-    (:data:`ROLLOUT`) takes as its base policies' motions from t = 0 (the same, bit for bit)."""
+    """One run of setting ``s`` with ``impl``: the study's numbers. Only numerical failures (:data:`NUMERICAL`)
+    are unstable; any other error (a step not written, a bad input) is raised: it is no finding about the
+    setting. ``keep`` gets the run's τ rows by label, which a rollout (:data:`ROLLOUT`) reuses bit for bit."""
     from labkit.ch3.loop import simulate
     from labkit.ch3.metrics import norms, peak_ratio, task_error
 
@@ -176,11 +172,9 @@ def run_one(robot, task, s: Setting, impl: str = "solutions", keep: Optional[dic
 def run_study(robots=ROBOTS, lines: Optional[dict] = None, seed: int = 0,
               progress: Optional[Callable[[str, int, int], None]] = None, methods_only=None,
               impl: str = "solutions", rollout: bool = False) -> list[dict]:
-    """Every setting on every random line of every robot: one dict per run (robot, line,
-    setting, method and :func:`run_one`'s numbers). ``lines`` maps a robot to its count
-    (default :data:`LINES`); ``methods_only`` keeps only those records (for quick looks);
-    ``rollout`` adds the rollout over the settings (:data:`ROLLOUT`, (A.7)), run last on each line
-    with the line's runs as its first decision's motions."""
+    """Every setting on every random line of every robot: one dict per run. ``lines``: robot -> count (default
+    :data:`LINES`); ``methods_only``: only those records; ``rollout``: the rollout (:data:`ROLLOUT`, (A.7))
+    last on each line, the line's runs as its first decision's motions."""
     from labkit.model.robot import load
 
     lines = dict(LINES if lines is None else lines)
@@ -205,14 +199,10 @@ def _median(v) -> float:
 
 
 def table(rows: list[dict]) -> list[dict]:
-    """Per robot and setting: runs, share late (late growth or unstable), share unstable,
-    medians of peak ‖τ‖, final ‖q̇‖ and max task error over the stable runs; the best fixed
-    setting (lowest late share, then lowest median peak) is marked; for every setting also
-    ``unstable_where_fixed_stable`` (lines where it is unstable while some fixed setting is
-    stable) and its peak over the best fixed peak of the same line (median, max, and how many
-    lines above :data:`MUCH_WORSE`), and the same over the best fixed setting's peak on that line
-    (``peak_over_setting_*``: the one setting chosen after the fact, where the line's yardstick is
-    the best of every fixed setting)."""
+    """Per robot and setting: runs, share late (late growth or unstable), share unstable, medians over the stable
+    runs (peak ‖τ‖, final ‖q̇‖, max task error), the best fixed setting (lowest late share, then median peak)
+    marked; ``unstable_where_fixed_stable``; the peak over the line's best fixed peak (median, max, count above
+    :data:`MUCH_WORSE`) and ``peak_over_setting_*``, the same over the one best setting chosen after the fact."""
     out = []
     for robot in dict.fromkeys(r["robot"] for r in rows):
         rr = [r for r in rows if r["robot"] == robot]

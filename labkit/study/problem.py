@@ -31,9 +31,8 @@ MESSAGE_LIMIT = 300
 
 
 def robot_file_of(robot, given=None) -> Optional[str]:
-    """The robot file a problem's workers read the robot from, as an absolute path: ``given``
-    (``--robot-file``), else the file a Robot was read from (a task file's ``[robot] file``), else
-    None (a registered robot, loaded by name)."""
+    """The robot file the workers read, absolute: ``given`` (``--robot-file``), else the file a Robot came from,
+    else None (a registered robot, loaded by name)."""
     if given is None and not isinstance(robot, str):
         given = robot.spec.source_file or None
     return str(Path(given).expanduser().resolve()) if given else None
@@ -65,9 +64,7 @@ class Problem:
 
     @classmethod
     def from_plan_kwargs(cls, kwargs: dict, robot_file=None) -> "Problem":
-        """The problem of the keyword arguments ``labkit plan`` would call plan() with
-        (labkit.cli.plan.plan_request): robot (a Robot or a name), method, the plan keywords,
-        and the method parameters."""
+        """The problem of the keywords ``labkit plan`` would call plan() with (labkit.cli.plan.plan_request)."""
         kw = dict(kwargs)
         rob = kw.pop("robot")
         method = kw.pop("method")
@@ -151,12 +148,10 @@ def _spec(path) -> Any:
 
 
 def evaluate(problem: Problem, point: dict, index: Optional[int] = None) -> dict:
-    """Plan ``problem`` at ``point`` and return its row: ``index``, ``point``, ``status`` ("ok" or
-    "failed"), ``tf`` [s] (None when failed), ``cause`` (:mod:`labkit.study.causes`, None when
-    ok), ``message`` (the error, one line), where it failed (``s``, ``joint``, ``bound``), and
-    for a plan the joint path length [rad], the largest |τ|/τ_max and |q̇|/q̇_max, the final task
-    error [m], how far [rad] the joint path goes beyond a joint's range (0 within them, None for
-    a robot without finite ranges) and :func:`labkit.study.explain.bound_shares`."""
+    """Plan ``problem`` at ``point``; the row: ``index``, ``point``, ``status`` (ok/failed), ``tf`` [s] or None,
+    ``cause`` (:mod:`labkit.study.causes`), ``message``, where it failed (``s``, ``joint``, ``bound``), and for a
+    plan the joint path length, the largest |τ|/τ_max and |q̇|/q̇_max, the final task error, the excess over
+    the joint ranges [rad] (None without finite ranges) and :func:`labkit.study.explain.bound_shares`."""
     from labkit.ch2.limits import beyond, has_ranges
     from labkit.study.explain import bound_shares
 

@@ -79,9 +79,8 @@ def line_spec(p0, length: float, az: float, el: float) -> dict:
 
 
 def xz_circle_spec(x0, radius: float, alpha: float, sense: float) -> dict:
-    """A circle of ``radius`` in the xz-plane through ``x0``, its centre at angle ``alpha`` from
-    x0 in that plane (centre = x0 + R (cos α, 0, sin α)); ``sense`` +1 / −1 picks the normal ±y
-    (the direction of traversal)."""
+    """A circle of ``radius`` in the xz-plane through ``x0``, centre x0 + R (cos α, 0, sin α); ``sense`` ±1
+    picks the normal ±y (the direction of traversal)."""
     x0 = np.asarray(x0, float)
     c = x0 + radius * np.array([math.cos(alpha), 0.0, math.sin(alpha)])
     return {"type": "circle", "center": [_r(v) for v in c], "normal": [0.0, float(sense), 0.0],
@@ -89,9 +88,8 @@ def xz_circle_spec(x0, radius: float, alpha: float, sense: float) -> dict:
 
 
 def ellipse_spec(x0, a: float, b: float, az: float, el: float, beta: float) -> dict:
-    """An ellipse with semi-axes ``a`` ≥ ``b`` starting at ``x0`` on the end of its major axis:
-    u = direction(az, el) points from the centre to x0 (centre = x0 − a u), and the plane's normal
-    is turned by ``beta`` about u (beta and beta + π: the two senses of traversal)."""
+    """An ellipse (semi-axes ``a`` ≥ ``b``) from ``x0`` at the end of its major axis: centre x0 − a u, u =
+    direction(az, el), the plane's normal turned by ``beta`` about u (beta + π: the other sense)."""
     x0 = np.asarray(x0, float)
     u = direction(az, el)
     e1 = np.cross(u, [0.0, 0.0, 1.0]) if abs(u[2]) < 0.9 else np.cross(u, [1.0, 0.0, 0.0])
@@ -104,9 +102,8 @@ def ellipse_spec(x0, a: float, b: float, az: float, el: float, beta: float) -> d
 
 @dataclass(frozen=True)
 class Fit:
-    """One experiment's reconstruction: the labkit task it varies (its q0, velocity limits and the
-    thesis' parameters per method), what is unknown, the candidates (unknowns -> spec), and the
-    calibration targets declared before the search."""
+    """One experiment's reconstruction: the task it varies, its unknowns, the candidates (unknowns -> spec), and
+    the calibration targets declared before the search."""
 
     name: str
     robot: str
@@ -239,9 +236,8 @@ def residual(tfs: dict, theirs: dict) -> float:
 
 
 def search(fit: Fit, n: int = 400, settings: Optional[dict] = None, refine: bool = True) -> dict:
-    """Scan ``n`` candidates of ``fit`` (at every armature value it tries) with its targets'
-    methods, rank them by :func:`residual`, refine the best at :data:`FULL` (Nelder-Mead on the
-    continuous unknowns, the armature among them when it is one) and say how flat the scan was."""
+    """Scan ``n`` candidates of ``fit`` (every armature it tries), rank by :func:`residual`, refine the best at
+    :data:`FULL` (Nelder-Mead on the continuous unknowns) and say how flat the scan was."""
     from labkit.report.compare import TOLERANCE
     from labkit.scenarios import steps
 

@@ -37,9 +37,8 @@ def default_workers() -> int:
 
 
 def _quiet_worker(parent: Optional[int] = None) -> None:
-    """A local worker: Ctrl-C is for the parent, which stops the workers itself; and it ends with
-    its parent (Linux: PR_SET_PDEATHSIG), so a parent killed with SIGKILL leaves no worker
-    behind (they would wait on the task queue for ever: the other workers hold its pipe open)."""
+    """A local worker ignores Ctrl-C (the parent stops it) and dies with its parent (PR_SET_PDEATHSIG): a
+    SIGKILLed parent would leave workers waiting on the task queue for ever."""
     import ctypes
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -70,10 +69,9 @@ def borrowed(pool: "Optional[Pool]", **kwargs) -> Iterator["Pool"]:
 
 
 class Pool:
-    """Run points in this process (``workers=1``), on ``workers`` local processes (default: the
-    cores this process may use), or on the Dask cluster whose scheduler is at ``scheduler``
-    (``tcp://HOST:PORT``; an InputError naming the address when none answers within ``timeout``
-    seconds). Use as a context manager; :meth:`run` yields rows as they finish."""
+    """Points in this process (``workers=1``), on ``workers`` local processes (default: the usable cores), or on
+    the Dask cluster at ``scheduler`` (an InputError naming it when none answers within ``timeout`` s). A
+    context manager; :meth:`run` yields rows as they finish."""
 
     def __init__(self, workers: Optional[int] = None, scheduler: Optional[str] = None,
                  timeout: float = DEFAULT_TIMEOUT):

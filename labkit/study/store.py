@@ -60,10 +60,8 @@ def csv_row(row: dict, axes: list) -> list:
 
 
 class RowStore:
-    """The files of one sweep in ``folder`` (see the module docstring). ``settings``: what the
-    sweep is (plain data); ``axes``: the axis names (CSV columns); ``resume``: continue the sweep
-    whose files are there (its settings must equal these); ``extra``: other file names the sweep
-    will write (figures), claimed with the rest."""
+    """The files of one sweep in ``folder``: ``settings`` (plain data), ``axes`` (the CSV columns), ``resume``
+    (continue the sweep there; its settings must equal these), ``extra`` (other names to claim, figures)."""
 
     def __init__(self, folder, settings: dict, axes: list, resume: bool = False, extra: Iterable = ()):
         self.folder = Path(folder)

@@ -83,13 +83,9 @@ def figure_path(folder: Path, axes: list) -> Path:
 def sweep(problem: Problem, axes: list, *, workers: Optional[int] = None, scheduler: Optional[str] = None,
           timeout: float = DEFAULT_TIMEOUT, out=None, resume: bool = False, figures: bool = True,
           progress: Optional[Callable] = None, pool: Optional[Pool] = None) -> SweepResult:
-    """Plan ``problem`` at every point of ``axes`` (a list of :class:`labkit.study.axes.Axis`).
-
-    ``workers`` / ``scheduler`` / ``timeout``: where (:class:`labkit.study.runner.Pool`), or an
-    open ``pool``. ``out``: the folder for the rows and the figure (None: nothing written;
-    ``resume`` needs it). ``progress(done, total, row)`` is called after each point (``row``
-    None for the rows a resume kept). A KeyboardInterrupt stops the workers and propagates; the
-    rows that finished are on disk."""
+    """Plan ``problem`` at every point of ``axes`` where ``workers`` / ``scheduler`` / ``timeout`` say (or in
+    ``pool``); ``out``: the folder for rows and figure (``resume`` needs it); ``progress(done, total, row)``
+    (row None for kept rows). A KeyboardInterrupt stops the workers and propagates; finished rows are on disk."""
     check_axes(axes)
     problem.check()
     pts = points(axes)

@@ -39,9 +39,8 @@ def _gain(tf, start) -> Optional[float]:
 
 def tuned_table(name: str, robot: str, tasks, settings: Union[dict, Callable], budget: int,
                 methods=None, workers: Optional[int] = None, pool: Optional[Pool] = None) -> dict:
-    """Every Ch. 2 method (or ``methods``) on each of ``tasks`` of ``robot``: t_f with the task's
-    thesis parameters and tuned within ``budget`` plans. ``settings``: {"ds", "grid"}, or a function
-    (robot, task) -> that dict. A scenario result (rows, columns, orderings, notes)."""
+    """Every Ch. 2 method (or ``methods``) on ``tasks`` of ``robot``: t_f with the thesis' parameters and tuned
+    within ``budget`` plans; ``settings``: {"ds", "grid"} or (robot, task) -> it. A scenario result."""
     from labkit import methods as M
     from labkit.model.robot import load
 
@@ -83,9 +82,8 @@ def tuned_table(name: str, robot: str, tasks, settings: Union[dict, Callable], b
 
 
 def _table(scenario: str, groups: list, budget: int, notes: list, columns: list) -> dict:
-    """The scenario result of ``groups`` ((task, rows) with each row's ``_explain``): the rows,
-    an ordering per task and, before ``notes``, one note per task: the orderings with the thesis'
-    parameters and tuned, and why where the proposed method is not the fastest tuned."""
+    """The scenario result of ``groups`` ((task, rows)): the rows, an ordering per task and, before ``notes``, a
+    note per task (both orderings, and why where the proposed method is not the fastest tuned)."""
     orders = [_ordering(task, group) for task, group in groups]
     rows = [{k: v for k, v in r.items() if k != "_explain"} for _, group in groups for r in group]
     verdict = {True: "yes", False: "no", None: "n/a"}

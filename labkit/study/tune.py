@@ -50,9 +50,8 @@ def check_budget(budget) -> int:
 
 @dataclass
 class TuneResult:
-    """The search's outcome (see the module docstring): ``best`` (point, params, tf; None if no
-    plan succeeded), ``start`` (the row of the start point), ``plans`` used of ``budget``,
-    ``history`` (every row with its ``phase``: start, grid, local) and the search's description."""
+    """The search's outcome: ``best`` (point, params, tf; None if no plan succeeded), ``start`` (its row),
+    ``plans`` used of ``budget``, ``history`` (every row with its ``phase``: start, grid, local), the description."""
 
     problem: Problem
     dims: list
@@ -112,9 +111,8 @@ def _tf(row) -> float:
 def tune(problem: Problem, names: Optional[list] = None, budget: int = DEFAULT_BUDGET, *,
          workers: Optional[int] = None, scheduler: Optional[str] = None, timeout: float = DEFAULT_TIMEOUT,
          pool: Optional[Pool] = None, progress: Optional[Callable] = None) -> TuneResult:
-    """Search ``names`` (default: every parameter of the method whose record gives a search range)
-    of ``problem``'s method within ``budget`` plans (see the module docstring). ``progress(done,
-    budget, row)`` is called after each plan."""
+    """Search ``names`` (default: every parameter with a search range) of ``problem``'s method within ``budget``
+    plans; ``progress(done, budget, row)`` after each plan."""
     budget = check_budget(budget)
     dims = search_dims(problem.record, names)
     problem.check()
