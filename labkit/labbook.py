@@ -1,9 +1,6 @@
-"""The lab book's helpers: what every notebook of ``labbook/`` calls, so that none of them
-re-implements the grader, the replay or the choice of implementation.
-
-The notebooks run the student's own ``exercises/*.py`` (imported through :mod:`labkit.impl`,
-reloaded on every edit), never code written in a notebook: the CLI, the grader and the lab book
-see the same files, and notebooks are never submitted (docs/teaching.md says why).
+"""The lab book's helpers, so that no notebook re-implements the grader, the replay or the choice of
+implementation. Notebooks run the student's own ``exercises/*.py`` (through :mod:`labkit.impl`, reloaded on
+every edit), never notebook code: CLI, grader and lab book see the same files (docs/teaching.md says why).
 
 Example:
     >>> from labkit import labbook

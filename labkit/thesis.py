@@ -1,11 +1,7 @@
-"""The thesis' numbers in one place: every parameter set and every printed result that labkit's
-tasks, scenarios, bench and tests use, each with the table, figure or equation it comes from
-(K. Al Khudir, "Optimal Redundancy Control for Robot Manipulators", Sapienza 2018).
-
-Nothing here is computed: these are the values as printed (units converted to SI only where
-the thesis prints another unit, and said so). Where labkit's reading of a value differs from the
-thesis' units (PGV's δ per sample of Δs), the conversion lives with the code that reads it.
-"""
+"""The thesis' numbers in one place (K. Al Khudir, "Optimal Redundancy Control for Robot Manipulators",
+Sapienza 2018): every parameter set and printed result labkit uses, each with its table, figure or
+equation. Nothing is computed: the values as printed (SI where the thesis uses another unit, said so);
+a reading in other units (PGV's δ per sample) converts where it is read."""
 from __future__ import annotations
 
 import math

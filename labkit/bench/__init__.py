@@ -1,13 +1,8 @@
-"""``labkit bench``: wall-clock figures of the hot paths (tests never assert timings). A bench
-item is ``fn(quick: bool) -> list[dict]`` registered with :func:`bench_item`, each dict with
-``name``, ``seconds`` (or ``us_per_step``) and notes.
-
-A goal is a ratio of two times of the same run (:func:`ratio_row`: "met", "not met", "not
-measured"): against another computation of the run (TOPP on the same joint path, 1 worker, OSQP),
-or, for a goal stated as a wall time, against one Pinocchio ``computeAllTerms`` call
-(:func:`machine_unit`) scaled by its time on the reference machine (:data:`REFERENCE_UNIT_S`), so
-a machine twice as fast is held to half the wall time (docs/development.md lists every goal).
-"""
+"""``labkit bench``: wall-clock figures of the hot paths (tests never assert timings); an item is ``fn(quick)
+-> list[dict]`` registered with :func:`bench_item`. A goal is a ratio of two times of the same run
+(:func:`ratio_row`): against another computation of the run, or, for a wall-time goal, against one
+``computeAllTerms`` call (:func:`machine_unit`) scaled by :data:`REFERENCE_UNIT_S`, so a machine twice as
+fast is held to half the wall time (docs/development.md lists every goal)."""
 from __future__ import annotations
 
 import re

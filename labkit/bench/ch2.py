@@ -1,12 +1,7 @@
-"""Bench items of thesis Ch. 2 (see labkit.bench): the two steps of ``labkit plan`` on planar3r,
-path (2.33), for every Ch. 2 method record with the thesis' Table 2.1 parameters (labkit.ch2.tasks),
-Δs = 0.001 and 1000 TOPP grid points; and the collocation reference.
-
-Each plan is timed as ``labkit plan`` runs it (:func:`labkit.ch2.plan.plan` with its defaults:
-the compiled joint path of labkit.ch2.fast for ``--impl solutions`` once it is built, which the
-bench does first, the readable one otherwise), and again with the readable joint path of
-``solutions/``, whose rows say so. ACC's goal (joint path + TOPP in under 0.3 s on the reference
-machine): docs/development.md."""
+"""Bench items of Ch. 2 (see labkit.bench): ``labkit plan``'s two steps on planar3r, path (2.33), for every
+Ch. 2 record with Table 2.1's parameters, Δs = 0.001, 1000 grid points, as ``labkit plan`` runs them (the
+compiled joint path once built, which the bench does first) and with ``solutions/``'s readable joint path
+(rows say so); and the collocation reference. ACC's goal (under 0.3 s): docs/development.md."""
 from __future__ import annotations
 
 import time

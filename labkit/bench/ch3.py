@@ -1,8 +1,5 @@
-"""Bench items of thesis Ch. 3 (see labkit.bench): the controller's cost per step for each method
-on each robot, closed form (3.8) vs the OSQP QP (after an untimed warm-up, median of repeats),
-and the closed loop's real-time factor on the 3R long run (1.8 s at 1 ms). The goals (MBPD's
-step and its OSQP ratio on the LWR, the 3R long run's step against T_s / 10): docs/development.md.
-"""
+"""Bench items of Ch. 3: the controller's cost per step per method and robot, closed form (3.8) against OSQP
+(warmed up, median of repeats), and the 3R long run's real-time factor; goals: docs/development.md."""
 from __future__ import annotations
 
 import time

@@ -1,7 +1,6 @@
-"""Bench items of the compiled joint path (labkit.ch2.fast): the ACC joint path against TOPP on it,
-one compiled ACC call against ``computeAllTerms`` (the goals: docs/development.md). The readable
-path's time is printed beside each; the compiled path is warmed up before any timing.
-"""
+"""Bench items of the compiled joint path (labkit.ch2.fast), warmed up first: the ACC joint path against TOPP
+on it, one compiled ACC call against ``computeAllTerms`` (goals: docs/development.md), the readable path's
+time beside each."""
 from __future__ import annotations
 
 import time

@@ -1,11 +1,6 @@
-"""The ``labkit`` command line: the app, assembled from one module a command.
-
-Every command runs through :mod:`labkit.cli.runner` (the app is its :class:`LabkitTyper`): an
-error labkit raises on purpose is one line and exit code 2, an interrupt exit code 130 with the
-files of the run removed, never a traceback. Commands write files only through
-:mod:`labkit.outputs` and share :mod:`labkit.cli.common`; each module's ``register(app)`` adds its
-command.
-"""
+"""The ``labkit`` command line, assembled from one module a command (``register(app)``). Every command runs
+through :mod:`labkit.cli.runner` (a labkit error: one line, exit 2; an interrupt: exit 130, the run's files
+removed; never a traceback), writes only through :mod:`labkit.outputs` and shares :mod:`labkit.cli.common`."""
 from __future__ import annotations
 
 import os

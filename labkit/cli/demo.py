@@ -1,16 +1,9 @@
-"""``labkit demo`` (what ``make demo`` runs): the headline experiments at full resolution, written
-into one folder with the same kind of ``report.html`` as ``labkit reproduce all``.
-
-The steps: Table 2.1 with its phase planes; the 3R long path, MTN against MBPD and the other
-torque optimizers (Fig. 3.3); one spatial arm (the LWR on its line, ACC at 95 % limits) planned,
-executed on the PyBullet plant and animated; the grader on ``exercises`` and on ``solutions``. In a
-student handout (no reference) PGV on the 3R line and MTN on the long path, on the student's code,
-stand in for Table 2.1 and Fig. 3.3.
-Each step is one labkit command run in-process with ``--json``, so the demo shows exactly what the
-commands do; a step that fails is reported and the others go on. A step that calls a function
-the student has not written yet (a student handout's exercises) is skipped, saying which step to
-write; it is no failure: the demo shows what the steps written so far allow.
-"""
+"""``labkit demo`` (``make demo``): the headline experiments at full resolution in one folder with a
+``report.html``: Table 2.1 with its phase planes; the 3R long path, MTN against MBPD and the others
+(Fig. 3.3); the LWR line planned, executed and animated (ACC at 95 % limits); the grader on ``exercises``
+and ``solutions``. In a handout (no reference) PGV and MTN on the student's code stand in for Table 2.1
+and Fig. 3.3. Each step is one command in-process with ``--json``; a failing step is reported, the others
+go on; one calling an unwritten function is skipped (no failure), saying which step to write."""
 from __future__ import annotations
 
 import contextlib

@@ -1,10 +1,6 @@
-"""``labkit grade``: run the graded checks on an implementation and write Gradescope's results.json;
-with ``--batch``, every submission of a folder and a CSV gradebook.
-
-Grading is not an error: the exit code is 0 whatever the score; 2 only for bad input (unknown
-step, missing folder, a results file that exists without ``--force``, a submission without any
-step file, which still gets a results.json with 0 and the reason).
-"""
+"""``labkit grade``: the graded checks on an implementation and Gradescope's results.json; ``--batch``: every
+submission of a folder and a CSV gradebook. The exit code is 0 whatever the score; 2 only for bad input (a
+results file without ``--force``; a submission without step files still gets a results.json with 0)."""
 from __future__ import annotations
 
 import sys

@@ -1,9 +1,6 @@
-"""What ``--gif``, ``--mp4`` and ``--html`` write for ``labkit plan``, ``track`` and ``execute``:
-the run animated (rendered headless by PyBullet, :func:`labkit.sim.render.animate`) and an
-interactive 3-D replay (:mod:`labkit.sim.replay`), into the ``--out`` folder.
-
-The options are declared once here (:data:`OPTIONS`) and added to each command's signature.
-"""
+"""What ``--gif``, ``--mp4`` and ``--html`` write for ``plan``, ``track`` and ``execute`` into ``--out``: the
+run animated (:func:`labkit.sim.render.animate`) and a 3-D replay (:mod:`labkit.sim.replay`); the options
+are declared once (:data:`OPTIONS`) and added to each command's signature."""
 from __future__ import annotations
 
 import inspect

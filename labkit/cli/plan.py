@@ -1,12 +1,7 @@
-"""``labkit plan``: time-optimal motion along a Cartesian path (thesis Ch. 2). Thin: parses the
-options, calls :func:`labkit.ch2.plan.plan`, prints (or writes figures).
-
-The method options (``--delta``, ``--gamma``, ...) are made from the Ch. 2 method records
-(:mod:`labkit.ch2.methods`): one option per parameter name, its help from the parameter's
-metadata, and which methods it applies to from the records; an option the chosen method does not
-have gets a warning and is ignored. A method registered before this module is imported gets its
-options too.
-"""
+"""``labkit plan``: time-optimal motion along a Cartesian path (thesis Ch. 2); thin: parses, calls
+:func:`labkit.ch2.plan.plan`, prints or writes figures. The method options (``--delta``, ...) come from
+the Ch. 2 records: one per parameter, its help from the metadata; an option the method lacks is warned
+about and ignored. A method registered before this import gets its options too."""
 from __future__ import annotations
 
 import inspect

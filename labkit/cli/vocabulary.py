@@ -1,10 +1,7 @@
-"""One option name, one meaning: the help text and the help panel of every option that more than
-one command has, said once here and taken by every command (``opt("--json", False)``).
-
-A command's own facts (which tasks, methods or figures it has) go in its panel titles and its
-docstring, never in a shared option's help; tests/cli/test_vocabulary.py holds every
-option name of the app to one help text. An option that was renamed stays as a hidden name that
-refuses itself with the new one (:func:`renamed`).
+"""One option name, one meaning: the help and panel of every option more than one command has, said once
+(``opt("--json", False)``); a command's own facts go in its panel titles and docstring
+(tests/cli/test_vocabulary.py). A renamed option stays hidden and refuses itself with the new name
+(:func:`renamed`).
 
 Example:
     >>> o = opt("--json", False)

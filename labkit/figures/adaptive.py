@@ -1,9 +1,6 @@
-"""A figure like Fig. 3.4 for A-MBPD (ex10, beyond the thesis): ‖q̇‖ and ‖τ‖ of MBP and MBPD at
-fixed windows beside A-MBPD, and the window A-MBPD chose at every sample drawn over time.
-
-The chosen window is not logged by the loop: :func:`chosen_windows` recomputes it from the run's
-recorded states with the run's own implementation (the rule (A.4) is a function of the state at
-t_k, so the recomputation is the choice the controller made).
+"""A figure like Fig. 3.4 for A-MBPD (ex10, beyond the thesis): ‖q̇‖ and ‖τ‖ of MBP and MBPD at fixed windows
+beside A-MBPD, and A-MBPD's window over time, which :func:`chosen_windows` recomputes from the recorded
+states (the rule (A.4) is a function of the state at t_k, so this is the controller's choice).
 
 Example:
     >>> from labkit.ch3.loop import simulate

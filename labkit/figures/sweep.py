@@ -1,11 +1,6 @@
-"""Figures of a sweep (thesis Fig. 2.11): t_f against one parameter, or a heat map of t_f over two,
-with every point that has no t_f marked by its cause (:mod:`labkit.study.causes`: TOPP
-infeasible, Q_γ not positive definite, the path left the workspace, singular, ...), each cause
-in its own colour and marker and counted in the legend.
-
-With more than two axes the heat map shows, for each pair of values of the first two, the best
-t_f over the other axes (the title says so).
-"""
+"""Figures of a sweep (Fig. 2.11): t_f against one parameter, or a heat map over two (with more axes, the best
+t_f over the others, as the title says), every point without t_f marked by its cause
+(:mod:`labkit.study.causes`) in its own colour and marker, counted in the legend."""
 from __future__ import annotations
 
 from pathlib import Path

@@ -1,10 +1,6 @@
-"""The thesis' experiments by name (``labkit reproduce NAME``), each with the thesis' own numbers.
-
-A scenario is a function ``fn(full: bool, out: Path | None) -> dict`` registered with
-:func:`scenario`. It returns ``{"scenario": name, "rows": [dict, ...], "columns": [...],
-"notes": [str, ...]}``: rows hold our numbers beside the thesis' (key ``thesis_*``), notes say
-where and why they cannot match. ``full=False`` is the quick variant tests use.
-"""
+"""The thesis' experiments by name (``labkit reproduce NAME``), each with the thesis' own numbers. A scenario
+``fn(full, out) -> dict`` (:func:`scenario`) returns ``{"scenario", "rows", "columns", "notes"}``: rows hold
+ours beside the thesis' (``thesis_*``), notes say where and why they cannot match; ``full=False`` is quick."""
 from __future__ import annotations
 
 import contextlib

@@ -1,17 +1,8 @@
-"""Scenarios of thesis Ch. 2 (see labkit.scenarios): Table 2.1 and Fig. 2.11 on the 3R arm, Tables
-2.4-2.7 on the UR10 and the LWR. The thesis' numbers come from :mod:`labkit.thesis`, the methods
-from their records (:mod:`labkit.ch2.methods`): a method registered there gets its row in every
-table (with the task's thesis parameters where the thesis has them, else its defaults).
-
-Table 2.1 (path (2.33), q0 = (π/4, π/4, π/4), torque bounds only) is re-run as the thesis states
-it, plus the readings where the text is ambiguous:
-
-* PGV δ = 0.005 is the thesis' per-sample gain (Δs = 0.001), i.e. δ = 5 in the units of (2.12);
-* methods with Q_γ under both readings of (2.17), exp(γ ln Q) as written (matrix power) and
-  MATLAB's Q.^γ (elementwise), and the best γ under the matrix reading on a γ grid;
-* ACC's Kp, Kd are not printed: labkit uses Kp = 400 I, Kd = 40 I (critically damped; a note
-  gives t_f with Kp = Kd = 0 too). f(q0) is 7.1 mm off x(0): kept, as printed.
-"""
+"""Scenarios of Ch. 2 (see labkit.scenarios): Table 2.1 and Fig. 2.11 on the 3R arm, Tables 2.4-2.7 on the
+UR10 and LWR; numbers from :mod:`labkit.thesis`, methods from their records (a registered method gets a
+row in every table). Table 2.1 is re-run as stated plus where the text is ambiguous: δ per sample vs per
+unit s, both readings of Q_γ (2.17) and the best γ under the matrix power, ACC's unprinted Kp, Kd
+(the table's notes say each)."""
 from __future__ import annotations
 
 from pathlib import Path

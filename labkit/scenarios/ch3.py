@@ -1,15 +1,10 @@
-"""Scenarios of thesis Ch. 3 (see labkit.scenarios): the 3R arm on the short and long lines
-(Figs. 3.1-3.4), the UR10 half circle (Fig. 3.6, Table 3.1) and the LWR line and circle
-(Fig. 3.10, Tables 3.2-3.3). Each prints our numbers beside the thesis' where it prints any.
-
-The 3R figures judge the thesis' claims, on every plant of ``--plant`` (the thesis' MATLAB
-integrator is not printed). The tables run twice: on labkit's own setup (a variant, not counted)
-and on the setup reconstructed by :mod:`labkit.ch3.reconstruct` (one unknown fitted to MBPD's mean
-‖τ‖, every other printed number and the text's statements held out), on the kinematic plant (the
-thesis' V-REP static mode, counted), the semi-implicit step and the accurate hold, and say which
-plant the thesis' numbers come closest to. Our dynamic models are not the thesis' (Gaz et al.
-2014/2018 are not public), which is the cause left for what still differs.
-"""
+"""Scenarios of Ch. 3 (see labkit.scenarios): the 3R short and long lines (Figs. 3.1-3.4), the UR10 half
+circle (Fig. 3.6, Table 3.1), the LWR line and circle (Fig. 3.10, Tables 3.2-3.3). The 3R figures judge
+the thesis' claims on every plant. The tables run on labkit's own setup (a variant) and on the one
+:mod:`labkit.ch3.reconstruct` fits (one unknown fitted to MBPD's mean ‖τ‖, the rest held out), on the
+kinematic plant (V-REP's static mode, counted), the semi-implicit step and the accurate hold, saying which
+the thesis comes closest to. Our models are not the thesis' (Gaz et al. 2014/2018 are not public): the
+cause left for what differs."""
 from __future__ import annotations
 
 import math

@@ -1,13 +1,9 @@
-"""Scenarios based on the direct-collocation reference (see labkit.scenarios).
+"""Scenarios on the direct-collocation reference (see labkit.scenarios).
 
-``table-2.3``: the second comparison collection of Sec. 2.4. For each task of Table 2.2 the
-global minimum-time PTP motion (2.31) with the terminal constraint (2.34) is solved by direct
-collocation (labkit.ch2.collocation); TOPP is run on its joint path (the thesis: "exactly equal");
-its Cartesian curve (a cubic spline through f(q*(t_k))) is handed to ACC, WPV and PGV with the
-parameters Table 2.3 prints (labkit.ch2.plan), all from the same q0, with torque and velocity bounds
-±20 Nm, ±10 rad/s (procedure of Fig. 2.3). A last row is a (2.35) example in the spirit of the
-thesis' 0.4544 s one, whose q0 and q_f the thesis does not print.
-"""
+``table-2.3``, Sec. 2.4's second comparison (procedure of Fig. 2.3): for each task of Table 2.2 the
+minimum-time PTP motion (2.31) with (2.34) by collocation, TOPP on its joint path ("exactly equal"),
+and ACC, WPV, PGV with Table 2.3's parameters along its Cartesian curve (a spline through f(q*(t_k))),
+from the same q0 under ±20 Nm, ±10 rad/s; a last row is a (2.35) example like the thesis' 0.4544 s one."""
 from __future__ import annotations
 
 from pathlib import Path

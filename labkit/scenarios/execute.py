@@ -1,9 +1,7 @@
-"""Scenarios of the thesis' executed plans (Sec. 2.4 after Table 2.7): Table 2.8 and Figs. 2.16-2.21,
-on the LWR. The thesis ran them on the real arm in position control (FRI); labkit runs them on the
-PyBullet plant (:mod:`labkit.ch2.execute`) under the ``pd`` position loop with gravity compensation
-(the stand-in for FRI's position mode) and ``--mismatch default``, so the rows say the errors come
-from a simulated plant; the computed-torque column shows what a model-based controller removes.
-"""
+"""Scenarios of the executed plans (Sec. 2.4 after Table 2.7): Table 2.8 and Figs. 2.16-2.21 on the LWR. The
+thesis used the real arm in position control (FRI); labkit the PyBullet plant (:mod:`labkit.ch2.execute`)
+under the ``pd`` loop with gravity compensation and ``--mismatch default``; the computed-torque column shows
+what a model-based controller removes."""
 from __future__ import annotations
 
 from pathlib import Path

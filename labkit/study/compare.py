@@ -1,9 +1,7 @@
-"""``labkit compare``: the comparison procedure of thesis Fig. 2.3 for any start and goal: the global
-minimum-time motion (2.31) from q0 at rest to x_f (2.32)/(2.34) or q_f (2.35) by direct
-collocation, TOPP on its joint path (the thesis: "exactly equal"), the optimum's Cartesian path as
-a cubic spline through f(q*(t_k)), and each method along it from the same q0 under the same bounds,
-as given or tuned (:func:`labkit.study.tune.tune`), its t_f over the optimum and what explains it.
-Table 2.2's tasks are there by name (:data:`THESIS_TASKS`), with Table 2.3's parameters.
+"""``labkit compare``: Fig. 2.3's procedure for any start and goal: the minimum-time motion (2.31) from q0 at
+rest to x_f (2.32)/(2.34) or q_f (2.35) by collocation, TOPP on its joint path ("exactly equal"), its
+Cartesian path (a spline through f(q*(t_k))), and each method along it from q0, as given or tuned, with its
+t_f over the optimum and what explains it; Table 2.2's tasks by name (:data:`THESIS_TASKS`).
 
 Example:
     >>> r = compare("planar3r", q0=[1.1781, 0.7854, -0.7854], xf=[-0.4, 0.8], methods=("pgv",), N=20, ds=0.01,

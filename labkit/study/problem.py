@@ -1,7 +1,5 @@
-"""One plan's settings as data (:class:`Problem`: what :func:`labkit.ch2.plan.plan` is called with,
-the robot by name or robot file), which a worker receives by pickling, and :func:`evaluate`, the
-plan of one point as one row. A row holds only what the plan determines (no wall times), so a sweep
-gives identical rows wherever it runs.
+"""One plan's settings as data (:class:`Problem`, what plan() gets, pickled to a worker) and :func:`evaluate`,
+one point's plan as one row; a row holds only what the plan determines (no wall times), the same anywhere.
 
 Example:
     >>> p = Problem(robot="planar3r", method="wpv", task="line", ds=0.01, grid=100)

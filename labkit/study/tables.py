@@ -1,8 +1,7 @@
-"""The thesis' comparison tables with every method tuned alike (``labkit reproduce table-2.N
---tuned``): the thesis' parameters beside the best ones :func:`labkit.study.tune.tune` finds with
-the same budget and search for every method, and where ACC is not the fastest, what explains it
-(:mod:`labkit.study.explain`). Q_γ is the matrix power (2.17) as written (``gamma_mode`` is not
-searched; ``labkit tune --gamma-mode elementwise`` tunes the other reading).
+"""The comparison tables with every method tuned alike (``reproduce table-2.N --tuned``): the thesis'
+parameters beside :func:`labkit.study.tune.tune`'s best at one budget, and where ACC is not the fastest, why
+(:mod:`labkit.study.explain`). Q_γ is the matrix power (2.17) (``labkit tune --gamma-mode elementwise``
+tunes the other reading).
 
 Example:
     >>> res = tuned_table("table-2.1", "planar3r", ("line",), {"ds": 0.02, "grid": 50}, budget=3,

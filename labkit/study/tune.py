@@ -1,10 +1,7 @@
-"""``labkit tune``: the best parameters of a method on a task within a budget of plans, by the same
-search for every method, so that methods are compared tuned alike (the thesis tuned each "on a
-discretized grid by evaluating a large number of simulations", Sec. 2.4, grids unprinted).
-
-The search (a start, a grid of :data:`GRID_SHARE` of the budget, then a compass search down to
-:data:`MIN_STEP`, in the normalized coordinates of :func:`labkit.study.axes.search_dims`) is
-docs/sweep.md's, step by step; its result does not depend on the number of workers.
+"""``labkit tune``: a method's best parameters on a task within a budget of plans, by one search for every
+method so methods compare tuned alike (the thesis tuned "on a discretized grid", Sec. 2.4): a start, a grid
+of :data:`GRID_SHARE` of the budget, a compass search to :data:`MIN_STEP` in the normalized coordinates of
+:func:`labkit.study.axes.search_dims` (docs/sweep.md); the result does not depend on the workers.
 
 Example:
     >>> from labkit.study.problem import Problem
