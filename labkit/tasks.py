@@ -1,8 +1,7 @@
-"""One registry of named tasks for both chapters (``plan --task``, ``track --task``): a robot, a path
-as data (a task file's ``[path]``), q0, its source in the thesis and labkit's choices where it is
-silent; :mod:`labkit.ch2.tasks` and :mod:`labkit.ch3.tasks` add their settings. Both refuse f(q0)
-farther than :data:`FAR_START` from x(0) (:func:`check_start`) unless the path is translated
-(:func:`translate_spec`).
+"""One registry of named tasks for both chapters (``--task``): a robot, a path as data (a task file's
+``[path]``), q0, the thesis source and labkit's choices; :mod:`labkit.ch2.tasks` and :mod:`labkit.ch3.tasks`
+add their settings. Both refuse f(q0) beyond :data:`FAR_START` from x(0) (:func:`check_start`) unless the
+path is translated (:func:`translate_spec`).
 
 Example:
     >>> spec = {"type": "line", "p0": [0.0, 1.0], "p1": [1.0, 1.0]}

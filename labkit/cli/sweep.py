@@ -1,9 +1,6 @@
-"""``labkit sweep``: t_f over a grid of method parameters and limit fractions (thesis Fig. 2.11),
-each failure marked by its cause; thin: parses, calls :func:`labkit.study.sweep.sweep`, prints.
-
-It takes ``labkit plan``'s options (the robot, the task or task file, the method and its fixed
-parameters, q0, the limits, Δs, the TOPP grid) and adds the axes and where to run them. The helpers for those shared options (also used by
-``labkit tune``) live here.
+"""``labkit sweep``: t_f over a grid of method parameters and limit fractions (Fig. 2.11), each failure marked
+by its cause; thin: parses, calls :func:`labkit.study.sweep.sweep`, prints. It takes ``labkit plan``'s
+options and adds the axes and where to run; the helpers for those options (also ``labkit tune``'s) live here.
 
 Example (shell):
     labkit sweep --robot planar3r --task line --method wpv --axis gamma=0:3:31 --out sweeps/wpv

@@ -1,6 +1,5 @@
-"""Figures of thesis Ch. 2 (and reusable by Ch. 3). Each draws on a matplotlib ``Axes`` the caller
-owns (a figure can combine panels); the ``save_*`` helpers build a whole figure, write a PNG and
-close it. The backend is Agg: labkit never opens a window.
+"""Figures of Ch. 2 (reusable by Ch. 3): each draws on an ``Axes`` the caller owns; the ``save_*`` helpers
+build a whole figure, write a PNG and close it (backend Agg: no window).
 
 Example:
     >>> import matplotlib.pyplot as plt

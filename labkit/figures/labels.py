@@ -1,10 +1,7 @@
-"""What titles, legends and file names call a method run: its label with the parameters that
-tell one run from another, as mathtext (``PGV $\\delta$ = 5``) and as a file-name tag
-(``pgv_delta5``), both read from the method record (:meth:`labkit.methods.Method.used`).
-
-Titles show the parameters a user searches over (a ``sweep`` range in the record) and any the
-run set away from the record's default; file names only the latter; the rest are in the run's
-JSON.
+"""What titles, legends and file names call a method run, read from its record
+(:meth:`labkit.methods.Method.used`): its label with the parameters that tell runs apart, as mathtext
+(``PGV $\\delta$ = 5``) and as a file-name tag (``pgv_delta5``). Titles show searched parameters (a
+``sweep`` range) and any off the default; file names only the latter; the rest are in the JSON.
 
 Example:
     >>> from labkit import methods

@@ -1,13 +1,9 @@
-"""docs/results.md generated from labkit's own runs, so its numbers cannot drift from the code.
-
-The text is ``docs/src/results.md``, where every number is a placeholder
-``{{SOURCE/KEY/.../KEY*FACTOR:FORMAT}}``: ``SOURCE`` a command of :data:`SOURCES` whose ``--json``
-the path reads; a ``KEY`` a dict key, a list index or ``key=value`` (the first element whose
-``key`` reads ``value``; ``k=v&k2=v2``: both); ``*FACTOR`` scales, ``:FORMAT`` is Python's format
-spec; a missing number reads "—". ``python -m labkit.report.docs`` runs every source at full
-resolution and quick, writes ``docs/src/results-numbers.json`` and the page (``--render``: only
-the page); tests/docs/test_results_doc.py holds the page to the JSON and the quick values to a
-fresh run.
+"""docs/results.md generated from labkit's own runs, so its numbers cannot drift from the code. In its text,
+``docs/src/results.md``, every number is ``{{SOURCE/KEY/.../KEY*FACTOR:FORMAT}}``: ``SOURCE`` a command of
+:data:`SOURCES` whose ``--json`` is read; a ``KEY`` a dict key, list index or ``key=value`` (the first
+element with that value; ``k=v&k2=v2``: both); ``*FACTOR`` scales; ``:FORMAT`` a format spec; missing: "—".
+``python -m labkit.report.docs`` runs every source full and quick, writes ``docs/src/results-numbers.json``
+and the page (``--render``: only the page); tests/docs/test_results_doc.py checks both.
 
 Example:
     >>> vals = {"table-9.1/rows/method=PGV/tf": 0.60853}

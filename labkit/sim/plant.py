@@ -1,9 +1,7 @@
-"""The plants of :data:`labkit.sim.PLANTS` (``--plant``), one class each, every class saying what it
-integrates; :class:`PyBulletPlant` has the settings of ``notes/simulation-pitfalls.md`` (section A)
-that make it a faithful rigid-body plant. ``step(tau, qdd=None)`` holds the torque over one sample;
-``qdd``, the acceleration the controller meant, is for the kinematic plant. :class:`Mismatch` is
-what the plant has and the controller's model has not; ``tau_limit`` saturates the actuators
-(clipped commands counted in :attr:`clipped_steps`).
+"""The plants of :data:`labkit.sim.PLANTS` (``--plant``), a class each saying what it integrates;
+:class:`PyBulletPlant` has the settings of ``notes/simulation-pitfalls.md`` (A). ``step(tau, qdd=None)``
+holds the torque over a sample (``qdd``, the meant acceleration, is for the kinematic plant);
+:class:`Mismatch` is what the plant has and the model not; ``tau_limit`` saturates (:attr:`clipped_steps`).
 
 Example:
     >>> from labkit.sim.plant import make_plant

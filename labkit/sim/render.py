@@ -1,7 +1,6 @@
-"""Pictures of a labkit robot, rendered headless by PyBullet's tiny renderer (no display, no GPU):
-a :class:`~labkit.sim.plant.PyBulletPlant`'s world plus, at the first picture, a visual-only floor
-with a 1-2-5 m grid, the world x/y axes and the robot's render hints (the LWR's pedestal); overlays
-are drawn where the camera sees them (hidden parts lighter, from the depth buffer).
+"""Pictures of a robot rendered headless by PyBullet's tiny renderer (no display, no GPU): a
+:class:`~labkit.sim.plant.PyBulletPlant`'s world plus a visual-only floor (1-2-5 m grid, x/y axes) and the
+robot's render hints; overlays drawn where the camera sees them (hidden parts lighter, by the depth buffer).
 
 Example:
     >>> from labkit.sim.plant import PyBulletPlant

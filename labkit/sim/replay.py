@@ -1,10 +1,8 @@
-"""An interactive 3-D replay of a run: one self-contained HTML file a browser opens offline.
-
-:func:`write_html` poses the arm in a PyBullet world at every sample, records each visual shape's
-world pose, and writes one page holding three.js (0.160.1, vendored in ``labkit/sim/static`` and
-checked against :data:`VENDORED`'s hashes), its OrbitControls, the data as JSON and a small viewer
-(orbit, zoom, pan, a time slider, play/pause, speed; the planned arm as a ghost, the path, the
-trace, the floor). Nothing is fetched: the scripts are inlined. Mesh visuals are drawn as spheres.
+"""An interactive 3-D replay of a run: one self-contained HTML file a browser opens offline. :func:`write_html`
+records each visual shape's world pose at every sample (PyBullet) and writes a page with three.js (0.160.1,
+vendored in ``labkit/sim/static``, checked against :data:`VENDORED`), OrbitControls, the data and a small
+viewer (orbit, zoom, time slider, play; the planned arm as a ghost, path, trace, floor). Nothing is fetched;
+meshes are drawn as spheres.
 
 Example:
     >>> import numpy as np, tempfile, pathlib

@@ -1,7 +1,6 @@
-"""The axes of a sweep or a tuning run: a method parameter (name, range and search range from its
-record, :func:`labkit.methods.param`) or a limit fraction ``tau_scale`` / ``qd_scale``, written
-``NAME=LO:HI:N`` (both ends included), ``NAME=LO:HI:N:log``, ``NAME=V1,V2,...`` or ``NAME=V``;
-every value is checked against the parameter's range before anything runs.
+"""The axes of a sweep or a tuning run: a method parameter (range and search range from its record,
+:func:`labkit.methods.param`) or ``tau_scale`` / ``qd_scale``, as ``NAME=LO:HI:N`` (ends included),
+``NAME=LO:HI:N:log``, ``NAME=V1,V2,...`` or ``NAME=V``; every value checked before anything runs.
 
 Example:
     >>> from labkit import methods

@@ -1,8 +1,7 @@
-"""Why a point of a sweep has no t_f, read from the error's type and fields (never its text). Fig.
-2.11 only says that outside its range "the trajectory cannot be re-parameterized in time"; labkit
-tells ``topp`` (no time parameterization under the bounds, InfeasibleError), ``q_gamma`` (Q_γ of
-(2.17) no valid weight), ``workspace`` (the task point drifted off x(s)), ``singular`` (J lost
-rank), ``diverged``, ``refused`` (another input the plan refused) and ``error`` (a labkit bug).
+"""Why a point of a sweep has no t_f, read from the error's type and fields (never its text). Fig. 2.11 says
+only that outside its range "the trajectory cannot be re-parameterized in time"; labkit tells ``topp``
+(InfeasibleError), ``q_gamma`` (Q_γ of (2.17) no valid weight), ``workspace`` (off x(s)), ``singular``,
+``diverged``, ``refused`` (another refused input) and ``error`` (a labkit bug).
 
 Example:
     >>> from labkit.errors import InfeasibleError, InputError, WorkspaceError

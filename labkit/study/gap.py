@@ -1,16 +1,13 @@
-"""What moves Table 2.3's gap: ACC's (and WPV's, PGV's) increase of t_f over the global optimum
-(2.31) on the three tasks of Table 2.2 (the thesis: 13.4 %, 24.7 %, 48.2 % on average), under the
-choices the thesis leaves open:
+"""What moves Table 2.3's gap, the increase of t_f of ACC (WPV, PGV) over the optimum (2.31) on Table 2.2's
+tasks (the thesis: 13.4 %, 24.7 %, 48.2 % on average), under the choices the thesis leaves open:
 
-* the collocation's grid (N intervals) and scheme: trapezoidal collocation holds the bounds at the
-  knots only, so a coarse grid gives an optimum below the continuous one;
-* what the gap is measured against: the collocation's t_f, or TOPP on the optimum's own joint path
-  (the continuous-time optimum along that path, which the thesis says is "exactly equal");
-* the Cartesian path handed to the two-step methods: the spline through f(q*(t_k)) at the knots
-  (the thesis' wording) or resampled at more instants of the collocation's interpolant.
+* the collocation's grid (N) and scheme: trapezoidal collocation holds the bounds at the knots only, so a
+  coarse grid gives an optimum below the continuous one;
+* the reference: the collocation's t_f, or TOPP on the optimum's joint path (the thesis: "exactly equal");
+* the Cartesian path: the spline through f(q*(t_k)) at the knots (the thesis' wording) or resampled.
 
-Each variant runs the two-step methods with Table 2.3's printed parameters (no tuning: the tuned
-gap is ``labkit reproduce table-2.3 --tuned``). ``python -m labkit.study.gap`` prints the table.
+Each variant uses Table 2.3's parameters untuned (tuned: ``labkit reproduce table-2.3 --tuned``);
+``python -m labkit.study.gap`` prints the table.
 
 Example (one task, one coarse variant):
     >>> rows = gap_rows(tasks=("Task 2",), variants=[{"N": 10}], settings={"ds": 0.01, "grid": 100})

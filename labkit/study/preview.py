@@ -1,26 +1,20 @@
-"""Where fixed preview windows fail: MBP and MBPD at several fixed T and D, and A-MBPD (ex10),
-on many random lines and starts of each Ch. 3 robot (issue 23; ``labkit study-preview``).
+"""Where fixed preview windows fail: MBP and MBPD at several fixed T and D, and A-MBPD (ex10), on many random
+lines and starts of each Ch. 3 robot (issue 23; ``labkit study-preview``). :func:`random_tasks` draws from
+one seed:
 
-Every robot gets random straight lines drawn from one seed (:func:`random_tasks`):
+* planar3r-hs: q0 uniform in [−π, π]³ (σ_min(J(q0)) ≥ 0.2), a direction on the circle, a length in
+  [0.8, 1.4] m (the long line is 1.17 m) within 0.3 m < ‖x‖ < 2.8 m, the long task's bang-bang law;
+* ur10, lwr4: the registered start perturbed by N(0, 0.3² rad²) per joint and settled under the studied
+  implementation's MTND (:func:`labkit.ch3.research.settle_start`, 5 s), a direction on the sphere, a
+  length in [0.2, 0.4] m, the registered trapezoid v_max = a_max = 0.2.
 
-* planar3r-hs: q0 uniform in [−π, π]³ (σ_min(J(q0)) ≥ 0.2), a direction uniform on the circle,
-  a length uniform in [0.8, 1.4] m (the long line is 1.17 m), the whole line within
-  0.3 m < ‖x‖ < 2.8 m of the base (the arm reaches 3 m), the long task's bang-bang law;
-* ur10, lwr4: the registered start perturbed by N(0, 0.3² rad²) per joint and settled under
-  MTND as the registered starts were (:func:`labkit.ch3.research.settle_start`, 5 s), a
-  direction uniform on the sphere, a length uniform in [0.2, 0.4] m, the registered tasks'
-  trapezoid v_max = a_max = 0.2 (settled by the implementation studied: its own MTND, ex07).
-
-Every setting of :func:`settings` runs on every line (model plant, the task's gains and T_s).
-Per run: *stable* (completed: no divergence, no singular task matrix), *late growth* (peak ‖τ‖
-of the second half of the motion over the first above :data:`LATE`, the threshold below which
-:mod:`labkit.ch3.research` counts "no late peak"), the peak ‖τ‖, the final ‖q̇‖ and the max
-task error. Per setting (:func:`table`): the share of runs with late growth or unstable, and
-medians over the stable runs; and for every setting the lines where it is unstable while some
-fixed setting is stable, and its peak ‖τ‖ over the best fixed setting's of the same line (chosen
-after the fact: the lowest peak among the stable fixed runs), A-MBPD's yardstick. With
-``rollout`` (``labkit study-preview --rollout``) a last row runs the rollout over the settings and
-A-MBPD (:mod:`labkit.ch3.rollout`, (A.7)), which takes the line's runs as its first decision's.
+Every setting of :func:`settings` runs on every line (model plant, the task's gains and T_s). Per run:
+*stable* (no divergence, no singular task matrix), *late growth* (peak ‖τ‖ of the second half over the
+first above :data:`LATE`, :mod:`labkit.ch3.research`'s "no late peak" threshold), peak ‖τ‖, final ‖q̇‖,
+max task error. Per setting (:func:`table`): shares late or unstable, medians over the stable runs, the
+lines where it is unstable while a fixed setting is stable, and its peak over the line's best fixed peak
+(chosen after the fact), A-MBPD's yardstick. ``--rollout`` adds the rollout over the settings and A-MBPD
+(:mod:`labkit.ch3.rollout`, (A.7)), reusing the line's runs as its first decision's.
 
 Example:
     >>> rows = run_study(robots=("planar3r-hs",), lines={"planar3r-hs": 1}, seed=3, methods_only=("mbp",))

@@ -1,19 +1,16 @@
-"""Reconstructing what the thesis does not print about its UR10 and LWR paths (Sec. 2.4, Tables
-2.4-2.7): fit on declared numbers, test on the rest.
+"""Reconstructing what the thesis does not print about its UR10 and LWR paths (Sec. 2.4, Tables 2.4-2.7):
+fit on declared numbers, test on the rest.
 
-The thesis prints each path's length or shape and (some of) its start, but not its direction, plane
-or centre. Each :class:`Fit` names one experiment's unknowns, the family of paths they span
-(candidate path specs), and, declared before any search, the printed t_f* that calibrate them
-(``targets``: the methods whose t_f the fit matches). :func:`search` runs the targets' methods with
-the thesis' parameters (Table 2.5 / 2.7) on every candidate and ranks them by the fit's residual
+The thesis prints each path's length or shape and some of its start, not its direction, plane or centre.
+A :class:`Fit` names an experiment's unknowns, the candidate paths they span, and, declared before any
+search, the printed t_f* that calibrate them (``targets``). :func:`search` runs the targets' methods with
+the thesis' parameters (Table 2.5 / 2.7) on every candidate, ranks by the residual
 
     r = sqrt(mean_k ln²(t_f,k / t*_f,k))    over the targets k,
 
-then refines the best one (Nelder-Mead on the unknowns). How *flat* the search was is the share of
-the feasible candidates whose every target is within :data:`labkit.report.compare.TOLERANCE`: a
-target that many setups match tests little. Every other printed number of the experiment (the
-other methods' t_f, the other start configurations', the 95 % re-plan) is held out: the scenario
-rows of the reconstructed task (``labkit.ch2.tasks``, named ``*-fit``) mark the targets with
+and refines the best (Nelder-Mead). The share of feasible candidates with every target within
+:data:`labkit.report.compare.TOLERANCE` says how *flat* the search was (a target many setups match tests
+little). Every other printed number is held out: the ``*-fit`` tasks' scenario rows mark the targets
 ``"fitted"`` (:mod:`labkit.report.compare`).
 
 Example (a 4-direction family, PGV alone, a coarse Δs):

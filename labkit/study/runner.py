@@ -1,9 +1,7 @@
-"""Where the points of a sweep or a tuning run are planned: in this process, on the local cores
-(``concurrent.futures.ProcessPoolExecutor``) or on a Dask cluster (``distributed.Client``, the
-``cluster`` extra). Every point is :func:`labkit.study.problem.evaluate` of a pickled
-:class:`~labkit.study.problem.Problem`, so a row is the same wherever it ran; rows come back as
-they finish. Local workers fork after the first point ran here (the model, the implementation and
-the compiled kernels loaded once), ignore Ctrl-C and die with their parent.
+"""Where the points of a sweep or tuning run are planned: here, on local cores (ProcessPoolExecutor) or on a
+Dask cluster (``cluster`` extra). A point is :func:`labkit.study.problem.evaluate` of a pickled Problem, so
+a row is the same anywhere; rows come back as they finish. Local workers fork after the first point ran here
+(model, implementation, kernels loaded once), ignore Ctrl-C and die with their parent.
 
 Example:
     >>> from labkit.study.problem import Problem

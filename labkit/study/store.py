@@ -1,9 +1,6 @@
-"""The files of one sweep, written as its points finish (``sweep-settings.json`` first, which a
-resume must match; ``sweep-rows.jsonl`` and ``sweep-rows.csv``, one row appended and flushed per
-finished point; ``sweep.json`` when it completes), so an interrupted sweep keeps what it computed
-and ``--resume`` plans only the rest; an interrupt can at worst cut the last line, which a resume
-plans again. Every name is claimed before the first point runs; the files are written from the
-first finished point on.
+"""The files of one sweep, written as its points finish: ``sweep-settings.json`` first (a resume must match
+it), ``sweep-rows.jsonl`` and ``.csv`` (a row appended and flushed per point), ``sweep.json`` at the end;
+an interrupt can at worst cut the last line, which a resume plans again. Every name is claimed first.
 
 Example:
     >>> import tempfile, pathlib

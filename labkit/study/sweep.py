@@ -1,8 +1,7 @@
-"""``labkit sweep``: t_f at every point of a grid of method parameters and limit fractions (thesis
-Fig. 2.11, the tuning "on a discretized grid" of Sec. 2.4), each failure marked by its cause
-(:mod:`labkit.study.causes`). Points run where :class:`labkit.study.runner.Pool` says; with a
-folder each row is on disk as its point finishes (:mod:`labkit.study.store`), so an interrupted
-sweep keeps its rows and ``resume=True`` plans only the rest.
+"""``labkit sweep``: t_f at every point of a grid of method parameters and limit fractions (Fig. 2.11, Sec.
+2.4's tuning "on a discretized grid"), failures by cause (:mod:`labkit.study.causes`), run where
+:class:`labkit.study.runner.Pool` says; with a folder each row is on disk as it finishes
+(:mod:`labkit.study.store`), so ``resume=True`` plans only the rest.
 
 Example:
     >>> from labkit import methods
