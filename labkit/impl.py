@@ -34,8 +34,7 @@ def is_students(module: str) -> bool:
 
 @functools.cache
 def _steps() -> tuple:
-    """The exercise steps in course order, from the records: per method the steps of the functions it calls,
-    then its own (ex01_pinv comes with PGV)."""
+    """The exercise steps in course order: per method record those of its functions, then its own (ex01 with PGV)."""
     from labkit import methods
 
     steps = [s for m in sorted(methods.METHODS.values(), key=lambda m: (m.chapter, m.order))
@@ -50,8 +49,7 @@ def __getattr__(name):
 
 
 class LoadError(LabkitError):
-    """A step file cannot be imported (missing, does not compile, fails at import); no InputError,
-    which a check may expect the student's own function to raise."""
+    """A step file cannot be imported; not an InputError, which a check may expect the student's function to raise."""
 
 
 #: what every refusal of a run that needs the reference says (``labkit grade``, ``plan``, ``reproduce``, ...)
@@ -66,8 +64,7 @@ class NoReferenceError(LoadError):
 
 
 def require_reference(what: str, advice: str) -> None:
-    """:class:`NoReferenceError` before any work where the reference is not installed (for what runs it
-    whatever ``--impl`` says)."""
+    """:class:`NoReferenceError` before any work where the reference is missing (for what needs it whatever --impl)."""
     if not available("solutions"):
         raise NoReferenceError(what, advice)
 
@@ -88,8 +85,7 @@ class NotImplementedYet(InputError):
 
 
 def not_yet(impl, e: NotImplementedError, method=None) -> NotImplementedYet:
-    """The line for a stub's NotImplementedError ``e``: its words, the other stubs ``method`` runs, and (reference
-    installed) how to run without the step."""
+    """The line for a stub's NotImplementedError: its words, the other stubs ``method`` runs, how to run without."""
     what = str(e) or "a step raised NotImplementedError"
     stubs = set(not_implemented(str(impl))) if method is not None else set()
     # the stub that raised names its function ("ex06: implement task_accel (eq. 3.12)")
@@ -136,8 +132,7 @@ def default(given=None, note: bool = True) -> str:
 
 
 def _functions(impl: str) -> list:
-    """(step.function, still the stub?) for every public function of ``impl``'s step files, read
-    from the source without running it."""
+    """(step.function, still the stub?) for every public function of ``impl``'s step files, read from the source."""
     import ast
 
     folder = folder_of(impl)
@@ -159,8 +154,7 @@ def _functions(impl: str) -> list:
 
 
 def chosen(given=None) -> str:
-    """What ``--impl`` means (:func:`default`), loaded before any work: refused by the command given
-    it, never counted as a failure of each plan a sweep makes."""
+    """``--impl`` (:func:`default`) loaded before any work: refused by the command, never a failure of each plan."""
     name = default(given)
     load(name)
     return name
@@ -237,8 +231,7 @@ def _package_for_folder(folder: Path) -> str:
 
 
 def folder_of(impl: str) -> Path | None:
-    """The folder holding the step files of ``impl``, found without importing it (None: a
-    package that is not installed here)."""
+    """The folder of ``impl``'s step files, found without importing it (None: a package not installed here)."""
     name = package_name(impl)
     if name is None:
         return Path(impl).expanduser()

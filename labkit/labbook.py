@@ -33,8 +33,7 @@ QUICK: bool = os.environ.get(ENV_QUICK, "") == "1"
 
 
 class NotWritten(Exception):
-    """A step of the lab book whose functions are still the stubs: shown as one line, and the
-    notebook stops at that cell (Run All runs nothing after it)."""
+    """A step whose functions are still stubs: one line, and the notebook stops at that cell (Run All stops too)."""
 
     def _render_traceback_(self):  # IPython shows this instead of a traceback
         return [str(self)]
@@ -80,8 +79,7 @@ def needs(step: str, impl: str | None = None) -> list[str]:
 
 
 def missing(step: str, impl: str | None = None) -> list[str]:
-    """The functions of ``step`` and of the steps it imports that are still the stub's ``raise
-    NotImplementedError`` ("ex01_pinv.weighted_pinv", ...)."""
+    """The functions of ``step`` and the steps it imports still raising the stub's NotImplementedError."""
     impl = impl or IMPL
     todo = impl_mod.not_implemented(impl)
     return [f for s in needs(step, impl) for f in todo if f.startswith(s + ".")]
@@ -187,8 +185,7 @@ def replay(robot, t, q, *, path_xyz=None, caption: str = "", ref_q=None, info=No
 
 
 def png(save, *args, **kwargs):
-    """A figure that labkit writes to a file (``save(*args, path, **kwargs)``, e.g.
-    :func:`labkit.figures.compare.save_strobes`) shown inline."""
+    """A figure labkit writes to a file (``save(*args, path, **kwargs)``, e.g. save_strobes) shown inline."""
     from IPython.display import Image
 
     with tempfile.TemporaryDirectory(prefix="labkit-figure-") as d:
@@ -204,8 +201,7 @@ def _cell(v) -> str:
 
 
 def table(rows, columns=None, caption: str = ""):
-    """``rows`` (a list of dicts) as an HTML table of ``columns`` (default: the first row's keys);
-    floats with 4 significant digits, None as —."""
+    """``rows`` as an HTML table of ``columns`` (default: the first row's keys); floats to 4 digits, None as —."""
     from IPython.display import HTML
 
     rows = list(rows)

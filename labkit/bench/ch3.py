@@ -71,8 +71,7 @@ def controller_cost(robot, task, method, states, impl="solutions", qp=False, war
 
 
 def median_repeat(costs) -> np.ndarray:
-    """Of several repeats' [model, build, solve] costs, the repeat with the median total (its
-    parts still add up to it; a lower or upper median for an even count)."""
+    """Of the repeats' [model, build, solve] costs, the repeat with the median total (lower/upper for even counts)."""
     costs = sorted(costs, key=lambda a: float(np.sum(a)))
     return np.asarray(costs[(len(costs) - 1) // 2])
 

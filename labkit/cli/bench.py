@@ -50,8 +50,7 @@ def bench(
 
 
 def _print_ratio_rows(rows: list[dict]) -> None:
-    """Rows of labkit.bench.ratio_row: one line each with its ratio, goal and verdict (the notes,
-    which make a table too wide to read, below it)."""
+    """ratio_row's rows, a line each with ratio, goal and verdict (the notes below: they widen a table too much)."""
     from labkit.cli.common import console
 
     t = Table(show_lines=False)

@@ -161,8 +161,7 @@ def register(app):
 
 
 def _preload():
-    """What printing the report needs, imported before any graded code runs (a module the child
-    could change must not be imported later)."""
+    """What printing the report needs, imported before graded code runs (the child could change a later import)."""
     import rich.progress  # noqa: F401
     import rich.table  # noqa: F401
     import rich.text  # noqa: F401

@@ -27,8 +27,7 @@ OPTIONS = {
 
 
 def with_options(fn, extra: dict = OPTIONS):
-    """``fn`` with the media options appended to its signature (typer reads the signature), so
-    the command receives them as keyword arguments."""
+    """``fn`` with the media options appended to its signature (read by typer), received as keyword arguments."""
     sig = inspect.signature(fn, eval_str=True)
     return set_signature(fn, options([p for p in sig.parameters.values() if p.kind is not p.VAR_KEYWORD], extra))
 

@@ -155,8 +155,7 @@ def plan_from_options(robot_obj=None, with_names=False, **options):
 
 
 def expected_stem(robot_obj=None, **options):
-    """The file-name stem these options' plan will have (labkit.figures.plan.stem), without planning; None when
-    it cannot be told here."""
+    """The stem these options' plan will have (labkit.figures.plan.stem), without planning; None if not known here."""
     from labkit.ch2.plan import DEFAULT_METHOD
 
     try:
@@ -303,8 +302,7 @@ def print_task_list(as_json: bool) -> None:
 
 
 def plan_task_panel() -> str:
-    """The Task panel's title of the commands that plan (plan, execute, sweep, tune): the named
-    tasks and the default one."""
+    """The Task panel's title of the commands that plan (plan, execute, sweep, tune): the named tasks, the default."""
     return f"{V.TASK}: {plan_tasks.help_text()}; default planar3r line"
 
 
@@ -378,8 +376,7 @@ def _warn_unused(record, given, from_file, auto_q0, shift_path, q0_opts, qd_scal
 
 
 def _ratio_text(r: float, scale: float, nominal: str) -> str:
-    """The peak against the nominal limit, and against the bound TOPP imposed when that is a
-    fraction of it (--tau-scale / --qd-scale)."""
+    """The peak against the nominal limit, and against TOPP's bound when that is a fraction (--tau/--qd-scale)."""
     if scale == 1:
         return f"{r:.4f}  (bound 1)"
     return f"{r * scale:.4f}  (imposed bound {scale:g}·{nominal}; {r:.4f} of it)"

@@ -59,8 +59,7 @@ def plan_parameters(extra: dict, renamed: dict | None = None) -> list:
 
 
 def problem_from_options(kw: dict):
-    """The :class:`labkit.study.problem.Problem` of labkit plan's options in ``kw`` and the names
-    messages use for values a task file gave."""
+    """The Problem of labkit plan's options ``kw``, and the names messages use for a task file's values."""
     from labkit.cli import plan as cli_plan
     from labkit.model.robotfile import robot_from_options
     from labkit.study.problem import Problem
@@ -112,8 +111,7 @@ def progress_bar(title: str, total: int, enabled: bool = True):
 
 @contextlib.contextmanager
 def interrupted(says):
-    """An interrupt (the runner turns SIGINT/SIGTERM/SIGHUP into Interrupted) ends the command
-    with the line ``says()`` and exit 130."""
+    """An interrupt (SIGINT/SIGTERM/SIGHUP, via the runner) ends the command with the line ``says()``, exit 130."""
     try:
         yield
     except (KeyboardInterrupt, Interrupted):

@@ -51,8 +51,7 @@ def _param_help(option: str) -> str:
 
 
 def _selected(method: Optional[str], file_method: Optional[str], file_key: str = "[method] name"):
-    """The method records a run uses: one by name, all for 'all', else the file's (named by
-    ``file_key`` in messages) or the default."""
+    """The method records of a run: one by name, all for 'all', else the file's (``file_key``) or the default."""
     if method is not None and method.strip().lower() == "all":
         return chapter_methods()
     if method is not None:
@@ -74,8 +73,7 @@ def _previews(text: Optional[str], ts: float) -> list[float]:
 
 
 def _check_sweep_budget(previews: list, ts: float, tf: float) -> None:
-    """A sweep's runs within :data:`labkit.budget.SWEEP_RUNS` and their control steps within
-    :data:`labkit.budget.CONTROL_STEPS`."""
+    """The runs within :data:`labkit.budget.SWEEP_RUNS`, their steps within :data:`~labkit.budget.CONTROL_STEPS`."""
 
     runs = len(previews) + 1
     budget.check_count("sweep", f"{len(previews)} previews", runs, budget.SWEEP_RUNS, "runs",
@@ -86,8 +84,7 @@ def _check_sweep_budget(previews: list, ts: float, tf: float) -> None:
 
 
 def _warn_unused(methods, given_options: dict, ignored_tables, source) -> None:
-    """One line on stderr per option the chosen methods do not have (not an error: the run goes
-    on), and per table of a task file that track does not read."""
+    """One stderr line per option the methods lack (the run goes on), and per task-file table track does not read."""
     names = {m.name for m in methods}
     notes = []
     for option, value in given_options.items():
@@ -298,8 +295,7 @@ def _check_params(rob, tk, methods, kw, given, tfile=None) -> list:
 
 
 def _file_key(tfile, rec, name):
-    """Where the task file wrote method parameter ``name`` for ``rec`` ([method.NAME] before
-    [method]), or None when the file did not write it."""
+    """Where the file wrote parameter ``name`` for ``rec`` ([method.NAME] before [method]), or None."""
     if tfile is None or not isinstance(name, str):
         return None
     own = tfile.method.get(rec.name)
@@ -309,8 +305,7 @@ def _file_key(tfile, rec, name):
 
 
 def _sweep_methods(method, file_method, file_key=""):
-    """(the swept method, its T = 0 reference): a preview method, the first in course order
-    by default (MBP), beside its record's ``zero_preview`` (MTN for MBP)."""
+    """(the swept preview method, default the first (MBP), and its record's ``zero_preview``, MTN for MBP)."""
     previewing = [m for m in chapter_methods() if m.traits.get("preview")]
     name = method or file_method
     key = "method" if method else file_key
@@ -398,8 +393,7 @@ def _numbers(r: dict) -> list:
 
 
 def _print_rows(console, keys: list, cells: list, rows: list, figs, legend: str, tag) -> None:
-    """The table of ``cells`` under ``keys``' headers, the legend, each run's warnings (``tag(r)``
-    says whose) and the figures."""
+    """The table of ``cells`` under ``keys``' headers, the legend, each run's warnings (whose: ``tag(r)``), figures."""
     from labkit.ch3.loop import OSC_WARN_ABS, OSC_WARN_REL
 
     cols = [header(k) for k in keys]

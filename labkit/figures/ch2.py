@@ -236,8 +236,7 @@ def say_unbounded(ax, text: str) -> None:
 
 # -- whole figures written to PNG ----------------------------------------------------------------
 def _save(fig, path) -> Path:
-    """``fig`` as a PNG at ``path`` through labkit.outputs (an existing file is refused without
-    --force; the write is atomic), then closed."""
+    """``fig`` as a PNG at ``path`` through labkit.outputs (atomic; refused over a file without --force), closed."""
     from labkit.figures.labels import mark_variant
 
     mark_variant(fig)

@@ -133,8 +133,7 @@ def _robot_limits(runs):
 
 
 def near_limits(runs, limits, margin: float = 0.1) -> list[int]:
-    """Joints whose motion in any run comes within ``margin`` × its range of a finite limit (or
-    passes it): the ones whose limits the figure draws."""
+    """Joints coming within ``margin`` × their range of a finite limit in any run (or past it): those drawn."""
     if limits is None:
         return []
     lo, hi = limits
@@ -188,8 +187,7 @@ def draw_joint_limits(ax, t, qs, limits, ls=(0, (5, 3))) -> tuple:
 
 
 def joints_figure(runs, title: str = "Joint positions", limits=None):
-    """The figure of :func:`save_joints`, laid out (the caller closes or saves it). ``limits``:
-    (q_min, q_max), default the robot's."""
+    """:func:`save_joints`' figure, laid out (the caller saves it); ``limits``: (q_min, q_max), default the robot's."""
     runs = list(runs)
     limits = _robot_limits(runs) if limits is None else limits
     # one y scale for all panels: the methods are compared by eye
@@ -295,8 +293,7 @@ def strobe_panel(ax, robot, run, n_frames: int = 12):
 
 
 def save_strobe(robot, runs, path, title: str = "Stroboscopic view", n_frames: int = 12) -> Path:
-    """The arm along each run, one panel per method in the method's colour, the final
-    configuration highlighted, the desired path in black (Fig. 3.1)."""
+    """The arm along each run, a panel per method in its colour, the final pose highlighted, the path black (3.1)."""
     return _save(strobe_figure(robot, runs, title, n_frames), path, tight=False)
 
 
@@ -422,8 +419,7 @@ def preview_sweep_figure(runs, title: str = "MBP with different preview windows 
 
 
 def _save(fig, path, tight: bool = True) -> Path:
-    """``fig`` as a PNG at ``path`` through labkit.outputs (refused without --force when it
-    exists; atomic), then closed."""
+    """``fig`` as a PNG at ``path`` through labkit.outputs (atomic; refused over a file without --force), closed."""
     from labkit.figures.labels import mark_variant
 
     mark_variant(fig)

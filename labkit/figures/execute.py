@@ -205,8 +205,7 @@ def stem(ex) -> str:
 
 
 def save_table_2_8(rows, path, title: str = ""):
-    """Table 2.8 as two panels against τ_max %: t_f, and the mean Cartesian error (ours, ours under
-    computed torque, the thesis')."""
+    """Table 2.8 against τ_max %: t_f, and the mean Cartesian error (ours, under computed torque, the thesis')."""
     x = [r["tau_percent"] for r in rows]
     fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4.0), constrained_layout=True)
     a.plot(x, [r["tf"] for r in rows], "o-", color="#d62728", label="labkit")

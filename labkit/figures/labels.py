@@ -34,8 +34,7 @@ _READING = "gamma_mode"
 
 
 def shown(record, p, changed_only: bool = False) -> dict:
-    """The parameters a title shows, in record order: searched ones and any off the default; ``changed_only``:
-    only the latter (a file name's)."""
+    """A title's parameters, in record order: searched ones and any off the default (``changed_only``: the latter)."""
     if p is None:
         return {}
     values = dataclasses.asdict(p) if dataclasses.is_dataclass(p) else dict(p)
@@ -85,8 +84,7 @@ def stem(robot: str, task, *rest: str) -> str:
 
 
 def tag(record, p) -> str:
-    """'pgv_delta5', 'wpv_gamma1.3_elementwise': what file names carry (the parameters away from
-    the record's defaults)."""
+    """'pgv_delta5', 'wpv_gamma1.3_elementwise': what file names carry (the parameters off the record's defaults)."""
     parts = [record.name]
     for k, v in shown(record, p, changed_only=True).items():
         if k == _READING:
@@ -112,8 +110,7 @@ def variant(name):
 
 
 def mark_variant(fig) -> None:
-    """Say the current :func:`variant` in ``fig``'s title: its suptitle, else its first titled
-    axes (once: a figure saved twice is not marked twice)."""
+    """Say :func:`variant` in ``fig``'s title: its suptitle, else its first titled axes (once, however often saved)."""
     name = _VARIANT.get()
     if not name:
         return

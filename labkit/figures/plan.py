@@ -28,8 +28,7 @@ def tag(r) -> str:
 
 
 def write_figures(r, out, which=FIGURES) -> list:
-    """PNG figures of a plan (a labkit.ch2.plan.PlanResult) into folder ``out``; returns the
-    paths written (also appended to ``r.figures``)."""
+    """PNG figures of a PlanResult into folder ``out``; returns the paths written (also appended to ``r.figures``)."""
     from labkit.ch2.plan import path_samples
     from labkit.figures import ch2 as plots
 

@@ -138,8 +138,7 @@ PHASE_LABELS = {"start": "start", "grid": "grid", "local": "coordinate search"}
 
 
 def save_tune_figure(res, path) -> Path:
-    """A tuning run: t_f of every plan against its number, coloured by phase, the best so far as a step line,
-    failed plans marked below by cause."""
+    """A tuning run: t_f per plan by phase, the best so far as a step line, failed plans marked below by cause."""
     fig, ax = plt.subplots(figsize=(7, 4.2))
     h = res.history
     n = np.arange(1, len(h) + 1)

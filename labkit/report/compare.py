@@ -131,8 +131,7 @@ def _params_text(row: dict) -> str:
 
 
 def verdict(result: dict, error: str | None = None) -> dict:
-    """The scenario's status, the reason, and the pair the summary shows (every pair reproduced:
-    the first; otherwise the one farthest from the thesis)."""
+    """The status, the reason, and the pair the summary shows (all reproduced: the first; else the farthest)."""
     if error is not None:
         return {"status": FAILED, "reason": error, "headline": None, "within": 0, "compared": 0}
     ps = pairs(result)
@@ -275,8 +274,7 @@ def header(key: str) -> str:
 
 
 def readable(result: dict) -> dict:
-    """A scenario's result as its table shows it: rows named by what they are, thesis' setting or labkit variant,
-    headers a person reads."""
+    """A scenario's result as its table shows it: rows named, the thesis' setting or a variant, readable headers."""
     rows = result.get("rows", [])
     names = [row_label(r) for r in rows]
     twice = {n for n in names if names.count(n) > 1}

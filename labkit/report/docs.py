@@ -116,8 +116,7 @@ def header() -> str:
 
 
 def tolerance(value: float, factor: float, spec: str) -> float:
-    """Half a unit of the last digit ``spec`` prints of ``value * factor``, in the units of
-    ``value``: the largest change the printed number does not show."""
+    """Half a unit of the last digit ``spec`` prints of ``value * factor``, in ``value``'s units: what it hides."""
     m = re.search(r"\.(\d+)([fFeEgG%])?$", spec)
     shown = abs(value * factor)
     if m is None:
@@ -136,8 +135,7 @@ def tolerance(value: float, factor: float, spec: str) -> float:
 
 
 def stale(committed, fresh, factor: float = 1.0, spec: str = "") -> bool:
-    """Whether ``fresh`` differs from ``committed`` by more than the printed precision hides (a
-    number), or at all (text, a missing value)."""
+    """Whether ``fresh`` differs from ``committed`` beyond the printed precision (numbers) or at all (text)."""
     if _is_number(committed) and _is_number(fresh):
         return abs(fresh - committed) > tolerance(committed, factor, spec)
     return committed != fresh

@@ -112,8 +112,7 @@ def _figures(paths, root: Path | None) -> str:
 
 
 def _chapter(e: dict) -> str:
-    """The section a scenario (or demo step) goes in: its own ``chapter``, else the chapter its
-    name's number says (fig-3.3: Chapter 3)."""
+    """A scenario's section: its own ``chapter``, else the one its name's number says (fig-3.3: Chapter 3)."""
     if e.get("chapter"):
         return e["chapter"]
     m = re.search(r"(\d+)\.\d+", e["name"])

@@ -22,8 +22,7 @@ def _cpu_model() -> str:
 
 
 def describe(cpu_time_s=None) -> dict:
-    """Versions, CPU model, usable cores, OS and Python (and the run's CPU time when given), as a
-    flat dict for the report."""
+    """Versions, CPU model, usable cores, OS and Python (and the run's CPU time when given), a flat dict."""
     from labkit import __version__
 
     versions = {"labkit": __version__, "python": platform.python_version()}
@@ -38,8 +37,7 @@ def describe(cpu_time_s=None) -> dict:
 
 
 def cpu_seconds() -> float:
-    """CPU time of this process and the children it waited for (the grader's sandboxes): on a
-    shared machine the part of the wall time that was labkit's own work."""
+    """CPU time of this process and its waited-for children (the sandboxes): labkit's own share of the wall time."""
     import resource
 
     own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)

@@ -38,8 +38,7 @@ class Progress:
 
 
 def write_json(path: Path, obj) -> Path:
-    """``obj`` (numpy values and non-finite floats made JSON: :func:`labkit.outputs.jsonable`) as
-    indented JSON at ``path``, atomically."""
+    """``obj`` as indented JSON at ``path``, atomically (numpy and non-finite made JSON: labkit.outputs.jsonable)."""
     return outputs.write_json(path, outputs.jsonable(obj))
 
 
@@ -75,8 +74,7 @@ def run_one(sc, full: bool, out: Optional[Path], render: Callable = lambda r: r)
 
 def run_all(scenarios: dict, full: bool, out: Optional[Path], progress: Optional[Progress] = None,
             render: Callable = lambda r: r) -> list[dict]:
-    """Every scenario of ``scenarios`` (name -> Scenario) in order, with progress over them and,
-    through :func:`labkit.scenarios.steps`, inside each."""
+    """Every scenario (name -> Scenario) in order, with progress over them and (:func:`labkit.scenarios.steps`) in."""
     from labkit import scenarios as S
 
     progress = progress or Progress()

@@ -37,8 +37,7 @@ def scenario(name: str, title: str, aliases: tuple = ()):
 
 
 def _titled(fn):
-    """``fn(full, out, ...)`` whose figures say "quick" in their titles when ``full`` is False (a
-    coarse run's figure must not pass for the thesis')."""
+    """``fn(full, out, ...)`` whose figures say "quick" when not ``full`` (a coarse figure must not pass as thesis')."""
     import functools
 
     @functools.wraps(fn)

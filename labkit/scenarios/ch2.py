@@ -293,8 +293,7 @@ def _method_table(robot: str, tasks, full: bool, scale: float = 1.0) -> tuple[li
 
 
 def long_path_notes(rows) -> list:
-    """Notes for rows whose joint path is over 2x PGV's on the same task: the null-space term spins low-inertia
-    joints and the velocity bounds (2.8) set t_f."""
+    """Notes for rows whose joint path is over 2x PGV's: the null-space term spins light joints, (2.8) sets t_f."""
     base = methods.of_chapter(2)[0].label
     out = []
     for r in rows:
@@ -378,14 +377,12 @@ def _fitted_tasks(robot: str) -> list:
 
 
 def _fit_label(robot: str, name: str) -> str:
-    """How a row names a reconstructed task: 'line-fit', or 'line-fit on lwr4-rotor' on a robot
-    variant."""
+    """How a row names a reconstructed task: 'line-fit', or 'line-fit on lwr4-rotor' on a robot variant."""
     return name if robot in FIT_ROBOTS else f"{name} on {robot}"
 
 
 def _mark_fit(row: dict, task, robot: str, method: str) -> dict:
-    """A reconstructed setup's row: its calibration targets named (``fitted``), the cause of a
-    held-out difference."""
+    """A reconstructed setup's row: its calibration targets named (``fitted``), the cause of a held-out difference."""
     if method in task.thesis["fitted"]:
         row["fitted"] = ["tf"]
     row["cause"] = FIT_CAUSE[robot]
@@ -395,8 +392,7 @@ def _mark_fit(row: dict, task, robot: str, method: str) -> dict:
 
 
 def _fit_method_rows(robot: str, full: bool) -> list:
-    """Every Ch. 2 method on each reconstructed task of ``robot``, Q_γ as written (the reading the
-    fit used), the calibration targets marked."""
+    """Every Ch. 2 method on ``robot``'s reconstructed tasks, Q_γ as written (the fit's reading), targets marked."""
     from labkit.ch2 import tasks as plan_tasks
 
     rows = []
@@ -411,16 +407,14 @@ def _fit_method_rows(robot: str, full: bool) -> list:
 
 
 def _mark_robot(rows, robot: str, name: str) -> list:
-    """Rows of a reconstructed task: which robot and task they ran (``robot``, ``task_name``),
-    and the task named for the reader (:func:`_fit_label`)."""
+    """A reconstructed task's rows: the ``robot`` and ``task_name`` they ran, the task named by :func:`_fit_label`."""
     for r in rows:
         r.update(robot=robot, task_name=name, task=_fit_label(robot, name))
     return rows
 
 
 def _gain_rows(rows, table: dict, robot: str) -> list:
-    """The text's percentages (ACC's reduction w.r.t. WPV and PGV) on each reconstructed task: a
-    calibration target only where both t_f it is made of were."""
+    """ACC's reduction of t_f w.r.t. WPV and PGV on each reconstructed task: a target only where both t_f were."""
     from labkit.ch2 import tasks as plan_tasks
 
     acc = methods.get(thesis.CH2_PROPOSED).label
@@ -538,8 +532,7 @@ def _orderings_note(orders) -> str:
 
 def _with_fits(name: str, robot: str, tasks: tuple, t: dict, full: bool, rows, orders, notes,
                extra=lambda robot, task: []) -> dict:
-    """Table 2.5 / 2.7 with the rows of ``robot``'s reconstructed tasks (and ``extra(robot, task)``
-    on each), their gains and notes."""
+    """Table 2.5 / 2.7 with ``robot``'s reconstructed tasks' rows (and ``extra(robot, task)``), gains and notes."""
     for fit_robot in FIT_ROBOTS[robot]:
         fit = _fit_method_rows(fit_robot, full)
         for task in _fitted_tasks(fit_robot):
@@ -575,8 +568,7 @@ def _dist_mm(robot, q, x) -> float:
 
 
 def _q0_scenario(name: str, t: dict, robot: str, full: bool, rows: list, first_note: str, x0=None) -> dict:
-    """Table 2.4 / 2.6 from its rows: the notes, labkit's placements as variants, the
-    reconstructed line's rows."""
+    """Table 2.4 / 2.6 from its rows: the notes, labkit's placements as variants, the reconstructed line's rows."""
     lo, hi = t["a_gain_%"]
     notes = [
         first_note + f"{methods.get(t['method']).label}'s PD term (2.28) "

@@ -236,8 +236,7 @@ def fig_3_4(full: bool = True, out: Path | None = None) -> dict:
 
 
 def _oscillation_halved(s, ref):
-    """'good' of Figs. 3.6 and 3.10: the run completes with less than half the oscillation of
-    the T = 0 run (MTN's, the thesis' "rapid oscillatory behavior")."""
+    """'good' of Figs. 3.6, 3.10: completes with under half the T = 0 run's oscillation (MTN's "rapid oscillatory")."""
     return s["completed"] and s["oscillation"] < 0.5 * ref["oscillation"]
 
 

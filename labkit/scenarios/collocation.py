@@ -23,8 +23,7 @@ def _methods() -> list:
 
 
 def _two_step(robot, path, q0, method, params, cfg):
-    """The two-step plan (labkit.ch2.plan) of one method on the collocation path, or the reason it has
-    none: (PlanResult or None, message or None)."""
+    """The two-step plan of one method on the collocation path, or why it has none: (PlanResult | None, message)."""
     from labkit.ch2.plan import plan
 
     try:
@@ -36,8 +35,7 @@ def _two_step(robot, path, q0, method, params, cfg):
 
 
 def sigma_min_along(robot, qs, every: int = 1) -> float:
-    """Smallest singular value of J(q) over the configurations ``qs`` [m/rad]: how close a joint
-    path comes to a singularity (0 = singular)."""
+    """Smallest singular value of J(q) over ``qs`` [m/rad]: how close a joint path comes to a singularity (0)."""
     qs = np.asarray(qs, float)[::max(1, int(every))]
     return float(min(np.linalg.svd(robot.J(q), compute_uv=False).min() for q in qs))
 

@@ -192,8 +192,7 @@ def _figure_result(name: str, runs, notes, figures, thesis_tf=None) -> dict:
 
 
 def _acc_figures(name: str, task: str, figs: tuple, full: bool, out) -> dict:
-    """The executed ACC run of ``task``: the joints figure of Fig. ``figs[0]``, the path figure of
-    Fig. ``figs[1]``."""
+    """The executed ACC run of ``task``: the joints figure of Fig. ``figs[0]``, the path figure of Fig. ``figs[1]``."""
     from labkit.figures import execute as F
 
     (ex,) = _executed_runs(task, ("acc",), full)

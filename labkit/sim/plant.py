@@ -177,8 +177,7 @@ class _PlantBase:
         self._delay = deque([self.robot.g(q)] * d) if d else deque()
 
     def _actuate(self, tau: np.ndarray) -> np.ndarray:
-        """The torque the joints get now for the command ``tau``: clipped at ``tau_limit``, then
-        delayed by ``mismatch.torque_delay`` samples."""
+        """The torque the joints get for ``tau``: clipped at ``tau_limit``, then delayed ``mismatch.torque_delay``."""
         self.steps += 1
         if self.tau_limit is not None:
             ratio = np.abs(tau) / self.tau_limit
@@ -235,8 +234,7 @@ class _PlantBase:
 
 # -- the Pinocchio plants -------------------------------------------------------------------------
 class _PinocchioPlant(_PlantBase):
-    """What the Pinocchio-model plants share (state, payload model, reset); :meth:`_advance` carries (q_k, q̇_k)
-    to t_k+1 under the held torque."""
+    """The Pinocchio-model plants' state, payload and reset; :meth:`_advance` carries (q_k, q̇_k) to t_k+1."""
 
     def __init__(self, robot: Union[str, Robot], dt: float = 1e-3, mismatch: Optional[Mismatch] = None,
                  tau_limit=None, substeps: Optional[int] = None):
@@ -570,8 +568,7 @@ class PyBulletPlant(_PlantBase):
         return Mf[np.ix_(idx, idx)]
 
     def inverse_dynamics(self, q, qd, qdd) -> np.ndarray:
-        """PyBullet's ``calculateInverseDynamics`` with the frozen joints at rest (zero velocity and
-        acceleration), active entries only."""
+        """PyBullet's ``calculateInverseDynamics``, frozen joints at rest (zero q̇ and q̈), active entries only."""
         r = self.robot
         idx = [self.movable.index(j) for j in self.joints]
         full = np.zeros((2, len(self.movable)))

@@ -423,8 +423,7 @@ def draw_marker(img, frame: Frame, point, rgb):
 
 
 def draw_text(img, lines: Sequence[str], corner: str = "top", size: Optional[int] = None):
-    """Lines of text on a translucent white band at the top or bottom of the picture, wrapped to
-    its width."""
+    """Lines of text on a translucent white band at the top or bottom of the picture, wrapped to its width."""
     from PIL import Image, ImageDraw
 
     lines = [s for s in lines if s]
@@ -564,14 +563,12 @@ def _as_image(img):
 
 
 def save_png(img, path) -> Path:
-    """Write an RGB uint8 array as PNG (through labkit.outputs: atomic, refused over an existing
-    file without --force); returns the path."""
+    """Write an RGB uint8 array as PNG through labkit.outputs (atomic, no overwrite without --force); the path."""
     return outputs.save_image(_as_image(img), path, format="PNG")
 
 
 def save_gif(frames, path, duration_ms=40, loop: int = 0) -> Path:
-    """Write frames (RGB uint8 arrays) as an animated GIF; ``duration_ms`` per frame (one number,
-    or one per frame)."""
+    """Write frames (RGB uint8) as an animated GIF; ``duration_ms`` per frame (one number, or one per frame)."""
     frames = [_as_image(f) for f in frames]
     if not frames:
         raise InputError("save_gif needs at least one frame")
@@ -590,8 +587,7 @@ def mp4_available() -> bool:
 
 
 def save_mp4(frames, path, fps: float) -> Path:
-    """Write frames as an H.264 MP4 at ``fps`` frames per second of playback (imageio-ffmpeg's
-    ffmpeg; frames are padded to even sizes, which yuv420p needs)."""
+    """Frames as H.264 MP4 at ``fps`` (imageio-ffmpeg; padded to even sizes, which yuv420p needs)."""
     if not mp4_available():
         raise InputError("--mp4 needs an MP4 encoder: pip install 'labkit[video]' (imageio-ffmpeg), "
                          "or use --gif")
@@ -618,8 +614,7 @@ def save_mp4(frames, path, fps: float) -> Path:
 
 
 def write_animation(anim: Animation, stem, gif: bool = False, mp4: bool = False) -> list[Path]:
-    """The animation as ``stem.gif`` and/or ``stem.mp4`` (names claimed through labkit.outputs,
-    so an existing file is kept unless ``--force``)."""
+    """The animation as ``stem.gif`` and/or ``stem.mp4`` (claimed through labkit.outputs: kept unless --force)."""
     files = []
     stem = Path(stem)
     # appended, not with_suffix: a stem may carry a parameter value with a dot ('..._gamma0.5_...')

@@ -45,8 +45,7 @@ RATE = 50.0
 
 
 def vendored(name: str) -> str:
-    """The text of a vendored file, after checking its hash (a changed file is an error, not a
-    silent different three.js)."""
+    """A vendored file's text, its hash checked (a changed file is an error, not a silently different three.js)."""
     data = (STATIC / name).read_bytes()
     h = hashlib.sha256(data).hexdigest()
     if h != VENDORED[name]:

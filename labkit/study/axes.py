@@ -37,8 +37,7 @@ DIGITS = 12  #: significant digits a generated axis value keeps (0.15, not 0.150
 
 @dataclass(frozen=True)
 class Axis:
-    """One axis: the parameter ``name``, its ``values`` in order, and how they were spaced
-    (``"linear"``, ``"log"`` or ``"list"``); ``text`` is how it was written."""
+    """One axis: ``name``, its ``values`` in order, their spacing (``"linear"``, ``"log"``, ``"list"``), ``text``."""
 
     name: str
     values: tuple
@@ -56,8 +55,7 @@ def axis_names(method) -> list[str]:
 
 
 def spec_for(method, name: str) -> dict:
-    """The range metadata of axis ``name`` (a parameter of ``method`` or a limit fraction), or
-    an InputError listing what the method has."""
+    """The range metadata of axis ``name`` (a parameter or a limit fraction), or an InputError listing the names."""
     if name in method.param_names():
         return method.param_spec(name)
     if name in LIMIT_AXES:
@@ -149,8 +147,7 @@ def parse_axis(text: str, method) -> Axis:
 
 
 def _check_points(axis: str, n: float) -> None:
-    """A sweep of ``n`` points (one axis, or all of them) within the budget of plans, before any
-    value is made."""
+    """A sweep of ``n`` points (one axis, or all of them) within the budget of plans, before any value is made."""
     budget.check_count("axis", axis, n, budget.PLANS, "plans", largest=lambda k: int(k),
                        what="a grid whose points (the product of its axes) number")
 

@@ -57,14 +57,12 @@ def classify(e: BaseException) -> str:
 
 
 def where(e: BaseException) -> dict:
-    """Where along the path it failed and what bound, from the error's fields (empty when it
-    does not say)."""
+    """Where along the path it failed and what bound, from the error's fields (empty when it does not say)."""
     return {k: float(v) if k == "s" else v for k in ("s", "joint", "bound") if (v := getattr(e, k, None)) is not None}
 
 
 def counts(rows) -> dict:
-    """How many of ``rows`` (:func:`labkit.study.problem.evaluate`'s) failed, per cause, in the
-    order of :data:`LABELS`."""
+    """How many of ``rows`` (:func:`labkit.study.problem.evaluate`'s) failed, per cause, in :data:`LABELS` order."""
     failed = [r["cause"] for r in rows if r["status"] != "ok"]
     return {k: failed.count(k) for k in LABELS if k in failed}
 

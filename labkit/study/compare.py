@@ -119,8 +119,7 @@ class CompareResult:
 
 
 def check_goal(robot, q0, xf=None, qf=None):
-    """q0 and exactly one goal, checked: lengths, finiteness, joint limits, and x_f reachable
-    from q0 (an InputError naming ``xf`` when it is not)."""
+    """q0 and exactly one goal, checked: lengths, finite, joint limits, x_f reachable (an InputError naming xf)."""
     from labkit.ch2.collocation import ik_closest
 
     q0 = robot.check_q(q0, "q0")
@@ -204,8 +203,7 @@ def compare(robot="planar3r", q0=None, xf=None, qf=None, methods=None, params: O
 
 
 def _run(m: str, prob: Problem, tune: bool, budget: int, pool, progress) -> MethodRun:
-    """Method ``m`` on the optimum's path (``prob``, a robot from a file read again by each
-    worker from its file), tuned first with ``tune``."""
+    """Method ``m`` on the optimum's path (``prob``; a file robot is re-read by each worker), tuned with ``tune``."""
     from labkit.study.explain import explain
     from labkit.study.tune import tune as tune_method
 

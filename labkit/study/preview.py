@@ -58,8 +58,7 @@ class Setting:
     params: dict
 
     def on(self, task):
-        """``task`` with this setting's values as its own [method.NAME] table: every parameter of
-        the record, not only those simulate() has keywords for."""
+        """``task`` with this setting's values as its [method.NAME] table: every record parameter."""
         own = {**task.method.get(self.method, {}), **self.params}
         return dataclasses.replace(task, method={**task.method, self.method: own})
 
@@ -238,8 +237,7 @@ def table(rows: list[dict]) -> list[dict]:
 
 def study(robots=ROBOTS, lines: Optional[dict] = None, seed: int = 0, progress=None, impl: str = "solutions",
           rollout: bool = False) -> dict:
-    """:func:`run_study` and :func:`table` together, with the wall time: what the command prints
-    (``rollout``: with the rollout row, (A.7))."""
+    """:func:`run_study` and :func:`table` with the wall time, what the command prints (``rollout``: (A.7) row)."""
     t0 = time.perf_counter()
     rows = run_study(robots, lines, seed, progress, impl=impl, rollout=rollout)
     return {"seed": seed, "lines": {r: int((lines or LINES).get(r, 0)) for r in robots},

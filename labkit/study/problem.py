@@ -29,8 +29,7 @@ MESSAGE_LIMIT = 300
 
 
 def robot_file_of(robot, given=None) -> Optional[str]:
-    """The robot file the workers read, absolute: ``given`` (``--robot-file``), else the file a Robot came from,
-    else None (a registered robot, loaded by name)."""
+    """The workers' robot file, absolute: ``given``, else the file a Robot came from, else None (loaded by name)."""
     if given is None and not isinstance(robot, str):
         given = robot.spec.source_file or None
     return str(Path(given).expanduser().resolve()) if given else None
@@ -99,8 +98,7 @@ class Problem:
         return self.record.make_params(out)
 
     def with_point(self, point: dict) -> "Problem":
-        """This problem with the point's values in place: limit fractions as such, the rest as
-        method parameters."""
+        """This problem with the point's values in place: limit fractions as such, the rest as method parameters."""
         lim = {k: float(v) for k, v in point.items() if k in LIMIT_AXES}
         params = dict(self.params)
         params.update({k: v for k, v in point.items() if k not in LIMIT_AXES})

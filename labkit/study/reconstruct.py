@@ -76,8 +76,7 @@ def line_spec(p0, length: float, az: float, el: float) -> dict:
 
 
 def xz_circle_spec(x0, radius: float, alpha: float, sense: float) -> dict:
-    """A circle of ``radius`` in the xz-plane through ``x0``, centre x0 + R (cos α, 0, sin α); ``sense`` ±1
-    picks the normal ±y (the direction of traversal)."""
+    """A circle of ``radius`` in the xz-plane through ``x0``, centre x0 + R (cos α, 0, sin α); ``sense``: ±y normal."""
     x0 = np.asarray(x0, float)
     c = x0 + radius * np.array([math.cos(alpha), 0.0, math.sin(alpha)])
     return {"type": "circle", "center": [_r(v) for v in c], "normal": [0.0, float(sense), 0.0],
@@ -186,8 +185,7 @@ FITS = {f.name: f for f in (
 
 @functools.lru_cache(maxsize=None)  # one model per value, kept for the search's many plans
 def robot_with_armature(name: str, armature: float, joints: tuple = ()):
-    """The robot ``name`` with ``armature`` [kg·m²] added to the diagonal of M at ``joints``
-    (0-based; () = every joint)."""
+    """The robot ``name`` with ``armature`` [kg·m²] added to M's diagonal at ``joints`` (0-based; (): every joint)."""
     import dataclasses
 
     from labkit.model.robot import Robot, load, spec
@@ -286,8 +284,7 @@ def search(fit: Fit, n: int = 400, settings: Optional[dict] = None, refine: bool
 
 
 def held_out(fit: Fit, spec: dict, settings: Optional[dict] = None, armature: float = 0.0) -> list[dict]:
-    """Every method's t_f on the reconstructed path (both readings of (2.17) where a method has
-    Q_γ), for the numbers the fit left out."""
+    """Every method's t_f on the reconstructed path (both (2.17) readings where it has Q_γ): the held-out numbers."""
     from labkit.ch2 import tasks as plan_tasks
 
     st = dict(settings or FULL)

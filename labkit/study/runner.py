@@ -90,8 +90,7 @@ class Pool:
 
     @property
     def where(self) -> str:
-        """Where the points run, as a noun: 'this process', '2 local worker processes', 'the Dask
-        cluster at ...'; :func:`where_text` puts the preposition in front."""
+        """Where the points run, as a noun ('this process', '2 local worker processes'); see :func:`where_text`."""
         if self._client is not None:
             return f"the Dask cluster at {self.scheduler} ({self.workers} worker{'s' * (self.workers != 1)})"
         return "this process" if self.workers == 1 else f"{self.workers} local worker processes"

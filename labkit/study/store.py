@@ -33,8 +33,7 @@ CSV_COLUMNS = ("status", "tf", "cause", "cause_label", "s", "joint", "bound", "j
 
 
 def write_atomic(path: Path, text: str) -> None:
-    """``text`` into ``path`` (:func:`labkit.outputs.write_text`), kept when the run fails or is
-    interrupted: the rows a resume continues from."""
+    """``text`` into ``path`` (labkit.outputs.write_text), kept on failure or interrupt: what a resume reads."""
     outputs.write_text(path, text, keep=True)
 
 

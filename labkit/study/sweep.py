@@ -64,8 +64,7 @@ class SweepResult:
 
 
 def beyond_text(row: dict) -> str:
-    """What a summary's best point says of the joint ranges: '' within them (or without finite
-    ones), else by how much it goes beyond."""
+    """The best point against the joint ranges: '' within them (or none finite), else by how much it goes beyond."""
     return f" (beyond a joint range by {row['beyond_range']:.3f} rad)" if "beyond_range" in row else ""
 
 

@@ -80,8 +80,7 @@ class TuneResult:
         return out
 
     def at_edge(self) -> list:
-        """The searched parameters whose best value lies at an end of its search range (the
-        range, not the method, may be what limits t_f there)."""
+        """The searched parameters whose best value is at an end of its range (the range may be what limits t_f)."""
         if self.best is None:
             return []
         return [d.name for d in self.dims if self.best["point"][d.name] in (d.value(0.0), d.value(1.0))]
@@ -124,8 +123,7 @@ def tune(problem: Problem, names: Optional[list] = None, budget: int = DEFAULT_B
         return {d.name: d.value(x) for d, x in zip(dims, u)}
 
     def run(pts: list, phase: str) -> list:
-        """The rows of ``pts`` (planned now, or from before), aligned with them: None for a point
-        past the budget."""
+        """The rows of ``pts`` (planned now, or from before), aligned with them: None for a point past the budget."""
         new: dict = {}
         for p in pts:
             if key(p) not in seen and key(p) not in new and len(new) < budget - len(history):
