@@ -70,8 +70,7 @@ def require_reference(what: str, advice: str) -> None:
 
 
 class NotImplementedYet(InputError):
-    """A run called a stub not written yet (``todo``: its text, "ex04: implement k1_of (eq. 2.23)");
-    a class of its own so that the demo tells a step still to write from a run that failed."""
+    """A run met an unwritten stub (``todo``, "ex04: implement k1_of (eq. 2.23)"): the demo tells it from a failure."""
 
     def __init__(self, message=None, *, todo: str = "", **fields):
         super().__init__(message, **fields)
@@ -161,8 +160,7 @@ def chosen(given=None) -> str:
 
 
 def not_implemented(impl: str) -> list:
-    """The contract functions of ``impl`` whose body is still the stub's ``raise
-    NotImplementedError`` ("ex03_wpv.q_gamma", ...), read from the source without running it."""
+    """The contract functions of ``impl`` still raising the stub's NotImplementedError, read from the source."""
     return [f for f, stub in _functions(impl) if stub]
 
 
@@ -199,8 +197,7 @@ class Impl:
 
 
 def check_folder(impl: str) -> Path:
-    """The student folder named by ``--impl``, checked without importing anything (the grader's
-    parent must never run student code): a folder holding at least one step file."""
+    """The ``--impl`` folder, checked without importing (the grader's parent never runs student code): a step file."""
     folder = Path(impl).expanduser().resolve()
     listed = ", ".join(s + ".py" for s in _steps())
     if folder.is_file():

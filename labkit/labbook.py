@@ -95,8 +95,7 @@ def _where(impl: str) -> str:
 
 
 def start() -> str:
-    """The first cell of every notebook: edits of the step files are picked up without a
-    restart (autoreload), a labkit error shows as one line, and it says which code runs."""
+    """Every notebook's first cell: step files autoreload, a labkit error is one line, and it says which code runs."""
     try:
         from IPython import get_ipython
     except ImportError:
@@ -128,8 +127,7 @@ def start() -> str:
 
 
 def step(name: str):
-    """The module of step ``name`` ("ex02", "ex02_pgv") of :data:`IMPL`, or :class:`NotWritten`
-    (one line) when one of its functions, or of the steps it imports, is still the stub."""
+    """Step ``name`` ("ex02", "ex02_pgv") of :data:`IMPL`, or :class:`NotWritten` while it or an import is a stub."""
     full = _step_name(name)
     todo = missing(full)
     if todo:
@@ -170,8 +168,7 @@ def check(steps: str, impl: str | None = None):
 
 
 def replay(robot, t, q, *, path_xyz=None, caption: str = "", ref_q=None, info=None, height: int = 440):
-    """The 3-D replay of the joint trajectory ``q`` (rows at times ``t``) inline: the page
-    :func:`labkit.sim.replay.write_html` writes, in an iframe (drag to orbit, the slider scrubs)."""
+    """The 3-D replay of ``q`` (rows at ``t``) inline: :func:`labkit.sim.replay.write_html`'s page in an iframe."""
     from IPython.display import HTML
 
     from labkit.sim.replay import write_html

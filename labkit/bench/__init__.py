@@ -61,8 +61,7 @@ def select(names, only: str, what: str = "bench item") -> list[str]:
 
 
 def machine_unit(groups: int = 300, calls: int = 10) -> float:
-    """The machine's speed unit [s]: the median over ``groups`` groups of ``calls`` Pinocchio ``computeAllTerms``
-    calls on planar3r (other jobs interrupt a few short groups, not most)."""
+    """The speed unit [s]: the median of ``groups`` groups of ``calls`` computeAllTerms on planar3r (a load hits few groups)."""
     import numpy as np
     import pinocchio as pin
 

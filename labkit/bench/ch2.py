@@ -14,8 +14,7 @@ GOALS_S = {thesis.CH2_PROPOSED: 0.3}
 
 
 def _plans(method: str, quick: bool) -> dict:
-    """Wall times of the two steps [s] as ``labkit plan`` runs them and with the readable joint path, alternated;
-    the repeat with the smallest total in machine units."""
+    """The two steps' wall times [s], as ``labkit plan`` runs them and readable, alternated; least in machine units."""
     from labkit.ch2.plan import plan
 
     def one(fast):
@@ -76,8 +75,7 @@ _register_methods()
 
 @bench_item("collocation-ptp planar3r")
 def collocation_ptp(quick: bool = False) -> list[dict]:
-    """Global minimum-time PTP (2.31)/(2.34) by direct collocation on Table 2.2 Task 1, N = 60
-    (trapezoidal, CasADi + IPOPT): the symbolic model is built once (cached) before timing."""
+    """Minimum-time PTP (2.31)/(2.34) by collocation, Table 2.2 Task 1, N = 60, the CasADi model built before timing."""
     import numpy as np
 
     from labkit.ch2 import collocation as C

@@ -119,8 +119,7 @@ def bench_controller(quick: bool) -> list[dict]:
 
 @bench_item("ch3-realtime")
 def bench_realtime(quick: bool) -> list[dict]:
-    """The 3R long run (1.8 s at 1 ms) closed loop on PyBullet: a step costs the median of the run's steps, the
-    best of the repeats; the note gives the real-time factor."""
+    """The 3R long run (1.8 s at 1 ms) on PyBullet: a step's median cost, best of repeats, and the real-time factor."""
     from labkit.ch3.loop import simulate
     from labkit.ch3.methods import chapter_methods, default
 

@@ -94,8 +94,7 @@ def acc_path_vs_topp(quick: bool = False) -> list[dict]:
 
 @bench_item("fast acc rhs vs computeAllTerms")
 def acc_rhs_vs_all_terms(quick: bool = False) -> list[dict]:
-    """One ACC right-hand side (2.28), compiled, called from Python, against one Pinocchio
-    computeAllTerms call at the same states (both from Python, alternated, best of repeats)."""
+    """One compiled ACC right-hand side (2.28) against one computeAllTerms call, both from Python, best of repeats."""
     import pinocchio as pin
 
     from labkit.ch2 import fast

@@ -88,8 +88,7 @@ QUICK = {"table-2.1": ["--quick"], "fig-3.3": ["--quick"], "execute-lwr4": ["--d
 
 
 def _run_command(args: list[str]):
-    """Run ``labkit ARGS`` in this process; (exit code, parsed JSON or None, error text, why it is
-    skipped where the command met a function not written yet, else None)."""
+    """Run ``labkit ARGS`` here: (exit code, JSON or None, error text, why skipped if it met an unwritten step)."""
     from labkit.cli.app import app
 
     buf = io.StringIO()

@@ -76,8 +76,7 @@ def paths(settings: dict, folder: Path, stem: str) -> list[Path]:
 
 def write(settings: dict, robot, t, q, folder: Path, stem: str, caption: str, path_xyz=None,
           ref_q=None, extra: Optional[dict] = None) -> list[Path]:
-    """Write what ``settings`` asks for; ``ref_q`` (planned joints at ``t``) is drawn as a ghost
-    in the HTML replay; ``extra`` is shown there as a table (numbers of the run)."""
+    """Write what ``settings`` asks for; ``ref_q``: a ghost in the HTML replay; ``extra``: a table of numbers there."""
     if not settings:
         return []
     from labkit.sim import render

@@ -142,8 +142,7 @@ def _thesis_line(s: dict) -> str | None:
 
 
 def plan_from_options(robot_obj=None, with_names=False, **options):
-    """The plan :func:`plan_request` asks for; ``robot_obj``: a Robot instead of ``--robot``; ``with_names``: also
-    the names messages use for a task file's values."""
+    """The plan :func:`plan_request` asks for (``robot_obj`` for ``--robot-file``; ``with_names``: and the names)."""
     from labkit.ch2.plan import plan
 
     kwargs, names = plan_request(**options, robot_obj=robot_obj)
@@ -178,8 +177,7 @@ def plan_request(robot=None, task=None, task_file=None, method=None, impl="solut
                  auto_q0=False, q0_delta1=None, q0_damping=None, q0_tmax=None, shift_path=False,
                  tau_scale=None, qd_scale=None, velocity_limits=None, ds=0.001, topp_grid=1000, robot_obj=None,
                  **method_params) -> tuple[dict, dict]:
-    """(plan()'s keywords, the names messages use for a task file's values) for these options, without planning;
-    ``labkit sweep`` and ``tune`` run many plans from one request."""
+    """(plan()'s keywords, the names of a task file's values) for these options, without planning (sweep, tune)."""
     from labkit.ch2.plan import check_path_dimension, robots_of_dimension
     from labkit.model.robotfile import robot_for_task
 
@@ -339,8 +337,7 @@ RENAMED_OPTIONS = {
 
 
 def renamed_options(now: dict | None = None) -> list:
-    """The hidden parameters of the renamed options (labkit.cli.vocabulary.renamed); ``now``
-    (option -> text) where a command says what it is called now otherwise."""
+    """The hidden parameters of renamed options (vocabulary.renamed); ``now``: option -> its name, where it differs."""
     said = {**RENAMED_OPTIONS, **(now or {})}
     return [inspect.Parameter("old_" + o[2:], inspect.Parameter.KEYWORD_ONLY, annotation=Optional[str],
                               default=renamed(o, said[o])) for o in RENAMED_OPTIONS]

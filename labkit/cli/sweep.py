@@ -49,8 +49,7 @@ SWEEP_OPTIONS = {
 
 
 def plan_parameters(extra: dict, renamed: dict | None = None) -> list:
-    """labkit plan's options and ``extra``, as signature parameters, with the hidden options of
-    renamed names (``renamed``: option -> what it is called now, where not as in plan)."""
+    """labkit plan's options and ``extra`` as signature parameters, with renamed names hidden (``renamed``)."""
     from labkit.cli import plan as cli_plan
 
     base = inspect.signature(cli_plan.PLAN_COMMAND, eval_str=True)
@@ -83,8 +82,7 @@ def given_params(kw: dict) -> dict:
 
 @contextlib.contextmanager
 def progress_bar(title: str, total: int, enabled: bool = True):
-    """A progress bar on a terminal's stderr (nothing when stderr is not a terminal): yields
-    ``update(done, total, row)``, which keeps the count done in ``update.done``."""
+    """A progress bar on a terminal's stderr (else nothing): yields ``update(done, total, row)``; ``update.done``."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
     from labkit.cli.common import err_console

@@ -98,8 +98,7 @@ def _warn_unused(methods, given_options: dict, ignored_tables, source) -> None:
 
 
 def _task_and_robot(robot, robot_file, task, task_file):
-    """(robot, task, task file or None): a registered task, or the task a file describes, on
-    ``--robot``, ``--robot-file`` or the file's robot (labkit.model.robotfile.robot_for_task)."""
+    """(robot, task, task file or None): a registered task or a file's, on --robot, --robot-file or the file's robot."""
     from labkit.model.robotfile import robot_for_task
 
     if task_file is None:
@@ -125,8 +124,7 @@ def _task_and_robot(robot, robot_file, task, task_file):
 
 
 def _plants_help() -> str:
-    """The --plant paragraph of ``labkit track --help``: each plant and what it integrates, and
-    which plant each of the thesis' Ch. 3 experiments ran on (:data:`labkit.thesis.CH3_PLANTS`)."""
+    """track's --plant help: each plant and what it integrates, and the plant of each Ch. 3 experiment (CH3_PLANTS)."""
     from labkit.sim import PLANTS
 
     plants = "; ".join(f"{k}: {v}" for k, v in PLANTS.items())
@@ -432,8 +430,7 @@ def sweep_figure_path(rob, tk, rec, folder: Path) -> Path:
 
 
 def write_figures(rob, tk, runs, folder: Path) -> list[Path]:
-    """The Ch. 3 figures of these runs in ``folder``: norms, joints, strobe. An existing file is
-    refused unless inside ``outputs.allow_overwrite(True)`` (``--force``)."""
+    """The Ch. 3 figures (norms, joints, strobe) of ``runs`` in ``folder``; existing files need allow_overwrite."""
     from labkit.figures import ch3 as P
 
     where = figure_paths(rob, tk, [r.record for r in runs], folder)

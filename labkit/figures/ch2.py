@@ -130,8 +130,7 @@ def _clip(v, cap):
 
 # -- stroboscopic view ---------------------------------------------------------------------------
 def joint_points(robot, q) -> np.ndarray:
-    """Positions of the joint origins and of the task point (flange) at configuration q, shape
-    (n + 2, 3): base, joint 1..n ... flange. Used to draw the arm as a polyline."""
+    """The joint origins and the task point at q, shape (n + 2, 3): base, joints 1..n, flange (the arm's polyline)."""
     q = robot.check_q(q)
     model = robot.model
     data = model.createData()

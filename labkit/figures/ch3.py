@@ -52,8 +52,7 @@ def _label(run) -> str:
 
 
 def _wrap(title: str, width_in: float, fontsize: float = 11.0) -> str:
-    """:func:`labkit.figures.ch2.wrap_title`, broken first after "robot, task:" (a long task title
-    in one line is clipped on both sides of the figure); the caller's own line breaks are kept."""
+    """:func:`labkit.figures.ch2.wrap_title`, broken first after "robot, task:" (a long line is clipped), line breaks kept."""
     if "\n" in title:
         return "\n".join(_wrap(line, width_in, fontsize) for line in title.split("\n"))
     one = wrap_title(title, width_in, fontsize)
@@ -117,8 +116,7 @@ def save_norms(runs, path, title: str = "Joint velocity and torque norms") -> Pa
 
 
 def save_joints(runs, path, title: str = "Joint positions", limits=None) -> Path:
-    """Joint positions q_i(t) of each run in its own panel (Figs. 3.9, 3.13), the joint limits
-    dashed in the joint's colour where a run comes near them or passes them."""
+    """q_i(t) of each run in its own panel (Figs. 3.9, 3.13), limits dashed where runs near them."""
     return _save(joints_figure(runs, title, limits), path)
 
 
@@ -327,8 +325,7 @@ def _preview(run):
 
 
 def preview_highlights(runs, k: int = 4) -> list[int]:
-    """Indices of the runs a preview sweep draws over time: MTN (T = 0), the smallest and the
-    largest window, and the window with the smallest peak ‖τ‖ (the sweep's best), at most ``k``."""
+    """The runs a preview sweep draws over time: T = 0, the extreme windows, the lowest peak; ``k`` at most."""
     from labkit.ch3.metrics import peak_tau_norm
 
     order = sorted(range(len(runs)), key=lambda i: _preview(runs[i]))

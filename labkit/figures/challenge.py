@@ -12,8 +12,7 @@ from labkit.figures.ch2 import _save, phase_plane, plt, strobe  # the Agg backen
 
 
 def _baseline_for_figure(case, base, config):
-    """The baseline's joint path and TOPP result: computed here where the reference is installed, else rebuilt
-    from the handout's stored samples (figures only: the score uses the stored t_f)."""
+    """The baseline's joint path and TOPP: computed here with the reference, else from the handout's samples."""
     if base.topp is not None:
         return base.jpath, base.topp
     q = base.details.get("q")

@@ -57,8 +57,7 @@ def save_strobes(cmp, path) -> Path:
 
 
 def save_profiles(cmp, path) -> Path:
-    """ṡ*(s) of each method on the optimum's path, and of TOPP on the optimum's own joint path
-    (whose s is that path's normalized joint chord length, not the Cartesian spline's)."""
+    """ṡ*(s) of each method on the optimum's path, and of TOPP on its joint path (s: the joint chord length there)."""
     from labkit.ch2 import collocation as C
     from labkit.ch2 import topp
 

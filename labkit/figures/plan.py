@@ -13,8 +13,7 @@ FIGURES = ("phase", "strobe", "normalized-s", "normalized-t")
 
 
 def stem(r) -> str:
-    """A plan's figures' file-name stem: robot, task, method and the parameters that tell runs apart
-    ('planar3r_line_pgv_delta5'), so plans with other parameters or readings share one folder."""
+    """A plan's figures' stem: robot, task, method, distinguishing parameters ('planar3r_line_pgv_delta5')."""
     from labkit.figures import labels
 
     return labels.stem(r.robot.name, r.task, labels.tag(r.method_record, r.params))

@@ -63,8 +63,7 @@ def _fmt(v) -> str:
 
 
 def _mark_best(ax, res, at, size: float) -> None:
-    """The best point's star and, where it leaves a joint range, the best within the ranges
-    (hollow); ``at(row)`` gives a point's (x, y) on ``ax`` and how the legend names it."""
+    """The best point's star, and (hollow) the best within the joint ranges; ``at(row)``: a point's (x, y), label."""
     from labkit.study.sweep import beyond_text
 
     summary = res.summary()
@@ -79,8 +78,7 @@ def _mark_best(ax, res, at, size: float) -> None:
 
 
 def heatmap(ax, res) -> str:
-    """t_f over the first two axes of ``res`` (best over the others), failed cells in their
-    cause's colour with its marker; returns a note for the title ('' with two axes)."""
+    """t_f over ``res``'s first two axes (best over the others), failures by cause; a note for the title ('' for 2)."""
     a, b = res.axes[0], res.axes[1]
     ia = {v: i for i, v in enumerate(a.values)}
     ib = {v: i for i, v in enumerate(b.values)}

@@ -84,8 +84,7 @@ def row_label(row: dict) -> str:
 
 
 def pairs(result: dict) -> list[dict]:
-    """Every (ours, thesis') pair of numbers in the rows: label, quantity, ours, thesis, ratio
-    (ours / thesis; None when ours is missing, i.e. our run failed there)."""
+    """Every (ours, thesis') pair in the rows: label, quantity, ours, thesis, ratio (None where our run failed)."""
     out = []
     rows = result.get("rows", [])
     setups = {r.get("task") for r in rows if r.get("fitted")}  # their counted pairs are held out

@@ -83,8 +83,7 @@ def _pairs_table(pairs: list[dict]) -> str:
 
 
 def _shape(f: Path) -> str:
-    """'wide' for a figure much wider than tall (a row of panels: the page's full width), 'small'
-    for one smaller than a grid cell (an animation: its own size, not blown up), else ''."""
+    """'wide' for a row of panels (full width), 'small' below a grid cell (an animation, not blown up), or ''."""
     try:
         from PIL import Image
 

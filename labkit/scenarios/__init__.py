@@ -28,8 +28,7 @@ SCENARIOS: Registry[Scenario] = Registry("scenario", providers=(
 
 
 def scenario(name: str, title: str, aliases: tuple = ()):
-    """Register ``fn(full, out)`` as scenario ``name``; ``aliases`` are the names of figures the
-    same run draws (``labkit reproduce fig-2.18`` is the run of fig-2.16)."""
+    """Register ``fn(full, out)`` as ``name``; ``aliases``: figures the same run draws (fig-2.18 runs fig-2.16)."""
     def deco(fn):
         SCENARIOS.add(name, Scenario(name, title, _titled(fn)), aliases)
         return fn

@@ -35,8 +35,7 @@ def _try_tf(method: str, **kw) -> Optional[float]:
 
 
 def _sweep_causes(method: str, name: str, values, **kw) -> tuple[list, list]:
-    """t_f at each value of parameter ``name`` and, where the plan failed, why
-    (:func:`labkit.study.causes.classify`: TOPP infeasible, Q_γ not positive definite, ...)."""
+    """t_f at each value of parameter ``name`` and, where the plan failed, why (causes.classify)."""
     from labkit.study.causes import classify
 
     tfs, why = [], []
@@ -215,8 +214,7 @@ def quick_note(robot: str, tasks) -> str:
 
 def _plan_row(robot: str, task: str, method: str, st: dict, gamma_mode: Optional[str] = None,
               thesis_tf: Optional[float] = None, label: Optional[str] = None, **kw) -> dict:
-    """One row: t_f of ``method`` on ``robot``/``task`` with the task's (thesis') parameters, the
-    joint path's length and largest |q'_i|, or tf None and the error where it fails."""
+    """One row: t_f of ``method`` with the task's thesis parameters, path length, max |q'_i|; or tf None, the error."""
     from labkit.ch2.plan import NOTE_OFFSET, plan
 
     extra = {} if gamma_mode is None else {"gamma_mode": gamma_mode}
@@ -264,8 +262,7 @@ def ordering(rows, key: str = "tf") -> str:
 
 
 def _method_table(robot: str, tasks, full: bool, scale: float = 1.0) -> tuple[list, list]:
-    """Rows per task for every Ch. 2 method with the thesis' parameters, under both Q_γ readings where it has Q_γ,
-    and the orderings (ours, the thesis') per task and reading."""
+    """Per task every Ch. 2 method, thesis parameters, both Q_γ readings where it has Q_γ, and the orderings."""
     from labkit.ch2 import tasks as plan_tasks
     from labkit.ch2.methods import GAMMA_MODES
 
@@ -337,8 +334,7 @@ def _gains(table: dict, task: str) -> str:
 
 
 def _q0_table(table: dict, robot: str, full: bool, x0=None, task: Optional[str] = None) -> list:
-    """Table 2.4 / 2.6: the printed method with the line task's parameters from each printed q0,
-    plus ‖f(q0) − x0‖ (``task``: a reconstructed variant of the line instead of labkit's own)."""
+    """Table 2.4 / 2.6: the method from each printed q0, with ‖f(q0) − x0‖ (``task``: a reconstructed line instead)."""
     from labkit.ch2 import tasks as plan_tasks
 
     st = _spatial_settings(full, robot, table["task"])

@@ -62,8 +62,7 @@ def _warning_notes(runs: dict) -> list[str]:
 
 
 def _limits_note(task: str, runs: dict) -> str:
-    """One sentence on the joints the runs take past their limits (empty when none): the farthest value (0.01 rad;
-    a spread to 0.1 rad), the limit, and which methods."""
+    """A sentence on joints the runs take past their limits ('' if none): how far (0.01 rad), the limit, by whom."""
     joints: dict[int, dict] = {}
     for m, run in runs.items():
         for v in run.q_limit_violations:
@@ -166,8 +165,7 @@ for _tag, _which, _title in (
 
 # -- preview sweeps: Figs. 3.4, 3.6, 3.10 --------------------------------------------------------
 def _sweep(robot, task, method, previews, good, out, tag, title, plant="model", **kw):
-    """``method`` (a preview method) at every T of ``previews``, beside the method it becomes at
-    T = 0 (its record's ``zero_preview``; MTN for MBP): rows with ``good`` judged on each."""
+    """``method`` at every T of ``previews`` beside its record's ``zero_preview`` (MTN for MBP), rows with ``good``."""
     from labkit.ch3.loop import simulate
     from labkit.ch3.methods import method as get_method
     from labkit.ch3.metrics import summary
@@ -280,8 +278,7 @@ def _order(vals: dict, tie: float) -> str:
 
 
 def text_claims(tag: str) -> dict:
-    """The text's statements beside a table (:data:`labkit.thesis.CH3_TABLE_STATEMENTS`), held out
-    like its numbers: short name -> (the thesis' words, a test on {method: summary})."""
+    """The text's statements (:data:`labkit.thesis.CH3_TABLE_STATEMENTS`), held out: name -> (words, test)."""
     out = {}
     for words, kind, arg, key in thesis.CH3_TABLE_STATEMENTS[tag]:
         what = "mean ‖τ‖" if key == "mean_tau_norm" else key

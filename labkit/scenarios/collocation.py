@@ -49,8 +49,7 @@ def time_share(res_topp, s0: float) -> float:
 
 
 def path_quality(path, n: int = 2001) -> dict:
-    """How well the chord-length spline is parametrized: max/min of ‖x'(s)‖ (1 = uniform speed in
-    s) and the largest curvature κ = |x' × x''|/‖x'‖³ [1/m] with its s (a hook in the curve)."""
+    """The spline's parametrization: max/min ‖x'(s)‖ (1: uniform) and the largest curvature |x' × x''|/‖x'‖³, its s."""
     s = np.linspace(0.0, 1.0, n)
     xp, xpp = path.xp(s), path.xpp(s)
     sp = np.linalg.norm(xp, axis=1)

@@ -77,8 +77,7 @@ class Mismatch:
 
     @classmethod
     def parse(cls, text: str) -> "Mismatch":
-        """``none``, ``default`` (:data:`DEFAULT_MISMATCH`) or ``key=value`` pairs separated by
-        commas, keys payload (kg), friction (N·m·s/rad), torque-delay (samples)."""
+        """``none``, ``default`` (:data:`DEFAULT_MISMATCH`) or ``key=value,...`` of payload, friction, torque-delay."""
         text = str(text).strip()
         if text.lower() in ("", "none", "0"):
             return cls()
@@ -457,8 +456,7 @@ class PyBulletPlant(_PlantBase):
                          f"from {self.robot.urdf_path.name} (give a link that a joint moves)")
 
     def _apply_mismatch(self) -> None:
-        """The payload as the task link's mass (a massless link whose inertial frame is the task
-        point, as the flange of every built-in arm), friction as explicit joint damping."""
+        """The payload as the task link's mass (inertial frame at the task point), friction as joint damping."""
         mm, b, cid = self.mismatch, self.body, self.cid
         if mm.payload:
             info = p.getDynamicsInfo(b, self.task_link, physicsClientId=cid)
@@ -507,8 +505,7 @@ class PyBulletPlant(_PlantBase):
             p.resetJointState(self.body, j, v, 0.0, physicsClientId=self.cid)
 
     def step(self, tau, qdd=None) -> None:
-        """One step of dt with τ held (the torque command lasts one step: re-sent every time);
-        ``qdd`` (the controller's q̈) is not used: PyBullet finds its own."""
+        """One step of dt with τ held (re-sent every step); ``qdd`` is not used: PyBullet finds its own q̈."""
         # the per-step cost is mostly Python around a short stepSimulation: checks on plain
         # lists, and the state read after the step is kept for the next state() call
         if isinstance(tau, np.ndarray) and tau.shape == (self.robot.dof,):

@@ -58,8 +58,7 @@ def base_radius(robot) -> float:  # the visual radius of the arm's base [m]: flo
 
 
 def floor_z(robot) -> float:
-    """Height of the floor [m]: the robot's hint (the LWR's mounting flange), else just under the
-    base cylinder (planar arms, UR10: their base frame is at the foot)."""
+    """The floor's height [m]: the robot's hint (the LWR's flange), else just under the base (its frame at the foot)."""
     z = robot.spec.render.get("floor_z")
     return float(z) if z is not None else -3.0 * base_radius(robot)
 
@@ -128,8 +127,7 @@ def add_floor(plant) -> None:
 
 
 def _grid_texture(half: float, step: float):
-    """A light floor texture with grid lines every ``step`` metres on a (2·half)² m square;
-    returns a loader ``cid -> texture id`` (PyBullet reads textures from files only)."""
+    """A floor texture, grid lines every ``step`` m on a (2·half)² m square; a loader ``cid -> texture id`` (files)."""
     from PIL import Image
 
     px = 1024
@@ -267,8 +265,7 @@ def parse_camera(text: str) -> tuple[float, float, Optional[float]]:
 
 
 def camera_for(plant, qs=None, camera=None) -> dict:
-    """A picture's camera: ``camera`` with an eye and a target; ``{"yaw", "pitch", "distance"}`` orbit the
-    fitted camera's target; other entries override the fitted camera's (``{"fov": 30}``)."""
+    """``camera`` with eye and target; ``yaw``/``pitch``/``distance`` orbit the fitted target; others override it."""
     camera = dict(camera or {})
     if {"eye", "target"} <= set(camera):
         return camera
@@ -336,8 +333,7 @@ def render(plant, q=None, width: int = 640, height: int = 480, camera: Optional[
 
 def strobe(plant, qs: Sequence, width: int = 640, height: int = 480,
            camera: Optional[dict] = None) -> np.ndarray:
-    """Stroboscopic picture: the pixel-wise minimum of the frames at the configurations ``qs``
-    (works because the background is white: a darker pixel is where some pose was)."""
+    """Stroboscopic picture: the pixel-wise minimum of the frames at ``qs`` (on white, darker is where a pose was)."""
     qs = [plant.robot.check_q(q, f"qs[{i}]") for i, q in enumerate(qs)]
     if not qs:
         raise InputError("strobe needs at least one configuration")
@@ -395,8 +391,7 @@ def _blend(rgb, amount: float):  # faded towards white: the hidden parts of a cu
 
 
 def draw_curve(img, frame: Frame, points, rgb, width_px: int = 2):
-    """Draw the polyline through world ``points`` into the PIL image ``img`` as the camera of
-    ``frame`` sees it: full colour where visible, faded where behind the arm."""
+    """Draw the polyline through world ``points`` into ``img`` as ``frame``'s camera sees it, faded where hidden."""
     from PIL import ImageDraw
 
     pts = np.atleast_2d(np.asarray(points, float))
@@ -458,8 +453,7 @@ def draw_text(img, lines: Sequence[str], corner: str = "top", size: Optional[int
 
 @dataclass
 class Animation:
-    """Frames of a run: ``times[k]`` is the simulated time of frame k, ``durations_ms[k]`` how
-    long a player shows it (the last is held longer so a looping GIF pauses on the end pose)."""
+    """A run's frames: ``times[k]`` simulated, ``durations_ms[k]`` shown (the last held: a looping GIF pauses there)."""
 
     frames: list
     times: np.ndarray

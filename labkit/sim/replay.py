@@ -139,8 +139,7 @@ def write_html(path, robot, t, q, *, path_xyz=None, caption: str = "", ref_q=Non
 
 
 def build_page(data: dict) -> str:
-    """The page (``static/replay.html``: the viewer's HTML, CSS and script) with three.js, its
-    OrbitControls and the data inlined; JSON cannot close the <script> element it sits in."""
+    """The page (``static/replay.html``) with three.js, OrbitControls and the data inlined (kept from </script>)."""
     three = vendored(f"three-{THREE_VERSION}.module.min.js")
     orbit = vendored(f"OrbitControls-{THREE_VERSION}.js")
     if "</script" in three.lower() or "</script" in orbit.lower():

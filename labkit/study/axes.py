@@ -76,8 +76,7 @@ def _bad(axis: str, text: str, expected: str) -> InputError:
 
 
 def parse_axis(text: str, method) -> Axis:
-    """The axis ``text`` (``NAME=LO:HI:N[:log]`` or ``NAME=V1,V2,...``) of ``method``, every value
-    checked against the parameter's range (InputError naming the axis otherwise)."""
+    """The axis ``text`` (``NAME=LO:HI:N[:log]`` or ``NAME=V1,V2,...``) of ``method``, values checked (InputError)."""
     raw = str(text).strip()
     name, eq, body = raw.partition("=")
     name, body = name.strip().lower().replace("-", "_"), body.strip()
@@ -180,8 +179,7 @@ def points(axes: list) -> list[dict]:
 # -- search ranges (labkit tune) -----------------------------------------------------------------------
 @dataclass(frozen=True)
 class Dim:
-    """One dimension a tuning run searches: ``lo``..``hi`` (the parameter's ``sweep`` range of its
-    record) in ``scale`` "log" (a positive range spanning a decade or more) or "linear"."""
+    """A tuning dimension: ``lo``..``hi`` (the record's ``sweep``), ``scale`` "log" (positive, a decade) or "linear"."""
 
     name: str
     lo: float

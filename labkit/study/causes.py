@@ -32,8 +32,7 @@ Q_GAMMA_PARAMS = ("gamma",)
 
 
 def of_the_run(e: BaseException) -> bool:
-    """Whether ``e`` is the study's input rather than a point's result: a step its implementation
-    has not written yet fails every point alike, so it stops the study in one line."""
+    """Whether ``e`` is the study's input, not a point's result: an unwritten step fails every point: stop at once."""
     from labkit.impl import NotImplementedYet
 
     return isinstance(e, NotImplementedYet)

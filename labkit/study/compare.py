@@ -41,8 +41,7 @@ def thesis_task(name: str) -> dict:
 
 @dataclass
 class MethodRun:
-    """One method on the optimum's Cartesian path: its parameters, the plan (None if it failed,
-    then ``error`` and ``cause`` say why) and, when tuned, the tuning run."""
+    """One method on the optimum's path: parameters, plan (None: then ``error``, ``cause``), the tuning run if tuned."""
 
     method: str
     params: dict
@@ -65,8 +64,7 @@ class MethodRun:
 
 @dataclass
 class CompareResult:
-    """The procedure's outcome: the robot, q0, the goal, the collocation optimum, TOPP on its
-    joint path, the Cartesian path and one :class:`MethodRun` per method."""
+    """The outcome: robot, q0, goal, the collocation optimum, TOPP on its joint path, the path, a MethodRun each."""
 
     robot: object
     q0: np.ndarray
@@ -80,8 +78,7 @@ class CompareResult:
     notes: list = field(default_factory=list)
 
     def rows(self) -> list:
-        """One row per method: t_f, % over the optimum, the parameters, the plans a tuning
-        used, the joint path length, the bound that holds it back, its null-space motion."""
+        """A row per method: t_f, % over the optimum, parameters, plans used, path length, binding bound, null space."""
         out = []
         t_opt = float(self.colloc.tf)
         for run in self.runs:

@@ -85,8 +85,7 @@ def dominant(shares: dict, top: int = 3) -> str:
 
 
 def null_space_share(robot, jpath, samples: int = NULL_SAMPLES) -> float:
-    """∫‖(I − J⁺J) q'‖ ds / ∫‖q'‖ ds along the joint path (0: every joint motion moves the task
-    point; near 1: mostly self-motion), with J⁺ the plain pseudoinverse, on ``samples`` points."""
+    """∫‖(I − J⁺J) q'‖ ds / ∫‖q'‖ ds (0: no self-motion; near 1: mostly), J⁺ the plain pseudoinverse, on ``samples``."""
     s = np.linspace(float(jpath.s[0]), float(jpath.s[-1]), int(samples))
     q, qp = jpath(s), jpath(s, 1)
     null = np.empty(s.size)
@@ -98,8 +97,7 @@ def null_space_share(robot, jpath, samples: int = NULL_SAMPLES) -> float:
 
 
 def explain(result) -> dict:
-    """What a plan's t_f comes from: t_f, the joint path length, the largest |q'_i|, :func:`bound_shares`, their
-    :func:`dominant` kind and :func:`null_space_share`."""
+    """A plan's t_f and its causes: path length, max |q'_i|, :func:`bound_shares`, :func:`dominant`, self-motion."""
     shares = bound_shares(result.topp)
     return {"tf": float(result.tf), "joint_path_length": float(result.jpath.length),
             "max_qp": float(np.abs(result.jpath.qp).max()), "bound_shares": shares,

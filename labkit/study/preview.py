@@ -125,8 +125,7 @@ def _line_3d(robot, base, rng, impl="solutions"):
 
 
 def random_tasks(robot: str, count: int, seed: int, impl: str = "solutions") -> list:
-    """``count`` random lines of ``robot`` (module docstring), the same for the same seed (and
-    the same MTND: ``impl`` settles the starts of the UR10 and the LWR)."""
+    """``count`` random lines of ``robot``, the same for a seed (and MTND: ``impl`` settles UR10 and LWR starts)."""
     from labkit.model.robot import load
 
     r, base = load(robot), _base_task(robot)

@@ -87,8 +87,7 @@ class Problem:
         return load(self.robot)
 
     def base_params(self):
-        """The method's parameter dataclass a point starts from (checked against the ranges): the
-        task's thesis values (with ``task_defaults`` and a named task), updated by the fixed ones."""
+        """The parameters a point starts from (checked): the thesis values (``task_defaults``), then the fixed."""
         out: dict = {}
         if self.path is None and self.task is not None and self.task_defaults:
             from labkit.ch2 import tasks as plan_tasks
@@ -115,8 +114,7 @@ class Problem:
         return plan(p.load_robot(), method=p.method, **{**kw, **p.params})
 
     def check(self) -> None:
-        """Refuse what would fail at every point before any runs: an unknown robot, task or method,
-        a fixed parameter out of range, a Δs, grid or limit fraction out of range."""
+        """Refuse, before any run, what fails at every point: unknown names, a fixed parameter, Δs, grid or fraction."""
         from labkit.ch2.plan import check_run_options
 
         if str(self.method).strip().lower() not in methods.names(2):

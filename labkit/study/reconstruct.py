@@ -98,8 +98,7 @@ def ellipse_spec(x0, a: float, b: float, az: float, el: float, beta: float) -> d
 
 @dataclass(frozen=True)
 class Fit:
-    """One experiment's reconstruction: the task it varies, its unknowns, the candidates (unknowns -> spec), and
-    the calibration targets declared before the search."""
+    """One experiment's reconstruction: its task, unknowns, candidates (unknowns -> spec) and declared targets."""
 
     name: str
     robot: str
@@ -199,8 +198,7 @@ def robot_with_armature(name: str, armature: float, joints: tuple = ()):
 
 def run_tf(fit: Fit, spec: dict, method: str, settings: dict, q0=None, armature: float = 0.0,
            **kw) -> Optional[float]:
-    """t_f of ``method`` (the thesis' parameters of the fit's task) on the path ``spec``, or None
-    where the plan fails (the path leaves the workspace, TOPP infeasible ...)."""
+    """t_f of ``method`` (the fit task's thesis parameters) on the path ``spec``, or None where the plan fails."""
     from labkit.ch2 import tasks as plan_tasks
     from labkit.ch2.plan import plan
     from labkit.errors import LabkitError

@@ -35,8 +35,7 @@ def default_workers() -> int:
 
 
 def _quiet_worker(parent: Optional[int] = None) -> None:
-    """A local worker ignores Ctrl-C (the parent stops it) and dies with its parent (PR_SET_PDEATHSIG): a
-    SIGKILLed parent would leave workers waiting on the task queue for ever."""
+    """Ignore Ctrl-C (the parent stops workers) and die with the parent: orphans would wait on the queue for ever."""
     import ctypes
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -57,8 +56,7 @@ def where_text(where: str) -> str:
 
 @contextlib.contextmanager
 def borrowed(pool: "Optional[Pool]", **kwargs) -> Iterator["Pool"]:
-    """``pool`` when the caller gave one (the caller closes it), else a new ``Pool(**kwargs)``
-    closed on the way out (at once, :meth:`Pool.close` with ``abort``, on an error or interrupt)."""
+    """``pool`` if given (the caller closes it), else a new Pool closed on the way out (aborted on error)."""
     if pool is not None:
         yield pool
         return

@@ -31,8 +31,7 @@ from labkit.study.store import RowStore, point_matches
 
 @dataclass
 class SweepResult:
-    """A finished sweep: the problem, the axes, one row per point in index order, where the points
-    ran, how many rows a resume kept, the wall time of this run [s] and the files written."""
+    """A finished sweep: problem, axes, rows by index, where they ran, rows a resume kept, wall time [s], files."""
 
     problem: Problem
     axes: list
@@ -44,8 +43,7 @@ class SweepResult:
     figures: list = field(default_factory=list)
 
     def summary(self) -> dict:
-        """Counts per status and cause, and the best point; where the best goes beyond a joint's
-        range (``beyond_range`` [rad]), also the best that stays within them (None: none does)."""
+        """Counts per status and cause, the best point, and where it leaves a joint range, the best within (or None)."""
         def brief(row):
             return None if row is None else {k: row[k] for k in ("index", "point", "tf")}
 

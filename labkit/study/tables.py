@@ -93,8 +93,7 @@ def _table(scenario: str, groups: list, budget: int, notes: list, columns: list)
 
 
 def _ordering(task: str, group: list) -> dict:
-    """The orderings with the thesis' parameters and tuned, whether ACC is fastest tuned, and
-    where it is not, why (explain.contrast of ACC tuned against the fastest tuned)."""
+    """Both orderings, whether ACC is fastest tuned, and if not why (explain.contrast against the fastest tuned)."""
     from labkit import methods as M
     from labkit.scenarios.ch2 import ordering
 
@@ -112,8 +111,7 @@ def _ordering(task: str, group: list) -> dict:
 
 
 def tuned_compare_table(budget: int, full: bool, workers: Optional[int] = None, tasks=None, methods=None) -> dict:
-    """Table 2.3 with every method (or ``methods``) tuned on each Table 2.2 task's (or each of
-    ``tasks``') optimal Cartesian path (:func:`labkit.study.compare.compare` with ``tune=True``)."""
+    """Table 2.3 with every method (``methods``) tuned on each task's (``tasks``) optimal path (compare, tune=True)."""
     from labkit import thesis
     from labkit.study.compare import SETTINGS, compare
 

@@ -67,8 +67,7 @@ class TuneResult:
         return len(self.history)
 
     def spread(self) -> dict:
-        """t_f over the plans that succeeded (count, min, median, max), the failures per cause,
-        and the range of each searched parameter over the points within NEAR of the best t_f."""
+        """t_f of the plans that worked (count, min, median, max), failures by cause, ranges near the best."""
         tfs = sorted(h["tf"] for h in self.history if h["tf"] is not None)
         out = {"planned": len(tfs), "failed": causes.counts(self.history)}
         if tfs:
@@ -107,8 +106,7 @@ def _tf(row) -> float:
 def tune(problem: Problem, names: Optional[list] = None, budget: int = DEFAULT_BUDGET, *,
          workers: Optional[int] = None, scheduler: Optional[str] = None, timeout: float = DEFAULT_TIMEOUT,
          pool: Optional[Pool] = None, progress: Optional[Callable] = None) -> TuneResult:
-    """Search ``names`` (default: every parameter with a search range) of ``problem``'s method within ``budget``
-    plans; ``progress(done, budget, row)`` after each plan."""
+    """Search ``names`` (default: all with a search range) within ``budget`` plans; ``progress(done, budget, row)``."""
     budget = check_budget(budget)
     dims = search_dims(problem.record, names)
     problem.check()
