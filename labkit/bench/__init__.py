@@ -100,13 +100,9 @@ def ratio_row(name: str, seconds, baseline, goal: float, note: str = "", at_leas
         >>> ratio_row("QP / closed form", 0.9, 0.1, 10.0, at_least=True)["verdict"]
         'not met'
     """
-    ratio = None
-    if seconds is not None and baseline is not None and baseline > 0:
-        ratio = float(seconds) / float(baseline)
-    if ratio is None:
-        verdict = "not measured"
-    else:
-        verdict = "met" if (ratio >= goal if at_least else ratio <= goal) else "not met"
+    ratio = float(seconds) / float(baseline) if seconds is not None and baseline is not None and baseline > 0 else None
+    verdict = ("not measured" if ratio is None else
+               "met" if (ratio >= goal if at_least else ratio <= goal) else "not met")
     return {"name": name, "seconds": seconds, "baseline_s": baseline,
             "ratio": None if ratio is None else float(f"{ratio:.4g}"),
             "goal": goal_text or f"{'≥' if at_least else '≤'} {goal:g}×", "goal_ratio": float(goal),

@@ -137,4 +137,4 @@ def standard_runs(robot: str = "planar3r-hs", task: str = "long", previews=(None
 
 def save_adaptive_window(runs, adaptive, path, windows=None, title: str = "A-MBPD and fixed preview windows",
                          rollout=None):
-    return _save(adaptive_window_figure(runs, adaptive, windows, title, rollout), path)
+    return _save(adaptive_window_figure(runs, adaptive, windows, title, rollout), path, "tight")

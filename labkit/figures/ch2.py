@@ -234,13 +234,19 @@ def say_unbounded(ax, text: str) -> None:
 
 
 # -- whole figures written to PNG ----------------------------------------------------------------
-def _save(fig, path) -> Path:
-    """``fig`` as a PNG at ``path`` through labkit.outputs (atomic; refused over a file without --force), closed."""
+def _save(fig, path, layout: str = "bbox") -> Path:
+    """``fig`` as a PNG at ``path`` through labkit.outputs (atomic; refused over a file without --force), closed;
+    ``layout``: "bbox" crops to the drawing, "tight" lays it out first, "" keeps its own (Ch. 3's figures)."""
     from labkit.figures.labels import mark_variant
 
     mark_variant(fig)
     try:
-        return outputs.save_figure(fig, path, dpi=110, bbox_inches="tight")
+        if layout == "bbox":
+            return outputs.save_figure(fig, path, dpi=110, bbox_inches="tight")
+        outputs.claim(path)  # before the layout work
+        if layout == "tight":
+            fig.tight_layout()
+        return outputs.save_figure(fig, path, dpi=110)
     finally:
         plt.close(fig)
 

@@ -11,9 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
-from labkit import outputs
 from labkit.ch3.metrics import norms
-from labkit.figures.ch2 import JOINT_COLORS, plt, wrap_title  # one colour per joint in every figure; the Agg backend
+from labkit.figures.ch2 import JOINT_COLORS, _save, plt, wrap_title  # one colour per joint in every figure; the Agg backend
 
 
 def _record(run):
@@ -112,12 +111,12 @@ def norms_over_time(ax_qd, ax_tau, runs, title: str | None = None):
 def save_norms(runs, path, title: str = "Joint velocity and torque norms") -> Path:
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)
     norms_over_time(a1, a2, runs, title)
-    return _save(fig, path)
+    return _save(fig, path, "tight")
 
 
 def save_joints(runs, path, title: str = "Joint positions", limits=None) -> Path:
     """q_i(t) of each run in its own panel (Figs. 3.9, 3.13), limits dashed where runs near them."""
-    return _save(joints_figure(runs, title, limits), path)
+    return _save(joints_figure(runs, title, limits), path, "tight")
 
 
 def _robot_limits(runs):
@@ -292,7 +291,7 @@ def strobe_panel(ax, robot, run, n_frames: int = 12):
 
 def save_strobe(robot, runs, path, title: str = "Stroboscopic view", n_frames: int = 12) -> Path:
     """The arm along each run, a panel per method in its colour, the final pose highlighted, the path black (3.1)."""
-    return _save(strobe_figure(robot, runs, title, n_frames), path, tight=False)
+    return _save(strobe_figure(robot, runs, title, n_frames), path, "")
 
 
 def strobe_figure(robot, runs, title: str = "Stroboscopic view", n_frames: int = 12):
@@ -338,7 +337,7 @@ def preview_highlights(runs, k: int = 4) -> list[int]:
 
 
 def save_preview_sweep(runs, path, title: str = "MBP with different preview windows T") -> Path:
-    return _save(preview_sweep_figure(runs, title), path, tight=False)
+    return _save(preview_sweep_figure(runs, title), path, "")
 
 
 def preview_sweep_figure(runs, title: str = "MBP with different preview windows T"):
@@ -413,17 +412,3 @@ def preview_sweep_figure(runs, title: str = "MBP with different preview windows 
             ax2.set_ylabel(r"$\|\tau\|$ [Nm]")
     _suptitle(fig, title + f" ({len(mbp)} windows; over time: {len(picks)} of them, each on its own scale)")
     return fig
-
-
-def _save(fig, path, tight: bool = True) -> Path:
-    """``fig`` as a PNG at ``path`` through labkit.outputs (atomic; refused over a file without --force), closed."""
-    from labkit.figures.labels import mark_variant
-
-    mark_variant(fig)
-    try:
-        outputs.claim(path)  # before the layout work
-        if tight:
-            fig.tight_layout()
-        return outputs.save_figure(fig, path, dpi=110)
-    finally:
-        plt.close(fig)

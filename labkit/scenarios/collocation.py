@@ -246,5 +246,5 @@ def _figures(robot, results, out: Path) -> list:
         ax[1].set_xlabel("t [s]")
         ax[0].legend(loc="best", fontsize=8)
         ax[0].set_title(f"direct collocation, {name}: t_f = {res.tf:.4f} s")
-        files.append(_save(fig, out / f"table-2.3_{name.replace(' ', '').lower()}_collocation.png"))
+        files.append(_save(fig, out / f"table-2.3_{name.replace(' ', '').lower()}_collocation.png", "tight"))
     return files
