@@ -37,10 +37,9 @@ def _words(text: str) -> list[str]:
 
 
 def select(names, only: str, what: str = "bench item") -> list[str]:
-    """The bench items ``--only`` picks: those in which each word of ``only`` begins a word of the
-    name (``acc`` picks 'acc+topp planar3r' and 'fast acc joint path vs topp'; ``0`` picks
-    nothing, where a substring test picked 'grading: batch of 20', the longest item). A filter
-    that picks no item, or every item, is an InputError listing the items.
+    """The items ``--only`` picks: each word of ``only`` begins a word of the name (``acc``: 'acc+topp planar3r', 'fast
+    acc joint path vs topp'; ``0``: none, where a substring test picked 'grading: batch of 20'). None or all picked:
+    an InputError listing the items.
 
     Example:
         >>> names = ["pgv+topp planar3r", "acc+topp planar3r", "ch3-controller"]
@@ -88,10 +87,9 @@ def units(seconds: float) -> float:
 
 def ratio_row(name: str, seconds, baseline, goal: float, note: str = "", at_least: bool = False,
               goal_text: str = "", **fields) -> dict:
-    """One bench row whose goal is ``seconds / baseline ≤ goal`` (``at_least``: ``≥ goal``), both
-    timed in the same run [s]: name, seconds, baseline, ratio, goal (as "≤ 2×", or
-    ``goal_text``), verdict ("met", "not met", or "not measured" when either time is missing),
-    a note and any further ``fields``.
+    """A bench row with the goal ``seconds / baseline ≤ goal`` (``at_least``: ≥), both timed in this run [s]: name,
+    seconds, baseline, ratio, goal ("≤ 2×" or ``goal_text``), verdict ("met", "not met", "not measured" when a time
+    is missing), note, ``fields``.
 
     Example:
         >>> r = ratio_row("compiled / TOPP", 0.03, 0.05, 1.0)
@@ -110,9 +108,8 @@ def ratio_row(name: str, seconds, baseline, goal: float, note: str = "", at_leas
 
 
 def unit_row(name: str, seconds, unit, goal_s: float, note: str = "", **fields) -> dict:
-    """A ratio row for a goal stated as a wall time ``goal_s`` on the reference machine: the
-    ratio of ``seconds`` to one :func:`machine_unit` call ``unit`` of the same run, the goal
-    ``goal_s / REFERENCE_UNIT_S`` such calls. The note gives the wall time and the goal.
+    """A ratio row for a wall-time goal ``goal_s`` on the reference machine: ``seconds`` over one :func:`machine_unit`
+    call ``unit`` of this run, against ``goal_s / REFERENCE_UNIT_S``; the note gives the wall time and the goal.
 
     Example:
         >>> r = unit_row("plan", 0.1, 2e-6, 0.3)

@@ -40,9 +40,8 @@ JOINT_COLORS = ["#ff7f0e", "#8c564b", "#17becf", "#bcbd22", "#7f7f7f", "#000000"
 
 
 def wrap_title(title: str, width_in: float, fontsize: float = 11.0) -> str:
-    """``title`` broken into lines that fit ``width_in`` inches at ``fontsize`` points (an average
-    glyph is about 0.55 em wide), so a long title does not widen the saved figure and squeeze the
-    axes; never inside a ``$...$`` formula; the caller's own line breaks are kept.
+    """``title`` in lines that fit ``width_in`` inches at ``fontsize`` (a glyph ≈ 0.55 em), so a long title does not
+    widen the figure and squeeze the axes; never inside ``$...$``; the caller's line breaks kept.
 
     Example:
         >>> print(wrap_title("Normalized joint velocities and torques vs s, ACC on ur10 'line'", 3.0))

@@ -200,9 +200,8 @@ def verdict(result: dict, error: str | None = None) -> dict:
 
 
 def held_out_lines(result: dict) -> list[str]:
-    """Where a scenario has calibration targets: one line for them, one for the held-out numbers
-    within :data:`TOLERANCE`, one for those not (each with its cause), as ``labkit reproduce``
-    prints them under the table.
+    """With calibration targets: a line for them, one for the held-out numbers within :data:`TOLERANCE`, one for those
+    not (with causes), as ``labkit reproduce`` prints them under the table.
 
     Example:
         >>> res = {"rows": [{"method": "PGV", "tf": 0.925, "thesis_tf": 0.9231, "fitted": ["tf"]},

@@ -41,14 +41,10 @@ MAX_TORQUE_DELAY = 100
 
 @dataclass(frozen=True)
 class Mismatch:
-    """What the plant has and the controller's model does not.
-
-    ``payload`` [kg]: a solid sphere of radius :data:`PAYLOAD_RADIUS` centred on the task point
-    (the flange centre of the spatial arms); ``friction`` [N·m·s/rad]: viscous friction −c·q̇ on
-    every active joint, evaluated at the velocity of each sample's start (as PyBullet's joint damping
-    is); ``torque_delay`` [samples]: the torque commanded at t_k acts during
-    [t_{k+d}, t_{k+d+1}) (before the first command, the plant holds the nominal gravity torque of
-    the start pose, what held the arm at rest there).
+    """What the plant has and the controller's model does not: ``payload`` [kg], a solid sphere of radius
+    :data:`PAYLOAD_RADIUS` centred on the task point; ``friction`` [N·m·s/rad], viscous −c·q̇ on every active joint at
+    each sample's start velocity (as PyBullet's joint damping); ``torque_delay`` [samples]: the torque of t_k acts
+    during [t_{k+d}, t_{k+d+1}) (before the first, the nominal gravity torque of the start pose).
 
     Example:
         >>> Mismatch.parse("payload=0.5,friction=0.1,torque-delay=1")
@@ -279,12 +275,10 @@ class _PinocchioPlant(_PlantBase):
 
 
 class ModelPlant(_PinocchioPlant):
-    """``model``: Pinocchio forward dynamics integrated exactly as PyBullet does (semi-implicit
-    Euler), the step of (1.32) solved for q̈ at the sample's start:
-    q̇_{k+1} = q̇_k + dt·ABA(q_k, q̇_k, τ_k);  q_{k+1} = q_k + dt·q̇_{k+1}
-    (``substeps`` such steps of dt/substeps, the torque held, as PyBullet's numSubSteps).
-    Under the Ch. 3 controller (τ = M q̈ + n (3.1b), no mismatch) ABA returns the commanded q̈, so this
-    plant is then also the kinematic plant integrated by the semi-implicit Euler step.
+    """``model``: Pinocchio forward dynamics integrated as PyBullet does (semi-implicit Euler), (1.32) solved for q̈
+    at the sample's start: q̇_{k+1} = q̇_k + dt·ABA(q_k, q̇_k, τ_k);  q_{k+1} = q_k + dt·q̇_{k+1} (``substeps`` of
+    dt/substeps, as numSubSteps). Under the Ch. 3 controller (τ = M q̈ + n (3.1b), no mismatch) ABA returns the
+    commanded q̈: then it is also the kinematic plant under semi-implicit Euler.
 
     Example:
         >>> from labkit.sim.plant import ModelPlant
@@ -313,12 +307,9 @@ ZOH_SUBSTEP = 2.5e-4
 
 
 class ZOHPlant(_PinocchioPlant):
-    """``zoh``: the continuous-time arm under a zero-order hold, the accurate plant. Between two
-    samples the torque τ_k is held and M(q) q̈ + n(q, q̇) = τ_k − c q̇ (1.32) (with the mismatch's
-    viscous friction c, now continuous) is integrated by classical Runge-Kutta 4 in ``substeps``
-    sub-steps of dt/substeps (default: sub-steps of at most :data:`ZOH_SUBSTEP`), q̈ from
-    Pinocchio's ABA. The thesis' MATLAB runs of the 3R arm integrate this way in spirit (a fixed
-    integration step T_s; its integrator is not printed).
+    """``zoh``: the continuous-time arm under a zero-order hold, the accurate plant: τ_k held, M(q) q̈ + n(q, q̇) = τ_k
+    − c q̇ (1.32) (the mismatch's friction, continuous) integrated by RK4 in ``substeps`` sub-steps (default: of at
+    most :data:`ZOH_SUBSTEP`), q̈ from ABA; in spirit the thesis' MATLAB 3R runs (a fixed step T_s; unprinted).
 
     Example:
         >>> from labkit.sim.plant import ZOHPlant
@@ -356,14 +347,11 @@ class ZOHPlant(_PinocchioPlant):
 
 
 class KinematicPlant(_PinocchioPlant):
-    """``kinematic``: no dynamics, the arm follows the command, as V-REP's static mode does for
-    the thesis' UR10 and LWR simulations (Appendices A and B: "the robot [reacts] only according
-    to the desired commands"). The commanded joint acceleration q̈_k is held over the sample and
-    integrated exactly: q_{k+1} = q_k + dt·q̇_k + dt²/2·q̈_k;  q̇_{k+1} = q̇_k + dt·q̈_k.
-    q̈_k is the controller's own (``step(tau, qdd)``, the solution of (3.1)); given only a torque,
-    or one the actuators changed (saturation, delay), it is what that torque commands on the
-    nominal model, ABA(q_k, q̇_k, τ) (1.32). The torque is then a computed quantity only, as the
-    thesis' tables report it; a payload or friction has nothing to act on and is refused.
+    """``kinematic``: no dynamics, the arm follows the command, as V-REP's static mode in the thesis' UR10 and LWR runs
+    (App. A, B: "the robot [reacts] only according to the desired commands"). q̈_k held over the sample, exactly:
+    q_{k+1} = q_k + dt·q̇_k + dt²/2·q̈_k;  q̇_{k+1} = q̇_k + dt·q̈_k. q̈_k is the controller's (``step(tau, qdd)``,
+    (3.1)), or for a bare or actuator-changed torque ABA(q_k, q̇_k, τ) (1.32); the torque is then computed only, as
+    the thesis' tables report it; a payload or friction has nothing to act on and is refused.
 
     Example:
         >>> from labkit.sim.plant import KinematicPlant
@@ -398,13 +386,10 @@ class KinematicPlant(_PinocchioPlant):
 
 # -- the PyBullet plant ---------------------------------------------------------------------------
 class PyBulletPlant(_PlantBase):
-    """The robot in its own headless PyBullet world (``p.DIRECT``), torque controlled. One step
-    with no contact is the semi-implicit Euler step ``q̇ += dt·ABA(q, q̇, τ); q += dt·q̇``; frozen
-    joints (UR10 joint 6, LWR joint 7) are held by a velocity motor of unbounded force and re-set
-    before every step, so the active joints move as in the reduced model.
-
-    ``floor``: pictures show a floor with a grid and the world x/y axes (visual only, created at
-    the first picture). After construction the arm rests at ``robot.home`` and ``t = 0``.
+    """The robot in its own headless PyBullet world (``p.DIRECT``), torque controlled; a step without contact is
+    semi-implicit Euler ``q̇ += dt·ABA(q, q̇, τ); q += dt·q̇``; frozen joints (UR10 6, LWR 7) are held by an unbounded
+    velocity motor and re-set every step, as in the reduced model. ``floor``: pictures get a visual floor with a grid
+    and x/y axes. After construction the arm rests at ``robot.home``, ``t = 0``.
 
     Example:
         >>> from labkit.sim.plant import PyBulletPlant

@@ -197,9 +197,8 @@ MAX_CAMERA_DISTANCE = 100.0
 
 
 def orbit_camera(target, yaw: float, pitch: float, distance: float, fov: float = FOV) -> dict:
-    """The camera at ``distance`` [m] from ``target``, seen from azimuth ``yaw`` (degrees about
-    the world z axis from +x) and elevation ``pitch`` (degrees above the horizontal; 90 looks
-    straight down, with the screen's up pointing away from the eye's azimuth).
+    """The camera ``distance`` [m] from ``target`` at azimuth ``yaw`` (degrees about z from +x) and elevation ``pitch``
+    (degrees up; 90 looks straight down, the screen's up pointing away from the eye's azimuth).
 
     Example:
         >>> cam = orbit_camera([0, 0, 0], yaw=0, pitch=0, distance=2)
@@ -346,9 +345,8 @@ def strobe(plant, qs: Sequence, width: int = 640, height: int = 480,
 
 
 def project(points, view, proj, width: int, height: int, depth=None):
-    """Pixel coordinates (k, 2) of world points (k, 3) through a camera's view and projection
-    matrices (PyBullet's, column-major), and for each whether it is visible: in front of the
-    camera, inside the picture and, given the depth buffer, not behind what was rendered there.
+    """Pixel coordinates (k, 2) of world points (k, 3) through a camera's view and projection matrices (PyBullet's,
+    column-major), and whether each is visible: in front, inside the picture, not behind the depth buffer.
 
     Example:
         >>> import pybullet as pb

@@ -66,9 +66,8 @@ def shares_text(shares: dict, top: int = 3) -> str:
 
 
 def dominant(shares: dict, top: int = 3) -> str:
-    """The kind of bound that holds the motion back longest (summed over joints), with the
-    largest ``top`` bounds: that kind's first, the other kind's after a semicolon, so that the
-    list does not seem to contradict the kind when one bound of the other kind is the largest.
+    """The kind of bound that holds the motion back longest (summed over joints), with the largest ``top`` bounds,
+    that kind's first and the other's after a semicolon (so a large bound of the other kind seems no contradiction).
 
     Example:
         >>> dominant({"tau2": 0.32, "qd3": 0.32, "qd2": 0.14, "none": 0.22})
