@@ -60,7 +60,7 @@ def select(names, only: str, what: str = "bench item") -> list[str]:
 
 
 def machine_unit(groups: int = 300, calls: int = 10) -> float:
-    """The speed unit [s]: the median of ``groups`` groups of ``calls`` computeAllTerms on planar3r (a load hits few groups)."""
+    """The speed unit [s]: the median of ``groups`` groups of ``calls`` computeAllTerms (a load hits few groups)."""
     import numpy as np
     import pinocchio as pin
 

@@ -45,8 +45,7 @@ def one_submission(quick: bool = False) -> list[dict]:
 
 @bench_item("grading: batch of 20")
 def batch_of_20(quick: bool = False) -> list[dict]:
-    """20 copies of the reference graded with 1 and 2 workers, in the order 1, 2, 2, 1 (a changing load weighs
-    alike); the ratio of the summed times. --quick: 10 copies on ex01 and ex05."""
+    """20 reference copies graded on 1 and 2 workers, in the order 1, 2, 2, 1; --quick: 10 on 2 steps."""
     from labkit.grading import batch
 
     n = 10 if quick else 20

@@ -68,8 +68,7 @@ SHARED: dict[str, tuple[str, str]] = {
 
 
 def opt(name: str, default, *more_decls: str, help: str | None = None, panel: str | None = None, **kw):
-    """``typer.Option(default, name, ...)`` with the shared help and panel of ``name`` (a command's
-    own option gives ``help`` and ``panel`` itself; a shared one may not give another help)."""
+    """``typer.Option`` with ``name``'s shared help and panel (a command's own gives both)."""
     shared = SHARED.get(name)
     if shared is not None and help is not None:
         raise ValueError(f"{name} has one help text, labkit.cli.vocabulary's")

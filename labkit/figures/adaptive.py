@@ -47,8 +47,7 @@ def chosen_windows(run, task=None, params=None):
 
 
 def rollout_windows(run, task=None):
-    """(t_k, T_k): the window in effect at every sample of a rollout ``run`` (A.7): the followed setting's
-    preview, or where it followed A-MBPD, :func:`chosen_windows` at the rollout's states."""
+    """(t_k, T_k) in effect in a rollout ``run`` (A.7): the followed setting's, or :func:`chosen_windows`."""
     from labkit.ch3 import tasks as TT
     from labkit.ch3.rollout import base_settings
 

@@ -140,8 +140,7 @@ def joint_points(robot, q) -> np.ndarray:
 
 
 def strobe(ax, robot, qs, path_xyz=None, n_frames: int = 10, title: str | None = None):
-    """Stroboscopic view (Fig. 2.4 a-c, 2.8, 2.12): ``n_frames`` poses of ``qs``, first blue, last green, and
-    the path ``path_xyz`` (N × 2 or 3) in black; 3-D axes get 3-D, 2-D axes the x-y plane."""
+    """Stroboscopic view (Fig. 2.4 a-c, 2.8, 2.12): ``n_frames`` poses of ``qs``, first blue, last green."""
     qs = np.atleast_2d(np.asarray(qs, float))
     if qs.shape[1] != robot.dof:
         raise InputError(f"strobe: configurations must have {robot.dof} columns for {robot.name}, "
@@ -193,8 +192,7 @@ def _equal_3d(ax):
 # -- normalized velocities and torques -----------------------------------------------------------
 def normalized(ax_qd, ax_tau, topp, robot, against: str = "s", tau_scale: float = 1.0,
                qd_scale: float = 1.0, title: str | None = None):
-    """q̇_i/q̇_max,i and τ_i/τ_max,i of a TOPP solution against s or t (Fig. 2.5, 2.14); the imposed bounds
-    (``tau_scale``, ``qd_scale``) dashed at ±scale; 1 is the nominal limit."""
+    """q̇_i/q̇_max,i and τ_i/τ_max,i against s or t (Fig. 2.5, 2.14), the imposed ±scale dashed."""
     if against not in ("s", "t"):
         raise InputError(f"normalized: against must be 's' or 't', got {against!r}")
     x = np.asarray((topp.s if topp.s_t is None else topp.s_t) if against == "s" else topp.t, float)
@@ -274,8 +272,7 @@ def save_normalized(topp, robot, path, against: str = "s", tau_scale: float = 1.
 
 
 def save_sweep(xs, tfs, path, xlabel: str, title: str, failed=None, causes=None) -> Path:
-    """t_f against a method parameter (Fig. 2.11); failed values marked on the axis and shaded by cause
-    (``causes``: a :data:`labkit.study.causes.LABELS` code per value, None where it worked), or as one kind."""
+    """t_f against a parameter (Fig. 2.11), failures on the axis shaded by ``causes`` (LABELS codes; None: worked)."""
     from labkit.study.causes import LABELS
 
     xs = np.asarray(xs, float)
@@ -333,8 +330,7 @@ def _step(xs):
 
 # -- several methods on one path -------------------------------------------------------------------
 def profiles(ax, runs, title: str | None = None):
-    """The optimal profiles ṡ*(s) of ``runs`` ((record, result)) on one path (Fig. 2.4 d-f, 2.8 e-h), in each
-    method's colour and style with label and t_f, an imposed MVC_v thin and dotted."""
+    """ṡ*(s) of ``runs`` ((record, result)) on one path (Fig. 2.4 d-f, 2.8 e-h), styled per method, MVC_v dotted."""
     for m, r in runs:
         t = r.topp
         s, sd = np.asarray(t.grid, float), np.asarray(t.sd, float)

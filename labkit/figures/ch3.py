@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from labkit.ch3.metrics import norms
-from labkit.figures.ch2 import JOINT_COLORS, _save, plt, wrap_title  # one colour per joint in every figure; the Agg backend
+from labkit.figures.ch2 import JOINT_COLORS, _save, plt, wrap_title  # one colour per joint everywhere; Agg
 
 
 def _record(run):
@@ -51,7 +51,7 @@ def _label(run) -> str:
 
 
 def _wrap(title: str, width_in: float, fontsize: float = 11.0) -> str:
-    """:func:`labkit.figures.ch2.wrap_title`, broken first after "robot, task:" (a long line is clipped), line breaks kept."""
+    """:func:`labkit.figures.ch2.wrap_title`, broken first after "robot, task:" (a long line is clipped)."""
     if "\n" in title:
         return "\n".join(_wrap(line, width_in, fontsize) for line in title.split("\n"))
     one = wrap_title(title, width_in, fontsize)
@@ -228,8 +228,7 @@ def _equal_axes(ax, pts):
 
 
 def _elbow(pts) -> int:
-    """Index of the joint origin farthest on average from the segment base–task point in ``pts`` (samples × (n +
-    2) × d): the elbow, which carries the self-motion where the methods differ."""
+    """Index of the joint farthest on average from the segment base–task point (``pts``: samples × (n + 2) × d)."""
     a, b = pts[:, :1, :], pts[:, -1:, :]
     ab = b - a
     s = np.clip(np.sum((pts - a) * ab, axis=2, keepdims=True) / np.maximum(np.sum(ab * ab, axis=2, keepdims=True),
@@ -239,8 +238,7 @@ def _elbow(pts) -> int:
 
 
 def strobe_panel(ax, robot, run, n_frames: int = 12):
-    """One run's stroboscopic view (Fig. 3.1) in its method's colour: the start grey, ``n_frames`` poses faint,
-    the end thick, the elbow's path (:func:`_elbow`), over the desired path; 3-D axes get x-y-z, 2-D x-y."""
+    """One run's strobe (Fig. 3.1) in its colour: start grey, ``n_frames`` faint, end thick, the elbow's path."""
     from matplotlib.ticker import MaxNLocator
 
     from labkit.figures.ch2 import joint_points

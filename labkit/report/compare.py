@@ -232,8 +232,7 @@ def held_out_lines(result: dict) -> list[str]:
 
 
 def summary_line(entries) -> str:
-    """'2 reproduced · 3 differ · 1 not comparable; why they differ: our UR10 model (4 numbers)': the
-    scenarios by status, then the causes of the differences counted over their numbers."""
+    """'2 reproduced · 3 differ · 1 not comparable; why they differ: our UR10 model (4 numbers)': statuses, causes."""
     counts: dict = {}
     causes: dict = {}
     for e in entries:

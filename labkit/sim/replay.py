@@ -127,8 +127,7 @@ def record(robot, t, q, ref_q=None) -> dict:
 
 def write_html(path, robot, t, q, *, path_xyz=None, caption: str = "", ref_q=None,
                info: Optional[dict] = None) -> Path:
-    """Write the replay of ``q`` (rows at ``t``) of ``robot`` to ``path``: ``path_xyz`` the planned path (2-D at
-    z = 0), ``ref_q`` the planned joints (a ghost arm), ``info`` beside the caption."""
+    """The replay of ``q`` (rows at ``t``) to ``path``; ``path_xyz``: the path, ``ref_q``: a ghost arm."""
     from labkit.sim.render import _as_xyz
 
     data = record(robot, t, q, ref_q)

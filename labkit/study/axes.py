@@ -203,8 +203,7 @@ class Dim:
 
 
 def search_dims(method, names: Optional[list] = None) -> list[Dim]:
-    """The dimensions ``labkit tune`` searches for ``method``: ``names`` (default: every numeric parameter with a
-    search range), log scale where the range is positive and spans a decade or more."""
+    """``labkit tune``'s dimensions for ``method`` (``names``; default all with a search range), log over a decade."""
     have = method.param_names()
     default = [n for n in have if not method.param_spec(n)["choices"] and method.param_spec(n)["sweep"]]
     chosen = list(default if not names else names)

@@ -36,8 +36,7 @@ SETTINGS = {"ds": 0.001, "grid": 1000}
 
 
 def gap_rows(tasks=None, variants=None, settings: Optional[dict] = None) -> list[dict]:
-    """One row per task and variant: the collocation t_f, TOPP on its joint path, each method's two-step t_f, and
-    its gap [%] over the collocation (``gap_%``) and over TOPP on the optimum's path (``gap_topp_%``)."""
+    """A row per task and variant: collocation t_f, TOPP on its path, each t_f, ``gap_%``, ``gap_topp_%``."""
     from labkit.scenarios import steps
     from labkit.study.compare import compare
 

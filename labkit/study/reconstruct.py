@@ -229,8 +229,7 @@ def residual(tfs: dict, theirs: dict) -> float:
 
 
 def search(fit: Fit, n: int = 400, settings: Optional[dict] = None, refine: bool = True) -> dict:
-    """Scan ``n`` candidates of ``fit`` (every armature it tries), rank by :func:`residual`, refine the best at
-    :data:`FULL` (Nelder-Mead on the continuous unknowns) and say how flat the scan was."""
+    """Scan ``n`` candidates of ``fit``, rank by :func:`residual`, refine the best at :data:`FULL`; how flat."""
     from labkit.report.compare import TOLERANCE
     from labkit.scenarios import steps
 

@@ -56,8 +56,7 @@ def csv_row(row: dict, axes: list) -> list:
 
 
 class RowStore:
-    """The files of one sweep in ``folder``: ``settings`` (plain data), ``axes`` (the CSV columns), ``resume``
-    (continue the sweep there; its settings must equal these), ``extra`` (other names to claim, figures)."""
+    """A sweep's files in ``folder``: ``settings``, ``axes`` (CSV columns), ``resume`` (same settings), ``extra``."""
 
     def __init__(self, folder, settings: dict, axes: list, resume: bool = False, extra: Iterable = ()):
         self.folder = Path(folder)
