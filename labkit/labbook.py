@@ -150,9 +150,8 @@ TABLE_WIDTH = 110
 
 
 def check(steps: str, impl: str | None = None):
-    """Print the practice checks' table and total of ``steps`` ("ex02" or "ex01,ex02") on ``impl`` (default
-    :data:`IMPL`) as ``labkit grade --step STEPS --inputs practice`` does, on the files as they are now, in
-    the grader's sandboxed child; returns the :class:`labkit.grading.Report`."""
+    """The practice checks of ``steps`` ("ex02", "ex01,ex02") on ``impl`` (:data:`IMPL`) as ``labkit grade --step STEPS
+    --inputs practice`` prints them, files as they are, in the sandboxed child; the :class:`labkit.grading.Report`."""
     from labkit import grading
     from labkit.cli import common
     from labkit.cli.grade import _print_table
@@ -214,9 +213,8 @@ SOURCES = Path(__file__).resolve().parents[1] / "labbook"
 
 
 def build(src=None, out=None, paired: bool = True, stale_only: bool = False) -> list[Path]:
-    """Write the ``.ipynb`` of every jupytext source ``src/NN_*.py`` (default: the checkout's ``labbook/``) into
-    ``out`` (default: beside them), no outputs; ``paired``: saving writes the source too (``make lab``);
-    ``stale_only``: only missing or older notebooks (a saved one keeps its outputs). Needs ``labkit[lab]``."""
+    """The ``.ipynb`` of each jupytext ``src/NN_*.py`` (default ``labbook/``) into ``out`` (beside them), no outputs;
+    ``paired``: saving writes the source too; ``stale_only``: missing or older ones only. Needs ``labkit[lab]``."""
     try:
         import jupytext
     except ImportError:

@@ -69,10 +69,9 @@ def set_title(ax, title: str, fontsize: float = 10.0):
 
 # -- phase plane ---------------------------------------------------------------------------------
 def phase_plane(ax, topp, title: str | None = None, mvc_cap: float | None = None):
-    """Phase plane (s, ṡ) of a TOPP solution (Fig. 2.1, 2.4 d-f): MVC_t solid, MVC_v dotted on top of the
-    profile ṡ*(s) (where velocity limits bind they coincide), drawn only where imposed and, after a bound
-    refinement, that of the bounds imposed. ``mvc_cap`` clips the MVCs far above the profile (Fig. 2.13:
-    "MVC_t is too high to be shown"); default 3 × max ṡ*."""
+    """Phase plane (s, ṡ) of a TOPP solution (Fig. 2.1, 2.4 d-f): MVC_t solid, MVC_v dotted over ṡ*(s) (they coincide
+    where velocity limits bind), only where imposed (after a refinement: the imposed bounds'). ``mvc_cap`` clips MVCs
+    far above the profile (Fig. 2.13: "MVC_t is too high to be shown"); default 3 × max ṡ*."""
     s = np.asarray(topp.grid, float)
     sd = np.asarray(topp.sd, float)
     cap = mvc_cap if mvc_cap is not None else 3.0 * max(float(np.nanmax(sd)), 1e-9)
@@ -302,9 +301,8 @@ FAIL_STRIP = 0.09
 
 
 def mark_failures(ax, xs, kinds, ms, label, shade=None, alpha=0.07):
-    """The points of ``xs`` whose kind (a :data:`labkit.study.causes.LABELS` code, None: ok) says why they have no
-    t_f, in its colour and marker, labelled ``label(code, count)``, ``shade`` wide bands, in a grey strip below
-    every t_f (so no failure reads as a short t_f); call it after the limits are set."""
+    """``xs`` whose kind (a LABELS code; None: ok) says why they have no t_f, by cause, labelled ``label(code, count)``,
+    ``shade`` wide, in a grey strip below every t_f (no failure reads as short); call after the limits are set."""
     from labkit.study.causes import LABELS, STYLE
 
     if all(k is None for k in kinds):

@@ -161,9 +161,8 @@ def _nice_step(x: float) -> float:
 
 
 def fit_camera(plant, qs=None) -> dict:
-    """A camera fitting the arm at ``qs`` (default: now): planar arms from straight above; spatial arms a 3/4
-    view, 25° up, 60° aside from the reach, far enough for joints, base and margin.
-    Returns ``{"eye", "target", "up", "fov"}`` (metres; fov in degrees, vertical)."""
+    """A camera fitting the arm at ``qs`` (default: now): planar arms from above, spatial a 3/4 view (25° up, 60° aside
+    from the reach, all in frame); ``{"eye", "target", "up", "fov"}`` (metres; fov in degrees, vertical)."""
     if qs is None:
         pts = joint_points(plant)
     else:
@@ -487,9 +486,8 @@ END_HOLD_MS = 1000  #: how long a player holds the last frame [ms]
 def animate(plant, t, q, *, path_xyz=None, caption: str = "", fps: float = 25.0,
             speed: Optional[float] = None, width: int = 480, height: int = 360,
             camera: Optional[dict] = None, trace: bool = True) -> Animation:
-    """Frames of ``q`` (rows at ``t``) at ``fps`` per simulated second: the arm, the path ``path_xyz`` (2-D at
-    z = 0), the trace so far, the time and ``caption``, one camera for the run. ``speed``: playback (0.25: 4×
-    slower; default real time, slowed so a run shorter than 2 s lasts 2 s)."""
+    """Frames of ``q`` (rows at ``t``) at ``fps`` per simulated s: arm, path ``path_xyz`` (2-D: z = 0), trace, time,
+    ``caption``, one camera; ``speed``: playback (0.25: 4× slower; default real time, a short run lasting 2 s)."""
     from PIL import Image
 
     t = np.asarray(t, float).reshape(-1)

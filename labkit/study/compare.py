@@ -147,9 +147,9 @@ def compare(robot="planar3r", q0=None, xf=None, qf=None, methods=None, params: O
             workers: Optional[int] = None, scheduler: Optional[str] = None, timeout: float = DEFAULT_TIMEOUT,
             pool: Optional[Pool] = None, name: str = "", progress=None,
             samples: Optional[int] = None) -> CompareResult:
-    """The Fig. 2.3 procedure from ``q0`` to ``xf`` or ``qf``: ``methods`` (default all), ``params`` {method:
-    {name: value}}, ``tune`` within ``budget`` plans on the optimum's path; ``N``, ``scheme``: the
-    collocation; ``ds``, ``grid``: the plans; ``samples``: the path through that many instants, not the knots."""
+    """Fig. 2.3's procedure from ``q0`` to ``xf`` or ``qf``: ``methods`` (default all), ``params`` {method: {name:
+    value}}, ``tune`` within ``budget``; ``N``, ``scheme``: the collocation; ``ds``, ``grid``: the plans;
+    ``samples``: the path through that many instants of the optimum, not its knots."""
     from labkit import methods as M
     from labkit.ch2 import collocation as C
     from labkit.ch2.plan import check_run_options

@@ -70,10 +70,9 @@ def _base_task(robot: str):
 
 
 def settings(robot: str, damping: Optional[float] = None, rollout: bool = False) -> list[Setting]:
-    """The settings on ``robot``: MBP and MBPD at three windows (MBPD with the task's D, and D/4 at the middle
-    window), A-MBPD with its defaults; the windows span the good intervals of docs/results.md (Ch. 3).
-    ``damping``: D in place of the task's (a robot outside :data:`ROBOTS` needs it); ``rollout``: the rollout
-    over these last (:mod:`labkit.ch3.rollout`, (A.7))."""
+    """MBP and MBPD at three windows (MBPD with the task's D, and D/4 at the middle one) and A-MBPD on ``robot``,
+    the windows spanning docs/results.md's good intervals; ``damping``: D for a robot outside :data:`ROBOTS`;
+    ``rollout``: the rollout over these last (:mod:`labkit.ch3.rollout`, (A.7))."""
     if damping is None:
         damping = _base_task(robot).method_params("mbpd").get("damping", 10.0)
     d = float(damping)
@@ -136,9 +135,8 @@ def random_tasks(robot: str, count: int, seed: int, impl: str = "solutions") -> 
 
 
 def run_one(robot, task, s: Setting, impl: str = "solutions", keep: Optional[dict] = None) -> dict:
-    """One run of setting ``s`` with ``impl``: the study's numbers. Only numerical failures (:data:`NUMERICAL`)
-    are unstable; any other error (a step not written, a bad input) is raised: it is no finding about the
-    setting. ``keep`` gets the run's τ rows by label, which a rollout (:data:`ROLLOUT`) reuses bit for bit."""
+    """One run of setting ``s`` with ``impl``: the study's numbers; only numerical failures (:data:`NUMERICAL`) are
+    unstable, other errors (an unwritten step, a bad input) are raised; ``keep`` gets the τ rows a rollout reuses."""
     from labkit.ch3.loop import simulate
     from labkit.ch3.metrics import norms, peak_ratio, task_error
 
@@ -164,9 +162,8 @@ def run_one(robot, task, s: Setting, impl: str = "solutions", keep: Optional[dic
 def run_study(robots=ROBOTS, lines: Optional[dict] = None, seed: int = 0,
               progress: Optional[Callable[[str, int, int], None]] = None, methods_only=None,
               impl: str = "solutions", rollout: bool = False) -> list[dict]:
-    """Every setting on every random line of every robot: one dict per run. ``lines``: robot -> count (default
-    :data:`LINES`); ``methods_only``: only those records; ``rollout``: the rollout (:data:`ROLLOUT`, (A.7))
-    last on each line, the line's runs as its first decision's motions."""
+    """One dict per run of every setting on every random line of every robot; ``lines``: robot -> count (:data:`LINES`);
+    ``methods_only``: only those; ``rollout``: (A.7) last on each line, reusing its runs."""
     from labkit.model.robot import load
 
     lines = dict(LINES if lines is None else lines)
@@ -191,10 +188,9 @@ def _median(v) -> float:
 
 
 def table(rows: list[dict]) -> list[dict]:
-    """Per robot and setting: runs, share late (late growth or unstable), share unstable, medians over the stable
-    runs (peak ‖τ‖, final ‖q̇‖, max task error), the best fixed setting (lowest late share, then median peak)
-    marked; ``unstable_where_fixed_stable``; the peak over the line's best fixed peak (median, max, count above
-    :data:`MUCH_WORSE`) and ``peak_over_setting_*``, the same over the one best setting chosen after the fact."""
+    """Per robot and setting: runs, late and unstable shares, medians over stable runs (peak ‖τ‖, final ‖q̇‖, max
+    error), ``best_fixed`` (lowest late share, then median peak), ``unstable_where_fixed_stable``, the peak over each
+    line's best fixed peak (median, max, lines above :data:`MUCH_WORSE`), ``peak_over_setting_*`` over the best's."""
     out = []
     for robot in dict.fromkeys(r["robot"] for r in rows):
         rr = [r for r in rows if r["robot"] == robot]

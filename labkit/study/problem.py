@@ -142,10 +142,9 @@ def _spec(path) -> Any:
 
 
 def evaluate(problem: Problem, point: dict, index: Optional[int] = None) -> dict:
-    """Plan ``problem`` at ``point``; the row: ``index``, ``point``, ``status`` (ok/failed), ``tf`` [s] or None,
-    ``cause`` (:mod:`labkit.study.causes`), ``message``, where it failed (``s``, ``joint``, ``bound``), and for a
-    plan the joint path length, the largest |τ|/τ_max and |q̇|/q̇_max, the final task error, the excess over
-    the joint ranges [rad] (None without finite ranges) and :func:`labkit.study.explain.bound_shares`."""
+    """Plan ``problem`` at ``point``; the row: ``index``, ``point``, ``status``, ``tf`` or None, ``cause``, ``message``,
+    where it failed (``s``, ``joint``, ``bound``); for a plan path length, max |τ|/τ_max and |q̇|/q̇_max, final
+    task error, excess over the joint ranges [rad] (None: none finite), :func:`~labkit.study.explain.bound_shares`."""
     from labkit.ch2.limits import beyond, has_ranges
     from labkit.study.explain import bound_shares
 

@@ -65,9 +65,8 @@ def borrowed(pool: "Optional[Pool]", **kwargs) -> Iterator["Pool"]:
 
 
 class Pool:
-    """Points in this process (``workers=1``), on ``workers`` local processes (default: the usable cores), or on
-    the Dask cluster at ``scheduler`` (an InputError naming it when none answers within ``timeout`` s). A
-    context manager; :meth:`run` yields rows as they finish."""
+    """Points here (``workers=1``), on ``workers`` local processes (default: usable cores) or on the Dask cluster at
+    ``scheduler`` (InputError if silent for ``timeout`` s); a context manager; :meth:`run` yields rows."""
 
     def __init__(self, workers: Optional[int] = None, scheduler: Optional[str] = None,
                  timeout: float = DEFAULT_TIMEOUT):

@@ -79,9 +79,8 @@ def figure_path(folder: Path, axes: list) -> Path:
 def sweep(problem: Problem, axes: list, *, workers: Optional[int] = None, scheduler: Optional[str] = None,
           timeout: float = DEFAULT_TIMEOUT, out=None, resume: bool = False, figures: bool = True,
           progress: Optional[Callable] = None, pool: Optional[Pool] = None) -> SweepResult:
-    """Plan ``problem`` at every point of ``axes`` where ``workers`` / ``scheduler`` / ``timeout`` say (or in
-    ``pool``); ``out``: the folder for rows and figure (``resume`` needs it); ``progress(done, total, row)``
-    (row None for kept rows). A KeyboardInterrupt stops the workers and propagates; finished rows are on disk."""
+    """Plan ``problem`` at every point of ``axes`` (where: ``workers``, ``scheduler``, ``timeout``, ``pool``); ``out``:
+    rows and figure (``resume`` needs it); ``progress(done, total, row)``; an interrupt propagates, rows kept."""
     check_axes(axes)
     problem.check()
     pts = points(axes)
