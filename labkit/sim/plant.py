@@ -109,16 +109,11 @@ class Mismatch:
             >>> DEFAULT_MISMATCH.describe()
             'payload 0.5 kg, friction 0.1 N·m·s/rad, torque delay 1 sample'
         """
-        if self.is_none:
-            return "none"
-        parts = []
-        if self.payload:
-            parts.append(f"payload {self.payload:g} kg")
-        if self.friction:
-            parts.append(f"friction {self.friction:g} N·m·s/rad")
-        if self.torque_delay:
-            parts.append(f"torque delay {self.torque_delay} sample{'s' if self.torque_delay > 1 else ''}")
-        return ", ".join(parts)
+        d = self.torque_delay
+        parts = (self.payload and f"payload {self.payload:g} kg",
+                 self.friction and f"friction {self.friction:g} N·m·s/rad",
+                 d and f"torque delay {d} sample{'s' if d > 1 else ''}")
+        return ", ".join(p for p in parts if p) or "none"
 
     def as_dict(self) -> dict:
         return {"payload": self.payload, "friction": self.friction, "torque_delay": self.torque_delay}
