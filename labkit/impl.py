@@ -1,6 +1,5 @@
-"""The one switch between the reference math and a student's: every method labkit runs is
-reached through :func:`load`, so each demo can run on ``solutions`` (default), on
-``exercises`` (the stubs a student fills in) or on a folder holding the same files.
+"""The one switch between the reference math and a student's: every method labkit runs is reached through
+:func:`load`, on ``solutions`` (default), ``exercises`` (the stubs a student fills in) or a folder of the same files.
 
 Example:
     >>> from labkit import impl

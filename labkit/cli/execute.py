@@ -1,6 +1,5 @@
-"""``labkit execute``: plan as ``labkit plan`` does (same options and task files), then play the
-time-optimal trajectory on a plant under a joint controller (:mod:`labkit.ch2.execute`) and report
-the Cartesian error, planned against executed torques and joints, and the clipping at τ_max.
+"""``labkit execute``: plan as ``labkit plan`` does, then play the trajectory on a plant under a joint controller
+(:mod:`labkit.ch2.execute`); the Cartesian error, planned against executed torques and joints, clipping at τ_max.
 
 Example (shell):
     labkit execute --robot lwr4 --task line --method acc --tau-scale 0.95 --qd-scale 0.95

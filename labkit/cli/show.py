@@ -1,5 +1,4 @@
-"""``labkit show ROBOT``: a picture of the arm at a configuration (headless PyBullet, tiny renderer),
-with a caption (robot, q) and a camera that frames the arm.
+"""``labkit show ROBOT``: a picture of the arm at a configuration (headless PyBullet), captioned (robot, q), framed.
 
 Example (shell):
     labkit show lwr4 --out pics                          # home pose -> pics/lwr4.png

@@ -1,6 +1,5 @@
-"""``labkit tune``: the best parameters of a method on a task within a budget of plans, by the same
-search for every method (:mod:`labkit.study.tune`: a grid, then a coordinate search in the
-records' ranges, log scale where a range spans decades); thin: parses, calls, prints.
+"""``labkit tune``: a method's best parameters on a task within a budget of plans, one search for every method
+(:mod:`labkit.study.tune`: a grid, then a coordinate search, log scale over decades); thin: parses, calls, prints.
 
 Example (shell):
     labkit tune --robot planar3r --task line --method acc --budget 200

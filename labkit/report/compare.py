@@ -1,17 +1,15 @@
 """Our numbers beside the thesis': the pairs in a scenario's rows and the scenario's status.
 
-Rows hold ours under ``X`` and the thesis' under ``thesis_X``; a pair is reproduced within
-:data:`TOLERANCE` (relative). A row is the thesis' own setting (counted) or a labkit variant shown
-beside it (``"intent": "variant"``, never counted). A scenario is *reproduced* when every counted
-pair is within, *differs* when some are not (each with its cause, the row's or the scenario's,
-counted in the verdict), *not comparable* when the thesis gives no number to set against (the
-reason says what it gives); ``claims`` (name -> bool) decide a scenario without numbers.
+Rows hold ours under ``X`` and the thesis' under ``thesis_X``; a pair is reproduced within :data:`TOLERANCE`
+(relative). A row is the thesis' own setting (counted) or a labkit variant beside it (``"intent": "variant"``,
+never counted). A scenario is *reproduced* when every counted pair is within, *differs* when some are not (each
+with its cause, the row's or the scenario's, counted in the verdict), *not comparable* when the thesis gives no
+number to set against (the reason says what it gives); ``claims`` (name -> bool) decide one without numbers.
 
-A row whose setup was reconstructed by fitting its unknowns to some of the thesis' numbers names
-them, ``"fitted": ["tf"]``: those pairs are its *calibration targets*, shown with their residual and
-never counted (a fit reproduces its own target by construction); every other pair of that setup
-(the rows of the same ``task``) is *held out* and counts. Quantities a row lists under ``"beside"``
-are shown and not counted (labkit's own placement beside a reconstructed one).
+A row whose setup was fitted to some of the thesis' numbers names them, ``"fitted": ["tf"]``: its *calibration
+targets*, shown with their residual, never counted (a fit reproduces its own target); every other pair of that
+setup (the rows of the same ``task``) is *held out* and counts. Quantities under ``"beside"`` are shown, not
+counted (labkit's own placement beside a reconstructed one).
 
 Example:
     >>> res = {"rows": [{"method": "PGV", "tf": 0.6089, "thesis_tf": 0.6082},
