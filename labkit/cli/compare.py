@@ -1,5 +1,4 @@
-"""``labkit compare``: the comparison procedure of thesis Fig. 2.3 for any start and goal
-(:mod:`labkit.study.compare`); thin: parses, calls, prints.
+"""``labkit compare``: Fig. 2.3's comparison for any start and goal (:mod:`labkit.study.compare`); thin.
 
 Example (shell):
     labkit compare --task 1                                  # Table 2.2's Task 1 with Table 2.3's parameters

@@ -1,5 +1,4 @@
-"""``labkit study-preview``: MBP and MBPD at fixed windows and dampings against A-MBPD (ex10) on
-many random lines of each Ch. 3 robot (:mod:`labkit.study.preview`, issue 23).
+"""``labkit study-preview``: fixed-window MBP and MBPD against A-MBPD (ex10) on random lines (labkit.study.preview).
 
 Example (shell):
     labkit study-preview                       # 200 3R lines, 50 on the UR10, 50 on the LWR

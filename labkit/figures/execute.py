@@ -1,5 +1,4 @@
-"""Figures of an executed plan (:class:`labkit.ch2.execute.Execution`, thesis Figs. 2.16-2.21),
-planned against executed."""
+"""Figures of an executed plan (:class:`labkit.ch2.execute.Execution`, Figs. 2.16-2.21), planned against executed."""
 from __future__ import annotations
 
 import numpy as np

@@ -1,5 +1,4 @@
-"""``report.html``: one self-contained page of a run (every image embedded as a data URI, no
-script, no font or style from anywhere)."""
+"""``report.html``: one self-contained page of a run (images as data URIs; no script, font or style from anywhere)."""
 from __future__ import annotations
 
 import base64
