@@ -1,6 +1,5 @@
-"""The one switch between the reference math and a student's: every method labkit runs is
-reached through :func:`load`, so each demo can run on ``solutions`` (default), on
-``exercises`` (the stubs a student fills in) or on a folder holding the same files.
+"""The one switch between the reference math and a student's: every method labkit runs is reached through
+:func:`load`, on ``solutions`` (default), ``exercises`` (the stubs a student fills in) or a folder of the same files.
 
 Example:
     >>> from labkit import impl
@@ -34,9 +33,7 @@ def is_students(module: str) -> bool:
 
 @functools.cache
 def _steps() -> tuple:
-    """The exercise steps in the order a course teaches them, from the method records: for each
-    method in course order, the steps of the functions it calls, then its own (ex01_pinv comes
-    with PGV, ex05_lq with MTN)."""
+    """The exercise steps in course order: per method record those of its functions, then its own (ex01 with PGV)."""
     from labkit import methods
 
     steps = [s for m in sorted(methods.METHODS.values(), key=lambda m: (m.chapter, m.order))
@@ -51,8 +48,7 @@ def __getattr__(name):
 
 
 class LoadError(LabkitError):
-    """A step file cannot be imported (missing, does not compile, fails at import); no InputError,
-    which a check may expect the student's own function to raise."""
+    """A step file cannot be imported; not an InputError, which a check may expect the student's function to raise."""
 
 
 #: what every refusal of a run that needs the reference says (``labkit grade``, ``plan``, ``reproduce``, ...)
@@ -67,15 +63,13 @@ class NoReferenceError(LoadError):
 
 
 def require_reference(what: str, advice: str) -> None:
-    """:class:`NoReferenceError` before any work where the reference is not installed (for what runs it
-    whatever ``--impl`` says)."""
+    """:class:`NoReferenceError` before any work where the reference is missing (for what needs it whatever --impl)."""
     if not available("solutions"):
         raise NoReferenceError(what, advice)
 
 
 class NotImplementedYet(InputError):
-    """A run called a stub not written yet (``todo``: its text, "ex04: implement k1_of (eq. 2.23)");
-    a class of its own so that the demo tells a step still to write from a run that failed."""
+    """A run met an unwritten stub (``todo``, "ex04: implement k1_of (eq. 2.23)"): the demo tells it from a failure."""
 
     def __init__(self, message=None, *, todo: str = "", **fields):
         super().__init__(message, **fields)
@@ -89,9 +83,7 @@ class NotImplementedYet(InputError):
 
 
 def not_yet(impl, e: NotImplementedError, method=None) -> NotImplementedYet:
-    """The one line for a stub's NotImplementedError ``e``, for every command: its words, the other
-    stubs the method record ``method`` runs (what is left, at once), and where the reference is
-    installed how to run without the step."""
+    """The line for a stub's NotImplementedError: its words, the other stubs ``method`` runs, how to run without."""
     what = str(e) or "a step raised NotImplementedError"
     stubs = set(not_implemented(str(impl))) if method is not None else set()
     # the stub that raised names its function ("ex06: implement task_accel (eq. 3.12)")
@@ -119,9 +111,8 @@ def available(name: str = "solutions") -> bool:
 
 
 def default(given=None, note: bool = True) -> str:
-    """What ``--impl`` means: ``given`` if the user gave one; else the reference solutions where
-    they are installed, else (a student handout) the student's ``exercises``, and then, with
-    ``note``, one line on stderr saying so and which steps are not implemented yet."""
+    """What ``--impl`` means: ``given``; else the reference where installed, else the ``exercises`` and, with
+    ``note``, a line on stderr saying so and which steps are not implemented yet."""
     if given:
         return given
     if available("solutions"):
@@ -139,8 +130,7 @@ def default(given=None, note: bool = True) -> str:
 
 
 def _functions(impl: str) -> list:
-    """(step.function, still the stub?) for every public function of ``impl``'s step files, read
-    from the source without running it."""
+    """(step.function, still the stub?) for every public function of ``impl``'s step files, read from the source."""
     import ast
 
     folder = folder_of(impl)
@@ -162,16 +152,14 @@ def _functions(impl: str) -> list:
 
 
 def chosen(given=None) -> str:
-    """What ``--impl`` means (:func:`default`), loaded before any work: refused by the command given
-    it, never counted as a failure of each plan a sweep makes."""
+    """``--impl`` (:func:`default`) loaded before any work: refused by the command, never a failure of each plan."""
     name = default(given)
     load(name)
     return name
 
 
 def not_implemented(impl: str) -> list:
-    """The contract functions of ``impl`` whose body is still the stub's ``raise
-    NotImplementedError`` ("ex03_wpv.q_gamma", ...), read from the source without running it."""
+    """The contract functions of ``impl`` still raising the stub's NotImplementedError, read from the source."""
     return [f for f, stub in _functions(impl) if stub]
 
 
@@ -208,8 +196,7 @@ class Impl:
 
 
 def check_folder(impl: str) -> Path:
-    """The student folder named by ``--impl``, checked without importing anything (the grader's
-    parent must never run student code): a folder holding at least one step file."""
+    """The ``--impl`` folder, checked without importing (the grader's parent never runs student code): a step file."""
     folder = Path(impl).expanduser().resolve()
     listed = ", ".join(s + ".py" for s in _steps())
     if folder.is_file():
@@ -240,8 +227,7 @@ def _package_for_folder(folder: Path) -> str:
 
 
 def folder_of(impl: str) -> Path | None:
-    """The folder holding the step files of ``impl``, found without importing it (None: a
-    package that is not installed here)."""
+    """The folder of ``impl``'s step files, found without importing it (None: a package not installed here)."""
     name = package_name(impl)
     if name is None:
         return Path(impl).expanduser()

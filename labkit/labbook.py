@@ -1,9 +1,6 @@
-"""The lab book's helpers: what every notebook of ``labbook/`` calls, so that none of them
-re-implements the grader, the replay or the choice of implementation.
-
-The notebooks run the student's own ``exercises/*.py`` (imported through :mod:`labkit.impl`,
-reloaded on every edit), never code written in a notebook: the CLI, the grader and the lab book
-see the same files, and notebooks are never submitted (docs/teaching.md says why).
+"""The lab book's helpers, so that no notebook re-implements the grader, the replay or the choice of
+implementation. Notebooks run the student's own ``exercises/*.py`` (through :mod:`labkit.impl`, reloaded on
+every edit), never notebook code: CLI, grader and lab book see the same files (docs/teaching.md says why).
 
 Example:
     >>> from labkit import labbook
@@ -36,8 +33,7 @@ QUICK: bool = os.environ.get(ENV_QUICK, "") == "1"
 
 
 class NotWritten(Exception):
-    """A step of the lab book whose functions are still the stubs: shown as one line, and the
-    notebook stops at that cell (Run All runs nothing after it)."""
+    """A step whose functions are still stubs: one line, and the notebook stops at that cell (Run All stops too)."""
 
     def _render_traceback_(self):  # IPython shows this instead of a traceback
         return [str(self)]
@@ -51,9 +47,8 @@ def _step_name(step: str) -> str:
 
 
 def needs(step: str, impl: str | None = None) -> list[str]:
-    """The steps ``step`` runs on in ``impl``: those its file imports (``from .ex01_pinv import
-    ...``) and those of the functions its method's record calls (MBPD calls ex08's
-    preview_quantities), theirs in turn, and itself last; read from the source without running it."""
+    """The steps ``step`` runs on in ``impl``: those its file imports and those its method's record calls (MBPD:
+    ex08's preview_quantities), recursively, itself last; read from the source without running it."""
     impl = impl or IMPL
     folder = impl_mod.folder_of(impl)
     order = impl_mod.STEPS
@@ -84,8 +79,7 @@ def needs(step: str, impl: str | None = None) -> list[str]:
 
 
 def missing(step: str, impl: str | None = None) -> list[str]:
-    """The functions of ``step`` and of the steps it imports that are still the stub's ``raise
-    NotImplementedError`` ("ex01_pinv.weighted_pinv", ...)."""
+    """The functions of ``step`` and the steps it imports still raising the stub's NotImplementedError."""
     impl = impl or IMPL
     todo = impl_mod.not_implemented(impl)
     return [f for s in needs(step, impl) for f in todo if f.startswith(s + ".")]
@@ -101,8 +95,7 @@ def _where(impl: str) -> str:
 
 
 def start() -> str:
-    """The first cell of every notebook: edits of the step files are picked up without a
-    restart (autoreload), a labkit error shows as one line, and it says which code runs."""
+    """Every notebook's first cell: step files autoreload, a labkit error is one line, and it says which code runs."""
     try:
         from IPython import get_ipython
     except ImportError:
@@ -134,8 +127,7 @@ def start() -> str:
 
 
 def step(name: str):
-    """The module of step ``name`` ("ex02", "ex02_pgv") of :data:`IMPL`, or :class:`NotWritten`
-    (one line) when one of its functions, or of the steps it imports, is still the stub."""
+    """Step ``name`` ("ex02", "ex02_pgv") of :data:`IMPL`, or :class:`NotWritten` while it or an import is a stub."""
     full = _step_name(name)
     todo = missing(full)
     if todo:
@@ -158,11 +150,8 @@ TABLE_WIDTH = 110
 
 
 def check(steps: str, impl: str | None = None):
-    """Run the practice checks of ``steps`` ("ex02", or "ex01,ex02") on ``impl`` (default
-    :data:`IMPL`) and print the table and total of ``labkit grade --step STEPS --inputs
-    practice`` (the CLI's own printer); returns the :class:`labkit.grading.Report`.
-
-    The graded code is read from the files as they are now, in the sandboxed child of the grader."""
+    """The practice checks of ``steps`` ("ex02", "ex01,ex02") on ``impl`` (:data:`IMPL`) as ``labkit grade --step STEPS
+    --inputs practice`` prints them, files as they are, in the sandboxed child; the :class:`labkit.grading.Report`."""
     from labkit import grading
     from labkit.cli import common
     from labkit.cli.grade import _print_table
@@ -178,8 +167,7 @@ def check(steps: str, impl: str | None = None):
 
 
 def replay(robot, t, q, *, path_xyz=None, caption: str = "", ref_q=None, info=None, height: int = 440):
-    """The 3-D replay of the joint trajectory ``q`` (rows at times ``t``) inline: the page
-    :func:`labkit.sim.replay.write_html` writes, in an iframe (drag to orbit, the slider scrubs)."""
+    """The 3-D replay of ``q`` (rows at ``t``) inline: :func:`labkit.sim.replay.write_html`'s page in an iframe."""
     from IPython.display import HTML
 
     from labkit.sim.replay import write_html
@@ -193,8 +181,7 @@ def replay(robot, t, q, *, path_xyz=None, caption: str = "", ref_q=None, info=No
 
 
 def png(save, *args, **kwargs):
-    """A figure that labkit writes to a file (``save(*args, path, **kwargs)``, e.g.
-    :func:`labkit.figures.compare.save_strobes`) shown inline."""
+    """A figure labkit writes to a file (``save(*args, path, **kwargs)``, e.g. save_strobes) shown inline."""
     from IPython.display import Image
 
     with tempfile.TemporaryDirectory(prefix="labkit-figure-") as d:
@@ -210,8 +197,7 @@ def _cell(v) -> str:
 
 
 def table(rows, columns=None, caption: str = ""):
-    """``rows`` (a list of dicts) as an HTML table of ``columns`` (default: the first row's keys);
-    floats with 4 significant digits, None as —."""
+    """``rows`` as an HTML table of ``columns`` (default: the first row's keys); floats to 4 digits, None as —."""
     from IPython.display import HTML
 
     rows = list(rows)
@@ -227,11 +213,8 @@ SOURCES = Path(__file__).resolve().parents[1] / "labbook"
 
 
 def build(src=None, out=None, paired: bool = True, stale_only: bool = False) -> list[Path]:
-    """Write the ``.ipynb`` of every jupytext percent-format source ``src/NN_*.py`` (default: the
-    checkout's ``labbook/``) into ``out`` (default: beside them), without outputs; ``paired``:
-    saving in JupyterLab writes the source too (a checkout's ``make lab``; a handout has no
-    sources); ``stale_only``: only where the notebook is missing or older than its source (a
-    notebook saved from JupyterLab keeps its outputs). Needs jupytext (``labkit[lab]``)."""
+    """The ``.ipynb`` of each jupytext ``src/NN_*.py`` (default ``labbook/``) into ``out`` (beside them), no outputs;
+    ``paired``: saving writes the source too; ``stale_only``: missing or older ones only. Needs ``labkit[lab]``."""
     try:
         import jupytext
     except ImportError:

@@ -1,13 +1,8 @@
-"""``labkit bench``: wall-clock figures of the hot paths (tests never assert timings). A bench
-item is ``fn(quick: bool) -> list[dict]`` registered with :func:`bench_item`, each dict with
-``name``, ``seconds`` (or ``us_per_step``) and notes.
-
-A goal is a ratio of two times of the same run (:func:`ratio_row`: "met", "not met", "not
-measured"): against another computation of the run (TOPP on the same joint path, 1 worker, OSQP),
-or, for a goal stated as a wall time, against one Pinocchio ``computeAllTerms`` call
-(:func:`machine_unit`) scaled by its time on the reference machine (:data:`REFERENCE_UNIT_S`), so
-a machine twice as fast is held to half the wall time (docs/development.md lists every goal).
-"""
+"""``labkit bench``: wall-clock figures of the hot paths (tests never assert timings); an item is ``fn(quick)
+-> list[dict]`` registered with :func:`bench_item`. A goal is a ratio of two times of the same run
+(:func:`ratio_row`): against another computation of the run, or, for a wall-time goal, against one
+``computeAllTerms`` call (:func:`machine_unit`) scaled by :data:`REFERENCE_UNIT_S`, so a machine twice as
+fast is held to half the wall time (docs/development.md lists every goal)."""
 from __future__ import annotations
 
 import re
@@ -42,10 +37,9 @@ def _words(text: str) -> list[str]:
 
 
 def select(names, only: str, what: str = "bench item") -> list[str]:
-    """The bench items ``--only`` picks: those in which each word of ``only`` begins a word of the
-    name (``acc`` picks 'acc+topp planar3r' and 'fast acc joint path vs topp'; ``0`` picks
-    nothing, where a substring test picked 'grading: batch of 20', the longest item). A filter
-    that picks no item, or every item, is an InputError listing the items.
+    """The items ``--only`` picks: each word of ``only`` begins a word of the name (``acc``: 'acc+topp planar3r', 'fast
+    acc joint path vs topp'; ``0``: none, where a substring test picked 'grading: batch of 20'). None or all picked:
+    an InputError listing the items.
 
     Example:
         >>> names = ["pgv+topp planar3r", "acc+topp planar3r", "ch3-controller"]
@@ -66,10 +60,7 @@ def select(names, only: str, what: str = "bench item") -> list[str]:
 
 
 def machine_unit(groups: int = 300, calls: int = 10) -> float:
-    """The machine's speed unit [s]: one Pinocchio ``computeAllTerms`` call on planar3r from
-    Python, the median over ``groups`` groups of ``calls`` calls (a group lasts tens of µs: on a
-    shared machine other jobs interrupt a few groups, not most; the median, as for a control
-    step, is the speed of the machine as it is now)."""
+    """The speed unit [s]: the median of ``groups`` groups of ``calls`` computeAllTerms (a load hits few groups)."""
     import numpy as np
     import pinocchio as pin
 
@@ -96,10 +87,9 @@ def units(seconds: float) -> float:
 
 def ratio_row(name: str, seconds, baseline, goal: float, note: str = "", at_least: bool = False,
               goal_text: str = "", **fields) -> dict:
-    """One bench row whose goal is ``seconds / baseline ≤ goal`` (``at_least``: ``≥ goal``), both
-    timed in the same run [s]: name, seconds, baseline, ratio, goal (as "≤ 2×", or
-    ``goal_text``), verdict ("met", "not met", or "not measured" when either time is missing),
-    a note and any further ``fields``.
+    """A bench row with the goal ``seconds / baseline ≤ goal`` (``at_least``: ≥), both timed in this run [s]: name,
+    seconds, baseline, ratio, goal ("≤ 2×" or ``goal_text``), verdict ("met", "not met", "not measured" when a time
+    is missing), note, ``fields``.
 
     Example:
         >>> r = ratio_row("compiled / TOPP", 0.03, 0.05, 1.0)
@@ -108,13 +98,9 @@ def ratio_row(name: str, seconds, baseline, goal: float, note: str = "", at_leas
         >>> ratio_row("QP / closed form", 0.9, 0.1, 10.0, at_least=True)["verdict"]
         'not met'
     """
-    ratio = None
-    if seconds is not None and baseline is not None and baseline > 0:
-        ratio = float(seconds) / float(baseline)
-    if ratio is None:
-        verdict = "not measured"
-    else:
-        verdict = "met" if (ratio >= goal if at_least else ratio <= goal) else "not met"
+    ratio = float(seconds) / float(baseline) if seconds is not None and baseline is not None and baseline > 0 else None
+    verdict = ("not measured" if ratio is None else
+               "met" if (ratio >= goal if at_least else ratio <= goal) else "not met")
     return {"name": name, "seconds": seconds, "baseline_s": baseline,
             "ratio": None if ratio is None else float(f"{ratio:.4g}"),
             "goal": goal_text or f"{'≥' if at_least else '≤'} {goal:g}×", "goal_ratio": float(goal),
@@ -122,9 +108,8 @@ def ratio_row(name: str, seconds, baseline, goal: float, note: str = "", at_leas
 
 
 def unit_row(name: str, seconds, unit, goal_s: float, note: str = "", **fields) -> dict:
-    """A ratio row for a goal stated as a wall time ``goal_s`` on the reference machine: the
-    ratio of ``seconds`` to one :func:`machine_unit` call ``unit`` of the same run, the goal
-    ``goal_s / REFERENCE_UNIT_S`` such calls. The note gives the wall time and the goal.
+    """A ratio row for a wall-time goal ``goal_s`` on the reference machine: ``seconds`` over one :func:`machine_unit`
+    call ``unit`` of this run, against ``goal_s / REFERENCE_UNIT_S``; the note gives the wall time and the goal.
 
     Example:
         >>> r = unit_row("plan", 0.1, 2e-6, 0.3)

@@ -1,12 +1,7 @@
-"""Bench items of thesis Ch. 2 (see labkit.bench): the two steps of ``labkit plan`` on planar3r,
-path (2.33), for every Ch. 2 method record with the thesis' Table 2.1 parameters (labkit.ch2.tasks),
-Δs = 0.001 and 1000 TOPP grid points; and the collocation reference.
-
-Each plan is timed as ``labkit plan`` runs it (:func:`labkit.ch2.plan.plan` with its defaults:
-the compiled joint path of labkit.ch2.fast for ``--impl solutions`` once it is built, which the
-bench does first, the readable one otherwise), and again with the readable joint path of
-``solutions/``, whose rows say so. ACC's goal (joint path + TOPP in under 0.3 s on the reference
-machine): docs/development.md."""
+"""Bench items of Ch. 2 (see labkit.bench): ``labkit plan``'s two steps on planar3r, path (2.33), for every
+Ch. 2 record with Table 2.1's parameters, Δs = 0.001, 1000 grid points, as ``labkit plan`` runs them (the
+compiled joint path once built, which the bench does first) and with ``solutions/``'s readable joint path
+(rows say so); and the collocation reference. ACC's goal (under 0.3 s): docs/development.md."""
 from __future__ import annotations
 
 import time
@@ -19,9 +14,7 @@ GOALS_S = {thesis.CH2_PROPOSED: 0.3}
 
 
 def _plans(method: str, quick: bool) -> dict:
-    """Wall times of the two steps [s], as ``labkit plan`` runs them ("plan") and with the
-    readable joint path ("readable"), alternated so that a slow spell hits both; of the repeats,
-    the one whose total is the smallest multiple of the machine unit timed right after it."""
+    """The two steps' wall times [s], as ``labkit plan`` runs them and readable, alternated; least in machine units."""
     from labkit.ch2.plan import plan
 
     def one(fast):
@@ -82,8 +75,7 @@ _register_methods()
 
 @bench_item("collocation-ptp planar3r")
 def collocation_ptp(quick: bool = False) -> list[dict]:
-    """Global minimum-time PTP (2.31)/(2.34) by direct collocation on Table 2.2 Task 1, N = 60
-    (trapezoidal, CasADi + IPOPT): the symbolic model is built once (cached) before timing."""
+    """Minimum-time PTP (2.31)/(2.34) by collocation, Table 2.2 Task 1, N = 60, the CasADi model built before timing."""
     import numpy as np
 
     from labkit.ch2 import collocation as C

@@ -1,7 +1,6 @@
-"""Bench items of the compiled joint path (labkit.ch2.fast): the ACC joint path against TOPP on it,
-one compiled ACC call against ``computeAllTerms`` (the goals: docs/development.md). The readable
-path's time is printed beside each; the compiled path is warmed up before any timing.
-"""
+"""Bench items of the compiled joint path (labkit.ch2.fast), warmed up first: the ACC joint path against TOPP
+on it, one compiled ACC call against ``computeAllTerms`` (goals: docs/development.md), the readable path's
+time beside each."""
 from __future__ import annotations
 
 import time
@@ -95,8 +94,7 @@ def acc_path_vs_topp(quick: bool = False) -> list[dict]:
 
 @bench_item("fast acc rhs vs computeAllTerms")
 def acc_rhs_vs_all_terms(quick: bool = False) -> list[dict]:
-    """One ACC right-hand side (2.28), compiled, called from Python, against one Pinocchio
-    computeAllTerms call at the same states (both from Python, alternated, best of repeats)."""
+    """One compiled ACC right-hand side (2.28) against one computeAllTerms call, both from Python, best of repeats."""
     import pinocchio as pin
 
     from labkit.ch2 import fast

@@ -1,9 +1,6 @@
-"""What ``--gif``, ``--mp4`` and ``--html`` write for ``labkit plan``, ``track`` and ``execute``:
-the run animated (rendered headless by PyBullet, :func:`labkit.sim.render.animate`) and an
-interactive 3-D replay (:mod:`labkit.sim.replay`), into the ``--out`` folder.
-
-The options are declared once here (:data:`OPTIONS`) and added to each command's signature.
-"""
+"""What ``--gif``, ``--mp4`` and ``--html`` write for ``plan``, ``track`` and ``execute`` into ``--out``: the
+run animated (:func:`labkit.sim.render.animate`) and a 3-D replay (:mod:`labkit.sim.replay`); the options
+are declared once (:data:`OPTIONS`) and added to each command's signature."""
 from __future__ import annotations
 
 import inspect
@@ -30,8 +27,7 @@ OPTIONS = {
 
 
 def with_options(fn, extra: dict = OPTIONS):
-    """``fn`` with the media options appended to its signature (typer reads the signature), so
-    the command receives them as keyword arguments."""
+    """``fn`` with the media options appended to its signature (read by typer), received as keyword arguments."""
     sig = inspect.signature(fn, eval_str=True)
     return set_signature(fn, options([p for p in sig.parameters.values() if p.kind is not p.VAR_KEYWORD], extra))
 
@@ -80,8 +76,7 @@ def paths(settings: dict, folder: Path, stem: str) -> list[Path]:
 
 def write(settings: dict, robot, t, q, folder: Path, stem: str, caption: str, path_xyz=None,
           ref_q=None, extra: Optional[dict] = None) -> list[Path]:
-    """Write what ``settings`` asks for; ``ref_q`` (planned joints at ``t``) is drawn as a ghost
-    in the HTML replay; ``extra`` is shown there as a table (numbers of the run)."""
+    """Write what ``settings`` asks for; ``ref_q``: a ghost in the HTML replay; ``extra``: a table of numbers there."""
     if not settings:
         return []
     from labkit.sim import render

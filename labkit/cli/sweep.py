@@ -1,9 +1,6 @@
-"""``labkit sweep``: t_f over a grid of method parameters and limit fractions (thesis Fig. 2.11),
-each failure marked by its cause; thin: parses, calls :func:`labkit.study.sweep.sweep`, prints.
-
-It takes ``labkit plan``'s options (the robot, the task or task file, the method and its fixed
-parameters, q0, the limits, Δs, the TOPP grid) and adds the axes and where to run them. The helpers for those shared options (also used by
-``labkit tune``) live here.
+"""``labkit sweep``: t_f over a grid of method parameters and limit fractions (Fig. 2.11), each failure marked
+by its cause; thin: parses, calls :func:`labkit.study.sweep.sweep`, prints. It takes ``labkit plan``'s
+options and adds the axes and where to run; the helpers for those options (also ``labkit tune``'s) live here.
 
 Example (shell):
     labkit sweep --robot planar3r --task line --method wpv --axis gamma=0:3:31 --out sweeps/wpv
@@ -52,8 +49,7 @@ SWEEP_OPTIONS = {
 
 
 def plan_parameters(extra: dict, renamed: dict | None = None) -> list:
-    """labkit plan's options and ``extra``, as signature parameters, with the hidden options of
-    renamed names (``renamed``: option -> what it is called now, where not as in plan)."""
+    """labkit plan's options and ``extra`` as signature parameters, with renamed names hidden (``renamed``)."""
     from labkit.cli import plan as cli_plan
 
     base = inspect.signature(cli_plan.PLAN_COMMAND, eval_str=True)
@@ -62,8 +58,7 @@ def plan_parameters(extra: dict, renamed: dict | None = None) -> list:
 
 
 def problem_from_options(kw: dict):
-    """The :class:`labkit.study.problem.Problem` of labkit plan's options in ``kw`` and the names
-    messages use for values a task file gave."""
+    """The Problem of labkit plan's options ``kw``, and the names messages use for a task file's values."""
     from labkit.cli import plan as cli_plan
     from labkit.model.robotfile import robot_from_options
     from labkit.study.problem import Problem
@@ -87,8 +82,7 @@ def given_params(kw: dict) -> dict:
 
 @contextlib.contextmanager
 def progress_bar(title: str, total: int, enabled: bool = True):
-    """A progress bar on a terminal's stderr (nothing when stderr is not a terminal): yields
-    ``update(done, total, row)``, which keeps the count done in ``update.done``."""
+    """A progress bar on a terminal's stderr (else nothing): yields ``update(done, total, row)``; ``update.done``."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
     from labkit.cli.common import err_console
@@ -115,8 +109,7 @@ def progress_bar(title: str, total: int, enabled: bool = True):
 
 @contextlib.contextmanager
 def interrupted(says):
-    """An interrupt (the runner turns SIGINT/SIGTERM/SIGHUP into Interrupted) ends the command
-    with the line ``says()`` and exit 130."""
+    """An interrupt (SIGINT/SIGTERM/SIGHUP, via the runner) ends the command with the line ``says()``, exit 130."""
     try:
         yield
     except (KeyboardInterrupt, Interrupted):

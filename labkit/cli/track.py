@@ -51,8 +51,7 @@ def _param_help(option: str) -> str:
 
 
 def _selected(method: Optional[str], file_method: Optional[str], file_key: str = "[method] name"):
-    """The method records a run uses: one by name, all for 'all', else the file's (named by
-    ``file_key`` in messages) or the default."""
+    """The method records of a run: one by name, all for 'all', else the file's (``file_key``) or the default."""
     if method is not None and method.strip().lower() == "all":
         return chapter_methods()
     if method is not None:
@@ -74,9 +73,7 @@ def _previews(text: Optional[str], ts: float) -> list[float]:
 
 
 def _check_sweep_budget(previews: list, ts: float, tf: float) -> None:
-    """A sweep's runs (the previews and the reference) within the work budgets: at most
-    :data:`labkit.budget.SWEEP_RUNS` runs, and their control steps together within
-    :data:`labkit.budget.CONTROL_STEPS`."""
+    """The runs within :data:`labkit.budget.SWEEP_RUNS`, their steps within :data:`~labkit.budget.CONTROL_STEPS`."""
 
     runs = len(previews) + 1
     budget.check_count("sweep", f"{len(previews)} previews", runs, budget.SWEEP_RUNS, "runs",
@@ -87,8 +84,7 @@ def _check_sweep_budget(previews: list, ts: float, tf: float) -> None:
 
 
 def _warn_unused(methods, given_options: dict, ignored_tables, source) -> None:
-    """One line on stderr per option the chosen methods do not have (not an error: the run goes
-    on), and per table of a task file that track does not read."""
+    """One stderr line per option the methods lack (the run goes on), and per task-file table track does not read."""
     names = {m.name for m in methods}
     notes = []
     for option, value in given_options.items():
@@ -102,8 +98,7 @@ def _warn_unused(methods, given_options: dict, ignored_tables, source) -> None:
 
 
 def _task_and_robot(robot, robot_file, task, task_file):
-    """(robot, task, task file or None): a registered task, or the task a file describes, on
-    ``--robot``, ``--robot-file`` or the file's robot (labkit.model.robotfile.robot_for_task)."""
+    """(robot, task, task file or None): a registered task or a file's, on --robot, --robot-file or the file's robot."""
     from labkit.model.robotfile import robot_for_task
 
     if task_file is None:
@@ -129,8 +124,7 @@ def _task_and_robot(robot, robot_file, task, task_file):
 
 
 def _plants_help() -> str:
-    """The --plant paragraph of ``labkit track --help``: each plant and what it integrates, and
-    which plant each of the thesis' Ch. 3 experiments ran on (:data:`labkit.thesis.CH3_PLANTS`)."""
+    """track's --plant help: each plant and what it integrates, and the plant of each Ch. 3 experiment (CH3_PLANTS)."""
     from labkit.sim import PLANTS
 
     plants = "; ".join(f"{k}: {v}" for k, v in PLANTS.items())
@@ -278,10 +272,8 @@ def _print_tasks(as_json: bool) -> None:
 
 
 def _check_params(rob, tk, methods, kw, given, tfile=None) -> list:
-    """Every method's settings, before the first run: a bad --preview for MBP fails at once,
-    not after MTN and MTND have run. A value the task file gave (not an option) is named by
-    its key in the file (``t.toml: [method] preview``). Returns the notes to print once the runs
-    are done (a preview past the motion's end)."""
+    """Every method's settings before the first run (a bad --preview for MBP fails before MTN runs); a task
+    file's value is named by its key. Returns notes for after the runs (a preview past t_f)."""
     from labkit.ch3.loop import resolve
 
     notes = []
@@ -301,8 +293,7 @@ def _check_params(rob, tk, methods, kw, given, tfile=None) -> list:
 
 
 def _file_key(tfile, rec, name):
-    """Where the task file wrote method parameter ``name`` for ``rec`` ([method.NAME] before
-    [method]), or None when the file did not write it."""
+    """Where the file wrote parameter ``name`` for ``rec`` ([method.NAME] before [method]), or None."""
     if tfile is None or not isinstance(name, str):
         return None
     own = tfile.method.get(rec.name)
@@ -312,8 +303,7 @@ def _file_key(tfile, rec, name):
 
 
 def _sweep_methods(method, file_method, file_key=""):
-    """(the swept method, its T = 0 reference): a preview method, the first in course order
-    by default (MBP), beside its record's ``zero_preview`` (MTN for MBP)."""
+    """(the swept preview method, default the first (MBP), and its record's ``zero_preview``, MTN for MBP)."""
     previewing = [m for m in chapter_methods() if m.traits.get("preview")]
     name = method or file_method
     key = "method" if method else file_key
@@ -401,8 +391,7 @@ def _numbers(r: dict) -> list:
 
 
 def _print_rows(console, keys: list, cells: list, rows: list, figs, legend: str, tag) -> None:
-    """The table of ``cells`` under ``keys``' headers, the legend, each run's warnings (``tag(r)``
-    says whose) and the figures."""
+    """The table of ``cells`` under ``keys``' headers, the legend, each run's warnings (whose: ``tag(r)``), figures."""
     from labkit.ch3.loop import OSC_WARN_ABS, OSC_WARN_REL
 
     cols = [header(k) for k in keys]
@@ -441,8 +430,7 @@ def sweep_figure_path(rob, tk, rec, folder: Path) -> Path:
 
 
 def write_figures(rob, tk, runs, folder: Path) -> list[Path]:
-    """The Ch. 3 figures of these runs in ``folder``: norms, joints, strobe. An existing file is
-    refused unless inside ``outputs.allow_overwrite(True)`` (``--force``)."""
+    """The Ch. 3 figures (norms, joints, strobe) of ``runs`` in ``folder``; existing files need allow_overwrite."""
     from labkit.figures import ch3 as P
 
     where = figure_paths(rob, tk, [r.record for r in runs], folder)

@@ -1,10 +1,7 @@
-"""One option name, one meaning: the help text and the help panel of every option that more than
-one command has, said once here and taken by every command (``opt("--json", False)``).
-
-A command's own facts (which tasks, methods or figures it has) go in its panel titles and its
-docstring, never in a shared option's help; tests/cli/test_vocabulary.py holds every
-option name of the app to one help text. An option that was renamed stays as a hidden name that
-refuses itself with the new one (:func:`renamed`).
+"""One option name, one meaning: the help and panel of every option more than one command has, said once
+(``opt("--json", False)``); a command's own facts go in its panel titles and docstring
+(tests/cli/test_vocabulary.py). A renamed option stays hidden and refuses itself with the new name
+(:func:`renamed`).
 
 Example:
     >>> o = opt("--json", False)
@@ -71,8 +68,7 @@ SHARED: dict[str, tuple[str, str]] = {
 
 
 def opt(name: str, default, *more_decls: str, help: str | None = None, panel: str | None = None, **kw):
-    """``typer.Option(default, name, ...)`` with the shared help and panel of ``name`` (a command's
-    own option gives ``help`` and ``panel`` itself; a shared one may not give another help)."""
+    """``typer.Option`` with ``name``'s shared help and panel (a command's own gives both)."""
     shared = SHARED.get(name)
     if shared is not None and help is not None:
         raise ValueError(f"{name} has one help text, labkit.cli.vocabulary's")
@@ -91,10 +87,8 @@ def renamed(old: str, now: str):
 
 
 class PanelCommand(typer.core.TyperCommand):
-    """A command whose ``--help`` lists its options in sections, one per panel (in
-    :data:`PANEL_ORDER`, then the command's own), as plain click help: it wraps to the terminal and
-    leaves the help text most of the width, where rich's boxed panels give it a third. A panel's
-    title may carry the command's own facts after a colon ("Task: planar3r line; ur10 ...")."""
+    """``--help`` in plain click sections, one per panel (:data:`PANEL_ORDER`, then the command's own): it wraps
+    to the terminal, where rich's boxed panels leave help a third; a title may carry facts after a colon."""
 
     #: the first column's width: most option names and metavars fit, their help starts beside them
     COLUMN = 19

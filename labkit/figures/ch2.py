@@ -1,6 +1,5 @@
-"""Figures of thesis Ch. 2 (and reusable by Ch. 3). Each draws on a matplotlib ``Axes`` the caller
-owns (a figure can combine panels); the ``save_*`` helpers build a whole figure, write a PNG and
-close it. The backend is Agg: labkit never opens a window.
+"""Figures of Ch. 2 (reusable by Ch. 3): each draws on an ``Axes`` the caller owns; the ``save_*`` helpers
+build a whole figure, write a PNG and close it (backend Agg: no window).
 
 Example:
     >>> import matplotlib.pyplot as plt
@@ -41,9 +40,8 @@ JOINT_COLORS = ["#ff7f0e", "#8c564b", "#17becf", "#bcbd22", "#7f7f7f", "#000000"
 
 
 def wrap_title(title: str, width_in: float, fontsize: float = 11.0) -> str:
-    """``title`` broken into lines that fit ``width_in`` inches at ``fontsize`` points (an average
-    glyph is about 0.55 em wide), so a long title does not widen the saved figure and squeeze the
-    axes; never inside a ``$...$`` formula; the caller's own line breaks are kept.
+    """``title`` in lines that fit ``width_in`` inches at ``fontsize`` (a glyph ≈ 0.55 em), so a long title does not
+    widen the figure and squeeze the axes; never inside ``$...$``; the caller's line breaks kept.
 
     Example:
         >>> print(wrap_title("Normalized joint velocities and torques vs s, ACC on ur10 'line'", 3.0))
@@ -71,15 +69,9 @@ def set_title(ax, title: str, fontsize: float = 10.0):
 
 # -- phase plane ---------------------------------------------------------------------------------
 def phase_plane(ax, topp, title: str | None = None, mvc_cap: float | None = None):
-    """Phase plane (s, ṡ) of a TOPP solution (Fig. 2.1, 2.4 d-f): MVC_t solid (cyan), MVC_v
-    dotted (orange) and the time-optimal profile ṡ*(s) (black). Where velocity limits bind the
-    profile lies on MVC_v, so MVC_v is drawn on top of it (higher zorder) and the profile a bit
-    thinner: both stay visible. MVC_v is drawn only where velocity limits were imposed
-    (``topp.mvc_v`` finite); after a bound refinement (``topp.refinements``) it is that of the
-    bounds TOPP imposed, and the legend says so. ``mvc_cap`` clips the MVCs for display when one
-    of them is far above the profile (Fig. 2.13: "MVC_t is too high to be shown"); default 3 ×
-    max ṡ*.
-    """
+    """Phase plane (s, ṡ) of a TOPP solution (Fig. 2.1, 2.4 d-f): MVC_t solid, MVC_v dotted over ṡ*(s) (they coincide
+    where velocity limits bind), only where imposed (after a refinement: the imposed bounds'). ``mvc_cap`` clips MVCs
+    far above the profile (Fig. 2.13: "MVC_t is too high to be shown"); default 3 × max ṡ*."""
     s = np.asarray(topp.grid, float)
     sd = np.asarray(topp.sd, float)
     cap = mvc_cap if mvc_cap is not None else 3.0 * max(float(np.nanmax(sd)), 1e-9)
@@ -136,8 +128,7 @@ def _clip(v, cap):
 
 # -- stroboscopic view ---------------------------------------------------------------------------
 def joint_points(robot, q) -> np.ndarray:
-    """Positions of the joint origins and of the task point (flange) at configuration q, shape
-    (n + 2, 3): base, joint 1..n ... flange. Used to draw the arm as a polyline."""
+    """The joint origins and the task point at q, shape (n + 2, 3): base, joints 1..n, flange (the arm's polyline)."""
     q = robot.check_q(q)
     model = robot.model
     data = model.createData()
@@ -148,11 +139,7 @@ def joint_points(robot, q) -> np.ndarray:
 
 
 def strobe(ax, robot, qs, path_xyz=None, n_frames: int = 10, title: str | None = None):
-    """Stroboscopic view of the arm along a motion (Fig. 2.4 a-c, 2.8, 2.12): ``n_frames`` poses
-    taken evenly from ``qs`` (k × n), the first in blue and the last in green, and the Cartesian
-    path ``path_xyz`` (N × m, m = 2 or 3) in black. A 3D axes (``projection="3d"``) gets a 3D
-    drawing; a 2D axes gets the x-y plane (planar arms).
-    """
+    """Stroboscopic view (Fig. 2.4 a-c, 2.8, 2.12): ``n_frames`` poses of ``qs``, first blue, last green."""
     qs = np.atleast_2d(np.asarray(qs, float))
     if qs.shape[1] != robot.dof:
         raise InputError(f"strobe: configurations must have {robot.dof} columns for {robot.name}, "
@@ -204,9 +191,7 @@ def _equal_3d(ax):
 # -- normalized velocities and torques -----------------------------------------------------------
 def normalized(ax_qd, ax_tau, topp, robot, against: str = "s", tau_scale: float = 1.0,
                qd_scale: float = 1.0, title: str | None = None):
-    """Joint velocities q̇_i/q̇_max,i and torques τ_i/τ_max,i of a TOPP solution against s or t
-    (Fig. 2.5, 2.14). The bounds actually imposed (``tau_scale``, ``qd_scale`` times the nominal
-    limits) are drawn as dashed lines at ±scale; 1 is the nominal limit."""
+    """q̇_i/q̇_max,i and τ_i/τ_max,i against s or t (Fig. 2.5, 2.14), the imposed ±scale dashed."""
     if against not in ("s", "t"):
         raise InputError(f"normalized: against must be 's' or 't', got {against!r}")
     x = np.asarray((topp.s if topp.s_t is None else topp.s_t) if against == "s" else topp.t, float)
@@ -245,14 +230,19 @@ def say_unbounded(ax, text: str) -> None:
 
 
 # -- whole figures written to PNG ----------------------------------------------------------------
-def _save(fig, path) -> Path:
-    """``fig`` as a PNG at ``path`` through labkit.outputs (an existing file is refused without
-    --force; the write is atomic), then closed."""
+def _save(fig, path, layout: str = "bbox") -> Path:
+    """``fig`` as a PNG at ``path`` through labkit.outputs (atomic; refused over a file without --force), closed;
+    ``layout``: "bbox" crops to the drawing, "tight" lays it out first, "" keeps its own (Ch. 3's figures)."""
     from labkit.figures.labels import mark_variant
 
     mark_variant(fig)
     try:
-        return outputs.save_figure(fig, path, dpi=110, bbox_inches="tight")
+        if layout == "bbox":
+            return outputs.save_figure(fig, path, dpi=110, bbox_inches="tight")
+        outputs.claim(path)  # before the layout work
+        if layout == "tight":
+            fig.tight_layout()
+        return outputs.save_figure(fig, path, dpi=110)
     finally:
         plt.close(fig)
 
@@ -281,10 +271,7 @@ def save_normalized(topp, robot, path, against: str = "s", tau_scale: float = 1.
 
 
 def save_sweep(xs, tfs, path, xlabel: str, title: str, failed=None, causes=None) -> Path:
-    """t_f against a method parameter (Fig. 2.11); parameter values where the plan failed are
-    marked on the axis and shaded, each by its cause (``causes``: a code of
-    :data:`labkit.study.causes.LABELS` per value, None where it worked) in its own colour and
-    marker, or all as one kind when no causes are given."""
+    """t_f against a parameter (Fig. 2.11), failures on the axis shaded by ``causes`` (LABELS codes; None: worked)."""
     from labkit.study.causes import LABELS
 
     xs = np.asarray(xs, float)
@@ -314,11 +301,8 @@ FAIL_STRIP = 0.09
 
 
 def mark_failures(ax, xs, kinds, ms, label, shade=None, alpha=0.07):
-    """The points of ``xs`` whose kind (a code of :data:`labkit.study.causes.LABELS`, None: no
-    failure) says why they have no t_f, in the cause's colour and marker, labelled
-    ``label(code, count)``, and with ``shade`` a band of that width around each. They go in a
-    grey strip along the bottom of the axes, below every t_f (the limits are widened for it), so
-    that no failed point reads as a short t_f; call it after the limits are set."""
+    """``xs`` whose kind (a LABELS code; None: ok) says why they have no t_f, by cause, labelled ``label(code, count)``,
+    ``shade`` wide, in a grey strip below every t_f (no failure reads as short); call after the limits are set."""
     from labkit.study.causes import LABELS, STYLE
 
     if all(k is None for k in kinds):
@@ -344,10 +328,7 @@ def _step(xs):
 
 # -- several methods on one path -------------------------------------------------------------------
 def profiles(ax, runs, title: str | None = None):
-    """The optimal profiles ṡ*(s) of several methods on one Cartesian path (Fig. 2.4 d-f and
-    2.8 e-h side by side): ``runs`` is a list of (method record, result with ``.topp`` and
-    ``.tf``), each drawn in the method's colour and line style and labelled with its label and
-    t_f; where a run imposed velocity bounds its MVC_v is drawn thin and dotted in the same colour."""
+    """ṡ*(s) of ``runs`` ((record, result)) on one path (Fig. 2.4 d-f, 2.8 e-h), styled per method, MVC_v dotted."""
     for m, r in runs:
         t = r.topp
         s, sd = np.asarray(t.grid, float), np.asarray(t.sd, float)

@@ -11,9 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
-from labkit import outputs
 from labkit.ch3.metrics import norms
-from labkit.figures.ch2 import JOINT_COLORS, plt, wrap_title  # one colour per joint in every figure; the Agg backend
+from labkit.figures.ch2 import JOINT_COLORS, _save, plt, wrap_title  # one colour per joint everywhere; Agg
 
 
 def _record(run):
@@ -52,8 +51,7 @@ def _label(run) -> str:
 
 
 def _wrap(title: str, width_in: float, fontsize: float = 11.0) -> str:
-    """:func:`labkit.figures.ch2.wrap_title`, broken first after "robot, task:" (a long task title
-    in one line is clipped on both sides of the figure); the caller's own line breaks are kept."""
+    """:func:`labkit.figures.ch2.wrap_title`, broken first after "robot, task:" (a long line is clipped)."""
     if "\n" in title:
         return "\n".join(_wrap(line, width_in, fontsize) for line in title.split("\n"))
     one = wrap_title(title, width_in, fontsize)
@@ -78,10 +76,8 @@ LOG_FLOOR = 1e-6
 
 
 def _clip_axis(ax, curves):
-    """Keep a blow-up from flattening the other curves: when one run's peak is more than
-    20 × another's, switch to a log axis (every curve stays readable). The lower limit
-    is the smallest positive value drawn (a percentile would cut the dips of the curves), down to
-    LOG_FLOOR × the highest peak."""
+    """A log axis when one run's peak is over 20 × another's (a blow-up would flatten the rest), from the
+    smallest positive value drawn (a percentile cuts the dips) down to LOG_FLOOR × the highest peak."""
     peaks = [float(np.nanmax(c)) for c in curves if len(c) and np.nanmax(c) > 0]
     if len(peaks) >= 2 and max(peaks) > 20.0 * min(peaks):
         pos = np.concatenate([np.asarray(c)[np.asarray(c) > 0] for c in curves if len(c)])
@@ -115,13 +111,12 @@ def norms_over_time(ax_qd, ax_tau, runs, title: str | None = None):
 def save_norms(runs, path, title: str = "Joint velocity and torque norms") -> Path:
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)
     norms_over_time(a1, a2, runs, title)
-    return _save(fig, path)
+    return _save(fig, path, "tight")
 
 
 def save_joints(runs, path, title: str = "Joint positions", limits=None) -> Path:
-    """Joint positions q_i(t) of each run in its own panel (Figs. 3.9, 3.13), the joint limits
-    dashed in the joint's colour where a run comes near them or passes them."""
-    return _save(joints_figure(runs, title, limits), path)
+    """q_i(t) of each run in its own panel (Figs. 3.9, 3.13), limits dashed where runs near them."""
+    return _save(joints_figure(runs, title, limits), path, "tight")
 
 
 def _robot_limits(runs):
@@ -135,8 +130,7 @@ def _robot_limits(runs):
 
 
 def near_limits(runs, limits, margin: float = 0.1) -> list[int]:
-    """Joints whose motion in any run comes within ``margin`` × its range of a finite limit (or
-    passes it): the ones whose limits the figure draws."""
+    """Joints coming within ``margin`` × their range of a finite limit in any run (or past it): those drawn."""
     if limits is None:
         return []
     lo, hi = limits
@@ -155,10 +149,8 @@ OUTSIDE = {"hatch": "////", "edgecolor": "k", "facecolor": "none", "lw": 0.0}
 
 
 def draw_joint_limits(ax, t, qs, limits, ls=(0, (5, 3))) -> tuple:
-    """On a joint-position panel: the ranges of the joints that come near them (lines in the joint's
-    colour, style ``ls``), and every stretch where a curve of ``qs`` (arrays over ``t``) is outside
-    its joint's range hatched, with a cross where it first leaves. Returns (the joints drawn, the
-    joints that leave); the caller's legend gets one entry for each kind."""
+    """On a joint-position panel: the ranges of joints that come near them (style ``ls``), each stretch outside
+    hatched, a cross where it first leaves. Returns (joints drawn, joints that leave) for the legend."""
     from types import SimpleNamespace
 
     if limits is None:
@@ -192,8 +184,7 @@ def draw_joint_limits(ax, t, qs, limits, ls=(0, (5, 3))) -> tuple:
 
 
 def joints_figure(runs, title: str = "Joint positions", limits=None):
-    """The figure of :func:`save_joints`, laid out (the caller closes or saves it). ``limits``:
-    (q_min, q_max), default the robot's."""
+    """:func:`save_joints`' figure, laid out (the caller saves it); ``limits``: (q_min, q_max), default the robot's."""
     runs = list(runs)
     limits = _robot_limits(runs) if limits is None else limits
     # one y scale for all panels: the methods are compared by eye
@@ -237,9 +228,7 @@ def _equal_axes(ax, pts):
 
 
 def _elbow(pts) -> int:
-    """Index of the joint origin farthest, on average, from the segment base–task point, in
-    ``pts`` (samples × (n + 2) × d): the elbow, which carries the self-motion where the methods
-    differ (joints near the base stay put, a wrist just follows the tip)."""
+    """Index of the joint farthest on average from the segment base–task point (``pts``: samples × (n + 2) × d)."""
     a, b = pts[:, :1, :], pts[:, -1:, :]
     ab = b - a
     s = np.clip(np.sum((pts - a) * ab, axis=2, keepdims=True) / np.maximum(np.sum(ab * ab, axis=2, keepdims=True),
@@ -249,10 +238,7 @@ def _elbow(pts) -> int:
 
 
 def strobe_panel(ax, robot, run, n_frames: int = 12):
-    """One run's stroboscopic view (Fig. 3.1) in its method's colour: the initial pose in grey,
-    ``n_frames`` poses faint, the final pose thick, and the path of the elbow (:func:`_elbow`, where
-    the methods' self-motions differ), over the desired path in black. A 3-D axes
-    (``projection="3d"``) gets x-y-z, a 2-D one the x-y plane."""
+    """One run's strobe (Fig. 3.1) in its colour: start grey, ``n_frames`` faint, end thick, the elbow's path."""
     from matplotlib.ticker import MaxNLocator
 
     from labkit.figures.ch2 import joint_points
@@ -302,9 +288,8 @@ def strobe_panel(ax, robot, run, n_frames: int = 12):
 
 
 def save_strobe(robot, runs, path, title: str = "Stroboscopic view", n_frames: int = 12) -> Path:
-    """The arm along each run, one panel per method in the method's colour, the final
-    configuration highlighted, the desired path in black (Fig. 3.1)."""
-    return _save(strobe_figure(robot, runs, title, n_frames), path, tight=False)
+    """The arm along each run, a panel per method in its colour, the final pose highlighted, the path black (3.1)."""
+    return _save(strobe_figure(robot, runs, title, n_frames), path, "")
 
 
 def strobe_figure(robot, runs, title: str = "Stroboscopic view", n_frames: int = 12):
@@ -337,8 +322,7 @@ def _preview(run):
 
 
 def preview_highlights(runs, k: int = 4) -> list[int]:
-    """Indices of the runs a preview sweep draws over time: MTN (T = 0), the smallest and the
-    largest window, and the window with the smallest peak ‖τ‖ (the sweep's best), at most ``k``."""
+    """The runs a preview sweep draws over time: T = 0, the extreme windows, the lowest peak; ``k`` at most."""
     from labkit.ch3.metrics import peak_tau_norm
 
     order = sorted(range(len(runs)), key=lambda i: _preview(runs[i]))
@@ -351,14 +335,12 @@ def preview_highlights(runs, k: int = 4) -> list[int]:
 
 
 def save_preview_sweep(runs, path, title: str = "MBP with different preview windows T") -> Path:
-    return _save(preview_sweep_figure(runs, title), path, tight=False)
+    return _save(preview_sweep_figure(runs, title), path, "")
 
 
 def preview_sweep_figure(runs, title: str = "MBP with different preview windows T"):
-    """MBP for several previews T (Figs. 3.4, 3.6, 3.10) as a summary and small multiples: the
-    mean and peak ‖τ‖ and the oscillation of ‖q̇‖ against T (MTN at T = 0 as a line), then ‖q̇‖(t)
-    and ‖τ‖(t) of a few highlighted windows (:func:`preview_highlights`), each in its own panel so
-    one window's oscillation does not cover the others."""
+    """MBP at several previews T (Figs. 3.4, 3.6, 3.10): mean and peak ‖τ‖ and oscillation against T (MTN at
+    T = 0 a line), then ‖q̇‖(t) and ‖τ‖(t) of :func:`preview_highlights`, each window in its own panel."""
     from labkit.ch3.metrics import mean_tau_norm, oscillation, peak_tau_norm
 
     runs = list(runs)
@@ -428,18 +410,3 @@ def preview_sweep_figure(runs, title: str = "MBP with different preview windows 
             ax2.set_ylabel(r"$\|\tau\|$ [Nm]")
     _suptitle(fig, title + f" ({len(mbp)} windows; over time: {len(picks)} of them, each on its own scale)")
     return fig
-
-
-def _save(fig, path, tight: bool = True) -> Path:
-    """``fig`` as a PNG at ``path`` through labkit.outputs (refused without --force when it
-    exists; atomic), then closed."""
-    from labkit.figures.labels import mark_variant
-
-    mark_variant(fig)
-    try:
-        outputs.claim(path)  # before the layout work
-        if tight:
-            fig.tight_layout()
-        return outputs.save_figure(fig, path, dpi=110)
-    finally:
-        plt.close(fig)

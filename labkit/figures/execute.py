@@ -1,5 +1,4 @@
-"""Figures of an executed plan (:class:`labkit.ch2.execute.Execution`, thesis Figs. 2.16-2.21),
-planned against executed."""
+"""Figures of an executed plan (:class:`labkit.ch2.execute.Execution`, Figs. 2.16-2.21), planned against executed."""
 from __future__ import annotations
 
 import numpy as np
@@ -10,9 +9,7 @@ AXIS_COLORS = ["#d62728", "#2ca02c", "#1f77b4"]  # x, y, z
 
 
 def label(ex) -> str:
-    """'ACC … on lwr4 'line'' over 'executed: pd ω = 30 rad/s, pybullet plant, mismatch: …': a
-    figure's title, the run wrapped (on one line a long mismatch widens the figure around its
-    panels)."""
+    """A figure's title: the run over the execution, wrapped (a long mismatch on one line widens the figure)."""
     from labkit.figures import labels
 
     parts = [f"executed: {ex.gains.controller} ω = {ex.gains.bandwidth:g} rad/s", f"{ex.plant} plant",
@@ -207,8 +204,7 @@ def stem(ex) -> str:
 
 
 def save_table_2_8(rows, path, title: str = ""):
-    """Table 2.8 as two panels against τ_max %: t_f, and the mean Cartesian error (ours, ours under
-    computed torque, the thesis')."""
+    """Table 2.8 against τ_max %: t_f, and the mean Cartesian error (ours, under computed torque, the thesis')."""
     x = [r["tau_percent"] for r in rows]
     fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4.0), constrained_layout=True)
     a.plot(x, [r["tf"] for r in rows], "o-", color="#d62728", label="labkit")

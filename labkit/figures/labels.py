@@ -1,10 +1,7 @@
-"""What titles, legends and file names call a method run: its label with the parameters that
-tell one run from another, as mathtext (``PGV $\\delta$ = 5``) and as a file-name tag
-(``pgv_delta5``), both read from the method record (:meth:`labkit.methods.Method.used`).
-
-Titles show the parameters a user searches over (a ``sweep`` range in the record) and any the
-run set away from the record's default; file names only the latter; the rest are in the run's
-JSON.
+"""What titles, legends and file names call a method run, read from its record
+(:meth:`labkit.methods.Method.used`): its label with the parameters that tell runs apart, as mathtext
+(``PGV $\\delta$ = 5``) and as a file-name tag (``pgv_delta5``). Titles show searched parameters (a
+``sweep`` range) and any off the default; file names only the latter; the rest are in the JSON.
 
 Example:
     >>> from labkit import methods
@@ -37,9 +34,7 @@ _READING = "gamma_mode"
 
 
 def shown(record, p, changed_only: bool = False) -> dict:
-    """The parameters a title shows: searched ones (a sweep range) and any away from the default,
-    in the record's order; ``changed_only``: only those away from the default (what a file name
-    carries, so that it stays short)."""
+    """A title's parameters, in record order: searched ones and any off the default (``changed_only``: the latter)."""
     if p is None:
         return {}
     values = dataclasses.asdict(p) if dataclasses.is_dataclass(p) else dict(p)
@@ -89,8 +84,7 @@ def stem(robot: str, task, *rest: str) -> str:
 
 
 def tag(record, p) -> str:
-    """'pgv_delta5', 'wpv_gamma1.3_elementwise': what file names carry (the parameters away from
-    the record's defaults)."""
+    """'pgv_delta5', 'wpv_gamma1.3_elementwise': what file names carry (the parameters off the record's defaults)."""
     parts = [record.name]
     for k, v in shown(record, p, changed_only=True).items():
         if k == _READING:
@@ -116,8 +110,7 @@ def variant(name):
 
 
 def mark_variant(fig) -> None:
-    """Say the current :func:`variant` in ``fig``'s title: its suptitle, else its first titled
-    axes (once: a figure saved twice is not marked twice)."""
+    """Say :func:`variant` in ``fig``'s title: its suptitle, else its first titled axes (once, however often saved)."""
     name = _VARIANT.get()
     if not name:
         return

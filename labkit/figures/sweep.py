@@ -1,11 +1,6 @@
-"""Figures of a sweep (thesis Fig. 2.11): t_f against one parameter, or a heat map of t_f over two,
-with every point that has no t_f marked by its cause (:mod:`labkit.study.causes`: TOPP
-infeasible, Q_γ not positive definite, the path left the workspace, singular, ...), each cause
-in its own colour and marker and counted in the legend.
-
-With more than two axes the heat map shows, for each pair of values of the first two, the best
-t_f over the other axes (the title says so).
-"""
+"""Figures of a sweep (Fig. 2.11): t_f against one parameter, or a heat map over two (with more axes, the best
+t_f over the others, as the title says), every point without t_f marked by its cause
+(:mod:`labkit.study.causes`) in its own colour and marker, counted in the legend."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -68,8 +63,7 @@ def _fmt(v) -> str:
 
 
 def _mark_best(ax, res, at, size: float) -> None:
-    """The best point's star and, where it leaves a joint range, the best within the ranges
-    (hollow); ``at(row)`` gives a point's (x, y) on ``ax`` and how the legend names it."""
+    """The best point's star, and (hollow) the best within the joint ranges; ``at(row)``: a point's (x, y), label."""
     from labkit.study.sweep import beyond_text
 
     summary = res.summary()
@@ -84,8 +78,7 @@ def _mark_best(ax, res, at, size: float) -> None:
 
 
 def heatmap(ax, res) -> str:
-    """t_f over the first two axes of ``res`` (best over the others), failed cells in their
-    cause's colour with its marker; returns a note for the title ('' with two axes)."""
+    """t_f over ``res``'s first two axes (best over the others), failures by cause; a note for the title ('' for 2)."""
     a, b = res.axes[0], res.axes[1]
     ia = {v: i for i, v in enumerate(a.values)}
     ib = {v: i for i, v in enumerate(b.values)}
@@ -143,9 +136,7 @@ PHASE_LABELS = {"start": "start", "grid": "grid", "local": "coordinate search"}
 
 
 def save_tune_figure(res, path) -> Path:
-    """A tuning run (:class:`labkit.study.tune.TuneResult`): t_f of every plan against its number,
-    coloured by phase (start, grid, coordinate search), the best so far as a step line, and the
-    plans that failed marked below by cause."""
+    """A tuning run: t_f per plan by phase, the best so far as a step line, failed plans marked below by cause."""
     fig, ax = plt.subplots(figsize=(7, 4.2))
     h = res.history
     n = np.arange(1, len(h) + 1)

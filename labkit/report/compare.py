@@ -1,17 +1,15 @@
 """Our numbers beside the thesis': the pairs in a scenario's rows and the scenario's status.
 
-Rows hold ours under ``X`` and the thesis' under ``thesis_X``; a pair is reproduced within
-:data:`TOLERANCE` (relative). A row is the thesis' own setting (counted) or a labkit variant shown
-beside it (``"intent": "variant"``, never counted). A scenario is *reproduced* when every counted
-pair is within, *differs* when some are not (each with its cause, the row's or the scenario's,
-counted in the verdict), *not comparable* when the thesis gives no number to set against (the
-reason says what it gives); ``claims`` (name -> bool) decide a scenario without numbers.
+Rows hold ours under ``X`` and the thesis' under ``thesis_X``; a pair is reproduced within :data:`TOLERANCE`
+(relative). A row is the thesis' own setting (counted) or a labkit variant beside it (``"intent": "variant"``,
+never counted). A scenario is *reproduced* when every counted pair is within, *differs* when some are not (each
+with its cause, the row's or the scenario's, counted in the verdict), *not comparable* when the thesis gives no
+number to set against (the reason says what it gives); ``claims`` (name -> bool) decide one without numbers.
 
-A row whose setup was reconstructed by fitting its unknowns to some of the thesis' numbers names
-them, ``"fitted": ["tf"]``: those pairs are its *calibration targets*, shown with their residual and
-never counted (a fit reproduces its own target by construction); every other pair of that setup
-(the rows of the same ``task``) is *held out* and counts. Quantities a row lists under ``"beside"``
-are shown and not counted (labkit's own placement beside a reconstructed one).
+A row whose setup was fitted to some of the thesis' numbers names them, ``"fitted": ["tf"]``: its *calibration
+targets*, shown with their residual, never counted (a fit reproduces its own target); every other pair of that
+setup (the rows of the same ``task``) is *held out* and counts. Quantities under ``"beside"`` are shown, not
+counted (labkit's own placement beside a reconstructed one).
 
 Example:
     >>> res = {"rows": [{"method": "PGV", "tf": 0.6089, "thesis_tf": 0.6082},
@@ -84,8 +82,7 @@ def row_label(row: dict) -> str:
 
 
 def pairs(result: dict) -> list[dict]:
-    """Every (ours, thesis') pair of numbers in the rows: label, quantity, ours, thesis, ratio
-    (ours / thesis; None when ours is missing, i.e. our run failed there)."""
+    """Every (ours, thesis') pair in the rows: label, quantity, ours, thesis, ratio (None where our run failed)."""
     out = []
     rows = result.get("rows", [])
     setups = {r.get("task") for r in rows if r.get("fitted")}  # their counted pairs are held out
@@ -131,8 +128,7 @@ def _params_text(row: dict) -> str:
 
 
 def verdict(result: dict, error: str | None = None) -> dict:
-    """The scenario's status, the reason, and the pair the summary shows (every pair reproduced:
-    the first; otherwise the one farthest from the thesis)."""
+    """The status, the reason, and the pair the summary shows (all reproduced: the first; else the farthest)."""
     if error is not None:
         return {"status": FAILED, "reason": error, "headline": None, "within": 0, "compared": 0}
     ps = pairs(result)
@@ -202,9 +198,8 @@ def verdict(result: dict, error: str | None = None) -> dict:
 
 
 def held_out_lines(result: dict) -> list[str]:
-    """Where a scenario has calibration targets: one line for them, one for the held-out numbers
-    within :data:`TOLERANCE`, one for those not (each with its cause), as ``labkit reproduce``
-    prints them under the table.
+    """With calibration targets: a line for them, one for the held-out numbers within :data:`TOLERANCE`, one for those
+    not (with causes), as ``labkit reproduce`` prints them under the table.
 
     Example:
         >>> res = {"rows": [{"method": "PGV", "tf": 0.925, "thesis_tf": 0.9231, "fitted": ["tf"]},
@@ -235,8 +230,7 @@ def held_out_lines(result: dict) -> list[str]:
 
 
 def summary_line(entries) -> str:
-    """'2 reproduced · 3 differ · 1 not comparable; why they differ: our UR10 model (4 numbers)': the
-    scenarios by status, then the causes of the differences counted over their numbers."""
+    """'2 reproduced · 3 differ · 1 not comparable; why they differ: our UR10 model (4 numbers)': statuses, causes."""
     counts: dict = {}
     causes: dict = {}
     for e in entries:
@@ -275,9 +269,7 @@ def header(key: str) -> str:
 
 
 def readable(result: dict) -> dict:
-    """A scenario's result as its table shows it: each row named by what it is (task, method,
-    reading, parameters where they tell rows apart), whether it is the thesis' setting or a
-    labkit variant, and headers a person reads."""
+    """A scenario's result as its table shows it: rows named, the thesis' setting or a variant, readable headers."""
     rows = result.get("rows", [])
     names = [row_label(r) for r in rows]
     twice = {n for n in names if names.count(n) > 1}

@@ -1,13 +1,9 @@
-"""docs/results.md generated from labkit's own runs, so its numbers cannot drift from the code.
-
-The text is ``docs/src/results.md``, where every number is a placeholder
-``{{SOURCE/KEY/.../KEY*FACTOR:FORMAT}}``: ``SOURCE`` a command of :data:`SOURCES` whose ``--json``
-the path reads; a ``KEY`` a dict key, a list index or ``key=value`` (the first element whose
-``key`` reads ``value``; ``k=v&k2=v2``: both); ``*FACTOR`` scales, ``:FORMAT`` is Python's format
-spec; a missing number reads "—". ``python -m labkit.report.docs`` runs every source at full
-resolution and quick, writes ``docs/src/results-numbers.json`` and the page (``--render``: only
-the page); tests/docs/test_results_doc.py holds the page to the JSON and the quick values to a
-fresh run.
+"""docs/results.md generated from labkit's own runs, so its numbers cannot drift from the code. In its text,
+``docs/src/results.md``, every number is ``{{SOURCE/KEY/.../KEY*FACTOR:FORMAT}}``: ``SOURCE`` a command of
+:data:`SOURCES` whose ``--json`` is read; a ``KEY`` a dict key, list index or ``key=value`` (the first
+element with that value; ``k=v&k2=v2``: both); ``*FACTOR`` scales; ``:FORMAT`` a format spec; missing: "—".
+``python -m labkit.report.docs`` runs every source full and quick, writes ``docs/src/results-numbers.json``
+and the page (``--render``: only the page); tests/docs/test_results_doc.py checks both.
 
 Example:
     >>> vals = {"table-9.1/rows/method=PGV/tf": 0.60853}
@@ -120,8 +116,7 @@ def header() -> str:
 
 
 def tolerance(value: float, factor: float, spec: str) -> float:
-    """Half a unit of the last digit ``spec`` prints of ``value * factor``, in the units of
-    ``value``: the largest change the printed number does not show."""
+    """Half a unit of the last digit ``spec`` prints of ``value * factor``, in ``value``'s units: what it hides."""
     m = re.search(r"\.(\d+)([fFeEgG%])?$", spec)
     shown = abs(value * factor)
     if m is None:
@@ -140,8 +135,7 @@ def tolerance(value: float, factor: float, spec: str) -> float:
 
 
 def stale(committed, fresh, factor: float = 1.0, spec: str = "") -> bool:
-    """Whether ``fresh`` differs from ``committed`` by more than the printed precision hides (a
-    number), or at all (text, a missing value)."""
+    """Whether ``fresh`` differs from ``committed`` beyond the printed precision (numbers) or at all (text)."""
     if _is_number(committed) and _is_number(fresh):
         return abs(fresh - committed) > tolerance(committed, factor, spec)
     return committed != fresh
@@ -186,10 +180,8 @@ def _from_run(folder: Optional[Path], src: str):
 
 
 def generate(full_run: Optional[Path] = None, quick_run: Optional[Path] = None, only=None) -> dict:
-    """Run every source the template quotes (full and quick) and return the values file's content;
-    a scenario whose result is in ``full_run`` / ``quick_run`` (folders of ``labkit reproduce all
-    [--quick] --out``) is read from there instead of run again. ``only`` (source names): run just
-    those and keep the committed values of the others."""
+    """Run every source the template quotes (full and quick) and return the values file's content; scenarios in
+    ``full_run`` / ``quick_run`` (``reproduce all --out`` folders) are read from there; ``only``: run just those."""
     template = TEMPLATE.read_text()
     paths = sorted({p for p, _, _ in placeholders(template)})
     unknown = [p for p in paths if p.partition("/")[0] not in SOURCES]

@@ -1,5 +1,4 @@
-"""``report.html``: one self-contained page of a run (every image embedded as a data URI, no
-script, no font or style from anywhere)."""
+"""``report.html``: one self-contained page of a run (images as data URIs; no script, font or style from anywhere)."""
 from __future__ import annotations
 
 import base64
@@ -83,8 +82,7 @@ def _pairs_table(pairs: list[dict]) -> str:
 
 
 def _shape(f: Path) -> str:
-    """'wide' for a figure much wider than tall (a row of panels: the page's full width), 'small'
-    for one smaller than a grid cell (an animation: its own size, not blown up), else ''."""
+    """'wide' for a row of panels (full width), 'small' below a grid cell (an animation, not blown up), or ''."""
     try:
         from PIL import Image
 
@@ -112,8 +110,7 @@ def _figures(paths, root: Path | None) -> str:
 
 
 def _chapter(e: dict) -> str:
-    """The section a scenario (or demo step) goes in: its own ``chapter``, else the chapter its
-    name's number says (fig-3.3: Chapter 3)."""
+    """A scenario's section: its own ``chapter``, else the one its name's number says (fig-3.3: Chapter 3)."""
     if e.get("chapter"):
         return e["chapter"]
     m = re.search(r"(\d+)\.\d+", e["name"])

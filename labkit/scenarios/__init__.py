@@ -1,10 +1,6 @@
-"""The thesis' experiments by name (``labkit reproduce NAME``), each with the thesis' own numbers.
-
-A scenario is a function ``fn(full: bool, out: Path | None) -> dict`` registered with
-:func:`scenario`. It returns ``{"scenario": name, "rows": [dict, ...], "columns": [...],
-"notes": [str, ...]}``: rows hold our numbers beside the thesis' (key ``thesis_*``), notes say
-where and why they cannot match. ``full=False`` is the quick variant tests use.
-"""
+"""The thesis' experiments by name (``labkit reproduce NAME``), each with the thesis' own numbers. A scenario
+``fn(full, out) -> dict`` (:func:`scenario`) returns ``{"scenario", "rows", "columns", "notes"}``: rows hold
+ours beside the thesis' (``thesis_*``), notes say where and why they cannot match; ``full=False`` is quick."""
 from __future__ import annotations
 
 import contextlib
@@ -32,8 +28,7 @@ SCENARIOS: Registry[Scenario] = Registry("scenario", providers=(
 
 
 def scenario(name: str, title: str, aliases: tuple = ()):
-    """Register ``fn(full, out)`` as scenario ``name``; ``aliases`` are the names of figures the
-    same run draws (``labkit reproduce fig-2.18`` is the run of fig-2.16)."""
+    """Register ``fn(full, out)`` as ``name``; ``aliases``: figures the same run draws (fig-2.18 runs fig-2.16)."""
     def deco(fn):
         SCENARIOS.add(name, Scenario(name, title, _titled(fn)), aliases)
         return fn
@@ -41,8 +36,7 @@ def scenario(name: str, title: str, aliases: tuple = ()):
 
 
 def _titled(fn):
-    """``fn(full, out, ...)`` whose figures say "quick" in their titles when ``full`` is False (a
-    coarse run's figure must not pass for the thesis')."""
+    """``fn(full, out, ...)`` whose figures say "quick" when not ``full`` (a coarse figure must not pass as thesis')."""
     import functools
 
     @functools.wraps(fn)

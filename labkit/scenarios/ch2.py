@@ -1,17 +1,8 @@
-"""Scenarios of thesis Ch. 2 (see labkit.scenarios): Table 2.1 and Fig. 2.11 on the 3R arm, Tables
-2.4-2.7 on the UR10 and the LWR. The thesis' numbers come from :mod:`labkit.thesis`, the methods
-from their records (:mod:`labkit.ch2.methods`): a method registered there gets its row in every
-table (with the task's thesis parameters where the thesis has them, else its defaults).
-
-Table 2.1 (path (2.33), q0 = (π/4, π/4, π/4), torque bounds only) is re-run as the thesis states
-it, plus the readings where the text is ambiguous:
-
-* PGV δ = 0.005 is the thesis' per-sample gain (Δs = 0.001), i.e. δ = 5 in the units of (2.12);
-* methods with Q_γ under both readings of (2.17), exp(γ ln Q) as written (matrix power) and
-  MATLAB's Q.^γ (elementwise), and the best γ under the matrix reading on a γ grid;
-* ACC's Kp, Kd are not printed: labkit uses Kp = 400 I, Kd = 40 I (critically damped; a note
-  gives t_f with Kp = Kd = 0 too). f(q0) is 7.1 mm off x(0): kept, as printed.
-"""
+"""Scenarios of Ch. 2 (see labkit.scenarios): Table 2.1 and Fig. 2.11 on the 3R arm, Tables 2.4-2.7 on the
+UR10 and LWR; numbers from :mod:`labkit.thesis`, methods from their records (a registered method gets a
+row in every table). Table 2.1 is re-run as stated plus where the text is ambiguous: δ per sample vs per
+unit s, both readings of Q_γ (2.17) and the best γ under the matrix power, ACC's unprinted Kp, Kd
+(the table's notes say each)."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -44,8 +35,7 @@ def _try_tf(method: str, **kw) -> Optional[float]:
 
 
 def _sweep_causes(method: str, name: str, values, **kw) -> tuple[list, list]:
-    """t_f at each value of parameter ``name`` and, where the plan failed, why
-    (:func:`labkit.study.causes.classify`: TOPP infeasible, Q_γ not positive definite, ...)."""
+    """t_f at each value of parameter ``name`` and, where the plan failed, why (causes.classify)."""
     from labkit.study.causes import classify
 
     tfs, why = [], []
@@ -224,8 +214,7 @@ def quick_note(robot: str, tasks) -> str:
 
 def _plan_row(robot: str, task: str, method: str, st: dict, gamma_mode: Optional[str] = None,
               thesis_tf: Optional[float] = None, label: Optional[str] = None, **kw) -> dict:
-    """One row: t_f of ``method`` on ``robot``/``task`` with the task's (thesis') parameters, the
-    joint path's length and largest |q'_i|, or tf None and the error where it fails."""
+    """One row: t_f of ``method`` with the task's thesis parameters, path length, max |q'_i|; or tf None, the error."""
     from labkit.ch2.plan import NOTE_OFFSET, plan
 
     extra = {} if gamma_mode is None else {"gamma_mode": gamma_mode}
@@ -273,9 +262,7 @@ def ordering(rows, key: str = "tf") -> str:
 
 
 def _method_table(robot: str, tasks, full: bool, scale: float = 1.0) -> tuple[list, list]:
-    """Rows per task for every Ch. 2 method, under both Q_γ readings where the method has Q_γ,
-    with the task's thesis parameters, and the orderings (ours and the thesis') per task and
-    reading (a method without Q_γ takes part in both)."""
+    """Per task every Ch. 2 method, thesis parameters, both Q_γ readings where it has Q_γ, and the orderings."""
     from labkit.ch2 import tasks as plan_tasks
     from labkit.ch2.methods import GAMMA_MODES
 
@@ -303,9 +290,7 @@ def _method_table(robot: str, tasks, full: bool, scale: float = 1.0) -> tuple[li
 
 
 def long_path_notes(rows) -> list:
-    """Notes for method rows whose joint path is over 2x as long as the first method's (PGV, the
-    plain gradient scheme) on the same task: there the null-space term spins low-inertia joints,
-    and the velocity bounds (2.8) set t_f."""
+    """Notes for rows whose joint path is over 2x PGV's: the null-space term spins light joints, (2.8) sets t_f."""
     base = methods.of_chapter(2)[0].label
     out = []
     for r in rows:
@@ -349,8 +334,7 @@ def _gains(table: dict, task: str) -> str:
 
 
 def _q0_table(table: dict, robot: str, full: bool, x0=None, task: Optional[str] = None) -> list:
-    """Table 2.4 / 2.6: the printed method with the line task's parameters from each printed q0,
-    plus ‖f(q0) − x0‖ (``task``: a reconstructed variant of the line instead of labkit's own)."""
+    """Table 2.4 / 2.6: the method from each printed q0, with ‖f(q0) − x0‖ (``task``: a reconstructed line instead)."""
     from labkit.ch2 import tasks as plan_tasks
 
     st = _spatial_settings(full, robot, table["task"])
@@ -389,14 +373,12 @@ def _fitted_tasks(robot: str) -> list:
 
 
 def _fit_label(robot: str, name: str) -> str:
-    """How a row names a reconstructed task: 'line-fit', or 'line-fit on lwr4-rotor' on a robot
-    variant."""
+    """How a row names a reconstructed task: 'line-fit', or 'line-fit on lwr4-rotor' on a robot variant."""
     return name if robot in FIT_ROBOTS else f"{name} on {robot}"
 
 
 def _mark_fit(row: dict, task, robot: str, method: str) -> dict:
-    """A reconstructed setup's row: its calibration targets named (``fitted``), the cause of a
-    held-out difference."""
+    """A reconstructed setup's row: its calibration targets named (``fitted``), the cause of a held-out difference."""
     if method in task.thesis["fitted"]:
         row["fitted"] = ["tf"]
     row["cause"] = FIT_CAUSE[robot]
@@ -406,8 +388,7 @@ def _mark_fit(row: dict, task, robot: str, method: str) -> dict:
 
 
 def _fit_method_rows(robot: str, full: bool) -> list:
-    """Every Ch. 2 method on each reconstructed task of ``robot``, Q_γ as written (the reading the
-    fit used), the calibration targets marked."""
+    """Every Ch. 2 method on ``robot``'s reconstructed tasks, Q_γ as written (the fit's reading), targets marked."""
     from labkit.ch2 import tasks as plan_tasks
 
     rows = []
@@ -422,16 +403,14 @@ def _fit_method_rows(robot: str, full: bool) -> list:
 
 
 def _mark_robot(rows, robot: str, name: str) -> list:
-    """Rows of a reconstructed task: which robot and task they ran (``robot``, ``task_name``),
-    and the task named for the reader (:func:`_fit_label`)."""
+    """A reconstructed task's rows: the ``robot`` and ``task_name`` they ran, the task named by :func:`_fit_label`."""
     for r in rows:
         r.update(robot=robot, task_name=name, task=_fit_label(robot, name))
     return rows
 
 
 def _gain_rows(rows, table: dict, robot: str) -> list:
-    """The text's percentages (ACC's reduction w.r.t. WPV and PGV) on each reconstructed task: a
-    calibration target only where both t_f it is made of were."""
+    """ACC's reduction of t_f w.r.t. WPV and PGV on each reconstructed task: a target only where both t_f were."""
     from labkit.ch2 import tasks as plan_tasks
 
     acc = methods.get(thesis.CH2_PROPOSED).label
@@ -549,8 +528,7 @@ def _orderings_note(orders) -> str:
 
 def _with_fits(name: str, robot: str, tasks: tuple, t: dict, full: bool, rows, orders, notes,
                extra=lambda robot, task: []) -> dict:
-    """Table 2.5 / 2.7 with the rows of ``robot``'s reconstructed tasks (and ``extra(robot, task)``
-    on each), their gains and notes."""
+    """Table 2.5 / 2.7 with ``robot``'s reconstructed tasks' rows (and ``extra(robot, task)``), gains and notes."""
     for fit_robot in FIT_ROBOTS[robot]:
         fit = _fit_method_rows(fit_robot, full)
         for task in _fitted_tasks(fit_robot):
@@ -586,8 +564,7 @@ def _dist_mm(robot, q, x) -> float:
 
 
 def _q0_scenario(name: str, t: dict, robot: str, full: bool, rows: list, first_note: str, x0=None) -> dict:
-    """Table 2.4 / 2.6 from its rows: the notes, labkit's placements as variants, the
-    reconstructed line's rows."""
+    """Table 2.4 / 2.6 from its rows: the notes, labkit's placements as variants, the reconstructed line's rows."""
     lo, hi = t["a_gain_%"]
     notes = [
         first_note + f"{methods.get(t['method']).label}'s PD term (2.28) "

@@ -1,15 +1,10 @@
-"""Scenarios of thesis Ch. 3 (see labkit.scenarios): the 3R arm on the short and long lines
-(Figs. 3.1-3.4), the UR10 half circle (Fig. 3.6, Table 3.1) and the LWR line and circle
-(Fig. 3.10, Tables 3.2-3.3). Each prints our numbers beside the thesis' where it prints any.
-
-The 3R figures judge the thesis' claims, on every plant of ``--plant`` (the thesis' MATLAB
-integrator is not printed). The tables run twice: on labkit's own setup (a variant, not counted)
-and on the setup reconstructed by :mod:`labkit.ch3.reconstruct` (one unknown fitted to MBPD's mean
-‖τ‖, every other printed number and the text's statements held out), on the kinematic plant (the
-thesis' V-REP static mode, counted), the semi-implicit step and the accurate hold, and say which
-plant the thesis' numbers come closest to. Our dynamic models are not the thesis' (Gaz et al.
-2014/2018 are not public), which is the cause left for what still differs.
-"""
+"""Scenarios of Ch. 3 (see labkit.scenarios): the 3R short and long lines (Figs. 3.1-3.4), the UR10 half
+circle (Fig. 3.6, Table 3.1), the LWR line and circle (Fig. 3.10, Tables 3.2-3.3). The 3R figures judge
+the thesis' claims on every plant. The tables run on labkit's own setup (a variant) and on the one
+:mod:`labkit.ch3.reconstruct` fits (one unknown fitted to MBPD's mean ‖τ‖, the rest held out), on the
+kinematic plant (V-REP's static mode, counted), the semi-implicit step and the accurate hold, saying which
+the thesis comes closest to. Our models are not the thesis' (Gaz et al. 2014/2018 are not public): the
+cause left for what differs."""
 from __future__ import annotations
 
 import math
@@ -67,9 +62,7 @@ def _warning_notes(runs: dict) -> list[str]:
 
 
 def _limits_note(task: str, runs: dict) -> str:
-    """One sentence on the joints the runs take past their limits, from the runs'
-    ``q_limit_violations`` (empty when none does): the farthest value reached (0.01 rad; a spread
-    over methods to 0.1 rad), the limit, and which methods do it."""
+    """A sentence on joints the runs take past their limits ('' if none): how far (0.01 rad), the limit, by whom."""
     joints: dict[int, dict] = {}
     for m, run in runs.items():
         for v in run.q_limit_violations:
@@ -172,8 +165,7 @@ for _tag, _which, _title in (
 
 # -- preview sweeps: Figs. 3.4, 3.6, 3.10 --------------------------------------------------------
 def _sweep(robot, task, method, previews, good, out, tag, title, plant="model", **kw):
-    """``method`` (a preview method) at every T of ``previews``, beside the method it becomes at
-    T = 0 (its record's ``zero_preview``; MTN for MBP): rows with ``good`` judged on each."""
+    """``method`` at every T of ``previews`` beside its record's ``zero_preview`` (MTN for MBP), rows with ``good``."""
     from labkit.ch3.loop import simulate
     from labkit.ch3.methods import method as get_method
     from labkit.ch3.metrics import summary
@@ -242,8 +234,7 @@ def fig_3_4(full: bool = True, out: Path | None = None) -> dict:
 
 
 def _oscillation_halved(s, ref):
-    """'good' of Figs. 3.6 and 3.10: the run completes with less than half the oscillation of
-    the T = 0 run (MTN's, the thesis' "rapid oscillatory behavior")."""
+    """'good' of Figs. 3.6, 3.10: completes with under half the T = 0 run's oscillation (MTN's "rapid oscillatory")."""
     return s["completed"] and s["oscillation"] < 0.5 * ref["oscillation"]
 
 
@@ -287,8 +278,7 @@ def _order(vals: dict, tie: float) -> str:
 
 
 def text_claims(tag: str) -> dict:
-    """The text's statements beside a table (:data:`labkit.thesis.CH3_TABLE_STATEMENTS`), held out
-    like its numbers: short name -> (the thesis' words, a test on {method: summary})."""
+    """The text's statements (:data:`labkit.thesis.CH3_TABLE_STATEMENTS`), held out: name -> (words, test)."""
     out = {}
     for words, kind, arg, key in thesis.CH3_TABLE_STATEMENTS[tag]:
         what = "mean ‖τ‖" if key == "mean_tau_norm" else key
@@ -337,9 +327,8 @@ def _fit_cause(robot: str, plant: str, s: dict) -> str:
 
 
 def _reconstructed(tag: str, full: bool) -> dict:
-    """The experiment on its reconstructed setup (:mod:`labkit.ch3.reconstruct`): the fit, the rows
-    on the thesis' plant (the calibration target marked ``fitted``, the rest held out), the held-out
-    numbers and the text's claims on every plant of :data:`FIT_PLANTS`, and which plant comes closest."""
+    """The experiment on its reconstructed setup (:mod:`labkit.ch3.reconstruct`): the fit, the rows on the thesis'
+    plant (the target ``fitted``), the held-out numbers and claims on each of :data:`FIT_PLANTS`, the closest."""
     from labkit.ch3 import reconstruct as R
     from labkit.ch3.metrics import summary
 

@@ -1,13 +1,9 @@
-"""Scenarios based on the direct-collocation reference (see labkit.scenarios).
+"""Scenarios on the direct-collocation reference (see labkit.scenarios).
 
-``table-2.3``: the second comparison collection of Sec. 2.4. For each task of Table 2.2 the
-global minimum-time PTP motion (2.31) with the terminal constraint (2.34) is solved by direct
-collocation (labkit.ch2.collocation); TOPP is run on its joint path (the thesis: "exactly equal");
-its Cartesian curve (a cubic spline through f(q*(t_k))) is handed to ACC, WPV and PGV with the
-parameters Table 2.3 prints (labkit.ch2.plan), all from the same q0, with torque and velocity bounds
-±20 Nm, ±10 rad/s (procedure of Fig. 2.3). A last row is a (2.35) example in the spirit of the
-thesis' 0.4544 s one, whose q0 and q_f the thesis does not print.
-"""
+``table-2.3``, Sec. 2.4's second comparison (procedure of Fig. 2.3): for each task of Table 2.2 the
+minimum-time PTP motion (2.31) with (2.34) by collocation, TOPP on its joint path ("exactly equal"),
+and ACC, WPV, PGV with Table 2.3's parameters along its Cartesian curve (a spline through f(q*(t_k))),
+from the same q0 under ±20 Nm, ±10 rad/s; a last row is a (2.35) example like the thesis' 0.4544 s one."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -27,8 +23,7 @@ def _methods() -> list:
 
 
 def _two_step(robot, path, q0, method, params, cfg):
-    """The two-step plan (labkit.ch2.plan) of one method on the collocation path, or the reason it has
-    none: (PlanResult or None, message or None)."""
+    """The two-step plan of one method on the collocation path, or why it has none: (PlanResult | None, message)."""
     from labkit.ch2.plan import plan
 
     try:
@@ -40,8 +35,7 @@ def _two_step(robot, path, q0, method, params, cfg):
 
 
 def sigma_min_along(robot, qs, every: int = 1) -> float:
-    """Smallest singular value of J(q) over the configurations ``qs`` [m/rad]: how close a joint
-    path comes to a singularity (0 = singular)."""
+    """Smallest singular value of J(q) over ``qs`` [m/rad]: how close a joint path comes to a singularity (0)."""
     qs = np.asarray(qs, float)[::max(1, int(every))]
     return float(min(np.linalg.svd(robot.J(q), compute_uv=False).min() for q in qs))
 
@@ -55,8 +49,7 @@ def time_share(res_topp, s0: float) -> float:
 
 
 def path_quality(path, n: int = 2001) -> dict:
-    """How well the chord-length spline is parametrized: max/min of ‖x'(s)‖ (1 = uniform speed in
-    s) and the largest curvature κ = |x' × x''|/‖x'‖³ [1/m] with its s (a hook in the curve)."""
+    """The spline's parametrization: max/min ‖x'(s)‖ (1: uniform) and the largest curvature |x' × x''|/‖x'‖³, its s."""
     s = np.linspace(0.0, 1.0, n)
     xp, xpp = path.xp(s), path.xpp(s)
     sp = np.linalg.norm(xp, axis=1)
@@ -253,5 +246,5 @@ def _figures(robot, results, out: Path) -> list:
         ax[1].set_xlabel("t [s]")
         ax[0].legend(loc="best", fontsize=8)
         ax[0].set_title(f"direct collocation, {name}: t_f = {res.tf:.4f} s")
-        files.append(_save(fig, out / f"table-2.3_{name.replace(' ', '').lower()}_collocation.png"))
+        files.append(_save(fig, out / f"table-2.3_{name.replace(' ', '').lower()}_collocation.png", "tight"))
     return files

@@ -1,9 +1,7 @@
-"""Scenarios of the thesis' executed plans (Sec. 2.4 after Table 2.7): Table 2.8 and Figs. 2.16-2.21,
-on the LWR. The thesis ran them on the real arm in position control (FRI); labkit runs them on the
-PyBullet plant (:mod:`labkit.ch2.execute`) under the ``pd`` position loop with gravity compensation
-(the stand-in for FRI's position mode) and ``--mismatch default``, so the rows say the errors come
-from a simulated plant; the computed-torque column shows what a model-based controller removes.
-"""
+"""Scenarios of the executed plans (Sec. 2.4 after Table 2.7): Table 2.8 and Figs. 2.16-2.21 on the LWR. The
+thesis used the real arm in position control (FRI); labkit the PyBullet plant (:mod:`labkit.ch2.execute`)
+under the ``pd`` loop with gravity compensation and ``--mismatch default``; the computed-torque column shows
+what a model-based controller removes."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -65,10 +63,8 @@ FIT_ROBOT, FIT_TASK = "lwr4-rotor", "line-fit"
 
 
 def _fit_rows(st: dict) -> list:
-    """Table 2.8's t_f column held out on the reconstructed line: its setup was calibrated on
-    Table 2.7's line t_f (shown as the calibration targets, at the full bounds), and the rows plan
-    ACC at 95 % q̇_max and each τ % with that setup. Planned only: a URDF cannot carry the rotor
-    inertia, so the PyBullet plant cannot execute it (no error column)."""
+    """Table 2.8's t_f held out on the reconstructed line (calibrated on Table 2.7's line t_f, shown as targets):
+    ACC at 95 % q̇_max and each τ %. Planned only: a URDF cannot carry the rotor inertia, so no error column."""
     from labkit import methods
     from labkit.ch2 import tasks as plan_tasks
     from labkit.ch2.plan import plan
@@ -196,8 +192,7 @@ def _figure_result(name: str, runs, notes, figures, thesis_tf=None) -> dict:
 
 
 def _acc_figures(name: str, task: str, figs: tuple, full: bool, out) -> dict:
-    """The executed ACC run of ``task``: the joints figure of Fig. ``figs[0]``, the path figure of
-    Fig. ``figs[1]``."""
+    """The executed ACC run of ``task``: the joints figure of Fig. ``figs[0]``, the path figure of Fig. ``figs[1]``."""
     from labkit.figures import execute as F
 
     (ex,) = _executed_runs(task, ("acc",), full)

@@ -1,9 +1,7 @@
-"""The plants of :data:`labkit.sim.PLANTS` (``--plant``), one class each, every class saying what it
-integrates; :class:`PyBulletPlant` has the settings of ``notes/simulation-pitfalls.md`` (section A)
-that make it a faithful rigid-body plant. ``step(tau, qdd=None)`` holds the torque over one sample;
-``qdd``, the acceleration the controller meant, is for the kinematic plant. :class:`Mismatch` is
-what the plant has and the controller's model has not; ``tau_limit`` saturates the actuators
-(clipped commands counted in :attr:`clipped_steps`).
+"""The plants of :data:`labkit.sim.PLANTS` (``--plant``), a class each saying what it integrates;
+:class:`PyBulletPlant` has the settings of ``notes/simulation-pitfalls.md`` (A). ``step(tau, qdd=None)``
+holds the torque over a sample (``qdd``, the meant acceleration, is for the kinematic plant);
+:class:`Mismatch` is what the plant has and the model not; ``tau_limit`` saturates (:attr:`clipped_steps`).
 
 Example:
     >>> from labkit.sim.plant import make_plant
@@ -43,14 +41,10 @@ MAX_TORQUE_DELAY = 100
 
 @dataclass(frozen=True)
 class Mismatch:
-    """What the plant has and the controller's model does not.
-
-    ``payload`` [kg]: a solid sphere of radius :data:`PAYLOAD_RADIUS` centred on the task point
-    (the flange centre of the spatial arms); ``friction`` [N·m·s/rad]: viscous friction −c·q̇ on
-    every active joint, evaluated at the velocity of each sample's start (as PyBullet's joint damping
-    is); ``torque_delay`` [samples]: the torque commanded at t_k acts during
-    [t_{k+d}, t_{k+d+1}) (before the first command, the plant holds the nominal gravity torque of
-    the start pose, what held the arm at rest there).
+    """What the plant has and the controller's model does not: ``payload`` [kg], a solid sphere of radius
+    :data:`PAYLOAD_RADIUS` centred on the task point; ``friction`` [N·m·s/rad], viscous −c·q̇ on every active joint at
+    each sample's start velocity (as PyBullet's joint damping); ``torque_delay`` [samples]: the torque of t_k acts
+    during [t_{k+d}, t_{k+d+1}) (before the first, the nominal gravity torque of the start pose).
 
     Example:
         >>> Mismatch.parse("payload=0.5,friction=0.1,torque-delay=1")
@@ -79,8 +73,7 @@ class Mismatch:
 
     @classmethod
     def parse(cls, text: str) -> "Mismatch":
-        """``none``, ``default`` (:data:`DEFAULT_MISMATCH`) or ``key=value`` pairs separated by
-        commas, keys payload (kg), friction (N·m·s/rad), torque-delay (samples)."""
+        """``none``, ``default`` (:data:`DEFAULT_MISMATCH`) or ``key=value,...`` of payload, friction, torque-delay."""
         text = str(text).strip()
         if text.lower() in ("", "none", "0"):
             return cls()
@@ -116,16 +109,11 @@ class Mismatch:
             >>> DEFAULT_MISMATCH.describe()
             'payload 0.5 kg, friction 0.1 N·m·s/rad, torque delay 1 sample'
         """
-        if self.is_none:
-            return "none"
-        parts = []
-        if self.payload:
-            parts.append(f"payload {self.payload:g} kg")
-        if self.friction:
-            parts.append(f"friction {self.friction:g} N·m·s/rad")
-        if self.torque_delay:
-            parts.append(f"torque delay {self.torque_delay} sample{'s' if self.torque_delay > 1 else ''}")
-        return ", ".join(parts)
+        d = self.torque_delay
+        parts = (self.payload and f"payload {self.payload:g} kg",
+                 self.friction and f"friction {self.friction:g} N·m·s/rad",
+                 d and f"torque delay {d} sample{'s' if d > 1 else ''}")
+        return ", ".join(p for p in parts if p) or "none"
 
     def as_dict(self) -> dict:
         return {"payload": self.payload, "friction": self.friction, "torque_delay": self.torque_delay}
@@ -179,8 +167,7 @@ class _PlantBase:
         self._delay = deque([self.robot.g(q)] * d) if d else deque()
 
     def _actuate(self, tau: np.ndarray) -> np.ndarray:
-        """The torque the joints get now for the command ``tau``: clipped at ``tau_limit``, then
-        delayed by ``mismatch.torque_delay`` samples."""
+        """The torque the joints get for ``tau``: clipped at ``tau_limit``, then delayed ``mismatch.torque_delay``."""
         self.steps += 1
         if self.tau_limit is not None:
             ratio = np.abs(tau) / self.tau_limit
@@ -237,9 +224,7 @@ class _PlantBase:
 
 # -- the Pinocchio plants -------------------------------------------------------------------------
 class _PinocchioPlant(_PlantBase):
-    """What the three plants built on the robot's Pinocchio model share: the state (q, q̇), the
-    model with the payload, reset and state; a subclass says in :meth:`_advance` how it carries
-    (q_k, q̇_k) to t_k+1 under the torque held over the sample."""
+    """The Pinocchio-model plants' state, payload and reset; :meth:`_advance` carries (q_k, q̇_k) to t_k+1."""
 
     def __init__(self, robot: Union[str, Robot], dt: float = 1e-3, mismatch: Optional[Mismatch] = None,
                  tau_limit=None, substeps: Optional[int] = None):
@@ -268,9 +253,8 @@ class _PinocchioPlant(_PlantBase):
         self._reset_actuators(self._q)
 
     def step(self, tau, qdd=None) -> None:
-        """One sample of dt under the torque ``tau`` held over it (saturated and delayed as the
-        actuators say). ``qdd`` is the joint acceleration the controller meant by ``tau``
-        (τ = M q̈ + n, (3.1b)); only the kinematic plant uses it, the others find their own."""
+        """One sample of dt under ``tau`` held (saturated and delayed as the actuators say); ``qdd``, what the
+        controller meant (τ = M q̈ + n, (3.1b)), only the kinematic plant uses."""
         tau = self._check_tau(tau)
         if self.actuated:
             tau = self._actuate(tau)
@@ -286,12 +270,10 @@ class _PinocchioPlant(_PlantBase):
 
 
 class ModelPlant(_PinocchioPlant):
-    """``model``: Pinocchio forward dynamics integrated exactly as PyBullet does (semi-implicit
-    Euler), the step of (1.32) solved for q̈ at the sample's start:
-    q̇_{k+1} = q̇_k + dt·ABA(q_k, q̇_k, τ_k);  q_{k+1} = q_k + dt·q̇_{k+1}
-    (``substeps`` such steps of dt/substeps, the torque held, as PyBullet's numSubSteps).
-    Under the Ch. 3 controller (τ = M q̈ + n (3.1b), no mismatch) ABA returns the commanded q̈, so this
-    plant is then also the kinematic plant integrated by the semi-implicit Euler step.
+    """``model``: Pinocchio forward dynamics integrated as PyBullet does (semi-implicit Euler), (1.32) solved for q̈
+    at the sample's start: q̇_{k+1} = q̇_k + dt·ABA(q_k, q̇_k, τ_k);  q_{k+1} = q_k + dt·q̇_{k+1} (``substeps`` of
+    dt/substeps, as numSubSteps). Under the Ch. 3 controller (τ = M q̈ + n (3.1b), no mismatch) ABA returns the
+    commanded q̈: then it is also the kinematic plant under semi-implicit Euler.
 
     Example:
         >>> from labkit.sim.plant import ModelPlant
@@ -320,12 +302,9 @@ ZOH_SUBSTEP = 2.5e-4
 
 
 class ZOHPlant(_PinocchioPlant):
-    """``zoh``: the continuous-time arm under a zero-order hold, the accurate plant. Between two
-    samples the torque τ_k is held and M(q) q̈ + n(q, q̇) = τ_k − c q̇ (1.32) (with the mismatch's
-    viscous friction c, now continuous) is integrated by classical Runge-Kutta 4 in ``substeps``
-    sub-steps of dt/substeps (default: sub-steps of at most :data:`ZOH_SUBSTEP`), q̈ from
-    Pinocchio's ABA. The thesis' MATLAB runs of the 3R arm integrate this way in spirit (a fixed
-    integration step T_s; its integrator is not printed).
+    """``zoh``: the continuous-time arm under a zero-order hold, the accurate plant: τ_k held, M(q) q̈ + n(q, q̇) = τ_k
+    − c q̇ (1.32) (the mismatch's friction, continuous) integrated by RK4 in ``substeps`` sub-steps (default: of at
+    most :data:`ZOH_SUBSTEP`), q̈ from ABA; in spirit the thesis' MATLAB 3R runs (a fixed step T_s; unprinted).
 
     Example:
         >>> from labkit.sim.plant import ZOHPlant
@@ -363,14 +342,11 @@ class ZOHPlant(_PinocchioPlant):
 
 
 class KinematicPlant(_PinocchioPlant):
-    """``kinematic``: no dynamics, the arm follows the command, as V-REP's static mode does for
-    the thesis' UR10 and LWR simulations (Appendices A and B: "the robot [reacts] only according
-    to the desired commands"). The commanded joint acceleration q̈_k is held over the sample and
-    integrated exactly: q_{k+1} = q_k + dt·q̇_k + dt²/2·q̈_k;  q̇_{k+1} = q̇_k + dt·q̈_k.
-    q̈_k is the controller's own (``step(tau, qdd)``, the solution of (3.1)); given only a torque,
-    or one the actuators changed (saturation, delay), it is what that torque commands on the
-    nominal model, ABA(q_k, q̇_k, τ) (1.32). The torque is then a computed quantity only, as the
-    thesis' tables report it; a payload or friction has nothing to act on and is refused.
+    """``kinematic``: no dynamics, the arm follows the command, as V-REP's static mode in the thesis' UR10 and LWR runs
+    (App. A, B: "the robot [reacts] only according to the desired commands"). q̈_k held over the sample, exactly:
+    q_{k+1} = q_k + dt·q̇_k + dt²/2·q̈_k;  q̇_{k+1} = q̇_k + dt·q̈_k. q̈_k is the controller's (``step(tau, qdd)``,
+    (3.1)), or for a bare or actuator-changed torque ABA(q_k, q̇_k, τ) (1.32); the torque is then computed only, as
+    the thesis' tables report it; a payload or friction has nothing to act on and is refused.
 
     Example:
         >>> from labkit.sim.plant import KinematicPlant
@@ -405,13 +381,10 @@ class KinematicPlant(_PinocchioPlant):
 
 # -- the PyBullet plant ---------------------------------------------------------------------------
 class PyBulletPlant(_PlantBase):
-    """The robot in its own headless PyBullet world (``p.DIRECT``), torque controlled. One step
-    with no contact is the semi-implicit Euler step ``q̇ += dt·ABA(q, q̇, τ); q += dt·q̇``; frozen
-    joints (UR10 joint 6, LWR joint 7) are held by a velocity motor of unbounded force and re-set
-    before every step, so the active joints move as in the reduced model.
-
-    ``floor``: pictures show a floor with a grid and the world x/y axes (visual only, created at
-    the first picture). After construction the arm rests at ``robot.home`` and ``t = 0``.
+    """The robot in its own headless PyBullet world (``p.DIRECT``), torque controlled; a step without contact is
+    semi-implicit Euler ``q̇ += dt·ABA(q, q̇, τ); q += dt·q̇``; frozen joints (UR10 6, LWR 7) are held by an unbounded
+    velocity motor and re-set every step, as in the reduced model. ``floor``: pictures get a visual floor with a grid
+    and x/y axes. After construction the arm rests at ``robot.home``, ``t = 0``.
 
     Example:
         >>> from labkit.sim.plant import PyBulletPlant
@@ -463,8 +436,7 @@ class PyBulletPlant(_PlantBase):
                          f"from {self.robot.urdf_path.name} (give a link that a joint moves)")
 
     def _apply_mismatch(self) -> None:
-        """The payload as the task link's mass (a massless link whose inertial frame is the task
-        point, as the flange of every built-in arm), friction as explicit joint damping."""
+        """The payload as the task link's mass (inertial frame at the task point), friction as joint damping."""
         mm, b, cid = self.mismatch, self.body, self.cid
         if mm.payload:
             info = p.getDynamicsInfo(b, self.task_link, physicsClientId=cid)
@@ -513,8 +485,7 @@ class PyBulletPlant(_PlantBase):
             p.resetJointState(self.body, j, v, 0.0, physicsClientId=self.cid)
 
     def step(self, tau, qdd=None) -> None:
-        """One step of dt with τ held (the torque command lasts one step: re-sent every time);
-        ``qdd`` (the controller's q̈) is not used: PyBullet finds its own."""
+        """One step of dt with τ held (re-sent every step); ``qdd`` is not used: PyBullet finds its own q̈."""
         # the per-step cost is mostly Python around a short stepSimulation: checks on plain
         # lists, and the state read after the step is kept for the next state() call
         if isinstance(tau, np.ndarray) and tau.shape == (self.robot.dof,):
@@ -574,8 +545,7 @@ class PyBulletPlant(_PlantBase):
         return Mf[np.ix_(idx, idx)]
 
     def inverse_dynamics(self, q, qd, qdd) -> np.ndarray:
-        """PyBullet's ``calculateInverseDynamics`` with the frozen joints at rest (zero velocity and
-        acceleration), active entries only."""
+        """PyBullet's ``calculateInverseDynamics``, frozen joints at rest (zero q̇ and q̈), active entries only."""
         r = self.robot
         idx = [self.movable.index(j) for j in self.joints]
         full = np.zeros((2, len(self.movable)))
@@ -609,10 +579,8 @@ assert tuple(PLANT_CLASSES) == tuple(PLANTS)
 
 def make_plant(robot: Union[str, Robot], kind: str = "pybullet", dt: float = 1e-3,
                mismatch: Optional[Mismatch] = None, tau_limit=None, substeps: Optional[int] = None):
-    """The plant of :data:`PLANTS` named ``kind``. ``substeps``: the physics takes that many steps
-    of dt/substeps per :meth:`step`, the torque held (a zero-order hold: the controller samples at
-    dt, the arm moves in between); None is the plant's own default (1; ``zoh``: sub-steps of at
-    most :data:`ZOH_SUBSTEP`; the kinematic plant integrates exactly and ignores it)."""
+    """The plant of :data:`PLANTS` named ``kind``; ``substeps`` physics steps per :meth:`step` under the held
+    torque (None: the plant's default: 1, ``zoh`` at most :data:`ZOH_SUBSTEP`, ignored by the kinematic plant)."""
     if kind not in PLANT_CLASSES:
         raise InputError(f"unknown plant kind {kind!r}; known: {', '.join(PLANTS)}")
     cls = PLANT_CLASSES[kind]

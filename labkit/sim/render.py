@@ -1,7 +1,6 @@
-"""Pictures of a labkit robot, rendered headless by PyBullet's tiny renderer (no display, no GPU):
-a :class:`~labkit.sim.plant.PyBulletPlant`'s world plus, at the first picture, a visual-only floor
-with a 1-2-5 m grid, the world x/y axes and the robot's render hints (the LWR's pedestal); overlays
-are drawn where the camera sees them (hidden parts lighter, from the depth buffer).
+"""Pictures of a robot rendered headless by PyBullet's tiny renderer (no display, no GPU): a
+:class:`~labkit.sim.plant.PyBulletPlant`'s world plus a visual-only floor (1-2-5 m grid, x/y axes) and the
+robot's render hints; overlays drawn where the camera sees them (hidden parts lighter, by the depth buffer).
 
 Example:
     >>> from labkit.sim.plant import PyBulletPlant
@@ -59,8 +58,7 @@ def base_radius(robot) -> float:  # the visual radius of the arm's base [m]: flo
 
 
 def floor_z(robot) -> float:
-    """Height of the floor [m]: the robot's hint (the LWR's mounting flange), else just under the
-    base cylinder (planar arms, UR10: their base frame is at the foot)."""
+    """The floor's height [m]: the robot's hint (the LWR's flange), else just under the base (its frame at the foot)."""
     z = robot.spec.render.get("floor_z")
     return float(z) if z is not None else -3.0 * base_radius(robot)
 
@@ -129,8 +127,7 @@ def add_floor(plant) -> None:
 
 
 def _grid_texture(half: float, step: float):
-    """A light floor texture with grid lines every ``step`` metres on a (2·half)² m square;
-    returns a loader ``cid -> texture id`` (PyBullet reads textures from files only)."""
+    """A floor texture, grid lines every ``step`` m on a (2·half)² m square; a loader ``cid -> texture id`` (files)."""
     from PIL import Image
 
     px = 1024
@@ -164,13 +161,8 @@ def _nice_step(x: float) -> float:
 
 
 def fit_camera(plant, qs=None) -> dict:
-    """A camera that fits the arm at the configurations ``qs`` (default: the current one).
-
-    Planar arms are seen from straight above (x right, y up). Spatial arms get a 3/4 view:
-    from 25° above the floor, 60° to the side of the direction the arm reaches, at the
-    distance that fits every joint, the base and a margin into the picture.
-    Returns ``{"eye", "target", "up", "fov"}`` (metres; fov in degrees, vertical).
-    """
+    """A camera fitting the arm at ``qs`` (default: now): planar arms from above, spatial a 3/4 view (25° up, 60° aside
+    from the reach, all in frame); ``{"eye", "target", "up", "fov"}`` (metres; fov in degrees, vertical)."""
     if qs is None:
         pts = joint_points(plant)
     else:
@@ -204,9 +196,8 @@ MAX_CAMERA_DISTANCE = 100.0
 
 
 def orbit_camera(target, yaw: float, pitch: float, distance: float, fov: float = FOV) -> dict:
-    """The camera at ``distance`` [m] from ``target``, seen from azimuth ``yaw`` (degrees about
-    the world z axis from +x) and elevation ``pitch`` (degrees above the horizontal; 90 looks
-    straight down, with the screen's up pointing away from the eye's azimuth).
+    """The camera ``distance`` [m] from ``target`` at azimuth ``yaw`` (degrees about z from +x) and elevation ``pitch``
+    (degrees up; 90 looks straight down, the screen's up pointing away from the eye's azimuth).
 
     Example:
         >>> cam = orbit_camera([0, 0, 0], yaw=0, pitch=0, distance=2)
@@ -272,9 +263,7 @@ def parse_camera(text: str) -> tuple[float, float, Optional[float]]:
 
 
 def camera_for(plant, qs=None, camera=None) -> dict:
-    """The camera a picture uses: ``camera`` if it has an eye and a target; ``{"yaw", "pitch",
-    "distance"}`` (any of them) orbit the fitted camera's target; other entries override the
-    fitted camera's (e.g. ``{"fov": 30}``)."""
+    """``camera`` with eye and target; ``yaw``/``pitch``/``distance`` orbit the fitted target; others override it."""
     camera = dict(camera or {})
     if {"eye", "target"} <= set(camera):
         return camera
@@ -317,11 +306,8 @@ class Frame:
 
 def render(plant, q=None, width: int = 640, height: int = 480, camera: Optional[dict] = None,
            shadow: Optional[bool] = None, frame: bool = False):
-    """An RGB uint8 image (height, width, 3) of the arm at q (default: the current state); the
-    simulation state is left unchanged. ``camera``: see :func:`camera_for` (fitted to the pose
-    at q by default). ``shadow``: default on for the spatial arms (it shows the height), off for
-    the planar arms seen from above. ``frame=True`` returns a :class:`Frame` (image, depth
-    buffer and camera matrices) for drawing overlays."""
+    """An RGB uint8 image (height, width, 3) of the arm at q (default: now), the state left unchanged;
+    ``camera``: :func:`camera_for`; ``shadow``: default on for spatial arms; ``frame=True``: a :class:`Frame`."""
     width, height = check_size(width, height)
     if plant._want_floor:
         add_floor(plant)
@@ -345,8 +331,7 @@ def render(plant, q=None, width: int = 640, height: int = 480, camera: Optional[
 
 def strobe(plant, qs: Sequence, width: int = 640, height: int = 480,
            camera: Optional[dict] = None) -> np.ndarray:
-    """Stroboscopic picture: the pixel-wise minimum of the frames at the configurations ``qs``
-    (works because the background is white: a darker pixel is where some pose was)."""
+    """Stroboscopic picture: the pixel-wise minimum of the frames at ``qs`` (on white, darker is where a pose was)."""
     qs = [plant.robot.check_q(q, f"qs[{i}]") for i, q in enumerate(qs)]
     if not qs:
         raise InputError("strobe needs at least one configuration")
@@ -359,9 +344,8 @@ def strobe(plant, qs: Sequence, width: int = 640, height: int = 480,
 
 
 def project(points, view, proj, width: int, height: int, depth=None):
-    """Pixel coordinates (k, 2) of world points (k, 3) through a camera's view and projection
-    matrices (PyBullet's, column-major), and for each whether it is visible: in front of the
-    camera, inside the picture and, given the depth buffer, not behind what was rendered there.
+    """Pixel coordinates (k, 2) of world points (k, 3) through a camera's view and projection matrices (PyBullet's,
+    column-major), and whether each is visible: in front, inside the picture, not behind the depth buffer.
 
     Example:
         >>> import pybullet as pb
@@ -404,8 +388,7 @@ def _blend(rgb, amount: float):  # faded towards white: the hidden parts of a cu
 
 
 def draw_curve(img, frame: Frame, points, rgb, width_px: int = 2):
-    """Draw the polyline through world ``points`` into the PIL image ``img`` as the camera of
-    ``frame`` sees it: full colour where visible, faded where behind the arm."""
+    """Draw the polyline through world ``points`` into ``img`` as ``frame``'s camera sees it, faded where hidden."""
     from PIL import ImageDraw
 
     pts = np.atleast_2d(np.asarray(points, float))
@@ -432,8 +415,7 @@ def draw_marker(img, frame: Frame, point, rgb):
 
 
 def draw_text(img, lines: Sequence[str], corner: str = "top", size: Optional[int] = None):
-    """Lines of text on a translucent white band at the top or bottom of the picture, wrapped to
-    its width."""
+    """Lines of text on a translucent white band at the top or bottom of the picture, wrapped to its width."""
     from PIL import Image, ImageDraw
 
     lines = [s for s in lines if s]
@@ -468,8 +450,7 @@ def draw_text(img, lines: Sequence[str], corner: str = "top", size: Optional[int
 
 @dataclass
 class Animation:
-    """Frames of a run: ``times[k]`` is the simulated time of frame k, ``durations_ms[k]`` how
-    long a player shows it (the last is held longer so a looping GIF pauses on the end pose)."""
+    """A run's frames: ``times[k]`` simulated, ``durations_ms[k]`` shown (the last held: a looping GIF pauses there)."""
 
     frames: list
     times: np.ndarray
@@ -505,12 +486,8 @@ END_HOLD_MS = 1000  #: how long a player holds the last frame [ms]
 def animate(plant, t, q, *, path_xyz=None, caption: str = "", fps: float = 25.0,
             speed: Optional[float] = None, width: int = 480, height: int = 360,
             camera: Optional[dict] = None, trace: bool = True) -> Animation:
-    """Frames of the joint trajectory ``q`` (rows at the times ``t``) at ``fps`` frames per
-    simulated second: the arm, the planned path ``path_xyz`` (world points; 2-D points lie in
-    the plane z = 0), the trace of the task point up to each frame's time, the time and the
-    ``caption``. ``speed`` is the playback speed (0.25: four times slower than real time;
-    default: real time for runs of at least 2 s, slowed so a shorter run lasts 2 s).
-    One camera (:func:`camera_for`) frames the whole run."""
+    """Frames of ``q`` (rows at ``t``) at ``fps`` per simulated s: arm, path ``path_xyz`` (2-D: z = 0), trace, time,
+    ``caption``, one camera; ``speed``: playback (0.25: 4× slower; default real time, a short run lasting 2 s)."""
     from PIL import Image
 
     t = np.asarray(t, float).reshape(-1)
@@ -576,14 +553,12 @@ def _as_image(img):
 
 
 def save_png(img, path) -> Path:
-    """Write an RGB uint8 array as PNG (through labkit.outputs: atomic, refused over an existing
-    file without --force); returns the path."""
+    """Write an RGB uint8 array as PNG through labkit.outputs (atomic, no overwrite without --force); the path."""
     return outputs.save_image(_as_image(img), path, format="PNG")
 
 
 def save_gif(frames, path, duration_ms=40, loop: int = 0) -> Path:
-    """Write frames (RGB uint8 arrays) as an animated GIF; ``duration_ms`` per frame (one number,
-    or one per frame)."""
+    """Write frames (RGB uint8) as an animated GIF; ``duration_ms`` per frame (one number, or one per frame)."""
     frames = [_as_image(f) for f in frames]
     if not frames:
         raise InputError("save_gif needs at least one frame")
@@ -602,8 +577,7 @@ def mp4_available() -> bool:
 
 
 def save_mp4(frames, path, fps: float) -> Path:
-    """Write frames as an H.264 MP4 at ``fps`` frames per second of playback (imageio-ffmpeg's
-    ffmpeg; frames are padded to even sizes, which yuv420p needs)."""
+    """Frames as H.264 MP4 at ``fps`` (imageio-ffmpeg; padded to even sizes, which yuv420p needs)."""
     if not mp4_available():
         raise InputError("--mp4 needs an MP4 encoder: pip install 'labkit[video]' (imageio-ffmpeg), "
                          "or use --gif")
@@ -630,8 +604,7 @@ def save_mp4(frames, path, fps: float) -> Path:
 
 
 def write_animation(anim: Animation, stem, gif: bool = False, mp4: bool = False) -> list[Path]:
-    """The animation as ``stem.gif`` and/or ``stem.mp4`` (names claimed through labkit.outputs,
-    so an existing file is kept unless ``--force``)."""
+    """The animation as ``stem.gif`` and/or ``stem.mp4`` (claimed through labkit.outputs: kept unless --force)."""
     files = []
     stem = Path(stem)
     # appended, not with_suffix: a stem may carry a parameter value with a dot ('..._gamma0.5_...')

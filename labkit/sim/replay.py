@@ -1,10 +1,8 @@
-"""An interactive 3-D replay of a run: one self-contained HTML file a browser opens offline.
-
-:func:`write_html` poses the arm in a PyBullet world at every sample, records each visual shape's
-world pose, and writes one page holding three.js (0.160.1, vendored in ``labkit/sim/static`` and
-checked against :data:`VENDORED`'s hashes), its OrbitControls, the data as JSON and a small viewer
-(orbit, zoom, pan, a time slider, play/pause, speed; the planned arm as a ghost, the path, the
-trace, the floor). Nothing is fetched: the scripts are inlined. Mesh visuals are drawn as spheres.
+"""An interactive 3-D replay of a run: one self-contained HTML file a browser opens offline. :func:`write_html`
+records each visual shape's world pose at every sample (PyBullet) and writes a page with three.js (0.160.1,
+vendored in ``labkit/sim/static``, checked against :data:`VENDORED`), OrbitControls, the data and a small
+viewer (orbit, zoom, time slider, play; the planned arm as a ghost, path, trace, floor). Nothing is fetched;
+meshes are drawn as spheres.
 
 Example:
     >>> import numpy as np, tempfile, pathlib
@@ -47,8 +45,7 @@ RATE = 50.0
 
 
 def vendored(name: str) -> str:
-    """The text of a vendored file, after checking its hash (a changed file is an error, not a
-    silent different three.js)."""
+    """A vendored file's text, its hash checked (a changed file is an error, not a silently different three.js)."""
     data = (STATIC / name).read_bytes()
     h = hashlib.sha256(data).hexdigest()
     if h != VENDORED[name]:
@@ -130,9 +127,7 @@ def record(robot, t, q, ref_q=None) -> dict:
 
 def write_html(path, robot, t, q, *, path_xyz=None, caption: str = "", ref_q=None,
                info: Optional[dict] = None) -> Path:
-    """Write the replay of the joint trajectory ``q`` (rows at times ``t``) of ``robot`` to
-    ``path``: ``path_xyz`` the planned path (world points, 2-D points at z = 0), ``ref_q`` the
-    planned joints at ``t`` (a ghost arm), ``info`` numbers shown beside the caption."""
+    """The replay of ``q`` (rows at ``t``) to ``path``; ``path_xyz``: the path, ``ref_q``: a ghost arm."""
     from labkit.sim.render import _as_xyz
 
     data = record(robot, t, q, ref_q)
@@ -143,8 +138,7 @@ def write_html(path, robot, t, q, *, path_xyz=None, caption: str = "", ref_q=Non
 
 
 def build_page(data: dict) -> str:
-    """The page (``static/replay.html``: the viewer's HTML, CSS and script) with three.js, its
-    OrbitControls and the data inlined; JSON cannot close the <script> element it sits in."""
+    """The page (``static/replay.html``) with three.js, OrbitControls and the data inlined (kept from </script>)."""
     three = vendored(f"three-{THREE_VERSION}.module.min.js")
     orbit = vendored(f"OrbitControls-{THREE_VERSION}.js")
     if "</script" in three.lower() or "</script" in orbit.lower():

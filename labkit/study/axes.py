@@ -1,7 +1,6 @@
-"""The axes of a sweep or a tuning run: a method parameter (name, range and search range from its
-record, :func:`labkit.methods.param`) or a limit fraction ``tau_scale`` / ``qd_scale``, written
-``NAME=LO:HI:N`` (both ends included), ``NAME=LO:HI:N:log``, ``NAME=V1,V2,...`` or ``NAME=V``;
-every value is checked against the parameter's range before anything runs.
+"""The axes of a sweep or a tuning run: a method parameter (range and search range from its record,
+:func:`labkit.methods.param`) or ``tau_scale`` / ``qd_scale``, as ``NAME=LO:HI:N`` (ends included),
+``NAME=LO:HI:N:log``, ``NAME=V1,V2,...`` or ``NAME=V``; every value checked before anything runs.
 
 Example:
     >>> from labkit import methods
@@ -38,8 +37,7 @@ DIGITS = 12  #: significant digits a generated axis value keeps (0.15, not 0.150
 
 @dataclass(frozen=True)
 class Axis:
-    """One axis: the parameter ``name``, its ``values`` in order, and how they were spaced
-    (``"linear"``, ``"log"`` or ``"list"``); ``text`` is how it was written."""
+    """One axis: ``name``, its ``values`` in order, their spacing (``"linear"``, ``"log"``, ``"list"``), ``text``."""
 
     name: str
     values: tuple
@@ -57,8 +55,7 @@ def axis_names(method) -> list[str]:
 
 
 def spec_for(method, name: str) -> dict:
-    """The range metadata of axis ``name`` (a parameter of ``method`` or a limit fraction), or
-    an InputError listing what the method has."""
+    """The range metadata of axis ``name`` (a parameter or a limit fraction), or an InputError listing the names."""
     if name in method.param_names():
         return method.param_spec(name)
     if name in LIMIT_AXES:
@@ -79,8 +76,7 @@ def _bad(axis: str, text: str, expected: str) -> InputError:
 
 
 def parse_axis(text: str, method) -> Axis:
-    """The axis ``text`` (``NAME=LO:HI:N[:log]`` or ``NAME=V1,V2,...``) of ``method``, every value
-    checked against the parameter's range (InputError naming the axis otherwise)."""
+    """The axis ``text`` (``NAME=LO:HI:N[:log]`` or ``NAME=V1,V2,...``) of ``method``, values checked (InputError)."""
     raw = str(text).strip()
     name, eq, body = raw.partition("=")
     name, body = name.strip().lower().replace("-", "_"), body.strip()
@@ -150,8 +146,7 @@ def parse_axis(text: str, method) -> Axis:
 
 
 def _check_points(axis: str, n: float) -> None:
-    """A sweep of ``n`` points (one axis, or all of them) within the budget of plans, before any
-    value is made."""
+    """A sweep of ``n`` points (one axis, or all of them) within the budget of plans, before any value is made."""
     budget.check_count("axis", axis, n, budget.PLANS, "plans", largest=lambda k: int(k),
                        what="a grid whose points (the product of its axes) number")
 
@@ -184,8 +179,7 @@ def points(axes: list) -> list[dict]:
 # -- search ranges (labkit tune) -----------------------------------------------------------------------
 @dataclass(frozen=True)
 class Dim:
-    """One dimension a tuning run searches: ``lo``..``hi`` (the parameter's ``sweep`` range of its
-    record) in ``scale`` "log" (a positive range spanning a decade or more) or "linear"."""
+    """A tuning dimension: ``lo``..``hi`` (the record's ``sweep``), ``scale`` "log" (positive, a decade) or "linear"."""
 
     name: str
     lo: float
@@ -209,9 +203,7 @@ class Dim:
 
 
 def search_dims(method, names: Optional[list] = None) -> list[Dim]:
-    """The dimensions ``labkit tune`` searches for ``method``: ``names`` (default: every numeric
-    parameter whose record gives a search range, ``sweep=``), each with its record's range;
-    log scale where the range is positive and spans a decade or more, else linear."""
+    """``labkit tune``'s dimensions for ``method`` (``names``; default all with a search range), log over a decade."""
     have = method.param_names()
     default = [n for n in have if not method.param_spec(n)["choices"] and method.param_spec(n)["sweep"]]
     chosen = list(default if not names else names)

@@ -1,8 +1,7 @@
-"""Why a point of a sweep has no t_f, read from the error's type and fields (never its text). Fig.
-2.11 only says that outside its range "the trajectory cannot be re-parameterized in time"; labkit
-tells ``topp`` (no time parameterization under the bounds, InfeasibleError), ``q_gamma`` (Q_γ of
-(2.17) no valid weight), ``workspace`` (the task point drifted off x(s)), ``singular`` (J lost
-rank), ``diverged``, ``refused`` (another input the plan refused) and ``error`` (a labkit bug).
+"""Why a point of a sweep has no t_f, read from the error's type and fields (never its text). Fig. 2.11 says
+only that outside its range "the trajectory cannot be re-parameterized in time"; labkit tells ``topp``
+(InfeasibleError), ``q_gamma`` (Q_γ of (2.17) no valid weight), ``workspace`` (off x(s)), ``singular``,
+``diverged``, ``refused`` (another refused input) and ``error`` (a labkit bug).
 
 Example:
     >>> from labkit.errors import InfeasibleError, InputError, WorkspaceError
@@ -33,8 +32,7 @@ Q_GAMMA_PARAMS = ("gamma",)
 
 
 def of_the_run(e: BaseException) -> bool:
-    """Whether ``e`` is the study's input rather than a point's result: a step its implementation
-    has not written yet fails every point alike, so it stops the study in one line."""
+    """Whether ``e`` is the study's input, not a point's result: an unwritten step fails every point: stop at once."""
     from labkit.impl import NotImplementedYet
 
     return isinstance(e, NotImplementedYet)
@@ -58,14 +56,12 @@ def classify(e: BaseException) -> str:
 
 
 def where(e: BaseException) -> dict:
-    """Where along the path it failed and what bound, from the error's fields (empty when it
-    does not say)."""
+    """Where along the path it failed and what bound, from the error's fields (empty when it does not say)."""
     return {k: float(v) if k == "s" else v for k in ("s", "joint", "bound") if (v := getattr(e, k, None)) is not None}
 
 
 def counts(rows) -> dict:
-    """How many of ``rows`` (:func:`labkit.study.problem.evaluate`'s) failed, per cause, in the
-    order of :data:`LABELS`."""
+    """How many of ``rows`` (:func:`labkit.study.problem.evaluate`'s) failed, per cause, in :data:`LABELS` order."""
     failed = [r["cause"] for r in rows if r["status"] != "ok"]
     return {k: failed.count(k) for k in LABELS if k in failed}
 

@@ -1,9 +1,7 @@
-"""``labkit compare``: the comparison procedure of thesis Fig. 2.3 for any start and goal: the global
-minimum-time motion (2.31) from q0 at rest to x_f (2.32)/(2.34) or q_f (2.35) by direct
-collocation, TOPP on its joint path (the thesis: "exactly equal"), the optimum's Cartesian path as
-a cubic spline through f(q*(t_k)), and each method along it from the same q0 under the same bounds,
-as given or tuned (:func:`labkit.study.tune.tune`), its t_f over the optimum and what explains it.
-Table 2.2's tasks are there by name (:data:`THESIS_TASKS`), with Table 2.3's parameters.
+"""``labkit compare``: Fig. 2.3's procedure for any start and goal: the minimum-time motion (2.31) from q0 at
+rest to x_f (2.32)/(2.34) or q_f (2.35) by collocation, TOPP on its joint path ("exactly equal"), its
+Cartesian path (a spline through f(q*(t_k))), and each method along it from q0, as given or tuned, with its
+t_f over the optimum and what explains it; Table 2.2's tasks by name (:data:`THESIS_TASKS`).
 
 Example:
     >>> r = compare("planar3r", q0=[1.1781, 0.7854, -0.7854], xf=[-0.4, 0.8], methods=("pgv",), N=20, ds=0.01,
@@ -43,8 +41,7 @@ def thesis_task(name: str) -> dict:
 
 @dataclass
 class MethodRun:
-    """One method on the optimum's Cartesian path: its parameters, the plan (None if it failed,
-    then ``error`` and ``cause`` say why) and, when tuned, the tuning run."""
+    """One method on the optimum's path: parameters, plan (None: then ``error``, ``cause``), the tuning run if tuned."""
 
     method: str
     params: dict
@@ -67,8 +64,7 @@ class MethodRun:
 
 @dataclass
 class CompareResult:
-    """The procedure's outcome: the robot, q0, the goal, the collocation optimum, TOPP on its
-    joint path, the Cartesian path and one :class:`MethodRun` per method."""
+    """The outcome: robot, q0, goal, the collocation optimum, TOPP on its joint path, the path, a MethodRun each."""
 
     robot: object
     q0: np.ndarray
@@ -82,8 +78,7 @@ class CompareResult:
     notes: list = field(default_factory=list)
 
     def rows(self) -> list:
-        """One row per method: t_f, % over the optimum, the parameters, the plans a tuning
-        used, the joint path length, the bound that holds it back, its null-space motion."""
+        """A row per method: t_f, % over the optimum, parameters, plans used, path length, binding bound, null space."""
         out = []
         t_opt = float(self.colloc.tf)
         for run in self.runs:
@@ -121,8 +116,7 @@ class CompareResult:
 
 
 def check_goal(robot, q0, xf=None, qf=None):
-    """q0 and exactly one goal, checked: lengths, finiteness, joint limits, and x_f reachable
-    from q0 (an InputError naming ``xf`` when it is not)."""
+    """q0 and exactly one goal, checked: lengths, finite, joint limits, x_f reachable (an InputError naming xf)."""
     from labkit.ch2.collocation import ik_closest
 
     q0 = robot.check_q(q0, "q0")
@@ -153,12 +147,9 @@ def compare(robot="planar3r", q0=None, xf=None, qf=None, methods=None, params: O
             workers: Optional[int] = None, scheduler: Optional[str] = None, timeout: float = DEFAULT_TIMEOUT,
             pool: Optional[Pool] = None, name: str = "", progress=None,
             samples: Optional[int] = None) -> CompareResult:
-    """The Fig. 2.3 procedure (module docstring) from ``q0`` to ``xf`` or ``qf``. ``methods``:
-    Ch. 2 method names (default: all, in course order); ``params``: {method: {name: value}}
-    (defaults: the method's); with ``tune`` each method is tuned on the optimum's path within
-    ``budget`` plans, starting from ``params``. ``N``, ``scheme``: the collocation; ``ds``,
-    ``grid``: the two-step plans; ``progress(method, done, total, row)`` during tuning; ``samples``:
-    the Cartesian path through that many instants of the optimum instead of its knots."""
+    """Fig. 2.3's procedure from ``q0`` to ``xf`` or ``qf``: ``methods`` (default all), ``params`` {method: {name:
+    value}}, ``tune`` within ``budget``; ``N``, ``scheme``: the collocation; ``ds``, ``grid``: the plans;
+    ``samples``: the path through that many instants of the optimum, not its knots."""
     from labkit import methods as M
     from labkit.ch2 import collocation as C
     from labkit.ch2.plan import check_run_options
@@ -209,8 +200,7 @@ def compare(robot="planar3r", q0=None, xf=None, qf=None, methods=None, params: O
 
 
 def _run(m: str, prob: Problem, tune: bool, budget: int, pool, progress) -> MethodRun:
-    """Method ``m`` on the optimum's path (``prob``, a robot from a file read again by each
-    worker from its file), tuned first with ``tune``."""
+    """Method ``m`` on the optimum's path (``prob``; a file robot is re-read by each worker), tuned with ``tune``."""
     from labkit.study.explain import explain
     from labkit.study.tune import tune as tune_method
 

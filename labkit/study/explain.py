@@ -28,11 +28,8 @@ def _weights(t: np.ndarray) -> np.ndarray:
 
 
 def bound_shares(topp, level: float = LEVEL) -> dict:
-    """Share of t_f during which each bound holds the motion back: keys ``tau<i>`` (joint i's
-    torque bound) and ``qd<i>`` (its velocity bound, with velocity limits on), 1-based, and
-    ``none`` (no joint within ``level`` of a bound: the switches and the ends). At every resampled
-    instant the bound nearest to active (largest |τ_i|/τ_i,max or |q̇_i|/q̇_i,max, against the
-    bounds TOPP imposed) is the one counted."""
+    """Share of t_f each bound holds the motion back: ``tau<i>``, ``qd<i>`` (1-based) and ``none`` (no joint
+    within ``level`` of a bound); at every instant the bound nearest to active (of those TOPP imposed) counts."""
     t = np.asarray(topp.t, float)
     r = [np.abs(np.asarray(topp.tau, float)) / np.asarray(topp.tau_lim_topp, float)]
     keys = [f"tau{i + 1}" for i in range(r[0].shape[1])]
@@ -69,9 +66,8 @@ def shares_text(shares: dict, top: int = 3) -> str:
 
 
 def dominant(shares: dict, top: int = 3) -> str:
-    """The kind of bound that holds the motion back longest (summed over joints), with the
-    largest ``top`` bounds: that kind's first, the other kind's after a semicolon, so that the
-    list does not seem to contradict the kind when one bound of the other kind is the largest.
+    """The kind of bound that holds the motion back longest (summed over joints), with the largest ``top`` bounds,
+    that kind's first and the other's after a semicolon (so a large bound of the other kind seems no contradiction).
 
     Example:
         >>> dominant({"tau2": 0.32, "qd3": 0.32, "qd2": 0.14, "none": 0.22})
@@ -88,8 +84,7 @@ def dominant(shares: dict, top: int = 3) -> str:
 
 
 def null_space_share(robot, jpath, samples: int = NULL_SAMPLES) -> float:
-    """∫‖(I − J⁺J) q'‖ ds / ∫‖q'‖ ds along the joint path (0: every joint motion moves the task
-    point; near 1: mostly self-motion), with J⁺ the plain pseudoinverse, on ``samples`` points."""
+    """∫‖(I − J⁺J) q'‖ ds / ∫‖q'‖ ds (0: no self-motion; near 1: mostly), J⁺ the plain pseudoinverse, on ``samples``."""
     s = np.linspace(float(jpath.s[0]), float(jpath.s[-1]), int(samples))
     q, qp = jpath(s), jpath(s, 1)
     null = np.empty(s.size)
@@ -101,9 +96,7 @@ def null_space_share(robot, jpath, samples: int = NULL_SAMPLES) -> float:
 
 
 def explain(result) -> dict:
-    """What a plan's t_f comes from (a :class:`labkit.ch2.plan.PlanResult`): t_f, the joint path
-    length [rad], the largest |q'_i| [rad per unit s], :func:`bound_shares` and their
-    :func:`dominant` kind, and :func:`null_space_share`."""
+    """A plan's t_f and its causes: path length, max |q'_i|, :func:`bound_shares`, :func:`dominant`, self-motion."""
     shares = bound_shares(result.topp)
     return {"tf": float(result.tf), "joint_path_length": float(result.jpath.length),
             "max_qp": float(np.abs(result.jpath.qp).max()), "bound_shares": shares,

@@ -1,26 +1,20 @@
-"""Where fixed preview windows fail: MBP and MBPD at several fixed T and D, and A-MBPD (ex10),
-on many random lines and starts of each Ch. 3 robot (issue 23; ``labkit study-preview``).
+"""Where fixed preview windows fail: MBP and MBPD at several fixed T and D, and A-MBPD (ex10), on many random
+lines and starts of each Ch. 3 robot (issue 23; ``labkit study-preview``). :func:`random_tasks` draws from
+one seed:
 
-Every robot gets random straight lines drawn from one seed (:func:`random_tasks`):
+* planar3r-hs: q0 uniform in [−π, π]³ (σ_min(J(q0)) ≥ 0.2), a direction on the circle, a length in
+  [0.8, 1.4] m (the long line is 1.17 m) within 0.3 m < ‖x‖ < 2.8 m, the long task's bang-bang law;
+* ur10, lwr4: the registered start perturbed by N(0, 0.3² rad²) per joint and settled under the studied
+  implementation's MTND (:func:`labkit.ch3.research.settle_start`, 5 s), a direction on the sphere, a
+  length in [0.2, 0.4] m, the registered trapezoid v_max = a_max = 0.2.
 
-* planar3r-hs: q0 uniform in [−π, π]³ (σ_min(J(q0)) ≥ 0.2), a direction uniform on the circle,
-  a length uniform in [0.8, 1.4] m (the long line is 1.17 m), the whole line within
-  0.3 m < ‖x‖ < 2.8 m of the base (the arm reaches 3 m), the long task's bang-bang law;
-* ur10, lwr4: the registered start perturbed by N(0, 0.3² rad²) per joint and settled under
-  MTND as the registered starts were (:func:`labkit.ch3.research.settle_start`, 5 s), a
-  direction uniform on the sphere, a length uniform in [0.2, 0.4] m, the registered tasks'
-  trapezoid v_max = a_max = 0.2 (settled by the implementation studied: its own MTND, ex07).
-
-Every setting of :func:`settings` runs on every line (model plant, the task's gains and T_s).
-Per run: *stable* (completed: no divergence, no singular task matrix), *late growth* (peak ‖τ‖
-of the second half of the motion over the first above :data:`LATE`, the threshold below which
-:mod:`labkit.ch3.research` counts "no late peak"), the peak ‖τ‖, the final ‖q̇‖ and the max
-task error. Per setting (:func:`table`): the share of runs with late growth or unstable, and
-medians over the stable runs; and for every setting the lines where it is unstable while some
-fixed setting is stable, and its peak ‖τ‖ over the best fixed setting's of the same line (chosen
-after the fact: the lowest peak among the stable fixed runs), A-MBPD's yardstick. With
-``rollout`` (``labkit study-preview --rollout``) a last row runs the rollout over the settings and
-A-MBPD (:mod:`labkit.ch3.rollout`, (A.7)), which takes the line's runs as its first decision's.
+Every setting of :func:`settings` runs on every line (model plant, the task's gains and T_s). Per run:
+*stable* (no divergence, no singular task matrix), *late growth* (peak ‖τ‖ of the second half over the
+first above :data:`LATE`, :mod:`labkit.ch3.research`'s "no late peak" threshold), peak ‖τ‖, final ‖q̇‖,
+max task error. Per setting (:func:`table`): shares late or unstable, medians over the stable runs, the
+lines where it is unstable while a fixed setting is stable, and its peak over the line's best fixed peak
+(chosen after the fact), A-MBPD's yardstick. ``--rollout`` adds the rollout over the settings and A-MBPD
+(:mod:`labkit.ch3.rollout`, (A.7)), reusing the line's runs as its first decision's.
 
 Example:
     >>> rows = run_study(robots=("planar3r-hs",), lines={"planar3r-hs": 1}, seed=3, methods_only=("mbp",))
@@ -64,8 +58,7 @@ class Setting:
     params: dict
 
     def on(self, task):
-        """``task`` with this setting's values as its own [method.NAME] table: every parameter of
-        the record, not only those simulate() has keywords for."""
+        """``task`` with this setting's values as its [method.NAME] table: every record parameter."""
         own = {**task.method.get(self.method, {}), **self.params}
         return dataclasses.replace(task, method={**task.method, self.method: own})
 
@@ -77,12 +70,9 @@ def _base_task(robot: str):
 
 
 def settings(robot: str, damping: Optional[float] = None, rollout: bool = False) -> list[Setting]:
-    """The fixed settings and A-MBPD on ``robot``: MBP at three windows, MBPD at three windows
-    with the task's D and at the middle window with D/4, A-MBPD with its defaults and the
-    task's D. The windows span the good intervals labkit found (docs/results.md, Ch. 3): the 3R
-    arm is good from 0.05 s on, the LWR up to 5 T_s, the UR10 up to 20 T_s. ``damping``: D in
-    place of the registered task's (a robot outside :data:`ROBOTS` needs it); ``rollout``: also
-    the rollout over these (:mod:`labkit.ch3.rollout`, (A.7)), last."""
+    """MBP and MBPD at three windows (MBPD with the task's D, and D/4 at the middle one) and A-MBPD on ``robot``,
+    the windows spanning docs/results.md's good intervals; ``damping``: D for a robot outside :data:`ROBOTS`;
+    ``rollout``: the rollout over these last (:mod:`labkit.ch3.rollout`, (A.7))."""
     if damping is None:
         damping = _base_task(robot).method_params("mbpd").get("damping", 10.0)
     d = float(damping)
@@ -134,8 +124,7 @@ def _line_3d(robot, base, rng, impl="solutions"):
 
 
 def random_tasks(robot: str, count: int, seed: int, impl: str = "solutions") -> list:
-    """``count`` random lines of ``robot`` (module docstring), the same for the same seed (and
-    the same MTND: ``impl`` settles the starts of the UR10 and the LWR)."""
+    """``count`` random lines of ``robot``, the same for a seed (and MTND: ``impl`` settles UR10 and LWR starts)."""
     from labkit.model.robot import load
 
     r, base = load(robot), _base_task(robot)
@@ -146,11 +135,8 @@ def random_tasks(robot: str, count: int, seed: int, impl: str = "solutions") -> 
 
 
 def run_one(robot, task, s: Setting, impl: str = "solutions", keep: Optional[dict] = None) -> dict:
-    """One run of setting ``s`` with ``impl``: the study's numbers (module docstring). Unstable
-    are the runs that fail numerically (:data:`NUMERICAL`); any other error is raised: a step not
-    written, a reference that is not installed or a bad input is no finding about the setting.
-    ``keep``: a dict that gets the run's τ rows by label (None: unstable), and that a rollout
-    (:data:`ROLLOUT`) takes as its base policies' motions from t = 0 (the same, bit for bit)."""
+    """One run of setting ``s`` with ``impl``: the study's numbers; only numerical failures (:data:`NUMERICAL`) are
+    unstable, other errors (an unwritten step, a bad input) are raised; ``keep`` gets the τ rows a rollout reuses."""
     from labkit.ch3.loop import simulate
     from labkit.ch3.metrics import norms, peak_ratio, task_error
 
@@ -176,11 +162,8 @@ def run_one(robot, task, s: Setting, impl: str = "solutions", keep: Optional[dic
 def run_study(robots=ROBOTS, lines: Optional[dict] = None, seed: int = 0,
               progress: Optional[Callable[[str, int, int], None]] = None, methods_only=None,
               impl: str = "solutions", rollout: bool = False) -> list[dict]:
-    """Every setting on every random line of every robot: one dict per run (robot, line,
-    setting, method and :func:`run_one`'s numbers). ``lines`` maps a robot to its count
-    (default :data:`LINES`); ``methods_only`` keeps only those records (for quick looks);
-    ``rollout`` adds the rollout over the settings (:data:`ROLLOUT`, (A.7)), run last on each line
-    with the line's runs as its first decision's motions."""
+    """One dict per run of every setting on every random line of every robot; ``lines``: robot -> count (:data:`LINES`);
+    ``methods_only``: only those; ``rollout``: (A.7) last on each line, reusing its runs."""
     from labkit.model.robot import load
 
     lines = dict(LINES if lines is None else lines)
@@ -205,14 +188,9 @@ def _median(v) -> float:
 
 
 def table(rows: list[dict]) -> list[dict]:
-    """Per robot and setting: runs, share late (late growth or unstable), share unstable,
-    medians of peak ‖τ‖, final ‖q̇‖ and max task error over the stable runs; the best fixed
-    setting (lowest late share, then lowest median peak) is marked; for every setting also
-    ``unstable_where_fixed_stable`` (lines where it is unstable while some fixed setting is
-    stable) and its peak over the best fixed peak of the same line (median, max, and how many
-    lines above :data:`MUCH_WORSE`), and the same over the best fixed setting's peak on that line
-    (``peak_over_setting_*``: the one setting chosen after the fact, where the line's yardstick is
-    the best of every fixed setting)."""
+    """Per robot and setting: runs, late and unstable shares, medians over stable runs (peak ‖τ‖, final ‖q̇‖, max
+    error), ``best_fixed`` (lowest late share, then median peak), ``unstable_where_fixed_stable``, the peak over each
+    line's best fixed peak (median, max, lines above :data:`MUCH_WORSE`), ``peak_over_setting_*`` over the best's."""
     out = []
     for robot in dict.fromkeys(r["robot"] for r in rows):
         rr = [r for r in rows if r["robot"] == robot]
@@ -254,8 +232,7 @@ def table(rows: list[dict]) -> list[dict]:
 
 def study(robots=ROBOTS, lines: Optional[dict] = None, seed: int = 0, progress=None, impl: str = "solutions",
           rollout: bool = False) -> dict:
-    """:func:`run_study` and :func:`table` together, with the wall time: what the command prints
-    (``rollout``: with the rollout row, (A.7))."""
+    """:func:`run_study` and :func:`table` with the wall time, what the command prints (``rollout``: (A.7) row)."""
     t0 = time.perf_counter()
     rows = run_study(robots, lines, seed, progress, impl=impl, rollout=rollout)
     return {"seed": seed, "lines": {r: int((lines or LINES).get(r, 0)) for r in robots},

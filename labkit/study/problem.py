@@ -1,7 +1,5 @@
-"""One plan's settings as data (:class:`Problem`: what :func:`labkit.ch2.plan.plan` is called with,
-the robot by name or robot file), which a worker receives by pickling, and :func:`evaluate`, the
-plan of one point as one row. A row holds only what the plan determines (no wall times), so a sweep
-gives identical rows wherever it runs.
+"""One plan's settings as data (:class:`Problem`, what plan() gets, pickled to a worker) and :func:`evaluate`,
+one point's plan as one row; a row holds only what the plan determines (no wall times), the same anywhere.
 
 Example:
     >>> p = Problem(robot="planar3r", method="wpv", task="line", ds=0.01, grid=100)
@@ -31,9 +29,7 @@ MESSAGE_LIMIT = 300
 
 
 def robot_file_of(robot, given=None) -> Optional[str]:
-    """The robot file a problem's workers read the robot from, as an absolute path: ``given``
-    (``--robot-file``), else the file a Robot was read from (a task file's ``[robot] file``), else
-    None (a registered robot, loaded by name)."""
+    """The workers' robot file, absolute: ``given``, else the file a Robot came from, else None (loaded by name)."""
     if given is None and not isinstance(robot, str):
         given = robot.spec.source_file or None
     return str(Path(given).expanduser().resolve()) if given else None
@@ -65,9 +61,7 @@ class Problem:
 
     @classmethod
     def from_plan_kwargs(cls, kwargs: dict, robot_file=None) -> "Problem":
-        """The problem of the keyword arguments ``labkit plan`` would call plan() with
-        (labkit.cli.plan.plan_request): robot (a Robot or a name), method, the plan keywords,
-        and the method parameters."""
+        """The problem of the keywords ``labkit plan`` would call plan() with (labkit.cli.plan.plan_request)."""
         kw = dict(kwargs)
         rob = kw.pop("robot")
         method = kw.pop("method")
@@ -93,8 +87,7 @@ class Problem:
         return load(self.robot)
 
     def base_params(self):
-        """The method's parameter dataclass a point starts from (checked against the ranges): the
-        task's thesis values (with ``task_defaults`` and a named task), updated by the fixed ones."""
+        """The parameters a point starts from (checked): the thesis values (``task_defaults``), then the fixed."""
         out: dict = {}
         if self.path is None and self.task is not None and self.task_defaults:
             from labkit.ch2 import tasks as plan_tasks
@@ -104,8 +97,7 @@ class Problem:
         return self.record.make_params(out)
 
     def with_point(self, point: dict) -> "Problem":
-        """This problem with the point's values in place: limit fractions as such, the rest as
-        method parameters."""
+        """This problem with the point's values in place: limit fractions as such, the rest as method parameters."""
         lim = {k: float(v) for k, v in point.items() if k in LIMIT_AXES}
         params = dict(self.params)
         params.update({k: v for k, v in point.items() if k not in LIMIT_AXES})
@@ -122,8 +114,7 @@ class Problem:
         return plan(p.load_robot(), method=p.method, **{**kw, **p.params})
 
     def check(self) -> None:
-        """Refuse what would fail at every point before any runs: an unknown robot, task or method,
-        a fixed parameter out of range, a Δs, grid or limit fraction out of range."""
+        """Refuse, before any run, what fails at every point: unknown names, a fixed parameter, Δs, grid or fraction."""
         from labkit.ch2.plan import check_run_options
 
         if str(self.method).strip().lower() not in methods.names(2):
@@ -151,12 +142,9 @@ def _spec(path) -> Any:
 
 
 def evaluate(problem: Problem, point: dict, index: Optional[int] = None) -> dict:
-    """Plan ``problem`` at ``point`` and return its row: ``index``, ``point``, ``status`` ("ok" or
-    "failed"), ``tf`` [s] (None when failed), ``cause`` (:mod:`labkit.study.causes`, None when
-    ok), ``message`` (the error, one line), where it failed (``s``, ``joint``, ``bound``), and
-    for a plan the joint path length [rad], the largest |τ|/τ_max and |q̇|/q̇_max, the final task
-    error [m], how far [rad] the joint path goes beyond a joint's range (0 within them, None for
-    a robot without finite ranges) and :func:`labkit.study.explain.bound_shares`."""
+    """Plan ``problem`` at ``point``; the row: ``index``, ``point``, ``status``, ``tf`` or None, ``cause``, ``message``,
+    where it failed (``s``, ``joint``, ``bound``); for a plan path length, max |τ|/τ_max and |q̇|/q̇_max, final
+    task error, excess over the joint ranges [rad] (None: none finite), :func:`~labkit.study.explain.bound_shares`."""
     from labkit.ch2.limits import beyond, has_ranges
     from labkit.study.explain import bound_shares
 

@@ -1,19 +1,16 @@
-"""Reconstructing what the thesis does not print about its UR10 and LWR paths (Sec. 2.4, Tables
-2.4-2.7): fit on declared numbers, test on the rest.
+"""Reconstructing what the thesis does not print about its UR10 and LWR paths (Sec. 2.4, Tables 2.4-2.7):
+fit on declared numbers, test on the rest.
 
-The thesis prints each path's length or shape and (some of) its start, but not its direction, plane
-or centre. Each :class:`Fit` names one experiment's unknowns, the family of paths they span
-(candidate path specs), and, declared before any search, the printed t_f* that calibrate them
-(``targets``: the methods whose t_f the fit matches). :func:`search` runs the targets' methods with
-the thesis' parameters (Table 2.5 / 2.7) on every candidate and ranks them by the fit's residual
+The thesis prints each path's length or shape and some of its start, not its direction, plane or centre.
+A :class:`Fit` names an experiment's unknowns, the candidate paths they span, and, declared before any
+search, the printed t_f* that calibrate them (``targets``). :func:`search` runs the targets' methods with
+the thesis' parameters (Table 2.5 / 2.7) on every candidate, ranks by the residual
 
     r = sqrt(mean_k ln²(t_f,k / t*_f,k))    over the targets k,
 
-then refines the best one (Nelder-Mead on the unknowns). How *flat* the search was is the share of
-the feasible candidates whose every target is within :data:`labkit.report.compare.TOLERANCE`: a
-target that many setups match tests little. Every other printed number of the experiment (the
-other methods' t_f, the other start configurations', the 95 % re-plan) is held out: the scenario
-rows of the reconstructed task (``labkit.ch2.tasks``, named ``*-fit``) mark the targets with
+and refines the best (Nelder-Mead). The share of feasible candidates with every target within
+:data:`labkit.report.compare.TOLERANCE` says how *flat* the search was (a target many setups match tests
+little). Every other printed number is held out: the ``*-fit`` tasks' scenario rows mark the targets
 ``"fitted"`` (:mod:`labkit.report.compare`).
 
 Example (a 4-direction family, PGV alone, a coarse Δs):
@@ -79,9 +76,7 @@ def line_spec(p0, length: float, az: float, el: float) -> dict:
 
 
 def xz_circle_spec(x0, radius: float, alpha: float, sense: float) -> dict:
-    """A circle of ``radius`` in the xz-plane through ``x0``, its centre at angle ``alpha`` from
-    x0 in that plane (centre = x0 + R (cos α, 0, sin α)); ``sense`` +1 / −1 picks the normal ±y
-    (the direction of traversal)."""
+    """A circle of ``radius`` in the xz-plane through ``x0``, centre x0 + R (cos α, 0, sin α); ``sense``: ±y normal."""
     x0 = np.asarray(x0, float)
     c = x0 + radius * np.array([math.cos(alpha), 0.0, math.sin(alpha)])
     return {"type": "circle", "center": [_r(v) for v in c], "normal": [0.0, float(sense), 0.0],
@@ -89,9 +84,8 @@ def xz_circle_spec(x0, radius: float, alpha: float, sense: float) -> dict:
 
 
 def ellipse_spec(x0, a: float, b: float, az: float, el: float, beta: float) -> dict:
-    """An ellipse with semi-axes ``a`` ≥ ``b`` starting at ``x0`` on the end of its major axis:
-    u = direction(az, el) points from the centre to x0 (centre = x0 − a u), and the plane's normal
-    is turned by ``beta`` about u (beta and beta + π: the two senses of traversal)."""
+    """An ellipse (semi-axes ``a`` ≥ ``b``) from ``x0`` at the end of its major axis: centre x0 − a u, u =
+    direction(az, el), the plane's normal turned by ``beta`` about u (beta + π: the other sense)."""
     x0 = np.asarray(x0, float)
     u = direction(az, el)
     e1 = np.cross(u, [0.0, 0.0, 1.0]) if abs(u[2]) < 0.9 else np.cross(u, [1.0, 0.0, 0.0])
@@ -104,9 +98,7 @@ def ellipse_spec(x0, a: float, b: float, az: float, el: float, beta: float) -> d
 
 @dataclass(frozen=True)
 class Fit:
-    """One experiment's reconstruction: the labkit task it varies (its q0, velocity limits and the
-    thesis' parameters per method), what is unknown, the candidates (unknowns -> spec), and the
-    calibration targets declared before the search."""
+    """One experiment's reconstruction: its task, unknowns, candidates (unknowns -> spec) and declared targets."""
 
     name: str
     robot: str
@@ -192,8 +184,7 @@ FITS = {f.name: f for f in (
 
 @functools.lru_cache(maxsize=None)  # one model per value, kept for the search's many plans
 def robot_with_armature(name: str, armature: float, joints: tuple = ()):
-    """The robot ``name`` with ``armature`` [kg·m²] added to the diagonal of M at ``joints``
-    (0-based; () = every joint)."""
+    """The robot ``name`` with ``armature`` [kg·m²] added to M's diagonal at ``joints`` (0-based; (): every joint)."""
     import dataclasses
 
     from labkit.model.robot import Robot, load, spec
@@ -207,8 +198,7 @@ def robot_with_armature(name: str, armature: float, joints: tuple = ()):
 
 def run_tf(fit: Fit, spec: dict, method: str, settings: dict, q0=None, armature: float = 0.0,
            **kw) -> Optional[float]:
-    """t_f of ``method`` (the thesis' parameters of the fit's task) on the path ``spec``, or None
-    where the plan fails (the path leaves the workspace, TOPP infeasible ...)."""
+    """t_f of ``method`` (the fit task's thesis parameters) on the path ``spec``, or None where the plan fails."""
     from labkit.ch2 import tasks as plan_tasks
     from labkit.ch2.plan import plan
     from labkit.errors import LabkitError
@@ -239,9 +229,7 @@ def residual(tfs: dict, theirs: dict) -> float:
 
 
 def search(fit: Fit, n: int = 400, settings: Optional[dict] = None, refine: bool = True) -> dict:
-    """Scan ``n`` candidates of ``fit`` (at every armature value it tries) with its targets'
-    methods, rank them by :func:`residual`, refine the best at :data:`FULL` (Nelder-Mead on the
-    continuous unknowns, the armature among them when it is one) and say how flat the scan was."""
+    """Scan ``n`` candidates of ``fit``, rank by :func:`residual`, refine the best at :data:`FULL`; how flat."""
     from labkit.report.compare import TOLERANCE
     from labkit.scenarios import steps
 
@@ -293,8 +281,7 @@ def search(fit: Fit, n: int = 400, settings: Optional[dict] = None, refine: bool
 
 
 def held_out(fit: Fit, spec: dict, settings: Optional[dict] = None, armature: float = 0.0) -> list[dict]:
-    """Every method's t_f on the reconstructed path (both readings of (2.17) where a method has
-    Q_γ), for the numbers the fit left out."""
+    """Every method's t_f on the reconstructed path (both (2.17) readings where it has Q_γ): the held-out numbers."""
     from labkit.ch2 import tasks as plan_tasks
 
     st = dict(settings or FULL)

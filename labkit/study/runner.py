@@ -1,9 +1,7 @@
-"""Where the points of a sweep or a tuning run are planned: in this process, on the local cores
-(``concurrent.futures.ProcessPoolExecutor``) or on a Dask cluster (``distributed.Client``, the
-``cluster`` extra). Every point is :func:`labkit.study.problem.evaluate` of a pickled
-:class:`~labkit.study.problem.Problem`, so a row is the same wherever it ran; rows come back as
-they finish. Local workers fork after the first point ran here (the model, the implementation and
-the compiled kernels loaded once), ignore Ctrl-C and die with their parent.
+"""Where the points of a sweep or tuning run are planned: here, on local cores (ProcessPoolExecutor) or on a
+Dask cluster (``cluster`` extra). A point is :func:`labkit.study.problem.evaluate` of a pickled Problem, so
+a row is the same anywhere; rows come back as they finish. Local workers fork after the first point ran here
+(model, implementation, kernels loaded once), ignore Ctrl-C and die with their parent.
 
 Example:
     >>> from labkit.study.problem import Problem
@@ -37,9 +35,7 @@ def default_workers() -> int:
 
 
 def _quiet_worker(parent: Optional[int] = None) -> None:
-    """A local worker: Ctrl-C is for the parent, which stops the workers itself; and it ends with
-    its parent (Linux: PR_SET_PDEATHSIG), so a parent killed with SIGKILL leaves no worker
-    behind (they would wait on the task queue for ever: the other workers hold its pipe open)."""
+    """Ignore Ctrl-C (the parent stops workers) and die with the parent: orphans would wait on the queue for ever."""
     import ctypes
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -60,8 +56,7 @@ def where_text(where: str) -> str:
 
 @contextlib.contextmanager
 def borrowed(pool: "Optional[Pool]", **kwargs) -> Iterator["Pool"]:
-    """``pool`` when the caller gave one (the caller closes it), else a new ``Pool(**kwargs)``
-    closed on the way out (at once, :meth:`Pool.close` with ``abort``, on an error or interrupt)."""
+    """``pool`` if given (the caller closes it), else a new Pool closed on the way out (aborted on error)."""
     if pool is not None:
         yield pool
         return
@@ -70,10 +65,8 @@ def borrowed(pool: "Optional[Pool]", **kwargs) -> Iterator["Pool"]:
 
 
 class Pool:
-    """Run points in this process (``workers=1``), on ``workers`` local processes (default: the
-    cores this process may use), or on the Dask cluster whose scheduler is at ``scheduler``
-    (``tcp://HOST:PORT``; an InputError naming the address when none answers within ``timeout``
-    seconds). Use as a context manager; :meth:`run` yields rows as they finish."""
+    """Points here (``workers=1``), on ``workers`` local processes (default: usable cores) or on the Dask cluster at
+    ``scheduler`` (InputError if silent for ``timeout`` s); a context manager; :meth:`run` yields rows."""
 
     def __init__(self, workers: Optional[int] = None, scheduler: Optional[str] = None,
                  timeout: float = DEFAULT_TIMEOUT):
@@ -94,8 +87,7 @@ class Pool:
 
     @property
     def where(self) -> str:
-        """Where the points run, as a noun: 'this process', '2 local worker processes', 'the Dask
-        cluster at ...'; :func:`where_text` puts the preposition in front."""
+        """Where the points run, as a noun ('this process', '2 local worker processes'); see :func:`where_text`."""
         if self._client is not None:
             return f"the Dask cluster at {self.scheduler} ({self.workers} worker{'s' * (self.workers != 1)})"
         return "this process" if self.workers == 1 else f"{self.workers} local worker processes"

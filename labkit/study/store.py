@@ -1,9 +1,6 @@
-"""The files of one sweep, written as its points finish (``sweep-settings.json`` first, which a
-resume must match; ``sweep-rows.jsonl`` and ``sweep-rows.csv``, one row appended and flushed per
-finished point; ``sweep.json`` when it completes), so an interrupted sweep keeps what it computed
-and ``--resume`` plans only the rest; an interrupt can at worst cut the last line, which a resume
-plans again. Every name is claimed before the first point runs; the files are written from the
-first finished point on.
+"""The files of one sweep, written as its points finish: ``sweep-settings.json`` first (a resume must match
+it), ``sweep-rows.jsonl`` and ``.csv`` (a row appended and flushed per point), ``sweep.json`` at the end;
+an interrupt can at worst cut the last line, which a resume plans again. Every name is claimed first.
 
 Example:
     >>> import tempfile, pathlib
@@ -36,8 +33,7 @@ CSV_COLUMNS = ("status", "tf", "cause", "cause_label", "s", "joint", "bound", "j
 
 
 def write_atomic(path: Path, text: str) -> None:
-    """``text`` into ``path`` (:func:`labkit.outputs.write_text`), kept when the run fails or is
-    interrupted: the rows a resume continues from."""
+    """``text`` into ``path`` (labkit.outputs.write_text), kept on failure or interrupt: what a resume reads."""
     outputs.write_text(path, text, keep=True)
 
 
@@ -60,10 +56,7 @@ def csv_row(row: dict, axes: list) -> list:
 
 
 class RowStore:
-    """The files of one sweep in ``folder`` (see the module docstring). ``settings``: what the
-    sweep is (plain data); ``axes``: the axis names (CSV columns); ``resume``: continue the sweep
-    whose files are there (its settings must equal these); ``extra``: other file names the sweep
-    will write (figures), claimed with the rest."""
+    """A sweep's files in ``folder``: ``settings``, ``axes`` (CSV columns), ``resume`` (same settings), ``extra``."""
 
     def __init__(self, folder, settings: dict, axes: list, resume: bool = False, extra: Iterable = ()):
         self.folder = Path(folder)

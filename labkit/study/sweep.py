@@ -1,8 +1,7 @@
-"""``labkit sweep``: t_f at every point of a grid of method parameters and limit fractions (thesis
-Fig. 2.11, the tuning "on a discretized grid" of Sec. 2.4), each failure marked by its cause
-(:mod:`labkit.study.causes`). Points run where :class:`labkit.study.runner.Pool` says; with a
-folder each row is on disk as its point finishes (:mod:`labkit.study.store`), so an interrupted
-sweep keeps its rows and ``resume=True`` plans only the rest.
+"""``labkit sweep``: t_f at every point of a grid of method parameters and limit fractions (Fig. 2.11, Sec.
+2.4's tuning "on a discretized grid"), failures by cause (:mod:`labkit.study.causes`), run where
+:class:`labkit.study.runner.Pool` says; with a folder each row is on disk as it finishes
+(:mod:`labkit.study.store`), so ``resume=True`` plans only the rest.
 
 Example:
     >>> from labkit import methods
@@ -32,8 +31,7 @@ from labkit.study.store import RowStore, point_matches
 
 @dataclass
 class SweepResult:
-    """A finished sweep: the problem, the axes, one row per point in index order, where the points
-    ran, how many rows a resume kept, the wall time of this run [s] and the files written."""
+    """A finished sweep: problem, axes, rows by index, where they ran, rows a resume kept, wall time [s], files."""
 
     problem: Problem
     axes: list
@@ -45,8 +43,7 @@ class SweepResult:
     figures: list = field(default_factory=list)
 
     def summary(self) -> dict:
-        """Counts per status and cause, and the best point; where the best goes beyond a joint's
-        range (``beyond_range`` [rad]), also the best that stays within them (None: none does)."""
+        """Counts per status and cause, the best point, and where it leaves a joint range, the best within (or None)."""
         def brief(row):
             return None if row is None else {k: row[k] for k in ("index", "point", "tf")}
 
@@ -65,8 +62,7 @@ class SweepResult:
 
 
 def beyond_text(row: dict) -> str:
-    """What a summary's best point says of the joint ranges: '' within them (or without finite
-    ones), else by how much it goes beyond."""
+    """The best point against the joint ranges: '' within them (or none finite), else by how much it goes beyond."""
     return f" (beyond a joint range by {row['beyond_range']:.3f} rad)" if "beyond_range" in row else ""
 
 
@@ -83,13 +79,8 @@ def figure_path(folder: Path, axes: list) -> Path:
 def sweep(problem: Problem, axes: list, *, workers: Optional[int] = None, scheduler: Optional[str] = None,
           timeout: float = DEFAULT_TIMEOUT, out=None, resume: bool = False, figures: bool = True,
           progress: Optional[Callable] = None, pool: Optional[Pool] = None) -> SweepResult:
-    """Plan ``problem`` at every point of ``axes`` (a list of :class:`labkit.study.axes.Axis`).
-
-    ``workers`` / ``scheduler`` / ``timeout``: where (:class:`labkit.study.runner.Pool`), or an
-    open ``pool``. ``out``: the folder for the rows and the figure (None: nothing written;
-    ``resume`` needs it). ``progress(done, total, row)`` is called after each point (``row``
-    None for the rows a resume kept). A KeyboardInterrupt stops the workers and propagates; the
-    rows that finished are on disk."""
+    """Plan ``problem`` at every point of ``axes`` (where: ``workers``, ``scheduler``, ``timeout``, ``pool``); ``out``:
+    rows and figure (``resume`` needs it); ``progress(done, total, row)``; an interrupt propagates, rows kept."""
     check_axes(axes)
     problem.check()
     pts = points(axes)

@@ -1,8 +1,7 @@
-"""The thesis' comparison tables with every method tuned alike (``labkit reproduce table-2.N
---tuned``): the thesis' parameters beside the best ones :func:`labkit.study.tune.tune` finds with
-the same budget and search for every method, and where ACC is not the fastest, what explains it
-(:mod:`labkit.study.explain`). Q_γ is the matrix power (2.17) as written (``gamma_mode`` is not
-searched; ``labkit tune --gamma-mode elementwise`` tunes the other reading).
+"""The comparison tables with every method tuned alike (``reproduce table-2.N --tuned``): the thesis'
+parameters beside :func:`labkit.study.tune.tune`'s best at one budget, and where ACC is not the fastest, why
+(:mod:`labkit.study.explain`). Q_γ is the matrix power (2.17) (``labkit tune --gamma-mode elementwise``
+tunes the other reading).
 
 Example:
     >>> res = tuned_table("table-2.1", "planar3r", ("line",), {"ds": 0.02, "grid": 50}, budget=3,
@@ -39,9 +38,8 @@ def _gain(tf, start) -> Optional[float]:
 
 def tuned_table(name: str, robot: str, tasks, settings: Union[dict, Callable], budget: int,
                 methods=None, workers: Optional[int] = None, pool: Optional[Pool] = None) -> dict:
-    """Every Ch. 2 method (or ``methods``) on each of ``tasks`` of ``robot``: t_f with the task's
-    thesis parameters and tuned within ``budget`` plans. ``settings``: {"ds", "grid"}, or a function
-    (robot, task) -> that dict. A scenario result (rows, columns, orderings, notes)."""
+    """Every Ch. 2 method (or ``methods``) on ``tasks`` of ``robot``: t_f with the thesis' parameters and tuned
+    within ``budget`` plans; ``settings``: {"ds", "grid"} or (robot, task) -> it. A scenario result."""
     from labkit import methods as M
     from labkit.model.robot import load
 
@@ -83,9 +81,8 @@ def tuned_table(name: str, robot: str, tasks, settings: Union[dict, Callable], b
 
 
 def _table(scenario: str, groups: list, budget: int, notes: list, columns: list) -> dict:
-    """The scenario result of ``groups`` ((task, rows) with each row's ``_explain``): the rows,
-    an ordering per task and, before ``notes``, one note per task: the orderings with the thesis'
-    parameters and tuned, and why where the proposed method is not the fastest tuned."""
+    """The scenario result of ``groups`` ((task, rows)): the rows, an ordering per task and, before ``notes``, a
+    note per task (both orderings, and why where the proposed method is not the fastest tuned)."""
     orders = [_ordering(task, group) for task, group in groups]
     rows = [{k: v for k, v in r.items() if k != "_explain"} for _, group in groups for r in group]
     verdict = {True: "yes", False: "no", None: "n/a"}
@@ -96,8 +93,7 @@ def _table(scenario: str, groups: list, budget: int, notes: list, columns: list)
 
 
 def _ordering(task: str, group: list) -> dict:
-    """The orderings with the thesis' parameters and tuned, whether ACC is fastest tuned, and
-    where it is not, why (explain.contrast of ACC tuned against the fastest tuned)."""
+    """Both orderings, whether ACC is fastest tuned, and if not why (explain.contrast against the fastest tuned)."""
     from labkit import methods as M
     from labkit.scenarios.ch2 import ordering
 
@@ -115,8 +111,7 @@ def _ordering(task: str, group: list) -> dict:
 
 
 def tuned_compare_table(budget: int, full: bool, workers: Optional[int] = None, tasks=None, methods=None) -> dict:
-    """Table 2.3 with every method (or ``methods``) tuned on each Table 2.2 task's (or each of
-    ``tasks``') optimal Cartesian path (:func:`labkit.study.compare.compare` with ``tune=True``)."""
+    """Table 2.3 with every method (``methods``) tuned on each task's (``tasks``) optimal path (compare, tune=True)."""
     from labkit import thesis
     from labkit.study.compare import SETTINGS, compare
 

@@ -1,10 +1,7 @@
-"""``labkit tune``: the best parameters of a method on a task within a budget of plans, by the same
-search for every method, so that methods are compared tuned alike (the thesis tuned each "on a
-discretized grid by evaluating a large number of simulations", Sec. 2.4, grids unprinted).
-
-The search (a start, a grid of :data:`GRID_SHARE` of the budget, then a compass search down to
-:data:`MIN_STEP`, in the normalized coordinates of :func:`labkit.study.axes.search_dims`) is
-docs/sweep.md's, step by step; its result does not depend on the number of workers.
+"""``labkit tune``: a method's best parameters on a task within a budget of plans, by one search for every
+method so methods compare tuned alike (the thesis tuned "on a discretized grid", Sec. 2.4): a start, a grid
+of :data:`GRID_SHARE` of the budget, a compass search to :data:`MIN_STEP` in the normalized coordinates of
+:func:`labkit.study.axes.search_dims` (docs/sweep.md); the result does not depend on the workers.
 
 Example:
     >>> from labkit.study.problem import Problem
@@ -50,9 +47,8 @@ def check_budget(budget) -> int:
 
 @dataclass
 class TuneResult:
-    """The search's outcome (see the module docstring): ``best`` (point, params, tf; None if no
-    plan succeeded), ``start`` (the row of the start point), ``plans`` used of ``budget``,
-    ``history`` (every row with its ``phase``: start, grid, local) and the search's description."""
+    """The search's outcome: ``best`` (point, params, tf; None if no plan succeeded), ``start`` (its row),
+    ``plans`` used of ``budget``, ``history`` (every row with its ``phase``: start, grid, local), the description."""
 
     problem: Problem
     dims: list
@@ -71,8 +67,7 @@ class TuneResult:
         return len(self.history)
 
     def spread(self) -> dict:
-        """t_f over the plans that succeeded (count, min, median, max), the failures per cause,
-        and the range of each searched parameter over the points within NEAR of the best t_f."""
+        """t_f of the plans that worked (count, min, median, max), failures by cause, ranges near the best."""
         tfs = sorted(h["tf"] for h in self.history if h["tf"] is not None)
         out = {"planned": len(tfs), "failed": causes.counts(self.history)}
         if tfs:
@@ -84,8 +79,7 @@ class TuneResult:
         return out
 
     def at_edge(self) -> list:
-        """The searched parameters whose best value lies at an end of its search range (the
-        range, not the method, may be what limits t_f there)."""
+        """The searched parameters whose best value is at an end of its range (the range may be what limits t_f)."""
         if self.best is None:
             return []
         return [d.name for d in self.dims if self.best["point"][d.name] in (d.value(0.0), d.value(1.0))]
@@ -112,9 +106,7 @@ def _tf(row) -> float:
 def tune(problem: Problem, names: Optional[list] = None, budget: int = DEFAULT_BUDGET, *,
          workers: Optional[int] = None, scheduler: Optional[str] = None, timeout: float = DEFAULT_TIMEOUT,
          pool: Optional[Pool] = None, progress: Optional[Callable] = None) -> TuneResult:
-    """Search ``names`` (default: every parameter of the method whose record gives a search range)
-    of ``problem``'s method within ``budget`` plans (see the module docstring). ``progress(done,
-    budget, row)`` is called after each plan."""
+    """Search ``names`` (default: all with a search range) within ``budget`` plans; ``progress(done, budget, row)``."""
     budget = check_budget(budget)
     dims = search_dims(problem.record, names)
     problem.check()
@@ -129,8 +121,7 @@ def tune(problem: Problem, names: Optional[list] = None, budget: int = DEFAULT_B
         return {d.name: d.value(x) for d, x in zip(dims, u)}
 
     def run(pts: list, phase: str) -> list:
-        """The rows of ``pts`` (planned now, or from before), aligned with them: None for a point
-        past the budget."""
+        """The rows of ``pts`` (planned now, or from before), aligned with them: None for a point past the budget."""
         new: dict = {}
         for p in pts:
             if key(p) not in seen and key(p) not in new and len(new) < budget - len(history):
