@@ -1,21 +1,26 @@
 """The README and docs/ cannot rot: every command they show names a labkit command and options
 that exist (checked against ``labkit COMMAND --help``), and the commands of the ``console`` blocks
 that finish in seconds are run, their exit code checked and every number the block quotes found
-in the real output (as a number, to the printed precision)."""
+in the real output (as a number, to the printed precision).
+
+Both run in this process (``conftest.labkit_inprocess``): what is checked is the text a command
+prints (its help, its numbers) and its exit code, which ``labkit.cli.main`` gives as the shell
+does; the console script and its process are tests/cli's. The help is rendered at the width the
+subprocess had (COLUMNS=200), a command's output at the console width COLUMNS=80 gave it."""
+import contextlib
 import functools
 import math
 import os
 import re
 import shlex
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
+from conftest import labkit_inprocess
+
 ROOT = Path(__file__).resolve().parents[2]
 DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
-LABKIT = [sys.executable, "-m", "labkit"]
 #: commands the doc test does not run (minutes of work), only checks: the slow scenarios, the
 #: whole reproduction, the demo, the benchmarks
 SLOW = re.compile(r"^(reproduce (all|table|fig)|demo|bench|execute|sweep|tune|compare)\b")
@@ -67,10 +72,29 @@ def _words(cmd: str) -> list[str]:
     return shlex.split(cmd)
 
 
+@contextlib.contextmanager
+def _columns(n: int):
+    """COLUMNS=n for the block (typer renders each help on a console made then, as wide as COLUMNS
+    says), and labkit's own consoles (made at import, 160 wide when piped) n wide."""
+    from labkit.cli import common
+
+    before, widths = os.environ.get("COLUMNS"), (common.console.width, common.err_console.width)
+    os.environ["COLUMNS"] = str(n)
+    common.console.width = common.err_console.width = n
+    try:
+        yield
+    finally:
+        common.console.width, common.err_console.width = widths
+        if before is None:
+            os.environ.pop("COLUMNS", None)
+        else:
+            os.environ["COLUMNS"] = before
+
+
 @functools.lru_cache(maxsize=None)
 def _help(sub: str) -> str:
-    r = subprocess.run([*LABKIT, *([sub] if sub else []), "--help"], capture_output=True, text=True, timeout=120,
-                       env={**os.environ, "COLUMNS": "200"})
+    with _columns(200):
+        r = labkit_inprocess(*([sub] if sub else []), "--help")
     assert r.returncode == 0, (sub, r.stderr)
     return r.stdout
 
@@ -109,10 +133,12 @@ def _runnable():
 
 @pytest.mark.parametrize("path,cmd,expect,at", _runnable(),
                          ids=lambda v: v.name if isinstance(v, Path) else str(v)[:50] if isinstance(v, str) else "")
-def test_quick_commands_run_and_print_the_quoted_numbers(path, cmd, expect, at, tmp_path):
+def test_quick_commands_run_and_print_the_quoted_numbers(path, cmd, expect, at, tmp_path, monkeypatch):
     words = _words(cmd)
-    r = subprocess.run([*LABKIT, *words[1:]], capture_output=True, text=True, timeout=900, cwd=tmp_path,
-                       env={**os.environ, "COLUMNS": "80", "MPLBACKEND": "Agg"})
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    with _columns(80):
+        r = labkit_inprocess(*words[1:])
     assert r.returncode == 0, f"{path.name}:{at}: {cmd}\n{r.stderr[-2000:]}"
     got = _numbers(r.stdout + r.stderr)
     missing = [x for x in _numbers("\n".join(expect))
