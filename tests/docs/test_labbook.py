@@ -161,16 +161,24 @@ def handout(tmp_path_factory):
     return out, venv
 
 
+#: every notebook given, one after the other, each in a kernel of its own started for it; one
+#: interpreter for all (it imports nbclient once): "== NAME" on stdout and stderr before each, then its
+#: self-check totals and the lab book's first line
 _RUN_IN_HANDOUT = """
 import re, sys, nbformat
 from nbclient import NotebookClient
-nb = nbformat.read(sys.argv[1], as_version=4)
-NotebookClient(nb, timeout=int(sys.argv[2]), startup_timeout=60, kernel_name="python3").execute()
-nbformat.write(nb, sys.argv[3])
-text = "".join(o.get("text", "") + o.get("data", {}).get("text/plain", "")
-               for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", []))
-print("\\n".join(re.findall(r"Total: \\d+/\\d+ points", text)))
-print(next(line for line in text.splitlines() if line.startswith("labkit lab book:")))
+timeout, out = int(sys.argv[1]), sys.argv[2]
+for path in sys.argv[3:]:
+    name = path.rsplit("/", 1)[-1]
+    print("==", name, flush=True)
+    print("==", name, file=sys.stderr, flush=True)
+    nb = nbformat.read(path, as_version=4)
+    NotebookClient(nb, timeout=timeout, startup_timeout=60, kernel_name="python3").execute()
+    nbformat.write(nb, out + "/" + name)
+    text = "".join(o.get("text", "") + o.get("data", {}).get("text/plain", "")
+                   for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", []))
+    print("\\n".join(re.findall(r"Total: \\d+/\\d+ points", text)))
+    print(next(line for line in text.splitlines() if line.startswith("labkit lab book:")), flush=True)
 """
 
 
@@ -180,17 +188,20 @@ def test_the_handout_carries_the_lab_book_and_it_runs_on_the_reference_copied_in
     assert [p.stem for p in nbs] == [p.stem for p in SOURCES]
     assert not list((out / "labbook").glob("*.py")), "the handout carries the notebooks, not their sources"
     assert "jupytext" not in nbformat.read(nbs[0], as_version=4).metadata
+    # the six in one interpreter, each in a fresh kernel (as before, one process each: the same runs,
+    # the same checks a notebook; nbclient imported once instead of six times)
+    p = subprocess.run([str(venv / "bin" / "python"), "-c", _RUN_IN_HANDOUT, str(CELL_TIMEOUT), str(tmp_path),
+                        *map(str, nbs)], capture_output=True, text=True, cwd=out, timeout=600 * len(nbs),
+                       env={"PATH": f"{venv / 'bin'}:/usr/bin:/bin", "HOME": str(venv.parent), labbook.ENV_QUICK: "1"})
+    assert p.returncode == 0, p.stderr[-3000:]
+    runs = dict(re.findall(r"^== (\S+)\n(.*?)(?=^== |\Z)", p.stdout, flags=re.M | re.S))
+    assert sorted(runs) == [nb.name for nb in nbs], p.stdout
     for nb in nbs:
-        done = tmp_path / nb.name
-        p = subprocess.run([str(venv / "bin" / "python"), "-c", _RUN_IN_HANDOUT, str(nb), str(CELL_TIMEOUT), str(done)],
-                           capture_output=True, text=True, cwd=out, timeout=600,
-                           env={"PATH": f"{venv / 'bin'}:/usr/bin:/bin", "HOME": str(venv.parent),
-                                labbook.ENV_QUICK: "1"})
-        assert p.returncode == 0, p.stderr[-3000:]
-        totals = TOTAL.findall(p.stdout)
-        assert totals and all(a == b != "0" for a, b in totals), p.stdout
-        assert f"running your code in {out / 'exercises'}" in p.stdout, p.stdout
-        _assert_full_run(nbformat.read(done, as_version=4))
+        stdout = runs[nb.name]
+        totals = TOTAL.findall(stdout)
+        assert totals and all(a == b != "0" for a, b in totals), (nb.name, stdout)
+        assert f"running your code in {out / 'exercises'}" in stdout, (nb.name, stdout)
+        _assert_full_run(nbformat.read(tmp_path / nb.name, as_version=4))
 
 
 def test_a_self_check_prints_what_labkit_grade_prints(capsys):

@@ -4,8 +4,6 @@ recomputes their quick variants (``labkit reproduce all --quick --json``, the on
 scenario end to end, and the quick ``labkit execute`` sources) and finds each within the precision
 the page prints. The same run checks that every scenario ends with a status and none fails."""
 import json
-import subprocess
-import sys
 
 import pytest
 
@@ -45,13 +43,12 @@ def test_placeholders_lookup_and_the_printed_precision():
     assert D.stale("ok", "warning: x") and D.stale(None, 0.5) and not D.stale(None, None)
 
 
-def test_reproduce_all_quick_gives_every_scenario_a_status(reproduce_quick):
+def test_reproduce_all_quick_gives_every_scenario_a_status(reproduce_quick, capsys):
     r, out = reproduce_quick  # the suite's one run (tests/conftest.py)
     summary = json.loads(r.stdout)
     names = [row["scenario"] for row in summary["scenarios"]]
-    listed = subprocess.run([sys.executable, "-m", "labkit", "reproduce", "list", "--json"], capture_output=True,
-                            text=True, check=True)
-    assert names == [s["name"] for s in json.loads(listed.stdout)]
+    code, listed, _ = run_main(capsys, "reproduce", "list", "--json")  # the registry's list, in this process
+    assert code == 0 and names == [s["name"] for s in json.loads(listed)]
     failed = {row["scenario"]: row["reason"] for row in summary["scenarios"] if row["status"] == "failed"}
     assert not failed and r.returncode == 0, (failed, r.stderr[-2000:])
     assert {row["status"] for row in summary["scenarios"]} <= {"reproduced", "differs", "not comparable"}
