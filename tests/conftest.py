@@ -3,6 +3,7 @@ finite differences, seeded robot states. Import them by name (``from conftest im
 pytest puts this folder on ``sys.path`` for the test modules in it."""
 from __future__ import annotations
 
+import contextlib
 import os
 import subprocess
 import sys
@@ -71,6 +72,26 @@ def labkit_inprocess(*args) -> subprocess.CompletedProcess:
     r = subprocess.CompletedProcess(["labkit", *map(str, args)], code, out.getvalue(), err.getvalue())
     assert "Traceback" not in r.stdout + r.stderr, r.stdout + r.stderr
     return r
+
+
+@contextlib.contextmanager
+def columns(n: int):
+    """A terminal ``n`` columns wide for :func:`labkit_inprocess` / :func:`run_main` in the block, as
+    ``COLUMNS=n`` gives a subprocess: COLUMNS set (typer makes each help's console then, as wide as
+    it says) and labkit's own consoles (made at import: 160 wide when piped) ``n`` wide."""
+    from labkit.cli import common
+
+    before, widths = os.environ.get("COLUMNS"), (common.console.width, common.err_console.width)
+    os.environ["COLUMNS"] = str(n)
+    common.console.width = common.err_console.width = n
+    try:
+        yield
+    finally:
+        common.console.width, common.err_console.width = widths
+        if before is None:
+            os.environ.pop("COLUMNS", None)
+        else:
+            os.environ["COLUMNS"] = before
 
 
 # -- the one quick run of every scenario -------------------------------------------------------------

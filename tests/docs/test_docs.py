@@ -7,17 +7,15 @@ Both run in this process (``conftest.labkit_inprocess``): what is checked is the
 prints (its help, its numbers) and its exit code, which ``labkit.cli.main`` gives as the shell
 does; the console script and its process are tests/cli's. The help is rendered at the width the
 subprocess had (COLUMNS=200), a command's output at the console width COLUMNS=80 gave it."""
-import contextlib
 import functools
 import math
-import os
 import re
 import shlex
 from pathlib import Path
 
 import pytest
 
-from conftest import labkit_inprocess
+from conftest import columns, labkit_inprocess
 
 ROOT = Path(__file__).resolve().parents[2]
 DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
@@ -72,28 +70,9 @@ def _words(cmd: str) -> list[str]:
     return shlex.split(cmd)
 
 
-@contextlib.contextmanager
-def _columns(n: int):
-    """COLUMNS=n for the block (typer renders each help on a console made then, as wide as COLUMNS
-    says), and labkit's own consoles (made at import, 160 wide when piped) n wide."""
-    from labkit.cli import common
-
-    before, widths = os.environ.get("COLUMNS"), (common.console.width, common.err_console.width)
-    os.environ["COLUMNS"] = str(n)
-    common.console.width = common.err_console.width = n
-    try:
-        yield
-    finally:
-        common.console.width, common.err_console.width = widths
-        if before is None:
-            os.environ.pop("COLUMNS", None)
-        else:
-            os.environ["COLUMNS"] = before
-
-
 @functools.lru_cache(maxsize=None)
 def _help(sub: str) -> str:
-    with _columns(200):
+    with columns(200):
         r = labkit_inprocess(*([sub] if sub else []), "--help")
     assert r.returncode == 0, (sub, r.stderr)
     return r.stdout
@@ -137,7 +116,7 @@ def test_quick_commands_run_and_print_the_quoted_numbers(path, cmd, expect, at, 
     words = _words(cmd)
     monkeypatch.chdir(tmp_path)
     monkeypatch.setenv("MPLBACKEND", "Agg")
-    with _columns(80):
+    with columns(80):
         r = labkit_inprocess(*words[1:])
     assert r.returncode == 0, f"{path.name}:{at}: {cmd}\n{r.stderr[-2000:]}"
     got = _numbers(r.stdout + r.stderr)

@@ -4,21 +4,20 @@ step (its points, the checks it passed, the first failure in words) and what to 
 shows at once, carries the same lines for the checks shown now."""
 from __future__ import annotations
 
-import os
 import re
-import subprocess
-import sys
 
 import pytest
 
+from conftest import columns, labkit_inprocess
 from labkit.grading import all_checks, grade
 from labkit.impl import STEPS
 
 
-def _grade_cli(*args):
-    env = {**os.environ, "COLUMNS": "80"}
-    p = subprocess.run([sys.executable, "-m", "labkit", "grade", "--no-results", *args], capture_output=True,
-                       text=True, env=env, timeout=600)
+def _grade_cli(*args, width=80):
+    """``labkit grade --no-results ARGS`` as printed on a terminal ``width`` columns wide (run by
+    labkit.cli.main in this process: the text is the point; the grading itself runs sandboxed as ever)."""
+    with columns(width):
+        p = labkit_inprocess("grade", "--no-results", *args)
     assert p.returncode == 0, p.stderr[-2000:]
     return p.stdout.splitlines()
 
@@ -79,8 +78,8 @@ def test_a_step_that_does_not_load_is_named_whole_and_is_what_to_fix_next(tmp_pa
     shutil.copytree(Path(__file__).resolve().parents[2] / "solutions", folder)
     with open(folder / "ex01_pinv.py", "a") as f:
         f.write("\ndef broken(:\n")
-    p = subprocess.run([sys.executable, "-m", "labkit", "grade", "--no-results", "--impl", str(folder)],
-                       capture_output=True, text=True, env={**os.environ, "COLUMNS": "250"}, timeout=600)
+    with columns(250):
+        p = labkit_inprocess("grade", "--no-results", "--impl", str(folder))
     lines = p.stdout.splitlines()
     ex01 = next(ln for ln in lines if ln.startswith("ex01_pinv "))
     assert re.search(r"1\.1 ex01_pinv\.py could not be loaded: ex01_pinv\.py does not compile: invalid syntax", ex01)
