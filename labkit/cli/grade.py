@@ -61,11 +61,11 @@ def register(app):
     ):
         """Grade an implementation: every function of ex01..ex10 against the reference and the thesis.
 
-        To grade your own folder (a clone or copy where you filled in exercises/), pass its path: --impl
-        ./exercises (or a folder with your step files, one or two folders above it, or a zip of it). The bare
-        names 'exercises' and 'solutions' always mean the installed packages, as for plan/track --impl. A hidden
-        grading prints its --seed: give it again to regrade on the same inputs. --workers and --scheduler go with
-        --batch; --force replaces a results file, gradebook or figures of an earlier run.
+        To grade your own folder (a clone or copy where you filled in exercises/), pass its path: labkit grade
+        --impl ./exercises (or --impl PATH: a folder with your step files, one or two folders above it, or a zip
+        of it). The bare names 'exercises' and 'solutions' always mean the installed packages, as for plan/track
+        --impl. A hidden grading prints its --seed: give it again to regrade on the same inputs. --workers and
+        --scheduler go with --batch; --force replaces a results file, gradebook or figures of an earlier run.
 
         The class challenge: --challenge runs challenge.py, your own joint-path method, on the challenge's paths
         (t_f per path, the total, the score against the baseline); --challenge-file takes the instructor's TOML,
