@@ -100,7 +100,8 @@ class ToppResult:
         return self
 
     def saturation(self, s=None) -> np.ndarray:
-        """Per sample max_i |τ_i|/τ_i^max and (velocity limits) |q̇_i|/q̇_i^max, at ``s`` if given; bang-bang ≥ 0.98."""
+        """Per sample, max over joints of |τ_i|/τ_i^max and (with velocity limits) |q̇_i|/q̇_i^max, interpolated
+        at the path points ``s`` if given. Sec. 2.2's bang-bang property: away from the ends it is ≥ 0.98."""
         r = np.max(np.abs(self.tau) / self.tau_lim, axis=1)
         if self.velocity_limits:
             r = np.maximum(r, np.max(np.abs(self.qd) / self.qd_lim, axis=1))
