@@ -135,8 +135,7 @@ class LabkitError(Exception):
 
     def __init_subclass__(cls, **kw):
         super().__init_subclass__(**kw)
-        own = [k for k, a in inspect.get_annotations(cls).items()  # the class's own (3.14: lazily made)
-               if k != "FIELDS" and not str(a).startswith("ClassVar")]
+        own = [k for k in inspect.get_annotations(cls) if k != "FIELDS"]  # the class's own (3.14: lazily made)
         cls.FIELDS = tuple(dict.fromkeys((*cls.FIELDS, *own)))
 
     def __init__(self, message=None, *, hint=None, **fields):

@@ -40,15 +40,20 @@ def labkit_subprocess(*args, cwd=None, timeout: float = 300, env: dict | None = 
 def run_main(capsys, *args) -> tuple[int, str, str]:
     """``labkit *args`` in this process (``labkit.cli.main``): (exit code, stdout, stderr) as the
     shell would see them (no exit: 0; ``sys.exit("text")``: 1)."""
+    code = _exit_code_of_main(args)
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def _exit_code_of_main(args) -> int:
+    """``labkit.cli.main(args)``'s exit code as the shell sees it (no exit: 0; ``sys.exit("text")``: 1)."""
     from labkit.cli import main
 
-    code = 0
     try:
         main([str(a) for a in args])
     except SystemExit as e:
-        code = 0 if e.code is None else e.code if isinstance(e.code, int) else 1
-    out = capsys.readouterr()
-    return code, out.out, out.err
+        return 0 if e.code is None else e.code if isinstance(e.code, int) else 1
+    return 0
 
 
 def labkit_inprocess(*args) -> subprocess.CompletedProcess:
@@ -57,18 +62,11 @@ def labkit_inprocess(*args) -> subprocess.CompletedProcess:
     the command computes or writes, not the process (its exit code, signals, streams, the console
     script: those run :func:`labkit_subprocess`): no interpreter to start and nothing to import
     again, seconds a command."""
-    import contextlib
     import io
 
-    from labkit.cli import main
-
     out, err = io.StringIO(), io.StringIO()
-    code = 0
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            main([str(a) for a in args])
-        except SystemExit as e:
-            code = 0 if e.code is None else e.code if isinstance(e.code, int) else 1
+        code = _exit_code_of_main(args)
     r = subprocess.CompletedProcess(["labkit", *map(str, args)], code, out.getvalue(), err.getvalue())
     assert "Traceback" not in r.stdout + r.stderr, r.stdout + r.stderr
     return r

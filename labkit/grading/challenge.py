@@ -351,7 +351,8 @@ def practice_data(ref) -> dict:
     return planned_data(load_config(), "practice", ref, figures=True)
 
 
-def _planned(data: dict) -> list:
+def _cases_of(data: dict) -> list:
+    """The (case, baseline run) pairs of :func:`planned_data`'s JSON."""
     return [(Case(d["label"], d["robot"], tuple(map(float, d["q0"])), dict(d["spec"])),
              Run(True, float(d["baseline_tf"]), details={"q": d.get("baseline_q")})) for d in data["cases"]]
 
@@ -364,7 +365,7 @@ def _stored_cases(config: Config, store) -> list:
     if data.get("config") != config.digest:
         raise InputError("--challenge-file: not the challenge file this handout's practice paths were made for; "
                          "grade without it (the handout's own, labkit/grading/challenge.toml)")
-    return _planned(data)
+    return _cases_of(data)
 
 
 # -- grading ------------------------------------------------------------------------------------
@@ -438,7 +439,7 @@ def grade(impl: str, inputs: Optional[str] = None, seed: Optional[str] = None, c
     if ctx.stored:
         paths = _stored_cases(cfg, ctx.store)
     elif planned and not keep_runs and (planned.get("config"), planned.get("base")) == (cfg.digest, seed_base):
-        paths = _planned(planned)  # the baselines of a batch's class seed, computed once (batch.run)
+        paths = _cases_of(planned)  # the baselines of a batch's class seed, computed once (batch.run)
     else:
         paths = cases(cfg, seed_base, ctx.ref)
     runs = []
