@@ -70,9 +70,10 @@ IMPL = lb.start()
 ex10 = lb.step("ex10")
 
 robot = load("planar3r-hs")
-fixed = [simulate(robot, "long", "mbp", impl=IMPL, preview=T, compiled=False) for T in (0.001, 0.05, 0.5)]
-fixed.append(simulate(robot, "long", "mbpd", impl=IMPL, compiled=False))
-amb = simulate(robot, "long", "ambpd", impl=IMPL, compiled=False)
+tf = 0.6 if lb.QUICK else None  # (the quick lane of the tests: the first third of the motion)
+fixed = [simulate(robot, "long", "mbp", impl=IMPL, preview=T, compiled=False, tf=tf) for T in (0.001, 0.05, 0.5)]
+fixed.append(simulate(robot, "long", "mbpd", impl=IMPL, compiled=False, tf=tf))
+amb = simulate(robot, "long", "ambpd", impl=IMPL, compiled=False, tf=tf)
 windows = FA.chosen_windows(amb)
 FA.adaptive_window_figure(fixed, amb, windows, title="3R long line: MBP at fixed windows, MBPD and A-MBPD (cf. Fig. 3.4)")
 plt.show()
@@ -122,7 +123,6 @@ lb.table([{"setting": r["setting"] + (" (best fixed)" if r["best_fixed"] else ""
 #    chosen window move?
 
 # %%
-tf = 0.6 if lb.QUICK else None  # (the quick lane of the tests: the first third of the motion)
 r1 = simulate(robot, "long", "ambpd", impl=IMPL, weights=(1.0, 0.3), compiled=False, tf=tf)
 r2 = simulate(robot, "long", "ambpd", impl=IMPL, weights=(1.0, 3.0), compiled=False, tf=tf)
 lb.table([{"weights": w, "peak ‖τ‖ [Nm]": summary(r)["peak_tau_norm"],
