@@ -166,11 +166,7 @@ class Report:
 
 def all_checks() -> list[Check]:
     """The registered checks in course order (step, then check number)."""
-    def key(c):
-        s, k = c.number.split(".")
-        return int(s), int(k)
-
-    return sorted(CHECKS.values(), key=key)
+    return sorted(CHECKS.values(), key=lambda c: tuple(map(int, c.number.split("."))))
 
 
 def select_steps(text) -> list[str]:
@@ -360,9 +356,9 @@ def grade(impl: str = "exercises", steps=None, timeout: float = 20.0, inputs: Op
     runs += [(c, ctx, report.inputs) for c in selected]
     # every reference value is computed before the first student call
     plans = [_build(c, cx) for c, cx, _ in runs]
-    w = sandboxed(sub, report, list(hide) + ([] if reference in PACKAGES else [reference]), isolation, limits, log)
-    broken: dict = {}
-    try:
+
+    def results(w):
+        broken: dict = {}
         for s in [s for s in STEPS if any(s in c.steps for c, _, _ in runs)]:
             if s not in sub.steps or t_end > time.monotonic():  # out of time: the checks say so
                 why = load_step(w, sub, s, t_end, import_timeout)
@@ -375,13 +371,10 @@ def grade(impl: str = "exercises", steps=None, timeout: float = 20.0, inputs: Op
             if practice_feedback and kind == "practice":
                 r.max_score, r.score = 0, 0
                 r.visibility = "visible"
-            report.results.append(r)
-            if progress is not None:
-                progress(r)
-    finally:
-        w.stop()
-        report.execution_time = time.monotonic() - t_start
-    return report
+            yield r
+
+    hide = list(hide) + ([] if reference in PACKAGES else [reference])
+    return sandboxed(sub, report, hide, isolation, limits, log, t_start, progress, results)
 
 
 def open_report(impl: str, inputs: Optional[str], seed: Optional[str]):
@@ -393,15 +386,25 @@ def open_report(impl: str, inputs: Optional[str], seed: Optional[str]):
                        files={n: hashlib.sha256(d).hexdigest() for n, d in sub.files.items()})
 
 
-def sandboxed(sub: Submission, report: Report, hide, isolation, limits, log) -> Worker:
-    """The sandboxed child of a grading (started at its first request). This process holds the
-    references: PR_SET_DUMPABLE = 0 keeps a process of the same user out of its memory (ptrace)."""
+def sandboxed(sub: Submission, report: Report, hide, isolation, limits, log, t_start: float, progress, results):
+    """``report`` with every Result of ``results(worker)`` (each passed to ``progress``), run with
+    the sandboxed child of a grading (started at its first request, stopped at the end). This
+    process holds the references: PR_SET_DUMPABLE = 0 keeps a process of the same user out of its
+    memory (ptrace)."""
     import ctypes
 
     ctypes.CDLL(None).prctl(4, 0, 0, 0, 0)
     w = Worker(sub.files, mode=isolation, hide=hidden_paths(hide), limits=limits, log=log)
     report.isolation = w.description()
-    return w
+    try:
+        for r in results(w):
+            report.results.append(r)
+            if progress is not None:
+                progress(r)
+    finally:
+        w.stop()
+        report.execution_time = time.monotonic() - t_start
+    return report
 
 
 def load_step(w: Worker, sub: Submission, step: str, t_end: float, timeout: float = IMPORT_TIMEOUT) -> str:

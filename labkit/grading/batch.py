@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import functools
 import hashlib
 import io
 import json
@@ -142,13 +143,8 @@ def run(folder, gradebook, results_dir=None, workers: int = 1, scheduler=None, s
     if scheduler:
         outs = _run_dask(jobs, scheduler, progress)
     else:
-        outs = [None] * len(jobs)
         with ThreadPoolExecutor(max_workers=int(workers)) as ex:
-            futs = {ex.submit(grade_one, *j): i for i, j in enumerate(jobs)}
-            for f in as_completed(futs):
-                outs[futs[f]] = f.result()
-                if progress:
-                    progress(outs[futs[f]])
+            outs = _gather(ex.submit, as_completed, jobs, progress, "the grading thread")
     from labkit.grading import results as results_mod
 
     rows = []
@@ -216,22 +212,27 @@ def _run_dask(jobs, scheduler, progress):
 
     own = isinstance(scheduler, str)
     client = connect(scheduler, 30.0) if own else scheduler
-    outs = [None] * len(jobs)
     try:  # connect() does not make it the default client, which the futures below look up
         with client.as_current() if own else contextlib.nullcontext():
-            futs = [client.submit(grade_one, *j, pure=False) for j in jobs]
-            index = {f.key: i for i, f in enumerate(futs)}
-            for f in as_completed(futs):
-                i = index[f.key]
-                try:
-                    outs[i] = f.result()
-                except Exception as e:  # noqa: BLE001 — a worker lost while grading: this submission only
-                    outs[i] = _grader_error(*jobs[i], f"the Dask task failed: {e}")
-                if progress:
-                    progress(outs[i])
+            return _gather(functools.partial(client.submit, pure=False), as_completed, jobs, progress, "the Dask task")
     finally:
         if own:
             client.close()
+
+
+def _gather(submit, completed, jobs, progress, task: str) -> list:
+    """Every job's answer in job order, each given to ``progress`` as it comes (``completed``: an
+    as_completed); a ``task`` that failed (a Dask worker lost while grading) costs its submission only."""
+    futs = {submit(grade_one, *j): i for i, j in enumerate(jobs)}
+    outs: list = [None] * len(jobs)
+    for f in completed(list(futs)):
+        i = futs[f]
+        try:
+            outs[i] = f.result()
+        except Exception as e:  # noqa: BLE001
+            outs[i] = _grader_error(*jobs[i], f"{task} failed: {e}")
+        if progress:
+            progress(outs[i])
     return outs
 
 

@@ -150,11 +150,6 @@ class Case:
     spec: dict
 
 
-
-def _rng(base: str, k: int, attempt: int) -> np.random.Generator:
-    return seeded("labkit-challenge", base, k, attempt)
-
-
 def draw(config: Config, k: int, rng: np.random.Generator, family: Optional[int] = None) -> Case:
     """Path ``k`` of a run from ``family`` (default: ``k`` mod their number), drawn with ``rng``."""
     from labkit.model.robot import load
@@ -315,7 +310,7 @@ def cases(config: Config, base: str, ref, progress: Optional[Callable] = None) -
     for k in range(config.paths_per_run):
         found = None
         for attempt in range(MAX_DRAWS * len(config.families)):
-            case = draw(config, k, _rng(base, k, attempt), family=k + attempt // MAX_DRAWS)
+            case = draw(config, k, seeded("labkit-challenge", base, k, attempt), family=k + attempt // MAX_DRAWS)
             try:
                 run = method_run(ref, *BASELINE, case, config)
             except LabkitError:
@@ -443,8 +438,8 @@ def grade(impl: str, inputs: Optional[str] = None, seed: Optional[str] = None, c
     else:
         paths = cases(cfg, seed_base, ctx.ref)
     runs = []
-    w = G.sandboxed(sub, report, list(hide), isolation, limits, log)
-    try:
+
+    def results(w):
         why = G.load_step(w, sub, "challenge", t_end)
         said: dict = {}  # a reason already given -> the path that gave it (said once, then referred to)
         for k, (case, base) in enumerate(paths):
@@ -467,14 +462,10 @@ def grade(impl: str, inputs: Optional[str] = None, seed: Optional[str] = None, c
             else:
                 said[run.why] = k + 1
                 out = f"infeasible, scores 0: {run.why}"
-            r = G.Result(c, c.weight if run.feasible else 0, out, time.monotonic() - t0, passed=run.feasible,
-                         visibility="visible", inputs=inputs, todo=todo)
-            report.results.append(r)
-            if progress is not None:
-                progress(r)
-    finally:
-        w.stop()
-        report.execution_time = time.monotonic() - t_start
+            yield G.Result(c, c.weight if run.feasible else 0, out, time.monotonic() - t0, passed=run.feasible,
+                           visibility="visible", inputs=inputs, todo=todo)
+
+    G.sandboxed(sub, report, list(hide), isolation, limits, log, t_start, progress, results)
     report.leaderboard = board = leaderboard(runs)
     score, total = board[0]["value"], board[1]["value"]
     tot = f"total t_f {total:.4f} s" if isinstance(total, float) else f"total t_f: {total}"

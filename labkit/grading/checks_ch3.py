@@ -298,7 +298,7 @@ def _preview_property(ctx, path, args_of, damped):
                  "the minimizer of your problem to meet the task of this sample, J_k q̈_k + h_k = ẍ_k")
         if not ctx.oracle:
             return
-        H, task = ctx.oracle.preview_terms(rob, d, xk, xk1, T, Dk, Dk1, wk, wk1, plus=plus)
+        H, task = ctx.oracle.preview_terms(d, xk, xk1, T, Dk, Dk1, wk, wk1, plus)
         f = [0.5 * z @ Q @ z + r @ z for z in Z]
         h = [H(z) for z in Z]
         df, dh = np.array(f[1:]) - f[0], np.array(h[1:]) - h[0]

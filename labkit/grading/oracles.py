@@ -68,25 +68,16 @@ def plus_model(rob, d, T):
     return rob.M(qp), rob.S(qp, d.qd), rob.g(qp), Jp, (Jp - d.J) @ d.qd / T
 
 
-def preview_terms(rob, d, xdd_k, xdd_k1, T, Dk, Dk1, wk, wk1, plus=None):
+def preview_terms(d, xdd_k, xdd_k1, T, Dk, Dk1, wk, wk1, plus):
     """(H, task) of (3.17) / (3.27) written out from the model: H(z) the previewed (damped) torque
-    cost up to a constant, task(z) the two task residuals, for z = (q̈_k, q̈_k+1); the k+
-    quantities ``plus`` (M, S, g, J, h) are those the problem was given, else the model's."""
-    n = rob.dof
-    Mp, Sp, gp, Jp, hp = plus_model(rob, d, T) if plus is None else plus
-
-    def H(z):
-        a, a1 = z[:n], z[n:]
-        qd1 = d.qd + T * a
-        e0 = d.M @ a + d.n + Dk @ d.M @ d.qd  # τ_k − τ_D,k
-        e1 = Mp @ a1 + Sp @ qd1 + gp + Dk1 @ Mp @ qd1  # τ_k+1 − τ_D,k+1
-        return 0.5 * (wk * e0 @ e0 + wk1 * e1 @ e1)
-
-    def task(z):
-        a, a1 = z[:n], z[n:]
-        return np.concatenate([d.J @ a + d.h - xdd_k, Jp @ a1 + (Jp - d.J) @ a + hp - xdd_k1])
-
-    return H, task
+    cost up to a constant, task(z) the two task residuals, for z = (q̈_k, q̈_k+1), with the k+
+    quantities ``plus`` (M, S, g, J, h) the problem was given."""
+    Mp, Sp, gp, Jp, hp = plus
+    # τ_k − τ_D,k = M_k q̈_k + n_k + D_k M_k q̇_k and, with q̇_k+1 = q̇_k + T q̈_k,
+    # τ_k+1 − τ_D,k+1 = M_k+ q̈_k+1 + (S_k+ + D_k+1 M_k+) q̇_k+1 + g_k+
+    Sd = Sp + Dk1 @ Mp
+    H = preview_cost_terms(d.M, d.n + Dk @ d.M @ d.qd, Mp, Sd, Sd @ d.qd + gp, T, wk, wk1)
+    return H, lambda z: preview_rows(d.J, Jp, d.h, hp, xdd_k, xdd_k1, z)
 
 
 def preview_cost_terms(Mk, ck, Mkp, Skp, ckp, T, wk, wk1):

@@ -118,8 +118,8 @@ class Worker:
             pass  # the child is already gone (the wait below reports how it died), or it did not read in time
         msg = self._answer(self._wait(t_end - time.monotonic()), nonce, ("ready", "fatal"), {
             None: f"the grading process did not start within {min(timeout, START_TIMEOUT):g} s",
-            _EOF: "the grading process died while starting (exit code {code})",
-            _Refused: _REFUSED.format(why="{why}")}, "not the answer to the grader's hello")
+            "exit": "the grading process died while starting (exit code {code})",
+            "refused": _REFUSED.format(why="{why}")}, "not the answer to the grader's hello")
         if msg["kind"] == "fatal":
             self.close()
             raise BatchFailure(f"the grading process could not start: {_message(msg)}")
@@ -161,18 +161,18 @@ class Worker:
 
     def _answer(self, msg, nonce: str, kinds, said: dict, other: str = ""):
         """``msg`` when it answers the request ``nonce`` with a frame of one of ``kinds``; else the
-        child is stopped and BatchFailure says why: ``said[None]`` (no answer in time), ``said[_EOF]``
-        (exited, ``{code}``), ``said[_GONE]``, ``said[_Refused]`` (``{why}``, ``other`` for a frame
+        child is stopped and BatchFailure says why: ``said[None]`` (no answer in time), ``said["exit"]``
+        (exited, ``{code}``), ``said["gone"]``, ``said["refused"]`` (``{why}``, ``other`` for a frame
         of another request or kind)."""
         if msg is _GONE:
-            raise BatchFailure(said[_GONE], "crashed")
+            raise BatchFailure(said["gone"], "crashed")
         if msg is _EOF:
-            raise BatchFailure(said[_EOF].format(code=self._exit_code()), "crashed")
-        if msg is None or isinstance(msg, _Refused) or msg.get("nonce") != nonce or msg.get("kind") not in kinds:
+            raise BatchFailure(said["exit"].format(code=self._exit_code()), "crashed")
+        if msg is None or isinstance(msg, wire.WireError) or msg.get("nonce") != nonce or msg.get("kind") not in kinds:
             self.close()
             if msg is None:
                 raise BatchFailure(said[None], "killed")
-            raise BatchFailure(said[_Refused].format(why=msg.why if isinstance(msg, _Refused) else other))
+            raise BatchFailure(said["refused"].format(why=str(msg) if isinstance(msg, wire.WireError) else other))
         return msg
 
     def _wait(self, timeout):
@@ -252,12 +252,12 @@ class Worker:
         try:
             _, msg = self._request("load", step, [wire.SMALL_FRAME, wire.item_limit(1)], timeout, t_end, "loaded",
                                    lambda left, _: {
-                _GONE: f"{step}.py stopped the grading process when imported",
+                "gone": f"{step}.py stopped the grading process when imported",
                 None: f"importing {step}.py did not finish within {left:.0f} s (killed): code at the top "
                       f"level of the file that loops or waits?",
-                _EOF: f"importing {step}.py ended the grading process (exit code {{code}}): sys.exit / os._exit at the "
+                "exit": f"importing {step}.py ended the grading process (exit code {{code}}): sys.exit / os._exit at the "
                       f"top level of the file?",
-                _Refused: f"importing {step}.py made the grading process send something the grader cannot accept"})
+                "refused": f"importing {step}.py made the grading process send something the grader cannot accept"})
             if msg.get("ok") is True:
                 return True, ""
             why = _message(msg)
@@ -273,10 +273,10 @@ class Worker:
         nonce, msg = self._request("calls", [pickle.dumps(c) for c in calls],
                                    [wire.frame_limit(len(calls)), wire.item_limit(len(calls))], timeout, t_end, "done",
                                    lambda left, took: {
-            _GONE: "the grading process died before the check started",
+            "gone": "the grading process died before the check started",
             None: f"no answer within {left:.3g} s (killed): an endless loop or a very slow computation?",
-            _EOF: f"your code crashed the Python process (exit code {{code}}) after {took:.1f} s",
-            _Refused: _REFUSED.format(why="{why}")}, "not the answer to the request in flight")
+            "exit": f"your code crashed the Python process (exit code {{code}}) after {took:.1f} s",
+            "refused": _REFUSED.format(why="{why}")}, "not the answer to the request in flight")
         try:
             return parse_answer(msg, nonce, len(calls))
         except wire.WireError as e:
@@ -420,16 +420,10 @@ def _outcome(item) -> Outcome:
 _EOF, _GONE = object(), object()
 
 
-class _Refused:
-    """The reader met bytes that are not a frame: the reason, for the check in flight."""
-
-    def __init__(self, why: str):
-        self.why = why
-
-
 def _reader(fd: int, answers: queue.Queue, stopped: threading.Event, limit: list) -> None:
-    """Queue every frame the child writes on ``fd``: a JSON object, _Refused (then stop: the
-    framing is lost) or _EOF; select lets it end on ``stopped`` while a process holds the pipe."""
+    """Queue every frame the child writes on ``fd``: a JSON object, a WireError (bytes that are not
+    a frame; then stop: the framing is lost) or _EOF; select lets it end on ``stopped`` while a
+    process holds the pipe."""
     buf = bytearray()
 
     def put(item) -> bool:
@@ -445,14 +439,14 @@ def _reader(fd: int, answers: queue.Queue, stopped: threading.Event, limit: list
         if len(buf) >= 8:
             (size,) = struct.unpack("<Q", bytes(buf[:8]))
             if size > limit[0]:
-                put(_Refused(f"a frame of {size} bytes announced (at most {limit[0]})"))
+                put(wire.WireError(f"a frame of {size} bytes announced (at most {limit[0]})"))
                 return
             if len(buf) >= 8 + size:
                 data, buf = bytes(buf[8:8 + size]), buf[8 + size:]
                 try:
                     item = wire.parse_frame(data, limit[1])
                 except wire.WireError as e:
-                    put(_Refused(str(e)))
+                    put(e)
                     return
                 if not put(item):
                     return
@@ -469,6 +463,6 @@ def _reader(fd: int, answers: queue.Queue, stopped: threading.Event, limit: list
         except OSError:
             chunk = b""
         if not chunk:
-            put(_Refused("the stream ended inside a frame") if buf else _EOF)
+            put(wire.WireError("the stream ended inside a frame") if buf else _EOF)
             return
         buf += chunk

@@ -238,14 +238,13 @@ def run_call(sub: Submission, path: str, args, kwargs, outputs) -> tuple:
 
 
 def read_request(stream):
-    head = stream.read(8)
-    if len(head) < 8:
-        raise EOFError
-    (size,) = struct.unpack("<Q", head)
-    data = stream.read(size)
-    if len(data) < size:
-        raise EOFError
-    return pickle.loads(data)
+    """The next request; ("stop",) once the parent's end of the pipe is closed."""
+    try:
+        (size,) = struct.unpack("<Q", stream.read(8))  # struct.error: fewer than 8 bytes, the pipe closed
+        data = stream.read(size)
+    except (OSError, struct.error):
+        return ("stop",)
+    return pickle.loads(data) if len(data) == size else ("stop",)
 
 
 def _load_answer(sub: Submission, step: str) -> dict:
@@ -273,9 +272,8 @@ def serve() -> None:
     devnull = os.open(os.devnull, os.O_RDONLY)
     os.dup2(devnull, 0)
     os.close(devnull)
-    try:
-        hello = read_request(proto_in)
-    except (EOFError, OSError):
+    hello = read_request(proto_in)
+    if hello[0] != "hello":
         return
     _, nonce, setup = hello
     for name in BLOCKED_MODULES:
@@ -303,10 +301,7 @@ def serve() -> None:
         return
     wire.write_frame(proto_out, {"kind": "ready", "nonce": nonce})
     while True:
-        try:
-            msg = read_request(proto_in)
-        except (EOFError, OSError):
-            return
+        msg = read_request(proto_in)
         if msg[0] == "stop":
             return
         if msg[0] == "load":

@@ -50,15 +50,12 @@ def fresh_session() -> bool:
     process no longer possesses the one it inherited. False where keyctl is refused here already
     (then no process here can use the inherited one either)."""
     arch = _ARCH.get(platform.machine().lower())
-    r = _lib().syscall(ctypes.c_long(arch[1][2]), ctypes.c_long(KEYCTL_JOIN_SESSION_KEYRING), None) if arch else -1
-    if r < 0:
-        if arch is None:
-            return False
-        e = ctypes.get_errno()
-        if e in (errno.ENOSYS, errno.EPERM):
-            return False
-        raise KeyringError(e, f"keyctl(join session keyring): {os.strerror(e)}")
-    return True
+    if arch is None or _lib().syscall(ctypes.c_long(arch[1][2]), ctypes.c_long(KEYCTL_JOIN_SESSION_KEYRING), None) >= 0:
+        return arch is not None
+    e = ctypes.get_errno()
+    if e in (errno.ENOSYS, errno.EPERM):
+        return False
+    raise KeyringError(e, f"keyctl(join session keyring): {os.strerror(e)}")
 
 
 def filter_program() -> bytes:

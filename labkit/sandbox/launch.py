@@ -409,19 +409,11 @@ def _exec_child(cfg: dict, work: str) -> None:
     os.execv(argv[0], argv)
 
 
-class _Stop(Exception):
-    """SIGTERM / SIGINT / SIGHUP: stop the child (and, in plain mode, every descendant)."""
-
-
-def _raise_stop(*_):
-    raise _Stop()
-
-
 def main(cfg_text: str) -> None:
     """The launcher (the module docstring); exits with the child's exit status."""
     cfg = json.loads(cfg_text)
-    for s in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP):
-        signal.signal(s, _raise_stop)
+    for s in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP):  # each stops the child (plain: every descendant)
+        signal.signal(s, signal.default_int_handler)  # raises KeyboardInterrupt
     code = 0
     try:
         if cfg["mode"] == "plain":
@@ -445,7 +437,7 @@ def main(cfg_text: str) -> None:
                 code = os.waitstatus_to_exitcode(status)
                 code = 128 - code if code < 0 else code
                 break
-    except (_Stop, ChildProcessError):
+    except (KeyboardInterrupt, ChildProcessError):
         code = 143
     finally:
         for s in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP):
