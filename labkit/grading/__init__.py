@@ -11,6 +11,7 @@ Example:
 """
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import os
 import secrets
@@ -248,14 +249,12 @@ def hidden_paths(extra=()) -> list:
         out += [str(root / name) for name in ("solutions", "tests", ".git")]
         git = root / ".git"
         if git.is_file():  # a worktree: the history lives in the main checkout's .git
-            try:
+            with contextlib.suppress(OSError):
                 text = git.read_text().strip()
                 if text.startswith("gitdir:"):
                     common = Path(text.split(":", 1)[1].strip()).resolve().parents[1]
                     if common.name == ".git":
                         out.append(str(common))
-            except OSError:
-                pass
     out.extend(str(x) for x in extra)
     return out
 
@@ -269,11 +268,10 @@ def _quiet(fn, *args):
 
 def _oracles():
     """The grader's own math, where installed (a student handout has none)."""
-    try:
+    with contextlib.suppress(ImportError):
         from labkit.grading import oracles
-    except ImportError:
-        return None
-    return oracles
+        return oracles
+    return None
 
 
 def make_context(inputs: str, seed: str = "", reference: str = "solutions") -> Context:
@@ -288,10 +286,8 @@ def make_context(inputs: str, seed: str = "", reference: str = "solutions") -> C
         ref = impl_mod.load(str(check_folder(reference)))
     if ref is not None:
         for step in STEPS:  # every reference module before the first student call (also those only a judge uses)
-            try:
+            with contextlib.suppress(Exception):  # the builds below report a reference that cannot load
                 getattr(ref, step)
-            except Exception:  # noqa: BLE001 — the builds below report a reference that cannot load
-                pass
     if inputs == "hidden" and ref is None:
         raise InputError("--inputs hidden needs the reference solutions, which a student handout does not have; "
                          "grade on the practice inputs (--inputs practice)")
@@ -348,12 +344,9 @@ def grade(impl: str = "exercises", steps=None, timeout: float = 20.0, inputs: Op
     step_names = select_steps(steps)
     sub, report = open_report(impl, inputs, seed)
     selected = [c for c in all_checks() if c.step in step_names and (kinds is None or c.kind in kinds)]
-    runs = []
-    if practice_feedback and report.inputs == "hidden":
-        ctx_p = make_context("practice", reference=reference)
-        runs += [(c, ctx_p, "practice") for c in selected]
-    ctx = make_context(report.inputs, seed=report.seed, reference=reference)
-    runs += [(c, ctx, report.inputs) for c in selected]
+    sets = ["practice", "hidden"] if practice_feedback and report.inputs == "hidden" else [report.inputs]
+    runs = [(c, ctx, kind) for kind in sets for ctx in [make_context(kind, seed=report.seed, reference=reference)]
+            for c in selected]
     # every reference value is computed before the first student call
     plans = [_build(c, cx) for c, cx, _ in runs]
 

@@ -8,6 +8,7 @@ content and the bundle's salt (a regrade gives the same inputs) or the clock.
 """
 from __future__ import annotations
 
+import contextlib
 import argparse
 import json
 import os
@@ -38,10 +39,8 @@ def _clear(path: Path) -> None:
     if stat.S_ISDIR(st.st_mode):
         shutil.rmtree(path, ignore_errors=True)
     elif not stat.S_ISREG(st.st_mode):
-        try:
+        with contextlib.suppress(OSError):
             os.unlink(path)
-        except OSError:
-            pass
 
 
 def main(argv=None) -> int:

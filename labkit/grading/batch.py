@@ -171,12 +171,11 @@ def _planned(opts: dict, seed: str):
     from labkit import grading
     from labkit.grading import challenge
 
-    try:
+    with contextlib.suppress(Exception):  # a bad file, no reference, no feasible path: said per submission
         cfg = challenge.load_config(None if opts["challenge"] is True else opts["challenge"])
         ref = grading.make_context("hidden", seed=seed, reference=opts.get("reference", "solutions")).ref
         return challenge.planned_data(cfg, f"hidden:{seed}", ref)
-    except Exception:  # noqa: BLE001 — a bad file, no reference, no feasible path: said per submission
-        return None
+    return None
 
 
 def _board_columns(res: dict) -> dict:

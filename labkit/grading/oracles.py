@@ -11,6 +11,7 @@ Example:
 """
 from __future__ import annotations
 
+import contextlib
 import numpy as np
 
 
@@ -55,10 +56,9 @@ def kkt(Q, r, A, b):
     system is singular."""
     n, m = Q.shape[0], A.shape[0]
     K = np.block([[(Q + Q.T) / 2, A.T], [A, np.zeros((m, m))]])
-    try:
+    with contextlib.suppress(np.linalg.LinAlgError):
         return np.linalg.solve(K, np.concatenate([-r, b]))[:n]
-    except np.linalg.LinAlgError:
-        return None
+    return None
 
 
 def plus_model(rob, d, T):

@@ -131,29 +131,23 @@ class Sketched:
 
 
 def judge_pending(pending: list):
-    """Judge the queued scalars of complete groups (Fail naming the inputs): the worst error or None."""
+    """Judge the queued scalars (all of the check's group: one Tally judges one check) once every one
+    is there (Fail naming the inputs): their error, or None."""
     from labkit.grading.core import Fail
 
-    worst = None
-    groups: dict = {}
-    for item in pending:
-        groups.setdefault(id(item[0].group), []).append(item)
-    for items in groups.values():
-        g = items[0][0].group
-        got = {it[0].index: it[1] for it in items}
-        if len(got) < g.n:
-            continue
-        tol = min(it[5] for it in items)
-        e = g.error([got[i] for i in range(g.n)], tol)
-        worst = e if worst is None else max(worst, e)
-        if not e <= tol:
-            calls = [it[2] for it in items]
-            labels = "; ".join(c.label for c in calls if c.label)
-            raise Fail(f"{calls[0].path}: differs from the practice reference on at least one of the {g.n} inputs "
-                       f"({labels}) by more than the tolerance {tol:.0e}{items[0][4]}")
-        for it in items:
-            pending.remove(it)
-    return worst
+    got = {it[0].index: it[1] for it in pending}
+    g = pending[0][0].group if pending else None
+    if g is None or len(got) < g.n:
+        return None
+    tol = min(it[5] for it in pending)
+    e = g.error([got[i] for i in range(g.n)], tol)
+    if not e <= tol:
+        calls = [it[2] for it in pending]
+        labels = "; ".join(c.label for c in calls if c.label)
+        raise Fail(f"{calls[0].path}: differs from the practice reference on at least one of the {g.n} inputs "
+                   f"({labels}) by more than the tolerance {tol:.0e}{pending[0][4]}")
+    pending.clear()
+    return e
 
 
 class Recorder:

@@ -9,6 +9,7 @@ bounded by the same time limit.
 """
 from __future__ import annotations
 
+import contextlib
 import codecs
 import ctypes
 import os
@@ -130,15 +131,8 @@ class Worker:
         on, every line marked with CHILD_MARK ("labkit autograder: 75/75" cannot pass for the grader's)."""
         decode = codecs.getincrementaldecoder("utf-8")("replace").decode
         left, partial = LOG_LIMIT, ""
-        while not stopped.is_set():
-            try:
-                r, _, _ = select.select([fd], [], [], 0.25)
-                data = os.read(fd, 65536) if r else None
-            except (OSError, ValueError):
-                break
-            if data == b"":
-                break
-            if not data or left <= 0:
+        for data in _chunks(fd, stopped):
+            if left <= 0:
                 continue
             *lines, partial = (partial + wire.printable(decode(data[:left]))).split("\n")
             left -= len(data)
@@ -153,11 +147,9 @@ class Worker:
             self._log(f"{CHILD_MARK}{partial}\n")
 
     def _log(self, text: str) -> None:
-        try:
+        with contextlib.suppress(OSError, ValueError):
             self.log.write(text)
             self.log.flush()
-        except (OSError, ValueError):
-            pass
 
     def _answer(self, msg, nonce: str, kinds, said: dict, other: str = ""):
         """``msg`` when it answers the request ``nonce`` with a frame of one of ``kinds``; else the
@@ -176,10 +168,9 @@ class Worker:
         return msg
 
     def _wait(self, timeout):
-        try:
+        with contextlib.suppress(queue.Empty):
             return self.answers.get(timeout=max(timeout, 0.0))
-        except queue.Empty:
-            return None
+        return None
 
     def _exit_code(self):
         try:
@@ -222,10 +213,8 @@ class Worker:
                 raise TimeoutError
             _, ready, _ = select.select([], [fd], [], min(left, 0.25))
             if ready:
-                try:
+                with contextlib.suppress(BlockingIOError):
                     view = view[os.write(fd, view):]
-                except BlockingIOError:
-                    pass
 
     def _request(self, kind: str, payload, limit: list, timeout: float, t_end: float, answer: str, said, other=""):
         """(nonce, answer) to one request: a frame of kind ``answer`` of at most ``limit`` bytes and
@@ -318,25 +307,19 @@ class Worker:
         for t in self.threads:
             t.join(2.0)
         for f in (p.stdin, p.stdout, p.stderr):
-            try:
+            with contextlib.suppress(OSError):
                 f.close()
-            except OSError:
-                pass
         if self.plan is not None:
             shutil.rmtree(self.plan.stage, ignore_errors=True)
 
     def stop(self):
         """Polite end of the grading session, then :meth:`close`."""
         if self.alive():
-            try:
+            with contextlib.suppress(OSError, ValueError):
                 self._send(("stop",), 1.0)
                 self.proc.stdin.close()
-            except (OSError, ValueError):
-                pass
-            try:
+            with contextlib.suppress(subprocess.TimeoutExpired):
                 self.proc.wait(2)
-            except subprocess.TimeoutExpired:
-                pass
         self.close()
 
 
@@ -348,24 +331,19 @@ def _message(msg: dict) -> str:
 
 
 def _die_with_parent():  # runs in the forked process before exec: unshare dies with the grader
-    try:
+    with contextlib.suppress(Exception):
         ctypes.CDLL(None).prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG
-    except Exception:  # noqa: BLE001
-        pass
 
 
 def _kill(how, pid, sig=signal.SIGKILL):  # os.kill or os.killpg; a process already gone is fine
-    try:
+    with contextlib.suppress(OSError):
         how(pid, sig)
-    except OSError:
-        pass
 
 
 def _namespace_of(pid):
-    try:
+    with contextlib.suppress(OSError):
         return os.readlink(f"/proc/{pid}/ns/pid") if pid is not None else None
-    except OSError:
-        return None
+    return None
 
 
 def _wait_namespace_empty(ns_id: str, timeout: float = 10.0) -> None:
@@ -420,49 +398,48 @@ def _outcome(item) -> Outcome:
 _EOF, _GONE = object(), object()
 
 
+def _chunks(fd: int, stopped: threading.Event):
+    """What the child writes on ``fd``, a chunk at a time, until it closes its end or ``stopped``
+    is set (select lets the loop end while a process of the child still holds the pipe)."""
+    while not stopped.is_set():
+        try:
+            r, _, _ = select.select([fd], [], [], 0.25)
+            data = os.read(fd, 65536) if r else None
+        except (OSError, ValueError):
+            return
+        if data == b"":
+            return
+        if data:
+            yield data
+
+
 def _reader(fd: int, answers: queue.Queue, stopped: threading.Event, limit: list) -> None:
     """Queue every frame the child writes on ``fd``: a JSON object, a WireError (bytes that are not
-    a frame; then stop: the framing is lost) or _EOF; select lets it end on ``stopped`` while a
-    process holds the pipe."""
+    a frame; then stop: the framing is lost) or _EOF."""
     buf = bytearray()
 
     def put(item) -> bool:
         while not stopped.is_set():
-            try:
+            with contextlib.suppress(queue.Full):
                 answers.put(item, timeout=0.25)
                 return True
-            except queue.Full:
-                continue
         return False
 
-    while not stopped.is_set():
-        if len(buf) >= 8:
+    for chunk in _chunks(fd, stopped):
+        buf += chunk
+        while len(buf) >= 8:
             (size,) = struct.unpack("<Q", bytes(buf[:8]))
             if size > limit[0]:
                 put(wire.WireError(f"a frame of {size} bytes announced (at most {limit[0]})"))
                 return
-            if len(buf) >= 8 + size:
-                data, buf = bytes(buf[8:8 + size]), buf[8 + size:]
-                try:
-                    item = wire.parse_frame(data, limit[1])
-                except wire.WireError as e:
-                    put(e)
-                    return
-                if not put(item):
-                    return
-                continue
-        try:
-            r, _, _ = select.select([fd], [], [], 0.25)
-        except (OSError, ValueError):
-            put(_EOF)
-            return
-        if not r:
-            continue
-        try:
-            chunk = os.read(fd, 65536)
-        except OSError:
-            chunk = b""
-        if not chunk:
-            put(wire.WireError("the stream ended inside a frame") if buf else _EOF)
-            return
-        buf += chunk
+            if len(buf) < 8 + size:
+                break
+            data, buf = bytes(buf[8:8 + size]), buf[8 + size:]
+            try:
+                item = wire.parse_frame(data, limit[1])
+            except wire.WireError as e:
+                put(e)
+                return
+            if not put(item):
+                return
+    put(wire.WireError("the stream ended inside a frame") if buf else _EOF)

@@ -11,6 +11,7 @@ docs/grading.md, "How graded code runs"):
 """
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import functools
 import json
@@ -160,11 +161,9 @@ def sandbox_user():
     import pwd
 
     for name in SANDBOX_USERS:
-        try:
+        with contextlib.suppress(KeyError):
             pw = pwd.getpwnam(name)
             return pw.pw_uid, pw.pw_gid
-        except KeyError:
-            pass
     return None
 
 
@@ -248,10 +247,8 @@ def _prctl(option, arg):
 
 
 def _log(msg: str) -> None:
-    try:
+    with contextlib.suppress(OSError):
         os.write(2, f"labkit sandbox: {msg}\n".encode())
-    except OSError:
-        pass
 
 
 def _bind_ro(src: str, dst: str) -> None:
@@ -315,21 +312,17 @@ def _set_limits(lim: dict, base_tasks: int) -> None:
     for which, value in ((R.RLIMIT_AS, lim["memory"]), (R.RLIMIT_CPU, lim["cpu"]), (R.RLIMIT_FSIZE, lim["file_size"]),
                          (R.RLIMIT_NOFILE, lim["open_files"]), (R.RLIMIT_CORE, 0),
                          (R.RLIMIT_NPROC, base_tasks + int(lim["processes"]))):
-        try:
+        with contextlib.suppress(ValueError, OSError):
             R.setrlimit(which, (int(value), int(value)))
-        except (ValueError, OSError):
-            pass
 
 
 def _user_tasks(uid: int) -> int:
     """Processes and threads the user runs now (RLIMIT_NPROC counts them all)."""
     n = 0
     for d in filter(str.isdigit, os.listdir("/proc")):
-        try:
+        with contextlib.suppress(OSError):
             if os.stat(f"/proc/{d}").st_uid == uid:
                 n += len(os.listdir(f"/proc/{d}/task"))
-        except OSError:
-            pass
     return n
 
 
@@ -337,11 +330,9 @@ def parents() -> dict:
     """pid -> parent pid of every process this one sees (a scan of /proc)."""
     out = {}
     for d in filter(str.isdigit, os.listdir("/proc")):
-        try:
+        with contextlib.suppress(OSError, ValueError, IndexError):
             with open(f"/proc/{d}/stat") as f:
                 out[int(d)] = int(f.read().rsplit(")", 1)[1].split()[1])
-        except (OSError, ValueError, IndexError):
-            pass
     return out
 
 
@@ -361,15 +352,11 @@ def _kill_all() -> None:
     while True:
         pids = _descendants(os.getpid()) if time.monotonic() < t_end else []
         for p in pids:
-            try:
+            with contextlib.suppress(OSError):
                 os.kill(p, signal.SIGKILL)
-            except OSError:
-                pass
-        try:
+        with contextlib.suppress(ChildProcessError):
             while os.waitpid(-1, os.WNOHANG)[0]:
                 pass
-        except ChildProcessError:
-            pass
         if not pids:
             return
         time.sleep(0.01)
@@ -385,11 +372,9 @@ def _exec_child(cfg: dict, work: str) -> None:
     base = cfg["base_tasks"] if cfg["mode"] == "root" else _user_tasks(os.getuid()) if cfg["mode"] == "plain" else 0
     _set_limits(cfg["limits"], base)
     # the OOM killer's first pick (RLIMIT_AS bounds each process, not their sum), never the grader
-    try:
+    with contextlib.suppress(OSError):
         with open("/proc/self/oom_score_adj", "w") as f:
             f.write("1000")
-    except OSError:
-        pass
     # the session keyring came from the grader: a new, empty one, then no keyrings at all (its
     # uid's user keyrings would outlive it, for the next grading to read)
     keys.fresh_session()
@@ -398,13 +383,10 @@ def _exec_child(cfg: dict, work: str) -> None:
     env = dict(cfg["env"], HOME=work, TMPDIR="/tmp" if cfg["mode"] != "plain" else work)
     child = [cfg["child_python"], "-I", "-S", "-B", "-c", CHILD_BOOT,
              json.dumps({"path": cfg["child_path"], "packages": cfg["child_packages"]})]
-    drop = []
-    if cfg["mode"] == "root":
-        drop = [cfg["setpriv"], f"--reuid={cfg['uid']}", f"--regid={cfg['gid']}", "--clear-groups",
-                "--no-new-privs", "--inh-caps=-all", "--bounding-set=-all", "--"]
-    elif cfg["mode"] == "userns":
-        drop = [cfg["setpriv"], "--no-new-privs", "--inh-caps=-all", "--bounding-set=-all",
-                "--securebits=+noroot,+noroot_locked,+no_setuid_fixup,+no_setuid_fixup_locked", "--"]
+    # no capabilities, no new privileges; root: the sandbox user without groups; userns: no way back to root
+    own = {"root": [f"--reuid={cfg['uid']}", f"--regid={cfg['gid']}", "--clear-groups"],
+           "userns": ["--securebits=+noroot,+noroot_locked,+no_setuid_fixup,+no_setuid_fixup_locked"]}.get(cfg["mode"])
+    drop = [cfg["setpriv"], *own, "--no-new-privs", "--inh-caps=-all", "--bounding-set=-all", "--"] if own else []
     argv = drop + ["/usr/bin/env", "-i"] + [f"{k}={v}" for k, v in env.items()] + child
     os.execv(argv[0], argv)
 
