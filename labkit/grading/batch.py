@@ -19,10 +19,8 @@ from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
 
 from labkit.errors import InputError
+from labkit.grading.submission import _skipped
 from labkit.impl import STEPS, available
-
-_SKIP = ("__MACOSX", "__pycache__")
-
 
 def submissions(folder) -> list:
     """(name, path) of every submission in ``folder``: its sub-folders and zip files, sorted."""
@@ -31,7 +29,7 @@ def submissions(folder) -> list:
         raise InputError(f"--batch {root}: no such folder; give the folder holding one sub-folder or zip a submission")
     out = []
     for e in sorted(root.iterdir()):
-        if e.name.startswith(".") or e.name in _SKIP or e.is_symlink():
+        if _skipped(e.name) or e.is_symlink():
             continue
         if e.is_dir() or (e.is_file() and e.suffix.lower() == ".zip"):
             out.append((e.stem if e.is_file() else e.name, str(e)))

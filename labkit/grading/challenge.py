@@ -150,6 +150,10 @@ class Case:
     spec: dict
 
 
+def _rng(base: str, k: int, attempt: int) -> np.random.Generator:
+    return seeded("labkit-challenge", base, k, attempt)
+
+
 def draw(config: Config, k: int, rng: np.random.Generator, family: Optional[int] = None) -> Case:
     """Path ``k`` of a run from ``family`` (default: ``k`` mod their number), drawn with ``rng``."""
     from labkit.model.robot import load
@@ -310,7 +314,7 @@ def cases(config: Config, base: str, ref, progress: Optional[Callable] = None) -
     for k in range(config.paths_per_run):
         found = None
         for attempt in range(MAX_DRAWS * len(config.families)):
-            case = draw(config, k, seeded("labkit-challenge", base, k, attempt), family=k + attempt // MAX_DRAWS)
+            case = draw(config, k, _rng(base, k, attempt), family=k + attempt // MAX_DRAWS)
             try:
                 run = method_run(ref, *BASELINE, case, config)
             except LabkitError:

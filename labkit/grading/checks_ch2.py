@@ -455,8 +455,6 @@ def _c45(ctx):
         ((a, b, d2, dmax), "ratio branch"), ((3.0 * a, b, d2, dmax), "task term × 3"),
         ((a, 2.0 * b, d2, dmax), "null gradient × 2"), ((a, b, d2, 0.01 * ratio), "tight δ1,max"),
         ((a, b, 0.0, dmax), "δ2 = 0"), ((a, b, 0.5 * d2, dmax), "δ2 / 2"))]
-    # the calls below the cap, with their (task term, null gradient, δ2)
-    ratio_branch = [(0, a, b, d2), (1, 3.0 * a, b, d2), (2, a, 2.0 * b, d2), (5, a, b, 0.5 * d2)]
 
     def judge(tl, outs):
         v = [to_float(c, o) for c, o in zip(calls, outs)]
@@ -468,7 +466,8 @@ def _c45(ctx):
                        f"{v[0]:.3g} (input: {calls[0].label})")
         # what (2.25) bounds: the null-space acceleration at most δ2 times the task one (a bound that is
         # only linear in each norm would let √δ2 or 2 δ2 through)
-        for i, ta, nb, dd in ratio_branch:
+        for i in (0, 1, 2, 5):  # the calls below the cap: (task term, null gradient, δ2, δ1,max)
+            ta, nb, dd, _ = calls[i].args
             want = dd * np.linalg.norm(ta)
             tl.holds(calls[i], abs(v[i] * np.linalg.norm(nb) - want) / want, 1e-9,
                      "δ1 ‖null_grad‖ = δ2 ‖task_term‖ below δ1,max (2.25)")

@@ -103,15 +103,22 @@ def _your_steps(calls, label, a):
     """Calls of the steps adaptive_problem runs on (your self_motion_damping at both instants of
     window 1, your mbpd_problem with them, your lq_solve on it), so a broken one is named as
     itself; returns the index of the lq_solve call."""
+    dyn, Dk = a[0], a[5]
+    calls.append(Call("ex10_adaptive.self_motion_damping", (Dk, dyn.M, dyn.J), {}, label + ", your D̃_k"))
+    return _window(calls, label, a, 0, len(calls) - 1)
+
+
+def _window(calls, label, a, j, k):
+    """The calls of window ``j + 1`` (your D̃_k is call ``k``): your D̃_k+1, your mbpd_problem with
+    both, your lq_solve on it; returns the index of the lq_solve call."""
     dyn, plus, xk, xk1, W, Dk, Dk1, wk, wk1 = a[:9]
-    p0 = tuple(p[0] for p in plus)
-    i = len(calls)
-    calls += [Call("ex10_adaptive.self_motion_damping", (Dk, dyn.M, dyn.J), {}, label + ", your D̃_k"),
-              Call("ex10_adaptive.self_motion_damping", (Dk1, p0[0], p0[3]), {}, label + ", your D̃_k+1 of window 1"),
-              Call("ex09_mbpd.mbpd_problem", (dyn, p0, xk, xk1[0], float(W[0]), Use(i), Use(i + 1), wk, wk1), {},
-                   label + ", your mbpd_problem of window 1 with them"),
-              Call("ex05_lq.lq_solve", (Use(i + 2, star=True),), {}, label + ", your lq_solve on it")]
-    return i + 3
+    pj, i, first = tuple(p[j] for p in plus), len(calls), j == 0
+    calls += [Call("ex10_adaptive.self_motion_damping", (Dk1, pj[0], pj[3]), {}, f"{label}, your D̃_k+1 of window {j + 1}"),
+              Call("ex09_mbpd.mbpd_problem", (dyn, pj, xk, xk1[j], float(W[j]), Use(k), Use(i), wk, wk1), {},
+                   f"{label}, your mbpd_problem of window {j + 1}" + (" with them" if first else "")),
+              Call("ex05_lq.lq_solve", (Use(i + 1, star=True),), {},
+                   label + (", your lq_solve on it" if first else f", your lq_solve of window {j + 1}"))]
+    return i + 2
 
 
 def _judge_steps(calls, outs, i_lq, rob):
@@ -159,17 +166,8 @@ def _c105(ctx):
         (dyn, plus, xk, xk1, W, Dk, Dk1, wk, wk1, eta, v0) = a
         one = tuple(p[:1] for p in plus)
         starts.append(_your_steps(calls, lab, a))
-        lqs = [starts[-1]]  # your lq_solve on the problem of every window, as adaptive_problem builds them
-        for j in range(1, len(W)):
-            pj = tuple(p[j] for p in plus)
-            i = len(calls)
-            calls += [Call("ex10_adaptive.self_motion_damping", (Dk1, pj[0], pj[3]), {},
-                           f"{lab}, your D̃_k+1 of window {j + 1}"),
-                      Call("ex09_mbpd.mbpd_problem", (dyn, pj, xk, xk1[j], float(W[j]), Use(starts[-1] - 3), Use(i),
-                                                      wk, wk1), {}, f"{lab}, your mbpd_problem of window {j + 1}"),
-                      Call("ex05_lq.lq_solve", (Use(i + 1, star=True),), {}, f"{lab}, your lq_solve of window {j + 1}")]
-            lqs.append(i + 2)
-        each.append(lqs)
+        # your lq_solve on the problem of every window, as adaptive_problem builds them
+        each.append([starts[-1]] + [_window(calls, lab, a, j, starts[-1] - 3) for j in range(1, len(W))])
         calls += [Call("ex10_adaptive.adaptive_problem", a, {}, lab),
                   Call("ex10_adaptive.adaptive_problem", a[:9] + (0.0, 0.0), {}, lab + ", η = v₀ = 0"),
                   Call("ex10_adaptive.adaptive_problem", a[:9] + (1e300, v0), {}, lab + ", η = 1e300"),

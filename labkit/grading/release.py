@@ -82,12 +82,8 @@ def claim_outputs(student=None, autograder=None, force: bool = False, visibility
 
 def _ignore(src_root: Path):
     skip = {str(src_root / p) for p in NOT_IN_HANDOUT}
-
-    def ignore(folder, names):
-        return {n for n in names if n in ("__pycache__", ".pytest_cache", ".venv", "labkit.egg-info")
-                or n.endswith((".pyc", ".egg-info")) or os.path.join(folder, n) in skip}
-
-    return ignore
+    built = shutil.ignore_patterns("__pycache__", ".pytest_cache", ".venv", "*.pyc", "*.egg-info")
+    return lambda folder, names: built(folder, names) | {n for n in names if os.path.join(folder, n) in skip}
 
 
 def handout_pyproject(text: str) -> str:
@@ -141,13 +137,7 @@ def handout_doc(text: str, folder: Path, where: Path) -> str:
             line = line.replace(cells[i], c)
         return line
 
-    out = []
-    for line in text.splitlines(keepends=True):
-        if line.startswith("|"):
-            line = keep_row(line)
-            if line is None:
-                continue
-        out.append(line)
+    rows = [keep_row(line) if line.startswith("|") else line for line in text.splitlines(keepends=True)]
 
     def link(m):
         target = m.group(2).split("#")[0]
@@ -155,7 +145,7 @@ def handout_doc(text: str, folder: Path, where: Path) -> str:
             return m.group(0)
         return m.group(1)
 
-    text = re.sub(r"<!--.*?-->\n*", "", "".join(out), flags=re.S)  # notes to the maintainers
+    text = re.sub(r"<!--.*?-->\n*", "", "".join(r for r in rows if r is not None), flags=re.S)  # notes to the maintainers
     text = re.sub(r"\[([^\]]+)\]\(([^)\s]+)\)", link, text)
     note = reference_note(text)
     if note:  # under the title: the page's own words promise runs a handout cannot make

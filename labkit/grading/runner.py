@@ -99,7 +99,6 @@ class Worker:
         except BaseException:
             shutil.rmtree(stage, ignore_errors=True)  # close() removes it once a child runs in it
             raise
-        self.ns_id = None
         # bounded: a child flooding frames blocks on its pipe instead of filling the parent's memory
         self.answers = queue.Queue(maxsize=4)
         self.stopped = threading.Event()
@@ -113,10 +112,9 @@ class Worker:
             t.start()
         nonce = secrets.token_hex(16)
         t_end = time.monotonic() + min(timeout, START_TIMEOUT)
-        try:
+        # OSError: the child is already gone (the wait below reports how it died), or it did not read in time
+        with contextlib.suppress(OSError, ValueError):
             self._send(("hello", nonce, {"files": self.files, "blocked": list(self.blocked)}), t_end - time.monotonic())
-        except (OSError, ValueError):
-            pass  # the child is already gone (the wait below reports how it died), or it did not read in time
         msg = self._answer(self._wait(t_end - time.monotonic()), nonce, ("ready", "fatal"), {
             None: f"the grading process did not start within {min(timeout, START_TIMEOUT):g} s",
             "exit": "the grading process died while starting (exit code {code})",

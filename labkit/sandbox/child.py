@@ -95,26 +95,27 @@ def _text(get, limit: int = 500) -> str:
     return s[:limit]
 
 
-class Submission:
+class Submission(importlib.abc.MetaPathFinder, importlib.abc.Loader):
     """The step files of ``folder`` as ``labkit_submission.<step>``, each compiled from its UTF-8
     source (never byte code, a compiled module or another file: what is graded is what can be
-    read); the folder's ``__init__.py`` never runs."""
+    read); the folder's ``__init__.py`` never runs. Its own import finder: the step files and
+    nothing else, the grader's packages and the broken steps refused."""
 
     def __init__(self, folder: str, blocked=(), steps=None):
         self.folder = os.path.realpath(folder)
         if steps is None:
             steps = [f[:-3] for f in os.listdir(self.folder) if f.endswith(".py") and f != "__init__.py"]
+        self.steps, self.blocked = set(steps), set(blocked)
         pkg = types.ModuleType(PACKAGE)
         pkg.__path__ = []
         pkg.__spec__ = importlib.machinery.ModuleSpec(PACKAGE, None, is_package=True)
         sys.modules[PACKAGE] = pkg
-        self.finder = _Finder(self.folder, set(steps), set(blocked))
-        sys.meta_path.insert(0, self.finder)
+        sys.meta_path.insert(0, self)
 
     def uninstall(self) -> None:
         """Undo the imports' set-up (outside the child, where the process goes on)."""
-        if self.finder in sys.meta_path:
-            sys.meta_path.remove(self.finder)
+        if self in sys.meta_path:
+            sys.meta_path.remove(self)
         for name in [m for m in sys.modules if m == PACKAGE or m.startswith(PACKAGE + ".")]:
             del sys.modules[name]
 
@@ -140,18 +141,10 @@ class Submission:
         except AttributeError:
             raise AttributeError(f"{step}.py has no function {func!r}") from None
 
-
-class _Finder(importlib.abc.MetaPathFinder):
-    """The step files and nothing else; refuses the grader's packages and the broken steps."""
-
-    def __init__(self, folder: str, steps: set, blocked: set):
-        self.folder, self.steps, self.blocked = folder, steps, blocked
-
     def find_spec(self, fullname, path=None, target=None):
-        for name in BLOCKED_MODULES:
-            if fullname == name or fullname.startswith(name + "."):
-                raise ModuleNotFoundError(f"No module named {fullname!r} (the grader's own code and the "
-                                          f"reference solutions are not available to graded code)", name=fullname)
+        if any(fullname == name or fullname.startswith(name + ".") for name in BLOCKED_MODULES):
+            raise ModuleNotFoundError(f"No module named {fullname!r} (the grader's own code and the "
+                                      f"reference solutions are not available to graded code)", name=fullname)
         pkg, _, step = fullname.partition(".")
         if pkg != PACKAGE or not step:
             return None
@@ -161,16 +154,11 @@ class _Finder(importlib.abc.MetaPathFinder):
         if step not in self.steps:
             raise ModuleNotFoundError(f"No module named {fullname!r} (only the step files are graded: keep your "
                                       f"helpers inside them)", name=fullname)
-        spec = importlib.machinery.ModuleSpec(fullname, _StepLoader(), origin=os.path.join(self.folder, step + ".py"))
+        spec = importlib.machinery.ModuleSpec(fullname, self, origin=os.path.join(self.folder, step + ".py"))
         spec.has_location = True
         return spec
 
-
-class _StepLoader(importlib.abc.Loader):
-    def create_module(self, spec):
-        return None
-
-    def exec_module(self, module):
+    def exec_module(self, module):  # (create_module: the Loader's default, None: a plain module)
         path = module.__spec__.origin
         with open(path, "rb") as f:
             source = f.read().decode("utf-8-sig")  # a str: no coding line can change how it reads

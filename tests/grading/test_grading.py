@@ -708,7 +708,7 @@ def test_the_parent_reader_refuses_pickles_and_malformed_frames(tmp_path):
 
     for name, data in streams.items():
         item = feed(data).get_nowait()
-        assert isinstance(item, runner._Refused), name
+        assert isinstance(item, wire.WireError), name  # refused: the reader queues why, never a value
     assert not sentinel.exists()
     # a good frame then the end of the stream
     q = feed(_frame(b'{"kind": "ready", "nonce": "n"}'))
