@@ -193,11 +193,8 @@ def _problem_solution(ctx, path, args_of):
 def _problem_calls(path, own_lq: bool):
     """A problem case's calls (:func:`per_case`): the problem, with ``own_lq`` then the student's
     lq_solve on it (where neither the reference nor the oracles solve it here)."""
-    def calls_of(lab, rob, d, a, *_):
-        own = [Call("ex05_lq.lq_solve", (Use(0, star=True),), {}, lab + ", your lq_solve on your problem")]
-        return [Call(path, a, {}, lab)] + (own if own_lq else [])
-
-    return calls_of
+    return lambda lab, rob, d, a, *_: [Call(path, a, {}, lab)] + (
+        [Call("ex05_lq.lq_solve", (Use(0, star=True),), {}, lab + ", your lq_solve on your problem")] if own_lq else [])
 
 
 def _minimizer(ctx, cs, outs, problem):

@@ -304,9 +304,8 @@ def autograder(out, force: bool = False, visibility: str = "after_due_date", see
                 zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
             for name, text in (("setup.sh", SETUP_SH), ("run_autograder", RUN_AUTOGRADER)):
                 info = zipfile.ZipInfo(name)
-                info.external_attr = 0o100755 << 16
-                info.compress_type = zipfile.ZIP_DEFLATED
-                z.writestr(info, text)
+                info.external_attr = 0o100755 << 16  # executable
+                z.writestr(info, text, compress_type=zipfile.ZIP_DEFLATED)
             z.write(wheel, wheel.name)
             z.write(src / "constraints.txt", "constraints.txt")
             z.writestr("labkit-autograder.json", json.dumps(config, indent=2) + "\n")

@@ -346,14 +346,10 @@ def _namespace_of(pid):
 
 def _wait_namespace_empty(ns_id: str, timeout: float = 10.0) -> None:
     """Until no live process (not a zombie) is left in the PID namespace ``ns_id``."""
-    def alive(d):
-        try:
-            if os.readlink(f"/proc/{d}/ns/pid") != ns_id:
-                return False
-            with open(f"/proc/{d}/stat") as f:
-                return f.read().rsplit(")", 1)[1].split()[0] not in ("Z", "X")
-        except (OSError, IndexError):
-            return False
+    def alive(d):  # in the namespace, and neither a zombie (Z) nor dead (X)
+        with contextlib.suppress(OSError):
+            return os.readlink(f"/proc/{d}/ns/pid") == ns_id and launch.proc_stat(d)[:1] not in ([], ["Z"], ["X"])
+        return False
 
     t_end = time.monotonic() + timeout
     while any(alive(d) for d in os.listdir("/proc") if d.isdigit()) and time.monotonic() < t_end:

@@ -326,14 +326,16 @@ def _user_tasks(uid: int) -> int:
     return n
 
 
+def proc_stat(pid) -> list:
+    """The fields of /proc/PID/stat after the command's name (state, ppid, ...); [] once it is gone."""
+    with contextlib.suppress(OSError, IndexError), open(f"/proc/{pid}/stat") as f:
+        return f.read().rsplit(")", 1)[1].split()
+    return []
+
+
 def parents() -> dict:
     """pid -> parent pid of every process this one sees (a scan of /proc)."""
-    out = {}
-    for d in filter(str.isdigit, os.listdir("/proc")):
-        with contextlib.suppress(OSError, ValueError, IndexError):
-            with open(f"/proc/{d}/stat") as f:
-                out[int(d)] = int(f.read().rsplit(")", 1)[1].split()[1])
-    return out
+    return {int(d): int(st[1]) for d in filter(str.isdigit, os.listdir("/proc")) if len(st := proc_stat(d)) > 1}
 
 
 def _descendants(root: int) -> list:
