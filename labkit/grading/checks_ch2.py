@@ -12,7 +12,7 @@ import numpy as np
 
 from labkit.grading import inputs as I
 from labkit.grading.core import (Call, Fail, Plan, Use, _as, _parts, arrays, check, error_plan, judged, null_projector,
-                                 numeric, per_case, reference_check, reference_plan, rel_err, resid, to_array,
+                                 numeric, per_case, reference_check, rel_err, resid, to_array,
                                  to_float)
 
 TOL = 1e-6  # closed forms: only round-off separates two correct implementations
@@ -311,18 +311,13 @@ def _qg_cases(rng):
        "q_gamma", weight=2)
 def _c33(ctx):
     rng = ctx.rng()
-    calls, refs = [], []
+    cases = []
     for lab, Q in _qg_cases(rng):
-        for g in (0.0, 0.5, 1.0, float(rng.uniform(0.2, 1.6))):
-            calls.append(Call("ex03_wpv.q_gamma", (Q, g), {}, f"Q of {lab}, γ = {g:.3g}, mode 'matrix'"))
-            refs.append(ctx.reference("ex03_wpv.q_gamma", Q, g))
-        for g in (1.0, 2.0, float(rng.uniform(0.2, 1.6))):
-            r = ctx.reference("ex03_wpv.q_gamma", Q, g, mode="elementwise", refuse_ok=True)
-            if r is not None:
-                calls.append(Call("ex03_wpv.q_gamma", (Q, g), {"mode": "elementwise"},
-                                  f"Q of {lab}, γ = {g:.3g}, mode 'elementwise'"))
-                refs.append(r)
-    return reference_plan(ctx, calls, refs, TOL)
+        cases += [(f"Q of {lab}, γ = {g:.3g}, mode 'matrix'", (Q, g)) for g in (0.0, 0.5, 1.0, float(rng.uniform(0.2, 1.6)))]
+        cases += [(f"Q of {lab}, γ = {g:.3g}, mode 'elementwise'", (Q, g), {"mode": "elementwise"})
+                  for g in (1.0, 2.0, float(rng.uniform(0.2, 1.6)))]
+    # Q.^γ of a negative entry is no real number: the reference refuses those, and they are left out
+    return reference_check(ctx, "ex03_wpv.q_gamma", cases, TOL, refuse_ok=True)
 
 
 @check("3.4", "ex03_wpv", "q_gamma: Q_0 = I, Q_1 = Q, Q_a Q_b = Q_(a+b); elementwise is entry by entry",

@@ -356,13 +356,9 @@ def error_plan(ctx: Context, path: str, cases, error: str, controls=(), tol: flo
     """
     for label, args, kwargs, _ in cases:
         ctx.expect_raises(path, args, kwargs, error, label)
-    controls = list(controls)
-    refs = [ctx.reference(path, *args, **kwargs) for _, args, kwargs in controls]
+    answered = reference_check(ctx, path, [(label + " (a regular input: must not raise)", args, kwargs)
+                                           for label, args, kwargs in controls], tol)
     calls = [Call(path, args, kwargs, label) for label, args, kwargs, _ in cases]
-    ccalls = [Call(path, tuple(args), kwargs, label + " (a regular input: must not raise)")
-              for label, args, kwargs in controls]
-
-    answered = reference_plan(ctx, ccalls, refs, tol)
 
     def judge(outs):
         for c, o, (_, _, _, why) in zip(calls, outs, cases):
@@ -370,7 +366,7 @@ def error_plan(ctx: Context, path: str, cases, error: str, controls=(), tol: flo
         answered.judge(outs[len(calls):])
         return f"raised {error} on all {len(calls)} inputs"
 
-    return Plan(calls + ccalls, judge)
+    return Plan(calls + answered.calls, judge)
 
 
 def _parts(ref):
@@ -533,12 +529,14 @@ def reference_plan(ctx: Context, calls, refs, tol: float, hint: str = "", names=
     return judged(ctx, calls, each)
 
 
-def reference_check(ctx: Context, path: str, cases, tol: float, names=None, hint: str = "") -> Plan:
-    """Plan: ``path`` on each case ``(label, args[, kwargs])`` equals the reference's."""
+def reference_check(ctx: Context, path: str, cases, tol: float, names=None, hint: str = "",
+                    refuse_ok: bool = False) -> Plan:
+    """Plan: ``path`` on each case ``(label, args[, kwargs])`` equals the reference's (``refuse_ok``:
+    but for the cases the reference refuses)."""
     cases = [(c[0], tuple(c[1]), c[2] if len(c) > 2 else {}) for c in cases]
-    calls = [Call(path, args, kwargs, label) for label, args, kwargs in cases]
-    refs = [ctx.reference(path, *args, **kwargs) for _, args, kwargs in cases]
-    return reference_plan(ctx, calls, refs, tol, hint=hint, names=names)
+    refs = [ctx.reference(path, *args, refuse_ok=refuse_ok, **kwargs) for _, args, kwargs in cases]
+    kept = [(Call(path, args, kwargs, label), r) for (label, args, kwargs), r in zip(cases, refs) if r is not None]
+    return reference_plan(ctx, [c for c, _ in kept], [r for _, r in kept], tol, hint=hint, names=names)
 
 
 def numeric(number: str, step: str, title: str, functions, cases, tol: float, weight: int = 1, names=None,
