@@ -429,7 +429,7 @@ def _run_check(c: Check, ctx: Context, plan, build_s: float, w: Worker, timeout:
                       f"(endless loops, or code that waits?)")
     fn = ", ".join(sorted({k.path for k in plan.calls}))
     try:
-        outs = w.run([k.wire() for k in plan.calls], timeout, t_end=t_end)
+        outs = w.run([(k.path, k.args, k.kwargs) for k in plan.calls], timeout, t_end=t_end)
     except BatchFailure as e:
         return failed(f"{fn}: {e}", problem=e.kind if e.kind in ("killed", "crashed") else "")
     try:

@@ -48,9 +48,6 @@ class Call:
     kwargs: dict = field(default_factory=dict)
     label: str = ""  # which input: "ur10, input 2"
 
-    def wire(self):
-        return (self.path, self.args, self.kwargs)
-
 
 @dataclass
 class Plan:

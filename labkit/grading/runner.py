@@ -74,7 +74,7 @@ class Worker:
         self.hide = list(hide)
         self.limits = limits or launch.Limits()
         self.log = log if log is not None else sys.stderr
-        self.blocked: list = []  # steps that did not load: the child refuses to import them
+        self.blocked: set = set()  # steps that did not load: the child refuses to import them
         self.proc = None
         self.plan = None
         self.answers = None
@@ -114,7 +114,7 @@ class Worker:
         t_end = time.monotonic() + min(timeout, START_TIMEOUT)
         # OSError: the child is already gone (the wait below reports how it died), or it did not read in time
         with contextlib.suppress(OSError, ValueError):
-            self._send(("hello", nonce, {"files": self.files, "blocked": list(self.blocked)}), t_end - time.monotonic())
+            self._send(("hello", nonce, {"files": self.files, "blocked": sorted(self.blocked)}), t_end - time.monotonic())
         msg = self._answer(self._wait(t_end - time.monotonic()), nonce, ("ready", "fatal"), {
             None: f"the grading process did not start within {min(timeout, START_TIMEOUT):g} s",
             "exit": "the grading process died while starting (exit code {code})",
@@ -250,8 +250,7 @@ class Worker:
             why = _message(msg)
         except BatchFailure as e:
             why = str(e)
-        if step not in self.blocked:
-            self.blocked.append(step)
+        self.blocked.add(step)
         return False, why
 
     def run(self, calls, timeout: float, t_end: float = float("inf")) -> list[Outcome]:
