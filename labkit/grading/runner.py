@@ -122,7 +122,9 @@ class Worker:
         if msg["kind"] == "fatal":
             self.close()
             raise BatchFailure(f"the grading process could not start: {_message(msg)}")
-        self.ns_id = _namespace_of(self._pid1()) if self.mode != "plain" else None
+        pid1 = self._pid1() if self.mode != "plain" else None
+        with contextlib.suppress(OSError):  # the launcher gone already: nothing left to wait for
+            self.ns_id = os.readlink(f"/proc/{pid1}/ns/pid") if pid1 is not None else None
 
     def _drain(self, fd: int, stopped: threading.Event) -> None:
         """Pass on what the child prints, up to LOG_LIMIT per start, as text a terminal never acts
@@ -335,12 +337,6 @@ def _die_with_parent():  # runs in the forked process before exec: unshare dies 
 def _kill(how, pid, sig=signal.SIGKILL):  # os.kill or os.killpg; a process already gone is fine
     with contextlib.suppress(OSError):
         how(pid, sig)
-
-
-def _namespace_of(pid):
-    with contextlib.suppress(OSError):
-        return os.readlink(f"/proc/{pid}/ns/pid") if pid is not None else None
-    return None
 
 
 def _wait_namespace_empty(ns_id: str, timeout: float = 10.0) -> None:

@@ -250,8 +250,7 @@ def text(v, limit: int = 500) -> str:
     surrogates)."""
     if type(v) is not str:
         raise WireError(f"a text field of type {type(v).__name__}")
-    v = v[:limit].encode("utf-8", "replace").decode("utf-8")
-    return _CONTROL.sub("?", v)
+    return printable(v[:limit].encode("utf-8", "replace").decode("utf-8"))
 
 
 def printable(v: str) -> str:
