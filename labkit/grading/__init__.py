@@ -11,6 +11,7 @@ Example:
 """
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import os
 import secrets
@@ -166,11 +167,7 @@ class Report:
 
 def all_checks() -> list[Check]:
     """The registered checks in course order (step, then check number)."""
-    def key(c):
-        s, k = c.number.split(".")
-        return int(s), int(k)
-
-    return sorted(CHECKS.values(), key=key)
+    return sorted(CHECKS.values(), key=lambda c: tuple(map(int, c.number.split("."))))
 
 
 def select_steps(text) -> list[str]:
@@ -252,14 +249,12 @@ def hidden_paths(extra=()) -> list:
         out += [str(root / name) for name in ("solutions", "tests", ".git")]
         git = root / ".git"
         if git.is_file():  # a worktree: the history lives in the main checkout's .git
-            try:
+            with contextlib.suppress(OSError):
                 text = git.read_text().strip()
                 if text.startswith("gitdir:"):
                     common = Path(text.split(":", 1)[1].strip()).resolve().parents[1]
                     if common.name == ".git":
                         out.append(str(common))
-            except OSError:
-                pass
     out.extend(str(x) for x in extra)
     return out
 
@@ -273,11 +268,10 @@ def _quiet(fn, *args):
 
 def _oracles():
     """The grader's own math, where installed (a student handout has none)."""
-    try:
+    with contextlib.suppress(ImportError):
         from labkit.grading import oracles
-    except ImportError:
-        return None
-    return oracles
+        return oracles
+    return None
 
 
 def make_context(inputs: str, seed: str = "", reference: str = "solutions") -> Context:
@@ -292,10 +286,8 @@ def make_context(inputs: str, seed: str = "", reference: str = "solutions") -> C
         ref = impl_mod.load(str(check_folder(reference)))
     if ref is not None:
         for step in STEPS:  # every reference module before the first student call (also those only a judge uses)
-            try:
+            with contextlib.suppress(Exception):  # the builds below report a reference that cannot load
                 getattr(ref, step)
-            except Exception:  # noqa: BLE001 — the builds below report a reference that cannot load
-                pass
     if inputs == "hidden" and ref is None:
         raise InputError("--inputs hidden needs the reference solutions, which a student handout does not have; "
                          "grade on the practice inputs (--inputs practice)")
@@ -352,17 +344,14 @@ def grade(impl: str = "exercises", steps=None, timeout: float = 20.0, inputs: Op
     step_names = select_steps(steps)
     sub, report = open_report(impl, inputs, seed)
     selected = [c for c in all_checks() if c.step in step_names and (kinds is None or c.kind in kinds)]
-    runs = []
-    if practice_feedback and report.inputs == "hidden":
-        ctx_p = make_context("practice", reference=reference)
-        runs += [(c, ctx_p, "practice") for c in selected]
-    ctx = make_context(report.inputs, seed=report.seed, reference=reference)
-    runs += [(c, ctx, report.inputs) for c in selected]
+    sets = ["practice", "hidden"] if practice_feedback and report.inputs == "hidden" else [report.inputs]
+    runs = [(c, ctx, kind) for kind in sets for ctx in [make_context(kind, seed=report.seed, reference=reference)]
+            for c in selected]
     # every reference value is computed before the first student call
     plans = [_build(c, cx) for c, cx, _ in runs]
-    w = sandboxed(sub, report, list(hide) + ([] if reference in PACKAGES else [reference]), isolation, limits, log)
-    broken: dict = {}
-    try:
+
+    def results(w):
+        broken: dict = {}
         for s in [s for s in STEPS if any(s in c.steps for c, _, _ in runs)]:
             if s not in sub.steps or t_end > time.monotonic():  # out of time: the checks say so
                 why = load_step(w, sub, s, t_end, import_timeout)
@@ -375,13 +364,10 @@ def grade(impl: str = "exercises", steps=None, timeout: float = 20.0, inputs: Op
             if practice_feedback and kind == "practice":
                 r.max_score, r.score = 0, 0
                 r.visibility = "visible"
-            report.results.append(r)
-            if progress is not None:
-                progress(r)
-    finally:
-        w.stop()
-        report.execution_time = time.monotonic() - t_start
-    return report
+            yield r
+
+    hide = list(hide) + ([] if reference in PACKAGES else [reference])
+    return sandboxed(sub, report, hide, isolation, limits, log, t_start, progress, results)
 
 
 def open_report(impl: str, inputs: Optional[str], seed: Optional[str]):
@@ -393,15 +379,25 @@ def open_report(impl: str, inputs: Optional[str], seed: Optional[str]):
                        files={n: hashlib.sha256(d).hexdigest() for n, d in sub.files.items()})
 
 
-def sandboxed(sub: Submission, report: Report, hide, isolation, limits, log) -> Worker:
-    """The sandboxed child of a grading (started at its first request). This process holds the
-    references: PR_SET_DUMPABLE = 0 keeps a process of the same user out of its memory (ptrace)."""
+def sandboxed(sub: Submission, report: Report, hide, isolation, limits, log, t_start: float, progress, results):
+    """``report`` with every Result of ``results(worker)`` (each passed to ``progress``), run with
+    the sandboxed child of a grading (started at its first request, stopped at the end). This
+    process holds the references: PR_SET_DUMPABLE = 0 keeps a process of the same user out of its
+    memory (ptrace)."""
     import ctypes
 
     ctypes.CDLL(None).prctl(4, 0, 0, 0, 0)
     w = Worker(sub.files, mode=isolation, hide=hidden_paths(hide), limits=limits, log=log)
     report.isolation = w.description()
-    return w
+    try:
+        for r in results(w):
+            report.results.append(r)
+            if progress is not None:
+                progress(r)
+    finally:
+        w.stop()
+        report.execution_time = time.monotonic() - t_start
+    return report
 
 
 def load_step(w: Worker, sub: Submission, step: str, t_end: float, timeout: float = IMPORT_TIMEOUT) -> str:
@@ -433,7 +429,7 @@ def _run_check(c: Check, ctx: Context, plan, build_s: float, w: Worker, timeout:
                       f"(endless loops, or code that waits?)")
     fn = ", ".join(sorted({k.path for k in plan.calls}))
     try:
-        outs = w.run([k.wire() for k in plan.calls], timeout, t_end=t_end)
+        outs = w.run([(k.path, k.args, k.kwargs) for k in plan.calls], timeout, t_end=t_end)
     except BatchFailure as e:
         return failed(f"{fn}: {e}", problem=e.kind if e.kind in ("killed", "crashed") else "")
     try:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import functools
 import hashlib
 import io
 import json
@@ -18,10 +19,8 @@ from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
 
 from labkit.errors import InputError
+from labkit.grading.submission import _skipped
 from labkit.impl import STEPS, available
-
-_SKIP = ("__MACOSX", "__pycache__")
-
 
 def submissions(folder) -> list:
     """(name, path) of every submission in ``folder``: its sub-folders and zip files, sorted."""
@@ -30,7 +29,7 @@ def submissions(folder) -> list:
         raise InputError(f"--batch {root}: no such folder; give the folder holding one sub-folder or zip a submission")
     out = []
     for e in sorted(root.iterdir()):
-        if e.name.startswith(".") or e.name in _SKIP or e.is_symlink():
+        if _skipped(e.name) or e.is_symlink():
             continue
         if e.is_dir() or (e.is_file() and e.suffix.lower() == ".zip"):
             out.append((e.stem if e.is_file() else e.name, str(e)))
@@ -142,13 +141,8 @@ def run(folder, gradebook, results_dir=None, workers: int = 1, scheduler=None, s
     if scheduler:
         outs = _run_dask(jobs, scheduler, progress)
     else:
-        outs = [None] * len(jobs)
         with ThreadPoolExecutor(max_workers=int(workers)) as ex:
-            futs = {ex.submit(grade_one, *j): i for i, j in enumerate(jobs)}
-            for f in as_completed(futs):
-                outs[futs[f]] = f.result()
-                if progress:
-                    progress(outs[futs[f]])
+            outs = _gather(ex.submit, as_completed, jobs, progress, "the grading thread")
     from labkit.grading import results as results_mod
 
     rows = []
@@ -175,12 +169,11 @@ def _planned(opts: dict, seed: str):
     from labkit import grading
     from labkit.grading import challenge
 
-    try:
+    with contextlib.suppress(Exception):  # a bad file, no reference, no feasible path: said per submission
         cfg = challenge.load_config(None if opts["challenge"] is True else opts["challenge"])
         ref = grading.make_context("hidden", seed=seed, reference=opts.get("reference", "solutions")).ref
         return challenge.planned_data(cfg, f"hidden:{seed}", ref)
-    except Exception:  # noqa: BLE001 — a bad file, no reference, no feasible path: said per submission
-        return None
+    return None
 
 
 def _board_columns(res: dict) -> dict:
@@ -216,22 +209,27 @@ def _run_dask(jobs, scheduler, progress):
 
     own = isinstance(scheduler, str)
     client = connect(scheduler, 30.0) if own else scheduler
-    outs = [None] * len(jobs)
     try:  # connect() does not make it the default client, which the futures below look up
         with client.as_current() if own else contextlib.nullcontext():
-            futs = [client.submit(grade_one, *j, pure=False) for j in jobs]
-            index = {f.key: i for i, f in enumerate(futs)}
-            for f in as_completed(futs):
-                i = index[f.key]
-                try:
-                    outs[i] = f.result()
-                except Exception as e:  # noqa: BLE001 — a worker lost while grading: this submission only
-                    outs[i] = _grader_error(*jobs[i], f"the Dask task failed: {e}")
-                if progress:
-                    progress(outs[i])
+            return _gather(functools.partial(client.submit, pure=False), as_completed, jobs, progress, "the Dask task")
     finally:
         if own:
             client.close()
+
+
+def _gather(submit, completed, jobs, progress, task: str) -> list:
+    """Every job's answer in job order, each given to ``progress`` as it comes (``completed``: an
+    as_completed); a ``task`` that failed (a Dask worker lost while grading) costs its submission only."""
+    futs = {submit(grade_one, *j): i for i, j in enumerate(jobs)}
+    outs: list = [None] * len(jobs)
+    for f in completed(list(futs)):
+        i = futs[f]
+        try:
+            outs[i] = f.result()
+        except Exception as e:  # noqa: BLE001
+            outs[i] = _grader_error(*jobs[i], f"{task} failed: {e}")
+        if progress:
+            progress(outs[i])
     return outs
 
 

@@ -150,7 +150,6 @@ class Case:
     spec: dict
 
 
-
 def _rng(base: str, k: int, attempt: int) -> np.random.Generator:
     return seeded("labkit-challenge", base, k, attempt)
 
@@ -443,8 +442,8 @@ def grade(impl: str, inputs: Optional[str] = None, seed: Optional[str] = None, c
     else:
         paths = cases(cfg, seed_base, ctx.ref)
     runs = []
-    w = G.sandboxed(sub, report, list(hide), isolation, limits, log)
-    try:
+
+    def results(w):
         why = G.load_step(w, sub, "challenge", t_end)
         said: dict = {}  # a reason already given -> the path that gave it (said once, then referred to)
         for k, (case, base) in enumerate(paths):
@@ -467,14 +466,10 @@ def grade(impl: str, inputs: Optional[str] = None, seed: Optional[str] = None, c
             else:
                 said[run.why] = k + 1
                 out = f"infeasible, scores 0: {run.why}"
-            r = G.Result(c, c.weight if run.feasible else 0, out, time.monotonic() - t0, passed=run.feasible,
-                         visibility="visible", inputs=inputs, todo=todo)
-            report.results.append(r)
-            if progress is not None:
-                progress(r)
-    finally:
-        w.stop()
-        report.execution_time = time.monotonic() - t_start
+            yield G.Result(c, c.weight if run.feasible else 0, out, time.monotonic() - t0, passed=run.feasible,
+                           visibility="visible", inputs=inputs, todo=todo)
+
+    G.sandboxed(sub, report, list(hide), isolation, limits, log, t_start, progress, results)
     report.leaderboard = board = leaderboard(runs)
     score, total = board[0]["value"], board[1]["value"]
     tot = f"total t_f {total:.4f} s" if isinstance(total, float) else f"total t_f: {total}"

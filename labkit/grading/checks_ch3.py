@@ -193,11 +193,8 @@ def _problem_solution(ctx, path, args_of):
 def _problem_calls(path, own_lq: bool):
     """A problem case's calls (:func:`per_case`): the problem, with ``own_lq`` then the student's
     lq_solve on it (where neither the reference nor the oracles solve it here)."""
-    def calls_of(lab, rob, d, a, *_):
-        own = [Call("ex05_lq.lq_solve", (Use(0, star=True),), {}, lab + ", your lq_solve on your problem")]
-        return [Call(path, a, {}, lab)] + (own if own_lq else [])
-
-    return calls_of
+    return lambda lab, rob, d, a, *_: [Call(path, a, {}, lab)] + (
+        [Call("ex05_lq.lq_solve", (Use(0, star=True),), {}, lab + ", your lq_solve on your problem")] if own_lq else [])
 
 
 def _minimizer(ctx, cs, outs, problem):
@@ -298,7 +295,7 @@ def _preview_property(ctx, path, args_of, damped):
                  "the minimizer of your problem to meet the task of this sample, J_k q̈_k + h_k = ẍ_k")
         if not ctx.oracle:
             return
-        H, task = ctx.oracle.preview_terms(rob, d, xk, xk1, T, Dk, Dk1, wk, wk1, plus=plus)
+        H, task = ctx.oracle.preview_terms(d, xk, xk1, T, Dk, Dk1, wk, wk1, plus)
         f = [0.5 * z @ Q @ z + r @ z for z in Z]
         h = [H(z) for z in Z]
         df, dh = np.array(f[1:]) - f[0], np.array(h[1:]) - h[0]

@@ -9,6 +9,7 @@ bounded by the same time limit.
 """
 from __future__ import annotations
 
+import contextlib
 import codecs
 import ctypes
 import os
@@ -73,7 +74,7 @@ class Worker:
         self.hide = list(hide)
         self.limits = limits or launch.Limits()
         self.log = log if log is not None else sys.stderr
-        self.blocked: list = []  # steps that did not load: the child refuses to import them
+        self.blocked: set = set()  # steps that did not load: the child refuses to import them
         self.proc = None
         self.plan = None
         self.answers = None
@@ -98,7 +99,6 @@ class Worker:
         except BaseException:
             shutil.rmtree(stage, ignore_errors=True)  # close() removes it once a child runs in it
             raise
-        self.ns_id = None
         # bounded: a child flooding frames blocks on its pipe instead of filling the parent's memory
         self.answers = queue.Queue(maxsize=4)
         self.stopped = threading.Event()
@@ -112,33 +112,27 @@ class Worker:
             t.start()
         nonce = secrets.token_hex(16)
         t_end = time.monotonic() + min(timeout, START_TIMEOUT)
-        try:
-            self._send(("hello", nonce, {"files": self.files, "blocked": list(self.blocked)}), t_end - time.monotonic())
-        except (OSError, ValueError):
-            pass  # the child is already gone (the wait below reports how it died), or it did not read in time
+        # OSError: the child is already gone (the wait below reports how it died), or it did not read in time
+        with contextlib.suppress(OSError, ValueError):
+            self._send(("hello", nonce, {"files": self.files, "blocked": sorted(self.blocked)}), t_end - time.monotonic())
         msg = self._answer(self._wait(t_end - time.monotonic()), nonce, ("ready", "fatal"), {
             None: f"the grading process did not start within {min(timeout, START_TIMEOUT):g} s",
-            _EOF: "the grading process died while starting (exit code {code})",
-            _Refused: _REFUSED.format(why="{why}")}, "not the answer to the grader's hello")
+            "exit": "the grading process died while starting (exit code {code})",
+            "refused": _REFUSED.format(why="{why}")}, "not the answer to the grader's hello")
         if msg["kind"] == "fatal":
             self.close()
             raise BatchFailure(f"the grading process could not start: {_message(msg)}")
-        self.ns_id = _namespace_of(self._pid1()) if self.mode != "plain" else None
+        pid1 = self._pid1() if self.mode != "plain" else None
+        with contextlib.suppress(OSError):  # the launcher gone already: nothing left to wait for
+            self.ns_id = os.readlink(f"/proc/{pid1}/ns/pid") if pid1 is not None else None
 
     def _drain(self, fd: int, stopped: threading.Event) -> None:
         """Pass on what the child prints, up to LOG_LIMIT per start, as text a terminal never acts
         on, every line marked with CHILD_MARK ("labkit autograder: 75/75" cannot pass for the grader's)."""
         decode = codecs.getincrementaldecoder("utf-8")("replace").decode
         left, partial = LOG_LIMIT, ""
-        while not stopped.is_set():
-            try:
-                r, _, _ = select.select([fd], [], [], 0.25)
-                data = os.read(fd, 65536) if r else None
-            except (OSError, ValueError):
-                break
-            if data == b"":
-                break
-            if not data or left <= 0:
+        for data in _chunks(fd, stopped):
+            if left <= 0:
                 continue
             *lines, partial = (partial + wire.printable(decode(data[:left]))).split("\n")
             left -= len(data)
@@ -153,33 +147,30 @@ class Worker:
             self._log(f"{CHILD_MARK}{partial}\n")
 
     def _log(self, text: str) -> None:
-        try:
+        with contextlib.suppress(OSError, ValueError):
             self.log.write(text)
             self.log.flush()
-        except (OSError, ValueError):
-            pass
 
     def _answer(self, msg, nonce: str, kinds, said: dict, other: str = ""):
         """``msg`` when it answers the request ``nonce`` with a frame of one of ``kinds``; else the
-        child is stopped and BatchFailure says why: ``said[None]`` (no answer in time), ``said[_EOF]``
-        (exited, ``{code}``), ``said[_GONE]``, ``said[_Refused]`` (``{why}``, ``other`` for a frame
+        child is stopped and BatchFailure says why: ``said[None]`` (no answer in time), ``said["exit"]``
+        (exited, ``{code}``), ``said["gone"]``, ``said["refused"]`` (``{why}``, ``other`` for a frame
         of another request or kind)."""
         if msg is _GONE:
-            raise BatchFailure(said[_GONE], "crashed")
+            raise BatchFailure(said["gone"], "crashed")
         if msg is _EOF:
-            raise BatchFailure(said[_EOF].format(code=self._exit_code()), "crashed")
-        if msg is None or isinstance(msg, _Refused) or msg.get("nonce") != nonce or msg.get("kind") not in kinds:
+            raise BatchFailure(said["exit"].format(code=self._exit_code()), "crashed")
+        if msg is None or isinstance(msg, wire.WireError) or msg.get("nonce") != nonce or msg.get("kind") not in kinds:
             self.close()
             if msg is None:
                 raise BatchFailure(said[None], "killed")
-            raise BatchFailure(said[_Refused].format(why=msg.why if isinstance(msg, _Refused) else other))
+            raise BatchFailure(said["refused"].format(why=str(msg) if isinstance(msg, wire.WireError) else other))
         return msg
 
     def _wait(self, timeout):
-        try:
+        with contextlib.suppress(queue.Empty):
             return self.answers.get(timeout=max(timeout, 0.0))
-        except queue.Empty:
-            return None
+        return None
 
     def _exit_code(self):
         try:
@@ -222,10 +213,8 @@ class Worker:
                 raise TimeoutError
             _, ready, _ = select.select([], [fd], [], min(left, 0.25))
             if ready:
-                try:
+                with contextlib.suppress(BlockingIOError):
                     view = view[os.write(fd, view):]
-                except BlockingIOError:
-                    pass
 
     def _request(self, kind: str, payload, limit: list, timeout: float, t_end: float, answer: str, said, other=""):
         """(nonce, answer) to one request: a frame of kind ``answer`` of at most ``limit`` bytes and
@@ -252,19 +241,18 @@ class Worker:
         try:
             _, msg = self._request("load", step, [wire.SMALL_FRAME, wire.item_limit(1)], timeout, t_end, "loaded",
                                    lambda left, _: {
-                _GONE: f"{step}.py stopped the grading process when imported",
+                "gone": f"{step}.py stopped the grading process when imported",
                 None: f"importing {step}.py did not finish within {left:.0f} s (killed): code at the top "
                       f"level of the file that loops or waits?",
-                _EOF: f"importing {step}.py ended the grading process (exit code {{code}}): sys.exit / os._exit at the "
+                "exit": f"importing {step}.py ended the grading process (exit code {{code}}): sys.exit / os._exit at the "
                       f"top level of the file?",
-                _Refused: f"importing {step}.py made the grading process send something the grader cannot accept"})
+                "refused": f"importing {step}.py made the grading process send something the grader cannot accept"})
             if msg.get("ok") is True:
                 return True, ""
             why = _message(msg)
         except BatchFailure as e:
             why = str(e)
-        if step not in self.blocked:
-            self.blocked.append(step)
+        self.blocked.add(step)
         return False, why
 
     def run(self, calls, timeout: float, t_end: float = float("inf")) -> list[Outcome]:
@@ -273,10 +261,10 @@ class Worker:
         nonce, msg = self._request("calls", [pickle.dumps(c) for c in calls],
                                    [wire.frame_limit(len(calls)), wire.item_limit(len(calls))], timeout, t_end, "done",
                                    lambda left, took: {
-            _GONE: "the grading process died before the check started",
+            "gone": "the grading process died before the check started",
             None: f"no answer within {left:.3g} s (killed): an endless loop or a very slow computation?",
-            _EOF: f"your code crashed the Python process (exit code {{code}}) after {took:.1f} s",
-            _Refused: _REFUSED.format(why="{why}")}, "not the answer to the request in flight")
+            "exit": f"your code crashed the Python process (exit code {{code}}) after {took:.1f} s",
+            "refused": _REFUSED.format(why="{why}")}, "not the answer to the request in flight")
         try:
             return parse_answer(msg, nonce, len(calls))
         except wire.WireError as e:
@@ -318,25 +306,19 @@ class Worker:
         for t in self.threads:
             t.join(2.0)
         for f in (p.stdin, p.stdout, p.stderr):
-            try:
+            with contextlib.suppress(OSError):
                 f.close()
-            except OSError:
-                pass
         if self.plan is not None:
             shutil.rmtree(self.plan.stage, ignore_errors=True)
 
     def stop(self):
         """Polite end of the grading session, then :meth:`close`."""
         if self.alive():
-            try:
+            with contextlib.suppress(OSError, ValueError):
                 self._send(("stop",), 1.0)
                 self.proc.stdin.close()
-            except (OSError, ValueError):
-                pass
-            try:
+            with contextlib.suppress(subprocess.TimeoutExpired):
                 self.proc.wait(2)
-            except subprocess.TimeoutExpired:
-                pass
         self.close()
 
 
@@ -348,36 +330,21 @@ def _message(msg: dict) -> str:
 
 
 def _die_with_parent():  # runs in the forked process before exec: unshare dies with the grader
-    try:
+    with contextlib.suppress(Exception):
         ctypes.CDLL(None).prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG
-    except Exception:  # noqa: BLE001
-        pass
 
 
 def _kill(how, pid, sig=signal.SIGKILL):  # os.kill or os.killpg; a process already gone is fine
-    try:
+    with contextlib.suppress(OSError):
         how(pid, sig)
-    except OSError:
-        pass
-
-
-def _namespace_of(pid):
-    try:
-        return os.readlink(f"/proc/{pid}/ns/pid") if pid is not None else None
-    except OSError:
-        return None
 
 
 def _wait_namespace_empty(ns_id: str, timeout: float = 10.0) -> None:
     """Until no live process (not a zombie) is left in the PID namespace ``ns_id``."""
-    def alive(d):
-        try:
-            if os.readlink(f"/proc/{d}/ns/pid") != ns_id:
-                return False
-            with open(f"/proc/{d}/stat") as f:
-                return f.read().rsplit(")", 1)[1].split()[0] not in ("Z", "X")
-        except (OSError, IndexError):
-            return False
+    def alive(d):  # in the namespace, and neither a zombie (Z) nor dead (X)
+        with contextlib.suppress(OSError):
+            return os.readlink(f"/proc/{d}/ns/pid") == ns_id and launch.proc_stat(d)[:1] not in ([], ["Z"], ["X"])
+        return False
 
     t_end = time.monotonic() + timeout
     while any(alive(d) for d in os.listdir("/proc") if d.isdigit()) and time.monotonic() < t_end:
@@ -420,55 +387,48 @@ def _outcome(item) -> Outcome:
 _EOF, _GONE = object(), object()
 
 
-class _Refused:
-    """The reader met bytes that are not a frame: the reason, for the check in flight."""
-
-    def __init__(self, why: str):
-        self.why = why
+def _chunks(fd: int, stopped: threading.Event):
+    """What the child writes on ``fd``, a chunk at a time, until it closes its end or ``stopped``
+    is set (select lets the loop end while a process of the child still holds the pipe)."""
+    while not stopped.is_set():
+        try:
+            r, _, _ = select.select([fd], [], [], 0.25)
+            data = os.read(fd, 65536) if r else None
+        except (OSError, ValueError):
+            return
+        if data == b"":
+            return
+        if data:
+            yield data
 
 
 def _reader(fd: int, answers: queue.Queue, stopped: threading.Event, limit: list) -> None:
-    """Queue every frame the child writes on ``fd``: a JSON object, _Refused (then stop: the
-    framing is lost) or _EOF; select lets it end on ``stopped`` while a process holds the pipe."""
+    """Queue every frame the child writes on ``fd``: a JSON object, a WireError (bytes that are not
+    a frame; then stop: the framing is lost) or _EOF."""
     buf = bytearray()
 
     def put(item) -> bool:
         while not stopped.is_set():
-            try:
+            with contextlib.suppress(queue.Full):
                 answers.put(item, timeout=0.25)
                 return True
-            except queue.Full:
-                continue
         return False
 
-    while not stopped.is_set():
-        if len(buf) >= 8:
+    for chunk in _chunks(fd, stopped):
+        buf += chunk
+        while len(buf) >= 8:
             (size,) = struct.unpack("<Q", bytes(buf[:8]))
             if size > limit[0]:
-                put(_Refused(f"a frame of {size} bytes announced (at most {limit[0]})"))
+                put(wire.WireError(f"a frame of {size} bytes announced (at most {limit[0]})"))
                 return
-            if len(buf) >= 8 + size:
-                data, buf = bytes(buf[8:8 + size]), buf[8 + size:]
-                try:
-                    item = wire.parse_frame(data, limit[1])
-                except wire.WireError as e:
-                    put(_Refused(str(e)))
-                    return
-                if not put(item):
-                    return
-                continue
-        try:
-            r, _, _ = select.select([fd], [], [], 0.25)
-        except (OSError, ValueError):
-            put(_EOF)
-            return
-        if not r:
-            continue
-        try:
-            chunk = os.read(fd, 65536)
-        except OSError:
-            chunk = b""
-        if not chunk:
-            put(_Refused("the stream ended inside a frame") if buf else _EOF)
-            return
-        buf += chunk
+            if len(buf) < 8 + size:
+                break
+            data, buf = bytes(buf[8:8 + size]), buf[8 + size:]
+            try:
+                item = wire.parse_frame(data, limit[1])
+            except wire.WireError as e:
+                put(e)
+                return
+            if not put(item):
+                return
+    put(wire.WireError("the stream ended inside a frame") if buf else _EOF)
