@@ -276,8 +276,6 @@ class _Stage:
                 self.replaced.append(name)
             elif is_dir:
                 shutil.rmtree(target)
-            if is_dir and os.path.isdir(target):
-                os.rmdir(target)
             os.replace(src, target)
             if c["keep"] and not mine:  # this run's now, as a new file is (end() says it was kept)
                 self.new.append(name)

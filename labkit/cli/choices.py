@@ -3,50 +3,35 @@
 (``labkit --install-completion``). Matching is case-insensitive, as the registries' look-up is."""
 from __future__ import annotations
 
+import importlib
+
 from labkit import methods
 from labkit import tasks as T
 from labkit.model import robot as R
 
 
-def _match(values, incomplete: str) -> list[str]:
-    low = (incomplete or "").lower()
-    return [v for v in values if v.lower().startswith(low)]
+def _names(values):
+    """A completion callback: the names ``values(params)`` gives (``params``: the options given so far on the
+    command line) that begin with what is typed."""
+    def complete(ctx=None, incomplete: str = "") -> list[str]:
+        low = (incomplete or "").lower()
+        return [v for v in values(getattr(ctx, "params", None) or {}) if v.lower().startswith(low)]
+
+    return complete
 
 
-def robots(incomplete: str = "") -> list[str]:
-    return _match(R.names(), incomplete)
+def _tasks(chapter: int):
+    """The named tasks of the chapter, of the robot given so far (every robot's otherwise), and 'list'."""
+    def names(params) -> list[str]:
+        robot = params.get("robot")
+        return sorted(set(T.names(robot if robot in T.robots(chapter) else None, chapter))) + ["list"]
+
+    return names
 
 
-def ch2_methods(incomplete: str = "") -> list[str]:
-    return _match(methods.names(2), incomplete)
-
-
-def ch3_methods(incomplete: str = "") -> list[str]:
-    return _match([*methods.names(3), "all"], incomplete)
-
-
-def _tasks(chapter: int, ctx, incomplete: str) -> list[str]:
-    robot = (getattr(ctx, "params", None) or {}).get("robot")
-    names = T.names(robot if robot in T.robots(chapter) else None, chapter)
-    return _match(sorted(set(names)) + ["list"], incomplete)
-
-
-def ch2_tasks(ctx=None, incomplete: str = "") -> list[str]:
-    """The named Ch. 2 tasks of the robot given so far on the command line (every robot's otherwise)."""
-    return _tasks(2, ctx, incomplete)
-
-
-def ch3_tasks(ctx=None, incomplete: str = "") -> list[str]:
-    return _tasks(3, ctx, incomplete)
-
-
-def plants(incomplete: str = "") -> list[str]:
-    from labkit.ch3.loop import PLANTS
-
-    return _match(PLANTS, incomplete)
-
-
-def controllers(incomplete: str = "") -> list[str]:
-    from labkit.ch2.execute import CONTROLLERS
-
-    return _match(CONTROLLERS, incomplete)
+robots = _names(lambda _: R.names())
+ch2_methods = _names(lambda _: methods.names(2))
+ch3_methods = _names(lambda _: [*methods.names(3), "all"])
+ch2_tasks, ch3_tasks = _names(_tasks(2)), _names(_tasks(3))
+plants = _names(lambda _: importlib.import_module("labkit.ch3.loop").PLANTS)
+controllers = _names(lambda _: importlib.import_module("labkit.ch2.execute").CONTROLLERS)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import ast
 import contextlib
 import inspect
+import itertools
 import json
 import math
 import operator
@@ -162,37 +163,29 @@ def print_result_table(res: dict, title: str = "") -> None:
     columns; when even that does not fit, each row is a block of ``name: value`` lines."""
     rows = res.get("rows", [])
     cols = res.get("columns") or (list(rows[0].keys()) if rows else [])
-    width = console.width
     if rows and cols:
         text = {c: [_cell(r.get(c)) for r in rows] for c in cols}
         text["#"] = [str(i + 1) for i in range(len(rows))]
-        numeric = [c for c in cols if any(_is_number(r.get(c)) for r in rows)
-                   and all(_is_number(r.get(c)) or r.get(c) in (None, "—", "-") for r in rows)]
+        numeric = [c for c in cols if _numbers(rows, c) and any(_is_number(r.get(c)) for r in rows)]
 
         def fits(cs):
-            return sum(max([len(c)] + [len(v) for v in text[c]]) + 3 for c in cs) + 1 <= width
+            return sum(max(map(len, [c, *text[c]])) + 3 for c in cs) + 1 <= console.width
 
         if fits(cols):
             _table(rows, cols, text, title)
         else:
-            key = cols[0]
-            keys = [key]  # the short text columns before the numbers name the row (task, method)
-            for c in cols[1:]:
-                if c in numeric:
-                    break
-                if max(len(v) for v in text[c]) <= 14:
-                    keys.append(c)
+            key = cols[0]  # with the short text columns before the numbers, it names the row (task, method)
+            keys = [key] + [c for c in itertools.takewhile(lambda c: c not in numeric, cols[1:])
+                            if max(map(len, text[c])) <= 14]
             table_cols = list(keys)
             for c in numeric:  # the numbers, as many as fit; the others go to the lines below
                 if c not in table_cols and fits(["#"] + table_cols + [c]):
                     table_cols.append(c)
-            if len(table_cols) == len(keys):
-                table_cols.append("")  # not even one number fits beside the names
             rest = [c for c in cols if c not in table_cols]
-            num_w = [max(len(text[key][i]), *(len(text[c][i]) for c in numeric)) for i in range(len(rows))]
-            turned = max(len(c) for c in cols) + sum(w + 3 for w in num_w) + 4 <= width  # a column a row fits
-            few = len(rows) <= 6 and turned
-            if "" not in table_cols and len(rest) < len(numeric) and not few:
+            num_w = [max(len(text[c][i]) for c in [key, *numeric]) for i in range(len(rows))]
+            turned = max(len(c) for c in cols) + sum(w + 3 for w in num_w) + 4 <= console.width  # a column a row fits
+            # at least one number beside the names, fewer left over than shown, and not few rows that turn
+            if len(table_cols) > len(keys) and len(rest) < len(numeric) and not (len(rows) <= 6 and turned):
                 _table(rows, ["#"] + table_cols, text, title)
                 for i, r in enumerate(rows):
                     extra = "; ".join(f"{c}: {text[c][i]}" for c in rest if r.get(c) not in (None, ""))
@@ -234,10 +227,15 @@ def _is_number(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
+def _numbers(rows, c) -> bool:
+    """Whether column ``c`` holds numbers only (or no value)."""
+    return all(_is_number(r.get(c)) or r.get(c) in (None, "—", "-") for r in rows)
+
+
 def _table(rows, cols, text, title):
     t = Table(title=title or None, show_lines=False)
     for c in cols:
-        num = c == "#" or all(_is_number(r.get(c)) or r.get(c) in (None, "—", "-") for r in rows)
+        num = c == "#" or _numbers(rows, c)
         # numbers are never broken across lines (a '4.3e-' / '04' cell reads as another number)
         t.add_column(escape(c), no_wrap=num, overflow="fold", justify="right" if num else "left")
     for i in range(len(rows)):

@@ -25,46 +25,43 @@ from labkit.report import compare
 from labkit.report.compare import summary_line
 from labkit.report.run import write_json
 
-#: (name, title, arguments of the labkit command; {out} is the step's folder)
-STEPS = [
-    ("table-2.1", "Ch. 2: Table 2.1, PGV / WPV / ACC + TOPP on the 3R line, with phase planes",
-     ["reproduce", "table-2.1", "--out", "{out}", "--json"]),
-    ("fig-3.3", "Ch. 3: the 3R long path, MTN's late torque peak against MBPD, MTND and MBP (Fig. 3.3)",
-     ["reproduce", "fig-3.3", "--out", "{out}", "--json"]),
-    ("execute-lwr4", "Ch. 2: the LWR on its line, ACC at 95 % limits, planned, executed on the PyBullet plant "
-                     "(pd position loop, payload and friction the controller does not know) and animated",
+#: the quick variant's grids (tests, CI) of the steps that plan
+_COARSE = ["--ds", "0.005", "--topp-grid", "200"]
+#: (name, the report's section, title, arguments of the labkit command ({out}: the step's folder), what
+#: --quick adds (tests, CI: coarse grids, the grader on one step), who runs it: "reference" the steps that
+#: run the reference solutions whatever --impl says, "handout" those that stand in for them in a handout
+#: (the first method of each chapter on the student's own code, so the demo shows each step as it is
+#: written), "" every install)
+STEPS = (
+    ("plan-pgv", "Chapter 2", "Ch. 2: PGV + TOPP on the 3R line (Table 2.1's first row) on your ex01, ex02",
+     ["plan", "--robot", "planar3r", "--task", "line", "--method", "pgv", "--out", "{out}", "--json"], _COARSE,
+     "handout"),
+    ("track-mtn", "Chapter 3", "Ch. 3: MTN on the 3R long path (Fig. 3.3's first run) on your ex05, ex06",
+     ["track", "--robot", "planar3r-hs", "--task", "long", "--method", "mtn", "--out", "{out}", "--json"],
+     ["--tf", "0.5"], "handout"),
+    ("table-2.1", "Chapter 2", "Ch. 2: Table 2.1, PGV / WPV / ACC + TOPP on the 3R line, with phase planes",
+     ["reproduce", "table-2.1", "--out", "{out}", "--json"], ["--quick"], "reference"),
+    ("fig-3.3", "Chapter 3", "Ch. 3: the 3R long path, MTN's late torque peak against MBPD, MTND and MBP (Fig. 3.3)",
+     ["reproduce", "fig-3.3", "--out", "{out}", "--json"], ["--quick"], "reference"),
+    ("execute-lwr4", "Chapter 2", "Ch. 2: the LWR on its line, ACC at 95 % limits, planned, executed on the "
+     "PyBullet plant (pd position loop, payload and friction the controller does not know) and animated",
      ["execute", "--robot", "lwr4", "--task", "line", "--method", "acc", "--tau-scale", "0.95", "--qd-scale",
       "0.95", "--controller", "pd", "--mismatch", "default", "--joint-limits", "report", "--out", "{out}", "--gif",
-      "--json"]),
-    ("grade-exercises", "The grader on the untouched exercises (what a student starts from)",
-     ["grade", "--impl", "exercises", "--no-results", "--json"]),
-    ("grade-solutions", "The grader on the reference solutions (full marks)",
-     ["grade", "--impl", "solutions", "--no-results", "--json"]),
-]
-
-#: the steps of a student handout in place of Table 2.1 and Fig. 3.3 (which run the reference): the first
-#: method of each chapter on the student's own code, so the demo shows each step as it is written
-HANDOUT_STEPS = [
-    ("plan-pgv", "Ch. 2: PGV + TOPP on the 3R line (Table 2.1's first row) on your ex01, ex02",
-     ["plan", "--robot", "planar3r", "--task", "line", "--method", "pgv", "--out", "{out}", "--json"]),
-    ("track-mtn", "Ch. 3: MTN on the 3R long path (Fig. 3.3's first run) on your ex05, ex06",
-     ["track", "--robot", "planar3r-hs", "--task", "long", "--method", "mtn", "--out", "{out}", "--json"]),
-]
-
-#: the report's section of each step (the scenarios' own chapter; execute-lwr4 is Sec. 2.4)
-CHAPTERS = {"table-2.1": "Chapter 2", "plan-pgv": "Chapter 2", "execute-lwr4": "Chapter 2", "fig-3.3": "Chapter 3",
-            "track-mtn": "Chapter 3", "grade-exercises": "Grading", "grade-solutions": "Grading"}
-
-#: the steps that run the reference solutions, whatever --impl says (a student handout has none)
-NEEDS_REFERENCE = ("table-2.1", "fig-3.3", "grade-solutions")
+      "--json"], _COARSE, ""),
+    ("grade-exercises", "Grading", "The grader on the untouched exercises (what a student starts from)",
+     ["grade", "--impl", "exercises", "--no-results", "--json"], ["--step", "ex01"], ""),
+    ("grade-solutions", "Grading", "The grader on the reference solutions (full marks)",
+     ["grade", "--impl", "solutions", "--no-results", "--json"], ["--step", "ex01"], "reference"),
+)
 
 
 def _steps() -> list:
-    """STEPS; in a handout (no reference) without those needing it, HANDOUT_STEPS first, all on the exercises."""
-    if impl.available("solutions"):
-        return STEPS
-    impl.default()
-    return HANDOUT_STEPS + [s for s in STEPS if s[0] not in NEEDS_REFERENCE]
+    """The steps of this install: in a handout (no reference) the handout's in place of the reference's, all
+    on the exercises."""
+    reference = impl.available("solutions")
+    if not reference:
+        impl.default()
+    return [s for s in STEPS if s[5] != ("handout" if reference else "reference")]
 
 
 #: the status of a step that meets a function not written yet
@@ -79,12 +76,6 @@ def _title(name: str, title: str) -> str:
     if not done:
         return title
     return f"The grader on your exercises (your code in {', '.join(done)})"
-
-
-#: quick variant (tests, CI): coarse grids; the grader on one step
-QUICK = {"table-2.1": ["--quick"], "fig-3.3": ["--quick"], "execute-lwr4": ["--ds", "0.005", "--topp-grid", "200"],
-         "plan-pgv": ["--ds", "0.005", "--topp-grid", "200"], "track-mtn": ["--tf", "0.5"],
-         "grade-exercises": ["--step", "ex01"], "grade-solutions": ["--step", "ex01"]}
 
 
 def _run_command(args: list[str]):
@@ -150,11 +141,11 @@ def _run_result(data: dict, folder: Path) -> dict:
     return {"rows": [flat], "columns": list(flat)[:12], "notes": notes, "figures": figs}
 
 
-def _step_entry(name, title, args, folder: Path) -> dict:
+def _step_entry(name, chapter, title, args, folder: Path) -> dict:
     t0 = time.perf_counter()
     code, data, err, todo = _run_command(args)
     entry = {"name": name, "title": title, "command": "labkit " + " ".join(shlex.quote(a) for a in args),
-             "chapter": CHAPTERS.get(name),
+             "chapter": chapter,
              "seconds": 0.0, "result": None, "error": err, "pairs": [], "figures": []}
     if err is None and code not in (0, None):
         entry["error"] = f"exit code {code}"
@@ -208,16 +199,16 @@ def register(app):
                                              "it, or give another --out folder")
         entries = []
         t0, c0 = time.perf_counter(), machine.cpu_seconds()
-        for i, (name, title, args) in enumerate(steps):
+        for i, (name, chapter, title, args, coarse, _) in enumerate(steps):
             title = _title(name, title)
             step_dir = folder / name
-            args = [a.format(out=step_dir) for a in args] + (QUICK.get(name, []) if quick else [])
+            args = [a.format(out=step_dir) for a in args] + (coarse if quick else [])
             if force and "--out" in args:
                 args.append("--force")
             if not as_json:
                 console.rule(f"[bold]{i + 1}/{len(steps)} {title}[/bold]")
                 console.print(f"$ labkit {' '.join(shlex.quote(a) for a in args)}", style="dim", highlight=False)
-            e = _step_entry(name, title, args, step_dir)
+            e = _step_entry(name, chapter, title, args, step_dir)
             entries.append(e)
             if not as_json:
                 style = "red" if e["status"] == "failed" else None

@@ -425,12 +425,9 @@ def guard(cmd):
     for sub in getattr(cmd, "commands", {}).values():
         guard(sub)
     for p in getattr(cmd, "params", []):
-        kind = _kind_of(p)
+        kind = _kind_of(p)  # (a list of values arrives as a tuple, which _checked_value lets pass)
         if kind not in ("path", "float", "integer") or getattr(p, "__labkit_guard__", False):
             continue
-        if getattr(p, "nargs", 1) != 1 or getattr(p, "multiple", False):
-            continue  # none so far; a list of values would arrive as a tuple
-
         def process_value(ctx, value, _p=p, _kind=kind, _orig=p.process_value):
             _checked_value(_p, _kind, value, ctx)
             return _orig(ctx, value)
