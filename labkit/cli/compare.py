@@ -124,11 +124,9 @@ def register(app):
             params.setdefault(m, {}).update(vals)
         base = C.SETTINGS["quick" if quick else "full"]
         folder = outputs.folder(out)
-        targets = ([folder / "compare.json", folder / "compare_strobe.png", folder / "compare_profiles.png"]
-                   if folder is not None else [])
         impl = impl_mod.chosen(impl)
-        for f in targets:
-            outputs.claim(f)
+        targets = [outputs.claim(folder / n) for n in ("compare.json", "compare_strobe.png", "compare_profiles.png")
+                   ] if folder is not None else []
         # the collocation alone runs for many seconds: a spinner, or the tuning's bar with --tune
         waiting = busy("compare: the optimum by direct collocation, then each method along its path") \
             if not (tune or as_json) else contextlib.nullcontext()

@@ -73,10 +73,8 @@ def execute_cmd(**kw):
     with busy("planning: the method's joint path, then TOPP"):
         pr, names = plan_from_options(**opts, robot_obj=rob, with_names=True)
     ex_stem = labels.stem(pr.robot.name, pr.task, labels.tag(pr.method_record, pr.params), "executed")
-    targets = []
-    if folder is not None:
-        targets = [folder / f"{ex_stem}_{w}.png" for w in which] + media.paths(settings, folder, ex_stem)
-        for f in targets:  # refused before the run, not after it
+    if folder is not None:  # refused before the run, not after it
+        for f in [folder / f"{ex_stem}_{w}.png" for w in which] + media.paths(settings, folder, ex_stem):
             outputs.claim(f)
     with busy(f"executing on the {kw['plant']} plant at 1 ms"):
         ex = execute(pr, controller=controller, mismatch=mismatch, plant=kw["plant"], hold=kw["hold"],

@@ -247,10 +247,8 @@ def _signature() -> inspect.Signature:
                                  default=V.opt(decls[0], default, *decls[1:], help=help, panel=panel,
                                                autocompletion=complete, **kw))
 
-    fields = {}
-    for m in methods.of_chapter(2):
-        for f in m.param_fields():
-            fields.setdefault(f.name, f)
+    # a name several methods share: the first one's field
+    fields = {f.name: f for m in reversed(methods.of_chapter(2)) for f in m.param_fields()}
     method_opts = []
     method_panel = f"{V.METHOD}: {method_list(methods.of_chapter(2), DEFAULT_METHOD)}; a parameter's default is the task's thesis value where " \
                    "it has one, else the one shown"

@@ -180,9 +180,9 @@ def _raw_value(argv, opts) -> Optional[str]:
     """The value the user gave an option (``--ds abc`` or ``--ds=abc``), from the command line."""
     argv = list(argv or [])
     for i, a in enumerate(argv):
-        for o in opts:
-            if a == o and i + 1 < len(argv) or a.startswith(o + "="):
-                return argv[i + 1] if a == o else a[len(o) + 1:]
+        o, eq, value = a.partition("=")
+        if o in opts and (eq or i + 1 < len(argv)):
+            return value if eq else argv[i + 1]
     return None
 
 
@@ -502,10 +502,8 @@ def invoke(argv) -> int:
     except OSError as e:
         if e.errno == errno.EPIPE:  # the reader of our output went away (| head): as if killed by SIGPIPE
             return _quiet_stdout(141)
-        if e.filename is None and _stdout_broken(e):
-            say(_with_cleanup(_stdout_line(e)))
-            return BAD_INPUT
-        say(_with_cleanup(f"{e.strerror or e}" if e.filename is None else os_error(e.filename, e, "use").message))
+        say(_with_cleanup(os_error(e.filename, e, "use").message if e.filename is not None else
+                          _stdout_line(e) if _stdout_broken(e) else f"{e.strerror or e}"))
         return BAD_INPUT
     except (Exception, RecursionError, MemoryError) as e:  # noqa: BLE001 — the bug line is the point
         trace, at = _student_trace(e)

@@ -220,14 +220,14 @@ def register(app):
             _check_params(rob, tk, [ref], kw, given, tfile)
             for T in previews:
                 _check_params(rob, tk, [rec], kw, {**given, "preview": T}, tfile)
-            if folder is not None:  # an existing figure is refused before minutes of simulation
-                outputs.claim(sweep_figure_path(rob, tk, rec, folder))
+            # Figs. 3.4, 3.6, 3.10: an existing one is refused before minutes of simulation
+            fig = None if folder is None else outputs.claim(
+                folder / f"{labels.stem(rob.name, tk.name, rec.name, 'sweep')}.png")
             sweep_runs = _run_sweep(rob, tk, rec, ref, previews, kw, given)
             from labkit.figures import ch3 as P
 
-            figs = [] if folder is None else [P.save_preview_sweep(
-                sweep_runs, sweep_figure_path(rob, tk, rec, folder),
-                title=f"{rec.label} preview sweep — {rob.name}, {tk.name}")]
+            figs = [] if fig is None else [P.save_preview_sweep(
+                sweep_runs, fig, title=f"{rec.label} preview sweep — {rob.name}, {tk.name}")]
             sweep_rows = [_sweep_row(r) for r in sweep_runs]
             if as_json:
                 if folder is None:
@@ -358,7 +358,6 @@ def _run_sweep(rob, tk, rec, ref, previews, kw, given):
     """The reference (the method at T = 0) and ``rec`` at every preview T (Figs. 3.4, 3.6, 3.10)."""
     from labkit.ch3.loop import simulate
 
-    kw = {k: v for k, v in kw.items() if k != "check_qp"}
     g = _for_simulate({k: v for k, v in given.items() if k != "preview"})
     with busy(f"{ref.label} and {rec.label} at {len(previews)} preview windows"):
         return [simulate(rob, tk, ref, **kw, **g)] + [simulate(rob, tk, rec, preview=T, **kw, **g) for T in previews]
@@ -422,11 +421,6 @@ def figure_paths(rob, tk, methods, folder: Path) -> dict[str, Path]:
     """Where :func:`write_figures` puts each figure (norms, joints, strobe) for these methods."""
     tag = methods[0].name if len(methods) == 1 else "all"
     return {k: Path(folder) / f"{labels.stem(rob.name, tk.name, tag, k)}.png" for k in FIGURES if k != "sweep"}
-
-
-def sweep_figure_path(rob, tk, rec, folder: Path) -> Path:
-    """Where the preview sweep's figure (Figs. 3.4, 3.6, 3.10) goes."""
-    return Path(folder) / f"{labels.stem(rob.name, tk.name, rec.name, 'sweep')}.png"
 
 
 def write_figures(rob, tk, runs, folder: Path) -> list[Path]:

@@ -55,9 +55,7 @@ def tune_cmd(**kw):
         raise InputError(f"{option_for(dim.name)} fixes {dim.name}, which tune searches; leave it out of --params "
                          f"(its search range: {dim.lo:g} to {dim.hi:g}) or drop the option")
     folder = outputs.folder(kw["out"])
-    targets = [folder / "tune.json", folder / "tune_search.png"] if folder is not None else []
-    for f in targets:
-        outputs.claim(f)
+    targets = [outputs.claim(folder / n) for n in ("tune.json", "tune_search.png")] if folder is not None else []
     title = f"tune {problem.record.label} {problem.robot} {problem.task or 'path'}"
     with progress_bar(title, budget, not kw["as_json"]) as bar, interrupted(
             lambda: f"interrupted: the search was stopped after {bar.done} of {budget} plans; nothing was written"):
