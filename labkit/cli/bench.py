@@ -9,7 +9,7 @@ from rich.table import Table
 
 from labkit import impl
 from labkit.cli import vocabulary as V
-from labkit.cli.common import _cell, print_json, print_result_table
+from labkit.cli.common import _cell, console, print_json, print_result_table
 from labkit.cli.sweep import progress_bar
 
 
@@ -20,7 +20,7 @@ def bench(
 ):
     """Wall time of the hot paths (TOPP, joint-path integration, controllers per step)."""
     from labkit import bench as B
-    from labkit.cli.common import console, err_console
+    from labkit.cli.common import err_console
 
     impl.require_reference("labkit bench", "it is an instructor command (it times the reference's hot paths "
                            "against labkit's goals)")
@@ -51,8 +51,6 @@ def bench(
 
 def _print_ratio_rows(rows: list[dict]) -> None:
     """ratio_row's rows, a line each with ratio, goal and verdict (the notes below: they widen a table too much)."""
-    from labkit.cli.common import console
-
     t = Table(show_lines=False)
     t.add_column("item", overflow="fold", ratio=1)
     for c in ("time [s]", "baseline [s]", "ratio", "goal", "verdict"):

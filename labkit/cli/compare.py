@@ -19,7 +19,7 @@ from labkit import impl as impl_mod
 from labkit import literals, methods, outputs
 from labkit import methods as M
 from labkit.cli import vocabulary as V
-from labkit.cli.common import busy, parse_vector, print_files, print_json, print_rows
+from labkit.cli.common import busy, console, parse_vector, print_files, print_json, print_rows
 from labkit.cli.sweep import progress_bar
 from labkit.errors import InputError
 
@@ -92,7 +92,6 @@ def register(app):
         """The comparison procedure of thesis Fig. 2.3: the global minimum-time motion from q0 to x_f
         (direct collocation), TOPP on its joint path, and each two-step method (tuned with --tune)
         along its Cartesian path from the same q0, with the % over the optimum."""
-        from labkit.cli.common import console
         from labkit.model.robotfile import robot_for_task
         from labkit.study import compare as C
         from labkit.study.store import to_json

@@ -17,7 +17,7 @@ import typer
 
 from labkit import impl, outputs
 from labkit.cli import vocabulary as V
-from labkit.cli.common import print_json
+from labkit.cli.common import console, print_json
 from labkit.cli.errors import user_message
 from labkit.errors import LabkitError
 from labkit.impl import NotImplementedYet
@@ -184,7 +184,7 @@ def register(app):
     ):
         """The headline experiments in one run (Table 2.1 with phase planes, MTN against MBPD, the LWR
         planned, executed and animated, the grader) and a report.html; the last line printed is its path."""
-        from labkit.cli.common import console, err_console
+        from labkit.cli.common import err_console
         from labkit.report import html, machine
 
         folder = outputs.folder(out)

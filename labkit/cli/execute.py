@@ -18,7 +18,7 @@ from labkit import outputs
 from labkit.cli import choices as _choices
 from labkit.cli import media
 from labkit.cli import vocabulary as V
-from labkit.cli.common import busy, comma_list, print_files, print_json, set_signature, warn
+from labkit.cli.common import busy, comma_list, console, print_files, print_json, set_signature, warn
 from labkit.cli.errors import namer, render_messages
 from labkit.cli.plan import PLAN_OPTIONS, params_text, plan_from_options, plan_task_panel, print_task_list
 from labkit.cli.sweep import plan_parameters
@@ -54,7 +54,7 @@ def execute_cmd(**kw):
     Exit code: 0 when the run completed, 1 when the plant diverged (the report is still printed),
     2 for bad input."""
     from labkit.ch2.execute import JOINT_LIMITS, controller_name, execute, gains
-    from labkit.cli.common import console, err_console
+    from labkit.cli.common import err_console
     from labkit.figures import execute as F
     from labkit.model.robotfile import robot_from_options
     from labkit.sim.plant import Mismatch

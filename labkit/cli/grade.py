@@ -13,7 +13,7 @@ from rich.text import Text
 
 from labkit import impl as impl_mod
 from labkit import outputs
-from labkit.cli.common import given, print_json
+from labkit.cli.common import console, given, print_json
 from labkit.cli.vocabulary import opt
 from labkit.cli.runner import Interrupted
 from labkit.errors import InputError
@@ -165,7 +165,7 @@ def _preload():
     import rich.text  # noqa: F401
     from rich._emoji_codes import EMOJI  # noqa: F401
 
-    from labkit.cli.common import console, err_console
+    from labkit.cli.common import err_console
 
     console.render_str(":smile:")
     err_console.render_str(":smile:")
@@ -196,7 +196,7 @@ def _batch(folder, gradebook, results_dir, workers, scheduler, seed, force, as_j
         from labkit.study.runner import default_workers
 
         workers = default_workers()
-    from labkit.cli.common import console, err_console
+    from labkit.cli.common import err_console
 
     def progress(out):
         r = out["results"]
@@ -213,8 +213,6 @@ def _batch(folder, gradebook, results_dir, workers, scheduler, seed, force, as_j
 
 def _line(text, style=None):
     """One screen line: a long one ends in an ellipsis."""
-    from labkit.cli.common import console
-
     console.print(Text(text, style=style), no_wrap=True, overflow="ellipsis")
 
 
@@ -225,8 +223,6 @@ def _total(report):
 
 
 def _footer(report, out_path, notes) -> None:
-    from labkit.cli.common import console
-
     for n in notes:
         _line(f"note: {n}")
     _line(report.isolation, "dim")
@@ -236,7 +232,6 @@ def _footer(report, out_path, notes) -> None:
 
 def _print_summary(report, out_path):
     """One line a step, the total and what to do next: a screen, whatever the score."""
-    from labkit.cli.common import console
     from labkit.grading import summary
 
     console.print(Text(f"labkit grade — {report.impl}: one line a step (--verbose: every check)", style="bold"))
@@ -249,8 +244,6 @@ def _print_summary(report, out_path):
 
 
 def _print_table(report, out_path):
-    from labkit.cli.common import console
-
     t = Table(title=f"labkit grade — {report.impl}", show_lines=False)
     t.add_column("#", justify="right", no_wrap=True)
     t.add_column("step", no_wrap=True)
@@ -274,8 +267,6 @@ def _print_table(report, out_path):
 
 def _print_challenge(report, out_path, out=None):
     """The challenge run: one line a path (t_f and the baseline's, or why it is infeasible), the total."""
-    from labkit.cli.common import console
-
     console.print(Text(f"labkit grade --challenge — {report.impl}: {report.inputs_text()}", style="bold"))
     w = max([len(r.check.title) for r in report.results] + [10])
     for r in report.results:  # wrapped, not cut: the reason of an infeasible path is the student's to read

@@ -18,8 +18,8 @@ from labkit.ch2.methods import DEFAULT_METHOD, applies_to, parameter_names
 from labkit.ch2.tasks import thesis_tf
 from labkit.cli import choices, media
 from labkit.cli import vocabulary as V
-from labkit.cli.common import (busy, comma_list, method_list, parse_vector, print_files, print_json, print_rows,
-                               set_signature, warn)
+from labkit.cli.common import (busy, comma_list, console, method_list, parse_vector, print_files, print_json,
+                               print_rows, set_signature, warn)
 from labkit.cli.errors import namer, option_for
 from labkit.cli.vocabulary import renamed
 from labkit.errors import InputError, LabkitError, UnknownNameError
@@ -66,7 +66,6 @@ def _option_help(name: str) -> tuple:
 def plan_command(**kw):
     """Time-optimal motion along a Cartesian path: a redundancy method (PGV, WPV, ACC, ...) makes the
     joint path, TOPP times it under the torque (and velocity) bounds (thesis Ch. 2)."""
-    from labkit.cli.common import console
     from labkit.figures.plan import FIGURES, tag, write_figures
     from labkit.model.robotfile import robot_from_options
 

@@ -11,7 +11,7 @@ from typing import Optional
 
 import typer
 
-from labkit.cli.common import given, print_json
+from labkit.cli.common import console, given, print_json
 from labkit.cli.vocabulary import opt, renamed
 from labkit.errors import InputError
 
@@ -75,8 +75,6 @@ def register(app):
                                                deadline=deadline, practice_feedback=practice_feedback,
                                                challenge=(str(challenge_file) if challenge_file else True) if challenge
                                                else None)
-        from labkit.cli.common import console
-
         if as_json:
             print_json(out)
             return

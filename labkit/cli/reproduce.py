@@ -15,7 +15,7 @@ from rich.markup import escape
 
 from labkit import impl, outputs
 from labkit.cli import vocabulary as V
-from labkit.cli.common import print_json, print_result_table, print_rows
+from labkit.cli.common import console, print_json, print_result_table, print_rows
 from labkit.cli.errors import render_messages
 from labkit.errors import InputError
 from labkit.report import compare
@@ -95,7 +95,7 @@ def reproduce_all(out: Optional[Path], quick: bool, force: bool, as_json: bool,
                   only: Optional[str] = None) -> int:
     """The work of ``labkit reproduce all``; returns the exit code (1 when a scenario failed)."""
     from labkit import scenarios
-    from labkit.cli.common import console, err_console
+    from labkit.cli.common import err_console
     from labkit.report import html, machine
 
     chosen = scenarios.all_scenarios()
@@ -158,7 +158,6 @@ def reproduce(
 ):
     """Re-run one of the thesis' tables or figures (or all of them) and print our numbers beside the thesis'."""
     from labkit import scenarios
-    from labkit.cli.common import console
 
     if name.strip().lower() != "list":  # the listing runs nothing
         # every scenario is the reference's numbers beside the thesis' (docs/results.md): there is no

@@ -7,7 +7,7 @@ from typing import Optional
 from rich.table import Table
 
 from labkit.cli import vocabulary as V
-from labkit.cli.common import print_json
+from labkit.cli.common import console, print_json
 from labkit.model import robot as R
 
 
@@ -16,8 +16,6 @@ def register(app):
     def robots(as_json: bool = V.opt("--json", False),
                robot_file: Optional[Path] = V.opt("--robot-file", None)):
         """List the robots: active joints n, task dimension m, limits, frozen joints, sources."""
-        from labkit.cli.common import console
-
         if robot_file is not None:
             from labkit.model.robotfile import load_robot_file
 

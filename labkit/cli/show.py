@@ -16,7 +16,7 @@ import typer
 from labkit import outputs
 from labkit.cli import media
 from labkit.cli import vocabulary as V
-from labkit.cli.common import busy, parse_vector, print_json
+from labkit.cli.common import busy, console, parse_vector, print_json
 from labkit.errors import InputError
 
 
@@ -35,7 +35,6 @@ def show(
     old_q: Optional[str] = V.renamed("--q", "--q0 (the configuration, as in every command)"),
 ):
     """Render ROBOT at a configuration and write OUT/<robot>.png."""
-    from labkit.cli.common import console
     from labkit.model.robotfile import robot_from_options
     from labkit.sim import render
     from labkit.sim.plant import PyBulletPlant

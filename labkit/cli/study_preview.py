@@ -17,7 +17,7 @@ from rich.table import Table
 from labkit import impl as impl_mod
 from labkit import outputs
 from labkit.cli import vocabulary as V
-from labkit.cli.common import print_json
+from labkit.cli.common import console, print_json
 from labkit.cli.sweep import progress_bar
 from labkit.errors import InputError
 
@@ -26,8 +26,6 @@ FIGURE = "adaptive_window.png"
 
 
 def _print_table(res: dict) -> None:
-    from labkit.cli.common import console
-
     def f(x, spec):
         return "—" if x != x else format(x, spec)  # NaN: no stable run
 
@@ -115,6 +113,4 @@ def register(app):
             return
         _print_table(res)
         if "figure" in res:
-            from labkit.cli.common import console
-
             console.print(f"wrote {res['figure']}")

@@ -22,7 +22,7 @@ from rich.table import Table
 from labkit import outputs
 from labkit.ch2.methods import parameter_names
 from labkit.cli import vocabulary as V
-from labkit.cli.common import options, print_files, print_json, set_signature
+from labkit.cli.common import console, options, print_files, print_json, set_signature
 from labkit.cli.errors import option_for, render_messages
 from labkit.cli.plan import plan_task_panel, print_task_list
 from labkit.cli.runner import Interrupted, say
@@ -122,7 +122,6 @@ def sweep_cmd(**kw):
     marked by its cause (TOPP infeasible, Q_γ not positive definite, path left the workspace,
     singular); rows are written as they finish, --resume continues an interrupted sweep
     (thesis Fig. 2.11, Sec. 2.4)."""
-    from labkit.cli.common import console
     from labkit.study.axes import check_axes, parse_axis
     from labkit.study.sweep import sweep
 

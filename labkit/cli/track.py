@@ -23,8 +23,8 @@ from labkit.ch3.methods import method as get_method
 from labkit.cli import choices as _choices
 from labkit.cli import media
 from labkit.cli import vocabulary as V
-from labkit.cli.common import (busy, method_list, parse_vector, print_files, print_json, print_result_table,
-                               print_rows, warn)
+from labkit.cli.common import (busy, console, method_list, parse_vector, print_files, print_json,
+                               print_result_table, print_rows, warn)
 from labkit.cli.errors import option_for
 from labkit.errors import InputError
 from labkit.figures import labels
@@ -179,7 +179,7 @@ def register(app):
         (one error message, nothing run)."""
         from labkit.ch3.loop import method_values
         from labkit.ch3.metrics import summary
-        from labkit.cli.common import console, err_console
+        from labkit.cli.common import err_console
 
         rob, tk, tfile = _task_and_robot(robot, robot_file, task, task_file)
         file_method = tfile.method.get("name") if tfile is not None else None

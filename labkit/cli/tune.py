@@ -15,7 +15,7 @@ from rich.markup import escape
 
 from labkit import outputs
 from labkit.cli import vocabulary as V
-from labkit.cli.common import print_files, print_json, set_signature
+from labkit.cli.common import console, print_files, print_json, set_signature
 from labkit.cli.errors import option_for, render_messages
 from labkit.cli.plan import params_text, print_task_list
 from labkit.cli.sweep import RUN_OPTIONS, given_params, interrupted, plan_parameters, problem_from_options, progress_bar
@@ -36,7 +36,6 @@ def tune_cmd(**kw):
     range spans decades), within a budget of plans, the same for every method; prints the best
     parameters, t_f, the plans used and the spread (thesis Sec. 2.4: 'the best values are
     searched on a discretized grid')."""
-    from labkit.cli.common import console
     from labkit.study.store import to_json
     from labkit.study.tune import check_budget, tune
 
