@@ -56,15 +56,12 @@ def _number(text: str) -> float:
            ast.Div: operator.truediv, ast.Pow: operator.pow}
 
     def ev(n):
-        if isinstance(n, ast.Constant) and isinstance(n.value, (int, float)) and not isinstance(n.value, bool):
+        if isinstance(n, ast.Constant) and type(n.value) in (int, float):  # not True
             return literals.number(ast.get_source_segment(text, n) or "")
-        if isinstance(n, ast.Name) and n.id == "pi":
-            return math.pi
-        if isinstance(n, ast.Name) and n.id in ("nan", "inf"):
-            return float(n.id)
+        if isinstance(n, ast.Name) and n.id in ("pi", "nan", "inf"):
+            return math.pi if n.id == "pi" else float(n.id)
         if isinstance(n, ast.UnaryOp) and isinstance(n.op, (ast.USub, ast.UAdd)):
-            v = ev(n.operand)
-            return -v if isinstance(n.op, ast.USub) else v
+            return -ev(n.operand) if isinstance(n.op, ast.USub) else ev(n.operand)
         if isinstance(n, ast.BinOp) and type(n.op) in ops:
             v = ops[type(n.op)](ev(n.left), ev(n.right))
             if not isinstance(v, float):  # (-8)**0.5 is complex

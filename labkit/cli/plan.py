@@ -29,20 +29,7 @@ from labkit.model.robot import load
 
 #: the ``labkit plan`` command function, once registered (labkit.cli.execute reuses its options)
 PLAN_COMMAND = None
-#: the options of ``labkit plan`` that choose the plan, besides the method parameters
-#: (``labkit execute`` takes the same ones; :func:`plan_options` lists them all)
-_FIXED_PLAN_OPTIONS = ("robot", "task", "task_file", "method", "impl", "q0", "auto_q0", "q0_delta1",
-                       "q0_damping", "q0_tmax", "shift_path", "tau_scale", "qd_scale", "velocity_limits", "ds",
-                       "topp_grid")
 
-
-def plan_options() -> tuple:
-    """The options that choose a plan: the fixed ones and one per Ch. 2 method parameter."""
-    return _FIXED_PLAN_OPTIONS[:5] + tuple(parameter_names()) + _FIXED_PLAN_OPTIONS[5:]
-
-
-#: :func:`plan_options` of the methods registered when the CLI was built
-PLAN_OPTIONS = plan_options()
 
 def _option_help(name: str) -> tuple:
     """A method option's help, one line from the records (methods meaning the same share a text: 'WPV, ACC:
@@ -236,6 +223,17 @@ def plan_request(robot=None, task=None, task_file=None, method=None, impl="solut
                   velocity_limits=velocity_limits if velocity_limits is not None else lim.get("velocity_limits"),
                   ds=ds, grid=topp_grid, q0_delta1=q0_delta1, q0_damping=q0_damping, q0_tmax=q0_tmax, **params)
     return kwargs, names
+
+
+def plan_options() -> tuple:
+    """The options that choose a plan (``labkit execute`` takes them too): :func:`plan_request`'s and one per
+    Ch. 2 method parameter."""
+    fixed = [n for n in inspect.signature(plan_request).parameters if n not in ("robot_obj", "method_params")]
+    return (*fixed, *parameter_names())
+
+
+#: :func:`plan_options` of the methods registered when the CLI was built
+PLAN_OPTIONS = plan_options()
 
 
 def _signature() -> inspect.Signature:

@@ -92,11 +92,10 @@ def prepare_process() -> dict:
     if sys.stdin is None or found.get("stdin_closed"):
         sys.stdin = open(0, "r", closefd=False)  # noqa: SIM115 — reads nothing (/dev/null)
     for name, fd in (("stdout", 1), ("stderr", 2)):
-        stream = getattr(sys, name)
-        if stream is None:
+        if getattr(sys, name) is None:
             setattr(sys, name, io.TextIOWrapper(open(fd, "wb", closefd=False), encoding="utf-8",  # noqa: SIM115
                                                 line_buffering=True))
-            stream = getattr(sys, name)
+        stream = getattr(sys, name)
         # an ASCII or Latin-1 stream spells the symbols out; a file name of non-UTF-8 bytes (surrogates to
         # Python) is printed as those bytes on stdout, as the shell gave them, and escaped on stderr
         errors = "labkit-ascii" if not _encodes(stream, "τq̇‖≤—") else None if getattr(

@@ -253,9 +253,7 @@ def register(app):
             cap = f"{run.record.label} on {rob.name} '{tk.name}' (Ch. 3): {run.status}"
             figs += media.write(settings, rob, run.t, run.q, folder, labels.stem(rob.name, tk.name, run.method, "tracked"),
                                 cap, path_xyz=run.x_d[::5], extra={"method": run.method, "status": run.status})
-        rows = [summary(r) for r in runs]
-        for r in rows:
-            r["figures"] = [str(f) for f in figs]
+        rows = [{**summary(r), "figures": [str(f) for f in figs]} for r in runs]
         if as_json:
             print_json(rows if len(rows) > 1 else rows[0])
         else:

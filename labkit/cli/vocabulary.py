@@ -108,10 +108,8 @@ class PanelCommand(typer.core.TyperCommand):
                 name = name.replace(long, short)
             # typer's "  [default: (X)]" (it brackets a str default) as "(default X)": shorter, one line
             text = re.sub(r"\s*\[default: \(?(.*?)\)?\]$", r" (default \1)", text)
-            if p.param_type_name == "argument":
-                title = "Arguments"
-            else:
-                title = getattr(p, "rich_help_panel", None) or ("Help" if p.name == "help" else OUTPUT)
+            title = "Arguments" if p.param_type_name == "argument" else (
+                getattr(p, "rich_help_panel", None) or ("Help" if p.name == "help" else OUTPUT))
             head, _, detail = title.partition(": ")
             groups.setdefault(head, []).append((name, text))
             if detail:
