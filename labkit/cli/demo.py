@@ -145,20 +145,11 @@ def _step_entry(name, chapter, title, args, folder: Path) -> dict:
     t0 = time.perf_counter()
     code, data, err, todo = _run_command(args)
     entry = {"name": name, "title": title, "command": "labkit " + " ".join(shlex.quote(a) for a in args),
-             "chapter": chapter,
-             "seconds": 0.0, "result": None, "error": err, "pairs": [], "figures": []}
-    if err is None and code not in (0, None):
-        entry["error"] = f"exit code {code}"
+             "chapter": chapter, "seconds": 0.0, "result": None,
+             "error": err if err is not None or code in (0, None) else f"exit code {code}", "pairs": [], "figures": []}
     if data is not None:
-        if name.startswith("grade"):
-            res = _grade_result(data)
-        elif name.startswith(("execute", "plan", "track")):
-            res = _run_result(data, folder)
-        elif isinstance(data, list):  # a listing (robots --json): its rows
-            res = {"rows": data, "columns": list(data[0]) if data else [], "notes": []}
-        else:
-            res = data
-        entry["result"] = res
+        res = entry["result"] = (_grade_result(data) if name.startswith("grade") else _run_result(data, folder)
+                                 if name.startswith(("execute", "plan", "track")) else data)
         entry["figures"] = list(res.get("figures", []))
         entry["pairs"] = compare.pairs(res)
     entry["seconds"] = time.perf_counter() - t0

@@ -343,21 +343,14 @@ def _warn_unused(record, given, from_file, auto_q0, shift_path, q0_opts, qd_scal
     def users(k):  # the methods that have parameter k (what --k applies to)
         return " and ".join(m.label for m in applies_to(k))
 
-    notes = []
     mine = set(record.param_names())
-    now = record.traits.get("renamed", {})
-
-    def called(k):  # what the chosen method calls it now, if it has it under another name
-        return f" ({record.label}'s is {option_for(now[k])} now)" if k in now else ""
-
-    for k, v in given.items():
-        if v is not None and k not in mine:
-            notes.append(f"{option_for(k)} applies to {users(k)} only; ignored with --method {record.name}"
-                         + called(k))
-    for k in from_file:
-        if k not in mine and given.get(k) is None:
-            notes.append(f"[method] {k} of the task file applies to {users(k)} only; ignored with "
-                         f"--method {record.name}" + (f" ({record.label}'s is {now[k]} now)" if k in now else ""))
+    now = record.traits.get("renamed", {})  # what the chosen method calls a parameter now, if it has it renamed
+    notes = [f"{option_for(k)} applies to {users(k)} only; ignored with --method {record.name}"
+             + (f" ({record.label}'s is {option_for(now[k])} now)" if k in now else "")
+             for k, v in given.items() if v is not None and k not in mine]
+    notes += [f"[method] {k} of the task file applies to {users(k)} only; ignored with --method {record.name}"
+              + (f" ({record.label}'s is {now[k]} now)" if k in now else "")
+              for k in from_file if k not in mine and given.get(k) is None]
     if not auto_q0:
         notes += [f"{option_for(k)} applies with --auto-q0 only; ignored" for k, v in q0_opts.items() if v is not None]
     elif shift_path:

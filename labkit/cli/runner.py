@@ -197,19 +197,17 @@ def usage_line(e, argv=None) -> str:
     """click's usage error (three lines and a box) as one line saying what to do."""
     from typer._click import exceptions as ce
 
-    ctx = getattr(e, "ctx", None)
+    ctx, p = getattr(e, "ctx", None), getattr(e, "param", None)
     where = ctx.command_path if ctx is not None else "labkit"
     helps = f"{where} --help lists {'the commands' if where == 'labkit' else 'the options'}"
     if isinstance(e, ce.NoSuchOption):
         alt = f" (did you mean {', '.join(sorted(e.possibilities))}?)" if e.possibilities else ""
         return f"{where} has no option {e.option_name}{alt}; {helps}"
     if isinstance(e, ce.MissingParameter):
-        p = e.param
         name = p.opts[0] if p is not None and p.opts and p.param_type_name == "option" else \
             getattr(p, "human_readable_name", None) or (getattr(p, "name", None) or "").upper() or "an argument"
         return f"{where} needs {name}; {helps}"
     if isinstance(e, ce.BadParameter):
-        p = e.param
         opt = (p.opts[0] if p.opts else p.human_readable_name) if p is not None else "a value"
         raw = _raw_value(argv, p.opts + p.secondary_opts) if p is not None else None
         # (a float, integer or path option's value never gets here: guard() refused it as typed)

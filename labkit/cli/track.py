@@ -86,14 +86,9 @@ def _check_sweep_budget(previews: list, ts: float, tf: float) -> None:
 def _warn_unused(methods, given_options: dict, ignored_tables, source) -> None:
     """One stderr line per option the methods lack (the run goes on), and per task-file table track does not read."""
     names = {m.name for m in methods}
-    notes = []
-    for option, value in given_options.items():
-        if value is None:
-            continue
-        users = having(METHOD_OPTIONS[option][0])
-        if not names & {m.name for m in users}:
-            notes.append(f"{option_for(option)} applies to {' and '.join(m.label for m in users)} only; "
-                         f"ignored with --method {', '.join(sorted(names))}")
+    users = {o: having(METHOD_OPTIONS[o][0]) for o, value in given_options.items() if value is not None}
+    notes = [f"{option_for(o)} applies to {' and '.join(m.label for m in ms)} only; ignored with --method "
+             f"{', '.join(sorted(names))}" for o, ms in users.items() if not names & {m.name for m in ms}]
     warn(notes + [f"{source}: [{t}] is read by labkit plan (Ch. 2), not by track; ignored" for t in ignored_tables])
 
 
