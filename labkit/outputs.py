@@ -475,10 +475,6 @@ def claim(path, keep: bool = False, folder: bool = False) -> Path:
         return _claim(path, keep, folder)[0]
 
 
-def claim_folder(path) -> Path:
-    return claim(path, folder=True)
-
-
 @contextlib.contextmanager
 def writing(path, keep: bool = False, folder: bool = False):
     """Claim ``path`` and yield a temporary path beside it to fill (with ``folder``, a folder holding

@@ -1,26 +1,11 @@
-"""Input checks shared outside the entry points: :func:`number` ((2.29)'s options) and :func:`lq_problem`,
-the shape check of (3.1) the grader's attack tests bind under the contract's name. The math in
-``solutions/`` checks no argument; input is checked where it enters."""
+"""Input checks shared outside the entry points: :func:`lq_problem`, the shape check of (3.1) the grader's
+attack tests bind under the contract's name. The math in ``solutions/`` checks no argument; input is
+checked where it enters."""
 from __future__ import annotations
-
-import math
 
 import numpy as np
 
 from labkit.errors import InputError
-from labkit.schema import Number
-
-
-def number(x, name: str, lo: float = 0.0, hi: float = math.inf, why: str = "") -> float:
-    """``x`` as a float in [lo, hi] (:class:`labkit.schema.Number`); ``why`` says what it is ("δ1 of (2.29)").
-
-    Example:
-        >>> number(-1, "gamma", why="the exponent of (2.17)")
-        Traceback (most recent call last):
-        ...
-        labkit.errors.InputError: gamma = -1: expected a number ≥ 0 (the exponent of (2.17))
-    """
-    return Number(lo, hi, why=why).check(x, name)
 
 
 def lq_problem(Q, r, A, b):

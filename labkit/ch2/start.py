@@ -13,7 +13,7 @@ from labkit import budget
 from labkit.errors import DivergenceError, InfeasibleError, InputError, LabkitError, Message, Param
 #: |q0_i| and ‖f(q0) − x(0)‖ beyond these are refused, by both chapters
 from labkit.tasks import FAR_START, Q_ABS_MAX
-from labkit.validate import number
+from labkit.schema import Number
 
 #: the start policies, as ``plan(q0_policy=...)`` takes them
 Q0_POLICIES = ("keep", "shift", "project")
@@ -99,7 +99,7 @@ def start_note(method, e0: float):
 
 def check_q0_tmax(t_max) -> float:
     """The seconds (2.29) may run: > 0, within :data:`labkit.budget.AUTO_Q0_STEPS` steps of :data:`AUTO_Q0_DT`."""
-    if number(t_max, "q0_tmax", why="seconds of (2.29) before giving up; > 0") == 0.0:
+    if Number(0, why="seconds of (2.29) before giving up; > 0").check(t_max, "q0_tmax") == 0.0:
         raise InputError(name="q0_tmax", value=0.0, expected="a number > 0 (seconds of (2.29) before giving up)")
     budget.check_count("q0_tmax", t_max, t_max / AUTO_Q0_DT, budget.AUTO_Q0_STEPS, f"steps of (2.29) at "
                        f"{AUTO_Q0_DT * 1000:g} ms", largest=lambda n: n * AUTO_Q0_DT, what="seconds of (2.29)")
@@ -119,8 +119,8 @@ def resolve_q0(robot, path, q0, policy: str, impl_mod, method, p, q0_params=None
     # (2.29) from q0: the null-space term optimizes k1 while the PD term pulls f(q) onto x(0)
     gamma, mode = (p.gamma, p.gamma_mode) if method.traits.get("q_gamma") else (1.0, "matrix")
     a = {**AUTO_Q0, **(q0_params or {})}
-    number(a["delta1"], "q0_delta1", why="δ1 of (2.29)")
-    number(a["damping"], "q0_damping", why="the D = d·I of (2.29)")
+    Number(0, why="δ1 of (2.29)").check(a["delta1"], "q0_delta1")
+    Number(0, why="the D = d·I of (2.29)").check(a["damping"], "q0_damping")
     check_q0_tmax(a["t_max"])
     v = np.asarray(path.xp(0.0), float)
     try:

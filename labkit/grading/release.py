@@ -48,7 +48,7 @@ def _claim_out(out: Path, force: bool, kind: str) -> Path:
     """``out`` claimed through labkit.outputs before the work."""
     with outputs.allow_overwrite(force):
         if kind == "folder":
-            return outputs.claim_folder(out)
+            return outputs.claim(out, folder=True)
         if Path(out).suffix.lower() != ".zip":
             raise InputError(f"{out}: the autograder is a zip file; give a name ending in .zip")
         try:

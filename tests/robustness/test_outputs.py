@@ -452,7 +452,7 @@ def test_a_folder_labkit_did_not_write_is_never_replaced(tmp_path, monkeypatch):
         for path, says in ((mine, ".labkit-folder"), (tmp_path / "f", "a file"), (tmp_path, "current folder"),
                            (Path("/"), "not a folder name"), (Path("."), "not a folder name")):
             with pytest.raises(outputs.OutputError) as e:
-                outputs.claim_folder(path)
+                outputs.claim(path, folder=True)
             assert says in str(e.value), (path, str(e.value))
     assert (mine / "notes.txt").read_text() == "keep me"
 
