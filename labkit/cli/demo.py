@@ -148,10 +148,15 @@ def _step_entry(name, chapter, title, args, folder: Path) -> dict:
              "chapter": chapter, "seconds": 0.0, "result": None,
              "error": err if err is not None or code in (0, None) else f"exit code {code}", "pairs": [], "figures": []}
     if data is not None:
-        res = entry["result"] = (_grade_result(data) if name.startswith("grade") else _run_result(data, folder)
-                                 if name.startswith(("execute", "plan", "track")) else data)
-        entry["figures"] = list(res.get("figures", []))
-        entry["pairs"] = compare.pairs(res)
+        if name.startswith("grade"):
+            res = _grade_result(data)
+        elif name.startswith(("execute", "plan", "track")):
+            res = _run_result(data, folder)
+        elif isinstance(data, list):  # a listing (robots --json): its rows
+            res = {"rows": data, "columns": list(data[0]) if data else [], "notes": []}
+        else:
+            res = data
+        entry.update(result=res, figures=list(res.get("figures", [])), pairs=compare.pairs(res))
     entry["seconds"] = time.perf_counter() - t0
     if todo is not None:
         entry.update({"status": SKIPPED, "reason": todo, "headline": None, "error": None})

@@ -12,12 +12,11 @@ from labkit.cli import main
 
 @pytest.fixture
 def cheap_steps(monkeypatch):
-    steps = [("robots", "the robots", ["robots", "--json"]),
-             ("broken", "a step that fails", ["plan", "--robot", "no-such-robot", "--json"]),
-             ("grade-solutions", "the grader on one step", ["grade", "--impl", "solutions", "--step", "ex01",
-                                                            "--no-results", "--json"])]
+    steps = [("robots", None, "the robots", ["robots", "--json"], [], ""),
+             ("broken", None, "a step that fails", ["plan", "--robot", "no-such-robot", "--json"], [], ""),
+             ("grade-solutions", "Grading", "the grader on one step", ["grade", "--impl", "solutions", "--step",
+                                                                       "ex01", "--no-results", "--json"], [], "")]
     monkeypatch.setattr(D, "STEPS", steps)
-    monkeypatch.setattr(D, "QUICK", {})
     return steps
 
 
