@@ -197,7 +197,8 @@ def usage_line(e, argv=None) -> str:
     """click's usage error (three lines and a box) as one line saying what to do."""
     from typer._click import exceptions as ce
 
-    ctx, p = getattr(e, "ctx", None), getattr(e, "param", None)
+    ctx = getattr(e, "ctx", None)
+    p = getattr(e, "param", None)  # the option or argument of a BadParameter (MissingParameter is one)
     where = ctx.command_path if ctx is not None else "labkit"
     helps = f"{where} --help lists {'the commands' if where == 'labkit' else 'the options'}"
     if isinstance(e, ce.NoSuchOption):

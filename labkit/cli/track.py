@@ -196,9 +196,7 @@ def register(app):
                      tfile.ignored_by(3) if tfile is not None else [], task_file)
         # the start: a q0 given (or the file's) must put f(q0) on the path start, as in plan
         qv = parse_vector(q0, "--q0", rob.dof)
-        q_name = "q0"
-        if qv is None and tfile is not None and "q0" in tfile.robot:
-            q_name = tfile.key("robot", "q0")
+        q_name = tfile.key("robot", "q0") if qv is None and tfile is not None and "q0" in tfile.robot else "q0"
         qv = check_q0(rob, tk.q0 if qv is None else qv, q_name)
         tk = tk.starting_at(qv, rob, shift_path=shift_path)
         check_start(rob, tk.path(), qv, name=q_name)
