@@ -135,6 +135,16 @@ def print_files(paths, word: str = "file") -> None:
         console.print(f"{word}: {escape(str(f))}", soft_wrap=True)
 
 
+def print_pairs(rows, to=None) -> None:
+    """(name, text) rows as two columns without a header or borders, the names bold: a run's summary."""
+    t = Table(show_header=False, box=None)
+    t.add_column(style="bold")
+    t.add_column()
+    for row in rows:
+        t.add_row(*row)
+    (to or console).print(t)
+
+
 def options(params, extra: dict) -> list:
     """``params`` and the options of ``extra`` (name -> (typer.Option, annotation)) not among them, keyword-only."""
     have = {p.name for p in params}

@@ -12,13 +12,12 @@ from typing import Optional
 
 import typer
 from rich.markup import escape
-from rich.table import Table
 
 from labkit import outputs
 from labkit.cli import choices as _choices
 from labkit.cli import media
 from labkit.cli import vocabulary as V
-from labkit.cli.common import busy, comma_list, console, print_files, print_json, set_signature, warn
+from labkit.cli.common import busy, comma_list, console, print_files, print_json, print_pairs, set_signature, warn
 from labkit.cli.errors import namer, render_messages
 from labkit.cli.plan import PLAN_OPTIONS, params_text, plan_from_options, plan_task_panel, print_task_list
 from labkit.cli.sweep import plan_parameters
@@ -117,9 +116,6 @@ def _print(console, s: dict) -> None:
     console.print(f"[bold]{s['method'].upper()}[/bold] on [bold]{s['robot']}[/bold], task [bold]{s['task']}[/bold] "
                   f"({s['impl']}): {escape(params_text(p['params']))}; planned with {s['tau_scale']:g}·τ_max, "
                   f"{s['qd_scale']:g}·q̇_max, then executed")
-    t = Table(show_header=False, box=None)
-    t.add_column(style="bold")
-    t.add_column()
     g = s["gains"]
     rows = [
         ("t_f", f"{s['tf']:.4f} s (planning took {sum(s['plan_timing_s'].values()):.2f} s)"),
@@ -137,9 +133,7 @@ def _print(console, s: dict) -> None:
                          f"{ranges_text(s['q_limit_violations'])}"),
         ("status", s["status"]),
     ]
-    for k, v in rows:
-        t.add_row(k, escape(v))
-    console.print(t)
+    print_pairs([(k, escape(v)) for k, v in rows], console)
     warn(p.get("warnings", []), console)
     for n in p.get("notes", []) + s.get("notes", []):
         console.print(f"• {escape(str(n))}")

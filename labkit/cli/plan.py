@@ -9,7 +9,6 @@ from pathlib import Path
 from typing import Optional
 
 from rich.markup import escape
-from rich.table import Table
 
 from labkit import impl as impl_mod
 from labkit import methods, outputs
@@ -19,7 +18,7 @@ from labkit.ch2.tasks import thesis_tf
 from labkit.cli import choices, media
 from labkit.cli import vocabulary as V
 from labkit.cli.common import (busy, comma_list, console, method_list, parse_vector, print_files, print_json,
-                               print_rows, set_signature, warn)
+                               print_pairs, print_rows, set_signature, warn)
 from labkit.cli.errors import namer, option_for
 from labkit.cli.vocabulary import renamed
 from labkit.errors import InputError, LabkitError, UnknownNameError
@@ -379,9 +378,6 @@ def _print_summary(console, record, s: dict) -> None:
 
     console.print(f"[bold]{record.label}[/bold] on [bold]{s['robot']}[/bold], task "
                   f"[bold]{s['task']}[/bold] ({s['impl']}): {params_text(s['params'])}")
-    t = Table(show_header=False, box=None)
-    t.add_column(style="bold")
-    t.add_column()
     lim = "torque and velocity" if s["velocity_limits"] else "torque only"
     rows = [
         ("t_f", f"{s['tf']:.4f} s"),
@@ -398,9 +394,7 @@ def _print_summary(console, record, s: dict) -> None:
                                                                    " (not imposed by the plan)")),
         ("wall time", f"joint path {s['timing_s']['joint_path']:.3f} s, TOPP {s['timing_s']['topp']:.3f} s"),
     ]
-    for k, v in rows:
-        t.add_row(k, v)
-    console.print(t)
+    print_pairs(rows, console)
     line = _thesis_line(s)
     if line:
         console.print(f"• {escape(line)}", soft_wrap=True)
