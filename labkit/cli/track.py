@@ -358,8 +358,7 @@ def _sweep_row(run) -> dict:
     from labkit.ch3.metrics import summary
 
     s = summary(run)
-    keys = ("mean_tau_norm", "peak_tau_norm", "peak_ratio_2nd_1st_half", "final_qd_norm", "max_task_error",
-            "oscillation", "tau_limit_ratio", "status", "warnings")
+    keys = (*INDICES, "tau_limit_ratio", "status", "warnings")
     return {"method": run.method, "T": run.params["preview"] or 0.0, **{k: s[k] for k in keys}}
 
 
@@ -374,10 +373,14 @@ def _settings(p: dict) -> str:
             f"{p['plant']}, impl {p['impl']}")
 
 
+#: the indices of a run the tables show, and how
+INDICES = {"mean_tau_norm": ".4g", "peak_tau_norm": ".4g", "peak_ratio_2nd_1st_half": ".3g", "final_qd_norm": ".3g",
+           "max_task_error": ".1e", "oscillation": ".2g"}
+
+
 def _numbers(r: dict) -> list:
     """A run's indices as the tables show them."""
-    return [f"{r['mean_tau_norm']:.4g}", f"{r['peak_tau_norm']:.4g}", f"{r['peak_ratio_2nd_1st_half']:.3g}",
-            f"{r['final_qd_norm']:.3g}", f"{r['max_task_error']:.1e}", f"{r['oscillation']:.2g}"]
+    return [format(r[k], spec) for k, spec in INDICES.items()]
 
 
 def _print_rows(console, keys: list, cells: list, rows: list, figs, legend: str, tag) -> None:
@@ -398,8 +401,7 @@ def _print_sweep(console, rob, tk, rec, rows, figs, p) -> None:
     ref = get_method(rec.traits["zero_preview"])
     console.print(f"[bold]{rec.label} preview sweep[/bold], {rob.name} {tk.name} (T = 0: {ref.label}): {tk.title}; "
                   + _settings(p))
-    keys = ["method", "mean_tau_norm", "peak_tau_norm", "peak_ratio_2nd_1st_half", "final_qd_norm",
-            "max_task_error", "oscillation", "status"]
+    keys = ["method", *INDICES, "status"]
     cells = [[f"{r['T']:g}", get_method(r["method"]).label, *_numbers(r), r["status"]] for r in rows]
     _print_rows(console, ["preview", *keys], cells, rows, figs,
                 "{osc}; late/early peak: peak ‖τ‖ of the 2nd half / of the 1st",
@@ -427,8 +429,7 @@ def write_figures(rob, tk, runs, folder: Path) -> list[Path]:
 
 def _print_table(console, rob, tk, rows, figs) -> None:
     console.print(f"[bold]{rob.name}[/bold], task [bold]{tk.name}[/bold]: {tk.title}; " + _settings(rows[0]["params"]))
-    keys = ["method", "preview", "damping", "mean_tau_norm", "peak_tau_norm", "peak_ratio_2nd_1st_half",
-            "final_qd_norm", "max_task_error", "oscillation", "joint_ranges", "status"]
+    keys = ["method", "preview", "damping", *INDICES, "joint_ranges", "status"]
     has_gap = any("qp_gap" in r for r in rows)
     if has_gap:
         keys.insert(-1, "qp_gap")
