@@ -124,8 +124,8 @@ def register(app):
         base = C.SETTINGS["quick" if quick else "full"]
         folder = outputs.folder(out)
         impl = impl_mod.chosen(impl)
-        targets = [outputs.claim(folder / n) for n in ("compare.json", "compare_strobe.png", "compare_profiles.png")
-                   ] if folder is not None else []
+        files = ("compare.json", "compare_strobe.png", "compare_profiles.png")
+        targets = [outputs.claim(folder / n) for n in files] if folder is not None else []
         # the collocation alone runs for many seconds: a spinner, or the tuning's bar with --tune
         waiting = busy("compare: the optimum by direct collocation, then each method along its path") \
             if not (tune or as_json) else contextlib.nullcontext()
