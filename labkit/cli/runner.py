@@ -238,11 +238,8 @@ def _student_trace(e: BaseException) -> tuple[list, int]:
     """``e``'s frames from the first one in a student's step files on, and the index among them of the
     innermost student frame, when the innermost of labkit's, the reference's and the student's frames
     is the student's; ([], 0) when labkit's own code (or the reference's) raised."""
-    names, tb = [], e.__traceback__
-    while tb is not None:
-        n = tb.tb_frame.f_globals.get("__name__")
-        names.append(n if isinstance(n, str) else "")
-        tb = tb.tb_next
+    names = [n if isinstance(n := frame.f_globals.get("__name__"), str) else ""
+             for frame, _ in traceback.walk_tb(e.__traceback__)]
     from labkit.impl import is_students
 
     mine = [is_students(n) for n in names]
