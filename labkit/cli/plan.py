@@ -149,9 +149,8 @@ def expected_stem(robot_obj=None, **options):
         m = methods.get(kwargs.get("method") or DEFAULT_METHOD)
         task, path = kwargs.get("task", "line"), kwargs.get("path")
         name = task if path is None else (task or "custom")
-        base = {}
-        if path is None and task is not None and kwargs.get("task_defaults", True):
-            base = dict(plan_tasks.get(rob.name, task).params.get(m.name, {}))
+        base = (dict(plan_tasks.get(rob.name, task).params.get(m.name, {}))
+                if path is None and task is not None and kwargs.get("task_defaults", True) else {})
         p = m.make_params({k: v for k, v in kwargs.items() if k in m.param_names()}, base=base)
         return labels.stem(rob.name, name, labels.tag(m, p))
     except (LabkitError, KeyError, TypeError, ValueError):

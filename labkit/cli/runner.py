@@ -286,11 +286,9 @@ def _bug(e: BaseException, argv) -> int:
             report.append("\nwarnings before it:\n")
             report += [f"{w.filename}:{w.lineno}: {w.category.__name__}: {w.message}\n" for w in recorded]
         saved = outputs.write_crash_report("".join(report))
-        what = " ".join(f"{type(e).__name__}: {e}".split())[:300]
-        if isinstance(e, MemoryError):
-            what = "out of memory (a work budget should have refused this run)"
-        if isinstance(e, RecursionError):
-            what = "RecursionError: " + str(e)[:200]
+        what = ("out of memory (a work budget should have refused this run)" if isinstance(e, MemoryError) else
+                "RecursionError: " + str(e)[:200] if isinstance(e, RecursionError) else
+                " ".join(f"{type(e).__name__}: {e}".split())[:300])
         if debug():
             sys.stderr.write("".join(tb))
         say(_with_cleanup(f"{what}{where}; the full trace is in {saved or '(no folder could take it)'}: please "
