@@ -373,10 +373,8 @@ class StartOffPathError(InputError):
     def __init__(self, message=None, *, hint=None, **fields):
         fields.setdefault("expected", f"f(q0) within {_fmt(fields.get('limit'))} m of the path start x(0)")
         if hint is None:
-            hint = ["use "]
-            for r, words in fields.get("remedies") or ():
-                hint += [Param(r, True), f" ({words}), "]
-            hint.append("or give a q0 whose f(q0) is on x(0)")
+            remedies = [x for r, words in fields.get("remedies") or () for x in (Param(r, True), f" ({words}), ")]
+            hint = ["use ", *remedies, "or give a q0 whose f(q0) is on x(0)"]
         super().__init__(message, hint=hint, **fields)
 
     def describe(self, namer=None) -> str:

@@ -4,6 +4,7 @@ summary table, each result's JSON and figures, and ``report.html``."""
 from __future__ import annotations
 
 import contextlib
+import functools
 import shlex
 import sys
 import time
@@ -186,11 +187,9 @@ def reproduce(
     if tuned and sc.tuned is None:
         have = [s.name for s in scenarios.all_scenarios().values() if s.tuned is not None]
         raise InputError(f"{sc.name} has no --tuned variant; the scenarios with one: {', '.join(have)}")
+    run = functools.partial(sc.tuned, budget=budget) if tuned else sc.fn
     with _progress(console) as progress, scenarios.reporting(progress):
-        if tuned:
-            res = sc.tuned(full=not quick, out=outputs.folder(out), budget=budget)
-        else:
-            res = sc.fn(full=not quick, out=outputs.folder(out))
+        res = run(full=not quick, out=outputs.folder(out))
     res = render_messages(res)
     if out is not None and not res.get("figures"):
         res.setdefault("notes", []).append(f"{sc.name} writes no figures: --out {out} was left empty")
