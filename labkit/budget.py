@@ -70,10 +70,7 @@ def check_count(name: str, value, cost: float, budget: float, unit: str,
     limit = budget * scale()
     if cost == cost and cost <= limit:  # NaN and inf fail
         return
-    bound = ""
-    if largest is not None:
-        b = largest(limit)
-        bound = f" {'≥' if kind == 'min' else '≤'} {_g(b)}"
+    bound = "" if largest is None else f" {'≥' if kind == 'min' else '≤'} {_g(largest(limit))}"
     shown = _g(value) if isinstance(value, (int, float)) else value
     asks = (f"{shown} is beyond any budget of {unit}" if not math.isfinite(cost) else
             f"{shown} asks for {_g(cost)} {unit}, more than the budget of {_g(limit)}")
