@@ -160,7 +160,7 @@ class Number:
             x = None
         if x is None:
             raise _bad(where, v, f"{d}, not {type_name(v)}" + (" (write it without quotes)"
-                                                               if isinstance(v, str) and _numeric(v) else ""))
+                                                               if isinstance(v, str) and numeric(v) else ""))
         if not math.isfinite(x):
             raise _bad(where, x, self.describe(finite=True))
         if x < self.lo or x > self.hi or (self.positive and x == self.lo) or (self.hi_open and x == self.hi):
@@ -168,7 +168,8 @@ class Number:
         return x
 
 
-def _numeric(s: str) -> bool:
+def numeric(s: str) -> bool:
+    """Whether Python reads ``s`` as a number (a quoted number in a file, a cell formatted as one)."""
     try:
         float(s)
         return True

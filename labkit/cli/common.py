@@ -20,6 +20,7 @@ from rich.table import Table
 
 from labkit.errors import InputError
 from labkit.outputs import jsonable
+from labkit.schema import numeric
 
 
 def _width(stream):  # piped output (CI logs) would be cut at 80 columns, breaking numbers; COLUMNS wins
@@ -226,11 +227,7 @@ def print_result_table(res: dict, title: str = "") -> None:
 def _is_number(v) -> bool:
     """A number, or a cell already formatted as one ('1.445e+04'): either must not be cut."""
     if isinstance(v, str):
-        try:
-            float(v)
-        except ValueError:
-            return False
-        return True
+        return numeric(v)
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
