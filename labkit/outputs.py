@@ -276,8 +276,6 @@ class _Stage:
                 self.replaced.append(name)
             elif is_dir:
                 shutil.rmtree(target)
-            if is_dir and os.path.isdir(target):
-                os.rmdir(target)
             os.replace(src, target)
             if c["keep"] and not mine:  # this run's now, as a new file is (end() says it was kept)
                 self.new.append(name)
@@ -475,10 +473,6 @@ def claim(path, keep: bool = False, folder: bool = False) -> Path:
     ``folder``: for a folder written whole (the handout), never the user's, the root, home or current one."""
     with _run():
         return _claim(path, keep, folder)[0]
-
-
-def claim_folder(path) -> Path:
-    return claim(path, folder=True)
 
 
 @contextlib.contextmanager

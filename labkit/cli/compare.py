@@ -19,7 +19,7 @@ from labkit import impl as impl_mod
 from labkit import literals, methods, outputs
 from labkit import methods as M
 from labkit.cli import vocabulary as V
-from labkit.cli.common import busy, parse_vector, print_files, print_json, print_rows
+from labkit.cli.common import busy, console, parse_vector, print_files, print_json, print_rows
 from labkit.cli.sweep import progress_bar
 from labkit.errors import InputError
 
@@ -92,7 +92,6 @@ def register(app):
         """The comparison procedure of thesis Fig. 2.3: the global minimum-time motion from q0 to x_f
         (direct collocation), TOPP on its joint path, and each two-step method (tuned with --tune)
         along its Cartesian path from the same q0, with the % over the optimum."""
-        from labkit.cli.common import console
         from labkit.model.robotfile import robot_for_task
         from labkit.study import compare as C
         from labkit.study.store import to_json
@@ -124,11 +123,9 @@ def register(app):
             params.setdefault(m, {}).update(vals)
         base = C.SETTINGS["quick" if quick else "full"]
         folder = outputs.folder(out)
-        targets = ([folder / "compare.json", folder / "compare_strobe.png", folder / "compare_profiles.png"]
-                   if folder is not None else [])
         impl = impl_mod.chosen(impl)
-        for f in targets:
-            outputs.claim(f)
+        files = ("compare.json", "compare_strobe.png", "compare_profiles.png")
+        targets = [outputs.claim(folder / n) for n in files] if folder is not None else []
         # the collocation alone runs for many seconds: a spinner, or the tuning's bar with --tune
         waiting = busy("compare: the optimum by direct collocation, then each method along its path") \
             if not (tune or as_json) else contextlib.nullcontext()

@@ -9,7 +9,6 @@ from pathlib import Path
 from typing import Optional
 
 from rich.markup import escape
-from rich.table import Table
 
 from labkit import impl as impl_mod
 from labkit import methods, outputs
@@ -18,8 +17,8 @@ from labkit.ch2.methods import DEFAULT_METHOD, applies_to, parameter_names
 from labkit.ch2.tasks import thesis_tf
 from labkit.cli import choices, media
 from labkit.cli import vocabulary as V
-from labkit.cli.common import (busy, comma_list, method_list, parse_vector, print_files, print_json, print_rows,
-                               set_signature, warn)
+from labkit.cli.common import (busy, comma_list, console, method_list, parse_vector, print_files, print_json,
+                               print_pairs, print_rows, set_signature, warn)
 from labkit.cli.errors import namer, option_for
 from labkit.cli.vocabulary import renamed
 from labkit.errors import InputError, LabkitError, UnknownNameError
@@ -29,20 +28,7 @@ from labkit.model.robot import load
 
 #: the ``labkit plan`` command function, once registered (labkit.cli.execute reuses its options)
 PLAN_COMMAND = None
-#: the options of ``labkit plan`` that choose the plan, besides the method parameters
-#: (``labkit execute`` takes the same ones; :func:`plan_options` lists them all)
-_FIXED_PLAN_OPTIONS = ("robot", "task", "task_file", "method", "impl", "q0", "auto_q0", "q0_delta1",
-                       "q0_damping", "q0_tmax", "shift_path", "tau_scale", "qd_scale", "velocity_limits", "ds",
-                       "topp_grid")
 
-
-def plan_options() -> tuple:
-    """The options that choose a plan: the fixed ones and one per Ch. 2 method parameter."""
-    return _FIXED_PLAN_OPTIONS[:5] + tuple(parameter_names()) + _FIXED_PLAN_OPTIONS[5:]
-
-
-#: :func:`plan_options` of the methods registered when the CLI was built
-PLAN_OPTIONS = plan_options()
 
 def _option_help(name: str) -> tuple:
     """A method option's help, one line from the records (methods meaning the same share a text: 'WPV, ACC:
@@ -66,7 +52,6 @@ def _option_help(name: str) -> tuple:
 def plan_command(**kw):
     """Time-optimal motion along a Cartesian path: a redundancy method (PGV, WPV, ACC, ...) makes the
     joint path, TOPP times it under the torque (and velocity) bounds (thesis Ch. 2)."""
-    from labkit.cli.common import console
     from labkit.figures.plan import FIGURES, tag, write_figures
     from labkit.model.robotfile import robot_from_options
 
@@ -164,9 +149,8 @@ def expected_stem(robot_obj=None, **options):
         m = methods.get(kwargs.get("method") or DEFAULT_METHOD)
         task, path = kwargs.get("task", "line"), kwargs.get("path")
         name = task if path is None else (task or "custom")
-        base = {}
-        if path is None and task is not None and kwargs.get("task_defaults", True):
-            base = dict(plan_tasks.get(rob.name, task).params.get(m.name, {}))
+        base = (dict(plan_tasks.get(rob.name, task).params.get(m.name, {}))
+                if path is None and task is not None and kwargs.get("task_defaults", True) else {})
         p = m.make_params({k: v for k, v in kwargs.items() if k in m.param_names()}, base=base)
         return labels.stem(rob.name, name, labels.tag(m, p))
     except (LabkitError, KeyError, TypeError, ValueError):
@@ -239,6 +223,17 @@ def plan_request(robot=None, task=None, task_file=None, method=None, impl="solut
     return kwargs, names
 
 
+def plan_options() -> tuple:
+    """The options that choose a plan (``labkit execute`` takes them too): :func:`plan_request`'s and one per
+    Ch. 2 method parameter."""
+    fixed = [n for n in inspect.signature(plan_request).parameters if n not in ("robot_obj", "method_params")]
+    return (*fixed, *parameter_names())
+
+
+#: :func:`plan_options` of the methods registered when the CLI was built
+PLAN_OPTIONS = plan_options()
+
+
 def _signature() -> inspect.Signature:
     """The options of ``labkit plan``: the fixed ones, and one per Ch. 2 method parameter."""
 
@@ -247,10 +242,8 @@ def _signature() -> inspect.Signature:
                                  default=V.opt(decls[0], default, *decls[1:], help=help, panel=panel,
                                                autocompletion=complete, **kw))
 
-    fields = {}
-    for m in methods.of_chapter(2):
-        for f in m.param_fields():
-            fields.setdefault(f.name, f)
+    # a name several methods share: the first one's field
+    fields = {f.name: f for m in reversed(methods.of_chapter(2)) for f in m.param_fields()}
     method_opts = []
     method_panel = f"{V.METHOD}: {method_list(methods.of_chapter(2), DEFAULT_METHOD)}; a parameter's default is the task's thesis value where " \
                    "it has one, else the one shown"
@@ -348,21 +341,14 @@ def _warn_unused(record, given, from_file, auto_q0, shift_path, q0_opts, qd_scal
     def users(k):  # the methods that have parameter k (what --k applies to)
         return " and ".join(m.label for m in applies_to(k))
 
-    notes = []
     mine = set(record.param_names())
-    now = record.traits.get("renamed", {})
-
-    def called(k):  # what the chosen method calls it now, if it has it under another name
-        return f" ({record.label}'s is {option_for(now[k])} now)" if k in now else ""
-
-    for k, v in given.items():
-        if v is not None and k not in mine:
-            notes.append(f"{option_for(k)} applies to {users(k)} only; ignored with --method {record.name}"
-                         + called(k))
-    for k in from_file:
-        if k not in mine and given.get(k) is None:
-            notes.append(f"[method] {k} of the task file applies to {users(k)} only; ignored with "
-                         f"--method {record.name}" + (f" ({record.label}'s is {now[k]} now)" if k in now else ""))
+    now = record.traits.get("renamed", {})  # what the chosen method calls a parameter now, if it has it renamed
+    notes = [f"{option_for(k)} applies to {users(k)} only; ignored with --method {record.name}"
+             + (f" ({record.label}'s is {option_for(now[k])} now)" if k in now else "")
+             for k, v in given.items() if v is not None and k not in mine]
+    notes += [f"[method] {k} of the task file applies to {users(k)} only; ignored with --method {record.name}"
+              + (f" ({record.label}'s is {now[k]} now)" if k in now else "")
+              for k in from_file if k not in mine and given.get(k) is None]
     if not auto_q0:
         notes += [f"{option_for(k)} applies with --auto-q0 only; ignored" for k, v in q0_opts.items() if v is not None]
     elif shift_path:
@@ -391,9 +377,6 @@ def _print_summary(console, record, s: dict) -> None:
 
     console.print(f"[bold]{record.label}[/bold] on [bold]{s['robot']}[/bold], task "
                   f"[bold]{s['task']}[/bold] ({s['impl']}): {params_text(s['params'])}")
-    t = Table(show_header=False, box=None)
-    t.add_column(style="bold")
-    t.add_column()
     lim = "torque and velocity" if s["velocity_limits"] else "torque only"
     rows = [
         ("t_f", f"{s['tf']:.4f} s"),
@@ -410,9 +393,7 @@ def _print_summary(console, record, s: dict) -> None:
                                                                    " (not imposed by the plan)")),
         ("wall time", f"joint path {s['timing_s']['joint_path']:.3f} s, TOPP {s['timing_s']['topp']:.3f} s"),
     ]
-    for k, v in rows:
-        t.add_row(k, v)
-    console.print(t)
+    print_pairs(rows, console)
     line = _thesis_line(s)
     if line:
         console.print(f"• {escape(line)}", soft_wrap=True)
