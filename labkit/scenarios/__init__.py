@@ -4,8 +4,9 @@ ours beside the thesis' (``thesis_*``), notes say where and why they cannot matc
 from __future__ import annotations
 
 import contextlib
-import math
 import contextvars
+import functools
+import math
 from dataclasses import dataclass
 from typing import Callable, Iterable, Optional
 
@@ -37,8 +38,6 @@ def scenario(name: str, title: str, aliases: tuple = ()):
 
 def _titled(fn):
     """``fn(full, out, ...)`` whose figures say "quick" when not ``full`` (a coarse figure must not pass as thesis')."""
-    import functools
-
     @functools.wraps(fn)
     def run(full, *args, **kw):
         from labkit.figures.labels import variant

@@ -11,6 +11,7 @@ from typing import Optional
 import numpy as np
 
 from labkit import methods, thesis
+from labkit.ch2 import tasks as plan_tasks
 from labkit.ch2.methods import readings
 from labkit.errors import LabkitError
 from labkit.scenarios import scenario, steps, tuned_variant
@@ -27,26 +28,14 @@ def _run(method: str, **kw):
     return plan("planar3r", task="line", method=method, task_defaults=False, **kw)
 
 
-def _try_tf(method: str, **kw) -> Optional[float]:
-    try:
-        return _run(method, **kw).tf
-    except LabkitError:
-        return None  # TOPP (or the method) failed for this parameter: Fig. 2.11's "outside the range"
-
-
-def _sweep_causes(method: str, name: str, values, **kw) -> tuple[list, list]:
-    """t_f at each value of parameter ``name`` and, where the plan failed, why (causes.classify)."""
+def _tf_or_cause(method: str, **kw) -> tuple:
+    """(t_f, None) of the plan, or (None, why it failed: causes.classify): Fig. 2.11's "outside the range"."""
     from labkit.study.causes import classify
 
-    tfs, why = [], []
-    for v in values:
-        try:
-            tfs.append(_run(method, **{name: v}, **kw).tf)
-            why.append(None)
-        except LabkitError as e:
-            tfs.append(None)
-            why.append(classify(e))
-    return tfs, why
+    try:
+        return _run(method, **kw).tf, None
+    except LabkitError as e:
+        return None, classify(e)
 
 
 def _row(method, params, tf, thesis_tf, note):
@@ -108,7 +97,7 @@ def table_2_1(full: bool = True, out: Optional[Path] = None) -> dict:
                                                  ("phase", "strobe", "normalized-s", "normalized-t"))
             pd = m.traits.get("pd_gains", ())
             if pd and t["tf"] is not None:
-                tf0 = _try_tf(m.name, gamma_mode="elementwise", **{**given, **{k: 0.0 for k in pd}}, **st)
+                tf0, _ = _tf_or_cause(m.name, gamma_mode="elementwise", **{**given, **{k: 0.0 for k in pd}}, **st)
                 if tf0 is not None:
                     extra_notes.append(f"{m.label} (elementwise) with {' = '.join(k.capitalize() for k in pd)} = 0 "
                                        f"(no PD, the 7.1 mm start error stays): t_f = {tf0:.4f} s; "
@@ -118,7 +107,7 @@ def table_2_1(full: bool = True, out: Optional[Path] = None) -> dict:
             base = {k: v for k, v in by_method[m.name][-1]["params"].items() if k != "gamma"}
             lo, hi = m.param_spec("gamma")["sweep"]  # the record's search range
             gam = np.round(np.arange(lo, hi + 0.01, 0.1 if full else 0.5), 3)
-            tfs, _ = _sweep_causes(m.name, "gamma", gam, gamma_mode="matrix", **base, **st)
+            tfs = [_tf_or_cause(m.name, gamma=g, gamma_mode="matrix", **base, **st)[0] for g in gam]
             tf_best, g_best = min(((t, v) for t, v in zip(tfs, gam) if t is not None), default=(None, None))
             rows.append(_row(m.label, {**base, "gamma": g_best, "gamma_mode": "matrix",
                                        "searched": f"{gam[0]:g}..{gam[-1]:g} step {gam[1] - gam[0]:g}"},
@@ -170,7 +159,7 @@ def fig_2_11(full: bool = True, out: Optional[Path] = None) -> dict:
             extra = {} if reading is None else {"gamma_mode": reading}
             # Q.^0 is the all-ones matrix, no weight: the elementwise sweep starts above 0
             vs = vals[vals > 0] if reading == "elementwise" and name == "gamma" else vals
-            tfs, why = _sweep_causes(m.name, name, vs, **extra, **st)
+            tfs, why = (list(x) for x in zip(*[_tf_or_cause(m.name, **{name: v}, **extra, **st) for v in vs]))
             label = m.label + (f" ({reading})" if reading else "")
             for v, t, c in zip(vs, tfs, why):
                 rows.append({"method": label, "parameter": name, "value": float(v), "tf": t,
@@ -263,7 +252,6 @@ def ordering(rows, key: str = "tf") -> str:
 
 def _method_table(robot: str, tasks, full: bool, scale: float = 1.0) -> tuple[list, list]:
     """Per task every Ch. 2 method, thesis parameters, both Q_γ readings where it has Q_γ, and the orderings."""
-    from labkit.ch2 import tasks as plan_tasks
     from labkit.ch2.methods import GAMMA_MODES
 
     rows, orders = [], []
@@ -335,8 +323,6 @@ def _gains(table: dict, task: str) -> str:
 
 def _q0_table(table: dict, robot: str, full: bool, x0=None, task: Optional[str] = None) -> list:
     """Table 2.4 / 2.6: the method from each printed q0, with ‖f(q0) − x0‖ (``task``: a reconstructed line instead)."""
-    from labkit.ch2 import tasks as plan_tasks
-
     st = _spatial_settings(full, robot, table["task"])
     label = methods.get(table["method"]).label
     rows = []
@@ -363,8 +349,6 @@ FIT_ROBOTS = {"ur10": ("ur10",), "lwr4": ("lwr4", "lwr4-rotor")}
 
 def _fitted_tasks(robot: str) -> list:
     """The reconstructed variants (labkit.ch2.fitted) of ``robot``'s tasks, in registration order."""
-    from labkit.ch2 import tasks as plan_tasks
-
     try:
         have = plan_tasks.names(robot)
     except LabkitError:
@@ -389,8 +373,6 @@ def _mark_fit(row: dict, task, robot: str, method: str) -> dict:
 
 def _fit_method_rows(robot: str, full: bool) -> list:
     """Every Ch. 2 method on ``robot``'s reconstructed tasks, Q_γ as written (the fit's reading), targets marked."""
-    from labkit.ch2 import tasks as plan_tasks
-
     rows = []
     for name in _fitted_tasks(robot):
         tk = plan_tasks.get(robot, name)
@@ -411,8 +393,6 @@ def _mark_robot(rows, robot: str, name: str) -> list:
 
 def _gain_rows(rows, table: dict, robot: str) -> list:
     """ACC's reduction of t_f w.r.t. WPV and PGV on each reconstructed task: a target only where both t_f were."""
-    from labkit.ch2 import tasks as plan_tasks
-
     acc = methods.get(thesis.CH2_PROPOSED).label
     out = []
     for name in _fitted_tasks(robot):
@@ -471,8 +451,6 @@ def table_2_5(full: bool = True, out: Optional[Path] = None) -> dict:
 
 @scenario("table-2.7", "Table 2.7: LWR line and ellipse, PGV / WPV / ACC + TOPP, and ACC at 95 % limits")
 def table_2_7(full: bool = True, out: Optional[Path] = None) -> dict:
-    from labkit.ch2 import tasks as plan_tasks
-
     t95 = thesis.LWR_95
     acc = methods.get(thesis.CH2_PROPOSED)
     label95 = f"{acc.label} {100 * t95['scale']:g} %"
@@ -606,8 +584,6 @@ def table_2_6(full: bool = True, out: Optional[Path] = None) -> dict:
 def _fit_q0_rows(table: dict, robot: str, full: bool, x0=None) -> list:
     """Table 2.4 / 2.6 on the reconstructed line: ACC from each printed q0, and q0(a)'s reduction
     of t_f w.r.t. (b) and (c) (the text's 8-9 % / 8.5-10.5 %, here as the table's own ratios)."""
-    from labkit.ch2 import tasks as plan_tasks
-
     name = "line-fit"
     if name not in _fitted_tasks(robot):
         return []
@@ -631,12 +607,5 @@ def _fit_q0_rows(table: dict, robot: str, full: bool, x0=None) -> list:
 
 def fit_notes(robot: str, only=None) -> list:
     """One note per reconstructed task of ``robot``: what was fitted, on what, with what."""
-    from labkit.ch2 import tasks as plan_tasks
-
-    out = []
-    for name in _fitted_tasks(robot):
-        if only and name not in only:
-            continue
-        tk = plan_tasks.get(robot, name)
-        out.append(f"{robot} {name}: {tk.description}")
-    return out
+    return [f"{robot} {name}: {plan_tasks.get(robot, name).description}" for name in _fitted_tasks(robot)
+            if not only or name in only]

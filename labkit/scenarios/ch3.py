@@ -11,6 +11,14 @@ import math
 from pathlib import Path
 
 from labkit import thesis
+from labkit.ch3 import reconstruct as R
+from labkit.ch3 import tasks as TT
+from labkit.ch3.loop import OSC_WARN_ABS, OSC_WARN_REL, simulate
+from labkit.ch3.methods import method, names
+from labkit.ch3.metrics import summary
+from labkit.ch3.research import NO_PEAK, claims_3r
+from labkit.model.robot import load
+from labkit.report import compare
 from labkit.scenarios import scenario, steps
 from labkit.scenarios.ch2 import SPATIAL_CAUSE
 
@@ -26,34 +34,19 @@ MODEL_NOTE = ("our dynamic models differ from the thesis' (UR10: UR's published 
 
 
 def _label(name: str) -> str:
-    from labkit.ch3.methods import method
-
     return method(name).label
 
 
 def _runs(robot, task, methods=None, plant="model", **kw):
     """One run per method (default: every Ch. 3 method), keyed by method name."""
-    from labkit.ch3.loop import simulate
-    from labkit.ch3.methods import names
-
     return {m: simulate(robot, task, m, plant=plant, **kw) for m in (methods or names())}
 
 
 def _rows(runs: dict, thesis: dict | None = None) -> list[dict]:
-    from labkit.ch3.metrics import summary
-
-    rows = []
-    for m, run in runs.items():
-        s = summary(run)
-        row = {k: s[k] for k in COLUMNS}
-        row["completed"] = s["completed"]
-        row["method"] = _label(m)
-        row["preview"] = run.params["preview"]
-        for key, vals in (thesis or {}).items():
-            if isinstance(vals, dict) and m in vals:
-                row[f"thesis_{key}"] = vals[m]
-        rows.append(row)
-    return rows
+    return [{**{k: s[k] for k in COLUMNS}, "completed": s["completed"], "method": _label(m),
+             "preview": run.params["preview"],
+             **{f"thesis_{key}": vals[m] for key, vals in (thesis or {}).items() if isinstance(vals, dict) and m in vals}}
+            for m, run in runs.items() for s in [summary(run)]]
 
 
 def _warning_notes(runs: dict) -> list[str]:
@@ -88,7 +81,6 @@ def _figs(robot, task, runs: dict, out: Path | None, tag: str) -> list[str]:
     if out is None:
         return []
     from labkit.figures import ch3 as P
-    from labkit.model.robot import load
 
     rob = load(robot)
     title = f"{rob.name}, {task}"
@@ -110,10 +102,6 @@ def _thesis_3r_text() -> str:
 
 
 def _three_r(which: str, full: bool, out, tag: str, figure: str) -> dict:
-    from labkit.ch3 import tasks as TT
-    from labkit.ch3.metrics import summary
-    from labkit.ch3.research import claims_3r
-
     plant = "pybullet" if full else "model"
     tk = TT.get("planar3r-hs", which)
     runs = _runs("planar3r-hs", which, plant=plant)
@@ -164,14 +152,10 @@ for _tag, _which, _title in (
 
 
 # -- preview sweeps: Figs. 3.4, 3.6, 3.10 --------------------------------------------------------
-def _sweep(robot, task, method, previews, good, out, tag, title, plant="model", **kw):
-    """``method`` at every T of ``previews`` beside its record's ``zero_preview`` (MTN for MBP), rows with ``good``."""
-    from labkit.ch3.loop import simulate
-    from labkit.ch3.methods import method as get_method
-    from labkit.ch3.metrics import summary
-
-    rec = get_method(method)
-    base = get_method(rec.traits["zero_preview"])
+def _sweep(robot, task, method_name, previews, good, out, tag, title, plant="model", **kw):
+    """``method_name`` at every T of ``previews`` beside its record's ``zero_preview`` (MTN for MBP), rows with ``good``."""
+    rec = method(method_name)
+    base = method(rec.traits["zero_preview"])
     ref = simulate(robot, task, base.name, plant=plant, **kw)
     runs = [simulate(robot, task, rec.name, preview=T, plant=plant, **kw) for T in steps(previews, "preview windows")]
     sm = summary(ref)
@@ -192,9 +176,7 @@ def _interval(rows) -> str:
     if not any(ok):
         return "no preview in the sweep was good"
     i = ok.index(True)
-    j = i
-    while j + 1 < len(ok) and ok[j + 1]:
-        j += 1
+    j = ok.index(False, i) - 1 if False in ok[i:] else len(ok) - 1
     tail = f"; bad again from T = {Ts[j + 1]:g} s" if j + 1 < len(ok) else "; good up to the largest T tried"
     head = f"bad below (T = {Ts[i - 1]:g} s is bad)" if i > 0 else "good from the smallest T tried"
     return f"good interval T ∈ [{Ts[i]:g}, {Ts[j]:g}] s ({head}{tail})"
@@ -214,8 +196,6 @@ def fig_3_4(full: bool = True, out: Path | None = None) -> dict:
 
     def good(s, mtn):
         # no late torque peak (Fig. 3.3's symptom) and the run completes
-        from labkit.ch3.research import NO_PEAK
-
         return s["completed"] and s["peak_ratio_2nd_1st_half"] < NO_PEAK
 
     rows, figs, mtn, runs = _sweep("planar3r-hs", "long", F["method"], previews, good, out, "fig-3.4",
@@ -302,8 +282,6 @@ FIT_PLANTS = ("kinematic", "model", "zoh")
 
 def _held_out(rows) -> dict:
     """The held-out pairs of ``rows``: how many within 5 %, of how many, and the mean |gap|."""
-    from labkit.report import compare
-
     ps = [p for p in compare.pairs({"rows": rows}) if p["role"] == compare.HELD_OUT]
     within = sum(p["within"] for p in ps)
     gaps = [abs(p["ratio"] - 1.0) for p in ps if p["ratio"] is not None]
@@ -318,8 +296,6 @@ FIT_MODEL_CAUSE = {"ur10": "our UR10 model, not Gaz et al. 2018", "lwr4": "our L
 def _fit_cause(robot: str, plant: str, s: dict) -> str:
     """... or, for a run that oscillates or diverges, its null-space motion on this plant (one wording
     for every method, so that the report counts the cause once)."""
-    from labkit.ch3.loop import OSC_WARN_ABS, OSC_WARN_REL
-
     if not s["completed"] or (s["oscillation"] > OSC_WARN_REL * s["max_qd_norm"] and s["oscillation"] > OSC_WARN_ABS):
         return (f"null-space oscillation on the {plant} plant with {FIT_MODEL_CAUSE[robot]} "
                 f"(the semi-implicit step, --plant model, damps it)")
@@ -329,9 +305,6 @@ def _fit_cause(robot: str, plant: str, s: dict) -> str:
 def _reconstructed(tag: str, full: bool) -> dict:
     """The experiment on its reconstructed setup (:mod:`labkit.ch3.reconstruct`): the fit, the rows on the thesis'
     plant (the target ``fitted``), the held-out numbers and claims on each of :data:`FIT_PLANTS`, the closest."""
-    from labkit.ch3 import reconstruct as R
-    from labkit.ch3.metrics import summary
-
     fit = R.FITS[tag]
     res = R.search(fit, quick=not full)
     tk = fit.task_at(res["value"])
@@ -357,8 +330,6 @@ def _reconstructed(tag: str, full: bool) -> dict:
 
 
 def _fit_notes(tag: str, rec: dict) -> list[str]:
-    from labkit.ch3 import reconstruct as R
-
     fit, res, pl = rec["fit"], rec["search"], rec["plants"]
     m, q = fit.target
     thesis_plant = R.THESIS_PLANT
@@ -392,8 +363,6 @@ def _mean_text(row) -> str:
 
 
 def _table(tag, robot, task, full, out, what):
-    from labkit.ch3 import tasks as TT
-
     tk = TT.get(robot, task)
     runs = _runs(robot, task, plant="pybullet" if full else "model")
     rows = _rows(runs, tk.thesis)

@@ -12,7 +12,10 @@ from typing import Optional
 import numpy as np
 
 from labkit import methods, outputs, thesis
+from labkit.ch2.methods import thesis_delta
+from labkit.ch2.plan import plan
 from labkit.errors import LabkitError, Message
+from labkit.model.robot import load
 from labkit.scenarios import scenario, steps, tuned_variant
 
 def _methods() -> list:
@@ -24,12 +27,9 @@ def _methods() -> list:
 
 def _two_step(robot, path, q0, method, params, cfg):
     """The two-step plan of one method on the collocation path, or why it has none: (PlanResult | None, message)."""
-    from labkit.ch2.plan import plan
-
     try:
-        r = plan(robot, task=None, path=path, q0=q0, method=method, velocity_limits=True,
-                 ds=cfg["ds"], grid=cfg["grid"], **params)
-        return r, None
+        return plan(robot, task=None, path=path, q0=q0, method=method, velocity_limits=True,
+                    ds=cfg["ds"], grid=cfg["grid"], **params), None
     except LabkitError as e:
         return None, e.as_message(f"{type(e).__name__}: ")
 
@@ -108,8 +108,6 @@ def _row(robot, name, q0, cfg, thesis_tf, params, xf=None, qf=None, notes=None):
             d = params.get(m.name, {}).get(k, 0.0)
             if d == 0.0:
                 continue
-            from labkit.ch2.methods import thesis_delta
-
             # per sample of the thesis' Δs = 0.001, whatever Δs this run integrates with
             variant(f"{m.name}_per_step", m, {**params[m.name], k: thesis_delta(d)}, f"({k} = {d:g} per Δs step)")
     return row, res
@@ -118,8 +116,6 @@ def _row(robot, name, q0, cfg, thesis_tf, params, xf=None, qf=None, notes=None):
 @scenario("table-2.3", "Sec. 2.4 second collection: direct collocation (2.31) vs ACC/WPV/PGV on its "
                        "Cartesian path (Tables 2.2, 2.3) and a (2.35) example")
 def table_2_3(full: bool = True, out: Optional[Path] = None) -> dict:
-    from labkit.model.robot import load
-
     from labkit.study.compare import SETTINGS
 
     robot = load("planar3r")

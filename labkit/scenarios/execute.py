@@ -9,9 +9,14 @@ from typing import Optional
 
 import numpy as np
 
-from labkit import thesis
+from labkit import methods, thesis
+from labkit.ch2 import tasks as plan_tasks
+from labkit.ch2.execute import DEFAULT_BANDWIDTH, DEFAULT_DT, SUBSTEPS, execute
+from labkit.ch2.limits import ranges_text
+from labkit.ch2.plan import plan
 from labkit.scenarios import scenario, steps
-from labkit.scenarios.ch2 import _settings  # quick: t_f moves by well under a percent on the LWR line
+from labkit.scenarios.ch2 import FIT_CAUSE, _settings  # quick: t_f moves by well under a percent on the LWR line
+from labkit.sim.plant import DEFAULT_MISMATCH
 
 #: what the scenarios execute with (see the module docstring)
 CONTROLLER = "pd"
@@ -19,23 +24,16 @@ MISMATCH = "default"
 
 
 def _plan(task: str, method: str, tau: float, st: dict):
-    from labkit.ch2.plan import plan
-
     return plan("lwr4", task=task, method=method, tau_scale=tau, qd_scale=0.95, **st)
 
 
 def _execute(pr, controller: str = CONTROLLER, mismatch: str = MISMATCH):
-    from labkit.ch2.execute import execute
-
     # played through past a joint's range, as the thesis' experiments are compared; the rows say
     # where a real arm would have stopped (labkit execute stops there by default)
     return execute(pr, controller=controller, mismatch=mismatch, joint_limits="report")
 
 
 def _setting_note() -> str:
-    from labkit.ch2.execute import DEFAULT_BANDWIDTH
-    from labkit.sim.plant import DEFAULT_MISMATCH
-
     return (f"our errors come from the simulated PyBullet plant with a stated mismatch ({DEFAULT_MISMATCH.describe()}) "
             f"under labkit's stand-in for FRI's position mode ({CONTROLLER}: joint PD with gravity compensation, "
             f"ω = {DEFAULT_BANDWIDTH[CONTROLLER]:g} rad/s, no inertial feed-forward), not from a real robot; the "
@@ -45,8 +43,6 @@ def _setting_note() -> str:
 
 def _plant_note() -> str:
     """Which plant the executed rows ran on, and the thesis'."""
-    from labkit.ch2.execute import DEFAULT_DT, SUBSTEPS
-
     return (f"plant: the thesis executed Table 2.8 on the real LWR (FRI, position control); ours is the pybullet "
             f"plant, sampled at {DEFAULT_DT * 1000:g} ms with {SUBSTEPS} semi-implicit Euler sub-steps of "
             f"{DEFAULT_DT / SUBSTEPS * 1000:g} ms under the held torque (a zero-order hold close to --plant zoh); "
@@ -65,11 +61,6 @@ FIT_ROBOT, FIT_TASK = "lwr4-rotor", "line-fit"
 def _fit_rows(st: dict) -> list:
     """Table 2.8's t_f held out on the reconstructed line (calibrated on Table 2.7's line t_f, shown as targets):
     ACC at 95 % q̇_max and each τ %. Planned only: a URDF cannot carry the rotor inertia, so no error column."""
-    from labkit import methods
-    from labkit.ch2 import tasks as plan_tasks
-    from labkit.ch2.plan import plan
-    from labkit.scenarios.ch2 import FIT_CAUSE
-
     tk = plan_tasks.get(FIT_ROBOT, FIT_TASK)
     base = {"task": f"{FIT_TASK} on {FIT_ROBOT}", "cause": FIT_CAUSE[FIT_ROBOT]}
 
@@ -84,13 +75,11 @@ def _fit_rows(st: dict) -> list:
     return rows
 
 
-def _row(ex, extra: Optional[dict] = None) -> dict:
+def _row(ex, thesis_tf: Optional[float]) -> dict:
     s = ex.summary()
-    row = {"method": s["method"].upper(), "task": s["task"], "tau_percent": round(100 * s["tau_scale"]),
-           "tf": s["tf"], "mean_error": s["mean_error"], "peak_error": s["peak_error"],
-           "final_error": s["final_error"], "clipped_fraction": s["clipped_fraction"]}
-    row.update(extra or {})
-    return row
+    return {"method": s["method"].upper(), "task": s["task"], "tau_percent": round(100 * s["tau_scale"]),
+            **{k: s[k] for k in ("tf", "mean_error", "peak_error", "final_error", "clipped_fraction")},
+            "thesis_tf": thesis_tf}
 
 
 def _trend(xs, ys) -> float:
@@ -175,8 +164,6 @@ def _executed_runs(task: str, methods, full: bool):
 
 def range_notes(runs) -> list:
     """One note per run whose executed joints leave their ranges: where a real arm would stop."""
-    from labkit.ch2.limits import ranges_text
-
     return [f"{ex.plan.method.upper()} {ex.plan.task}: {ranges_text(v)}: a real LWR stops there (labkit "
             f"execute does; this run plays on to compare with the thesis, its joint figure hatches it)"
             for ex in runs for v in [ex.q_limit_violations()] if v]
@@ -184,7 +171,7 @@ def range_notes(runs) -> list:
 
 def _figure_result(name: str, runs, notes, figures, thesis_tf=None) -> dict:
     notes = list(notes) + range_notes(runs)
-    rows = [_row(ex, {"thesis_tf": (thesis_tf or {}).get(ex.plan.method)}) for ex in runs]
+    rows = [_row(ex, (thesis_tf or {}).get(ex.plan.method)) for ex in runs]
     return {"scenario": name, "rows": rows, "cause": CAUSE,
             "columns": ["method", "task", "tau_percent", "tf", "thesis_tf", "mean_error", "peak_error",
                         "final_error", "clipped_fraction"],

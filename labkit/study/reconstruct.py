@@ -21,6 +21,7 @@ Example (a 4-direction family, PGV alone, a coarse Δs):
 """
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from dataclasses import dataclass
@@ -29,7 +30,12 @@ from typing import Callable, Optional
 import numpy as np
 
 from labkit import methods, thesis
-from labkit.model.robot import LWR4_ROTOR
+from labkit.ch2 import tasks as plan_tasks
+from labkit.ch2.methods import readings
+from labkit.ch2.plan import plan
+from labkit.errors import LabkitError
+from labkit.model.robot import LWR4_ROTOR, Robot, load, spec
+from labkit.paths import from_spec
 
 #: the settings the search scans with (the quick tables'), and those it refines and reports at
 #: (the thesis' Δs = 0.001 and labkit's full TOPP grid)
@@ -118,8 +124,6 @@ class Fit:
     rotor_joints: tuple = ()
 
     def thesis_tf(self) -> dict:
-        from labkit.ch2 import tasks as plan_tasks
-
         tk = plan_tasks.get(self.robot, self.task)
         return {m: tk.thesis_tf[m] for m in self.targets}
 
@@ -129,8 +133,6 @@ def _sphere_angles(n: int) -> list:
 
 
 def _ur10_x0():
-    from labkit.ch2 import tasks as plan_tasks
-
     return plan_tasks.get("ur10", "line").spec["p0"]
 
 
@@ -185,10 +187,6 @@ FITS = {f.name: f for f in (
 @functools.lru_cache(maxsize=None)  # one model per value, kept for the search's many plans
 def robot_with_armature(name: str, armature: float, joints: tuple = ()):
     """The robot ``name`` with ``armature`` [kg·m²] added to M's diagonal at ``joints`` (0-based; (): every joint)."""
-    import dataclasses
-
-    from labkit.model.robot import Robot, load, spec
-
     if armature == 0.0:
         return load(name)
     n = load(name).dof
@@ -199,11 +197,6 @@ def robot_with_armature(name: str, armature: float, joints: tuple = ()):
 def run_tf(fit: Fit, spec: dict, method: str, settings: dict, q0=None, armature: float = 0.0,
            **kw) -> Optional[float]:
     """t_f of ``method`` (the fit task's thesis parameters) on the path ``spec``, or None where the plan fails."""
-    from labkit.ch2 import tasks as plan_tasks
-    from labkit.ch2.plan import plan
-    from labkit.errors import LabkitError
-    from labkit.paths import from_spec
-
     tk = plan_tasks.get(fit.robot, fit.task)
     rob = robot_with_armature(fit.robot, armature, fit.rotor_joints)
     params = dict(tk.params.get(method, {}), **kw)
@@ -282,14 +275,11 @@ def search(fit: Fit, n: int = 400, settings: Optional[dict] = None, refine: bool
 
 def held_out(fit: Fit, spec: dict, settings: Optional[dict] = None, armature: float = 0.0) -> list[dict]:
     """Every method's t_f on the reconstructed path (both (2.17) readings where it has Q_γ): the held-out numbers."""
-    from labkit.ch2 import tasks as plan_tasks
-
     st = dict(settings or FULL)
     tk = plan_tasks.get(fit.robot, fit.task)
     rows = []
     for m in methods.of_chapter(2):
-        modes = ("matrix", "elementwise") if "gamma" in m.param_names() else (None,)
-        for mode in modes:
+        for mode in readings(m):
             kw = {} if mode is None else {"gamma_mode": mode}
             rows.append({"method": m.name, "reading": mode, "tf": run_tf(fit, spec, m.name, st, armature=armature, **kw),
                          "thesis_tf": tk.thesis_tf.get(m.name), "target": m.name in fit.targets
