@@ -17,11 +17,18 @@ from typing import Optional
 
 import numpy as np
 
+from labkit import methods as M
 from labkit import thesis
+from labkit.ch2.plan import check_run_options
 from labkit.errors import InputError, LabkitError, Param, UnknownNameError, WorkspaceError
+from labkit.model.robot import load
+from labkit.scenarios.ch2 import ordering
 from labkit.study import causes
+from labkit.study.explain import explain
 from labkit.study.problem import Problem, robot_file_of
 from labkit.study.runner import DEFAULT_TIMEOUT, Pool, borrowed
+from labkit.study.tune import check_budget
+from labkit.study.tune import tune as tune_method
 
 #: Table 2.2's tasks by the names ``labkit compare --task`` takes (with Table 2.3's parameters)
 THESIS_TASKS = {f"task{k[-1]}": k for k in thesis.TABLE_2_3["tasks"]}
@@ -53,9 +60,7 @@ class MethodRun:
 
     @property
     def record(self):
-        from labkit import methods
-
-        return methods.get(self.method)
+        return M.get(self.method)
 
     @property
     def tf(self) -> Optional[float]:
@@ -94,15 +99,12 @@ class CompareResult:
                    "cause": run.cause, "note": run.error}
             if run.tuned is not None:
                 sp = run.tuned.spread()
-                row["tuned_from_tf"] = run.tuned.start.get("tf")
-                row["at_edge"] = run.tuned.at_edge()
-                row["spread"] = {k: sp.get(k) for k in ("planned", "tf_min", "tf_median", "tf_max")}
+                row.update(tuned_from_tf=run.tuned.start.get("tf"), at_edge=run.tuned.at_edge(),
+                           spread={k: sp.get(k) for k in ("planned", "tf_min", "tf_median", "tf_max")})
             out.append(row)
         return out
 
     def ordering(self) -> str:
-        from labkit.scenarios.ch2 import ordering
-
         return ordering(self.rows())
 
     def to_dict(self) -> dict:
@@ -150,11 +152,7 @@ def compare(robot="planar3r", q0=None, xf=None, qf=None, methods=None, params: O
     """Fig. 2.3's procedure from ``q0`` to ``xf`` or ``qf``: ``methods`` (default all), ``params`` {method: {name:
     value}}, ``tune`` within ``budget``; ``N``, ``scheme``: the collocation; ``ds``, ``grid``: the plans;
     ``samples``: the path through that many instants of the optimum, not its knots."""
-    from labkit import methods as M
     from labkit.ch2 import collocation as C
-    from labkit.ch2.plan import check_run_options
-    from labkit.model.robot import load
-    from labkit.study.tune import check_budget
 
     rob = robot if hasattr(robot, "dof") else load(robot)
     names = [m.name for m in M.of_chapter(2)] if not methods else [str(m).strip().lower() for m in methods]
@@ -201,9 +199,6 @@ def compare(robot="planar3r", q0=None, xf=None, qf=None, methods=None, params: O
 
 def _run(m: str, prob: Problem, tune: bool, budget: int, pool, progress) -> MethodRun:
     """Method ``m`` on the optimum's path (``prob``; a file robot is re-read by each worker), tuned with ``tune``."""
-    from labkit.study.explain import explain
-    from labkit.study.tune import tune as tune_method
-
     run = MethodRun(method=m, params=dict(prob.params))
     point: dict = {}
     if tune:

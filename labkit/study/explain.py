@@ -41,11 +41,7 @@ def bound_shares(topp, level: float = LEVEL) -> dict:
     active = ratio[np.arange(t.size), top] >= level
     w = _weights(t)
     total = float(w.sum()) or 1.0
-    out = {}
-    for j, k in enumerate(keys):
-        share = float(w[active & (top == j)].sum()) / total
-        if share > 0:
-            out[k] = share
+    out = {k: share for j, k in enumerate(keys) if (share := float(w[active & (top == j)].sum()) / total) > 0}
     out["none"] = float(w[~active].sum()) / total
     return out
 

@@ -30,8 +30,11 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from labkit.ch3.research import NO_PEAK
+from labkit.ch3 import tasks as TT
+from labkit.ch3.metrics import norms, peak_ratio, task_error
+from labkit.ch3.research import NO_PEAK, settle_start
 from labkit.errors import DivergenceError, SingularityError
+from labkit.model.robot import load
 
 ROBOTS = ("planar3r-hs", "ur10", "lwr4")
 #: the issue's sizes: at least 200 random 3R lines and 50 on each of the UR10 and the LWR
@@ -64,8 +67,6 @@ class Setting:
 
 
 def _base_task(robot: str):
-    from labkit.ch3 import tasks as TT
-
     return TT.get(robot, {"planar3r-hs": "long", "ur10": "half-circle", "lwr4": "line"}[robot])
 
 
@@ -101,8 +102,6 @@ def _line_3r(robot, base, rng):
 
 
 def _line_3d(robot, base, rng, impl="solutions"):
-    from labkit.ch3.research import settle_start
-
     q_reg = np.asarray(base.q0, float)
     lo, hi = robot.q_min + 0.1, robot.q_max - 0.1
     while True:
@@ -125,8 +124,6 @@ def _line_3d(robot, base, rng, impl="solutions"):
 
 def random_tasks(robot: str, count: int, seed: int, impl: str = "solutions") -> list:
     """``count`` random lines of ``robot``, the same for a seed (and MTND: ``impl`` settles UR10 and LWR starts)."""
-    from labkit.model.robot import load
-
     r, base = load(robot), _base_task(robot)
     rng = np.random.default_rng([int(seed), ROBOTS.index(robot)])
     if robot == "planar3r-hs":
@@ -137,8 +134,7 @@ def random_tasks(robot: str, count: int, seed: int, impl: str = "solutions") -> 
 def run_one(robot, task, s: Setting, impl: str = "solutions", keep: Optional[dict] = None) -> dict:
     """One run of setting ``s`` with ``impl``: the study's numbers; only numerical failures (:data:`NUMERICAL`) are
     unstable, other errors (an unwritten step, a bad input) are raised; ``keep`` gets the τ rows a rollout reuses."""
-    from labkit.ch3.loop import simulate
-    from labkit.ch3.metrics import norms, peak_ratio, task_error
+    from labkit.ch3.loop import simulate  # looked up at each call (tests replace it)
 
     task = s.on(task)
     extra = {"rollout_start": keep} if s.method == ROLLOUT else {}
@@ -164,8 +160,6 @@ def run_study(robots=ROBOTS, lines: Optional[dict] = None, seed: int = 0,
               impl: str = "solutions", rollout: bool = False) -> list[dict]:
     """One dict per run of every setting on every random line of every robot; ``lines``: robot -> count (:data:`LINES`);
     ``methods_only``: only those; ``rollout``: (A.7) last on each line, reusing its runs."""
-    from labkit.model.robot import load
-
     lines = dict(LINES if lines is None else lines)
     rows = []
     for robot in robots:

@@ -19,10 +19,16 @@ from typing import Any, Optional
 import numpy as np
 
 from labkit import methods
+from labkit.ch2 import tasks as plan_tasks
+from labkit.ch2.limits import beyond, has_ranges
+from labkit.ch2.plan import check_run_options, plan
 from labkit.errors import InputError, LabkitError, UnknownNameError
+from labkit.model.robot import load
+from labkit.model.robotfile import load_robot_file
 from labkit.outputs import jsonable
 from labkit.study import causes
 from labkit.study.axes import LIMIT_AXES
+from labkit.study.explain import bound_shares
 
 #: a row's message is cut to this many characters (a table cell, not a log)
 MESSAGE_LIMIT = 300
@@ -78,20 +84,12 @@ class Problem:
 
     def load_robot(self):
         """The Robot (cached per process, so a worker loads it once)."""
-        if self.robot_file:
-            from labkit.model.robotfile import load_robot_file
-
-            return load_robot_file(self.robot_file)
-        from labkit.model.robot import load
-
-        return load(self.robot)
+        return load_robot_file(self.robot_file) if self.robot_file else load(self.robot)
 
     def base_params(self):
         """The parameters a point starts from (checked): the thesis values (``task_defaults``), then the fixed."""
         out: dict = {}
         if self.path is None and self.task is not None and self.task_defaults:
-            from labkit.ch2 import tasks as plan_tasks
-
             out.update(plan_tasks.get(self.load_robot().name, self.task).params.get(self.record.name, {}))
         out.update({k: v for k, v in self.params.items() if v is not None})
         return self.record.make_params(out)
@@ -99,14 +97,10 @@ class Problem:
     def with_point(self, point: dict) -> "Problem":
         """This problem with the point's values in place: limit fractions as such, the rest as method parameters."""
         lim = {k: float(v) for k, v in point.items() if k in LIMIT_AXES}
-        params = dict(self.params)
-        params.update({k: v for k, v in point.items() if k not in LIMIT_AXES})
-        return replace(self, params=params, **lim)
+        return replace(self, params={**self.params, **{k: v for k, v in point.items() if k not in LIMIT_AXES}}, **lim)
 
     def plan(self, point: Optional[dict] = None):
         """The plan (a labkit.ch2.plan.PlanResult) of this problem at ``point``."""
-        from labkit.ch2.plan import plan
-
         p = self.with_point(point or {})
         kw = {k: getattr(p, k) for k in PLAN_KEYS}
         if kw["q0"] is not None:
@@ -115,8 +109,6 @@ class Problem:
 
     def check(self) -> None:
         """Refuse, before any run, what fails at every point: unknown names, a fixed parameter, Δs, grid or fraction."""
-        from labkit.ch2.plan import check_run_options
-
         if str(self.method).strip().lower() not in methods.names(2):
             raise UnknownNameError("method", self.method, methods.names(2))
         self.load_robot()
@@ -145,9 +137,6 @@ def evaluate(problem: Problem, point: dict, index: Optional[int] = None) -> dict
     """Plan ``problem`` at ``point``; the row: ``index``, ``point``, ``status``, ``tf`` or None, ``cause``, ``message``,
     where it failed (``s``, ``joint``, ``bound``); for a plan path length, max |τ|/τ_max and |q̇|/q̇_max, final
     task error, excess over the joint ranges [rad] (None: none finite), :func:`~labkit.study.explain.bound_shares`."""
-    from labkit.ch2.limits import beyond, has_ranges
-    from labkit.study.explain import bound_shares
-
     row: dict = {"index": index, "point": dict(point), "status": "ok", "tf": None, "cause": None,
                  "message": "", "s": None, "joint": None, "bound": None, "joint_path_length": None,
                  "max_tau_ratio": None, "max_qd_ratio": None, "final_task_error": None, "beyond_range": None, "bound_shares": None}
@@ -178,8 +167,6 @@ def velocity_limits_on(problem: Problem) -> bool:
     if problem.velocity_limits is not None:
         return bool(problem.velocity_limits)
     if problem.path is None and problem.task is not None:
-        from labkit.ch2 import tasks as plan_tasks
-
         return bool(plan_tasks.get(problem.load_robot().name, problem.task).velocity_limits)
     return True
 

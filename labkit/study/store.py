@@ -22,6 +22,7 @@ from typing import Iterable
 from labkit import outputs
 from labkit.errors import InputError, Param
 from labkit.study import causes
+from labkit.study.explain import shares_text
 
 SETTINGS = "sweep-settings.json"
 ROWS = "sweep-rows.jsonl"
@@ -30,11 +31,6 @@ FINAL = "sweep.json"
 #: the CSV columns after the index and the axes
 CSV_COLUMNS = ("status", "tf", "cause", "cause_label", "s", "joint", "bound", "joint_path_length", "max_tau_ratio",
                "max_qd_ratio", "final_task_error", "beyond_range", "bounds", "message")
-
-
-def write_atomic(path: Path, text: str) -> None:
-    """``text`` into ``path`` (labkit.outputs.write_text), kept on failure or interrupt: what a resume reads."""
-    outputs.write_text(path, text, keep=True)
 
 
 def to_json(obj) -> str:
@@ -47,8 +43,6 @@ def _pretty(obj) -> str:
 
 
 def csv_row(row: dict, axes: list) -> list:
-    from labkit.study.explain import shares_text
-
     extra = {"cause_label": causes.LABELS.get(row["cause"], "") if row.get("cause") else "",
              "bounds": shares_text(row["bound_shares"]) if row.get("bound_shares") else ""}
     vals = [row.get("index"), *(row.get("point", {}).get(a) for a in axes), *(extra.get(c, row.get(c)) for c in CSV_COLUMNS)]
@@ -79,10 +73,9 @@ class RowStore:
         # (a step not written yet fails every point alike) leaves nothing to resume, and no file
         self._started = resume
 
-    def _start(self) -> None:
-        write_atomic(self.folder / SETTINGS, _pretty(self.settings))
-        write_atomic(self.folder / ROWS, "")
-        write_atomic(self.folder / CSV, self._csv_text([]))
+    def _start(self) -> None:  # each file kept on failure or interrupt (keep=True): what a resume reads
+        for name, text in ((SETTINGS, _pretty(self.settings)), (ROWS, ""), (CSV, self._csv_text([]))):
+            outputs.write_text(self.folder / name, text, keep=True)
         self._started = True
 
     def _csv_text(self, rows: list, header: bool = True) -> str:
@@ -117,8 +110,8 @@ class RowStore:
                 self.done[r["index"]] = r
         ordered = [self.done[i] for i in sorted(self.done)]
         with outputs.allow_overwrite(True):  # the files of the sweep being resumed
-            write_atomic(path, "".join(to_json(r) + "\n" for r in ordered))
-            write_atomic(self.folder / CSV, self._csv_text(ordered))
+            outputs.write_text(path, "".join(to_json(r) + "\n" for r in ordered), keep=True)
+            outputs.write_text(self.folder / CSV, self._csv_text(ordered), keep=True)
 
     def add(self, row: dict) -> None:
         """Append one finished row to the JSON lines and the CSV, and flush both to disk."""
@@ -135,7 +128,7 @@ class RowStore:
         """Write ``sweep.json`` (the whole result) atomically; returns its path."""
         if not self._started:  # a sweep with nothing left to plan
             self._start()
-        write_atomic(self.folder / FINAL, _pretty(result))
+        outputs.write_text(self.folder / FINAL, _pretty(result), keep=True)
         return self.folder / FINAL
 
     def files(self) -> list:

@@ -14,11 +14,16 @@ from __future__ import annotations
 
 from typing import Callable, Optional, Union
 
+from labkit import methods as M
+from labkit import thesis
+from labkit.model.robot import load
+from labkit.scenarios.ch2 import ordering
 from labkit.study.axes import point_text
+from labkit.study.compare import SETTINGS, compare
 from labkit.study.explain import contrast, explain
 from labkit.study.problem import Problem
 from labkit.study.runner import Pool, borrowed, where_text
-from labkit.study.tune import DEFAULT_BUDGET, tune
+from labkit.study.tune import DEFAULT_BUDGET, check_budget, tune
 
 #: the budget of the quick variants (what the tests run)
 QUICK_BUDGET = 6
@@ -27,8 +32,6 @@ PROPOSED = "acc"
 
 
 def budget_of(full: bool, budget: Optional[int]) -> int:
-    from labkit.study.tune import check_budget
-
     return check_budget(budget) if budget is not None else (DEFAULT_BUDGET if full else QUICK_BUDGET)
 
 
@@ -40,9 +43,6 @@ def tuned_table(name: str, robot: str, tasks, settings: Union[dict, Callable], b
                 methods=None, workers: Optional[int] = None, pool: Optional[Pool] = None) -> dict:
     """Every Ch. 2 method (or ``methods``) on ``tasks`` of ``robot``: t_f with the thesis' parameters and tuned
     within ``budget`` plans; ``settings``: {"ds", "grid"} or (robot, task) -> it. A scenario result."""
-    from labkit import methods as M
-    from labkit.model.robot import load
-
     names = list(methods) if methods else [m.name for m in M.of_chapter(2)]
     load(robot)  # an unknown robot is refused (one line) before any plan is started
     groups = []
@@ -94,9 +94,6 @@ def _table(scenario: str, groups: list, budget: int, notes: list, columns: list)
 
 def _ordering(task: str, group: list) -> dict:
     """Both orderings, whether ACC is fastest tuned, and if not why (explain.contrast against the fastest tuned)."""
-    from labkit import methods as M
-    from labkit.scenarios.ch2 import ordering
-
     label = M.get(PROPOSED).label
     tuned = sorted((r for r in group if r["tf_tuned"] is not None), key=lambda r: r["tf_tuned"])
     acc = next((r for r in group if r["method"] == label), None)
@@ -112,9 +109,6 @@ def _ordering(task: str, group: list) -> dict:
 
 def tuned_compare_table(budget: int, full: bool, workers: Optional[int] = None, tasks=None, methods=None) -> dict:
     """Table 2.3 with every method (``methods``) tuned on each task's (``tasks``) optimal path (compare, tune=True)."""
-    from labkit import thesis
-    from labkit.study.compare import SETTINGS, compare
-
     cfg = SETTINGS["full" if full else "quick"]
     groups = []
     with Pool(workers=workers) as pool:
