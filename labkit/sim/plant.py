@@ -20,11 +20,13 @@ from dataclasses import dataclass
 from typing import Optional, Sequence, Union
 
 import numpy as np
+import pinocchio as pin
 
 from labkit import literals
 from labkit.errors import DivergenceError, InputError
 from labkit.model.robot import Robot, load
 from labkit.sim import PLANTS
+from labkit.sim import render as _render
 from labkit.sim._bullet import p
 
 GRAVITY = (0.0, 0.0, -9.81)
@@ -228,8 +230,6 @@ class _PinocchioPlant(_PlantBase):
 
     def __init__(self, robot: Union[str, Robot], dt: float = 1e-3, mismatch: Optional[Mismatch] = None,
                  tau_limit=None, substeps: Optional[int] = None):
-        import pinocchio as pin
-
         super().__init__(robot, dt, mismatch, tau_limit, self._substeps(dt) if substeps is None else substeps)
         r, m = self.robot, self.mismatch.payload
         self._q, self._qd = r.home.copy(), np.zeros(r.dof)
@@ -285,8 +285,6 @@ class ModelPlant(_PinocchioPlant):
     kind = "model"
 
     def _advance(self, tau, qdd) -> None:
-        import pinocchio as pin
-
         h = self.dt / self.substeps
         if self._c:  # PyBullet's joint damping: −c·q̇ of the sample's start, over all its substeps
             tau = tau - self._c * self._qd
@@ -319,8 +317,6 @@ class ZOHPlant(_PinocchioPlant):
         return max(1, min(100, math.ceil(dt / ZOH_SUBSTEP - 1e-9)))
 
     def _advance(self, tau, qdd) -> None:
-        import pinocchio as pin
-
         model, data, c = self._model, self._data, self._c
 
         def f(q, v):
@@ -366,8 +362,6 @@ class KinematicPlant(_PinocchioPlant):
         super().__init__(robot, dt, mismatch, tau_limit, substeps)
 
     def _advance(self, tau, qdd) -> None:
-        import pinocchio as pin
-
         if qdd is None or self.actuated:  # the acceleration the (possibly changed) torque commands
             a = pin.aba(self._model, self._data, self._q, self._qd, tau)
         else:
@@ -556,20 +550,14 @@ class PyBulletPlant(_PlantBase):
 
     # pictures: labkit.sim.render's, of this plant's arm
     def default_camera(self, qs=None) -> dict:
-        from labkit.sim import render
-
-        return render.fit_camera(self, qs)
+        return _render.fit_camera(self, qs)
 
     def render(self, q=None, width: int = 640, height: int = 480, camera: Optional[dict] = None,
                shadow: Optional[bool] = None) -> np.ndarray:
-        from labkit.sim import render
-
-        return render.render(self, q, width, height, camera, shadow)
+        return _render.render(self, q, width, height, camera, shadow)
 
     def strobe(self, qs: Sequence, width: int = 640, height: int = 480, camera: Optional[dict] = None) -> np.ndarray:
-        from labkit.sim import render
-
-        return render.strobe(self, qs, width, height, camera)
+        return _render.strobe(self, qs, width, height, camera)
 
 
 #: the class of each plant of :data:`labkit.sim.PLANTS` (the names and what each integrates)
@@ -584,6 +572,5 @@ def make_plant(robot: Union[str, Robot], kind: str = "pybullet", dt: float = 1e-
     if kind not in PLANT_CLASSES:
         raise InputError(f"unknown plant kind {kind!r}; known: {', '.join(PLANTS)}")
     cls = PLANT_CLASSES[kind]
-    if cls is PyBulletPlant:
-        return PyBulletPlant(robot, dt, mismatch=mismatch, tau_limit=tau_limit, substeps=substeps or 1)
-    return cls(robot, dt, mismatch=mismatch, tau_limit=tau_limit, substeps=substeps)
+    return cls(robot, dt, mismatch=mismatch, tau_limit=tau_limit,
+               substeps=(substeps or 1) if cls is PyBulletPlant else substeps)

@@ -13,6 +13,7 @@ Example:
 from __future__ import annotations
 
 import contextlib
+import importlib.util
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -90,9 +91,10 @@ def _posed(plant):
             p.resetJointState(plant.body, j, st[0], st[1], physicsClientId=plant.cid)
 
 
-def _set_q(plant, q) -> None:  # the arm posed at q, at rest
+def _set_q(plant, q):  # the arm posed at q, at rest; the plant
     for j, qj in zip(plant.joints, q):
         p.resetJointState(plant.body, j, float(qj), 0.0, physicsClientId=plant.cid)
+    return plant
 
 
 def add_floor(plant) -> None:
@@ -167,11 +169,7 @@ def fit_camera(plant, qs=None) -> dict:
         pts = joint_points(plant)
     else:
         with _posed(plant):
-            stacked = []
-            for q in qs:
-                _set_q(plant, plant.robot.check_q(q))
-                stacked.append(joint_points(plant))
-        pts = np.vstack(stacked)
+            pts = np.vstack([joint_points(_set_q(plant, plant.robot.check_q(q))) for q in qs])
     robot = plant.robot
     if robot.m == 2:
         lo, hi = pts[:, :2].min(0), pts[:, :2].max(0)
@@ -215,10 +213,8 @@ def orbit_camera(target, yaw: float, pitch: float, distance: float, fov: float =
     t = np.asarray(target, float)
     a, e = math.radians(yaw), math.radians(pitch)
     eye = t + distance * np.array([math.cos(e) * math.cos(a), math.cos(e) * math.sin(a), math.sin(e)])
-    if abs(pitch) > 89.0:  # looking straight down (or up): z cannot be the screen's up
-        up = [-math.cos(a), -math.sin(a), 0.0]
-    else:
-        up = [0.0, 0.0, 1.0]
+    # looking straight down (or up): z cannot be the screen's up
+    up = [-math.cos(a), -math.sin(a), 0.0] if abs(pitch) > 89.0 else [0.0, 0.0, 1.0]
     return {"eye": eye.tolist(), "target": t.tolist(), "up": up, "fov": float(fov)}
 
 
@@ -234,11 +230,8 @@ def camera_angles(cam: dict) -> tuple[float, float, float]:
     r = float(np.linalg.norm(d))
     pitch = math.degrees(math.asin(max(-1.0, min(1.0, d[2] / r)))) if r > 0 else 0.0
     if math.hypot(d[0], d[1]) < 1e-9 * max(r, 1e-300):  # straight above: the up vector has the azimuth
-        up = np.asarray(cam.get("up", [0, 1, 0]), float)
-        yaw = math.degrees(math.atan2(-up[1], -up[0]))
-    else:
-        yaw = math.degrees(math.atan2(d[1], d[0]))
-    return yaw, pitch, r
+        d = -np.asarray(cam.get("up", [0, 1, 0]), float)
+    return math.degrees(math.atan2(d[1], d[0])), pitch, r
 
 
 def parse_camera(text: str) -> tuple[float, float, Optional[float]]:
@@ -256,8 +249,7 @@ def parse_camera(text: str) -> tuple[float, float, Optional[float]]:
     if len(vals) not in (2, 3) or not all(math.isfinite(v) for v in vals):
         raise InputError(f"--camera {text!r}: give yaw,pitch[,distance] (degrees, degrees, metres), "
                          f"e.g. --camera 45,30,2.5")
-    yaw, pitch = vals[0], vals[1]
-    dist = vals[2] if len(vals) == 3 else None
+    yaw, pitch, dist = (*vals, None)[:3]
     orbit_camera([0, 0, 0], yaw, pitch, 1.0 if dist is None else dist)  # the same range checks
     return yaw, pitch, dist
 
@@ -311,8 +303,7 @@ def render(plant, q=None, width: int = 640, height: int = 480, camera: Optional[
     width, height = check_size(width, height)
     if plant._want_floor:
         add_floor(plant)
-    if shadow is None:
-        shadow = plant.robot.m == 3
+    shadow = plant.robot.m == 3 if shadow is None else shadow
     with _posed(plant):
         if q is not None:
             _set_q(plant, plant.robot.check_q(q))
@@ -336,11 +327,7 @@ def strobe(plant, qs: Sequence, width: int = 640, height: int = 480,
     if not qs:
         raise InputError("strobe needs at least one configuration")
     cam = camera_for(plant, qs, camera)  # one camera for every frame
-    img = None
-    for q in qs:
-        f = render(plant, q, width, height, cam, shadow=False)
-        img = f if img is None else np.minimum(img, f)
-    return img
+    return np.minimum.reduce([render(plant, q, width, height, cam, shadow=False) for q in qs])
 
 
 def project(points, view, proj, width: int, height: int, depth=None):
@@ -506,6 +493,7 @@ def animate(plant, t, q, *, path_xyz=None, caption: str = "", fps: float = 25.0,
     path = None if path_xyz is None else _as_xyz(path_xyz)
     # the task point at every sample of the run, drawn up to each frame's time
     trace_pts = np.array([robot.task_point(qk) for qk in q]) if trace else None
+    speed_note = "" if abs(speed - 1) < 1e-9 else f" (×{speed:.3g} speed)"
     frames = []
     for k, (tk, qk) in enumerate(zip(times, qs)):
         fr = render(plant, qk, width, height, cam, frame=True)
@@ -517,7 +505,6 @@ def animate(plant, t, q, *, path_xyz=None, caption: str = "", fps: float = 25.0,
             pts = np.vstack([trace_pts[:max(upto, 1)], robot.task_point(qk)])
             draw_curve(img, fr, pts, TRACE_RGB, width_px=3)
             draw_marker(img, fr, pts[-1], TRACE_RGB)
-        speed_note = "" if abs(speed - 1) < 1e-9 else f" (×{speed:.3g} speed)"
         img = draw_text(img, [caption], "top")
         img = draw_text(img, [f"t = {tk:.3f} s of {T:.3f} s{speed_note}"], "bottom")
         frames.append(np.asarray(img))
@@ -569,11 +556,7 @@ def save_gif(frames, path, duration_ms=40, loop: int = 0) -> Path:
 
 def mp4_available() -> bool:
     """Whether an MP4 encoder is installed (imageio-ffmpeg, ``pip install labkit[video]``)."""
-    try:
-        import imageio_ffmpeg  # noqa: F401
-    except ImportError:
-        return False
-    return True
+    return importlib.util.find_spec("imageio_ffmpeg") is not None
 
 
 def save_mp4(frames, path, fps: float) -> Path:

@@ -28,6 +28,9 @@ import numpy as np
 
 from labkit import outputs
 from labkit.errors import InputError
+from labkit.sim._bullet import p
+from labkit.sim.plant import PyBulletPlant
+from labkit.sim.render import _as_xyz, _set_q, floor_z, reach, resample
 
 STATIC = Path(__file__).resolve().parent / "static"
 THREE_VERSION = "0.160.1"
@@ -56,8 +59,6 @@ def vendored(name: str) -> str:
 
 def _visuals(plant) -> list[dict]:
     """The arm's visual shapes: link index, kind, size, colour and the shape's pose in its link's frame."""
-    from labkit.sim._bullet import p
-
     out = []
     for v in p.getVisualShapeData(plant.body, physicsClientId=plant.cid):
         link, kind, dims, _mesh, pos, orn, rgba = v[1], v[2], v[3], v[4], v[5], v[6], v[7]
@@ -78,9 +79,6 @@ def _visuals(plant) -> list[dict]:
 
 def _link_poses(plant, q) -> list[list[float]]:
     """World position + quaternion (x, y, z, w) of every link frame that carries a visual, at q."""
-    from labkit.sim._bullet import p
-    from labkit.sim.render import _set_q
-
     _set_q(plant, q)
     plant._last = None
     poses = {-1: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]}
@@ -92,9 +90,6 @@ def _link_poses(plant, q) -> list[list[float]]:
 
 def record(robot, t, q, ref_q=None) -> dict:
     """The replay's data: visuals, per-sample link poses (and of the planned arm), times, trace."""
-    from labkit.sim.plant import PyBulletPlant
-    from labkit.sim.render import floor_z, reach, resample
-
     t = np.asarray(t, float).reshape(-1)
     q = np.atleast_2d(np.asarray(q, float))
     if t.size < 1 or q.shape != (t.size, robot.dof) or np.any(np.diff(t) < 0) or not np.all(np.isfinite(q)):
@@ -110,11 +105,7 @@ def record(robot, t, q, ref_q=None) -> dict:
         links = sorted({v["link"] for v in vis})
 
         def poses(Q):
-            out = []
-            for qk in Q:
-                P = _link_poses(pl, qk)
-                out.append([round(x, 6) for k in links for x in P[k]])
-            return out
+            return [[round(x, 6) for P in [_link_poses(pl, qk)] for k in links for x in P[k]] for qk in Q]
 
         frames = poses(qs)
         ghost = poses(resample(t, ref_q, ts)) if ref_q is not None else None
@@ -128,10 +119,8 @@ def record(robot, t, q, ref_q=None) -> dict:
 def write_html(path, robot, t, q, *, path_xyz=None, caption: str = "", ref_q=None,
                info: Optional[dict] = None) -> Path:
     """The replay of ``q`` (rows at ``t``) to ``path``; ``path_xyz``: the path, ``ref_q``: a ghost arm."""
-    from labkit.sim.render import _as_xyz
-
     data = record(robot, t, q, ref_q)
-    data.update(path=None if path_xyz is None else [[round(float(x), 6) for x in p] for p in _as_xyz(path_xyz)],
+    data.update(path=None if path_xyz is None else [[round(float(x), 6) for x in pt] for pt in _as_xyz(path_xyz)],
                 caption=caption, info={str(k): (float(v) if isinstance(v, (int, float, np.floating)) else str(v))
                                        for k, v in (info or {}).items()})
     return outputs.write_text(path, build_page(data))
