@@ -13,17 +13,17 @@ from __future__ import annotations
 
 import numpy as np
 
+from labkit.ch3 import tasks as TT
 from labkit.ch3.metrics import norms
 from labkit.figures.ch3 import _clip_axis, _label, _save, _suptitle, colour, plt, style  # the Agg backend
+from labkit.model.robot import load
 
 
 def chosen_windows(run, task=None, params=None):
     """(t_k, T_k): the window A-MBPD chose at every sample of ``run``, recomputed from its states with its own
     implementation; ``task``: default the registered one of the run; ``params``: in place of the run's own."""
     from labkit import impl as impl_mod
-    from labkit.ch3 import tasks as TT
     from labkit.ch3.loop import resolve
-    from labkit.model.robot import load
 
     robot = load(run.robot)
     task = task if task is not None else TT.get(run.robot, run.task)
@@ -48,7 +48,6 @@ def chosen_windows(run, task=None, params=None):
 
 def rollout_windows(run, task=None):
     """(t_k, T_k) in effect in a rollout ``run`` (A.7): the followed setting's, or :func:`chosen_windows`."""
-    from labkit.ch3 import tasks as TT
     from labkit.ch3.rollout import base_settings
 
     task = task if task is not None else TT.get(run.robot, run.task)
@@ -76,7 +75,6 @@ def adaptive_window_figure(runs, adaptive, windows=None, title: str = "A-MBPD an
     allr = list(runs) + [adaptive] + ([rollout] if rollout is not None else [])
     fig, (ax_v, ax_t, ax_w) = plt.subplots(3, 1, figsize=(8.0, 8.6), sharex=True,
                                            gridspec_kw={"height_ratios": [1.0, 1.0, 0.8]})
-    vq, vt = [], []
     dashes = ("-", "--", ":", "-.")
     seen: dict = {}
     for r in allr:
@@ -87,13 +85,10 @@ def adaptive_window_figure(runs, adaptive, windows=None, title: str = "A-MBPD an
         else:
             ls = dashes[seen.get(r.method, 0) % len(dashes)]
             seen[r.method] = seen.get(r.method, 0) + 1
-        v, tn = norms(r.qd), norms(r.tau)
-        vq.append(v)
-        vt.append(tn)
-        ax_v.plot(r.t, v, ls, color=colour(r), lw=lw, label=_label(r))
-        ax_t.plot(r.t, tn, ls, color=colour(r), lw=lw, label=_label(r))
-    _clip_axis(ax_v, vq)
-    _clip_axis(ax_t, vt)
+        for ax, of in ((ax_v, "qd"), (ax_t, "tau")):
+            ax.plot(r.t, norms(getattr(r, of)), ls, color=colour(r), lw=lw, label=_label(r))
+    _clip_axis(ax_v, [norms(r.qd) for r in allr])
+    _clip_axis(ax_t, [norms(r.tau) for r in allr])
     ax_v.set_ylabel(r"$\|\dot q\|$ [rad/s]")
     ax_t.set_ylabel(r"$\|\tau\|$ [Nm]")
     ax_v.legend(fontsize=7, ncol=2, frameon=False)

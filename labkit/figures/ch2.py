@@ -183,9 +183,8 @@ def strobe(ax, robot, qs, path_xyz=None, n_frames: int = 10, title: str | None =
 def _equal_3d(ax):
     lims = np.array([ax.get_xlim3d(), ax.get_ylim3d(), ax.get_zlim3d()])
     c, r = lims.mean(axis=1), 0.5 * (lims[:, 1] - lims[:, 0]).max()
-    ax.set_xlim3d(c[0] - r, c[0] + r)
-    ax.set_ylim3d(c[1] - r, c[1] + r)
-    ax.set_zlim3d(c[2] - r, c[2] + r)
+    for set_lim, ci in zip((ax.set_xlim3d, ax.set_ylim3d, ax.set_zlim3d), c):
+        set_lim(ci - r, ci + r)
 
 
 # -- normalized velocities and torques -----------------------------------------------------------

@@ -13,35 +13,32 @@ import numpy as np
 
 from labkit.ch3.metrics import norms
 from labkit.figures.ch2 import JOINT_COLORS, _save, plt, wrap_title  # one colour per joint everywhere; Agg
+from labkit.model.robot import load
 
 
-def _record(run):
-    """The run's method record (labkit.methods), or None for a name no record has."""
+def _record(name: str):
+    """The method record (labkit.methods) named ``name``, or None for a name no record has."""
     from labkit.methods import METHODS
 
-    return METHODS.get(run.method) if run.method in METHODS else None
-
-
-def colour(run) -> str:
-    """The method's colour (its record's), the same in every figure."""
-    rec = _record(run)
-    return rec.colour if rec is not None else "0.3"
-
-
-def style(run) -> str:
-    rec = _record(run)
-    return rec.style if rec is not None else "-"
+    return METHODS.get(name) if name in METHODS else None
 
 
 def method_colour(name: str) -> str:
     """A method's colour by its name (its record's)."""
-    from types import SimpleNamespace
+    return getattr(_record(name), "colour", "0.3")
 
-    return colour(SimpleNamespace(method=name))
+
+def colour(run) -> str:
+    """The method's colour (its record's), the same in every figure."""
+    return method_colour(run.method)
+
+
+def style(run) -> str:
+    return getattr(_record(run.method), "style", "-")
 
 
 def _label(run) -> str:
-    rec = _record(run)
+    rec = _record(run.method)
     lab = rec.label if rec is not None else run.method.upper()
     if run.params.get("preview") is not None:
         lab += f" (T = {run.params['preview']:g} s)"
@@ -121,8 +118,6 @@ def save_joints(runs, path, title: str = "Joint positions", limits=None) -> Path
 
 def _robot_limits(runs):
     try:
-        from labkit.model.robot import load
-
         r = load(runs[0].robot)
         return np.asarray(r.q_min, float), np.asarray(r.q_max, float)
     except Exception:  # noqa: BLE001 - a robot file run, or no robot: no limits to draw
@@ -134,14 +129,8 @@ def near_limits(runs, limits, margin: float = 0.1) -> list[int]:
     if limits is None:
         return []
     lo, hi = limits
-    out = []
-    for i in range(len(lo)):
-        if not (np.isfinite(lo[i]) and np.isfinite(hi[i])):
-            continue
-        m = margin * (hi[i] - lo[i])
-        if any(np.nanmin(r.q[:, i]) < lo[i] + m or np.nanmax(r.q[:, i]) > hi[i] - m for r in runs):
-            out.append(i)
-    return out
+    return [i for i in range(len(lo)) if np.isfinite(lo[i]) and np.isfinite(hi[i]) for m in [margin * (hi[i] - lo[i])]
+            if any(np.nanmin(r.q[:, i]) < lo[i] + m or np.nanmax(r.q[:, i]) > hi[i] - m for r in runs)]
 
 
 #: how the stretches outside a joint's range are marked: hatched, in black (no joint or method colour)
@@ -216,14 +205,12 @@ def _equal_axes(ax, pts):
     """Equal scales on every axis around the points drawn (a 3-D arm otherwise looks squashed)."""
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     c, r = 0.5 * (lo + hi), 0.55 * float((hi - lo).max() or 1.0)
-    if ax.name == "3d":
-        ax.set_xlim3d(c[0] - r, c[0] + r)
-        ax.set_ylim3d(c[1] - r, c[1] + r)
-        ax.set_zlim3d(c[2] - r, c[2] + r)
+    is3d = ax.name == "3d"
+    for set_lim, ci in zip((ax.set_xlim3d, ax.set_ylim3d, ax.set_zlim3d) if is3d else (ax.set_xlim, ax.set_ylim), c):
+        set_lim(ci - r, ci + r)
+    if is3d:
         ax.set_box_aspect((1, 1, 1))
     else:
-        ax.set_xlim(c[0] - r, c[0] + r)
-        ax.set_ylim(c[1] - r, c[1] + r)
         ax.set_aspect("equal")
 
 

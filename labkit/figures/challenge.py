@@ -9,6 +9,8 @@ from pathlib import Path
 import numpy as np
 
 from labkit.figures.ch2 import _save, phase_plane, plt, strobe  # the Agg backend
+from labkit.model.robot import load
+from labkit.paths.geometry import from_spec
 
 
 def _baseline_for_figure(case, base, config):
@@ -20,7 +22,6 @@ def _baseline_for_figure(case, base, config):
         return None, None
     from labkit.ch2 import topp as T
     from labkit.ch2.joint_path import JointPath
-    from labkit.model.robot import load
 
     q = np.asarray(q, float)
     jp = JointPath(np.linspace(0.0, 1.0, q.shape[0]), q)
@@ -48,9 +49,6 @@ def _panel(fig, pos, robot, path, jp, topp, who: str, why: str):
 
 def save_path_figure(case, base, run, config, file) -> Path:
     """One path's figure: the student's (left) and the baseline's (right) phase plane and strobe."""
-    from labkit.model.robot import load
-    from labkit.paths.geometry import from_spec
-
     robot, path = load(case.robot), from_spec(case.spec)
     fig = plt.figure(figsize=(12, 10))
     fig.subplots_adjust(hspace=0.45)

@@ -24,10 +24,9 @@ def save_strobes(cmp, path) -> Path:
     kw = {"projection": "3d"} if spatial else {}
     pts = np.array([cmp.path.x(s) for s in np.linspace(0, 1, 300)])
     t_opt = float(cmp.colloc.tf)
-    panels = [("direct collocation (2.31)", cmp.colloc.q, t_opt, "")]
-    for run in cmp.runs:
-        q = None if run.result is None else run.result.jpath.q
-        panels.append((run.record.label + (" tuned" if run.tuned is not None else ""), q, run.tf, run.error))
+    panels = [("direct collocation (2.31)", cmp.colloc.q, t_opt, "")] + [
+        (run.record.label + (" tuned" if run.tuned is not None else ""),
+         None if run.result is None else run.result.jpath.q, run.tf, run.error) for run in cmp.runs]
     for k, (label, q, tf, err) in enumerate(panels):
         ax = fig.add_subplot(rows, cols, k + 1, **kw)
         if q is None:

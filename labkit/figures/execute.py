@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from labkit.figures import labels
 from labkit.figures.ch2 import JOINT_COLORS, _save, phase_plane, plt, say_unbounded, set_title, wrap_title
 
 AXIS_COLORS = ["#d62728", "#2ca02c", "#1f77b4"]  # x, y, z
@@ -10,8 +11,6 @@ AXIS_COLORS = ["#d62728", "#2ca02c", "#1f77b4"]  # x, y, z
 
 def label(ex) -> str:
     """A figure's title: the run over the execution, wrapped (a long mismatch on one line widens the figure)."""
-    from labkit.figures import labels
-
     parts = [f"executed: {ex.gains.controller} ω = {ex.gains.bandwidth:g} rad/s", f"{ex.plant} plant",
              *f"mismatch: {ex.mismatch.describe()}".split(", ")]
     lines = [parts[0]]
@@ -187,19 +186,13 @@ def write_figures(ex, folder, which=FIGURES) -> list:
 
     from labkit.errors import UnknownNameError
 
-    out = []
     for w in which:
         if w not in FIGURES:
             raise UnknownNameError("figure", w, FIGURES)
-    for w in which:
-        f = Path(folder) / f"{stem(ex)}_{w}.png"
-        out.append(save_joints(ex, f) if w == "joints" else save_path(ex, f))
-    return out
+    return [(save_joints if w == "joints" else save_path)(ex, Path(folder) / f"{stem(ex)}_{w}.png") for w in which]
 
 
 def stem(ex) -> str:
-    from labkit.figures import labels
-
     return labels.stem(ex.robot.name, ex.plan.task, labels.tag(ex.plan.method_record, ex.plan.params), "executed")
 
 

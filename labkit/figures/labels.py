@@ -42,16 +42,9 @@ def shown(record, p, changed_only: bool = False) -> dict:
         default = dataclasses.asdict(record.defaults())
     except TypeError:
         default = {}
-    out = {}
-    for f in record.param_fields():
-        k = f.name
-        if k not in values:
-            continue
-        spec = record.param_spec(k)
-        changed = values[k] != default.get(k)
-        if changed or not changed_only and (spec.get("sweep") or k == _READING and record.traits.get("q_gamma")):
-            out[k] = values[k]
-    return out
+    return {k: values[k] for k in (f.name for f in record.param_fields()) if k in values and (
+        values[k] != default.get(k) or not changed_only and (record.param_spec(k).get("sweep")
+                                                              or k == _READING and record.traits.get("q_gamma")))}
 
 
 def _num(v) -> str:

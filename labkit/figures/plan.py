@@ -7,6 +7,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from labkit.errors import UnknownNameError
+from labkit.figures import labels
 
 #: the figures a plan can write, by the names ``--figures`` takes
 FIGURES = ("phase", "strobe", "normalized-s", "normalized-t")
@@ -14,15 +15,11 @@ FIGURES = ("phase", "strobe", "normalized-s", "normalized-t")
 
 def stem(r) -> str:
     """A plan's figures' stem: robot, task, method, distinguishing parameters ('planar3r_line_pgv_delta5')."""
-    from labkit.figures import labels
-
     return labels.stem(r.robot.name, r.task, labels.tag(r.method_record, r.params))
 
 
 def tag(r) -> str:
     """"PGV $\\delta$ = 5 on planar3r 'line'": what every title of the plan says (mathtext)."""
-    from labkit.figures import labels
-
     return f"{labels.title(r.method_record, r.params)} on {r.robot.name} '{r.task}'"
 
 
