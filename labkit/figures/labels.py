@@ -53,13 +53,8 @@ def _num(v) -> str:
 
 def title(record, p) -> str:
     """'PGV $\\delta$ = 5', 'ACC $\\gamma$ = 0.8, $Q_\\gamma = Q^{\\circ\\gamma}$ (entry-wise)'."""
-    parts = []
-    for k, v in shown(record, p).items():
-        if k == _READING:
-            parts.append(READINGS.get(v, str(v)))
-        else:
-            sym = SYMBOLS.get(k)
-            parts.append(f"${sym}$ = {_num(v)}" if sym else f"{k} = {_num(v)}")
+    parts = [READINGS.get(v, str(v)) if k == _READING else f"${SYMBOLS[k]}$ = {_num(v)}" if k in SYMBOLS
+             else f"{k} = {_num(v)}" for k, v in shown(record, p).items()]
     head = f"{record.label} {parts[0]}" if parts else record.label
     return ", ".join([head] + parts[1:])
 
@@ -78,13 +73,8 @@ def stem(robot: str, task, *rest: str) -> str:
 
 def tag(record, p) -> str:
     """'pgv_delta5', 'wpv_gamma1.3_elementwise': what file names carry (the parameters off the record's defaults)."""
-    parts = [record.name]
-    for k, v in shown(record, p, changed_only=True).items():
-        if k == _READING:
-            if v != "matrix":
-                parts.append(str(v))
-        else:
-            parts.append(f"{k}{_num(v)}")
+    parts = [record.name] + [str(v) if k == _READING else f"{k}{_num(v)}"
+                             for k, v in shown(record, p, changed_only=True).items() if k != _READING or v != "matrix"]
     return "_".join(parts).replace("/", "-").replace(" ", "")
 
 

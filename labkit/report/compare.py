@@ -37,6 +37,7 @@ A reconstructed setup, calibrated on PGV's t_f; the other two numbers are held o
 from __future__ import annotations
 
 import math
+from collections import Counter
 
 #: relative gap within which our number reproduces the thesis' (its tables print 3-4 digits;
 #: our robot models are public stand-ins for the thesis' identified ones)
@@ -109,9 +110,7 @@ def pairs(result: dict) -> list[dict]:
                         "counted": counted, "role": role,
                         "cause": row.get("cause") or result.get("cause"), "_row": row})
     # rows of one method that only their parameters tell apart (Table 2.1's PGV δ = 0 and δ = 5)
-    seen: dict = {}
-    for p in out:
-        seen[p["label"]] = seen.get(p["label"], 0) + 1
+    seen = Counter(p["label"] for p in out)
     for p in out:
         row = p.pop("_row")
         if seen[p["label"]] > 1 and _params_text(row):
@@ -173,11 +172,7 @@ def verdict(result: dict, error: str | None = None) -> dict:
     groups = [g for g in groups if g[0]] if held else [(ps, "numbers")]
 
     numbers = " and ".join(share(g, what) for g, what in groups)
-    causes: dict = {}
-    for p in ps:
-        if not p["within"]:
-            c = p["cause"] or UNEXPLAINED
-            causes[c] = causes.get(c, 0) + 1
+    causes = dict(Counter(p["cause"] or UNEXPLAINED for p in ps if not p["within"]))
     if len(within) == len(ps):
         head = ps[0]
         reason = f"{numbers} within {TOLERANCE:.0%} of the thesis'" + beside
@@ -231,12 +226,10 @@ def held_out_lines(result: dict) -> list[str]:
 
 def summary_line(entries) -> str:
     """'2 reproduced · 3 differ · 1 not comparable; why they differ: our UR10 model (4 numbers)': statuses, causes."""
-    counts: dict = {}
-    causes: dict = {}
+    counts = Counter(e["status"] for e in entries)
+    causes: Counter = Counter()
     for e in entries:
-        counts[e["status"]] = counts.get(e["status"], 0) + 1
-        for c, n in (e.get("causes") or {}).items():
-            causes[c] = causes.get(c, 0) + n
+        causes.update(e.get("causes") or {})
     words = {DIFFERS: "differ"}
     head = " · ".join(f"{counts[s]} {words.get(s, s)}" for s in (REPRODUCED, DIFFERS, NOT_COMPARABLE, FAILED)
                       if counts.get(s))

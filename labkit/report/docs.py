@@ -17,7 +17,9 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import re
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -154,9 +156,6 @@ def values_of(outputs: dict, paths) -> dict:
 
 def run_source(args: list[str]):
     """Run ``labkit ARGS`` (a command that prints JSON) in a child process and parse its output."""
-    import os
-    import subprocess
-
     r = subprocess.run([sys.executable, "-m", "labkit", *args], capture_output=True, text=True,
                        env={**os.environ, "MPLBACKEND": "Agg"})
     if r.returncode not in (0, 1) or not r.stdout.strip():
@@ -170,13 +169,8 @@ def _sources_used(paths) -> list[str]:
 
 def _from_run(folder: Optional[Path], src: str):
     """A scenario's result from a ``labkit reproduce all --out FOLDER`` run (None: not there)."""
-    if folder is None:
-        return None
-    f = Path(folder) / f"{src}.json"
-    if not f.is_file():
-        return None
-    entry = json.loads(f.read_text())
-    return entry.get("result")
+    f = None if folder is None else Path(folder) / f"{src}.json"
+    return json.loads(f.read_text()).get("result") if f is not None and f.is_file() else None
 
 
 def generate(full_run: Optional[Path] = None, quick_run: Optional[Path] = None, only=None) -> dict:

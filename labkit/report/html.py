@@ -9,6 +9,7 @@ import re
 from html import escape
 from pathlib import Path
 
+from labkit import outputs
 from labkit.report import compare
 
 _MIME = {".png": "image/png", ".gif": "image/gif"}  # what labkit draws
@@ -59,15 +60,10 @@ def _num(v) -> str:
 
 def _table(rows: list[dict], cols: list[str]) -> str:
     head = "".join(f"<th>{escape(c)}</th>" for c in cols)
-    body = []
-    for r in rows:
-        cells = []
-        for c in cols:
-            v = r.get(c)
-            cells.append(_num(v) if isinstance(v, (int, float)) and not isinstance(v, bool)
-                         else f"<td>{escape(fmt(v))}</td>")
-        body.append("<tr>" + "".join(cells) + "</tr>")
-    return f"<table><tr>{head}</tr>{''.join(body)}</table>"
+    body = "".join("<tr>" + "".join(_num(v) if isinstance(v, (int, float)) and not isinstance(v, bool)
+                                    else f"<td>{escape(fmt(v))}</td>" for v in map(r.get, cols)) + "</tr>"
+                   for r in rows)
+    return f"<table><tr>{head}</tr>{body}</table>"
 
 
 def _pairs_table(pairs: list[dict]) -> str:
@@ -151,8 +147,6 @@ def section(e: dict, root: Path | None = None) -> str:
 def write_report(path: Path, entries: list[dict], *, title: str, wall_time: float, machine: dict,
                  command: str, intro: str = "") -> Path:
     """Write the page to ``path`` (atomically) and return it."""
-    from labkit import outputs
-
     path = outputs.claim(path)
     root = path.parent
     summary = ["<tr><th>scenario</th><th>compared</th><th>ours</th><th>thesis</th><th>ratio</th>"

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import os
 import platform
+import resource
 import sys
 from importlib import metadata
 
@@ -38,7 +39,5 @@ def describe(cpu_time_s=None) -> dict:
 
 def cpu_seconds() -> float:
     """CPU time of this process and its waited-for children (the sandboxes): labkit's own share of the wall time."""
-    import resource
-
     own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
     return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime

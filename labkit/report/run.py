@@ -55,11 +55,10 @@ def run_one(sc, full: bool, out: Optional[Path], render: Callable = lambda r: r)
     try:
         res = render(sc.fn(full=full, out=fig_dir))
         entry["result"] = outputs.jsonable(res)
-    except LabkitError as e:
-        entry["error"] = f"{type(e).__name__}: {e}"
     except Exception as e:  # noqa: BLE001 - one scenario's bug must not stop the others
         entry["error"] = f"{type(e).__name__}: {e}"
-        entry["traceback"] = traceback.format_exc(limit=8)
+        if not isinstance(e, LabkitError):  # a labkit error says it all; a bug's traceback is kept
+            entry["traceback"] = traceback.format_exc(limit=8)
     entry["seconds"] = time.perf_counter() - t0
     entry.update(compare.verdict(entry["result"] or {}, entry["error"]))
     entry["pairs"] = compare.pairs(entry["result"]) if entry["result"] else []
@@ -91,11 +90,7 @@ def run_all(scenarios: dict, full: bool, out: Optional[Path], progress: Optional
 
 def summary_rows(entries: list[dict]) -> list[dict]:
     """One row per scenario: the headline pair, its ratio, the status (the reason goes apart)."""
-    rows = []
-    for e in entries:
-        h = e.get("headline")
-        rows.append({"scenario": e["name"], "compared": h["label"] if h else "—",
-                     "ours": h["ours"] if h else None, "thesis": h["thesis"] if h else None,
-                     "ratio": h["ratio"] if h else None, "status": e["status"],
-                     "seconds": e["seconds"], "reason": e["reason"]})
-    return rows
+    return [{"scenario": e["name"], "compared": h["label"] if h else "—",
+             "ours": h["ours"] if h else None, "thesis": h["thesis"] if h else None,
+             "ratio": h["ratio"] if h else None, "status": e["status"],
+             "seconds": e["seconds"], "reason": e["reason"]} for e in entries for h in [e.get("headline")]]

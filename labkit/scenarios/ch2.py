@@ -327,11 +327,9 @@ def _q0_table(table: dict, robot: str, full: bool, x0=None, task: Optional[str] 
     label = methods.get(table["method"]).label
     rows = []
     for name, q0, tf in table["rows"]:
-        row = _plan_row(robot, task or table["task"], table["method"], st, thesis_tf=tf, label=f"{label} q0({name})",
-                        q0=np.array(q0, float))
-        row["q0"] = list(q0)
-        row["f_q0_to_x0_mm"] = _dist_mm(robot, q0, x0 if x0 is not None else plan_tasks.get(robot, "line").spec["p0"])
-        rows.append(row)
+        rows.append({**_plan_row(robot, task or table["task"], table["method"], st, thesis_tf=tf,
+                                 label=f"{label} q0({name})", q0=np.array(q0, float)), "q0": list(q0),
+                     "f_q0_to_x0_mm": _dist_mm(robot, q0, x0 if x0 is not None else plan_tasks.get(robot, "line").spec["p0"])})
     return rows
 
 

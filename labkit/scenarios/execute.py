@@ -82,6 +82,15 @@ def _row(ex, thesis_tf: Optional[float]) -> dict:
             "thesis_tf": thesis_tf}
 
 
+def _saved(out, *figures) -> list:
+    """Each ``(labkit.figures.execute's save function, what, file name, title)`` drawn into ``out`` (None: none)."""
+    if out is None:
+        return []
+    from labkit.figures import execute as F
+
+    return [getattr(F, save)(what, Path(out) / name, title=title) for save, what, name, title in figures]
+
+
 def _trend(xs, ys) -> float:
     """Spearman's rank correlation of ys against xs (1: ys rises with xs, −1: falls)."""
     from scipy.stats import spearmanr
@@ -93,7 +102,7 @@ def _trend(xs, ys) -> float:
                        "t_f and mean Cartesian error")
 def table_2_8(full: bool = True, out: Optional[Path] = None) -> dict:
     st = _settings(full)
-    rows, figures = [], []
+    rows = []
     for tau_pct, thesis_tf, thesis_err in steps(thesis.TABLE_2_8, "τ_max rows"):
         pr = _plan("line", "acc", tau_pct / 100.0, st)
         ex = _execute(pr)
@@ -128,13 +137,9 @@ def table_2_8(full: bool = True, out: Optional[Path] = None) -> dict:
         f"(thesis 0.556 → 0.496 s); planned only (a URDF cannot carry the rotor inertia, so the plant runs "
         f"labkit's lwr4 rows above)",
     ] + _quick_note(full)
-    if out is not None:
-        from labkit.figures import execute as F
-
-        figures.append(F.save_table_2_8(rows, Path(out) / "table-2.8_lwr4_line_acc_executed.png",
-                                        title="Table 2.8: LWR line, ACC, 95 % q̇_max: t_f and mean Cartesian "
-                                              f"error against τ_max % (ours: {CONTROLLER}, mismatch "
-                                              f"{MISMATCH}; thesis: the real LWR)"))
+    figures = _saved(out, ("save_table_2_8", rows, "table-2.8_lwr4_line_acc_executed.png",
+                           "Table 2.8: LWR line, ACC, 95 % q̇_max: t_f and mean Cartesian error against τ_max % "
+                           f"(ours: {CONTROLLER}, mismatch {MISMATCH}; thesis: the real LWR)"))
     return {"scenario": "table-2.8", "rows": rows + fit, "cause": CAUSE, "plant": "pybullet",
             "columns": ["tau_percent", "tf", "thesis_tf", "mean_error", "thesis_mean_error", "peak_error",
                         "mean_error_ct", "clipped_fraction"],
@@ -180,18 +185,14 @@ def _figure_result(name: str, runs, notes, figures, thesis_tf=None) -> dict:
 
 def _acc_figures(name: str, task: str, figs: tuple, full: bool, out) -> dict:
     """The executed ACC run of ``task``: the joints figure of Fig. ``figs[0]``, the path figure of Fig. ``figs[1]``."""
-    from labkit.figures import execute as F
-
     (ex,) = _executed_runs(task, ("acc",), full)
-    files = []
-    if out is not None:  # each figure named after the thesis' figure it draws
-        files.append(F.save_joints(ex, Path(out) / f"fig-{figs[0]}_lwr4_{task}_acc_executed_joints.png",
-                                   title=f"Fig. {figs[0]}: LWR {task}, ACC at 95 % limits, executed "
-                                         f"({CONTROLLER}, mismatch {MISMATCH}): phase plane, joints, normalized "
-                                         f"velocities and torques"))
-        files.append(F.save_path(ex, Path(out) / f"fig-{figs[1]}_lwr4_{task}_acc_executed_path.png",
-                                 title=f"Fig. {figs[1]}: LWR {task}, ACC at 95 % limits: planned and executed "
-                                       f"path, Cartesian error components"))
+    files = _saved(out,  # each figure named after the thesis' figure it draws
+                   ("save_joints", ex, f"fig-{figs[0]}_lwr4_{task}_acc_executed_joints.png",
+                    f"Fig. {figs[0]}: LWR {task}, ACC at 95 % limits, executed ({CONTROLLER}, mismatch {MISMATCH}): "
+                    "phase plane, joints, normalized velocities and torques"),
+                   ("save_path", ex, f"fig-{figs[1]}_lwr4_{task}_acc_executed_path.png",
+                    f"Fig. {figs[1]}: LWR {task}, ACC at 95 % limits: planned and executed path, Cartesian error "
+                    "components"))
     s = ex.summary()
     notes = [_setting_note(),
              f"peak error at t = {s['peak_error_t']:.3f} s of t_f = {s['tf']:.3f} s; the thesis sees its highest "
@@ -209,17 +210,13 @@ for _task, _figs in (("line", ("2.16", "2.18")), ("ellipse", ("2.17", "2.19"))):
 @scenario("fig-2.20", "Figs. 2.20 and 2.21: LWR line at 95 % limits, PGV and WPV (and ACC) executed: "
                       "Cartesian error components and norms", aliases=("fig-2.21",))
 def fig_2_20(full: bool = True, out: Optional[Path] = None) -> dict:
-    from labkit.figures import execute as F
-
     runs = _executed_runs("line", ("acc", "pgv", "wpv"), full)
-    files = []
-    if out is not None:
-        files.append(F.save_error_components(runs[1:], Path(out) / "fig-2.20_lwr4_line_pgv_wpv_executed_error.png",
-                                             title=f"Fig. 2.20: LWR line at 95 % limits, PGV [top] and WPV "
-                                                   f"[bottom] executed ({CONTROLLER}, mismatch {MISMATCH})"))
-        files.append(F.save_error_norms(runs, Path(out) / "fig-2.21_lwr4_line_executed_error_norms.png",
-                                        title=f"Fig. 2.21: Cartesian error norm, LWR line at 95 % limits, the "
-                                              f"three two-step solutions ({CONTROLLER}, mismatch {MISMATCH})"))
+    files = _saved(out, ("save_error_components", runs[1:], "fig-2.20_lwr4_line_pgv_wpv_executed_error.png",
+                         f"Fig. 2.20: LWR line at 95 % limits, PGV [top] and WPV [bottom] executed ({CONTROLLER}, "
+                         f"mismatch {MISMATCH})"),
+                   ("save_error_norms", runs, "fig-2.21_lwr4_line_executed_error_norms.png",
+                    f"Fig. 2.21: Cartesian error norm, LWR line at 95 % limits, the three two-step solutions "
+                    f"({CONTROLLER}, mismatch {MISMATCH})"))
     by = {ex.plan.method: ex.summary() for ex in runs}
     peak = max(by, key=lambda m: by[m]["peak_error"])
     fastest = min(by, key=lambda m: by[m]["tf"])

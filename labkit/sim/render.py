@@ -588,11 +588,7 @@ def save_mp4(frames, path, fps: float) -> Path:
 
 def write_animation(anim: Animation, stem, gif: bool = False, mp4: bool = False) -> list[Path]:
     """The animation as ``stem.gif`` and/or ``stem.mp4`` (claimed through labkit.outputs: kept unless --force)."""
-    files = []
     stem = Path(stem)
     # appended, not with_suffix: a stem may carry a parameter value with a dot ('..._gamma0.5_...')
-    if gif:
-        files.append(save_gif(anim.frames, outputs.claim(stem.with_name(stem.name + ".gif")), anim.durations_ms))
-    if mp4:
-        files.append(save_mp4(anim.frames, outputs.claim(stem.with_name(stem.name + ".mp4")), anim.fps * anim.speed))
-    return files
+    return [save(anim.frames, outputs.claim(stem.with_name(stem.name + ext)), arg) for wanted, ext, save, arg in
+            ((gif, ".gif", save_gif, anim.durations_ms), (mp4, ".mp4", save_mp4, anim.fps * anim.speed)) if wanted]

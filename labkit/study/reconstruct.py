@@ -277,14 +277,10 @@ def held_out(fit: Fit, spec: dict, settings: Optional[dict] = None, armature: fl
     """Every method's t_f on the reconstructed path (both (2.17) readings where it has Q_γ): the held-out numbers."""
     st = dict(settings or FULL)
     tk = plan_tasks.get(fit.robot, fit.task)
-    rows = []
-    for m in methods.of_chapter(2):
-        for mode in readings(m):
-            kw = {} if mode is None else {"gamma_mode": mode}
-            rows.append({"method": m.name, "reading": mode, "tf": run_tf(fit, spec, m.name, st, armature=armature, **kw),
-                         "thesis_tf": tk.thesis_tf.get(m.name), "target": m.name in fit.targets
-                         and mode in (None, fit.gamma_mode)})
-    return rows
+    return [{"method": m.name, "reading": mode, "tf": run_tf(fit, spec, m.name, st, armature=armature,
+                                                             **({} if mode is None else {"gamma_mode": mode})),
+             "thesis_tf": tk.thesis_tf.get(m.name), "target": m.name in fit.targets and mode in (None, fit.gamma_mode)}
+            for m in methods.of_chapter(2) for mode in readings(m)]
 
 
 def main(argv=None) -> int:
