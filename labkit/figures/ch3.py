@@ -363,9 +363,7 @@ def preview_sweep_figure(runs, title: str = "MBP with different preview windows 
         ax_s.axhline(mean_tau_norm(r.t, r.tau), color=c_mtn, lw=1.0, ls="--", label=r"MTN mean $\|\tau\|$")
         if ax_o is not None:
             ax_o.axhline(oscillation(r.t, r.qd), color=c_mtn, lw=1.2, label="MTN (T = 0)")
-    for ax in (ax_s, ax_o):
-        if ax is None:
-            continue
+    for ax in [a for a in (ax_s, ax_o) if a is not None]:
         ax.set_xscale("log")
         ax.set_xlabel("preview window $T$ [s]")
         ax.grid(alpha=0.3, which="both")
@@ -383,17 +381,14 @@ def preview_sweep_figure(runs, title: str = "MBP with different preview windows 
         lab = "MTN (T = 0)" if _preview(r) == 0.0 else f"MBP, T = {_preview(r):g} s"
         if not r.ok:
             lab += f", diverged at {r.diverged_at:.2f} s"
-        ax = fig.add_subplot(gs[0, j])
-        ax.plot(r.t, norms(r.qd), color=c, lw=1.3)
-        ax.set_title(lab, fontsize=9, color=c)
-        ax.grid(alpha=0.3)
-        if j == 0:
-            ax.set_ylabel(r"$\|\dot q\|$ [rad/s]")
-        ax2 = fig.add_subplot(gs[1, j], sharex=ax)
-        ax2.plot(r.t, norms(r.tau), color=c, lw=1.3)
-        ax2.grid(alpha=0.3)
-        ax2.set_xlabel("$t$ [s]")
-        if j == 0:
-            ax2.set_ylabel(r"$\|\tau\|$ [Nm]")
+        top = fig.add_subplot(gs[0, j])
+        top.set_title(lab, fontsize=9, color=c)
+        bottom = fig.add_subplot(gs[1, j], sharex=top)
+        bottom.set_xlabel("$t$ [s]")
+        for ax, of, ylabel in ((top, "qd", r"$\|\dot q\|$ [rad/s]"), (bottom, "tau", r"$\|\tau\|$ [Nm]")):
+            ax.plot(r.t, norms(getattr(r, of)), color=c, lw=1.3)
+            ax.grid(alpha=0.3)
+            if j == 0:
+                ax.set_ylabel(ylabel)
     _suptitle(fig, title + f" ({len(mbp)} windows; over time: {len(picks)} of them, each on its own scale)")
     return fig

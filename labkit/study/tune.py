@@ -157,18 +157,11 @@ def tune(problem: Problem, names: Optional[list] = None, budget: int = DEFAULT_B
             restarts += bool(finished)
             center, c_row, h = u0, cand, h0
             while len(history) < budget and h >= MIN_STEP:
-                poll = []
-                for i in range(d):
-                    for sgn in (1.0, -1.0):
-                        u = list(center)
-                        u[i] = min(1.0, max(0.0, u[i] + sgn * h))
-                        if u != center:
-                            poll.append(u)
+                poll = [u for i in range(d) for sgn in (1.0, -1.0)
+                        for u in [center[:i] + [min(1.0, max(0.0, center[i] + sgn * h))] + center[i + 1:]] if u != center]
                 steps += 1
-                best_u, best_r = None, None
-                for u, r in zip(poll, run([at(u) for u in poll], "local")):
-                    if _tf(r) < _tf(best_r):
-                        best_u, best_r = u, r
+                best_u, best_r = min(zip(poll, run([at(u) for u in poll], "local")), key=lambda ur: _tf(ur[1]),
+                                     default=(None, None))
                 if best_r is not None and _tf(best_r) < _tf(c_row) * (1 - EPS):
                     center, c_row = best_u, best_r
                 else:
@@ -176,8 +169,7 @@ def tune(problem: Problem, names: Optional[list] = None, budget: int = DEFAULT_B
             finished.append(center)
         where = pool.where
     best_row = causes.fastest(history)
-    params = {}
-    best = None
+    params, best = {}, None
     if best_row is not None:
         params = problem.record.used(problem.with_point(best_row["point"]).base_params())
         best = {"point": best_row["point"], "tf": best_row["tf"], "index": best_row["index"],
