@@ -55,7 +55,7 @@ UNEXPLAINED = "not explained"
 _LABEL_KEYS = ("task", "method", "reading", "T", "tau_percent", "tau_scale", "row", "case", "q0")
 
 
-def _number(v) -> bool:
+def is_number(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
@@ -66,7 +66,7 @@ def row_label(row: dict) -> str:
         v = row.get(k)
         if v is None or v == "-" or k == "q0" and parts:
             continue
-        if k == "tau_percent" and _number(v):  # Table 2.8's rows: '35 % τ_max', not a bare '35'
+        if k == "tau_percent" and is_number(v):  # Table 2.8's rows: '35 % τ_max', not a bare '35'
             v = f"{v:g} % τ_max"
         elif isinstance(v, float):
             v = f"{k}={v:g}"
@@ -90,13 +90,13 @@ def pairs(result: dict) -> list[dict]:
     for row in rows:
         fitted, beside = set(row.get("fitted") or ()), set(row.get("beside") or ())
         for key, theirs in row.items():
-            if not key.startswith("thesis_") or not _number(theirs):
+            if not key.startswith("thesis_") or not is_number(theirs):
                 continue
             q = key[len("thesis_"):]
             if q not in row:
                 continue  # the thesis gives a number we do not compute (say, a real-robot experiment)
             ours = row[q]
-            if ours is not None and not _number(ours):
+            if ours is not None and not is_number(ours):
                 continue
             ratio = None
             if ours is not None and theirs != 0 and math.isfinite(ours):
@@ -123,7 +123,7 @@ def _params_text(row: dict) -> str:
     params = row.get("params")
     if not isinstance(params, dict):
         return ""
-    return ", ".join(f"{k}={v:g}" for k, v in params.items() if _number(v) and not k.endswith("_thesis"))
+    return ", ".join(f"{k}={v:g}" for k, v in params.items() if is_number(v) and not k.endswith("_thesis"))
 
 
 def verdict(result: dict, error: str | None = None) -> dict:

@@ -27,6 +27,7 @@ from typing import Optional
 
 from labkit import outputs
 from labkit.errors import InputError
+from labkit.report.compare import is_number
 
 ROOT = Path(__file__).resolve().parents[2]
 TEMPLATE = ROOT / "docs" / "src" / "results.md"
@@ -87,15 +88,11 @@ def lookup(data, path: str):
     return cur
 
 
-def _is_number(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool)
-
-
 def fmt(value, factor: float = 1.0, spec: str = "") -> str:
     """A placeholder's text."""
-    if value is None or (_is_number(value) and not math.isfinite(value)):
+    if value is None or (is_number(value) and not math.isfinite(value)):
         return "—"
-    if _is_number(value):
+    if is_number(value):
         v = value * factor if factor != 1.0 else value
         return format(v, spec) if spec else str(v)
     return format(str(value), spec) if spec else str(value)
@@ -138,7 +135,7 @@ def tolerance(value: float, factor: float, spec: str) -> float:
 
 def stale(committed, fresh, factor: float = 1.0, spec: str = "") -> bool:
     """Whether ``fresh`` differs from ``committed`` beyond the printed precision (numbers) or at all (text)."""
-    if _is_number(committed) and _is_number(fresh):
+    if is_number(committed) and is_number(fresh):
         return abs(fresh - committed) > tolerance(committed, factor, spec)
     return committed != fresh
 

@@ -60,9 +60,8 @@ def _num(v) -> str:
 
 def _table(rows: list[dict], cols: list[str]) -> str:
     head = "".join(f"<th>{escape(c)}</th>" for c in cols)
-    body = "".join("<tr>" + "".join(_num(v) if isinstance(v, (int, float)) and not isinstance(v, bool)
-                                    else f"<td>{escape(fmt(v))}</td>" for v in map(r.get, cols)) + "</tr>"
-                   for r in rows)
+    body = "".join("<tr>" + "".join(_num(v) if compare.is_number(v) else f"<td>{escape(fmt(v))}</td>"
+                                    for v in map(r.get, cols)) + "</tr>" for r in rows)
     return f"<table><tr>{head}</tr>{body}</table>"
 
 

@@ -263,16 +263,11 @@ def text_claims(tag: str) -> dict:
     for words, kind, arg, key in thesis.CH3_TABLE_STATEMENTS[tag]:
         what = "mean ‖τ‖" if key == "mean_tau_norm" else key
         if kind == "highest":
-            name = f"{_label(arg)} has the largest {what}"
-
-            def test(s, m=arg, k=key):
-                return max(s, key=lambda x: s[x][k]) == m
+            out[f"{_label(arg)} has the largest {what}"] = (
+                words, lambda s, m=arg, k=key: max(s, key=lambda x: s[x][k]) == m)
         else:
-            name = f"the four {what} within {arg:g} Nm"
-
-            def test(s, lim=arg, k=key):
-                return max(v[k] for v in s.values()) - min(v[k] for v in s.values()) <= lim
-        out[name] = (words, test)
+            out[f"the four {what} within {arg:g} Nm"] = (
+                words, lambda s, lim=arg, k=key: max(v[k] for v in s.values()) - min(v[k] for v in s.values()) <= lim)
     return out
 
 

@@ -195,10 +195,8 @@ class Dim:
     def coord(self, x: float) -> float:
         """The normalized coordinate of the value x (clipped to [0, 1])."""
         x = float(x)
-        if self.scale == "log":
-            u = math.log(max(x, self.lo) / self.lo) / math.log(self.hi / self.lo)
-        else:
-            u = (x - self.lo) / (self.hi - self.lo)
+        u = (math.log(max(x, self.lo) / self.lo) / math.log(self.hi / self.lo) if self.scale == "log"
+             else (x - self.lo) / (self.hi - self.lo))
         return min(1.0, max(0.0, u))
 
 

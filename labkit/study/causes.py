@@ -40,19 +40,13 @@ def of_the_run(e: BaseException) -> bool:
 
 def classify(e: BaseException) -> str:
     """The cause code (a key of :data:`LABELS`) of a failed plan."""
-    if isinstance(e, InfeasibleError):
-        return "topp"
     if isinstance(e, WorkspaceError):
         return "singular" if e.singular else "workspace"
-    if isinstance(e, SingularityError):
-        return "singular"
-    if isinstance(e, DivergenceError):
-        return "diverged"
     if isinstance(e, InputError):
         return "q_gamma" if getattr(e, "name", None) in Q_GAMMA_PARAMS else "refused"
-    if isinstance(e, LabkitError):
-        return "refused"
-    return "error"
+    return next((code for kind, code in ((InfeasibleError, "topp"), (SingularityError, "singular"),
+                                         (DivergenceError, "diverged"), (LabkitError, "refused")) if isinstance(e, kind)),
+                "error")
 
 
 def where(e: BaseException) -> dict:
