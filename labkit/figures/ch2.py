@@ -60,11 +60,12 @@ def wrap_title(title: str, width_in: float, fontsize: float = 11.0) -> str:
     return ("\n".join(textwrap.wrap(held, chars, break_on_hyphens=False)) or held).replace(glue, " ")
 
 
-def set_title(ax, title: str, fontsize: float = 10.0):
-    """A title wrapped to the width of ``ax``."""
-    fig = ax.figure
-    width = ax.get_position().width * fig.get_figwidth()
-    ax.set_title(wrap_title(title, width, fontsize), fontsize=fontsize)
+def set_title(ax, title: str | None, fontsize: float = 10.0):
+    """A title wrapped to the width of ``ax`` (none for an empty ``title``); returns ``ax``."""
+    if title:
+        width = ax.get_position().width * ax.figure.get_figwidth()
+        ax.set_title(wrap_title(title, width, fontsize), fontsize=fontsize)
+    return ax
 
 
 # -- phase plane ---------------------------------------------------------------------------------
@@ -103,9 +104,7 @@ def phase_plane(ax, topp, title: str | None = None, mvc_cap: float | None = None
     ax.grid(alpha=0.3)
     # below the axes: inside, 'best' still covers an MVC dip or the profile's switch points
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=3, fontsize=8, frameon=False)
-    if title:
-        set_title(ax, title)
-    return ax
+    return set_title(ax, title)
 
 
 def is_capped(v, cap) -> bool:
@@ -175,9 +174,7 @@ def strobe(ax, robot, qs, path_xyz=None, n_frames: int = 10, title: str | None =
         ax.set_aspect("equal", adjustable="datalim")
         ax.grid(alpha=0.3)
     ax.legend(loc="best", fontsize=8)
-    if title:
-        set_title(ax, title)
-    return ax
+    return set_title(ax, title)
 
 
 def _equal_3d(ax):
@@ -217,8 +214,7 @@ def normalized(ax_qd, ax_tau, topp, robot, against: str = "s", tau_scale: float 
         # outside the axes: inside, 'best' still lands on the ±1 bound lines the curves ride on
         ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, borderaxespad=0.0,
                   frameon=False)
-    if title:
-        set_title(ax_qd or ax_tau, title)
+    set_title(ax_qd or ax_tau, title)
     return ax_qd, ax_tau
 
 
@@ -283,7 +279,7 @@ def save_sweep(xs, tfs, path, xlabel: str, title: str, failed=None, causes=None)
         kinds = (["topp"] * len(xs) if causes is None else [c or "error" for c in causes])
         mark_failures(ax, xs, [k if b else None for k, b in zip(kinds, bad)],
                       8, lambda code, n: "no $t_f$: " + LABELS[code].replace("Q_γ", r"$Q_\gamma$"),
-                      shade=_step(xs), alpha=0.08)
+                      shade=float(np.min(np.diff(xs))) if len(xs) > 1 else 1.0, alpha=0.08)
     if ok.any():
         i = int(np.nanargmin(tfs))
         ax.plot([xs[i]], [tfs[i]], "*", color="#d4a000", ms=14, label=f"best: {xs[i]:g} → {tfs[i]:.4f} s")
@@ -321,10 +317,6 @@ def mark_failures(ax, xs, kinds, ms, label, shade=None, alpha=0.07):
             ax.axvspan(x - 0.5 * shade, x + 0.5 * shade, color=colour, alpha=alpha, lw=0)
 
 
-def _step(xs):
-    return float(np.min(np.diff(xs))) if len(xs) > 1 else 1.0
-
-
 # -- several methods on one path -------------------------------------------------------------------
 def profiles(ax, runs, title: str | None = None):
     """ṡ*(s) of ``runs`` ((record, result)) on one path (Fig. 2.4 d-f, 2.8 e-h), styled per method, MVC_v dotted."""
@@ -340,9 +332,7 @@ def profiles(ax, runs, title: str | None = None):
     ax.set_ylim(0, None)
     ax.grid(alpha=0.3)
     ax.legend(loc="best", fontsize=8)
-    if title:
-        set_title(ax, title)
-    return ax
+    return set_title(ax, title)
 
 
 def save_profiles(runs, path, title: str = "Optimal profiles of the methods (cf. thesis Fig. 2.4)") -> Path:

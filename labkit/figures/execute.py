@@ -103,8 +103,7 @@ def _error_panel(ax, ex, title=""):
     ax.set_xlim(ex.t[0], ex.t[-1])
     ax.grid(alpha=0.3)
     _legend_right(ax)
-    if title:
-        set_title(ax, title)
+    set_title(ax, title)
 
 
 def path_figure(ex, title: str = ""):

@@ -325,11 +325,12 @@ def _q0_table(table: dict, robot: str, full: bool, x0=None, task: Optional[str] 
     """Table 2.4 / 2.6: the method from each printed q0, with ‖f(q0) − x0‖ (``task``: a reconstructed line instead)."""
     st = _spatial_settings(full, robot, table["task"])
     label = methods.get(table["method"]).label
+    x0 = x0 if x0 is not None else plan_tasks.get(robot, "line").spec["p0"]
     rows = []
     for name, q0, tf in table["rows"]:
         rows.append({**_plan_row(robot, task or table["task"], table["method"], st, thesis_tf=tf,
                                  label=f"{label} q0({name})", q0=np.array(q0, float)), "q0": list(q0),
-                     "f_q0_to_x0_mm": _dist_mm(robot, q0, x0 if x0 is not None else plan_tasks.get(robot, "line").spec["p0"])})
+                     "f_q0_to_x0_mm": _dist_mm(robot, q0, x0)})
     return rows
 
 

@@ -14,7 +14,8 @@ from labkit import thesis
 from labkit.ch3 import reconstruct as R
 from labkit.ch3 import tasks as TT
 from labkit.ch3.loop import OSC_WARN_ABS, OSC_WARN_REL, simulate
-from labkit.ch3.methods import method, names
+from labkit.ch3.methods import method as get_method
+from labkit.ch3.methods import names
 from labkit.ch3.metrics import summary
 from labkit.ch3.research import NO_PEAK, claims_3r
 from labkit.model.robot import load
@@ -34,7 +35,7 @@ MODEL_NOTE = ("our dynamic models differ from the thesis' (UR10: UR's published 
 
 
 def _label(name: str) -> str:
-    return method(name).label
+    return get_method(name).label
 
 
 def _runs(robot, task, methods=None, plant="model", **kw):
@@ -44,8 +45,8 @@ def _runs(robot, task, methods=None, plant="model", **kw):
 
 def _rows(runs: dict, thesis: dict | None = None) -> list[dict]:
     return [{**{k: s[k] for k in COLUMNS}, "completed": s["completed"], "method": _label(m),
-             "preview": run.params["preview"],
-             **{f"thesis_{key}": vals[m] for key, vals in (thesis or {}).items() if isinstance(vals, dict) and m in vals}}
+             "preview": run.params["preview"], **{f"thesis_{key}": vals[m] for key, vals in (thesis or {}).items()
+                                                  if isinstance(vals, dict) and m in vals}}
             for m, run in runs.items() for s in [summary(run)]]
 
 
@@ -152,10 +153,10 @@ for _tag, _which, _title in (
 
 
 # -- preview sweeps: Figs. 3.4, 3.6, 3.10 --------------------------------------------------------
-def _sweep(robot, task, method_name, previews, good, out, tag, title, plant="model", **kw):
-    """``method_name`` at every T of ``previews`` beside its record's ``zero_preview`` (MTN for MBP), rows with ``good``."""
-    rec = method(method_name)
-    base = method(rec.traits["zero_preview"])
+def _sweep(robot, task, method, previews, good, out, tag, title, plant="model", **kw):
+    """``method`` at every T of ``previews`` beside its record's ``zero_preview`` (MTN for MBP), rows with ``good``."""
+    rec = get_method(method)
+    base = get_method(rec.traits["zero_preview"])
     ref = simulate(robot, task, base.name, plant=plant, **kw)
     runs = [simulate(robot, task, rec.name, preview=T, plant=plant, **kw) for T in steps(previews, "preview windows")]
     sm = summary(ref)

@@ -44,9 +44,9 @@ def classify(e: BaseException) -> str:
         return "singular" if e.singular else "workspace"
     if isinstance(e, InputError):
         return "q_gamma" if getattr(e, "name", None) in Q_GAMMA_PARAMS else "refused"
-    return next((code for kind, code in ((InfeasibleError, "topp"), (SingularityError, "singular"),
-                                         (DivergenceError, "diverged"), (LabkitError, "refused")) if isinstance(e, kind)),
-                "error")
+    kinds = ((InfeasibleError, "topp"), (SingularityError, "singular"), (DivergenceError, "diverged"),
+             (LabkitError, "refused"))
+    return next((code for kind, code in kinds if isinstance(e, kind)), "error")
 
 
 def where(e: BaseException) -> dict:

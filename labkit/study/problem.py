@@ -118,7 +118,8 @@ class Problem:
     def describe(self) -> dict:
         """The problem as plain data (JSON): what a resumed sweep must match, what a table says."""
         out = {"robot": self.robot, "robot_file": self.robot_file, "method": self.method, "task": self.task,
-               "path": None if self.path is None else _spec(self.path),
+               "path": None if self.path is None else (jsonable(self.path.to_spec()) if callable(
+                   getattr(self.path, "to_spec", None)) else repr(self.path)),
                "q0": None if self.q0 is None else list(self.q0), "params": jsonable(self.params)}
         out.update({k: jsonable(getattr(self, k)) for k in PLAN_KEYS if k not in ("task", "path", "q0")})
         return out
@@ -126,11 +127,6 @@ class Problem:
 
 #: the plan() keywords a Problem carries besides robot, method and the method parameters
 PLAN_KEYS = tuple(f.name for f in fields(Problem) if f.name not in ("robot", "method", "params", "robot_file"))
-
-
-def _spec(path) -> Any:
-    to_spec = getattr(path, "to_spec", None)
-    return jsonable(to_spec()) if callable(to_spec) else repr(path)
 
 
 def evaluate(problem: Problem, point: dict, index: Optional[int] = None) -> dict:

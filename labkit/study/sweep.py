@@ -72,10 +72,6 @@ def settings_of(problem: Problem, axes: list) -> dict:
             "axes": [{"name": a.name, "text": a.text, "values": list(a.values)} for a in axes]}
 
 
-def figure_path(folder: Path, axes: list) -> Path:
-    return Path(folder) / ("sweep_tf_" + "_".join(a.name for a in axes[:2]) + ".png")
-
-
 def sweep(problem: Problem, axes: list, *, workers: Optional[int] = None, scheduler: Optional[str] = None,
           timeout: float = DEFAULT_TIMEOUT, out=None, resume: bool = False, figures: bool = True,
           progress: Optional[Callable] = None, pool: Optional[Pool] = None) -> SweepResult:
@@ -89,7 +85,8 @@ def sweep(problem: Problem, axes: list, *, workers: Optional[int] = None, schedu
     if resume and out is None:
         raise InputError((Param("resume", True), " needs the folder of the interrupted sweep: give ", Param("out", "DIR")),
                          name="resume", value=True, expected="--out DIR")
-    fig = figure_path(out, axes) if (out is not None and figures) else None
+    fig = (Path(out) / ("sweep_tf_" + "_".join(a.name for a in axes[:2]) + ".png")
+           if (out is not None and figures) else None)
     store = RowStore(out, settings_of(problem, axes), [a.name for a in axes], resume=resume,
                      extra=[fig] if fig is not None else []) if out is not None else None
     done = {i: r for i, r in (store.done.items() if store is not None else ())
