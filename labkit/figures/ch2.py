@@ -250,9 +250,8 @@ def save_phase_plane(topp, path, title: str = "Phase plane (cf. thesis Fig. 2.1/
 
 def save_strobe(robot, qs, path, path_xyz=None, title: str = "Stroboscopic view (cf. thesis Fig. 2.4/2.8)",
                 n_frames: int = 10) -> Path:
-    spatial = robot.m >= 3
     fig = plt.figure(figsize=(6.5, 6))
-    ax = fig.add_subplot(111, projection="3d") if spatial else fig.add_subplot(111)
+    ax = fig.add_subplot(111, projection="3d" if robot.m >= 3 else None)
     strobe(ax, robot, qs, path_xyz=path_xyz, n_frames=n_frames, title=title)
     return _save(fig, path)
 

@@ -173,10 +173,9 @@ def verdict(result: dict, error: str | None = None) -> dict:
 
     numbers = " and ".join(share(g, what) for g, what in groups)
     causes = dict(Counter(p["cause"] or UNEXPLAINED for p in ps if not p["within"]))
+    reason = f"{numbers} within {TOLERANCE:.0%} of the thesis'" + beside
     if len(within) == len(ps):
-        head = ps[0]
-        reason = f"{numbers} within {TOLERANCE:.0%} of the thesis'" + beside
-        status = REPRODUCED
+        head, status = ps[0], REPRODUCED
     else:
         off = [p for p in ps if not p["within"]]
         failed = sum(p["ratio"] is None for p in ps)
@@ -184,9 +183,8 @@ def verdict(result: dict, error: str | None = None) -> dict:
         head = max(ran, key=lambda p: abs(math.log(p["ratio"])) if p["ratio"] > 0 else math.inf) if ran else off[0]
         gap = "our run failed" if head["ratio"] is None else f"{head['ratio']:.3g}×"
         why = "; ".join(f"{c} ({n})" for c, n in causes.items())
-        reason = (f"{numbers} within {TOLERANCE:.0%} of the thesis'" + beside
-                  + (f", {failed} of our runs failed (see the rows)" if failed else "")
-                  + f"; why the others differ: {why}; farthest: {head['label']} ({gap})")
+        reason += ((f", {failed} of our runs failed (see the rows)" if failed else "")
+                   + f"; why the others differ: {why}; farthest: {head['label']} ({gap})")
         status = DIFFERS
     return {"status": status, "reason": reason, "headline": head, "within": len(within), "compared": len(ps),
             "causes": causes, "calibration": calib}

@@ -12,8 +12,11 @@ import numpy as np
 
 from labkit import methods, thesis
 from labkit.ch2 import tasks as plan_tasks
-from labkit.ch2.methods import readings
+from labkit.ch2.limits import range_text
+from labkit.ch2.methods import GAMMA_MODES, readings, thesis_delta
+from labkit.ch2.plan import NOTE_OFFSET, plan
 from labkit.errors import LabkitError
+from labkit.model.robot import load
 from labkit.scenarios import scenario, steps, tuned_variant
 
 
@@ -23,8 +26,6 @@ def _settings(full: bool) -> dict:
 
 
 def _run(method: str, **kw):
-    from labkit.ch2.plan import plan
-
     return plan("planar3r", task="line", method=method, task_defaults=False, **kw)
 
 
@@ -50,7 +51,6 @@ _READING_NOTE = {"matrix": "(2.17) as written: matrix power exp(γ ln Q)",
 
 @scenario("table-2.1", "Table 2.1: 3R arm, line (2.33), PGV / WPV / ACC + TOPP, torque bounds only")
 def table_2_1(full: bool = True, out: Optional[Path] = None) -> dict:
-    from labkit.ch2.methods import thesis_delta
     from labkit.figures.plan import write_comparison, write_figures
 
     st = _settings(full)
@@ -71,9 +71,9 @@ def table_2_1(full: bool = True, out: Optional[Path] = None) -> dict:
                 given[k] = thesis_delta(v) if v else 0.0
                 shown = {k: given[k]} if v == 0.0 else {f"{k}_thesis": v, k: given[k]}
             for reading in readings(m):
-                kw = dict(given, **({"gamma_mode": reading} if reading else {}))
-                r = _run(m.name, **kw, **st)
-                params = dict(shown, **({"gamma_mode": reading} if reading else {}))
+                mode = {"gamma_mode": reading} if reading else {}
+                r = _run(m.name, **{**given, **mode}, **st)
+                params = {**shown, **mode}
                 if m.traits.get("task_pd"):
                     params.update({"Kp": r.params.kp, "Kd": r.params.kd})
                 if t["tf"] is None:
@@ -188,9 +188,7 @@ QUICK_DS = {("ur10", "circle"): 0.002}
 
 def _spatial_settings(full: bool, robot: Optional[str] = None, task: Optional[str] = None) -> dict:
     # quick: Δs 5x and the grid 1/5 of the thesis'; enough for orderings, not for 3 digits
-    if full:
-        return {"ds": 0.001, "grid": 1000}
-    return {"ds": QUICK_DS.get((robot, task), 0.005), "grid": 200}
+    return {"ds": 0.001, "grid": 1000} if full else {"ds": QUICK_DS.get((robot, task), 0.005), "grid": 200}
 
 
 def quick_note(robot: str, tasks) -> str:
@@ -204,8 +202,6 @@ def quick_note(robot: str, tasks) -> str:
 def _plan_row(robot: str, task: str, method: str, st: dict, gamma_mode: Optional[str] = None,
               thesis_tf: Optional[float] = None, label: Optional[str] = None, **kw) -> dict:
     """One row: t_f of ``method`` with the task's thesis parameters, path length, max |q'_i|; or tf None, the error."""
-    from labkit.ch2.plan import NOTE_OFFSET, plan
-
     extra = {} if gamma_mode is None else {"gamma_mode": gamma_mode}
     row = {"task": task, "method": label or methods.get(method).label, "reading": gamma_mode or "-",
            "thesis_tf": thesis_tf}
@@ -232,8 +228,6 @@ def q_limit_flag(violations) -> str:
         >>> q_limit_flag([{"joint": 5, "worst": 4.964, "q_min": -2.967, "q_max": 2.967, "s": 0.224}])
         'q outside the joint range (not imposed): joint 5 reaches 4.96 rad (±2.97) from s = 0.22'
     """
-    from labkit.ch2.limits import range_text
-
     return "q outside the joint range (not imposed): " + ", ".join(
         f"joint {v['joint']} reaches {v['worst']:.3g} rad ({range_text(round(v['q_min'], 2), round(v['q_max'], 2))}) "
         f"from s = {v['s']:.2f}" for v in violations)
@@ -252,8 +246,6 @@ def ordering(rows, key: str = "tf") -> str:
 
 def _method_table(robot: str, tasks, full: bool, scale: float = 1.0) -> tuple[list, list]:
     """Per task every Ch. 2 method, thesis parameters, both Q_γ readings where it has Q_γ, and the orderings."""
-    from labkit.ch2.methods import GAMMA_MODES
-
     rows, orders = [], []
     for task in steps(tasks, "tasks"):
         st = _spatial_settings(full, robot, task)
@@ -459,7 +451,6 @@ def table_2_7(full: bool = True, out: Optional[Path] = None) -> dict:
         for mode in readings(acc):
             rows.append(_plan_row("lwr4", task, acc.name, st, gamma_mode=mode, thesis_tf=t95["tf"][task],
                                   label=label95, tau_scale=t95["scale"], qd_scale=t95["scale"]))
-    for task in ("line", "ellipse"):
         full_rows = [r for r in rows if r["task"] == task and r["method"] == acc.label]
         r95 = [r for r in rows if r["task"] == task and r["method"] == label95]
         for a, b in zip(full_rows, r95):
@@ -534,8 +525,6 @@ for _name, _robot, _tasks in (("table-2.1", "planar3r", ("line",)), ("table-2.5"
 
 
 def _dist_mm(robot, q, x) -> float:
-    from labkit.model.robot import load
-
     r = load(robot)
     return 1000.0 * float(np.linalg.norm(r.fk(np.asarray(q, float)) - np.asarray(x, float)))
 
