@@ -26,6 +26,8 @@ from labkit import outputs  # noqa: E402
 import pinocchio as pin  # noqa: E402
 
 from labkit.errors import InputError  # noqa: E402
+from labkit.figures.labels import mark_variant  # noqa: E402
+from labkit.study.causes import LABELS, STYLE  # noqa: E402
 
 # thesis colours: MVC cyan, profile black, initial arm blue, final arm green; MVC_v its own
 # colour, since on velocity-limited arcs the profile runs along it and would hide a cyan dotted line
@@ -228,8 +230,6 @@ def say_unbounded(ax, text: str) -> None:
 def _save(fig, path, layout: str = "bbox") -> Path:
     """``fig`` as a PNG at ``path`` through labkit.outputs (atomic; refused over a file without --force), closed;
     ``layout``: "bbox" crops to the drawing, "tight" lays it out first, "" keeps its own (Ch. 3's figures)."""
-    from labkit.figures.labels import mark_variant
-
     mark_variant(fig)
     try:
         if layout == "bbox":
@@ -266,8 +266,6 @@ def save_normalized(topp, robot, path, against: str = "s", tau_scale: float = 1.
 
 def save_sweep(xs, tfs, path, xlabel: str, title: str, failed=None, causes=None) -> Path:
     """t_f against a parameter (Fig. 2.11), failures on the axis shaded by ``causes`` (LABELS codes; None: worked)."""
-    from labkit.study.causes import LABELS
-
     xs = np.asarray(xs, float)
     tfs = np.asarray([np.nan if v is None else v for v in tfs], float)
     fig, ax = plt.subplots(figsize=(6, 4))
@@ -297,8 +295,6 @@ FAIL_STRIP = 0.09
 def mark_failures(ax, xs, kinds, ms, label, shade=None, alpha=0.07):
     """``xs`` whose kind (a LABELS code; None: ok) says why they have no t_f, by cause, labelled ``label(code, count)``,
     ``shade`` wide, in a grey strip below every t_f (no failure reads as short); call after the limits are set."""
-    from labkit.study.causes import LABELS, STYLE
-
     if all(k is None for k in kinds):
         return
     y0, y1 = ax.get_ylim()

@@ -11,15 +11,14 @@ from pathlib import Path
 
 import numpy as np
 
-from labkit.ch3.metrics import norms
-from labkit.figures.ch2 import JOINT_COLORS, _save, plt, wrap_title  # one colour per joint everywhere; Agg
+from labkit.ch3.metrics import mean_tau_norm, norms, oscillation, peak_tau_norm
+from labkit.figures.ch2 import JOINT_COLORS, _save, joint_points, plt, wrap_title  # one colour per joint; Agg
+from labkit.methods import METHODS
 from labkit.model.robot import load
 
 
 def _record(name: str):
     """The method record (labkit.methods) named ``name``, or None for a name no record has."""
-    from labkit.methods import METHODS
-
     return METHODS.get(name) if name in METHODS else None
 
 
@@ -228,8 +227,6 @@ def strobe_panel(ax, robot, run, n_frames: int = 12):
     """One run's strobe (Fig. 3.1) in its colour: start grey, ``n_frames`` faint, end thick, the elbow's path."""
     from matplotlib.ticker import MaxNLocator
 
-    from labkit.figures.ch2 import joint_points
-
     c = colour(run)
     is3d = ax.name == "3d"
     d = 3 if is3d else 2
@@ -310,8 +307,6 @@ def _preview(run):
 
 def preview_highlights(runs, k: int = 4) -> list[int]:
     """The runs a preview sweep draws over time: T = 0, the extreme windows, the lowest peak; ``k`` at most."""
-    from labkit.ch3.metrics import peak_tau_norm
-
     order = sorted(range(len(runs)), key=lambda i: _preview(runs[i]))
     mbp = [i for i in order if _preview(runs[i]) > 0]
     pick = [order[0]]
@@ -328,8 +323,6 @@ def save_preview_sweep(runs, path, title: str = "MBP with different preview wind
 def preview_sweep_figure(runs, title: str = "MBP with different preview windows T"):
     """MBP at several previews T (Figs. 3.4, 3.6, 3.10): mean and peak ‖τ‖ and oscillation against T (MTN at
     T = 0 a line), then ‖q̇‖(t) and ‖τ‖(t) of :func:`preview_highlights`, each window in its own panel."""
-    from labkit.ch3.metrics import mean_tau_norm, oscillation, peak_tau_norm
-
     runs = list(runs)
     mtn = [r for r in runs if _preview(r) == 0.0]
     mbp = sorted([r for r in runs if _preview(r) > 0], key=_preview)

@@ -1,10 +1,14 @@
 """Figures of an executed plan (:class:`labkit.ch2.execute.Execution`, Figs. 2.16-2.21), planned against executed."""
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
+from labkit.errors import UnknownNameError
 from labkit.figures import labels
 from labkit.figures.ch2 import JOINT_COLORS, _save, phase_plane, plt, say_unbounded, set_title, wrap_title
+from labkit.figures.ch3 import draw_joint_limits
 
 AXIS_COLORS = ["#d62728", "#2ca02c", "#1f77b4"]  # x, y, z
 
@@ -36,8 +40,6 @@ def _mark_tf(ax, ex):
 
 
 def joints_figure(ex, title: str = ""):
-    from labkit.figures.ch3 import draw_joint_limits
-
     r = ex.robot
     fig, axs = plt.subplots(4, 1, figsize=(8.5, 11.0), constrained_layout=True)
     phase_plane(axs[0], ex.plan.topp, title="optimal phase-plane profile (planned)")
@@ -181,10 +183,6 @@ FIGURES = ("joints", "path")
 
 def write_figures(ex, folder, which=FIGURES) -> list:
     """The figures of one execution into ``folder`` (``<robot>_<task>_<method>_executed_<kind>.png``)."""
-    from pathlib import Path
-
-    from labkit.errors import UnknownNameError
-
     for w in which:
         if w not in FIGURES:
             raise UnknownNameError("figure", w, FIGURES)
