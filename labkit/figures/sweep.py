@@ -87,8 +87,7 @@ def heatmap(ax, res) -> str:
     for r in res.rows:
         i, j = ib[r["point"][b.name]], ia[r["point"][a.name]]
         if r["tf"] is not None:
-            if not np.isfinite(tf[i, j]) or r["tf"] < tf[i, j]:
-                tf[i, j] = r["tf"]
+            tf[i, j] = np.fmin(tf[i, j], r["tf"])  # the best over the other axes
         elif cause[i, j] is None:
             cause[i, j] = r["cause"]
     im = ax.imshow(np.ma.masked_invalid(tf), origin="lower", aspect="auto", cmap="viridis_r",

@@ -331,25 +331,24 @@ def _fit_notes(tag: str, rec: dict) -> list[str]:
     thesis_plant = R.THESIS_PLANT
     claims = rec["claims"][thesis_plant]
     words = text_claims(tag)
-    out = [f"reconstructed setup '{fit.variant}' (labkit track --robot {fit.robot} --task {fit.variant} "
-           f"--plant {thesis_plant}; examples/ch3_{fit.robot}_{fit.variant.replace('-', '_')}.toml): the text fixes "
-           f"{fit.constraints}; the unknown left, {fit.unknown}, fitted to {res['value']:.4f} {fit.unit}.",
-           f"calibration target (declared before the search): {m.upper()} {q} = {res['thesis']:g} Nm; ours "
-           f"{res['ours']:.2f} Nm, residual {100 * res['residual']:+.2f} %. " + R.flatness_text(fit, res) + "; "
-           + R.implied_text(fit, res) + ".",
-           f"plant: the thesis' UR10 and LWR runs are V-REP's static mode (Appendices A, B), labkit's "
-           f"'{thesis_plant}' plant; the counted rows run there.",
-           "held-out statements of the text on the reconstructed setup ('kinematic' plant): " + "; ".join(
-               f"{k} {words[k][0]}: {'holds' if v else 'does not hold'}" for k, v in claims.items()) + ".",
-           "which plant the thesis' numbers come closest to (held-out numbers within 5 %, text statements "
-           "holding, mean |gap|): " + "; ".join(
-               f"{p} {v['within']}/{v['of']} numbers" + (f" ({v['failed']} runs stopped by divergence)" if v["failed"]
-                                                          else "")
-               + f", {v['claims']}/{v['claims_of']} statements, "
-               + ("—" if v["mean_gap_%"] is None else f"{v['mean_gap_%']:.1f} %") for p, v in pl.items())
-           + f" → closest: {rec['closest']}" + (" (pybullet equals model to round-off)" if "model" in pl else "")
-           + "."]
-    return out
+    return [f"reconstructed setup '{fit.variant}' (labkit track --robot {fit.robot} --task {fit.variant} "
+            f"--plant {thesis_plant}; examples/ch3_{fit.robot}_{fit.variant.replace('-', '_')}.toml): the text fixes "
+            f"{fit.constraints}; the unknown left, {fit.unknown}, fitted to {res['value']:.4f} {fit.unit}.",
+            f"calibration target (declared before the search): {m.upper()} {q} = {res['thesis']:g} Nm; ours "
+            f"{res['ours']:.2f} Nm, residual {100 * res['residual']:+.2f} %. " + R.flatness_text(fit, res) + "; "
+            + R.implied_text(fit, res) + ".",
+            f"plant: the thesis' UR10 and LWR runs are V-REP's static mode (Appendices A, B), labkit's "
+            f"'{thesis_plant}' plant; the counted rows run there.",
+            "held-out statements of the text on the reconstructed setup ('kinematic' plant): " + "; ".join(
+                f"{k} {words[k][0]}: {'holds' if v else 'does not hold'}" for k, v in claims.items()) + ".",
+            "which plant the thesis' numbers come closest to (held-out numbers within 5 %, text statements "
+            "holding, mean |gap|): " + "; ".join(
+                f"{p} {v['within']}/{v['of']} numbers" + (f" ({v['failed']} runs stopped by divergence)" if v["failed"]
+                                                           else "")
+                + f", {v['claims']}/{v['claims_of']} statements, "
+                + ("—" if v["mean_gap_%"] is None else f"{v['mean_gap_%']:.1f} %") for p, v in pl.items())
+            + f" → closest: {rec['closest']}" + (" (pybullet equals model to round-off)" if "model" in pl else "")
+            + "."]
 
 
 def _mean_text(row) -> str:

@@ -68,11 +68,10 @@ def _fit_rows(st: dict) -> list:
         mode = {"gamma_mode": "matrix"} if "gamma" in methods.get(method).param_names() else {}
         return plan(FIT_ROBOT, FIT_TASK, method, **mode, **kw, **st).tf  # Q_γ as written: the fit's reading
 
-    rows = [{**base, "method": m.upper(), "tf": tf(m), "thesis_tf": tk.thesis_tf[m], "fitted": ["tf"],
-             "note": f"calibrated on it in {tk.thesis['table']}"} for m in tk.thesis["fitted"]]
-    rows += [{**base, "method": "ACC", "tau_percent": p, "tf": tf("acc", tau_scale=p / 100.0, qd_scale=0.95),
-              "thesis_tf": th, "note": "held out"} for p, th, _ in thesis.TABLE_2_8]
-    return rows
+    return [{**base, "method": m.upper(), "tf": tf(m), "thesis_tf": tk.thesis_tf[m], "fitted": ["tf"],
+             "note": f"calibrated on it in {tk.thesis['table']}"} for m in tk.thesis["fitted"]] + [
+        {**base, "method": "ACC", "tau_percent": p, "tf": tf("acc", tau_scale=p / 100.0, qd_scale=0.95),
+         "thesis_tf": th, "note": "held out"} for p, th, _ in thesis.TABLE_2_8]
 
 
 def _row(ex, thesis_tf: Optional[float]) -> dict:
