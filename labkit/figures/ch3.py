@@ -255,9 +255,8 @@ def strobe_panel(ax, robot, run, n_frames: int = 12):
         for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
             axis.set_major_locator(MaxNLocator(4))
         ax.tick_params(labelsize=7, pad=0)
-        ax.set_xlabel("x [m]", fontsize=8, labelpad=-2)
-        ax.set_ylabel("y [m]", fontsize=8, labelpad=-2)
-        ax.set_zlabel("z [m]", fontsize=8, labelpad=-2)
+        for set_label, name in zip((ax.set_xlabel, ax.set_ylabel, ax.set_zlabel), "xyz"):
+            set_label(f"{name} [m]", fontsize=8, labelpad=-2)
     else:
         ax.text(0.02, 0.98, note, transform=ax.transAxes, fontsize=7, va="top")
         ax.plot([0], [0], "ks", ms=6)

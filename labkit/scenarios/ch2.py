@@ -318,12 +318,9 @@ def _q0_table(table: dict, robot: str, full: bool, x0=None, task: Optional[str] 
     st = _spatial_settings(full, robot, table["task"])
     label = methods.get(table["method"]).label
     x0 = x0 if x0 is not None else plan_tasks.get(robot, "line").spec["p0"]
-    rows = []
-    for name, q0, tf in table["rows"]:
-        rows.append({**_plan_row(robot, task or table["task"], table["method"], st, thesis_tf=tf,
-                                 label=f"{label} q0({name})", q0=np.array(q0, float)), "q0": list(q0),
-                     "f_q0_to_x0_mm": _dist_mm(robot, q0, x0)})
-    return rows
+    return [{**_plan_row(robot, task or table["task"], table["method"], st, thesis_tf=tf, label=f"{label} q0({name})",
+                         q0=np.array(q0, float)), "q0": list(q0), "f_q0_to_x0_mm": _dist_mm(robot, q0, x0)}
+            for name, q0, tf in table["rows"]]
 
 
 #: why our spatial-arm numbers differ from the thesis', by robot (docs/results.md, docs/robots.md)
@@ -364,15 +361,11 @@ def _mark_fit(row: dict, task, robot: str, method: str) -> dict:
 
 def _fit_method_rows(robot: str, full: bool) -> list:
     """Every Ch. 2 method on ``robot``'s reconstructed tasks, Q_γ as written (the fit's reading), targets marked."""
-    rows = []
-    for name in _fitted_tasks(robot):
-        tk = plan_tasks.get(robot, name)
-        st = _spatial_settings(full, robot.split("-")[0], name.replace("-fit", ""))
-        for m in methods.of_chapter(2):
-            mode = "matrix" if "gamma" in m.param_names() else None
-            r = _plan_row(robot, name, m.name, st, gamma_mode=mode, thesis_tf=tk.thesis_tf.get(m.name))
-            rows.append(_mark_fit(r, tk, robot, m.name))
-    return rows
+    return [_mark_fit(_plan_row(robot, name, m.name, st, gamma_mode="matrix" if "gamma" in m.param_names() else None,
+                                thesis_tf=tk.thesis_tf.get(m.name)), tk, robot, m.name)
+            for name in _fitted_tasks(robot) for tk in [plan_tasks.get(robot, name)]
+            for st in [_spatial_settings(full, robot.split("-")[0], name.replace("-fit", ""))]
+            for m in methods.of_chapter(2)]
 
 
 def _mark_robot(rows, robot: str, name: str) -> list:
