@@ -73,9 +73,8 @@ def table_2_1(full: bool = True, out: Optional[Path] = None) -> dict:
             for reading in readings(m):
                 mode = {"gamma_mode": reading} if reading else {}
                 r = _run(m.name, **{**given, **mode}, **st)
-                params = {**shown, **mode}
-                if m.traits.get("task_pd"):
-                    params.update({"Kp": r.params.kp, "Kd": r.params.kd})
+                params = {**shown, **mode,
+                          **({"Kp": r.params.kp, "Kd": r.params.kd} if m.traits.get("task_pd") else {})}
                 if t["tf"] is None:
                     note = f"not in {thesis.TABLE_2_1['source']}: labkit's {m.label} with its defaults"
                 elif per_step:
@@ -88,8 +87,8 @@ def table_2_1(full: bool = True, out: Optional[Path] = None) -> dict:
                             f"{r.jpath.length:.2f} rad long")
                 else:
                     note = _READING_NOTE[reading] + (" (reproduces the thesis)" if reading == "elementwise" else "")
-                rows.append(_row(m.label, params, r.tf, t["tf"], note))
-                rows[-1]["joint_path_length"] = float(r.jpath.length)  # quoted by docs/results.md
+                rows.append({**_row(m.label, params, r.tf, t["tf"], note),
+                             "joint_path_length": float(r.jpath.length)})  # quoted by docs/results.md
                 if last and reading in (None, "elementwise"):
                     compared.append(r)
                     if out is not None and t["tf"] is not None:
