@@ -14,6 +14,7 @@ Example:
 """
 from __future__ import annotations
 
+import contextlib
 import math
 from collections import deque
 from dataclasses import dataclass
@@ -520,10 +521,8 @@ class PyBulletPlant(_PlantBase):
 
     def close(self) -> None:
         if getattr(self, "cid", None) is not None:
-            try:
+            with contextlib.suppress(Exception):  # already gone (e.g. at interpreter exit)
                 p.disconnect(physicsClientId=self.cid)
-            except Exception:  # already gone (e.g. at interpreter exit)
-                pass
             self.cid = None
 
     def __del__(self):

@@ -156,10 +156,7 @@ def _nice_step(x: float) -> float:
         (0.5, 2)
     """
     e = 10 ** math.floor(math.log10(x))
-    for m in (5, 2, 1):
-        if m * e <= x:
-            return m * e
-    return e
+    return next((m * e for m in (5, 2, 1) if m * e <= x), e)
 
 
 def fit_camera(plant, qs=None) -> dict:
