@@ -33,20 +33,17 @@ def _execute(pr, controller: str = CONTROLLER, mismatch: str = MISMATCH):
     return execute(pr, controller=controller, mismatch=mismatch, joint_limits="report")
 
 
-def _setting_note() -> str:
-    return (f"our errors come from the simulated PyBullet plant with a stated mismatch ({DEFAULT_MISMATCH.describe()}) "
-            f"under labkit's stand-in for FRI's position mode ({CONTROLLER}: joint PD with gravity compensation, "
-            f"ω = {DEFAULT_BANDWIDTH[CONTROLLER]:g} rad/s, no inertial feed-forward), not from a real robot; the "
-            f"thesis' come from the real LWR (unmodelled friction, joint elasticity, sensor noise, KUKA's own "
-            f"position controller)")
-
-
-def _plant_note() -> str:
-    """Which plant the executed rows ran on, and the thesis'."""
-    return (f"plant: the thesis executed Table 2.8 on the real LWR (FRI, position control); ours is the pybullet "
-            f"plant, sampled at {DEFAULT_DT * 1000:g} ms with {SUBSTEPS} semi-implicit Euler sub-steps of "
-            f"{DEFAULT_DT / SUBSTEPS * 1000:g} ms under the held torque (a zero-order hold close to --plant zoh); "
-            f"the kinematic plant has no dynamics to carry the stated mismatch (payload, friction) and is not used")
+#: where our executed errors come from, and the thesis'
+SETTING_NOTE = (f"our errors come from the simulated PyBullet plant with a stated mismatch "
+                f"({DEFAULT_MISMATCH.describe()}) under labkit's stand-in for FRI's position mode ({CONTROLLER}: joint PD with gravity compensation, "
+                f"ω = {DEFAULT_BANDWIDTH[CONTROLLER]:g} rad/s, no inertial feed-forward), not from a real robot; the "
+                f"thesis' come from the real LWR (unmodelled friction, joint elasticity, sensor noise, KUKA's own "
+                f"position controller)")
+#: which plant the executed rows ran on, and the thesis'
+PLANT_NOTE = (f"plant: the thesis executed Table 2.8 on the real LWR (FRI, position control); ours is the pybullet "
+              f"plant, sampled at {DEFAULT_DT * 1000:g} ms with {SUBSTEPS} semi-implicit Euler sub-steps of "
+              f"{DEFAULT_DT / SUBSTEPS * 1000:g} ms under the held torque (a zero-order hold close to --plant zoh); "
+              f"the kinematic plant has no dynamics to carry the stated mismatch (payload, friction) and is not used")
 
 
 def _quick_note(full: bool) -> list:
@@ -121,7 +118,7 @@ def table_2_8(full: bool = True, out: Optional[Path] = None) -> dict:
     spread = (max(errs) - min(errs)) / max(np.mean(errs), 1e-300)
     tf_change = (tfs[0] - tfs[-1]) / tfs[0]
     notes = [
-        _setting_note(), _plant_note(),
+        SETTING_NOTE, PLANT_NOTE,
         f"t_f {'does not increase' if mono else 'is NOT monotone'} as τ % rises: {tfs[0]:.3f} s at "
         f"{taus[0]} % to {tfs[-1]:.3f} s at {taus[-1]} % (thesis 0.556 → 0.496 s); our t_f are longer than the "
         f"thesis' because our ACC joint path differs (docs/results.md, Table 2.7: LWR line ACC)",
@@ -193,7 +190,7 @@ def _acc_figures(name: str, task: str, figs: tuple, full: bool, out) -> dict:
                     f"Fig. {figs[1]}: LWR {task}, ACC at 95 % limits: planned and executed path, Cartesian error "
                     "components"))
     s = ex.summary()
-    notes = [_setting_note(),
+    notes = [SETTING_NOTE,
              f"peak error at t = {s['peak_error_t']:.3f} s of t_f = {s['tf']:.3f} s; the thesis sees its highest "
              f"errors near the switching points of the bang-bang profile"] + _quick_note(full)
     return _figure_result(name, [ex], notes, files, {"acc": thesis.EXPERIMENT_TF_95[task]})
@@ -219,7 +216,7 @@ def fig_2_20(full: bool = True, out: Optional[Path] = None) -> dict:
     by = {ex.plan.method: ex.summary() for ex in runs}
     peak = max(by, key=lambda m: by[m]["peak_error"])
     fastest = min(by, key=lambda m: by[m]["tf"])
-    notes = [_setting_note(),
+    notes = [SETTING_NOTE,
              f"largest peak error: {peak.upper()}; fastest plan: {fastest.upper()} (thesis: ACC has both)",
              "final errors: " + ", ".join(f"{m.upper()} {by[m]['final_error'] * 1000:.2f} mm" for m in by)
              + " (thesis: ACC's vanishes at the end, PGV and WPV keep some)"] + _quick_note(full)
