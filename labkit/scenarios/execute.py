@@ -35,7 +35,8 @@ def _execute(pr, controller: str = CONTROLLER, mismatch: str = MISMATCH):
 
 #: where our executed errors come from, and the thesis'
 SETTING_NOTE = (f"our errors come from the simulated PyBullet plant with a stated mismatch "
-                f"({DEFAULT_MISMATCH.describe()}) under labkit's stand-in for FRI's position mode ({CONTROLLER}: joint PD with gravity compensation, "
+                f"({DEFAULT_MISMATCH.describe()}) under labkit's stand-in for FRI's position mode ({CONTROLLER}: "
+                f"joint PD with gravity compensation, "
                 f"ω = {DEFAULT_BANDWIDTH[CONTROLLER]:g} rad/s, no inertial feed-forward), not from a real robot; the "
                 f"thesis' come from the real LWR (unmodelled friction, joint elasticity, sensor noise, KUKA's own "
                 f"position controller)")
