@@ -111,20 +111,13 @@ def phase_plane(ax, topp, title: str | None = None, mvc_cap: float | None = None
 
 def is_capped(v, cap) -> bool:
     """Whether an MVC rises above the display cap anywhere (then the figure marks the cap)."""
-    if v is None:
-        return False
-    v = np.asarray(v, float)
-    return bool(v.size and np.any(v[~np.isnan(v)] > cap))
+    return v is not None and bool(np.any(np.asarray(v, float) > cap))  # NaN (no MVC there) is not above
 
 
 def _clip(v, cap):
-    if v is None:
+    if v is None or np.size(v) == 0:
         return None
-    v = np.asarray(v, float).copy()
-    if v.size == 0:
-        return None
-    v[np.isposinf(v)] = cap  # no bound binds there: the curve is above the plot
-    return np.minimum(v, cap)
+    return np.minimum(np.asarray(v, float), cap)  # +inf: no bound binds there, the curve is above the plot
 
 
 # -- stroboscopic view ---------------------------------------------------------------------------
