@@ -59,22 +59,15 @@ def vendored(name: str) -> str:
 
 def _visuals(plant) -> list[dict]:
     """The arm's visual shapes: link index, kind, size, colour and the shape's pose in its link's frame."""
-    out = []
-    for v in p.getVisualShapeData(plant.body, physicsClientId=plant.cid):
-        link, kind, dims, _mesh, pos, orn, rgba = v[1], v[2], v[3], v[4], v[5], v[6], v[7]
-        d = {"link": int(link), "pos": list(pos), "quat": list(orn), "rgba": [float(c) for c in rgba]}
-        if kind == p.GEOM_SPHERE:
-            d.update(kind="sphere", radius=float(dims[0]))
-        elif kind == p.GEOM_BOX:
-            d.update(kind="box", size=[float(x) for x in dims])
-        elif kind == p.GEOM_CYLINDER:
-            d.update(kind="cylinder", length=float(dims[0]), radius=float(dims[1]))
-        elif kind == p.GEOM_CAPSULE:
-            d.update(kind="capsule", length=float(dims[0]), radius=float(dims[1]))
-        else:  # a mesh: the replay carries primitives only
-            d.update(kind="sphere", radius=0.02, rgba=[0.6, 0.6, 0.6, 1.0])
-        out.append(d)
-    return out
+    primitives = {p.GEOM_SPHERE: lambda d: {"kind": "sphere", "radius": float(d[0])},
+                  p.GEOM_BOX: lambda d: {"kind": "box", "size": [float(x) for x in d]},
+                  p.GEOM_CYLINDER: lambda d: {"kind": "cylinder", "length": float(d[0]), "radius": float(d[1])},
+                  p.GEOM_CAPSULE: lambda d: {"kind": "capsule", "length": float(d[0]), "radius": float(d[1])}}
+    mesh = {"kind": "sphere", "radius": 0.02, "rgba": [0.6, 0.6, 0.6, 1.0]}  # the replay carries primitives only
+    return [{"link": int(link), "pos": list(pos), "quat": list(orn), "rgba": [float(c) for c in rgba],
+             **(primitives[kind](dims) if kind in primitives else mesh)}
+            for link, kind, dims, _mesh, pos, orn, rgba in (v[1:8] for v in p.getVisualShapeData(
+                plant.body, physicsClientId=plant.cid))]
 
 
 def _link_poses(plant, q) -> list[list[float]]:
