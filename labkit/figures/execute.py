@@ -45,12 +45,11 @@ def joints_figure(ex, title: str = ""):
     phase_plane(axs[0], ex.plan.topp, title="optimal phase-plane profile (planned)")
     t = ex.t
     n = len(t)
-    for ax, planned, executed, scale, ylab, bound in (
-            (axs[1], ex.ref.q[:n], ex.q, None, "$q$ [rad]", None),
-            (axs[2], ex.ref.qd[:n] / r.qd_max, ex.qd / r.qd_max, None, r"$\dot q_i/\dot q_{i,\max}$",
+    for ax, planned, executed, ylab, bound in (
+            (axs[1], ex.ref.q[:n], ex.q, "$q$ [rad]", None),
+            (axs[2], ex.ref.qd[:n] / r.qd_max, ex.qd / r.qd_max, r"$\dot q_i/\dot q_{i,\max}$",
              ex.plan.qd_scale if ex.plan.velocity_limits else None),
-            (axs[3], ex.ref.tau[:n] / r.tau_max, ex.tau / r.tau_max, None, r"$\tau_i/\tau_{i,\max}$",
-             ex.plan.tau_scale)):
+            (axs[3], ex.ref.tau[:n] / r.tau_max, ex.tau / r.tau_max, r"$\tau_i/\tau_{i,\max}$", ex.plan.tau_scale)):
         for i in range(r.dof):
             c = JOINT_COLORS[i % len(JOINT_COLORS)]
             ax.plot(t, planned[:, i], color=c, lw=1.0, ls="--")
