@@ -123,8 +123,7 @@ def parse_axis(text: str, method) -> Axis:
         if log and not (lo > 0 and hi > 0):
             raise _bad(raw, "a log-spaced axis needs LO > 0 and HI > 0", "LO > 0 and HI > 0 with :log")
         vals = np.geomspace(lo, hi, n) if log else np.linspace(lo, hi, n)
-        values = tuple(_round(float(v)) for v in vals)
-        values = (values[0],) + values[1:-1] + ((_round(hi),) if n > 1 else ())
+        values = tuple(_round(float(v)) for v in vals)  # linspace and geomspace end exactly at lo and hi
         scale = "log" if log else "linear"
     else:
         items = [p.strip() for p in body.split(",")]
