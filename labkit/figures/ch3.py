@@ -85,18 +85,16 @@ def _clip_axis(ax, curves):
 
 def norms_over_time(ax_qd, ax_tau, runs, title: str | None = None):
     """‖q̇(t)‖ on ``ax_qd`` and ‖τ(t)‖ on ``ax_tau`` for every run (Figs. 3.2-3.3)."""
-    for ax, of in ((ax_qd, "qd"), (ax_tau, "tau")):
+    for ax, of, ylabel in ((ax_qd, "qd", r"$\|\dot q\|$ [rad/s]"), (ax_tau, "tau", r"$\|\tau\|$ [Nm]")):
         curves = [norms(getattr(run, of)) for run in runs]
         for run, v in zip(runs, curves):
             ax.plot(run.t, v, style(run), color=colour(run), lw=1.6, label=_label(run))
             _mark_end(ax, run)
         _clip_axis(ax, curves)
-    ax_qd.set_ylabel(r"$\|\dot q\|$ [rad/s]")
-    ax_tau.set_ylabel(r"$\|\tau\|$ [Nm]")
-    ax_tau.set_xlabel("$t$ [s]")
-    for ax in (ax_qd, ax_tau):
+        ax.set_ylabel(ylabel)
         ax.grid(alpha=0.3)
         ax.set_xlim(left=0)
+    ax_tau.set_xlabel("$t$ [s]")
     # outside the axes: inside, it covers the late peaks the figure is about
     ax_qd.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
     if title:
