@@ -160,9 +160,8 @@ def fig_2_11(full: bool = True, out: Optional[Path] = None) -> dict:
             vs = vals[vals > 0] if reading == "elementwise" and name == "gamma" else vals
             tfs, why = (list(x) for x in zip(*[_tf_or_cause(m.name, **{name: v}, **extra, **st) for v in vs]))
             label = m.label + (f" ({reading})" if reading else "")
-            for v, t, c in zip(vs, tfs, why):
-                rows.append({"method": label, "parameter": name, "value": float(v), "tf": t,
-                             "topp_failed": t is None, "cause": c})
+            rows += [{"method": label, "parameter": name, "value": float(v), "tf": t, "topp_failed": t is None,
+                      "cause": c} for v, t, c in zip(vs, tfs, why)]
             if out is not None:
                 xl = rf"$\{name}$ of {m.param_spec(name)['eq']}" + (" [per unit s]" if name == "delta" else "")
                 figures.append(plots.save_sweep(vs, tfs, Path(out) / f"fig-2.11_{m.name}_{name}"

@@ -362,7 +362,7 @@ def _table(tag, robot, task, full, out, what):
     runs = _runs(robot, task, plant="pybullet" if full else "model")
     rows = _rows(runs, tk.thesis)
     for r in rows:  # labkit's own setup: shown beside the reconstruction, not counted
-        r["task"], r["intent"] = task, "variant"
+        r["task"], r["intent"], r["setup"] = task, "variant", f"labkit's ({'pybullet' if full else 'model'} plant)"
     th = {_label(m): v for m, v in tk.thesis["mean_tau_norm"].items()}
     osc = {r["method"]: r["oscillation"] for r in rows}
     base = _label(thesis.CH3_3R_CLAIMS["late_peak"])  # MTN: the method the others stabilize
@@ -390,8 +390,6 @@ def _table(tag, robot, task, full, out, what):
     cols = (["method", "setup"] + [c for c in rows[0] if c.startswith("thesis_")] + COLUMNS[1:] + ["preview"])
     for r in fit_rows:
         r["setup"] = "reconstructed (kinematic plant)"
-    for r in rows:
-        r["setup"] = f"labkit's ({'pybullet' if full else 'model'} plant)"
     res = rec["search"]
     return {"scenario": tag, "rows": all_rows, "columns": cols, "notes": notes,
             "cause": SPATIAL_CAUSE[robot], "claims_held_out": rec["claims"],

@@ -168,9 +168,8 @@ def run_study(robots=ROBOTS, lines: Optional[dict] = None, seed: int = 0,
         tasks = random_tasks(robot, int(lines.get(robot, 0)), seed, impl)
         for i, task in enumerate(tasks):
             keep: dict = {}  # the line's motions: a rollout (last) takes them as its first decision's
-            for s in todo:
-                rows.append({"robot": robot, "line": i, "setting": s.label, "method": s.method,
-                             **run_one(r, task, s, impl, keep if rollout else None)})
+            rows += [{"robot": robot, "line": i, "setting": s.label, "method": s.method,
+                      **run_one(r, task, s, impl, keep if rollout else None)} for s in todo]
             if progress is not None:
                 progress(robot, i + 1, len(tasks))
     return rows
