@@ -353,7 +353,10 @@ def preview_sweep_figure(runs, title: str = "MBP with different preview windows 
         ax_s.axhline(mean_tau_norm(r.t, r.tau), color=c_mtn, lw=1.0, ls="--", label=r"MTN mean $\|\tau\|$")
         if ax_o is not None:
             ax_o.axhline(oscillation(r.t, r.qd), color=c_mtn, lw=1.2, label="MTN (T = 0)")
-    for ax in [a for a in (ax_s, ax_o) if a is not None]:
+    for ax, ylabel in ((ax_s, r"$\|\tau\|$ [Nm]"), (ax_o, r"oscillation of $\|\dot q\|$ [rad/s]")):
+        if ax is None:
+            continue
+        ax.set_ylabel(ylabel)
         ax.set_xscale("log")
         ax.set_xlabel("preview window $T$ [s]")
         ax.grid(alpha=0.3, which="both")
@@ -362,20 +365,17 @@ def preview_sweep_figure(runs, title: str = "MBP with different preview windows 
         if vals.size and vals.max() > 20 * vals.min():
             ax.set_yscale("log")  # MTN's or a short window's peak is orders above the good windows'
         ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(0.0, -0.22), ncol=2, frameon=False)
-    ax_s.set_ylabel(r"$\|\tau\|$ [Nm]")
-    if ax_o is not None:
-        ax_o.set_ylabel(r"oscillation of $\|\dot q\|$ [rad/s]")
     # small multiples of the highlighted windows, over time
     for j, r in enumerate(picks):
         c = c_mtn if _preview(r) == 0.0 else c_mbp
         lab = "MTN (T = 0)" if _preview(r) == 0.0 else f"MBP, T = {_preview(r):g} s"
         if not r.ok:
             lab += f", diverged at {r.diverged_at:.2f} s"
-        top = fig.add_subplot(gs[0, j])
-        top.set_title(lab, fontsize=9, color=c)
-        bottom = fig.add_subplot(gs[1, j], sharex=top)
-        bottom.set_xlabel("$t$ [s]")
-        for ax, of, ylabel in ((top, "qd", r"$\|\dot q\|$ [rad/s]"), (bottom, "tau", r"$\|\tau\|$ [Nm]")):
+        upper = fig.add_subplot(gs[0, j])
+        upper.set_title(lab, fontsize=9, color=c)
+        lower = fig.add_subplot(gs[1, j], sharex=upper)
+        lower.set_xlabel("$t$ [s]")
+        for ax, of, ylabel in ((upper, "qd", r"$\|\dot q\|$ [rad/s]"), (lower, "tau", r"$\|\tau\|$ [Nm]")):
             ax.plot(r.t, norms(getattr(r, of)), color=c, lw=1.3)
             ax.grid(alpha=0.3)
             if j == 0:
