@@ -45,10 +45,8 @@ def save_strobes(cmp, path) -> Path:
         over = "" if k == 0 else f", +{100 * (tf / t_opt - 1):.1f} %"
         # the name on one line, the time on the next: wrapped by width, "t_f" and its value came apart
         ax.set_title(f"{label}\n$t_f$ = {tf:.4f} s{over}", fontsize=10)
-        if k:
-            leg = ax.get_legend()
-            if leg is not None:
-                leg.remove()
+        if k and ax.get_legend() is not None:
+            ax.get_legend().remove()
     fig.suptitle(f"{rob.name}: the optimum and the two-step methods on its Cartesian path, from the same q0 "
                  "(cf. thesis Fig. 2.8)", fontsize=10)
     fig.tight_layout()

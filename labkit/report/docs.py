@@ -92,10 +92,8 @@ def fmt(value, factor: float = 1.0, spec: str = "") -> str:
     """A placeholder's text."""
     if value is None or (is_number(value) and not math.isfinite(value)):
         return "—"
-    if is_number(value):
-        v = value * factor if factor != 1.0 else value
-        return format(v, spec) if spec else str(v)
-    return format(str(value), spec) if spec else str(value)
+    v = (value * factor if factor != 1.0 else value) if is_number(value) else str(value)
+    return format(v, spec) if spec else str(v)
 
 
 def render(template: str, values: dict) -> str:
