@@ -102,30 +102,29 @@ def add_floor(plant) -> None:
     if plant._decor:
         return
     cid, robot = plant.cid, plant.robot
+
+    def decor(position, shape, **visual) -> int:  # a body of the scenery, seen but not simulated
+        vs = p.createVisualShape(shape, physicsClientId=cid, **visual)
+        plant._decor.append(p.createMultiBody(0, -1, vs, basePosition=position, physicsClientId=cid))
+        return plant._decor[-1]
+
     R = reach(plant)
     half = 1.2 * R
     z0 = floor_z(robot)
     tex = _grid_texture(half, _nice_step(half / 3))
-    quad = p.createVisualShape(
-        p.GEOM_MESH, vertices=[[-half, -half, 0], [half, -half, 0], [half, half, 0], [-half, half, 0]],
-        indices=[0, 1, 2, 0, 2, 3], uvs=[[0, 0], [1, 0], [1, 1], [0, 1]],
-        normals=[[0, 0, 1]] * 4, rgbaColor=[1, 1, 1, 1], physicsClientId=cid)
-    body = p.createMultiBody(0, -1, quad, basePosition=[0, 0, z0], physicsClientId=cid)
+    body = decor([0, 0, z0], p.GEOM_MESH, rgbaColor=[1, 1, 1, 1], indices=[0, 1, 2, 0, 2, 3],
+                 vertices=[[-half, -half, 0], [half, -half, 0], [half, half, 0], [-half, half, 0]],
+                 uvs=[[0, 0], [1, 0], [1, 1], [0, 1]], normals=[[0, 0, 1]] * 4)
     p.changeVisualShape(body, -1, textureUniqueId=tex(cid), physicsClientId=cid)
-    plant._decor.append(body)
     L, w = 0.2 * R, 0.006 * R
     for pos, he, rgba in (([L / 2, 0, 0], [L / 2, w, w], [0.85, 0.1, 0.1, 1]),
                           ([0, L / 2, 0], [w, L / 2, w], [0.1, 0.65, 0.1, 1])):
-        vs = p.createVisualShape(p.GEOM_BOX, halfExtents=he, rgbaColor=rgba, physicsClientId=cid)
-        plant._decor.append(p.createMultiBody(0, -1, vs, basePosition=[pos[0], pos[1], z0 + w],
-                                              physicsClientId=cid))
+        decor([pos[0], pos[1], z0 + w], p.GEOM_BOX, halfExtents=he, rgbaColor=rgba)
     ped = robot.spec.render.get("pedestal")
     if ped:
         top = float(ped["top"])
-        vs = p.createVisualShape(p.GEOM_CYLINDER, radius=float(ped["radius"]), length=top - z0,
-                                 rgbaColor=[0.55, 0.55, 0.58, 1], physicsClientId=cid)
-        plant._decor.append(p.createMultiBody(0, -1, vs, basePosition=[0, 0, (top + z0) / 2],
-                                              physicsClientId=cid))
+        decor([0, 0, (top + z0) / 2], p.GEOM_CYLINDER, radius=float(ped["radius"]), length=top - z0,
+              rgbaColor=[0.55, 0.55, 0.58, 1])
 
 
 def _grid_texture(half: float, step: float):
