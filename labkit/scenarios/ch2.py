@@ -516,8 +516,7 @@ for _name, _robot, _tasks in (("table-2.1", "planar3r", ("line",)), ("table-2.5"
 
 
 def _dist_mm(robot, q, x) -> float:
-    r = load(robot)
-    return 1000.0 * float(np.linalg.norm(r.fk(np.asarray(q, float)) - np.asarray(x, float)))
+    return 1000.0 * float(np.linalg.norm(load(robot).fk(np.asarray(q, float)) - np.asarray(x, float)))
 
 
 def _q0_scenario(name: str, t: dict, robot: str, full: bool, rows: list, first_note: str, x0=None) -> dict:

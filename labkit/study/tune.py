@@ -17,6 +17,7 @@ import statistics
 from dataclasses import dataclass, field
 from typing import Callable, Optional
 
+from labkit import budget as work  # the module: ``budget`` here is a number of plans
 from labkit.errors import InputError
 from labkit.study import causes
 from labkit.study.axes import search_dims
@@ -38,8 +39,6 @@ EPS = 1e-9
 def check_budget(budget) -> int:
     if isinstance(budget, bool) or not isinstance(budget, int) or budget < 1:
         raise InputError(name="budget", value=budget, expected="a whole number ≥ 1 of plans")
-    from labkit import budget as work
-
     work.check_count("budget", budget, budget, work.PLANS, "plans", largest=lambda n: int(n),
                      what="a whole number of plans")
     return int(budget)
