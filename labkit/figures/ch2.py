@@ -26,6 +26,8 @@ from labkit import outputs  # noqa: E402
 import pinocchio as pin  # noqa: E402
 
 from labkit.errors import InputError  # noqa: E402
+from labkit.figures.labels import mark_variant  # noqa: E402
+from labkit.study.causes import LABELS, STYLE  # noqa: E402
 
 # thesis colours: MVC cyan, profile black, initial arm blue, final arm green; MVC_v its own
 # colour, since on velocity-limited arcs the profile runs along it and would hide a cyan dotted line
@@ -60,11 +62,12 @@ def wrap_title(title: str, width_in: float, fontsize: float = 11.0) -> str:
     return ("\n".join(textwrap.wrap(held, chars, break_on_hyphens=False)) or held).replace(glue, " ")
 
 
-def set_title(ax, title: str, fontsize: float = 10.0):
-    """A title wrapped to the width of ``ax``."""
-    fig = ax.figure
-    width = ax.get_position().width * fig.get_figwidth()
-    ax.set_title(wrap_title(title, width, fontsize), fontsize=fontsize)
+def set_title(ax, title: str | None, fontsize: float = 10.0):
+    """A title wrapped to the width of ``ax`` (none for an empty ``title``); returns ``ax``."""
+    if title:
+        width = ax.get_position().width * ax.figure.get_figwidth()
+        ax.set_title(wrap_title(title, width, fontsize), fontsize=fontsize)
+    return ax
 
 
 # -- phase plane ---------------------------------------------------------------------------------
@@ -103,27 +106,18 @@ def phase_plane(ax, topp, title: str | None = None, mvc_cap: float | None = None
     ax.grid(alpha=0.3)
     # below the axes: inside, 'best' still covers an MVC dip or the profile's switch points
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=3, fontsize=8, frameon=False)
-    if title:
-        set_title(ax, title)
-    return ax
+    return set_title(ax, title)
 
 
 def is_capped(v, cap) -> bool:
     """Whether an MVC rises above the display cap anywhere (then the figure marks the cap)."""
-    if v is None:
-        return False
-    v = np.asarray(v, float)
-    return bool(v.size and np.any(v[~np.isnan(v)] > cap))
+    return v is not None and bool(np.any(np.asarray(v, float) > cap))  # NaN (no MVC there) is not above
 
 
 def _clip(v, cap):
-    if v is None:
+    if v is None or np.size(v) == 0:
         return None
-    v = np.asarray(v, float).copy()
-    if v.size == 0:
-        return None
-    v[np.isposinf(v)] = cap  # no bound binds there: the curve is above the plot
-    return np.minimum(v, cap)
+    return np.minimum(np.asarray(v, float), cap)  # +inf: no bound binds there, the curve is above the plot
 
 
 # -- stroboscopic view ---------------------------------------------------------------------------
@@ -175,17 +169,14 @@ def strobe(ax, robot, qs, path_xyz=None, n_frames: int = 10, title: str | None =
         ax.set_aspect("equal", adjustable="datalim")
         ax.grid(alpha=0.3)
     ax.legend(loc="best", fontsize=8)
-    if title:
-        set_title(ax, title)
-    return ax
+    return set_title(ax, title)
 
 
 def _equal_3d(ax):
     lims = np.array([ax.get_xlim3d(), ax.get_ylim3d(), ax.get_zlim3d()])
     c, r = lims.mean(axis=1), 0.5 * (lims[:, 1] - lims[:, 0]).max()
-    ax.set_xlim3d(c[0] - r, c[0] + r)
-    ax.set_ylim3d(c[1] - r, c[1] + r)
-    ax.set_zlim3d(c[2] - r, c[2] + r)
+    for set_lim, ci in zip((ax.set_xlim3d, ax.set_ylim3d, ax.set_zlim3d), c):
+        set_lim(ci - r, ci + r)
 
 
 # -- normalized velocities and torques -----------------------------------------------------------
@@ -218,8 +209,7 @@ def normalized(ax_qd, ax_tau, topp, robot, against: str = "s", tau_scale: float 
         # outside the axes: inside, 'best' still lands on the ±1 bound lines the curves ride on
         ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, borderaxespad=0.0,
                   frameon=False)
-    if title:
-        set_title(ax_qd or ax_tau, title)
+    set_title(ax_qd or ax_tau, title)
     return ax_qd, ax_tau
 
 
@@ -233,8 +223,6 @@ def say_unbounded(ax, text: str) -> None:
 def _save(fig, path, layout: str = "bbox") -> Path:
     """``fig`` as a PNG at ``path`` through labkit.outputs (atomic; refused over a file without --force), closed;
     ``layout``: "bbox" crops to the drawing, "tight" lays it out first, "" keeps its own (Ch. 3's figures)."""
-    from labkit.figures.labels import mark_variant
-
     mark_variant(fig)
     try:
         if layout == "bbox":
@@ -255,9 +243,8 @@ def save_phase_plane(topp, path, title: str = "Phase plane (cf. thesis Fig. 2.1/
 
 def save_strobe(robot, qs, path, path_xyz=None, title: str = "Stroboscopic view (cf. thesis Fig. 2.4/2.8)",
                 n_frames: int = 10) -> Path:
-    spatial = robot.m >= 3
     fig = plt.figure(figsize=(6.5, 6))
-    ax = fig.add_subplot(111, projection="3d") if spatial else fig.add_subplot(111)
+    ax = fig.add_subplot(111, projection="3d" if robot.m >= 3 else None)
     strobe(ax, robot, qs, path_xyz=path_xyz, n_frames=n_frames, title=title)
     return _save(fig, path)
 
@@ -272,8 +259,6 @@ def save_normalized(topp, robot, path, against: str = "s", tau_scale: float = 1.
 
 def save_sweep(xs, tfs, path, xlabel: str, title: str, failed=None, causes=None) -> Path:
     """t_f against a parameter (Fig. 2.11), failures on the axis shaded by ``causes`` (LABELS codes; None: worked)."""
-    from labkit.study.causes import LABELS
-
     xs = np.asarray(xs, float)
     tfs = np.asarray([np.nan if v is None else v for v in tfs], float)
     fig, ax = plt.subplots(figsize=(6, 4))
@@ -284,7 +269,7 @@ def save_sweep(xs, tfs, path, xlabel: str, title: str, failed=None, causes=None)
         kinds = (["topp"] * len(xs) if causes is None else [c or "error" for c in causes])
         mark_failures(ax, xs, [k if b else None for k, b in zip(kinds, bad)],
                       8, lambda code, n: "no $t_f$: " + LABELS[code].replace("Q_γ", r"$Q_\gamma$"),
-                      shade=_step(xs), alpha=0.08)
+                      shade=float(np.min(np.diff(xs))) if len(xs) > 1 else 1.0, alpha=0.08)
     if ok.any():
         i = int(np.nanargmin(tfs))
         ax.plot([xs[i]], [tfs[i]], "*", color="#d4a000", ms=14, label=f"best: {xs[i]:g} → {tfs[i]:.4f} s")
@@ -303,8 +288,6 @@ FAIL_STRIP = 0.09
 def mark_failures(ax, xs, kinds, ms, label, shade=None, alpha=0.07):
     """``xs`` whose kind (a LABELS code; None: ok) says why they have no t_f, by cause, labelled ``label(code, count)``,
     ``shade`` wide, in a grey strip below every t_f (no failure reads as short); call after the limits are set."""
-    from labkit.study.causes import LABELS, STYLE
-
     if all(k is None for k in kinds):
         return
     y0, y1 = ax.get_ylim()
@@ -322,10 +305,6 @@ def mark_failures(ax, xs, kinds, ms, label, shade=None, alpha=0.07):
             ax.axvspan(x - 0.5 * shade, x + 0.5 * shade, color=colour, alpha=alpha, lw=0)
 
 
-def _step(xs):
-    return float(np.min(np.diff(xs))) if len(xs) > 1 else 1.0
-
-
 # -- several methods on one path -------------------------------------------------------------------
 def profiles(ax, runs, title: str | None = None):
     """ṡ*(s) of ``runs`` ((record, result)) on one path (Fig. 2.4 d-f, 2.8 e-h), styled per method, MVC_v dotted."""
@@ -341,9 +320,7 @@ def profiles(ax, runs, title: str | None = None):
     ax.set_ylim(0, None)
     ax.grid(alpha=0.3)
     ax.legend(loc="best", fontsize=8)
-    if title:
-        set_title(ax, title)
-    return ax
+    return set_title(ax, title)
 
 
 def save_profiles(runs, path, title: str = "Optimal profiles of the methods (cf. thesis Fig. 2.4)") -> Path:

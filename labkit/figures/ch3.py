@@ -11,37 +11,33 @@ from pathlib import Path
 
 import numpy as np
 
-from labkit.ch3.metrics import norms
-from labkit.figures.ch2 import JOINT_COLORS, _save, plt, wrap_title  # one colour per joint everywhere; Agg
+from labkit.ch3.metrics import mean_tau_norm, norms, oscillation, peak_tau_norm
+from labkit.figures.ch2 import JOINT_COLORS, _save, joint_points, plt, wrap_title  # one colour per joint; Agg
+from labkit.methods import METHODS
+from labkit.model.robot import load
 
 
-def _record(run):
-    """The run's method record (labkit.methods), or None for a name no record has."""
-    from labkit.methods import METHODS
-
-    return METHODS.get(run.method) if run.method in METHODS else None
-
-
-def colour(run) -> str:
-    """The method's colour (its record's), the same in every figure."""
-    rec = _record(run)
-    return rec.colour if rec is not None else "0.3"
-
-
-def style(run) -> str:
-    rec = _record(run)
-    return rec.style if rec is not None else "-"
+def _record(name: str):
+    """The method record (labkit.methods) named ``name``, or None for a name no record has."""
+    return METHODS.get(name) if name in METHODS else None
 
 
 def method_colour(name: str) -> str:
     """A method's colour by its name (its record's)."""
-    from types import SimpleNamespace
+    return getattr(_record(name), "colour", "0.3")
 
-    return colour(SimpleNamespace(method=name))
+
+def colour(run) -> str:
+    """The method's colour (its record's), the same in every figure."""
+    return method_colour(run.method)
+
+
+def style(run) -> str:
+    return getattr(_record(run.method), "style", "-")
 
 
 def _label(run) -> str:
-    rec = _record(run)
+    rec = _record(run.method)
     lab = rec.label if rec is not None else run.method.upper()
     if run.params.get("preview") is not None:
         lab += f" (T = {run.params['preview']:g} s)"
@@ -89,18 +85,16 @@ def _clip_axis(ax, curves):
 
 def norms_over_time(ax_qd, ax_tau, runs, title: str | None = None):
     """‖q̇(t)‖ on ``ax_qd`` and ‖τ(t)‖ on ``ax_tau`` for every run (Figs. 3.2-3.3)."""
-    for ax, of in ((ax_qd, "qd"), (ax_tau, "tau")):
+    for ax, of, ylabel in ((ax_qd, "qd", r"$\|\dot q\|$ [rad/s]"), (ax_tau, "tau", r"$\|\tau\|$ [Nm]")):
         curves = [norms(getattr(run, of)) for run in runs]
         for run, v in zip(runs, curves):
             ax.plot(run.t, v, style(run), color=colour(run), lw=1.6, label=_label(run))
             _mark_end(ax, run)
         _clip_axis(ax, curves)
-    ax_qd.set_ylabel(r"$\|\dot q\|$ [rad/s]")
-    ax_tau.set_ylabel(r"$\|\tau\|$ [Nm]")
-    ax_tau.set_xlabel("$t$ [s]")
-    for ax in (ax_qd, ax_tau):
+        ax.set_ylabel(ylabel)
         ax.grid(alpha=0.3)
         ax.set_xlim(left=0)
+    ax_tau.set_xlabel("$t$ [s]")
     # outside the axes: inside, it covers the late peaks the figure is about
     ax_qd.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
     if title:
@@ -121,8 +115,6 @@ def save_joints(runs, path, title: str = "Joint positions", limits=None) -> Path
 
 def _robot_limits(runs):
     try:
-        from labkit.model.robot import load
-
         r = load(runs[0].robot)
         return np.asarray(r.q_min, float), np.asarray(r.q_max, float)
     except Exception:  # noqa: BLE001 - a robot file run, or no robot: no limits to draw
@@ -134,14 +126,8 @@ def near_limits(runs, limits, margin: float = 0.1) -> list[int]:
     if limits is None:
         return []
     lo, hi = limits
-    out = []
-    for i in range(len(lo)):
-        if not (np.isfinite(lo[i]) and np.isfinite(hi[i])):
-            continue
-        m = margin * (hi[i] - lo[i])
-        if any(np.nanmin(r.q[:, i]) < lo[i] + m or np.nanmax(r.q[:, i]) > hi[i] - m for r in runs):
-            out.append(i)
-    return out
+    return [i for i in range(len(lo)) if np.isfinite(lo[i]) and np.isfinite(hi[i]) for m in [margin * (hi[i] - lo[i])]
+            if any(np.nanmin(r.q[:, i]) < lo[i] + m or np.nanmax(r.q[:, i]) > hi[i] - m for r in runs)]
 
 
 #: how the stretches outside a joint's range are marked: hatched, in black (no joint or method colour)
@@ -216,14 +202,12 @@ def _equal_axes(ax, pts):
     """Equal scales on every axis around the points drawn (a 3-D arm otherwise looks squashed)."""
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     c, r = 0.5 * (lo + hi), 0.55 * float((hi - lo).max() or 1.0)
-    if ax.name == "3d":
-        ax.set_xlim3d(c[0] - r, c[0] + r)
-        ax.set_ylim3d(c[1] - r, c[1] + r)
-        ax.set_zlim3d(c[2] - r, c[2] + r)
+    is3d = ax.name == "3d"
+    for set_lim, ci in zip((ax.set_xlim3d, ax.set_ylim3d, ax.set_zlim3d) if is3d else (ax.set_xlim, ax.set_ylim), c):
+        set_lim(ci - r, ci + r)
+    if is3d:
         ax.set_box_aspect((1, 1, 1))
     else:
-        ax.set_xlim(c[0] - r, c[0] + r)
-        ax.set_ylim(c[1] - r, c[1] + r)
         ax.set_aspect("equal")
 
 
@@ -240,8 +224,6 @@ def _elbow(pts) -> int:
 def strobe_panel(ax, robot, run, n_frames: int = 12):
     """One run's strobe (Fig. 3.1) in its colour: start grey, ``n_frames`` faint, end thick, the elbow's path."""
     from matplotlib.ticker import MaxNLocator
-
-    from labkit.figures.ch2 import joint_points
 
     c = colour(run)
     is3d = ax.name == "3d"
@@ -271,9 +253,8 @@ def strobe_panel(ax, robot, run, n_frames: int = 12):
         for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
             axis.set_major_locator(MaxNLocator(4))
         ax.tick_params(labelsize=7, pad=0)
-        ax.set_xlabel("x [m]", fontsize=8, labelpad=-2)
-        ax.set_ylabel("y [m]", fontsize=8, labelpad=-2)
-        ax.set_zlabel("z [m]", fontsize=8, labelpad=-2)
+        for set_label, name in zip((ax.set_xlabel, ax.set_ylabel, ax.set_zlabel), "xyz"):
+            set_label(f"{name} [m]", fontsize=8, labelpad=-2)
     else:
         ax.text(0.02, 0.98, note, transform=ax.transAxes, fontsize=7, va="top")
         ax.plot([0], [0], "ks", ms=6)
@@ -323,8 +304,6 @@ def _preview(run):
 
 def preview_highlights(runs, k: int = 4) -> list[int]:
     """The runs a preview sweep draws over time: T = 0, the extreme windows, the lowest peak; ``k`` at most."""
-    from labkit.ch3.metrics import peak_tau_norm
-
     order = sorted(range(len(runs)), key=lambda i: _preview(runs[i]))
     mbp = [i for i in order if _preview(runs[i]) > 0]
     pick = [order[0]]
@@ -341,8 +320,6 @@ def save_preview_sweep(runs, path, title: str = "MBP with different preview wind
 def preview_sweep_figure(runs, title: str = "MBP with different preview windows T"):
     """MBP at several previews T (Figs. 3.4, 3.6, 3.10): mean and peak ‖τ‖ and oscillation against T (MTN at
     T = 0 a line), then ‖q̇‖(t) and ‖τ‖(t) of :func:`preview_highlights`, each window in its own panel."""
-    from labkit.ch3.metrics import mean_tau_norm, oscillation, peak_tau_norm
-
     runs = list(runs)
     mtn = [r for r in runs if _preview(r) == 0.0]
     mbp = sorted([r for r in runs if _preview(r) > 0], key=_preview)
@@ -376,9 +353,10 @@ def preview_sweep_figure(runs, title: str = "MBP with different preview windows 
         ax_s.axhline(mean_tau_norm(r.t, r.tau), color=c_mtn, lw=1.0, ls="--", label=r"MTN mean $\|\tau\|$")
         if ax_o is not None:
             ax_o.axhline(oscillation(r.t, r.qd), color=c_mtn, lw=1.2, label="MTN (T = 0)")
-    for ax in (ax_s, ax_o):
+    for ax, ylabel in ((ax_s, r"$\|\tau\|$ [Nm]"), (ax_o, r"oscillation of $\|\dot q\|$ [rad/s]")):
         if ax is None:
             continue
+        ax.set_ylabel(ylabel)
         ax.set_xscale("log")
         ax.set_xlabel("preview window $T$ [s]")
         ax.grid(alpha=0.3, which="both")
@@ -387,26 +365,20 @@ def preview_sweep_figure(runs, title: str = "MBP with different preview windows 
         if vals.size and vals.max() > 20 * vals.min():
             ax.set_yscale("log")  # MTN's or a short window's peak is orders above the good windows'
         ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(0.0, -0.22), ncol=2, frameon=False)
-    ax_s.set_ylabel(r"$\|\tau\|$ [Nm]")
-    if ax_o is not None:
-        ax_o.set_ylabel(r"oscillation of $\|\dot q\|$ [rad/s]")
     # small multiples of the highlighted windows, over time
     for j, r in enumerate(picks):
         c = c_mtn if _preview(r) == 0.0 else c_mbp
         lab = "MTN (T = 0)" if _preview(r) == 0.0 else f"MBP, T = {_preview(r):g} s"
         if not r.ok:
             lab += f", diverged at {r.diverged_at:.2f} s"
-        ax = fig.add_subplot(gs[0, j])
-        ax.plot(r.t, norms(r.qd), color=c, lw=1.3)
-        ax.set_title(lab, fontsize=9, color=c)
-        ax.grid(alpha=0.3)
-        if j == 0:
-            ax.set_ylabel(r"$\|\dot q\|$ [rad/s]")
-        ax2 = fig.add_subplot(gs[1, j], sharex=ax)
-        ax2.plot(r.t, norms(r.tau), color=c, lw=1.3)
-        ax2.grid(alpha=0.3)
-        ax2.set_xlabel("$t$ [s]")
-        if j == 0:
-            ax2.set_ylabel(r"$\|\tau\|$ [Nm]")
+        upper = fig.add_subplot(gs[0, j])
+        upper.set_title(lab, fontsize=9, color=c)
+        lower = fig.add_subplot(gs[1, j], sharex=upper)
+        lower.set_xlabel("$t$ [s]")
+        for ax, of, ylabel in ((upper, "qd", r"$\|\dot q\|$ [rad/s]"), (lower, "tau", r"$\|\tau\|$ [Nm]")):
+            ax.plot(r.t, norms(getattr(r, of)), color=c, lw=1.3)
+            ax.grid(alpha=0.3)
+            if j == 0:
+                ax.set_ylabel(ylabel)
     _suptitle(fig, title + f" ({len(mbp)} windows; over time: {len(picks)} of them, each on its own scale)")
     return fig

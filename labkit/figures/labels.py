@@ -42,16 +42,9 @@ def shown(record, p, changed_only: bool = False) -> dict:
         default = dataclasses.asdict(record.defaults())
     except TypeError:
         default = {}
-    out = {}
-    for f in record.param_fields():
-        k = f.name
-        if k not in values:
-            continue
-        spec = record.param_spec(k)
-        changed = values[k] != default.get(k)
-        if changed or not changed_only and (spec.get("sweep") or k == _READING and record.traits.get("q_gamma")):
-            out[k] = values[k]
-    return out
+    return {k: values[k] for k in (f.name for f in record.param_fields()) if k in values and (
+        values[k] != default.get(k) or not changed_only and (record.param_spec(k).get("sweep")
+                                                              or k == _READING and record.traits.get("q_gamma")))}
 
 
 def _num(v) -> str:
@@ -60,13 +53,8 @@ def _num(v) -> str:
 
 def title(record, p) -> str:
     """'PGV $\\delta$ = 5', 'ACC $\\gamma$ = 0.8, $Q_\\gamma = Q^{\\circ\\gamma}$ (entry-wise)'."""
-    parts = []
-    for k, v in shown(record, p).items():
-        if k == _READING:
-            parts.append(READINGS.get(v, str(v)))
-        else:
-            sym = SYMBOLS.get(k)
-            parts.append(f"${sym}$ = {_num(v)}" if sym else f"{k} = {_num(v)}")
+    parts = [READINGS.get(v, str(v)) if k == _READING else f"${SYMBOLS[k]}$ = {_num(v)}" if k in SYMBOLS
+             else f"{k} = {_num(v)}" for k, v in shown(record, p).items()]
     head = f"{record.label} {parts[0]}" if parts else record.label
     return ", ".join([head] + parts[1:])
 
@@ -85,13 +73,8 @@ def stem(robot: str, task, *rest: str) -> str:
 
 def tag(record, p) -> str:
     """'pgv_delta5', 'wpv_gamma1.3_elementwise': what file names carry (the parameters off the record's defaults)."""
-    parts = [record.name]
-    for k, v in shown(record, p, changed_only=True).items():
-        if k == _READING:
-            if v != "matrix":
-                parts.append(str(v))
-        else:
-            parts.append(f"{k}{_num(v)}")
+    parts = [record.name] + [str(v) if k == _READING else f"{k}{_num(v)}"
+                             for k, v in shown(record, p, changed_only=True).items() if k != _READING or v != "matrix"]
     return "_".join(parts).replace("/", "-").replace(" ", "")
 
 

@@ -37,6 +37,7 @@ A reconstructed setup, calibrated on PGV's t_f; the other two numbers are held o
 from __future__ import annotations
 
 import math
+from collections import Counter
 
 #: relative gap within which our number reproduces the thesis' (its tables print 3-4 digits;
 #: our robot models are public stand-ins for the thesis' identified ones)
@@ -54,7 +55,7 @@ UNEXPLAINED = "not explained"
 _LABEL_KEYS = ("task", "method", "reading", "T", "tau_percent", "tau_scale", "row", "case", "q0")
 
 
-def _number(v) -> bool:
+def is_number(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
@@ -65,7 +66,7 @@ def row_label(row: dict) -> str:
         v = row.get(k)
         if v is None or v == "-" or k == "q0" and parts:
             continue
-        if k == "tau_percent" and _number(v):  # Table 2.8's rows: '35 % τ_max', not a bare '35'
+        if k == "tau_percent" and is_number(v):  # Table 2.8's rows: '35 % τ_max', not a bare '35'
             v = f"{v:g} % τ_max"
         elif isinstance(v, float):
             v = f"{k}={v:g}"
@@ -89,13 +90,13 @@ def pairs(result: dict) -> list[dict]:
     for row in rows:
         fitted, beside = set(row.get("fitted") or ()), set(row.get("beside") or ())
         for key, theirs in row.items():
-            if not key.startswith("thesis_") or not _number(theirs):
+            if not key.startswith("thesis_") or not is_number(theirs):
                 continue
             q = key[len("thesis_"):]
             if q not in row:
                 continue  # the thesis gives a number we do not compute (say, a real-robot experiment)
             ours = row[q]
-            if ours is not None and not _number(ours):
+            if ours is not None and not is_number(ours):
                 continue
             ratio = None
             if ours is not None and theirs != 0 and math.isfinite(ours):
@@ -109,9 +110,7 @@ def pairs(result: dict) -> list[dict]:
                         "counted": counted, "role": role,
                         "cause": row.get("cause") or result.get("cause"), "_row": row})
     # rows of one method that only their parameters tell apart (Table 2.1's PGV δ = 0 and δ = 5)
-    seen: dict = {}
-    for p in out:
-        seen[p["label"]] = seen.get(p["label"], 0) + 1
+    seen = Counter(p["label"] for p in out)
     for p in out:
         row = p.pop("_row")
         if seen[p["label"]] > 1 and _params_text(row):
@@ -124,7 +123,7 @@ def _params_text(row: dict) -> str:
     params = row.get("params")
     if not isinstance(params, dict):
         return ""
-    return ", ".join(f"{k}={v:g}" for k, v in params.items() if _number(v) and not k.endswith("_thesis"))
+    return ", ".join(f"{k}={v:g}" for k, v in params.items() if is_number(v) and not k.endswith("_thesis"))
 
 
 def verdict(result: dict, error: str | None = None) -> dict:
@@ -173,15 +172,10 @@ def verdict(result: dict, error: str | None = None) -> dict:
     groups = [g for g in groups if g[0]] if held else [(ps, "numbers")]
 
     numbers = " and ".join(share(g, what) for g, what in groups)
-    causes: dict = {}
-    for p in ps:
-        if not p["within"]:
-            c = p["cause"] or UNEXPLAINED
-            causes[c] = causes.get(c, 0) + 1
+    causes = dict(Counter(p["cause"] or UNEXPLAINED for p in ps if not p["within"]))
+    reason = f"{numbers} within {TOLERANCE:.0%} of the thesis'" + beside
     if len(within) == len(ps):
-        head = ps[0]
-        reason = f"{numbers} within {TOLERANCE:.0%} of the thesis'" + beside
-        status = REPRODUCED
+        head, status = ps[0], REPRODUCED
     else:
         off = [p for p in ps if not p["within"]]
         failed = sum(p["ratio"] is None for p in ps)
@@ -189,9 +183,8 @@ def verdict(result: dict, error: str | None = None) -> dict:
         head = max(ran, key=lambda p: abs(math.log(p["ratio"])) if p["ratio"] > 0 else math.inf) if ran else off[0]
         gap = "our run failed" if head["ratio"] is None else f"{head['ratio']:.3g}×"
         why = "; ".join(f"{c} ({n})" for c, n in causes.items())
-        reason = (f"{numbers} within {TOLERANCE:.0%} of the thesis'" + beside
-                  + (f", {failed} of our runs failed (see the rows)" if failed else "")
-                  + f"; why the others differ: {why}; farthest: {head['label']} ({gap})")
+        reason += ((f", {failed} of our runs failed (see the rows)" if failed else "")
+                   + f"; why the others differ: {why}; farthest: {head['label']} ({gap})")
         status = DIFFERS
     return {"status": status, "reason": reason, "headline": head, "within": len(within), "compared": len(ps),
             "causes": causes, "calibration": calib}
@@ -231,12 +224,10 @@ def held_out_lines(result: dict) -> list[str]:
 
 def summary_line(entries) -> str:
     """'2 reproduced · 3 differ · 1 not comparable; why they differ: our UR10 model (4 numbers)': statuses, causes."""
-    counts: dict = {}
-    causes: dict = {}
+    counts = Counter(e["status"] for e in entries)
+    causes: Counter = Counter()
     for e in entries:
-        counts[e["status"]] = counts.get(e["status"], 0) + 1
-        for c, n in (e.get("causes") or {}).items():
-            causes[c] = causes.get(c, 0) + n
+        causes.update(e.get("causes") or {})
     words = {DIFFERS: "differ"}
     head = " · ".join(f"{counts[s]} {words.get(s, s)}" for s in (REPRODUCED, DIFFERS, NOT_COMPARABLE, FAILED)
                       if counts.get(s))

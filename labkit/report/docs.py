@@ -17,7 +17,9 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import re
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -25,6 +27,7 @@ from typing import Optional
 
 from labkit import outputs
 from labkit.errors import InputError
+from labkit.report.compare import is_number
 
 ROOT = Path(__file__).resolve().parents[2]
 TEMPLATE = ROOT / "docs" / "src" / "results.md"
@@ -85,18 +88,12 @@ def lookup(data, path: str):
     return cur
 
 
-def _is_number(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool)
-
-
 def fmt(value, factor: float = 1.0, spec: str = "") -> str:
     """A placeholder's text."""
-    if value is None or (_is_number(value) and not math.isfinite(value)):
+    if value is None or (is_number(value) and not math.isfinite(value)):
         return "—"
-    if _is_number(value):
-        v = value * factor if factor != 1.0 else value
-        return format(v, spec) if spec else str(v)
-    return format(str(value), spec) if spec else str(value)
+    v = (value * factor if factor != 1.0 else value) if is_number(value) else str(value)
+    return format(v, spec) if spec else str(v)
 
 
 def render(template: str, values: dict) -> str:
@@ -136,7 +133,7 @@ def tolerance(value: float, factor: float, spec: str) -> float:
 
 def stale(committed, fresh, factor: float = 1.0, spec: str = "") -> bool:
     """Whether ``fresh`` differs from ``committed`` beyond the printed precision (numbers) or at all (text)."""
-    if _is_number(committed) and _is_number(fresh):
+    if is_number(committed) and is_number(fresh):
         return abs(fresh - committed) > tolerance(committed, factor, spec)
     return committed != fresh
 
@@ -154,9 +151,6 @@ def values_of(outputs: dict, paths) -> dict:
 
 def run_source(args: list[str]):
     """Run ``labkit ARGS`` (a command that prints JSON) in a child process and parse its output."""
-    import os
-    import subprocess
-
     r = subprocess.run([sys.executable, "-m", "labkit", *args], capture_output=True, text=True,
                        env={**os.environ, "MPLBACKEND": "Agg"})
     if r.returncode not in (0, 1) or not r.stdout.strip():
@@ -170,13 +164,8 @@ def _sources_used(paths) -> list[str]:
 
 def _from_run(folder: Optional[Path], src: str):
     """A scenario's result from a ``labkit reproduce all --out FOLDER`` run (None: not there)."""
-    if folder is None:
-        return None
-    f = Path(folder) / f"{src}.json"
-    if not f.is_file():
-        return None
-    entry = json.loads(f.read_text())
-    return entry.get("result")
+    f = None if folder is None else Path(folder) / f"{src}.json"
+    return json.loads(f.read_text()).get("result") if f is not None and f.is_file() else None
 
 
 def generate(full_run: Optional[Path] = None, quick_run: Optional[Path] = None, only=None) -> dict:

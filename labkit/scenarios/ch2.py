@@ -11,8 +11,12 @@ from typing import Optional
 import numpy as np
 
 from labkit import methods, thesis
-from labkit.ch2.methods import readings
+from labkit.ch2 import tasks as plan_tasks
+from labkit.ch2.limits import range_text
+from labkit.ch2.methods import GAMMA_MODES, readings, thesis_delta
+from labkit.ch2.plan import NOTE_OFFSET, plan
 from labkit.errors import LabkitError
+from labkit.model.robot import load
 from labkit.scenarios import scenario, steps, tuned_variant
 
 
@@ -22,31 +26,17 @@ def _settings(full: bool) -> dict:
 
 
 def _run(method: str, **kw):
-    from labkit.ch2.plan import plan
-
     return plan("planar3r", task="line", method=method, task_defaults=False, **kw)
 
 
-def _try_tf(method: str, **kw) -> Optional[float]:
-    try:
-        return _run(method, **kw).tf
-    except LabkitError:
-        return None  # TOPP (or the method) failed for this parameter: Fig. 2.11's "outside the range"
-
-
-def _sweep_causes(method: str, name: str, values, **kw) -> tuple[list, list]:
-    """t_f at each value of parameter ``name`` and, where the plan failed, why (causes.classify)."""
+def _tf_or_cause(method: str, **kw) -> tuple:
+    """(t_f, None) of the plan, or (None, why it failed: causes.classify): Fig. 2.11's "outside the range"."""
     from labkit.study.causes import classify
 
-    tfs, why = [], []
-    for v in values:
-        try:
-            tfs.append(_run(method, **{name: v}, **kw).tf)
-            why.append(None)
-        except LabkitError as e:
-            tfs.append(None)
-            why.append(classify(e))
-    return tfs, why
+    try:
+        return _run(method, **kw).tf, None
+    except LabkitError as e:
+        return None, classify(e)
 
 
 def _row(method, params, tf, thesis_tf, note):
@@ -61,7 +51,6 @@ _READING_NOTE = {"matrix": "(2.17) as written: matrix power exp(γ ln Q)",
 
 @scenario("table-2.1", "Table 2.1: 3R arm, line (2.33), PGV / WPV / ACC + TOPP, torque bounds only")
 def table_2_1(full: bool = True, out: Optional[Path] = None) -> dict:
-    from labkit.ch2.methods import thesis_delta
     from labkit.figures.plan import write_comparison, write_figures
 
     st = _settings(full)
@@ -82,11 +71,10 @@ def table_2_1(full: bool = True, out: Optional[Path] = None) -> dict:
                 given[k] = thesis_delta(v) if v else 0.0
                 shown = {k: given[k]} if v == 0.0 else {f"{k}_thesis": v, k: given[k]}
             for reading in readings(m):
-                kw = dict(given, **({"gamma_mode": reading} if reading else {}))
-                r = _run(m.name, **kw, **st)
-                params = dict(shown, **({"gamma_mode": reading} if reading else {}))
-                if m.traits.get("task_pd"):
-                    params.update({"Kp": r.params.kp, "Kd": r.params.kd})
+                mode = {"gamma_mode": reading} if reading else {}
+                r = _run(m.name, **{**given, **mode}, **st)
+                params = {**shown, **mode,
+                          **({"Kp": r.params.kp, "Kd": r.params.kd} if m.traits.get("task_pd") else {})}
                 if t["tf"] is None:
                     note = f"not in {thesis.TABLE_2_1['source']}: labkit's {m.label} with its defaults"
                 elif per_step:
@@ -99,8 +87,8 @@ def table_2_1(full: bool = True, out: Optional[Path] = None) -> dict:
                             f"{r.jpath.length:.2f} rad long")
                 else:
                     note = _READING_NOTE[reading] + (" (reproduces the thesis)" if reading == "elementwise" else "")
-                rows.append(_row(m.label, params, r.tf, t["tf"], note))
-                rows[-1]["joint_path_length"] = float(r.jpath.length)  # quoted by docs/results.md
+                rows.append({**_row(m.label, params, r.tf, t["tf"], note),
+                             "joint_path_length": float(r.jpath.length)})  # quoted by docs/results.md
                 if last and reading in (None, "elementwise"):
                     compared.append(r)
                     if out is not None and t["tf"] is not None:
@@ -108,7 +96,7 @@ def table_2_1(full: bool = True, out: Optional[Path] = None) -> dict:
                                                  ("phase", "strobe", "normalized-s", "normalized-t"))
             pd = m.traits.get("pd_gains", ())
             if pd and t["tf"] is not None:
-                tf0 = _try_tf(m.name, gamma_mode="elementwise", **{**given, **{k: 0.0 for k in pd}}, **st)
+                tf0, _ = _tf_or_cause(m.name, gamma_mode="elementwise", **{**given, **{k: 0.0 for k in pd}}, **st)
                 if tf0 is not None:
                     extra_notes.append(f"{m.label} (elementwise) with {' = '.join(k.capitalize() for k in pd)} = 0 "
                                        f"(no PD, the 7.1 mm start error stays): t_f = {tf0:.4f} s; "
@@ -118,7 +106,7 @@ def table_2_1(full: bool = True, out: Optional[Path] = None) -> dict:
             base = {k: v for k, v in by_method[m.name][-1]["params"].items() if k != "gamma"}
             lo, hi = m.param_spec("gamma")["sweep"]  # the record's search range
             gam = np.round(np.arange(lo, hi + 0.01, 0.1 if full else 0.5), 3)
-            tfs, _ = _sweep_causes(m.name, "gamma", gam, gamma_mode="matrix", **base, **st)
+            tfs = [_tf_or_cause(m.name, gamma=g, gamma_mode="matrix", **base, **st)[0] for g in gam]
             tf_best, g_best = min(((t, v) for t, v in zip(tfs, gam) if t is not None), default=(None, None))
             rows.append(_row(m.label, {**base, "gamma": g_best, "gamma_mode": "matrix",
                                        "searched": f"{gam[0]:g}..{gam[-1]:g} step {gam[1] - gam[0]:g}"},
@@ -170,11 +158,10 @@ def fig_2_11(full: bool = True, out: Optional[Path] = None) -> dict:
             extra = {} if reading is None else {"gamma_mode": reading}
             # Q.^0 is the all-ones matrix, no weight: the elementwise sweep starts above 0
             vs = vals[vals > 0] if reading == "elementwise" and name == "gamma" else vals
-            tfs, why = _sweep_causes(m.name, name, vs, **extra, **st)
+            tfs, why = (list(x) for x in zip(*[_tf_or_cause(m.name, **{name: v}, **extra, **st) for v in vs]))
             label = m.label + (f" ({reading})" if reading else "")
-            for v, t, c in zip(vs, tfs, why):
-                rows.append({"method": label, "parameter": name, "value": float(v), "tf": t,
-                             "topp_failed": t is None, "cause": c})
+            rows += [{"method": label, "parameter": name, "value": float(v), "tf": t, "topp_failed": t is None,
+                      "cause": c} for v, t, c in zip(vs, tfs, why)]
             if out is not None:
                 xl = rf"$\{name}$ of {m.param_spec(name)['eq']}" + (" [per unit s]" if name == "delta" else "")
                 figures.append(plots.save_sweep(vs, tfs, Path(out) / f"fig-2.11_{m.name}_{name}"
@@ -199,9 +186,7 @@ QUICK_DS = {("ur10", "circle"): 0.002}
 
 def _spatial_settings(full: bool, robot: Optional[str] = None, task: Optional[str] = None) -> dict:
     # quick: Δs 5x and the grid 1/5 of the thesis'; enough for orderings, not for 3 digits
-    if full:
-        return {"ds": 0.001, "grid": 1000}
-    return {"ds": QUICK_DS.get((robot, task), 0.005), "grid": 200}
+    return {"ds": 0.001, "grid": 1000} if full else {"ds": QUICK_DS.get((robot, task), 0.005), "grid": 200}
 
 
 def quick_note(robot: str, tasks) -> str:
@@ -215,8 +200,6 @@ def quick_note(robot: str, tasks) -> str:
 def _plan_row(robot: str, task: str, method: str, st: dict, gamma_mode: Optional[str] = None,
               thesis_tf: Optional[float] = None, label: Optional[str] = None, **kw) -> dict:
     """One row: t_f of ``method`` with the task's thesis parameters, path length, max |q'_i|; or tf None, the error."""
-    from labkit.ch2.plan import NOTE_OFFSET, plan
-
     extra = {} if gamma_mode is None else {"gamma_mode": gamma_mode}
     row = {"task": task, "method": label or methods.get(method).label, "reading": gamma_mode or "-",
            "thesis_tf": thesis_tf}
@@ -243,8 +226,6 @@ def q_limit_flag(violations) -> str:
         >>> q_limit_flag([{"joint": 5, "worst": 4.964, "q_min": -2.967, "q_max": 2.967, "s": 0.224}])
         'q outside the joint range (not imposed): joint 5 reaches 4.96 rad (±2.97) from s = 0.22'
     """
-    from labkit.ch2.limits import range_text
-
     return "q outside the joint range (not imposed): " + ", ".join(
         f"joint {v['joint']} reaches {v['worst']:.3g} rad ({range_text(round(v['q_min'], 2), round(v['q_max'], 2))}) "
         f"from s = {v['s']:.2f}" for v in violations)
@@ -263,9 +244,6 @@ def ordering(rows, key: str = "tf") -> str:
 
 def _method_table(robot: str, tasks, full: bool, scale: float = 1.0) -> tuple[list, list]:
     """Per task every Ch. 2 method, thesis parameters, both Q_γ readings where it has Q_γ, and the orderings."""
-    from labkit.ch2 import tasks as plan_tasks
-    from labkit.ch2.methods import GAMMA_MODES
-
     rows, orders = [], []
     for task in steps(tasks, "tasks"):
         st = _spatial_settings(full, robot, task)
@@ -335,18 +313,12 @@ def _gains(table: dict, task: str) -> str:
 
 def _q0_table(table: dict, robot: str, full: bool, x0=None, task: Optional[str] = None) -> list:
     """Table 2.4 / 2.6: the method from each printed q0, with ‖f(q0) − x0‖ (``task``: a reconstructed line instead)."""
-    from labkit.ch2 import tasks as plan_tasks
-
     st = _spatial_settings(full, robot, table["task"])
     label = methods.get(table["method"]).label
-    rows = []
-    for name, q0, tf in table["rows"]:
-        row = _plan_row(robot, task or table["task"], table["method"], st, thesis_tf=tf, label=f"{label} q0({name})",
-                        q0=np.array(q0, float))
-        row["q0"] = list(q0)
-        row["f_q0_to_x0_mm"] = _dist_mm(robot, q0, x0 if x0 is not None else plan_tasks.get(robot, "line").spec["p0"])
-        rows.append(row)
-    return rows
+    x0 = x0 if x0 is not None else plan_tasks.get(robot, "line").spec["p0"]
+    return [{**_plan_row(robot, task or table["task"], table["method"], st, thesis_tf=tf, label=f"{label} q0({name})",
+                         q0=np.array(q0, float)), "q0": list(q0), "f_q0_to_x0_mm": _dist_mm(robot, q0, x0)}
+            for name, q0, tf in table["rows"]]
 
 
 #: why our spatial-arm numbers differ from the thesis', by robot (docs/results.md, docs/robots.md)
@@ -363,8 +335,6 @@ FIT_ROBOTS = {"ur10": ("ur10",), "lwr4": ("lwr4", "lwr4-rotor")}
 
 def _fitted_tasks(robot: str) -> list:
     """The reconstructed variants (labkit.ch2.fitted) of ``robot``'s tasks, in registration order."""
-    from labkit.ch2 import tasks as plan_tasks
-
     try:
         have = plan_tasks.names(robot)
     except LabkitError:
@@ -389,17 +359,11 @@ def _mark_fit(row: dict, task, robot: str, method: str) -> dict:
 
 def _fit_method_rows(robot: str, full: bool) -> list:
     """Every Ch. 2 method on ``robot``'s reconstructed tasks, Q_γ as written (the fit's reading), targets marked."""
-    from labkit.ch2 import tasks as plan_tasks
-
-    rows = []
-    for name in _fitted_tasks(robot):
-        tk = plan_tasks.get(robot, name)
-        st = _spatial_settings(full, robot.split("-")[0], name.replace("-fit", ""))
-        for m in methods.of_chapter(2):
-            mode = "matrix" if "gamma" in m.param_names() else None
-            r = _plan_row(robot, name, m.name, st, gamma_mode=mode, thesis_tf=tk.thesis_tf.get(m.name))
-            rows.append(_mark_fit(r, tk, robot, m.name))
-    return rows
+    return [_mark_fit(_plan_row(robot, name, m.name, st, gamma_mode="matrix" if "gamma" in m.param_names() else None,
+                                thesis_tf=tk.thesis_tf.get(m.name)), tk, robot, m.name)
+            for name in _fitted_tasks(robot) for tk in [plan_tasks.get(robot, name)]
+            for st in [_spatial_settings(full, robot.split("-")[0], name.replace("-fit", ""))]
+            for m in methods.of_chapter(2)]
 
 
 def _mark_robot(rows, robot: str, name: str) -> list:
@@ -411,8 +375,6 @@ def _mark_robot(rows, robot: str, name: str) -> list:
 
 def _gain_rows(rows, table: dict, robot: str) -> list:
     """ACC's reduction of t_f w.r.t. WPV and PGV on each reconstructed task: a target only where both t_f were."""
-    from labkit.ch2 import tasks as plan_tasks
-
     acc = methods.get(thesis.CH2_PROPOSED).label
     out = []
     for name in _fitted_tasks(robot):
@@ -471,8 +433,6 @@ def table_2_5(full: bool = True, out: Optional[Path] = None) -> dict:
 
 @scenario("table-2.7", "Table 2.7: LWR line and ellipse, PGV / WPV / ACC + TOPP, and ACC at 95 % limits")
 def table_2_7(full: bool = True, out: Optional[Path] = None) -> dict:
-    from labkit.ch2 import tasks as plan_tasks
-
     t95 = thesis.LWR_95
     acc = methods.get(thesis.CH2_PROPOSED)
     label95 = f"{acc.label} {100 * t95['scale']:g} %"
@@ -482,7 +442,6 @@ def table_2_7(full: bool = True, out: Optional[Path] = None) -> dict:
         for mode in readings(acc):
             rows.append(_plan_row("lwr4", task, acc.name, st, gamma_mode=mode, thesis_tf=t95["tf"][task],
                                   label=label95, tau_scale=t95["scale"], qd_scale=t95["scale"]))
-    for task in ("line", "ellipse"):
         full_rows = [r for r in rows if r["task"] == task and r["method"] == acc.label]
         r95 = [r for r in rows if r["task"] == task and r["method"] == label95]
         for a, b in zip(full_rows, r95):
@@ -557,10 +516,7 @@ for _name, _robot, _tasks in (("table-2.1", "planar3r", ("line",)), ("table-2.5"
 
 
 def _dist_mm(robot, q, x) -> float:
-    from labkit.model.robot import load
-
-    r = load(robot)
-    return 1000.0 * float(np.linalg.norm(r.fk(np.asarray(q, float)) - np.asarray(x, float)))
+    return 1000.0 * float(np.linalg.norm(load(robot).fk(np.asarray(q, float)) - np.asarray(x, float)))
 
 
 def _q0_scenario(name: str, t: dict, robot: str, full: bool, rows: list, first_note: str, x0=None) -> dict:
@@ -606,8 +562,6 @@ def table_2_6(full: bool = True, out: Optional[Path] = None) -> dict:
 def _fit_q0_rows(table: dict, robot: str, full: bool, x0=None) -> list:
     """Table 2.4 / 2.6 on the reconstructed line: ACC from each printed q0, and q0(a)'s reduction
     of t_f w.r.t. (b) and (c) (the text's 8-9 % / 8.5-10.5 %, here as the table's own ratios)."""
-    from labkit.ch2 import tasks as plan_tasks
-
     name = "line-fit"
     if name not in _fitted_tasks(robot):
         return []
@@ -631,12 +585,5 @@ def _fit_q0_rows(table: dict, robot: str, full: bool, x0=None) -> list:
 
 def fit_notes(robot: str, only=None) -> list:
     """One note per reconstructed task of ``robot``: what was fitted, on what, with what."""
-    from labkit.ch2 import tasks as plan_tasks
-
-    out = []
-    for name in _fitted_tasks(robot):
-        if only and name not in only:
-            continue
-        tk = plan_tasks.get(robot, name)
-        out.append(f"{robot} {name}: {tk.description}")
-    return out
+    return [f"{robot} {name}: {plan_tasks.get(robot, name).description}" for name in _fitted_tasks(robot)
+            if not only or name in only]

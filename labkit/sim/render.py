@@ -13,6 +13,7 @@ Example:
 from __future__ import annotations
 
 import contextlib
+import importlib.util
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -90,9 +91,10 @@ def _posed(plant):
             p.resetJointState(plant.body, j, st[0], st[1], physicsClientId=plant.cid)
 
 
-def _set_q(plant, q) -> None:  # the arm posed at q, at rest
+def _set_q(plant, q):  # the arm posed at q, at rest; the plant
     for j, qj in zip(plant.joints, q):
         p.resetJointState(plant.body, j, float(qj), 0.0, physicsClientId=plant.cid)
+    return plant
 
 
 def add_floor(plant) -> None:
@@ -100,30 +102,29 @@ def add_floor(plant) -> None:
     if plant._decor:
         return
     cid, robot = plant.cid, plant.robot
+
+    def decor(position, shape, **visual) -> int:  # a body of the scenery, seen but not simulated
+        vs = p.createVisualShape(shape, physicsClientId=cid, **visual)
+        plant._decor.append(p.createMultiBody(0, -1, vs, basePosition=position, physicsClientId=cid))
+        return plant._decor[-1]
+
     R = reach(plant)
     half = 1.2 * R
     z0 = floor_z(robot)
     tex = _grid_texture(half, _nice_step(half / 3))
-    quad = p.createVisualShape(
-        p.GEOM_MESH, vertices=[[-half, -half, 0], [half, -half, 0], [half, half, 0], [-half, half, 0]],
-        indices=[0, 1, 2, 0, 2, 3], uvs=[[0, 0], [1, 0], [1, 1], [0, 1]],
-        normals=[[0, 0, 1]] * 4, rgbaColor=[1, 1, 1, 1], physicsClientId=cid)
-    body = p.createMultiBody(0, -1, quad, basePosition=[0, 0, z0], physicsClientId=cid)
+    body = decor([0, 0, z0], p.GEOM_MESH, rgbaColor=[1, 1, 1, 1], indices=[0, 1, 2, 0, 2, 3],
+                 vertices=[[-half, -half, 0], [half, -half, 0], [half, half, 0], [-half, half, 0]],
+                 uvs=[[0, 0], [1, 0], [1, 1], [0, 1]], normals=[[0, 0, 1]] * 4)
     p.changeVisualShape(body, -1, textureUniqueId=tex(cid), physicsClientId=cid)
-    plant._decor.append(body)
     L, w = 0.2 * R, 0.006 * R
     for pos, he, rgba in (([L / 2, 0, 0], [L / 2, w, w], [0.85, 0.1, 0.1, 1]),
                           ([0, L / 2, 0], [w, L / 2, w], [0.1, 0.65, 0.1, 1])):
-        vs = p.createVisualShape(p.GEOM_BOX, halfExtents=he, rgbaColor=rgba, physicsClientId=cid)
-        plant._decor.append(p.createMultiBody(0, -1, vs, basePosition=[pos[0], pos[1], z0 + w],
-                                              physicsClientId=cid))
+        decor([pos[0], pos[1], z0 + w], p.GEOM_BOX, halfExtents=he, rgbaColor=rgba)
     ped = robot.spec.render.get("pedestal")
     if ped:
         top = float(ped["top"])
-        vs = p.createVisualShape(p.GEOM_CYLINDER, radius=float(ped["radius"]), length=top - z0,
-                                 rgbaColor=[0.55, 0.55, 0.58, 1], physicsClientId=cid)
-        plant._decor.append(p.createMultiBody(0, -1, vs, basePosition=[0, 0, (top + z0) / 2],
-                                              physicsClientId=cid))
+        decor([0, 0, (top + z0) / 2], p.GEOM_CYLINDER, radius=float(ped["radius"]), length=top - z0,
+              rgbaColor=[0.55, 0.55, 0.58, 1])
 
 
 def _grid_texture(half: float, step: float):
@@ -154,10 +155,7 @@ def _nice_step(x: float) -> float:
         (0.5, 2)
     """
     e = 10 ** math.floor(math.log10(x))
-    for m in (5, 2, 1):
-        if m * e <= x:
-            return m * e
-    return e
+    return next((m * e for m in (5, 2, 1) if m * e <= x), e)
 
 
 def fit_camera(plant, qs=None) -> dict:
@@ -167,11 +165,7 @@ def fit_camera(plant, qs=None) -> dict:
         pts = joint_points(plant)
     else:
         with _posed(plant):
-            stacked = []
-            for q in qs:
-                _set_q(plant, plant.robot.check_q(q))
-                stacked.append(joint_points(plant))
-        pts = np.vstack(stacked)
+            pts = np.vstack([joint_points(_set_q(plant, plant.robot.check_q(q))) for q in qs])
     robot = plant.robot
     if robot.m == 2:
         lo, hi = pts[:, :2].min(0), pts[:, :2].max(0)
@@ -215,10 +209,8 @@ def orbit_camera(target, yaw: float, pitch: float, distance: float, fov: float =
     t = np.asarray(target, float)
     a, e = math.radians(yaw), math.radians(pitch)
     eye = t + distance * np.array([math.cos(e) * math.cos(a), math.cos(e) * math.sin(a), math.sin(e)])
-    if abs(pitch) > 89.0:  # looking straight down (or up): z cannot be the screen's up
-        up = [-math.cos(a), -math.sin(a), 0.0]
-    else:
-        up = [0.0, 0.0, 1.0]
+    # looking straight down (or up): z cannot be the screen's up
+    up = [-math.cos(a), -math.sin(a), 0.0] if abs(pitch) > 89.0 else [0.0, 0.0, 1.0]
     return {"eye": eye.tolist(), "target": t.tolist(), "up": up, "fov": float(fov)}
 
 
@@ -234,11 +226,8 @@ def camera_angles(cam: dict) -> tuple[float, float, float]:
     r = float(np.linalg.norm(d))
     pitch = math.degrees(math.asin(max(-1.0, min(1.0, d[2] / r)))) if r > 0 else 0.0
     if math.hypot(d[0], d[1]) < 1e-9 * max(r, 1e-300):  # straight above: the up vector has the azimuth
-        up = np.asarray(cam.get("up", [0, 1, 0]), float)
-        yaw = math.degrees(math.atan2(-up[1], -up[0]))
-    else:
-        yaw = math.degrees(math.atan2(d[1], d[0]))
-    return yaw, pitch, r
+        d = -np.asarray(cam.get("up", [0, 1, 0]), float)
+    return math.degrees(math.atan2(d[1], d[0])), pitch, r
 
 
 def parse_camera(text: str) -> tuple[float, float, Optional[float]]:
@@ -256,8 +245,7 @@ def parse_camera(text: str) -> tuple[float, float, Optional[float]]:
     if len(vals) not in (2, 3) or not all(math.isfinite(v) for v in vals):
         raise InputError(f"--camera {text!r}: give yaw,pitch[,distance] (degrees, degrees, metres), "
                          f"e.g. --camera 45,30,2.5")
-    yaw, pitch = vals[0], vals[1]
-    dist = vals[2] if len(vals) == 3 else None
+    yaw, pitch, dist = (*vals, None)[:3]
     orbit_camera([0, 0, 0], yaw, pitch, 1.0 if dist is None else dist)  # the same range checks
     return yaw, pitch, dist
 
@@ -311,8 +299,7 @@ def render(plant, q=None, width: int = 640, height: int = 480, camera: Optional[
     width, height = check_size(width, height)
     if plant._want_floor:
         add_floor(plant)
-    if shadow is None:
-        shadow = plant.robot.m == 3
+    shadow = plant.robot.m == 3 if shadow is None else shadow
     with _posed(plant):
         if q is not None:
             _set_q(plant, plant.robot.check_q(q))
@@ -336,11 +323,7 @@ def strobe(plant, qs: Sequence, width: int = 640, height: int = 480,
     if not qs:
         raise InputError("strobe needs at least one configuration")
     cam = camera_for(plant, qs, camera)  # one camera for every frame
-    img = None
-    for q in qs:
-        f = render(plant, q, width, height, cam, shadow=False)
-        img = f if img is None else np.minimum(img, f)
-    return img
+    return np.minimum.reduce([render(plant, q, width, height, cam, shadow=False) for q in qs])
 
 
 def project(points, view, proj, width: int, height: int, depth=None):
@@ -506,6 +489,7 @@ def animate(plant, t, q, *, path_xyz=None, caption: str = "", fps: float = 25.0,
     path = None if path_xyz is None else _as_xyz(path_xyz)
     # the task point at every sample of the run, drawn up to each frame's time
     trace_pts = np.array([robot.task_point(qk) for qk in q]) if trace else None
+    speed_note = "" if abs(speed - 1) < 1e-9 else f" (×{speed:.3g} speed)"
     frames = []
     for k, (tk, qk) in enumerate(zip(times, qs)):
         fr = render(plant, qk, width, height, cam, frame=True)
@@ -517,7 +501,6 @@ def animate(plant, t, q, *, path_xyz=None, caption: str = "", fps: float = 25.0,
             pts = np.vstack([trace_pts[:max(upto, 1)], robot.task_point(qk)])
             draw_curve(img, fr, pts, TRACE_RGB, width_px=3)
             draw_marker(img, fr, pts[-1], TRACE_RGB)
-        speed_note = "" if abs(speed - 1) < 1e-9 else f" (×{speed:.3g} speed)"
         img = draw_text(img, [caption], "top")
         img = draw_text(img, [f"t = {tk:.3f} s of {T:.3f} s{speed_note}"], "bottom")
         frames.append(np.asarray(img))
@@ -569,11 +552,7 @@ def save_gif(frames, path, duration_ms=40, loop: int = 0) -> Path:
 
 def mp4_available() -> bool:
     """Whether an MP4 encoder is installed (imageio-ffmpeg, ``pip install labkit[video]``)."""
-    try:
-        import imageio_ffmpeg  # noqa: F401
-    except ImportError:
-        return False
-    return True
+    return importlib.util.find_spec("imageio_ffmpeg") is not None
 
 
 def save_mp4(frames, path, fps: float) -> Path:
@@ -605,11 +584,7 @@ def save_mp4(frames, path, fps: float) -> Path:
 
 def write_animation(anim: Animation, stem, gif: bool = False, mp4: bool = False) -> list[Path]:
     """The animation as ``stem.gif`` and/or ``stem.mp4`` (claimed through labkit.outputs: kept unless --force)."""
-    files = []
     stem = Path(stem)
     # appended, not with_suffix: a stem may carry a parameter value with a dot ('..._gamma0.5_...')
-    if gif:
-        files.append(save_gif(anim.frames, outputs.claim(stem.with_name(stem.name + ".gif")), anim.durations_ms))
-    if mp4:
-        files.append(save_mp4(anim.frames, outputs.claim(stem.with_name(stem.name + ".mp4")), anim.fps * anim.speed))
-    return files
+    return [save(anim.frames, outputs.claim(stem.with_name(stem.name + ext)), arg) for wanted, ext, save, arg in
+            ((gif, ".gif", save_gif, anim.durations_ms), (mp4, ".mp4", save_mp4, anim.fps * anim.speed)) if wanted]

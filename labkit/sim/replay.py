@@ -28,6 +28,9 @@ import numpy as np
 
 from labkit import outputs
 from labkit.errors import InputError
+from labkit.sim._bullet import p
+from labkit.sim.plant import PyBulletPlant
+from labkit.sim.render import _as_xyz, _set_q, floor_z, reach, resample
 
 STATIC = Path(__file__).resolve().parent / "static"
 THREE_VERSION = "0.160.1"
@@ -56,31 +59,19 @@ def vendored(name: str) -> str:
 
 def _visuals(plant) -> list[dict]:
     """The arm's visual shapes: link index, kind, size, colour and the shape's pose in its link's frame."""
-    from labkit.sim._bullet import p
-
-    out = []
-    for v in p.getVisualShapeData(plant.body, physicsClientId=plant.cid):
-        link, kind, dims, _mesh, pos, orn, rgba = v[1], v[2], v[3], v[4], v[5], v[6], v[7]
-        d = {"link": int(link), "pos": list(pos), "quat": list(orn), "rgba": [float(c) for c in rgba]}
-        if kind == p.GEOM_SPHERE:
-            d.update(kind="sphere", radius=float(dims[0]))
-        elif kind == p.GEOM_BOX:
-            d.update(kind="box", size=[float(x) for x in dims])
-        elif kind == p.GEOM_CYLINDER:
-            d.update(kind="cylinder", length=float(dims[0]), radius=float(dims[1]))
-        elif kind == p.GEOM_CAPSULE:
-            d.update(kind="capsule", length=float(dims[0]), radius=float(dims[1]))
-        else:  # a mesh: the replay carries primitives only
-            d.update(kind="sphere", radius=0.02, rgba=[0.6, 0.6, 0.6, 1.0])
-        out.append(d)
-    return out
+    primitives = {p.GEOM_SPHERE: lambda d: {"kind": "sphere", "radius": float(d[0])},
+                  p.GEOM_BOX: lambda d: {"kind": "box", "size": [float(x) for x in d]},
+                  p.GEOM_CYLINDER: lambda d: {"kind": "cylinder", "length": float(d[0]), "radius": float(d[1])},
+                  p.GEOM_CAPSULE: lambda d: {"kind": "capsule", "length": float(d[0]), "radius": float(d[1])}}
+    mesh = {"kind": "sphere", "radius": 0.02, "rgba": [0.6, 0.6, 0.6, 1.0]}  # the replay carries primitives only
+    return [{"link": int(link), "pos": list(pos), "quat": list(orn), "rgba": [float(c) for c in rgba],
+             **(primitives[kind](dims) if kind in primitives else mesh)}
+            for link, kind, dims, _mesh, pos, orn, rgba in (v[1:8] for v in p.getVisualShapeData(
+                plant.body, physicsClientId=plant.cid))]
 
 
 def _link_poses(plant, q) -> list[list[float]]:
     """World position + quaternion (x, y, z, w) of every link frame that carries a visual, at q."""
-    from labkit.sim._bullet import p
-    from labkit.sim.render import _set_q
-
     _set_q(plant, q)
     plant._last = None
     poses = {-1: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]}
@@ -92,9 +83,6 @@ def _link_poses(plant, q) -> list[list[float]]:
 
 def record(robot, t, q, ref_q=None) -> dict:
     """The replay's data: visuals, per-sample link poses (and of the planned arm), times, trace."""
-    from labkit.sim.plant import PyBulletPlant
-    from labkit.sim.render import floor_z, reach, resample
-
     t = np.asarray(t, float).reshape(-1)
     q = np.atleast_2d(np.asarray(q, float))
     if t.size < 1 or q.shape != (t.size, robot.dof) or np.any(np.diff(t) < 0) or not np.all(np.isfinite(q)):
@@ -110,11 +98,7 @@ def record(robot, t, q, ref_q=None) -> dict:
         links = sorted({v["link"] for v in vis})
 
         def poses(Q):
-            out = []
-            for qk in Q:
-                P = _link_poses(pl, qk)
-                out.append([round(x, 6) for k in links for x in P[k]])
-            return out
+            return [[round(x, 6) for P in [_link_poses(pl, qk)] for k in links for x in P[k]] for qk in Q]
 
         frames = poses(qs)
         ghost = poses(resample(t, ref_q, ts)) if ref_q is not None else None
@@ -128,10 +112,8 @@ def record(robot, t, q, ref_q=None) -> dict:
 def write_html(path, robot, t, q, *, path_xyz=None, caption: str = "", ref_q=None,
                info: Optional[dict] = None) -> Path:
     """The replay of ``q`` (rows at ``t``) to ``path``; ``path_xyz``: the path, ``ref_q``: a ghost arm."""
-    from labkit.sim.render import _as_xyz
-
     data = record(robot, t, q, ref_q)
-    data.update(path=None if path_xyz is None else [[round(float(x), 6) for x in p] for p in _as_xyz(path_xyz)],
+    data.update(path=None if path_xyz is None else [[round(float(x), 6) for x in pt] for pt in _as_xyz(path_xyz)],
                 caption=caption, info={str(k): (float(v) if isinstance(v, (int, float, np.floating)) else str(v))
                                        for k, v in (info or {}).items()})
     return outputs.write_text(path, build_page(data))
