@@ -126,8 +126,13 @@ def near_limits(runs, limits, margin: float = 0.1) -> list[int]:
     if limits is None:
         return []
     lo, hi = limits
-    return [i for i in range(len(lo)) if np.isfinite(lo[i]) and np.isfinite(hi[i]) for m in [margin * (hi[i] - lo[i])]
-            if any(np.nanmin(r.q[:, i]) < lo[i] + m or np.nanmax(r.q[:, i]) > hi[i] - m for r in runs)]
+    out = []
+    for i in range(len(lo)):
+        if np.isfinite(lo[i]) and np.isfinite(hi[i]):
+            m = margin * (hi[i] - lo[i])
+            if any(np.nanmin(r.q[:, i]) < lo[i] + m or np.nanmax(r.q[:, i]) > hi[i] - m for r in runs):
+                out.append(i)
+    return out
 
 
 #: how the stretches outside a joint's range are marked: hatched, in black (no joint or method colour)

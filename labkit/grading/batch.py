@@ -142,7 +142,7 @@ def run(folder, gradebook, results_dir=None, workers: int = 1, scheduler=None, s
         outs = _run_dask(jobs, scheduler, progress)
     else:
         with ThreadPoolExecutor(max_workers=int(workers)) as ex:
-            outs = _gather(ex.submit, as_completed, jobs, progress, "the grading thread")
+            outs = _gather(ex.submit, as_completed, jobs, progress, "the grading thread", catch=False)
     from labkit.grading import results as results_mod
 
     rows = []
@@ -217,9 +217,10 @@ def _run_dask(jobs, scheduler, progress):
             client.close()
 
 
-def _gather(submit, completed, jobs, progress, task: str) -> list:
+def _gather(submit, completed, jobs, progress, task: str, catch: bool = True) -> list:
     """Every job's answer in job order, each given to ``progress`` as it comes (``completed``: an
-    as_completed); a ``task`` that failed (a Dask worker lost while grading) costs its submission only."""
+    as_completed); with ``catch``, a ``task`` that failed (a Dask worker lost while grading) costs its
+    submission only; without (threads: a failure there is labkit's bug), it stops the batch."""
     futs = {submit(grade_one, *j): i for i, j in enumerate(jobs)}
     outs: list = [None] * len(jobs)
     for f in completed(list(futs)):
@@ -227,6 +228,8 @@ def _gather(submit, completed, jobs, progress, task: str) -> list:
         try:
             outs[i] = f.result()
         except Exception as e:  # noqa: BLE001
+            if not catch:
+                raise
             outs[i] = _grader_error(*jobs[i], f"{task} failed: {e}")
         if progress:
             progress(outs[i])

@@ -317,7 +317,7 @@ def _c33(ctx):
         cases += [(f"Q of {lab}, γ = {g:.3g}, mode 'elementwise'", (Q, g), {"mode": "elementwise"})
                   for g in (1.0, 2.0, float(rng.uniform(0.2, 1.6)))]
     # Q.^γ of a negative entry is no real number: the reference refuses those, and they are left out
-    return reference_check(ctx, "ex03_wpv.q_gamma", cases, TOL, refuse_ok=True)
+    return reference_check(ctx, "ex03_wpv.q_gamma", cases, TOL, refuse_ok=lambda kw: kw.get("mode") == "elementwise")
 
 
 @check("3.4", "ex03_wpv", "q_gamma: Q_0 = I, Q_1 = Q, Q_a Q_b = Q_(a+b); elementwise is entry by entry",

@@ -527,11 +527,12 @@ def reference_plan(ctx: Context, calls, refs, tol: float, hint: str = "", names=
 
 
 def reference_check(ctx: Context, path: str, cases, tol: float, names=None, hint: str = "",
-                    refuse_ok: bool = False) -> Plan:
-    """Plan: ``path`` on each case ``(label, args[, kwargs])`` equals the reference's (``refuse_ok``:
-    but for the cases the reference refuses)."""
+                    refuse_ok=False) -> Plan:
+    """Plan: ``path`` on each case ``(label, args[, kwargs])`` equals the reference's (``refuse_ok``, True
+    or a test of a case's kwargs: but for those cases the reference refuses; another refusal is a grader bug)."""
     cases = [(c[0], tuple(c[1]), c[2] if len(c) > 2 else {}) for c in cases]
-    refs = [ctx.reference(path, *args, refuse_ok=refuse_ok, **kwargs) for _, args, kwargs in cases]
+    refs = [ctx.reference(path, *args, refuse_ok=refuse_ok(kwargs) if callable(refuse_ok) else refuse_ok, **kwargs)
+            for _, args, kwargs in cases]
     kept = [(Call(path, args, kwargs, label), r) for (label, args, kwargs), r in zip(cases, refs) if r is not None]
     return reference_plan(ctx, [c for c, _ in kept], [r for _, r in kept], tol, hint=hint, names=names)
 

@@ -90,7 +90,9 @@ def run_all(scenarios: dict, full: bool, out: Optional[Path], progress: Optional
 
 def summary_rows(entries: list[dict]) -> list[dict]:
     """One row per scenario: the headline pair, its ratio, the status (the reason goes apart)."""
-    return [{"scenario": e["name"], "compared": h["label"] if h else "—",
-             "ours": h["ours"] if h else None, "thesis": h["thesis"] if h else None,
-             "ratio": h["ratio"] if h else None, "status": e["status"],
-             "seconds": e["seconds"], "reason": e["reason"]} for e in entries for h in [e.get("headline")]]
+    rows = []
+    for e in entries:
+        h = e.get("headline") or {"label": "—", "ours": None, "thesis": None, "ratio": None}
+        rows.append({"scenario": e["name"], "compared": h["label"], "ours": h["ours"], "thesis": h["thesis"],
+                     "ratio": h["ratio"], "status": e["status"], "seconds": e["seconds"], "reason": e["reason"]})
+    return rows

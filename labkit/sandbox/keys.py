@@ -50,8 +50,10 @@ def fresh_session() -> bool:
     process no longer possesses the one it inherited. False where keyctl is refused here already
     (then no process here can use the inherited one either)."""
     arch = _ARCH.get(platform.machine().lower())
-    if arch is None or _lib().syscall(ctypes.c_long(arch[1][2]), ctypes.c_long(KEYCTL_JOIN_SESSION_KEYRING), None) >= 0:
-        return arch is not None
+    if arch is None:
+        return False
+    if _lib().syscall(ctypes.c_long(arch[1][2]), ctypes.c_long(KEYCTL_JOIN_SESSION_KEYRING), None) >= 0:
+        return True
     e = ctypes.get_errno()
     if e in (errno.ENOSYS, errno.EPERM):
         return False

@@ -158,7 +158,8 @@ def fig_2_11(full: bool = True, out: Optional[Path] = None) -> dict:
             extra = {} if reading is None else {"gamma_mode": reading}
             # Q.^0 is the all-ones matrix, no weight: the elementwise sweep starts above 0
             vs = vals[vals > 0] if reading == "elementwise" and name == "gamma" else vals
-            tfs, why = (list(x) for x in zip(*[_tf_or_cause(m.name, **{name: v}, **extra, **st) for v in vs]))
+            found = [_tf_or_cause(m.name, **{name: v}, **extra, **st) for v in vs]
+            tfs, why = [t for t, _ in found], [c for _, c in found]
             label = m.label + (f" ({reading})" if reading else "")
             rows += [{"method": label, "parameter": name, "value": float(v), "tf": t, "topp_failed": t is None,
                       "cause": c} for v, t, c in zip(vs, tfs, why)]
@@ -359,11 +360,15 @@ def _mark_fit(row: dict, task, robot: str, method: str) -> dict:
 
 def _fit_method_rows(robot: str, full: bool) -> list:
     """Every Ch. 2 method on ``robot``'s reconstructed tasks, Q_γ as written (the fit's reading), targets marked."""
-    return [_mark_fit(_plan_row(robot, name, m.name, st, gamma_mode="matrix" if "gamma" in m.param_names() else None,
-                                thesis_tf=tk.thesis_tf.get(m.name)), tk, robot, m.name)
-            for name in _fitted_tasks(robot) for tk in [plan_tasks.get(robot, name)]
-            for st in [_spatial_settings(full, robot.split("-")[0], name.replace("-fit", ""))]
-            for m in methods.of_chapter(2)]
+    rows = []
+    for name in _fitted_tasks(robot):
+        tk = plan_tasks.get(robot, name)
+        st = _spatial_settings(full, robot.split("-")[0], name.replace("-fit", ""))
+        for m in methods.of_chapter(2):
+            mode = "matrix" if "gamma" in m.param_names() else None
+            row = _plan_row(robot, name, m.name, st, gamma_mode=mode, thesis_tf=tk.thesis_tf.get(m.name))
+            rows.append(_mark_fit(row, tk, robot, m.name))
+    return rows
 
 
 def _mark_robot(rows, robot: str, name: str) -> list:

@@ -44,10 +44,14 @@ def _runs(robot, task, methods=None, plant="model", **kw):
 
 
 def _rows(runs: dict, thesis: dict | None = None) -> list[dict]:
-    return [{**{k: s[k] for k in COLUMNS}, "completed": s["completed"], "method": _label(m),
-             "preview": run.params["preview"], **{f"thesis_{key}": vals[m] for key, vals in (thesis or {}).items()
-                                                  if isinstance(vals, dict) and m in vals}}
-            for m, run in runs.items() for s in [summary(run)]]
+    rows = []
+    for m, run in runs.items():
+        s = summary(run)
+        row = {**{k: s[k] for k in COLUMNS}, "completed": s["completed"], "method": _label(m),
+               "preview": run.params["preview"]}
+        row.update({f"thesis_{key}": vals[m] for key, vals in (thesis or {}).items() if isinstance(vals, dict) and m in vals})
+        rows.append(row)
+    return rows
 
 
 def _warning_notes(runs: dict) -> list[str]:

@@ -13,7 +13,7 @@ Example:
 from __future__ import annotations
 
 import contextlib
-import importlib.util
+import functools
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -323,7 +323,8 @@ def strobe(plant, qs: Sequence, width: int = 640, height: int = 480,
     if not qs:
         raise InputError("strobe needs at least one configuration")
     cam = camera_for(plant, qs, camera)  # one camera for every frame
-    return np.minimum.reduce([render(plant, q, width, height, cam, shadow=False) for q in qs])
+    # a running minimum: one frame held at a time (a frame can be tens of MB)
+    return functools.reduce(np.minimum, (render(plant, q, width, height, cam, shadow=False) for q in qs))
 
 
 def project(points, view, proj, width: int, height: int, depth=None):
@@ -552,7 +553,11 @@ def save_gif(frames, path, duration_ms=40, loop: int = 0) -> Path:
 
 def mp4_available() -> bool:
     """Whether an MP4 encoder is installed (imageio-ffmpeg, ``pip install labkit[video]``)."""
-    return importlib.util.find_spec("imageio_ffmpeg") is not None
+    try:  # imported, not only found: a broken install is refused before the run, not after it
+        import imageio_ffmpeg  # noqa: F401
+    except ImportError:
+        return False
+    return True
 
 
 def save_mp4(frames, path, fps: float) -> Path:

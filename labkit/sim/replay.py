@@ -98,7 +98,11 @@ def record(robot, t, q, ref_q=None) -> dict:
         links = sorted({v["link"] for v in vis})
 
         def poses(Q):
-            return [[round(x, 6) for P in [_link_poses(pl, qk)] for k in links for x in P[k]] for qk in Q]
+            out = []
+            for qk in Q:
+                P = _link_poses(pl, qk)
+                out.append([round(x, 6) for k in links for x in P[k]])
+            return out
 
         frames = poses(qs)
         ghost = poses(resample(t, ref_q, ts)) if ref_q is not None else None

@@ -79,7 +79,8 @@ class Pool:
         if not (isinstance(timeout, (int, float)) and 0 < timeout < float("inf")):
             raise InputError(name="scheduler_timeout", value=timeout, expected="a number of seconds > 0")
         self.timeout = float(timeout)
-        self._executor, self._client = None, None if scheduler is None else connect(scheduler, self.timeout)
+        self._executor = None
+        self._client = None if scheduler is None else connect(scheduler, self.timeout)
         if self._client is not None:
             self.workers = max(1, len(self._client.scheduler_info().get("workers", {})))
 

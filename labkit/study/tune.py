@@ -156,9 +156,13 @@ def tune(problem: Problem, names: Optional[list] = None, budget: int = DEFAULT_B
             restarts += bool(finished)
             center, c_row, h = u0, cand, h0
             while len(history) < budget and h >= MIN_STEP:
-                poll = [u for i in range(d) for sgn in (1.0, -1.0)
-                        for u in [center[:i] + [min(1.0, max(0.0, center[i] + sgn * h))] + center[i + 1:]]
-                        if u != center]
+                poll = []  # a step of h along each coordinate, both ways, clipped to the unit box
+                for i in range(d):
+                    for sgn in (1.0, -1.0):
+                        u = list(center)
+                        u[i] = min(1.0, max(0.0, center[i] + sgn * h))
+                        if u != center:
+                            poll.append(u)
                 steps += 1
                 best_u, best_r = min(zip(poll, run([at(u) for u in poll], "local")), key=lambda ur: _tf(ur[1]),
                                      default=(None, None))
