@@ -286,9 +286,12 @@ def _bug(e: BaseException, argv) -> int:
             report.append("\nwarnings before it:\n")
             report += [f"{w.filename}:{w.lineno}: {w.category.__name__}: {w.message}\n" for w in recorded]
         saved = outputs.write_crash_report("".join(report))
-        what = ("out of memory (a work budget should have refused this run)" if isinstance(e, MemoryError) else
-                "RecursionError: " + str(e)[:200] if isinstance(e, RecursionError) else
-                " ".join(f"{type(e).__name__}: {e}".split())[:300])
+        if isinstance(e, MemoryError):
+            what = "out of memory (a work budget should have refused this run)"
+        elif isinstance(e, RecursionError):
+            what = "RecursionError: " + str(e)[:200]
+        else:
+            what = " ".join(f"{type(e).__name__}: {e}".split())[:300]
         if debug():
             sys.stderr.write("".join(tb))
         say(_with_cleanup(f"{what}{where}; the full trace is in {saved or '(no folder could take it)'}: please "
@@ -495,8 +498,11 @@ def invoke(argv) -> int:
     except OSError as e:
         if e.errno == errno.EPIPE:  # the reader of our output went away (| head): as if killed by SIGPIPE
             return _quiet_stdout(141)
-        say(_with_cleanup(os_error(e.filename, e, "use").message if e.filename is not None else
-                          _stdout_line(e) if _stdout_broken(e) else f"{e.strerror or e}"))
+        if e.filename is not None:
+            line = os_error(e.filename, e, "use").message
+        else:
+            line = _stdout_line(e) if _stdout_broken(e) else f"{e.strerror or e}"
+        say(_with_cleanup(line))
         return BAD_INPUT
     except (Exception, RecursionError, MemoryError) as e:  # noqa: BLE001 — the bug line is the point
         trace, at = _student_trace(e)

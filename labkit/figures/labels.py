@@ -42,9 +42,15 @@ def shown(record, p, changed_only: bool = False) -> dict:
         default = dataclasses.asdict(record.defaults())
     except TypeError:
         default = {}
-    return {k: values[k] for k in (f.name for f in record.param_fields()) if k in values and (
-        values[k] != default.get(k) or not changed_only and (record.param_spec(k).get("sweep")
-                                                              or k == _READING and record.traits.get("q_gamma")))}
+    out = {}
+    for f in record.param_fields():
+        k = f.name
+        if k not in values:
+            continue
+        changed = values[k] != default.get(k)
+        if changed or not changed_only and (record.param_spec(k).get("sweep") or k == _READING and record.traits.get("q_gamma")):
+            out[k] = values[k]
+    return out
 
 
 def _num(v) -> str:
@@ -53,8 +59,13 @@ def _num(v) -> str:
 
 def title(record, p) -> str:
     """'PGV $\\delta$ = 5', 'ACC $\\gamma$ = 0.8, $Q_\\gamma = Q^{\\circ\\gamma}$ (entry-wise)'."""
-    parts = [READINGS.get(v, str(v)) if k == _READING else f"${SYMBOLS[k]}$ = {_num(v)}" if k in SYMBOLS
-             else f"{k} = {_num(v)}" for k, v in shown(record, p).items()]
+    parts = []
+    for k, v in shown(record, p).items():
+        if k == _READING:
+            parts.append(READINGS.get(v, str(v)))
+        else:
+            sym = SYMBOLS.get(k)
+            parts.append(f"${sym}$ = {_num(v)}" if sym else f"{k} = {_num(v)}")
     head = f"{record.label} {parts[0]}" if parts else record.label
     return ", ".join([head] + parts[1:])
 

@@ -245,7 +245,7 @@ def parse_camera(text: str) -> tuple[float, float, Optional[float]]:
     if len(vals) not in (2, 3) or not all(math.isfinite(v) for v in vals):
         raise InputError(f"--camera {text!r}: give yaw,pitch[,distance] (degrees, degrees, metres), "
                          f"e.g. --camera 45,30,2.5")
-    yaw, pitch, dist = (*vals, None)[:3]
+    yaw, pitch, dist = vals[0], vals[1], (vals[2] if len(vals) == 3 else None)
     orbit_camera([0, 0, 0], yaw, pitch, 1.0 if dist is None else dist)  # the same range checks
     return yaw, pitch, dist
 
@@ -591,5 +591,9 @@ def write_animation(anim: Animation, stem, gif: bool = False, mp4: bool = False)
     """The animation as ``stem.gif`` and/or ``stem.mp4`` (claimed through labkit.outputs: kept unless --force)."""
     stem = Path(stem)
     # appended, not with_suffix: a stem may carry a parameter value with a dot ('..._gamma0.5_...')
-    return [save(anim.frames, outputs.claim(stem.with_name(stem.name + ext)), arg) for wanted, ext, save, arg in
-            ((gif, ".gif", save_gif, anim.durations_ms), (mp4, ".mp4", save_mp4, anim.fps * anim.speed)) if wanted]
+    out = []
+    if gif:
+        out.append(save_gif(anim.frames, outputs.claim(stem.with_name(stem.name + ".gif")), anim.durations_ms))
+    if mp4:
+        out.append(save_mp4(anim.frames, outputs.claim(stem.with_name(stem.name + ".mp4")), anim.fps * anim.speed))
+    return out
