@@ -67,6 +67,13 @@ def _table(table: dict, task: str) -> tuple[dict, dict]:
     return {m: dict(p) for m, (p, _) in rows.items()}, {m: tf for m, (_, tf) in rows.items()}
 
 
+def _register_table_task(table: dict, name: str, **fields) -> None:
+    """A task of Table 2.5 / 2.7 under its own name there, with the table's parameters and t_f."""
+    params, tf = _table(table, name)
+    registry.register(Ch2Task(name=name, chapter=CHAPTER, params=params,
+                              thesis={"tf": tf, "table": table["source"]}, **fields))
+
+
 # -- the 3R arm: path (2.33), Table 2.1 ------------------------------------------------------------
 _T21 = {r["method"]: r for r in thesis.TABLE_2_1["rows"] if r["params"].get("delta_per_step") != 0.0}
 _LINE = thesis.PATH_2_33
@@ -92,50 +99,42 @@ _UR10_Q0 = thesis.TABLE_2_4["rows"][0][1]  # q0(a)
 _UR10_X0 = [0.30841298, 0.50605702, 0.99737457]  # f(q0(a)) of labkit's UR10 model
 _L = thesis.UR10_PATHS["line_length"]
 _R = thesis.UR10_PATHS["circle_radius"]
-_p, _tf = _table(thesis.TABLE_2_5, "line")
-registry.register(Ch2Task(
-    name="line", robot="ur10", chapter=CHAPTER,
+_register_table_task(
+    thesis.TABLE_2_5, "line", robot="ur10",
     title=f"{_L:g} m straight line from x0 = f(q0(a)) ≈ (0.308, 0.506, 0.997) m downwards and outwards along "
           f"(0, 0.6, −0.8); q0 = q0(a) of Table 2.4; torque and velocity limits",
     note="the direction is labkit's choice: the thesis gives only the length",
     spec={"type": "line", "p0": list(_UR10_X0),
           "p1": [_UR10_X0[0], _UR10_X0[1] + round(0.6 * _L, 12), _UR10_X0[2] - round(0.8 * _L, 12)]},
-    q0=tuple(_UR10_Q0), params=_p, thesis={"tf": _tf, "table": thesis.TABLE_2_5["source"]},
-    source="Sec. 2.4, Tables 2.4-2.5", auto_q0=True,
-))
-_p, _tf = _table(thesis.TABLE_2_5, "circle")
-registry.register(Ch2Task(
-    name="circle", robot="ur10", chapter=CHAPTER,
+    q0=tuple(_UR10_Q0), source="Sec. 2.4, Tables 2.4-2.5", auto_q0=True,
+)
+_register_table_task(
+    thesis.TABLE_2_5, "circle", robot="ur10",
     title=f"circle of radius R = {_R:g} m in the xz-plane (normal +y), through x0 = f(q0(a)) ≈ (0.308, 0.506, "
           f"0.997) m, traversed once; q0 = q0(a) of Table 2.4 (the thesis used (2.29)); torque and velocity "
           f"limits",
     note=f"the centre {_R:g} m below x0 is labkit's choice",
     spec={"type": "circle", "center": [_UR10_X0[0], _UR10_X0[1], _UR10_X0[2] - _R],
           "normal": [0.0, 1.0, 0.0], "start": list(_UR10_X0)},
-    q0=tuple(_UR10_Q0), params=_p, thesis={"tf": _tf, "table": thesis.TABLE_2_5["source"]},
-    source="Sec. 2.4, Table 2.5", auto_q0=True,
-))
+    q0=tuple(_UR10_Q0), source="Sec. 2.4, Table 2.5", auto_q0=True,
+)
 
 # -- KUKA LWR IV: Tables 2.6-2.7 ------------------------------------------------------------------
 _LWR = thesis.LWR_PATHS
 _x0 = list(_LWR["line_x0"])
-_p, _tf = _table(thesis.TABLE_2_7, "line")
-registry.register(Ch2Task(
-    name="line", robot="lwr4", chapter=CHAPTER,
+_register_table_task(
+    thesis.TABLE_2_7, "line", robot="lwr4",
     title=f"{_LWR['line_length']:g} m straight line from x0 = ({', '.join(f'{v:g}' for v in _x0)}) m along +x, "
           f"to ({_x0[0] + _LWR['line_length']:g}, {_x0[1]:g}, {_x0[2]:g}); q0 = q0(a) of Table 2.6 (f(q0) is 2.1 mm "
           f"from x0); torque and velocity limits",
     note="the direction is labkit's choice: the thesis gives only the length and x0",
     spec={"type": "line", "p0": _x0, "p1": [round(_x0[0] + _LWR["line_length"], 12), _x0[1], _x0[2]]},
-    q0=tuple(thesis.TABLE_2_6["rows"][0][1]), params=_p,
-    thesis={"tf": _tf, "table": thesis.TABLE_2_7["source"]},
-    source="Sec. 2.4, Tables 2.6-2.7", auto_q0=True,
-))
-_p, _tf = _table(thesis.TABLE_2_7, "ellipse")
+    q0=tuple(thesis.TABLE_2_6["rows"][0][1]), source="Sec. 2.4, Tables 2.6-2.7", auto_q0=True,
+)
 _ra, _rb = _LWR["ellipse_axes"]
 _e0 = list(_LWR["ellipse_x0"])
-registry.register(Ch2Task(
-    name="ellipse", robot="lwr4", chapter=CHAPTER,
+_register_table_task(
+    thesis.TABLE_2_7, "ellipse", robot="lwr4",
     title=f"ellipse with semi-axes {_ra:g} m (along x) and {_rb:g} m (along y) in the horizontal plane "
           f"z = {_e0[2]:g} m, starting at x0 = ({', '.join(f'{v:g}' for v in _e0)}) m on the end of its major "
           f"axis; q0 = ({', '.join(f'{v:.2f}' for v in _LWR['ellipse_q0'])}); torque and velocity limits",
@@ -143,9 +142,8 @@ registry.register(Ch2Task(
          f"gives the axes, x0 and q0 only; it does not say whether {_ra:g}/{_rb:g} are semi-axes",
     spec={"type": "ellipse", "center": [_e0[0] - _ra, _e0[1], _e0[2]], "major_axis_dir": [1.0, 0.0, 0.0],
           "a": _ra, "b": _rb, "normal": [0.0, 0.0, 1.0]},
-    q0=tuple(_LWR["ellipse_q0"]), params=_p, thesis={"tf": _tf, "table": thesis.TABLE_2_7["source"]},
-    source="Sec. 2.4, Table 2.7",
-))
+    q0=tuple(_LWR["ellipse_q0"]), source="Sec. 2.4, Table 2.7",
+)
 
 
 # the reconstructed setups of Tables 2.4-2.7 (named variants of the tasks above)
@@ -179,7 +177,7 @@ def listing() -> list[dict]:
 
 def help_text() -> str:
     """One line per robot (for ``labkit plan --help``)."""
-    return "; ".join(f"{r}: {', '.join(registry.names(r, CHAPTER))}" for r in registry.robots(CHAPTER))
+    return registry.help_text(CHAPTER)
 
 
 def thesis_tf(res) -> Optional[dict]:
