@@ -248,15 +248,8 @@ class Robot:
 
     def q_full(self, q) -> np.ndarray:
         """Active -> full configuration (frozen joints locked) in URDF joint order, PyBullet's."""
-        q = np.asarray(q, float)
-        out, k = [], 0
-        for jn in self.joint_names_full:
-            if jn in self.frozen:
-                out.append(self.frozen[jn])
-            else:
-                out.append(q[k])
-                k += 1
-        return np.array(out)
+        active = iter(np.asarray(q, float))
+        return np.array([self.frozen[jn] if jn in self.frozen else next(active) for jn in self.joint_names_full])
 
     def limits(self) -> dict:
         def fin(a):

@@ -90,9 +90,7 @@ class ToppResult:
         qd = qp * sdt[:, None]  # (2.2)
         qdd = qp * sddt[:, None] + qpp * (sdt ** 2)[:, None]
         rnea = inv_dyn(self.robot)
-        tau = np.empty_like(q)
-        for k in range(s.size):
-            tau[k] = rnea(q[k], qd[k], qdd[k])
+        tau = np.array([rnea(a, b, c) for a, b, c in zip(q, qd, qdd)])
         self.t, self.s_t, self.sd_t = t, s, sdt
         self.q, self.qd, self.qdd, self.tau = q, qd, qdd, tau
         self.max_tau_ratio = float(np.max(np.abs(tau) / self.tau_lim))

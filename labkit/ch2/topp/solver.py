@@ -114,10 +114,8 @@ def _subdivide(gridpoints, res):
     near[1:] |= k[:-1] > 1
     near[:-1] |= k[1:] > 1
     k = np.where((k == 1) & near, 2, k)
-    pts = [gridpoints[:1]]
-    for i in range(nseg):
-        pts.append(np.linspace(gridpoints[i], gridpoints[i + 1], k[i] + 1)[1:])
-    return np.concatenate(pts), int(np.count_nonzero(k > 1))
+    pts = [np.linspace(gridpoints[i], gridpoints[i + 1], k[i] + 1)[1:] for i in range(nseg)]
+    return np.concatenate([gridpoints[:1], *pts]), int(np.count_nonzero(k > 1))
 
 
 def _excess(res) -> list:
