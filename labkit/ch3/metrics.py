@@ -20,11 +20,6 @@ from labkit.errors import InputError
 OSC_WINDOW = 0.1
 
 
-def _trapz(y, t) -> float:
-    y, t = np.asarray(y, float), np.asarray(t, float)
-    return float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(t)))
-
-
 def norms(a) -> np.ndarray:
     """Row-wise Euclidean norm: ‖τ(t_k)‖ or ‖q̇(t_k)‖ for every sample."""
     return np.linalg.norm(np.atleast_2d(np.asarray(a, float)), axis=1)
@@ -40,7 +35,7 @@ def mean_tau_norm(t, tau) -> float:
     t = np.asarray(t, float)
     if t.size < 2 or t[-1] <= t[0]:
         raise InputError("mean torque norm needs at least two samples spanning a positive time")
-    return _trapz(norms(tau), t) / float(t[-1] - t[0])
+    return float(np.trapezoid(norms(tau), t)) / float(t[-1] - t[0])
 
 
 def peak_tau_norm(tau) -> float:
@@ -144,7 +139,7 @@ def oscillation(t, qd, window: float = OSC_WINDOW) -> float:
     ts = float(np.median(np.diff(t)))
     width = int(round(window / ts)) | 1
     res = v - moving_average(v, width)
-    return float(np.sqrt(_trapz(res ** 2, t) / float(t[-1] - t[0])))
+    return float(np.sqrt(float(np.trapezoid(res ** 2, t)) / float(t[-1] - t[0])))
 
 
 def summary(run, window: float = OSC_WINDOW) -> dict:
@@ -159,7 +154,7 @@ def summary(run, window: float = OSC_WINDOW) -> dict:
         "final_qd_norm": float(v[-1]),
         "max_qd_norm": float(v.max()),
         "max_task_error": float(e.max()),
-        "mean_task_error": _trapz(e, run.t) / float(run.t[-1] - run.t[0]),
+        "mean_task_error": float(np.trapezoid(e, run.t)) / float(run.t[-1] - run.t[0]),
         "oscillation": oscillation(run.t, run.qd, window),
         "status": run.status,
         "completed": run.ok,  # False only when the divergence rule stopped the run

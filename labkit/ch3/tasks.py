@@ -297,34 +297,30 @@ _FIT_NOTE = ("reconstructed (labkit.ch3.reconstruct): {unknown} = {z:.4f} m fitt
              "mean ‖τ‖ of {table}; q0 = where the start point settles under MTND; labkit reproduce {tag} "
              "shows the held-out numbers.")
 
-registry.register(dataclasses.replace(
-    get("ur10", "half-circle"), name="half-circle-fit",
-    title="UR10 half circle R = 0.6 m about the base axis at z = 0.328 m (reconstructed for Table 3.1)",
-    q0=(0.7582578452, 0.9081475347, -2.1214971378, -2.5856689403, -1.6427892545),
-    spec={"type": "arc", "center": [0.0, 0.0, 0.3282196497225389],
-          "start": [0.3122439685011215, 0.5123511531405419, 0.3282196497225389], "angle": math.pi,
-          "normal": [0.0, 0.0, 1.0]},
-    note=_FIT_NOTE.format(unknown="the height of the half circle's plane (its centre on the base axis)",
-                          z=0.32821964973170087, table="Table 3.1", tag="table-3.1")))
-
-registry.register(dataclasses.replace(
-    get("lwr4", "line"), name="line-fit",
-    title="LWR line 0.5 m along −y from (−0.4, 0.25, 0.400) (reconstructed for Table 3.2)",
-    q0=(-0.5610158121, 1.7204326773, 0.023204387, 1.5189852556, 2.5366148814, 0.2725381381),
-    spec={"type": "line", "p0": [-0.3999999744240548, 0.2499999833381186, 0.39968944065726353],
-          "p1": [-0.3999999744240548, -0.2500000166618814, 0.39968944065726353]},
-    note=_FIT_NOTE.format(unknown="the height of the line's start (−0.4, 0.25, z)", z=0.39968943799848583,
-                          table="Table 3.2", tag="table-3.2")))
-
-registry.register(dataclasses.replace(
-    get("lwr4", "circle"), name="circle-fit",
-    title="LWR circle R = 0.2 m from (−0.4, 0.25, 0.224) (reconstructed for Table 3.3)",
-    q0=(-0.561026124, 2.1595715316, 0.0173848245, 1.8403519605, 2.2999380023, 0.1542255739),
-    spec={"type": "arc", "center": [-0.2585786407824995, 0.39142135431723263, 0.22391881437541142],
-          "start": [-0.399999997019809, 0.24999999807992315, 0.22391881437541142], "angle": 2 * math.pi,
-          "normal": [0.0, 0.0, 1.0]},
-    note=_FIT_NOTE.format(unknown="the height of the circle's start (−0.4, 0.25, z)", z=0.22391881306801092,
-                          table="Table 3.3", tag="table-3.3")))
+_FITS = (  # (robot, base task, title, q0, spec, the unknown, its fitted value, table, scenario)
+    ("ur10", "half-circle",
+     "UR10 half circle R = 0.6 m about the base axis at z = 0.328 m (reconstructed for Table 3.1)",
+     (0.7582578452, 0.9081475347, -2.1214971378, -2.5856689403, -1.6427892545),
+     {"type": "arc", "center": [0.0, 0.0, 0.3282196497225389],
+      "start": [0.3122439685011215, 0.5123511531405419, 0.3282196497225389], "angle": math.pi,
+      "normal": [0.0, 0.0, 1.0]},
+     "the height of the half circle's plane (its centre on the base axis)", 0.32821964973170087, "Table 3.1",
+     "table-3.1"),
+    ("lwr4", "line", "LWR line 0.5 m along −y from (−0.4, 0.25, 0.400) (reconstructed for Table 3.2)",
+     (-0.5610158121, 1.7204326773, 0.023204387, 1.5189852556, 2.5366148814, 0.2725381381),
+     {"type": "line", "p0": [-0.3999999744240548, 0.2499999833381186, 0.39968944065726353],
+      "p1": [-0.3999999744240548, -0.2500000166618814, 0.39968944065726353]},
+     "the height of the line's start (−0.4, 0.25, z)", 0.39968943799848583, "Table 3.2", "table-3.2"),
+    ("lwr4", "circle", "LWR circle R = 0.2 m from (−0.4, 0.25, 0.224) (reconstructed for Table 3.3)",
+     (-0.561026124, 2.1595715316, 0.0173848245, 1.8403519605, 2.2999380023, 0.1542255739),
+     {"type": "arc", "center": [-0.2585786407824995, 0.39142135431723263, 0.22391881437541142],
+      "start": [-0.399999997019809, 0.24999999807992315, 0.22391881437541142], "angle": 2 * math.pi,
+      "normal": [0.0, 0.0, 1.0]},
+     "the height of the circle's start (−0.4, 0.25, z)", 0.22391881306801092, "Table 3.3", "table-3.3"),
+)
+for _robot, _base, _title, _q0, _spec, _unknown, _z, _table, _tag in _FITS:
+    registry.register(dataclasses.replace(get(_robot, _base), name=f"{_base}-fit", title=_title, q0=_q0, spec=_spec,
+                                          note=_FIT_NOTE.format(unknown=_unknown, z=_z, table=_table, tag=_tag)))
 
 
 # -- tasks from a TOML task file ------------------------------------------------------------------
