@@ -12,13 +12,12 @@ from typing import Optional
 
 import typer
 from rich.markup import escape
-from rich.table import Table
 
 from labkit import outputs
 from labkit.cli import choices as _choices
 from labkit.cli import media
 from labkit.cli import vocabulary as V
-from labkit.cli.common import busy, comma_list, print_files, print_json, set_signature, warn
+from labkit.cli.common import busy, comma_list, console, print_files, print_json, print_pairs, set_signature, warn
 from labkit.cli.errors import namer, render_messages
 from labkit.cli.plan import PLAN_OPTIONS, params_text, plan_from_options, plan_task_panel, print_task_list
 from labkit.cli.sweep import plan_parameters
@@ -54,7 +53,7 @@ def execute_cmd(**kw):
     Exit code: 0 when the run completed, 1 when the plant diverged (the report is still printed),
     2 for bad input."""
     from labkit.ch2.execute import JOINT_LIMITS, controller_name, execute, gains
-    from labkit.cli.common import console, err_console
+    from labkit.cli.common import err_console
     from labkit.figures import execute as F
     from labkit.model.robotfile import robot_from_options
     from labkit.sim.plant import Mismatch
@@ -73,10 +72,8 @@ def execute_cmd(**kw):
     with busy("planning: the method's joint path, then TOPP"):
         pr, names = plan_from_options(**opts, robot_obj=rob, with_names=True)
     ex_stem = labels.stem(pr.robot.name, pr.task, labels.tag(pr.method_record, pr.params), "executed")
-    targets = []
-    if folder is not None:
-        targets = [folder / f"{ex_stem}_{w}.png" for w in which] + media.paths(settings, folder, ex_stem)
-        for f in targets:  # refused before the run, not after it
+    if folder is not None:  # refused before the run, not after it
+        for f in [folder / f"{ex_stem}_{w}.png" for w in which] + media.paths(settings, folder, ex_stem):
             outputs.claim(f)
     with busy(f"executing on the {kw['plant']} plant at 1 ms"):
         ex = execute(pr, controller=controller, mismatch=mismatch, plant=kw["plant"], hold=kw["hold"],
@@ -119,9 +116,6 @@ def _print(console, s: dict) -> None:
     console.print(f"[bold]{s['method'].upper()}[/bold] on [bold]{s['robot']}[/bold], task [bold]{s['task']}[/bold] "
                   f"({s['impl']}): {escape(params_text(p['params']))}; planned with {s['tau_scale']:g}·τ_max, "
                   f"{s['qd_scale']:g}·q̇_max, then executed")
-    t = Table(show_header=False, box=None)
-    t.add_column(style="bold")
-    t.add_column()
     g = s["gains"]
     rows = [
         ("t_f", f"{s['tf']:.4f} s (planning took {sum(s['plan_timing_s'].values()):.2f} s)"),
@@ -139,9 +133,7 @@ def _print(console, s: dict) -> None:
                          f"{ranges_text(s['q_limit_violations'])}"),
         ("status", s["status"]),
     ]
-    for k, v in rows:
-        t.add_row(k, escape(v))
-    console.print(t)
+    print_pairs([(k, escape(v)) for k, v in rows], console)
     warn(p.get("warnings", []), console)
     for n in p.get("notes", []) + s.get("notes", []):
         console.print(f"• {escape(str(n))}")

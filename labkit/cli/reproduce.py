@@ -4,6 +4,7 @@ summary table, each result's JSON and figures, and ``report.html``."""
 from __future__ import annotations
 
 import contextlib
+import functools
 import shlex
 import sys
 import time
@@ -15,7 +16,7 @@ from rich.markup import escape
 
 from labkit import impl, outputs
 from labkit.cli import vocabulary as V
-from labkit.cli.common import print_json, print_result_table, print_rows
+from labkit.cli.common import console, print_json, print_result_table, print_rows
 from labkit.cli.errors import render_messages
 from labkit.errors import InputError
 from labkit.report import compare
@@ -95,7 +96,7 @@ def reproduce_all(out: Optional[Path], quick: bool, force: bool, as_json: bool,
                   only: Optional[str] = None) -> int:
     """The work of ``labkit reproduce all``; returns the exit code (1 when a scenario failed)."""
     from labkit import scenarios
-    from labkit.cli.common import console, err_console
+    from labkit.cli.common import err_console
     from labkit.report import html, machine
 
     chosen = scenarios.all_scenarios()
@@ -158,7 +159,6 @@ def reproduce(
 ):
     """Re-run one of the thesis' tables or figures (or all of them) and print our numbers beside the thesis'."""
     from labkit import scenarios
-    from labkit.cli.common import console
 
     if name.strip().lower() != "list":  # the listing runs nothing
         # every scenario is the reference's numbers beside the thesis' (docs/results.md): there is no
@@ -187,11 +187,9 @@ def reproduce(
     if tuned and sc.tuned is None:
         have = [s.name for s in scenarios.all_scenarios().values() if s.tuned is not None]
         raise InputError(f"{sc.name} has no --tuned variant; the scenarios with one: {', '.join(have)}")
+    run = functools.partial(sc.tuned, budget=budget) if tuned else sc.fn
     with _progress(console) as progress, scenarios.reporting(progress):
-        if tuned:
-            res = sc.tuned(full=not quick, out=outputs.folder(out), budget=budget)
-        else:
-            res = sc.fn(full=not quick, out=outputs.folder(out))
+        res = run(full=not quick, out=outputs.folder(out))
     res = render_messages(res)
     if out is not None and not res.get("figures"):
         res.setdefault("notes", []).append(f"{sc.name} writes no figures: --out {out} was left empty")

@@ -92,11 +92,10 @@ def prepare_process() -> dict:
     if sys.stdin is None or found.get("stdin_closed"):
         sys.stdin = open(0, "r", closefd=False)  # noqa: SIM115 — reads nothing (/dev/null)
     for name, fd in (("stdout", 1), ("stderr", 2)):
-        stream = getattr(sys, name)
-        if stream is None:
+        if getattr(sys, name) is None:
             setattr(sys, name, io.TextIOWrapper(open(fd, "wb", closefd=False), encoding="utf-8",  # noqa: SIM115
                                                 line_buffering=True))
-            stream = getattr(sys, name)
+        stream = getattr(sys, name)
         # an ASCII or Latin-1 stream spells the symbols out; a file name of non-UTF-8 bytes (surrogates to
         # Python) is printed as those bytes on stdout, as the shell gave them, and escaped on stderr
         errors = "labkit-ascii" if not _encodes(stream, "τq̇‖≤—") else None if getattr(
@@ -180,9 +179,9 @@ def _raw_value(argv, opts) -> Optional[str]:
     """The value the user gave an option (``--ds abc`` or ``--ds=abc``), from the command line."""
     argv = list(argv or [])
     for i, a in enumerate(argv):
-        for o in opts:
-            if a == o and i + 1 < len(argv) or a.startswith(o + "="):
-                return argv[i + 1] if a == o else a[len(o) + 1:]
+        o, eq, value = a.partition("=")
+        if o in opts and (eq or i + 1 < len(argv)):
+            return value if eq else argv[i + 1]
     return None
 
 
@@ -199,18 +198,17 @@ def usage_line(e, argv=None) -> str:
     from typer._click import exceptions as ce
 
     ctx = getattr(e, "ctx", None)
+    p = getattr(e, "param", None)  # the option or argument of a BadParameter (MissingParameter is one)
     where = ctx.command_path if ctx is not None else "labkit"
     helps = f"{where} --help lists {'the commands' if where == 'labkit' else 'the options'}"
     if isinstance(e, ce.NoSuchOption):
         alt = f" (did you mean {', '.join(sorted(e.possibilities))}?)" if e.possibilities else ""
         return f"{where} has no option {e.option_name}{alt}; {helps}"
     if isinstance(e, ce.MissingParameter):
-        p = e.param
         name = p.opts[0] if p is not None and p.opts and p.param_type_name == "option" else \
             getattr(p, "human_readable_name", None) or (getattr(p, "name", None) or "").upper() or "an argument"
         return f"{where} needs {name}; {helps}"
     if isinstance(e, ce.BadParameter):
-        p = e.param
         opt = (p.opts[0] if p.opts else p.human_readable_name) if p is not None else "a value"
         raw = _raw_value(argv, p.opts + p.secondary_opts) if p is not None else None
         # (a float, integer or path option's value never gets here: guard() refused it as typed)
@@ -240,11 +238,8 @@ def _student_trace(e: BaseException) -> tuple[list, int]:
     """``e``'s frames from the first one in a student's step files on, and the index among them of the
     innermost student frame, when the innermost of labkit's, the reference's and the student's frames
     is the student's; ([], 0) when labkit's own code (or the reference's) raised."""
-    names, tb = [], e.__traceback__
-    while tb is not None:
-        n = tb.tb_frame.f_globals.get("__name__")
-        names.append(n if isinstance(n, str) else "")
-        tb = tb.tb_next
+    names = [n if isinstance(n := frame.f_globals.get("__name__"), str) else ""
+             for frame, _ in traceback.walk_tb(e.__traceback__)]
     from labkit.impl import is_students
 
     mine = [is_students(n) for n in names]
@@ -291,11 +286,9 @@ def _bug(e: BaseException, argv) -> int:
             report.append("\nwarnings before it:\n")
             report += [f"{w.filename}:{w.lineno}: {w.category.__name__}: {w.message}\n" for w in recorded]
         saved = outputs.write_crash_report("".join(report))
-        what = " ".join(f"{type(e).__name__}: {e}".split())[:300]
-        if isinstance(e, MemoryError):
-            what = "out of memory (a work budget should have refused this run)"
-        if isinstance(e, RecursionError):
-            what = "RecursionError: " + str(e)[:200]
+        what = ("out of memory (a work budget should have refused this run)" if isinstance(e, MemoryError) else
+                "RecursionError: " + str(e)[:200] if isinstance(e, RecursionError) else
+                " ".join(f"{type(e).__name__}: {e}".split())[:300])
         if debug():
             sys.stderr.write("".join(tb))
         say(_with_cleanup(f"{what}{where}; the full trace is in {saved or '(no folder could take it)'}: please "
@@ -425,12 +418,9 @@ def guard(cmd):
     for sub in getattr(cmd, "commands", {}).values():
         guard(sub)
     for p in getattr(cmd, "params", []):
-        kind = _kind_of(p)
+        kind = _kind_of(p)  # (a list of values arrives as a tuple, which _checked_value lets pass)
         if kind not in ("path", "float", "integer") or getattr(p, "__labkit_guard__", False):
             continue
-        if getattr(p, "nargs", 1) != 1 or getattr(p, "multiple", False):
-            continue  # none so far; a list of values would arrive as a tuple
-
         def process_value(ctx, value, _p=p, _kind=kind, _orig=p.process_value):
             _checked_value(_p, _kind, value, ctx)
             return _orig(ctx, value)
@@ -505,10 +495,8 @@ def invoke(argv) -> int:
     except OSError as e:
         if e.errno == errno.EPIPE:  # the reader of our output went away (| head): as if killed by SIGPIPE
             return _quiet_stdout(141)
-        if e.filename is None and _stdout_broken(e):
-            say(_with_cleanup(_stdout_line(e)))
-            return BAD_INPUT
-        say(_with_cleanup(f"{e.strerror or e}" if e.filename is None else os_error(e.filename, e, "use").message))
+        say(_with_cleanup(os_error(e.filename, e, "use").message if e.filename is not None else
+                          _stdout_line(e) if _stdout_broken(e) else f"{e.strerror or e}"))
         return BAD_INPUT
     except (Exception, RecursionError, MemoryError) as e:  # noqa: BLE001 — the bug line is the point
         trace, at = _student_trace(e)

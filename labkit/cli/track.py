@@ -23,8 +23,8 @@ from labkit.ch3.methods import method as get_method
 from labkit.cli import choices as _choices
 from labkit.cli import media
 from labkit.cli import vocabulary as V
-from labkit.cli.common import (busy, method_list, parse_vector, print_files, print_json, print_result_table,
-                               print_rows, warn)
+from labkit.cli.common import (busy, console, method_list, parse_vector, print_files, print_json,
+                               print_result_table, print_rows, warn)
 from labkit.cli.errors import option_for
 from labkit.errors import InputError
 from labkit.figures import labels
@@ -86,14 +86,9 @@ def _check_sweep_budget(previews: list, ts: float, tf: float) -> None:
 def _warn_unused(methods, given_options: dict, ignored_tables, source) -> None:
     """One stderr line per option the methods lack (the run goes on), and per task-file table track does not read."""
     names = {m.name for m in methods}
-    notes = []
-    for option, value in given_options.items():
-        if value is None:
-            continue
-        users = having(METHOD_OPTIONS[option][0])
-        if not names & {m.name for m in users}:
-            notes.append(f"{option_for(option)} applies to {' and '.join(m.label for m in users)} only; "
-                         f"ignored with --method {', '.join(sorted(names))}")
+    users = {o: having(METHOD_OPTIONS[o][0]) for o, value in given_options.items() if value is not None}
+    notes = [f"{option_for(o)} applies to {' and '.join(m.label for m in ms)} only; ignored with --method "
+             f"{', '.join(sorted(names))}" for o, ms in users.items() if not names & {m.name for m in ms}]
     warn(notes + [f"{source}: [{t}] is read by labkit plan (Ch. 2), not by track; ignored" for t in ignored_tables])
 
 
@@ -179,7 +174,7 @@ def register(app):
         (one error message, nothing run)."""
         from labkit.ch3.loop import method_values
         from labkit.ch3.metrics import summary
-        from labkit.cli.common import console, err_console
+        from labkit.cli.common import err_console
 
         rob, tk, tfile = _task_and_robot(robot, robot_file, task, task_file)
         file_method = tfile.method.get("name") if tfile is not None else None
@@ -201,9 +196,7 @@ def register(app):
                      tfile.ignored_by(3) if tfile is not None else [], task_file)
         # the start: a q0 given (or the file's) must put f(q0) on the path start, as in plan
         qv = parse_vector(q0, "--q0", rob.dof)
-        q_name = "q0"
-        if qv is None and tfile is not None and "q0" in tfile.robot:
-            q_name = tfile.key("robot", "q0")
+        q_name = tfile.key("robot", "q0") if qv is None and tfile is not None and "q0" in tfile.robot else "q0"
         qv = check_q0(rob, tk.q0 if qv is None else qv, q_name)
         tk = tk.starting_at(qv, rob, shift_path=shift_path)
         check_start(rob, tk.path(), qv, name=q_name)
@@ -220,14 +213,14 @@ def register(app):
             _check_params(rob, tk, [ref], kw, given, tfile)
             for T in previews:
                 _check_params(rob, tk, [rec], kw, {**given, "preview": T}, tfile)
-            if folder is not None:  # an existing figure is refused before minutes of simulation
-                outputs.claim(sweep_figure_path(rob, tk, rec, folder))
+            # Figs. 3.4, 3.6, 3.10: an existing one is refused before minutes of simulation
+            fig = None if folder is None else outputs.claim(
+                folder / f"{labels.stem(rob.name, tk.name, rec.name, 'sweep')}.png")
             sweep_runs = _run_sweep(rob, tk, rec, ref, previews, kw, given)
             from labkit.figures import ch3 as P
 
-            figs = [] if folder is None else [P.save_preview_sweep(
-                sweep_runs, sweep_figure_path(rob, tk, rec, folder),
-                title=f"{rec.label} preview sweep — {rob.name}, {tk.name}")]
+            figs = [] if fig is None else [P.save_preview_sweep(
+                sweep_runs, fig, title=f"{rec.label} preview sweep — {rob.name}, {tk.name}")]
             sweep_rows = [_sweep_row(r) for r in sweep_runs]
             if as_json:
                 if folder is None:
@@ -253,9 +246,7 @@ def register(app):
             cap = f"{run.record.label} on {rob.name} '{tk.name}' (Ch. 3): {run.status}"
             figs += media.write(settings, rob, run.t, run.q, folder, labels.stem(rob.name, tk.name, run.method, "tracked"),
                                 cap, path_xyz=run.x_d[::5], extra={"method": run.method, "status": run.status})
-        rows = [summary(r) for r in runs]
-        for r in rows:
-            r["figures"] = [str(f) for f in figs]
+        rows = [{**summary(r), "figures": [str(f) for f in figs]} for r in runs]
         if as_json:
             print_json(rows if len(rows) > 1 else rows[0])
         else:
@@ -358,7 +349,6 @@ def _run_sweep(rob, tk, rec, ref, previews, kw, given):
     """The reference (the method at T = 0) and ``rec`` at every preview T (Figs. 3.4, 3.6, 3.10)."""
     from labkit.ch3.loop import simulate
 
-    kw = {k: v for k, v in kw.items() if k != "check_qp"}
     g = _for_simulate({k: v for k, v in given.items() if k != "preview"})
     with busy(f"{ref.label} and {rec.label} at {len(previews)} preview windows"):
         return [simulate(rob, tk, ref, **kw, **g)] + [simulate(rob, tk, rec, preview=T, **kw, **g) for T in previews]
@@ -368,8 +358,7 @@ def _sweep_row(run) -> dict:
     from labkit.ch3.metrics import summary
 
     s = summary(run)
-    keys = ("mean_tau_norm", "peak_tau_norm", "peak_ratio_2nd_1st_half", "final_qd_norm", "max_task_error",
-            "oscillation", "tau_limit_ratio", "status", "warnings")
+    keys = (*INDICES, "tau_limit_ratio", "status", "warnings")
     return {"method": run.method, "T": run.params["preview"] or 0.0, **{k: s[k] for k in keys}}
 
 
@@ -384,10 +373,14 @@ def _settings(p: dict) -> str:
             f"{p['plant']}, impl {p['impl']}")
 
 
+#: the indices of a run the tables show, and how
+INDICES = {"mean_tau_norm": ".4g", "peak_tau_norm": ".4g", "peak_ratio_2nd_1st_half": ".3g", "final_qd_norm": ".3g",
+           "max_task_error": ".1e", "oscillation": ".2g"}
+
+
 def _numbers(r: dict) -> list:
     """A run's indices as the tables show them."""
-    return [f"{r['mean_tau_norm']:.4g}", f"{r['peak_tau_norm']:.4g}", f"{r['peak_ratio_2nd_1st_half']:.3g}",
-            f"{r['final_qd_norm']:.3g}", f"{r['max_task_error']:.1e}", f"{r['oscillation']:.2g}"]
+    return [format(r[k], spec) for k, spec in INDICES.items()]
 
 
 def _print_rows(console, keys: list, cells: list, rows: list, figs, legend: str, tag) -> None:
@@ -408,8 +401,7 @@ def _print_sweep(console, rob, tk, rec, rows, figs, p) -> None:
     ref = get_method(rec.traits["zero_preview"])
     console.print(f"[bold]{rec.label} preview sweep[/bold], {rob.name} {tk.name} (T = 0: {ref.label}): {tk.title}; "
                   + _settings(p))
-    keys = ["method", "mean_tau_norm", "peak_tau_norm", "peak_ratio_2nd_1st_half", "final_qd_norm",
-            "max_task_error", "oscillation", "status"]
+    keys = ["method", *INDICES, "status"]
     cells = [[f"{r['T']:g}", get_method(r["method"]).label, *_numbers(r), r["status"]] for r in rows]
     _print_rows(console, ["preview", *keys], cells, rows, figs,
                 "{osc}; late/early peak: peak ‖τ‖ of the 2nd half / of the 1st",
@@ -422,11 +414,6 @@ def figure_paths(rob, tk, methods, folder: Path) -> dict[str, Path]:
     """Where :func:`write_figures` puts each figure (norms, joints, strobe) for these methods."""
     tag = methods[0].name if len(methods) == 1 else "all"
     return {k: Path(folder) / f"{labels.stem(rob.name, tk.name, tag, k)}.png" for k in FIGURES if k != "sweep"}
-
-
-def sweep_figure_path(rob, tk, rec, folder: Path) -> Path:
-    """Where the preview sweep's figure (Figs. 3.4, 3.6, 3.10) goes."""
-    return Path(folder) / f"{labels.stem(rob.name, tk.name, rec.name, 'sweep')}.png"
 
 
 def write_figures(rob, tk, runs, folder: Path) -> list[Path]:
@@ -442,8 +429,7 @@ def write_figures(rob, tk, runs, folder: Path) -> list[Path]:
 
 def _print_table(console, rob, tk, rows, figs) -> None:
     console.print(f"[bold]{rob.name}[/bold], task [bold]{tk.name}[/bold]: {tk.title}; " + _settings(rows[0]["params"]))
-    keys = ["method", "preview", "damping", "mean_tau_norm", "peak_tau_norm", "peak_ratio_2nd_1st_half",
-            "final_qd_norm", "max_task_error", "oscillation", "joint_ranges", "status"]
+    keys = ["method", "preview", "damping", *INDICES, "joint_ranges", "status"]
     has_gap = any("qp_gap" in r for r in rows)
     if has_gap:
         keys.insert(-1, "qp_gap")

@@ -15,7 +15,7 @@ from rich.markup import escape
 
 from labkit import outputs
 from labkit.cli import vocabulary as V
-from labkit.cli.common import print_files, print_json, set_signature
+from labkit.cli.common import console, print_files, print_json, set_signature
 from labkit.cli.errors import option_for, render_messages
 from labkit.cli.plan import params_text, print_task_list
 from labkit.cli.sweep import RUN_OPTIONS, given_params, interrupted, plan_parameters, problem_from_options, progress_bar
@@ -36,7 +36,6 @@ def tune_cmd(**kw):
     range spans decades), within a budget of plans, the same for every method; prints the best
     parameters, t_f, the plans used and the spread (thesis Sec. 2.4: 'the best values are
     searched on a discretized grid')."""
-    from labkit.cli.common import console
     from labkit.study.store import to_json
     from labkit.study.tune import check_budget, tune
 
@@ -55,9 +54,7 @@ def tune_cmd(**kw):
         raise InputError(f"{option_for(dim.name)} fixes {dim.name}, which tune searches; leave it out of --params "
                          f"(its search range: {dim.lo:g} to {dim.hi:g}) or drop the option")
     folder = outputs.folder(kw["out"])
-    targets = [folder / "tune.json", folder / "tune_search.png"] if folder is not None else []
-    for f in targets:
-        outputs.claim(f)
+    targets = [outputs.claim(folder / n) for n in ("tune.json", "tune_search.png")] if folder is not None else []
     title = f"tune {problem.record.label} {problem.robot} {problem.task or 'path'}"
     with progress_bar(title, budget, not kw["as_json"]) as bar, interrupted(
             lambda: f"interrupted: the search was stopped after {bar.done} of {budget} plans; nothing was written"):

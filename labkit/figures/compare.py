@@ -24,10 +24,9 @@ def save_strobes(cmp, path) -> Path:
     kw = {"projection": "3d"} if spatial else {}
     pts = np.array([cmp.path.x(s) for s in np.linspace(0, 1, 300)])
     t_opt = float(cmp.colloc.tf)
-    panels = [("direct collocation (2.31)", cmp.colloc.q, t_opt, "")]
-    for run in cmp.runs:
-        q = None if run.result is None else run.result.jpath.q
-        panels.append((run.record.label + (" tuned" if run.tuned is not None else ""), q, run.tf, run.error))
+    panels = [("direct collocation (2.31)", cmp.colloc.q, t_opt, "")] + [
+        (run.record.label + (" tuned" if run.tuned is not None else ""),
+         None if run.result is None else run.result.jpath.q, run.tf, run.error) for run in cmp.runs]
     for k, (label, q, tf, err) in enumerate(panels):
         ax = fig.add_subplot(rows, cols, k + 1, **kw)
         if q is None:
@@ -46,10 +45,8 @@ def save_strobes(cmp, path) -> Path:
         over = "" if k == 0 else f", +{100 * (tf / t_opt - 1):.1f} %"
         # the name on one line, the time on the next: wrapped by width, "t_f" and its value came apart
         ax.set_title(f"{label}\n$t_f$ = {tf:.4f} s{over}", fontsize=10)
-        if k:
-            leg = ax.get_legend()
-            if leg is not None:
-                leg.remove()
+        if k and ax.get_legend() is not None:
+            ax.get_legend().remove()
     fig.suptitle(f"{rob.name}: the optimum and the two-step methods on its Cartesian path, from the same q0 "
                  "(cf. thesis Fig. 2.8)", fontsize=10)
     fig.tight_layout()

@@ -1,17 +1,20 @@
 """Figures of an executed plan (:class:`labkit.ch2.execute.Execution`, Figs. 2.16-2.21), planned against executed."""
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
+from labkit.errors import UnknownNameError
+from labkit.figures import labels
 from labkit.figures.ch2 import JOINT_COLORS, _save, phase_plane, plt, say_unbounded, set_title, wrap_title
+from labkit.figures.ch3 import draw_joint_limits
 
 AXIS_COLORS = ["#d62728", "#2ca02c", "#1f77b4"]  # x, y, z
 
 
 def label(ex) -> str:
     """A figure's title: the run over the execution, wrapped (a long mismatch on one line widens the figure)."""
-    from labkit.figures import labels
-
     parts = [f"executed: {ex.gains.controller} ω = {ex.gains.bandwidth:g} rad/s", f"{ex.plant} plant",
              *f"mismatch: {ex.mismatch.describe()}".split(", ")]
     lines = [parts[0]]
@@ -37,19 +40,16 @@ def _mark_tf(ax, ex):
 
 
 def joints_figure(ex, title: str = ""):
-    from labkit.figures.ch3 import draw_joint_limits
-
     r = ex.robot
     fig, axs = plt.subplots(4, 1, figsize=(8.5, 11.0), constrained_layout=True)
     phase_plane(axs[0], ex.plan.topp, title="optimal phase-plane profile (planned)")
     t = ex.t
     n = len(t)
-    for ax, planned, executed, scale, ylab, bound in (
-            (axs[1], ex.ref.q[:n], ex.q, None, "$q$ [rad]", None),
-            (axs[2], ex.ref.qd[:n] / r.qd_max, ex.qd / r.qd_max, None, r"$\dot q_i/\dot q_{i,\max}$",
+    for ax, planned, executed, ylab, bound in (
+            (axs[1], ex.ref.q[:n], ex.q, "$q$ [rad]", None),
+            (axs[2], ex.ref.qd[:n] / r.qd_max, ex.qd / r.qd_max, r"$\dot q_i/\dot q_{i,\max}$",
              ex.plan.qd_scale if ex.plan.velocity_limits else None),
-            (axs[3], ex.ref.tau[:n] / r.tau_max, ex.tau / r.tau_max, None, r"$\tau_i/\tau_{i,\max}$",
-             ex.plan.tau_scale)):
+            (axs[3], ex.ref.tau[:n] / r.tau_max, ex.tau / r.tau_max, r"$\tau_i/\tau_{i,\max}$", ex.plan.tau_scale)):
         for i in range(r.dof):
             c = JOINT_COLORS[i % len(JOINT_COLORS)]
             ax.plot(t, planned[:, i], color=c, lw=1.0, ls="--")
@@ -104,8 +104,7 @@ def _error_panel(ax, ex, title=""):
     ax.set_xlim(ex.t[0], ex.t[-1])
     ax.grid(alpha=0.3)
     _legend_right(ax)
-    if title:
-        set_title(ax, title)
+    set_title(ax, title)
 
 
 def path_figure(ex, title: str = ""):
@@ -183,23 +182,13 @@ FIGURES = ("joints", "path")
 
 def write_figures(ex, folder, which=FIGURES) -> list:
     """The figures of one execution into ``folder`` (``<robot>_<task>_<method>_executed_<kind>.png``)."""
-    from pathlib import Path
-
-    from labkit.errors import UnknownNameError
-
-    out = []
     for w in which:
         if w not in FIGURES:
             raise UnknownNameError("figure", w, FIGURES)
-    for w in which:
-        f = Path(folder) / f"{stem(ex)}_{w}.png"
-        out.append(save_joints(ex, f) if w == "joints" else save_path(ex, f))
-    return out
+    return [(save_joints if w == "joints" else save_path)(ex, Path(folder) / f"{stem(ex)}_{w}.png") for w in which]
 
 
 def stem(ex) -> str:
-    from labkit.figures import labels
-
     return labels.stem(ex.robot.name, ex.plan.task, labels.tag(ex.plan.method_record, ex.plan.params), "executed")
 
 
