@@ -59,6 +59,16 @@ def select(names, only: str, what: str = "bench item") -> list[str]:
     return picked
 
 
+def best_of(fn, repeat: int = 1) -> tuple:
+    """(least wall time [s] of ``repeat`` calls of ``fn``, the last call's result)."""
+    best, out = float("inf"), None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+    return best, out
+
+
 def machine_unit(groups: int = 300, calls: int = 10) -> float:
     """The speed unit [s]: the median of ``groups`` groups of ``calls`` computeAllTerms (a load hits few groups)."""
     import numpy as np

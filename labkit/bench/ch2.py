@@ -4,10 +4,8 @@ compiled joint path once built, which the bench does first) and with ``solutions
 (rows say so); and the collocation reference. ACC's goal (under 0.3 s): docs/development.md."""
 from __future__ import annotations
 
-import time
-
 from labkit import methods, thesis
-from labkit.bench import bench_item, machine_unit, unit_row
+from labkit.bench import bench_item, best_of, machine_unit, unit_row
 
 #: labkit's goals per method: wall time of joint path + TOPP on the reference machine [s]
 GOALS_S = {thesis.CH2_PROPOSED: 0.3}
@@ -85,11 +83,7 @@ def collocation_ptp(quick: bool = False) -> list[dict]:
     task1 = thesis.TABLE_2_3["tasks"]["Task 1"]
     q0, xf = np.array(task1["q0"]), np.array(task1["xf"])
     C.symbolic_model(r)  # build and cache the CasADi functions outside the timed calls
-    best, res = float("inf"), None
-    for _ in range(1 if quick else 3):
-        t0 = time.perf_counter()
-        res = C.min_time_ptp(r, q0, xf=xf, N=60)
-        best = min(best, time.perf_counter() - t0)
+    best, res = best_of(lambda: C.min_time_ptp(r, q0, xf=xf, N=60), 1 if quick else 3)
     return [{"name": "collocation-ptp planar3r (Task 1, N = 60, trapezoidal)", "seconds": best,
              "note": f"t_f = {res.tf:.4f} s (thesis, OptimTraj: {task1['tf']['collocation']:g} s; 'minutes to "
                      f"hours' for general optimization)"}]

@@ -3,12 +3,10 @@ on it, one compiled ACC call against ``computeAllTerms`` (goals: docs/developmen
 time beside each."""
 from __future__ import annotations
 
-import time
-
 import numpy as np
 
 from labkit import methods
-from labkit.bench import bench_item, ratio_row
+from labkit.bench import bench_item, best_of, ratio_row
 
 #: (robot, task, goal ratio of the compiled ACC joint path to TOPP on it)
 PATH_CASES = (("planar3r", "line", 1.0), ("lwr4", "ellipse", 2.0))
@@ -35,15 +33,6 @@ def _acc_setup(robot_name: str, task_name: str):
     qp0 = sol.ex04_acc.initial_pseudo_velocity(r, q0, xp0, xp0 / np.linalg.norm(xp0), p.gamma,
                                                p.delta_qp0, mode=p.gamma_mode)
     return r, task, path, p, sol, f, sch, q0, np.asarray(qp0, float)
-
-
-def _best(fn, repeat):
-    best, out = float("inf"), None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
 
 
 @bench_item("fast acc joint path vs topp")
@@ -76,12 +65,12 @@ def acc_path_vs_topp(quick: bool = False) -> list[dict]:
         t_fast, jp = float("inf"), None
         t_topp, res = float("inf"), None
         for _ in range(repeat):  # alternate, so that a slow spell of the machine hits both
-            t, jp = _best(compiled, 1)
+            t, jp = best_of(compiled, 1)
             t_fast = min(t_fast, t)
-            t, res = _best(lambda: topp.solve(r, jp, velocity_limits=task.velocity_limits,
+            t, res = best_of(lambda: topp.solve(r, jp, velocity_limits=task.velocity_limits,
                                               grid=1000), 1)
             t_topp = min(t_topp, t)
-        t_read, jr = _best(readable, 1)
+        t_read, jr = best_of(readable, 1)
         dq = float(np.abs(jr.q - jp.q).max())
         note = (f"readable joint path {t_read:.3f} s (compiled is {t_read / t_fast:.0f}× faster), "
                 f"{jp.info['evaluations']} calls; max |Δq| compiled vs readable {dq:.1e} rad; "
@@ -130,10 +119,10 @@ def acc_rhs_vs_all_terms(quick: bool = False) -> list[dict]:
         compiled(), in_loop(), all_terms()  # warm up
         t_pin = t_fast = t_loop = float("inf")
         for _ in range(repeat):
-            t_pin = min(t_pin, _best(all_terms, 1)[0])
-            t_fast = min(t_fast, _best(compiled, 1)[0])
-            t_loop = min(t_loop, _best(in_loop, 1)[0])
-        t_read = _best(readable, 1 if quick else 2)[0] / (n_states // 10)
+            t_pin = min(t_pin, best_of(all_terms, 1)[0])
+            t_fast = min(t_fast, best_of(compiled, 1)[0])
+            t_loop = min(t_loop, best_of(in_loop, 1)[0])
+        t_read = best_of(readable, 1 if quick else 2)[0] / (n_states // 10)
         us = 1e6 / n_states
         note = (f"{t_fast * us:.2f} µs a call from Python, {t_loop * us:.2f} µs inside the compiled "
                 f"loop; computeAllTerms {t_pin * us:.2f} µs; readable acc_qpp (with the path) "

@@ -238,16 +238,10 @@ def flatness_text(fit: Fit, res: dict) -> str:
 
 
 # -- the registered variants and their task files ------------------------------------------------
-def _toml_value(v) -> str:
-    if isinstance(v, str):
-        return f'"{v}"'
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    return repr(float(v)) if isinstance(v, float) else str(v)
-
-
 def task_file_text(fit: Fit, res: dict) -> str:
-    """The TOML task file of the fitted setup (examples/ch3_*_fit.toml)."""
+    """The TOML task file of the fitted setup (examples/ch3_*_fit.toml), values written as dump_task_file's."""
+    from labkit.paths.taskfile import toml_value as _toml_value
+
     tk = fit.task_at(res["value"])
     lines = [f"# {fit.experiment}: the setup reconstructed by fitting {fit.unknown} to the thesis' "
              f"{fit.target[0].upper()} {fit.target[1]}",

@@ -114,7 +114,8 @@ def _build(path: Path, data: dict, where: str):
     link = schema.Text().check(tf.get("link", "flange"), f"{where}: [task_frame] link")
     offset = _vector(tf.get("offset", [0.0, 0.0, 0.0]), 3, f"{where}: [task_frame] offset", unit="m")
     frozen = _table(data, "frozen", None, where, "joint = value [rad]")
-    frozen = {str(k): _number(v, f"{where}: [frozen] {k}", unit="rad") for k, v in frozen.items()}
+    frozen = {str(k): schema.Number(-_MAX_ABS, _MAX_ABS, unit="rad").check(v, f"{where}: [frozen] {k}")
+              for k, v in frozen.items()}
     render = _table(data, "render", {"base_radius", "floor_z"}, where, "base_radius and floor_z (m)")
     render = {k: (schema.Number(0.0, 10.0, positive=True, unit="m") if k == "base_radius" else
                   schema.Number(-100.0, 100.0, unit="m")).check(v, f"{where}: [render] {k}")
@@ -175,10 +176,6 @@ def _build(path: Path, data: dict, where: str):
 
 #: the largest magnitude of a robot file's angles, offsets and limits (fk of a huge angle overflows)
 _MAX_ABS = 1e3
-
-
-def _number(v, what, unit: str = "") -> float:
-    return schema.Number(-_MAX_ABS, _MAX_ABS, unit=unit).check(v, what)
 
 
 def _vector(v, n, what, unit: str = "", positive: bool = False) -> np.ndarray:

@@ -231,7 +231,7 @@ def load_task_file(path) -> TaskFile:
     return _check_task(data, str(path))
 
 
-def _toml_value(v) -> str:
+def toml_value(v) -> str:
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, (int, np.integer)):
@@ -241,7 +241,7 @@ def _toml_value(v) -> str:
     if isinstance(v, str):
         return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
     if isinstance(v, (list, tuple, np.ndarray)):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+        return "[" + ", ".join(toml_value(x) for x in v) + "]"
     raise InputError(name="value", value=v, expected="a number, string, boolean or list for a task file")
 
 
@@ -259,11 +259,11 @@ def dump_task_file(path, path_spec, robot=None, method=None, limits=None, timing
         subs = {k: v for k, v in data[table].items() if isinstance(v, dict)}
         if flat:
             lines.append(f"[{table}]")
-            lines += [f"{k} = {_toml_value(v)}" for k, v in flat.items()]
+            lines += [f"{k} = {toml_value(v)}" for k, v in flat.items()]
             lines.append("")
         for name, sub in subs.items():
             lines.append(f"[{table}.{name}]")
-            lines += [f"{k} = {_toml_value(v)}" for k, v in sub.items()]
+            lines += [f"{k} = {toml_value(v)}" for k, v in sub.items()]
             lines.append("")
 
     return outputs.write_text(path, "\n".join(lines))
