@@ -3,6 +3,7 @@ closed form for planar arms (:func:`planar_arm_dynamics`), a symbolic RNEA over 
 otherwise (:func:`rnea_dynamics`; ``pinocchio.casadi`` is not in the pin wheel)."""
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import casadi as ca
@@ -97,11 +98,7 @@ def planar_arm_dynamics(robot, q, qd):
     """
     base, a, mass, lever, izz = _planar_params(robot)
     n = robot.dof
-    th = [None] * n
-    acc = 0
-    for i in range(n):
-        acc = acc + q[i]
-        th[i] = acc
+    th = list(itertools.accumulate(q[i] for i in range(n)))  # θ_i = q_1 + … + q_i
     M = ca.SX.zeros(n, n)
     U = 0
     g0 = np.array(robot.model.gravity.linear[:2], float)
@@ -124,14 +121,9 @@ def planar_arm_dynamics(robot, q, qd):
             pc = pc + _rot2(th[ll], a[ll])
         pc = pc + _rot2(th[i], lever[i])
         U = U - mass[i] * ca.dot(ca.DM(g0), pc)
-    c = ca.SX.zeros(n)
     dM = [ca.jacobian(M[:, k], q) for k in range(n)]  # dM[k][i, l] = ∂M_ik/∂q_l
-    for i in range(n):
-        ci = 0
-        for j in range(n):
-            for k in range(n):
-                ci = ci + (dM[j][i, k] - 0.5 * dM[j][k, i]) * qd[j] * qd[k]
-        c[i] = ci
+    c = ca.vertcat(*(sum((dM[j][i, k] - 0.5 * dM[j][k, i]) * qd[j] * qd[k] for j in range(n) for k in range(n))
+                     for i in range(n)))
     g = ca.gradient(U, q) if np.any(g0 != 0) else ca.SX.zeros(n)
     return M, c + g
 
@@ -186,7 +178,7 @@ def rnea_sx(robot, q, qd, qdd):
     w = {0: ca.DM.zeros(3)}
     wd = {0: ca.DM.zeros(3)}
     a = {0: -ca.DM(md.gravity.linear)}
-    F, Nm = {}, {}
+    f, nn = {}, {}  # the force and moment on link i, summed over its children in the backward pass
     for i, (par, R, p, ax) in enumerate(tree, start=1):
         v = md.joints[i].idx_v
         Rt = R.T
@@ -197,10 +189,8 @@ def rnea_sx(robot, q, qd, qdd):
         c = ca.DM(I.lever)
         Ic = ca.DM(I.inertia)
         ac = a[i] + ca.cross(wd[i], c) + ca.cross(w[i], ca.cross(w[i], c))
-        F[i] = I.mass * ac
-        Nm[i] = Ic @ wd[i] + ca.cross(w[i], Ic @ w[i]) + ca.cross(c, F[i])
-    f = {i: F[i] for i in F}
-    nn = {i: Nm[i] for i in Nm}
+        f[i] = I.mass * ac
+        nn[i] = Ic @ wd[i] + ca.cross(w[i], Ic @ w[i]) + ca.cross(c, f[i])
     tau = [None] * robot.dof
     for i in range(nb, 0, -1):
         par, R, p, ax = tree[i - 1]
