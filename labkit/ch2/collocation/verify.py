@@ -51,17 +51,15 @@ def check_solution(robot, res: CollocationResult, per_interval: int = 8, integra
         return np.concatenate([y[n:], robot.aba(y[:n], y[n:], u[0])])
 
     dq = dv = 0.0
-    for k in range(res.N):
-        y0 = np.concatenate([res.q[k], res.qd[k]])
-        sol = solve_ivp(rhs, (res.t[k], res.t[k + 1]), y0, rtol=1e-10, atol=1e-12)
-        y1 = sol.y[:, -1]
-        dq = max(dq, float(np.max(np.abs(y1[:n] - res.q[k + 1]))))
-        dv = max(dv, float(np.max(np.abs(y1[n:] - res.qd[k + 1]))))
-    out["defect_q"], out["defect_qd"] = dq, dv
-    # the knots of τ are kinks of the interpolant: integrate piece by piece so the step control sees them
     y = np.concatenate([res.q[0], res.qd[0]])
     for k in range(res.N):
-        y = solve_ivp(rhs, (res.t[k], res.t[k + 1]), y, rtol=1e-10, atol=1e-12).y[:, -1]
+        span = (res.t[k], res.t[k + 1])
+        y1 = solve_ivp(rhs, span, np.concatenate([res.q[k], res.qd[k]]), rtol=1e-10, atol=1e-12).y[:, -1]
+        dq = max(dq, float(np.max(np.abs(y1[:n] - res.q[k + 1]))))
+        dv = max(dv, float(np.max(np.abs(y1[n:] - res.qd[k + 1]))))
+        # the knots of τ are kinks of the interpolant: the horizon piece by piece so the step control sees them
+        y = solve_ivp(rhs, span, y, rtol=1e-10, atol=1e-12).y[:, -1]
+    out["defect_q"], out["defect_qd"] = dq, dv
     out["end_q_error"] = float(np.max(np.abs(y[:n] - res.q[-1])))
     out["end_qd_error"] = float(np.max(np.abs(y[n:] - res.qd[-1])))
     if res.terminal == "xf":
@@ -69,18 +67,22 @@ def check_solution(robot, res: CollocationResult, per_interval: int = 8, integra
     return out
 
 
+def _knots_or_samples(res: CollocationResult, samples: Optional[int]):
+    """(t, q) at the knots (``samples=None``) or at ``samples`` instants of the scheme's interpolant."""
+    if samples is None:
+        return res.t, res.q
+    if int(samples) < 2:
+        raise InputError(f"samples must be ≥ 2 (or None for the knots), got {samples!r}")
+    t = np.linspace(0, res.tf, int(samples))
+    return t, res.sample(t)[0]
+
+
 def cartesian_path_of(robot, res: CollocationResult, samples: Optional[int] = None):
     """The optimum's task-space curve (Fig. 2.3), f(q*(t_k)) joined by a chord-length :class:`labkit.paths.Spline`;
     ``samples=None``: the knots, as the thesis; an integer resamples the scheme's interpolant first."""
     from labkit.paths import Spline
 
-    if samples is None:
-        qs = res.q
-    else:
-        if int(samples) < 2:
-            raise InputError(f"samples must be ≥ 2 (or None for the knots), got {samples!r}")
-        qs, _, _ = res.sample(np.linspace(0, res.tf, int(samples)))
-    pts = np.array([robot.fk(q) for q in qs])
+    pts = np.array([robot.fk(q) for q in _knots_or_samples(res, samples)[1]])
     # a knot where the arm is at rest in task space (e.g. a pure self-motion step) would repeat a point
     keep = np.r_[True, np.linalg.norm(np.diff(pts, axis=0), axis=1) > 1e-9]
     keep[-1] = True
@@ -97,13 +99,7 @@ def joint_path_of(res: CollocationResult, param: str = "chord", samples: Optiona
 
     if param not in ("chord", "time"):
         raise InputError(f"param must be 'chord' or 'time', got {param!r}")
-    if samples is None:
-        t, q = res.t, res.q
-    else:
-        if int(samples) < 2:
-            raise InputError(f"samples must be ≥ 2 (or None for the knots), got {samples!r}")
-        t = np.linspace(0, res.tf, int(samples))
-        q, _, _ = res.sample(t)
+    t, q = _knots_or_samples(res, samples)
     if param == "time":
         s = t / res.tf
     else:
