@@ -5,21 +5,12 @@ from __future__ import annotations
 
 import shutil
 import tempfile
-import time
 from pathlib import Path
 
-from labkit.bench import bench_item, machine_unit, ratio_row, unit_row
+from labkit.bench import bench_item, best_of, machine_unit, ratio_row, unit_row
 
 #: one grading of the reference on the reference machine [s]; a batch on 2 workers / on 1
 ONE_GOAL_S, BATCH_GOAL = 30.0, 0.6
-
-
-def _reference_copy(folder: Path, name: str) -> Path:
-    from labkit import grading
-
-    dst = folder / name
-    shutil.copytree(grading.package_folder("solutions"), dst, ignore=shutil.ignore_patterns("__pycache__"))
-    return dst
 
 
 @bench_item("grading: one submission")
@@ -27,12 +18,8 @@ def one_submission(quick: bool = False) -> list[dict]:
     from labkit import grading
 
     unit = machine_unit()
-    t0 = time.perf_counter()
-    rep = grading.grade("solutions", inputs="hidden")
-    full = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    stubs = grading.grade("exercises", inputs="hidden")
-    t_stubs = time.perf_counter() - t0
+    full, rep = best_of(lambda: grading.grade("solutions", inputs="hidden"))
+    t_stubs, stubs = best_of(lambda: grading.grade("exercises", inputs="hidden"))
     checks = ", ".join(f"{s} {sum(r.seconds for r in rep.results if r.check.step == s):.1f} s"
                        for s in sorted({r.check.step for r in rep.results}))
     unit = min(unit, machine_unit())
@@ -46,22 +33,22 @@ def one_submission(quick: bool = False) -> list[dict]:
 @bench_item("grading: batch of 20")
 def batch_of_20(quick: bool = False) -> list[dict]:
     """20 reference copies graded on 1 and 2 workers, in the order 1, 2, 2, 1; --quick: 10 on 2 steps."""
-    from labkit.grading import batch
+    from labkit.grading import batch, package_folder
 
     n = 10 if quick else 20
     tmp = Path(tempfile.mkdtemp(prefix="labkit-bench-batch-"))
     try:
         subs = tmp / "submissions"
         subs.mkdir()
-        for i in range(n):
-            _reference_copy(subs, f"s{i:02d}")
+        for i in range(n):  # copies of the reference
+            shutil.copytree(package_folder("solutions"), subs / f"s{i:02d}",
+                            ignore=shutil.ignore_patterns("__pycache__"))
         steps = "1,5" if quick else None
         times = {1: [], 2: []}
         full = n
         for k, workers in enumerate((1, 2, 2, 1)):
-            t0 = time.perf_counter()
-            rows = batch.run(subs, tmp / f"grades{k}.csv", workers=workers, steps=steps)
-            times[workers].append(time.perf_counter() - t0)
+            t, rows = best_of(lambda: batch.run(subs, tmp / f"grades{k}.csv", workers=workers, steps=steps))
+            times[workers].append(t)
             assert len(rows) == n
             full = min(full, sum(r["total"] == r["max_score"] for r in rows))
     finally:

@@ -5,10 +5,9 @@ from __future__ import annotations
 
 import json
 import os
-import time
 
 from labkit import methods
-from labkit.bench import bench_item, ratio_row
+from labkit.bench import bench_item, best_of, ratio_row
 
 #: the goal: 2 workers / 1 worker
 GOAL = 0.6
@@ -34,9 +33,7 @@ def sweep_scaling(quick: bool = False) -> list[dict]:
     load0 = os.getloadavg()[0]
     times, rows = {}, {}
     for n in (1, 2):
-        t0 = time.perf_counter()
-        res = sweep(problem, [axis], workers=n)
-        times[n] = time.perf_counter() - t0
+        times[n], res = best_of(lambda: sweep(problem, [axis], workers=n))
         rows[n] = json.dumps(res.rows, sort_keys=True)
     same = "identical rows" if rows[1] == rows[2] else "ROWS DIFFER"
     ok = sum(r["status"] == "ok" for r in res.rows)
