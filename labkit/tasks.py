@@ -141,12 +141,9 @@ COMMANDS = {2: "labkit plan", 3: "labkit track"}
 
 def elsewhere(robot: str, chapter: int) -> str:
     """Where the tasks are, for a message on one that is not: "`labkit plan` has: line, ellipse; ..."."""
-    out = []
-    for ch, cmd in sorted(COMMANDS.items(), key=lambda c: c[0] != chapter):
-        mine = names(robot, ch)
-        out.append(f"`{cmd}` has: {', '.join(mine)}" if mine else
-                   f"`{cmd}` has tasks for {', '.join(robots(ch))}, none for {robot}")
-    return "; ".join(out)
+    return "; ".join(f"`{cmd}` has: {', '.join(mine)}" if (mine := names(robot, ch)) else
+                     f"`{cmd}` has tasks for {', '.join(robots(ch))}, none for {robot}"
+                     for ch, cmd in sorted(COMMANDS.items(), key=lambda c: c[0] != chapter))
 
 
 def get(robot: str, name: str, chapter: int) -> Task:

@@ -104,22 +104,11 @@ def planar_arm_dynamics(robot, q, qd):
     g0 = np.array(robot.model.gravity.linear[:2], float)
     for i in range(n):
         # Jacobian columns of COM i
-        cols = []
-        for j in range(n):
-            if j > i:
-                cols.append(ca.SX.zeros(2))
-                continue
-            col = _drot2(th[i], lever[i])
-            for ll in range(j, i):
-                col = col + _drot2(th[ll], a[ll])
-            cols.append(col)
-        Jc = ca.horzcat(*cols)
+        Jc = ca.horzcat(*(sum((_drot2(th[ll], a[ll]) for ll in range(j, i)), _drot2(th[i], lever[i])) if j <= i
+                          else ca.SX.zeros(2) for j in range(n)))
         w = ca.DM([[1.0 if j <= i else 0.0 for j in range(n)]])  # θ_i depends on q_1..q_i
         M = M + mass[i] * (Jc.T @ Jc) + izz[i] * (w.T @ w)
-        pc = ca.DM(base)
-        for ll in range(i):
-            pc = pc + _rot2(th[ll], a[ll])
-        pc = pc + _rot2(th[i], lever[i])
+        pc = sum((_rot2(th[ll], a[ll]) for ll in range(i)), ca.DM(base)) + _rot2(th[i], lever[i])
         U = U - mass[i] * ca.dot(ca.DM(g0), pc)
     dM = [ca.jacobian(M[:, k], q) for k in range(n)]  # dM[k][i, l] = ∂M_ik/∂q_l
     c = ca.vertcat(*(sum((dM[j][i, k] - 0.5 * dM[j][k, i]) * qd[j] * qd[k] for j in range(n) for k in range(n))

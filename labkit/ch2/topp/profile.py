@@ -1,6 +1,7 @@
 """The bang-bang property of the optimal profile (Sec. 2.2, Fig. 2.5): each segment's bound, the gaps between."""
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,15 +29,10 @@ class ProfileArcs:
     def switch_runs(self) -> list:
         """(first, last, kind before, kind after) for each run of consecutive switch segments."""
         idx = np.flatnonzero(self.kind == "switch")
-        runs = []
-        for k in idx:
-            if runs and runs[-1][1] == k - 1:
-                runs[-1][1] = k
-            else:
-                runs.append([k, k])
+        runs = [[k for _, k in g] for _, g in itertools.groupby(enumerate(idx), lambda t: t[1] - t[0])]
         n = self.kind.size
-        return [(a, b, self.kind[a - 1] if a > 0 else "start", self.kind[b + 1] if b + 1 < n else "end")
-                for a, b in runs]
+        return [(r[0], r[-1], self.kind[r[0] - 1] if r[0] > 0 else "start",
+                 self.kind[r[-1] + 1] if r[-1] + 1 < n else "end") for r in runs]
 
 
 def profile_arcs(robot, topp, tol: float = 1e-4) -> ProfileArcs:
