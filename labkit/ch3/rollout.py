@@ -50,10 +50,8 @@ class Planner:
 
         self.robot, self.task = robot, task
         self.ts, self.late = st.ts, bool(late)
-        N = int(np.ceil(st.tf / st.ts - 1e-9))
-        self.N = N
-        t = np.arange(N + 1) * st.ts
-        self.t = t
+        self.N = N = int(np.ceil(st.tf / st.ts - 1e-9))
+        self.t = t = np.arange(N + 1) * st.ts
         self.xs, self.xds, self.xdds = task.desired(t)
         self.every = max(1, int(round(float(interval) / st.ts)))
         self.policies, self.labels, self.steps, self.xdd1 = [], [], [], []
@@ -73,14 +71,13 @@ class Planner:
         from labkit.sim.plant import make_plant
 
         self.plant = make_plant(robot, kind="model", dt=st.ts)  # the rollouts' model: the study's plant
-        n = robot.dof
         self.tn = np.full(N + 1, np.nan)  # ‖τ‖ of the motion run so far (prefix)
         self.current: Optional[int] = None
         self.plan: Optional[tuple] = None  # (cost, torque norms of the complete motion) of the incumbent
         self.decisions: list = []  # (k, chosen policy index, its cost)
         self.chosen = np.full(N + 1, -1, int)
         self.rollout_steps = 0
-        self._n = n
+        self._n = robot.dof
         self._builds: dict = {}
         #: motions from t = 0 already run on the model plant (label -> τ rows, None if unstable): not re-run
         self.start = dict(start or {})

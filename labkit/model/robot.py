@@ -164,10 +164,8 @@ class Robot:
         self.full_model = full
         self.joint_names_full = [full.names[i] for i in range(1, full.njoints)]
         q_ref = pin.neutral(full)
-        lock_ids = []
-        for jn, val in sp.frozen.items():
-            jid = full.getJointId(jn)
-            lock_ids.append(jid)
+        lock_ids = [full.getJointId(jn) for jn in sp.frozen]
+        for jid, val in zip(lock_ids, sp.frozen.values()):
             q_ref[full.joints[jid].idx_q] = val
         self.model = pin.buildReducedModel(full, lock_ids, q_ref) if lock_ids else full
         self.task_frame = sp.task_frame

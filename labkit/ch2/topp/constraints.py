@@ -46,11 +46,6 @@ def inv_dyn(robot):
 
 def constraints(robot, tau_lim, qd_lim, velocity_limits, scheme):
     """The toppra constraints: |τ| ≤ τ_lim (2.3), along the path (2.4), and optionally |q̇| ≤ q̇_lim (2.7)."""
-    n = tau_lim.size
-    pc_tau = tc.JointTorqueConstraint(inv_dyn(robot), np.vstack([-tau_lim, tau_lim]).T,
-                                      np.zeros(n),
+    torque = tc.JointTorqueConstraint(inv_dyn(robot), np.vstack([-tau_lim, tau_lim]).T, np.zeros(tau_lim.size),
                                       discretization_scheme=scheme)
-    cons = [pc_tau]
-    if velocity_limits:
-        cons.insert(0, tc.JointVelocityConstraint(np.vstack([-qd_lim, qd_lim]).T))
-    return cons
+    return [tc.JointVelocityConstraint(np.vstack([-qd_lim, qd_lim]).T), torque] if velocity_limits else [torque]
