@@ -97,19 +97,14 @@ class Method:
 
     def param_spec(self, name: str) -> dict:
         """The metadata of parameter ``name`` (:func:`param`): range, help, equation, sweep."""
-        for f in self.param_fields():
-            if f.name == name:
-                return spec_of(f)
-        raise KeyError(name)
+        return spec_of({f.name: f for f in self.param_fields()}[name])
 
     def defaults(self):
         return self.params()
 
     def make_params(self, given: Optional[dict] = None, base: Optional[dict] = None):
         """The parameters from ``base`` (a task's values) updated by ``given`` (not None), each checked."""
-        values: dict[str, Any] = {}
-        for src in (base or {}, given or {}):
-            values.update({k: v for k, v in src.items() if v is not None})
+        values: dict[str, Any] = {k: v for src in (base or {}, given or {}) for k, v in src.items() if v is not None}
         known = {f.name: f for f in self.param_fields()}
         unknown = sorted(set(values) - set(known))
         if unknown:
@@ -137,10 +132,8 @@ class Method:
     def tag(self, p=None) -> str:
         """A file-name tag: 'pgv_delta5', 'wpv_gamma1.3_gamma_mode-matrix'."""
         p = p if p is not None else self.defaults()
-        parts = [self.name]
-        for k, v in self.used(p).items():
-            parts.append(f"{k}{v:g}" if isinstance(v, float) else f"{k}-{v}")
-        return "_".join(parts).replace("/", "-")
+        parts = [f"{k}{v:g}" if isinstance(v, float) else f"{k}-{v}" for k, v in self.used(p).items()]
+        return "_".join([self.name, *parts]).replace("/", "-")
 
 
 #: every method labkit knows, filled by the chapters' method modules on first use

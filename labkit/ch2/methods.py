@@ -225,14 +225,11 @@ def parameter_names(chapter_methods=None) -> list:
     """Every Ch. 2 method parameter once, in course order, the quiet ones (``joint_range``) last."""
     from labkit.methods import spec_of
 
-    out: list = []
-    quiet: list = []
+    quiet: dict = {}  # name -> quiet, in order of first appearance
     for m in chapter_methods or methods.of_chapter(2):
         for f in m.param_fields():
-            into = quiet if spec_of(f)["quiet"] else out
-            if f.name not in out + quiet:
-                into.append(f.name)
-    return out + quiet
+            quiet.setdefault(f.name, spec_of(f)["quiet"])
+    return sorted(quiet, key=quiet.get)  # stable: course order, the quiet ones last
 
 
 def applies_to(name: str) -> list:
