@@ -62,13 +62,8 @@ def _rows(method: str, quick: bool) -> list[dict]:
     return rows
 
 
-def _register_methods() -> None:
-    """One bench item per Ch. 2 method record: ``<name>+topp planar3r``."""
-    for m in methods.of_chapter(2):
-        bench_item(f"{m.name}+topp planar3r")(lambda quick=False, _name=m.name: _rows(_name, quick))
-
-
-_register_methods()
+for _m in methods.of_chapter(2):  # one bench item per Ch. 2 method record: ``<name>+topp planar3r``
+    bench_item(f"{_m.name}+topp planar3r")(lambda quick=False, _name=_m.name: _rows(_name, quick))
 
 
 @bench_item("collocation-ptp planar3r")

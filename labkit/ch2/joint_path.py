@@ -131,13 +131,6 @@ def _diverged(what, sk, q, s_next=None):
                           ).locate(s=float(sk), q=np.array(q, float))
 
 
-def _first_eval(f, args, n, what):
-    out = np.asarray(f(*args), dtype=float)
-    if out.shape != (n,):
-        raise InputError(f"the method must return {what} of shape ({n},), got {out.shape}")
-    return out
-
-
 def _start(q0, robot, what="q0"):
     if robot is not None:
         return robot.check_q(q0, what)
@@ -212,7 +205,9 @@ def _rk4(f, y0, s, check):
     sk = 0.0
     sl = s.tolist()  # Python floats: the same numbers, cheaper to index and add
     try:
-        k1 = _first_eval(f, (0.0, *(v.copy() for v in y0)), n, what)
+        k1 = np.asarray(f(0.0, *(v.copy() for v in y0)), dtype=float)
+        if k1.shape != (n,):
+            raise InputError(f"the method must return {what} of shape ({n},), got {k1.shape}")
         if order == 2:
             k1 = np.concatenate([y0[1], k1])
         for k in range(N):

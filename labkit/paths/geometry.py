@@ -36,12 +36,6 @@ def _vec(v, name: str, m: int | None = None, where: str = "path") -> np.ndarray:
     return a
 
 
-def _angle(v, where: str) -> float:
-    if float(v) == 0:
-        raise InputError(f"{where}: angle must not be 0 (the path would have zero length)")
-    return float(v)
-
-
 def _plane_frame(center: np.ndarray, normal, first_dir: np.ndarray, where: str):
     """Orthonormal in-plane axes (u, v), v = n × u; in 2-D the x-y plane (a normal (0, 0, ±1) gives the sense)."""
     m = center.size
@@ -278,7 +272,9 @@ class Ellipse(CartesianPath):
         self.m = self.center.size
         self.major_axis_dir = _vec(major_axis_dir, "major_axis_dir", self.m, where=where)
         self.a, self.b, self.phase = float(a), float(b), float(phase)
-        self.angle = _angle(angle, where)
+        if float(angle) == 0:
+            raise InputError(f"{where}: angle must not be 0 (the path would have zero length)")
+        self.angle = float(angle)
         self.u, self.v, self.normal = _plane_frame(self.center, normal, self.major_axis_dir, where)
 
     def _cs(self, s):
