@@ -254,17 +254,11 @@ def dump_task_file(path, path_spec, robot=None, method=None, limits=None, timing
             "timing": timing or {}, "controller": controller or {}}
     _check_task({k: v for k, v in data.items() if v or k == "path"}, "task")
     lines = []
-    for table in TABLES:
+    for table in TABLES:  # a table's own values, then its sub-tables [table.NAME]
         flat = {k: v for k, v in data[table].items() if not isinstance(v, dict)}
-        subs = {k: v for k, v in data[table].items() if isinstance(v, dict)}
-        if flat:
-            lines.append(f"[{table}]")
-            lines += [f"{k} = {toml_value(v)}" for k, v in flat.items()]
-            lines.append("")
-        for name, sub in subs.items():
-            lines.append(f"[{table}.{name}]")
-            lines += [f"{k} = {toml_value(v)}" for k, v in sub.items()]
-            lines.append("")
-
+        sections = ([(table, flat)] if flat else []) + [(f"{table}.{k}", v) for k, v in data[table].items()
+                                                        if isinstance(v, dict)]
+        for head, values in sections:
+            lines += [f"[{head}]", *(f"{k} = {toml_value(v)}" for k, v in values.items()), ""]
     return outputs.write_text(path, "\n".join(lines))
 
