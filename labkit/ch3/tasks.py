@@ -144,9 +144,9 @@ def get(robot: str, task: str) -> TrackTask:
 
 def default_task(robot: str) -> str:
     """The task ``labkit track`` runs on ``robot`` unnamed: the one marked ``default``, else its first."""
-    found = [t for t in all_tasks() if t.robot == _robot_name(robot)]
+    name = _robot_name(robot)
+    found = [t for t in all_tasks() if t.robot == name]
     if not found:
-        name = _robot_name(robot)
         said = f"{name} has no Ch. {CHAPTER} task; {registry.elsewhere(name, CHAPTER)}" + (
             " (the 3R arm of Ch. 3 is planar3r-hs)" if name == "planar3r" else "")
         raise UnknownNameError(f"robot with Ch. {CHAPTER} tasks", robot, robots(),

@@ -38,7 +38,8 @@ AGREE_TOL = 1e-8
 #: how many seeded random configurations the agreement is checked at
 AGREE_SAMPLES = 5
 _KEYS = {"name", "urdf", "task_dim", "home", "description", "task_frame", "frozen", "limits", "render"}
-_LIMIT_KEYS = ("tau_max", "qd_max", "q_min", "q_max")
+#: the keys of [limits] and their units
+_LIMIT_KEYS = {"tau_max": "N·m", "qd_max": "rad/s", "q_min": "rad", "q_max": "rad"}
 
 _CACHE: dict = {}
 
@@ -209,9 +210,7 @@ def _limits(lim, n, where) -> dict:
         if isinstance(v, str):
             words = '"urdf", "none"' if k in ("q_min", "q_max") else '"urdf"'
             raise InputError(name=f"{where}: [limits] {k}", value=v, expected=f"{words} or {n} numbers")
-        a = _vector(v, n, f"{where}: [limits] {k}", unit="N·m" if k == "tau_max" else "rad/s" if k == "qd_max"
-                    else "rad", positive=k in ("tau_max", "qd_max"))
-        out[k] = a
+        out[k] = _vector(v, n, f"{where}: [limits] {k}", unit=_LIMIT_KEYS[k], positive=k in ("tau_max", "qd_max"))
     if "q_min" in out and "q_max" in out and np.any(out["q_min"] > out["q_max"]):
         raise InputError(f"{where}: [limits] q_min > q_max for some joint")
     return out

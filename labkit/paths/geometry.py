@@ -313,13 +313,13 @@ class Ellipse(CartesianPath):
         val, _ = quad(f, lo, hi, limit=400, epsabs=1e-13, epsrel=1e-13)
         return float(val)
 
+    def _spec(self, **d) -> dict:
+        """``d`` and the plane's normal where one was given (always for a 3-D path)."""
+        return d if self.normal is None else {**d, "normal": list(self.normal)}
+
     def to_spec(self):
-        d = {"type": "ellipse", "center": self.center.tolist(),
-             "major_axis_dir": self.major_axis_dir.tolist(), "a": self.a, "b": self.b,
-             "angle": self.angle, "phase": self.phase}
-        if self.normal is not None:
-            d["normal"] = list(self.normal)
-        return d
+        return self._spec(type="ellipse", center=self.center.tolist(), major_axis_dir=self.major_axis_dir.tolist(),
+                          a=self.a, b=self.b, angle=self.angle, phase=self.phase)
 
 
 class Arc(Ellipse):
@@ -344,11 +344,7 @@ class Arc(Ellipse):
         self._length = self.R * abs(self.angle)
 
     def to_spec(self):
-        d = {"type": self.type, "center": self.center.tolist(), "start": self.start.tolist(),
-             "angle": self.angle}
-        if self.normal is not None:
-            d["normal"] = list(self.normal)
-        return d
+        return self._spec(type=self.type, center=self.center.tolist(), start=self.start.tolist(), angle=self.angle)
 
 
 class Circle(Arc):
