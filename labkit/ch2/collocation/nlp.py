@@ -339,8 +339,6 @@ def _build_nlp(sm, robot, N, scheme, q0, qd0, qdf, terminal, target, tau_b, qd_b
 
     inf = np.inf
     # bounds, in the scaled variables
-    qlo = np.where(np.isfinite(robot.q_min), robot.q_min, -inf)
-    qhi = np.where(np.isfinite(robot.q_max), robot.q_max, inf)
     vb = np.where(np.isfinite(qd_b), 1.0, inf)
     ub_ = np.where(np.isfinite(tau_b), 1.0, inf)
 
@@ -349,7 +347,7 @@ def _build_nlp(sm, robot, N, scheme, q0, qd0, qdf, terminal, target, tau_b, qd_b
 
     # q, q̇, q̈, τ: their scales (value = scaled variable × scale) and bounds, at the knots and midpoints
     keys, scale = ("q", "qd", "qdd", "tau"), (1.0, v_ref, a_ref, u_ref)
-    lo, hi = (qlo, -vb, [-inf] * n, -ub_), (qhi, vb, [inf] * n, ub_)
+    lo, hi = (robot.q_min, -vb, [-inf] * n, -ub_), (robot.q_max, vb, [inf] * n, ub_)
     lK, uK = [tile(v, K) for v in lo], [tile(v, K) for v in hi]
     lK[0][:, 0] = uK[0][:, 0] = q0
     lK[1][:, 0] = uK[1][:, 0] = qd0 / v_ref

@@ -20,8 +20,7 @@ def check_solution(robot, res: CollocationResult, per_interval: int = 8, integra
     per interval (``defect_q``, ``defect_qd``) and over the horizon (``end_q_error``, ``end_qd_error``)."""
     from scipy.integrate import solve_ivp
 
-    tb = np.where(np.isfinite(res.tau_bound), res.tau_bound, np.inf)
-    vb = np.where(np.isfinite(res.qd_bound), res.qd_bound, np.inf)
+    tb, vb = res.tau_bound, res.qd_bound  # inf where a joint has no bound
     ts = np.linspace(0, res.tf, res.N * per_interval + 1)
     q_s, qd_s, u_s = res.sample(ts)
     out = {
@@ -39,9 +38,7 @@ def check_solution(robot, res: CollocationResult, per_interval: int = 8, integra
         out["terminal_error"] = float(np.linalg.norm(robot.fk(res.q[-1]) - res.target))
     else:
         out["terminal_error"] = float(np.linalg.norm(res.q[-1] - res.target))
-    lo = np.where(np.isfinite(robot.q_min), robot.q_min, -np.inf)
-    hi = np.where(np.isfinite(robot.q_max), robot.q_max, np.inf)
-    out["q_limit_excess"] = float(max(np.max(lo - q_s), np.max(q_s - hi), -np.inf))
+    out["q_limit_excess"] = float(max(np.max(robot.q_min - q_s), np.max(q_s - robot.q_max), -np.inf))
     if not integrate:
         return out
     n = robot.dof
