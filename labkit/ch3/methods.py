@@ -208,13 +208,12 @@ class AMBPDParams:
     def __post_init__(self):
         if self.damping_next is None:
             self.damping_next = self.damping
-        if float(self.count) != int(self.count):
-            raise InputError(name="count", value=self.count, expected="a whole number of windows J in [1, 12] (A.1)")
-        self.count = int(self.count)
-        if float(self.families) != int(self.families):
-            raise InputError(name="families", value=self.families,
-                             expected=f"a whole number of families L in [1, {len(FAMILIES)}] (A.6)")
-        self.families = int(self.families)
+        for name, what in (("count", "windows J in [1, 12] (A.1)"),
+                           ("families", f"families L in [1, {len(FAMILIES)}] (A.6)")):
+            v = getattr(self, name)
+            if float(v) != int(v):
+                raise InputError(name=name, value=v, expected=f"a whole number of {what}")
+            setattr(self, name, int(v))
 
     def resolved(self, ts: float) -> "AMBPDParams":
         """T_min = T_s where none is given; InputError unless T_s ≤ T_min ≤ T_max (as MBP's window, Sec. 3.3)."""
