@@ -38,10 +38,8 @@ def controller_cost(robot, task, method, states, impl="solutions", qp=False, war
     st = resolve(robot, task, method)
     build, lq_solve, accel = problem_builder(impl, robot, st)
     fast = None if qp or solve is not None else compiled_step(impl, robot, st)
-    if solve is None and qp:
-        solve = impl_mod.load("solutions").ex05_lq.lq_solve_qp  # the reference QP for every impl
-    elif solve is None:
-        solve = lq_solve
+    if solve is None:  # OSQP: the reference QP for every impl
+        solve = impl_mod.load("solutions").ex05_lq.lq_solve_qp if qp else lq_solve
     Kp, Kd = st.Kp, st.Kd
     qs, qds, ts = states
     x, xd, xdd = task.desired(ts)
