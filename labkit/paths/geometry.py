@@ -36,6 +36,12 @@ def _vec(v, name: str, m: int | None = None, where: str = "path") -> np.ndarray:
     return a
 
 
+def _angle(v, where: str) -> float:
+    if float(v) == 0:
+        raise InputError(f"{where}: angle must not be 0 (the path would have zero length)")
+    return float(v)
+
+
 def _plane_frame(center: np.ndarray, normal, first_dir: np.ndarray, where: str):
     """Orthonormal in-plane axes (u, v), v = n × u; in 2-D the x-y plane (a normal (0, 0, ±1) gives the sense)."""
     m = center.size
@@ -72,6 +78,11 @@ def _plane_frame(center: np.ndarray, normal, first_dir: np.ndarray, where: str):
     u = first_dir / nrm
     v = np.cross(n, u)
     return u, v, n.tolist()
+
+
+def _with_normal(normal, **spec) -> dict:
+    """An arc's or ellipse's spec, with the plane's normal where one was given (always in 3-D)."""
+    return spec if normal is None else {**spec, "normal": list(normal)}
 
 
 # -- paths ------------------------------------------------------------------------------------
@@ -254,6 +265,72 @@ def thesis_line() -> Line:
     return Line((0.0, 1.2), (0.75, 0.2))
 
 
+class Arc(CartesianPath):
+    """Circular arc from ``start`` about ``center``, sweeping ``angle`` rad right-handed about the unit
+    ``normal`` (negative: clockwise): x(s) = c + R (cos θ u + sin θ v), θ = angle·s, u = (start − c)/R,
+    v = n × u. In 2-D the plane is x-y and the normal (+z) is implicit.
+
+    Example:
+        >>> a = Arc((0, 0), None, (1, 0), math.pi / 2)
+        >>> [round(float(v), 12) for v in a.x(1.0)], round(a.length, 6)
+        ([0.0, 1.0], 1.570796)
+    """
+
+    type = "arc"
+
+    def __init__(self, center, normal, start, angle):
+        where = self.type
+        self.center = _vec(center, "center", where=where)
+        self.m = self.center.size
+        self.start = _vec(start, "start", self.m, where=where)
+        self.angle = _angle(angle, where)
+        r = self.start - self.center
+        self.R = float(np.linalg.norm(r))
+        self.u, self.v, self.normal = _plane_frame(self.center, normal, r, where)
+        self._length = self.R * abs(self.angle)
+
+    def _cs(self, s):
+        th = self.angle * s
+        return np.cos(th)[:, None], np.sin(th)[:, None]
+
+    def _x(self, s):
+        c, sn = self._cs(s)
+        return self.center + self.R * (c * self.u + sn * self.v)
+
+    def _xp(self, s):
+        c, sn = self._cs(s)
+        return self.R * self.angle * (-sn * self.u + c * self.v)
+
+    def _xpp(self, s):
+        c, sn = self._cs(s)
+        return -self.R * self.angle ** 2 * (c * self.u + sn * self.v)
+
+    def _x1(self, s):
+        th = self.angle * s
+        return self.center + (self.R * math.cos(th)) * self.u + (self.R * math.sin(th)) * self.v
+
+    def _xp1(self, s):
+        th, k = self.angle * s, self.R * self.angle
+        return (-k * math.sin(th)) * self.u + (k * math.cos(th)) * self.v
+
+    def _xpp1(self, s):
+        th, k = self.angle * s, -self.R * self.angle ** 2
+        return (k * math.cos(th)) * self.u + (k * math.sin(th)) * self.v
+
+    def to_spec(self):
+        return _with_normal(self.normal, type=self.type, center=self.center.tolist(), start=self.start.tolist(),
+                            angle=self.angle)
+
+
+class Circle(Arc):
+    """A full turn (angle = ±2π) of :class:`Arc`; the sign of ``angle`` gives the direction."""
+
+    type = "circle"
+
+    def __init__(self, center, normal, start, angle=2 * math.pi):
+        super().__init__(center, normal, start, angle)
+
+
 class Ellipse(CartesianPath):
     """Elliptic arc x(s) = c + a cos φ u + b sin φ v, φ = phase + angle·s, with u the unit
     ``major_axis_dir`` (normalized here; it must lie in the plane) and v = n × u.
@@ -272,9 +349,7 @@ class Ellipse(CartesianPath):
         self.m = self.center.size
         self.major_axis_dir = _vec(major_axis_dir, "major_axis_dir", self.m, where=where)
         self.a, self.b, self.phase = float(a), float(b), float(phase)
-        if float(angle) == 0:
-            raise InputError(f"{where}: angle must not be 0 (the path would have zero length)")
-        self.angle = float(angle)
+        self.angle = _angle(angle, where)
         self.u, self.v, self.normal = _plane_frame(self.center, normal, self.major_axis_dir, where)
 
     def _cs(self, s):
@@ -313,47 +388,10 @@ class Ellipse(CartesianPath):
         val, _ = quad(f, lo, hi, limit=400, epsabs=1e-13, epsrel=1e-13)
         return float(val)
 
-    def _spec(self, **d) -> dict:
-        """``d`` and the plane's normal where one was given (always for a 3-D path)."""
-        return d if self.normal is None else {**d, "normal": list(self.normal)}
-
     def to_spec(self):
-        return self._spec(type="ellipse", center=self.center.tolist(), major_axis_dir=self.major_axis_dir.tolist(),
-                          a=self.a, b=self.b, angle=self.angle, phase=self.phase)
-
-
-class Arc(Ellipse):
-    """Circular arc from ``start`` about ``center``, sweeping ``angle`` rad right-handed about the unit
-    ``normal`` (negative: clockwise): x(s) = c + R (cos θ u + sin θ v), θ = angle·s, u = (start − c)/R,
-    v = n × u. In 2-D the plane is x-y and the normal (+z) is implicit. The :class:`Ellipse` with
-    a = b = R and u along start − c.
-
-    Example:
-        >>> a = Arc((0, 0), None, (1, 0), math.pi / 2)
-        >>> [round(float(v), 12) for v in a.x(1.0)], round(a.length, 6)
-        ([0.0, 1.0], 1.570796)
-    """
-
-    type = "arc"
-
-    def __init__(self, center, normal, start, angle):
-        c = _vec(center, "center", where=self.type)
-        self.start = _vec(start, "start", c.size, where=self.type)
-        self.R = float(np.linalg.norm(self.start - c))
-        super().__init__(c, normal, self.start - c, self.R, self.R, angle)
-        self._length = self.R * abs(self.angle)
-
-    def to_spec(self):
-        return self._spec(type=self.type, center=self.center.tolist(), start=self.start.tolist(), angle=self.angle)
-
-
-class Circle(Arc):
-    """A full turn (angle = ±2π) of :class:`Arc`; the sign of ``angle`` gives the direction."""
-
-    type = "circle"
-
-    def __init__(self, center, normal, start, angle=2 * math.pi):
-        super().__init__(center, normal, start, angle)
+        return _with_normal(self.normal, type="ellipse", center=self.center.tolist(),
+                            major_axis_dir=self.major_axis_dir.tolist(), a=self.a, b=self.b, angle=self.angle,
+                            phase=self.phase)
 
 
 _SPLINE_BC = ("not-a-knot", "natural", "clamped", "periodic")
