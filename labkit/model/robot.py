@@ -164,10 +164,8 @@ class Robot:
         self.full_model = full
         self.joint_names_full = [full.names[i] for i in range(1, full.njoints)]
         q_ref = pin.neutral(full)
-        lock_ids = []
-        for jn, val in sp.frozen.items():
-            jid = full.getJointId(jn)
-            lock_ids.append(jid)
+        lock_ids = [full.getJointId(jn) for jn in sp.frozen]
+        for jid, val in zip(lock_ids, sp.frozen.values()):
             q_ref[full.joints[jid].idx_q] = val
         self.model = pin.buildReducedModel(full, lock_ids, q_ref) if lock_ids else full
         self.task_frame = sp.task_frame
@@ -248,15 +246,8 @@ class Robot:
 
     def q_full(self, q) -> np.ndarray:
         """Active -> full configuration (frozen joints locked) in URDF joint order, PyBullet's."""
-        q = np.asarray(q, float)
-        out, k = [], 0
-        for jn in self.joint_names_full:
-            if jn in self.frozen:
-                out.append(self.frozen[jn])
-            else:
-                out.append(q[k])
-                k += 1
-        return np.array(out)
+        active = iter(np.asarray(q, float))
+        return np.array([self.frozen[jn] if jn in self.frozen else next(active) for jn in self.joint_names_full])
 
     def limits(self) -> dict:
         def fin(a):

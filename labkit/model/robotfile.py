@@ -38,7 +38,8 @@ AGREE_TOL = 1e-8
 #: how many seeded random configurations the agreement is checked at
 AGREE_SAMPLES = 5
 _KEYS = {"name", "urdf", "task_dim", "home", "description", "task_frame", "frozen", "limits", "render"}
-_LIMIT_KEYS = ("tau_max", "qd_max", "q_min", "q_max")
+#: the keys of [limits] and their units
+_LIMIT_KEYS = {"tau_max": "N·m", "qd_max": "rad/s", "q_min": "rad", "q_max": "rad"}
 
 _CACHE: dict = {}
 
@@ -114,7 +115,8 @@ def _build(path: Path, data: dict, where: str):
     link = schema.Text().check(tf.get("link", "flange"), f"{where}: [task_frame] link")
     offset = _vector(tf.get("offset", [0.0, 0.0, 0.0]), 3, f"{where}: [task_frame] offset", unit="m")
     frozen = _table(data, "frozen", None, where, "joint = value [rad]")
-    frozen = {str(k): _number(v, f"{where}: [frozen] {k}", unit="rad") for k, v in frozen.items()}
+    frozen = {str(k): schema.Number(-_MAX_ABS, _MAX_ABS, unit="rad").check(v, f"{where}: [frozen] {k}")
+              for k, v in frozen.items()}
     render = _table(data, "render", {"base_radius", "floor_z"}, where, "base_radius and floor_z (m)")
     render = {k: (schema.Number(0.0, 10.0, positive=True, unit="m") if k == "base_radius" else
                   schema.Number(-100.0, 100.0, unit="m")).check(v, f"{where}: [render] {k}")
@@ -177,10 +179,6 @@ def _build(path: Path, data: dict, where: str):
 _MAX_ABS = 1e3
 
 
-def _number(v, what, unit: str = "") -> float:
-    return schema.Number(-_MAX_ABS, _MAX_ABS, unit=unit).check(v, what)
-
-
 def _vector(v, n, what, unit: str = "", positive: bool = False) -> np.ndarray:
     of = schema.Number(0.0 if positive else -_MAX_ABS, _MAX_ABS if not positive else 1e6, positive=positive,
                        unit=unit)
@@ -212,9 +210,7 @@ def _limits(lim, n, where) -> dict:
         if isinstance(v, str):
             words = '"urdf", "none"' if k in ("q_min", "q_max") else '"urdf"'
             raise InputError(name=f"{where}: [limits] {k}", value=v, expected=f"{words} or {n} numbers")
-        a = _vector(v, n, f"{where}: [limits] {k}", unit="N·m" if k == "tau_max" else "rad/s" if k == "qd_max"
-                    else "rad", positive=k in ("tau_max", "qd_max"))
-        out[k] = a
+        out[k] = _vector(v, n, f"{where}: [limits] {k}", unit=_LIMIT_KEYS[k], positive=k in ("tau_max", "qd_max"))
     if "q_min" in out and "q_max" in out and np.any(out["q_min"] > out["q_max"]):
         raise InputError(f"{where}: [limits] q_min > q_max for some joint")
     return out

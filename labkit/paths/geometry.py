@@ -80,6 +80,11 @@ def _plane_frame(center: np.ndarray, normal, first_dir: np.ndarray, where: str):
     return u, v, n.tolist()
 
 
+def _with_normal(normal, **spec) -> dict:
+    """An arc's or ellipse's spec, with the plane's normal where one was given (always in 3-D)."""
+    return spec if normal is None else {**spec, "normal": list(normal)}
+
+
 # -- paths ------------------------------------------------------------------------------------
 class CartesianPath(ABC):
     """A task-space path x(s), s ∈ [0, 1], in R^m (2.9); subclasses give ``_x``, ``_xp``, ``_xpp`` (N, m)."""
@@ -313,11 +318,8 @@ class Arc(CartesianPath):
         return (k * math.cos(th)) * self.u + (k * math.sin(th)) * self.v
 
     def to_spec(self):
-        d = {"type": self.type, "center": self.center.tolist(), "start": self.start.tolist(),
-             "angle": self.angle}
-        if self.normal is not None:
-            d["normal"] = list(self.normal)
-        return d
+        return _with_normal(self.normal, type=self.type, center=self.center.tolist(), start=self.start.tolist(),
+                            angle=self.angle)
 
 
 class Circle(Arc):
@@ -387,12 +389,9 @@ class Ellipse(CartesianPath):
         return float(val)
 
     def to_spec(self):
-        d = {"type": "ellipse", "center": self.center.tolist(),
-             "major_axis_dir": self.major_axis_dir.tolist(), "a": self.a, "b": self.b,
-             "angle": self.angle, "phase": self.phase}
-        if self.normal is not None:
-            d["normal"] = list(self.normal)
-        return d
+        return _with_normal(self.normal, type="ellipse", center=self.center.tolist(),
+                            major_axis_dir=self.major_axis_dir.tolist(), a=self.a, b=self.b, angle=self.angle,
+                            phase=self.phase)
 
 
 _SPLINE_BC = ("not-a-knot", "natural", "clamped", "periodic")
