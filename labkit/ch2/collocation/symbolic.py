@@ -103,9 +103,13 @@ def planar_arm_dynamics(robot, q, qd):
     U = 0
     g0 = np.array(robot.model.gravity.linear[:2], float)
     for i in range(n):
-        # Jacobian columns of COM i
-        Jc = ca.horzcat(*(sum((_drot2(th[ll], a[ll]) for ll in range(j, i)), _drot2(th[i], lever[i])) if j <= i
-                          else ca.SX.zeros(2) for j in range(n)))
+        cols = []  # the Jacobian of COM i, column j: its lever and the links j..i-1 it hangs on (none for j > i)
+        for j in range(n):
+            col = _drot2(th[i], lever[i]) if j <= i else ca.SX.zeros(2)
+            for ll in range(j, i):
+                col = col + _drot2(th[ll], a[ll])
+            cols.append(col)
+        Jc = ca.horzcat(*cols)
         w = ca.DM([[1.0 if j <= i else 0.0 for j in range(n)]])  # θ_i depends on q_1..q_i
         M = M + mass[i] * (Jc.T @ Jc) + izz[i] * (w.T @ w)
         pc = sum((_rot2(th[ll], a[ll]) for ll in range(i)), ca.DM(base)) + _rot2(th[i], lever[i])
