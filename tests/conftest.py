@@ -18,6 +18,15 @@ ROOT = Path(__file__).resolve().parents[1]
 # COLUMNS=80 from the terminal that started them; the tests read the piped default, as a CI log does.
 os.environ.pop("COLUMNS", None)
 
+# Byte code written and read as in a user's shell, whatever the shell that started the run says: with
+# PYTHONDONTWRITEBYTECODE set (or python -B), no .pyc is ever written, so every process the suite starts
+# (each sandbox child, each notebook kernel, each `labkit` subprocess, each batch worker) compiled numpy,
+# scipy, matplotlib and labkit from source again, 1-2 s a process on the 2-core VM. The sandbox's own
+# processes keep their -B (they read byte code, never write it); a test that needs a module re-read
+# from its source after an edit sets the variable for its own subprocess (tests/math/test_fast.py).
+os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
+sys.dont_write_bytecode = False
+
 # -- the CLI ----------------------------------------------------------------------------------------
 #: the console script of this venv: a subprocess runs what a user runs (exit codes, stderr, no traceback)
 LABKIT = Path(sys.executable).with_name("labkit")
