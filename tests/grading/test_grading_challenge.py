@@ -132,14 +132,18 @@ def test_a_stub_a_missing_file_and_a_broken_contract_say_what_to_do(tmp_path):
     want = {"stub": "not implemented yet", "order": "set ORDER = 1", "shape": "shape (6,)",
             "second": "ORDER = 2 needs a function initial_velocity", "labkit": "your joint path: delta must be positive",
             "python": "your joint path: ValueError: bad q"}
+    # the seed's path and its baseline run drawn once, as a batch hands them to each submission
+    # (challenge.planned_data; the drawing itself: the tests above): seven gradings, one baseline run
+    ref = grading.make_context("hidden", seed="s").ref
+    planned = C.planned_data(C.load_config(cfg), "hidden:s", ref)
     for name, src in cases.items():
         sub = challenge_submission(tmp_path, name, src)
-        (r,) = grading.grade(str(sub), challenge=str(cfg), inputs="hidden", seed="s").results
+        (r,) = grading.grade(str(sub), challenge=str(cfg), inputs="hidden", seed="s", planned=planned).results
         assert not r.passed and want[name] in r.output, (name, r.output)
     only_steps = tmp_path / "only_steps"
     only_steps.mkdir()
     (only_steps / "ex01_pinv.py").write_text((ROOT / "solutions" / "ex01_pinv.py").read_text())
-    (r,) = grading.grade(str(only_steps), challenge=str(cfg), inputs="hidden", seed="s").results
+    (r,) = grading.grade(str(only_steps), challenge=str(cfg), inputs="hidden", seed="s", planned=planned).results
     assert "there is no challenge.py in the submission" in r.output
 
 

@@ -537,7 +537,9 @@ def test_every_documented_self_check_runs_as_written(handout):
             cmd = cmd.replace("make ", "make -n ", 1)
         return subprocess.run(["bash", "-c", cmd], capture_output=True, text=True, cwd=out, env=env, timeout=600)
 
-    cmds = _documented_checks(out)
+    # both pages give some of the same commands (labkit grade, --step ex02, the doctests): each
+    # distinct command run once a pass, its output asserted as for every line that gives it
+    cmds = list(dict.fromkeys(_documented_checks(out)))
     saved = {n: (out / "exercises" / n).read_text() for n in ("ex01_pinv.py", "ex02_pgv.py")}
     try:
         for solved in (False, True):
