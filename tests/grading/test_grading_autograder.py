@@ -184,8 +184,14 @@ def _stubs_with(tmp_path, attacks: dict, name="attack") -> Path:
     return folder
 
 
-def test_reference_full_marks_stubs_zero(gs, tmp_path):
-    data, log, took, mem = run_autograder(gs, copy_of(tmp_path, "solutions"))
+@pytest.fixture(scope="module")
+def reference_run(gs, tmp_path_factory):
+    """The reference graded by the bundle once: (results.json, the log, seconds, peak MB)."""
+    return run_autograder(gs, copy_of(tmp_path_factory.mktemp("reference"), "solutions"))
+
+
+def test_reference_full_marks_stubs_zero(gs, reference_run, tmp_path):
+    data, log, took, mem = reference_run
     assert _full(data), [t["output"] for t in data["tests"] if t["score"] < t["max_score"]]
     assert data["extra_data"]["inputs"] == "hidden" and re.fullmatch(r"[0-9a-f]{16}", data["extra_data"]["seed"])
     # the seed and the regrade command are the staff's: in extra_data and the log, not in what students see
@@ -198,15 +204,11 @@ def test_reference_full_marks_stubs_zero(gs, tmp_path):
     assert {t["visibility"] for t in hidden} == {"after_due_date"} and {t["visibility"] for t in practice} == {"visible"}
     assert all(t["status"] == "passed" for t in data["tests"])
     assert "uid" in log and mem is not None and mem < 1024
-    seed = data["extra_data"]["seed"]
     data, *_ = run_autograder(gs, copy_of(tmp_path, "exercises", "stubs"))
     assert data["score"] == 0 and data["max_score"] > 0
-    # the same submission gets the same hidden inputs (seeded from its content and the bundle's salt)
-    data, *_ = run_autograder(gs, copy_of(tmp_path, "solutions", "again"))
-    assert data["extra_data"]["seed"] == seed and _full(data)
 
 
-def test_empty_and_misshaped_uploads_get_zero_with_the_reason(gs, tmp_path):
+def test_empty_and_misshaped_uploads_get_zero_with_the_reason(gs, reference_run, tmp_path):
     data, *_ = run_autograder(gs, None)
     assert data["score"] == 0 and "no step files" in data["output"] and data["tests"]
     up = tmp_path / "up"
@@ -215,6 +217,10 @@ def test_empty_and_misshaped_uploads_get_zero_with_the_reason(gs, tmp_path):
     (up / "__MACOSX" / "._ex01_pinv.py").write_bytes(b"\x00junk")
     data, *_ = run_autograder(gs, up)
     assert _full(data)
+    # the same submission gets the same hidden inputs (seeded from the graded files' names and bytes
+    # and the bundle's salt): the reference uploaded again, here two folders down beside junk, gets
+    # the seed of its first upload (reference_run), in a grading of its own
+    assert data["extra_data"]["seed"] == reference_run[0]["extra_data"]["seed"]
 
 
 READ_SOLUTIONS = f'''
