@@ -102,18 +102,9 @@ def test_base_policies_are_the_study_settings():
     assert np.isclose(base_settings("planar3r-hs", task)[-1].params["damping"], 10.0)
 
 
-def test_study_command_with_the_rollout_row(capsys):
-    rc, out, _ = run_main(capsys, "study-preview", "--robot", "lwr4", "--lines", "1", "--rollout", "--json")
-    assert rc == 0 and '"setting": "Rollout"' in out
-    rc, _, err = run_main(capsys, "study-preview", "--robot", "lwr4", "--lines", "1", "--rollout", "--impl",
-                          "exercises")
-    assert rc == 2 and "--rollout" in err and "Traceback" not in err
-
-
-
-def test_the_studys_figure_draws_it(capsys, tmp_path):
-    """study-preview --rollout --out draws the rollout beside A-MBPD on the long line (the figure
-    had no test before)."""
+def test_study_command_with_the_rollout_row(capsys, tmp_path):
+    """... and with --out, the study's figure draws the rollout beside A-MBPD on the long line (the
+    figure had no test before): one study run for the row and the figure."""
     import json
 
     from PIL import Image
@@ -121,7 +112,11 @@ def test_the_studys_figure_draws_it(capsys, tmp_path):
     rc, out, err = run_main(capsys, "study-preview", "--robot", "lwr4", "--lines", "1", "--rollout", "--json",
                             "--out", tmp_path / "figs")
     assert rc == 0, err
+    assert rc == 0 and '"setting": "Rollout"' in out
     fig = json.loads(out)["figure"]
     assert fig.endswith("adaptive_window.png")
     with Image.open(fig) as im:
         assert im.size[0] > 400 and im.size[1] > 400
+    rc, _, err = run_main(capsys, "study-preview", "--robot", "lwr4", "--lines", "1", "--rollout", "--impl",
+                          "exercises")
+    assert rc == 2 and "--rollout" in err and "Traceback" not in err
