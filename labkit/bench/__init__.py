@@ -69,6 +69,18 @@ def best_of(fn, repeat: int = 1) -> tuple:
     return best, out
 
 
+def best_alternating(kinds, run, rounds: int, cost=lambda out: out) -> dict:
+    """Per kind, the result of least ``cost`` of ``rounds`` calls ``run(kind)``, the kinds alternating in each
+    round (so that a slow spell of the shared machine hits all)."""
+    best: dict = {}
+    for _ in range(rounds):
+        for kind in kinds:
+            out = run(kind)
+            if kind not in best or cost(out) < cost(best[kind]):
+                best[kind] = out
+    return best
+
+
 def machine_unit(groups: int = 300, calls: int = 10) -> float:
     """The speed unit [s]: the median of ``groups`` groups of ``calls`` computeAllTerms (a load hits few groups)."""
     import numpy as np

@@ -5,7 +5,7 @@ compiled joint path once built, which the bench does first) and with ``solutions
 from __future__ import annotations
 
 from labkit import methods, thesis
-from labkit.bench import bench_item, best_of, machine_unit, unit_row
+from labkit.bench import bench_item, best_alternating, best_of, machine_unit, unit_row
 
 #: labkit's goals per method: wall time of joint path + TOPP on the reference machine [s]
 GOALS_S = {thesis.CH2_PROPOSED: 0.3}
@@ -18,22 +18,16 @@ def _plans(method: str, quick: bool) -> dict:
     def one(fast):
         return plan("planar3r", task="line", method=method, ds=thesis.DS, grid=1000, fast=fast)
 
+    def timed(kind):
+        pr = one({"plan": None, "readable": False}[kind])
+        unit = machine_unit()  # right after the plan: the machine's speed of the same moment
+        t = pr.timing
+        return {"joint_path": t["joint_path"], "topp": t["topp"], "total": t["joint_path"] + t["topp"], "unit": unit,
+                "tf": pr.tf, "compiled": bool(pr.jpath.info.get("compiled")), "evals": pr.jpath.info.get("evaluations"),
+                "topp_detail": dict(getattr(pr.topp, "timing", {}))}
+
     one(True)  # builds (the first time) or loads the compiled path outside the timing
-    best: dict = {}
-    for _ in range(1 if quick else 3):
-        for kind, fast in (("plan", None), ("readable", False)):
-            pr = one(fast)
-            unit = machine_unit()  # right after the plan: the machine's speed of the same moment
-            t = pr.timing
-            total = t["joint_path"] + t["topp"]
-            old = best.get(kind)
-            if old is None or total / unit < old["total"] / old["unit"]:
-                best[kind] = {"joint_path": t["joint_path"], "topp": t["topp"], "total": total, "unit": unit,
-                              "tf": pr.tf,
-                              "compiled": bool(pr.jpath.info.get("compiled")),
-                              "evals": pr.jpath.info.get("evaluations"),
-                              "topp_detail": dict(getattr(pr.topp, "timing", {}))}
-    return best
+    return best_alternating(("plan", "readable"), timed, 1 if quick else 3, lambda b: b["total"] / b["unit"])
 
 
 def _rows(method: str, quick: bool) -> list[dict]:

@@ -6,7 +6,7 @@ import time
 
 import numpy as np
 
-from labkit.bench import bench_item, machine_unit, ratio_row, unit_row
+from labkit.bench import bench_item, best_alternating, machine_unit, ratio_row, unit_row
 
 _clock = time.perf_counter  # a module attribute, so tests can drive the timing with a fake clock
 
@@ -123,15 +123,14 @@ def bench_realtime(quick: bool) -> list[dict]:
 
     # quick: the first method of the course (MTN, the smallest problem) and the default (MBPD, the largest)
     names = [rec.name for rec in ([chapter_methods()[0], default()] if quick else chapter_methods())]
-    best: dict = {}
-    for _ in range(1 if quick else 3):
-        for m in names:  # methods alternate, so that a slow spell of the shared machine hits all
-            run = simulate("planar3r-hs", "long", m, plant="pybullet", tf=0.3 if quick else None,
-                           compiled=True)  # the compiled step, built first if it is not
-            # the unit right after the run: the machine's speed of the same moment
-            step, unit = float(np.median(run.step_seconds)), machine_unit()
-            if m not in best or step / unit < best[m][0] / best[m][1]:
-                best[m] = (step, unit, run)
+
+    def timed(m):
+        run = simulate("planar3r-hs", "long", m, plant="pybullet", tf=0.3 if quick else None,
+                       compiled=True)  # the compiled step, built first if it is not
+        # the unit right after the run: the machine's speed of the same moment
+        return float(np.median(run.step_seconds)), machine_unit(), run
+
+    best = best_alternating(names, timed, 1 if quick else 3, lambda b: b[0] / b[1])
     rows = []
     for m in names:
         step, unit, run = best[m]

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from labkit import methods
-from labkit.bench import bench_item, best_of, ratio_row
+from labkit.bench import bench_item, best_alternating, best_of, ratio_row
 
 #: (robot, task, goal ratio of the compiled ACC joint path to TOPP on it)
 PATH_CASES = (("planar3r", "line", 1.0), ("lwr4", "ellipse", 2.0))
@@ -61,15 +61,10 @@ def acc_path_vs_topp(quick: bool = False) -> list[dict]:
             return JP.integrate_second_order(f, q0, qp0, 0.001, path=path, robot=r,
                                              task_tol=TRACKING_TOL)
 
-        compiled()  # compile or load the compiled path outside the timing
-        t_fast, jp = float("inf"), None
-        t_topp, res = float("inf"), None
-        for _ in range(repeat):  # alternate, so that a slow spell of the machine hits both
-            t, jp = best_of(compiled, 1)
-            t_fast = min(t_fast, t)
-            t, res = best_of(lambda: topp.solve(r, jp, velocity_limits=task.velocity_limits,
-                                              grid=1000), 1)
-            t_topp = min(t_topp, t)
+        jp = compiled()  # compile or load the compiled path outside the timing
+        steps = {"jp": compiled, "topp": lambda: topp.solve(r, jp, velocity_limits=task.velocity_limits, grid=1000)}
+        best = best_alternating(steps, lambda k: best_of(steps[k]), repeat, lambda out: out[0])
+        (t_fast, jp), (t_topp, res) = best["jp"], best["topp"]
         t_read, jr = best_of(readable, 1)
         dq = float(np.abs(jr.q - jp.q).max())
         note = (f"readable joint path {t_read:.3f} s (compiled is {t_read / t_fast:.0f}× faster), "
@@ -117,11 +112,8 @@ def acc_rhs_vs_all_terms(quick: bool = False) -> list[dict]:
                 f(float(s[k]), Q[k], QP[k])
 
         compiled(), in_loop(), all_terms()  # warm up
-        t_pin = t_fast = t_loop = float("inf")
-        for _ in range(repeat):
-            t_pin = min(t_pin, best_of(all_terms, 1)[0])
-            t_fast = min(t_fast, best_of(compiled, 1)[0])
-            t_loop = min(t_loop, best_of(in_loop, 1)[0])
+        t_pin, t_fast, t_loop = best_alternating((all_terms, compiled, in_loop), lambda fn: best_of(fn)[0],
+                                                 repeat).values()
         t_read = best_of(readable, 1 if quick else 2)[0] / (n_states // 10)
         us = 1e6 / n_states
         note = (f"{t_fast * us:.2f} µs a call from Python, {t_loop * us:.2f} µs inside the compiled "
