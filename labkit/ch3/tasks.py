@@ -205,27 +205,34 @@ _NOTE_3R = ("planar3r-hs: the thesis prints neither q0 nor the direction. The 45
             "q0 = (π, π/2, −2π/3) was chosen by a scripted grid search (labkit.ch3.research.search_3r) "
             "as a start where all the claims of Sec. 3.5 show.")
 
-_3R = thesis.CH3_3R
-_CONTROLLER_3R = {"ts": _3R["ts"], "kp": _3R["kp"], "kd": _3R["kd"]}
-_METHOD_3R = {"preview": _3R["preview"], "damping": _3R["damping"], "damping_next": _3R["damping"],
-              "wk": _3R["weights"][0], "wk1": _3R["weights"][1]}
+
+
+def _common(robot: str, q0: tuple, c: dict, damping_next: str = "damping_next", damping: str = "damping",
+            gains: dict | None = None, sub: dict | None = None, **timing) -> dict:
+    """The fields a robot's Ch. 3 tasks share, from its record ``c`` in :mod:`labkit.thesis` (``CH3_*``): the
+    timing law (``timing``: values other than the record's v_max, a_max), the controller (``gains``: another
+    record's kp, kd) and the shared method values (``sub``: per-method tables)."""
+    gains = gains or c
+    return dict(robot=robot, chapter=CHAPTER, q0=q0,
+                timing={"law": c["law"], **(timing or {"v_max": c["v_max"], "a_max": c["a_max"]})},
+                controller={"ts": c["ts"], "kp": gains["kp"], "kd": gains["kd"]},
+                method={"preview": c["preview"], "damping": c[damping], "damping_next": c[damping_next],
+                        "wk": c["weights"][0], "wk1": c["weights"][1], **(sub or {})})
+
+
 #: a_max = √2 (printed 1.4142): 1 m/s² along each axis of the 45° line
-_TIMING_3R = {"law": _3R["law"], "a_max": math.sqrt(2.0)}
+_COMMON_3R = _common("planar3r-hs", Q0_3R, thesis.CH3_3R, damping_next="damping", a_max=math.sqrt(2.0))
 
 registry.register(TrackTask(
-    name="short", robot="planar3r-hs", chapter=CHAPTER,
-    title="3R planar arm, short line L = 0.2828 m, bang-bang a_max = √2",
+    name="short", title="3R planar arm, short line L = 0.2828 m, bang-bang a_max = √2",
     spec={"type": "line", "p0": _P0_3R, "p1": [-1.6660254037844389, -0.29999999999999993]},
-    q0=Q0_3R, timing=_TIMING_3R, controller=_CONTROLLER_3R, method=_METHOD_3R,
     source="Sec. 3.5, Figs. 3.1-3.2", note=_NOTE_3R,
-    thesis={"figure": "Fig. 3.2", "task_error": "order 1e-4 m"}))
+    thesis={"figure": "Fig. 3.2", "task_error": "order 1e-4 m"}, **_COMMON_3R))
 
 registry.register(TrackTask(
-    name="long", robot="planar3r-hs", chapter=CHAPTER,
-    title="3R planar arm, long line L = 1.1738 m, bang-bang a_max = √2",
-    spec={"type": "line", "p0": _P0_3R, "p1": [-1.036025403784439, 0.3299999999999999]},
-    q0=Q0_3R, timing=_TIMING_3R, controller=_CONTROLLER_3R, method=_METHOD_3R, default=True,
-    source="Sec. 3.5, Figs. 3.1, 3.3-3.4", note=_NOTE_3R,
+    name="long", title="3R planar arm, long line L = 1.1738 m, bang-bang a_max = √2",
+    spec={"type": "line", "p0": _P0_3R, "p1": [-1.036025403784439, 0.3299999999999999]}, default=True,
+    source="Sec. 3.5, Figs. 3.1, 3.3-3.4", note=_NOTE_3R, **_COMMON_3R,
     thesis={"figure": "Fig. 3.3", "task_error": "order 1e-4 m"}))
 
 # UR10 / LWR starts (the thesis prints none): the home pose (q0(a), Tables 2.4 / 2.6) is far from a
@@ -238,16 +245,13 @@ _UR = thesis.CH3_UR10
 # the half circle in the horizontal plane through f(q0), its centre R = 0.6 m from f(q0) towards the
 # base axis: it sweeps around the base at constant height (points as computed once from fk(Q0_UR10))
 registry.register(TrackTask(
-    name="half-circle", robot="ur10", chapter=CHAPTER,
-    title="UR10 half circle R = 0.6 m (1.885 m), trapezoid v_max = a_max = 0.2 (t_f = 10.4 s)",
+    name="half-circle", title="UR10 half circle R = 0.6 m (1.885 m), trapezoid v_max = a_max = 0.2 (t_f = 10.4 s)",
     spec={"type": "arc", "center": [-0.0038243224074554494, -0.00627520846869678, 0.9973754617484377],
           "start": [0.30841964609848377, 0.5060759446788902, 0.9973754617484377],
           "angle": math.pi, "normal": [0.0, 0.0, 1.0]},
-    q0=Q0_UR10, timing={"law": _UR["law"], "v_max": _UR["v_max"], "a_max": _UR["a_max"]},
     # the thesis gives no task gains for the UR10: the LWR's (same V-REP setup at T_s = 10 ms)
-    controller={"ts": _UR["ts"], "kp": thesis.CH3_LWR["kp"], "kd": thesis.CH3_LWR["kd"]},
-    method={"preview": _UR["preview"], "damping": _UR["damping_mbpd"], "damping_next": _UR["damping_mbpd"],
-            "wk": _UR["weights"][0], "wk1": _UR["weights"][1], "mtnd": {"damping": _UR["damping_mtnd"]}},
+    **_common("ur10", Q0_UR10, _UR, "damping_mbpd", "damping_mbpd", gains=thesis.CH3_LWR,
+              sub={"mtnd": {"damping": _UR["damping_mtnd"]}}),
     source="Sec. 3.5, Figs. 3.5-3.9, Table 3.1",
     note="ur10: the thesis gives no q0, centre or task gains. q0 = the settled home pose "
          "(labkit.ch3.research.settle_start), the half circle in the horizontal plane through f(q0) "
@@ -256,14 +260,8 @@ registry.register(TrackTask(
     thesis={"table": thesis.TABLE_3_1["source"], "mean_tau_norm": thesis.TABLE_3_1["mean_tau_norm"],
             "peak_tau_norm": thesis.TABLE_3_1["peak_tau_norm"]}))
 
-_LWR = thesis.CH3_LWR
 _LWR_P0 = [-0.39974684763951984, 0.24799926853483675, 0.3003353290815749]  # f(Q0_LWR)
-_LWR_COMMON = dict(
-    robot="lwr4", chapter=CHAPTER, q0=Q0_LWR,
-    timing={"law": _LWR["law"], "v_max": _LWR["v_max"], "a_max": _LWR["a_max"]},
-    controller={"ts": _LWR["ts"], "kp": _LWR["kp"], "kd": _LWR["kd"]},
-    method={"preview": _LWR["preview"], "damping": _LWR["damping"], "damping_next": _LWR["damping_next"],
-            "wk": _LWR["weights"][0], "wk1": _LWR["weights"][1]})
+_LWR_COMMON = _common("lwr4", Q0_LWR, thesis.CH3_LWR)
 _LWR_NOTE = ("lwr4: the thesis gives no q0 or placement. q0 = the settled home pose "
              "(labkit.ch3.research.settle_start); the line runs 0.5 m along −y, the circle's centre "
              "is 0.2 m from f(q0) at 45° in the horizontal plane (of the 8 directions tried, ones "
