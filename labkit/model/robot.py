@@ -177,12 +177,9 @@ class Robot:
         self.active_joint_names = [self.model.names[i] for i in range(1, self.model.njoints)]
         self.tau_max = np.array(self.model.effortLimit, float).copy()
         self.qd_max = np.array(self.model.velocityLimit, float).copy()
-        lo = np.array(self.model.lowerPositionLimit, float).copy()
-        hi = np.array(self.model.upperPositionLimit, float).copy()
+        lo, hi = np.array(self.model.lowerPositionLimit, float), np.array(self.model.upperPositionLimit, float)
         # the planar arms have no position limits; the URDF writes ±1000 rad as "none"
-        lo[lo <= -1e3] = -np.inf
-        hi[hi >= 1e3] = np.inf
-        self.q_min, self.q_max = lo, hi
+        self.q_min, self.q_max = np.where(lo <= -1e3, -np.inf, lo), np.where(hi >= 1e3, np.inf, hi)
         for k, v in sp.limits.items():  # a robot file's limits replace the URDF's
             setattr(self, k, np.array(v, float).copy())
         if sp.armature:
