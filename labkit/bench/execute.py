@@ -6,16 +6,15 @@ from __future__ import annotations
 
 import time
 
-from labkit.bench import bench_item
+from labkit.bench import bench_item, best_alternating, best_of
 
 
 def _plan(quick: bool):
     from labkit.ch2.plan import plan
 
     st = {"ds": 0.002, "grid": 400} if quick else {"ds": 0.001, "grid": 1000}
-    t0 = time.perf_counter()
-    pr = plan("lwr4", task="line", method="acc", tau_scale=0.95, qd_scale=0.95, **st)
-    return pr, time.perf_counter() - t0, st
+    t, pr = best_of(lambda: plan("lwr4", task="line", method="acc", tau_scale=0.95, qd_scale=0.95, **st))
+    return pr, t, st
 
 
 @bench_item("execute lwr4 line")
@@ -26,11 +25,9 @@ def execute_lwr4(quick: bool) -> list[dict]:
     rows = [{"name": f"execute lwr4 line ACC 95 %: planning (Δs = {st['ds']:g}, grid {st['grid']})",
              "seconds": t_plan, "note": f"joint path {pr.timing['joint_path']:.3f} s + TOPP {pr.timing['topp']:.3f} s; "
                                         f"t_f = {pr.tf:.4f} s"}]
-    for controller, mismatch in (("computed-torque", "none"), ("pd", "default")):
-        best = None
-        for _ in range(1 if quick else 3):
-            ex = execute(pr, controller=controller, mismatch=mismatch)
-            best = ex if best is None or ex.wall < best.wall else best
+    runs = best_alternating((("computed-torque", "none"), ("pd", "default")),
+                            lambda k: execute(pr, controller=k[0], mismatch=k[1]), 1 if quick else 3, lambda ex: ex.wall)
+    for (controller, mismatch), best in runs.items():
         steps = len(best.t) - 1
         rows.append({"name": f"execute lwr4 line ACC 95 %: playback, {controller}, mismatch {mismatch}",
                      "seconds": best.wall,
@@ -57,12 +54,9 @@ def animate_lwr4(quick: bool) -> list[dict]:
                               caption="bench", fps=25.0, width=480, height=360)
     t_frames = time.perf_counter() - t0
     with tempfile.TemporaryDirectory() as d:
-        t1 = time.perf_counter()
-        render.save_gif(anim.frames, Path(d) / "a.gif", anim.durations_ms)
-        t_gif = time.perf_counter() - t1
-        t2 = time.perf_counter()
-        replay.write_html(Path(d) / "a.html", pr.robot, ex.t, ex.q, ref_q=ex.ref.q[: len(ex.t)])
-        t_html = time.perf_counter() - t2
+        t_gif = best_of(lambda: render.save_gif(anim.frames, Path(d) / "a.gif", anim.durations_ms))[0]
+        t_html = best_of(lambda: replay.write_html(Path(d) / "a.html", pr.robot, ex.t, ex.q,
+                                                   ref_q=ex.ref.q[: len(ex.t)]))[0]
     n = len(anim.frames)
     return [
         {"name": "animate lwr4 line: frames (480x360, 25 per simulated second)", "seconds": t_frames,
