@@ -62,10 +62,7 @@ def controller_cost(robot, task, method, states, impl="solutions", qp=False, war
 
     for k in range(min(warmup, len(qs))):
         once(k)
-    parts = np.zeros(3)
-    for k in range(len(qs)):
-        parts += once(k)
-    return parts / len(qs) * 1e6
+    return np.mean([once(k) for k in range(len(qs))], axis=0) * 1e6
 
 
 def median_repeat(costs) -> np.ndarray:

@@ -52,9 +52,7 @@ def robot_from_options(name: Optional[str], robot_file) -> Optional[object]:
         raise InputError("give either --robot or --robot-file, not both")
     if robot_file is not None:
         return load_robot_file(robot_file)
-    if name is not None:
-        return R.load(R.spec(name).name)
-    return None
+    return None if name is None else R.load(name)  # load resolves an alias as spec does
 
 
 def robot_for_task(name: Optional[str], robot_file, task_file=None, default: str = "planar3r"):
@@ -67,7 +65,7 @@ def robot_for_task(name: Optional[str], robot_file, task_file=None, default: str
     given = task_file.robot if task_file is not None else {}
     if "file" in given:
         return load_robot_file(given["file"], given_as=task_file.key("robot", "file") + " =")
-    return R.load(R.spec(given.get("name") or default).name)
+    return R.load(given.get("name") or default)
 
 
 def load_robot_file(path, given_as: str = "--robot-file") -> "object":
