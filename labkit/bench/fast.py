@@ -53,19 +53,15 @@ def acc_path_vs_topp(quick: bool = False) -> list[dict]:
                                   goal, note=f"no compiled scheme: {fast.why_not(r, 'acc', p)}"))
             continue
 
-        def compiled():
-            return JP.integrate_second_order(f, q0, qp0, 0.001, path=path, robot=r,
-                                             task_tol=TRACKING_TOL, compiled=sch)
+        def integrate(compiled=None):  # the readable joint path, or with compiled=sch the compiled one
+            return JP.integrate_second_order(f, q0, qp0, 0.001, path=path, robot=r, task_tol=TRACKING_TOL,
+                                             compiled=compiled)
 
-        def readable():
-            return JP.integrate_second_order(f, q0, qp0, 0.001, path=path, robot=r,
-                                             task_tol=TRACKING_TOL)
-
-        jp = compiled()  # compile or load the compiled path outside the timing
-        steps = {"jp": compiled, "topp": lambda: topp.solve(r, jp, velocity_limits=task.velocity_limits, grid=1000)}
+        jp = integrate(sch)  # compile or load the compiled path outside the timing
+        steps = {"jp": lambda: integrate(sch), "topp": lambda: topp.solve(r, jp, velocity_limits=task.velocity_limits, grid=1000)}
         best = best_alternating(steps, lambda k: best_of(steps[k]), repeat, lambda out: out[0])
         (t_fast, jp), (t_topp, res) = best["jp"], best["topp"]
-        t_read, jr = best_of(readable, 1)
+        t_read, jr = best_of(integrate)
         dq = float(np.abs(jr.q - jp.q).max())
         note = (f"readable joint path {t_read:.3f} s (compiled is {t_read / t_fast:.0f}× faster), "
                 f"{jp.info['evaluations']} calls; max |Δq| compiled vs readable {dq:.1e} rad; "
