@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 import threading
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -103,14 +103,11 @@ _BUILT_IN = {
 #: line t_f (``python -m labkit.study.reconstruct lwr4-line-rotor``): labkit's reading of why the
 #: thesis' identified model (Gaz et al. 2014) and the link-only one differ
 LWR4_ROTOR = 0.480834
-_BUILT_IN["lwr4-rotor"] = RobotSpec(
-    name="lwr4-rotor", urdf="lwr4.urdf", m=3, frozen={"joint7": 0.0},
-    home=_BUILT_IN["lwr4"].home, home_note=_BUILT_IN["lwr4"].home_note,
+_BUILT_IN["lwr4-rotor"] = replace(  # the LWR's URDF, joints, home and pictures
+    _BUILT_IN["lwr4"], name="lwr4-rotor", frozen={"joint7": 0.0}, render=dict(_BUILT_IN["lwr4"].render),
     thesis="lwr4 plus a rotor inertia on every joint: a reconstruction of the thesis' model (Tables 2.6-2.7)",
     sources=_BUILT_IN["lwr4"].sources + f"; armature {LWR4_ROTOR:g} kg·m² per joint fitted by labkit "
-    "(labkit.study.reconstruct lwr4-line-rotor), not measured", armature=(LWR4_ROTOR,) * 6,
-    render=dict(_BUILT_IN["lwr4"].render),
-)
+    "(labkit.study.reconstruct lwr4-line-rotor), not measured", armature=(LWR4_ROTOR,) * 6)
 SPECS: Registry[RobotSpec] = Registry("robot")
 for _k, _s in _BUILT_IN.items():
     SPECS.add(_k, _s, _s.aliases)
