@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 import threading
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -103,14 +103,11 @@ _BUILT_IN = {
 #: line t_f (``python -m labkit.study.reconstruct lwr4-line-rotor``): labkit's reading of why the
 #: thesis' identified model (Gaz et al. 2014) and the link-only one differ
 LWR4_ROTOR = 0.480834
-_BUILT_IN["lwr4-rotor"] = RobotSpec(
-    name="lwr4-rotor", urdf="lwr4.urdf", m=3, frozen={"joint7": 0.0},
-    home=_BUILT_IN["lwr4"].home, home_note=_BUILT_IN["lwr4"].home_note,
+_BUILT_IN["lwr4-rotor"] = replace(  # the LWR's URDF, joints, home and pictures
+    _BUILT_IN["lwr4"], name="lwr4-rotor", frozen={"joint7": 0.0}, render=dict(_BUILT_IN["lwr4"].render),
     thesis="lwr4 plus a rotor inertia on every joint: a reconstruction of the thesis' model (Tables 2.6-2.7)",
     sources=_BUILT_IN["lwr4"].sources + f"; armature {LWR4_ROTOR:g} kg·m² per joint fitted by labkit "
-    "(labkit.study.reconstruct lwr4-line-rotor), not measured", armature=(LWR4_ROTOR,) * 6,
-    render=dict(_BUILT_IN["lwr4"].render),
-)
+    "(labkit.study.reconstruct lwr4-line-rotor), not measured", armature=(LWR4_ROTOR,) * 6)
 SPECS: Registry[RobotSpec] = Registry("robot")
 for _k, _s in _BUILT_IN.items():
     SPECS.add(_k, _s, _s.aliases)
@@ -177,12 +174,9 @@ class Robot:
         self.active_joint_names = [self.model.names[i] for i in range(1, self.model.njoints)]
         self.tau_max = np.array(self.model.effortLimit, float).copy()
         self.qd_max = np.array(self.model.velocityLimit, float).copy()
-        lo = np.array(self.model.lowerPositionLimit, float).copy()
-        hi = np.array(self.model.upperPositionLimit, float).copy()
+        lo, hi = np.array(self.model.lowerPositionLimit, float), np.array(self.model.upperPositionLimit, float)
         # the planar arms have no position limits; the URDF writes ±1000 rad as "none"
-        lo[lo <= -1e3] = -np.inf
-        hi[hi >= 1e3] = np.inf
-        self.q_min, self.q_max = lo, hi
+        self.q_min, self.q_max = np.where(lo <= -1e3, -np.inf, lo), np.where(hi >= 1e3, np.inf, hi)
         for k, v in sp.limits.items():  # a robot file's limits replace the URDF's
             setattr(self, k, np.array(v, float).copy())
         if sp.armature:
