@@ -26,7 +26,8 @@ def execute_lwr4(quick: bool) -> list[dict]:
              "seconds": t_plan, "note": f"joint path {pr.timing['joint_path']:.3f} s + TOPP {pr.timing['topp']:.3f} s; "
                                         f"t_f = {pr.tf:.4f} s"}]
     runs = best_alternating((("computed-torque", "none"), ("pd", "default")),
-                            lambda k: execute(pr, controller=k[0], mismatch=k[1]), 1 if quick else 3, lambda ex: ex.wall)
+                            lambda k: execute(pr, controller=k[0], mismatch=k[1]), 1 if quick else 3,
+                            lambda ex: ex.wall)
     for (controller, mismatch), best in runs.items():
         steps = len(best.t) - 1
         rows.append({"name": f"execute lwr4 line ACC 95 %: playback, {controller}, mismatch {mismatch}",

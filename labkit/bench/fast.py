@@ -58,7 +58,8 @@ def acc_path_vs_topp(quick: bool = False) -> list[dict]:
                                              compiled=compiled)
 
         jp = integrate(sch)  # compile or load the compiled path outside the timing
-        steps = {"jp": lambda: integrate(sch), "topp": lambda: topp.solve(r, jp, velocity_limits=task.velocity_limits, grid=1000)}
+        steps = {"jp": lambda: integrate(sch),
+                 "topp": lambda: topp.solve(r, jp, velocity_limits=task.velocity_limits, grid=1000)}
         best = best_alternating(steps, lambda k: best_of(steps[k]), repeat, lambda out: out[0])
         (t_fast, jp), (t_topp, res) = best["jp"], best["topp"]
         t_read, jr = best_of(integrate)

@@ -48,7 +48,8 @@ def shown(record, p, changed_only: bool = False) -> dict:
         if k not in values:
             continue
         changed = values[k] != default.get(k)
-        if changed or not changed_only and (record.param_spec(k).get("sweep") or k == _READING and record.traits.get("q_gamma")):
+        named = record.param_spec(k).get("sweep") or k == _READING and record.traits.get("q_gamma")
+        if changed or not changed_only and named:
             out[k] = values[k]
     return out
 

@@ -313,7 +313,8 @@ def _c33(ctx):
     rng = ctx.rng()
     cases = []
     for lab, Q in _qg_cases(rng):
-        cases += [(f"Q of {lab}, γ = {g:.3g}, mode 'matrix'", (Q, g)) for g in (0.0, 0.5, 1.0, float(rng.uniform(0.2, 1.6)))]
+        cases += [(f"Q of {lab}, γ = {g:.3g}, mode 'matrix'", (Q, g))
+                  for g in (0.0, 0.5, 1.0, float(rng.uniform(0.2, 1.6)))]
         cases += [(f"Q of {lab}, γ = {g:.3g}, mode 'elementwise'", (Q, g), {"mode": "elementwise"})
                   for g in (1.0, 2.0, float(rng.uniform(0.2, 1.6)))]
     # Q.^γ of a negative entry is no real number: the reference refuses those, and they are left out

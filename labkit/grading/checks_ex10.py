@@ -113,7 +113,8 @@ def _window(calls, label, a, j, k):
     both, your lq_solve on it; returns the index of the lq_solve call."""
     dyn, plus, xk, xk1, W, Dk, Dk1, wk, wk1 = a[:9]
     pj, i, first = tuple(p[j] for p in plus), len(calls), j == 0
-    calls += [Call("ex10_adaptive.self_motion_damping", (Dk1, pj[0], pj[3]), {}, f"{label}, your D̃_k+1 of window {j + 1}"),
+    calls += [Call("ex10_adaptive.self_motion_damping", (Dk1, pj[0], pj[3]), {},
+                   f"{label}, your D̃_k+1 of window {j + 1}"),
               Call("ex09_mbpd.mbpd_problem", (dyn, pj, xk, xk1[j], float(W[j]), Use(k), Use(i), wk, wk1), {},
                    f"{label}, your mbpd_problem of window {j + 1}" + (" with them" if first else "")),
               Call("ex05_lq.lq_solve", (Use(i + 1, star=True),), {},

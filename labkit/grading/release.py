@@ -145,7 +145,8 @@ def handout_doc(text: str, folder: Path, where: Path) -> str:
             return m.group(0)
         return m.group(1)
 
-    text = re.sub(r"<!--.*?-->\n*", "", "".join(r for r in rows if r is not None), flags=re.S)  # notes to the maintainers
+    # without the notes to the maintainers
+    text = re.sub(r"<!--.*?-->\n*", "", "".join(r for r in rows if r is not None), flags=re.S)
     text = re.sub(r"\[([^\]]+)\]\(([^)\s]+)\)", link, text)
     note = reference_note(text)
     if note:  # under the title: the page's own words promise runs a handout cannot make

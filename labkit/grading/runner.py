@@ -114,7 +114,8 @@ class Worker:
         t_end = time.monotonic() + min(timeout, START_TIMEOUT)
         # OSError: the child is already gone (the wait below reports how it died), or it did not read in time
         with contextlib.suppress(OSError, ValueError):
-            self._send(("hello", nonce, {"files": self.files, "blocked": sorted(self.blocked)}), t_end - time.monotonic())
+            self._send(("hello", nonce, {"files": self.files, "blocked": sorted(self.blocked)}),
+                       t_end - time.monotonic())
         msg = self._answer(self._wait(t_end - time.monotonic()), nonce, ("ready", "fatal"), {
             None: f"the grading process did not start within {min(timeout, START_TIMEOUT):g} s",
             "exit": "the grading process died while starting (exit code {code})",
@@ -244,8 +245,8 @@ class Worker:
                 "gone": f"{step}.py stopped the grading process when imported",
                 None: f"importing {step}.py did not finish within {left:.0f} s (killed): code at the top "
                       f"level of the file that loops or waits?",
-                "exit": f"importing {step}.py ended the grading process (exit code {{code}}): sys.exit / os._exit at the "
-                      f"top level of the file?",
+                "exit": f"importing {step}.py ended the grading process (exit code {{code}}): sys.exit / os._exit "
+                        f"at the top level of the file?",
                 "refused": f"importing {step}.py made the grading process send something the grader cannot accept"})
             if msg.get("ok") is True:
                 return True, ""

@@ -152,7 +152,9 @@ def build_urdf(arm: Arm) -> str:
         for p0, p1 in ((np.zeros(3), corner), (corner, np.array([L.a, 0.0, L.d]))):
             length = float(np.linalg.norm(p1 - p0))  # |d|, then |a|: a segment only where it is not zero
             if length > 1e-9:
-                out.append(f'    <visual><origin xyz="{_fmt((p0 + p1) / 2)}" rpy="{_fmt(_rpy_z_to(p1 - p0))}"/><geometry><cylinder radius="{r:.4g}" length="{length:.6g}"/></geometry><material name="{mat}"/></visual>')
+                out.append(f'    <visual><origin xyz="{_fmt((p0 + p1) / 2)}" rpy="{_fmt(_rpy_z_to(p1 - p0))}"/>'
+                           f'<geometry><cylinder radius="{r:.4g}" length="{length:.6g}"/></geometry>'
+                           f'<material name="{mat}"/></visual>')
         out.append("  </link>")
         prev = name
         prev_origin = ((L.a, 0.0, L.d), (L.alpha, 0.0, 0.0))

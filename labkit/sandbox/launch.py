@@ -335,7 +335,8 @@ def proc_stat(pid) -> list:
 
 def parents() -> dict:
     """pid -> parent pid of every process this one sees (a scan of /proc)."""
-    return {int(d): int(st[1]) for d in filter(str.isdigit, os.listdir("/proc")) if len(st := proc_stat(d)) > 1 and st[1].isdigit()}
+    return {int(d): int(st[1]) for d in filter(str.isdigit, os.listdir("/proc"))
+            if len(st := proc_stat(d)) > 1 and st[1].isdigit()}
 
 
 def _descendants(root: int) -> list:

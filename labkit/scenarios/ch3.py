@@ -49,7 +49,8 @@ def _rows(runs: dict, thesis: dict | None = None) -> list[dict]:
         s = summary(run)
         row = {**{k: s[k] for k in COLUMNS}, "completed": s["completed"], "method": _label(m),
                "preview": run.params["preview"]}
-        row.update({f"thesis_{key}": vals[m] for key, vals in (thesis or {}).items() if isinstance(vals, dict) and m in vals})
+        row.update({f"thesis_{key}": vals[m] for key, vals in (thesis or {}).items()
+                    if isinstance(vals, dict) and m in vals})
         rows.append(row)
     return rows
 
