@@ -22,6 +22,7 @@ Example:
 """
 from __future__ import annotations
 
+import collections
 import contextlib
 import errno
 import fcntl
@@ -48,7 +49,6 @@ _allow = False
 _named_by: Optional[str] = None
 _shield = 0
 _sessions: list = []  #: the open sessions, innermost last
-_MINE: set = set()  #: this process's staging folders
 #: what failed sessions undid since :func:`reset_cleanup`, (path, is folder) pairs, and how it is said
 _SAID = {"removed": "removed the {} this run wrote", "restored": "put back the {} it had replaced",
          "lost": "could not put back {}", "kept": "kept {} (this run's record)"}
@@ -107,11 +107,9 @@ def _kind(mode: int) -> str:
 
 def _kinds(paths) -> str:
     """'2 figures', '1 result file and 1 animation' ((path, is folder) pairs)."""
-    counts: dict = {}
-    for p, is_folder in paths:
-        one, many = ("folder", "folders") if is_folder else _WORDS.get(Path(p).suffix.lower(), ("file", "files"))
-        counts.setdefault(one, [0, many])[0] += 1
-    parts = [f"{n} {one if n == 1 else many}" for one, (n, many) in counts.items()]
+    counts = collections.Counter(("folder", "folders") if is_folder else _WORDS.get(Path(p).suffix.lower(),
+                                 ("file", "files")) for p, is_folder in paths)
+    parts = [f"{n} {words[n != 1]}" for words, n in counts.items()]
     return " and ".join(filter(None, [", ".join(parts[:-1]), parts[-1]]))
 
 
@@ -204,34 +202,31 @@ class _Stage:
     def __init__(self, folder: Path, shown):
         self.folder = folder
         self.claims: dict = {}  #: name -> {"keep", "force", "folder"}
-        self.new: list = []  #: names put in place that did not exist before
-        self.replaced: list = []  #: names whose old entry is in old/
+        self.done: dict = {}  #: name put in place -> whether its old entry is in old/
         with _locked(folder, shown):
             try:
                 self.dir = Path(tempfile.mkdtemp(prefix=_STAGE, dir=folder))
             except OSError as e:
                 raise os_error(shown, e, "write in") from None
             self.fd = _flock(self.dir)
-            _MINE.add(self.dir)
-        try:
-            os.mkdir(self.dir / "old")
-            os.mkdir(self.dir / "claims")
-            (self.dir / "owner").write_text(_mark(f"pid {os.getpid()}: labkit"), encoding="utf-8",
-                                            errors="backslashreplace")
-        except OSError as e:
-            self.close()
-            raise os_error(shown, e, "write in") from None
+            try:
+                os.mkdir(self.dir / "old")
+                os.mkdir(self.dir / "claims")
+                (self.dir / "owner").write_text(_mark(f"pid {os.getpid()}: labkit"), encoding="utf-8",
+                                                errors="backslashreplace")
+            except OSError as e:
+                self.close()
+                raise os_error(shown, e, "write in") from None
 
-    def claim(self, name: str, shown) -> None:
+    def claim(self, name: str, shown, how: dict) -> None:
         """Refuse ``name`` when another live run's staging folder lists it (removing those killed runs left)."""
         with _locked(self.folder, shown):
             for other in [self.folder / e for e in os.listdir(self.folder) if e.startswith(_STAGE)]:
-                try:
-                    if other not in _MINE:  # a killed run's: nothing in it was ever put in place
-                        fd = _flock(other, fcntl.LOCK_EX | fcntl.LOCK_NB)
-                        _remove(other)
-                        os.close(fd)
-                except OSError:  # held by a live run (or gone)
+                try:  # a killed run's: nothing in it was ever put in place
+                    fd = _flock(other, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                    _remove(other)
+                    os.close(fd)
+                except OSError:  # held by a live run, this one included (or gone)
                     if os.path.lexists(other / "claims" / name):
                         who = "unknown"
                         with contextlib.suppress(OSError):
@@ -242,26 +237,22 @@ class _Stage:
                 (self.dir / "claims" / name).touch()
             except OSError as e:
                 raise os_error(shown, e) from None
+        self.claims[name] = how
 
     def put(self, name: str, src: Path, shown) -> None:
         """``src`` renamed to ``folder/name``; what was there kept in ``old/`` unless it is this run's or ``keep``."""
-        target, c = self.folder / name, self.claims[name]
-        mine = name in self.new or name in self.replaced
+        target, c, mine = self.folder / name, self.claims[name], name in self.done
         appeared = f"{shown} appeared while this run was writing it"
         with shielded():
             try:
                 st = os.lstat(target)
             except FileNotFoundError:
                 try:
-                    if os.path.isdir(src):
-                        os.rename(src, target)
-                    else:
-                        _link(src, target)
-                        os.unlink(src)
+                    os.rename(src, target) if os.path.isdir(src) else _link(src, target)
                 except FileExistsError:
                     raise _error(OverwriteError, shown, f"{appeared} (another program made it); not overwritten: "
                                  f"rerun with --force to replace it") from None
-                self.new.append(name)
+                self.done.setdefault(name, False)
                 return
             if not (c["force"] or _allow or mine):
                 raise _error(OverwriteError, shown, f"{appeared}; not overwritten: rerun with --force to replace it")
@@ -273,34 +264,32 @@ class _Stage:
             if not mine and not c["keep"]:
                 old = self.dir / "old" / name
                 os.rename(target, old) if is_dir else _link(target, old)
-                self.replaced.append(name)
+                self.done[name] = True
             elif is_dir:
                 shutil.rmtree(target)
             os.replace(src, target)
-            if c["keep"] and not mine:  # this run's now, as a new file is (end() says it was kept)
-                self.new.append(name)
+            self.done.setdefault(name, False)  # a kept one is this run's now, as a new file is
 
     def end(self, ok: bool) -> None:
         """The staging folder removed; when the run failed, its new files too, the replaced ones put back."""
-        for name in [] if ok else reversed(self.new):
-            if self.claims[name]["keep"]:  # a record of the failed run itself (a grade's results.json)
-                _undone["kept"].append((self.folder / name, False))
-            elif _remove(self.folder / name):
-                _undone["removed"].append((self.folder / name, self.claims[name]["folder"]))
-        for name in [] if ok else self.replaced:
-            target, old = self.folder / name, self.dir / "old" / name
-            try:
-                if os.path.isdir(old) or os.path.isdir(target) and not os.path.islink(target):
-                    _remove(target)  # a folder is put back whole
-                os.replace(old, target)
-                _undone["restored"].append((target, self.claims[name]["folder"]))
-            except OSError:
-                _undone["lost"].append((target, False))
+        for name, replaced in [] if ok else reversed(self.done.items()):
+            target, old, c = self.folder / name, self.dir / "old" / name, self.claims[name]
+            if replaced:
+                try:
+                    if os.path.isdir(old) or os.path.isdir(target) and not os.path.islink(target):
+                        _remove(target)  # a folder is put back whole
+                    os.replace(old, target)
+                    _undone["restored"].append((target, c["folder"]))
+                except OSError:
+                    _undone["lost"].append((target, False))
+            elif c["keep"]:  # a record of the failed run itself (a grade's results.json)
+                _undone["kept"].append((target, False))
+            elif _remove(target):
+                _undone["removed"].append((target, c["folder"]))
         self.close()
 
     def close(self) -> None:
         _remove(self.dir)
-        _MINE.discard(self.dir)
         with contextlib.suppress(OSError):
             os.close(self.fd)
 
@@ -319,40 +308,33 @@ def last_cleanup() -> Optional[str]:
 @contextlib.contextmanager
 def session(completed: tuple = (SystemExit,)):
     """One command run: its files kept when the block ends normally or by a ``completed`` exception (an
-    exit code on purpose), else undone; a nested one hands its files to the outer one. Yields what it
-    claimed and wrote: its stages (by folder) and the folders it made."""
-    s = SimpleNamespace(stages={}, made=[])
+    exit code on purpose), else undone; a nested one hands its files to the outer one."""
+    s = SimpleNamespace(stages=[], made=[])
     _sessions.append(s)
     ok = False
     try:
-        yield s
+        yield
         ok = True
-    except BaseException as e:
-        ok = isinstance(e, completed)
+    except completed:
+        ok = True
         raise
     finally:
         _sessions.pop()
         if ok and _sessions:
-            for folder, st in s.stages.items():
-                _sessions[-1].stages.setdefault(folder, st)
+            _sessions[-1].stages += s.stages
             _sessions[-1].made += s.made
         else:
             with shielded():
-                for st in reversed(s.stages.values()):
+                for st in reversed(s.stages):
                     st.end(ok)
                 for d in [] if ok else reversed(s.made):
                     with contextlib.suppress(OSError):
                         os.rmdir(d)
 
 
-@contextlib.contextmanager
 def _run():
     """The current session, or one for this call alone (a write outside any command)."""
-    if _sessions:
-        yield _sessions[-1]
-    else:
-        with session() as s:
-            yield s
+    return contextlib.nullcontext() if _sessions else session()
 
 
 def _make_folder(folder: Path, shown) -> None:
@@ -378,15 +360,16 @@ def _make_folder(folder: Path, shown) -> None:
 def _staged(folder: Path, shown) -> _Stage:
     """The current session's stage in ``folder`` (made with the folder where new), on a disk with room."""
     _make_folder(folder, shown)
-    stages = _sessions[-1].stages
-    if folder not in stages:
-        stages[folder] = _Stage(folder, shown)
+    stage = next((st for st in _sessions[-1].stages if st.folder == folder), None)
+    if stage is None:
+        stage = _Stage(folder, shown)
+        _sessions[-1].stages.append(stage)
     with contextlib.suppress(OSError):
         st = os.statvfs(folder)
         if st.f_blocks and st.f_bavail * st.f_frsize < MIN_FREE_BYTES:
             raise _error(OutputError, shown, f"cannot write in {shown}: its disk is full ({st.f_bavail * st.f_frsize} "
                          f"bytes free); free some space or write elsewhere")
-    return stages[folder]
+    return stage
 
 
 def folder(path, what: str = "--out") -> Optional[Path]:
@@ -402,14 +385,10 @@ def folder(path, what: str = "--out") -> Optional[Path]:
 
 def _precious(key: Path) -> Optional[str]:
     """Why the folder ``key`` may never be replaced whole, or None."""
-    real, home = os.path.realpath(key), os.path.expanduser("~")
-    if real == os.path.realpath(os.sep):
-        return "the root folder"
-    if _inside(os.path.realpath(os.getcwd()), real):
-        return "the current folder or one that holds it"
-    if home not in ("~", "") and _inside(os.path.realpath(home), real):
-        return "your home folder or one that holds it"
-    return None
+    home = os.path.expanduser("~")
+    holds = {"the root folder": os.sep, "the current folder or one that holds it": os.getcwd(),
+             "your home folder or one that holds it": None if home in ("~", "") else home}
+    return next((why for why, p in holds.items() if p and _inside(os.path.realpath(p), os.path.realpath(key))), None)
 
 
 def _check_existing(p: Path, key: Path, mode: int, is_folder: bool) -> None:
@@ -449,12 +428,13 @@ def _claim(path, keep: bool, is_folder: bool) -> tuple:
     if why:
         raise _error(OutputError, p, f"{p} is {why}: labkit writes a new folder there, it never replaces that one; "
                      f"give a new folder name")
-    for st in (s.stages.get(key.parent) for s in reversed(_sessions)):
-        if st is not None and key.name in st.claims:  # claimed by this run already
-            c = st.claims[key.name]
-            c["force"] |= _allow
-            c["keep"] |= keep
-            return p, key, st
+    stage = next((st for s in _sessions for st in s.stages if st.folder == key.parent and key.name in st.claims),
+                 None)
+    if stage is not None:  # claimed by this run already
+        c = stage.claims[key.name]
+        c["force"] |= _allow
+        c["keep"] |= keep
+        return p, key, stage
     _make_folder(key.parent, p.parent)
     try:
         _check_existing(p, key, os.lstat(key).st_mode, is_folder)
@@ -463,8 +443,7 @@ def _claim(path, keep: bool, is_folder: bool) -> tuple:
     except OSError as e:
         raise os_error(p, e) from None
     stage = _staged(key.parent, p.parent)
-    stage.claim(key.name, p)
-    stage.claims[key.name] = {"keep": keep, "force": _allow, "folder": is_folder}
+    stage.claim(key.name, p, {"keep": keep, "force": _allow, "folder": is_folder})
     return p, key, stage
 
 
@@ -581,9 +560,8 @@ class reserve:
     the end of a long run cannot fail for a full disk: :meth:`commit` writes ``data`` there, :meth:`abort`."""
 
     def __init__(self, path, placeholder: bytes, size: int, keep: bool = False):
-        self.path = Path(path)
-        self._writing: Optional[contextlib.AbstractContextManager] = writing(path, keep)
-        self.tmp = self._writing.__enter__()
+        self.path, self._open = Path(path), contextlib.ExitStack()
+        self.tmp = self._open.enter_context(writing(path, keep))
         try:
             with open(self.tmp, "wb") as f:
                 f.write(placeholder.ljust(size))
@@ -594,23 +572,14 @@ class reserve:
                          f"({e.strerror or e}); free some disk space or write elsewhere") from None
 
     def commit(self, data: bytes) -> Path:
-        if self._writing is None:
-            raise RuntimeError(f"{self.path}: committed or aborted already")
-        w, self._writing = self._writing, None
-        try:
-            with open(self.tmp, "r+b") as f:
-                f.write(data)
-                f.truncate()
-        except OSError as e:
-            w.__exit__(type(e), e, None)
-            raise os_error(self.path, e) from None
-        w.__exit__(None, None, None)
+        """``data`` over the placeholder, put in place (an OSError as one line, as :func:`writing` says it)."""
+        with self._open, open(self.tmp, "r+b") as f:
+            f.write(data)
+            f.truncate()
         return self.path
 
     def abort(self) -> None:
-        if self._writing is not None:
-            w, self._writing = self._writing, None
-            w.__exit__(RuntimeError, RuntimeError("aborted"), None)
+        self._open.__exit__(RuntimeError, RuntimeError("aborted"), None)
 
 
 @contextlib.contextmanager
