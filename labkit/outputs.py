@@ -210,8 +210,8 @@ class _Stage:
                 raise os_error(shown, e, "write in") from None
             self.fd = _flock(self.dir)
             try:
-                os.mkdir(self.dir / "old")
-                os.mkdir(self.dir / "claims")
+                for sub in ("old", "claims"):
+                    os.mkdir(self.dir / sub)
                 (self.dir / "owner").write_text(_mark(f"pid {os.getpid()}: labkit"), encoding="utf-8",
                                                 errors="backslashreplace")
             except OSError as e:
@@ -585,13 +585,9 @@ class reserve:
 @contextlib.contextmanager
 def scratch_image(img, suffix: str = ".png"):
     """A PIL image in a temporary file (no output, no claim) for PyBullet's textures, removed after the block."""
-    fd, name = tempfile.mkstemp(suffix=suffix, prefix="labkit-scratch-")
-    os.close(fd)
-    try:
-        img.save(name, format=suffix.lstrip(".").upper())
-        yield Path(name)
-    finally:
-        _remove(name)
+    with tempfile.NamedTemporaryFile(suffix=suffix, prefix="labkit-scratch-") as f:
+        img.save(f.name, format=suffix.lstrip(".").upper())
+        yield Path(f.name)
 
 
 def write_crash_report(text: str) -> Optional[Path]:
@@ -601,11 +597,11 @@ def write_crash_report(text: str) -> Optional[Path]:
     for base in ([Path(state) / "labkit"] if state else []) + [Path(tempfile.gettempdir())]:
         try:
             base.mkdir(parents=True, exist_ok=True)
-            fd, name = tempfile.mkstemp(dir=base, prefix=f"labkit-crash-{time.strftime('%Y%m%d-%H%M%S')}-",
-                                        suffix=".txt")
-            with os.fdopen(fd, "w", encoding="utf-8", errors="backslashreplace") as f:
+            with tempfile.NamedTemporaryFile("w", encoding="utf-8", errors="backslashreplace", dir=base,
+                                             prefix=f"labkit-crash-{time.strftime('%Y%m%d-%H%M%S')}-", suffix=".txt",
+                                             delete=False) as f:
                 f.write(text)
-            return Path(name)
+            return Path(f.name)
         except OSError:
             continue
     return None
