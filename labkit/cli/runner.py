@@ -33,12 +33,8 @@ OK, FAILED_RUN, BAD_INPUT, BUG, INTERRUPTED = 0, 1, 2, 70, 130
 
 
 class Interrupted(BaseException):
-    """SIGINT, SIGTERM or SIGHUP (no ``except Exception`` swallows it; typer would turn a
-    KeyboardInterrupt into exit 130 without a word)."""
-
-    def __init__(self, signum: int = signal.SIGINT):
-        super().__init__(signum)
-        self.signum = signum
+    """SIGINT, SIGTERM or SIGHUP, the signal its argument (no ``except Exception`` swallows it; typer
+    would turn a KeyboardInterrupt into exit 130 without a word)."""
 
 
 # -- ASCII spellings for streams that cannot encode labkit's symbols ---------------------------------
@@ -466,7 +462,8 @@ def invoke(argv) -> int:
     except Interrupted as e:
         if nested:
             raise
-        name = {signal.SIGINT: "", signal.SIGTERM: " (SIGTERM)"}.get(e.signum, f" (signal {e.signum})")
+        signum = e.args[0] if e.args else signal.SIGINT
+        name = {signal.SIGINT: "", signal.SIGTERM: " (SIGTERM)"}.get(signum, f" (signal {signum})")
         done = outputs.last_cleanup()
         say(f"interrupted{name}; " + (done if done else "no file was written"), "interrupted")
         return INTERRUPTED
