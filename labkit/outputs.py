@@ -337,8 +337,9 @@ def _run():
     return contextlib.nullcontext() if _sessions else session()
 
 
-def _make_folder(folder: Path, shown) -> None:
-    """``folder`` (absolute) made with its parents; each level made is removed if the run fails."""
+def _staged(folder: Path, shown, check=None) -> _Stage:
+    """The current session's stage in ``folder`` (absolute), made with its parents where new (each level
+    removed if the run fails; ``check()`` runs once they are there), on a disk with room."""
     missing, p = [], folder
     while not os.path.lexists(p) and p.parent != p:
         missing.append(p)
@@ -355,11 +356,8 @@ def _make_folder(folder: Path, shown) -> None:
         except OSError as e:
             raise os_error(d, e, "create the folder") from None
         _sessions[-1].made.append(d)
-
-
-def _staged(folder: Path, shown) -> _Stage:
-    """The current session's stage in ``folder`` (made with the folder where new), on a disk with room."""
-    _make_folder(folder, shown)
+    if check is not None:
+        check()
     stage = next((st for st in _sessions[-1].stages if st.folder == folder), None)
     if stage is None:
         stage = _Stage(folder, shown)
@@ -391,8 +389,14 @@ def _precious(key: Path) -> Optional[str]:
     return next((why for why, p in holds.items() if p and _inside(os.path.realpath(p), os.path.realpath(key))), None)
 
 
-def _check_existing(p: Path, key: Path, mode: int, is_folder: bool) -> None:
+def _check_existing(p: Path, key: Path, is_folder: bool) -> None:
     """Raises when what is at ``key`` may not be replaced by this run."""
+    try:
+        mode = os.lstat(key).st_mode
+    except FileNotFoundError:
+        return
+    except OSError as e:
+        raise os_error(p, e) from None
     where = _named_by or ("name" if is_folder or p.suffix == ".json" else "--out folder")
     if stat.S_ISLNK(mode):
         if is_folder or not _inside(os.path.realpath(key), os.path.realpath(key.parent)):
@@ -435,14 +439,7 @@ def _claim(path, keep: bool, is_folder: bool) -> tuple:
         c["force"] |= _allow
         c["keep"] |= keep
         return p, key, stage
-    _make_folder(key.parent, p.parent)
-    try:
-        _check_existing(p, key, os.lstat(key).st_mode, is_folder)
-    except FileNotFoundError:
-        pass
-    except OSError as e:
-        raise os_error(p, e) from None
-    stage = _staged(key.parent, p.parent)
+    stage = _staged(key.parent, p.parent, lambda: _check_existing(p, key, is_folder))
     stage.claim(key.name, p, {"keep": keep, "force": _allow, "folder": is_folder})
     return p, key, stage
 
