@@ -35,10 +35,8 @@ def _fmt(v) -> str:
     """A field value in a message: numbers with up to 4 significant digits, vectors as lists."""
     if v is None:
         return "—"
-    if isinstance(v, bool):
-        return str(v)
     if isinstance(v, int) and abs(v) < 10 ** 7:
-        return str(v)  # a count as written (100000 workers, not 1e+05)
+        return str(v)  # a count as written (100000 workers, not 1e+05), True as True
     if isinstance(v, (int, float)) or type(v).__name__.startswith(("float", "int")):
         x = float(v)
         return f"{x:.4g}" if math.isfinite(x) else str(x)

@@ -90,9 +90,8 @@ def read_toml(path, what: str = "task file", option: str = "--task-file", max_by
     if stat.S_ISDIR(st.st_mode):
         raise InputError(f"{shown}: is a folder; give a {what} (TOML) in it")
     if not stat.S_ISREG(st.st_mode):
-        kind = ("a FIFO (named pipe): reading it would wait for a writer" if stat.S_ISFIFO(st.st_mode) else
-                "a device" if stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode) else
-                "a socket" if stat.S_ISSOCK(st.st_mode) else "not a regular file")
+        kind = {stat.S_IFIFO: "a FIFO (named pipe): reading it would wait for a writer", stat.S_IFCHR: "a device",
+                stat.S_IFBLK: "a device", stat.S_IFSOCK: "a socket"}.get(stat.S_IFMT(st.st_mode), "not a regular file")
         raise InputError(f"{shown}: is {kind}, not a file; give a {what} (TOML)")
     if st.st_size > max_bytes:
         raise InputError(f"{shown}: {st.st_size} bytes, more than a {what} needs (at most {max_bytes}); give the "
