@@ -93,11 +93,7 @@ class Report:
 
     def step_scores(self) -> dict:
         """step -> (score, max) of every step graded or carrying points."""
-        out = {s: [0, 0] for s in STEPS}
-        for r in self.results:
-            out.setdefault(r.check.step, [0, 0])[0] += r.score
-            out[r.check.step][1] += r.max
-        return {k: tuple(v) for k, v in out.items() if v[1] or any(r.check.step == k for r in self.results)}
+        return {step: (score, top) for step, score, top, *_ in summary.rows(self.results)}
 
     def inputs_text(self, for_student: bool = False) -> str:
         """Which inputs; for the staff with the hidden seed and the regrade command (only theirs to use)."""
@@ -111,22 +107,16 @@ class Report:
         challenge = " --challenge" if self.challenge_config is not None else ""
         return f"labkit grade{challenge} --impl {impl} --inputs hidden --seed {self.seed}" if self.inputs == "hidden" else ""
 
-    def summary(self, for_student: bool = False) -> str:
-        steps = {r.check.step for r in self.results}
-        passed = sum(r.passed for r in self.results)
-        # the folder graded is the grader's path (/autograder/submission): of no use to a student
-        where = "" if for_student else f" on {self.impl!r}"
-        return (f"labkit grade: {self.score}/{self.max_score} points{where} "
-                f"({passed}/{len(self.results)} checks passed, {len(steps)} step{'s' if len(steps) != 1 else ''}; "
-                f"{self.inputs_text(for_student)})")
-
     def visible_summary(self) -> str:
-        """:meth:`summary` as a student may read it now (the seed and regrade command are the staff's,
-        in ``extra_data``); the always-visible top-level output must not tell how checks shown later
-        went, so it counts those shown now and says when the others are."""
+        """The summary as a student may read it now (the seed and regrade command are the staff's, in
+        ``extra_data``; the folder graded is the grader's path); the always-visible top-level output must
+        not tell how checks shown later went, so it counts those shown now and says when the others are."""
         held = [r for r in self.results if r.visibility != "visible"]
         if not held:
-            return self.summary(for_student=True)
+            steps = {r.check.step for r in self.results}
+            return (f"labkit grade: {self.score}/{self.max_score} points ({sum(r.passed for r in self.results)}/"
+                    f"{len(self.results)} checks passed, {len(steps)} step{'s' if len(steps) != 1 else ''}; "
+                    f"{self.inputs_text(for_student=True)})")
         shown = [r for r in self.results if r.visibility == "visible"]
         when = sorted({_WHEN.get(r.visibility, r.visibility) for r in held})
         now = (f"{sum(r.passed for r in shown)}/{len(shown)} of the checks shown now passed"

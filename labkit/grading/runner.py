@@ -174,10 +174,7 @@ class Worker:
         return None
 
     def _exit_code(self):
-        try:
-            code = self.proc.wait(5)
-        except subprocess.TimeoutExpired:
-            code = None
+        code = _wait(self.proc, 5)
         self.close()
         return code
 
@@ -290,13 +287,9 @@ class Worker:
             _kill(os.killpg, p.pid)
         else:
             _kill(os.kill, pid1, signal.SIGTERM)
-            try:
-                p.wait(15 if self.mode == "plain" else 3)
-            except subprocess.TimeoutExpired:
+            if _wait(p, 15 if self.mode == "plain" else 3) is None:
                 _kill(os.killpg, p.pid) if self.mode == "plain" else _kill(os.kill, pid1)
-        try:
-            p.wait(15)
-        except subprocess.TimeoutExpired:
+        if _wait(p, 15) is None:
             _kill(os.killpg, p.pid)
             p.wait()
         if self.ns_id is not None:
@@ -318,8 +311,7 @@ class Worker:
             with contextlib.suppress(OSError, ValueError):
                 self._send(("stop",), 1.0)
                 self.proc.stdin.close()
-            with contextlib.suppress(subprocess.TimeoutExpired):
-                self.proc.wait(2)
+            _wait(self.proc, 2)
         self.close()
 
 
@@ -333,6 +325,13 @@ def _message(msg: dict) -> str:
 def _die_with_parent():  # runs in the forked process before exec: unshare dies with the grader
     with contextlib.suppress(Exception):
         ctypes.CDLL(None).prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG
+
+
+def _wait(p, timeout: float):
+    """``p``'s exit code, or None while it still runs after ``timeout`` s."""
+    with contextlib.suppress(subprocess.TimeoutExpired):
+        return p.wait(timeout)
+    return None
 
 
 def _kill(how, pid, sig=signal.SIGKILL):  # os.kill or os.killpg; a process already gone is fine
