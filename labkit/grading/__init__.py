@@ -335,25 +335,23 @@ def grade(impl: str = "exercises", steps=None, timeout: float = 20.0, inputs: Op
     sub, report = open_report(impl, inputs, seed)
     selected = [c for c in all_checks() if c.step in step_names and (kinds is None or c.kind in kinds)]
     sets = ["practice", "hidden"] if practice_feedback and report.inputs == "hidden" else [report.inputs]
-    runs = []
-    for kind in sets:
-        ctx = make_context(kind, seed=report.seed, reference=reference)
-        runs += [(c, ctx, kind) for c in selected]
+    runs = [(c, cx) for cx in [make_context(kind, seed=report.seed, reference=reference) for kind in sets]
+            for c in selected]
     # every reference value is computed before the first student call
-    plans = [_build(c, cx) for c, cx, _ in runs]
+    plans = [_build(c, cx) for c, cx in runs]
 
     def results(w):
         broken: dict = {}
-        for s in [s for s in STEPS if any(s in c.steps for c, _, _ in runs)]:
+        for s in [s for s in STEPS if any(s in c.steps for c, _ in runs)]:
             if s not in sub.steps or t_end > time.monotonic():  # out of time: the checks say so
                 why = load_step(w, sub, s, t_end, import_timeout)
                 if why:
                     broken[s] = report.unloaded[s] = why
-        for (c, cx, kind), (plan, build_s) in zip(runs, plans):
+        for (c, cx), (plan, build_s) in zip(runs, plans):
             r = _run_check(c, cx, plan, build_s, w, timeout, t_end, broken, deadline)
-            r.inputs = kind
-            r.visibility = visibility or ("after_due_date" if kind == "hidden" else "visible")
-            if practice_feedback and kind == "practice":
+            r.inputs = cx.inputs
+            r.visibility = visibility or ("after_due_date" if cx.hidden else "visible")
+            if practice_feedback and not cx.hidden:
                 r.max_score, r.score = 0, 0
                 r.visibility = "visible"
             yield r
@@ -376,9 +374,7 @@ def sandboxed(sub: Submission, report: Report, hide, isolation, limits, log, t_s
     the sandboxed child of a grading (started at its first request, stopped at the end). This
     process holds the references: PR_SET_DUMPABLE = 0 keeps a process of the same user out of its
     memory (ptrace)."""
-    import ctypes
-
-    ctypes.CDLL(None).prctl(4, 0, 0, 0, 0)
+    launch.prctl(launch.PR_SET_DUMPABLE, 0)
     w = Worker(sub.files, mode=isolation, hide=hidden_paths(hide), limits=limits, log=log)
     report.isolation = w.description()
     try:

@@ -312,7 +312,6 @@ def cases(config: Config, base: str, ref, progress: Optional[Callable] = None) -
     :data:`MAX_DRAWS` a family, its own first) until the baseline runs it within :data:`ACCEPT_MARGIN`."""
     out = []
     for k in range(config.paths_per_run):
-        found = None
         for attempt in range(MAX_DRAWS * len(config.families)):
             case = draw(config, k, _rng(base, k, attempt), family=k + attempt // MAX_DRAWS)
             try:
@@ -320,14 +319,13 @@ def cases(config: Config, base: str, ref, progress: Optional[Callable] = None) -
             except LabkitError:
                 continue
             if run.feasible and run.details["peak_error"] <= ACCEPT_MARGIN * config.max_path_error:
-                found = (case, run)
                 break
-        if found is None:
+        else:
             raise InputError(f"{Path(config.source).name}: no family gave a path the baseline runs feasibly in "
                              f"{MAX_DRAWS} draws each; widen the postures, shrink the paths or relax the bounds")
-        out.append(found)
+        out.append((case, run))
         if progress:
-            progress(found[0])
+            progress(case)
     return out
 
 

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import contextlib
 import codecs
-import ctypes
 import os
 import pickle
 import queue
@@ -324,7 +323,7 @@ def _message(msg: dict) -> str:
 
 def _die_with_parent():  # runs in the forked process before exec: unshare dies with the grader
     with contextlib.suppress(Exception):
-        ctypes.CDLL(None).prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG
+        launch.prctl(launch.PR_SET_PDEATHSIG, signal.SIGKILL)
 
 
 def _wait(p, timeout: float):

@@ -230,7 +230,7 @@ def _outermost(paths) -> list:
 
 # -- the launcher: runs as PID 1 of the namespace (or as a subreaper), never runs student code ------
 MS_RDONLY, MS_NOSUID, MS_NODEV, MS_NOEXEC, MS_REMOUNT, MS_BIND, MS_REC = 1, 2, 4, 8, 32, 4096, 16384
-PR_SET_PDEATHSIG, PR_SET_CHILD_SUBREAPER = 1, 36
+PR_SET_PDEATHSIG, PR_SET_DUMPABLE, PR_SET_CHILD_SUBREAPER = 1, 4, 36
 
 
 def _mount(src, target, fstype, flags, data=None):
@@ -242,7 +242,7 @@ def _mount(src, target, fstype, flags, data=None):
         raise OSError(e, f"mount {target}: {os.strerror(e)}")
 
 
-def _prctl(option, arg):
+def prctl(option, arg):
     keys._lib().prctl(option, ctypes.c_ulong(arg), 0, 0, 0)
 
 
@@ -402,8 +402,8 @@ def main(cfg_text: str) -> None:
     code = 0
     try:
         if cfg["mode"] == "plain":
-            _prctl(PR_SET_CHILD_SUBREAPER, 1)
-            _prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+            prctl(PR_SET_CHILD_SUBREAPER, 1)
+            prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
             work = cfg["stage"]
         else:
             work = _isolate(cfg)
