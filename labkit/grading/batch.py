@@ -158,8 +158,13 @@ def run(folder, gradebook, results_dir=None, workers: int = 1, scheduler=None, s
                      **{k: out.get(k, "") for k in ("status", "problems", "seconds")}})
     if opts.get("challenge"):
         rows = rank(rows)
+    buf = io.StringIO()
+    # every row's columns, in the order they first appear (an ungraded challenge row has no t_f)
+    w = csv.DictWriter(buf, fieldnames=list(dict.fromkeys(k for r in rows for k in r)), restval="")
+    w.writeheader()
+    w.writerows(rows)
     with outputs.allow_overwrite(force):
-        _write_csv(gradebook, rows)
+        outputs.write_text(gradebook, buf.getvalue())
     return rows
 
 
@@ -234,17 +239,6 @@ def _gather(submit, completed, jobs, progress, task: str, catch: bool = True) ->
         if progress:
             progress(outs[i])
     return outs
-
-
-def _write_csv(path: Path, rows: list) -> None:
-    from labkit import outputs
-
-    buf = io.StringIO()
-    # every row's columns, in the order they first appear (an ungraded challenge row has no t_f)
-    w = csv.DictWriter(buf, fieldnames=list(dict.fromkeys(k for r in rows for k in r)), restval="")
-    w.writeheader()
-    w.writerows(rows)
-    outputs.write_text(path, buf.getvalue())
 
 
 if __name__ == "__main__":

@@ -43,14 +43,6 @@ def _fd_rel(grad, fd) -> float:
     return float(np.max(np.abs(grad - fd))) / scale
 
 
-def _nonconstant(call, fd, k0):
-    """A gradient check passes trivially for a constant k: refuse a gradient that is zero."""
-    if not float(np.max(np.abs(fd))) > 1e-9 * max(1.0, abs(k0)):
-        raise Fail(f"{call.path.split('.')[0]}: your {call.path.split('.')[1].replace('grad_', '')} does not change "
-                   f"with q here (its finite differences are zero), so its gradient cannot be checked; k is a "
-                   f"squared norm that depends on the configuration (input: {call.label})")
-
-
 # ============================================================ ex01_pinv (1.12), (1.13)
 def _pinv_cases(rng):
     cases = []
@@ -103,27 +95,21 @@ check("1.4", "ex01_pinv", "null_space_projector: J P = 0, P P = P, rank n − m"
       kind="property")(_pinv_plan("null_space_projector", _c14))
 
 
-def _singular_pinv_cases(rng):
-    """Jacobians that lost row rank: stretched arms and a random J whose last row is the sum of the others."""
-    p3, lwr = I.robot("planar3r"), I.robot("lwr4")
+@check("1.5", "ex01_pinv", "weighted_pinv raises SingularityError when J lost row rank (no huge numbers)",
+       "weighted_pinv", kind="error")
+def _c15(ctx):
+    # Jacobians that lost row rank: stretched arms and a random J whose last row is the sum of the others
+    rng, p3, lwr = ctx.rng(), I.robot("planar3r"), I.robot("lwr4")
     q1, q2, ql = I.stretched(p3, rng), I.stretched(p3, rng), I.stretched(lwr, rng)
     why = "J has lost row rank, J W⁻¹Jᵀ is singular"
     J3 = I.full_row_rank(rng, 2, 6)
     J3 = np.vstack([J3, J3[0] + J3[1]])
-    return [
-        (f"stretched planar3r, q = ({q1[0]:.3g}, {q1[1]:.3g}, 0), W = None", (p3.J(q1),), {}, why),
-        (f"stretched planar3r, q = ({q2[0]:.3g}, {q2[1]:.3g}, 0), W = M(q)", (p3.J(q2),), {"W": p3.M(q2)}, why),
-        ("lwr4 stretched upright", (lwr.J(ql),), {}, why),
-        ("random 3x6 J, row 3 = row 1 + row 2, W SPD", (J3,), {"W": I.spd(rng, 6)}, why),
-    ]
-
-
-@check("1.5", "ex01_pinv", "weighted_pinv raises SingularityError when J lost row rank (no huge numbers)",
-       "weighted_pinv", kind="error")
-def _c15(ctx):
-    rng, rob = ctx.rng(), I.robot("planar3r")
-    return error_plan(ctx, "ex01_pinv.weighted_pinv", _singular_pinv_cases(rng), "SingularityError",
-                      controls=[("planar3r away from singularities", (rob.J(I.config(rob, rng)),), {})])
+    cases = [(f"stretched planar3r, q = ({q1[0]:.3g}, {q1[1]:.3g}, 0), W = None", (p3.J(q1),), {}, why),
+             (f"stretched planar3r, q = ({q2[0]:.3g}, {q2[1]:.3g}, 0), W = M(q)", (p3.J(q2),), {"W": p3.M(q2)}, why),
+             ("lwr4 stretched upright", (lwr.J(ql),), {}, why),
+             ("random 3x6 J, row 3 = row 1 + row 2, W SPD", (J3,), {"W": I.spd(rng, 6)}, why)]
+    return error_plan(ctx, "ex01_pinv.weighted_pinv", cases, "SingularityError",
+                      controls=[("planar3r away from singularities", (p3.J(I.config(p3, rng)),), {})])
 
 
 # ============================================================ ex02_pgv (2.12)-(2.14)
@@ -208,7 +194,10 @@ def _grad_fd_plan(ctx, grad_path, k_path, extra_of, oracle_k=None, exact_of=None
             raise Fail(f"{cs[1].path}: expected k > 0 (a squared norm of the nonzero joint velocity "
                        f"that realizes a unit tangent), got {k0:.3g} (input: {g.label})")
         fd = _fd_grad([to_float(c, o) for c, o in zip(cs[2:], outs[2:])], n)
-        _nonconstant(g, fd, k0)
+        if not float(np.max(np.abs(fd))) > 1e-9 * max(1.0, abs(k0)):  # a constant k passes trivially
+            raise Fail(f"{g.path.split('.')[0]}: your {kname} does not change with q here (its finite differences "
+                       f"are zero), so its gradient cannot be checked; k is a squared norm that depends on the "
+                       f"configuration (input: {g.label})")
         tl.holds(g, _fd_rel(grad, fd), TOL_FD, f"the gradient to equal central finite differences of your {kname}",
                  hint="differentiate M(q) and J(q) (robot.dM_dq, robot.dJ_dq), not only one of them")
         if oracle_k is not None:

@@ -280,11 +280,8 @@ def to_tuple(call: Call, out: Outcome, shapes, names) -> tuple:
     v = out.value
     if not isinstance(v, (tuple, list)) or len(v) != len(shapes):
         raise Fail(f"{call.path}: expected {expected}, got {_describe(v)}{_where(call)}")
-    res = []
-    for item, shape, name in zip(v, shapes, names):
-        sub = Call(f"{call.path} -> {name}", label=call.label)
-        res.append(to_array(sub, Outcome(True, item), shape))
-    return tuple(res)
+    return tuple(to_array(Call(f"{call.path} -> {name}", label=call.label), Outcome(True, item), shape)
+                 for item, shape, name in zip(v, shapes, names))
 
 
 def _value_text(v) -> str:
