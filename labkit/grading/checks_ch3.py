@@ -358,13 +358,14 @@ def _c85(ctx):
                      "q_k + q̇_k T)")
         tl.holds(c, rel_err(hp, (Jp - J0) @ d.qd / T), 1e-4, "h_k+ = (J_k+ − J_k) q̇_k / T (3.15)")
         if ctx.oracle:
-            oM, _, og, oJ, oh = ctx.oracle.plus_model(rob, d, T)
+            oM, oS, og, oJ, oh = ctx.oracle.plus_model(rob, d, T)
+            tl.holds(c, rel_err(Mp, oM), 1e-8, "M_k+ = M(q_k + q̇_k T)")
             # n = S q̇ + g computed by RNEA, independently of pinocchio's Coriolis matrix S
-            for got, want, what in ((Mp, oM, "M_k+ = M(q_k + q̇_k T)"), (Sp @ d.qd + gp, rob.n(d.q + d.qd * T, d.qd),
-                                    "S_k+ q̇_k + g_k+ = n(q_k + q̇_k T, q̇_k) (S_k+ taken with the velocity q̇_k, (3.16))"),
-                                    (gp, og, "g_k+ = g(q_k + q̇_k T)"), (Jp, oJ, "J_k+ = J(q_k + q̇_k T)"),
-                                    (hp, oh, "h_k+ = (J_k+ − J_k) q̇_k / T (3.15)")):
-                tl.holds(c, rel_err(got, want), 1e-8, what)
+            tl.holds(c, rel_err(Sp @ d.qd + gp, rob.n(d.q + d.qd * T, d.qd)), 1e-8,
+                     "S_k+ q̇_k + g_k+ = n(q_k + q̇_k T, q̇_k) (S_k+ taken with the velocity q̇_k, (3.16))")
+            tl.holds(c, rel_err(gp, og), 1e-8, "g_k+ = g(q_k + q̇_k T)")
+            tl.holds(c, rel_err(Jp, oJ), 1e-8, "J_k+ = J(q_k + q̇_k T)")
+            tl.holds(c, rel_err(hp, oh), 1e-8, "h_k+ = (J_k+ − J_k) q̇_k / T (3.15)")
 
     return per_case(ctx, _preview_states(ctx), lambda lab, rob, d, T: [
         Call("ex08_mbp.preview_quantities", (rob, d, t), {}, f"{lab}, T = {text}")

@@ -220,8 +220,7 @@ def student(out, force: bool = False) -> dict:
         labbook.build(src / "labbook", tmp / "labbook", paired=False)
         data = practice.build(impl.load("solutions"), __version__)
         (tmp / "labkit" / "grading" / "practice.json").write_text(json.dumps(data, separators=(",", ":")) + "\n")
-    files = sorted(str(p.relative_to(out)) for p in out.rglob("*") if p.is_file())
-    return {"out": str(out), "files": len(files), "practice_checks": len(data["checks"])}
+    return {"out": str(out), "files": sum(p.is_file() for p in out.rglob("*")), "practice_checks": len(data["checks"])}
 
 
 SETUP_SH = r'''#!/usr/bin/env bash
