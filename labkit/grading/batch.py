@@ -125,11 +125,10 @@ def run(folder, gradebook, results_dir=None, workers: int = 1, scheduler=None, s
     gradebook = Path(gradebook)
     results_dir = Path(results_dir) if results_dir else gradebook.with_name(gradebook.stem + "_results")
     targets = {name: results_dir / f"{name}.json" for name, _ in subs}
-    with outputs.allow_overwrite(force, named_by="--gradebook file"):
-        outputs.claim(gradebook)
-    with outputs.allow_overwrite(force, named_by="--results-dir folder"):
-        for t in targets.values():
-            outputs.claim(t)
+    for names, named_by in (([gradebook], "--gradebook file"), (targets.values(), "--results-dir folder")):
+        with outputs.allow_overwrite(force, named_by=named_by):
+            for t in names:
+                outputs.claim(t)
     if opts.get("inputs") == "hidden" or (opts.get("inputs") is None and available("solutions")):
         seed = seed or secrets.token_hex(8)
     # the challenge ranks a class: every submission on the same drawn paths (the batch's seed),

@@ -262,8 +262,8 @@ exec "$PY" -I -m labkit.grading.autograder --root "$ROOT"
 def build_wheel(dest: Path) -> Path:
     """labkit's wheel (with the solutions) built from a clean copy of the checkout into ``dest``."""
     src = _source_root()
-    build = Path(tempfile.mkdtemp(prefix="labkit-wheel-"))
-    try:
+    with tempfile.TemporaryDirectory(prefix="labkit-wheel-", ignore_cleanup_errors=True) as scratch:
+        build = Path(scratch)
         shutil.copytree(src, build / "src", ignore=shutil.ignore_patterns(
             ".git", ".venv", "__pycache__", "*.egg-info", ".pytest_cache", "demo-output", "tests", "build", "dist"))
         p = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q",
@@ -275,8 +275,6 @@ def build_wheel(dest: Path) -> Path:
         target = dest / wheel.name
         shutil.copy2(wheel, target)
         return target
-    finally:
-        shutil.rmtree(build, ignore_errors=True)
 
 
 def autograder(out, force: bool = False, visibility: str = "after_due_date", seed: str = "submission",
@@ -293,9 +291,8 @@ def autograder(out, force: bool = False, visibility: str = "after_due_date", see
         challenge_text = Path(cfg.source).read_text()
     src = _source_root()
     out = _claim_out(Path(out), force, "file")
-    work = Path(tempfile.mkdtemp(prefix="labkit-autograder-"))
-    try:
-        wheel = build_wheel(work)
+    with tempfile.TemporaryDirectory(prefix="labkit-autograder-", ignore_cleanup_errors=True) as work:
+        wheel = build_wheel(Path(work))
         config = {"labkit": __version__, "visibility": visibility, "seed": seed, "salt": secrets.token_hex(32),
                   "deadline": deadline, "timeout": timeout, "practice_feedback": practice_feedback}
         if challenge_text is not None:
@@ -311,7 +308,5 @@ def autograder(out, force: bool = False, visibility: str = "after_due_date", see
             z.writestr("labkit-autograder.json", json.dumps(config, indent=2) + "\n")
             if challenge_text is not None:
                 z.writestr("challenge.toml", challenge_text)
-    finally:
-        shutil.rmtree(work, ignore_errors=True)
     return {"out": str(out), "wheel": wheel.name, "visibility": visibility, "seed": seed,
             "challenge": bool(challenge_text)}

@@ -255,17 +255,14 @@ def read(path) -> Submission:
     """A submission from a folder or a zip file."""
     p = Path(path)
     if p.is_file() and zipfile.is_zipfile(p):
-        tmp = tempfile.mkdtemp(prefix="labkit-zip-")
         notes: list = []
-        try:
+        with tempfile.TemporaryDirectory(prefix="labkit-zip-", ignore_cleanup_errors=True) as tmp:
             try:
                 sub = locate(unpack(p, tmp, notes))
             except NoSubmission as e:
                 raise NoSubmission("; ".join([str(e)] + notes[:3])) from None
-            sub.notes[:0] = notes[:MAX_NOTES]
-            return sub
-        finally:
-            shutil.rmtree(tmp, ignore_errors=True)
+        sub.notes[:0] = notes[:MAX_NOTES]
+        return sub
     if p.is_file() and p.suffix.lower() == ".zip":
         raise NoSubmission(f"{p}: not a zip file that can be read (cut short, or another format renamed .zip)")
     if p.is_file():

@@ -189,14 +189,13 @@ def plan(stage: str, mode: str | None = None, hide=(), limits: Limits | None = N
     import labkit
 
     labkit_dir = os.path.dirname(os.path.realpath(labkit.__file__))
-    labkit_root = os.path.dirname(labkit_dir)
     real_python = os.path.realpath(sys.executable)
     prefix = os.path.realpath(sys.base_prefix)
     path = child_sys_path()
     from labkit.model.data import URDF_DIR
 
     packages = {"labkit": labkit_dir, "labkit.urdf": os.path.realpath(URDF_DIR)}
-    p = Plan(mode=mode, python=sys.executable, child_python=real_python, labkit_root=labkit_root,
+    p = Plan(mode=mode, python=sys.executable, child_python=real_python, labkit_root=os.path.dirname(labkit_dir),
              child_path=list(path), child_packages=dict(packages), stage=stage, limits=limits or Limits(),
              unshare=_which("unshare"), setpriv=_which("setpriv"))
     p.env = {"PATH": "/usr/bin:/bin", "LANG": "C.UTF-8", "LC_ALL": "C.UTF-8", "MPLBACKEND": "Agg",
@@ -205,8 +204,7 @@ def plan(stage: str, mode: str | None = None, hide=(), limits: Limits | None = N
         return p
     p.net = network_isolated()
     p.hide = sorted({os.path.realpath(h) for h in hide if os.path.exists(h)})
-    reads = [prefix] + [os.path.realpath(x) for x in path] + [os.path.realpath(v) for v in packages.values()]
-    p.reads = _outermost(reads)
+    p.reads = _outermost([prefix] + [os.path.realpath(x) for x in [*path, *packages.values()]])
     if mode == "root":
         user = sandbox_user()
         if user is None:
