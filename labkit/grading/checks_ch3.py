@@ -13,8 +13,8 @@ import functools
 import numpy as np
 
 from labkit.grading import inputs as I
-from labkit.grading.core import (Call, Fail, Use, arrays, check, error_plan, judged, numeric, ortho, per_case, rel_err,
-                                 resid, to_array, to_tuple)
+from labkit.grading.core import (Call, Fail, Use, _function, arrays, check, error_plan, judged, numeric, ortho,
+                                 per_case, rel_err, resid, to_array, to_tuple)
 
 TOL = 1e-6
 PROBLEM = ("Q", "r", "A", "b")
@@ -165,13 +165,12 @@ def _problem_cases(ctx, args_of):
 def _problem_solution(ctx, path, args_of):
     """Plan: lq_solve on the student's (Q, r, A, b) gives the reference q̈ (the reference's lq_solve
     here where it is installed, else the student's own in the child)."""
-    step, fname = path.split(".")
-    cases = [(*c, ctx.compute(lambda ref, a=c[3]: ref.ex05_lq.lq_solve(*getattr(getattr(ref, step), fname)(*a))))
+    cases = [(*c, ctx.compute(lambda ref, a=c[3]: ref.ex05_lq.lq_solve(*_function(ref, path)(*a))))
              for c in _problem_cases(ctx, args_of)]
 
     def judge(tl, cs, outs, lab, rob, d, a, x_ref):
         c = cs[0]
-        n, m = (2 * rob.dof, 2 * rob.m) if "mb" in step else (rob.dof, rob.m)
+        n, m = (2 * rob.dof, 2 * rob.m) if "mb" in path else (rob.dof, rob.m)
         Q, r, A, b = to_tuple(c, outs[0], [(n, n), (n,), (m, n), (m,)], PROBLEM)
         if ctx.stored:
             x = to_array(cs[1], outs[1], (n,))

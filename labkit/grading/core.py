@@ -96,13 +96,13 @@ def check(number: str, step: str, title: str, functions, weight: int = 1, kind: 
 class Context:
     """Inputs and references for one grading run: ``ref`` the reference (:func:`labkit.impl.load`)
     or None, then ``store`` (:class:`labkit.grading.practice.Store`); ``oracle``
-    (:mod:`labkit.grading.oracles`) or None; ``recorder`` while the practice data are built."""
+    (:mod:`labkit.grading.oracles`) or None; ``refs``: the current check's references so far, in
+    the order it asked (what the practice data store)."""
 
-    def __init__(self, inputs: str = "practice", seed: str = "", ref=None, store=None, oracle=None, recorder=None):
-        self.inputs, self.seed, self.ref, self.store = inputs, seed, ref, store
-        self.oracle, self.recorder = oracle, recorder
+    def __init__(self, inputs: str = "practice", seed: str = "", ref=None, store=None, oracle=None):
+        self.inputs, self.seed, self.ref, self.store, self.oracle = inputs, seed, ref, store, oracle
         self.number = ""
-        self._refs: list = []
+        self.refs: list = []
         self._stored = None
 
     @property
@@ -115,7 +115,7 @@ class Context:
 
     def begin(self, number: str) -> None:
         self.number = number
-        self._refs = []
+        self.refs = []
         if self.stored:
             if self.store is None:
                 raise PracticeDataError("no reference solutions and no practice data are installed")
@@ -128,7 +128,7 @@ class Context:
 
     def compute(self, fn: Callable, refuse_ok: bool = False):
         """``fn(ref)``, or its stored practice sketch; ``refuse_ok``: None where the reference refuses."""
-        i = len(self._refs)
+        i = len(self.refs)
         if not self.stored:
             from labkit.errors import LabkitError
 
@@ -141,13 +141,11 @@ class Context:
                 if not refuse_ok:
                     raise
                 v = None
-            self._refs.append(v)
-            if self.recorder is not None:
-                self.recorder.value(self.number, i, v)
+            self.refs.append(v)
             return v
         if self._stored is None or i >= len(self._stored):
             raise PracticeDataError(f"the practice data of check {self.number} hold fewer values than it needs")
-        self._refs.append(self._stored[i])
+        self.refs.append(self._stored[i])
         return self._stored[i]
 
     def reference(self, path: str, *args, refuse_ok: bool = False, **kwargs):

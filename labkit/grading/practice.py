@@ -150,38 +150,6 @@ def judge_pending(pending: list):
     return e
 
 
-class Recorder:
-    """The reference values of every check, while the practice data are built."""
-
-    def __init__(self):
-        self.values: dict = {}
-        self.prints: dict = {}
-
-    def value(self, number: str, i: int, v) -> None:
-        self.values.setdefault(number, []).append(v)
-
-    def to_json(self, version: str, key: str) -> dict:
-        checks = {}
-        for number in self.prints.keys() | self.values.keys():
-            entries, scalars = [], []
-            for i, v in enumerate(self.values.get(number, [])):
-                if v is None:
-                    entries.append({"kind": "none"})
-                elif isinstance(v, tuple):
-                    parts = [Sketched.of(x, number, i, j, key) for j, x in enumerate(v)]
-                    entries.append(Sketched(parts=parts).to_json())
-                elif np.ndim(v) == 0:
-                    entries.append({"kind": "scalar", "index": len(scalars)})
-                    scalars.append(float(v))
-                else:
-                    entries.append(Sketched.of(v, number, i, key=key).to_json())
-            d = {"entries": entries, "fingerprint": self.prints.get(number, 0.0)}
-            if scalars:
-                d["scalars"] = Commitment.of(scalars, f"{key}|{number}|scalars", per_entry=True).to_json()
-            checks[number] = d
-        return {"format": FORMAT, "labkit": version, "key": key, "checks": checks}
-
-
 class Store:
     """A handout's practice data: ``entries(number)``, a check's references in the order it asks."""
 
@@ -209,20 +177,34 @@ class Store:
 
 
 def build(ref_impl, version: str) -> dict:
-    """The practice data of every check, computed with ``ref_impl`` on the practice inputs."""
-    from labkit.grading import all_checks
+    """The practice data of every check, computed with ``ref_impl`` on the practice inputs: each
+    reference it asks for sketched (:class:`Sketched`; its scalars as one group) and its fingerprint."""
+    from labkit.grading import all_checks, challenge
     from labkit.grading.core import Context
 
-    rec = Recorder()
-    ctx = Context("practice", ref=ref_impl, recorder=rec)
+    key, checks = secrets.token_hex(16), {}
+    ctx = Context("practice", ref=ref_impl)
     for c in all_checks():
         ctx.begin(c.number)
         plan = c.build(ctx)
-        rec.prints[c.number] = ctx.fingerprint(plan.calls)
-    from labkit.grading import challenge
-
+        number, entries, scalars = c.number, [], []
+        for i, v in enumerate(ctx.refs):
+            if v is None:
+                entries.append({"kind": "none"})
+            elif isinstance(v, tuple):
+                parts = [Sketched.of(x, number, i, j, key) for j, x in enumerate(v)]
+                entries.append(Sketched(parts=parts).to_json())
+            elif np.ndim(v) == 0:
+                entries.append({"kind": "scalar", "index": len(scalars)})
+                scalars.append(float(v))
+            else:
+                entries.append(Sketched.of(v, number, i, key=key).to_json())
+        checks[number] = {"entries": entries, "fingerprint": ctx.fingerprint(plan.calls)}
+        if scalars:
+            checks[number]["scalars"] = Commitment.of(scalars, f"{key}|{number}|scalars", per_entry=True).to_json()
     # the challenge's practice paths and baselines in the open: the handout's baseline file computes them
-    return {**rec.to_json(version, secrets.token_hex(16)), "challenge": challenge.practice_data(ref_impl)}
+    return {"format": FORMAT, "labkit": version, "key": key, "checks": checks,
+            "challenge": challenge.practice_data(ref_impl)}
 
 
 def load(path=None):

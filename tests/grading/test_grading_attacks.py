@@ -315,7 +315,7 @@ def test_the_practice_data_alone_pass_no_check():
         ctx = Context("practice", store=store)
         ctx.begin(c.number)
         plan = c.build(ctx)
-        refs = list(ctx._refs)
+        refs = list(ctx.refs)
         if not refs or len(refs) != len(plan.calls) or any(r is None for r in refs):
             continue  # not one stored value a call
         tried += 1

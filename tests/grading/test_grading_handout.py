@@ -147,16 +147,12 @@ def _reference_values() -> list:
     """Every reference value of the practice checks, as the reference solutions compute them."""
     from labkit import grading, impl
     from labkit.grading.core import Context
-    from labkit.grading.practice import Recorder
 
-    rec = Recorder()
-    ctx = Context("practice", ref=impl.load("solutions"), recorder=rec)
+    ctx, vals = Context("practice", ref=impl.load("solutions")), []
     for c in grading.all_checks():
         ctx.begin(c.number)
         c.build(ctx)
-    vals = []
-    for v in rec.values.values():
-        for x in v:
+        for x in ctx.refs:
             for part in (x if isinstance(x, tuple) else (x,)):
                 if part is not None:
                     vals.extend(np.asarray(part, float).ravel().tolist())
