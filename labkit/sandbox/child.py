@@ -19,6 +19,7 @@ import struct
 import sys
 import traceback
 import types
+import warnings
 
 from labkit.sandbox import wire
 
@@ -272,16 +273,10 @@ def serve() -> None:
         for name, data in setup.get("files", {}).items():  # plain file names, from the parent
             with open(os.path.join(folder, os.path.basename(name)), "wb") as f:
                 f.write(data)
-        import warnings
-
         warnings.simplefilter("ignore")  # a NaN or a bad shape is reported by the check itself
         # warm the heavy imports before the first timed call (the parent's own, not the student's)
-        import numpy  # noqa: F401
-        import scipy.linalg  # noqa: F401
-        import labkit.errors  # noqa: F401
-        import labkit.model.robot  # noqa: F401
-        import labkit.validate  # noqa: F401
-
+        for name in ("numpy", "scipy.linalg", "labkit.errors", "labkit.model.robot", "labkit.validate"):
+            importlib.import_module(name)
         sub = Submission(folder, setup.get("blocked", ()), [name[:-3] for name in setup.get("files", {})])
     except BaseException as e:  # noqa: BLE001
         wire.write_frame(proto_out, {"kind": "fatal", "nonce": nonce,
@@ -301,8 +296,7 @@ def serve() -> None:
         for blob in calls:
             # each call unpickles its own copy: a function that mutates its inputs cannot change
             # the inputs of the next call (the parent judges against unmodified inputs)
-            path, args, kwargs = pickle.loads(blob)
-            value, item = run_call(sub, path, args, kwargs, values)
+            value, item = run_call(sub, *pickle.loads(blob), values)
             values.append(value)
             out.append(item)
         wire.write_frame(proto_out, {"kind": "done", "nonce": nonce, "out": out})
