@@ -343,11 +343,6 @@ def planned_data(config: Config, base: str, ref, figures: bool = False) -> dict:
                       for c, r in cases(config, base, ref)]}
 
 
-def practice_data(ref) -> dict:
-    """The default file's practice paths and their baselines, for the handout's practice data."""
-    return planned_data(load_config(), "practice", ref, figures=True)
-
-
 def _cases_of(data: dict) -> list:
     """The (case, baseline run) pairs of :func:`planned_data`'s JSON."""
     return [(Case(d["label"], d["robot"], tuple(map(float, d["q0"])), dict(d["spec"])),
@@ -528,4 +523,4 @@ REFERENCE_ENTRIES = (
 
 
 __all__ = ["Config", "Case", "Run", "load_config", "draw", "judge", "method_run", "cases", "grade", "leaderboard",
-           "bar", "practice_data", "DEFAULT_FILE", "BASELINE", "REFERENCE_ENTRIES"]
+           "bar", "DEFAULT_FILE", "BASELINE", "REFERENCE_ENTRIES"]

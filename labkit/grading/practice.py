@@ -202,9 +202,9 @@ def build(ref_impl, version: str) -> dict:
         checks[number] = {"entries": entries, "fingerprint": ctx.fingerprint(plan.calls)}
         if scalars:
             checks[number]["scalars"] = Commitment.of(scalars, f"{key}|{number}|scalars", per_entry=True).to_json()
-    # the challenge's practice paths and baselines in the open: the handout's baseline file computes them
+    # the default challenge file's practice paths and baselines in the open: the handout's baseline file computes them
     return {"format": FORMAT, "labkit": version, "key": key, "checks": checks,
-            "challenge": challenge.practice_data(ref_impl)}
+            "challenge": challenge.planned_data(challenge.load_config(), "practice", ref_impl, figures=True)}
 
 
 def load(path=None):
