@@ -32,10 +32,8 @@ def _spd(call, Q, what="Q"):
 
 # ============================================================ ex05_lq (3.1)-(3.9)
 def _lq_cases(rng):
-    cases = []
-    for n, m, cond in ((3, 2, 10.0), (5, 3, 50.0), (6, 3, 200.0)):
-        cases.append((f"random n = {n}, m = {m}", I.spd(rng, n, cond), rng.normal(size=n),
-                      I.full_row_rank(rng, m, n), rng.normal(size=m)))
+    cases = [(f"random n = {n}, m = {m}", I.spd(rng, n, cond), rng.normal(size=n), I.full_row_rank(rng, m, n),
+              rng.normal(size=m)) for n, m, cond in ((3, 2, 10.0), (5, 3, 50.0), (6, 3, 200.0))]
     rob = I.robot("ur10")
     q, qd = I.state(rob, rng)
     d = rob.dynamics(q, qd)
