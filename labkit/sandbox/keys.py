@@ -72,8 +72,7 @@ def filter_program() -> bytes:
     prog = [op(_LD_W_ABS, _ARCH_OFFSET), op(_JEQ_K, audit_arch, jt=1), op(_RET_K, deny), op(_LD_W_ABS, _NR)]
     checks = [(_JGE_K, X32_BIT)] if audit_arch == _ARCH["x86_64"][0] else []
     checks += [(_JEQ_K, nr) for nr in calls]
-    for i, (code, k) in enumerate(checks):
-        prog.append(op(code, k, jt=len(checks) - i))  # to the final "deny"
+    prog += [op(code, k, jt=len(checks) - i) for i, (code, k) in enumerate(checks)]  # each to the final "deny"
     prog += [op(_RET_K, SECCOMP_RET_ALLOW), op(_RET_K, deny)]
     return b"".join(prog)
 
