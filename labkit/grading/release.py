@@ -6,6 +6,7 @@ Gradescope's zip (``AUTOGRADER_ROOT`` and ``LABKIT_PYTHON`` move it for a local 
 """
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import re
@@ -259,8 +260,9 @@ exec "$PY" -I -m labkit.grading.autograder --root "$ROOT"
 '''
 
 
-def build_wheel(dest: Path) -> Path:
-    """labkit's wheel (with the solutions) built from a clean copy of the checkout into ``dest``."""
+@contextlib.contextmanager
+def built_wheel():
+    """labkit's wheel (with the solutions), built from a clean copy of the checkout, for the block."""
     src = _source_root()
     with tempfile.TemporaryDirectory(prefix="labkit-wheel-", ignore_cleanup_errors=True) as scratch:
         build = Path(scratch)
@@ -272,9 +274,7 @@ def build_wheel(dest: Path) -> Path:
         if p.returncode != 0:
             raise RuntimeError(f"building labkit's wheel failed: {p.stderr.strip()[-600:]}")
         (wheel,) = list((build / "dist").glob("labkit-*.whl"))
-        target = dest / wheel.name
-        shutil.copy2(wheel, target)
-        return target
+        yield wheel
 
 
 def autograder(out, force: bool = False, visibility: str = "after_due_date", seed: str = "submission",
@@ -291,22 +291,20 @@ def autograder(out, force: bool = False, visibility: str = "after_due_date", see
         challenge_text = Path(cfg.source).read_text()
     src = _source_root()
     out = _claim_out(Path(out), force, "file")
-    with tempfile.TemporaryDirectory(prefix="labkit-autograder-", ignore_cleanup_errors=True) as work:
-        wheel = build_wheel(Path(work))
-        config = {"labkit": __version__, "visibility": visibility, "seed": seed, "salt": secrets.token_hex(32),
-                  "deadline": deadline, "timeout": timeout, "practice_feedback": practice_feedback}
+    config = {"labkit": __version__, "visibility": visibility, "seed": seed, "salt": secrets.token_hex(32),
+              "deadline": deadline, "timeout": timeout, "practice_feedback": practice_feedback}
+    if challenge_text is not None:
+        config["challenge"] = "challenge.toml"
+    with built_wheel() as wheel, outputs.allow_overwrite(force), outputs.writing(out) as tmp, \
+            zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+        for name, text in (("setup.sh", SETUP_SH), ("run_autograder", RUN_AUTOGRADER)):
+            info = zipfile.ZipInfo(name)
+            info.external_attr = 0o100755 << 16  # executable
+            z.writestr(info, text, compress_type=zipfile.ZIP_DEFLATED)
+        z.write(wheel, wheel.name)
+        z.write(src / "constraints.txt", "constraints.txt")
+        z.writestr("labkit-autograder.json", json.dumps(config, indent=2) + "\n")
         if challenge_text is not None:
-            config["challenge"] = "challenge.toml"
-        with outputs.allow_overwrite(force), outputs.writing(out) as tmp, \
-                zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
-            for name, text in (("setup.sh", SETUP_SH), ("run_autograder", RUN_AUTOGRADER)):
-                info = zipfile.ZipInfo(name)
-                info.external_attr = 0o100755 << 16  # executable
-                z.writestr(info, text, compress_type=zipfile.ZIP_DEFLATED)
-            z.write(wheel, wheel.name)
-            z.write(src / "constraints.txt", "constraints.txt")
-            z.writestr("labkit-autograder.json", json.dumps(config, indent=2) + "\n")
-            if challenge_text is not None:
-                z.writestr("challenge.toml", challenge_text)
+            z.writestr("challenge.toml", challenge_text)
     return {"out": str(out), "wheel": wheel.name, "visibility": visibility, "seed": seed,
             "challenge": bool(challenge_text)}

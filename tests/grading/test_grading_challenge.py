@@ -9,9 +9,9 @@ file is one line. The hostile submissions are in test_grading_attacks.py, the ba
 test_grading_batch.py."""
 from __future__ import annotations
 
+import contextlib
 import json
 import zipfile
-from pathlib import Path
 
 import pytest
 
@@ -153,12 +153,13 @@ def test_a_challenge_bundle_carries_the_challenge_file(tmp_path, monkeypatch):
     (ACC tuned above the baseline, the leaderboard valid and the grader's)."""
     from labkit.grading import release
 
-    def fake_wheel(dest):  # the wheel's build is test_grading_autograder.py's; the bundle's layout is ours
-        p = Path(dest) / "labkit-0-py3-none-any.whl"
+    @contextlib.contextmanager
+    def fake_wheel():  # the wheel's build is test_grading_autograder.py's; the bundle's layout is ours
+        p = tmp_path / "labkit-0-py3-none-any.whl"
         p.write_bytes(b"")
-        return p
+        yield p
 
-    monkeypatch.setattr(release, "build_wheel", fake_wheel)
+    monkeypatch.setattr(release, "built_wheel", fake_wheel)
     zpath = tmp_path / "challenge.zip"
     summary = release.autograder(zpath, challenge=True)
     assert summary["challenge"]
