@@ -93,11 +93,7 @@ class Report:
 
     def step_scores(self) -> dict:
         """step -> (score, max) of every step graded or carrying points."""
-        out = {s: [0, 0] for s in STEPS}
-        for r in self.results:
-            out.setdefault(r.check.step, [0, 0])[0] += r.score
-            out[r.check.step][1] += r.max
-        return {k: tuple(v) for k, v in out.items() if v[1] or any(r.check.step == k for r in self.results)}
+        return {step: (score, top) for step, score, top, *_ in summary.rows(self.results)}
 
     def inputs_text(self, for_student: bool = False) -> str:
         """Which inputs; for the staff with the hidden seed and the regrade command (only theirs to use)."""
@@ -111,22 +107,16 @@ class Report:
         challenge = " --challenge" if self.challenge_config is not None else ""
         return f"labkit grade{challenge} --impl {impl} --inputs hidden --seed {self.seed}" if self.inputs == "hidden" else ""
 
-    def summary(self, for_student: bool = False) -> str:
-        steps = {r.check.step for r in self.results}
-        passed = sum(r.passed for r in self.results)
-        # the folder graded is the grader's path (/autograder/submission): of no use to a student
-        where = "" if for_student else f" on {self.impl!r}"
-        return (f"labkit grade: {self.score}/{self.max_score} points{where} "
-                f"({passed}/{len(self.results)} checks passed, {len(steps)} step{'s' if len(steps) != 1 else ''}; "
-                f"{self.inputs_text(for_student)})")
-
     def visible_summary(self) -> str:
-        """:meth:`summary` as a student may read it now (the seed and regrade command are the staff's,
-        in ``extra_data``); the always-visible top-level output must not tell how checks shown later
-        went, so it counts those shown now and says when the others are."""
+        """The summary as a student may read it now (the seed and regrade command are the staff's, in
+        ``extra_data``; the folder graded is the grader's path); the always-visible top-level output must
+        not tell how checks shown later went, so it counts those shown now and says when the others are."""
         held = [r for r in self.results if r.visibility != "visible"]
         if not held:
-            return self.summary(for_student=True)
+            steps = {r.check.step for r in self.results}
+            return (f"labkit grade: {self.score}/{self.max_score} points ({sum(r.passed for r in self.results)}/"
+                    f"{len(self.results)} checks passed, {len(steps)} step{'s' if len(steps) != 1 else ''}; "
+                    f"{self.inputs_text(for_student=True)})")
         shown = [r for r in self.results if r.visibility == "visible"]
         when = sorted({_WHEN.get(r.visibility, r.visibility) for r in held})
         now = (f"{sum(r.passed for r in shown)}/{len(shown)} of the checks shown now passed"
@@ -345,25 +335,23 @@ def grade(impl: str = "exercises", steps=None, timeout: float = 20.0, inputs: Op
     sub, report = open_report(impl, inputs, seed)
     selected = [c for c in all_checks() if c.step in step_names and (kinds is None or c.kind in kinds)]
     sets = ["practice", "hidden"] if practice_feedback and report.inputs == "hidden" else [report.inputs]
-    runs = []
-    for kind in sets:
-        ctx = make_context(kind, seed=report.seed, reference=reference)
-        runs += [(c, ctx, kind) for c in selected]
+    runs = [(c, cx) for cx in [make_context(kind, seed=report.seed, reference=reference) for kind in sets]
+            for c in selected]
     # every reference value is computed before the first student call
-    plans = [_build(c, cx) for c, cx, _ in runs]
+    plans = [_build(c, cx) for c, cx in runs]
 
     def results(w):
         broken: dict = {}
-        for s in [s for s in STEPS if any(s in c.steps for c, _, _ in runs)]:
+        for s in [s for s in STEPS if any(s in c.steps for c, _ in runs)]:
             if s not in sub.steps or t_end > time.monotonic():  # out of time: the checks say so
                 why = load_step(w, sub, s, t_end, import_timeout)
                 if why:
                     broken[s] = report.unloaded[s] = why
-        for (c, cx, kind), (plan, build_s) in zip(runs, plans):
+        for (c, cx), (plan, build_s) in zip(runs, plans):
             r = _run_check(c, cx, plan, build_s, w, timeout, t_end, broken, deadline)
-            r.inputs = kind
-            r.visibility = visibility or ("after_due_date" if kind == "hidden" else "visible")
-            if practice_feedback and kind == "practice":
+            r.inputs = cx.inputs
+            r.visibility = visibility or ("after_due_date" if cx.hidden else "visible")
+            if practice_feedback and not cx.hidden:
                 r.max_score, r.score = 0, 0
                 r.visibility = "visible"
             yield r
@@ -386,9 +374,7 @@ def sandboxed(sub: Submission, report: Report, hide, isolation, limits, log, t_s
     the sandboxed child of a grading (started at its first request, stopped at the end). This
     process holds the references: PR_SET_DUMPABLE = 0 keeps a process of the same user out of its
     memory (ptrace)."""
-    import ctypes
-
-    ctypes.CDLL(None).prctl(4, 0, 0, 0, 0)
+    launch.prctl(launch.PR_SET_DUMPABLE, 0)
     w = Worker(sub.files, mode=isolation, hide=hidden_paths(hide), limits=limits, log=log)
     report.isolation = w.description()
     try:

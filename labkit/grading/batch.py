@@ -125,11 +125,10 @@ def run(folder, gradebook, results_dir=None, workers: int = 1, scheduler=None, s
     gradebook = Path(gradebook)
     results_dir = Path(results_dir) if results_dir else gradebook.with_name(gradebook.stem + "_results")
     targets = {name: results_dir / f"{name}.json" for name, _ in subs}
-    with outputs.allow_overwrite(force, named_by="--gradebook file"):
-        outputs.claim(gradebook)
-    with outputs.allow_overwrite(force, named_by="--results-dir folder"):
-        for t in targets.values():
-            outputs.claim(t)
+    for names, named_by in (([gradebook], "--gradebook file"), (targets.values(), "--results-dir folder")):
+        with outputs.allow_overwrite(force, named_by=named_by):
+            for t in names:
+                outputs.claim(t)
     if opts.get("inputs") == "hidden" or (opts.get("inputs") is None and available("solutions")):
         seed = seed or secrets.token_hex(8)
     # the challenge ranks a class: every submission on the same drawn paths (the batch's seed),
@@ -158,8 +157,13 @@ def run(folder, gradebook, results_dir=None, workers: int = 1, scheduler=None, s
                      **{k: out.get(k, "") for k in ("status", "problems", "seconds")}})
     if opts.get("challenge"):
         rows = rank(rows)
+    buf = io.StringIO()
+    # every row's columns, in the order they first appear (an ungraded challenge row has no t_f)
+    w = csv.DictWriter(buf, fieldnames=list(dict.fromkeys(k for r in rows for k in r)), restval="")
+    w.writeheader()
+    w.writerows(rows)
     with outputs.allow_overwrite(force):
-        _write_csv(gradebook, rows)
+        outputs.write_text(gradebook, buf.getvalue())
     return rows
 
 
@@ -234,17 +238,6 @@ def _gather(submit, completed, jobs, progress, task: str, catch: bool = True) ->
         if progress:
             progress(outs[i])
     return outs
-
-
-def _write_csv(path: Path, rows: list) -> None:
-    from labkit import outputs
-
-    buf = io.StringIO()
-    # every row's columns, in the order they first appear (an ungraded challenge row has no t_f)
-    w = csv.DictWriter(buf, fieldnames=list(dict.fromkeys(k for r in rows for k in r)), restval="")
-    w.writeheader()
-    w.writerows(rows)
-    outputs.write_text(path, buf.getvalue())
 
 
 if __name__ == "__main__":

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import contextlib
 import codecs
-import ctypes
 import os
 import pickle
 import queue
@@ -103,11 +102,9 @@ class Worker:
         self.answers = queue.Queue(maxsize=4)
         self.stopped = threading.Event()
         self.limit[:] = [wire.SMALL_FRAME, wire.item_limit(1)]
-        self.threads = [
-            threading.Thread(target=_reader, args=(self.proc.stdout.fileno(), self.answers, self.stopped, self.limit),
-                             daemon=True),
-            threading.Thread(target=self._drain, args=(self.proc.stderr.fileno(), self.stopped), daemon=True),
-        ]
+        self.threads = [threading.Thread(target=f, args=args, daemon=True) for f, args in (
+            (_reader, (self.proc.stdout.fileno(), self.answers, self.stopped, self.limit)),
+            (self._drain, (self.proc.stderr.fileno(), self.stopped)))]
         for t in self.threads:
             t.start()
         nonce = secrets.token_hex(16)
@@ -174,10 +171,7 @@ class Worker:
         return None
 
     def _exit_code(self):
-        try:
-            code = self.proc.wait(5)
-        except subprocess.TimeoutExpired:
-            code = None
+        code = _wait(self.proc, 5)
         self.close()
         return code
 
@@ -290,13 +284,9 @@ class Worker:
             _kill(os.killpg, p.pid)
         else:
             _kill(os.kill, pid1, signal.SIGTERM)
-            try:
-                p.wait(15 if self.mode == "plain" else 3)
-            except subprocess.TimeoutExpired:
+            if _wait(p, 15 if self.mode == "plain" else 3) is None:
                 _kill(os.killpg, p.pid) if self.mode == "plain" else _kill(os.kill, pid1)
-        try:
-            p.wait(15)
-        except subprocess.TimeoutExpired:
+        if _wait(p, 15) is None:
             _kill(os.killpg, p.pid)
             p.wait()
         if self.ns_id is not None:
@@ -318,8 +308,7 @@ class Worker:
             with contextlib.suppress(OSError, ValueError):
                 self._send(("stop",), 1.0)
                 self.proc.stdin.close()
-            with contextlib.suppress(subprocess.TimeoutExpired):
-                self.proc.wait(2)
+            _wait(self.proc, 2)
         self.close()
 
 
@@ -332,7 +321,14 @@ def _message(msg: dict) -> str:
 
 def _die_with_parent():  # runs in the forked process before exec: unshare dies with the grader
     with contextlib.suppress(Exception):
-        ctypes.CDLL(None).prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG
+        launch.prctl(launch.PR_SET_PDEATHSIG, signal.SIGKILL)
+
+
+def _wait(p, timeout: float):
+    """``p``'s exit code, or None while it still runs after ``timeout`` s."""
+    with contextlib.suppress(subprocess.TimeoutExpired):
+        return p.wait(timeout)
+    return None
 
 
 def _kill(how, pid, sig=signal.SIGKILL):  # os.kill or os.killpg; a process already gone is fine

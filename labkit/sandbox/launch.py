@@ -189,14 +189,13 @@ def plan(stage: str, mode: str | None = None, hide=(), limits: Limits | None = N
     import labkit
 
     labkit_dir = os.path.dirname(os.path.realpath(labkit.__file__))
-    labkit_root = os.path.dirname(labkit_dir)
     real_python = os.path.realpath(sys.executable)
     prefix = os.path.realpath(sys.base_prefix)
     path = child_sys_path()
     from labkit.model.data import URDF_DIR
 
     packages = {"labkit": labkit_dir, "labkit.urdf": os.path.realpath(URDF_DIR)}
-    p = Plan(mode=mode, python=sys.executable, child_python=real_python, labkit_root=labkit_root,
+    p = Plan(mode=mode, python=sys.executable, child_python=real_python, labkit_root=os.path.dirname(labkit_dir),
              child_path=list(path), child_packages=dict(packages), stage=stage, limits=limits or Limits(),
              unshare=_which("unshare"), setpriv=_which("setpriv"))
     p.env = {"PATH": "/usr/bin:/bin", "LANG": "C.UTF-8", "LC_ALL": "C.UTF-8", "MPLBACKEND": "Agg",
@@ -205,8 +204,7 @@ def plan(stage: str, mode: str | None = None, hide=(), limits: Limits | None = N
         return p
     p.net = network_isolated()
     p.hide = sorted({os.path.realpath(h) for h in hide if os.path.exists(h)})
-    reads = [prefix] + [os.path.realpath(x) for x in path] + [os.path.realpath(v) for v in packages.values()]
-    p.reads = _outermost(reads)
+    p.reads = _outermost([prefix] + [os.path.realpath(x) for x in [*path, *packages.values()]])
     if mode == "root":
         user = sandbox_user()
         if user is None:
@@ -230,7 +228,7 @@ def _outermost(paths) -> list:
 
 # -- the launcher: runs as PID 1 of the namespace (or as a subreaper), never runs student code ------
 MS_RDONLY, MS_NOSUID, MS_NODEV, MS_NOEXEC, MS_REMOUNT, MS_BIND, MS_REC = 1, 2, 4, 8, 32, 4096, 16384
-PR_SET_PDEATHSIG, PR_SET_CHILD_SUBREAPER = 1, 36
+PR_SET_PDEATHSIG, PR_SET_DUMPABLE, PR_SET_CHILD_SUBREAPER = 1, 4, 36
 
 
 def _mount(src, target, fstype, flags, data=None):
@@ -242,7 +240,7 @@ def _mount(src, target, fstype, flags, data=None):
         raise OSError(e, f"mount {target}: {os.strerror(e)}")
 
 
-def _prctl(option, arg):
+def prctl(option, arg):
     keys._lib().prctl(option, ctypes.c_ulong(arg), 0, 0, 0)
 
 
@@ -402,8 +400,8 @@ def main(cfg_text: str) -> None:
     code = 0
     try:
         if cfg["mode"] == "plain":
-            _prctl(PR_SET_CHILD_SUBREAPER, 1)
-            _prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+            prctl(PR_SET_CHILD_SUBREAPER, 1)
+            prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
             work = cfg["stage"]
         else:
             work = _isolate(cfg)
