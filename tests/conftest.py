@@ -101,6 +101,15 @@ def columns(n: int):
             os.environ["COLUMNS"] = before
 
 
+def labkit_wide(*args) -> subprocess.CompletedProcess:
+    """:func:`labkit_inprocess` in a terminal as wide as :data:`USER_ENV`'s (COLUMNS=200): the lines
+    :func:`labkit_subprocess` would give, with the exit code as the shell sees it, and no interpreter
+    started. For a command's many refusals, each its exit 2 and its one line, where one of them runs
+    the console script (the process: its exit code and stderr) and the others its ``main`` here."""
+    with columns(int(USER_ENV["COLUMNS"])):
+        return labkit_inprocess(*args)
+
+
 # -- the one quick run of every scenario -------------------------------------------------------------
 @pytest.fixture(scope="session")
 def reproduce_quick(tmp_path_factory):

@@ -6,7 +6,7 @@ import re
 
 import pytest
 
-from conftest import labkit_subprocess, quick_result, run_main
+from conftest import labkit_subprocess, labkit_wide, quick_result, run_main
 
 NARROW = {"COLUMNS": "80"}
 
@@ -26,7 +26,7 @@ def test_the_command_list_is_the_full_set_in_a_sensible_order():
 @pytest.mark.parametrize("args", [[], ["plan"], ["reproduce"], ["track"]])
 def test_help_is_readable_at_80_columns(args):
     narrow = labkit_subprocess(*args, "--help", env=NARROW)
-    wide = labkit_subprocess(*args, "--help")
+    wide = labkit_wide(*args, "--help")  # the wide help (its options) from main() here, as COLUMNS=200 gives it
     assert narrow.returncode == 0
     lines = narrow.stdout.splitlines()
     assert max(len(ln) for ln in lines) <= 80, [ln for ln in lines if len(ln) > 80]

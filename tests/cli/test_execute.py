@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from conftest import labkit_inprocess as inproc, labkit_subprocess as run
-from conftest import run_main
+from conftest import labkit_wide, run_main
 from labkit.ch2.execute import execute, gains, reference
 from labkit.ch2.plan import plan
 from labkit.errors import InputError, UnknownNameError
@@ -158,12 +158,12 @@ def test_cli_execute_json_has_the_promised_keys(tmp_path):
     assert d["tf"] == pytest.approx(d["plan"]["tf"])
     names = sorted(Path(f).name for f in d["figures"])
     assert names == ["planar3r_line_pgv_delta5_executed_joints.png", "planar3r_line_pgv_delta5_executed_path.png"]
-    again = run("execute", "--robot", "planar3r", "--task", "line", "--method", "pgv", "--ds", "0.005",
-                "--topp-grid", "200", "--out", str(tmp_path))
+    again = labkit_wide("execute", "--robot", "planar3r", "--task", "line", "--method", "pgv", "--ds", "0.005",
+                        "--topp-grid", "200", "--out", str(tmp_path))
     assert again.returncode == 2 and "--force" in again.stderr  # figures are not overwritten
 
 
-@pytest.mark.parametrize("args, words", [
+BAD_OPTIONS = [
     (["--controller", "pid"], "unknown controller 'pid'"),
     (["--mismatch", "payload=-1"], "payload"),
     (["--mismatch", "mass=2"], "not key=value"),
@@ -171,9 +171,15 @@ def test_cli_execute_json_has_the_promised_keys(tmp_path):
     (["--gif"], "--out"),
     (["--hold", "-1"], "hold"),
     (["--robot-file", "nope.toml"], "either --robot or --robot-file"),
-])
+]
+
+
+@pytest.mark.parametrize("args, words", BAD_OPTIONS)
 def test_cli_execute_refuses_bad_options(args, words):
-    r = run("execute", "--robot", "planar3r", "--task", "line", "--method", "pgv", "--ds", "0.005",
+    # the first as the console script (the process's exit code and stderr), the others through the same
+    # main() in this process, in a terminal as wide as the script's: no interpreter started each
+    via = run if args == BAD_OPTIONS[0][0] else labkit_wide
+    r = via("execute", "--robot", "planar3r", "--task", "line", "--method", "pgv", "--ds", "0.005",
             "--topp-grid", "200", *args)
     assert r.returncode == 2 and words in r.stderr, r.stderr
     assert len(r.stderr.strip().splitlines()) <= 3  # one message (wrapped at most)

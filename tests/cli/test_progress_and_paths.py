@@ -3,14 +3,11 @@ run for more than a few seconds shows progress on a terminal (and nothing when s
 and no line of its output breaks a path, at 80 columns."""
 import io
 import json
-import os
-import subprocess
-import sys
 
 import pytest
 from rich.console import Console
 
-from conftest import run_main
+from conftest import columns, labkit_inprocess, run_main
 
 FAST = ["--ds", "0.02", "--topp-grid", "100"]
 
@@ -62,9 +59,8 @@ def test_no_line_of_the_output_breaks_a_path_at_80_columns(argv, tmp_path):
     """A folder name long enough that every path it holds is wider than 80 columns: each file the
     command wrote is named whole on one line of its output."""
     out = tmp_path / ("a-folder-with-a-long-name-so-that-no-path-fits-in-eighty-columns-" * 2).rstrip("-")
-    env = {**os.environ, "COLUMNS": "80"}
-    r = subprocess.run([sys.executable, "-m", "labkit", *argv, "--out", str(out)], capture_output=True,
-                       text=True, env=env, timeout=600)
+    with columns(80):  # as COLUMNS=80 gives the console script; main() in this process, no interpreter each
+        r = labkit_inprocess(*argv, "--out", str(out))
     assert r.returncode == 0, r.stderr
     written = sorted(p for p in out.rglob("*") if p.is_file())
     assert written

@@ -14,7 +14,7 @@ import time
 import numpy as np
 import pytest
 
-from conftest import LABKIT, labkit_subprocess as run
+from conftest import LABKIT, labkit_subprocess as run, labkit_wide
 from labkit import methods
 from labkit.errors import InfeasibleError, InputError
 from labkit.study import causes
@@ -187,8 +187,8 @@ def test_an_interrupted_sweep_keeps_its_rows_and_resume_plans_only_the_rest(tmp_
     assert len(lines) == 1 and re.match(rf"interrupted: \d+ of {n} points finished; their rows are in ", lines[0]), stderr
     kept = [json.loads(x) for x in rows.read_text().splitlines() if x.strip()]
     assert 3 <= len(kept) < n and not (out / "sweep.json").exists()
-    # without --resume or --force the folder is not overwritten
-    again = run(*args)
+    # without --resume or --force the folder is not overwritten (main() here: the refusal, not the process)
+    again = labkit_wide(*args)
     assert again.returncode == 2 and "--resume" in again.stderr
     done = run(*args, "--resume", "--json", env=blas)
     assert done.returncode == 0, done.stderr
@@ -202,15 +202,15 @@ def test_an_interrupted_sweep_keeps_its_rows_and_resume_plans_only_the_rest(tmp_
     fresh = sweep(WPV_LINE, [parse_axis(f"gamma=0:3:{n}", methods.get("wpv"))], workers=1)
     assert [r["tf"] for r in res["rows"]] == [r["tf"] for r in fresh.rows]
     # a resume with other settings is refused
-    other = run("sweep", "--method", "wpv", "--axis", "gamma=0:3:15", *COARSE, "--workers", "1", "--out", str(out),
-                "--resume")
+    other = labkit_wide("sweep", "--method", "wpv", "--axis", "gamma=0:3:15", *COARSE, "--workers", "1", "--out",
+                        str(out), "--resume")
     assert other.returncode == 2 and "other settings" in other.stderr
 
 
 # -- the command ---------------------------------------------------------------------------------------
 def test_sweep_cli_prints_the_table_and_marks_causes(tmp_path):
-    r = run("sweep", "--method", "wpv", "--axis", "gamma=0,1", "--axis", "gamma_mode=matrix,elementwise", *COARSE,
-            "--workers", "1", "--out", str(tmp_path))
+    r = labkit_wide("sweep", "--method", "wpv", "--axis", "gamma=0,1", "--axis", "gamma_mode=matrix,elementwise",
+                    *COARSE, "--workers", "1", "--out", str(tmp_path))
     assert r.returncode == 0, r.stderr
     assert "Q_γ not positive definite" in r.stdout and "best: gamma = " in r.stdout
     assert (tmp_path / "sweep_tf_gamma_gamma_mode.png").exists()
@@ -227,7 +227,9 @@ def test_sweep_cli_prints_the_table_and_marks_causes(tmp_path):
     ([], "labkit sweep needs --axis (NAME=LO:HI:N"),
 ])
 def test_bad_sweep_input_is_one_line_exit_2(args, says):
-    r = run("sweep", "--method", "wpv", *COARSE, *args)
+    # the case that asks a Dask scheduler as the console script (the process: its exit code and stderr),
+    # the others through the same main() in this process, as wide as the script's terminal
+    r = (run if "--scheduler-timeout" in args else labkit_wide)("sweep", "--method", "wpv", *COARSE, *args)
     assert r.returncode == 2, r.stdout + r.stderr
     lines = [x for x in r.stderr.splitlines() if x.strip()]
     assert len(lines) == 1 and says in lines[0], r.stderr
@@ -274,5 +276,5 @@ def test_a_best_beyond_a_joint_range_is_said_beside_the_best_within_them():
 
 
 def test_task_list_needs_no_axis():
-    r = run("sweep", "--task", "list")
+    r = labkit_wide("sweep", "--task", "list")
     assert r.returncode == 0 and "planar3r line:" in r.stdout and not r.stderr, r.stderr

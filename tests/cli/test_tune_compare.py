@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import labkit_inprocess as inproc, labkit_subprocess
+from conftest import labkit_inprocess as inproc, labkit_subprocess, labkit_wide
 from labkit.errors import InputError
 from labkit.study.problem import Problem
 from labkit.study.tune import GRID_SHARE, tune
@@ -31,6 +31,13 @@ def run(*args, timeout=400, **kw):
 def one_line(r, says):
     lines = [x for x in r.stderr.splitlines() if x.strip()]
     assert r.returncode == 2 and len(lines) == 1 and says in lines[0], r.stdout + r.stderr
+
+
+def run_or_here(args):
+    """:func:`run` (the console script) for a refusal whose case asks a Dask scheduler, the one of its
+    table that starts a process; the others through the same main() in this process, as wide as the
+    script's terminal (conftest.labkit_wide): exit 2 and the one line, no interpreter started each."""
+    return run if "--scheduler-timeout" in args else labkit_wide
 
 
 # -- tune -------------------------------------------------------------------------------------------
@@ -92,7 +99,7 @@ def test_tune_prints_best_plans_and_spread():
      "no Dask scheduler answered at tcp://127.0.0.1:9 within 1 s"),
 ])
 def test_bad_tune_input_is_one_line_exit_2(args, says):
-    one_line(run("tune", "--method", "acc", *COARSE, *args), says)
+    one_line(run_or_here(args)("tune", "--method", "acc", *COARSE, *args), says)
 
 
 def test_search_dims_refuse_what_they_cannot_search():
@@ -158,7 +165,7 @@ def test_compare_runs_on_a_robot_file_in_the_workers_too():
         assert np.allclose(rob.fk(np.asarray(q)), [0.9, 0.5], atol=2e-3)
     (row,) = d["rows"]
     assert row["tuned"] and 0 < row["plans"] <= 4 and row["tf"] > d["collocation"]["tf"]
-    one_line(run("compare", "--robot", "ur10", "--robot-file", str(f), "--q0", "0,0,0,0", "--xf", "1,1"),
+    one_line(labkit_wide("compare", "--robot", "ur10", "--robot-file", str(f), "--q0", "0,0,0,0", "--xf", "1,1"),
              "give either --robot or --robot-file, not both")
 
 
@@ -178,7 +185,7 @@ def test_compare_runs_on_a_robot_file_in_the_workers_too():
     (["--task", "1", "--set", "acc.gamma=-1"], "--set acc.gamma=-1: expected a number ≥ 0"),
 ])
 def test_bad_compare_input_is_one_line_exit_2(args, says):
-    one_line(run("compare", "--quick", *args), says)
+    one_line(run_or_here(args)("compare", "--quick", *args), says)
 
 
 @pytest.mark.parametrize("module", ["tune", "compare", "tables"])
@@ -220,7 +227,8 @@ def test_tuned_table_2_3_tunes_every_method_on_the_optimal_path():
     (["table-2.5", "--tuned", "--budget", "0"], "--budget = 0"),
 ])
 def test_bad_reproduce_tuned_input_is_one_line_exit_2(args, says):
-    one_line(run("reproduce", *args), says)
+    # the first as the console script, the others in this process (conftest.labkit_wide)
+    one_line((run if args[0] == "table-2.1" else labkit_wide)("reproduce", *args), says)
 
 
 def test_bench_sweep_scaling_reports_a_ratio_against_one_worker(monkeypatch):
@@ -268,6 +276,8 @@ def test_the_tuned_points_docs_results_quotes_give_the_t_f_it_quotes():
 def test_compare_on_a_step_not_written_yet_is_refused_in_one_line(tuned):
     """Without --tune it printed a table of 'refused' methods and exit 0 (with --tune it refused):
     a step not written yet stops the comparison in one line, with the option's name."""
-    p = run("compare", "--task", "1", "--quick", "--impl", "exercises", *(["--tune"] if tuned else []))
+    # without --tune as the console script; with it through the same main() here (conftest.labkit_wide)
+    p = (labkit_wide if tuned else run)("compare", "--task", "1", "--quick", "--impl", "exercises",
+                                        *(["--tune"] if tuned else []))
     assert p.returncode == 2 and p.stdout == "" and p.stderr.strip().splitlines() == [
         "error: --impl exercises: ex02: implement pgv_qp (eq. 2.12); still to write for PGV: weighted_pinv (ex01); grad_k_dyn, grad_k_of, k_dyn, k_of, pgv (ex02); implement them, or run with --impl solutions"]

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from conftest import labkit_inprocess as inproc, labkit_subprocess as run
-from conftest import run_main
+from conftest import labkit_wide, run_main
 from labkit.errors import InputError
 from labkit.model import urdfgen
 from labkit.model.robotfile import EXAMPLES, inertia_problem, load_robot_file
@@ -95,7 +95,9 @@ def test_broken_robot_files_get_one_line_and_exit_2(tmp_path, case):
     f = _broken(tmp_path, toml, edit)
     with pytest.raises(InputError, match=words.replace("(", r"\(").replace(")", r"\)")):
         load_robot_file(f)
-    r = run("robots", "--robot-file", str(f))
+    # the first case as the console script (the process's exit code and stderr), the others through the
+    # same main() in this process, as wide as the script's terminal (conftest.labkit_wide)
+    r = (run if case == sorted(BROKEN)[0] else labkit_wide)("robots", "--robot-file", str(f))
     assert r.returncode == 2 and words in r.stderr, r.stderr
     assert len(r.stderr.strip().splitlines()) <= 3
 
