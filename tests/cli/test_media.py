@@ -10,7 +10,7 @@ import pytest
 from PIL import Image, ImageSequence
 
 import _browser
-from conftest import labkit_inprocess as inproc, labkit_subprocess, quick_result
+from conftest import labkit_inprocess as inproc, labkit_subprocess, labkit_wide, quick_result
 from labkit.errors import InputError
 from labkit.model.robot import load
 from labkit.sim import render
@@ -108,7 +108,9 @@ def test_media_options_are_checked_before_the_run(tmp_path):
                         (["--fps", "nan"], "--fps shapes the animation: add --gif or --mp4"),
                         (["--out", str(tmp_path), "--html", "--size", "1x1", "--camera", "x"],
                          "--size, --camera shape the animation: add --gif or --mp4, or drop them")):
-        r = run("plan", *QUICK, *args)
+        # the first as the console script (the process's exit code and stderr), the others through the
+        # same main() in this process, as wide as the script's terminal (conftest.labkit_wide)
+        r = (run if args == ["--gif"] else labkit_wide)("plan", *QUICK, *args)
         assert r.returncode == 2 and words in r.stderr, (args, r.stderr)
 
 

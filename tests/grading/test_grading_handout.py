@@ -222,7 +222,8 @@ def test_the_challenge_runs_in_the_handout_on_its_practice_paths(handout, tmp_pa
     """The baseline challenge file of a fresh handout scores 1 a practice path (the handout's stored
     baselines), and labkit grade --challenge prints t_f per path and the total, with the figures."""
     out, _ = handout
-    p = _labkit(handout, "grade", "--challenge", "--no-results", "--out", str(tmp_path / "figs"))
+    # one grading: its text on stdout, its results.json (what --json prints: the same to_gradescope()) in --out
+    p = _labkit(handout, "grade", "--challenge", "--out", str(tmp_path / "figs"))
     assert p.returncode == 0, p.stderr[-2000:]
     lines = p.stdout.splitlines()
     from labkit.grading.challenge import load_config
@@ -233,8 +234,7 @@ def test_the_challenge_runs_in_the_handout_on_its_practice_paths(handout, tmp_pa
     text = " ".join(p.stdout.split())
     assert "Total: t_f " in text and f"over {n} paths; score {n:.3f}" in text, p.stdout
     assert len(list((tmp_path / "figs").glob("challenge_path*.png"))) == n
-    p = _labkit(handout, "grade", "--challenge", "--json", "--no-results")
-    board = json.loads(p.stdout)["leaderboard"]
+    board = json.loads((tmp_path / "figs" / "results.json").read_text())["leaderboard"]
     assert board[0] == {"name": "Score", "value": float(n), "order": "desc"}
 
 
