@@ -156,8 +156,11 @@ def handout(tmp_path_factory):
                    check=True)
     (site,) = list((venv / "lib").glob("python*/site-packages"))
     (site / "labkit-deps.pth").write_text("\n".join(launch.child_sys_path()) + "\n")
+    # the build backend (setuptools) from this run's environment, as tests/docs/test_packaging.py builds
+    # the wheel: no isolated build environment installed for it first (offline, 2 s a handout)
     p = subprocess.run([sys.executable, "-m", "pip", "--python", str(venv / "bin" / "python"), "install", "-q",
-                        "--disable-pip-version-check", "--no-deps", "-e", str(out)], capture_output=True, text=True)
+                        "--disable-pip-version-check", "--no-deps", "--no-build-isolation", "-e", str(out)],
+                       capture_output=True, text=True)
     assert p.returncode == 0, p.stderr[-2000:]
     # the handout's labkit byte-compiled once, as its first imports in a user's shell leave it: the
     # grader's sandboxed children run with -B (they read byte code, never write it), and what only they

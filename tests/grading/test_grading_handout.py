@@ -42,8 +42,11 @@ def handout(tmp_path_factory):
     script = venv / "bin" / "pytest"
     script.write_text(f"#!{venv / 'bin' / 'python'}\nimport sys\nimport pytest\nsys.exit(pytest.console_main())\n")
     script.chmod(0o755)
+    # the build backend (setuptools) from this run's environment, as tests/docs/test_packaging.py builds
+    # the wheel: no isolated build environment installed for it first (offline, 2 s a handout)
     p = subprocess.run([sys.executable, "-m", "pip", "--python", str(venv / "bin" / "python"), "install", "-q",
-                        "--disable-pip-version-check", "--no-deps", "-e", str(out)], capture_output=True, text=True)
+                        "--disable-pip-version-check", "--no-deps", "--no-build-isolation", "-e", str(out)],
+                       capture_output=True, text=True)
     assert p.returncode == 0, p.stderr[-2000:]
     # the handout's labkit byte-compiled once, as its first imports in a user's shell leave it: the
     # grader's sandboxed children run with -B (they read byte code, never write it), and what only they
