@@ -70,7 +70,7 @@ IMPL = lb.start()
 ex10 = lb.step("ex10")
 
 robot = load("planar3r-hs")
-tf = 0.6 if lb.QUICK else None  # (the quick lane of the tests: the first third of the motion)
+tf = 0.3 if lb.QUICK else None  # (the quick lane of the tests: the first sixth of the motion)
 fixed = [simulate(robot, "long", "mbp", impl=IMPL, preview=T, compiled=False, tf=tf) for T in (0.001, 0.05, 0.5)]
 fixed.append(simulate(robot, "long", "mbpd", impl=IMPL, compiled=False, tf=tf))
 amb = simulate(robot, "long", "ambpd", impl=IMPL, compiled=False, tf=tf)
@@ -100,7 +100,7 @@ lb.check("ex10");
 # command prints the same table on 200 3R lines and 50 on each of the UR10 and the LWR.
 
 # %%
-n = 2 if lb.QUICK else 10
+n = 1 if lb.QUICK else 10
 res = P.study(("planar3r-hs",), {"planar3r-hs": n}, seed=0, impl=IMPL)
 lb.table([{"setting": r["setting"] + (" (best fixed)" if r["best_fixed"] else ""),
            "late growth or unstable": f"{100 * r['late_share']:.0f} %",
