@@ -6,7 +6,6 @@ ex02 are filled in."""
 from __future__ import annotations
 
 import ast
-import compileall
 import json
 import math
 import re
@@ -48,11 +47,6 @@ def handout(tmp_path_factory):
                         "--disable-pip-version-check", "--no-deps", "--no-build-isolation", "-e", str(out)],
                        capture_output=True, text=True)
     assert p.returncode == 0, p.stderr[-2000:]
-    # the handout's labkit byte-compiled once, as its first imports in a user's shell leave it: the
-    # grader's sandboxed children run with -B (they read byte code, never write it), and what only they
-    # import (the models, TOPP, the plant, ...) was compiled from source again in every one of them,
-    # 2-3 s a grading (each self-check, each labkit grade) on the 2-core VM
-    compileall.compile_dir(str(out / "labkit"), quiet=1)
     return out, venv
 
 
