@@ -321,18 +321,46 @@ REFUSED = [
 ]
 
 
+#: run in the handout's venv, from the handout's folder: labkit's main() on each argv of the JSON list
+#: argv[1], one after the other in this one interpreter (as conftest.labkit_inprocess runs it): prints
+#: [exit code as the shell sees it, stdout, stderr, ./results.json's text after it] for each, as JSON
+MAIN_EACH = r'''
+import contextlib, io, json, sys
+from labkit.cli import main
+done = []
+for argv in json.loads(sys.argv[1]):
+    o, e = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(o), contextlib.redirect_stderr(e):
+        try:
+            code = main(argv) or 0
+        except SystemExit as x:
+            code = 0 if x.code is None else x.code if isinstance(x.code, int) else 1
+    done.append([code, o.getvalue(), e.getvalue(), open("results.json").read()])
+print(json.dumps(done))
+'''
+
+
 def test_what_needs_the_reference_refuses_in_one_line(handout):
     """reproduce and bench crashed in labkit.ch2.fast's import (exit 70) or named a failed import,
     plan --impl solutions crashed alike, and a sweep counted every point refused with exit 0: now
     each says what is missing and what to do instead."""
-    out, _ = handout
-    mark = b"the student's last grade\n"
-    (out / "results.json").write_bytes(mark)  # a refused command must not replace it
+    out, venv = handout
+    mark = "the student's last grade\n"
+    (out / "results.json").write_text(mark)  # a refused command must not replace it
     try:
-        for args, line in REFUSED:
-            p = _labkit(handout, *args, timeout=120)
-            assert (p.returncode, p.stderr.strip().splitlines(), p.stdout) == (2, [line], ""), args
-            assert (out / "results.json").read_bytes() == mark, args
+        # the first as the handout's console script (the process's exit code and streams), the others
+        # through its main() in one interpreter of the handout's venv, not one started for each
+        (args, line), rest = REFUSED[0], REFUSED[1:]
+        p = _labkit(handout, *args, timeout=120)
+        assert (p.returncode, p.stderr.strip().splitlines(), p.stdout) == (2, [line], ""), args
+        assert (out / "results.json").read_text() == mark, args
+        p = subprocess.run([str(venv / "bin" / "python"), "-c", MAIN_EACH, json.dumps([list(a) for a, _ in rest])],
+                           capture_output=True, text=True, cwd=out, timeout=300,
+                           env={"PATH": "/usr/bin:/bin", "HOME": "/root", "MPLBACKEND": "Agg"})
+        assert p.returncode == 0 and "Traceback" not in p.stderr, p.stderr[-2000:]
+        for (args, line), (code, stdout, stderr, after) in zip(rest, json.loads(p.stdout), strict=True):
+            assert (code, stderr.strip().splitlines(), stdout) == (2, [line], ""), args
+            assert after == mark, args
     finally:
         (out / "results.json").unlink()
 
