@@ -177,7 +177,7 @@ lb.check("ex02");
 #    ‖q̇‖ of both along the self-motion above. Which one is smaller, and in which norm?
 
 # %%
-deltas = [0.0, 2.5, 5.0, 10.0] if lb.QUICK else [0.0, 1.0, 2.5, 5.0, 7.5, 10.0, 15.0, 20.0]
+deltas = [0.0, 5.0] if lb.QUICK else [0.0, 1.0, 2.5, 5.0, 7.5, 10.0, 15.0, 20.0]
 sweep = []
 for d in deltas:
     try:

@@ -213,7 +213,7 @@ lb.check("ex04");
 #    parameters on *this* model?
 
 # %%
-gammas = [0.0, 0.5, 1.0, 1.5] if lb.QUICK else [0.0, 0.25, 0.5, 0.75, 1.0, 1.25, 1.5, 2.0]
+gammas = [0.0, 1.0] if lb.QUICK else [0.0, 0.25, 0.5, 0.75, 1.0, 1.25, 1.5, 2.0]
 fig, ax = plt.subplots(figsize=(6.5, 3.4))
 for mode, style in (("matrix", "o-"), ("elementwise", "s--")):
     tfs = []

@@ -57,7 +57,7 @@ plt.show()
 
 # %%
 fig34 = thesis.FIG_3_4
-windows = [fig34["like_mtn"], 0.1, 0.5, 1.0] if lb.QUICK else [fig34["like_mtn"], 0.01, 0.05, 0.1, 0.3, 0.5, 0.7, 0.9, 1.0]
+windows = [fig34["like_mtn"], 0.5] if lb.QUICK else [fig34["like_mtn"], 0.01, 0.05, 0.1, 0.3, 0.5, 0.7, 0.9, 1.0]
 sweep = [runs["mtn"]] + [simulate(robot, "long", "mbp", impl=IMPL, preview=T, compiled=False) for T in windows]
 F3.preview_sweep_figure(sweep, title="MBP on the 3R long path against the preview window T (cf. Fig. 3.4)")
 plt.show()
