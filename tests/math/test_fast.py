@@ -494,13 +494,13 @@ def test_with_numbas_jit_disabled_plan_runs_the_readable_path():
     import json
     import os
 
-    from conftest import labkit_subprocess  # its environment is USER_ENV, not this process's
+    from conftest import labkit_inprocess, labkit_subprocess  # the latter's environment is USER_ENV, not ours
 
     args = ("plan", "--robot", "planar3r", "--task", "line", "--method", "acc", "--ds", "0.01", "--topp-grid", "100",
             "--json")
     off = labkit_subprocess(*args, env={"NUMBA_DISABLE_JIT": "1"})
     assert off.returncode == 0, off.stderr
-    on = labkit_subprocess(*args)
+    on = labkit_inprocess(*args)  # the compiled path as this process has it: no interpreter to start for it
     assert on.returncode == 0, on.stderr
     assert abs(json.loads(off.stdout)["tf"] - json.loads(on.stdout)["tf"]) < 1e-9
     code = ("import labkit.ch2.fast as F, labkit.jit as J; "
