@@ -6,7 +6,7 @@ import re
 
 import pytest
 
-from conftest import labkit_subprocess, labkit_wide, quick_result, run_main
+from conftest import columns, labkit_inprocess, labkit_subprocess, labkit_wide, quick_result, run_main
 
 NARROW = {"COLUMNS": "80"}
 
@@ -50,7 +50,8 @@ def _numbers(text: str) -> list[float]:
 
 
 def test_reproduce_table_2_1_at_80_columns_cuts_no_number(reproduce_quick):
-    table = labkit_subprocess("reproduce", "table-2.1", "--quick", env=NARROW, timeout=900)
+    with columns(80):  # as COLUMNS=80 gives the console script (conftest.columns); main() in this process
+        table = labkit_inprocess("reproduce", "table-2.1", "--quick")
     assert table.returncode == 0, table.stderr
     lines = table.stdout.splitlines()
     assert max(len(ln) for ln in lines) <= 80, [ln for ln in lines if len(ln) > 80]
