@@ -4,8 +4,9 @@ planned, the search does not depend on where it runs, compare on Table 2.2's Tas
 reproduce table-2.3 computes, and bad input is one line with exit 2.
 
 Plans are coarse (Δs = 0.02, a TOPP grid of 50; the --quick settings for compare). A test about
-what a command computes runs it in this process (conftest.labkit_inprocess); one about its exit code
-and its one line on stderr runs the console script (:func:`run`)."""
+what a command computes runs it in this process (conftest.labkit_inprocess); of a table of refusals
+(exit 2, one line on stderr) one case runs the console script (:func:`run`), the others the same
+main() here (conftest.labkit_wide)."""
 import doctest
 import importlib
 import json
