@@ -200,7 +200,10 @@ def test_an_interrupted_sweep_keeps_its_rows_and_resume_plans_only_the_rest(tmp_
     lines = [json.loads(x) for x in rows.read_text().splitlines() if x.strip()]
     assert sorted(r["index"] for r in lines) == list(range(n))  # each point once
     fresh = sweep(WPV_LINE, [parse_axis(f"gamma=0:3:{n}", methods.get("wpv"))], workers=1)
-    assert [r["tf"] for r in res["rows"]] == [r["tf"] for r in fresh.rows]
+    # to rounding, not bit for bit: the console script's t_f differed from this process's in the last
+    # digits once in four runs of an unchanged tree, with the same BLAS settings
+    tf = [[np.nan if r["tf"] is None else r["tf"] for r in rs] for rs in (res["rows"], fresh.rows)]  # None: no plan
+    assert np.allclose(*tf, rtol=1e-12, atol=0, equal_nan=True)
     # a resume with other settings is refused
     other = labkit_wide("sweep", "--method", "wpv", "--axis", "gamma=0:3:15", *COARSE, "--workers", "1", "--out",
                         str(out), "--resume")
