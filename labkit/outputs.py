@@ -272,20 +272,22 @@ class _Stage:
 
     def end(self, ok: bool) -> None:
         """The staging folder removed; when the run failed, its new files too, the replaced ones put back."""
-        for name, replaced in [] if ok else reversed(self.done.items()):
-            target, old, c = self.folder / name, self.dir / "old" / name, self.claims[name]
-            if replaced:
-                try:
-                    if os.path.isdir(old) or os.path.isdir(target) and not os.path.islink(target):
-                        _remove(target)  # a folder is put back whole
-                    os.replace(old, target)
-                    _undone["restored"].append((target, c["folder"]))
-                except OSError:
-                    _undone["lost"].append((target, False))
-            elif c["keep"]:  # a record of the failed run itself (a grade's results.json)
+        new = [name for name, replaced in self.done.items() if not replaced]
+        for name in [] if ok else reversed(new):
+            target, c = self.folder / name, self.claims[name]
+            if c["keep"]:  # a record of the failed run itself (a grade's results.json)
                 _undone["kept"].append((target, False))
             elif _remove(target):
                 _undone["removed"].append((target, c["folder"]))
+        for name in [] if ok else [name for name, replaced in self.done.items() if replaced]:
+            target, old = self.folder / name, self.dir / "old" / name
+            try:
+                if os.path.isdir(old) or os.path.isdir(target) and not os.path.islink(target):
+                    _remove(target)  # a folder is put back whole
+                os.replace(old, target)
+                _undone["restored"].append((target, self.claims[name]["folder"]))
+            except OSError:
+                _undone["lost"].append((target, False))
         self.close()
 
     def close(self) -> None:

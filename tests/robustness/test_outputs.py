@@ -204,6 +204,31 @@ def test_failed_run_removes_its_files_and_puts_back_the_replaced_one(tmp_path):
     assert outputs.last_cleanup() == "removed the 2 figures this run wrote; put back the 1 figure it had replaced"
 
 
+
+def test_the_cleanup_line_counts_the_put_back_files_in_the_order_they_were_replaced(tmp_path):
+    for name in ("a.png", "b.json"):
+        (tmp_path / name).write_text("old")
+    outputs.reset_cleanup()
+    with pytest.raises(KeyboardInterrupt):
+        with outputs.session(), outputs.allow_overwrite(True):
+            outputs.write_text(tmp_path / "b.json", "new")
+            outputs.write_text(tmp_path / "a.png", "new")
+            raise KeyboardInterrupt
+    assert [(tmp_path / n).read_text() for n in ("a.png", "b.json")] == ["old", "old"]
+    assert outputs.last_cleanup() == "put back the 1 result file and 1 figure it had replaced"
+
+
+def test_a_nested_session_hands_its_stage_to_the_outer_one_in_a_folder_both_write(tmp_path):
+    outputs.reset_cleanup()
+    with pytest.raises(KeyboardInterrupt):
+        with outputs.session():
+            outputs.write_text(tmp_path / "outer.txt", "o")
+            with outputs.session():
+                outputs.write_text(tmp_path / "inner.txt", "i")
+            raise KeyboardInterrupt
+    assert list(tmp_path.iterdir()) == []  # the inner one's file and staging folder too
+    assert outputs.last_cleanup() == "removed the 2 files this run wrote"
+
 @pytest.mark.parametrize("before", [False, True])
 def test_kept_files_survive_a_failed_run_and_the_cleanup_line_names_them(tmp_path, before):
     """A kept file is this run's record (a grade's results.json), new or replacing an earlier one: the
