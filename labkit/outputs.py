@@ -248,7 +248,10 @@ class _Stage:
                 st = os.lstat(target)
             except FileNotFoundError:
                 try:
-                    os.rename(src, target) if os.path.isdir(src) else _link(src, target)
+                    if os.path.isdir(src):
+                        os.rename(src, target)
+                    else:  # a link: src itself is removed by writing() (no longer there without hard links)
+                        _link(src, target)
                 except FileExistsError:
                     raise _error(OverwriteError, shown, f"{appeared} (another program made it); not overwritten: "
                                  f"rerun with --force to replace it") from None
