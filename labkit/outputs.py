@@ -109,7 +109,7 @@ def _kinds(paths) -> str:
     """'2 figures', '1 result file and 1 animation' ((path, is folder) pairs)."""
     counts = collections.Counter(("folder", "folders") if is_folder else _WORDS.get(Path(p).suffix.lower(),
                                  ("file", "files")) for p, is_folder in paths)
-    parts = [f"{n} {words[n != 1]}" for words, n in counts.items()]
+    parts = [f"{n} {one if n == 1 else many}" for (one, many), n in counts.items()]
     return " and ".join(filter(None, [", ".join(parts[:-1]), parts[-1]]))
 
 
