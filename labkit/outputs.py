@@ -437,13 +437,13 @@ def _claim(path, keep: bool, is_folder: bool) -> tuple:
     if why:
         raise _error(OutputError, p, f"{p} is {why}: labkit writes a new folder there, it never replaces that one; "
                      f"give a new folder name")
-    stage = next((st for s in _sessions for st in s.stages if st.folder == key.parent and key.name in st.claims),
-                 None)
-    if stage is not None:  # claimed by this run already
-        c = stage.claims[key.name]
-        c["force"] |= _allow
-        c["keep"] |= keep
-        return p, key, stage
+    for s in _sessions:
+        for stage in s.stages:
+            if stage.folder == key.parent and key.name in stage.claims:  # claimed by this run already
+                c = stage.claims[key.name]
+                c["force"] |= _allow
+                c["keep"] |= keep
+                return p, key, stage
     stage = _staged(key.parent, p.parent, lambda: _check_existing(p, key, is_folder))
     stage.claim(key.name, p, {"keep": keep, "force": _allow, "folder": is_folder})
     return p, key, stage
