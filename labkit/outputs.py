@@ -388,10 +388,14 @@ def folder(path, what: str = "--out") -> Optional[Path]:
 
 def _precious(key: Path) -> Optional[str]:
     """Why the folder ``key`` may never be replaced whole, or None."""
-    home = os.path.expanduser("~")
-    holds = {"the root folder": os.sep, "the current folder or one that holds it": os.getcwd(),
-             "your home folder or one that holds it": None if home in ("~", "") else home}
-    return next((why for why, p in holds.items() if p and _inside(os.path.realpath(p), os.path.realpath(key))), None)
+    real, home = os.path.realpath(key), os.path.expanduser("~")
+    if real == os.path.realpath(os.sep):
+        return "the root folder"
+    if _inside(os.path.realpath(os.getcwd()), real):
+        return "the current folder or one that holds it"
+    if home not in ("~", "") and _inside(os.path.realpath(home), real):
+        return "your home folder or one that holds it"
+    return None
 
 
 def _check_existing(p: Path, key: Path, is_folder: bool) -> None:
