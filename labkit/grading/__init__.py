@@ -335,8 +335,10 @@ def grade(impl: str = "exercises", steps=None, timeout: float = 20.0, inputs: Op
     sub, report = open_report(impl, inputs, seed)
     selected = [c for c in all_checks() if c.step in step_names and (kinds is None or c.kind in kinds)]
     sets = ["practice", "hidden"] if practice_feedback and report.inputs == "hidden" else [report.inputs]
-    runs = [(c, cx) for cx in [make_context(kind, seed=report.seed, reference=reference) for kind in sets]
-            for c in selected]
+    runs = []
+    for kind in sets:
+        ctx = make_context(kind, seed=report.seed, reference=reference)
+        runs += [(c, ctx) for c in selected]
     # every reference value is computed before the first student call
     plans = [_build(c, cx) for c, cx in runs]
 
