@@ -102,9 +102,11 @@ class Worker:
         self.answers = queue.Queue(maxsize=4)
         self.stopped = threading.Event()
         self.limit[:] = [wire.SMALL_FRAME, wire.item_limit(1)]
-        self.threads = [threading.Thread(target=f, args=args, daemon=True) for f, args in (
-            (_reader, (self.proc.stdout.fileno(), self.answers, self.stopped, self.limit)),
-            (self._drain, (self.proc.stderr.fileno(), self.stopped)))]
+        self.threads = [
+            threading.Thread(target=_reader, args=(self.proc.stdout.fileno(), self.answers, self.stopped, self.limit),
+                             daemon=True),
+            threading.Thread(target=self._drain, args=(self.proc.stderr.fileno(), self.stopped), daemon=True),
+        ]
         for t in self.threads:
             t.start()
         nonce = secrets.token_hex(16)
