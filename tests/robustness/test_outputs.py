@@ -5,6 +5,7 @@ nothing under labkit/ writes a file any other way."""
 from __future__ import annotations
 
 import ast
+import errno
 import json
 import os
 import re
@@ -217,6 +218,20 @@ def test_the_cleanup_line_counts_the_put_back_files_in_the_order_they_were_repla
     assert [(tmp_path / n).read_text() for n in ("a.png", "b.json")] == ["old", "old"]
     assert outputs.last_cleanup() == "put back the 1 result file and 1 figure it had replaced"
 
+
+def test_a_file_system_without_hard_links_gets_the_file_renamed_in_place(tmp_path, monkeypatch):
+    """_link falls back to a rename (vfat, some FUSE mounts): the file is in place and the write succeeds
+    (at f3fb25d the src it had renamed was unlinked after it, and the write failed with the file there)."""
+    def no_links(*args, **kwargs):
+        raise OSError(errno.EPERM, "hard links not permitted")
+
+    (tmp_path / "old.txt").write_text("old")
+    monkeypatch.setattr(os, "link", no_links)
+    with outputs.session(), outputs.allow_overwrite(True):
+        outputs.write_text(tmp_path / "new.txt", "new")
+        outputs.write_text(tmp_path / "old.txt", "replaced")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["new.txt", "old.txt"]
+    assert [(tmp_path / n).read_text() for n in ("new.txt", "old.txt")] == ["new", "replaced"]
 
 def test_a_nested_session_hands_its_stage_to_the_outer_one_in_a_folder_both_write(tmp_path):
     outputs.reset_cleanup()
