@@ -109,7 +109,7 @@ def _kinds(paths) -> str:
     """'2 figures', '1 result file and 1 animation' ((path, is folder) pairs)."""
     counts = collections.Counter(("folder", "folders") if is_folder else _WORDS.get(Path(p).suffix.lower(),
                                  ("file", "files")) for p, is_folder in paths)
-    parts = [f"{n} {words[n != 1]}" for words, n in counts.items()]
+    parts = [f"{n} {one if n == 1 else many}" for (one, many), n in counts.items()]
     return " and ".join(filter(None, [", ".join(parts[:-1]), parts[-1]]))
 
 
@@ -248,7 +248,10 @@ class _Stage:
                 st = os.lstat(target)
             except FileNotFoundError:
                 try:
-                    os.rename(src, target) if os.path.isdir(src) else _link(src, target)
+                    if os.path.isdir(src):
+                        os.rename(src, target)
+                    else:  # a link: src itself is removed by writing() (no longer there without hard links)
+                        _link(src, target)
                 except FileExistsError:
                     raise _error(OverwriteError, shown, f"{appeared} (another program made it); not overwritten: "
                                  f"rerun with --force to replace it") from None
@@ -272,20 +275,22 @@ class _Stage:
 
     def end(self, ok: bool) -> None:
         """The staging folder removed; when the run failed, its new files too, the replaced ones put back."""
-        for name, replaced in [] if ok else reversed(self.done.items()):
-            target, old, c = self.folder / name, self.dir / "old" / name, self.claims[name]
-            if replaced:
-                try:
-                    if os.path.isdir(old) or os.path.isdir(target) and not os.path.islink(target):
-                        _remove(target)  # a folder is put back whole
-                    os.replace(old, target)
-                    _undone["restored"].append((target, c["folder"]))
-                except OSError:
-                    _undone["lost"].append((target, False))
-            elif c["keep"]:  # a record of the failed run itself (a grade's results.json)
+        new = [name for name, replaced in self.done.items() if not replaced]
+        for name in [] if ok else reversed(new):
+            target, c = self.folder / name, self.claims[name]
+            if c["keep"]:  # a record of the failed run itself (a grade's results.json)
                 _undone["kept"].append((target, False))
             elif _remove(target):
                 _undone["removed"].append((target, c["folder"]))
+        for name in [] if ok else [name for name, replaced in self.done.items() if replaced]:
+            target, old = self.folder / name, self.dir / "old" / name
+            try:
+                if os.path.isdir(old) or os.path.isdir(target) and not os.path.islink(target):
+                    _remove(target)  # a folder is put back whole
+                os.replace(old, target)
+                _undone["restored"].append((target, self.claims[name]["folder"]))
+            except OSError:
+                _undone["lost"].append((target, False))
         self.close()
 
     def close(self) -> None:
@@ -383,10 +388,14 @@ def folder(path, what: str = "--out") -> Optional[Path]:
 
 def _precious(key: Path) -> Optional[str]:
     """Why the folder ``key`` may never be replaced whole, or None."""
-    home = os.path.expanduser("~")
-    holds = {"the root folder": os.sep, "the current folder or one that holds it": os.getcwd(),
-             "your home folder or one that holds it": None if home in ("~", "") else home}
-    return next((why for why, p in holds.items() if p and _inside(os.path.realpath(p), os.path.realpath(key))), None)
+    real, home = os.path.realpath(key), os.path.expanduser("~")
+    if real == os.path.realpath(os.sep):
+        return "the root folder"
+    if _inside(os.path.realpath(os.getcwd()), real):
+        return "the current folder or one that holds it"
+    if home not in ("~", "") and _inside(os.path.realpath(home), real):
+        return "your home folder or one that holds it"
+    return None
 
 
 def _check_existing(p: Path, key: Path, is_folder: bool) -> None:
@@ -432,13 +441,13 @@ def _claim(path, keep: bool, is_folder: bool) -> tuple:
     if why:
         raise _error(OutputError, p, f"{p} is {why}: labkit writes a new folder there, it never replaces that one; "
                      f"give a new folder name")
-    stage = next((st for s in _sessions for st in s.stages if st.folder == key.parent and key.name in st.claims),
-                 None)
-    if stage is not None:  # claimed by this run already
-        c = stage.claims[key.name]
-        c["force"] |= _allow
-        c["keep"] |= keep
-        return p, key, stage
+    for s in _sessions:
+        for stage in s.stages:
+            if stage.folder == key.parent and key.name in stage.claims:  # claimed by this run already
+                c = stage.claims[key.name]
+                c["force"] |= _allow
+                c["keep"] |= keep
+                return p, key, stage
     stage = _staged(key.parent, p.parent, lambda: _check_existing(p, key, is_folder))
     stage.claim(key.name, p, {"keep": keep, "force": _allow, "folder": is_folder})
     return p, key, stage
