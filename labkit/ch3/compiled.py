@@ -142,7 +142,9 @@ def steps() -> dict:
     if not _STEPS:
         from labkit import jit
 
-        ns = jit.as_written(*MODULES, sys.modules[__name__])
+        # LLVM at -O1, as the Ch. 2 path: a step is LAPACK calls and loops over 2- to 7-element arrays,
+        # which -O3's passes do not make faster (docs/development.md); they took half the build
+        ns = jit.as_written(*MODULES, sys.modules[__name__], opt=1)
         _STEPS.update({m: getattr(ns[__name__.rsplit(".", 1)[-1]], m) for m in METHODS})
     return _STEPS
 
