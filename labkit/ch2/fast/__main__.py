@@ -1,6 +1,6 @@
-"""``python -m labkit.ch2.fast``: build (or load) the compiled joint path and check one ACC, WPV, PGV
-right-hand side and a short path against the readable solution on every robot (``make test`` runs
-it first); prints the time and the largest relative difference."""
+"""``python -m labkit.ch2.fast``: build (or load) the compiled joint path (what plans and tests call)
+and check one ACC, WPV, PGV right-hand side and a short path against the readable solution on every
+robot (``make test`` runs it first); prints the time and the largest relative difference."""
 from __future__ import annotations
 
 import sys
@@ -39,9 +39,8 @@ def main() -> int:
             worst = max(worst, float(np.abs(sch.rhs(*args) - ref).max()) / max(1.0, float(np.abs(ref).max())))
             s = grid(0.1)
             sch.run(s, q0, qp if sch.order == 2 else None, xs=path.x(s), limit=np.inf)
-            fast.compiled().rk4.rhs_repeat(sch.chain, sch.par, q0[None], qp[None], np.zeros((1, 3, r.m)) + 1.0,
-                                           np.empty((1, r.dof)))
-        fast.chain.terms(fast.chain.chain_of(r), q0)
+        # not built here: rk4.rhs_repeat (labkit bench's alone, untimed warm-up) and chain.terms (one test's,
+        # test_fast.py): each is a whole compilation of its own (3-5 s) that the suite's serial start would pay
     print(f"labkit.ch2.fast: the compiled joint path is ready in {time.perf_counter() - t0:.1f} s; largest relative "
           f"difference from the readable solution {worst:.1e} (tolerance {fast.TOLERANCE:g})")
     return 0 if worst <= fast.TOLERANCE else 1
