@@ -92,10 +92,11 @@ def joint_path(module, robot, spec: dict, q0, ds: float) -> dict:
     impl = types.SimpleNamespace(challenge=module)
     order = contract(module)[0]  # a file that breaks the contract is refused here, in one line
     try:
-        jp = joint_path_for(impl, robot, path, np.asarray(q0, float), record(order), ChallengeParams(), ds)
+        s, q = joint_path_for(impl, robot, path, np.asarray(q0, float), record(order), ChallengeParams(), ds,
+                              samples=True)  # the samples only: no spline, so no toppra (and pyplot) here
     except (WorkspaceError, DivergenceError, SingularityError) as e:
         raise JointPathError(short(e)) from None
-    return {"s": np.asarray(jp.s, float), "q": np.asarray(jp.q, float)}
+    return {"s": np.asarray(s, float), "q": np.asarray(q, float)}
 
 
 class JointPathError(LabkitError):

@@ -17,9 +17,6 @@ import math
 import time
 
 import numpy as np
-import toppra
-from scipy.integrate import simpson
-from scipy.interpolate import CubicSpline
 
 from labkit.errors import DivergenceError, InputError, SingularityError, WorkspaceError
 
@@ -40,6 +37,9 @@ class JointPath:
             raise InputError(f"joint path: q must have shape ({s.size}, n), got {q.shape}")
         if not np.all(np.isfinite(q)):
             raise InputError("joint path: q has NaN or infinite samples")
+        import toppra
+        from scipy.integrate import simpson
+
         self.s, self.q = s, q
         self.dof = q.shape[1]
         self.spline = toppra.SplineInterpolator(s, q, bc_type="not-a-knot")
@@ -145,6 +145,8 @@ def _start(q0, robot, what="q0"):
 
 def _qpp_from_qp(s, qp):
     """q'' of a first-order method: derivative of the not-a-knot cubic spline through q'."""
+    from scipy.interpolate import CubicSpline
+
     return CubicSpline(s, qp, bc_type="not-a-knot", axis=0)(s, 1)
 
 
@@ -242,12 +244,13 @@ def _prepare(f, s, y0, path, robot, task_tol, compiled):
 
 
 def integrate_first_order(f, q0, ds=1e-3, path=None, robot=None, task_tol=0.01,
-                          compiled=None) -> JointPath:
+                          compiled=None, samples=False) -> JointPath:
     """Integrate q' = f(s, q) from q(0) = q0 over s ∈ [0, 1] by RK4 (PGV (2.12), WPV (2.15)). With ``path``
     and ``robot`` the task error ‖x(s) − f(q(s))‖ is checked at every sample (WorkspaceError beyond
     ``task_tol`` m of growth); the method's singular J re-raises as SingularityError with s, NaN/inf as
     DivergenceError. ``compiled``: a labkit.ch2.fast scheme of the same f (``info["compiled_note"]``
-    says why this loop ran instead).
+    says why this loop ran instead). ``samples``: only (s, q), no spline, q'' or length (the grader's
+    child sends back nothing else, and then never imports toppra or scipy).
 
     Example:
         >>> import numpy as np
@@ -259,16 +262,18 @@ def integrate_first_order(f, q0, ds=1e-3, path=None, robot=None, task_tol=0.01,
     q0 = _start(q0, robot)
     check, jp, why = _prepare(f, s, (q0,), path, robot, task_tol, compiled)
     if jp is not None:
-        return jp
+        return (jp.s, jp.q) if samples else jp
     Q, QP, t0 = _rk4(f, (q0,), s, check)
+    if samples:
+        return s, Q
     info = _info(1, s, t0, check.worst if check.on else None, False, why)
     return JointPath(s, Q, QP, _qpp_from_qp(s, QP), info)
 
 
 def integrate_second_order(f, q0, qp0, ds=1e-3, path=None, robot=None,
-                           task_tol=0.01, compiled=None) -> JointPath:
+                           task_tol=0.01, compiled=None, samples=False) -> JointPath:
     """Integrate q'' = f(s, q, q') from (q0, q'0) by RK4 (ACC (2.24)); q'' samples are the method's own.
-    Checks, errors and ``compiled`` as in :func:`integrate_first_order`.
+    Checks, errors, ``compiled`` and ``samples`` as in :func:`integrate_first_order`.
 
     Example:
         >>> import numpy as np
@@ -284,7 +289,9 @@ def integrate_second_order(f, q0, qp0, ds=1e-3, path=None, robot=None,
         raise InputError(f"qp0 must have {n} entries like q0, got {qp0.size}")
     check, jp, why = _prepare(f, s, (q0, qp0), path, robot, task_tol, compiled)
     if jp is not None:
-        return jp
+        return (jp.s, jp.q) if samples else jp
     Y, QPP, t0 = _rk4(f, (q0, qp0), s, check)
+    if samples:
+        return s, Y[:, :n].copy()
     info = _info(2, s, t0, check.worst if check.on else None, False, why)
     return JointPath(s, Y[:, :n].copy(), Y[:, n:].copy(), QPP, info)

@@ -111,11 +111,12 @@ def path_samples(path, n: int = 400) -> np.ndarray:
 
 
 # -- step 1: the joint path --------------------------------------------------------------------------
-def joint_path_for(impl_mod, robot, path, q0, method, p, ds: float, compiled=None):
+def joint_path_for(impl_mod, robot, path, q0, method, p, ds: float, compiled=None, samples: bool = False):
     """Step 1: the joint path of ``method`` (a Ch. 2 record) with parameters ``p``. A step's error is
     renamed to the method's parameters (``Method.arg_names``); a singular J becomes a WorkspaceError
     saying where. ``compiled``: a labkit.ch2.fast scheme that integrates it compiled (the readable
-    right-hand side still checks the start and runs wherever the compiled one stops)."""
+    right-hand side still checks the start and runs wherever the compiled one stops); ``samples``:
+    (s, q) only (:func:`labkit.ch2.joint_path.integrate_first_order`)."""
     from labkit.ch2 import joint_path as JP
 
     q0 = np.asarray(q0, float)
@@ -128,9 +129,9 @@ def joint_path_for(impl_mod, robot, path, q0, method, p, ds: float, compiled=Non
         if scheme.order == 2:
             qp0 = scheme.initial_velocity(q0)
             return JP.integrate_second_order(scheme.rhs, q0, qp0, ds, path=path, robot=robot,
-                                             task_tol=TRACKING_TOL, compiled=compiled)
+                                             task_tol=TRACKING_TOL, compiled=compiled, samples=samples)
         return JP.integrate_first_order(scheme.rhs, q0, ds, path=path, robot=robot, task_tol=TRACKING_TOL,
-                                        compiled=compiled)
+                                        compiled=compiled, samples=samples)
     except SingularityError as e:
         raise _singular(e, method, path, q0) from None
     except LabkitError as e:

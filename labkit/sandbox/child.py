@@ -10,6 +10,7 @@ pickled ``(path, args, kwargs)``; an argument may be a :class:`Use`) and ``("sto
 """
 from __future__ import annotations
 
+import contextlib
 import importlib
 import importlib.abc
 import importlib.machinery
@@ -286,7 +287,7 @@ def serve() -> None:
     while True:
         msg = read_request(proto_in)
         if msg[0] == "stop":
-            return
+            _exit()
         if msg[0] == "load":
             _, nonce, step = msg
             wire.write_frame(proto_out, {"kind": "loaded", "nonce": nonce, **_load_answer(sub, step)})
@@ -300,6 +301,16 @@ def serve() -> None:
             values.append(value)
             out.append(item)
         wire.write_frame(proto_out, {"kind": "done", "nonce": nonce, "out": out})
+
+
+def _exit() -> None:
+    """The end of a session: what was printed flushed, then out at once, without the interpreter's
+    teardown (scipy's, pinocchio's and the submission's modules freed, atexit handlers run: up to
+    half a second a grading, for nothing the parent reads)."""
+    for f in (sys.stdout, sys.stderr, sys.__stderr__):
+        with contextlib.suppress(BaseException):
+            f.flush()
+    os._exit(0)
 
 
 if __name__ == "__main__":
