@@ -32,6 +32,9 @@ from labkit.grading.inputs import seeded, unit
 DEFAULT_FILE = Path(__file__).with_name("challenge.toml")
 #: the call the child runs: labkit's integrator around the submission's challenge.py
 DRIVER = "labkit:challenge"
+#: what the child imports before the first path: the driver's modules (labkit.ch2.challenge
+#: integrates with numpy and the robot model only; the steps' scipy.linalg is not needed here)
+CHILD_WARM = ("numpy", "labkit.errors", "labkit.model.robot", "labkit.ch2.challenge")
 #: draws tried per path before a family is given up (the baseline must run each path feasibly)
 MAX_DRAWS = 16
 SHAPES = ("line", "circle")
@@ -437,6 +440,7 @@ def grade(impl: str, inputs: Optional[str] = None, seed: Optional[str] = None, c
     runs = []
 
     def results(w):
+        w.warm = CHILD_WARM
         why = G.load_step(w, sub, "challenge", t_end)
         said: dict = {}  # a reason already given -> the path that gave it (said once, then referred to)
         for k, (case, base) in enumerate(paths):

@@ -74,6 +74,7 @@ class Worker:
         self.limits = limits or launch.Limits()
         self.log = log if log is not None else sys.stderr
         self.blocked: set = set()  # steps that did not load: the child refuses to import them
+        self.warm = sandbox_child.WARM  # the modules the child imports before the first call
         self.proc = None
         self.plan = None
         self.answers = None
@@ -111,8 +112,8 @@ class Worker:
         t_end = time.monotonic() + min(timeout, START_TIMEOUT)
         # OSError: the child is already gone (the wait below reports how it died), or it did not read in time
         with contextlib.suppress(OSError, ValueError):
-            self._send(("hello", nonce, {"files": self.files, "blocked": sorted(self.blocked)}),
-                       t_end - time.monotonic())
+            setup = {"files": self.files, "blocked": sorted(self.blocked), "warm": list(self.warm)}
+            self._send(("hello", nonce, setup), t_end - time.monotonic())
         msg = self._answer(self._wait(t_end - time.monotonic()), nonce, ("ready", "fatal"), {
             None: f"the grading process did not start within {min(timeout, START_TIMEOUT):g} s",
             "exit": "the grading process died while starting (exit code {code})",

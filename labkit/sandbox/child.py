@@ -5,7 +5,7 @@ step files and runs its functions on the parent's inputs, answering with plain d
 Requests come on stdin as pickles (the child trusts its parent), answers go out as JSON frames
 on the original stdout; ``print`` goes to stderr, ``input()`` reads /dev/null. Requests:
 ``("hello", nonce, setup)`` (write ``setup["files"]`` into ``submission/``; ``setup["blocked"]``:
-steps refused at import), ``("load", nonce, step)``, ``("calls", nonce, [blob, ...])`` (each a
+steps refused at import; ``setup["warm"]``: the modules to import first, default :data:`WARM`), ``("load", nonce, step)``, ``("calls", nonce, [blob, ...])`` (each a
 pickled ``(path, args, kwargs)``; an argument may be a :class:`Use`) and ``("stop",)``.
 """
 from __future__ import annotations
@@ -39,6 +39,9 @@ BLOCKED_MODULES = ("labkit.grading", "labkit.solutions", "solutions", "labkit.sa
 #: function, step). The challenge's integrator runs here, under the deadline: it calls the
 #: student's method thousands of times per path
 DRIVERS = {"labkit:challenge": ("labkit.ch2.challenge", "joint_path", "challenge")}
+#: what the child imports before its first timed call (the parent's imports, not the student's);
+#: the hello's ``setup["warm"]`` may name others (the challenge: no scipy, its driver's modules)
+WARM = ("numpy", "scipy.linalg", "labkit.errors", "labkit.model.robot", "labkit.validate")
 
 
 class Use:
@@ -276,7 +279,7 @@ def serve() -> None:
                 f.write(data)
         warnings.simplefilter("ignore")  # a NaN or a bad shape is reported by the check itself
         # warm the heavy imports before the first timed call (the parent's own, not the student's)
-        for name in ("numpy", "scipy.linalg", "labkit.errors", "labkit.model.robot", "labkit.validate"):
+        for name in setup.get("warm", WARM):
             importlib.import_module(name)
         sub = Submission(folder, setup.get("blocked", ()), [name[:-3] for name in setup.get("files", {})])
     except BaseException as e:  # noqa: BLE001
