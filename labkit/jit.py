@@ -37,6 +37,8 @@ import sys
 import types
 from pathlib import Path
 
+from labkit.cachedir import cache_root  # here too: where the compiled code is kept
+
 try:
     import numba as _numba
 except Exception as exc:  # pragma: no cover - numba is a dependency; this is the escape hatch
@@ -51,22 +53,6 @@ AVAILABLE = _numba is not None and WHY_NOT is None
 #: ``@`` of float64 arrays whose every dimension is at most this runs as a loop when compiled
 SMALL = 32
 _MATMUL_INSTALLED = False
-
-
-def cache_root() -> Path:
-    """Where compiled code is kept: ``$LABKIT_CACHE_DIR``, else beside the Python environment
-    (``<sys.prefix>/share/labkit/numba``, removed with the venv), else ``~/.cache/labkit/numba``."""
-    given = os.environ.get("LABKIT_CACHE_DIR")
-    if given:
-        return Path(given)
-    venv = Path(sys.prefix) / "share" / "labkit" / "numba"
-    try:
-        venv.mkdir(parents=True, exist_ok=True)
-        if os.access(venv, os.W_OK):
-            return venv
-    except OSError:
-        pass
-    return Path.home() / ".cache" / "labkit" / "numba"
 
 
 def digest(modules) -> str:

@@ -227,11 +227,11 @@ def hidden_paths(extra=()) -> list:
     """What the child must not see: the reference, the grader, the compiled joint path
     (``labkit/ch2/fast`` and labkit.jit's cache hand out the reference's functions), and in a
     checkout the tests and the git history (both hold solution code), plus ``extra``."""
-    from labkit import jit
+    from labkit.cachedir import cache_root  # labkit.jit's, without importing numba
 
     # a path that does not exist is left out where the child's root is built (launch.plan)
     out = [os.path.dirname(os.path.abspath(__file__)), str(Path(__file__).resolve().parents[1] / "ch2" / "fast"),
-           str(jit.cache_root())]
+           str(cache_root())]
     if available("solutions"):
         out.append(package_folder("solutions"))
     root = Path(__file__).resolve().parents[2]
