@@ -31,9 +31,7 @@ Example:
 from __future__ import annotations
 
 import hashlib
-import os
 import shutil
-import sys
 import types
 from pathlib import Path
 
