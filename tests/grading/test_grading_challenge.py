@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import types
 import zipfile
 
 import pytest
@@ -207,3 +208,41 @@ def test_an_empty_upload_to_a_challenge_bundle_gets_0_a_path_and_a_leaderboard_e
     assert all("no step files" in t["output"] and "challenge.py" in t["output"] for t in d["tests"])
     board = _valid_leaderboard(d["leaderboard"], 2)
     assert board["Score"] == 0 and board["Total t_f [s]"] == "not graded"
+
+
+#: a method that answers with what the child imported besides numpy and the robot model
+IMPORTS = '''import sys
+
+ORDER = 1
+
+
+def joint_step(robot, s, q, qp, x, xp, xpp):
+    heavy = sorted(m for m in sys.modules if m.split(".")[0] in ("toppra", "matplotlib", "numba")
+                   or m.startswith(("scipy.integrate", "scipy.interpolate", "scipy.optimize")))
+    raise RuntimeError("imported " + repr(heavy))
+'''
+
+
+def test_the_child_integrates_without_toppra_or_the_figures_and_sends_the_same_samples(tmp_path):
+    """The child's driver imports numpy, the robot model and the integrator only (toppra alone took
+    ~0.6 s a grading, importing matplotlib.pyplot), and its (s, q) are the JointPath's samples."""
+    import numpy as np
+
+    from labkit.ch2.challenge import ChallengeParams, joint_path, record
+    from labkit.ch2.plan import joint_path_for
+    from labkit.model.robot import load
+    from labkit.paths.geometry import from_spec
+
+    cfg = challenge_file(tmp_path, paths=1)
+    sub = challenge_submission(tmp_path, "imports", IMPORTS)
+    (r,) = grading.grade(str(sub), challenge=str(cfg), inputs="hidden", seed="imports").results
+    assert r.output.endswith("your joint path: RuntimeError: imported [] at challenge.py:9 (joint_step)"), r.output
+    module = types.ModuleType("challenge")
+    exec(baseline_source(), module.__dict__)
+    rob = load("lwr4")
+    q0 = np.array([0.0, 0.6, 0.0, -1.3, 0.0, 0.6])
+    x0 = rob.fk(q0)
+    spec = {"type": "line", "p0": x0.tolist(), "p1": (x0 + [0.1, 0.05, 0.0]).tolist()}
+    got = joint_path(module, rob, spec, q0, 0.004)
+    jp = joint_path_for(types.SimpleNamespace(challenge=module), rob, from_spec(spec), q0, record(1), ChallengeParams(), 0.004)
+    assert np.array_equal(got["s"], jp.s) and np.array_equal(got["q"], jp.q)
