@@ -5,11 +5,12 @@ step files and runs its functions on the parent's inputs, answering with plain d
 Requests come on stdin as pickles (the child trusts its parent), answers go out as JSON frames
 on the original stdout; ``print`` goes to stderr, ``input()`` reads /dev/null. Requests:
 ``("hello", nonce, setup)`` (write ``setup["files"]`` into ``submission/``; ``setup["blocked"]``:
-steps refused at import), ``("load", nonce, step)``, ``("calls", nonce, [blob, ...])`` (each a
+steps refused at import; ``setup["warm"]``: the modules to import first, default :data:`WARM`), ``("load", nonce, step)``, ``("calls", nonce, [blob, ...])`` (each a
 pickled ``(path, args, kwargs)``; an argument may be a :class:`Use`) and ``("stop",)``.
 """
 from __future__ import annotations
 
+import contextlib
 import importlib
 import importlib.abc
 import importlib.machinery
@@ -38,6 +39,9 @@ BLOCKED_MODULES = ("labkit.grading", "labkit.solutions", "solutions", "labkit.sa
 #: function, step). The challenge's integrator runs here, under the deadline: it calls the
 #: student's method thousands of times per path
 DRIVERS = {"labkit:challenge": ("labkit.ch2.challenge", "joint_path", "challenge")}
+#: what the child imports before its first timed call (the parent's imports, not the student's);
+#: the hello's ``setup["warm"]`` may name others (the challenge: no scipy, its driver's modules)
+WARM = ("numpy", "scipy.linalg", "labkit.errors", "labkit.model.robot", "labkit.validate")
 
 
 class Use:
@@ -275,7 +279,7 @@ def serve() -> None:
                 f.write(data)
         warnings.simplefilter("ignore")  # a NaN or a bad shape is reported by the check itself
         # warm the heavy imports before the first timed call (the parent's own, not the student's)
-        for name in ("numpy", "scipy.linalg", "labkit.errors", "labkit.model.robot", "labkit.validate"):
+        for name in setup.get("warm", WARM):
             importlib.import_module(name)
         sub = Submission(folder, setup.get("blocked", ()), [name[:-3] for name in setup.get("files", {})])
     except BaseException as e:  # noqa: BLE001
@@ -286,7 +290,7 @@ def serve() -> None:
     while True:
         msg = read_request(proto_in)
         if msg[0] == "stop":
-            return
+            _exit()
         if msg[0] == "load":
             _, nonce, step = msg
             wire.write_frame(proto_out, {"kind": "loaded", "nonce": nonce, **_load_answer(sub, step)})
@@ -300,6 +304,16 @@ def serve() -> None:
             values.append(value)
             out.append(item)
         wire.write_frame(proto_out, {"kind": "done", "nonce": nonce, "out": out})
+
+
+def _exit() -> None:
+    """The end of a session: what was printed flushed, then out at once, without the interpreter's
+    teardown (scipy's, pinocchio's and the submission's modules freed, atexit handlers run: up to
+    half a second a grading, for nothing the parent reads)."""
+    for f in (sys.stdout, sys.stderr, sys.__stderr__):
+        with contextlib.suppress(BaseException):
+            f.flush()
+    os._exit(0)
 
 
 if __name__ == "__main__":
