@@ -613,6 +613,7 @@ def _c412(ctx):
     cases = []
     for lab, Q in _qg_cases(rng):
         E = rng.normal(size=Q.shape) * float(np.abs(Q).max())
-        cases += [(f"Q of {lab}, γ = {g:.3g}, mode 'matrix'", (Q, E, g), {}) for g in (0.5, float(rng.uniform(0.2, 1.6)))]
+        cases += [(f"Q of {lab}, γ = {g:.3g}, mode 'matrix'", (Q, E, g), {})
+                  for g in (0.5, float(rng.uniform(0.2, 1.6)))]
         cases.append((f"Q of {lab}, γ = 1.3, mode 'elementwise'", (Q, E, 1.3), {"mode": "elementwise"}))
     return reference_check(ctx, "ex04_acc.dq_gamma", cases, TOL)

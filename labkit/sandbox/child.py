@@ -5,8 +5,9 @@ step files and runs its functions on the parent's inputs, answering with plain d
 Requests come on stdin as pickles (the child trusts its parent), answers go out as JSON frames
 on the original stdout; ``print`` goes to stderr, ``input()`` reads /dev/null. Requests:
 ``("hello", nonce, setup)`` (write ``setup["files"]`` into ``submission/``; ``setup["blocked"]``:
-steps refused at import; ``setup["warm"]``: the modules to import first, default :data:`WARM`), ``("load", nonce, step)``, ``("calls", nonce, [blob, ...])`` (each a
-pickled ``(path, args, kwargs)``; an argument may be a :class:`Use`) and ``("stop",)``.
+steps refused at import; ``setup["warm"]``: the modules to import first, default :data:`WARM`),
+``("load", nonce, step)``, ``("calls", nonce, [blob, ...])`` (each a pickled ``(path, args, kwargs)``;
+an argument may be a :class:`Use`) and ``("stop",)``.
 """
 from __future__ import annotations
 

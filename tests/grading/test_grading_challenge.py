@@ -244,5 +244,6 @@ def test_the_child_integrates_without_toppra_or_the_figures_and_sends_the_same_s
     x0 = rob.fk(q0)
     spec = {"type": "line", "p0": x0.tolist(), "p1": (x0 + [0.1, 0.05, 0.0]).tolist()}
     got = joint_path(module, rob, spec, q0, 0.004)
-    jp = joint_path_for(types.SimpleNamespace(challenge=module), rob, from_spec(spec), q0, record(1), ChallengeParams(), 0.004)
+    jp = joint_path_for(types.SimpleNamespace(challenge=module), rob, from_spec(spec), q0, record(1),
+                        ChallengeParams(), 0.004)
     assert np.array_equal(got["s"], jp.s) and np.array_equal(got["q"], jp.q)

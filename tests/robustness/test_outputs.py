@@ -123,7 +123,8 @@ def test_nan_is_not_written_as_json(tmp_path):
 def _child(code: str, *args, preexec=None, timeout=60):
     # -B under a limit (preexec): Python writes a .pyc with one unchecked write, so a file-size limit
     # would leave a cut one (of labkit, or of the editable install's finder) that breaks every later import
-    return subprocess.run([sys.executable, *(["-B"] if preexec else []), "-c", textwrap.dedent(code), *map(str, args)], capture_output=True,
+    flags = ["-B"] if preexec else []
+    return subprocess.run([sys.executable, *flags, "-c", textwrap.dedent(code), *map(str, args)], capture_output=True,
                           text=True, timeout=timeout, preexec_fn=preexec, cwd=REPO)
 
 
