@@ -374,9 +374,8 @@ ALLOWED = {
     "labkit/outputs.py": "the module itself",
     "labkit/sim/_bullet.py": "os.devnull, to silence PyBullet's C prints",
     "labkit/cli/runner.py": "file descriptors 0-2 reopened on os.devnull",
-    "labkit/grading/worker.py": "os.devnull as the student child's stdin",
     # labkit's own files, not a user's outputs
-    "labkit/ch2/fast/jit.py": "numba's cache folder and its stamp",
+    "labkit/cachedir.py": "the folder numba's cache goes in (made beside the venv)",
     "labkit/jit.py": "numba's cache folders (one per digest of the compiled sources)",
     "labkit/labbook.py": "the lab book's notebooks generated beside their sources (make lab) or in the handout's staging folder",
     "labkit/bench/grading.py": "scratch submissions in a temporary folder",
@@ -435,6 +434,9 @@ def test_nothing_under_labkit_writes_around_outputs():
         found += _offences(path)
     assert not found, "write through labkit.outputs (write_text/write_bytes/write_json/save_figure/save_image/" \
                       "writing/appending), or add the file to ALLOWED with the reason:\n" + "\n".join(found)
+    # an exception outlives its reason otherwise (a module moved or no longer writing)
+    stale = [rel for rel in ALLOWED if not (REPO / rel).is_file() or not _offences(REPO / rel)]
+    assert not stale, f"ALLOWED names files that do not exist or write nothing: {stale}"
 
 
 def test_the_offence_finder_finds_offences(tmp_path):
