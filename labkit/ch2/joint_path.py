@@ -244,7 +244,7 @@ def _prepare(f, s, y0, path, robot, task_tol, compiled):
 
 
 def integrate_first_order(f, q0, ds=1e-3, path=None, robot=None, task_tol=0.01,
-                          compiled=None, samples=False) -> JointPath:
+                          compiled=None, samples=False) -> JointPath | tuple:
     """Integrate q' = f(s, q) from q(0) = q0 over s ∈ [0, 1] by RK4 (PGV (2.12), WPV (2.15)). With ``path``
     and ``robot`` the task error ‖x(s) − f(q(s))‖ is checked at every sample (WorkspaceError beyond
     ``task_tol`` m of growth); the method's singular J re-raises as SingularityError with s, NaN/inf as
@@ -271,7 +271,7 @@ def integrate_first_order(f, q0, ds=1e-3, path=None, robot=None, task_tol=0.01,
 
 
 def integrate_second_order(f, q0, qp0, ds=1e-3, path=None, robot=None,
-                           task_tol=0.01, compiled=None, samples=False) -> JointPath:
+                           task_tol=0.01, compiled=None, samples=False) -> JointPath | tuple:
     """Integrate q'' = f(s, q, q') from (q0, q'0) by RK4 (ACC (2.24)); q'' samples are the method's own.
     Checks, errors, ``compiled`` and ``samples`` as in :func:`integrate_first_order`.
 

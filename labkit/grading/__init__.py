@@ -35,6 +35,7 @@ from labkit.grading.core import CHECKS, INPUT_SETS, Check, Context, Fail, Practi
 from labkit.grading.runner import BatchFailure, Worker
 from labkit.grading.submission import NoSubmission, Submission, missing, read as read_submission
 from labkit.sandbox import launch
+from labkit.sandbox.child import WARM
 
 #: Gradescope's visibility values
 VISIBILITY = ("visible", "hidden", "after_due_date", "after_published")
@@ -371,13 +372,14 @@ def open_report(impl: str, inputs: Optional[str], seed: Optional[str]):
                        files={n: hashlib.sha256(d).hexdigest() for n, d in sub.files.items()})
 
 
-def sandboxed(sub: Submission, report: Report, hide, isolation, limits, log, t_start: float, progress, results):
+def sandboxed(sub: Submission, report: Report, hide, isolation, limits, log, t_start: float, progress, results,
+              warm=WARM):
     """``report`` with every Result of ``results(worker)`` (each passed to ``progress``), run with
     the sandboxed child of a grading (started at its first request, stopped at the end). This
     process holds the references: PR_SET_DUMPABLE = 0 keeps a process of the same user out of its
-    memory (ptrace)."""
+    memory (ptrace). ``warm``: the modules the child imports before its first call."""
     launch.prctl(launch.PR_SET_DUMPABLE, 0)
-    w = Worker(sub.files, mode=isolation, hide=hidden_paths(hide), limits=limits, log=log)
+    w = Worker(sub.files, mode=isolation, hide=hidden_paths(hide), limits=limits, log=log, warm=warm)
     report.isolation = w.description()
     try:
         for r in results(w):

@@ -440,7 +440,6 @@ def grade(impl: str, inputs: Optional[str] = None, seed: Optional[str] = None, c
     runs = []
 
     def results(w):
-        w.warm = CHILD_WARM
         why = G.load_step(w, sub, "challenge", t_end)
         said: dict = {}  # a reason already given -> the path that gave it (said once, then referred to)
         for k, (case, base) in enumerate(paths):
@@ -466,7 +465,7 @@ def grade(impl: str, inputs: Optional[str] = None, seed: Optional[str] = None, c
             yield G.Result(c, c.weight if run.feasible else 0, out, time.monotonic() - t0, passed=run.feasible,
                            visibility="visible", inputs=inputs, todo=todo)
 
-    G.sandboxed(sub, report, list(hide), isolation, limits, log, t_start, progress, results)
+    G.sandboxed(sub, report, list(hide), isolation, limits, log, t_start, progress, results, warm=CHILD_WARM)
     report.leaderboard = board = leaderboard(runs)
     score, total = board[0]["value"], board[1]["value"]
     tot = f"total t_f {total:.4f} s" if isinstance(total, float) else f"total t_f: {total}"

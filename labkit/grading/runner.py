@@ -67,14 +67,14 @@ class Worker:
     """A lazily (re)started sandboxed child holding the submission ``files`` (name -> bytes); a
     reader thread queues its frames so the parent can wait with a time limit."""
 
-    def __init__(self, files: dict, mode=None, hide=(), limits=None, log=None):
+    def __init__(self, files: dict, mode=None, hide=(), limits=None, log=None, warm=sandbox_child.WARM):
         self.files = dict(files)
         self.mode = mode or launch.probe()
         self.hide = list(hide)
         self.limits = limits or launch.Limits()
         self.log = log if log is not None else sys.stderr
         self.blocked: set = set()  # steps that did not load: the child refuses to import them
-        self.warm = sandbox_child.WARM  # the modules the child imports before the first call
+        self.warm = tuple(warm)  # the modules the child imports before the first call
         self.proc = None
         self.plan = None
         self.answers = None
