@@ -1,5 +1,6 @@
 """Bench items of Ch. 3: the controller's cost per step per method and robot, closed form (3.8) against OSQP
-(warmed up, median of repeats), and the 3R long run's real-time factor; goals: docs/development.md."""
+(warmed up, alternating repeats over the same states, median of repeats and of the pairs' ratios), and the 3R
+long run's real-time factor; goals: docs/development.md."""
 from __future__ import annotations
 
 import time
@@ -29,9 +30,9 @@ def _states(robot, task, n):
     return run.q[:n], run.qd[:n], run.t[:n]
 
 
-def controller_cost(robot, task, method, states, impl="solutions", qp=False, warmup=3, solve=None):
-    """Mean µs per step, [model, build, solve], as written (``qp``: OSQP; ``solve`` replaces the solver, for
-    tests); the compiled step gives [0, its one call, 0]. ``warmup`` states run untimed first (OSQP's set-up)."""
+def _timer(robot, task, method, states, impl="solutions", qp=False, solve=None):
+    """``once(k) -> (model, build, solve)`` [s] of state k, as written (``qp``: OSQP; ``solve`` replaces the
+    solver, for tests); the compiled step gives (0, its one call, 0)."""
     from labkit import impl as impl_mod
     from labkit.ch3.loop import compiled_step, problem_builder, resolve
 
@@ -60,9 +61,39 @@ def controller_cost(robot, task, method, states, impl="solutions", qp=False, war
             solve(Q, r, A, b)
             return c1 - c0, c2 - c1, clock() - c2
 
-    for k in range(min(warmup, len(qs))):
+    return once
+
+
+def controller_cost(robot, task, method, states, impl="solutions", qp=False, warmup=3, solve=None):
+    """Mean µs per step, [model, build, solve], as written (``qp``: OSQP; ``solve`` replaces the solver, for
+    tests); the compiled step gives [0, its one call, 0]. ``warmup`` states run untimed first (OSQP's set-up)."""
+    once = _timer(robot, task, method, states, impl, qp, solve)
+    n = len(states[0])
+    for k in range(min(warmup, n)):
         once(k)
-    return np.mean([once(k) for k in range(len(qs))], axis=0) * 1e6
+    return np.mean([once(k) for k in range(n)], axis=0) * 1e6
+
+
+def paired(once_a, once_b, n: int, warmup: int = 3) -> tuple:
+    """Mean µs per step, [model, build, solve], of two timers over the same n states, one right after the
+    other, each after ``warmup`` untimed states (as :func:`controller_cost`): a pair of repeats. Taking turns
+    state by state would spread a slow spell over both more evenly, but it times another step: right after
+    an OSQP solve the compiled LWR MBPD step took 3-5 times its time in a run of its own (67-119 µs against
+    21-24 µs, 2026-12-25; 10 states a turn: 33-50 µs), so the turns would lower the ratio."""
+    out = []
+    for once in (once_a, once_b):
+        for k in range(min(warmup, n)):
+            once(k)
+        out.append(np.mean([once(k) for k in range(n)], axis=0) * 1e6)
+    return out[0], out[1]
+
+
+def median_pair(pairs) -> tuple:
+    """Of the repeats' (closed-form, OSQP) costs, the pair with the median ratio of their totals
+    (the lower one for even counts) and that ratio."""
+    pairs = sorted(pairs, key=lambda p: float(np.sum(p[1]) / np.sum(p[0])))
+    cf, qp = pairs[(len(pairs) - 1) // 2]
+    return np.asarray(cf), np.asarray(qp), float(np.sum(qp) / np.sum(cf))
 
 
 def median_repeat(costs) -> np.ndarray:
@@ -78,7 +109,7 @@ def bench_controller(quick: bool) -> list[dict]:
     from labkit.ch3.methods import chapter_methods
     from labkit.model.robot import load
 
-    n, repeats = (20, 3) if quick else (200, 5)
+    n, repeats = (20, 3) if quick else (200, 7)
     rows, goal_rows = [], []
     unit = machine_unit()
     for rname, tname in ROBOT_TASKS:
@@ -86,18 +117,19 @@ def bench_controller(quick: bool) -> list[dict]:
         st = _states(rob, task, n)
         for rec in chapter_methods():
             m = rec.name
-            # closed form and QP alternate, so a slow spell of the shared machine hits both
-            cf, qps = [], []
-            for _ in range(repeats):
-                cf.append(controller_cost(rob, task, m, st))
-                qps.append(controller_cost(rob, task, m, st, qp=True))
-            closed, qp = median_repeat(cf), median_repeat(qps)
+            # closed form and QP alternate, each closed-form repeat paired with the QP repeat after it: the
+            # goal's ratio is the median of the pairs' ratios, so a slow spell moves one pair, not the verdict
+            pairs = [paired(_timer(rob, task, m, st), _timer(rob, task, m, st, qp=True), n)
+                     for _ in range(repeats)]
+            closed, qp = median_repeat([p[0] for p in pairs]), median_repeat([p[1] for p in pairs])
+            pair_cf, pair_qp, speedup = median_pair(pairs)
             # closed form: [0, the compiled call, 0]; OSQP: [model, build, solve]
             row = {"name": f"ch3 controller {rname} {m}", "robot": rname, "method": m, "repeats": repeats,
                    "us_per_step": float(closed.sum()), "model_us": float(closed[0]),
                    "compiled_us": float(closed[1]), "qp_us_per_step": float(qp.sum()),
                    "qp_model_us": float(qp[0]), "qp_build_us": float(qp[1]), "qp_solve_us": float(qp[2]),
-                   "qp_speedup": float(qp.sum() / closed.sum())}
+                   "qp_speedup": speedup,
+                   "qp_speedups": [float(np.sum(b) / np.sum(a)) for a, b in pairs]}
             rows.append(row)
             if rname == GOAL[0] and m == GOAL[1]:
                 unit = min(unit, machine_unit())
@@ -105,10 +137,13 @@ def bench_controller(quick: bool) -> list[dict]:
                 goal_rows.append(unit_row(f"{label}: closed-form step / computeAllTerms", closed.sum() * 1e-6,
                                           unit, STEP_GOAL_S, note=f"median of {repeats} repeats of {n} steps"))
                 goal_rows.append(ratio_row(
-                    f"{label}: OSQP step / closed-form step", qp.sum() * 1e-6, closed.sum() * 1e-6, QP_GOAL,
-                    at_least=True, note=f"closed form {closed.sum():.1f} µs (one compiled call: the chain's "
-                                        f"model and k+ terms, problem, solve); OSQP {qp.sum():.0f} µs (model "
-                                        f"{qp[0]:.1f}, problem as written {qp[1]:.1f}, OSQP {qp[2]:.0f})"))
+                    f"{label}: OSQP step / closed-form step", pair_qp.sum() * 1e-6, pair_cf.sum() * 1e-6,
+                    QP_GOAL, at_least=True,
+                    note=f"the pair of median ratio of {repeats} pairs of repeats of {n} steps (closed form, then "
+                         f"OSQP, same states; the pairs {min(row['qp_speedups']):.1f}-{max(row['qp_speedups']):.1f}×):"
+                         f" closed form {pair_cf.sum():.1f} µs (one compiled call: the chain's model and k+ terms, "
+                         f"problem, solve); OSQP {pair_qp.sum():.0f} µs (model {pair_qp[0]:.1f}, problem as written "
+                         f"{pair_qp[1]:.1f}, OSQP {pair_qp[2]:.0f})"))
     return rows + goal_rows
 
 

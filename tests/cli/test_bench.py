@@ -116,3 +116,36 @@ def test_cli_bench_prints_counts_of_the_unit_in_full(monkeypatch, capsys):
     assert "250,000" in plan_line and f"≤ {goal} ×" in plan_line and "not met" in plan_line
     step_line = " ".join(next(ln for ln in out.splitlines() if "toy step" in ln).split())
     assert " 25 " in step_line and step_line.endswith("met │") and "not met" not in step_line
+
+
+def test_controller_goal_is_the_median_pair_so_a_slow_spell_moves_one_pair(monkeypatch):
+    """A fake clock: the closed-form step takes 20 µs, OSQP 600 µs (30×); a slow spell makes one closed-form
+    repeat 3× slower and another OSQP repeat 3× slower. The median of the pairs' ratios is still 30× and its
+    pair's times the undisturbed ones, where the spell moves the pair's own ratio (10× and 90×)."""
+    from labkit.bench import ch3 as B
+
+    now = [0.0]
+    slow = {}  # (repeat, kind) -> factor
+
+    def clock():
+        return now[0]
+
+    def timer(kind, rep, cost):
+        def once(k):
+            t0 = B._clock()
+            now[0] += cost * slow.get((rep, kind), 1.0)
+            return 0.0, B._clock() - t0, 0.0
+        return once
+
+    monkeypatch.setattr(B, "_clock", clock)
+    slow.update({(1, "cf"): 3.0, (3, "qp"): 3.0})
+    pairs = [B.paired(timer("cf", i, 20e-6), timer("qp", i, 600e-6), 50) for i in range(5)]
+    ratios = sorted(float(np.sum(b) / np.sum(a)) for a, b in pairs)
+    assert ratios == pytest.approx([10.0, 30.0, 30.0, 30.0, 90.0])
+    cf, qp, ratio = B.median_pair(pairs)
+    assert ratio == pytest.approx(30.0) and cf.sum() == pytest.approx(20.0) and qp.sum() == pytest.approx(600.0)
+    # each timer's warm-up states run untimed, before its own repeat
+    calls = []
+    B.paired(lambda k: calls.append(("a", k)) or (0.0, 1.0, 0.0), lambda k: calls.append(("b", k)) or (0.0, 1.0, 0.0),
+             4, warmup=2)
+    assert calls == [(x, k) for x in "ab" for k in (0, 1, 0, 1, 2, 3)]

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 from conftest import quick_result
@@ -126,7 +127,8 @@ def test_bench_items_run_quickly():
     for r in rows:
         assert r["us_per_step"] > 0 and r["qp_us_per_step"] > 0 and r["qp_speedup"] > 0
         assert r["repeats"] == 3
-        assert r["qp_speedup"] == pytest.approx(r["qp_us_per_step"] / r["us_per_step"])
+        # the median of the pairs' ratios (closed-form repeat, then the OSQP repeat after it)
+        assert len(r["qp_speedups"]) == 3 and r["qp_speedup"] == pytest.approx(float(np.median(r["qp_speedups"])))
         assert "goal" not in r  # the goals are the ratio rows below the table
     # the two goals on the LWR's MBPD (issues 4 and 17), each with the verdict of its own ratio
     lwr = next(r for r in rows if (r["robot"], r["method"]) == ("lwr4", "mbpd"))
