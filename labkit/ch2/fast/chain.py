@@ -261,23 +261,23 @@ def inertia_matrix(S, mc, hc, Ic, armature, M, F):
 def inertia_derivative(S, mc, hc, Ic, F, dM):
     """dM[r] = ∂M/∂q_r, shape (n, n, n), from the formula in the module docstring."""
     n = S.shape[0]
-    X = np.empty((n, n, 6))  # X[j, r] = S_j × S_r
-    for j in range(n):
-        for r in range(n):
-            _mcross(S[j], S[r], X[j, r])
+    X = np.empty((n, n, 6))  # X[j, r] = S_j × S_r for j < r (the only pairs the formula takes)
     Y = np.empty((n, n, 6))  # Y[r, l] = I^c_r S_l for l < r
     for r in range(n):
-        for l in range(r):
-            _inertia_times(mc[r], hc[r], Ic[r], S[l], Y[r, l])
-    for r in range(n):
-        for l in range(n):
-            for j in range(l + 1):
-                if r <= j:
-                    v = 0.0
-                elif r <= l:
-                    v = _dot6(X[j, r], F[l])
-                else:
-                    v = _dot6(X[j, r], Y[r, l]) + _dot6(Y[r, j], X[l, r])
+        for j in range(r):
+            _mcross(S[j], S[r], X[j, r])
+            _inertia_times(mc[r], hc[r], Ic[r], S[j], Y[r, j])
+    for l in range(n):
+        for j in range(l + 1):
+            for r in range(j + 1):
+                dM[r, j, l] = 0.0
+                dM[r, l, j] = 0.0
+            for r in range(j + 1, l + 1):
+                v = _dot6(X[j, r], F[l])
+                dM[r, j, l] = v
+                dM[r, l, j] = v
+            for r in range(l + 1, n):
+                v = _dot6(X[j, r], Y[r, l]) + _dot6(Y[r, j], X[l, r])
                 dM[r, j, l] = v
                 dM[r, l, j] = v
 
@@ -301,9 +301,10 @@ def jacobian_derivative(Z, J3, tool_link, m, dJ):
                 dJ[r, k, j] = o[k]
 
 
-def _pass(ch, q):
-    """One pass over the chain at q: f(q) (3,), J (3, n), M, ∂M/∂q, ∂J/∂q, and the joint origins,
-    axes and composite masses and first moments the gravity torque needs."""
+def _pass(ch, q, hessian=True):
+    """One pass over the chain at q: f(q) (3,), J (3, n), M, ∂M/∂q, ∂J/∂q (not computed, left empty,
+    when not ``hessian``), and the joint origins, axes and composite masses and first moments the
+    gravity torque needs."""
     n = q.shape[0]
     R = np.empty((n, 3, 3))
     P = np.empty((n, 3))
@@ -322,8 +323,9 @@ def _pass(ch, q):
     inertia_matrix(S, mc, hc, Ic, ch.armature, M, F)
     dM = np.empty((n, n, n))
     inertia_derivative(S, mc, hc, Ic, F, dM)
-    dJ = np.empty((n, ch.m, n))
-    jacobian_derivative(Z, J3, ch.tool_link, ch.m, dJ)
+    dJ = np.empty((n, ch.m, n) if hessian else (0, ch.m, n))
+    if hessian:
+        jacobian_derivative(Z, J3, ch.tool_link, ch.m, dJ)
     return xw, J3, M, dM, dJ, P, Z, mc, hc
 
 
@@ -333,26 +335,17 @@ def model_terms(ch, q):
     return xw[:ch.m], J3[:ch.m], M, dM, dJ
 
 
-def dynamics_terms(ch, gravity, q, qd):
-    """``Robot.dynamics(q, q̇)``'s terms from one pass: x, ẋ = J q̇, J, h = Σ_r q̇_r (∂J/∂q_r) q̇ (1.29), M,
-    S_ij = ½ Σ_k (∂M_ij/∂q_k + ∂M_ik/∂q_j − ∂M_jk/∂q_i) q̇_k (1.34)-(1.35), g_i = −γ · (z_i × (h^c_i −
-    m^c_i p_i)) (gravity's work on links i…n about joint i) and n = S q̇ + g."""
-    xw, J3, M, dM, dJ, P, Z, mc, hc = _pass(ch, q)
-    n, m = q.shape[0], ch.m
-    S = np.zeros((n, n))
+def _coriolis_gravity(dM, P, Z, mc, hc, gravity, qd):
+    """S_ij = ½ Σ_k (∂M_ij/∂q_k + ∂M_ik/∂q_j − ∂M_jk/∂q_i) q̇_k (1.34)-(1.35) and g_i = −γ · (z_i ×
+    (h^c_i − m^c_i p_i)) (gravity's work on links i…n about joint i), from a pass's terms."""
+    n = qd.shape[0]
+    S = np.empty((n, n))
     for i in range(n):
         for j in range(n):
             v = 0.0
             for k in range(n):
                 v += (dM[k, i, j] + dM[j, i, k] - dM[i, j, k]) * qd[k]
             S[i, j] = 0.5 * v
-    h = np.zeros(m)
-    for r in range(n):
-        for a in range(m):
-            v = 0.0
-            for j in range(n):
-                v += dJ[r, a, j] * qd[j]
-            h[a] += v * qd[r]
     g = np.empty(n)
     arm = np.empty(3)
     tw = np.empty(3)
@@ -361,8 +354,33 @@ def dynamics_terms(ch, gravity, q, qd):
             arm[a] = hc[i, a] - mc[i] * P[i, a]
         _cross(Z[i], arm, tw)
         g[i] = -(gravity[0] * tw[0] + gravity[1] * tw[1] + gravity[2] * tw[2])
+    return S, g
+
+
+def dynamics_terms(ch, gravity, q, qd):
+    """``Robot.dynamics(q, q̇)``'s terms from one pass: x, ẋ = J q̇, J, h = Σ_r q̇_r (∂J/∂q_r) q̇ (1.29), M,
+    S_ij = ½ Σ_k (∂M_ij/∂q_k + ∂M_ik/∂q_j − ∂M_jk/∂q_i) q̇_k (1.34)-(1.35), g_i = −γ · (z_i × (h^c_i −
+    m^c_i p_i)) (gravity's work on links i…n about joint i) and n = S q̇ + g."""
+    xw, J3, M, dM, dJ, P, Z, mc, hc = _pass(ch, q)
+    n, m = q.shape[0], ch.m
+    S, g = _coriolis_gravity(dM, P, Z, mc, hc, gravity, qd)
+    h = np.zeros(m)
+    for r in range(n):
+        for a in range(m):
+            v = 0.0
+            for j in range(n):
+                v += dJ[r, a, j] * qd[j]
+            h[a] += v * qd[r]
     J = J3[:m].copy()
     return xw[:m].copy(), J.dot(qd), J, h, M, S, g, S.dot(qd) + g
+
+
+def preview_terms(ch, gravity, q, qd):
+    """What a preview method takes at its k+ state from :func:`dynamics_terms`: M, S, g and J, the same
+    numbers, without the terms it drops (∂J/∂q and h, x, ẋ, n)."""
+    xw, J3, M, dM, dJ, P, Z, mc, hc = _pass(ch, q, False)
+    S, g = _coriolis_gravity(dM, P, Z, mc, hc, gravity, qd)
+    return M, S, g, J3[:ch.m].copy()
 
 
 def task_point(ch, q):
@@ -383,10 +401,17 @@ def pack(ch: Chain) -> np.ndarray:
 
 def unpack(geo, n, m, tool_link):
     """The :class:`Chain` of :func:`pack`'s vector (views of it)."""
-    o = np.cumsum(np.array([0, 9 * n, 3 * n, 3 * n, n, 3 * n, 9 * n, 3, n, n]))
-    return Chain(n, m, geo[o[0]:o[1]].reshape((n, 3, 3)), geo[o[1]:o[2]].reshape((n, 3)),
-                 geo[o[2]:o[3]].reshape((n, 3)), geo[o[3]:o[4]], geo[o[4]:o[5]].reshape((n, 3)),
-                 geo[o[5]:o[6]].reshape((n, 3, 3)), geo[o[6]:o[7]], tool_link, geo[o[7]:o[8]], geo[o[8]:o[9]])
+    o1 = 9 * n  # the offsets of pack's pieces, as plain integers
+    o2 = o1 + 3 * n
+    o3 = o2 + 3 * n
+    o4 = o3 + n
+    o5 = o4 + 3 * n
+    o6 = o5 + 9 * n
+    o7 = o6 + 3
+    o8 = o7 + n
+    return Chain(n, m, geo[:o1].reshape((n, 3, 3)), geo[o1:o2].reshape((n, 3)), geo[o2:o3].reshape((n, 3)),
+                 geo[o3:o4], geo[o4:o5].reshape((n, 3)), geo[o5:o6].reshape((n, 3, 3)), geo[o6:o7], tool_link,
+                 geo[o7:o8], geo[o8:o8 + n])
 
 
 class Terms(NamedTuple):
