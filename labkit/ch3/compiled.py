@@ -35,7 +35,7 @@ import numpy as np
 
 from labkit import impl
 from labkit.ch2.fast import chain as _chain
-from labkit.ch2.fast.chain import dynamics_terms, unpack
+from labkit.ch2.fast.chain import dynamics_terms, preview_terms, unpack
 from labkit.model.robot import Dynamics
 
 #: the reference's step modules, through the one switch; the names the steps below call
@@ -72,7 +72,7 @@ def _state(geo, shape, gravity, q, qd):
 
 def _plus(ch, gravity, dyn, T):
     """The k+ terms of the reference's ``preview_quantities`` (3.15)-(3.16), from the chain."""
-    x, xd, J, h, M, S, g, n = dynamics_terms(ch, gravity, _preview_state(dyn, T), dyn.qd)
+    M, S, g, J = preview_terms(ch, gravity, _preview_state(dyn, T), dyn.qd)
     return M, S, g, J, _preview_drift(dyn, J, T)
 
 
@@ -142,9 +142,10 @@ def steps() -> dict:
     if not _STEPS:
         from labkit import jit
 
-        # LLVM at -O1, as the Ch. 2 path: a step is LAPACK calls and loops over 2- to 7-element arrays,
-        # which -O3's passes do not make faster (docs/development.md); they took half the build
-        ns = jit.as_written(*MODULES, sys.modules[__name__], opt=1)
+        # LLVM at numba's -O3, not the Ch. 2 path's -O1: main's steps against these in one process, in
+        # alternating blocks, took 3-4 % less at -O3 (LWR MBPD 0.936 of main's time, 0.978 at -O1) for
+        # about 20 s more of a build from an empty cache (74 CPU s against 55, back to back)
+        ns = jit.as_written(*MODULES, sys.modules[__name__])
         _STEPS.update({m: getattr(ns[__name__.rsplit(".", 1)[-1]], m) for m in METHODS})
     return _STEPS
 
