@@ -282,10 +282,9 @@ def _c32(ctx):
                        f"{lam[0]:.2e} (input: {c.label})", f"{c.path}: expected Q positive definite (input: {c.label})")
         tl.holds(cs[1], rel_err(Q2M, 4.0 * Q), 1e-10, "Q(2M, τ_max) = 4 Q(M, τ_max) (Q is quadratic in M)")
         tl.holds(cs[2], rel_err(Q2t, Q / 4.0), 1e-10, "Q(M, 2τ_max) = Q(M, τ_max) / 4 (torques normalized by τ_max)")
-        if ctx.oracle:
-            lhs = np.einsum("ij,ik,kj->j", V, Q, V)
-            rhs = np.sum((M @ V / tm[:, None]) ** 2, axis=0)
-            tl.holds(c, rel_err(lhs, rhs), 1e-8, "vᵀ Q v = ‖L⁻¹ M v‖² with L = diag(τ_max)")
+        lhs = np.einsum("ij,ik,kj->j", V, Q, V)
+        rhs = np.sum((M @ V / tm[:, None]) ** 2, axis=0)
+        tl.holds(c, rel_err(lhs, rhs), 1e-8, "vᵀ Q v = ‖L⁻¹ M v‖² with L = diag(τ_max)")
 
     return per_case(ctx, cases, lambda lab, M, tm, V: [
         Call("ex03_wpv.torque_weight", a, {}, lab + what)

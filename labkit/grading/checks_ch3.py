@@ -354,12 +354,12 @@ def _c85(ctx):
             tl.holds(c1, rel_err((M1 - M0) / 1e-7, Mdot), 1e-3, "(M_k+(2T) − M_k+(T)) / T → Ṁ_k (M_k+ is M at "
                      "q_k + q̇_k T)")
         tl.holds(c, rel_err(hp, (Jp - J0) @ d.qd / T), 1e-4, "h_k+ = (J_k+ − J_k) q̇_k / T (3.15)")
+        # n = S q̇ + g computed by RNEA, independently of pinocchio's Coriolis matrix S (the model alone)
+        tl.holds(c, rel_err(Sp @ d.qd + gp, rob.n(d.q + d.qd * T, d.qd)), 1e-8,
+                 "S_k+ q̇_k + g_k+ = n(q_k + q̇_k T, q̇_k) (S_k+ taken with the velocity q̇_k, (3.16))")
         if ctx.oracle:
             oM, oS, og, oJ, oh = ctx.oracle.plus_model(rob, d, T)
             tl.holds(c, rel_err(Mp, oM), 1e-8, "M_k+ = M(q_k + q̇_k T)")
-            # n = S q̇ + g computed by RNEA, independently of pinocchio's Coriolis matrix S
-            tl.holds(c, rel_err(Sp @ d.qd + gp, rob.n(d.q + d.qd * T, d.qd)), 1e-8,
-                     "S_k+ q̇_k + g_k+ = n(q_k + q̇_k T, q̇_k) (S_k+ taken with the velocity q̇_k, (3.16))")
             tl.holds(c, rel_err(gp, og), 1e-8, "g_k+ = g(q_k + q̇_k T)")
             tl.holds(c, rel_err(Jp, oJ), 1e-8, "J_k+ = J(q_k + q̇_k T)")
             tl.holds(c, rel_err(hp, oh), 1e-8, "h_k+ = (J_k+ − J_k) q̇_k / T (3.15)")

@@ -179,3 +179,35 @@ def test_the_practice_data_tell_a_differenced_gradient_too(tmp_path):
     assert set(failed) == set(GRADIENT_CHECKS) and all(failed.values()), failed
     assert all("tolerance 1e-12" in m for m in failed.values()), failed
     assert not any(_judged(other, Context("practice", store=store)).values())
+
+
+#: wrong math that passes every other clause of its property check: (the override, the check, the clause)
+NO_ORACLE = {
+    # Q with the columns of M scaled by τ_max instead of the rows: symmetric, SPD, scales like Q
+    "columns scaled": ({"ex03_wpv.torque_weight": "M, tm = a\nA = np.asarray(M) / np.asarray(tm)[None, :]\n"
+                                                  "return A.T @ A"}, "3.2", "vᵀ Q v = ‖L⁻¹ M v‖²"),
+    # S_k+ at q_k instead of q_k + q̇_k T: the same limit as T → 0
+    "S at q_k": ({"ex08_mbp.preview_quantities": "robot, dyn, T = a\nMp, Sp, gp, Jp, hp = _orig(*a)\n"
+                                                 "return Mp, robot.S(dyn.q, dyn.qd), gp, Jp, hp"},
+                 "8.5", "S_k+ q̇_k + g_k+ = n(q_k + q̇_k T, q̇_k)"),
+}
+
+
+@pytest.mark.parametrize("name", list(NO_ORACLE))
+def test_the_practice_self_check_judges_every_identity_that_needs_no_oracle(tmp_path, name):
+    """A handout has no oracles (labkit/grading/oracles.py): a clause that needs only the inputs
+    and the robot model runs there too, and a wrong answer fails it in the handout as on the
+    course's inputs."""
+    from labkit.grading import practice
+    from labkit.grading.core import Context
+
+    overrides, number, clause = NO_ORACLE[name]
+    folder = student_copy(tmp_path, overrides)
+    # these property checks ask the reference for nothing: their practice data are an empty list
+    handout = Context("practice", store=practice.Store({"format": practice.FORMAT, "key": "k",
+                                                        "checks": {number: {"entries": []}}}))
+    course = grading.make_context("hidden", seed="no-oracle")
+    assert course.oracle is not None and handout.oracle is None
+    for ctx in (handout, course):
+        res = _judged(folder, ctx, (number,))
+        assert res[number] and clause in res[number], res
