@@ -112,6 +112,66 @@ def _c15(ctx):
                       controls=[("planar3r away from singularities", (p3.J(I.config(p3, rng)),), {})])
 
 
+
+def _range_cases(rng):
+    """(label, J, q, q_min, q_max, weight): q drawn within the ranges of the UR10 and the LWR, J at
+    a well-conditioned state, and a random 2x5 J with off-centre ranges, one joint without a range
+    (planar3r has none: its ∇k is 0 up to the rounding of how q̄ is written, no value to compare)."""
+    def within(lo, hi):
+        f = np.isfinite(lo) & np.isfinite(hi)
+        return rng.uniform(np.where(f, lo, -3.0), np.where(f, hi, 3.0))
+
+    cases = [(name, rob.J(I.config(rob, rng)), within(rob.q_min, rob.q_max), rob.q_min, rob.q_max,
+              float(rng.uniform(1.0, 100.0))) for name in ("ur10", "lwr4") for rob in [I.robot(name)]]
+    lo, hi = -rng.uniform(0.5, 3.0, 5), rng.uniform(0.5, 3.0, 5)
+    lo[2], hi[2] = -np.inf, np.inf
+    return cases + [("random 2x5 J, joint 3 without a range", I.full_row_rank(rng, 2, 5), within(lo, hi), lo, hi,
+                     float(rng.uniform(1.0, 100.0)))]
+
+
+def _range_k(q, lo, hi) -> float:
+    """k(q) of (1.15), −1/(2n) Σ ((q_i − q̄_i)/(q_M,i − q_m,i))² over the joints with a range."""
+    f = np.isfinite(lo) & np.isfinite(hi)
+    return float(-np.sum(((q[f] - (lo[f] + hi[f]) / 2) / (hi[f] - lo[f])) ** 2) / (2 * q.size))
+
+
+@check("1.6", "ex01_pinv", "joint_range_gradient equals ∇k of (1.15) and central differences of k(q)",
+       "joint_range_gradient")
+def _c16(ctx):
+    cases = [(lab, q, lo, hi, ctx.reference("ex01_pinv.joint_range_gradient", q, lo, hi))
+             for lab, _, q, lo, hi, _ in _range_cases(ctx.rng())]
+
+    def judge(tl, c, o, _, q, lo, hi, r):
+        g = to_array(c, o, q.shape)
+        tl.close(c, g, r, TOL)
+        e = np.eye(q.size) * FD_STEP
+        fd = np.array([(_range_k(q + d, lo, hi) - _range_k(q - d, lo, hi)) / (2 * FD_STEP) for d in e])
+        tl.holds(c, _fd_rel(g, fd), TOL_FD, "∇k to equal central differences of k(q) = −1/(2n) Σ ((q_i − q̄_i)/"
+                 "(q_M,i − q_m,i))² (1.15), a joint without a range adding nothing")
+
+    return per_case(ctx, cases, lambda lab, q, lo, hi, r: Call("ex01_pinv.joint_range_gradient", (q, lo, hi), {}, lab),
+                    judge)
+
+
+@check("1.7", "ex01_pinv", "joint_range_term equals (I − J#J) weight ∇k (1.13 with 1.15): J term = 0, the null-space "
+       "projection of your weight · joint_range_gradient", ("joint_range_term", "joint_range_gradient",
+                                                           "null_space_projector"), kind="property")
+def _c17(ctx):
+    cases = [(lab, J, q, lo, hi, w, ctx.reference("ex01_pinv.joint_range_term", J, q, lo, hi, w))
+             for lab, J, q, lo, hi, w in _range_cases(ctx.rng())]
+
+    def judge(tl, cs, outs, _, J, q, lo, hi, w, r):
+        v, g = arrays(cs, outs, q.shape)
+        tl.close(cs[0], v, r, TOL)
+        tl.holds(cs[0], resid(J @ v, np.abs(J).max() * w * g, 1e-300), 1e-8, "J term = 0 (the task point does not move)")
+        tl.holds(cs[0], rel_err(v, null_projector(J) @ (w * g)), 1e-7,
+                 "term = (I − J⁺J) weight ∇k with ∇k your joint_range_gradient (1.13)")
+
+    return per_case(ctx, cases, lambda lab, J, q, lo, hi, w, r: [
+        Call("ex01_pinv.joint_range_term", (J, q, lo, hi, w), {}, f"{lab}, weight = {w:.3g}"),
+        Call("ex01_pinv.joint_range_gradient", (q, lo, hi), {}, lab)], judge)
+
+
 # ============================================================ ex02_pgv (2.12)-(2.14)
 def _k_cases(rng, per_robot=2, max_cond=60.0):
     return [(f"{name}, state {j + 1}", rob, I.config(rob, rng, max_cond=max_cond), I.unit(rng, rob.m))

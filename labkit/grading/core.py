@@ -187,6 +187,7 @@ class Context:
 
         walk([(c.args, c.kwargs) for c in calls])
         a = np.asarray(vals, float)
+        a = a[np.isfinite(a)]  # ±inf: a joint without a range (1.6, 1.7), which would make the sum inf or NaN
         w = np.random.default_rng(7).uniform(0.5, 1.5, a.size)
         return float(a @ w) if a.size else 0.0
 

@@ -122,6 +122,18 @@ def test_zero_on_untouched_exercises():
         [r.output for r in rep.results if "not implemented yet" not in r.output]
 
 
+def test_the_joint_range_functions_of_ex01_are_graded(tmp_path):
+    """ex01 with only weighted_pinv and null_space_projector written once read "6/6 all passed":
+    joint_range_gradient and joint_range_term (1.13 with 1.15), which plan --joint-range and the
+    lab book call, are graded by 1.6 and 1.7, and their stubs score 0 there."""
+    stub = "raise NotImplementedError('ex01: implement it')"
+    folder = _student_copy(tmp_path, {"ex01_pinv.joint_range_gradient": stub, "ex01_pinv.joint_range_term": stub})
+    rep = grade(str(folder), steps="ex01", inputs="hidden")
+    by = {r.check.number: r for r in rep.results}
+    assert {n for n, r in by.items() if not r.passed} == {"1.6", "1.7"}, {n: r.output for n, r in by.items()}
+    assert all(by[n].todo for n in ("1.6", "1.7")) and rep.score == rep.max_score - 2
+
+
 # -- a broken student function costs exactly its checks ----------------------------------------------
 BROKEN = {
     "ex02_pgv.pgv": "return 1.01 * _orig(*a, **k) + 1e-3",  # wrong values (pgv_qp calls it)
@@ -144,8 +156,11 @@ EXPECT = {
 # checks a broken body never reaches (the error checks also answer a regular input, so none now)
 UNREACHED: dict = {}
 # checks that reach a broken function only through another one they call: a crash there is named by
-# the functions the check called (ex10's self_motion_damping calls ex01's null_space_projector)
-THROUGH = {"ex01_pinv.null_space_projector": {"10.4", "10.5", "10.6", "10.7"}}
+# the function the check called (ex10's self_motion_damping and ex01's joint_range_term call ex01's
+# null_space_projector)
+THROUGH = {"ex01_pinv.null_space_projector": {**dict.fromkeys(("10.4", "10.5", "10.6", "10.7"),
+                                                              "ex10_adaptive.self_motion_damping"),
+                                              "1.7": "ex01_pinv.joint_range_term"}}
 
 
 @pytest.mark.slow  # waits out a hang: the full suite's, not the quick lane's
@@ -159,7 +174,7 @@ def test_broken_functions_lose_exactly_their_checks(tmp_path, solutions_report):
             assert r.score == 0, (r.check.number, r.output)
             assert re.search(EXPECT[hit[0]], r.output), (r.check.number, r.output)
             if r.check.number in THROUGH.get(hit[0], ()):  # named by the function that called it
-                assert "ex10_adaptive.self_motion_damping" in r.output.split(": ")[0], r.output
+                assert THROUGH[hit[0]][r.check.number] in r.output.split(": ")[0], r.output
             else:
                 assert r.output.startswith(hit[0]), r.output  # the message names the function
         else:

@@ -28,8 +28,8 @@ def _one_line_a_step(lines):
 
 
 @pytest.mark.parametrize("impl, first_line, advice", [
-    ("exercises", r"ex01_pinv +0/6 ", "Next: implement ex01_pinv.py"),
-    ("solutions", r"ex01_pinv +6/6 ", "Every check passed."),
+    ("exercises", r"ex01_pinv +0/8 ", "Next: implement ex01_pinv.py"),
+    ("solutions", r"ex01_pinv +8/8 ", "Every check passed."),
 ])
 def test_the_default_output_fits_a_screen_and_names_every_step_once(impl, first_line, advice):
     lines = _grade_cli("--impl", impl)

@@ -68,6 +68,13 @@ WRONG = {
     "-M D qd for the damping torque": (
         {"ex07_mtnd.damping_torque": "D, M, qd = a\nreturn -(M @ (D @ qd))"},
         "ex06,ex07", {"7.1", "7.2"}),  # every check of ex07 runs damping_torque: ex06's keep full marks
+    # (1.15) without its 1/n: the right direction, zero where the reference's is
+    "the joint-range gradient without 1/n": (
+        {"ex01_pinv.joint_range_gradient": "return len(a[0]) * _orig(*a, **k)"}, "ex01", {"1.6", "1.7"}),
+    # (1.13) with q'_0 = weight ∇k not projected: the task point would move
+    "the joint-range term not projected": (
+        {"ex01_pinv.joint_range_term": "J, q, lo, hi, w = a\nreturn w * joint_range_gradient(q, lo, hi)"},
+        "ex01", {"1.7"}),
     # item 4: differenced gradients, of the functions of arrays (the wrappers call them) ...
     "central differences for grad_k_of": ({"ex02_pgv.grad_k_of": FD_GRAD_K}, "ex02", {"2.2", "2.3"}),
     "central differences for grad_k1": ({"ex04_acc.weighted_pinv_and_grad_k1": FD_GRAD_K1}, "ex04", {"4.2", "4.3"}),
