@@ -58,10 +58,11 @@ def joint_range_gradient(q, q_min, q_max) -> np.ndarray:
     [q_m, q_M], so ∇k_i = −(q_i − q̄_i)/(n (q_M,i − q_m,i)²). A joint without a finite range
     (a planar arm's) adds nothing.
 
-    Example:
+    Example (``+ 0.0`` turns a −0.0, which −(q − q̄) gives at the middle, into 0.0):
         >>> import numpy as np
-        >>> joint_range_gradient(np.array([1.0, 0.0, 5.0]), np.array([-2.0, -2.0, -np.inf]),
-        ...                      np.array([2.0, 2.0, np.inf])).round(4).tolist()
+        >>> g = joint_range_gradient(np.array([1.0, 0.0, 5.0]), np.array([-2.0, -2.0, -np.inf]),
+        ...                          np.array([2.0, 2.0, np.inf]))
+        >>> (g.round(4) + 0.0).tolist()
         [-0.0208, 0.0, 0.0]
     """
     raise NotImplementedError("ex01: implement joint_range_gradient (eq. 1.15)")
@@ -75,7 +76,7 @@ def joint_range_term(J, q, q_min, q_max, weight) -> np.ndarray:
         >>> import numpy as np
         >>> J = np.array([[1.0, 0.0, 1.0]])
         >>> v = joint_range_term(J, np.array([1.0, 0.0, 0.0]), -np.full(3, 2.0), np.full(3, 2.0), 100.0)
-        >>> v.round(4).tolist(), bool(abs(J @ v).max() < 1e-12)
+        >>> (v.round(4) + 0.0).tolist(), bool(abs(J @ v).max() < 1e-12)
         ([-1.0417, 0.0, 1.0417], True)
     """
     raise NotImplementedError("ex01: implement joint_range_term (eq. 1.13 with 1.15)")

@@ -134,6 +134,26 @@ def test_the_joint_range_functions_of_ex01_are_graded(tmp_path):
     assert all(by[n].todo for n in ("1.6", "1.7")) and rep.score == rep.max_score - 2
 
 
+def test_ex01s_examples_hold_for_the_docstrings_own_formula(tmp_path):
+    """∇k_i = −(q_i − q̄_i)/(n (q_M,i − q_m,i)²) as the docstring writes it gives −0.0 at the middle
+    of a range, which numpy prints as "-0.0": the examples of joint_range_gradient and
+    joint_range_term must pass for it as for the reference (which computes q̄ − q)."""
+    import doctest
+    import importlib.util
+
+    src = (ROOT / "solutions" / "ex01_pinv.py").read_text()
+    body = "    return ((hi + lo) / 2.0 - q) / (q.size * (hi - lo) ** 2)\n"
+    assert src.count(body) == 1
+    f = tmp_path / "ex01_docstring_formula.py"
+    f.write_text(src.replace(body, "    return -(q - (hi + lo) / 2.0) / (q.size * (hi - lo) ** 2)\n"))
+    spec = importlib.util.spec_from_file_location("ex01_docstring_formula", f)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    assert str(mod.joint_range_gradient(np.zeros(1), -np.ones(1), np.ones(1))[0]) == "-0.0"
+    res = doctest.testmod(mod)
+    assert res.attempted and not res.failed
+
+
 # -- a broken student function costs exactly its checks ----------------------------------------------
 BROKEN = {
     "ex02_pgv.pgv": "return 1.01 * _orig(*a, **k) + 1e-3",  # wrong values (pgv_qp calls it)
