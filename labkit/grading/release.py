@@ -174,8 +174,9 @@ HANDOUT_TEST = '''"""Your exercises against the practice checks, one test a step
     pytest tests/test_exercises.py            # every step
     pytest tests/test_exercises.py -k ex02    # one step
 
-A step whose functions are still the stubs is skipped; otherwise every check of the step must
-pass. `labkit grade --impl exercises --step ex02` shows the same checks as a table.
+A step whose functions are all still the stubs is skipped; a step begun must pass every check,
+and one whose functions are not all written fails, naming them. `labkit grade --impl exercises
+--step ex02` shows the same checks as a table.
 """
 import pytest
 
@@ -187,11 +188,11 @@ STEPS = impl.STEPS
 @pytest.mark.parametrize("step", STEPS)
 def test_step(step):
     todo = [f for f in impl.not_implemented("exercises") if f.startswith(step + ".")]
-    if todo:
+    if todo and not any(f.startswith(step + ".") for f in impl.written("exercises")):
         pytest.skip(f"not implemented yet: {', '.join(todo)}")
     rep = grading.grade("exercises", steps=step, inputs="practice", timeout=60)
     failed = [f"{r.check.number} {r.check.title}: {r.output}" for r in rep.results if not r.passed]
-    assert not failed, "\\n".join(failed)
+    assert not (todo or failed), "\\n".join(([f"not implemented yet: {', '.join(todo)}"] if todo else []) + failed)
 '''
 
 

@@ -402,6 +402,18 @@ def test_the_handouts_own_tests_run(handout):
                        cwd=out, capture_output=True, text=True, timeout=300)
     assert p.returncode == 0, p.stdout[-2000:]
     assert "10 skipped" in p.stdout  # every step still the stub (ex01-ex10)
+    # a step begun runs its checks: ex01 with joint_range_term still the stub fails, naming it
+    f = out / "exercises" / "ex01_pinv.py"
+    saved, body = f.read_text(), "    return null_space_projector(J).dot(weight * joint_range_gradient(q, q_min, q_max))\n"
+    try:
+        f.write_text((ROOT / "solutions" / "ex01_pinv.py").read_text().replace(
+            body, "    raise NotImplementedError('ex01: implement joint_range_term')\n"))
+        p = subprocess.run([str(venv / "bin" / "python"), "-m", "pytest", "-o", "addopts=", "-q",
+                            "tests/test_exercises.py", "-k", "ex01"], cwd=out, capture_output=True, text=True, timeout=300)
+    finally:
+        f.write_text(saved)
+    assert p.returncode == 1 and "1 failed" in p.stdout, p.stdout[-2000:]
+    assert "not implemented yet: ex01_pinv.joint_range_term" in p.stdout and "1.7 " in p.stdout, p.stdout[-2000:]
 
 
 #: what only the course staff run: a student's README must not send them there
