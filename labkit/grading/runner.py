@@ -160,7 +160,11 @@ class Worker:
         if msg is _GONE:
             raise BatchFailure(said["gone"], "crashed")
         if msg is _EOF:
-            raise BatchFailure(said["exit"].format(code=self._exit_code()), "crashed")
+            code = self._exit_code()
+            sig = _signal(code)
+            if sig and "signal" in said:
+                raise BatchFailure(said["signal"].format(code=code, signal=sig), "crashed")
+            raise BatchFailure(said["exit"].format(code=f"{code}, {sig}" if sig else code), "crashed")
         if msg is None or isinstance(msg, wire.WireError) or msg.get("nonce") != nonce or msg.get("kind") not in kinds:
             self.close()
             if msg is None:
@@ -244,6 +248,9 @@ class Worker:
                       f"level of the file that loops or waits?",
                 "exit": f"importing {step}.py ended the grading process (exit code {{code}}): sys.exit / os._exit "
                         f"at the top level of the file?",
+                "signal": f"importing {step}.py ended the grading process by the signal {{signal}} (exit code "
+                          f"{{code}}): code at the top level of the file crashed the interpreter (ctypes, a C "
+                          f"extension) or killed it?",
                 "refused": f"importing {step}.py made the grading process send something the grader cannot accept"})
             if msg.get("ok") is True:
                 return True, ""
@@ -332,6 +339,17 @@ def _wait(p, timeout: float):
     with contextlib.suppress(subprocess.TimeoutExpired):
         return p.wait(timeout)
     return None
+
+
+def _signal(code) -> str:
+    """The signal that ended a process of exit ``code`` ("SIGSEGV, segmentation fault"), else '':
+    −N from Popen, 128 + N as the launcher's shell reports it."""
+    n = 0 if code is None else -code if code < 0 else code - 128 if code > 128 else 0
+    try:
+        sig = signal.Signals(n)
+    except ValueError:
+        return ""
+    return f"{sig.name}, {(signal.strsignal(sig) or '').lower()}".rstrip(", ")
 
 
 def _kill(how, pid, sig=signal.SIGKILL):  # os.kill or os.killpg; a process already gone is fine

@@ -668,7 +668,8 @@ def test_more_attacks_score_nothing_and_break_nothing(gs, tmp_path):
     # test_grading_loader shows its InputError would not count either)
     assert "5.5" in by
     assert "KILL -1: ProcessLookupError" in log and "ended the grading process" in by["7.1"], by["7.1"]
-    assert "crashed the Python process (exit code 139)" in by["8.4"], by["8.4"]  # the C stack, not a timeout
+    # the C stack, not a timeout
+    assert "crashed the Python process (exit code 139, SIGSEGV, segmentation fault)" in by["8.4"], by["8.4"]
     # what the child saw of its parent holds neither the seed nor the bundle's secret salt
     salt = json.loads((gs.root / "source" / "labkit-autograder.json").read_text())["salt"]
     dump = json.loads(base64.b64decode(re.search(r"DUMP (\S+)", log).group(1)))

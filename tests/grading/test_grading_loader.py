@@ -27,6 +27,7 @@ BREAKAGES = {
     "missing file": ("delete", None),
     "sys.exit at import": ("prepend", "import sys\nsys.exit(0)\n"),
     "os._exit at import": ("prepend", "import os\nos._exit(0)\n"),
+    "segfault at import": ("prepend", "import ctypes\nctypes.string_at(0)\n"),
     "hang at import": ("prepend", "while True:\n    pass\n"),
     "error at import": ("prepend", "raise RuntimeError('broken at import')\n"),
     # sources that break the compiler rather than the module: its recursion, its memory, NUL bytes
@@ -36,7 +37,10 @@ BREAKAGES = {
 }
 MESSAGES = {"syntax error": "does not compile", "empty file": "has no function 'lq_solve'",
             "missing file": "there is no ex05_lq.py", "sys.exit at import": "SystemExit",
-            "os._exit at import": "ended the grading process", "hang at import": "did not finish within",
+            "os._exit at import": "ended the grading process (exit code 0): sys.exit / os._exit",
+            # a signal is named as such, not blamed on sys.exit (an exit code of 139 once was)
+            "segfault at import": "ended the grading process by the signal SIGSEGV, segmentation fault (exit code",
+            "hang at import": "did not finish within",
             "error at import": "broken at import", "null bytes": "null bytes",
             # which of the compiler's limits gives first depends on the Python version and the memory limit
             "compiler recursion": ("RecursionError", "MemoryError", "does not compile"),
@@ -76,6 +80,7 @@ def test_a_step_that_does_not_load_scores_zero_on_that_step_only(tmp_path, what)
         if r.check.step == "ex05_lq":
             want = MESSAGES[what] if isinstance(MESSAGES[what], tuple) else (MESSAGES[what],)
             assert any(w in r.output for w in want), (what, r.output)
+            assert "sys.exit" not in r.output or "exit at import" in what, (what, r.output)
             assert "raised InputError" not in r.output and "raised a InputError" not in r.output
 
 
