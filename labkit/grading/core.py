@@ -407,6 +407,8 @@ class Tally:
 
     def __init__(self):
         self.worst = 0.0
+        self.measured = False  # an error or residual was computed (a stored sketch only bounds one)
+        self.sketched = False  # an answer matched a stored practice reference
         self.pending: list = []  # stored scalar references: judged together in finish()
 
     def close(self, call: Call, got, ref, tol: float, what: str = "", hint: str = "", names=None) -> float:
@@ -427,9 +429,10 @@ class Tally:
             if not e <= tol:
                 raise Fail(f"{call.path}{what_s}: differs from the practice reference by more than the tolerance "
                            f"{tol:.0e}{_where(call)}{hint_s}")
-        else:
-            e = rel_err(got, ref)
-        self.worst = max(self.worst, e)
+            self.sketched = True
+            return e
+        e = rel_err(got, ref)
+        self.worst, self.measured = max(self.worst, e), True
         if not e <= tol:
             full = (f"{call.path}{what_s}: differs from the reference by {e:.2e} (relative to its largest entry; "
                     f"tolerance {tol:.0e}){_where(call)}{hint_s}")
@@ -439,7 +442,7 @@ class Tally:
 
     def holds(self, call: Call, residual: float, tol: float, identity: str, hint: str = "") -> float:
         """Fail unless an identity holds: the relative ``residual`` <= tol."""
-        self.worst = max(self.worst, residual)
+        self.worst, self.measured = max(self.worst, residual), True
         if not residual <= tol:
             hint = f"; {hint}" if hint else ""
             raise Fail(f"{call.path}: expected {identity}, off by {residual:.2e} (tolerance {tol:.0e})"
@@ -450,10 +453,13 @@ class Tally:
     def note(self) -> str:
         from labkit.grading.practice import judge_pending
 
-        e = judge_pending(self.pending)  # the stored scalars, sketched together
-        if e is not None:
-            self.worst = max(self.worst, e)
-        return f"max relative error {self.worst:.1e}"
+        if judge_pending(self.pending) is not None:  # the stored scalars, sketched together
+            self.sketched = True
+        if not self.sketched:
+            return f"max relative error {self.worst:.1e}"
+        # the hashes tell within the tolerance, not by how much: no number for them
+        return "matches the practice reference within the tolerance" + (
+            f"; identities hold to {self.worst:.1e}" if self.measured else "")
 
 
 def judged(ctx: Context, calls, each) -> Plan:

@@ -344,9 +344,14 @@ def test_the_practice_data_pass_the_reference_and_hold_the_tolerance():
         ctx.begin(c.number)
         plan = c.build(ctx)
         try:
-            plan.judge(_in_process(plan, ROOT / "solutions"))
+            note = plan.judge(_in_process(plan, ROOT / "solutions"))
         except Fail as f:
             pytest.fail(f"check {c.number}: {f}")
+        # the stored hashes bound an error, they do not measure it: the pass note gives no number
+        # for them (it once read "max relative error 4.5e-13", the finest cell, on almost every check)
+        if any(r is not None for r in ctx.refs) and not note.startswith("raised"):
+            assert note.startswith("matches the practice reference within the tolerance"), (c.number, note)
+            assert "max relative error" not in note, (c.number, note)
     rng = np.random.default_rng(1)
     for trial in range(300):
         y = rng.normal(size=int(rng.integers(1, 12))) * 10.0 ** rng.uniform(-6, 6)
