@@ -99,6 +99,20 @@ def joint_path(module, robot, spec: dict, q0, ds: float) -> dict:
     return {"s": np.asarray(s, float), "q": np.asarray(q, float)}
 
 
+def in_mm(x: float, bound: float) -> str:
+    """``x`` m in mm, with as many digits as it takes for a distance over ``bound`` not to read as it.
+
+    Example:
+        >>> in_mm(0.0021, 1e-3), in_mm(0.00100004, 1e-3), in_mm(0.0004, 1e-3)
+        ('2.1', '1.00004', '0.4')
+    """
+    for d in range(1, 10):
+        text = f"{1000 * x:.{d}f}"
+        if x <= bound or float(text) > 1000 * bound:
+            break
+    return text
+
+
 class JointPathError(LabkitError):
     """The student's joint path stopped: where and why, in a few words (:func:`short`)."""
 
@@ -115,11 +129,11 @@ def short(e: LabkitError) -> str:
     s = getattr(e, "s", None)
     at = f" at s = {float(s):.3f}" if s is not None else ""
     if isinstance(e, WorkspaceError) and not e.singular and e.error is not None:
-        return (f"leaves the path{at}: the task point is {1000 * float(e.error):.1f} mm from x(s) (at most "
+        return (f"leaves the path{at}: the task point is {in_mm(float(e.error), TRACKING_TOL)} mm from x(s) (at most "
                 f"{1000 * TRACKING_TOL:g} mm)")
     if isinstance(e, (SingularityError, WorkspaceError)):
         return f"becomes singular{at} (J lost rank)"
     return f"diverges{at}: the step returned NaN or inf"
 
 
-__all__ = ["STEP", "ChallengeParams", "JointPathError", "contract", "record", "joint_path", "short"]
+__all__ = ["STEP", "ChallengeParams", "JointPathError", "contract", "record", "joint_path", "short", "in_mm"]

@@ -205,6 +205,7 @@ def judge(case: Case, s, q, config: Config) -> Run:
     """What a real arm would check of the joint path samples (s, q) of ``case``: start, path
     error, singularities, joint ranges, TOPP within the bounds, the plant."""
     from labkit.ch2 import topp as T
+    from labkit.ch2.challenge import in_mm
     from labkit.ch2.execute import execute
     from labkit.ch2.joint_path import JointPath, grid
     from labkit.ch2.limits import q_limit_violations, ranges_text
@@ -233,8 +234,8 @@ def judge(case: Case, s, q, config: Config) -> Run:
     e0 = float(err[0])
     if err.max() > e0 + TRACKING_TOL:
         k = int(np.argmax(err > e0 + TRACKING_TOL))
-        return _infeasible(f"leaves the path: the task point is {err[k] * 1000:.1f} mm from x(s) at s = {s[k]:.3f} "
-                           f"(at most {TRACKING_TOL * 1000:g} mm)")
+        return _infeasible(f"leaves the path: the task point is {in_mm(err[k], e0 + TRACKING_TOL)} mm from x(s) at "
+                           f"s = {s[k]:.3f} (at most {TRACKING_TOL * 1000:g} mm)")
     sv = np.array([np.linalg.svd(rob.J(qk), compute_uv=False)[-1] for qk in q])
     if sv.min() < config.min_singular_value:
         k = int(np.argmin(sv))

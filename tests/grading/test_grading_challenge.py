@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import re
 import types
 import zipfile
 
@@ -116,6 +117,19 @@ def test_an_infeasible_method_scores_0_on_the_path_with_the_reason(tmp_path):
     board = _valid_leaderboard(rep.leaderboard, 2)
     assert board["Score"] == 0 and board["t_f path 1 [s]"] == "infeasible"
     assert board["Total t_f [s]"] == "infeasible on 2 of 2 paths"
+
+
+def test_a_path_error_over_the_bound_never_reads_as_the_bound():
+    """"the task point is 1.0 mm from x(s) (at most 1 mm)" was a failure: a distance just over the
+    bound is printed with the digits that show it is over."""
+    from labkit.ch2.challenge import short
+    from labkit.ch2.plan import TRACKING_TOL
+    from labkit.errors import WorkspaceError
+
+    for over in (1e-9, 4e-8, 3e-6, 2e-5, 0.04):
+        text = short(WorkspaceError("x", s=0.5, error=TRACKING_TOL * (1 + over), singular=False))
+        mm = float(re.search(r"is ([0-9.]+) mm from x\(s\)", text).group(1))
+        assert mm > 1000 * TRACKING_TOL and "(at most 1 mm)" in text, text
 
 
 def test_a_stub_a_missing_file_and_a_broken_contract_say_what_to_do(tmp_path):
