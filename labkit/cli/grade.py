@@ -273,7 +273,8 @@ def _print_challenge(report, out_path, out=None):
         console.print(Text(f"{r.check.title:<{w}}  {r.output}", style=None if r.passed else "red"))
     board = {e["name"]: e["value"] for e in report.leaderboard}
     total = board.get("Total t_f [s]")
-    total_text = f"t_f {total:.4f} s over {len(report.results)} paths" if isinstance(total, float) else str(total)
+    total_text = (f"t_f {total:.4f} s over {len(report.results)} paths" if total is not None else
+                  f"infeasible on {sum(not r.passed for r in report.results)} of {len(report.results)} paths")
     console.print(Text(f"Total: {total_text}; score {board.get('Score', 0):.3f} (the baseline, PGV at δ = 0, scores 1 a "
                        f"path; more is faster); {report.score}/{report.max_score} points, {report.execution_time:.1f} s",
                        style="bold"))

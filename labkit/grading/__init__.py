@@ -129,7 +129,10 @@ class Report:
 
     def to_gradescope(self) -> dict:
         """Gradescope's results.json (autograder specification: top level + tests[])."""
-        board = {"leaderboard": self.leaderboard} if self.leaderboard else {}
+        from labkit.grading.challenge import NO_TF
+
+        board = {"leaderboard": [{**e, "value": NO_TF if e["value"] is None else e["value"]}
+                                 for e in self.leaderboard]} if self.leaderboard else {}
         return {
             **board,
             "score": self.score,

@@ -152,9 +152,10 @@ def run(folder, gradebook, results_dir=None, workers: int = 1, scheduler=None, s
         steps = out.get("steps", {})
         # the challenge's columns: its leaderboard entry instead of the steps
         cols = _board_columns(res) if opts.get("challenge") else {s: steps.get(s, [0, 0])[0] for s in STEPS}
+        why = "; ".join(x for x in (out.get("problems", ""), cols.pop("problems", "")) if x)
         rows.append({"submission": out["name"], **cols, "total": res["score"], "max_score": res["max_score"],
-                     "seed": res.get("extra_data", {}).get("seed", ""),
-                     **{k: out.get(k, "") for k in ("status", "problems", "seconds")}})
+                     "seed": res.get("extra_data", {}).get("seed", ""), "status": out.get("status", ""),
+                     "problems": why, "seconds": out.get("seconds", "")})
     if opts.get("challenge"):
         rows = rank(rows)
     buf = io.StringIO()
@@ -181,12 +182,21 @@ def _planned(opts: dict, seed: str):
 
 
 def _board_columns(res: dict) -> dict:
-    """A challenge submission's leaderboard entry as gradebook columns."""
+    """A challenge submission's leaderboard entry as gradebook columns: numbers, or empty where
+    there is none (``problems``: why, a path's reason each)."""
+    from labkit.grading.challenge import NO_TF
+
     board = {e["name"]: e["value"] for e in res.get("leaderboard") or []}
-    cols = {"challenge_score": board.get("Score", 0.0), "total_tf": board.get("Total t_f [s]", "not graded")}
+
+    def tf(name):
+        v = board.get(name)
+        return v if isinstance(v, (int, float)) and v != NO_TF else ""
+
+    cols = {"challenge_score": board.get("Score", 0.0), "total_tf": tf("Total t_f [s]")}
     for k in range(1, len(board) - 1):
-        cols[f"tf_path{k}"] = board.get(f"t_f path {k} [s]", "not graded")
-    return cols
+        cols[f"tf_path{k}"] = tf(f"t_f path {k} [s]")
+    why = [f"{t.get('name', '')}: {t.get('output', '')}" for t in res.get("tests", []) if not t.get("score")]
+    return {**cols, "problems": "; ".join(why)}
 
 
 def rank(rows: list) -> list:

@@ -371,8 +371,13 @@ def _check(k: int, title: str, weight: int):
     return Check(f"C.{k + 1}", "challenge", title, weight, ("challenge.joint_step",), "property", None)
 
 
+#: Gradescope's leaderboard value of a t_f there is none of (an infeasible path, an entry infeasible on
+#: a path, one not graded): a number, which its ascending columns sort last; Report.leaderboard holds None
+NO_TF = 9999.0
+
+
 def _board(score, total, per_path) -> list:
-    """results.json's ``leaderboard`` (Gradescope): the score, the total t_f and t_f per path."""
+    """The ``leaderboard`` (Gradescope): the score, the total t_f and t_f per path (None: none)."""
     return [{"name": "Score", "value": score, "order": "desc"}, {"name": "Total t_f [s]", "value": total, "order": "asc"}
             ] + [{"name": f"t_f path {k} [s]", "value": v, "order": "asc"} for k, v in enumerate(per_path, 1)]
 
@@ -410,9 +415,8 @@ def leaderboard(runs) -> list:
     the run's (an infeasible path 0)."""
     score = sum((base.tf / run.tf) if run.feasible else 0.0 for (_, base, run) in runs)
     feasible = [run for (_, _, run) in runs if run.feasible]
-    total = round(sum(r.tf for r in feasible), 4) if len(feasible) == len(runs) else \
-        f"infeasible on {len(runs) - len(feasible)} of {len(runs)} paths"
-    return _board(round(score, 4), total, [round(run.tf, 4) if run.feasible else "infeasible" for _, _, run in runs])
+    total = round(sum(r.tf for r in feasible), 4) if len(feasible) == len(runs) else None
+    return _board(round(score, 4), total, [round(run.tf, 4) if run.feasible else None for _, _, run in runs])
 
 
 def grade(impl: str, inputs: Optional[str] = None, seed: Optional[str] = None, config=None,
@@ -469,7 +473,8 @@ def grade(impl: str, inputs: Optional[str] = None, seed: Optional[str] = None, c
     G.sandboxed(sub, report, list(hide), isolation, limits, log, t_start, progress, results, warm=CHILD_WARM)
     report.leaderboard = board = leaderboard(runs)
     score, total = board[0]["value"], board[1]["value"]
-    tot = f"total t_f {total:.4f} s" if isinstance(total, float) else f"total t_f: {total}"
+    bad = sum(not r.passed for r in report.results)
+    tot = f"total t_f {total:.4f} s" if total is not None else f"infeasible on {bad} of {len(runs)} paths"
     report.notes.append(f"challenge score {score:.3f} over {len(board) - 2} paths (1 per path = the baseline, PGV at "
                         f"δ = 0; more is faster); {tot}")
     report.challenge_config = cfg
@@ -489,7 +494,7 @@ def failed(impl: str, message: str, config=None):
         n, weight = 1, 0
     rep = G.Report(impl=impl, results=[G.Result(_check(k, f"path {k + 1}", weight), 0, message, 0.0)
                                        for k in range(n)])
-    rep.leaderboard = _board(0.0, "not graded", ["not graded"] * n)
+    rep.leaderboard = _board(0.0, None, [None] * n)
     return rep
 
 

@@ -144,7 +144,10 @@ def test_a_batch_of_challenge_submissions_ranks_in_a_csv(tmp_path, capsys):
     assert by["pgv00"]["rank"] == by["zipped"]["rank"]  # equal entries share a rank
     for name in ("drift", "stub", "syntax", "empty"):
         assert float(by[name]["challenge_score"]) == 0 and int(by[name]["rank"]) > 6, by[name]
-    assert by["drift"]["tf_path1"] == "infeasible" and by["empty"]["total_tf"] == "not graded"
+    # the t_f columns hold numbers or nothing, the reason is in problems
+    assert by["drift"]["tf_path1"] == by["drift"]["total_tf"] == by["empty"]["total_tf"] == ""
+    assert float(by["acc"]["total_tf"]) > 0 and float(by["acc"]["tf_path1"]) > 0 and not by["acc"]["problems"]
+    assert "leaves" in by["drift"]["problems"] and "not implemented yet" in by["stub"]["problems"], by["drift"]
     assert len({r["seed"] for r in rows if r["submission"] != "empty"}) == 1  # one class, the same paths
     d = json.loads((tmp_path / "class_results" / "acc.json").read_text())
     assert d["leaderboard"][0]["name"] == "Score"

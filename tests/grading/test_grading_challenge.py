@@ -36,11 +36,13 @@ def joint_step(robot, s, q, qp, x, xp, xpp):
 
 
 def _valid_leaderboard(board, n_paths):
-    """Gradescope's leaderboard: a list of {name (str), value (number or str), order asc/desc}."""
+    """Gradescope's leaderboard: a list of {name (str), value (a number: Gradescope sorts the
+    column; an infeasible or ungraded t_f is challenge.NO_TF, last in ascending order), order}."""
     assert isinstance(board, list) and len(board) == 2 + n_paths
     for e in board:
         assert set(e) <= {"name", "value", "order"} and isinstance(e["name"], str)
-        assert isinstance(e["value"], (int, float, str)) and e.get("order", "desc") in ("asc", "desc")
+        assert isinstance(e["value"], (int, float)) and not isinstance(e["value"], bool), e
+        assert e.get("order", "desc") in ("asc", "desc")
     assert [e["name"] for e in board[:2]] == ["Score", "Total t_f [s]"]
     return {e["name"]: e["value"] for e in board}
 
@@ -114,9 +116,9 @@ def test_an_infeasible_method_scores_0_on_the_path_with_the_reason(tmp_path):
     for r in rep.results:
         assert r.output.startswith("infeasible, scores 0: ") and "\n" not in r.output
         assert "leaves the joint ranges: joint" in r.output, r.output
-    board = _valid_leaderboard(rep.leaderboard, 2)
-    assert board["Score"] == 0 and board["t_f path 1 [s]"] == "infeasible"
-    assert board["Total t_f [s]"] == "infeasible on 2 of 2 paths"
+    assert [e["value"] for e in rep.leaderboard[1:]] == [None] * 3  # no t_f: none in the report
+    board = _valid_leaderboard(rep.to_gradescope()["leaderboard"], 2)
+    assert board["Score"] == 0 and board["t_f path 1 [s]"] == board["Total t_f [s]"] == C.NO_TF
 
 
 def test_a_path_error_over_the_bound_never_reads_as_the_bound():
@@ -221,7 +223,7 @@ def test_an_empty_upload_to_a_challenge_bundle_gets_0_a_path_and_a_leaderboard_e
     assert d["score"] == 0 and d["max_score"] == 2 and len(d["tests"]) == 2
     assert all("no step files" in t["output"] and "challenge.py" in t["output"] for t in d["tests"])
     board = _valid_leaderboard(d["leaderboard"], 2)
-    assert board["Score"] == 0 and board["Total t_f [s]"] == "not graded"
+    assert board["Score"] == 0 and board["Total t_f [s]"] == C.NO_TF
 
 
 #: a method that answers with what the child imported besides numpy and the robot model
