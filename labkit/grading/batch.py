@@ -81,8 +81,15 @@ def grade_one(name: str, path: str, opts: dict) -> dict:
 def _grader_error(name: str, path: str, opts: dict, message: str) -> dict:
     from labkit.grading import failed_report
 
-    return {"name": name, "steps": {}, "status": "grader error",
+    return {"name": name, "steps": _zeros(opts), "status": "grader error",
             "results": failed_report(path, message, challenge=opts.get("challenge"))}
+
+
+def _zeros(opts: dict) -> dict:
+    """The steps of the grading (``--step``), each 0: a submission that could not be graded."""
+    from labkit.grading import select_steps
+
+    return {s: [0, 0] for s in select_steps(opts.get("steps"))}
 
 
 def _one(opts: dict) -> dict:
@@ -94,7 +101,7 @@ def _one(opts: dict) -> dict:
     try:
         rep = grading.grade(path, log=sys.stderr, **opts)
     except NoSubmission as e:
-        return {"results": grading.failed_report(path, str(e), challenge=opts.get("challenge")), "steps": {},
+        return {"results": grading.failed_report(path, str(e), challenge=opts.get("challenge")), "steps": _zeros(opts),
                 "status": f"no submission: {e}"}
     return {"results": rep.to_gradescope(), "steps": {k: list(v) for k, v in rep.step_scores().items()},
             "status": "graded", "problems": problems(rep)}
@@ -150,8 +157,8 @@ def run(folder, gradebook, results_dir=None, workers: int = 1, scheduler=None, s
         with outputs.allow_overwrite(force):
             outputs.write_bytes(targets[out["name"]], results_mod.encode(res))
         steps = out.get("steps", {})
-        # the challenge's columns: its leaderboard entry instead of the steps
-        cols = _board_columns(res) if opts.get("challenge") else {s: steps.get(s, [0, 0])[0] for s in STEPS}
+        # the challenge's columns: its leaderboard entry instead of the steps; a step not graded is blank
+        cols = _board_columns(res) if opts.get("challenge") else {s: steps.get(s, [""])[0] for s in STEPS}
         why = "; ".join(x for x in (out.get("problems", ""), cols.pop("problems", "")) if x)
         rows.append({"submission": out["name"], **cols, "total": res["score"], "max_score": res["max_score"],
                      "seed": res.get("extra_data", {}).get("seed", ""), "status": out.get("status", ""),

@@ -53,7 +53,8 @@ def _check_gradebook(path, expect, results_dir):
     for r in rows:
         assert int(r["total"]) == expect[r["submission"]], r
         assert int(r["ex01_pinv"]) + int(r["ex05_lq"]) == int(r["total"])
-        assert all(int(r[s]) == 0 for s in ("ex02_pgv", "ex09_mbpd"))
+        assert all(r[s] == "" for s in ("ex02_pgv", "ex09_mbpd"))  # not graded (--step 1,5): blank, not 0
+        assert "ex02" not in r["problems"] and "ex09" not in r["problems"], r
         d = json.loads((results_dir / f"{r['submission']}.json").read_text())
         assert d["score"] == int(r["total"])
     erin = next(r for r in rows if r["submission"] == "erin")
