@@ -212,8 +212,11 @@ def _batch(folder, gradebook, results_dir, workers, scheduler, seed, force, as_j
 
 
 def _line(text, style=None):
-    """One screen line: a long one ends in an ellipsis."""
-    console.print(Text(text, style=style), no_wrap=True, overflow="ellipsis")
+    """One screen line on a terminal (a long one ends in an ellipsis); elsewhere (a log) in full."""
+    if console.is_terminal:
+        console.print(Text(text, style=style), no_wrap=True, overflow="ellipsis")
+    else:
+        console.print(Text(text, style=style), soft_wrap=True)
 
 
 def _total(report):

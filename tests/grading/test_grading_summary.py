@@ -4,11 +4,14 @@ step (its points, the checks it passed, the first failure in words) and what to 
 shows at once, carries the same lines for the checks shown now."""
 from __future__ import annotations
 
+import os
+import pty
 import re
+import subprocess
 
 import pytest
 
-from conftest import columns, labkit_inprocess
+from conftest import LABKIT, USER_ENV, columns, labkit_inprocess, labkit_subprocess
 from labkit.grading import all_checks, grade
 from labkit.impl import STEPS
 
@@ -22,6 +25,25 @@ def _grade_cli(*args, width=80):
     return p.stdout.splitlines()
 
 
+def _grade_tty(*args, width=80):
+    """``labkit grade --no-results ARGS`` as a terminal ``width`` columns wide shows it (the console
+    script with its stdout on a pseudo-terminal)."""
+    master, slave = pty.openpty()
+    p = subprocess.Popen([str(LABKIT), "grade", "--no-results", *args], stdin=subprocess.DEVNULL, stdout=slave,
+                         stderr=subprocess.PIPE, env={**USER_ENV, "COLUMNS": str(width), "TERM": "dumb"})
+    os.close(slave)
+    out = b""
+    try:
+        while chunk := os.read(master, 65536):
+            out += chunk
+    except OSError:  # EIO: the other end closed
+        pass
+    finally:
+        os.close(master)
+    assert p.wait(timeout=300) == 0, p.stderr.read()[-2000:]
+    return [re.sub(r"\x1b\[[0-9;?]*[A-Za-z]", "", ln) for ln in out.decode().replace("\r\n", "\n").splitlines()]
+
+
 def _one_line_a_step(lines):
     for step in STEPS:
         assert sum(ln.startswith(step + " ") for ln in lines) == 1, (step, lines)
@@ -32,7 +54,7 @@ def _one_line_a_step(lines):
     ("solutions", r"ex01_pinv +8/8 ", "Every check passed."),
 ])
 def test_the_default_output_fits_a_screen_and_names_every_step_once(impl, first_line, advice):
-    lines = _grade_cli("--impl", impl)
+    lines = _grade_tty("--impl", impl)
     assert len(lines) <= 20, "\n".join(lines)
     assert all(len(ln) <= 80 for ln in lines), "\n".join(lines)
     _one_line_a_step(lines)
@@ -40,6 +62,17 @@ def test_the_default_output_fits_a_screen_and_names_every_step_once(impl, first_
     assert any(ln.startswith("Total: ") for ln in lines)
     if impl == "exercises":  # the first failure, in words
         assert any(ln.startswith("ex04_acc") and "4.1 k1_of: not implemented yet" in ln for ln in lines), lines
+
+
+def test_a_log_gets_every_line_in_full():
+    """Written to a file or a pipe (a log), no line is cut at the width with "…": the terminal view
+    alone is kept to a screen's width."""
+    p = labkit_subprocess("grade", "--no-results", "--impl", "exercises", env={"COLUMNS": "80"})
+    assert p.returncode == 0, p.stderr[-2000:]
+    lines = p.stdout.splitlines()
+    assert "…" not in p.stdout, p.stdout
+    assert any(ln.startswith("child ") and ln.rstrip().endswith(")") and len(ln) > 80 for ln in lines), lines
+    assert any(ln.startswith("ex04_acc") and len(ln) > 80 for ln in lines), lines
 
 
 def test_verbose_and_step_show_every_check():
