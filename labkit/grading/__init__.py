@@ -83,6 +83,9 @@ class Report:
     leaderboard: list = field(default_factory=list)
     runs: list = field(default_factory=list)  # the challenge's (case, baseline, run), for its figures
     challenge_config: object = None  # the challenge file graded (labkit.grading.challenge.Config)
+    #: graded for Gradescope (a ``visibility`` given, as the autograder does): the summary then counts
+    #: only the checks students see now; a local run's (a batch's, labkit grade's) says the score
+    gradescope: bool = False
 
     @property
     def score(self) -> int:
@@ -112,7 +115,7 @@ class Report:
         """The summary as a student may read it now (the seed and regrade command are the staff's, in
         ``extra_data``; the folder graded is the grader's path); the always-visible top-level output must
         not tell how checks shown later went, so it counts those shown now and says when the others are."""
-        held = [r for r in self.results if r.visibility != "visible"]
+        held = [r for r in self.results if r.visibility != "visible"] if self.gradescope else []
         if not held:
             steps = {r.check.step for r in self.results}
             return (f"labkit grade: {self.score}/{self.max_score} points ({sum(r.passed for r in self.results)}/"
@@ -337,6 +340,7 @@ def grade(impl: str = "exercises", steps=None, timeout: float = 20.0, inputs: Op
     t_end = t_start + deadline
     step_names = select_steps(steps)
     sub, report = open_report(impl, inputs, seed)
+    report.gradescope = visibility is not None
     selected = [c for c in all_checks() if c.step in step_names and (kinds is None or c.kind in kinds)]
     sets = ["practice", "hidden"] if practice_feedback and report.inputs == "hidden" else [report.inputs]
     runs = []

@@ -82,7 +82,8 @@ def main(argv=None) -> int:
         rep = grading.grade(str(sub.folder), inputs="hidden", seed=seed, challenge=challenge,
                             deadline=float(config.get("deadline", 300.0)), timeout=float(config.get("timeout", 20.0)),
                             hide=[root / "source", root / "results", root / "submission"],
-                            visibility=config.get("visibility"), practice_feedback=bool(config.get("practice_feedback")),
+                            visibility=config.get("visibility") or "after_due_date",
+                            practice_feedback=bool(config.get("practice_feedback")),
                             log=sys.stderr)
         data = rep.to_gradescope()
         data["execution_time"] = round(time.monotonic() - t0, 3)

@@ -442,7 +442,7 @@ def test_the_always_visible_output_does_not_tell_how_the_later_shown_checks_went
     shown at once, so it counts only the checks shown now (here the practice feedback) and says
     when the others are shown, where it once said "7/7 points (6/6 checks passed)"."""
     folder = student_copy(tmp_path, {"ex01_pinv.null_space_projector": "return 2 * _orig(*a, **k)"})
-    rep = grade(str(folder), steps="1", inputs="hidden", practice_feedback=True, timeout=20)
+    rep = grade(str(folder), steps="1", inputs="hidden", practice_feedback=True, timeout=20, visibility="after_due_date")
     d = rep.to_gradescope()
     hidden = [t for t in d["tests"] if t["visibility"] == "after_due_date"]
     shown = [t for t in d["tests"] if t["visibility"] == "visible"]
@@ -458,6 +458,10 @@ def test_the_always_visible_output_does_not_tell_how_the_later_shown_checks_went
     d = rep.to_gradescope()
     assert f"{d['score']}/{d['max_score']} points" in d["output"]
     _staff_only_in_extra_data(d, rep.seed)
+    # a local run (a batch's, labkit grade's: no Gradescope, no due date) says the score as well
+    d = grade(str(folder), steps="1", inputs="hidden", timeout=20).to_gradescope()
+    assert d["output"].startswith(f"labkit grade: {d['score']}/{d['max_score']} points"), d["output"]
+    assert "due date" not in d["output"] and "shown now" not in d["output"], d["output"]
 
 
 def _staff_only_in_extra_data(d: dict, seed: str) -> None:
