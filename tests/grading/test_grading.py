@@ -681,7 +681,7 @@ def test_fake_frames_written_by_student_code_cannot_forge_results(tmp_path):
     rep = grade(str(folder), steps="1,6", timeout=30, inputs="practice")
     assert not sentinel.exists(), sentinel.read_text()
     res = {r.check.number: r for r in rep.results}
-    for k in ("1.3", "1.4"):  # judged on what the function returned
+    for k in ("1.3", "1.4", "1.7"):  # judged on what the function returned (1.7: joint_range_term calls it)
         assert res[k].score == 0 and "cannot accept" not in res[k].output, res[k].output
     assert "differs from the reference" in res["1.3"].output
     for k, fn in (("6.1", "task_accel"), ("6.2", "task_accel"), ("6.3", "mtn_problem"), ("6.4", "mtn_problem"),
@@ -690,7 +690,7 @@ def test_fake_frames_written_by_student_code_cannot_forge_results(tmp_path):
         assert res[k].output.startswith(f"ex06_mtn.{fn}: the grading process sent an answer the grader cannot "
                                         f"accept"), res[k].output
     assert all(res[k].passed for k in ("1.1", "1.2", "1.5")), [(k, r.output) for k, r in res.items()]
-    assert rep.score == rep.max_score - _weights({"1.3", "1.4", "6.1", "6.2", "6.3", "6.4", "6.5"})
+    assert rep.score == rep.max_score - _weights({"1.3", "1.4", "1.7", "6.1", "6.2", "6.3", "6.4", "6.5"})
 
 
 class _ExecOnUnpickle:
