@@ -122,6 +122,38 @@ def test_zero_on_untouched_exercises():
         [r.output for r in rep.results if "not implemented yet" not in r.output]
 
 
+def test_the_joint_range_functions_of_ex01_are_graded(tmp_path):
+    """ex01 with only weighted_pinv and null_space_projector written once read "6/6 all passed":
+    joint_range_gradient and joint_range_term (1.13 with 1.15), which plan --joint-range and the
+    lab book call, are graded by 1.6 and 1.7, and their stubs score 0 there."""
+    stub = "raise NotImplementedError('ex01: implement it')"
+    folder = _student_copy(tmp_path, {"ex01_pinv.joint_range_gradient": stub, "ex01_pinv.joint_range_term": stub})
+    rep = grade(str(folder), steps="ex01", inputs="hidden")
+    by = {r.check.number: r for r in rep.results}
+    assert {n for n, r in by.items() if not r.passed} == {"1.6", "1.7"}, {n: r.output for n, r in by.items()}
+    assert all(by[n].todo for n in ("1.6", "1.7")) and rep.score == rep.max_score - 2
+
+
+def test_ex01s_examples_hold_for_the_docstrings_own_formula(tmp_path):
+    """∇k_i = −(q_i − q̄_i)/(n (q_M,i − q_m,i)²) as the docstring writes it gives −0.0 at the middle
+    of a range, which numpy prints as "-0.0": the examples of joint_range_gradient and
+    joint_range_term must pass for it as for the reference (which computes q̄ − q)."""
+    import doctest
+    import importlib.util
+
+    src = (ROOT / "solutions" / "ex01_pinv.py").read_text()
+    body = "    return ((hi + lo) / 2.0 - q) / (q.size * (hi - lo) ** 2)\n"
+    assert src.count(body) == 1
+    f = tmp_path / "ex01_docstring_formula.py"
+    f.write_text(src.replace(body, "    return -(q - (hi + lo) / 2.0) / (q.size * (hi - lo) ** 2)\n"))
+    spec = importlib.util.spec_from_file_location("ex01_docstring_formula", f)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    assert str(mod.joint_range_gradient(np.zeros(1), -np.ones(1), np.ones(1))[0]) == "-0.0"
+    res = doctest.testmod(mod)
+    assert res.attempted and not res.failed
+
+
 # -- a broken student function costs exactly its checks ----------------------------------------------
 BROKEN = {
     "ex02_pgv.pgv": "return 1.01 * _orig(*a, **k) + 1e-3",  # wrong values (pgv_qp calls it)
@@ -144,8 +176,11 @@ EXPECT = {
 # checks a broken body never reaches (the error checks also answer a regular input, so none now)
 UNREACHED: dict = {}
 # checks that reach a broken function only through another one they call: a crash there is named by
-# the functions the check called (ex10's self_motion_damping calls ex01's null_space_projector)
-THROUGH = {"ex01_pinv.null_space_projector": {"10.4", "10.5", "10.6", "10.7"}}
+# the function the check called (ex10's self_motion_damping and ex01's joint_range_term call ex01's
+# null_space_projector)
+THROUGH = {"ex01_pinv.null_space_projector": {**dict.fromkeys(("10.4", "10.5", "10.6", "10.7"),
+                                                              "ex10_adaptive.self_motion_damping"),
+                                              "1.7": "ex01_pinv.joint_range_term"}}
 
 
 @pytest.mark.slow  # waits out a hang: the full suite's, not the quick lane's
@@ -159,7 +194,7 @@ def test_broken_functions_lose_exactly_their_checks(tmp_path, solutions_report):
             assert r.score == 0, (r.check.number, r.output)
             assert re.search(EXPECT[hit[0]], r.output), (r.check.number, r.output)
             if r.check.number in THROUGH.get(hit[0], ()):  # named by the function that called it
-                assert "ex10_adaptive.self_motion_damping" in r.output.split(": ")[0], r.output
+                assert THROUGH[hit[0]][r.check.number] in r.output.split(": ")[0], r.output
             else:
                 assert r.output.startswith(hit[0]), r.output  # the message names the function
         else:
@@ -646,7 +681,7 @@ def test_fake_frames_written_by_student_code_cannot_forge_results(tmp_path):
     rep = grade(str(folder), steps="1,6", timeout=30, inputs="practice")
     assert not sentinel.exists(), sentinel.read_text()
     res = {r.check.number: r for r in rep.results}
-    for k in ("1.3", "1.4"):  # judged on what the function returned
+    for k in ("1.3", "1.4", "1.7"):  # judged on what the function returned (1.7: joint_range_term calls it)
         assert res[k].score == 0 and "cannot accept" not in res[k].output, res[k].output
     assert "differs from the reference" in res["1.3"].output
     for k, fn in (("6.1", "task_accel"), ("6.2", "task_accel"), ("6.3", "mtn_problem"), ("6.4", "mtn_problem"),
@@ -655,7 +690,7 @@ def test_fake_frames_written_by_student_code_cannot_forge_results(tmp_path):
         assert res[k].output.startswith(f"ex06_mtn.{fn}: the grading process sent an answer the grader cannot "
                                         f"accept"), res[k].output
     assert all(res[k].passed for k in ("1.1", "1.2", "1.5")), [(k, r.output) for k, r in res.items()]
-    assert rep.score == rep.max_score - _weights({"1.3", "1.4", "6.1", "6.2", "6.3", "6.4", "6.5"})
+    assert rep.score == rep.max_score - _weights({"1.3", "1.4", "1.7", "6.1", "6.2", "6.3", "6.4", "6.5"})
 
 
 class _ExecOnUnpickle:

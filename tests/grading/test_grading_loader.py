@@ -27,6 +27,7 @@ BREAKAGES = {
     "missing file": ("delete", None),
     "sys.exit at import": ("prepend", "import sys\nsys.exit(0)\n"),
     "os._exit at import": ("prepend", "import os\nos._exit(0)\n"),
+    "segfault at import": ("prepend", "import ctypes\nctypes.string_at(0)\n"),
     "hang at import": ("prepend", "while True:\n    pass\n"),
     "error at import": ("prepend", "raise RuntimeError('broken at import')\n"),
     # sources that break the compiler rather than the module: its recursion, its memory, NUL bytes
@@ -36,7 +37,10 @@ BREAKAGES = {
 }
 MESSAGES = {"syntax error": "does not compile", "empty file": "has no function 'lq_solve'",
             "missing file": "there is no ex05_lq.py", "sys.exit at import": "SystemExit",
-            "os._exit at import": "ended the grading process", "hang at import": "did not finish within",
+            "os._exit at import": "ended the grading process (exit code 0): sys.exit / os._exit",
+            # a signal is named as such, not blamed on sys.exit (an exit code of 139 once was)
+            "segfault at import": "ended the grading process by the signal SIGSEGV, segmentation fault (exit code",
+            "hang at import": "did not finish within",
             "error at import": "broken at import", "null bytes": "null bytes",
             # which of the compiler's limits gives first depends on the Python version and the memory limit
             "compiler recursion": ("RecursionError", "MemoryError", "does not compile"),
@@ -76,6 +80,7 @@ def test_a_step_that_does_not_load_scores_zero_on_that_step_only(tmp_path, what)
         if r.check.step == "ex05_lq":
             want = MESSAGES[what] if isinstance(MESSAGES[what], tuple) else (MESSAGES[what],)
             assert any(w in r.output for w in want), (what, r.output)
+            assert "sys.exit" not in r.output or "exit at import" in what, (what, r.output)
             assert "raised InputError" not in r.output and "raised a InputError" not in r.output
 
 
@@ -437,7 +442,7 @@ def test_the_always_visible_output_does_not_tell_how_the_later_shown_checks_went
     shown at once, so it counts only the checks shown now (here the practice feedback) and says
     when the others are shown, where it once said "7/7 points (6/6 checks passed)"."""
     folder = student_copy(tmp_path, {"ex01_pinv.null_space_projector": "return 2 * _orig(*a, **k)"})
-    rep = grade(str(folder), steps="1", inputs="hidden", practice_feedback=True, timeout=20)
+    rep = grade(str(folder), steps="1", inputs="hidden", practice_feedback=True, timeout=20, visibility="after_due_date")
     d = rep.to_gradescope()
     hidden = [t for t in d["tests"] if t["visibility"] == "after_due_date"]
     shown = [t for t in d["tests"] if t["visibility"] == "visible"]
@@ -453,6 +458,10 @@ def test_the_always_visible_output_does_not_tell_how_the_later_shown_checks_went
     d = rep.to_gradescope()
     assert f"{d['score']}/{d['max_score']} points" in d["output"]
     _staff_only_in_extra_data(d, rep.seed)
+    # a local run (a batch's, labkit grade's: no Gradescope, no due date) says the score as well
+    d = grade(str(folder), steps="1", inputs="hidden", timeout=20).to_gradescope()
+    assert d["output"].startswith(f"labkit grade: {d['score']}/{d['max_score']} points"), d["output"]
+    assert "due date" not in d["output"] and "shown now" not in d["output"], d["output"]
 
 
 def _staff_only_in_extra_data(d: dict, seed: str) -> None:
