@@ -112,7 +112,6 @@ def _c15(ctx):
                       controls=[("planar3r away from singularities", (p3.J(I.config(p3, rng)),), {})])
 
 
-
 def _range_cases(rng):
     """(label, J, q, q_min, q_max, weight): q drawn within the ranges of the UR10 and the LWR, J at
     a well-conditioned state, and a random 2x5 J with off-centre ranges, one joint without a range
