@@ -69,7 +69,8 @@ def _register(robot: str, name: str, d: dict) -> None:
         note=f"calibrated on {targets} ({_CMD} {d['fit']}); every other printed number is held out. "
              f"labkit's own {base.name} stays the default",
         spec=dict(d["spec"]), q0=tuple(base.q0), params=params,
-        thesis={"tf": tfs, "table": table["source"], "fitted": list(d["fitted"]), "fit": d["fit"]},
+        thesis={"tf": tfs, "table": table["source"], "fitted": list(d["fitted"]), "fit": d["fit"],
+                "base": d["base"]},
         source=base.source, auto_q0=base.auto_q0, auto_q0_params=dict(base.auto_q0_params),
     ))
 

@@ -210,13 +210,32 @@ def thesis_tf(res) -> Optional[dict]:
     except InputError:
         return None
     tf, given = task.thesis_tf.get(name), task.params.get(name)
+    source = task.thesis.get("table", task.source)
+    if (res.tau_scale, res.qd_scale) != (1.0, 1.0):
+        tf, source = _scaled_tf(task, name, res.tau_scale, res.qd_scale)
     if tf is None or given is None:
         return None
     same = all(math.isclose(float(getattr(res.params, k)), float(v), rel_tol=1e-9) for k, v in given.items())
-    if not (same and res.tau_scale == 1.0 and res.qd_scale == 1.0 and math.isclose(res.ds, DS)
-            and bool(res.velocity_limits) == bool(task.velocity_limits)):
+    if not (same and math.isclose(res.ds, DS) and bool(res.velocity_limits) == bool(task.velocity_limits)):
         return None
-    return {"tf": tf, "source": task.thesis.get("table", task.source), "diff_%": 100.0 * (res.tf / tf - 1.0)}
+    return {"tf": tf, "source": source, "diff_%": 100.0 * (res.tf / tf - 1.0)}
+
+
+def _scaled_tf(task: Ch2Task, method: str, tau_scale: float, qd_scale: float) -> tuple:
+    """(t_f*, source) the thesis prints under downrated bounds, or (None, None): ACC on the LWR line of Table 2.7
+    (and its reconstructions) at 95 % q̇_max and a row's τ_max share (Table 2.8), line and ellipse at 95 % of both."""
+    import math
+
+    if method != "acc" or task.thesis.get("table") != thesis.TABLE_2_7["source"]:
+        return None, None
+    base = task.thesis.get("base", task.name)  # a reconstructed task is its base task's experiment
+    if base == "line" and math.isclose(qd_scale, 0.95):
+        for pct, tf, _ in thesis.TABLE_2_8:
+            if math.isclose(tau_scale, pct / 100.0):
+                return tf, "Table 2.8"
+    if math.isclose(tau_scale, thesis.LWR_95["scale"]) and math.isclose(qd_scale, thesis.LWR_95["scale"]):
+        return thesis.LWR_95["tf"].get(base), thesis.LWR_95["source"]
+    return None, None
 
 
 __all__ = ["Ch2Task", "get", "names", "listing", "help_text", "thesis_tf", "UnknownNameError"]

@@ -33,7 +33,7 @@ _COARSE = ["--ds", "0.005", "--topp-grid", "200"]
 #: (the first method of each chapter on the student's own code, so the demo shows each step as it is
 #: written), "" every install)
 STEPS = (
-    ("plan-pgv", "Chapter 2", "Ch. 2: PGV + TOPP on the 3R line (Table 2.1's first row) on your ex01, ex02",
+    ("plan-pgv", "Chapter 2", "Ch. 2: PGV + TOPP on the 3R line (Table 2.1's second row, δ = 0.005) on your ex01, ex02",
      ["plan", "--robot", "planar3r", "--task", "line", "--method", "pgv", "--out", "{out}", "--json"], _COARSE,
      "handout"),
     ("track-mtn", "Chapter 3", "Ch. 3: MTN on the 3R long path (Fig. 3.3's first run) on your ex05, ex06",
@@ -43,11 +43,15 @@ STEPS = (
      ["reproduce", "table-2.1", "--out", "{out}", "--json"], ["--quick"], "reference"),
     ("fig-3.3", "Chapter 3", "Ch. 3: the 3R long path, MTN's late torque peak against MBPD, MTND and MBP (Fig. 3.3)",
      ["reproduce", "fig-3.3", "--out", "{out}", "--json"], ["--quick"], "reference"),
-    ("execute-lwr4", "Chapter 2", "Ch. 2: the LWR on its line, ACC at 95 % limits, planned, executed on the "
-     "PyBullet plant (pd position loop, payload and friction the controller does not know) and animated",
-     ["execute", "--robot", "lwr4", "--task", "line", "--method", "acc", "--tau-scale", "0.95", "--qd-scale",
-      "0.95", "--controller", "pd", "--mismatch", "default", "--joint-limits", "report", "--out", "{out}", "--gif",
-      "--json"], _COARSE, ""),
+    # Table 2.8's t_f as `labkit reproduce table-2.8` counts them: on the reconstructed line and rotor inertia
+    # (lwr4-rotor, line-fit: labkit's own lwr4 line leaves joint 5's range); zoh, the plant close to the
+    # reproduction's PyBullet one that carries the rotor inertia (no URDF can)
+    ("execute-lwr4", "Chapter 2", "Ch. 2: Table 2.8's 95 % row, ACC on the reconstructed LWR line (lwr4-rotor "
+     "line-fit), planned, executed on the zoh plant (pd position loop, payload and friction the controller does "
+     "not know) and animated",
+     ["execute", "--robot", "lwr4-rotor", "--task", "line-fit", "--method", "acc", "--tau-scale", "0.95",
+      "--qd-scale", "0.95", "--controller", "pd", "--mismatch", "default", "--plant", "zoh", "--out", "{out}",
+      "--gif", "--json"], _COARSE, ""),
     ("grade-exercises", "Grading", "The grader on the untouched exercises (what a student starts from)",
      ["grade", "--impl", "exercises", "--no-results", "--json"], ["--step", "ex01"], ""),
     ("grade-solutions", "Grading", "The grader on the reference solutions (full marks)",
@@ -121,6 +125,8 @@ def _grade_result(data: dict) -> dict:
 
 def _run_result(data: dict, folder: Path) -> dict:
     flat = {k: v for k, v in data.items() if isinstance(v, (int, float, str, bool)) or v is None}
+    if data.get("thesis"):  # a thesis task: the report's row sets our t_f beside the thesis'
+        flat["thesis_tf"] = data["thesis"]["tf"]
     figs = sorted(str(p) for p in folder.glob("*") if p.suffix in (".png", ".gif"))
     notes = []
     if all(isinstance(data.get(k), (int, float)) for k in ("tf", "mean_error", "peak_error")):
@@ -136,9 +142,13 @@ def _run_result(data: dict, folder: Path) -> dict:
 
         # first: the summary line of the report is the first note, and an error of a run no real arm
         # could play is not the headline
-        notes.insert(0, f"joint ranges: {ranges_text(data['q_limit_violations'])}; a real LWR stops there "
-                        "(labkit execute does without --joint-limits report)")
-    return {"rows": [flat], "columns": list(flat)[:12], "notes": notes, "figures": figs}
+        notes.insert(0, f"joint ranges: {ranges_text(data['q_limit_violations'])}; a real LWR stops there, "
+                        "as labkit execute does unless given --joint-limits report")
+    from labkit.cli.plan import thesis_line
+
+    against = thesis_line(data)  # as labkit plan prints it: the step's line says it beside our numbers
+    return {"rows": [flat], "columns": list(flat)[:12], "notes": notes + ([against] if against else []),
+            "figures": figs, "against": against}
 
 
 def _step_entry(name, chapter, title, args, folder: Path) -> dict:
@@ -164,6 +174,8 @@ def _step_entry(name, chapter, title, args, folder: Path) -> dict:
         entry.update(compare.verdict({}, entry["error"]))
     elif entry["pairs"] or (entry["result"] or {}).get("claims"):
         entry.update(compare.verdict(entry["result"]))
+        if entry["result"].get("against"):  # a run's own numbers, then the thesis' beside them
+            entry["reason"] = "; ".join(entry["result"]["notes"])
     else:
         note = (entry["result"] or {}).get("notes") or [""]
         entry.update({"status": "ran", "reason": note[0] or "ran", "headline": None})

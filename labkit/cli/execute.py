@@ -19,7 +19,8 @@ from labkit.cli import media
 from labkit.cli import vocabulary as V
 from labkit.cli.common import busy, comma_list, console, print_files, print_json, print_pairs, set_signature, warn
 from labkit.cli.errors import namer, render_messages
-from labkit.cli.plan import PLAN_OPTIONS, params_text, plan_from_options, plan_task_panel, print_task_list
+from labkit.cli.plan import (PLAN_OPTIONS, against_thesis, params_text, plan_from_options, plan_task_panel,
+                             print_task_list, thesis_line)
 from labkit.cli.sweep import plan_parameters
 from labkit.errors import InputError
 from labkit.figures import labels
@@ -93,6 +94,7 @@ def execute_cmd(**kw):
     summ = render_messages(ex.summary(), names)
     summ["plan"] = pr.summary(namer=namer(names))
     summ["figures"] = [str(f) for f in files]
+    summ["thesis"] = against_thesis(pr, opts, rob)  # the planned t_f beside the thesis' (Table 2.8 on the LWR line)
     if kw.get("as_json"):
         print_json(summ)
     else:
@@ -134,6 +136,9 @@ def _print(console, s: dict) -> None:
         ("status", s["status"]),
     ]
     print_pairs([(k, escape(v)) for k, v in rows], console)
+    line = thesis_line(s)
+    if line:
+        console.print(f"• {escape(line)}", soft_wrap=True)
     warn(p.get("warnings", []), console)
     for n in p.get("notes", []) + s.get("notes", []):
         console.print(f"• {escape(str(n))}")

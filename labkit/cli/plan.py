@@ -81,7 +81,7 @@ def plan_command(**kw):
                                            path_xyz=[res.robot.task_point(q) for q in tp.q[::20]],
                                            extra={"t_f [s]": res.tf, "method": res.method_record.label}))
     summ = res.summary(namer=namer(names))
-    summ["thesis"] = _against_thesis(res, opts, rob)
+    summ["thesis"] = against_thesis(res, opts, rob)
     if kw["as_json"]:
         print_json(summ)
         return
@@ -92,7 +92,7 @@ def plan_command(**kw):
 _CLOSE_PCT = 5.0
 
 
-def _against_thesis(res, opts, rob):
+def against_thesis(res, opts, rob):
     """The thesis' t_f of this setting and, when ours is over _CLOSE_PCT away and the method has Q_γ, t_f under
     the other reading of (2.17), which explains the thesis' 3R WPV and ACC times (docs/results.md)."""
     th = thesis_tf(res)
@@ -107,7 +107,7 @@ def _against_thesis(res, opts, rob):
     return th
 
 
-def _thesis_line(s: dict) -> str | None:
+def thesis_line(s: dict) -> str | None:
     """One line: the thesis' t_f beside ours and, where the other reading of (2.17) gives it, how."""
     th = s.get("thesis")
     if not th:
@@ -394,7 +394,7 @@ def _print_summary(console, record, s: dict) -> None:
         ("wall time", f"joint path {s['timing_s']['joint_path']:.3f} s, TOPP {s['timing_s']['topp']:.3f} s"),
     ]
     print_pairs(rows, console)
-    line = _thesis_line(s)
+    line = thesis_line(s)
     if line:
         console.print(f"• {escape(line)}", soft_wrap=True)
     warn(s.get("warnings", []), console)

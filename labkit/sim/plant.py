@@ -571,5 +571,9 @@ def make_plant(robot: Union[str, Robot], kind: str = "pybullet", dt: float = 1e-
     if kind not in PLANT_CLASSES:
         raise InputError(f"unknown plant kind {kind!r}; known: {', '.join(PLANTS)}")
     cls = PLANT_CLASSES[kind]
+    rob = load(robot) if isinstance(robot, str) else robot
+    if cls is PyBulletPlant and rob.spec.armature:  # simulating it would silently drop the rotor inertia
+        raise InputError(name="plant", value=kind, expected=f"zoh or model for {rob.name}: its reflected rotor "
+                         "inertia is in the model, and a URDF (so PyBullet) cannot carry it")
     return cls(robot, dt, mismatch=mismatch, tau_limit=tau_limit,
                substeps=(substeps or 1) if cls is PyBulletPlant else substeps)

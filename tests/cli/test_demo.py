@@ -51,3 +51,30 @@ def test_an_execution_past_a_joint_range_is_summarised_by_that_first(tmp_path):
     notes = D._run_result(data, tmp_path)["notes"]
     assert notes[0].startswith("joint ranges: joint 5 leaves ±2.967 rad") and "7.02 mm" in notes[1]
     assert D._run_result({**data, "q_limit_violations": []}, tmp_path)["notes"][0].startswith("t_f = 1.2000 s")
+
+
+def _step(name):
+    return next(s for s in D.STEPS if s[0] == name)
+
+
+def test_the_lwr_step_runs_table_2_8_as_the_reproduction_counts_it_beside_the_thesis(tmp_path):
+    """Table 2.8's 95 % row on the setup `labkit reproduce table-2.8` counts (the reconstructed line on
+    lwr4-rotor), within the joint ranges, our t_f beside the thesis' in the step's line and the report's row."""
+    from labkit.scenarios.execute import FIT_ROBOT, FIT_TASK
+
+    name, chapter, title, args, _, _ = _step("execute-lwr4")
+    assert args[args.index("--robot") + 1] == FIT_ROBOT and args[args.index("--task") + 1] == FIT_TASK
+    args = [a.format(out=tmp_path / "x") for a in args if a != "--gif"]
+    e = D._step_entry(name, chapter, title, args, tmp_path / "x")
+    assert e["error"] is None and not e["result"]["rows"][0].get("q_limit_violations")
+    (p,) = e["pairs"]
+    assert p["thesis"] == 0.496 and p["counted"] and abs(p["ratio"] - 1) < 0.05
+    assert "the thesis prints t_f = 0.4960 s (Table 2.8)" in e["reason"] and e["reason"].startswith("t_f = ")
+
+
+def test_the_pgv_step_is_table_2_1s_delta_0_005_row_beside_the_thesis(tmp_path):
+    name, chapter, title, args, _, _ = _step("plan-pgv")
+    assert "second row, δ = 0.005" in title
+    e = D._step_entry(name, chapter, title, [a.format(out=tmp_path / "p") for a in args], tmp_path / "p")
+    (p,) = e["pairs"]
+    assert p["thesis"] == 0.5535 and e["status"] == "reproduced" and "Table 2.1" in e["reason"]

@@ -138,3 +138,24 @@ def test_execute_on_the_kinematic_plant_refuses_a_mismatch_in_one_line(capsys):
                              "--mismatch", "default", "--json")
     assert code == 2 and "Traceback" not in err and "no dynamics" in err
     assert len(err.strip().splitlines()) == 1
+
+
+def test_the_pybullet_plant_refuses_a_robot_with_a_rotor_inertia_it_cannot_carry(capsys):
+    """lwr4-rotor's reflected rotor inertia is in its model only: PyBullet would simulate the arm without it."""
+    with pytest.raises(InputError, match="zoh or model"):
+        make_plant("lwr4-rotor", "pybullet")
+    with make_plant("lwr4-rotor", "zoh") as pl:
+        assert pl.robot.name == "lwr4-rotor"
+    code, _, err = run_cli(capsys, "execute", "--robot", "lwr4-rotor", "--task", "line-fit", "--ds", "0.01",
+                           "--topp-grid", "100")
+    assert code == 2 and err.strip().splitlines() == [err.strip()] and "--plant" in err
+
+
+def test_plan_sets_table_2_8s_t_f_beside_ours_under_its_downrated_bounds(capsys):
+    import json
+
+    code, out, err = run_cli(capsys, "plan", "--robot", "lwr4-rotor", "--task", "line-fit", "--method", "acc",
+                             "--tau-scale", "0.35", "--qd-scale", "0.95", "--json")
+    assert code == 0, err
+    th = json.loads(out)["thesis"]
+    assert th["tf"] == 0.556 and th["source"] == "Table 2.8"
