@@ -19,8 +19,8 @@ from labkit.cli import media
 from labkit.cli import vocabulary as V
 from labkit.cli.common import busy, comma_list, console, print_files, print_json, print_pairs, set_signature, warn
 from labkit.cli.errors import namer, render_messages
-from labkit.cli.plan import (PLAN_OPTIONS, against_thesis, params_text, plan_from_options, plan_task_panel,
-                             print_task_list, thesis_line)
+from labkit.cli.plan import (PLAN_OPTIONS, against_thesis, bounds_text, params_text, plan_from_options,
+                             plan_task_panel, print_task_list, thesis_line)
 from labkit.cli.sweep import plan_parameters
 from labkit.errors import InputError
 from labkit.figures import labels
@@ -82,8 +82,7 @@ def execute_cmd(**kw):
     files = F.write_figures(ex, folder, which) if folder is not None else []
     if settings:
         s = ex.summary()
-        cap = (f"{pr.method.upper()} on {pr.robot.name} '{pr.task}' ({pr.tau_scale:g}·τ_max, "
-               f"{pr.qd_scale:g}·q̇_max) executed: {controller}, mismatch {mismatch.describe()}; "
+        cap = (f"{pr.method.upper()} on {pr.robot.name} '{pr.task}' ({bounds_text(pr)}) executed: {controller}, mismatch {mismatch.describe()}; "
                f"mean error {s['mean_error'] * 1000:.2g} mm"
                # the frames end where the run did: the caption says why, not only the error so far
                + (f"; {ex.status.split(';')[0]}" if ex.diverged_at is not None or ex.stopped_at is not None else ""))

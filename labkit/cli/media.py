@@ -79,7 +79,10 @@ def write(settings: dict, robot, t, q, folder: Path, stem: str, caption: str, pa
     """Write what ``settings`` asks for; ``ref_q``: a ghost in the HTML replay; ``extra``: a table of numbers there."""
     if not settings:
         return []
+    from labkit.figures.labels import plain
     from labkit.sim import render
+
+    caption = plain(caption)  # titles are matplotlib's mathtext; a frame or a web page shows letters
     from labkit.sim.plant import PyBulletPlant
 
     files = []

@@ -75,8 +75,7 @@ def plan_command(**kw):
 
             stem = f"{figure_stem(res)}_planned"
             tp = res.topp
-            cap = (f"{tag(res)} (planned): t_f = {res.tf:.4f} s, {res.tau_scale:g}·τ_max, "
-                   f"{res.qd_scale:g}·q̇_max")
+            cap = f"{tag(res)} (planned): t_f = {res.tf:.4f} s, {bounds_text(res)}"
             res.figures.extend(media.write(settings, res.robot, tp.t, tp.q, folder, stem, cap,
                                            path_xyz=[res.robot.task_point(q) for q in tp.q[::20]],
                                            extra={"t_f [s]": res.tf, "method": res.method_record.label}))
@@ -86,6 +85,11 @@ def plan_command(**kw):
         print_json(summ)
         return
     _print_summary(console, res.method_record, summ)
+
+
+def bounds_text(res) -> str:
+    """'1·τ_max, 0.95·q̇_max': the bounds a plan was timed under (q̇ only where velocity limits applied)."""
+    return f"{res.tau_scale:g}·τ_max" + (f", {res.qd_scale:g}·q̇_max" if res.velocity_limits else "")
 
 
 #: a plan within this of the thesis' t_f [%] matches it; beyond, the other reading of (2.17) is tried

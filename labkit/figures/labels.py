@@ -71,6 +71,28 @@ def title(record, p) -> str:
     return ", ".join([head] + parts[1:])
 
 
+#: mathtext commands as the letters a caption outside matplotlib (GIF, HTML replay) prints
+_PLAIN = {r"\delta": "δ", r"\gamma": "γ", r"\circ": "∘", r"\exp": "exp", r"\ln": "ln", r"\max": "max"}
+
+
+def plain(text: str) -> str:
+    """A title's mathtext as plain text.
+
+    Example:
+        >>> plain(r"PGV $\\delta$ = 5, $Q_\\gamma = Q^{\\circ\\gamma}$ (entry-wise)")
+        'PGV δ = 5, Q_γ = Q^∘γ (entry-wise)'
+    """
+    import re
+
+    def one(m) -> str:
+        s = m.group(1)
+        for tex, letter in _PLAIN.items():
+            s = s.replace(tex, letter)
+        return s.replace("{", "").replace("}", "").replace("\\", "")
+
+    return re.sub(r"\$([^$]*)\$", one, text)
+
+
 def stem(robot: str, task, *rest: str) -> str:
     """A file-name stem ``robot_task_rest…``; a task already named after its robot (a task file
     ``planar4r_line.toml`` for the robot ``planar4r``) does not repeat it.

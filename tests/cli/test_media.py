@@ -60,7 +60,7 @@ def test_execute_html_carries_the_runs_numbers_with_units(executed):
     info = data["info"]
     assert info["t_f [s]"] == pytest.approx(d["tf"]) and info["mean error [mm]"] == pytest.approx(1000 * d["mean_error"])
     assert info["clipped at τ_max [% of samples]"] == pytest.approx(100 * d["clipped_fraction"])
-    assert data["caption"].startswith("PGV on planar3r 'line' (1·τ_max, 1·q̇_max) executed: computed-torque")
+    assert data["caption"].startswith("PGV on planar3r 'line' (1·τ_max) executed: computed-torque")
 
 
 @pytest.mark.skipif(_browser.CHROMIUM is None, reason=_browser.SKIP_REASON)
@@ -88,6 +88,12 @@ def test_plan_gif_and_html(tmp_path):
     assert frames[0].shape == (240, 320, 3) and len(frames) > 3
     text = html.read_text()
     assert 'id="labkit-data"' in text and "http://" not in text.split("<script")[0]
+    import re
+
+    data = json.loads(re.search(r'<script[^>]*id="labkit-data"[^>]*>(.*?)</script>', text, re.S).group(1))
+    # plain letters, not mathtext; Table 2.1's line bounds torques only, so no q̇ share is claimed
+    assert data["caption"].startswith("PGV δ = 5 on planar3r 'line' (planned): t_f = ")
+    assert data["caption"].endswith("s, 1·τ_max") and "$" not in data["caption"]
 
 
 @pytest.mark.skipif(not render.mp4_available(), reason="imageio-ffmpeg is not installed (pip install 'labkit[video]')")
