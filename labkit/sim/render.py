@@ -467,6 +467,18 @@ MAX_FRAMES = 1000  #: the most frames one animation may have (a 40 s run at 25 f
 END_HOLD_MS = 1000  #: how long a player holds the last frame [ms]
 
 
+def playback_note(speed: float) -> str:
+    """What a frame's clock adds when the animation does not play at real time.
+
+    Example:
+        >>> playback_note(1.0), playback_note(0.2768), playback_note(2)
+        ('', ' (slowed to 0.28× real time)', ' (sped up to 2× real time)')
+    """
+    if abs(speed - 1) < 1e-9:
+        return ""
+    return f" ({'slowed' if speed < 1 else 'sped up'} to {speed:.2g}× real time)"
+
+
 def animate(plant, t, q, *, path_xyz=None, caption: str = "", fps: float = 25.0,
             speed: Optional[float] = None, width: int = 480, height: int = 360,
             camera: Optional[dict] = None, trace: bool = True) -> Animation:
@@ -490,7 +502,7 @@ def animate(plant, t, q, *, path_xyz=None, caption: str = "", fps: float = 25.0,
     path = None if path_xyz is None else _as_xyz(path_xyz)
     # the task point at every sample of the run, drawn up to each frame's time
     trace_pts = np.array([robot.task_point(qk) for qk in q]) if trace else None
-    speed_note = "" if abs(speed - 1) < 1e-9 else f" (×{speed:.3g} speed)"
+    speed_note = playback_note(speed)
     frames = []
     for k, (tk, qk) in enumerate(zip(times, qs)):
         fr = render(plant, qk, width, height, cam, frame=True)

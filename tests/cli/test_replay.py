@@ -131,3 +131,10 @@ def test_replay_opens_in_headless_chromium_without_errors(page, tmp_path):
     assert "data-labkit-errors" not in dom, re.findall(r'data-labkit-errors="[^"]*"', dom)
     console = [ln for ln in r.stderr.splitlines() if "CONSOLE" in ln and "GL Driver Message" not in ln]
     assert not [ln for ln in console if "Uncaught" in ln or "Error" in ln], console
+
+
+def test_page_opens_at_real_speed_as_the_lab_book_says(page):
+    """The lab book: 'played at its real speed (use the speed menu to slow it down)'."""
+    *_, f = page
+    speeds = re.search(r'<select id="speed">(.*?)</select>', f.read_text(), re.S).group(1)
+    assert re.findall(r"<option selected>([\d.]+)</option>", speeds) == ["1"]
