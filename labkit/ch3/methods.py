@@ -27,7 +27,7 @@ from typing import Optional
 
 import numpy as np
 
-from labkit.errors import InputError
+from labkit.errors import InputError, UnknownNameError
 from labkit.methods import Method, param, register
 
 #: the functions every Ch. 3 method runs besides its own problem builder
@@ -155,16 +155,20 @@ def names(beyond: bool = False) -> list[str]:
     return [m.name for m in chapter_methods(beyond)]
 
 
-def method(value: str, name: str = "method") -> Method:
-    """The Ch. 3 record ``value`` (any case), else InputError(name, value, expected), saying if it is a Ch. 2 method."""
+def method(value: str, name: str = "method", also: tuple = ()) -> Method:
+    """The Ch. 3 record ``value`` (any case), else UnknownNameError listing them and ``also`` (a command's own
+    choices, say 'all'), saying if it is a Ch. 2 method; ``name``: a task file's key is named as such (InputError)."""
     from labkit.methods import METHODS
 
     key = str(value).strip().lower()
-    known = names(beyond=True)
+    known = names(beyond=True) + list(also)
     if key in METHODS and METHODS.get(key).chapter == 3:
         return METHODS.get(key)
-    other = f" ({value} is a Ch. {METHODS.get(key).chapter} method)" if key in METHODS else ""
-    raise InputError(name=name, value=value, expected="one of " + ", ".join(known) + other)
+    other = f"{value} is a Ch. {METHODS.get(key).chapter} method" if key in METHODS else None
+    if name != "method":
+        raise InputError(name=name, value=value, expected="one of " + ", ".join(known) + (f" ({other})" if other
+                                                                                          else ""))
+    raise UnknownNameError("method", value, known, hint=other)
 
 
 def default() -> Method:

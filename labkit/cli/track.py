@@ -50,12 +50,16 @@ def _param_help(option: str) -> str:
     return f"{', '.join(m.label for m in recs)}: {meta['help']}{eq}"
 
 
+#: --method's choice that runs the thesis' four methods
+ALL = "all"
+
+
 def _selected(method: Optional[str], file_method: Optional[str], file_key: str = "[method] name"):
     """The method records of a run: one by name, all for 'all', else the file's (``file_key``) or the default."""
-    if method is not None and method.strip().lower() == "all":
+    if method is not None and method.strip().lower() == ALL:
         return chapter_methods()
     if method is not None:
-        return [get_method(method)]
+        return [get_method(method, also=(ALL,))]
     if file_method is not None:
         return [get_method(file_method, name=file_key)]
     return [default()]
@@ -129,8 +133,9 @@ def _plants_help() -> str:
 
 def register(app):
     task_panel = f"{V.TASK}: {help_text(3)}; default planar3r-hs long"
-    method_panel = f"{V.METHOD}: {method_list(chapter_methods(), default().name, 'all')}; a parameter's default is the " \
-                   "task's value"
+    every = ALL + " (the thesis' four)"
+    method_panel = (f"{V.METHOD}: {method_list(chapter_methods(beyond=True), default().name, every)}; a "
+                    "parameter's default is the task's value")
     run_panel = f"{V.RUN}: the controller at every T_s on the plant, ẍ_d plus the task PD (3.12)"
 
     def track(

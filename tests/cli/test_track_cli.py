@@ -102,7 +102,9 @@ def test_spatial_robot_default_task_and_list(capsys, tmp_path):
     (["--preview", "-1"], "--preview = -1: expected a number > 0"),
     (["--damping", "-1"], "--damping = -1: expected a number ≥ 0"),
     (["--damping-next", "-1"], "--damping-next = -1: expected a number ≥ 0"),
-    (["--method", "mpc"], "--method = mpc: expected one of mtn, mtnd, mbp, mbpd"),
+    # the wording of plan --method foo, every method of the registry and track's own 'all'
+    (["--method", "mpc"], "unknown method 'mpc'; known methods: all, ambpd, mbp, mbpd, mtn, mtnd, rollout"),
+    (["--method", "acc"], "known methods: all, ambpd, mbp, mbpd, mtn, mtnd, rollout; acc is a Ch. 2 method"),
     (["--plant", "vrep"], "--plant = vrep: expected one of pybullet, model, zoh, kinematic"),
     (["--robot", "puma"], "unknown robot"),
     (["--task", "circle"], "planar3r-hs has no Ch. 3 task 'circle'; `labkit track` has: short, long"),
@@ -188,7 +190,7 @@ def test_usage_error_exit_2():
     assert p.returncode == 2 and "Traceback" not in p.stderr
     p = subprocess.run([sys.executable, "-m", "labkit", "track", *SHORT, "--method", "nope"],
                        capture_output=True, text=True, timeout=120)
-    assert p.returncode == 2 and "expected one of mtn" in p.stderr and "Traceback" not in p.stderr
+    assert p.returncode == 2 and "unknown method 'nope'" in p.stderr and "Traceback" not in p.stderr
 
 
 def test_warnings_in_table_and_json(capsys):
@@ -420,3 +422,12 @@ def test_one_methods_strobe_keeps_its_legend_inside_the_figure():
         for ax in fig.axes:  # the panels (and their x labels) sit above the legend
             assert ax.get_tightbbox().y0 >= leg.y1 - 1, n
         P.plt.close(fig)
+
+
+def test_track_help_lists_every_method_of_the_registry_and_all(capsys):
+    """exercises/README runs `labkit track --method ambpd`: --help lists every Ch. 3 record a user can pick."""
+    from labkit import methods
+
+    code, out, _ = run_cli(capsys, "track", "--help")
+    text = " ".join(out.split())
+    assert code == 0 and all(f"{n} (" in text for n in methods.names(3)) and "all (the thesis' four)" in text

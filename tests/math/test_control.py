@@ -290,7 +290,8 @@ def test_bad_input_is_an_input_error(kw, name, value, words):
 
 
 def test_unknown_method_lists_the_allowed_ones():
-    with pytest.raises(InputError, match="expected one of mtn, mtnd, mbp, mbpd") as e:
+    with pytest.raises(InputError, match="unknown method 'mpc'; known methods: ambpd, mbp, mbpd, mtn, mtnd, "
+                                         "rollout$") as e:
         simulate("planar3r-hs", "long", "mpc", plant="model", tf=0.01)
     assert (e.value.name, e.value.value) == ("method", "mpc")
 
