@@ -149,7 +149,7 @@ def reproduce(
     name: str = typer.Argument(..., help="scenario, e.g. table-2.1, fig-3.3; 'all' for every scenario and "
                                          "report.html; 'list' to list them"),
     quick: bool = V.opt("--quick", False),
-    only: Optional[str] = V.opt("--only", None, panel=f"{V.RUN}: --only with all only"),
+    only: Optional[str] = V.opt("--only", None, panel=f"{V.RUN}: with all, --only picks the scenarios it runs"),
     tuned: bool = V.opt("--tuned", False, panel=V.STUDY,
                         help="the thesis' parameters beside each method tuned (tables 2.1, 2.3, 2.5, 2.7)"),
     budget: Optional[int] = V.opt("--budget", None, show_default="200; --quick 6"),

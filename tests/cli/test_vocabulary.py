@@ -140,3 +140,10 @@ def test_help_is_grouped_in_panels_and_fits_at_80_columns(command):
     opts = [i for i, x in enumerate(lines) if x.startswith("  --")]
     one = sum(1 for i in opts if i + 1 >= len(lines) or not lines[i + 1].startswith(" " * 6))
     assert one >= 0.75 * len(opts), f"{one} of {len(opts)} options on one line"
+
+
+def test_a_panels_facts_do_not_read_as_an_option_row():
+    """reproduce --help showed 'Run:' then '  --only with all only', a garbled option row."""
+    lines = _help("reproduce")
+    assert [x.split()[:2] for x in lines if x.startswith("  --only")] == [["--only", "TEXT"]]
+    assert "with all, --only picks the scenarios" in " ".join(lines)
