@@ -198,7 +198,11 @@ def usage_line(e, argv=None) -> str:
     where = ctx.command_path if ctx is not None else "labkit"
     helps = f"{where} --help lists {'the commands' if where == 'labkit' else 'the options'}"
     if isinstance(e, ce.NoSuchOption):
-        alt = f" (did you mean {', '.join(sorted(e.possibilities))}?)" if e.possibilities else ""
+        # a hidden option (one renamed, labkit.cli.vocabulary.renamed) is no suggestion
+        hidden = {o for q in (ctx.command.params if ctx is not None else ()) if getattr(q, "hidden", False)
+                  for o in q.opts + q.secondary_opts}
+        near = sorted(set(e.possibilities or ()) - hidden)
+        alt = f" (did you mean {', '.join(near)}?)" if near else ""
         return f"{where} has no option {e.option_name}{alt}; {helps}"
     if isinstance(e, ce.MissingParameter):
         name = p.opts[0] if p is not None and p.opts and p.param_type_name == "option" else \

@@ -105,6 +105,13 @@ def test_an_error_after_writing_removes_the_files_and_says_so(extra_command, tmp
     assert list(tmp_path.iterdir()) == []
 
 
+def test_did_you_mean_offers_no_hidden_renamed_option(capsys):
+    """release's hidden --seed (renamed --hidden-inputs) is not a suggestion for --step."""
+    assert runner.invoke(["release", "--step", "ex01"]) == runner.BAD_INPUT
+    err = capsys.readouterr().err
+    assert "(did you mean --help, --student?)" in err and "--seed" not in err, err
+
+
 @pytest.mark.parametrize("argv, says", [
     (["plan", "--ds", "abc"], "--ds 'abc': expected a number"),
     (["plan", "--topp-grid", "1.5"], "--topp-grid '1.5': expected a whole number"),
