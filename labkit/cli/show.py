@@ -1,9 +1,9 @@
-"""``labkit show ROBOT``: a picture of the arm at a configuration (headless PyBullet), captioned (robot, q), framed.
+"""``labkit show --robot ROBOT``: a picture of the arm at a configuration (headless PyBullet), captioned (robot, q), framed.
 
 Example (shell):
-    labkit show lwr4 --out pics                          # home pose -> pics/lwr4.png
-    labkit show planar3r --q0 0.3,pi/4,-0.5              # -> ./planar3r.png
-    labkit show lwr4 --camera 30,20,2.5 --size 800x600   # yaw, pitch [deg], distance [m]
+    labkit show --robot lwr4 --out pics                  # home pose -> pics/lwr4.png (or labkit show lwr4)
+    labkit show --robot planar3r --q0 0.3,pi/4,-0.5      # -> ./planar3r.png
+    labkit show --robot lwr4 --camera 30,20,2.5 --size 800x600   # yaw, pitch [deg], distance [m]
     labkit show --robot-file examples/robots/planar4r.toml
 """
 from __future__ import annotations
@@ -14,6 +14,7 @@ from typing import Optional
 import typer
 
 from labkit import outputs
+from labkit.cli import choices as _choices
 from labkit.cli import media
 from labkit.cli import vocabulary as V
 from labkit.cli.common import busy, console, parse_vector, print_json
@@ -21,7 +22,8 @@ from labkit.errors import InputError
 
 
 def show(
-    robot: Optional[str] = typer.Argument(None, help="robot name (labkit robots lists them); or --robot-file"),
+    robot_arg: Optional[str] = typer.Argument(None, metavar="ROBOT", help="the same as --robot"),
+    robot: Optional[str] = V.opt("--robot", None, autocompletion=_choices.robots),
     q0: Optional[str] = V.opt("--q0", None, panel=f"{V.TASK}: the arm at q0, default its home pose"),
     robot_file: Optional[Path] = V.opt("--robot-file", None),
     out: Path = V.opt("--out", Path(".")),
@@ -34,13 +36,16 @@ def show(
     caption: bool = V.opt("--caption/--no-caption", True, panel=V.MEDIA, help="write robot, q0 and camera on it"),
     old_q: Optional[str] = V.renamed("--q", "--q0 (the configuration, as in every command)"),
 ):
-    """Render ROBOT at a configuration and write OUT/<robot>.png."""
+    """Render the robot (--robot, or ROBOT as the argument) at a configuration and write OUT/<robot>.png."""
     from labkit.model.robotfile import robot_from_options
     from labkit.sim import render
     from labkit.sim.plant import PyBulletPlant
 
+    if robot_arg is not None and robot is not None and robot_arg != robot:
+        raise InputError(f"two robots given, {robot_arg} and --robot {robot}: give one")
+    robot = robot or robot_arg  # --robot as in every command; `labkit show lwr4` as before
     if robot is None and robot_file is None:
-        raise InputError("give a robot name (labkit robots lists them) or --robot-file FILE")
+        raise InputError("give --robot NAME (labkit robots lists them) or --robot-file FILE")
     rb = robot_from_options(robot, robot_file)
     if q0 is None:
         qv, what = rb.home, f"home pose ({rb.spec.home_note})"

@@ -68,7 +68,7 @@ def test_show_writes_a_png_and_will_not_overwrite(tmp_path):
 def test_show_json_says_what_it_wrote(tmp_path):
     import json
 
-    r = run("show", "planar3r", "--q0", "0.3,pi/4,-0.5", "--size", "64x48", "--json", cwd=tmp_path)
+    r = run("show", "--robot", "planar3r", "--q0", "0.3,pi/4,-0.5", "--size", "64x48", "--json", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     d = json.loads(r.stdout)  # stdout is the JSON only
     assert d["robot"] == "planar3r" and (d["width"], d["height"]) == (64, 48)
@@ -108,3 +108,11 @@ def test_show_in_process_via_main(tmp_path, capsys):
         main(["show", "ur10", "--q0", "0,0", "--out", str(tmp_path)])
     assert e.value.code == 2
     assert "5 entries" in " ".join(capsys.readouterr().err.split())
+
+
+def test_show_takes_the_robot_as_every_command_does_and_refuses_two(tmp_path):
+    """`labkit show --robot planar3r` (every command's option); the positional `labkit show planar3r` stays."""
+    r = run("show", "planar3r", "--robot", "lwr4", cwd=tmp_path)
+    assert r.returncode == 2 and r.stderr.strip() == "error: two robots given, planar3r and --robot lwr4: give one"
+    r = run("show", cwd=tmp_path)
+    assert r.returncode == 2 and "give --robot NAME" in r.stderr
