@@ -16,7 +16,7 @@ from rich.markup import escape
 
 from labkit import impl, outputs
 from labkit.cli import vocabulary as V
-from labkit.cli.common import console, print_json, print_result_table, print_rows
+from labkit.cli.common import console, err_console, print_json, print_result_table, print_rows
 from labkit.cli.errors import render_messages
 from labkit.errors import InputError
 from labkit.report import compare
@@ -96,7 +96,6 @@ def reproduce_all(out: Optional[Path], quick: bool, force: bool, as_json: bool,
                   only: Optional[str] = None) -> int:
     """The work of ``labkit reproduce all``; returns the exit code (1 when a scenario failed)."""
     from labkit import scenarios
-    from labkit.cli.common import err_console
     from labkit.report import html, machine
 
     chosen = scenarios.all_scenarios()
@@ -188,6 +187,9 @@ def reproduce(
         have = [s.name for s in scenarios.all_scenarios().values() if s.tuned is not None]
         raise InputError(f"{sc.name} has no --tuned variant; the scenarios with one: {', '.join(have)}")
     run = functools.partial(sc.tuned, budget=budget) if tuned else sc.fn
+    if tuned:  # up to half an hour without a line otherwise
+        err_console.print(tuning_line(sc.name, sc.tuned.tasks, budget, quick), highlight=False, markup=False,
+                          soft_wrap=True)
     with _progress(console) as progress, scenarios.reporting(progress):
         res = run(full=not quick, out=outputs.folder(out))
     res = render_messages(res)
@@ -201,6 +203,29 @@ def reproduce(
     for line in compare.held_out_lines(res):  # a reconstructed setup: what it was fitted on, what it predicts
         console.print(line, highlight=False, markup=False)
     console.print(f"{v['status']}: {v['reason']}", highlight=False, markup=False)
+
+
+#: seconds a tuning plan took on the 2-core VM, fewest to most (docs/results.md: 1200-1800 plans in 642-1828 s)
+SECONDS_A_PLAN = (0.5, 1.5)
+
+
+def tuning_line(name: str, tasks: int, budget: Optional[int], quick: bool) -> str:
+    """What ``reproduce NAME --tuned`` is about to do, how many plans and roughly how long (before it goes quiet).
+
+    Example:
+        >>> tuning_line("table-2.5", 2, 60, False)
+        'labkit: table-2.5 --tuned: PGV, WPV, ACC tuned alike on 2 tasks, up to 60 plans each (360 plans, roughly 3-9 min on a 2-core machine); the table comes at the end'
+    """
+    from labkit import methods
+    from labkit.study.tables import budget_of
+
+    b = budget_of(not quick, budget)
+    labels = [m.label for m in methods.of_chapter(2)]
+    n = len(labels) * tasks * b
+    lo, hi = (n * s for s in SECONDS_A_PLAN)
+    took = f"{lo / 60:.0f}-{hi / 60:.0f} min" if hi >= 120 else f"{lo:.0f}-{hi:.0f} s"
+    return (f"labkit: {name} --tuned: {', '.join(labels)} tuned alike on {tasks} task{'s' * (tasks > 1)}, up to {b} "
+            f"plans each ({n} plans, roughly {took} on a 2-core machine); the table comes at the end")
 
 
 def register(app):

@@ -83,9 +83,10 @@ def steps(items: Iterable, label: str):
         watcher.steps_end()
 
 
-def tuned_variant(name: str):
-    """Register ``fn(full, out, budget)`` as the ``--tuned`` variant of scenario ``name``."""
+def tuned_variant(name: str, tasks: int):
+    """Register ``fn(full, out, budget)`` as the ``--tuned`` variant of scenario ``name``, tuning on ``tasks`` tasks."""
     def deco(fn):
+        fn.tasks = tasks  # what labkit reproduce --tuned says of the work before it starts
         SCENARIOS.get(name).tuned = _titled(fn)
         return fn
     return deco

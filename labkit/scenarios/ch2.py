@@ -517,7 +517,7 @@ def _tuned(name: str, robot: str, tasks: tuple):
 
 for _name, _robot, _tasks in (("table-2.1", "planar3r", ("line",)), ("table-2.5", "ur10", ("line", "circle")),
                               ("table-2.7", "lwr4", ("line", "ellipse"))):
-    tuned_variant(_name)(_tuned(_name, _robot, _tasks))
+    tuned_variant(_name, len(_tasks))(_tuned(_name, _robot, _tasks))
 
 
 def _dist_mm(robot, q, x) -> float:

@@ -216,7 +216,7 @@ def table_2_3(full: bool = True, out: Optional[Path] = None) -> dict:
             "figures": [str(f) for f in figures]}
 
 
-@tuned_variant("table-2.3")
+@tuned_variant("table-2.3", 3)
 def table_2_3_tuned(full: bool = True, out: Optional[Path] = None, budget: Optional[int] = None) -> dict:
     """Table 2.3 with every method tuned alike on each task's optimal Cartesian path."""
     from labkit.study.tables import budget_of, tuned_compare_table

@@ -209,6 +209,9 @@ def test_reproduce_table_2_1_tuned_puts_thesis_parameters_beside_tuned_ones():
     fastest = min(d["rows"], key=lambda x: x["tf_tuned"])["method"]
     assert o["acc_fastest_tuned"] == (fastest == "ACC") and o["tuned"].startswith(fastest)
     assert any(n.startswith("line: thesis' parameters") for n in d["notes"])
+    # before the quiet minutes: what it does, how many plans, roughly how long (stderr; stdout stays JSON)
+    assert ("labkit: table-2.1 --tuned: PGV, WPV, ACC tuned alike on 1 task, up to 3 plans each (9 plans, "
+            "roughly 4-14 s") in " ".join(r.stderr.split())
 
 
 def test_tuned_table_2_3_tunes_every_method_on_the_optimal_path():
