@@ -18,7 +18,7 @@ $(STAMP): pyproject.toml constraints.txt
 	           /^Installing collected/{ print "== installing the collected packages (a minute or two without output)"; fflush(); next } \
 	           /^Successfully installed/{ print "== installed " NF - 2 " packages"; fflush() }'; \
 	  test "$${PIPESTATUS[0]}" = 0 || exit 1; \
-	  echo "== $(VENV) ready in $$(( $$(date +%s) - start )) s (nothing compiled: the compiled joint path builds at its first use)"
+	  echo "== $(VENV) ready in $$(( $$(date +%s) - start )) s (the install compiles nothing)"
 	touch $(STAMP)
 
 setup: $(STAMP)

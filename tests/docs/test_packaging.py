@@ -215,3 +215,13 @@ def test_installed_wheel_has_nothing_top_level_but_labkit(fresh_venv, tmp_path):
     no_sol, no_ex, where = p.stdout.split()
     assert no_sol == "True" and no_ex == "True"
     assert not Path(where).resolve().is_relative_to(ROOT), where
+
+
+def test_what_make_prints_is_true_in_a_handout_too():
+    """The handout's `make setup` printed 'the compiled joint path builds at its first use': a handout has no
+    compiled path (labkit release leaves it out) and the reference's joint path is built by `make compiled`."""
+    from labkit.grading.release import handout_makefile
+
+    for text in ((ROOT / "Makefile").read_text(), handout_makefile((ROOT / "Makefile").read_text())):
+        said = [ln for ln in text.splitlines() if "echo" in ln and "compiled" in ln and "make compiled" not in ln]
+        assert not [ln for ln in said if "first use" in ln or "joint path" in ln], said
