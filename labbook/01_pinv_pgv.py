@@ -39,12 +39,11 @@ IMPL = lb.start()
 # in the plane, m = 2: one degree of redundancy).
 
 # %%
-ex01 = lb.step("ex01")
-
 robot = load("planar3r")
 q = np.array([np.pi / 4, np.pi / 4, np.pi / 4])
 J = robot.J(q)
 M = robot.M(q)
+ex01 = lb.step("ex01")
 Jp = ex01.weighted_pinv(J)          # W = I: the Moore-Penrose pseudoinverse
 JpM = ex01.weighted_pinv(J, M)      # W = M: the kinetic-energy metric
 P = ex01.null_space_projector(J)

@@ -51,10 +51,9 @@ IMPL = lb.start()
 # readings are `mode="matrix"` (labkit's default, (2.17) as written) and `mode="elementwise"`.
 
 # %%
-ex03 = lb.step("ex03")
-
 robot = load("planar3r")
 q = np.array([np.pi / 4, np.pi / 4, np.pi / 4])
+ex03 = lb.step("ex03")
 Q = ex03.torque_weight(robot.M(q), robot.tau_max)
 print("eigenvalues of Q:", np.round(np.linalg.eigvalsh(Q), 6).tolist())
 for g in (0.0, 0.5, 1.0):

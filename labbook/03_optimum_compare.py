@@ -76,13 +76,12 @@ lb.replay(robot, opt.t, opt.q, caption=f"the global optimum of Task 1: t_f* = {o
 # (`impl=IMPL`) and the thesis' parameters of Table 2.3. It needs ex01-ex04:
 
 # %%
-for s in ("ex02", "ex03", "ex04"):
-    lb.step(s)
-
 from labkit.study.compare import compare
 
 tasks = ["1"] if lb.QUICK else ["1", "2", "3"]
 results = {}
+for s in ("ex02", "ex03", "ex04"):
+    lb.step(s)
 for name in tasks:
     tk = thesis_task(name)
     results[name] = compare("planar3r", q0=tk["q0"], xf=tk["xf"], params=tk["params"], impl=IMPL, **settings)

@@ -79,10 +79,9 @@ lb.check("ex05");
 # the end (Fig. 3.3).
 
 # %%
-ex06 = lb.step("ex06")
-
 robot = load("planar3r-hs")
 runs = {}
+ex06 = lb.step("ex06")
 for path in ("short", "long"):
     runs["mtn", path] = simulate(robot, path, "mtn", impl=IMPL, compiled=False)
     s = summary(runs["mtn", path])

@@ -42,9 +42,8 @@ IMPL = lb.start()
 # instant keeps the desired $\ddot{\mathbf x}_{d,k+1}$.
 
 # %%
-ex08 = lb.step("ex08")
-
 robot = load("planar3r-hs")
+ex08 = lb.step("ex08")
 runs = {m: simulate(robot, "long", m, impl=IMPL, compiled=False) for m in ("mtn", "mtnd", "mbp")}
 fig, (a1, a2) = plt.subplots(2, 1, figsize=(9, 5.5), sharex=True)
 F3.norms_over_time(a1, a2, list(runs.values()), title="MTN, MTND and MBP (T = 0.1 s) on the 3R long path (cf. Fig. 3.3)")

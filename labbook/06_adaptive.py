@@ -67,10 +67,9 @@ IMPL = lb.start()
 # The cost of one sample: J closed-form solves instead of one.
 
 # %%
-ex10 = lb.step("ex10")
-
 robot = load("planar3r-hs")
 tf = 0.3 if lb.QUICK else None  # (the quick lane of the tests: the first sixth of the motion)
+ex10 = lb.step("ex10")
 fixed = [simulate(robot, "long", "mbp", impl=IMPL, preview=T, compiled=False, tf=tf) for T in (0.001, 0.05, 0.5)]
 fixed.append(simulate(robot, "long", "mbpd", impl=IMPL, compiled=False, tf=tf))
 amb = simulate(robot, "long", "ambpd", impl=IMPL, compiled=False, tf=tf)

@@ -71,15 +71,22 @@ def require_reference(what: str, advice: str) -> None:
 class NotImplementedYet(InputError):
     """A run met an unwritten stub (``todo``, "ex04: implement k1_of (eq. 2.23)"): the demo tells it from a failure."""
 
-    def __init__(self, message=None, *, todo: str = "", **fields):
+    def __init__(self, message=None, *, todo: str = "", left: tuple = (), **fields):
         super().__init__(message, **fields)
         self.todo = todo
+        self.left = tuple(left)  #: the other stubs the run calls ("ex01_pinv.weighted_pinv", ...)
 
     @property
     def step(self) -> str | None:
         """The step file to write ("ex04_acc.py"), where ``todo`` names it as the stubs do."""
         head = self.todo.split(":", 1)[0].strip()
         return next((s + ".py" for s in _steps() if head and s.split("_")[0] == head), None)
+
+    @property
+    def steps(self) -> list:
+        """Every step file the run still needs written, in course order: ``step`` and those of ``left``."""
+        named = {self.todo.split(":", 1)[0].strip()} | {f.split("_")[0] for f in self.left}
+        return [s + ".py" for s in _steps() if s.split("_")[0] in named]
 
 
 def not_yet(impl, e: NotImplementedError, method=None) -> NotImplementedYet:
@@ -99,7 +106,7 @@ def not_yet(impl, e: NotImplementedError, method=None) -> NotImplementedYet:
     tail = (("; implement them, or run with ", Param("impl", "solutions")) if left else
             (" (implement it, or run with ", Param("impl", "solutions"), ")")) if ref else ()
     return NotImplementedYet((Param("impl", str(impl)), f": {what}{also}", *tail), name="impl", value=str(impl),
-                             expected="an implementation with this step written", todo=what)
+                             expected="an implementation with this step written", todo=what, left=left)
 
 
 def available(name: str = "solutions") -> bool:
@@ -110,6 +117,10 @@ def available(name: str = "solutions") -> bool:
         return False
 
 
+#: the line of default() was written in this process
+_NOTED = False
+
+
 def default(given=None, note: bool = True) -> str:
     """What ``--impl`` means: ``given``; else the reference where installed, else the ``exercises`` and, with
     ``note``, a line on stderr saying so and which steps are not implemented yet."""
@@ -117,7 +128,9 @@ def default(given=None, note: bool = True) -> str:
         return given
     if available("solutions"):
         return "solutions"
-    if note:
+    global _NOTED
+    if note and not _NOTED:
+        _NOTED = True  # once a process: the demo's steps, each a command, would repeat it
         todo, short = not_implemented("exercises"), [s.split("_")[0] for s in _steps()]
         left = [i for i, s in enumerate(_steps()) if any(f.startswith(s + ".") for f in todo)]
         # one line that fits a terminal: the steps by number, a run of them as "ex03-ex10"

@@ -94,7 +94,9 @@ def _run_command(args: list[str]):
         code = rc if isinstance(rc, int) else 0
     except NotImplementedYet as e:
         code = 2
-        todo = (f"until exercises/{e.step} is written: " if e.step else "until this is written: ") + e.todo
+        files = " and ".join(", ".join(f"exercises/{f}" for f in e.steps).rsplit(", ", 1))
+        todo = (f"until {files} {'are' if len(e.steps) > 1 else 'is'} written: " if e.steps
+                else "until this is written: ") + e.todo
     except LabkitError as e:
         code, err = 2, f"{type(e).__name__}: {user_message(e)}"
     except typer.Exit as e:

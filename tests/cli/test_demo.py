@@ -78,3 +78,21 @@ def test_the_pgv_step_is_table_2_1s_delta_0_005_row_beside_the_thesis(tmp_path):
     e = D._step_entry(name, chapter, title, [a.format(out=tmp_path / "p") for a in args], tmp_path / "p")
     (p,) = e["pairs"]
     assert p["thesis"] == 0.5535 and e["status"] == "reproduced" and "Table 2.1" in e["reason"]
+
+
+def test_a_skipped_step_names_every_step_file_it_waits_for():
+    """PGV on the untouched exercises waits for ex01 and ex02, not only the file whose stub raised first."""
+    code, _, err, todo = D._run_command(["plan", "--robot", "planar3r", "--task", "line", "--method", "pgv",
+                                         "--impl", "exercises", "--ds", "0.01", "--json"])
+    assert code == 2 and err is None
+    assert todo.startswith("until exercises/ex01_pinv.py and exercises/ex02_pgv.py are written: "), todo
+
+
+def test_the_handout_line_of_impl_default_is_written_once_a_process(monkeypatch, capsys):
+    """A handout's demo runs each step as a command: the 'running --impl exercises' line came 3-5 times."""
+    from labkit import impl
+
+    monkeypatch.setattr(impl, "available", lambda name="solutions": False)
+    monkeypatch.setattr(impl, "_NOTED", False)
+    assert [impl.default() for _ in range(3)] == ["exercises"] * 3
+    assert capsys.readouterr().err.count("labkit: running --impl exercises") == 1

@@ -250,3 +250,35 @@ def test_a_labkit_error_in_a_notebook_is_one_line(tmp_path, monkeypatch):
     (error,) = [o for o in done.cells[1].outputs if o.output_type == "error"]
     assert error.ename == "InputError" and len(error.traceback) == 1, error.traceback
     assert error.traceback[0].startswith("InputError: ds = 5") and "\n" not in error.traceback[0]
+
+
+def _free_after_a_step(src: Path) -> list:
+    """Assignments that follow a cell's ``lb.step(...)``, use nothing of it (nor IMPL, which runs it) and set a
+    name a later cell uses: on blank code the step refuses, they are never made, later cells fail on the name."""
+    import ast
+
+    found = []
+    cells = [c for c in src.read_text().split("# %%") if not c.startswith(" [markdown]")]
+    for i, cell in enumerate(cells):
+        if "lb.step(" not in cell:
+            continue
+        names = [n for c in cells[i + 1:] for n in ast.walk(ast.parse(c)) if isinstance(n, ast.Name)]
+        later = {n.id for n in names} - {n.id for n in names if isinstance(n.ctx, ast.Store)}  # used, not set again
+        tainted, after = {"IMPL"}, False
+        for node in ast.parse(cell).body:
+            used = {n.id for n in ast.walk(node) if isinstance(n, ast.Name)}
+            if not after:
+                after = "lb.step(" in ast.unparse(node)
+                tainted |= {n.id for t in getattr(node, "targets", ()) for n in ast.walk(t) if isinstance(n, ast.Name)}
+                continue
+            targets = {n.id for t in getattr(node, "targets", ()) for n in ast.walk(t) if isinstance(n, ast.Name)}
+            if isinstance(node, ast.Assign) and not (used - targets) & tainted and targets & later:
+                found.append(f"{src.name} cell {i}: {ast.unparse(node)[:60]}")
+            tainted |= targets if (used & tainted) else set()
+    return found
+
+
+def test_what_a_cell_sets_up_comes_before_its_step_so_the_refusal_is_the_only_error():
+    """Notebook 01 ran `robot = load(...)` after `lb.step("ex01")`: on blank code every later cell using robot
+    failed with NameError after the one-line refusal."""
+    assert [f for src in SOURCES for f in _free_after_a_step(src)] == []

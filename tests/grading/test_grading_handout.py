@@ -259,11 +259,14 @@ def test_demo_leaves_out_what_needs_the_reference_and_says_what_is_not_implement
     # the untouched stubs cannot plan: those steps wait for the steps they call, and are no failure
     assert {n: s["status"] for n, s in steps.items() if n != "grade-exercises"} == dict.fromkeys(
         ["execute-lwr4", "plan-pgv", "track-mtn"], "skipped")
-    assert steps["execute-lwr4"]["reason"] == SKIP_LINE.removeprefix("skipped: ")
+    # every step file the run waits for, not only the one whose stub raised first
+    assert steps["execute-lwr4"]["reason"] == SKIP_LINE.removeprefix("skipped: ").replace(
+        "exercises/ex04_acc.py is", "exercises/ex01_pinv.py and exercises/ex04_acc.py are")
+    assert p.stderr.count("labkit: running --impl exercises") == 1  # once, not once a step
     assert p.returncode == 0
 
 
-#: what the demo says of its LWR step until ex04 is written (the stub ACC's start meets first)
+#: what the demo says of its LWR step until ex04 is written (the stub ACC's start meets first), ex01 written
 SKIP_LINE = "skipped: until exercises/ex04_acc.py is written: ex04: implement initial_pseudo_velocity (eq. 2.30)"
 
 
