@@ -130,8 +130,11 @@ def table_2_1(full: bool = True, out: Optional[Path] = None) -> dict:
         "damped, ω = 20 per unit s); q'0 from (2.30) with δ = 0.",
     ] + extra_notes
     if not full:
-        notes.append("quick variant: coarser Δs, grid and γ grids than the thesis' (use without --quick "
-                     "for Δs = 0.001, 1000 grid points, γ step 0.1)")
+        searched = [f"{r['method']} matrix (best on a grid)" for r in rows if "searched" in r["params"]]
+        notes.append(f"quick variant: Δs = {st['ds']:g}, {st['grid']} grid points, γ step 0.5 (without --quick: "
+                     f"Δs = 0.001, 1000 points, γ step 0.1 as in the thesis); the rows {', '.join(searched)} search "
+                     "the coarse γ grid, so they are not comparable with the full run's (tens of percent "
+                     "slower); the others move by about a percent")
     for r in rows:  # (2.17) as written and the searched values are labkit's variants beside the thesis'
         if r["params"].get("gamma_mode") == "matrix" or "searched" in r["params"]:
             r["intent"] = "variant"

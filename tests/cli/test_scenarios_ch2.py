@@ -235,3 +235,11 @@ def test_reconstructed_setups_count_held_out_numbers_only(t25, t27):
     cal = {p["label"]: p["ratio"] for p in compare.verdict(t25)["calibration"]}
     assert cal and all(abs(r - 1) < 0.05 for r in cal.values()), cal
     assert "residual stays large" in get("lwr4", "line-fit").title
+
+
+def test_the_quick_note_names_the_rows_not_comparable_with_the_full_run(table):
+    """The γ-search rows of --quick run a 5× coarser γ grid: about 30 % off the full run, the note says which."""
+    (note,) = [n for n in table["notes"] if n.startswith("quick variant:")]
+    searched = [f"{r['method']} matrix (best on a grid)" for r in table["rows"] if "searched" in r["params"]]
+    assert searched and f"the rows {', '.join(searched)} search the coarse γ grid" in note
+    assert "not comparable with the full run's" in note
