@@ -121,7 +121,8 @@ def handout_makefile(text: str) -> str:
 def handout_doc(text: str, folder: Path, where: Path) -> str:
     """A doc as the handout ``folder`` has it (``where``: the doc's folder there): a row naming a
     file under solutions/ names the exercise's, a row naming what the handout has not goes, a
-    link to a page it has not is plain text, and the comments to the maintainers go."""
+    link to a page it has not is plain text, a path in the text names the exercise's file or says
+    it is not in the handout, and the comments to the maintainers go."""
     def keep_row(line: str):
         cells = [c.strip() for c in line.strip().strip("|").split("|")]
         for i, c in enumerate(cells):
@@ -146,9 +147,17 @@ def handout_doc(text: str, folder: Path, where: Path) -> str:
             return m.group(0)
         return m.group(1)
 
+    def path(m):  # in the prose as in the rows: the exercise's file for the solution's, else say it is not here
+        p = m.group(1)
+        mine = re.sub(r"^solutions/(?=\w)", "exercises/", p)
+        if "NN" in p or any(folder.glob(re.split(r"[:#]", mine)[0].rstrip("/"))):  # file:function, file#part
+            return f"`{mine}`"
+        return f"`{p}` (not in this handout)"
+
     # without the notes to the maintainers
     text = re.sub(r"<!--.*?-->\n*", "", "".join(r for r in rows if r is not None), flags=re.S)
     text = re.sub(r"\[([^\]]+)\]\(([^)\s]+)\)", link, text)
+    text = re.sub(r"`((?:solutions|labkit|tests|tools)/[^`\s]*)`", path, text)
     note = reference_note(text)
     if note:  # under the title: the page's own words promise runs a handout cannot make
         text = re.sub(r"^(# [^\n]*\n)", lambda m: f"{m.group(1)}\n{note}", text, count=1, flags=re.M)

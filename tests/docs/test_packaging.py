@@ -225,3 +225,20 @@ def test_what_make_prints_is_true_in_a_handout_too():
     for text in ((ROOT / "Makefile").read_text(), handout_makefile((ROOT / "Makefile").read_text())):
         said = [ln for ln in text.splitlines() if "echo" in ln and "compiled" in ln and "make compiled" not in ln]
         assert not [ln for ln in said if "first use" in ln or "joint path" in ln], said
+
+
+def test_a_handout_doc_names_the_students_file_or_says_a_path_is_not_there(tmp_path):
+    """docs/equations.md sent students to `solutions/ex10_adaptive.py`, docs/results.md to `labkit/ch2/fast/`:
+    neither is in a handout. The prose follows the rows' rule: the exercise's file, else said to be absent."""
+    from labkit.grading.release import handout_doc
+
+    (tmp_path / "exercises").mkdir()
+    (tmp_path / "exercises" / "ex04_acc.py").write_text("")
+    (tmp_path / "labkit" / "model").mkdir(parents=True)
+    (tmp_path / "labkit" / "model" / "urdfgen.py").write_text("")
+    text = ("# T\n\ndocumented in `solutions/ex04_acc.py`; the compiled path (`labkit/ch2/fast/`), "
+            "`labkit/model/urdfgen.py:clip_inertia`, `exercises/exNN_*.py`.\n")
+    out = handout_doc(text, tmp_path, tmp_path / "docs")
+    assert "documented in `exercises/ex04_acc.py`;" in out
+    assert "(`labkit/ch2/fast/` (not in this handout))" in out
+    assert "`labkit/model/urdfgen.py:clip_inertia`," in out and "`exercises/exNN_*.py`." in out
