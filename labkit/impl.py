@@ -106,7 +106,7 @@ def not_yet(impl, e: NotImplementedError, method=None) -> NotImplementedYet:
     tail = (("; implement them, or run with ", Param("impl", "solutions")) if left else
             (" (implement it, or run with ", Param("impl", "solutions"), ")")) if ref else ()
     return NotImplementedYet((Param("impl", str(impl)), f": {what}{also}", *tail), name="impl", value=str(impl),
-                             expected="an implementation with this step written", todo=what, left=left)
+                             expected="an implementation with this step written", todo=what, left=tuple(left))
 
 
 def available(name: str = "solutions") -> bool:
