@@ -57,7 +57,7 @@ def execute_cmd(**kw):
     from labkit.cli.common import err_console
     from labkit.figures import execute as F
     from labkit.model.robotfile import robot_from_options
-    from labkit.sim.plant import Mismatch
+    from labkit.sim.plant import Mismatch, check_plant
 
     controller = controller_name(kw["controller"])
     if kw["joint_limits"] not in JOINT_LIMITS:
@@ -67,6 +67,8 @@ def execute_cmd(**kw):
     rob = robot_from_options(kw.get("robot"), kw.get("robot_file"))
     if rob is not None:
         gains(rob, controller, kw["bandwidth"])  # refuse a bad --bandwidth before planning
+    if rob is not None or kw.get("robot"):
+        check_plant(rob or kw["robot"], kw["plant"])  # and a plant that cannot carry the robot
     folder = outputs.folder(kw["out"])
     settings = media.check(kw, folder)
     opts = {k: kw[k] for k in PLAN_OPTIONS if k in kw}

@@ -564,6 +564,16 @@ PLANT_CLASSES = {"pybullet": PyBulletPlant, "model": ModelPlant, "zoh": ZOHPlant
 assert tuple(PLANT_CLASSES) == tuple(PLANTS)
 
 
+def check_plant(robot: Union[str, Robot], kind: str) -> None:
+    """Refuse a plant that cannot simulate ``robot``: PyBullet would silently drop a rotor inertia (armature)."""
+    from labkit.model.robot import spec
+
+    sp = spec(robot) if isinstance(robot, str) else robot.spec
+    if kind == "pybullet" and sp.armature:
+        raise InputError(name="plant", value=kind, expected=f"zoh or model for {sp.name}: its reflected rotor "
+                         "inertia is in the model, and a URDF (so PyBullet) cannot carry it")
+
+
 def make_plant(robot: Union[str, Robot], kind: str = "pybullet", dt: float = 1e-3,
                mismatch: Optional[Mismatch] = None, tau_limit=None, substeps: Optional[int] = None):
     """The plant of :data:`PLANTS` named ``kind``; ``substeps`` physics steps per :meth:`step` under the held
@@ -571,9 +581,6 @@ def make_plant(robot: Union[str, Robot], kind: str = "pybullet", dt: float = 1e-
     if kind not in PLANT_CLASSES:
         raise InputError(f"unknown plant kind {kind!r}; known: {', '.join(PLANTS)}")
     cls = PLANT_CLASSES[kind]
-    rob = load(robot) if isinstance(robot, str) else robot
-    if cls is PyBulletPlant and rob.spec.armature:  # simulating it would silently drop the rotor inertia
-        raise InputError(name="plant", value=kind, expected=f"zoh or model for {rob.name}: its reflected rotor "
-                         "inertia is in the model, and a URDF (so PyBullet) cannot carry it")
+    check_plant(robot, kind)
     return cls(robot, dt, mismatch=mismatch, tau_limit=tau_limit,
                substeps=(substeps or 1) if cls is PyBulletPlant else substeps)
