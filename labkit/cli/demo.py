@@ -1,8 +1,8 @@
 """``labkit demo`` (``make demo``): the headline experiments at full resolution in one folder with a
 ``report.html``: Table 2.1 with its phase planes; the 3R long path, MTN against MBPD and the others
-(Fig. 3.3); the LWR line planned, executed and animated (ACC at 95 % limits); the grader on ``exercises``
-and ``solutions``. In a handout (no reference) PGV and MTN on the student's code stand in for Table 2.1
-and Fig. 3.3. Each step is one command in-process with ``--json``; a failing step is reported, the others
+(Fig. 3.3); Table 2.8's 95 % row on the reconstructed LWR line planned, executed and animated; the grader
+on ``exercises`` and ``solutions``. In a handout (no reference) PGV and MTN on the student's code stand in
+for Table 2.1 and Fig. 3.3. Each step is one command in-process with ``--json``; a failing step is reported, the others
 go on; one calling an unwritten function is skipped (no failure), saying which step to write."""
 from __future__ import annotations
 
