@@ -1,8 +1,8 @@
 """``labkit demo`` (``make demo``): the headline experiments at full resolution in one folder with a
 ``report.html``: Table 2.1 with its phase planes; the 3R long path, MTN against MBPD and the others
-(Fig. 3.3); the LWR line planned, executed and animated (ACC at 95 % limits); the grader on ``exercises``
-and ``solutions``. In a handout (no reference) PGV and MTN on the student's code stand in for Table 2.1
-and Fig. 3.3. Each step is one command in-process with ``--json``; a failing step is reported, the others
+(Fig. 3.3); Table 2.8's 95 % row on the reconstructed LWR line planned, executed and animated; the grader
+on ``exercises`` and ``solutions``. In a handout (no reference) PGV and MTN on the student's code stand in
+for Table 2.1 and Fig. 3.3. Each step is one command in-process with ``--json``; a failing step is reported, the others
 go on; one calling an unwritten function is skipped (no failure), saying which step to write."""
 from __future__ import annotations
 
@@ -33,7 +33,7 @@ _COARSE = ["--ds", "0.005", "--topp-grid", "200"]
 #: (the first method of each chapter on the student's own code, so the demo shows each step as it is
 #: written), "" every install)
 STEPS = (
-    ("plan-pgv", "Chapter 2", "Ch. 2: PGV + TOPP on the 3R line (Table 2.1's first row) on your ex01, ex02",
+    ("plan-pgv", "Chapter 2", "Ch. 2: PGV + TOPP on the 3R line (Table 2.1's second row, δ = 0.005) on your ex01, ex02",
      ["plan", "--robot", "planar3r", "--task", "line", "--method", "pgv", "--out", "{out}", "--json"], _COARSE,
      "handout"),
     ("track-mtn", "Chapter 3", "Ch. 3: MTN on the 3R long path (Fig. 3.3's first run) on your ex05, ex06",
@@ -43,11 +43,15 @@ STEPS = (
      ["reproduce", "table-2.1", "--out", "{out}", "--json"], ["--quick"], "reference"),
     ("fig-3.3", "Chapter 3", "Ch. 3: the 3R long path, MTN's late torque peak against MBPD, MTND and MBP (Fig. 3.3)",
      ["reproduce", "fig-3.3", "--out", "{out}", "--json"], ["--quick"], "reference"),
-    ("execute-lwr4", "Chapter 2", "Ch. 2: the LWR on its line, ACC at 95 % limits, planned, executed on the "
-     "PyBullet plant (pd position loop, payload and friction the controller does not know) and animated",
-     ["execute", "--robot", "lwr4", "--task", "line", "--method", "acc", "--tau-scale", "0.95", "--qd-scale",
-      "0.95", "--controller", "pd", "--mismatch", "default", "--joint-limits", "report", "--out", "{out}", "--gif",
-      "--json"], _COARSE, ""),
+    # Table 2.8's t_f as `labkit reproduce table-2.8` counts them: on the reconstructed line and rotor inertia
+    # (lwr4-rotor, line-fit: labkit's own lwr4 line leaves joint 5's range); zoh, the plant close to the
+    # reproduction's PyBullet one that carries the rotor inertia (no URDF can)
+    ("execute-lwr4", "Chapter 2", "Ch. 2: Table 2.8's 95 % row, ACC on the reconstructed LWR line (lwr4-rotor "
+     "line-fit), planned, executed on the zoh plant (pd position loop, payload and friction the controller does "
+     "not know) and animated",
+     ["execute", "--robot", "lwr4-rotor", "--task", "line-fit", "--method", "acc", "--tau-scale", "0.95",
+      "--qd-scale", "0.95", "--controller", "pd", "--mismatch", "default", "--plant", "zoh", "--out", "{out}",
+      "--gif", "--json"], _COARSE, ""),
     ("grade-exercises", "Grading", "The grader on the untouched exercises (what a student starts from)",
      ["grade", "--impl", "exercises", "--no-results", "--json"], ["--step", "ex01"], ""),
     ("grade-solutions", "Grading", "The grader on the reference solutions (full marks)",
@@ -90,7 +94,9 @@ def _run_command(args: list[str]):
         code = rc if isinstance(rc, int) else 0
     except NotImplementedYet as e:
         code = 2
-        todo = (f"until exercises/{e.step} is written: " if e.step else "until this is written: ") + e.todo
+        files = " and ".join(", ".join(f"exercises/{f}" for f in e.steps).rsplit(", ", 1))
+        todo = (f"until {files} {'are' if len(e.steps) > 1 else 'is'} written: " if e.steps
+                else "until this is written: ") + e.todo
     except LabkitError as e:
         code, err = 2, f"{type(e).__name__}: {user_message(e)}"
     except typer.Exit as e:
@@ -121,6 +127,8 @@ def _grade_result(data: dict) -> dict:
 
 def _run_result(data: dict, folder: Path) -> dict:
     flat = {k: v for k, v in data.items() if isinstance(v, (int, float, str, bool)) or v is None}
+    if data.get("thesis"):  # a thesis task: the report's row sets our t_f beside the thesis'
+        flat["thesis_tf"] = data["thesis"]["tf"]
     figs = sorted(str(p) for p in folder.glob("*") if p.suffix in (".png", ".gif"))
     notes = []
     if all(isinstance(data.get(k), (int, float)) for k in ("tf", "mean_error", "peak_error")):
@@ -136,9 +144,13 @@ def _run_result(data: dict, folder: Path) -> dict:
 
         # first: the summary line of the report is the first note, and an error of a run no real arm
         # could play is not the headline
-        notes.insert(0, f"joint ranges: {ranges_text(data['q_limit_violations'])}; a real LWR stops there "
-                        "(labkit execute does without --joint-limits report)")
-    return {"rows": [flat], "columns": list(flat)[:12], "notes": notes, "figures": figs}
+        notes.insert(0, f"joint ranges: {ranges_text(data['q_limit_violations'])}; a real LWR stops there, "
+                        "as labkit execute does unless given --joint-limits report")
+    from labkit.cli.plan import thesis_line
+
+    against = thesis_line(data)  # as labkit plan prints it: the step's line says it beside our numbers
+    return {"rows": [flat], "columns": list(flat)[:12], "notes": notes + ([against] if against else []),
+            "figures": figs, "against": against}
 
 
 def _step_entry(name, chapter, title, args, folder: Path) -> dict:
@@ -164,6 +176,8 @@ def _step_entry(name, chapter, title, args, folder: Path) -> dict:
         entry.update(compare.verdict({}, entry["error"]))
     elif entry["pairs"] or (entry["result"] or {}).get("claims"):
         entry.update(compare.verdict(entry["result"]))
+        if entry["result"].get("against"):  # a run's own numbers, then the thesis' beside them
+            entry["reason"] = "; ".join(entry["result"]["notes"])
     else:
         note = (entry["result"] or {}).get("notes") or [""]
         entry.update({"status": "ran", "reason": note[0] or "ran", "headline": None})

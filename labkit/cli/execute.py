@@ -19,7 +19,8 @@ from labkit.cli import media
 from labkit.cli import vocabulary as V
 from labkit.cli.common import busy, comma_list, console, print_files, print_json, print_pairs, set_signature, warn
 from labkit.cli.errors import namer, render_messages
-from labkit.cli.plan import PLAN_OPTIONS, params_text, plan_from_options, plan_task_panel, print_task_list
+from labkit.cli.plan import (PLAN_OPTIONS, against_thesis, bounds_text, params_text, plan_from_options,
+                             plan_task_panel, print_task_list, thesis_line)
 from labkit.cli.sweep import plan_parameters
 from labkit.errors import InputError
 from labkit.figures import labels
@@ -56,7 +57,7 @@ def execute_cmd(**kw):
     from labkit.cli.common import err_console
     from labkit.figures import execute as F
     from labkit.model.robotfile import robot_from_options
-    from labkit.sim.plant import Mismatch
+    from labkit.sim.plant import Mismatch, check_plant
 
     controller = controller_name(kw["controller"])
     if kw["joint_limits"] not in JOINT_LIMITS:
@@ -66,6 +67,8 @@ def execute_cmd(**kw):
     rob = robot_from_options(kw.get("robot"), kw.get("robot_file"))
     if rob is not None:
         gains(rob, controller, kw["bandwidth"])  # refuse a bad --bandwidth before planning
+    if rob is not None or kw.get("robot"):
+        check_plant(rob or kw["robot"], kw["plant"])  # and a plant that cannot carry the robot
     folder = outputs.folder(kw["out"])
     settings = media.check(kw, folder)
     opts = {k: kw[k] for k in PLAN_OPTIONS if k in kw}
@@ -81,8 +84,7 @@ def execute_cmd(**kw):
     files = F.write_figures(ex, folder, which) if folder is not None else []
     if settings:
         s = ex.summary()
-        cap = (f"{pr.method.upper()} on {pr.robot.name} '{pr.task}' ({pr.tau_scale:g}·τ_max, "
-               f"{pr.qd_scale:g}·q̇_max) executed: {controller}, mismatch {mismatch.describe()}; "
+        cap = (f"{pr.method.upper()} on {pr.robot.name} '{pr.task}' ({bounds_text(pr)}) executed: {controller}, mismatch {mismatch.describe()}; "
                f"mean error {s['mean_error'] * 1000:.2g} mm"
                # the frames end where the run did: the caption says why, not only the error so far
                + (f"; {ex.status.split(';')[0]}" if ex.diverged_at is not None or ex.stopped_at is not None else ""))
@@ -93,6 +95,7 @@ def execute_cmd(**kw):
     summ = render_messages(ex.summary(), names)
     summ["plan"] = pr.summary(namer=namer(names))
     summ["figures"] = [str(f) for f in files]
+    summ["thesis"] = against_thesis(pr, opts, rob)  # the planned t_f beside the thesis' (Table 2.8 on the LWR line)
     if kw.get("as_json"):
         print_json(summ)
     else:
@@ -134,6 +137,9 @@ def _print(console, s: dict) -> None:
         ("status", s["status"]),
     ]
     print_pairs([(k, escape(v)) for k, v in rows], console)
+    line = thesis_line(s)
+    if line:
+        console.print(f"• {escape(line)}", soft_wrap=True)
     warn(p.get("warnings", []), console)
     for n in p.get("notes", []) + s.get("notes", []):
         console.print(f"• {escape(str(n))}")

@@ -75,24 +75,28 @@ def plan_command(**kw):
 
             stem = f"{figure_stem(res)}_planned"
             tp = res.topp
-            cap = (f"{tag(res)} (planned): t_f = {res.tf:.4f} s, {res.tau_scale:g}·τ_max, "
-                   f"{res.qd_scale:g}·q̇_max")
+            cap = f"{tag(res)} (planned): t_f = {res.tf:.4f} s, {bounds_text(res)}"
             res.figures.extend(media.write(settings, res.robot, tp.t, tp.q, folder, stem, cap,
                                            path_xyz=[res.robot.task_point(q) for q in tp.q[::20]],
                                            extra={"t_f [s]": res.tf, "method": res.method_record.label}))
     summ = res.summary(namer=namer(names))
-    summ["thesis"] = _against_thesis(res, opts, rob)
+    summ["thesis"] = against_thesis(res, opts, rob)
     if kw["as_json"]:
         print_json(summ)
         return
     _print_summary(console, res.method_record, summ)
 
 
+def bounds_text(res) -> str:
+    """'1·τ_max, 0.95·q̇_max': the bounds a plan was timed under (q̇ only where velocity limits applied)."""
+    return f"{res.tau_scale:g}·τ_max" + (f", {res.qd_scale:g}·q̇_max" if res.velocity_limits else "")
+
+
 #: a plan within this of the thesis' t_f [%] matches it; beyond, the other reading of (2.17) is tried
 _CLOSE_PCT = 5.0
 
 
-def _against_thesis(res, opts, rob):
+def against_thesis(res, opts, rob):
     """The thesis' t_f of this setting and, when ours is over _CLOSE_PCT away and the method has Q_γ, t_f under
     the other reading of (2.17), which explains the thesis' 3R WPV and ACC times (docs/results.md)."""
     th = thesis_tf(res)
@@ -107,7 +111,7 @@ def _against_thesis(res, opts, rob):
     return th
 
 
-def _thesis_line(s: dict) -> str | None:
+def thesis_line(s: dict) -> str | None:
     """One line: the thesis' t_f beside ours and, where the other reading of (2.17) gives it, how."""
     th = s.get("thesis")
     if not th:
@@ -394,7 +398,7 @@ def _print_summary(console, record, s: dict) -> None:
         ("wall time", f"joint path {s['timing_s']['joint_path']:.3f} s, TOPP {s['timing_s']['topp']:.3f} s"),
     ]
     print_pairs(rows, console)
-    line = _thesis_line(s)
+    line = thesis_line(s)
     if line:
         console.print(f"• {escape(line)}", soft_wrap=True)
     warn(s.get("warnings", []), console)
