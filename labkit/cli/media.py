@@ -81,9 +81,9 @@ def write(settings: dict, robot, t, q, folder: Path, stem: str, caption: str, pa
         return []
     from labkit.figures.labels import plain
     from labkit.sim import render
+    from labkit.sim.plant import PyBulletPlant
 
     caption = plain(caption)  # titles are matplotlib's mathtext; a frame or a web page shows letters
-    from labkit.sim.plant import PyBulletPlant
 
     files = []
     if settings["gif"] or settings["mp4"]:
