@@ -117,8 +117,8 @@ def _print(console, s: dict) -> None:
 
     p = s["plan"]
     console.print(f"[bold]{s['method'].upper()}[/bold] on [bold]{s['robot']}[/bold], task [bold]{s['task']}[/bold] "
-                  f"({s['impl']}): {escape(params_text(p['params']))}; planned with {s['tau_scale']:g}·τ_max, "
-                  f"{s['qd_scale']:g}·q̇_max, then executed")
+                  f"({s['impl']}): {escape(params_text(p['params']))}; planned with {s['tau_scale']:g}·τ_max"
+                  + (f", {s['qd_scale']:g}·q̇_max" if p["velocity_limits"] else "") + ", then executed")
     g = s["gains"]
     rows = [
         ("t_f", f"{s['tf']:.4f} s (planning took {sum(s['plan_timing_s'].values()):.2f} s)"),

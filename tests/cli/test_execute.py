@@ -204,4 +204,9 @@ def test_cli_execute_header_says_the_plans_parameters(capsys):
                               "--delta", "3", "--ds", "0.005", "--topp-grid", "200")
     assert code == 0, err
     head = " ".join(out.split("t_f")[0].split())
-    assert head == "PGV on planar3r, task line (solutions): delta = 3; planned with 1·τ_max, 1·q̇_max, then executed"
+    # planar3r's line is torque-bound only: no q̇ share is claimed (as in the captions)
+    assert head == "PGV on planar3r, task line (solutions): delta = 3; planned with 1·τ_max, then executed"
+    code, out, err = run_main(capsys, "execute", "--robot", "planar3r", "--task", "line", "--method", "pgv",
+                              "--delta", "3", "--ds", "0.005", "--topp-grid", "200", "--velocity-limits")
+    assert code == 0, err
+    assert "; planned with 1·τ_max, 1·q̇_max, then executed" in " ".join(out.split("t_f")[0].split())
