@@ -19,7 +19,7 @@ from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
 
 from labkit.errors import InputError
-from labkit.grading.submission import _skipped
+from labkit.grading.submission import _skipped, missing
 from labkit.impl import STEPS, available
 
 def submissions(folder) -> list:
@@ -111,7 +111,9 @@ def problems(rep) -> str:
     """What kept checks from running, for the gradebook (a blank and a broken submission both
     score 0): each step not loaded and why, how many checks crashed or were killed (the grader's
     own record, not a message's wording); empty when every check ran."""
-    out = [f"{step}: {why}" for step, why in rep.unloaded.items()]
+    absent = [step for step, why in rep.unloaded.items() if why == missing(step)]  # one entry for them all
+    out = [f"there is no {', '.join(f'{step}.py' for step in absent)} in the submission"] if absent else []
+    out += [f"{step}: {why}" for step, why in rep.unloaded.items() if step not in absent]
     for kind, says in (("crashed", "crashed the process"), ("killed", "killed at the time limit")):
         n = sum(r.problem == kind for r in rep.results)
         out += [f"{n} check{'s' * (n != 1)} {says}"] if n else []

@@ -169,3 +169,18 @@ def test_problems_come_from_the_graders_record_not_from_what_a_message_says():
     rep = Report(impl="x", results=real, unloaded={"ex02_pgv": "importing ex02_pgv.py did not finish within 10 s"})
     assert batch.problems(rep) == ("ex02_pgv: importing ex02_pgv.py did not finish within 10 s; 1 check crashed the "
                                    "process; 2 checks killed at the time limit")
+
+
+def test_the_problems_cell_names_the_missing_step_files_once():
+    """A week-1 upload (ex01, ex02 only) graded in full had eight 'exNN: there is no exNN.py in the
+    submission' entries in its problems cell; the files that are absent are one entry, other reasons stay."""
+    from types import SimpleNamespace
+
+    from labkit.grading.batch import problems
+    from labkit.grading.submission import missing
+
+    unloaded = {s: missing(s) for s in ("ex03_wpv", "ex04_acc", "ex05_lq")}
+    unloaded["ex06_mtn"] = "ex06_mtn.py does not compile: invalid syntax at line 3"
+    rep = SimpleNamespace(unloaded=unloaded, results=[])
+    assert problems(rep) == ("there is no ex03_wpv.py, ex04_acc.py, ex05_lq.py in the submission; "
+                             "ex06_mtn: ex06_mtn.py does not compile: invalid syntax at line 3")
