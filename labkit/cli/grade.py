@@ -29,7 +29,7 @@ def register(app):
     def grade(
         ctx: typer.Context,
         impl: str = opt("--impl", "exercises"),
-        step: Optional[str] = typer.Option(None, "--step", help="only these steps, e.g. ex04_acc, ex04 or 4 (comma-separated)"),
+        step: Optional[str] = opt("--step", None),
         inputs: Optional[str] = typer.Option(None, "--inputs", help=_INPUTS_HELP),
         seed: Optional[str] = opt("--seed", None),
         as_json: bool = opt("--json", False),

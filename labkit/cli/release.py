@@ -30,6 +30,7 @@ def register(app):
         deadline: float = opt("--deadline", 300.0),
         practice_feedback: bool = typer.Option(True, "--practice-feedback/--no-practice-feedback",
                                                help="also show the practice checks (0 points, visible)"),
+        step: Optional[str] = opt("--step", None),
         challenge: bool = opt("--challenge", False),
         challenge_file: Optional[Path] = opt("--challenge-file", None),
         force: bool = opt("--force", False),
@@ -45,7 +46,8 @@ def register(app):
             raise InputError("give --student OUT (the handout folder) and / or --autograder OUT.zip")
         if autograder is None:
             unused = [o for n, o in (("visibility", "--visibility"), ("seed", "--hidden-inputs"),
-                                     ("deadline", "--deadline"), ("practice_feedback", "--practice-feedback"))
+                                     ("deadline", "--deadline"), ("practice_feedback", "--practice-feedback"),
+                                     ("step", "--step"))
                       if given(ctx, n)]
             if unused:
                 raise InputError(f"{', '.join(unused)} {'go' if len(unused) > 1 else 'goes'} with --autograder OUT.zip "
@@ -62,6 +64,8 @@ def register(app):
                              "practice paths)")
         if challenge_file is not None and not challenge:
             raise InputError("--challenge-file goes with --challenge")
+        if challenge and step is not None:
+            raise InputError("--step goes with the steps' autograder, not --challenge (the challenge is one file)")
         if challenge:
             from labkit.grading import challenge as challenge_mod
 
@@ -72,7 +76,7 @@ def register(app):
             out["student"] = rel.student(student, force=force)
         if autograder is not None:
             out["autograder"] = rel.autograder(autograder, force=force, visibility=visibility, seed=seed,
-                                               deadline=deadline, practice_feedback=practice_feedback,
+                                               deadline=deadline, practice_feedback=practice_feedback, steps=step,
                                                challenge=(str(challenge_file) if challenge_file else True) if challenge
                                                else None)
         if as_json:
@@ -85,6 +89,6 @@ def register(app):
         if "autograder" in out:
             a = out["autograder"]
             what = "the class challenge, with its leaderboard" if a.get("challenge") else \
-                f"hidden-input checks {a['visibility']}"
+                f"hidden-input checks {a['visibility']}" + (f" of {', '.join(a['steps'])}" if a.get("steps") else "")
             console.print(f"Gradescope autograder: {a['out']} ({what}, seeds from "
                           f"{a['seed']}); upload it as the assignment's autograder")

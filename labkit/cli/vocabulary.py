@@ -61,6 +61,7 @@ SHARED: dict[str, tuple[str, str]] = {
     "--force": ("overwrite what an earlier run wrote", OUTPUT),
     "--seed": ("seed of the random draws: the same seed draws the same again", RUN),
     "--deadline": ("seconds the grading of one submission may take", RUN),
+    "--step": ("only these steps, e.g. ex04_acc, ex04 or 4 (comma-separated)", RUN),
     "--figures": ("which figures --out writes, a comma list", OUTPUT),
     "--size": ("picture size WIDTHxHEIGHT in pixels", MEDIA),
     "--camera": ("yaw,pitch[,distance] in °, °, m (default: fitted)", MEDIA),

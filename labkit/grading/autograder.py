@@ -79,7 +79,8 @@ def main(argv=None) -> int:
             claim.commit(grading.failed_report("submission", str(e), challenge=challenge))
             return 0
         seed = seed_for(sub, config)
-        rep = grading.grade(str(sub.folder), inputs="hidden", seed=seed, challenge=challenge,
+        rep = grading.grade(str(sub.folder), steps=config.get("steps"), inputs="hidden", seed=seed,
+                            challenge=challenge,
                             deadline=float(config.get("deadline", 300.0)), timeout=float(config.get("timeout", 20.0)),
                             hide=[root / "source", root / "results", root / "submission"],
                             visibility=config.get("visibility") or "after_due_date",

@@ -289,10 +289,14 @@ def built_wheel():
 
 def autograder(out, force: bool = False, visibility: str = "after_due_date", seed: str = "submission",
                deadline: float = 300.0, timeout: float = 20.0, practice_feedback: bool = True,
-               challenge=None) -> dict:
+               challenge=None, steps=None) -> dict:
     """Write the Gradescope autograder zip ``out``; returns a summary. ``challenge``: the class
-    challenge's bundle (True or the instructor's TOML, copied in), posting a leaderboard entry."""
+    challenge's bundle (True or the instructor's TOML, copied in), posting a leaderboard entry.
+    ``steps``: grade only these (a week's assignment; :func:`labkit.grading.select_steps`), else all."""
+    from labkit.grading import select_steps
+
     _check_autograder_options(visibility, seed)
+    steps = None if steps is None else select_steps(steps)  # a bad step: one line, before the work
     challenge_text = None
     if challenge:
         from labkit.grading import challenge as challenge_mod
@@ -305,6 +309,8 @@ def autograder(out, force: bool = False, visibility: str = "after_due_date", see
               "deadline": deadline, "timeout": timeout, "practice_feedback": practice_feedback}
     if challenge_text is not None:
         config["challenge"] = "challenge.toml"
+    if steps is not None:
+        config["steps"] = steps
     with built_wheel() as wheel, outputs.allow_overwrite(force), outputs.writing(out) as tmp, \
             zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
         for name, text in (("setup.sh", SETUP_SH), ("run_autograder", RUN_AUTOGRADER)):
@@ -317,4 +323,4 @@ def autograder(out, force: bool = False, visibility: str = "after_due_date", see
         if challenge_text is not None:
             z.writestr("challenge.toml", challenge_text)
     return {"out": str(out), "wheel": wheel.name, "visibility": visibility, "seed": seed,
-            "challenge": bool(challenge_text)}
+            "challenge": bool(challenge_text), "steps": steps}

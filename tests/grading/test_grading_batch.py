@@ -184,3 +184,38 @@ def test_the_problems_cell_names_the_missing_step_files_once():
     rep = SimpleNamespace(unloaded=unloaded, results=[])
     assert problems(rep) == ("there is no ex03_wpv.py, ex04_acc.py, ex05_lq.py in the submission; "
                              "ex06_mtn: ex06_mtn.py does not compile: invalid syntax at line 3")
+
+
+def test_a_weeks_autograder_grades_only_its_steps(tmp_path, capsys):
+    """`labkit release --autograder wk1.zip --step ex01,ex02`: a week's Gradescope assignment is out of those
+    steps' points (it was always out of every step's, 87, with the steps not yet due as zeros)."""
+    from labkit.grading import autograder
+
+    out = tmp_path / "wk1.zip"
+    assert main(["release", "--autograder", str(out), "--step", "ex01,ex02"]) == 0
+    assert "of ex01_pinv, ex02_pgv" in capsys.readouterr().out
+    root = tmp_path / "ag"
+    (root / "source").mkdir(parents=True)
+    (root / "results").mkdir()
+    with zipfile.ZipFile(out) as z:
+        config = json.loads(z.read("labkit-autograder.json"))
+    assert config["steps"] == ["ex01_pinv", "ex02_pgv"]
+    (root / "source" / "labkit-autograder.json").write_text(json.dumps(config))
+    shutil.copytree(ROOT / "solutions", root / "submission", ignore=shutil.ignore_patterns("__pycache__"))
+    assert autograder.main(["--root", str(root)]) == 0
+    data = json.loads((root / "results" / "results.json").read_text())
+    assert data["max_score"] == data["score"] == _points("ex01_pinv") + _points("ex02_pgv"), data["output"]
+    assert {t["number"].split(".")[0] for t in data["tests"]} == {"1", "2"}
+
+
+@pytest.mark.parametrize("args, says", [
+    (["--student", "{d}/s", "--step", "ex01"], "--step goes with --autograder OUT.zip"),
+    (["--autograder", "{d}/a.zip", "--challenge", "--step", "ex01"], "--step goes with the steps' autograder"),
+    (["--autograder", "{d}/a.zip", "--step", "ex99"], "unknown step 'ex99'")])
+def test_release_step_refusals(tmp_path, capsys, args, says):
+    from conftest import run_main
+
+    code, _, err = run_main(capsys, "release", *[a.format(d=tmp_path) for a in args])
+    assert code == 2
+    assert says in err and len(err.strip().splitlines()) == 1, err
+    assert not (tmp_path / "a.zip").exists() and not (tmp_path / "s").exists()
