@@ -169,3 +169,17 @@ def test_problems_come_from_the_graders_record_not_from_what_a_message_says():
     rep = Report(impl="x", results=real, unloaded={"ex02_pgv": "importing ex02_pgv.py did not finish within 10 s"})
     assert batch.problems(rep) == ("ex02_pgv: importing ex02_pgv.py did not finish within 10 s; 1 check crashed the "
                                    "process; 2 checks killed at the time limit")
+
+
+def test_a_feasible_path_of_a_challenge_worth_no_points_is_no_problem():
+    """points_per_path = 0 (a leaderboard only) scores every path 0: the problems cell names the
+    failed paths by their status, not every path by its score."""
+    from labkit.grading.batch import _board_columns
+
+    res = {"leaderboard": [{"name": "Score", "value": 1.0}, {"name": "Total t_f [s]", "value": 9999.0},
+                           {"name": "t_f path 1 [s]", "value": 0.5}, {"name": "t_f path 2 [s]", "value": 9999.0}],
+           "tests": [{"name": "path 1", "score": 0, "status": "passed", "output": "t_f 0.5 s"},
+                     {"name": "path 2", "score": 0, "status": "failed", "output": "leaves the path"}]}
+    cols = _board_columns(res)
+    assert cols == {"challenge_score": 1.0, "total_tf": "", "tf_path1": 0.5, "tf_path2": "",
+                    "problems": "path 2: leaves the path"}, cols
