@@ -213,7 +213,7 @@ def _batch(folder, gradebook, results_dir, workers, scheduler, seed, force, as_j
 
 def _line(text, style=None):
     """One screen line on a terminal (a long one ends in an ellipsis); elsewhere (a log) in full."""
-    if console.is_terminal:
+    if console.is_terminal and console.file.isatty():  # rich calls a pipe a terminal under FORCE_COLOR
         console.print(Text(text, style=style), no_wrap=True, overflow="ellipsis")
     else:
         console.print(Text(text, style=style), soft_wrap=True)

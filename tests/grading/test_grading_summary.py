@@ -64,12 +64,14 @@ def test_the_default_output_fits_a_screen_and_names_every_step_once(impl, first_
         assert any(ln.startswith("ex04_acc") and "4.1 k1_of: not implemented yet" in ln for ln in lines), lines
 
 
-def test_a_log_gets_every_line_in_full():
+@pytest.mark.parametrize("env", [{}, {"FORCE_COLOR": "1"}], ids=["plain", "FORCE_COLOR"])
+def test_a_log_gets_every_line_in_full(env):
     """Written to a file or a pipe (a log), no line is cut at the width with "…": the terminal view
-    alone is kept to a screen's width."""
-    p = labkit_subprocess("grade", "--no-results", "--impl", "exercises", env={"COLUMNS": "80"})
+    alone is kept to a screen's width; FORCE_COLOR (a CI's colored log) makes rich call a pipe a
+    terminal, which it is not."""
+    p = labkit_subprocess("grade", "--no-results", "--impl", "exercises", env={"COLUMNS": "80", **env})
     assert p.returncode == 0, p.stderr[-2000:]
-    lines = p.stdout.splitlines()
+    lines = re.sub(r"\x1b\[[0-9;]*m", "", p.stdout).splitlines()  # FORCE_COLOR: its color codes
     assert "…" not in p.stdout, p.stdout
     assert any(ln.startswith("child ") and ln.rstrip().endswith(")") and len(ln) > 80 for ln in lines), lines
     assert any(ln.startswith("ex04_acc") and len(ln) > 80 for ln in lines), lines
