@@ -76,10 +76,10 @@ def controller_cost(robot, task, method, states, impl="solutions", qp=False, war
 
 def paired(once_a, once_b, n: int, warmup: int = 3) -> tuple:
     """Mean µs per step, [model, build, solve], of two timers over the same n states, one right after the
-    other, each after ``warmup`` untimed states (as :func:`controller_cost`): a pair of repeats. Taking turns
-    state by state would spread a slow spell over both more evenly, but it times another step: right after
-    an OSQP solve the compiled LWR MBPD step took 3-5 times its time in a run of its own (67-119 µs against
-    21-24 µs, 2026-12-25; 10 states a turn: 33-50 µs), so the turns would lower the ratio."""
+    other, each after ``warmup`` untimed states (as :func:`controller_cost`): a pair of repeats. Not turns
+    state by state, which would spread a slow spell more evenly but time another step: right after an OSQP
+    solve the compiled step runs several times slower than in a run of its own, so turns
+    would lower the ratio (measured in commit 2901834)."""
     out = []
     for once in (once_a, once_b):
         for k in range(min(warmup, n)):

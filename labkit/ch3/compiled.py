@@ -142,9 +142,8 @@ def steps() -> dict:
     if not _STEPS:
         from labkit import jit
 
-        # LLVM at numba's -O3, not the Ch. 2 path's -O1: main's steps against these in one process, in
-        # alternating blocks, took 3-4 % less at -O3 (LWR MBPD 0.936 of main's time, 0.978 at -O1) for
-        # about 20 s more of a build from an empty cache (74 CPU s against 55, back to back)
+        # LLVM at numba's -O3, not the Ch. 2 path's -O1: a few per cent faster a step for a longer build,
+        # where the bench's OSQP goal sits near its bound (the measurements: docs/development.md)
         ns = jit.as_written(*MODULES, sys.modules[__name__])
         _STEPS.update({m: getattr(ns[__name__.rsplit(".", 1)[-1]], m) for m in METHODS})
     return _STEPS
@@ -171,7 +170,7 @@ def controller(robot, st):
         p = st.params
         args = (np.asarray(st.windows, float),) + args[1:] + (float(p.eta), float(p.v0), p.candidate_families())
     model = chain(robot)
-    if len(args) == 5:  # (T, D_k, D_k+1, w_k, w_k+1): named, the call builds no tuple (2 % of an LWR MBPD step)
+    if len(args) == 5:  # (T, D_k, D_k+1, w_k, w_k+1) bound to names: the call builds no tuple (the step is µs)
         geo, shape, gravity = model
         T, Dk, Dk1, wk, wk1 = args
 
