@@ -202,9 +202,13 @@ def _board_columns(res: dict) -> dict:
     cols = {"challenge_score": board.get("Score", 0.0), "total_tf": tf("Total t_f [s]")}
     for k in range(1, len(board) - 1):
         cols[f"tf_path{k}"] = tf(f"t_f path {k} [s]")
-    # the status, not the score: a challenge of 0 points a path (points_per_path = 0) scores a feasible one 0 too
-    why = [f"{t.get('name', '')}: {t.get('output', '')}" for t in res.get("tests", []) if t.get("status") != "passed"]
-    return {**cols, "problems": "; ".join(why)}
+    # the status, not the score: a challenge of 0 points a path (points_per_path = 0) scores a feasible one 0 too;
+    # paths failed alike (an entry not graded: each path has the one reason) are named together, the reason once
+    why: dict = {}
+    for t in res.get("tests", []):
+        if t.get("status") != "passed":
+            why.setdefault(t.get("output", ""), []).append(t.get("name", ""))
+    return {**cols, "problems": "; ".join(f"{', '.join(names)}: {out}" for out, names in why.items())}
 
 
 def rank(rows: list) -> list:

@@ -183,3 +183,7 @@ def test_a_feasible_path_of_a_challenge_worth_no_points_is_no_problem():
     cols = _board_columns(res)
     assert cols == {"challenge_score": 1.0, "total_tf": "", "tf_path1": 0.5, "tf_path2": "",
                     "problems": "path 2: leaves the path"}, cols
+    # not graded: every path has the grader's one reason, said once
+    failed = {"leaderboard": res["leaderboard"], "tests": [{"name": f"path {k}", "score": 0, "status": "failed",
+                                                            "output": "no submission"} for k in (1, 2)]}
+    assert _board_columns(failed)["problems"] == "path 1, path 2: no submission"
