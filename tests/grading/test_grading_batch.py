@@ -219,3 +219,21 @@ def test_release_step_refusals(tmp_path, capsys, args, says):
     assert code == 2
     assert says in err and len(err.strip().splitlines()) == 1, err
     assert not (tmp_path / "a.zip").exists() and not (tmp_path / "s").exists()
+
+
+def test_a_feasible_path_of_a_challenge_worth_no_points_is_no_problem():
+    """points_per_path = 0 (a leaderboard only) scores every path 0: the problems cell names the
+    failed paths by their status, not every path by its score."""
+    from labkit.grading.batch import _board_columns
+
+    res = {"leaderboard": [{"name": "Score", "value": 1.0}, {"name": "Total t_f [s]", "value": 9999.0},
+                           {"name": "t_f path 1 [s]", "value": 0.5}, {"name": "t_f path 2 [s]", "value": 9999.0}],
+           "tests": [{"name": "path 1", "score": 0, "status": "passed", "output": "t_f 0.5 s"},
+                     {"name": "path 2", "score": 0, "status": "failed", "output": "leaves the path"}]}
+    cols = _board_columns(res)
+    assert cols == {"challenge_score": 1.0, "total_tf": "", "tf_path1": 0.5, "tf_path2": "",
+                    "problems": "path 2: leaves the path"}, cols
+    # not graded: every path has the grader's one reason, said once
+    failed = {"leaderboard": res["leaderboard"], "tests": [{"name": f"path {k}", "score": 0, "status": "failed",
+                                                            "output": "no submission"} for k in (1, 2)]}
+    assert _board_columns(failed)["problems"] == "path 1, path 2: no submission"
