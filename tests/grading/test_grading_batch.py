@@ -193,7 +193,7 @@ def test_a_weeks_autograder_grades_only_its_steps(tmp_path, capsys):
 
     out = tmp_path / "wk1.zip"
     assert main(["release", "--autograder", str(out), "--step", "ex01,ex02"]) == 0
-    assert "of ex01_pinv, ex02_pgv" in capsys.readouterr().out
+    assert "of ex01_pinv, ex02_pgv" in " ".join(capsys.readouterr().out.split())  # rich wraps a long path
     root = tmp_path / "ag"
     (root / "source").mkdir(parents=True)
     (root / "results").mkdir()
