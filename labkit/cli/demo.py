@@ -44,8 +44,8 @@ STEPS = (
     ("fig-3.3", "Chapter 3", "Ch. 3: the 3R long path, MTN's late torque peak against MBPD, MTND and MBP (Fig. 3.3)",
      ["reproduce", "fig-3.3", "--out", "{out}", "--json"], ["--quick"], "reference"),
     # Table 2.8's t_f as `labkit reproduce table-2.8` counts them: on the reconstructed line and rotor inertia
-    # (lwr4-rotor, line-fit: labkit's own lwr4 line leaves joint 5's range); zoh, the plant close to the
-    # reproduction's PyBullet one that carries the rotor inertia (no URDF can)
+    # (lwr4-rotor, line-fit: labkit's own lwr4 line leaves joint 5's range); on zoh, because no URDF, and so
+    # no PyBullet plant, carries a rotor inertia, and zoh is the model plant closest to PyBullet (PLANT_NOTE)
     ("execute-lwr4", "Chapter 2", "Ch. 2: Table 2.8's 95 % row, ACC on the reconstructed LWR line (lwr4-rotor "
      "line-fit), planned, executed on the zoh plant (pd position loop, payload and friction the controller does "
      "not know) and animated",
