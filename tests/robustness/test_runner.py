@@ -106,10 +106,10 @@ def test_an_error_after_writing_removes_the_files_and_says_so(extra_command, tmp
 
 
 def test_did_you_mean_offers_no_hidden_renamed_option(capsys):
-    """release's hidden --seed (renamed --hidden-inputs) is not a suggestion for --step."""
-    assert runner.invoke(["release", "--step", "ex01"]) == runner.BAD_INPUT
+    """release's hidden --seed (renamed --hidden-inputs) is not a suggestion for --seeds."""
+    assert runner.invoke(["release", "--seeds", "3"]) == runner.BAD_INPUT
     err = capsys.readouterr().err
-    assert "(did you mean --help, --student?)" in err and "--seed" not in err, err
+    assert "has no option --seeds (did you mean --step?)" in err, err
 
 
 @pytest.mark.parametrize("argv, says", [
