@@ -142,9 +142,9 @@ def steps() -> dict:
     if not _STEPS:
         from labkit import jit
 
-        # LLVM at numba's -O3, not the Ch. 2 path's -O1: a few per cent faster a step for a longer build,
-        # where the bench's OSQP goal sits near its bound (the measurements: docs/development.md)
-        ns = jit.as_written(*MODULES, sys.modules[__name__])
+        # LLVM at -O1, as the Ch. 2 path: -O3 made a step a few per cent faster for a build half as long
+        # again, which lies on the path of every fresh make test (the measurements: docs/development.md)
+        ns = jit.as_written(*MODULES, sys.modules[__name__], opt=1)
         _STEPS.update({m: getattr(ns[__name__.rsplit(".", 1)[-1]], m) for m in METHODS})
     return _STEPS
 
