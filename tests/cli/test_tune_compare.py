@@ -246,6 +246,23 @@ def test_bench_sweep_scaling_reports_a_ratio_against_one_worker(monkeypatch):
     assert "identical rows" in row["note"]
 
 
+def test_bench_sweep_scaling_is_the_median_ratio_of_pairs(monkeypatch):
+    """A slow spell of the machine during one 2-worker run (3.0 of the 1-worker time) does not decide the
+    goal: the pairs' ratios 0.50, 3.00, 0.55 give the pair of median ratio, 0.55 (met)."""
+    from types import SimpleNamespace
+
+    from labkit.bench import study
+
+    walls = iter([10.0, 5.0, 10.0, 30.0, 10.0, 5.5])
+    res = SimpleNamespace(rows=[{"status": "ok", "tf": 0.5}])
+    monkeypatch.setattr(study, "best_of", lambda fn: (next(walls), res))
+    monkeypatch.setattr(study, "POINTS", 4)
+    monkeypatch.setattr(study, "SETTINGS", {"quick": (0.02, 50), "full": (0.02, 50)})
+    (row,) = study.sweep_scaling(quick=False)
+    assert row["ratio"] == pytest.approx(0.55) and row["verdict"] == "met", row
+    assert "the pair of median ratio of 3 (ratios 0.50-3.00)" in row["note"] and "identical rows" in row["note"]
+
+
 # -- the numbers docs/results.md quotes from the tuned tables ----------------------------------------
 def _quoted_tuned_rows():
     """The rows of the first table under docs/results.md's 'Every method tuned alike' heading:
