@@ -59,6 +59,12 @@ def select(names, only: str, what: str = "bench item") -> list[str]:
     return picked
 
 
+def median_by(items, key):
+    """The item of median ``key`` (the lower one for an even count): a repeat or a pair, whole."""
+    items = sorted(items, key=key)
+    return items[(len(items) - 1) // 2]
+
+
 def best_of(fn, repeat: int = 1) -> tuple:
     """(least wall time [s] of ``repeat`` calls of ``fn``, the last call's result)."""
     best, out = float("inf"), None

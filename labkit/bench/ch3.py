@@ -7,7 +7,7 @@ import time
 
 import numpy as np
 
-from labkit.bench import bench_item, best_alternating, machine_unit, ratio_row, unit_row
+from labkit.bench import bench_item, best_alternating, machine_unit, median_by, ratio_row, unit_row
 
 _clock = time.perf_counter  # a module attribute, so tests can drive the timing with a fake clock
 
@@ -67,8 +67,11 @@ def _timer(robot, task, method, states, impl="solutions", qp=False, solve=None):
 def controller_cost(robot, task, method, states, impl="solutions", qp=False, warmup=3, solve=None):
     """Mean µs per step, [model, build, solve], as written (``qp``: OSQP; ``solve`` replaces the solver, for
     tests); the compiled step gives [0, its one call, 0]. ``warmup`` states run untimed first (OSQP's set-up)."""
-    once = _timer(robot, task, method, states, impl, qp, solve)
-    n = len(states[0])
+    return _mean_cost(_timer(robot, task, method, states, impl, qp, solve), len(states[0]), warmup)
+
+
+def _mean_cost(once, n: int, warmup: int) -> np.ndarray:
+    """Mean µs per step of ``once`` over n states, after ``warmup`` untimed ones."""
     for k in range(min(warmup, n)):
         once(k)
     return np.mean([once(k) for k in range(n)], axis=0) * 1e6
@@ -80,26 +83,19 @@ def paired(once_a, once_b, n: int, warmup: int = 3) -> tuple:
     state by state, which would spread a slow spell more evenly but time another step: right after an OSQP
     solve the compiled step runs several times slower than in a run of its own, so turns
     would lower the ratio (measured in commit 2901834)."""
-    out = []
-    for once in (once_a, once_b):
-        for k in range(min(warmup, n)):
-            once(k)
-        out.append(np.mean([once(k) for k in range(n)], axis=0) * 1e6)
-    return out[0], out[1]
+    return _mean_cost(once_a, n, warmup), _mean_cost(once_b, n, warmup)
 
 
 def median_pair(pairs) -> tuple:
     """Of the repeats' (closed-form, OSQP) costs, the pair with the median ratio of their totals
     (the lower one for even counts) and that ratio."""
-    pairs = sorted(pairs, key=lambda p: float(np.sum(p[1]) / np.sum(p[0])))
-    cf, qp = pairs[(len(pairs) - 1) // 2]
+    cf, qp = median_by(pairs, lambda p: float(np.sum(p[1]) / np.sum(p[0])))
     return np.asarray(cf), np.asarray(qp), float(np.sum(qp) / np.sum(cf))
 
 
 def median_repeat(costs) -> np.ndarray:
     """Of the repeats' [model, build, solve] costs, the repeat with the median total (lower/upper for even counts)."""
-    costs = sorted(costs, key=lambda a: float(np.sum(a)))
-    return np.asarray(costs[(len(costs) - 1) // 2])
+    return np.asarray(median_by(costs, lambda a: float(np.sum(a))))
 
 
 @bench_item("ch3-controller")

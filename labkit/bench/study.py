@@ -7,7 +7,7 @@ import json
 import os
 
 from labkit import methods
-from labkit.bench import bench_item, best_of, ratio_row
+from labkit.bench import bench_item, best_of, median_by, ratio_row
 
 #: the goal: 2 workers / 1 worker
 GOAL = 0.6
@@ -41,7 +41,7 @@ def sweep_scaling(quick: bool = False) -> list[dict]:
             rows.add(json.dumps(res.rows, sort_keys=True))
         pairs.append(times)
     ratios = sorted(t[2] / t[1] for t in pairs)
-    times = sorted(pairs, key=lambda t: t[2] / t[1])[(len(pairs) - 1) // 2]  # the pair of median ratio
+    times = median_by(pairs, lambda t: t[2] / t[1])
     same = "identical rows" if len(rows) == 1 else "ROWS DIFFER"
     ok = sum(r["status"] == "ok" for r in res.rows)
     load1 = os.getloadavg()[0]

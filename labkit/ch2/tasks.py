@@ -12,6 +12,7 @@ Example:
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Optional
 
@@ -198,8 +199,6 @@ def thesis_tf(res) -> Optional[dict]:
         >>> d["tf"], d["source"], round(d["diff_%"], 2)
         (0.384, 'Table 2.1', 0.73)
     """
-    import math
-
     from labkit.thesis import DS
 
     rob, name = res.robot, res.method_record.name
@@ -224,8 +223,6 @@ def thesis_tf(res) -> Optional[dict]:
 def _scaled_tf(task: Ch2Task, method: str, tau_scale: float, qd_scale: float) -> tuple:
     """(t_f*, source) the thesis prints under downrated bounds, or (None, None): ACC on the LWR line of Table 2.7
     (and its reconstructions) at 95 % q̇_max and a row's τ_max share (Table 2.8), line and ellipse at 95 % of both."""
-    import math
-
     if method != "acc" or task.thesis.get("table") != thesis.TABLE_2_7["source"]:
         return None, None
     base = task.thesis.get("base", task.name)  # a reconstructed task is its base task's experiment

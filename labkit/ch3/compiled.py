@@ -170,14 +170,6 @@ def controller(robot, st):
         p = st.params
         args = (np.asarray(st.windows, float),) + args[1:] + (float(p.eta), float(p.v0), p.candidate_families())
     model = chain(robot)
-    if len(args) == 5:  # (T, D_k, D_k+1, w_k, w_k+1) bound to names: the call builds no tuple (the step is µs)
-        geo, shape, gravity = model
-        T, Dk, Dk1, wk, wk1 = args
-
-        def step(q, qd, xdd_d, xd_d, x_d, xdd_d1):
-            return fast(geo, shape, gravity, q, qd, xdd_d, xd_d, x_d, Kp, Kd, xdd_d1, T, Dk, Dk1, wk, wk1)
-
-        return step
 
     def step(q, qd, xdd_d, xd_d, x_d, xdd_d1):
         return fast(*model, q, qd, xdd_d, xd_d, x_d, Kp, Kd, xdd_d1, *args)
