@@ -84,7 +84,8 @@ def execute_cmd(**kw):
     files = F.write_figures(ex, folder, which) if folder is not None else []
     if settings:
         s = ex.summary()
-        cap = (f"{pr.method.upper()} on {pr.robot.name} '{pr.task}' ({bounds_text(pr)}) executed: {controller}, mismatch {mismatch.describe()}; "
+        cap = (f"{pr.method.upper()} on {pr.robot.name} '{pr.task}' ({bounds_text(pr)}) executed: {controller}, "
+               f"mismatch {mismatch.describe()}; "
                f"mean error {s['mean_error'] * 1000:.2g} mm"
                # the frames end where the run did: the caption says why, not only the error so far
                + (f"; {ex.status.split(';')[0]}" if ex.diverged_at is not None or ex.stopped_at is not None else ""))

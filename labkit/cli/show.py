@@ -1,4 +1,5 @@
-"""``labkit show --robot ROBOT``: a picture of the arm at a configuration (headless PyBullet), captioned (robot, q), framed.
+"""``labkit show --robot ROBOT``: a picture of the arm at a configuration (headless PyBullet), captioned (robot,
+q), framed.
 
 Example (shell):
     labkit show --robot lwr4 --out pics                  # home pose -> pics/lwr4.png (or labkit show lwr4)

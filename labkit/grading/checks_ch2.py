@@ -162,7 +162,8 @@ def _c17(ctx):
     def judge(tl, cs, outs, _, J, q, lo, hi, w, r):
         v, g = arrays(cs, outs, q.shape)
         tl.close(cs[0], v, r, TOL)
-        tl.holds(cs[0], resid(J @ v, np.abs(J).max() * w * g, 1e-300), 1e-8, "J term = 0 (the task point does not move)")
+        tl.holds(cs[0], resid(J @ v, np.abs(J).max() * w * g, 1e-300), 1e-8,
+                 "J term = 0 (the task point does not move)")
         tl.holds(cs[0], rel_err(v, null_projector(J) @ (w * g)), 1e-7,
                  "term = (I − J⁺J) weight ∇k with ∇k your joint_range_gradient (1.13)")
 
